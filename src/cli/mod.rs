@@ -1,0 +1,1 @@
+//! The batch interface: one function per subcommand of the `inbetween` binary.

@@ -1,0 +1,11 @@
+//! Inbetween: keyframe in-betweening for any human skeleton.
+//!
+//! Layers, bottom to top:
+//! - [`core`]: skeletons, clips, kinematics, point clouds, interpolators and metrics. No I/O, no UI.
+//! - [`io`]: BVH and glTF import/export and the keyframe JSON format, converting to the core's
+//!   conventions (Y up, +Z forward, metres) exactly once.
+//! - [`cli`]: the batch interface behind the `inbetween` binary's subcommands.
+
+pub mod cli;
+pub mod core;
+pub mod io;
