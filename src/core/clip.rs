@@ -6,7 +6,9 @@
 use glam::{Quat, Vec3};
 use thiserror::Error;
 
-use super::math::{is_finite_quat, is_finite_vec, make_sign_continuous, normalize_or_identity, slerp_shortest};
+use super::math::{
+    is_finite_quat, is_finite_vec, make_sign_continuous, normalize_or_identity, slerp_shortest,
+};
 
 /// One full pose: what a keyframe holds.
 #[derive(Clone, Debug, PartialEq)]
@@ -23,11 +25,19 @@ pub enum ClipError {
     #[error("frame rate must be finite and positive, got {fps}")]
     BadFps { fps: f32 },
     #[error("{what}: expected {expected} values, got {got}")]
-    WrongLength { what: &'static str, expected: usize, got: usize },
+    WrongLength {
+        what: &'static str,
+        expected: usize,
+        got: usize,
+    },
     #[error("frame {frame} holds a non-finite value")]
     NonFinite { frame: usize },
     #[error("frames {start}..{end} are outside a clip of {frames} frames")]
-    OutOfRange { start: usize, end: usize, frames: usize },
+    OutOfRange {
+        start: usize,
+        end: usize,
+        frames: usize,
+    },
 }
 
 /// Motion of one skeleton.
@@ -45,7 +55,12 @@ pub struct Clip {
 impl Clip {
     /// A clip from per-frame root positions and `frames × joints` local rotations.
     /// Rotations are normalised; non-finite values are refused.
-    pub fn new(num_joints: usize, fps: f32, root_pos: Vec<Vec3>, rot_local: Vec<Quat>) -> Result<Self, ClipError> {
+    pub fn new(
+        num_joints: usize,
+        fps: f32,
+        root_pos: Vec<Vec3>,
+        rot_local: Vec<Quat>,
+    ) -> Result<Self, ClipError> {
         if !(fps.is_finite() && fps > 0.0) {
             return Err(ClipError::BadFps { fps });
         }
@@ -61,10 +76,18 @@ impl Clip {
             return Err(ClipError::NonFinite { frame });
         }
         if let Some(i) = rot_local.iter().position(|&q| !is_finite_quat(q)) {
-            return Err(ClipError::NonFinite { frame: i / num_joints.max(1) });
+            return Err(ClipError::NonFinite {
+                frame: i / num_joints.max(1),
+            });
         }
         let rot_local = rot_local.into_iter().map(normalize_or_identity).collect();
-        Ok(Self { fps, num_joints, root_pos, rot_local, local_offsets: None })
+        Ok(Self {
+            fps,
+            num_joints,
+            root_pos,
+            rot_local,
+            local_offsets: None,
+        })
     }
 
     /// Adds animated joint offsets (`frames × joints`, in each parent's frame, metres).
@@ -77,7 +100,9 @@ impl Clip {
             });
         }
         if let Some(i) = offsets.iter().position(|&p| !is_finite_vec(p)) {
-            return Err(ClipError::NonFinite { frame: i / self.num_joints.max(1) });
+            return Err(ClipError::NonFinite {
+                frame: i / self.num_joints.max(1),
+            });
         }
         self.local_offsets = Some(offsets);
         Ok(self)
@@ -85,7 +110,9 @@ impl Clip {
 
     /// A clip holding `frames` copies of one pose.
     pub fn from_pose(pose: &Pose, frames: usize, fps: f32) -> Result<Self, ClipError> {
-        let rot = (0..frames).flat_map(|_| pose.rot_local.iter().copied()).collect();
+        let rot = (0..frames)
+            .flat_map(|_| pose.rot_local.iter().copied())
+            .collect();
         Self::new(pose.rot_local.len(), fps, vec![pose.root_pos; frames], rot)
     }
 
@@ -94,11 +121,20 @@ impl Clip {
         let mut rot = Vec::with_capacity(poses.len() * num_joints);
         for p in poses {
             if p.rot_local.len() != num_joints {
-                return Err(ClipError::WrongLength { what: "pose rotations", expected: num_joints, got: p.rot_local.len() });
+                return Err(ClipError::WrongLength {
+                    what: "pose rotations",
+                    expected: num_joints,
+                    got: p.rot_local.len(),
+                });
             }
             rot.extend_from_slice(&p.rot_local);
         }
-        Self::new(num_joints, fps, poses.iter().map(|p| p.root_pos).collect(), rot)
+        Self::new(
+            num_joints,
+            fps,
+            poses.iter().map(|p| p.root_pos).collect(),
+            rot,
+        )
     }
 
     #[must_use]
@@ -142,7 +178,9 @@ impl Clip {
     /// Animated offsets of one frame, if the clip has them.
     #[must_use]
     pub fn frame_offsets(&self, frame: usize) -> Option<&[Vec3]> {
-        self.local_offsets.as_ref().map(|o| &o[frame * self.num_joints..(frame + 1) * self.num_joints])
+        self.local_offsets
+            .as_ref()
+            .map(|o| &o[frame * self.num_joints..(frame + 1) * self.num_joints])
     }
 
     /// Whether some joint below the root has animated offsets.
@@ -154,13 +192,20 @@ impl Clip {
     /// The pose at a frame.
     #[must_use]
     pub fn pose(&self, frame: usize) -> Pose {
-        Pose { root_pos: self.root_pos[frame], rot_local: self.frame_rotations(frame).to_vec() }
+        Pose {
+            root_pos: self.root_pos[frame],
+            rot_local: self.frame_rotations(frame).to_vec(),
+        }
     }
 
     /// Overwrites one frame with a pose (its rotations normalised).
     pub fn set_pose(&mut self, frame: usize, pose: &Pose) -> Result<(), ClipError> {
         if frame >= self.frames() {
-            return Err(ClipError::OutOfRange { start: frame, end: frame + 1, frames: self.frames() });
+            return Err(ClipError::OutOfRange {
+                start: frame,
+                end: frame + 1,
+                frames: self.frames(),
+            });
         }
         if pose.rot_local.len() != self.num_joints {
             return Err(ClipError::WrongLength {
@@ -174,7 +219,10 @@ impl Clip {
         }
         self.root_pos[frame] = pose.root_pos;
         let n = self.num_joints;
-        for (dst, &src) in self.rot_local[frame * n..(frame + 1) * n].iter_mut().zip(&pose.rot_local) {
+        for (dst, &src) in self.rot_local[frame * n..(frame + 1) * n]
+            .iter_mut()
+            .zip(&pose.rot_local)
+        {
             *dst = normalize_or_identity(src);
         }
         Ok(())
@@ -184,7 +232,11 @@ impl Clip {
     pub fn window(&self, start: usize, len: usize) -> Result<Self, ClipError> {
         let end = start + len;
         if end > self.frames() {
-            return Err(ClipError::OutOfRange { start, end, frames: self.frames() });
+            return Err(ClipError::OutOfRange {
+                start,
+                end,
+                frames: self.frames(),
+            });
         }
         let n = self.num_joints;
         Ok(Self {
@@ -192,7 +244,10 @@ impl Clip {
             num_joints: n,
             root_pos: self.root_pos[start..end].to_vec(),
             rot_local: self.rot_local[start * n..end * n].to_vec(),
-            local_offsets: self.local_offsets.as_ref().map(|o| o[start * n..end * n].to_vec()),
+            local_offsets: self
+                .local_offsets
+                .as_ref()
+                .map(|o| o[start * n..end * n].to_vec()),
         })
     }
 
@@ -202,17 +257,22 @@ impl Clip {
         let step = step.max(1);
         let n = self.num_joints;
         let keep: Vec<usize> = (0..self.frames()).step_by(step).collect();
-        let gather_q = |src: &[Quat]| keep.iter().flat_map(|&t| src[t * n..(t + 1) * n].iter().copied()).collect();
+        let gather_q = |src: &[Quat]| {
+            keep.iter()
+                .flat_map(|&t| src[t * n..(t + 1) * n].iter().copied())
+                .collect()
+        };
         Self {
             #[allow(clippy::cast_precision_loss)]
             fps: self.fps / step as f32,
             num_joints: n,
             root_pos: keep.iter().map(|&t| self.root_pos[t]).collect(),
             rot_local: gather_q(&self.rot_local),
-            local_offsets: self
-                .local_offsets
-                .as_ref()
-                .map(|o| keep.iter().flat_map(|&t| o[t * n..(t + 1) * n].iter().copied()).collect()),
+            local_offsets: self.local_offsets.as_ref().map(|o| {
+                keep.iter()
+                    .flat_map(|&t| o[t * n..(t + 1) * n].iter().copied())
+                    .collect()
+            }),
         }
     }
 
@@ -235,7 +295,10 @@ impl Clip {
         let n = self.num_joints;
         let mut root_pos = Vec::with_capacity(frames);
         let mut rot = Vec::with_capacity(frames * n);
-        let mut offsets = self.local_offsets.as_ref().map(|_| Vec::with_capacity(frames * n));
+        let mut offsets = self
+            .local_offsets
+            .as_ref()
+            .map(|_| Vec::with_capacity(frames * n));
         for t in 0..frames {
             let src = t as f32 * ratio;
             #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
@@ -244,7 +307,11 @@ impl Clip {
             let s = src - a as f32;
             root_pos.push(self.root_pos[a].lerp(self.root_pos[b], s));
             for j in 0..n {
-                rot.push(slerp_shortest(self.rot_local[a * n + j], self.rot_local[b * n + j], s));
+                rot.push(slerp_shortest(
+                    self.rot_local[a * n + j],
+                    self.rot_local[b * n + j],
+                    s,
+                ));
             }
             if let (Some(out), Some(src)) = (offsets.as_mut(), self.local_offsets.as_ref()) {
                 for j in 0..n {
@@ -252,7 +319,13 @@ impl Clip {
                 }
             }
         }
-        Self { fps, num_joints: n, root_pos, rot_local: rot, local_offsets: offsets }
+        Self {
+            fps,
+            num_joints: n,
+            root_pos,
+            rot_local: rot,
+            local_offsets: offsets,
+        }
     }
 
     /// Flips rotation signs so that each joint's quaternions are continuous over time.
@@ -279,8 +352,15 @@ impl Clip {
             fps: self.fps,
             num_joints: self.num_joints,
             root_pos: self.root_pos.iter().map(|&p| world_from_file * p).collect(),
-            rot_local: self.rot_local.iter().map(|&q| normalize_or_identity(world_from_file * q * inv)).collect(),
-            local_offsets: self.local_offsets.as_ref().map(|o| o.iter().map(|&p| world_from_file * p).collect()),
+            rot_local: self
+                .rot_local
+                .iter()
+                .map(|&q| normalize_or_identity(world_from_file * q * inv))
+                .collect(),
+            local_offsets: self
+                .local_offsets
+                .as_ref()
+                .map(|o| o.iter().map(|&p| world_from_file * p).collect()),
         }
     }
 
@@ -308,16 +388,29 @@ mod tests {
         #[allow(clippy::cast_precision_loss)]
         let root = (0..frames).map(|t| Vec3::new(t as f32, 0.0, 0.0)).collect();
         #[allow(clippy::cast_precision_loss)]
-        let rot = (0..frames * joints).map(|i| Quat::from_rotation_y((i / joints) as f32 * 0.01)).collect();
+        let rot = (0..frames * joints)
+            .map(|i| Quat::from_rotation_y((i / joints) as f32 * 0.01))
+            .collect();
         Clip::new(joints, fps, root, rot).unwrap()
     }
 
     #[test]
     fn refuses_bad_input() {
-        assert_eq!(Clip::new(2, 0.0, vec![], vec![]), Err(ClipError::BadFps { fps: 0.0 }));
-        assert!(matches!(Clip::new(2, 30.0, vec![Vec3::ZERO], vec![Quat::IDENTITY]), Err(ClipError::WrongLength { .. })));
         assert_eq!(
-            Clip::new(1, 30.0, vec![Vec3::ZERO, Vec3::NAN], vec![Quat::IDENTITY; 2]),
+            Clip::new(2, 0.0, vec![], vec![]),
+            Err(ClipError::BadFps { fps: 0.0 })
+        );
+        assert!(matches!(
+            Clip::new(2, 30.0, vec![Vec3::ZERO], vec![Quat::IDENTITY]),
+            Err(ClipError::WrongLength { .. })
+        ));
+        assert_eq!(
+            Clip::new(
+                1,
+                30.0,
+                vec![Vec3::ZERO, Vec3::NAN],
+                vec![Quat::IDENTITY; 2]
+            ),
             Err(ClipError::NonFinite { frame: 1 })
         );
     }

@@ -82,7 +82,11 @@ pub fn fk_clip(skeleton: &Skeleton, clip: &Clip) -> GlobalMotion {
             &mut rot[t * n..(t + 1) * n],
         );
     }
-    GlobalMotion { num_joints: n, pos, rot }
+    GlobalMotion {
+        num_joints: n,
+        pos,
+        rot,
+    }
 }
 
 /// Global rotations of one frame from local ones.
@@ -109,7 +113,14 @@ pub fn rest_positions(skeleton: &Skeleton) -> Vec<Vec3> {
     let n = skeleton.len();
     let mut pos = vec![Vec3::ZERO; n];
     let mut rot = vec![Quat::IDENTITY; n];
-    fk_local(skeleton, skeleton.joint(0).offset, skeleton.rest_rot_local(), None, &mut pos, &mut rot);
+    fk_local(
+        skeleton,
+        skeleton.joint(0).offset,
+        skeleton.rest_rot_local(),
+        None,
+        &mut pos,
+        &mut rot,
+    );
     pos
 }
 
@@ -122,8 +133,16 @@ mod tests {
     fn rest_pose_adds_offsets() {
         let s = test_humanoid();
         let p = rest_positions(&s);
-        assert!((p[4] - Vec3::new(0.0, 1.55, 0.0)).length() < 1e-6, "{:?}", p[4]);
-        assert!((p[7] - Vec3::new(0.71, 1.4, 0.0)).length() < 1e-6, "{:?}", p[7]);
+        assert!(
+            (p[4] - Vec3::new(0.0, 1.55, 0.0)).length() < 1e-6,
+            "{:?}",
+            p[4]
+        );
+        assert!(
+            (p[7] - Vec3::new(0.71, 1.4, 0.0)).length() < 1e-6,
+            "{:?}",
+            p[7]
+        );
     }
 
     #[test]

@@ -63,8 +63,14 @@ mod tests {
 
     #[test]
     fn normalize_of_zero_is_identity() {
-        assert_eq!(normalize_or_identity(Quat::from_xyzw(0.0, 0.0, 0.0, 0.0)), Quat::IDENTITY);
-        assert_eq!(normalize_or_identity(Quat::from_xyzw(f32::NAN, 0.0, 0.0, 1.0)), Quat::IDENTITY);
+        assert_eq!(
+            normalize_or_identity(Quat::from_xyzw(0.0, 0.0, 0.0, 0.0)),
+            Quat::IDENTITY
+        );
+        assert_eq!(
+            normalize_or_identity(Quat::from_xyzw(f32::NAN, 0.0, 0.0, 1.0)),
+            Quat::IDENTITY
+        );
     }
 
     #[test]
@@ -72,7 +78,10 @@ mod tests {
         let a = Quat::from_rotation_y(0.1);
         let b = -Quat::from_rotation_y(0.3);
         let mid = slerp_shortest(a, b, 0.5);
-        assert!(mid.angle_between(Quat::from_rotation_y(0.2)) < 1e-4, "{mid:?}");
+        assert!(
+            mid.angle_between(Quat::from_rotation_y(0.2)) < 1e-4,
+            "{mid:?}"
+        );
     }
 
     #[test]

@@ -32,13 +32,25 @@ pub enum SkeletonError {
     #[error("joint {index} (`{name}`) has no parent, but only joint 0 may be the root")]
     SecondRoot { index: usize, name: String },
     #[error("joint {index} (`{name}`) has parent {parent}, which does not come before it")]
-    ParentAfterChild { index: usize, name: String, parent: usize },
+    ParentAfterChild {
+        index: usize,
+        name: String,
+        parent: usize,
+    },
     #[error("joint name `{name}` is used twice (joints {first} and {second})")]
-    DuplicateName { name: String, first: usize, second: usize },
+    DuplicateName {
+        name: String,
+        first: usize,
+        second: usize,
+    },
     #[error("joint `{name}` has a non-finite offset, end site or rest rotation")]
     NonFinite { name: String },
     #[error("{what}: expected {expected} values, got {got}")]
-    WrongLength { what: &'static str, expected: usize, got: usize },
+    WrongLength {
+        what: &'static str,
+        expected: usize,
+        got: usize,
+    },
 }
 
 /// A validated skeleton.
@@ -58,7 +70,10 @@ impl Skeleton {
     }
 
     /// Builds a skeleton with explicit rest local rotations (the glTF convention).
-    pub fn with_rest_pose(joints: Vec<Joint>, rest_rot_local: Vec<Quat>) -> Result<Self, SkeletonError> {
+    pub fn with_rest_pose(
+        joints: Vec<Joint>,
+        rest_rot_local: Vec<Quat>,
+    ) -> Result<Self, SkeletonError> {
         if joints.is_empty() {
             return Err(SkeletonError::Empty);
         }
@@ -78,12 +93,20 @@ impl Skeleton {
                 (0, None) => {}
                 (_, None) => return Err(SkeletonError::SecondRoot { index, name }),
                 (_, Some(parent)) if parent >= index => {
-                    return Err(SkeletonError::ParentAfterChild { index, name, parent });
+                    return Err(SkeletonError::ParentAfterChild {
+                        index,
+                        name,
+                        parent,
+                    });
                 }
                 (_, Some(parent)) => children[parent].push(index),
             }
             if let Some(first) = names.insert(joint.name.as_str(), index) {
-                return Err(SkeletonError::DuplicateName { name, first, second: index });
+                return Err(SkeletonError::DuplicateName {
+                    name,
+                    first,
+                    second: index,
+                });
             }
             let finite = is_finite_vec(joint.offset)
                 && joint.end_site.is_none_or(is_finite_vec)
@@ -92,8 +115,15 @@ impl Skeleton {
                 return Err(SkeletonError::NonFinite { name });
             }
         }
-        let rest_rot_local = rest_rot_local.into_iter().map(super::math::normalize_or_identity).collect();
-        Ok(Self { joints, children, rest_rot_local })
+        let rest_rot_local = rest_rot_local
+            .into_iter()
+            .map(super::math::normalize_or_identity)
+            .collect();
+        Ok(Self {
+            joints,
+            children,
+            rest_rot_local,
+        })
     }
 
     /// Number of joints.
@@ -186,8 +216,16 @@ impl Skeleton {
                 end_site: j.end_site.map(|e| world_from_file * e),
             })
             .collect();
-        let rest = self.rest_rot_local.iter().map(|&q| world_from_file * q * inv).collect();
-        Self { joints, children: self.children.clone(), rest_rot_local: rest }
+        let rest = self
+            .rest_rot_local
+            .iter()
+            .map(|&q| world_from_file * q * inv)
+            .collect();
+        Self {
+            joints,
+            children: self.children.clone(),
+            rest_rot_local: rest,
+        }
     }
 
     /// The same skeleton with every length multiplied by `scale` (file units → metres).
@@ -229,8 +267,13 @@ impl Skeleton {
 }
 
 /// Units a length in a file can be in, with the factor to metres.
-pub const KNOWN_UNITS: [(&str, f32); 5] =
-    [("m", 1.0), ("cm", 0.01), ("mm", 0.001), ("in", 0.0254), ("cmu", 0.056_444)];
+pub const KNOWN_UNITS: [(&str, f32); 5] = [
+    ("m", 1.0),
+    ("cm", 0.01),
+    ("mm", 0.001),
+    ("in", 0.0254),
+    ("cmu", 0.056_444),
+];
 
 /// Guesses the unit of a skeleton from its standing height in file units: the known unit that
 /// makes it closest (in ratio) to a 1.7 m person. Returns (name, metres per unit).
@@ -258,7 +301,11 @@ pub fn parse_units(text: &str) -> Option<f32> {
         .iter()
         .find(|(name, _)| name.eq_ignore_ascii_case(text))
         .map(|u| u.1)
-        .or_else(|| text.parse::<f32>().ok().filter(|v| v.is_finite() && *v > 0.0))
+        .or_else(|| {
+            text.parse::<f32>()
+                .ok()
+                .filter(|v| v.is_finite() && *v > 0.0)
+        })
 }
 
 #[cfg(test)]
@@ -304,13 +351,22 @@ pub(crate) mod tests {
     fn rejects_bad_hierarchies() {
         let mut joints = test_humanoid().joints().to_vec();
         joints[3].parent = Some(5);
-        assert!(matches!(Skeleton::new(joints), Err(SkeletonError::ParentAfterChild { index: 3, .. })));
+        assert!(matches!(
+            Skeleton::new(joints),
+            Err(SkeletonError::ParentAfterChild { index: 3, .. })
+        ));
         let mut joints = test_humanoid().joints().to_vec();
         joints[5].name = "Hips".into();
-        assert!(matches!(Skeleton::new(joints), Err(SkeletonError::DuplicateName { .. })));
+        assert!(matches!(
+            Skeleton::new(joints),
+            Err(SkeletonError::DuplicateName { .. })
+        ));
         let mut joints = test_humanoid().joints().to_vec();
         joints[2].offset.x = f32::NAN;
-        assert!(matches!(Skeleton::new(joints), Err(SkeletonError::NonFinite { .. })));
+        assert!(matches!(
+            Skeleton::new(joints),
+            Err(SkeletonError::NonFinite { .. })
+        ));
         assert_eq!(Skeleton::new(vec![]), Err(SkeletonError::Empty));
     }
 
@@ -319,9 +375,15 @@ pub(crate) mod tests {
         let a = test_humanoid();
         let mut joints = a.joints().to_vec();
         joints[6].offset.x += 1e-7;
-        assert_eq!(a.fingerprint(), Skeleton::new(joints.clone()).unwrap().fingerprint());
+        assert_eq!(
+            a.fingerprint(),
+            Skeleton::new(joints.clone()).unwrap().fingerprint()
+        );
         joints[6].offset.x += 1e-3;
-        assert_ne!(a.fingerprint(), Skeleton::new(joints).unwrap().fingerprint());
+        assert_ne!(
+            a.fingerprint(),
+            Skeleton::new(joints).unwrap().fingerprint()
+        );
     }
 
     #[test]
