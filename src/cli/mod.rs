@@ -1,1 +1,72 @@
-//! The batch interface: one function per subcommand of the `inbetween` binary.
+//! The batch interface: one module per subcommand of the `inbetween` binary. Each parses its
+//! arguments with clap, calls the core and `io`, and reports with context (`anyhow`).
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand};
+
+mod bench;
+mod convert;
+mod eval;
+mod inspect;
+mod interpolate;
+
+/// Keyframe in-betweening for any human skeleton (PC-MRL).
+#[derive(Debug, Parser)]
+#[command(name = "inbetween", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Summarise a BVH or glTF file: joints, hierarchy, body groups, pairs, frames, units.
+    Inspect(inspect::InspectArgs),
+    /// Convert between BVH and GLB (`.bvh`, `.glb`, `.gltf`).
+    Convert(convert::ConvertArgs),
+    /// Fill the frames between keyframes with a baseline interpolator.
+    Interpolate(interpolate::InterpolateArgs),
+    /// Run the evaluation protocol (METHOD §6) on clips and print L2P, L2Q and NPSS.
+    Eval(eval::EvalArgs),
+    /// Measure the speed targets: import + FK of a data folder, FK, sampling, evaluation.
+    Bench(bench::BenchArgs),
+}
+
+/// How to read a motion file (shared by the subcommands that load one).
+#[derive(Debug, Args, Clone, Default)]
+pub struct LoadArgs {
+    /// Metres per file unit (`m`, `cm`, `mm`, `in`, `cmu` or a number); guessed from the
+    /// standing height when absent.
+    #[arg(long)]
+    pub units: Option<String>,
+    /// Frame rate to sample glTF animations at, or to assume for BVH instead of its header.
+    #[arg(long)]
+    pub fps: Option<f32>,
+    /// Which glTF animation to use (name or index); the first when absent.
+    #[arg(long)]
+    pub animation: Option<String>,
+}
+
+/// Runs one command line.
+pub fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        None => {
+            eprintln!(
+                "The editor is not part of this build yet. Use a subcommand; `inbetween --help` lists them."
+            );
+            Ok(())
+        }
+        Some(Command::Inspect(args)) => inspect::run(&args),
+        Some(Command::Convert(args)) => convert::run(&args),
+        Some(Command::Interpolate(args)) => interpolate::run(&args),
+        Some(Command::Eval(args)) => eval::run(&args),
+        Some(Command::Bench(args)) => bench::run(&args),
+    }
+}
+
+/// The data folder of the shared motion capture: `INBETWEEN_DATA`, else `../shared/data`.
+#[must_use]
+pub fn data_dir() -> PathBuf {
+    std::env::var_os("INBETWEEN_DATA").map_or_else(|| PathBuf::from("../shared/data"), PathBuf::from)
+}
