@@ -21,7 +21,10 @@ pub struct InspectArgs {
 
 pub fn run(args: &InspectArgs) -> anyhow::Result<()> {
     let motion = load_motion(&args.file, &args.load.to_options()?)?;
-    print!("{}", report(&motion).context("could not describe the skeleton")?);
+    print!(
+        "{}",
+        report(&motion).context("could not describe the skeleton")?
+    );
     Ok(())
 }
 
@@ -43,13 +46,22 @@ pub fn report(motion: &Motion) -> anyhow::Result<String> {
     let mut out = String::new();
     let info = &motion.info;
     let s = &motion.skeleton;
-    writeln!(out, "file:        {} ({})", motion.source.display(), info.format)?;
+    writeln!(
+        out,
+        "file:        {} ({})",
+        motion.source.display(),
+        info.format
+    )?;
     writeln!(
         out,
         "units:       {} = {} m per file unit ({}); standing height {:.2} m",
         info.units,
         info.metres_per_unit,
-        if info.units_guessed { "guessed from the standing height" } else { "given" },
+        if info.units_guessed {
+            "guessed from the standing height"
+        } else {
+            "given"
+        },
         info.standing_height_m
     )?;
     writeln!(out, "axes:        {}", info.axes)?;
@@ -59,14 +71,23 @@ pub fn report(motion: &Motion) -> anyhow::Result<String> {
     for c in &motion.clips {
         #[allow(clippy::cast_precision_loss)]
         let secs = c.clip.frames() as f32 / c.clip.fps();
-        writeln!(out, "motion:      `{}`: {} frames at {} fps ({secs:.2} s)", c.name, c.clip.frames(), c.clip.fps())?;
+        writeln!(
+            out,
+            "motion:      `{}`: {} frames at {} fps ({secs:.2} s)",
+            c.name,
+            c.clip.frames(),
+            c.clip.fps()
+        )?;
     }
     writeln!(out, "fingerprint: {}", s.fingerprint())?;
     match Anatomy::analyse(s) {
         Ok(a) => write_anatomy(&mut out, s, &a)?,
         Err(e) => {
             writeln!(out, "joints:      {}", s.len())?;
-            writeln!(out, "anatomy:     not a human body as far as this tool can tell: {e}")?;
+            writeln!(
+                out,
+                "anatomy:     not a human body as far as this tool can tell: {e}"
+            )?;
             write_hierarchy(&mut out, s, None)?;
         }
     }
@@ -82,7 +103,12 @@ pub fn report(motion: &Motion) -> anyhow::Result<String> {
 fn write_anatomy(out: &mut String, s: &Skeleton, a: &Anatomy) -> anyhow::Result<()> {
     let name = |j: usize| s.joint(j).name.as_str();
     let counts = a.group_counts();
-    writeln!(out, "joints:      {} ({} valid)", s.len(), a.valid_joints().len())?;
+    writeln!(
+        out,
+        "joints:      {} ({} valid)",
+        s.len(),
+        a.valid_joints().len()
+    )?;
     writeln!(
         out,
         "groups:      {}",
@@ -101,12 +127,24 @@ fn write_anatomy(out: &mut String, s: &Skeleton, a: &Anatomy) -> anyhow::Result<
         name(e.left_foot),
         name(e.right_foot)
     )?;
-    writeln!(out, "spine:       {}", a.spine_chain.iter().map(|&j| name(j)).collect::<Vec<_>>().join(" → "))?;
+    writeln!(
+        out,
+        "spine:       {}",
+        a.spine_chain
+            .iter()
+            .map(|&j| name(j))
+            .collect::<Vec<_>>()
+            .join(" → ")
+    )?;
     writeln!(
         out,
         "pairs ({}):   {}",
         a.pairs.len(),
-        a.pairs.iter().map(|&(l, r)| format!("{}/{}", name(l), name(r))).collect::<Vec<_>>().join(", ")
+        a.pairs
+            .iter()
+            .map(|&(l, r)| format!("{}/{}", name(l), name(r)))
+            .collect::<Vec<_>>()
+            .join(", ")
     )?;
     write_hierarchy(out, s, Some(a))?;
     for w in &a.warnings {
@@ -116,7 +154,10 @@ fn write_anatomy(out: &mut String, s: &Skeleton, a: &Anatomy) -> anyhow::Result<
 }
 
 fn write_hierarchy(out: &mut String, s: &Skeleton, a: Option<&Anatomy>) -> anyhow::Result<()> {
-    writeln!(out, "hierarchy:   (bone length in m, group; `-` = not sampled)")?;
+    writeln!(
+        out,
+        "hierarchy:   (bone length in m, group; `-` = not sampled)"
+    )?;
     let depth = s.depths();
     let rest = kinematics::rest_positions(s);
     for j in 0..s.len() {
@@ -124,10 +165,26 @@ fn write_hierarchy(out: &mut String, s: &Skeleton, a: Option<&Anatomy>) -> anyho
         let p = rest[j];
         match a {
             Some(a) => {
-                let mark = if a.valid[j] { format!("{:.3}", a.bone_length(j)) } else { "-".into() };
-                writeln!(out, "{indent}{} [{mark}, {}]", s.joint(j).name, group_label(a.group[j]))?;
+                let mark = if a.valid[j] {
+                    format!("{:.3}", a.bone_length(j))
+                } else {
+                    "-".into()
+                };
+                writeln!(
+                    out,
+                    "{indent}{} [{mark}, {}]",
+                    s.joint(j).name,
+                    group_label(a.group[j])
+                )?;
             }
-            None => writeln!(out, "{indent}{} at ({:.2}, {:.2}, {:.2})", s.joint(j).name, p.x, p.y, p.z)?,
+            None => writeln!(
+                out,
+                "{indent}{} at ({:.2}, {:.2}, {:.2})",
+                s.joint(j).name,
+                p.x,
+                p.y,
+                p.z
+            )?,
         }
     }
     Ok(())

@@ -68,5 +68,27 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
 /// The data folder of the shared motion capture: `INBETWEEN_DATA`, else `../shared/data`.
 #[must_use]
 pub fn data_dir() -> PathBuf {
-    std::env::var_os("INBETWEEN_DATA").map_or_else(|| PathBuf::from("../shared/data"), PathBuf::from)
+    std::env::var_os("INBETWEEN_DATA")
+        .map_or_else(|| PathBuf::from("../shared/data"), PathBuf::from)
+}
+
+impl LoadArgs {
+    /// The options for `io::load_motion`.
+    pub fn to_options(&self) -> anyhow::Result<crate::io::LoadOptions> {
+        let metres_per_unit = match &self.units {
+            None => None,
+            Some(u) => Some(crate::core::skeleton::parse_units(u).ok_or_else(|| {
+                anyhow::anyhow!("--units {u}: expected m, cm, mm, in, cmu or metres per unit")
+            })?),
+        };
+        if let Some(fps) = self.fps
+            && !(fps.is_finite() && fps > 0.0)
+        {
+            anyhow::bail!("--fps {fps}: expected a positive frame rate");
+        }
+        Ok(crate::io::LoadOptions {
+            metres_per_unit,
+            fps: self.fps,
+        })
+    }
 }
