@@ -5,7 +5,9 @@
 //! - [`io`]: BVH and glTF import/export and the keyframe JSON format, converting to the core's
 //!   conventions (Y up, +Z forward, metres) exactly once.
 //! - [`cli`]: the batch interface behind the `inbetween` binary's subcommands.
+//! - [`editor`]: the desktop editor (eframe + wgpu), a thin shell over `core` and `io`.
 
 pub mod cli;
 pub mod core;
+pub mod editor;
 pub mod io;

@@ -51,12 +51,7 @@ pub struct LoadArgs {
 /// Runs one command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
-        None => {
-            eprintln!(
-                "The editor is not part of this build yet. Use a subcommand; `inbetween --help` lists them."
-            );
-            Ok(())
-        }
+        None => crate::editor::run(),
         Some(Command::Inspect(args)) => inspect::run(&args),
         Some(Command::Convert(args)) => convert::run(&args),
         Some(Command::Interpolate(args)) => interpolate::run(&args),

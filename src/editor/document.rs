@@ -1,0 +1,564 @@
+//! The open document and the one place that changes it.
+//!
+//! Panels read a `&Document` and push [`EditCommand`]s; [`Document::apply`] carries them out.
+//! That is where undo/redo snapshots are taken, where a change to the keys bumps the
+//! [`Document::revision`] (which marks the in-betweens stale and makes the app ask the fill
+//! worker for a new fill), and where failures become a message for the user instead of a panic.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use glam::Vec3;
+
+use super::backend::{Anatomy, Clip, GlobalMotion, INTERPOLATORS, Keyframes, Pose, Skeleton};
+use super::character::Character;
+use super::fill::FillResult;
+
+/// Most undo steps kept.
+const UNDO_LIMIT: usize = 200;
+
+/// The point cloud overlay's settings (METHOD §3).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PointCloudSettings {
+    pub visible: bool,
+    pub sigma_m: f32,
+    pub num_points: usize,
+    pub seed: u64,
+}
+
+impl Default for PointCloudSettings {
+    fn default() -> Self {
+        Self {
+            visible: false,
+            sigma_m: 0.05,
+            num_points: 1024,
+            seed: 1,
+        }
+    }
+}
+
+/// What the user is looking at: not part of the undo history.
+#[derive(Clone, Debug, PartialEq)]
+pub struct View {
+    /// The frame on screen.
+    pub playhead: usize,
+    /// Fractional frame while playing.
+    pub play_pos_frames: f64,
+    pub playing: bool,
+    pub looping: bool,
+    /// Playback speed multiplier.
+    pub speed: f32,
+    pub selected_key: Option<usize>,
+    pub selected_joint: Option<usize>,
+    pub point_cloud: PointCloudSettings,
+}
+
+impl Default for View {
+    fn default() -> Self {
+        Self {
+            playhead: 0,
+            play_pos_frames: 0.0,
+            playing: false,
+            looping: true,
+            speed: 1.0,
+            selected_key: None,
+            selected_joint: None,
+            point_cloud: PointCloudSettings::default(),
+        }
+    }
+}
+
+/// The latest in-betweens and how they were made.
+#[derive(Clone, Debug, Default)]
+pub struct Fill {
+    pub clip: Option<Arc<Clip>>,
+    /// FK of `clip`, every frame.
+    pub global: Option<Arc<GlobalMotion>>,
+    /// The document revision this fill was made from.
+    pub revision: u64,
+    pub method: String,
+    pub last_fill_secs: Option<f32>,
+    pub error: Option<String>,
+}
+
+/// A message shown to the user until dismissed.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Message {
+    pub is_error: bool,
+    pub text: String,
+}
+
+/// Every change to the document or the view.
+#[derive(Clone, Debug)]
+#[must_use]
+pub enum EditCommand {
+    /// Key the pose on screen at the playhead (replacing a key already there).
+    AddKeyAtPlayhead,
+    DeleteKey { frame: usize },
+    /// Move a key to a free frame; the selection follows it.
+    MoveKey { from: usize, to: usize },
+    SetFrames(usize),
+    SetFps(f32),
+    /// Everything until the matching `EndGroup` is one undo step (a drag).
+    BeginGroup,
+    EndGroup,
+    Undo,
+    Redo,
+    SetInterpolator(String),
+    SelectKey(Option<usize>),
+    SelectJoint(Option<usize>),
+    SetPlayhead(usize),
+    /// Step the playhead by whole frames (stops playback).
+    Step(i64),
+    SetPlaying(bool),
+    SetLooping(bool),
+    SetSpeed(f32),
+    /// Advance playback by wall-clock time.
+    Tick { dt_secs: f32 },
+    SetPointCloud(PointCloudSettings),
+    FillFinished(Box<FillResult>),
+    ShowMessage(Message),
+    DismissMessage,
+}
+
+/// What undo restores.
+#[derive(Clone, Debug)]
+struct Snapshot {
+    label: &'static str,
+    keys: Keyframes,
+    fps: f32,
+    selected_key: Option<usize>,
+}
+
+/// An open character with its keys.
+#[derive(Clone, Debug)]
+pub struct Document {
+    pub name: String,
+    pub source: Option<PathBuf>,
+    pub skeleton: Arc<Skeleton>,
+    /// `None` when the skeleton could not be read as a human body (no point cloud then).
+    pub anatomy: Option<Arc<Anatomy>>,
+    pub keys: Keyframes,
+    pub fps: f32,
+    pub interpolator: String,
+    pub fill: Fill,
+    pub view: View,
+    pub message: Option<Message>,
+    /// Bumped by every change that needs a new fill.
+    revision: u64,
+    undo: Vec<Snapshot>,
+    redo: Vec<Snapshot>,
+    group_depth: u32,
+    group_snapshot_taken: bool,
+}
+
+impl Document {
+    /// A document on a character and its keys.
+    #[must_use]
+    pub fn new(name: String, skeleton: Skeleton, keys: Keyframes, fps: f32) -> Self {
+        let anatomy = Anatomy::analyse(&skeleton).ok().map(Arc::new);
+        Self {
+            name,
+            source: None,
+            skeleton: Arc::new(skeleton),
+            anatomy,
+            keys,
+            fps,
+            interpolator: INTERPOLATORS[1].to_owned(),
+            fill: Fill::default(),
+            view: View::default(),
+            message: None,
+            revision: 1,
+            undo: Vec::new(),
+            redo: Vec::new(),
+            group_depth: 0,
+            group_snapshot_taken: false,
+        }
+    }
+
+    /// The bundled character with its demo.
+    #[must_use]
+    pub fn from_character(c: Character) -> Self {
+        let name = format!("{} · {}", c.name, c.demo_name);
+        Self::new(name, c.skeleton, c.keys, c.fps)
+    }
+
+    /// Clip length in frames.
+    #[must_use]
+    pub fn frames(&self) -> usize {
+        self.keys.frames()
+    }
+
+    /// Bumped by every change that needs a new fill.
+    #[must_use]
+    pub fn revision(&self) -> u64 {
+        self.revision
+    }
+
+    /// Whether the in-betweens on screen were made from older keys.
+    #[must_use]
+    pub fn fill_is_stale(&self) -> bool {
+        self.fill.revision != self.revision
+    }
+
+    #[must_use]
+    pub fn can_undo(&self) -> bool {
+        !self.undo.is_empty()
+    }
+
+    #[must_use]
+    pub fn can_redo(&self) -> bool {
+        !self.redo.is_empty()
+    }
+
+    /// What Undo would undo, for the menu.
+    #[must_use]
+    pub fn undo_label(&self) -> Option<&'static str> {
+        self.undo.last().map(|s| s.label)
+    }
+
+    #[must_use]
+    pub fn redo_label(&self) -> Option<&'static str> {
+        self.redo.last().map(|s| s.label)
+    }
+
+    /// The pose shown at `frame`: the fill when there is one for this many frames, else the
+    /// key at or before it.
+    #[must_use]
+    pub fn pose_at(&self, frame: usize) -> Pose {
+        if let Some(clip) = &self.fill.clip
+            && frame < clip.frames()
+            && clip.num_joints() == self.skeleton.len()
+        {
+            return Pose {
+                root_pos: clip.root_positions()[frame],
+                rot_local: clip.frame_rotations(frame).to_vec(),
+            };
+        }
+        self.keys
+            .iter()
+            .take_while(|(f, _)| *f <= frame)
+            .last()
+            .or_else(|| self.keys.iter().next())
+            .map_or_else(
+                || Pose {
+                    root_pos: Vec3::ZERO,
+                    rot_local: self.skeleton.rest_rot_local().to_vec(),
+                },
+                |(_, p)| p.clone(),
+            )
+    }
+
+    /// Carries out one command.
+    pub fn apply(&mut self, command: EditCommand) {
+        let result = self.try_apply(command);
+        if let Err(text) = result {
+            self.message = Some(Message {
+                is_error: true,
+                text,
+            });
+        }
+    }
+
+    fn try_apply(&mut self, command: EditCommand) -> Result<(), String> {
+        match command {
+            EditCommand::AddKeyAtPlayhead => {
+                let frame = self.view.playhead;
+                let pose = self.pose_at(frame);
+                self.edit_keys("Add key", |keys| {
+                    keys.insert(frame, pose).map(|_| ()).map_err(|e| e.to_string())
+                })?;
+                self.view.selected_key = Some(frame);
+            }
+            EditCommand::DeleteKey { frame } => {
+                self.edit_keys("Delete key", |keys| {
+                    keys.remove(frame).map(|_| ()).map_err(|e| e.to_string())
+                })?;
+                if self.view.selected_key == Some(frame) {
+                    self.view.selected_key = None;
+                }
+            }
+            EditCommand::MoveKey { from, to } => {
+                if from != to {
+                    self.edit_keys("Move key", |keys| {
+                        keys.move_key(from, to).map_err(|e| e.to_string())
+                    })?;
+                }
+                self.view.selected_key = Some(to);
+            }
+            EditCommand::SetFrames(frames) => {
+                let frames = frames.clamp(2, 100_000);
+                if frames != self.frames() {
+                    self.edit_keys("Change length", |keys| {
+                        keys.set_frames(frames).map_err(|e| {
+                            format!("cannot shorten the clip to {frames} frames: {e}")
+                        })
+                    })?;
+                    self.view.playhead = self.view.playhead.min(frames - 1);
+                    self.view.play_pos_frames = self.view.playhead as f64;
+                }
+            }
+            EditCommand::SetFps(fps) => {
+                if !(fps.is_finite() && (1.0..=1000.0).contains(&fps)) {
+                    return Err(format!("frame rate {fps}: expected 1 to 1000 fps"));
+                }
+                if (fps - self.fps).abs() > f32::EPSILON {
+                    self.snapshot("Change frame rate");
+                    self.fps = fps;
+                    self.revision += 1;
+                }
+            }
+            EditCommand::BeginGroup => {
+                if self.group_depth == 0 {
+                    self.group_snapshot_taken = false;
+                }
+                self.group_depth += 1;
+            }
+            EditCommand::EndGroup => self.group_depth = self.group_depth.saturating_sub(1),
+            EditCommand::Undo => self.undo_redo(true),
+            EditCommand::Redo => self.undo_redo(false),
+            EditCommand::SetInterpolator(name) => {
+                if !INTERPOLATORS.contains(&name.as_str()) {
+                    return Err(format!("unknown interpolator `{name}`"));
+                }
+                if name != self.interpolator {
+                    self.interpolator = name;
+                    self.revision += 1;
+                }
+            }
+            EditCommand::SelectKey(frame) => {
+                self.view.selected_key = frame.filter(|f| self.keys.contains(*f));
+            }
+            EditCommand::SelectJoint(joint) => {
+                self.view.selected_joint = joint.filter(|j| *j < self.skeleton.len());
+            }
+            EditCommand::SetPlayhead(frame) => {
+                self.view.playhead = frame.min(self.frames().saturating_sub(1));
+                self.view.play_pos_frames = self.view.playhead as f64;
+            }
+            EditCommand::Step(delta) => {
+                self.view.playing = false;
+                let last = self.frames().saturating_sub(1) as i64;
+                #[allow(clippy::cast_possible_wrap, clippy::cast_sign_loss)]
+                let frame = (self.view.playhead as i64 + delta).clamp(0, last) as usize;
+                self.view.playhead = frame;
+                self.view.play_pos_frames = frame as f64;
+            }
+            EditCommand::SetPlaying(playing) => {
+                if playing && !self.view.looping && self.view.playhead + 1 >= self.frames() {
+                    self.view.playhead = 0;
+                    self.view.play_pos_frames = 0.0;
+                }
+                self.view.playing = playing;
+            }
+            EditCommand::SetLooping(looping) => self.view.looping = looping,
+            EditCommand::SetSpeed(speed) => {
+                self.view.speed = if speed.is_finite() {
+                    speed.clamp(0.05, 8.0)
+                } else {
+                    1.0
+                };
+            }
+            EditCommand::Tick { dt_secs } => self.tick(dt_secs),
+            EditCommand::SetPointCloud(settings) => {
+                let mut s = settings;
+                s.sigma_m = if s.sigma_m.is_finite() {
+                    s.sigma_m.clamp(0.0, 0.5)
+                } else {
+                    0.05
+                };
+                s.num_points = s.num_points.clamp(1, 65_536);
+                self.view.point_cloud = s;
+            }
+            EditCommand::FillFinished(result) => self.accept_fill(*result),
+            EditCommand::ShowMessage(m) => self.message = Some(m),
+            EditCommand::DismissMessage => self.message = None,
+        }
+        Ok(())
+    }
+
+    fn tick(&mut self, dt_secs: f32) {
+        if !self.view.playing || !dt_secs.is_finite() || dt_secs <= 0.0 {
+            return;
+        }
+        let frames = self.frames() as f64;
+        let mut pos =
+            self.view.play_pos_frames + f64::from(dt_secs * self.fps * self.view.speed);
+        if pos >= frames - 1.0 {
+            if self.view.looping {
+                pos %= frames;
+            } else {
+                pos = frames - 1.0;
+                self.view.playing = false;
+            }
+        }
+        self.view.play_pos_frames = pos;
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        let frame = pos.floor().max(0.0) as usize;
+        self.view.playhead = frame.min(self.frames() - 1);
+    }
+
+    fn accept_fill(&mut self, result: FillResult) {
+        // An answer to an older request is dropped: the newest request wins.
+        if result.revision < self.fill.revision {
+            return;
+        }
+        self.fill.revision = result.revision;
+        self.fill.method = result.method;
+        self.fill.last_fill_secs = Some(result.secs);
+        match result.outcome {
+            Ok((clip, global)) => {
+                self.fill.clip = Some(clip);
+                self.fill.global = Some(global);
+                self.fill.error = None;
+            }
+            Err(text) => self.fill.error = Some(text),
+        }
+    }
+
+    /// Edits a copy of the keys; on success takes an undo snapshot and keeps the copy.
+    fn edit_keys(
+        &mut self,
+        label: &'static str,
+        edit: impl FnOnce(&mut Keyframes) -> Result<(), String>,
+    ) -> Result<(), String> {
+        let mut keys = self.keys.clone();
+        edit(&mut keys)?;
+        if keys != self.keys {
+            self.snapshot(label);
+            self.keys = keys;
+            self.revision += 1;
+        }
+        Ok(())
+    }
+
+    fn snapshot(&mut self, label: &'static str) {
+        if self.group_depth > 0 {
+            if self.group_snapshot_taken {
+                return;
+            }
+            self.group_snapshot_taken = true;
+        }
+        self.undo.push(Snapshot {
+            label,
+            keys: self.keys.clone(),
+            fps: self.fps,
+            selected_key: self.view.selected_key,
+        });
+        if self.undo.len() > UNDO_LIMIT {
+            self.undo.remove(0);
+        }
+        self.redo.clear();
+    }
+
+    fn undo_redo(&mut self, undo: bool) {
+        let (from, to) = if undo {
+            (&mut self.undo, &mut self.redo)
+        } else {
+            (&mut self.redo, &mut self.undo)
+        };
+        let Some(snap) = from.pop() else {
+            return;
+        };
+        to.push(Snapshot {
+            label: snap.label,
+            keys: std::mem::replace(&mut self.keys, snap.keys),
+            fps: std::mem::replace(&mut self.fps, snap.fps),
+            selected_key: std::mem::replace(&mut self.view.selected_key, snap.selected_key),
+        });
+        let last = self.frames().saturating_sub(1);
+        self.view.playhead = self.view.playhead.min(last);
+        self.revision += 1;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::editor::character::default_character;
+
+    fn doc() -> Document {
+        Document::from_character(default_character().expect("bundled character"))
+    }
+
+    #[test]
+    fn add_key_then_undo_and_redo() {
+        let mut d = doc();
+        let before = d.keys.key_frames();
+        d.apply(EditCommand::SetPlayhead(5));
+        d.apply(EditCommand::AddKeyAtPlayhead);
+        assert!(d.keys.contains(5), "key added at the playhead");
+        assert_eq!(d.view.selected_key, Some(5));
+        let rev = d.revision();
+        d.apply(EditCommand::Undo);
+        assert_eq!(d.keys.key_frames(), before);
+        assert!(d.revision() > rev, "undo asks for a new fill");
+        d.apply(EditCommand::Redo);
+        assert!(d.keys.contains(5));
+    }
+
+    #[test]
+    fn a_drag_is_one_undo_step() {
+        let mut d = doc();
+        let before = d.keys.key_frames();
+        let from = before[1];
+        d.apply(EditCommand::BeginGroup);
+        for to in from + 1..from + 4 {
+            d.apply(EditCommand::MoveKey { from: to - 1, to });
+        }
+        d.apply(EditCommand::EndGroup);
+        assert!(d.keys.contains(from + 3));
+        assert_eq!(d.view.selected_key, Some(from + 3));
+        d.apply(EditCommand::Undo);
+        assert_eq!(d.keys.key_frames(), before, "one undo reverts the whole drag");
+        assert!(!d.can_undo());
+    }
+
+    #[test]
+    fn refused_edits_become_messages_not_panics() {
+        let mut d = doc();
+        let frames = d.keys.key_frames();
+        d.apply(EditCommand::MoveKey {
+            from: frames[0],
+            to: frames[1],
+        });
+        let m = d.message.clone().expect("a message");
+        assert!(m.is_error && m.text.contains("already holds a key"), "{m:?}");
+        assert_eq!(d.keys.key_frames(), frames, "document unchanged");
+        d.apply(EditCommand::SetFrames(10));
+        assert!(d.message.is_some());
+        assert_eq!(d.keys.key_frames(), frames);
+        d.apply(EditCommand::SetFps(f32::NAN));
+        assert!(d.fps.is_finite());
+        assert!(!d.can_undo(), "failed edits leave no undo step");
+    }
+
+    #[test]
+    fn playback_loops_and_stepping_stops_it() {
+        let mut d = doc();
+        d.apply(EditCommand::SetPlaying(true));
+        let frames = d.frames();
+        #[allow(clippy::cast_precision_loss)]
+        let clip_secs = frames as f32 / d.fps;
+        d.apply(EditCommand::Tick {
+            dt_secs: clip_secs * 1.5,
+        });
+        assert!(d.view.playing && d.view.playhead < frames);
+        d.apply(EditCommand::Step(1));
+        assert!(!d.view.playing);
+    }
+
+    #[test]
+    fn old_fills_do_not_replace_newer_ones() {
+        let mut d = doc();
+        let mk = |revision| FillResult {
+            revision,
+            method: "cubic".into(),
+            secs: 0.001,
+            outcome: Err("x".into()),
+        };
+        d.apply(EditCommand::FillFinished(Box::new(mk(5))));
+        d.apply(EditCommand::FillFinished(Box::new(mk(3))));
+        assert_eq!(d.fill.revision, 5);
+    }
+}

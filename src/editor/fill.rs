@@ -1,0 +1,174 @@
+//! The live fill: a worker thread that runs the chosen interpolator and FK off the UI thread.
+//!
+//! The app sends a [`FillRequest`] whenever the document's revision moves; the worker drains
+//! its queue and computes only the newest request (older ones are stale by then), sends back a
+//! [`FillResult`] and wakes the UI with `request_repaint`.
+
+use std::sync::Arc;
+use std::sync::mpsc::{Receiver, Sender, TryRecvError, channel};
+use std::thread::JoinHandle;
+use std::time::Instant;
+
+use eframe::egui;
+
+use super::backend::{Clip, GlobalMotion, Keyframes, Skeleton, baseline, fk_clip};
+
+/// Everything one fill needs, owned, so the worker shares nothing with the UI.
+#[derive(Clone, Debug)]
+pub struct FillRequest {
+    pub revision: u64,
+    pub method: String,
+    pub skeleton: Arc<Skeleton>,
+    pub keys: Keyframes,
+    pub fps: f32,
+}
+
+/// The clip and its FK, or why there is none.
+pub type FillOutcome = Result<(Arc<Clip>, Arc<GlobalMotion>), String>;
+
+/// What came back for one request.
+#[derive(Clone, Debug)]
+pub struct FillResult {
+    pub revision: u64,
+    pub method: String,
+    /// Wall-clock time of the fill and its FK.
+    pub secs: f32,
+    pub outcome: FillOutcome,
+}
+
+/// Runs one request on the calling thread.
+#[must_use]
+pub fn run_fill(req: &FillRequest) -> FillResult {
+    let start = Instant::now();
+    let outcome = match baseline(&req.method) {
+        None => Err(format!("unknown interpolator `{}`", req.method)),
+        Some(method) => method
+            .fill(&req.skeleton, &req.keys, req.keys.frames(), req.fps)
+            .map_err(|e| format!("{} fill failed: {e}", req.method))
+            .map(|clip| {
+                let global = fk_clip(&req.skeleton, &clip);
+                (Arc::new(clip), Arc::new(global))
+            }),
+    };
+    FillResult {
+        revision: req.revision,
+        method: req.method.clone(),
+        secs: start.elapsed().as_secs_f32(),
+        outcome,
+    }
+}
+
+/// A background thread that fills on request.
+pub struct FillWorker {
+    requests: Option<Sender<FillRequest>>,
+    results: Receiver<FillResult>,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl FillWorker {
+    /// Starts the thread; `repaint` is woken whenever a result is ready.
+    #[must_use]
+    pub fn spawn(repaint: egui::Context) -> Self {
+        let (req_tx, req_rx) = channel::<FillRequest>();
+        let (res_tx, res_rx) = channel::<FillResult>();
+        let thread = std::thread::Builder::new()
+            .name("inbetween-fill".into())
+            .spawn(move || {
+                while let Ok(mut req) = req_rx.recv() {
+                    loop {
+                        match req_rx.try_recv() {
+                            Ok(newer) => req = newer,
+                            Err(TryRecvError::Empty) => break,
+                            Err(TryRecvError::Disconnected) => return,
+                        }
+                    }
+                    let result = run_fill(&req);
+                    if res_tx.send(result).is_err() {
+                        return;
+                    }
+                    repaint.request_repaint();
+                }
+            })
+            .ok();
+        Self {
+            requests: Some(req_tx),
+            results: res_rx,
+            thread,
+        }
+    }
+
+    /// Queues a request (it may be skipped if a newer one follows before the worker is free).
+    pub fn request(&self, req: FillRequest) {
+        if let Some(tx) = &self.requests {
+            // A send fails only when the thread is gone; `poll` then reports nothing new.
+            let _ = tx.send(req);
+        }
+    }
+
+    /// The newest finished result, if any arrived since the last call.
+    #[must_use]
+    pub fn poll(&self) -> Option<FillResult> {
+        self.results.try_iter().last()
+    }
+
+    /// Whether the worker thread is running.
+    #[must_use]
+    pub fn is_alive(&self) -> bool {
+        self.thread.as_ref().is_some_and(|t| !t.is_finished())
+    }
+}
+
+impl Drop for FillWorker {
+    fn drop(&mut self) {
+        self.requests = None;
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::editor::character::default_character;
+
+    fn request(revision: u64) -> FillRequest {
+        let c = default_character().expect("bundled");
+        FillRequest {
+            revision,
+            method: "cubic".into(),
+            skeleton: Arc::new(c.skeleton),
+            keys: c.keys,
+            fps: c.fps,
+        }
+    }
+
+    #[test]
+    fn worker_fills_and_the_newest_request_wins() {
+        let worker = FillWorker::spawn(egui::Context::default());
+        for rev in 1..=5 {
+            worker.request(request(rev));
+        }
+        let deadline = Instant::now() + std::time::Duration::from_secs(20);
+        let mut newest = 0;
+        while newest < 5 && Instant::now() < deadline {
+            if let Some(r) = worker.poll() {
+                assert!(r.revision > newest, "results arrive in order");
+                newest = r.revision;
+                let (clip, global) = r.outcome.expect("fill succeeds");
+                assert_eq!(clip.frames(), 72);
+                assert_eq!(global.frames(), 72);
+            }
+            std::thread::sleep(std::time::Duration::from_millis(2));
+        }
+        assert_eq!(newest, 5, "the last request is always answered");
+    }
+
+    #[test]
+    fn unknown_method_is_a_message() {
+        let mut req = request(1);
+        req.method = "magic".into();
+        let r = run_fill(&req);
+        assert!(r.outcome.expect_err("no such method").contains("magic"));
+    }
+}

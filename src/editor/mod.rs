@@ -1,0 +1,496 @@
+//! The editor: an eframe (wgpu) shell over the motion core.
+//!
+//! Data flow, once per UI frame: results from the [`fill`] worker and keyboard shortcuts become
+//! [`EditCommand`]s; the panels ([`timeline`], [`viewport`], the inspector and menus here) read the
+//! [`Document`] and push more; [`EditorApp::apply_all`] hands them to [`Document::apply`], and
+//! if the document's revision moved, a new fill is requested from the worker.
+
+pub mod backend;
+pub mod camera;
+pub mod character;
+pub mod dialogs;
+pub mod document;
+pub mod fill;
+pub mod render;
+pub mod timeline;
+pub mod viewport;
+
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use eframe::egui::{self, Color32, Key, KeyboardShortcut, Modifiers};
+
+pub use dialogs::{FileDialogs, RfdDialogs, ScriptedDialogs};
+pub use document::{Document, EditCommand, Message};
+
+use backend::{LoadOptions, Pose, load_motion};
+use fill::{FillRequest, FillWorker};
+use timeline::TimelineState;
+use viewport::ViewportState;
+
+/// The window title's first part.
+pub const APP_NAME: &str = "Inbetween";
+
+/// Opens the editor window on the bundled character.
+pub fn run() -> anyhow::Result<()> {
+    let options = eframe::NativeOptions {
+        viewport: egui::ViewportBuilder::default()
+            .with_title(APP_NAME)
+            .with_inner_size([1440.0, 900.0])
+            .with_min_inner_size([800.0, 500.0])
+            .with_drag_and_drop(true),
+        renderer: eframe::Renderer::Wgpu,
+        ..Default::default()
+    };
+    eframe::run_native(
+        APP_NAME,
+        options,
+        Box::new(|cc| Ok(Box::new(EditorApp::new(cc, Box::new(RfdDialogs))))),
+    )
+    .map_err(|e| anyhow::anyhow!("could not open the editor window: {e}"))
+}
+
+/// The whole app: the document, the fill worker and the panels' own state.
+pub struct EditorApp {
+    pub doc: Document,
+    worker: FillWorker,
+    requested_revision: u64,
+    viewport: ViewportState,
+    timeline: TimelineState,
+    dialogs: Box<dyn FileDialogs>,
+    /// Whether the viewport renders with wgpu (false in tests without a renderer).
+    gpu: bool,
+    last_frame: Option<Instant>,
+}
+
+impl EditorApp {
+    /// The app on the bundled character; `dialogs` answers File ▸ Open and the exports.
+    #[must_use]
+    pub fn new(cc: &eframe::CreationContext<'_>, dialogs: Box<dyn FileDialogs>) -> Self {
+        let gpu = if let Some(rs) = cc.wgpu_render_state.as_ref() {
+            render::ViewportResources::install(rs);
+            true
+        } else {
+            false
+        };
+        style(&cc.egui_ctx);
+        let doc = match character::default_character() {
+            Ok(c) => Document::from_character(c),
+            Err(e) => {
+                // The bundled file is compiled in and tested, so this is a build mistake; still,
+                // show it rather than panic.
+                let mut d = empty_document();
+                d.message = Some(Message {
+                    is_error: true,
+                    text: format!("the bundled character is broken: {e}"),
+                });
+                d
+            }
+        };
+        let mut app = Self {
+            doc,
+            worker: FillWorker::spawn(cc.egui_ctx.clone()),
+            requested_revision: 0,
+            viewport: ViewportState::default(),
+            timeline: TimelineState::default(),
+            dialogs,
+            gpu,
+            last_frame: None,
+        };
+        app.request_fill_if_needed();
+        app
+    }
+
+    /// Applies commands in order, then asks for a new fill if the keys changed.
+    pub fn apply_all(&mut self, commands: Vec<EditCommand>) {
+        for c in commands {
+            self.doc.apply(c);
+        }
+        self.request_fill_if_needed();
+    }
+
+    fn request_fill_if_needed(&mut self) {
+        if self.doc.revision() != self.requested_revision {
+            self.requested_revision = self.doc.revision();
+            self.worker.request(FillRequest {
+                revision: self.doc.revision(),
+                method: self.doc.interpolator.clone(),
+                skeleton: self.doc.skeleton.clone(),
+                keys: self.doc.keys.clone(),
+                fps: self.doc.fps,
+            });
+        }
+    }
+
+    /// Takes finished fills from the worker.
+    fn poll_fill(&mut self) {
+        if let Some(result) = self.worker.poll() {
+            self.doc.apply(EditCommand::FillFinished(Box::new(result)));
+        }
+    }
+
+    /// Blocks until the fill on screen matches the keys (tests and benchmarks); false on timeout.
+    pub fn wait_for_fill(&mut self, timeout: Duration) -> bool {
+        let deadline = Instant::now() + timeout;
+        while self.doc.fill_is_stale() && Instant::now() < deadline {
+            self.poll_fill();
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        !self.doc.fill_is_stale()
+    }
+
+    /// Opens a motion file; on failure the current document stays and a message says why.
+    pub fn open_path(&mut self, path: &Path) {
+        match load_motion(path, &LoadOptions::default()) {
+            Ok(motion) => match document_from_motion(motion) {
+                Ok(doc) => {
+                    self.doc = doc;
+                    self.viewport.frame_requested = true;
+                    self.requested_revision = 0;
+                    self.request_fill_if_needed();
+                }
+                Err(text) => self.doc.apply(EditCommand::ShowMessage(Message {
+                    is_error: true,
+                    text: format!("{}: {text}", path.display()),
+                })),
+            },
+            Err(e) => self.doc.apply(EditCommand::ShowMessage(Message {
+                is_error: true,
+                text: format!("could not open {}: {e}", path.display()),
+            })),
+        }
+    }
+
+    fn shortcuts(&mut self, ctx: &egui::Context, commands: &mut Vec<EditCommand>) {
+        let redo = KeyboardShortcut::new(Modifiers::COMMAND | Modifiers::SHIFT, Key::Z);
+        let redo_y = KeyboardShortcut::new(Modifiers::COMMAND, Key::Y);
+        let undo = KeyboardShortcut::new(Modifiers::COMMAND, Key::Z);
+        ctx.input_mut(|i| {
+            if i.consume_shortcut(&redo) || i.consume_shortcut(&redo_y) {
+                commands.push(EditCommand::Redo);
+            } else if i.consume_shortcut(&undo) {
+                commands.push(EditCommand::Undo);
+            }
+        });
+        if ctx.egui_wants_keyboard_input() {
+            return;
+        }
+        let doc = &self.doc;
+        let mut frame_character = false;
+        ctx.input_mut(|i| {
+            let mut key = |k| i.consume_key(Modifiers::NONE, k);
+            if key(Key::Space) {
+                commands.push(EditCommand::SetPlaying(!doc.view.playing));
+            }
+            if key(Key::ArrowLeft) {
+                commands.push(EditCommand::Step(-1));
+            }
+            if key(Key::ArrowRight) {
+                commands.push(EditCommand::Step(1));
+            }
+            if key(Key::Home) {
+                commands.push(EditCommand::SetPlayhead(0));
+            }
+            if key(Key::End) {
+                commands.push(EditCommand::SetPlayhead(doc.frames() - 1));
+            }
+            if key(Key::K) {
+                commands.push(EditCommand::AddKeyAtPlayhead);
+            }
+            if key(Key::F) {
+                frame_character = true;
+            }
+            if (key(Key::Delete) || key(Key::Backspace))
+                && let Some(frame) = doc.view.selected_key
+            {
+                commands.push(EditCommand::DeleteKey { frame });
+            }
+        });
+        if frame_character {
+            self.viewport.frame_requested = true;
+        }
+    }
+
+    fn menu_ui(&mut self, ui: &mut egui::Ui, commands: &mut Vec<EditCommand>) {
+        egui::MenuBar::new().ui(ui, |ui| {
+            ui.menu_button("File", |ui| {
+                if ui.button("Open…").clicked() {
+                    ui.close();
+                    if let Some(path) = self.dialogs.pick_motion() {
+                        self.open_path(&path);
+                    }
+                }
+                ui.menu_button("Export", |ui| {
+                    for ext in ["BVH", "GLB"] {
+                        if ui.button(format!("{ext}…")).clicked() {
+                            ui.close();
+                            commands.push(EditCommand::ShowMessage(Message {
+                                is_error: false,
+                                text: format!(
+                                    "{ext} export arrives with the core's exporters (not in this build yet)"
+                                ),
+                            }));
+                        }
+                    }
+                });
+                ui.separator();
+                if ui.button("Quit").clicked() {
+                    ui.ctx().send_viewport_cmd(egui::ViewportCommand::Close);
+                }
+            });
+            ui.menu_button("Edit", |ui| {
+                let undo = self.doc.undo_label().map_or("Undo".to_owned(), |l| format!("Undo {l}"));
+                if ui
+                    .add_enabled(self.doc.can_undo(), egui::Button::new(undo).shortcut_text("Ctrl+Z"))
+                    .clicked()
+                {
+                    commands.push(EditCommand::Undo);
+                }
+                let redo = self.doc.redo_label().map_or("Redo".to_owned(), |l| format!("Redo {l}"));
+                if ui
+                    .add_enabled(
+                        self.doc.can_redo(),
+                        egui::Button::new(redo).shortcut_text("Ctrl+Shift+Z"),
+                    )
+                    .clicked()
+                {
+                    commands.push(EditCommand::Redo);
+                }
+            });
+            ui.menu_button("View", |ui| {
+                if ui.button("Frame character").clicked() {
+                    self.viewport.frame_requested = true;
+                }
+            });
+            ui.separator();
+            ui.label(egui::RichText::new(&self.doc.name).strong());
+            ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
+                // Undo/redo as visible buttons too (and AccessKit handles for tests).
+                if ui
+                    .add_enabled(self.doc.can_redo(), egui::Button::new("Redo"))
+                    .clicked()
+                {
+                    commands.push(EditCommand::Redo);
+                }
+                if ui
+                    .add_enabled(self.doc.can_undo(), egui::Button::new("Undo"))
+                    .clicked()
+                {
+                    commands.push(EditCommand::Undo);
+                }
+            });
+        });
+    }
+
+    fn inspector_ui(&self, ui: &mut egui::Ui, commands: &mut Vec<EditCommand>) {
+        let doc = &self.doc;
+        ui.heading("Character");
+        egui::Grid::new("character").num_columns(2).show(ui, |ui| {
+            ui.label("Joints");
+            ui.label(doc.skeleton.len().to_string());
+            ui.end_row();
+            ui.label("Keys");
+            ui.label(doc.keys.len().to_string());
+            ui.end_row();
+            ui.label("Length");
+            #[allow(clippy::cast_precision_loss)]
+            let secs = doc.frames() as f32 / doc.fps;
+            ui.label(format!("{} frames · {secs:.2} s", doc.frames()));
+            ui.end_row();
+            ui.label("Source");
+            ui.label(
+                doc.source
+                    .as_ref()
+                    .map_or("bundled".to_owned(), |p| p.display().to_string()),
+            );
+            ui.end_row();
+        });
+        ui.separator();
+        ui.heading("Selection");
+        match doc.view.selected_joint {
+            Some(j) => {
+                let joint = doc.skeleton.joint(j);
+                ui.label(egui::RichText::new(&joint.name).strong().color(Color32::from_rgb(255, 220, 64)));
+                let pose = doc.pose_at(doc.view.playhead);
+                if let Some(q) = pose.rot_local.get(j) {
+                    let (x, y, z) = q.to_euler(glam::EulerRot::ZYX);
+                    ui.monospace(format!(
+                        "local rot  z {:6.1}°  y {:6.1}°  x {:6.1}°",
+                        x.to_degrees(),
+                        y.to_degrees(),
+                        z.to_degrees()
+                    ));
+                }
+                if let Some(group) = doc.anatomy.as_ref().and_then(|a| a.group[j]) {
+                    ui.label(format!("body group: {group:?}"));
+                }
+                if ui.button("Clear selection").clicked() {
+                    commands.push(EditCommand::SelectJoint(None));
+                }
+            }
+            None => {
+                ui.weak("Click a joint in the viewport.");
+            }
+        }
+        ui.separator();
+        ui.heading("Keys");
+        egui::ScrollArea::vertical().max_height(220.0).show(ui, |ui| {
+            for (f, _) in doc.keys.iter() {
+                let selected = doc.view.selected_key == Some(f);
+                if ui.selectable_label(selected, format!("◆ frame {f}")).clicked() {
+                    commands.push(EditCommand::SelectKey(Some(f)));
+                    commands.push(EditCommand::SetPlayhead(f));
+                }
+            }
+        });
+    }
+
+    fn message_ui(&self, ui: &mut egui::Ui, commands: &mut Vec<EditCommand>) {
+        let Some(m) = &self.doc.message else {
+            return;
+        };
+        let (fill, text) = if m.is_error {
+            (Color32::from_rgb(90, 30, 32), Color32::from_rgb(255, 200, 196))
+        } else {
+            (Color32::from_rgb(30, 60, 80), Color32::from_rgb(210, 235, 255))
+        };
+        egui::Frame::new()
+            .fill(fill)
+            .inner_margin(8.0)
+            .corner_radius(4.0)
+            .show(ui, |ui| {
+                ui.horizontal(|ui| {
+                    ui.colored_label(text, &m.text);
+                    if ui.button("Dismiss").clicked() {
+                        commands.push(EditCommand::DismissMessage);
+                    }
+                });
+            });
+    }
+}
+
+impl eframe::App for EditorApp {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        let ctx = ui.ctx().clone();
+        self.poll_fill();
+        let mut commands = Vec::new();
+
+        let now = Instant::now();
+        if let Some(prev) = self.last_frame.replace(now)
+            && self.doc.view.playing
+        {
+            let dt = (now - prev).as_secs_f32().min(0.1);
+            commands.push(EditCommand::Tick { dt_secs: dt });
+        }
+        self.shortcuts(&ctx, &mut commands);
+        if let Some(path) = ctx.input(|i| i.raw.dropped_files.first().and_then(|f| f.path.clone())) {
+            self.open_path(&path);
+        }
+
+        egui::Panel::top("menu").show(ui, |ui| self.menu_ui(ui, &mut commands));
+        egui::Panel::bottom("timeline")
+            .resizable(false)
+            .frame(egui::Frame::side_top_panel(ui.style()).inner_margin(egui::Margin::symmetric(10, 8)))
+            .show(ui, |ui| {
+                timeline::controls_ui(ui, &self.doc, &mut commands);
+                ui.add_space(4.0);
+                timeline::track_ui(ui, &self.doc, &mut self.timeline, &mut commands);
+            });
+        egui::Panel::right("inspector")
+            .default_size(260.0)
+            .show(ui, |ui| self.inspector_ui(ui, &mut commands));
+        egui::CentralPanel::default()
+            .frame(egui::Frame::NONE)
+            .show(ui, |ui| {
+                self.message_ui(ui, &mut commands);
+                viewport::viewport_ui(
+                    ui,
+                    &self.doc,
+                    &mut self.viewport,
+                    self.gpu,
+                    &[],
+                    &mut commands,
+                );
+            });
+
+        self.apply_all(commands);
+        if self.doc.view.playing {
+            ctx.request_repaint();
+        } else {
+            self.last_frame = None;
+        }
+    }
+}
+
+/// The app's look: dark, with a little more room than egui's default.
+fn style(ctx: &egui::Context) {
+    ctx.set_visuals(egui::Visuals::dark());
+    ctx.global_style_mut(|s| {
+        s.spacing.item_spacing = egui::vec2(8.0, 6.0);
+        s.spacing.button_padding = egui::vec2(8.0, 3.0);
+    });
+}
+
+fn empty_document() -> Document {
+    let joint = crate::core::Joint {
+        name: "Root".into(),
+        parent: None,
+        offset: glam::Vec3::ZERO,
+        end_site: Some(glam::Vec3::Y * 0.1),
+    };
+    #[allow(clippy::expect_used)]
+    let skeleton = backend::Skeleton::new(vec![joint]).expect("one root joint is a skeleton");
+    let pose = Pose {
+        root_pos: glam::Vec3::ZERO,
+        rot_local: vec![glam::Quat::IDENTITY],
+    };
+    #[allow(clippy::expect_used)]
+    let keys = backend::Keyframes::new(60, 1, vec![(0, pose)]).expect("one key in range");
+    Document::new("empty".into(), skeleton, keys, 30.0)
+}
+
+/// A document for an imported file: its first clip keyed every 10 frames, or its rest pose.
+fn document_from_motion(motion: backend::Motion) -> Result<Document, String> {
+    let skeleton = motion.skeleton;
+    let n = skeleton.len();
+    let name = motion
+        .source
+        .file_name()
+        .map_or("imported".to_owned(), |f| f.to_string_lossy().into_owned());
+    let (keys, fps) = if let Some(first) = motion.clips.first() {
+        let clip = &first.clip;
+        let frames = clip.frames().max(2);
+        let mut at: Vec<usize> = (0..clip.frames()).step_by(10).collect();
+        if clip.frames() > 1 && at.last() != Some(&(clip.frames() - 1)) {
+            at.push(clip.frames() - 1);
+        }
+        let keys = at
+            .into_iter()
+            .map(|f| {
+                (
+                    f,
+                    Pose {
+                        root_pos: clip.root_positions()[f],
+                        rot_local: clip.frame_rotations(f).to_vec(),
+                    },
+                )
+            })
+            .collect();
+        (
+            backend::Keyframes::new(frames, n, keys).map_err(|e| e.to_string())?,
+            clip.fps(),
+        )
+    } else {
+        let pose = Pose {
+            root_pos: skeleton.joint(0).offset,
+            rot_local: skeleton.rest_rot_local().to_vec(),
+        };
+        (
+            backend::Keyframes::new(60, n, vec![(0, pose)]).map_err(|e| e.to_string())?,
+            30.0,
+        )
+    };
+    let mut doc = Document::new(name, skeleton, keys, fps);
+    doc.source = Some(motion.source);
+    Ok(doc)
+}

@@ -1,0 +1,375 @@
+//! The 3D viewport: builds the scene of the current frame (ground grid, axes, contact shadow,
+//! bones, joints, point cloud) as camera-facing quads for [`super::render`], handles the orbit
+//! camera and picks joints by their 2D projection.
+//!
+//! Reads the document, pushes [`EditCommand::SelectJoint`]; the camera is view state of its own.
+
+use eframe::egui::{self, Color32, Pos2, Rect, Sense, Stroke, Vec2};
+use eframe::egui_wgpu;
+use glam::{Quat, Vec3};
+
+use super::backend::{BodyGroup, GlobalMotion, fk_local_frame};
+use super::camera::{OrbitCamera, pick_nearest};
+use super::document::{Document, EditCommand};
+use super::render::{Shading, Vertex, ViewportCallback};
+
+const BACKGROUND: [f32; 3] = [0.105, 0.115, 0.135];
+const PICK_RADIUS_PT: f32 = 14.0;
+
+/// Colour of a body group (gamma-space RGB).
+#[must_use]
+pub fn group_color(group: Option<BodyGroup>) -> [f32; 3] {
+    match group {
+        Some(BodyGroup::SpineHead) => [0.86, 0.88, 0.92],
+        Some(BodyGroup::LeftArm) => [0.30, 0.72, 0.98],
+        Some(BodyGroup::RightArm) => [0.99, 0.58, 0.24],
+        Some(BodyGroup::LeftLeg) => [0.38, 0.86, 0.55],
+        Some(BodyGroup::RightLeg) => [0.96, 0.42, 0.60],
+        None => [0.55, 0.57, 0.62],
+    }
+}
+
+/// Global joint positions and rotations of one frame.
+#[derive(Clone, Debug, Default)]
+pub struct FramePose {
+    pub pos: Vec<Vec3>,
+    pub rot: Vec<Quat>,
+}
+
+impl FramePose {
+    /// The pose on screen: from the fill when it matches the skeleton, else FK of the key pose.
+    #[must_use]
+    pub fn of_document(doc: &Document) -> Self {
+        let frame = doc.view.playhead;
+        let n = doc.skeleton.len();
+        if let Some(g) = doc.fill.global.as_deref()
+            && g.num_joints == n
+            && frame < g.frames()
+        {
+            return Self {
+                pos: g.frame_pos(frame).to_vec(),
+                rot: g.frame_rot(frame).to_vec(),
+            };
+        }
+        let pose = doc.pose_at(frame);
+        let (pos, rot) = fk_local_frame(&doc.skeleton, &pose);
+        Self { pos, rot }
+    }
+}
+
+/// The viewport's own state.
+#[derive(Clone, Debug)]
+pub struct ViewportState {
+    pub camera: OrbitCamera,
+    /// Frame the character on the next frame (set on open).
+    pub frame_requested: bool,
+}
+
+impl Default for ViewportState {
+    fn default() -> Self {
+        Self {
+            camera: OrbitCamera::default(),
+            frame_requested: true,
+        }
+    }
+}
+
+impl ViewportState {
+    /// Fits the camera to every frame of the fill (or the pose on screen).
+    pub fn frame_character(&mut self, doc: &Document, pose: &FramePose) {
+        let (mut min, mut max) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+        let all: &[Vec3] = doc.fill.global.as_deref().map_or(&pose.pos, |g: &GlobalMotion| &g.pos);
+        for p in all.iter().chain(&pose.pos) {
+            min = min.min(*p);
+            max = max.max(*p);
+        }
+        // Include the ground under the feet, and the head's tip.
+        min.y = min.y.min(0.0);
+        max.y += 0.2;
+        self.camera.frame_box(min, max);
+    }
+}
+
+/// Appends camera-facing quads to a vertex list.
+struct SceneBuilder {
+    vertices: Vec<Vertex>,
+    eye: Vec3,
+    right: Vec3,
+    up: Vec3,
+}
+
+impl SceneBuilder {
+    fn quad(&mut self, corners: [Vec3; 4], shading: Shading, color: [f32; 4], uvs: [[f32; 2]; 4]) {
+        for i in [0, 1, 2, 0, 2, 3] {
+            self.vertices.push(Vertex {
+                pos_in_world: corners[i].to_array(),
+                shading: shading as u32,
+                color,
+                uv: uvs[i],
+            });
+        }
+    }
+
+    /// A band from `a` to `b`, `half_width_a` wide at `a` and `half_width_b` at `b`, turned
+    /// towards the camera.
+    fn segment(
+        &mut self,
+        a: Vec3,
+        b: Vec3,
+        half_width: (f32, f32),
+        shading: Shading,
+        color: [f32; 4],
+    ) {
+        let to_eye = self.eye - 0.5 * (a + b);
+        let side = (b - a).cross(to_eye).normalize_or_zero();
+        if side == Vec3::ZERO {
+            return;
+        }
+        let (wa, wb) = half_width;
+        self.quad(
+            [a - side * wa, b - side * wb, b + side * wb, a + side * wa],
+            shading,
+            color,
+            [[-1.0, 0.0], [-1.0, 1.0], [1.0, 1.0], [1.0, 0.0]],
+        );
+    }
+
+    /// A disc of `radius` facing the camera, nudged towards it so that it sits on its bones.
+    fn disc(&mut self, centre: Vec3, radius: f32, color: [f32; 4]) {
+        let c = centre + (self.eye - centre).normalize_or_zero() * radius;
+        let (r, u) = (self.right * radius, self.up * radius);
+        self.quad(
+            [c - r - u, c + r - u, c + r + u, c - r + u],
+            Shading::Disc,
+            color,
+            [[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]],
+        );
+    }
+
+    /// A flat disc lying on the ground (the contact shadow).
+    fn ground_disc(&mut self, centre: Vec3, radius: Vec2, color: [f32; 4]) {
+        let c = Vec3::new(centre.x, 0.001, centre.z);
+        let (x, z) = (Vec3::X * radius.x, Vec3::Z * radius.y);
+        self.quad(
+            [c - x - z, c + x - z, c + x + z, c - x + z],
+            Shading::SoftDisc,
+            color,
+            [[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]],
+        );
+    }
+}
+
+fn rgba([r, g, b]: [f32; 3], a: f32) -> [f32; 4] {
+    [r, g, b, a]
+}
+
+/// Builds the scene of the frame on screen.
+#[must_use]
+pub fn build_scene(
+    doc: &Document,
+    camera: &OrbitCamera,
+    pose: &FramePose,
+    points: &[(Vec3, BodyGroup)],
+) -> Vec<Vertex> {
+    let (right, up) = camera.right_up();
+    let mut s = SceneBuilder {
+        vertices: Vec::with_capacity(4096 + points.len() * 6),
+        eye: camera.eye(),
+        right,
+        up,
+    };
+    // Ground grid: 10 m, a line every 0.5 m, fading out with distance from the origin.
+    let half = 5.0_f32;
+    let steps = 20;
+    let line_w = 0.0045 * camera.distance_m.clamp(1.0, 20.0) / 3.0;
+    for i in 0..=steps {
+        #[allow(clippy::cast_precision_loss)]
+        let t = -half + i as f32 * (2.0 * half / steps as f32);
+        let major = i % 2 == 0;
+        let alpha = if major { 0.55 } else { 0.28 } * (1.0 - (t.abs() / half) * 0.6);
+        let col = rgba([0.42, 0.45, 0.52], alpha);
+        let w = if major { line_w * 1.3 } else { line_w };
+        if t.abs() > 1e-4 {
+            s.segment(Vec3::new(t, 0.0, -half), Vec3::new(t, 0.0, half), (w, w), Shading::Flat, col);
+            s.segment(Vec3::new(-half, 0.0, t), Vec3::new(half, 0.0, t), (w, w), Shading::Flat, col);
+        } else {
+            let faint = rgba([0.42, 0.45, 0.52], 0.3);
+            s.segment(Vec3::new(0.0, 0.0, -half), Vec3::new(0.0, 0.0, 0.0), (w, w), Shading::Flat, faint);
+            s.segment(Vec3::new(-half, 0.0, 0.0), Vec3::new(0.0, 0.0, 0.0), (w, w), Shading::Flat, faint);
+        }
+    }
+    // Axes: X red, Y green, Z blue, half a metre.
+    let aw = line_w * 2.2;
+    let axes = [
+        (Vec3::X, [0.93, 0.30, 0.30]),
+        (Vec3::Y, [0.40, 0.85, 0.35]),
+        (Vec3::Z, [0.35, 0.55, 0.98]),
+    ];
+    for (dir, col) in axes {
+        let end = if dir == Vec3::Y { 0.5 } else { half };
+        let a = Vec3::new(0.0, 0.002, 0.0);
+        s.segment(a, a + dir * end, (aw, aw), Shading::Flat, rgba(col, 0.9));
+    }
+
+    let n = doc.skeleton.len();
+    if pose.pos.len() != n {
+        return s.vertices;
+    }
+    // Contact shadow under the root.
+    let root = pose.pos[0];
+    let height = root.y.max(0.3);
+    s.ground_disc(root, Vec2::new(0.45, 0.38) * height.min(1.5), [0.0, 0.0, 0.0, 0.45]);
+
+    let group_of = |j: usize| doc.anatomy.as_ref().and_then(|a| a.group.get(j).copied().flatten());
+    let scale = (height / 0.95).clamp(0.2, 5.0);
+    let (w_head, w_tail) = (0.024 * scale, 0.011 * scale);
+    for j in 1..n {
+        let Some(parent) = doc.skeleton.parent(j) else {
+            continue;
+        };
+        let col = group_color(group_of(j));
+        s.segment(pose.pos[parent], pose.pos[j], (w_head, w_tail), Shading::Bone, rgba(col, 1.0));
+    }
+    for j in 0..n {
+        if let Some(end) = doc.skeleton.joint(j).end_site {
+            let tip = pose.pos[j] + pose.rot[j] * end;
+            let col = group_color(group_of(j));
+            s.segment(pose.pos[j], tip, (w_head * 0.9, w_tail * 0.6), Shading::Bone, rgba(col, 1.0));
+        }
+    }
+    for (x, g) in points {
+        s.disc(*x, 0.0075 * scale, rgba(group_color(Some(*g)), 1.0));
+    }
+    for j in 0..n {
+        let selected = doc.view.selected_joint == Some(j);
+        let (r, col) = if selected {
+            (0.03 * scale, [1.0, 0.86, 0.25])
+        } else {
+            (0.017 * scale, [0.95, 0.96, 0.98])
+        };
+        s.disc(pose.pos[j], r, rgba(col, 1.0));
+    }
+    s.vertices
+}
+
+/// Draws the viewport into the remaining space of `ui`.
+pub fn viewport_ui(
+    ui: &mut egui::Ui,
+    doc: &Document,
+    state: &mut ViewportState,
+    gpu: bool,
+    points: &[(Vec3, BodyGroup)],
+    commands: &mut Vec<EditCommand>,
+) {
+    let rect = ui.available_rect_before_wrap();
+    let response = ui
+        .allocate_rect(rect, Sense::click_and_drag())
+        .on_hover_text_at_pointer("Drag: orbit · Shift/right drag: pan · scroll: zoom · click: select joint");
+    response.widget_info(|| {
+        egui::WidgetInfo::labeled(egui::WidgetType::Other, true, "3D viewport")
+    });
+    let pose = FramePose::of_document(doc);
+    if state.frame_requested {
+        state.frame_character(doc, &pose);
+        state.frame_requested = false;
+    }
+
+    // Camera.
+    let pan = ui.input(|i| i.modifiers.shift)
+        || response.dragged_by(egui::PointerButton::Secondary)
+        || response.dragged_by(egui::PointerButton::Middle);
+    if response.dragged() {
+        if pan {
+            state.camera.pan(response.drag_delta(), rect.height());
+        } else {
+            state.camera.orbit(response.drag_delta());
+        }
+    }
+    if response.hovered() {
+        let scroll = ui.input(|i| i.smooth_scroll_delta.y + (i.zoom_delta() - 1.0) * 400.0);
+        if scroll != 0.0 {
+            state.camera.zoom(scroll);
+        }
+    }
+    let camera = state.camera;
+    let screen: Vec<Option<Pos2>> = pose.pos.iter().map(|p| camera.project(rect, *p)).collect();
+    if response.clicked()
+        && let Some(pointer) = response.interact_pointer_pos()
+    {
+        commands.push(EditCommand::SelectJoint(pick_nearest(&screen, pointer, PICK_RADIUS_PT)));
+    }
+
+    let painter = ui.painter_at(rect);
+    if gpu {
+        let ppp = ui.ctx().pixels_per_point();
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        let size_px = [
+            (rect.width() * ppp).round().max(1.0) as u32,
+            (rect.height() * ppp).round().max(1.0) as u32,
+        ];
+        let callback = ViewportCallback {
+            clip_from_world: camera.clip_from_world(rect.aspect_ratio()),
+            vertices: build_scene(doc, &camera, &pose, points),
+            size_px,
+            background: BACKGROUND,
+        };
+        painter.add(egui_wgpu::Callback::new_paint_callback(rect, callback));
+    } else {
+        draw_flat(&painter, rect, doc, &screen);
+    }
+
+    // Overlays drawn with the 2D painter: the selected joint's name, the frame counter.
+    if let Some(j) = doc.view.selected_joint
+        && let Some(Some(p)) = screen.get(j)
+    {
+        painter.text(
+            *p + Vec2::new(12.0, -12.0),
+            egui::Align2::LEFT_BOTTOM,
+            &doc.skeleton.joint(j).name,
+            egui::FontId::proportional(14.0),
+            Color32::from_rgb(255, 220, 64),
+        );
+    }
+    let key_or_fill = if doc.keys.contains(doc.view.playhead) {
+        "key"
+    } else {
+        "in-between"
+    };
+    painter.text(
+        rect.left_bottom() + Vec2::new(10.0, -8.0),
+        egui::Align2::LEFT_BOTTOM,
+        format!("frame {} / {} · {key_or_fill}", doc.view.playhead, doc.frames() - 1),
+        egui::FontId::monospace(13.0),
+        Color32::from_gray(170),
+    );
+}
+
+/// Without wgpu (tests that do not render): lines with egui's painter.
+fn draw_flat(painter: &egui::Painter, rect: Rect, doc: &Document, screen: &[Option<Pos2>]) {
+    painter.rect_filled(rect, 0.0, Color32::from_rgb(27, 29, 34));
+    for j in 1..screen.len() {
+        if let Some(p) = doc.skeleton.parent(j)
+            && let (Some(a), Some(b)) = (screen[p], screen[j])
+        {
+            painter.line_segment([a, b], Stroke::new(3.0, Color32::from_gray(220)));
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::editor::character::default_character;
+
+    #[test]
+    fn scene_has_the_grid_and_every_bone_and_joint() {
+        let doc = Document::from_character(default_character().expect("bundled"));
+        let cam = OrbitCamera::default();
+        let pose = FramePose::of_document(&doc);
+        let empty = build_scene(&doc, &cam, &pose, &[]);
+        assert_eq!(empty.len() % 6, 0, "whole quads");
+        let with_points = build_scene(&doc, &cam, &pose, &[(Vec3::ONE, BodyGroup::LeftArm)]);
+        assert_eq!(with_points.len(), empty.len() + 6);
+        assert!(empty.iter().all(|v| v.pos_in_world.iter().all(|c| c.is_finite())));
+    }
+}

@@ -1,0 +1,161 @@
+//! The editor driven through its real UI with egui_kittest (AccessKit labels, pointer and key
+//! events), plus a snapshot of the main window rendered with wgpu (lavapipe in CI:
+//! `WGPU_BACKEND=vulkan`). `UPDATE_SNAPSHOTS=1 cargo test --test editor_ui` rewrites it.
+
+use std::time::Duration;
+
+use egui::{Key, Modifiers, Vec2};
+use egui_kittest::{Harness, kittest::Queryable};
+use inbetween::editor::{EditorApp, ScriptedDialogs};
+
+use eframe::egui;
+
+const FILL_TIMEOUT: Duration = Duration::from_secs(20);
+
+fn harness_with(dialogs: ScriptedDialogs) -> Harness<'static, EditorApp> {
+    let mut h = Harness::builder()
+        .with_size(Vec2::new(1280.0, 800.0))
+        .build_eframe(move |cc| EditorApp::new(cc, Box::new(dialogs)));
+    settle(&mut h);
+    h
+}
+
+fn harness() -> Harness<'static, EditorApp> {
+    harness_with(ScriptedDialogs::default())
+}
+
+/// Waits for the fill worker, then lets the UI catch up.
+fn settle(h: &mut Harness<'static, EditorApp>) {
+    assert!(h.state_mut().wait_for_fill(FILL_TIMEOUT), "the fill finishes");
+    h.run_steps(3);
+}
+
+fn key_frames(h: &Harness<'static, EditorApp>) -> Vec<usize> {
+    h.state().doc.keys.key_frames()
+}
+
+#[test]
+fn add_a_key_at_the_playhead_then_undo_and_redo() {
+    let mut h = harness();
+    let before = key_frames(&h);
+    for _ in 0..3 {
+        h.key_press(Key::ArrowRight);
+        h.run_steps(1);
+    }
+    assert_eq!(h.state().doc.view.playhead, 3, "arrows step the playhead");
+    h.get_by_label("◆ Add key").click();
+    h.run_steps(2);
+    assert!(key_frames(&h).contains(&3), "a key at the playhead");
+    assert!(h.state().doc.fill_is_stale(), "the in-betweens are stale until refilled");
+    settle(&mut h);
+    assert!(!h.state().doc.fill_is_stale());
+    h.get_by_label("Key at frame 3");
+
+    h.get_by_label("Undo").click();
+    h.run_steps(2);
+    assert_eq!(key_frames(&h), before, "undo removes the key");
+    h.key_press_modifiers(Modifiers::COMMAND | Modifiers::SHIFT, Key::Z);
+    h.run_steps(2);
+    assert!(key_frames(&h).contains(&3), "Ctrl+Shift+Z redoes");
+    h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+    h.run_steps(2);
+    assert_eq!(key_frames(&h), before, "Ctrl+Z undoes");
+}
+
+#[test]
+fn k_keys_and_delete_removes_the_selected_key() {
+    let mut h = harness();
+    let before = key_frames(&h);
+    h.key_press(Key::ArrowRight);
+    h.run_steps(1);
+    h.key_press(Key::K);
+    h.run_steps(2);
+    assert!(key_frames(&h).contains(&1));
+    assert_eq!(h.state().doc.view.selected_key, Some(1));
+    h.key_press(Key::Delete);
+    h.run_steps(2);
+    assert_eq!(key_frames(&h), before);
+}
+
+#[test]
+fn drag_a_key_to_another_frame_is_one_undo_step() {
+    let mut h = harness();
+    let before = key_frames(&h);
+    let from = before[1];
+    let start = h.get_by_label(&format!("Key at frame {from}")).rect().center();
+    let next = h
+        .get_by_label(&format!("Key at frame {}", before[2]))
+        .rect()
+        .center();
+    #[allow(clippy::cast_precision_loss)]
+    let px_per_frame = (next.x - start.x) / (before[2] - from) as f32;
+    h.drag_at(start);
+    h.run_steps(1);
+    // Move in small steps, as a hand would: the key follows frame by frame.
+    for i in 1..=4 {
+        #[allow(clippy::cast_precision_loss)]
+        let x = start.x + px_per_frame * i as f32;
+        h.hover_at(egui::pos2(x, start.y));
+        h.run_steps(1);
+    }
+    let end = egui::pos2(start.x + px_per_frame * 4.0, start.y);
+    h.drop_at(end);
+    h.run_steps(2);
+    let moved = key_frames(&h);
+    assert!(!moved.contains(&from), "{moved:?}");
+    assert!(moved.contains(&(from + 4)), "{moved:?}");
+    assert_eq!(h.state().doc.view.selected_key, Some(from + 4));
+    h.get_by_label("Undo").click();
+    h.run_steps(2);
+    assert_eq!(key_frames(&h), before, "one undo reverts the whole drag");
+}
+
+#[test]
+fn switching_the_interpolator_refills() {
+    let mut h = harness();
+    assert_eq!(h.state().doc.interpolator, "cubic");
+    h.get_by_label("Cubic").click();
+    h.run_steps(2);
+    h.get_by_label("LERP").click();
+    h.run_steps(2);
+    assert_eq!(h.state().doc.interpolator, "lerp");
+    settle(&mut h);
+    assert_eq!(h.state().doc.fill.method, "lerp");
+}
+
+#[test]
+fn a_file_that_cannot_be_opened_shows_a_message_and_keeps_the_document() {
+    let dialogs = ScriptedDialogs {
+        open: vec!["/nonexistent/broken.txt".into()],
+        save: Vec::new(),
+    };
+    let mut h = harness_with(dialogs);
+    let keys = key_frames(&h);
+    h.get_by_label("File").click();
+    h.run_steps(2);
+    h.get_by_label("Open…").click();
+    h.run_steps(2);
+    let msg = h.state().doc.message.clone().expect("a message");
+    assert!(msg.is_error && msg.text.contains("could not open"), "{msg:?}");
+    assert_eq!(key_frames(&h), keys, "the open document survives");
+    h.get_by_label("Dismiss").click();
+    h.run_steps(2);
+    assert!(h.state().doc.message.is_none());
+}
+
+#[test]
+fn main_window_snapshot() {
+    let mut h = Harness::builder()
+        .with_size(Vec2::new(1280.0, 800.0))
+        .wgpu()
+        .build_eframe(|cc| EditorApp::new(cc, Box::new(ScriptedDialogs::default())));
+    settle(&mut h);
+    // Select a joint and put the playhead mid-wave so the picture shows both.
+    h.state_mut().doc.apply(inbetween::editor::EditCommand::SetPlayhead(21));
+    let hand = h.state().doc.skeleton.find("RightHand");
+    h.state_mut()
+        .doc
+        .apply(inbetween::editor::EditCommand::SelectJoint(hand));
+    h.run_steps(3);
+    h.snapshot("editor_main_window");
+}
