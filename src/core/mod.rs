@@ -2,16 +2,19 @@
 //!
 //! Data flows `Skeleton` + `Clip` (local rotations) → [`kinematics`] (global rotations and
 //! positions) → [`pointcloud`] / [`metrics`]; [`anatomy`] prepares a skeleton for sampling and
-//! learning (body groups, pairs, end effectors, valid joints); [`interp`] fills keyframes.
+//! learning (body groups, pairs, end effectors, valid joints); [`ik`] turns bone directions back
+//! into rotations, which [`rpa`] uses to augment motion; [`interp`] fills keyframes.
 
 pub mod anatomy;
 pub mod clip;
 pub mod eval;
+pub mod ik;
 pub mod interp;
 pub mod kinematics;
 pub mod math;
 pub mod metrics;
 pub mod pointcloud;
+pub mod rpa;
 pub mod skeleton;
 
 pub use anatomy::{Anatomy, BodyGroup};
