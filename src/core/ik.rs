@@ -384,7 +384,7 @@ mod tests {
             let rot_local: Vec<Quat> = (0..n).map(|_| random_unit_quat(&mut rng)).collect();
             let mut rot_global = vec![Quat::IDENTITY; n];
             local_to_global(&skeleton, &rot_local, &mut rot_global);
-            for joint in 0..n {
+            for (joint, &g) in rot_global.iter().enumerate() {
                 // Each joint's bone: towards its first child, else its end site.
                 let tail_rest = skeleton
                     .children(joint)
@@ -392,7 +392,6 @@ mod tests {
                     .map(|&c| skeleton.joint(c).offset)
                     .or(skeleton.joint(joint).end_site)
                     .expect("every test joint has a tail");
-                let g = rot_global[joint];
                 let tail_posed = g * tail_rest;
                 let swing = ik(tail_rest, tail_posed, Roll::NONE);
                 assert!(
