@@ -258,7 +258,8 @@ pub fn sample_frame(
 }
 
 /// Samples every frame of a clip with fixed draws and centres the result on the mean of all its
-/// points over all frames (kept in [`PointCloud::centre`]).
+/// points over all frames (kept in [`PointCloud::centre`]). Rotations must be unit quaternions
+/// (normalise a network's raw output first).
 pub fn sample_clip(
     skeleton: &Skeleton,
     anatomy: &Anatomy,
