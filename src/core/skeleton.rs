@@ -312,7 +312,7 @@ pub fn parse_units(text: &str) -> Option<f32> {
 pub(crate) mod tests {
     use super::*;
 
-    /// A small humanoid used by unit tests across the core: 14 joints, metres, Y up, +Z forward.
+    /// A small humanoid used by unit tests across the core: 17 joints, metres, Y up, +Z forward.
     pub fn test_humanoid() -> Skeleton {
         let j = |name: &str, parent: Option<usize>, offset: [f32; 3]| Joint {
             name: name.to_string(),
