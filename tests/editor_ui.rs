@@ -26,7 +26,10 @@ fn harness() -> Harness<'static, EditorApp> {
 
 /// Waits for the fill worker, then lets the UI catch up.
 fn settle(h: &mut Harness<'static, EditorApp>) {
-    assert!(h.state_mut().wait_for_fill(FILL_TIMEOUT), "the fill finishes");
+    assert!(
+        h.state_mut().wait_for_fill(FILL_TIMEOUT),
+        "the fill finishes"
+    );
     h.run_steps(3);
 }
 
@@ -43,10 +46,14 @@ fn add_a_key_at_the_playhead_then_undo_and_redo() {
         h.run_steps(1);
     }
     assert_eq!(h.state().doc.view.playhead, 3, "arrows step the playhead");
-    h.get_by_label("◆ Add key").click();
+    let revision = h.state().doc.revision();
+    h.get_by_label("Add key").click();
     h.run_steps(2);
     assert!(key_frames(&h).contains(&3), "a key at the playhead");
-    assert!(h.state().doc.fill_is_stale(), "the in-betweens are stale until refilled");
+    assert!(
+        h.state().doc.revision() > revision,
+        "a key change asks for a new fill"
+    );
     settle(&mut h);
     assert!(!h.state().doc.fill_is_stale());
     h.get_by_label("Key at frame 3");
@@ -82,7 +89,10 @@ fn drag_a_key_to_another_frame_is_one_undo_step() {
     let mut h = harness();
     let before = key_frames(&h);
     let from = before[1];
-    let start = h.get_by_label(&format!("Key at frame {from}")).rect().center();
+    let start = h
+        .get_by_label(&format!("Key at frame {from}"))
+        .rect()
+        .center();
     let next = h
         .get_by_label(&format!("Key at frame {}", before[2]))
         .rect()
@@ -114,7 +124,8 @@ fn drag_a_key_to_another_frame_is_one_undo_step() {
 fn switching_the_interpolator_refills() {
     let mut h = harness();
     assert_eq!(h.state().doc.interpolator, "cubic");
-    h.get_by_label("Cubic").click();
+    h.get_by_role_and_label(egui::accesskit::Role::ComboBox, "Fill")
+        .click();
     h.run_steps(2);
     h.get_by_label("LERP").click();
     h.run_steps(2);
@@ -136,7 +147,10 @@ fn a_file_that_cannot_be_opened_shows_a_message_and_keeps_the_document() {
     h.get_by_label("Open…").click();
     h.run_steps(2);
     let msg = h.state().doc.message.clone().expect("a message");
-    assert!(msg.is_error && msg.text.contains("could not open"), "{msg:?}");
+    assert!(
+        msg.is_error && msg.text.contains("could not open"),
+        "{msg:?}"
+    );
     assert_eq!(key_frames(&h), keys, "the open document survives");
     h.get_by_label("Dismiss").click();
     h.run_steps(2);
@@ -151,7 +165,9 @@ fn main_window_snapshot() {
         .build_eframe(|cc| EditorApp::new(cc, Box::new(ScriptedDialogs::default())));
     settle(&mut h);
     // Select a joint and put the playhead mid-wave so the picture shows both.
-    h.state_mut().doc.apply(inbetween::editor::EditCommand::SetPlayhead(21));
+    h.state_mut()
+        .doc
+        .apply(inbetween::editor::EditCommand::SetPlayhead(21));
     let hand = h.state().doc.skeleton.find("RightHand");
     h.state_mut()
         .doc

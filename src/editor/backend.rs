@@ -7,6 +7,7 @@
 //! `pub use crate::core::interp::…` and [`pending`] goes.
 
 pub use crate::core::kinematics::{GlobalMotion, fk_clip};
+pub use crate::core::pointcloud::{PointCloudError, PointDraws, sample_frame};
 pub use crate::core::{Anatomy, BodyGroup, Clip, Pose, Skeleton};
 pub use crate::io::{LoadOptions, Motion, load_motion};
 
@@ -19,7 +20,14 @@ pub fn fk_local_frame(skeleton: &Skeleton, pose: &Pose) -> (Vec<glam::Vec3>, Vec
     let mut pos = vec![glam::Vec3::ZERO; n];
     let mut rot = vec![glam::Quat::IDENTITY; n];
     if pose.rot_local.len() == n {
-        crate::core::kinematics::fk_local(skeleton, pose.root_pos, &pose.rot_local, None, &mut pos, &mut rot);
+        crate::core::kinematics::fk_local(
+            skeleton,
+            pose.root_pos,
+            &pose.rot_local,
+            None,
+            &mut pos,
+            &mut rot,
+        );
     }
     (pos, rot)
 }
@@ -167,7 +175,10 @@ pub mod pending {
         pub fn set_frames(&mut self, frames: usize) -> Result<(), KeyError> {
             let last = self.last_frame();
             if last >= frames {
-                return Err(KeyError::OutOfRange { frame: last, frames });
+                return Err(KeyError::OutOfRange {
+                    frame: last,
+                    frames,
+                });
             }
             self.frames = frames;
             Ok(())

@@ -154,7 +154,9 @@ mod tests {
         assert_eq!(cam.target, Vec3::new(0.0, 1.0, 0.0));
         assert!(cam.distance_m > 1.7);
         let rect = Rect::from_min_size(Pos2::ZERO, Vec2::new(600.0, 600.0));
-        let top = cam.project(rect, Vec3::new(0.0, 2.0, 0.0)).expect("in front");
+        let top = cam
+            .project(rect, Vec3::new(0.0, 2.0, 0.0))
+            .expect("in front");
         assert!(rect.contains(top), "{top:?}");
     }
 

@@ -160,14 +160,18 @@ mod tests {
         let head = c.skeleton.find("Head").expect("Head");
         assert!((1.4..1.7).contains(&rest[head].y), "{:?}", rest[head]);
         let toe = c.skeleton.find("LeftToe").expect("LeftToe");
-        assert!(rest[toe].z > 0.0 && rest[toe].y > 0.0, "toes point +Z above ground");
+        assert!(
+            rest[toe].z > 0.0 && rest[toe].y > 0.0,
+            "toes point +Z above ground"
+        );
     }
 
     #[test]
     fn broken_files_give_readable_errors() {
         let err = parse("{").expect_err("truncated JSON");
         assert!(err.to_string().starts_with("not a character file"), "{err}");
-        let bad_parent = DEFAULT_CHARACTER_JSON.replace("\"parent\": \"Spine\"", "\"parent\": \"Nope\"");
+        let bad_parent =
+            DEFAULT_CHARACTER_JSON.replace("\"parent\": \"Spine\"", "\"parent\": \"Nope\"");
         assert!(matches!(
             parse(&bad_parent),
             Err(CharacterError::UnknownParent { .. })

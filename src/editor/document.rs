@@ -94,9 +94,14 @@ pub struct Message {
 pub enum EditCommand {
     /// Key the pose on screen at the playhead (replacing a key already there).
     AddKeyAtPlayhead,
-    DeleteKey { frame: usize },
+    DeleteKey {
+        frame: usize,
+    },
     /// Move a key to a free frame; the selection follows it.
-    MoveKey { from: usize, to: usize },
+    MoveKey {
+        from: usize,
+        to: usize,
+    },
     SetFrames(usize),
     SetFps(f32),
     /// Everything until the matching `EndGroup` is one undo step (a drag).
@@ -114,7 +119,9 @@ pub enum EditCommand {
     SetLooping(bool),
     SetSpeed(f32),
     /// Advance playback by wall-clock time.
-    Tick { dt_secs: f32 },
+    Tick {
+        dt_secs: f32,
+    },
     SetPointCloud(PointCloudSettings),
     FillFinished(Box<FillResult>),
     ShowMessage(Message),
@@ -266,7 +273,9 @@ impl Document {
                 let frame = self.view.playhead;
                 let pose = self.pose_at(frame);
                 self.edit_keys("Add key", |keys| {
-                    keys.insert(frame, pose).map(|_| ()).map_err(|e| e.to_string())
+                    keys.insert(frame, pose)
+                        .map(|_| ())
+                        .map_err(|e| e.to_string())
                 })?;
                 self.view.selected_key = Some(frame);
             }
@@ -290,9 +299,8 @@ impl Document {
                 let frames = frames.clamp(2, 100_000);
                 if frames != self.frames() {
                     self.edit_keys("Change length", |keys| {
-                        keys.set_frames(frames).map_err(|e| {
-                            format!("cannot shorten the clip to {frames} frames: {e}")
-                        })
+                        keys.set_frames(frames)
+                            .map_err(|e| format!("cannot shorten the clip to {frames} frames: {e}"))
                     })?;
                     self.view.playhead = self.view.playhead.min(frames - 1);
                     self.view.play_pos_frames = self.view.playhead as f64;
@@ -382,8 +390,7 @@ impl Document {
             return;
         }
         let frames = self.frames() as f64;
-        let mut pos =
-            self.view.play_pos_frames + f64::from(dt_secs * self.fps * self.view.speed);
+        let mut pos = self.view.play_pos_frames + f64::from(dt_secs * self.fps * self.view.speed);
         if pos >= frames - 1.0 {
             if self.view.looping {
                 pos %= frames;
@@ -510,7 +517,11 @@ mod tests {
         assert!(d.keys.contains(from + 3));
         assert_eq!(d.view.selected_key, Some(from + 3));
         d.apply(EditCommand::Undo);
-        assert_eq!(d.keys.key_frames(), before, "one undo reverts the whole drag");
+        assert_eq!(
+            d.keys.key_frames(),
+            before,
+            "one undo reverts the whole drag"
+        );
         assert!(!d.can_undo());
     }
 
@@ -523,7 +534,10 @@ mod tests {
             to: frames[1],
         });
         let m = d.message.clone().expect("a message");
-        assert!(m.is_error && m.text.contains("already holds a key"), "{m:?}");
+        assert!(
+            m.is_error && m.text.contains("already holds a key"),
+            "{m:?}"
+        );
         assert_eq!(d.keys.key_frames(), frames, "document unchanged");
         d.apply(EditCommand::SetFrames(10));
         assert!(d.message.is_some());

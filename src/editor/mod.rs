@@ -11,6 +11,7 @@ pub mod character;
 pub mod dialogs;
 pub mod document;
 pub mod fill;
+pub mod points;
 pub mod render;
 pub mod timeline;
 pub mod viewport;
@@ -61,6 +62,7 @@ pub struct EditorApp {
     /// Whether the viewport renders with wgpu (false in tests without a renderer).
     gpu: bool,
     last_frame: Option<Instant>,
+    points: points::PointCache,
 }
 
 impl EditorApp {
@@ -96,6 +98,7 @@ impl EditorApp {
             dialogs,
             gpu,
             last_frame: None,
+            points: points::PointCache::default(),
         };
         app.request_fill_if_needed();
         app
@@ -310,12 +313,17 @@ impl EditorApp {
         match doc.view.selected_joint {
             Some(j) => {
                 let joint = doc.skeleton.joint(j);
-                ui.label(egui::RichText::new(&joint.name).strong().color(Color32::from_rgb(255, 220, 64)));
+                ui.label(
+                    egui::RichText::new(&joint.name)
+                        .strong()
+                        .color(Color32::from_rgb(255, 220, 64)),
+                );
                 let pose = doc.pose_at(doc.view.playhead);
                 if let Some(q) = pose.rot_local.get(j) {
-                    let (x, y, z) = q.to_euler(glam::EulerRot::ZYX);
+                    let (z, y, x) = q.to_euler(glam::EulerRot::ZYX);
+                    ui.label("Local rotation (Z·Y·X)");
                     ui.monospace(format!(
-                        "local rot  z {:6.1}°  y {:6.1}°  x {:6.1}°",
+                        "x {:6.1}°  y {:6.1}°  z {:6.1}°",
                         x.to_degrees(),
                         y.to_degrees(),
                         z.to_degrees()
@@ -333,16 +341,23 @@ impl EditorApp {
             }
         }
         ui.separator();
+        points::point_cloud_ui(ui, doc, &self.points, commands);
+        ui.separator();
         ui.heading("Keys");
-        egui::ScrollArea::vertical().max_height(220.0).show(ui, |ui| {
-            for (f, _) in doc.keys.iter() {
-                let selected = doc.view.selected_key == Some(f);
-                if ui.selectable_label(selected, format!("◆ frame {f}")).clicked() {
-                    commands.push(EditCommand::SelectKey(Some(f)));
-                    commands.push(EditCommand::SetPlayhead(f));
+        egui::ScrollArea::vertical()
+            .max_height(220.0)
+            .show(ui, |ui| {
+                for (f, _) in doc.keys.iter() {
+                    let selected = doc.view.selected_key == Some(f);
+                    if ui
+                        .selectable_label(selected, format!("Frame {f}"))
+                        .clicked()
+                    {
+                        commands.push(EditCommand::SelectKey(Some(f)));
+                        commands.push(EditCommand::SetPlayhead(f));
+                    }
                 }
-            }
-        });
+            });
     }
 
     fn message_ui(&self, ui: &mut egui::Ui, commands: &mut Vec<EditCommand>) {
@@ -350,9 +365,15 @@ impl EditorApp {
             return;
         };
         let (fill, text) = if m.is_error {
-            (Color32::from_rgb(90, 30, 32), Color32::from_rgb(255, 200, 196))
+            (
+                Color32::from_rgb(90, 30, 32),
+                Color32::from_rgb(255, 200, 196),
+            )
         } else {
-            (Color32::from_rgb(30, 60, 80), Color32::from_rgb(210, 235, 255))
+            (
+                Color32::from_rgb(30, 60, 80),
+                Color32::from_rgb(210, 235, 255),
+            )
         };
         egui::Frame::new()
             .fill(fill)
@@ -383,14 +404,23 @@ impl eframe::App for EditorApp {
             commands.push(EditCommand::Tick { dt_secs: dt });
         }
         self.shortcuts(&ctx, &mut commands);
-        if let Some(path) = ctx.input(|i| i.raw.dropped_files.first().and_then(|f| f.path.clone())) {
+        if let Some(path) = ctx.input(|i| {
+            i.raw
+                .dropped_files
+                .first()
+                .map(|f| f.path().to_path_buf())
+                .filter(|p| !p.as_os_str().is_empty())
+        }) {
             self.open_path(&path);
         }
 
         egui::Panel::top("menu").show(ui, |ui| self.menu_ui(ui, &mut commands));
         egui::Panel::bottom("timeline")
             .resizable(false)
-            .frame(egui::Frame::side_top_panel(ui.style()).inner_margin(egui::Margin::symmetric(10, 8)))
+            .frame(
+                egui::Frame::side_top_panel(ui.style())
+                    .inner_margin(egui::Margin::symmetric(10, 8)),
+            )
             .show(ui, |ui| {
                 timeline::controls_ui(ui, &self.doc, &mut commands);
                 ui.add_space(4.0);
@@ -399,6 +429,8 @@ impl eframe::App for EditorApp {
         egui::Panel::right("inspector")
             .default_size(260.0)
             .show(ui, |ui| self.inspector_ui(ui, &mut commands));
+        let pose = viewport::FramePose::of_document(&self.doc);
+        let cloud = self.points.frame_points(&self.doc, &pose);
         egui::CentralPanel::default()
             .frame(egui::Frame::NONE)
             .show(ui, |ui| {
@@ -408,7 +440,8 @@ impl eframe::App for EditorApp {
                     &self.doc,
                     &mut self.viewport,
                     self.gpu,
-                    &[],
+                    &pose,
+                    &cloud,
                     &mut commands,
                 );
             });

@@ -161,7 +161,11 @@ struct VOut { @builtin(position) clip: vec4<f32>, @location(0) uv: vec2<f32> };
 impl ViewportResources {
     /// Creates the pipelines; `target_format` is egui's render target format.
     #[must_use]
-    pub fn new(device: &wgpu::Device, target_format: wgpu::TextureFormat) -> Self {
+    pub fn new(
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        target_format: wgpu::TextureFormat,
+    ) -> Self {
         let scene_module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("inbetween scene shader"),
             source: wgpu::ShaderSource::Wgsl(SCENE_SHADER.into()),
@@ -206,13 +210,13 @@ impl ViewportResources {
                 module: &scene_module,
                 entry_point: Some("vs_main"),
                 compilation_options: wgpu::PipelineCompilationOptions::default(),
-                buffers: &[wgpu::VertexBufferLayout {
+                buffers: &[Some(wgpu::VertexBufferLayout {
                     array_stride: std::mem::size_of::<Vertex>() as u64,
                     step_mode: wgpu::VertexStepMode::Vertex,
                     attributes: &wgpu::vertex_attr_array![
                         0 => Float32x3, 1 => Uint32, 2 => Float32x4, 3 => Float32x2
                     ],
-                }],
+                })],
             },
             primitive: wgpu::PrimitiveState::default(),
             depth_stencil: Some(wgpu::DepthStencilState {
@@ -310,16 +314,16 @@ impl ViewportResources {
             label: Some("inbetween composite uniforms"),
             size: std::mem::size_of::<CompositeUniforms>() as u64,
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: true,
+            mapped_at_creation: false,
         });
-        composite_uniforms
-            .slice(..)
-            .get_mapped_range_mut()
-            .copy_from_slice(bytemuck::bytes_of(&CompositeUniforms {
+        queue.write_buffer(
+            &composite_uniforms,
+            0,
+            bytemuck::bytes_of(&CompositeUniforms {
                 target_is_srgb: u32::from(target_format.is_srgb()),
                 _pad: [0; 3],
-            }));
-        composite_uniforms.unmap();
+            }),
+        );
         let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
             label: Some("inbetween composite"),
             ..Default::default()
@@ -342,7 +346,11 @@ impl ViewportResources {
 
     /// Registers the resources with egui-wgpu so that the paint callbacks find them.
     pub fn install(render_state: &egui_wgpu::RenderState) {
-        let resources = Self::new(&render_state.device, render_state.target_format);
+        let resources = Self::new(
+            &render_state.device,
+            &render_state.queue,
+            render_state.target_format,
+        );
         render_state
             .renderer
             .write()
@@ -495,7 +503,7 @@ impl CallbackTrait for ViewportCallback {
 
     fn paint(
         &self,
-        _info: egui::PaintCallbackInfo,
+        _info: eframe::egui::PaintCallbackInfo,
         render_pass: &mut wgpu::RenderPass<'static>,
         callback_resources: &CallbackResources,
     ) {

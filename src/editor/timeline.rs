@@ -59,13 +59,21 @@ impl FrameAxis {
 /// Transport, settings and status above the track.
 pub fn controls_ui(ui: &mut egui::Ui, doc: &Document, commands: &mut Vec<EditCommand>) {
     ui.horizontal(|ui| {
-        if ui.button("⏮").on_hover_text("First frame (Home)").clicked() {
+        if ui
+            .button("|<")
+            .on_hover_text("First frame (Home)")
+            .clicked()
+        {
             commands.push(EditCommand::SetPlayhead(0));
         }
-        if ui.button("◀").on_hover_text("Previous frame (←)").clicked() {
+        if ui
+            .button("<")
+            .on_hover_text("Previous frame (Left)")
+            .clicked()
+        {
             commands.push(EditCommand::Step(-1));
         }
-        let play_label = if doc.view.playing { "⏸ Pause" } else { "▶ Play" };
+        let play_label = if doc.view.playing { "Pause" } else { "Play" };
         if ui
             .button(play_label)
             .on_hover_text("Play / pause (Space)")
@@ -73,17 +81,17 @@ pub fn controls_ui(ui: &mut egui::Ui, doc: &Document, commands: &mut Vec<EditCom
         {
             commands.push(EditCommand::SetPlaying(!doc.view.playing));
         }
-        if ui.button("▶").on_hover_text("Next frame (→)").clicked() {
+        if ui.button(">").on_hover_text("Next frame (Right)").clicked() {
             commands.push(EditCommand::Step(1));
         }
-        if ui.button("⏭").on_hover_text("Last frame (End)").clicked() {
+        if ui.button(">|").on_hover_text("Last frame (End)").clicked() {
             commands.push(EditCommand::SetPlayhead(doc.frames() - 1));
         }
         let mut looping = doc.view.looping;
         if ui.checkbox(&mut looping, "Loop").changed() {
             commands.push(EditCommand::SetLooping(looping));
         }
-        ui.label("Speed");
+        let label = ui.label("Speed");
         let mut speed = doc.view.speed;
         if ui
             .add(
@@ -92,38 +100,46 @@ pub fn controls_ui(ui: &mut egui::Ui, doc: &Document, commands: &mut Vec<EditCom
                     .speed(0.01)
                     .suffix("×"),
             )
+            .labelled_by(label.id)
             .changed()
         {
             commands.push(EditCommand::SetSpeed(speed));
         }
         ui.separator();
-        ui.label("Frame");
+        let label = ui.label("Frame");
         let mut frame = doc.view.playhead;
         if ui
             .add(egui::DragValue::new(&mut frame).range(0..=doc.frames() - 1))
+            .labelled_by(label.id)
             .changed()
         {
             commands.push(EditCommand::SetPlayhead(frame));
         }
-        ui.label("Length");
+        let label = ui.label("Length");
         let mut frames = doc.frames();
         if ui
-            .add(egui::DragValue::new(&mut frames).range(2..=100_000).suffix(" f"))
+            .add(
+                egui::DragValue::new(&mut frames)
+                    .range(2..=100_000)
+                    .suffix(" f"),
+            )
+            .labelled_by(label.id)
             .changed()
         {
             commands.push(EditCommand::SetFrames(frames));
         }
-        ui.label("FPS");
+        let label = ui.label("FPS");
         let mut fps = doc.fps;
         if ui
             .add(egui::DragValue::new(&mut fps).range(1.0..=240.0).speed(0.1))
+            .labelled_by(label.id)
             .changed()
         {
             commands.push(EditCommand::SetFps(fps));
         }
         ui.separator();
         if ui
-            .button("◆ Add key")
+            .button("Add key")
             .on_hover_text("Key the pose at the playhead (K)")
             .clicked()
         {
@@ -146,7 +162,7 @@ pub fn controls_ui(ui: &mut egui::Ui, doc: &Document, commands: &mut Vec<EditCom
 
 /// The interpolator menu.
 pub fn interpolator_ui(ui: &mut egui::Ui, doc: &Document, commands: &mut Vec<EditCommand>) {
-    ui.label("Fill");
+    let label = ui.label("Fill");
     egui::ComboBox::from_id_salt("interpolator")
         .selected_text(method_label(&doc.interpolator))
         .show_ui(ui, |ui| {
@@ -158,7 +174,9 @@ pub fn interpolator_ui(ui: &mut egui::Ui, doc: &Document, commands: &mut Vec<Edi
                     commands.push(EditCommand::SetInterpolator(name.to_owned()));
                 }
             }
-        });
+        })
+        .response
+        .labelled_by(label.id);
 }
 
 /// How a method is called in the UI.
@@ -173,13 +191,22 @@ pub fn method_label(name: &str) -> &str {
 
 fn fill_status_ui(ui: &mut egui::Ui, doc: &Document) {
     let (text, color) = if let Some(err) = &doc.fill.error {
-        (format!("fill failed: {err}"), Color32::from_rgb(240, 110, 100))
+        (
+            format!("fill failed: {err}"),
+            Color32::from_rgb(240, 110, 100),
+        )
     } else if doc.fill_is_stale() {
-        ("in-betweens stale: filling…".to_owned(), STALE_COLOR.gamma_multiply(1.8))
+        (
+            "in-betweens stale: filling…".to_owned(),
+            STALE_COLOR.gamma_multiply(1.8),
+        )
     } else {
         let ms = doc.fill.last_fill_secs.unwrap_or(0.0) * 1000.0;
         (
-            format!("filled with {} in {ms:.1} ms", method_label(&doc.fill.method)),
+            format!(
+                "filled with {} in {ms:.1} ms",
+                method_label(&doc.fill.method)
+            ),
             FILLED_COLOR.gamma_multiply(1.4),
         )
     };
@@ -194,9 +221,11 @@ pub fn track_ui(
     commands: &mut Vec<EditCommand>,
 ) {
     let height = RULER_H + STRIP_H + TRACK_H + 6.0;
-    let (rect, response) =
-        ui.allocate_exact_size(Vec2::new(ui.available_width(), height), Sense::click_and_drag());
-    response.widget_info(|| egui::WidgetInfo::labeled(egui::WidgetType::Slider, true, "Timeline"));
+    let (rect, response) = ui.allocate_exact_size(
+        Vec2::new(ui.available_width(), height),
+        Sense::click_and_drag(),
+    );
+    response.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Slider, true, "Timeline"));
     let frames = doc.frames();
     let axis = FrameAxis {
         left: rect.left() + PAD_X,
@@ -262,7 +291,9 @@ pub fn track_ui(
     {
         let key = key_at(pos);
         commands.push(EditCommand::SelectKey(key));
-        commands.push(EditCommand::SetPlayhead(key.unwrap_or_else(|| axis.frame_at(pos.x))));
+        commands.push(EditCommand::SetPlayhead(
+            key.unwrap_or_else(|| axis.frame_at(pos.x)),
+        ));
     }
 
     // Drawing.
@@ -277,7 +308,10 @@ pub fn track_ui(
         let major = f % label_every == 0;
         let h = if major { 8.0 } else { 4.0 };
         painter.line_segment(
-            [Pos2::new(x, ruler.bottom() - h), Pos2::new(x, ruler.bottom())],
+            [
+                Pos2::new(x, ruler.bottom() - h),
+                Pos2::new(x, ruler.bottom()),
+            ],
             Stroke::new(1.0, visuals.weak_text_color()),
         );
         if major {
@@ -321,21 +355,17 @@ pub fn track_ui(
             centre + Vec2::new(0.0, r),
             centre + Vec2::new(-r, 0.0),
         ];
-        let fill = if selected {
-            Color32::WHITE
-        } else {
-            KEY_COLOR
-        };
+        let fill = if selected { Color32::WHITE } else { KEY_COLOR };
         painter.add(egui::Shape::convex_polygon(
             pts,
             fill,
             Stroke::new(1.5, Color32::from_rgb(60, 40, 10)),
         ));
         let key_rect = Rect::from_center_size(centre, Vec2::splat(2.0 * r));
-        let key_response = ui.interact(key_rect, ui.id().with(("key", f)), Sense::hover());
+        let key_response = ui.interact(key_rect, ui.scope_id().with(("key", f)), Sense::hover());
         key_response.widget_info(|| {
             egui::WidgetInfo::selected(
-                egui::WidgetType::SelectableLabel,
+                egui::Role::ListItem,
                 true,
                 selected,
                 format!("Key at frame {f}"),
@@ -362,7 +392,9 @@ fn nice_step(frames: usize, labels_that_fit: f32) -> usize {
     #[allow(clippy::cast_precision_loss)]
     let raw = frames as f32 / labels_that_fit.max(1.0);
     let mut step = 1;
-    for s in [1, 2, 5, 10, 20, 25, 50, 100, 200, 250, 500, 1000, 2000, 5000, 10_000] {
+    for s in [
+        1, 2, 5, 10, 20, 25, 50, 100, 200, 250, 500, 1000, 2000, 5000, 10_000,
+    ] {
         step = s;
         #[allow(clippy::cast_precision_loss)]
         if s as f32 >= raw {

@@ -78,7 +78,11 @@ impl ViewportState {
     /// Fits the camera to every frame of the fill (or the pose on screen).
     pub fn frame_character(&mut self, doc: &Document, pose: &FramePose) {
         let (mut min, mut max) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
-        let all: &[Vec3] = doc.fill.global.as_deref().map_or(&pose.pos, |g: &GlobalMotion| &g.pos);
+        let all: &[Vec3] = doc
+            .fill
+            .global
+            .as_deref()
+            .map_or(&pose.pos, |g: &GlobalMotion| &g.pos);
         for p in all.iter().chain(&pose.pos) {
             min = min.min(*p);
             max = max.max(*p);
@@ -190,12 +194,36 @@ pub fn build_scene(
         let col = rgba([0.42, 0.45, 0.52], alpha);
         let w = if major { line_w * 1.3 } else { line_w };
         if t.abs() > 1e-4 {
-            s.segment(Vec3::new(t, 0.0, -half), Vec3::new(t, 0.0, half), (w, w), Shading::Flat, col);
-            s.segment(Vec3::new(-half, 0.0, t), Vec3::new(half, 0.0, t), (w, w), Shading::Flat, col);
+            s.segment(
+                Vec3::new(t, 0.0, -half),
+                Vec3::new(t, 0.0, half),
+                (w, w),
+                Shading::Flat,
+                col,
+            );
+            s.segment(
+                Vec3::new(-half, 0.0, t),
+                Vec3::new(half, 0.0, t),
+                (w, w),
+                Shading::Flat,
+                col,
+            );
         } else {
             let faint = rgba([0.42, 0.45, 0.52], 0.3);
-            s.segment(Vec3::new(0.0, 0.0, -half), Vec3::new(0.0, 0.0, 0.0), (w, w), Shading::Flat, faint);
-            s.segment(Vec3::new(-half, 0.0, 0.0), Vec3::new(0.0, 0.0, 0.0), (w, w), Shading::Flat, faint);
+            s.segment(
+                Vec3::new(0.0, 0.0, -half),
+                Vec3::new(0.0, 0.0, 0.0),
+                (w, w),
+                Shading::Flat,
+                faint,
+            );
+            s.segment(
+                Vec3::new(-half, 0.0, 0.0),
+                Vec3::new(0.0, 0.0, 0.0),
+                (w, w),
+                Shading::Flat,
+                faint,
+            );
         }
     }
     // Axes: X red, Y green, Z blue, half a metre.
@@ -206,7 +234,7 @@ pub fn build_scene(
         (Vec3::Z, [0.35, 0.55, 0.98]),
     ];
     for (dir, col) in axes {
-        let end = if dir == Vec3::Y { 0.5 } else { half };
+        let end = if dir == Vec3::Y { 0.25 } else { half };
         let a = Vec3::new(0.0, 0.002, 0.0);
         s.segment(a, a + dir * end, (aw, aw), Shading::Flat, rgba(col, 0.9));
     }
@@ -218,9 +246,17 @@ pub fn build_scene(
     // Contact shadow under the root.
     let root = pose.pos[0];
     let height = root.y.max(0.3);
-    s.ground_disc(root, Vec2::new(0.45, 0.38) * height.min(1.5), [0.0, 0.0, 0.0, 0.45]);
+    s.ground_disc(
+        root,
+        Vec2::new(0.45, 0.38) * height.min(1.5),
+        [0.0, 0.0, 0.0, 0.45],
+    );
 
-    let group_of = |j: usize| doc.anatomy.as_ref().and_then(|a| a.group.get(j).copied().flatten());
+    let group_of = |j: usize| {
+        doc.anatomy
+            .as_ref()
+            .and_then(|a| a.group.get(j).copied().flatten())
+    };
     let scale = (height / 0.95).clamp(0.2, 5.0);
     let (w_head, w_tail) = (0.024 * scale, 0.011 * scale);
     for j in 1..n {
@@ -228,13 +264,25 @@ pub fn build_scene(
             continue;
         };
         let col = group_color(group_of(j));
-        s.segment(pose.pos[parent], pose.pos[j], (w_head, w_tail), Shading::Bone, rgba(col, 1.0));
+        s.segment(
+            pose.pos[parent],
+            pose.pos[j],
+            (w_head, w_tail),
+            Shading::Bone,
+            rgba(col, 1.0),
+        );
     }
     for j in 0..n {
         if let Some(end) = doc.skeleton.joint(j).end_site {
             let tip = pose.pos[j] + pose.rot[j] * end;
             let col = group_color(group_of(j));
-            s.segment(pose.pos[j], tip, (w_head * 0.9, w_tail * 0.6), Shading::Bone, rgba(col, 1.0));
+            s.segment(
+                pose.pos[j],
+                tip,
+                (w_head * 0.9, w_tail * 0.6),
+                Shading::Bone,
+                rgba(col, 1.0),
+            );
         }
     }
     for (x, g) in points {
@@ -258,19 +306,19 @@ pub fn viewport_ui(
     doc: &Document,
     state: &mut ViewportState,
     gpu: bool,
+    pose: &FramePose,
     points: &[(Vec3, BodyGroup)],
     commands: &mut Vec<EditCommand>,
 ) {
     let rect = ui.available_rect_before_wrap();
     let response = ui
         .allocate_rect(rect, Sense::click_and_drag())
-        .on_hover_text_at_pointer("Drag: orbit · Shift/right drag: pan · scroll: zoom · click: select joint");
-    response.widget_info(|| {
-        egui::WidgetInfo::labeled(egui::WidgetType::Other, true, "3D viewport")
-    });
-    let pose = FramePose::of_document(doc);
+        .on_hover_text_at_pointer(
+            "Drag: orbit · Shift/right drag: pan · scroll: zoom · click: select joint",
+        );
+    response.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Canvas, true, "3D viewport"));
     if state.frame_requested {
-        state.frame_character(doc, &pose);
+        state.frame_character(doc, pose);
         state.frame_requested = false;
     }
 
@@ -296,7 +344,11 @@ pub fn viewport_ui(
     if response.clicked()
         && let Some(pointer) = response.interact_pointer_pos()
     {
-        commands.push(EditCommand::SelectJoint(pick_nearest(&screen, pointer, PICK_RADIUS_PT)));
+        commands.push(EditCommand::SelectJoint(pick_nearest(
+            &screen,
+            pointer,
+            PICK_RADIUS_PT,
+        )));
     }
 
     let painter = ui.painter_at(rect);
@@ -309,7 +361,7 @@ pub fn viewport_ui(
         ];
         let callback = ViewportCallback {
             clip_from_world: camera.clip_from_world(rect.aspect_ratio()),
-            vertices: build_scene(doc, &camera, &pose, points),
+            vertices: build_scene(doc, &camera, pose, points),
             size_px,
             background: BACKGROUND,
         };
@@ -338,7 +390,11 @@ pub fn viewport_ui(
     painter.text(
         rect.left_bottom() + Vec2::new(10.0, -8.0),
         egui::Align2::LEFT_BOTTOM,
-        format!("frame {} / {} · {key_or_fill}", doc.view.playhead, doc.frames() - 1),
+        format!(
+            "frame {} / {} · {key_or_fill}",
+            doc.view.playhead,
+            doc.frames() - 1
+        ),
         egui::FontId::monospace(13.0),
         Color32::from_gray(170),
     );
@@ -370,6 +426,10 @@ mod tests {
         assert_eq!(empty.len() % 6, 0, "whole quads");
         let with_points = build_scene(&doc, &cam, &pose, &[(Vec3::ONE, BodyGroup::LeftArm)]);
         assert_eq!(with_points.len(), empty.len() + 6);
-        assert!(empty.iter().all(|v| v.pos_in_world.iter().all(|c| c.is_finite())));
+        assert!(
+            empty
+                .iter()
+                .all(|v| v.pos_in_world.iter().all(|c| c.is_finite()))
+        );
     }
 }
