@@ -8,6 +8,7 @@ use thiserror::Error;
 
 use super::math::{
     is_finite_quat, is_finite_vec, make_sign_continuous, normalize_or_identity, slerp_shortest,
+    unit_or_normalized,
 };
 
 /// One full pose: what a keyframe holds.
@@ -54,7 +55,7 @@ pub struct Clip {
 
 impl Clip {
     /// A clip from per-frame root positions and `frames × joints` local rotations.
-    /// Rotations are normalised; non-finite values are refused.
+    /// Rotations are normalised (already-unit ones kept bit for bit); non-finite values are refused.
     pub fn new(
         num_joints: usize,
         fps: f32,
@@ -80,7 +81,7 @@ impl Clip {
                 frame: i / num_joints.max(1),
             });
         }
-        let rot_local = rot_local.into_iter().map(normalize_or_identity).collect();
+        let rot_local = rot_local.into_iter().map(unit_or_normalized).collect();
         Ok(Self {
             fps,
             num_joints,
@@ -198,7 +199,7 @@ impl Clip {
         }
     }
 
-    /// Overwrites one frame with a pose (its rotations normalised).
+    /// Overwrites one frame with a pose (rotations normalised, already-unit ones kept bit for bit).
     pub fn set_pose(&mut self, frame: usize, pose: &Pose) -> Result<(), ClipError> {
         if frame >= self.frames() {
             return Err(ClipError::OutOfRange {
@@ -223,7 +224,7 @@ impl Clip {
             .iter_mut()
             .zip(&pose.rot_local)
         {
-            *dst = normalize_or_identity(src);
+            *dst = unit_or_normalized(src);
         }
         Ok(())
     }

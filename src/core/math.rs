@@ -17,6 +17,21 @@ pub fn normalize_or_identity(q: Quat) -> Quat {
     }
 }
 
+/// Returns `q` unchanged when it is already unit to f32 precision, else [`normalize_or_identity`].
+///
+/// Unlike normalising, this is idempotent bit for bit, so a pose stored with it survives every
+/// later `Clip::new` / `Clip::set_pose` exactly (keyframes must come back unchanged).
+#[must_use]
+pub fn unit_or_normalized(q: Quat) -> Quat {
+    /// `|q|² − 1` below this is rounding noise (a few ulps), not a scale to remove.
+    const UNIT_TOLERANCE_SQ: f32 = 2e-6;
+    if (q.length_squared() - 1.0).abs() <= UNIT_TOLERANCE_SQ {
+        q
+    } else {
+        normalize_or_identity(q)
+    }
+}
+
 /// Returns `q` or `-q`, whichever is closer to `reference` (same rotation, continuous sign).
 #[must_use]
 pub fn align_sign(q: Quat, reference: Quat) -> Quat {
@@ -69,6 +84,28 @@ mod tests {
         );
         assert_eq!(
             normalize_or_identity(Quat::from_xyzw(f32::NAN, 0.0, 0.0, 1.0)),
+            Quat::IDENTITY
+        );
+    }
+
+    #[test]
+    fn unit_or_normalized_is_idempotent_bit_for_bit() {
+        // A fixed sweep of awkward scales and directions; plain normalising fails this for
+        // about a third of them, oscillating between neighbouring floats.
+        for i in 0..2000_u16 {
+            let f = f32::from(i);
+            let q = Quat::from_xyzw(
+                (f * 0.37).sin(),
+                (f * 1.13).cos(),
+                (f * 0.71).sin() * 3.0,
+                0.5 + f * 1e-3,
+            ) * (0.01 + f * 0.05);
+            let once = unit_or_normalized(q);
+            assert_eq!(unit_or_normalized(once), once, "sample {i}: {q:?}");
+            assert!((once.length() - 1.0).abs() < 1e-6, "sample {i}: {once:?}");
+        }
+        assert_eq!(
+            unit_or_normalized(Quat::from_xyzw(f32::NAN, 0.0, 0.0, 1.0)),
             Quat::IDENTITY
         );
     }
