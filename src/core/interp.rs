@@ -10,7 +10,8 @@ use thiserror::Error;
 
 use super::clip::ClipError;
 use super::math::{
-    EPS_LEN, align_sign, is_finite_quat, is_finite_vec, normalize_or_identity, slerp_shortest, unit_or_normalized,
+    EPS_LEN, align_sign, is_finite_quat, is_finite_vec, normalize_or_identity, slerp_shortest,
+    unit_or_normalized,
 };
 use super::{Clip, Pose, Skeleton};
 
@@ -24,7 +25,11 @@ pub enum KeyError {
     #[error("key frame {frame} is outside a clip of {frames} frames")]
     OutOfRange { frame: usize, frames: usize },
     #[error("the key at frame {frame} has {got} joint rotations, expected {expected}")]
-    WrongJointCount { frame: usize, expected: usize, got: usize },
+    WrongJointCount {
+        frame: usize,
+        expected: usize,
+        got: usize,
+    },
     #[error("the key at frame {frame} holds a non-finite value")]
     NonFinite { frame: usize },
     #[error("the key at frame {frame} has a zero-length rotation for joint {joint}")]
@@ -53,7 +58,11 @@ pub struct Keyframes {
 impl Keyframes {
     /// Validates and sorts keys for a clip of `frames` frames and `num_joints` joints. Rotations
     /// are normalised (already-unit ones are kept bit for bit).
-    pub fn new(frames: usize, num_joints: usize, keys: Vec<(usize, Pose)>) -> Result<Self, KeyError> {
+    pub fn new(
+        frames: usize,
+        num_joints: usize,
+        keys: Vec<(usize, Pose)>,
+    ) -> Result<Self, KeyError> {
         if keys.is_empty() {
             return Err(KeyError::Empty);
         }
@@ -65,7 +74,11 @@ impl Keyframes {
         if let Some(pair) = checked.windows(2).find(|p| p[0].0 == p[1].0) {
             return Err(KeyError::Duplicate { frame: pair[0].0 });
         }
-        Ok(Self { frames, num_joints, keys: checked })
+        Ok(Self {
+            frames,
+            num_joints,
+            keys: checked,
+        })
     }
 
     /// The poses of `clip` at `key_frames` (any order), for a clip of the same length.
@@ -171,7 +184,9 @@ impl Keyframes {
 
     /// Removes the key at `frame` and returns its pose; the last remaining key cannot be removed.
     pub fn remove(&mut self, frame: usize) -> Result<Pose, KeyError> {
-        let i = self.position(frame).map_err(|_| KeyError::NoKeyAt { frame })?;
+        let i = self
+            .position(frame)
+            .map_err(|_| KeyError::NoKeyAt { frame })?;
         if self.keys.len() == 1 {
             return Err(KeyError::LastKey { frame });
         }
@@ -180,12 +195,17 @@ impl Keyframes {
 
     /// Moves the key at `from` to the free frame `to` (moving a key onto itself does nothing).
     pub fn move_key(&mut self, from: usize, to: usize) -> Result<(), KeyError> {
-        let i = self.position(from).map_err(|_| KeyError::NoKeyAt { frame: from })?;
+        let i = self
+            .position(from)
+            .map_err(|_| KeyError::NoKeyAt { frame: from })?;
         if from == to {
             return Ok(());
         }
         if to >= self.frames {
-            return Err(KeyError::OutOfRange { frame: to, frames: self.frames });
+            return Err(KeyError::OutOfRange {
+                frame: to,
+                frames: self.frames,
+            });
         }
         if self.contains(to) {
             return Err(KeyError::Occupied { frame: to });
@@ -200,7 +220,10 @@ impl Keyframes {
     pub fn set_frames(&mut self, frames: usize) -> Result<(), KeyError> {
         let last = self.last_frame();
         if last >= frames {
-            return Err(KeyError::OutOfRange { frame: last, frames });
+            return Err(KeyError::OutOfRange {
+                frame: last,
+                frames,
+            });
         }
         self.frames = frames;
         Ok(())
@@ -225,21 +248,37 @@ pub fn key_frames_every(gap: usize, frames: usize) -> Result<Vec<usize>, KeyErro
     Ok(out)
 }
 
-fn checked_pose(frame: usize, pose: Pose, frames: usize, num_joints: usize) -> Result<Pose, KeyError> {
+fn checked_pose(
+    frame: usize,
+    pose: Pose,
+    frames: usize,
+    num_joints: usize,
+) -> Result<Pose, KeyError> {
     if frame >= frames {
         return Err(KeyError::OutOfRange { frame, frames });
     }
     if pose.rot_local.len() != num_joints {
-        return Err(KeyError::WrongJointCount { frame, expected: num_joints, got: pose.rot_local.len() });
+        return Err(KeyError::WrongJointCount {
+            frame,
+            expected: num_joints,
+            got: pose.rot_local.len(),
+        });
     }
     if !is_finite_vec(pose.root_pos) || !pose.rot_local.iter().all(|&q| is_finite_quat(q)) {
         return Err(KeyError::NonFinite { frame });
     }
-    if let Some(joint) = pose.rot_local.iter().position(|q| q.length_squared() < EPS_LEN * EPS_LEN) {
+    if let Some(joint) = pose
+        .rot_local
+        .iter()
+        .position(|q| q.length_squared() < EPS_LEN * EPS_LEN)
+    {
         return Err(KeyError::ZeroRotation { frame, joint });
     }
     let rot_local = pose.rot_local.into_iter().map(unit_or_normalized).collect();
-    Ok(Pose { root_pos: pose.root_pos, rot_local })
+    Ok(Pose {
+        root_pos: pose.root_pos,
+        rot_local,
+    })
 }
 
 /// Why an interpolator could not fill a clip.
@@ -275,17 +314,33 @@ pub trait Interpolator: Send + Sync {
     fn name(&self) -> &str;
 
     /// The full clip through `keys`.
-    fn fill(&self, skeleton: &Skeleton, keys: &Keyframes, frames: usize, fps: f32) -> Result<Clip, InterpError>;
+    fn fill(
+        &self,
+        skeleton: &Skeleton,
+        keys: &Keyframes,
+        frames: usize,
+        fps: f32,
+    ) -> Result<Clip, InterpError>;
 }
 
 /// The checks every [`Interpolator::fill`] starts with: joint counts agree, every key fits.
-pub fn check_fill_inputs(skeleton: &Skeleton, keys: &Keyframes, frames: usize) -> Result<(), InterpError> {
+pub fn check_fill_inputs(
+    skeleton: &Skeleton,
+    keys: &Keyframes,
+    frames: usize,
+) -> Result<(), InterpError> {
     if keys.num_joints() != skeleton.len() {
-        return Err(InterpError::JointCountMismatch { keys: keys.num_joints(), skeleton: skeleton.len() });
+        return Err(InterpError::JointCountMismatch {
+            keys: keys.num_joints(),
+            skeleton: skeleton.len(),
+        });
     }
     let last = keys.last_frame();
     if last >= frames {
-        return Err(InterpError::KeyOutOfRange { frame: last, frames });
+        return Err(InterpError::KeyOutOfRange {
+            frame: last,
+            frames,
+        });
     }
     Ok(())
 }
@@ -329,7 +384,13 @@ impl Interpolator for Lerp {
         "lerp"
     }
 
-    fn fill(&self, skeleton: &Skeleton, keys: &Keyframes, frames: usize, fps: f32) -> Result<Clip, InterpError> {
+    fn fill(
+        &self,
+        skeleton: &Skeleton,
+        keys: &Keyframes,
+        frames: usize,
+        fps: f32,
+    ) -> Result<Clip, InterpError> {
         check_fill_inputs(skeleton, keys, frames)?;
         let n = skeleton.len();
         let (mut root_pos, mut rot_local) = held_keys(keys, frames);
@@ -374,7 +435,13 @@ impl Interpolator for Cubic {
         "cubic"
     }
 
-    fn fill(&self, skeleton: &Skeleton, keys: &Keyframes, frames: usize, fps: f32) -> Result<Clip, InterpError> {
+    fn fill(
+        &self,
+        skeleton: &Skeleton,
+        keys: &Keyframes,
+        frames: usize,
+        fps: f32,
+    ) -> Result<Clip, InterpError> {
         check_fill_inputs(skeleton, keys, frames)?;
         let n = skeleton.len();
         let (mut root_pos, mut rot_local) = held_keys(keys, frames);
@@ -384,7 +451,8 @@ impl Interpolator for Cubic {
         let roots: Vec<Vec4> = keys.iter().map(|(_, p)| p.root_pos.extend(0.0)).collect();
         let root_tangents = tangents(&times, &roots);
         for_each_in_between(&key_frames, |k, t| {
-            root_pos[t] = hermite_segment(&times, &roots, &root_tangents, k, frame_f32(t)).truncate();
+            root_pos[t] =
+                hermite_segment(&times, &roots, &root_tangents, k, frame_f32(t)).truncate();
         });
 
         let mut aligned = Vec::with_capacity(keys.len());
@@ -424,7 +492,11 @@ fn tangents(times: &[f32], values: &[Vec4]) -> Vec<Vec4> {
     (0..values.len())
         .map(|k| {
             let (a, b) = (k.saturating_sub(1), (k + 1).min(last));
-            if a == b { Vec4::ZERO } else { (values[b] - values[a]) / (times[b] - times[a]) }
+            if a == b {
+                Vec4::ZERO
+            } else {
+                (values[b] - values[a]) / (times[b] - times[a])
+            }
         })
         .collect()
 }
@@ -494,11 +566,15 @@ mod tests {
         let n = test_humanoid().len();
         let rot_local = (0..n)
             .map(|j| {
-                let axis = Vec3::new(1.0, frame_f32(j) * 0.3, 0.5 - frame_f32(j % 3) * 0.4).normalize();
+                let axis =
+                    Vec3::new(1.0, frame_f32(j) * 0.3, 0.5 - frame_f32(j % 3) * 0.4).normalize();
                 Quat::from_axis_angle(axis, angle * (1.0 + 0.1 * frame_f32(j)))
             })
             .collect();
-        Pose { root_pos: root, rot_local }
+        Pose {
+            root_pos: root,
+            rot_local,
+        }
     }
 
     /// A smooth 40-frame clip on the test humanoid.
@@ -506,19 +582,28 @@ mod tests {
         let poses: Vec<Pose> = (0..40)
             .map(|t| {
                 let x = frame_f32(t) * 0.1;
-                pose(Vec3::new(x, 0.9 + 0.05 * (x * 3.0).sin(), x * x * 0.1), (x * 1.7).sin())
+                pose(
+                    Vec3::new(x, 0.9 + 0.05 * (x * 3.0).sin(), x * x * 0.1),
+                    (x * 1.7).sin(),
+                )
             })
             .collect();
         Clip::from_poses(&poses, test_humanoid().len(), FPS).unwrap()
     }
 
     fn all_methods() -> Vec<Box<dyn Interpolator>> {
-        BASELINE_NAMES.iter().map(|name| baseline(name).expect("registered")).collect()
+        BASELINE_NAMES
+            .iter()
+            .map(|name| baseline(name).expect("registered"))
+            .collect()
     }
 
     #[test]
     fn key_frames_every_matches_the_protocol() {
-        assert_eq!(key_frames_every(30, 128).unwrap(), vec![0, 30, 60, 90, 120, 127]);
+        assert_eq!(
+            key_frames_every(30, 128).unwrap(),
+            vec![0, 30, 60, 90, 120, 127]
+        );
         assert_eq!(key_frames_every(5, 128).unwrap().len(), 27);
         assert_eq!(key_frames_every(127, 128).unwrap(), vec![0, 127]);
         assert_eq!(key_frames_every(4, 1).unwrap(), vec![0]);
@@ -530,29 +615,57 @@ mod tests {
         let n = test_humanoid().len();
         let p = pose(Vec3::ZERO, 0.3);
         assert_eq!(Keyframes::new(10, n, vec![]), Err(KeyError::Empty));
-        assert_eq!(Keyframes::new(10, n, vec![(10, p.clone())]), Err(KeyError::OutOfRange { frame: 10, frames: 10 }));
+        assert_eq!(
+            Keyframes::new(10, n, vec![(10, p.clone())]),
+            Err(KeyError::OutOfRange {
+                frame: 10,
+                frames: 10
+            })
+        );
         assert_eq!(
             Keyframes::new(10, n + 1, vec![(0, p.clone())]),
-            Err(KeyError::WrongJointCount { frame: 0, expected: n + 1, got: n })
+            Err(KeyError::WrongJointCount {
+                frame: 0,
+                expected: n + 1,
+                got: n
+            })
         );
-        assert_eq!(Keyframes::new(10, n, vec![(4, p.clone()), (4, p.clone())]), Err(KeyError::Duplicate { frame: 4 }));
+        assert_eq!(
+            Keyframes::new(10, n, vec![(4, p.clone()), (4, p.clone())]),
+            Err(KeyError::Duplicate { frame: 4 })
+        );
         let mut bad = p.clone();
         bad.root_pos.y = f32::INFINITY;
-        assert_eq!(Keyframes::new(10, n, vec![(2, bad)]), Err(KeyError::NonFinite { frame: 2 }));
+        assert_eq!(
+            Keyframes::new(10, n, vec![(2, bad)]),
+            Err(KeyError::NonFinite { frame: 2 })
+        );
         let mut bad = p.clone();
         bad.rot_local[3] = Quat::from_xyzw(0.0, f32::NAN, 0.0, 1.0);
-        assert_eq!(Keyframes::new(10, n, vec![(2, bad)]), Err(KeyError::NonFinite { frame: 2 }));
+        assert_eq!(
+            Keyframes::new(10, n, vec![(2, bad)]),
+            Err(KeyError::NonFinite { frame: 2 })
+        );
         let mut bad = p.clone();
         bad.rot_local[5] = Quat::from_xyzw(0.0, 0.0, 0.0, 0.0);
-        assert_eq!(Keyframes::new(10, n, vec![(2, bad)]), Err(KeyError::ZeroRotation { frame: 2, joint: 5 }));
+        assert_eq!(
+            Keyframes::new(10, n, vec![(2, bad)]),
+            Err(KeyError::ZeroRotation { frame: 2, joint: 5 })
+        );
 
         let keys = Keyframes::new(10, n, vec![(7, p.clone()), (3, p.clone())]).unwrap();
         assert_eq!(keys.key_frames(), vec![3, 7], "keys come out sorted");
-        assert_eq!(keys.require_first_at_zero(), Err(KeyError::FirstNotAtZero { first: 3 }));
+        assert_eq!(
+            keys.require_first_at_zero(),
+            Err(KeyError::FirstNotAtZero { first: 3 })
+        );
         let mut scaled = p.clone();
-        scaled.rot_local[0] = scaled.rot_local[0] * 2.0;
+        scaled.rot_local[0] *= 2.0;
         let keys = Keyframes::new(10, n, vec![(0, scaled)]).unwrap();
-        assert!((keys.get(0).unwrap().rot_local[0].length() - 1.0).abs() < 1e-6, "rotations are normalised");
+        assert!(
+            (keys.get(0).unwrap().rot_local[0].length() - 1.0).abs() < 1e-6,
+            "rotations are normalised"
+        );
         assert_eq!(keys.require_first_at_zero(), Ok(()));
     }
 
@@ -563,16 +676,36 @@ mod tests {
         let p = clip.pose(20);
         assert_eq!(keys.insert(20, p.clone()), Ok(None));
         assert_eq!(keys.key_frames(), vec![0, 10, 20, 39]);
-        assert_eq!(keys.insert(20, clip.pose(21)), Ok(Some(p)), "insert on a keyed frame replaces");
+        assert_eq!(
+            keys.insert(20, clip.pose(21)),
+            Ok(Some(p)),
+            "insert on a keyed frame replaces"
+        );
         assert_eq!(keys.get(20), Some(&clip.pose(21)));
-        assert_eq!(keys.insert(40, clip.pose(0)), Err(KeyError::OutOfRange { frame: 40, frames: 40 }));
+        assert_eq!(
+            keys.insert(40, clip.pose(0)),
+            Err(KeyError::OutOfRange {
+                frame: 40,
+                frames: 40
+            })
+        );
 
         assert_eq!(keys.move_key(10, 20), Err(KeyError::Occupied { frame: 20 }));
         assert_eq!(keys.move_key(11, 12), Err(KeyError::NoKeyAt { frame: 11 }));
-        assert_eq!(keys.move_key(10, 40), Err(KeyError::OutOfRange { frame: 40, frames: 40 }));
+        assert_eq!(
+            keys.move_key(10, 40),
+            Err(KeyError::OutOfRange {
+                frame: 40,
+                frames: 40
+            })
+        );
         keys.move_key(10, 30).unwrap();
         assert_eq!(keys.key_frames(), vec![0, 20, 30, 39]);
-        assert_eq!(keys.get(30), Some(&clip.pose(10)), "the pose moves with its key");
+        assert_eq!(
+            keys.get(30),
+            Some(&clip.pose(10)),
+            "the pose moves with its key"
+        );
         keys.move_key(30, 30).unwrap();
 
         assert_eq!(keys.remove(5), Err(KeyError::NoKeyAt { frame: 5 }));
@@ -580,7 +713,13 @@ mod tests {
             keys.remove(frame).unwrap();
         }
         assert_eq!(keys.remove(39), Err(KeyError::LastKey { frame: 39 }));
-        assert_eq!(keys.set_frames(39), Err(KeyError::OutOfRange { frame: 39, frames: 39 }));
+        assert_eq!(
+            keys.set_frames(39),
+            Err(KeyError::OutOfRange {
+                frame: 39,
+                frames: 39
+            })
+        );
         keys.set_frames(60).unwrap();
         assert_eq!(keys.frames(), 60);
     }
@@ -596,13 +735,28 @@ mod tests {
             assert_eq!(out.fps(), FPS);
             for (t, key) in keys.iter() {
                 assert_eq!(&out.pose(t), key, "{}: key at frame {t}", method.name());
-                assert_eq!(out.pose(t), clip.pose(t), "{}: source frame {t}", method.name());
+                assert_eq!(
+                    out.pose(t),
+                    clip.pose(t),
+                    "{}: source frame {t}",
+                    method.name()
+                );
             }
             for t in 0..2 {
-                assert_eq!(out.pose(t), clip.pose(2), "{}: held before the first key", method.name());
+                assert_eq!(
+                    out.pose(t),
+                    clip.pose(2),
+                    "{}: held before the first key",
+                    method.name()
+                );
             }
             for t in 32..40 {
-                assert_eq!(out.pose(t), clip.pose(31), "{}: held after the last key", method.name());
+                assert_eq!(
+                    out.pose(t),
+                    clip.pose(31),
+                    "{}: held after the last key",
+                    method.name()
+                );
             }
         }
     }
@@ -628,14 +782,33 @@ mod tests {
         for method in all_methods() {
             assert_eq!(
                 method.fill(&s, &keys, 39, FPS).unwrap_err(),
-                InterpError::KeyOutOfRange { frame: 39, frames: 39 }
+                InterpError::KeyOutOfRange {
+                    frame: 39,
+                    frames: 39
+                }
             );
-            assert!(matches!(method.fill(&s, &keys, 40, 0.0), Err(InterpError::Clip { .. })));
-            let small = Keyframes::new(5, 2, vec![(0, Pose { root_pos: Vec3::ZERO, rot_local: vec![Quat::IDENTITY; 2] })])
-                .unwrap();
+            assert!(matches!(
+                method.fill(&s, &keys, 40, 0.0),
+                Err(InterpError::Clip { .. })
+            ));
+            let small = Keyframes::new(
+                5,
+                2,
+                vec![(
+                    0,
+                    Pose {
+                        root_pos: Vec3::ZERO,
+                        rot_local: vec![Quat::IDENTITY; 2],
+                    },
+                )],
+            )
+            .unwrap();
             assert_eq!(
                 method.fill(&s, &small, 5, FPS).unwrap_err(),
-                InterpError::JointCountMismatch { keys: 2, skeleton: s.len() }
+                InterpError::JointCountMismatch {
+                    keys: 2,
+                    skeleton: s.len()
+                }
             );
             // A longer output than the keys' own clip is allowed: the tail holds the last key.
             assert_eq!(method.fill(&s, &keys, 50, FPS).unwrap().frames(), 50);
@@ -655,7 +828,10 @@ mod tests {
             // Both keys turn about the same axis, so the SLERP midpoint is the mean angle.
             let mid = pose(Vec3::ZERO, 0.5).rot_local[j];
             let got = out.frame_rotations(5)[j];
-            assert!((Vec4::from(got) - Vec4::from(mid)).length() < 1e-5, "joint {j}: {got:?} vs {mid:?}");
+            assert!(
+                (Vec4::from(got) - Vec4::from(mid)).length() < 1e-5,
+                "joint {j}: {got:?} vs {mid:?}"
+            );
         }
     }
 
@@ -664,16 +840,24 @@ mod tests {
         let s = test_humanoid();
         // Uneven key spacing: tangents must account for the interval lengths.
         let key_frames = [0_usize, 3, 11, 12, 30, 47];
-        let line = |t: usize| Vec3::new(0.5, 0.9, -1.0) + Vec3::new(0.02, -0.01, 0.035) * frame_f32(t);
+        let line =
+            |t: usize| Vec3::new(0.5, 0.9, -1.0) + Vec3::new(0.02, -0.01, 0.035) * frame_f32(t);
         let keys = Keyframes::new(
             48,
             s.len(),
-            key_frames.iter().map(|&t| (t, pose(line(t), 0.1))).collect(),
+            key_frames
+                .iter()
+                .map(|&t| (t, pose(line(t), 0.1)))
+                .collect(),
         )
         .unwrap();
         let out = Cubic.fill(&s, &keys, 48, FPS).unwrap();
         for t in 0..48 {
-            assert!((out.root_positions()[t] - line(t)).length() < 1e-5, "frame {t}: {:?}", out.root_positions()[t]);
+            assert!(
+                (out.root_positions()[t] - line(t)).length() < 1e-5,
+                "frame {t}: {:?}",
+                out.root_positions()[t]
+            );
         }
     }
 
@@ -681,7 +865,10 @@ mod tests {
     fn second_difference(clip: &Clip, joint: usize, t: usize) -> (f32, f32) {
         let p = clip.root_positions();
         let q = |t: usize| Vec4::from(clip.frame_rotations(t)[joint]);
-        ((p[t + 1] - 2.0 * p[t] + p[t - 1]).length(), (q(t + 1) - 2.0 * q(t) + q(t - 1)).length())
+        (
+            (p[t + 1] - 2.0 * p[t] + p[t - 1]).length(),
+            (q(t + 1) - 2.0 * q(t) + q(t - 1)).length(),
+        )
     }
 
     /// Whether every interior key of `clip` is free of velocity kinks: a C1 curve's second
@@ -691,8 +878,12 @@ mod tests {
         key_frames[1..key_frames.len() - 1].iter().all(|&k| {
             (0..clip.num_joints()).all(|j| {
                 let at = second_difference(clip, j, k);
-                let (before, after) = (second_difference(clip, j, k - 1), second_difference(clip, j, k + 1));
-                at.0 <= 2.0 * before.0.max(after.0) + 1e-6 && at.1 <= 2.0 * before.1.max(after.1) + 1e-6
+                let (before, after) = (
+                    second_difference(clip, j, k - 1),
+                    second_difference(clip, j, k + 1),
+                );
+                at.0 <= 2.0 * before.0.max(after.0) + 1e-6
+                    && at.1 <= 2.0 * before.1.max(after.1) + 1e-6
             })
         })
     }
@@ -718,8 +909,14 @@ mod tests {
         .unwrap();
         let lerp = Lerp.fill(&s, &keys, 40, FPS).unwrap();
         let cubic = Cubic.fill(&s, &keys, 40, FPS).unwrap();
-        assert!(smooth_at_keys(&cubic, &key_frames), "cubic has a velocity kink at a key");
-        assert!(!smooth_at_keys(&lerp, &key_frames), "the kink test must catch LERP's corners");
+        assert!(
+            smooth_at_keys(&cubic, &key_frames),
+            "cubic has a velocity kink at a key"
+        );
+        assert!(
+            !smooth_at_keys(&lerp, &key_frames),
+            "the kink test must catch LERP's corners"
+        );
 
         // On the continuous curves the one-sided derivatives at a key agree as dt → 0: the root
         // spline, and the normalised rotation spline (which also hits the key's angular velocity).
@@ -735,7 +932,10 @@ mod tests {
             let (before, after) = (times[k] - dt, times[k] + dt);
             let left = (roots[k] - hermite_segment(&times, &roots, &root_m, k - 1, before)) / dt;
             let right = (hermite_segment(&times, &roots, &root_m, k, after) - roots[k]) / dt;
-            assert!((left - root_m[k]).length() < 2e-3 && (right - root_m[k]).length() < 2e-3, "root at key {k}");
+            assert!(
+                (left - root_m[k]).length() < 2e-3 && (right - root_m[k]).length() < 2e-3,
+                "root at key {k}"
+            );
             let q = rot_values[k];
             let left = (q - unit(hermite_segment(&times, &rot_values, &rot_m, k - 1, before))) / dt;
             let right = (unit(hermite_segment(&times, &rot_values, &rot_m, k, after)) - q) / dt;
@@ -759,12 +959,21 @@ mod tests {
         let keys = Keyframes::new(21, s.len(), vec![(0, a), (10, b.clone()), (20, c)]).unwrap();
         for method in all_methods() {
             let out = method.fill(&s, &keys, 21, FPS).unwrap();
-            assert_eq!(out.pose(10), b, "{}: the key keeps its own sign", method.name());
+            assert_eq!(
+                out.pose(10),
+                b,
+                "{}: the key keeps its own sign",
+                method.name()
+            );
             for t in [3_usize, 5, 7, 13, 15, 17] {
                 let expected = pose(Vec3::ZERO, 0.2 + 0.04 * frame_f32(t)).rot_local;
                 for (j, (got, want)) in out.frame_rotations(t).iter().zip(&expected).enumerate() {
                     // Short way round: close to the evenly turned pose, never the long way.
-                    assert!(got.angle_between(*want) < 0.02, "{} frame {t} joint {j}", method.name());
+                    assert!(
+                        got.angle_between(*want) < 0.02,
+                        "{} frame {t} joint {j}",
+                        method.name()
+                    );
                 }
             }
         }
@@ -774,24 +983,53 @@ mod tests {
     fn identical_and_opposite_quaternions_give_no_nan() {
         let s = test_humanoid();
         let n = s.len();
-        let same = Pose { root_pos: Vec3::ZERO, rot_local: vec![Quat::from_rotation_z(0.3); n] };
-        let negated = Pose { root_pos: Vec3::ONE, rot_local: vec![-Quat::from_rotation_z(0.3); n] };
-        let half_turn = Pose { root_pos: Vec3::ZERO, rot_local: vec![Quat::from_rotation_x(std::f32::consts::PI); n] };
+        let same = Pose {
+            root_pos: Vec3::ZERO,
+            rot_local: vec![Quat::from_rotation_z(0.3); n],
+        };
+        let negated = Pose {
+            root_pos: Vec3::ONE,
+            rot_local: vec![-Quat::from_rotation_z(0.3); n],
+        };
+        let half_turn = Pose {
+            root_pos: Vec3::ZERO,
+            rot_local: vec![Quat::from_rotation_x(std::f32::consts::PI); n],
+        };
         let keys = Keyframes::new(
             30,
             n,
-            vec![(0, same.clone()), (5, same.clone()), (10, negated), (20, Pose { rot_local: vec![Quat::IDENTITY; n], ..same }), (29, half_turn)],
+            vec![
+                (0, same.clone()),
+                (5, same.clone()),
+                (10, negated),
+                (
+                    20,
+                    Pose {
+                        rot_local: vec![Quat::IDENTITY; n],
+                        ..same
+                    },
+                ),
+                (29, half_turn),
+            ],
         )
         .unwrap();
         for method in all_methods() {
             let out = method.fill(&s, &keys, 30, FPS).unwrap();
             for (i, q) in out.rotations().iter().enumerate() {
-                assert!(is_finite_quat(*q) && (q.length() - 1.0).abs() < 1e-5, "{} entry {i}: {q:?}", method.name());
+                assert!(
+                    is_finite_quat(*q) && (q.length() - 1.0).abs() < 1e-5,
+                    "{} entry {i}: {q:?}",
+                    method.name()
+                );
             }
             // Keys 0 and 5 are equal and frame 0 has a one-sided tangent of zero: nothing moves.
             for t in 1..5 {
                 for q in out.frame_rotations(t) {
-                    assert!(q.angle_between(Quat::from_rotation_z(0.3)) < 1e-3, "{} frame {t}", method.name());
+                    assert!(
+                        q.angle_between(Quat::from_rotation_z(0.3)) < 1e-3,
+                        "{} frame {t}",
+                        method.name()
+                    );
                 }
             }
         }
