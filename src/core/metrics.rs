@@ -41,7 +41,10 @@ pub fn keyframe_centre(gt: &GlobalMotion, key_frames: &[usize]) -> DVec3 {
     if key_frames.is_empty() {
         return DVec3::ZERO;
     }
-    let sum: DVec3 = key_frames.iter().map(|&t| gt.frame_pos(t)[0].as_dvec3()).sum();
+    let sum: DVec3 = key_frames
+        .iter()
+        .map(|&t| gt.frame_pos(t)[0].as_dvec3())
+        .sum();
     #[allow(clippy::cast_precision_loss)]
     let count = key_frames.len() as f64;
     sum / count
@@ -51,8 +54,12 @@ pub fn keyframe_centre(gt: &GlobalMotion, key_frames: &[usize]) -> DVec3 {
 #[must_use]
 pub fn l2p(pred: &GlobalMotion, gt: &GlobalMotion, frames: &[usize]) -> f64 {
     mean_over(frames, |t| {
-        let sq: f64 =
-            pred.frame_pos(t).iter().zip(gt.frame_pos(t)).map(|(a, b)| (a.as_dvec3() - b.as_dvec3()).length_squared()).sum();
+        let sq: f64 = pred
+            .frame_pos(t)
+            .iter()
+            .zip(gt.frame_pos(t))
+            .map(|(a, b)| (a.as_dvec3() - b.as_dvec3()).length_squared())
+            .sum();
         sq.sqrt()
     })
 }
@@ -61,13 +68,22 @@ pub fn l2p(pred: &GlobalMotion, gt: &GlobalMotion, frames: &[usize]) -> f64 {
 #[must_use]
 pub fn l2q(pred: &GlobalMotion, gt: &GlobalMotion, frames: &[usize]) -> f64 {
     mean_over(frames, |t| {
-        let sq: f64 = pred.frame_rot(t).iter().zip(gt.frame_rot(t)).map(|(a, b)| quat_dist_sq(*a, *b)).sum();
+        let sq: f64 = pred
+            .frame_rot(t)
+            .iter()
+            .zip(gt.frame_rot(t))
+            .map(|(a, b)| quat_dist_sq(*a, *b))
+            .sum();
         sq.sqrt()
     })
 }
 
 fn quat_dist_sq(a: Quat, b: Quat) -> f64 {
-    a.to_array().iter().zip(b.to_array()).map(|(x, y)| (f64::from(*x) - f64::from(y)).powi(2)).sum()
+    a.to_array()
+        .iter()
+        .zip(b.to_array())
+        .map(|(x, y)| (f64::from(*x) - f64::from(y)).powi(2))
+        .sum()
 }
 
 fn mean_over(frames: &[usize], per_frame: impl Fn(usize) -> f64) -> f64 {
@@ -115,7 +131,9 @@ pub struct NpssReference {
 
 impl std::fmt::Debug for Npss {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Npss").field("frames", &self.frames).finish_non_exhaustive()
+        f.debug_struct("Npss")
+            .field("frames", &self.frames)
+            .finish_non_exhaustive()
     }
 }
 
@@ -134,7 +152,11 @@ impl Npss {
     /// Cumulative normalised power spectra and total powers of `features` (`frames × dims`).
     fn spectra(&self, features: &[f64], dims: usize) -> (Vec<f64>, Vec<f64>) {
         let frames = self.frames;
-        assert_eq!(features.len(), frames * dims, "NPSS features must be frames × dims");
+        assert_eq!(
+            features.len(),
+            frames * dims,
+            "NPSS features must be frames × dims"
+        );
         let mut cdf = vec![0.0; dims * frames];
         let mut total = vec![0.0; dims];
         let mut buffer = vec![Complex::new(0.0, 0.0); frames];
@@ -177,7 +199,11 @@ impl Npss {
         let mut weight = 0.0;
         for d in 0..dims {
             let row = d * frames..(d + 1) * frames;
-            let emd: f64 = cdf_pred[row.clone()].iter().zip(&reference.cdf[row]).map(|(a, b)| (a - b).abs()).sum();
+            let emd: f64 = cdf_pred[row.clone()]
+                .iter()
+                .zip(&reference.cdf[row])
+                .map(|(a, b)| (a - b).abs())
+                .sum();
             weighted += emd * reference.total[d];
             weight += reference.total[d];
         }
@@ -194,11 +220,24 @@ impl Npss {
 /// All three metrics of one window. `key_frames` fix the centring offset; L2P and L2Q average
 /// over `scored_frames` (all frames for METHOD §6); NPSS always uses the whole window.
 #[must_use]
-pub fn window_metrics(pred: &GlobalMotion, gt: &GlobalMotion, key_frames: &[usize], scored_frames: &[usize]) -> Metrics {
+pub fn window_metrics(
+    pred: &GlobalMotion,
+    gt: &GlobalMotion,
+    key_frames: &[usize],
+    scored_frames: &[usize],
+) -> Metrics {
     let centre = keyframe_centre(gt, key_frames);
     let dims = gt.num_joints * NPSS_FEATURES_PER_JOINT;
-    let npss = Npss::new(gt.frames()).compute(&npss_features(gt, centre), &npss_features(pred, centre), dims);
-    Metrics { l2p: l2p(pred, gt, scored_frames), l2q: l2q(pred, gt, scored_frames), npss }
+    let npss = Npss::new(gt.frames()).compute(
+        &npss_features(gt, centre),
+        &npss_features(pred, centre),
+        dims,
+    );
+    Metrics {
+        l2p: l2p(pred, gt, scored_frames),
+        l2q: l2q(pred, gt, scored_frames),
+        npss,
+    }
 }
 
 #[cfg(test)]
@@ -210,7 +249,11 @@ mod tests {
     use super::*;
 
     fn motion(pos: Vec<Vec3>, rot: Vec<Quat>, num_joints: usize) -> GlobalMotion {
-        GlobalMotion { num_joints, pos, rot }
+        GlobalMotion {
+            num_joints,
+            pos,
+            rot,
+        }
     }
 
     fn close(a: f64, b: f64) -> bool {
@@ -225,16 +268,31 @@ mod tests {
         let gt = motion(vec![Vec3::ZERO, Vec3::ZERO], id.clone(), 1);
         let pred = motion(vec![Vec3::ZERO, Vec3::new(3.0, 4.0, 0.0)], id, 1);
         assert!(close(l2p(&pred, &gt, &[0, 1]), 2.5));
-        assert!(close(l2p(&pred, &gt, &[1]), 5.0), "only the scored frames count");
+        assert!(
+            close(l2p(&pred, &gt, &[1]), 5.0),
+            "only the scored frames count"
+        );
 
         // 2 frames, 2 joints; ground truth away from the origin (the keyframe offset cancels).
         // Frame 0: errors (1, 2, 2) and (0, 0, 0): √(1 + 4 + 4 + 0) = 3.
         // Frame 1: errors (1, 0, 0) and (0, 1, 0): √(1 + 1) = √2.   L2P = (3 + √2) / 2.
-        let g = [Vec3::new(5.0, 1.0, -2.0), Vec3::new(5.0, 2.0, -2.0), Vec3::new(6.0, 1.0, -2.0), Vec3::new(6.0, 2.0, -2.0)];
+        let g = [
+            Vec3::new(5.0, 1.0, -2.0),
+            Vec3::new(5.0, 2.0, -2.0),
+            Vec3::new(6.0, 1.0, -2.0),
+            Vec3::new(6.0, 2.0, -2.0),
+        ];
         let e = [Vec3::new(1.0, 2.0, 2.0), Vec3::ZERO, Vec3::X, Vec3::Y];
         let gt = motion(g.to_vec(), vec![Quat::IDENTITY; 4], 2);
-        let pred = motion(g.iter().zip(&e).map(|(a, b)| *a + *b).collect(), vec![Quat::IDENTITY; 4], 2);
-        assert!(close(l2p(&pred, &gt, &[0, 1]), (3.0 + 2.0_f64.sqrt()) / 2.0));
+        let pred = motion(
+            g.iter().zip(&e).map(|(a, b)| *a + *b).collect(),
+            vec![Quat::IDENTITY; 4],
+            2,
+        );
+        assert!(close(
+            l2p(&pred, &gt, &[0, 1]),
+            (3.0 + 2.0_f64.sqrt()) / 2.0
+        ));
     }
 
     #[test]
@@ -246,7 +304,10 @@ mod tests {
         let gt = motion(vec![Vec3::ZERO; 2], vec![Quat::IDENTITY; 2], 1);
         let half_turn = Quat::from_xyzw(1.0, 0.0, 0.0, 0.0);
         let pred = motion(vec![Vec3::ZERO; 2], vec![half_turn, -Quat::IDENTITY], 1);
-        assert!(close(l2q(&pred, &gt, &[0, 1]), (2.0_f64.sqrt() + 2.0) / 2.0));
+        assert!(close(
+            l2q(&pred, &gt, &[0, 1]),
+            (2.0_f64.sqrt() + 2.0) / 2.0
+        ));
         assert!(close(l2q(&gt, &gt, &[0, 1]), 0.0));
     }
 
@@ -274,7 +335,9 @@ mod tests {
     /// `frames × dims` features from per-dimension functions of the frame index.
     #[allow(clippy::cast_precision_loss)]
     fn features(frames: usize, dims: &[&dyn Fn(f64) -> f64]) -> Vec<f64> {
-        (0..frames).flat_map(|t| dims.iter().map(move |f| f(t as f64))).collect()
+        (0..frames)
+            .flat_map(|t| dims.iter().map(move |f| f(t as f64)))
+            .collect()
     }
 
     #[test]
@@ -292,20 +355,34 @@ mod tests {
         let gt = features(8, &[&|t| (2.0 * PI * t / 8.0).cos()]);
         let pred = features(8, &[&|t| (4.0 * PI * t / 8.0).cos()]);
         let npss = Npss::new(8);
-        assert!(close(npss.compute(&gt, &pred, 1), 1.0), "{}", npss.compute(&gt, &pred, 1));
+        assert!(
+            close(npss.compute(&gt, &pred, 1), 1.0),
+            "{}",
+            npss.compute(&gt, &pred, 1)
+        );
 
         // Add a constant feature 1, predicted exactly: bin 0 holds 8, power 64, EMD 0.
         // Weighted: (0·64 + 1·32) / (64 + 32) = 1/3.
         let gt = features(8, &[&|_| 1.0, &|t| (2.0 * PI * t / 8.0).cos()]);
         let pred = features(8, &[&|_| 1.0, &|t| (4.0 * PI * t / 8.0).cos()]);
-        assert!(close(npss.compute(&gt, &pred, 2), 1.0 / 3.0), "{}", npss.compute(&gt, &pred, 2));
+        assert!(
+            close(npss.compute(&gt, &pred, 2), 1.0 / 3.0),
+            "{}",
+            npss.compute(&gt, &pred, 2)
+        );
     }
 
     #[test]
     fn npss_ignores_circular_time_shifts_and_silent_features() {
         // |FFT|² does not see a circular shift: NPSS is a spectrum metric, not a pose metric.
-        let gt = features(8, &[&|t| (2.0 * PI * t / 8.0).sin() + 0.5 * (6.0 * PI * t / 8.0).cos()]);
-        let shifted = features(8, &[&|t| (2.0 * PI * (t + 3.0) / 8.0).sin() + 0.5 * (6.0 * PI * (t + 3.0) / 8.0).cos()]);
+        let gt = features(
+            8,
+            &[&|t| (2.0 * PI * t / 8.0).sin() + 0.5 * (6.0 * PI * t / 8.0).cos()],
+        );
+        let shifted = features(
+            8,
+            &[&|t| (2.0 * PI * (t + 3.0) / 8.0).sin() + 0.5 * (6.0 * PI * (t + 3.0) / 8.0).cos()],
+        );
         let npss = Npss::new(8);
         assert!(close(npss.compute(&gt, &shifted, 1), 0.0));
         // A feature with no ground-truth power has weight 0, whatever is predicted for it.
@@ -319,8 +396,12 @@ mod tests {
 
     #[test]
     fn window_metrics_are_zero_for_a_perfect_prediction() {
-        let pos: Vec<Vec3> = (0..20_u8).map(|i| Vec3::new(f32::from(i) * 0.1, 1.0, 0.0)).collect();
-        let rot: Vec<Quat> = (0..20_u8).map(|i| Quat::from_rotation_y(f32::from(i) * 0.05)).collect();
+        let pos: Vec<Vec3> = (0..20_u8)
+            .map(|i| Vec3::new(f32::from(i) * 0.1, 1.0, 0.0))
+            .collect();
+        let rot: Vec<Quat> = (0..20_u8)
+            .map(|i| Quat::from_rotation_y(f32::from(i) * 0.05))
+            .collect();
         let gt = motion(pos, rot, 2);
         let all: Vec<usize> = (0..10).collect();
         assert_eq!(window_metrics(&gt, &gt, &[0, 9], &all), Metrics::default());
