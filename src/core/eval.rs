@@ -12,7 +12,9 @@ use thiserror::Error;
 use super::clip::ClipError;
 use super::interp::{InterpError, Interpolator, KeyError, Keyframes, key_frames_every};
 use super::kinematics::fk_clip;
-use super::metrics::{Metrics, NPSS_FEATURES_PER_JOINT, Npss, keyframe_centre, l2p, l2q, npss_features};
+use super::metrics::{
+    Metrics, NPSS_FEATURES_PER_JOINT, Npss, keyframe_centre, l2p, l2q, npss_features,
+};
 use super::{Clip, Skeleton};
 
 /// The protocol's frame rate.
@@ -46,27 +48,49 @@ impl EvalClip {
     ) -> Result<Self, EvalError> {
         let name = name.into();
         if clip.num_joints() != skeleton.len() {
-            return Err(EvalError::JointCountMismatch { name, skeleton: skeleton.len(), clip: clip.num_joints() });
+            return Err(EvalError::JointCountMismatch {
+                name,
+                skeleton: skeleton.len(),
+                clip: clip.num_joints(),
+            });
         }
         let source = match source_fps {
-            Some(fps) => relabelled(clip, fps).map_err(|source| EvalError::Clip { name: name.clone(), source })?,
+            Some(fps) => relabelled(clip, fps).map_err(|source| EvalError::Clip {
+                name: name.clone(),
+                source,
+            })?,
             None => clip.clone(),
         };
         if !(eval_fps.is_finite() && eval_fps > 0.0) {
-            return Err(EvalError::BadConfig { reason: format!("evaluation frame rate must be positive, got {eval_fps}") });
+            return Err(EvalError::BadConfig {
+                reason: format!("evaluation frame rate must be positive, got {eval_fps}"),
+            });
         }
         let frame_step = source.fps() / eval_fps;
         let mut clip = source.resampled(eval_fps);
         clip.make_sign_continuous();
-        Ok(Self { name, skeleton, clip, metres_per_unit, frame_step })
+        Ok(Self {
+            name,
+            skeleton,
+            clip,
+            metres_per_unit,
+            frame_step,
+        })
     }
 }
 
 /// The same frames with a different frame rate.
 fn relabelled(clip: &Clip, fps: f32) -> Result<Clip, ClipError> {
-    let out = Clip::new(clip.num_joints(), fps, clip.root_positions().to_vec(), clip.rotations().to_vec())?;
+    let out = Clip::new(
+        clip.num_joints(),
+        fps,
+        clip.root_positions().to_vec(),
+        clip.rotations().to_vec(),
+    )?;
     if clip.has_local_offsets() {
-        let offsets = (0..clip.frames()).flat_map(|t| clip.frame_offsets(t).unwrap_or_default().iter().copied()).collect();
+        let offsets = (0..clip.frames())
+            .flat_map(|t| clip.frame_offsets(t).unwrap_or_default().iter().copied())
+            .collect();
         return out.with_local_offsets(offsets);
     }
     Ok(out)
@@ -92,7 +116,14 @@ pub struct EvalConfig {
 
 impl Default for EvalConfig {
     fn default() -> Self {
-        Self { window_len: 128, num_windows: 64, seed: 1000, gaps: vec![5, 15, 30], fps: EVAL_FPS, include_keyframes: true }
+        Self {
+            window_len: 128,
+            num_windows: 64,
+            seed: 1000,
+            gaps: vec![5, 15, 30],
+            fps: EVAL_FPS,
+            include_keyframes: true,
+        }
     }
 }
 
@@ -102,9 +133,17 @@ pub enum EvalError {
     #[error("bad evaluation settings: {reason}")]
     BadConfig { reason: String },
     #[error("{name}: the skeleton has {skeleton} joints but the clip has {clip}")]
-    JointCountMismatch { name: String, skeleton: usize, clip: usize },
+    JointCountMismatch {
+        name: String,
+        skeleton: usize,
+        clip: usize,
+    },
     #[error("{name}: the clip is at {fps} fps, the evaluation at {expected} fps")]
-    WrongFps { name: String, fps: f32, expected: f32 },
+    WrongFps {
+        name: String,
+        fps: f32,
+        expected: f32,
+    },
     #[error("{name}: {source}")]
     Clip { name: String, source: ClipError },
     #[error("no clip has {window_len} frames at the evaluation frame rate ({clips} clips given)")]
@@ -114,9 +153,18 @@ pub enum EvalError {
     #[error("two interpolators are called `{name}`")]
     DuplicateMethod { name: String },
     #[error("{name} window at frame {start_frame}: {source}")]
-    Keys { name: String, start_frame: usize, source: KeyError },
+    Keys {
+        name: String,
+        start_frame: usize,
+        source: KeyError,
+    },
     #[error("{method} on the {name} window at frame {start_frame}: {source}")]
-    Fill { method: String, name: String, start_frame: usize, source: InterpError },
+    Fill {
+        method: String,
+        name: String,
+        start_frame: usize,
+        source: InterpError,
+    },
 }
 
 /// A window: clip index and first frame (at the evaluation frame rate).
@@ -133,8 +181,15 @@ pub struct Window {
 /// in `0..=frames − window_len`. A `ChaCha8Rng` seeded with `seed` makes the draw repeat exactly
 /// on every machine. Returns no windows when no clip is long enough.
 #[must_use]
-pub fn draw_windows(clip_frames: &[usize], window_len: usize, count: usize, seed: u64) -> Vec<Window> {
-    let eligible: Vec<usize> = (0..clip_frames.len()).filter(|&c| clip_frames[c] >= window_len).collect();
+pub fn draw_windows(
+    clip_frames: &[usize],
+    window_len: usize,
+    count: usize,
+    seed: u64,
+) -> Vec<Window> {
+    let eligible: Vec<usize> = (0..clip_frames.len())
+        .filter(|&c| clip_frames[c] >= window_len)
+        .collect();
     if eligible.is_empty() {
         return Vec::new();
     }
@@ -157,6 +212,39 @@ pub struct EvalRow {
     pub l2p: f64,
     pub l2q: f64,
     pub npss: f64,
+}
+
+/// One of the three metrics, for tables and plots.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Metric {
+    L2p,
+    L2q,
+    Npss,
+}
+
+impl Metric {
+    pub const ALL: [Self; 3] = [Self::L2p, Self::L2q, Self::Npss];
+
+    /// Column heading, with the unit where there is one.
+    #[must_use]
+    pub fn label(self) -> &'static str {
+        match self {
+            Self::L2p => "L2P (m)",
+            Self::L2q => "L2Q",
+            Self::Npss => "NPSS",
+        }
+    }
+}
+
+impl EvalRow {
+    #[must_use]
+    pub fn value(&self, metric: Metric) -> f64 {
+        match metric {
+            Metric::L2p => self.l2p,
+            Metric::L2q => self.l2q,
+            Metric::Npss => self.npss,
+        }
+    }
 }
 
 /// Where a window came from, enough to find it again in the source file.
@@ -185,7 +273,11 @@ pub struct EvalReport {
 }
 
 /// Runs the protocol: every method on the same windows and keys, mean metrics per (method, gap).
-pub fn evaluate(clips: &[EvalClip], methods: &[&dyn Interpolator], config: &EvalConfig) -> Result<EvalReport, EvalError> {
+pub fn evaluate(
+    clips: &[EvalClip],
+    methods: &[&dyn Interpolator],
+    config: &EvalConfig,
+) -> Result<EvalReport, EvalError> {
     evaluate_with_progress(clips, methods, config, &mut |_, _| {})
 }
 
@@ -201,22 +293,46 @@ pub fn evaluate_with_progress(
     let mut notes = Vec::new();
     for c in clips {
         if c.clip.num_joints() != c.skeleton.len() {
-            return Err(EvalError::JointCountMismatch { name: c.name.clone(), skeleton: c.skeleton.len(), clip: c.clip.num_joints() });
+            return Err(EvalError::JointCountMismatch {
+                name: c.name.clone(),
+                skeleton: c.skeleton.len(),
+                clip: c.clip.num_joints(),
+            });
         }
         if (c.clip.fps() - config.fps).abs() > 1e-3 {
-            return Err(EvalError::WrongFps { name: c.name.clone(), fps: c.clip.fps(), expected: config.fps });
+            return Err(EvalError::WrongFps {
+                name: c.name.clone(),
+                fps: c.clip.fps(),
+                expected: config.fps,
+            });
         }
         if c.clip.frames() < config.window_len {
-            notes.push(format!("skipped {}: {} frames, shorter than a {}-frame window", c.name, c.clip.frames(), config.window_len));
+            notes.push(format!(
+                "skipped {}: {} frames, shorter than a {}-frame window",
+                c.name,
+                c.clip.frames(),
+                config.window_len
+            ));
         }
         if c.clip.has_local_offsets() {
-            notes.push(format!("{}: animated joint offsets ignored, rest offsets used for both sides", c.name));
+            notes.push(format!(
+                "{}: animated joint offsets ignored, rest offsets used for both sides",
+                c.name
+            ));
         }
     }
     let clip_frames: Vec<usize> = clips.iter().map(|c| c.clip.frames()).collect();
-    let windows = draw_windows(&clip_frames, config.window_len, config.num_windows, config.seed);
+    let windows = draw_windows(
+        &clip_frames,
+        config.window_len,
+        config.num_windows,
+        config.seed,
+    );
     if windows.is_empty() {
-        return Err(EvalError::NoWindows { window_len: config.window_len, clips: clips.len() });
+        return Err(EvalError::NoWindows {
+            window_len: config.window_len,
+            clips: clips.len(),
+        });
     }
 
     let len = config.window_len;
@@ -228,20 +344,27 @@ pub fn evaluate_with_progress(
         let gt = fk_clip(&c.skeleton, &gt_clip);
         let dims = gt.num_joints * NPSS_FEATURES_PER_JOINT;
         for (g, &gap) in gaps.iter().enumerate() {
-            let key_error = |source| EvalError::Keys { name: c.name.clone(), start_frame: w.start_frame, source };
+            let key_error = |source| EvalError::Keys {
+                name: c.name.clone(),
+                start_frame: w.start_frame,
+                source,
+            };
             let key_frames = key_frames_every(gap, len).map_err(key_error)?;
             let keys = Keyframes::from_clip(&gt_clip, &key_frames).map_err(key_error)?;
-            let scored: Vec<usize> =
-                (0..len).filter(|t| config.include_keyframes || key_frames.binary_search(t).is_err()).collect();
+            let scored: Vec<usize> = (0..len)
+                .filter(|t| config.include_keyframes || key_frames.binary_search(t).is_err())
+                .collect();
             let centre = keyframe_centre(&gt, &key_frames);
             let reference = npss.reference(&npss_features(&gt, centre), dims);
             for (m, method) in methods.iter().enumerate() {
-                let pred_clip = method.fill(&c.skeleton, &keys, len, gt_clip.fps()).map_err(|source| EvalError::Fill {
-                    method: method.name().to_string(),
-                    name: c.name.clone(),
-                    start_frame: w.start_frame,
-                    source,
-                })?;
+                let pred_clip = method
+                    .fill(&c.skeleton, &keys, len, gt_clip.fps())
+                    .map_err(|source| EvalError::Fill {
+                        method: method.name().to_string(),
+                        name: c.name.clone(),
+                        start_frame: w.start_frame,
+                        source,
+                    })?;
                 let pred = fk_clip(&c.skeleton, &pred_clip);
                 let sum = &mut sums[m * gaps.len() + g];
                 sum.l2p += l2p(&pred, &gt, &scored);
@@ -295,7 +418,10 @@ pub fn evaluate_with_progress(
 fn checked_config(config: &EvalConfig) -> Result<Vec<usize>, EvalError> {
     let bad = |reason: String| Err(EvalError::BadConfig { reason });
     if config.window_len < 2 {
-        return bad(format!("windows need at least 2 frames, got {}", config.window_len));
+        return bad(format!(
+            "windows need at least 2 frames, got {}",
+            config.window_len
+        ));
     }
     if config.num_windows == 0 {
         return bad("at least one window is needed".into());
@@ -307,7 +433,10 @@ fn checked_config(config: &EvalConfig) -> Result<Vec<usize>, EvalError> {
     gaps.sort_unstable();
     gaps.dedup();
     if gaps.is_empty() || gaps[0] == 0 {
-        return bad(format!("gaps must be at least 1 frame, got {:?}", config.gaps));
+        return bad(format!(
+            "gaps must be at least 1 frame, got {:?}",
+            config.gaps
+        ));
     }
     Ok(gaps)
 }
@@ -319,7 +448,9 @@ fn check_methods(methods: &[&dyn Interpolator]) -> Result<(), EvalError> {
     let mut names: Vec<&str> = methods.iter().map(|m| m.name()).collect();
     names.sort_unstable();
     if let Some(pair) = names.windows(2).find(|p| p[0] == p[1]) {
-        return Err(EvalError::DuplicateMethod { name: pair[0].to_string() });
+        return Err(EvalError::DuplicateMethod {
+            name: pair[0].to_string(),
+        });
     }
     Ok(())
 }
@@ -327,9 +458,18 @@ fn check_methods(methods: &[&dyn Interpolator]) -> Result<(), EvalError> {
 /// The window's frames with rest offsets (interpolators output rotations only, so animated
 /// offsets would count as error even at keys) and sign-continuous quaternions.
 fn ground_truth_window(c: &EvalClip, start_frame: usize, len: usize) -> Result<Clip, EvalError> {
-    let clip_error = |source| EvalError::Clip { name: c.name.clone(), source };
+    let clip_error = |source| EvalError::Clip {
+        name: c.name.clone(),
+        source,
+    };
     let w = c.clip.window(start_frame, len).map_err(clip_error)?;
-    let mut gt = Clip::new(w.num_joints(), w.fps(), w.root_positions().to_vec(), w.rotations().to_vec()).map_err(clip_error)?;
+    let mut gt = Clip::new(
+        w.num_joints(),
+        w.fps(),
+        w.root_positions().to_vec(),
+        w.rotations().to_vec(),
+    )
+    .map_err(clip_error)?;
     gt.make_sign_continuous();
     Ok(gt)
 }
@@ -338,13 +478,19 @@ impl EvalReport {
     /// The row of one method at one gap.
     #[must_use]
     pub fn row(&self, method: &str, gap: usize) -> Option<&EvalRow> {
-        self.rows.iter().find(|r| r.method == method && r.gap == gap)
+        self.rows
+            .iter()
+            .find(|r| r.method == method && r.gap == gap)
     }
 
     /// A plain-text table: one block per metric, methods down, gaps across, aligned columns.
     #[must_use]
     pub fn table(&self) -> String {
-        let frames = if self.include_keyframes { "all frames" } else { "in-between frames" };
+        let frames = if self.include_keyframes {
+            "all frames"
+        } else {
+            "in-between frames"
+        };
         let mut out = format!(
             "{} windows of {} frames at {} fps, seed {}, L2P/L2Q over {frames}\n",
             self.windows.len(),
@@ -352,14 +498,18 @@ impl EvalReport {
             self.fps,
             self.seed
         );
-        let blocks: [(&str, fn(&EvalRow) -> f64); 3] =
-            [("L2P (m)", |r| r.l2p), ("L2Q", |r| r.l2q), ("NPSS", |r| r.npss)];
-        let name_width = self.methods.iter().map(String::len).chain(blocks.iter().map(|b| b.0.len())).max().unwrap_or(0);
+        let name_width = self
+            .methods
+            .iter()
+            .map(String::len)
+            .chain(Metric::ALL.iter().map(|m| m.label().len()))
+            .max()
+            .unwrap_or(0);
         let headers: Vec<String> = self.gaps.iter().map(|g| format!("gap {g}")).collect();
         let col_width = headers.iter().map(String::len).max().unwrap_or(0).max(8);
-        for (title, value) in blocks {
+        for metric in Metric::ALL {
             out.push('\n');
-            out.push_str(&format!("{title:<name_width$}"));
+            out.push_str(&format!("{:<name_width$}", metric.label()));
             for h in &headers {
                 out.push_str(&format!("  {h:>col_width$}"));
             }
@@ -367,7 +517,9 @@ impl EvalReport {
             for method in &self.methods {
                 out.push_str(&format!("{method:<name_width$}"));
                 for &gap in &self.gaps {
-                    let cell = self.row(method, gap).map_or_else(|| "-".to_string(), |r| format!("{:.4}", value(r)));
+                    let cell = self
+                        .row(method, gap)
+                        .map_or_else(|| "-".to_string(), |r| format!("{:.4}", r.value(metric)));
                     out.push_str(&format!("  {cell:>col_width$}"));
                 }
                 out.push('\n');
@@ -399,7 +551,12 @@ mod tests {
             .map(|t| Pose {
                 root_pos: Vec3::new(0.01 * f(t), 0.9, -0.02 * f(t)),
                 rot_local: (0..n)
-                    .map(|j| Quat::from_axis_angle(Vec3::new(1.0, f(j), 2.0).normalize(), 0.01 * f(t) * (1.0 + f(j) * 0.1)))
+                    .map(|j| {
+                        Quat::from_axis_angle(
+                            Vec3::new(1.0, f(j), 2.0).normalize(),
+                            0.01 * f(t) * (1.0 + f(j) * 0.1),
+                        )
+                    })
                     .collect(),
             })
             .collect();
@@ -414,7 +571,16 @@ mod tests {
                 let x = f(t) / 30.0 + phase;
                 Pose {
                     root_pos: Vec3::new((x * 2.0).sin(), 0.9 + 0.1 * (x * 7.0).cos(), x),
-                    rot_local: (0..n).map(|j| Quat::from_euler(glam::EulerRot::ZXY, (x * 3.0 + f(j)).sin(), (x * 5.0).cos() * 0.5, x * 0.2)).collect(),
+                    rot_local: (0..n)
+                        .map(|j| {
+                            Quat::from_euler(
+                                glam::EulerRot::ZXY,
+                                (x * 3.0 + f(j)).sin(),
+                                (x * 5.0).cos() * 0.5,
+                                x * 0.2,
+                            )
+                        })
+                        .collect(),
                 }
             })
             .collect();
@@ -429,14 +595,21 @@ mod tests {
     fn windows_are_seeded_in_range_and_skip_short_clips() {
         let frames = [100, 300, 128, 1000];
         let a = draw_windows(&frames, 128, 64, 1000);
-        assert_eq!(a, draw_windows(&frames, 128, 64, 1000), "same seed, same windows");
+        assert_eq!(
+            a,
+            draw_windows(&frames, 128, 64, 1000),
+            "same seed, same windows"
+        );
         assert_ne!(a, draw_windows(&frames, 128, 64, 1001));
         assert_eq!(a.len(), 64);
         for w in &a {
             assert_ne!(w.clip, 0, "a 100-frame clip cannot hold a window");
             assert!(w.start_frame + 128 <= frames[w.clip], "{w:?}");
         }
-        assert!(a.iter().any(|w| w.clip == 2 && w.start_frame == 0), "an exact-length clip is used");
+        assert!(
+            a.iter().any(|w| w.clip == 2 && w.start_frame == 0),
+            "an exact-length clip is used"
+        );
         assert!(draw_windows(&[10, 20], 128, 64, 1000).is_empty());
     }
 
@@ -447,13 +620,30 @@ mod tests {
         flipped.rot_local[3] = -flipped.rot_local[3];
         clip.set_pose(4, &flipped).unwrap();
         let e = EvalClip::prepare("a.bvh", test_humanoid(), &clip, 0.01, None, EVAL_FPS).unwrap();
-        assert_eq!((e.clip.frames(), e.clip.fps(), e.frame_step), (3, 30.0, 4.0));
-        assert!(e.clip.frame_rotations(1)[3].dot(e.clip.frame_rotations(0)[3]) > 0.0, "sign flip undone");
+        assert_eq!(
+            (e.clip.frames(), e.clip.fps(), e.frame_step),
+            (3, 30.0, 4.0)
+        );
+        assert!(
+            e.clip.frame_rotations(1)[3].dot(e.clip.frame_rotations(0)[3]) > 0.0,
+            "sign flip undone"
+        );
 
         // A file that claims 30 fps but was captured at 60: the override wins.
-        let e = EvalClip::prepare("b.bvh", test_humanoid(), &linear_clip(9, 30.0), 1.0, Some(60.0), EVAL_FPS).unwrap();
+        let e = EvalClip::prepare(
+            "b.bvh",
+            test_humanoid(),
+            &linear_clip(9, 30.0),
+            1.0,
+            Some(60.0),
+            EVAL_FPS,
+        )
+        .unwrap();
         assert_eq!((e.clip.frames(), e.frame_step), (5, 2.0));
-        assert_eq!(e.clip.root_positions()[1], linear_clip(9, 30.0).root_positions()[2]);
+        assert_eq!(
+            e.clip.root_positions()[1],
+            linear_clip(9, 30.0).root_positions()[2]
+        );
 
         let wrong = Clip::new(2, 30.0, vec![Vec3::ZERO], vec![Quat::IDENTITY; 2]).unwrap();
         assert!(matches!(
@@ -465,7 +655,10 @@ mod tests {
     #[test]
     fn lerp_is_exact_on_linear_motion_and_keys_score_zero() {
         let clips = vec![eval_clip("line", linear_clip(300, EVAL_FPS))];
-        let config = EvalConfig { num_windows: 8, ..EvalConfig::default() };
+        let config = EvalConfig {
+            num_windows: 8,
+            ..EvalConfig::default()
+        };
         let report = evaluate(&clips, &[&Lerp, &Cubic], &config).unwrap();
         assert_eq!(report.rows.len(), 6);
         for row in &report.rows {
@@ -476,13 +669,29 @@ mod tests {
 
         // A gap as long as the window keys only frames 0 and 127, which then score exactly 0.
         let clips = vec![eval_clip("wiggle", wiggly_clip(400, 0.0))];
-        let all = EvalConfig { num_windows: 4, gaps: vec![127], ..EvalConfig::default() };
-        let between = EvalConfig { include_keyframes: false, ..all.clone() };
-        let (a, b) = (evaluate(&clips, &[&Lerp], &all).unwrap(), evaluate(&clips, &[&Lerp], &between).unwrap());
+        let all = EvalConfig {
+            num_windows: 4,
+            gaps: vec![127],
+            ..EvalConfig::default()
+        };
+        let between = EvalConfig {
+            include_keyframes: false,
+            ..all.clone()
+        };
+        let (a, b) = (
+            evaluate(&clips, &[&Lerp], &all).unwrap(),
+            evaluate(&clips, &[&Lerp], &between).unwrap(),
+        );
         let (a, b) = (&a.rows[0], &b.rows[0]);
         assert!(a.l2p > 0.01, "{a:?}");
-        assert!((a.l2p - b.l2p * 126.0 / 128.0).abs() < 1e-9, "{a:?} vs {b:?}");
-        assert!((a.l2q - b.l2q * 126.0 / 128.0).abs() < 1e-9, "{a:?} vs {b:?}");
+        assert!(
+            (a.l2p - b.l2p * 126.0 / 128.0).abs() < 1e-9,
+            "{a:?} vs {b:?}"
+        );
+        assert!(
+            (a.l2q - b.l2q * 126.0 / 128.0).abs() < 1e-9,
+            "{a:?} vs {b:?}"
+        );
         assert_eq!(a.npss, b.npss, "NPSS always spans the whole window");
     }
 
@@ -493,48 +702,86 @@ mod tests {
             eval_clip("a.bvh", wiggly_clip(400, 0.3)),
             eval_clip("b.bvh", wiggly_clip(250, 1.1)),
         ];
-        let config = EvalConfig { num_windows: 16, gaps: vec![30, 5, 15, 5], ..EvalConfig::default() };
+        let config = EvalConfig {
+            num_windows: 16,
+            gaps: vec![30, 5, 15, 5],
+            ..EvalConfig::default()
+        };
         let mut calls = Vec::new();
-        let report = evaluate_with_progress(&clips, &[&Lerp, &Cubic], &config, &mut |d, t| calls.push((d, t))).unwrap();
+        let report = evaluate_with_progress(&clips, &[&Lerp, &Cubic], &config, &mut |d, t| {
+            calls.push((d, t))
+        })
+        .unwrap();
         assert_eq!(calls.len(), 16);
         assert_eq!(calls.last(), Some(&(16, 16)));
         assert_eq!(report.gaps, vec![5, 15, 30], "gaps sorted and deduplicated");
         assert_eq!(report.methods, vec!["lerp", "cubic"]);
-        assert!(report.notes.iter().any(|n| n.contains("short.bvh")), "{:?}", report.notes);
+        assert!(
+            report.notes.iter().any(|n| n.contains("short.bvh")),
+            "{:?}",
+            report.notes
+        );
         assert!(report.windows.iter().all(|w| w.file != "short.bvh"));
         for method in ["lerp", "cubic"] {
-            let l2p: Vec<f64> = report.gaps.iter().map(|&g| report.row(method, g).unwrap().l2p).collect();
+            let l2p: Vec<f64> = report
+                .gaps
+                .iter()
+                .map(|&g| report.row(method, g).unwrap().l2p)
+                .collect();
             assert!(l2p[0] < l2p[1] && l2p[1] < l2p[2], "{method}: {l2p:?}");
         }
         let json = serde_json::to_string(&report).unwrap();
         assert_eq!(serde_json::from_str::<EvalReport>(&json).unwrap(), report);
 
         let table = report.table();
-        assert!(table.contains("L2P (m)") && table.contains("gap 30") && table.contains("cubic"), "{table}");
+        assert!(
+            table.contains("L2P (m)") && table.contains("gap 30") && table.contains("cubic"),
+            "{table}"
+        );
         for block in table.split("\n\n").skip(1) {
             let widths: Vec<usize> = block.lines().map(|l| l.chars().count()).collect();
-            assert!(widths.windows(2).all(|w| w[0] == w[1]), "unaligned block:\n{block}");
+            assert!(
+                widths.windows(2).all(|w| w[0] == w[1]),
+                "unaligned block:\n{block}"
+            );
         }
     }
 
     #[test]
     fn bad_setups_are_refused() {
         let clips = vec![eval_clip("a", wiggly_clip(200, 0.0))];
-        assert_eq!(evaluate(&clips, &[], &EvalConfig::default()), Err(EvalError::NoMethods));
+        assert_eq!(
+            evaluate(&clips, &[], &EvalConfig::default()),
+            Err(EvalError::NoMethods)
+        );
         assert_eq!(
             evaluate(&clips, &[&Lerp, &Lerp], &EvalConfig::default()),
-            Err(EvalError::DuplicateMethod { name: "lerp".into() })
+            Err(EvalError::DuplicateMethod {
+                name: "lerp".into()
+            })
         );
-        let config = EvalConfig { gaps: vec![0, 5], ..EvalConfig::default() };
-        assert!(matches!(evaluate(&clips, &[&Lerp], &config), Err(EvalError::BadConfig { .. })));
+        let config = EvalConfig {
+            gaps: vec![0, 5],
+            ..EvalConfig::default()
+        };
+        assert!(matches!(
+            evaluate(&clips, &[&Lerp], &config),
+            Err(EvalError::BadConfig { .. })
+        ));
         let short = vec![eval_clip("s", wiggly_clip(50, 0.0))];
         assert_eq!(
             evaluate(&short, &[&Lerp], &EvalConfig::default()),
-            Err(EvalError::NoWindows { window_len: 128, clips: 1 })
+            Err(EvalError::NoWindows {
+                window_len: 128,
+                clips: 1
+            })
         );
         let mut at_60 = clips[0].clone();
         at_60.clip = wiggly_clip(200, 0.0).resampled(60.0);
-        assert!(matches!(evaluate(&[at_60], &[&Lerp], &EvalConfig::default()), Err(EvalError::WrongFps { .. })));
+        assert!(matches!(
+            evaluate(&[at_60], &[&Lerp], &EvalConfig::default()),
+            Err(EvalError::WrongFps { .. })
+        ));
     }
 
     /// Speed of the full protocol on 43-joint motion; run with
@@ -544,12 +791,28 @@ mod tests {
     fn eval_speed() {
         use crate::core::Joint;
         // Root, then five chains (spine + head, two arms, two legs) making 43 joints.
-        let mut joints = vec![Joint { name: "Hips".into(), parent: None, offset: Vec3::new(0.0, 0.9, 0.0), end_site: None }];
-        let chains = [(Vec3::Y, 12), (Vec3::X, 7), (-Vec3::X, 7), (-Vec3::Y + 0.1 * Vec3::X, 8), (-Vec3::Y - 0.1 * Vec3::X, 8)];
+        let mut joints = vec![Joint {
+            name: "Hips".into(),
+            parent: None,
+            offset: Vec3::new(0.0, 0.9, 0.0),
+            end_site: None,
+        }];
+        let chains = [
+            (Vec3::Y, 12),
+            (Vec3::X, 7),
+            (-Vec3::X, 7),
+            (-Vec3::Y + 0.1 * Vec3::X, 8),
+            (-Vec3::Y - 0.1 * Vec3::X, 8),
+        ];
         for (c, (dir, len)) in chains.iter().enumerate() {
             let mut parent = 0;
             for k in 0..*len {
-                joints.push(Joint { name: format!("c{c}j{k}"), parent: Some(parent), offset: *dir * 0.08, end_site: None });
+                joints.push(Joint {
+                    name: format!("c{c}j{k}"),
+                    parent: Some(parent),
+                    offset: *dir * 0.08,
+                    end_site: None,
+                });
                 parent = joints.len() - 1;
             }
         }
@@ -564,12 +827,29 @@ mod tests {
                         let x = f(t) / 30.0 + phase;
                         Pose {
                             root_pos: Vec3::new(x.sin(), 0.9, x),
-                            rot_local: (0..n).map(|j| Quat::from_euler(glam::EulerRot::ZXY, (x * 2.0 + f(j)).sin(), x.cos() * 0.4, 0.1 * x)).collect(),
+                            rot_local: (0..n)
+                                .map(|j| {
+                                    Quat::from_euler(
+                                        glam::EulerRot::ZXY,
+                                        (x * 2.0 + f(j)).sin(),
+                                        x.cos() * 0.4,
+                                        0.1 * x,
+                                    )
+                                })
+                                .collect(),
                         }
                     })
                     .collect();
                 let clip = Clip::from_poses(&poses, n, EVAL_FPS).unwrap();
-                EvalClip::prepare(format!("clip{c}"), skeleton.clone(), &clip, 1.0, None, EVAL_FPS).unwrap()
+                EvalClip::prepare(
+                    format!("clip{c}"),
+                    skeleton.clone(),
+                    &clip,
+                    1.0,
+                    None,
+                    EVAL_FPS,
+                )
+                .unwrap()
             })
             .collect();
         let start = std::time::Instant::now();
