@@ -178,8 +178,9 @@ pub struct Window {
 ///
 /// Clips shorter than a window are left out; among the rest each draw picks a clip uniformly
 /// (as the CITL evaluation does: short and long clips count alike), then a start frame uniformly
-/// in `0..=frames − window_len`. A `ChaCha8Rng` seeded with `seed` makes the draw repeat exactly
-/// on every machine. Returns no windows when no clip is long enough.
+/// in `0..=frames − window_len`; draws are independent, so a window can repeat. A `ChaCha8Rng`
+/// seeded with `seed` makes the draw repeat exactly on every machine. Returns no windows when no
+/// clip is long enough.
 #[must_use]
 pub fn draw_windows(
     clip_frames: &[usize],

@@ -308,6 +308,9 @@ pub enum InterpError {
 /// - frames before the first key hold the first key, frames after the last key hold the last;
 /// - one key gives a constant clip.
 ///
+/// `frames` may differ from `keys.frames()` (an editor growing or trimming a clip) as long as every
+/// key fits; [`check_fill_inputs`] does that check.
+///
 /// Object-safe, so the CLI and editor can hold a `Box<dyn Interpolator>` chosen by name.
 pub trait Interpolator: Send + Sync {
     /// Short, unique, lower-case name (`lerp`, `cubic`, …) used on the command line and in reports.
