@@ -71,11 +71,13 @@ pub enum BvhError {
     Empty { file: String },
 
     /// The bytes are not UTF-8 text (a binary file, or a text file in another encoding).
-    #[error("{file}:{line}: not a text file (invalid UTF-8 or a NUL byte at byte {byte_offset})")]
+    #[error("{file}:{line}: not a text file ({what} at byte {byte_offset})")]
     NotText {
         file: String,
         line: usize,
         byte_offset: usize,
+        /// `invalid UTF-8` or `a NUL byte`.
+        what: &'static str,
     },
 
     /// The file ends (or `MOTION` starts) while a joint block is still open.

@@ -2,7 +2,7 @@
 //! parsed and run through FK to find the up axis and the units, then every frame is converted
 //! (scaled in f64, stored as f32) and the result is rotated once into the core's axes.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::path::Path;
 
 use glam::{DQuat, Quat, Vec3};
@@ -31,12 +31,12 @@ pub fn parse_bvh_bytes(
     source_name: &str,
     opts: &BvhImportOptions,
 ) -> Result<BvhFile, BvhError> {
-    let text =
-        std::str::from_utf8(bytes).map_err(|e| not_text(bytes, e.valid_up_to(), source_name))?;
+    let text = std::str::from_utf8(bytes)
+        .map_err(|e| not_text(bytes, e.valid_up_to(), source_name, "invalid UTF-8"))?;
     parse_bvh(text, source_name, opts)
 }
 
-fn not_text(bytes: &[u8], byte_offset: usize, file: &str) -> BvhError {
+fn not_text(bytes: &[u8], byte_offset: usize, file: &str, what: &'static str) -> BvhError {
     let line = 1 + bytes
         .get(..byte_offset)
         .map_or(0, |b| b.iter().filter(|&&c| c == b'\n').count());
@@ -44,6 +44,7 @@ fn not_text(bytes: &[u8], byte_offset: usize, file: &str) -> BvhError {
         file: file.to_string(),
         line,
         byte_offset,
+        what,
     }
 }
 
@@ -54,7 +55,12 @@ pub fn parse_bvh(
     opts: &BvhImportOptions,
 ) -> Result<BvhFile, BvhError> {
     if let Some(byte_offset) = text.as_bytes().iter().position(|&b| b == 0) {
-        return Err(not_text(text.as_bytes(), byte_offset, source_name));
+        return Err(not_text(
+            text.as_bytes(),
+            byte_offset,
+            source_name,
+            "a NUL byte",
+        ));
     }
     if text.trim_start_matches('\u{feff}').trim().is_empty() {
         return Err(BvhError::Empty {
@@ -803,7 +809,7 @@ fn up_to_y(up: Axis) -> Quat {
 /// Left (+1) or right (−1) from a joint name: `Left…`/`left…`, `L`/`l` before a capital or `_`
 /// (`LHipJoint`, `lShldr`), `…_L`/`….L`; lower-case ASF names (`lfemur`) count only when the
 /// mirrored name (`rfemur`) exists, which keeps `lowerback` out.
-pub(super) fn side_from_name(name: &str, all_names: &[&str]) -> i32 {
+pub(super) fn side_from_name(name: &str, lower_names: &HashSet<String>) -> i32 {
     let lower = name.to_ascii_lowercase();
     let bytes = name.as_bytes();
     let second_is_cap = bytes
@@ -822,10 +828,9 @@ pub(super) fn side_from_name(name: &str, all_names: &[&str]) -> i32 {
         }
     }
     let mirrored = |from: char, to: char| {
-        lower.strip_prefix(from).is_some_and(|rest| {
-            let twin = format!("{to}{rest}");
-            all_names.iter().any(|n| n.eq_ignore_ascii_case(&twin))
-        })
+        lower
+            .strip_prefix(from)
+            .is_some_and(|rest| lower_names.contains(&format!("{to}{rest}")))
     };
     if mirrored('l', 'r') {
         1
@@ -844,8 +849,11 @@ fn facing_warning(
     detect: &Detection,
     world_from_file: Quat,
 ) -> Option<String> {
-    let names: Vec<&str> = joints.iter().map(|j| j.name.as_str()).collect();
-    let sides: Vec<i32> = names.iter().map(|n| side_from_name(n, &names)).collect();
+    let lower_names: HashSet<String> = joints.iter().map(|j| j.name.to_ascii_lowercase()).collect();
+    let sides: Vec<i32> = joints
+        .iter()
+        .map(|j| side_from_name(&j.name, &lower_names))
+        .collect();
     let left_minus_right_x = |pos: &[Vec3]| {
         let (mut left, mut right) = ((0.0_f32, 0_u16), (0.0_f32, 0_u16));
         for (&side, &p) in sides.iter().zip(pos) {

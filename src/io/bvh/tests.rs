@@ -296,9 +296,10 @@ fn side_names() {
         "LeftArm",
         "rButtock",
     ];
+    let lower = names.iter().map(|n| n.to_ascii_lowercase()).collect();
     let sides: Vec<i32> = names
         .iter()
-        .map(|n| import::side_from_name(n, &names))
+        .map(|n| import::side_from_name(n, &lower))
         .collect();
     assert_eq!(sides, [1, -1, 0, 1, 1, 1, 1, -1]);
 }
