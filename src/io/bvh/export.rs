@@ -145,8 +145,8 @@ fn depth_first(skeleton: &Skeleton) -> Vec<usize> {
 /// Channels of one joint and its Euler angles over the clip.
 struct JointPlan {
     channels: Vec<Channel>,
-    /// The full three-axis order the angles were extracted in.
-    axes: [Axis; 3],
+    /// Where each axis (by index) sits in the extraction order of `angles_deg`.
+    slot_of_axis: [usize; 3],
     /// `frames` triples of degrees, in `axes` order.
     angles_deg: Vec<[f64; 3]>,
 }
@@ -261,16 +261,21 @@ impl JointPlan {
             }
             _ => planned,
         };
+        let mut slot_of_axis = [0; 3];
+        for (k, a) in axes.iter().enumerate() {
+            slot_of_axis[a.index()] = k;
+        }
         Self {
             channels,
-            axes,
+            slot_of_axis,
             angles_deg,
         }
     }
 
     fn angle_deg(&self, frame: usize, axis: Axis) -> f64 {
-        let k = self.axes.iter().position(|&a| a == axis).unwrap_or(0);
-        self.angles_deg.get(frame).map_or(0.0, |a| a[k])
+        self.angles_deg
+            .get(frame)
+            .map_or(0.0, |a| a[self.slot_of_axis[axis.index()]])
     }
 }
 
@@ -398,14 +403,18 @@ fn write_end_site(
 fn push_number(out: &mut String, value: f64, decimals: usize) {
     let start = out.len();
     let _ = write!(out, "{value:.decimals$}");
-    if out[start..].contains('.') {
-        let trimmed = out[start..]
-            .trim_end_matches('0')
-            .trim_end_matches('.')
-            .len();
-        out.truncate(start + trimmed);
+    let bytes = &out.as_bytes()[start..];
+    if bytes.contains(&b'.') {
+        let mut len = bytes.len();
+        while len > 1 && bytes[len - 1] == b'0' {
+            len -= 1;
+        }
+        if bytes[len - 1] == b'.' {
+            len -= 1;
+        }
+        out.truncate(start + len);
     }
-    if &out[start..] == "-0" {
+    if out.as_bytes()[start..] == *b"-0" {
         out.truncate(start);
         out.push('0');
     }

@@ -54,7 +54,7 @@ pub fn parse_bvh(
     source_name: &str,
     opts: &BvhImportOptions,
 ) -> Result<BvhFile, BvhError> {
-    if let Some(byte_offset) = text.as_bytes().iter().position(|&b| b == 0) {
+    if let Some(byte_offset) = text.find('\0') {
         return Err(not_text(
             text.as_bytes(),
             byte_offset,
@@ -445,7 +445,8 @@ impl<'a> Parser<'a> {
         let value_count: usize = joints.iter().map(|j| j.channels.len()).sum();
         let motion_text = self.lx.rest();
         let mut lines = MotionLines {
-            lines: motion_text.split('\n'),
+            text: motion_text,
+            pos: 0,
             next_line: self.lx.line(),
             last_line: self.lx.line().saturating_sub(1).max(1),
             file,
@@ -595,34 +596,77 @@ fn strip_label<'t>(text: &'t str, words: &[&str]) -> Option<&'t str> {
 
 /// The motion lines after the header, one frame per non-blank line.
 struct MotionLines<'a> {
-    lines: std::str::Split<'a, char>,
-    /// 1-based number of the line `lines` yields next.
+    text: &'a str,
+    /// Byte position of the next line's start.
+    pos: usize,
+    /// 1-based number of the line at `pos`.
     next_line: usize,
     /// The last line with something on it (the header's last line before any frame).
     last_line: usize,
     file: &'a str,
 }
 
-impl MotionLines<'_> {
+/// Space within a line (`\n` ends lines and is handled apart), as a table: a lookup per byte
+/// stays cheap even in unoptimised test builds.
+const INLINE_SPACE: [bool; 256] = {
+    let mut table = [false; 256];
+    table[b' ' as usize] = true;
+    table[b'\t' as usize] = true;
+    table[b'\r' as usize] = true;
+    table[0x0c] = true;
+    table
+};
+
+impl<'a> MotionLines<'a> {
     /// Where a "the file ends here" error points.
     fn last_line(&self) -> usize {
         self.last_line
     }
 
+    /// The next token on the current line, or `None` at its end (the cursor stays on the
+    /// `\n`). A hand-rolled scan: this loop sees every byte of the motion, the bulk of a file.
+    fn next_token(&mut self) -> Option<&'a str> {
+        let bytes = self.text.as_bytes();
+        let mut pos = self.pos;
+        while pos < bytes.len() && INLINE_SPACE[usize::from(bytes[pos])] {
+            pos += 1;
+        }
+        let start = pos;
+        while pos < bytes.len() && bytes[pos] != b'\n' && !INLINE_SPACE[usize::from(bytes[pos])] {
+            pos += 1;
+        }
+        self.pos = pos;
+        // Token boundaries are ASCII bytes, so they are char boundaries too.
+        (pos > start).then(|| self.text.get(start..pos)).flatten()
+    }
+
+    /// Moves past the current line's `\n`; false at the end of the text.
+    fn next_line_start(&mut self) -> bool {
+        if self.pos >= self.text.len() {
+            return false;
+        }
+        self.pos += 1;
+        self.next_line += 1;
+        true
+    }
+
     /// Reads the next frame into `values`; returns its line, or `None` at the end of the text.
     fn read(&mut self, joints: &[RawJoint], values: &mut [f64]) -> Result<Option<usize>, BvhError> {
-        for text in self.lines.by_ref() {
+        loop {
             let line = self.next_line;
-            self.next_line += 1;
             let mut count = 0;
-            for token in text.split_ascii_whitespace() {
+            while let Some(token) = self.next_token() {
                 if let Some(slot) = values.get_mut(count) {
                     *slot = parse_value(token, count, joints, line, self.file)?;
                 }
                 count += 1;
             }
+            let more = self.next_line_start();
             if count == 0 {
-                continue;
+                if more {
+                    continue;
+                }
+                return Ok(None);
             }
             self.last_line = line;
             if count != values.len() {
@@ -635,11 +679,20 @@ impl MotionLines<'_> {
             }
             return Ok(Some(line));
         }
-        Ok(None)
     }
 
+    /// How many of the remaining lines have something on them.
     fn count_non_blank(&mut self) -> usize {
-        self.lines.by_ref().filter(|l| !l.trim().is_empty()).count()
+        let mut count = 0;
+        loop {
+            if self.next_token().is_some() {
+                count += 1;
+                while self.next_token().is_some() {}
+            }
+            if !self.next_line_start() {
+                return count;
+            }
+        }
     }
 }
 
