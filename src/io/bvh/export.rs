@@ -10,6 +10,7 @@ use std::path::Path;
 use glam::{DQuat, Vec3};
 
 use super::{Axis, BvhError, BvhExportOptions, Channel, ChannelLayout, RotationOrder};
+use crate::core::clip::ClipError;
 use crate::core::{Clip, Skeleton};
 
 /// An appended rotation axis whose angle stays below this (degrees) in every frame is left out,
@@ -23,7 +24,8 @@ const DEFAULT_FRAME_TIME_SECS: f64 = 1.0 / 30.0;
 ///
 /// Joints are written depth-first from the root (the skeleton's own order for any skeleton that
 /// came from BVH). Names are made BVH-safe: whitespace and braces become `_`, and a name that
-/// would collide gets a numeric suffix.
+/// would collide gets a numeric suffix. A clip for another number of joints is left out (zero
+/// frames); [`save_bvh`] refuses it instead.
 #[must_use]
 pub fn write_bvh(skeleton: &Skeleton, clip: Option<&Clip>, opts: &BvhExportOptions) -> String {
     let clip = clip.filter(|c| c.num_joints() == skeleton.len());
@@ -86,7 +88,8 @@ pub fn write_bvh(skeleton: &Skeleton, clip: Option<&Clip>, opts: &BvhExportOptio
     out
 }
 
-/// Writes BVH to `path` atomically: a temporary file next to it, then a rename.
+/// Writes BVH to `path` atomically: a temporary file next to it, then a rename, so that a reader
+/// never sees half a file and a failed write leaves the old file in place.
 pub fn save_bvh(
     path: &Path,
     skeleton: &Skeleton,
@@ -98,6 +101,14 @@ pub fn save_bvh(
         file: file.clone(),
         source,
     };
+    if let Some(c) = clip.filter(|c| c.num_joints() != skeleton.len()) {
+        let source = ClipError::WrongLength {
+            what: "clip joints",
+            expected: skeleton.len(),
+            got: c.num_joints(),
+        };
+        return Err(BvhError::Clip { file, source });
+    }
     let text = write_bvh(skeleton, clip, opts);
     let mut tmp_name = path
         .file_name()
@@ -252,11 +263,13 @@ impl JointPlan {
             }
         });
 
-        // Keep the listed interleaving where the channel set is unchanged.
+        // Keep the listed interleaving where the channel set is unchanged. `planned` has no
+        // duplicates, so equal lengths and every planned channel listed make a permutation (a
+        // listed `Xrotation Xrotation` does not pass for `Yposition Xrotation`).
         let rotations = rot_axes.iter().map(|&a| Channel::Rotation(a));
         let planned: Vec<Channel> = channels.iter().copied().chain(rotations).collect();
         let channels = match listed {
-            Some(cs) if cs.len() == planned.len() && cs.iter().all(|c| planned.contains(c)) => {
+            Some(cs) if cs.len() == planned.len() && planned.iter().all(|c| cs.contains(c)) => {
                 cs.clone()
             }
             _ => planned,

@@ -517,3 +517,71 @@ fn orders_and_axes_parse() {
     assert_eq!(Channel::parse("Wposition"), None);
     assert_eq!(Channel::Position(Axis::Z).to_string(), "Zposition");
 }
+
+#[test]
+fn save_writes_atomically_and_reports_io_errors() {
+    let bvh = parse(&varied_file(), &BvhImportOptions::default());
+    let dir = std::env::temp_dir().join(format!("inbetween-bvh-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("out.bvh");
+    save_bvh(
+        &path,
+        &bvh.skeleton,
+        bvh.clip.as_ref(),
+        &bvh.export_options(),
+    )
+    .unwrap();
+    let names: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(names, ["out.bvh"], "no temporary file is left behind");
+    let again = load_bvh(&path, &BvhImportOptions::default()).unwrap();
+    assert_eq!(again.info.channels, bvh.info.channels);
+    std::fs::remove_dir_all(&dir).unwrap();
+
+    let missing = dir.join("no/such/dir/out.bvh");
+    let err = save_bvh(
+        &missing,
+        &bvh.skeleton,
+        bvh.clip.as_ref(),
+        &bvh.export_options(),
+    )
+    .unwrap_err();
+    assert!(
+        matches!(err, BvhError::Io { .. }) && err.to_string().contains("out.bvh"),
+        "{err}"
+    );
+    let other = parse(&two_joint_chain("ZXY", [0.0; 3]), &opts_metres());
+    let err = save_bvh(
+        &path,
+        &bvh.skeleton,
+        other.clip.as_ref(),
+        &BvhExportOptions::default(),
+    )
+    .unwrap_err();
+    assert!(matches!(err, BvhError::Clip { .. }), "{err}");
+}
+
+#[test]
+fn repeated_rotation_channels_export_as_three_axes() {
+    // Found by the fuzzer: `Xrotation` twice and no `Yposition` used to pass for a layout that
+    // could hold a moving y, so the exported file lost it.
+    let text = "HIERARCHY\nROOT A\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Xrotation Zposition Zrotation Xrotation Yrotation\n\
+        JOINT B\n {\n  OFFSET 0 1 0\n }\n}\nMOTION\nFrames: 2\nFrame Time: 0.1\n1 10 2 20 30 40\n3 -10 4 5 6 7\n";
+    let z_up = BvhImportOptions {
+        up: Some(Axis::Z),
+        ..opts_metres()
+    };
+    let bvh = parse(text, &z_up);
+    assert_eq!(bvh.info.channels.joints[0].len(), 6);
+    let again = parse(
+        &write_bvh(&bvh.skeleton, bvh.clip.as_ref(), &bvh.export_options()),
+        &opts_metres(),
+    );
+    for t in 0..2 {
+        for (p, q) in positions(&bvh, t).iter().zip(positions(&again, t)) {
+            assert_close(*p, q, 1e-5, "repeated axes");
+        }
+    }
+}
