@@ -1,0 +1,807 @@
+//! glTF round trips and hostile input, on data the tests make themselves.
+//!
+//! A generated skeleton and clip go out through `write_glb` and back through `parse_gltf`; small
+//! hand-written glTF documents check ancestor folding, scale baking, the three samplers, external
+//! buffers and writing back into a source file; broken files must give errors, never panics.
+
+use base64::Engine as _;
+use glam::{DMat4, DQuat, DVec3, EulerRot, Quat, Vec3};
+use inbetween::core::kinematics::fk_clip;
+use inbetween::core::{Clip, Joint, Skeleton};
+use inbetween::io::gltf::{
+    GltfError, GltfExportOptions, GltfFile, GltfImportOptions, load_gltf, parse_gltf, save_glb,
+    write_glb,
+};
+use serde_json::{Value, json};
+
+const TOLERANCE_M: f32 = 1e-4;
+
+/// A 12-joint figure with rest rotations that are not identity (like a glTF rig's).
+fn generated_skeleton() -> Skeleton {
+    let j = |name: &str, parent: Option<usize>, offset: [f32; 3]| Joint {
+        name: name.into(),
+        parent,
+        offset: Vec3::from_array(offset),
+        end_site: None,
+    };
+    let joints = vec![
+        j("pelvis", None, [0.0, 0.95, 0.0]),
+        j("spine", Some(0), [0.0, 0.12, 0.01]),
+        j("chest", Some(1), [0.0, 0.25, -0.01]),
+        j("head", Some(2), [0.0, 0.3, 0.02]),
+        j("arm.L", Some(2), [0.17, 0.2, 0.0]),
+        j("forearm.L", Some(4), [0.0, 0.28, 0.0]),
+        j("arm.R", Some(2), [-0.17, 0.2, 0.0]),
+        j("forearm.R", Some(6), [0.0, 0.28, 0.0]),
+        j("thigh.L", Some(0), [0.1, -0.05, 0.0]),
+        j("shin.L", Some(8), [0.0, 0.43, 0.0]),
+        j("thigh.R", Some(0), [-0.1, -0.05, 0.0]),
+        j("shin.R", Some(10), [0.0, 0.43, 0.0]),
+    ];
+    #[allow(clippy::cast_precision_loss)]
+    let rest = (0..joints.len())
+        .map(|i| match i {
+            4 => Quat::from_rotation_z(-1.5),
+            6 => Quat::from_rotation_z(1.5),
+            8 | 10 => Quat::from_rotation_x(std::f32::consts::PI),
+            _ => Quat::from_euler(EulerRot::YXZ, 0.01 * i as f32, 0.0, 0.0),
+        })
+        .collect();
+    Skeleton::with_rest_pose(joints, rest).unwrap()
+}
+
+/// Two seconds at 30 fps of smooth made-up motion: walking root, swinging limbs.
+fn generated_clip(skeleton: &Skeleton, animated_offsets: bool) -> Clip {
+    let n = skeleton.len();
+    let frames = 61;
+    let mut root = Vec::new();
+    let mut rot = Vec::new();
+    let mut offsets = Vec::new();
+    for t in 0..frames {
+        #[allow(clippy::cast_precision_loss)]
+        let s = t as f32 / 30.0;
+        root.push(Vec3::new(
+            0.1 * (s * 2.0).sin(),
+            0.95 + 0.03 * (s * 6.0).sin(),
+            0.8 * s,
+        ));
+        for j in 0..n {
+            #[allow(clippy::cast_precision_loss)]
+            let phase = j as f32 * 0.7;
+            let wiggle = Quat::from_euler(
+                EulerRot::ZXY,
+                0.4 * (s * 3.0 + phase).sin(),
+                0.3 * (s * 2.0 + phase).cos(),
+                0.2 * s,
+            );
+            rot.push(skeleton.rest_rot_local()[j] * wiggle);
+            let mut o = skeleton.joint(j).offset;
+            if animated_offsets && j == 3 {
+                o.y += 0.05 * (s * 4.0).sin();
+            }
+            offsets.push(o);
+        }
+    }
+    let clip = Clip::new(n, 30.0, root, rot).unwrap();
+    if animated_offsets {
+        clip.with_local_offsets(offsets).unwrap()
+    } else {
+        clip
+    }
+}
+
+fn max_position_error(a_skel: &Skeleton, a: &Clip, b_skel: &Skeleton, b: &Clip) -> f32 {
+    assert_eq!(a.frames(), b.frames(), "frame counts differ");
+    let (pa, pb) = (fk_clip(a_skel, a), fk_clip(b_skel, b));
+    // Match joints by name: the importer may order them differently.
+    let mut worst = 0.0f32;
+    for (i, joint) in a_skel.joints().iter().enumerate() {
+        let k = b_skel
+            .find(&joint.name)
+            .unwrap_or_else(|| panic!("joint {} lost", joint.name));
+        for t in 0..a.frames() {
+            worst = worst.max((pa.frame_pos(t)[i] - pb.frame_pos(t)[k]).length());
+        }
+    }
+    worst
+}
+
+#[test]
+fn generated_clip_survives_a_glb_round_trip() {
+    let skeleton = generated_skeleton();
+    for animated_offsets in [false, true] {
+        let clip = generated_clip(&skeleton, animated_offsets);
+        let bytes = write_glb(
+            &skeleton,
+            &clip,
+            "walk",
+            None,
+            &GltfExportOptions::default(),
+        )
+        .unwrap();
+        let file = parse_gltf(&bytes, "walk.glb", None, &GltfImportOptions::default()).unwrap();
+        assert!(file.info.warnings.is_empty(), "{:?}", file.info.warnings);
+        assert_eq!(file.skeleton.len(), skeleton.len());
+        assert_eq!(file.animation_names, ["walk"]);
+        let back = &file.clips[0].clip;
+        assert_eq!(back.has_local_offsets(), animated_offsets);
+        let err = max_position_error(&skeleton, &clip, &file.skeleton, back);
+        println!(
+            "round trip (animated offsets: {animated_offsets}): max joint position error {err:.2e} m"
+        );
+        assert!(err <= TOLERANCE_M, "error {err} m");
+        for (a, b) in skeleton.joints().iter().zip(file.skeleton.joints()) {
+            assert_eq!(a.name, b.name);
+            assert!(
+                (a.offset - b.offset).length() < 1e-6,
+                "{} offset {:?} vs {:?}",
+                a.name,
+                a.offset,
+                b.offset
+            );
+        }
+    }
+}
+
+#[test]
+fn save_glb_writes_atomically() {
+    let skeleton = generated_skeleton();
+    let clip = generated_clip(&skeleton, false);
+    let dir = temp_dir("save");
+    let path = dir.join("out.glb");
+    save_glb(
+        &path,
+        &skeleton,
+        &clip,
+        "walk",
+        None,
+        &GltfExportOptions::default(),
+    )
+    .unwrap();
+    let file = load_gltf(&path, &GltfImportOptions::default()).unwrap();
+    assert_eq!(file.clips[0].clip.frames(), clip.frames());
+    let leftovers: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(Result::ok)
+        .map(|e| e.file_name())
+        .collect();
+    assert_eq!(leftovers, [std::ffi::OsString::from("out.glb")]);
+    assert!(matches!(
+        save_glb(
+            dir.join("missing/dir/out.glb"),
+            &skeleton,
+            &clip,
+            "walk",
+            None,
+            &GltfExportOptions::default()
+        ),
+        Err(GltfError::Io { .. })
+    ));
+}
+
+fn temp_dir(tag: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("inbetween-gltf-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Builds the binary part of a hand-written glTF.
+#[derive(Default)]
+struct Bin {
+    bytes: Vec<u8>,
+    views: Vec<Value>,
+    accessors: Vec<Value>,
+}
+
+impl Bin {
+    fn floats(&mut self, data: &[f32], ty: &str) -> usize {
+        let offset = self.bytes.len();
+        self.bytes.extend(data.iter().flat_map(|v| v.to_le_bytes()));
+        self.views
+            .push(json!({ "buffer": 0, "byteOffset": offset, "byteLength": data.len() * 4 }));
+        let components = match ty {
+            "SCALAR" => 1,
+            "VEC3" => 3,
+            "VEC4" => 4,
+            _ => 16,
+        };
+        let mut acc = json!({ "bufferView": self.views.len() - 1, "componentType": 5126,
+                              "count": data.len() / components, "type": ty });
+        if ty == "SCALAR" {
+            let min = data.iter().copied().fold(f32::INFINITY, f32::min);
+            let max = data.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+            acc["min"] = json!([min]);
+            acc["max"] = json!([max]);
+        }
+        self.accessors.push(acc);
+        self.accessors.len() - 1
+    }
+
+    fn into_doc(self, mut doc: Value, uri: Option<&str>) -> Value {
+        let mut buffer = json!({ "byteLength": self.bytes.len() });
+        buffer["uri"] = match uri {
+            Some(u) => json!(u),
+            None => json!(format!(
+                "data:application/octet-stream;base64,{}",
+                base64::engine::general_purpose::STANDARD.encode(&self.bytes)
+            )),
+        };
+        doc["buffers"] = json!([buffer]);
+        doc["bufferViews"] = Value::Array(self.views);
+        doc["accessors"] = Value::Array(self.accessors);
+        doc
+    }
+}
+
+/// A Z-up centimetre rig: `Armature` (rotation −90° about X, scale 0.01) above the skin, an
+/// unskinned `twist` node between two joints, and one animation with LINEAR, STEP and
+/// CUBICSPLINE channels. Returns the document, its buffer, and the local TRS per node for the
+/// expected-value computation.
+fn centimetre_rig() -> (Value, Vec<u8>) {
+    let mut bin = Bin::default();
+    let times = bin.floats(&[0.0, 0.5, 1.0], "SCALAR");
+    let root_move = bin.floats(&[0.0, 0.0, 90.0, 0.0, 40.0, 92.0, 10.0, 80.0, 90.0], "VEC3");
+    let q = |q: Quat| [q.x, q.y, q.z, q.w];
+    let hip_rot: Vec<f32> = [0.0, 0.4, -0.3]
+        .iter()
+        .flat_map(|&a| q(Quat::from_rotation_z(a)))
+        .collect();
+    let hip_rot = bin.floats(&hip_rot, "VEC4");
+    let step_rot: Vec<f32> = [0.0, 0.8, 0.2]
+        .iter()
+        .flat_map(|&a| q(Quat::from_rotation_x(a)))
+        .collect();
+    let step_rot = bin.floats(&step_rot, "VEC4");
+    // Cubic: (in-tangent, value, out-tangent) per key.
+    let mut cubic = Vec::new();
+    for (a, slope) in [(0.0f32, 0.5f32), (0.6, -1.0), (0.1, 0.3)] {
+        let v = q(Quat::from_rotation_y(a));
+        let d = q(Quat::from_xyzw(0.0, slope, 0.0, 0.0));
+        cubic.extend_from_slice(&d);
+        cubic.extend_from_slice(&v);
+        cubic.extend_from_slice(&d);
+    }
+    let cubic_rot = bin.floats(&cubic, "VEC4");
+    let head_bob = bin.floats(&[0.0, 30.0, 0.0, 0.0, 33.0, 0.0, 0.0, 30.0, 0.0], "VEC3");
+    // A triangle for the mesh, so that the document is a real skinned character.
+    let positions = bin.floats(&[0.0, 0.0, 0.0, 10.0, 0.0, 0.0, 0.0, 10.0, 0.0], "VEC3");
+    let doc = json!({
+        "asset": { "version": "2.0" },
+        "scene": 0,
+        "scenes": [{ "nodes": [0] }],
+        "nodes": [
+            { "name": "Armature", "rotation": [-std::f32::consts::FRAC_1_SQRT_2, 0.0, 0.0, std::f32::consts::FRAC_1_SQRT_2],
+              "scale": [0.01, 0.01, 0.01], "children": [1, 6] },
+            { "name": "hips", "translation": [0.0, 0.0, 90.0], "children": [2, 4] },
+            { "name": "twist", "rotation": [0.0, 0.0, 0.3826834, 0.9238795], "children": [3] },
+            { "name": "chest", "translation": [0.0, 0.0, 30.0], "children": [5] },
+            { "name": "leg", "translation": [10.0, 0.0, -5.0], "rotation": [1.0, 0.0, 0.0, 0.0] },
+            { "name": "head", "translation": [0.0, 0.0, 30.0] },
+            { "name": "body", "mesh": 0, "skin": 0 }
+        ],
+        "meshes": [{ "primitives": [{ "attributes": { "POSITION": positions } }] }],
+        "skins": [{ "joints": [1, 3, 4, 5] }],
+        "animations": [{
+            "name": "mixed",
+            "samplers": [
+                { "input": times, "output": root_move },
+                { "input": times, "output": hip_rot },
+                { "input": times, "output": step_rot, "interpolation": "STEP" },
+                { "input": times, "output": cubic_rot, "interpolation": "CUBICSPLINE" },
+                { "input": times, "output": head_bob }
+            ],
+            "channels": [
+                { "sampler": 0, "target": { "node": 1, "path": "translation" } },
+                { "sampler": 1, "target": { "node": 1, "path": "rotation" } },
+                { "sampler": 2, "target": { "node": 4, "path": "rotation" } },
+                { "sampler": 3, "target": { "node": 3, "path": "rotation" } },
+                { "sampler": 4, "target": { "node": 5, "path": "translation" } }
+            ]
+        }]
+    });
+    let bytes = bin.bytes.clone();
+    (bin.into_doc(doc, None), bytes)
+}
+
+/// What a viewer shows: world positions of `nodes` at time `t`, straight from the glTF rules
+/// (`world = parent × T × R × S`), with the samplers written out independently of the importer.
+fn reference_positions(t: f32, nodes: &[usize]) -> Vec<Vec3> {
+    let lerp3 =
+        |a: [f64; 3], b: [f64; 3], s: f64| DVec3::from_array(a).lerp(DVec3::from_array(b), s);
+    let (k, s) = if t < 0.5 {
+        (0, f64::from(t) / 0.5)
+    } else {
+        (1, (f64::from(t) - 0.5) / 0.5)
+    };
+    let s = s.min(1.0);
+    let root_keys = [[0.0, 0.0, 90.0], [0.0, 40.0, 92.0], [10.0, 80.0, 90.0]];
+    let hip_keys = [0.0, 0.4, -0.3];
+    let step_keys = [0.0, 0.8, 0.2];
+    let cubic_keys = [(0.0f64, 0.5f64), (0.6, -1.0), (0.1, 0.3)];
+    let head_keys = [[0.0, 30.0, 0.0], [0.0, 33.0, 0.0], [0.0, 30.0, 0.0]];
+    let (k1, s1) = if t >= 1.0 { (1, 1.0) } else { (k, s) };
+    let hips_t = lerp3(root_keys[k1], root_keys[k1 + 1], s1);
+    let hips_r =
+        DQuat::from_rotation_z(hip_keys[k1]).slerp(DQuat::from_rotation_z(hip_keys[k1 + 1]), s1);
+    let step_index = if t >= 1.0 {
+        2
+    } else if t >= 0.5 {
+        1
+    } else {
+        0
+    };
+    // The STEP channel replaces the leg's rest rotation (180° about X) outright.
+    let leg_r = DQuat::from_rotation_x(step_keys[step_index]);
+    // Hermite on the quaternion components, dt = 0.5 s, then normalised.
+    let dt = 0.5;
+    let comp = |key: usize| {
+        let (a, slope) = cubic_keys[key];
+        let v = DQuat::from_rotation_y(a);
+        (v, DQuat::from_xyzw(0.0, slope, 0.0, 0.0))
+    };
+    let (v0, b0) = comp(k1);
+    let (v1, a1) = comp(k1 + 1);
+    let (s2, s3) = (s1 * s1, s1 * s1 * s1);
+    let chest_r = (v0 * (2.0 * s3 - 3.0 * s2 + 1.0)
+        + b0 * (dt * (s3 - 2.0 * s2 + s1))
+        + v1 * (-2.0 * s3 + 3.0 * s2)
+        + a1 * (dt * (s3 - s2)))
+        .normalize();
+    let head_t = lerp3(head_keys[k1], head_keys[k1 + 1], s1);
+
+    let trs =
+        |t: DVec3, r: DQuat, s: f64| DMat4::from_scale_rotation_translation(DVec3::splat(s), r, t);
+    let armature = trs(
+        DVec3::ZERO,
+        DQuat::from_rotation_x(-std::f64::consts::FRAC_PI_2),
+        0.01,
+    );
+    let hips = armature * trs(hips_t, hips_r, 1.0);
+    let twist = hips
+        * trs(
+            DVec3::ZERO,
+            DQuat::from_rotation_z(std::f64::consts::FRAC_PI_4),
+            1.0,
+        );
+    let chest = twist * trs(DVec3::new(0.0, 0.0, 30.0), chest_r, 1.0);
+    let leg = hips * trs(DVec3::new(10.0, 0.0, -5.0), leg_r, 1.0);
+    let head = chest * trs(head_t, DQuat::IDENTITY, 1.0);
+    let world = [DMat4::IDENTITY, hips, twist, chest, leg, head];
+    nodes
+        .iter()
+        .map(|&n| world[n].w_axis.truncate().as_vec3())
+        .collect()
+}
+
+#[test]
+fn ancestors_scale_and_all_samplers_are_folded_into_world_metres() {
+    let (doc, _) = centimetre_rig();
+    let bytes = serde_json::to_vec(&doc).unwrap();
+    let opts = GltfImportOptions {
+        fps: 20.0,
+        ..GltfImportOptions::default()
+    };
+    let file = parse_gltf(&bytes, "rig.gltf", None, &opts).unwrap();
+    let names: Vec<&str> = file
+        .skeleton
+        .joints()
+        .iter()
+        .map(|j| j.name.as_str())
+        .collect();
+    assert_eq!(
+        names,
+        ["hips", "twist", "chest", "leg", "head"],
+        "skin order kept, connecting node added"
+    );
+    assert_eq!(file.joint_nodes(), [1, 2, 3, 4, 5]);
+    let clip = &file.clips[0].clip;
+    assert_eq!(clip.frames(), 21);
+    assert!(
+        clip.has_local_offsets(),
+        "the head bob is an animated offset"
+    );
+    let motion = fk_clip(&file.skeleton, clip);
+    let mut worst = 0.0f32;
+    for f in 0..clip.frames() {
+        #[allow(clippy::cast_precision_loss)]
+        let t = f as f32 / 20.0;
+        let expected = reference_positions(t, file.joint_nodes());
+        for (a, b) in motion.frame_pos(f).iter().zip(&expected) {
+            worst = worst.max((*a - *b).length());
+        }
+    }
+    println!("centimetre rig: max error against the reference evaluation {worst:.2e} m");
+    assert!(worst < 1e-5, "worst {worst} m");
+    // Z-up armature turned to Y-up: the chest is above the hips, 0.3 m up.
+    let rest = inbetween::core::kinematics::rest_positions(&file.skeleton);
+    assert!(
+        (rest[2] - rest[0] - Vec3::new(0.0, 0.3, 0.0)).length() < 1e-5,
+        "{:?}",
+        rest[2] - rest[0]
+    );
+    assert!((file.skeleton.joint(0).offset - Vec3::new(0.0, 0.9, 0.0)).length() < 1e-5);
+}
+
+#[test]
+fn external_buffers_load_and_export_onto_the_source_gives_the_motion_back() {
+    let (doc, bytes) = centimetre_rig();
+    let dir = temp_dir("external");
+    let mut doc = doc;
+    doc["buffers"][0]["uri"] = json!("rig%20data.bin");
+    std::fs::write(dir.join("rig data.bin"), &bytes).unwrap();
+    std::fs::write(dir.join("rig.gltf"), serde_json::to_vec(&doc).unwrap()).unwrap();
+    let source = load_gltf(dir.join("rig.gltf"), &GltfImportOptions::default()).unwrap();
+    // Without the folder the external buffer cannot be found.
+    let err = parse_gltf(
+        &serde_json::to_vec(&doc).unwrap(),
+        "rig.gltf",
+        None,
+        &GltfImportOptions::default(),
+    );
+    assert!(
+        matches!(err, Err(GltfError::MissingBuffer { buffer: 0, .. })),
+        "{err:?}"
+    );
+
+    let skeleton = &source.skeleton;
+    let clip = edited_clip(&source);
+    let out = write_glb(
+        skeleton,
+        &clip,
+        "edited",
+        Some(&source),
+        &GltfExportOptions::default(),
+    )
+    .unwrap();
+    let back = parse_gltf(&out, "edited.glb", None, &GltfImportOptions::default()).unwrap();
+    assert_eq!(back.animation_names, ["mixed", "edited"]);
+    assert_eq!(back.joint_nodes(), source.joint_nodes());
+    let new = back.clip("edited").unwrap();
+    let err = max_position_error(skeleton, &clip, &back.skeleton, &new.clip);
+    println!("export onto a Z-up centimetre source and back: max error {err:.2e} m");
+    assert!(err <= TOLERANCE_M, "error {err}");
+    // The original animation is untouched.
+    let old = max_position_error(
+        skeleton,
+        &source.clips[0].clip,
+        &back.skeleton,
+        &back.clips[0].clip,
+    );
+    assert!(old < 1e-6, "{old}");
+    // The node tree above the skin, the mesh and the skin are still there.
+    let json = glb_json(&out);
+    assert_eq!(json["nodes"][0]["name"], "Armature");
+    assert_eq!(json["meshes"].as_array().unwrap().len(), 1);
+    assert_eq!(json["skins"].as_array().unwrap().len(), 1);
+    assert_eq!(json["buffers"].as_array().unwrap().len(), 1);
+    assert!(json["buffers"][0].get("uri").is_none());
+
+    let replaced = write_glb(
+        skeleton,
+        &clip,
+        "mixed",
+        Some(&source),
+        &GltfExportOptions {
+            replace_same_name: true,
+            ..GltfExportOptions::default()
+        },
+    )
+    .unwrap();
+    let back = parse_gltf(&replaced, "r.glb", None, &GltfImportOptions::default()).unwrap();
+    assert_eq!(back.animation_names, ["mixed"]);
+    let alone = GltfExportOptions {
+        keep_source_animations: false,
+        ..GltfExportOptions::default()
+    };
+    let back = parse_gltf(
+        &write_glb(skeleton, &clip, "only", Some(&source), &alone).unwrap(),
+        "o.glb",
+        None,
+        &GltfImportOptions::default(),
+    )
+    .unwrap();
+    assert_eq!(back.animation_names, ["only"]);
+}
+
+/// The source's first clip, changed the way an editor would: every rotation turned a little,
+/// the root moved, one offset animated.
+fn edited_clip(source: &GltfFile) -> Clip {
+    let skeleton = &source.skeleton;
+    let base = &source.clips[0].clip;
+    let n = skeleton.len();
+    let mut root = Vec::new();
+    let mut rot = Vec::new();
+    let mut offsets = Vec::new();
+    for t in 0..base.frames() {
+        #[allow(clippy::cast_precision_loss)]
+        let s = t as f32 * 0.1;
+        root.push(base.root_positions()[t] + Vec3::new(0.2 * s, 0.0, -0.1));
+        for j in 0..n {
+            rot.push(base.frame_rotations(t)[j] * Quat::from_rotation_x(0.2 * s.sin()));
+            let mut o = base
+                .frame_offsets(t)
+                .map_or(skeleton.joint(j).offset, |o| o[j]);
+            if j == 3 {
+                o.x += 0.02 * s;
+            }
+            offsets.push(o);
+        }
+    }
+    Clip::new(n, base.fps(), root, rot)
+        .unwrap()
+        .with_local_offsets(offsets)
+        .unwrap()
+}
+
+fn glb_json(bytes: &[u8]) -> Value {
+    let len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
+    serde_json::from_slice(&bytes[20..20 + len]).unwrap()
+}
+
+/// Rebuilds a GLB around edited JSON, keeping the BIN chunk.
+fn with_json(glb: &[u8], edit: impl FnOnce(&mut Value)) -> Vec<u8> {
+    let mut json = glb_json(glb);
+    edit(&mut json);
+    let json_len = u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;
+    let rest = &glb[20 + json_len..];
+    let mut text = serde_json::to_vec(&json).unwrap();
+    while !text.len().is_multiple_of(4) {
+        text.push(b' ');
+    }
+    let mut out = b"glTF".to_vec();
+    out.extend_from_slice(&2u32.to_le_bytes());
+    out.extend_from_slice(
+        &u32::try_from(20 + text.len() + rest.len())
+            .unwrap()
+            .to_le_bytes(),
+    );
+    out.extend_from_slice(&u32::try_from(text.len()).unwrap().to_le_bytes());
+    out.extend_from_slice(b"JSON");
+    out.extend_from_slice(&text);
+    out.extend_from_slice(rest);
+    out
+}
+
+fn small_glb() -> Vec<u8> {
+    let skeleton = generated_skeleton();
+    let clip = generated_clip(&skeleton, true).window(0, 4).unwrap();
+    write_glb(
+        &skeleton,
+        &clip,
+        "small",
+        None,
+        &GltfExportOptions::default(),
+    )
+    .unwrap()
+}
+
+fn import(bytes: &[u8]) -> Result<GltfFile, GltfError> {
+    parse_gltf(bytes, "test.glb", None, &GltfImportOptions::default())
+}
+
+#[test]
+fn broken_documents_give_typed_errors() {
+    let glb = small_glb();
+    let cases: Vec<(&str, Vec<u8>)> = vec![
+        (
+            "cycle",
+            with_json(&glb, |j| j["nodes"][3]["children"] = json!([0])),
+        ),
+        (
+            "child out of range",
+            with_json(&glb, |j| j["nodes"][1]["children"] = json!([99])),
+        ),
+        (
+            "skin joint out of range",
+            with_json(&glb, |j| j["skins"][0]["joints"][2] = json!(500)),
+        ),
+        ("skin index", Vec::new()),
+        (
+            "empty skin",
+            with_json(&glb, |j| j["skins"][0]["joints"] = json!([])),
+        ),
+        (
+            "accessor past buffer",
+            with_json(&glb, |j| j["accessors"][1]["count"] = json!(100_000)),
+        ),
+        (
+            "missing buffer view",
+            with_json(&glb, |j| j["accessors"][1]["bufferView"] = json!(999)),
+        ),
+        (
+            "buffer with uri",
+            with_json(&glb, |j| j["buffers"][0]["uri"] = json!("elsewhere.bin")),
+        ),
+        (
+            "cubic count",
+            with_json(&glb, |j| {
+                j["animations"][0]["samplers"][0]["interpolation"] = json!("CUBICSPLINE")
+            }),
+        ),
+        (
+            "bad sampler",
+            with_json(&glb, |j| {
+                j["animations"][0]["channels"][0]["sampler"] = json!(4000)
+            }),
+        ),
+        (
+            "infinite node",
+            with_json(&glb, |j| j["nodes"][2]["translation"] = json!([1e39, 0, 0])),
+        ),
+        (
+            "input of the wrong type",
+            with_json(&glb, |j| {
+                j["animations"][0]["samplers"][0]["input"] = json!(0)
+            }),
+        ),
+        ("not json", b"{ nope".to_vec()),
+        ("not gltf", b"hello".to_vec()),
+        (
+            "no skin, no animation",
+            with_json(&glb, |j| {
+                j.as_object_mut().unwrap().remove("skins");
+                j.as_object_mut().unwrap().remove("animations");
+            }),
+        ),
+    ];
+    for (what, bytes) in cases {
+        let result = if what == "skin index" {
+            parse_gltf(
+                &glb,
+                "test.glb",
+                None,
+                &GltfImportOptions {
+                    skin: Some(3),
+                    ..GltfImportOptions::default()
+                },
+            )
+        } else {
+            import(&bytes)
+        };
+        match result {
+            Err(e) => println!("{what}: {e}"),
+            Ok(f) => panic!(
+                "{what}: loaded ({} joints, warnings {:?})",
+                f.skeleton.len(),
+                f.info.warnings
+            ),
+        }
+    }
+    let err = parse_gltf(
+        &glb,
+        "t.glb",
+        None,
+        &GltfImportOptions {
+            animations: Some(vec!["nope".into()]),
+            ..Default::default()
+        },
+    );
+    assert!(matches!(err, Err(GltfError::AnimationNotFound { .. })));
+    let ok = parse_gltf(
+        &glb,
+        "t.glb",
+        None,
+        &GltfImportOptions {
+            animations: Some(vec!["0".into()]),
+            ..Default::default()
+        },
+    );
+    assert_eq!(ok.unwrap().clips.len(), 1);
+}
+
+#[test]
+fn odd_but_valid_documents_load_with_warnings() {
+    let glb = small_glb();
+    // Two top-level trees: the skin's joints under node 0, and one stray joint elsewhere.
+    let stray = with_json(&glb, |j| {
+        j["nodes"]
+            .as_array_mut()
+            .unwrap()
+            .push(json!({ "name": "stray" }));
+        let stray = j["nodes"].as_array().unwrap().len() - 1;
+        j["skins"][0]["joints"]
+            .as_array_mut()
+            .unwrap()
+            .push(json!(stray));
+        j["scenes"][0]["nodes"]
+            .as_array_mut()
+            .unwrap()
+            .push(json!(stray));
+    });
+    let f = import(&stray).unwrap();
+    assert_eq!(f.skeleton.len(), 12);
+    assert!(
+        f.info.warnings.iter().any(|w| w.contains("not connected")),
+        "{:?}",
+        f.info.warnings
+    );
+    // No skin: the animated nodes make the skeleton.
+    let skinless = with_json(&glb, |j| {
+        j.as_object_mut().unwrap().remove("skins");
+    });
+    let f = import(&skinless).unwrap();
+    assert_eq!(f.skeleton.len(), 12);
+    // Non-uniform scale on the root.
+    let squashed = with_json(&glb, |j| j["nodes"][0]["scale"] = json!([1.0, 0.5, 1.0]));
+    let f = import(&squashed).unwrap();
+    assert!(
+        f.info.warnings.iter().any(|w| w.contains("non-uniform")),
+        "{:?}",
+        f.info.warnings
+    );
+    // A broken animation can be skipped on request.
+    let broken = with_json(&glb, |j| {
+        j["animations"][0]["samplers"][0]["output"] = json!(0)
+    });
+    assert!(import(&broken).is_err());
+    let f = parse_gltf(
+        &broken,
+        "b.glb",
+        None,
+        &GltfImportOptions {
+            skip_broken_animations: true,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert!(f.clips.is_empty() && f.info.warnings.iter().any(|w| w.contains("skipped")));
+}
+
+#[test]
+fn mangled_bytes_never_panic() {
+    let glb = small_glb();
+    // Every truncation, and a deterministic sweep of byte changes over the whole file.
+    for cut in (0..glb.len()).step_by(7) {
+        let _ = import(&glb[..cut]);
+    }
+    let mut state = 0x9E37_79B9_7F4A_7C15u64;
+    let mut next = || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        state
+    };
+    for _ in 0..3000 {
+        let mut bytes = glb.clone();
+        for _ in 0..1 + next() % 4 {
+            #[allow(clippy::cast_possible_truncation)]
+            let at = (next() % bytes.len() as u64) as usize;
+            #[allow(clippy::cast_possible_truncation)]
+            let value = next() as u8;
+            bytes[at] = value;
+        }
+        let _ = import(&bytes);
+    }
+}
+
+#[test]
+fn write_refuses_mismatched_input() {
+    let skeleton = generated_skeleton();
+    let clip = generated_clip(&skeleton, false);
+    let other = Skeleton::new(vec![Joint {
+        name: "a".into(),
+        parent: None,
+        offset: Vec3::ZERO,
+        end_site: None,
+    }])
+    .unwrap();
+    assert!(matches!(
+        write_glb(&other, &clip, "x", None, &GltfExportOptions::default()),
+        Err(GltfError::Export { .. })
+    ));
+    let empty = clip.window(0, 0).unwrap();
+    assert!(write_glb(&skeleton, &empty, "x", None, &GltfExportOptions::default()).is_err());
+    let source = import(&small_glb()).unwrap();
+    let one = Clip::new(1, 30.0, vec![Vec3::ZERO], vec![Quat::IDENTITY]).unwrap();
+    assert!(matches!(
+        write_glb(
+            &other,
+            &one,
+            "x",
+            Some(&source),
+            &GltfExportOptions::default()
+        ),
+        Err(GltfError::SkeletonMismatch { .. })
+    ));
+}
