@@ -3,30 +3,15 @@
 //! The data lives outside the repository: `$INBETWEEN_DATA` or `../shared/data` next to the
 //! project. Each test prints why and returns when it is absent.
 
-use std::path::PathBuf;
+mod gltf_common;
+
 use std::time::Instant;
 
 use glam::Vec3;
+use gltf_common::{data_file, edited, max_position_error};
 use inbetween::core::kinematics::{fk_clip, rest_positions};
 use inbetween::core::{Clip, Skeleton};
 use inbetween::io::gltf::{GltfExportOptions, GltfImportOptions, load_gltf, parse_gltf, write_glb};
-
-fn data_file(name: &str) -> Option<PathBuf> {
-    let root = std::env::var_os("INBETWEEN_DATA").map_or_else(
-        || PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data"),
-        PathBuf::from,
-    );
-    let path = root.join("gltf").join(name);
-    if path.is_file() {
-        Some(path)
-    } else {
-        println!(
-            "skipped: {} not found (set INBETWEEN_DATA to the shared data folder)",
-            path.display()
-        );
-        None
-    }
-}
 
 /// (vertical extent, horizontal extent) of a set of points, metres.
 fn extents(points: &[Vec3]) -> (f32, f32) {
@@ -144,20 +129,6 @@ fn cesium_man_loads_standing_along_y() {
     }
 }
 
-/// Maximum distance between the joints of two clips on two skeletons with the same joint names.
-fn max_position_error(a_skel: &Skeleton, a: &Clip, b_skel: &Skeleton, b: &Clip) -> f32 {
-    assert_eq!(a.frames(), b.frames(), "frame counts differ");
-    let (pa, pb) = (fk_clip(a_skel, a), fk_clip(b_skel, b));
-    let mut worst = 0.0f32;
-    for (i, joint) in a_skel.joints().iter().enumerate() {
-        let k = b_skel.find(&joint.name).unwrap();
-        for t in 0..a.frames() {
-            worst = worst.max((pa.frame_pos(t)[i] - pb.frame_pos(t)[k]).length());
-        }
-    }
-    worst
-}
-
 fn json_counts(glb: &[u8]) -> [usize; 6] {
     let len = u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;
     let json: serde_json::Value = serde_json::from_slice(&glb[20..20 + len]).unwrap();
@@ -170,32 +141,6 @@ fn json_counts(glb: &[u8]) -> [usize; 6] {
         n("images"),
         n("animations"),
     ]
-}
-
-/// A source clip turned a little at every joint and moved, as an editor would change it.
-fn edited(skeleton: &Skeleton, clip: &Clip) -> Clip {
-    let n = skeleton.len();
-    let mut rot = clip.rotations().to_vec();
-    for (i, q) in rot.iter_mut().enumerate() {
-        #[allow(clippy::cast_precision_loss)]
-        let angle = 0.15 * ((i / n) as f32 * 0.3).sin();
-        *q *= glam::Quat::from_rotation_z(angle);
-    }
-    let root = clip
-        .root_positions()
-        .iter()
-        .map(|p| *p + Vec3::new(0.3, 0.0, 0.1))
-        .collect();
-    let out = Clip::new(n, clip.fps(), root, rot).unwrap();
-    let offsets: Option<Vec<Vec3>> = clip.has_local_offsets().then(|| {
-        (0..clip.frames())
-            .flat_map(|t| clip.frame_offsets(t).unwrap().to_vec())
-            .collect()
-    });
-    match offsets {
-        Some(o) => out.with_local_offsets(o).unwrap(),
-        None => out,
-    }
 }
 
 fn export_onto_source_and_back(file_name: &str, clip_name: &str) {
