@@ -294,6 +294,38 @@ fn external_buffers_load_and_export_onto_the_source_gives_the_motion_back() {
     assert_eq!(back.animation_names, ["only"]);
 }
 
+#[test]
+fn joints_given_as_matrices_are_written_back_as_trs() {
+    let (mut doc, _) = centimetre_rig();
+    doc["nodes"][3]
+        .as_object_mut()
+        .unwrap()
+        .remove("translation");
+    doc["nodes"][3]["matrix"] = json!([1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 30, 1]);
+    let bytes = serde_json::to_vec(&doc).unwrap();
+    let source = parse_gltf(&bytes, "m.gltf", None, &GltfImportOptions::default()).unwrap();
+    let clip = edited_clip(&source);
+    let out = write_glb(
+        &source.skeleton,
+        &clip,
+        "e",
+        Some(&source),
+        &GltfExportOptions::default(),
+    )
+    .unwrap();
+    let json = glb_json(&out);
+    assert!(json["nodes"][3].get("matrix").is_none());
+    assert_eq!(json["nodes"][3]["translation"], json!([0.0, 0.0, 30.0]));
+    let back = parse_gltf(&out, "e.glb", None, &GltfImportOptions::default()).unwrap();
+    let err = max_position_error(
+        &source.skeleton,
+        &clip,
+        &back.skeleton,
+        &back.clip("e").unwrap().clip,
+    );
+    assert!(err <= TOLERANCE_M, "{err}");
+}
+
 /// The source's first clip, changed the way an editor would: every rotation turned a little,
 /// the root moved, one offset animated.
 fn edited_clip(source: &GltfFile) -> Clip {

@@ -70,6 +70,28 @@ fn exported_files_pass_the_khronos_validator() {
         "onto_rig.glb",
         write_glb(&rig.skeleton, &clip, "edited", Some(&rig), &opts).unwrap(),
     );
+    // A joint given as a matrix (animated nodes may not have one).
+    let mut matrix = serde_json::from_slice::<serde_json::Value>(&rig_bytes).unwrap();
+    matrix["nodes"][3]
+        .as_object_mut()
+        .unwrap()
+        .remove("translation");
+    matrix["nodes"][3]["matrix"] =
+        serde_json::json!([1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 30, 1]);
+    let matrix_bytes = serde_json::to_vec(&matrix).unwrap();
+    let matrix_rig =
+        parse_gltf(&matrix_bytes, "m.gltf", None, &GltfImportOptions::default()).unwrap();
+    write(
+        "onto_matrix_rig.glb",
+        write_glb(
+            &matrix_rig.skeleton,
+            &clip,
+            "edited",
+            Some(&matrix_rig),
+            &opts,
+        )
+        .unwrap(),
+    );
     // The same rig with an external buffer: everything must end up inside the GLB.
     let mut external = serde_json::from_slice::<serde_json::Value>(&rig_bytes).unwrap();
     external["buffers"][0]["uri"] = serde_json::json!("rig.bin");

@@ -12,6 +12,7 @@ use glam::{DMat4, DQuat, DVec3, Quat, Vec3};
 use serde_json::{Value, json};
 
 use super::container::percent_decode;
+use super::import::decompose;
 use super::{GltfError, GltfExportOptions, GltfFile, NodeBinding};
 use crate::core::math::align_sign;
 use crate::core::{Clip, Skeleton};
@@ -257,6 +258,7 @@ fn source_document(
         }
     }
     embed_images(src, &mut doc, out);
+    untie_matrices(&src.binding, &mut doc);
     if !opts.keep_source_animations {
         if let Some(obj) = doc.as_object_mut() {
             obj.remove("animations");
@@ -267,6 +269,44 @@ fn source_document(
         anims.retain(|a| a["name"].as_str() != Some(name));
     }
     Ok(doc)
+}
+
+/// Animated nodes may not carry a `matrix` (glTF 2.0, 5.25): joints that do get the same
+/// transform as translation, rotation and scale.
+fn untie_matrices(binding: &NodeBinding, doc: &mut Value) {
+    let Some(nodes) = doc.get_mut("nodes").and_then(Value::as_array_mut) else {
+        return;
+    };
+    for &j in &binding.joint_nodes {
+        let Some(node) = nodes.get_mut(j).and_then(Value::as_object_mut) else {
+            continue;
+        };
+        let Some(matrix) = node.remove("matrix") else {
+            continue;
+        };
+        let cols: Vec<f64> = matrix
+            .as_array()
+            .into_iter()
+            .flatten()
+            .filter_map(Value::as_f64)
+            .collect();
+        let Ok(cols) = <[f64; 16]>::try_from(cols) else {
+            continue;
+        };
+        let d = decompose(&DMat4::from_cols_array(&cols));
+        #[allow(clippy::cast_possible_truncation)]
+        let f = |v: f64| json!(f64::from(v as f32));
+        node.insert(
+            "translation".into(),
+            json!([f(d.translation.x), f(d.translation.y), f(d.translation.z)]),
+        );
+        let r = d.rotation;
+        node.insert("rotation".into(), json!([f(r.x), f(r.y), f(r.z), f(r.w)]));
+        node.insert(
+            "scale".into(),
+            json!([f(d.scale.x), f(d.scale.y), f(d.scale.z)]),
+        );
+    }
 }
 
 /// Images that were files next to the source go into the BIN chunk: a GLB written elsewhere
@@ -390,9 +430,7 @@ fn animation_json(
     let frames = clip.frames();
     let world_from_root_parent = binding.world_from_root_parent;
     let parent_from_world = world_from_root_parent.inverse();
-    let root_parent_rot_inv = super::import::decompose(&world_from_root_parent)
-        .rotation
-        .inverse();
+    let root_parent_rot_inv = decompose(&world_from_root_parent).rotation.inverse();
     if !parent_from_world.is_finite() {
         return Err(export_err(
             "the nodes above the root cannot be inverted (zero scale?)",

@@ -458,7 +458,9 @@ fn layout(imp: &mut Importer<'_>, candidates: &[usize]) -> Result<Layout, GltfEr
 
 /// Unique, non-empty joint names.
 fn joint_names(imp: &mut Importer<'_>, nodes: &[usize]) -> Vec<String> {
-    let mut used: HashMap<String, usize> = HashMap::new();
+    let mut used: HashSet<String> = HashSet::new();
+    // Next suffix to try per repeated name, so that many repeats stay linear.
+    let mut next_suffix: HashMap<String, usize> = HashMap::new();
     let mut names = Vec::with_capacity(nodes.len());
     let mut renamed = 0;
     for &n in nodes {
@@ -468,13 +470,18 @@ fn joint_names(imp: &mut Importer<'_>, nodes: &[usize]) -> Vec<String> {
             .filter(|s| !s.trim().is_empty())
             .unwrap_or_else(|| format!("node{n}"));
         let mut name = base.clone();
-        let mut k = 1;
-        while used.contains_key(&name) {
-            k += 1;
-            name = format!("{base}_{k}");
+        if used.contains(&name) {
             renamed += 1;
+            let k = next_suffix.entry(base.clone()).or_insert(2);
+            loop {
+                name = format!("{base}_{k}");
+                *k += 1;
+                if !used.contains(&name) {
+                    break;
+                }
+            }
         }
-        used.insert(name.clone(), n);
+        used.insert(name.clone());
         names.push(name);
     }
     if renamed > 0 {
