@@ -412,7 +412,6 @@ fn bare_document(skeleton: &Skeleton, out: &mut Output) -> (Value, NodeBinding) 
         world_from_root_parent: DMat4::IDENTITY,
         parent_world_scale: vec![DVec3::ONE; n],
         node_translation: skeleton.offsets().collect(),
-        node_scale: vec![Vec3::ONE; n],
     };
     (doc, binding)
 }

@@ -574,43 +574,22 @@ pub(super) fn import(
         &rest_locals,
         &mut node_world,
     );
-    let mut rest_world = node_world.clone();
-    if let Some(skin) = skin_used
-        && opts.prefer_inverse_bind_matrices
-        && let Some(bind_locals) =
-            bind_locals(&mut imp, skin, &joint_nodes, &parents, &rest_locals)?
-    {
-        let mut bind_world = Vec::with_capacity(n);
-        worlds(
-            &world_from_root_parent,
-            &parents,
-            &bind_locals,
-            &mut bind_world,
-        );
-        let extent = rest_world
-            .iter()
-            .map(|w| (w.w_axis.truncate() - rest_world[0].w_axis.truncate()).length())
-            .fold(0.0, f64::max);
-        let (mut worst_pos, mut worst_angle, mut differing) = (0.0f64, 0.0f64, 0usize);
-        for (a, b) in rest_world.iter().zip(&bind_world) {
-            let (da, db) = (decompose(a), decompose(b));
-            let dp = (da.translation - db.translation).length();
-            let angle = da.rotation.angle_between(db.rotation);
-            worst_pos = worst_pos.max(dp);
-            worst_angle = worst_angle.max(angle);
-            if dp > (1e-3 * extent).max(1e-4) || angle > 1e-2 {
-                differing += 1;
-            }
+    let rest_world = match skin_used {
+        Some(skin) if opts.prefer_inverse_bind_matrices => {
+            let bind = bind_locals(&mut imp, skin, &joint_nodes, &parents, &rest_locals)?;
+            bind.and_then(|locals| {
+                bind_world_if_different(
+                    &mut imp,
+                    &world_from_root_parent,
+                    &parents,
+                    &locals,
+                    &node_world,
+                )
+            })
+            .unwrap_or_else(|| node_world.clone())
         }
-        if differing > 0 {
-            imp.warn(format!(
-                "{differing} joint(s) rest in a pose other than the bind pose (up to {worst_pos:.4} m and {:.1}°): \
-                 the rest pose is taken from the inverse bind matrices",
-                worst_angle.to_degrees()
-            ));
-            rest_world = bind_world;
-        }
-    }
+        _ => node_world.clone(),
+    };
 
     let mut decomposed = Vec::with_capacity(n);
     let mut rest_offsets = vec![Vec3::ZERO; n];
@@ -647,7 +626,6 @@ pub(super) fn import(
             .map(|p| p.map_or(root_parent_scale, |p| decompose(&node_world[p]).scale))
             .collect(),
         node_translation: joint_trs.iter().map(|t| t.translation.as_vec3()).collect(),
-        node_scale: joint_trs.iter().map(|t| t.scale.as_vec3()).collect(),
     };
 
     // Animations.
@@ -805,6 +783,50 @@ fn bind_locals(
         }
     }
     Ok(Some(locals))
+}
+
+/// The bind pose's world transforms when it differs from the pose the nodes rest in (with a
+/// warning saying by how much), `None` when they agree.
+fn bind_world_if_different(
+    imp: &mut Importer<'_>,
+    world_from_root_parent: &DMat4,
+    parents: &[Option<usize>],
+    bind_locals: &[DMat4],
+    node_world: &[DMat4],
+) -> Option<Vec<DMat4>> {
+    let mut bind_world = Vec::with_capacity(node_world.len());
+    worlds(
+        world_from_root_parent,
+        parents,
+        bind_locals,
+        &mut bind_world,
+    );
+    let root_pos = node_world[0].w_axis.truncate();
+    let extent = node_world
+        .iter()
+        .map(|w| (w.w_axis.truncate() - root_pos).length())
+        .fold(0.0, f64::max);
+    let (mut worst_pos, mut worst_angle, mut differing) = (0.0f64, 0.0f64, 0usize);
+    for (a, b) in node_world.iter().zip(&bind_world) {
+        let (da, db) = (decompose(a), decompose(b));
+        let dp = (da.translation - db.translation).length();
+        let angle = da.rotation.angle_between(db.rotation);
+        worst_pos = worst_pos.max(dp);
+        worst_angle = worst_angle.max(angle);
+        // Float noise in inverted f32 matrices stays far below these.
+        if dp > (1e-3 * extent).max(1e-4) || angle > 1e-2 {
+            differing += 1;
+        }
+    }
+    if differing == 0 {
+        return None;
+    }
+    imp.warn(format!(
+        "{differing} joint(s) rest in a pose other than the bind pose (up to {worst_pos:.4} m and {:.1}°): \
+         the rest pose is taken from the inverse bind matrices",
+        worst_angle.to_degrees()
+    ));
+    Some(bind_world)
 }
 
 /// Warns about world scales our skeleton cannot hold as they are.

@@ -137,8 +137,6 @@ pub(crate) struct NodeBinding {
     pub parent_world_scale: Vec<DVec3>,
     /// The node translation of each joint at rest, in its parent's units.
     pub node_translation: Vec<Vec3>,
-    /// The rest scale of each joint's node (kept as it is on export).
-    pub node_scale: Vec<Vec3>,
 }
 
 /// A loaded glTF file: the skeleton, its sampled animations, and what is needed to write the
