@@ -1,9 +1,6 @@
-//! Writing a clip as a GLB animation: onto a bare joint hierarchy, or back into its source file.
-//!
-//! Our motion is world-space root motion plus local rotations and offsets in metres; each frame is
-//! turned back into the target nodes' own TRS (undoing the ancestors' transform and the parents'
-//! scale), one key per frame, LINEAR. With a source file, its JSON is kept as it was and only
-//! appended to; all its buffers are packed into the one GLB BIN chunk and buffer views re-pointed.
+//! Writing a clip as a GLB animation, onto a bare joint hierarchy or back into its source file:
+//! each frame becomes the target nodes' own TRS (ancestors and parent scale undone); a source's
+//! JSON is only appended to, and all its buffers are packed into the one BIN chunk.
 
 use std::borrow::Cow;
 use std::path::Path;

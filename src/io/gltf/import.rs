@@ -1,10 +1,6 @@
-//! From a parsed glTF to our skeleton and clips.
-//!
-//! Skin joints (plus the nodes that connect them) → joints in parent-before-child order; the nodes
-//! above the root and every node scale are folded into world-space rest offsets and rotations.
-//! Animations are sampled by evaluating the node transforms per frame in `f64` world space and
-//! reading local rotations and offsets back off the world matrices, so that whatever scale or
-//! ancestor transform the file uses, FK on the result reproduces the joint positions a viewer shows.
+//! From a parsed glTF to our skeleton and clips: skin joints plus connecting nodes, in hierarchy
+//! order; node transforms evaluated per frame in `f64` world space, with local rotations and offsets
+//! read back off the world matrices, so FK reproduces what a viewer shows whatever the scales.
 
 use std::collections::{HashMap, HashSet};
 use std::path::Path;

@@ -1,9 +1,6 @@
 //! glTF 2.0 import and export: a skinned character's skeleton and animations in, our clips out.
-//!
-//! Import: bytes → [`container`] (GLB chunks, JSON, buffers, bounds-checked accessor reads) →
-//! [`import`] (skin joints → [`Skeleton`], every animation sampled into a [`Clip`]). Export:
-//! [`export`] writes a [`Clip`] as a new animation into a GLB, either a bare joint hierarchy or
-//! the source file itself (meshes, skins, materials kept), so an animator gets their character back.
+//! Import: bytes → `container` (GLB chunks, JSON, buffers, checked accessor reads) → `import`
+//! (skin → [`Skeleton`], each animation → [`Clip`]); `export` writes a clip back as a GLB animation.
 
 mod container;
 mod export;
