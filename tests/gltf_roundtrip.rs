@@ -8,8 +8,8 @@ mod gltf_common;
 
 use glam::{DMat4, DQuat, DVec3, Quat, Vec3};
 use gltf_common::{
-    centimetre_rig, generated_clip, generated_skeleton, glb_json, max_position_error, small_glb,
-    temp_dir, with_json,
+    centimetre_rig, centimetre_rig_bound_with_leg, generated_clip, generated_skeleton, glb_json,
+    max_position_error, small_glb, temp_dir, with_json,
 };
 use inbetween::core::kinematics::fk_clip;
 use inbetween::core::{Clip, Joint, Skeleton};
@@ -211,6 +211,52 @@ fn ancestors_scale_and_all_samplers_are_folded_into_world_metres() {
         rest[2] - rest[0]
     );
     assert!((file.skeleton.joint(0).offset - Vec3::new(0.0, 0.9, 0.0)).length() < 1e-5);
+}
+
+#[test]
+fn a_bind_pose_other_than_the_node_rest_pose_becomes_the_rest_pose() {
+    // Bound with the leg straight (identity) while the node rests turned 180° about X.
+    let (doc, _) = centimetre_rig_bound_with_leg(DQuat::IDENTITY);
+    let bytes = serde_json::to_vec(&doc).unwrap();
+    let file = parse_gltf(&bytes, "bound.gltf", None, &GltfImportOptions::default()).unwrap();
+    assert!(
+        file.info.warnings.iter().any(|w| w.contains("bind pose")),
+        "{:?}",
+        file.info.warnings
+    );
+    let leg = file.skeleton.find("leg").unwrap();
+    let rest = file.skeleton.rest_rot_local()[leg];
+    assert!(
+        rest.angle_between(Quat::IDENTITY) < 1e-5,
+        "leg rests at {rest:?}"
+    );
+    // The animation still shows what the nodes say.
+    let clip = &file.clips[0].clip;
+    let motion = fk_clip(&file.skeleton, clip);
+    for f in 0..clip.frames() {
+        #[allow(clippy::cast_precision_loss)]
+        let expected = reference_positions(f as f32 / 30.0, file.joint_nodes());
+        for (a, b) in motion.frame_pos(f).iter().zip(&expected) {
+            assert!((*a - *b).length() < 1e-5, "frame {f}: {a:?} vs {b:?}");
+        }
+    }
+    // Agreeing matrices change nothing and say nothing.
+    let (doc, _) = centimetre_rig();
+    let file = parse_gltf(
+        &serde_json::to_vec(&doc).unwrap(),
+        "rig.gltf",
+        None,
+        &GltfImportOptions::default(),
+    )
+    .unwrap();
+    assert!(file.info.warnings.is_empty(), "{:?}", file.info.warnings);
+    let off = GltfImportOptions {
+        prefer_inverse_bind_matrices: false,
+        ..GltfImportOptions::default()
+    };
+    let (doc, _) = centimetre_rig_bound_with_leg(DQuat::IDENTITY);
+    let file = parse_gltf(&serde_json::to_vec(&doc).unwrap(), "b.gltf", None, &off).unwrap();
+    assert!(file.info.warnings.is_empty(), "{:?}", file.info.warnings);
 }
 
 #[test]

@@ -6,7 +6,7 @@
 use std::path::PathBuf;
 
 use base64::Engine as _;
-use glam::{EulerRot, Quat, Vec3};
+use glam::{DMat4, DQuat, DVec3, EulerRot, Quat, Vec3};
 use inbetween::core::kinematics::fk_clip;
 use inbetween::core::{Clip, Joint, Skeleton};
 use inbetween::io::gltf::{GltfExportOptions, write_glb};
@@ -153,11 +153,47 @@ impl Bin {
 }
 
 /// A Z-up centimetre rig: `Armature` (rotation −90° about X, scale 0.01) above the skin, an
-/// unskinned `twist` node between two joints, and one animation with LINEAR, STEP and
-/// CUBICSPLINE channels. Returns the document, its buffer, and the local TRS per node for the
-/// expected-value computation.
+/// unskinned `twist` node between two joints, inverse bind matrices that agree with the nodes,
+/// and one animation with LINEAR, STEP and CUBICSPLINE channels. Returns the document (buffer
+/// as a `data:` URI) and the buffer's bytes.
 pub fn centimetre_rig() -> (Value, Vec<u8>) {
+    centimetre_rig_bound_with_leg(DQuat::from_xyzw(1.0, 0.0, 0.0, 0.0))
+}
+
+/// [`centimetre_rig`] whose mesh was bound with the `leg` joint rotated by `leg_bind` (the node
+/// itself rests at 180° about X).
+pub fn centimetre_rig_bound_with_leg(leg_bind: DQuat) -> (Value, Vec<u8>) {
     let mut bin = Bin::default();
+    // Bind worlds of the skin joints [hips, chest, leg, head], from the node rules.
+    let trs = |t: [f64; 3], r: DQuat, s: f64| {
+        DMat4::from_scale_rotation_translation(DVec3::splat(s), r, DVec3::from_array(t))
+    };
+    let armature = trs(
+        [0.0; 3],
+        DQuat::from_rotation_x(-std::f64::consts::FRAC_PI_2),
+        0.01,
+    );
+    let hips = armature * trs([0.0, 0.0, 90.0], DQuat::IDENTITY, 1.0);
+    let twist = hips
+        * trs(
+            [0.0; 3],
+            DQuat::from_rotation_z(std::f64::consts::FRAC_PI_4),
+            1.0,
+        );
+    let chest = twist * trs([0.0, 0.0, 30.0], DQuat::IDENTITY, 1.0);
+    let leg = hips * trs([10.0, 0.0, -5.0], leg_bind, 1.0);
+    let head = chest * trs([0.0, 0.0, 30.0], DQuat::IDENTITY, 1.0);
+    let mut ibm = Vec::new();
+    for world in [hips, chest, leg, head] {
+        let mut m = world.inverse();
+        m.x_axis.w = 0.0;
+        m.y_axis.w = 0.0;
+        m.z_axis.w = 0.0;
+        m.w_axis.w = 1.0;
+        #[allow(clippy::cast_possible_truncation)]
+        ibm.extend(m.to_cols_array().iter().map(|&v| v as f32));
+    }
+    let ibm = bin.floats(&ibm, "MAT4");
     let times = bin.floats(&[0.0, 0.5, 1.0], "SCALAR");
     let root_move = bin.floats(&[0.0, 0.0, 90.0, 0.0, 40.0, 92.0, 10.0, 80.0, 90.0], "VEC3");
     let q = |q: Quat| [q.x, q.y, q.z, q.w];
@@ -204,7 +240,7 @@ pub fn centimetre_rig() -> (Value, Vec<u8>) {
             { "name": "body", "mesh": 0, "skin": 0 }
         ],
         "meshes": [{ "primitives": [{ "attributes": { "POSITION": positions, "JOINTS_0": joints, "WEIGHTS_0": weights } }] }],
-        "skins": [{ "joints": [1, 3, 4, 5] }],
+        "skins": [{ "joints": [1, 3, 4, 5], "inverseBindMatrices": ibm }],
         "animations": [{
             "name": "mixed",
             "samplers": [
