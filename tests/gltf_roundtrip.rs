@@ -680,3 +680,32 @@ fn seeds_for_the_fuzzer() {
         std::fs::write(dir.join(format!("edits{i}")), edits).unwrap();
     }
 }
+
+#[test]
+fn absurdly_long_animations_are_refused_before_sampling() {
+    let mut bin = gltf_common::Bin::default();
+    let times = bin.floats(&[0.0, 40_000.0], "SCALAR");
+    let moves = bin.floats(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0], "VEC3");
+    let doc = json!({
+        "asset": { "version": "2.0" },
+        "nodes": [{ "name": "a" }],
+        "animations": [{
+            "samplers": [{ "input": times, "output": moves }],
+            "channels": [{ "sampler": 0, "target": { "node": 0, "path": "translation" } }]
+        }]
+    });
+    let bytes = serde_json::to_vec(&bin.into_doc(doc, None)).unwrap();
+    let err = parse_gltf(&bytes, "long.gltf", None, &GltfImportOptions::default());
+    assert!(
+        matches!(err, Err(GltfError::AnimationTooLong { .. })),
+        "{err:?}"
+    );
+    // At 1 fps it is 40 001 frames: fine.
+    let slow = GltfImportOptions {
+        fps: 1.0,
+        ..GltfImportOptions::default()
+    };
+    let file = parse_gltf(&bytes, "long.gltf", None, &slow).unwrap();
+    assert_eq!(file.clips[0].clip.frames(), 40_001);
+    assert_eq!(file.clips[0].name, "Animation 0");
+}

@@ -22,6 +22,9 @@ use crate::core::{Clip, Joint, Skeleton};
 const MAX_FRAMES: u64 = 1_000_000;
 /// Most `frames × joints` of one sampled animation (about 100 MB of clip data).
 const MAX_JOINT_FRAMES: u64 = 4_000_000;
+/// Most `frames × joints` over all animations of one file: many long animations could
+/// otherwise take minutes and gigabytes.
+const MAX_FILE_JOINT_FRAMES: u64 = 16_000_000;
 /// Animated offsets closer than this to the rest offset count as not animated, metres.
 const OFFSET_TOLERANCE_M: f32 = 1e-5;
 /// Below this a world scale is degenerate: no rotation can be read off it.
@@ -197,6 +200,8 @@ struct Importer<'a> {
     warnings: Vec<String>,
     /// Parent node of each node (the first, if the file gives several).
     parent: Vec<Option<usize>>,
+    /// What is left of [`MAX_FILE_JOINT_FRAMES`] for the animations still to sample.
+    joint_frames_left: u64,
 }
 
 impl Importer<'_> {
@@ -231,6 +236,7 @@ impl Importer<'_> {
             file,
             warnings,
             parent,
+            joint_frames_left: MAX_FILE_JOINT_FRAMES,
         };
         if extra_parents > 0 {
             me.warn(format!("{extra_parents} node(s) are children of more than one node; the first parent is used"));
@@ -1123,12 +1129,13 @@ fn sample_animation(
     }
     let fps = opts.fps;
     let span = (f64::from(end) - f64::from(start)) * f64::from(fps);
+    let joint_frames_allowed = MAX_JOINT_FRAMES.min(imp.joint_frames_left);
     let too_long = |frames: u64| GltfError::AnimationTooLong {
         file: imp.file.to_string(),
         animation: name.to_string(),
         frames,
         fps,
-        limit: MAX_FRAMES.min(MAX_JOINT_FRAMES / (n as u64).max(1)),
+        limit: MAX_FRAMES.min(joint_frames_allowed / (n as u64).max(1)),
     };
     if !(span.is_finite() && span >= 0.0 && span < MAX_FRAMES as f64) {
         #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
@@ -1141,9 +1148,10 @@ fn sample_animation(
     // The 1e-3 frame of slack keeps a last key that lands on a frame from being lost to rounding.
     #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
     let frames = (span + 1e-3).floor() as u64 + 1;
-    if frames > MAX_FRAMES || frames.saturating_mul(n as u64) > MAX_JOINT_FRAMES {
+    if frames > MAX_FRAMES || frames.saturating_mul(n as u64) > joint_frames_allowed {
         return Err(too_long(frames));
     }
+    imp.joint_frames_left -= frames * n as u64;
     #[allow(clippy::cast_possible_truncation)]
     let frames = frames as usize;
 
