@@ -1,11 +1,160 @@
-//! `inbetween bench`.
+//! `inbetween bench`: the speed targets of the motion core, measured in one run so that
+//! figures compare on the same machine state. Medians over repeats; noisy machines welcome.
 
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::Context as _;
 use clap::Args;
+use glam::{Quat, Vec3};
+
+use super::{data_dir, motion_files};
+use crate::core::anatomy::Anatomy;
+use crate::core::eval::{EVAL_FPS, EvalClip, EvalConfig, evaluate};
+use crate::core::interp::{Cubic, Interpolator, Lerp};
+use crate::core::kinematics::{GlobalMotion, fk_clip, fk_local};
+use crate::core::pointcloud::{PointDraws, SIGMA_REFERENCE_M, sample_clip};
+use crate::io::{LoadOptions, load_motion};
 
 #[derive(Debug, Args)]
-pub struct BenchArgs {}
+pub struct BenchArgs {
+    /// The shared data folder (default: `INBETWEEN_DATA` or `../shared/data`).
+    #[arg(long)]
+    pub data: Option<PathBuf>,
+    /// Repeats of each measurement (the median is reported).
+    #[arg(long, default_value_t = 5)]
+    pub repeats: usize,
+}
+
+fn median(mut xs: Vec<f64>) -> f64 {
+    xs.sort_by(f64::total_cmp);
+    xs.get(xs.len() / 2).copied().unwrap_or(f64::NAN)
+}
+
+/// Runs `f` `repeats` times and returns the median wall time in seconds.
+fn time<T>(repeats: usize, mut f: impl FnMut() -> T) -> f64 {
+    let mut times = Vec::with_capacity(repeats);
+    for _ in 0..repeats.max(1) {
+        let start = Instant::now();
+        std::hint::black_box(f());
+        times.push(start.elapsed().as_secs_f64());
+    }
+    median(times)
+}
 
 pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
-    let _ = args;
-    anyhow::bail!("not built yet")
+    let data = args.data.clone().unwrap_or_else(data_dir);
+    if !data.is_dir() {
+        anyhow::bail!(
+            "no data folder at {} (set INBETWEEN_DATA or --data)",
+            data.display()
+        );
+    }
+    println!(
+        "inbetween bench on {} (medians of {} runs)",
+        data.display(),
+        args.repeats
+    );
+
+    // 1. Import every BVH file plus FK of every frame.
+    let bvh: Vec<PathBuf> = motion_files(std::slice::from_ref(&data))?
+        .into_iter()
+        .filter(|p| p.extension().is_some_and(|e| e.eq_ignore_ascii_case("bvh")))
+        .collect();
+    let bytes: u64 = bvh
+        .iter()
+        .filter_map(|p| std::fs::metadata(p).ok())
+        .map(|m| m.len())
+        .sum();
+    let mut frames = 0usize;
+    let import_secs = time(args.repeats.min(3), || -> anyhow::Result<()> {
+        frames = 0;
+        for path in &bvh {
+            let m = load_motion(path, &LoadOptions::default())?;
+            for c in &m.clips {
+                frames += fk_clip(&m.skeleton, &c.clip).frames();
+            }
+        }
+        Ok(())
+    });
+    #[allow(clippy::cast_precision_loss)]
+    let mb = bytes as f64 / 1e6;
+    println!(
+        "import + FK of all BVH:      {:>9.3} s   ({} files, {mb:.0} MB, {frames} frames; target < 3 s)",
+        import_secs,
+        bvh.len()
+    );
+
+    // 2. FK of 128 frames of the 43-joint CMU Daz skeleton, and 3. sampling 1024 points.
+    let daz = data.join("cmu_daz/02_01.bvh");
+    let motion = load_motion(&daz, &LoadOptions::default())
+        .with_context(|| format!("loading {}", daz.display()))?;
+    let clip = motion
+        .clips
+        .first()
+        .context("02_01 has motion")?
+        .clip
+        .window(0, 128)?;
+    let s = &motion.skeleton;
+    let n = s.len();
+    let mut pos = vec![Vec3::ZERO; n];
+    let mut rot = vec![Quat::IDENTITY; n];
+    let fk_secs = time(args.repeats * 200, || {
+        for t in 0..clip.frames() {
+            fk_local(
+                s,
+                clip.root_positions()[t],
+                clip.frame_rotations(t),
+                None,
+                &mut pos,
+                &mut rot,
+            );
+        }
+        pos[n - 1]
+    });
+    println!(
+        "FK, 128 frames x {n} joints:  {:>9.3} ms  (target < 0.2 ms)",
+        fk_secs * 1e3
+    );
+
+    let anatomy = Anatomy::analyse(s)?;
+    let global: GlobalMotion = fk_clip(s, &clip);
+    let draws = PointDraws::sample(&anatomy, 1024, SIGMA_REFERENCE_M, 7)?;
+    let sample_secs = time(args.repeats * 100, || {
+        sample_clip(s, &anatomy, &global, &draws)
+    });
+    println!(
+        "sample 1024 points x 128 fr: {:>9.3} ms  (target < 1 ms)",
+        sample_secs * 1e3
+    );
+
+    // 4. The evaluation protocol on cmu_daz: two baselines, 3 gaps, 64 windows (loading included).
+    let eval_secs = time(args.repeats.min(3), || -> anyhow::Result<()> {
+        eval_daz(&data.join("cmu_daz"))
+    });
+    println!(
+        "eval lerp+cubic on cmu_daz:  {:>9.3} s   (3 gaps, 64 windows, loading included; target < 10 s)",
+        eval_secs
+    );
+    Ok(())
+}
+
+fn eval_daz(dir: &Path) -> anyhow::Result<()> {
+    let mut clips = Vec::new();
+    for path in motion_files(&[dir.to_path_buf()])? {
+        let m = load_motion(&path, &LoadOptions::default())?;
+        for c in &m.clips {
+            clips.push(EvalClip::prepare(
+                path.display().to_string(),
+                m.skeleton.clone(),
+                &c.clip,
+                m.info.metres_per_unit,
+                None,
+                EVAL_FPS,
+            )?);
+        }
+    }
+    let methods: [&dyn Interpolator; 2] = [&Lerp, &Cubic];
+    evaluate(&clips, &methods, &EvalConfig::default())?;
+    Ok(())
 }

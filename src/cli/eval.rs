@@ -1,11 +1,114 @@
-//! `inbetween eval`.
+//! `inbetween eval`: the evaluation protocol of METHOD §6 on folders of clips, every method on
+//! the same windows, printed as a table and optionally written as JSON with the window list.
 
+use std::path::PathBuf;
+
+use anyhow::Context as _;
 use clap::Args;
 
+use super::{LoadArgs, motion_files, progress_bar};
+use crate::core::eval::{EVAL_FPS, EvalClip, EvalConfig, evaluate_with_progress};
+use crate::core::interp::{Interpolator, baseline};
+use crate::io::load_motion;
+
 #[derive(Debug, Args)]
-pub struct EvalArgs {}
+pub struct EvalArgs {
+    /// Folders (searched recursively) or files of clips on one skeleton each.
+    #[arg(long, num_args = 1.., required = true)]
+    pub clips: Vec<PathBuf>,
+    /// Gaps between keyframes, in frames at 30 fps.
+    #[arg(long, value_delimiter = ',', default_value = "5,15,30")]
+    pub gaps: Vec<usize>,
+    /// Number of 128-frame windows.
+    #[arg(long, default_value_t = 64)]
+    pub windows: usize,
+    /// Seed of the window draw.
+    #[arg(long, default_value_t = 1000)]
+    pub seed: u64,
+    /// Methods to compare: `lerp`, `cubic`.
+    #[arg(long, value_delimiter = ',', default_value = "lerp,cubic")]
+    pub method: Vec<String>,
+    /// Frame rate of the source files, overriding their headers.
+    #[arg(long)]
+    pub source_fps: Option<f32>,
+    /// Score the in-betweens only (as CITL's eval script does), not all 128 frames.
+    #[arg(long)]
+    pub in_betweens_only: bool,
+    /// Write the numbers and the list of windows here.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    #[command(flatten)]
+    pub load: LoadArgs,
+}
 
 pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
-    let _ = args;
-    anyhow::bail!("not built yet")
+    let methods: Vec<Box<dyn Interpolator>> = args
+        .method
+        .iter()
+        .map(|m| {
+            baseline(m)
+                .ok_or_else(|| anyhow::anyhow!("unknown method `{m}` (expected lerp or cubic)"))
+        })
+        .collect::<anyhow::Result<_>>()?;
+    let files = motion_files(&args.clips)?;
+    let opts = args.load.to_options()?;
+    let bar = progress_bar(files.len() as u64, "loading");
+    let mut clips = Vec::new();
+    for file in &files {
+        let motion = load_motion(file, &opts)?;
+        for named in &motion.clips {
+            let name = if motion.clips.len() == 1 {
+                file.display().to_string()
+            } else {
+                format!("{}#{}", file.display(), named.name)
+            };
+            clips.push(
+                EvalClip::prepare(
+                    name,
+                    motion.skeleton.clone(),
+                    &named.clip,
+                    motion.info.metres_per_unit,
+                    args.source_fps,
+                    EVAL_FPS,
+                )
+                .with_context(|| format!("preparing {}", file.display()))?,
+            );
+        }
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let config = EvalConfig {
+        num_windows: args.windows,
+        seed: args.seed,
+        gaps: args.gaps.clone(),
+        include_keyframes: !args.in_betweens_only,
+        ..EvalConfig::default()
+    };
+    let refs: Vec<&dyn Interpolator> = methods.iter().map(AsRef::as_ref).collect();
+    let bar = progress_bar(0, "windows");
+    let report = evaluate_with_progress(&clips, &refs, &config, &mut |done, total| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+    })?;
+    bar.finish_and_clear();
+    println!(
+        "{} clips from {} files, {} windows of {} frames at {} fps, seed {}",
+        clips.len(),
+        files.len(),
+        report.windows.len(),
+        report.window_len,
+        report.fps,
+        report.seed
+    );
+    print!("{}", report.table());
+    for note in &report.notes {
+        eprintln!("note: {note}");
+    }
+    if let Some(path) = &args.json {
+        let text = serde_json::to_string_pretty(&report)?;
+        crate::io::write_atomic(path, text.as_bytes())
+            .with_context(|| format!("writing {}", path.display()))?;
+        eprintln!("wrote {}", path.display());
+    }
+    Ok(())
 }

@@ -92,3 +92,47 @@ impl LoadArgs {
         })
     }
 }
+
+/// Every `.bvh`, `.glb` and `.gltf` file in the given files and folders (recursively), sorted.
+pub fn motion_files(inputs: &[PathBuf]) -> anyhow::Result<Vec<PathBuf>> {
+    fn walk(dir: &std::path::Path, out: &mut Vec<PathBuf>) -> std::io::Result<()> {
+        for entry in std::fs::read_dir(dir)? {
+            let path = entry?.path();
+            if path.is_dir() {
+                walk(&path, out)?;
+            } else if crate::io::Format::of(&path).is_some() {
+                out.push(path);
+            }
+        }
+        Ok(())
+    }
+    let mut files = Vec::new();
+    for input in inputs {
+        if input.is_dir() {
+            walk(input, &mut files).map_err(|e| anyhow::anyhow!("{}: {e}", input.display()))?;
+        } else if input.is_file() {
+            files.push(input.clone());
+        } else {
+            anyhow::bail!("{}: no such file or folder", input.display());
+        }
+    }
+    files.sort();
+    files.dedup();
+    if files.is_empty() {
+        anyhow::bail!("no .bvh, .glb or .gltf files in {inputs:?}");
+    }
+    Ok(files)
+}
+
+/// A progress bar on stderr (hidden when stderr is not a terminal).
+#[must_use]
+pub fn progress_bar(len: u64, what: &str) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(len);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{msg:>8} [{bar:30}] {pos}/{len} {elapsed}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    bar.set_message(what.to_string());
+    bar
+}

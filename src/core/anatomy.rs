@@ -218,6 +218,20 @@ impl Anatomy {
                 below_effector[j] = true;
             }
         }
+        // Rigs whose palm is one of several children of the forearm (RobotExpressive) carry
+        // the other fingers beside the hand, not below it: they are hand too.
+        for e in [end_effectors.left_hand, end_effectors.right_hand] {
+            let Some(p) = skeleton.parent(e) else {
+                continue;
+            };
+            for &sibling in skeleton.children(p) {
+                if sibling != e && has_any_word(&skeleton.joint(sibling).name, HAND_PART_WORDS) {
+                    for j in subtree(skeleton, sibling) {
+                        below_effector[j] = true;
+                    }
+                }
+            }
+        }
 
         let mut offsets: Vec<Vec3> = skeleton.offsets().collect();
         let mut tails = vec![Vec3::ZERO; n];
@@ -294,6 +308,11 @@ const PART_WORDS: &[&str] = &[
     "finger", "thumb", "shoulder", "arm", "leg", "knee", "ankle", "elbow", "collar", "shldr",
     "thigh", "shin", "buttock", "eye", "ear", "index", "mid", "ring", "pinky", "palm", "upleg",
     "forearm", "uparm", "calf",
+];
+
+/// Words of joints that belong to a hand (dropped with it).
+const HAND_PART_WORDS: &[&str] = &[
+    "thumb", "index", "middle", "mid", "ring", "pinky", "palm", "finger",
 ];
 
 /// Splits a joint name into lowercase words: at separators, lower→upper case changes,

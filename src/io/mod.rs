@@ -41,28 +41,243 @@ pub struct Motion {
     /// BVH: zero or one clip; glTF: one per animation.
     pub clips: Vec<NamedClip>,
     pub info: ImportInfo,
+    pub origin: Origin,
+}
+
+/// Where a motion came from: what its exporter needs to write the character back faithfully.
+#[derive(Clone, Debug)]
+pub enum Origin {
+    /// Channel layout and units of the source BVH.
+    Bvh(bvh::BvhInfo),
+    /// The whole source document (meshes, skins, materials), its clips moved into [`Motion::clips`].
+    Gltf(Box<gltf::GltfFile>),
+}
+
+impl Motion {
+    /// The clip called `selector` (a name, or an index like `"3"`), or the first one.
+    pub fn selected_clip(&self, selector: Option<&str>) -> Result<&NamedClip, LoadError> {
+        let path = self.source.clone();
+        let found = match selector {
+            None => self.clips.first(),
+            Some(sel) => self
+                .clips
+                .iter()
+                .find(|c| c.name == sel)
+                .or_else(|| sel.parse::<usize>().ok().and_then(|i| self.clips.get(i))),
+        };
+        found.ok_or_else(|| LoadError::NoSuchClip {
+            path,
+            wanted: selector.unwrap_or("any").to_string(),
+            available: self.clips.iter().map(|c| c.name.clone()).collect(),
+        })
+    }
+}
+
+/// The file formats this program reads and writes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    Bvh,
+    Glb,
+    Gltf,
+}
+
+impl Format {
+    /// The format a path's extension names.
+    #[must_use]
+    pub fn of(path: &Path) -> Option<Self> {
+        let ext = path.extension()?.to_str()?.to_ascii_lowercase();
+        match ext.as_str() {
+            "bvh" => Some(Self::Bvh),
+            "glb" => Some(Self::Glb),
+            "gltf" => Some(Self::Gltf),
+            _ => None,
+        }
+    }
 }
 
 /// How to read a file.
 #[derive(Clone, Debug, Default)]
 pub struct LoadOptions {
-    /// Metres per file unit; guessed when `None`.
+    /// Metres per file unit (BVH); guessed when `None`.
     pub metres_per_unit: Option<f32>,
     /// glTF: rate to sample animations at (default 30); BVH: overrides the header's frame time.
     pub fps: Option<f32>,
 }
 
-/// Why a file could not be loaded.
+/// Why a file could not be loaded or saved.
 #[derive(Debug, Error)]
 pub enum LoadError {
     #[error("{path}: unsupported file type (expected .bvh, .glb or .gltf)")]
     UnknownFormat { path: PathBuf },
+    #[error(transparent)]
+    Bvh(#[from] bvh::BvhError),
+    #[error(transparent)]
+    Gltf(#[from] gltf::GltfError),
+    #[error("{path}: no animation `{wanted}` (the file has: {})", available.join(", "))]
+    NoSuchClip {
+        path: PathBuf,
+        wanted: String,
+        available: Vec<String>,
+    },
+    #[error("{path}: glTF can only be written as binary .glb here")]
+    GltfTextExport { path: PathBuf },
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
 }
 
 /// Loads a BVH or glTF file by its extension.
 pub fn load_motion(path: &Path, opts: &LoadOptions) -> Result<Motion, LoadError> {
-    let _ = opts;
-    Err(LoadError::UnknownFormat {
-        path: path.to_path_buf(),
-    })
+    match Format::of(path) {
+        None => Err(LoadError::UnknownFormat {
+            path: path.to_path_buf(),
+        }),
+        Some(Format::Bvh) => {
+            let bvh_opts = bvh::BvhImportOptions {
+                units: opts.metres_per_unit,
+                fps: opts.fps,
+                ..Default::default()
+            };
+            let file = bvh::load_bvh(path, &bvh_opts)?;
+            let info = ImportInfo {
+                format: "BVH",
+                units: file.info.units_name.to_string(),
+                metres_per_unit: file.info.metres_per_unit,
+                units_guessed: file.info.units_guessed,
+                standing_height_m: file.info.standing_height_m,
+                axes: file.info.axes_description(),
+                warnings: file.info.warnings.clone(),
+            };
+            let name = path
+                .file_stem()
+                .map_or_else(|| "clip".into(), |s| s.to_string_lossy().into_owned());
+            Ok(Motion {
+                source: path.to_path_buf(),
+                skeleton: file.skeleton,
+                clips: file
+                    .clip
+                    .into_iter()
+                    .map(|clip| NamedClip {
+                        name: name.clone(),
+                        clip,
+                    })
+                    .collect(),
+                info,
+                origin: Origin::Bvh(file.info),
+            })
+        }
+        Some(format) => {
+            let mut gltf_opts = gltf::GltfImportOptions::default();
+            if let Some(fps) = opts.fps {
+                gltf_opts.fps = fps;
+            }
+            let mut file = gltf::load_gltf(path, &gltf_opts)?;
+            let clips = std::mem::take(&mut file.clips)
+                .into_iter()
+                .map(|c| NamedClip {
+                    name: c.name,
+                    clip: c.clip,
+                })
+                .collect();
+            let height = standing_height(&file.skeleton);
+            let info = ImportInfo {
+                format: if format == Format::Glb { "GLB" } else { "glTF" },
+                units: "m".into(),
+                metres_per_unit: 1.0,
+                units_guessed: false,
+                standing_height_m: height,
+                axes: "Y up, +Z forward (glTF convention)".into(),
+                warnings: file.info.warnings.clone(),
+            };
+            Ok(Motion {
+                source: path.to_path_buf(),
+                skeleton: file.skeleton.clone(),
+                clips,
+                info,
+                origin: Origin::Gltf(Box::new(file)),
+            })
+        }
+    }
+}
+
+/// Height of the rest pose along Y, metres.
+fn standing_height(skeleton: &Skeleton) -> f32 {
+    let rest = crate::core::kinematics::rest_positions(skeleton);
+    let (lo, hi) = rest
+        .iter()
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), p| {
+            (lo.min(p.y), hi.max(p.y))
+        });
+    if hi >= lo { hi - lo } else { 0.0 }
+}
+
+/// Saves a clip by the output's extension. A source of the same format is written back
+/// faithfully: a BVH keeps its channel layout and units, a glTF keeps its meshes, skins and
+/// materials and gets the clip as a new animation.
+pub fn save_motion(
+    path: &Path,
+    skeleton: &Skeleton,
+    clip: &Clip,
+    name: &str,
+    source: Option<&Motion>,
+) -> Result<(), LoadError> {
+    let same_skeleton = source.filter(|m| m.skeleton.fingerprint() == skeleton.fingerprint());
+    match Format::of(path) {
+        None => Err(LoadError::UnknownFormat {
+            path: path.to_path_buf(),
+        }),
+        Some(Format::Gltf) => Err(LoadError::GltfTextExport {
+            path: path.to_path_buf(),
+        }),
+        Some(Format::Bvh) => {
+            let opts = match same_skeleton.map(|m| &m.origin) {
+                Some(Origin::Bvh(info)) => bvh::BvhExportOptions {
+                    metres_per_unit: f64::from(info.metres_per_unit),
+                    layout: Some(info.channels.clone()),
+                    ..Default::default()
+                },
+                _ => bvh::BvhExportOptions::default(),
+            };
+            Ok(bvh::save_bvh(path, skeleton, Some(clip), &opts)?)
+        }
+        Some(Format::Glb) => {
+            let doc = match same_skeleton.map(|m| &m.origin) {
+                Some(Origin::Gltf(file)) => Some(file.as_ref()),
+                _ => None,
+            };
+            Ok(gltf::save_glb(
+                path,
+                skeleton,
+                clip,
+                name,
+                doc,
+                &gltf::GltfExportOptions::default(),
+            )?)
+        }
+    }
+}
+
+/// Writes a file atomically: a temporary file beside it is renamed over it, so a crash or a full
+/// disk never leaves half a file where the user's file was.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    use std::io::Write as _;
+    let mut tmp_name = std::ffi::OsString::from(".");
+    tmp_name.push(
+        path.file_name()
+            .unwrap_or_else(|| std::ffi::OsStr::new("out")),
+    );
+    tmp_name.push(format!(".{}.tmp", std::process::id()));
+    let tmp = path.with_file_name(tmp_name);
+    let result = std::fs::File::create(&tmp)
+        .and_then(|mut f| {
+            f.write_all(bytes)?;
+            f.sync_all()
+        })
+        .and_then(|()| std::fs::rename(&tmp, path));
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
 }
