@@ -100,9 +100,16 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         report.fps,
         report.seed
     );
-    print!("{}", report.table());
-    for note in &report.notes {
+    println!("{}", report.table().trim_end());
+    // Skipped short clips can be many: the JSON report lists them all.
+    for note in report.notes.iter().take(3) {
         eprintln!("note: {note}");
+    }
+    if report.notes.len() > 3 {
+        eprintln!(
+            "note: … and {} more notes (all of them are in the --json report)",
+            report.notes.len() - 3
+        );
     }
     if let Some(path) = &args.json {
         let text = serde_json::to_string_pretty(&report)?;
