@@ -49,7 +49,7 @@ pub fn run(args: &ConvertArgs) -> anyhow::Result<()> {
         args.input.display(),
         motion.skeleton.len(),
         clip.frames(),
-        clip.fps(),
+        super::fmt_fps(clip.fps()),
         args.output.display()
     );
     Ok(())

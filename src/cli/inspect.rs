@@ -76,7 +76,7 @@ pub fn report(motion: &Motion) -> anyhow::Result<String> {
             "motion:      `{}`: {} frames at {} fps ({secs:.2} s)",
             c.name,
             c.clip.frames(),
-            c.clip.fps()
+            super::fmt_fps(c.clip.fps())
         )?;
     }
     writeln!(out, "fingerprint: {}", s.fingerprint())?;

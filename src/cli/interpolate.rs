@@ -63,9 +63,10 @@ pub fn run(args: &InterpolateArgs) -> anyhow::Result<()> {
     let clip = method.fill(&motion.skeleton, &keys, frames, fps)?;
     save_motion(&args.output, &motion.skeleton, &clip, &name, Some(&motion))?;
     eprintln!(
-        "{} keys, {} frames at {fps} fps filled by {} → {}",
+        "{} keys, {} frames at {} fps filled by {} → {}",
         keys.len(),
         clip.frames(),
+        super::fmt_fps(fps),
         method.name(),
         args.output.display()
     );

@@ -136,3 +136,10 @@ pub fn progress_bar(len: u64, what: &str) -> indicatif::ProgressBar {
     bar.set_message(what.to_string());
     bar
 }
+
+/// A frame rate for people: `120` rather than `120.000046`, `29.97` kept.
+#[must_use]
+pub fn fmt_fps(fps: f32) -> String {
+    let text = format!("{fps:.3}");
+    text.trim_end_matches('0').trim_end_matches('.').to_string()
+}
