@@ -68,7 +68,11 @@ impl EvalClip {
         }
         // 1/120 s headers are written as 0.00833333: report the step a person would (4, not 4.0000014).
         let ratio = source.fps() / eval_fps;
-        let frame_step = if (ratio - ratio.round()).abs() < 1e-3 { ratio.round() } else { ratio };
+        let frame_step = if (ratio - ratio.round()).abs() < 1e-3 {
+            ratio.round()
+        } else {
+            ratio
+        };
         let mut clip = source.resampled(eval_fps);
         clip.make_sign_continuous();
         Ok(Self {

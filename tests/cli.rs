@@ -1,0 +1,247 @@
+//! The `inbetween` binary end to end on motion this test writes itself: every subcommand runs,
+//! writes what it says, and bad input ends in an error message, never a panic.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_inbetween"))
+}
+
+fn run(args: &[&str]) -> Output {
+    let out = bin().args(args).output().expect("the binary starts");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{args:?} panicked: {stderr}");
+    out
+}
+
+fn ok(args: &[&str]) -> String {
+    let out = run(args);
+    assert!(
+        out.status.success(),
+        "{args:?} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// A joint's name and offset.
+type Bone = (&'static str, [f32; 3]);
+
+/// A 17-joint humanoid in centimetres, walking-ish for `frames` frames at 30 fps.
+fn write_bvh(path: &Path, frames: usize) {
+    let mut text = String::from(
+        "HIERARCHY\nROOT Hips\n{\n OFFSET 0 90 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n",
+    );
+    let chains: [(&str, &[Bone]); 5] = [
+        (
+            "spine",
+            &[
+                ("Spine", [0.0, 10.0, 0.0]),
+                ("Chest", [0.0, 25.0, 0.0]),
+                ("Neck", [0.0, 20.0, 0.0]),
+                ("Head", [0.0, 10.0, 0.0]),
+            ],
+        ),
+        (
+            "larm",
+            &[
+                ("LeftArm", [18.0, 15.0, 0.0]),
+                ("LeftForeArm", [28.0, 0.0, 0.0]),
+                ("LeftHand", [25.0, 0.0, 0.0]),
+            ],
+        ),
+        (
+            "rarm",
+            &[
+                ("RightArm", [-18.0, 15.0, 0.0]),
+                ("RightForeArm", [-28.0, 0.0, 0.0]),
+                ("RightHand", [-25.0, 0.0, 0.0]),
+            ],
+        ),
+        (
+            "lleg",
+            &[
+                ("LeftUpLeg", [10.0, -5.0, 0.0]),
+                ("LeftLeg", [0.0, -42.0, 0.0]),
+                ("LeftFoot", [0.0, -40.0, 0.0]),
+            ],
+        ),
+        (
+            "rleg",
+            &[
+                ("RightUpLeg", [-10.0, -5.0, 0.0]),
+                ("RightLeg", [0.0, -42.0, 0.0]),
+                ("RightFoot", [0.0, -40.0, 0.0]),
+            ],
+        ),
+    ];
+    let mut channels = 6;
+    // The arms hang off the chest: write the spine up to the chest, the arms, then the rest.
+    fn joint(text: &mut String, name: &str, o: [f32; 3], depth: usize) {
+        let pad = " ".repeat(depth);
+        text.push_str(&format!("{pad}JOINT {name}\n{pad}{{\n{pad} OFFSET {} {} {}\n{pad} CHANNELS 3 Zrotation Xrotation Yrotation\n", o[0], o[1], o[2]));
+    }
+    fn end(text: &mut String, depth: usize) {
+        let pad = " ".repeat(depth);
+        text.push_str(&format!(
+            "{pad}End Site\n{pad}{{\n{pad} OFFSET 0 5 5\n{pad}}}\n"
+        ));
+    }
+    let spine = chains[0].1;
+    joint(&mut text, spine[0].0, spine[0].1, 1);
+    joint(&mut text, spine[1].0, spine[1].1, 2);
+    joint(&mut text, spine[2].0, spine[2].1, 3);
+    joint(&mut text, spine[3].0, spine[3].1, 4);
+    end(&mut text, 5);
+    text.push_str("    }\n   }\n");
+    channels += 12;
+    for (_, arm) in &chains[1..3] {
+        for (d, (name, o)) in arm.iter().enumerate() {
+            joint(&mut text, name, *o, 3 + d);
+            channels += 3;
+        }
+        end(&mut text, 6);
+        text.push_str("     }\n    }\n   }\n");
+    }
+    text.push_str("  }\n }\n");
+    for (_, leg) in &chains[3..] {
+        for (d, (name, o)) in leg.iter().enumerate() {
+            joint(&mut text, name, *o, 1 + d);
+            channels += 3;
+        }
+        end(&mut text, 4);
+        text.push_str("   }\n  }\n }\n");
+    }
+    text.push_str("}\n");
+    text.push_str(&format!(
+        "MOTION\nFrames: {frames}\nFrame Time: 0.0333333\n"
+    ));
+    for t in 0..frames {
+        #[allow(clippy::cast_precision_loss)]
+        let s = (t as f32 * 0.2).sin();
+        let mut values = vec![t as f32 * 2.0, 90.0, 0.0, 0.0, 0.0, s * 10.0];
+        values.extend((6..channels).map(|c| if c % 3 == 1 { s * 30.0 } else { 0.0 }));
+        let line: Vec<String> = values.iter().map(|v| format!("{v:.4}")).collect();
+        text.push_str(&line.join(" "));
+        text.push('\n');
+    }
+    std::fs::write(path, text).unwrap();
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("inbetween-cli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+#[test]
+fn every_subcommand_runs_on_generated_motion() {
+    let dir = temp_dir("all");
+    let clips = dir.join("clips");
+    std::fs::create_dir_all(&clips).unwrap();
+    let walk = clips.join("walk.bvh");
+    write_bvh(&walk, 200);
+    write_bvh(&clips.join("short.bvh"), 40);
+    let p = |name: &str| dir.join(name).display().to_string();
+    let w = walk.display().to_string();
+
+    let report = ok(&["inspect", &w]);
+    assert!(report.contains("joints:      17 (17 valid)"), "{report}");
+    assert!(report.contains("units:       cm"), "{report}");
+    assert!(report.contains("left arm 3"), "{report}");
+
+    ok(&[
+        "interpolate",
+        &w,
+        "--every",
+        "10",
+        "--method",
+        "lerp",
+        "-o",
+        &p("lerp.bvh"),
+    ]);
+    assert!(ok(&["inspect", &p("lerp.bvh")]).contains("200 frames at 30 fps"));
+
+    let keys = r#"{"fps": 30, "frames": 60, "keys": [
+        {"frame": 0, "root_position": [0, 0.9, 0], "rotations": {}},
+        {"frame": 59, "root_position": [1, 0.9, 0], "rotations": {"LeftArm": [0.7071, 0, 0, 0.7071]}}]}"#;
+    std::fs::write(dir.join("keys.json"), keys).unwrap();
+    ok(&[
+        "interpolate",
+        &w,
+        "--keys",
+        &p("keys.json"),
+        "--method",
+        "cubic",
+        "-o",
+        &p("keys.glb"),
+    ]);
+    assert!(ok(&["inspect", &p("keys.glb")]).contains("60 frames at 30 fps"));
+
+    ok(&["convert", &w, &p("walk.glb")]);
+    ok(&["convert", &p("walk.glb"), &p("back.bvh")]);
+    assert!(ok(&["inspect", &p("back.bvh")]).contains("joints:      17"));
+
+    let json = p("eval.json");
+    let table = ok(&[
+        "eval",
+        "--clips",
+        &clips.display().to_string(),
+        "--windows",
+        "8",
+        "--json",
+        &json,
+    ]);
+    assert!(
+        table.contains("lerp") && table.contains("cubic") && table.contains("gap 30"),
+        "{table}"
+    );
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(report["windows"].as_array().map(Vec::len), Some(8));
+    assert_eq!(report["windows"][0]["metres_per_unit"], 0.01);
+}
+
+#[test]
+fn bad_input_is_an_error_message() {
+    let dir = temp_dir("bad");
+    let garbage = dir.join("garbage.bvh");
+    std::fs::write(&garbage, [0xff, 0x00, 0x13, 0x37]).unwrap();
+    let truncated = dir.join("truncated.glb");
+    std::fs::write(&truncated, b"glTF\x02\x00\x00\x00").unwrap();
+    let keys = dir.join("keys.json");
+    std::fs::write(&keys, r#"{"fps": 30, "frames": 10, "keys": [{"frame": 12, "root_position": [0,0,0], "rotations": {}}]}"#).unwrap();
+    let walk = dir.join("walk.bvh");
+    write_bvh(&walk, 20);
+    let g = garbage.display().to_string();
+    let cases: [Vec<String>; 5] = [
+        vec!["inspect".into(), g.clone()],
+        vec!["inspect".into(), truncated.display().to_string()],
+        vec![
+            "inspect".into(),
+            dir.join("missing.bvh").display().to_string(),
+        ],
+        vec![
+            "convert".into(),
+            walk.display().to_string(),
+            dir.join("out.txt").display().to_string(),
+        ],
+        vec![
+            "interpolate".into(),
+            walk.display().to_string(),
+            "--keys".into(),
+            keys.display().to_string(),
+            "-o".into(),
+            dir.join("o.bvh").display().to_string(),
+        ],
+    ];
+    for args in &cases {
+        let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+        let out = run(&refs);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{args:?} should fail");
+        assert!(stderr.starts_with("error: "), "{args:?}: {stderr}");
+    }
+}
