@@ -25,17 +25,34 @@ fn template() -> &'static (Value, Vec<u8>) {
             offset: Vec3::new(0.05, y, 0.0),
             end_site: None,
         };
-        let joints = vec![j("root", None, 1.0), j("a", Some(0), 0.3), j("b", Some(1), 0.3), j("c", Some(0), -0.4)];
-        let rest = vec![Quat::IDENTITY, Quat::from_rotation_z(0.5), Quat::from_rotation_x(-0.3), Quat::IDENTITY];
+        let joints = vec![
+            j("root", None, 1.0),
+            j("a", Some(0), 0.3),
+            j("b", Some(1), 0.3),
+            j("c", Some(0), -0.4),
+        ];
+        let rest = vec![
+            Quat::IDENTITY,
+            Quat::from_rotation_z(0.5),
+            Quat::from_rotation_x(-0.3),
+            Quat::IDENTITY,
+        ];
         let skeleton = Skeleton::with_rest_pose(joints, rest).expect("valid template skeleton");
         let frames = 3;
-        let rot = (0..frames * 4).map(|i| Quat::from_rotation_y(0.1 * i as f32)).collect();
-        let root = (0..frames).map(|t| Vec3::new(0.0, 1.0, 0.1 * t as f32)).collect();
+        let rot = (0..frames * 4)
+            .map(|i| Quat::from_rotation_y(0.1 * i as f32))
+            .collect();
+        let root = (0..frames)
+            .map(|t| Vec3::new(0.0, 1.0, 0.1 * t as f32))
+            .collect();
         let offsets = (0..frames * 4)
             .map(|i| skeleton.joint(i % 4).offset + Vec3::Y * 0.01 * (i / 4) as f32)
             .collect();
-        let clip = Clip::new(4, 30.0, root, rot).and_then(|c| c.with_local_offsets(offsets)).expect("valid clip");
-        let glb = write_glb(&skeleton, &clip, "t", None, &GltfExportOptions::default()).expect("template writes");
+        let clip = Clip::new(4, 30.0, root, rot)
+            .and_then(|c| c.with_local_offsets(offsets))
+            .expect("valid clip");
+        let glb = write_glb(&skeleton, &clip, "t", None, &GltfExportOptions::default())
+            .expect("template writes");
         let json_len = u32::from_le_bytes([glb[12], glb[13], glb[14], glb[15]]) as usize;
         let json: Value = serde_json::from_slice(&glb[20..20 + json_len]).expect("template JSON");
         let bin = glb[20 + json_len + 8..].to_vec();
@@ -46,8 +63,13 @@ fn template() -> &'static (Value, Vec<u8>) {
 /// JSON pointers to every value in a document.
 fn pointers(v: &Value, at: String, out: &mut Vec<String>) {
     match v {
-        Value::Object(map) => map.iter().for_each(|(k, x)| pointers(x, format!("{at}/{k}"), out)),
-        Value::Array(items) => items.iter().enumerate().for_each(|(i, x)| pointers(x, format!("{at}/{i}"), out)),
+        Value::Object(map) => map
+            .iter()
+            .for_each(|(k, x)| pointers(x, format!("{at}/{k}"), out)),
+        Value::Array(items) => items
+            .iter()
+            .enumerate()
+            .for_each(|(i, x)| pointers(x, format!("{at}/{i}"), out)),
         _ => {}
     }
     out.push(at);
@@ -81,7 +103,7 @@ fn nasty(k: u8) -> Value {
 
 fn glb(json: &Value, bin: &[u8]) -> Vec<u8> {
     let mut text = serde_json::to_vec(json).unwrap_or_default();
-    while text.len() % 4 != 0 {
+    while !text.len().is_multiple_of(4) {
         text.push(b' ');
     }
     let mut out = b"glTF".to_vec();
@@ -97,17 +119,34 @@ fn glb(json: &Value, bin: &[u8]) -> Vec<u8> {
 }
 
 fn import_and_write_back(bytes: &[u8]) {
-    let opts = GltfImportOptions { skip_broken_animations: true, ..GltfImportOptions::default() };
+    let opts = GltfImportOptions {
+        skip_broken_animations: true,
+        ..GltfImportOptions::default()
+    };
     if let Ok(file) = parse_gltf(bytes, "fuzz.glb", None, &opts) {
         for c in file.clips.iter().take(2) {
-            let _ = write_glb(&file.skeleton, &c.clip, "again", Some(&file), &GltfExportOptions::default());
-            let _ = write_glb(&file.skeleton, &c.clip, "bare", None, &GltfExportOptions::default());
+            let _ = write_glb(
+                &file.skeleton,
+                &c.clip,
+                "again",
+                Some(&file),
+                &GltfExportOptions::default(),
+            );
+            let _ = write_glb(
+                &file.skeleton,
+                &c.clip,
+                "bare",
+                None,
+                &GltfExportOptions::default(),
+            );
         }
     }
 }
 
 fuzz_target!(|data: &[u8]| {
-    let Some((&mode, rest)) = data.split_first() else { return };
+    let Some((&mode, rest)) = data.split_first() else {
+        return;
+    };
     if mode % 2 == 0 {
         import_and_write_back(rest);
         return;
