@@ -158,6 +158,43 @@ fn a_file_that_cannot_be_opened_shows_a_message_and_keeps_the_document() {
 }
 
 #[test]
+fn export_bvh_then_import_it_back() {
+    let dir = std::env::temp_dir().join(format!("inbetween_editor_export_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let out = dir.join("wave.bvh");
+    let dialogs = ScriptedDialogs {
+        open: vec![out.clone()],
+        save: vec![out.clone()],
+    };
+    let mut h = harness_with(dialogs);
+    let joints = h.state().doc.skeleton.len();
+    let frames = h.state().doc.frames();
+    h.get_by_label("File").click();
+    h.run_steps(2);
+    h.get_by_label("Export").click();
+    h.run_steps(2);
+    h.get_by_label("BVH…").click();
+    h.run_steps(2);
+    let msg = h.state().doc.message.clone().expect("a message");
+    assert!(!msg.is_error, "{msg:?}");
+    assert!(out.exists());
+    // Re-import through File > Open.
+    h.get_by_label("File").click();
+    h.run_steps(2);
+    h.get_by_label("Open…").click();
+    settle(&mut h);
+    let doc = &h.state().doc;
+    assert!(
+        doc.message.as_ref().is_none_or(|m| !m.is_error),
+        "{:?}",
+        doc.message
+    );
+    assert_eq!(doc.skeleton.len(), joints);
+    assert_eq!(doc.frames(), frames);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn main_window_snapshot() {
     let mut h = Harness::builder()
         .with_size(Vec2::new(1280.0, 800.0))

@@ -63,6 +63,8 @@ pub struct EditorApp {
     gpu: bool,
     last_frame: Option<Instant>,
     points: points::PointCache,
+    /// The opened file, kept so that exports of the same skeleton write it back faithfully.
+    motion: Option<std::sync::Arc<backend::Motion>>,
 }
 
 impl EditorApp {
@@ -99,6 +101,7 @@ impl EditorApp {
             gpu,
             last_frame: None,
             points: points::PointCache::default(),
+            motion: None,
         };
         app.request_fill_if_needed();
         app
@@ -145,9 +148,10 @@ impl EditorApp {
     /// Opens a motion file; on failure the current document stays and a message says why.
     pub fn open_path(&mut self, path: &Path) {
         match load_motion(path, &LoadOptions::default()) {
-            Ok(motion) => match document_from_motion(motion) {
+            Ok(motion) => match document_from_motion(&motion) {
                 Ok(doc) => {
                     self.doc = doc;
+                    self.motion = Some(std::sync::Arc::new(motion));
                     self.viewport.frame_requested = true;
                     self.requested_revision = 0;
                     self.request_fill_if_needed();
@@ -161,6 +165,47 @@ impl EditorApp {
                 is_error: true,
                 text: format!("could not open {}: {e}", path.display()),
             })),
+        }
+    }
+
+    /// Exports the filled clip through `io`; the result is a message for the user.
+    pub fn export(&mut self, extension: &str) -> Message {
+        let stem = self
+            .doc
+            .name
+            .split(['·', '.'])
+            .next()
+            .unwrap_or("clip")
+            .trim()
+            .replace(' ', "_");
+        let Some(path) = self.dialogs.save_export(extension, &stem) else {
+            return Message {
+                is_error: false,
+                text: "export cancelled".into(),
+            };
+        };
+        self.wait_for_fill(Duration::from_secs(5));
+        let Some(clip) = self.doc.fill.clip.clone() else {
+            return Message {
+                is_error: true,
+                text: "nothing to export yet: the in-betweens have not been filled".into(),
+            };
+        };
+        match backend::save_motion(
+            &path,
+            &self.doc.skeleton,
+            &clip,
+            &stem,
+            self.motion.as_deref(),
+        ) {
+            Ok(()) => Message {
+                is_error: false,
+                text: format!("exported {} frames to {}", clip.frames(), path.display()),
+            },
+            Err(e) => Message {
+                is_error: true,
+                text: format!("could not export to {}: {e}", path.display()),
+            },
         }
     }
 
@@ -224,15 +269,11 @@ impl EditorApp {
                     }
                 }
                 ui.menu_button("Export", |ui| {
-                    for ext in ["BVH", "GLB"] {
-                        if ui.button(format!("{ext}…")).clicked() {
+                    for ext in ["bvh", "glb"] {
+                        if ui.button(format!("{}…", ext.to_uppercase())).clicked() {
                             ui.close();
-                            commands.push(EditCommand::ShowMessage(Message {
-                                is_error: false,
-                                text: format!(
-                                    "{ext} export arrives with the core's exporters (not in this build yet)"
-                                ),
-                            }));
+                            let message = self.export(ext);
+                            commands.push(EditCommand::ShowMessage(message));
                         }
                     }
                 });
@@ -242,14 +283,23 @@ impl EditorApp {
                 }
             });
             ui.menu_button("Edit", |ui| {
-                let undo = self.doc.undo_label().map_or("Undo".to_owned(), |l| format!("Undo {l}"));
+                let undo = self
+                    .doc
+                    .undo_label()
+                    .map_or("Undo".to_owned(), |l| format!("Undo {l}"));
                 if ui
-                    .add_enabled(self.doc.can_undo(), egui::Button::new(undo).shortcut_text("Ctrl+Z"))
+                    .add_enabled(
+                        self.doc.can_undo(),
+                        egui::Button::new(undo).shortcut_text("Ctrl+Z"),
+                    )
                     .clicked()
                 {
                     commands.push(EditCommand::Undo);
                 }
-                let redo = self.doc.redo_label().map_or("Redo".to_owned(), |l| format!("Redo {l}"));
+                let redo = self
+                    .doc
+                    .redo_label()
+                    .map_or("Redo".to_owned(), |l| format!("Redo {l}"));
                 if ui
                     .add_enabled(
                         self.doc.can_redo(),
@@ -483,8 +533,8 @@ fn empty_document() -> Document {
 }
 
 /// A document for an imported file: its first clip keyed every 10 frames, or its rest pose.
-fn document_from_motion(motion: backend::Motion) -> Result<Document, String> {
-    let skeleton = motion.skeleton;
+fn document_from_motion(motion: &backend::Motion) -> Result<Document, String> {
+    let skeleton = motion.skeleton.clone();
     let n = skeleton.len();
     let name = motion
         .source
@@ -524,6 +574,6 @@ fn document_from_motion(motion: backend::Motion) -> Result<Document, String> {
         )
     };
     let mut doc = Document::new(name, skeleton, keys, fps);
-    doc.source = Some(motion.source);
+    doc.source = Some(motion.source.clone());
     Ok(doc)
 }
