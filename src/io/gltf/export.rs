@@ -108,21 +108,9 @@ pub fn save_glb(
 ) -> Result<(), GltfError> {
     let path = path.as_ref();
     let bytes = write_glb(skeleton, clip, name, source, opts)?;
-    let file_name = path
-        .file_name()
-        .map_or_else(|| "out.glb".into(), |f| f.to_string_lossy().into_owned());
-    let tmp = path.with_file_name(format!(".{file_name}.{}.tmp", std::process::id()));
-    let io = |source| GltfError::Io {
+    super::super::write_atomic(path, &bytes).map_err(|source| GltfError::Io {
         path: path.to_path_buf(),
         source,
-    };
-    std::fs::write(&tmp, &bytes).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        io(e)
-    })?;
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        io(e)
     })
 }
 
