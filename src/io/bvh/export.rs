@@ -53,7 +53,7 @@ pub fn write_bvh(skeleton: &Skeleton, clip: Option<&Clip>, opts: &BvhExportOptio
         .unwrap_or(DEFAULT_FRAME_TIME_SECS);
     let _ = writeln!(out, "MOTION\nFrames: {frames}");
     out.push_str("Frame Time: ");
-    push_number(&mut out, frame_time_secs, 10);
+    push_frame_time(&mut out, frame_time_secs);
     out.push('\n');
 
     if let Some(clip) = clip {
@@ -410,6 +410,18 @@ fn write_end_site(
     out.push('\n');
     indent(out, depth);
     out.push_str("}\n");
+}
+
+/// Appends a frame time: ten decimals where they hold it to 1e-9 relative (`0.0083333`), else
+/// every digit, so that a tiny frame time never becomes `0`.
+fn push_frame_time(out: &mut String, secs: f64) {
+    let start = out.len();
+    push_number(out, secs, 10);
+    let written = out[start..].parse::<f64>().unwrap_or(0.0);
+    if (written - secs).abs() > 1e-9 * secs {
+        out.truncate(start);
+        let _ = write!(out, "{secs}");
+    }
 }
 
 /// Appends `value` with `decimals` fixed decimals, trailing zeros trimmed, and no `-0`.

@@ -585,3 +585,18 @@ fn repeated_rotation_channels_export_as_three_axes() {
         }
     }
 }
+
+#[test]
+fn tiny_frame_times_survive_export() {
+    let text = "HIERARCHY\nROOT A\n{\nOFFSET 0 0 0\nCHANNELS 1 Xrotation\n}\nMOTION\nFrames: 1\n\
+        Frame Time: 1.5e-12\n1\n";
+    let bvh = parse(text, &opts_metres());
+    for opts in [bvh.export_options(), BvhExportOptions::default()] {
+        let again = parse(
+            &write_bvh(&bvh.skeleton, bvh.clip.as_ref(), &opts),
+            &opts_metres(),
+        );
+        let ratio = again.info.frame_time_secs / 1.5e-12;
+        assert!((ratio - 1.0).abs() < 1e-6, "{}", again.info.frame_time_secs);
+    }
+}
