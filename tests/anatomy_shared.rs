@@ -4,8 +4,6 @@
 //! The data is found through `INBETWEEN_DATA` (default `../shared/data` beside the project); the
 //! test skips with a message where it is absent.
 
-use std::path::PathBuf;
-
 use inbetween::core::anatomy::Anatomy;
 use inbetween::io::{LoadOptions, load_motion};
 
@@ -78,17 +76,10 @@ const EXPECTED: &[Expected] = &[
 
 #[test]
 fn every_shared_skeleton_is_classified() {
-    let dir = std::env::var_os("INBETWEEN_DATA").map_or_else(
-        || PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data"),
-        PathBuf::from,
-    );
-    if !dir.is_dir() {
-        eprintln!(
-            "skipping: no shared data at {} (set INBETWEEN_DATA)",
-            dir.display()
-        );
-        return;
-    }
+    let dir = match inbetween::cli::existing_data_dir() {
+        Ok(dir) => dir,
+        Err(why) => return eprintln!("{why}"),
+    };
     for e in EXPECTED {
         let motion = load_motion(&dir.join(e.file), &LoadOptions::default())
             .unwrap_or_else(|err| panic!("{}: {err}", e.file));

@@ -16,19 +16,9 @@ use inbetween::io::bvh::{
 const TOLERANCE_M: f32 = 1e-4;
 
 fn data_dir() -> Option<PathBuf> {
-    let dir = std::env::var_os("INBETWEEN_DATA").map_or_else(
-        || PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data"),
-        PathBuf::from,
-    );
-    if dir.is_dir() {
-        Some(dir)
-    } else {
-        eprintln!(
-            "skipping: no shared data at {} (set INBETWEEN_DATA to the data folder)",
-            dir.display()
-        );
-        None
-    }
+    inbetween::cli::existing_data_dir()
+        .map_err(|why| eprintln!("{why}"))
+        .ok()
 }
 
 fn bvh_files(dir: &Path, out: &mut Vec<PathBuf>) {

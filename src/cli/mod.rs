@@ -65,11 +65,25 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     }
 }
 
-/// The data folder of the shared motion capture: `INBETWEEN_DATA`, else `../shared/data`.
+/// The data folder of the shared motion capture: `INBETWEEN_DATA`, else `../shared/data`
+/// (relative to the working directory: the project root for `cargo run` and `cargo test`).
 #[must_use]
 pub fn data_dir() -> PathBuf {
     std::env::var_os("INBETWEEN_DATA")
         .map_or_else(|| PathBuf::from("../shared/data"), PathBuf::from)
+}
+
+/// [`data_dir`] if it exists, else why not (tests print it and skip).
+pub fn existing_data_dir() -> Result<PathBuf, String> {
+    let dir = data_dir();
+    if dir.is_dir() {
+        Ok(dir)
+    } else {
+        Err(format!(
+            "skipping: no shared data at {} (set INBETWEEN_DATA to the data folder)",
+            dir.display()
+        ))
+    }
 }
 
 impl LoadArgs {

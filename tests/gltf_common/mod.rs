@@ -333,10 +333,13 @@ pub fn temp_dir(tag: &str) -> std::path::PathBuf {
 /// A file of the shared sample data (`$INBETWEEN_DATA`, default `../shared/data`), or `None`
 /// with the reason printed.
 pub fn data_file(name: &str) -> Option<PathBuf> {
-    let root = std::env::var_os("INBETWEEN_DATA").map_or_else(
-        || PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data"),
-        PathBuf::from,
-    );
+    let root = match inbetween::cli::existing_data_dir() {
+        Ok(dir) => dir,
+        Err(why) => {
+            println!("{why}");
+            return None;
+        }
+    };
     let path = root.join("gltf").join(name);
     if path.is_file() {
         Some(path)

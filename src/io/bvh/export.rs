@@ -4,7 +4,6 @@
 
 use std::collections::HashSet;
 use std::fmt::Write as _;
-use std::io::Write as _;
 use std::path::Path;
 
 use glam::{DQuat, Vec3};
@@ -110,21 +109,7 @@ pub fn save_bvh(
         return Err(BvhError::Clip { file, source });
     }
     let text = write_bvh(skeleton, clip, opts);
-    let mut tmp_name = path
-        .file_name()
-        .map(std::ffi::OsStr::to_os_string)
-        .unwrap_or_default();
-    tmp_name.push(format!(".{}.tmp", std::process::id()));
-    let tmp = path.with_file_name(tmp_name);
-    let written = std::fs::File::create(&tmp).and_then(|mut f| {
-        f.write_all(text.as_bytes())?;
-        f.sync_all()
-    });
-    if let Err(e) = written.and_then(|()| std::fs::rename(&tmp, path)) {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(io(e));
-    }
-    Ok(())
+    crate::io::write_atomic(path, text.as_bytes()).map_err(io)
 }
 
 /// The position a joint's position channels write in frame `t`: the root's world position, or
