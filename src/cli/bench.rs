@@ -31,15 +31,15 @@ fn median(mut xs: Vec<f64>) -> f64 {
     xs.get(xs.len() / 2).copied().unwrap_or(f64::NAN)
 }
 
-/// Runs `f` `repeats` times and returns the median wall time in seconds.
-fn time<T>(repeats: usize, mut f: impl FnMut() -> T) -> f64 {
+/// Runs `f` `repeats` times and returns the median wall time in seconds; the first error ends it.
+fn time<T>(repeats: usize, mut f: impl FnMut() -> anyhow::Result<T>) -> anyhow::Result<f64> {
     let mut times = Vec::with_capacity(repeats);
     for _ in 0..repeats.max(1) {
         let start = Instant::now();
-        std::hint::black_box(f());
+        std::hint::black_box(f()?);
         times.push(start.elapsed().as_secs_f64());
     }
-    median(times)
+    Ok(median(times))
 }
 
 pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
@@ -67,7 +67,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         .map(|m| m.len())
         .sum();
     let mut frames = 0usize;
-    let import_secs = time(args.repeats.min(3), || -> anyhow::Result<()> {
+    let import_secs = time(args.repeats.min(3), || {
         frames = 0;
         for path in &bvh {
             let m = load_motion(path, &LoadOptions::default())?;
@@ -76,7 +76,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
             }
         }
         Ok(())
-    });
+    })?;
     #[allow(clippy::cast_precision_loss)]
     let mb = bytes as f64 / 1e6;
     println!(
@@ -110,8 +110,8 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
                 &mut rot,
             );
         }
-        pos[n - 1]
-    });
+        Ok(pos[n - 1])
+    })?;
     println!(
         "FK, 128 frames x {n} joints:  {:>9.3} ms  (target < 0.2 ms)",
         fk_secs * 1e3
@@ -121,17 +121,15 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     let global: GlobalMotion = fk_clip(s, &clip);
     let draws = PointDraws::sample(&anatomy, 1024, SIGMA_REFERENCE_M, 7)?;
     let sample_secs = time(args.repeats * 100, || {
-        sample_clip(s, &anatomy, &global, &draws)
-    });
+        Ok(sample_clip(s, &anatomy, &global, &draws)?)
+    })?;
     println!(
         "sample 1024 points x 128 fr: {:>9.3} ms  (target < 1 ms)",
         sample_secs * 1e3
     );
 
     // 4. The evaluation protocol on cmu_daz: two baselines, 3 gaps, 64 windows (loading included).
-    let eval_secs = time(args.repeats.min(3), || -> anyhow::Result<()> {
-        eval_daz(&data.join("cmu_daz"))
-    });
+    let eval_secs = time(args.repeats.min(3), || eval_daz(&data.join("cmu_daz")))?;
     println!(
         "eval lerp+cubic on cmu_daz:  {:>9.3} s   (3 gaps, 64 windows, loading included; target < 10 s)",
         eval_secs
