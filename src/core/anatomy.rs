@@ -378,7 +378,7 @@ fn has_any_word(name: &str, words: &[&str]) -> bool {
     let lower = name.to_lowercase();
     name_words(name).iter().any(|w| words.iter().any(|k| w.starts_with(k)))
         // Glued lowercase names (`lwrist`, `rtoes`): the part follows the side letter.
-        || words.iter().any(|k| lower.len() > 1 && lower[1..].starts_with(k) && side_of(name).is_some())
+        || words.iter().any(|k| lower.get(1..).is_some_and(|rest| rest.starts_with(k)) && side_of(name).is_some())
 }
 
 fn membership(n: usize, joints: &[usize]) -> Vec<bool> {
@@ -731,6 +731,47 @@ mod tests {
         assert_eq!(a.group[6], Some(BodyGroup::LeftArm));
         assert_eq!(a.group[15], Some(BodyGroup::RightLeg));
         assert_eq!(a.pairs.len(), 6);
+    }
+
+    #[test]
+    fn names_in_any_script_do_not_panic() {
+        for name in ["ébaule", "左手", "l", "", "_", "Ärm_L", "r🙂hand"] {
+            let _ = side_of(name);
+            let _ = has_any_word(name, HAND_PART_WORDS);
+            let _ = name_words(name);
+        }
+    }
+
+    proptest::proptest! {
+        /// Any hierarchy with any names is either a body or a clear error, never a panic, and a
+        /// body's tails and groups are consistent.
+        #[test]
+        fn any_skeleton_is_analysed_without_panic(
+            parents in proptest::collection::vec(0usize..1000, 1..40),
+            names in proptest::collection::vec("(Left|Right|l|r|L_|R_|)(Hand|Foot|Head|Arm|Leg|Toe|Spine|x)[0-9]?", 40),
+            offsets in proptest::collection::vec((-1.0f32..1.0, -1.0f32..1.0, -1.0f32..1.0), 40),
+        ) {
+            let joints: Vec<Joint> = parents
+                .iter()
+                .enumerate()
+                .map(|(i, &p)| Joint {
+                    name: format!("{}_{i}", names[i]),
+                    parent: (i > 0).then(|| p % i),
+                    offset: Vec3::new(offsets[i].0, offsets[i].1, offsets[i].2),
+                    end_site: None,
+                })
+                .collect();
+            let s = Skeleton::new(joints).unwrap();
+            if let Ok(a) = Anatomy::analyse(&s) {
+                for j in 0..s.len() {
+                    proptest::prop_assert!(a.tails[j].is_finite());
+                    proptest::prop_assert_eq!(a.valid[j], a.tails[j].length() > EPS_LEN);
+                }
+                for e in a.end_effectors.all() {
+                    proptest::prop_assert!(a.group[e].is_some());
+                }
+            }
+        }
     }
 
     #[test]
