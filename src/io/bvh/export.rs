@@ -4,7 +4,6 @@
 
 use std::collections::HashSet;
 use std::fmt::Write as _;
-use std::io::Write as _;
 use std::path::Path;
 
 use glam::{DQuat, Vec3};
@@ -53,7 +52,7 @@ pub fn write_bvh(skeleton: &Skeleton, clip: Option<&Clip>, opts: &BvhExportOptio
         .unwrap_or(DEFAULT_FRAME_TIME_SECS);
     let _ = writeln!(out, "MOTION\nFrames: {frames}");
     out.push_str("Frame Time: ");
-    push_number(&mut out, frame_time_secs, 10);
+    push_frame_time(&mut out, frame_time_secs);
     out.push('\n');
 
     if let Some(clip) = clip {
@@ -110,21 +109,7 @@ pub fn save_bvh(
         return Err(BvhError::Clip { file, source });
     }
     let text = write_bvh(skeleton, clip, opts);
-    let mut tmp_name = path
-        .file_name()
-        .map(std::ffi::OsStr::to_os_string)
-        .unwrap_or_default();
-    tmp_name.push(format!(".{}.tmp", std::process::id()));
-    let tmp = path.with_file_name(tmp_name);
-    let written = std::fs::File::create(&tmp).and_then(|mut f| {
-        f.write_all(text.as_bytes())?;
-        f.sync_all()
-    });
-    if let Err(e) = written.and_then(|()| std::fs::rename(&tmp, path)) {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(io(e));
-    }
-    Ok(())
+    crate::io::write_atomic(path, text.as_bytes()).map_err(io)
 }
 
 /// The position a joint's position channels write in frame `t`: the root's world position, or
@@ -410,6 +395,18 @@ fn write_end_site(
     out.push('\n');
     indent(out, depth);
     out.push_str("}\n");
+}
+
+/// Appends a frame time: ten decimals where they hold it to 1e-9 relative (`0.0083333`), else
+/// every digit, so that a tiny frame time never becomes `0`.
+fn push_frame_time(out: &mut String, secs: f64) {
+    let start = out.len();
+    push_number(out, secs, 10);
+    let written = out[start..].parse::<f64>().unwrap_or(0.0);
+    if (written - secs).abs() > 1e-9 * secs {
+        out.truncate(start);
+        let _ = write!(out, "{secs}");
+    }
 }
 
 /// Appends `value` with `decimals` fixed decimals, trailing zeros trimmed, and no `-0`.
