@@ -4,8 +4,11 @@
 //! - [`core`]: skeletons, clips, kinematics, point clouds, interpolators and metrics. No I/O, no UI.
 //! - [`io`]: BVH and glTF import/export and the keyframe JSON format, converting to the core's
 //!   conventions (Y up, +Z forward, metres) exactly once.
+//! - [`learn`]: the neural stage I (point cloud decoder, KNN loss, training, retargeting) on
+//!   burn, built on the core.
 //! - [`cli`]: the batch interface behind the `inbetween` binary's subcommands.
 
 pub mod cli;
 pub mod core;
 pub mod io;
+pub mod learn;

@@ -10,6 +10,8 @@ mod convert;
 mod eval;
 mod inspect;
 mod interpolate;
+mod retarget;
+mod train;
 
 /// Keyframe in-betweening for any human skeleton (PC-MRL).
 #[derive(Debug, Parser)]
@@ -31,6 +33,10 @@ pub enum Command {
     Eval(eval::EvalArgs),
     /// Measure the speed targets: import + FK of a data folder, FK, sampling, evaluation.
     Bench(bench::BenchArgs),
+    /// Train a model (`train stage1`: the point cloud decoder for one target skeleton).
+    Train(train::TrainArgs),
+    /// Move a clip of any skeleton onto a trained model's target skeleton.
+    Retarget(retarget::RetargetArgs),
 }
 
 /// How to read a motion file (shared by the subcommands that load one).
@@ -62,6 +68,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Some(Command::Interpolate(args)) => interpolate::run(&args),
         Some(Command::Eval(args)) => eval::run(&args),
         Some(Command::Bench(args)) => bench::run(&args),
+        Some(Command::Train(args)) => train::run(&args),
+        Some(Command::Retarget(args)) => retarget::run(&args),
     }
 }
 

@@ -1,0 +1,16 @@
+//! Learned stage I of PC-MRL (METHOD §3–4) on burn: a layer on the core, no UI.
+//!
+//! [`geometry`] (quaternions, FK and point sampling on tensors) → [`model`] (the point cloud
+//! decoder and its presets) → [`loss`] (the temporal point-wise KNN loss) → [`train`] (batches
+//! from source clips, the optimiser, checkpoints) and [`retarget`] (inference: any clip onto the
+//! trained target skeleton).
+
+pub mod geometry;
+pub mod loss;
+pub mod model;
+pub mod retarget;
+pub mod train;
+
+pub use model::{DecoderConfig, PointDecoder};
+pub use retarget::Retargeter;
+pub use train::{ModelError, Target, Trainer};

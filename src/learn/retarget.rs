@@ -1,0 +1,181 @@
+//! Retargeting through point clouds: any clip of any skeleton → the trained decoder's target.
+//!
+//! The clip is resampled to 30 fps and cut into windows of the training length (half
+//! overlapping); each window is sampled with the same draws and centred on its own mean, as in
+//! training; the decoder's outputs are cross-faded between windows (root positions linearly,
+//! quaternions by sign-aligned weighted sums renormalised), and global rotations become local
+//! ones (invalid joints: identity local rotation).
+
+use std::path::Path;
+
+use burn::tensor::{Device, Tensor, TensorData};
+use glam::{Quat, Vec3};
+
+use super::geometry::{quat_from_wxyz, to_vec};
+use super::model::{DecoderConfig, POINT_FEATURES, PointDecoder};
+use super::train::{ModelError, TRAIN_FPS, Target, WEIGHTS_FILE, load_weights, read_meta_any};
+use crate::core::kinematics::{fk_clip, global_to_local};
+use crate::core::pointcloud::{PointDraws, sample_clip};
+use crate::core::{Anatomy, Clip, Skeleton};
+
+/// Seed of the draws used at inference (fixed, so that results repeat).
+pub const RETARGET_SEED: u64 = 0x5EED;
+
+/// Why a clip could not be retargeted.
+#[derive(Debug, thiserror::Error)]
+pub enum RetargetError {
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    #[error("the source skeleton: {0}")]
+    Anatomy(#[from] crate::core::anatomy::AnatomyError),
+    #[error("the model's target skeleton: {0}")]
+    Skeleton(#[from] crate::core::skeleton::SkeletonError),
+    #[error("sampling the source: {0}")]
+    PointCloud(#[from] crate::core::pointcloud::PointCloudError),
+    #[error("building the clip: {0}")]
+    Clip(#[from] crate::core::clip::ClipError),
+    #[error("the clip has no frames")]
+    Empty,
+}
+
+/// A trained decoder ready for inference (no autodiff).
+pub struct Retargeter {
+    pub config: DecoderConfig,
+    pub target: Target,
+    pub model: PointDecoder,
+    pub device: Device,
+}
+
+impl Retargeter {
+    /// Loads a model directory written by training.
+    pub fn load(dir: &Path) -> Result<Self, RetargetError> {
+        let meta = read_meta_any(dir)?;
+        let skeleton = meta.target_skeleton.skeleton()?;
+        if skeleton.fingerprint() != meta.target_fingerprint {
+            return Err(ModelError::BadMetadata {
+                path: dir.to_path_buf(),
+                what: "the stored skeleton does not match its fingerprint".into(),
+            }
+            .into());
+        }
+        let target = Target::new(skeleton)?;
+        let device = Device::flex();
+        let mut model = PointDecoder::new(&meta.config, target.rig.valid.len(), &device);
+        load_weights(&mut model, &dir.join(WEIGHTS_FILE))?;
+        Ok(Self {
+            config: meta.config,
+            target,
+            model,
+            device,
+        })
+    }
+
+    /// From a decoder in memory (e.g. right after training).
+    #[must_use]
+    pub fn from_parts(config: DecoderConfig, target: Target, model: PointDecoder) -> Self {
+        Self {
+            config,
+            target,
+            model,
+            device: Device::flex(),
+        }
+    }
+
+    /// Retargets a clip of `skeleton` onto the target skeleton; the result is at 30 fps.
+    pub fn retarget(&self, skeleton: &Skeleton, clip: &Clip) -> Result<Clip, RetargetError> {
+        let anatomy = Anatomy::analyse(skeleton)?;
+        let clip = if (clip.fps() - TRAIN_FPS).abs() > 1e-3 {
+            clip.resampled(TRAIN_FPS)
+        } else {
+            clip.clone()
+        };
+        let frames = clip.frames();
+        if frames == 0 {
+            return Err(RetargetError::Empty);
+        }
+        let global = fk_clip(skeleton, &clip);
+        let draws = PointDraws::sample(
+            &anatomy,
+            self.config.source_points,
+            self.config.sigma_m,
+            RETARGET_SEED,
+        )?;
+        let w = self.config.window_frames.min(frames);
+        let hop = (w / 2).max(1);
+        let mut starts: Vec<usize> = (0..)
+            .map(|i| i * hop)
+            .take_while(|&s| s + w < frames)
+            .collect();
+        starts.push(frames - w);
+        starts.dedup();
+
+        let v = self.target.rig.valid.len();
+        let mut root_sum = vec![Vec3::ZERO; frames];
+        let mut rot_sum = vec![glam::Vec4::ZERO; frames * v];
+        let mut weight_sum = vec![0.0_f32; frames];
+        let ns = self.config.source_points;
+        // All windows in one batch.
+        let mut features = Vec::with_capacity(starts.len() * w * ns * POINT_FEATURES);
+        let mut centres = Vec::new();
+        for &s in &starts {
+            let window = super::train::window_of(&global, s, w, 0.0);
+            let cloud = sample_clip(skeleton, &anatomy, &window, &draws)?;
+            features.extend(cloud.features());
+            centres.push(cloud.centre);
+        }
+        let input = Tensor::<4>::from_data(
+            TensorData::new(features, [starts.len(), w, ns, POINT_FEATURES]),
+            &self.device,
+        );
+        let out = self.model.forward(input, self.config.frame_index_dim);
+        let root = to_vec(out.root_pos);
+        let quats = to_vec(out.raw_quats);
+        for (i, &s) in starts.iter().enumerate() {
+            for t in 0..w {
+                // Triangular cross-fade weights (never zero, so that the ends are covered).
+                #[allow(clippy::cast_precision_loss)]
+                let x = (t as f32 + 0.5) / w as f32;
+                let weight = 1.0 - (2.0 * x - 1.0).abs() + 1e-3;
+                let frame = s + t;
+                let r = &root[(i * w + t) * 3..][..3];
+                root_sum[frame] += weight * (Vec3::from_slice(r) + centres[i]);
+                for j in 0..v {
+                    let q = &quats[((i * w + t) * v + j) * 4..][..4];
+                    let q = glam::Vec4::from_array(
+                        quat_from_wxyz([q[0], q[1], q[2], q[3]])
+                            .normalize()
+                            .to_array(),
+                    );
+                    let acc = &mut rot_sum[frame * v + j];
+                    *acc += if acc.dot(q) < 0.0 {
+                        -weight * q
+                    } else {
+                        weight * q
+                    };
+                }
+                weight_sum[frame] += weight;
+            }
+        }
+        let n = self.target.skeleton.len();
+        let mut root_pos = Vec::with_capacity(frames);
+        let mut rot_local = vec![Quat::IDENTITY; frames * n];
+        let mut g_valid = vec![Quat::IDENTITY; v + 1];
+        let mut g_all = vec![Quat::IDENTITY; n];
+        for t in 0..frames {
+            root_pos.push(root_sum[t] / weight_sum[t]);
+            for j in 0..v {
+                g_valid[j] =
+                    crate::core::math::normalize_or_identity(Quat::from_vec4(rot_sum[t * v + j]));
+            }
+            for (joint, &src) in self.target.rig.rotation_source.iter().enumerate() {
+                g_all[joint] = g_valid[src];
+            }
+            global_to_local(
+                &self.target.skeleton,
+                &g_all,
+                &mut rot_local[t * n..(t + 1) * n],
+            );
+        }
+        Ok(Clip::new(n, TRAIN_FPS, root_pos, rot_local)?)
+    }
+}
