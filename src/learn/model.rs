@@ -7,7 +7,7 @@
 //! frames, and a linear layer gives the root position (3) and one global quaternion (4) per valid
 //! target joint.
 
-use burn::module::Module;
+use burn::module::{Initializer, Module};
 use burn::nn::attention::{MhaInput, MultiHeadAttention, MultiHeadAttentionConfig};
 use burn::nn::{Linear, LinearConfig, RmsNorm, RmsNormConfig};
 use burn::tensor::activation::gelu;
@@ -223,7 +223,13 @@ impl PointDecoder {
         let layers = (0..config.n_layers)
             .map(|_| TemporalLayer::new(config, device))
             .collect();
-        let output = LinearConfig::new(config.d_model, 3 + 4 * num_valid).init(device);
+        // Small outputs at first: root at the cloud's centre, every rotation near the identity.
+        let output = LinearConfig::new(config.d_model, 3 + 4 * num_valid)
+            .with_initializer(Initializer::Normal {
+                mean: 0.0,
+                std: 0.01,
+            })
+            .init(device);
         Self {
             point_mlp,
             input,
