@@ -20,6 +20,10 @@ pub struct RetargetArgs {
     /// Output `.bvh` or `.glb` on the model's target skeleton, 30 fps.
     #[arg(short, long)]
     pub output: PathBuf,
+    /// A real clip of the same capture on the target skeleton: print the head, hand and foot
+    /// errors of the retargeted clip and of the naive baseline (rotations copied by joint name).
+    #[arg(long)]
+    pub compare: Option<PathBuf>,
     #[command(flatten)]
     pub load: LoadArgs,
 }
@@ -47,6 +51,56 @@ pub fn run(args: &RetargetArgs) -> anyhow::Result<()> {
         retargeter.target.skeleton.len(),
         clip.frames(),
         secs * 1e3
+    );
+    if let Some(real_path) = &args.compare {
+        compare(&retargeter, &motion, &named.clip, &clip, real_path)?;
+    }
+    Ok(())
+}
+
+fn compare(
+    retargeter: &Retargeter,
+    source: &crate::io::Motion,
+    source_clip: &crate::core::Clip,
+    retargeted: &crate::core::Clip,
+    real_path: &std::path::Path,
+) -> anyhow::Result<()> {
+    use crate::learn::compare::{effector_errors, naive_matches, naive_retarget};
+    let real = load_motion(real_path, &crate::io::LoadOptions::default())?;
+    let target = &retargeter.target;
+    anyhow::ensure!(
+        real.skeleton.len() == target.skeleton.len(),
+        "{}: {} joints, but the model's target has {}",
+        real_path.display(),
+        real.skeleton.len(),
+        target.skeleton.len()
+    );
+    let real_clip = real.selected_clip(None)?.clip.resampled(30.0);
+    let naive = naive_retarget(
+        &source.skeleton,
+        &source_clip.resampled(30.0),
+        &target.skeleton,
+    );
+    let max_shift = 8;
+    for (what, clip) in [("decoder", retargeted), ("naive", &naive)] {
+        let e = effector_errors(
+            &target.skeleton,
+            &target.anatomy,
+            clip,
+            &real_clip,
+            max_shift,
+        )
+        .ok_or_else(|| anyhow::anyhow!("the clips do not overlap"))?;
+        let [h, lh, rh, lf, rf] = e.per_joint_mean_cm;
+        println!(
+            "{what:>8}: mean {:.2} cm, p95 {:.2} cm over {} frames (shift {}); head {h:.1}, hands {lh:.1}/{rh:.1}, feet {lf:.1}/{rf:.1} cm",
+            e.mean_cm, e.p95_cm, e.frames, e.shift_frames
+        );
+    }
+    println!(
+        "   naive: {} of {} target joints matched by name",
+        naive_matches(&source.skeleton, &target.skeleton),
+        target.skeleton.len()
     );
     Ok(())
 }

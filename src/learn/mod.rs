@@ -5,6 +5,7 @@
 //! from source clips, the optimiser, checkpoints) and [`retarget`] (inference: any clip onto the
 //! trained target skeleton).
 
+pub mod compare;
 pub mod geometry;
 pub mod loss;
 pub mod model;
