@@ -24,6 +24,10 @@ pub struct RetargetArgs {
     /// errors of the retargeted clip and of the naive baseline (rotations copied by joint name).
     #[arg(long)]
     pub compare: Option<PathBuf>,
+    /// Leave out this many first frames (at 30 fps) of the `--compare` clip (cgspeed's
+    /// Daz-friendly CMU files start with a T-pose frame).
+    #[arg(long, default_value_t = 0)]
+    pub compare_skip: usize,
     #[command(flatten)]
     pub load: LoadArgs,
 }
@@ -53,7 +57,14 @@ pub fn run(args: &RetargetArgs) -> anyhow::Result<()> {
         secs * 1e3
     );
     if let Some(real_path) = &args.compare {
-        compare(&retargeter, &motion, &named.clip, &clip, real_path)?;
+        compare(
+            &retargeter,
+            &motion,
+            &named.clip,
+            &clip,
+            real_path,
+            args.compare_skip,
+        )?;
     }
     Ok(())
 }
@@ -64,6 +75,7 @@ fn compare(
     source_clip: &crate::core::Clip,
     retargeted: &crate::core::Clip,
     real_path: &std::path::Path,
+    skip: usize,
 ) -> anyhow::Result<()> {
     use crate::learn::compare::{effector_errors, naive_matches, naive_retarget};
     let real = load_motion(real_path, &crate::io::LoadOptions::default())?;
@@ -76,6 +88,12 @@ fn compare(
         target.skeleton.len()
     );
     let real_clip = real.selected_clip(None)?.clip.resampled(30.0);
+    anyhow::ensure!(
+        skip < real_clip.frames(),
+        "--compare-skip {skip}: the clip has {} frames",
+        real_clip.frames()
+    );
+    let real_clip = real_clip.window(skip, real_clip.frames() - skip)?;
     let naive = naive_retarget(
         &source.skeleton,
         &source_clip.resampled(30.0),
