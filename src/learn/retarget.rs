@@ -179,3 +179,43 @@ impl Retargeter {
         Ok(Clip::new(n, TRAIN_FPS, root_pos, rot_local)?)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::core::skeleton::tests::test_humanoid;
+
+    #[test]
+    fn any_length_comes_back_whole_and_finite() {
+        let target = Target::new(test_humanoid().scaled(0.9)).expect("target");
+        let config = DecoderConfig::tiny();
+        let model = PointDecoder::new(&config, target.rig.valid.len(), &Device::flex());
+        let retargeter = Retargeter::from_parts(config, target, model);
+        let source = test_humanoid();
+        let n = source.len();
+        for frames in [1, 5, 8, 21] {
+            let clip = Clip::new(
+                n,
+                60.0,
+                (0..frames)
+                    .map(|t| Vec3::new(0.0, 0.9, 0.01 * t as f32))
+                    .collect(),
+                vec![Quat::IDENTITY; frames * n],
+            )
+            .expect("clip");
+            let out = retargeter.retarget(&source, &clip).expect("retarget");
+            assert_eq!(
+                out.frames(),
+                clip.resampled(TRAIN_FPS).frames(),
+                "{frames} frames at 60 fps"
+            );
+            assert_eq!(out.num_joints(), retargeter.target.skeleton.len());
+            assert!(
+                out.rotations()
+                    .iter()
+                    .all(|q| q.is_finite() && (q.length() - 1.0).abs() < 1e-4)
+            );
+            assert!(out.root_positions().iter().all(|p| p.is_finite()));
+        }
+    }
+}
