@@ -8,8 +8,9 @@ use std::time::Instant;
 
 use burn::tensor::{Device, Tensor, TensorData};
 use inbetween::io::{LoadOptions, load_motion};
-use inbetween::learn::model::POINT_FEATURES;
-use inbetween::learn::train::{Batch, SourceSet, Target, Trainer, batch_rng};
+use inbetween::learn::geometry::quat_to_wxyz;
+use inbetween::learn::model::{DecoderOutput, POINT_FEATURES};
+use inbetween::learn::train::{Batch, SourceSet, Target, Trainer, batch_rng, prediction_loss};
 use inbetween::learn::{DecoderConfig, PointDecoder};
 
 fn main() -> anyhow::Result<()> {
@@ -33,7 +34,7 @@ fn main() -> anyhow::Result<()> {
     let mut trainer = Trainer::new(config.clone(), target.clone(), 10_000, &device);
     let mut sample_secs = 0.0;
     let mut step_secs = Vec::new();
-    for step in 0..steps {
+    for step in 0..steps.max(1) {
         let t0 = Instant::now();
         let batch = Batch::sample(&set, &target, &config, &mut batch_rng(0, step));
         sample_secs += t0.elapsed().as_secs_f64();
@@ -52,6 +53,39 @@ fn main() -> anyhow::Result<()> {
         median,
         1.0 / median,
         sample_secs / steps as f64 * 1e3
+    );
+
+    // The loss's floor at these point counts: CMU Daz clips as source, the true motion as the
+    // prediction (other draws), on the Daz skeleton itself.
+    let mut daz = SourceSet::default();
+    for file in inbetween::cli::motion_files(&[data.join("cmu_daz")])?
+        .iter()
+        .take(12)
+    {
+        let m = load_motion(file, &LoadOptions::default())?;
+        for c in &m.clips {
+            daz.add(&m.skeleton, &c.clip, &c.name, config.window_frames)?;
+        }
+    }
+    let batch = Batch::sample(&daz, &target, &config, &mut batch_rng(7, 0));
+    let (b, f, v) = (batch.clips, batch.frames, target.rig.valid.len());
+    let (mut root, mut rot) = (Vec::new(), Vec::new());
+    for (window, centre) in &batch.windows {
+        for t in 0..f {
+            root.extend((window.frame_pos(t)[0] - *centre).to_array());
+            for &j in &target.rig.valid {
+                rot.extend(quat_to_wxyz(window.frame_rot(t)[j]));
+            }
+        }
+    }
+    let oracle = DecoderOutput {
+        root_pos: Tensor::from_data(TensorData::new(root, [b, f, 3]), &device),
+        raw_quats: Tensor::from_data(TensorData::new(rot, [b, f, v, 4]), &device),
+    };
+    let (_, floor) = prediction_loss(oracle, &config, &target, &batch, 1.0, &device);
+    println!(
+        "{preset}: loss of the true motion (Daz on Daz, other draws): global {:.4} m, normalised {:.4}, velocity {:.4} m",
+        floor.global, floor.normalised, floor.velocity
     );
 
     let model = PointDecoder::new(&config, target.rig.valid.len(), &device);

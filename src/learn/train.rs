@@ -158,6 +158,8 @@ pub struct Batch {
     pub pred_draws: Vec<PointDraws>,
     /// Source hands and feet, centred `[B, F, 4, 3]`.
     pub source_end_effectors: Vec<f32>,
+    /// Each clip's window of source motion (turned) and the centre subtracted from its cloud.
+    pub windows: Vec<(GlobalMotion, Vec3)>,
 }
 
 impl Batch {
@@ -179,6 +181,7 @@ impl Batch {
             source_groups: Vec::new(),
             pred_draws: Vec::new(),
             source_end_effectors: Vec::new(),
+            windows: Vec::new(),
         };
         for _ in 0..config.batch_clips {
             // A start uniform over every possible window of every clip.
@@ -212,6 +215,7 @@ impl Batch {
                 }
             }
             batch.source_groups.push(draws.group.clone());
+            batch.windows.push((window, cloud.centre));
             batch.pred_draws.push(
                 PointDraws::sample(
                     &target.anatomy,
@@ -499,11 +503,26 @@ pub fn forward_loss(
         TensorData::new(batch.features.clone(), [b, f, ns, POINT_FEATURES]),
         device,
     );
+    let out = model.forward(features, config.frame_index_dim);
+    prediction_loss(out, config, target, batch, normalised_weight, device)
+}
+
+/// FK → sampling on the target → KNN loss of a prediction (the decoder's, or any other: an
+/// oracle that knows the true motion gives the loss's floor at these point counts).
+#[must_use]
+pub fn prediction_loss(
+    out: super::model::DecoderOutput,
+    config: &DecoderConfig,
+    target: &Target,
+    batch: &Batch,
+    normalised_weight: f32,
+    device: &Device,
+) -> (Tensor<1>, LossTerms) {
+    let (b, f, ns) = (batch.clips, batch.frames, config.source_points);
     let source = Tensor::<4>::from_data(
         TensorData::new(batch.source_pos.clone(), [b, f, ns, 3]),
         device,
     );
-    let out = model.forward(features, config.frame_index_dim);
     let rot = target
         .rig
         .all_rotations(quat_normalize(out.raw_quats.clone()));
