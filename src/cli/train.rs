@@ -56,6 +56,10 @@ pub struct Stage1Args {
     /// Minutes between checkpoints.
     #[arg(long, default_value_t = 5.0)]
     pub checkpoint_minutes: f64,
+    /// Weight of the end-effector L1 term (hands and feet relative to the cloud centre),
+    /// replacing the preset's (also on `--resume`).
+    #[arg(long)]
+    pub end_effector_weight: Option<f32>,
     /// Stop after this many steps of this run (for benchmarks), still saving a checkpoint.
     #[arg(long)]
     pub max_run_steps: Option<usize>,
@@ -133,7 +137,18 @@ fn stage1(args: &Stage1Args) -> anyhow::Result<()> {
         let meta = trainer.resume(&args.out)?;
         train_secs = meta.train_secs;
         eprintln!("resuming {} at step {}", args.out.display(), meta.step);
-    } else if args.out.join(crate::learn::train::META_FILE).exists() {
+    }
+    if let Some(w) = args.end_effector_weight {
+        anyhow::ensure!(
+            w.is_finite() && w >= 0.0,
+            "--end-effector-weight {w}: expected ≥ 0"
+        );
+        trainer.config.end_effector_weight = w;
+        if trainer.config.preset != "custom" && !trainer.config.preset.ends_with("+ee") {
+            trainer.config.preset = format!("{}+ee", trainer.config.preset);
+        }
+    }
+    if !args.resume && args.out.join(crate::learn::train::META_FILE).exists() {
         anyhow::bail!(
             "{} already holds a model: pass --resume, or another --out",
             args.out.display()
