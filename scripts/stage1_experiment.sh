@@ -10,13 +10,13 @@
 set -euo pipefail
 DATA=${INBETWEEN_DATA:-../shared/data}
 RUN=${1:-runs/stage1-cpu}
-STEPS=${2:-4000}
+STEPS=${2:-2500}
 BIN=${BIN:-target/release/inbetween}
 [ -x "$BIN" ] || cargo build --release
 mkdir -p docs
 if [ -z "${SKIP_TRAIN:-}" ]; then
   "$BIN" train stage1 --source "$DATA/bandai" --target "$DATA/cmu_daz/02_01.bvh" \
-    --preset cpu --steps "$STEPS" --seed 1 --out "$RUN"
+    --preset cpu --end-effector-weight 0.3 --steps "$STEPS" --seed 1 --out "$RUN"
 fi
 # CMU 02_01 from the MotionBuilder skeleton onto the Daz skeleton, against the real Daz clip
 # (its first frame is cgspeed's T-pose: left out).

@@ -80,8 +80,8 @@ impl DecoderConfig {
         }
     }
 
-    /// Sized for a 2-core CPU (see README "Stage I on a CPU" for the measurements behind it):
-    /// fewer points and frames, a narrow encoder and a 4-layer d128 transformer.
+    /// Sized for a 2-core CPU (README, "Stage I", gives the measurements behind it): fewer points
+    /// and frames, a narrow encoder, a 4-layer d128 transformer, and the end-effector term on.
     #[must_use]
     pub fn cpu() -> Self {
         Self {
@@ -101,7 +101,10 @@ impl DecoderConfig {
             learning_rate: 5e-4,
             warmup_steps: 200,
             weight_decay: 0.01,
-            end_effector_weight: 0.0,
+            // On: without it a run here kept the right arm raised over the head (a compromise
+            // found while the heading was still unknown) for 1000 steps; the paper's ablation
+            // also finds K = 8 with this term best.
+            end_effector_weight: 0.3,
         }
     }
 
