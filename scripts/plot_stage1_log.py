@@ -13,8 +13,8 @@ import csv
 import math
 import sys
 
-TERMS = ["total", "global", "normalised", "velocity", "quat_norm"]
-COLOURS = ["#000000", "#1f77b4", "#2ca02c", "#d62728", "#9467bd"]
+TERMS = ["total", "global", "normalised", "velocity", "quat_norm", "end_effector"]
+COLOURS = ["#000000", "#1f77b4", "#2ca02c", "#d62728", "#9467bd", "#ff7f0e"]
 
 
 def smooth(values, window=50):
@@ -31,7 +31,7 @@ def main():
     src, dst = sys.argv[1], sys.argv[2]
     rows = list(csv.DictReader(open(src)))
     steps = [int(r["step"]) for r in rows]
-    w, h, left, right, top, bottom = 900, 500, 70, 160, 40, 50
+    w, h, left, right, top, bottom = 960, 500, 70, 220, 40, 50
     lo, hi = -3.0, 1.0  # log10 range of the y axis
     x_max = max(steps) if steps else 1
 
