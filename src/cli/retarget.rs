@@ -1,0 +1,124 @@
+//! `inbetween retarget --model DIR CLIP -o OUT`: moves a clip of any skeleton onto the model's
+//! target skeleton through point clouds (no bone mapping).
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use clap::Args;
+
+use super::LoadArgs;
+use crate::io::{load_motion, save_motion};
+use crate::learn::Retargeter;
+
+#[derive(Debug, Args)]
+pub struct RetargetArgs {
+    /// A model folder written by `inbetween train stage1`.
+    #[arg(long)]
+    pub model: PathBuf,
+    /// The clip to retarget (BVH or glTF, any skeleton).
+    pub input: PathBuf,
+    /// Output `.bvh` or `.glb` on the model's target skeleton, 30 fps.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// A real clip of the same capture on the target skeleton: print the head, hand and foot
+    /// errors of the retargeted clip and of the naive baseline (rotations copied by joint name).
+    #[arg(long)]
+    pub compare: Option<PathBuf>,
+    /// Leave out this many first frames (at 30 fps) of the `--compare` clip (cgspeed's
+    /// Daz-friendly CMU files start with a T-pose frame).
+    #[arg(long, default_value_t = 0)]
+    pub compare_skip: usize,
+    #[command(flatten)]
+    pub load: LoadArgs,
+}
+
+pub fn run(args: &RetargetArgs) -> anyhow::Result<()> {
+    let retargeter = Retargeter::load(&args.model)?;
+    let motion = load_motion(&args.input, &args.load.to_options()?)?;
+    let named = motion.selected_clip(args.load.animation.as_deref())?;
+    let started = Instant::now();
+    let clip = retargeter.retarget(&motion.skeleton, &named.clip)?;
+    let secs = started.elapsed().as_secs_f64();
+    save_motion(
+        &args.output,
+        &retargeter.target.skeleton,
+        &clip,
+        &named.name,
+        None,
+    )?;
+    eprintln!(
+        "{}: `{}` ({} joints) → {} ({} joints), {} frames at 30 fps in {:.1} ms",
+        args.input.display(),
+        named.name,
+        motion.skeleton.len(),
+        args.output.display(),
+        retargeter.target.skeleton.len(),
+        clip.frames(),
+        secs * 1e3
+    );
+    if let Some(real_path) = &args.compare {
+        compare(
+            &retargeter,
+            &motion,
+            &named.clip,
+            &clip,
+            real_path,
+            args.compare_skip,
+        )?;
+    }
+    Ok(())
+}
+
+fn compare(
+    retargeter: &Retargeter,
+    source: &crate::io::Motion,
+    source_clip: &crate::core::Clip,
+    retargeted: &crate::core::Clip,
+    real_path: &std::path::Path,
+    skip: usize,
+) -> anyhow::Result<()> {
+    use crate::learn::compare::{effector_errors, naive_matches, naive_retarget};
+    let real = load_motion(real_path, &crate::io::LoadOptions::default())?;
+    let target = &retargeter.target;
+    anyhow::ensure!(
+        real.skeleton.len() == target.skeleton.len(),
+        "{}: {} joints, but the model's target has {}",
+        real_path.display(),
+        real.skeleton.len(),
+        target.skeleton.len()
+    );
+    let real_clip = real.selected_clip(None)?.clip.resampled(30.0);
+    anyhow::ensure!(
+        skip < real_clip.frames(),
+        "--compare-skip {skip}: the clip has {} frames",
+        real_clip.frames()
+    );
+    let real_clip = real_clip.window(skip, real_clip.frames() - skip)?;
+    let naive = naive_retarget(
+        &source.skeleton,
+        &source_clip.resampled(30.0),
+        &target.skeleton,
+    );
+    let max_shift = 8;
+    for (what, clip) in [("decoder", retargeted), ("naive", &naive)] {
+        let e = effector_errors(
+            &target.skeleton,
+            &target.anatomy,
+            clip,
+            &real_clip,
+            max_shift,
+        )
+        .ok_or_else(|| anyhow::anyhow!("the clips do not overlap"))?;
+        let [h, lh, rh, lf, rf] = e.per_joint_mean_cm;
+        println!(
+            "{what:>8}: mean {:.2} cm, p95 {:.2} cm over {} frames (shift {}); head {h:.1}, hands {lh:.1}/{rh:.1}, feet {lf:.1}/{rf:.1} cm",
+            e.mean_cm, e.p95_cm, e.frames, e.shift_frames
+        );
+    }
+    println!(
+        "   naive: {} of {} target joints matched by name",
+        naive_matches(&source.skeleton, &target.skeleton),
+        target.skeleton.len()
+    );
+    Ok(())
+}
