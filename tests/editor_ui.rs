@@ -210,5 +210,8 @@ fn main_window_snapshot() {
         .doc
         .apply(inbetween::editor::EditCommand::SelectJoint(hand));
     h.run_steps(3);
+    // The fill time is measured, so it differs from run to run: show a fixed one in the picture.
+    h.state_mut().doc.fill.last_fill_secs = Some(0.0005);
+    h.run_steps(1);
     h.snapshot("editor_main_window");
 }
