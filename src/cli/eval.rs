@@ -10,6 +10,7 @@ use super::{LoadArgs, motion_files, progress_bar};
 use crate::core::eval::{EVAL_FPS, EvalClip, EvalConfig, evaluate_with_progress};
 use crate::core::interp::{Interpolator, baseline};
 use crate::io::load_motion;
+use crate::learn::stage2::Pcmrl;
 
 #[derive(Debug, Args)]
 pub struct EvalArgs {
@@ -25,9 +26,14 @@ pub struct EvalArgs {
     /// Seed of the window draw.
     #[arg(long, default_value_t = 1000)]
     pub seed: u64,
-    /// Methods to compare: `lerp`, `cubic`.
-    #[arg(long, value_delimiter = ',', default_value = "lerp,cubic")]
+    /// Methods to compare: `lerp`, `cubic`, `pcmrl` (every `--model`; added by default when a
+    /// model is given).
+    #[arg(long, value_delimiter = ',')]
     pub method: Vec<String>,
+    /// A trained stage-II model folder for `pcmrl`, as `DIR` or `NAME=DIR` (repeat to compare
+    /// several; each is one row of the table, named NAME or `pcmrl`).
+    #[arg(long)]
+    pub model: Vec<String>,
     /// Frame rate of the source files, overriding their headers.
     #[arg(long)]
     pub source_fps: Option<f32>,
@@ -42,14 +48,33 @@ pub struct EvalArgs {
 }
 
 pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
-    let methods: Vec<Box<dyn Interpolator>> = args
-        .method
-        .iter()
-        .map(|m| {
-            baseline(m)
-                .ok_or_else(|| anyhow::anyhow!("unknown method `{m}` (expected lerp or cubic)"))
-        })
-        .collect::<anyhow::Result<_>>()?;
+    let mut names = args.method.clone();
+    if names.is_empty() {
+        names = vec!["lerp".into(), "cubic".into()];
+        if !args.model.is_empty() {
+            names.push("pcmrl".into());
+        }
+    }
+    let mut methods: Vec<Box<dyn Interpolator>> = Vec::new();
+    for m in &names {
+        if m == "pcmrl" {
+            anyhow::ensure!(!args.model.is_empty(), "--method pcmrl needs --model DIR");
+            for spec in &args.model {
+                let (name, dir) = match spec.split_once('=') {
+                    Some((n, d)) => (n.to_string(), d),
+                    None if args.model.len() == 1 => ("pcmrl".to_string(), spec.as_str()),
+                    None => (format!("pcmrl:{spec}"), spec.as_str()),
+                };
+                let model = Pcmrl::load(std::path::Path::new(dir))
+                    .with_context(|| format!("loading the model in {dir}"))?;
+                methods.push(Box::new(model.named(name)));
+            }
+        } else {
+            methods.push(baseline(m).ok_or_else(|| {
+                anyhow::anyhow!("unknown method `{m}` (expected lerp, cubic or pcmrl)")
+            })?);
+        }
+    }
     let files = motion_files(&args.clips)?;
     let opts = args.load.to_options()?;
     let bar = progress_bar(files.len() as u64, "loading");

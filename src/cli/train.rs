@@ -1,10 +1,11 @@
-//! `inbetween train stage1`: trains the point cloud decoder for one target skeleton.
+//! `inbetween train stage1 | stage2 | all`: trains PC-MRL's two networks for one target skeleton.
 //!
-//! Loads every source clip (any skeletons, resampled to 30 fps), then steps with a progress bar,
-//! appends every loss term to `OUT/log.csv`, checkpoints every few minutes and on Ctrl-C.
+//! Both stages load every source clip (any skeletons, resampled to 30 fps), then step with a
+//! progress bar, append every loss term to `OUT/log.csv`, checkpoint every few minutes and on
+//! Ctrl-C, and continue with `--resume`.
 
 use std::io::Write as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -13,11 +14,16 @@ use anyhow::Context as _;
 use clap::{Args, Subcommand};
 
 use super::LoadArgs;
-use crate::io::load_motion;
-use crate::learn::DecoderConfig;
+use crate::core::kinematics::fk_clip;
+use crate::io::{Motion, load_motion};
+use crate::learn::stage2::InbetweenConfig;
+use crate::learn::stage2::train::{
+    Stage2Batch, Stage2Meta, Stage2Trainer, TargetMotionSet, META_FORMAT as STAGE2_FORMAT,
+};
 use crate::learn::train::{
     Batch, LOG_FILE, META_FORMAT, ModelMeta, SkeletonRecord, SourceSet, Target, Trainer, batch_rng,
 };
+use crate::learn::{DecoderConfig, Retargeter};
 
 #[derive(Debug, Args)]
 pub struct TrainArgs {
@@ -29,19 +35,15 @@ pub struct TrainArgs {
 pub enum TrainStage {
     /// Stage I: the point cloud decoder (METHOD §4), unsupervised, from source clips only.
     Stage1(Stage1Args),
+    /// Stage II: the in-betweener (METHOD §5) on stage I's output for the source clips.
+    Stage2(Stage2Args),
+    /// Both stages for a target skeleton: OUT/stage1, then OUT/stage2.
+    All(AllArgs),
 }
 
-#[derive(Debug, Args)]
-pub struct Stage1Args {
-    /// Source files or folders (BVH/glTF, any skeletons).
-    #[arg(long, num_args = 1.., required = true)]
-    pub source: Vec<PathBuf>,
-    /// A file whose skeleton is the target (its motion is never used).
-    #[arg(long)]
-    pub target: PathBuf,
-    /// `cpu`, `reference` or `tiny`.
-    #[arg(long, default_value = "cpu")]
-    pub preset: String,
+/// What every training run takes: length, output, resume, seed, checkpoints.
+#[derive(Clone, Debug, Args)]
+pub struct RunArgs {
     /// Total optimisation steps (the learning rate decays to zero at the last).
     #[arg(long, default_value_t = 5000)]
     pub steps: usize,
@@ -56,64 +58,274 @@ pub struct Stage1Args {
     /// Minutes between checkpoints.
     #[arg(long, default_value_t = 5.0)]
     pub checkpoint_minutes: f64,
+    /// Stop after this many steps of this run (for benchmarks), still saving a checkpoint.
+    #[arg(long)]
+    pub max_run_steps: Option<usize>,
+}
+
+#[derive(Debug, Args)]
+pub struct Stage1Args {
+    /// Source files or folders (BVH/glTF, any skeletons).
+    #[arg(long, num_args = 1.., required = true)]
+    pub source: Vec<PathBuf>,
+    /// A file whose skeleton is the target (its motion is never used), or `default` for the
+    /// editor's bundled default character.
+    #[arg(long)]
+    pub target: PathBuf,
+    /// `cpu`, `reference` or `tiny`.
+    #[arg(long, default_value = "cpu")]
+    pub preset: String,
     /// Weight of the end-effector L1 term (hands and feet relative to the cloud centre),
     /// replacing the preset's (also on `--resume`).
     #[arg(long)]
     pub end_effector_weight: Option<f32>,
-    /// Stop after this many steps of this run (for benchmarks), still saving a checkpoint.
+    /// K of the KNN loss, replacing the preset's.
     #[arg(long)]
-    pub max_run_steps: Option<usize>,
+    pub k_neighbours: Option<usize>,
+    #[command(flatten)]
+    pub run: RunArgs,
+    #[command(flatten)]
+    pub load: LoadArgs,
+}
+
+#[derive(Debug, Args)]
+pub struct Stage2Args {
+    /// The stage-I model (its target skeleton is stage II's).
+    #[arg(long)]
+    pub stage1: PathBuf,
+    /// Source files or folders (BVH/glTF, any skeletons), retargeted through stage I.
+    #[arg(long, num_args = 1.., required = true)]
+    pub source: Vec<PathBuf>,
+    /// `cpu` (the paper's method), `cpu-delta` (a correction of LERP), `reference` or `tiny`.
+    #[arg(long, default_value = "cpu")]
+    pub preset: String,
+    /// Ablation: global rotations instead of First-frame Offset Quaternions.
+    #[arg(long)]
+    pub no_foq: bool,
+    /// Ablation: no Rest Pose Augmentation.
+    #[arg(long)]
+    pub no_rpa: bool,
+    #[command(flatten)]
+    pub run: RunArgs,
+}
+
+#[derive(Debug, Args)]
+pub struct AllArgs {
+    /// Source files or folders (BVH/glTF, any skeletons).
+    #[arg(long, num_args = 1.., required = true)]
+    pub source: Vec<PathBuf>,
+    /// A file whose skeleton is the target, or `default`.
+    #[arg(long)]
+    pub target: PathBuf,
+    /// Stage-I preset.
+    #[arg(long, default_value = "cpu")]
+    pub preset1: String,
+    /// Stage-II preset.
+    #[arg(long, default_value = "cpu")]
+    pub preset2: String,
+    #[arg(long, default_value_t = 2500)]
+    pub steps1: usize,
+    #[arg(long, default_value_t = 3000)]
+    pub steps2: usize,
+    /// Output folder: the stages go to OUT/stage1 and OUT/stage2.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Continue whichever stage is unfinished.
+    #[arg(long)]
+    pub resume: bool,
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
     #[command(flatten)]
     pub load: LoadArgs,
 }
 
 pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = Arc::clone(&stop);
+        ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst))
+            .context("installing the Ctrl-C handler")?;
+    }
     match &args.stage {
-        TrainStage::Stage1(a) => stage1(a),
+        TrainStage::Stage1(a) => stage1(a, &stop),
+        TrainStage::Stage2(a) => stage2(a, &stop),
+        TrainStage::All(a) => all(a, &stop),
     }
 }
 
-fn stage1(args: &Stage1Args) -> anyhow::Result<()> {
-    let config = DecoderConfig::preset(&args.preset)
-        .with_context(|| format!("--preset {}: expected cpu, reference or tiny", args.preset))?;
-    let opts = args.load.to_options()?;
-    let target_motion = load_motion(&args.target, &opts)?;
-    let target = Target::new(target_motion.skeleton.clone())
-        .with_context(|| format!("{}: target skeleton", args.target.display()))?;
+/// The skeleton of a target file, or of the bundled default character for `default`.
+pub fn target_skeleton(
+    path: &Path,
+    opts: &crate::io::LoadOptions,
+) -> anyhow::Result<crate::core::Skeleton> {
+    if path.as_os_str() == "default" && !path.exists() {
+        return Ok(crate::editor::character::default_character()?.skeleton);
+    }
+    Ok(load_motion(path, opts)?.skeleton)
+}
 
-    let files = super::motion_files(&args.source)?;
-    let mut set = SourceSet::default();
+/// Every readable source file (each with its own units and frame rate); unreadable ones are
+/// reported and skipped.
+fn load_sources(paths: &[PathBuf]) -> anyhow::Result<(Vec<Motion>, usize)> {
+    let files = super::motion_files(paths)?;
     let bar = super::progress_bar(files.len() as u64, "loading");
+    let mut out = Vec::new();
     let mut skipped = 0;
     for file in &files {
         bar.inc(1);
-        // Each file's own units and frame rate: `--units`/`--fps` apply to the target only.
-        let motion = match load_motion(file, &crate::io::LoadOptions::default()) {
-            Ok(m) => m,
+        match load_motion(file, &crate::io::LoadOptions::default()) {
+            Ok(m) => out.push(m),
             Err(e) => {
                 bar.println(format!("skipping {}: {e}", file.display()));
                 skipped += 1;
-                continue;
             }
-        };
+        }
+    }
+    bar.finish_and_clear();
+    Ok((out, skipped))
+}
+
+/// One training run's loop: progress bar, CSV log, checkpoints, Ctrl-C.
+struct RunLoop<'a> {
+    run: &'a RunArgs,
+    label: &'static str,
+    stop: &'a AtomicBool,
+    log: std::fs::File,
+    /// Seconds trained before this run (from the checkpoint).
+    earlier_secs: f64,
+}
+
+impl<'a> RunLoop<'a> {
+    fn open(
+        run: &'a RunArgs,
+        label: &'static str,
+        header: &str,
+        meta_file: &str,
+        stop: &'a AtomicBool,
+        earlier_secs: f64,
+    ) -> anyhow::Result<Self> {
+        if !run.resume && run.out.join(meta_file).exists() {
+            anyhow::bail!(
+                "{} already holds a model: pass --resume, or another --out",
+                run.out.display()
+            );
+        }
+        std::fs::create_dir_all(&run.out).with_context(|| run.out.display().to_string())?;
+        let log_path = run.out.join(LOG_FILE);
+        let new_log = !log_path.exists() || !run.resume;
+        let mut log = std::fs::OpenOptions::new()
+            .create(true)
+            .append(run.resume)
+            .write(true)
+            .truncate(!run.resume)
+            .open(&log_path)
+            .with_context(|| log_path.display().to_string())?;
+        if new_log {
+            writeln!(log, "{header}")?;
+        }
+        Ok(Self {
+            run,
+            label,
+            stop,
+            log,
+            earlier_secs,
+        })
+    }
+
+    /// Steps from `start` to `run.steps`. `step(step)` trains once and returns the total loss,
+    /// the CSV fields after `step,` and before `,secs`, and the progress message;
+    /// `save(step, secs, last_loss)` writes a checkpoint.
+    fn run(
+        mut self,
+        start: usize,
+        mut step: impl FnMut(usize) -> anyhow::Result<(f32, String, String)>,
+        mut save: impl FnMut(usize, f64, Option<f32>) -> anyhow::Result<()>,
+    ) -> anyhow::Result<usize> {
+        let total = self.run.steps;
+        let bar = super::progress_bar(total as u64, self.label);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{prefix} {spinner} [{bar:25}] {pos}/{len} {elapsed}<{eta} {msg}",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+            .progress_chars("=> "),
+        );
+        bar.set_prefix(self.label);
+        bar.set_position(start as u64);
+        let started = Instant::now();
+        let mut last_checkpoint = Instant::now();
+        let (mut last, mut run_steps, mut rate, mut current) = (None, 0, 0.0_f64, start);
+        while current < total && !self.stop.load(Ordering::SeqCst) {
+            if self.run.max_run_steps.is_some_and(|m| run_steps >= m) {
+                break;
+            }
+            let t0 = Instant::now();
+            let (loss, fields, message) = step(current)?;
+            let dt = t0.elapsed().as_secs_f64();
+            rate = if run_steps == 0 {
+                1.0 / dt
+            } else {
+                0.9 * rate + 0.1 / dt
+            };
+            run_steps += 1;
+            current += 1;
+            last = Some(loss);
+            let secs = self.earlier_secs + started.elapsed().as_secs_f64();
+            writeln!(self.log, "{current},{fields},{secs:.1}")?;
+            bar.set_position(current as u64);
+            bar.set_message(format!("{message} {rate:.2} steps/s"));
+            anyhow::ensure!(loss.is_finite(), "the loss became {loss} at step {current}");
+            if last_checkpoint.elapsed() > Duration::from_secs_f64(self.run.checkpoint_minutes * 60.0)
+            {
+                self.log.flush()?;
+                save(current, secs, last)?;
+                last_checkpoint = Instant::now();
+            }
+        }
+        bar.finish_and_clear();
+        self.log.flush()?;
+        let secs = self.earlier_secs + started.elapsed().as_secs_f64();
+        save(current, secs, last)?;
+        #[allow(clippy::cast_precision_loss)]
+        let per_step = started.elapsed().as_secs_f64() / run_steps.max(1) as f64;
+        eprintln!(
+            "{}: {} at step {current}/{total} ({:.1} s this run, {per_step:.3} s/step); last loss {last:?}; saved {}",
+            self.label,
+            if self.stop.load(Ordering::SeqCst) {
+                "stopped"
+            } else {
+                "done"
+            },
+            started.elapsed().as_secs_f64(),
+            self.run.out.display()
+        );
+        Ok(current)
+    }
+}
+
+fn stage1(args: &Stage1Args, stop: &AtomicBool) -> anyhow::Result<()> {
+    let config = DecoderConfig::preset(&args.preset)
+        .with_context(|| format!("--preset {}: expected cpu, reference or tiny", args.preset))?;
+    let opts = args.load.to_options()?;
+    let target = Target::new(target_skeleton(&args.target, &opts)?)
+        .with_context(|| format!("{}: target skeleton", args.target.display()))?;
+
+    let (motions, mut skipped) = load_sources(&args.source)?;
+    let mut set = SourceSet::default();
+    for motion in &motions {
         for named in &motion.clips {
-            match set.add(
-                &motion.skeleton,
-                &named.clip,
-                &named.name,
-                config.window_frames,
-            ) {
+            match set.add(&motion.skeleton, &named.clip, &named.name, config.window_frames) {
                 Ok(true) => {}
                 Ok(false) => skipped += 1,
                 Err(e) => {
-                    bar.println(format!("skipping {}: {e}", file.display()));
+                    eprintln!("skipping {}: {e}", motion.source.display());
                     skipped += 1;
                     break;
                 }
             }
         }
     }
-    bar.finish_and_clear();
+    drop(motions);
     anyhow::ensure!(
         !set.clips.is_empty(),
         "no source clip of at least {} frames at 30 fps",
@@ -130,151 +342,255 @@ fn stage1(args: &Stage1Args) -> anyhow::Result<()> {
         target.skeleton.fingerprint()
     );
 
+    let run = &args.run;
     let device = burn::tensor::Device::flex();
-    let mut trainer = Trainer::new(config, target.clone(), args.steps, &device);
-    let mut train_secs = 0.0;
-    if args.resume {
-        let meta = trainer.resume(&args.out)?;
-        train_secs = meta.train_secs;
-        eprintln!("resuming {} at step {}", args.out.display(), meta.step);
+    let mut trainer = Trainer::new(config, target.clone(), run.steps, &device);
+    let mut earlier_secs = 0.0;
+    if run.resume {
+        let meta = trainer.resume(&run.out)?;
+        earlier_secs = meta.train_secs;
+        eprintln!("resuming {} at step {}", run.out.display(), meta.step);
     }
+    let mut overrides = Vec::new();
     if let Some(w) = args.end_effector_weight {
-        anyhow::ensure!(
-            w.is_finite() && w >= 0.0,
-            "--end-effector-weight {w}: expected ≥ 0"
-        );
+        anyhow::ensure!(w.is_finite() && w >= 0.0, "--end-effector-weight {w}: expected ≥ 0");
         trainer.config.end_effector_weight = w;
-        if trainer.config.preset != "custom" && !trainer.config.preset.ends_with("+ee") {
-            trainer.config.preset = format!("{}+ee", trainer.config.preset);
+        overrides.push("ee");
+    }
+    if let Some(k) = args.k_neighbours {
+        anyhow::ensure!(k >= 1, "--k-neighbours {k}: expected ≥ 1");
+        trainer.config.k_neighbours = k;
+        overrides.push("k");
+    }
+    for o in overrides {
+        let suffix = format!("+{o}");
+        if !trainer.config.preset.contains(&suffix) {
+            trainer.config.preset.push_str(&suffix);
         }
     }
-    if !args.resume && args.out.join(crate::learn::train::META_FILE).exists() {
-        anyhow::bail!(
-            "{} already holds a model: pass --resume, or another --out",
-            args.out.display()
-        );
-    }
-    std::fs::create_dir_all(&args.out).with_context(|| args.out.display().to_string())?;
-
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        let stop = Arc::clone(&stop);
-        ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst))
-            .context("installing the Ctrl-C handler")?;
-    }
-    let log_path = args.out.join(LOG_FILE);
-    let new_log = !log_path.exists() || !args.resume;
-    let mut log = std::fs::OpenOptions::new()
-        .create(true)
-        .append(args.resume)
-        .write(true)
-        .truncate(!args.resume)
-        .open(&log_path)
-        .with_context(|| log_path.display().to_string())?;
-    if new_log {
-        writeln!(
-            log,
-            "step,lr,total,global,normalised,velocity,quat_norm,end_effector,secs"
-        )?;
-    }
-
+    let run_loop = RunLoop::open(
+        run,
+        "stage I",
+        "step,lr,total,global,normalised,velocity,quat_norm,end_effector,secs",
+        crate::learn::train::META_FILE,
+        stop,
+        earlier_secs,
+    )?;
     let meta_for = |trainer: &Trainer, secs: f64, last: Option<f32>| ModelMeta {
         format: META_FORMAT.into(),
         config: trainer.config.clone(),
         target_fingerprint: target.skeleton.fingerprint(),
         target_skeleton: SkeletonRecord::of(&target.skeleton),
         target_file: args.target.display().to_string(),
-        sources: args
-            .source
-            .iter()
-            .map(|p| p.display().to_string())
-            .collect(),
+        sources: args.source.iter().map(|p| p.display().to_string()).collect(),
         source_clips: set.clips.len(),
         source_frames: set.frames(),
         step: trainer.step,
-        total_steps: args.steps,
-        seed: args.seed,
+        total_steps: run.steps,
+        seed: run.seed,
         train_secs: secs,
         last_loss: last,
     };
+    let start = trainer.step;
+    let trainer = std::cell::RefCell::new(trainer);
+    run_loop.run(
+        start,
+        |step| {
+            let mut trainer = trainer.borrow_mut();
+            let batch = Batch::sample(&set, &trainer.target, &trainer.config, &mut batch_rng(run.seed, step));
+            let lr = trainer.config.learning_rate_at(step, run.steps);
+            let t = trainer.train_step(&batch);
+            Ok((
+                t.total,
+                format!(
+                    "{lr:.3e},{},{},{},{},{},{}",
+                    t.total, t.global, t.normalised, t.velocity, t.quat_norm, t.end_effector
+                ),
+                format!(
+                    "loss {:.4} (glob {:.4} norm {:.3} vel {:.4} q {:.4})",
+                    t.total, t.global, t.normalised, t.velocity, t.quat_norm
+                ),
+            ))
+        },
+        |_, secs, last| {
+            let trainer = trainer.borrow();
+            Ok(trainer.save(&run.out, &meta_for(&trainer, secs, last))?)
+        },
+    )?;
+    Ok(())
+}
 
-    let bar = super::progress_bar(args.steps as u64, "stage I");
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{spinner} [{bar:25}] {pos}/{len} {elapsed}<{eta} {msg}",
+fn stage2(args: &Stage2Args, stop: &AtomicBool) -> anyhow::Result<()> {
+    let mut config = InbetweenConfig::preset(&args.preset).with_context(|| {
+        format!(
+            "--preset {}: expected one of {}",
+            args.preset,
+            InbetweenConfig::PRESETS.join(", ")
         )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
-        .progress_chars("=> "),
-    );
-    bar.set_position(trainer.step as u64);
-    let started = Instant::now();
-    let mut last_checkpoint = Instant::now();
-    let mut last = None;
-    let mut run_steps = 0;
-    let mut rate = 0.0_f64;
-    while trainer.step < args.steps && !stop.load(Ordering::SeqCst) {
-        if args.max_run_steps.is_some_and(|m| run_steps >= m) {
-            break;
-        }
-        let t0 = Instant::now();
-        let mut rng = batch_rng(args.seed, trainer.step);
-        let batch = Batch::sample(&set, &trainer.target, &trainer.config, &mut rng);
-        let lr = trainer.config.learning_rate_at(trainer.step, args.steps);
-        let terms = trainer.train_step(&batch);
-        let dt = t0.elapsed().as_secs_f64();
-        rate = if run_steps == 0 {
-            1.0 / dt
-        } else {
-            0.9 * rate + 0.1 / dt
-        };
-        run_steps += 1;
-        last = Some(terms.total);
-        let secs = train_secs + started.elapsed().as_secs_f64();
-        writeln!(
-            log,
-            "{},{lr:.3e},{},{},{},{},{},{},{secs:.1}",
-            trainer.step,
-            terms.total,
-            terms.global,
-            terms.normalised,
-            terms.velocity,
-            terms.quat_norm,
-            terms.end_effector
-        )?;
-        bar.set_position(trainer.step as u64);
-        bar.set_message(format!(
-            "loss {:.4} (glob {:.4} norm {:.3} vel {:.4} q {:.4}) {rate:.2} steps/s",
-            terms.total, terms.global, terms.normalised, terms.velocity, terms.quat_norm
-        ));
-        anyhow::ensure!(
-            terms.total.is_finite(),
-            "the loss became {} at step {}",
-            terms.total,
-            trainer.step
-        );
-        if last_checkpoint.elapsed() > Duration::from_secs_f64(args.checkpoint_minutes * 60.0) {
-            log.flush()?;
-            trainer.save(&args.out, &meta_for(&trainer, secs, last))?;
-            last_checkpoint = Instant::now();
+    })?;
+    if args.no_foq {
+        config.foq = false;
+        config.preset.push_str("+no-foq");
+    }
+    if args.no_rpa {
+        config.rpa_gamma_m = 0.0;
+        config.preset.push_str("+no-rpa");
+    }
+    let retargeter = Retargeter::load(&args.stage1)
+        .with_context(|| format!("loading stage I from {}", args.stage1.display()))?;
+    let target = retargeter.target.clone();
+
+    // Stage I's output for every source clip, once (METHOD retargets fresh windows every step;
+    // on a CPU the decoder's cost is paid once per clip instead, and RPA, yaw, windows and keys
+    // stay fresh every step).
+    let (motions, mut skipped) = load_sources(&args.source)?;
+    let clips: usize = motions.iter().map(|m| m.clips.len()).sum();
+    let bar = super::progress_bar(clips as u64, "stage I → target");
+    let mut set = TargetMotionSet::default();
+    for motion in &motions {
+        for named in &motion.clips {
+            bar.inc(1);
+            match retargeter.retarget(&motion.skeleton, &named.clip) {
+                Ok(clip) if clip.frames() >= config.window_frames => set.clips.push((
+                    format!("{}#{}", motion.source.display(), named.name),
+                    fk_clip(&target.skeleton, &clip),
+                )),
+                Ok(_) => skipped += 1,
+                Err(e) => {
+                    bar.println(format!("skipping {}: {e}", motion.source.display()));
+                    skipped += 1;
+                }
+            }
         }
     }
     bar.finish_and_clear();
-    log.flush()?;
-    let secs = train_secs + started.elapsed().as_secs_f64();
-    trainer.save(&args.out, &meta_for(&trainer, secs, last))?;
-    eprintln!(
-        "{} at step {}/{} ({:.1} s this run, {:.3} s/step); last loss {:?}; saved {}",
-        if stop.load(Ordering::SeqCst) {
-            "stopped"
-        } else {
-            "done"
-        },
-        trainer.step,
-        args.steps,
-        started.elapsed().as_secs_f64(),
-        started.elapsed().as_secs_f64() / run_steps.max(1) as f64,
-        last,
-        args.out.display()
+    drop(motions);
+    anyhow::ensure!(
+        !set.clips.is_empty(),
+        "no source clip of at least {} frames at 30 fps",
+        config.window_frames
     );
+    eprintln!(
+        "{} retargeted clips ({} frames at 30 fps, {skipped} skipped) on {} ({} joints, {} valid)",
+        set.clips.len(),
+        set.frames(),
+        target.skeleton.fingerprint(),
+        target.skeleton.len(),
+        target.rig.valid.len(),
+    );
+
+    let run = &args.run;
+    let device = burn::tensor::Device::flex();
+    let mut trainer = Stage2Trainer::new(config, target.clone(), run.steps, &device);
+    let mut earlier_secs = 0.0;
+    if run.resume {
+        let meta = trainer.resume(&run.out)?;
+        earlier_secs = meta.train_secs;
+        eprintln!("resuming {} at step {}", run.out.display(), meta.step);
+    }
+    let run_loop = RunLoop::open(
+        run,
+        "stage II",
+        "step,lr,total,main,fk_pos,fk_rot,secs",
+        crate::learn::stage2::train::META_FILE,
+        stop,
+        earlier_secs,
+    )?;
+    let meta_for = |trainer: &Stage2Trainer, secs: f64, last: Option<f32>| Stage2Meta {
+        format: STAGE2_FORMAT.into(),
+        config: trainer.config.clone(),
+        target_fingerprint: target.skeleton.fingerprint(),
+        target_topology: target.skeleton.topology_fingerprint(),
+        target_skeleton: SkeletonRecord::of(&target.skeleton),
+        stage1: args.stage1.display().to_string(),
+        sources: args.source.iter().map(|p| p.display().to_string()).collect(),
+        source_clips: set.clips.len(),
+        source_frames: set.frames(),
+        step: trainer.step,
+        total_steps: run.steps,
+        seed: run.seed,
+        train_secs: secs,
+        last_loss: last,
+    };
+    let start = trainer.step;
+    let trainer = std::cell::RefCell::new(trainer);
+    run_loop.run(
+        start,
+        |step| {
+            let mut trainer = trainer.borrow_mut();
+            let batch = Stage2Batch::sample(
+                &set,
+                &trainer.target,
+                &trainer.config,
+                &mut batch_rng(run.seed, step),
+            )?;
+            let lr = trainer.config.learning_rate_at(step, run.steps);
+            let t = trainer.train_step(&batch);
+            Ok((
+                t.total,
+                format!("{lr:.3e},{},{},{},{}", t.total, t.main, t.fk_pos, t.fk_rot),
+                format!(
+                    "loss {:.4} (L1 {:.4} fk pos {:.4} rot {:.4})",
+                    t.total, t.main, t.fk_pos, t.fk_rot
+                ),
+            ))
+        },
+        |_, secs, last| {
+            let trainer = trainer.borrow();
+            Ok(trainer.save(&run.out, &meta_for(&trainer, secs, last))?)
+        },
+    )?;
+    Ok(())
+}
+
+fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
+    let dir1 = args.out.join("stage1");
+    let dir2 = args.out.join("stage2");
+    let finished = |dir: &Path, steps: usize| -> bool {
+        let path = dir.join("model.json");
+        std::fs::read_to_string(path)
+            .ok()
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+            .and_then(|v| v.get("step").and_then(serde_json::Value::as_u64))
+            .is_some_and(|s| s >= steps as u64)
+    };
+    let run_args = |out: PathBuf, steps: usize| RunArgs {
+        steps,
+        out: out.clone(),
+        resume: args.resume && out.join("model.json").exists(),
+        seed: args.seed,
+        checkpoint_minutes: 5.0,
+        max_run_steps: None,
+    };
+    if !(args.resume && finished(&dir1, args.steps1)) {
+        stage1(
+            &Stage1Args {
+                source: args.source.clone(),
+                target: args.target.clone(),
+                preset: args.preset1.clone(),
+                end_effector_weight: None,
+                k_neighbours: None,
+                run: run_args(dir1.clone(), args.steps1),
+                load: args.load.clone(),
+            },
+            stop,
+        )?;
+    }
+    if stop.load(Ordering::SeqCst) {
+        eprintln!("stopped during stage I: run again with --resume");
+        return Ok(());
+    }
+    stage2(
+        &Stage2Args {
+            stage1: dir1,
+            source: args.source.clone(),
+            preset: args.preset2.clone(),
+            no_foq: false,
+            no_rpa: false,
+            run: run_args(dir2.clone(), args.steps2),
+        },
+        stop,
+    )?;
+    eprintln!("the in-betweener is in {}", dir2.display());
     Ok(())
 }

@@ -239,6 +239,26 @@ impl Skeleton {
         out
     }
 
+    /// A hash of joint names and hierarchy only (not offsets): skeletons that share it have the
+    /// same joints in the same order, e.g. one rig on subjects of different sizes.
+    #[must_use]
+    pub fn topology_fingerprint(&self) -> String {
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        for j in &self.joints {
+            for &b in j
+                .name
+                .as_bytes()
+                .iter()
+                .chain(&[0])
+                .chain(&j.parent.map_or(u64::MAX, |p| p as u64).to_le_bytes())
+            {
+                h ^= u64::from(b);
+                h = h.wrapping_mul(0x0000_0100_0000_01b3);
+            }
+        }
+        format!("{h:016x}")
+    }
+
     /// A stable fingerprint of joint names, hierarchy and offsets (to 0.01 mm): models trained
     /// for one skeleton record it, and refuse to load for another.
     #[must_use]

@@ -10,6 +10,7 @@ pub mod geometry;
 pub mod loss;
 pub mod model;
 pub mod retarget;
+pub mod stage2;
 pub mod train;
 
 pub use model::{DecoderConfig, PointDecoder};

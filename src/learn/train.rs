@@ -42,7 +42,7 @@ pub enum ModelError {
     },
     #[error("{path}: {what}")]
     Io { path: PathBuf, what: String },
-    #[error("{path}: not a stage-I model metadata file: {what}")]
+    #[error("{path}: not a model metadata file of this kind: {what}")]
     BadMetadata { path: PathBuf, what: String },
     #[error("{path}: could not read the weights: {what}")]
     Weights { path: PathBuf, what: String },
@@ -413,15 +413,15 @@ impl Trainer {
     }
 }
 
-fn io_err(path: &Path, e: &dyn std::fmt::Display) -> ModelError {
+pub(crate) fn io_err(path: &Path, e: &dyn std::fmt::Display) -> ModelError {
     ModelError::Io {
         path: path.to_path_buf(),
         what: e.to_string(),
     }
 }
 
-/// Saves a decoder's weights as safetensors.
-pub fn save_weights(model: &PointDecoder, path: &Path) -> Result<(), ModelError> {
+/// Saves a model's weights as safetensors.
+pub fn save_weights<M: ModuleSnapshot>(model: &M, path: &Path) -> Result<(), ModelError> {
     let mut store = SafetensorsStore::from_file(path).overwrite(true);
     model
         .save_into(&mut store)
@@ -431,8 +431,8 @@ pub fn save_weights(model: &PointDecoder, path: &Path) -> Result<(), ModelError>
         })
 }
 
-/// Loads safetensors weights into a decoder of the right shape.
-pub fn load_weights(model: &mut PointDecoder, path: &Path) -> Result<(), ModelError> {
+/// Loads safetensors weights into a model of the right shape.
+pub fn load_weights<M: ModuleSnapshot>(model: &mut M, path: &Path) -> Result<(), ModelError> {
     let mut store = SafetensorsStore::from_file(path);
     let result = model
         .load_from(&mut store)

@@ -1,0 +1,368 @@
+//! The trained in-betweener as an [`Interpolator`] (`pcmrl`): keys in, a filled clip out.
+//!
+//! METHOD §5 inference per window: predict, put the keys back exactly, smooth the non-keys with
+//! four passes of `x_t ← (x_{t−1} + x_{t+1})/2` on root positions and global quaternions, and
+//! turn the global rotations back into local ones. Clips longer than a window are filled window
+//! by window from key to key (each window starts and ends on a key, so the pieces meet
+//! exactly); a gap longer than a window gets LERP keys every `window − 1` frames. Joints the
+//! model does not predict (fingers, toe tips: METHOD §1's invalid joints) keep the LERP fill.
+
+use std::path::Path;
+
+use burn::tensor::Device;
+use glam::{Quat, Vec3, Vec4};
+
+use super::model::{InbetweenConfig, Inbetweener};
+use super::train::{META_FILE, Stage2Meta, WEIGHTS_FILE, check_skeleton, input_tensors, read_meta};
+use super::window::{RigMotion, WindowSample, output_width, rotation_from_feature};
+use crate::core::interp::{InterpError, Interpolator, Keyframes, Lerp, check_fill_inputs};
+use crate::core::kinematics::fk_clip;
+use crate::core::{Clip, Skeleton};
+use crate::learn::geometry::{quat_from_wxyz, to_vec};
+use crate::learn::train::{ModelError, Target, load_weights};
+
+/// A trained in-betweener ready for inference (no autodiff).
+pub struct Pcmrl {
+    pub meta: Stage2Meta,
+    pub target: Target,
+    pub model: Inbetweener,
+    pub device: Device,
+    /// Where it was loaded from (for messages).
+    pub dir: std::path::PathBuf,
+    name: String,
+}
+
+impl Pcmrl {
+    /// Loads a model directory written by `inbetween train stage2`.
+    pub fn load(dir: &Path) -> Result<Self, ModelError> {
+        let meta = read_meta(dir)?;
+        let bad = |what: String| ModelError::BadMetadata {
+            path: dir.join(META_FILE),
+            what,
+        };
+        let skeleton = meta.target_skeleton.skeleton().map_err(|e| bad(e.to_string()))?;
+        if skeleton.fingerprint() != meta.target_fingerprint {
+            return Err(bad("the stored skeleton does not match its fingerprint".into()));
+        }
+        let target = Target::new(skeleton).map_err(|e| bad(e.to_string()))?;
+        let device = Device::flex();
+        let mut model = Inbetweener::new(&meta.config, target.rig.valid.len(), &device);
+        load_weights(&mut model, &dir.join(WEIGHTS_FILE))?;
+        let mut out = Self::from_parts(meta, target, model);
+        out.dir = dir.to_path_buf();
+        Ok(out)
+    }
+
+    /// From a model in memory (e.g. right after training).
+    #[must_use]
+    pub fn from_parts(meta: Stage2Meta, target: Target, model: Inbetweener) -> Self {
+        Self {
+            meta,
+            target,
+            model,
+            device: Device::flex(),
+            dir: "(in memory)".into(),
+            name: "pcmrl".into(),
+        }
+    }
+
+    /// The same model under another name (to compare several in one report).
+    #[must_use]
+    pub fn named(mut self, name: impl Into<String>) -> Self {
+        self.name = name.into();
+        self
+    }
+
+    #[must_use]
+    pub fn config(&self) -> &InbetweenConfig {
+        &self.meta.config
+    }
+
+    /// Whether `skeleton` can use this model (same joints and hierarchy; bone lengths may differ).
+    pub fn check(&self, skeleton: &Skeleton) -> Result<(), ModelError> {
+        check_skeleton(&self.dir, &self.meta, skeleton, false)
+    }
+
+    fn failed(&self, reason: impl Into<String>) -> InterpError {
+        InterpError::Failed {
+            method: self.name.clone(),
+            reason: reason.into(),
+        }
+    }
+
+    /// Root positions and valid-joint global rotations of one window `[start, end]` whose
+    /// keys are `keys` (relative frames), from the LERP fill's motion.
+    fn fill_window(&self, target: &Target, lerp: &RigMotion, keys: &[bool]) -> RigMotion {
+        let rig = &target.rig;
+        let v = rig.valid.len();
+        let frames = lerp.frames();
+        let foq = self.meta.config.foq;
+        let sample = WindowSample::build(rig, lerp, keys, foq, false);
+        let out = self.model.forward(
+            input_tensors(std::slice::from_ref(&sample), &self.device),
+            self.meta.config.residual,
+        );
+        let out = to_vec(out);
+        let w = output_width(v);
+        let mut motion = lerp.clone();
+        for t in 0..frames {
+            if keys[t] {
+                continue; // keys exactly as given
+            }
+            let row = &out[t * w..(t + 1) * w];
+            motion.root[t] = Vec3::from_slice(&row[..3]) + sample.centre;
+            for j in 0..v {
+                let q = quat_from_wxyz([
+                    row[3 + 4 * j],
+                    row[4 + 4 * j],
+                    row[5 + 4 * j],
+                    row[6 + 4 * j],
+                ]);
+                motion.rot[t * v + j] = rotation_from_feature(q, sample.g0[j], foq);
+            }
+        }
+        smooth(&mut motion, keys, v, self.meta.config.smoothing_passes);
+        motion
+    }
+}
+
+/// `passes` rounds of `x_t ← (x_{t−1} + x_{t+1})/2` on the non-keys (never the ends), on root
+/// positions and on quaternions (sign-aligned, renormalised).
+fn smooth(motion: &mut RigMotion, keys: &[bool], v: usize, passes: usize) {
+    let frames = motion.frames();
+    for _ in 0..passes {
+        let before = motion.clone();
+        for t in 1..frames.saturating_sub(1) {
+            if keys[t] {
+                continue;
+            }
+            motion.root[t] = (before.root[t - 1] + before.root[t + 1]) * 0.5;
+            for j in 0..v {
+                let a = Vec4::from(before.rot[(t - 1) * v + j]);
+                let mut b = Vec4::from(before.rot[(t + 1) * v + j]);
+                if a.dot(b) < 0.0 {
+                    b = -b;
+                }
+                let mid = (a + b) * 0.5;
+                if mid.length_squared() > 1e-12 {
+                    motion.rot[t * v + j] = Quat::from_vec4(mid).normalize();
+                }
+            }
+        }
+    }
+}
+
+/// Windows `[start, end]` from key to key covering `keys` (sorted, first and last included),
+/// each at most `window` frames long.
+fn windows(keys: &[usize], window: usize) -> Vec<(usize, usize)> {
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i + 1 < keys.len() {
+        let start = keys[i];
+        let mut j = i + 1;
+        while j + 1 < keys.len() && keys[j + 1] <= start + window - 1 {
+            j += 1;
+        }
+        out.push((start, keys[j]));
+        i = j;
+    }
+    out
+}
+
+impl Interpolator for Pcmrl {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn fill(
+        &self,
+        skeleton: &Skeleton,
+        keys: &Keyframes,
+        frames: usize,
+        fps: f32,
+    ) -> Result<Clip, InterpError> {
+        check_fill_inputs(skeleton, keys, frames)?;
+        self.check(skeleton).map_err(|e| self.failed(e.to_string()))?;
+        let lerp = Lerp.fill(skeleton, keys, frames, fps)?;
+        if keys.len() < 2 {
+            return Ok(lerp);
+        }
+        // The given skeleton's own anatomy (its bone lengths may differ from the trained one's).
+        let owned;
+        let target = if skeleton.fingerprint() == self.meta.target_fingerprint {
+            &self.target
+        } else {
+            owned = Target::new(skeleton.clone()).map_err(|e| self.failed(e.to_string()))?;
+            &owned
+        };
+        let v = target.rig.valid.len();
+        if v != self.model.num_valid() {
+            return Err(self.failed(format!(
+                "the skeleton has {v} usable joints, the model predicts {}",
+                self.model.num_valid()
+            )));
+        }
+        let window = self.meta.config.window_frames.max(2);
+        // Keys, with LERP keys added where a gap is longer than a window.
+        let mut key_frames = Vec::new();
+        for pair in keys.key_frames().windows(2) {
+            let mut k = pair[0];
+            while pair[1] - k > window - 1 {
+                key_frames.push(k);
+                k += window - 1;
+            }
+            key_frames.push(k);
+        }
+        key_frames.push(keys.last_frame());
+
+        let global = fk_clip(skeleton, &lerp);
+        let all = RigMotion::of(&target.rig, &global);
+        let mut filled = all.clone();
+        for (start, end) in windows(&key_frames, window) {
+            let len = end - start + 1;
+            let mut part = RigMotion {
+                root: all.root[start..=end].to_vec(),
+                rot: all.rot[start * v..=end * v + v - 1].to_vec(),
+            };
+            part.make_sign_continuous(v);
+            let mask: Vec<bool> = (start..=end)
+                .map(|t| key_frames.binary_search(&t).is_ok())
+                .collect();
+            let out = self.fill_window(target, &part, &mask);
+            for i in 0..len {
+                if !mask[i] {
+                    filled.root[start + i] = out.root[i];
+                    filled.rot[(start + i) * v..(start + i + 1) * v]
+                        .copy_from_slice(&out.rot[i * v..(i + 1) * v]);
+                }
+            }
+        }
+
+        // Back to local rotations; the keys (and everything outside them) stay LERP's, i.e. exact.
+        let n = skeleton.len();
+        let rig = &target.rig;
+        let mut root_pos = lerp.root_positions().to_vec();
+        let mut rot_local = lerp.rotations().to_vec();
+        let mut g = vec![Quat::IDENTITY; n];
+        for t in keys.first_frame()..=keys.last_frame() {
+            if keys.contains(t) {
+                continue;
+            }
+            root_pos[t] = filled.root[t];
+            let local = &mut rot_local[t * n..(t + 1) * n];
+            for j in 0..n {
+                let parent = skeleton.parent(j);
+                let parent_g = parent.map_or(Quat::IDENTITY, |m| g[m]);
+                match rig.valid.binary_search(&j) {
+                    Ok(i) => {
+                        g[j] = filled.rot[t * v + i];
+                        local[j] = crate::core::math::normalize_or_identity(parent_g.inverse() * g[j]);
+                    }
+                    Err(_) => g[j] = parent_g * local[j],
+                }
+            }
+        }
+        Ok(Clip::new(n, fps, root_pos, rot_local)?)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::core::Pose;
+    use crate::core::skeleton::tests::test_humanoid;
+    use crate::learn::train::SkeletonRecord;
+
+    fn untrained(config: InbetweenConfig) -> Pcmrl {
+        let skeleton = test_humanoid();
+        let target = Target::new(skeleton.clone()).expect("target");
+        let model = Inbetweener::new(&config, target.rig.valid.len(), &Device::flex());
+        let meta = Stage2Meta {
+            format: super::super::train::META_FORMAT.into(),
+            config,
+            target_fingerprint: skeleton.fingerprint(),
+            target_topology: skeleton.topology_fingerprint(),
+            target_skeleton: SkeletonRecord::of(&skeleton),
+            stage1: "none".into(),
+            sources: vec![],
+            source_clips: 0,
+            source_frames: 0,
+            step: 0,
+            total_steps: 0,
+            seed: 0,
+            train_secs: 0.0,
+            last_loss: None,
+        };
+        Pcmrl::from_parts(meta, target, model)
+    }
+
+    fn keys(frames: &[usize]) -> Keyframes {
+        let n = test_humanoid().len();
+        let poses = frames
+            .iter()
+            .map(|&t| {
+                #[allow(clippy::cast_precision_loss)]
+                let a = t as f32 * 0.05;
+                (
+                    t,
+                    Pose {
+                        root_pos: Vec3::new(0.0, 0.9, a),
+                        rot_local: (0..n).map(|j| Quat::from_rotation_x(a * (j % 3) as f32)).collect(),
+                    },
+                )
+            })
+            .collect();
+        Keyframes::new(frames.last().map_or(1, |l| l + 1), n, poses).expect("keys")
+    }
+
+    #[test]
+    fn windows_go_key_to_key() {
+        assert_eq!(windows(&[0, 5, 10], 128), vec![(0, 10)]);
+        assert_eq!(windows(&[0, 100, 200, 250], 128), vec![(0, 100), (100, 200), (200, 250)]);
+        assert_eq!(windows(&[0, 127], 128), vec![(0, 127)]);
+    }
+
+    #[test]
+    fn keys_are_exact_and_any_length_fills() {
+        let skeleton = test_humanoid();
+        for residual in [false, true] {
+            let model = untrained(InbetweenConfig {
+                residual,
+                ..InbetweenConfig::tiny()
+            });
+            // Windows of 16 frames: these keys need several windows and one LERP key.
+            let k = keys(&[0, 3, 12, 20, 50, 53]);
+            let clip = model.fill(&skeleton, &k, 60, 30.0).expect("fill");
+            assert_eq!(clip.frames(), 60);
+            for (t, pose) in k.iter() {
+                assert_eq!(clip.pose(t), *pose, "key at {t}");
+            }
+            assert_eq!(clip.pose(59), k.get(53).expect("last").clone());
+            assert!(clip.rotations().iter().all(|q| q.is_finite() && (q.length() - 1.0).abs() < 1e-3));
+            assert!(clip.root_positions().iter().all(|p| p.is_finite()));
+        }
+    }
+
+    #[test]
+    fn another_skeleton_is_refused() {
+        let model = untrained(InbetweenConfig::tiny());
+        let other = crate::core::Skeleton::new(vec![crate::core::Joint {
+            name: "Root".into(),
+            parent: None,
+            offset: Vec3::ZERO,
+            end_site: None,
+        }])
+        .expect("skeleton");
+        let k = Keyframes::new(
+            4,
+            1,
+            vec![
+                (0, Pose { root_pos: Vec3::ZERO, rot_local: vec![Quat::IDENTITY] }),
+                (3, Pose { root_pos: Vec3::X, rot_local: vec![Quat::IDENTITY] }),
+            ],
+        )
+        .expect("keys");
+        let err = model.fill(&other, &k, 4, 30.0).expect_err("other skeleton");
+        assert!(err.to_string().contains("trained for skeleton"), "{err}");
+    }
+}

@@ -1,0 +1,17 @@
+//! Learned stage II of PC-MRL (METHOD §5): the keyframe in-betweener on the target skeleton.
+//!
+//! [`window`] (plain Rust: target-skeleton windows → FOQ inputs and targets, RPA, random keys) →
+//! [`model`] (the CITL-style transformer with relative position attention, and its presets) →
+//! [`train`] (loss, optimiser, checkpoints) and [`infer`] (the `pcmrl` [`Interpolator`]: keys in,
+//! a filled clip out, for any clip length).
+//!
+//! [`Interpolator`]: crate::core::interp::Interpolator
+
+pub mod infer;
+pub mod model;
+pub mod train;
+pub mod window;
+
+pub use infer::Pcmrl;
+pub use model::{InbetweenConfig, Inbetweener};
+pub use train::Stage2Trainer;

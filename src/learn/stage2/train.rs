@@ -1,0 +1,435 @@
+//! Stage-II training: random windows of target-skeleton motion (stage I's output on source clips)
+//! → RPA, FOQ, random keys → in-betweener → L1 on root and FOQ + 0.1 × L1 on FK positions and
+//! global rotations (METHOD §5) → AdamW step; checkpoints as in stage I.
+
+use std::path::{Path, PathBuf};
+
+use burn::grad_clipping::GradientClippingConfig;
+use burn::module::Module;
+use burn::optim::{AdamWConfig, GradientsParams, ModuleOptimizer};
+use burn::tensor::{Device, Tensor, TensorData};
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use super::model::{InbetweenConfig, InbetweenInput, Inbetweener, MASKED};
+use super::window::{WindowSample, augmented_window, output_width, random_keys};
+use crate::core::kinematics::GlobalMotion;
+use crate::core::rpa::RpaError;
+use crate::learn::geometry::{quat_mul, quat_normalize, quat_to_wxyz};
+use crate::learn::train::{
+    ModelError, SkeletonRecord, Target, io_err, load_weights, save_weights,
+};
+
+pub const META_FORMAT: &str = "inbetween-stage2-v1";
+pub const META_FILE: &str = "model.json";
+pub const WEIGHTS_FILE: &str = "inbetweener.safetensors";
+pub const OPTIMIZER_FILE: &str = "optimizer.bpk";
+pub const LOG_FILE: &str = "log.csv";
+
+/// Target-skeleton motion at 30 fps to draw training windows from.
+#[derive(Clone, Debug, Default)]
+pub struct TargetMotionSet {
+    /// (name, global motion of the target skeleton).
+    pub clips: Vec<(String, GlobalMotion)>,
+}
+
+impl TargetMotionSet {
+    #[must_use]
+    pub fn frames(&self) -> usize {
+        self.clips.iter().map(|c| c.1.frames()).sum()
+    }
+}
+
+/// One training batch of windows with their inputs and targets.
+pub struct Stage2Batch {
+    pub samples: Vec<WindowSample>,
+    pub frames: usize,
+}
+
+impl Stage2Batch {
+    /// Random windows (uniform over every start of every clip long enough), random yaw, RPA,
+    /// random keys.
+    pub fn sample(
+        set: &TargetMotionSet,
+        target: &Target,
+        config: &InbetweenConfig,
+        rng: &mut ChaCha8Rng,
+    ) -> Result<Self, RpaError> {
+        let f = config.window_frames;
+        let starts = |c: &GlobalMotion| (c.frames() + 1).saturating_sub(f);
+        let total: usize = set.clips.iter().map(|c| starts(&c.1)).sum();
+        let mut samples = Vec::with_capacity(config.batch_clips);
+        for _ in 0..config.batch_clips {
+            let mut r = rng.random_range(0..total.max(1));
+            let (mut clip, mut start) = (0, 0);
+            for (i, c) in set.clips.iter().enumerate() {
+                let n = starts(&c.1);
+                if r < n {
+                    (clip, start) = (i, r);
+                    break;
+                }
+                r -= n;
+            }
+            let yaw = rng.random_range(-std::f32::consts::PI..std::f32::consts::PI);
+            let motion = augmented_window(
+                target,
+                &set.clips[clip].1,
+                start,
+                f,
+                yaw,
+                config.rpa_gamma_m,
+                rng,
+            )?;
+            let keys = random_keys(f, config.min_keys, config.max_keys, rng);
+            samples.push(WindowSample::build(
+                &target.rig,
+                &motion,
+                &keys,
+                config.foq,
+                true,
+            ));
+        }
+        Ok(Self { samples, frames: f })
+    }
+}
+
+/// The model's input tensors for windows of equal length.
+#[must_use]
+pub fn input_tensors(samples: &[WindowSample], device: &Device) -> InbetweenInput {
+    let b = samples.len();
+    let f = samples.first().map_or(0, |s| s.frames);
+    let in_w = samples.first().map_or(0, |s| s.inputs.len() / f.max(1));
+    let out_w = samples.first().map_or(0, |s| s.base.len() / f.max(1));
+    let cat = |get: &dyn Fn(&WindowSample) -> &[f32]| -> Vec<f32> {
+        samples.iter().flat_map(|s| get(s).iter().copied()).collect()
+    };
+    let mask: Vec<f32> = samples
+        .iter()
+        .flat_map(|s| s.keys.iter().map(|&k| if k { 0.0 } else { MASKED }))
+        .collect();
+    InbetweenInput {
+        features: Tensor::from_data(TensorData::new(cat(&|s| &s.inputs), [b, f, in_w]), device),
+        key_mask: Tensor::from_data(TensorData::new(mask, [b, 1, 1, f]), device),
+        base: Tensor::from_data(TensorData::new(cat(&|s| &s.base), [b, f, out_w]), device),
+    }
+}
+
+/// Loss terms of one batch (means over the batch).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Stage2Terms {
+    pub total: f32,
+    /// L1 on root positions and rotation features.
+    pub main: f32,
+    /// L1 on FK positions.
+    pub fk_pos: f32,
+    /// L1 on global rotations.
+    pub fk_rot: f32,
+}
+
+/// The loss of METHOD §5 for a batch.
+#[must_use]
+pub fn stage2_loss(
+    model: &Inbetweener,
+    config: &InbetweenConfig,
+    target: &Target,
+    batch: &Stage2Batch,
+    device: &Device,
+) -> (Tensor<1>, Stage2Terms) {
+    let samples = &batch.samples;
+    let (b, f) = (samples.len(), batch.frames);
+    let v = target.rig.valid.len();
+    let j = target.rig.num_joints;
+    let out = model.forward(input_tensors(samples, device), config.residual);
+    let cat = |get: &dyn Fn(&WindowSample) -> &[f32]| -> Vec<f32> {
+        samples.iter().flat_map(|s| get(s).iter().copied()).collect()
+    };
+    let expected = Tensor::<3>::from_data(
+        TensorData::new(cat(&|s| &s.target), [b, f, output_width(v)]),
+        device,
+    );
+    let main = (out.clone() - expected).abs().mean();
+
+    let g0: Vec<f32> = samples
+        .iter()
+        .flat_map(|s| s.g0.iter().flat_map(|&q| quat_to_wxyz(q)))
+        .collect();
+    let g0 = Tensor::<4>::from_data(TensorData::new(g0, [b, 1, v, 4]), device);
+    let root = out.clone().narrow(2, 0, 3);
+    let mut rot = quat_normalize(out.narrow(2, 3, 4 * v).reshape([b, f, v, 4]));
+    if config.foq {
+        rot = quat_mul(&rot, &g0);
+    }
+    let pos = target.rig.fk(root, &target.rig.all_rotations(rot.clone()));
+    let expected_pos = Tensor::<4>::from_data(
+        TensorData::new(cat(&|s| &s.target_pos), [b, f, j, 3]),
+        device,
+    );
+    let expected_rot = Tensor::<4>::from_data(
+        TensorData::new(cat(&|s| &s.target_global), [b, f, v, 4]),
+        device,
+    );
+    let fk_pos = (pos - expected_pos).abs().mean();
+    let fk_rot = (rot - expected_rot).abs().mean();
+    let total = main.clone() + (fk_pos.clone() + fk_rot.clone()).mul_scalar(config.fk_weight);
+    let scalar = |t: &Tensor<1>| t.clone().into_scalar::<f32>();
+    let terms = Stage2Terms {
+        total: scalar(&total),
+        main: scalar(&main),
+        fk_pos: scalar(&fk_pos),
+        fk_rot: scalar(&fk_rot),
+    };
+    (total, terms)
+}
+
+/// What a stage-II model directory records besides its weights.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Stage2Meta {
+    pub format: String,
+    pub config: InbetweenConfig,
+    pub target_fingerprint: String,
+    /// [`crate::core::Skeleton::topology_fingerprint`]: skeletons with the same joints and
+    /// hierarchy (other bone lengths) can use the model too.
+    pub target_topology: String,
+    pub target_skeleton: SkeletonRecord,
+    /// The stage-I model whose output it was trained on.
+    pub stage1: String,
+    pub sources: Vec<String>,
+    pub source_clips: usize,
+    pub source_frames: usize,
+    pub step: usize,
+    pub total_steps: usize,
+    pub seed: u64,
+    pub train_secs: f64,
+    pub last_loss: Option<f32>,
+}
+
+pub fn write_meta(dir: &Path, meta: &Stage2Meta) -> Result<(), ModelError> {
+    let path = dir.join(META_FILE);
+    let text = serde_json::to_string_pretty(meta).map_err(|e| io_err(&path, &e))?;
+    crate::io::write_atomic(&path, text.as_bytes()).map_err(|e| io_err(&path, &e))
+}
+
+/// Reads a stage-II model's metadata (any skeleton).
+pub fn read_meta(dir: &Path) -> Result<Stage2Meta, ModelError> {
+    let path = dir.join(META_FILE);
+    let text = std::fs::read_to_string(&path).map_err(|e| io_err(&path, &e))?;
+    let meta: Stage2Meta = serde_json::from_str(&text).map_err(|e| ModelError::BadMetadata {
+        path: path.clone(),
+        what: e.to_string(),
+    })?;
+    if meta.format != META_FORMAT {
+        return Err(ModelError::BadMetadata {
+            path,
+            what: format!("format `{}`, expected `{META_FORMAT}`", meta.format),
+        });
+    }
+    Ok(meta)
+}
+
+/// The in-betweener with its optimizer, on an autodiff device.
+pub struct Stage2Trainer {
+    pub config: InbetweenConfig,
+    pub target: Target,
+    pub model: Inbetweener,
+    pub optimizer: ModuleOptimizer,
+    pub device: Device,
+    pub step: usize,
+    pub total_steps: usize,
+}
+
+impl Stage2Trainer {
+    #[must_use]
+    pub fn new(config: InbetweenConfig, target: Target, total_steps: usize, device: &Device) -> Self {
+        let device = device.clone().autodiff();
+        let model = Inbetweener::new(&config, target.rig.valid.len(), &device);
+        let optimizer = Self::optimizer(&config);
+        Self {
+            config,
+            target,
+            model,
+            optimizer,
+            device,
+            step: 0,
+            total_steps,
+        }
+    }
+
+    fn optimizer(config: &InbetweenConfig) -> ModuleOptimizer {
+        AdamWConfig::new()
+            .with_weight_decay(config.weight_decay)
+            .with_grad_clipping(Some(GradientClippingConfig::Norm(1.0)))
+            .init()
+    }
+
+    /// One optimisation step; returns the batch's loss terms.
+    pub fn train_step(&mut self, batch: &Stage2Batch) -> Stage2Terms {
+        let lr = self.config.learning_rate_at(self.step, self.total_steps);
+        let (loss, terms) = stage2_loss(&self.model, &self.config, &self.target, batch, &self.device);
+        let grads = GradientsParams::from_grads(loss.backward(), &self.model);
+        self.model = self.optimizer.step(lr, self.model.clone(), grads);
+        self.step += 1;
+        terms
+    }
+
+    /// Writes weights, optimizer state and metadata into `dir`.
+    pub fn save(&self, dir: &Path, meta: &Stage2Meta) -> Result<(), ModelError> {
+        std::fs::create_dir_all(dir).map_err(|e| io_err(dir, &e))?;
+        save_weights(&self.model.valid(), &dir.join(WEIGHTS_FILE))?;
+        let opt_path = dir.join(OPTIMIZER_FILE);
+        self.optimizer
+            .save(&opt_path)
+            .map_err(|e| ModelError::Weights {
+                path: opt_path,
+                what: e.to_string(),
+            })?;
+        write_meta(dir, meta)
+    }
+
+    /// Continues from [`Stage2Trainer::save`]'s files, for this target only.
+    pub fn resume(&mut self, dir: &Path) -> Result<Stage2Meta, ModelError> {
+        let meta = read_meta(dir)?;
+        check_skeleton(dir, &meta, &self.target.skeleton, true)?;
+        let mut model = Inbetweener::new(&meta.config, self.target.rig.valid.len(), &self.device);
+        load_weights(&mut model, &dir.join(WEIGHTS_FILE))?;
+        self.model = model;
+        self.config = meta.config.clone();
+        let opt_path = dir.join(OPTIMIZER_FILE);
+        if opt_path.exists() {
+            self.optimizer = Self::optimizer(&self.config)
+                .load(&opt_path)
+                .map_err(|e| ModelError::Weights {
+                    path: opt_path,
+                    what: e.to_string(),
+                })?;
+        }
+        self.step = meta.step;
+        Ok(meta)
+    }
+}
+
+/// Refuses a skeleton the model was not trained for: `exact` asks for the same fingerprint,
+/// otherwise the same joints and hierarchy are enough.
+pub fn check_skeleton(
+    dir: &Path,
+    meta: &Stage2Meta,
+    skeleton: &crate::core::Skeleton,
+    exact: bool,
+) -> Result<(), ModelError> {
+    let fits = if exact {
+        meta.target_fingerprint == skeleton.fingerprint()
+    } else {
+        meta.target_topology == skeleton.topology_fingerprint()
+    };
+    if fits {
+        Ok(())
+    } else {
+        Err(ModelError::WrongSkeleton {
+            dir: dir.to_path_buf(),
+            trained: meta.target_fingerprint.clone(),
+            trained_joints: meta.target_skeleton.joints.len(),
+            given: skeleton.fingerprint(),
+            given_joints: skeleton.len(),
+        })
+    }
+}
+
+/// A model directory's path for a skeleton in a model store: `STORE/<fingerprint>`.
+#[must_use]
+pub fn store_dir(store: &Path, skeleton: &crate::core::Skeleton) -> PathBuf {
+    store.join(skeleton.fingerprint())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::core::kinematics::fk_clip;
+    use crate::core::skeleton::tests::test_humanoid;
+    use crate::core::Clip;
+    use crate::learn::train::batch_rng;
+    use glam::{Quat, Vec3};
+
+    /// A humanoid walking forward and swinging its limbs.
+    pub(crate) fn swing_set(frames: usize) -> TargetMotionSet {
+        let skeleton = test_humanoid();
+        let n = skeleton.len();
+        let mut root = Vec::new();
+        let mut rot = Vec::new();
+        for t in 0..frames {
+            #[allow(clippy::cast_precision_loss)]
+            let s = t as f32 / 6.0;
+            root.push(Vec3::new(0.0, 0.9 + 0.02 * s.sin(), 0.05 * s));
+            for j in 0..n {
+                let swing = if matches!(j, 5 | 8 | 11 | 14) {
+                    0.6 * s.sin()
+                } else {
+                    0.1 * (s * 0.5).cos()
+                };
+                rot.push(Quat::from_rotation_x(swing));
+            }
+        }
+        let clip = Clip::new(n, 30.0, root, rot).expect("clip");
+        TargetMotionSet {
+            clips: vec![("swing".into(), fk_clip(&skeleton, &clip))],
+        }
+    }
+
+    #[test]
+    fn a_tiny_inbetweener_learns_each_variant() {
+        let set = swing_set(90);
+        let target = Target::new(test_humanoid()).expect("target");
+        for (foq, residual) in [(true, false), (true, true), (false, false)] {
+            let config = InbetweenConfig {
+                foq,
+                residual,
+                ..InbetweenConfig::tiny()
+            };
+            let steps = 30;
+            let mut trainer = Stage2Trainer::new(config.clone(), target.clone(), steps, &Device::flex());
+            let batch = Stage2Batch::sample(&set, &target, &config, &mut batch_rng(2, 0)).expect("batch");
+            let first = trainer.train_step(&batch);
+            let mut last = first;
+            for _ in 1..steps {
+                last = trainer.train_step(&batch);
+            }
+            assert!(first.total.is_finite() && last.total.is_finite());
+            assert!(
+                last.total < 0.8 * first.total,
+                "foq {foq} residual {residual}: loss {first:?} → {last:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_loss_of_the_truth_is_zero() {
+        // With the targets as the prediction, every term vanishes: the FK and rebuild agree
+        // with the data pipeline.
+        let set = swing_set(40);
+        let target = Target::new(test_humanoid()).expect("target");
+        let config = InbetweenConfig::tiny();
+        let batch = Stage2Batch::sample(&set, &target, &config, &mut batch_rng(4, 0)).expect("batch");
+        let device = Device::flex();
+        let s = &batch.samples[0];
+        let v = target.rig.valid.len();
+        let f = batch.frames;
+        let out = Tensor::<3>::from_data(TensorData::new(s.target.clone(), [1, f, output_width(v)]), &device);
+        let g0: Vec<f32> = s.g0.iter().flat_map(|&q| quat_to_wxyz(q)).collect();
+        let g0 = Tensor::<4>::from_data(TensorData::new(g0, [1, 1, v, 4]), &device);
+        let rot = quat_mul(
+            &quat_normalize(out.clone().narrow(2, 3, 4 * v).reshape([1, f, v, 4])),
+            &g0,
+        );
+        let pos = target.rig.fk(out.narrow(2, 0, 3), &target.rig.all_rotations(rot.clone()));
+        let expected_pos = Tensor::<4>::from_data(
+            TensorData::new(s.target_pos.clone(), [1, f, target.rig.num_joints, 3]),
+            &device,
+        );
+        let expected_rot = Tensor::<4>::from_data(
+            TensorData::new(s.target_global.clone(), [1, f, v, 4]),
+            &device,
+        );
+        let dp: f32 = (pos - expected_pos).abs().max().into_scalar::<f32>();
+        let dq: f32 = (rot - expected_rot).abs().max().into_scalar::<f32>();
+        assert!(dp < 1e-4 && dq < 1e-4, "{dp} {dq}");
+    }
+}

@@ -1,0 +1,349 @@
+//! Windows of target-skeleton motion as the in-betweener sees them (METHOD §5), in plain Rust.
+//!
+//! A window holds, per frame, the root position and the global rotations of the valid joints.
+//! [`WindowSample::build`] turns it and a set of keys into the model's input (zero except at
+//! keys: position minus the mean key root position, first-frame bone direction, FOQ), the LERP
+//! base between the keys (what the Δ variant corrects), and the targets the loss compares with.
+
+use glam::{Quat, Vec3};
+use rand::Rng;
+use rand::seq::index::sample;
+use rand_chacha::ChaCha8Rng;
+
+use crate::core::kinematics::GlobalMotion;
+use crate::core::math::{make_sign_continuous, normalize_or_identity, slerp_shortest};
+use crate::core::rpa::{RpaError, rest_pose_augmentation};
+use crate::learn::geometry::{Rig, quat_to_wxyz};
+use crate::learn::train::Target;
+
+/// Input width of one valid joint at a key: position − centre (3), bone direction (3), rotation (4).
+pub const JOINT_FEATURES: usize = 10;
+
+/// Input width of one frame for `valid` joints (the joint features and a key flag).
+#[must_use]
+pub fn input_width(valid: usize) -> usize {
+    JOINT_FEATURES * valid + 1
+}
+
+/// Output width of one frame: root position (3) and one rotation (4) per valid joint.
+#[must_use]
+pub fn output_width(valid: usize) -> usize {
+    3 + 4 * valid
+}
+
+/// One window of motion on the target rig: root positions and valid-joint global rotations.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RigMotion {
+    pub root: Vec<Vec3>,
+    /// `frames × valid` global rotations.
+    pub rot: Vec<Quat>,
+}
+
+impl RigMotion {
+    #[must_use]
+    pub fn frames(&self) -> usize {
+        self.root.len()
+    }
+
+    /// The valid joints' part of global motion of the target skeleton.
+    #[must_use]
+    pub fn of(rig: &Rig, global: &GlobalMotion) -> Self {
+        let n = global.num_joints;
+        let root = (0..global.frames()).map(|t| global.pos[t * n]).collect();
+        let rot = (0..global.frames())
+            .flat_map(|t| rig.valid.iter().map(move |&j| global.rot[t * n + j]))
+            .collect();
+        Self { root, rot }
+    }
+
+    /// Flips quaternions so that each valid joint's sequence is sign-continuous (METHOD §5).
+    pub fn make_sign_continuous(&mut self, valid: usize) {
+        let frames = self.frames();
+        let mut seq = vec![Quat::IDENTITY; frames];
+        for j in 0..valid {
+            for t in 0..frames {
+                seq[t] = self.rot[t * valid + j];
+            }
+            make_sign_continuous(&mut seq);
+            for t in 0..frames {
+                self.rot[t * valid + j] = seq[t];
+            }
+        }
+    }
+}
+
+/// FK on the rig's prepared offsets (what the model's FK uses): joint positions and global
+/// rotations of every joint from the root and the valid joints' rotations of one frame.
+pub fn rig_fk(rig: &Rig, root: Vec3, rot_valid: &[Quat], pos: &mut [Vec3], rot_all: &mut [Quat]) {
+    for j in 0..rig.num_joints {
+        rot_all[j] = rot_valid
+            .get(rig.rotation_source[j])
+            .copied()
+            .unwrap_or(Quat::IDENTITY);
+    }
+    pos[0] = root;
+    for j in 1..rig.num_joints {
+        let m = rig.parent[j];
+        pos[j] = pos[m] + rot_all[m] * rig.offsets[j];
+    }
+}
+
+/// The rotation feature of a global rotation: its FOQ `g_t ⊗ g_0⁻¹`, or itself without FOQ.
+#[must_use]
+pub fn rotation_feature(g: Quat, g0: Quat, foq: bool) -> Quat {
+    if foq { g * g0.inverse() } else { g }
+}
+
+/// The global rotation from a (raw) rotation feature: `normalise(FOQ) ⊗ g_0`, or `normalise(q)`.
+#[must_use]
+pub fn rotation_from_feature(feature: Quat, g0: Quat, foq: bool) -> Quat {
+    let q = normalize_or_identity(feature);
+    if foq { (q * g0).normalize() } else { q }
+}
+
+/// A window ready for the model, with its targets when built for training.
+#[derive(Clone, Debug)]
+pub struct WindowSample {
+    pub frames: usize,
+    pub keys: Vec<bool>,
+    /// Mean root position of the keys: inputs, base and targets are relative to it.
+    pub centre: Vec3,
+    /// First-frame global rotation of each valid joint.
+    pub g0: Vec<Quat>,
+    /// `frames × input_width`.
+    pub inputs: Vec<f32>,
+    /// `frames × output_width`: root and rotation features interpolated between the keys.
+    pub base: Vec<f32>,
+    /// Targets (empty unless built for training): `frames × output_width` in the output layout,
+    /// `frames × valid × 4` global rotations, `frames × joints × 3` positions.
+    pub target: Vec<f32>,
+    pub target_global: Vec<f32>,
+    pub target_pos: Vec<f32>,
+}
+
+impl WindowSample {
+    /// Builds the model's view of `motion` with `keys` (first and last frame must be keys).
+    /// Only the keyed frames of `motion` are read unless `with_targets`.
+    #[must_use]
+    pub fn build(rig: &Rig, motion: &RigMotion, keys: &[bool], foq: bool, with_targets: bool) -> Self {
+        let frames = motion.frames();
+        let v = rig.valid.len();
+        let key_frames: Vec<usize> = (0..frames).filter(|&t| keys[t]).collect();
+        #[allow(clippy::cast_precision_loss)]
+        let centre = key_frames.iter().map(|&t| motion.root[t]).sum::<Vec3>()
+            / key_frames.len().max(1) as f32;
+        let g0: Vec<Quat> = motion.rot[..v].to_vec();
+        let feature = |t: usize, j: usize| rotation_feature(motion.rot[t * v + j], g0[j], foq);
+
+        let in_w = input_width(v);
+        let out_w = output_width(v);
+        let mut inputs = vec![0.0_f32; frames * in_w];
+        let mut pos = vec![Vec3::ZERO; rig.num_joints];
+        let mut rot_all = vec![Quat::IDENTITY; rig.num_joints];
+        let directions: Vec<Vec3> = rig
+            .valid
+            .iter()
+            .zip(&g0)
+            .map(|(&j, &g)| g * rig.tails[j].normalize_or_zero())
+            .collect();
+        for &t in &key_frames {
+            rig_fk(
+                rig,
+                motion.root[t],
+                &motion.rot[t * v..(t + 1) * v],
+                &mut pos,
+                &mut rot_all,
+            );
+            let row = &mut inputs[t * in_w..(t + 1) * in_w];
+            for (i, &j) in rig.valid.iter().enumerate() {
+                let cell = &mut row[i * JOINT_FEATURES..(i + 1) * JOINT_FEATURES];
+                cell[..3].copy_from_slice(&(pos[j] - centre).to_array());
+                cell[3..6].copy_from_slice(&directions[i].to_array());
+                cell[6..].copy_from_slice(&quat_to_wxyz(feature(t, i)));
+            }
+            row[in_w - 1] = 1.0;
+        }
+
+        // The LERP base: root linear, rotation features SLERP, held outside the keys.
+        let mut base = vec![0.0_f32; frames * out_w];
+        let mut write_base = |t: usize, root: Vec3, rots: &mut dyn Iterator<Item = Quat>| {
+            let row = &mut base[t * out_w..(t + 1) * out_w];
+            row[..3].copy_from_slice(&(root - centre).to_array());
+            for (i, q) in rots.enumerate() {
+                row[3 + 4 * i..3 + 4 * i + 4].copy_from_slice(&quat_to_wxyz(q));
+            }
+        };
+        for t in 0..frames {
+            let next = key_frames.partition_point(|&k| k < t);
+            let (a, b) = match (next.checked_sub(1), key_frames.get(next)) {
+                _ if keys[t] => (t, t),
+                (Some(p), Some(&n)) => (key_frames[p], n),
+                (None, Some(&n)) => (n, n),
+                (Some(p), None) => (key_frames[p], key_frames[p]),
+                (None, None) => (t, t),
+            };
+            #[allow(clippy::cast_precision_loss)]
+            let s = if b > a {
+                (t - a) as f32 / (b - a) as f32
+            } else {
+                0.0
+            };
+            let root = motion.root[a].lerp(motion.root[b], s);
+            write_base(
+                t,
+                root,
+                &mut (0..v).map(|j| slerp_shortest(feature(a, j), feature(b, j), s)),
+            );
+        }
+
+        let (mut target, mut target_global, mut target_pos) = (Vec::new(), Vec::new(), Vec::new());
+        if with_targets {
+            target.reserve(frames * out_w);
+            target_global.reserve(frames * v * 4);
+            target_pos.reserve(frames * rig.num_joints * 3);
+            for t in 0..frames {
+                target.extend((motion.root[t] - centre).to_array());
+                for j in 0..v {
+                    target.extend(quat_to_wxyz(feature(t, j)));
+                    // Rebuilt from the feature so that its sign matches what the model rebuilds.
+                    target_global.extend(quat_to_wxyz(rotation_from_feature(
+                        feature(t, j),
+                        g0[j],
+                        foq,
+                    )));
+                }
+                rig_fk(
+                    rig,
+                    motion.root[t] - centre,
+                    &motion.rot[t * v..(t + 1) * v],
+                    &mut pos,
+                    &mut rot_all,
+                );
+                target_pos.extend(pos.iter().flat_map(|p| p.to_array()));
+            }
+        }
+        Self {
+            frames,
+            keys: keys.to_vec(),
+            centre,
+            g0,
+            inputs,
+            base,
+            target,
+            target_global,
+            target_pos,
+        }
+    }
+}
+
+/// Random keys for a training window (METHOD §5): first and last always, and in all between
+/// `min_keys..=max_keys` distinct frames (as many as fit).
+#[must_use]
+pub fn random_keys(frames: usize, min_keys: usize, max_keys: usize, rng: &mut ChaCha8Rng) -> Vec<bool> {
+    let mut keys = vec![false; frames];
+    if frames == 0 {
+        return keys;
+    }
+    keys[0] = true;
+    keys[frames - 1] = true;
+    let interior = frames.saturating_sub(2);
+    let lo = min_keys.saturating_sub(2).min(interior);
+    let hi = max_keys.saturating_sub(2).clamp(lo, interior);
+    let count = rng.random_range(lo..=hi);
+    for i in sample(rng, interior, count) {
+        keys[i + 1] = true;
+    }
+    keys
+}
+
+/// A training window of target motion: turned by `yaw`, RPA applied with `gamma_m` (0: off),
+/// made sign-continuous.
+pub fn augmented_window(
+    target: &Target,
+    global: &GlobalMotion,
+    start: usize,
+    frames: usize,
+    yaw: f32,
+    gamma_m: f32,
+    rng: &mut ChaCha8Rng,
+) -> Result<RigMotion, RpaError> {
+    let mut window = crate::learn::train::window_of(global, start, frames, yaw);
+    if gamma_m > 0.0 {
+        window.rot = rest_pose_augmentation(
+            &target.skeleton,
+            &target.anatomy,
+            &window.rot,
+            gamma_m,
+            rng,
+        )?;
+    }
+    let mut motion = RigMotion::of(&target.rig, &window);
+    motion.make_sign_continuous(target.rig.valid.len());
+    Ok(motion)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::core::skeleton::tests::test_humanoid;
+    use rand::SeedableRng;
+
+    fn motion(rig: &Rig, frames: usize) -> RigMotion {
+        let v = rig.valid.len();
+        #[allow(clippy::cast_precision_loss)]
+        RigMotion {
+            root: (0..frames)
+                .map(|t| Vec3::new(0.1 * t as f32, 0.9, 0.0))
+                .collect(),
+            rot: (0..frames * v)
+                .map(|i| Quat::from_rotation_y(0.3 + 0.05 * (i / v) as f32 + 0.01 * (i % v) as f32))
+                .collect(),
+        }
+    }
+
+    #[test]
+    fn inputs_are_zero_off_keys_and_foq_is_identity_at_frame_zero() {
+        let target = Target::new(test_humanoid()).expect("target");
+        let rig = &target.rig;
+        let m = motion(rig, 9);
+        let keys = [true, false, false, true, false, false, false, false, true];
+        let s = WindowSample::build(rig, &m, &keys, true, true);
+        let w = input_width(rig.valid.len());
+        assert!(s.inputs[w..3 * w].iter().all(|&x| x == 0.0));
+        assert!((s.inputs[3 * w + w - 1] - 1.0).abs() < 1e-6);
+        // Frame 0's FOQ is the identity for every joint.
+        for j in 0..rig.valid.len() {
+            let q = &s.inputs[j * JOINT_FEATURES + 6..j * JOINT_FEATURES + 10];
+            assert!((q[0] - 1.0).abs() < 1e-5 && q[1..].iter().all(|c| c.abs() < 1e-5));
+        }
+        // The centre is the mean key root: keys at x = 0, 0.3, 0.8.
+        assert!((s.centre.x - (0.0 + 0.3 + 0.8) / 3.0).abs() < 1e-5);
+        // The base is exact at keys and linear in the root between them.
+        let out_w = output_width(rig.valid.len());
+        for t in [0, 3, 8] {
+            assert_eq!(&s.base[t * out_w..t * out_w + 3], &s.target[t * out_w..t * out_w + 3]);
+        }
+        assert!((s.base[out_w] - (0.1 - s.centre.x)).abs() < 1e-5);
+    }
+
+    #[test]
+    fn rotations_come_back_from_their_features() {
+        let g0 = Quat::from_rotation_x(0.7);
+        let g = Quat::from_euler(glam::EulerRot::XYZ, 0.1, -0.4, 1.2);
+        for foq in [true, false] {
+            let back = rotation_from_feature(rotation_feature(g, g0, foq) * 2.0, g0, foq);
+            assert!(back.dot(g).abs() > 1.0 - 1e-5);
+        }
+    }
+
+    #[test]
+    fn random_keys_keep_both_ends_and_the_count() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        for _ in 0..50 {
+            let keys = random_keys(128, 5, 36, &mut rng);
+            let n = keys.iter().filter(|&&k| k).count();
+            assert!(keys[0] && keys[127] && (5..=36).contains(&n), "{n}");
+        }
+        assert_eq!(random_keys(2, 5, 36, &mut rng), vec![true, true]);
+    }
+}
