@@ -123,7 +123,13 @@ fn drag_a_key_to_another_frame_is_one_undo_step() {
 #[test]
 fn switching_the_interpolator_refills() {
     let mut h = harness();
-    assert_eq!(h.state().doc.interpolator, "cubic");
+    // PC-MRL when a model for the character is bundled or trained, else cubic.
+    let default = if h.state().doc.model.model().is_some() {
+        "pcmrl"
+    } else {
+        "cubic"
+    };
+    assert_eq!(h.state().doc.interpolator, default);
     h.get_by_role_and_label(egui::accesskit::Role::ComboBox, "Fill")
         .click();
     h.run_steps(2);
@@ -138,7 +144,7 @@ fn switching_the_interpolator_refills() {
 fn a_file_that_cannot_be_opened_shows_a_message_and_keeps_the_document() {
     let dialogs = ScriptedDialogs {
         open: vec!["/nonexistent/broken.txt".into()],
-        save: Vec::new(),
+        ..ScriptedDialogs::default()
     };
     let mut h = harness_with(dialogs);
     let keys = key_frames(&h);
@@ -165,6 +171,7 @@ fn export_bvh_then_import_it_back() {
     let dialogs = ScriptedDialogs {
         open: vec![out.clone()],
         save: vec![out.clone()],
+        ..ScriptedDialogs::default()
     };
     let mut h = harness_with(dialogs);
     let joints = h.state().doc.skeleton.len();
@@ -214,4 +221,63 @@ fn main_window_snapshot() {
     h.state_mut().doc.fill.last_fill_secs = Some(0.0005);
     h.run_steps(1);
     h.snapshot("editor_main_window");
+}
+
+#[test]
+fn adapt_to_this_character_trains_a_model_that_then_fills() {
+    // The demo exported as BVH is the source motion; tiny presets and a few steps keep it short.
+    let dir = std::env::temp_dir().join(format!("inbetween_editor_adapt_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let src = dir.join("source");
+    std::fs::create_dir_all(&src).expect("temp dir");
+    let dialogs = ScriptedDialogs {
+        save: vec![src.join("wave.bvh")],
+        folders: vec![src.clone()],
+        ..ScriptedDialogs::default()
+    };
+    let mut h = harness_with(dialogs);
+    h.get_by_label("File").click();
+    h.run_steps(2);
+    h.get_by_label("Export").click();
+    h.run_steps(2);
+    h.get_by_label("BVH…").click();
+    h.run_steps(2);
+    assert!(src.join("wave.bvh").exists());
+
+    {
+        let adapt = &mut h.state_mut().adapt;
+        adapt.exe = Some(env!("CARGO_BIN_EXE_inbetween").into());
+        adapt.store = Some(dir.join("store"));
+        adapt.presets = ["tiny".into(), "tiny".into()];
+        adapt.steps = [4, 4];
+    }
+    h.get_by_label("Model").click();
+    h.run_steps(2);
+    h.get_by_label("Adapt to this character…").click();
+    h.run_steps(2);
+    h.get_by_label("Choose folder…").click();
+    h.run_steps(2);
+    assert_eq!(h.state().adapt.source.as_deref(), Some(src.as_path()));
+    let start = h.get_by_label("Start");
+    start.click_accesskit();
+    h.run_steps(2);
+    assert!(h.state().adapt.running(), "{:?}", h.state().adapt.status);
+    let deadline = std::time::Instant::now() + Duration::from_secs(240);
+    while h.state().adapt.running() && std::time::Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(100));
+        h.run_steps(1);
+    }
+    let status = h.state().adapt.status.clone().unwrap_or_default();
+    assert!(status.starts_with("done"), "{status}");
+    assert!(
+        h.state().doc.model.model().is_some(),
+        "{:?}",
+        h.state().doc.model
+    );
+    assert_eq!(h.state().doc.interpolator, "pcmrl");
+    settle(&mut h);
+    let fill = &h.state().doc.fill;
+    assert_eq!(fill.method, "pcmrl");
+    assert!(fill.error.is_none(), "{:?}", fill.error);
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -18,7 +18,7 @@ use crate::core::kinematics::fk_clip;
 use crate::io::{Motion, load_motion};
 use crate::learn::stage2::InbetweenConfig;
 use crate::learn::stage2::train::{
-    Stage2Batch, Stage2Meta, Stage2Trainer, TargetMotionSet, META_FORMAT as STAGE2_FORMAT,
+    META_FORMAT as STAGE2_FORMAT, Stage2Batch, Stage2Meta, Stage2Trainer, TargetMotionSet,
 };
 use crate::learn::train::{
     Batch, LOG_FILE, META_FORMAT, ModelMeta, SkeletonRecord, SourceSet, Target, Trainer, batch_rng,
@@ -61,6 +61,9 @@ pub struct RunArgs {
     /// Stop after this many steps of this run (for benchmarks), still saving a checkpoint.
     #[arg(long)]
     pub max_run_steps: Option<usize>,
+    /// Stop (saving a checkpoint) as soon as this file exists: how the editor cancels a run.
+    #[arg(long)]
+    pub stop_file: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]
@@ -135,6 +138,9 @@ pub struct AllArgs {
     pub resume: bool,
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Stop (saving a checkpoint) as soon as this file exists.
+    #[arg(long)]
+    pub stop_file: Option<PathBuf>,
     #[command(flatten)]
     pub load: LoadArgs,
 }
@@ -255,7 +261,10 @@ impl<'a> RunLoop<'a> {
         let started = Instant::now();
         let mut last_checkpoint = Instant::now();
         let (mut last, mut run_steps, mut rate, mut current) = (None, 0, 0.0_f64, start);
-        while current < total && !self.stop.load(Ordering::SeqCst) {
+        let stop_file = self.run.stop_file.clone();
+        let stopped =
+            || self.stop.load(Ordering::SeqCst) || stop_file.as_ref().is_some_and(|f| f.exists());
+        while current < total && !stopped() {
             if self.run.max_run_steps.is_some_and(|m| run_steps >= m) {
                 break;
             }
@@ -275,7 +284,8 @@ impl<'a> RunLoop<'a> {
             bar.set_position(current as u64);
             bar.set_message(format!("{message} {rate:.2} steps/s"));
             anyhow::ensure!(loss.is_finite(), "the loss became {loss} at step {current}");
-            if last_checkpoint.elapsed() > Duration::from_secs_f64(self.run.checkpoint_minutes * 60.0)
+            if last_checkpoint.elapsed()
+                > Duration::from_secs_f64(self.run.checkpoint_minutes * 60.0)
             {
                 self.log.flush()?;
                 save(current, secs, last)?;
@@ -291,11 +301,7 @@ impl<'a> RunLoop<'a> {
         eprintln!(
             "{}: {} at step {current}/{total} ({:.1} s this run, {per_step:.3} s/step); last loss {last:?}; saved {}",
             self.label,
-            if self.stop.load(Ordering::SeqCst) {
-                "stopped"
-            } else {
-                "done"
-            },
+            if stopped() { "stopped" } else { "done" },
             started.elapsed().as_secs_f64(),
             self.run.out.display()
         );
@@ -314,7 +320,12 @@ fn stage1(args: &Stage1Args, stop: &AtomicBool) -> anyhow::Result<()> {
     let mut set = SourceSet::default();
     for motion in &motions {
         for named in &motion.clips {
-            match set.add(&motion.skeleton, &named.clip, &named.name, config.window_frames) {
+            match set.add(
+                &motion.skeleton,
+                &named.clip,
+                &named.name,
+                config.window_frames,
+            ) {
                 Ok(true) => {}
                 Ok(false) => skipped += 1,
                 Err(e) => {
@@ -353,7 +364,10 @@ fn stage1(args: &Stage1Args, stop: &AtomicBool) -> anyhow::Result<()> {
     }
     let mut overrides = Vec::new();
     if let Some(w) = args.end_effector_weight {
-        anyhow::ensure!(w.is_finite() && w >= 0.0, "--end-effector-weight {w}: expected ≥ 0");
+        anyhow::ensure!(
+            w.is_finite() && w >= 0.0,
+            "--end-effector-weight {w}: expected ≥ 0"
+        );
         trainer.config.end_effector_weight = w;
         overrides.push("ee");
     }
@@ -382,7 +396,11 @@ fn stage1(args: &Stage1Args, stop: &AtomicBool) -> anyhow::Result<()> {
         target_fingerprint: target.skeleton.fingerprint(),
         target_skeleton: SkeletonRecord::of(&target.skeleton),
         target_file: args.target.display().to_string(),
-        sources: args.source.iter().map(|p| p.display().to_string()).collect(),
+        sources: args
+            .source
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect(),
         source_clips: set.clips.len(),
         source_frames: set.frames(),
         step: trainer.step,
@@ -397,7 +415,12 @@ fn stage1(args: &Stage1Args, stop: &AtomicBool) -> anyhow::Result<()> {
         start,
         |step| {
             let mut trainer = trainer.borrow_mut();
-            let batch = Batch::sample(&set, &trainer.target, &trainer.config, &mut batch_rng(run.seed, step));
+            let batch = Batch::sample(
+                &set,
+                &trainer.target,
+                &trainer.config,
+                &mut batch_rng(run.seed, step),
+            );
             let lr = trainer.config.learning_rate_at(step, run.steps);
             let t = trainer.train_step(&batch);
             Ok((
@@ -503,7 +526,11 @@ fn stage2(args: &Stage2Args, stop: &AtomicBool) -> anyhow::Result<()> {
         target_topology: target.skeleton.topology_fingerprint(),
         target_skeleton: SkeletonRecord::of(&target.skeleton),
         stage1: args.stage1.display().to_string(),
-        sources: args.source.iter().map(|p| p.display().to_string()).collect(),
+        sources: args
+            .source
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect(),
         source_clips: set.clips.len(),
         source_frames: set.frames(),
         step: trainer.step,
@@ -561,6 +588,7 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
         seed: args.seed,
         checkpoint_minutes: 5.0,
         max_run_steps: None,
+        stop_file: args.stop_file.clone(),
     };
     if !(args.resume && finished(&dir1, args.steps1)) {
         stage1(
@@ -576,7 +604,7 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
             stop,
         )?;
     }
-    if stop.load(Ordering::SeqCst) {
+    if stop.load(Ordering::SeqCst) || args.stop_file.as_ref().is_some_and(|f| f.exists()) {
         eprintln!("stopped during stage I: run again with --resume");
         return Ok(());
     }

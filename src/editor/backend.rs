@@ -27,5 +27,10 @@ pub fn fk_local_frame(skeleton: &Skeleton, pose: &Pose) -> (Vec<glam::Vec3>, Vec
     (pos, rot)
 }
 
-/// The interpolators offered in the fill menu, by their names.
-pub const INTERPOLATORS: [&str; 2] = ["lerp", "cubic"];
+pub use crate::learn::stage2::{Pcmrl, store as model_store};
+
+/// The baselines offered in the fill menu, by their names (the learned `pcmrl` comes first
+/// when a model fits the skeleton).
+pub const BASELINES: [&str; 2] = ["lerp", "cubic"];
+/// The learned in-betweener's name.
+pub const LEARNED: &str = "pcmrl";

@@ -8,6 +8,8 @@ pub trait FileDialogs {
     fn pick_motion(&mut self) -> Option<PathBuf>;
     /// Where to save an export with the given extension (`bvh` or `glb`); `None` when cancelled.
     fn save_export(&mut self, extension: &str, suggested_name: &str) -> Option<PathBuf>;
+    /// A folder of source clips (for adapting a model); `None` when cancelled.
+    fn pick_folder(&mut self) -> Option<PathBuf>;
 }
 
 /// The real dialogs (rfd: XDG portal or zenity on Linux).
@@ -30,6 +32,12 @@ impl FileDialogs for RfdDialogs {
             .set_file_name(format!("{suggested_name}.{extension}"))
             .save_file()
     }
+
+    fn pick_folder(&mut self) -> Option<PathBuf> {
+        rfd::FileDialog::new()
+            .set_title("Choose a folder of source clips (BVH, glTF)")
+            .pick_folder()
+    }
 }
 
 /// Scripted answers, for tests.
@@ -37,6 +45,7 @@ impl FileDialogs for RfdDialogs {
 pub struct ScriptedDialogs {
     pub open: Vec<PathBuf>,
     pub save: Vec<PathBuf>,
+    pub folders: Vec<PathBuf>,
 }
 
 impl FileDialogs for ScriptedDialogs {
@@ -46,5 +55,9 @@ impl FileDialogs for ScriptedDialogs {
 
     fn save_export(&mut self, _extension: &str, _suggested_name: &str) -> Option<PathBuf> {
         self.save.pop()
+    }
+
+    fn pick_folder(&mut self) -> Option<PathBuf> {
+        self.folders.pop()
     }
 }

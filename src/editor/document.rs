@@ -10,7 +10,9 @@ use std::sync::Arc;
 
 use glam::Vec3;
 
-use super::backend::{Anatomy, Clip, GlobalMotion, INTERPOLATORS, Keyframes, Pose, Skeleton};
+use super::backend::{
+    Anatomy, BASELINES, Clip, GlobalMotion, Keyframes, LEARNED, Pcmrl, Pose, Skeleton, model_store,
+};
 use super::character::Character;
 use super::fill::FillResult;
 
@@ -33,6 +35,82 @@ impl Default for PointCloudSettings {
             sigma_m: 0.05,
             num_points: 1024,
             seed: 1,
+        }
+    }
+}
+
+/// The learned in-betweener for the open skeleton, or why there is none.
+#[derive(Clone)]
+pub enum ModelStatus {
+    Ready {
+        model: Arc<Pcmrl>,
+        /// One line for the status bar: what it was trained for and on.
+        summary: String,
+    },
+    Missing(String),
+}
+
+impl std::fmt::Debug for ModelStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Ready { summary, .. } => write!(f, "Ready({summary})"),
+            Self::Missing(why) => write!(f, "Missing({why})"),
+        }
+    }
+}
+
+impl ModelStatus {
+    /// Looks for a model of `skeleton` in the model stores and loads it.
+    #[must_use]
+    pub fn find(skeleton: &Skeleton) -> Self {
+        Self::find_in(skeleton, &model_store::stores())
+    }
+
+    #[must_use]
+    pub fn find_in(skeleton: &Skeleton, stores: &[PathBuf]) -> Self {
+        let Some(found) = model_store::find_model(skeleton, stores) else {
+            return Self::Missing(
+                "no PC-MRL model for this skeleton yet: Adapt to this character trains one".into(),
+            );
+        };
+        match Pcmrl::load(&found.dir) {
+            Ok(model) => {
+                let m = &found.meta;
+                let data: Vec<&str> = m
+                    .sources
+                    .iter()
+                    .map(|s| s.rsplit('/').find(|p| !p.is_empty()).unwrap_or(s))
+                    .collect();
+                let summary = format!(
+                    "PC-MRL {} · {} steps · trained for {} ({} joints{}) on {}",
+                    m.config.preset,
+                    m.step,
+                    m.target_fingerprint,
+                    m.target_skeleton.joints.len(),
+                    if found.exact {
+                        ""
+                    } else {
+                        ", other bone lengths"
+                    },
+                    data.join(", ")
+                );
+                Self::Ready {
+                    model: Arc::new(model),
+                    summary,
+                }
+            }
+            Err(e) => Self::Missing(format!(
+                "the PC-MRL model in {} could not be read: {e}",
+                found.dir.display()
+            )),
+        }
+    }
+
+    #[must_use]
+    pub fn model(&self) -> Option<&Arc<Pcmrl>> {
+        match self {
+            Self::Ready { model, .. } => Some(model),
+            Self::Missing(_) => None,
         }
     }
 }
@@ -148,6 +226,7 @@ pub struct Document {
     pub keys: Keyframes,
     pub fps: f32,
     pub interpolator: String,
+    pub model: ModelStatus,
     pub fill: Fill,
     pub view: View,
     pub message: Option<Message>,
@@ -164,6 +243,12 @@ impl Document {
     #[must_use]
     pub fn new(name: String, skeleton: Skeleton, keys: Keyframes, fps: f32) -> Self {
         let anatomy = Anatomy::analyse(&skeleton).ok().map(Arc::new);
+        let model = ModelStatus::find(&skeleton);
+        let interpolator = if model.model().is_some() {
+            LEARNED
+        } else {
+            BASELINES[1]
+        };
         Self {
             name,
             source: None,
@@ -171,7 +256,8 @@ impl Document {
             anatomy,
             keys,
             fps,
-            interpolator: INTERPOLATORS[1].to_owned(),
+            interpolator: interpolator.to_owned(),
+            model,
             fill: Fill::default(),
             view: View::default(),
             message: None,
@@ -188,6 +274,29 @@ impl Document {
     pub fn from_character(c: Character) -> Self {
         let name = format!("{} · {}", c.name, c.demo_name);
         Self::new(name, c.skeleton, c.keys, c.fps)
+    }
+
+    /// The fill methods on offer: PC-MRL first when a model fits, then the baselines.
+    #[must_use]
+    pub fn methods(&self) -> Vec<&'static str> {
+        self.model
+            .model()
+            .map(|_| LEARNED)
+            .into_iter()
+            .chain(BASELINES)
+            .collect()
+    }
+
+    /// Replaces the learned model (e.g. after adapting to this character), choosing it.
+    pub fn set_model(&mut self, model: ModelStatus) {
+        let ready = model.model().is_some();
+        self.model = model;
+        if ready {
+            self.interpolator = LEARNED.to_owned();
+        } else if self.interpolator == LEARNED {
+            self.interpolator = BASELINES[1].to_owned();
+        }
+        self.revision += 1;
     }
 
     /// Clip length in frames.
@@ -326,7 +435,7 @@ impl Document {
             EditCommand::Undo => self.undo_redo(true),
             EditCommand::Redo => self.undo_redo(false),
             EditCommand::SetInterpolator(name) => {
-                if !INTERPOLATORS.contains(&name.as_str()) {
+                if !self.methods().contains(&name.as_str()) {
                     return Err(format!("unknown interpolator `{name}`"));
                 }
                 if name != self.interpolator {

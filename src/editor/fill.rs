@@ -11,7 +11,7 @@ use std::time::Instant;
 
 use eframe::egui;
 
-use super::backend::{Clip, GlobalMotion, Keyframes, Skeleton, baseline, fk_clip};
+use super::backend::{Clip, GlobalMotion, Keyframes, LEARNED, Pcmrl, Skeleton, baseline, fk_clip};
 
 /// Everything one fill needs, owned, so the worker shares nothing with the UI.
 #[derive(Clone, Debug)]
@@ -21,6 +21,8 @@ pub struct FillRequest {
     pub skeleton: Arc<Skeleton>,
     pub keys: Keyframes,
     pub fps: f32,
+    /// The learned model, for `method == "pcmrl"`.
+    pub learned: Option<Arc<Pcmrl>>,
 }
 
 /// The clip and its FK, or why there is none.
@@ -40,7 +42,15 @@ pub struct FillResult {
 #[must_use]
 pub fn run_fill(req: &FillRequest) -> FillResult {
     let start = Instant::now();
-    let outcome = match baseline(&req.method) {
+    let baseline = baseline(&req.method);
+    let method: Option<&dyn crate::core::interp::Interpolator> = if req.method == LEARNED {
+        req.learned
+            .as_deref()
+            .map(|m| m as &dyn crate::core::interp::Interpolator)
+    } else {
+        baseline.as_deref()
+    };
+    let outcome = match method {
         None => Err(format!("unknown interpolator `{}`", req.method)),
         Some(method) => method
             .fill(&req.skeleton, &req.keys, req.keys.frames(), req.fps)
@@ -140,6 +150,7 @@ mod tests {
             skeleton: Arc::new(c.skeleton),
             keys: c.keys,
             fps: c.fps,
+            learned: None,
         }
     }
 

@@ -5,6 +5,7 @@
 //! [`Document`] and push more; [`EditorApp::apply_all`] hands them to [`Document::apply`], and
 //! if the document's revision moved, a new fill is requested from the worker.
 
+pub mod adapt;
 pub mod backend;
 pub mod camera;
 pub mod character;
@@ -65,6 +66,8 @@ pub struct EditorApp {
     points: points::PointCache,
     /// The opened file, kept so that exports of the same skeleton write it back faithfully.
     motion: Option<std::sync::Arc<backend::Motion>>,
+    /// "Adapt to this character": training a model for the open skeleton.
+    pub adapt: adapt::AdaptPanel,
 }
 
 impl EditorApp {
@@ -102,6 +105,7 @@ impl EditorApp {
             last_frame: None,
             points: points::PointCache::default(),
             motion: None,
+            adapt: adapt::AdaptPanel::default(),
         };
         app.request_fill_if_needed();
         app
@@ -124,7 +128,34 @@ impl EditorApp {
                 skeleton: self.doc.skeleton.clone(),
                 keys: self.doc.keys.clone(),
                 fps: self.doc.fps,
+                learned: self.doc.model.model().cloned(),
             });
+        }
+    }
+
+    /// The adapt window, and the new model when a run finishes.
+    fn adapt_ui(&mut self, ctx: &egui::Context) {
+        let target = self
+            .doc
+            .source
+            .as_ref()
+            .map_or_else(|| "default".to_owned(), |p| p.display().to_string());
+        let skeleton = self.doc.skeleton.clone();
+        if self.adapt.open || self.adapt.running() {
+            self.adapt
+                .ui(ctx, &skeleton, &target, self.dialogs.as_mut());
+        }
+        if self.adapt.poll() == Some(adapt::AdaptEvent::Finished) {
+            let stores: Vec<std::path::PathBuf> = self
+                .adapt
+                .store
+                .iter()
+                .cloned()
+                .chain(backend::model_store::stores())
+                .collect();
+            self.doc
+                .set_model(document::ModelStatus::find_in(&skeleton, &stores));
+            self.request_fill_if_needed();
         }
     }
 
@@ -315,6 +346,12 @@ impl EditorApp {
                     self.viewport.frame_requested = true;
                 }
             });
+            ui.menu_button("Model", |ui| {
+                if ui.button("Adapt to this character…").clicked() {
+                    ui.close();
+                    self.adapt.open = true;
+                }
+            });
             ui.separator();
             ui.label(egui::RichText::new(&self.doc.name).strong());
             ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
@@ -465,6 +502,7 @@ impl eframe::App for EditorApp {
         }
 
         egui::Panel::top("menu").show(ui, |ui| self.menu_ui(ui, &mut commands));
+        self.adapt_ui(&ctx);
         egui::Panel::bottom("timeline")
             .resizable(false)
             .frame(

@@ -7,7 +7,6 @@
 
 use eframe::egui::{self, Color32, Pos2, Rect, Sense, Stroke, StrokeKind, Vec2};
 
-use super::backend::INTERPOLATORS;
 use super::document::{Document, EditCommand};
 
 const PAD_X: f32 = 14.0;
@@ -166,7 +165,7 @@ pub fn interpolator_ui(ui: &mut egui::Ui, doc: &Document, commands: &mut Vec<Edi
     egui::ComboBox::from_id_salt("interpolator")
         .selected_text(method_label(&doc.interpolator))
         .show_ui(ui, |ui| {
-            for name in INTERPOLATORS {
+            for name in doc.methods() {
                 if ui
                     .selectable_label(doc.interpolator == name, method_label(name))
                     .clicked()
@@ -185,6 +184,7 @@ pub fn method_label(name: &str) -> &str {
     match name {
         "lerp" => "LERP",
         "cubic" => "Cubic",
+        "pcmrl" => "PC-MRL",
         other => other,
     }
 }
@@ -211,6 +211,16 @@ fn fill_status_ui(ui: &mut egui::Ui, doc: &Document) {
         )
     };
     ui.colored_label(color, text);
+    match &doc.model {
+        super::document::ModelStatus::Ready { summary, .. } => {
+            ui.label(egui::RichText::new("model ready").weak())
+                .on_hover_text(summary.as_str());
+        }
+        super::document::ModelStatus::Missing(why) => {
+            ui.label(egui::RichText::new("no learned model · cubic").weak())
+                .on_hover_text(why.as_str());
+        }
+    }
 }
 
 /// The track: ruler, key/in-between strip, diamonds and the playhead.

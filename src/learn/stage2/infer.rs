@@ -7,6 +7,9 @@
 //! exactly); a gap longer than a window gets LERP keys every `window − 1` frames. Joints the
 //! model does not predict (fingers, toe tips: METHOD §1's invalid joints) keep the LERP fill.
 
+// Frame × joint layouts read best as index loops over both axes.
+#![allow(clippy::needless_range_loop)]
+
 use std::path::Path;
 
 use burn::tensor::Device;
@@ -32,6 +35,16 @@ pub struct Pcmrl {
     name: String,
 }
 
+impl std::fmt::Debug for Pcmrl {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Pcmrl")
+            .field("dir", &self.dir)
+            .field("preset", &self.meta.config.preset)
+            .field("target", &self.meta.target_fingerprint)
+            .finish_non_exhaustive()
+    }
+}
+
 impl Pcmrl {
     /// Loads a model directory written by `inbetween train stage2`.
     pub fn load(dir: &Path) -> Result<Self, ModelError> {
@@ -40,9 +53,14 @@ impl Pcmrl {
             path: dir.join(META_FILE),
             what,
         };
-        let skeleton = meta.target_skeleton.skeleton().map_err(|e| bad(e.to_string()))?;
+        let skeleton = meta
+            .target_skeleton
+            .skeleton()
+            .map_err(|e| bad(e.to_string()))?;
         if skeleton.fingerprint() != meta.target_fingerprint {
-            return Err(bad("the stored skeleton does not match its fingerprint".into()));
+            return Err(bad(
+                "the stored skeleton does not match its fingerprint".into()
+            ));
         }
         let target = Target::new(skeleton).map_err(|e| bad(e.to_string()))?;
         let device = Device::flex();
@@ -160,7 +178,7 @@ fn windows(keys: &[usize], window: usize) -> Vec<(usize, usize)> {
     while i + 1 < keys.len() {
         let start = keys[i];
         let mut j = i + 1;
-        while j + 1 < keys.len() && keys[j + 1] <= start + window - 1 {
+        while j + 1 < keys.len() && keys[j + 1] < start + window {
             j += 1;
         }
         out.push((start, keys[j]));
@@ -182,7 +200,8 @@ impl Interpolator for Pcmrl {
         fps: f32,
     ) -> Result<Clip, InterpError> {
         check_fill_inputs(skeleton, keys, frames)?;
-        self.check(skeleton).map_err(|e| self.failed(e.to_string()))?;
+        self.check(skeleton)
+            .map_err(|e| self.failed(e.to_string()))?;
         let lerp = Lerp.fill(skeleton, keys, frames, fps)?;
         if keys.len() < 2 {
             return Ok(lerp);
@@ -256,7 +275,8 @@ impl Interpolator for Pcmrl {
                 match rig.valid.binary_search(&j) {
                     Ok(i) => {
                         g[j] = filled.rot[t * v + i];
-                        local[j] = crate::core::math::normalize_or_identity(parent_g.inverse() * g[j]);
+                        local[j] =
+                            crate::core::math::normalize_or_identity(parent_g.inverse() * g[j]);
                     }
                     Err(_) => g[j] = parent_g * local[j],
                 }
@@ -307,7 +327,9 @@ mod tests {
                     t,
                     Pose {
                         root_pos: Vec3::new(0.0, 0.9, a),
-                        rot_local: (0..n).map(|j| Quat::from_rotation_x(a * (j % 3) as f32)).collect(),
+                        rot_local: (0..n)
+                            .map(|j| Quat::from_rotation_x(a * (j % 3) as f32))
+                            .collect(),
                     },
                 )
             })
@@ -318,7 +340,10 @@ mod tests {
     #[test]
     fn windows_go_key_to_key() {
         assert_eq!(windows(&[0, 5, 10], 128), vec![(0, 10)]);
-        assert_eq!(windows(&[0, 100, 200, 250], 128), vec![(0, 100), (100, 200), (200, 250)]);
+        assert_eq!(
+            windows(&[0, 100, 200, 250], 128),
+            vec![(0, 100), (100, 200), (200, 250)]
+        );
         assert_eq!(windows(&[0, 127], 128), vec![(0, 127)]);
     }
 
@@ -338,7 +363,11 @@ mod tests {
                 assert_eq!(clip.pose(t), *pose, "key at {t}");
             }
             assert_eq!(clip.pose(59), k.get(53).expect("last").clone());
-            assert!(clip.rotations().iter().all(|q| q.is_finite() && (q.length() - 1.0).abs() < 1e-3));
+            assert!(
+                clip.rotations()
+                    .iter()
+                    .all(|q| q.is_finite() && (q.length() - 1.0).abs() < 1e-3)
+            );
             assert!(clip.root_positions().iter().all(|p| p.is_finite()));
         }
     }
@@ -357,8 +386,20 @@ mod tests {
             4,
             1,
             vec![
-                (0, Pose { root_pos: Vec3::ZERO, rot_local: vec![Quat::IDENTITY] }),
-                (3, Pose { root_pos: Vec3::X, rot_local: vec![Quat::IDENTITY] }),
+                (
+                    0,
+                    Pose {
+                        root_pos: Vec3::ZERO,
+                        rot_local: vec![Quat::IDENTITY],
+                    },
+                ),
+                (
+                    3,
+                    Pose {
+                        root_pos: Vec3::X,
+                        rot_local: vec![Quat::IDENTITY],
+                    },
+                ),
             ],
         )
         .expect("keys");

@@ -9,6 +9,7 @@
 
 pub mod infer;
 pub mod model;
+pub mod store;
 pub mod train;
 pub mod window;
 

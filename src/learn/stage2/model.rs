@@ -183,7 +183,12 @@ impl RelativeAttention {
 
     /// `queries [B, F, D]` attend `context [B, F, D]`; `mask [B, 1, 1, F]` is added to the logits
     /// (0 where a frame may be attended, a large negative number where not).
-    fn forward(&self, queries: Tensor<3>, context: Tensor<3>, mask: Option<&Tensor<4>>) -> Tensor<3> {
+    fn forward(
+        &self,
+        queries: Tensor<3>,
+        context: Tensor<3>,
+        mask: Option<&Tensor<4>>,
+    ) -> Tensor<3> {
         let [b, f, d] = queries.dims();
         let h = self.n_heads;
         let dh = d / h;
@@ -244,7 +249,12 @@ impl Layer {
     }
 
     /// Self-attention when `context` is `None`.
-    fn forward(&self, x: Tensor<3>, context: Option<Tensor<3>>, mask: Option<&Tensor<4>>) -> Tensor<3> {
+    fn forward(
+        &self,
+        x: Tensor<3>,
+        context: Option<Tensor<3>>,
+        mask: Option<&Tensor<4>>,
+    ) -> Tensor<3> {
         let context = context.unwrap_or_else(|| x.clone());
         let attended = self.attention.forward(x.clone(), context, mask);
         let x = self.norm_attention.forward(x + attended);

@@ -17,9 +17,7 @@ use super::window::{WindowSample, augmented_window, output_width, random_keys};
 use crate::core::kinematics::GlobalMotion;
 use crate::core::rpa::RpaError;
 use crate::learn::geometry::{quat_mul, quat_normalize, quat_to_wxyz};
-use crate::learn::train::{
-    ModelError, SkeletonRecord, Target, io_err, load_weights, save_weights,
-};
+use crate::learn::train::{ModelError, SkeletonRecord, Target, io_err, load_weights, save_weights};
 
 pub const META_FORMAT: &str = "inbetween-stage2-v1";
 pub const META_FILE: &str = "model.json";
@@ -102,7 +100,10 @@ pub fn input_tensors(samples: &[WindowSample], device: &Device) -> InbetweenInpu
     let in_w = samples.first().map_or(0, |s| s.inputs.len() / f.max(1));
     let out_w = samples.first().map_or(0, |s| s.base.len() / f.max(1));
     let cat = |get: &dyn Fn(&WindowSample) -> &[f32]| -> Vec<f32> {
-        samples.iter().flat_map(|s| get(s).iter().copied()).collect()
+        samples
+            .iter()
+            .flat_map(|s| get(s).iter().copied())
+            .collect()
     };
     let mask: Vec<f32> = samples
         .iter()
@@ -142,7 +143,10 @@ pub fn stage2_loss(
     let j = target.rig.num_joints;
     let out = model.forward(input_tensors(samples, device), config.residual);
     let cat = |get: &dyn Fn(&WindowSample) -> &[f32]| -> Vec<f32> {
-        samples.iter().flat_map(|s| get(s).iter().copied()).collect()
+        samples
+            .iter()
+            .flat_map(|s| get(s).iter().copied())
+            .collect()
     };
     let expected = Tensor::<3>::from_data(
         TensorData::new(cat(&|s| &s.target), [b, f, output_width(v)]),
@@ -240,7 +244,12 @@ pub struct Stage2Trainer {
 
 impl Stage2Trainer {
     #[must_use]
-    pub fn new(config: InbetweenConfig, target: Target, total_steps: usize, device: &Device) -> Self {
+    pub fn new(
+        config: InbetweenConfig,
+        target: Target,
+        total_steps: usize,
+        device: &Device,
+    ) -> Self {
         let device = device.clone().autodiff();
         let model = Inbetweener::new(&config, target.rig.valid.len(), &device);
         let optimizer = Self::optimizer(&config);
@@ -265,7 +274,8 @@ impl Stage2Trainer {
     /// One optimisation step; returns the batch's loss terms.
     pub fn train_step(&mut self, batch: &Stage2Batch) -> Stage2Terms {
         let lr = self.config.learning_rate_at(self.step, self.total_steps);
-        let (loss, terms) = stage2_loss(&self.model, &self.config, &self.target, batch, &self.device);
+        let (loss, terms) =
+            stage2_loss(&self.model, &self.config, &self.target, batch, &self.device);
         let grads = GradientsParams::from_grads(loss.backward(), &self.model);
         self.model = self.optimizer.step(lr, self.model.clone(), grads);
         self.step += 1;
@@ -296,12 +306,13 @@ impl Stage2Trainer {
         self.config = meta.config.clone();
         let opt_path = dir.join(OPTIMIZER_FILE);
         if opt_path.exists() {
-            self.optimizer = Self::optimizer(&self.config)
-                .load(&opt_path)
-                .map_err(|e| ModelError::Weights {
-                    path: opt_path,
-                    what: e.to_string(),
-                })?;
+            self.optimizer =
+                Self::optimizer(&self.config)
+                    .load(&opt_path)
+                    .map_err(|e| ModelError::Weights {
+                        path: opt_path,
+                        what: e.to_string(),
+                    })?;
         }
         self.step = meta.step;
         Ok(meta)
@@ -343,9 +354,9 @@ pub fn store_dir(store: &Path, skeleton: &crate::core::Skeleton) -> PathBuf {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::core::Clip;
     use crate::core::kinematics::fk_clip;
     use crate::core::skeleton::tests::test_humanoid;
-    use crate::core::Clip;
     use crate::learn::train::batch_rng;
     use glam::{Quat, Vec3};
 
@@ -379,14 +390,20 @@ mod tests {
         let set = swing_set(90);
         let target = Target::new(test_humanoid()).expect("target");
         for (foq, residual) in [(true, false), (true, true), (false, false)] {
+            // Few keys, so that LERP (where the Δ variant starts) leaves something to learn.
             let config = InbetweenConfig {
                 foq,
                 residual,
+                min_keys: 2,
+                max_keys: 3,
+                learning_rate: 1e-3,
                 ..InbetweenConfig::tiny()
             };
             let steps = 30;
-            let mut trainer = Stage2Trainer::new(config.clone(), target.clone(), steps, &Device::flex());
-            let batch = Stage2Batch::sample(&set, &target, &config, &mut batch_rng(2, 0)).expect("batch");
+            let mut trainer =
+                Stage2Trainer::new(config.clone(), target.clone(), steps, &Device::flex());
+            let batch =
+                Stage2Batch::sample(&set, &target, &config, &mut batch_rng(2, 0)).expect("batch");
             let first = trainer.train_step(&batch);
             let mut last = first;
             for _ in 1..steps {
@@ -407,19 +424,25 @@ mod tests {
         let set = swing_set(40);
         let target = Target::new(test_humanoid()).expect("target");
         let config = InbetweenConfig::tiny();
-        let batch = Stage2Batch::sample(&set, &target, &config, &mut batch_rng(4, 0)).expect("batch");
+        let batch =
+            Stage2Batch::sample(&set, &target, &config, &mut batch_rng(4, 0)).expect("batch");
         let device = Device::flex();
         let s = &batch.samples[0];
         let v = target.rig.valid.len();
         let f = batch.frames;
-        let out = Tensor::<3>::from_data(TensorData::new(s.target.clone(), [1, f, output_width(v)]), &device);
+        let out = Tensor::<3>::from_data(
+            TensorData::new(s.target.clone(), [1, f, output_width(v)]),
+            &device,
+        );
         let g0: Vec<f32> = s.g0.iter().flat_map(|&q| quat_to_wxyz(q)).collect();
         let g0 = Tensor::<4>::from_data(TensorData::new(g0, [1, 1, v, 4]), &device);
         let rot = quat_mul(
             &quat_normalize(out.clone().narrow(2, 3, 4 * v).reshape([1, f, v, 4])),
             &g0,
         );
-        let pos = target.rig.fk(out.narrow(2, 0, 3), &target.rig.all_rotations(rot.clone()));
+        let pos = target
+            .rig
+            .fk(out.narrow(2, 0, 3), &target.rig.all_rotations(rot.clone()));
         let expected_pos = Tensor::<4>::from_data(
             TensorData::new(s.target_pos.clone(), [1, f, target.rig.num_joints, 3]),
             &device,

@@ -5,6 +5,9 @@
 //! keys: position minus the mean key root position, first-frame bone direction, FOQ), the LERP
 //! base between the keys (what the Δ variant corrects), and the targets the loss compares with.
 
+// Frame × joint layouts read best as index loops over both axes.
+#![allow(clippy::needless_range_loop)]
+
 use glam::{Quat, Vec3};
 use rand::Rng;
 use rand::seq::index::sample;
@@ -125,7 +128,13 @@ impl WindowSample {
     /// Builds the model's view of `motion` with `keys` (first and last frame must be keys).
     /// Only the keyed frames of `motion` are read unless `with_targets`.
     #[must_use]
-    pub fn build(rig: &Rig, motion: &RigMotion, keys: &[bool], foq: bool, with_targets: bool) -> Self {
+    pub fn build(
+        rig: &Rig,
+        motion: &RigMotion,
+        keys: &[bool],
+        foq: bool,
+        with_targets: bool,
+    ) -> Self {
         let frames = motion.frames();
         let v = rig.valid.len();
         let key_frames: Vec<usize> = (0..frames).filter(|&t| keys[t]).collect();
@@ -239,7 +248,12 @@ impl WindowSample {
 /// Random keys for a training window (METHOD §5): first and last always, and in all between
 /// `min_keys..=max_keys` distinct frames (as many as fit).
 #[must_use]
-pub fn random_keys(frames: usize, min_keys: usize, max_keys: usize, rng: &mut ChaCha8Rng) -> Vec<bool> {
+pub fn random_keys(
+    frames: usize,
+    min_keys: usize,
+    max_keys: usize,
+    rng: &mut ChaCha8Rng,
+) -> Vec<bool> {
     let mut keys = vec![false; frames];
     if frames == 0 {
         return keys;
@@ -269,13 +283,8 @@ pub fn augmented_window(
 ) -> Result<RigMotion, RpaError> {
     let mut window = crate::learn::train::window_of(global, start, frames, yaw);
     if gamma_m > 0.0 {
-        window.rot = rest_pose_augmentation(
-            &target.skeleton,
-            &target.anatomy,
-            &window.rot,
-            gamma_m,
-            rng,
-        )?;
+        window.rot =
+            rest_pose_augmentation(&target.skeleton, &target.anatomy, &window.rot, gamma_m, rng)?;
     }
     let mut motion = RigMotion::of(&target.rig, &window);
     motion.make_sign_continuous(target.rig.valid.len());
@@ -321,7 +330,10 @@ mod tests {
         // The base is exact at keys and linear in the root between them.
         let out_w = output_width(rig.valid.len());
         for t in [0, 3, 8] {
-            assert_eq!(&s.base[t * out_w..t * out_w + 3], &s.target[t * out_w..t * out_w + 3]);
+            assert_eq!(
+                &s.base[t * out_w..t * out_w + 3],
+                &s.target[t * out_w..t * out_w + 3]
+            );
         }
         assert!((s.base[out_w] - (0.1 - s.centre.x)).abs() < 1e-5);
     }
