@@ -24,6 +24,12 @@ pub struct BenchArgs {
     /// Repeats of each measurement (the median is reported).
     #[arg(long, default_value_t = 5)]
     pub repeats: usize,
+    /// Stage-II models to time (besides the one found for the default character).
+    #[arg(long)]
+    pub model: Vec<PathBuf>,
+    /// A stage-I model to time retargeting with.
+    #[arg(long)]
+    pub stage1: Option<PathBuf>,
 }
 
 fn median(mut xs: Vec<f64>) -> f64 {
@@ -134,7 +140,81 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         "eval lerp+cubic on cmu_daz:  {:>9.3} s   (3 gaps, 64 windows, loading included; target < 10 s)",
         eval_secs
     );
+
+    // 5. Learned in-betweens: one 128-frame window (keys every 10 frames) against LERP.
+    let mut models: Vec<PathBuf> = args.model.clone();
+    let default = crate::editor::character::default_character()?;
+    if let Some(found) = crate::learn::stage2::store::find_model(
+        &default.skeleton,
+        &crate::learn::stage2::store::stores(),
+    ) {
+        models.insert(0, found.dir);
+    }
+    for dir in &models {
+        let model = crate::learn::stage2::Pcmrl::load(dir)?;
+        let skeleton = model.target.skeleton.clone();
+        let keys = wave_keys(&skeleton, 128, 10)?;
+        let lerp_secs = time(args.repeats * 20, || {
+            Ok(Lerp.fill(&skeleton, &keys, 128, 30.0)?)
+        })?;
+        let secs = time(args.repeats * 4, || {
+            Ok(model.fill(&skeleton, &keys, 128, 30.0)?)
+        })?;
+        println!(
+            "PC-MRL fill, 128 frames:     {:>9.3} ms  ({} joints, preset {}; LERP {:.3} ms; target < 30 ms) {}",
+            secs * 1e3,
+            skeleton.len(),
+            model.config().preset,
+            lerp_secs * 1e3,
+            dir.display()
+        );
+    }
+    // 6. Stage-I retargeting of 128 frames (the first CMU MotionBuilder-skeleton clip that long).
+    if let Some(dir) = &args.stage1 {
+        let retargeter = crate::learn::Retargeter::load(dir)?;
+        let mut found = None;
+        for path in motion_files(&[data.join("cmu_mb")])? {
+            let m = load_motion(&path, &LoadOptions::default())?;
+            if let Some(c) = m.clips.first().map(|c| c.clip.resampled(30.0))
+                && c.frames() >= 128
+            {
+                found = Some((m.skeleton.clone(), c.window(0, 128)?, path));
+                break;
+            }
+        }
+        let (skeleton, c, path) = found.context("no cmu_mb clip of 128 frames at 30 fps")?;
+        let secs = time(args.repeats * 2, || Ok(retargeter.retarget(&skeleton, &c)?))?;
+        println!(
+            "stage-I retarget, 128 frames: {:>8.3} ms  (preset {}; target < 100 ms) {}",
+            secs * 1e3,
+            retargeter.config.preset,
+            path.display()
+        );
+    }
     Ok(())
+}
+
+/// Keys every `gap` frames (and the last) of a slow wave of every joint of `skeleton`.
+fn wave_keys(
+    skeleton: &crate::core::Skeleton,
+    frames: usize,
+    gap: usize,
+) -> anyhow::Result<crate::core::interp::Keyframes> {
+    let n = skeleton.len();
+    let mut root = Vec::with_capacity(frames);
+    let mut rot = Vec::with_capacity(frames * n);
+    for t in 0..frames {
+        #[allow(clippy::cast_precision_loss)]
+        let s = t as f32 / 15.0;
+        root.push(skeleton.joints()[0].offset + Vec3::new(0.0, 0.0, 0.03 * t as f32));
+        for j in 0..n {
+            #[allow(clippy::cast_precision_loss)]
+            let phase = j as f32 * 0.7;
+            rot.push(skeleton.rest_rot_local()[j] * Quat::from_rotation_x(0.3 * (s + phase).sin()));
+        }
+    }
+    let clip = crate::core::Clip::new(n, 30.0, root, rot)?;
+    Ok(crate::core::interp::Keyframes::from_clip_every(&clip, gap)?)
 }
 
 fn eval_daz(dir: &Path) -> anyhow::Result<()> {

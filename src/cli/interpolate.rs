@@ -21,9 +21,18 @@ pub struct InterpolateArgs {
     /// Key the file's own motion every N frames (and its last frame).
     #[arg(long)]
     pub every: Option<usize>,
-    /// `lerp` or `cubic`.
+    /// `lerp`, `cubic` or `pcmrl` (with `--model`).
     #[arg(long, default_value = "cubic")]
     pub method: String,
+    /// The stage-II model folder for `--method pcmrl`.
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// Resample the clip to this frame rate first (e.g. 30, the models' rate).
+    #[arg(long)]
+    pub resample: Option<f32>,
+    /// Use only frames START..START+LEN of the clip (after `--resample`), as `START,LEN`.
+    #[arg(long, value_delimiter = ',', num_args = 2)]
+    pub window: Option<Vec<usize>>,
     /// Length of the output in frames (default: the key file's `frames`, or the clip's length).
     #[arg(long)]
     pub frames: Option<usize>,
@@ -35,9 +44,20 @@ pub struct InterpolateArgs {
 }
 
 pub fn run(args: &InterpolateArgs) -> anyhow::Result<()> {
-    let method = baseline(&args.method).ok_or_else(|| {
-        anyhow::anyhow!("unknown method `{}` (expected lerp or cubic)", args.method)
-    })?;
+    let method: Box<dyn crate::core::interp::Interpolator> = if args.method == "pcmrl" {
+        let dir = args
+            .model
+            .as_ref()
+            .context("--method pcmrl needs --model DIR")?;
+        Box::new(crate::learn::stage2::Pcmrl::load(dir)?)
+    } else {
+        baseline(&args.method).ok_or_else(|| {
+            anyhow::anyhow!(
+                "unknown method `{}` (expected lerp, cubic or pcmrl)",
+                args.method
+            )
+        })?
+    };
     let motion = load_motion(&args.skeleton_or_clip, &args.load.to_options()?)?;
     let (keys, fps, name) = if let Some(path) = &args.keys {
         let file = read_keys(path, &motion.skeleton)?;
@@ -52,10 +72,23 @@ pub fn run(args: &InterpolateArgs) -> anyhow::Result<()> {
                     args.skeleton_or_clip.display()
                 )
             })?;
-        let frames = key_frames_every(every, named.clip.frames())?;
+        let mut clip = named.clip.clone();
+        if let Some(fps) = args.resample {
+            anyhow::ensure!(
+                fps.is_finite() && fps > 0.0,
+                "--resample {fps}: expected > 0"
+            );
+            clip = clip.resampled(fps);
+        }
+        if let Some(w) = &args.window {
+            clip = clip
+                .window(w[0], w[1])
+                .with_context(|| format!("--window {},{}", w[0], w[1]))?;
+        }
+        let frames = key_frames_every(every, clip.frames())?;
         (
-            Keyframes::from_clip(&named.clip, &frames)?,
-            named.clip.fps(),
+            Keyframes::from_clip(&clip, &frames)?,
+            clip.fps(),
             format!("{} (keyed every {every})", named.name),
         )
     };

@@ -175,7 +175,7 @@ impl RelativeAttention {
             key: LinearConfig::new(d, d).init(device),
             value: LinearConfig::new(d, d).init(device),
             output: LinearConfig::new(d, d).init(device),
-            bias: Initializer::Zeros.init([config.n_heads, 2 * config.relative_clip + 1], device),
+            bias: Param::from_tensor(local_bias(config.n_heads, config.relative_clip, device)),
             n_heads: config.n_heads,
             clip: config.relative_clip,
         }
@@ -225,6 +225,22 @@ impl RelativeAttention {
             .select(1, int_tensor(&index, device))
             .reshape([1, self.n_heads, frames, frames])
     }
+}
+
+/// The relative bias at initialisation: `−slope_h·|Δ|` with slopes `2^−(h+1)` (as ALiBi), so
+/// that from the first step each frame attends most to the keys near it. A zero bias would
+/// give every in-between frame the same attention, hence the same output, until it is learned.
+fn local_bias(heads: usize, clip: usize, device: &Device) -> Tensor<2> {
+    let mut v = Vec::with_capacity(heads * (2 * clip + 1));
+    for h in 0..heads {
+        #[allow(clippy::cast_possible_truncation, clippy::cast_possible_wrap)]
+        let slope = 0.5_f32.powi(h as i32 + 1);
+        for r in 0..=2 * clip {
+            #[allow(clippy::cast_precision_loss)]
+            v.push(-slope * (r as f32 - clip as f32).abs());
+        }
+    }
+    Tensor::from_data(TensorData::new(v, [heads, 2 * clip + 1]), device)
 }
 
 /// A post-norm layer: `x = norm(x + attn(x, context)); x = norm(x + ff(x))`.
@@ -283,6 +299,17 @@ pub struct InbetweenInput {
     pub base: Tensor<3>,
 }
 
+/// Input width of the model: the key features, and for the Δ variant the LERP base.
+#[must_use]
+pub fn model_input_width(config: &InbetweenConfig, num_valid: usize) -> usize {
+    input_width(num_valid)
+        + if config.residual {
+            output_width(num_valid)
+        } else {
+            0
+        }
+}
+
 /// Logit offset that keeps attention off non-key frames.
 pub const MASKED: f32 = -1e4;
 
@@ -291,7 +318,8 @@ impl Inbetweener {
     pub fn new(config: &InbetweenConfig, num_valid: usize, device: &Device) -> Self {
         let stack = |n: usize| (0..n).map(|_| Layer::new(config, device)).collect();
         Self {
-            input: LinearConfig::new(input_width(num_valid), config.d_model).init(device),
+            input: LinearConfig::new(model_input_width(config, num_valid), config.d_model)
+                .init(device),
             encoder: stack(config.layers[0]),
             intermediate: stack(config.layers[1]),
             decoder: stack(config.layers[2]),
@@ -321,7 +349,14 @@ impl Inbetweener {
     pub fn forward(&self, input: InbetweenInput, residual: bool) -> Tensor<3> {
         let [b, f, _] = input.features.dims();
         let device = input.features.device();
-        let mut keys = self.input.forward(input.features);
+        // The Δ variant also sees the LERP between the keys at every frame.
+        let features = if residual {
+            Tensor::cat(vec![input.features, input.base.clone()], 2)
+        } else {
+            input.features
+        };
+        let embedded = self.input.forward(features);
+        let mut keys = embedded.clone();
         for layer in &self.encoder {
             keys = layer.forward(keys, None, Some(&input.key_mask));
         }
@@ -330,6 +365,9 @@ impl Inbetweener {
         for layer in &self.intermediate {
             x = layer.forward(x, Some(keys.clone()), Some(&input.key_mask));
         }
+        // The decoder also sees each frame's own input (which frames are keys, and for the Δ
+        // variant the LERP there).
+        x = x + embedded;
         for layer in &self.decoder {
             x = layer.forward(x, None, None);
         }

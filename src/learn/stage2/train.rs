@@ -417,6 +417,42 @@ mod tests {
         }
     }
 
+    /// On fresh batches (not one memorised batch) of a swing that LERP cannot follow between
+    /// sparse keys, both variants must get below where they started: the model reads its keys.
+    #[test]
+    fn both_variants_learn_from_fresh_batches() {
+        let set = swing_set(200);
+        let target = Target::new(test_humanoid()).expect("target");
+        for residual in [true, false] {
+            let config = InbetweenConfig {
+                window_frames: 24,
+                min_keys: 2,
+                max_keys: 3,
+                d_model: 32,
+                d_ff: 64,
+                n_heads: 2,
+                layers: [1, 1, 1],
+                batch_clips: 8,
+                learning_rate: 2e-3,
+                warmup_steps: 10,
+                residual,
+                ..InbetweenConfig::cpu()
+            };
+            let steps = 300;
+            let mut trainer =
+                Stage2Trainer::new(config.clone(), target.clone(), steps, &Device::flex());
+            let mut losses = Vec::new();
+            for step in 0..steps {
+                let batch = Stage2Batch::sample(&set, &target, &config, &mut batch_rng(9, step))
+                    .expect("batch");
+                losses.push(trainer.train_step(&batch).total);
+            }
+            let mean = |xs: &[f32]| xs.iter().sum::<f32>() / xs.len() as f32;
+            let (first, last) = (mean(&losses[..10]), mean(&losses[steps - 10..]));
+            assert!(last < 0.8 * first, "residual {residual}: {first} → {last}");
+        }
+    }
+
     #[test]
     fn the_loss_of_the_truth_is_zero() {
         // With the targets as the prediction, every term vanishes: the FK and rebuild agree
