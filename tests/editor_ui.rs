@@ -281,3 +281,59 @@ fn adapt_to_this_character_trains_a_model_that_then_fills() {
     assert!(fill.error.is_none(), "{:?}", fill.error);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The picture of "Adapt to this character" in `screenshots/`, rendered by the real app with wgpu
+/// while a real `cpu` run trains on CMU clips (about a minute). Not part of `cargo test`:
+/// `UPDATE_SNAPSHOTS=1 cargo test --release --test editor_ui adapt_screenshot -- --ignored`.
+#[test]
+#[ignore = "trains for a minute and needs the shared data; writes screenshots/adapt_progress.png"]
+fn adapt_screenshot() {
+    let data = std::env::var("INBETWEEN_DATA").unwrap_or_else(|_| "../shared/data".into());
+    let source = std::path::PathBuf::from(data).join("cmu_mb");
+    let store = std::env::temp_dir().join(format!("inbetween_adapt_shot_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&store);
+    let mut h = Harness::builder()
+        .with_size(Vec2::new(1280.0, 800.0))
+        .wgpu()
+        .build_eframe(move |cc| {
+            EditorApp::new(
+                cc,
+                Box::new(ScriptedDialogs {
+                    folders: vec![source],
+                    ..ScriptedDialogs::default()
+                }),
+            )
+        });
+    settle(&mut h);
+    {
+        let adapt = &mut h.state_mut().adapt;
+        adapt.exe = Some(env!("CARGO_BIN_EXE_inbetween").into());
+        adapt.store = Some(store.clone());
+        adapt.steps = [400, 600];
+    }
+    h.get_by_label("Model").click();
+    h.run_steps(2);
+    h.get_by_label("Adapt to this character…").click();
+    h.run_steps(2);
+    h.get_by_label("Choose folder…").click();
+    h.run_steps(2);
+    h.get_by_label("Start").click_accesskit();
+    let until = std::time::Instant::now() + Duration::from_secs(75);
+    while std::time::Instant::now() < until {
+        std::thread::sleep(Duration::from_millis(500));
+        h.run_steps(1);
+    }
+    h.run_steps(3);
+    h.snapshot_options(
+        "adapt_progress",
+        &egui_kittest::SnapshotOptions::new().output_path("screenshots"),
+    );
+    h.get_by_label("Cancel").click_accesskit();
+    h.run_steps(2);
+    let deadline = std::time::Instant::now() + Duration::from_secs(60);
+    while h.state().adapt.running() && std::time::Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(100));
+        h.run_steps(1);
+    }
+    let _ = std::fs::remove_dir_all(&store);
+}

@@ -1,0 +1,54 @@
+#!/usr/bin/env bash
+# The stage-II experiment of issue 5: train the in-betweener on stage I's Bandai → CMU Daz output
+# (the model of scripts/stage1_experiment.sh), evaluate it on all of cmu_daz with the protocol
+# of METHOD §6, run the ablations, and draw one window.
+#
+#   scripts/stage2_experiment.sh [STAGE1_DIR] [RUNS_DIR]     (defaults runs/stage1-cpu, runs)
+#   SKIP_TRAIN=1 scripts/stage2_experiment.sh ...             (evaluate existing models)
+#
+# Data from $INBETWEEN_DATA (default ../shared/data). Bandai is CC BY-NC: these weights are for
+# benchmarks only and are not shipped.
+set -euo pipefail
+DATA=${INBETWEEN_DATA:-../shared/data}
+S1=${1:-runs/stage1-cpu}
+RUNS=${2:-runs}
+BIN=${BIN:-target/release/inbetween}
+[ -x "$BIN" ] || cargo build --release
+train() { # name, stage-1 dir, steps, extra flags...
+  local name=$1 s1=$2 steps=$3; shift 3
+  [ -n "${SKIP_TRAIN:-}" ] || "$BIN" train stage2 --stage1 "$s1" --source "$DATA/bandai" \
+    --steps "$steps" --seed 1 --out "$RUNS/$name" "$@"
+}
+# The models of the main table: the Δ variant (beyond the paper) and the faithful one.
+train s2-delta "$S1" 3000 --preset cpu-delta
+train s2-cpu "$S1" 2000 --preset cpu
+"$BIN" eval --clips "$DATA/cmu_daz" --gaps 5,15,30 --windows 64 --seed 1000 \
+  --model "pcmrl-delta=$RUNS/s2-delta" --model "pcmrl=$RUNS/s2-cpu" --json "$RUNS/eval_stage2.json" \
+  | tee "$RUNS/eval_stage2.txt"
+
+# Ablations, 600 steps each (stage I for K = 2 / 8 retrained for 600 steps too).
+train abl-full "$S1" 600 --preset cpu-delta
+train abl-no-foq "$S1" 600 --preset cpu-delta --no-foq
+train abl-no-rpa "$S1" 600 --preset cpu-delta --no-rpa
+for k in 2 8; do
+  [ -n "${SKIP_TRAIN:-}" ] || "$BIN" train stage1 --source "$DATA/bandai" --target "$DATA/cmu_daz/02_01.bvh" \
+    --preset cpu --k-neighbours $k --steps 600 --seed 1 --out "$RUNS/abl-s1-k$k"
+  train abl-k$k "$RUNS/abl-s1-k$k" 600 --preset cpu-delta
+done
+"$BIN" eval --clips "$DATA/cmu_daz" --gaps 5,15,30 --windows 64 --seed 1000 \
+  --model "full=$RUNS/abl-full" --model "no-FOQ=$RUNS/abl-no-foq" --model "no-RPA=$RUNS/abl-no-rpa" \
+  --model "K=2=$RUNS/abl-k2" --model "K=8=$RUNS/abl-k8" --method lerp,pcmrl \
+  | tee "$RUNS/eval_ablation.txt"
+
+# One window: keys every 30 frames, LERP, ours, ground truth.
+CLIP=${CLIP:-$DATA/cmu_daz/07_05.bvh}
+START=${START:-0}
+for m in lerp pcmrl; do
+  "$BIN" interpolate "$CLIP" --resample 30 --window "$START",128 --every 30 --method $m \
+    --model "$RUNS/s2-delta" -o "$RUNS/window_$m.bvh"
+done
+"$BIN" interpolate "$CLIP" --resample 30 --window "$START",128 --every 1 --method lerp -o "$RUNS/window_truth.bvh"
+EXAMPLES=${EXAMPLES:-target/release/examples}
+[ -x "$EXAMPLES/render_sticks" ] || cargo build --release --example render_sticks
+"$EXAMPLES/render_sticks" docs/stage2_window.png "$RUNS/window_truth.bvh" "$RUNS/window_lerp.bvh" \
+  "$RUNS/window_pcmrl.bvh" --frames 9
