@@ -198,6 +198,17 @@ fn export_bvh_then_import_it_back() {
     );
     assert_eq!(doc.skeleton.len(), joints);
     assert_eq!(doc.frames(), frames);
+    // The imported motion is the ground truth: a ghost, and a per-frame error of the fill.
+    assert!(doc.ground_truth.is_some());
+    let errors = doc
+        .fill
+        .frame_errors_m
+        .clone()
+        .expect("errors against the ground truth");
+    assert_eq!(errors.len(), frames);
+    assert!(errors.iter().all(|e| e.is_finite() && *e >= 0.0));
+    h.run_steps(2);
+    h.get_by_label_contains("Error against the ground truth");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

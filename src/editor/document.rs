@@ -129,6 +129,8 @@ pub struct View {
     pub selected_key: Option<usize>,
     pub selected_joint: Option<usize>,
     pub point_cloud: PointCloudSettings,
+    /// Draw the ground truth (when there is one) as a ghost.
+    pub show_ground_truth: bool,
 }
 
 impl Default for View {
@@ -142,6 +144,7 @@ impl Default for View {
             selected_key: None,
             selected_joint: None,
             point_cloud: PointCloudSettings::default(),
+            show_ground_truth: true,
         }
     }
 }
@@ -157,6 +160,36 @@ pub struct Fill {
     pub method: String,
     pub last_fill_secs: Option<f32>,
     pub error: Option<String>,
+    /// Mean joint position error of each frame against the ground truth, metres (when the
+    /// document has one of the same length).
+    pub frame_errors_m: Option<Arc<Vec<f32>>>,
+}
+
+/// Mean over joints of the distance between `fill` and `truth`, per frame; `None` when their
+/// frames or joints differ.
+#[must_use]
+pub fn frame_errors(truth: &GlobalMotion, fill: &GlobalMotion) -> Option<Vec<f32>> {
+    if truth.num_joints != fill.num_joints
+        || truth.frames() != fill.frames()
+        || truth.num_joints == 0
+    {
+        return None;
+    }
+    #[allow(clippy::cast_precision_loss)]
+    let n = truth.num_joints as f32;
+    Some(
+        (0..truth.frames())
+            .map(|t| {
+                truth
+                    .frame_pos(t)
+                    .iter()
+                    .zip(fill.frame_pos(t))
+                    .map(|(a, b)| a.distance(*b))
+                    .sum::<f32>()
+                    / n
+            })
+            .collect(),
+    )
 }
 
 /// A message shown to the user until dismissed.
@@ -201,6 +234,8 @@ pub enum EditCommand {
         dt_secs: f32,
     },
     SetPointCloud(PointCloudSettings),
+    /// Show or hide the ground-truth ghost.
+    SetShowGroundTruth(bool),
     FillFinished(Box<FillResult>),
     ShowMessage(Message),
     DismissMessage,
@@ -227,6 +262,9 @@ pub struct Document {
     pub fps: f32,
     pub interpolator: String,
     pub model: ModelStatus,
+    /// The imported motion the keys were taken from (FK of every frame), shown as a ghost and
+    /// compared with the fill.
+    pub ground_truth: Option<Arc<GlobalMotion>>,
     pub fill: Fill,
     pub view: View,
     pub message: Option<Message>,
@@ -258,6 +296,7 @@ impl Document {
             fps,
             interpolator: interpolator.to_owned(),
             model,
+            ground_truth: None,
             fill: Fill::default(),
             view: View::default(),
             message: None,
@@ -469,6 +508,7 @@ impl Document {
                 self.view.playing = playing;
             }
             EditCommand::SetLooping(looping) => self.view.looping = looping,
+            EditCommand::SetShowGroundTruth(show) => self.view.show_ground_truth = show,
             EditCommand::SetSpeed(speed) => {
                 self.view.speed = if speed.is_finite() {
                     speed.clamp(0.05, 8.0)
@@ -524,6 +564,11 @@ impl Document {
         self.fill.last_fill_secs = Some(result.secs);
         match result.outcome {
             Ok((clip, global)) => {
+                self.fill.frame_errors_m = self
+                    .ground_truth
+                    .as_deref()
+                    .and_then(|truth| frame_errors(truth, &global))
+                    .map(Arc::new);
                 self.fill.clip = Some(clip);
                 self.fill.global = Some(global);
                 self.fill.error = None;

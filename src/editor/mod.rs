@@ -345,6 +345,16 @@ impl EditorApp {
                 if ui.button("Frame character").clicked() {
                     self.viewport.frame_requested = true;
                 }
+                let mut ghost = self.doc.view.show_ground_truth;
+                if ui
+                    .add_enabled(
+                        self.doc.ground_truth.is_some(),
+                        egui::Checkbox::new(&mut ghost, "Ground-truth ghost"),
+                    )
+                    .changed()
+                {
+                    commands.push(EditCommand::SetShowGroundTruth(ghost));
+                }
             });
             ui.menu_button("Model", |ui| {
                 if ui.button("Adapt to this character…").clicked() {
@@ -570,7 +580,9 @@ fn empty_document() -> Document {
     Document::new("empty".into(), skeleton, keys, 30.0)
 }
 
-/// A document for an imported file: its first clip keyed every 10 frames, or its rest pose.
+/// A document for an imported file: its first clip (resampled to 30 fps when faster, the rate the
+/// learned in-betweener works at) keyed every 10 frames with the clip kept as ground truth, or
+/// its rest pose.
 fn document_from_motion(motion: &backend::Motion) -> Result<Document, String> {
     let skeleton = motion.skeleton.clone();
     let n = skeleton.len();
@@ -578,8 +590,20 @@ fn document_from_motion(motion: &backend::Motion) -> Result<Document, String> {
         .source
         .file_name()
         .map_or("imported".to_owned(), |f| f.to_string_lossy().into_owned());
+    let mut truth = None;
+    let mut note = None;
     let (keys, fps) = if let Some(first) = motion.clips.first() {
-        let clip = &first.clip;
+        let mut clip = first.clip.clone();
+        if clip.fps() > EDIT_FPS + 0.5 {
+            note = Some(format!(
+                "{name}: resampled from {} to {} fps",
+                crate::cli::fmt_fps(clip.fps()),
+                crate::cli::fmt_fps(EDIT_FPS)
+            ));
+            clip = clip.resampled(EDIT_FPS);
+        }
+        let clip = &clip;
+        truth = Some(std::sync::Arc::new(backend::fk_clip(&skeleton, clip)));
         let frames = clip.frames().max(2);
         let mut at: Vec<usize> = (0..clip.frames()).step_by(10).collect();
         if clip.frames() > 1 && at.last() != Some(&(clip.frames() - 1)) {
@@ -613,5 +637,15 @@ fn document_from_motion(motion: &backend::Motion) -> Result<Document, String> {
     };
     let mut doc = Document::new(name, skeleton, keys, fps);
     doc.source = Some(motion.source.clone());
+    doc.ground_truth = truth.filter(|t| t.frames() == doc.frames());
+    if let Some(text) = note {
+        doc.message = Some(Message {
+            is_error: false,
+            text,
+        });
+    }
     Ok(doc)
 }
+
+/// Frame rate imported clips faster than this are resampled to.
+pub const EDIT_FPS: f32 = 30.0;

@@ -12,6 +12,21 @@ use super::document::{Document, EditCommand};
 const PAD_X: f32 = 14.0;
 const RULER_H: f32 = 20.0;
 const STRIP_H: f32 = 10.0;
+/// Height of the per-frame error strip, and the error drawn fully red.
+const ERROR_H: f32 = 6.0;
+const ERROR_FULL_M: f32 = 0.15;
+
+/// Green at 0, yellow halfway, red at [`ERROR_FULL_M`] and above.
+fn error_color(error_m: f32) -> Color32 {
+    let x = (error_m / ERROR_FULL_M).clamp(0.0, 1.0);
+    let (r, g) = if x < 0.5 {
+        (x * 2.0, 1.0)
+    } else {
+        (1.0, 2.0 - 2.0 * x)
+    };
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    Color32::from_rgb((60.0 + 190.0 * r) as u8, (60.0 + 160.0 * g) as u8, 70)
+}
 const TRACK_H: f32 = 30.0;
 const KEY_COLOR: Color32 = Color32::from_rgb(255, 196, 64);
 const FILLED_COLOR: Color32 = Color32::from_rgb(64, 150, 170);
@@ -230,7 +245,13 @@ pub fn track_ui(
     state: &mut TimelineState,
     commands: &mut Vec<EditCommand>,
 ) {
-    let height = RULER_H + STRIP_H + TRACK_H + 6.0;
+    let errors = doc
+        .fill
+        .frame_errors_m
+        .as_deref()
+        .filter(|e| e.len() == doc.frames() && !doc.fill_is_stale());
+    let error_h = if errors.is_some() { ERROR_H + 2.0 } else { 0.0 };
+    let height = RULER_H + STRIP_H + error_h + TRACK_H + 6.0;
     let (rect, response) = ui.allocate_exact_size(
         Vec2::new(ui.available_width(), height),
         Sense::click_and_drag(),
@@ -247,8 +268,12 @@ pub fn track_ui(
         Pos2::new(rect.left(), ruler.bottom() + 2.0),
         Vec2::new(rect.width(), STRIP_H),
     );
-    let track = Rect::from_min_size(
+    let error_strip = Rect::from_min_size(
         Pos2::new(rect.left(), strip.bottom() + 2.0),
+        Vec2::new(rect.width(), ERROR_H),
+    );
+    let track = Rect::from_min_size(
+        Pos2::new(rect.left(), strip.bottom() + 2.0 + error_h),
         Vec2::new(rect.width(), TRACK_H),
     );
     let key_at = |pos: Pos2| -> Option<usize> {
@@ -353,6 +378,40 @@ pub fn track_ui(
             fill_color
         };
         painter.rect_filled(cell, 0.0, c);
+    }
+    // Error against the ground truth, per frame: green (0) to red (ERROR_FULL_M and more).
+    if let Some(errors) = errors {
+        for (f, &e) in errors.iter().enumerate() {
+            let x0 = axis.x(f) - fw * 0.5;
+            let cell = Rect::from_min_max(
+                Pos2::new(x0, error_strip.top()),
+                Pos2::new(x0 + fw, error_strip.bottom()),
+            );
+            painter.rect_filled(cell, 0.0, error_color(e));
+        }
+        let strip_response = ui.interact(
+            error_strip,
+            ui.scope_id().with("error strip"),
+            Sense::hover(),
+        );
+        #[allow(clippy::cast_precision_loss)]
+        let mean = errors.iter().sum::<f32>() / errors.len().max(1) as f32;
+        let worst = errors.iter().copied().fold(0.0_f32, f32::max);
+        let summary = format!(
+            "Error against the ground truth: mean {:.1} cm, worst {:.1} cm",
+            mean * 100.0,
+            worst * 100.0
+        );
+        strip_response.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Label, true, &summary));
+        strip_response.on_hover_ui_at_pointer(|ui| {
+            ui.label(&summary);
+            if let Some(pos) = ui.ctx().pointer_latest_pos() {
+                let f = axis.frame_at(pos.x);
+                if let Some(e) = errors.get(f) {
+                    ui.label(format!("frame {f}: {:.1} cm", e * 100.0));
+                }
+            }
+        });
     }
     // Key diamonds, each with an AccessKit node ("Key at frame N").
     for (f, _) in doc.keys.iter() {

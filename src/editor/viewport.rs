@@ -163,6 +163,9 @@ impl SceneBuilder {
     }
 }
 
+/// The ground-truth ghost: a pale, see-through grey-blue.
+const GHOST_COLOR: [f32; 4] = [0.78, 0.86, 1.0, 0.38];
+
 fn rgba([r, g, b]: [f32; 3], a: f32) -> [f32; 4] {
     [r, g, b, a]
 }
@@ -283,6 +286,28 @@ pub fn build_scene(
                 Shading::Bone,
                 rgba(col, 1.0),
             );
+        }
+    }
+    // The ground truth (the imported motion) as a pale ghost.
+    if doc.view.show_ground_truth
+        && let Some(truth) = doc.ground_truth.as_deref()
+        && truth.num_joints == n
+        && doc.view.playhead < truth.frames()
+    {
+        let p = truth.frame_pos(doc.view.playhead);
+        for j in 1..n {
+            if let Some(parent) = doc.skeleton.parent(j) {
+                s.segment(
+                    p[parent],
+                    p[j],
+                    (w_tail * 0.9, w_tail * 0.7),
+                    Shading::Flat,
+                    GHOST_COLOR,
+                );
+            }
+        }
+        for x in p {
+            s.disc(*x, 0.012 * scale, GHOST_COLOR);
         }
     }
     for (x, g) in points {
