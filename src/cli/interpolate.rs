@@ -31,7 +31,7 @@ pub struct InterpolateArgs {
     #[arg(long)]
     pub resample: Option<f32>,
     /// Use only frames START..START+LEN of the clip (after `--resample`), as `START,LEN`.
-    #[arg(long, value_delimiter = ',', num_args = 2)]
+    #[arg(long, value_delimiter = ',')]
     pub window: Option<Vec<usize>>,
     /// Length of the output in frames (default: the key file's `frames`, or the clip's length).
     #[arg(long)]
@@ -81,6 +81,7 @@ pub fn run(args: &InterpolateArgs) -> anyhow::Result<()> {
             clip = clip.resampled(fps);
         }
         if let Some(w) = &args.window {
+            anyhow::ensure!(w.len() == 2, "--window: expected START,LEN");
             clip = clip
                 .window(w[0], w[1])
                 .with_context(|| format!("--window {},{}", w[0], w[1]))?;

@@ -108,6 +108,12 @@ pub struct Stage2Args {
     /// Ablation: no Rest Pose Augmentation.
     #[arg(long)]
     pub no_rpa: bool,
+    /// Keys per training window, first and last included, as `MIN,MAX` (replacing the preset's).
+    #[arg(long, value_delimiter = ',')]
+    pub keys: Option<Vec<usize>>,
+    /// Peak learning rate (replacing the preset's).
+    #[arg(long)]
+    pub learning_rate: Option<f64>,
     #[command(flatten)]
     pub run: RunArgs,
 }
@@ -459,6 +465,25 @@ fn stage2(args: &Stage2Args, stop: &AtomicBool) -> anyhow::Result<()> {
         config.rpa_gamma_m = 0.0;
         config.preset.push_str("+no-rpa");
     }
+    if let Some(k) = &args.keys {
+        anyhow::ensure!(k.len() == 2, "--keys: expected MIN,MAX");
+        anyhow::ensure!(
+            2 <= k[0] && k[0] <= k[1],
+            "--keys {},{}: expected 2 ≤ MIN ≤ MAX",
+            k[0],
+            k[1]
+        );
+        (config.min_keys, config.max_keys) = (k[0], k[1]);
+        config.preset.push_str(&format!("+keys{}-{}", k[0], k[1]));
+    }
+    if let Some(lr) = args.learning_rate {
+        anyhow::ensure!(
+            lr.is_finite() && lr > 0.0,
+            "--learning-rate {lr}: expected > 0"
+        );
+        config.learning_rate = lr;
+        config.preset.push_str(&format!("+lr{lr}"));
+    }
     let retargeter = Retargeter::load(&args.stage1)
         .with_context(|| format!("loading stage I from {}", args.stage1.display()))?;
     let target = retargeter.target.clone();
@@ -615,6 +640,8 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
             preset: args.preset2.clone(),
             no_foq: false,
             no_rpa: false,
+            keys: None,
+            learning_rate: None,
             run: run_args(dir2.clone(), args.steps2),
         },
         stop,

@@ -13,7 +13,7 @@ use burn::tensor::activation::{gelu, softmax};
 use burn::tensor::{Device, Tensor, TensorData};
 use serde::{Deserialize, Serialize};
 
-use super::window::{input_width, output_width};
+use super::window::{PHASE_FEATURES, input_width, output_width};
 use crate::learn::geometry::int_tensor;
 
 /// Everything that defines an in-betweener and how it is trained.
@@ -297,14 +297,19 @@ pub struct InbetweenInput {
     pub key_mask: Tensor<4>,
     /// `[B, F, output_width]`: the LERP base (added to the output by the Δ variant).
     pub base: Tensor<3>,
+    /// `[B, F, PHASE_FEATURES]`: each frame's place between its keys (read by the Δ variant).
+    pub phase: Tensor<3>,
+    /// `[B, F, 2·input_width]`: the previous and next key's inputs (read by the Δ variant).
+    pub bracket: Tensor<3>,
 }
 
-/// Input width of the model: the key features, and for the Δ variant the LERP base.
+/// Input width of the model: the key features, and for the Δ variant also the LERP base, the
+/// phase between keys and the inputs of the two keys around each frame.
 #[must_use]
 pub fn model_input_width(config: &InbetweenConfig, num_valid: usize) -> usize {
     input_width(num_valid)
         + if config.residual {
-            output_width(num_valid)
+            output_width(num_valid) + PHASE_FEATURES + 2 * input_width(num_valid)
         } else {
             0
         }
@@ -351,7 +356,15 @@ impl Inbetweener {
         let device = input.features.device();
         // The Δ variant also sees the LERP between the keys at every frame.
         let features = if residual {
-            Tensor::cat(vec![input.features, input.base.clone()], 2)
+            Tensor::cat(
+                vec![
+                    input.features,
+                    input.base.clone(),
+                    input.phase,
+                    input.bracket,
+                ],
+                2,
+            )
         } else {
             input.features
         };

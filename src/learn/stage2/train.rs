@@ -113,6 +113,14 @@ pub fn input_tensors(samples: &[WindowSample], device: &Device) -> InbetweenInpu
         features: Tensor::from_data(TensorData::new(cat(&|s| &s.inputs), [b, f, in_w]), device),
         key_mask: Tensor::from_data(TensorData::new(mask, [b, 1, 1, f]), device),
         base: Tensor::from_data(TensorData::new(cat(&|s| &s.base), [b, f, out_w]), device),
+        phase: Tensor::from_data(
+            TensorData::new(cat(&|s| &s.phase), [b, f, super::window::PHASE_FEATURES]),
+            device,
+        ),
+        bracket: Tensor::from_data(
+            TensorData::new(cat(&|s| &s.bracket), [b, f, 2 * in_w]),
+            device,
+        ),
     }
 }
 

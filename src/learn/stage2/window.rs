@@ -28,6 +28,11 @@ pub fn input_width(valid: usize) -> usize {
     JOINT_FEATURES * valid + 1
 }
 
+/// Per-frame position between the surrounding keys, from the keys alone (no absolute frame
+/// index): `s` (0 at the previous key, 1 at the next), `4s(1−s)` (1 mid-gap) and the gap length
+/// in units of 128 frames.
+pub const PHASE_FEATURES: usize = 3;
+
 /// Output width of one frame: root position (3) and one rotation (4) per valid joint.
 #[must_use]
 pub fn output_width(valid: usize) -> usize {
@@ -117,6 +122,10 @@ pub struct WindowSample {
     pub inputs: Vec<f32>,
     /// `frames × output_width`: root and rotation features interpolated between the keys.
     pub base: Vec<f32>,
+    /// `frames × PHASE_FEATURES`: where each frame lies between its keys (see [`PHASE_FEATURES`]).
+    pub phase: Vec<f32>,
+    /// `frames × 2·input_width`: the inputs of the previous and the next key of each frame.
+    pub bracket: Vec<f32>,
     /// Targets (empty unless built for training): `frames × output_width` in the output layout,
     /// `frames × valid × 4` global rotations, `frames × joints × 3` positions.
     pub target: Vec<f32>,
@@ -175,6 +184,8 @@ impl WindowSample {
 
         // The LERP base: root linear, rotation features SLERP, held outside the keys.
         let mut base = vec![0.0_f32; frames * out_w];
+        let mut phase = vec![0.0_f32; frames * PHASE_FEATURES];
+        let mut bracket = vec![0.0_f32; frames * 2 * in_w];
         let mut write_base = |t: usize, root: Vec3, rots: &mut dyn Iterator<Item = Quat>| {
             let row = &mut base[t * out_w..(t + 1) * out_w];
             row[..3].copy_from_slice(&(root - centre).to_array());
@@ -197,6 +208,15 @@ impl WindowSample {
             } else {
                 0.0
             };
+            #[allow(clippy::cast_precision_loss)]
+            phase[t * PHASE_FEATURES..(t + 1) * PHASE_FEATURES].copy_from_slice(&[
+                s,
+                4.0 * s * (1.0 - s),
+                (b - a) as f32 / 128.0,
+            ]);
+            let row = &mut bracket[t * 2 * in_w..(t + 1) * 2 * in_w];
+            row[..in_w].copy_from_slice(&inputs[a * in_w..(a + 1) * in_w]);
+            row[in_w..].copy_from_slice(&inputs[b * in_w..(b + 1) * in_w]);
             let root = motion.root[a].lerp(motion.root[b], s);
             write_base(
                 t,
@@ -238,6 +258,8 @@ impl WindowSample {
             g0,
             inputs,
             base,
+            phase,
+            bracket,
             target,
             target_global,
             target_pos,
@@ -336,6 +358,12 @@ mod tests {
             );
         }
         assert!((s.base[out_w] - (0.1 - s.centre.x)).abs() < 1e-5);
+        // Frame 1 lies a third of the way from key 0 to key 3, and sees both keys' inputs.
+        let p = &s.phase[PHASE_FEATURES..2 * PHASE_FEATURES];
+        assert!((p[0] - 1.0 / 3.0).abs() < 1e-6 && (p[2] - 3.0 / 128.0).abs() < 1e-6);
+        let b = &s.bracket[2 * w..4 * w];
+        assert_eq!(&b[..w], &s.inputs[..w]);
+        assert_eq!(&b[w..], &s.inputs[3 * w..4 * w]);
     }
 
     #[test]
