@@ -27,16 +27,21 @@ pub enum Command {
     Inspect(inspect::InspectArgs),
     /// Convert between BVH and GLB (`.bvh`, `.glb`, `.gltf`).
     Convert(convert::ConvertArgs),
-    /// Fill the frames between keyframes with a baseline interpolator.
+    /// Fill the frames between keyframes with LERP, cubic or a trained PC-MRL model.
     Interpolate(interpolate::InterpolateArgs),
     /// Run the evaluation protocol (METHOD §6) on clips and print L2P, L2Q and NPSS.
     Eval(eval::EvalArgs),
     /// Measure the speed targets: import + FK of a data folder, FK, sampling, evaluation.
     Bench(bench::BenchArgs),
-    /// Train a model (`train stage1`: the point cloud decoder for one target skeleton).
+    /// Train PC-MRL for one target skeleton (`stage1`, `stage2`, or `all`).
     Train(train::TrainArgs),
     /// Move a clip of any skeleton onto a trained model's target skeleton.
     Retarget(retarget::RetargetArgs),
+    /// Open the editor on a file (BVH, GLB, glTF), as File ▸ Open would.
+    Edit {
+        /// The file to open.
+        file: PathBuf,
+    },
 }
 
 /// How to read a motion file (shared by the subcommands that load one).
@@ -57,7 +62,8 @@ pub struct LoadArgs {
 /// Runs one command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
-        None => crate::editor::run(),
+        None => crate::editor::run(None),
+        Some(Command::Edit { file }) => crate::editor::run(Some(file)),
         Some(Command::Inspect(args)) => inspect::run(&args),
         Some(Command::Convert(args)) => convert::run(&args),
         Some(Command::Interpolate(args)) => interpolate::run(&args),

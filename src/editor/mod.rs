@@ -34,7 +34,7 @@ use viewport::ViewportState;
 pub const APP_NAME: &str = "Inbetween";
 
 /// Opens the editor window on the bundled character.
-pub fn run() -> anyhow::Result<()> {
+pub fn run(open: Option<std::path::PathBuf>) -> anyhow::Result<()> {
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
             .with_title(APP_NAME)
@@ -47,7 +47,13 @@ pub fn run() -> anyhow::Result<()> {
     eframe::run_native(
         APP_NAME,
         options,
-        Box::new(|cc| Ok(Box::new(EditorApp::new(cc, Box::new(RfdDialogs))))),
+        Box::new(move |cc| {
+            let mut app = EditorApp::new(cc, Box::new(RfdDialogs));
+            if let Some(path) = &open {
+                app.open_path(path);
+            }
+            Ok(Box::new(app))
+        }),
     )
     .map_err(|e| anyhow::anyhow!("could not open the editor window: {e}"))
 }
