@@ -20,7 +20,7 @@ train() { # name, stage-1 dir, steps, extra flags...
     --steps "$steps" --seed 1 --out "$RUNS/$name" "$@"
 }
 # The models of the main table: the Δ variant (beyond the paper) and the faithful one.
-train s2-delta "$S1" 4500 --preset cpu-delta
+train s2-delta "$S1" 4000 --preset cpu-delta
 train s2-cpu "$S1" 1500 --preset cpu
 "$BIN" eval --clips "$DATA/cmu_daz" --gaps 5,15,30 --windows 64 --seed 1000 \
   --model "pcmrl-delta=$RUNS/s2-delta" --model "pcmrl=$RUNS/s2-cpu" --json "$RUNS/eval_stage2.json" \

@@ -115,7 +115,15 @@ impl Pcmrl {
         let v = rig.valid.len();
         let frames = lerp.frames();
         let foq = self.meta.config.foq;
-        let sample = WindowSample::build(rig, lerp, keys, foq, false);
+        let sample = WindowSample::build(
+            rig,
+            lerp,
+            keys,
+            foq,
+            self.meta.config.canonical_heading,
+            false,
+        );
+        let back = sample.heading.inverse();
         let out = self.model.forward(
             input_tensors(std::slice::from_ref(&sample), &self.device),
             self.meta.config.residual,
@@ -128,7 +136,7 @@ impl Pcmrl {
                 continue; // keys exactly as given
             }
             let row = &out[t * w..(t + 1) * w];
-            motion.root[t] = Vec3::from_slice(&row[..3]) + sample.centre;
+            motion.root[t] = back * Vec3::from_slice(&row[..3]) + sample.centre;
             for j in 0..v {
                 let q = quat_from_wxyz([
                     row[3 + 4 * j],
@@ -136,7 +144,8 @@ impl Pcmrl {
                     row[5 + 4 * j],
                     row[6 + 4 * j],
                 ]);
-                motion.rot[t * v + j] = rotation_from_feature(q, sample.g0[j], foq);
+                motion.rot[t * v + j] =
+                    (back * rotation_from_feature(q, sample.g0[j], foq)).normalize();
             }
         }
         smooth(&mut motion, keys, v, self.meta.config.smoothing_passes);
@@ -369,6 +378,31 @@ mod tests {
                     .all(|q| q.is_finite() && (q.length() - 1.0).abs() < 1e-3)
             );
             assert!(clip.root_positions().iter().all(|p| p.is_finite()));
+        }
+    }
+
+    #[test]
+    fn an_untrained_delta_model_fills_the_root_like_lerp_in_any_heading() {
+        // The Δ variant starts at its base exactly: the root comes back through the window's
+        // turn and centre unchanged (two keys: the root is linear, smoothing keeps it).
+        let skeleton = test_humanoid();
+        let model = untrained(InbetweenConfig {
+            residual: true,
+            canonical_heading: true,
+            ..InbetweenConfig::tiny()
+        });
+        let mut k = keys(&[0, 12]);
+        let n = skeleton.len();
+        let mut turned = Pose {
+            root_pos: Vec3::new(1.0, 0.9, -2.0),
+            rot_local: vec![Quat::IDENTITY; n],
+        };
+        turned.rot_local[0] = Quat::from_rotation_y(2.2);
+        k.insert(0, turned).expect("key");
+        let ours = model.fill(&skeleton, &k, 13, 30.0).expect("fill");
+        let lerp = Lerp.fill(&skeleton, &k, 13, 30.0).expect("lerp");
+        for (a, b) in ours.root_positions().iter().zip(lerp.root_positions()) {
+            assert!(a.distance(*b) < 1e-4, "{a} vs {b}");
         }
     }
 

@@ -45,6 +45,9 @@ pub struct InbetweenConfig {
     pub rpa_gamma_m: f32,
     /// Predict a correction of the LERP between keys (Δ-interpolator) instead of the motion.
     pub residual: bool,
+    /// Turn each window so that its first key faces +Z (and back after): heading-free inputs.
+    #[serde(default)]
+    pub canonical_heading: bool,
     /// Smoothing passes over the non-keys at inference (METHOD: 4).
     pub smoothing_passes: usize,
 }
@@ -72,6 +75,7 @@ impl InbetweenConfig {
             foq: true,
             rpa_gamma_m: 0.05,
             residual: false,
+            canonical_heading: false,
             smoothing_passes: 4,
         }
     }
@@ -93,12 +97,14 @@ impl InbetweenConfig {
         }
     }
 
-    /// [`InbetweenConfig::cpu`] predicting a correction of LERP (beyond the paper).
+    /// [`InbetweenConfig::cpu`] predicting a correction of LERP, in windows turned to face +Z
+    /// (both beyond the paper).
     #[must_use]
     pub fn cpu_delta() -> Self {
         Self {
             preset: "cpu-delta".into(),
             residual: true,
+            canonical_heading: true,
             ..Self::cpu()
         }
     }

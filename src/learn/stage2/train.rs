@@ -85,6 +85,7 @@ impl Stage2Batch {
                 &motion,
                 &keys,
                 config.foq,
+                config.canonical_heading,
                 true,
             ));
         }

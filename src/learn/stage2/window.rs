@@ -114,9 +114,12 @@ pub fn rotation_from_feature(feature: Quat, g0: Quat, foq: bool) -> Quat {
 pub struct WindowSample {
     pub frames: usize,
     pub keys: Vec<bool>,
-    /// Mean root position of the keys: inputs, base and targets are relative to it.
+    /// Mean root position of the keys (world): inputs, base and targets are relative to it.
     pub centre: Vec3,
-    /// First-frame global rotation of each valid joint.
+    /// The turn about +Y from world into the window's frame (identity unless the heading is
+    /// canonical): inputs, base and targets are `heading · (x − centre)`.
+    pub heading: Quat,
+    /// First-frame global rotation of each valid joint, in the window's frame.
     pub g0: Vec<Quat>,
     /// `frames × input_width`.
     pub inputs: Vec<f32>,
@@ -142,14 +145,33 @@ impl WindowSample {
         motion: &RigMotion,
         keys: &[bool],
         foq: bool,
+        canonical_heading: bool,
         with_targets: bool,
     ) -> Self {
         let frames = motion.frames();
         let v = rig.valid.len();
         let key_frames: Vec<usize> = (0..frames).filter(|&t| keys[t]).collect();
         #[allow(clippy::cast_precision_loss)]
-        let centre = key_frames.iter().map(|&t| motion.root[t]).sum::<Vec3>()
+        let world_centre = key_frames.iter().map(|&t| motion.root[t]).sum::<Vec3>()
             / key_frames.len().max(1) as f32;
+        // Everything below is relative to the keys' mean root position and, with
+        // `canonical_heading`, turned so that the first key faces +Z.
+        let heading = if canonical_heading && v > 0 {
+            let forward = motion.rot[0] * Vec3::Z;
+            Quat::from_rotation_y(-forward.x.atan2(forward.z))
+        } else {
+            Quat::IDENTITY
+        };
+        let canon = RigMotion {
+            root: motion
+                .root
+                .iter()
+                .map(|&p| heading * (p - world_centre))
+                .collect(),
+            rot: motion.rot.iter().map(|&q| heading * q).collect(),
+        };
+        let motion = &canon;
+        let centre = Vec3::ZERO;
         let g0: Vec<Quat> = motion.rot[..v].to_vec();
         let feature = |t: usize, j: usize| rotation_feature(motion.rot[t * v + j], g0[j], foq);
 
@@ -254,7 +276,8 @@ impl WindowSample {
         Self {
             frames,
             keys: keys.to_vec(),
-            centre,
+            centre: world_centre,
+            heading,
             g0,
             inputs,
             base,
@@ -338,7 +361,7 @@ mod tests {
         let rig = &target.rig;
         let m = motion(rig, 9);
         let keys = [true, false, false, true, false, false, false, false, true];
-        let s = WindowSample::build(rig, &m, &keys, true, true);
+        let s = WindowSample::build(rig, &m, &keys, true, false, true);
         let w = input_width(rig.valid.len());
         assert!(s.inputs[w..3 * w].iter().all(|&x| x == 0.0));
         assert!((s.inputs[3 * w + w - 1] - 1.0).abs() < 1e-6);
@@ -364,6 +387,41 @@ mod tests {
         let b = &s.bracket[2 * w..4 * w];
         assert_eq!(&b[..w], &s.inputs[..w]);
         assert_eq!(&b[w..], &s.inputs[3 * w..4 * w]);
+    }
+
+    #[test]
+    fn a_canonical_heading_makes_inputs_independent_of_the_turn_and_place() {
+        let target = Target::new(test_humanoid()).expect("target");
+        let rig = &target.rig;
+        let m = motion(rig, 9);
+        let turn = Quat::from_rotation_y(1.3);
+        let moved = RigMotion {
+            root: m
+                .root
+                .iter()
+                .map(|&p| turn * p + Vec3::new(2.0, 0.0, -1.0))
+                .collect(),
+            rot: m.rot.iter().map(|&q| turn * q).collect(),
+        };
+        let keys = [true, false, true, false, false, true, false, false, true];
+        let a = WindowSample::build(rig, &m, &keys, true, true, true);
+        let b = WindowSample::build(rig, &moved, &keys, true, true, true);
+        for (x, y) in a
+            .inputs
+            .iter()
+            .zip(&b.inputs)
+            .chain(a.target.iter().zip(&b.target))
+        {
+            assert!((x - y).abs() < 1e-4, "{x} vs {y}");
+        }
+        // Without it, the turn shows in the inputs.
+        let c = WindowSample::build(rig, &moved, &keys, true, false, true);
+        assert!(
+            a.inputs
+                .iter()
+                .zip(&c.inputs)
+                .any(|(x, y)| (x - y).abs() > 1e-2)
+        );
     }
 
     #[test]
