@@ -422,23 +422,37 @@ fn loss_plot(ui: &mut egui::Ui, losses: &[(usize, f32)]) {
             rect.bottom() - 4.0 - (y - lo) / (hi - lo) * (rect.height() - 18.0),
         )
     };
-    // At most ~400 segments on screen.
+    // At most ~400 segments on screen: every step faintly, and its moving average on top.
     let stride = (points.len() / 400).max(1);
-    let line: Vec<egui::Pos2> = points
+    let raw: Vec<egui::Pos2> = points
         .iter()
         .step_by(stride)
         .map(|&p| to_screen(p))
         .collect();
     painter.add(egui::Shape::line(
-        line,
-        Stroke::new(1.5, Color32::from_rgb(120, 190, 255)),
+        raw,
+        Stroke::new(1.0, Color32::from_rgba_unmultiplied(120, 190, 255, 70)),
+    ));
+    let mut average = points[0].1;
+    let smooth: Vec<egui::Pos2> = points
+        .iter()
+        .map(|&(x, y)| {
+            average = 0.95 * average + 0.05 * y;
+            (x, average)
+        })
+        .step_by(stride)
+        .map(to_screen)
+        .collect();
+    painter.add(egui::Shape::line(
+        smooth,
+        Stroke::new(2.0, Color32::from_rgb(120, 190, 255)),
     ));
     painter.text(
         rect.left_top() + egui::vec2(6.0, 3.0),
         egui::Align2::LEFT_TOP,
         format!(
-            "loss {:.4} (log scale, {:.4} to {:.4})",
-            10f32.powf(points[points.len() - 1].1),
+            "loss {:.4} (moving average; log scale, {:.4} to {:.4})",
+            10f32.powf(average),
             10f32.powf(lo),
             10f32.powf(hi)
         ),
