@@ -26,23 +26,26 @@ train s2-cpu "$S1" 1500 --preset cpu
   --model "pcmrl-delta=$RUNS/s2-delta" --model "pcmrl=$RUNS/s2-cpu" --json "$RUNS/eval_stage2.json" \
   | tee "$RUNS/eval_stage2.txt"
 
-# Ablations, 600 steps each (stage I for K = 2 / 8 retrained for 600 steps too).
+# Ablations, 600 steps each.
 train abl-full "$S1" 600 --preset cpu-delta
 train abl-no-foq "$S1" 600 --preset cpu-delta --no-foq
 train abl-no-rpa "$S1" 600 --preset cpu-delta --no-rpa
-for k in 2 8; do
-  [ -n "${SKIP_TRAIN:-}" ] || "$BIN" train stage1 --source "$DATA/bandai" --target "$DATA/cmu_daz/02_01.bvh" \
-    --preset cpu --k-neighbours $k --steps 600 --seed 1 --out "$RUNS/abl-s1-k$k"
-  train abl-k$k "$RUNS/abl-s1-k$k" 600 --preset cpu-delta
-done
-"$BIN" eval --clips "$DATA/cmu_daz" --gaps 5,15,30 --windows 64 --seed 1000 \
-  --model "full=$RUNS/abl-full" --model "no-FOQ=$RUNS/abl-no-foq" --model "no-RPA=$RUNS/abl-no-rpa" \
-  --model "K=2=$RUNS/abl-k2" --model "K=8=$RUNS/abl-k8" --method lerp,pcmrl \
-  | tee "$RUNS/eval_ablation.txt"
+MODELS=(--model "full=$RUNS/abl-full" --model "no-FOQ=$RUNS/abl-no-foq" --model "no-RPA=$RUNS/abl-no-rpa")
+# K = 2 vs 8 needs stage I retrained twice (about 25 more minutes here): WITH_K=1 adds it.
+if [ -n "${WITH_K:-}" ]; then
+  for k in 2 8; do
+    [ -n "${SKIP_TRAIN:-}" ] || "$BIN" train stage1 --source "$DATA/bandai" --target "$DATA/cmu_daz/02_01.bvh" \
+      --preset cpu --k-neighbours $k --steps 600 --seed 1 --out "$RUNS/abl-s1-k$k"
+    train abl-k$k "$RUNS/abl-s1-k$k" 600 --preset cpu-delta
+    MODELS+=(--model "K$k=$RUNS/abl-k$k")
+  done
+fi
+"$BIN" eval --clips "$DATA/cmu_daz" --gaps 5,15,30 --windows 64 --seed 1000 --method lerp,pcmrl \
+  "${MODELS[@]}" | tee "$RUNS/eval_ablation.txt"
 
 # One window: keys every 30 frames, LERP, ours, ground truth.
 CLIP=${CLIP:-$DATA/cmu_daz/07_05.bvh}
-START=${START:-0}
+START=${START:-20}
 for m in lerp pcmrl; do
   "$BIN" interpolate "$CLIP" --resample 30 --window "$START",128 --every 30 --method $m \
     --model "$RUNS/s2-delta" -o "$RUNS/window_$m.bvh"
