@@ -189,6 +189,7 @@ fn export_bvh_then_import_it_back() {
     h.get_by_label("File").click();
     h.run_steps(2);
     h.get_by_label("Open…").click();
+    h.run_steps(2);
     settle(&mut h);
     let doc = &h.state().doc;
     assert!(
@@ -200,11 +201,14 @@ fn export_bvh_then_import_it_back() {
     assert_eq!(doc.frames(), frames);
     // The imported motion is the ground truth: a ghost, and a per-frame error of the fill.
     assert!(doc.ground_truth.is_some());
-    let errors = doc
-        .fill
-        .frame_errors_m
-        .clone()
-        .expect("errors against the ground truth");
+    let errors = doc.fill.frame_errors_m.clone().unwrap_or_else(|| {
+        panic!(
+            "errors against the ground truth: {:?} {:?} stale {}",
+            doc.fill.method,
+            doc.fill.error,
+            doc.fill_is_stale()
+        )
+    });
     assert_eq!(errors.len(), frames);
     assert!(errors.iter().all(|e| e.is_finite() && *e >= 0.0));
     h.run_steps(2);
