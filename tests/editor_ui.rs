@@ -352,3 +352,31 @@ fn adapt_screenshot() {
     }
     let _ = std::fs::remove_dir_all(&store);
 }
+
+#[test]
+fn point_cloud_shows_its_distance_histogram_and_sigma_changes_it() {
+    let mut h = harness();
+    h.get_by_label("Show point cloud").click();
+    h.run_steps(3);
+    assert!(h.state().doc.view.point_cloud.visible);
+    let before = h.state().doc.view.point_cloud.sigma_m;
+    assert!(
+        h.query_by_label_contains("Distance to bone: mean")
+            .is_some()
+    );
+    h.get_by_role_and_label(egui::accesskit::Role::Slider, "σ")
+        .focus();
+    h.run_steps(1);
+    for _ in 0..5 {
+        h.key_press(Key::ArrowRight);
+        h.run_steps(1);
+    }
+    let after = h.state().doc.view.point_cloud.sigma_m;
+    assert!(after > before, "σ {before} → {after}");
+    h.run_steps(3);
+    let label = format!("(σ = {:.1} cm)", after * 100.0);
+    assert!(
+        h.query_by_label_contains(&label).is_some(),
+        "the histogram follows σ: {label}"
+    );
+}

@@ -26,6 +26,8 @@ pub struct PointCloudSettings {
     pub sigma_m: f32,
     pub num_points: usize,
     pub seed: u64,
+    /// Frames of trail behind each point (0: none).
+    pub trail_frames: usize,
 }
 
 impl Default for PointCloudSettings {
@@ -35,6 +37,7 @@ impl Default for PointCloudSettings {
             sigma_m: 0.05,
             num_points: 1024,
             seed: 1,
+            trail_frames: 6,
         }
     }
 }

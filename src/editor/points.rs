@@ -18,8 +18,13 @@ pub struct PointCache {
 }
 
 impl PointCache {
-    /// World positions and groups of the cloud in this frame (empty when hidden).
-    pub fn frame_points(&mut self, doc: &Document, pose: &FramePose) -> Vec<(Vec3, BodyGroup)> {
+    /// World positions, groups and opacities of the cloud in this frame, then of its trail (the
+    /// same points in the previous `trail_frames` frames of the fill, fading); empty when hidden.
+    pub fn frame_points(
+        &mut self,
+        doc: &Document,
+        pose: &FramePose,
+    ) -> Vec<(Vec3, BodyGroup, f32)> {
         let settings = doc.view.point_cloud;
         let Some(anatomy) = doc.anatomy.as_deref() else {
             return Vec::new();
@@ -47,7 +52,49 @@ impl PointCache {
         if sample_frame(&pose.pos, &pose.rot, anatomy, draws, &mut out).is_err() {
             return Vec::new();
         }
-        out.into_iter().zip(draws.group.iter().copied()).collect()
+        let mut points: Vec<(Vec3, BodyGroup, f32)> = out
+            .iter()
+            .zip(draws.group.iter().copied())
+            .map(|(&p, g)| (p, g, 1.0))
+            .collect();
+        // The trail: where the same points were in the frames before (they stick to their bones).
+        let frame = doc.view.playhead;
+        if let Some(global) = doc.fill.global.as_deref()
+            && global.num_joints == doc.skeleton.len()
+            && frame < global.frames()
+        {
+            let back = settings.trail_frames.min(frame);
+            for age in 1..=back {
+                let f = frame - age;
+                if sample_frame(
+                    global.frame_pos(f),
+                    global.frame_rot(f),
+                    anatomy,
+                    draws,
+                    &mut out,
+                )
+                .is_ok()
+                {
+                    #[allow(clippy::cast_precision_loss)]
+                    let alpha = 0.55 * (1.0 - age as f32 / (back + 1) as f32);
+                    points.extend(
+                        out.iter()
+                            .zip(draws.group.iter().copied())
+                            .map(|(&p, g)| (p, g, alpha)),
+                    );
+                }
+            }
+        }
+        points
+    }
+
+    /// Each point's distance from its bone (|σ offset|), metres, for the histogram.
+    #[must_use]
+    pub fn distances_m(&self) -> Vec<f32> {
+        match &self.draws {
+            Some(Ok(d)) => d.offset_m.iter().map(|e| e.length()).collect(),
+            _ => Vec::new(),
+        }
     }
 
     fn error(&self) -> Option<&str> {
@@ -96,6 +143,14 @@ pub fn point_cloud_ui(
             ui.add(egui::DragValue::new(&mut s.seed))
                 .labelled_by(label.id);
             ui.end_row();
+            let label = ui.label("Trail");
+            ui.add(
+                egui::DragValue::new(&mut s.trail_frames)
+                    .range(0..=30)
+                    .suffix(" frames"),
+            )
+            .labelled_by(label.id);
+            ui.end_row();
         });
     if s != before {
         commands.push(EditCommand::SetPointCloud(s));
@@ -109,7 +164,64 @@ pub fn point_cloud_ui(
             ui.colored_label(c, format!("{g:?}"));
         }
     });
+    if s.visible {
+        distance_histogram(ui, &cache.distances_m(), s.sigma_m);
+    }
     if let Some(e) = cache.error() {
         ui.colored_label(egui::Color32::from_rgb(240, 110, 100), e);
     }
+}
+
+/// A small histogram of the points' distances from their bones (0 to 3σ, 15 bins).
+fn distance_histogram(ui: &mut egui::Ui, distances: &[f32], sigma_m: f32) {
+    if distances.is_empty() {
+        return;
+    }
+    const BINS: usize = 15;
+    let top = (3.0 * sigma_m).max(1e-4);
+    let mut counts = [0usize; BINS];
+    for &d in distances {
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        let b = ((d / top) * BINS as f32) as usize;
+        counts[b.min(BINS - 1)] += 1;
+    }
+    let most = counts.iter().copied().max().unwrap_or(1).max(1);
+    #[allow(clippy::cast_precision_loss)]
+    let mean = distances.iter().sum::<f32>() / distances.len() as f32;
+    let summary = format!(
+        "Distance to bone: mean {:.1} cm (σ = {:.1} cm)",
+        mean * 100.0,
+        sigma_m * 100.0
+    );
+    ui.label(egui::RichText::new(&summary).small());
+    let (rect, response) =
+        ui.allocate_exact_size(egui::vec2(ui.available_width(), 42.0), egui::Sense::hover());
+    response.widget_info(|| {
+        egui::WidgetInfo::labeled(egui::Role::Image, true, "Point distance histogram")
+    });
+    let painter = ui.painter_at(rect);
+    painter.rect_filled(rect, 2.0, ui.visuals().extreme_bg_color);
+    #[allow(clippy::cast_precision_loss)]
+    let w = rect.width() / BINS as f32;
+    for (i, &c) in counts.iter().enumerate() {
+        #[allow(clippy::cast_precision_loss)]
+        let h = (rect.height() - 4.0) * c as f32 / most as f32;
+        #[allow(clippy::cast_precision_loss)]
+        let x = rect.left() + i as f32 * w;
+        painter.rect_filled(
+            egui::Rect::from_min_max(
+                egui::pos2(x + 1.0, rect.bottom() - 2.0 - h),
+                egui::pos2(x + w - 1.0, rect.bottom() - 2.0),
+            ),
+            1.0,
+            egui::Color32::from_rgb(120, 170, 230),
+        );
+    }
+    painter.text(
+        rect.right_top() + egui::vec2(-4.0, 2.0),
+        egui::Align2::RIGHT_TOP,
+        format!("0 to {:.0} cm", top * 100.0),
+        egui::FontId::proportional(10.0),
+        ui.visuals().weak_text_color(),
+    );
 }

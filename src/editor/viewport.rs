@@ -176,7 +176,7 @@ pub fn build_scene(
     doc: &Document,
     camera: &OrbitCamera,
     pose: &FramePose,
-    points: &[(Vec3, BodyGroup)],
+    points: &[(Vec3, BodyGroup, f32)],
 ) -> Vec<Vertex> {
     let (right, up) = camera.right_up();
     let mut s = SceneBuilder {
@@ -310,8 +310,10 @@ pub fn build_scene(
             s.disc(*x, 0.012 * scale, GHOST_COLOR);
         }
     }
-    for (x, g) in points {
-        s.disc(*x, 0.0075 * scale, rgba(group_color(Some(*g)), 1.0));
+    // Trails first (fainter, smaller), so the current points draw over them.
+    for (x, g, alpha) in points.iter().rev() {
+        let r = if *alpha < 1.0 { 0.005 } else { 0.0075 } * scale;
+        s.disc(*x, r, rgba(group_color(Some(*g)), *alpha));
     }
     for j in 0..n {
         let selected = doc.view.selected_joint == Some(j);
@@ -332,7 +334,7 @@ pub fn viewport_ui(
     state: &mut ViewportState,
     gpu: bool,
     pose: &FramePose,
-    points: &[(Vec3, BodyGroup)],
+    points: &[(Vec3, BodyGroup, f32)],
     commands: &mut Vec<EditCommand>,
 ) {
     let rect = ui.available_rect_before_wrap();
@@ -449,7 +451,7 @@ mod tests {
         let pose = FramePose::of_document(&doc);
         let empty = build_scene(&doc, &cam, &pose, &[]);
         assert_eq!(empty.len() % 6, 0, "whole quads");
-        let with_points = build_scene(&doc, &cam, &pose, &[(Vec3::ONE, BodyGroup::LeftArm)]);
+        let with_points = build_scene(&doc, &cam, &pose, &[(Vec3::ONE, BodyGroup::LeftArm, 1.0)]);
         assert_eq!(with_points.len(), empty.len() + 6);
         assert!(
             empty
