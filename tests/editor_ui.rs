@@ -380,3 +380,28 @@ fn point_cloud_shows_its_distance_histogram_and_sigma_changes_it() {
         "the histogram follows σ: {label}"
     );
 }
+
+#[test]
+fn copy_a_key_and_paste_it_at_the_playhead() {
+    let mut h = harness();
+    let first = key_frames(&h)[1];
+    h.get_by_label(&format!("Key at frame {first}")).click();
+    h.run_steps(2);
+    assert_eq!(h.state().doc.view.selected_key, Some(first));
+    h.key_press_modifiers(Modifiers::COMMAND, Key::C);
+    h.run_steps(1);
+    for _ in 0..3 {
+        h.key_press(Key::ArrowRight);
+        h.run_steps(1);
+    }
+    let at = h.state().doc.view.playhead;
+    assert!(!key_frames(&h).contains(&at));
+    h.key_press_modifiers(Modifiers::COMMAND, Key::V);
+    h.run_steps(2);
+    let doc = &h.state().doc;
+    assert!(doc.keys.contains(at), "pasted at the playhead {at}");
+    assert_eq!(doc.keys.get(at), doc.keys.get(first), "the same pose");
+    h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+    h.run_steps(2);
+    assert!(!key_frames(&h).contains(&at), "one undo removes the paste");
+}

@@ -134,6 +134,10 @@ pub struct View {
     pub point_cloud: PointCloudSettings,
     /// Draw the ground truth (when there is one) as a ghost.
     pub show_ground_truth: bool,
+    /// Onion skin: ghosts of the keys before and after the playhead.
+    pub onion_skin: bool,
+    /// The key pose copied with Ctrl+C, pasted at the playhead with Ctrl+V.
+    pub clipboard: Option<Pose>,
 }
 
 impl Default for View {
@@ -148,6 +152,8 @@ impl Default for View {
             selected_joint: None,
             point_cloud: PointCloudSettings::default(),
             show_ground_truth: true,
+            onion_skin: true,
+            clipboard: None,
         }
     }
 }
@@ -239,6 +245,12 @@ pub enum EditCommand {
     SetPointCloud(PointCloudSettings),
     /// Show or hide the ground-truth ghost.
     SetShowGroundTruth(bool),
+    /// Show or hide the onion skin (previous and next key).
+    SetOnionSkin(bool),
+    /// Copy the selected key's pose (or the pose on screen).
+    CopyPose,
+    /// Key the copied pose at the playhead.
+    PastePose,
     FillFinished(Box<FillResult>),
     ShowMessage(Message),
     DismissMessage,
@@ -512,6 +524,28 @@ impl Document {
             }
             EditCommand::SetLooping(looping) => self.view.looping = looping,
             EditCommand::SetShowGroundTruth(show) => self.view.show_ground_truth = show,
+            EditCommand::SetOnionSkin(show) => self.view.onion_skin = show,
+            EditCommand::CopyPose => {
+                let frame = self.view.selected_key.unwrap_or(self.view.playhead);
+                self.view.clipboard = Some(
+                    self.keys
+                        .get(frame)
+                        .cloned()
+                        .unwrap_or_else(|| self.pose_at(frame)),
+                );
+            }
+            EditCommand::PastePose => {
+                let Some(pose) = self.view.clipboard.clone() else {
+                    return Err("nothing copied yet: select a key and press Ctrl+C".into());
+                };
+                let frame = self.view.playhead;
+                self.edit_keys("Paste key", |keys| {
+                    keys.insert(frame, pose)
+                        .map(|_| ())
+                        .map_err(|e| e.to_string())
+                })?;
+                self.view.selected_key = Some(frame);
+            }
             EditCommand::SetSpeed(speed) => {
                 self.view.speed = if speed.is_finite() {
                     speed.clamp(0.05, 8.0)

@@ -260,6 +260,22 @@ impl EditorApp {
         if ctx.egui_wants_keyboard_input() {
             return;
         }
+        // Ctrl+C / Ctrl+V copy the selected key's pose and key it at the playhead (the window
+        // system may deliver them as copy/paste events rather than keys).
+        let copy = KeyboardShortcut::new(Modifiers::COMMAND, Key::C);
+        let paste = KeyboardShortcut::new(Modifiers::COMMAND, Key::V);
+        ctx.input_mut(|i| {
+            let copied = i.consume_shortcut(&copy)
+                || i.events.iter().any(|e| matches!(e, egui::Event::Copy));
+            let pasted = i.consume_shortcut(&paste)
+                || i.events.iter().any(|e| matches!(e, egui::Event::Paste(_)));
+            if copied {
+                commands.push(EditCommand::CopyPose);
+            }
+            if pasted {
+                commands.push(EditCommand::PastePose);
+            }
+        });
         let doc = &self.doc;
         let mut frame_character = false;
         ctx.input_mut(|i| {
@@ -350,6 +366,13 @@ impl EditorApp {
             ui.menu_button("View", |ui| {
                 if ui.button("Frame character").clicked() {
                     self.viewport.frame_requested = true;
+                }
+                let mut onion = self.doc.view.onion_skin;
+                if ui
+                    .checkbox(&mut onion, "Onion skin (previous and next key)")
+                    .changed()
+                {
+                    commands.push(EditCommand::SetOnionSkin(onion));
                 }
                 let mut ghost = self.doc.view.show_ground_truth;
                 if ui

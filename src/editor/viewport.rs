@@ -163,6 +163,10 @@ impl SceneBuilder {
     }
 }
 
+/// Onion-skin ghosts of the previous (warm) and next (cool) key.
+const ONION_BEFORE: [f32; 4] = [1.0, 0.62, 0.35, 0.30];
+const ONION_AFTER: [f32; 4] = [0.45, 0.85, 1.0, 0.30];
+
 /// The ground-truth ghost: a pale, see-through grey-blue.
 const GHOST_COLOR: [f32; 4] = [0.78, 0.86, 1.0, 0.38];
 
@@ -286,6 +290,27 @@ pub fn build_scene(
                 Shading::Bone,
                 rgba(col, 1.0),
             );
+        }
+    }
+    // Onion skin: the keys before and after the playhead, warm behind and cool ahead.
+    if doc.view.onion_skin {
+        let t = doc.view.playhead;
+        let before = doc.keys.iter().filter(|(f, _)| *f < t).last();
+        let after = doc.keys.iter().find(|(f, _)| *f > t);
+        for (key, color) in [(before, ONION_BEFORE), (after, ONION_AFTER)] {
+            let Some((_, pose)) = key else { continue };
+            let (p, _) = fk_local_frame(&doc.skeleton, pose);
+            for j in 1..n.min(p.len()) {
+                if let Some(parent) = doc.skeleton.parent(j) {
+                    s.segment(
+                        p[parent],
+                        p[j],
+                        (w_tail * 0.8, w_tail * 0.6),
+                        Shading::Flat,
+                        color,
+                    );
+                }
+            }
         }
     }
     // The ground truth (the imported motion) as a pale ghost.
