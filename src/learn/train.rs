@@ -450,26 +450,44 @@ pub fn load_weights<M: ModuleSnapshot>(model: &mut M, path: &Path) -> Result<(),
 }
 
 pub fn write_meta(dir: &Path, meta: &ModelMeta) -> Result<(), ModelError> {
-    let path = dir.join(META_FILE);
-    let text = serde_json::to_string_pretty(meta).map_err(|e| io_err(&path, &e))?;
-    crate::io::write_atomic(&path, text.as_bytes()).map_err(|e| io_err(&path, &e))
+    write_json(&dir.join(META_FILE), meta)
 }
 
-/// Reads a model's metadata; with `target`, refuses a model trained for another skeleton.
+/// Reads a model's metadata (any skeleton).
 pub fn read_meta_any(dir: &Path) -> Result<ModelMeta, ModelError> {
-    let path = dir.join(META_FILE);
-    let text = std::fs::read_to_string(&path).map_err(|e| io_err(&path, &e))?;
-    let meta: ModelMeta = serde_json::from_str(&text).map_err(|e| ModelError::BadMetadata {
-        path: path.clone(),
+    let (meta, path): (ModelMeta, _) = read_json(&dir.join(META_FILE))?;
+    check_format(&path, &meta.format, META_FORMAT)?;
+    Ok(meta)
+}
+
+/// Writes a model's JSON metadata atomically.
+pub(crate) fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<(), ModelError> {
+    let text = serde_json::to_string_pretty(value).map_err(|e| io_err(path, &e))?;
+    crate::io::write_atomic(path, text.as_bytes()).map_err(|e| io_err(path, &e))
+}
+
+/// Reads a model's JSON metadata (and gives its path back for messages).
+pub(crate) fn read_json<T: serde::de::DeserializeOwned>(
+    path: &Path,
+) -> Result<(T, PathBuf), ModelError> {
+    let text = std::fs::read_to_string(path).map_err(|e| io_err(path, &e))?;
+    let value = serde_json::from_str(&text).map_err(|e| ModelError::BadMetadata {
+        path: path.to_path_buf(),
         what: e.to_string(),
     })?;
-    if meta.format != META_FORMAT {
-        return Err(ModelError::BadMetadata {
-            path,
-            what: format!("format `{}`, expected `{META_FORMAT}`", meta.format),
-        });
+    Ok((value, path.to_path_buf()))
+}
+
+/// Refuses metadata of another kind of model (`format` is the file's, `expected` ours).
+pub(crate) fn check_format(path: &Path, format: &str, expected: &str) -> Result<(), ModelError> {
+    if format == expected {
+        Ok(())
+    } else {
+        Err(ModelError::BadMetadata {
+            path: path.to_path_buf(),
+            what: format!("format `{format}`, expected `{expected}`"),
+        })
     }
-    Ok(meta)
 }
 
 /// Reads a model's metadata and checks that it was trained for `target`.

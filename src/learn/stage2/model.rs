@@ -146,17 +146,12 @@ impl InbetweenConfig {
     /// Linear warm-up, then linear decay to zero at `total_steps` (as stage I).
     #[must_use]
     pub fn learning_rate_at(&self, step: usize, total_steps: usize) -> f64 {
-        #[allow(clippy::cast_precision_loss)]
-        let (s, w, n) = (
-            step as f64,
-            self.warmup_steps.max(1) as f64,
-            total_steps.max(1) as f64,
-        );
-        if s < w {
-            self.learning_rate * (s + 1.0) / w
-        } else {
-            self.learning_rate * ((n - s) / (n - w).max(1.0)).clamp(0.0, 1.0)
-        }
+        crate::learn::model::warmup_then_decay(
+            self.learning_rate,
+            self.warmup_steps,
+            step,
+            total_steps,
+        )
     }
 }
 

@@ -17,7 +17,10 @@ use super::window::{WindowSample, augmented_window, output_width, random_keys};
 use crate::core::kinematics::GlobalMotion;
 use crate::core::rpa::RpaError;
 use crate::learn::geometry::{quat_mul, quat_normalize, quat_to_wxyz};
-use crate::learn::train::{ModelError, SkeletonRecord, Target, io_err, load_weights, save_weights};
+use crate::learn::train::{
+    ModelError, SkeletonRecord, Target, check_format, io_err, load_weights, read_json,
+    save_weights, write_json,
+};
 
 pub const META_FORMAT: &str = "inbetween-stage2-v1";
 pub const META_FILE: &str = "model.json";
@@ -218,25 +221,13 @@ pub struct Stage2Meta {
 }
 
 pub fn write_meta(dir: &Path, meta: &Stage2Meta) -> Result<(), ModelError> {
-    let path = dir.join(META_FILE);
-    let text = serde_json::to_string_pretty(meta).map_err(|e| io_err(&path, &e))?;
-    crate::io::write_atomic(&path, text.as_bytes()).map_err(|e| io_err(&path, &e))
+    write_json(&dir.join(META_FILE), meta)
 }
 
 /// Reads a stage-II model's metadata (any skeleton).
 pub fn read_meta(dir: &Path) -> Result<Stage2Meta, ModelError> {
-    let path = dir.join(META_FILE);
-    let text = std::fs::read_to_string(&path).map_err(|e| io_err(&path, &e))?;
-    let meta: Stage2Meta = serde_json::from_str(&text).map_err(|e| ModelError::BadMetadata {
-        path: path.clone(),
-        what: e.to_string(),
-    })?;
-    if meta.format != META_FORMAT {
-        return Err(ModelError::BadMetadata {
-            path,
-            what: format!("format `{}`, expected `{META_FORMAT}`", meta.format),
-        });
-    }
+    let (meta, path): (Stage2Meta, _) = read_json(&dir.join(META_FILE))?;
+    check_format(&path, &meta.format, META_FORMAT)?;
     Ok(meta)
 }
 
