@@ -405,3 +405,23 @@ fn copy_a_key_and_paste_it_at_the_playhead() {
     h.run_steps(2);
     assert!(!key_frames(&h).contains(&at), "one undo removes the paste");
 }
+
+#[test]
+fn the_a_b_view_overlays_lerp_on_the_same_keys() {
+    let mut h = harness();
+    h.get_by_label("View").click();
+    h.run_steps(2);
+    h.get_by_label("Compare with LERP (A/B overlay)").click();
+    h.run_steps(2);
+    assert!(h.state().doc.view.compare_lerp);
+    let doc = &h.state().doc;
+    if doc.fill.method == "lerp" {
+        assert!(
+            doc.fill.lerp_global.is_none(),
+            "nothing to compare LERP with"
+        );
+    } else {
+        let lerp = doc.fill.lerp_global.clone().expect("LERP of the same keys");
+        assert_eq!(lerp.frames(), doc.frames());
+    }
+}

@@ -136,6 +136,8 @@ pub struct View {
     pub show_ground_truth: bool,
     /// Onion skin: ghosts of the keys before and after the playhead.
     pub onion_skin: bool,
+    /// A/B: LERP on the same keys overlaid on the fill.
+    pub compare_lerp: bool,
     /// The key pose copied with Ctrl+C, pasted at the playhead with Ctrl+V.
     pub clipboard: Option<Pose>,
 }
@@ -153,6 +155,7 @@ impl Default for View {
             point_cloud: PointCloudSettings::default(),
             show_ground_truth: true,
             onion_skin: true,
+            compare_lerp: false,
             clipboard: None,
         }
     }
@@ -172,6 +175,8 @@ pub struct Fill {
     /// Mean joint position error of each frame against the ground truth, metres (when the
     /// document has one of the same length).
     pub frame_errors_m: Option<Arc<Vec<f32>>>,
+    /// FK of LERP on the same keys (for the A/B overlay; `None` when the fill is LERP).
+    pub lerp_global: Option<Arc<GlobalMotion>>,
 }
 
 /// Mean over joints of the distance between `fill` and `truth`, per frame; `None` when their
@@ -247,6 +252,8 @@ pub enum EditCommand {
     SetShowGroundTruth(bool),
     /// Show or hide the onion skin (previous and next key).
     SetOnionSkin(bool),
+    /// Overlay LERP on the same keys (A/B).
+    SetCompareLerp(bool),
     /// Copy the selected key's pose (or the pose on screen).
     CopyPose,
     /// Key the copied pose at the playhead.
@@ -525,6 +532,7 @@ impl Document {
             EditCommand::SetLooping(looping) => self.view.looping = looping,
             EditCommand::SetShowGroundTruth(show) => self.view.show_ground_truth = show,
             EditCommand::SetOnionSkin(show) => self.view.onion_skin = show,
+            EditCommand::SetCompareLerp(show) => self.view.compare_lerp = show,
             EditCommand::CopyPose => {
                 let frame = self.view.selected_key.unwrap_or(self.view.playhead);
                 self.view.clipboard = Some(
@@ -599,6 +607,7 @@ impl Document {
         self.fill.revision = result.revision;
         self.fill.method = result.method;
         self.fill.last_fill_secs = Some(result.secs);
+        self.fill.lerp_global = result.lerp;
         match result.outcome {
             Ok((clip, global)) => {
                 self.fill.frame_errors_m = self
@@ -761,6 +770,7 @@ mod tests {
             method: "cubic".into(),
             secs: 0.001,
             outcome: Err("x".into()),
+            lerp: None,
         };
         d.apply(EditCommand::FillFinished(Box::new(mk(5))));
         d.apply(EditCommand::FillFinished(Box::new(mk(3))));

@@ -36,6 +36,8 @@ pub struct FillResult {
     /// Wall-clock time of the fill and its FK.
     pub secs: f32,
     pub outcome: FillOutcome,
+    /// FK of the LERP fill of the same keys, for the A/B overlay (when the method is not LERP).
+    pub lerp: Option<Arc<GlobalMotion>>,
 }
 
 /// Runs one request on the calling thread.
@@ -60,11 +62,26 @@ pub fn run_fill(req: &FillRequest) -> FillResult {
                 (Arc::new(clip), Arc::new(global))
             }),
     };
+    let secs = start.elapsed().as_secs_f32();
+    // LERP of the same keys for the A/B view (about 0.1 ms for 128 frames; not in `secs`).
+    let lerp = (req.method != "lerp")
+        .then(|| {
+            crate::core::interp::Interpolator::fill(
+                &crate::core::interp::Lerp,
+                &req.skeleton,
+                &req.keys,
+                req.keys.frames(),
+                req.fps,
+            )
+        })
+        .and_then(Result::ok)
+        .map(|clip| Arc::new(fk_clip(&req.skeleton, &clip)));
     FillResult {
         revision: req.revision,
         method: req.method.clone(),
-        secs: start.elapsed().as_secs_f32(),
+        secs,
         outcome,
+        lerp,
     }
 }
 

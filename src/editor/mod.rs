@@ -374,6 +374,13 @@ impl EditorApp {
                 {
                     commands.push(EditCommand::SetOnionSkin(onion));
                 }
+                let mut ab = self.doc.view.compare_lerp;
+                if ui
+                    .checkbox(&mut ab, "Compare with LERP (A/B overlay)")
+                    .changed()
+                {
+                    commands.push(EditCommand::SetCompareLerp(ab));
+                }
                 let mut ghost = self.doc.view.show_ground_truth;
                 if ui
                     .add_enabled(

@@ -167,6 +167,9 @@ impl SceneBuilder {
 const ONION_BEFORE: [f32; 4] = [1.0, 0.62, 0.35, 0.30];
 const ONION_AFTER: [f32; 4] = [0.45, 0.85, 1.0, 0.30];
 
+/// The A/B overlay of LERP.
+const LERP_COLOR: [f32; 4] = [0.78, 0.45, 1.0, 0.55];
+
 /// The ground-truth ghost: a pale, see-through grey-blue.
 const GHOST_COLOR: [f32; 4] = [0.78, 0.86, 1.0, 0.38];
 
@@ -310,6 +313,25 @@ pub fn build_scene(
                         color,
                     );
                 }
+            }
+        }
+    }
+    // A/B: LERP of the same keys, overlaid in violet.
+    if doc.view.compare_lerp
+        && let Some(lerp) = doc.fill.lerp_global.as_deref()
+        && lerp.num_joints == n
+        && doc.view.playhead < lerp.frames()
+    {
+        let p = lerp.frame_pos(doc.view.playhead);
+        for j in 1..n {
+            if let Some(parent) = doc.skeleton.parent(j) {
+                s.segment(
+                    p[parent],
+                    p[j],
+                    (w_tail, w_tail * 0.8),
+                    Shading::Flat,
+                    LERP_COLOR,
+                );
             }
         }
     }
