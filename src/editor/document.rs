@@ -138,6 +138,8 @@ pub struct View {
     pub onion_skin: bool,
     /// A/B: LERP on the same keys overlaid on the fill.
     pub compare_lerp: bool,
+    /// The path of the selected joint over the whole clip.
+    pub motion_trail: bool,
     /// The key pose copied with Ctrl+C, pasted at the playhead with Ctrl+V.
     pub clipboard: Option<Pose>,
 }
@@ -156,6 +158,7 @@ impl Default for View {
             show_ground_truth: true,
             onion_skin: true,
             compare_lerp: false,
+            motion_trail: true,
             clipboard: None,
         }
     }
@@ -254,6 +257,8 @@ pub enum EditCommand {
     SetOnionSkin(bool),
     /// Overlay LERP on the same keys (A/B).
     SetCompareLerp(bool),
+    /// Show or hide the selected joint's motion trail.
+    SetMotionTrail(bool),
     /// Copy the selected key's pose (or the pose on screen).
     CopyPose,
     /// Key the copied pose at the playhead.
@@ -533,6 +538,7 @@ impl Document {
             EditCommand::SetShowGroundTruth(show) => self.view.show_ground_truth = show,
             EditCommand::SetOnionSkin(show) => self.view.onion_skin = show,
             EditCommand::SetCompareLerp(show) => self.view.compare_lerp = show,
+            EditCommand::SetMotionTrail(show) => self.view.motion_trail = show,
             EditCommand::CopyPose => {
                 let frame = self.view.selected_key.unwrap_or(self.view.playhead);
                 self.view.clipboard = Some(

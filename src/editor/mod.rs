@@ -374,6 +374,13 @@ impl EditorApp {
                 {
                     commands.push(EditCommand::SetOnionSkin(onion));
                 }
+                let mut trail = self.doc.view.motion_trail;
+                if ui
+                    .checkbox(&mut trail, "Motion trail of the selected joint")
+                    .changed()
+                {
+                    commands.push(EditCommand::SetMotionTrail(trail));
+                }
                 let mut ab = self.doc.view.compare_lerp;
                 if ui
                     .checkbox(&mut ab, "Compare with LERP (A/B overlay)")

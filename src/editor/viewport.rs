@@ -167,6 +167,10 @@ impl SceneBuilder {
 const ONION_BEFORE: [f32; 4] = [1.0, 0.62, 0.35, 0.30];
 const ONION_AFTER: [f32; 4] = [0.45, 0.85, 1.0, 0.30];
 
+/// The selected joint's motion trail, and its keys on it.
+const TRAIL_COLOR: [f32; 4] = [1.0, 0.86, 0.25, 0.55];
+const TRAIL_KEY_COLOR: [f32; 4] = [1.0, 0.72, 0.2, 0.95];
+
 /// The A/B overlay of LERP.
 const LERP_COLOR: [f32; 4] = [0.78, 0.45, 1.0, 0.55];
 
@@ -313,6 +317,29 @@ pub fn build_scene(
                         color,
                     );
                 }
+            }
+        }
+    }
+    // The selected joint's path over the clip, with a dot at every key.
+    if doc.view.motion_trail
+        && let Some(joint) = doc.view.selected_joint
+        && let Some(global) = doc.fill.global.as_deref()
+        && global.num_joints == n
+        && joint < n
+    {
+        let w = w_tail * 0.35;
+        for t in 1..global.frames() {
+            s.segment(
+                global.frame_pos(t - 1)[joint],
+                global.frame_pos(t)[joint],
+                (w, w),
+                Shading::Flat,
+                TRAIL_COLOR,
+            );
+        }
+        for (t, _) in doc.keys.iter() {
+            if t < global.frames() {
+                s.disc(global.frame_pos(t)[joint], 0.012 * scale, TRAIL_KEY_COLOR);
             }
         }
     }
