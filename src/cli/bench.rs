@@ -211,7 +211,83 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         );
     }
 
-    // 7. Stage-I retargeting of 128 frames (the first CMU MotionBuilder-skeleton clip that long).
+    // 7. The editor's CPU work per frame on a 43-joint CMU clip with 4096 points and 6-frame
+    // trails (pose, point cloud, scene vertices; egui's own layout and the GPU not included), and
+    // the memory of a document on a 10,000-frame clip.
+    {
+        use crate::editor::document::{EditCommand, PointCloudSettings};
+        use crate::editor::fill::run_fill;
+        let motion = load_motion(&data.join("cmu_daz/07_05.bvh"), &LoadOptions::default())?;
+        let mut doc = crate::editor::document_from_motion(&motion).map_err(anyhow::Error::msg)?;
+        let req = crate::editor::fill::FillRequest {
+            revision: doc.revision(),
+            method: "lerp".into(),
+            skeleton: doc.skeleton.clone(),
+            keys: doc.keys.clone(),
+            fps: doc.fps,
+            learned: None,
+        };
+        doc.apply(EditCommand::FillFinished(Box::new(run_fill(&req))));
+        doc.apply(EditCommand::SetPointCloud(PointCloudSettings {
+            visible: true,
+            num_points: 4096,
+            trail_frames: 6,
+            ..PointCloudSettings::default()
+        }));
+        doc.apply(EditCommand::SelectJoint(Some(doc.skeleton.len() / 2)));
+        doc.apply(EditCommand::SetPlayhead(60));
+        let camera = crate::editor::camera::OrbitCamera::default();
+        let mut cache = crate::editor::points::PointCache::default();
+        let mut vertices = 0;
+        let frame_secs = time(args.repeats * 20, || {
+            let pose = crate::editor::viewport::FramePose::of_document(&doc);
+            let points = cache.frame_points(&doc, &pose);
+            let scene = crate::editor::viewport::build_scene(&doc, &camera, &pose, &points);
+            vertices = scene.len();
+            Ok(scene.len())
+        })?;
+        println!(
+            "editor frame, CPU side:      {:>9.3} ms  ({} joints, 4096 points + 6-frame trails, {vertices} vertices; target < 8 ms)",
+            frame_secs * 1e3,
+            doc.skeleton.len()
+        );
+        let before = resident_mb();
+        let clip = &motion.clips.first().context("07_05 has motion")?.clip;
+        let long = crate::core::Clip::from_poses(
+            &(0..10_000)
+                .map(|t| clip.pose(t % clip.frames()))
+                .collect::<Vec<_>>(),
+            clip.num_joints(),
+            30.0,
+        )?;
+        let long_motion = crate::io::Motion {
+            clips: vec![crate::io::NamedClip {
+                name: "long".into(),
+                clip: long,
+            }],
+            ..motion.clone()
+        };
+        let mut big =
+            crate::editor::document_from_motion(&long_motion).map_err(anyhow::Error::msg)?;
+        let req = crate::editor::fill::FillRequest {
+            revision: big.revision(),
+            method: big.interpolator.clone(),
+            skeleton: big.skeleton.clone(),
+            keys: big.keys.clone(),
+            fps: big.fps,
+            learned: big.model.model().cloned(),
+        };
+        big.apply(EditCommand::FillFinished(Box::new(run_fill(&req))));
+        let after = resident_mb();
+        println!(
+            "editor document, 10k frames: {:>9.0} MB  (resident growth, {} joints, ground truth + fill + FK; target < 500 MB)",
+            after - before,
+            big.skeleton.len()
+        );
+        drop(big);
+    }
+
+    // 8. Stage-I retargeting of 128 frames (the first CMU MotionBuilder-skeleton clip that long).
     if let Some(dir) = &args.stage1 {
         let retargeter = crate::learn::Retargeter::load(dir)?;
         let mut found = None;
@@ -234,6 +310,15 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         );
     }
     Ok(())
+}
+
+/// Resident memory of this process, MB (Linux `/proc/self/statm`; 0 elsewhere).
+fn resident_mb() -> f64 {
+    let pages: f64 = std::fs::read_to_string("/proc/self/statm")
+        .ok()
+        .and_then(|s| s.split_whitespace().nth(1).and_then(|p| p.parse().ok()))
+        .unwrap_or(0.0);
+    pages * 4096.0 / 1e6
 }
 
 /// Keys every `gap` frames (and the last) of a slow wave of every joint of `skeleton`.

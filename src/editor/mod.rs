@@ -626,7 +626,7 @@ fn empty_document() -> Document {
 /// A document for an imported file: its first clip (resampled to 30 fps when faster, the rate the
 /// learned in-betweener works at) keyed every 10 frames with the clip kept as ground truth, or
 /// its rest pose.
-fn document_from_motion(motion: &backend::Motion) -> Result<Document, String> {
+pub fn document_from_motion(motion: &backend::Motion) -> Result<Document, String> {
     let skeleton = motion.skeleton.clone();
     let n = skeleton.len();
     let name = motion
