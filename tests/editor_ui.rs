@@ -190,8 +190,27 @@ fn export_bvh_then_import_it_back() {
     h.run_steps(2);
     h.get_by_label("Open…").click();
     h.run_steps(2);
+    // The import panel shows what was detected; keys every 5 frames instead of 10.
+    assert!(h.state().import.is_some(), "the import panel is open");
+    h.get_by_label_contains("Standing height");
+    h.get_by_role_and_label(egui::accesskit::Role::SpinButton, "Key every")
+        .set_value_accesskit(5.0);
+    h.run_steps(2);
+    assert_eq!(
+        h.state().import.as_ref().map(|p| p.choice.key_every),
+        Some(5)
+    );
+    h.get_by_role_and_label(egui::accesskit::Role::Button, "Import")
+        .click_accesskit();
+    h.run_steps(2);
     settle(&mut h);
+    assert!(h.state().import.is_none());
     let doc = &h.state().doc;
+    assert_eq!(
+        doc.keys.key_frames()[..3],
+        [0, 5, 10],
+        "keyed every 5 frames"
+    );
     assert!(
         doc.message.as_ref().is_none_or(|m| !m.is_error),
         "{:?}",

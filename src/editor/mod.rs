@@ -12,6 +12,7 @@ pub mod character;
 pub mod dialogs;
 pub mod document;
 pub mod fill;
+pub mod import;
 pub mod points;
 pub mod render;
 pub mod timeline;
@@ -25,7 +26,7 @@ use eframe::egui::{self, Color32, Key, KeyboardShortcut, Modifiers};
 pub use dialogs::{FileDialogs, RfdDialogs, ScriptedDialogs};
 pub use document::{Document, EditCommand, Message};
 
-use backend::{LoadOptions, Pose, load_motion};
+use backend::Pose;
 use fill::{FillRequest, FillWorker};
 use timeline::TimelineState;
 use viewport::ViewportState;
@@ -50,7 +51,7 @@ pub fn run(open: Option<std::path::PathBuf>) -> anyhow::Result<()> {
         Box::new(move |cc| {
             let mut app = EditorApp::new(cc, Box::new(RfdDialogs));
             if let Some(path) = &open {
-                app.open_path(path);
+                app.begin_import(path);
             }
             Ok(Box::new(app))
         }),
@@ -74,6 +75,8 @@ pub struct EditorApp {
     motion: Option<std::sync::Arc<backend::Motion>>,
     /// "Adapt to this character": training a model for the open skeleton.
     pub adapt: adapt::AdaptPanel,
+    /// The import panel of a file being opened.
+    pub import: Option<import::ImportPanel>,
 }
 
 impl EditorApp {
@@ -112,6 +115,7 @@ impl EditorApp {
             points: points::PointCache::default(),
             motion: None,
             adapt: adapt::AdaptPanel::default(),
+            import: None,
         };
         app.request_fill_if_needed();
         app
@@ -184,24 +188,56 @@ impl EditorApp {
 
     /// Opens a motion file; on failure the current document stays and a message says why.
     pub fn open_path(&mut self, path: &Path) {
-        match load_motion(path, &LoadOptions::default()) {
-            Ok(motion) => match document_from_motion(&motion) {
-                Ok(doc) => {
-                    self.doc = doc;
-                    self.motion = Some(std::sync::Arc::new(motion));
-                    self.viewport.frame_requested = true;
-                    self.requested_revision = 0;
-                    self.request_fill_if_needed();
-                }
-                Err(text) => self.doc.apply(EditCommand::ShowMessage(Message {
-                    is_error: true,
-                    text: format!("{}: {text}", path.display()),
-                })),
-            },
-            Err(e) => self.doc.apply(EditCommand::ShowMessage(Message {
+        match import::ImportPanel::open(path) {
+            Ok(panel) => self.finish_import(&panel),
+            Err(text) => self.doc.apply(EditCommand::ShowMessage(Message {
                 is_error: true,
-                text: format!("could not open {}: {e}", path.display()),
+                text,
             })),
+        }
+    }
+
+    /// Shows the import panel for a file (File ▸ Open, drag and drop); on failure the current
+    /// document stays and a message says why.
+    pub fn begin_import(&mut self, path: &Path) {
+        match import::ImportPanel::open(path) {
+            Ok(panel) => self.import = Some(panel),
+            Err(text) => self.doc.apply(EditCommand::ShowMessage(Message {
+                is_error: true,
+                text,
+            })),
+        }
+    }
+
+    /// Makes the document from an import panel's file and choices.
+    fn finish_import(&mut self, panel: &import::ImportPanel) {
+        match document_from_import(&panel.motion, &panel.choice) {
+            Ok(doc) => {
+                self.doc = doc;
+                self.motion = Some(std::sync::Arc::new(panel.motion.clone()));
+                self.viewport.frame_requested = true;
+                self.requested_revision = 0;
+                self.request_fill_if_needed();
+            }
+            Err(text) => self.doc.apply(EditCommand::ShowMessage(Message {
+                is_error: true,
+                text: format!("{}: {text}", panel.path.display()),
+            })),
+        }
+    }
+
+    fn import_ui(&mut self, ctx: &egui::Context) {
+        let Some(panel) = self.import.as_mut() else {
+            return;
+        };
+        match panel.ui(ctx) {
+            import::ImportAction::None => {}
+            import::ImportAction::Cancel => self.import = None,
+            import::ImportAction::Import => {
+                if let Some(panel) = self.import.take() {
+                    self.finish_import(&panel);
+                }
+            }
         }
     }
 
@@ -318,7 +354,7 @@ impl EditorApp {
                 if ui.button("Open…").clicked() {
                     ui.close();
                     if let Some(path) = self.dialogs.pick_motion() {
-                        self.open_path(&path);
+                        self.begin_import(&path);
                     }
                 }
                 ui.menu_button("Export", |ui| {
@@ -551,11 +587,12 @@ impl eframe::App for EditorApp {
                 .map(|f| f.path().to_path_buf())
                 .filter(|p| !p.as_os_str().is_empty())
         }) {
-            self.open_path(&path);
+            self.begin_import(&path);
         }
 
         egui::Panel::top("menu").show(ui, |ui| self.menu_ui(ui, &mut commands));
         self.adapt_ui(&ctx);
+        self.import_ui(&ctx);
         egui::Panel::bottom("timeline")
             .resizable(false)
             .frame(
@@ -623,10 +660,19 @@ fn empty_document() -> Document {
     Document::new("empty".into(), skeleton, keys, 30.0)
 }
 
-/// A document for an imported file: its first clip (resampled to 30 fps when faster, the rate the
-/// learned in-betweener works at) keyed every 10 frames with the clip kept as ground truth, or
-/// its rest pose.
+/// A document for an imported file with the default choices: its first clip keyed every 10
+/// frames (see [`document_from_import`]).
 pub fn document_from_motion(motion: &backend::Motion) -> Result<Document, String> {
+    document_from_import(motion, &import::ImportChoice::default())
+}
+
+/// A document for an imported file: the chosen clip (resampled to 30 fps when faster, the rate
+/// the learned in-betweener works at) keyed every N frames with the clip kept as ground truth,
+/// or the rest pose when N is 0 or the file has no motion.
+pub fn document_from_import(
+    motion: &backend::Motion,
+    choice: &import::ImportChoice,
+) -> Result<Document, String> {
     let skeleton = motion.skeleton.clone();
     let n = skeleton.len();
     let name = motion
@@ -635,7 +681,11 @@ pub fn document_from_motion(motion: &backend::Motion) -> Result<Document, String
         .map_or("imported".to_owned(), |f| f.to_string_lossy().into_owned());
     let mut truth = None;
     let mut note = None;
-    let (keys, fps) = if let Some(first) = motion.clips.first() {
+    let chosen = motion
+        .clips
+        .get(choice.clip)
+        .filter(|_| choice.key_every > 0);
+    let (keys, fps) = if let Some(first) = chosen {
         let mut clip = first.clip.clone();
         if clip.fps() > EDIT_FPS + 0.5 {
             note = Some(format!(
@@ -648,7 +698,7 @@ pub fn document_from_motion(motion: &backend::Motion) -> Result<Document, String
         let clip = &clip;
         truth = Some(std::sync::Arc::new(backend::fk_clip(&skeleton, clip)));
         let frames = clip.frames().max(2);
-        let mut at: Vec<usize> = (0..clip.frames()).step_by(10).collect();
+        let mut at: Vec<usize> = (0..clip.frames()).step_by(choice.key_every).collect();
         if clip.frames() > 1 && at.last() != Some(&(clip.frames() - 1)) {
             at.push(clip.frames() - 1);
         }
