@@ -15,9 +15,16 @@ const FILL_TIMEOUT: Duration = Duration::from_secs(20);
 fn harness_with(dialogs: ScriptedDialogs) -> Harness<'static, EditorApp> {
     let mut h = Harness::builder()
         .with_size(Vec2::new(1280.0, 800.0))
-        .build_eframe(move |cc| EditorApp::new(cc, Box::new(dialogs)));
+        .build_eframe(move |cc| quiet(EditorApp::new(cc, Box::new(dialogs))));
     settle(&mut h);
     h
+}
+
+/// No autosave into the user's folder and no recovery offer from it: tests own their files.
+fn quiet(mut app: EditorApp) -> EditorApp {
+    app.recovery = None;
+    app.offer_recovery = None;
+    app
 }
 
 fn harness() -> Harness<'static, EditorApp> {
@@ -240,7 +247,7 @@ fn main_window_snapshot() {
     let mut h = Harness::builder()
         .with_size(Vec2::new(1280.0, 800.0))
         .wgpu()
-        .build_eframe(|cc| EditorApp::new(cc, Box::new(ScriptedDialogs::default())));
+        .build_eframe(|cc| quiet(EditorApp::new(cc, Box::new(ScriptedDialogs::default()))));
     settle(&mut h);
     // Select a joint and put the playhead mid-wave so the picture shows both.
     h.state_mut()
@@ -330,13 +337,13 @@ fn adapt_screenshot() {
         .with_size(Vec2::new(1280.0, 800.0))
         .wgpu()
         .build_eframe(move |cc| {
-            EditorApp::new(
+            quiet(EditorApp::new(
                 cc,
                 Box::new(ScriptedDialogs {
                     folders: vec![source],
                     ..ScriptedDialogs::default()
                 }),
-            )
+            ))
         });
     settle(&mut h);
     {
@@ -443,4 +450,48 @@ fn the_a_b_view_overlays_lerp_on_the_same_keys() {
         let lerp = doc.fill.lerp_global.clone().expect("LERP of the same keys");
         assert_eq!(lerp.frames(), doc.frames());
     }
+}
+
+#[test]
+fn save_a_project_open_it_again_and_recover_an_autosave() {
+    let dir = std::env::temp_dir().join(format!("inbetween_editor_project_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let path = dir.join("wave.inbetween.json");
+    let dialogs = ScriptedDialogs {
+        save: vec![path.clone()],
+        open: vec![path.clone()],
+        ..ScriptedDialogs::default()
+    };
+    let mut h = harness_with(dialogs);
+    h.key_press(Key::ArrowRight);
+    h.run_steps(1);
+    h.key_press(Key::K);
+    h.run_steps(2);
+    let keys = key_frames(&h);
+    assert!(keys.contains(&1));
+    h.get_by_label("File").click();
+    h.run_steps(2);
+    h.get_by_label("Save project…").click();
+    h.run_steps(2);
+    assert!(path.exists(), "{:?}", h.state().doc.message);
+    // Open it again through File ▸ Open (a project skips the import panel).
+    h.get_by_label("Undo").click();
+    h.run_steps(2);
+    assert!(!key_frames(&h).contains(&1));
+    h.get_by_label("File").click();
+    h.run_steps(2);
+    h.get_by_label("Open…").click();
+    h.run_steps(2);
+    settle(&mut h);
+    assert_eq!(key_frames(&h), keys, "the saved keys are back");
+    // A recovery file found at start is offered back.
+    h.state_mut().offer_recovery = Some(path.clone());
+    h.get_by_label("Undo").click();
+    h.run_steps(2);
+    h.get_by_label("Recover").click_accesskit();
+    h.run_steps(2);
+    settle(&mut h);
+    assert!(h.state().offer_recovery.is_none());
+    assert_eq!(key_frames(&h), keys, "recovered");
+    let _ = std::fs::remove_dir_all(&dir);
 }

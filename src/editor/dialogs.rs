@@ -20,7 +20,10 @@ impl FileDialogs for RfdDialogs {
     fn pick_motion(&mut self) -> Option<PathBuf> {
         rfd::FileDialog::new()
             .set_title("Open a character or motion")
-            .add_filter("Motion (BVH, glTF)", &["bvh", "glb", "gltf"])
+            .add_filter(
+                "Motion (BVH, glTF) or project",
+                &["bvh", "glb", "gltf", "json"],
+            )
             .add_filter("All files", &["*"])
             .pick_file()
     }

@@ -16,6 +16,14 @@ use super::backend::{
 use super::character::Character;
 use super::fill::FillResult;
 
+/// Each document's revisions start in a range of their own, so that a fill answered for an
+/// earlier document (still on the worker when another file was opened) is never taken as this
+/// document's.
+fn first_revision() -> u64 {
+    static NEXT_DOCUMENT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    (NEXT_DOCUMENT.fetch_add(1, std::sync::atomic::Ordering::Relaxed) << 32) + 1
+}
+
 /// Most undo steps kept.
 const UNDO_LIMIT: usize = 200;
 
@@ -327,7 +335,7 @@ impl Document {
             fill: Fill::default(),
             view: View::default(),
             message: None,
-            revision: 1,
+            revision: first_revision(),
             undo: Vec::new(),
             redo: Vec::new(),
             group_depth: 0,
@@ -606,8 +614,12 @@ impl Document {
     }
 
     fn accept_fill(&mut self, result: FillResult) {
-        // An answer to an older request is dropped: the newest request wins.
-        if result.revision < self.fill.revision {
+        // An answer to an older request is dropped: the newest request wins; so is an answer
+        // for another document (revisions of each document lie in their own range).
+        if result.revision < self.fill.revision
+            || result.revision > self.revision
+            || result.revision >> 32 != self.revision >> 32
+        {
             return;
         }
         self.fill.revision = result.revision;
@@ -778,8 +790,17 @@ mod tests {
             outcome: Err("x".into()),
             lerp: None,
         };
-        d.apply(EditCommand::FillFinished(Box::new(mk(5))));
-        d.apply(EditCommand::FillFinished(Box::new(mk(3))));
-        assert_eq!(d.fill.revision, 5);
+        for _ in 0..5 {
+            d.apply(EditCommand::Step(1));
+            d.apply(EditCommand::AddKeyAtPlayhead);
+        }
+        let now = d.revision();
+        d.apply(EditCommand::FillFinished(Box::new(mk(now - 1))));
+        d.apply(EditCommand::FillFinished(Box::new(mk(now - 3))));
+        assert_eq!(d.fill.revision, now - 1);
+        // An answer for another document is not this one's.
+        let other = doc();
+        d.apply(EditCommand::FillFinished(Box::new(mk(other.revision()))));
+        assert_eq!(d.fill.revision, now - 1);
     }
 }

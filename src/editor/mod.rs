@@ -14,6 +14,7 @@ pub mod document;
 pub mod fill;
 pub mod import;
 pub mod points;
+pub mod project;
 pub mod render;
 pub mod timeline;
 pub mod viewport;
@@ -77,6 +78,11 @@ pub struct EditorApp {
     pub adapt: adapt::AdaptPanel,
     /// The import panel of a file being opened.
     pub import: Option<import::ImportPanel>,
+    /// Where the autosave goes (`None`: no autosave), the revision it last saved and when.
+    pub recovery: Option<std::path::PathBuf>,
+    autosaved: (u64, Instant),
+    /// A recovery file found at start, offered back until taken or discarded.
+    pub offer_recovery: Option<std::path::PathBuf>,
 }
 
 impl EditorApp {
@@ -116,7 +122,11 @@ impl EditorApp {
             motion: None,
             adapt: adapt::AdaptPanel::default(),
             import: None,
+            recovery: project::recovery_path(),
+            autosaved: (0, Instant::now()),
+            offer_recovery: None,
         };
+        app.offer_recovery = app.recovery.clone().filter(|p| p.exists());
         app.request_fill_if_needed();
         app
     }
@@ -200,12 +210,107 @@ impl EditorApp {
     /// Shows the import panel for a file (File ▸ Open, drag and drop); on failure the current
     /// document stays and a message says why.
     pub fn begin_import(&mut self, path: &Path) {
+        if project::is_project(path) {
+            self.open_project(path);
+            return;
+        }
         match import::ImportPanel::open(path) {
             Ok(panel) => self.import = Some(panel),
             Err(text) => self.doc.apply(EditCommand::ShowMessage(Message {
                 is_error: true,
                 text,
             })),
+        }
+    }
+
+    /// Opens a project file; on failure the current document stays and a message says why.
+    pub fn open_project(&mut self, path: &Path) {
+        match project::load_project(path) {
+            Ok(doc) => {
+                self.doc = doc;
+                self.motion = None;
+                self.viewport.frame_requested = true;
+                self.requested_revision = 0;
+                self.request_fill_if_needed();
+            }
+            Err(text) => self.doc.apply(EditCommand::ShowMessage(Message {
+                is_error: true,
+                text,
+            })),
+        }
+    }
+
+    /// Saves the document as a project file; the result is a message for the user.
+    pub fn save_project(&mut self) -> Option<Message> {
+        let stem = self
+            .doc
+            .name
+            .split(['·', '.'])
+            .next()
+            .unwrap_or("project")
+            .trim()
+            .replace(' ', "_");
+        let path = self
+            .dialogs
+            .save_export(project::PROJECT_EXTENSION, &stem)?;
+        Some(match project::save_project(&self.doc, &path) {
+            Ok(()) => Message {
+                is_error: false,
+                text: format!("saved {}", path.display()),
+            },
+            Err(text) => Message {
+                is_error: true,
+                text,
+            },
+        })
+    }
+
+    /// Writes the recovery file when the document changed and 20 s have passed since the last.
+    fn autosave(&mut self) {
+        let Some(path) = &self.recovery else { return };
+        let revision = self.doc.revision();
+        if revision == self.autosaved.0 || self.autosaved.1.elapsed() < Duration::from_secs(20) {
+            return;
+        }
+        if let Some(dir) = path.parent() {
+            let _ = std::fs::create_dir_all(dir);
+        }
+        // A failed autosave must not disturb the user's work; the next change retries.
+        if project::save_project(&self.doc, path).is_ok() {
+            self.autosaved = (revision, Instant::now());
+        }
+    }
+
+    fn recovery_ui(&mut self, ctx: &egui::Context) {
+        let Some(path) = self.offer_recovery.clone() else {
+            return;
+        };
+        let mut take = None;
+        egui::Window::new("Recover unsaved work?")
+            .collapsible(false)
+            .anchor(egui::Align2::CENTER_TOP, egui::vec2(0.0, 60.0))
+            .show(ctx, |ui| {
+                ui.label("The editor did not close normally last time. Its autosave is here:");
+                ui.monospace(path.display().to_string());
+                ui.horizontal(|ui| {
+                    if ui.button("Recover").clicked() {
+                        take = Some(true);
+                    }
+                    if ui.button("Discard").clicked() {
+                        take = Some(false);
+                    }
+                });
+            });
+        match take {
+            Some(true) => {
+                self.open_project(&path);
+                self.offer_recovery = None;
+            }
+            Some(false) => {
+                let _ = std::fs::remove_file(&path);
+                self.offer_recovery = None;
+            }
+            None => {}
         }
     }
 
@@ -355,6 +460,12 @@ impl EditorApp {
                     ui.close();
                     if let Some(path) = self.dialogs.pick_motion() {
                         self.begin_import(&path);
+                    }
+                }
+                if ui.button("Save project…").clicked() {
+                    ui.close();
+                    if let Some(message) = self.save_project() {
+                        commands.push(EditCommand::ShowMessage(message));
                     }
                 }
                 ui.menu_button("Export", |ui| {
@@ -567,6 +678,15 @@ impl EditorApp {
 }
 
 impl eframe::App for EditorApp {
+    /// A normal exit leaves no recovery file behind.
+    fn on_exit(&mut self) {
+        if let Some(path) = &self.recovery
+            && self.offer_recovery.is_none()
+        {
+            let _ = std::fs::remove_file(path);
+        }
+    }
+
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         let ctx = ui.ctx().clone();
         self.poll_fill();
@@ -593,6 +713,8 @@ impl eframe::App for EditorApp {
         egui::Panel::top("menu").show(ui, |ui| self.menu_ui(ui, &mut commands));
         self.adapt_ui(&ctx);
         self.import_ui(&ctx);
+        self.recovery_ui(&ctx);
+        self.autosave();
         egui::Panel::bottom("timeline")
             .resizable(false)
             .frame(
