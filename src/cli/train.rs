@@ -114,6 +114,10 @@ pub struct Stage2Args {
     /// Peak learning rate (replacing the preset's).
     #[arg(long)]
     pub learning_rate: Option<f64>,
+    /// Add the left/right mirror image of every retargeted clip (twice the motion; beyond the
+    /// paper). The target skeleton must be symmetric.
+    #[arg(long)]
+    pub mirror: bool,
     #[command(flatten)]
     pub run: RunArgs,
 }
@@ -513,6 +517,22 @@ fn stage2(args: &Stage2Args, stop: &AtomicBool) -> anyhow::Result<()> {
     }
     bar.finish_and_clear();
     drop(motions);
+    if args.mirror {
+        let partners = crate::core::mirror::mirror_partners(&target.skeleton)
+            .context("--mirror needs a left/right symmetric target skeleton")?;
+        let mirrored: Vec<_> = set
+            .clips
+            .iter()
+            .map(|(name, g)| {
+                (
+                    format!("{name} (mirrored)"),
+                    crate::core::mirror::mirror_motion(g, &partners),
+                )
+            })
+            .collect();
+        set.clips.extend(mirrored);
+        config.preset.push_str("+mirror");
+    }
     anyhow::ensure!(
         !set.clips.is_empty(),
         "no source clip of at least {} frames at 30 fps",
@@ -642,6 +662,7 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
             no_rpa: false,
             keys: None,
             learning_rate: None,
+            mirror: false,
             run: run_args(dir2.clone(), args.steps2),
         },
         stop,

@@ -13,6 +13,7 @@ pub mod interp;
 pub mod kinematics;
 pub mod math;
 pub mod metrics;
+pub mod mirror;
 pub mod pointcloud;
 pub mod rpa;
 pub mod skeleton;
