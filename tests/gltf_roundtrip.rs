@@ -8,14 +8,14 @@ mod gltf_common;
 
 use glam::{DMat4, DQuat, DVec3, Quat, Vec3};
 use gltf_common::{
-    centimetre_rig, centimetre_rig_bound_with_leg, generated_clip, generated_skeleton, glb_json,
-    max_position_error, small_glb, temp_dir, with_json,
+    centimetre_rig, centimetre_rig_bind_worlds, centimetre_rig_bound_with_leg, generated_clip,
+    generated_skeleton, glb_json, max_position_error, small_glb, temp_dir, with_json,
 };
 use inbetween::core::kinematics::fk_clip;
 use inbetween::core::{Clip, Joint, Skeleton};
 use inbetween::io::gltf::{
     GltfError, GltfExportOptions, GltfFile, GltfImportOptions, load_gltf, parse_gltf, save_glb,
-    write_glb,
+    skin_positions, skinning_matrices, write_glb,
 };
 use serde_json::json;
 
@@ -97,6 +97,15 @@ fn save_glb_writes_atomically() {
 /// What a viewer shows: world positions of `nodes` at time `t`, straight from the glTF rules
 /// (`world = parent × T × R × S`), with the samplers written out independently of the importer.
 fn reference_positions(t: f32, nodes: &[usize]) -> Vec<Vec3> {
+    let world = reference_worlds(t);
+    nodes
+        .iter()
+        .map(|&n| world[n].w_axis.truncate().as_vec3())
+        .collect()
+}
+
+/// World matrices of the rig's nodes 0..6 at time `t`.
+fn reference_worlds(t: f32) -> [DMat4; 6] {
     let lerp3 =
         |a: [f64; 3], b: [f64; 3], s: f64| DVec3::from_array(a).lerp(DVec3::from_array(b), s);
     let (k, s) = if t < 0.5 {
@@ -157,11 +166,60 @@ fn reference_positions(t: f32, nodes: &[usize]) -> Vec<Vec3> {
     let chest = twist * trs(DVec3::new(0.0, 0.0, 30.0), chest_r, 1.0);
     let leg = hips * trs(DVec3::new(10.0, 0.0, -5.0), leg_r, 1.0);
     let head = chest * trs(head_t, DQuat::IDENTITY, 1.0);
-    let world = [DMat4::IDENTITY, hips, twist, chest, leg, head];
-    nodes
-        .iter()
-        .map(|&n| world[n].w_axis.truncate().as_vec3())
-        .collect()
+    [DMat4::IDENTITY, hips, twist, chest, leg, head]
+}
+
+#[test]
+fn skinned_vertices_follow_the_gltf_skinning_rule_at_every_frame() {
+    // Bind pose equal to the node rest pose, and one where the leg was bound straight.
+    for leg_bind in [DQuat::from_xyzw(1.0, 0.0, 0.0, 0.0), DQuat::IDENTITY] {
+        let (doc, _) = centimetre_rig_bound_with_leg(leg_bind);
+        let bytes = serde_json::to_vec(&doc).unwrap();
+        let file = parse_gltf(&bytes, "rig.gltf", None, &GltfImportOptions::default()).unwrap();
+        assert_eq!(file.mesh.primitives.len(), 1);
+        let primitive = &file.mesh.primitives[0];
+        assert_eq!(primitive.indices, [0, 1, 2]);
+        let skeleton = &file.skeleton;
+        let (rest_pos, rest_rot) = inbetween::core::kinematics::rest_globals(skeleton);
+        let clip = &file.clips[0].clip;
+        let motion = fk_clip(skeleton, clip);
+        // The spec: Σ w · world(joint) · IBM · v, here one joint per vertex (hips, chest, leg).
+        let bind = centimetre_rig_bind_worlds(leg_bind);
+        let mesh_vertices = [
+            DVec3::ZERO,
+            DVec3::new(10.0, 0.0, 0.0),
+            DVec3::new(0.0, 10.0, 0.0),
+        ];
+        let (joint_nodes, bind_slots) = ([1, 3, 4], [0, 1, 2]);
+        for f in 0..clip.frames() {
+            let m = skinning_matrices(
+                &rest_pos,
+                &rest_rot,
+                motion.frame_pos(f),
+                motion.frame_rot(f),
+            );
+            let ours = skin_positions(primitive, &m);
+            #[allow(clippy::cast_precision_loss)]
+            let world = reference_worlds(f as f32 / 30.0);
+            for v in 0..3 {
+                let expected = (world[joint_nodes[v]] * bind[bind_slots[v]].inverse())
+                    .transform_point3(mesh_vertices[v])
+                    .as_vec3();
+                assert!(
+                    ours[v].distance(expected) < 1e-4,
+                    "bind {leg_bind:?} frame {f} vertex {v}: {} vs {expected}",
+                    ours[v]
+                );
+            }
+        }
+        // No normals in the file: made from the face, unit length.
+        assert!(
+            primitive
+                .normals
+                .iter()
+                .all(|n| (n.length() - 1.0).abs() < 1e-5)
+        );
+    }
 }
 
 #[test]

@@ -204,3 +204,66 @@ fn robot_expressive_export_onto_source_keeps_the_character() {
 fn cesium_man_export_onto_source_keeps_the_character() {
     export_onto_source_and_back("CesiumMan.glb", "Animation 0");
 }
+
+/// The character's mesh comes with it: at rest it wraps the skeleton, and over a whole clip
+/// every skinned vertex keeps near its main joint's bone (no vertex flies off).
+fn mesh_wraps_the_skeleton(file_name: &str, clip_name: &str, min_vertices: usize) {
+    let Some(path) = data_file(file_name) else {
+        return;
+    };
+    let file = load_gltf(&path, &GltfImportOptions::default()).unwrap();
+    let mesh = &file.mesh;
+    println!(
+        "{file_name}: {} primitives, {} vertices, {} triangles",
+        mesh.primitives.len(),
+        mesh.vertex_count(),
+        mesh.triangle_count()
+    );
+    assert!(mesh.vertex_count() >= min_vertices);
+    let (rest_pos, rest_rot) = inbetween::core::kinematics::rest_globals(&file.skeleton);
+    let all: Vec<Vec3> = mesh
+        .primitives
+        .iter()
+        .flat_map(|p| p.positions.clone())
+        .collect();
+    let (mesh_h, _) = extents(&all);
+    let (skel_h, _) = extents(&rest_pos);
+    println!("{file_name}: mesh height {mesh_h:.3} m, skeleton {skel_h:.3} m");
+    assert!(
+        mesh_h >= skel_h * 0.9 && mesh_h <= skel_h * 1.6,
+        "{mesh_h} vs {skel_h}"
+    );
+    let clip = &file.clip(clip_name).unwrap().clip;
+    let motion = fk_clip(&file.skeleton, clip);
+    let mut worst = 0.0f32;
+    for f in (0..clip.frames()).step_by(5) {
+        let m = inbetween::io::gltf::skinning_matrices(
+            &rest_pos,
+            &rest_rot,
+            motion.frame_pos(f),
+            motion.frame_rot(f),
+        );
+        for p in &mesh.primitives {
+            let skinned = inbetween::io::gltf::skin_positions(p, &m);
+            for (v, q) in skinned.iter().enumerate() {
+                let j = usize::from(p.joints[v][0]);
+                let rest_d = p.positions[v].distance(rest_pos[j]);
+                worst = worst.max((q.distance(motion.frame_pos(f)[j]) - rest_d).abs());
+            }
+        }
+    }
+    println!(
+        "{file_name} {clip_name}: worst change of a vertex's distance to its main joint {worst:.3} m"
+    );
+    assert!(worst < 0.5 * skel_h, "{worst}");
+}
+
+#[test]
+fn robot_expressive_mesh_wraps_its_skeleton() {
+    mesh_wraps_the_skeleton("RobotExpressive.glb", "Dance", 1000);
+}
+
+#[test]
+fn cesium_man_mesh_wraps_its_skeleton() {
+    mesh_wraps_the_skeleton("CesiumMan.glb", "Animation 0", 1000);
+}

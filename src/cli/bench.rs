@@ -242,9 +242,18 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         let frame_secs = time(args.repeats * 20, || {
             let pose = crate::editor::viewport::FramePose::of_document(&doc);
             let points = cache.frame_points(&doc, &pose);
-            let scene = crate::editor::viewport::build_scene(&doc, &camera, &pose, &points);
-            vertices = scene.len();
-            Ok(scene.len())
+            let scene = crate::editor::viewport::build_scene(
+                &doc,
+                &camera,
+                &pose,
+                &points,
+                crate::editor::viewport::SceneOptions {
+                    bones: true,
+                    overlays: true,
+                },
+            );
+            vertices = scene.vertices.len();
+            Ok(vertices)
         })?;
         println!(
             "editor frame, CPU side:      {:>9.3} ms  ({} joints, 4096 points + 6-frame trails, {vertices} vertices; target < 8 ms)",

@@ -110,6 +110,12 @@ pub fn global_to_local(skeleton: &Skeleton, rot_global: &[Quat], rot_local: &mut
 /// Global joint positions of the rest pose (root at its skeleton offset).
 #[must_use]
 pub fn rest_positions(skeleton: &Skeleton) -> Vec<Vec3> {
+    rest_globals(skeleton).0
+}
+
+/// Global joint positions and rotations of the rest pose (root at its skeleton offset).
+#[must_use]
+pub fn rest_globals(skeleton: &Skeleton) -> (Vec<Vec3>, Vec<Quat>) {
     let n = skeleton.len();
     let mut pos = vec![Vec3::ZERO; n];
     let mut rot = vec![Quat::IDENTITY; n];
@@ -121,7 +127,7 @@ pub fn rest_positions(skeleton: &Skeleton) -> Vec<Vec3> {
         &mut pos,
         &mut rot,
     );
-    pos
+    (pos, rot)
 }
 
 #[cfg(test)]

@@ -1,10 +1,11 @@
 //! The editor's one doorway into the motion core and `io`: every type and function the editor
 //! uses from them is named here, so that a change below is a change of one line here.
 
-pub use crate::core::kinematics::{GlobalMotion, fk_clip};
+pub use crate::core::kinematics::{GlobalMotion, fk_clip, rest_globals};
 pub use crate::core::pointcloud::{PointCloudError, PointDraws, sample_frame};
 pub use crate::core::{Anatomy, BodyGroup, Clip, Pose, Skeleton};
-pub use crate::io::{LoadOptions, Motion, load_motion, save_motion};
+pub use crate::io::gltf::{CharacterMesh, MAX_SKIN_JOINTS, skinning_matrices};
+pub use crate::io::{LoadOptions, Motion, Origin, load_motion, save_motion};
 
 pub use crate::core::interp::{KeyError, Keyframes, baseline};
 

@@ -11,7 +11,8 @@ use std::sync::Arc;
 use glam::Vec3;
 
 use super::backend::{
-    Anatomy, BASELINES, Clip, GlobalMotion, Keyframes, LEARNED, Pcmrl, Pose, Skeleton, model_store,
+    Anatomy, BASELINES, CharacterMesh, Clip, GlobalMotion, Keyframes, LEARNED, Pcmrl, Pose,
+    Skeleton, model_store,
 };
 use super::character::Character;
 use super::fill::FillResult;
@@ -126,6 +127,51 @@ impl ModelStatus {
     }
 }
 
+/// How the character is drawn when it has a mesh.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum CharacterDisplay {
+    Bones,
+    Mesh,
+    /// The mesh see-through, the bones inside.
+    #[default]
+    Both,
+}
+
+impl CharacterDisplay {
+    pub const ALL: [Self; 3] = [Self::Mesh, Self::Bones, Self::Both];
+
+    #[must_use]
+    pub fn label(self) -> &'static str {
+        match self {
+            Self::Bones => "Bones",
+            Self::Mesh => "Mesh",
+            Self::Both => "Mesh + bones",
+        }
+    }
+
+    #[must_use]
+    pub fn draws_bones(self) -> bool {
+        self != Self::Mesh
+    }
+}
+
+/// What the right half of the A/B view shows next to the fill.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CompareWith {
+    Lerp,
+    GroundTruth,
+}
+
+impl CompareWith {
+    #[must_use]
+    pub fn label(self) -> &'static str {
+        match self {
+            Self::Lerp => "LERP",
+            Self::GroundTruth => "ground truth",
+        }
+    }
+}
+
 /// What the user is looking at: not part of the undo history.
 #[derive(Clone, Debug, PartialEq)]
 pub struct View {
@@ -144,8 +190,15 @@ pub struct View {
     pub show_ground_truth: bool,
     /// Onion skin: ghosts of the keys before and after the playhead.
     pub onion_skin: bool,
+    /// Onion skin of the in-betweens too: a ghost every this many frames between those keys
+    /// (0: none).
+    pub onion_every: usize,
     /// A/B: LERP on the same keys overlaid on the fill.
     pub compare_lerp: bool,
+    /// A/B side by side: the fill on the left, this on the right, one camera.
+    pub side_by_side: Option<CompareWith>,
+    /// Mesh, bones or both (for characters with a mesh).
+    pub display: CharacterDisplay,
     /// The path of the selected joint over the whole clip.
     pub motion_trail: bool,
     /// The key pose copied with Ctrl+C, pasted at the playhead with Ctrl+V.
@@ -165,7 +218,10 @@ impl Default for View {
             point_cloud: PointCloudSettings::default(),
             show_ground_truth: true,
             onion_skin: true,
+            onion_every: 0,
             compare_lerp: false,
+            side_by_side: None,
+            display: CharacterDisplay::default(),
             motion_trail: true,
             clipboard: None,
         }
@@ -263,8 +319,13 @@ pub enum EditCommand {
     SetShowGroundTruth(bool),
     /// Show or hide the onion skin (previous and next key).
     SetOnionSkin(bool),
+    /// Onion-skin every Nth in-between (0: none).
+    SetOnionEvery(usize),
     /// Overlay LERP on the same keys (A/B).
     SetCompareLerp(bool),
+    /// A/B side by side with LERP or the ground truth, or off.
+    SetSideBySide(Option<CompareWith>),
+    SetDisplay(CharacterDisplay),
     /// Show or hide the selected joint's motion trail.
     SetMotionTrail(bool),
     /// Copy the selected key's pose (or the pose on screen).
@@ -300,6 +361,8 @@ pub struct Document {
     /// The imported motion the keys were taken from (FK of every frame), shown as a ghost and
     /// compared with the fill.
     pub ground_truth: Option<Arc<GlobalMotion>>,
+    /// The character's mesh (glTF characters), skinned on the skeleton in the viewport.
+    pub mesh: Option<Arc<CharacterMesh>>,
     pub fill: Fill,
     pub view: View,
     pub message: Option<Message>,
@@ -332,6 +395,7 @@ impl Document {
             interpolator: interpolator.to_owned(),
             model,
             ground_truth: None,
+            mesh: None,
             fill: Fill::default(),
             view: View::default(),
             message: None,
@@ -545,7 +609,15 @@ impl Document {
             EditCommand::SetLooping(looping) => self.view.looping = looping,
             EditCommand::SetShowGroundTruth(show) => self.view.show_ground_truth = show,
             EditCommand::SetOnionSkin(show) => self.view.onion_skin = show,
+            EditCommand::SetOnionEvery(n) => self.view.onion_every = n.min(1000),
             EditCommand::SetCompareLerp(show) => self.view.compare_lerp = show,
+            EditCommand::SetSideBySide(with) => {
+                if with == Some(CompareWith::GroundTruth) && self.ground_truth.is_none() {
+                    return Err("no ground truth to compare with: this document was not imported from motion".into());
+                }
+                self.view.side_by_side = with;
+            }
+            EditCommand::SetDisplay(display) => self.view.display = display,
             EditCommand::SetMotionTrail(show) => self.view.motion_trail = show,
             EditCommand::CopyPose => {
                 let frame = self.view.selected_key.unwrap_or(self.view.playhead);

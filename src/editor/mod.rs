@@ -25,7 +25,7 @@ use std::time::{Duration, Instant};
 use eframe::egui::{self, Color32, Key, KeyboardShortcut, Modifiers};
 
 pub use dialogs::{FileDialogs, RfdDialogs, ScriptedDialogs};
-pub use document::{Document, EditCommand, Message};
+pub use document::{CharacterDisplay, CompareWith, Document, EditCommand, Message};
 
 use backend::Pose;
 use fill::{FillRequest, FillWorker};
@@ -521,6 +521,23 @@ impl EditorApp {
                 {
                     commands.push(EditCommand::SetOnionSkin(onion));
                 }
+                ui.add_enabled_ui(onion, |ui| {
+                    ui.horizontal(|ui| {
+                        let mut every = self.doc.view.onion_every;
+                        ui.label("   and every");
+                        if ui
+                            .add(
+                                egui::DragValue::new(&mut every)
+                                    .range(0..=60)
+                                    .suffix(" frames"),
+                            )
+                            .on_hover_text("Ghosts of the in-betweens between those keys (0: none)")
+                            .changed()
+                        {
+                            commands.push(EditCommand::SetOnionEvery(every));
+                        }
+                    });
+                });
                 let mut trail = self.doc.view.motion_trail;
                 if ui
                     .checkbox(&mut trail, "Motion trail of the selected joint")
@@ -534,6 +551,41 @@ impl EditorApp {
                     .changed()
                 {
                     commands.push(EditCommand::SetCompareLerp(ab));
+                }
+                ui.menu_button("A/B side by side", |ui| {
+                    let current = self.doc.view.side_by_side;
+                    if ui.radio(current.is_none(), "Off").clicked() {
+                        commands.push(EditCommand::SetSideBySide(None));
+                    }
+                    if ui
+                        .radio(current == Some(CompareWith::Lerp), "Fill | LERP")
+                        .clicked()
+                    {
+                        commands.push(EditCommand::SetSideBySide(Some(CompareWith::Lerp)));
+                    }
+                    if ui
+                        .add_enabled(
+                            self.doc.ground_truth.is_some(),
+                            egui::RadioButton::new(
+                                current == Some(CompareWith::GroundTruth),
+                                "Fill | ground truth",
+                            ),
+                        )
+                        .clicked()
+                    {
+                        commands.push(EditCommand::SetSideBySide(Some(CompareWith::GroundTruth)));
+                    }
+                });
+                if self.doc.mesh.is_some() {
+                    ui.separator();
+                    for display in CharacterDisplay::ALL {
+                        if ui
+                            .radio(self.doc.view.display == display, display.label())
+                            .clicked()
+                        {
+                            commands.push(EditCommand::SetDisplay(display));
+                        }
+                    }
                 }
                 let mut ghost = self.doc.view.show_ground_truth;
                 if ui
@@ -852,6 +904,11 @@ pub fn document_from_import(
     };
     let mut doc = Document::new(name, skeleton, keys, fps);
     doc.source = Some(motion.source.clone());
+    if let backend::Origin::Gltf(file) = &motion.origin
+        && !file.mesh.is_empty()
+    {
+        doc.mesh = Some(std::sync::Arc::new(file.mesh.clone()));
+    }
     doc.ground_truth = truth.filter(|t| t.frames() == doc.frames());
     if let Some(text) = note {
         doc.message = Some(Message {

@@ -8,10 +8,14 @@ use eframe::egui::{self, Color32, Pos2, Rect, Sense, Stroke, Vec2};
 use eframe::egui_wgpu;
 use glam::{Quat, Vec3};
 
-use super::backend::{BodyGroup, GlobalMotion, fk_local_frame};
+use std::sync::Arc;
+
+use super::backend::{
+    BodyGroup, GlobalMotion, MAX_SKIN_JOINTS, fk_local_frame, rest_globals, skinning_matrices,
+};
 use super::camera::{OrbitCamera, pick_nearest};
-use super::document::{Document, EditCommand};
-use super::render::{Shading, Vertex, ViewportCallback};
+use super::document::{CharacterDisplay, CompareWith, Document, EditCommand};
+use super::render::{MeshDraw, Shading, Vertex, ViewportCallback};
 
 const BACKGROUND: [f32; 3] = [0.105, 0.115, 0.135];
 const PICK_RADIUS_PT: f32 = 14.0;
@@ -86,6 +90,18 @@ impl ViewportState {
         for p in all.iter().chain(&pose.pos) {
             min = min.min(*p);
             max = max.max(*p);
+        }
+        // A mesh reaches past the joints (a head above its neck joint): its rest extent, moved
+        // with the root.
+        if let Some(mesh) = &doc.mesh
+            && let Some(&root) = pose.pos.first()
+        {
+            let rest_root = rest_globals(&doc.skeleton).0[0];
+            for p in mesh.primitives.iter().flat_map(|p| &p.positions) {
+                let q = *p - rest_root + root;
+                min = min.min(q);
+                max = max.max(q);
+            }
         }
         // Include the ground under the feet, and the head's tip.
         min.y = min.y.min(0.0);
@@ -181,6 +197,22 @@ fn rgba([r, g, b]: [f32; 3], a: f32) -> [f32; 4] {
     [r, g, b, a]
 }
 
+/// What one viewport pane draws besides the ground.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SceneOptions {
+    /// Bones and joints of the pose.
+    pub bones: bool,
+    /// Onion skin, trail, LERP overlay, ground-truth ghost.
+    pub overlays: bool,
+}
+
+/// The vertices of one pane: the first `ground_vertices` (grid, axes, contact shadow) go under
+/// the mesh, the rest over it.
+pub struct Scene {
+    pub vertices: Vec<Vertex>,
+    pub ground_vertices: usize,
+}
+
 /// Builds the scene of the frame on screen.
 #[must_use]
 pub fn build_scene(
@@ -188,7 +220,8 @@ pub fn build_scene(
     camera: &OrbitCamera,
     pose: &FramePose,
     points: &[(Vec3, BodyGroup, f32)],
-) -> Vec<Vertex> {
+    options: SceneOptions,
+) -> Scene {
     let (right, up) = camera.right_up();
     let mut s = SceneBuilder {
         vertices: Vec::with_capacity(4096 + points.len() * 6),
@@ -255,7 +288,11 @@ pub fn build_scene(
 
     let n = doc.skeleton.len();
     if pose.pos.len() != n {
-        return s.vertices;
+        let ground_vertices = s.vertices.len();
+        return Scene {
+            vertices: s.vertices,
+            ground_vertices,
+        };
     }
     // Contact shadow under the root.
     let root = pose.pos[0];
@@ -265,6 +302,8 @@ pub fn build_scene(
         Vec2::new(0.45, 0.38) * height.min(1.5),
         [0.0, 0.0, 0.0, 0.45],
     );
+    let ground_vertices = s.vertices.len();
+    let overlays = options.overlays;
 
     let group_of = |j: usize| {
         doc.anatomy
@@ -273,7 +312,7 @@ pub fn build_scene(
     };
     let scale = (height / 0.95).clamp(0.2, 5.0);
     let (w_head, w_tail) = (0.024 * scale, 0.011 * scale);
-    for j in 1..n {
+    for j in (1..n).filter(|_| options.bones) {
         let Some(parent) = doc.skeleton.parent(j) else {
             continue;
         };
@@ -286,7 +325,7 @@ pub fn build_scene(
             rgba(col, 1.0),
         );
     }
-    for j in 0..n {
+    for j in (0..n).filter(|_| options.bones) {
         if let Some(end) = doc.skeleton.joint(j).end_site {
             let tip = pose.pos[j] + pose.rot[j] * end;
             let col = group_color(group_of(j));
@@ -300,10 +339,40 @@ pub fn build_scene(
         }
     }
     // Onion skin: the keys before and after the playhead, warm behind and cool ahead.
-    if doc.view.onion_skin {
+    if overlays && doc.view.onion_skin {
         let t = doc.view.playhead;
         let before = doc.keys.iter().filter(|(f, _)| *f < t).last();
         let after = doc.keys.iter().find(|(f, _)| *f > t);
+        // Every Nth in-between of this gap, its colour going from the one key's to the other's.
+        if doc.view.onion_every > 0
+            && let Some(global) = doc.fill.global.as_deref()
+            && global.num_joints == n
+        {
+            let from = before.map_or(0, |(f, _)| f);
+            let to = after.map_or(global.frames().saturating_sub(1), |(f, _)| f);
+            let span = (to - from).max(1) as f32;
+            for f in (from + doc.view.onion_every..to.min(global.frames()))
+                .step_by(doc.view.onion_every)
+                .filter(|&f| f != t)
+            {
+                let a = (f - from) as f32 / span;
+                let mut color: [f32; 4] =
+                    std::array::from_fn(|c| ONION_BEFORE[c] * (1.0 - a) + ONION_AFTER[c] * a);
+                color[3] = 0.16;
+                let p = global.frame_pos(f);
+                for j in 1..n {
+                    if let Some(parent) = doc.skeleton.parent(j) {
+                        s.segment(
+                            p[parent],
+                            p[j],
+                            (w_tail * 0.6, w_tail * 0.45),
+                            Shading::Flat,
+                            color,
+                        );
+                    }
+                }
+            }
+        }
         for (key, color) in [(before, ONION_BEFORE), (after, ONION_AFTER)] {
             let Some((_, pose)) = key else { continue };
             let (p, _) = fk_local_frame(&doc.skeleton, pose);
@@ -321,7 +390,8 @@ pub fn build_scene(
         }
     }
     // The selected joint's path over the clip, with a dot at every key.
-    if doc.view.motion_trail
+    if overlays
+        && doc.view.motion_trail
         && let Some(joint) = doc.view.selected_joint
         && let Some(global) = doc.fill.global.as_deref()
         && global.num_joints == n
@@ -344,7 +414,8 @@ pub fn build_scene(
         }
     }
     // A/B: LERP of the same keys, overlaid in violet.
-    if doc.view.compare_lerp
+    if overlays
+        && doc.view.compare_lerp
         && let Some(lerp) = doc.fill.lerp_global.as_deref()
         && lerp.num_joints == n
         && doc.view.playhead < lerp.frames()
@@ -363,7 +434,8 @@ pub fn build_scene(
         }
     }
     // The ground truth (the imported motion) as a pale ghost.
-    if doc.view.show_ground_truth
+    if overlays
+        && doc.view.show_ground_truth
         && let Some(truth) = doc.ground_truth.as_deref()
         && truth.num_joints == n
         && doc.view.playhead < truth.frames()
@@ -391,6 +463,9 @@ pub fn build_scene(
     }
     for j in 0..n {
         let selected = doc.view.selected_joint == Some(j);
+        if !options.bones && !selected {
+            continue;
+        }
         let (r, col) = if selected {
             (0.03 * scale, [1.0, 0.86, 0.25])
         } else {
@@ -398,7 +473,55 @@ pub fn build_scene(
         };
         s.disc(pose.pos[j], r, rgba(col, 1.0));
     }
-    s.vertices
+    Scene {
+        vertices: s.vertices,
+        ground_vertices,
+    }
+}
+
+/// The skinned mesh of `pose`, when the document has one and the display shows it.
+#[must_use]
+pub fn mesh_draw(doc: &Document, pose: &FramePose) -> Option<MeshDraw> {
+    let mesh = doc.mesh.as_ref()?;
+    let n = doc.skeleton.len();
+    if doc.view.display == CharacterDisplay::Bones || n > MAX_SKIN_JOINTS || pose.pos.len() != n {
+        return None;
+    }
+    let (rest_pos, rest_rot) = rest_globals(&doc.skeleton);
+    Some(MeshDraw {
+        mesh: Arc::clone(mesh),
+        joint_matrices: skinning_matrices(&rest_pos, &rest_rot, &pose.pos, &pose.rot),
+        xray: doc.view.display == CharacterDisplay::Both,
+    })
+}
+
+/// The pose the right half of the A/B view shows, or why there is none.
+fn compare_pose(doc: &Document, with: CompareWith) -> Result<FramePose, &'static str> {
+    let motion = match with {
+        CompareWith::Lerp => doc
+            .fill
+            .lerp_global
+            .as_deref()
+            // The fill is LERP itself.
+            .or(doc
+                .fill
+                .global
+                .as_deref()
+                .filter(|_| doc.fill.method == "lerp")),
+        CompareWith::GroundTruth => doc.ground_truth.as_deref(),
+    }
+    .ok_or(match with {
+        CompareWith::Lerp => "LERP not filled yet",
+        CompareWith::GroundTruth => "no ground truth",
+    })?;
+    let frame = doc.view.playhead;
+    if motion.num_joints != doc.skeleton.len() || frame >= motion.frames() {
+        return Err("not available at this frame");
+    }
+    Ok(FramePose {
+        pos: motion.frame_pos(frame).to_vec(),
+        rot: motion.frame_rot(frame).to_vec(),
+    })
 }
 
 /// Draws the viewport into the remaining space of `ui`.
@@ -440,10 +563,23 @@ pub fn viewport_ui(
             state.camera.zoom(scroll);
         }
     }
+    // One pane, or two side by side (A: the fill, B: what it is compared with) under one camera.
+    let (pane_a, pane_b) = match doc.view.side_by_side {
+        Some(with) => {
+            let (a, b) = rect.split_left_right_at_fraction(0.5);
+            (a, Some((b, with)))
+        }
+        None => (rect, None),
+    };
     let camera = state.camera;
-    let screen: Vec<Option<Pos2>> = pose.pos.iter().map(|p| camera.project(rect, *p)).collect();
+    let screen: Vec<Option<Pos2>> = pose
+        .pos
+        .iter()
+        .map(|p| camera.project(pane_a, *p))
+        .collect();
     if response.clicked()
         && let Some(pointer) = response.interact_pointer_pos()
+        && pane_a.contains(pointer)
     {
         commands.push(EditCommand::SelectJoint(pick_nearest(
             &screen,
@@ -453,22 +589,68 @@ pub fn viewport_ui(
     }
 
     let painter = ui.painter_at(rect);
-    if gpu {
-        let ppp = ui.ctx().pixels_per_point();
-        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-        let size_px = [
-            (rect.width() * ppp).round().max(1.0) as u32,
-            (rect.height() * ppp).round().max(1.0) as u32,
-        ];
-        let callback = ViewportCallback {
-            clip_from_world: camera.clip_from_world(rect.aspect_ratio()),
-            vertices: build_scene(doc, &camera, pose, points),
-            size_px,
-            background: BACKGROUND,
+    let bones = doc.mesh.is_none() || doc.view.display.draws_bones();
+    let draw_pane = |pane: Rect, slot: u32, pose: &FramePose, points, overlays| {
+        let painter = ui.painter_at(pane);
+        if gpu {
+            let ppp = ui.ctx().pixels_per_point();
+            #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+            let size_px = [
+                (pane.width() * ppp).round().max(1.0) as u32,
+                (pane.height() * ppp).round().max(1.0) as u32,
+            ];
+            let scene = build_scene(doc, &camera, pose, points, SceneOptions { bones, overlays });
+            let callback = ViewportCallback {
+                slot,
+                clip_from_world: camera.clip_from_world(pane.aspect_ratio()),
+                eye: camera.eye(),
+                vertices: scene.vertices,
+                ground_vertices: scene.ground_vertices,
+                mesh: mesh_draw(doc, pose),
+                size_px,
+                background: BACKGROUND,
+            };
+            painter.add(egui_wgpu::Callback::new_paint_callback(pane, callback));
+        } else {
+            let screen: Vec<Option<Pos2>> =
+                pose.pos.iter().map(|p| camera.project(pane, *p)).collect();
+            draw_flat(&painter, pane, doc, &screen);
+        }
+    };
+    draw_pane(pane_a, 0, pose, points, true);
+    if let Some((pane, with)) = pane_b {
+        let label = |painter: &egui::Painter, pane: Rect, text: &str| {
+            painter.text(
+                pane.left_top() + Vec2::new(10.0, 8.0),
+                egui::Align2::LEFT_TOP,
+                text,
+                egui::FontId::proportional(14.0),
+                Color32::from_gray(215),
+            );
         };
-        painter.add(egui_wgpu::Callback::new_paint_callback(rect, callback));
-    } else {
-        draw_flat(&painter, rect, doc, &screen);
+        match compare_pose(doc, with) {
+            Ok(b) => draw_pane(pane, 1, &b, &[], false),
+            Err(why) => {
+                ui.painter_at(pane)
+                    .rect_filled(pane, 0.0, Color32::from_rgb(27, 29, 34));
+                label(
+                    &ui.painter_at(pane),
+                    pane.translate(Vec2::new(0.0, 24.0)),
+                    why,
+                );
+            }
+        }
+        let method = if doc.fill.method.is_empty() {
+            doc.interpolator.as_str()
+        } else {
+            doc.fill.method.as_str()
+        };
+        label(&ui.painter_at(pane_a), pane_a, &format!("A · {method}"));
+        label(&ui.painter_at(pane), pane, &format!("B · {}", with.label()));
+        painter.line_segment(
+            [pane.left_top(), pane.left_bottom()],
+            Stroke::new(1.0, Color32::from_gray(70)),
+        );
     }
 
     // Overlays drawn with the 2D painter: the selected joint's name, the frame counter.
@@ -523,9 +705,20 @@ mod tests {
         let doc = Document::from_character(default_character().expect("bundled"));
         let cam = OrbitCamera::default();
         let pose = FramePose::of_document(&doc);
-        let empty = build_scene(&doc, &cam, &pose, &[]);
+        let all = SceneOptions {
+            bones: true,
+            overlays: true,
+        };
+        let empty = build_scene(&doc, &cam, &pose, &[], all).vertices;
         assert_eq!(empty.len() % 6, 0, "whole quads");
-        let with_points = build_scene(&doc, &cam, &pose, &[(Vec3::ONE, BodyGroup::LeftArm, 1.0)]);
+        let with_points = build_scene(
+            &doc,
+            &cam,
+            &pose,
+            &[(Vec3::ONE, BodyGroup::LeftArm, 1.0)],
+            all,
+        )
+        .vertices;
         assert_eq!(with_points.len(), empty.len() + 6);
         assert!(
             empty

@@ -160,11 +160,9 @@ pub fn centimetre_rig() -> (Value, Vec<u8>) {
     centimetre_rig_bound_with_leg(DQuat::from_xyzw(1.0, 0.0, 0.0, 0.0))
 }
 
-/// [`centimetre_rig`] whose mesh was bound with the `leg` joint rotated by `leg_bind` (the node
-/// itself rests at 180° about X).
-pub fn centimetre_rig_bound_with_leg(leg_bind: DQuat) -> (Value, Vec<u8>) {
-    let mut bin = Bin::default();
-    // Bind worlds of the skin joints [hips, chest, leg, head], from the node rules.
+/// Bind worlds of the skin joints [hips, chest, leg, head] of [`centimetre_rig_bound_with_leg`],
+/// from the node rules.
+pub fn centimetre_rig_bind_worlds(leg_bind: DQuat) -> [DMat4; 4] {
     let trs = |t: [f64; 3], r: DQuat, s: f64| {
         DMat4::from_scale_rotation_translation(DVec3::splat(s), r, DVec3::from_array(t))
     };
@@ -183,8 +181,15 @@ pub fn centimetre_rig_bound_with_leg(leg_bind: DQuat) -> (Value, Vec<u8>) {
     let chest = twist * trs([0.0, 0.0, 30.0], DQuat::IDENTITY, 1.0);
     let leg = hips * trs([10.0, 0.0, -5.0], leg_bind, 1.0);
     let head = chest * trs([0.0, 0.0, 30.0], DQuat::IDENTITY, 1.0);
+    [hips, chest, leg, head]
+}
+
+/// [`centimetre_rig`] whose mesh was bound with the `leg` joint rotated by `leg_bind` (the node
+/// itself rests at 180° about X).
+pub fn centimetre_rig_bound_with_leg(leg_bind: DQuat) -> (Value, Vec<u8>) {
+    let mut bin = Bin::default();
     let mut ibm = Vec::new();
-    for world in [hips, chest, leg, head] {
+    for world in centimetre_rig_bind_worlds(leg_bind) {
         let mut m = world.inverse();
         m.x_axis.w = 0.0;
         m.y_axis.w = 0.0;

@@ -32,7 +32,7 @@ const MIN_SCALE: f64 = 1e-12;
 
 /// A node's local transform at rest.
 #[derive(Clone, Copy, Debug)]
-struct Trs {
+pub(super) struct Trs {
     translation: DVec3,
     rotation: DQuat,
     scale: DVec3,
@@ -41,7 +41,7 @@ struct Trs {
 }
 
 impl Trs {
-    fn matrix(&self) -> DMat4 {
+    pub(super) fn matrix(&self) -> DMat4 {
         self.matrix.unwrap_or_else(|| {
             DMat4::from_scale_rotation_translation(self.scale, self.rotation, self.translation)
         })
@@ -194,12 +194,12 @@ struct NodeTracks {
 }
 
 /// Everything the import works on.
-struct Importer<'a> {
-    c: &'a Container,
-    file: &'a str,
+pub(super) struct Importer<'a> {
+    pub(super) c: &'a Container,
+    pub(super) file: &'a str,
     warnings: Vec<String>,
     /// Parent node of each node (the first, if the file gives several).
-    parent: Vec<Option<usize>>,
+    pub(super) parent: Vec<Option<usize>>,
     /// What is left of [`MAX_FILE_JOINT_FRAMES`] for the animations still to sample.
     joint_frames_left: u64,
 }
@@ -244,13 +244,13 @@ impl Importer<'_> {
         Ok(me)
     }
 
-    fn warn(&mut self, text: String) {
+    pub(super) fn warn(&mut self, text: String) {
         if !self.warnings.contains(&text) {
             self.warnings.push(text);
         }
     }
 
-    fn bad_index(&self, what: &'static str, index: usize, count: usize) -> GltfError {
+    pub(super) fn bad_index(&self, what: &'static str, index: usize, count: usize) -> GltfError {
         GltfError::BadIndex {
             file: self.file.to_string(),
             what,
@@ -260,7 +260,7 @@ impl Importer<'_> {
     }
 
     /// `node` and its ancestors, bottom up; refuses cycles.
-    fn path_to_top(&self, node: usize) -> Result<Vec<usize>, GltfError> {
+    pub(super) fn path_to_top(&self, node: usize) -> Result<Vec<usize>, GltfError> {
         let mut path = vec![node];
         let mut cur = node;
         while let Some(p) = self.parent[cur] {
@@ -276,7 +276,7 @@ impl Importer<'_> {
         Ok(path)
     }
 
-    fn node_trs(&self, node: usize) -> Result<Trs, GltfError> {
+    pub(super) fn node_trs(&self, node: usize) -> Result<Trs, GltfError> {
         let n = &self.c.root.nodes[node];
         let what = || {
             format!(
@@ -593,6 +593,11 @@ pub(super) fn import(
         _ => node_world.clone(),
     };
 
+    let mesh = super::mesh::read_meshes(&mut imp, &joint_nodes, &rest_world).unwrap_or_else(|e| {
+        imp.warn(format!("meshes not drawn: {e}"));
+        super::mesh::CharacterMesh::default()
+    });
+
     let mut decomposed = Vec::with_capacity(n);
     let mut rest_offsets = vec![Vec3::ZERO; n];
     let mut rest_rot = vec![Quat::IDENTITY; n];
@@ -710,6 +715,7 @@ pub(super) fn import(
         animation_names,
         clips,
         info,
+        mesh,
         binding,
         json: c.json,
         buffers: c.buffers,

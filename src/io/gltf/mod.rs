@@ -5,6 +5,7 @@
 mod container;
 mod export;
 mod import;
+mod mesh;
 
 use std::path::{Path, PathBuf};
 
@@ -16,6 +17,7 @@ use crate::core::skeleton::SkeletonError;
 use crate::core::{Clip, Skeleton};
 
 pub use export::{save_glb, write_glb};
+pub use mesh::{CharacterMesh, MAX_SKIN_JOINTS, MeshPrimitive, skin_positions, skinning_matrices};
 
 /// Frame rate at which animations are sampled unless told otherwise.
 pub const DEFAULT_SAMPLE_FPS: f32 = 30.0;
@@ -148,6 +150,8 @@ pub struct GltfFile {
     /// The sampled animations (all, or those selected).
     pub clips: Vec<GltfClip>,
     pub info: GltfInfo,
+    /// The meshes the skeleton moves, in its rest pose (empty when the file has none).
+    pub mesh: CharacterMesh,
     pub(crate) binding: NodeBinding,
     /// The original JSON, unchanged: the exporter appends to it, so whatever this importer does
     /// not understand (extensions, extras) survives.
