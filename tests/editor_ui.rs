@@ -10,6 +10,10 @@ use inbetween::editor::{EditorApp, ScriptedDialogs};
 
 use eframe::egui;
 
+#[allow(dead_code)]
+#[path = "gltf_common/mod.rs"]
+mod gltf_common;
+
 const FILL_TIMEOUT: Duration = Duration::from_secs(20);
 
 fn harness_with(dialogs: ScriptedDialogs) -> Harness<'static, EditorApp> {
@@ -494,4 +498,79 @@ fn save_a_project_open_it_again_and_recover_an_autosave() {
     assert!(h.state().offer_recovery.is_none());
     assert_eq!(key_frames(&h), keys, "recovered");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_gltf_character_brings_its_mesh_and_the_view_switches_mesh_and_bones() {
+    let dir = std::env::temp_dir().join(format!("inbetween_editor_mesh_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let path = dir.join("rig.gltf");
+    let (doc, _) = gltf_common::centimetre_rig();
+    std::fs::write(&path, serde_json::to_vec(&doc).expect("json")).expect("write");
+    let dialogs = ScriptedDialogs {
+        open: vec![path],
+        ..ScriptedDialogs::default()
+    };
+    let mut h = harness_with(dialogs);
+    h.get_by_label("File").click();
+    h.run_steps(2);
+    h.get_by_label("Open…").click();
+    h.run_steps(2);
+    h.get_by_role_and_label(egui::accesskit::Role::Button, "Import")
+        .click_accesskit();
+    h.run_steps(2);
+    settle(&mut h);
+    let mesh = h.state().doc.mesh.clone().expect("the glTF's mesh");
+    assert_eq!(mesh.triangle_count(), 1);
+    assert_eq!(
+        h.state().doc.view.display,
+        inbetween::editor::CharacterDisplay::Both
+    );
+    h.get_by_label("View").click();
+    h.run_steps(2);
+    h.get_by_label("Bones").click();
+    h.run_steps(2);
+    assert_eq!(
+        h.state().doc.view.display,
+        inbetween::editor::CharacterDisplay::Bones
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn side_by_side_a_b_and_onion_skin_of_the_in_betweens_snapshot() {
+    let mut h = Harness::builder()
+        .with_size(Vec2::new(1280.0, 800.0))
+        .wgpu()
+        .build_eframe(|cc| quiet(EditorApp::new(cc, Box::new(ScriptedDialogs::default()))));
+    settle(&mut h);
+    h.get_by_label("View").click();
+    h.run_steps(2);
+    h.get_by_label("A/B side by side").click();
+    h.run_steps(2);
+    h.get_by_label("Fill | LERP").click();
+    h.run_steps(2);
+    assert_eq!(
+        h.state().doc.view.side_by_side,
+        Some(inbetween::editor::CompareWith::Lerp)
+    );
+    h.state_mut()
+        .doc
+        .apply(inbetween::editor::EditCommand::SetOnionEvery(3));
+    h.state_mut()
+        .doc
+        .apply(inbetween::editor::EditCommand::SetPlayhead(21));
+    settle(&mut h);
+    h.state_mut().doc.fill.last_fill_secs = Some(0.0005);
+    h.run_steps(2);
+    h.snapshot("editor_side_by_side");
+    // Ground truth is refused with a message when the document has none.
+    h.state_mut()
+        .doc
+        .apply(inbetween::editor::EditCommand::SetSideBySide(Some(
+            inbetween::editor::CompareWith::GroundTruth,
+        )));
+    let doc = &h.state().doc;
+    assert_eq!(doc.view.side_by_side, Some(inbetween::editor::CompareWith::Lerp));
+    assert!(doc.message.as_ref().is_some_and(|m| m.is_error));
 }

@@ -358,7 +358,7 @@ pub fn build_scene(
                 let a = (f - from) as f32 / span;
                 let mut color: [f32; 4] =
                     std::array::from_fn(|c| ONION_BEFORE[c] * (1.0 - a) + ONION_AFTER[c] * a);
-                color[3] = 0.16;
+                color[3] = 0.22;
                 let p = global.frame_pos(f);
                 for j in 1..n {
                     if let Some(parent) = doc.skeleton.parent(j) {
@@ -645,7 +645,11 @@ pub fn viewport_ui(
         } else {
             doc.fill.method.as_str()
         };
-        label(&ui.painter_at(pane_a), pane_a, &format!("A · {method}"));
+        label(
+            &ui.painter_at(pane_a),
+            pane_a,
+            &format!("A · {}", super::timeline::method_label(method)),
+        );
         label(&ui.painter_at(pane), pane, &format!("B · {}", with.label()));
         painter.line_segment(
             [pane.left_top(), pane.left_bottom()],
