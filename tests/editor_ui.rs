@@ -574,3 +574,62 @@ fn side_by_side_a_b_and_onion_skin_of_the_in_betweens_snapshot() {
     assert_eq!(doc.view.side_by_side, Some(inbetween::editor::CompareWith::Lerp));
     assert!(doc.message.as_ref().is_some_and(|m| m.is_error));
 }
+
+#[test]
+fn turn_a_joint_with_the_rotate_gizmo_and_type_its_angle() {
+    let mut h = harness();
+    h.state_mut()
+        .doc
+        .apply(inbetween::editor::EditCommand::SetPlayhead(5));
+    let joint = h.state().doc.skeleton.find("LeftForeArm").expect("joint");
+    h.state_mut()
+        .doc
+        .apply(inbetween::editor::EditCommand::SelectJoint(Some(joint)));
+    settle(&mut h);
+    assert!(!h.state().doc.keys.contains(5));
+    let before = key_frames(&h);
+    // A point on the ring about world Y: the joint plus the ring radius along X.
+    let rect = h.get_by_label("3D viewport").rect();
+    let camera = h.state().viewport.camera;
+    let centre = inbetween::editor::viewport::FramePose::of_document(&h.state().doc).pos[joint];
+    let r = camera.distance_m * 0.09;
+    let project = |p: glam::Vec3| camera.project(rect, p).expect("on screen");
+    let c = project(centre);
+    let start = project(centre + glam::Vec3::X * r);
+    h.drag_at(start);
+    h.run_steps(1);
+    // A quarter of a circle around the joint on screen, in small steps.
+    let v = start - c;
+    for i in 1..=6 {
+        #[allow(clippy::cast_precision_loss)]
+        let a = std::f32::consts::FRAC_PI_2 * i as f32 / 6.0;
+        let p = c + egui::vec2(v.x * a.cos() + v.y * a.sin(), -v.x * a.sin() + v.y * a.cos());
+        h.hover_at(p);
+        h.run_steps(1);
+    }
+    h.drop_at(c + egui::vec2(v.y, -v.x));
+    h.run_steps(2);
+    assert_eq!(
+        h.state().viewport.camera.yaw_rad,
+        camera.yaw_rad,
+        "the camera did not orbit"
+    );
+    let doc = &h.state().doc;
+    let key = doc.keys.get(5).expect("the drag keyed the playhead");
+    let old = doc.pose_at(4).rot_local[joint];
+    assert!(
+        key.rot_local[joint].angle_between(old) > 0.5,
+        "the joint turned"
+    );
+    h.get_by_label("Undo").click();
+    h.run_steps(2);
+    assert_eq!(key_frames(&h), before, "one undo reverts the whole drag");
+
+    // Numeric editing: type an angle into the inspector.
+    h.get_by_role_and_label(egui::accesskit::Role::SpinButton, "rot z")
+        .set_value_accesskit(45.0);
+    h.run_steps(2);
+    let key = h.state().doc.keys.get(5).cloned().expect("typed values key the pose");
+    let (z, _, _) = key.rot_local[joint].to_euler(glam::EulerRot::ZYX);
+    assert!((z.to_degrees() - 45.0).abs() < 0.01, "z = {}", z.to_degrees());
+}

@@ -8,7 +8,7 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
-use glam::Vec3;
+use glam::{Quat, Vec3};
 
 use super::backend::{
     Anatomy, BASELINES, CharacterMesh, Clip, GlobalMotion, Keyframes, LEARNED, Pcmrl, Pose,
@@ -328,6 +328,13 @@ pub enum EditCommand {
     SetDisplay(CharacterDisplay),
     /// Show or hide the selected joint's motion trail.
     SetMotionTrail(bool),
+    /// Pose one joint at the playhead: its local rotation, and for the root its position too.
+    /// The key there is updated, or made from the pose on screen.
+    PoseJoint {
+        joint: usize,
+        rot_local: Quat,
+        root_pos: Option<Vec3>,
+    },
     /// Copy the selected key's pose (or the pose on screen).
     CopyPose,
     /// Key the copied pose at the playhead.
@@ -619,6 +626,36 @@ impl Document {
             }
             EditCommand::SetDisplay(display) => self.view.display = display,
             EditCommand::SetMotionTrail(show) => self.view.motion_trail = show,
+            EditCommand::PoseJoint {
+                joint,
+                rot_local,
+                root_pos,
+            } => {
+                if joint >= self.skeleton.len() {
+                    return Err(format!("no joint {joint} in this skeleton"));
+                }
+                if !(rot_local.is_finite() && rot_local.length() > 0.5)
+                    || root_pos.is_some_and(|p| !p.is_finite())
+                {
+                    return Err("that pose is not a number".into());
+                }
+                let frame = self.view.playhead;
+                let mut pose = self
+                    .keys
+                    .get(frame)
+                    .cloned()
+                    .unwrap_or_else(|| self.pose_at(frame));
+                pose.rot_local[joint] = rot_local.normalize();
+                if let Some(p) = root_pos {
+                    pose.root_pos = p;
+                }
+                self.edit_keys("Pose", |keys| {
+                    keys.insert(frame, pose)
+                        .map(|_| ())
+                        .map_err(|e| e.to_string())
+                })?;
+                self.view.selected_key = Some(frame);
+            }
             EditCommand::CopyPose => {
                 let frame = self.view.selected_key.unwrap_or(self.view.playhead);
                 self.view.clipboard = Some(

@@ -12,6 +12,7 @@ pub mod character;
 pub mod dialogs;
 pub mod document;
 pub mod fill;
+pub mod gizmo;
 pub mod import;
 pub mod points;
 pub mod project;
@@ -65,7 +66,7 @@ pub struct EditorApp {
     pub doc: Document,
     worker: FillWorker,
     requested_revision: u64,
-    viewport: ViewportState,
+    pub viewport: ViewportState,
     timeline: TimelineState,
     dialogs: Box<dyn FileDialogs>,
     /// Whether the viewport renders with wgpu (false in tests without a renderer).
@@ -657,17 +658,7 @@ impl EditorApp {
                         .strong()
                         .color(Color32::from_rgb(255, 220, 64)),
                 );
-                let pose = doc.pose_at(doc.view.playhead);
-                if let Some(q) = pose.rot_local.get(j) {
-                    let (z, y, x) = q.to_euler(glam::EulerRot::ZYX);
-                    ui.label("Local rotation (Z·Y·X)");
-                    ui.monospace(format!(
-                        "x {:6.1}°  y {:6.1}°  z {:6.1}°",
-                        x.to_degrees(),
-                        y.to_degrees(),
-                        z.to_degrees()
-                    ));
-                }
+                pose_fields_ui(ui, doc, j, commands);
                 if let Some(group) = doc.anatomy.as_ref().and_then(|a| a.group[j]) {
                     ui.label(format!("body group: {group:?}"));
                 }
@@ -804,6 +795,70 @@ impl eframe::App for EditorApp {
         } else {
             self.last_frame = None;
         }
+    }
+}
+
+/// Numeric pose editing of joint `j` at the playhead: its local rotation as Z·Y·X Euler angles
+/// and, for the root, its position. A change keys the pose there; dragging a value is one undo
+/// step.
+fn pose_fields_ui(ui: &mut egui::Ui, doc: &Document, j: usize, commands: &mut Vec<EditCommand>) {
+    let frame = doc.view.playhead;
+    let pose = doc
+        .keys
+        .get(frame)
+        .cloned()
+        .unwrap_or_else(|| doc.pose_at(frame));
+    let Some(&q) = pose.rot_local.get(j) else {
+        return;
+    };
+    let (z, y, x) = q.to_euler(glam::EulerRot::ZYX);
+    let mut angles = [x, y, z].map(f32::to_degrees);
+    let mut root = pose.root_pos.to_array();
+    let mut changed = false;
+    let mut field = |ui: &mut egui::Ui, value: &mut f32, label: &str, speed: f64, suffix: &str| {
+        let name = ui.label(label);
+        let response = ui
+            .add(
+                egui::DragValue::new(value)
+                    .speed(speed)
+                    .max_decimals(3)
+                    .suffix(suffix),
+            )
+            .labelled_by(name.id);
+        if response.drag_started() {
+            commands.push(EditCommand::BeginGroup);
+        }
+        changed |= response.changed();
+        response.drag_stopped()
+    };
+    let mut ended = false;
+    ui.label(if doc.keys.contains(frame) {
+        "Pose at this key"
+    } else {
+        "Pose here (editing makes a key)"
+    });
+    egui::Grid::new("pose fields").num_columns(6).show(ui, |ui| {
+        for (i, axis) in ["rot x", "rot y", "rot z"].iter().enumerate() {
+            ended |= field(ui, &mut angles[i], axis, 0.5, "°");
+        }
+        ui.end_row();
+        if j == 0 {
+            for (i, axis) in ["pos x", "pos y", "pos z"].iter().enumerate() {
+                ended |= field(ui, &mut root[i], axis, 0.005, " m");
+            }
+            ui.end_row();
+        }
+    });
+    if changed {
+        let [x, y, z] = angles.map(f32::to_radians);
+        commands.push(EditCommand::PoseJoint {
+            joint: j,
+            rot_local: glam::Quat::from_euler(glam::EulerRot::ZYX, z, y, x),
+            root_pos: (j == 0).then(|| glam::Vec3::from_array(root)),
+        });
+    }
+    if ended {
+        commands.push(EditCommand::EndGroup);
     }
 }
 

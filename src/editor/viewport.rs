@@ -15,6 +15,7 @@ use super::backend::{
 };
 use super::camera::{OrbitCamera, pick_nearest};
 use super::document::{CharacterDisplay, CompareWith, Document, EditCommand};
+use super::gizmo::{GizmoDrag, draw_gizmo, gizmo_input};
 use super::render::{MeshDraw, Shading, Vertex, ViewportCallback};
 
 const BACKGROUND: [f32; 3] = [0.105, 0.115, 0.135];
@@ -46,6 +47,13 @@ impl FramePose {
     pub fn of_document(doc: &Document) -> Self {
         let frame = doc.view.playhead;
         let n = doc.skeleton.len();
+        // A key being edited shows at once, before the fill catches up.
+        if doc.fill_is_stale()
+            && let Some(key) = doc.keys.get(frame)
+        {
+            let (pos, rot) = fk_local_frame(&doc.skeleton, key);
+            return Self { pos, rot };
+        }
         if let Some(g) = doc.fill.global.as_deref()
             && g.num_joints == n
             && frame < g.frames()
@@ -67,6 +75,8 @@ pub struct ViewportState {
     pub camera: OrbitCamera,
     /// Frame the character on the next frame (set on open).
     pub frame_requested: bool,
+    /// A gizmo drag in progress.
+    pub gizmo: Option<GizmoDrag>,
 }
 
 impl Default for ViewportState {
@@ -74,6 +84,7 @@ impl Default for ViewportState {
         Self {
             camera: OrbitCamera::default(),
             frame_requested: true,
+            gizmo: None,
         }
     }
 }
@@ -538,7 +549,7 @@ pub fn viewport_ui(
     let response = ui
         .allocate_rect(rect, Sense::click_and_drag())
         .on_hover_text_at_pointer(
-            "Drag: orbit · Shift/right drag: pan · scroll: zoom · click: select joint",
+            "Drag: orbit · Shift/right drag: pan · scroll: zoom · click: select joint · drag a ring: turn it · drag an arrow: move the root",
         );
     response.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Canvas, true, "3D viewport"));
     if state.frame_requested {
@@ -546,11 +557,32 @@ pub fn viewport_ui(
         state.frame_requested = false;
     }
 
+    // One pane, or two side by side (A: the fill, B: what it is compared with) under one camera.
+    let (pane_a, pane_b) = match doc.view.side_by_side {
+        Some(with) => {
+            let (a, b) = rect.split_left_right_at_fraction(0.5);
+            (a, Some((b, with)))
+        }
+        None => (rect, None),
+    };
+    // The gizmo of the selected joint takes drags that start on it.
+    let gizmo = gizmo_input(
+        ui,
+        &response,
+        pane_a,
+        &state.camera,
+        doc,
+        pose,
+        &mut state.gizmo,
+        commands,
+    );
+    let gizmo_owns = gizmo.is_some_and(|g| g.owns_pointer);
+
     // Camera.
     let pan = ui.input(|i| i.modifiers.shift)
         || response.dragged_by(egui::PointerButton::Secondary)
         || response.dragged_by(egui::PointerButton::Middle);
-    if response.dragged() {
+    if response.dragged() && !gizmo_owns {
         if pan {
             state.camera.pan(response.drag_delta(), rect.height());
         } else {
@@ -563,14 +595,6 @@ pub fn viewport_ui(
             state.camera.zoom(scroll);
         }
     }
-    // One pane, or two side by side (A: the fill, B: what it is compared with) under one camera.
-    let (pane_a, pane_b) = match doc.view.side_by_side {
-        Some(with) => {
-            let (a, b) = rect.split_left_right_at_fraction(0.5);
-            (a, Some((b, with)))
-        }
-        None => (rect, None),
-    };
     let camera = state.camera;
     let screen: Vec<Option<Pos2>> = pose
         .pos
@@ -657,6 +681,9 @@ pub fn viewport_ui(
         );
     }
 
+    if let Some(g) = gizmo {
+        draw_gizmo(&ui.painter_at(pane_a), pane_a, &camera, g);
+    }
     // Overlays drawn with the 2D painter: the selected joint's name, the frame counter.
     if let Some(j) = doc.view.selected_joint
         && let Some(Some(p)) = screen.get(j)
