@@ -571,7 +571,10 @@ fn side_by_side_a_b_and_onion_skin_of_the_in_betweens_snapshot() {
             inbetween::editor::CompareWith::GroundTruth,
         )));
     let doc = &h.state().doc;
-    assert_eq!(doc.view.side_by_side, Some(inbetween::editor::CompareWith::Lerp));
+    assert_eq!(
+        doc.view.side_by_side,
+        Some(inbetween::editor::CompareWith::Lerp)
+    );
     assert!(doc.message.as_ref().is_some_and(|m| m.is_error));
 }
 
@@ -603,7 +606,10 @@ fn turn_a_joint_with_the_rotate_gizmo_and_type_its_angle() {
     for i in 1..=6 {
         #[allow(clippy::cast_precision_loss)]
         let a = std::f32::consts::FRAC_PI_2 * i as f32 / 6.0;
-        let p = c + egui::vec2(v.x * a.cos() + v.y * a.sin(), -v.x * a.sin() + v.y * a.cos());
+        let p = c + egui::vec2(
+            v.x * a.cos() + v.y * a.sin(),
+            -v.x * a.sin() + v.y * a.cos(),
+        );
         h.hover_at(p);
         h.run_steps(1);
     }
@@ -629,7 +635,17 @@ fn turn_a_joint_with_the_rotate_gizmo_and_type_its_angle() {
     h.get_by_role_and_label(egui::accesskit::Role::SpinButton, "rot z")
         .set_value_accesskit(45.0);
     h.run_steps(2);
-    let key = h.state().doc.keys.get(5).cloned().expect("typed values key the pose");
+    let key = h
+        .state()
+        .doc
+        .keys
+        .get(5)
+        .cloned()
+        .expect("typed values key the pose");
     let (z, _, _) = key.rot_local[joint].to_euler(glam::EulerRot::ZYX);
-    assert!((z.to_degrees() - 45.0).abs() < 0.01, "z = {}", z.to_degrees());
+    assert!(
+        (z.to_degrees() - 45.0).abs() < 0.01,
+        "z = {}",
+        z.to_degrees()
+    );
 }

@@ -260,6 +260,43 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
             frame_secs * 1e3,
             doc.skeleton.len()
         );
+        // The same document in the whole app, headless: every panel's egui layout, the scene,
+        // and egui's tessellation (only the GPU's own work is left out), with onion skin of
+        // every 5th in-between and the trail on.
+        {
+            let ctx = eframe::egui::Context::default();
+            let mut app = crate::editor::EditorApp::headless(
+                &ctx,
+                Box::new(crate::editor::ScriptedDialogs::default()),
+                true,
+            );
+            app.recovery = None;
+            app.doc = doc.clone();
+            app.doc.apply(EditCommand::SetOnionEvery(5));
+            let input = || eframe::egui::RawInput {
+                screen_rect: Some(eframe::egui::Rect::from_min_size(
+                    eframe::egui::Pos2::ZERO,
+                    eframe::egui::vec2(1440.0, 900.0),
+                )),
+                ..Default::default()
+            };
+            let mut frame = || {
+                let out = ctx.run_ui(input(), |ui| app.frame_ui(ui));
+                ctx.tessellate(out.shapes, out.pixels_per_point).len()
+            };
+            for _ in 0..10 {
+                frame();
+            }
+            let mut meshes = 0;
+            let full_secs = time(args.repeats * 20, || {
+                meshes = frame();
+                Ok(meshes)
+            })?;
+            println!(
+                "editor frame, whole UI:      {:>9.3} ms  (headless 1440×900: egui layout + scene + tessellation, {meshes} meshes; target < 8 ms)",
+                full_secs * 1e3
+            );
+        }
         let before = resident_mb();
         let clip = &motion.clips.first().context("07_05 has motion")?.clip;
         let long = crate::core::Clip::from_poses(

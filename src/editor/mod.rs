@@ -96,7 +96,18 @@ impl EditorApp {
         } else {
             false
         };
-        style(&cc.egui_ctx);
+        Self::with_context(&cc.egui_ctx, dialogs, gpu)
+    }
+
+    /// The app without a window (benchmarks): `gpu_scene` builds the viewport's GPU scene every
+    /// frame as with a renderer (the paint callbacks are then never run).
+    #[must_use]
+    pub fn headless(ctx: &egui::Context, dialogs: Box<dyn FileDialogs>, gpu_scene: bool) -> Self {
+        Self::with_context(ctx, dialogs, gpu_scene)
+    }
+
+    fn with_context(ctx: &egui::Context, dialogs: Box<dyn FileDialogs>, gpu: bool) -> Self {
+        style(ctx);
         let doc = match character::default_character() {
             Ok(c) => Document::from_character(c),
             Err(e) => {
@@ -112,7 +123,7 @@ impl EditorApp {
         };
         let mut app = Self {
             doc,
-            worker: FillWorker::spawn(cc.egui_ctx.clone()),
+            worker: FillWorker::spawn(ctx.clone()),
             requested_revision: 0,
             viewport: ViewportState::default(),
             timeline: TimelineState::default(),
@@ -731,6 +742,13 @@ impl eframe::App for EditorApp {
     }
 
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        self.frame_ui(ui);
+    }
+}
+
+impl EditorApp {
+    /// One frame of the whole UI.
+    pub fn frame_ui(&mut self, ui: &mut egui::Ui) {
         let ctx = ui.ctx().clone();
         self.poll_fill();
         let mut commands = Vec::new();
@@ -837,18 +855,20 @@ fn pose_fields_ui(ui: &mut egui::Ui, doc: &Document, j: usize, commands: &mut Ve
     } else {
         "Pose here (editing makes a key)"
     });
-    egui::Grid::new("pose fields").num_columns(6).show(ui, |ui| {
-        for (i, axis) in ["rot x", "rot y", "rot z"].iter().enumerate() {
-            ended |= field(ui, &mut angles[i], axis, 0.5, "°");
-        }
-        ui.end_row();
-        if j == 0 {
-            for (i, axis) in ["pos x", "pos y", "pos z"].iter().enumerate() {
-                ended |= field(ui, &mut root[i], axis, 0.005, " m");
+    egui::Grid::new("pose fields")
+        .num_columns(6)
+        .show(ui, |ui| {
+            for (i, axis) in ["rot x", "rot y", "rot z"].iter().enumerate() {
+                ended |= field(ui, &mut angles[i], axis, 0.5, "°");
             }
             ui.end_row();
-        }
-    });
+            if j == 0 {
+                for (i, axis) in ["pos x", "pos y", "pos z"].iter().enumerate() {
+                    ended |= field(ui, &mut root[i], axis, 0.005, " m");
+                }
+                ui.end_row();
+            }
+        });
     if changed {
         let [x, y, z] = angles.map(f32::to_radians);
         commands.push(EditCommand::PoseJoint {
