@@ -16,6 +16,7 @@ use super::backend::{
 };
 use super::character::Character;
 use super::fill::FillResult;
+use crate::core::kinematics::global_to_local;
 
 /// Each document's revisions start in a range of their own, so that a fill answered for an
 /// earlier document (still on the worker when another file was opened) is never taken as this
@@ -289,6 +290,11 @@ pub enum EditCommand {
     DeleteKey {
         frame: usize,
     },
+    /// Remove the key at `frame`, or key it: from the ground truth when there is one (imported
+    /// motion as the source of keys), else the pose on screen.
+    ToggleKey {
+        frame: usize,
+    },
     /// Move a key to a free frame; the selection follows it.
     MoveKey {
         from: usize,
@@ -510,6 +516,21 @@ impl Document {
             )
     }
 
+    /// The ground truth's pose at `frame`, as local rotations.
+    #[must_use]
+    pub fn truth_pose(&self, frame: usize) -> Option<Pose> {
+        let truth = self.ground_truth.as_deref()?;
+        if truth.num_joints != self.skeleton.len() || frame >= truth.frames() {
+            return None;
+        }
+        let mut rot_local = vec![Quat::IDENTITY; truth.num_joints];
+        global_to_local(&self.skeleton, truth.frame_rot(frame), &mut rot_local);
+        Some(Pose {
+            root_pos: truth.frame_pos(frame)[0],
+            rot_local,
+        })
+    }
+
     /// Carries out one command.
     pub fn apply(&mut self, command: EditCommand) {
         let result = self.try_apply(command);
@@ -540,6 +561,26 @@ impl Document {
                 if self.view.selected_key == Some(frame) {
                     self.view.selected_key = None;
                 }
+            }
+            EditCommand::ToggleKey { frame } => {
+                if frame >= self.frames() {
+                    return Err(format!(
+                        "frame {frame} is past the end of the clip ({} frames)",
+                        self.frames()
+                    ));
+                }
+                if self.keys.contains(frame) {
+                    return self.try_apply(EditCommand::DeleteKey { frame });
+                }
+                let pose = self
+                    .truth_pose(frame)
+                    .unwrap_or_else(|| self.pose_at(frame));
+                self.edit_keys("Add key", |keys| {
+                    keys.insert(frame, pose)
+                        .map(|_| ())
+                        .map_err(|e| e.to_string())
+                })?;
+                self.view.selected_key = Some(frame);
             }
             EditCommand::MoveKey { from, to } => {
                 if from != to {
@@ -829,6 +870,37 @@ mod tests {
         assert!(d.revision() > rev, "undo asks for a new fill");
         d.apply(EditCommand::Redo);
         assert!(d.keys.contains(5));
+    }
+
+    #[test]
+    fn toggling_a_key_takes_the_ground_truth_pose_and_toggles_back() {
+        let mut d = doc();
+        // A ground truth: the wave itself, turned a little at every frame.
+        let clip = {
+            let mut poses: Vec<Pose> = (0..d.frames()).map(|f| d.pose_at(f)).collect();
+            for (f, p) in poses.iter_mut().enumerate() {
+                #[allow(clippy::cast_precision_loss)]
+                let turn = Quat::from_rotation_y(0.01 * f as f32);
+                p.rot_local[0] = turn * p.rot_local[0];
+            }
+            Clip::from_poses(&poses, d.skeleton.len(), d.fps).expect("clip")
+        };
+        d.ground_truth = Some(Arc::new(crate::core::kinematics::fk_clip(
+            &d.skeleton,
+            &clip,
+        )));
+        assert!(!d.keys.contains(7));
+        d.apply(EditCommand::ToggleKey { frame: 7 });
+        let key = d.keys.get(7).expect("keyed").clone();
+        let truth = clip.pose(7);
+        assert!(key.root_pos.distance(truth.root_pos) < 1e-5);
+        for (a, b) in key.rot_local.iter().zip(&truth.rot_local) {
+            assert!(a.angle_between(*b) < 1e-3, "{a} vs {b}");
+        }
+        d.apply(EditCommand::ToggleKey { frame: 7 });
+        assert!(!d.keys.contains(7), "toggled off");
+        d.apply(EditCommand::ToggleKey { frame: 10_000 });
+        assert!(d.message.as_ref().is_some_and(|m| m.is_error));
     }
 
     #[test]

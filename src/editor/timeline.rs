@@ -257,6 +257,9 @@ pub fn track_ui(
         Sense::click_and_drag(),
     );
     response.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Slider, true, "Timeline"));
+    let response = response.on_hover_text(
+        "Click or drag: move the playhead · drag a key: move it · double-click: add or remove a key",
+    );
     let frames = doc.frames();
     let axis = FrameAxis {
         left: rect.left() + PAD_X,
@@ -321,7 +324,13 @@ pub fn track_ui(
     if response.drag_stopped() && state.dragging_key.take().is_some() {
         commands.push(EditCommand::EndGroup);
     }
-    if response.clicked()
+    if response.double_clicked()
+        && let Some(pos) = response.interact_pointer_pos()
+    {
+        // Double-click: toggle a key there (from the imported motion when there is one).
+        let frame = key_at(pos).unwrap_or_else(|| axis.frame_at(pos.x));
+        commands.push(EditCommand::ToggleKey { frame });
+    } else if response.clicked()
         && let Some(pos) = response.interact_pointer_pos()
     {
         let key = key_at(pos);
