@@ -174,43 +174,50 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     {
         use crate::editor::document::{Document, EditCommand};
         use crate::editor::fill::{FillRequest, FillWorker};
-        let mut doc = Document::from_character(default.clone());
         let worker = FillWorker::spawn(eframe::egui::Context::default());
-        let mut times = Vec::new();
-        for i in 0..args.repeats * 4 {
-            let key = doc.keys.key_frames()[1];
-            let to = if i % 2 == 0 { key + 1 } else { key - 1 };
-            let start = Instant::now();
-            doc.apply(EditCommand::MoveKey { from: key, to });
-            worker.request(FillRequest {
-                revision: doc.revision(),
-                method: doc.interpolator.clone(),
-                skeleton: doc.skeleton.clone(),
-                keys: doc.keys.clone(),
-                fps: doc.fps,
-                learned: doc.model.model().cloned(),
-            });
-            let result = loop {
-                if let Some(r) = worker.poll() {
-                    break r;
-                }
-                std::thread::sleep(std::time::Duration::from_micros(200));
-            };
-            times.push(start.elapsed().as_secs_f64());
-            anyhow::ensure!(
-                result.outcome.is_ok(),
-                "fill failed: {:?}",
-                result.outcome.err()
+        let mut doc = Document::from_character(default.clone());
+        // The default method (PC-MRL when a model is bundled), then cubic, in the same run.
+        let mut methods = vec![doc.interpolator.clone()];
+        if doc.interpolator != "cubic" {
+            methods.push("cubic".into());
+        }
+        for method in methods {
+            doc.apply(EditCommand::SetInterpolator(method));
+            let mut times = Vec::new();
+            for i in 0..args.repeats * 4 {
+                let key = doc.keys.key_frames()[1];
+                let to = if i % 2 == 0 { key + 1 } else { key - 1 };
+                let start = Instant::now();
+                doc.apply(EditCommand::MoveKey { from: key, to });
+                worker.request(FillRequest {
+                    revision: doc.revision(),
+                    method: doc.interpolator.clone(),
+                    skeleton: doc.skeleton.clone(),
+                    keys: doc.keys.clone(),
+                    fps: doc.fps,
+                    learned: doc.model.model().cloned(),
+                });
+                let result = loop {
+                    if let Some(r) = worker.poll() {
+                        break r;
+                    }
+                    std::thread::sleep(std::time::Duration::from_micros(200));
+                };
+                times.push(start.elapsed().as_secs_f64());
+                anyhow::ensure!(
+                    result.outcome.is_ok(),
+                    "fill failed: {:?}",
+                    result.outcome.err()
+                );
+            }
+            println!(
+                "editor key edit → new fill: {:>8.3} ms  ({}, {} frames, worker round trip; target < 100 ms)",
+                median(times) * 1e3,
+                doc.interpolator,
+                doc.frames()
             );
         }
-        println!(
-            "editor key edit → new fill: {:>8.3} ms  ({}, {} frames, worker round trip; target < 100 ms)",
-            median(times) * 1e3,
-            doc.interpolator,
-            doc.frames()
-        );
     }
-
     // 7. The editor's CPU work per frame on a 43-joint CMU clip with 4096 points and 6-frame
     // trails (pose, point cloud, scene vertices; egui's own layout and the GPU not included), and
     // the memory of a document on a 10,000-frame clip.
