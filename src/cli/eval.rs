@@ -37,6 +37,9 @@ pub struct EvalArgs {
     /// Frame rate of the source files, overriding their headers.
     #[arg(long)]
     pub source_fps: Option<f32>,
+    /// Also score each model with mirror averaging at inference (a second row `NAME+mirror-avg`).
+    #[arg(long)]
+    pub mirror_average: bool,
     /// Score the in-betweens only (as CITL's eval script does), not all 128 frames.
     #[arg(long)]
     pub in_betweens_only: bool,
@@ -65,9 +68,18 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
                     None if args.model.len() == 1 => ("pcmrl".to_string(), spec.as_str()),
                     None => (format!("pcmrl:{spec}"), spec.as_str()),
                 };
-                let model = Pcmrl::load(std::path::Path::new(dir))
-                    .with_context(|| format!("loading the model in {dir}"))?;
-                methods.push(Box::new(model.named(name)));
+                let load = || {
+                    Pcmrl::load(std::path::Path::new(dir))
+                        .with_context(|| format!("loading the model in {dir}"))
+                };
+                methods.push(Box::new(load()?.named(name.clone())));
+                if args.mirror_average {
+                    methods.push(Box::new(
+                        load()?
+                            .with_mirror_average(true)
+                            .named(format!("{name}+mirror-avg")),
+                    ));
+                }
             }
         } else {
             methods.push(baseline(m).ok_or_else(|| {

@@ -33,6 +33,9 @@ pub struct Pcmrl {
     /// Where it was loaded from (for messages).
     pub dir: std::path::PathBuf,
     name: String,
+    /// Average each window's prediction with the mirror image of the prediction for the
+    /// mirrored keys (test-time augmentation; skipped on skeletons that are not symmetric).
+    pub mirror_average: bool,
 }
 
 impl std::fmt::Debug for Pcmrl {
@@ -81,7 +84,15 @@ impl Pcmrl {
             device: Device::flex(),
             dir: "(in memory)".into(),
             name: "pcmrl".into(),
+            mirror_average: false,
         }
+    }
+
+    /// With or without mirror averaging at inference.
+    #[must_use]
+    pub fn with_mirror_average(mut self, on: bool) -> Self {
+        self.mirror_average = on;
+        self
     }
 
     /// The same model under another name (to compare several in one report).
@@ -179,6 +190,23 @@ fn smooth(motion: &mut RigMotion, keys: &[bool], v: usize, passes: usize) {
     }
 }
 
+/// `a ← (a + b) / 2`: root positions, and rotations sign-aligned and renormalised.
+fn average_into(a: &mut RigMotion, b: &RigMotion) {
+    for (x, y) in a.root.iter_mut().zip(&b.root) {
+        *x = (*x + *y) * 0.5;
+    }
+    for (x, y) in a.rot.iter_mut().zip(&b.rot) {
+        let (p, mut q) = (Vec4::from(*x), Vec4::from(*y));
+        if p.dot(q) < 0.0 {
+            q = -q;
+        }
+        let mid = p + q;
+        if mid.length_squared() > 1e-12 {
+            *x = Quat::from_vec4(mid).normalize();
+        }
+    }
+}
+
 /// Windows `[start, end]` from key to key covering `keys` (sorted, first and last included),
 /// each at most `window` frames long.
 fn windows(keys: &[usize], window: usize) -> Vec<(usize, usize)> {
@@ -243,6 +271,10 @@ impl Interpolator for Pcmrl {
         }
         key_frames.push(keys.last_frame());
 
+        let partners = self
+            .mirror_average
+            .then(|| RigMotion::valid_partners(&target.rig, skeleton))
+            .flatten();
         let global = fk_clip(skeleton, &lerp);
         let all = RigMotion::of(&target.rig, &global);
         let mut filled = all.clone();
@@ -256,7 +288,13 @@ impl Interpolator for Pcmrl {
             let mask: Vec<bool> = (start..=end)
                 .map(|t| key_frames.binary_search(&t).is_ok())
                 .collect();
-            let out = self.fill_window(target, &part, &mask);
+            let mut out = self.fill_window(target, &part, &mask);
+            if let Some(partners) = &partners {
+                let mut mirror = part.mirrored(partners);
+                mirror.make_sign_continuous(v);
+                let back = self.fill_window(target, &mirror, &mask).mirrored(partners);
+                average_into(&mut out, &back);
+            }
             for i in 0..len {
                 if !mask[i] {
                     filled.root[start + i] = out.root[i];
@@ -347,6 +385,38 @@ mod tests {
     }
 
     #[test]
+    fn mirror_averaging_of_a_mirror_symmetric_motion_changes_nothing_and_twice_is_identity() {
+        let skeleton = test_humanoid();
+        let target = Target::new(skeleton.clone()).expect("target");
+        let partners = RigMotion::valid_partners(&target.rig, &skeleton).expect("symmetric");
+        let v = partners.len();
+        let m = RigMotion {
+            root: vec![Vec3::new(0.3, 0.9, 0.1), Vec3::new(-0.2, 0.8, 0.4)],
+            rot: (0..2 * v)
+                .map(|i| Quat::from_euler(glam::EulerRot::XYZ, 0.1 * i as f32, 0.3, -0.2))
+                .collect(),
+        };
+        let back = m.mirrored(&partners).mirrored(&partners);
+        assert_eq!(back.root, m.root);
+        for (a, b) in back.rot.iter().zip(&m.rot) {
+            assert!(a.dot(*b).abs() > 1.0 - 1e-6);
+        }
+        // A motion equal to its own mirror image is left as it is by the average.
+        let mut avg = RigMotion {
+            root: vec![Vec3::new(0.0, 0.9, 0.2)],
+            rot: vec![Quat::IDENTITY; v],
+        };
+        let same = avg.clone();
+        average_into(&mut avg, &same.mirrored(&partners));
+        assert_eq!(avg.root, same.root);
+        assert!(
+            avg.rot
+                .iter()
+                .all(|q| q.dot(Quat::IDENTITY).abs() > 1.0 - 1e-6)
+        );
+    }
+
+    #[test]
     fn windows_go_key_to_key() {
         assert_eq!(windows(&[0, 5, 10], 128), vec![(0, 10)]);
         assert_eq!(
@@ -359,11 +429,12 @@ mod tests {
     #[test]
     fn keys_are_exact_and_any_length_fills() {
         let skeleton = test_humanoid();
-        for residual in [false, true] {
+        for (residual, mirror_average) in [(false, false), (true, false), (true, true)] {
             let model = untrained(InbetweenConfig {
                 residual,
                 ..InbetweenConfig::tiny()
-            });
+            })
+            .with_mirror_average(mirror_average);
             // Windows of 16 frames: these keys need several windows and one LERP key.
             let k = keys(&[0, 3, 12, 20, 50, 53]);
             let clip = model.fill(&skeleton, &k, 60, 30.0).expect("fill");

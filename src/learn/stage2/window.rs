@@ -64,6 +64,38 @@ impl RigMotion {
         Self { root, rot }
     }
 
+    /// The mirror image about `x = 0` (see `core::mirror`); `partners` pairs the valid joints
+    /// (indices into the valid list).
+    #[must_use]
+    pub fn mirrored(&self, partners: &[usize]) -> Self {
+        let v = partners.len();
+        let root = self
+            .root
+            .iter()
+            .map(|p| Vec3::new(-p.x, p.y, p.z))
+            .collect();
+        let rot = (0..self.frames())
+            .flat_map(|t| {
+                partners.iter().map(move |&p| {
+                    let q = self.rot[t * v + p];
+                    Quat::from_xyzw(q.x, -q.y, -q.z, q.w)
+                })
+            })
+            .collect();
+        Self { root, rot }
+    }
+
+    /// Mirror partners among the rig's valid joints, when the skeleton is symmetric and every
+    /// valid joint's partner is valid too.
+    #[must_use]
+    pub fn valid_partners(rig: &Rig, skeleton: &crate::core::Skeleton) -> Option<Vec<usize>> {
+        let all = crate::core::mirror::mirror_partners(skeleton).ok()?;
+        rig.valid
+            .iter()
+            .map(|&j| rig.valid.binary_search(&all[j]).ok())
+            .collect()
+    }
+
     /// Flips quaternions so that each valid joint's sequence is sign-continuous (METHOD §5).
     pub fn make_sign_continuous(&mut self, valid: usize) {
         let frames = self.frames();
