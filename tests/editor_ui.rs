@@ -10,7 +10,6 @@ use inbetween::editor::{EditorApp, ScriptedDialogs};
 
 use eframe::egui;
 
-#[allow(dead_code)]
 #[path = "gltf_common/mod.rs"]
 mod gltf_common;
 
@@ -409,6 +408,10 @@ fn point_cloud_shows_its_distance_histogram_and_sigma_changes_it() {
         h.query_by_label_contains(&label).is_some(),
         "the histogram follows σ: {label}"
     );
+    // Colour by joint instead of body group.
+    h.get_by_label("joint").click();
+    h.run_steps(2);
+    assert!(h.state().doc.view.point_cloud.by_joint);
 }
 
 #[test]

@@ -38,6 +38,8 @@ pub struct PointCloudSettings {
     pub seed: u64,
     /// Frames of trail behind each point (0: none).
     pub trail_frames: usize,
+    /// Colour the points by joint instead of by body group.
+    pub by_joint: bool,
 }
 
 impl Default for PointCloudSettings {
@@ -48,6 +50,7 @@ impl Default for PointCloudSettings {
             num_points: 1024,
             seed: 1,
             trail_frames: 6,
+            by_joint: false,
         }
     }
 }

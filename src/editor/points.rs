@@ -10,6 +10,27 @@ use super::backend::{BodyGroup, PointDraws, sample_frame};
 use super::document::{Document, EditCommand, PointCloudSettings};
 use super::viewport::{FramePose, group_color};
 
+/// A point to draw: world position, colour (gamma RGB) and opacity.
+pub type ScenePoint = (Vec3, [f32; 3], f32);
+
+/// A colour per joint: hues spread by the golden angle, so neighbours differ.
+#[must_use]
+pub fn joint_color(joint: usize) -> [f32; 3] {
+    #[allow(clippy::cast_precision_loss)]
+    let h = (joint as f32 * 0.618_034).fract() * 6.0;
+    let x = 1.0 - (h % 2.0 - 1.0).abs();
+    let (r, g, b) = match h as u32 {
+        0 => (1.0, x, 0.0),
+        1 => (x, 1.0, 0.0),
+        2 => (0.0, 1.0, x),
+        3 => (0.0, x, 1.0),
+        4 => (x, 0.0, 1.0),
+        _ => (1.0, 0.0, x),
+    };
+    // Pastel, like the group colours.
+    [0.35 + 0.6 * r, 0.35 + 0.6 * g, 0.35 + 0.6 * b]
+}
+
 /// Draws kept until the settings or the skeleton change.
 #[derive(Default)]
 pub struct PointCache {
@@ -20,11 +41,7 @@ pub struct PointCache {
 impl PointCache {
     /// World positions, groups and opacities of the cloud in this frame, then of its trail (the
     /// same points in the previous `trail_frames` frames of the fill, fading); empty when hidden.
-    pub fn frame_points(
-        &mut self,
-        doc: &Document,
-        pose: &FramePose,
-    ) -> Vec<(Vec3, BodyGroup, f32)> {
+    pub fn frame_points(&mut self, doc: &Document, pose: &FramePose) -> Vec<ScenePoint> {
         let settings = doc.view.point_cloud;
         let Some(anatomy) = doc.anatomy.as_deref() else {
             return Vec::new();
@@ -52,10 +69,15 @@ impl PointCache {
         if sample_frame(&pose.pos, &pose.rot, anatomy, draws, &mut out).is_err() {
             return Vec::new();
         }
-        let mut points: Vec<(Vec3, BodyGroup, f32)> = out
+        let colors: Vec<[f32; 3]> = if settings.by_joint {
+            draws.joint.iter().map(|&j| joint_color(j)).collect()
+        } else {
+            draws.group.iter().map(|&g| group_color(Some(g))).collect()
+        };
+        let mut points: Vec<ScenePoint> = out
             .iter()
-            .zip(draws.group.iter().copied())
-            .map(|(&p, g)| (p, g, 1.0))
+            .zip(&colors)
+            .map(|(&p, &c)| (p, c, 1.0))
             .collect();
         // The trail: where the same points were in the frames before (they stick to their bones).
         let frame = doc.view.playhead;
@@ -77,11 +99,7 @@ impl PointCache {
                 {
                     #[allow(clippy::cast_precision_loss)]
                     let alpha = 0.55 * (1.0 - age as f32 / (back + 1) as f32);
-                    points.extend(
-                        out.iter()
-                            .zip(draws.group.iter().copied())
-                            .map(|(&p, g)| (p, g, alpha)),
-                    );
+                    points.extend(out.iter().zip(&colors).map(|(&p, &c)| (p, c, alpha)));
                 }
             }
         }
@@ -152,11 +170,16 @@ pub fn point_cloud_ui(
             .labelled_by(label.id);
             ui.end_row();
         });
+    ui.horizontal(|ui| {
+        ui.label("Colour by");
+        ui.radio_value(&mut s.by_joint, false, "body group");
+        ui.radio_value(&mut s.by_joint, true, "joint");
+    });
     if s != before {
         commands.push(EditCommand::SetPointCloud(s));
     }
     ui.horizontal_wrapped(|ui| {
-        for g in BodyGroup::ALL {
+        for g in BodyGroup::ALL.iter().copied().filter(|_| !s.by_joint) {
             let [r, gg, b] = group_color(Some(g));
             #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
             let c =

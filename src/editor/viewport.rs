@@ -16,6 +16,7 @@ use super::backend::{
 use super::camera::{OrbitCamera, pick_nearest};
 use super::document::{CharacterDisplay, CompareWith, Document, EditCommand};
 use super::gizmo::{GizmoDrag, draw_gizmo, gizmo_input};
+use super::points::ScenePoint;
 use super::render::{MeshDraw, Shading, Vertex, ViewportCallback};
 
 const BACKGROUND: [f32; 3] = [0.105, 0.115, 0.135];
@@ -230,7 +231,7 @@ pub fn build_scene(
     doc: &Document,
     camera: &OrbitCamera,
     pose: &FramePose,
-    points: &[(Vec3, BodyGroup, f32)],
+    points: &[ScenePoint],
     options: SceneOptions,
 ) -> Scene {
     let (right, up) = camera.right_up();
@@ -468,9 +469,9 @@ pub fn build_scene(
         }
     }
     // Trails first (fainter, smaller), so the current points draw over them.
-    for (x, g, alpha) in points.iter().rev() {
+    for (x, color, alpha) in points.iter().rev() {
         let r = if *alpha < 1.0 { 0.005 } else { 0.0075 } * scale;
-        s.disc(*x, r, rgba(group_color(Some(*g)), *alpha));
+        s.disc(*x, r, rgba(*color, *alpha));
     }
     for j in 0..n {
         let selected = doc.view.selected_joint == Some(j);
@@ -542,7 +543,7 @@ pub fn viewport_ui(
     state: &mut ViewportState,
     gpu: bool,
     pose: &FramePose,
-    points: &[(Vec3, BodyGroup, f32)],
+    points: &[ScenePoint],
     commands: &mut Vec<EditCommand>,
 ) {
     let rect = ui.available_rect_before_wrap();
@@ -742,14 +743,8 @@ mod tests {
         };
         let empty = build_scene(&doc, &cam, &pose, &[], all).vertices;
         assert_eq!(empty.len() % 6, 0, "whole quads");
-        let with_points = build_scene(
-            &doc,
-            &cam,
-            &pose,
-            &[(Vec3::ONE, BodyGroup::LeftArm, 1.0)],
-            all,
-        )
-        .vertices;
+        let with_points =
+            build_scene(&doc, &cam, &pose, &[(Vec3::ONE, [1.0; 3], 1.0)], all).vertices;
         assert_eq!(with_points.len(), empty.len() + 6);
         assert!(
             empty
