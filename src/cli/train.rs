@@ -118,6 +118,10 @@ pub struct Stage2Args {
     /// paper). The target skeleton must be symmetric.
     #[arg(long)]
     pub mirror: bool,
+    /// Time-warp augmentation: play each training window at a random speed in `MIN,MAX`
+    /// (beyond the paper; e.g. `0.8,1.25`).
+    #[arg(long, value_delimiter = ',')]
+    pub time_warp: Option<Vec<f32>>,
     #[command(flatten)]
     pub run: RunArgs,
 }
@@ -480,6 +484,14 @@ fn stage2(args: &Stage2Args, stop: &AtomicBool) -> anyhow::Result<()> {
         (config.min_keys, config.max_keys) = (k[0], k[1]);
         config.preset.push_str(&format!("+keys{}-{}", k[0], k[1]));
     }
+    if let Some(w) = &args.time_warp {
+        anyhow::ensure!(
+            w.len() == 2 && w[0] > 0.0 && w[0] < w[1] && w[1] <= 4.0,
+            "--time-warp: expected MIN,MAX with 0 < MIN < MAX ≤ 4"
+        );
+        config.time_warp = Some([w[0], w[1]]);
+        config.preset.push_str(&format!("+warp{}-{}", w[0], w[1]));
+    }
     if let Some(lr) = args.learning_rate {
         anyhow::ensure!(
             lr.is_finite() && lr > 0.0,
@@ -663,6 +675,7 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
             keys: None,
             learning_rate: None,
             mirror: false,
+            time_warp: None,
             run: run_args(dir2.clone(), args.steps2),
         },
         stop,

@@ -50,6 +50,10 @@ pub struct InbetweenConfig {
     pub canonical_heading: bool,
     /// Smoothing passes over the non-keys at inference (METHOD: 4).
     pub smoothing_passes: usize,
+    /// Time-warp augmentation (beyond the paper): each training window plays its source at a
+    /// random speed in this range (`None`: off).
+    #[serde(default)]
+    pub time_warp: Option<[f32; 2]>,
 }
 
 impl InbetweenConfig {
@@ -77,6 +81,7 @@ impl InbetweenConfig {
             residual: false,
             canonical_heading: false,
             smoothing_passes: 4,
+            time_warp: None,
         }
     }
 

@@ -73,15 +73,17 @@ impl Stage2Batch {
                 r -= n;
             }
             let yaw = rng.random_range(-std::f32::consts::PI..std::f32::consts::PI);
-            let motion = augmented_window(
-                target,
-                &set.clips[clip].1,
-                start,
-                f,
-                yaw,
-                config.rpa_gamma_m,
-                rng,
-            )?;
+            let source = &set.clips[clip].1;
+            let warped;
+            let (source, start) = match config.time_warp {
+                Some([lo, hi]) if hi > lo => {
+                    let speed = rng.random_range(lo..hi);
+                    warped = time_warped(source, start, f, speed);
+                    (&warped, 0)
+                }
+                _ => (source, start),
+            };
+            let motion = augmented_window(target, source, start, f, yaw, config.rpa_gamma_m, rng)?;
             let keys = random_keys(f, config.min_keys, config.max_keys, rng);
             samples.push(WindowSample::build(
                 &target.rig,
@@ -93,6 +95,47 @@ impl Stage2Batch {
             ));
         }
         Ok(Self { samples, frames: f })
+    }
+}
+
+/// `frames` frames of `clip` played at `speed` from about `start` (moved back where the clip
+/// would run out): positions interpolated linearly, rotations by slerp.
+#[must_use]
+pub fn time_warped(clip: &GlobalMotion, start: usize, frames: usize, speed: f32) -> GlobalMotion {
+    let n = clip.num_joints;
+    let last = clip.frames().saturating_sub(1);
+    #[allow(clippy::cast_precision_loss)]
+    let span = (frames.saturating_sub(1) as f32 * speed).min(last as f32);
+    #[allow(clippy::cast_precision_loss)]
+    let start = (start as f32).min(last as f32 - span).max(0.0);
+    let step = if frames > 1 {
+        span / (frames - 1) as f32
+    } else {
+        0.0
+    };
+    let mut pos = Vec::with_capacity(frames * n);
+    let mut rot = Vec::with_capacity(frames * n);
+    for t in 0..frames {
+        #[allow(clippy::cast_precision_loss)]
+        let x = (start + step * t as f32).clamp(0.0, last as f32);
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        let a = (x.floor() as usize).min(last);
+        let b = (a + 1).min(last);
+        #[allow(clippy::cast_precision_loss)]
+        let w = x - a as f32;
+        for j in 0..n {
+            pos.push(clip.pos[a * n + j].lerp(clip.pos[b * n + j], w));
+            rot.push(crate::core::math::slerp_shortest(
+                clip.rot[a * n + j],
+                clip.rot[b * n + j],
+                w,
+            ));
+        }
+    }
+    GlobalMotion {
+        num_joints: n,
+        pos,
+        rot,
     }
 }
 
@@ -349,6 +392,31 @@ pub fn check_skeleton(
 #[must_use]
 pub fn store_dir(store: &Path, skeleton: &crate::core::Skeleton) -> PathBuf {
     store.join(skeleton.fingerprint())
+}
+
+#[cfg(test)]
+mod warp_tests {
+    use super::*;
+    use glam::{Quat, Vec3};
+
+    #[test]
+    fn a_time_warp_at_speed_one_is_the_window_and_faster_covers_more() {
+        let clip = GlobalMotion {
+            num_joints: 1,
+            pos: (0..50).map(|t| Vec3::new(t as f32, 0.0, 0.0)).collect(),
+            rot: (0..50)
+                .map(|t| Quat::from_rotation_y(0.01 * t as f32))
+                .collect(),
+        };
+        let same = time_warped(&clip, 10, 8, 1.0);
+        assert_eq!(same.pos, clip.pos[10..18].to_vec());
+        let fast = time_warped(&clip, 10, 8, 1.5);
+        assert!((fast.pos[7].x - (10.0 + 7.0 * 1.5)).abs() < 1e-4);
+        // Near the end the window moves back instead of running out.
+        let end = time_warped(&clip, 45, 8, 2.0);
+        assert!((end.pos[7].x - 49.0).abs() < 1e-4 && (end.pos[0].x - 35.0).abs() < 1e-4);
+        assert!(end.rot.iter().all(|q| q.is_normalized()));
+    }
 }
 
 #[cfg(test)]
