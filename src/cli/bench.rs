@@ -157,14 +157,20 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         let lerp_secs = time(args.repeats * 20, || {
             Ok(Lerp.fill(&skeleton, &keys, 128, 30.0)?)
         })?;
+        let single_secs = time(args.repeats * 4, || {
+            Ok(model.fill(&skeleton, &keys, 128, 30.0)?)
+        })?;
+        // As the editor runs it: with mirror averaging.
+        let model = model.with_mirror_average(true);
         let secs = time(args.repeats * 4, || {
             Ok(model.fill(&skeleton, &keys, 128, 30.0)?)
         })?;
         println!(
-            "PC-MRL fill, 128 frames:     {:>9.3} ms  ({} joints, preset {}; LERP {:.3} ms; target < 30 ms) {}",
+            "PC-MRL fill, 128 frames:     {:>9.3} ms  ({} joints, preset {}, mirror-averaged; one pass {:.3} ms; LERP {:.3} ms; target < 30 ms) {}",
             secs * 1e3,
             skeleton.len(),
             model.config().preset,
+            single_secs * 1e3,
             lerp_secs * 1e3,
             dir.display()
         );

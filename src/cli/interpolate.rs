@@ -27,6 +27,9 @@ pub struct InterpolateArgs {
     /// The stage-II model folder for `--method pcmrl`.
     #[arg(long)]
     pub model: Option<PathBuf>,
+    /// One PC-MRL pass per window instead of averaging it with the mirrored keys' prediction.
+    #[arg(long)]
+    pub no_mirror_average: bool,
     /// Resample the clip to this frame rate first (e.g. 30, the models' rate).
     #[arg(long)]
     pub resample: Option<f32>,
@@ -49,7 +52,9 @@ pub fn run(args: &InterpolateArgs) -> anyhow::Result<()> {
             .model
             .as_ref()
             .context("--method pcmrl needs --model DIR")?;
-        Box::new(crate::learn::stage2::Pcmrl::load(dir)?)
+        Box::new(
+            crate::learn::stage2::Pcmrl::load(dir)?.with_mirror_average(!args.no_mirror_average),
+        )
     } else {
         baseline(&args.method).ok_or_else(|| {
             anyhow::anyhow!(

@@ -154,6 +154,8 @@ mod tests {
         assert!(c.keys.len() >= 4, "the demo has a few keys");
         let anatomy = Anatomy::analyse(&c.skeleton).expect("anatomy finds limbs and groups");
         assert!(anatomy.warnings.is_empty(), "{:?}", anatomy.warnings);
+        // Left/right symmetric, so PC-MRL's mirror averaging applies to it.
+        crate::core::mirror::mirror_partners(&c.skeleton).expect("symmetric");
         let rest = rest_positions(&c.skeleton);
         let left_hand = c.skeleton.find("LeftHand").expect("LeftHand");
         assert!(rest[left_hand].x > 0.5, "left is +X: {:?}", rest[left_hand]);

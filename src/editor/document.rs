@@ -89,7 +89,8 @@ impl ModelStatus {
                 "no PC-MRL model for this skeleton yet: Adapt to this character trains one".into(),
             );
         };
-        match Pcmrl::load(&found.dir) {
+        // Mirror averaging on: it helped on every model measured (README, stage II).
+        match Pcmrl::load(&found.dir).map(|m| m.with_mirror_average(true)) {
             Ok(model) => {
                 let m = &found.meta;
                 let data: Vec<&str> = m
