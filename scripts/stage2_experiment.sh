@@ -5,6 +5,7 @@
 #
 #   scripts/stage2_experiment.sh [STAGE1_DIR] [RUNS_DIR]     (defaults runs/stage1-cpu, runs)
 #   SKIP_TRAIN=1 scripts/stage2_experiment.sh ...             (evaluate existing models)
+#   WITHOUT_K=1 ...                                             (skip the K = 2 vs 8 ablation)
 #
 # Data from $INBETWEEN_DATA (default ../shared/data). Bandai is CC BY-NC: these weights are for
 # benchmarks only and are not shipped.
@@ -19,20 +20,26 @@ train() { # name, stage-1 dir, steps, extra flags...
   [ -n "${SKIP_TRAIN:-}" ] || "$BIN" train stage2 --stage1 "$s1" --source "$DATA/bandai" \
     --steps "$steps" --seed 1 --out "$RUNS/$name" "$@"
 }
-# The models of the main table: the Δ variant (beyond the paper) and the faithful one.
+# The models of the main table: the Δ variant (beyond the paper), with mirrored source clips,
+# with fewer keys per window, with time warp; and the faithful one.
 train s2-delta "$S1" 4000 --preset cpu-delta
+train s2-delta-mirror "$S1" 4000 --preset cpu-delta --mirror
+train s2-delta-mirror-k516 "$S1" 4000 --preset cpu-delta --mirror --keys 5,16
+train s2-delta-mirror-warp "$S1" 4000 --preset cpu-delta --mirror --time-warp 0.8,1.25
 train s2-cpu "$S1" 1500 --preset cpu
-"$BIN" eval --clips "$DATA/cmu_daz" --gaps 5,15,30 --windows 64 --seed 1000 \
-  --model "pcmrl-delta=$RUNS/s2-delta" --model "pcmrl=$RUNS/s2-cpu" --json "$RUNS/eval_stage2.json" \
-  | tee "$RUNS/eval_stage2.txt"
+# Each model once as it is and once with mirror averaging at inference (NAME+mirror-avg).
+"$BIN" eval --clips "$DATA/cmu_daz" --gaps 5,15,30 --windows 64 --seed 1000 --mirror-average \
+  --model "delta=$RUNS/s2-delta" --model "delta-mirror=$RUNS/s2-delta-mirror" \
+  --model "delta-mirror-k5-16=$RUNS/s2-delta-mirror-k516" --model "delta-mirror-warp=$RUNS/s2-delta-mirror-warp" \
+  --model "pcmrl=$RUNS/s2-cpu" --json "$RUNS/eval_stage2.json" | tee "$RUNS/eval_stage2.txt"
 
 # Ablations, 600 steps each.
 train abl-full "$S1" 600 --preset cpu-delta
 train abl-no-foq "$S1" 600 --preset cpu-delta --no-foq
 train abl-no-rpa "$S1" 600 --preset cpu-delta --no-rpa
 MODELS=(--model "full=$RUNS/abl-full" --model "no-FOQ=$RUNS/abl-no-foq" --model "no-RPA=$RUNS/abl-no-rpa")
-# K = 2 vs 8 needs stage I retrained twice (about 25 more minutes here): WITH_K=1 adds it.
-if [ -n "${WITH_K:-}" ]; then
+# K = 2 vs 8 retrains stage I twice (600 steps each, about 25 more minutes here).
+if [ -z "${WITHOUT_K:-}" ]; then
   for k in 2 8; do
     [ -n "${SKIP_TRAIN:-}" ] || "$BIN" train stage1 --source "$DATA/bandai" --target "$DATA/cmu_daz/02_01.bvh" \
       --preset cpu --k-neighbours $k --steps 600 --seed 1 --out "$RUNS/abl-s1-k$k"
@@ -44,11 +51,11 @@ fi
   "${MODELS[@]}" | tee "$RUNS/eval_ablation.txt"
 
 # One window: keys every 30 frames, LERP, ours, ground truth.
-CLIP=${CLIP:-$DATA/cmu_daz/07_05.bvh}
-START=${START:-20}
+CLIP=${CLIP:-$DATA/cmu_daz/14_07.bvh}
+START=${START:-40}
 for m in lerp pcmrl; do
   "$BIN" interpolate "$CLIP" --resample 30 --window "$START",128 --every 30 --method $m \
-    --model "$RUNS/s2-delta" -o "$RUNS/window_$m.bvh"
+    --model "$RUNS/${BEST:-s2-delta-mirror}" -o "$RUNS/window_$m.bvh"
 done
 "$BIN" interpolate "$CLIP" --resample 30 --window "$START",128 --every 1 --method lerp -o "$RUNS/window_truth.bvh"
 EXAMPLES=${EXAMPLES:-target/release/examples}
