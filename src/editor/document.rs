@@ -550,13 +550,7 @@ impl Document {
         match command {
             EditCommand::AddKeyAtPlayhead => {
                 let frame = self.view.playhead;
-                let pose = self.pose_at(frame);
-                self.edit_keys("Add key", |keys| {
-                    keys.insert(frame, pose)
-                        .map(|_| ())
-                        .map_err(|e| e.to_string())
-                })?;
-                self.view.selected_key = Some(frame);
+                self.set_key("Add key", frame, self.pose_at(frame))?;
             }
             EditCommand::DeleteKey { frame } => {
                 self.edit_keys("Delete key", |keys| {
@@ -579,12 +573,7 @@ impl Document {
                 let pose = self
                     .truth_pose(frame)
                     .unwrap_or_else(|| self.pose_at(frame));
-                self.edit_keys("Add key", |keys| {
-                    keys.insert(frame, pose)
-                        .map(|_| ())
-                        .map_err(|e| e.to_string())
-                })?;
-                self.view.selected_key = Some(frame);
+                self.set_key("Add key", frame, pose)?;
             }
             EditCommand::MoveKey { from, to } => {
                 if from != to {
@@ -694,12 +683,7 @@ impl Document {
                 if let Some(p) = root_pos {
                     pose.root_pos = p;
                 }
-                self.edit_keys("Pose", |keys| {
-                    keys.insert(frame, pose)
-                        .map(|_| ())
-                        .map_err(|e| e.to_string())
-                })?;
-                self.view.selected_key = Some(frame);
+                self.set_key("Pose", frame, pose)?;
             }
             EditCommand::CopyPose => {
                 let frame = self.view.selected_key.unwrap_or(self.view.playhead);
@@ -714,13 +698,7 @@ impl Document {
                 let Some(pose) = self.view.clipboard.clone() else {
                     return Err("nothing copied yet: select a key and press Ctrl+C".into());
                 };
-                let frame = self.view.playhead;
-                self.edit_keys("Paste key", |keys| {
-                    keys.insert(frame, pose)
-                        .map(|_| ())
-                        .map_err(|e| e.to_string())
-                })?;
-                self.view.selected_key = Some(frame);
+                self.set_key("Paste key", self.view.playhead, pose)?;
             }
             EditCommand::SetSpeed(speed) => {
                 self.view.speed = if speed.is_finite() {
@@ -793,6 +771,17 @@ impl Document {
             }
             Err(text) => self.fill.error = Some(text),
         }
+    }
+
+    /// Keys `pose` at `frame` (replacing a key there) and selects it.
+    fn set_key(&mut self, label: &'static str, frame: usize, pose: Pose) -> Result<(), String> {
+        self.edit_keys(label, |keys| {
+            keys.insert(frame, pose)
+                .map(|_| ())
+                .map_err(|e| e.to_string())
+        })?;
+        self.view.selected_key = Some(frame);
+        Ok(())
     }
 
     /// Edits a copy of the keys; on success takes an undo snapshot and keeps the copy.

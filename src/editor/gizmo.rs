@@ -7,6 +7,7 @@
 use eframe::egui::{self, Color32, Pos2, Rect, Response, Stroke, Vec2};
 use glam::{Quat, Vec3};
 
+use super::backend::Pose;
 use super::camera::OrbitCamera;
 use super::document::{Document, EditCommand};
 use super::viewport::FramePose;
@@ -40,6 +41,29 @@ pub struct GizmoDrag {
     start_local: Quat,
     parent_global: Quat,
     start_root: Vec3,
+}
+
+impl GizmoDrag {
+    /// A drag of `handle` on `joint` from `pointer`, from the key pose `key` whose joint's
+    /// parent is turned by `parent_global`.
+    fn start(
+        handle: Handle,
+        joint: usize,
+        pointer: Pos2,
+        centre: Vec3,
+        key: &Pose,
+        parent_global: Quat,
+    ) -> Self {
+        Self {
+            handle,
+            joint,
+            start_pointer: pointer,
+            centre,
+            start_local: key.rot_local[joint],
+            parent_global,
+            start_root: key.root_pos,
+        }
+    }
 }
 
 /// Ring radius and arrow length in metres: a constant size on screen.
@@ -198,15 +222,14 @@ pub fn gizmo_input(
             .skeleton
             .parent(joint)
             .map_or(Quat::IDENTITY, |p| pose.rot[p]);
-        *drag = Some(GizmoDrag {
+        *drag = Some(GizmoDrag::start(
             handle,
             joint,
-            start_pointer: start,
+            start,
             centre,
-            start_local: key.rot_local[joint],
+            key,
             parent_global,
-            start_root: key.root_pos,
-        });
+        ));
         commands.push(EditCommand::BeginGroup);
     }
     let mut active = None;
@@ -304,15 +327,7 @@ mod tests {
         );
         let key = doc.keys.get(0).expect("key at 0");
         let parent_global = pose.rot[doc.skeleton.parent(joint).expect("parent")];
-        let drag = GizmoDrag {
-            handle: Handle::Rotate(1),
-            joint,
-            start_pointer: start,
-            centre,
-            start_local: key.rot_local[joint],
-            parent_global,
-            start_root: key.root_pos,
-        };
+        let drag = GizmoDrag::start(Handle::Rotate(1), joint, start, centre, key, parent_global);
         // A quarter turn around the centre on screen.
         let c = camera.project(rect, centre).unwrap();
         let v = start - c;
@@ -343,15 +358,14 @@ mod tests {
             Some(Handle::Translate(0))
         );
         let key = doc.keys.get(0).expect("key");
-        let drag = GizmoDrag {
-            handle: Handle::Translate(0),
-            joint: 0,
-            start_pointer: on_arrow,
+        let drag = GizmoDrag::start(
+            Handle::Translate(0),
+            0,
+            on_arrow,
             centre,
-            start_local: key.rot_local[0],
-            parent_global: Quat::IDENTITY,
-            start_root: key.root_pos,
-        };
+            key,
+            Quat::IDENTITY,
+        );
         // Dragging by the arrow's own screen length moves the root by its length in metres.
         let Some(EditCommand::PoseJoint { root_pos, .. }) =
             edit_for(&drag, &camera, rect, on_arrow + (tip - c))

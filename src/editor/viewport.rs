@@ -11,7 +11,8 @@ use glam::{Quat, Vec3};
 use std::sync::Arc;
 
 use super::backend::{
-    BodyGroup, GlobalMotion, MAX_SKIN_JOINTS, fk_local_frame, rest_globals, skinning_matrices,
+    BodyGroup, GlobalMotion, MAX_SKIN_JOINTS, Skeleton, fk_local_frame, rest_globals,
+    skinning_matrices,
 };
 use super::camera::{OrbitCamera, pick_nearest};
 use super::document::{CharacterDisplay, CompareWith, Document, EditCommand};
@@ -167,6 +168,21 @@ impl SceneBuilder {
     }
 
     /// A disc of `radius` facing the camera, nudged towards it so that it sits on its bones.
+    /// Every bone of `skeleton` posed at global positions `pos`, as flat lines (ghosts).
+    fn skeleton_lines(
+        &mut self,
+        skeleton: &Skeleton,
+        pos: &[Vec3],
+        widths: (f32, f32),
+        color: [f32; 4],
+    ) {
+        for j in 1..skeleton.len().min(pos.len()) {
+            if let Some(parent) = skeleton.parent(j) {
+                self.segment(pos[parent], pos[j], widths, Shading::Flat, color);
+            }
+        }
+    }
+
     fn disc(&mut self, centre: Vec3, radius: f32, color: [f32; 4]) {
         let c = centre + (self.eye - centre).normalize_or_zero() * radius;
         let (r, u) = (self.right * radius, self.up * radius);
@@ -371,34 +387,18 @@ pub fn build_scene(
                 let mut color: [f32; 4] =
                     std::array::from_fn(|c| ONION_BEFORE[c] * (1.0 - a) + ONION_AFTER[c] * a);
                 color[3] = 0.22;
-                let p = global.frame_pos(f);
-                for j in 1..n {
-                    if let Some(parent) = doc.skeleton.parent(j) {
-                        s.segment(
-                            p[parent],
-                            p[j],
-                            (w_tail * 0.6, w_tail * 0.45),
-                            Shading::Flat,
-                            color,
-                        );
-                    }
-                }
+                s.skeleton_lines(
+                    &doc.skeleton,
+                    global.frame_pos(f),
+                    (w_tail * 0.6, w_tail * 0.45),
+                    color,
+                );
             }
         }
         for (key, color) in [(before, ONION_BEFORE), (after, ONION_AFTER)] {
             let Some((_, pose)) = key else { continue };
             let (p, _) = fk_local_frame(&doc.skeleton, pose);
-            for j in 1..n.min(p.len()) {
-                if let Some(parent) = doc.skeleton.parent(j) {
-                    s.segment(
-                        p[parent],
-                        p[j],
-                        (w_tail * 0.8, w_tail * 0.6),
-                        Shading::Flat,
-                        color,
-                    );
-                }
-            }
+            s.skeleton_lines(&doc.skeleton, &p, (w_tail * 0.8, w_tail * 0.6), color);
         }
     }
     // The selected joint's path over the clip, with a dot at every key.
@@ -432,18 +432,12 @@ pub fn build_scene(
         && lerp.num_joints == n
         && doc.view.playhead < lerp.frames()
     {
-        let p = lerp.frame_pos(doc.view.playhead);
-        for j in 1..n {
-            if let Some(parent) = doc.skeleton.parent(j) {
-                s.segment(
-                    p[parent],
-                    p[j],
-                    (w_tail, w_tail * 0.8),
-                    Shading::Flat,
-                    LERP_COLOR,
-                );
-            }
-        }
+        s.skeleton_lines(
+            &doc.skeleton,
+            lerp.frame_pos(doc.view.playhead),
+            (w_tail, w_tail * 0.8),
+            LERP_COLOR,
+        );
     }
     // The ground truth (the imported motion) as a pale ghost.
     if overlays
@@ -453,17 +447,7 @@ pub fn build_scene(
         && doc.view.playhead < truth.frames()
     {
         let p = truth.frame_pos(doc.view.playhead);
-        for j in 1..n {
-            if let Some(parent) = doc.skeleton.parent(j) {
-                s.segment(
-                    p[parent],
-                    p[j],
-                    (w_tail * 0.9, w_tail * 0.7),
-                    Shading::Flat,
-                    GHOST_COLOR,
-                );
-            }
-        }
+        s.skeleton_lines(&doc.skeleton, p, (w_tail * 0.9, w_tail * 0.7), GHOST_COLOR);
         for x in p {
             s.disc(*x, 0.012 * scale, GHOST_COLOR);
         }
