@@ -57,7 +57,7 @@ CLIP=${CLIP:-$DATA/cmu_daz/14_07.bvh}
 START=${START:-40}
 for m in lerp pcmrl; do
   "$BIN" interpolate "$CLIP" --resample 30 --window "$START",128 --every 30 --method $m \
-    --model "$RUNS/${BEST:-s2-delta-mirror}" -o "$RUNS/window_$m.bvh"
+    --model "$RUNS/${BEST:-s2-delta-mirror-warp}" -o "$RUNS/window_$m.bvh"
 done
 "$BIN" interpolate "$CLIP" --resample 30 --window "$START",128 --every 1 --method lerp -o "$RUNS/window_truth.bvh"
 EXAMPLES=${EXAMPLES:-target/release/examples}
