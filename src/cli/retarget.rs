@@ -8,7 +8,7 @@ use clap::Args;
 
 use super::LoadArgs;
 use crate::io::{load_motion, save_motion};
-use crate::learn::Retargeter;
+use crate::learn::{RetargetOptions, Retargeter};
 
 #[derive(Debug, Args)]
 pub struct RetargetArgs {
@@ -28,6 +28,16 @@ pub struct RetargetArgs {
     /// Daz-friendly CMU files start with a T-pose frame).
     #[arg(long, default_value_t = 0)]
     pub compare_skip: usize,
+    /// Refine the decoder's poses for this clip: this many Adam steps against the clip's own
+    /// point cloud with the training loss (beyond the paper; 0 = the decoder alone).
+    #[arg(long, default_value_t = 0)]
+    pub refine: usize,
+    /// Scale the source to the target's standing height first (beyond the paper).
+    #[arg(long)]
+    pub match_height: bool,
+    /// Step size of the refinement.
+    #[arg(long, default_value_t = RetargetOptions::default().refine_learning_rate)]
+    pub refine_lr: f64,
     #[command(flatten)]
     pub load: LoadArgs,
 }
@@ -37,8 +47,32 @@ pub fn run(args: &RetargetArgs) -> anyhow::Result<()> {
     let motion = load_motion(&args.input, &args.load.to_options()?)?;
     let named = motion.selected_clip(args.load.animation.as_deref())?;
     let started = Instant::now();
-    let clip = retargeter.retarget(&motion.skeleton, &named.clip)?;
+    anyhow::ensure!(
+        args.refine_lr.is_finite() && args.refine_lr > 0.0,
+        "--refine-lr {}: expected > 0",
+        args.refine_lr
+    );
+    let options = RetargetOptions {
+        refine_steps: args.refine,
+        refine_learning_rate: args.refine_lr,
+        match_height: args.match_height,
+    };
+    let (clip, terms) = retargeter.retarget_with(&motion.skeleton, &named.clip, &options)?;
     let secs = started.elapsed().as_secs_f64();
+    if let Some([first, last]) = terms {
+        eprintln!(
+            "refined {} steps: loss {:.4} → {:.4} (global {:.4} → {:.4} m, velocity {:.4} → {:.4} m, end effectors {:.4} → {:.4} m)",
+            args.refine,
+            first.total,
+            last.total,
+            first.global,
+            last.global,
+            first.velocity,
+            last.velocity,
+            first.end_effector,
+            last.end_effector
+        );
+    }
     save_motion(
         &args.output,
         &retargeter.target.skeleton,
@@ -77,7 +111,7 @@ fn compare(
     real_path: &std::path::Path,
     skip: usize,
 ) -> anyhow::Result<()> {
-    use crate::learn::compare::{effector_errors, naive_matches, naive_retarget};
+    use crate::learn::compare::{effector_tracks, naive_matches, naive_retarget, track_errors};
     let real = load_motion(real_path, &crate::io::LoadOptions::default())?;
     let target = &retargeter.target;
     anyhow::ensure!(
@@ -100,15 +134,26 @@ fn compare(
         &target.skeleton,
     );
     let max_shift = 8;
-    for (what, clip) in [("decoder", retargeted), ("naive", &naive)] {
-        let e = effector_errors(
-            &target.skeleton,
-            &target.anatomy,
-            clip,
-            &real_clip,
-            max_shift,
-        )
-        .ok_or_else(|| anyhow::anyhow!("the clips do not overlap"))?;
+    let real_tracks = effector_tracks(&target.skeleton, &target.anatomy, &real_clip);
+    let on_target = |clip| effector_tracks(&target.skeleton, &target.anatomy, clip);
+    // The source's own head, hands and feet: what matching the point cloud aims at, so its
+    // distance to the real clip is about as close as a retarget by positions can come.
+    let source_anatomy = crate::core::Anatomy::analyse(&source.skeleton)?;
+    let rows = [
+        ("decoder", on_target(retargeted)),
+        ("naive", on_target(&naive)),
+        (
+            "source",
+            effector_tracks(
+                &source.skeleton,
+                &source_anatomy,
+                &source_clip.resampled(30.0),
+            ),
+        ),
+    ];
+    for (what, tracks) in rows {
+        let e = track_errors(&tracks, &real_tracks, max_shift)
+            .ok_or_else(|| anyhow::anyhow!("the clips do not overlap"))?;
         let [h, lh, rh, lf, rf] = e.per_joint_mean_cm;
         println!(
             "{what:>8}: mean {:.2} cm, p95 {:.2} cm over {} frames (shift {}); head {h:.1}, hands {lh:.1}/{rh:.1}, feet {lf:.1}/{rf:.1} cm",
@@ -116,7 +161,7 @@ fn compare(
         );
     }
     println!(
-        "   naive: {} of {} target joints matched by name",
+        "   naive: {} of {} target joints matched by name; source: the source clip's own joints",
         naive_matches(&source.skeleton, &target.skeleton),
         target.skeleton.len()
     );

@@ -16,14 +16,14 @@ use clap::{Args, Subcommand};
 use super::LoadArgs;
 use crate::core::kinematics::fk_clip;
 use crate::io::{Motion, load_motion};
-use crate::learn::stage2::InbetweenConfig;
 use crate::learn::stage2::train::{
     META_FORMAT as STAGE2_FORMAT, Stage2Batch, Stage2Meta, Stage2Trainer, TargetMotionSet,
 };
+use crate::learn::stage2::{InbetweenConfig, KeyCount};
 use crate::learn::train::{
     Batch, LOG_FILE, META_FORMAT, ModelMeta, SkeletonRecord, SourceSet, Target, Trainer, batch_rng,
 };
-use crate::learn::{DecoderConfig, Retargeter};
+use crate::learn::{DecoderConfig, PointEncoder, Retargeter};
 
 #[derive(Debug, Args)]
 pub struct TrainArgs {
@@ -85,6 +85,10 @@ pub struct Stage1Args {
     /// K of the KNN loss, replacing the preset's.
     #[arg(long)]
     pub k_neighbours: Option<usize>,
+    /// The per-frame point encoder, replacing the preset's: `point-transformer` (the paper's;
+    /// the `reference` preset) or `point-net` (the `cpu` preset). Fresh runs only.
+    #[arg(long, value_parser = ["point-transformer", "point-net"])]
+    pub encoder: Option<String>,
     #[command(flatten)]
     pub run: RunArgs,
     #[command(flatten)]
@@ -111,6 +115,10 @@ pub struct Stage2Args {
     /// Keys per training window, first and last included, as `MIN,MAX` (replacing the preset's).
     #[arg(long, value_delimiter = ',')]
     pub keys: Option<Vec<usize>>,
+    /// How a window's key count is drawn from the key range: `uniform` (METHOD §5) or
+    /// `log-uniform` (each doubling of the key spacing equally often; beyond the paper).
+    #[arg(long, value_parser = ["uniform", "log-uniform"])]
+    pub key_count: Option<String>,
     /// Peak learning rate (replacing the preset's).
     #[arg(long)]
     pub learning_rate: Option<f64>,
@@ -324,8 +332,19 @@ impl<'a> RunLoop<'a> {
 }
 
 fn stage1(args: &Stage1Args, stop: &AtomicBool) -> anyhow::Result<()> {
-    let config = DecoderConfig::preset(&args.preset)
+    let mut config = DecoderConfig::preset(&args.preset)
         .with_context(|| format!("--preset {}: expected cpu, reference or tiny", args.preset))?;
+    match args.encoder.as_deref() {
+        Some("point-transformer") if config.encoder != PointEncoder::PointTransformer => {
+            config.encoder = PointEncoder::PointTransformer;
+            config.preset.push_str("+pt");
+        }
+        Some("point-net") if config.encoder != PointEncoder::PointNet => {
+            config.encoder = PointEncoder::PointNet;
+            config.preset.push_str("+pointnet");
+        }
+        _ => {}
+    }
     let opts = args.load.to_options()?;
     let target = Target::new(target_skeleton(&args.target, &opts)?)
         .with_context(|| format!("{}: target skeleton", args.target.display()))?;
@@ -483,6 +502,10 @@ fn stage2(args: &Stage2Args, stop: &AtomicBool) -> anyhow::Result<()> {
         );
         (config.min_keys, config.max_keys) = (k[0], k[1]);
         config.preset.push_str(&format!("+keys{}-{}", k[0], k[1]));
+    }
+    if args.key_count.as_deref() == Some("log-uniform") {
+        config.key_count = KeyCount::LogUniform;
+        config.preset.push_str("+logkeys");
     }
     if let Some(w) = &args.time_warp {
         anyhow::ensure!(
@@ -655,6 +678,7 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
                 preset: args.preset1.clone(),
                 end_effector_weight: None,
                 k_neighbours: None,
+                encoder: None,
                 run: run_args(dir1.clone(), args.steps1),
                 load: args.load.clone(),
             },
@@ -673,6 +697,7 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
             no_foq: false,
             no_rpa: false,
             keys: None,
+            key_count: None,
             learning_rate: None,
             mirror: false,
             time_warp: None,

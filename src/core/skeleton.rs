@@ -239,6 +239,19 @@ impl Skeleton {
         out
     }
 
+    /// Height of the rest pose along Y (the skeleton's length units): the standing height of a
+    /// skeleton whose rest pose stands upright.
+    #[must_use]
+    pub fn standing_height(&self) -> f32 {
+        let rest = crate::core::kinematics::rest_positions(self);
+        let (lo, hi) = rest
+            .iter()
+            .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), p| {
+                (lo.min(p.y), hi.max(p.y))
+            });
+        if hi >= lo { hi - lo } else { 0.0 }
+    }
+
     /// A hash of joint names and hierarchy only (not offsets): skeletons that share it have the
     /// same joints in the same order, e.g. one rig on subjects of different sizes.
     #[must_use]

@@ -181,7 +181,7 @@ pub fn load_motion(path: &Path, opts: &LoadOptions) -> Result<Motion, LoadError>
                     clip: c.clip,
                 })
                 .collect();
-            let height = standing_height(&file.skeleton);
+            let height = file.skeleton.standing_height();
             let info = ImportInfo {
                 format: if format == Format::Glb { "GLB" } else { "glTF" },
                 units: "m".into(),
@@ -200,17 +200,6 @@ pub fn load_motion(path: &Path, opts: &LoadOptions) -> Result<Motion, LoadError>
             })
         }
     }
-}
-
-/// Height of the rest pose along Y, metres.
-fn standing_height(skeleton: &Skeleton) -> f32 {
-    let rest = crate::core::kinematics::rest_positions(skeleton);
-    let (lo, hi) = rest
-        .iter()
-        .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), p| {
-            (lo.min(p.y), hi.max(p.y))
-        });
-    if hi >= lo { hi - lo } else { 0.0 }
 }
 
 /// Saves a clip by the output's extension. A source of the same format is written back

@@ -32,6 +32,15 @@ pub fn effector_errors(
     real: &Clip,
     max_shift: usize,
 ) -> Option<EffectorErrors> {
+    let a = effector_tracks(skeleton, anatomy, retargeted);
+    let b = effector_tracks(skeleton, anatomy, real);
+    track_errors(&a, &b, max_shift)
+}
+
+/// Head, hands and feet relative to the root in every frame, on any skeleton: what
+/// [`track_errors`] compares (two skeletons' clips of one capture can be compared this way).
+#[must_use]
+pub fn effector_tracks(skeleton: &Skeleton, anatomy: &Anatomy, clip: &Clip) -> Vec<[Vec3; 5]> {
     let ee = anatomy.end_effectors;
     let joints = [
         anatomy.head,
@@ -40,23 +49,30 @@ pub fn effector_errors(
         ee.left_foot,
         ee.right_foot,
     ];
-    let a = fk_clip(skeleton, retargeted);
-    let b = fk_clip(skeleton, real);
-    let rel = |g: &crate::core::kinematics::GlobalMotion, t: usize, j: usize| {
-        g.frame_pos(t)[j] - g.frame_pos(t)[0]
-    };
+    let g = fk_clip(skeleton, clip);
+    (0..g.frames())
+        .map(|t| {
+            let p = g.frame_pos(t);
+            joints.map(|j| p[j] - p[0])
+        })
+        .collect()
+}
+
+/// [`effector_errors`] of two sets of tracks.
+#[must_use]
+pub fn track_errors(a: &[[Vec3; 5]], b: &[[Vec3; 5]], max_shift: usize) -> Option<EffectorErrors> {
     let mut best: Option<EffectorErrors> = None;
     #[allow(clippy::cast_possible_wrap)]
     for shift in -(max_shift as isize)..=(max_shift as isize) {
         let mut errors: Vec<f64> = Vec::new();
         let mut per_joint = [0.0_f64; 5];
         let mut count = 0_usize;
-        for t in 0..a.frames() {
-            let Some(u) = t.checked_add_signed(shift).filter(|&u| u < b.frames()) else {
+        for (t, at) in a.iter().enumerate() {
+            let Some(u) = t.checked_add_signed(shift).filter(|&u| u < b.len()) else {
                 continue;
             };
-            for (i, &j) in joints.iter().enumerate() {
-                let e = f64::from((rel(&a, t, j) - rel(&b, u, j)).length()) * 100.0;
+            for (i, (p, q)) in at.iter().zip(&b[u]).enumerate() {
+                let e = f64::from((*p - *q).length()) * 100.0;
                 per_joint[i] += e;
                 errors.push(e);
             }

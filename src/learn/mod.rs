@@ -9,10 +9,11 @@ pub mod compare;
 pub mod geometry;
 pub mod loss;
 pub mod model;
+pub mod point_transformer;
 pub mod retarget;
 pub mod stage2;
 pub mod train;
 
-pub use model::{DecoderConfig, PointDecoder};
-pub use retarget::Retargeter;
+pub use model::{DecoderConfig, PointDecoder, PointEncoder};
+pub use retarget::{RetargetOptions, Retargeter};
 pub use train::{ModelError, Target, Trainer};

@@ -1,8 +1,8 @@
 //! The point cloud decoder of METHOD §4 and its configuration.
 //!
-//! Per frame, a point-set encoder turns the cloud (`N × (3 + 5)`) into one vector: a shared
-//! per-point MLP then a max over the points (PointNet-style; the paper's PointTransformer with
-//! farthest-point sampling is not implemented yet, see [`DecoderConfig::reference`]). A 16-d
+//! Per frame, a point-set encoder turns the cloud (`N × (3 + 5)`) into one vector: the paper's
+//! Point Transformer with farthest-point sampling ([`super::point_transformer`]), or a shared
+//! per-point MLP then a max over the points (PointNet-style, cheaper: the `cpu` preset). A 16-d
 //! sinusoidal frame index is appended, post-norm transformer layers (RMSNorm, GELU) mix the
 //! frames, and a linear layer gives the root position (3) and one global quaternion (4) per valid
 //! target joint.
@@ -14,6 +14,7 @@ use burn::tensor::activation::gelu;
 use burn::tensor::{Device, Tensor, TensorData};
 use serde::{Deserialize, Serialize};
 
+use super::point_transformer::PointTransformerEncoder;
 use crate::core::BodyGroup;
 
 /// Width of one input point: position (3) and one-hot body group (5).
@@ -30,7 +31,11 @@ pub struct DecoderConfig {
     pub prediction_points: usize,
     /// Point spread σ, metres (METHOD: 0.05).
     pub sigma_m: f32,
-    /// Widths of the per-point MLP; the last is the frame vector's width.
+    /// The per-frame point encoder.
+    #[serde(default)]
+    pub encoder: PointEncoder,
+    /// Widths of the per-point MLP (PointNet), or of the levels (Point Transformer: one level
+    /// per width, a quarter of the points each); the last is the frame vector's width.
     pub point_widths: Vec<usize>,
     /// Width of the sinusoidal frame index (METHOD: 16).
     pub frame_index_dim: usize,
@@ -54,13 +59,25 @@ pub struct DecoderConfig {
     pub end_effector_weight: f32,
 }
 
+/// Which per-frame point encoder the decoder uses.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PointEncoder {
+    /// Shared per-point MLP and a max over the points.
+    #[default]
+    PointNet,
+    /// Point Transformer blocks with farthest-point sampling and kNN max-pooling (METHOD §4).
+    PointTransformer,
+}
+
 impl DecoderConfig {
-    /// The paper's sizes (for a GPU). The encoder is the PointNet-style one at the paper's widths
-    /// (64 → 1024); the paper's PointTransformer blocks are not implemented yet.
+    /// The paper's sizes (for a GPU): the Point Transformer encoder, 256 → 64 → 16 → 4 → 1 points
+    /// at widths 64 → 1024, six transformer layers over time.
     #[must_use]
     pub fn reference() -> Self {
         Self {
             preset: "reference".into(),
+            encoder: PointEncoder::PointTransformer,
             source_points: 256,
             prediction_points: 1024,
             sigma_m: 0.05,
@@ -86,6 +103,7 @@ impl DecoderConfig {
     pub fn cpu() -> Self {
         Self {
             preset: "cpu".into(),
+            encoder: PointEncoder::PointNet,
             source_points: 128,
             prediction_points: 256,
             sigma_m: 0.05,
@@ -113,6 +131,7 @@ impl DecoderConfig {
     pub fn tiny() -> Self {
         Self {
             preset: "tiny".into(),
+            encoder: PointEncoder::PointNet,
             source_points: 32,
             prediction_points: 48,
             sigma_m: 0.02,
@@ -201,6 +220,7 @@ impl TemporalLayer {
 #[derive(Module, Debug)]
 pub struct PointDecoder {
     point_mlp: Vec<Linear>,
+    point_transformer: Option<PointTransformerEncoder>,
     input: Linear,
     layers: Vec<TemporalLayer>,
     output: Linear,
@@ -219,10 +239,23 @@ impl PointDecoder {
     #[must_use]
     pub fn new(config: &DecoderConfig, num_valid: usize, device: &Device) -> Self {
         let mut point_mlp = Vec::new();
+        let mut point_transformer = None;
         let mut width = POINT_FEATURES;
-        for &w in &config.point_widths {
-            point_mlp.push(LinearConfig::new(width, w).init(device));
-            width = w;
+        match config.encoder {
+            PointEncoder::PointNet => {
+                for &w in &config.point_widths {
+                    point_mlp.push(LinearConfig::new(width, w).init(device));
+                    width = w;
+                }
+            }
+            PointEncoder::PointTransformer => {
+                point_transformer = Some(PointTransformerEncoder::new(
+                    POINT_FEATURES,
+                    &config.point_widths,
+                    device,
+                ));
+                width = *config.point_widths.last().expect("at least one width");
+            }
         }
         let input = LinearConfig::new(width + config.frame_index_dim, config.d_model).init(device);
         let layers = (0..config.n_layers)
@@ -237,6 +270,7 @@ impl PointDecoder {
             .init(device);
         Self {
             point_mlp,
+            point_transformer,
             input,
             layers,
             output,
@@ -255,15 +289,18 @@ impl PointDecoder {
     pub fn forward(&self, clouds: Tensor<4>, frame_index_dim: usize) -> DecoderOutput {
         let [b, f, n, c] = clouds.dims();
         let device = clouds.device();
-        let mut x = clouds.reshape([b * f * n, c]);
-        for layer in &self.point_mlp {
-            x = gelu(layer.forward(x));
-        }
-        let [_, width] = x.dims();
-        let frame_vec = x
-            .reshape([b * f, n, width])
-            .max_dim(1)
-            .reshape([b, f, width]);
+        let frame_vec = if let Some(encoder) = &self.point_transformer {
+            encoder.forward(clouds)
+        } else {
+            let mut x = clouds.reshape([b * f * n, c]);
+            for layer in &self.point_mlp {
+                x = gelu(layer.forward(x));
+            }
+            let [_, width] = x.dims();
+            x.reshape([b * f, n, width])
+                .max_dim(1)
+                .reshape([b, f, width])
+        };
         let index = frame_index(f, frame_index_dim, &device)
             .unsqueeze_dim::<3>(0)
             .repeat_dim(0, b);

@@ -5,15 +5,27 @@
 //! training; the decoder's outputs are cross-faded between windows (root positions linearly,
 //! quaternions by sign-aligned weighted sums renormalised), and global rotations become local
 //! ones (invalid joints: identity local rotation).
+//!
+//! Optionally (beyond the paper) the decoder's poses are refined for the clip at hand: a few
+//! Adam steps on the windows' root positions and rotations themselves, against the clip's own
+//! point cloud with the training loss (no target motion anywhere, as in training).
 
 use std::path::Path;
 
+use burn::module::{Module, Param};
+use burn::optim::{AdamConfig, GradientsParams};
 use burn::tensor::{Device, Tensor, TensorData};
 use glam::{Quat, Vec3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 
 use super::geometry::{quat_from_wxyz, to_vec};
-use super::model::{DecoderConfig, POINT_FEATURES, PointDecoder};
-use super::train::{ModelError, TRAIN_FPS, Target, WEIGHTS_FILE, load_weights, read_meta_any};
+use super::loss::LossTerms;
+use super::model::{DecoderConfig, DecoderOutput, POINT_FEATURES, PointDecoder};
+use super::train::{
+    Batch, ModelError, TRAIN_FPS, Target, WEIGHTS_FILE, load_weights, prediction_loss,
+    read_meta_any,
+};
 use crate::core::kinematics::{fk_clip, global_to_local};
 use crate::core::pointcloud::{PointDraws, sample_clip};
 use crate::core::{Anatomy, Clip, Skeleton};
@@ -36,6 +48,48 @@ pub enum RetargetError {
     Clip(#[from] crate::core::clip::ClipError),
     #[error("the clip has no frames")]
     Empty,
+}
+
+/// What [`Retargeter::retarget_with`] does beyond the decoder.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RetargetOptions {
+    /// Steps of refinement of the decoder's poses against the clip's own point cloud (0: the
+    /// decoder alone, as the paper).
+    pub refine_steps: usize,
+    /// Adam's step size for the refinement (rotations are raw quaternions, roots metres).
+    pub refine_learning_rate: f64,
+    /// Scale the source to the target's standing height first (beyond the paper), so that a
+    /// small source moves a tall target with the same poses instead of crouching into the
+    /// source's reach.
+    pub match_height: bool,
+}
+
+impl Default for RetargetOptions {
+    fn default() -> Self {
+        Self {
+            refine_steps: 0,
+            refine_learning_rate: 3e-3,
+            match_height: false,
+        }
+    }
+}
+
+/// The poses that refinement optimises: one window's root positions and raw quaternions each.
+#[derive(Module, Debug)]
+struct PoseParams {
+    root: Param<Tensor<3>>,
+    quats: Param<Tensor<4>>,
+}
+
+/// `target`'s standing height over `source`'s (1 where either is degenerate).
+#[must_use]
+pub fn height_ratio(target: &Skeleton, source: &Skeleton) -> f32 {
+    let (t, s) = (target.standing_height(), source.standing_height());
+    if t.is_finite() && s.is_finite() && t > 1e-3 && s > 1e-3 {
+        t / s
+    } else {
+        1.0
+    }
 }
 
 /// A trained decoder ready for inference (no autodiff).
@@ -81,8 +135,36 @@ impl Retargeter {
         }
     }
 
-    /// Retargets a clip of `skeleton` onto the target skeleton; the result is at 30 fps.
+    /// Retargets a clip of `skeleton` onto the target skeleton with the decoder alone; the
+    /// result is at 30 fps.
     pub fn retarget(&self, skeleton: &Skeleton, clip: &Clip) -> Result<Clip, RetargetError> {
+        Ok(self
+            .retarget_with(skeleton, clip, &RetargetOptions::default())?
+            .0)
+    }
+
+    /// [`Retargeter::retarget`] with options; also returns the loss terms of the refinement's
+    /// first and last steps (`None` without refinement).
+    pub fn retarget_with(
+        &self,
+        skeleton: &Skeleton,
+        clip: &Clip,
+        options: &RetargetOptions,
+    ) -> Result<(Clip, Option<[LossTerms; 2]>), RetargetError> {
+        let scale = if options.match_height {
+            height_ratio(&self.target.skeleton, skeleton)
+        } else {
+            1.0
+        };
+        let scaled_skeleton;
+        let scaled_clip;
+        let (skeleton, clip) = if (scale - 1.0).abs() > 1e-6 {
+            scaled_skeleton = skeleton.scaled(scale);
+            scaled_clip = clip.scaled(scale);
+            (&scaled_skeleton, &scaled_clip)
+        } else {
+            (skeleton, clip)
+        };
         let anatomy = Anatomy::analyse(skeleton)?;
         let clip = if (clip.fps() - TRAIN_FPS).abs() > 1e-3 {
             clip.resampled(TRAIN_FPS)
@@ -114,20 +196,51 @@ impl Retargeter {
         let mut rot_sum = vec![glam::Vec4::ZERO; frames * v];
         let mut weight_sum = vec![0.0_f32; frames];
         let ns = self.config.source_points;
-        // All windows in one batch.
-        let mut features = Vec::with_capacity(starts.len() * w * ns * POINT_FEATURES);
+        // All windows in one batch (the same draws in every window, as one clip).
+        let mut batch = Batch {
+            clips: starts.len(),
+            frames: w,
+            features: Vec::with_capacity(starts.len() * w * ns * POINT_FEATURES),
+            source_pos: Vec::with_capacity(starts.len() * w * ns * 3),
+            source_groups: Vec::new(),
+            pred_draws: Vec::new(),
+            source_end_effectors: Vec::new(),
+            windows: Vec::new(),
+        };
         let mut centres = Vec::new();
         for &s in &starts {
             let window = super::train::window_of(&global, s, w, 0.0);
             let cloud = sample_clip(skeleton, &anatomy, &window, &draws)?;
-            features.extend(cloud.features());
+            batch.features.extend(cloud.features());
+            if options.refine_steps > 0 {
+                batch
+                    .source_pos
+                    .extend(cloud.pos.iter().flat_map(|p| p.to_array()));
+                for t in 0..w {
+                    for &j in &anatomy.end_effectors.all() {
+                        batch
+                            .source_end_effectors
+                            .extend((window.frame_pos(t)[j] - cloud.centre).to_array());
+                    }
+                }
+                batch.source_groups.push(draws.group.clone());
+            }
             centres.push(cloud.centre);
         }
         let input = Tensor::<4>::from_data(
-            TensorData::new(features, [starts.len(), w, ns, POINT_FEATURES]),
+            TensorData::new(
+                std::mem::take(&mut batch.features),
+                [starts.len(), w, ns, POINT_FEATURES],
+            ),
             &self.device,
         );
-        let out = self.model.forward(input, self.config.frame_index_dim);
+        let mut out = self.model.forward(input, self.config.frame_index_dim);
+        let mut terms = None;
+        if options.refine_steps > 0 {
+            let (refined, first_last) = self.refine(out, &mut batch, options);
+            out = refined;
+            terms = Some(first_last);
+        }
         let root = to_vec(out.root_pos);
         let quats = to_vec(out.raw_quats);
         for (i, &s) in starts.iter().enumerate() {
@@ -176,7 +289,62 @@ impl Retargeter {
                 &mut rot_local[t * n..(t + 1) * n],
             );
         }
-        Ok(Clip::new(n, TRAIN_FPS, root_pos, rot_local)?)
+        Ok((Clip::new(n, TRAIN_FPS, root_pos, rot_local)?, terms))
+    }
+
+    /// Adam on the windows' poses against their source clouds (fresh target draws every step,
+    /// the normalised term off as at the end of training); the loss terms of the first and
+    /// last steps.
+    fn refine(
+        &self,
+        out: DecoderOutput,
+        batch: &mut Batch,
+        options: &RetargetOptions,
+    ) -> (DecoderOutput, [LossTerms; 2]) {
+        let device = self.device.clone().autodiff();
+        let mut params = PoseParams {
+            root: Param::from_tensor(Tensor::from_data(out.root_pos.into_data(), &device)),
+            quats: Param::from_tensor(Tensor::from_data(out.raw_quats.into_data(), &device)),
+        };
+        let mut optimizer = AdamConfig::new().init();
+        let mut rng = ChaCha8Rng::seed_from_u64(RETARGET_SEED);
+        let mut first = None;
+        let mut last = None;
+        for _ in 0..options.refine_steps {
+            batch.pred_draws = (0..batch.clips)
+                .map(|_| {
+                    PointDraws::sample(
+                        &self.target.anatomy,
+                        self.config.prediction_points,
+                        self.config.sigma_m,
+                        rng.random(),
+                    )
+                    .expect("the target was checked when loaded")
+                })
+                .collect();
+            let prediction = DecoderOutput {
+                root_pos: params.root.val(),
+                raw_quats: params.quats.val(),
+            };
+            let (loss, step_terms) =
+                prediction_loss(prediction, &self.config, &self.target, batch, 0.0, &device);
+            let grads = GradientsParams::from_grads(loss.backward(), &params);
+            params = optimizer.step(options.refine_learning_rate, params, grads);
+            first.get_or_insert(step_terms);
+            last = Some(step_terms);
+        }
+        let params = params.valid();
+        let terms = [
+            first.expect("at least one step"),
+            last.expect("at least one step"),
+        ];
+        (
+            DecoderOutput {
+                root_pos: params.root.val(),
+                raw_quats: params.quats.val(),
+            },
+            terms,
+        )
     }
 }
 
@@ -217,5 +385,51 @@ mod tests {
             );
             assert!(out.root_positions().iter().all(|p| p.is_finite()));
         }
+    }
+
+    #[test]
+    fn refinement_lowers_the_clips_own_loss_and_heights_are_matched() {
+        let target = Target::new(test_humanoid().scaled(0.9)).expect("target");
+        let config = DecoderConfig::tiny();
+        let model = PointDecoder::new(&config, target.rig.valid.len(), &Device::flex());
+        let retargeter = Retargeter::from_parts(config, target, model);
+        let source = test_humanoid();
+        assert!((height_ratio(&retargeter.target.skeleton, &source) - 0.9).abs() < 1e-5);
+        let n = source.len();
+        let frames = 12;
+        let clip = Clip::new(
+            n,
+            30.0,
+            (0..frames)
+                .map(|t| Vec3::new(0.0, 0.9, 0.02 * t as f32))
+                .collect(),
+            (0..frames * n)
+                .map(|i| Quat::from_rotation_x(0.05 * (i / n) as f32))
+                .collect(),
+        )
+        .expect("clip");
+        for match_height in [false, true] {
+            let options = RetargetOptions {
+                refine_steps: 30,
+                refine_learning_rate: 1e-2,
+                match_height,
+            };
+            let (out, terms) = retargeter
+                .retarget_with(&source, &clip, &options)
+                .expect("retarget");
+            let [first, last] = terms.expect("refined");
+            assert!(last.total < 0.8 * first.total, "{first:?} → {last:?}");
+            assert_eq!(out.frames(), frames);
+            assert!(out.rotations().iter().all(|q| q.is_finite()));
+        }
+        // Without refinement there are no terms, and the decoder alone is what `retarget` gives.
+        let (alone, terms) = retargeter
+            .retarget_with(&source, &clip, &RetargetOptions::default())
+            .expect("retarget");
+        assert!(terms.is_none());
+        assert_eq!(
+            alone.rotations(),
+            retargeter.retarget(&source, &clip).expect("retarget").rotations()
+        );
     }
 }

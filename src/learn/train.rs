@@ -636,6 +636,27 @@ mod tests {
     }
 
     #[test]
+    fn a_tiny_point_transformer_decoder_learns() {
+        let set = source_set(60);
+        let target = Target::new(test_humanoid().scaled(1.1)).expect("target");
+        let config = DecoderConfig {
+            encoder: super::super::model::PointEncoder::PointTransformer,
+            point_widths: vec![16, 24, 32],
+            ..DecoderConfig::tiny()
+        };
+        let steps = 25;
+        let mut trainer = Trainer::new(config.clone(), target.clone(), steps, &Device::flex());
+        let batch = Batch::sample(&set, &target, &config, &mut batch_rng(1, 0));
+        let first = trainer.train_step(&batch).total;
+        let mut last = first;
+        for _ in 1..steps {
+            last = trainer.train_step(&batch).total;
+        }
+        assert!(first.is_finite() && last.is_finite());
+        assert!(last < 0.7 * first, "loss {first} → {last}");
+    }
+
+    #[test]
     fn weights_round_trip_and_refuse_another_skeleton() {
         let dir = std::env::temp_dir().join(format!("inbetween-stage1-{}", std::process::id()));
         let target = Target::new(test_humanoid()).expect("target");

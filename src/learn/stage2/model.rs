@@ -54,6 +54,21 @@ pub struct InbetweenConfig {
     /// random speed in this range (`None`: off).
     #[serde(default)]
     pub time_warp: Option<[f32; 2]>,
+    /// How the key count of a training window is drawn from `min_keys..=max_keys`.
+    #[serde(default)]
+    pub key_count: KeyCount,
+}
+
+/// The distribution of the number of keys in a training window.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum KeyCount {
+    /// Every count in `min..=max` equally likely (METHOD §5).
+    #[default]
+    Uniform,
+    /// Log-uniform counts (beyond the paper): each doubling of the key spacing gets the same
+    /// share of windows, so sparse keys (long gaps) are drawn more often than under `Uniform`.
+    LogUniform,
 }
 
 impl InbetweenConfig {
@@ -82,6 +97,7 @@ impl InbetweenConfig {
             canonical_heading: false,
             smoothing_passes: 4,
             time_warp: None,
+            key_count: KeyCount::Uniform,
         }
     }
 

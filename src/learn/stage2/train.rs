@@ -84,7 +84,7 @@ impl Stage2Batch {
                 _ => (source, start),
             };
             let motion = augmented_window(target, source, start, f, yaw, config.rpa_gamma_m, rng)?;
-            let keys = random_keys(f, config.min_keys, config.max_keys, rng);
+            let keys = random_keys(f, config.min_keys, config.max_keys, config.key_count, rng);
             samples.push(WindowSample::build(
                 &target.rig,
                 &motion,

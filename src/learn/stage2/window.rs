@@ -17,6 +17,7 @@ use crate::core::kinematics::GlobalMotion;
 use crate::core::math::{make_sign_continuous, normalize_or_identity, slerp_shortest};
 use crate::core::rpa::{RpaError, rest_pose_augmentation};
 use crate::learn::geometry::{Rig, quat_to_wxyz};
+use crate::learn::stage2::model::KeyCount;
 use crate::learn::train::Target;
 
 /// Input width of one valid joint at a key: position − centre (3), bone direction (3), rotation (4).
@@ -323,12 +324,13 @@ impl WindowSample {
 }
 
 /// Random keys for a training window (METHOD §5): first and last always, and in all between
-/// `min_keys..=max_keys` distinct frames (as many as fit).
+/// `min_keys..=max_keys` distinct frames (as many as fit), the count drawn as `count` says.
 #[must_use]
 pub fn random_keys(
     frames: usize,
     min_keys: usize,
     max_keys: usize,
+    count: KeyCount,
     rng: &mut ChaCha8Rng,
 ) -> Vec<bool> {
     let mut keys = vec![false; frames];
@@ -340,8 +342,19 @@ pub fn random_keys(
     let interior = frames.saturating_sub(2);
     let lo = min_keys.saturating_sub(2).min(interior);
     let hi = max_keys.saturating_sub(2).clamp(lo, interior);
-    let count = rng.random_range(lo..=hi);
-    for i in sample(rng, interior, count) {
+    let n = match count {
+        KeyCount::Uniform => rng.random_range(lo..=hi),
+        KeyCount::LogUniform => {
+            // Over the total key count (ends included), so that the spacing is log-uniform.
+            #[allow(clippy::cast_precision_loss)]
+            let (a, b) = (((lo + 2) as f64).ln(), ((hi + 3) as f64).ln());
+            let x = rng.random_range(a..b).exp().floor();
+            #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+            let total = x as usize;
+            total.saturating_sub(2).clamp(lo, hi)
+        }
+    };
+    for i in sample(rng, interior, n) {
         keys[i + 1] = true;
     }
     keys
@@ -469,11 +482,45 @@ mod tests {
     #[test]
     fn random_keys_keep_both_ends_and_the_count() {
         let mut rng = ChaCha8Rng::seed_from_u64(3);
-        for _ in 0..50 {
-            let keys = random_keys(128, 5, 36, &mut rng);
-            let n = keys.iter().filter(|&&k| k).count();
-            assert!(keys[0] && keys[127] && (5..=36).contains(&n), "{n}");
+        for count in [KeyCount::Uniform, KeyCount::LogUniform] {
+            let mut seen = [false; 37];
+            for _ in 0..2000 {
+                let keys = random_keys(128, 5, 36, count, &mut rng);
+                let n = keys.iter().filter(|&&k| k).count();
+                assert!(keys[0] && keys[127] && (5..=36).contains(&n), "{n}");
+                seen[n] = true;
+            }
+            assert!(
+                seen[5] && seen[36],
+                "{count:?}: both ends of the range are drawn"
+            );
+            assert_eq!(random_keys(2, 5, 36, count, &mut rng), vec![true, true]);
         }
-        assert_eq!(random_keys(2, 5, 36, &mut rng), vec![true, true]);
+    }
+
+    #[test]
+    fn log_uniform_key_counts_halve_per_doubling_of_the_spacing() {
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let draws = 20_000;
+        let counts: Vec<usize> = (0..draws)
+            .map(|_| {
+                let keys = random_keys(128, 4, 32, KeyCount::LogUniform, &mut rng);
+                keys.iter().filter(|&&k| k).count()
+            })
+            .collect();
+        // 4..8, 8..16 and 16..=32 keys: one octave each, so about a third of the windows each
+        // (the last bin holds one count more).
+        let share = |lo: usize, hi: usize| {
+            #[allow(clippy::cast_precision_loss)]
+            let n = counts.iter().filter(|&&n| lo <= n && n < hi).count() as f64;
+            n / f64::from(draws)
+        };
+        let (a, b, c) = (share(4, 8), share(8, 16), share(16, 33));
+        assert!(
+            (a - 1.0 / 3.0).abs() < 0.03 && (b - 1.0 / 3.0).abs() < 0.03,
+            "{a} {b} {c}"
+        );
+        // Uniform would put 4 of 29 counts (14 %) below 8.
+        assert!(a > 0.25);
     }
 }
