@@ -14,7 +14,7 @@ BIN=${BIN:-target/release/inbetween}
 CMU=("$DATA/cmu_mb" "$DATA/cmu_asfnames" "$DATA/cmu_daz")
 if [ -z "${SKIP_TRAIN:-}" ]; then
   "$BIN" train stage1 --source "${CMU[@]}" --target default --preset cpu --steps 2500 --seed 7 --out "$RUNS/default-s1"
-  "$BIN" train stage2 --stage1 "$RUNS/default-s1" --source "${CMU[@]}" --preset cpu-delta --steps 1500 --seed 3 --out "$RUNS/default-s2"
+  "$BIN" train stage2 --stage1 "$RUNS/default-s1" --source "${CMU[@]}" --preset cpu-delta --mirror --time-warp 0.8,1.25 --steps 2000 --seed 3 --out "$RUNS/default-s2"
 fi
 FP=$(python3 -c "import json,sys; print(json.load(open(sys.argv[1]))['target_fingerprint'])" "$RUNS/default-s2/model.json")
 OUT=assets/models/$FP
