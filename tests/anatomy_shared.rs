@@ -16,6 +16,8 @@ struct Expected {
     pairs: usize,
     /// left hand, right hand, left foot, right foot.
     effectors: [&'static str; 4],
+    /// left and right ankle (the foot, or the joint a toe hangs from).
+    ankles: [&'static str; 2],
 }
 
 const EXPECTED: &[Expected] = &[
@@ -26,6 +28,7 @@ const EXPECTED: &[Expected] = &[
         groups: [7, 4, 4, 4, 4],
         pairs: 9,
         effectors: ["lHand", "rHand", "lFoot", "rFoot"],
+        ankles: ["lFoot", "rFoot"],
     },
     Expected {
         file: "cmu_mb/02_01.bvh",
@@ -34,6 +37,7 @@ const EXPECTED: &[Expected] = &[
         groups: [4, 4, 4, 5, 5],
         pairs: 9,
         effectors: ["LeftHand", "RightHand", "LeftToeBase", "RightToeBase"],
+        ankles: ["LeftFoot", "RightFoot"],
     },
     Expected {
         file: "cmu_asfnames/16_01.bvh",
@@ -42,6 +46,7 @@ const EXPECTED: &[Expected] = &[
         groups: [5, 4, 4, 5, 5],
         pairs: 9,
         effectors: ["lwrist", "rwrist", "ltoes", "rtoes"],
+        ankles: ["lfoot", "rfoot"],
     },
     Expected {
         file: "bandai/dataset1/dataset-1_bow_active_001.bvh",
@@ -50,6 +55,7 @@ const EXPECTED: &[Expected] = &[
         groups: [4, 4, 4, 4, 4],
         pairs: 8,
         effectors: ["Hand_L", "Hand_R", "Toes_L", "Toes_R"],
+        ankles: ["Foot_L", "Foot_R"],
     },
     Expected {
         file: "gltf/RobotExpressive.glb",
@@ -58,6 +64,7 @@ const EXPECTED: &[Expected] = &[
         groups: [6, 4, 4, 2, 2],
         pairs: 6,
         effectors: ["Palm2L", "Palm2R", "LowerLegL", "LowerLegR"],
+        ankles: ["LowerLegL", "LowerLegR"],
     },
     Expected {
         file: "gltf/CesiumMan.glb",
@@ -71,6 +78,7 @@ const EXPECTED: &[Expected] = &[
             "leg_joint_L_5",
             "leg_joint_R_5",
         ],
+        ankles: ["leg_joint_L_5", "leg_joint_R_5"],
     },
 ];
 
@@ -98,6 +106,8 @@ fn every_shared_skeleton_is_classified() {
             name(ee.right_foot),
         ];
         assert_eq!(found, e.effectors, "{}: end effectors", e.file);
+        let ankles = [name(ee.left_ankle), name(ee.right_ankle)];
+        assert_eq!(ankles, e.ankles, "{}: ankles", e.file);
         // Every pair is (left, right) and sits in mirrored groups.
         for &(l, r) in &a.pairs {
             let (gl, gr) = (a.group[l].map(|g| g.index()), a.group[r].map(|g| g.index()));

@@ -129,6 +129,90 @@ fn write_bvh(path: &Path, frames: usize) {
     std::fs::write(path, text).unwrap();
 }
 
+#[test]
+fn train_all_retarget_and_stage2_options_run_on_tiny_models() {
+    let dir = temp_dir("train");
+    let clips = dir.join("clips");
+    std::fs::create_dir_all(&clips).unwrap();
+    let walk = clips.join("walk.bvh");
+    write_bvh(&walk, 200);
+    let p = |name: &str| dir.join(name).display().to_string();
+    let (w, c) = (walk.display().to_string(), clips.display().to_string());
+    let tiny = [
+        "--preset1",
+        "tiny",
+        "--preset2",
+        "tiny",
+        "--steps1",
+        "2",
+        "--steps2",
+        "2",
+    ];
+    let mut args = vec!["train", "all", "--source", &c, "--target", &w, "--out"];
+    let out = p("all");
+    args.push(&out);
+    args.extend(tiny);
+    ok(&args);
+    // `train all` augments stage II by default: the skeleton is symmetric, so mirrored clips.
+    let meta = std::fs::read_to_string(dir.join("all/stage2/model.json")).unwrap();
+    assert!(meta.contains("+warp0.8-1.25+mirror"), "{meta}");
+    let out2 = p("plain");
+    let mut plain = vec![
+        "train",
+        "all",
+        "--source",
+        &c,
+        "--target",
+        &w,
+        "--no-augment",
+        "--out",
+    ];
+    plain.push(&out2);
+    plain.extend(tiny);
+    ok(&plain);
+    let meta = std::fs::read_to_string(dir.join("plain/stage2/model.json")).unwrap();
+    assert!(meta.contains("\"preset\": \"tiny\""), "{meta}");
+
+    let s1 = p("all/stage1");
+    ok(&[
+        "train",
+        "stage2",
+        "--stage1",
+        &s1,
+        "--source",
+        &c,
+        "--preset",
+        "tiny",
+        "--steps",
+        "2",
+        "--key-count",
+        "log-uniform",
+        "--out",
+        &p("logkeys"),
+    ]);
+    let meta = std::fs::read_to_string(dir.join("logkeys/model.json")).unwrap();
+    assert!(meta.contains("\"key_count\": \"log-uniform\""), "{meta}");
+
+    let report = ok(&[
+        "retarget",
+        "--model",
+        &s1,
+        &w,
+        "-o",
+        &p("refined.bvh"),
+        "--refine",
+        "3",
+        "--match-height",
+        "--compare",
+        &w,
+    ]);
+    assert!(
+        report.contains("decoder: mean") && report.contains("source: mean"),
+        "{report}"
+    );
+    assert!(ok(&["inspect", &p("refined.bvh")]).contains("joints:      17"));
+}
+
 fn temp_dir(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("inbetween-cli-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);

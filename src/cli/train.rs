@@ -158,6 +158,10 @@ pub struct AllArgs {
     /// Continue whichever stage is unfinished.
     #[arg(long)]
     pub resume: bool,
+    /// Train stage II without the augmentations beyond the paper that `train all` uses by
+    /// default: mirrored clips (when the target is left/right symmetric) and time warp 0.8–1.25.
+    #[arg(long)]
+    pub no_augment: bool,
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Stop (saving a checkpoint) as soon as this file exists.
@@ -689,6 +693,17 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
         eprintln!("stopped during stage I: run again with --resume");
         return Ok(());
     }
+    // The stage-I model knows the target skeleton (also when it is `default`).
+    let mirror = !args.no_augment && {
+        let target = Retargeter::load(&dir1)?.target.skeleton;
+        let symmetric = crate::core::mirror::mirror_partners(&target).is_ok();
+        if !symmetric {
+            eprintln!(
+                "the target is not left/right symmetric: stage II trains without mirrored clips"
+            );
+        }
+        symmetric
+    };
     stage2(
         &Stage2Args {
             stage1: dir1,
@@ -699,8 +714,8 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
             keys: None,
             key_count: None,
             learning_rate: None,
-            mirror: false,
-            time_warp: None,
+            mirror,
+            time_warp: (!args.no_augment).then(|| vec![0.8, 1.25]),
             run: run_args(dir2.clone(), args.steps2),
         },
         stop,

@@ -48,6 +48,11 @@ pub struct EndEffectors {
     pub right_hand: usize,
     pub left_foot: usize,
     pub right_foot: usize,
+    /// The ankles: the foot effector, or the joint a toe effector hangs from. The same place
+    /// on skeletons with and without toes (CMU MotionBuilder and Bandai end their legs in toes,
+    /// the Daz-friendly CMU skeleton in the foot), so landmarks that compare across skeletons.
+    pub left_ankle: usize,
+    pub right_ankle: usize,
 }
 
 impl EndEffectors {
@@ -58,6 +63,17 @@ impl EndEffectors {
             self.right_hand,
             self.left_foot,
             self.right_foot,
+        ]
+    }
+
+    /// Hands and ankles: the landmarks to compare between two skeletons.
+    #[must_use]
+    pub fn landmarks(&self) -> [usize; 4] {
+        [
+            self.left_hand,
+            self.right_hand,
+            self.left_ankle,
+            self.right_ankle,
         ]
     }
 }
@@ -205,11 +221,24 @@ impl Anatomy {
             };
         let hand_words: &[&[&str]] = &[&["hand", "wrist", "palm"]];
         let foot_words: &[&[&str]] = &[&["toe", "toes", "toebase"], &["foot", "ankle"]];
+        let left_foot = find_effector(limb_roots[2].1, foot_words, "foot or toe", &mut warnings);
+        let right_foot = find_effector(limb_roots[3].1, foot_words, "foot or toe", &mut warnings);
+        let ankle = |foot: usize| match skeleton.parent(foot) {
+            Some(p)
+                if has_any_word(&skeleton.joint(foot).name, foot_words[0])
+                    && group[p] == group[foot] =>
+            {
+                p
+            }
+            _ => foot,
+        };
         let end_effectors = EndEffectors {
             left_hand: find_effector(limb_roots[0].1, hand_words, "hand", &mut warnings),
             right_hand: find_effector(limb_roots[1].1, hand_words, "hand", &mut warnings),
-            left_foot: find_effector(limb_roots[2].1, foot_words, "foot or toe", &mut warnings),
-            right_foot: find_effector(limb_roots[3].1, foot_words, "foot or toe", &mut warnings),
+            left_foot,
+            right_foot,
+            left_ankle: ankle(left_foot),
+            right_ankle: ankle(right_foot),
         };
 
         let mut below_effector = vec![false; n];

@@ -407,6 +407,8 @@ pub(crate) mod tests {
                 right_hand: 10,
                 left_foot: 13,
                 right_foot: 16,
+                left_ankle: 13,
+                right_ankle: 16,
             },
             spine_chain: vec![0, 1, 2, 3, 4],
             pelvis: 0,

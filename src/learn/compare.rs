@@ -37,18 +37,12 @@ pub fn effector_errors(
     track_errors(&a, &b, max_shift)
 }
 
-/// Head, hands and feet relative to the root in every frame, on any skeleton: what
+/// Head, hands and ankles relative to the root in every frame, on any skeleton: what
 /// [`track_errors`] compares (two skeletons' clips of one capture can be compared this way).
 #[must_use]
 pub fn effector_tracks(skeleton: &Skeleton, anatomy: &Anatomy, clip: &Clip) -> Vec<[Vec3; 5]> {
-    let ee = anatomy.end_effectors;
-    let joints = [
-        anatomy.head,
-        ee.left_hand,
-        ee.right_hand,
-        ee.left_foot,
-        ee.right_foot,
-    ];
+    let [lh, rh, la, ra] = anatomy.end_effectors.landmarks();
+    let joints = [anatomy.head, lh, rh, la, ra];
     let g = fk_clip(skeleton, clip);
     (0..g.frames())
         .map(|t| {

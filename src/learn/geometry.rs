@@ -99,6 +99,8 @@ pub struct Rig {
     pub group: Vec<Option<BodyGroup>>,
     /// Hands and feet.
     pub end_effectors: [usize; 4],
+    /// Hands and ankles.
+    pub landmarks: [usize; 4],
 }
 
 impl Rig {
@@ -128,6 +130,7 @@ impl Rig {
             tails: anatomy.tails.clone(),
             group: anatomy.group.clone(),
             end_effectors: anatomy.end_effectors.all(),
+            landmarks: anatomy.end_effectors.landmarks(),
         }
     }
 

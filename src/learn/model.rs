@@ -57,6 +57,11 @@ pub struct DecoderConfig {
     pub weight_decay: f32,
     /// Weight of the end-effector L1 term (reference 0).
     pub end_effector_weight: f32,
+    /// The end-effector term compares hands and ankles (a toe effector's parent) instead of the
+    /// effectors as found, which are toes on some skeletons and feet on others (beyond the
+    /// paper; off in models trained before it existed).
+    #[serde(default)]
+    pub end_effector_ankles: bool,
 }
 
 /// Which per-frame point encoder the decoder uses.
@@ -94,6 +99,7 @@ impl DecoderConfig {
             warmup_steps: 500,
             weight_decay: 0.01,
             end_effector_weight: 0.0,
+            end_effector_ankles: true,
         }
     }
 
@@ -123,6 +129,7 @@ impl DecoderConfig {
             // found while the heading was still unknown) for 1000 steps; the paper's ablation
             // also finds K = 8 with this term best.
             end_effector_weight: 0.3,
+            end_effector_ankles: true,
         }
     }
 
@@ -148,6 +155,7 @@ impl DecoderConfig {
             warmup_steps: 2,
             weight_decay: 0.0,
             end_effector_weight: 0.0,
+            end_effector_ankles: true,
         }
     }
 

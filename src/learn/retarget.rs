@@ -217,7 +217,7 @@ impl Retargeter {
                     .source_pos
                     .extend(cloud.pos.iter().flat_map(|p| p.to_array()));
                 for t in 0..w {
-                    for &j in &anatomy.end_effectors.all() {
+                    for &j in &super::train::effector_joints(&anatomy, &self.config) {
                         batch
                             .source_end_effectors
                             .extend((window.frame_pos(t)[j] - cloud.centre).to_array());
@@ -429,7 +429,10 @@ mod tests {
         assert!(terms.is_none());
         assert_eq!(
             alone.rotations(),
-            retargeter.retarget(&source, &clip).expect("retarget").rotations()
+            retargeter
+                .retarget(&source, &clip)
+                .expect("retarget")
+                .rotations()
         );
     }
 }

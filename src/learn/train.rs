@@ -208,7 +208,7 @@ impl Batch {
                 .source_pos
                 .extend(cloud.pos.iter().flat_map(|p| p.to_array()));
             for t in 0..f {
-                for &j in &src.anatomy.end_effectors.all() {
+                for &j in &effector_joints(&src.anatomy, config) {
                     batch
                         .source_end_effectors
                         .extend((window.frame_pos(t)[j] - cloud.centre).to_array());
@@ -556,7 +556,12 @@ pub fn prediction_loss(
     let source_groups = CloudGroups::new(&source_groups, device);
     let pred_groups = CloudGroups::new(&pred_groups, device);
     let end_effectors = (config.end_effector_weight > 0.0).then(|| {
-        let ee = super::geometry::int_tensor(&target.rig.end_effectors, device);
+        let joints = if config.end_effector_ankles {
+            &target.rig.landmarks
+        } else {
+            &target.rig.end_effectors
+        };
+        let ee = super::geometry::int_tensor(joints, device);
         let src = Tensor::<4>::from_data(
             TensorData::new(batch.source_end_effectors.clone(), [b, f, 4, 3]),
             device,
@@ -579,6 +584,16 @@ pub fn prediction_loss(
             end_effector: config.end_effector_weight,
         },
     )
+}
+
+/// The four joints the end-effector term compares on a skeleton (hands and feet or ankles).
+#[must_use]
+pub fn effector_joints(anatomy: &Anatomy, config: &DecoderConfig) -> [usize; 4] {
+    if config.end_effector_ankles {
+        anatomy.end_effectors.landmarks()
+    } else {
+        anatomy.end_effectors.all()
+    }
 }
 
 /// A deterministic RNG for a run and step (so that `--resume` continues with fresh batches).
