@@ -22,6 +22,12 @@ fi
 # (its first frame is cgspeed's T-pose: left out).
 "$BIN" retarget --model "$RUN" "$DATA/cmu_mb/02_01.bvh" -o "$RUN/02_01_mb_to_daz.bvh" \
   --compare "$DATA/cmu_daz/02_01.bvh" --compare-skip 1 | tee "$RUN/compare_02_01.txt"
+# The same, refined against the clip's own cloud (beyond the paper), with and without height matching.
+for extra in "" "--match-height"; do
+  "$BIN" retarget --model "$RUN" "$DATA/cmu_mb/02_01.bvh" -o "$RUN/02_01_mb_to_daz_refined.bvh" \
+    --refine 400 --refine-lr 0.01 $extra --compare "$DATA/cmu_daz/02_01.bvh" --compare-skip 1 2>&1 \
+    | tee "$RUN/compare_02_01_refined${extra:+_height}.txt"
+done
 for clip in dataset-1_walk_normal_001 dataset-1_dash_normal_001 dataset-1_kick_normal_001; do
   "$BIN" retarget --model "$RUN" "$DATA/bandai/dataset1/$clip.bvh" -o "$RUN/${clip}_to_daz.bvh"
 done
