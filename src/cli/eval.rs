@@ -31,7 +31,8 @@ pub struct EvalArgs {
     #[arg(long, value_delimiter = ',')]
     pub method: Vec<String>,
     /// A trained stage-II model folder for `pcmrl`, as `DIR` or `NAME=DIR` (repeat to compare
-    /// several; each is one row of the table, named NAME or `pcmrl`).
+    /// several; each is one row of the table, named NAME or `pcmrl`). `DIR1+DIR2+…` is an
+    /// ensemble: the models' predictions averaged.
     #[arg(long)]
     pub model: Vec<String>,
     /// Frame rate of the source files, overriding their headers.
@@ -68,9 +69,14 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
                     None if args.model.len() == 1 => ("pcmrl".to_string(), spec.as_str()),
                     None => (format!("pcmrl:{spec}"), spec.as_str()),
                 };
-                let load = || {
-                    Pcmrl::load(std::path::Path::new(dir))
-                        .with_context(|| format!("loading the model in {dir}"))
+                let load = || -> anyhow::Result<Pcmrl> {
+                    let mut models = dir.split('+').map(|d| {
+                        Pcmrl::load(std::path::Path::new(d))
+                            .with_context(|| format!("loading the model in {d}"))
+                    });
+                    let first = models.next().expect("split gives one part")?;
+                    let rest = models.collect::<anyhow::Result<Vec<_>>>()?;
+                    Ok(first.with_members(rest)?)
                 };
                 methods.push(Box::new(load()?.named(name.clone())));
                 if args.mirror_average {

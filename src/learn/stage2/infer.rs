@@ -36,6 +36,9 @@ pub struct Pcmrl {
     /// Average each window's prediction with the mirror image of the prediction for the
     /// mirrored keys (test-time augmentation; skipped on skeletons that are not symmetric).
     pub mirror_average: bool,
+    /// Further models of the same target whose predictions are averaged with this one's (an
+    /// ensemble; empty: this model alone).
+    members: Vec<Pcmrl>,
 }
 
 impl std::fmt::Debug for Pcmrl {
@@ -85,7 +88,32 @@ impl Pcmrl {
             dir: "(in memory)".into(),
             name: "pcmrl".into(),
             mirror_average: false,
+            members: Vec::new(),
         }
+    }
+
+    /// An ensemble: every window is predicted by this model and by each of `others` (same
+    /// target skeleton and window length), and the predictions are averaged.
+    pub fn with_members(mut self, others: Vec<Pcmrl>) -> Result<Self, ModelError> {
+        for m in &others {
+            if m.meta.target_fingerprint != self.meta.target_fingerprint
+                || m.meta.config.window_frames != self.meta.config.window_frames
+                || m.model.num_valid() != self.model.num_valid()
+            {
+                return Err(ModelError::BadMetadata {
+                    path: m.dir.clone(),
+                    what: format!(
+                        "an ensemble needs one target skeleton and window length: {} ({} frames) and {} ({} frames)",
+                        self.meta.target_fingerprint,
+                        self.meta.config.window_frames,
+                        m.meta.target_fingerprint,
+                        m.meta.config.window_frames
+                    ),
+                });
+            }
+        }
+        self.members = others;
+        Ok(self)
     }
 
     /// With or without mirror averaging at inference.
@@ -190,21 +218,31 @@ fn smooth(motion: &mut RigMotion, keys: &[bool], v: usize, passes: usize) {
     }
 }
 
-/// `a ← (a + b) / 2`: root positions, and rotations sign-aligned and renormalised.
-fn average_into(a: &mut RigMotion, b: &RigMotion) {
-    for (x, y) in a.root.iter_mut().zip(&b.root) {
-        *x = (*x + *y) * 0.5;
+/// The mean of several predictions of one window: root positions, and rotations sign-aligned to
+/// the first and renormalised.
+fn average(mut motions: Vec<RigMotion>) -> RigMotion {
+    let rest = motions.split_off(1);
+    let mut a = motions.pop().expect("at least one prediction");
+    if rest.is_empty() {
+        return a;
     }
-    for (x, y) in a.rot.iter_mut().zip(&b.rot) {
-        let (p, mut q) = (Vec4::from(*x), Vec4::from(*y));
-        if p.dot(q) < 0.0 {
-            q = -q;
+    #[allow(clippy::cast_precision_loss)]
+    let count = (rest.len() + 1) as f32;
+    for (i, x) in a.root.iter_mut().enumerate() {
+        *x = (*x + rest.iter().map(|m| m.root[i]).sum::<glam::Vec3>()) / count;
+    }
+    for (i, x) in a.rot.iter_mut().enumerate() {
+        let p = Vec4::from(*x);
+        let mut sum = p;
+        for m in &rest {
+            let q = Vec4::from(m.rot[i]);
+            sum += if p.dot(q) < 0.0 { -q } else { q };
         }
-        let mid = p + q;
-        if mid.length_squared() > 1e-12 {
-            *x = Quat::from_vec4(mid).normalize();
+        if sum.length_squared() > 1e-12 {
+            *x = Quat::from_vec4(sum).normalize();
         }
     }
+    a
 }
 
 /// Windows `[start, end]` from key to key covering `keys` (sorted, first and last included),
@@ -288,13 +326,19 @@ impl Interpolator for Pcmrl {
             let mask: Vec<bool> = (start..=end)
                 .map(|t| key_frames.binary_search(&t).is_ok())
                 .collect();
-            let mut out = self.fill_window(target, &part, &mask);
+            let models = std::iter::once(self).chain(&self.members);
+            let mut predictions: Vec<RigMotion> = models
+                .clone()
+                .map(|m| m.fill_window(target, &part, &mask))
+                .collect();
             if let Some(partners) = &partners {
                 let mut mirror = part.mirrored(partners);
                 mirror.make_sign_continuous(v);
-                let back = self.fill_window(target, &mirror, &mask).mirrored(partners);
-                average_into(&mut out, &back);
+                for m in models {
+                    predictions.push(m.fill_window(target, &mirror, &mask).mirrored(partners));
+                }
             }
+            let out = average(predictions);
             for i in 0..len {
                 if !mask[i] {
                     filled.root[start + i] = out.root[i];
@@ -407,7 +451,7 @@ mod tests {
             rot: vec![Quat::IDENTITY; v],
         };
         let same = avg.clone();
-        average_into(&mut avg, &same.mirrored(&partners));
+        avg = average(vec![avg, same.mirrored(&partners)]);
         assert_eq!(avg.root, same.root);
         assert!(
             avg.rot
@@ -450,6 +494,46 @@ mod tests {
             );
             assert!(clip.root_positions().iter().all(|p| p.is_finite()));
         }
+    }
+
+    #[test]
+    fn an_ensemble_averages_its_members_and_keeps_the_keys() {
+        let skeleton = test_humanoid();
+        let config = InbetweenConfig {
+            residual: true,
+            ..InbetweenConfig::tiny()
+        };
+        let a = untrained(config.clone());
+        let twin = Pcmrl::from_parts(a.meta.clone(), a.target.clone(), a.model.clone());
+        let k = keys(&[0, 5, 15]);
+        let alone = a.fill(&skeleton, &k, 16, 30.0).expect("fill");
+        let a = a.with_members(vec![twin]).expect("same target");
+        // With itself: the same fill.
+        let doubled = a.fill(&skeleton, &k, 16, 30.0).expect("fill");
+        for (p, q) in alone.rotations().iter().zip(doubled.rotations()) {
+            assert!(p.dot(*q).abs() > 1.0 - 1e-5);
+        }
+        // With another model: keys exact, and a different fill from either member alone.
+        let other = untrained(config.clone());
+        let other_alone = other.fill(&skeleton, &k, 16, 30.0).expect("fill");
+        let pair = untrained(config.clone())
+            .with_members(vec![other])
+            .expect("same target");
+        let mixed = pair.fill(&skeleton, &k, 16, 30.0).expect("fill");
+        for (t, pose) in k.iter() {
+            assert_eq!(mixed.pose(t), *pose, "key at {t}");
+        }
+        assert_ne!(mixed.rotations(), other_alone.rotations());
+        // Another window length cannot join.
+        let longer = untrained(InbetweenConfig {
+            window_frames: 24,
+            ..config
+        });
+        assert!(
+            untrained(InbetweenConfig::tiny())
+                .with_members(vec![longer])
+                .is_err()
+        );
     }
 
     #[test]
