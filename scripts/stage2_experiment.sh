@@ -27,13 +27,21 @@ train s2-delta-mirror "$S1" 4000 --preset cpu-delta --mirror
 train s2-delta-mirror-k516 "$S1" 4000 --preset cpu-delta --mirror --keys 5,16
 train s2-delta-mirror-k524 "$S1" 3500 --preset cpu-delta --mirror --keys 5,24
 train s2-delta-mirror-warp "$S1" 4000 --preset cpu-delta --mirror --time-warp 0.8,1.25
+train s2-delta-mirror-warp-6k "$S1" 6000 --preset cpu-delta --mirror --time-warp 0.8,1.25
 train s2-delta-mirror-warp-log "$S1" 6000 --preset cpu-delta --mirror --time-warp 0.8,1.25 --key-count log-uniform
+# The same recipe on the second stage-I model (ankle landmarks; scripts/stage1_experiment.sh
+# runs/stage1-cpu-ankles), when it exists.
+S1B=${S1B:-runs/stage1-cpu-ankles}
+if [ -d "$S1B" ]; then
+  train s2-ankles-mirror-warp "$S1B" 4000 --preset cpu-delta --mirror --time-warp 0.8,1.25
+fi
 train s2-cpu "$S1" 1500 --preset cpu
 # Each model once as it is and once with mirror averaging at inference (NAME+mirror-avg).
 "$BIN" eval --clips "$DATA/cmu_daz" --gaps 5,15,30 --windows 64 --seed 1000 --mirror-average \
   --model "delta=$RUNS/s2-delta" --model "delta-mirror=$RUNS/s2-delta-mirror" \
   --model "delta-mirror-k5-16=$RUNS/s2-delta-mirror-k516" --model "delta-mirror-k5-24=$RUNS/s2-delta-mirror-k524" \
   --model "delta-mirror-warp=$RUNS/s2-delta-mirror-warp" \
+  --model "delta-mirror-warp-6k=$RUNS/s2-delta-mirror-warp-6k" \
   --model "delta-mirror-warp-log=$RUNS/s2-delta-mirror-warp-log" \
   --model "pcmrl=$RUNS/s2-cpu" --json "$RUNS/eval_stage2.json" | tee "$RUNS/eval_stage2.txt"
 
