@@ -192,6 +192,28 @@ fn train_all_retarget_and_stage2_options_run_on_tiny_models() {
     ]);
     let meta = std::fs::read_to_string(dir.join("logkeys/model.json")).unwrap();
     assert!(meta.contains("\"key_count\": \"log-uniform\""), "{meta}");
+    // The cubic base is for a residual preset: the tiny one predicts the motion itself.
+    let out = run(&[
+        "train",
+        "stage2",
+        "--stage1",
+        &s1,
+        "--source",
+        &c,
+        "--preset",
+        "tiny",
+        "--steps",
+        "2",
+        "--base",
+        "cubic",
+        "--out",
+        &p("cubic"),
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("--base cubic"),
+        "{err}"
+    );
 
     let report = ok(&[
         "retarget",

@@ -19,7 +19,7 @@ use crate::io::{Motion, load_motion};
 use crate::learn::stage2::train::{
     META_FORMAT as STAGE2_FORMAT, Stage2Batch, Stage2Meta, Stage2Trainer, TargetMotionSet,
 };
-use crate::learn::stage2::{InbetweenConfig, KeyCount};
+use crate::learn::stage2::{BaseCurve, InbetweenConfig, KeyCount};
 use crate::learn::train::{
     Batch, LOG_FILE, META_FORMAT, ModelMeta, SkeletonRecord, SourceSet, Target, Trainer, batch_rng,
 };
@@ -119,6 +119,10 @@ pub struct Stage2Args {
     /// `log-uniform` (each doubling of the key spacing equally often; beyond the paper).
     #[arg(long, value_parser = ["uniform", "log-uniform"])]
     pub key_count: Option<String>,
+    /// The curve under the Δ variant's correction: `lerp` (the presets') or `cubic` (the cubic
+    /// baseline's curves; beyond the paper). Only with a residual preset such as `cpu-delta`.
+    #[arg(long, value_parser = ["lerp", "cubic"])]
+    pub base: Option<String>,
     /// Peak learning rate (replacing the preset's).
     #[arg(long)]
     pub learning_rate: Option<f64>,
@@ -511,6 +515,15 @@ fn stage2(args: &Stage2Args, stop: &AtomicBool) -> anyhow::Result<()> {
         config.key_count = KeyCount::LogUniform;
         config.preset.push_str("+logkeys");
     }
+    if args.base.as_deref() == Some("cubic") {
+        anyhow::ensure!(
+            config.residual,
+            "--base cubic: the {} preset predicts the motion, not a correction of a base (use cpu-delta)",
+            args.preset
+        );
+        config.base = BaseCurve::Cubic;
+        config.preset.push_str("+cubic");
+    }
     if let Some(w) = &args.time_warp {
         anyhow::ensure!(
             w.len() == 2 && w[0] > 0.0 && w[0] < w[1] && w[1] <= 4.0,
@@ -713,6 +726,7 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
             no_rpa: false,
             keys: None,
             key_count: None,
+            base: None,
             learning_rate: None,
             mirror,
             time_warp: (!args.no_augment).then(|| vec![0.8, 1.25]),

@@ -447,37 +447,84 @@ impl Interpolator for Cubic {
     ) -> Result<Clip, InterpError> {
         check_fill_inputs(skeleton, keys, frames)?;
         let n = skeleton.len();
-        let (mut root_pos, mut rot_local) = held_keys(keys, frames);
         let key_frames = keys.key_frames();
-        let times: Vec<f32> = key_frames.iter().map(|&t| frame_f32(t)).collect();
-
-        let roots: Vec<Vec4> = keys.iter().map(|(_, p)| p.root_pos.extend(0.0)).collect();
-        let root_tangents = tangents(&times, &roots);
-        for_each_in_between(&key_frames, |k, t| {
-            root_pos[t] =
-                hermite_segment(&times, &roots, &root_tangents, k, frame_f32(t)).truncate();
-        });
-
-        let mut aligned = Vec::with_capacity(keys.len());
-        let mut signs = Vec::with_capacity(keys.len());
+        let roots: Vec<Vec3> = keys.iter().map(|(_, p)| p.root_pos).collect();
+        let root_pos = cubic_position_track(&key_frames, &roots, frames);
+        let mut rot_local = vec![Quat::IDENTITY; frames * n];
+        let mut values = Vec::with_capacity(keys.len());
         for j in 0..n {
-            aligned.clear();
-            signs.clear();
-            for (_, pose) in keys.iter() {
-                let q = pose.rot_local[j];
-                let a = aligned.last().map_or(q, |&prev| align_sign(q, prev));
-                signs.push(if a == q { 1.0 } else { -1.0 });
-                aligned.push(a);
+            values.clear();
+            values.extend(keys.iter().map(|(_, pose)| pose.rot_local[j]));
+            for (t, q) in cubic_rotation_track(&key_frames, &values, frames)
+                .into_iter()
+                .enumerate()
+            {
+                rot_local[t * n + j] = q;
             }
-            let values: Vec<Vec4> = aligned.iter().map(|&q| Vec4::from(q)).collect();
-            let rot_tangents = rotation_tangents(&times, &aligned);
-            for_each_in_between(&key_frames, |k, t| {
-                let v = hermite_segment(&times, &values, &rot_tangents, k, frame_f32(t));
-                rot_local[t * n + j] = normalize_or_identity(Quat::from_vec4(v)) * signs[k];
-            });
         }
         Ok(Clip::new(n, fps, root_pos, rot_local)?)
     }
+}
+
+/// One track of values at strictly increasing `key_frames`, at every frame of `0..frames`: the
+/// keys exactly, the nearest key outside the keyed range, and `in_between` for the rest.
+fn track<T: Copy>(
+    key_frames: &[usize],
+    values: &[T],
+    frames: usize,
+    mut in_between: impl FnMut(usize, usize) -> T,
+) -> Vec<T> {
+    let (Some(&first), Some(&last)) = (values.first(), values.last()) else {
+        return Vec::new();
+    };
+    let mut out = vec![first; frames];
+    for t in key_frames.last().map_or(frames, |&l| l + 1)..frames {
+        out[t] = last;
+    }
+    for (&t, &v) in key_frames.iter().zip(values) {
+        if t < frames {
+            out[t] = v;
+        }
+    }
+    for_each_in_between(key_frames, |k, t| {
+        if t < frames {
+            out[t] = in_between(k, t);
+        }
+    });
+    out
+}
+
+/// The [`Cubic`] interpolator's curve through positions at strictly increasing `key_frames`,
+/// at every frame of `0..frames` (held outside the keyed range).
+#[must_use]
+pub fn cubic_position_track(key_frames: &[usize], values: &[Vec3], frames: usize) -> Vec<Vec3> {
+    let times: Vec<f32> = key_frames.iter().map(|&t| frame_f32(t)).collect();
+    let points: Vec<Vec4> = values.iter().map(|p| p.extend(0.0)).collect();
+    let slopes = tangents(&times, &points);
+    track(key_frames, values, frames, |k, t| {
+        hermite_segment(&times, &points, &slopes, k, frame_f32(t)).truncate()
+    })
+}
+
+/// The [`Cubic`] interpolator's curve through unit quaternions at strictly increasing
+/// `key_frames`, at every frame of `0..frames` (held outside the keyed range). Keys come back
+/// exactly; each segment has the sign of its starting key.
+#[must_use]
+pub fn cubic_rotation_track(key_frames: &[usize], values: &[Quat], frames: usize) -> Vec<Quat> {
+    let times: Vec<f32> = key_frames.iter().map(|&t| frame_f32(t)).collect();
+    let mut aligned: Vec<Quat> = Vec::with_capacity(values.len());
+    let mut signs = Vec::with_capacity(values.len());
+    for &q in values {
+        let a = aligned.last().map_or(q, |&prev| align_sign(q, prev));
+        signs.push(if a == q { 1.0 } else { -1.0 });
+        aligned.push(a);
+    }
+    let points: Vec<Vec4> = aligned.iter().map(|&q| Vec4::from(q)).collect();
+    let slopes = rotation_tangents(&times, &aligned);
+    track(key_frames, values, frames, |k, t| {
+        let v = hermite_segment(&times, &points, &slopes, k, frame_f32(t));
+        normalize_or_identity(Quat::from_vec4(v)) * signs[k]
+    })
 }
 
 /// Calls `f(k, t)` for every frame `t` strictly between key `k` and key `k + 1`.

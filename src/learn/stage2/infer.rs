@@ -160,6 +160,7 @@ impl Pcmrl {
             keys,
             foq,
             self.meta.config.canonical_heading,
+            self.meta.config.base,
             false,
         );
         let back = sample.heading.inverse();
@@ -381,7 +382,9 @@ impl Interpolator for Pcmrl {
 mod tests {
     use super::*;
     use crate::core::Pose;
+    use crate::core::interp::Cubic;
     use crate::core::skeleton::tests::test_humanoid;
+    use crate::learn::stage2::model::BaseCurve;
     use crate::learn::train::SkeletonRecord;
 
     fn untrained(config: InbetweenConfig) -> Pcmrl {
@@ -559,6 +562,42 @@ mod tests {
         for (a, b) in ours.root_positions().iter().zip(lerp.root_positions()) {
             assert!(a.distance(*b) < 1e-4, "{a} vs {b}");
         }
+    }
+
+    #[test]
+    fn an_untrained_delta_model_on_the_cubic_base_fills_the_root_like_cubic() {
+        // Three keys on a bent root path: LERP would cut the corner, the cubic base does not.
+        let skeleton = test_humanoid();
+        let model = untrained(InbetweenConfig {
+            residual: true,
+            canonical_heading: true,
+            base: BaseCurve::Cubic,
+            smoothing_passes: 0,
+            ..InbetweenConfig::tiny()
+        });
+        let n = skeleton.len();
+        let pose = |x: f32, z: f32| Pose {
+            root_pos: Vec3::new(x, 0.9, z),
+            rot_local: vec![Quat::IDENTITY; n],
+        };
+        let k = Keyframes::new(
+            13,
+            n,
+            vec![
+                (0, pose(0.0, 0.0)),
+                (6, pose(1.0, 0.5)),
+                (12, pose(1.5, 2.0)),
+            ],
+        )
+        .expect("keys");
+        let ours = model.fill(&skeleton, &k, 13, 30.0).expect("fill");
+        let cubic = Cubic.fill(&skeleton, &k, 13, 30.0).expect("cubic");
+        let lerp = Lerp.fill(&skeleton, &k, 13, 30.0).expect("lerp");
+        for t in 0..13 {
+            let (a, b) = (ours.root_positions()[t], cubic.root_positions()[t]);
+            assert!(a.distance(b) < 1e-4, "frame {t}: {a} vs {b}");
+        }
+        assert!(ours.root_positions()[3].distance(lerp.root_positions()[3]) > 1e-2);
     }
 
     #[test]

@@ -14,5 +14,5 @@ pub mod train;
 pub mod window;
 
 pub use infer::Pcmrl;
-pub use model::{InbetweenConfig, Inbetweener, KeyCount};
+pub use model::{BaseCurve, InbetweenConfig, Inbetweener, KeyCount};
 pub use train::Stage2Trainer;

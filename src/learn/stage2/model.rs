@@ -57,6 +57,21 @@ pub struct InbetweenConfig {
     /// How the key count of a training window is drawn from `min_keys..=max_keys`.
     #[serde(default)]
     pub key_count: KeyCount,
+    /// The curve between keys that the Δ variant corrects (and reads as its base input).
+    #[serde(default)]
+    pub base: BaseCurve,
+}
+
+/// The interpolation between keys under the Δ variant's correction.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BaseCurve {
+    /// Root linear, rotation features SLERP (the Δ-interpolator of Oreshkin et al.).
+    #[default]
+    Lerp,
+    /// The `cubic` baseline's Hermite curves through the keys (beyond both papers): closer to
+    /// the motion at short gaps, so the correction has less to do there.
+    Cubic,
 }
 
 /// The distribution of the number of keys in a training window.
@@ -98,6 +113,7 @@ impl InbetweenConfig {
             smoothing_passes: 4,
             time_warp: None,
             key_count: KeyCount::Uniform,
+            base: BaseCurve::Lerp,
         }
     }
 

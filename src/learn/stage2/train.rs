@@ -91,6 +91,7 @@ impl Stage2Batch {
                 &keys,
                 config.foq,
                 config.canonical_heading,
+                config.base,
                 true,
             ));
         }
@@ -425,6 +426,7 @@ mod tests {
     use crate::core::Clip;
     use crate::core::kinematics::fk_clip;
     use crate::core::skeleton::tests::test_humanoid;
+    use crate::learn::stage2::model::BaseCurve;
     use crate::learn::train::batch_rng;
     use glam::{Quat, Vec3};
 
@@ -457,11 +459,17 @@ mod tests {
     fn a_tiny_inbetweener_learns_each_variant() {
         let set = swing_set(90);
         let target = Target::new(test_humanoid()).expect("target");
-        for (foq, residual) in [(true, false), (true, true), (false, false)] {
-            // Few keys, so that LERP (where the Δ variant starts) leaves something to learn.
+        for (foq, residual, base) in [
+            (true, false, BaseCurve::Lerp),
+            (true, true, BaseCurve::Lerp),
+            (true, true, BaseCurve::Cubic),
+            (false, false, BaseCurve::Lerp),
+        ] {
+            // Few keys, so that the base (where the Δ variant starts) leaves something to learn.
             let config = InbetweenConfig {
                 foq,
                 residual,
+                base,
                 min_keys: 2,
                 max_keys: 3,
                 learning_rate: 1e-3,
@@ -480,7 +488,7 @@ mod tests {
             assert!(first.total.is_finite() && last.total.is_finite());
             assert!(
                 last.total < 0.8 * first.total,
-                "foq {foq} residual {residual}: loss {first:?} → {last:?}"
+                "foq {foq} residual {residual} base {base:?}: loss {first:?} → {last:?}"
             );
         }
     }

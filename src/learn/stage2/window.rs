@@ -13,11 +13,12 @@ use rand::Rng;
 use rand::seq::index::sample;
 use rand_chacha::ChaCha8Rng;
 
+use crate::core::interp::{cubic_position_track, cubic_rotation_track};
 use crate::core::kinematics::GlobalMotion;
 use crate::core::math::{make_sign_continuous, normalize_or_identity, slerp_shortest};
 use crate::core::rpa::{RpaError, rest_pose_augmentation};
 use crate::learn::geometry::{Rig, quat_to_wxyz};
-use crate::learn::stage2::model::KeyCount;
+use crate::learn::stage2::model::{BaseCurve, KeyCount};
 use crate::learn::train::Target;
 
 /// Input width of one valid joint at a key: position − centre (3), bone direction (3), rotation (4).
@@ -179,6 +180,7 @@ impl WindowSample {
         keys: &[bool],
         foq: bool,
         canonical_heading: bool,
+        base_curve: BaseCurve,
         with_targets: bool,
     ) -> Self {
         let frames = motion.frames();
@@ -237,7 +239,18 @@ impl WindowSample {
             row[in_w - 1] = 1.0;
         }
 
-        // The LERP base: root linear, rotation features SLERP, held outside the keys.
+        // The base: root and rotation features interpolated between the keys (LERP/SLERP or
+        // the cubic curves), held outside the keys.
+        let cubic = (base_curve == BaseCurve::Cubic).then(|| {
+            let roots: Vec<Vec3> = key_frames.iter().map(|&t| motion.root[t]).collect();
+            let rots: Vec<Vec<Quat>> = (0..v)
+                .map(|j| {
+                    let values: Vec<Quat> = key_frames.iter().map(|&t| feature(t, j)).collect();
+                    cubic_rotation_track(&key_frames, &values, frames)
+                })
+                .collect();
+            (cubic_position_track(&key_frames, &roots, frames), rots)
+        });
         let mut base = vec![0.0_f32; frames * out_w];
         let mut phase = vec![0.0_f32; frames * PHASE_FEATURES];
         let mut bracket = vec![0.0_f32; frames * 2 * in_w];
@@ -272,12 +285,16 @@ impl WindowSample {
             let row = &mut bracket[t * 2 * in_w..(t + 1) * 2 * in_w];
             row[..in_w].copy_from_slice(&inputs[a * in_w..(a + 1) * in_w]);
             row[in_w..].copy_from_slice(&inputs[b * in_w..(b + 1) * in_w]);
-            let root = motion.root[a].lerp(motion.root[b], s);
-            write_base(
-                t,
-                root,
-                &mut (0..v).map(|j| slerp_shortest(feature(a, j), feature(b, j), s)),
-            );
+            if let Some((roots, rots)) = &cubic {
+                write_base(t, roots[t], &mut rots.iter().map(|track| track[t]));
+            } else {
+                let root = motion.root[a].lerp(motion.root[b], s);
+                write_base(
+                    t,
+                    root,
+                    &mut (0..v).map(|j| slerp_shortest(feature(a, j), feature(b, j), s)),
+                );
+            }
         }
 
         let (mut target, mut target_global, mut target_pos) = (Vec::new(), Vec::new(), Vec::new());
@@ -406,7 +423,7 @@ mod tests {
         let rig = &target.rig;
         let m = motion(rig, 9);
         let keys = [true, false, false, true, false, false, false, false, true];
-        let s = WindowSample::build(rig, &m, &keys, true, false, true);
+        let s = WindowSample::build(rig, &m, &keys, true, false, BaseCurve::Lerp, true);
         let w = input_width(rig.valid.len());
         assert!(s.inputs[w..3 * w].iter().all(|&x| x == 0.0));
         assert!((s.inputs[3 * w + w - 1] - 1.0).abs() < 1e-6);
@@ -435,6 +452,47 @@ mod tests {
     }
 
     #[test]
+    fn the_cubic_base_keeps_the_keys_and_follows_curved_motion_closer_than_lerp() {
+        let target = Target::new(test_humanoid()).expect("target");
+        let rig = &target.rig;
+        let v = rig.valid.len();
+        let frames = 25;
+        // Accelerating root and joints: LERP cuts every curve between keys, cubic follows it.
+        #[allow(clippy::cast_precision_loss)]
+        let m = RigMotion {
+            root: (0..frames)
+                .map(|t| Vec3::new(0.004 * (t * t) as f32, 0.9, 0.0))
+                .collect(),
+            rot: (0..frames * v)
+                .map(|i| Quat::from_rotation_x(0.002 * ((i / v) * (i / v)) as f32))
+                .collect(),
+        };
+        let keys: Vec<bool> = (0..frames).map(|t| t % 6 == 0).collect();
+        let lerp = WindowSample::build(rig, &m, &keys, true, false, BaseCurve::Lerp, true);
+        let cubic = WindowSample::build(rig, &m, &keys, true, false, BaseCurve::Cubic, true);
+        let out_w = output_width(v);
+        let error = |s: &WindowSample| -> f32 {
+            s.base
+                .iter()
+                .zip(&s.target)
+                .map(|(b, t)| (b - t).abs())
+                .sum()
+        };
+        for t in (0..frames).filter(|&t| keys[t]) {
+            let row = t * out_w..(t + 1) * out_w;
+            for (b, x) in cubic.base[row.clone()].iter().zip(&cubic.target[row]) {
+                assert!((b - x).abs() < 1e-5, "key {t}: {b} vs {x}");
+            }
+        }
+        assert!(
+            error(&cubic) < 0.5 * error(&lerp),
+            "cubic {} vs lerp {}",
+            error(&cubic),
+            error(&lerp)
+        );
+    }
+
+    #[test]
     fn a_canonical_heading_makes_inputs_independent_of_the_turn_and_place() {
         let target = Target::new(test_humanoid()).expect("target");
         let rig = &target.rig;
@@ -449,8 +507,8 @@ mod tests {
             rot: m.rot.iter().map(|&q| turn * q).collect(),
         };
         let keys = [true, false, true, false, false, true, false, false, true];
-        let a = WindowSample::build(rig, &m, &keys, true, true, true);
-        let b = WindowSample::build(rig, &moved, &keys, true, true, true);
+        let a = WindowSample::build(rig, &m, &keys, true, true, BaseCurve::Lerp, true);
+        let b = WindowSample::build(rig, &moved, &keys, true, true, BaseCurve::Lerp, true);
         for (x, y) in a
             .inputs
             .iter()
@@ -460,7 +518,7 @@ mod tests {
             assert!((x - y).abs() < 1e-4, "{x} vs {y}");
         }
         // Without it, the turn shows in the inputs.
-        let c = WindowSample::build(rig, &moved, &keys, true, false, true);
+        let c = WindowSample::build(rig, &moved, &keys, true, false, BaseCurve::Lerp, true);
         assert!(
             a.inputs
                 .iter()
