@@ -478,9 +478,8 @@ fn track<T: Copy>(
         return Vec::new();
     };
     let mut out = vec![first; frames];
-    for t in key_frames.last().map_or(frames, |&l| l + 1)..frames {
-        out[t] = last;
-    }
+    let after_last = key_frames.last().map_or(frames, |&l| l + 1).min(frames);
+    out[after_last..].fill(last);
     for (&t, &v) in key_frames.iter().zip(values) {
         if t < frames {
             out[t] = v;
