@@ -29,6 +29,11 @@ train s2-delta-mirror-k524 "$S1" 3500 --preset cpu-delta --mirror --keys 5,24
 train s2-delta-mirror-warp "$S1" 4000 --preset cpu-delta --mirror --time-warp 0.8,1.25
 train s2-delta-mirror-warp-6k "$S1" 6000 --preset cpu-delta --mirror --time-warp 0.8,1.25
 train s2-delta-mirror-warp-log "$S1" 6000 --preset cpu-delta --mirror --time-warp 0.8,1.25 --key-count log-uniform
+# The same recipe correcting the cubic curves instead of LERP, two seeds.
+for seed in 1 2; do
+  [ -n "${SKIP_TRAIN:-}" ] || "$BIN" train stage2 --stage1 "$S1" --source "$DATA/bandai" --steps 4000 \
+    --seed $seed --out "$RUNS/s2-cubic-mw-s$seed" --preset cpu-delta --mirror --time-warp 0.8,1.25 --base cubic
+done
 # The same recipe on the second stage-I model (ankle landmarks; scripts/stage1_experiment.sh
 # runs/stage1-cpu-ankles), when it exists.
 S1B=${S1B:-runs/stage1-cpu-ankles}
@@ -43,6 +48,8 @@ train s2-cpu "$S1" 1500 --preset cpu
   --model "delta-mirror-warp=$RUNS/s2-delta-mirror-warp" \
   --model "delta-mirror-warp-6k=$RUNS/s2-delta-mirror-warp-6k" \
   --model "delta-mirror-warp-log=$RUNS/s2-delta-mirror-warp-log" \
+  --model "cubic-mirror-warp-s1=$RUNS/s2-cubic-mw-s1" --model "cubic-mirror-warp-s2=$RUNS/s2-cubic-mw-s2" \
+  --model "cubic-mirror-warp-s1+s2=$RUNS/s2-cubic-mw-s1+$RUNS/s2-cubic-mw-s2" \
   --model "pcmrl=$RUNS/s2-cpu" --json "$RUNS/eval_stage2.json" | tee "$RUNS/eval_stage2.txt"
 
 # Ablations, 600 steps each.
@@ -61,6 +68,15 @@ if [ -z "${WITHOUT_K:-}" ]; then
 fi
 "$BIN" eval --clips "$DATA/cmu_daz" --gaps 5,15,30 --windows 64 --seed 1000 --method lerp,pcmrl \
   "${MODELS[@]}" | tee "$RUNS/eval_ablation.txt"
+
+# The FOQ and RPA ablations again on the cubic-base recipe, 2,000 steps each.
+ABL=(--preset cpu-delta --mirror --time-warp 0.8,1.25 --base cubic)
+train abl2k-full "$S1" 2000 "${ABL[@]}"
+train abl2k-no-foq "$S1" 2000 "${ABL[@]}" --no-foq
+train abl2k-no-rpa "$S1" 2000 "${ABL[@]}" --no-rpa
+"$BIN" eval --clips "$DATA/cmu_daz" --gaps 5,15,30 --windows 64 --seed 1000 --method lerp,cubic,pcmrl \
+  --model "full=$RUNS/abl2k-full" --model "no-FOQ=$RUNS/abl2k-no-foq" --model "no-RPA=$RUNS/abl2k-no-rpa" \
+  | tee "$RUNS/eval_ablation_2k.txt"
 
 # One window: keys every 30 frames, LERP, ours, ground truth.
 CLIP=${CLIP:-$DATA/cmu_daz/14_07.bvh}

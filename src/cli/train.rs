@@ -119,9 +119,10 @@ pub struct Stage2Args {
     /// `log-uniform` (each doubling of the key spacing equally often; beyond the paper).
     #[arg(long, value_parser = ["uniform", "log-uniform"])]
     pub key_count: Option<String>,
-    /// The curve under the Δ variant's correction: `lerp` (the presets') or `cubic` (the cubic
-    /// baseline's curves; beyond the paper). Only with a residual preset such as `cpu-delta`.
-    #[arg(long, value_parser = ["lerp", "cubic"])]
+    /// The curve under the Δ variant's correction: `lerp` (the presets'), `cubic` (the cubic
+    /// baseline's curves) or `blend` (LERP moved towards cubic by a learned share per frame and
+    /// channel); the last two are beyond the paper. Only with a residual preset (`cpu-delta`).
+    #[arg(long, value_parser = ["lerp", "cubic", "blend"])]
     pub base: Option<String>,
     /// Peak learning rate (replacing the preset's).
     #[arg(long)]
@@ -515,14 +516,18 @@ fn stage2(args: &Stage2Args, stop: &AtomicBool) -> anyhow::Result<()> {
         config.key_count = KeyCount::LogUniform;
         config.preset.push_str("+logkeys");
     }
-    if args.base.as_deref() == Some("cubic") {
+    if let Some(name) = args.base.as_deref().filter(|&b| b != "lerp") {
         anyhow::ensure!(
             config.residual,
-            "--base cubic: the {} preset predicts the motion, not a correction of a base (use cpu-delta)",
+            "--base {name}: the {} preset predicts the motion, not a correction of a base (use cpu-delta)",
             args.preset
         );
-        config.base = BaseCurve::Cubic;
-        config.preset.push_str("+cubic");
+        config.base = if name == "cubic" {
+            BaseCurve::Cubic
+        } else {
+            BaseCurve::Blend
+        };
+        config.preset.push_str(&format!("+{name}"));
     }
     if let Some(w) = &args.time_warp {
         anyhow::ensure!(

@@ -565,7 +565,8 @@ mod tests {
     }
 
     #[test]
-    fn an_untrained_delta_model_on_the_cubic_base_fills_the_root_like_cubic() {
+    fn an_untrained_delta_model_fills_the_root_like_cubic_on_the_cubic_base_and_half_way_on_the_blend()
+     {
         // Three keys on a bent root path: LERP would cut the corner, the cubic base does not.
         let skeleton = test_humanoid();
         let model = untrained(InbetweenConfig {
@@ -598,6 +599,21 @@ mod tests {
             assert!(a.distance(b) < 1e-4, "frame {t}: {a} vs {b}");
         }
         assert!(ours.root_positions()[3].distance(lerp.root_positions()[3]) > 1e-2);
+        // The blend variant starts half way between the two curves.
+        let blend = untrained(InbetweenConfig {
+            residual: true,
+            canonical_heading: true,
+            base: BaseCurve::Blend,
+            smoothing_passes: 0,
+            ..InbetweenConfig::tiny()
+        })
+        .fill(&skeleton, &k, 13, 30.0)
+        .expect("blend");
+        for t in 0..13 {
+            let half = cubic.root_positions()[t].lerp(lerp.root_positions()[t], 0.5);
+            let a = blend.root_positions()[t];
+            assert!(a.distance(half) < 1e-4, "frame {t}: {a} vs {half}");
+        }
     }
 
     #[test]

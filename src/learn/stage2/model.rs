@@ -9,7 +9,7 @@
 
 use burn::module::{Initializer, Module, Param};
 use burn::nn::{Linear, LinearConfig, RmsNorm, RmsNormConfig};
-use burn::tensor::activation::{gelu, softmax};
+use burn::tensor::activation::{gelu, sigmoid, softmax};
 use burn::tensor::{Device, Tensor, TensorData};
 use serde::{Deserialize, Serialize};
 
@@ -72,6 +72,9 @@ pub enum BaseCurve {
     /// The `cubic` baseline's Hermite curves through the keys (beyond both papers): closer to
     /// the motion at short gaps, so the correction has less to do there.
     Cubic,
+    /// LERP plus a learned share, per frame and output channel, of the step from LERP to the
+    /// cubic curves (beyond both papers): the model chooses the curve as well as the correction.
+    Blend,
 }
 
 /// The distribution of the number of keys in a training window.
@@ -325,6 +328,9 @@ pub struct Inbetweener {
     intermediate: Vec<Layer>,
     decoder: Vec<Layer>,
     output: Linear,
+    /// The blend variant's logits of the share of the way from LERP to cubic (zero-initialised:
+    /// it starts half way).
+    gate: Option<Linear>,
 }
 
 /// The model's input for `B` windows of `F` frames.
@@ -335,6 +341,8 @@ pub struct InbetweenInput {
     pub key_mask: Tensor<4>,
     /// `[B, F, output_width]`: the LERP base (added to the output by the Δ variant).
     pub base: Tensor<3>,
+    /// `[B, F, output_width]`: the cubic curves (the blend variant only).
+    pub alt: Option<Tensor<3>>,
     /// `[B, F, PHASE_FEATURES]`: each frame's place between its keys (read by the Δ variant).
     pub phase: Tensor<3>,
     /// `[B, F, 2·input_width]`: the previous and next key's inputs (read by the Δ variant).
@@ -347,7 +355,14 @@ pub struct InbetweenInput {
 pub fn model_input_width(config: &InbetweenConfig, num_valid: usize) -> usize {
     input_width(num_valid)
         + if config.residual {
-            output_width(num_valid) + PHASE_FEATURES + 2 * input_width(num_valid)
+            output_width(num_valid)
+                + PHASE_FEATURES
+                + 2 * input_width(num_valid)
+                + if config.base == BaseCurve::Blend {
+                    output_width(num_valid)
+                } else {
+                    0
+                }
         } else {
             0
         }
@@ -377,6 +392,11 @@ impl Inbetweener {
                     }
                 })
                 .init(device),
+            gate: (config.residual && config.base == BaseCurve::Blend).then(|| {
+                LinearConfig::new(config.d_model, output_width(num_valid))
+                    .with_initializer(Initializer::Zeros)
+                    .init(device)
+            }),
         }
     }
 
@@ -393,16 +413,19 @@ impl Inbetweener {
         let [b, f, _] = input.features.dims();
         let device = input.features.device();
         // The Δ variant also sees the LERP between the keys at every frame.
+        let step_to_alt = match (&self.gate, &input.alt) {
+            (Some(_), Some(alt)) => Some(alt.clone() - input.base.clone()),
+            _ => None,
+        };
         let features = if residual {
-            Tensor::cat(
-                vec![
-                    input.features,
-                    input.base.clone(),
-                    input.phase,
-                    input.bracket,
-                ],
-                2,
-            )
+            let mut parts = vec![
+                input.features,
+                input.base.clone(),
+                input.phase,
+                input.bracket,
+            ];
+            parts.extend(step_to_alt.clone());
+            Tensor::cat(parts, 2)
         } else {
             input.features
         };
@@ -422,9 +445,12 @@ impl Inbetweener {
         for layer in &self.decoder {
             x = layer.forward(x, None, None);
         }
-        let out = self.output.forward(x);
+        let out = self.output.forward(x.clone());
         if residual {
-            out + input.base
+            match (&self.gate, step_to_alt) {
+                (Some(gate), Some(step)) => out + input.base + sigmoid(gate.forward(x)) * step,
+                _ => out + input.base,
+            }
         } else {
             // Start near the identity rotation: the raw output is an offset from (1, 0, 0, 0).
             let v = self.num_valid();

@@ -161,6 +161,10 @@ pub fn input_tensors(samples: &[WindowSample], device: &Device) -> InbetweenInpu
         features: Tensor::from_data(TensorData::new(cat(&|s| &s.inputs), [b, f, in_w]), device),
         key_mask: Tensor::from_data(TensorData::new(mask, [b, 1, 1, f]), device),
         base: Tensor::from_data(TensorData::new(cat(&|s| &s.base), [b, f, out_w]), device),
+        alt: samples
+            .iter()
+            .all(|s| !s.alt.is_empty())
+            .then(|| Tensor::from_data(TensorData::new(cat(&|s| &s.alt), [b, f, out_w]), device)),
         phase: Tensor::from_data(
             TensorData::new(cat(&|s| &s.phase), [b, f, super::window::PHASE_FEATURES]),
             device,
@@ -463,6 +467,7 @@ mod tests {
             (true, false, BaseCurve::Lerp),
             (true, true, BaseCurve::Lerp),
             (true, true, BaseCurve::Cubic),
+            (true, true, BaseCurve::Blend),
             (false, false, BaseCurve::Lerp),
         ] {
             // Few keys, so that the base (where the Δ variant starts) leaves something to learn.

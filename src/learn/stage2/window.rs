@@ -159,6 +159,9 @@ pub struct WindowSample {
     pub inputs: Vec<f32>,
     /// `frames × output_width`: root and rotation features interpolated between the keys.
     pub base: Vec<f32>,
+    /// `frames × output_width`: the cubic curves through the keys, which the blend variant
+    /// moves the base towards by a learned share (empty for the other variants).
+    pub alt: Vec<f32>,
     /// `frames × PHASE_FEATURES`: where each frame lies between its keys (see [`PHASE_FEATURES`]).
     pub phase: Vec<f32>,
     /// `frames × 2·input_width`: the inputs of the previous and the next key of each frame.
@@ -241,7 +244,7 @@ impl WindowSample {
 
         // The base: root and rotation features interpolated between the keys (LERP/SLERP or
         // the cubic curves), held outside the keys.
-        let cubic = (base_curve == BaseCurve::Cubic).then(|| {
+        let cubic = (base_curve != BaseCurve::Lerp).then(|| {
             let roots: Vec<Vec3> = key_frames.iter().map(|&t| motion.root[t]).collect();
             let rots: Vec<Vec<Quat>> = (0..v)
                 .map(|j| {
@@ -254,12 +257,16 @@ impl WindowSample {
         let mut base = vec![0.0_f32; frames * out_w];
         let mut phase = vec![0.0_f32; frames * PHASE_FEATURES];
         let mut bracket = vec![0.0_f32; frames * 2 * in_w];
-        let mut write_base = |t: usize, root: Vec3, rots: &mut dyn Iterator<Item = Quat>| {
-            let row = &mut base[t * out_w..(t + 1) * out_w];
+        let write_row = |row: &mut [f32], root: Vec3, rots: &mut dyn Iterator<Item = Quat>| {
             row[..3].copy_from_slice(&(root - centre).to_array());
             for (i, q) in rots.enumerate() {
                 row[3 + 4 * i..3 + 4 * i + 4].copy_from_slice(&quat_to_wxyz(q));
             }
+        };
+        let mut alt = if base_curve == BaseCurve::Blend {
+            vec![0.0_f32; frames * out_w]
+        } else {
+            Vec::new()
         };
         for t in 0..frames {
             let next = key_frames.partition_point(|&k| k < t);
@@ -285,15 +292,28 @@ impl WindowSample {
             let row = &mut bracket[t * 2 * in_w..(t + 1) * 2 * in_w];
             row[..in_w].copy_from_slice(&inputs[a * in_w..(a + 1) * in_w]);
             row[in_w..].copy_from_slice(&inputs[b * in_w..(b + 1) * in_w]);
-            if let Some((roots, rots)) = &cubic {
-                write_base(t, roots[t], &mut rots.iter().map(|track| track[t]));
-            } else {
-                let root = motion.root[a].lerp(motion.root[b], s);
-                write_base(
-                    t,
-                    root,
-                    &mut (0..v).map(|j| slerp_shortest(feature(a, j), feature(b, j), s)),
-                );
+            let row = t * out_w..(t + 1) * out_w;
+            match &cubic {
+                Some((roots, rots)) if base_curve == BaseCurve::Cubic => write_row(
+                    &mut base[row],
+                    roots[t],
+                    &mut rots.iter().map(|track| track[t]),
+                ),
+                _ => {
+                    let root = motion.root[a].lerp(motion.root[b], s);
+                    write_row(
+                        &mut base[row.clone()],
+                        root,
+                        &mut (0..v).map(|j| slerp_shortest(feature(a, j), feature(b, j), s)),
+                    );
+                    if let (Some((roots, rots)), false) = (&cubic, alt.is_empty()) {
+                        write_row(
+                            &mut alt[row],
+                            roots[t],
+                            &mut rots.iter().map(|track| track[t]),
+                        );
+                    }
+                }
             }
         }
 
@@ -331,6 +351,7 @@ impl WindowSample {
             g0,
             inputs,
             base,
+            alt,
             phase,
             bracket,
             target,
@@ -490,6 +511,11 @@ mod tests {
             error(&cubic),
             error(&lerp)
         );
+        // The blend variant keeps LERP as its base and carries the cubic curves beside it.
+        let blend = WindowSample::build(rig, &m, &keys, true, false, BaseCurve::Blend, true);
+        assert_eq!(blend.base, lerp.base);
+        assert_eq!(blend.alt, cubic.base);
+        assert!(lerp.alt.is_empty() && cubic.alt.is_empty());
     }
 
     #[test]
