@@ -15,10 +15,10 @@ S1=${1:-runs/stage1-cpu}
 RUNS=${2:-runs}
 BIN=${BIN:-target/release/inbetween}
 [ -x "$BIN" ] || cargo build --release
-train() { # name, stage-1 dir, steps, extra flags...
+train() { # name, stage-1 dir, steps, extra flags... (seed: $SEED, default 1)
   local name=$1 s1=$2 steps=$3; shift 3
   [ -n "${SKIP_TRAIN:-}" ] || "$BIN" train stage2 --stage1 "$s1" --source "$DATA/bandai" \
-    --steps "$steps" --seed 1 --out "$RUNS/$name" "$@"
+    --steps "$steps" --seed "${SEED:-1}" --out "$RUNS/$name" "$@"
 }
 # The models of the main table: the Δ variant (beyond the paper), with mirrored source clips,
 # with fewer keys per window, with time warp; and the faithful one.
@@ -29,11 +29,17 @@ train s2-delta-mirror-k524 "$S1" 3500 --preset cpu-delta --mirror --keys 5,24
 train s2-delta-mirror-warp "$S1" 4000 --preset cpu-delta --mirror --time-warp 0.8,1.25
 train s2-delta-mirror-warp-6k "$S1" 6000 --preset cpu-delta --mirror --time-warp 0.8,1.25
 train s2-delta-mirror-warp-log "$S1" 6000 --preset cpu-delta --mirror --time-warp 0.8,1.25 --key-count log-uniform
-# The same recipe correcting the cubic curves instead of LERP, two seeds.
+# The same recipe with a second seed, correcting the cubic curves instead of LERP, and
+# correcting LERP moved towards cubic by a learned share (blend); two seeds each.
+MW=(--preset cpu-delta --mirror --time-warp 0.8,1.25)
+SEED=2 train s2-delta-mw-s2 "$S1" 4000 "${MW[@]}"
 for seed in 1 2; do
-  [ -n "${SKIP_TRAIN:-}" ] || "$BIN" train stage2 --stage1 "$S1" --source "$DATA/bandai" --steps 4000 \
-    --seed $seed --out "$RUNS/s2-cubic-mw-s$seed" --preset cpu-delta --mirror --time-warp 0.8,1.25 --base cubic
+  SEED=$seed train s2-cubic-mw-s$seed "$S1" 4000 "${MW[@]}" --base cubic
+  SEED=$seed train s2-blend-mw-s$seed "$S1" 4000 "${MW[@]}" --base blend
 done
+# The blend with sparser keys in training (it takes short gaps from cubic).
+train s2-blend-mw-log "$S1" 4000 "${MW[@]}" --base blend --key-count log-uniform
+train s2-blend-mw-k516 "$S1" 4000 "${MW[@]}" --base blend --keys 5,16
 # The same recipe on the second stage-I model (ankle landmarks; scripts/stage1_experiment.sh
 # runs/stage1-cpu-ankles), when it exists.
 S1B=${S1B:-runs/stage1-cpu-ankles}
@@ -48,8 +54,10 @@ train s2-cpu "$S1" 1500 --preset cpu
   --model "delta-mirror-warp=$RUNS/s2-delta-mirror-warp" \
   --model "delta-mirror-warp-6k=$RUNS/s2-delta-mirror-warp-6k" \
   --model "delta-mirror-warp-log=$RUNS/s2-delta-mirror-warp-log" \
+  --model "delta-mirror-warp-s2=$RUNS/s2-delta-mw-s2" \
   --model "cubic-mirror-warp-s1=$RUNS/s2-cubic-mw-s1" --model "cubic-mirror-warp-s2=$RUNS/s2-cubic-mw-s2" \
-  --model "cubic-mirror-warp-s1+s2=$RUNS/s2-cubic-mw-s1+$RUNS/s2-cubic-mw-s2" \
+  --model "blend-mirror-warp-s1=$RUNS/s2-blend-mw-s1" --model "blend-mirror-warp-s2=$RUNS/s2-blend-mw-s2" \
+  --model "blend-mirror-warp-log=$RUNS/s2-blend-mw-log" --model "blend-mirror-warp-k5-16=$RUNS/s2-blend-mw-k516" \
   --model "pcmrl=$RUNS/s2-cpu" --json "$RUNS/eval_stage2.json" | tee "$RUNS/eval_stage2.txt"
 
 # Ablations, 600 steps each.
