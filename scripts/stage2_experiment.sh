@@ -39,7 +39,6 @@ for seed in 1 2; do
 done
 # The blend with sparser keys in training (it takes short gaps from cubic).
 train s2-blend-mw-log "$S1" 4000 "${MW[@]}" --base blend --key-count log-uniform
-train s2-blend-mw-k516 "$S1" 4000 "${MW[@]}" --base blend --keys 5,16
 # The same recipe on the second stage-I model (ankle landmarks; scripts/stage1_experiment.sh
 # runs/stage1-cpu-ankles), when it exists.
 S1B=${S1B:-runs/stage1-cpu-ankles}
@@ -57,7 +56,7 @@ train s2-cpu "$S1" 1500 --preset cpu
   --model "delta-mirror-warp-s2=$RUNS/s2-delta-mw-s2" \
   --model "cubic-mirror-warp-s1=$RUNS/s2-cubic-mw-s1" --model "cubic-mirror-warp-s2=$RUNS/s2-cubic-mw-s2" \
   --model "blend-mirror-warp-s1=$RUNS/s2-blend-mw-s1" --model "blend-mirror-warp-s2=$RUNS/s2-blend-mw-s2" \
-  --model "blend-mirror-warp-log=$RUNS/s2-blend-mw-log" --model "blend-mirror-warp-k5-16=$RUNS/s2-blend-mw-k516" \
+  --model "blend-mirror-warp-log=$RUNS/s2-blend-mw-log" \
   --model "pcmrl=$RUNS/s2-cpu" --json "$RUNS/eval_stage2.json" | tee "$RUNS/eval_stage2.txt"
 
 # Ablations, 600 steps each.
@@ -76,15 +75,6 @@ if [ -z "${WITHOUT_K:-}" ]; then
 fi
 "$BIN" eval --clips "$DATA/cmu_daz" --gaps 5,15,30 --windows 64 --seed 1000 --method lerp,pcmrl \
   "${MODELS[@]}" | tee "$RUNS/eval_ablation.txt"
-
-# The FOQ and RPA ablations again on the cubic-base recipe, 2,000 steps each.
-ABL=(--preset cpu-delta --mirror --time-warp 0.8,1.25 --base cubic)
-train abl2k-full "$S1" 2000 "${ABL[@]}"
-train abl2k-no-foq "$S1" 2000 "${ABL[@]}" --no-foq
-train abl2k-no-rpa "$S1" 2000 "${ABL[@]}" --no-rpa
-"$BIN" eval --clips "$DATA/cmu_daz" --gaps 5,15,30 --windows 64 --seed 1000 --method lerp,cubic,pcmrl \
-  --model "full=$RUNS/abl2k-full" --model "no-FOQ=$RUNS/abl2k-no-foq" --model "no-RPA=$RUNS/abl2k-no-rpa" \
-  | tee "$RUNS/eval_ablation_2k.txt"
 
 # One window: keys every 30 frames, LERP, ours, ground truth.
 CLIP=${CLIP:-$DATA/cmu_daz/14_07.bvh}
