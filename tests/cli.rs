@@ -172,6 +172,46 @@ fn train_all_retarget_and_stage2_options_run_on_tiny_models() {
     ok(&plain);
     let meta = std::fs::read_to_string(dir.join("plain/stage2/model.json")).unwrap();
     assert!(meta.contains("\"preset\": \"tiny\""), "{meta}");
+    // A residual stage-II preset trains a second model on the blend base, stored as a member
+    // of the first once finished; the pair fills as one model.
+    let delta = p("delta");
+    ok(&[
+        "train",
+        "all",
+        "--source",
+        &c,
+        "--target",
+        &w,
+        "--out",
+        &delta,
+        "--preset1",
+        "tiny",
+        "--preset2",
+        "tiny-delta",
+        "--steps1",
+        "2",
+        "--steps2",
+        "2",
+    ]);
+    let member =
+        std::fs::read_to_string(dir.join("delta/stage2/members/blend/model.json")).unwrap();
+    assert!(
+        member.contains("\"preset\": \"tiny-delta+blend"),
+        "{member}"
+    );
+    assert!(!dir.join("delta/stage2-blend").exists());
+    ok(&[
+        "interpolate",
+        &w,
+        "--every",
+        "5",
+        "--method",
+        "pcmrl",
+        "--model",
+        &p("delta/stage2"),
+        "-o",
+        &p("ensemble.bvh"),
+    ]);
 
     let s1 = p("all/stage1");
     ok(&[

@@ -292,7 +292,8 @@ fn adapt_to_this_character_trains_a_model_that_then_fills() {
         let adapt = &mut h.state_mut().adapt;
         adapt.exe = Some(env!("CARGO_BIN_EXE_inbetween").into());
         adapt.store = Some(dir.join("store"));
-        adapt.presets = ["tiny".into(), "tiny".into()];
+        // A residual stage II: two models, the second joining the first as its member.
+        adapt.presets = ["tiny".into(), "tiny-delta".into()];
         adapt.steps = [4, 4];
     }
     h.get_by_label("Model").click();
@@ -318,6 +319,8 @@ fn adapt_to_this_character_trains_a_model_that_then_fills() {
         "{:?}",
         h.state().doc.model
     );
+    let members = h.state().doc.model.model().map(|m| m.members().len());
+    assert_eq!(members, Some(1), "the blend-base model joins as a member");
     assert_eq!(h.state().doc.interpolator, "pcmrl");
     settle(&mut h);
     let fill = &h.state().doc.fill;

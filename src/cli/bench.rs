@@ -160,16 +160,22 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         let single_secs = time(args.repeats * 4, || {
             Ok(model.fill(&skeleton, &keys, 128, 30.0)?)
         })?;
-        // As the editor runs it: with mirror averaging.
-        let model = model.with_mirror_average(true);
+        // As the editor runs it (mirror averaging for a model alone, none for an ensemble).
+        let model = model.for_live_fill();
         let secs = time(args.repeats * 4, || {
             Ok(model.fill(&skeleton, &keys, 128, 30.0)?)
         })?;
         println!(
-            "PC-MRL fill, 128 frames:     {:>9.3} ms  ({} joints, preset {}, mirror-averaged; one pass {:.3} ms; LERP {:.3} ms; target < 30 ms) {}",
+            "PC-MRL fill, 128 frames:     {:>9.3} ms  ({} joints, preset {}, {} model(s){}; one pass each {:.3} ms; LERP {:.3} ms; target < 30 ms) {}",
             secs * 1e3,
             skeleton.len(),
             model.config().preset,
+            model.members().len() + 1,
+            if model.mirror_average {
+                ", mirror-averaged"
+            } else {
+                ""
+            },
             single_secs * 1e3,
             lerp_secs * 1e3,
             dir.display()

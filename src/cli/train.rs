@@ -16,10 +16,11 @@ use clap::{Args, Subcommand};
 use super::LoadArgs;
 use crate::core::kinematics::fk_clip;
 use crate::io::{Motion, load_motion};
+use crate::learn::stage2::store::BLEND_WORK_DIR;
 use crate::learn::stage2::train::{
     META_FORMAT as STAGE2_FORMAT, Stage2Batch, Stage2Meta, Stage2Trainer, TargetMotionSet,
 };
-use crate::learn::stage2::{BaseCurve, InbetweenConfig, KeyCount};
+use crate::learn::stage2::{BaseCurve, InbetweenConfig, KeyCount, MEMBERS_DIR};
 use crate::learn::train::{
     Batch, LOG_FILE, META_FORMAT, ModelMeta, SkeletonRecord, SourceSet, Target, Trainer, batch_rng,
 };
@@ -163,6 +164,11 @@ pub struct AllArgs {
     /// Continue whichever stage is unfinished.
     #[arg(long)]
     pub resume: bool,
+    /// Train one stage-II model only. By default a residual stage-II preset (`cpu-delta`)
+    /// trains two, averaged at inference (beyond the paper): the correction of LERP in
+    /// `OUT/stage2`, then the same on the blend base in `OUT/stage2/members/blend`.
+    #[arg(long)]
+    pub single_model: bool,
     /// Train stage II without the augmentations beyond the paper that `train all` uses by
     /// default: mirrored clips (when the target is left/right symmetric) and time warp 0.8–1.25.
     #[arg(long)]
@@ -707,7 +713,9 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
             stop,
         )?;
     }
-    if stop.load(Ordering::SeqCst) || args.stop_file.as_ref().is_some_and(|f| f.exists()) {
+    let stopped =
+        || stop.load(Ordering::SeqCst) || args.stop_file.as_ref().is_some_and(|f| f.exists());
+    if stopped() {
         eprintln!("stopped during stage I: run again with --resume");
         return Ok(());
     }
@@ -722,23 +730,40 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
         }
         symmetric
     };
-    stage2(
-        &Stage2Args {
-            stage1: dir1,
-            source: args.source.clone(),
-            preset: args.preset2.clone(),
-            no_foq: false,
-            no_rpa: false,
-            keys: None,
-            key_count: None,
-            base: None,
-            learning_rate: None,
-            mirror,
-            time_warp: (!args.no_augment).then(|| vec![0.8, 1.25]),
-            run: run_args(dir2.clone(), args.steps2),
-        },
-        stop,
-    )?;
+    let stage2_args = |base: Option<&str>, out: PathBuf| Stage2Args {
+        stage1: dir1.clone(),
+        source: args.source.clone(),
+        preset: args.preset2.clone(),
+        no_foq: false,
+        no_rpa: false,
+        keys: None,
+        key_count: None,
+        base: base.map(str::to_owned),
+        learning_rate: None,
+        mirror,
+        time_warp: (!args.no_augment).then(|| vec![0.8, 1.25]),
+        run: run_args(out, args.steps2),
+    };
+    stage2(&stage2_args(None, dir2.clone()), stop)?;
+    if stopped() {
+        eprintln!("stopped during stage II: run again with --resume");
+        return Ok(());
+    }
+    // The second model of the ensemble trains beside the first and joins it when finished, so
+    // the first is never paired with a half-trained member.
+    let residual = InbetweenConfig::preset(&args.preset2).is_some_and(|c| c.residual);
+    let member = dir2.join(MEMBERS_DIR).join("blend");
+    if residual && !args.single_model && !member.exists() {
+        let work = args.out.join(BLEND_WORK_DIR);
+        stage2(&stage2_args(Some("blend"), work.clone()), stop)?;
+        if stopped() {
+            eprintln!("stopped during stage II (blend): run again with --resume");
+            return Ok(());
+        }
+        std::fs::create_dir_all(dir2.join(MEMBERS_DIR))
+            .and_then(|()| std::fs::rename(&work, &member))
+            .with_context(|| format!("moving {} to {}", work.display(), member.display()))?;
+    }
     eprintln!("the in-betweener is in {}", dir2.display());
     Ok(())
 }

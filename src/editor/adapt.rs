@@ -13,7 +13,7 @@ use std::time::{Duration, Instant};
 
 use eframe::egui::{self, Color32, Stroke};
 
-use super::backend::{Skeleton, model_store};
+use super::backend::{BLEND_WORK_DIR, InbetweenConfig, MEMBERS_DIR, Skeleton, model_store};
 use super::dialogs::FileDialogs;
 
 /// Seconds per step measured on the 2-core development machine (README, "Stage II"), for the
@@ -79,8 +79,37 @@ struct Job {
     out: PathBuf,
     stop_file: PathBuf,
     steps: [usize; 2],
+    /// Whether stage II trains a second (blend-base) model after the first.
+    ensemble: bool,
     last_read: Option<Instant>,
-    progress: [StageProgress; 2],
+    progress: Vec<(&'static str, StageProgress)>,
+}
+
+impl Job {
+    /// The runs whose logs show the progress: (label, folder, steps).
+    fn runs(&self) -> Vec<(&'static str, PathBuf, usize)> {
+        let mut runs = vec![
+            ("Stage I: rebuild", self.out.join("stage1"), self.steps[0]),
+            (
+                "Stage II: in-betweens",
+                self.out.join("stage2"),
+                self.steps[1],
+            ),
+        ];
+        if self.ensemble {
+            // Trained beside the first model, then moved in as its member.
+            let work = self.out.join(BLEND_WORK_DIR);
+            let done = self.out.join("stage2").join(MEMBERS_DIR).join("blend");
+            let dir = if work.exists() { work } else { done };
+            runs.push(("Stage II: second model (blend base)", dir, self.steps[1]));
+        }
+        runs
+    }
+}
+
+/// Whether `train all` trains a second stage-II model for this preset (README, "Stage II").
+fn trains_ensemble(preset2: &str) -> bool {
+    InbetweenConfig::preset(preset2).is_some_and(|c| c.residual)
 }
 
 /// What the panel did this frame that the app must act on.
@@ -178,8 +207,9 @@ impl AdaptPanel {
             out,
             stop_file,
             steps: self.steps,
+            ensemble: trains_ensemble(&self.presets[1]),
             last_read: None,
-            progress: Default::default(),
+            progress: Vec::new(),
         });
         self.status = Some("training…".into());
         Ok(())
@@ -193,18 +223,19 @@ impl AdaptPanel {
         }
     }
 
-    /// Progress of both stages (re-read from the logs at most twice a second).
-    pub fn progress(&mut self) -> Option<[StageProgress; 2]> {
+    /// Progress of every run, labelled (re-read from the logs at most twice a second).
+    pub fn progress(&mut self) -> Option<Vec<(&'static str, StageProgress)>> {
         let job = self.job.as_mut()?;
         if job
             .last_read
             .is_none_or(|t| t.elapsed() > Duration::from_millis(500))
         {
             job.last_read = Some(Instant::now());
-            job.progress = [
-                StageProgress::read(&job.out.join("stage1"), job.steps[0]),
-                StageProgress::read(&job.out.join("stage2"), job.steps[1]),
-            ];
+            job.progress = job
+                .runs()
+                .into_iter()
+                .map(|(label, dir, steps)| (label, StageProgress::read(&dir, steps)))
+                .collect();
         }
         Some(job.progress.clone())
     }
@@ -296,12 +327,21 @@ impl AdaptPanel {
             ui.horizontal(|ui| {
                 ui.label("Steps: stage I");
                 ui.add(egui::DragValue::new(&mut self.steps[0]).range(1..=100_000));
-                ui.label("stage II");
+                ui.label(if trains_ensemble(&self.presets[1]) {
+                    "stage II (each of 2 models)"
+                } else {
+                    "stage II"
+                });
                 ui.add(egui::DragValue::new(&mut self.steps[1]).range(1..=100_000));
             });
+            let stage2_models = if trains_ensemble(&self.presets[1]) {
+                2.0
+            } else {
+                1.0
+            };
             #[allow(clippy::cast_precision_loss)]
-            let estimate =
-                self.steps[0] as f64 * SECS_PER_STEP[0] + self.steps[1] as f64 * SECS_PER_STEP[1];
+            let estimate = self.steps[0] as f64 * SECS_PER_STEP[0]
+                + stage2_models * self.steps[1] as f64 * SECS_PER_STEP[1];
             ui.label(
                 egui::RichText::new(format!(
                     "about {} on a 2-core CPU, plus loading",
@@ -339,10 +379,7 @@ impl AdaptPanel {
         }
         if let Some(progress) = self.progress() {
             ui.separator();
-            for (label, p) in ["Stage I: rebuild", "Stage II: in-betweens"]
-                .iter()
-                .zip(&progress)
-            {
+            for (label, p) in &progress {
                 let left = p
                     .secs_per_step()
                     .map(|s| {
@@ -354,12 +391,12 @@ impl AdaptPanel {
                 ui.label(format!("{label}: step {}/{}{left}", p.step, p.total));
                 ui.add(egui::ProgressBar::new(p.fraction()).desired_height(10.0));
             }
-            let current = if progress[1].step > 0 {
-                &progress[1]
+            // The loss of the run in progress: the last one that has logged a step.
+            if let Some((_, current)) = progress.iter().rev().find(|(_, p)| p.step > 0) {
+                loss_plot(ui, &current.losses);
             } else {
-                &progress[0]
-            };
-            loss_plot(ui, &current.losses);
+                loss_plot(ui, &[]);
+            }
         }
     }
 }

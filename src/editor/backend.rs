@@ -28,7 +28,8 @@ pub fn fk_local_frame(skeleton: &Skeleton, pose: &Pose) -> (Vec<glam::Vec3>, Vec
     (pos, rot)
 }
 
-pub use crate::learn::stage2::{Pcmrl, store as model_store};
+pub use crate::learn::stage2::store::BLEND_WORK_DIR;
+pub use crate::learn::stage2::{InbetweenConfig, MEMBERS_DIR, Pcmrl, store as model_store};
 
 /// The baselines offered in the fill menu, by their names (the learned `pcmrl` comes first
 /// when a model fits the skeleton).

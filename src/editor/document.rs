@@ -89,8 +89,7 @@ impl ModelStatus {
                 "no PC-MRL model for this skeleton yet: Adapt to this character trains one".into(),
             );
         };
-        // Mirror averaging on: it helped on every model measured (README, stage II).
-        match Pcmrl::load(&found.dir).map(|m| m.with_mirror_average(true)) {
+        match Pcmrl::load(&found.dir).map(Pcmrl::for_live_fill) {
             Ok(model) => {
                 let m = &found.meta;
                 let data: Vec<&str> = m
@@ -98,8 +97,18 @@ impl ModelStatus {
                     .iter()
                     .map(|s| s.rsplit('/').find(|p| !p.is_empty()).unwrap_or(s))
                     .collect();
+                let ensemble = if model.members().is_empty() {
+                    String::new()
+                } else {
+                    let presets: Vec<&str> = model
+                        .members()
+                        .iter()
+                        .map(|x| x.config().preset.as_str())
+                        .collect();
+                    format!(" with {}", presets.join(", "))
+                };
                 let summary = format!(
-                    "PC-MRL {} · {} steps · trained for {} ({} joints{}) on {}",
+                    "PC-MRL {}{ensemble} · {} steps · trained for {} ({} joints{}) on {}",
                     m.config.preset,
                     m.step,
                     m.target_fingerprint,

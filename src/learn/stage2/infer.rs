@@ -51,9 +51,28 @@ impl std::fmt::Debug for Pcmrl {
     }
 }
 
+/// The sub-folder of a stage-II model folder that holds further model folders of the same
+/// target, each averaged with it at inference (an ensemble stored as one model).
+pub const MEMBERS_DIR: &str = "members";
+
 impl Pcmrl {
-    /// Loads a model directory written by `inbetween train stage2`.
+    /// Loads a model directory written by `inbetween train stage2`, with the models in its
+    /// [`MEMBERS_DIR`] sub-folder (sorted by name) as ensemble members.
     pub fn load(dir: &Path) -> Result<Self, ModelError> {
+        let model = Self::load_one(dir)?;
+        let members = member_dirs(dir)
+            .iter()
+            .map(|d| Self::load_one(d))
+            .collect::<Result<Vec<_>, _>>()?;
+        if members.is_empty() {
+            Ok(model)
+        } else {
+            model.with_members(members)
+        }
+    }
+
+    /// One model folder, without its members.
+    fn load_one(dir: &Path) -> Result<Self, ModelError> {
         let meta = read_meta(dir)?;
         let bad = |what: String| ModelError::BadMetadata {
             path: dir.join(META_FILE),
@@ -92,8 +111,8 @@ impl Pcmrl {
         }
     }
 
-    /// An ensemble: every window is predicted by this model and by each of `others` (same
-    /// target skeleton and window length), and the predictions are averaged.
+    /// An ensemble: every window is predicted by this model, its members and each of `others`
+    /// (same target skeleton and window length), and the predictions are averaged.
     pub fn with_members(mut self, others: Vec<Pcmrl>) -> Result<Self, ModelError> {
         for m in &others {
             if m.meta.target_fingerprint != self.meta.target_fingerprint
@@ -112,8 +131,14 @@ impl Pcmrl {
                 });
             }
         }
-        self.members = others;
+        self.members.extend(others);
         Ok(self)
+    }
+
+    /// The other models averaged with this one (empty: this model alone).
+    #[must_use]
+    pub fn members(&self) -> &[Pcmrl] {
+        &self.members
     }
 
     /// With or without mirror averaging at inference.
@@ -121,6 +146,15 @@ impl Pcmrl {
     pub fn with_mirror_average(mut self, on: bool) -> Self {
         self.mirror_average = on;
         self
+    }
+
+    /// As the editor runs it: mirror averaging for a model alone, none for an ensemble (whose
+    /// members already average several predictions; mirroring them too would double the cost of
+    /// a fill for a gain of under 1 % in the README's tables).
+    #[must_use]
+    pub fn for_live_fill(self) -> Self {
+        let alone = self.members.is_empty();
+        self.with_mirror_average(alone)
     }
 
     /// The same model under another name (to compare several in one report).
@@ -191,6 +225,19 @@ impl Pcmrl {
         smooth(&mut motion, keys, v, self.meta.config.smoothing_passes);
         motion
     }
+}
+
+/// The model folders under `dir/members/`, sorted (none when there is no such folder).
+fn member_dirs(dir: &Path) -> Vec<std::path::PathBuf> {
+    let Ok(entries) = std::fs::read_dir(dir.join(MEMBERS_DIR)) else {
+        return Vec::new();
+    };
+    let mut dirs: Vec<_> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|d| d.join(META_FILE).is_file())
+        .collect();
+    dirs.sort();
+    dirs
 }
 
 /// `passes` rounds of `x_t ← (x_{t−1} + x_{t+1})/2` on the non-keys (never the ends), on root
@@ -537,6 +584,53 @@ mod tests {
                 .with_members(vec![longer])
                 .is_err()
         );
+    }
+
+    #[test]
+    fn a_model_folder_with_members_loads_as_an_ensemble() {
+        let root = std::env::temp_dir().join(format!("inbetween-members-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        let skeleton = test_humanoid();
+        let config = InbetweenConfig {
+            residual: true,
+            ..InbetweenConfig::tiny()
+        };
+        let save = |dir: &Path, config: &InbetweenConfig| {
+            let target = Target::new(skeleton.clone()).expect("target");
+            let trainer =
+                super::super::Stage2Trainer::new(config.clone(), target, 1, &Device::flex());
+            trainer
+                .save(dir, &untrained(config.clone()).meta)
+                .expect("save");
+        };
+        save(&root, &config);
+        let member = root.join(MEMBERS_DIR).join("blend");
+        save(&member, &config);
+        let ensemble = Pcmrl::load(&root).expect("loads");
+        assert_eq!(ensemble.members().len(), 1);
+        let by_hand = Pcmrl::load_one(&root)
+            .expect("first")
+            .with_members(vec![Pcmrl::load_one(&member).expect("member")])
+            .expect("same target");
+        let k = keys(&[0, 5, 15]);
+        let a = ensemble.fill(&skeleton, &k, 16, 30.0).expect("fill");
+        let b = by_hand.fill(&skeleton, &k, 16, 30.0).expect("fill");
+        assert_eq!(a.rotations(), b.rotations());
+        assert_eq!(a.root_positions(), b.root_positions());
+        // A member that does not fit is a clear error naming it, not a smaller ensemble.
+        save(
+            &root.join(MEMBERS_DIR).join("longer"),
+            &InbetweenConfig {
+                window_frames: 24,
+                ..config
+            },
+        );
+        let err = Pcmrl::load(&root).expect_err("refused").to_string();
+        assert!(
+            err.contains("longer") && err.contains("window length"),
+            "{err}"
+        );
+        let _ = std::fs::remove_dir_all(&root);
     }
 
     #[test]

@@ -13,6 +13,6 @@ pub mod store;
 pub mod train;
 pub mod window;
 
-pub use infer::Pcmrl;
+pub use infer::{MEMBERS_DIR, Pcmrl};
 pub use model::{BaseCurve, InbetweenConfig, Inbetweener, KeyCount};
 pub use train::Stage2Trainer;

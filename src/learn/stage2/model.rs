@@ -169,7 +169,18 @@ impl InbetweenConfig {
         }
     }
 
-    pub const PRESETS: [&str; 4] = ["reference", "cpu", "cpu-delta", "tiny"];
+    /// [`InbetweenConfig::tiny`] as a correction of its base, like `cpu-delta` (for tests).
+    #[must_use]
+    pub fn tiny_delta() -> Self {
+        Self {
+            preset: "tiny-delta".into(),
+            residual: true,
+            canonical_heading: true,
+            ..Self::tiny()
+        }
+    }
+
+    pub const PRESETS: [&str; 5] = ["reference", "cpu", "cpu-delta", "tiny", "tiny-delta"];
 
     /// A preset by name.
     #[must_use]
@@ -179,6 +190,7 @@ impl InbetweenConfig {
             "cpu" => Some(Self::cpu()),
             "cpu-delta" => Some(Self::cpu_delta()),
             "tiny" => Some(Self::tiny()),
+            "tiny-delta" => Some(Self::tiny_delta()),
             _ => None,
         }
     }

@@ -1,5 +1,6 @@
 //! Where trained in-betweeners live, one folder per target skeleton: `STORE/<fingerprint>/`
-//! holds a stage-II model, or (as `inbetween train all` writes it) `stage1/` and `stage2/`.
+//! holds a stage-II model, or (as `inbetween train all` writes it) `stage1/` and `stage2/`
+//! (with its ensemble members in `stage2/members/`).
 //!
 //! Stores, searched in order: `$INBETWEEN_MODELS`, the user's data folder
 //! (`$XDG_DATA_HOME/inbetween/models` or `~/.local/share/inbetween/models`), then the models
@@ -9,6 +10,10 @@ use std::path::{Path, PathBuf};
 
 use super::train::{Stage2Meta, read_meta};
 use crate::core::Skeleton;
+
+/// Where `inbetween train all` trains the blend-base member of a stage-II ensemble, beside the
+/// first model, until it is finished and moves to `stage2/members/blend`.
+pub const BLEND_WORK_DIR: &str = "stage2-blend";
 
 /// The user's store, where new models are written.
 #[must_use]
