@@ -200,6 +200,11 @@ fn train_all_retarget_and_stage2_options_run_on_tiny_models() {
         "{member}"
     );
     assert!(!dir.join("delta/stage2-blend").exists());
+    let first = std::fs::read_to_string(dir.join("delta/stage2/model.json")).unwrap();
+    assert!(
+        first.contains("\"preset\": \"tiny-delta+logkeys"),
+        "{first}"
+    );
     ok(&[
         "interpolate",
         &w,
@@ -273,6 +278,21 @@ fn train_all_retarget_and_stage2_options_run_on_tiny_models() {
         "{report}"
     );
     assert!(ok(&["inspect", &p("refined.bvh")]).contains("joints:      17"));
+    // The naive baseline as a clip (copy by joint name), at 30 fps like the decoder's output.
+    ok(&[
+        "retarget",
+        "--model",
+        &s1,
+        &w,
+        "-o",
+        &p("naive.bvh"),
+        "--naive",
+    ]);
+    let naive = ok(&["inspect", &p("naive.bvh")]);
+    assert!(
+        naive.contains("joints:      17") && naive.contains("30"),
+        "{naive}"
+    );
 }
 
 fn temp_dir(name: &str) -> PathBuf {

@@ -38,6 +38,11 @@ pub struct RetargetArgs {
     /// Step size of the refinement.
     #[arg(long, default_value_t = RetargetOptions::default().refine_learning_rate)]
     pub refine_lr: f64,
+    /// Write the naive baseline instead of the decoder's output: local rotations copied by
+    /// joint name, root copied (keeps the source's own timing and detail; a validation set of
+    /// real motion for stage II, README "Stage II").
+    #[arg(long, conflicts_with_all = ["refine", "match_height", "compare"])]
+    pub naive: bool,
     #[command(flatten)]
     pub load: LoadArgs,
 }
@@ -57,7 +62,13 @@ pub fn run(args: &RetargetArgs) -> anyhow::Result<()> {
         refine_learning_rate: args.refine_lr,
         match_height: args.match_height,
     };
-    let (clip, terms) = retargeter.retarget_with(&motion.skeleton, &named.clip, &options)?;
+    let (clip, terms) = if args.naive {
+        let target = &retargeter.target.skeleton;
+        let copy = crate::learn::compare::naive_retarget(&motion.skeleton, &named.clip, target);
+        (copy.resampled(30.0), None)
+    } else {
+        retargeter.retarget_with(&motion.skeleton, &named.clip, &options)?
+    };
     let secs = started.elapsed().as_secs_f64();
     if let Some([first, last]) = terms {
         eprintln!(

@@ -165,8 +165,9 @@ pub struct AllArgs {
     #[arg(long)]
     pub resume: bool,
     /// Train one stage-II model only. By default a residual stage-II preset (`cpu-delta`)
-    /// trains two, averaged at inference (beyond the paper): the correction of LERP in
-    /// `OUT/stage2`, then the same on the blend base in `OUT/stage2/members/blend`.
+    /// trains two, averaged at inference (beyond the paper): the correction of LERP with
+    /// log-uniform key counts in `OUT/stage2`, then the blend base with uniform key counts in
+    /// `OUT/stage2/members/blend`.
     #[arg(long)]
     pub single_model: bool,
     /// Train stage II without the augmentations beyond the paper that `train all` uses by
@@ -730,6 +731,10 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
         }
         symmetric
     };
+    // Two models for a residual preset (README, "Stage II"): the correction of LERP trained
+    // on log-uniform key counts (the long gaps) and the blend on uniform ones (the short gaps).
+    let ensemble =
+        !args.single_model && InbetweenConfig::preset(&args.preset2).is_some_and(|c| c.residual);
     let stage2_args = |base: Option<&str>, out: PathBuf| Stage2Args {
         stage1: dir1.clone(),
         source: args.source.clone(),
@@ -737,7 +742,7 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
         no_foq: false,
         no_rpa: false,
         keys: None,
-        key_count: None,
+        key_count: (ensemble && base.is_none()).then(|| "log-uniform".to_owned()),
         base: base.map(str::to_owned),
         learning_rate: None,
         mirror,
@@ -751,9 +756,8 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
     }
     // The second model of the ensemble trains beside the first and joins it when finished, so
     // the first is never paired with a half-trained member.
-    let residual = InbetweenConfig::preset(&args.preset2).is_some_and(|c| c.residual);
     let member = dir2.join(MEMBERS_DIR).join("blend");
-    if residual && !args.single_model && !member.exists() {
+    if ensemble && !member.exists() {
         let work = args.out.join(BLEND_WORK_DIR);
         stage2(&stage2_args(Some("blend"), work.clone()), stop)?;
         if stopped() {

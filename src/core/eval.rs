@@ -74,6 +74,13 @@ impl EvalClip {
             ratio
         };
         let mut clip = source.resampled(eval_fps);
+        if frame_step.fract() == 0.0 && clip.fps() != eval_fps {
+            // Every n-th frame of a header rate a little off (120.0048 fps): the evaluation rate.
+            clip = relabelled(&clip, eval_fps).map_err(|e| EvalError::Clip {
+                name: name.clone(),
+                source: e,
+            })?;
+        }
         clip.make_sign_continuous();
         Ok(Self {
             name,
@@ -650,6 +657,21 @@ mod tests {
         assert_eq!(
             e.clip.root_positions()[1],
             linear_clip(9, 30.0).root_positions()[2]
+        );
+
+        // A header rate a little off (a frame time of 0.0083331 s): every 4th frame, at 30 fps.
+        let e = EvalClip::prepare(
+            "d.bvh",
+            test_humanoid(),
+            &linear_clip(9, 120.0048),
+            1.0,
+            None,
+            EVAL_FPS,
+        )
+        .unwrap();
+        assert_eq!(
+            (e.clip.frames(), e.clip.fps(), e.frame_step),
+            (3, 30.0, 4.0)
         );
 
         let wrong = Clip::new(2, 30.0, vec![Vec3::ZERO], vec![Quat::IDENTITY; 2]).unwrap();
