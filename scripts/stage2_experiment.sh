@@ -39,6 +39,13 @@ for seed in 1 2; do
 done
 # The blend with sparser keys in training (it takes short gaps from cubic).
 train s2-blend-mw-log "$S1" 4000 "${MW[@]}" --base blend --key-count log-uniform
+SEED=1 train s2-blend-mw-k516 "$S1" 4000 "${MW[@]}" --base blend --keys 5,16
+# Ours since the sixth session, as `train all` makes it: the LERP base on log-uniform key counts
+# and the blend on uniform ones, one folder with the second as its member.
+train s2-delta-mw-log4k "$S1" 4000 "${MW[@]}" --key-count log-uniform
+rm -rf "$RUNS/s2-ours"; mkdir -p "$RUNS/s2-ours/members"
+cp "$RUNS/s2-delta-mw-log4k"/{model.json,inbetweener.safetensors,log.csv} "$RUNS/s2-ours/"
+cp -r "$RUNS/s2-blend-mw-s1" "$RUNS/s2-ours/members/blend"
 # The same recipe on the second stage-I model (ankle landmarks; scripts/stage1_experiment.sh
 # runs/stage1-cpu-ankles), when it exists.
 S1B=${S1B:-runs/stage1-cpu-ankles}
@@ -56,8 +63,31 @@ train s2-cpu "$S1" 1500 --preset cpu
   --model "delta-mirror-warp-s2=$RUNS/s2-delta-mw-s2" \
   --model "cubic-mirror-warp-s1=$RUNS/s2-cubic-mw-s1" --model "cubic-mirror-warp-s2=$RUNS/s2-cubic-mw-s2" \
   --model "blend-mirror-warp-s1=$RUNS/s2-blend-mw-s1" --model "blend-mirror-warp-s2=$RUNS/s2-blend-mw-s2" \
-  --model "blend-mirror-warp-log=$RUNS/s2-blend-mw-log" \
+  --model "blend-mirror-warp-log=$RUNS/s2-blend-mw-log" --model "blend-mirror-warp-k5-16=$RUNS/s2-blend-mw-k516" \
+  --model "delta-mirror-warp-log4k=$RUNS/s2-delta-mw-log4k" --model "ours=$RUNS/s2-ours" \
+  --model "blend+delta-mirror-warp=$RUNS/s2-blend-mw-s1+$RUNS/s2-delta-mirror-warp" \
+  --model "blend+delta-mirror-warp-log=$RUNS/s2-blend-mw-s1+$RUNS/s2-delta-mirror-warp-log" \
   --model "pcmrl=$RUNS/s2-cpu" --json "$RUNS/eval_stage2.json" | tee "$RUNS/eval_stage2.txt"
+# The same models on a second draw of windows, on cmu_daz without each file's first frame (a
+# T-pose), and on two validation sets that are not cmu_daz: the other CMU releases' clips
+# (subjects 01, 05, 16; 02_01 left out, cmu_daz has it) on the Daz skeleton, once through stage I
+# and once copied by joint name (real motion's timing).
+mkdir -p "$RUNS/daz-no-tpose" "$RUNS/val-decoder" "$RUNS/val-naive"
+for f in "$DATA"/cmu_daz/*.bvh; do
+  n=$("$BIN" inspect "$f" | sed -n 's/.*: \([0-9]*\) frames at.*/\1/p'); m=$(( (n - 1) / 4 ))
+  [ "$m" -lt 128 ] || "$BIN" interpolate "$f" --resample 30 --window 1,$m --every 1 --method lerp \
+    -o "$RUNS/daz-no-tpose/$(basename "$f")"
+done
+for f in "$DATA"/cmu_mb/{01_01,05_06}.bvh "$DATA"/cmu_asfnames/*.bvh; do
+  "$BIN" retarget --model "$S1" "$f" -o "$RUNS/val-decoder/$(basename "$f")"
+  "$BIN" retarget --model "$S1" --naive "$f" -o "$RUNS/val-naive/$(basename "$f")"
+done
+CHECK=(--model "delta-mirror-warp=$RUNS/s2-delta-mirror-warp" --model "blend-mirror-warp-s1=$RUNS/s2-blend-mw-s1"
+  --model "delta-mirror-warp-log4k=$RUNS/s2-delta-mw-log4k" --model "ours=$RUNS/s2-ours")
+"$BIN" eval --clips "$DATA/cmu_daz" --seed 2000 "${CHECK[@]}" | tee "$RUNS/eval_stage2_seed2000.txt"
+for set in daz-no-tpose val-decoder val-naive; do
+  "$BIN" eval --clips "$RUNS/$set" --seed 1000 "${CHECK[@]}" | tee "$RUNS/eval_stage2_$set.txt"
+done
 
 # Ablations, 600 steps each.
 train abl-full "$S1" 600 --preset cpu-delta
@@ -81,7 +111,7 @@ CLIP=${CLIP:-$DATA/cmu_daz/14_07.bvh}
 START=${START:-40}
 for m in lerp pcmrl; do
   "$BIN" interpolate "$CLIP" --resample 30 --window "$START",128 --every 30 --method $m \
-    --model "$RUNS/${BEST:-s2-delta-mirror-warp}" -o "$RUNS/window_$m.bvh"
+    --model "$RUNS/${BEST:-s2-ours}" -o "$RUNS/window_$m.bvh"
 done
 "$BIN" interpolate "$CLIP" --resample 30 --window "$START",128 --every 1 --method lerp -o "$RUNS/window_truth.bvh"
 EXAMPLES=${EXAMPLES:-target/release/examples}

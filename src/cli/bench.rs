@@ -157,26 +157,26 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         let lerp_secs = time(args.repeats * 20, || {
             Ok(Lerp.fill(&skeleton, &keys, 128, 30.0)?)
         })?;
-        let single_secs = time(args.repeats * 4, || {
-            Ok(model.fill(&skeleton, &keys, 128, 30.0)?)
-        })?;
-        // As the editor runs it (mirror averaging for a model alone, none for an ensemble).
-        let model = model.for_live_fill();
-        let secs = time(args.repeats * 4, || {
-            Ok(model.fill(&skeleton, &keys, 128, 30.0)?)
-        })?;
+        // As the editor runs it (mirror averaging for a model alone, none for an ensemble),
+        // then the other way, alternating so that both see the same load.
+        let live = model.for_live_fill();
+        let other =
+            crate::learn::stage2::Pcmrl::load(dir)?.with_mirror_average(!live.mirror_average);
+        let (mut live_times, mut other_times) = (Vec::new(), Vec::new());
+        for _ in 0..args.repeats {
+            live_times.push(time(4, || Ok(live.fill(&skeleton, &keys, 128, 30.0)?))?);
+            other_times.push(time(4, || Ok(other.fill(&skeleton, &keys, 128, 30.0)?))?);
+        }
+        let on_off = |m: &crate::learn::stage2::Pcmrl| if m.mirror_average { "on" } else { "off" };
         println!(
-            "PC-MRL fill, 128 frames:     {:>9.3} ms  ({} joints, preset {}, {} model(s){}; one pass each {:.3} ms; LERP {:.3} ms; target < 30 ms) {}",
-            secs * 1e3,
+            "PC-MRL fill, 128 frames:     {:>9.3} ms  ({} joints, preset {}, {} model(s), mirror averaging {} as in the editor; {} {:.3} ms; LERP {:.3} ms; target < 30 ms) {}",
+            median(live_times) * 1e3,
             skeleton.len(),
-            model.config().preset,
-            model.members().len() + 1,
-            if model.mirror_average {
-                ", mirror-averaged"
-            } else {
-                ""
-            },
-            single_secs * 1e3,
+            live.config().preset,
+            live.members().len() + 1,
+            on_off(&live),
+            on_off(&other),
+            median(other_times) * 1e3,
             lerp_secs * 1e3,
             dir.display()
         );
