@@ -40,12 +40,19 @@ done
 # The blend with sparser keys in training (it takes short gaps from cubic).
 train s2-blend-mw-log "$S1" 4000 "${MW[@]}" --base blend --key-count log-uniform
 SEED=1 train s2-blend-mw-k516 "$S1" 4000 "${MW[@]}" --base blend --keys 5,16
-# Ours since the sixth session, as `train all` makes it: the LERP base on log-uniform key counts
-# and the blend on uniform ones, one folder with the second as its member.
+# Sixth session: two models averaged (an ensemble stored as one model, `members/`): the LERP
+# base on log-uniform key counts and the blend. Ours: the 6,000-step LERP base above with the
+# blend of seed 1; its second seed is a fresh pair (seed 2 of both). The 4,000-step LERP base
+# is the partner `train all` makes at its own step count.
 train s2-delta-mw-log4k "$S1" 4000 "${MW[@]}" --key-count log-uniform
-rm -rf "$RUNS/s2-ours"; mkdir -p "$RUNS/s2-ours/members"
-cp "$RUNS/s2-delta-mw-log4k"/{model.json,inbetweener.safetensors,log.csv} "$RUNS/s2-ours/"
-cp -r "$RUNS/s2-blend-mw-s1" "$RUNS/s2-ours/members/blend"
+SEED=2 train s2-delta-mw-log6k-s2 "$S1" 6000 "${MW[@]}" --key-count log-uniform
+ensemble() { # name, first model, blend member
+  rm -rf "${RUNS:?}/$1"; mkdir -p "$RUNS/$1/members"
+  cp "$RUNS/$2"/{model.json,inbetweener.safetensors,log.csv} "$RUNS/$1/"
+  cp -r "$RUNS/$3" "$RUNS/$1/members/blend"
+}
+ensemble s2-ours s2-delta-mirror-warp-log s2-blend-mw-s1
+ensemble s2-ours-s2 s2-delta-mw-log6k-s2 s2-blend-mw-s2
 # The same recipe on the second stage-I model (ankle landmarks; scripts/stage1_experiment.sh
 # runs/stage1-cpu-ankles), when it exists.
 S1B=${S1B:-runs/stage1-cpu-ankles}
@@ -64,10 +71,17 @@ train s2-cpu "$S1" 1500 --preset cpu
   --model "cubic-mirror-warp-s1=$RUNS/s2-cubic-mw-s1" --model "cubic-mirror-warp-s2=$RUNS/s2-cubic-mw-s2" \
   --model "blend-mirror-warp-s1=$RUNS/s2-blend-mw-s1" --model "blend-mirror-warp-s2=$RUNS/s2-blend-mw-s2" \
   --model "blend-mirror-warp-log=$RUNS/s2-blend-mw-log" --model "blend-mirror-warp-k5-16=$RUNS/s2-blend-mw-k516" \
-  --model "delta-mirror-warp-log4k=$RUNS/s2-delta-mw-log4k" --model "ours=$RUNS/s2-ours" \
-  --model "blend+delta-mirror-warp=$RUNS/s2-blend-mw-s1+$RUNS/s2-delta-mirror-warp" \
-  --model "blend+delta-mirror-warp-log=$RUNS/s2-blend-mw-s1+$RUNS/s2-delta-mirror-warp-log" \
+  --model "delta-mirror-warp-log4k=$RUNS/s2-delta-mw-log4k" --model "delta-mirror-warp-log-s2=$RUNS/s2-delta-mw-log6k-s2" \
+  --model "ours=$RUNS/s2-ours" --model "ours-s2=$RUNS/s2-ours-s2" \
   --model "pcmrl=$RUNS/s2-cpu" --json "$RUNS/eval_stage2.json" | tee "$RUNS/eval_stage2.txt"
+# Every pair of a blend (seeds 1, 2) and a LERP-base `--mirror --time-warp` model.
+PAIRS=()
+for b in s2-blend-mw-s1 s2-blend-mw-s2; do
+  for l in s2-delta-mirror-warp s2-delta-mw-s2 s2-delta-mirror-warp-6k s2-delta-mw-log4k s2-delta-mirror-warp-log s2-delta-mw-log6k-s2; do
+    PAIRS+=(--model "${b#s2-}+${l#s2-}=$RUNS/$b+$RUNS/$l")
+  done
+done
+"$BIN" eval --clips "$DATA/cmu_daz" --method lerp,pcmrl "${PAIRS[@]}" | tee "$RUNS/eval_stage2_pairs.txt"
 # The same models on a second draw of windows, on cmu_daz without each file's first frame (a
 # T-pose), and on two validation sets that are not cmu_daz: the other CMU releases' clips
 # (subjects 01, 05, 16; 02_01 left out, cmu_daz has it) on the Daz skeleton, once through stage I
@@ -83,7 +97,7 @@ for f in "$DATA"/cmu_mb/{01_01,05_06}.bvh "$DATA"/cmu_asfnames/*.bvh; do
   "$BIN" retarget --model "$S1" --naive "$f" -o "$RUNS/val-naive/$(basename "$f")"
 done
 CHECK=(--model "delta-mirror-warp=$RUNS/s2-delta-mirror-warp" --model "blend-mirror-warp-s1=$RUNS/s2-blend-mw-s1"
-  --model "delta-mirror-warp-log4k=$RUNS/s2-delta-mw-log4k" --model "ours=$RUNS/s2-ours")
+  --model "delta-mirror-warp-log=$RUNS/s2-delta-mirror-warp-log" --model "ours=$RUNS/s2-ours" --model "ours-s2=$RUNS/s2-ours-s2")
 "$BIN" eval --clips "$DATA/cmu_daz" --seed 2000 "${CHECK[@]}" | tee "$RUNS/eval_stage2_seed2000.txt"
 for set in daz-no-tpose val-decoder val-naive; do
   "$BIN" eval --clips "$RUNS/$set" --seed 1000 "${CHECK[@]}" | tee "$RUNS/eval_stage2_$set.txt"
