@@ -138,61 +138,38 @@ fn train_all_retarget_and_stage2_options_run_on_tiny_models() {
     write_bvh(&walk, 200);
     let p = |name: &str| dir.join(name).display().to_string();
     let (w, c) = (walk.display().to_string(), clips.display().to_string());
-    let tiny = [
-        "--preset1",
-        "tiny",
-        "--preset2",
-        "tiny",
-        "--steps1",
-        "2",
-        "--steps2",
-        "2",
-    ];
-    let mut args = vec!["train", "all", "--source", &c, "--target", &w, "--out"];
-    let out = p("all");
-    args.push(&out);
-    args.extend(tiny);
-    ok(&args);
+    let train_all = |out: &str, preset2: &str, extra: &[&str]| {
+        let mut args = vec![
+            "train",
+            "all",
+            "--source",
+            &c,
+            "--target",
+            &w,
+            "--out",
+            out,
+            "--preset1",
+            "tiny",
+            "--preset2",
+            preset2,
+            "--steps1",
+            "2",
+            "--steps2",
+            "2",
+        ];
+        args.extend(extra);
+        ok(&args);
+    };
+    train_all(&p("all"), "tiny", &[]);
     // `train all` augments stage II by default: the skeleton is symmetric, so mirrored clips.
     let meta = std::fs::read_to_string(dir.join("all/stage2/model.json")).unwrap();
     assert!(meta.contains("+warp0.8-1.25+mirror"), "{meta}");
-    let out2 = p("plain");
-    let mut plain = vec![
-        "train",
-        "all",
-        "--source",
-        &c,
-        "--target",
-        &w,
-        "--no-augment",
-        "--out",
-    ];
-    plain.push(&out2);
-    plain.extend(tiny);
-    ok(&plain);
+    train_all(&p("plain"), "tiny", &["--no-augment"]);
     let meta = std::fs::read_to_string(dir.join("plain/stage2/model.json")).unwrap();
     assert!(meta.contains("\"preset\": \"tiny\""), "{meta}");
     // A residual stage-II preset trains a second model on the blend base, stored as a member
     // of the first once finished; the pair fills as one model.
-    let delta = p("delta");
-    ok(&[
-        "train",
-        "all",
-        "--source",
-        &c,
-        "--target",
-        &w,
-        "--out",
-        &delta,
-        "--preset1",
-        "tiny",
-        "--preset2",
-        "tiny-delta",
-        "--steps1",
-        "2",
-        "--steps2",
-        "2",
-    ]);
+    train_all(&p("delta"), "tiny-delta", &[]);
     let member =
         std::fs::read_to_string(dir.join("delta/stage2/members/blend/model.json")).unwrap();
     assert!(
