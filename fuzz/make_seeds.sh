@@ -6,7 +6,7 @@ set -euo pipefail
 cd "$(dirname "$0")"
 out=corpus/bvh_import
 mkdir -p "$out"
-cp ../tests/bvh_broken/*.bvh "$out/"
+cp ../crates/inbetween-io/tests/bvh_broken/*.bvh "$out/"
 
 chain() { # name, root channels, child channels, values line
   printf 'HIERARCHY\nROOT A\n{\n\tOFFSET 0 0 0\n\tCHANNELS %s\n\tJOINT B\n\t{\n\t\tOFFSET 1 2 3\n' "$2"

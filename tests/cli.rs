@@ -118,7 +118,6 @@ fn write_bvh(path: &Path, frames: usize) {
         "MOTION\nFrames: {frames}\nFrame Time: 0.0333333\n"
     ));
     for t in 0..frames {
-        #[allow(clippy::cast_precision_loss)]
         let s = (t as f32 * 0.2).sin();
         let mut values = vec![t as f32 * 2.0, 90.0, 0.0, 0.0, 0.0, s * 10.0];
         values.extend((6..channels).map(|c| if c % 3 == 1 { s * 30.0 } else { 0.0 }));
@@ -387,4 +386,75 @@ fn bad_input_is_an_error_message() {
         assert!(!out.status.success(), "{args:?} should fail");
         assert!(stderr.starts_with("error: "), "{args:?}: {stderr}");
     }
+}
+
+#[test]
+fn the_bundled_character_and_projects_are_inputs_and_models_are_listed() {
+    let dir = temp_dir("default");
+    let models = ok(&["models"]);
+    assert!(
+        models.contains("TARGET") && models.contains("bundled"),
+        "{models}"
+    );
+    // `default` is the bundled character, with its own keys.
+    let summary = ok(&["inspect", "default"]);
+    assert!(
+        summary.contains("joints") || summary.contains("Joints"),
+        "{summary}"
+    );
+    let filled = dir.join("default.bvh");
+    let p = |x: &Path| x.display().to_string();
+    ok(&[
+        "interpolate",
+        "default",
+        "--method",
+        "pcmrl",
+        "-o",
+        &p(&filled),
+    ]);
+    assert!(
+        std::fs::read_to_string(&filled)
+            .expect("written")
+            .starts_with("HIERARCHY")
+    );
+    // A project (as the editor saves it) is an input too: its keys are used.
+    let project = dir.join("walk.inbetween.json");
+    let bvh = dir.join("walk.bvh");
+    write_bvh(&bvh, 40);
+    std::fs::write(
+        &project,
+        serde_json::json!({
+            "format": "inbetween-project-v1",
+            "name": "walk",
+            "source": null,
+            "skeleton": { "joints": [["Root", null, [0.0, 1.0, 0.0], [0.0, 0.1, 0.0]]], "rest_rot_local": [[0.0, 0.0, 0.0, 1.0]] },
+            "interpolator": "lerp",
+            "keys": { "fps": 30.0, "frames": 10, "keys": [
+                { "frame": 0, "root_position": [0.0, 1.0, 0.0], "rotations": {} },
+                { "frame": 9, "root_position": [0.9, 1.0, 0.0], "rotations": {} }
+            ] }
+        })
+        .to_string(),
+    )
+    .expect("project");
+    let out = dir.join("from_project.bvh");
+    let stderr = String::from_utf8_lossy(
+        &run(&[
+            "interpolate",
+            &p(&project),
+            "--method",
+            "lerp",
+            "-o",
+            &p(&out),
+        ])
+        .stderr,
+    )
+    .into_owned();
+    assert!(out.exists(), "{stderr}");
+    assert!(stderr.contains("2 keys, 10 frames"), "{stderr}");
+    // A clip without keys of its own still needs --keys or --every.
+    let none = run(&["interpolate", &p(&bvh), "-o", &p(&dir.join("x.bvh"))]);
+    assert!(!none.status.success());
+    assert!(String::from_utf8_lossy(&none.stderr).contains("--every"));
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -2,15 +2,16 @@
 //! events), plus a snapshot of the main window rendered with wgpu (lavapipe in CI:
 //! `WGPU_BACKEND=vulkan`). `UPDATE_SNAPSHOTS=1 cargo test --test editor_ui` rewrites it.
 
+use inbetween_core::interp::FillMethod;
 use std::time::Duration;
 
 use egui::{Key, Modifiers, Vec2};
 use egui_kittest::{Harness, kittest::Queryable};
-use inbetween::editor::{EditorApp, ScriptedDialogs};
+use inbetween_editor::{EditorApp, ScriptedDialogs};
 
 use eframe::egui;
 
-#[path = "gltf_common/mod.rs"]
+#[path = "../crates/inbetween-io/tests/gltf_common/mod.rs"]
 mod gltf_common;
 
 const FILL_TIMEOUT: Duration = Duration::from_secs(20);
@@ -107,13 +108,11 @@ fn drag_a_key_to_another_frame_is_one_undo_step() {
         .get_by_label(&format!("Key at frame {}", before[2]))
         .rect()
         .center();
-    #[allow(clippy::cast_precision_loss)]
     let px_per_frame = (next.x - start.x) / (before[2] - from) as f32;
     h.drag_at(start);
     h.run_steps(1);
     // Move in small steps, as a hand would: the key follows frame by frame.
     for i in 1..=4 {
-        #[allow(clippy::cast_precision_loss)]
         let x = start.x + px_per_frame * i as f32;
         h.hover_at(egui::pos2(x, start.y));
         h.run_steps(1);
@@ -135,9 +134,9 @@ fn switching_the_interpolator_refills() {
     let mut h = harness();
     // PC-MRL when a model for the character is bundled or trained, else cubic.
     let default = if h.state().doc.model.model().is_some() {
-        "pcmrl"
+        FillMethod::Pcmrl
     } else {
-        "cubic"
+        FillMethod::Cubic
     };
     assert_eq!(h.state().doc.interpolator, default);
     h.get_by_role_and_label(egui::accesskit::Role::ComboBox, "Fill")
@@ -145,9 +144,9 @@ fn switching_the_interpolator_refills() {
     h.run_steps(2);
     h.get_by_label("LERP").click();
     h.run_steps(2);
-    assert_eq!(h.state().doc.interpolator, "lerp");
+    assert_eq!(h.state().doc.interpolator, FillMethod::Lerp);
     settle(&mut h);
-    assert_eq!(h.state().doc.fill.method, "lerp");
+    assert_eq!(h.state().doc.fill.method, Some(FillMethod::Lerp));
 }
 
 #[test]
@@ -192,6 +191,11 @@ fn export_bvh_then_import_it_back() {
     h.run_steps(2);
     h.get_by_label("BVH…").click();
     h.run_steps(2);
+    assert!(
+        h.state_mut().wait_for_export(FILL_TIMEOUT),
+        "the export finishes"
+    );
+    h.run_steps(1);
     let msg = h.state().doc.message.clone().expect("a message");
     assert!(!msg.is_error, "{msg:?}");
     assert!(out.exists());
@@ -255,11 +259,11 @@ fn main_window_snapshot() {
     // Select a joint and put the playhead mid-wave so the picture shows both.
     h.state_mut()
         .doc
-        .apply(inbetween::editor::EditCommand::SetPlayhead(21));
+        .apply(inbetween_editor::EditCommand::SetPlayhead(21));
     let hand = h.state().doc.skeleton.find("RightHand");
     h.state_mut()
         .doc
-        .apply(inbetween::editor::EditCommand::SelectJoint(hand));
+        .apply(inbetween_editor::EditCommand::SelectJoint(hand));
     h.run_steps(3);
     // The fill time is measured, so it differs from run to run: show a fixed one in the picture.
     h.state_mut().doc.fill.last_fill_secs = Some(0.0005);
@@ -286,6 +290,11 @@ fn adapt_to_this_character_trains_a_model_that_then_fills() {
     h.run_steps(2);
     h.get_by_label("BVH…").click();
     h.run_steps(2);
+    assert!(
+        h.state_mut().wait_for_export(FILL_TIMEOUT),
+        "the export finishes"
+    );
+    h.run_steps(1);
     assert!(src.join("wave.bvh").exists());
 
     {
@@ -314,6 +323,8 @@ fn adapt_to_this_character_trains_a_model_that_then_fills() {
     }
     let status = h.state().adapt.status.clone().unwrap_or_default();
     assert!(status.starts_with("done"), "{status}");
+    // The new model is loaded on the fill worker, then fills.
+    settle(&mut h);
     assert!(
         h.state().doc.model.model().is_some(),
         "{:?}",
@@ -321,10 +332,10 @@ fn adapt_to_this_character_trains_a_model_that_then_fills() {
     );
     let members = h.state().doc.model.model().map(|m| m.members().len());
     assert_eq!(members, Some(1), "the blend-base model joins as a member");
-    assert_eq!(h.state().doc.interpolator, "pcmrl");
+    assert_eq!(h.state().doc.interpolator, FillMethod::Pcmrl);
     settle(&mut h);
     let fill = &h.state().doc.fill;
-    assert_eq!(fill.method, "pcmrl");
+    assert_eq!(fill.method, Some(FillMethod::Pcmrl));
     assert!(fill.error.is_none(), "{:?}", fill.error);
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -451,7 +462,7 @@ fn the_a_b_view_overlays_lerp_on_the_same_keys() {
     h.run_steps(2);
     assert!(h.state().doc.view.compare_lerp);
     let doc = &h.state().doc;
-    if doc.fill.method == "lerp" {
+    if doc.fill.method == Some(FillMethod::Lerp) {
         assert!(
             doc.fill.lerp_global.is_none(),
             "nothing to compare LERP with"
@@ -530,7 +541,7 @@ fn a_gltf_character_brings_its_mesh_and_the_view_switches_mesh_and_bones() {
     assert_eq!(mesh.triangle_count(), 1);
     assert_eq!(
         h.state().doc.view.display,
-        inbetween::editor::CharacterDisplay::Both
+        inbetween_editor::CharacterDisplay::Both
     );
     h.get_by_label("View").click();
     h.run_steps(2);
@@ -538,7 +549,7 @@ fn a_gltf_character_brings_its_mesh_and_the_view_switches_mesh_and_bones() {
     h.run_steps(2);
     assert_eq!(
         h.state().doc.view.display,
-        inbetween::editor::CharacterDisplay::Bones
+        inbetween_editor::CharacterDisplay::Bones
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -558,14 +569,14 @@ fn side_by_side_a_b_and_onion_skin_of_the_in_betweens_snapshot() {
     h.run_steps(2);
     assert_eq!(
         h.state().doc.view.side_by_side,
-        Some(inbetween::editor::CompareWith::Lerp)
+        Some(inbetween_editor::CompareWith::Lerp)
     );
     h.state_mut()
         .doc
-        .apply(inbetween::editor::EditCommand::SetOnionEvery(3));
+        .apply(inbetween_editor::EditCommand::SetOnionEvery(3));
     h.state_mut()
         .doc
-        .apply(inbetween::editor::EditCommand::SetPlayhead(21));
+        .apply(inbetween_editor::EditCommand::SetPlayhead(21));
     settle(&mut h);
     h.state_mut().doc.fill.last_fill_secs = Some(0.0005);
     h.run_steps(2);
@@ -573,13 +584,13 @@ fn side_by_side_a_b_and_onion_skin_of_the_in_betweens_snapshot() {
     // Ground truth is refused with a message when the document has none.
     h.state_mut()
         .doc
-        .apply(inbetween::editor::EditCommand::SetSideBySide(Some(
-            inbetween::editor::CompareWith::GroundTruth,
+        .apply(inbetween_editor::EditCommand::SetSideBySide(Some(
+            inbetween_editor::CompareWith::GroundTruth,
         )));
     let doc = &h.state().doc;
     assert_eq!(
         doc.view.side_by_side,
-        Some(inbetween::editor::CompareWith::Lerp)
+        Some(inbetween_editor::CompareWith::Lerp)
     );
     assert!(doc.message.as_ref().is_some_and(|m| m.is_error));
 }
@@ -589,18 +600,18 @@ fn turn_a_joint_with_the_rotate_gizmo_and_type_its_angle() {
     let mut h = harness();
     h.state_mut()
         .doc
-        .apply(inbetween::editor::EditCommand::SetPlayhead(5));
+        .apply(inbetween_editor::EditCommand::SetPlayhead(5));
     let joint = h.state().doc.skeleton.find("LeftForeArm").expect("joint");
     h.state_mut()
         .doc
-        .apply(inbetween::editor::EditCommand::SelectJoint(Some(joint)));
+        .apply(inbetween_editor::EditCommand::SelectJoint(Some(joint)));
     settle(&mut h);
     assert!(!h.state().doc.keys.contains(5));
     let before = key_frames(&h);
     // A point on the ring about world Y: the joint plus the ring radius along X.
     let rect = h.get_by_label("3D viewport").rect();
     let camera = h.state().viewport.camera;
-    let centre = inbetween::editor::viewport::FramePose::of_document(&h.state().doc).pos[joint];
+    let centre = inbetween_editor::viewport::FramePose::of_document(&h.state().doc).pos[joint];
     let r = camera.distance_m * 0.09;
     let project = |p: glam::Vec3| camera.project(rect, p).expect("on screen");
     let c = project(centre);
@@ -610,7 +621,6 @@ fn turn_a_joint_with_the_rotate_gizmo_and_type_its_angle() {
     // A quarter of a circle around the joint on screen, in small steps.
     let v = start - c;
     for i in 1..=6 {
-        #[allow(clippy::cast_precision_loss)]
         let a = std::f32::consts::FRAC_PI_2 * i as f32 / 6.0;
         let p = c + egui::vec2(
             v.x * a.cos() + v.y * a.sin(),

@@ -3,7 +3,7 @@
 //! the same global joint positions.
 #![no_main]
 
-#[path = "../../tests/bvh_support/round_trip.rs"]
+#[path = "../../crates/inbetween-io/tests/support/round_trip.rs"]
 mod round_trip;
 
 libfuzzer_sys::fuzz_target!(|data: &[u8]| round_trip::check_input(data));

@@ -9,8 +9,8 @@
 use std::sync::OnceLock;
 
 use glam::{Quat, Vec3};
-use inbetween::core::{Clip, Joint, Skeleton};
-use inbetween::io::gltf::{GltfExportOptions, GltfImportOptions, parse_gltf, write_glb};
+use inbetween_core::{Clip, Joint, Skeleton};
+use inbetween_io::gltf::{GltfExportOptions, GltfImportOptions, parse_gltf, write_glb};
 use libfuzzer_sys::fuzz_target;
 use serde_json::{Value, json};
 

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use clap::Args;
 
 use super::LoadArgs;
-use crate::io::{load_motion, save_motion};
+use inbetween_io::save_motion;
 
 #[derive(Debug, Args)]
 pub struct ConvertArgs {
@@ -21,18 +21,18 @@ pub struct ConvertArgs {
 }
 
 pub fn run(args: &ConvertArgs) -> anyhow::Result<()> {
-    let motion = load_motion(&args.input, &args.load.to_options()?)?;
+    let motion = super::input::load_any(&args.input, &args.load.to_options()?)?;
     let named = motion.selected_clip(args.load.animation.as_deref());
     let (clip, name) = match named {
         Ok(c) => (c.clip.clone(), c.name.clone()),
         Err(_) if motion.clips.is_empty() => {
             // Skeleton only: write its rest pose as a one-frame clip.
-            let rest = crate::core::Pose {
+            let rest = inbetween_core::Pose {
                 root_pos: motion.skeleton.joint(0).offset,
                 rot_local: motion.skeleton.rest_rot_local().to_vec(),
             };
             (
-                crate::core::Clip::from_pose(&rest, 1, args.load.fps.unwrap_or(30.0))?,
+                inbetween_core::Clip::from_pose(&rest, 1, args.load.fps.unwrap_or(30.0))?,
                 "rest pose".to_string(),
             )
         }
@@ -49,7 +49,7 @@ pub fn run(args: &ConvertArgs) -> anyhow::Result<()> {
         args.input.display(),
         motion.skeleton.len(),
         clip.frames(),
-        super::fmt_fps(clip.fps()),
+        inbetween_core::clip::fmt_fps(clip.fps()),
         args.output.display()
     );
     Ok(())

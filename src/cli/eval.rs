@@ -7,10 +7,10 @@ use anyhow::Context as _;
 use clap::Args;
 
 use super::{LoadArgs, motion_files, progress_bar};
-use crate::core::eval::{EVAL_FPS, EvalClip, EvalConfig, evaluate_with_progress};
-use crate::core::interp::{Interpolator, baseline};
-use crate::io::load_motion;
-use crate::learn::stage2::Pcmrl;
+use inbetween_core::eval::{EVAL_FPS, EvalClip, EvalConfig, evaluate_with_progress};
+use inbetween_core::interp::{FillMethod, Interpolator};
+use inbetween_io::load_motion;
+use inbetween_learn::stage2::Pcmrl;
 
 #[derive(Debug, Args)]
 pub struct EvalArgs {
@@ -29,7 +29,7 @@ pub struct EvalArgs {
     /// Methods to compare: `lerp`, `cubic`, `pcmrl` (every `--model`; added by default when a
     /// model is given).
     #[arg(long, value_delimiter = ',')]
-    pub method: Vec<String>,
+    pub method: Vec<FillMethod>,
     /// A trained stage-II model folder for `pcmrl`, as `DIR` or `NAME=DIR` (repeat to compare
     /// several; each is one row of the table, named NAME or `pcmrl`). `DIR1+DIR2+…` is an
     /// ensemble: the models' predictions averaged.
@@ -54,20 +54,22 @@ pub struct EvalArgs {
 pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
     let mut names = args.method.clone();
     if names.is_empty() {
-        names = vec!["lerp".into(), "cubic".into()];
+        names = FillMethod::BASELINES.to_vec();
         if !args.model.is_empty() {
-            names.push("pcmrl".into());
+            names.push(FillMethod::Pcmrl);
         }
     }
     let mut methods: Vec<Box<dyn Interpolator>> = Vec::new();
-    for m in &names {
-        if m == "pcmrl" {
+    for &m in &names {
+        if let Some(baseline) = m.baseline() {
+            methods.push(baseline);
+        } else {
             anyhow::ensure!(!args.model.is_empty(), "--method pcmrl needs --model DIR");
             for spec in &args.model {
                 let (name, dir) = match spec.split_once('=') {
                     Some((n, d)) => (n.to_string(), d),
-                    None if args.model.len() == 1 => ("pcmrl".to_string(), spec.as_str()),
-                    None => (format!("pcmrl:{spec}"), spec.as_str()),
+                    None if args.model.len() == 1 => (m.name().to_string(), spec.as_str()),
+                    None => (format!("{m}:{spec}"), spec.as_str()),
                 };
                 let load = || -> anyhow::Result<Pcmrl> {
                     let mut models = dir.split('+').map(|d| {
@@ -87,10 +89,6 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
                     ));
                 }
             }
-        } else {
-            methods.push(baseline(m).ok_or_else(|| {
-                anyhow::anyhow!("unknown method `{m}` (expected lerp, cubic or pcmrl)")
-            })?);
         }
     }
     let files = motion_files(&args.clips)?;
@@ -156,7 +154,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
     }
     if let Some(path) = &args.json {
         let text = serde_json::to_string_pretty(&report)?;
-        crate::io::write_atomic(path, text.as_bytes())
+        inbetween_io::write_atomic(path, text.as_bytes())
             .with_context(|| format!("writing {}", path.display()))?;
         eprintln!("wrote {}", path.display());
     }

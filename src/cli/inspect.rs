@@ -7,9 +7,9 @@ use anyhow::Context as _;
 use clap::Args;
 
 use super::LoadArgs;
-use crate::core::anatomy::{Anatomy, BodyGroup};
-use crate::core::{Skeleton, kinematics};
-use crate::io::{Motion, load_motion};
+use inbetween_core::anatomy::{Anatomy, BodyGroup};
+use inbetween_core::{Skeleton, kinematics};
+use inbetween_io::Motion;
 
 #[derive(Debug, Args)]
 pub struct InspectArgs {
@@ -20,7 +20,7 @@ pub struct InspectArgs {
 }
 
 pub fn run(args: &InspectArgs) -> anyhow::Result<()> {
-    let motion = load_motion(&args.file, &args.load.to_options()?)?;
+    let motion = super::input::load_any(&args.file, &args.load.to_options()?)?;
     print!(
         "{}",
         report(&motion).context("could not describe the skeleton")?
@@ -69,14 +69,13 @@ pub fn report(motion: &Motion) -> anyhow::Result<String> {
         writeln!(out, "motion:      none (skeleton only)")?;
     }
     for c in &motion.clips {
-        #[allow(clippy::cast_precision_loss)]
         let secs = c.clip.frames() as f32 / c.clip.fps();
         writeln!(
             out,
             "motion:      `{}`: {} frames at {} fps ({secs:.2} s)",
             c.name,
             c.clip.frames(),
-            super::fmt_fps(c.clip.fps())
+            inbetween_core::clip::fmt_fps(c.clip.fps())
         )?;
     }
     writeln!(out, "fingerprint: {}", s.fingerprint())?;

@@ -1,5 +1,5 @@
-//! `inbetween interpolate`: keys from a JSON file or from a clip every N frames, filled by a
-//! baseline, written as BVH or GLB.
+//! `inbetween interpolate`: keys from a JSON file, from a clip every N frames, or a project's or
+//! the bundled character's own, filled by a baseline or PC-MRL, written as BVH or GLB.
 
 use std::path::PathBuf;
 
@@ -7,13 +7,15 @@ use anyhow::Context as _;
 use clap::Args;
 
 use super::LoadArgs;
-use crate::core::interp::{Keyframes, baseline, key_frames_every};
-use crate::io::{keys::read_keys, load_motion, save_motion};
+use inbetween_core::interp::{FillMethod, Keyframes, key_frames_every};
+use inbetween_io::{keys::read_keys, save_motion};
 
 #[derive(Debug, Args)]
-#[command(group(clap::ArgGroup::new("source").required(true).args(["keys", "every"])))]
+#[command(group(clap::ArgGroup::new("source").args(["keys", "every"])))]
 pub struct InterpolateArgs {
-    /// A BVH or glTF file: its skeleton, and its motion for `--every`.
+    /// A BVH or glTF file (its skeleton, and its motion for `--every`), a project
+    /// (`.inbetween.json`) or `default` (the bundled character): these two bring their own keys,
+    /// used when neither `--keys` nor `--every` is given.
     pub skeleton_or_clip: PathBuf,
     /// Keyframes as JSON (see README, "Keyframe JSON").
     #[arg(long)]
@@ -21,10 +23,12 @@ pub struct InterpolateArgs {
     /// Key the file's own motion every N frames (and its last frame).
     #[arg(long)]
     pub every: Option<usize>,
-    /// `lerp`, `cubic` or `pcmrl` (with `--model`).
-    #[arg(long, default_value = "cubic")]
-    pub method: String,
-    /// The stage-II model folder for `--method pcmrl`.
+    /// `lerp`, `cubic` or `pcmrl` (the model of `--model`, else the one the model stores hold
+    /// for the skeleton). Default: a project's own method, else cubic.
+    #[arg(long)]
+    pub method: Option<FillMethod>,
+    /// The stage-II model folder for `--method pcmrl` (default: found in the stores, see
+    /// `inbetween models`).
     #[arg(long)]
     pub model: Option<PathBuf>,
     /// One PC-MRL pass per window instead of averaging it with the mirrored keys' prediction.
@@ -47,28 +51,47 @@ pub struct InterpolateArgs {
 }
 
 pub fn run(args: &InterpolateArgs) -> anyhow::Result<()> {
-    let method: Box<dyn crate::core::interp::Interpolator> = if args.method == "pcmrl" {
-        let dir = args
-            .model
-            .as_ref()
-            .context("--method pcmrl needs --model DIR")?;
-        Box::new(
-            crate::learn::stage2::Pcmrl::load(dir)?.with_mirror_average(!args.no_mirror_average),
-        )
-    } else {
-        baseline(&args.method).ok_or_else(|| {
-            anyhow::anyhow!(
-                "unknown method `{}` (expected lerp, cubic or pcmrl)",
-                args.method
+    let input = super::input::load_input(&args.skeleton_or_clip, &args.load.to_options()?)?;
+    let motion = &input.motion;
+    let chosen = args
+        .method
+        .or(input.keys.as_ref().map(|k| k.method))
+        .unwrap_or(FillMethod::Cubic);
+    let method: Box<dyn inbetween_core::interp::Interpolator> = match chosen.baseline() {
+        Some(baseline) => baseline,
+        None => {
+            let dir = match &args.model {
+                Some(dir) => dir.clone(),
+                None => {
+                    let stores = inbetween_learn::stage2::store::stores();
+                    inbetween_learn::stage2::store::find_model(&motion.skeleton, &stores)
+                        .with_context(|| {
+                            format!(
+                                "--method pcmrl: no model for this skeleton in {stores:?} \
+                                 (give --model DIR, or train one with `inbetween train all`)"
+                            )
+                        })?
+                        .dir
+                }
+            };
+            Box::new(
+                inbetween_learn::stage2::Pcmrl::load(&dir)?
+                    .with_mirror_average(!args.no_mirror_average),
             )
-        })?
+        }
     };
-    let motion = load_motion(&args.skeleton_or_clip, &args.load.to_options()?)?;
     let (keys, fps, name) = if let Some(path) = &args.keys {
         let file = read_keys(path, &motion.skeleton)?;
         (file.keys, file.fps, "interpolated".to_string())
+    } else if let (None, Some(own)) = (args.every, &input.keys) {
+        (own.keys.clone(), own.fps, "interpolated".to_string())
     } else {
-        let every = args.every.unwrap_or(1);
+        let every = args.every.with_context(|| {
+            format!(
+                "{} has no keys of its own: give --keys FILE or --every N",
+                args.skeleton_or_clip.display()
+            )
+        })?;
         let named = motion
             .selected_clip(args.load.animation.as_deref())
             .with_context(|| {
@@ -100,12 +123,12 @@ pub fn run(args: &InterpolateArgs) -> anyhow::Result<()> {
     };
     let frames = args.frames.unwrap_or(keys.frames());
     let clip = method.fill(&motion.skeleton, &keys, frames, fps)?;
-    save_motion(&args.output, &motion.skeleton, &clip, &name, Some(&motion))?;
+    save_motion(&args.output, &motion.skeleton, &clip, &name, Some(motion))?;
     eprintln!(
         "{} keys, {} frames at {} fps filled by {} → {}",
         keys.len(),
         clip.frames(),
-        super::fmt_fps(fps),
+        inbetween_core::clip::fmt_fps(fps),
         method.name(),
         args.output.display()
     );

@@ -8,8 +8,10 @@ use clap::{Args, Parser, Subcommand};
 mod bench;
 mod convert;
 mod eval;
+mod input;
 mod inspect;
 mod interpolate;
+mod models;
 mod retarget;
 mod train;
 
@@ -37,6 +39,9 @@ pub enum Command {
     Train(train::TrainArgs),
     /// Move a clip of any skeleton onto a trained model's target skeleton.
     Retarget(retarget::RetargetArgs),
+    /// List the in-betweeners this program can use (user store, then bundled), with their
+    /// target skeleton, preset, steps and training data.
+    Models(models::ModelsArgs),
     /// Open the editor on a file (BVH, GLB, glTF), as File ▸ Open would.
     Edit {
         /// The file to open.
@@ -62,8 +67,8 @@ pub struct LoadArgs {
 /// Runs one command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
-        None => crate::editor::run(None),
-        Some(Command::Edit { file }) => crate::editor::run(Some(file)),
+        None => inbetween_editor::run(None),
+        Some(Command::Edit { file }) => inbetween_editor::run(Some(file)),
         Some(Command::Inspect(args)) => inspect::run(&args),
         Some(Command::Convert(args)) => convert::run(&args),
         Some(Command::Interpolate(args)) => interpolate::run(&args),
@@ -71,6 +76,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Some(Command::Bench(args)) => bench::run(&args),
         Some(Command::Train(args)) => train::run(&args),
         Some(Command::Retarget(args)) => retarget::run(&args),
+        Some(Command::Models(args)) => models::run(&args),
     }
 }
 
@@ -82,25 +88,12 @@ pub fn data_dir() -> PathBuf {
         .map_or_else(|| PathBuf::from("../shared/data"), PathBuf::from)
 }
 
-/// [`data_dir`] if it exists, else why not (tests print it and skip).
-pub fn existing_data_dir() -> Result<PathBuf, String> {
-    let dir = data_dir();
-    if dir.is_dir() {
-        Ok(dir)
-    } else {
-        Err(format!(
-            "skipping: no shared data at {} (set INBETWEEN_DATA to the data folder)",
-            dir.display()
-        ))
-    }
-}
-
 impl LoadArgs {
     /// The options for `io::load_motion`.
-    pub fn to_options(&self) -> anyhow::Result<crate::io::LoadOptions> {
+    pub fn to_options(&self) -> anyhow::Result<inbetween_io::LoadOptions> {
         let metres_per_unit = match &self.units {
             None => None,
-            Some(u) => Some(crate::core::skeleton::parse_units(u).ok_or_else(|| {
+            Some(u) => Some(inbetween_core::skeleton::parse_units(u).ok_or_else(|| {
                 anyhow::anyhow!("--units {u}: expected m, cm, mm, in, cmu or metres per unit")
             })?),
         };
@@ -109,43 +102,14 @@ impl LoadArgs {
         {
             anyhow::bail!("--fps {fps}: expected a positive frame rate");
         }
-        Ok(crate::io::LoadOptions {
+        Ok(inbetween_io::LoadOptions {
             metres_per_unit,
             fps: self.fps,
         })
     }
 }
 
-/// Every `.bvh`, `.glb` and `.gltf` file in the given files and folders (recursively), sorted.
-pub fn motion_files(inputs: &[PathBuf]) -> anyhow::Result<Vec<PathBuf>> {
-    fn walk(dir: &std::path::Path, out: &mut Vec<PathBuf>) -> std::io::Result<()> {
-        for entry in std::fs::read_dir(dir)? {
-            let path = entry?.path();
-            if path.is_dir() {
-                walk(&path, out)?;
-            } else if crate::io::Format::of(&path).is_some() {
-                out.push(path);
-            }
-        }
-        Ok(())
-    }
-    let mut files = Vec::new();
-    for input in inputs {
-        if input.is_dir() {
-            walk(input, &mut files).map_err(|e| anyhow::anyhow!("{}: {e}", input.display()))?;
-        } else if input.is_file() {
-            files.push(input.clone());
-        } else {
-            anyhow::bail!("{}: no such file or folder", input.display());
-        }
-    }
-    files.sort();
-    files.dedup();
-    if files.is_empty() {
-        anyhow::bail!("no .bvh, .glb or .gltf files in {inputs:?}");
-    }
-    Ok(files)
-}
+pub use inbetween_io::motion_files;
 
 /// A progress bar on stderr (hidden when stderr is not a terminal).
 #[must_use]
@@ -158,11 +122,4 @@ pub fn progress_bar(len: u64, what: &str) -> indicatif::ProgressBar {
     );
     bar.set_message(what.to_string());
     bar
-}
-
-/// A frame rate for people: `120` rather than `120.000046`, `29.97` kept.
-#[must_use]
-pub fn fmt_fps(fps: f32) -> String {
-    let text = format!("{fps:.3}");
-    text.trim_end_matches('0').trim_end_matches('.').to_string()
 }

@@ -7,8 +7,8 @@ use std::time::Instant;
 use clap::Args;
 
 use super::LoadArgs;
-use crate::io::{load_motion, save_motion};
-use crate::learn::{RetargetOptions, Retargeter};
+use inbetween_io::{load_motion, save_motion};
+use inbetween_learn::{RetargetOptions, Retargeter};
 
 #[derive(Debug, Args)]
 pub struct RetargetArgs {
@@ -49,7 +49,7 @@ pub struct RetargetArgs {
 
 pub fn run(args: &RetargetArgs) -> anyhow::Result<()> {
     let retargeter = Retargeter::load(&args.model)?;
-    let motion = load_motion(&args.input, &args.load.to_options()?)?;
+    let motion = super::input::load_any(&args.input, &args.load.to_options()?)?;
     let named = motion.selected_clip(args.load.animation.as_deref())?;
     let started = Instant::now();
     anyhow::ensure!(
@@ -64,7 +64,7 @@ pub fn run(args: &RetargetArgs) -> anyhow::Result<()> {
     };
     let (clip, terms) = if args.naive {
         let target = &retargeter.target.skeleton;
-        let copy = crate::learn::compare::naive_retarget(&motion.skeleton, &named.clip, target);
+        let copy = inbetween_learn::compare::naive_retarget(&motion.skeleton, &named.clip, target);
         (copy.resampled(30.0), None)
     } else {
         retargeter.retarget_with(&motion.skeleton, &named.clip, &options)?
@@ -116,14 +116,14 @@ pub fn run(args: &RetargetArgs) -> anyhow::Result<()> {
 
 fn compare(
     retargeter: &Retargeter,
-    source: &crate::io::Motion,
-    source_clip: &crate::core::Clip,
-    retargeted: &crate::core::Clip,
+    source: &inbetween_io::Motion,
+    source_clip: &inbetween_core::Clip,
+    retargeted: &inbetween_core::Clip,
     real_path: &std::path::Path,
     skip: usize,
 ) -> anyhow::Result<()> {
-    use crate::learn::compare::{effector_tracks, naive_matches, naive_retarget, track_errors};
-    let real = load_motion(real_path, &crate::io::LoadOptions::default())?;
+    use inbetween_learn::compare::{effector_tracks, naive_matches, naive_retarget, track_errors};
+    let real = load_motion(real_path, &inbetween_io::LoadOptions::default())?;
     let target = &retargeter.target;
     anyhow::ensure!(
         real.skeleton.len() == target.skeleton.len(),
@@ -149,7 +149,7 @@ fn compare(
     let on_target = |clip| effector_tracks(&target.skeleton, &target.anatomy, clip);
     // The source's own head, hands and feet: what matching the point cloud aims at, so its
     // distance to the real clip is about as close as a retarget by positions can come.
-    let source_anatomy = crate::core::Anatomy::analyse(&source.skeleton)?;
+    let source_anatomy = inbetween_core::Anatomy::analyse(&source.skeleton)?;
     let rows = [
         ("decoder", on_target(retargeted)),
         ("naive", on_target(&naive)),

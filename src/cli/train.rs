@@ -4,27 +4,28 @@
 //! progress bar, append every loss term to `OUT/log.csv`, checkpoint every few minutes and on
 //! Ctrl-C, and continue with `--resume`.
 
-use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
 use clap::{Args, Subcommand};
 
 use super::LoadArgs;
-use crate::core::kinematics::fk_clip;
-use crate::io::{Motion, load_motion};
-use crate::learn::stage2::store::BLEND_WORK_DIR;
-use crate::learn::stage2::train::{
+use inbetween_core::kinematics::fk_clip;
+use inbetween_core::skeleton::SkeletonRecord;
+use inbetween_io::{Motion, load_motion};
+use inbetween_learn::checkpoint::{META_FILE, RunMeta};
+use inbetween_learn::run_loop::{Progress, RunLoop, RunSettings, StepReport};
+use inbetween_learn::stage2::store::BLEND_WORK_DIR;
+use inbetween_learn::stage2::train::{
     META_FORMAT as STAGE2_FORMAT, Stage2Batch, Stage2Meta, Stage2Trainer, TargetMotionSet,
 };
-use crate::learn::stage2::{BaseCurve, InbetweenConfig, KeyCount, MEMBERS_DIR};
-use crate::learn::train::{
-    Batch, LOG_FILE, META_FORMAT, ModelMeta, SkeletonRecord, SourceSet, Target, Trainer, batch_rng,
+use inbetween_learn::stage2::{BaseCurve, InbetweenConfig, KeyCount, MEMBERS_DIR};
+use inbetween_learn::train::{
+    Batch, META_FORMAT, ModelMeta, SourceSet, Target, Trainer, batch_rng,
 };
-use crate::learn::{DecoderConfig, PointEncoder, Retargeter};
+use inbetween_learn::{DecoderConfig, PointEncoder, Retargeter};
 
 #[derive(Debug, Args)]
 pub struct TrainArgs {
@@ -151,8 +152,10 @@ pub struct AllArgs {
     /// Stage-I preset.
     #[arg(long, default_value = "cpu")]
     pub preset1: String,
-    /// Stage-II preset.
-    #[arg(long, default_value = "cpu")]
+    /// Stage-II preset. The default, `cpu-delta`, is the recipe the editor's Adapt runs: a
+    /// residual model, so `train all` adds the blend-base member (`cpu` is the faithful preset of
+    /// the paper, which loses to LERP at these sizes).
+    #[arg(long, default_value = "cpu-delta")]
     pub preset2: String,
     #[arg(long, default_value_t = 2500)]
     pub steps1: usize,
@@ -197,15 +200,12 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
     }
 }
 
-/// The skeleton of a target file, or of the bundled default character for `default`.
+/// The skeleton of a target: a motion file, a project, or `default` (the bundled character).
 pub fn target_skeleton(
     path: &Path,
-    opts: &crate::io::LoadOptions,
-) -> anyhow::Result<crate::core::Skeleton> {
-    if path.as_os_str() == "default" && !path.exists() {
-        return Ok(crate::editor::character::default_character()?.skeleton);
-    }
-    Ok(load_motion(path, opts)?.skeleton)
+    opts: &inbetween_io::LoadOptions,
+) -> anyhow::Result<inbetween_core::Skeleton> {
+    Ok(super::input::load_any(path, opts)?.skeleton)
 }
 
 /// Every readable source file (each with its own units and frame rate); unreadable ones are
@@ -217,7 +217,7 @@ fn load_sources(paths: &[PathBuf]) -> anyhow::Result<(Vec<Motion>, usize)> {
     let mut skipped = 0;
     for file in &files {
         bar.inc(1);
-        match load_motion(file, &crate::io::LoadOptions::default()) {
+        match load_motion(file, &inbetween_io::LoadOptions::default()) {
             Ok(m) => out.push(m),
             Err(e) => {
                 bar.println(format!("skipping {}: {e}", file.display()));
@@ -229,64 +229,27 @@ fn load_sources(paths: &[PathBuf]) -> anyhow::Result<(Vec<Motion>, usize)> {
     Ok((out, skipped))
 }
 
-/// One training run's loop: progress bar, CSV log, checkpoints, Ctrl-C.
-struct RunLoop<'a> {
-    run: &'a RunArgs,
-    label: &'static str,
-    stop: &'a AtomicBool,
-    log: std::fs::File,
-    /// Seconds trained before this run (from the checkpoint).
-    earlier_secs: f64,
+impl RunArgs {
+    /// The settings of the training loop.
+    fn settings(&self) -> RunSettings {
+        RunSettings {
+            steps: self.steps,
+            out: self.out.clone(),
+            resume: self.resume,
+            seed: self.seed,
+            checkpoint_minutes: self.checkpoint_minutes,
+            max_run_steps: self.max_run_steps,
+            stop_file: self.stop_file.clone(),
+        }
+    }
 }
 
-impl<'a> RunLoop<'a> {
-    fn open(
-        run: &'a RunArgs,
-        label: &'static str,
-        header: &str,
-        meta_file: &str,
-        stop: &'a AtomicBool,
-        earlier_secs: f64,
-    ) -> anyhow::Result<Self> {
-        if !run.resume && run.out.join(meta_file).exists() {
-            anyhow::bail!(
-                "{} already holds a model: pass --resume, or another --out",
-                run.out.display()
-            );
-        }
-        std::fs::create_dir_all(&run.out).with_context(|| run.out.display().to_string())?;
-        let log_path = run.out.join(LOG_FILE);
-        let new_log = !log_path.exists() || !run.resume;
-        let mut log = std::fs::OpenOptions::new()
-            .create(true)
-            .append(run.resume)
-            .write(true)
-            .truncate(!run.resume)
-            .open(&log_path)
-            .with_context(|| log_path.display().to_string())?;
-        if new_log {
-            writeln!(log, "{header}")?;
-        }
-        Ok(Self {
-            run,
-            label,
-            stop,
-            log,
-            earlier_secs,
-        })
-    }
+/// The training loop's progress as a bar on stderr.
+struct Bar(indicatif::ProgressBar);
 
-    /// Steps from `start` to `run.steps`. `step(step)` trains once and returns the total loss,
-    /// the CSV fields after `step,` and before `,secs`, and the progress message;
-    /// `save(step, secs, last_loss)` writes a checkpoint.
-    fn run(
-        mut self,
-        start: usize,
-        mut step: impl FnMut(usize) -> anyhow::Result<(f32, String, String)>,
-        mut save: impl FnMut(usize, f64, Option<f32>) -> anyhow::Result<()>,
-    ) -> anyhow::Result<usize> {
-        let total = self.run.steps;
-        let bar = super::progress_bar(total as u64, self.label);
+impl Bar {
+    fn new(label: &'static str, total: usize) -> Self {
+        let bar = super::progress_bar(total as u64, label);
         bar.set_style(
             indicatif::ProgressStyle::with_template(
                 "{prefix} {spinner} [{bar:25}] {pos}/{len} {elapsed}<{eta} {msg}",
@@ -294,57 +257,54 @@ impl<'a> RunLoop<'a> {
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
             .progress_chars("=> "),
         );
-        bar.set_prefix(self.label);
-        bar.set_position(start as u64);
-        let started = Instant::now();
-        let mut last_checkpoint = Instant::now();
-        let (mut last, mut run_steps, mut rate, mut current) = (None, 0, 0.0_f64, start);
-        let stop_file = self.run.stop_file.clone();
-        let stopped =
-            || self.stop.load(Ordering::SeqCst) || stop_file.as_ref().is_some_and(|f| f.exists());
-        while current < total && !stopped() {
-            if self.run.max_run_steps.is_some_and(|m| run_steps >= m) {
-                break;
-            }
-            let t0 = Instant::now();
-            let (loss, fields, message) = step(current)?;
-            let dt = t0.elapsed().as_secs_f64();
-            rate = if run_steps == 0 {
-                1.0 / dt
-            } else {
-                0.9 * rate + 0.1 / dt
-            };
-            run_steps += 1;
-            current += 1;
-            last = Some(loss);
-            let secs = self.earlier_secs + started.elapsed().as_secs_f64();
-            writeln!(self.log, "{current},{fields},{secs:.1}")?;
-            bar.set_position(current as u64);
-            bar.set_message(format!("{message} {rate:.2} steps/s"));
-            anyhow::ensure!(loss.is_finite(), "the loss became {loss} at step {current}");
-            if last_checkpoint.elapsed()
-                > Duration::from_secs_f64(self.run.checkpoint_minutes * 60.0)
-            {
-                self.log.flush()?;
-                save(current, secs, last)?;
-                last_checkpoint = Instant::now();
-            }
-        }
-        bar.finish_and_clear();
-        self.log.flush()?;
-        let secs = self.earlier_secs + started.elapsed().as_secs_f64();
-        save(current, secs, last)?;
-        #[allow(clippy::cast_precision_loss)]
-        let per_step = started.elapsed().as_secs_f64() / run_steps.max(1) as f64;
-        eprintln!(
-            "{}: {} at step {current}/{total} ({:.1} s this run, {per_step:.3} s/step); last loss {last:?}; saved {}",
-            self.label,
-            if stopped() { "stopped" } else { "done" },
-            started.elapsed().as_secs_f64(),
-            self.run.out.display()
-        );
-        Ok(current)
+        bar.set_prefix(label);
+        Self(bar)
     }
+}
+
+impl Progress for Bar {
+    fn update(&mut self, step: usize, _: usize, message: &str) {
+        self.0.set_position(step as u64);
+        self.0.set_message(message.to_string());
+    }
+
+    fn finish(&mut self) {
+        self.0.finish_and_clear();
+    }
+}
+
+/// Runs one stage's loop with a progress bar and reports how it ended.
+fn train_loop<E>(
+    run: &RunArgs,
+    label: &'static str,
+    terms: &[&str],
+    stop: &AtomicBool,
+    earlier_secs: f64,
+    start: usize,
+    step: impl FnMut(usize) -> Result<StepReport, E>,
+    save: impl FnMut(usize, f64, Option<f32>) -> Result<(), E>,
+) -> anyhow::Result<()>
+where
+    E: Into<Box<dyn std::error::Error + Send + Sync>>,
+{
+    let settings = run.settings();
+    let summary = RunLoop::open(&settings, terms, stop, earlier_secs)?.run(
+        start,
+        &mut Bar::new(label, run.steps),
+        step,
+        save,
+    )?;
+    eprintln!(
+        "{label}: {} at step {}/{} ({:.1} s this run, {:.3} s/step); last loss {:?}; saved {}",
+        if summary.stopped { "stopped" } else { "done" },
+        summary.step,
+        run.steps,
+        summary.secs,
+        summary.secs_per_step,
+        summary.last_loss,
+        run.out.display()
+    );
+    Ok(())
 }
 
 fn stage1(args: &Stage1Args, stop: &AtomicBool) -> anyhow::Result<()> {
@@ -408,8 +368,8 @@ fn stage1(args: &Stage1Args, stop: &AtomicBool) -> anyhow::Result<()> {
     let mut earlier_secs = 0.0;
     if run.resume {
         let meta = trainer.resume(&run.out)?;
-        earlier_secs = meta.train_secs;
-        eprintln!("resuming {} at step {}", run.out.display(), meta.step);
+        earlier_secs = meta.run.train_secs;
+        eprintln!("resuming {} at step {}", run.out.display(), meta.run.step);
     }
     let mut overrides = Vec::new();
     if let Some(w) = args.end_effector_weight {
@@ -431,36 +391,41 @@ fn stage1(args: &Stage1Args, stop: &AtomicBool) -> anyhow::Result<()> {
             trainer.config.preset.push_str(&suffix);
         }
     }
-    let run_loop = RunLoop::open(
-        run,
-        "stage I",
-        "step,lr,total,global,normalised,velocity,quat_norm,end_effector,secs",
-        crate::learn::train::META_FILE,
-        stop,
-        earlier_secs,
-    )?;
     let meta_for = |trainer: &Trainer, secs: f64, last: Option<f32>| ModelMeta {
-        format: META_FORMAT.into(),
         config: trainer.config.clone(),
-        target_fingerprint: target.skeleton.fingerprint(),
-        target_skeleton: SkeletonRecord::of(&target.skeleton),
         target_file: args.target.display().to_string(),
-        sources: args
-            .source
-            .iter()
-            .map(|p| p.display().to_string())
-            .collect(),
-        source_clips: set.clips.len(),
-        source_frames: set.frames(),
-        step: trainer.step,
-        total_steps: run.steps,
-        seed: run.seed,
-        train_secs: secs,
-        last_loss: last,
+        run: RunMeta {
+            format: META_FORMAT.into(),
+            target_fingerprint: target.skeleton.fingerprint(),
+            target_skeleton: SkeletonRecord::of(&target.skeleton),
+            sources: args
+                .source
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect(),
+            source_clips: set.clips.len(),
+            source_frames: set.frames(),
+            step: trainer.step,
+            total_steps: run.steps,
+            seed: run.seed,
+            train_secs: secs,
+            last_loss: last,
+        },
     };
     let start = trainer.step;
     let trainer = std::cell::RefCell::new(trainer);
-    run_loop.run(
+    train_loop(
+        run,
+        "stage I",
+        &[
+            "global",
+            "normalised",
+            "velocity",
+            "quat_norm",
+            "end_effector",
+        ],
+        stop,
+        earlier_secs,
         start,
         |step| {
             let mut trainer = trainer.borrow_mut();
@@ -472,24 +437,27 @@ fn stage1(args: &Stage1Args, stop: &AtomicBool) -> anyhow::Result<()> {
             );
             let lr = trainer.config.learning_rate_at(step, run.steps);
             let t = trainer.train_step(&batch);
-            Ok((
-                t.total,
-                format!(
-                    "{lr:.3e},{},{},{},{},{},{}",
-                    t.total, t.global, t.normalised, t.velocity, t.quat_norm, t.end_effector
-                ),
-                format!(
+            Ok::<_, anyhow::Error>(StepReport {
+                lr,
+                total: t.total,
+                terms: vec![
+                    t.global,
+                    t.normalised,
+                    t.velocity,
+                    t.quat_norm,
+                    t.end_effector,
+                ],
+                message: format!(
                     "loss {:.4} (glob {:.4} norm {:.3} vel {:.4} q {:.4})",
                     t.total, t.global, t.normalised, t.velocity, t.quat_norm
                 ),
-            ))
+            })
         },
         |_, secs, last| {
             let trainer = trainer.borrow();
             Ok(trainer.save(&run.out, &meta_for(&trainer, secs, last))?)
         },
-    )?;
-    Ok(())
+    )
 }
 
 fn stage2(args: &Stage2Args, stop: &AtomicBool) -> anyhow::Result<()> {
@@ -582,7 +550,7 @@ fn stage2(args: &Stage2Args, stop: &AtomicBool) -> anyhow::Result<()> {
     bar.finish_and_clear();
     drop(motions);
     if args.mirror {
-        let partners = crate::core::mirror::mirror_partners(&target.skeleton)
+        let partners = inbetween_core::mirror::mirror_partners(&target.skeleton)
             .context("--mirror needs a left/right symmetric target skeleton")?;
         let mirrored: Vec<_> = set
             .clips
@@ -590,7 +558,7 @@ fn stage2(args: &Stage2Args, stop: &AtomicBool) -> anyhow::Result<()> {
             .map(|(name, g)| {
                 (
                     format!("{name} (mirrored)"),
-                    crate::core::mirror::mirror_motion(g, &partners),
+                    inbetween_core::mirror::mirror_motion(g, &partners),
                 )
             })
             .collect();
@@ -617,40 +585,39 @@ fn stage2(args: &Stage2Args, stop: &AtomicBool) -> anyhow::Result<()> {
     let mut earlier_secs = 0.0;
     if run.resume {
         let meta = trainer.resume(&run.out)?;
-        earlier_secs = meta.train_secs;
-        eprintln!("resuming {} at step {}", run.out.display(), meta.step);
+        earlier_secs = meta.run.train_secs;
+        eprintln!("resuming {} at step {}", run.out.display(), meta.run.step);
     }
-    let run_loop = RunLoop::open(
-        run,
-        "stage II",
-        "step,lr,total,main,fk_pos,fk_rot,secs",
-        crate::learn::stage2::train::META_FILE,
-        stop,
-        earlier_secs,
-    )?;
     let meta_for = |trainer: &Stage2Trainer, secs: f64, last: Option<f32>| Stage2Meta {
-        format: STAGE2_FORMAT.into(),
         config: trainer.config.clone(),
-        target_fingerprint: target.skeleton.fingerprint(),
         target_topology: target.skeleton.topology_fingerprint(),
-        target_skeleton: SkeletonRecord::of(&target.skeleton),
         stage1: args.stage1.display().to_string(),
-        sources: args
-            .source
-            .iter()
-            .map(|p| p.display().to_string())
-            .collect(),
-        source_clips: set.clips.len(),
-        source_frames: set.frames(),
-        step: trainer.step,
-        total_steps: run.steps,
-        seed: run.seed,
-        train_secs: secs,
-        last_loss: last,
+        run: RunMeta {
+            format: STAGE2_FORMAT.into(),
+            target_fingerprint: target.skeleton.fingerprint(),
+            target_skeleton: SkeletonRecord::of(&target.skeleton),
+            sources: args
+                .source
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect(),
+            source_clips: set.clips.len(),
+            source_frames: set.frames(),
+            step: trainer.step,
+            total_steps: run.steps,
+            seed: run.seed,
+            train_secs: secs,
+            last_loss: last,
+        },
     };
     let start = trainer.step;
     let trainer = std::cell::RefCell::new(trainer);
-    run_loop.run(
+    train_loop(
+        run,
+        "stage II",
+        &["main", "fk_pos", "fk_rot"],
+        stop,
+        earlier_secs,
         start,
         |step| {
             let mut trainer = trainer.borrow_mut();
@@ -662,28 +629,28 @@ fn stage2(args: &Stage2Args, stop: &AtomicBool) -> anyhow::Result<()> {
             )?;
             let lr = trainer.config.learning_rate_at(step, run.steps);
             let t = trainer.train_step(&batch);
-            Ok((
-                t.total,
-                format!("{lr:.3e},{},{},{},{}", t.total, t.main, t.fk_pos, t.fk_rot),
-                format!(
+            Ok::<_, anyhow::Error>(StepReport {
+                lr,
+                total: t.total,
+                terms: vec![t.main, t.fk_pos, t.fk_rot],
+                message: format!(
                     "loss {:.4} (L1 {:.4} fk pos {:.4} rot {:.4})",
                     t.total, t.main, t.fk_pos, t.fk_rot
                 ),
-            ))
+            })
         },
         |_, secs, last| {
             let trainer = trainer.borrow();
             Ok(trainer.save(&run.out, &meta_for(&trainer, secs, last))?)
         },
-    )?;
-    Ok(())
+    )
 }
 
 fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
     let dir1 = args.out.join("stage1");
     let dir2 = args.out.join("stage2");
     let finished = |dir: &Path, steps: usize| -> bool {
-        let path = dir.join("model.json");
+        let path = dir.join(META_FILE);
         std::fs::read_to_string(path)
             .ok()
             .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
@@ -693,7 +660,7 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
     let run_args = |out: PathBuf, steps: usize| RunArgs {
         steps,
         out: out.clone(),
-        resume: args.resume && out.join("model.json").exists(),
+        resume: args.resume && out.join(META_FILE).exists(),
         seed: args.seed,
         checkpoint_minutes: 5.0,
         max_run_steps: None,
@@ -723,7 +690,7 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
     // The stage-I model knows the target skeleton (also when it is `default`).
     let mirror = !args.no_augment && {
         let target = Retargeter::load(&dir1)?.target.skeleton;
-        let symmetric = crate::core::mirror::mirror_partners(&target).is_ok();
+        let symmetric = inbetween_core::mirror::mirror_partners(&target).is_ok();
         if !symmetric {
             eprintln!(
                 "the target is not left/right symmetric: stage II trains without mirrored clips"

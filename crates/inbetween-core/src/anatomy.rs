@@ -1,0 +1,816 @@
+//! Skeleton preparation for sampling and learning (METHOD §1): the spine chain, body groups,
+//! left/right pairs, end effectors, bone tails, and which joints are valid.
+
+use glam::Vec3;
+use thiserror::Error;
+
+use super::Skeleton;
+use super::kinematics::rest_positions;
+use super::math::EPS_LEN;
+
+/// Length of the tails of hands and feet after preparation (METHOD §1).
+pub const END_EFFECTOR_TAIL_M: f32 = 0.1;
+/// Length given to a leaf bone whose tip no file tells (glTF leaves).
+pub const MADE_UP_TAIL_M: f32 = 0.1;
+
+/// The five body groups of METHOD §1, in one-hot order.
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
+pub enum BodyGroup {
+    SpineHead = 0,
+    LeftArm = 1,
+    RightArm = 2,
+    LeftLeg = 3,
+    RightLeg = 4,
+}
+
+impl BodyGroup {
+    pub const ALL: [Self; 5] = [
+        Self::SpineHead,
+        Self::LeftArm,
+        Self::RightArm,
+        Self::LeftLeg,
+        Self::RightLeg,
+    ];
+    pub const COUNT: usize = 5;
+
+    #[must_use]
+    pub fn index(self) -> usize {
+        self as usize
+    }
+}
+
+/// The two hands and two feet (toes where the skeleton has them).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct EndEffectors {
+    pub left_hand: usize,
+    pub right_hand: usize,
+    pub left_foot: usize,
+    pub right_foot: usize,
+    /// The ankles: the foot effector, or the joint a toe effector hangs from. The same place
+    /// on skeletons with and without toes (CMU MotionBuilder and Bandai end their legs in toes,
+    /// the Daz-friendly CMU skeleton in the foot), so landmarks that compare across skeletons.
+    pub left_ankle: usize,
+    pub right_ankle: usize,
+}
+
+impl EndEffectors {
+    #[must_use]
+    pub fn all(&self) -> [usize; 4] {
+        [
+            self.left_hand,
+            self.right_hand,
+            self.left_foot,
+            self.right_foot,
+        ]
+    }
+
+    /// Hands and ankles: the landmarks to compare between two skeletons.
+    #[must_use]
+    pub fn landmarks(&self) -> [usize; 4] {
+        [
+            self.left_hand,
+            self.right_hand,
+            self.left_ankle,
+            self.right_ankle,
+        ]
+    }
+}
+
+/// Why a skeleton could not be read as a human body.
+#[derive(Debug, Error, PartialEq)]
+pub enum AnatomyError {
+    #[error("could not find {what}: {why}")]
+    NotHuman { what: &'static str, why: String },
+}
+
+/// A skeleton prepared as METHOD §1 describes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Anatomy {
+    /// Body group of each joint; `None` for helper joints outside the body (e.g. a ground-level
+    /// reference root above the pelvis, IK targets).
+    pub group: Vec<Option<BodyGroup>>,
+    /// Symmetric (left, right) joint pairs.
+    pub pairs: Vec<(usize, usize)>,
+    pub end_effectors: EndEffectors,
+    /// Root-to-head chain of joints.
+    pub spine_chain: Vec<usize>,
+    pub pelvis: usize,
+    pub head: usize,
+    /// Prepared offsets `H_n` (zero below the end effectors), metres.
+    pub offsets: Vec<Vec3>,
+    /// Prepared tails `T_n` in each joint's frame (end effectors rescaled to 0.1 m, zero below
+    /// them and for helpers), metres.
+    pub tails: Vec<Vec3>,
+    /// Joints with `|T_n| > 1e-6`: the ones sampled and predicted.
+    pub valid: Vec<bool>,
+    /// Things a user should know about the result (guesses, fallbacks).
+    pub warnings: Vec<String>,
+}
+
+impl Anatomy {
+    /// Prepares a skeleton: finds the spine chain (root to head), the limbs that branch off it,
+    /// their end effectors, and from those the groups, pairs, tails and valid joints.
+    pub fn analyse(skeleton: &Skeleton) -> Result<Self, AnatomyError> {
+        let n = skeleton.len();
+        let rest_pos = rest_positions(skeleton);
+        let sides: Vec<Option<Side>> = skeleton.joints().iter().map(|j| side_of(&j.name)).collect();
+        let mut warnings = Vec::new();
+
+        let spine_chain = spine_chain(skeleton, &sides, &rest_pos, &mut warnings);
+        let head = *spine_chain.last().unwrap_or(&0);
+        let on_chain = membership(n, &spine_chain);
+
+        // Limb branches: children of chain joints that are not on the chain, have children of
+        // their own (eyes and IK targets are single joints) and have a side.
+        let mut levels: Vec<(usize, Vec<(usize, Side)>)> = Vec::new();
+        for &c in &spine_chain {
+            let mut limbs = Vec::new();
+            for &child in skeleton.children(c) {
+                if on_chain[child] || skeleton.children(child).is_empty() {
+                    continue;
+                }
+                if let Some(side) = branch_side(skeleton, child, &sides, &rest_pos, c) {
+                    limbs.push((child, side));
+                }
+            }
+            if limbs.iter().any(|l| l.1 == Side::Left) && limbs.iter().any(|l| l.1 == Side::Right) {
+                levels.push((c, limbs));
+            }
+        }
+        let Some((pelvis, leg_branches)) = levels.first().cloned() else {
+            return Err(AnatomyError::NotHuman {
+                what: "the legs",
+                why: format!(
+                    "no joint on the spine chain ({}) has a left and a right limb below it",
+                    chain_names(skeleton, &spine_chain)
+                ),
+            });
+        };
+        let Some((_, arm_branches)) = levels.get(1).cloned() else {
+            return Err(AnatomyError::NotHuman {
+                what: "the arms",
+                why: format!(
+                    "only one joint on the spine chain ({}) has a left and a right limb below it",
+                    chain_names(skeleton, &spine_chain)
+                ),
+            });
+        };
+        let pick = |branches: &[(usize, Side)], side: Side| -> usize {
+            // The largest branch of that side: a tail or a prop joint loses against a limb.
+            branches
+                .iter()
+                .filter(|b| b.1 == side)
+                .max_by_key(|b| (subtree(skeleton, b.0).len(), std::cmp::Reverse(b.0)))
+                .map_or(0, |b| b.0)
+        };
+        let limb_roots = [
+            (BodyGroup::LeftArm, pick(&arm_branches, Side::Left)),
+            (BodyGroup::RightArm, pick(&arm_branches, Side::Right)),
+            (BodyGroup::LeftLeg, pick(&leg_branches, Side::Left)),
+            (BodyGroup::RightLeg, pick(&leg_branches, Side::Right)),
+        ];
+
+        // Groups: helpers above the pelvis (and what hangs off them) are outside the body;
+        // the rest is spine+head unless it lies in a limb.
+        let mut group: Vec<Option<BodyGroup>> = (0..n)
+            .map(|j| {
+                let under_pelvis = skeleton.is_ancestor_or_self(pelvis, j);
+                under_pelvis.then_some(BodyGroup::SpineHead)
+            })
+            .collect();
+        for &(g, root) in &limb_roots {
+            for j in subtree(skeleton, root) {
+                group[j] = Some(g);
+            }
+        }
+        let helpers: Vec<&str> = (0..n)
+            .filter(|&j| group[j].is_none())
+            .map(|j| skeleton.joint(j).name.as_str())
+            .collect();
+        if !helpers.is_empty() {
+            warnings.push(format!(
+                "outside the body (not sampled): {}",
+                helpers.join(", ")
+            ));
+        }
+
+        let find_effector =
+            |root: usize, words: &[&[&str]], what: &str, warnings: &mut Vec<String>| -> usize {
+                let chain = main_chain(skeleton, root);
+                for group_words in words {
+                    if let Some(&j) = chain
+                        .iter()
+                        .find(|&&j| has_any_word(&skeleton.joint(j).name, group_words))
+                    {
+                        return j;
+                    }
+                }
+                // No name says it: the first joint where the chain fans out (fingers), else its end.
+                let j = chain
+                    .iter()
+                    .copied()
+                    .find(|&j| skeleton.children(j).len() >= 2)
+                    .unwrap_or(*chain.last().unwrap_or(&root));
+                warnings.push(format!(
+                    "no joint named like a {what}: using `{}`",
+                    skeleton.joint(j).name
+                ));
+                j
+            };
+        let hand_words: &[&[&str]] = &[&["hand", "wrist", "palm"]];
+        let foot_words: &[&[&str]] = &[&["toe", "toes", "toebase"], &["foot", "ankle"]];
+        let left_foot = find_effector(limb_roots[2].1, foot_words, "foot or toe", &mut warnings);
+        let right_foot = find_effector(limb_roots[3].1, foot_words, "foot or toe", &mut warnings);
+        let ankle = |foot: usize| match skeleton.parent(foot) {
+            Some(p)
+                if has_any_word(&skeleton.joint(foot).name, foot_words[0])
+                    && group[p] == group[foot] =>
+            {
+                p
+            }
+            _ => foot,
+        };
+        let end_effectors = EndEffectors {
+            left_hand: find_effector(limb_roots[0].1, hand_words, "hand", &mut warnings),
+            right_hand: find_effector(limb_roots[1].1, hand_words, "hand", &mut warnings),
+            left_foot,
+            right_foot,
+            left_ankle: ankle(left_foot),
+            right_ankle: ankle(right_foot),
+        };
+
+        let mut below_effector = vec![false; n];
+        for e in end_effectors.all() {
+            for j in subtree(skeleton, e).into_iter().skip(1) {
+                below_effector[j] = true;
+            }
+        }
+        // Rigs whose palm is one of several children of the forearm (RobotExpressive) carry
+        // the other fingers beside the hand, not below it: they are hand too.
+        for e in [end_effectors.left_hand, end_effectors.right_hand] {
+            let Some(p) = skeleton.parent(e) else {
+                continue;
+            };
+            for &sibling in skeleton.children(p) {
+                if sibling != e && has_any_word(&skeleton.joint(sibling).name, HAND_PART_WORDS) {
+                    for j in subtree(skeleton, sibling) {
+                        below_effector[j] = true;
+                    }
+                }
+            }
+        }
+
+        let mut offsets: Vec<Vec3> = skeleton.offsets().collect();
+        let mut tails = vec![Vec3::ZERO; n];
+        for j in 0..n {
+            if group[j].is_none() || below_effector[j] {
+                continue;
+            }
+            tails[j] = raw_tail(skeleton, j, &on_chain, &spine_chain, end_effectors);
+        }
+        for e in end_effectors.all() {
+            let dir = tails[e]
+                .try_normalize()
+                .unwrap_or_else(|| parent_direction(skeleton, e));
+            tails[e] = dir * END_EFFECTOR_TAIL_M;
+        }
+        for j in 0..n {
+            if below_effector[j] {
+                offsets[j] = Vec3::ZERO;
+                tails[j] = Vec3::ZERO;
+            }
+        }
+        let valid: Vec<bool> = tails.iter().map(|t| t.length() > EPS_LEN).collect();
+        let pairs = symmetric_pairs(skeleton, &sides, &group, &limb_roots, &valid);
+
+        Ok(Self {
+            group,
+            pairs,
+            end_effectors,
+            spine_chain,
+            pelvis,
+            head,
+            offsets,
+            tails,
+            valid,
+            warnings,
+        })
+    }
+
+    /// Bone length `|T_n|` of a joint.
+    #[must_use]
+    pub fn bone_length(&self, joint: usize) -> f32 {
+        self.tails[joint].length()
+    }
+
+    /// Indices of valid joints, in skeleton order.
+    #[must_use]
+    pub fn valid_joints(&self) -> Vec<usize> {
+        (0..self.valid.len()).filter(|&j| self.valid[j]).collect()
+    }
+
+    /// Number of valid joints per body group.
+    #[must_use]
+    pub fn group_counts(&self) -> [usize; BodyGroup::COUNT] {
+        let mut counts = [0; BodyGroup::COUNT];
+        for (j, g) in self.group.iter().enumerate() {
+            if let (Some(g), true) = (g, self.valid[j]) {
+                counts[g.index()] += 1;
+            }
+        }
+        counts
+    }
+}
+
+/// Which side of the body a name (or a position) says.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Side {
+    Left,
+    Right,
+}
+
+/// Body-part words that may follow a one-letter side prefix in all-lowercase names (`lfemur`).
+const PART_WORDS: &[&str] = &[
+    "hip", "femur", "tibia", "foot", "toe", "clavicle", "humerus", "radius", "wrist", "hand",
+    "finger", "thumb", "shoulder", "arm", "leg", "knee", "ankle", "elbow", "collar", "shldr",
+    "thigh", "shin", "buttock", "eye", "ear", "index", "mid", "ring", "pinky", "palm", "upleg",
+    "forearm", "uparm", "calf",
+];
+
+/// Words of joints that belong to a hand (dropped with it).
+const HAND_PART_WORDS: &[&str] = &[
+    "thumb", "index", "middle", "mid", "ring", "pinky", "palm", "finger",
+];
+
+/// Splits a joint name into lowercase words: at separators, lower→upper case changes,
+/// `ABc` → `A`,`Bc`, and letter↔digit changes (`LHipJoint` → l, hip, joint; `Palm2L` → palm, 2, l).
+#[must_use]
+pub fn name_words(name: &str) -> Vec<String> {
+    let chars: Vec<char> = name.chars().collect();
+    let mut words = Vec::new();
+    let mut cur = String::new();
+    for (i, &c) in chars.iter().enumerate() {
+        if !c.is_alphanumeric() {
+            if !cur.is_empty() {
+                words.push(std::mem::take(&mut cur));
+            }
+            continue;
+        }
+        if let Some(&prev) = cur.chars().last().as_ref() {
+            let next_lower = chars.get(i + 1).is_some_and(|n| n.is_lowercase());
+            let boundary = (prev.is_lowercase() && c.is_uppercase())
+                || (prev.is_uppercase() && c.is_uppercase() && next_lower)
+                || (prev.is_ascii_digit() != c.is_ascii_digit());
+            if boundary {
+                words.push(std::mem::take(&mut cur));
+            }
+        }
+        cur.extend(c.to_lowercase());
+    }
+    if !cur.is_empty() {
+        words.push(cur);
+    }
+    words
+}
+
+/// The side a joint name says, if any.
+#[must_use]
+pub fn side_of(name: &str) -> Option<Side> {
+    let words = name_words(name);
+    for w in &words {
+        match w.as_str() {
+            "l" | "left" => return Some(Side::Left),
+            "r" | "right" => return Some(Side::Right),
+            _ if w.starts_with("left") => return Some(Side::Left),
+            _ if w.starts_with("right") => return Some(Side::Right),
+            _ => {}
+        }
+    }
+    // All-lowercase names glue the side to the part: `lhipjoint`, `rtoes`.
+    let first = words.first()?;
+    let side = match first.chars().next()? {
+        'l' => Side::Left,
+        'r' => Side::Right,
+        _ => return None,
+    };
+    let rest = &first[1..];
+    PART_WORDS
+        .iter()
+        .any(|p| rest.starts_with(p))
+        .then_some(side)
+}
+
+/// Whether any word of `name` starts with one of `words` (`LeftToeBase` has `toe`).
+fn has_any_word(name: &str, words: &[&str]) -> bool {
+    let lower = name.to_lowercase();
+    name_words(name).iter().any(|w| words.iter().any(|k| w.starts_with(k)))
+        // Glued lowercase names (`lwrist`, `rtoes`): the part follows the side letter.
+        || words.iter().any(|k| lower.get(1..).is_some_and(|rest| rest.starts_with(k)) && side_of(name).is_some())
+}
+
+fn membership(n: usize, joints: &[usize]) -> Vec<bool> {
+    let mut m = vec![false; n];
+    for &j in joints {
+        m[j] = true;
+    }
+    m
+}
+
+/// A joint and all its descendants, in skeleton order.
+#[must_use]
+pub fn subtree(skeleton: &Skeleton, root: usize) -> Vec<usize> {
+    (root..skeleton.len())
+        .filter(|&j| skeleton.is_ancestor_or_self(root, j))
+        .collect()
+}
+
+/// From `root` down through first children to a leaf: the main chain of a limb.
+fn main_chain(skeleton: &Skeleton, root: usize) -> Vec<usize> {
+    let mut chain = vec![root];
+    let mut cur = root;
+    while let Some(&c) = skeleton.children(cur).first() {
+        chain.push(c);
+        cur = c;
+    }
+    chain
+}
+
+fn chain_names(skeleton: &Skeleton, chain: &[usize]) -> String {
+    chain
+        .iter()
+        .map(|&j| skeleton.joint(j).name.as_str())
+        .collect::<Vec<_>>()
+        .join(" → ")
+}
+
+/// Root-to-head chain: to the joint named "head" if there is one, else down through the child
+/// without a side that carries the most joints.
+fn spine_chain(
+    skeleton: &Skeleton,
+    sides: &[Option<Side>],
+    rest_pos: &[Vec3],
+    warnings: &mut Vec<String>,
+) -> Vec<usize> {
+    let named_head = (0..skeleton.len()).find(|&j| {
+        sides[j].is_none()
+            && name_words(&skeleton.joint(j).name)
+                .iter()
+                .any(|w| w == "head")
+    });
+    if let Some(h) = named_head {
+        let mut chain = vec![h];
+        let mut cur = h;
+        while let Some(p) = skeleton.parent(cur) {
+            chain.push(p);
+            cur = p;
+        }
+        chain.reverse();
+        return chain;
+    }
+    let mut chain = vec![0];
+    let mut cur = 0;
+    loop {
+        // Limbs have a side (by name or by x); the spine continues through the central child.
+        let best = skeleton
+            .children(cur)
+            .iter()
+            .copied()
+            .filter(|&c| branch_side(skeleton, c, sides, rest_pos, cur).is_none())
+            .max_by_key(|&c| (subtree(skeleton, c).len(), std::cmp::Reverse(c)));
+        match best {
+            Some(c) => {
+                chain.push(c);
+                cur = c;
+            }
+            None => break,
+        }
+    }
+    warnings.push(format!(
+        "no joint named `head`: the spine chain ends at `{}`",
+        skeleton.joint(cur).name
+    ));
+    chain
+}
+
+/// The side of a branch: the majority of the sides its names say, else the sign of x of its
+/// joints in the rest pose relative to where it attaches (left is +x).
+fn branch_side(
+    skeleton: &Skeleton,
+    root: usize,
+    sides: &[Option<Side>],
+    rest_pos: &[Vec3],
+    attach: usize,
+) -> Option<Side> {
+    let joints = subtree(skeleton, root);
+    let left = joints
+        .iter()
+        .filter(|&&j| sides[j] == Some(Side::Left))
+        .count();
+    let right = joints
+        .iter()
+        .filter(|&&j| sides[j] == Some(Side::Right))
+        .count();
+    match left.cmp(&right) {
+        std::cmp::Ordering::Greater => return Some(Side::Left),
+        std::cmp::Ordering::Less => return Some(Side::Right),
+        std::cmp::Ordering::Equal => {}
+    }
+    let mean_x = joints
+        .iter()
+        .map(|&j| rest_pos[j].x - rest_pos[attach].x)
+        .sum::<f32>()
+        / joints.len() as f32;
+    if mean_x > 0.01 {
+        Some(Side::Left)
+    } else if mean_x < -0.01 {
+        Some(Side::Right)
+    } else {
+        None
+    }
+}
+
+/// Direction of the bone that ends at `joint`, in `joint`'s own frame.
+fn parent_direction(skeleton: &Skeleton, joint: usize) -> Vec3 {
+    let rest = skeleton.rest_rot_local()[joint];
+    (rest.inverse() * skeleton.joint(joint).offset)
+        .try_normalize()
+        .unwrap_or(Vec3::Y)
+}
+
+/// `T_n` before end-effector rescaling (METHOD §1): spine joints point at the next spine joint;
+/// a hand or head with several children points at their mean (METHOD's "first child" points a
+/// CMU hand at its thumb and a head at one eye); other joints at their first child; leaves at
+/// their end site, or along their parent's direction when no file gives one.
+fn raw_tail(
+    skeleton: &Skeleton,
+    j: usize,
+    on_chain: &[bool],
+    chain: &[usize],
+    effectors: EndEffectors,
+) -> Vec3 {
+    let children = skeleton.children(j);
+    if on_chain[j]
+        && let Some(pos) = chain.iter().position(|&c| c == j)
+        && let Some(&next) = chain.get(pos + 1)
+    {
+        return skeleton.joint(next).offset;
+    }
+    let is_end = on_chain[j] || effectors.all().contains(&j);
+    match children {
+        [] => skeleton
+            .joint(j)
+            .end_site
+            .unwrap_or_else(|| parent_direction(skeleton, j) * MADE_UP_TAIL_M),
+        [first, ..] if !is_end || children.len() == 1 => skeleton.joint(*first).offset,
+        _ => {
+            let mean = children
+                .iter()
+                .map(|&c| skeleton.joint(c).offset)
+                .sum::<Vec3>()
+                / children.len() as f32;
+            if mean.length() > EPS_LEN {
+                mean
+            } else {
+                skeleton.joint(children[0]).offset
+            }
+        }
+    }
+}
+
+/// Left/right joint pairs among valid joints: limbs pair joint by joint in hierarchy order when
+/// both sides have the same shape, everything else by names that differ only in their side.
+fn symmetric_pairs(
+    skeleton: &Skeleton,
+    sides: &[Option<Side>],
+    group: &[Option<BodyGroup>],
+    limb_roots: &[(BodyGroup, usize); 4],
+    valid: &[bool],
+) -> Vec<(usize, usize)> {
+    let mut pairs = Vec::new();
+    let mut paired = vec![false; skeleton.len()];
+    for (l, r) in [
+        (limb_roots[0].1, limb_roots[1].1),
+        (limb_roots[2].1, limb_roots[3].1),
+    ] {
+        let (ls, rs) = (subtree(skeleton, l), subtree(skeleton, r));
+        let same_shape = ls.len() == rs.len()
+            && ls
+                .iter()
+                .zip(&rs)
+                .all(|(&a, &b)| skeleton.children(a).len() == skeleton.children(b).len());
+        if same_shape {
+            for (&a, &b) in ls.iter().zip(&rs) {
+                pairs.push((a, b));
+                paired[a] = true;
+                paired[b] = true;
+            }
+        }
+    }
+    // By name: the key of a name is its words without the side word.
+    let key = |j: usize| -> String {
+        let name = &skeleton.joint(j).name;
+        let words = name_words(name);
+        let kept: Vec<String> = words
+            .into_iter()
+            .filter(|w| !matches!(w.as_str(), "l" | "r" | "left" | "right"))
+            .map(|w| {
+                w.strip_prefix("left")
+                    .or_else(|| w.strip_prefix("right"))
+                    .map_or(w.clone(), str::to_string)
+            })
+            .collect();
+        let joined = kept.join("_");
+        if joined.is_empty() || kept.len() == name_words(name).len() {
+            // Glued lowercase side letter (`lfemur`): drop the first letter.
+            name.to_lowercase().chars().skip(1).collect()
+        } else {
+            joined
+        }
+    };
+    for a in 0..skeleton.len() {
+        if paired[a] || sides[a] != Some(Side::Left) || group[a].is_none() {
+            continue;
+        }
+        let ka = key(a);
+        if let Some(b) = (0..skeleton.len()).find(|&b| {
+            !paired[b] && sides[b] == Some(Side::Right) && group[b].is_some() && key(b) == ka
+        }) {
+            pairs.push((a, b));
+            paired[a] = true;
+            paired[b] = true;
+        }
+    }
+    pairs.retain(|&(a, b)| valid[a] && valid[b]);
+    pairs.sort_unstable();
+    pairs
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Joint;
+    use crate::fixtures::test_humanoid;
+
+    #[test]
+    fn name_words_split_the_usual_conventions() {
+        assert_eq!(name_words("LHipJoint"), ["l", "hip", "joint"]);
+        assert_eq!(name_words("Palm2L"), ["palm", "2", "l"]);
+        assert_eq!(name_words("Shoulder_L"), ["shoulder", "l"]);
+        assert_eq!(
+            name_words("mixamorig:LeftArm"),
+            ["mixamorig", "left", "arm"]
+        );
+        assert_eq!(name_words("rShldr"), ["r", "shldr"]);
+    }
+
+    #[test]
+    fn sides_from_names() {
+        for (name, side) in [
+            ("LeftUpLeg", Some(Side::Left)),
+            ("rShldr", Some(Side::Right)),
+            ("lhipjoint", Some(Side::Left)),
+            ("rtoes", Some(Side::Right)),
+            ("lowerback", None),
+            ("Shoulder_R", Some(Side::Right)),
+            ("UpperLegL", Some(Side::Left)),
+            ("Skeleton_arm_joint_L__4_", Some(Side::Left)),
+            ("leftEye", Some(Side::Left)),
+            ("rRing1", Some(Side::Right)),
+            ("Head", None),
+            ("RThumb", Some(Side::Right)),
+        ] {
+            assert_eq!(side_of(name), side, "{name}");
+        }
+    }
+
+    #[test]
+    fn test_humanoid_is_classified() {
+        let s = test_humanoid();
+        let a = Anatomy::analyse(&s).unwrap();
+        let name = |j: usize| s.joint(j).name.as_str();
+        assert_eq!(name(a.pelvis), "Hips");
+        assert_eq!(name(a.head), "Head");
+        assert_eq!(name(a.end_effectors.left_hand), "LeftHand");
+        assert_eq!(name(a.end_effectors.right_foot), "RightFoot");
+        assert_eq!(a.group_counts(), [5, 3, 3, 3, 3]);
+        assert_eq!(a.pairs.len(), 6);
+        assert!((a.bone_length(a.end_effectors.left_hand) - END_EFFECTOR_TAIL_M).abs() < 1e-6);
+        // The hips point at the spine.
+        assert!((a.tails[0] - Vec3::new(0.0, 0.1, 0.0)).length() < 1e-6);
+    }
+
+    /// Joints below the hands are dropped, helper roots above the pelvis are outside the body,
+    /// and unnamed limbs are found by topology and side of x.
+    #[test]
+    fn fingers_helpers_and_unnamed_limbs() {
+        let mut joints = vec![Joint {
+            name: "Reference".into(),
+            parent: None,
+            offset: Vec3::ZERO,
+            end_site: None,
+        }];
+        for mut j in test_humanoid().joints().iter().cloned() {
+            j.parent = Some(j.parent.map_or(0, |p| p + 1));
+            joints.push(j);
+        }
+        let hand = joints.iter().position(|j| j.name == "LeftHand").unwrap();
+        joints[hand].end_site = None;
+        joints.push(Joint {
+            name: "LeftIndex1".into(),
+            parent: Some(hand),
+            offset: Vec3::new(0.08, 0.0, 0.0),
+            end_site: None,
+        });
+        joints.push(Joint {
+            name: "LeftThumb1".into(),
+            parent: Some(hand),
+            offset: Vec3::new(0.03, 0.0, 0.03),
+            end_site: None,
+        });
+        let s = Skeleton::new(joints).unwrap();
+        let a = Anatomy::analyse(&s).unwrap();
+        assert_eq!(a.group[0], None, "the reference root is outside the body");
+        assert!(!a.valid[0]);
+        let idx = s.find("LeftIndex1").unwrap();
+        assert!(!a.valid[idx] && a.offsets[idx] == Vec3::ZERO);
+        assert_eq!(a.group[idx], Some(BodyGroup::LeftArm));
+        assert_eq!(
+            a.pairs.len(),
+            6,
+            "the extra fingers break the shape: pairs come from names"
+        );
+
+        // Strip every name: topology and x alone must find the same body.
+        let unnamed: Vec<Joint> = test_humanoid()
+            .joints()
+            .iter()
+            .enumerate()
+            .map(|(i, j)| Joint {
+                name: format!("joint{i}"),
+                ..j.clone()
+            })
+            .collect();
+        let a = Anatomy::analyse(&Skeleton::new(unnamed).unwrap()).unwrap();
+        assert_eq!(a.head, 4);
+        assert_eq!(a.group_counts(), [5, 3, 3, 3, 3]);
+        assert_eq!(a.group[6], Some(BodyGroup::LeftArm));
+        assert_eq!(a.group[15], Some(BodyGroup::RightLeg));
+        assert_eq!(a.pairs.len(), 6);
+    }
+
+    #[test]
+    fn names_in_any_script_do_not_panic() {
+        for name in ["ébaule", "左手", "l", "", "_", "Ärm_L", "r🙂hand"] {
+            let _ = side_of(name);
+            let _ = has_any_word(name, HAND_PART_WORDS);
+            let _ = name_words(name);
+        }
+    }
+
+    proptest::proptest! {
+        /// Any hierarchy with any names is either a body or a clear error, never a panic, and a
+        /// body's tails and groups are consistent.
+        #[test]
+        fn any_skeleton_is_analysed_without_panic(
+            parents in proptest::collection::vec(0usize..1000, 1..40),
+            names in proptest::collection::vec("(Left|Right|l|r|L_|R_|)(Hand|Foot|Head|Arm|Leg|Toe|Spine|x)[0-9]?", 40),
+            offsets in proptest::collection::vec((-1.0f32..1.0, -1.0f32..1.0, -1.0f32..1.0), 40),
+        ) {
+            let joints: Vec<Joint> = parents
+                .iter()
+                .enumerate()
+                .map(|(i, &p)| Joint {
+                    name: format!("{}_{i}", names[i]),
+                    parent: (i > 0).then(|| p % i),
+                    offset: Vec3::new(offsets[i].0, offsets[i].1, offsets[i].2),
+                    end_site: None,
+                })
+                .collect();
+            let s = Skeleton::new(joints).unwrap();
+            if let Ok(a) = Anatomy::analyse(&s) {
+                for j in 0..s.len() {
+                    proptest::prop_assert!(a.tails[j].is_finite());
+                    proptest::prop_assert_eq!(a.valid[j], a.tails[j].length() > EPS_LEN);
+                }
+                for e in a.end_effectors.all() {
+                    proptest::prop_assert!(a.group[e].is_some());
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_chain_is_not_human() {
+        let joints = (0..4usize)
+            .map(|i| Joint {
+                name: format!("j{i}"),
+                parent: i.checked_sub(1),
+                offset: Vec3::Y,
+                end_site: None,
+            })
+            .collect();
+        assert!(Anatomy::analyse(&Skeleton::new(joints).unwrap()).is_err());
+    }
+}

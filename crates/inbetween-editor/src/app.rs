@@ -1,0 +1,578 @@
+//! The app shell: the document, the fill worker, the panels' own state, and the one place where
+//! file and app actions ([`AppCommand`]) are carried out. Exports run on a thread of their own.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::mpsc::{Receiver, channel};
+use std::time::{Duration, Instant};
+
+use eframe::egui;
+
+use crate::backend::{self, Clip, Pose};
+use crate::dialogs::FileDialogs;
+use crate::document::{self, Document, EditCommand, Message};
+use crate::fill::{FillRequest, FillWorker};
+use crate::import::{self, document_from_import};
+use crate::recovery::{Autosave, RecoveryChoice, recovery_window};
+use crate::timeline::{self, TimelineState};
+use crate::viewport::{self, ViewportState};
+use crate::{adapt, inspector, menus, points, project, render};
+
+/// The clip formats File ▸ Export writes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ExportFormat {
+    Bvh,
+    Glb,
+}
+
+impl ExportFormat {
+    pub const ALL: [Self; 2] = [Self::Bvh, Self::Glb];
+
+    /// The file extension.
+    #[must_use]
+    pub const fn extension(self) -> &'static str {
+        match self {
+            Self::Bvh => "bvh",
+            Self::Glb => "glb",
+        }
+    }
+
+    /// The menu's name for it.
+    #[must_use]
+    pub const fn label(self) -> &'static str {
+        match self {
+            Self::Bvh => "BVH",
+            Self::Glb => "GLB",
+        }
+    }
+}
+
+/// A file or app action, pushed by the menus and shortcuts and carried out by
+/// [`EditorApp::carry_out`].
+#[derive(Clone, Debug, PartialEq)]
+pub enum AppCommand {
+    /// Ask for a file, then open it (the import panel, or a project directly).
+    Open,
+    /// Open this file.
+    OpenPath(PathBuf),
+    /// Ask where, then save the document as a project.
+    SaveProject,
+    /// Ask where, then export the filled clip (on a thread, once the fill is current).
+    Export(ExportFormat),
+    /// Close the window.
+    Quit,
+    /// Frame the character in the viewport.
+    FrameCharacter,
+    /// Open the Adapt window.
+    OpenAdapt,
+}
+
+/// An export waiting for the fill to catch up with the keys.
+struct PendingExport {
+    path: PathBuf,
+    name: String,
+}
+
+/// The whole app: the document, the fill worker and the panels' own state.
+pub struct EditorApp {
+    pub doc: Document,
+    worker: FillWorker,
+    requested_revision: u64,
+    pub viewport: ViewportState,
+    timeline: TimelineState,
+    dialogs: Box<dyn FileDialogs>,
+    /// Whether the viewport renders with wgpu (false in tests without a renderer).
+    gpu: bool,
+    last_frame: Option<Instant>,
+    points: points::PointCache,
+    /// The opened file, kept so that exports of the same skeleton write it back faithfully.
+    motion: Option<Arc<backend::Motion>>,
+    /// "Adapt to this character": training a model for the open skeleton.
+    pub adapt: adapt::AdaptPanel,
+    /// The import panel of a file being opened.
+    pub import: Option<import::ImportPanel>,
+    /// Where the autosave goes (`None`: no autosave).
+    pub recovery: Option<PathBuf>,
+    autosave: Autosave,
+    /// A recovery file found at start, offered back until taken or discarded.
+    pub offer_recovery: Option<PathBuf>,
+    pending_export: Option<PendingExport>,
+    /// The export running on its thread: its message when done.
+    export_job: Option<Receiver<Message>>,
+}
+
+impl EditorApp {
+    /// The app on the bundled character; `dialogs` answers File ▸ Open and the exports.
+    #[must_use]
+    pub fn new(cc: &eframe::CreationContext<'_>, dialogs: Box<dyn FileDialogs>) -> Self {
+        let gpu = if let Some(rs) = cc.wgpu_render_state.as_ref() {
+            render::ViewportResources::install(rs);
+            true
+        } else {
+            false
+        };
+        Self::with_context(&cc.egui_ctx, dialogs, gpu)
+    }
+
+    /// The app without a window (benchmarks): `gpu_scene` builds the viewport's GPU scene every
+    /// frame as with a renderer (the paint callbacks are then never run).
+    #[must_use]
+    pub fn headless(ctx: &egui::Context, dialogs: Box<dyn FileDialogs>, gpu_scene: bool) -> Self {
+        Self::with_context(ctx, dialogs, gpu_scene)
+    }
+
+    fn with_context(ctx: &egui::Context, dialogs: Box<dyn FileDialogs>, gpu: bool) -> Self {
+        style(ctx);
+        let doc = match inbetween_io::character::default_character() {
+            Ok(c) => Document::from_character(c),
+            Err(e) => {
+                // The bundled file is compiled in and tested, so this is a build mistake; still,
+                // show it rather than panic.
+                let mut d = empty_document();
+                d.message = Some(Message {
+                    is_error: true,
+                    text: format!("the bundled character is broken: {e}"),
+                });
+                d
+            }
+        };
+        let mut app = Self {
+            doc,
+            worker: FillWorker::spawn(ctx.clone()),
+            requested_revision: 0,
+            viewport: ViewportState::default(),
+            timeline: TimelineState::default(),
+            dialogs,
+            gpu,
+            last_frame: None,
+            points: points::PointCache::default(),
+            motion: None,
+            adapt: adapt::AdaptPanel::default(),
+            import: None,
+            recovery: crate::recovery::recovery_path(),
+            autosave: Autosave::default(),
+            offer_recovery: None,
+            pending_export: None,
+            export_job: None,
+        };
+        app.offer_recovery = app.recovery.clone().filter(|p| p.exists());
+        app.find_model(backend::model_store::stores());
+        app.request_fill_if_needed();
+        app
+    }
+
+    /// Applies commands in order, then asks for a new fill if the keys changed.
+    pub fn apply_all(&mut self, commands: Vec<EditCommand>) {
+        for c in commands {
+            self.doc.apply(c);
+        }
+        self.request_fill_if_needed();
+    }
+
+    /// Carries out a file or app action; what comes of it is shown as a message.
+    pub fn carry_out(&mut self, ctx: &egui::Context, command: AppCommand) {
+        match command {
+            AppCommand::Open => {
+                if let Some(path) = self.dialogs.pick_motion() {
+                    self.begin_import(&path);
+                }
+            }
+            AppCommand::OpenPath(path) => self.begin_import(&path),
+            AppCommand::SaveProject => {
+                if let Some(message) = self.save_project() {
+                    self.doc.apply(EditCommand::ShowMessage(message));
+                }
+            }
+            AppCommand::Export(format) => self.begin_export(format),
+            AppCommand::Quit => ctx.send_viewport_cmd(egui::ViewportCommand::Close),
+            AppCommand::FrameCharacter => self.viewport.frame_requested = true,
+            AppCommand::OpenAdapt => self.adapt.open = true,
+        }
+    }
+
+    fn request_fill_if_needed(&mut self) {
+        if self.doc.revision() != self.requested_revision {
+            self.requested_revision = self.doc.revision();
+            self.worker.request(FillRequest {
+                revision: self.doc.revision(),
+                method: self.doc.interpolator,
+                skeleton: self.doc.skeleton.clone(),
+                keys: self.doc.keys.clone(),
+                fps: self.doc.fps,
+                learned: self.doc.model.model().cloned(),
+            });
+        }
+    }
+
+    /// A new document replaces the open one (its fill is requested at once, its model looked
+    /// up on the worker).
+    fn replace_document(&mut self, doc: Document, motion: Option<Arc<backend::Motion>>) {
+        self.doc = doc;
+        self.motion = motion;
+        self.viewport.frame_requested = true;
+        self.requested_revision = 0;
+        self.find_model(backend::model_store::stores());
+        self.request_fill_if_needed();
+    }
+
+    /// Asks the worker for the open document's model in `stores`.
+    fn find_model(&mut self, stores: Vec<PathBuf>) {
+        self.doc.model = document::ModelStatus::Loading;
+        self.worker
+            .find_model(self.doc.id(), self.doc.skeleton.clone(), stores);
+    }
+
+    fn show_error(&mut self, text: String) {
+        self.doc.apply(EditCommand::ShowMessage(Message {
+            is_error: true,
+            text,
+        }));
+    }
+
+    /// The adapt window, and the new model when a run finishes.
+    fn adapt_ui(&mut self, ctx: &egui::Context) {
+        let target = self
+            .doc
+            .source
+            .as_ref()
+            .map_or_else(|| "default".to_owned(), |p| p.display().to_string());
+        let skeleton = self.doc.skeleton.clone();
+        if self.adapt.open || self.adapt.running() {
+            self.adapt
+                .ui(ctx, &skeleton, &target, self.dialogs.as_mut());
+        }
+        if self.adapt.poll() == Some(adapt::AdaptEvent::Finished) {
+            let stores: Vec<PathBuf> = self
+                .adapt
+                .store
+                .iter()
+                .cloned()
+                .chain(backend::model_store::stores())
+                .collect();
+            self.doc.wants_learned = true;
+            self.find_model(stores);
+        }
+    }
+
+    /// Takes finished fills and found models from the worker.
+    fn poll_fill(&mut self) {
+        for found in self.worker.poll_models() {
+            if found.document == self.doc.id() {
+                self.doc.set_model(found.status);
+                self.request_fill_if_needed();
+            }
+        }
+        if let Some(result) = self.worker.poll() {
+            self.doc.apply(EditCommand::FillFinished(Box::new(result)));
+        }
+    }
+
+    /// Whether the model is still being looked up or the fill on screen is behind the keys.
+    fn busy(&self) -> bool {
+        self.doc.fill_is_stale() || matches!(self.doc.model, document::ModelStatus::Loading)
+    }
+
+    /// Blocks until the model lookup is done and the fill on screen matches the keys (tests and
+    /// benchmarks); false on timeout.
+    pub fn wait_for_fill(&mut self, timeout: Duration) -> bool {
+        let deadline = Instant::now() + timeout;
+        while self.busy() && Instant::now() < deadline {
+            self.poll_fill();
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        !self.busy()
+    }
+
+    /// Blocks until a pending or running export is done and its message shown (tests); false
+    /// on timeout.
+    pub fn wait_for_export(&mut self, timeout: Duration) -> bool {
+        let deadline = Instant::now() + timeout;
+        while (self.pending_export.is_some() || self.export_job.is_some())
+            && Instant::now() < deadline
+        {
+            self.poll_fill();
+            self.run_export();
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        self.pending_export.is_none() && self.export_job.is_none()
+    }
+
+    /// Shows the import panel for a file (File ▸ Open, drag and drop), or opens a project; on
+    /// failure the current document stays and a message says why.
+    pub fn begin_import(&mut self, path: &Path) {
+        if project::is_project(path) {
+            self.open_project(path);
+            return;
+        }
+        match import::ImportPanel::open(path) {
+            Ok(panel) => self.import = Some(panel),
+            Err(text) => self.show_error(text),
+        }
+    }
+
+    /// Opens a project file; on failure the current document stays and a message says why.
+    pub fn open_project(&mut self, path: &Path) {
+        match project::load_project(path) {
+            Ok(doc) => self.replace_document(doc, None),
+            Err(text) => self.show_error(text),
+        }
+    }
+
+    /// A file name for the document (its name up to the first `·` or `.`, spaces as `_`).
+    fn file_stem(&self, fallback: &str) -> String {
+        self.doc
+            .name
+            .split(['·', '.'])
+            .next()
+            .map(str::trim)
+            .filter(|s| !s.is_empty())
+            .unwrap_or(fallback)
+            .replace(' ', "_")
+    }
+
+    /// Saves the document as a project file; the result is a message for the user.
+    pub fn save_project(&mut self) -> Option<Message> {
+        let stem = self.file_stem("project");
+        let path = self
+            .dialogs
+            .save_export(project::PROJECT_EXTENSION, &stem)?;
+        Some(match project::save_project(&self.doc, &path) {
+            Ok(()) => Message {
+                is_error: false,
+                text: format!("saved {}", path.display()),
+            },
+            Err(text) => Message {
+                is_error: true,
+                text,
+            },
+        })
+    }
+
+    /// Asks where to export; the export itself starts once the fill matches the keys.
+    fn begin_export(&mut self, format: ExportFormat) {
+        let stem = self.file_stem("clip");
+        match self.dialogs.save_export(format.extension(), &stem) {
+            Some(path) => self.pending_export = Some(PendingExport { path, name: stem }),
+            None => self.doc.apply(EditCommand::ShowMessage(Message {
+                is_error: false,
+                text: "export cancelled".into(),
+            })),
+        }
+    }
+
+    /// Starts a pending export when the fill is current, and shows a finished one's message.
+    fn run_export(&mut self) {
+        if self.pending_export.is_some()
+            && !self.doc.fill_is_stale()
+            && self.export_job.is_none()
+            && let Some(job) = self.pending_export.take()
+        {
+            match self.doc.fill.clip.clone() {
+                Some(clip) => self.export_job = Some(self.spawn_export(job, clip)),
+                None => self.show_error(
+                    "nothing to export yet: the in-betweens have not been filled".into(),
+                ),
+            }
+        }
+        if let Some(rx) = &self.export_job
+            && let Ok(message) = rx.try_recv()
+        {
+            self.export_job = None;
+            self.doc.apply(EditCommand::ShowMessage(message));
+        }
+    }
+
+    /// Writes `clip` on a thread of its own; the receiver gets the message for the user.
+    fn spawn_export(&self, job: PendingExport, clip: Arc<Clip>) -> Receiver<Message> {
+        let (tx, rx) = channel();
+        let skeleton = self.doc.skeleton.clone();
+        let motion = self.motion.clone();
+        std::thread::spawn(move || {
+            let message = match backend::save_motion(
+                &job.path,
+                &skeleton,
+                &clip,
+                &job.name,
+                motion.as_deref(),
+            ) {
+                Ok(()) => Message {
+                    is_error: false,
+                    text: format!(
+                        "exported {} frames to {}",
+                        clip.frames(),
+                        job.path.display()
+                    ),
+                },
+                Err(e) => Message {
+                    is_error: true,
+                    text: format!("could not export to {}: {e}", job.path.display()),
+                },
+            };
+            let _ = tx.send(message);
+        });
+        rx
+    }
+
+    fn recovery_ui(&mut self, ctx: &egui::Context) {
+        let Some(path) = self.offer_recovery.clone() else {
+            return;
+        };
+        match recovery_window(ctx, &path) {
+            Some(RecoveryChoice::Recover) => {
+                self.open_project(&path);
+                self.offer_recovery = None;
+            }
+            Some(RecoveryChoice::Discard) => {
+                let _ = std::fs::remove_file(&path);
+                self.offer_recovery = None;
+            }
+            None => {}
+        }
+    }
+
+    /// Makes the document from an import panel's file and choices.
+    fn finish_import(&mut self, panel: &import::ImportPanel) {
+        match document_from_import(&panel.motion, &panel.choice) {
+            Ok(doc) => self.replace_document(doc, Some(Arc::new(panel.motion.clone()))),
+            Err(text) => self.show_error(format!("{}: {text}", panel.path.display())),
+        }
+    }
+
+    fn import_ui(&mut self, ctx: &egui::Context) {
+        let Some(panel) = self.import.as_mut() else {
+            return;
+        };
+        match panel.ui(ctx) {
+            import::ImportAction::None => {}
+            import::ImportAction::Cancel => self.import = None,
+            import::ImportAction::Import => {
+                if let Some(panel) = self.import.take() {
+                    self.finish_import(&panel);
+                }
+            }
+        }
+    }
+
+    /// One frame of the whole UI.
+    pub fn frame_ui(&mut self, ui: &mut egui::Ui) {
+        let ctx = ui.ctx().clone();
+        self.poll_fill();
+        self.run_export();
+        let mut commands = Vec::new();
+        let mut app_commands = Vec::new();
+
+        let now = Instant::now();
+        if let Some(prev) = self.last_frame.replace(now)
+            && self.doc.view.playing
+        {
+            let dt = (now - prev).as_secs_f32().min(0.1);
+            commands.push(EditCommand::Tick { dt_secs: dt });
+        }
+        menus::shortcuts(&ctx, &self.doc, &mut commands, &mut app_commands);
+        if let Some(path) = ctx.input(|i| {
+            i.raw
+                .dropped_files
+                .first()
+                .map(|f| f.path().to_path_buf())
+                .filter(|p| !p.as_os_str().is_empty())
+        }) {
+            app_commands.push(AppCommand::OpenPath(path));
+        }
+
+        egui::Panel::top("menu").show(ui, |ui| {
+            menus::menu_bar(ui, &self.doc, &mut commands, &mut app_commands);
+        });
+        // Before the windows below, so that a window an action opens is drawn this frame.
+        for command in app_commands {
+            self.carry_out(&ctx, command);
+        }
+        self.adapt_ui(&ctx);
+        self.import_ui(&ctx);
+        self.recovery_ui(&ctx);
+        if let Some(path) = &self.recovery {
+            self.autosave.tick(path, &self.doc);
+        }
+        egui::Panel::bottom("timeline")
+            .resizable(false)
+            .frame(
+                egui::Frame::side_top_panel(ui.style())
+                    .inner_margin(egui::Margin::symmetric(10, 8)),
+            )
+            .show(ui, |ui| {
+                timeline::controls_ui(ui, &self.doc, &mut commands);
+                ui.add_space(4.0);
+                timeline::track_ui(ui, &self.doc, &mut self.timeline, &mut commands);
+            });
+        egui::Panel::right("inspector")
+            .default_size(260.0)
+            .show(ui, |ui| {
+                inspector::inspector_ui(ui, &self.doc, &self.points, &mut commands);
+            });
+        let pose = viewport::FramePose::of_document(&self.doc);
+        let cloud = self.points.frame_points(&self.doc, &pose);
+        egui::CentralPanel::default()
+            .frame(egui::Frame::NONE)
+            .show(ui, |ui| {
+                inspector::message_ui(ui, &self.doc, &mut commands);
+                viewport::viewport_ui(
+                    ui,
+                    &self.doc,
+                    &mut self.viewport,
+                    self.gpu,
+                    &pose,
+                    &cloud,
+                    &mut commands,
+                );
+            });
+
+        self.apply_all(commands);
+        if self.doc.view.playing || self.pending_export.is_some() || self.export_job.is_some() {
+            ctx.request_repaint();
+        }
+        if !self.doc.view.playing {
+            self.last_frame = None;
+        }
+    }
+}
+
+impl eframe::App for EditorApp {
+    /// A normal exit leaves no recovery file behind.
+    fn on_exit(&mut self) {
+        if let Some(path) = &self.recovery
+            && self.offer_recovery.is_none()
+        {
+            let _ = std::fs::remove_file(path);
+        }
+    }
+
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        self.frame_ui(ui);
+    }
+}
+
+/// The app's look: dark, with a little more room than egui's default.
+fn style(ctx: &egui::Context) {
+    ctx.set_visuals(egui::Visuals::dark());
+    ctx.global_style_mut(|s| {
+        s.spacing.item_spacing = egui::vec2(8.0, 6.0);
+        s.spacing.button_padding = egui::vec2(8.0, 3.0);
+    });
+}
+
+fn empty_document() -> Document {
+    let joint = inbetween_core::Joint {
+        name: "Root".into(),
+        parent: None,
+        offset: glam::Vec3::ZERO,
+        end_site: Some(glam::Vec3::Y * 0.1),
+    };
+    #[allow(clippy::expect_used)]
+    let skeleton = backend::Skeleton::new(vec![joint]).expect("one root joint is a skeleton");
+    let pose = Pose {
+        root_pos: glam::Vec3::ZERO,
+        rot_local: vec![glam::Quat::IDENTITY],
+    };
+    #[allow(clippy::expect_used)]
+    let keys = backend::Keyframes::new(60, 1, vec![(0, pose)]).expect("one key in range");
+    Document::new("empty".into(), skeleton, keys, 30.0)
+}

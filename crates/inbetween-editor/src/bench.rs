@@ -1,0 +1,221 @@
+//! The editor's benchmarks, run by `inbetween bench`: the refresh after a key edit (document →
+//! fill worker → result) and the CPU work of one UI frame. They drive the editor's own types, so
+//! they live here rather than in the CLI, which only prints them.
+
+use std::time::{Duration, Instant};
+
+use anyhow::Context as _;
+use eframe::egui;
+use inbetween_core::Clip;
+use inbetween_core::interp::FillMethod;
+use inbetween_io::character::Character;
+use inbetween_io::{Motion, NamedClip};
+
+use crate::document::{Document, EditCommand, ModelStatus, PointCloudSettings};
+use crate::fill::{FillRequest, FillWorker, run_fill};
+
+/// The median of `xs` (NaN when empty).
+#[must_use]
+pub fn median(mut xs: Vec<f64>) -> f64 {
+    xs.sort_by(f64::total_cmp);
+    xs.get(xs.len() / 2).copied().unwrap_or(f64::NAN)
+}
+
+/// Runs `f` `repeats` times and returns the median wall time in seconds; the first error ends it.
+pub fn time<T>(repeats: usize, mut f: impl FnMut() -> anyhow::Result<T>) -> anyhow::Result<f64> {
+    let mut times = Vec::with_capacity(repeats);
+    for _ in 0..repeats.max(1) {
+        let start = Instant::now();
+        std::hint::black_box(f()?);
+        times.push(start.elapsed().as_secs_f64());
+    }
+    Ok(median(times))
+}
+
+/// One fill method's key-edit refresh.
+#[derive(Clone, Debug)]
+pub struct KeyEditTiming {
+    pub method: inbetween_core::interp::FillMethod,
+    pub frames: usize,
+    pub median_secs: f64,
+}
+
+/// The refresh after moving a key by one frame, `repeats` times, on `character` with its
+/// default method (PC-MRL when a model is bundled) and then cubic, in the same run.
+pub fn key_edit_refresh(
+    character: &Character,
+    repeats: usize,
+) -> anyhow::Result<Vec<KeyEditTiming>> {
+    let worker = FillWorker::spawn(egui::Context::default());
+    let mut doc = Document::from_character(character.clone());
+    doc.set_model(ModelStatus::find(&character.skeleton));
+    let mut methods = vec![doc.interpolator];
+    if doc.interpolator != FillMethod::Cubic {
+        methods.push(FillMethod::Cubic);
+    }
+    let mut timings = Vec::new();
+    for method in methods {
+        doc.apply(EditCommand::SetInterpolator(method));
+        let mut times = Vec::new();
+        for i in 0..repeats.max(1) {
+            let key = *doc
+                .keys
+                .key_frames()
+                .get(1)
+                .context("the character has two keys")?;
+            let to = if i % 2 == 0 { key + 1 } else { key - 1 };
+            let start = Instant::now();
+            doc.apply(EditCommand::MoveKey { from: key, to });
+            worker.request(fill_request(&doc));
+            let result = loop {
+                if let Some(r) = worker.poll() {
+                    break r;
+                }
+                std::thread::sleep(Duration::from_micros(200));
+            };
+            times.push(start.elapsed().as_secs_f64());
+            anyhow::ensure!(
+                result.outcome.is_ok(),
+                "fill failed: {:?}",
+                result.outcome.err()
+            );
+        }
+        timings.push(KeyEditTiming {
+            method: doc.interpolator,
+            frames: doc.frames(),
+            median_secs: median(times),
+        });
+    }
+    Ok(timings)
+}
+
+/// What one UI frame costs on the CPU, and what a long document holds.
+#[derive(Clone, Debug)]
+pub struct FrameWork {
+    pub joints: usize,
+    /// Pose, point cloud (4096 points, 6-frame trails) and scene vertices.
+    pub scene_secs: f64,
+    pub vertices: usize,
+    /// The whole app headless at 1440×900: every panel's egui layout, the scene and egui's
+    /// tessellation (only the GPU's own work is left out), onion skin of every 5th in-between.
+    pub whole_ui_secs: f64,
+    pub meshes: usize,
+    /// Resident growth for a document on a 10,000-frame clip (ground truth + fill + FK).
+    pub long_document_mb: f64,
+}
+
+/// The request the app would send the fill worker for `doc`.
+fn fill_request(doc: &Document) -> FillRequest {
+    FillRequest {
+        revision: doc.revision(),
+        method: doc.interpolator,
+        skeleton: doc.skeleton.clone(),
+        keys: doc.keys.clone(),
+        fps: doc.fps,
+        learned: doc.model.model().cloned(),
+    }
+}
+
+/// Times one UI frame on `motion` (`repeats` runs of each part) and measures the memory of a
+/// 10,000-frame document made of its first clip.
+pub fn frame_work(motion: &Motion, repeats: usize) -> anyhow::Result<FrameWork> {
+    let mut doc = crate::document_from_motion(motion).map_err(anyhow::Error::msg)?;
+    let req = FillRequest {
+        method: FillMethod::Lerp,
+        learned: None,
+        ..fill_request(&doc)
+    };
+    doc.apply(EditCommand::FillFinished(Box::new(run_fill(&req))));
+    doc.apply(EditCommand::SetPointCloud(PointCloudSettings {
+        visible: true,
+        num_points: 4096,
+        trail_frames: 6,
+        ..PointCloudSettings::default()
+    }));
+    doc.apply(EditCommand::SelectJoint(Some(doc.skeleton.len() / 2)));
+    doc.apply(EditCommand::SetPlayhead(60));
+    let camera = crate::camera::OrbitCamera::default();
+    let mut cache = crate::points::PointCache::default();
+    let mut vertices = 0;
+    let scene_secs = time(repeats, || {
+        let pose = crate::viewport::FramePose::of_document(&doc);
+        let points = cache.frame_points(&doc, &pose);
+        let scene = crate::viewport::build_scene(
+            &doc,
+            &camera,
+            &pose,
+            &points,
+            crate::viewport::SceneOptions {
+                bones: true,
+                overlays: true,
+            },
+        );
+        vertices = scene.vertices.len();
+        Ok(vertices)
+    })?;
+
+    let ctx = egui::Context::default();
+    let mut app =
+        crate::EditorApp::headless(&ctx, Box::new(crate::ScriptedDialogs::default()), true);
+    app.recovery = None;
+    app.doc = doc.clone();
+    app.doc.apply(EditCommand::SetOnionEvery(5));
+    let input = || egui::RawInput {
+        screen_rect: Some(egui::Rect::from_min_size(
+            egui::Pos2::ZERO,
+            egui::vec2(1440.0, 900.0),
+        )),
+        ..Default::default()
+    };
+    let mut frame = || {
+        let out = ctx.run_ui(input(), |ui| app.frame_ui(ui));
+        ctx.tessellate(out.shapes, out.pixels_per_point).len()
+    };
+    for _ in 0..10 {
+        frame();
+    }
+    let mut meshes = 0;
+    let whole_ui_secs = time(repeats, || {
+        meshes = frame();
+        Ok(meshes)
+    })?;
+
+    let before = resident_mb();
+    let clip = &motion.clips.first().context("the motion has a clip")?.clip;
+    let long = Clip::from_poses(
+        &(0..10_000)
+            .map(|t| clip.pose(t % clip.frames()))
+            .collect::<Vec<_>>(),
+        clip.num_joints(),
+        30.0,
+    )?;
+    let long_motion = Motion {
+        clips: vec![NamedClip {
+            name: "long".into(),
+            clip: long,
+        }],
+        ..motion.clone()
+    };
+    let mut big = crate::document_from_motion(&long_motion).map_err(anyhow::Error::msg)?;
+    let req = fill_request(&big);
+    big.apply(EditCommand::FillFinished(Box::new(run_fill(&req))));
+    let long_document_mb = resident_mb() - before;
+    drop(big);
+    Ok(FrameWork {
+        joints: doc.skeleton.len(),
+        scene_secs,
+        vertices,
+        whole_ui_secs,
+        meshes,
+        long_document_mb,
+    })
+}
+
+/// Resident memory of this process, MB (Linux `/proc/self/statm`; 0 elsewhere).
+fn resident_mb() -> f64 {
+    let pages: f64 = std::fs::read_to_string("/proc/self/statm")
+        .ok()
+        .and_then(|s| s.split_whitespace().nth(1).and_then(|p| p.parse().ok()))
+        .unwrap_or(0.0);
+    pages * 4096.0 / 1e6
+}

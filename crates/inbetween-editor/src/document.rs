@@ -1,0 +1,1002 @@
+//! The open document and the one place that changes it.
+//!
+//! Panels read a `&Document` and push [`EditCommand`]s; [`Document::apply`] carries them out.
+//! That is where undo/redo snapshots are taken, where a change to the keys bumps the
+//! [`Document::revision`] (which marks the in-betweens stale and makes the app ask the fill
+//! worker for a new fill), and where failures become a message for the user instead of a panic.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use glam::{Quat, Vec3};
+
+use super::backend::{
+    Anatomy, CharacterMesh, Clip, FillMethod, GlobalMotion, Keyframes, Pcmrl, Pose, Skeleton,
+    model_store,
+};
+use super::fill::FillResult;
+use inbetween_core::kinematics::global_to_local;
+use inbetween_io::character::Character;
+
+/// Each document's revisions start in a range of their own, so that a fill answered for an
+/// earlier document (still on the worker when another file was opened) is never taken as this
+/// document's.
+fn first_revision() -> u64 {
+    static NEXT_DOCUMENT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    (NEXT_DOCUMENT.fetch_add(1, std::sync::atomic::Ordering::Relaxed) << 32) + 1
+}
+
+/// Most undo steps kept.
+const UNDO_LIMIT: usize = 200;
+
+/// The point cloud overlay's settings (METHOD §3).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PointCloudSettings {
+    pub visible: bool,
+    pub sigma_m: f32,
+    pub num_points: usize,
+    pub seed: u64,
+    /// Frames of trail behind each point (0: none).
+    pub trail_frames: usize,
+    /// Colour the points by joint instead of by body group.
+    pub by_joint: bool,
+}
+
+impl Default for PointCloudSettings {
+    fn default() -> Self {
+        Self {
+            visible: false,
+            sigma_m: 0.05,
+            num_points: 1024,
+            seed: 1,
+            trail_frames: 6,
+            by_joint: false,
+        }
+    }
+}
+
+/// The learned in-betweener for the open skeleton, or why there is none.
+#[derive(Clone)]
+pub enum ModelStatus {
+    Ready {
+        model: Arc<Pcmrl>,
+        /// One line for the status bar: what it was trained for and on.
+        summary: String,
+    },
+    Missing(String),
+    /// Being looked up and loaded on the fill worker.
+    Loading,
+}
+
+impl std::fmt::Debug for ModelStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Ready { summary, .. } => write!(f, "Ready({summary})"),
+            Self::Missing(why) => write!(f, "Missing({why})"),
+            Self::Loading => write!(f, "Loading"),
+        }
+    }
+}
+
+impl ModelStatus {
+    /// Looks for a model of `skeleton` in the model stores and loads it.
+    #[must_use]
+    pub fn find(skeleton: &Skeleton) -> Self {
+        Self::find_in(skeleton, &model_store::stores())
+    }
+
+    #[must_use]
+    pub fn find_in(skeleton: &Skeleton, stores: &[PathBuf]) -> Self {
+        let Some(found) = model_store::find_model(skeleton, stores) else {
+            return Self::Missing(
+                "no PC-MRL model for this skeleton yet: Adapt to this character trains one".into(),
+            );
+        };
+        match Pcmrl::load(&found.dir).map(Pcmrl::for_live_fill) {
+            Ok(model) => {
+                let m = &found.meta;
+                let data: Vec<&str> = m
+                    .run
+                    .sources
+                    .iter()
+                    .map(|s| s.rsplit('/').find(|p| !p.is_empty()).unwrap_or(s))
+                    .collect();
+                let ensemble = if model.members().is_empty() {
+                    String::new()
+                } else {
+                    let presets: Vec<&str> = model
+                        .members()
+                        .iter()
+                        .map(|x| x.config().preset.as_str())
+                        .collect();
+                    format!(" with {}", presets.join(", "))
+                };
+                let summary = format!(
+                    "PC-MRL {}{ensemble} · {} steps · trained for {} ({} joints{}) on {}",
+                    m.config.preset,
+                    m.run.step,
+                    m.run.target_fingerprint,
+                    m.run.target_skeleton.joints.len(),
+                    if found.exact {
+                        ""
+                    } else {
+                        ", other bone lengths"
+                    },
+                    data.join(", ")
+                );
+                Self::Ready {
+                    model: Arc::new(model),
+                    summary,
+                }
+            }
+            Err(e) => Self::Missing(format!(
+                "the PC-MRL model in {} could not be read: {e}",
+                found.dir.display()
+            )),
+        }
+    }
+
+    #[must_use]
+    pub fn model(&self) -> Option<&Arc<Pcmrl>> {
+        match self {
+            Self::Ready { model, .. } => Some(model),
+            Self::Missing(_) | Self::Loading => None,
+        }
+    }
+}
+
+/// How the character is drawn when it has a mesh.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum CharacterDisplay {
+    Bones,
+    Mesh,
+    /// The mesh see-through, the bones inside.
+    #[default]
+    Both,
+}
+
+impl CharacterDisplay {
+    pub const ALL: [Self; 3] = [Self::Mesh, Self::Bones, Self::Both];
+
+    #[must_use]
+    pub fn label(self) -> &'static str {
+        match self {
+            Self::Bones => "Bones",
+            Self::Mesh => "Mesh",
+            Self::Both => "Mesh + bones",
+        }
+    }
+
+    #[must_use]
+    pub fn draws_bones(self) -> bool {
+        self != Self::Mesh
+    }
+}
+
+/// What the right half of the A/B view shows next to the fill.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CompareWith {
+    Lerp,
+    GroundTruth,
+}
+
+impl CompareWith {
+    #[must_use]
+    pub fn label(self) -> &'static str {
+        match self {
+            Self::Lerp => "LERP",
+            Self::GroundTruth => "ground truth",
+        }
+    }
+}
+
+/// What the user is looking at: not part of the undo history.
+#[derive(Clone, Debug, PartialEq)]
+pub struct View {
+    /// The frame on screen.
+    pub playhead: usize,
+    /// Fractional frame while playing.
+    pub play_pos_frames: f64,
+    pub playing: bool,
+    pub looping: bool,
+    /// Playback speed multiplier.
+    pub speed: f32,
+    pub selected_key: Option<usize>,
+    pub selected_joint: Option<usize>,
+    pub point_cloud: PointCloudSettings,
+    /// Draw the ground truth (when there is one) as a ghost.
+    pub show_ground_truth: bool,
+    /// Onion skin: ghosts of the keys before and after the playhead.
+    pub onion_skin: bool,
+    /// Onion skin of the in-betweens too: a ghost every this many frames between those keys
+    /// (0: none).
+    pub onion_every: usize,
+    /// A/B: LERP on the same keys overlaid on the fill.
+    pub compare_lerp: bool,
+    /// A/B side by side: the fill on the left, this on the right, one camera.
+    pub side_by_side: Option<CompareWith>,
+    /// Mesh, bones or both (for characters with a mesh).
+    pub display: CharacterDisplay,
+    /// The path of the selected joint over the whole clip.
+    pub motion_trail: bool,
+    /// The key pose copied with Ctrl+C, pasted at the playhead with Ctrl+V.
+    pub clipboard: Option<Pose>,
+}
+
+impl Default for View {
+    fn default() -> Self {
+        Self {
+            playhead: 0,
+            play_pos_frames: 0.0,
+            playing: false,
+            looping: true,
+            speed: 1.0,
+            selected_key: None,
+            selected_joint: None,
+            point_cloud: PointCloudSettings::default(),
+            show_ground_truth: true,
+            onion_skin: true,
+            onion_every: 0,
+            compare_lerp: false,
+            side_by_side: None,
+            display: CharacterDisplay::default(),
+            motion_trail: true,
+            clipboard: None,
+        }
+    }
+}
+
+/// The latest in-betweens and how they were made.
+#[derive(Clone, Debug, Default)]
+pub struct Fill {
+    pub clip: Option<Arc<Clip>>,
+    /// FK of `clip`, every frame.
+    pub global: Option<Arc<GlobalMotion>>,
+    /// The document revision this fill was made from.
+    pub revision: u64,
+    /// `None` until the first fill comes back.
+    pub method: Option<FillMethod>,
+    pub last_fill_secs: Option<f32>,
+    pub error: Option<String>,
+    /// Mean joint position error of each frame against the ground truth, metres (when the
+    /// document has one of the same length).
+    pub frame_errors_m: Option<Arc<Vec<f32>>>,
+    /// FK of LERP on the same keys (for the A/B overlay; `None` when the fill is LERP).
+    pub lerp_global: Option<Arc<GlobalMotion>>,
+}
+
+/// Mean over joints of the distance between `fill` and `truth`, per frame; `None` when their
+/// frames or joints differ.
+#[must_use]
+pub fn frame_errors(truth: &GlobalMotion, fill: &GlobalMotion) -> Option<Vec<f32>> {
+    if truth.num_joints != fill.num_joints
+        || truth.frames() != fill.frames()
+        || truth.num_joints == 0
+    {
+        return None;
+    }
+    let n = truth.num_joints as f32;
+    Some(
+        (0..truth.frames())
+            .map(|t| {
+                truth
+                    .frame_pos(t)
+                    .iter()
+                    .zip(fill.frame_pos(t))
+                    .map(|(a, b)| a.distance(*b))
+                    .sum::<f32>()
+                    / n
+            })
+            .collect(),
+    )
+}
+
+/// A message shown to the user until dismissed.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Message {
+    pub is_error: bool,
+    pub text: String,
+}
+
+/// Every change to the document or the view.
+#[derive(Clone, Debug)]
+#[must_use]
+pub enum EditCommand {
+    /// Key the pose on screen at the playhead (replacing a key already there).
+    AddKeyAtPlayhead,
+    DeleteKey {
+        frame: usize,
+    },
+    /// Remove the key at `frame`, or key it: from the ground truth when there is one (imported
+    /// motion as the source of keys), else the pose on screen.
+    ToggleKey {
+        frame: usize,
+    },
+    /// Move a key to a free frame; the selection follows it.
+    MoveKey {
+        from: usize,
+        to: usize,
+    },
+    SetFrames(usize),
+    SetFps(f32),
+    /// Everything until the matching `EndGroup` is one undo step (a drag).
+    BeginGroup,
+    EndGroup,
+    Undo,
+    Redo,
+    SetInterpolator(FillMethod),
+    SelectKey(Option<usize>),
+    SelectJoint(Option<usize>),
+    SetPlayhead(usize),
+    /// Step the playhead by whole frames (stops playback).
+    Step(i64),
+    SetPlaying(bool),
+    SetLooping(bool),
+    SetSpeed(f32),
+    /// Advance playback by wall-clock time.
+    Tick {
+        dt_secs: f32,
+    },
+    SetPointCloud(PointCloudSettings),
+    /// Show or hide the ground-truth ghost.
+    SetShowGroundTruth(bool),
+    /// Show or hide the onion skin (previous and next key).
+    SetOnionSkin(bool),
+    /// Onion-skin every Nth in-between (0: none).
+    SetOnionEvery(usize),
+    /// Overlay LERP on the same keys (A/B).
+    SetCompareLerp(bool),
+    /// A/B side by side with LERP or the ground truth, or off.
+    SetSideBySide(Option<CompareWith>),
+    SetDisplay(CharacterDisplay),
+    /// Show or hide the selected joint's motion trail.
+    SetMotionTrail(bool),
+    /// Pose one joint at the playhead: its local rotation, and for the root its position too.
+    /// The key there is updated, or made from the pose on screen.
+    PoseJoint {
+        joint: usize,
+        rot_local: Quat,
+        root_pos: Option<Vec3>,
+    },
+    /// Copy the selected key's pose (or the pose on screen).
+    CopyPose,
+    /// Key the copied pose at the playhead.
+    PastePose,
+    FillFinished(Box<FillResult>),
+    ShowMessage(Message),
+    DismissMessage,
+}
+
+/// What undo restores.
+#[derive(Clone, Debug)]
+struct Snapshot {
+    label: &'static str,
+    keys: Keyframes,
+    fps: f32,
+    selected_key: Option<usize>,
+}
+
+/// An open character with its keys.
+#[derive(Clone, Debug)]
+pub struct Document {
+    pub name: String,
+    pub source: Option<PathBuf>,
+    pub skeleton: Arc<Skeleton>,
+    /// `None` when the skeleton could not be read as a human body (no point cloud then).
+    pub anatomy: Option<Arc<Anatomy>>,
+    pub keys: Keyframes,
+    pub fps: f32,
+    pub interpolator: FillMethod,
+    /// Switch to PC-MRL when a model arrives (a new document, a project saved with it, Adapt).
+    pub wants_learned: bool,
+    pub model: ModelStatus,
+    /// The imported motion the keys were taken from (FK of every frame), shown as a ghost and
+    /// compared with the fill.
+    pub ground_truth: Option<Arc<GlobalMotion>>,
+    /// The character's mesh (glTF characters), skinned on the skeleton in the viewport.
+    pub mesh: Option<Arc<CharacterMesh>>,
+    pub fill: Fill,
+    pub view: View,
+    pub message: Option<Message>,
+    /// Bumped by every change that needs a new fill.
+    revision: u64,
+    undo: Vec<Snapshot>,
+    redo: Vec<Snapshot>,
+    group_depth: u32,
+    group_snapshot_taken: bool,
+}
+
+impl Document {
+    /// A document on a character and its keys.
+    #[must_use]
+    pub fn new(name: String, skeleton: Skeleton, keys: Keyframes, fps: f32) -> Self {
+        let anatomy = Anatomy::analyse(&skeleton).ok().map(Arc::new);
+        // The model is looked up on the fill worker ([`crate::fill::FillWorker::find_model`]);
+        // cubic until it comes, PC-MRL then if one fits.
+        let model = ModelStatus::Loading;
+        let interpolator = FillMethod::Cubic;
+        Self {
+            name,
+            source: None,
+            skeleton: Arc::new(skeleton),
+            anatomy,
+            keys,
+            fps,
+            interpolator,
+            wants_learned: true,
+            model,
+            ground_truth: None,
+            mesh: None,
+            fill: Fill::default(),
+            view: View::default(),
+            message: None,
+            revision: first_revision(),
+            undo: Vec::new(),
+            redo: Vec::new(),
+            group_depth: 0,
+            group_snapshot_taken: false,
+        }
+    }
+
+    /// Which document this is: the same for every revision of it, another for every new one
+    /// (fills and models found for an earlier document are told apart by it).
+    #[must_use]
+    pub fn id(&self) -> u64 {
+        self.revision >> 32
+    }
+
+    /// The bundled character with its demo.
+    #[must_use]
+    pub fn from_character(c: Character) -> Self {
+        let name = format!("{} · {}", c.name, c.demo_name);
+        Self::new(name, c.skeleton, c.keys, c.fps)
+    }
+
+    /// The fill methods on offer: PC-MRL first when a model fits, then the baselines.
+    #[must_use]
+    pub fn methods(&self) -> Vec<FillMethod> {
+        self.model
+            .model()
+            .map(|_| FillMethod::Pcmrl)
+            .into_iter()
+            .chain(FillMethod::BASELINES)
+            .collect()
+    }
+
+    /// Replaces the learned model (found for a new document, or after adapting to this
+    /// character), choosing it unless the user or the project chose another method.
+    pub fn set_model(&mut self, model: ModelStatus) {
+        let ready = model.model().is_some();
+        self.model = model;
+        if ready && self.wants_learned {
+            self.interpolator = FillMethod::Pcmrl;
+        } else if self.interpolator.is_learned() {
+            self.interpolator = FillMethod::Cubic;
+        }
+        self.revision += 1;
+    }
+
+    /// Clip length in frames.
+    #[must_use]
+    pub fn frames(&self) -> usize {
+        self.keys.frames()
+    }
+
+    /// Bumped by every change that needs a new fill.
+    #[must_use]
+    pub fn revision(&self) -> u64 {
+        self.revision
+    }
+
+    /// Whether the in-betweens on screen were made from older keys.
+    #[must_use]
+    pub fn fill_is_stale(&self) -> bool {
+        self.fill.revision != self.revision
+    }
+
+    #[must_use]
+    pub fn can_undo(&self) -> bool {
+        !self.undo.is_empty()
+    }
+
+    #[must_use]
+    pub fn can_redo(&self) -> bool {
+        !self.redo.is_empty()
+    }
+
+    /// What Undo would undo, for the menu.
+    #[must_use]
+    pub fn undo_label(&self) -> Option<&'static str> {
+        self.undo.last().map(|s| s.label)
+    }
+
+    #[must_use]
+    pub fn redo_label(&self) -> Option<&'static str> {
+        self.redo.last().map(|s| s.label)
+    }
+
+    /// The pose shown at `frame`: the fill when there is one for this many frames, else the
+    /// key at or before it.
+    #[must_use]
+    pub fn pose_at(&self, frame: usize) -> Pose {
+        if let Some(clip) = &self.fill.clip
+            && frame < clip.frames()
+            && clip.num_joints() == self.skeleton.len()
+        {
+            return Pose {
+                root_pos: clip.root_positions()[frame],
+                rot_local: clip.frame_rotations(frame).to_vec(),
+            };
+        }
+        self.keys
+            .iter()
+            .take_while(|(f, _)| *f <= frame)
+            .last()
+            .or_else(|| self.keys.iter().next())
+            .map_or_else(
+                || Pose {
+                    root_pos: Vec3::ZERO,
+                    rot_local: self.skeleton.rest_rot_local().to_vec(),
+                },
+                |(_, p)| p.clone(),
+            )
+    }
+
+    /// The ground truth's pose at `frame`, as local rotations.
+    #[must_use]
+    pub fn truth_pose(&self, frame: usize) -> Option<Pose> {
+        let truth = self.ground_truth.as_deref()?;
+        if truth.num_joints != self.skeleton.len() || frame >= truth.frames() {
+            return None;
+        }
+        let mut rot_local = vec![Quat::IDENTITY; truth.num_joints];
+        global_to_local(&self.skeleton, truth.frame_rot(frame), &mut rot_local);
+        Some(Pose {
+            root_pos: truth.frame_pos(frame)[0],
+            rot_local,
+        })
+    }
+
+    /// Carries out one command.
+    pub fn apply(&mut self, command: EditCommand) {
+        let result = self.try_apply(command);
+        if let Err(text) = result {
+            self.message = Some(Message {
+                is_error: true,
+                text,
+            });
+        }
+    }
+
+    fn try_apply(&mut self, command: EditCommand) -> Result<(), String> {
+        match command {
+            EditCommand::AddKeyAtPlayhead => {
+                let frame = self.view.playhead;
+                self.set_key("Add key", frame, self.pose_at(frame))?;
+            }
+            EditCommand::DeleteKey { frame } => {
+                self.edit_keys("Delete key", |keys| {
+                    keys.remove(frame).map(|_| ()).map_err(|e| e.to_string())
+                })?;
+                if self.view.selected_key == Some(frame) {
+                    self.view.selected_key = None;
+                }
+            }
+            EditCommand::ToggleKey { frame } => {
+                if frame >= self.frames() {
+                    return Err(format!(
+                        "frame {frame} is past the end of the clip ({} frames)",
+                        self.frames()
+                    ));
+                }
+                if self.keys.contains(frame) {
+                    return self.try_apply(EditCommand::DeleteKey { frame });
+                }
+                let pose = self
+                    .truth_pose(frame)
+                    .unwrap_or_else(|| self.pose_at(frame));
+                self.set_key("Add key", frame, pose)?;
+            }
+            EditCommand::MoveKey { from, to } => {
+                if from != to {
+                    self.edit_keys("Move key", |keys| {
+                        keys.move_key(from, to).map_err(|e| e.to_string())
+                    })?;
+                }
+                self.view.selected_key = Some(to);
+            }
+            EditCommand::SetFrames(frames) => {
+                let frames = frames.clamp(2, 100_000);
+                if frames != self.frames() {
+                    self.edit_keys("Change length", |keys| {
+                        keys.set_frames(frames)
+                            .map_err(|e| format!("cannot shorten the clip to {frames} frames: {e}"))
+                    })?;
+                    self.view.playhead = self.view.playhead.min(frames - 1);
+                    self.view.play_pos_frames = self.view.playhead as f64;
+                }
+            }
+            EditCommand::SetFps(fps) => {
+                if !(fps.is_finite() && (1.0..=1000.0).contains(&fps)) {
+                    return Err(format!("frame rate {fps}: expected 1 to 1000 fps"));
+                }
+                if (fps - self.fps).abs() > f32::EPSILON {
+                    self.snapshot("Change frame rate");
+                    self.fps = fps;
+                    self.revision += 1;
+                }
+            }
+            EditCommand::BeginGroup => {
+                if self.group_depth == 0 {
+                    self.group_snapshot_taken = false;
+                }
+                self.group_depth += 1;
+            }
+            EditCommand::EndGroup => self.group_depth = self.group_depth.saturating_sub(1),
+            EditCommand::Undo => self.undo_redo(true),
+            EditCommand::Redo => self.undo_redo(false),
+            EditCommand::SetInterpolator(method) => {
+                if !self.methods().contains(&method) {
+                    return Err(format!(
+                        "{} needs a model for this skeleton",
+                        method.label()
+                    ));
+                }
+                self.wants_learned = method.is_learned();
+                if method != self.interpolator {
+                    self.interpolator = method;
+                    self.revision += 1;
+                }
+            }
+            EditCommand::SelectKey(frame) => {
+                self.view.selected_key = frame.filter(|f| self.keys.contains(*f));
+            }
+            EditCommand::SelectJoint(joint) => {
+                self.view.selected_joint = joint.filter(|j| *j < self.skeleton.len());
+            }
+            EditCommand::SetPlayhead(frame) => {
+                self.view.playhead = frame.min(self.frames().saturating_sub(1));
+                self.view.play_pos_frames = self.view.playhead as f64;
+            }
+            EditCommand::Step(delta) => {
+                self.view.playing = false;
+                let last = self.frames().saturating_sub(1) as i64;
+                let frame = (self.view.playhead as i64 + delta).clamp(0, last) as usize;
+                self.view.playhead = frame;
+                self.view.play_pos_frames = frame as f64;
+            }
+            EditCommand::SetPlaying(playing) => {
+                if playing && !self.view.looping && self.view.playhead + 1 >= self.frames() {
+                    self.view.playhead = 0;
+                    self.view.play_pos_frames = 0.0;
+                }
+                self.view.playing = playing;
+            }
+            EditCommand::SetLooping(looping) => self.view.looping = looping,
+            EditCommand::SetShowGroundTruth(show) => self.view.show_ground_truth = show,
+            EditCommand::SetOnionSkin(show) => self.view.onion_skin = show,
+            EditCommand::SetOnionEvery(n) => self.view.onion_every = n.min(1000),
+            EditCommand::SetCompareLerp(show) => self.view.compare_lerp = show,
+            EditCommand::SetSideBySide(with) => {
+                if with == Some(CompareWith::GroundTruth) && self.ground_truth.is_none() {
+                    return Err("no ground truth to compare with: this document was not imported from motion".into());
+                }
+                self.view.side_by_side = with;
+            }
+            EditCommand::SetDisplay(display) => self.view.display = display,
+            EditCommand::SetMotionTrail(show) => self.view.motion_trail = show,
+            EditCommand::PoseJoint {
+                joint,
+                rot_local,
+                root_pos,
+            } => {
+                if joint >= self.skeleton.len() {
+                    return Err(format!("no joint {joint} in this skeleton"));
+                }
+                if !(rot_local.is_finite() && rot_local.length() > 0.5)
+                    || root_pos.is_some_and(|p| !p.is_finite())
+                {
+                    return Err("that pose is not a number".into());
+                }
+                let frame = self.view.playhead;
+                let mut pose = self
+                    .keys
+                    .get(frame)
+                    .cloned()
+                    .unwrap_or_else(|| self.pose_at(frame));
+                pose.rot_local[joint] = rot_local.normalize();
+                if let Some(p) = root_pos {
+                    pose.root_pos = p;
+                }
+                self.set_key("Pose", frame, pose)?;
+            }
+            EditCommand::CopyPose => {
+                let frame = self.view.selected_key.unwrap_or(self.view.playhead);
+                self.view.clipboard = Some(
+                    self.keys
+                        .get(frame)
+                        .cloned()
+                        .unwrap_or_else(|| self.pose_at(frame)),
+                );
+            }
+            EditCommand::PastePose => {
+                let Some(pose) = self.view.clipboard.clone() else {
+                    return Err("nothing copied yet: select a key and press Ctrl+C".into());
+                };
+                self.set_key("Paste key", self.view.playhead, pose)?;
+            }
+            EditCommand::SetSpeed(speed) => {
+                self.view.speed = if speed.is_finite() {
+                    speed.clamp(0.05, 8.0)
+                } else {
+                    1.0
+                };
+            }
+            EditCommand::Tick { dt_secs } => self.tick(dt_secs),
+            EditCommand::SetPointCloud(settings) => {
+                let mut s = settings;
+                s.sigma_m = if s.sigma_m.is_finite() {
+                    s.sigma_m.clamp(0.0, 0.5)
+                } else {
+                    0.05
+                };
+                s.num_points = s.num_points.clamp(1, 65_536);
+                self.view.point_cloud = s;
+            }
+            EditCommand::FillFinished(result) => self.accept_fill(*result),
+            EditCommand::ShowMessage(m) => self.message = Some(m),
+            EditCommand::DismissMessage => self.message = None,
+        }
+        Ok(())
+    }
+
+    fn tick(&mut self, dt_secs: f32) {
+        if !self.view.playing || !dt_secs.is_finite() || dt_secs <= 0.0 {
+            return;
+        }
+        let frames = self.frames() as f64;
+        let mut pos = self.view.play_pos_frames + f64::from(dt_secs * self.fps * self.view.speed);
+        if pos >= frames - 1.0 {
+            if self.view.looping {
+                pos %= frames;
+            } else {
+                pos = frames - 1.0;
+                self.view.playing = false;
+            }
+        }
+        self.view.play_pos_frames = pos;
+        let frame = pos.floor().max(0.0) as usize;
+        self.view.playhead = frame.min(self.frames() - 1);
+    }
+
+    fn accept_fill(&mut self, result: FillResult) {
+        // An answer to an older request is dropped: the newest request wins; so is an answer
+        // for another document (revisions of each document lie in their own range).
+        if result.revision < self.fill.revision
+            || result.revision > self.revision
+            || result.revision >> 32 != self.revision >> 32
+        {
+            return;
+        }
+        self.fill.revision = result.revision;
+        self.fill.method = Some(result.method);
+        self.fill.last_fill_secs = Some(result.secs);
+        self.fill.lerp_global = result.lerp;
+        match result.outcome {
+            Ok((clip, global)) => {
+                self.fill.frame_errors_m = self
+                    .ground_truth
+                    .as_deref()
+                    .and_then(|truth| frame_errors(truth, &global))
+                    .map(Arc::new);
+                self.fill.clip = Some(clip);
+                self.fill.global = Some(global);
+                self.fill.error = None;
+            }
+            Err(text) => self.fill.error = Some(text),
+        }
+    }
+
+    /// Keys `pose` at `frame` (replacing a key there) and selects it.
+    fn set_key(&mut self, label: &'static str, frame: usize, pose: Pose) -> Result<(), String> {
+        self.edit_keys(label, |keys| {
+            keys.insert(frame, pose)
+                .map(|_| ())
+                .map_err(|e| e.to_string())
+        })?;
+        self.view.selected_key = Some(frame);
+        Ok(())
+    }
+
+    /// Edits a copy of the keys; on success takes an undo snapshot and keeps the copy.
+    fn edit_keys(
+        &mut self,
+        label: &'static str,
+        edit: impl FnOnce(&mut Keyframes) -> Result<(), String>,
+    ) -> Result<(), String> {
+        let mut keys = self.keys.clone();
+        edit(&mut keys)?;
+        if keys != self.keys {
+            self.snapshot(label);
+            self.keys = keys;
+            self.revision += 1;
+        }
+        Ok(())
+    }
+
+    fn snapshot(&mut self, label: &'static str) {
+        if self.group_depth > 0 {
+            if self.group_snapshot_taken {
+                return;
+            }
+            self.group_snapshot_taken = true;
+        }
+        self.undo.push(Snapshot {
+            label,
+            keys: self.keys.clone(),
+            fps: self.fps,
+            selected_key: self.view.selected_key,
+        });
+        if self.undo.len() > UNDO_LIMIT {
+            self.undo.remove(0);
+        }
+        self.redo.clear();
+    }
+
+    fn undo_redo(&mut self, undo: bool) {
+        let (from, to) = if undo {
+            (&mut self.undo, &mut self.redo)
+        } else {
+            (&mut self.redo, &mut self.undo)
+        };
+        let Some(snap) = from.pop() else {
+            return;
+        };
+        to.push(Snapshot {
+            label: snap.label,
+            keys: std::mem::replace(&mut self.keys, snap.keys),
+            fps: std::mem::replace(&mut self.fps, snap.fps),
+            selected_key: std::mem::replace(&mut self.view.selected_key, snap.selected_key),
+        });
+        let last = self.frames().saturating_sub(1);
+        self.view.playhead = self.view.playhead.min(last);
+        self.revision += 1;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use inbetween_io::character::default_character;
+
+    fn doc() -> Document {
+        Document::from_character(default_character().expect("bundled character"))
+    }
+
+    #[test]
+    fn add_key_then_undo_and_redo() {
+        let mut d = doc();
+        let before = d.keys.key_frames();
+        d.apply(EditCommand::SetPlayhead(5));
+        d.apply(EditCommand::AddKeyAtPlayhead);
+        assert!(d.keys.contains(5), "key added at the playhead");
+        assert_eq!(d.view.selected_key, Some(5));
+        let rev = d.revision();
+        d.apply(EditCommand::Undo);
+        assert_eq!(d.keys.key_frames(), before);
+        assert!(d.revision() > rev, "undo asks for a new fill");
+        d.apply(EditCommand::Redo);
+        assert!(d.keys.contains(5));
+    }
+
+    #[test]
+    fn toggling_a_key_takes_the_ground_truth_pose_and_toggles_back() {
+        let mut d = doc();
+        // A ground truth: the wave itself, turned a little at every frame.
+        let clip = {
+            let mut poses: Vec<Pose> = (0..d.frames()).map(|f| d.pose_at(f)).collect();
+            for (f, p) in poses.iter_mut().enumerate() {
+                let turn = Quat::from_rotation_y(0.01 * f as f32);
+                p.rot_local[0] = turn * p.rot_local[0];
+            }
+            Clip::from_poses(&poses, d.skeleton.len(), d.fps).expect("clip")
+        };
+        d.ground_truth = Some(Arc::new(inbetween_core::kinematics::fk_clip(
+            &d.skeleton,
+            &clip,
+        )));
+        assert!(!d.keys.contains(7));
+        d.apply(EditCommand::ToggleKey { frame: 7 });
+        let key = d.keys.get(7).expect("keyed").clone();
+        let truth = clip.pose(7);
+        assert!(key.root_pos.distance(truth.root_pos) < 1e-5);
+        for (a, b) in key.rot_local.iter().zip(&truth.rot_local) {
+            assert!(a.angle_between(*b) < 1e-3, "{a} vs {b}");
+        }
+        d.apply(EditCommand::ToggleKey { frame: 7 });
+        assert!(!d.keys.contains(7), "toggled off");
+        d.apply(EditCommand::ToggleKey { frame: 10_000 });
+        assert!(d.message.as_ref().is_some_and(|m| m.is_error));
+    }
+
+    #[test]
+    fn a_drag_is_one_undo_step() {
+        let mut d = doc();
+        let before = d.keys.key_frames();
+        let from = before[1];
+        d.apply(EditCommand::BeginGroup);
+        for to in from + 1..from + 4 {
+            d.apply(EditCommand::MoveKey { from: to - 1, to });
+        }
+        d.apply(EditCommand::EndGroup);
+        assert!(d.keys.contains(from + 3));
+        assert_eq!(d.view.selected_key, Some(from + 3));
+        d.apply(EditCommand::Undo);
+        assert_eq!(
+            d.keys.key_frames(),
+            before,
+            "one undo reverts the whole drag"
+        );
+        assert!(!d.can_undo());
+    }
+
+    #[test]
+    fn refused_edits_become_messages_not_panics() {
+        let mut d = doc();
+        let frames = d.keys.key_frames();
+        d.apply(EditCommand::MoveKey {
+            from: frames[0],
+            to: frames[1],
+        });
+        let m = d.message.clone().expect("a message");
+        assert!(
+            m.is_error && m.text.contains("already holds a key"),
+            "{m:?}"
+        );
+        assert_eq!(d.keys.key_frames(), frames, "document unchanged");
+        d.apply(EditCommand::SetFrames(10));
+        assert!(d.message.is_some());
+        assert_eq!(d.keys.key_frames(), frames);
+        d.apply(EditCommand::SetFps(f32::NAN));
+        assert!(d.fps.is_finite());
+        assert!(!d.can_undo(), "failed edits leave no undo step");
+    }
+
+    #[test]
+    fn playback_loops_and_stepping_stops_it() {
+        let mut d = doc();
+        d.apply(EditCommand::SetPlaying(true));
+        let frames = d.frames();
+        let clip_secs = frames as f32 / d.fps;
+        d.apply(EditCommand::Tick {
+            dt_secs: clip_secs * 1.5,
+        });
+        assert!(d.view.playing && d.view.playhead < frames);
+        d.apply(EditCommand::Step(1));
+        assert!(!d.view.playing);
+    }
+
+    #[test]
+    fn old_fills_do_not_replace_newer_ones() {
+        let mut d = doc();
+        let mk = |revision| FillResult {
+            revision,
+            method: FillMethod::Cubic,
+            secs: 0.001,
+            outcome: Err("x".into()),
+            lerp: None,
+        };
+        for _ in 0..5 {
+            d.apply(EditCommand::Step(1));
+            d.apply(EditCommand::AddKeyAtPlayhead);
+        }
+        let now = d.revision();
+        d.apply(EditCommand::FillFinished(Box::new(mk(now - 1))));
+        d.apply(EditCommand::FillFinished(Box::new(mk(now - 3))));
+        assert_eq!(d.fill.revision, now - 1);
+        // An answer for another document is not this one's.
+        let other = doc();
+        d.apply(EditCommand::FillFinished(Box::new(mk(other.revision()))));
+        assert_eq!(d.fill.revision, now - 1);
+    }
+}

@@ -1,0 +1,263 @@
+//! The live fill: a worker thread that runs the chosen interpolator and FK off the UI thread, and
+//! looks up and loads the learned model for a new document.
+//!
+//! The app sends a [`FillRequest`] whenever the document's revision moves; the worker drains
+//! its queue and computes only the newest request (older ones are stale by then), sends back a
+//! [`FillResult`] and wakes the UI with `request_repaint`. A model lookup
+//! ([`FillWorker::find_model`]) is never skipped: it comes back as a [`ModelFound`].
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::mpsc::{Receiver, Sender, TryRecvError, channel};
+use std::thread::JoinHandle;
+use std::time::Instant;
+
+use eframe::egui;
+
+use super::backend::{Clip, FillMethod, GlobalMotion, Keyframes, Pcmrl, Skeleton, fk_clip};
+use super::document::ModelStatus;
+
+/// Everything one fill needs, owned, so the worker shares nothing with the UI.
+#[derive(Clone, Debug)]
+pub struct FillRequest {
+    pub revision: u64,
+    pub method: FillMethod,
+    pub skeleton: Arc<Skeleton>,
+    pub keys: Keyframes,
+    pub fps: f32,
+    /// The learned model, for [`FillMethod::Pcmrl`].
+    pub learned: Option<Arc<Pcmrl>>,
+}
+
+/// The clip and its FK, or why there is none.
+pub type FillOutcome = Result<(Arc<Clip>, Arc<GlobalMotion>), String>;
+
+/// What came back for one request.
+#[derive(Clone, Debug)]
+pub struct FillResult {
+    pub revision: u64,
+    pub method: FillMethod,
+    /// Wall-clock time of the fill and its FK.
+    pub secs: f32,
+    pub outcome: FillOutcome,
+    /// FK of the LERP fill of the same keys, for the A/B overlay (when the method is not LERP).
+    pub lerp: Option<Arc<GlobalMotion>>,
+}
+
+/// Runs one request on the calling thread.
+#[must_use]
+pub fn run_fill(req: &FillRequest) -> FillResult {
+    let start = Instant::now();
+    let baseline = req.method.baseline();
+    let method: Option<&dyn inbetween_core::interp::Interpolator> = match &baseline {
+        Some(baseline) => Some(baseline.as_ref()),
+        None => req
+            .learned
+            .as_deref()
+            .map(|m| m as &dyn inbetween_core::interp::Interpolator),
+    };
+    let outcome = match method {
+        None => Err(format!("no model for {}", req.method.label())),
+        Some(method) => method
+            .fill(&req.skeleton, &req.keys, req.keys.frames(), req.fps)
+            .map_err(|e| format!("{} fill failed: {e}", req.method.label()))
+            .map(|clip| {
+                let global = fk_clip(&req.skeleton, &clip);
+                (Arc::new(clip), Arc::new(global))
+            }),
+    };
+    let secs = start.elapsed().as_secs_f32();
+    // LERP of the same keys for the A/B view (about 0.1 ms for 128 frames; not in `secs`).
+    let lerp = (req.method != FillMethod::Lerp)
+        .then(|| {
+            inbetween_core::interp::Interpolator::fill(
+                &inbetween_core::interp::Lerp,
+                &req.skeleton,
+                &req.keys,
+                req.keys.frames(),
+                req.fps,
+            )
+        })
+        .and_then(Result::ok)
+        .map(|clip| Arc::new(fk_clip(&req.skeleton, &clip)));
+    FillResult {
+        revision: req.revision,
+        method: req.method,
+        secs,
+        outcome,
+        lerp,
+    }
+}
+
+/// The model found (or not) for a document's skeleton.
+#[derive(Clone, Debug)]
+pub struct ModelFound {
+    /// The document it was looked up for ([`crate::Document::id`]).
+    pub document: u64,
+    pub status: ModelStatus,
+}
+
+enum Job {
+    Fill(FillRequest),
+    FindModel {
+        document: u64,
+        skeleton: Arc<Skeleton>,
+        stores: Vec<PathBuf>,
+    },
+}
+
+/// A background thread that fills and loads models on request.
+pub struct FillWorker {
+    requests: Option<Sender<Job>>,
+    results: Receiver<FillResult>,
+    models: Receiver<ModelFound>,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl FillWorker {
+    /// Starts the thread; `repaint` is woken whenever a result is ready.
+    #[must_use]
+    pub fn spawn(repaint: egui::Context) -> Self {
+        let (req_tx, req_rx) = channel::<Job>();
+        let (res_tx, res_rx) = channel::<FillResult>();
+        let (model_tx, model_rx) = channel::<ModelFound>();
+        let thread = std::thread::Builder::new()
+            .name("inbetween-fill".into())
+            .spawn(move || {
+                while let Ok(job) = req_rx.recv() {
+                    // Every model lookup, in order; of the fills only the newest.
+                    let mut fill = None;
+                    let mut pending = Some(job);
+                    loop {
+                        match pending.take() {
+                            Some(Job::Fill(req)) => fill = Some(req),
+                            Some(Job::FindModel {
+                                document,
+                                skeleton,
+                                stores,
+                            }) => {
+                                let status = ModelStatus::find_in(&skeleton, &stores);
+                                if model_tx.send(ModelFound { document, status }).is_err() {
+                                    return;
+                                }
+                                repaint.request_repaint();
+                            }
+                            None => {}
+                        }
+                        match req_rx.try_recv() {
+                            Ok(next) => pending = Some(next),
+                            Err(TryRecvError::Empty) => break,
+                            Err(TryRecvError::Disconnected) => return,
+                        }
+                    }
+                    let Some(req) = fill else { continue };
+                    let result = run_fill(&req);
+                    if res_tx.send(result).is_err() {
+                        return;
+                    }
+                    repaint.request_repaint();
+                }
+            })
+            .ok();
+        Self {
+            requests: Some(req_tx),
+            results: res_rx,
+            models: model_rx,
+            thread,
+        }
+    }
+
+    /// Queues a request (it may be skipped if a newer one follows before the worker is free).
+    pub fn request(&self, req: FillRequest) {
+        self.send(Job::Fill(req));
+    }
+
+    /// Queues a lookup of the model for `document`'s skeleton in `stores` (loaded if found).
+    pub fn find_model(&self, document: u64, skeleton: Arc<Skeleton>, stores: Vec<PathBuf>) {
+        self.send(Job::FindModel {
+            document,
+            skeleton,
+            stores,
+        });
+    }
+
+    fn send(&self, job: Job) {
+        if let Some(tx) = &self.requests {
+            // A send fails only when the thread is gone; `poll` then reports nothing new.
+            let _ = tx.send(job);
+        }
+    }
+
+    /// Models found since the last call, in order.
+    #[must_use]
+    pub fn poll_models(&self) -> Vec<ModelFound> {
+        self.models.try_iter().collect()
+    }
+
+    /// The newest finished result, if any arrived since the last call.
+    #[must_use]
+    pub fn poll(&self) -> Option<FillResult> {
+        self.results.try_iter().last()
+    }
+}
+
+impl Drop for FillWorker {
+    fn drop(&mut self) {
+        self.requests = None;
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use inbetween_io::character::default_character;
+
+    fn request(revision: u64) -> FillRequest {
+        let c = default_character().expect("bundled");
+        FillRequest {
+            revision,
+            method: FillMethod::Cubic,
+            skeleton: Arc::new(c.skeleton),
+            keys: c.keys,
+            fps: c.fps,
+            learned: None,
+        }
+    }
+
+    #[test]
+    fn worker_fills_and_the_newest_request_wins() {
+        let worker = FillWorker::spawn(egui::Context::default());
+        for rev in 1..=5 {
+            worker.request(request(rev));
+        }
+        let deadline = Instant::now() + std::time::Duration::from_secs(20);
+        let mut newest = 0;
+        while newest < 5 && Instant::now() < deadline {
+            if let Some(r) = worker.poll() {
+                assert!(r.revision > newest, "results arrive in order");
+                newest = r.revision;
+                let (clip, global) = r.outcome.expect("fill succeeds");
+                assert_eq!(clip.frames(), 72);
+                assert_eq!(global.frames(), 72);
+            }
+            std::thread::sleep(std::time::Duration::from_millis(2));
+        }
+        assert_eq!(newest, 5, "the last request is always answered");
+    }
+
+    #[test]
+    fn the_learned_method_without_a_model_is_a_message() {
+        let mut req = request(1);
+        req.method = FillMethod::Pcmrl;
+        req.learned = None;
+        let r = run_fill(&req);
+        assert!(
+            r.outcome
+                .expect_err("no model")
+                .contains("no model for PC-MRL")
+        );
+    }
+}

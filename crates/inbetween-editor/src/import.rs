@@ -1,0 +1,332 @@
+//! The import panel: what was detected in a file (format, units, axes, frame rate, joints, the
+//! animations of a glTF) and the user's choices before the document is made: units and frame
+//! rate overrides, which animation, and whether the motion becomes keys (every N frames, kept as
+//! ground truth) or only the skeleton is used.
+
+use std::path::{Path, PathBuf};
+
+use eframe::egui;
+
+use super::backend::{LoadOptions, Motion, Pose, load_motion};
+use super::document::{Document, Message};
+use inbetween_core::skeleton::KNOWN_UNITS;
+
+/// How an opened file becomes a document.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ImportChoice {
+    /// Which clip (glTF animation) to use.
+    pub clip: usize,
+    /// Key the motion every N frames; 0 = skeleton only (a rest-pose key).
+    pub key_every: usize,
+}
+
+impl Default for ImportChoice {
+    fn default() -> Self {
+        Self {
+            clip: 0,
+            key_every: 10,
+        }
+    }
+}
+
+/// The open panel for one file.
+pub struct ImportPanel {
+    pub path: PathBuf,
+    pub motion: Motion,
+    /// Metres per unit chosen by the user (`None`: as detected).
+    pub units: Option<f32>,
+    /// Frame rate override (`None`: the file's).
+    pub fps: Option<f32>,
+    pub choice: ImportChoice,
+    /// The last reload's error, shown in the panel.
+    pub error: Option<String>,
+}
+
+/// What the panel asks the app to do.
+#[derive(Debug, PartialEq, Eq)]
+pub enum ImportAction {
+    None,
+    Import,
+    Cancel,
+}
+
+impl ImportPanel {
+    /// Loads `path` with the detected settings.
+    pub fn open(path: &Path) -> Result<Self, String> {
+        let motion = load_motion(path, &LoadOptions::default())
+            .map_err(|e| format!("could not open {}: {e}", path.display()))?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            motion,
+            units: None,
+            fps: None,
+            choice: ImportChoice::default(),
+            error: None,
+        })
+    }
+
+    /// Reads the file again with the current overrides (units and frame rate change the motion).
+    fn reload(&mut self) {
+        let opts = LoadOptions {
+            metres_per_unit: self.units,
+            fps: self.fps,
+        };
+        match load_motion(&self.path, &opts) {
+            Ok(m) => {
+                self.motion = m;
+                self.choice.clip = self
+                    .choice
+                    .clip
+                    .min(self.motion.clips.len().saturating_sub(1));
+                self.error = None;
+            }
+            Err(e) => self.error = Some(e.to_string()),
+        }
+    }
+
+    /// The window; returns what the user chose this frame.
+    pub fn ui(&mut self, ctx: &egui::Context) -> ImportAction {
+        let mut action = ImportAction::None;
+        let mut reload = false;
+        egui::Window::new("Import")
+            .collapsible(false)
+            .default_width(420.0)
+            .anchor(egui::Align2::CENTER_CENTER, egui::Vec2::ZERO)
+            .show(ctx, |ui| {
+                let m = &self.motion;
+                let info = &m.info;
+                ui.label(egui::RichText::new(self.path.display().to_string()).monospace());
+                egui::Grid::new("import info")
+                    .num_columns(2)
+                    .show(ui, |ui| {
+                        ui.label("Format");
+                        ui.label(info.format);
+                        ui.end_row();
+                        ui.label("Joints");
+                        ui.label(m.skeleton.len().to_string());
+                        ui.end_row();
+                        ui.label("Axes");
+                        ui.label(&info.axes);
+                        ui.end_row();
+                        ui.label("Standing height");
+                        ui.label(format!("{:.2} m", info.standing_height_m));
+                        ui.end_row();
+                        let label = ui.label("Units");
+                        let detected = format!(
+                            "{} ({} m per unit{})",
+                            info.units,
+                            info.metres_per_unit,
+                            if info.units_guessed { ", guessed" } else { "" }
+                        );
+                        let current = self.units.map_or_else(
+                            || format!("as detected: {detected}"),
+                            |u| {
+                                KNOWN_UNITS
+                                    .iter()
+                                    .find(|(_, f)| (f - u).abs() < 1e-9)
+                                    .map_or_else(|| format!("{u} m"), |(n, _)| (*n).to_string())
+                            },
+                        );
+                        egui::ComboBox::from_id_salt("units")
+                            .selected_text(current)
+                            .show_ui(ui, |ui| {
+                                if ui
+                                    .selectable_label(self.units.is_none(), "as detected")
+                                    .clicked()
+                                {
+                                    self.units = None;
+                                    reload = true;
+                                }
+                                for (name, factor) in KNOWN_UNITS {
+                                    if ui
+                                        .selectable_label(self.units == Some(factor), name)
+                                        .clicked()
+                                    {
+                                        self.units = Some(factor);
+                                        reload = true;
+                                    }
+                                }
+                            })
+                            .response
+                            .labelled_by(label.id);
+                        ui.end_row();
+                        let label = ui.label("Frame rate");
+                        let file_fps = m.clips.get(self.choice.clip).map_or(30.0, |c| c.clip.fps());
+                        let mut fps = self.fps.unwrap_or(file_fps);
+                        let response = ui
+                            .add(
+                                egui::DragValue::new(&mut fps)
+                                    .range(1.0..=480.0)
+                                    .suffix(" fps"),
+                            )
+                            .labelled_by(label.id);
+                        if response.changed() {
+                            self.fps = Some(fps);
+                        }
+                        if response.lost_focus() || response.drag_stopped() {
+                            reload = true;
+                        }
+                        ui.end_row();
+                        if m.clips.len() > 1 {
+                            let label = ui.label("Animation");
+                            let name = m
+                                .clips
+                                .get(self.choice.clip)
+                                .map_or("", |c| c.name.as_str())
+                                .to_owned();
+                            egui::ComboBox::from_id_salt("animation")
+                                .selected_text(name)
+                                .show_ui(ui, |ui| {
+                                    for (i, c) in m.clips.iter().enumerate() {
+                                        ui.selectable_value(&mut self.choice.clip, i, &c.name);
+                                    }
+                                })
+                                .response
+                                .labelled_by(label.id);
+                            ui.end_row();
+                        }
+                        if let Some(c) = m.clips.get(self.choice.clip) {
+                            ui.label("Motion");
+                            ui.label(format!(
+                                "{} frames at {} fps",
+                                c.clip.frames(),
+                                inbetween_core::clip::fmt_fps(c.clip.fps())
+                            ));
+                            ui.end_row();
+                        }
+                    });
+                for w in &info.warnings {
+                    ui.colored_label(egui::Color32::from_rgb(230, 190, 90), w);
+                }
+                ui.separator();
+                if m.clips.is_empty() {
+                    ui.label("No motion in this file: the skeleton is opened in its rest pose.");
+                    self.choice.key_every = 0;
+                } else {
+                    let mut use_motion = self.choice.key_every > 0;
+                    ui.checkbox(
+                        &mut use_motion,
+                        "Use the motion as keys (kept as ground truth)",
+                    );
+                    if use_motion && self.choice.key_every == 0 {
+                        self.choice.key_every = 10;
+                    } else if !use_motion {
+                        self.choice.key_every = 0;
+                    }
+                    if use_motion {
+                        ui.horizontal(|ui| {
+                            let label = ui.label("Key every");
+                            ui.add(
+                                egui::DragValue::new(&mut self.choice.key_every)
+                                    .range(1..=1000)
+                                    .suffix(" frames"),
+                            )
+                            .labelled_by(label.id);
+                        });
+                    }
+                }
+                if let Some(e) = &self.error {
+                    ui.colored_label(egui::Color32::from_rgb(240, 110, 100), e);
+                }
+                ui.horizontal(|ui| {
+                    if ui.button("Import").clicked() {
+                        action = ImportAction::Import;
+                    }
+                    if ui.button("Cancel").clicked() {
+                        action = ImportAction::Cancel;
+                    }
+                });
+            });
+        if reload {
+            self.reload();
+        }
+        action
+    }
+}
+
+/// A document for an imported file with the default choices: its first clip keyed every 10
+/// frames (see [`document_from_import`]).
+pub fn document_from_motion(motion: &Motion) -> Result<Document, String> {
+    document_from_import(motion, &ImportChoice::default())
+}
+
+/// A document for an imported file: the chosen clip (resampled to 30 fps when faster, the rate
+/// the learned in-betweener works at) keyed every N frames with the clip kept as ground truth,
+/// or the rest pose when N is 0 or the file has no motion.
+pub fn document_from_import(motion: &Motion, choice: &ImportChoice) -> Result<Document, String> {
+    let skeleton = motion.skeleton.clone();
+    let n = skeleton.len();
+    let name = motion
+        .source
+        .file_name()
+        .map_or("imported".to_owned(), |f| f.to_string_lossy().into_owned());
+    let mut truth = None;
+    let mut note = None;
+    let chosen = motion
+        .clips
+        .get(choice.clip)
+        .filter(|_| choice.key_every > 0);
+    let (keys, fps) = if let Some(first) = chosen {
+        let mut clip = first.clip.clone();
+        if clip.fps() > EDIT_FPS + 0.5 {
+            note = Some(format!(
+                "{name}: resampled from {} to {} fps",
+                inbetween_core::clip::fmt_fps(clip.fps()),
+                inbetween_core::clip::fmt_fps(EDIT_FPS)
+            ));
+            clip = clip.resampled(EDIT_FPS);
+        }
+        let clip = &clip;
+        truth = Some(std::sync::Arc::new(crate::backend::fk_clip(
+            &skeleton, clip,
+        )));
+        let frames = clip.frames().max(2);
+        let mut at: Vec<usize> = (0..clip.frames()).step_by(choice.key_every).collect();
+        if clip.frames() > 1 && at.last() != Some(&(clip.frames() - 1)) {
+            at.push(clip.frames() - 1);
+        }
+        let keys = at
+            .into_iter()
+            .map(|f| {
+                (
+                    f,
+                    Pose {
+                        root_pos: clip.root_positions()[f],
+                        rot_local: clip.frame_rotations(f).to_vec(),
+                    },
+                )
+            })
+            .collect();
+        (
+            crate::backend::Keyframes::new(frames, n, keys).map_err(|e| e.to_string())?,
+            clip.fps(),
+        )
+    } else {
+        let pose = Pose {
+            root_pos: skeleton.joint(0).offset,
+            rot_local: skeleton.rest_rot_local().to_vec(),
+        };
+        (
+            crate::backend::Keyframes::new(60, n, vec![(0, pose)]).map_err(|e| e.to_string())?,
+            30.0,
+        )
+    };
+    let mut doc = Document::new(name, skeleton, keys, fps);
+    doc.source = Some(motion.source.clone());
+    if let crate::backend::Origin::Gltf(file) = &motion.origin
+        && !file.mesh.is_empty()
+    {
+        doc.mesh = Some(std::sync::Arc::new(file.mesh.clone()));
+    }
+    doc.ground_truth = truth.filter(|t| t.frames() == doc.frames());
+    if let Some(text) = note {
+        doc.message = Some(Message {
+            is_error: false,
+            text,
+        });
+    }
+    Ok(doc)
+}
+
+/// Frame rate imported clips faster than this are resampled to.
+pub const EDIT_FPS: f32 = 30.0;

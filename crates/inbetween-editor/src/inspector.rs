@@ -1,0 +1,176 @@
+//! The inspector (right panel) and the message strip.
+
+use eframe::egui::{self, Color32};
+
+use crate::document::{Document, EditCommand};
+use crate::points::PointCache;
+
+/// The side panel: the character, the selected joint and its pose, the point cloud, the keys.
+pub fn inspector_ui(
+    ui: &mut egui::Ui,
+    doc: &Document,
+    points: &PointCache,
+    commands: &mut Vec<EditCommand>,
+) {
+    ui.heading("Character");
+    egui::Grid::new("character").num_columns(2).show(ui, |ui| {
+        ui.label("Joints");
+        ui.label(doc.skeleton.len().to_string());
+        ui.end_row();
+        ui.label("Keys");
+        ui.label(doc.keys.len().to_string());
+        ui.end_row();
+        ui.label("Length");
+        let secs = doc.frames() as f32 / doc.fps;
+        ui.label(format!("{} frames · {secs:.2} s", doc.frames()));
+        ui.end_row();
+        ui.label("Source");
+        ui.label(doc.source.as_ref().map_or("bundled".to_owned(), |p| {
+            p.file_name().map_or_else(
+                || p.display().to_string(),
+                |n| n.to_string_lossy().into_owned(),
+            )
+        }))
+        .on_hover_text(doc.source.as_ref().map_or(
+            "the character that comes with the program".to_owned(),
+            |p| p.display().to_string(),
+        ));
+        ui.end_row();
+    });
+    ui.separator();
+    ui.heading("Selection");
+    match doc.view.selected_joint {
+        Some(j) => {
+            let joint = doc.skeleton.joint(j);
+            ui.label(
+                egui::RichText::new(&joint.name)
+                    .strong()
+                    .color(Color32::from_rgb(255, 220, 64)),
+            );
+            pose_fields_ui(ui, doc, j, commands);
+            if let Some(group) = doc.anatomy.as_ref().and_then(|a| a.group[j]) {
+                ui.label(format!("body group: {group:?}"));
+            }
+            if ui.button("Clear selection").clicked() {
+                commands.push(EditCommand::SelectJoint(None));
+            }
+        }
+        None => {
+            ui.weak("Click a joint in the viewport.");
+        }
+    }
+    ui.separator();
+    crate::points::point_cloud_ui(ui, doc, points, commands);
+    ui.separator();
+    ui.heading("Keys");
+    egui::ScrollArea::vertical()
+        .max_height(220.0)
+        .show(ui, |ui| {
+            for (f, _) in doc.keys.iter() {
+                let selected = doc.view.selected_key == Some(f);
+                if ui
+                    .selectable_label(selected, format!("Frame {f}"))
+                    .clicked()
+                {
+                    commands.push(EditCommand::SelectKey(Some(f)));
+                    commands.push(EditCommand::SetPlayhead(f));
+                }
+            }
+        });
+}
+
+/// The message strip over the viewport, with its Dismiss button.
+pub fn message_ui(ui: &mut egui::Ui, doc: &Document, commands: &mut Vec<EditCommand>) {
+    let Some(m) = &doc.message else {
+        return;
+    };
+    let (fill, text) = if m.is_error {
+        (
+            Color32::from_rgb(90, 30, 32),
+            Color32::from_rgb(255, 200, 196),
+        )
+    } else {
+        (
+            Color32::from_rgb(30, 60, 80),
+            Color32::from_rgb(210, 235, 255),
+        )
+    };
+    egui::Frame::new()
+        .fill(fill)
+        .inner_margin(8.0)
+        .corner_radius(4.0)
+        .show(ui, |ui| {
+            ui.horizontal(|ui| {
+                ui.colored_label(text, &m.text);
+                if ui.button("Dismiss").clicked() {
+                    commands.push(EditCommand::DismissMessage);
+                }
+            });
+        });
+}
+
+/// Numeric pose editing of joint `j` at the playhead: its local rotation as Z·Y·X Euler angles
+/// and, for the root, its position. A change keys the pose there; dragging a value is one undo
+/// step.
+fn pose_fields_ui(ui: &mut egui::Ui, doc: &Document, j: usize, commands: &mut Vec<EditCommand>) {
+    let frame = doc.view.playhead;
+    let pose = doc
+        .keys
+        .get(frame)
+        .cloned()
+        .unwrap_or_else(|| doc.pose_at(frame));
+    let Some(&q) = pose.rot_local.get(j) else {
+        return;
+    };
+    let (z, y, x) = q.to_euler(glam::EulerRot::ZYX);
+    let mut angles = [x, y, z].map(f32::to_degrees);
+    let mut root = pose.root_pos.to_array();
+    let mut changed = false;
+    let mut field = |ui: &mut egui::Ui, value: &mut f32, label: &str, speed: f64, suffix: &str| {
+        let name = ui.label(label);
+        let response = ui
+            .add(
+                egui::DragValue::new(value)
+                    .speed(speed)
+                    .max_decimals(3)
+                    .suffix(suffix),
+            )
+            .labelled_by(name.id);
+        if response.drag_started() {
+            commands.push(EditCommand::BeginGroup);
+        }
+        changed |= response.changed();
+        response.drag_stopped()
+    };
+    let mut ended = false;
+    ui.label(if doc.keys.contains(frame) {
+        "Pose at this key"
+    } else {
+        "Pose here (editing makes a key)"
+    });
+    egui::Grid::new("pose fields")
+        .num_columns(6)
+        .show(ui, |ui| {
+            for (i, axis) in ["rot x", "rot y", "rot z"].iter().enumerate() {
+                ended |= field(ui, &mut angles[i], axis, 0.5, "°");
+            }
+            ui.end_row();
+            if j == 0 {
+                for (i, axis) in ["pos x", "pos y", "pos z"].iter().enumerate() {
+                    ended |= field(ui, &mut root[i], axis, 0.005, " m");
+                }
+                ui.end_row();
+            }
+        });
+    if changed {
+        let [x, y, z] = angles.map(f32::to_radians);
+        commands.push(EditCommand::PoseJoint {
+            joint: j,
+            rot_local: glam::Quat::from_euler(glam::EulerRot::ZYX, z, y, x),
+            root_pos: (j == 0).then(|| glam::Vec3::from_array(root)),
+        });
+    }
+    if ended {
+        commands.push(EditCommand::EndGroup);
+    }
+}

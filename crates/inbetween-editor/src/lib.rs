@@ -1,0 +1,62 @@
+//! The editor: an eframe (wgpu) shell over the motion core.
+//!
+//! Data flow, once per UI frame: results from the [`fill`] worker and keyboard shortcuts become
+//! [`EditCommand`]s; the panels ([`timeline`], [`viewport`], [`inspector`], [`menus`]) read the
+//! [`Document`] and push more, and file and app actions as [`AppCommand`]s.
+//! [`EditorApp::apply_all`] hands the edits to [`Document::apply`] (a new fill is requested from
+//! the worker if the document's revision moved); [`EditorApp::carry_out`] does the rest, exports
+//! on a thread of their own.
+
+pub mod adapt;
+pub mod app;
+pub mod backend;
+pub mod bench;
+pub mod camera;
+pub mod dialogs;
+pub mod document;
+pub mod fill;
+pub mod gizmo;
+pub mod import;
+pub mod inspector;
+pub mod menus;
+pub mod points;
+pub mod project;
+pub mod recovery;
+pub mod render;
+pub mod timeline;
+pub mod viewport;
+
+use eframe::egui;
+
+pub use app::{AppCommand, EditorApp, ExportFormat};
+pub use dialogs::{FileDialogs, RfdDialogs, ScriptedDialogs};
+pub use document::{CharacterDisplay, CompareWith, Document, EditCommand, Message};
+pub use import::{EDIT_FPS, document_from_import, document_from_motion};
+
+/// The window title's first part.
+pub const APP_NAME: &str = "Inbetween";
+
+/// Opens the editor window on the bundled character.
+pub fn run(open: Option<std::path::PathBuf>) -> anyhow::Result<()> {
+    let options = eframe::NativeOptions {
+        viewport: egui::ViewportBuilder::default()
+            .with_title(APP_NAME)
+            .with_inner_size([1440.0, 900.0])
+            .with_min_inner_size([800.0, 500.0])
+            .with_drag_and_drop(true),
+        renderer: eframe::Renderer::Wgpu,
+        ..Default::default()
+    };
+    eframe::run_native(
+        APP_NAME,
+        options,
+        Box::new(move |cc| {
+            let mut app = EditorApp::new(cc, Box::new(RfdDialogs));
+            if let Some(path) = &open {
+                app.begin_import(path);
+            }
+            Ok(Box::new(app))
+        }),
+    )
+    .map_err(|e| anyhow::anyhow!("could not open the editor window: {e}"))
+}

@@ -1,0 +1,245 @@
+//! The menu bar and the keyboard shortcuts. They only read the document and push commands:
+//! [`EditCommand`]s for the document, [`AppCommand`]s for files and the app.
+
+use eframe::egui::{self, Key, KeyboardShortcut, Modifiers};
+
+use crate::app::{AppCommand, ExportFormat};
+use crate::document::{CharacterDisplay, CompareWith, Document, EditCommand};
+
+/// The menu bar: edits go to `commands`, file and app actions to `app` (carried out by
+/// [`EditorApp::carry_out`](crate::EditorApp::carry_out)).
+pub fn menu_bar(
+    ui: &mut egui::Ui,
+    doc: &Document,
+    commands: &mut Vec<EditCommand>,
+    app: &mut Vec<AppCommand>,
+) {
+    egui::MenuBar::new().ui(ui, |ui| {
+        ui.menu_button("File", |ui| {
+            if ui.button("Open…").clicked() {
+                ui.close();
+                app.push(AppCommand::Open);
+            }
+            if ui.button("Save project…").clicked() {
+                ui.close();
+                app.push(AppCommand::SaveProject);
+            }
+            ui.menu_button("Export", |ui| {
+                for format in ExportFormat::ALL {
+                    if ui.button(format!("{}…", format.label())).clicked() {
+                        ui.close();
+                        app.push(AppCommand::Export(format));
+                    }
+                }
+            });
+            ui.separator();
+            if ui.button("Quit").clicked() {
+                app.push(AppCommand::Quit);
+            }
+        });
+        ui.menu_button("Edit", |ui| {
+            let undo = doc
+                .undo_label()
+                .map_or("Undo".to_owned(), |l| format!("Undo {l}"));
+            if ui
+                .add_enabled(
+                    doc.can_undo(),
+                    egui::Button::new(undo).shortcut_text("Ctrl+Z"),
+                )
+                .clicked()
+            {
+                commands.push(EditCommand::Undo);
+            }
+            let redo = doc
+                .redo_label()
+                .map_or("Redo".to_owned(), |l| format!("Redo {l}"));
+            if ui
+                .add_enabled(
+                    doc.can_redo(),
+                    egui::Button::new(redo).shortcut_text("Ctrl+Shift+Z"),
+                )
+                .clicked()
+            {
+                commands.push(EditCommand::Redo);
+            }
+        });
+        ui.menu_button("View", |ui| {
+            if ui.button("Frame character").clicked() {
+                app.push(AppCommand::FrameCharacter);
+            }
+            let mut onion = doc.view.onion_skin;
+            if ui
+                .checkbox(&mut onion, "Onion skin (previous and next key)")
+                .changed()
+            {
+                commands.push(EditCommand::SetOnionSkin(onion));
+            }
+            ui.add_enabled_ui(onion, |ui| {
+                ui.horizontal(|ui| {
+                    let mut every = doc.view.onion_every;
+                    ui.label("   and every");
+                    if ui
+                        .add(
+                            egui::DragValue::new(&mut every)
+                                .range(0..=60)
+                                .suffix(" frames"),
+                        )
+                        .on_hover_text("Ghosts of the in-betweens between those keys (0: none)")
+                        .changed()
+                    {
+                        commands.push(EditCommand::SetOnionEvery(every));
+                    }
+                });
+            });
+            let mut trail = doc.view.motion_trail;
+            if ui
+                .checkbox(&mut trail, "Motion trail of the selected joint")
+                .changed()
+            {
+                commands.push(EditCommand::SetMotionTrail(trail));
+            }
+            let mut ab = doc.view.compare_lerp;
+            if ui
+                .checkbox(&mut ab, "Compare with LERP (A/B overlay)")
+                .changed()
+            {
+                commands.push(EditCommand::SetCompareLerp(ab));
+            }
+            ui.menu_button("A/B side by side", |ui| {
+                let current = doc.view.side_by_side;
+                if ui.radio(current.is_none(), "Off").clicked() {
+                    commands.push(EditCommand::SetSideBySide(None));
+                }
+                if ui
+                    .radio(current == Some(CompareWith::Lerp), "Fill | LERP")
+                    .clicked()
+                {
+                    commands.push(EditCommand::SetSideBySide(Some(CompareWith::Lerp)));
+                }
+                if ui
+                    .add_enabled(
+                        doc.ground_truth.is_some(),
+                        egui::RadioButton::new(
+                            current == Some(CompareWith::GroundTruth),
+                            "Fill | ground truth",
+                        ),
+                    )
+                    .clicked()
+                {
+                    commands.push(EditCommand::SetSideBySide(Some(CompareWith::GroundTruth)));
+                }
+            });
+            if doc.mesh.is_some() {
+                ui.separator();
+                for display in CharacterDisplay::ALL {
+                    if ui
+                        .radio(doc.view.display == display, display.label())
+                        .clicked()
+                    {
+                        commands.push(EditCommand::SetDisplay(display));
+                    }
+                }
+            }
+            let mut ghost = doc.view.show_ground_truth;
+            if ui
+                .add_enabled(
+                    doc.ground_truth.is_some(),
+                    egui::Checkbox::new(&mut ghost, "Ground-truth ghost"),
+                )
+                .changed()
+            {
+                commands.push(EditCommand::SetShowGroundTruth(ghost));
+            }
+        });
+        ui.menu_button("Model", |ui| {
+            if ui.button("Adapt to this character…").clicked() {
+                ui.close();
+                app.push(AppCommand::OpenAdapt);
+            }
+        });
+        ui.separator();
+        ui.label(egui::RichText::new(&doc.name).strong());
+        ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
+            // Undo/redo as visible buttons too (and AccessKit handles for tests).
+            if ui
+                .add_enabled(doc.can_redo(), egui::Button::new("Redo"))
+                .clicked()
+            {
+                commands.push(EditCommand::Redo);
+            }
+            if ui
+                .add_enabled(doc.can_undo(), egui::Button::new("Undo"))
+                .clicked()
+            {
+                commands.push(EditCommand::Undo);
+            }
+        });
+    });
+}
+
+/// The keyboard shortcuts: edits go to `commands`, app actions to `app`.
+pub fn shortcuts(
+    ctx: &egui::Context,
+    doc: &Document,
+    commands: &mut Vec<EditCommand>,
+    app: &mut Vec<AppCommand>,
+) {
+    let redo = KeyboardShortcut::new(Modifiers::COMMAND | Modifiers::SHIFT, Key::Z);
+    let redo_y = KeyboardShortcut::new(Modifiers::COMMAND, Key::Y);
+    let undo = KeyboardShortcut::new(Modifiers::COMMAND, Key::Z);
+    ctx.input_mut(|i| {
+        if i.consume_shortcut(&redo) || i.consume_shortcut(&redo_y) {
+            commands.push(EditCommand::Redo);
+        } else if i.consume_shortcut(&undo) {
+            commands.push(EditCommand::Undo);
+        }
+    });
+    if ctx.egui_wants_keyboard_input() {
+        return;
+    }
+    // Ctrl+C / Ctrl+V copy the selected key's pose and key it at the playhead (the window
+    // system may deliver them as copy/paste events rather than keys).
+    let copy = KeyboardShortcut::new(Modifiers::COMMAND, Key::C);
+    let paste = KeyboardShortcut::new(Modifiers::COMMAND, Key::V);
+    ctx.input_mut(|i| {
+        let copied =
+            i.consume_shortcut(&copy) || i.events.iter().any(|e| matches!(e, egui::Event::Copy));
+        let pasted = i.consume_shortcut(&paste)
+            || i.events.iter().any(|e| matches!(e, egui::Event::Paste(_)));
+        if copied {
+            commands.push(EditCommand::CopyPose);
+        }
+        if pasted {
+            commands.push(EditCommand::PastePose);
+        }
+    });
+    ctx.input_mut(|i| {
+        let mut key = |k| i.consume_key(Modifiers::NONE, k);
+        if key(Key::Space) {
+            commands.push(EditCommand::SetPlaying(!doc.view.playing));
+        }
+        if key(Key::ArrowLeft) {
+            commands.push(EditCommand::Step(-1));
+        }
+        if key(Key::ArrowRight) {
+            commands.push(EditCommand::Step(1));
+        }
+        if key(Key::Home) {
+            commands.push(EditCommand::SetPlayhead(0));
+        }
+        if key(Key::End) {
+            commands.push(EditCommand::SetPlayhead(doc.frames() - 1));
+        }
+        if key(Key::K) {
+            commands.push(EditCommand::AddKeyAtPlayhead);
+        }
+        if key(Key::F) {
+            app.push(AppCommand::FrameCharacter);
+        }
+        if (key(Key::Delete) || key(Key::Backspace))
+            && let Some(frame) = doc.view.selected_key
+        {
+            commands.push(EditCommand::DeleteKey { frame });
+        }
+    });
+}

@@ -1,0 +1,88 @@
+//! The document as a project file (the format is `io::project`'s).
+
+use std::path::Path;
+
+use inbetween_io::project::Project;
+
+use super::document::Document;
+
+pub use inbetween_io::project::{PROJECT_EXTENSION, is_project};
+
+/// The document's project: what a project file keeps of it.
+#[must_use]
+pub fn project_of(doc: &Document) -> Project {
+    Project {
+        name: doc.name.clone(),
+        source: doc.source.clone(),
+        skeleton: (*doc.skeleton).clone(),
+        method: doc.interpolator,
+        keys: doc.keys.clone(),
+        fps: doc.fps,
+    }
+}
+
+/// The document as project JSON.
+pub fn project_json(doc: &Document) -> Result<String, String> {
+    project_of(doc).to_json().map_err(|e| e.to_string())
+}
+
+/// Writes the document to `path` atomically (a full disk leaves the old file whole).
+pub fn save_project(doc: &Document, path: &Path) -> Result<(), String> {
+    project_of(doc)
+        .save(path)
+        .map_err(|e| format!("could not save {e}"))
+}
+
+/// A new document on a project; its fill method is kept when this machine offers it.
+#[must_use]
+pub fn document_of(project: Project) -> Document {
+    let mut doc = Document::new(project.name, project.skeleton, project.keys, project.fps);
+    doc.source = project.source;
+    // The model comes later (from the fill worker): PC-MRL is chosen then if the project has it.
+    doc.wants_learned = project.method.is_learned();
+    if doc.methods().contains(&project.method) {
+        doc.interpolator = project.method;
+    }
+    doc
+}
+
+/// Reads a project file into a new document.
+pub fn load_project(path: &Path) -> Result<Document, String> {
+    Project::read(path)
+        .map(document_of)
+        .map_err(|e| e.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::document::EditCommand;
+    use inbetween_io::character::default_character;
+
+    #[test]
+    fn a_project_round_trips_and_a_broken_one_is_an_error() {
+        let dir = std::env::temp_dir().join(format!("inbetween-project-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("dir");
+        let mut doc = Document::from_character(default_character().expect("bundled"));
+        doc.apply(EditCommand::SetPlayhead(3));
+        doc.apply(EditCommand::AddKeyAtPlayhead);
+        let path = dir.join(format!("wave.{PROJECT_EXTENSION}"));
+        save_project(&doc, &path).expect("save");
+        assert!(is_project(&path));
+        let back = load_project(&path).expect("load");
+        assert_eq!(back.keys.key_frames(), doc.keys.key_frames());
+        assert_eq!(back.skeleton.fingerprint(), doc.skeleton.fingerprint());
+        assert_eq!(back.interpolator, doc.interpolator);
+        for (t, pose) in doc.keys.iter() {
+            let other = back.keys.get(t).expect("same key");
+            assert!((other.root_pos - pose.root_pos).length() < 1e-5);
+        }
+        std::fs::write(&path, "{ not json").expect("write");
+        assert!(
+            load_project(&path)
+                .expect_err("broken")
+                .contains("not a project file")
+        );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}

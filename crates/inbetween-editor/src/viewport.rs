@@ -1,0 +1,733 @@
+//! The 3D viewport: builds the scene of the current frame (ground grid, axes, contact shadow,
+//! bones, joints, point cloud) as camera-facing quads for [`super::render`], handles the orbit
+//! camera and picks joints by their 2D projection.
+//!
+//! Reads the document, pushes [`EditCommand::SelectJoint`]; the camera is view state of its own.
+
+use eframe::egui::{self, Color32, Pos2, Rect, Sense, Stroke, Vec2};
+use eframe::egui_wgpu;
+use glam::{Quat, Vec3};
+
+use std::sync::Arc;
+
+use super::backend::{
+    BodyGroup, FillMethod, GlobalMotion, MAX_SKIN_JOINTS, Skeleton, fk_local_frame, rest_globals,
+    skinning_matrices,
+};
+use super::camera::{OrbitCamera, pick_nearest};
+use super::document::{CharacterDisplay, CompareWith, Document, EditCommand};
+use super::gizmo::{GizmoDrag, draw_gizmo, gizmo_input};
+use super::points::ScenePoint;
+use super::render::{MeshDraw, Shading, Vertex, ViewportCallback};
+
+const BACKGROUND: [f32; 3] = [0.105, 0.115, 0.135];
+const PICK_RADIUS_PT: f32 = 14.0;
+
+/// Colour of a body group (gamma-space RGB).
+#[must_use]
+pub fn group_color(group: Option<BodyGroup>) -> [f32; 3] {
+    match group {
+        Some(BodyGroup::SpineHead) => [0.86, 0.88, 0.92],
+        Some(BodyGroup::LeftArm) => [0.30, 0.72, 0.98],
+        Some(BodyGroup::RightArm) => [0.99, 0.58, 0.24],
+        Some(BodyGroup::LeftLeg) => [0.38, 0.86, 0.55],
+        Some(BodyGroup::RightLeg) => [0.96, 0.42, 0.60],
+        None => [0.55, 0.57, 0.62],
+    }
+}
+
+/// Global joint positions and rotations of one frame.
+#[derive(Clone, Debug, Default)]
+pub struct FramePose {
+    pub pos: Vec<Vec3>,
+    pub rot: Vec<Quat>,
+}
+
+impl FramePose {
+    /// The pose on screen: from the fill when it matches the skeleton, else FK of the key pose.
+    #[must_use]
+    pub fn of_document(doc: &Document) -> Self {
+        let frame = doc.view.playhead;
+        let n = doc.skeleton.len();
+        // A key being edited shows at once, before the fill catches up.
+        if doc.fill_is_stale()
+            && let Some(key) = doc.keys.get(frame)
+        {
+            let (pos, rot) = fk_local_frame(&doc.skeleton, key);
+            return Self { pos, rot };
+        }
+        if let Some(g) = doc.fill.global.as_deref()
+            && g.num_joints == n
+            && frame < g.frames()
+        {
+            return Self {
+                pos: g.frame_pos(frame).to_vec(),
+                rot: g.frame_rot(frame).to_vec(),
+            };
+        }
+        let pose = doc.pose_at(frame);
+        let (pos, rot) = fk_local_frame(&doc.skeleton, &pose);
+        Self { pos, rot }
+    }
+}
+
+/// The viewport's own state.
+#[derive(Clone, Debug)]
+pub struct ViewportState {
+    pub camera: OrbitCamera,
+    /// Frame the character on the next frame (set on open).
+    pub frame_requested: bool,
+    /// A gizmo drag in progress.
+    pub gizmo: Option<GizmoDrag>,
+}
+
+impl Default for ViewportState {
+    fn default() -> Self {
+        Self {
+            camera: OrbitCamera::default(),
+            frame_requested: true,
+            gizmo: None,
+        }
+    }
+}
+
+impl ViewportState {
+    /// Fits the camera to every frame of the fill (or the pose on screen).
+    pub fn frame_character(&mut self, doc: &Document, pose: &FramePose) {
+        let (mut min, mut max) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+        let all: &[Vec3] = doc
+            .fill
+            .global
+            .as_deref()
+            .map_or(&pose.pos, |g: &GlobalMotion| &g.pos);
+        for p in all.iter().chain(&pose.pos) {
+            min = min.min(*p);
+            max = max.max(*p);
+        }
+        // A mesh reaches past the joints (a head above its neck joint): its rest extent, moved
+        // with the root.
+        if let Some(mesh) = &doc.mesh
+            && let Some(&root) = pose.pos.first()
+        {
+            let rest_root = rest_globals(&doc.skeleton).0[0];
+            for p in mesh.primitives.iter().flat_map(|p| &p.positions) {
+                let q = *p - rest_root + root;
+                min = min.min(q);
+                max = max.max(q);
+            }
+        }
+        // Include the ground under the feet, and the head's tip.
+        min.y = min.y.min(0.0);
+        max.y += 0.2;
+        self.camera.frame_box(min, max);
+    }
+}
+
+/// Appends camera-facing quads to a vertex list.
+struct SceneBuilder {
+    vertices: Vec<Vertex>,
+    eye: Vec3,
+    right: Vec3,
+    up: Vec3,
+}
+
+impl SceneBuilder {
+    fn quad(&mut self, corners: [Vec3; 4], shading: Shading, color: [f32; 4], uvs: [[f32; 2]; 4]) {
+        for i in [0, 1, 2, 0, 2, 3] {
+            self.vertices.push(Vertex {
+                pos_in_world: corners[i].to_array(),
+                shading: shading as u32,
+                color,
+                uv: uvs[i],
+            });
+        }
+    }
+
+    /// A band from `a` to `b`, `half_width_a` wide at `a` and `half_width_b` at `b`, turned
+    /// towards the camera.
+    fn segment(
+        &mut self,
+        a: Vec3,
+        b: Vec3,
+        half_width: (f32, f32),
+        shading: Shading,
+        color: [f32; 4],
+    ) {
+        let to_eye = self.eye - 0.5 * (a + b);
+        let side = (b - a).cross(to_eye).normalize_or_zero();
+        if side == Vec3::ZERO {
+            return;
+        }
+        let (wa, wb) = half_width;
+        self.quad(
+            [a - side * wa, b - side * wb, b + side * wb, a + side * wa],
+            shading,
+            color,
+            [[-1.0, 0.0], [-1.0, 1.0], [1.0, 1.0], [1.0, 0.0]],
+        );
+    }
+
+    /// A disc of `radius` facing the camera, nudged towards it so that it sits on its bones.
+    /// Every bone of `skeleton` posed at global positions `pos`, as flat lines (ghosts).
+    fn skeleton_lines(
+        &mut self,
+        skeleton: &Skeleton,
+        pos: &[Vec3],
+        widths: (f32, f32),
+        color: [f32; 4],
+    ) {
+        for j in 1..skeleton.len().min(pos.len()) {
+            if let Some(parent) = skeleton.parent(j) {
+                self.segment(pos[parent], pos[j], widths, Shading::Flat, color);
+            }
+        }
+    }
+
+    fn disc(&mut self, centre: Vec3, radius: f32, color: [f32; 4]) {
+        let c = centre + (self.eye - centre).normalize_or_zero() * radius;
+        let (r, u) = (self.right * radius, self.up * radius);
+        self.quad(
+            [c - r - u, c + r - u, c + r + u, c - r + u],
+            Shading::Disc,
+            color,
+            [[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]],
+        );
+    }
+
+    /// A flat disc lying on the ground (the contact shadow).
+    fn ground_disc(&mut self, centre: Vec3, radius: Vec2, color: [f32; 4]) {
+        let c = Vec3::new(centre.x, 0.001, centre.z);
+        let (x, z) = (Vec3::X * radius.x, Vec3::Z * radius.y);
+        self.quad(
+            [c - x - z, c + x - z, c + x + z, c - x + z],
+            Shading::SoftDisc,
+            color,
+            [[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]],
+        );
+    }
+}
+
+/// Onion-skin ghosts of the previous (warm) and next (cool) key.
+const ONION_BEFORE: [f32; 4] = [1.0, 0.62, 0.35, 0.30];
+const ONION_AFTER: [f32; 4] = [0.45, 0.85, 1.0, 0.30];
+
+/// The selected joint's motion trail, and its keys on it.
+const TRAIL_COLOR: [f32; 4] = [1.0, 0.86, 0.25, 0.55];
+const TRAIL_KEY_COLOR: [f32; 4] = [1.0, 0.72, 0.2, 0.95];
+
+/// The A/B overlay of LERP.
+const LERP_COLOR: [f32; 4] = [0.78, 0.45, 1.0, 0.55];
+
+/// The ground-truth ghost: a pale, see-through grey-blue.
+const GHOST_COLOR: [f32; 4] = [0.78, 0.86, 1.0, 0.38];
+
+fn rgba([r, g, b]: [f32; 3], a: f32) -> [f32; 4] {
+    [r, g, b, a]
+}
+
+/// What one viewport pane draws besides the ground.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SceneOptions {
+    /// Bones and joints of the pose.
+    pub bones: bool,
+    /// Onion skin, trail, LERP overlay, ground-truth ghost.
+    pub overlays: bool,
+}
+
+/// The vertices of one pane: the first `ground_vertices` (grid, axes, contact shadow) go under
+/// the mesh, the rest over it.
+pub struct Scene {
+    pub vertices: Vec<Vertex>,
+    pub ground_vertices: usize,
+}
+
+/// Builds the scene of the frame on screen.
+#[must_use]
+pub fn build_scene(
+    doc: &Document,
+    camera: &OrbitCamera,
+    pose: &FramePose,
+    points: &[ScenePoint],
+    options: SceneOptions,
+) -> Scene {
+    let (right, up) = camera.right_up();
+    let mut s = SceneBuilder {
+        vertices: Vec::with_capacity(4096 + points.len() * 6),
+        eye: camera.eye(),
+        right,
+        up,
+    };
+    // Ground grid: 10 m, a line every 0.5 m, fading out with distance from the origin.
+    let half = 5.0_f32;
+    let steps = 20;
+    let line_w = 0.0045 * camera.distance_m.clamp(1.0, 20.0) / 3.0;
+    for i in 0..=steps {
+        let t = -half + i as f32 * (2.0 * half / steps as f32);
+        let major = i % 2 == 0;
+        let alpha = if major { 0.55 } else { 0.28 } * (1.0 - (t.abs() / half) * 0.6);
+        let col = rgba([0.42, 0.45, 0.52], alpha);
+        let w = if major { line_w * 1.3 } else { line_w };
+        if t.abs() > 1e-4 {
+            s.segment(
+                Vec3::new(t, 0.0, -half),
+                Vec3::new(t, 0.0, half),
+                (w, w),
+                Shading::Flat,
+                col,
+            );
+            s.segment(
+                Vec3::new(-half, 0.0, t),
+                Vec3::new(half, 0.0, t),
+                (w, w),
+                Shading::Flat,
+                col,
+            );
+        } else {
+            let faint = rgba([0.42, 0.45, 0.52], 0.3);
+            s.segment(
+                Vec3::new(0.0, 0.0, -half),
+                Vec3::new(0.0, 0.0, 0.0),
+                (w, w),
+                Shading::Flat,
+                faint,
+            );
+            s.segment(
+                Vec3::new(-half, 0.0, 0.0),
+                Vec3::new(0.0, 0.0, 0.0),
+                (w, w),
+                Shading::Flat,
+                faint,
+            );
+        }
+    }
+    // Axes: X red, Y green, Z blue, half a metre.
+    let aw = line_w * 2.2;
+    let axes = [
+        (Vec3::X, [0.93, 0.30, 0.30]),
+        (Vec3::Y, [0.40, 0.85, 0.35]),
+        (Vec3::Z, [0.35, 0.55, 0.98]),
+    ];
+    for (dir, col) in axes {
+        let end = if dir == Vec3::Y { 0.25 } else { half };
+        let a = Vec3::new(0.0, 0.002, 0.0);
+        s.segment(a, a + dir * end, (aw, aw), Shading::Flat, rgba(col, 0.9));
+    }
+
+    let n = doc.skeleton.len();
+    if pose.pos.len() != n {
+        let ground_vertices = s.vertices.len();
+        return Scene {
+            vertices: s.vertices,
+            ground_vertices,
+        };
+    }
+    // Contact shadow under the root.
+    let root = pose.pos[0];
+    let height = root.y.max(0.3);
+    s.ground_disc(
+        root,
+        Vec2::new(0.45, 0.38) * height.min(1.5),
+        [0.0, 0.0, 0.0, 0.45],
+    );
+    let ground_vertices = s.vertices.len();
+    let overlays = options.overlays;
+
+    let group_of = |j: usize| {
+        doc.anatomy
+            .as_ref()
+            .and_then(|a| a.group.get(j).copied().flatten())
+    };
+    let scale = (height / 0.95).clamp(0.2, 5.0);
+    let (w_head, w_tail) = (0.024 * scale, 0.011 * scale);
+    for j in (1..n).filter(|_| options.bones) {
+        let Some(parent) = doc.skeleton.parent(j) else {
+            continue;
+        };
+        let col = group_color(group_of(j));
+        s.segment(
+            pose.pos[parent],
+            pose.pos[j],
+            (w_head, w_tail),
+            Shading::Bone,
+            rgba(col, 1.0),
+        );
+    }
+    for j in (0..n).filter(|_| options.bones) {
+        if let Some(end) = doc.skeleton.joint(j).end_site {
+            let tip = pose.pos[j] + pose.rot[j] * end;
+            let col = group_color(group_of(j));
+            s.segment(
+                pose.pos[j],
+                tip,
+                (w_head * 0.9, w_tail * 0.6),
+                Shading::Bone,
+                rgba(col, 1.0),
+            );
+        }
+    }
+    // Onion skin: the keys before and after the playhead, warm behind and cool ahead.
+    if overlays && doc.view.onion_skin {
+        let t = doc.view.playhead;
+        let before = doc.keys.iter().filter(|(f, _)| *f < t).last();
+        let after = doc.keys.iter().find(|(f, _)| *f > t);
+        // Every Nth in-between of this gap, its colour going from the one key's to the other's.
+        if doc.view.onion_every > 0
+            && let Some(global) = doc.fill.global.as_deref()
+            && global.num_joints == n
+        {
+            let from = before.map_or(0, |(f, _)| f);
+            let to = after.map_or(global.frames().saturating_sub(1), |(f, _)| f);
+            let span = (to - from).max(1) as f32;
+            for f in (from + doc.view.onion_every..to.min(global.frames()))
+                .step_by(doc.view.onion_every)
+                .filter(|&f| f != t)
+            {
+                let a = (f - from) as f32 / span;
+                let mut color: [f32; 4] =
+                    std::array::from_fn(|c| ONION_BEFORE[c] * (1.0 - a) + ONION_AFTER[c] * a);
+                color[3] = 0.22;
+                s.skeleton_lines(
+                    &doc.skeleton,
+                    global.frame_pos(f),
+                    (w_tail * 0.6, w_tail * 0.45),
+                    color,
+                );
+            }
+        }
+        for (key, color) in [(before, ONION_BEFORE), (after, ONION_AFTER)] {
+            let Some((_, pose)) = key else { continue };
+            let (p, _) = fk_local_frame(&doc.skeleton, pose);
+            s.skeleton_lines(&doc.skeleton, &p, (w_tail * 0.8, w_tail * 0.6), color);
+        }
+    }
+    // The selected joint's path over the clip, with a dot at every key.
+    if overlays
+        && doc.view.motion_trail
+        && let Some(joint) = doc.view.selected_joint
+        && let Some(global) = doc.fill.global.as_deref()
+        && global.num_joints == n
+        && joint < n
+    {
+        let w = w_tail * 0.35;
+        for t in 1..global.frames() {
+            s.segment(
+                global.frame_pos(t - 1)[joint],
+                global.frame_pos(t)[joint],
+                (w, w),
+                Shading::Flat,
+                TRAIL_COLOR,
+            );
+        }
+        for (t, _) in doc.keys.iter() {
+            if t < global.frames() {
+                s.disc(global.frame_pos(t)[joint], 0.012 * scale, TRAIL_KEY_COLOR);
+            }
+        }
+    }
+    // A/B: LERP of the same keys, overlaid in violet.
+    if overlays
+        && doc.view.compare_lerp
+        && let Some(lerp) = doc.fill.lerp_global.as_deref()
+        && lerp.num_joints == n
+        && doc.view.playhead < lerp.frames()
+    {
+        s.skeleton_lines(
+            &doc.skeleton,
+            lerp.frame_pos(doc.view.playhead),
+            (w_tail, w_tail * 0.8),
+            LERP_COLOR,
+        );
+    }
+    // The ground truth (the imported motion) as a pale ghost.
+    if overlays
+        && doc.view.show_ground_truth
+        && let Some(truth) = doc.ground_truth.as_deref()
+        && truth.num_joints == n
+        && doc.view.playhead < truth.frames()
+    {
+        let p = truth.frame_pos(doc.view.playhead);
+        s.skeleton_lines(&doc.skeleton, p, (w_tail * 0.9, w_tail * 0.7), GHOST_COLOR);
+        for x in p {
+            s.disc(*x, 0.012 * scale, GHOST_COLOR);
+        }
+    }
+    // Trails first (fainter, smaller), so the current points draw over them.
+    for (x, color, alpha) in points.iter().rev() {
+        let r = if *alpha < 1.0 { 0.005 } else { 0.0075 } * scale;
+        s.disc(*x, r, rgba(*color, *alpha));
+    }
+    for j in 0..n {
+        let selected = doc.view.selected_joint == Some(j);
+        if !options.bones && !selected {
+            continue;
+        }
+        let (r, col) = if selected {
+            (0.03 * scale, [1.0, 0.86, 0.25])
+        } else {
+            (0.017 * scale, [0.95, 0.96, 0.98])
+        };
+        s.disc(pose.pos[j], r, rgba(col, 1.0));
+    }
+    Scene {
+        vertices: s.vertices,
+        ground_vertices,
+    }
+}
+
+/// The skinned mesh of `pose`, when the document has one and the display shows it.
+#[must_use]
+pub fn mesh_draw(doc: &Document, pose: &FramePose) -> Option<MeshDraw> {
+    let mesh = doc.mesh.as_ref()?;
+    let n = doc.skeleton.len();
+    if doc.view.display == CharacterDisplay::Bones || n > MAX_SKIN_JOINTS || pose.pos.len() != n {
+        return None;
+    }
+    let (rest_pos, rest_rot) = rest_globals(&doc.skeleton);
+    Some(MeshDraw {
+        mesh: Arc::clone(mesh),
+        joint_matrices: skinning_matrices(&rest_pos, &rest_rot, &pose.pos, &pose.rot),
+        xray: doc.view.display == CharacterDisplay::Both,
+    })
+}
+
+/// The pose the right half of the A/B view shows, or why there is none.
+fn compare_pose(doc: &Document, with: CompareWith) -> Result<FramePose, &'static str> {
+    let motion = match with {
+        CompareWith::Lerp => doc
+            .fill
+            .lerp_global
+            .as_deref()
+            // The fill is LERP itself.
+            .or(doc
+                .fill
+                .global
+                .as_deref()
+                .filter(|_| doc.fill.method == Some(FillMethod::Lerp))),
+        CompareWith::GroundTruth => doc.ground_truth.as_deref(),
+    }
+    .ok_or(match with {
+        CompareWith::Lerp => "LERP not filled yet",
+        CompareWith::GroundTruth => "no ground truth",
+    })?;
+    let frame = doc.view.playhead;
+    if motion.num_joints != doc.skeleton.len() || frame >= motion.frames() {
+        return Err("not available at this frame");
+    }
+    Ok(FramePose {
+        pos: motion.frame_pos(frame).to_vec(),
+        rot: motion.frame_rot(frame).to_vec(),
+    })
+}
+
+/// Draws the viewport into the remaining space of `ui`.
+pub fn viewport_ui(
+    ui: &mut egui::Ui,
+    doc: &Document,
+    state: &mut ViewportState,
+    gpu: bool,
+    pose: &FramePose,
+    points: &[ScenePoint],
+    commands: &mut Vec<EditCommand>,
+) {
+    let rect = ui.available_rect_before_wrap();
+    let response = ui
+        .allocate_rect(rect, Sense::click_and_drag())
+        .on_hover_text_at_pointer(
+            "Drag: orbit · Shift/right drag: pan · scroll: zoom · click: select joint · drag a ring: turn it · drag an arrow: move the root",
+        );
+    response.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Canvas, true, "3D viewport"));
+    if state.frame_requested {
+        state.frame_character(doc, pose);
+        state.frame_requested = false;
+    }
+
+    // One pane, or two side by side (A: the fill, B: what it is compared with) under one camera.
+    let (pane_a, pane_b) = match doc.view.side_by_side {
+        Some(with) => {
+            let (a, b) = rect.split_left_right_at_fraction(0.5);
+            (a, Some((b, with)))
+        }
+        None => (rect, None),
+    };
+    // The gizmo of the selected joint takes drags that start on it.
+    let gizmo = gizmo_input(
+        ui,
+        &response,
+        pane_a,
+        &state.camera,
+        doc,
+        pose,
+        &mut state.gizmo,
+        commands,
+    );
+    let gizmo_owns = gizmo.is_some_and(|g| g.owns_pointer);
+
+    // Camera.
+    let pan = ui.input(|i| i.modifiers.shift)
+        || response.dragged_by(egui::PointerButton::Secondary)
+        || response.dragged_by(egui::PointerButton::Middle);
+    if response.dragged() && !gizmo_owns {
+        if pan {
+            state.camera.pan(response.drag_delta(), rect.height());
+        } else {
+            state.camera.orbit(response.drag_delta());
+        }
+    }
+    if response.hovered() {
+        let scroll = ui.input(|i| i.smooth_scroll_delta.y + (i.zoom_delta() - 1.0) * 400.0);
+        if scroll != 0.0 {
+            state.camera.zoom(scroll);
+        }
+    }
+    let camera = state.camera;
+    let screen: Vec<Option<Pos2>> = pose
+        .pos
+        .iter()
+        .map(|p| camera.project(pane_a, *p))
+        .collect();
+    if response.clicked()
+        && let Some(pointer) = response.interact_pointer_pos()
+        && pane_a.contains(pointer)
+    {
+        commands.push(EditCommand::SelectJoint(pick_nearest(
+            &screen,
+            pointer,
+            PICK_RADIUS_PT,
+        )));
+    }
+
+    let painter = ui.painter_at(rect);
+    let bones = doc.mesh.is_none() || doc.view.display.draws_bones();
+    let draw_pane = |pane: Rect, slot: u32, pose: &FramePose, points, overlays| {
+        let painter = ui.painter_at(pane);
+        if gpu {
+            let ppp = ui.ctx().pixels_per_point();
+            let size_px = [
+                (pane.width() * ppp).round().max(1.0) as u32,
+                (pane.height() * ppp).round().max(1.0) as u32,
+            ];
+            let scene = build_scene(doc, &camera, pose, points, SceneOptions { bones, overlays });
+            let callback = ViewportCallback {
+                slot,
+                clip_from_world: camera.clip_from_world(pane.aspect_ratio()),
+                eye: camera.eye(),
+                vertices: scene.vertices,
+                ground_vertices: scene.ground_vertices,
+                mesh: mesh_draw(doc, pose),
+                size_px,
+                background: BACKGROUND,
+            };
+            painter.add(egui_wgpu::Callback::new_paint_callback(pane, callback));
+        } else {
+            let screen: Vec<Option<Pos2>> =
+                pose.pos.iter().map(|p| camera.project(pane, *p)).collect();
+            draw_flat(&painter, pane, doc, &screen);
+        }
+    };
+    draw_pane(pane_a, 0, pose, points, true);
+    if let Some((pane, with)) = pane_b {
+        let label = |painter: &egui::Painter, pane: Rect, text: &str| {
+            painter.text(
+                pane.left_top() + Vec2::new(10.0, 8.0),
+                egui::Align2::LEFT_TOP,
+                text,
+                egui::FontId::proportional(14.0),
+                Color32::from_gray(215),
+            );
+        };
+        match compare_pose(doc, with) {
+            Ok(b) => draw_pane(pane, 1, &b, &[], false),
+            Err(why) => {
+                ui.painter_at(pane)
+                    .rect_filled(pane, 0.0, Color32::from_rgb(27, 29, 34));
+                label(
+                    &ui.painter_at(pane),
+                    pane.translate(Vec2::new(0.0, 24.0)),
+                    why,
+                );
+            }
+        }
+        let method = doc.fill.method.unwrap_or(doc.interpolator);
+        label(
+            &ui.painter_at(pane_a),
+            pane_a,
+            &format!("A · {}", method.label()),
+        );
+        label(&ui.painter_at(pane), pane, &format!("B · {}", with.label()));
+        painter.line_segment(
+            [pane.left_top(), pane.left_bottom()],
+            Stroke::new(1.0, Color32::from_gray(70)),
+        );
+    }
+
+    if let Some(g) = gizmo {
+        draw_gizmo(&ui.painter_at(pane_a), pane_a, &camera, g);
+    }
+    // Overlays drawn with the 2D painter: the selected joint's name, the frame counter.
+    if let Some(j) = doc.view.selected_joint
+        && let Some(Some(p)) = screen.get(j)
+    {
+        painter.text(
+            *p + Vec2::new(12.0, -12.0),
+            egui::Align2::LEFT_BOTTOM,
+            &doc.skeleton.joint(j).name,
+            egui::FontId::proportional(14.0),
+            Color32::from_rgb(255, 220, 64),
+        );
+    }
+    let key_or_fill = if doc.keys.contains(doc.view.playhead) {
+        "key"
+    } else {
+        "in-between"
+    };
+    painter.text(
+        rect.left_bottom() + Vec2::new(10.0, -8.0),
+        egui::Align2::LEFT_BOTTOM,
+        format!(
+            "frame {} / {} · {key_or_fill}",
+            doc.view.playhead,
+            doc.frames() - 1
+        ),
+        egui::FontId::monospace(13.0),
+        Color32::from_gray(170),
+    );
+}
+
+/// Without wgpu (tests that do not render): lines with egui's painter.
+fn draw_flat(painter: &egui::Painter, rect: Rect, doc: &Document, screen: &[Option<Pos2>]) {
+    painter.rect_filled(rect, 0.0, Color32::from_rgb(27, 29, 34));
+    for j in 1..screen.len() {
+        if let Some(p) = doc.skeleton.parent(j)
+            && let (Some(a), Some(b)) = (screen[p], screen[j])
+        {
+            painter.line_segment([a, b], Stroke::new(3.0, Color32::from_gray(220)));
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use inbetween_io::character::default_character;
+
+    #[test]
+    fn scene_has_the_grid_and_every_bone_and_joint() {
+        let doc = Document::from_character(default_character().expect("bundled"));
+        let cam = OrbitCamera::default();
+        let pose = FramePose::of_document(&doc);
+        let all = SceneOptions {
+            bones: true,
+            overlays: true,
+        };
+        let empty = build_scene(&doc, &cam, &pose, &[], all).vertices;
+        assert_eq!(empty.len() % 6, 0, "whole quads");
+        let with_points =
+            build_scene(&doc, &cam, &pose, &[(Vec3::ONE, [1.0; 3], 1.0)], all).vertices;
+        assert_eq!(with_points.len(), empty.len() + 6);
+        assert!(
+            empty
+                .iter()
+                .all(|v| v.pos_in_world.iter().all(|c| c.is_finite()))
+        );
+    }
+}

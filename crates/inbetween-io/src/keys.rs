@@ -1,0 +1,634 @@
+//! The keyframe JSON format: full poses at frames of a clip, joints by name, so that keys can be
+//! written by hand or by other tools and filled by any interpolator.
+//!
+//! Text → [`parse_keys`] (checked against a [`Skeleton`]) → [`KeysFile`] ([`Keyframes`] + fps);
+//! [`keys_to_json`] / [`write_keys`] go back. The format:
+//!
+//! ```json
+//! {
+//!   "fps": 30,
+//!   "frames": 128,
+//!   "joints": ["Hips", "Spine", "LeftUpLeg"],
+//!   "keys": [
+//!     {
+//!       "frame": 0,
+//!       "root_position": [0.0, 0.93, 0.0],
+//!       "rotations": {
+//!         "Hips": [1.0, 0.0, 0.0, 0.0],
+//!         "Spine": [0.9962, 0.0872, 0.0, 0.0]
+//!       }
+//!     }
+//!   ]
+//! }
+//! ```
+//!
+//! - `fps` (required): frame rate of the clip the keys belong to, > 0.
+//! - `frames` (required): length of that clip; every key frame must be below it.
+//! - `joints` (optional): the skeleton's joint names, any order. When present it must name
+//!   exactly the skeleton's joints, which catches keys written for another skeleton. Files written
+//!   here always carry it, in skeleton order.
+//! - `keys` (required, at least one): `frame` is a 0-based frame index, each frame at most once,
+//!   any order. `root_position` is the root joint's world position in metres, Y up, the character
+//!   facing +Z. `rotations` maps joint names to **local** rotations (relative to the parent
+//!   joint) as unit quaternions written **w first**: `[w, x, y, z]`. Non-unit quaternions are
+//!   normalised; zero-length or non-finite ones are refused. A joint left out keeps its rest
+//!   rotation (the identity for BVH skeletons); a name the skeleton does not have is an error
+//!   that lists every such name.
+//!
+//! Unknown fields are refused, so that a misspelt field name is not silently ignored.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use glam::{Quat, Vec3};
+use serde::de::{MapAccess, Visitor};
+use serde::{Deserialize, Deserializer};
+use thiserror::Error;
+
+use inbetween_core::interp::{KeyError, Keyframes};
+use inbetween_core::math::{is_finite_quat, is_finite_vec};
+use inbetween_core::{Pose, Skeleton};
+
+/// A keyframe file's contents.
+#[derive(Clone, Debug, PartialEq)]
+pub struct KeysFile {
+    /// Frame rate of the clip the keys belong to.
+    pub fps: f32,
+    pub keys: Keyframes,
+}
+
+/// Why a keyframe file could not be read or written.
+#[derive(Debug, Error)]
+pub enum KeysError {
+    #[error("{file}: {source}")]
+    Io {
+        file: String,
+        source: std::io::Error,
+    },
+    #[error("{file}:{line}:{column}: {reason}")]
+    Json {
+        file: String,
+        line: usize,
+        column: usize,
+        reason: String,
+    },
+    #[error("{file}: `fps` must be finite and positive, got {fps}")]
+    BadFps { file: String, fps: f32 },
+    #[error(
+        "{file}: the `joints` list does not match the skeleton (not in the skeleton: [{}]; not in the file: [{}])",
+        .not_in_skeleton.join(", "),
+        .not_in_file.join(", ")
+    )]
+    JointList {
+        file: String,
+        not_in_skeleton: Vec<String>,
+        not_in_file: Vec<String>,
+    },
+    #[error("{file}: `joints` lists `{name}` twice")]
+    DuplicateListedJoint { file: String, name: String },
+    #[error(
+        "{file}: the key at frame {frame} rotates joints the skeleton does not have: {}",
+        .names.join(", ")
+    )]
+    UnknownJoints {
+        file: String,
+        frame: usize,
+        names: Vec<String>,
+    },
+    #[error("{file}: the key at frame {frame} rotates `{joint}` twice")]
+    DuplicateJoint {
+        file: String,
+        frame: usize,
+        joint: String,
+    },
+    #[error(
+        "{file}: the key at frame {frame} has a {reason} rotation for `{joint}` (expected [w, x, y, z], unit length)"
+    )]
+    BadRotation {
+        file: String,
+        frame: usize,
+        joint: String,
+        reason: &'static str,
+    },
+    #[error("{file}: the key at frame {frame} has a non-finite `root_position`")]
+    BadRootPosition { file: String, frame: usize },
+    #[error("{file}: {source}")]
+    Keys { file: String, source: KeyError },
+    #[error("cannot write keys with {keys} joints for a skeleton of {skeleton} joints")]
+    SkeletonMismatch { keys: usize, skeleton: usize },
+    #[error("cannot write keys at {fps} fps: the frame rate must be finite and positive")]
+    BadOutputFps { fps: f32 },
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FileJson {
+    fps: f32,
+    frames: usize,
+    #[serde(default)]
+    joints: Option<Vec<String>>,
+    keys: Vec<KeyJson>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct KeyJson {
+    frame: usize,
+    root_position: [f32; 3],
+    #[serde(default)]
+    rotations: RotationMap,
+}
+
+/// A JSON object of joint name → `[w, x, y, z]`, kept in file order with repeats, so that a
+/// name given twice is reported instead of the last one silently winning.
+#[derive(Default)]
+struct RotationMap(Vec<(String, [f32; 4])>);
+
+impl<'de> Deserialize<'de> for RotationMap {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct MapVisitor;
+        impl<'de> Visitor<'de> for MapVisitor {
+            type Value = RotationMap;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("an object of joint name → [w, x, y, z]")
+            }
+            fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<RotationMap, A::Error> {
+                let mut out = Vec::with_capacity(map.size_hint().unwrap_or(0));
+                while let Some(entry) = map.next_entry::<String, [f32; 4]>()? {
+                    out.push(entry);
+                }
+                Ok(RotationMap(out))
+            }
+        }
+        deserializer.deserialize_map(MapVisitor)
+    }
+}
+
+/// Reads a keyframe file for `skeleton`.
+pub fn read_keys(path: &Path, skeleton: &Skeleton) -> Result<KeysFile, KeysError> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|source| KeysError::Io {
+        file: file.clone(),
+        source,
+    })?;
+    parse_keys(&text, skeleton, &file)
+}
+
+/// Parses keyframe JSON for `skeleton`; `file` names the source in errors.
+pub fn parse_keys(text: &str, skeleton: &Skeleton, file: &str) -> Result<KeysFile, KeysError> {
+    let parsed: FileJson = serde_json::from_str(text).map_err(|e| json_error(file, &e))?;
+    let file = file.to_string();
+    if !(parsed.fps.is_finite() && parsed.fps > 0.0) {
+        return Err(KeysError::BadFps {
+            file,
+            fps: parsed.fps,
+        });
+    }
+    if let Some(listed) = &parsed.joints {
+        check_joint_list(listed, skeleton, &file)?;
+    }
+    let mut keys = Vec::with_capacity(parsed.keys.len());
+    for key in parsed.keys {
+        keys.push((key.frame, key_pose(key, skeleton, &file)?));
+    }
+    let keys = Keyframes::new(parsed.frames, skeleton.len(), keys)
+        .map_err(|source| KeysError::Keys { file, source })?;
+    Ok(KeysFile {
+        fps: parsed.fps,
+        keys,
+    })
+}
+
+fn json_error(file: &str, e: &serde_json::Error) -> KeysError {
+    // serde_json appends the position to its message; it is in the fields already.
+    let message = e.to_string();
+    let suffix = format!(" at line {} column {}", e.line(), e.column());
+    KeysError::Json {
+        file: file.to_string(),
+        line: e.line(),
+        column: e.column(),
+        reason: message
+            .strip_suffix(&suffix)
+            .unwrap_or(&message)
+            .to_string(),
+    }
+}
+
+fn check_joint_list(listed: &[String], skeleton: &Skeleton, file: &str) -> Result<(), KeysError> {
+    let mut sorted: Vec<&str> = listed.iter().map(String::as_str).collect();
+    sorted.sort_unstable();
+    if let Some(pair) = sorted.windows(2).find(|p| p[0] == p[1]) {
+        return Err(KeysError::DuplicateListedJoint {
+            file: file.to_string(),
+            name: pair[0].to_string(),
+        });
+    }
+    let not_in_skeleton: Vec<String> = listed
+        .iter()
+        .filter(|name| skeleton.find(name).is_none())
+        .cloned()
+        .collect();
+    let not_in_file: Vec<String> = skeleton
+        .joints()
+        .iter()
+        .filter(|j| sorted.binary_search(&j.name.as_str()).is_err())
+        .map(|j| j.name.clone())
+        .collect();
+    if not_in_skeleton.is_empty() && not_in_file.is_empty() {
+        Ok(())
+    } else {
+        Err(KeysError::JointList {
+            file: file.to_string(),
+            not_in_skeleton,
+            not_in_file,
+        })
+    }
+}
+
+fn key_pose(key: KeyJson, skeleton: &Skeleton, file: &str) -> Result<Pose, KeysError> {
+    let frame = key.frame;
+    let root_pos = Vec3::from_array(key.root_position);
+    if !is_finite_vec(root_pos) {
+        return Err(KeysError::BadRootPosition {
+            file: file.to_string(),
+            frame,
+        });
+    }
+    let unknown: Vec<String> = key
+        .rotations
+        .0
+        .iter()
+        .filter(|(name, _)| skeleton.find(name).is_none())
+        .map(|(name, _)| name.clone())
+        .collect();
+    if !unknown.is_empty() {
+        return Err(KeysError::UnknownJoints {
+            file: file.to_string(),
+            frame,
+            names: unknown,
+        });
+    }
+    let mut rot_local = skeleton.rest_rot_local().to_vec();
+    let mut seen = vec![false; skeleton.len()];
+    for (name, [w, x, y, z]) in key.rotations.0 {
+        // Every name was found above.
+        let j = skeleton.find(&name).unwrap_or_default();
+        if std::mem::replace(&mut seen[j], true) {
+            return Err(KeysError::DuplicateJoint {
+                file: file.to_string(),
+                frame,
+                joint: name,
+            });
+        }
+        let q = Quat::from_xyzw(x, y, z, w);
+        let reason = if !is_finite_quat(q) {
+            "non-finite"
+        } else if q.length_squared() < 1e-12 {
+            "zero-length"
+        } else {
+            rot_local[j] = q;
+            continue;
+        };
+        return Err(KeysError::BadRotation {
+            file: file.to_string(),
+            frame,
+            joint: name,
+            reason,
+        });
+    }
+    Ok(Pose {
+        root_pos,
+        rot_local,
+    })
+}
+
+/// The JSON text of keyframes on `skeleton`: every joint of every key, in skeleton order, one
+/// joint per line; numbers written so that they read back to the same `f32`.
+pub fn keys_to_json(keys: &Keyframes, skeleton: &Skeleton, fps: f32) -> Result<String, KeysError> {
+    if keys.num_joints() != skeleton.len() {
+        return Err(KeysError::SkeletonMismatch {
+            keys: keys.num_joints(),
+            skeleton: skeleton.len(),
+        });
+    }
+    if !(fps.is_finite() && fps > 0.0) {
+        return Err(KeysError::BadOutputFps { fps });
+    }
+    let names: Vec<String> = skeleton
+        .joints()
+        .iter()
+        .map(|j| json_string(&j.name))
+        .collect();
+    let mut out = String::new();
+    // `write!` into a String cannot fail.
+    let _ = writeln!(out, "{{");
+    let _ = writeln!(out, "  \"fps\": {},", json_f32(fps));
+    let _ = writeln!(out, "  \"frames\": {},", keys.frames());
+    let _ = writeln!(out, "  \"joints\": [{}],", names.join(", "));
+    let _ = writeln!(out, "  \"keys\": [");
+    for (k, (frame, pose)) in keys.iter().enumerate() {
+        let p = pose.root_pos;
+        let _ = writeln!(out, "    {{");
+        let _ = writeln!(out, "      \"frame\": {frame},");
+        let _ = writeln!(
+            out,
+            "      \"root_position\": [{}, {}, {}],",
+            json_f32(p.x),
+            json_f32(p.y),
+            json_f32(p.z)
+        );
+        let _ = writeln!(out, "      \"rotations\": {{");
+        for (j, q) in pose.rot_local.iter().enumerate() {
+            let comma = if j + 1 < pose.rot_local.len() {
+                ","
+            } else {
+                ""
+            };
+            let _ = writeln!(
+                out,
+                "        {}: [{}, {}, {}, {}]{comma}",
+                names[j],
+                json_f32(q.w),
+                json_f32(q.x),
+                json_f32(q.y),
+                json_f32(q.z)
+            );
+        }
+        let _ = writeln!(out, "      }}");
+        let comma = if k + 1 < keys.len() { "," } else { "" };
+        let _ = writeln!(out, "    }}{comma}");
+    }
+    let _ = writeln!(out, "  ]");
+    let _ = writeln!(out, "}}");
+    Ok(out)
+}
+
+/// Writes keyframes to `path` (see [`keys_to_json`]).
+pub fn write_keys(
+    path: &Path,
+    keys: &Keyframes,
+    skeleton: &Skeleton,
+    fps: f32,
+) -> Result<(), KeysError> {
+    let text = keys_to_json(keys, skeleton, fps)?;
+    std::fs::write(path, text).map_err(|source| KeysError::Io {
+        file: path.display().to_string(),
+        source,
+    })
+}
+
+/// A finite `f32` as the shortest JSON number that reads back to it.
+fn json_f32(v: f32) -> String {
+    serde_json::to_string(&v).unwrap_or_else(|_| "0".to_string())
+}
+
+/// A JSON string literal (quoted, escaped).
+fn json_string(s: &str) -> String {
+    serde_json::to_string(s).unwrap_or_else(|_| "\"\"".to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use inbetween_core::Joint;
+    use inbetween_core::fixtures::test_humanoid;
+
+    fn sample_keys(skeleton: &Skeleton) -> Keyframes {
+        let n = skeleton.len();
+        let pose = |t: usize| Pose {
+            root_pos: Vec3::new(0.1 * t as f32 + 1.0 / 3.0, 0.93, -2.0 / 7.0),
+            rot_local: (0..n)
+                .map(|j| {
+                    let axis = Vec3::new(1.0, j as f32, 0.3).normalize();
+                    Quat::from_axis_angle(axis, 0.123_456_7 * (j + t) as f32)
+                })
+                .collect(),
+        };
+        Keyframes::new(64, n, vec![(0, pose(0)), (17, pose(17)), (63, pose(63))]).unwrap()
+    }
+
+    fn parse(text: &str) -> Result<KeysFile, KeysError> {
+        parse_keys(text, &test_humanoid(), "keys.json")
+    }
+
+    #[test]
+    fn round_trip_is_bit_exact() {
+        let s = test_humanoid();
+        let keys = sample_keys(&s);
+        let text = keys_to_json(&keys, &s, 29.97).unwrap();
+        let back = parse_keys(&text, &s, "mem").unwrap();
+        assert_eq!(back.fps, 29.97);
+        assert_eq!(back.keys, keys, "{text}");
+
+        let dir = std::env::temp_dir().join(format!("inbetween-keys-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("keys.json");
+        write_keys(&path, &keys, &s, 30.0).unwrap();
+        assert_eq!(read_keys(&path, &s).unwrap().keys, keys);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn quaternions_are_w_first_and_missing_joints_rest() {
+        let text = r#"{"fps": 30, "frames": 10, "keys": [
+            {"frame": 3, "root_position": [1, 2, 3], "rotations": {"Spine": [0, 1, 0, 0], "Neck": [2, 0, 0, 0]}}
+        ]}"#;
+        let file = parse(text).unwrap();
+        assert_eq!(file.keys.frames(), 10);
+        let pose = file.keys.get(3).unwrap();
+        assert_eq!(pose.root_pos, Vec3::new(1.0, 2.0, 3.0));
+        assert_eq!(
+            pose.rot_local[1],
+            Quat::from_xyzw(1.0, 0.0, 0.0, 0.0),
+            "[w, x, y, z]"
+        );
+        assert_eq!(pose.rot_local[3], Quat::IDENTITY, "normalised");
+        assert_eq!(pose.rot_local[0], Quat::IDENTITY, "left out: rest");
+
+        // A skeleton with a non-identity rest pose (glTF-like) fills in its rest rotations.
+        let joints = vec![
+            Joint {
+                name: "Root".into(),
+                parent: None,
+                offset: Vec3::ZERO,
+                end_site: None,
+            },
+            Joint {
+                name: "Arm".into(),
+                parent: Some(0),
+                offset: Vec3::X,
+                end_site: None,
+            },
+        ];
+        let rest = vec![Quat::IDENTITY, Quat::from_rotation_z(0.5)];
+        let s = Skeleton::with_rest_pose(joints, rest.clone()).unwrap();
+        let text =
+            r#"{"fps": 30, "frames": 2, "keys": [{"frame": 0, "root_position": [0, 0, 0]}]}"#;
+        let file = parse_keys(text, &s, "rest.json").unwrap();
+        assert_eq!(file.keys.get(0).unwrap().rot_local, rest);
+    }
+
+    #[test]
+    fn unknown_and_mismatched_joints_are_listed() {
+        let text = r#"{"fps": 30, "frames": 10, "keys": [
+            {"frame": 0, "root_position": [0, 0, 0], "rotations": {"Tail": [1, 0, 0, 0], "Hips": [1, 0, 0, 0], "Wing": [1, 0, 0, 0]}}
+        ]}"#;
+        let err = parse(text).unwrap_err();
+        assert!(
+            matches!(&err, KeysError::UnknownJoints { frame: 0, names, .. } if names == &["Tail", "Wing"])
+        );
+        assert!(err.to_string().contains("Tail, Wing"), "{err}");
+
+        let text = r#"{"fps": 30, "frames": 10, "joints": ["Hips", "Tail"], "keys": [{"frame": 0, "root_position": [0, 0, 0]}]}"#;
+        let err = parse(text).unwrap_err();
+        let KeysError::JointList {
+            not_in_skeleton,
+            not_in_file,
+            ..
+        } = &err
+        else {
+            panic!("{err}");
+        };
+        assert_eq!(not_in_skeleton, &["Tail"]);
+        assert_eq!(not_in_file.len(), test_humanoid().len() - 1);
+        assert_eq!(not_in_file[0], "Spine", "skeleton order");
+
+        let text = r#"{"fps": 30, "frames": 10, "joints": ["Hips", "Hips"], "keys": [{"frame": 0, "root_position": [0, 0, 0]}]}"#;
+        assert!(
+            matches!(parse(text), Err(KeysError::DuplicateListedJoint { name, .. }) if name == "Hips")
+        );
+
+        let text = r#"{"fps": 30, "frames": 10, "keys": [
+            {"frame": 0, "root_position": [0, 0, 0], "rotations": {"Hips": [1, 0, 0, 0], "Hips": [0, 1, 0, 0]}}
+        ]}"#;
+        assert!(
+            matches!(parse(text), Err(KeysError::DuplicateJoint { joint, .. }) if joint == "Hips")
+        );
+    }
+
+    #[test]
+    fn bad_json_is_an_error_with_a_position() {
+        for (text, line) in [
+            ("{\"fps\": 30,\n \"frames\": 10,\n \"keys\": [", 3),
+            ("{\"fps\": 30, \"frames\": -1, \"keys\": []}", 1),
+            (
+                "{\"fps\": 30, \"frames\": 10,\n \"keys\": [{\"frame\": 0, \"root_position\": [0, 0]}]}",
+                2,
+            ),
+            (
+                "{\"fps\": 30, \"frames\": 10, \"keys\": [{\"frame\": 0, \"root_position\": [0, 0, 0], \"rotation\": {}}]}",
+                1,
+            ),
+            (
+                "{\"fps\": 30, \"frames\": 10, \"keys\": [{\"frame\": 0, \"root_position\": [0, 0, 0], \"rotations\": {\"Hips\": [1, 0, 0]}}]}",
+                1,
+            ),
+            ("{\"fps\": \"30\", \"frames\": 10, \"keys\": []}", 1),
+            ("", 1),
+            ("[1, 2]", 1),
+        ] {
+            match parse(text) {
+                Err(KeysError::Json {
+                    line: got,
+                    reason,
+                    file,
+                    ..
+                }) => {
+                    assert_eq!(got, line, "{text}: {reason}");
+                    assert_eq!(file, "keys.json");
+                    assert!(!reason.contains(" at line "), "{reason}");
+                }
+                other => panic!("{text}: {other:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn bad_values_are_typed_errors() {
+        let key = |k: &str| format!(r#"{{"fps": 30, "frames": 10, "keys": [{k}]}}"#);
+        assert!(matches!(
+            parse(r#"{"fps": 0, "frames": 10, "keys": []}"#),
+            Err(KeysError::BadFps { .. })
+        ));
+        assert!(matches!(
+            parse(&key("")),
+            Err(KeysError::Keys {
+                source: KeyError::Empty,
+                ..
+            })
+        ));
+        let k0 = r#"{"frame": 4, "root_position": [0, 0, 0]}"#;
+        assert!(matches!(
+            parse(&key(&format!("{k0}, {k0}"))),
+            Err(KeysError::Keys {
+                source: KeyError::Duplicate { frame: 4 },
+                ..
+            })
+        ));
+        assert!(matches!(
+            parse(&key(r#"{"frame": 10, "root_position": [0, 0, 0]}"#)),
+            Err(KeysError::Keys {
+                source: KeyError::OutOfRange {
+                    frame: 10,
+                    frames: 10
+                },
+                ..
+            })
+        ));
+        assert!(matches!(
+            parse(&key(
+                r#"{"frame": 1, "root_position": [0, 0, 0], "rotations": {"Neck": [0, 0, 0, 0]}}"#
+            )),
+            Err(KeysError::BadRotation { frame: 1, joint, reason: "zero-length", .. }) if joint == "Neck"
+        ));
+        // JSON has no infinities or NaN, and a number beyond f32 is refused while parsing.
+        assert!(matches!(
+            parse(&key(
+                r#"{"frame": 1, "root_position": [0, 0, 0], "rotations": {"Neck": [1e39, 0, 0, 0]}}"#
+            )),
+            Err(KeysError::Json { reason, .. }) if reason.contains("out of range")
+        ));
+        let err = read_keys(Path::new("/nonexistent/keys.json"), &test_humanoid()).unwrap_err();
+        assert!(
+            matches!(&err, KeysError::Io { file, .. } if file == "/nonexistent/keys.json"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn writing_checks_its_inputs() {
+        let s = test_humanoid();
+        let keys = sample_keys(&s);
+        assert!(matches!(
+            keys_to_json(&keys, &s, f32::NAN),
+            Err(KeysError::BadOutputFps { .. })
+        ));
+        let other = Skeleton::new(s.joints()[..1].to_vec()).unwrap();
+        assert!(matches!(
+            keys_to_json(&keys, &other, 30.0),
+            Err(KeysError::SkeletonMismatch { .. })
+        ));
+        // Names that need escaping survive.
+        let joints = vec![Joint {
+            name: "Root \"main\"".into(),
+            parent: None,
+            offset: Vec3::ZERO,
+            end_site: None,
+        }];
+        let s = Skeleton::new(joints).unwrap();
+        let keys = Keyframes::new(
+            1,
+            1,
+            vec![(
+                0,
+                Pose {
+                    root_pos: Vec3::ZERO,
+                    rot_local: vec![Quat::IDENTITY],
+                },
+            )],
+        )
+        .unwrap();
+        let text = keys_to_json(&keys, &s, 30.0).unwrap();
+        assert_eq!(parse_keys(&text, &s, "esc").unwrap().keys, keys);
+    }
+}

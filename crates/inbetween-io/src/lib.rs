@@ -1,0 +1,367 @@
+//! File formats. Every importer converts into the core's conventions (Y up, +Z forward, metres)
+//! once, at the boundary; every exporter converts back.
+
+pub mod bvh;
+pub mod character;
+pub mod gltf;
+pub mod keys;
+pub mod project;
+
+use std::path::{Path, PathBuf};
+
+use thiserror::Error;
+
+use inbetween_core::{Clip, Skeleton};
+
+/// One animation of a loaded file.
+#[derive(Clone, Debug)]
+pub struct NamedClip {
+    pub name: String,
+    pub clip: Clip,
+}
+
+/// What an importer found out and decided, to show the user.
+#[derive(Clone, Debug, Default)]
+pub struct ImportInfo {
+    /// `BVH`, `glTF` or `GLB`.
+    pub format: &'static str,
+    /// Name of the unit (`cm`, `cmu`, …) or a number.
+    pub units: String,
+    pub metres_per_unit: f32,
+    pub units_guessed: bool,
+    pub standing_height_m: f32,
+    /// How the file's axes were converted, in words.
+    pub axes: String,
+    pub warnings: Vec<String>,
+}
+
+/// A skeleton and its motion from any supported file.
+#[derive(Clone, Debug)]
+pub struct Motion {
+    pub source: PathBuf,
+    pub skeleton: Skeleton,
+    /// BVH: zero or one clip; glTF: one per animation.
+    pub clips: Vec<NamedClip>,
+    pub info: ImportInfo,
+    pub origin: Origin,
+}
+
+/// Where a motion came from: what its exporter needs to write the character back faithfully.
+#[derive(Clone, Debug)]
+pub enum Origin {
+    /// Channel layout and units of the source BVH.
+    Bvh(bvh::BvhInfo),
+    /// The whole source document (meshes, skins, materials), its clips moved into [`Motion::clips`].
+    Gltf(Box<gltf::GltfFile>),
+    /// Made from keys ([`Motion::from_keys`]): no file layout to keep.
+    Keys,
+}
+
+impl Motion {
+    /// A skeleton and keys (the bundled character, a project) as a motion: one clip, the keys
+    /// filled with the cubic baseline, so that anything that takes a clip takes keys too.
+    pub fn from_keys(
+        source: PathBuf,
+        name: &str,
+        skeleton: Skeleton,
+        keys: &inbetween_core::interp::Keyframes,
+        fps: f32,
+    ) -> Result<Self, inbetween_core::interp::InterpError> {
+        use inbetween_core::interp::Interpolator as _;
+        let clip = inbetween_core::interp::Cubic.fill(&skeleton, keys, keys.frames(), fps)?;
+        let heights = inbetween_core::kinematics::rest_positions(&skeleton);
+        let (low, high) = heights
+            .iter()
+            .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), p| {
+                (lo.min(p.y), hi.max(p.y))
+            });
+        let standing_height_m = high - low;
+        Ok(Self {
+            source,
+            skeleton,
+            clips: vec![NamedClip {
+                name: name.to_string(),
+                clip,
+            }],
+            info: ImportInfo {
+                format: "keys",
+                units: "m".into(),
+                metres_per_unit: 1.0,
+                units_guessed: false,
+                standing_height_m,
+                axes: "Y up, +Z forward (the program's own)".into(),
+                warnings: Vec::new(),
+            },
+            origin: Origin::Keys,
+        })
+    }
+
+    /// The clip called `selector` (a name, or an index like `"3"`), or the first one.
+    pub fn selected_clip(&self, selector: Option<&str>) -> Result<&NamedClip, LoadError> {
+        let path = self.source.clone();
+        let found = match selector {
+            None => self.clips.first(),
+            Some(sel) => self
+                .clips
+                .iter()
+                .find(|c| c.name == sel)
+                .or_else(|| sel.parse::<usize>().ok().and_then(|i| self.clips.get(i))),
+        };
+        found.ok_or_else(|| LoadError::NoSuchClip {
+            path,
+            wanted: selector.unwrap_or("any").to_string(),
+            available: self.clips.iter().map(|c| c.name.clone()).collect(),
+        })
+    }
+}
+
+/// The file formats this program reads and writes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    Bvh,
+    Glb,
+    Gltf,
+}
+
+impl Format {
+    /// The format a path's extension names.
+    #[must_use]
+    pub fn of(path: &Path) -> Option<Self> {
+        let ext = path.extension()?.to_str()?.to_ascii_lowercase();
+        match ext.as_str() {
+            "bvh" => Some(Self::Bvh),
+            "glb" => Some(Self::Glb),
+            "gltf" => Some(Self::Gltf),
+            _ => None,
+        }
+    }
+}
+
+/// How to read a file.
+#[derive(Clone, Debug, Default)]
+pub struct LoadOptions {
+    /// Metres per file unit (BVH); guessed when `None`.
+    pub metres_per_unit: Option<f32>,
+    /// glTF: rate to sample animations at (default 30); BVH: overrides the header's frame time.
+    pub fps: Option<f32>,
+}
+
+/// Why a file could not be loaded or saved.
+#[derive(Debug, Error)]
+pub enum LoadError {
+    #[error("{path}: unsupported file type (expected .bvh, .glb or .gltf)")]
+    UnknownFormat { path: PathBuf },
+    #[error(transparent)]
+    Bvh(#[from] bvh::BvhError),
+    #[error(transparent)]
+    Gltf(#[from] gltf::GltfError),
+    #[error("{path}: no animation `{wanted}` (the file has: {})", available.join(", "))]
+    NoSuchClip {
+        path: PathBuf,
+        wanted: String,
+        available: Vec<String>,
+    },
+    #[error("{path}: glTF can only be written as binary .glb here")]
+    GltfTextExport { path: PathBuf },
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+}
+
+/// Loads a BVH or glTF file by its extension.
+pub fn load_motion(path: &Path, opts: &LoadOptions) -> Result<Motion, LoadError> {
+    match Format::of(path) {
+        None => Err(LoadError::UnknownFormat {
+            path: path.to_path_buf(),
+        }),
+        Some(Format::Bvh) => {
+            let bvh_opts = bvh::BvhImportOptions {
+                units: opts.metres_per_unit,
+                fps: opts.fps,
+                ..Default::default()
+            };
+            let file = bvh::load_bvh(path, &bvh_opts)?;
+            let info = ImportInfo {
+                format: "BVH",
+                units: file.info.units_name.to_string(),
+                metres_per_unit: file.info.metres_per_unit,
+                units_guessed: file.info.units_guessed,
+                standing_height_m: file.info.standing_height_m,
+                axes: file.info.axes_description(),
+                warnings: file.info.warnings.clone(),
+            };
+            let name = path
+                .file_stem()
+                .map_or_else(|| "clip".into(), |s| s.to_string_lossy().into_owned());
+            Ok(Motion {
+                source: path.to_path_buf(),
+                skeleton: file.skeleton,
+                clips: file
+                    .clip
+                    .into_iter()
+                    .map(|clip| NamedClip {
+                        name: name.clone(),
+                        clip,
+                    })
+                    .collect(),
+                info,
+                origin: Origin::Bvh(file.info),
+            })
+        }
+        Some(format) => {
+            let mut gltf_opts = gltf::GltfImportOptions::default();
+            if let Some(fps) = opts.fps {
+                gltf_opts.fps = fps;
+            }
+            let mut file = gltf::load_gltf(path, &gltf_opts)?;
+            let clips = std::mem::take(&mut file.clips)
+                .into_iter()
+                .map(|c| NamedClip {
+                    name: c.name,
+                    clip: c.clip,
+                })
+                .collect();
+            let height = file.skeleton.standing_height();
+            let info = ImportInfo {
+                format: if format == Format::Glb { "GLB" } else { "glTF" },
+                units: "m".into(),
+                metres_per_unit: 1.0,
+                units_guessed: false,
+                standing_height_m: height,
+                axes: "Y up, +Z forward (glTF convention)".into(),
+                warnings: file.info.warnings.clone(),
+            };
+            Ok(Motion {
+                source: path.to_path_buf(),
+                skeleton: file.skeleton.clone(),
+                clips,
+                info,
+                origin: Origin::Gltf(Box::new(file)),
+            })
+        }
+    }
+}
+
+/// Saves a clip by the output's extension. A source of the same format is written back
+/// faithfully: a BVH keeps its channel layout and units, a glTF keeps its meshes, skins and
+/// materials and gets the clip as a new animation.
+pub fn save_motion(
+    path: &Path,
+    skeleton: &Skeleton,
+    clip: &Clip,
+    name: &str,
+    source: Option<&Motion>,
+) -> Result<(), LoadError> {
+    let same_skeleton = source.filter(|m| m.skeleton.fingerprint() == skeleton.fingerprint());
+    match Format::of(path) {
+        None => Err(LoadError::UnknownFormat {
+            path: path.to_path_buf(),
+        }),
+        Some(Format::Gltf) => Err(LoadError::GltfTextExport {
+            path: path.to_path_buf(),
+        }),
+        Some(Format::Bvh) => {
+            let opts = match same_skeleton.map(|m| &m.origin) {
+                Some(Origin::Bvh(info)) => bvh::BvhExportOptions {
+                    metres_per_unit: f64::from(info.metres_per_unit),
+                    layout: Some(info.channels.clone()),
+                    ..Default::default()
+                },
+                _ => bvh::BvhExportOptions::default(),
+            };
+            Ok(bvh::save_bvh(path, skeleton, Some(clip), &opts)?)
+        }
+        Some(Format::Glb) => {
+            let doc = match same_skeleton.map(|m| &m.origin) {
+                Some(Origin::Gltf(file)) => Some(file.as_ref()),
+                _ => None,
+            };
+            Ok(gltf::save_glb(
+                path,
+                skeleton,
+                clip,
+                name,
+                doc,
+                &gltf::GltfExportOptions::default(),
+            )?)
+        }
+    }
+}
+
+/// Writes a file atomically: a temporary file beside it is renamed over it, so a crash or a full
+/// disk never leaves half a file where the user's file was.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    use std::io::Write as _;
+    let mut tmp_name = std::ffi::OsString::from(".");
+    tmp_name.push(
+        path.file_name()
+            .unwrap_or_else(|| std::ffi::OsStr::new("out")),
+    );
+    tmp_name.push(format!(".{}.tmp", std::process::id()));
+    let tmp = path.with_file_name(tmp_name);
+    let result = std::fs::File::create(&tmp)
+        .and_then(|mut f| {
+            f.write_all(bytes)?;
+            f.sync_all()
+        })
+        .and_then(|()| std::fs::rename(&tmp, path));
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
+/// Why [`motion_files`] found nothing to read.
+#[derive(Debug, Error)]
+pub enum FilesError {
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{path}: no such file or folder")]
+    Missing { path: PathBuf },
+    #[error("no .bvh, .glb or .gltf files in {inputs:?}")]
+    Empty { inputs: Vec<PathBuf> },
+}
+
+/// Every `.bvh`, `.glb` and `.gltf` file in the given files and folders (recursively), sorted.
+pub fn motion_files(inputs: &[PathBuf]) -> Result<Vec<PathBuf>, FilesError> {
+    fn walk(dir: &Path, out: &mut Vec<PathBuf>) -> std::io::Result<()> {
+        for entry in std::fs::read_dir(dir)? {
+            let path = entry?.path();
+            if path.is_dir() {
+                walk(&path, out)?;
+            } else if Format::of(&path).is_some() {
+                out.push(path);
+            }
+        }
+        Ok(())
+    }
+    let mut files = Vec::new();
+    for input in inputs {
+        if input.is_dir() {
+            walk(input, &mut files).map_err(|source| FilesError::Io {
+                path: input.clone(),
+                source,
+            })?;
+        } else if input.is_file() {
+            files.push(input.clone());
+        } else {
+            return Err(FilesError::Missing {
+                path: input.clone(),
+            });
+        }
+    }
+    files.sort();
+    files.dedup();
+    if files.is_empty() {
+        return Err(FilesError::Empty {
+            inputs: inputs.to_vec(),
+        });
+    }
+    Ok(files)
+}

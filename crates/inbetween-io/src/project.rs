@@ -1,0 +1,180 @@
+//! Project files (`.inbetween.json`): a character and its keys as readable JSON — the skeleton
+//! embedded, the keys in the keyframe JSON of [`crate::keys`], the fill method and the file the
+//! character came from. The editor saves and opens them; the CLI takes them wherever it takes a
+//! skeleton or a clip.
+
+use std::path::{Path, PathBuf};
+
+use inbetween_core::Skeleton;
+use inbetween_core::interp::{FillMethod, Keyframes};
+use inbetween_core::skeleton::{SkeletonError, SkeletonRecord};
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::keys::{KeysError, keys_to_json, parse_keys};
+
+/// The format tag of a project file.
+pub const PROJECT_FORMAT: &str = "inbetween-project-v1";
+/// The extension of project files.
+pub const PROJECT_EXTENSION: &str = "inbetween.json";
+
+/// A project: what the editor's document keeps of the user's work.
+#[derive(Clone, Debug)]
+pub struct Project {
+    pub name: String,
+    /// The file the character came from, if any (the skeleton is what counts).
+    pub source: Option<PathBuf>,
+    pub skeleton: Skeleton,
+    pub method: FillMethod,
+    pub keys: Keyframes,
+    pub fps: f32,
+}
+
+/// Why a project could not be read or written.
+#[derive(Debug, Error)]
+pub enum ProjectError {
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{origin}: not a project file: {source}")]
+    Json {
+        origin: String,
+        source: serde_json::Error,
+    },
+    #[error("{origin}: format `{found}`, expected `{PROJECT_FORMAT}`")]
+    Format { origin: String, found: String },
+    #[error("{origin}: skeleton: {source}")]
+    Skeleton {
+        origin: String,
+        source: SkeletonError,
+    },
+    #[error(transparent)]
+    Keys(#[from] KeysError),
+}
+
+#[derive(Serialize, Deserialize)]
+struct ProjectFile {
+    format: String,
+    name: String,
+    source: Option<PathBuf>,
+    skeleton: SkeletonRecord,
+    interpolator: FillMethod,
+    /// The keys in the keyframe JSON format.
+    keys: serde_json::Value,
+}
+
+/// Whether `path` names a project file.
+#[must_use]
+pub fn is_project(path: &Path) -> bool {
+    path.to_string_lossy().ends_with(PROJECT_EXTENSION)
+}
+
+impl Project {
+    /// The project as JSON.
+    pub fn to_json(&self) -> Result<String, ProjectError> {
+        let json = |source| ProjectError::Json {
+            origin: self.name.clone(),
+            source,
+        };
+        let keys = keys_to_json(&self.keys, &self.skeleton, self.fps)?;
+        let file = ProjectFile {
+            format: PROJECT_FORMAT.into(),
+            name: self.name.clone(),
+            source: self.source.clone(),
+            skeleton: SkeletonRecord::of(&self.skeleton),
+            interpolator: self.method,
+            keys: serde_json::from_str(&keys).map_err(json)?,
+        };
+        serde_json::to_string_pretty(&file).map_err(json)
+    }
+
+    /// Reads project JSON; `origin` names it in errors.
+    pub fn parse(text: &str, origin: &str) -> Result<Self, ProjectError> {
+        let json = |source| ProjectError::Json {
+            origin: origin.to_string(),
+            source,
+        };
+        let file: ProjectFile = serde_json::from_str(text).map_err(json)?;
+        if file.format != PROJECT_FORMAT {
+            return Err(ProjectError::Format {
+                origin: origin.to_string(),
+                found: file.format,
+            });
+        }
+        let skeleton = file
+            .skeleton
+            .skeleton()
+            .map_err(|source| ProjectError::Skeleton {
+                origin: origin.to_string(),
+                source,
+            })?;
+        let keys_text = serde_json::to_string(&file.keys).map_err(json)?;
+        let keys = parse_keys(&keys_text, &skeleton, origin)?;
+        Ok(Self {
+            name: file.name,
+            source: file.source,
+            skeleton,
+            method: file.interpolator,
+            keys: keys.keys,
+            fps: keys.fps,
+        })
+    }
+
+    /// Reads a project file.
+    pub fn read(path: &Path) -> Result<Self, ProjectError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ProjectError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::parse(&text, &path.display().to_string())
+    }
+
+    /// Writes the project to `path` atomically (a full disk leaves the old file whole).
+    pub fn save(&self, path: &Path) -> Result<(), ProjectError> {
+        let text = self.to_json()?;
+        crate::write_atomic(path, text.as_bytes()).map_err(|source| ProjectError::Io {
+            path: path.to_path_buf(),
+            source,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::character::default_character;
+
+    #[test]
+    fn a_project_round_trips_and_a_broken_one_is_an_error() {
+        let c = default_character().expect("bundled");
+        let project = Project {
+            name: c.name,
+            source: None,
+            skeleton: c.skeleton,
+            method: FillMethod::Lerp,
+            keys: c.keys,
+            fps: c.fps,
+        };
+        let back = Project::parse(&project.to_json().expect("json"), "test").expect("parses");
+        assert_eq!(back.keys.key_frames(), project.keys.key_frames());
+        assert_eq!(back.skeleton.fingerprint(), project.skeleton.fingerprint());
+        assert_eq!(back.method, FillMethod::Lerp);
+        assert!(
+            Project::parse("{ not json", "x.inbetween.json")
+                .expect_err("broken")
+                .to_string()
+                .contains("x.inbetween.json: not a project file")
+        );
+        let other = project
+            .to_json()
+            .expect("json")
+            .replace(PROJECT_FORMAT, "inbetween-project-v9");
+        assert!(matches!(
+            Project::parse(&other, "x"),
+            Err(ProjectError::Format { .. })
+        ));
+        assert!(is_project(Path::new("a/b.inbetween.json")));
+    }
+}

@@ -1,0 +1,22 @@
+//! Learned stage I of PC-MRL (METHOD §3–4) on burn: a layer on the core, no UI.
+//!
+//! [`geometry`] (quaternions, FK and point sampling on tensors) → [`model`] (the point cloud
+//! decoder and its presets) → [`loss`] (the temporal point-wise KNN loss) → [`train`] (batches
+//! from source clips, the optimiser, checkpoints) and [`retarget`] (inference: any clip onto the
+//! trained target skeleton).
+
+pub mod checkpoint;
+pub mod compare;
+pub mod geometry;
+pub mod loss;
+pub mod model;
+pub mod point_transformer;
+pub mod retarget;
+pub mod run_loop;
+pub mod stage2;
+pub mod train;
+
+pub use checkpoint::ModelError;
+pub use model::{DecoderConfig, PointDecoder, PointEncoder};
+pub use retarget::{RetargetOptions, Retargeter};
+pub use train::{Target, Trainer};

@@ -1,0 +1,750 @@
+//! The trained in-betweener as an [`Interpolator`] (`pcmrl`): keys in, a filled clip out.
+//!
+//! METHOD §5 inference per window: predict, put the keys back exactly, smooth the non-keys with
+//! four passes of `x_t ← (x_{t−1} + x_{t+1})/2` on root positions and global quaternions, and
+//! turn the global rotations back into local ones. Clips longer than a window are filled window
+//! by window from key to key (each window starts and ends on a key, so the pieces meet
+//! exactly); a gap longer than a window gets LERP keys every `window − 1` frames. Joints the
+//! model does not predict (fingers, toe tips: METHOD §1's invalid joints) keep the LERP fill.
+
+// Frame × joint layouts read best as index loops over both axes.
+#![allow(clippy::needless_range_loop)]
+
+use std::path::Path;
+
+use burn::tensor::Device;
+use glam::{Quat, Vec3, Vec4};
+
+use super::model::{InbetweenConfig, Inbetweener};
+use super::train::{Stage2Meta, WEIGHTS_FILE, check_skeleton, input_tensors, read_meta};
+use super::window::{RigMotion, WindowSample, output_width, rotation_from_feature};
+use crate::checkpoint::META_FILE;
+use crate::checkpoint::{ModelError, load_weights};
+use crate::geometry::{quat_from_wxyz, to_vec};
+use crate::train::Target;
+use inbetween_core::interp::{InterpError, Interpolator, Keyframes, Lerp, check_fill_inputs};
+use inbetween_core::kinematics::fk_clip;
+use inbetween_core::{Clip, Skeleton};
+
+/// A trained in-betweener ready for inference (no autodiff).
+pub struct Pcmrl {
+    pub meta: Stage2Meta,
+    pub target: Target,
+    pub model: Inbetweener,
+    pub device: Device,
+    /// Where it was loaded from (for messages).
+    pub dir: std::path::PathBuf,
+    name: String,
+    /// Average each window's prediction with the mirror image of the prediction for the
+    /// mirrored keys (test-time augmentation; skipped on skeletons that are not symmetric).
+    pub mirror_average: bool,
+    /// Further models of the same target whose predictions are averaged with this one's (an
+    /// ensemble; empty: this model alone).
+    members: Vec<Pcmrl>,
+}
+
+impl std::fmt::Debug for Pcmrl {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Pcmrl")
+            .field("dir", &self.dir)
+            .field("preset", &self.meta.config.preset)
+            .field("target", &self.meta.run.target_fingerprint)
+            .finish_non_exhaustive()
+    }
+}
+
+/// The sub-folder of a stage-II model folder that holds further model folders of the same
+/// target, each averaged with it at inference (an ensemble stored as one model).
+pub const MEMBERS_DIR: &str = "members";
+
+impl Pcmrl {
+    /// Loads a model directory written by `inbetween train stage2`, with the models in its
+    /// [`MEMBERS_DIR`] sub-folder (sorted by name) as ensemble members.
+    pub fn load(dir: &Path) -> Result<Self, ModelError> {
+        let model = Self::load_one(dir)?;
+        let members = member_dirs(dir)
+            .iter()
+            .map(|d| Self::load_one(d))
+            .collect::<Result<Vec<_>, _>>()?;
+        if members.is_empty() {
+            Ok(model)
+        } else {
+            model.with_members(members)
+        }
+    }
+
+    /// One model folder, without its members.
+    fn load_one(dir: &Path) -> Result<Self, ModelError> {
+        let meta = read_meta(dir)?;
+        let bad = |what: String| ModelError::BadMetadata {
+            path: dir.join(META_FILE),
+            what,
+        };
+        let skeleton = meta
+            .run
+            .target_skeleton
+            .skeleton()
+            .map_err(|e| bad(e.to_string()))?;
+        if skeleton.fingerprint() != meta.run.target_fingerprint {
+            return Err(bad(
+                "the stored skeleton does not match its fingerprint".into()
+            ));
+        }
+        let target = Target::new(skeleton).map_err(|e| bad(e.to_string()))?;
+        let device = Device::flex();
+        let mut model = Inbetweener::new(&meta.config, target.rig.valid.len(), &device);
+        load_weights(&mut model, &dir.join(WEIGHTS_FILE))?;
+        let mut out = Self::from_parts(meta, target, model);
+        out.dir = dir.to_path_buf();
+        Ok(out)
+    }
+
+    /// From a model in memory (e.g. right after training).
+    #[must_use]
+    pub fn from_parts(meta: Stage2Meta, target: Target, model: Inbetweener) -> Self {
+        Self {
+            meta,
+            target,
+            model,
+            device: Device::flex(),
+            dir: "(in memory)".into(),
+            name: inbetween_core::interp::FillMethod::Pcmrl.name().into(),
+            mirror_average: false,
+            members: Vec::new(),
+        }
+    }
+
+    /// An ensemble: every window is predicted by this model, its members and each of `others`
+    /// (same target skeleton and window length), and the predictions are averaged.
+    pub fn with_members(mut self, others: Vec<Pcmrl>) -> Result<Self, ModelError> {
+        for m in &others {
+            if m.meta.run.target_fingerprint != self.meta.run.target_fingerprint
+                || m.meta.config.window_frames != self.meta.config.window_frames
+                || m.model.num_valid() != self.model.num_valid()
+            {
+                return Err(ModelError::BadMetadata {
+                    path: m.dir.clone(),
+                    what: format!(
+                        "an ensemble needs one target skeleton and window length: {} ({} frames) and {} ({} frames)",
+                        self.meta.run.target_fingerprint,
+                        self.meta.config.window_frames,
+                        m.meta.run.target_fingerprint,
+                        m.meta.config.window_frames
+                    ),
+                });
+            }
+        }
+        self.members.extend(others);
+        Ok(self)
+    }
+
+    /// The other models averaged with this one (empty: this model alone).
+    #[must_use]
+    pub fn members(&self) -> &[Pcmrl] {
+        &self.members
+    }
+
+    /// With or without mirror averaging at inference.
+    #[must_use]
+    pub fn with_mirror_average(mut self, on: bool) -> Self {
+        self.mirror_average = on;
+        self
+    }
+
+    /// As the editor runs it: mirror averaging for a model alone, none for an ensemble (whose
+    /// members already average several predictions; mirroring them too would double the cost of
+    /// a fill for a gain of under 1 % in the README's tables).
+    #[must_use]
+    pub fn for_live_fill(self) -> Self {
+        let alone = self.members.is_empty();
+        self.with_mirror_average(alone)
+    }
+
+    /// The same model under another name (to compare several in one report).
+    #[must_use]
+    pub fn named(mut self, name: impl Into<String>) -> Self {
+        self.name = name.into();
+        self
+    }
+
+    #[must_use]
+    pub fn config(&self) -> &InbetweenConfig {
+        &self.meta.config
+    }
+
+    /// Whether `skeleton` can use this model (same joints and hierarchy; bone lengths may differ).
+    pub fn check(&self, skeleton: &Skeleton) -> Result<(), ModelError> {
+        check_skeleton(&self.dir, &self.meta, skeleton, false)
+    }
+
+    fn failed(&self, reason: impl Into<String>) -> InterpError {
+        InterpError::Failed {
+            method: self.name.clone(),
+            reason: reason.into(),
+        }
+    }
+
+    /// Root positions and valid-joint global rotations of one window `[start, end]` whose
+    /// keys are `keys` (relative frames), from the LERP fill's motion.
+    fn fill_window(&self, target: &Target, lerp: &RigMotion, keys: &[bool]) -> RigMotion {
+        let rig = &target.rig;
+        let v = rig.valid.len();
+        let frames = lerp.frames();
+        let foq = self.meta.config.foq;
+        let sample = WindowSample::build(
+            rig,
+            lerp,
+            keys,
+            foq,
+            self.meta.config.canonical_heading,
+            self.meta.config.base,
+            false,
+        );
+        let back = sample.heading.inverse();
+        let out = self.model.forward(
+            input_tensors(std::slice::from_ref(&sample), &self.device),
+            self.meta.config.residual,
+        );
+        let out = to_vec(out);
+        let w = output_width(v);
+        let mut motion = lerp.clone();
+        for t in 0..frames {
+            if keys[t] {
+                continue; // keys exactly as given
+            }
+            let row = &out[t * w..(t + 1) * w];
+            motion.root[t] = back * Vec3::from_slice(&row[..3]) + sample.centre;
+            for j in 0..v {
+                let q = quat_from_wxyz([
+                    row[3 + 4 * j],
+                    row[4 + 4 * j],
+                    row[5 + 4 * j],
+                    row[6 + 4 * j],
+                ]);
+                motion.rot[t * v + j] =
+                    (back * rotation_from_feature(q, sample.g0[j], foq)).normalize();
+            }
+        }
+        smooth(&mut motion, keys, v, self.meta.config.smoothing_passes);
+        motion
+    }
+}
+
+/// The model folders under `dir/members/`, sorted (none when there is no such folder).
+pub(crate) fn member_dirs(dir: &Path) -> Vec<std::path::PathBuf> {
+    let Ok(entries) = std::fs::read_dir(dir.join(MEMBERS_DIR)) else {
+        return Vec::new();
+    };
+    let mut dirs: Vec<_> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|d| d.join(META_FILE).is_file())
+        .collect();
+    dirs.sort();
+    dirs
+}
+
+/// `passes` rounds of `x_t ← (x_{t−1} + x_{t+1})/2` on the non-keys (never the ends), on root
+/// positions and on quaternions (sign-aligned, renormalised).
+fn smooth(motion: &mut RigMotion, keys: &[bool], v: usize, passes: usize) {
+    let frames = motion.frames();
+    for _ in 0..passes {
+        let before = motion.clone();
+        for t in 1..frames.saturating_sub(1) {
+            if keys[t] {
+                continue;
+            }
+            motion.root[t] = (before.root[t - 1] + before.root[t + 1]) * 0.5;
+            for j in 0..v {
+                let a = Vec4::from(before.rot[(t - 1) * v + j]);
+                let mut b = Vec4::from(before.rot[(t + 1) * v + j]);
+                if a.dot(b) < 0.0 {
+                    b = -b;
+                }
+                let mid = (a + b) * 0.5;
+                if mid.length_squared() > 1e-12 {
+                    motion.rot[t * v + j] = Quat::from_vec4(mid).normalize();
+                }
+            }
+        }
+    }
+}
+
+/// The mean of several predictions of one window: root positions, and rotations sign-aligned to
+/// the first and renormalised.
+fn average(mut motions: Vec<RigMotion>) -> RigMotion {
+    let rest = motions.split_off(1);
+    let mut a = motions.pop().expect("at least one prediction");
+    if rest.is_empty() {
+        return a;
+    }
+    let count = (rest.len() + 1) as f32;
+    for (i, x) in a.root.iter_mut().enumerate() {
+        *x = (*x + rest.iter().map(|m| m.root[i]).sum::<glam::Vec3>()) / count;
+    }
+    for (i, x) in a.rot.iter_mut().enumerate() {
+        let p = Vec4::from(*x);
+        let mut sum = p;
+        for m in &rest {
+            let q = Vec4::from(m.rot[i]);
+            sum += if p.dot(q) < 0.0 { -q } else { q };
+        }
+        if sum.length_squared() > 1e-12 {
+            *x = Quat::from_vec4(sum).normalize();
+        }
+    }
+    a
+}
+
+/// Windows `[start, end]` from key to key covering `keys` (sorted, first and last included),
+/// each at most `window` frames long.
+fn windows(keys: &[usize], window: usize) -> Vec<(usize, usize)> {
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i + 1 < keys.len() {
+        let start = keys[i];
+        let mut j = i + 1;
+        while j + 1 < keys.len() && keys[j + 1] < start + window {
+            j += 1;
+        }
+        out.push((start, keys[j]));
+        i = j;
+    }
+    out
+}
+
+impl Interpolator for Pcmrl {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn fill(
+        &self,
+        skeleton: &Skeleton,
+        keys: &Keyframes,
+        frames: usize,
+        fps: f32,
+    ) -> Result<Clip, InterpError> {
+        check_fill_inputs(skeleton, keys, frames)?;
+        self.check(skeleton)
+            .map_err(|e| self.failed(e.to_string()))?;
+        let lerp = Lerp.fill(skeleton, keys, frames, fps)?;
+        if keys.len() < 2 {
+            return Ok(lerp);
+        }
+        // The given skeleton's own anatomy (its bone lengths may differ from the trained one's).
+        let owned;
+        let target = if skeleton.fingerprint() == self.meta.run.target_fingerprint {
+            &self.target
+        } else {
+            owned = Target::new(skeleton.clone()).map_err(|e| self.failed(e.to_string()))?;
+            &owned
+        };
+        let v = target.rig.valid.len();
+        if v != self.model.num_valid() {
+            return Err(self.failed(format!(
+                "the skeleton has {v} usable joints, the model predicts {}",
+                self.model.num_valid()
+            )));
+        }
+        let window = self.meta.config.window_frames.max(2);
+        // Keys, with LERP keys added where a gap is longer than a window.
+        let mut key_frames = Vec::new();
+        for pair in keys.key_frames().windows(2) {
+            let mut k = pair[0];
+            while pair[1] - k > window - 1 {
+                key_frames.push(k);
+                k += window - 1;
+            }
+            key_frames.push(k);
+        }
+        key_frames.push(keys.last_frame());
+
+        let partners = self
+            .mirror_average
+            .then(|| RigMotion::valid_partners(&target.rig, skeleton))
+            .flatten();
+        let global = fk_clip(skeleton, &lerp);
+        let all = RigMotion::of(&target.rig, &global);
+        let mut filled = all.clone();
+        for (start, end) in windows(&key_frames, window) {
+            let len = end - start + 1;
+            let mut part = RigMotion {
+                root: all.root[start..=end].to_vec(),
+                rot: all.rot[start * v..=end * v + v - 1].to_vec(),
+            };
+            part.make_sign_continuous(v);
+            let mask: Vec<bool> = (start..=end)
+                .map(|t| key_frames.binary_search(&t).is_ok())
+                .collect();
+            let models = std::iter::once(self).chain(&self.members);
+            let mut predictions: Vec<RigMotion> = models
+                .clone()
+                .map(|m| m.fill_window(target, &part, &mask))
+                .collect();
+            if let Some(partners) = &partners {
+                let mut mirror = part.mirrored(partners);
+                mirror.make_sign_continuous(v);
+                for m in models {
+                    predictions.push(m.fill_window(target, &mirror, &mask).mirrored(partners));
+                }
+            }
+            let out = average(predictions);
+            for i in 0..len {
+                if !mask[i] {
+                    filled.root[start + i] = out.root[i];
+                    filled.rot[(start + i) * v..(start + i + 1) * v]
+                        .copy_from_slice(&out.rot[i * v..(i + 1) * v]);
+                }
+            }
+        }
+
+        // Back to local rotations; the keys (and everything outside them) stay LERP's, i.e. exact.
+        let n = skeleton.len();
+        let rig = &target.rig;
+        let mut root_pos = lerp.root_positions().to_vec();
+        let mut rot_local = lerp.rotations().to_vec();
+        let mut g = vec![Quat::IDENTITY; n];
+        for t in keys.first_frame()..=keys.last_frame() {
+            if keys.contains(t) {
+                continue;
+            }
+            root_pos[t] = filled.root[t];
+            let local = &mut rot_local[t * n..(t + 1) * n];
+            for j in 0..n {
+                let parent = skeleton.parent(j);
+                let parent_g = parent.map_or(Quat::IDENTITY, |m| g[m]);
+                match rig.valid.binary_search(&j) {
+                    Ok(i) => {
+                        g[j] = filled.rot[t * v + i];
+                        local[j] =
+                            inbetween_core::math::normalize_or_identity(parent_g.inverse() * g[j]);
+                    }
+                    Err(_) => g[j] = parent_g * local[j],
+                }
+            }
+        }
+        Ok(Clip::new(n, fps, root_pos, rot_local)?)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::stage2::model::BaseCurve;
+    use inbetween_core::Pose;
+    use inbetween_core::fixtures::test_humanoid;
+    use inbetween_core::interp::Cubic;
+    use inbetween_core::skeleton::SkeletonRecord;
+
+    fn untrained(config: InbetweenConfig) -> Pcmrl {
+        let skeleton = test_humanoid();
+        let target = Target::new(skeleton.clone()).expect("target");
+        let model = Inbetweener::new(&config, target.rig.valid.len(), &Device::flex());
+        let meta = Stage2Meta {
+            config,
+            target_topology: skeleton.topology_fingerprint(),
+            stage1: "none".into(),
+            run: crate::checkpoint::RunMeta {
+                format: super::super::train::META_FORMAT.into(),
+                target_fingerprint: skeleton.fingerprint(),
+                target_skeleton: SkeletonRecord::of(&skeleton),
+                sources: vec![],
+                source_clips: 0,
+                source_frames: 0,
+                step: 0,
+                total_steps: 0,
+                seed: 0,
+                train_secs: 0.0,
+                last_loss: None,
+            },
+        };
+        Pcmrl::from_parts(meta, target, model)
+    }
+
+    fn keys(frames: &[usize]) -> Keyframes {
+        let n = test_humanoid().len();
+        let poses = frames
+            .iter()
+            .map(|&t| {
+                let a = t as f32 * 0.05;
+                (
+                    t,
+                    Pose {
+                        root_pos: Vec3::new(0.0, 0.9, a),
+                        rot_local: (0..n)
+                            .map(|j| Quat::from_rotation_x(a * (j % 3) as f32))
+                            .collect(),
+                    },
+                )
+            })
+            .collect();
+        Keyframes::new(frames.last().map_or(1, |l| l + 1), n, poses).expect("keys")
+    }
+
+    #[test]
+    fn mirror_averaging_of_a_mirror_symmetric_motion_changes_nothing_and_twice_is_identity() {
+        let skeleton = test_humanoid();
+        let target = Target::new(skeleton.clone()).expect("target");
+        let partners = RigMotion::valid_partners(&target.rig, &skeleton).expect("symmetric");
+        let v = partners.len();
+        let m = RigMotion {
+            root: vec![Vec3::new(0.3, 0.9, 0.1), Vec3::new(-0.2, 0.8, 0.4)],
+            rot: (0..2 * v)
+                .map(|i| Quat::from_euler(glam::EulerRot::XYZ, 0.1 * i as f32, 0.3, -0.2))
+                .collect(),
+        };
+        let back = m.mirrored(&partners).mirrored(&partners);
+        assert_eq!(back.root, m.root);
+        for (a, b) in back.rot.iter().zip(&m.rot) {
+            assert!(a.dot(*b).abs() > 1.0 - 1e-6);
+        }
+        // A motion equal to its own mirror image is left as it is by the average.
+        let mut avg = RigMotion {
+            root: vec![Vec3::new(0.0, 0.9, 0.2)],
+            rot: vec![Quat::IDENTITY; v],
+        };
+        let same = avg.clone();
+        avg = average(vec![avg, same.mirrored(&partners)]);
+        assert_eq!(avg.root, same.root);
+        assert!(
+            avg.rot
+                .iter()
+                .all(|q| q.dot(Quat::IDENTITY).abs() > 1.0 - 1e-6)
+        );
+    }
+
+    #[test]
+    fn windows_go_key_to_key() {
+        assert_eq!(windows(&[0, 5, 10], 128), vec![(0, 10)]);
+        assert_eq!(
+            windows(&[0, 100, 200, 250], 128),
+            vec![(0, 100), (100, 200), (200, 250)]
+        );
+        assert_eq!(windows(&[0, 127], 128), vec![(0, 127)]);
+    }
+
+    #[test]
+    fn keys_are_exact_and_any_length_fills() {
+        let skeleton = test_humanoid();
+        for (residual, mirror_average) in [(false, false), (true, false), (true, true)] {
+            let model = untrained(InbetweenConfig {
+                residual,
+                ..InbetweenConfig::tiny()
+            })
+            .with_mirror_average(mirror_average);
+            // Windows of 16 frames: these keys need several windows and one LERP key.
+            let k = keys(&[0, 3, 12, 20, 50, 53]);
+            let clip = model.fill(&skeleton, &k, 60, 30.0).expect("fill");
+            assert_eq!(clip.frames(), 60);
+            for (t, pose) in k.iter() {
+                assert_eq!(clip.pose(t), *pose, "key at {t}");
+            }
+            assert_eq!(clip.pose(59), k.get(53).expect("last").clone());
+            assert!(
+                clip.rotations()
+                    .iter()
+                    .all(|q| q.is_finite() && (q.length() - 1.0).abs() < 1e-3)
+            );
+            assert!(clip.root_positions().iter().all(|p| p.is_finite()));
+        }
+    }
+
+    #[test]
+    fn an_ensemble_averages_its_members_and_keeps_the_keys() {
+        let skeleton = test_humanoid();
+        let config = InbetweenConfig {
+            residual: true,
+            ..InbetweenConfig::tiny()
+        };
+        let a = untrained(config.clone());
+        let twin = Pcmrl::from_parts(a.meta.clone(), a.target.clone(), a.model.clone());
+        let k = keys(&[0, 5, 15]);
+        let alone = a.fill(&skeleton, &k, 16, 30.0).expect("fill");
+        let a = a.with_members(vec![twin]).expect("same target");
+        // With itself: the same fill.
+        let doubled = a.fill(&skeleton, &k, 16, 30.0).expect("fill");
+        for (p, q) in alone.rotations().iter().zip(doubled.rotations()) {
+            assert!(p.dot(*q).abs() > 1.0 - 1e-5);
+        }
+        // With another model: keys exact, and a different fill from either member alone.
+        let other = untrained(config.clone());
+        let other_alone = other.fill(&skeleton, &k, 16, 30.0).expect("fill");
+        let pair = untrained(config.clone())
+            .with_members(vec![other])
+            .expect("same target");
+        let mixed = pair.fill(&skeleton, &k, 16, 30.0).expect("fill");
+        for (t, pose) in k.iter() {
+            assert_eq!(mixed.pose(t), *pose, "key at {t}");
+        }
+        assert_ne!(mixed.rotations(), other_alone.rotations());
+        // Another window length cannot join.
+        let longer = untrained(InbetweenConfig {
+            window_frames: 24,
+            ..config
+        });
+        assert!(
+            untrained(InbetweenConfig::tiny())
+                .with_members(vec![longer])
+                .is_err()
+        );
+    }
+
+    #[test]
+    fn a_model_folder_with_members_loads_as_an_ensemble() {
+        let root = std::env::temp_dir().join(format!("inbetween-members-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        let skeleton = test_humanoid();
+        let config = InbetweenConfig {
+            residual: true,
+            ..InbetweenConfig::tiny()
+        };
+        let save = |dir: &Path, config: &InbetweenConfig| {
+            let target = Target::new(skeleton.clone()).expect("target");
+            let trainer =
+                super::super::Stage2Trainer::new(config.clone(), target, 1, &Device::flex());
+            trainer
+                .save(dir, &untrained(config.clone()).meta)
+                .expect("save");
+        };
+        save(&root, &config);
+        let member = root.join(MEMBERS_DIR).join("blend");
+        save(&member, &config);
+        let ensemble = Pcmrl::load(&root).expect("loads");
+        assert_eq!(ensemble.members().len(), 1);
+        let by_hand = Pcmrl::load_one(&root)
+            .expect("first")
+            .with_members(vec![Pcmrl::load_one(&member).expect("member")])
+            .expect("same target");
+        let k = keys(&[0, 5, 15]);
+        let a = ensemble.fill(&skeleton, &k, 16, 30.0).expect("fill");
+        let b = by_hand.fill(&skeleton, &k, 16, 30.0).expect("fill");
+        assert_eq!(a.rotations(), b.rotations());
+        assert_eq!(a.root_positions(), b.root_positions());
+        // A member that does not fit is a clear error naming it, not a smaller ensemble.
+        save(
+            &root.join(MEMBERS_DIR).join("longer"),
+            &InbetweenConfig {
+                window_frames: 24,
+                ..config
+            },
+        );
+        let err = Pcmrl::load(&root).expect_err("refused").to_string();
+        assert!(
+            err.contains("longer") && err.contains("window length"),
+            "{err}"
+        );
+        let _ = std::fs::remove_dir_all(&root);
+    }
+
+    #[test]
+    fn an_untrained_delta_model_fills_the_root_like_lerp_in_any_heading() {
+        // The Δ variant starts at its base exactly: the root comes back through the window's
+        // turn and centre unchanged (two keys: the root is linear, smoothing keeps it).
+        let skeleton = test_humanoid();
+        let model = untrained(InbetweenConfig {
+            residual: true,
+            canonical_heading: true,
+            ..InbetweenConfig::tiny()
+        });
+        let mut k = keys(&[0, 12]);
+        let n = skeleton.len();
+        let mut turned = Pose {
+            root_pos: Vec3::new(1.0, 0.9, -2.0),
+            rot_local: vec![Quat::IDENTITY; n],
+        };
+        turned.rot_local[0] = Quat::from_rotation_y(2.2);
+        k.insert(0, turned).expect("key");
+        let ours = model.fill(&skeleton, &k, 13, 30.0).expect("fill");
+        let lerp = Lerp.fill(&skeleton, &k, 13, 30.0).expect("lerp");
+        for (a, b) in ours.root_positions().iter().zip(lerp.root_positions()) {
+            assert!(a.distance(*b) < 1e-4, "{a} vs {b}");
+        }
+    }
+
+    #[test]
+    fn an_untrained_delta_model_fills_the_root_like_cubic_on_the_cubic_base_and_half_way_on_the_blend()
+     {
+        // Three keys on a bent root path: LERP would cut the corner, the cubic base does not.
+        let skeleton = test_humanoid();
+        let model = untrained(InbetweenConfig {
+            residual: true,
+            canonical_heading: true,
+            base: BaseCurve::Cubic,
+            smoothing_passes: 0,
+            ..InbetweenConfig::tiny()
+        });
+        let n = skeleton.len();
+        let pose = |x: f32, z: f32| Pose {
+            root_pos: Vec3::new(x, 0.9, z),
+            rot_local: vec![Quat::IDENTITY; n],
+        };
+        let k = Keyframes::new(
+            13,
+            n,
+            vec![
+                (0, pose(0.0, 0.0)),
+                (6, pose(1.0, 0.5)),
+                (12, pose(1.5, 2.0)),
+            ],
+        )
+        .expect("keys");
+        let ours = model.fill(&skeleton, &k, 13, 30.0).expect("fill");
+        let cubic = Cubic.fill(&skeleton, &k, 13, 30.0).expect("cubic");
+        let lerp = Lerp.fill(&skeleton, &k, 13, 30.0).expect("lerp");
+        for t in 0..13 {
+            let (a, b) = (ours.root_positions()[t], cubic.root_positions()[t]);
+            assert!(a.distance(b) < 1e-4, "frame {t}: {a} vs {b}");
+        }
+        assert!(ours.root_positions()[3].distance(lerp.root_positions()[3]) > 1e-2);
+        // The blend variant starts half way between the two curves.
+        let blend = untrained(InbetweenConfig {
+            residual: true,
+            canonical_heading: true,
+            base: BaseCurve::Blend,
+            smoothing_passes: 0,
+            ..InbetweenConfig::tiny()
+        })
+        .fill(&skeleton, &k, 13, 30.0)
+        .expect("blend");
+        for t in 0..13 {
+            let half = cubic.root_positions()[t].lerp(lerp.root_positions()[t], 0.5);
+            let a = blend.root_positions()[t];
+            assert!(a.distance(half) < 1e-4, "frame {t}: {a} vs {half}");
+        }
+    }
+
+    #[test]
+    fn another_skeleton_is_refused() {
+        let model = untrained(InbetweenConfig::tiny());
+        let other = inbetween_core::Skeleton::new(vec![inbetween_core::Joint {
+            name: "Root".into(),
+            parent: None,
+            offset: Vec3::ZERO,
+            end_site: None,
+        }])
+        .expect("skeleton");
+        let k = Keyframes::new(
+            4,
+            1,
+            vec![
+                (
+                    0,
+                    Pose {
+                        root_pos: Vec3::ZERO,
+                        rot_local: vec![Quat::IDENTITY],
+                    },
+                ),
+                (
+                    3,
+                    Pose {
+                        root_pos: Vec3::X,
+                        rot_local: vec![Quat::IDENTITY],
+                    },
+                ),
+            ],
+        )
+        .expect("keys");
+        let err = model.fill(&other, &k, 4, 30.0).expect_err("other skeleton");
+        assert!(err.to_string().contains("trained for skeleton"), "{err}");
+    }
+}

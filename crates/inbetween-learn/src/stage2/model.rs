@@ -1,0 +1,466 @@
+//! The in-betweener of METHOD §5 (CITL-style) and its configuration.
+//!
+//! Three stacks of post-norm layers (RMSNorm, GELU) with relative position attention (a learned
+//! bias per head and frame offset, clipped at ±`relative_clip`; no absolute positions):
+//! an encoder whose attention sees keyframes only, an intermediate stack whose queries start at
+//! zero and cross-attend the keyframe encodings, and a decoder over all frames. The output is the
+//! root position and one rotation feature (FOQ) per valid joint for every frame; the Δ variant
+//! adds it to the LERP between the keys instead of predicting it from scratch.
+
+use burn::module::{Initializer, Module, Param};
+use burn::nn::{Linear, LinearConfig, RmsNorm, RmsNormConfig};
+use burn::tensor::activation::{gelu, sigmoid, softmax};
+use burn::tensor::{Device, Tensor, TensorData};
+use serde::{Deserialize, Serialize};
+
+use super::window::{PHASE_FEATURES, input_width, output_width};
+use crate::geometry::int_tensor;
+
+/// Everything that defines an in-betweener and how it is trained.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct InbetweenConfig {
+    /// Preset name (`reference`, `cpu`, `cpu-delta`, `tiny`, or a `+…` suffix for overrides).
+    pub preset: String,
+    pub d_model: usize,
+    pub n_heads: usize,
+    /// Layers of the keyframe encoder, the intermediate stack and the decoder.
+    pub layers: [usize; 3],
+    pub d_ff: usize,
+    /// Relative positions are clipped to ±this many frames (METHOD: 50).
+    pub relative_clip: usize,
+    /// Frames per training window (METHOD: 128 at 30 fps).
+    pub window_frames: usize,
+    /// Keys per training window, first and last included (METHOD: 5..36).
+    pub min_keys: usize,
+    pub max_keys: usize,
+    pub batch_clips: usize,
+    pub learning_rate: f64,
+    pub warmup_steps: usize,
+    pub weight_decay: f32,
+    /// Weight of the L1 terms on FK positions and global rotations (METHOD: 0.1).
+    pub fk_weight: f32,
+    /// First-frame Offset Quaternions (METHOD §5); off = global rotations (ablation).
+    pub foq: bool,
+    /// Rest Pose Augmentation range Γ, metres (METHOD: 0.05; 0 = off).
+    pub rpa_gamma_m: f32,
+    /// Predict a correction of the LERP between keys (Δ-interpolator) instead of the motion.
+    pub residual: bool,
+    /// Turn each window so that its first key faces +Z (and back after): heading-free inputs.
+    #[serde(default)]
+    pub canonical_heading: bool,
+    /// Smoothing passes over the non-keys at inference (METHOD: 4).
+    pub smoothing_passes: usize,
+    /// Time-warp augmentation (beyond the paper): each training window plays its source at a
+    /// random speed in this range (`None`: off).
+    #[serde(default)]
+    pub time_warp: Option<[f32; 2]>,
+    /// How the key count of a training window is drawn from `min_keys..=max_keys`.
+    #[serde(default)]
+    pub key_count: KeyCount,
+    /// The curve between keys that the Δ variant corrects (and reads as its base input).
+    #[serde(default)]
+    pub base: BaseCurve,
+}
+
+/// The interpolation between keys under the Δ variant's correction.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BaseCurve {
+    /// Root linear, rotation features SLERP (the Δ-interpolator of Oreshkin et al.).
+    #[default]
+    Lerp,
+    /// The `cubic` baseline's Hermite curves through the keys (beyond both papers): closer to
+    /// the motion at short gaps, so the correction has less to do there.
+    Cubic,
+    /// LERP plus a learned share, per frame and output channel, of the step from LERP to the
+    /// cubic curves (beyond both papers): the model chooses the curve as well as the correction.
+    Blend,
+}
+
+/// The distribution of the number of keys in a training window.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum KeyCount {
+    /// Every count in `min..=max` equally likely (METHOD §5).
+    #[default]
+    Uniform,
+    /// Log-uniform counts (beyond the paper): each doubling of the key spacing gets the same
+    /// share of windows, so sparse keys (long gaps) are drawn more often than under `Uniform`.
+    LogUniform,
+}
+
+impl InbetweenConfig {
+    /// The paper's sizes (for a GPU): 3 × 6 layers, d 512, 8 heads; 50,000 steps of batch 32
+    /// with 10,000 warm-up steps are the reference schedule.
+    #[must_use]
+    pub fn reference() -> Self {
+        Self {
+            preset: "reference".into(),
+            d_model: 512,
+            n_heads: 8,
+            layers: [6, 6, 6],
+            d_ff: 1024,
+            relative_clip: 50,
+            window_frames: 128,
+            min_keys: 5,
+            max_keys: 36,
+            batch_clips: 32,
+            learning_rate: 1e-4,
+            warmup_steps: 10_000,
+            weight_decay: 0.0,
+            fk_weight: 0.1,
+            foq: true,
+            rpa_gamma_m: 0.05,
+            residual: false,
+            canonical_heading: false,
+            smoothing_passes: 4,
+            time_warp: None,
+            key_count: KeyCount::Uniform,
+            base: BaseCurve::Lerp,
+        }
+    }
+
+    /// The faithful method sized for a 2-core CPU (README, "Stage II", has the measurements).
+    #[must_use]
+    pub fn cpu() -> Self {
+        Self {
+            preset: "cpu".into(),
+            d_model: 128,
+            n_heads: 4,
+            layers: [2, 2, 2],
+            d_ff: 256,
+            batch_clips: 16,
+            learning_rate: 5e-4,
+            warmup_steps: 200,
+            weight_decay: 0.01,
+            ..Self::reference()
+        }
+    }
+
+    /// [`InbetweenConfig::cpu`] predicting a correction of LERP, in windows turned to face +Z
+    /// (both beyond the paper).
+    #[must_use]
+    pub fn cpu_delta() -> Self {
+        Self {
+            preset: "cpu-delta".into(),
+            residual: true,
+            canonical_heading: true,
+            ..Self::cpu()
+        }
+    }
+
+    /// A very small configuration for tests.
+    #[must_use]
+    pub fn tiny() -> Self {
+        Self {
+            preset: "tiny".into(),
+            d_model: 32,
+            n_heads: 2,
+            layers: [1, 1, 1],
+            d_ff: 64,
+            relative_clip: 8,
+            window_frames: 16,
+            min_keys: 3,
+            max_keys: 6,
+            batch_clips: 4,
+            learning_rate: 3e-3,
+            warmup_steps: 2,
+            ..Self::cpu()
+        }
+    }
+
+    /// [`InbetweenConfig::tiny`] as a correction of its base, like `cpu-delta` (for tests).
+    #[must_use]
+    pub fn tiny_delta() -> Self {
+        Self {
+            preset: "tiny-delta".into(),
+            residual: true,
+            canonical_heading: true,
+            ..Self::tiny()
+        }
+    }
+
+    pub const PRESETS: [&str; 5] = ["reference", "cpu", "cpu-delta", "tiny", "tiny-delta"];
+
+    /// A preset by name.
+    #[must_use]
+    pub fn preset(name: &str) -> Option<Self> {
+        match name {
+            "reference" => Some(Self::reference()),
+            "cpu" => Some(Self::cpu()),
+            "cpu-delta" => Some(Self::cpu_delta()),
+            "tiny" => Some(Self::tiny()),
+            "tiny-delta" => Some(Self::tiny_delta()),
+            _ => None,
+        }
+    }
+
+    /// Linear warm-up, then linear decay to zero at `total_steps` (as stage I).
+    #[must_use]
+    pub fn learning_rate_at(&self, step: usize, total_steps: usize) -> f64 {
+        crate::model::warmup_then_decay(self.learning_rate, self.warmup_steps, step, total_steps)
+    }
+}
+
+/// Multi-head attention with a learned bias per head and clipped frame offset.
+#[derive(Module, Debug)]
+pub struct RelativeAttention {
+    query: Linear,
+    key: Linear,
+    value: Linear,
+    output: Linear,
+    /// `[heads, 2·clip + 1]`, indexed by `clamp(j − i, −clip, clip) + clip`.
+    bias: Param<Tensor<2>>,
+    n_heads: usize,
+    clip: usize,
+}
+
+impl RelativeAttention {
+    fn new(config: &InbetweenConfig, device: &Device) -> Self {
+        let d = config.d_model;
+        Self {
+            query: LinearConfig::new(d, d).init(device),
+            key: LinearConfig::new(d, d).init(device),
+            value: LinearConfig::new(d, d).init(device),
+            output: LinearConfig::new(d, d).init(device),
+            bias: Param::from_tensor(local_bias(config.n_heads, config.relative_clip, device)),
+            n_heads: config.n_heads,
+            clip: config.relative_clip,
+        }
+    }
+
+    /// `queries [B, F, D]` attend `context [B, F, D]`; `mask [B, 1, 1, F]` is added to the logits
+    /// (0 where a frame may be attended, a large negative number where not).
+    fn forward(
+        &self,
+        queries: Tensor<3>,
+        context: Tensor<3>,
+        mask: Option<&Tensor<4>>,
+    ) -> Tensor<3> {
+        let [b, f, d] = queries.dims();
+        let h = self.n_heads;
+        let dh = d / h;
+        let split = |x: Tensor<3>| x.reshape([b, f, h, dh]).swap_dims(1, 2);
+        let q = split(self.query.forward(queries));
+        let k = split(self.key.forward(context.clone()));
+        let v = split(self.value.forward(context));
+        let scale = 1.0 / (dh as f32).sqrt();
+        let mut logits = q.matmul(k.swap_dims(2, 3)).mul_scalar(scale);
+        let device = logits.device();
+        logits = logits + self.relative_bias(f, &device);
+        if let Some(mask) = mask {
+            logits = logits + mask.clone();
+        }
+        let attended = softmax(logits, 3).matmul(v);
+        self.output
+            .forward(attended.swap_dims(1, 2).reshape([b, f, d]))
+    }
+
+    fn relative_bias(&self, frames: usize, device: &Device) -> Tensor<4> {
+        let c = self.clip;
+        let mut index = Vec::with_capacity(frames * frames);
+        for i in 0..frames {
+            for j in 0..frames {
+                let rel = (j as isize - i as isize).clamp(-(c as isize), c as isize) + c as isize;
+                index.push(rel as usize);
+            }
+        }
+        self.bias
+            .val()
+            .select(1, int_tensor(&index, device))
+            .reshape([1, self.n_heads, frames, frames])
+    }
+}
+
+/// The relative bias at initialisation: `−slope_h·|Δ|` with slopes `2^−(h+1)` (as ALiBi), so
+/// that from the first step each frame attends most to the keys near it. A zero bias would
+/// give every in-between frame the same attention, hence the same output, until it is learned.
+fn local_bias(heads: usize, clip: usize, device: &Device) -> Tensor<2> {
+    let mut v = Vec::with_capacity(heads * (2 * clip + 1));
+    for h in 0..heads {
+        let slope = 0.5_f32.powi(h as i32 + 1);
+        for r in 0..=2 * clip {
+            v.push(-slope * (r as f32 - clip as f32).abs());
+        }
+    }
+    Tensor::from_data(TensorData::new(v, [heads, 2 * clip + 1]), device)
+}
+
+/// A post-norm layer: `x = norm(x + attn(x, context)); x = norm(x + ff(x))`.
+#[derive(Module, Debug)]
+pub struct Layer {
+    attention: RelativeAttention,
+    norm_attention: RmsNorm,
+    ff_in: Linear,
+    ff_out: Linear,
+    norm_ff: RmsNorm,
+}
+
+impl Layer {
+    fn new(config: &InbetweenConfig, device: &Device) -> Self {
+        Self {
+            attention: RelativeAttention::new(config, device),
+            norm_attention: RmsNormConfig::new(config.d_model).init(device),
+            ff_in: LinearConfig::new(config.d_model, config.d_ff).init(device),
+            ff_out: LinearConfig::new(config.d_ff, config.d_model).init(device),
+            norm_ff: RmsNormConfig::new(config.d_model).init(device),
+        }
+    }
+
+    /// Self-attention when `context` is `None`.
+    fn forward(
+        &self,
+        x: Tensor<3>,
+        context: Option<Tensor<3>>,
+        mask: Option<&Tensor<4>>,
+    ) -> Tensor<3> {
+        let context = context.unwrap_or_else(|| x.clone());
+        let attended = self.attention.forward(x.clone(), context, mask);
+        let x = self.norm_attention.forward(x + attended);
+        let ff = self.ff_out.forward(gelu(self.ff_in.forward(x.clone())));
+        self.norm_ff.forward(x + ff)
+    }
+}
+
+/// The in-betweener for a target with a fixed number of valid joints.
+#[derive(Module, Debug)]
+pub struct Inbetweener {
+    input: Linear,
+    encoder: Vec<Layer>,
+    intermediate: Vec<Layer>,
+    decoder: Vec<Layer>,
+    output: Linear,
+    /// The blend variant's logits of the share of the way from LERP to cubic (zero-initialised:
+    /// it starts half way).
+    gate: Option<Linear>,
+}
+
+/// The model's input for `B` windows of `F` frames.
+pub struct InbetweenInput {
+    /// `[B, F, input_width]`, zero off the keys.
+    pub features: Tensor<3>,
+    /// `[B, 1, 1, F]`: 0 at keys, −1e4 elsewhere.
+    pub key_mask: Tensor<4>,
+    /// `[B, F, output_width]`: the LERP base (added to the output by the Δ variant).
+    pub base: Tensor<3>,
+    /// `[B, F, output_width]`: the cubic curves (the blend variant only).
+    pub alt: Option<Tensor<3>>,
+    /// `[B, F, PHASE_FEATURES]`: each frame's place between its keys (read by the Δ variant).
+    pub phase: Tensor<3>,
+    /// `[B, F, 2·input_width]`: the previous and next key's inputs (read by the Δ variant).
+    pub bracket: Tensor<3>,
+}
+
+/// Input width of the model: the key features, and for the Δ variant also the LERP base, the
+/// phase between keys and the inputs of the two keys around each frame.
+#[must_use]
+pub fn model_input_width(config: &InbetweenConfig, num_valid: usize) -> usize {
+    input_width(num_valid)
+        + if config.residual {
+            output_width(num_valid)
+                + PHASE_FEATURES
+                + 2 * input_width(num_valid)
+                + if config.base == BaseCurve::Blend {
+                    output_width(num_valid)
+                } else {
+                    0
+                }
+        } else {
+            0
+        }
+}
+
+/// Logit offset that keeps attention off non-key frames.
+pub const MASKED: f32 = -1e4;
+
+impl Inbetweener {
+    #[must_use]
+    pub fn new(config: &InbetweenConfig, num_valid: usize, device: &Device) -> Self {
+        let stack = |n: usize| (0..n).map(|_| Layer::new(config, device)).collect();
+        Self {
+            input: LinearConfig::new(model_input_width(config, num_valid), config.d_model)
+                .init(device),
+            encoder: stack(config.layers[0]),
+            intermediate: stack(config.layers[1]),
+            decoder: stack(config.layers[2]),
+            // The Δ variant starts as LERP exactly; the other near the identity rotation.
+            output: LinearConfig::new(config.d_model, output_width(num_valid))
+                .with_initializer(if config.residual {
+                    Initializer::Zeros
+                } else {
+                    Initializer::Normal {
+                        mean: 0.0,
+                        std: 0.01,
+                    }
+                })
+                .init(device),
+            gate: (config.residual && config.base == BaseCurve::Blend).then(|| {
+                LinearConfig::new(config.d_model, output_width(num_valid))
+                    .with_initializer(Initializer::Zeros)
+                    .init(device)
+            }),
+        }
+    }
+
+    /// Number of valid joints this model predicts.
+    #[must_use]
+    pub fn num_valid(&self) -> usize {
+        let [_, out] = self.output.weight.dims();
+        (out - 3) / 4
+    }
+
+    /// Root positions and raw rotation features `[B, F, output_width]`.
+    #[must_use]
+    pub fn forward(&self, input: InbetweenInput, residual: bool) -> Tensor<3> {
+        let [b, f, _] = input.features.dims();
+        let device = input.features.device();
+        // The Δ variant also sees the LERP between the keys at every frame.
+        let step_to_alt = match (&self.gate, &input.alt) {
+            (Some(_), Some(alt)) => Some(alt.clone() - input.base.clone()),
+            _ => None,
+        };
+        let features = if residual {
+            let mut parts = vec![
+                input.features,
+                input.base.clone(),
+                input.phase,
+                input.bracket,
+            ];
+            parts.extend(step_to_alt.clone());
+            Tensor::cat(parts, 2)
+        } else {
+            input.features
+        };
+        let embedded = self.input.forward(features);
+        let mut keys = embedded.clone();
+        for layer in &self.encoder {
+            keys = layer.forward(keys, None, Some(&input.key_mask));
+        }
+        let d = keys.dims()[2];
+        let mut x = Tensor::<3>::zeros([b, f, d], &device);
+        for layer in &self.intermediate {
+            x = layer.forward(x, Some(keys.clone()), Some(&input.key_mask));
+        }
+        // The decoder also sees each frame's own input (which frames are keys, and for the Δ
+        // variant the LERP there).
+        x = x + embedded;
+        for layer in &self.decoder {
+            x = layer.forward(x, None, None);
+        }
+        let out = self.output.forward(x.clone());
+        if residual {
+            match (&self.gate, step_to_alt) {
+                (Some(gate), Some(step)) => out + input.base + sigmoid(gate.forward(x)) * step,
+                _ => out + input.base,
+            }
+        } else {
+            // Start near the identity rotation: the raw output is an offset from (1, 0, 0, 0).
+            let v = self.num_valid();
+            let mut identity = vec![0.0_f32; 3 + 4 * v];
+            for j in 0..v {
+                identity[3 + 4 * j] = 1.0;
+            }
+            out + Tensor::<3>::from_data(TensorData::new(identity, [1, 1, 3 + 4 * v]), &device)
+        }
+    }
+}

@@ -1,0 +1,531 @@
+//! Stage-II training: random windows of target-skeleton motion (stage I's output on source clips)
+//! → RPA, FOQ, random keys → in-betweener → L1 on root and FOQ + 0.1 × L1 on FK positions and
+//! global rotations (METHOD §5) → AdamW step; checkpoints as in stage I.
+
+use std::path::{Path, PathBuf};
+
+use burn::module::Module;
+use burn::optim::{GradientsParams, ModuleOptimizer};
+use burn::tensor::{Device, Tensor, TensorData};
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use super::model::{InbetweenConfig, InbetweenInput, Inbetweener, MASKED};
+use super::window::{WindowSample, augmented_window, output_width, random_keys};
+use crate::checkpoint::{self, ModelError, RunMeta, StageMeta, load_weights};
+use crate::geometry::{quat_mul, quat_normalize, quat_to_wxyz};
+use crate::train::Target;
+use inbetween_core::kinematics::GlobalMotion;
+use inbetween_core::rpa::RpaError;
+
+pub const META_FORMAT: &str = "inbetween-stage2-v1";
+pub const WEIGHTS_FILE: &str = "inbetweener.safetensors";
+
+/// Target-skeleton motion at 30 fps to draw training windows from.
+#[derive(Clone, Debug, Default)]
+pub struct TargetMotionSet {
+    /// (name, global motion of the target skeleton).
+    pub clips: Vec<(String, GlobalMotion)>,
+}
+
+impl TargetMotionSet {
+    #[must_use]
+    pub fn frames(&self) -> usize {
+        self.clips.iter().map(|c| c.1.frames()).sum()
+    }
+}
+
+/// One training batch of windows with their inputs and targets.
+pub struct Stage2Batch {
+    pub samples: Vec<WindowSample>,
+    pub frames: usize,
+}
+
+impl Stage2Batch {
+    /// Random windows (uniform over every start of every clip long enough), random yaw, RPA,
+    /// random keys.
+    pub fn sample(
+        set: &TargetMotionSet,
+        target: &Target,
+        config: &InbetweenConfig,
+        rng: &mut ChaCha8Rng,
+    ) -> Result<Self, RpaError> {
+        let f = config.window_frames;
+        let starts = |c: &GlobalMotion| (c.frames() + 1).saturating_sub(f);
+        let total: usize = set.clips.iter().map(|c| starts(&c.1)).sum();
+        let mut samples = Vec::with_capacity(config.batch_clips);
+        for _ in 0..config.batch_clips {
+            let mut r = rng.random_range(0..total.max(1));
+            let (mut clip, mut start) = (0, 0);
+            for (i, c) in set.clips.iter().enumerate() {
+                let n = starts(&c.1);
+                if r < n {
+                    (clip, start) = (i, r);
+                    break;
+                }
+                r -= n;
+            }
+            let yaw = rng.random_range(-std::f32::consts::PI..std::f32::consts::PI);
+            let source = &set.clips[clip].1;
+            let warped;
+            let (source, start) = match config.time_warp {
+                Some([lo, hi]) if hi > lo => {
+                    let speed = rng.random_range(lo..hi);
+                    warped = time_warped(source, start, f, speed);
+                    (&warped, 0)
+                }
+                _ => (source, start),
+            };
+            let motion = augmented_window(target, source, start, f, yaw, config.rpa_gamma_m, rng)?;
+            let keys = random_keys(f, config.min_keys, config.max_keys, config.key_count, rng);
+            samples.push(WindowSample::build(
+                &target.rig,
+                &motion,
+                &keys,
+                config.foq,
+                config.canonical_heading,
+                config.base,
+                true,
+            ));
+        }
+        Ok(Self { samples, frames: f })
+    }
+}
+
+/// `frames` frames of `clip` played at `speed` from about `start` (moved back where the clip
+/// would run out): positions interpolated linearly, rotations by slerp.
+#[must_use]
+pub fn time_warped(clip: &GlobalMotion, start: usize, frames: usize, speed: f32) -> GlobalMotion {
+    let n = clip.num_joints;
+    let last = clip.frames().saturating_sub(1);
+    let span = (frames.saturating_sub(1) as f32 * speed).min(last as f32);
+    let start = (start as f32).min(last as f32 - span).max(0.0);
+    let step = if frames > 1 {
+        span / (frames - 1) as f32
+    } else {
+        0.0
+    };
+    let mut pos = Vec::with_capacity(frames * n);
+    let mut rot = Vec::with_capacity(frames * n);
+    for t in 0..frames {
+        let x = (start + step * t as f32).clamp(0.0, last as f32);
+        let a = (x.floor() as usize).min(last);
+        let b = (a + 1).min(last);
+        let w = x - a as f32;
+        for j in 0..n {
+            pos.push(clip.pos[a * n + j].lerp(clip.pos[b * n + j], w));
+            rot.push(inbetween_core::math::slerp_shortest(
+                clip.rot[a * n + j],
+                clip.rot[b * n + j],
+                w,
+            ));
+        }
+    }
+    GlobalMotion {
+        num_joints: n,
+        pos,
+        rot,
+    }
+}
+
+/// The model's input tensors for windows of equal length.
+#[must_use]
+pub fn input_tensors(samples: &[WindowSample], device: &Device) -> InbetweenInput {
+    let b = samples.len();
+    let f = samples.first().map_or(0, |s| s.frames);
+    let in_w = samples.first().map_or(0, |s| s.inputs.len() / f.max(1));
+    let out_w = samples.first().map_or(0, |s| s.base.len() / f.max(1));
+    let cat = |get: &dyn Fn(&WindowSample) -> &[f32]| -> Vec<f32> {
+        samples
+            .iter()
+            .flat_map(|s| get(s).iter().copied())
+            .collect()
+    };
+    let mask: Vec<f32> = samples
+        .iter()
+        .flat_map(|s| s.keys.iter().map(|&k| if k { 0.0 } else { MASKED }))
+        .collect();
+    InbetweenInput {
+        features: Tensor::from_data(TensorData::new(cat(&|s| &s.inputs), [b, f, in_w]), device),
+        key_mask: Tensor::from_data(TensorData::new(mask, [b, 1, 1, f]), device),
+        base: Tensor::from_data(TensorData::new(cat(&|s| &s.base), [b, f, out_w]), device),
+        alt: samples
+            .iter()
+            .all(|s| !s.alt.is_empty())
+            .then(|| Tensor::from_data(TensorData::new(cat(&|s| &s.alt), [b, f, out_w]), device)),
+        phase: Tensor::from_data(
+            TensorData::new(cat(&|s| &s.phase), [b, f, super::window::PHASE_FEATURES]),
+            device,
+        ),
+        bracket: Tensor::from_data(
+            TensorData::new(cat(&|s| &s.bracket), [b, f, 2 * in_w]),
+            device,
+        ),
+    }
+}
+
+/// Loss terms of one batch (means over the batch).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Stage2Terms {
+    pub total: f32,
+    /// L1 on root positions and rotation features.
+    pub main: f32,
+    /// L1 on FK positions.
+    pub fk_pos: f32,
+    /// L1 on global rotations.
+    pub fk_rot: f32,
+}
+
+/// The loss of METHOD §5 for a batch.
+#[must_use]
+pub fn stage2_loss(
+    model: &Inbetweener,
+    config: &InbetweenConfig,
+    target: &Target,
+    batch: &Stage2Batch,
+    device: &Device,
+) -> (Tensor<1>, Stage2Terms) {
+    let samples = &batch.samples;
+    let (b, f) = (samples.len(), batch.frames);
+    let v = target.rig.valid.len();
+    let j = target.rig.num_joints;
+    let out = model.forward(input_tensors(samples, device), config.residual);
+    let cat = |get: &dyn Fn(&WindowSample) -> &[f32]| -> Vec<f32> {
+        samples
+            .iter()
+            .flat_map(|s| get(s).iter().copied())
+            .collect()
+    };
+    let expected = Tensor::<3>::from_data(
+        TensorData::new(cat(&|s| &s.target), [b, f, output_width(v)]),
+        device,
+    );
+    let main = (out.clone() - expected).abs().mean();
+
+    let g0: Vec<f32> = samples
+        .iter()
+        .flat_map(|s| s.g0.iter().flat_map(|&q| quat_to_wxyz(q)))
+        .collect();
+    let g0 = Tensor::<4>::from_data(TensorData::new(g0, [b, 1, v, 4]), device);
+    let root = out.clone().narrow(2, 0, 3);
+    let mut rot = quat_normalize(out.narrow(2, 3, 4 * v).reshape([b, f, v, 4]));
+    if config.foq {
+        rot = quat_mul(&rot, &g0);
+    }
+    let pos = target.rig.fk(root, &target.rig.all_rotations(rot.clone()));
+    let expected_pos = Tensor::<4>::from_data(
+        TensorData::new(cat(&|s| &s.target_pos), [b, f, j, 3]),
+        device,
+    );
+    let expected_rot = Tensor::<4>::from_data(
+        TensorData::new(cat(&|s| &s.target_global), [b, f, v, 4]),
+        device,
+    );
+    let fk_pos = (pos - expected_pos).abs().mean();
+    let fk_rot = (rot - expected_rot).abs().mean();
+    let total = main.clone() + (fk_pos.clone() + fk_rot.clone()).mul_scalar(config.fk_weight);
+    let scalar = |t: &Tensor<1>| t.clone().into_scalar::<f32>();
+    let terms = Stage2Terms {
+        total: scalar(&total),
+        main: scalar(&main),
+        fk_pos: scalar(&fk_pos),
+        fk_rot: scalar(&fk_rot),
+    };
+    (total, terms)
+}
+
+/// What a stage-II model folder records besides its weights.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Stage2Meta {
+    pub config: InbetweenConfig,
+    /// [`inbetween_core::Skeleton::topology_fingerprint`]: skeletons with the same joints and
+    /// hierarchy (other bone lengths) can use the model too.
+    pub target_topology: String,
+    /// The stage-I model whose output it was trained on.
+    pub stage1: String,
+    #[serde(flatten)]
+    pub run: RunMeta,
+}
+
+impl StageMeta for Stage2Meta {
+    const FORMAT: &'static str = META_FORMAT;
+    fn run(&self) -> &RunMeta {
+        &self.run
+    }
+}
+
+/// Reads a stage-II model's metadata (any skeleton).
+pub fn read_meta(dir: &Path) -> Result<Stage2Meta, ModelError> {
+    checkpoint::read_meta(dir)
+}
+
+/// The in-betweener with its optimizer, on an autodiff device.
+pub struct Stage2Trainer {
+    pub config: InbetweenConfig,
+    pub target: Target,
+    pub model: Inbetweener,
+    pub optimizer: ModuleOptimizer,
+    pub device: Device,
+    pub step: usize,
+    pub total_steps: usize,
+}
+
+impl Stage2Trainer {
+    #[must_use]
+    pub fn new(
+        config: InbetweenConfig,
+        target: Target,
+        total_steps: usize,
+        device: &Device,
+    ) -> Self {
+        let device = device.clone().autodiff();
+        let model = Inbetweener::new(&config, target.rig.valid.len(), &device);
+        let optimizer = checkpoint::optimizer(config.weight_decay);
+        Self {
+            config,
+            target,
+            model,
+            optimizer,
+            device,
+            step: 0,
+            total_steps,
+        }
+    }
+
+    /// One optimisation step; returns the batch's loss terms.
+    pub fn train_step(&mut self, batch: &Stage2Batch) -> Stage2Terms {
+        let lr = self.config.learning_rate_at(self.step, self.total_steps);
+        let (loss, terms) =
+            stage2_loss(&self.model, &self.config, &self.target, batch, &self.device);
+        let grads = GradientsParams::from_grads(loss.backward(), &self.model);
+        self.model = self.optimizer.step(lr, self.model.clone(), grads);
+        self.step += 1;
+        terms
+    }
+
+    /// Writes weights, optimizer state and metadata into `dir`.
+    pub fn save(&self, dir: &Path, meta: &Stage2Meta) -> Result<(), ModelError> {
+        checkpoint::save(
+            dir,
+            WEIGHTS_FILE,
+            &self.model.valid(),
+            &self.optimizer,
+            meta,
+        )
+    }
+
+    /// Continues from [`Stage2Trainer::save`]'s files, for this target only.
+    pub fn resume(&mut self, dir: &Path) -> Result<Stage2Meta, ModelError> {
+        let meta = read_meta(dir)?;
+        check_skeleton(dir, &meta, &self.target.skeleton, true)?;
+        let mut model = Inbetweener::new(&meta.config, self.target.rig.valid.len(), &self.device);
+        load_weights(&mut model, &dir.join(WEIGHTS_FILE))?;
+        self.model = model;
+        self.config = meta.config.clone();
+        self.optimizer =
+            checkpoint::resume_optimizer(dir, checkpoint::optimizer(self.config.weight_decay))?;
+        self.step = meta.run.step;
+        Ok(meta)
+    }
+}
+
+/// Refuses a skeleton the model was not trained for: `exact` asks for the same fingerprint,
+/// otherwise the same joints and hierarchy are enough.
+pub fn check_skeleton(
+    dir: &Path,
+    meta: &Stage2Meta,
+    skeleton: &inbetween_core::Skeleton,
+    exact: bool,
+) -> Result<(), ModelError> {
+    let fits = if exact {
+        meta.run.target_fingerprint == skeleton.fingerprint()
+    } else {
+        meta.target_topology == skeleton.topology_fingerprint()
+    };
+    if fits {
+        Ok(())
+    } else {
+        Err(meta.run.wrong_skeleton(dir, skeleton))
+    }
+}
+
+/// A model directory's path for a skeleton in a model store: `STORE/<fingerprint>`.
+#[must_use]
+pub fn store_dir(store: &Path, skeleton: &inbetween_core::Skeleton) -> PathBuf {
+    store.join(skeleton.fingerprint())
+}
+
+#[cfg(test)]
+mod warp_tests {
+    use super::*;
+    use glam::{Quat, Vec3};
+
+    #[test]
+    fn a_time_warp_at_speed_one_is_the_window_and_faster_covers_more() {
+        let clip = GlobalMotion {
+            num_joints: 1,
+            pos: (0..50).map(|t| Vec3::new(t as f32, 0.0, 0.0)).collect(),
+            rot: (0..50)
+                .map(|t| Quat::from_rotation_y(0.01 * t as f32))
+                .collect(),
+        };
+        let same = time_warped(&clip, 10, 8, 1.0);
+        assert_eq!(same.pos, clip.pos[10..18].to_vec());
+        let fast = time_warped(&clip, 10, 8, 1.5);
+        assert!((fast.pos[7].x - (10.0 + 7.0 * 1.5)).abs() < 1e-4);
+        // Near the end the window moves back instead of running out.
+        let end = time_warped(&clip, 45, 8, 2.0);
+        assert!((end.pos[7].x - 49.0).abs() < 1e-4 && (end.pos[0].x - 35.0).abs() < 1e-4);
+        assert!(end.rot.iter().all(|q| q.is_normalized()));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::stage2::model::BaseCurve;
+    use crate::train::batch_rng;
+    use glam::{Quat, Vec3};
+    use inbetween_core::Clip;
+    use inbetween_core::fixtures::test_humanoid;
+    use inbetween_core::kinematics::fk_clip;
+
+    /// A humanoid walking forward and swinging its limbs.
+    pub(crate) fn swing_set(frames: usize) -> TargetMotionSet {
+        let skeleton = test_humanoid();
+        let n = skeleton.len();
+        let mut root = Vec::new();
+        let mut rot = Vec::new();
+        for t in 0..frames {
+            let s = t as f32 / 6.0;
+            root.push(Vec3::new(0.0, 0.9 + 0.02 * s.sin(), 0.05 * s));
+            for j in 0..n {
+                let swing = if matches!(j, 5 | 8 | 11 | 14) {
+                    0.6 * s.sin()
+                } else {
+                    0.1 * (s * 0.5).cos()
+                };
+                rot.push(Quat::from_rotation_x(swing));
+            }
+        }
+        let clip = Clip::new(n, 30.0, root, rot).expect("clip");
+        TargetMotionSet {
+            clips: vec![("swing".into(), fk_clip(&skeleton, &clip))],
+        }
+    }
+
+    #[test]
+    fn a_tiny_inbetweener_learns_each_variant() {
+        let set = swing_set(90);
+        let target = Target::new(test_humanoid()).expect("target");
+        for (foq, residual, base) in [
+            (true, false, BaseCurve::Lerp),
+            (true, true, BaseCurve::Lerp),
+            (true, true, BaseCurve::Cubic),
+            (true, true, BaseCurve::Blend),
+            (false, false, BaseCurve::Lerp),
+        ] {
+            // Few keys, so that the base (where the Δ variant starts) leaves something to learn.
+            let config = InbetweenConfig {
+                foq,
+                residual,
+                base,
+                min_keys: 2,
+                max_keys: 3,
+                learning_rate: 1e-3,
+                ..InbetweenConfig::tiny()
+            };
+            let steps = 30;
+            let mut trainer =
+                Stage2Trainer::new(config.clone(), target.clone(), steps, &Device::flex());
+            let batch =
+                Stage2Batch::sample(&set, &target, &config, &mut batch_rng(2, 0)).expect("batch");
+            let first = trainer.train_step(&batch);
+            let mut last = first;
+            for _ in 1..steps {
+                last = trainer.train_step(&batch);
+            }
+            assert!(first.total.is_finite() && last.total.is_finite());
+            assert!(
+                last.total < 0.8 * first.total,
+                "foq {foq} residual {residual} base {base:?}: loss {first:?} → {last:?}"
+            );
+        }
+    }
+
+    /// On fresh batches (not one memorised batch) of a swing that LERP cannot follow between
+    /// sparse keys, both variants must get below where they started: the model reads its keys.
+    #[test]
+    fn both_variants_learn_from_fresh_batches() {
+        let set = swing_set(200);
+        let target = Target::new(test_humanoid()).expect("target");
+        for residual in [true, false] {
+            let config = InbetweenConfig {
+                window_frames: 24,
+                min_keys: 2,
+                max_keys: 3,
+                d_model: 32,
+                d_ff: 64,
+                n_heads: 2,
+                layers: [1, 1, 1],
+                batch_clips: 8,
+                learning_rate: 2e-3,
+                warmup_steps: 10,
+                residual,
+                ..InbetweenConfig::cpu()
+            };
+            let steps = 300;
+            let mut trainer =
+                Stage2Trainer::new(config.clone(), target.clone(), steps, &Device::flex());
+            let mut losses = Vec::new();
+            for step in 0..steps {
+                let batch = Stage2Batch::sample(&set, &target, &config, &mut batch_rng(9, step))
+                    .expect("batch");
+                losses.push(trainer.train_step(&batch).total);
+            }
+            let mean = |xs: &[f32]| xs.iter().sum::<f32>() / xs.len() as f32;
+            let (first, last) = (mean(&losses[..10]), mean(&losses[steps - 10..]));
+            assert!(last < 0.8 * first, "residual {residual}: {first} → {last}");
+        }
+    }
+
+    #[test]
+    fn the_loss_of_the_truth_is_zero() {
+        // With the targets as the prediction, every term vanishes: the FK and rebuild agree
+        // with the data pipeline.
+        let set = swing_set(40);
+        let target = Target::new(test_humanoid()).expect("target");
+        let config = InbetweenConfig::tiny();
+        let batch =
+            Stage2Batch::sample(&set, &target, &config, &mut batch_rng(4, 0)).expect("batch");
+        let device = Device::flex();
+        let s = &batch.samples[0];
+        let v = target.rig.valid.len();
+        let f = batch.frames;
+        let out = Tensor::<3>::from_data(
+            TensorData::new(s.target.clone(), [1, f, output_width(v)]),
+            &device,
+        );
+        let g0: Vec<f32> = s.g0.iter().flat_map(|&q| quat_to_wxyz(q)).collect();
+        let g0 = Tensor::<4>::from_data(TensorData::new(g0, [1, 1, v, 4]), &device);
+        let rot = quat_mul(
+            &quat_normalize(out.clone().narrow(2, 3, 4 * v).reshape([1, f, v, 4])),
+            &g0,
+        );
+        let pos = target
+            .rig
+            .fk(out.narrow(2, 0, 3), &target.rig.all_rotations(rot.clone()));
+        let expected_pos = Tensor::<4>::from_data(
+            TensorData::new(s.target_pos.clone(), [1, f, target.rig.num_joints, 3]),
+            &device,
+        );
+        let expected_rot = Tensor::<4>::from_data(
+            TensorData::new(s.target_global.clone(), [1, f, v, 4]),
+            &device,
+        );
+        let dp: f32 = (pos - expected_pos).abs().max().into_scalar::<f32>();
+        let dq: f32 = (rot - expected_rot).abs().max().into_scalar::<f32>();
+        assert!(dp < 1e-4 && dq < 1e-4, "{dp} {dq}");
+    }
+}

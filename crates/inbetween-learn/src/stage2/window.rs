@@ -1,0 +1,602 @@
+//! Windows of target-skeleton motion as the in-betweener sees them (METHOD §5), in plain Rust.
+//!
+//! A window holds, per frame, the root position and the global rotations of the valid joints.
+//! [`WindowSample::build`] turns it and a set of keys into the model's input (zero except at
+//! keys: position minus the mean key root position, first-frame bone direction, FOQ), the LERP
+//! base between the keys (what the Δ variant corrects), and the targets the loss compares with.
+
+// Frame × joint layouts read best as index loops over both axes.
+#![allow(clippy::needless_range_loop)]
+
+use glam::{Quat, Vec3};
+use rand::Rng;
+use rand::seq::index::sample;
+use rand_chacha::ChaCha8Rng;
+
+use crate::geometry::{Rig, quat_to_wxyz};
+use crate::stage2::model::{BaseCurve, KeyCount};
+use crate::train::Target;
+use inbetween_core::interp::{cubic_position_track, cubic_rotation_track};
+use inbetween_core::kinematics::GlobalMotion;
+use inbetween_core::math::{make_sign_continuous, normalize_or_identity, slerp_shortest};
+use inbetween_core::rpa::{RpaError, rest_pose_augmentation};
+
+/// Input width of one valid joint at a key: position − centre (3), bone direction (3), rotation (4).
+pub const JOINT_FEATURES: usize = 10;
+
+/// Input width of one frame for `valid` joints (the joint features and a key flag).
+#[must_use]
+pub fn input_width(valid: usize) -> usize {
+    JOINT_FEATURES * valid + 1
+}
+
+/// Per-frame position between the surrounding keys, from the keys alone (no absolute frame
+/// index): `s` (0 at the previous key, 1 at the next), `4s(1−s)` (1 mid-gap) and the gap length
+/// in units of 128 frames.
+pub const PHASE_FEATURES: usize = 3;
+
+/// Output width of one frame: root position (3) and one rotation (4) per valid joint.
+#[must_use]
+pub fn output_width(valid: usize) -> usize {
+    3 + 4 * valid
+}
+
+/// One window of motion on the target rig: root positions and valid-joint global rotations.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RigMotion {
+    pub root: Vec<Vec3>,
+    /// `frames × valid` global rotations.
+    pub rot: Vec<Quat>,
+}
+
+impl RigMotion {
+    #[must_use]
+    pub fn frames(&self) -> usize {
+        self.root.len()
+    }
+
+    /// The valid joints' part of global motion of the target skeleton.
+    #[must_use]
+    pub fn of(rig: &Rig, global: &GlobalMotion) -> Self {
+        let n = global.num_joints;
+        let root = (0..global.frames()).map(|t| global.pos[t * n]).collect();
+        let rot = (0..global.frames())
+            .flat_map(|t| rig.valid.iter().map(move |&j| global.rot[t * n + j]))
+            .collect();
+        Self { root, rot }
+    }
+
+    /// The mirror image about `x = 0` (see `core::mirror`); `partners` pairs the valid joints
+    /// (indices into the valid list).
+    #[must_use]
+    pub fn mirrored(&self, partners: &[usize]) -> Self {
+        let v = partners.len();
+        let root = self
+            .root
+            .iter()
+            .map(|p| Vec3::new(-p.x, p.y, p.z))
+            .collect();
+        let rot = (0..self.frames())
+            .flat_map(|t| {
+                partners.iter().map(move |&p| {
+                    let q = self.rot[t * v + p];
+                    Quat::from_xyzw(q.x, -q.y, -q.z, q.w)
+                })
+            })
+            .collect();
+        Self { root, rot }
+    }
+
+    /// Mirror partners among the rig's valid joints, when the skeleton is symmetric and every
+    /// valid joint's partner is valid too.
+    #[must_use]
+    pub fn valid_partners(rig: &Rig, skeleton: &inbetween_core::Skeleton) -> Option<Vec<usize>> {
+        let all = inbetween_core::mirror::mirror_partners(skeleton).ok()?;
+        rig.valid
+            .iter()
+            .map(|&j| rig.valid.binary_search(&all[j]).ok())
+            .collect()
+    }
+
+    /// Flips quaternions so that each valid joint's sequence is sign-continuous (METHOD §5).
+    pub fn make_sign_continuous(&mut self, valid: usize) {
+        let frames = self.frames();
+        let mut seq = vec![Quat::IDENTITY; frames];
+        for j in 0..valid {
+            for t in 0..frames {
+                seq[t] = self.rot[t * valid + j];
+            }
+            make_sign_continuous(&mut seq);
+            for t in 0..frames {
+                self.rot[t * valid + j] = seq[t];
+            }
+        }
+    }
+}
+
+/// FK on the rig's prepared offsets (what the model's FK uses): joint positions and global
+/// rotations of every joint from the root and the valid joints' rotations of one frame.
+pub fn rig_fk(rig: &Rig, root: Vec3, rot_valid: &[Quat], pos: &mut [Vec3], rot_all: &mut [Quat]) {
+    for j in 0..rig.num_joints {
+        rot_all[j] = rot_valid
+            .get(rig.rotation_source[j])
+            .copied()
+            .unwrap_or(Quat::IDENTITY);
+    }
+    pos[0] = root;
+    for j in 1..rig.num_joints {
+        let m = rig.parent[j];
+        pos[j] = pos[m] + rot_all[m] * rig.offsets[j];
+    }
+}
+
+/// The rotation feature of a global rotation: its FOQ `g_t ⊗ g_0⁻¹`, or itself without FOQ.
+#[must_use]
+pub fn rotation_feature(g: Quat, g0: Quat, foq: bool) -> Quat {
+    if foq { g * g0.inverse() } else { g }
+}
+
+/// The global rotation from a (raw) rotation feature: `normalise(FOQ) ⊗ g_0`, or `normalise(q)`.
+#[must_use]
+pub fn rotation_from_feature(feature: Quat, g0: Quat, foq: bool) -> Quat {
+    let q = normalize_or_identity(feature);
+    if foq { (q * g0).normalize() } else { q }
+}
+
+/// A window ready for the model, with its targets when built for training.
+#[derive(Clone, Debug)]
+pub struct WindowSample {
+    pub frames: usize,
+    pub keys: Vec<bool>,
+    /// Mean root position of the keys (world): inputs, base and targets are relative to it.
+    pub centre: Vec3,
+    /// The turn about +Y from world into the window's frame (identity unless the heading is
+    /// canonical): inputs, base and targets are `heading · (x − centre)`.
+    pub heading: Quat,
+    /// First-frame global rotation of each valid joint, in the window's frame.
+    pub g0: Vec<Quat>,
+    /// `frames × input_width`.
+    pub inputs: Vec<f32>,
+    /// `frames × output_width`: root and rotation features interpolated between the keys.
+    pub base: Vec<f32>,
+    /// `frames × output_width`: the cubic curves through the keys, which the blend variant
+    /// moves the base towards by a learned share (empty for the other variants).
+    pub alt: Vec<f32>,
+    /// `frames × PHASE_FEATURES`: where each frame lies between its keys (see [`PHASE_FEATURES`]).
+    pub phase: Vec<f32>,
+    /// `frames × 2·input_width`: the inputs of the previous and the next key of each frame.
+    pub bracket: Vec<f32>,
+    /// Targets (empty unless built for training): `frames × output_width` in the output layout,
+    /// `frames × valid × 4` global rotations, `frames × joints × 3` positions.
+    pub target: Vec<f32>,
+    pub target_global: Vec<f32>,
+    pub target_pos: Vec<f32>,
+}
+
+impl WindowSample {
+    /// Builds the model's view of `motion` with `keys` (first and last frame must be keys).
+    /// Only the keyed frames of `motion` are read unless `with_targets`.
+    #[must_use]
+    pub fn build(
+        rig: &Rig,
+        motion: &RigMotion,
+        keys: &[bool],
+        foq: bool,
+        canonical_heading: bool,
+        base_curve: BaseCurve,
+        with_targets: bool,
+    ) -> Self {
+        let frames = motion.frames();
+        let v = rig.valid.len();
+        let key_frames: Vec<usize> = (0..frames).filter(|&t| keys[t]).collect();
+        let world_centre = key_frames.iter().map(|&t| motion.root[t]).sum::<Vec3>()
+            / key_frames.len().max(1) as f32;
+        // Everything below is relative to the keys' mean root position and, with
+        // `canonical_heading`, turned so that the first key faces +Z.
+        let heading = if canonical_heading && v > 0 {
+            let forward = motion.rot[0] * Vec3::Z;
+            Quat::from_rotation_y(-forward.x.atan2(forward.z))
+        } else {
+            Quat::IDENTITY
+        };
+        let canon = RigMotion {
+            root: motion
+                .root
+                .iter()
+                .map(|&p| heading * (p - world_centre))
+                .collect(),
+            rot: motion.rot.iter().map(|&q| heading * q).collect(),
+        };
+        let motion = &canon;
+        let centre = Vec3::ZERO;
+        let g0: Vec<Quat> = motion.rot[..v].to_vec();
+        let feature = |t: usize, j: usize| rotation_feature(motion.rot[t * v + j], g0[j], foq);
+
+        let in_w = input_width(v);
+        let out_w = output_width(v);
+        let mut inputs = vec![0.0_f32; frames * in_w];
+        let mut pos = vec![Vec3::ZERO; rig.num_joints];
+        let mut rot_all = vec![Quat::IDENTITY; rig.num_joints];
+        let directions: Vec<Vec3> = rig
+            .valid
+            .iter()
+            .zip(&g0)
+            .map(|(&j, &g)| g * rig.tails[j].normalize_or_zero())
+            .collect();
+        for &t in &key_frames {
+            rig_fk(
+                rig,
+                motion.root[t],
+                &motion.rot[t * v..(t + 1) * v],
+                &mut pos,
+                &mut rot_all,
+            );
+            let row = &mut inputs[t * in_w..(t + 1) * in_w];
+            for (i, &j) in rig.valid.iter().enumerate() {
+                let cell = &mut row[i * JOINT_FEATURES..(i + 1) * JOINT_FEATURES];
+                cell[..3].copy_from_slice(&(pos[j] - centre).to_array());
+                cell[3..6].copy_from_slice(&directions[i].to_array());
+                cell[6..].copy_from_slice(&quat_to_wxyz(feature(t, i)));
+            }
+            row[in_w - 1] = 1.0;
+        }
+
+        // The base: root and rotation features interpolated between the keys (LERP/SLERP or
+        // the cubic curves), held outside the keys.
+        let cubic = (base_curve != BaseCurve::Lerp).then(|| {
+            let roots: Vec<Vec3> = key_frames.iter().map(|&t| motion.root[t]).collect();
+            let rots: Vec<Vec<Quat>> = (0..v)
+                .map(|j| {
+                    let values: Vec<Quat> = key_frames.iter().map(|&t| feature(t, j)).collect();
+                    cubic_rotation_track(&key_frames, &values, frames)
+                })
+                .collect();
+            (cubic_position_track(&key_frames, &roots, frames), rots)
+        });
+        let mut base = vec![0.0_f32; frames * out_w];
+        let mut phase = vec![0.0_f32; frames * PHASE_FEATURES];
+        let mut bracket = vec![0.0_f32; frames * 2 * in_w];
+        let write_row = |row: &mut [f32], root: Vec3, rots: &mut dyn Iterator<Item = Quat>| {
+            row[..3].copy_from_slice(&(root - centre).to_array());
+            for (i, q) in rots.enumerate() {
+                row[3 + 4 * i..3 + 4 * i + 4].copy_from_slice(&quat_to_wxyz(q));
+            }
+        };
+        let mut alt = if base_curve == BaseCurve::Blend {
+            vec![0.0_f32; frames * out_w]
+        } else {
+            Vec::new()
+        };
+        for t in 0..frames {
+            let next = key_frames.partition_point(|&k| k < t);
+            let (a, b) = match (next.checked_sub(1), key_frames.get(next)) {
+                _ if keys[t] => (t, t),
+                (Some(p), Some(&n)) => (key_frames[p], n),
+                (None, Some(&n)) => (n, n),
+                (Some(p), None) => (key_frames[p], key_frames[p]),
+                (None, None) => (t, t),
+            };
+            let s = if b > a {
+                (t - a) as f32 / (b - a) as f32
+            } else {
+                0.0
+            };
+            phase[t * PHASE_FEATURES..(t + 1) * PHASE_FEATURES].copy_from_slice(&[
+                s,
+                4.0 * s * (1.0 - s),
+                (b - a) as f32 / 128.0,
+            ]);
+            let row = &mut bracket[t * 2 * in_w..(t + 1) * 2 * in_w];
+            row[..in_w].copy_from_slice(&inputs[a * in_w..(a + 1) * in_w]);
+            row[in_w..].copy_from_slice(&inputs[b * in_w..(b + 1) * in_w]);
+            let row = t * out_w..(t + 1) * out_w;
+            match &cubic {
+                Some((roots, rots)) if base_curve == BaseCurve::Cubic => write_row(
+                    &mut base[row],
+                    roots[t],
+                    &mut rots.iter().map(|track| track[t]),
+                ),
+                _ => {
+                    let root = motion.root[a].lerp(motion.root[b], s);
+                    write_row(
+                        &mut base[row.clone()],
+                        root,
+                        &mut (0..v).map(|j| slerp_shortest(feature(a, j), feature(b, j), s)),
+                    );
+                    if let (Some((roots, rots)), false) = (&cubic, alt.is_empty()) {
+                        write_row(
+                            &mut alt[row],
+                            roots[t],
+                            &mut rots.iter().map(|track| track[t]),
+                        );
+                    }
+                }
+            }
+        }
+
+        let (mut target, mut target_global, mut target_pos) = (Vec::new(), Vec::new(), Vec::new());
+        if with_targets {
+            target.reserve(frames * out_w);
+            target_global.reserve(frames * v * 4);
+            target_pos.reserve(frames * rig.num_joints * 3);
+            for t in 0..frames {
+                target.extend((motion.root[t] - centre).to_array());
+                for j in 0..v {
+                    target.extend(quat_to_wxyz(feature(t, j)));
+                    // Rebuilt from the feature so that its sign matches what the model rebuilds.
+                    target_global.extend(quat_to_wxyz(rotation_from_feature(
+                        feature(t, j),
+                        g0[j],
+                        foq,
+                    )));
+                }
+                rig_fk(
+                    rig,
+                    motion.root[t] - centre,
+                    &motion.rot[t * v..(t + 1) * v],
+                    &mut pos,
+                    &mut rot_all,
+                );
+                target_pos.extend(pos.iter().flat_map(|p| p.to_array()));
+            }
+        }
+        Self {
+            frames,
+            keys: keys.to_vec(),
+            centre: world_centre,
+            heading,
+            g0,
+            inputs,
+            base,
+            alt,
+            phase,
+            bracket,
+            target,
+            target_global,
+            target_pos,
+        }
+    }
+}
+
+/// Random keys for a training window (METHOD §5): first and last always, and in all between
+/// `min_keys..=max_keys` distinct frames (as many as fit), the count drawn as `count` says.
+#[must_use]
+pub fn random_keys(
+    frames: usize,
+    min_keys: usize,
+    max_keys: usize,
+    count: KeyCount,
+    rng: &mut ChaCha8Rng,
+) -> Vec<bool> {
+    let mut keys = vec![false; frames];
+    if frames == 0 {
+        return keys;
+    }
+    keys[0] = true;
+    keys[frames - 1] = true;
+    let interior = frames.saturating_sub(2);
+    let lo = min_keys.saturating_sub(2).min(interior);
+    let hi = max_keys.saturating_sub(2).clamp(lo, interior);
+    let n = match count {
+        KeyCount::Uniform => rng.random_range(lo..=hi),
+        KeyCount::LogUniform => {
+            // Over the total key count (ends included), so that the spacing is log-uniform.
+            let (a, b) = (((lo + 2) as f64).ln(), ((hi + 3) as f64).ln());
+            let x = rng.random_range(a..b).exp().floor();
+            let total = x as usize;
+            total.saturating_sub(2).clamp(lo, hi)
+        }
+    };
+    for i in sample(rng, interior, n) {
+        keys[i + 1] = true;
+    }
+    keys
+}
+
+/// A training window of target motion: turned by `yaw`, RPA applied with `gamma_m` (0: off),
+/// made sign-continuous.
+pub fn augmented_window(
+    target: &Target,
+    global: &GlobalMotion,
+    start: usize,
+    frames: usize,
+    yaw: f32,
+    gamma_m: f32,
+    rng: &mut ChaCha8Rng,
+) -> Result<RigMotion, RpaError> {
+    let mut window = crate::train::window_of(global, start, frames, yaw);
+    if gamma_m > 0.0 {
+        window.rot =
+            rest_pose_augmentation(&target.skeleton, &target.anatomy, &window.rot, gamma_m, rng)?;
+    }
+    let mut motion = RigMotion::of(&target.rig, &window);
+    motion.make_sign_continuous(target.rig.valid.len());
+    Ok(motion)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use inbetween_core::fixtures::test_humanoid;
+    use rand::SeedableRng;
+
+    fn motion(rig: &Rig, frames: usize) -> RigMotion {
+        let v = rig.valid.len();
+        RigMotion {
+            root: (0..frames)
+                .map(|t| Vec3::new(0.1 * t as f32, 0.9, 0.0))
+                .collect(),
+            rot: (0..frames * v)
+                .map(|i| Quat::from_rotation_y(0.3 + 0.05 * (i / v) as f32 + 0.01 * (i % v) as f32))
+                .collect(),
+        }
+    }
+
+    #[test]
+    fn inputs_are_zero_off_keys_and_foq_is_identity_at_frame_zero() {
+        let target = Target::new(test_humanoid()).expect("target");
+        let rig = &target.rig;
+        let m = motion(rig, 9);
+        let keys = [true, false, false, true, false, false, false, false, true];
+        let s = WindowSample::build(rig, &m, &keys, true, false, BaseCurve::Lerp, true);
+        let w = input_width(rig.valid.len());
+        assert!(s.inputs[w..3 * w].iter().all(|&x| x == 0.0));
+        assert!((s.inputs[3 * w + w - 1] - 1.0).abs() < 1e-6);
+        // Frame 0's FOQ is the identity for every joint.
+        for j in 0..rig.valid.len() {
+            let q = &s.inputs[j * JOINT_FEATURES + 6..j * JOINT_FEATURES + 10];
+            assert!((q[0] - 1.0).abs() < 1e-5 && q[1..].iter().all(|c| c.abs() < 1e-5));
+        }
+        // The centre is the mean key root: keys at x = 0, 0.3, 0.8.
+        assert!((s.centre.x - (0.0 + 0.3 + 0.8) / 3.0).abs() < 1e-5);
+        // The base is exact at keys and linear in the root between them.
+        let out_w = output_width(rig.valid.len());
+        for t in [0, 3, 8] {
+            assert_eq!(
+                &s.base[t * out_w..t * out_w + 3],
+                &s.target[t * out_w..t * out_w + 3]
+            );
+        }
+        assert!((s.base[out_w] - (0.1 - s.centre.x)).abs() < 1e-5);
+        // Frame 1 lies a third of the way from key 0 to key 3, and sees both keys' inputs.
+        let p = &s.phase[PHASE_FEATURES..2 * PHASE_FEATURES];
+        assert!((p[0] - 1.0 / 3.0).abs() < 1e-6 && (p[2] - 3.0 / 128.0).abs() < 1e-6);
+        let b = &s.bracket[2 * w..4 * w];
+        assert_eq!(&b[..w], &s.inputs[..w]);
+        assert_eq!(&b[w..], &s.inputs[3 * w..4 * w]);
+    }
+
+    #[test]
+    fn the_cubic_base_keeps_the_keys_and_follows_curved_motion_closer_than_lerp() {
+        let target = Target::new(test_humanoid()).expect("target");
+        let rig = &target.rig;
+        let v = rig.valid.len();
+        let frames = 25;
+        // Accelerating root and joints: LERP cuts every curve between keys, cubic follows it.
+        let m = RigMotion {
+            root: (0..frames)
+                .map(|t| Vec3::new(0.004 * (t * t) as f32, 0.9, 0.0))
+                .collect(),
+            rot: (0..frames * v)
+                .map(|i| Quat::from_rotation_x(0.002 * ((i / v) * (i / v)) as f32))
+                .collect(),
+        };
+        let keys: Vec<bool> = (0..frames).map(|t| t % 6 == 0).collect();
+        let lerp = WindowSample::build(rig, &m, &keys, true, false, BaseCurve::Lerp, true);
+        let cubic = WindowSample::build(rig, &m, &keys, true, false, BaseCurve::Cubic, true);
+        let out_w = output_width(v);
+        let error = |s: &WindowSample| -> f32 {
+            s.base
+                .iter()
+                .zip(&s.target)
+                .map(|(b, t)| (b - t).abs())
+                .sum()
+        };
+        for t in (0..frames).filter(|&t| keys[t]) {
+            let row = t * out_w..(t + 1) * out_w;
+            for (b, x) in cubic.base[row.clone()].iter().zip(&cubic.target[row]) {
+                assert!((b - x).abs() < 1e-5, "key {t}: {b} vs {x}");
+            }
+        }
+        assert!(
+            error(&cubic) < 0.5 * error(&lerp),
+            "cubic {} vs lerp {}",
+            error(&cubic),
+            error(&lerp)
+        );
+        // The blend variant keeps LERP as its base and carries the cubic curves beside it.
+        let blend = WindowSample::build(rig, &m, &keys, true, false, BaseCurve::Blend, true);
+        assert_eq!(blend.base, lerp.base);
+        assert_eq!(blend.alt, cubic.base);
+        assert!(lerp.alt.is_empty() && cubic.alt.is_empty());
+    }
+
+    #[test]
+    fn a_canonical_heading_makes_inputs_independent_of_the_turn_and_place() {
+        let target = Target::new(test_humanoid()).expect("target");
+        let rig = &target.rig;
+        let m = motion(rig, 9);
+        let turn = Quat::from_rotation_y(1.3);
+        let moved = RigMotion {
+            root: m
+                .root
+                .iter()
+                .map(|&p| turn * p + Vec3::new(2.0, 0.0, -1.0))
+                .collect(),
+            rot: m.rot.iter().map(|&q| turn * q).collect(),
+        };
+        let keys = [true, false, true, false, false, true, false, false, true];
+        let a = WindowSample::build(rig, &m, &keys, true, true, BaseCurve::Lerp, true);
+        let b = WindowSample::build(rig, &moved, &keys, true, true, BaseCurve::Lerp, true);
+        for (x, y) in a
+            .inputs
+            .iter()
+            .zip(&b.inputs)
+            .chain(a.target.iter().zip(&b.target))
+        {
+            assert!((x - y).abs() < 1e-4, "{x} vs {y}");
+        }
+        // Without it, the turn shows in the inputs.
+        let c = WindowSample::build(rig, &moved, &keys, true, false, BaseCurve::Lerp, true);
+        assert!(
+            a.inputs
+                .iter()
+                .zip(&c.inputs)
+                .any(|(x, y)| (x - y).abs() > 1e-2)
+        );
+    }
+
+    #[test]
+    fn rotations_come_back_from_their_features() {
+        let g0 = Quat::from_rotation_x(0.7);
+        let g = Quat::from_euler(glam::EulerRot::XYZ, 0.1, -0.4, 1.2);
+        for foq in [true, false] {
+            let back = rotation_from_feature(rotation_feature(g, g0, foq) * 2.0, g0, foq);
+            assert!(back.dot(g).abs() > 1.0 - 1e-5);
+        }
+    }
+
+    #[test]
+    fn random_keys_keep_both_ends_and_the_count() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        for count in [KeyCount::Uniform, KeyCount::LogUniform] {
+            let mut seen = [false; 37];
+            for _ in 0..2000 {
+                let keys = random_keys(128, 5, 36, count, &mut rng);
+                let n = keys.iter().filter(|&&k| k).count();
+                assert!(keys[0] && keys[127] && (5..=36).contains(&n), "{n}");
+                seen[n] = true;
+            }
+            assert!(
+                seen[5] && seen[36],
+                "{count:?}: both ends of the range are drawn"
+            );
+            assert_eq!(random_keys(2, 5, 36, count, &mut rng), vec![true, true]);
+        }
+    }
+
+    #[test]
+    fn log_uniform_key_counts_halve_per_doubling_of_the_spacing() {
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let draws = 20_000;
+        let counts: Vec<usize> = (0..draws)
+            .map(|_| {
+                let keys = random_keys(128, 4, 32, KeyCount::LogUniform, &mut rng);
+                keys.iter().filter(|&&k| k).count()
+            })
+            .collect();
+        // 4..8, 8..16 and 16..=32 keys: one octave each, so about a third of the windows each
+        // (the last bin holds one count more).
+        let share = |lo: usize, hi: usize| {
+            let n = counts.iter().filter(|&&n| lo <= n && n < hi).count() as f64;
+            n / f64::from(draws)
+        };
+        let (a, b, c) = (share(4, 8), share(8, 16), share(16, 33));
+        assert!(
+            (a - 1.0 / 3.0).abs() < 0.03 && (b - 1.0 / 3.0).abs() < 0.03,
+            "{a} {b} {c}"
+        );
+        // Uniform would put 4 of 29 counts (14 %) below 8.
+        assert!(a > 0.25);
+    }
+}

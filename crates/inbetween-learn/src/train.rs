@@ -1,0 +1,527 @@
+//! Stage-I training: random windows of source clips → point clouds → decoder → FK and sampling on
+//! the target → KNN loss → AdamW step; checkpoints through [`crate::checkpoint`].
+//!
+//! The data side ([`SourceSet`], [`Batch`]) is plain Rust on the core; only [`Trainer`] touches
+//! tensors.
+
+use std::path::Path;
+
+use burn::module::Module;
+use burn::optim::{GradientsParams, ModuleOptimizer};
+use burn::tensor::{Device, Tensor, TensorData};
+use glam::{Quat, Vec3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use super::geometry::{Rig, quat_normalize};
+use super::loss::{CloudGroups, LossInput, LossTerms, LossWeights, knn_loss};
+use super::model::{DecoderConfig, POINT_FEATURES, PointDecoder};
+use crate::checkpoint::{self, ModelError, RunMeta, StageMeta, load_weights};
+use inbetween_core::kinematics::{GlobalMotion, fk_clip};
+use inbetween_core::pointcloud::{PointDraws, sample_clip};
+use inbetween_core::{Anatomy, Clip, Skeleton};
+
+/// Frame rate every clip is resampled to (METHOD §6).
+pub const TRAIN_FPS: f32 = 30.0;
+
+/// The target skeleton with what stage I needs of it.
+#[derive(Clone, Debug)]
+pub struct Target {
+    pub skeleton: Skeleton,
+    pub anatomy: Anatomy,
+    pub rig: Rig,
+}
+
+impl Target {
+    pub fn new(skeleton: Skeleton) -> Result<Self, inbetween_core::anatomy::AnatomyError> {
+        let anatomy = Anatomy::analyse(&skeleton)?;
+        let rig = Rig::new(&skeleton, &anatomy);
+        Ok(Self {
+            skeleton,
+            anatomy,
+            rig,
+        })
+    }
+}
+
+/// One source skeleton and its prepared anatomy.
+#[derive(Clone, Debug)]
+pub struct SourceSkeleton {
+    pub skeleton: Skeleton,
+    pub anatomy: Anatomy,
+}
+
+/// Source motion at 30 fps, as global motion ready to be windowed.
+#[derive(Clone, Debug, Default)]
+pub struct SourceSet {
+    pub skeletons: Vec<SourceSkeleton>,
+    /// (skeleton index, name, global motion at [`TRAIN_FPS`]).
+    pub clips: Vec<(usize, String, GlobalMotion)>,
+}
+
+impl SourceSet {
+    /// Adds a clip of a skeleton (resampled to 30 fps; skipped when shorter than `min_frames`).
+    /// Returns whether it was kept.
+    pub fn add(
+        &mut self,
+        skeleton: &Skeleton,
+        clip: &Clip,
+        name: &str,
+        min_frames: usize,
+    ) -> Result<bool, inbetween_core::anatomy::AnatomyError> {
+        let fingerprint = skeleton.fingerprint();
+        let index = match self
+            .skeletons
+            .iter()
+            .position(|s| s.skeleton.fingerprint() == fingerprint)
+        {
+            Some(i) => i,
+            None => {
+                let anatomy = Anatomy::analyse(skeleton)?;
+                self.skeletons.push(SourceSkeleton {
+                    skeleton: skeleton.clone(),
+                    anatomy,
+                });
+                self.skeletons.len() - 1
+            }
+        };
+        let clip = if (clip.fps() - TRAIN_FPS).abs() > 1e-3 {
+            clip.resampled(TRAIN_FPS)
+        } else {
+            clip.clone()
+        };
+        if clip.frames() < min_frames {
+            return Ok(false);
+        }
+        self.clips
+            .push((index, name.to_string(), fk_clip(skeleton, &clip)));
+        Ok(true)
+    }
+
+    /// Total frames of all clips.
+    #[must_use]
+    pub fn frames(&self) -> usize {
+        self.clips.iter().map(|c| c.2.frames()).sum()
+    }
+}
+
+/// A window of global motion, turned about the vertical axis by `yaw`.
+#[must_use]
+pub fn window_of(global: &GlobalMotion, start: usize, frames: usize, yaw: f32) -> GlobalMotion {
+    let n = global.num_joints;
+    let turn = Quat::from_rotation_y(yaw);
+    let range = start * n..(start + frames) * n;
+    GlobalMotion {
+        num_joints: n,
+        pos: global.pos[range.clone()]
+            .iter()
+            .map(|&p| turn * p)
+            .collect(),
+        rot: global.rot[range].iter().map(|&q| turn * q).collect(),
+    }
+}
+
+/// One training batch, built on the CPU.
+pub struct Batch {
+    pub clips: usize,
+    pub frames: usize,
+    /// Source clouds `[B, F, Ns, 3+5]`, centred per clip.
+    pub features: Vec<f32>,
+    /// Source positions `[B, F, Ns, 3]`.
+    pub source_pos: Vec<f32>,
+    pub source_groups: Vec<Vec<inbetween_core::BodyGroup>>,
+    /// Draws on the target for the predicted clouds, one per clip.
+    pub pred_draws: Vec<PointDraws>,
+    /// Source hands and feet, centred `[B, F, 4, 3]`.
+    pub source_end_effectors: Vec<f32>,
+    /// Each clip's window of source motion (turned) and the centre subtracted from its cloud.
+    pub windows: Vec<(GlobalMotion, Vec3)>,
+}
+
+impl Batch {
+    /// Random windows of random clips (uniform over frames), random yaw, fresh draws per clip.
+    pub fn sample(
+        set: &SourceSet,
+        target: &Target,
+        config: &DecoderConfig,
+        rng: &mut ChaCha8Rng,
+    ) -> Self {
+        let f = config.window_frames;
+        let ns = config.source_points;
+        let total: usize = set.clips.iter().map(|c| c.2.frames() + 1 - f).sum();
+        let mut batch = Self {
+            clips: config.batch_clips,
+            frames: f,
+            features: Vec::with_capacity(config.batch_clips * f * ns * POINT_FEATURES),
+            source_pos: Vec::with_capacity(config.batch_clips * f * ns * 3),
+            source_groups: Vec::new(),
+            pred_draws: Vec::new(),
+            source_end_effectors: Vec::new(),
+            windows: Vec::new(),
+        };
+        for _ in 0..config.batch_clips {
+            // A start uniform over every possible window of every clip.
+            let mut r = rng.random_range(0..total.max(1));
+            let (mut clip, mut start) = (0, 0);
+            for (i, c) in set.clips.iter().enumerate() {
+                let starts = c.2.frames() + 1 - f;
+                if r < starts {
+                    (clip, start) = (i, r);
+                    break;
+                }
+                r -= starts;
+            }
+            let (skel_index, _, global) = &set.clips[clip];
+            let src = &set.skeletons[*skel_index];
+            let yaw = rng.random_range(-std::f32::consts::PI..std::f32::consts::PI);
+            let window = window_of(global, start, f, yaw);
+            let draws = PointDraws::sample(&src.anatomy, ns, config.sigma_m, rng.random())
+                .expect("source skeletons were checked when loaded");
+            let cloud = sample_clip(&src.skeleton, &src.anatomy, &window, &draws)
+                .expect("draws belong to this skeleton");
+            batch.features.extend(cloud.features());
+            batch
+                .source_pos
+                .extend(cloud.pos.iter().flat_map(|p| p.to_array()));
+            for t in 0..f {
+                for &j in &effector_joints(&src.anatomy, config) {
+                    batch
+                        .source_end_effectors
+                        .extend((window.frame_pos(t)[j] - cloud.centre).to_array());
+                }
+            }
+            batch.source_groups.push(draws.group.clone());
+            batch.windows.push((window, cloud.centre));
+            batch.pred_draws.push(
+                PointDraws::sample(
+                    &target.anatomy,
+                    config.prediction_points,
+                    config.sigma_m,
+                    rng.random(),
+                )
+                .expect("the target was checked when loaded"),
+            );
+        }
+        batch
+    }
+}
+
+/// What a stage-I model folder records besides its weights.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct ModelMeta {
+    pub config: DecoderConfig,
+    pub target_file: String,
+    #[serde(flatten)]
+    pub run: RunMeta,
+}
+
+impl StageMeta for ModelMeta {
+    const FORMAT: &'static str = META_FORMAT;
+    fn run(&self) -> &RunMeta {
+        &self.run
+    }
+}
+
+pub const META_FORMAT: &str = "inbetween-stage1-v1";
+pub const WEIGHTS_FILE: &str = "decoder.safetensors";
+
+/// The decoder with its optimizer, on an autodiff device.
+pub struct Trainer {
+    pub config: DecoderConfig,
+    pub target: Target,
+    pub model: PointDecoder,
+    pub optimizer: ModuleOptimizer,
+    pub device: Device,
+    pub step: usize,
+    pub total_steps: usize,
+}
+
+impl Trainer {
+    /// A fresh decoder for `target`.
+    #[must_use]
+    pub fn new(config: DecoderConfig, target: Target, total_steps: usize, device: &Device) -> Self {
+        let device = device.clone().autodiff();
+        let model = PointDecoder::new(&config, target.rig.valid.len(), &device);
+        let optimizer = checkpoint::optimizer(config.weight_decay);
+        Self {
+            config,
+            target,
+            model,
+            optimizer,
+            device,
+            step: 0,
+            total_steps,
+        }
+    }
+
+    /// The loss of a batch (with gradients) and its terms.
+    #[must_use]
+    pub fn loss(
+        &self,
+        model: &PointDecoder,
+        batch: &Batch,
+        normalised_weight: f32,
+    ) -> (Tensor<1>, LossTerms) {
+        forward_loss(
+            model,
+            &self.config,
+            &self.target,
+            batch,
+            normalised_weight,
+            &self.device,
+        )
+    }
+
+    /// One optimisation step on a batch; returns its loss terms.
+    pub fn train_step(&mut self, batch: &Batch) -> LossTerms {
+        let lr = self.config.learning_rate_at(self.step, self.total_steps);
+        let ramp = (lr / self.config.learning_rate) as f32;
+        let (loss, terms) = self.loss(&self.model, batch, ramp);
+        let grads = GradientsParams::from_grads(loss.backward(), &self.model);
+        self.model = self.optimizer.step(lr, self.model.clone(), grads);
+        self.step += 1;
+        terms
+    }
+
+    /// Writes weights, optimizer state and metadata into `dir`.
+    pub fn save(&self, dir: &Path, meta: &ModelMeta) -> Result<(), ModelError> {
+        checkpoint::save(
+            dir,
+            WEIGHTS_FILE,
+            &self.model.valid(),
+            &self.optimizer,
+            meta,
+        )
+    }
+
+    /// Loads weights and optimizer state written by [`Trainer::save`] for this target.
+    pub fn resume(&mut self, dir: &Path) -> Result<ModelMeta, ModelError> {
+        let meta = read_meta(dir, &self.target.skeleton)?;
+        let mut model = PointDecoder::new(&meta.config, self.target.rig.valid.len(), &self.device);
+        load_weights(&mut model, &dir.join(WEIGHTS_FILE))?;
+        self.model = model;
+        self.config = meta.config.clone();
+        self.optimizer =
+            checkpoint::resume_optimizer(dir, checkpoint::optimizer(self.config.weight_decay))?;
+        self.step = meta.run.step;
+        Ok(meta)
+    }
+}
+
+/// Reads a stage-I model's metadata (any skeleton).
+pub fn read_meta_any(dir: &Path) -> Result<ModelMeta, ModelError> {
+    checkpoint::read_meta(dir)
+}
+
+/// Reads a stage-I model's metadata and checks that it was trained for `target`.
+pub fn read_meta(dir: &Path, target: &Skeleton) -> Result<ModelMeta, ModelError> {
+    let meta = read_meta_any(dir)?;
+    meta.run.check_target(dir, target)?;
+    Ok(meta)
+}
+
+/// Decoder → FK → sampling on the target → KNN loss, for one batch.
+#[must_use]
+pub fn forward_loss(
+    model: &PointDecoder,
+    config: &DecoderConfig,
+    target: &Target,
+    batch: &Batch,
+    normalised_weight: f32,
+    device: &Device,
+) -> (Tensor<1>, LossTerms) {
+    let (b, f, ns) = (batch.clips, batch.frames, config.source_points);
+    let features = Tensor::<4>::from_data(
+        TensorData::new(batch.features.clone(), [b, f, ns, POINT_FEATURES]),
+        device,
+    );
+    let out = model.forward(features, config.frame_index_dim);
+    prediction_loss(out, config, target, batch, normalised_weight, device)
+}
+
+/// FK → sampling on the target → KNN loss of a prediction (the decoder's, or any other: an
+/// oracle that knows the true motion gives the loss's floor at these point counts).
+#[must_use]
+pub fn prediction_loss(
+    out: super::model::DecoderOutput,
+    config: &DecoderConfig,
+    target: &Target,
+    batch: &Batch,
+    normalised_weight: f32,
+    device: &Device,
+) -> (Tensor<1>, LossTerms) {
+    let (b, f, ns) = (batch.clips, batch.frames, config.source_points);
+    let source = Tensor::<4>::from_data(
+        TensorData::new(batch.source_pos.clone(), [b, f, ns, 3]),
+        device,
+    );
+    let rot = target
+        .rig
+        .all_rotations(quat_normalize(out.raw_quats.clone()));
+    let pos = target.rig.fk(out.root_pos, &rot);
+    let pred = target.rig.sample_points(&pos, &rot, &batch.pred_draws);
+    let source_groups: Vec<&[inbetween_core::BodyGroup]> =
+        batch.source_groups.iter().map(Vec::as_slice).collect();
+    let pred_groups: Vec<&[inbetween_core::BodyGroup]> = batch
+        .pred_draws
+        .iter()
+        .map(|d| d.group.as_slice())
+        .collect();
+    let source_groups = CloudGroups::new(&source_groups, device);
+    let pred_groups = CloudGroups::new(&pred_groups, device);
+    let end_effectors = (config.end_effector_weight > 0.0).then(|| {
+        let joints = if config.end_effector_ankles {
+            &target.rig.landmarks
+        } else {
+            &target.rig.end_effectors
+        };
+        let ee = super::geometry::int_tensor(joints, device);
+        let src = Tensor::<4>::from_data(
+            TensorData::new(batch.source_end_effectors.clone(), [b, f, 4, 3]),
+            device,
+        );
+        (src, pos.clone().select(2, ee))
+    });
+    knn_loss(
+        LossInput {
+            source,
+            source_groups: &source_groups,
+            pred,
+            pred_groups: &pred_groups,
+            raw_quats: out.raw_quats,
+            end_effectors,
+        },
+        &LossWeights {
+            k_neighbours: config.k_neighbours,
+            normalised: normalised_weight,
+            quat_norm: 0.01,
+            end_effector: config.end_effector_weight,
+        },
+    )
+}
+
+/// The four joints the end-effector term compares on a skeleton (hands and feet or ankles).
+#[must_use]
+pub fn effector_joints(anatomy: &Anatomy, config: &DecoderConfig) -> [usize; 4] {
+    if config.end_effector_ankles {
+        anatomy.end_effectors.landmarks()
+    } else {
+        anatomy.end_effectors.all()
+    }
+}
+
+/// A deterministic RNG for a run and step (so that `--resume` continues with fresh batches).
+#[must_use]
+pub fn batch_rng(seed: u64, step: usize) -> ChaCha8Rng {
+    ChaCha8Rng::seed_from_u64(seed ^ (step as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use inbetween_core::fixtures::test_humanoid;
+
+    /// A few seconds of a swinging humanoid, as source motion.
+    fn source_set(frames: usize) -> SourceSet {
+        let skeleton = test_humanoid();
+        let n = skeleton.len();
+        let mut root = Vec::new();
+        let mut rot = Vec::new();
+        for t in 0..frames {
+            let s = t as f32 / 10.0;
+            root.push(Vec3::new(0.0, 0.9, 0.3 * s));
+            for j in 0..n {
+                let swing = if matches!(j, 5 | 8 | 11 | 14) {
+                    0.6 * s.sin()
+                } else {
+                    0.0
+                };
+                rot.push(Quat::from_rotation_x(swing));
+            }
+        }
+        let clip = Clip::new(n, 30.0, root, rot).expect("clip");
+        let mut set = SourceSet::default();
+        assert!(set.add(&skeleton, &clip, "swing", 8).expect("humanoid"));
+        set
+    }
+
+    #[test]
+    fn a_tiny_decoder_learns() {
+        let set = source_set(60);
+        let target = Target::new(test_humanoid().scaled(1.1)).expect("target");
+        let config = DecoderConfig::tiny();
+        let steps = 25;
+        let mut trainer = Trainer::new(config.clone(), target.clone(), steps, &Device::flex());
+        // One fixed batch: the loss on it must fall.
+        let batch = Batch::sample(&set, &target, &config, &mut batch_rng(1, 0));
+        let first = trainer.train_step(&batch).total;
+        let mut last = first;
+        for _ in 1..steps {
+            last = trainer.train_step(&batch).total;
+        }
+        assert!(first.is_finite() && last.is_finite());
+        assert!(last < 0.7 * first, "loss {first} → {last}");
+    }
+
+    #[test]
+    fn a_tiny_point_transformer_decoder_learns() {
+        let set = source_set(60);
+        let target = Target::new(test_humanoid().scaled(1.1)).expect("target");
+        let config = DecoderConfig {
+            encoder: super::super::model::PointEncoder::PointTransformer,
+            point_widths: vec![16, 24, 32],
+            ..DecoderConfig::tiny()
+        };
+        let steps = 25;
+        let mut trainer = Trainer::new(config.clone(), target.clone(), steps, &Device::flex());
+        let batch = Batch::sample(&set, &target, &config, &mut batch_rng(1, 0));
+        let first = trainer.train_step(&batch).total;
+        let mut last = first;
+        for _ in 1..steps {
+            last = trainer.train_step(&batch).total;
+        }
+        assert!(first.is_finite() && last.is_finite());
+        assert!(last < 0.7 * first, "loss {first} → {last}");
+    }
+
+    #[test]
+    fn weights_round_trip_and_refuse_another_skeleton() {
+        let dir = std::env::temp_dir().join(format!("inbetween-stage1-{}", std::process::id()));
+        let target = Target::new(test_humanoid()).expect("target");
+        let trainer = Trainer::new(DecoderConfig::tiny(), target.clone(), 1, &Device::flex());
+        let meta = ModelMeta {
+            config: trainer.config.clone(),
+            target_file: "test".into(),
+            run: crate::checkpoint::RunMeta {
+                format: META_FORMAT.into(),
+                target_fingerprint: target.skeleton.fingerprint(),
+                target_skeleton: inbetween_core::skeleton::SkeletonRecord::of(&target.skeleton),
+                sources: vec![],
+                source_clips: 0,
+                source_frames: 0,
+                step: 0,
+                total_steps: 1,
+                seed: 0,
+                train_secs: 0.0,
+                last_loss: None,
+            },
+        };
+        trainer.save(&dir, &meta).expect("save");
+        let other = test_humanoid().scaled(1.2);
+        assert!(matches!(
+            read_meta(&dir, &other),
+            Err(ModelError::WrongSkeleton { .. })
+        ));
+        let mut again = Trainer::new(DecoderConfig::tiny(), target.clone(), 1, &Device::flex());
+        again.resume(&dir).expect("resume");
+        let skeleton = read_meta(&dir, &target.skeleton)
+            .expect("meta")
+            .run
+            .target_skeleton
+            .skeleton()
+            .expect("skeleton");
+        assert_eq!(skeleton.fingerprint(), target.skeleton.fingerprint());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
