@@ -273,14 +273,19 @@ impl Progress for Bar {
     }
 }
 
+/// Where a run starts: the checkpoint's step and training seconds (zero for a new run).
+#[derive(Clone, Copy, Debug, Default)]
+struct StartAt {
+    step: usize,
+    secs: f64,
+}
+
 /// Runs one stage's loop with a progress bar and reports how it ended.
 fn train_loop<E>(
     run: &RunArgs,
-    label: &'static str,
-    terms: &[&str],
+    (label, terms): (&'static str, &[&str]),
     stop: &AtomicBool,
-    earlier_secs: f64,
-    start: usize,
+    start: StartAt,
     step: impl FnMut(usize) -> Result<StepReport, E>,
     save: impl FnMut(usize, f64, Option<f32>) -> Result<(), E>,
 ) -> anyhow::Result<()>
@@ -288,8 +293,8 @@ where
     E: Into<Box<dyn std::error::Error + Send + Sync>>,
 {
     let settings = run.settings();
-    let summary = RunLoop::open(&settings, terms, stop, earlier_secs)?.run(
-        start,
+    let summary = RunLoop::open(&settings, terms, stop, start.secs)?.run(
+        start.step,
         &mut Bar::new(label, run.steps),
         step,
         save,
@@ -416,17 +421,21 @@ fn stage1(args: &Stage1Args, stop: &AtomicBool) -> anyhow::Result<()> {
     let trainer = std::cell::RefCell::new(trainer);
     train_loop(
         run,
-        "stage I",
-        &[
-            "global",
-            "normalised",
-            "velocity",
-            "quat_norm",
-            "end_effector",
-        ],
+        (
+            "stage I",
+            &[
+                "global",
+                "normalised",
+                "velocity",
+                "quat_norm",
+                "end_effector",
+            ],
+        ),
         stop,
-        earlier_secs,
-        start,
+        StartAt {
+            step: start,
+            secs: earlier_secs,
+        },
         |step| {
             let mut trainer = trainer.borrow_mut();
             let batch = Batch::sample(
@@ -614,11 +623,12 @@ fn stage2(args: &Stage2Args, stop: &AtomicBool) -> anyhow::Result<()> {
     let trainer = std::cell::RefCell::new(trainer);
     train_loop(
         run,
-        "stage II",
-        &["main", "fk_pos", "fk_rot"],
+        ("stage II", &["main", "fk_pos", "fk_rot"]),
         stop,
-        earlier_secs,
-        start,
+        StartAt {
+            step: start,
+            secs: earlier_secs,
+        },
         |step| {
             let mut trainer = trainer.borrow_mut();
             let batch = Stage2Batch::sample(

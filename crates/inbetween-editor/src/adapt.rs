@@ -298,11 +298,18 @@ impl AdaptPanel {
         ui.add_enabled_ui(!running, |ui| {
             ui.horizontal(|ui| {
                 ui.label("Source clips");
-                let text = self
-                    .source
-                    .as_ref()
-                    .map_or("(none)".to_owned(), |p| p.display().to_string());
-                ui.monospace(text);
+                // The folder's name; its whole path on hover.
+                let (name, path) = self.source.as_ref().map_or_else(
+                    || ("(none)".to_owned(), "no folder chosen yet".to_owned()),
+                    |p| {
+                        let name = p.file_name().map_or_else(
+                            || p.display().to_string(),
+                            |n| n.to_string_lossy().into_owned(),
+                        );
+                        (name, p.display().to_string())
+                    },
+                );
+                ui.monospace(name).on_hover_text(path);
                 if ui.button("Choose folder…").clicked()
                     && let Some(dir) = dialogs.pick_folder()
                 {

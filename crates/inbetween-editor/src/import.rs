@@ -95,7 +95,12 @@ impl ImportPanel {
             .show(ctx, |ui| {
                 let m = &self.motion;
                 let info = &m.info;
-                ui.label(egui::RichText::new(self.path.display().to_string()).monospace());
+                let name = self.path.file_name().map_or_else(
+                    || self.path.display().to_string(),
+                    |n| n.to_string_lossy().into_owned(),
+                );
+                ui.label(egui::RichText::new(name).monospace())
+                    .on_hover_text(self.path.display().to_string());
                 egui::Grid::new("import info")
                     .num_columns(2)
                     .show(ui, |ui| {
