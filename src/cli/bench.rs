@@ -125,10 +125,52 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     );
 
     // 5. Learned in-betweens: one 128-frame window (keys every 10 frames) against LERP.
-    let mut models: Vec<PathBuf> = args.model.clone();
     let default = inbetween_io::character::default_character()?;
+    bench_models(args, &default.skeleton)?;
+    // 6. The editor's refresh after a key edit, with its default method and then cubic.
+    for edit in inbetween_editor::bench::key_edit_refresh(&default, args.repeats * 4)? {
+        println!(
+            "editor key edit → new fill: {:>8.3} ms  ({}, {} frames, worker round trip; target < 100 ms)",
+            edit.median_secs * 1e3,
+            edit.method,
+            edit.frames
+        );
+    }
+    // 7. The editor's CPU work per frame on a 43-joint CMU clip, and a 10,000-frame document.
+    let motion = load_motion(&data.join("cmu_daz/07_05.bvh"), &LoadOptions::default())?;
+    let frame = inbetween_editor::bench::frame_work(&motion, args.repeats * 20)?;
+    println!(
+        "editor frame, CPU side:      {:>9.3} ms  ({} joints, 4096 points + 6-frame trails, {} vertices; target < 8 ms)",
+        frame.scene_secs * 1e3,
+        frame.joints,
+        frame.vertices
+    );
+    println!(
+        "editor frame, whole UI:      {:>9.3} ms  (headless 1440×900: egui layout + scene + tessellation, {} meshes; target < 8 ms)",
+        frame.whole_ui_secs * 1e3,
+        frame.meshes
+    );
+    println!(
+        "editor document, 10k frames: {:>9.0} MB  (resident growth, {} joints, ground truth + fill + FK; target < 500 MB)",
+        frame.long_document_mb, frame.joints
+    );
+
+    // 8. Stage-I retargeting of 128 frames (the first CMU MotionBuilder-skeleton clip that long).
+    if let Some(dir) = &args.stage1 {
+        bench_retarget(dir, &data, args.repeats)?;
+    }
+    Ok(())
+}
+
+/// PC-MRL's fill of one window, for the model found for the bundled character and every
+/// `--model`, as the editor runs it and the other mirror setting, alternately.
+fn bench_models(
+    args: &BenchArgs,
+    default_skeleton: &inbetween_core::Skeleton,
+) -> anyhow::Result<()> {
+    let mut models: Vec<PathBuf> = args.model.clone();
     if let Some(found) = inbetween_learn::stage2::store::find_model(
-        &default.skeleton,
+        default_skeleton,
         &inbetween_learn::stage2::store::stores(),
     ) {
         models.insert(0, found.dir);
@@ -165,56 +207,30 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
             dir.display()
         );
     }
-    // 6. The editor's refresh after a key edit, with its default method and then cubic.
-    for edit in inbetween_editor::bench::key_edit_refresh(&default, args.repeats * 4)? {
-        println!(
-            "editor key edit → new fill: {:>8.3} ms  ({}, {} frames, worker round trip; target < 100 ms)",
-            edit.median_secs * 1e3,
-            edit.method,
-            edit.frames
-        );
-    }
-    // 7. The editor's CPU work per frame on a 43-joint CMU clip, and a 10,000-frame document.
-    let motion = load_motion(&data.join("cmu_daz/07_05.bvh"), &LoadOptions::default())?;
-    let frame = inbetween_editor::bench::frame_work(&motion, args.repeats * 20)?;
-    println!(
-        "editor frame, CPU side:      {:>9.3} ms  ({} joints, 4096 points + 6-frame trails, {} vertices; target < 8 ms)",
-        frame.scene_secs * 1e3,
-        frame.joints,
-        frame.vertices
-    );
-    println!(
-        "editor frame, whole UI:      {:>9.3} ms  (headless 1440×900: egui layout + scene + tessellation, {} meshes; target < 8 ms)",
-        frame.whole_ui_secs * 1e3,
-        frame.meshes
-    );
-    println!(
-        "editor document, 10k frames: {:>9.0} MB  (resident growth, {} joints, ground truth + fill + FK; target < 500 MB)",
-        frame.long_document_mb, frame.joints
-    );
+    Ok(())
+}
 
-    // 8. Stage-I retargeting of 128 frames (the first CMU MotionBuilder-skeleton clip that long).
-    if let Some(dir) = &args.stage1 {
-        let retargeter = inbetween_learn::Retargeter::load(dir)?;
-        let mut found = None;
-        for path in motion_files(&[data.join("cmu_mb")])? {
-            let m = load_motion(&path, &LoadOptions::default())?;
-            if let Some(c) = m.clips.first().map(|c| c.clip.resampled(30.0))
-                && c.frames() >= 128
-            {
-                found = Some((m.skeleton.clone(), c.window(0, 128)?, path));
-                break;
-            }
+/// Stage-I retargeting of 128 frames of the first `cmu_mb` clip that long.
+fn bench_retarget(dir: &Path, data: &Path, repeats: usize) -> anyhow::Result<()> {
+    let retargeter = inbetween_learn::Retargeter::load(dir)?;
+    let mut found = None;
+    for path in motion_files(&[data.join("cmu_mb")])? {
+        let m = load_motion(&path, &LoadOptions::default())?;
+        if let Some(c) = m.clips.first().map(|c| c.clip.resampled(30.0))
+            && c.frames() >= 128
+        {
+            found = Some((m.skeleton.clone(), c.window(0, 128)?, path));
+            break;
         }
-        let (skeleton, c, path) = found.context("no cmu_mb clip of 128 frames at 30 fps")?;
-        let secs = time(args.repeats * 2, || Ok(retargeter.retarget(&skeleton, &c)?))?;
-        println!(
-            "stage-I retarget, 128 frames: {:>8.3} ms  (preset {}; target < 100 ms) {}",
-            secs * 1e3,
-            retargeter.config.preset,
-            path.display()
-        );
     }
+    let (skeleton, c, path) = found.context("no cmu_mb clip of 128 frames at 30 fps")?;
+    let secs = time(repeats * 2, || Ok(retargeter.retarget(&skeleton, &c)?))?;
+    println!(
+        "stage-I retarget, 128 frames: {:>8.3} ms  (preset {}; target < 100 ms) {}",
+        secs * 1e3,
+        retargeter.config.preset,
+        path.display()
+    );
     Ok(())
 }
 

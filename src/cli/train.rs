@@ -13,7 +13,6 @@ use clap::{Args, Subcommand};
 
 use super::LoadArgs;
 use inbetween_core::kinematics::fk_clip;
-use inbetween_core::skeleton::SkeletonRecord;
 use inbetween_io::{Motion, load_motion};
 use inbetween_learn::checkpoint::{META_FILE, RunMeta};
 use inbetween_learn::run_loop::{Progress, RunLoop, RunSettings, StepReport};
@@ -396,26 +395,18 @@ fn stage1(args: &Stage1Args, stop: &AtomicBool) -> anyhow::Result<()> {
             trainer.config.preset.push_str(&suffix);
         }
     }
+    let run_meta = RunMeta::new(
+        META_FORMAT,
+        &target.skeleton,
+        &args.source,
+        (set.clips.len(), set.frames()),
+        run.steps,
+        run.seed,
+    );
     let meta_for = |trainer: &Trainer, secs: f64, last: Option<f32>| ModelMeta {
         config: trainer.config.clone(),
         target_file: args.target.display().to_string(),
-        run: RunMeta {
-            format: META_FORMAT.into(),
-            target_fingerprint: target.skeleton.fingerprint(),
-            target_skeleton: SkeletonRecord::of(&target.skeleton),
-            sources: args
-                .source
-                .iter()
-                .map(|p| p.display().to_string())
-                .collect(),
-            source_clips: set.clips.len(),
-            source_frames: set.frames(),
-            step: trainer.step,
-            total_steps: run.steps,
-            seed: run.seed,
-            train_secs: secs,
-            last_loss: last,
-        },
+        run: run_meta.at(trainer.step, secs, last),
     };
     let start = trainer.step;
     let trainer = std::cell::RefCell::new(trainer);
@@ -469,7 +460,59 @@ fn stage1(args: &Stage1Args, stop: &AtomicBool) -> anyhow::Result<()> {
     )
 }
 
-fn stage2(args: &Stage2Args, stop: &AtomicBool) -> anyhow::Result<()> {
+/// Stage I's output for every source clip, once (METHOD retargets fresh windows every step;
+/// on a CPU the decoder's cost is paid once per clip instead, and RPA, yaw, windows and keys stay
+/// fresh every step); with `--mirror`, each clip mirrored too. Also the clips skipped.
+fn retargeted_sources(
+    args: &Stage2Args,
+    retargeter: &Retargeter,
+    config: &mut InbetweenConfig,
+) -> anyhow::Result<(TargetMotionSet, usize)> {
+    let target = &retargeter.target;
+    let (motions, mut skipped) = load_sources(&args.source)?;
+    let clips: usize = motions.iter().map(|m| m.clips.len()).sum();
+    let bar = super::progress_bar(clips as u64, "stage I → target");
+    let mut set = TargetMotionSet::default();
+    for motion in &motions {
+        for named in &motion.clips {
+            bar.inc(1);
+            match retargeter.retarget(&motion.skeleton, &named.clip) {
+                Ok(clip) if clip.frames() >= config.window_frames => set.clips.push((
+                    format!("{}#{}", motion.source.display(), named.name),
+                    fk_clip(&target.skeleton, &clip),
+                )),
+                Ok(_) => skipped += 1,
+                Err(e) => {
+                    bar.println(format!("skipping {}: {e}", motion.source.display()));
+                    skipped += 1;
+                }
+            }
+        }
+    }
+    bar.finish_and_clear();
+    drop(motions);
+    if args.mirror {
+        let partners = inbetween_core::mirror::mirror_partners(&target.skeleton)
+            .context("--mirror needs a left/right symmetric target skeleton")?;
+        let mirrored: Vec<_> = set
+            .clips
+            .iter()
+            .map(|(name, g)| {
+                (
+                    format!("{name} (mirrored)"),
+                    inbetween_core::mirror::mirror_motion(g, &partners),
+                )
+            })
+            .collect();
+        set.clips.extend(mirrored);
+        config.preset.push_str("+mirror");
+    }
+    Ok((set, skipped))
+}
+
+/// The stage-II configuration: the preset with the command line's changes, each named in the
+/// preset's label.
+fn stage2_config(args: &Stage2Args) -> anyhow::Result<InbetweenConfig> {
     let mut config = InbetweenConfig::preset(&args.preset).with_context(|| {
         format!(
             "--preset {}: expected one of {}",
@@ -529,51 +572,16 @@ fn stage2(args: &Stage2Args, stop: &AtomicBool) -> anyhow::Result<()> {
         config.learning_rate = lr;
         config.preset.push_str(&format!("+lr{lr}"));
     }
+    Ok(config)
+}
+
+fn stage2(args: &Stage2Args, stop: &AtomicBool) -> anyhow::Result<()> {
+    let mut config = stage2_config(args)?;
     let retargeter = Retargeter::load(&args.stage1)
         .with_context(|| format!("loading stage I from {}", args.stage1.display()))?;
     let target = retargeter.target.clone();
 
-    // Stage I's output for every source clip, once (METHOD retargets fresh windows every step;
-    // on a CPU the decoder's cost is paid once per clip instead, and RPA, yaw, windows and keys
-    // stay fresh every step).
-    let (motions, mut skipped) = load_sources(&args.source)?;
-    let clips: usize = motions.iter().map(|m| m.clips.len()).sum();
-    let bar = super::progress_bar(clips as u64, "stage I → target");
-    let mut set = TargetMotionSet::default();
-    for motion in &motions {
-        for named in &motion.clips {
-            bar.inc(1);
-            match retargeter.retarget(&motion.skeleton, &named.clip) {
-                Ok(clip) if clip.frames() >= config.window_frames => set.clips.push((
-                    format!("{}#{}", motion.source.display(), named.name),
-                    fk_clip(&target.skeleton, &clip),
-                )),
-                Ok(_) => skipped += 1,
-                Err(e) => {
-                    bar.println(format!("skipping {}: {e}", motion.source.display()));
-                    skipped += 1;
-                }
-            }
-        }
-    }
-    bar.finish_and_clear();
-    drop(motions);
-    if args.mirror {
-        let partners = inbetween_core::mirror::mirror_partners(&target.skeleton)
-            .context("--mirror needs a left/right symmetric target skeleton")?;
-        let mirrored: Vec<_> = set
-            .clips
-            .iter()
-            .map(|(name, g)| {
-                (
-                    format!("{name} (mirrored)"),
-                    inbetween_core::mirror::mirror_motion(g, &partners),
-                )
-            })
-            .collect();
-        set.clips.extend(mirrored);
-        config.preset.push_str("+mirror");
-    }
+    let (set, skipped) = retargeted_sources(args, &retargeter, &mut config)?;
     anyhow::ensure!(
         !set.clips.is_empty(),
         "no source clip of at least {} frames at 30 fps",
@@ -597,27 +605,19 @@ fn stage2(args: &Stage2Args, stop: &AtomicBool) -> anyhow::Result<()> {
         earlier_secs = meta.run.train_secs;
         eprintln!("resuming {} at step {}", run.out.display(), meta.run.step);
     }
+    let run_meta = RunMeta::new(
+        STAGE2_FORMAT,
+        &target.skeleton,
+        &args.source,
+        (set.clips.len(), set.frames()),
+        run.steps,
+        run.seed,
+    );
     let meta_for = |trainer: &Stage2Trainer, secs: f64, last: Option<f32>| Stage2Meta {
         config: trainer.config.clone(),
         target_topology: target.skeleton.topology_fingerprint(),
         stage1: args.stage1.display().to_string(),
-        run: RunMeta {
-            format: STAGE2_FORMAT.into(),
-            target_fingerprint: target.skeleton.fingerprint(),
-            target_skeleton: SkeletonRecord::of(&target.skeleton),
-            sources: args
-                .source
-                .iter()
-                .map(|p| p.display().to_string())
-                .collect(),
-            source_clips: set.clips.len(),
-            source_frames: set.frames(),
-            step: trainer.step,
-            total_steps: run.steps,
-            seed: run.seed,
-            train_secs: secs,
-            last_loss: last,
-        },
+        run: run_meta.at(trainer.step, secs, last),
     };
     let start = trainer.step;
     let trainer = std::cell::RefCell::new(trainer);

@@ -306,7 +306,7 @@ impl EditorApp {
         }
         match import::ImportPanel::open(path) {
             Ok(panel) => self.import = Some(panel),
-            Err(text) => self.show_error(text),
+            Err(e) => self.show_error(e.to_string()),
         }
     }
 
@@ -314,7 +314,7 @@ impl EditorApp {
     pub fn open_project(&mut self, path: &Path) {
         match project::load_project(path) {
             Ok(doc) => self.replace_document(doc, None),
-            Err(text) => self.show_error(text),
+            Err(e) => self.show_error(e.to_string()),
         }
     }
 
@@ -341,9 +341,9 @@ impl EditorApp {
                 is_error: false,
                 text: format!("saved {}", path.display()),
             },
-            Err(text) => Message {
+            Err(e) => Message {
                 is_error: true,
-                text,
+                text: e.to_string(),
             },
         })
     }
@@ -434,7 +434,7 @@ impl EditorApp {
     fn finish_import(&mut self, panel: &import::ImportPanel) {
         match document_from_import(&panel.motion, &panel.choice) {
             Ok(doc) => self.replace_document(doc, Some(Arc::new(panel.motion.clone()))),
-            Err(text) => self.show_error(format!("{}: {text}", panel.path.display())),
+            Err(e) => self.show_error(format!("{}: {e}", panel.path.display())),
         }
     }
 

@@ -119,7 +119,7 @@ fn fill_request(doc: &Document) -> FillRequest {
 /// Times one UI frame on `motion` (`repeats` runs of each part) and measures the memory of a
 /// 10,000-frame document made of its first clip.
 pub fn frame_work(motion: &Motion, repeats: usize) -> anyhow::Result<FrameWork> {
-    let mut doc = crate::document_from_motion(motion).map_err(anyhow::Error::msg)?;
+    let mut doc = crate::document_from_motion(motion)?;
     let req = FillRequest {
         method: FillMethod::Lerp,
         learned: None,
@@ -196,7 +196,7 @@ pub fn frame_work(motion: &Motion, repeats: usize) -> anyhow::Result<FrameWork> 
         }],
         ..motion.clone()
     };
-    let mut big = crate::document_from_motion(&long_motion).map_err(anyhow::Error::msg)?;
+    let mut big = crate::document_from_motion(&long_motion)?;
     let req = fill_request(&big);
     big.apply(EditCommand::FillFinished(Box::new(run_fill(&req))));
     let long_document_mb = resident_mb() - before;

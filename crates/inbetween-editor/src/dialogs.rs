@@ -1,66 +1,199 @@
-//! File dialogs behind a trait, so that tests never open a real one.
+//! File dialogs: the native one where it answers (rfd, through the XDG desktop portal on Linux),
+//! else the in-app dialog ([`InAppDialog`], the `egui_file` crate), so that Open, Save and Export
+//! work on every desktop. Behind a trait, so that tests never open a native one.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use eframe::egui;
+
+/// What a dialog is for.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum DialogKind {
+    /// A motion file or a project to open.
+    OpenMotion,
+    /// Where to save a file with this extension (without the dot), suggesting this name.
+    Save {
+        extension: String,
+        suggested: String,
+    },
+    /// A folder of source clips.
+    Folder,
+}
+
+/// A dialog's answer.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Answer {
+    Chosen(PathBuf),
+    Cancelled,
+    /// No native dialog answered: ask with the in-app one.
+    Unavailable,
+}
 
 /// Asks the user for files.
 pub trait FileDialogs {
-    /// A motion file to open (`.bvh`, `.glb`, `.gltf`); `None` when cancelled.
-    fn pick_motion(&mut self) -> Option<PathBuf>;
-    /// Where to save an export with the given extension (`bvh` or `glb`); `None` when cancelled.
-    fn save_export(&mut self, extension: &str, suggested_name: &str) -> Option<PathBuf>;
-    /// A folder of source clips (for adapting a model); `None` when cancelled.
-    fn pick_folder(&mut self) -> Option<PathBuf>;
+    /// Shows the native dialog for `kind` and waits for it.
+    fn ask(&mut self, kind: &DialogKind) -> Answer;
 }
 
-/// The real dialogs (rfd: XDG portal or zenity on Linux).
+/// A native dialog that comes back empty sooner than this did not open: nobody cancels that fast.
+const NOT_A_PERSON: Duration = Duration::from_millis(400);
+
+/// The native dialogs (rfd: the XDG desktop portal on Linux, the system's own elsewhere).
+///
+/// `INBETWEEN_FILE_DIALOG=builtin` always uses the in-app dialog, `native` never does. Otherwise
+/// the in-app one is used from the first time the native one is missing: no session bus on Linux,
+/// or an empty answer faster than a person could give one (rfd says nothing else when no portal
+/// answers).
 #[derive(Debug, Default)]
-pub struct RfdDialogs;
+pub struct RfdDialogs {
+    unavailable: bool,
+}
+
+impl RfdDialogs {
+    #[must_use]
+    pub fn new() -> Self {
+        let forced = std::env::var("INBETWEEN_FILE_DIALOG").ok();
+        let unavailable = match forced.as_deref() {
+            Some("builtin") => true,
+            Some("native") => false,
+            _ => cfg!(target_os = "linux") && !session_bus(),
+        };
+        Self { unavailable }
+    }
+}
+
+/// Whether a D-Bus session bus (which the portal needs) can be found.
+fn session_bus() -> bool {
+    std::env::var_os("DBUS_SESSION_BUS_ADDRESS").is_some()
+        || std::env::var_os("XDG_RUNTIME_DIR").is_some_and(|d| Path::new(&d).join("bus").exists())
+}
 
 impl FileDialogs for RfdDialogs {
-    fn pick_motion(&mut self) -> Option<PathBuf> {
-        rfd::FileDialog::new()
-            .set_title("Open a character or motion")
-            .add_filter(
-                "Motion (BVH, glTF) or project",
-                &["bvh", "glb", "gltf", "json"],
-            )
-            .add_filter("All files", &["*"])
-            .pick_file()
-    }
-
-    fn save_export(&mut self, extension: &str, suggested_name: &str) -> Option<PathBuf> {
-        rfd::FileDialog::new()
-            .set_title("Export the filled clip")
-            .add_filter(extension.to_uppercase(), &[extension])
-            .set_file_name(format!("{suggested_name}.{extension}"))
-            .save_file()
-    }
-
-    fn pick_folder(&mut self) -> Option<PathBuf> {
-        rfd::FileDialog::new()
-            .set_title("Choose a folder of source clips (BVH, glTF)")
-            .pick_folder()
+    fn ask(&mut self, kind: &DialogKind) -> Answer {
+        if self.unavailable {
+            return Answer::Unavailable;
+        }
+        let start = Instant::now();
+        let chosen = match kind {
+            DialogKind::OpenMotion => rfd::FileDialog::new()
+                .set_title("Open a character, motion or project")
+                .add_filter(
+                    "Motion (BVH, glTF) or project",
+                    &["bvh", "glb", "gltf", "json"],
+                )
+                .add_filter("All files", &["*"])
+                .pick_file(),
+            DialogKind::Save {
+                extension,
+                suggested,
+            } => rfd::FileDialog::new()
+                .set_title("Save")
+                .add_filter(extension.to_uppercase(), &[extension.as_str()])
+                .set_file_name(format!("{suggested}.{extension}"))
+                .save_file(),
+            DialogKind::Folder => rfd::FileDialog::new()
+                .set_title("Choose a folder of source clips (BVH, glTF)")
+                .pick_folder(),
+        };
+        match chosen {
+            Some(path) => Answer::Chosen(path),
+            None if start.elapsed() < NOT_A_PERSON => {
+                self.unavailable = true;
+                Answer::Unavailable
+            }
+            None => Answer::Cancelled,
+        }
     }
 }
 
-/// Scripted answers, for tests.
-#[derive(Debug, Default)]
+/// Scripted answers, for tests: the last of each list first; `native: false` plays a desktop
+/// without a native dialog (every question goes to the in-app dialog).
+#[derive(Debug)]
 pub struct ScriptedDialogs {
     pub open: Vec<PathBuf>,
     pub save: Vec<PathBuf>,
     pub folders: Vec<PathBuf>,
+    pub native: bool,
+}
+
+impl Default for ScriptedDialogs {
+    fn default() -> Self {
+        Self {
+            open: Vec::new(),
+            save: Vec::new(),
+            folders: Vec::new(),
+            native: true,
+        }
+    }
 }
 
 impl FileDialogs for ScriptedDialogs {
-    fn pick_motion(&mut self) -> Option<PathBuf> {
-        self.open.pop()
+    fn ask(&mut self, kind: &DialogKind) -> Answer {
+        if !self.native {
+            return Answer::Unavailable;
+        }
+        let answer = match kind {
+            DialogKind::OpenMotion => self.open.pop(),
+            DialogKind::Save { .. } => self.save.pop(),
+            DialogKind::Folder => self.folders.pop(),
+        };
+        answer.map_or(Answer::Cancelled, Answer::Chosen)
+    }
+}
+
+/// The in-app dialog: a window of the editor, answered over several frames.
+pub struct InAppDialog {
+    dialog: egui_file::FileDialog,
+}
+
+impl InAppDialog {
+    /// Opens one for `kind`, starting in `folder`.
+    #[must_use]
+    pub fn new(kind: &DialogKind, folder: &Path) -> Self {
+        let mut dialog = match kind {
+            DialogKind::OpenMotion => egui_file::FileDialog::open_file()
+                .title("Open a character, motion or project")
+                .show_files_filter(Box::new(|path: &Path| {
+                    let name = path.to_string_lossy().to_ascii_lowercase();
+                    [".bvh", ".glb", ".gltf", ".json"]
+                        .iter()
+                        .any(|ext| name.ends_with(ext))
+                })),
+            DialogKind::Save {
+                extension,
+                suggested,
+            } => egui_file::FileDialog::save_file()
+                .title(&format!("Save as .{extension}"))
+                .default_filename(format!("{suggested}.{extension}")),
+            DialogKind::Folder => {
+                egui_file::FileDialog::select_folder().title("Choose a folder of source clips")
+            }
+        }
+        .initial_path(folder.to_path_buf())
+        .default_size([560.0, 380.0])
+        .show_new_folder(true)
+        .show_rename(false);
+        dialog.open();
+        Self { dialog }
     }
 
-    fn save_export(&mut self, _extension: &str, _suggested_name: &str) -> Option<PathBuf> {
-        self.save.pop()
+    /// Shows it; the answer once the user has given one.
+    pub fn show(&mut self, ctx: &egui::Context) -> Option<Answer> {
+        self.dialog.show(ctx);
+        match self.dialog.state() {
+            egui_file::State::Open => None,
+            egui_file::State::Selected => Some(
+                self.dialog
+                    .path()
+                    .map_or(Answer::Cancelled, |p| Answer::Chosen(p.to_path_buf())),
+            ),
+            egui_file::State::Cancelled | egui_file::State::Closed => Some(Answer::Cancelled),
+        }
     }
 
-    fn pick_folder(&mut self) -> Option<PathBuf> {
-        self.folders.pop()
+    /// Types a path into it, as the user would (tests).
+    pub fn set_path(&mut self, path: impl Into<PathBuf>) {
+        self.dialog.set_path(path);
     }
 }

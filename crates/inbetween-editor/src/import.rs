@@ -9,6 +9,7 @@ use eframe::egui;
 
 use super::backend::{LoadOptions, Motion, Pose, load_motion};
 use super::document::{Document, Message};
+use crate::error::EditorError;
 use inbetween_core::skeleton::KNOWN_UNITS;
 
 /// How an opened file becomes a document.
@@ -52,9 +53,12 @@ pub enum ImportAction {
 
 impl ImportPanel {
     /// Loads `path` with the detected settings.
-    pub fn open(path: &Path) -> Result<Self, String> {
-        let motion = load_motion(path, &LoadOptions::default())
-            .map_err(|e| format!("could not open {}: {e}", path.display()))?;
+    pub fn open(path: &Path) -> Result<Self, EditorError> {
+        let motion =
+            load_motion(path, &LoadOptions::default()).map_err(|source| EditorError::Open {
+                path: path.to_path_buf(),
+                source,
+            })?;
         Ok(Self {
             path: path.to_path_buf(),
             motion,
@@ -251,14 +255,17 @@ impl ImportPanel {
 
 /// A document for an imported file with the default choices: its first clip keyed every 10
 /// frames (see [`document_from_import`]).
-pub fn document_from_motion(motion: &Motion) -> Result<Document, String> {
+pub fn document_from_motion(motion: &Motion) -> Result<Document, EditorError> {
     document_from_import(motion, &ImportChoice::default())
 }
 
 /// A document for an imported file: the chosen clip (resampled to 30 fps when faster, the rate
 /// the learned in-betweener works at) keyed every N frames with the clip kept as ground truth,
 /// or the rest pose when N is 0 or the file has no motion.
-pub fn document_from_import(motion: &Motion, choice: &ImportChoice) -> Result<Document, String> {
+pub fn document_from_import(
+    motion: &Motion,
+    choice: &ImportChoice,
+) -> Result<Document, EditorError> {
     let skeleton = motion.skeleton.clone();
     let n = skeleton.len();
     let name = motion
@@ -302,17 +309,14 @@ pub fn document_from_import(motion: &Motion, choice: &ImportChoice) -> Result<Do
                 )
             })
             .collect();
-        (
-            crate::backend::Keyframes::new(frames, n, keys).map_err(|e| e.to_string())?,
-            clip.fps(),
-        )
+        (crate::backend::Keyframes::new(frames, n, keys)?, clip.fps())
     } else {
         let pose = Pose {
             root_pos: skeleton.joint(0).offset,
             rot_local: skeleton.rest_rot_local().to_vec(),
         };
         (
-            crate::backend::Keyframes::new(60, n, vec![(0, pose)]).map_err(|e| e.to_string())?,
+            crate::backend::Keyframes::new(60, n, vec![(0, pose)])?,
             30.0,
         )
     };

@@ -14,6 +14,7 @@ pub mod bench;
 pub mod camera;
 pub mod dialogs;
 pub mod document;
+pub mod error;
 pub mod fill;
 pub mod gizmo;
 pub mod import;
@@ -31,6 +32,7 @@ use eframe::egui;
 pub use app::{AppCommand, EditorApp, ExportFormat};
 pub use dialogs::{FileDialogs, RfdDialogs, ScriptedDialogs};
 pub use document::{CharacterDisplay, CompareWith, Document, EditCommand, Message};
+pub use error::EditorError;
 pub use import::{EDIT_FPS, document_from_import, document_from_motion};
 
 /// The window title's first part.

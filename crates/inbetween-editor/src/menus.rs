@@ -15,142 +15,9 @@ pub fn menu_bar(
     app: &mut Vec<AppCommand>,
 ) {
     egui::MenuBar::new().ui(ui, |ui| {
-        ui.menu_button("File", |ui| {
-            if ui.button("Open…").clicked() {
-                ui.close();
-                app.push(AppCommand::Open);
-            }
-            if ui.button("Save project…").clicked() {
-                ui.close();
-                app.push(AppCommand::SaveProject);
-            }
-            ui.menu_button("Export", |ui| {
-                for format in ExportFormat::ALL {
-                    if ui.button(format!("{}…", format.label())).clicked() {
-                        ui.close();
-                        app.push(AppCommand::Export(format));
-                    }
-                }
-            });
-            ui.separator();
-            if ui.button("Quit").clicked() {
-                app.push(AppCommand::Quit);
-            }
-        });
-        ui.menu_button("Edit", |ui| {
-            let undo = doc
-                .undo_label()
-                .map_or("Undo".to_owned(), |l| format!("Undo {l}"));
-            if ui
-                .add_enabled(
-                    doc.can_undo(),
-                    egui::Button::new(undo).shortcut_text("Ctrl+Z"),
-                )
-                .clicked()
-            {
-                commands.push(EditCommand::Undo);
-            }
-            let redo = doc
-                .redo_label()
-                .map_or("Redo".to_owned(), |l| format!("Redo {l}"));
-            if ui
-                .add_enabled(
-                    doc.can_redo(),
-                    egui::Button::new(redo).shortcut_text("Ctrl+Shift+Z"),
-                )
-                .clicked()
-            {
-                commands.push(EditCommand::Redo);
-            }
-        });
-        ui.menu_button("View", |ui| {
-            if ui.button("Frame character").clicked() {
-                app.push(AppCommand::FrameCharacter);
-            }
-            let mut onion = doc.view.onion_skin;
-            if ui
-                .checkbox(&mut onion, "Onion skin (previous and next key)")
-                .changed()
-            {
-                commands.push(EditCommand::SetOnionSkin(onion));
-            }
-            ui.add_enabled_ui(onion, |ui| {
-                ui.horizontal(|ui| {
-                    let mut every = doc.view.onion_every;
-                    ui.label("   and every");
-                    if ui
-                        .add(
-                            egui::DragValue::new(&mut every)
-                                .range(0..=60)
-                                .suffix(" frames"),
-                        )
-                        .on_hover_text("Ghosts of the in-betweens between those keys (0: none)")
-                        .changed()
-                    {
-                        commands.push(EditCommand::SetOnionEvery(every));
-                    }
-                });
-            });
-            let mut trail = doc.view.motion_trail;
-            if ui
-                .checkbox(&mut trail, "Motion trail of the selected joint")
-                .changed()
-            {
-                commands.push(EditCommand::SetMotionTrail(trail));
-            }
-            let mut ab = doc.view.compare_lerp;
-            if ui
-                .checkbox(&mut ab, "Compare with LERP (A/B overlay)")
-                .changed()
-            {
-                commands.push(EditCommand::SetCompareLerp(ab));
-            }
-            ui.menu_button("A/B side by side", |ui| {
-                let current = doc.view.side_by_side;
-                if ui.radio(current.is_none(), "Off").clicked() {
-                    commands.push(EditCommand::SetSideBySide(None));
-                }
-                if ui
-                    .radio(current == Some(CompareWith::Lerp), "Fill | LERP")
-                    .clicked()
-                {
-                    commands.push(EditCommand::SetSideBySide(Some(CompareWith::Lerp)));
-                }
-                if ui
-                    .add_enabled(
-                        doc.ground_truth.is_some(),
-                        egui::RadioButton::new(
-                            current == Some(CompareWith::GroundTruth),
-                            "Fill | ground truth",
-                        ),
-                    )
-                    .clicked()
-                {
-                    commands.push(EditCommand::SetSideBySide(Some(CompareWith::GroundTruth)));
-                }
-            });
-            if doc.mesh.is_some() {
-                ui.separator();
-                for display in CharacterDisplay::ALL {
-                    if ui
-                        .radio(doc.view.display == display, display.label())
-                        .clicked()
-                    {
-                        commands.push(EditCommand::SetDisplay(display));
-                    }
-                }
-            }
-            let mut ghost = doc.view.show_ground_truth;
-            if ui
-                .add_enabled(
-                    doc.ground_truth.is_some(),
-                    egui::Checkbox::new(&mut ghost, "Ground-truth ghost"),
-                )
-                .changed()
-            {
-                commands.push(EditCommand::SetShowGroundTruth(ghost));
-            }
-        });
+        ui.menu_button("File", |ui| file_menu(ui, app));
+        ui.menu_button("Edit", |ui| edit_menu(ui, doc, commands));
+        ui.menu_button("View", |ui| view_menu(ui, doc, commands, app));
         ui.menu_button("Model", |ui| {
             if ui.button("Adapt to this character…").clicked() {
                 ui.close();
@@ -175,6 +42,150 @@ pub fn menu_bar(
             }
         });
     });
+}
+
+fn file_menu(ui: &mut egui::Ui, app: &mut Vec<AppCommand>) {
+    if ui.button("Open…").clicked() {
+        ui.close();
+        app.push(AppCommand::Open);
+    }
+    if ui.button("Save project…").clicked() {
+        ui.close();
+        app.push(AppCommand::SaveProject);
+    }
+    ui.menu_button("Export", |ui| {
+        for format in ExportFormat::ALL {
+            if ui.button(format!("{}…", format.label())).clicked() {
+                ui.close();
+                app.push(AppCommand::Export(format));
+            }
+        }
+    });
+    ui.separator();
+    if ui.button("Quit").clicked() {
+        app.push(AppCommand::Quit);
+    }
+}
+
+fn edit_menu(ui: &mut egui::Ui, doc: &Document, commands: &mut Vec<EditCommand>) {
+    let undo = doc
+        .undo_label()
+        .map_or("Undo".to_owned(), |l| format!("Undo {l}"));
+    if ui
+        .add_enabled(
+            doc.can_undo(),
+            egui::Button::new(undo).shortcut_text("Ctrl+Z"),
+        )
+        .clicked()
+    {
+        commands.push(EditCommand::Undo);
+    }
+    let redo = doc
+        .redo_label()
+        .map_or("Redo".to_owned(), |l| format!("Redo {l}"));
+    if ui
+        .add_enabled(
+            doc.can_redo(),
+            egui::Button::new(redo).shortcut_text("Ctrl+Shift+Z"),
+        )
+        .clicked()
+    {
+        commands.push(EditCommand::Redo);
+    }
+}
+
+fn view_menu(
+    ui: &mut egui::Ui,
+    doc: &Document,
+    commands: &mut Vec<EditCommand>,
+    app: &mut Vec<AppCommand>,
+) {
+    if ui.button("Frame character").clicked() {
+        app.push(AppCommand::FrameCharacter);
+    }
+    let mut onion = doc.view.onion_skin;
+    if ui
+        .checkbox(&mut onion, "Onion skin (previous and next key)")
+        .changed()
+    {
+        commands.push(EditCommand::SetOnionSkin(onion));
+    }
+    ui.add_enabled_ui(onion, |ui| {
+        ui.horizontal(|ui| {
+            let mut every = doc.view.onion_every;
+            ui.label("   and every");
+            if ui
+                .add(
+                    egui::DragValue::new(&mut every)
+                        .range(0..=60)
+                        .suffix(" frames"),
+                )
+                .on_hover_text("Ghosts of the in-betweens between those keys (0: none)")
+                .changed()
+            {
+                commands.push(EditCommand::SetOnionEvery(every));
+            }
+        });
+    });
+    let mut trail = doc.view.motion_trail;
+    if ui
+        .checkbox(&mut trail, "Motion trail of the selected joint")
+        .changed()
+    {
+        commands.push(EditCommand::SetMotionTrail(trail));
+    }
+    let mut ab = doc.view.compare_lerp;
+    if ui
+        .checkbox(&mut ab, "Compare with LERP (A/B overlay)")
+        .changed()
+    {
+        commands.push(EditCommand::SetCompareLerp(ab));
+    }
+    ui.menu_button("A/B side by side", |ui| {
+        let current = doc.view.side_by_side;
+        if ui.radio(current.is_none(), "Off").clicked() {
+            commands.push(EditCommand::SetSideBySide(None));
+        }
+        if ui
+            .radio(current == Some(CompareWith::Lerp), "Fill | LERP")
+            .clicked()
+        {
+            commands.push(EditCommand::SetSideBySide(Some(CompareWith::Lerp)));
+        }
+        if ui
+            .add_enabled(
+                doc.ground_truth.is_some(),
+                egui::RadioButton::new(
+                    current == Some(CompareWith::GroundTruth),
+                    "Fill | ground truth",
+                ),
+            )
+            .clicked()
+        {
+            commands.push(EditCommand::SetSideBySide(Some(CompareWith::GroundTruth)));
+        }
+    });
+    if doc.mesh.is_some() {
+        ui.separator();
+        for display in CharacterDisplay::ALL {
+            if ui
+                .radio(doc.view.display == display, display.label())
+                .clicked()
+            {
+                commands.push(EditCommand::SetDisplay(display));
+            }
+        }
+    }
+    let mut ghost = doc.view.show_ground_truth;
+    if ui
+        .add_enabled(
+            doc.ground_truth.is_some(),
+            egui::Checkbox::new(&mut ghost, "Ground-truth ghost"),
+        )
+        .changed()
+    {
+        commands.push(EditCommand::SetShowGroundTruth(ghost));
+    }
 }
 
 /// The keyboard shortcuts: edits go to `commands`, app actions to `app`.

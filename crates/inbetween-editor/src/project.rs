@@ -5,6 +5,7 @@ use std::path::Path;
 use inbetween_io::project::Project;
 
 use super::document::Document;
+use crate::error::EditorError;
 
 pub use inbetween_io::project::{PROJECT_EXTENSION, is_project};
 
@@ -21,16 +22,14 @@ pub fn project_of(doc: &Document) -> Project {
     }
 }
 
-/// The document as project JSON.
-pub fn project_json(doc: &Document) -> Result<String, String> {
-    project_of(doc).to_json().map_err(|e| e.to_string())
-}
-
 /// Writes the document to `path` atomically (a full disk leaves the old file whole).
-pub fn save_project(doc: &Document, path: &Path) -> Result<(), String> {
+pub fn save_project(doc: &Document, path: &Path) -> Result<(), EditorError> {
     project_of(doc)
         .save(path)
-        .map_err(|e| format!("could not save {e}"))
+        .map_err(|source| EditorError::Save {
+            path: path.to_path_buf(),
+            source,
+        })
 }
 
 /// A new document on a project; its fill method is kept when this machine offers it.
@@ -47,10 +46,8 @@ pub fn document_of(project: Project) -> Document {
 }
 
 /// Reads a project file into a new document.
-pub fn load_project(path: &Path) -> Result<Document, String> {
-    Project::read(path)
-        .map(document_of)
-        .map_err(|e| e.to_string())
+pub fn load_project(path: &Path) -> Result<Document, EditorError> {
+    Ok(document_of(Project::read(path)?))
 }
 
 #[cfg(test)]
@@ -81,6 +78,7 @@ mod tests {
         assert!(
             load_project(&path)
                 .expect_err("broken")
+                .to_string()
                 .contains("not a project file")
         );
         let _ = std::fs::remove_dir_all(&dir);

@@ -97,6 +97,42 @@ pub struct RunMeta {
 }
 
 impl RunMeta {
+    /// A new run's record: step 0 of `total_steps`, nothing trained yet.
+    #[must_use]
+    pub fn new(
+        format: &str,
+        target: &Skeleton,
+        sources: &[PathBuf],
+        (source_clips, source_frames): (usize, usize),
+        total_steps: usize,
+        seed: u64,
+    ) -> Self {
+        Self {
+            format: format.into(),
+            target_fingerprint: target.fingerprint(),
+            target_skeleton: SkeletonRecord::of(target),
+            sources: sources.iter().map(|p| p.display().to_string()).collect(),
+            source_clips,
+            source_frames,
+            step: 0,
+            total_steps,
+            seed,
+            train_secs: 0.0,
+            last_loss: None,
+        }
+    }
+
+    /// The record after `step` steps, `train_secs` seconds and the last loss.
+    #[must_use]
+    pub fn at(&self, step: usize, train_secs: f64, last_loss: Option<f32>) -> Self {
+        Self {
+            step,
+            train_secs,
+            last_loss,
+            ..self.clone()
+        }
+    }
+
     /// Refuses another skeleton than the one trained for (same fingerprint).
     pub fn check_target(&self, dir: &Path, skeleton: &Skeleton) -> Result<(), ModelError> {
         let given = skeleton.fingerprint();

@@ -1,0 +1,27 @@
+//! The editor's errors: what went wrong with a file or an import, typed, shown to the user as a
+//! message (their `Display`) and never as a panic.
+
+use std::path::PathBuf;
+
+use thiserror::Error;
+
+/// Why a file could not be opened, imported or saved.
+#[derive(Debug, Error)]
+pub enum EditorError {
+    #[error("could not open {}: {source}", path.display())]
+    Open {
+        path: PathBuf,
+        #[source]
+        source: inbetween_io::LoadError,
+    },
+    #[error(transparent)]
+    Project(#[from] inbetween_io::project::ProjectError),
+    #[error("could not save {}: {source}", path.display())]
+    Save {
+        path: PathBuf,
+        #[source]
+        source: inbetween_io::project::ProjectError,
+    },
+    #[error("the keys of the import: {0}")]
+    Keys(#[from] inbetween_core::interp::KeyError),
+}
