@@ -159,7 +159,7 @@ fn a_file_that_cannot_be_opened_shows_a_message_and_keeps_the_document() {
     let keys = key_frames(&h);
     h.get_by_label("File").click();
     h.run_steps(2);
-    h.get_by_label("Open…").click();
+    h.get_by_label_contains("Open…").click();
     h.run_steps(2);
     let msg = h.state().doc.message.clone().expect("a message");
     assert!(
@@ -202,7 +202,7 @@ fn export_bvh_then_import_it_back() {
     // Re-import through File > Open.
     h.get_by_label("File").click();
     h.run_steps(2);
-    h.get_by_label("Open…").click();
+    h.get_by_label_contains("Open…").click();
     h.run_steps(2);
     // The import panel shows what was detected; keys every 5 frames instead of 10.
     assert!(h.state().import.is_some(), "the import panel is open");
@@ -492,7 +492,7 @@ fn save_a_project_open_it_again_and_recover_an_autosave() {
     assert!(keys.contains(&1));
     h.get_by_label("File").click();
     h.run_steps(2);
-    h.get_by_label("Save project…").click();
+    h.get_by_label_contains("Save project as…").click();
     h.run_steps(2);
     assert!(path.exists(), "{:?}", h.state().doc.message);
     // Open it again through File ▸ Open (a project skips the import panel).
@@ -501,7 +501,7 @@ fn save_a_project_open_it_again_and_recover_an_autosave() {
     assert!(!key_frames(&h).contains(&1));
     h.get_by_label("File").click();
     h.run_steps(2);
-    h.get_by_label("Open…").click();
+    h.get_by_label_contains("Open…").click();
     h.run_steps(2);
     settle(&mut h);
     assert_eq!(key_frames(&h), keys, "the saved keys are back");
@@ -531,7 +531,7 @@ fn a_gltf_character_brings_its_mesh_and_the_view_switches_mesh_and_bones() {
     let mut h = harness_with(dialogs);
     h.get_by_label("File").click();
     h.run_steps(2);
-    h.get_by_label("Open…").click();
+    h.get_by_label_contains("Open…").click();
     h.run_steps(2);
     h.get_by_role_and_label(egui::accesskit::Role::Button, "Import")
         .click_accesskit();
@@ -663,5 +663,116 @@ fn turn_a_joint_with_the_rotate_gizmo_and_type_its_angle() {
         (z.to_degrees() - 45.0).abs() < 0.01,
         "z = {}",
         z.to_degrees()
+    );
+}
+
+/// A desktop without a native file dialog (no xdg-desktop-portal): the in-app dialog asks, the
+/// project and the export are written, and both read back.
+#[test]
+fn without_a_native_dialog_the_in_app_one_saves_a_project_and_exports_a_bvh() {
+    let dir = std::env::temp_dir().join(format!("inbetween_editor_in_app_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let mut h = harness_with(ScriptedDialogs {
+        native: false,
+        ..ScriptedDialogs::default()
+    });
+    assert!(!h.state().has_unsaved_changes(), "a new document is saved");
+    h.key_press(Key::ArrowRight);
+    h.run_steps(1);
+    h.key_press(Key::K);
+    h.run_steps(2);
+    assert!(h.state().has_unsaved_changes());
+    let keys = key_frames(&h);
+
+    h.get_by_label("File").click();
+    h.run_steps(2);
+    h.get_by_label_contains("Save project as…").click();
+    h.run_steps(2);
+    h.state_mut()
+        .in_app_dialog_mut()
+        .expect("the in-app dialog is open")
+        .set_folder(&dir);
+    h.run_steps(2);
+    h.get_by_label("Save").click();
+    h.run_steps(2);
+    let project = dir.join("Inbetween_humanoid.inbetween.json");
+    assert!(project.exists(), "{:?}", h.state().doc.message);
+    assert!(!h.state().has_unsaved_changes());
+    assert_eq!(h.state().project_path.as_deref(), Some(project.as_path()));
+    let back = inbetween_io::project::Project::read(&project).expect("the project reads back");
+    assert_eq!(back.keys.key_frames(), keys);
+
+    h.get_by_label("File").click();
+    h.run_steps(2);
+    h.get_by_label("Export").click();
+    h.run_steps(2);
+    h.get_by_label("BVH…").click();
+    h.run_steps(2);
+    h.state_mut()
+        .in_app_dialog_mut()
+        .expect("the in-app dialog is open")
+        .set_folder(&dir);
+    h.run_steps(2);
+    h.get_by_label("Save").click();
+    h.run_steps(2);
+    assert!(
+        h.state_mut().wait_for_export(FILL_TIMEOUT),
+        "the export finishes"
+    );
+    let bvh = dir.join("Inbetween_humanoid.bvh");
+    let motion = inbetween_io::load_motion(&bvh, &inbetween_io::LoadOptions::default())
+        .expect("the export reads back");
+    assert_eq!(motion.clips[0].clip.frames(), h.state().doc.frames());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Quit with unsaved changes asks Save / Don't save / Cancel; Cancel keeps the window.
+#[test]
+fn quitting_with_unsaved_changes_asks_first() {
+    let mut h = harness();
+    h.key_press(Key::ArrowRight);
+    h.run_steps(1);
+    h.key_press(Key::K);
+    h.run_steps(2);
+    assert!(h.state().has_unsaved_changes());
+    for (answer, closes) in [("Cancel", false), ("Don't save", true)] {
+        h.get_by_label("File").click();
+        h.run_steps(2);
+        h.get_by_label("Quit").click();
+        h.run_steps(2);
+        h.get_by_label_contains("before closing?");
+        h.get_by_label(answer).click();
+        h.run_steps(2);
+        assert_eq!(h.state().closing(), closes, "{answer}");
+        assert!(h.query_by_label_contains("before closing?").is_none());
+    }
+}
+
+#[test]
+fn copy_and_paste_a_pose_through_the_edit_menu() {
+    let mut h = harness();
+    let first = key_frames(&h)[1];
+    h.get_by_label(&format!("Key at frame {first}")).click();
+    h.run_steps(2);
+    h.get_by_label("Edit").click();
+    h.run_steps(2);
+    h.get_by_label_contains("Copy pose").click();
+    h.run_steps(2);
+    for _ in 0..3 {
+        h.key_press(Key::ArrowRight);
+        h.run_steps(1);
+    }
+    let at = h.state().doc.view.playhead;
+    assert!(!key_frames(&h).contains(&at));
+    h.get_by_label("Edit").click();
+    h.run_steps(2);
+    h.get_by_label_contains("Paste pose").click();
+    h.run_steps(2);
+    let doc = &h.state().doc;
+    assert_eq!(
+        doc.keys.get(at),
+        doc.keys.get(first),
+        "the copied pose, keyed at {at}"
     );
 }

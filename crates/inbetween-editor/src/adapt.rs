@@ -14,7 +14,6 @@ use std::time::{Duration, Instant};
 use eframe::egui::{self, Color32, Stroke};
 
 use super::backend::{BLEND_WORK_DIR, InbetweenConfig, MEMBERS_DIR, Skeleton, model_store};
-use super::dialogs::FileDialogs;
 use inbetween_learn::checkpoint::read_log;
 
 /// Seconds per step measured on the 2-core development machine (README, "Stage II"), for the
@@ -116,6 +115,8 @@ pub struct AdaptPanel {
     pub store: Option<PathBuf>,
     job: Option<Job>,
     pub status: Option<String>,
+    /// Choose folder… was clicked: the app asks for one (native or in-app dialog).
+    pub folder_requested: bool,
 }
 
 impl Default for AdaptPanel {
@@ -129,6 +130,7 @@ impl Default for AdaptPanel {
             store: model_store::user_store(),
             job: None,
             status: None,
+            folder_requested: false,
         }
     }
 }
@@ -261,31 +263,19 @@ impl AdaptPanel {
     }
 
     /// The panel's window. `target` is what `--target` gets for the open document.
-    pub fn ui(
-        &mut self,
-        ctx: &egui::Context,
-        skeleton: &Skeleton,
-        target: &str,
-        dialogs: &mut dyn FileDialogs,
-    ) {
+    pub fn ui(&mut self, ctx: &egui::Context, skeleton: &Skeleton, target: &str) {
         let mut open = self.open;
         egui::Window::new("Adapt to this character")
             .open(&mut open)
             .default_width(420.0)
-            .show(ctx, |ui| self.contents(ui, skeleton, target, dialogs));
+            .show(ctx, |ui| self.contents(ui, skeleton, target));
         self.open = open;
         if self.running() {
             ctx.request_repaint_after(Duration::from_millis(500));
         }
     }
 
-    fn contents(
-        &mut self,
-        ui: &mut egui::Ui,
-        skeleton: &Skeleton,
-        target: &str,
-        dialogs: &mut dyn FileDialogs,
-    ) {
+    fn contents(&mut self, ui: &mut egui::Ui, skeleton: &Skeleton, target: &str) {
         ui.label(format!(
             "Trains PC-MRL for this skeleton ({} joints, fingerprint {}) from motion of any other \
              skeletons: stage I rebuilds it on this character from point clouds, stage II learns \
@@ -310,10 +300,8 @@ impl AdaptPanel {
                     },
                 );
                 ui.monospace(name).on_hover_text(path);
-                if ui.button("Choose folder…").clicked()
-                    && let Some(dir) = dialogs.pick_folder()
-                {
-                    self.source = Some(dir);
+                if ui.button("Choose folder…").clicked() {
+                    self.folder_requested = true;
                 }
             });
             ui.horizontal(|ui| {

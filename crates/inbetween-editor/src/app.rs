@@ -9,10 +9,11 @@ use std::time::{Duration, Instant};
 use eframe::egui;
 
 use crate::backend::{self, Clip, Pose};
-use crate::dialogs::FileDialogs;
+use crate::dialogs::{Answer, DialogKind, FileDialogs, InAppDialog};
 use crate::document::{self, Document, EditCommand, Message};
 use crate::fill::{FillRequest, FillWorker};
 use crate::import::{self, document_from_import};
+use crate::recent::{RecentFiles, recent_store};
 use crate::recovery::{Autosave, RecoveryChoice, recovery_window};
 use crate::timeline::{self, TimelineState};
 use crate::viewport::{self, ViewportState};
@@ -55,16 +56,27 @@ pub enum AppCommand {
     Open,
     /// Open this file.
     OpenPath(PathBuf),
+    /// Save the project to its file (Ctrl+S); ask where when it has none yet.
+    Save,
     /// Ask where, then save the document as a project.
-    SaveProject,
+    SaveAs,
     /// Ask where, then export the filled clip (on a thread, once the fill is current).
     Export(ExportFormat),
-    /// Close the window.
+    /// Close the window; with unsaved changes, ask first (Save / Don't save / Cancel).
     Quit,
     /// Frame the character in the viewport.
     FrameCharacter,
     /// Open the Adapt window.
     OpenAdapt,
+}
+
+/// What a file dialog's answer is for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Purpose {
+    Open,
+    SaveProject { then_close: bool },
+    Export(ExportFormat),
+    AdaptFolder,
 }
 
 /// An export waiting for the fill to catch up with the keys.
@@ -99,7 +111,26 @@ pub struct EditorApp {
     pending_export: Option<PendingExport>,
     /// The export running on its thread: its message when done.
     export_job: Option<Receiver<Message>>,
+    /// The in-app file dialog, where no native one answers, and what it is for.
+    in_app_dialog: Option<(InAppDialog, Purpose)>,
+    /// The project file the document was opened from or last saved to (Ctrl+S writes it).
+    pub project_path: Option<PathBuf>,
+    /// The document's revision when it was last saved or opened (unsaved changes: another one).
+    saved_revision: u64,
+    /// Recent files (File ▸ Open recent).
+    pub recent: RecentFiles,
+    /// The unsaved-changes question before closing is showing.
+    close_prompt: bool,
+    /// Closing was confirmed (or nothing was unsaved): the window may close.
+    allow_close: bool,
+    /// The window title last sent.
+    title: String,
+    /// The notification on screen and when it came: notes fade after [`NOTE_SECS`].
+    note_since: Option<(String, Instant)>,
 }
+
+/// Seconds a notification stays (errors stay until dismissed).
+const NOTE_SECS: f32 = 6.0;
 
 impl EditorApp {
     /// The app on the bundled character; `dialogs` answers File ▸ Open and the exports.
@@ -154,7 +185,16 @@ impl EditorApp {
             offer_recovery: None,
             pending_export: None,
             export_job: None,
+            in_app_dialog: None,
+            project_path: None,
+            saved_revision: 0,
+            recent: RecentFiles::load(recent_store()),
+            close_prompt: false,
+            allow_close: false,
+            title: String::new(),
+            note_since: None,
         };
+        app.saved_revision = app.doc.revision();
         app.offer_recovery = app.recovery.clone().filter(|p| p.exists());
         app.find_model(backend::model_store::stores());
         app.request_fill_if_needed();
@@ -172,21 +212,200 @@ impl EditorApp {
     /// Carries out a file or app action; what comes of it is shown as a message.
     pub fn carry_out(&mut self, ctx: &egui::Context, command: AppCommand) {
         match command {
-            AppCommand::Open => {
-                if let Some(path) = self.dialogs.pick_motion() {
-                    self.begin_import(&path);
-                }
-            }
+            AppCommand::Open => self.ask(DialogKind::OpenMotion, Purpose::Open),
             AppCommand::OpenPath(path) => self.begin_import(&path),
-            AppCommand::SaveProject => {
-                if let Some(message) = self.save_project() {
-                    self.doc.apply(EditCommand::ShowMessage(message));
+            AppCommand::Save => match self.project_path.clone() {
+                Some(path) => {
+                    self.save_project_to(&path);
+                }
+                None => self.ask_save_project(false),
+            },
+            AppCommand::SaveAs => self.ask_save_project(false),
+            AppCommand::Export(format) => {
+                let kind = DialogKind::Save {
+                    extension: format.extension().into(),
+                    suggested: self.file_stem("clip"),
+                };
+                self.ask(kind, Purpose::Export(format));
+            }
+            AppCommand::Quit => {
+                if self.has_unsaved_changes() {
+                    self.close_prompt = true;
+                } else {
+                    self.close(ctx);
                 }
             }
-            AppCommand::Export(format) => self.begin_export(format),
-            AppCommand::Quit => ctx.send_viewport_cmd(egui::ViewportCommand::Close),
             AppCommand::FrameCharacter => self.viewport.frame_requested = true,
             AppCommand::OpenAdapt => self.adapt.open = true,
+        }
+    }
+
+    /// Asks with the native dialog, or opens the in-app one where none answers.
+    fn ask(&mut self, kind: DialogKind, purpose: Purpose) {
+        match self.dialogs.ask(&kind) {
+            Answer::Chosen(path) => self.answered(purpose, path),
+            Answer::Cancelled => {}
+            Answer::Unavailable => {
+                let dialog = InAppDialog::new(&kind, &self.recent.folder());
+                self.in_app_dialog = Some((dialog, purpose));
+            }
+        }
+    }
+
+    fn ask_save_project(&mut self, then_close: bool) {
+        let kind = DialogKind::Save {
+            extension: project::PROJECT_EXTENSION.into(),
+            suggested: self.file_stem("project"),
+        };
+        self.ask(kind, Purpose::SaveProject { then_close });
+    }
+
+    /// Carries out what a dialog was for, with the path it gave.
+    fn answered(&mut self, purpose: Purpose, path: PathBuf) {
+        match purpose {
+            Purpose::Open => self.begin_import(&path),
+            Purpose::SaveProject { then_close } => {
+                if self.save_project_to(&path) && then_close {
+                    self.allow_close = true;
+                }
+            }
+            Purpose::Export(_) => self.begin_export(path),
+            Purpose::AdaptFolder => self.adapt.source = Some(path),
+        }
+    }
+
+    /// The in-app file dialog, when one is open.
+    fn in_app_dialog_ui(&mut self, ctx: &egui::Context) {
+        let Some((dialog, purpose)) = self.in_app_dialog.as_mut() else {
+            return;
+        };
+        let purpose = *purpose;
+        match dialog.show(ctx) {
+            None => {}
+            Some(answer) => {
+                self.in_app_dialog = None;
+                if let Answer::Chosen(path) = answer {
+                    self.answered(purpose, path);
+                }
+            }
+        }
+    }
+
+    /// The in-app file dialog, if one is open (tests type into it).
+    pub fn in_app_dialog_mut(&mut self) -> Option<&mut InAppDialog> {
+        self.in_app_dialog.as_mut().map(|(d, _)| d)
+    }
+
+    /// Whether the document changed since it was last saved or opened.
+    #[must_use]
+    pub fn has_unsaved_changes(&self) -> bool {
+        self.doc.revision() != self.saved_revision
+    }
+
+    /// Whether closing was confirmed (the window closes on the next frame).
+    #[must_use]
+    pub fn closing(&self) -> bool {
+        self.allow_close
+    }
+
+    fn close(&mut self, ctx: &egui::Context) {
+        self.allow_close = true;
+        ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+    }
+
+    /// Asks Save / Don't save / Cancel before a window with unsaved changes closes.
+    fn close_prompt_ui(&mut self, ctx: &egui::Context) {
+        if ctx.input(|i| i.viewport().close_requested()) && !self.allow_close {
+            if self.has_unsaved_changes() {
+                ctx.send_viewport_cmd(egui::ViewportCommand::CancelClose);
+                self.close_prompt = true;
+            } else {
+                self.allow_close = true;
+            }
+        }
+        if self.allow_close && !self.close_prompt {
+            ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+            return;
+        }
+        if !self.close_prompt {
+            return;
+        }
+        let mut choice = None;
+        egui::Modal::new(egui::Id::unique("unsaved changes")).show(ctx, |ui| {
+            ui.heading("Unsaved changes");
+            ui.label(format!(
+                "Save the changes to “{}” before closing?",
+                self.doc.name
+            ));
+            ui.horizontal(|ui| {
+                for (label, c) in [("Save", 0), ("Don't save", 1), ("Cancel", 2)] {
+                    if ui.button(label).clicked() {
+                        choice = Some(c);
+                    }
+                }
+            });
+        });
+        match choice {
+            Some(0) => {
+                self.close_prompt = false;
+                match self.project_path.clone() {
+                    Some(path) => {
+                        if self.save_project_to(&path) {
+                            self.close(ctx);
+                        }
+                    }
+                    None => self.ask_save_project(true),
+                }
+            }
+            Some(1) => {
+                self.close_prompt = false;
+                self.close(ctx);
+            }
+            Some(_) => self.close_prompt = false,
+            None => {}
+        }
+    }
+
+    /// Dismisses a notification (not an error) after [`NOTE_SECS`].
+    fn fade_notes(&mut self, ctx: &egui::Context, commands: &mut Vec<EditCommand>) {
+        let Some(message) = &self.doc.message else {
+            self.note_since = None;
+            return;
+        };
+        if message.is_error {
+            return;
+        }
+        let since = match &self.note_since {
+            Some((text, since)) if *text == message.text => *since,
+            _ => {
+                let now = Instant::now();
+                self.note_since = Some((message.text.clone(), now));
+                now
+            }
+        };
+        let left = NOTE_SECS - since.elapsed().as_secs_f32();
+        if left <= 0.0 {
+            commands.push(EditCommand::DismissMessage);
+        } else {
+            ctx.request_repaint_after(Duration::from_secs_f32(left));
+        }
+    }
+
+    /// The window title: the document's name, marked while it has unsaved changes.
+    fn update_title(&mut self, ctx: &egui::Context) {
+        let title = format!(
+            "{}{} · {}",
+            if self.has_unsaved_changes() {
+                "● "
+            } else {
+                ""
+            },
+            self.doc.name,
+            crate::APP_NAME
+        );
+        if title != self.title {
+            ctx.send_viewport_cmd(egui::ViewportCommand::Title(title.clone()));
+            self.title = title;
         }
     }
 
@@ -208,6 +427,8 @@ impl EditorApp {
     /// up on the worker).
     fn replace_document(&mut self, doc: Document, motion: Option<Arc<backend::Motion>>) {
         self.doc = doc;
+        self.saved_revision = self.doc.revision();
+        self.project_path = None;
         self.motion = motion;
         self.viewport.frame_requested = true;
         self.requested_revision = 0;
@@ -238,8 +459,10 @@ impl EditorApp {
             .map_or_else(|| "default".to_owned(), |p| p.display().to_string());
         let skeleton = self.doc.skeleton.clone();
         if self.adapt.open || self.adapt.running() {
-            self.adapt
-                .ui(ctx, &skeleton, &target, self.dialogs.as_mut());
+            self.adapt.ui(ctx, &skeleton, &target);
+        }
+        if std::mem::take(&mut self.adapt.folder_requested) {
+            self.ask(DialogKind::Folder, Purpose::AdaptFolder);
         }
         if self.adapt.poll() == Some(adapt::AdaptEvent::Finished) {
             let stores: Vec<PathBuf> = self
@@ -258,7 +481,12 @@ impl EditorApp {
     fn poll_fill(&mut self) {
         for found in self.worker.poll_models() {
             if found.document == self.doc.id() {
+                // Finding the model is not an edit: a saved document stays saved.
+                let saved = !self.has_unsaved_changes();
                 self.doc.set_model(found.status);
+                if saved {
+                    self.saved_revision = self.doc.revision();
+                }
                 self.request_fill_if_needed();
             }
         }
@@ -313,7 +541,11 @@ impl EditorApp {
     /// Opens a project file; on failure the current document stays and a message says why.
     pub fn open_project(&mut self, path: &Path) {
         match project::load_project(path) {
-            Ok(doc) => self.replace_document(doc, None),
+            Ok(doc) => {
+                self.replace_document(doc, None);
+                self.project_path = Some(path.to_path_buf());
+                self.recent.push(path);
+            }
             Err(e) => self.show_error(e.to_string()),
         }
     }
@@ -330,34 +562,32 @@ impl EditorApp {
             .replace(' ', "_")
     }
 
-    /// Saves the document as a project file; the result is a message for the user.
-    pub fn save_project(&mut self) -> Option<Message> {
-        let stem = self.file_stem("project");
-        let path = self
-            .dialogs
-            .save_export(project::PROJECT_EXTENSION, &stem)?;
-        Some(match project::save_project(&self.doc, &path) {
-            Ok(()) => Message {
-                is_error: false,
-                text: format!("saved {}", path.display()),
-            },
+    /// Saves the document as a project at `path`; says how it went. True when saved.
+    pub fn save_project_to(&mut self, path: &Path) -> bool {
+        let message = match project::save_project(&self.doc, path) {
+            Ok(()) => {
+                self.project_path = Some(path.to_path_buf());
+                self.saved_revision = self.doc.revision();
+                self.recent.push(path);
+                Message {
+                    is_error: false,
+                    text: format!("saved {}", path.display()),
+                }
+            }
             Err(e) => Message {
                 is_error: true,
                 text: e.to_string(),
             },
-        })
+        };
+        let saved = !message.is_error;
+        self.doc.apply(EditCommand::ShowMessage(message));
+        saved
     }
 
-    /// Asks where to export; the export itself starts once the fill matches the keys.
-    fn begin_export(&mut self, format: ExportFormat) {
-        let stem = self.file_stem("clip");
-        match self.dialogs.save_export(format.extension(), &stem) {
-            Some(path) => self.pending_export = Some(PendingExport { path, name: stem }),
-            None => self.doc.apply(EditCommand::ShowMessage(Message {
-                is_error: false,
-                text: "export cancelled".into(),
-            })),
-        }
+    /// Exports to `path` once the fill matches the keys.
+    fn begin_export(&mut self, path: PathBuf) {
+        let name = self.file_stem("clip");
+        self.pending_export = Some(PendingExport { path, name });
     }
 
     /// Starts a pending export when the fill is current, and shows a finished one's message.
@@ -433,7 +663,10 @@ impl EditorApp {
     /// Makes the document from an import panel's file and choices.
     fn finish_import(&mut self, panel: &import::ImportPanel) {
         match document_from_import(&panel.motion, &panel.choice) {
-            Ok(doc) => self.replace_document(doc, Some(Arc::new(panel.motion.clone()))),
+            Ok(doc) => {
+                self.replace_document(doc, Some(Arc::new(panel.motion.clone())));
+                self.recent.push(&panel.path);
+            }
             Err(e) => self.show_error(format!("{}: {e}", panel.path.display())),
         }
     }
@@ -465,10 +698,13 @@ impl EditorApp {
         if let Some(prev) = self.last_frame.replace(now)
             && self.doc.view.playing
         {
-            let dt = (now - prev).as_secs_f32().min(0.1);
+            // The wall clock, even when drawing is slow (frames are dropped, never slowed);
+            // only a stall of seconds (a suspended machine) is not caught up.
+            let dt = (now - prev).as_secs_f32().min(2.0);
             commands.push(EditCommand::Tick { dt_secs: dt });
         }
         menus::shortcuts(&ctx, &self.doc, &mut commands, &mut app_commands);
+        self.fade_notes(&ctx, &mut commands);
         if let Some(path) = ctx.input(|i| {
             i.raw
                 .dropped_files
@@ -480,7 +716,13 @@ impl EditorApp {
         }
 
         egui::Panel::top("menu").show(ui, |ui| {
-            menus::menu_bar(ui, &self.doc, &mut commands, &mut app_commands);
+            menus::menu_bar(
+                ui,
+                &self.doc,
+                self.recent.files(),
+                &mut commands,
+                &mut app_commands,
+            );
         });
         // Before the windows below, so that a window an action opens is drawn this frame.
         for command in app_commands {
@@ -489,6 +731,9 @@ impl EditorApp {
         self.adapt_ui(&ctx);
         self.import_ui(&ctx);
         self.recovery_ui(&ctx);
+        self.in_app_dialog_ui(&ctx);
+        self.close_prompt_ui(&ctx);
+        self.update_title(&ctx);
         if let Some(path) = &self.recovery {
             self.autosave.tick(path, &self.doc);
         }

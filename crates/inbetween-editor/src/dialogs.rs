@@ -192,8 +192,8 @@ impl InAppDialog {
         }
     }
 
-    /// Types a path into it, as the user would (tests).
-    pub fn set_path(&mut self, path: impl Into<PathBuf>) {
-        self.dialog.set_path(path);
+    /// Goes to `folder`, as the user would by typing it (tests).
+    pub fn set_folder(&mut self, folder: impl Into<PathBuf>) {
+        self.dialog.set_path(folder);
     }
 }

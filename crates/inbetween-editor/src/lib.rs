@@ -22,6 +22,7 @@ pub mod inspector;
 pub mod menus;
 pub mod points;
 pub mod project;
+pub mod recent;
 pub mod recovery;
 pub mod render;
 pub mod timeline;
@@ -30,7 +31,7 @@ pub mod viewport;
 use eframe::egui;
 
 pub use app::{AppCommand, EditorApp, ExportFormat};
-pub use dialogs::{FileDialogs, RfdDialogs, ScriptedDialogs};
+pub use dialogs::{Answer, DialogKind, FileDialogs, InAppDialog, RfdDialogs, ScriptedDialogs};
 pub use document::{CharacterDisplay, CompareWith, Document, EditCommand, Message};
 pub use error::EditorError;
 pub use import::{EDIT_FPS, document_from_import, document_from_motion};
@@ -53,7 +54,7 @@ pub fn run(open: Option<std::path::PathBuf>) -> anyhow::Result<()> {
         APP_NAME,
         options,
         Box::new(move |cc| {
-            let mut app = EditorApp::new(cc, Box::new(RfdDialogs));
+            let mut app = EditorApp::new(cc, Box::new(RfdDialogs::new()));
             if let Some(path) = &open {
                 app.begin_import(path);
             }

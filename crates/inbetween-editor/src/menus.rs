@@ -1,6 +1,8 @@
 //! The menu bar and the keyboard shortcuts. They only read the document and push commands:
 //! [`EditCommand`]s for the document, [`AppCommand`]s for files and the app.
 
+use std::path::PathBuf;
+
 use eframe::egui::{self, Key, KeyboardShortcut, Modifiers};
 
 use crate::app::{AppCommand, ExportFormat};
@@ -11,11 +13,12 @@ use crate::document::{CharacterDisplay, CompareWith, Document, EditCommand};
 pub fn menu_bar(
     ui: &mut egui::Ui,
     doc: &Document,
+    recent: &[PathBuf],
     commands: &mut Vec<EditCommand>,
     app: &mut Vec<AppCommand>,
 ) {
     egui::MenuBar::new().ui(ui, |ui| {
-        ui.menu_button("File", |ui| file_menu(ui, app));
+        ui.menu_button("File", |ui| file_menu(ui, recent, app));
         ui.menu_button("Edit", |ui| edit_menu(ui, doc, commands));
         ui.menu_button("View", |ui| view_menu(ui, doc, commands, app));
         ui.menu_button("Model", |ui| {
@@ -44,14 +47,37 @@ pub fn menu_bar(
     });
 }
 
-fn file_menu(ui: &mut egui::Ui, app: &mut Vec<AppCommand>) {
-    if ui.button("Open…").clicked() {
+fn file_menu(ui: &mut egui::Ui, recent: &[PathBuf], app: &mut Vec<AppCommand>) {
+    let item = |text: &str, shortcut: &str| egui::Button::new(text).shortcut_text(shortcut);
+    if ui.add(item("Open…", "Ctrl+O")).clicked() {
         ui.close();
         app.push(AppCommand::Open);
     }
-    if ui.button("Save project…").clicked() {
+    ui.add_enabled_ui(!recent.is_empty(), |ui| {
+        ui.menu_button("Open recent", |ui| {
+            for path in recent {
+                let name = path.file_name().map_or_else(
+                    || path.display().to_string(),
+                    |n| n.to_string_lossy().into_owned(),
+                );
+                if ui
+                    .button(name)
+                    .on_hover_text(path.display().to_string())
+                    .clicked()
+                {
+                    ui.close();
+                    app.push(AppCommand::OpenPath(path.clone()));
+                }
+            }
+        });
+    });
+    if ui.add(item("Save project", "Ctrl+S")).clicked() {
         ui.close();
-        app.push(AppCommand::SaveProject);
+        app.push(AppCommand::Save);
+    }
+    if ui.add(item("Save project as…", "Ctrl+Shift+S")).clicked() {
+        ui.close();
+        app.push(AppCommand::SaveAs);
     }
     ui.menu_button("Export", |ui| {
         for format in ExportFormat::ALL {
@@ -91,6 +117,26 @@ fn edit_menu(ui: &mut egui::Ui, doc: &Document, commands: &mut Vec<EditCommand>)
         .clicked()
     {
         commands.push(EditCommand::Redo);
+    }
+    ui.separator();
+    if ui
+        .add(egui::Button::new("Copy pose").shortcut_text("Ctrl+C"))
+        .on_hover_text("The selected key's pose, or the pose at the playhead")
+        .clicked()
+    {
+        ui.close();
+        commands.push(EditCommand::CopyPose);
+    }
+    if ui
+        .add_enabled(
+            doc.view.clipboard.is_some(),
+            egui::Button::new("Paste pose").shortcut_text("Ctrl+V"),
+        )
+        .on_hover_text("Keys the copied pose at the playhead")
+        .clicked()
+    {
+        ui.close();
+        commands.push(EditCommand::PastePose);
     }
 }
 
@@ -198,6 +244,19 @@ pub fn shortcuts(
     let redo = KeyboardShortcut::new(Modifiers::COMMAND | Modifiers::SHIFT, Key::Z);
     let redo_y = KeyboardShortcut::new(Modifiers::COMMAND, Key::Y);
     let undo = KeyboardShortcut::new(Modifiers::COMMAND, Key::Z);
+    let save_as = KeyboardShortcut::new(Modifiers::COMMAND | Modifiers::SHIFT, Key::S);
+    let save = KeyboardShortcut::new(Modifiers::COMMAND, Key::S);
+    let open = KeyboardShortcut::new(Modifiers::COMMAND, Key::O);
+    ctx.input_mut(|i| {
+        if i.consume_shortcut(&save_as) {
+            app.push(AppCommand::SaveAs);
+        } else if i.consume_shortcut(&save) {
+            app.push(AppCommand::Save);
+        }
+        if i.consume_shortcut(&open) {
+            app.push(AppCommand::Open);
+        }
+    });
     ctx.input_mut(|i| {
         if i.consume_shortcut(&redo) || i.consume_shortcut(&redo_y) {
             commands.push(EditCommand::Redo);

@@ -15,6 +15,9 @@ use crate::keys::{KeysError, keys_to_json, parse_keys};
 
 /// The format tag of a project file.
 pub const PROJECT_FORMAT: &str = "inbetween-project-v1";
+/// The version of the project format this program writes. Files of this version or older
+/// (a file without `version` is version 1) load; newer ones are refused with a message.
+pub const PROJECT_VERSION: u32 = 2;
 /// The extension of project files.
 pub const PROJECT_EXTENSION: &str = "inbetween.json";
 
@@ -45,6 +48,10 @@ pub enum ProjectError {
     },
     #[error("{origin}: format `{found}`, expected `{PROJECT_FORMAT}`")]
     Format { origin: String, found: String },
+    #[error(
+        "{origin}: a project of format version {found}, newer than this program reads ({PROJECT_VERSION}): open it with a newer Inbetween"
+    )]
+    Newer { origin: String, found: u32 },
     #[error("{origin}: skeleton: {source}")]
     Skeleton {
         origin: String,
@@ -57,12 +64,19 @@ pub enum ProjectError {
 #[derive(Serialize, Deserialize)]
 struct ProjectFile {
     format: String,
+    /// Absent in version-1 files.
+    #[serde(default = "first_version")]
+    version: u32,
     name: String,
     source: Option<PathBuf>,
     skeleton: SkeletonRecord,
     interpolator: FillMethod,
     /// The keys in the keyframe JSON format.
     keys: serde_json::Value,
+}
+
+fn first_version() -> u32 {
+    1
 }
 
 /// Whether `path` names a project file.
@@ -81,6 +95,7 @@ impl Project {
         let keys = keys_to_json(&self.keys, &self.skeleton, self.fps)?;
         let file = ProjectFile {
             format: PROJECT_FORMAT.into(),
+            version: PROJECT_VERSION,
             name: self.name.clone(),
             source: self.source.clone(),
             skeleton: SkeletonRecord::of(&self.skeleton),
@@ -101,6 +116,12 @@ impl Project {
             return Err(ProjectError::Format {
                 origin: origin.to_string(),
                 found: file.format,
+            });
+        }
+        if file.version > PROJECT_VERSION {
+            return Err(ProjectError::Newer {
+                origin: origin.to_string(),
+                found: file.version,
             });
         }
         let skeleton = file
@@ -176,5 +197,19 @@ mod tests {
             Err(ProjectError::Format { .. })
         ));
         assert!(is_project(Path::new("a/b.inbetween.json")));
+        // A version-1 file (no `version`) loads; a newer version is refused, saying so.
+        let v1 = project
+            .to_json()
+            .expect("json")
+            .replace(&format!("\"version\": {PROJECT_VERSION},"), "");
+        assert!(!v1.contains("version"));
+        assert!(Project::parse(&v1, "old").is_ok());
+        let newer = project.to_json().expect("json").replace(
+            &format!("\"version\": {PROJECT_VERSION}"),
+            "\"version\": 99",
+        );
+        let err = Project::parse(&newer, "x").expect_err("newer");
+        assert!(matches!(err, ProjectError::Newer { found: 99, .. }));
+        assert!(err.to_string().contains("newer Inbetween"));
     }
 }
