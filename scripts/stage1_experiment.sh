@@ -33,7 +33,7 @@ for clip in dataset-1_walk_normal_001 dataset-1_dash_normal_001 dataset-1_kick_n
 done
 python3 scripts/plot_stage1_log.py "$RUN/log.csv" docs/stage1_loss.png
 EXAMPLES=${EXAMPLES:-target/release/examples}
-[ -x "$EXAMPLES/render_sticks" ] || cargo build --release --example render_sticks
+[ -x "$EXAMPLES/render_sticks" ] || cargo build --release -p inbetween-io --example render_sticks
 "$EXAMPLES/render_sticks" docs/stage1_cmu_02_01.png "$DATA/cmu_daz/02_01.bvh" \
   "$RUN/02_01_mb_to_daz.bvh" "$DATA/cmu_mb/02_01.bvh" --frames 6
 "$EXAMPLES/render_sticks" docs/stage1_bandai.png \

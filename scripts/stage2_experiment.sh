@@ -129,6 +129,6 @@ for m in lerp pcmrl; do
 done
 "$BIN" interpolate "$CLIP" --resample 30 --window "$START",128 --every 1 --method lerp -o "$RUNS/window_truth.bvh"
 EXAMPLES=${EXAMPLES:-target/release/examples}
-[ -x "$EXAMPLES/render_sticks" ] || cargo build --release --example render_sticks
+[ -x "$EXAMPLES/render_sticks" ] || cargo build --release -p inbetween-io --example render_sticks
 "$EXAMPLES/render_sticks" docs/stage2_window.png "$RUNS/window_truth.bvh" "$RUNS/window_lerp.bvh" \
   "$RUNS/window_pcmrl.bvh" --frames 9

@@ -2,7 +2,7 @@
 //! (the character's +Z to the right, Y up) and from the front: a quick picture of retargeted
 //! motion without a window or a GPU.
 //!
-//! `cargo run --example render_sticks -- OUT.png FILE... [--frames N]`
+//! `cargo run -p inbetween-io --example render_sticks -- OUT.png FILE... [--frames N]`
 //! Writes ImageMagick's vector format and runs `convert` (ImageMagick) on it; labels use egui's
 //! Hack font from the cargo registry when it is there.
 

@@ -1,7 +1,7 @@
 //! Times the stage-I decoder on this machine: one training step of a preset (batch from the
 //! built-in test motion is not used; real source clips are) and inference on 128 frames.
 //!
-//! `cargo run --release --example stage1_bench [preset] [steps]` (preset: `cpu`, default; data
+//! `cargo run --release -p inbetween-learn --example stage1_bench [preset] [steps]` (preset: `cpu`, default; data
 //! from `$INBETWEEN_DATA`, default `../shared/data`: Bandai as source, CMU Daz 02_01 as target).
 
 use std::time::Instant;
