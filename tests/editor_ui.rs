@@ -24,10 +24,12 @@ fn harness_with(dialogs: ScriptedDialogs) -> Harness<'static, EditorApp> {
     h
 }
 
-/// No autosave into the user's folder and no recovery offer from it: tests own their files.
+/// No autosave or recent files in the user's folder, and no recovery offer from it: tests own
+/// their files.
 fn quiet(mut app: EditorApp) -> EditorApp {
     app.recovery = None;
     app.offer_recovery = None;
+    app.recent = inbetween_editor::recent::RecentFiles::default();
     app
 }
 

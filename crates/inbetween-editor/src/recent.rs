@@ -26,14 +26,18 @@ pub fn recent_store() -> Option<PathBuf> {
 }
 
 impl RecentFiles {
-    /// The list kept in `store` (empty when it is missing or unreadable).
+    /// The list kept in `store`, without files that are gone (empty when the list is missing or
+    /// unreadable).
     #[must_use]
     pub fn load(store: Option<PathBuf>) -> Self {
         let files = store
             .as_ref()
             .and_then(|p| std::fs::read_to_string(p).ok())
             .and_then(|text| serde_json::from_str::<Vec<PathBuf>>(&text).ok())
-            .unwrap_or_default();
+            .unwrap_or_default()
+            .into_iter()
+            .filter(|p| p.exists())
+            .collect();
         Self { store, files }
     }
 
@@ -81,13 +85,17 @@ mod tests {
         let store = dir.join("recent.json");
         let mut recent = RecentFiles::load(Some(store.clone()));
         assert!(recent.files().is_empty());
+        std::fs::create_dir_all(&dir).expect("dir");
         for name in ["a.bvh", "b.glb", "a.bvh"] {
+            std::fs::write(dir.join(name), "").expect("file");
             recent.push(&dir.join(name));
         }
         assert_eq!(recent.files(), &[dir.join("a.bvh"), dir.join("b.glb")]);
         assert_eq!(recent.folder(), dir);
-        let again = RecentFiles::load(Some(store));
+        let again = RecentFiles::load(Some(store.clone()));
         assert_eq!(again.files(), recent.files());
+        std::fs::remove_file(dir.join("b.glb")).expect("remove");
+        assert_eq!(RecentFiles::load(Some(store)).files(), &[dir.join("a.bvh")]);
         let _ = std::fs::remove_dir_all(&dir);
     }
 }
