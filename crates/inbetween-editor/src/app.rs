@@ -75,7 +75,7 @@ pub enum AppCommand {
 enum Purpose {
     Open,
     SaveProject { then_close: bool },
-    Export(ExportFormat),
+    Export,
     AdaptFolder,
 }
 
@@ -226,7 +226,7 @@ impl EditorApp {
                     extension: format.extension().into(),
                     suggested: self.file_stem("clip"),
                 };
-                self.ask(kind, Purpose::Export(format));
+                self.ask(kind, Purpose::Export);
             }
             AppCommand::Quit => {
                 if self.has_unsaved_changes() {
@@ -269,7 +269,7 @@ impl EditorApp {
                     self.allow_close = true;
                 }
             }
-            Purpose::Export(_) => self.begin_export(path),
+            Purpose::Export => self.begin_export(path),
             Purpose::AdaptFolder => self.adapt.source = Some(path),
         }
     }
@@ -540,13 +540,23 @@ impl EditorApp {
 
     /// Opens a project file; on failure the current document stays and a message says why.
     pub fn open_project(&mut self, path: &Path) {
+        if self.load_project(path) {
+            self.project_path = Some(path.to_path_buf());
+            self.recent.push(path);
+        }
+    }
+
+    /// Replaces the document by the project at `path`; false (and a message) when it cannot.
+    fn load_project(&mut self, path: &Path) -> bool {
         match project::load_project(path) {
             Ok(doc) => {
                 self.replace_document(doc, None);
-                self.project_path = Some(path.to_path_buf());
-                self.recent.push(path);
+                true
             }
-            Err(e) => self.show_error(e.to_string()),
+            Err(e) => {
+                self.show_error(e.to_string());
+                false
+            }
         }
     }
 
@@ -649,7 +659,11 @@ impl EditorApp {
         };
         match recovery_window(ctx, &path) {
             Some(RecoveryChoice::Recover) => {
-                self.open_project(&path);
+                // The autosave is not the user's file: Save asks where, the work counts as
+                // unsaved, and the recovery file is not a recent file.
+                if self.load_project(&path) {
+                    self.saved_revision = 0;
+                }
                 self.offer_recovery = None;
             }
             Some(RecoveryChoice::Discard) => {

@@ -69,10 +69,10 @@ impl ModelError {
         }
     }
 
-    fn weights(path: &Path, source: impl std::fmt::Debug) -> Self {
+    fn weights(path: &Path, source: impl Into<Box<dyn std::error::Error + Send + Sync>>) -> Self {
         Self::Weights {
             path: path.to_path_buf(),
-            source: format!("{source:?}").into(),
+            source: source.into(),
         }
     }
 }

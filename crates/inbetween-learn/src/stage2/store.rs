@@ -113,34 +113,40 @@ pub fn find_model(skeleton: &Skeleton, stores: &[PathBuf]) -> Option<Found> {
     let fingerprint = skeleton.fingerprint();
     let topology = skeleton.topology_fingerprint();
     let mut fallback = None;
-    for store in stores {
-        let Ok(entries) = std::fs::read_dir(store) else {
-            continue;
-        };
-        let mut dirs: Vec<PathBuf> = entries.filter_map(|e| e.ok().map(|e| e.path())).collect();
-        dirs.sort();
-        // A model folder, or one written by `train all` (its stage II in `stage2/`).
-        for dir in dirs.into_iter().flat_map(|d| [d.join("stage2"), d]) {
-            let Ok(meta) = read_meta(&dir) else {
-                continue;
-            };
-            if meta.run.target_fingerprint == fingerprint {
-                return Some(Found {
-                    dir,
-                    meta,
-                    exact: true,
-                });
-            }
-            if fallback.is_none() && meta.target_topology == topology {
-                fallback = Some(Found {
-                    dir,
-                    meta,
-                    exact: false,
-                });
-            }
+    for (_, dir, meta) in model_folders(stores) {
+        if meta.run.target_fingerprint == fingerprint {
+            return Some(Found {
+                dir,
+                meta,
+                exact: true,
+            });
+        }
+        if fallback.is_none() && meta.target_topology == topology {
+            fallback = Some(Found {
+                dir,
+                meta,
+                exact: false,
+            });
         }
     }
     fallback
+}
+
+/// Every stage-II model folder of `stores` with its metadata, in search order: (store, folder,
+/// metadata). An entry of a store is a model folder, or one written by `train all` (its stage II
+/// in `stage2/`); unreadable ones are passed over.
+fn model_folders(stores: &[PathBuf]) -> impl Iterator<Item = (PathBuf, PathBuf, Stage2Meta)> + '_ {
+    stores.iter().flat_map(|store| {
+        let mut dirs: Vec<PathBuf> = std::fs::read_dir(store)
+            .into_iter()
+            .flatten()
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .collect();
+        dirs.sort();
+        dirs.into_iter()
+            .flat_map(|d| [d.join("stage2"), d])
+            .filter_map(move |dir| read_meta(&dir).ok().map(|meta| (store.clone(), dir, meta)))
+    })
 }
 
 /// A model of a store, for listing.
@@ -160,34 +166,18 @@ pub struct Listed {
 #[must_use]
 pub fn list_models(stores: &[PathBuf]) -> Vec<Listed> {
     let bundled = bundled_store();
-    let mut out = Vec::new();
-    for store in stores {
-        let Ok(entries) = std::fs::read_dir(store) else {
-            continue;
-        };
-        let mut dirs: Vec<PathBuf> = entries.filter_map(|e| e.ok().map(|e| e.path())).collect();
-        dirs.sort();
-        for dir in dirs {
-            let Some((dir, meta)) = [dir.join("stage2"), dir]
-                .into_iter()
-                .find_map(|d| read_meta(&d).ok().map(|m| (d, m)))
-            else {
-                continue;
-            };
-            let members = super::infer::member_dirs(&dir)
+    model_folders(stores)
+        .map(|(store, dir, meta)| Listed {
+            members: super::infer::member_dirs(&dir)
                 .iter()
                 .filter_map(|d| read_meta(d).ok())
-                .collect();
-            out.push(Listed {
-                store: store.clone(),
-                dir,
-                meta,
-                members,
-                bundled: bundled.as_ref() == Some(store),
-            });
-        }
-    }
-    out
+                .collect(),
+            bundled: bundled.as_ref() == Some(&store),
+            store,
+            dir,
+            meta,
+        })
+        .collect()
 }
 
 #[cfg(test)]
