@@ -64,8 +64,10 @@ pub enum AppCommand {
     Export(ExportFormat),
     /// Close the window; with unsaved changes, ask first (Save / Don't save / Cancel).
     Quit,
-    /// Frame the character in the viewport.
-    FrameCharacter,
+    /// Frame the selection (or the character at the playhead), or the whole clip.
+    Frame(viewport::Framing),
+    /// Front, side, top or perspective.
+    SetView(crate::camera::ViewPreset),
     /// Open the Adapt window.
     OpenAdapt,
 }
@@ -235,7 +237,8 @@ impl EditorApp {
                     self.close(ctx);
                 }
             }
-            AppCommand::FrameCharacter => self.viewport.frame_requested = true,
+            AppCommand::Frame(framing) => self.viewport.frame_requested = Some(framing),
+            AppCommand::SetView(preset) => self.viewport.set_view(preset),
             AppCommand::OpenAdapt => self.adapt.open = true,
         }
     }
@@ -430,7 +433,7 @@ impl EditorApp {
         self.saved_revision = self.doc.revision();
         self.project_path = None;
         self.motion = motion;
-        self.viewport.frame_requested = true;
+        self.viewport.frame_requested = Some(viewport::Framing::WholeClip);
         self.requested_revision = 0;
         self.find_model(backend::model_store::stores());
         self.request_fill_if_needed();

@@ -1,6 +1,7 @@
 //! The editor's one doorway into the motion core and `io`: every type and function the editor
 //! uses from them is named here, so that a change below is a change of one line here.
 
+pub use inbetween_core::anatomy::subtree;
 pub use inbetween_core::kinematics::{GlobalMotion, fk_clip, rest_globals};
 pub use inbetween_core::pointcloud::{PointCloudError, PointDraws, sample_frame};
 pub use inbetween_core::{Anatomy, BodyGroup, Clip, Pose, Skeleton};

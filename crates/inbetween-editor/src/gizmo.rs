@@ -1,8 +1,9 @@
-//! Pose editing in the viewport: a rotate gizmo (three rings about the world axes) on the
-//! selected joint, and a translate gizmo (three arrows) on the root. A drag turns or moves the
-//! joint and keys the pose at the playhead; the whole drag is one undo step (`BeginGroup` …
-//! `EndGroup`). Drawn with egui's painter over the 3D image, as gizmos are drawn on top in most
-//! editors.
+//! Pose editing in the viewport: a rotate gizmo on the selected joint (three axis rings in the
+//! local, parent or world frame, and an outer free ring that turns it like a trackball), and a
+//! translate gizmo (three arrows) on the root. A drag turns or moves the joint and keys the pose
+//! at the playhead; the whole drag is one undo step (`BeginGroup` … `EndGroup`). Ctrl snaps turns
+//! to 15°, Ctrl+Shift to 5°. Drawn with egui's painter over the 3D image, at a constant size on
+//! screen, as gizmos are drawn on top in most editors.
 
 use eframe::egui::{self, Color32, Pos2, Rect, Response, Stroke, Vec2};
 use glam::{Quat, Vec3};
@@ -13,22 +14,112 @@ use super::document::{Document, EditCommand};
 use super::viewport::FramePose;
 
 /// How close (points) the pointer must be to a ring or an arrow to take it.
-const HIT_PT: f32 = 8.0;
+const HIT_PT: f32 = 7.0;
 const AXES: [Vec3; 3] = [Vec3::X, Vec3::Y, Vec3::Z];
 const AXIS_COLORS: [Color32; 3] = [
     Color32::from_rgb(236, 84, 84),
     Color32::from_rgb(110, 214, 96),
     Color32::from_rgb(92, 150, 250),
 ];
-const RING_SEGMENTS: usize = 48;
+const FREE_COLOR: Color32 = Color32::from_gray(225);
+const RING_SEGMENTS: usize = 64;
+/// The X ring's radius on screen, points.
+const RING_PT: f32 = 72.0;
+/// Each axis ring's radius relative to the X ring: nested, so that no two lie on top of each
+/// other however the joint is turned or the camera zoomed (at least 11 points apart).
+const RING_SCALE: [f32; 3] = [1.0, 0.84, 0.68];
+/// The free ring, outside the axis rings, facing the camera.
+const FREE_SCALE: f32 = 1.22;
+/// Arrow length on screen, points.
+const ARROW_PT: f32 = 110.0;
+
+/// Which frame the rotate rings' axes are in; chosen in the viewport's toolbar and kept for
+/// every document of the session.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum GizmoSpace {
+    /// The joint's own axes.
+    Local,
+    /// The parent joint's axes (the axes a BVH channel turns about).
+    Parent,
+    #[default]
+    World,
+}
+
+impl GizmoSpace {
+    pub const ALL: [Self; 3] = [Self::Local, Self::Parent, Self::World];
+
+    #[must_use]
+    pub const fn label(self) -> &'static str {
+        match self {
+            Self::Local => "Local",
+            Self::Parent => "Parent",
+            Self::World => "World",
+        }
+    }
+
+    /// The three ring axes in the world.
+    fn axes(self, joint_global: Quat, parent_global: Quat) -> [Vec3; 3] {
+        let frame = match self {
+            Self::Local => joint_global,
+            Self::Parent => parent_global,
+            Self::World => Quat::IDENTITY,
+        };
+        AXES.map(|a| (frame * a).normalize_or(a))
+    }
+}
 
 /// A part of the gizmo.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Handle {
-    /// Turn about world axis 0 (X), 1 (Y) or 2 (Z).
+    /// Turn about ring axis 0, 1 or 2 (in the gizmo's space).
     Rotate(usize),
+    /// Turn freely: a drag across the screen turns about the screen axis across it.
+    Free,
     /// Move the root along world axis 0, 1 or 2.
     Translate(usize),
+}
+
+/// Where the gizmo is and how it is turned, for hit tests, drags and drawing.
+#[derive(Clone, Copy, Debug)]
+struct Geometry {
+    centre: Vec3,
+    axes: [Vec3; 3],
+    /// Metres per screen point at the centre.
+    metres_per_pt: f32,
+}
+
+impl Geometry {
+    fn new(camera: &OrbitCamera, rect: Rect, centre: Vec3, axes: [Vec3; 3]) -> Self {
+        Self {
+            centre,
+            axes,
+            metres_per_pt: camera.metres_per_point(centre, rect.height()),
+        }
+    }
+
+    fn ring_radius_m(&self, i: usize) -> f32 {
+        RING_PT * RING_SCALE[i] * self.metres_per_pt
+    }
+
+    fn arrow_m(&self) -> f32 {
+        ARROW_PT * self.metres_per_pt
+    }
+
+    fn ring(&self, camera: &OrbitCamera, rect: Rect, i: usize) -> Vec<Pos2> {
+        ring_points(
+            camera,
+            rect,
+            self.centre,
+            self.axes[i],
+            self.ring_radius_m(i),
+        )
+    }
+
+    /// The free ring: a circle facing the camera.
+    fn free_ring(&self, camera: &OrbitCamera, rect: Rect) -> Vec<Pos2> {
+        let r = RING_PT * FREE_SCALE * self.metres_per_pt;
+        ring_points(camera, rect, self.centre, camera.back(), r)
+    }
 }
 
 /// A drag in progress: what it started from.
@@ -37,7 +128,7 @@ pub struct GizmoDrag {
     pub handle: Handle,
     pub joint: usize,
     start_pointer: Pos2,
-    centre: Vec3,
+    geometry: Geometry,
     start_local: Quat,
     parent_global: Quat,
     start_root: Vec3,
@@ -50,7 +141,7 @@ impl GizmoDrag {
         handle: Handle,
         joint: usize,
         pointer: Pos2,
-        centre: Vec3,
+        geometry: Geometry,
         key: &Pose,
         parent_global: Quat,
     ) -> Self {
@@ -58,17 +149,12 @@ impl GizmoDrag {
             handle,
             joint,
             start_pointer: pointer,
-            centre,
+            geometry,
             start_local: key.rot_local[joint],
             parent_global,
             start_root: key.root_pos,
         }
     }
-}
-
-/// Ring radius and arrow length in metres: a constant size on screen.
-fn sizes(camera: &OrbitCamera) -> (f32, f32) {
-    (camera.distance_m * 0.09, camera.distance_m * 0.14)
 }
 
 /// Two unit vectors spanning the plane normal to `axis`.
@@ -99,37 +185,40 @@ fn distance_to_polyline(p: Pos2, line: &[Pos2]) -> f32 {
         .fold(f32::INFINITY, f32::min)
 }
 
-/// The handle under `pointer`, arrows first.
+/// The handle under `pointer`: arrows first, then the nearest ring.
 fn hit(
     camera: &OrbitCamera,
     rect: Rect,
-    centre: Vec3,
+    geometry: &Geometry,
     is_root: bool,
     pointer: Pos2,
 ) -> Option<Handle> {
-    let (r, len) = sizes(camera);
-    let c = camera.project(rect, centre)?;
+    let c = camera.project(rect, geometry.centre)?;
     if is_root {
         for (i, a) in AXES.iter().enumerate() {
-            if let Some(tip) = camera.project(rect, centre + *a * len)
+            if let Some(tip) = camera.project(rect, geometry.centre + *a * geometry.arrow_m())
                 && distance_to_segment(pointer, c, tip) < HIT_PT
-                && pointer.distance(c) > HIT_PT
+                && pointer.distance(c) > RING_PT * RING_SCALE[2] * 0.5
             {
                 return Some(Handle::Translate(i));
             }
         }
     }
-    AXES.iter()
-        .enumerate()
-        .map(|(i, a)| {
-            (
-                i,
-                distance_to_polyline(pointer, &ring_points(camera, rect, centre, *a, r)),
-            )
-        })
+    let rings = (0..3).map(|i| {
+        (
+            Handle::Rotate(i),
+            distance_to_polyline(pointer, &geometry.ring(camera, rect, i)),
+        )
+    });
+    let free = (
+        Handle::Free,
+        distance_to_polyline(pointer, &geometry.free_ring(camera, rect)),
+    );
+    rings
+        .chain(std::iter::once(free))
         .filter(|(_, d)| *d < HIT_PT)
         .min_by(|a, b| a.1.total_cmp(&b.1))
-        .map(|(i, _)| Handle::Rotate(i))
+        .map(|(h, _)| h)
 }
 
 /// Screen angle of `p` around `c`, counter-clockwise with y up.
@@ -137,35 +226,68 @@ fn screen_angle(c: Pos2, p: Pos2) -> f32 {
     (-(p.y - c.y)).atan2(p.x - c.x)
 }
 
-/// The pose edit that a drag from `drag`'s start to `pointer` makes.
+/// The step turns snap to: Ctrl 15°, Ctrl+Shift 5°, none without Ctrl.
+#[must_use]
+pub fn snap_step_rad(modifiers: egui::Modifiers) -> Option<f32> {
+    match (modifiers.command || modifiers.ctrl, modifiers.shift) {
+        (true, false) => Some(15_f32.to_radians()),
+        (true, true) => Some(5_f32.to_radians()),
+        (false, _) => None,
+    }
+}
+
+fn snapped(angle: f32, step: Option<f32>) -> f32 {
+    match step {
+        Some(step) if step > 0.0 => (angle / step).round() * step,
+        _ => angle,
+    }
+}
+
+/// The pose edit that a drag from `drag`'s start to `pointer` makes, turns snapped to `snap`.
 fn edit_for(
     drag: &GizmoDrag,
     camera: &OrbitCamera,
     rect: Rect,
     pointer: Pos2,
+    snap: Option<f32>,
 ) -> Option<EditCommand> {
-    let c = camera.project(rect, drag.centre)?;
+    let g = &drag.geometry;
+    let c = camera.project(rect, g.centre)?;
+    let turned = |turn: Quat| EditCommand::PoseJoint {
+        joint: drag.joint,
+        rot_local: (drag.parent_global.inverse() * turn * drag.parent_global * drag.start_local)
+            .normalize(),
+        root_pos: None,
+    };
     match drag.handle {
         Handle::Rotate(i) => {
-            let axis = AXES[i];
+            let axis = g.axes[i];
             let mut angle = screen_angle(c, pointer) - screen_angle(c, drag.start_pointer);
             // Seen from behind the axis, screen counter-clockwise is a negative turn.
-            if axis.dot(camera.eye() - drag.centre) < 0.0 {
+            if axis.dot(camera.eye() - g.centre) < 0.0 {
                 angle = -angle;
             }
-            let turn = Quat::from_axis_angle(axis, angle);
-            let rot_local =
-                drag.parent_global.inverse() * turn * drag.parent_global * drag.start_local;
-            Some(EditCommand::PoseJoint {
-                joint: drag.joint,
-                rot_local,
-                root_pos: None,
-            })
+            let angle = snapped(angle, snap);
+            angle
+                .is_finite()
+                .then(|| turned(Quat::from_axis_angle(axis, angle)))
+        }
+        Handle::Free => {
+            let moved = pointer - drag.start_pointer;
+            if moved.length() < 1e-3 {
+                return Some(turned(Quat::IDENTITY));
+            }
+            let (right, up) = camera.right_up();
+            // Right turns about screen up, down about screen right (the near side follows).
+            let axis = (up * moved.x + right * moved.y).normalize_or_zero();
+            let angle = snapped(moved.length() / (RING_PT * FREE_SCALE), snap);
+            (axis != Vec3::ZERO && angle.is_finite())
+                .then(|| turned(Quat::from_axis_angle(axis, angle)))
         }
         Handle::Translate(i) => {
             let axis = AXES[i];
-            let (_, len) = sizes(camera);
-            let tip = camera.project(rect, drag.centre + axis * len)?;
+            let len = g.arrow_m();
+            let tip = camera.project(rect, g.centre + axis * len)?;
             let per_metre = (tip - c) / len;
             let moved = (pointer - drag.start_pointer).dot(per_metre) / per_metre.length_sq();
             if !moved.is_finite() {
@@ -185,9 +307,28 @@ fn edit_for(
 pub struct GizmoFrame {
     /// The gizmo owns the pointer (the camera must not orbit).
     pub owns_pointer: bool,
-    centre: Vec3,
+    geometry: Geometry,
     is_root: bool,
     highlighted: Option<Handle>,
+}
+
+fn geometry_of(
+    camera: &OrbitCamera,
+    rect: Rect,
+    doc: &Document,
+    pose: &FramePose,
+    joint: usize,
+    space: GizmoSpace,
+) -> (Geometry, Quat) {
+    let parent_global = doc
+        .skeleton
+        .parent(joint)
+        .map_or(Quat::IDENTITY, |p| pose.rot[p]);
+    let axes = space.axes(pose.rot[joint], parent_global);
+    (
+        Geometry::new(camera, rect, pose.pos[joint], axes),
+        parent_global,
+    )
 }
 
 /// Runs the drags of the selected joint's gizmo; `None` when no joint is selected.
@@ -197,6 +338,7 @@ pub fn gizmo_input(
     response: &Response,
     rect: Rect,
     camera: &OrbitCamera,
+    space: GizmoSpace,
     doc: &Document,
     pose: &FramePose,
     drag: &mut Option<GizmoDrag>,
@@ -208,24 +350,20 @@ pub fn gizmo_input(
         }
         return None;
     };
-    let centre = pose.pos[joint];
     let is_root = joint == 0;
+    let (geometry, parent_global) = geometry_of(camera, rect, doc, pose, joint, space);
 
     if response.drag_started()
         && let Some(start) = ui.input(|i| i.pointer.press_origin())
-        && let Some(handle) = hit(camera, rect, centre, is_root, start)
+        && let Some(handle) = hit(camera, rect, &geometry, is_root, start)
     {
         let key = doc.pose_at(doc.view.playhead);
         let key = doc.keys.get(doc.view.playhead).unwrap_or(&key);
-        let parent_global = doc
-            .skeleton
-            .parent(joint)
-            .map_or(Quat::IDENTITY, |p| pose.rot[p]);
         *drag = Some(GizmoDrag::start(
             handle,
             joint,
             start,
-            centre,
+            geometry,
             key,
             parent_global,
         ));
@@ -234,9 +372,10 @@ pub fn gizmo_input(
     let mut active = None;
     if let Some(d) = drag.as_ref() {
         active = Some(d.handle);
+        let snap = snap_step_rad(ui.input(|i| i.modifiers));
         if let Some(pointer) = response.interact_pointer_pos()
             && response.dragged()
-            && let Some(edit) = edit_for(d, camera, rect, pointer)
+            && let Some(edit) = edit_for(d, camera, rect, pointer, snap)
         {
             commands.push(edit);
         }
@@ -248,11 +387,11 @@ pub fn gizmo_input(
     let highlighted = active.or_else(|| {
         response
             .hover_pos()
-            .and_then(|p| hit(camera, rect, centre, is_root, p))
+            .and_then(|p| hit(camera, rect, &geometry, is_root, p))
     });
     Some(GizmoFrame {
         owns_pointer: drag.is_some(),
-        centre,
+        geometry,
         is_root,
         highlighted,
     })
@@ -261,23 +400,25 @@ pub fn gizmo_input(
 /// Draws the gizmo (over the 3D image: call after it).
 pub fn draw_gizmo(painter: &egui::Painter, rect: Rect, camera: &OrbitCamera, frame: GizmoFrame) {
     let GizmoFrame {
-        centre,
+        geometry,
         is_root,
         highlighted: hovered,
         ..
     } = frame;
-    let (r, len) = sizes(camera);
     let width = |h: Handle| if hovered == Some(h) { 3.5 } else { 2.0 };
-    for (i, axis) in AXES.iter().enumerate() {
-        let points = ring_points(camera, rect, centre, *axis, r);
+    painter.add(egui::Shape::line(
+        geometry.free_ring(camera, rect),
+        Stroke::new(width(Handle::Free) - 0.5, FREE_COLOR),
+    ));
+    for i in 0..3 {
         painter.add(egui::Shape::line(
-            points,
+            geometry.ring(camera, rect, i),
             Stroke::new(width(Handle::Rotate(i)), AXIS_COLORS[i]),
         ));
     }
-    if is_root && let Some(c) = camera.project(rect, centre) {
+    if is_root && let Some(c) = camera.project(rect, geometry.centre) {
         for (i, axis) in AXES.iter().enumerate() {
-            if let Some(tip) = camera.project(rect, centre + *axis * len) {
+            if let Some(tip) = camera.project(rect, geometry.centre + *axis * geometry.arrow_m()) {
                 let stroke = Stroke::new(width(Handle::Translate(i)) + 0.5, AXIS_COLORS[i]);
                 painter.line_segment([c, tip], stroke);
                 let dir = (tip - c).normalized();
@@ -295,6 +436,7 @@ pub fn draw_gizmo(painter: &egui::Painter, rect: Rect, camera: &OrbitCamera, fra
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::camera::ViewPreset;
     use inbetween_io::character::default_character;
 
     fn setup() -> (Document, OrbitCamera, Rect, FramePose) {
@@ -311,49 +453,194 @@ mod tests {
         (doc, camera, rect, pose)
     }
 
+    fn world_geometry(camera: &OrbitCamera, rect: Rect, centre: Vec3) -> Geometry {
+        Geometry::new(camera, rect, centre, AXES)
+    }
+
+    /// A quarter turn around the gizmo's centre on screen from `start`.
+    fn quarter_turn(camera: &OrbitCamera, rect: Rect, centre: Vec3, start: Pos2) -> Pos2 {
+        let c = camera.project(rect, centre).unwrap();
+        let v = start - c;
+        c + Vec2::new(-v.y, v.x)
+    }
+
+    fn turned_by(edit: Option<EditCommand>, parent_global: Quat, before_local: Quat) -> Quat {
+        let Some(EditCommand::PoseJoint { rot_local, .. }) = edit else {
+            panic!("a pose edit");
+        };
+        let before = parent_global * before_local;
+        let after = parent_global * rot_local;
+        after * before.inverse()
+    }
+
     #[test]
     fn dragging_a_ring_turns_the_joint_about_that_axis() {
         let (doc, camera, rect, pose) = setup();
         let joint = doc.skeleton.find("LeftForeArm").expect("joint");
         let centre = pose.pos[joint];
-        let (r, _) = sizes(&camera);
+        let geometry = world_geometry(&camera, rect, centre);
         // A point on the Y ring, found by the hit test.
-        let ring = ring_points(&camera, rect, centre, Vec3::Y, r);
-        let start = ring[RING_SEGMENTS / 8];
+        let start = geometry.ring(&camera, rect, 1)[RING_SEGMENTS / 8];
         assert_eq!(
-            hit(&camera, rect, centre, false, start),
+            hit(&camera, rect, &geometry, false, start),
             Some(Handle::Rotate(1))
         );
         let key = doc.keys.get(0).expect("key at 0");
         let parent_global = pose.rot[doc.skeleton.parent(joint).expect("parent")];
-        let drag = GizmoDrag::start(Handle::Rotate(1), joint, start, centre, key, parent_global);
-        // A quarter turn around the centre on screen.
-        let c = camera.project(rect, centre).unwrap();
-        let v = start - c;
-        let quarter = c + Vec2::new(-v.y, v.x);
-        let Some(EditCommand::PoseJoint { rot_local, .. }) =
-            edit_for(&drag, &camera, rect, quarter)
-        else {
-            panic!("a pose edit");
-        };
+        let drag = GizmoDrag::start(
+            Handle::Rotate(1),
+            joint,
+            start,
+            geometry,
+            key,
+            parent_global,
+        );
+        let to = quarter_turn(&camera, rect, centre, start);
+        let turn = turned_by(
+            edit_for(&drag, &camera, rect, to, None),
+            parent_global,
+            key.rot_local[joint],
+        );
         // The joint's global rotation changed by a turn about world Y only.
-        let before = parent_global * key.rot_local[joint];
-        let after = parent_global * rot_local;
-        let (axis, angle) = (after * before.inverse()).to_axis_angle();
+        let (axis, angle) = turn.to_axis_angle();
         assert!(angle > 0.3, "turned by {angle}");
         assert!(axis.abs().dot(Vec3::Y) > 0.999, "about {axis}");
+    }
+
+    #[test]
+    fn local_and_parent_rings_turn_about_those_frames_axes() {
+        let (doc, camera, rect, pose) = setup();
+        let joint = doc.skeleton.find("LeftForeArm").expect("joint");
+        let parent = doc.skeleton.parent(joint).expect("parent");
+        let key = doc.keys.get(0).expect("key at 0");
+        for (space, frame) in [
+            (GizmoSpace::Local, pose.rot[joint]),
+            (GizmoSpace::Parent, pose.rot[parent]),
+        ] {
+            let (geometry, parent_global) = geometry_of(&camera, rect, &doc, &pose, joint, space);
+            for i in 0..3 {
+                assert!(geometry.axes[i].distance(frame * AXES[i]) < 1e-5);
+            }
+            // Take the ring at a point found by the hit test (whichever axis shows best).
+            let (i, start) = (0..3)
+                .flat_map(|i| {
+                    let ring = geometry.ring(&camera, rect, i);
+                    (0..ring.len()).step_by(4).map(move |k| (i, ring[k]))
+                })
+                .find(|(i, p)| hit(&camera, rect, &geometry, false, *p) == Some(Handle::Rotate(*i)))
+                .expect("a ring point that hits its ring");
+            let drag = GizmoDrag::start(
+                Handle::Rotate(i),
+                joint,
+                start,
+                geometry,
+                key,
+                parent_global,
+            );
+            let to = quarter_turn(&camera, rect, pose.pos[joint], start);
+            let turn = turned_by(
+                edit_for(&drag, &camera, rect, to, None),
+                parent_global,
+                key.rot_local[joint],
+            );
+            let (axis, angle) = turn.to_axis_angle();
+            assert!(angle > 0.1, "{space:?}: turned by {angle}");
+            assert!(
+                axis.dot(geometry.axes[i]).abs() > 0.999,
+                "{space:?}: about {axis}, ring axis {}",
+                geometry.axes[i]
+            );
+        }
+    }
+
+    #[test]
+    fn ctrl_snaps_turns_to_15_and_ctrl_shift_to_5_degrees() {
+        let (doc, camera, rect, pose) = setup();
+        let joint = doc.skeleton.find("LeftArm").expect("joint");
+        let geometry = world_geometry(&camera, rect, pose.pos[joint]);
+        let key = doc.keys.get(0).expect("key at 0");
+        let parent_global = pose.rot[doc.skeleton.parent(joint).expect("parent")];
+        let start = geometry.free_ring(&camera, rect)[3];
+        let drag = GizmoDrag::start(Handle::Free, joint, start, geometry, key, parent_global);
+        let ctrl = egui::Modifiers::COMMAND;
+        for (modifiers, step_deg) in [(ctrl, 15.0_f32), (ctrl | egui::Modifiers::SHIFT, 5.0)] {
+            let snap = snap_step_rad(modifiers);
+            let to = start + Vec2::new(37.0, 11.0);
+            let turn = turned_by(
+                edit_for(&drag, &camera, rect, to, snap),
+                parent_global,
+                key.rot_local[joint],
+            );
+            let degrees = turn.to_axis_angle().1.to_degrees();
+            let steps = degrees / step_deg;
+            assert!(
+                (steps - steps.round()).abs() < 1e-3 && steps.round() >= 1.0,
+                "{degrees}° is not a multiple of {step_deg}°"
+            );
+        }
+        assert_eq!(snap_step_rad(egui::Modifiers::NONE), None);
+    }
+
+    #[test]
+    fn the_free_ring_turns_about_the_screen_axis_across_the_drag() {
+        let (doc, camera, rect, pose) = setup();
+        let joint = doc.skeleton.find("LeftArm").expect("joint");
+        let geometry = world_geometry(&camera, rect, pose.pos[joint]);
+        let free = geometry.free_ring(&camera, rect);
+        let start = free[RING_SEGMENTS / 4];
+        assert_eq!(
+            hit(&camera, rect, &geometry, false, start),
+            Some(Handle::Free)
+        );
+        let key = doc.keys.get(0).expect("key at 0");
+        let parent_global = pose.rot[doc.skeleton.parent(joint).expect("parent")];
+        let drag = GizmoDrag::start(Handle::Free, joint, start, geometry, key, parent_global);
+        let turn = turned_by(
+            edit_for(&drag, &camera, rect, start + Vec2::new(40.0, 0.0), None),
+            parent_global,
+            key.rot_local[joint],
+        );
+        let (axis, angle) = turn.to_axis_angle();
+        let (_, up) = camera.right_up();
+        assert!(angle > 0.2 && axis.dot(up) > 0.999, "{axis} by {angle}");
+    }
+
+    #[test]
+    fn rings_keep_their_screen_size_and_never_lie_on_each_other() {
+        let (doc, mut camera, rect, pose) = setup();
+        let joint = doc.skeleton.find("LeftForeArm").expect("joint");
+        let centre = pose.pos[joint];
+        camera.target = centre;
+        for distance in [0.5_f32, 3.6, 40.0] {
+            for preset in [ViewPreset::Perspective, ViewPreset::Front] {
+                camera.distance_m = distance;
+                camera.set_preset(preset);
+                // Face-on: the rings are circles; their radii on screen.
+                let geometry = Geometry::new(&camera, rect, centre, [camera.back(); 3]);
+                let c = camera.project(rect, centre).unwrap();
+                let radii: Vec<f32> = (0..3)
+                    .map(|i| geometry.ring(&camera, rect, i)[0].distance(c))
+                    .collect();
+                assert!(
+                    (radii[0] - RING_PT).abs() < 1.5,
+                    "{preset:?} at {distance} m: {radii:?}"
+                );
+                assert!(radii.windows(2).all(|w| w[0] - w[1] > 2.0 * HIT_PT - 3.0));
+            }
+        }
     }
 
     #[test]
     fn dragging_an_arrow_moves_the_root_along_it() {
         let (doc, camera, rect, pose) = setup();
         let centre = pose.pos[0];
-        let (_, len) = sizes(&camera);
+        let geometry = world_geometry(&camera, rect, centre);
+        let len = geometry.arrow_m();
         let c = camera.project(rect, centre).unwrap();
         let tip = camera.project(rect, centre + Vec3::X * len).unwrap();
-        let on_arrow = c + (tip - c) * 0.7;
+        let on_arrow = c + (tip - c) * 0.9;
         assert_eq!(
-            hit(&camera, rect, centre, true, on_arrow),
+            hit(&camera, rect, &geometry, true, on_arrow),
             Some(Handle::Translate(0))
         );
         let key = doc.keys.get(0).expect("key");
@@ -361,13 +648,13 @@ mod tests {
             Handle::Translate(0),
             0,
             on_arrow,
-            centre,
+            geometry,
             key,
             Quat::IDENTITY,
         );
         // Dragging by the arrow's own screen length moves the root by its length in metres.
         let Some(EditCommand::PoseJoint { root_pos, .. }) =
-            edit_for(&drag, &camera, rect, on_arrow + (tip - c))
+            edit_for(&drag, &camera, rect, on_arrow + (tip - c), None)
         else {
             panic!("a pose edit");
         };

@@ -109,6 +109,9 @@ pub fn message_ui(ui: &mut egui::Ui, doc: &Document, commands: &mut Vec<EditComm
         });
 }
 
+/// Half the last decimal a pose field shows (3 decimals).
+const UNCHANGED_WITHIN: f32 = 5e-4;
+
 /// Numeric pose editing of joint `j` at the playhead: its local rotation as Z·Y·X Euler angles
 /// and, for the root, its position. A change keys the pose there; dragging a value is one undo
 /// step.
@@ -123,8 +126,10 @@ fn pose_fields_ui(ui: &mut egui::Ui, doc: &Document, j: usize, commands: &mut Ve
         return;
     };
     let (z, y, x) = q.to_euler(glam::EulerRot::ZYX);
-    let mut angles = [x, y, z].map(f32::to_degrees);
-    let mut root = pose.root_pos.to_array();
+    let shown_angles = [x, y, z].map(f32::to_degrees);
+    let shown_root = pose.root_pos.to_array();
+    let mut angles = shown_angles;
+    let mut root = shown_root;
     let mut changed = false;
     let mut field = |ui: &mut egui::Ui, value: &mut f32, label: &str, speed: f64, suffix: &str| {
         let name = ui.label(label);
@@ -162,7 +167,14 @@ fn pose_fields_ui(ui: &mut egui::Ui, doc: &Document, j: usize, commands: &mut Ve
                 ui.end_row();
             }
         });
-    if changed {
+    // A value typed back as it was shown (rounded to the field's decimals) is no edit: it must
+    // not make a key.
+    let differs = |a: &[f32; 3], b: &[f32; 3]| {
+        a.iter()
+            .zip(b)
+            .any(|(a, b)| (a - b).abs() > UNCHANGED_WITHIN)
+    };
+    if changed && (differs(&angles, &shown_angles) || differs(&root, &shown_root)) {
         let [x, y, z] = angles.map(f32::to_radians);
         commands.push(EditCommand::PoseJoint {
             joint: j,

@@ -6,7 +6,9 @@ use std::path::PathBuf;
 use eframe::egui::{self, Key, KeyboardShortcut, Modifiers};
 
 use crate::app::{AppCommand, ExportFormat};
+use crate::camera::ViewPreset;
 use crate::document::{CharacterDisplay, CompareWith, Document, EditCommand};
+use crate::viewport::Framing;
 
 /// The menu bar: edits go to `commands`, file and app actions to `app` (carried out by
 /// [`EditorApp::carry_out`](crate::EditorApp::carry_out)).
@@ -146,9 +148,35 @@ fn view_menu(
     commands: &mut Vec<EditCommand>,
     app: &mut Vec<AppCommand>,
 ) {
-    if ui.button("Frame character").clicked() {
-        app.push(AppCommand::FrameCharacter);
+    if ui
+        .add(egui::Button::new("Frame selection").shortcut_text("F"))
+        .on_hover_text("The selected joint, or the character where it stands now")
+        .clicked()
+    {
+        app.push(AppCommand::Frame(Framing::Selection));
     }
+    if ui
+        .add(egui::Button::new("Frame whole clip").shortcut_text("Shift+F"))
+        .clicked()
+    {
+        app.push(AppCommand::Frame(Framing::WholeClip));
+    }
+    ui.menu_button("Camera", |ui| {
+        for (preset, key) in [
+            (ViewPreset::Perspective, "5"),
+            (ViewPreset::Front, "1"),
+            (ViewPreset::Side, "3"),
+            (ViewPreset::Top, "7"),
+        ] {
+            if ui
+                .add(egui::Button::new(preset.label()).shortcut_text(key))
+                .clicked()
+            {
+                app.push(AppCommand::SetView(preset));
+            }
+        }
+    });
+    ui.separator();
     let mut onion = doc.view.onion_skin;
     if ui
         .checkbox(&mut onion, "Onion skin (previous and next key)")
@@ -284,6 +312,9 @@ pub fn shortcuts(
         }
     });
     ctx.input_mut(|i| {
+        if i.consume_key(Modifiers::SHIFT, Key::F) {
+            app.push(AppCommand::Frame(Framing::WholeClip));
+        }
         let mut key = |k| i.consume_key(Modifiers::NONE, k);
         if key(Key::Space) {
             commands.push(EditCommand::SetPlaying(!doc.view.playing));
@@ -304,7 +335,17 @@ pub fn shortcuts(
             commands.push(EditCommand::AddKeyAtPlayhead);
         }
         if key(Key::F) {
-            app.push(AppCommand::FrameCharacter);
+            app.push(AppCommand::Frame(Framing::Selection));
+        }
+        for (k, preset) in [
+            (Key::Num1, ViewPreset::Front),
+            (Key::Num3, ViewPreset::Side),
+            (Key::Num7, ViewPreset::Top),
+            (Key::Num5, ViewPreset::Perspective),
+        ] {
+            if key(k) {
+                app.push(AppCommand::SetView(preset));
+            }
         }
         if (key(Key::Delete) || key(Key::Backspace))
             && let Some(frame) = doc.view.selected_key

@@ -14,9 +14,9 @@ use super::backend::{
     BodyGroup, FillMethod, GlobalMotion, MAX_SKIN_JOINTS, Skeleton, fk_local_frame, rest_globals,
     skinning_matrices,
 };
-use super::camera::{OrbitCamera, pick_nearest};
+use super::camera::{OrbitCamera, ViewPreset, pick_nearest};
 use super::document::{CharacterDisplay, CompareWith, Document, EditCommand};
-use super::gizmo::{GizmoDrag, draw_gizmo, gizmo_input};
+use super::gizmo::{GizmoDrag, GizmoSpace, draw_gizmo, gizmo_input};
 use super::points::ScenePoint;
 use super::render::{MeshDraw, Shading, Vertex, ViewportCallback};
 
@@ -75,34 +75,73 @@ impl FramePose {
 #[derive(Clone, Debug)]
 pub struct ViewportState {
     pub camera: OrbitCamera,
-    /// Frame the character on the next frame (set on open).
-    pub frame_requested: bool,
+    /// What to frame on the next frame (set on open, by F and the View menu).
+    pub frame_requested: Option<Framing>,
     /// A gizmo drag in progress.
     pub gizmo: Option<GizmoDrag>,
+    /// The rotate rings' frame: kept for every document of the session.
+    pub gizmo_space: GizmoSpace,
+    /// Keep the character in view: the camera moves with the root over the ground.
+    pub follow: bool,
+    /// The root position the camera last followed.
+    followed_root: Option<Vec3>,
+}
+
+/// What [`ViewportState::frame`] fits into the view.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Framing {
+    /// The selected joint and the bones below it, or the character at the playhead.
+    Selection,
+    /// Every frame of the clip (the whole path of a walk).
+    WholeClip,
 }
 
 impl Default for ViewportState {
     fn default() -> Self {
         Self {
             camera: OrbitCamera::default(),
-            frame_requested: true,
+            frame_requested: Some(Framing::WholeClip),
             gizmo: None,
+            gizmo_space: GizmoSpace::default(),
+            follow: false,
+            followed_root: None,
         }
     }
 }
 
 impl ViewportState {
-    /// Fits the camera to every frame of the fill (or the pose on screen).
-    pub fn frame_character(&mut self, doc: &Document, pose: &FramePose) {
+    /// Fits the camera to what `framing` asks for.
+    pub fn frame(&mut self, doc: &Document, pose: &FramePose, framing: Framing) {
         let (mut min, mut max) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
-        let all: &[Vec3] = doc
-            .fill
-            .global
-            .as_deref()
-            .map_or(&pose.pos, |g: &GlobalMotion| &g.pos);
-        for p in all.iter().chain(&pose.pos) {
+        let mut grow = |p: &Vec3| {
             min = min.min(*p);
             max = max.max(*p);
+        };
+        let selected = doc
+            .view
+            .selected_joint
+            .filter(|&j| j < pose.pos.len() && framing == Framing::Selection);
+        if let Some(j) = selected {
+            for k in super::backend::subtree(&doc.skeleton, j) {
+                grow(&pose.pos[k]);
+            }
+            // A joint alone, or a hand: some room around it.
+            let pad = Vec3::splat(0.15);
+            let (lo, hi) = (min - pad, max + pad);
+            self.camera.frame_box(lo, hi);
+            self.followed_root = pose.pos.first().copied();
+            return;
+        }
+        let all: &[Vec3] = match framing {
+            Framing::WholeClip => doc
+                .fill
+                .global
+                .as_deref()
+                .map_or(&pose.pos, |g: &GlobalMotion| &g.pos),
+            Framing::Selection => &pose.pos,
+        };
+        for p in all.iter().chain(&pose.pos) {
+            grow(p);
         }
         // A mesh reaches past the joints (a head above its neck joint): its rest extent, moved
         // with the root.
@@ -120,7 +159,67 @@ impl ViewportState {
         min.y = min.y.min(0.0);
         max.y += 0.2;
         self.camera.frame_box(min, max);
+        self.followed_root = pose.pos.first().copied();
     }
+
+    /// Following: moves the camera by the root's move over the ground since last time.
+    fn follow_root(&mut self, pose: &FramePose) {
+        let Some(&root) = pose.pos.first() else {
+            return;
+        };
+        if self.follow
+            && let Some(last) = self.followed_root
+        {
+            let moved = root - last;
+            self.camera.follow(Vec3::new(moved.x, 0.0, moved.z));
+        }
+        self.followed_root = Some(root);
+    }
+
+    /// Switches to a standard view.
+    pub fn set_view(&mut self, preset: ViewPreset) {
+        self.camera.set_preset(preset);
+    }
+}
+
+/// The viewport's toolbar (top left): the standard views, the rotate rings' frame, follow.
+fn toolbar_ui(ui: &mut egui::Ui, rect: Rect, state: &mut ViewportState) {
+    let area = Rect::from_min_size(
+        rect.left_top() + Vec2::new(8.0, 6.0),
+        Vec2::new(520.0, 24.0),
+    );
+    let mut toolbar = ui.new_child(egui::UiBuilder::new().max_rect(area));
+    toolbar.horizontal(|ui| {
+        ui.spacing_mut().item_spacing.x = 2.0;
+        for preset in ViewPreset::ALL {
+            if ui
+                .selectable_label(state.camera.preset == preset, preset.label())
+                .on_hover_text(match preset {
+                    ViewPreset::Perspective => "Perspective view (5)",
+                    ViewPreset::Front => "Front view, orthographic (1)",
+                    ViewPreset::Side => "Side view, orthographic (3)",
+                    ViewPreset::Top => "Top view, orthographic (7)",
+                })
+                .clicked()
+            {
+                state.set_view(preset);
+            }
+        }
+        ui.separator();
+        ui.label(egui::RichText::new("Rings").weak());
+        for space in GizmoSpace::ALL {
+            if ui
+                .selectable_label(state.gizmo_space == space, space.label())
+                .on_hover_text("The axes the rotate rings turn about")
+                .clicked()
+            {
+                state.gizmo_space = space;
+            }
+        }
+        ui.separator();
+        ui.toggle_value(&mut state.follow, "Follow")
+            .on_hover_text("Keep the character in view as it moves over the ground");
+    });
 }
 
 /// Appends camera-facing quads to a vertex list.
@@ -536,10 +635,10 @@ pub fn viewport_ui(
             "Drag: orbit · Shift/right drag: pan · scroll: zoom · click: select joint · drag a ring: turn it · drag an arrow: move the root",
         );
     response.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Canvas, true, "3D viewport"));
-    if state.frame_requested {
-        state.frame_character(doc, pose);
-        state.frame_requested = false;
+    if let Some(framing) = state.frame_requested.take() {
+        state.frame(doc, pose, framing);
     }
+    state.follow_root(pose);
 
     // One pane, or two side by side (A: the fill, B: what it is compared with) under one camera.
     let (pane_a, pane_b) = match doc.view.side_by_side {
@@ -555,6 +654,7 @@ pub fn viewport_ui(
         &response,
         pane_a,
         &state.camera,
+        state.gizmo_space,
         doc,
         pose,
         &mut state.gizmo,
@@ -576,7 +676,10 @@ pub fn viewport_ui(
     if response.hovered() {
         let scroll = ui.input(|i| i.smooth_scroll_delta.y + (i.zoom_delta() - 1.0) * 400.0);
         if scroll != 0.0 {
-            state.camera.zoom(scroll);
+            match response.hover_pos() {
+                Some(pointer) => state.camera.zoom_at(scroll, pane_a, pointer),
+                None => state.camera.zoom(scroll),
+            }
         }
     }
     let camera = state.camera;
@@ -663,6 +766,7 @@ pub fn viewport_ui(
     if let Some(g) = gizmo {
         draw_gizmo(&ui.painter_at(pane_a), pane_a, &camera, g);
     }
+    toolbar_ui(ui, rect, state);
     // Overlays drawn with the 2D painter: the selected joint's name, the frame counter.
     if let Some(j) = doc.view.selected_joint
         && let Some(Some(p)) = screen.get(j)
