@@ -614,7 +614,7 @@ fn turn_a_joint_with_the_rotate_gizmo_and_type_its_angle() {
     let rect = h.get_by_label("3D viewport").rect();
     let camera = h.state().viewport.camera;
     let centre = inbetween_editor::viewport::FramePose::of_document(&h.state().doc).pos[joint];
-    let r = camera.distance_m * 0.09;
+    let r = inbetween_editor::gizmo::ring_radius_m(&camera, rect, centre, 1);
     let project = |p: glam::Vec3| camera.project(rect, p).expect("on screen");
     let c = project(centre);
     let start = project(centre + glam::Vec3::X * r);
@@ -666,6 +666,124 @@ fn turn_a_joint_with_the_rotate_gizmo_and_type_its_angle() {
         "z = {}",
         z.to_degrees()
     );
+
+    // Typing the value shown back in, where there is no key, makes no key.
+    h.key_press(Key::ArrowRight);
+    h.run_steps(2);
+    let frame = h.state().doc.view.playhead;
+    assert!(!h.state().doc.keys.contains(frame));
+    let shown = h.state().doc.pose_at(frame).rot_local[joint]
+        .to_euler(glam::EulerRot::ZYX)
+        .0
+        .to_degrees();
+    h.get_by_role_and_label(egui::accesskit::Role::SpinButton, "rot z")
+        .set_value_accesskit(f64::from((shown * 1000.0).round() / 1000.0));
+    h.run_steps(2);
+    assert!(
+        !h.state().doc.keys.contains(frame),
+        "an unchanged value is no edit"
+    );
+}
+
+#[test]
+fn the_viewport_toolbar_switches_views_and_ring_axes() {
+    use inbetween_editor::camera::{Projection, ViewPreset};
+    use inbetween_editor::gizmo::GizmoSpace;
+    let mut h = harness();
+    assert_eq!(h.state().viewport.gizmo_space, GizmoSpace::World);
+    h.get_by_label("Local").click();
+    h.run_steps(2);
+    assert_eq!(h.state().viewport.gizmo_space, GizmoSpace::Local);
+    h.get_by_label("Parent").click();
+    h.run_steps(2);
+    assert_eq!(h.state().viewport.gizmo_space, GizmoSpace::Parent);
+    h.get_by_label("Side").click();
+    h.run_steps(2);
+    let camera = h.state().viewport.camera;
+    assert_eq!(camera.preset, ViewPreset::Side);
+    assert_eq!(camera.projection, Projection::Orthographic);
+    // Keys: 7 top, 5 back to perspective.
+    h.key_press(Key::Num7);
+    h.run_steps(2);
+    assert_eq!(h.state().viewport.camera.preset, ViewPreset::Top);
+    h.key_press(Key::Num5);
+    h.run_steps(2);
+    assert_eq!(
+        h.state().viewport.camera.projection,
+        Projection::Perspective
+    );
+}
+
+/// The outliner's row of a joint: the leftmost of that name (the inspector on the right shows
+/// the selected joint's name too).
+fn outliner_row<'a>(h: &'a Harness<'static, EditorApp>, name: &'a str) -> egui_kittest::Node<'a> {
+    h.get_all_by_label(name)
+        .min_by(|a, b| a.rect().left().total_cmp(&b.rect().left()))
+        .expect("an outliner row")
+}
+
+#[test]
+fn pick_a_joint_in_the_outliner_by_searching_for_it() {
+    let mut h = harness();
+    let hand = h.state().doc.skeleton.find("LeftHand").expect("joint");
+    h.get_by_label("Find").click();
+    h.run_steps(1);
+    h.get_by_label("Find").type_text("lefthand");
+    h.run_steps(2);
+    outliner_row(&h, "LeftHand").click();
+    h.run_steps(2);
+    assert_eq!(h.state().doc.view.selected_joint, Some(hand));
+    // The viewport's selection shows in the outliner: clicking the row again clears it.
+    outliner_row(&h, "LeftHand").click();
+    h.run_steps(2);
+    assert_eq!(h.state().doc.view.selected_joint, None);
+}
+
+#[test]
+fn mirror_a_pose_from_the_edit_menu() {
+    let mut h = harness();
+    let doc = &h.state().doc;
+    let frame = key_frames(&h)[1];
+    let l = doc.skeleton.find("LeftForeArm").expect("joint");
+    h.state_mut()
+        .doc
+        .apply(inbetween_editor::EditCommand::SetPlayhead(frame));
+    h.run_steps(2);
+    let before = h.state().doc.keys.get(frame).cloned().expect("a key");
+    h.get_by_label("Edit").click();
+    h.run_steps(2);
+    h.get_by_label("Mirror pose").hover();
+    h.run_steps(2);
+    h.get_all_by_label("Flip pose")
+        .next()
+        .expect("whole-pose flip")
+        .click();
+    h.run_steps(2);
+    let after = h.state().doc.keys.get(frame).cloned().expect("still a key");
+    assert_ne!(after.rot_local[l], before.rot_local[l], "the pose changed");
+    let flipped_back = {
+        h.get_by_label("Edit").click();
+        h.run_steps(2);
+        h.get_by_label("Mirror pose").hover();
+        h.run_steps(2);
+        h.get_all_by_label("Flip pose")
+            .next()
+            .expect("flip")
+            .click();
+        h.run_steps(2);
+        h.state().doc.keys.get(frame).cloned().expect("a key")
+    };
+    for j in 0..before.rot_local.len() {
+        assert!(
+            flipped_back.rot_local[j].angle_between(before.rot_local[j]) < 1e-3,
+            "flipping twice gives the pose back"
+        );
+    }
+    h.get_by_label("Undo").click();
+    h.run_steps(2);
+    h.get_by_label("Undo").click();
+    h.run_steps(2);
+    assert_eq!(h.state().doc.keys.get(frame), Some(&before), "two undos");
 }
 
 /// A desktop without a native file dialog (no xdg-desktop-portal): the in-app dialog asks, the

@@ -9,9 +9,9 @@
 use glam::{Quat, Vec3};
 use thiserror::Error;
 
-use super::Skeleton;
 use super::anatomy::{Side, name_words, side_of};
-use super::kinematics::GlobalMotion;
+use super::kinematics::{GlobalMotion, local_to_global, rest_globals};
+use super::{Pose, Skeleton};
 
 #[derive(Debug, Error, PartialEq)]
 pub enum MirrorError {
@@ -120,6 +120,116 @@ pub fn mirror_motion(motion: &GlobalMotion, partners: &[usize]) -> GlobalMotion 
     }
 }
 
+/// What [`mirror_pose`] does.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PoseMirror {
+    /// The left side's pose, mirrored, onto the right side.
+    LeftToRight,
+    RightToLeft,
+    /// The whole pose mirrored: left and right swap, the middle turns to its mirror image.
+    Flip,
+}
+
+impl PoseMirror {
+    pub const ALL: [Self; 3] = [Self::LeftToRight, Self::RightToLeft, Self::Flip];
+
+    #[must_use]
+    pub const fn label(self) -> &'static str {
+        match self {
+            Self::LeftToRight => "Copy left to right",
+            Self::RightToLeft => "Copy right to left",
+            Self::Flip => "Flip pose",
+        }
+    }
+}
+
+/// For every joint its partner from (left, right) pairs (itself when unpaired).
+#[must_use]
+pub fn partners_from_pairs(num_joints: usize, pairs: &[(usize, usize)]) -> Vec<usize> {
+    let mut partners: Vec<usize> = (0..num_joints).collect();
+    for &(l, r) in pairs {
+        if l < num_joints && r < num_joints {
+            partners[l] = r;
+            partners[r] = l;
+        }
+    }
+    partners
+}
+
+/// `q` reflected in the plane through the origin with unit normal `n` (`S R S` for the
+/// reflection `S`): the rotation of a mirror image.
+fn reflect_rotation(q: Quat, n: Vec3) -> Quat {
+    let v = Vec3::new(q.x, q.y, q.z);
+    let r = 2.0 * v.dot(n) * n - v;
+    Quat::from_xyzw(r.x, r.y, r.z, q.w)
+}
+
+/// The mirror image of a pose in the character's own left/right plane (through the root,
+/// containing up and the root's heading), joint by joint through `partners`
+/// ([`partners_from_pairs`] of the anatomy's pairs).
+///
+/// Each joint's world turn away from its rest orientation is reflected and given to its
+/// partner, so rigs whose left and right bones have different local axes mirror correctly.
+/// With `only`, just those joints take a new pose (the selected limb); the rest keep their
+/// local rotations. `LeftToRight` changes the right side (and `only` names the left joints
+/// to copy or their partners); `Flip` changes every joint and keeps the root where it is.
+#[must_use]
+pub fn mirror_pose(
+    skeleton: &Skeleton,
+    pairs: &[(usize, usize)],
+    pose: &Pose,
+    mode: PoseMirror,
+    only: Option<&[usize]>,
+) -> Pose {
+    let n = skeleton.len();
+    if pose.rot_local.len() != n {
+        return pose.clone();
+    }
+    let partners = partners_from_pairs(n, pairs);
+    let rest = rest_globals(skeleton).1;
+    let mut global = vec![Quat::IDENTITY; n];
+    local_to_global(skeleton, &pose.rot_local, &mut global);
+    // The turn from rest, in the world.
+    let delta: Vec<Quat> = (0..n).map(|j| global[j] * rest[j].inverse()).collect();
+    // The character's own frame: the root's heading about up. A turn `D` in the world is
+    // `H⁻¹ D` in that frame, reflected there in the plane x = 0 and turned back.
+    let forward = delta[0] * Vec3::Z;
+    let heading = Quat::from_rotation_y(forward.x.atan2(forward.z));
+    let mirrored = |turn: Quat| heading * reflect_rotation(heading.inverse() * turn, Vec3::X);
+
+    let left: Vec<bool> = {
+        let mut left = vec![false; n];
+        for &(l, _) in pairs {
+            if l < n {
+                left[l] = true;
+            }
+        }
+        left
+    };
+    let chosen = |j: usize| only.is_none_or(|o| o.contains(&j) || o.contains(&partners[j]));
+    let changes = |j: usize| {
+        chosen(j)
+            && match mode {
+                PoseMirror::Flip => true,
+                PoseMirror::LeftToRight => partners[j] != j && !left[j],
+                PoseMirror::RightToLeft => partners[j] != j && left[j],
+            }
+    };
+    let mut new_global = vec![Quat::IDENTITY; n];
+    let mut out = pose.clone();
+    for j in 0..n {
+        let parent = skeleton.parent(j).map_or(Quat::IDENTITY, |p| new_global[p]);
+        if changes(j) {
+            let turn = mirrored(delta[partners[j]]);
+            new_global[j] = (turn * rest[j]).normalize();
+            out.rot_local[j] = (parent.inverse() * new_global[j]).normalize();
+        } else {
+            new_global[j] = parent * pose.rot_local[j];
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -208,5 +318,121 @@ mod tests {
             .unwrap();
         let (a, b) = (m.frame_pos(0)[right_hand], g.frame_pos(0)[left_hand]);
         assert!((a.x + b.x).abs() < 1e-5 && (a.y - b.y).abs() < 1e-5);
+    }
+
+    fn raised_left_arm(s: &Skeleton) -> Pose {
+        let mut pose = Pose {
+            root_pos: Vec3::new(0.3, 1.0, -0.2),
+            rot_local: vec![Quat::IDENTITY; s.len()],
+        };
+        let idx = |n: &str| s.joints().iter().position(|j| j.name == n).unwrap();
+        pose.rot_local[0] = Quat::from_rotation_y(0.7);
+        pose.rot_local[idx("LeftArm")] = Quat::from_euler(glam::EulerRot::ZYX, 1.1, 0.3, 0.2);
+        pose.rot_local[idx("LeftForeArm")] = Quat::from_rotation_y(0.8);
+        pose.rot_local[idx("Spine")] = Quat::from_rotation_x(0.15);
+        pose
+    }
+
+    /// Positions of `pose` in the root's own frame (heading removed), for comparing mirrors.
+    fn positions(s: &Skeleton, pose: &Pose) -> Vec<Vec3> {
+        let clip = Clip::from_pose(pose, 1, 30.0).unwrap();
+        let g = fk_clip(s, &clip);
+        let yaw = Quat::from_rotation_y(0.7).inverse();
+        g.frame_pos(0)
+            .iter()
+            .map(|p| yaw * (*p - pose.root_pos))
+            .collect()
+    }
+
+    fn pairs_of(s: &Skeleton) -> Vec<(usize, usize)> {
+        let p = mirror_partners(s).unwrap();
+        (0..s.len())
+            .filter(|&j| p[j] != j && side_of(&s.joint(j).name) == Some(Side::Left))
+            .map(|j| (j, p[j]))
+            .collect()
+    }
+
+    #[test]
+    fn copying_left_to_right_mirrors_the_arm_in_the_characters_own_plane() {
+        let s = test_humanoid();
+        let pairs = pairs_of(&s);
+        let pose = raised_left_arm(&s);
+        let out = mirror_pose(&s, &pairs, &pose, PoseMirror::LeftToRight, None);
+        let before = positions(&s, &pose);
+        let after = positions(&s, &out);
+        let idx = |n: &str| s.joints().iter().position(|j| j.name == n).unwrap();
+        for (l, r) in [("LeftHand", "RightHand"), ("LeftForeArm", "RightForeArm")] {
+            let (pl, pr) = (after[idx(l)], after[idx(r)]);
+            // The root is turned; in its own frame the right hand is the left one reflected
+            // (relative to the shoulders' middle, which the spine tilt moves).
+            let mid = 0.5 * (after[idx("LeftArm")] + after[idx("RightArm")]);
+            let (a, b) = (pl - mid, pr - mid);
+            assert!(
+                Vec3::new(-a.x, a.y, a.z).distance(b) < 1e-4,
+                "{l}/{r}: {a} vs {b}"
+            );
+            assert!(before[idx(l)].distance(pl) < 1e-5, "the left side stays");
+        }
+        assert_eq!(out.rot_local[idx("Spine")], pose.rot_local[idx("Spine")]);
+        assert_eq!(out.root_pos, pose.root_pos);
+        // And back: right to left of that gives every joint the turn it had in `out`, which
+        // is the left arm it started with.
+        let back = mirror_pose(&s, &pairs, &out, PoseMirror::RightToLeft, None);
+        for j in 0..s.len() {
+            assert!(back.rot_local[j].angle_between(out.rot_local[j]) < 1e-4);
+            let on_the_right = pairs.iter().any(|&(_, r)| r == j);
+            if !on_the_right {
+                assert!(back.rot_local[j].angle_between(pose.rot_local[j]) < 1e-4);
+            }
+        }
+    }
+
+    #[test]
+    fn flipping_twice_is_the_pose_itself_and_once_swaps_the_sides() {
+        let s = test_humanoid();
+        let pairs = pairs_of(&s);
+        let pose = raised_left_arm(&s);
+        let once = mirror_pose(&s, &pairs, &pose, PoseMirror::Flip, None);
+        let twice = mirror_pose(&s, &pairs, &once, PoseMirror::Flip, None);
+        for j in 0..s.len() {
+            assert!(
+                twice.rot_local[j].angle_between(pose.rot_local[j]) < 1e-4,
+                "{}",
+                s.joint(j).name
+            );
+        }
+        let idx = |n: &str| s.joints().iter().position(|j| j.name == n).unwrap();
+        let (a, b) = (positions(&s, &pose), positions(&s, &once));
+        let m = |p: Vec3| Vec3::new(-p.x, p.y, p.z);
+        assert!(m(a[idx("LeftHand")]).distance(b[idx("RightHand")]) < 1e-4);
+        assert!(m(a[idx("Head")]).distance(b[idx("Head")]) < 1e-4);
+    }
+
+    #[test]
+    fn only_the_chosen_limb_changes() {
+        let s = test_humanoid();
+        let pairs = pairs_of(&s);
+        let mut pose = raised_left_arm(&s);
+        let idx = |n: &str| s.joints().iter().position(|j| j.name == n).unwrap();
+        pose.rot_local[idx("LeftUpLeg")] = Quat::from_rotation_x(-0.6);
+        let arm = [idx("LeftArm"), idx("LeftForeArm"), idx("LeftHand")];
+        let out = mirror_pose(&s, &pairs, &pose, PoseMirror::LeftToRight, Some(&arm));
+        assert_ne!(
+            out.rot_local[idx("RightArm")],
+            pose.rot_local[idx("RightArm")]
+        );
+        assert_eq!(
+            out.rot_local[idx("RightUpLeg")],
+            pose.rot_local[idx("RightUpLeg")]
+        );
+        // Bad input: a pose for another skeleton comes back unchanged.
+        let short = Pose {
+            root_pos: Vec3::ZERO,
+            rot_local: vec![Quat::IDENTITY; 2],
+        };
+        assert_eq!(
+            mirror_pose(&s, &pairs, &short, PoseMirror::Flip, None),
+            short
+        );
     }
 }

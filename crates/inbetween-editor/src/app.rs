@@ -17,7 +17,7 @@ use crate::recent::{RecentFiles, recent_store};
 use crate::recovery::{Autosave, RecoveryChoice, recovery_window};
 use crate::timeline::{self, TimelineState};
 use crate::viewport::{self, ViewportState};
-use crate::{adapt, inspector, menus, points, project, render};
+use crate::{adapt, inspector, menus, outliner, points, project, render};
 
 /// The clip formats File ▸ Export writes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -94,6 +94,7 @@ pub struct EditorApp {
     requested_revision: u64,
     pub viewport: ViewportState,
     timeline: TimelineState,
+    outliner: outliner::OutlinerState,
     dialogs: Box<dyn FileDialogs>,
     /// Whether the viewport renders with wgpu (false in tests without a renderer).
     gpu: bool,
@@ -175,6 +176,7 @@ impl EditorApp {
             requested_revision: 0,
             viewport: ViewportState::default(),
             timeline: TimelineState::default(),
+            outliner: outliner::OutlinerState::default(),
             dialogs,
             gpu,
             last_frame: None,
@@ -764,6 +766,12 @@ impl EditorApp {
                 timeline::controls_ui(ui, &self.doc, &mut commands);
                 ui.add_space(4.0);
                 timeline::track_ui(ui, &self.doc, &mut self.timeline, &mut commands);
+            });
+        egui::Panel::left("outliner")
+            .default_size(190.0)
+            .resizable(true)
+            .show(ui, |ui| {
+                outliner::outliner_ui(ui, &self.doc, &mut self.outliner, &mut commands);
             });
         egui::Panel::right("inspector")
             .default_size(260.0)

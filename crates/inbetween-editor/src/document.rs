@@ -16,6 +16,8 @@ use super::backend::{
 };
 use super::fill::FillResult;
 use inbetween_core::kinematics::global_to_local;
+pub use inbetween_core::mirror::PoseMirror;
+use inbetween_core::mirror::mirror_pose;
 use inbetween_io::character::Character;
 
 /// Each document's revisions start in a range of their own, so that a fill answered for an
@@ -357,6 +359,12 @@ pub enum EditCommand {
         joint: usize,
         rot_local: Quat,
         root_pos: Option<Vec3>,
+    },
+    /// Mirror the pose at the playhead (keying it): the selected joint and the bones below it
+    /// when `selected_only`, else the whole pose.
+    MirrorPose {
+        mode: PoseMirror,
+        selected_only: bool,
     },
     /// Copy the selected key's pose (or the pose on screen).
     CopyPose,
@@ -709,6 +717,32 @@ impl Document {
                     pose.root_pos = p;
                 }
                 self.set_key("Pose", frame, pose)?;
+            }
+            EditCommand::MirrorPose {
+                mode,
+                selected_only,
+            } => {
+                let Some(anatomy) = self.anatomy.clone() else {
+                    return Err(
+                        "mirroring needs a body with a left and a right side (see Inspect)".into(),
+                    );
+                };
+                let only = match (selected_only, self.view.selected_joint) {
+                    (false, _) => None,
+                    (true, Some(j)) if j < self.skeleton.len() => {
+                        Some(inbetween_core::anatomy::subtree(&self.skeleton, j))
+                    }
+                    (true, _) => return Err("select a joint to mirror".into()),
+                };
+                let frame = self.view.playhead;
+                let pose = self
+                    .keys
+                    .get(frame)
+                    .cloned()
+                    .unwrap_or_else(|| self.pose_at(frame));
+                let mirrored =
+                    mirror_pose(&self.skeleton, &anatomy.pairs, &pose, mode, only.as_deref());
+                self.set_key(mode.label(), frame, mirrored)?;
             }
             EditCommand::CopyPose => {
                 let frame = self.view.selected_key.unwrap_or(self.view.playhead);

@@ -122,6 +122,13 @@ impl Geometry {
     }
 }
 
+/// The radius in metres of rotate ring `ring` (0 X, 1 Y, 2 Z) of a gizmo at `centre` (for tests
+/// that drag a ring through the UI).
+#[must_use]
+pub fn ring_radius_m(camera: &OrbitCamera, rect: Rect, centre: Vec3, ring: usize) -> f32 {
+    Geometry::new(camera, rect, centre, AXES).ring_radius_m(ring.min(2))
+}
+
 /// A drag in progress: what it started from.
 #[derive(Clone, Debug)]
 pub struct GizmoDrag {

@@ -20,6 +20,7 @@ pub mod gizmo;
 pub mod import;
 pub mod inspector;
 pub mod menus;
+pub mod outliner;
 pub mod points;
 pub mod project;
 pub mod recent;

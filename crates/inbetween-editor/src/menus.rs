@@ -7,7 +7,7 @@ use eframe::egui::{self, Key, KeyboardShortcut, Modifiers};
 
 use crate::app::{AppCommand, ExportFormat};
 use crate::camera::ViewPreset;
-use crate::document::{CharacterDisplay, CompareWith, Document, EditCommand};
+use crate::document::{CharacterDisplay, CompareWith, Document, EditCommand, PoseMirror};
 use crate::viewport::Framing;
 
 /// The menu bar: edits go to `commands`, file and app actions to `app` (carried out by
@@ -140,6 +140,32 @@ fn edit_menu(ui: &mut egui::Ui, doc: &Document, commands: &mut Vec<EditCommand>)
         ui.close();
         commands.push(EditCommand::PastePose);
     }
+    ui.separator();
+    let body = doc.anatomy.is_some();
+    ui.add_enabled_ui(body, |ui| {
+        ui.menu_button("Mirror pose", |ui| {
+            let selected = doc.view.selected_joint.is_some();
+            for (selected_only, heading) in
+                [(false, "Whole pose"), (true, "Selected joint and below")]
+            {
+                ui.label(egui::RichText::new(heading).weak());
+                for mode in PoseMirror::ALL {
+                    if ui
+                        .add_enabled(!selected_only || selected, egui::Button::new(mode.label()))
+                        .clicked()
+                    {
+                        ui.close();
+                        commands.push(EditCommand::MirrorPose {
+                            mode,
+                            selected_only,
+                        });
+                    }
+                }
+            }
+        })
+        .response
+        .on_disabled_hover_text("Needs a body with a left and a right side");
+    });
 }
 
 fn view_menu(
