@@ -896,3 +896,65 @@ fn copy_and_paste_a_pose_through_the_edit_menu() {
         "the copied pose, keyed at {at}"
     );
 }
+
+#[test]
+fn drag_a_foot_by_its_ik_handle_over_the_ground() {
+    let mut h = harness();
+    h.state_mut()
+        .doc
+        .apply(inbetween_editor::EditCommand::SetPlayhead(5));
+    settle(&mut h);
+    let doc = &h.state().doc;
+    let anatomy = doc.anatomy.clone().expect("a body");
+    let (left, right) = (
+        anatomy.end_effectors.left_ankle,
+        anatomy.end_effectors.right_ankle,
+    );
+    let before = inbetween_editor::viewport::FramePose::of_document(doc);
+    assert!(before.pos[left].y < inbetween_editor::ik::ON_GROUND_M);
+    let rect = h.get_by_label("3D viewport").rect();
+    let camera = h.state().viewport.camera;
+    let start = camera.project(rect, before.pos[left]).expect("on screen");
+    let undo_keys = key_frames(&h);
+    h.drag_at(start);
+    h.run_steps(1);
+    // Toward the point under the hips: within the leg's reach.
+    let under_hips = glam::Vec3::new(
+        before.pos[anatomy.pelvis].x,
+        before.pos[left].y,
+        before.pos[anatomy.pelvis].z,
+    );
+    let toward = camera.project(rect, under_hips).expect("on screen") - start;
+    let to = start + toward.normalized() * 12.0;
+    for i in 1..=5 {
+        h.hover_at(start + (to - start) * (i as f32 / 5.0));
+        h.run_steps(1);
+    }
+    h.drop_at(to);
+    h.run_steps(2);
+    assert_eq!(
+        h.state().viewport.camera.yaw_rad,
+        camera.yaw_rad,
+        "the camera did not orbit"
+    );
+    let doc = &h.state().doc;
+    assert!(doc.keys.contains(5), "the drag keyed the playhead");
+    let key = doc.keys.get(5).expect("key");
+    let (after, _) = inbetween_editor::backend::fk_local_frame(&doc.skeleton, key);
+    // The foot is on its level, under the cursor.
+    let expected = camera
+        .pointer_on_plane(rect, to, before.pos[left], glam::Vec3::Y)
+        .expect("the ground under the cursor");
+    assert!(
+        after[left].distance(expected) < 2e-3,
+        "the foot is at {} not {expected}",
+        after[left]
+    );
+    assert!(
+        after[right].distance(before.pos[right]) < 1e-4,
+        "the other foot stays"
+    );
+    h.get_by_label("Undo").click();
+    h.run_steps(2);
+    assert_eq!(key_frames(&h), undo_keys, "one undo reverts the whole drag");
+}

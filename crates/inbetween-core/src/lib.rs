@@ -12,6 +12,7 @@ pub mod fixtures;
 pub mod ik;
 pub mod interp;
 pub mod kinematics;
+pub mod limb_ik;
 pub mod math;
 pub mod metrics;
 pub mod mirror;

@@ -360,6 +360,11 @@ pub enum EditCommand {
         rot_local: Quat,
         root_pos: Option<Vec3>,
     },
+    /// Key `pose` at the playhead (an IK drag: every joint at once).
+    SetPose {
+        label: &'static str,
+        pose: Pose,
+    },
     /// Mirror the pose at the playhead (keying it): the selected joint and the bones below it
     /// when `selected_only`, else the whole pose.
     MirrorPose {
@@ -717,6 +722,24 @@ impl Document {
                     pose.root_pos = p;
                 }
                 self.set_key("Pose", frame, pose)?;
+            }
+            EditCommand::SetPose { label, pose } => {
+                if pose.rot_local.len() != self.skeleton.len() {
+                    return Err(format!(
+                        "that pose has {} joints, the skeleton {}",
+                        pose.rot_local.len(),
+                        self.skeleton.len()
+                    ));
+                }
+                if !(pose.root_pos.is_finite()
+                    && pose
+                        .rot_local
+                        .iter()
+                        .all(|q| q.is_finite() && q.length() > 0.5))
+                {
+                    return Err("that pose is not a number".into());
+                }
+                self.set_key(label, self.view.playhead, pose)?;
             }
             EditCommand::MirrorPose {
                 mode,

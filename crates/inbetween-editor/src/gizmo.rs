@@ -349,6 +349,7 @@ pub fn gizmo_input(
     doc: &Document,
     pose: &FramePose,
     drag: &mut Option<GizmoDrag>,
+    may_start: bool,
     commands: &mut Vec<EditCommand>,
 ) -> Option<GizmoFrame> {
     let Some(joint) = doc.view.selected_joint.filter(|&j| j < pose.pos.len()) else {
@@ -360,7 +361,8 @@ pub fn gizmo_input(
     let is_root = joint == 0;
     let (geometry, parent_global) = geometry_of(camera, rect, doc, pose, joint, space);
 
-    if response.drag_started()
+    if may_start
+        && response.drag_started()
         && let Some(start) = ui.input(|i| i.pointer.press_origin())
         && let Some(handle) = hit(camera, rect, &geometry, is_root, start)
     {

@@ -17,6 +17,7 @@ use super::backend::{
 use super::camera::{OrbitCamera, ViewPreset, pick_nearest};
 use super::document::{CharacterDisplay, CompareWith, Document, EditCommand};
 use super::gizmo::{GizmoDrag, GizmoSpace, draw_gizmo, gizmo_input};
+use super::ik::{IkDrag, draw_ik, ik_input};
 use super::points::ScenePoint;
 use super::render::{MeshDraw, Shading, Vertex, ViewportCallback};
 
@@ -79,6 +80,8 @@ pub struct ViewportState {
     pub frame_requested: Option<Framing>,
     /// A gizmo drag in progress.
     pub gizmo: Option<GizmoDrag>,
+    /// An IK drag in progress.
+    pub ik: Option<IkDrag>,
     /// The rotate rings' frame: kept for every document of the session.
     pub gizmo_space: GizmoSpace,
     /// Keep the character in view: the camera moves with the root over the ground.
@@ -102,6 +105,7 @@ impl Default for ViewportState {
             camera: OrbitCamera::default(),
             frame_requested: Some(Framing::WholeClip),
             gizmo: None,
+            ik: None,
             gizmo_space: GizmoSpace::default(),
             follow: false,
             followed_root: None,
@@ -632,7 +636,7 @@ pub fn viewport_ui(
     let response = ui
         .allocate_rect(rect, Sense::click_and_drag())
         .on_hover_text_at_pointer(
-            "Drag: orbit · Shift/right drag: pan · scroll: zoom · click: select joint · drag a ring: turn it · drag an arrow: move the root",
+            "Drag: orbit · Shift/right drag: pan · scroll: zoom · click: select joint · drag a ring: turn it · drag a square: reach with that hand, foot or head · drag the hips: move the body, planted feet stay",
         );
     response.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Canvas, true, "3D viewport"));
     if let Some(framing) = state.frame_requested.take() {
@@ -648,7 +652,17 @@ pub fn viewport_ui(
         }
         None => (rect, None),
     };
-    // The gizmo of the selected joint takes drags that start on it.
+    // IK handles first, then the gizmo of the selected joint: each takes drags that start on it.
+    let ik = ik_input(
+        ui,
+        &response,
+        pane_a,
+        &state.camera,
+        doc,
+        pose,
+        &mut state.ik,
+        commands,
+    );
     let gizmo = gizmo_input(
         ui,
         &response,
@@ -658,9 +672,10 @@ pub fn viewport_ui(
         doc,
         pose,
         &mut state.gizmo,
+        !ik.owns_pointer,
         commands,
     );
-    let gizmo_owns = gizmo.is_some_and(|g| g.owns_pointer);
+    let gizmo_owns = ik.owns_pointer || gizmo.is_some_and(|g| g.owns_pointer);
 
     // Camera.
     let pan = ui.input(|i| i.modifiers.shift)
@@ -763,6 +778,7 @@ pub fn viewport_ui(
         );
     }
 
+    draw_ik(&ui.painter_at(pane_a), pane_a, &camera, doc, pose, &ik);
     if let Some(g) = gizmo {
         draw_gizmo(&ui.painter_at(pane_a), pane_a, &camera, g);
     }
