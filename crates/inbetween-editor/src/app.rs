@@ -95,6 +95,8 @@ pub struct EditorApp {
     pub viewport: ViewportState,
     timeline: TimelineState,
     outliner: outliner::OutlinerState,
+    /// The status line's text: what the part under the pointer does.
+    status_hint: &'static str,
     dialogs: Box<dyn FileDialogs>,
     /// Whether the viewport renders with wgpu (false in tests without a renderer).
     gpu: bool,
@@ -177,6 +179,7 @@ impl EditorApp {
             viewport: ViewportState::default(),
             timeline: TimelineState::default(),
             outliner: outliner::OutlinerState::default(),
+            status_hint: "",
             dialogs,
             gpu,
             last_frame: None,
@@ -756,6 +759,16 @@ impl EditorApp {
         if let Some(path) = &self.recovery {
             self.autosave.tick(path, &self.doc);
         }
+        // The status line, under everything: what the part under the pointer does (last
+        // frame's: the parts are drawn after it).
+        egui::Panel::bottom("status")
+            .exact_size(22.0)
+            .show(ui, |ui| {
+                ui.horizontal_centered(|ui| {
+                    ui.label(egui::RichText::new(self.status_hint).weak().size(12.0));
+                });
+            });
+        let mut hint = "";
         egui::Panel::bottom("timeline")
             .resizable(false)
             .frame(
@@ -763,9 +776,11 @@ impl EditorApp {
                     .inner_margin(egui::Margin::symmetric(10, 8)),
             )
             .show(ui, |ui| {
-                timeline::controls_ui(ui, &self.doc, &mut commands);
+                timeline::controls_ui(ui, &self.doc, &mut self.timeline, &mut commands);
                 ui.add_space(4.0);
-                timeline::track_ui(ui, &self.doc, &mut self.timeline, &mut commands);
+                if timeline::track_ui(ui, &self.doc, &mut self.timeline, &mut commands) {
+                    hint = timeline::TRACK_HINT;
+                }
             });
         egui::Panel::left("outliner")
             .default_size(190.0)
@@ -774,7 +789,7 @@ impl EditorApp {
                 outliner::outliner_ui(ui, &self.doc, &mut self.outliner, &mut commands);
             });
         egui::Panel::right("inspector")
-            .default_size(260.0)
+            .exact_size(300.0)
             .show(ui, |ui| {
                 inspector::inspector_ui(ui, &self.doc, &self.points, &mut commands);
             });
@@ -784,7 +799,7 @@ impl EditorApp {
             .frame(egui::Frame::NONE)
             .show(ui, |ui| {
                 inspector::message_ui(ui, &self.doc, &mut commands);
-                viewport::viewport_ui(
+                if viewport::viewport_ui(
                     ui,
                     &self.doc,
                     &mut self.viewport,
@@ -792,9 +807,15 @@ impl EditorApp {
                     &pose,
                     &cloud,
                     &mut commands,
-                );
+                ) {
+                    hint = viewport::VIEWPORT_HINT;
+                }
             });
 
+        if hint != self.status_hint {
+            self.status_hint = hint;
+            ctx.request_repaint();
+        }
         self.apply_all(commands);
         if self.doc.view.playing || self.pending_export.is_some() || self.export_job.is_some() {
             ctx.request_repaint();

@@ -203,6 +203,8 @@ pub struct View {
     pub looping: bool,
     /// Playback speed multiplier.
     pub speed: f32,
+    /// Play only these frames (in and out, inclusive); `None`: the whole clip.
+    pub play_range: Option<(usize, usize)>,
     pub selected_key: Option<usize>,
     pub selected_joint: Option<usize>,
     pub point_cloud: PointCloudSettings,
@@ -233,6 +235,7 @@ impl Default for View {
             playing: false,
             looping: true,
             speed: 1.0,
+            play_range: None,
             selected_key: None,
             selected_joint: None,
             point_cloud: PointCloudSettings::default(),
@@ -334,6 +337,8 @@ pub enum EditCommand {
     Step(i64),
     SetPlaying(bool),
     SetLooping(bool),
+    /// Play between these frames (in, out), or the whole clip.
+    SetPlayRange(Option<(usize, usize)>),
     SetSpeed(f32),
     /// Advance playback by wall-clock time.
     Tick {
@@ -679,11 +684,26 @@ impl Document {
                 self.view.play_pos_frames = frame as f64;
             }
             EditCommand::SetPlaying(playing) => {
-                if playing && !self.view.looping && self.view.playhead + 1 >= self.frames() {
-                    self.view.playhead = 0;
-                    self.view.play_pos_frames = 0.0;
+                let (first, last) = self.play_range();
+                let outside = self.view.playhead < first || self.view.playhead > last;
+                if playing && (outside || (!self.view.looping && self.view.playhead >= last)) {
+                    self.view.playhead = first;
+                    self.view.play_pos_frames = first as f64;
                 }
                 self.view.playing = playing;
+            }
+            EditCommand::SetPlayRange(range) => {
+                let last = self.frames().saturating_sub(1);
+                self.view.play_range = match range {
+                    None => None,
+                    Some((a, b)) if a.max(b) > last => {
+                        return Err(format!(
+                            "a play range of frames {a}–{b} does not fit a clip of {} frames",
+                            self.frames()
+                        ));
+                    }
+                    Some((a, b)) => Some((a.min(b), a.max(b))),
+                };
             }
             EditCommand::SetLooping(looping) => self.view.looping = looping,
             EditCommand::SetShowGroundTruth(show) => self.view.show_ground_truth = show,
@@ -811,19 +831,33 @@ impl Document {
         if !self.view.playing || !dt_secs.is_finite() || dt_secs <= 0.0 {
             return;
         }
-        let frames = self.frames() as f64;
+        let (first, last) = self.play_range();
+        let (start, end) = (first as f64, last as f64 + 1.0);
         let mut pos = self.view.play_pos_frames + f64::from(dt_secs * self.fps * self.view.speed);
-        if pos >= frames - 1.0 {
+        if pos < start {
+            pos = start;
+        }
+        if pos >= end - 1.0 {
             if self.view.looping {
-                pos %= frames;
+                pos = start + (pos - start) % (end - start);
             } else {
-                pos = frames - 1.0;
+                pos = end - 1.0;
                 self.view.playing = false;
             }
         }
         self.view.play_pos_frames = pos;
         let frame = pos.floor().max(0.0) as usize;
-        self.view.playhead = frame.min(self.frames() - 1);
+        self.view.playhead = frame.clamp(first, last);
+    }
+
+    /// The frames playback runs over (inclusive): the play range, or the whole clip.
+    #[must_use]
+    pub fn play_range(&self) -> (usize, usize) {
+        let last = self.frames().saturating_sub(1);
+        match self.view.play_range {
+            Some((a, b)) if b <= last && a <= b => (a, b),
+            _ => (0, last),
+        }
     }
 
     fn accept_fill(&mut self, result: FillResult) {

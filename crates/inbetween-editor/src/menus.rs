@@ -360,6 +360,15 @@ pub fn shortcuts(
         if key(Key::K) {
             commands.push(EditCommand::AddKeyAtPlayhead);
         }
+        // I and O: the play range's in and out at the playhead.
+        let (a, b) = doc.play_range();
+        let at = doc.view.playhead;
+        if key(Key::I) {
+            commands.push(EditCommand::SetPlayRange(Some((at, b.max(at)))));
+        }
+        if key(Key::O) {
+            commands.push(EditCommand::SetPlayRange(Some((a.min(at), at))));
+        }
         if key(Key::F) {
             app.push(AppCommand::Frame(Framing::Selection));
         }

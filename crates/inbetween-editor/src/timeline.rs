@@ -32,24 +32,97 @@ const FILLED_COLOR: Color32 = Color32::from_rgb(64, 150, 170);
 const STALE_COLOR: Color32 = Color32::from_rgb(90, 94, 104);
 const PLAYHEAD_COLOR: Color32 = Color32::from_rgb(240, 80, 80);
 
-/// The timeline's own state: the key being dragged.
+/// The timeline's own state: the key being dragged, the zoom, the last click (for a
+/// double-click that does not depend on the drawing rate), frames or timecode.
 #[derive(Clone, Debug, Default)]
 pub struct TimelineState {
     /// The frame the dragged key is at now.
     dragging_key: Option<usize>,
+    /// The first frame at the left edge and the frames in view; `None`: the whole clip.
+    zoom: Option<(f32, f32)>,
+    /// Where and when the last click on the track was.
+    last_click: Option<(usize, std::time::Instant)>,
+    /// Label the ruler in seconds and frames (`s:ff`) instead of frame numbers.
+    pub timecode: bool,
 }
 
-/// Maps frames to x and back inside the track.
+/// Two clicks on the same frame within this time are a double-click, however slowly the
+/// window is drawn (egui's own test uses the frame times).
+const DOUBLE_CLICK_SECS: f32 = 0.5;
+
+impl TimelineState {
+    /// The frames in view: the first (fractional) and how many.
+    fn visible(&self, frames: usize) -> (f32, f32) {
+        let total = frames as f32;
+        match self.zoom {
+            Some((first, count)) => {
+                let count = count.clamp(MIN_VISIBLE_FRAMES.min(total), total);
+                (first.clamp(0.0, total - count), count)
+            }
+            None => (0.0, total),
+        }
+    }
+
+    /// Zooms by `factor` (more than 1: closer) keeping frame `at` under the pointer.
+    fn zoom_about(&mut self, frames: usize, factor: f32, at: f32) {
+        let (first, count) = self.visible(frames);
+        let total = frames as f32;
+        let new_count = (count / factor).clamp(MIN_VISIBLE_FRAMES.min(total), total);
+        let share = ((at - first) / count).clamp(0.0, 1.0);
+        let new_first = at - share * new_count;
+        self.zoom = (new_count < total).then_some((new_first, new_count));
+    }
+
+    /// Scrolls by `frames_by` frames.
+    fn pan(&mut self, frames: usize, frames_by: f32) {
+        if let Some((first, count)) = self.zoom {
+            let total = frames as f32;
+            self.zoom = Some(((first + frames_by).clamp(0.0, total - count), count));
+        }
+    }
+
+    /// Whether a click on `frame` now completes a double-click.
+    fn is_double_click(&mut self, frame: usize) -> bool {
+        let now = std::time::Instant::now();
+        let double = self.last_click.is_some_and(|(f, at)| {
+            f.abs_diff(frame) <= 1 && now.duration_since(at).as_secs_f32() <= DOUBLE_CLICK_SECS
+        });
+        self.last_click = if double { None } else { Some((frame, now)) };
+        double
+    }
+}
+
+/// The closest the timeline zooms: this many frames across.
+const MIN_VISIBLE_FRAMES: f32 = 8.0;
+
+/// Maps frames to x and back inside the track, for the frames in view.
 #[derive(Clone, Copy)]
 struct FrameAxis {
     left: f32,
     width: f32,
     frames: usize,
+    /// The frame at the left edge (fractional) and the frames across.
+    first: f32,
+    count: f32,
 }
 
 impl FrameAxis {
+    fn whole(left: f32, width: f32, frames: usize) -> Self {
+        Self {
+            left,
+            width,
+            frames,
+            first: 0.0,
+            count: frames as f32,
+        }
+    }
+
     fn x(self, frame: usize) -> f32 {
-        self.left + (frame as f32 + 0.5) * self.width / self.frames as f32
+        self.left + (frame as f32 + 0.5 - self.first) * self.width / self.count
+    }
+
+    fn frame_f(self, x: f32) -> f32 {
+        self.first + (x - self.left) / self.width * self.count
     }
 
     #[allow(
@@ -58,17 +131,43 @@ impl FrameAxis {
         clippy::cast_sign_loss
     )]
     fn frame_at(self, x: f32) -> usize {
-        let f = ((x - self.left) / self.width * self.frames as f32).floor();
+        let f = self.frame_f(x).floor();
         (f.max(0.0) as usize).min(self.frames - 1)
     }
 
     fn frame_width(self) -> f32 {
-        self.width / self.frames as f32
+        self.width / self.count
+    }
+
+    /// The frames at least partly in view.
+    fn visible_frames(self) -> std::ops::Range<usize> {
+        let first = self.first.floor().max(0.0) as usize;
+        let end = ((self.first + self.count).ceil() as usize).min(self.frames);
+        first..end
+    }
+
+    fn in_view(self, frame: usize) -> bool {
+        self.visible_frames().contains(&frame)
+    }
+}
+
+/// A ruler label: the frame number, or `s:ff` at the clip's rate.
+fn frame_label(frame: usize, fps: f32, timecode: bool) -> String {
+    if timecode {
+        let per_sec = fps.round().max(1.0) as usize;
+        format!("{}:{:02}", frame / per_sec, frame % per_sec)
+    } else {
+        frame.to_string()
     }
 }
 
 /// Transport, settings and status above the track.
-pub fn controls_ui(ui: &mut egui::Ui, doc: &Document, commands: &mut Vec<EditCommand>) {
+pub fn controls_ui(
+    ui: &mut egui::Ui,
+    doc: &Document,
+    state: &mut TimelineState,
+    commands: &mut Vec<EditCommand>,
+) {
     ui.horizontal(|ui| {
         if ui
             .button("|<")
@@ -125,6 +224,18 @@ pub fn controls_ui(ui: &mut egui::Ui, doc: &Document, commands: &mut Vec<EditCom
             .changed()
         {
             commands.push(EditCommand::SetPlayhead(frame));
+        }
+        ui.toggle_value(&mut state.timecode, "s:ff")
+            .on_hover_text("Label the ruler in seconds:frames instead of frame numbers");
+        if doc.view.play_range.is_some() {
+            let (a, b) = doc.play_range();
+            if ui
+                .button(format!("Range {a}–{b} ✕"))
+                .on_hover_text("Play the whole clip again (I / O set the range)")
+                .clicked()
+            {
+                commands.push(EditCommand::SetPlayRange(None));
+            }
         }
         let label = ui.label("Length");
         let mut frames = doc.frames();
@@ -227,13 +338,17 @@ fn fill_status_ui(ui: &mut egui::Ui, doc: &Document) {
     }
 }
 
-/// The track: ruler, key/in-between strip, diamonds and the playhead.
+/// What the track does, for the status line.
+pub const TRACK_HINT: &str = "Click or drag: move the playhead · drag a key: move it · double-click: add or remove a key · Ctrl+wheel: zoom · wheel: scroll · I / O: play range in / out";
+
+/// The track: ruler (with the play range), key/in-between strip, error strip, diamonds and the
+/// playhead. Returns whether the pointer is over it (for the status line's hint).
 pub fn track_ui(
     ui: &mut egui::Ui,
     doc: &Document,
     state: &mut TimelineState,
     commands: &mut Vec<EditCommand>,
-) {
+) -> bool {
     let errors = doc
         .fill
         .frame_errors_m
@@ -246,14 +361,35 @@ pub fn track_ui(
         Sense::click_and_drag(),
     );
     response.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Slider, true, "Timeline"));
-    let response = response.on_hover_text(
-        "Click or drag: move the playhead · drag a key: move it · double-click: add or remove a key",
-    );
     let frames = doc.frames();
+    let left = rect.left() + PAD_X;
+    let width = (rect.width() - 2.0 * PAD_X).max(10.0);
+
+    // Zoom (Ctrl+wheel, pinch) about the pointer, scroll with the wheel.
+    if let Some(pointer) = response.hover_pos() {
+        let (zoom, scroll) = ui.input(|i| (i.zoom_delta(), i.smooth_scroll_delta));
+        let (first, count) = state.visible(frames);
+        let axis = FrameAxis {
+            first,
+            count,
+            ..FrameAxis::whole(left, width, frames)
+        };
+        if (zoom - 1.0).abs() > 1e-4 {
+            state.zoom_about(frames, zoom, axis.frame_f(pointer.x));
+        } else if scroll != Vec2::ZERO {
+            let by = if scroll.x.abs() > scroll.y.abs() {
+                scroll.x
+            } else {
+                scroll.y
+            };
+            state.pan(frames, -by / axis.frame_width());
+        }
+    }
+    let (first, count) = state.visible(frames);
     let axis = FrameAxis {
-        left: rect.left() + PAD_X,
-        width: (rect.width() - 2.0 * PAD_X).max(10.0),
-        frames,
+        first,
+        count,
+        ..FrameAxis::whole(left, width, frames)
     };
     let ruler = Rect::from_min_size(rect.min, Vec2::new(rect.width(), RULER_H));
     let strip = Rect::from_min_size(
@@ -313,20 +449,18 @@ pub fn track_ui(
     if response.drag_stopped() && state.dragging_key.take().is_some() {
         commands.push(EditCommand::EndGroup);
     }
-    if response.double_clicked()
-        && let Some(pos) = response.interact_pointer_pos()
-    {
-        // Double-click: toggle a key there (from the imported motion when there is one).
-        let frame = key_at(pos).unwrap_or_else(|| axis.frame_at(pos.x));
-        commands.push(EditCommand::ToggleKey { frame });
-    } else if response.clicked()
+    if response.clicked()
         && let Some(pos) = response.interact_pointer_pos()
     {
         let key = key_at(pos);
-        commands.push(EditCommand::SelectKey(key));
-        commands.push(EditCommand::SetPlayhead(
-            key.unwrap_or_else(|| axis.frame_at(pos.x)),
-        ));
+        let frame = key.unwrap_or_else(|| axis.frame_at(pos.x));
+        if state.is_double_click(frame) {
+            // Double-click: toggle a key there (from the imported motion when there is one).
+            commands.push(EditCommand::ToggleKey { frame });
+        } else {
+            commands.push(EditCommand::SelectKey(key));
+            commands.push(EditCommand::SetPlayhead(frame));
+        }
     }
 
     // Drawing.
@@ -334,9 +468,10 @@ pub fn track_ui(
     let visuals = ui.visuals();
     painter.rect_filled(rect, 4.0, visuals.extreme_bg_color);
     painter.rect_filled(ruler, 0.0, visuals.faint_bg_color);
-    let label_every = nice_step(frames, axis.width / 48.0);
+    let visible = axis.visible_frames();
+    let label_every = nice_step(visible.len().max(1), axis.width / 48.0);
     let tick_every = (label_every / 5).max(1);
-    for f in (0..frames).step_by(tick_every) {
+    for f in visible.clone().filter(|f| f % tick_every == 0) {
         let x = axis.x(f);
         let major = f % label_every == 0;
         let h = if major { 8.0 } else { 4.0 };
@@ -351,7 +486,7 @@ pub fn track_ui(
             painter.text(
                 Pos2::new(x + 2.0, ruler.top() + 1.0),
                 egui::Align2::LEFT_TOP,
-                f.to_string(),
+                frame_label(f, doc.fps, state.timecode),
                 egui::FontId::monospace(10.0),
                 visuals.text_color(),
             );
@@ -364,7 +499,7 @@ pub fn track_ui(
         FILLED_COLOR
     };
     let fw = axis.frame_width();
-    for f in 0..frames {
+    for f in visible.clone() {
         let x0 = axis.x(f) - fw * 0.5;
         let cell = Rect::from_min_max(
             Pos2::new(x0 + if fw > 3.0 { 0.5 } else { 0.0 }, strip.top()),
@@ -377,21 +512,40 @@ pub fn track_ui(
         };
         painter.rect_filled(cell, 0.0, c);
     }
+    // The play range: frames outside it shaded, brackets at in and out.
+    if doc.view.play_range.is_some() {
+        let (a, b) = doc.play_range();
+        let shade = Color32::from_black_alpha(130);
+        let (xa, xb) = (axis.x(a) - fw * 0.5, axis.x(b) + fw * 0.5);
+        let band = ruler.top()..=strip.bottom();
+        painter.rect_filled(
+            Rect::from_x_y_ranges(rect.left()..=xa.max(rect.left()), band.clone()),
+            0.0,
+            shade,
+        );
+        painter.rect_filled(
+            Rect::from_x_y_ranges(xb.min(rect.right())..=rect.right(), band),
+            0.0,
+            shade,
+        );
+        let range_color = Color32::from_rgb(120, 200, 255);
+        for x in [xa, xb] {
+            painter.line_segment(
+                [Pos2::new(x, ruler.top()), Pos2::new(x, strip.bottom())],
+                Stroke::new(2.0, range_color),
+            );
+        }
+    }
     // Error against the ground truth, per frame: green (0) to red (ERROR_FULL_M and more).
     if let Some(errors) = errors {
-        for (f, &e) in errors.iter().enumerate() {
+        for f in visible.clone() {
             let x0 = axis.x(f) - fw * 0.5;
             let cell = Rect::from_min_max(
                 Pos2::new(x0, error_strip.top()),
                 Pos2::new(x0 + fw, error_strip.bottom()),
             );
-            painter.rect_filled(cell, 0.0, error_color(e));
+            painter.rect_filled(cell, 0.0, error_color(errors[f]));
         }
-        let strip_response = ui.interact(
-            error_strip,
-            ui.scope_id().with("error strip"),
-            Sense::hover(),
-        );
         let mean = errors.iter().sum::<f32>() / errors.len().max(1) as f32;
         let worst = errors.iter().copied().fold(0.0_f32, f32::max);
         let summary = format!(
@@ -399,19 +553,26 @@ pub fn track_ui(
             mean * 100.0,
             worst * 100.0
         );
-        strip_response.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Label, true, &summary));
-        strip_response.on_hover_ui_at_pointer(|ui| {
-            ui.label(&summary);
-            if let Some(pos) = ui.ctx().pointer_latest_pos() {
-                let f = axis.frame_at(pos.x);
-                if let Some(e) = errors.get(f) {
-                    ui.label(format!("frame {f}: {:.1} cm", e * 100.0));
-                }
-            }
-        });
+        // An AccessKit node for the summary; the readout itself hangs off the track, which is
+        // the widget the pointer hovers.
+        ui.interact(
+            error_strip,
+            ui.scope_id().with("error strip"),
+            Sense::hover(),
+        )
+        .widget_info(|| egui::WidgetInfo::labeled(egui::Role::Label, true, &summary));
+        if let Some(pos) = response.hover_pos()
+            && error_strip.expand2(Vec2::new(0.0, 1.0)).contains(pos)
+        {
+            let f = axis.frame_at(pos.x);
+            response.clone().on_hover_ui_at_pointer(|ui| {
+                ui.label(&summary);
+                ui.label(format!("frame {f}: {:.1} cm", errors[f] * 100.0));
+            });
+        }
     }
     // Key diamonds, each with an AccessKit node ("Key at frame N").
-    for (f, _) in doc.keys.iter() {
+    for (f, _) in doc.keys.iter().filter(|(f, _)| axis.in_view(*f)) {
         let centre = Pos2::new(axis.x(f), track.center().y);
         let selected = doc.view.selected_key == Some(f);
         let r = if selected { 8.5 } else { 7.0 };
@@ -439,18 +600,21 @@ pub fn track_ui(
         });
     }
     // Playhead.
-    let x = axis.x(doc.view.playhead);
-    painter.line_segment(
-        [Pos2::new(x, ruler.top()), Pos2::new(x, rect.bottom())],
-        Stroke::new(2.0, PLAYHEAD_COLOR),
-    );
-    painter.rect(
-        Rect::from_center_size(Pos2::new(x, ruler.top() + 5.0), Vec2::new(10.0, 10.0)),
-        2.0,
-        PLAYHEAD_COLOR,
-        Stroke::NONE,
-        StrokeKind::Inside,
-    );
+    if axis.in_view(doc.view.playhead) {
+        let x = axis.x(doc.view.playhead);
+        painter.line_segment(
+            [Pos2::new(x, ruler.top()), Pos2::new(x, rect.bottom())],
+            Stroke::new(2.0, PLAYHEAD_COLOR),
+        );
+        painter.rect(
+            Rect::from_center_size(Pos2::new(x, ruler.top() + 5.0), Vec2::new(10.0, 10.0)),
+            2.0,
+            PLAYHEAD_COLOR,
+            Stroke::NONE,
+            StrokeKind::Inside,
+        );
+    }
+    response.hovered()
 }
 
 /// A ruler label step (1, 2, 5, 10, …) with labels at least `min_px_per_label` apart.
@@ -474,16 +638,48 @@ mod tests {
 
     #[test]
     fn frame_axis_round_trips() {
-        let a = FrameAxis {
-            left: 10.0,
-            width: 720.0,
-            frames: 72,
-        };
+        let a = FrameAxis::whole(10.0, 720.0, 72);
         for f in [0, 1, 35, 71] {
             assert_eq!(a.frame_at(a.x(f)), f);
         }
         assert_eq!(a.frame_at(-100.0), 0);
         assert_eq!(a.frame_at(1e6), 71);
+        let zoomed = FrameAxis {
+            first: 20.0,
+            count: 10.0,
+            ..a
+        };
+        assert_eq!(zoomed.frame_at(zoomed.x(25)), 25);
+        assert_eq!(zoomed.visible_frames(), 20..30);
+    }
+
+    #[test]
+    fn zooming_keeps_the_frame_under_the_pointer_and_stays_in_the_clip() {
+        let mut state = TimelineState::default();
+        assert_eq!(state.visible(100), (0.0, 100.0));
+        state.zoom_about(100, 4.0, 80.0);
+        let (first, count) = state.visible(100);
+        assert!((count - 25.0).abs() < 1e-4);
+        assert!((first + 0.8 * count - 80.0).abs() < 1e-3, "{first}");
+        state.pan(100, 1000.0);
+        assert_eq!(state.visible(100), (75.0, 25.0));
+        state.zoom_about(100, 0.01, 50.0);
+        assert_eq!(state.zoom, None, "zoomed all the way out: the whole clip");
+    }
+
+    #[test]
+    fn two_clicks_on_a_frame_soon_after_each_other_are_a_double_click() {
+        let mut state = TimelineState::default();
+        assert!(!state.is_double_click(10));
+        assert!(state.is_double_click(10));
+        assert!(!state.is_double_click(10), "a third click starts again");
+        assert!(!state.is_double_click(30));
+        assert!(
+            !state.is_double_click(10),
+            "another frame is not a double-click"
+        );
+        assert_eq!(frame_label(75, 30.0, true), "2:15");
+        assert_eq!(frame_label(75, 30.0, false), "75");
     }
 
     #[test]

@@ -622,7 +622,10 @@ fn compare_pose(doc: &Document, with: CompareWith) -> Result<FramePose, &'static
     })
 }
 
-/// Draws the viewport into the remaining space of `ui`.
+/// What the viewport does, for the status line (out of the picture).
+pub const VIEWPORT_HINT: &str = "Drag: orbit · Shift/right drag: pan · wheel: zoom to the cursor · click: select · drag a ring: turn (Ctrl: snap) · drag a square: reach with a hand, foot or the head · drag the hips: move the body, planted feet stay · F: frame";
+
+/// Draws the viewport into the remaining space of `ui`; returns whether the pointer is over it.
 pub fn viewport_ui(
     ui: &mut egui::Ui,
     doc: &Document,
@@ -631,13 +634,9 @@ pub fn viewport_ui(
     pose: &FramePose,
     points: &[ScenePoint],
     commands: &mut Vec<EditCommand>,
-) {
+) -> bool {
     let rect = ui.available_rect_before_wrap();
-    let response = ui
-        .allocate_rect(rect, Sense::click_and_drag())
-        .on_hover_text_at_pointer(
-            "Drag: orbit · Shift/right drag: pan · scroll: zoom · click: select joint · drag a ring: turn it · drag a square: reach with that hand, foot or head · drag the hips: move the body, planted feet stay",
-        );
+    let response = ui.allocate_rect(rect, Sense::click_and_drag());
     response.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Canvas, true, "3D viewport"));
     if let Some(framing) = state.frame_requested.take() {
         state.frame(doc, pose, framing);
@@ -746,7 +745,7 @@ pub fn viewport_ui(
     if let Some((pane, with)) = pane_b {
         let label = |painter: &egui::Painter, pane: Rect, text: &str| {
             painter.text(
-                pane.left_top() + Vec2::new(10.0, 8.0),
+                pane.left_top() + Vec2::new(10.0, 38.0),
                 egui::Align2::LEFT_TOP,
                 text,
                 egui::FontId::proportional(14.0),
@@ -811,6 +810,7 @@ pub fn viewport_ui(
         egui::FontId::monospace(13.0),
         Color32::from_gray(170),
     );
+    response.hovered()
 }
 
 /// Without wgpu (tests that do not render): lines with egui's painter.
