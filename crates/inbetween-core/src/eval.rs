@@ -12,8 +12,11 @@ use thiserror::Error;
 use super::clip::ClipError;
 use super::interp::{InterpError, Interpolator, KeyError, Keyframes, key_frames_every};
 use super::kinematics::fk_clip;
+use super::anatomy::Anatomy;
+use super::contacts::{ContactThresholds, GROUND_Y, contact_mask, foot_joints, lowest_foot_y};
 use super::metrics::{
-    Metrics, NPSS_FEATURES_PER_JOINT, Npss, keyframe_centre, l2p, l2q, npss_features,
+    FootSkate, Metrics, NPSS_FEATURES_PER_JOINT, Npss, foot_skate, keyframe_centre, l2p, l2q,
+    npss_features,
 };
 use super::{Clip, Skeleton};
 
@@ -226,18 +229,33 @@ pub struct EvalRow {
     pub l2p: f64,
     pub l2q: f64,
     pub npss: f64,
+    /// Mean horizontal speed of the feet (ankles) over the frames where the ground truth's foot
+    /// is in contact, cm per frame at 30 fps (0 in reports written before it was measured).
+    #[serde(default)]
+    pub foot_skate_cm: f64,
+    /// Share of frames (0 to 1) with a foot below the ground.
+    #[serde(default)]
+    pub below_ground: f64,
 }
 
-/// One of the three metrics, for tables and plots.
+/// One of the metrics, for tables and plots.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Metric {
     L2p,
     L2q,
     Npss,
+    FootSkate,
+    BelowGround,
 }
 
 impl Metric {
-    pub const ALL: [Self; 3] = [Self::L2p, Self::L2q, Self::Npss];
+    pub const ALL: [Self; 5] = [
+        Self::L2p,
+        Self::L2q,
+        Self::Npss,
+        Self::FootSkate,
+        Self::BelowGround,
+    ];
 
     /// Column heading, with the unit where there is one.
     #[must_use]
@@ -246,6 +264,8 @@ impl Metric {
             Self::L2p => "L2P (m)",
             Self::L2q => "L2Q",
             Self::Npss => "NPSS",
+            Self::FootSkate => "foot skate (cm/frame)",
+            Self::BelowGround => "below ground (share)",
         }
     }
 }
@@ -257,6 +277,8 @@ impl EvalRow {
             Metric::L2p => self.l2p,
             Metric::L2q => self.l2q,
             Metric::Npss => self.npss,
+            Metric::FootSkate => self.foot_skate_cm,
+            Metric::BelowGround => self.below_ground,
         }
     }
 }
@@ -352,11 +374,31 @@ pub fn evaluate_with_progress(
     let len = config.window_len;
     let npss = Npss::new(len);
     let mut sums = vec![Metrics::default(); methods.len() * gaps.len()];
+    let mut skates = vec![FootSkate::default(); methods.len() * gaps.len()];
+    // Feet for foot skate; a skeleton the anatomy cannot read is scored without it.
+    let anatomies: Vec<Option<Anatomy>> = clips
+        .iter()
+        .map(|c| Anatomy::analyse(&c.skeleton).ok())
+        .collect();
+    for (c, a) in clips.iter().zip(&anatomies) {
+        if a.is_none() {
+            notes.push(format!("{}: no feet found, no foot skate measured", c.name));
+        }
+    }
+    let thresholds = ContactThresholds::default();
     for (done, w) in windows.iter().enumerate() {
         let c = &clips[w.clip];
         let gt_clip = ground_truth_window(c, w.start_frame, len)?;
         let gt = fk_clip(&c.skeleton, &gt_clip);
         let dims = gt.num_joints * NPSS_FEATURES_PER_JOINT;
+        let feet = anatomies[w.clip].as_ref().map(|a| {
+            let joints = foot_joints(a);
+            let contact: Vec<Vec<bool>> = joints
+                .iter()
+                .map(|&j| contact_mask(&gt, config.fps, j, &thresholds))
+                .collect();
+            (a, joints, contact)
+        });
         for (g, &gap) in gaps.iter().enumerate() {
             let key_error = |source| EvalError::Keys {
                 name: c.name.clone(),
@@ -384,6 +426,12 @@ pub fn evaluate_with_progress(
                 sum.l2p += l2p(&pred, &gt, &scored);
                 sum.l2q += l2q(&pred, &gt, &scored);
                 sum.npss += npss.score(&reference, &npss_features(&pred, centre));
+                if let Some((anatomy, joints, contact)) = &feet {
+                    let lowest = lowest_foot_y(&pred, anatomy);
+                    skates[m * gaps.len() + g].add(&foot_skate(
+                        &pred, config.fps, joints, contact, &lowest, GROUND_Y,
+                    ));
+                }
             }
         }
         progress(done + 1, windows.len());
@@ -394,12 +442,15 @@ pub fn evaluate_with_progress(
     for (m, method) in methods.iter().enumerate() {
         for (g, &gap) in gaps.iter().enumerate() {
             let s = sums[m * gaps.len() + g];
+            let skate = skates[m * gaps.len() + g];
             rows.push(EvalRow {
                 method: method.name().to_string(),
                 gap,
                 l2p: s.l2p / count,
                 l2q: s.l2q / count,
                 npss: s.npss / count,
+                foot_skate_cm: skate.cm_per_frame(),
+                below_ground: skate.below_ground_share(),
             });
         }
     }
@@ -772,6 +823,63 @@ mod tests {
                 "unaligned block:\n{block}"
             );
         }
+    }
+
+    #[test]
+    fn foot_skate_is_scored_and_older_reports_still_load() {
+        // A body standing on planted feet, then walking off without moving its legs (the feet
+        // skate 2 cm per frame in the ground truth too): LERP keyed every 5 frames reproduces the
+        // linear root exactly, so its skate is the ground truth's own.
+        let s = test_humanoid();
+        let n = s.len();
+        let mut root = Vec::new();
+        for t in 0..128 {
+            let z = if t < 64 { 0.0 } else { 0.02 * (t - 63) as f32 };
+            root.push(Vec3::new(0.0, 0.93, z));
+        }
+        let rot = (0..128).flat_map(|_| s.rest_rot_local().to_vec()).collect();
+        let clip = Clip::new(n, 30.0, root, rot).unwrap();
+        let clips = vec![eval_clip("walk", clip)];
+        let config = EvalConfig {
+            num_windows: 1,
+            gaps: vec![1],
+            ..EvalConfig::default()
+        };
+        /// LERP with the whole body pushed 1 cm further along x every frame, and 1 m down.
+        struct Slide;
+        impl Interpolator for Slide {
+            fn name(&self) -> &str {
+                "slide"
+            }
+            fn fill(
+                &self,
+                skeleton: &Skeleton,
+                keys: &Keyframes,
+                frames: usize,
+                fps: f32,
+            ) -> Result<Clip, InterpError> {
+                let c = Lerp.fill(skeleton, keys, frames, fps)?;
+                let root = (0..frames)
+                    .map(|t| c.root_positions()[t] + Vec3::new(0.01 * t as f32, -1.0, 0.0))
+                    .collect();
+                Ok(Clip::new(c.num_joints(), fps, root, c.rotations().to_vec())?)
+            }
+        }
+        let report = evaluate(&clips, &[&Lerp, &Slide], &config).unwrap();
+        let row = report.row("lerp", 1).unwrap();
+        // The ground truth is in contact (ankle at 0.06 m, toe tip at 0.02 m, slow) only while standing: no skate.
+        assert!(row.foot_skate_cm.abs() < 1e-6, "{row:?}");
+        assert_eq!(row.below_ground, 0.0);
+        let slide = report.row("slide", 1).unwrap();
+        assert!((slide.foot_skate_cm - 1.0).abs() < 1e-3, "{slide:?}");
+        assert_eq!(slide.below_ground, 1.0);
+        let table = report.table();
+        assert!(table.contains("foot skate (cm/frame)"), "{table}");
+        assert!(table.contains("below ground (share)"), "{table}");
+        // A report written before foot skate was measured.
+        let old = r#"{"method":"cubic","gap":15,"l2p":0.3,"l2q":0.5,"npss":0.3}"#;
+        let row: EvalRow = serde_json::from_str(old).unwrap();
+        assert_eq!((row.foot_skate_cm, row.below_ground), (0.0, 0.0));
     }
 
     #[test]

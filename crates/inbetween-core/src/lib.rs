@@ -7,11 +7,13 @@
 
 pub mod anatomy;
 pub mod clip;
+pub mod contacts;
 pub mod eval;
 pub mod fixtures;
 pub mod ik;
 pub mod interp;
 pub mod kinematics;
+pub mod limb_ik;
 pub mod math;
 pub mod metrics;
 pub mod mirror;

@@ -93,6 +93,87 @@ fn mean_over(frames: &[usize], per_frame: impl Fn(usize) -> f64) -> f64 {
     frames.iter().map(|&t| per_frame(t)).sum::<f64>() / count
 }
 
+/// Foot skate sums of one window ([`foot_skate`]): add them over windows, then
+/// [`FootSkate::cm_per_frame`] and [`FootSkate::below_ground_share`] give the means.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FootSkate {
+    /// Sum of horizontal foot displacements over contact frame pairs, in cm per frame at 30 fps.
+    pub slide_cm: f64,
+    /// Contact frame pairs (foot × frame) summed over.
+    pub contact_pairs: usize,
+    /// Frames with a foot below the ground.
+    pub below_frames: usize,
+    /// Frames looked at.
+    pub frames: usize,
+}
+
+impl FootSkate {
+    /// Mean horizontal foot speed over the ground truth's contacts, cm per frame at 30 fps (0 when
+    /// there was no contact).
+    #[must_use]
+    pub fn cm_per_frame(&self) -> f64 {
+        if self.contact_pairs == 0 {
+            0.0
+        } else {
+            self.slide_cm / self.contact_pairs as f64
+        }
+    }
+
+    /// Share of frames with a foot below the ground (0 to 1).
+    #[must_use]
+    pub fn below_ground_share(&self) -> f64 {
+        if self.frames == 0 {
+            0.0
+        } else {
+            self.below_frames as f64 / self.frames as f64
+        }
+    }
+
+    /// Both sums added.
+    pub fn add(&mut self, other: &Self) {
+        self.slide_cm += other.slide_cm;
+        self.contact_pairs += other.contact_pairs;
+        self.below_frames += other.below_frames;
+        self.frames += other.frames;
+    }
+}
+
+/// Foot skate of `pred` at `fps`: for each foot joint `feet[i]` and each pair of consecutive
+/// frames `(t, t + 1)` where the ground truth has that foot in contact at both (`gt_contact[i]`,
+/// one flag per frame), the horizontal (x, z) distance the predicted foot moves, in cm per frame
+/// at 30 fps (`distance · 100 · fps / 30`); and per frame whether any of `ground_points` (per
+/// frame, the lowest points of the feet) lies below `ground_y`.
+#[must_use]
+pub fn foot_skate(
+    pred: &GlobalMotion,
+    fps: f32,
+    feet: &[usize],
+    gt_contact: &[Vec<bool>],
+    lowest_foot_y: &[f32],
+    ground_y: f32,
+) -> FootSkate {
+    let frames = pred.frames();
+    let scale = 100.0 * f64::from(fps) / 30.0;
+    let mut out = FootSkate {
+        frames: lowest_foot_y.len().min(frames),
+        ..FootSkate::default()
+    };
+    for (&foot, contact) in feet.iter().zip(gt_contact) {
+        for t in 0..frames.saturating_sub(1).min(contact.len().saturating_sub(1)) {
+            if contact[t] && contact[t + 1] {
+                let d = (pred.frame_pos(t + 1)[foot] - pred.frame_pos(t)[foot]).as_dvec3();
+                out.slide_cm += (d.x * d.x + d.z * d.z).sqrt() * scale;
+                out.contact_pairs += 1;
+            }
+        }
+    }
+    out.below_frames = lowest_foot_y[..out.frames]
+        .iter()
+        .filter(|&&y| y < ground_y)
+        .count();
+    out
+}
+
 /// Values per feature and frame of [`npss_features`]: 3 position + 4 quaternion values per joint.
 pub const NPSS_FEATURES_PER_JOINT: usize = 7;
 
@@ -256,6 +337,44 @@ mod tests {
 
     fn close(a: f64, b: f64) -> bool {
         (a - b).abs() < 1e-9
+    }
+
+    #[test]
+    fn foot_skate_of_a_known_slide() {
+        // Two feet (joints 0 and 1) over 20 frames. Foot 0 slides 3 cm/frame along x and 4 cm/frame
+        // along z (5 cm/frame horizontally) and bobs 1 cm/frame vertically (not counted) during
+        // frames 5..=14, where the ground truth has it planted; foot 1 moves 10 cm/frame but the
+        // ground truth never has it in contact.
+        let frames = 20;
+        let mut pos = Vec::new();
+        for t in 0..frames {
+            let s = t.clamp(5, 14) as f32 - 5.0;
+            pos.push(Vec3::new(0.03 * s, 0.05 + 0.01 * (t % 2) as f32, 0.04 * s));
+            pos.push(Vec3::new(0.1 * t as f32, 0.3, 0.0));
+        }
+        let pred = motion(pos, vec![Quat::IDENTITY; 2 * frames], 2);
+        let contact0: Vec<bool> = (0..frames).map(|t| (5..=14).contains(&t)).collect();
+        let contact1 = vec![false; frames];
+        let mut lowest = vec![0.02f32; frames];
+        lowest[3] = -0.01;
+        lowest[7] = -0.2;
+        let s = foot_skate(&pred, 30.0, &[0, 1], &[contact0.clone(), contact1.clone()], &lowest, 0.0);
+        assert_eq!(s.contact_pairs, 9);
+        assert!((s.cm_per_frame() - 5.0).abs() < 1e-4, "{}", s.cm_per_frame());
+        assert_eq!(s.below_frames, 2);
+        assert!((s.below_ground_share() - 0.1).abs() < 1e-12);
+        // At 60 fps the same per-frame slide is twice as fast: 10 cm per frame at 30 fps.
+        let s60 = foot_skate(&pred, 60.0, &[0, 1], &[contact0, contact1], &lowest, 0.0);
+        assert!((s60.cm_per_frame() - 10.0).abs() < 1e-4);
+        // Pooling two windows, one without contacts, keeps the mean over contact frames.
+        let mut pooled = s;
+        pooled.add(&FootSkate {
+            frames: 20,
+            ..FootSkate::default()
+        });
+        assert!((pooled.cm_per_frame() - 5.0).abs() < 1e-4);
+        assert!((pooled.below_ground_share() - 0.05).abs() < 1e-12);
+        assert_eq!(FootSkate::default().cm_per_frame(), 0.0);
     }
 
     #[test]
