@@ -7,6 +7,7 @@
 
 pub mod anatomy;
 pub mod clip;
+pub mod contacts;
 pub mod eval;
 pub mod fixtures;
 pub mod ik;
