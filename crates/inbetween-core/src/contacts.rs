@@ -103,7 +103,9 @@ impl ContactRange {
 /// Why contacts could not be read or applied.
 #[derive(Debug, Error, PartialEq)]
 pub enum ContactError {
-    #[error("contact {what} threshold {value} {unit} is out of range: expected {min} to {max} {unit}")]
+    #[error(
+        "contact {what} threshold {value} {unit} is out of range: expected {min} to {max} {unit}"
+    )]
     BadThreshold {
         what: &'static str,
         value: f32,
@@ -117,7 +119,9 @@ pub enum ContactError {
     WrongSkeleton { file: String, skeleton: String },
     #[error("no joint called `{name}` in this skeleton")]
     UnknownJoint { name: String },
-    #[error("`{name}` is not an end effector, so it cannot be pinned (the end effectors are {effectors})")]
+    #[error(
+        "`{name}` is not an end effector, so it cannot be pinned (the end effectors are {effectors})"
+    )]
     NotAnEndEffector { name: String, effectors: String },
     #[error("no arm or leg ends at `{name}` (it needs two bones above it)")]
     NoLimb { name: String },
@@ -175,14 +179,23 @@ fn effector_names(skeleton: &Skeleton, anatomy: &Anatomy) -> String {
 /// Per frame, whether `joint` is in contact: below the height threshold and slower than the
 /// speed threshold, the speed being the slower of the one-sided speeds to the frame before and
 /// after (so the frame a foot lands on and the frame it lifts off from count as planted).
-fn contact_flags(motion: &GlobalMotion, fps: f32, joint: usize, t: &ContactThresholds) -> Vec<bool> {
+fn contact_flags(
+    motion: &GlobalMotion,
+    fps: f32,
+    joint: usize,
+    t: &ContactThresholds,
+) -> Vec<bool> {
     let frames = motion.frames();
     let p = |f: usize| motion.frame_pos(f)[joint];
     let step = |f: usize| (p(f + 1) - p(f)).length() * fps;
     (0..frames)
         .map(|f| {
             let back = if f > 0 { step(f - 1) } else { f32::INFINITY };
-            let ahead = if f + 1 < frames { step(f) } else { f32::INFINITY };
+            let ahead = if f + 1 < frames {
+                step(f)
+            } else {
+                f32::INFINITY
+            };
             let speed = if frames < 2 { 0.0 } else { back.min(ahead) };
             p(f).y - GROUND_Y < t.height_m && speed < t.speed_m_per_s
         })
@@ -231,7 +244,11 @@ pub fn detect_contacts(
     joints: &[usize],
     thresholds: &ContactThresholds,
 ) -> Vec<ContactRange> {
-    let fps = if fps.is_finite() && fps > 0.0 { fps } else { 30.0 };
+    let fps = if fps.is_finite() && fps > 0.0 {
+        fps
+    } else {
+        30.0
+    };
     joints
         .iter()
         .filter(|&&j| j < skeleton.len() && j < motion.num_joints)
@@ -356,11 +373,12 @@ impl ContactsFile {
         self.pins
             .iter()
             .map(|pin| {
-                let joint = skeleton
-                    .find(&pin.joint)
-                    .ok_or_else(|| ContactError::UnknownJoint {
-                        name: pin.joint.clone(),
-                    })?;
+                let joint =
+                    skeleton
+                        .find(&pin.joint)
+                        .ok_or_else(|| ContactError::UnknownJoint {
+                            name: pin.joint.clone(),
+                        })?;
                 let range = ContactRange {
                     joint,
                     start: pin.start,
@@ -526,7 +544,15 @@ pub fn apply_contacts(
         let mut target = vec![Vec3::ZERO; frames];
         let mut weight = vec![0.0f32; frames];
         for r in rs {
-            range_targets(r, chain.end, &motion, keys, blend_frames, &mut target, &mut weight);
+            range_targets(
+                r,
+                chain.end,
+                &motion,
+                keys,
+                blend_frames,
+                &mut target,
+                &mut weight,
+            );
         }
         for f in 0..frames {
             // Blend from where the fill has the effector toward the held position.
@@ -663,12 +689,7 @@ impl WithContacts {
     }
 
     /// The contact ranges this wrapper would apply to `clip`.
-    pub fn ranges(
-        &self,
-        skeleton: &Skeleton,
-        anatomy: &Anatomy,
-        clip: &Clip,
-    ) -> Vec<ContactRange> {
+    pub fn ranges(&self, skeleton: &Skeleton, anatomy: &Anatomy, clip: &Clip) -> Vec<ContactRange> {
         match &self.source {
             ContactSource::Auto(t) => {
                 let motion = fk_clip(skeleton, clip);
@@ -791,11 +812,41 @@ mod tests {
     fn thresholds_out_of_range_are_refused_by_name() {
         assert_eq!(ContactThresholds::default().validate(), Ok(()));
         for (t, what) in [
-            (ContactThresholds { height_m: -0.1, speed_m_per_s: 0.3 }, "height"),
-            (ContactThresholds { height_m: f32::NAN, speed_m_per_s: 0.3 }, "height"),
-            (ContactThresholds { height_m: 3.0, speed_m_per_s: 0.3 }, "height"),
-            (ContactThresholds { height_m: 0.1, speed_m_per_s: 0.0 }, "speed"),
-            (ContactThresholds { height_m: 0.1, speed_m_per_s: f32::INFINITY }, "speed"),
+            (
+                ContactThresholds {
+                    height_m: -0.1,
+                    speed_m_per_s: 0.3,
+                },
+                "height",
+            ),
+            (
+                ContactThresholds {
+                    height_m: f32::NAN,
+                    speed_m_per_s: 0.3,
+                },
+                "height",
+            ),
+            (
+                ContactThresholds {
+                    height_m: 3.0,
+                    speed_m_per_s: 0.3,
+                },
+                "height",
+            ),
+            (
+                ContactThresholds {
+                    height_m: 0.1,
+                    speed_m_per_s: 0.0,
+                },
+                "speed",
+            ),
+            (
+                ContactThresholds {
+                    height_m: 0.1,
+                    speed_m_per_s: f32::INFINITY,
+                },
+                "speed",
+            ),
         ] {
             let err = t.validate().unwrap_err();
             let text = err.to_string();
@@ -803,9 +854,15 @@ mod tests {
             assert!(text.contains("expected"), "{text}");
         }
         let wrapped = WithContacts::new(Arc::new(Cubic)).with_source(ContactSource::Auto(
-            ContactThresholds { height_m: 0.1, speed_m_per_s: -1.0 },
+            ContactThresholds {
+                height_m: 0.1,
+                speed_m_per_s: -1.0,
+            },
         ));
-        assert!(matches!(wrapped, Err(ContactError::BadThreshold { what: "speed", .. })));
+        assert!(matches!(
+            wrapped,
+            Err(ContactError::BadThreshold { what: "speed", .. })
+        ));
     }
 
     #[test]
@@ -824,9 +881,18 @@ mod tests {
         }
         let t = ContactThresholds::default();
         let found = detect_contacts(&s, &motion_of(&track), FPS, &[0], &t);
-        assert_eq!(found, vec![ContactRange { joint: 0, start: 10, end: 19 }]);
+        assert_eq!(
+            found,
+            vec![ContactRange {
+                joint: 0,
+                start: 10,
+                end: 19
+            }]
+        );
         // Faster than the threshold: not a contact even when low.
-        let sliding: Vec<Vec3> = (0..20).map(|t| Vec3::new(0.0, 0.05, 0.02 * t as f32)).collect();
+        let sliding: Vec<Vec3> = (0..20)
+            .map(|t| Vec3::new(0.0, 0.05, 0.02 * t as f32))
+            .collect();
         assert!(detect_contacts(&s, &motion_of(&sliding), FPS, &[0], &t).is_empty());
         // Slow but high: not a contact.
         let high: Vec<Vec3> = (0..20).map(|_| Vec3::new(0.0, 0.5, 0.0)).collect();
@@ -841,13 +907,21 @@ mod tests {
         let a = anatomy(&s);
         let mut clip = gliding_clip(40);
         let before = foot_track(&s, &clip, L_FOOT);
-        let range = ContactRange { joint: L_FOOT, start: 12, end: 26 };
+        let range = ContactRange {
+            joint: L_FOOT,
+            start: 12,
+            end: 26,
+        };
         let report = apply_contacts(&s, &a, &mut clip, &[range], None, 4).unwrap();
         assert_eq!(report.unreached, 0, "{report:?}");
         let after = foot_track(&s, &clip, L_FOOT);
         let held = after[12];
         for f in 12..=26 {
-            assert!((after[f] - held).length() < 1e-3, "frame {f}: {:?} vs {held:?}", after[f]);
+            assert!(
+                (after[f] - held).length() < 1e-3,
+                "frame {f}: {:?} vs {held:?}",
+                after[f]
+            );
         }
         // Held at the mean of the fill's positions over the range (no key in it).
         let mean: Vec3 = before[12..=26].iter().copied().sum::<Vec3>() / 15.0;
@@ -868,7 +942,11 @@ mod tests {
         let keys = Keyframes::from_clip(&full, &[0, 20, 40]).unwrap();
         let mut clip = Cubic.fill(&s, &keys, 41, FPS).unwrap();
         let keyed = foot_track(&s, &clip, L_FOOT)[20];
-        let range = ContactRange { joint: L_FOOT, start: 14, end: 27 };
+        let range = ContactRange {
+            joint: L_FOOT,
+            start: 14,
+            end: 27,
+        };
         apply_contacts(&s, &a, &mut clip, &[range], Some(&keys), 4).unwrap();
         let after = foot_track(&s, &clip, L_FOOT);
         for f in 14..=27 {
@@ -885,7 +963,11 @@ mod tests {
         let a = anatomy(&s);
         let mut clip = gliding_clip(60);
         let blend = 4;
-        let range = ContactRange { joint: L_FOOT, start: 20, end: 35 };
+        let range = ContactRange {
+            joint: L_FOOT,
+            start: 20,
+            end: 35,
+        };
         apply_contacts(&s, &a, &mut clip, &[range], None, blend).unwrap();
         let p = foot_track(&s, &clip, L_FOOT);
         let speed: Vec<f32> = p.windows(2).map(|w| (w[1] - w[0]).length()).collect();
@@ -913,8 +995,16 @@ mod tests {
         let s = test_humanoid();
         let a = anatomy(&s);
         let ranges = [
-            ContactRange { joint: L_FOOT, start: 3, end: 9 },
-            ContactRange { joint: 7, start: 0, end: 4 },
+            ContactRange {
+                joint: L_FOOT,
+                start: 3,
+                end: 9,
+            },
+            ContactRange {
+                joint: 7,
+                start: 0,
+                end: 4,
+            },
         ];
         let file = ContactsFile::new(&s, ContactThresholds::default(), 4, &ranges);
         let text = serde_json::to_string_pretty(&file).unwrap();
@@ -924,25 +1014,41 @@ mod tests {
 
         // Another skeleton: both fingerprints in the message.
         let other = s.scaled(1.3);
-        let err = back.ranges(&other, &Anatomy::analyse(&other).unwrap(), 20).unwrap_err();
+        let err = back
+            .ranges(&other, &Anatomy::analyse(&other).unwrap(), 20)
+            .unwrap_err();
         let text = err.to_string();
-        assert!(text.contains(&s.fingerprint()) && text.contains(&other.fingerprint()), "{text}");
+        assert!(
+            text.contains(&s.fingerprint()) && text.contains(&other.fingerprint()),
+            "{text}"
+        );
 
         let with_pin = |joint: &str, start: usize, end: usize| ContactsFile {
-            pins: vec![PinRecord { joint: joint.into(), start, end }],
+            pins: vec![PinRecord {
+                joint: joint.into(),
+                start,
+                end,
+            }],
             ..file.clone()
         };
         let err = with_pin("Spine", 0, 3).ranges(&s, &a, 20).unwrap_err();
         let text = err.to_string();
         assert!(text.contains("`Spine` is not an end effector"), "{text}");
-        assert!(text.contains("LeftFoot") && text.contains("RightHand"), "{text}");
+        assert!(
+            text.contains("LeftFoot") && text.contains("RightHand"),
+            "{text}"
+        );
         assert!(matches!(
             with_pin("Tail", 0, 3).ranges(&s, &a, 20),
             Err(ContactError::UnknownJoint { .. })
         ));
         assert!(matches!(
             with_pin("LeftFoot", 5, 30).ranges(&s, &a, 20),
-            Err(ContactError::BadRange { end: 30, frames: 20, .. })
+            Err(ContactError::BadRange {
+                end: 30,
+                frames: 20,
+                ..
+            })
         ));
         assert!(matches!(
             with_pin("LeftFoot", 9, 3).ranges(&s, &a, 20),
@@ -950,7 +1056,10 @@ mod tests {
         ));
         let mut bad = file.clone();
         bad.thresholds.height_m = 7.0;
-        assert!(matches!(bad.ranges(&s, &a, 20), Err(ContactError::BadThreshold { .. })));
+        assert!(matches!(
+            bad.ranges(&s, &a, 20),
+            Err(ContactError::BadThreshold { .. })
+        ));
         // Missing thresholds take the defaults.
         let minimal = format!(r#"{{"skeleton":"{}","pins":[]}}"#, s.fingerprint());
         let parsed: ContactsFile = serde_json::from_str(&minimal).unwrap();
@@ -958,7 +1067,11 @@ mod tests {
         // A bad pin given straight to the pass leaves the clip alone.
         let mut clip = gliding_clip(20);
         let before = clip.clone();
-        let pin = ContactRange { joint: 2, start: 0, end: 5 };
+        let pin = ContactRange {
+            joint: 2,
+            start: 0,
+            end: 5,
+        };
         assert!(matches!(
             apply_contacts(&s, &a, &mut clip, &[pin], None, 4),
             Err(ContactError::NotAnEndEffector { .. })
@@ -990,8 +1103,17 @@ mod tests {
             let p = foot_track(&s, clip, L_FOOT);
             p[..=30].windows(2).map(|w| (w[1] - w[0]).length()).sum()
         };
-        assert!(slide(&plain) > 0.01, "cubic should overshoot: {}", slide(&plain));
-        assert!(slide(&fixed) < 0.5 * slide(&plain), "{} vs {}", slide(&fixed), slide(&plain));
+        assert!(
+            slide(&plain) > 0.01,
+            "cubic should overshoot: {}",
+            slide(&plain)
+        );
+        assert!(
+            slide(&fixed) < 0.5 * slide(&plain),
+            "{} vs {}",
+            slide(&fixed),
+            slide(&plain)
+        );
         assert!(fixed.rotations().iter().all(|q| q.is_finite()));
     }
 }

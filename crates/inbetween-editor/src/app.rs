@@ -781,6 +781,9 @@ impl EditorApp {
                 if timeline::track_ui(ui, &self.doc, &mut self.timeline, &mut commands) {
                     hint = timeline::TRACK_HINT;
                 }
+                if timeline::pins_ui(ui, &self.doc, &mut self.timeline, &mut commands) {
+                    hint = timeline::PINS_HINT;
+                }
             });
         egui::Panel::left("outliner")
             .default_size(190.0)

@@ -15,6 +15,8 @@ use super::backend::{
     model_store,
 };
 use super::fill::FillResult;
+use inbetween_core::contacts::pinned_joint;
+pub use inbetween_core::contacts::{ContactRange, ContactThresholds};
 use inbetween_core::kinematics::global_to_local;
 pub use inbetween_core::mirror::PoseMirror;
 use inbetween_core::mirror::mirror_pose;
@@ -268,6 +270,37 @@ pub struct Fill {
     pub frame_errors_m: Option<Arc<Vec<f32>>>,
     /// FK of LERP on the same keys (for the A/B overlay; `None` when the fill is LERP).
     pub lerp_global: Option<Arc<GlobalMotion>>,
+    /// The contact ranges the fill held (pinned and detected), for the pin rows.
+    pub contacts: Arc<Vec<ContactRange>>,
+}
+
+/// How the fill keeps hands and feet planted: a contact pass after the interpolator holds each
+/// pinned range and, with `auto`, each range where a foot of the fill is near the ground and slow.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Contacts {
+    /// Detect planted feet on the fill and hold them.
+    pub auto: bool,
+    pub thresholds: ContactThresholds,
+    /// Ranges pinned by hand (end effectors only), sorted by joint then frame.
+    pub pins: Vec<ContactRange>,
+}
+
+impl Default for Contacts {
+    fn default() -> Self {
+        Self {
+            auto: true,
+            thresholds: ContactThresholds::default(),
+            pins: Vec::new(),
+        }
+    }
+}
+
+impl Contacts {
+    /// Whether the fill runs a contact pass at all.
+    #[must_use]
+    pub fn active(&self) -> bool {
+        self.auto || !self.pins.is_empty()
+    }
 }
 
 /// Mean over joints of the distance between `fill` and `truth`, per frame; `None` when their
@@ -376,6 +409,17 @@ pub enum EditCommand {
         mode: PoseMirror,
         selected_only: bool,
     },
+    /// Detect planted feet on the fill and hold them, or not.
+    SetContactAuto(bool),
+    /// The height and speed under which a foot counts as planted.
+    SetContactThresholds(ContactThresholds),
+    /// Pin a hand or foot over a frame range (merged with pins it overlaps).
+    AddPin(ContactRange),
+    /// Remove the pin of `joint` that covers `frame`.
+    RemovePin {
+        joint: usize,
+        frame: usize,
+    },
     /// Copy the selected key's pose (or the pose on screen).
     CopyPose,
     /// Key the copied pose at the playhead.
@@ -392,6 +436,7 @@ struct Snapshot {
     keys: Keyframes,
     fps: f32,
     selected_key: Option<usize>,
+    contacts: Contacts,
 }
 
 /// An open character with its keys.
@@ -414,6 +459,8 @@ pub struct Document {
     /// The character's mesh (glTF characters), skinned on the skeleton in the viewport.
     pub mesh: Option<Arc<CharacterMesh>>,
     pub fill: Fill,
+    /// Pins and automatic contacts: document data (saved, undone like keys).
+    pub contacts: Contacts,
     pub view: View,
     pub message: Option<Message>,
     /// Bumped by every change that needs a new fill.
@@ -446,6 +493,7 @@ impl Document {
             ground_truth: None,
             mesh: None,
             fill: Fill::default(),
+            contacts: Contacts::default(),
             view: View::default(),
             message: None,
             revision: first_revision(),
@@ -787,6 +835,56 @@ impl Document {
                     mirror_pose(&self.skeleton, &anatomy.pairs, &pose, mode, only.as_deref());
                 self.set_key(mode.label(), frame, mirrored)?;
             }
+            EditCommand::SetContactAuto(auto) => {
+                let mut contacts = self.contacts.clone();
+                contacts.auto = auto;
+                self.set_contacts(
+                    if auto {
+                        "Detect contacts"
+                    } else {
+                        "No contact detection"
+                    },
+                    contacts,
+                );
+            }
+            EditCommand::SetContactThresholds(thresholds) => {
+                thresholds.validate().map_err(|e| e.to_string())?;
+                let mut contacts = self.contacts.clone();
+                contacts.thresholds = thresholds;
+                self.set_contacts("Contact thresholds", contacts);
+            }
+            EditCommand::AddPin(pin) => {
+                let pin = self.checked_pin(pin)?;
+                let mut contacts = self.contacts.clone();
+                // Merge with the pins of the same joint it overlaps or touches.
+                let (mut start, mut end) = (pin.start, pin.end);
+                contacts.pins.retain(|p| {
+                    let touches = p.joint == pin.joint && p.start <= end + 1 && start <= p.end + 1;
+                    if touches {
+                        start = start.min(p.start);
+                        end = end.max(p.end);
+                    }
+                    !touches
+                });
+                contacts.pins.push(ContactRange {
+                    joint: pin.joint,
+                    start,
+                    end,
+                });
+                contacts.pins.sort_by_key(|p| (p.joint, p.start));
+                self.set_contacts("Pin", contacts);
+            }
+            EditCommand::RemovePin { joint, frame } => {
+                let mut contacts = self.contacts.clone();
+                let before = contacts.pins.len();
+                contacts
+                    .pins
+                    .retain(|p| !(p.joint == joint && p.contains(frame)));
+                if contacts.pins.len() == before {
+                    return Err(format!("no pin at frame {frame} to remove"));
+                }
+                self.set_contacts("Remove pin", contacts);
+            }
             EditCommand::CopyPose => {
                 let frame = self.view.selected_key.unwrap_or(self.view.playhead);
                 self.view.clipboard = Some(
@@ -899,6 +997,48 @@ impl Document {
         Ok(())
     }
 
+    /// A pin on an end effector inside the clip, held at the joint the contact pass holds
+    /// (the ankle for a toe), or why not.
+    fn checked_pin(&self, pin: ContactRange) -> Result<ContactRange, String> {
+        let Some(anatomy) = self.anatomy.as_deref() else {
+            return Err("pins need a body with hands and feet (see Inspect)".into());
+        };
+        let name = |j: usize| {
+            self.skeleton
+                .joints()
+                .get(j)
+                .map_or_else(|| format!("joint {j}"), |x| x.name.clone())
+        };
+        let Some(joint) = pinned_joint(anatomy, pin.joint) else {
+            let e = anatomy.end_effectors;
+            return Err(format!(
+                "{} is not a hand or a foot, so it cannot be pinned (the end effectors are {}, {}, {} and {})",
+                name(pin.joint),
+                name(e.left_hand),
+                name(e.right_hand),
+                name(e.left_foot),
+                name(e.right_foot)
+            ));
+        };
+        let (start, end) = (pin.start.min(pin.end), pin.start.max(pin.end));
+        if end >= self.frames() {
+            return Err(format!(
+                "a pin over frames {start}–{end} does not fit a clip of {} frames",
+                self.frames()
+            ));
+        }
+        Ok(ContactRange { joint, start, end })
+    }
+
+    /// Takes an undo snapshot and sets new contacts (a change refills).
+    fn set_contacts(&mut self, label: &'static str, contacts: Contacts) {
+        if contacts != self.contacts {
+            self.snapshot(label);
+            self.contacts = contacts;
+            self.revision += 1;
+        }
+    }
+
     /// Edits a copy of the keys; on success takes an undo snapshot and keeps the copy.
     fn edit_keys(
         &mut self,
@@ -927,6 +1067,7 @@ impl Document {
             keys: self.keys.clone(),
             fps: self.fps,
             selected_key: self.view.selected_key,
+            contacts: self.contacts.clone(),
         });
         if self.undo.len() > UNDO_LIMIT {
             self.undo.remove(0);
@@ -948,6 +1089,7 @@ impl Document {
             keys: std::mem::replace(&mut self.keys, snap.keys),
             fps: std::mem::replace(&mut self.fps, snap.fps),
             selected_key: std::mem::replace(&mut self.view.selected_key, snap.selected_key),
+            contacts: std::mem::replace(&mut self.contacts, snap.contacts),
         });
         let last = self.frames().saturating_sub(1);
         self.view.playhead = self.view.playhead.min(last);
@@ -962,6 +1104,66 @@ mod tests {
 
     fn doc() -> Document {
         Document::from_character(default_character().expect("bundled character"))
+    }
+
+    #[test]
+    fn pins_merge_undo_and_refuse_what_is_not_a_hand_or_foot() {
+        let mut d = doc();
+        let e = d.anatomy.as_deref().expect("a body").end_effectors;
+        let rev = d.revision();
+        let pin = |joint, start, end| ContactRange { joint, start, end };
+        d.apply(EditCommand::AddPin(pin(e.left_ankle, 10, 20)));
+        d.apply(EditCommand::AddPin(pin(e.left_ankle, 18, 30)));
+        d.apply(EditCommand::AddPin(pin(e.right_hand, 40, 35)));
+        let mut expected = vec![pin(e.left_ankle, 10, 30), pin(e.right_hand, 35, 40)];
+        expected.sort_by_key(|p| (p.joint, p.start));
+        assert_eq!(
+            d.contacts.pins, expected,
+            "overlapping pins merge, ends sort"
+        );
+        assert!(d.revision() > rev, "a pin refills");
+        // A toe pins its ankle.
+        if e.left_foot != e.left_ankle {
+            d.apply(EditCommand::AddPin(pin(e.left_foot, 50, 52)));
+            assert!(
+                d.contacts
+                    .pins
+                    .iter()
+                    .any(|p| p.joint == e.left_ankle && p.start == 50)
+            );
+        }
+        let before = d.contacts.clone();
+        let spine = d.skeleton.find("Spine").expect("joint");
+        d.apply(EditCommand::AddPin(pin(spine, 1, 5)));
+        assert!(
+            d.message
+                .as_ref()
+                .is_some_and(|m| m.is_error && m.text.contains("not a hand or a foot"))
+        );
+        d.apply(EditCommand::AddPin(pin(e.left_ankle, 5, 5000)));
+        assert!(
+            d.message
+                .as_ref()
+                .is_some_and(|m| m.text.contains("does not fit"))
+        );
+        d.apply(EditCommand::SetContactThresholds(ContactThresholds {
+            height_m: -1.0,
+            speed_m_per_s: 0.3,
+        }));
+        assert!(d.message.as_ref().is_some_and(|m| m.is_error));
+        assert_eq!(d.contacts, before, "bad input leaves the contacts alone");
+        d.apply(EditCommand::RemovePin {
+            joint: e.left_ankle,
+            frame: 12,
+        });
+        assert!(
+            !d.contacts
+                .pins
+                .iter()
+                .any(|p| p.joint == e.left_ankle && p.contains(12))
+        );
+        d.apply(EditCommand::Undo);
+        assert_eq!(d.contacts, before, "undo brings the pin back");
     }
 
     #[test]

@@ -60,6 +60,8 @@ pub fn inspector_ui(
         }
     }
     ui.separator();
+    contacts_ui(ui, doc, commands);
+    ui.separator();
     crate::points::point_cloud_ui(ui, doc, points, commands);
     ui.separator();
     ui.heading("Keys");
@@ -107,6 +109,65 @@ pub fn message_ui(ui: &mut egui::Ui, doc: &Document, commands: &mut Vec<EditComm
                 }
             });
         });
+}
+
+/// Contacts: whether the fill holds planted feet it finds, and when a foot counts as planted.
+fn contacts_ui(ui: &mut egui::Ui, doc: &Document, commands: &mut Vec<EditCommand>) {
+    use crate::document::ContactThresholds;
+    ui.heading("Contacts");
+    if doc.anatomy.is_none() {
+        ui.weak("Needs a body with hands and feet.");
+        return;
+    }
+    let mut auto = doc.contacts.auto;
+    if ui
+        .checkbox(&mut auto, "Keep planted feet planted")
+        .on_hover_text("After the fill, hold every foot that is near the ground and slow, and every pinned range (the pin rows under the timeline)")
+        .changed()
+    {
+        commands.push(EditCommand::SetContactAuto(auto));
+    }
+    let mut t = doc.contacts.thresholds;
+    let mut changed = false;
+    egui::Grid::new("contact thresholds")
+        .num_columns(2)
+        .show(ui, |ui| {
+            let label = ui.label("below");
+            let (lo, hi) = ContactThresholds::HEIGHT_RANGE;
+            changed |= ui
+                .add(
+                    egui::DragValue::new(&mut t.height_m)
+                        .range(lo..=hi)
+                        .speed(0.002)
+                        .max_decimals(3)
+                        .suffix(" m"),
+                )
+                .labelled_by(label.id)
+                .on_hover_text("An ankle lower than this above the ground can be planted")
+                .changed();
+            ui.end_row();
+            let label = ui.label("slower than");
+            let (lo, hi) = ContactThresholds::SPEED_RANGE;
+            changed |= ui
+                .add(
+                    egui::DragValue::new(&mut t.speed_m_per_s)
+                        .range(lo..=hi)
+                        .speed(0.01)
+                        .max_decimals(2)
+                        .suffix(" m/s"),
+                )
+                .labelled_by(label.id)
+                .changed();
+            ui.end_row();
+        });
+    if changed {
+        commands.push(EditCommand::SetContactThresholds(t));
+    }
+    let held = doc.fill.contacts.len();
+    ui.weak(format!(
+        "{} pinned · {held} held in the fill",
+        doc.contacts.pins.len()
+    ));
 }
 
 /// Half the last decimal a pose field shows (3 decimals).

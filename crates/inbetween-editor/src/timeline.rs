@@ -44,6 +44,10 @@ pub struct TimelineState {
     last_click: Option<(usize, std::time::Instant)>,
     /// Label the ruler in seconds and frames (`s:ff`) instead of frame numbers.
     pub timecode: bool,
+    /// A pin being drawn: the row's joint and the frame the drag started at.
+    pin_drag: Option<(usize, usize)>,
+    /// Where the pin rows' context menu was opened: joint and frame.
+    pin_menu: Option<(usize, usize)>,
 }
 
 /// Two clicks on the same frame within this time are a double-click, however slowly the
@@ -612,6 +616,198 @@ pub fn track_ui(
             PLAYHEAD_COLOR,
             Stroke::NONE,
             StrokeKind::Inside,
+        );
+    }
+    response.hovered()
+}
+
+/// Height of one pin row.
+const PIN_ROW_H: f32 = 14.0;
+const PIN_COLOR: Color32 = Color32::from_rgb(240, 170, 60);
+const CONTACT_COLOR: Color32 = Color32::from_rgb(120, 190, 230);
+
+/// What the pin rows do, for the status line.
+pub const PINS_HINT: &str = "Drag along a row: pin that hand or foot over those frames · right-click: remove a pin, or pin a detected contact · outlined: contacts found on the fill";
+
+/// The pin rows under the track: one per hand and foot, pins drawn solid, the contacts the fill
+/// found outlined. Drag to pin, right-click to remove. Returns whether the pointer is over them.
+pub fn pins_ui(
+    ui: &mut egui::Ui,
+    doc: &Document,
+    state: &mut TimelineState,
+    commands: &mut Vec<EditCommand>,
+) -> bool {
+    let Some(anatomy) = doc.anatomy.as_deref() else {
+        return false;
+    };
+    let e = anatomy.end_effectors;
+    let rows = [
+        ("L foot", e.left_ankle),
+        ("R foot", e.right_ankle),
+        ("L hand", e.left_hand),
+        ("R hand", e.right_hand),
+    ];
+    let frames = doc.frames();
+    let height = PIN_ROW_H * rows.len() as f32 + 4.0;
+    let (rect, response) = ui.allocate_exact_size(
+        Vec2::new(ui.available_width(), height),
+        Sense::click_and_drag(),
+    );
+    response.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Grid, true, "Pins"));
+    let (first, count) = state.visible(frames);
+    let axis = FrameAxis {
+        first,
+        count,
+        ..FrameAxis::whole(
+            rect.left() + PAD_X,
+            (rect.width() - 2.0 * PAD_X).max(10.0),
+            frames,
+        )
+    };
+    let row_rect = |i: usize| {
+        Rect::from_min_size(
+            Pos2::new(rect.left(), rect.top() + 2.0 + i as f32 * PIN_ROW_H),
+            Vec2::new(rect.width(), PIN_ROW_H),
+        )
+    };
+    let row_at = |pos: Pos2| (0..rows.len()).find(|&i| row_rect(i).contains(pos));
+
+    // Interaction: drag to draw a pin, right-click for the menu.
+    if response.drag_started()
+        && let Some(pos) = ui.input(|i| i.pointer.press_origin())
+        && let Some(r) = row_at(pos)
+    {
+        state.pin_drag = Some((rows[r].1, axis.frame_at(pos.x)));
+    }
+    let dragged_to = response.interact_pointer_pos().map(|p| axis.frame_at(p.x));
+    if response.drag_stopped()
+        && let Some((joint, from)) = state.pin_drag.take()
+        && let Some(to) = dragged_to
+    {
+        commands.push(EditCommand::AddPin(
+            inbetween_core::contacts::ContactRange {
+                joint,
+                start: from.min(to),
+                end: from.max(to),
+            },
+        ));
+    }
+    if response.secondary_clicked()
+        && let Some(pos) = response.interact_pointer_pos()
+        && let Some(r) = row_at(pos)
+    {
+        state.pin_menu = Some((rows[r].1, axis.frame_at(pos.x)));
+    }
+    if let Some((joint, frame)) = state.pin_menu {
+        let pinned = doc
+            .contacts
+            .pins
+            .iter()
+            .any(|p| p.joint == joint && p.contains(frame));
+        let detected = doc
+            .fill
+            .contacts
+            .iter()
+            .find(|c| c.joint == joint && c.contains(frame))
+            .copied();
+        response.context_menu(|ui| {
+            if pinned && ui.button("Remove pin").clicked() {
+                commands.push(EditCommand::RemovePin { joint, frame });
+                ui.close();
+            }
+            if let Some(c) = detected.filter(|_| !pinned)
+                && ui
+                    .button(format!("Pin this contact ({}–{})", c.start, c.end))
+                    .clicked()
+            {
+                commands.push(EditCommand::AddPin(c));
+                ui.close();
+            }
+            if ui.button(format!("Pin frame {frame}")).clicked() {
+                commands.push(EditCommand::AddPin(
+                    inbetween_core::contacts::ContactRange {
+                        joint,
+                        start: frame,
+                        end: frame,
+                    },
+                ));
+                ui.close();
+            }
+        });
+    }
+
+    // Drawing.
+    let painter = ui.painter_at(rect);
+    let visuals = ui.visuals();
+    painter.rect_filled(rect, 4.0, visuals.extreme_bg_color);
+    let fw = axis.frame_width();
+    let span = |r: Rect, a: usize, b: usize| {
+        Rect::from_min_max(
+            Pos2::new(axis.x(a) - fw * 0.5, r.top() + 2.0),
+            Pos2::new(axis.x(b) + fw * 0.5, r.bottom() - 2.0),
+        )
+    };
+    for (i, (label, joint)) in rows.iter().enumerate() {
+        let r = row_rect(i);
+        if i % 2 == 1 {
+            painter.rect_filled(r, 0.0, visuals.faint_bg_color);
+        }
+        for c in doc.fill.contacts.iter().filter(|c| c.joint == *joint) {
+            painter.rect_stroke(
+                span(r, c.start, c.end),
+                2.0,
+                Stroke::new(1.0, CONTACT_COLOR),
+                StrokeKind::Inside,
+            );
+        }
+        for p in doc.contacts.pins.iter().filter(|p| p.joint == *joint) {
+            painter.rect_filled(span(r, p.start, p.end), 2.0, PIN_COLOR);
+        }
+        if let Some((j, from)) = state.pin_drag
+            && j == *joint
+            && let Some(to) = dragged_to
+        {
+            painter.rect_filled(
+                span(r, from.min(to), from.max(to)),
+                2.0,
+                PIN_COLOR.gamma_multiply(0.5),
+            );
+        }
+        painter.text(
+            Pos2::new(rect.left() + 2.0, r.center().y),
+            egui::Align2::LEFT_CENTER,
+            *label,
+            egui::FontId::proportional(9.5),
+            visuals.weak_text_color(),
+        );
+        let pins: Vec<String> = doc
+            .contacts
+            .pins
+            .iter()
+            .filter(|p| p.joint == *joint)
+            .map(|p| format!("{}–{}", p.start, p.end))
+            .collect();
+        ui.interact(r, ui.scope_id().with(("pin row", i)), Sense::hover())
+            .widget_info(|| {
+                egui::WidgetInfo::labeled(
+                    egui::Role::Row,
+                    true,
+                    format!(
+                        "Pins of {label}: {}",
+                        if pins.is_empty() {
+                            "none".into()
+                        } else {
+                            pins.join(", ")
+                        }
+                    ),
+                )
+            });
+    }
+    if axis.in_view(doc.view.playhead) {
+        let x = axis.x(doc.view.playhead);
+        painter.line_segment(
+            [Pos2::new(x, rect.top()), Pos2::new(x, rect.bottom())],
+            Stroke::new(2.0, PLAYHEAD_COLOR),
         );
     }
     response.hovered()
