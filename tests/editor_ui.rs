@@ -958,3 +958,55 @@ fn drag_a_foot_by_its_ik_handle_over_the_ground() {
     h.run_steps(2);
     assert_eq!(key_frames(&h), undo_keys, "one undo reverts the whole drag");
 }
+
+#[test]
+fn drag_a_key_point_in_the_graph_view_changes_that_channel() {
+    use inbetween_editor::graph::{Channels, key_point};
+    let mut h = harness();
+    let joint = h.state().doc.skeleton.find("LeftForeArm").expect("joint");
+    h.state_mut()
+        .doc
+        .apply(inbetween_editor::EditCommand::SelectJoint(Some(joint)));
+    h.run_steps(3);
+    let frame = key_frames(&h)[1];
+    let rect = h.get_by_label("Curves").rect();
+    let app = h.state();
+    let before = app.doc.keys.get(frame).cloned().expect("key");
+    // The channel furthest from 0 (channels at 0 lie on each other).
+    let values = Channels::EulerZyx.values(before.rot_local[joint], before.root_pos);
+    let channel = (0..3)
+        .max_by(|a, b| values[*a].abs().total_cmp(&values[*b].abs()))
+        .expect("three channels");
+    let start = key_point(
+        &app.doc,
+        &app.timeline,
+        Channels::EulerZyx,
+        rect,
+        frame,
+        channel,
+    )
+    .expect("the key's point");
+    let z_before = values[channel];
+    h.drag_at(start);
+    h.run_steps(1);
+    for i in 1..=4 {
+        h.hover_at(start + egui::vec2(0.0, -10.0 * i as f32));
+        h.run_steps(1);
+    }
+    h.drop_at(start + egui::vec2(0.0, -40.0));
+    h.run_steps(2);
+    let after = h.state().doc.keys.get(frame).cloned().expect("key");
+    let z_after = Channels::EulerZyx.values(after.rot_local[joint], after.root_pos)[channel];
+    assert!(
+        z_after > z_before + 1.0,
+        "z went from {z_before} to {z_after}"
+    );
+    assert_eq!(after.root_pos, before.root_pos);
+    h.get_by_label("Undo").click();
+    h.run_steps(2);
+    assert_eq!(
+        h.state().doc.keys.get(frame),
+        Some(&before),
+        "one undo step"
+    );
+}

@@ -17,7 +17,7 @@ use crate::recent::{RecentFiles, recent_store};
 use crate::recovery::{Autosave, RecoveryChoice, recovery_window};
 use crate::timeline::{self, TimelineState};
 use crate::viewport::{self, ViewportState};
-use crate::{adapt, inspector, menus, outliner, points, project, render};
+use crate::{adapt, graph, inspector, menus, outliner, points, project, render};
 
 /// The clip formats File ▸ Export writes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -93,8 +93,11 @@ pub struct EditorApp {
     worker: FillWorker,
     requested_revision: u64,
     pub viewport: ViewportState,
-    timeline: TimelineState,
+    pub timeline: TimelineState,
     outliner: outliner::OutlinerState,
+    pub graph: graph::GraphState,
+    /// What the panel between the viewport and the timeline shows.
+    pub sheet: Sheet,
     /// The status line's text: what the part under the pointer does.
     status_hint: &'static str,
     dialogs: Box<dyn FileDialogs>,
@@ -179,6 +182,8 @@ impl EditorApp {
             viewport: ViewportState::default(),
             timeline: TimelineState::default(),
             outliner: outliner::OutlinerState::default(),
+            graph: graph::GraphState::default(),
+            sheet: Sheet::Graph,
             status_hint: "",
             dialogs,
             gpu,
@@ -785,6 +790,35 @@ impl EditorApp {
                     hint = timeline::PINS_HINT;
                 }
             });
+        egui::Panel::bottom("sheet")
+            .resizable(true)
+            .default_size(190.0)
+            .size_range(90.0..=600.0)
+            .show(ui, |ui| {
+                ui.horizontal(|ui| {
+                    for sheet in Sheet::ALL {
+                        if ui
+                            .selectable_label(self.sheet == sheet, sheet.label())
+                            .clicked()
+                        {
+                            self.sheet = sheet;
+                        }
+                    }
+                });
+                match self.sheet {
+                    Sheet::Graph => {
+                        if graph::graph_ui(
+                            ui,
+                            &self.doc,
+                            &self.timeline,
+                            &mut self.graph,
+                            &mut commands,
+                        ) {
+                            hint = GRAPH_HINT;
+                        }
+                    }
+                }
+            });
         egui::Panel::left("outliner")
             .default_size(190.0)
             .resizable(true)
@@ -828,6 +862,27 @@ impl EditorApp {
         }
     }
 }
+
+/// What the panel between the viewport and the timeline shows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Sheet {
+    /// The selected joint's channels as curves.
+    Graph,
+}
+
+impl Sheet {
+    pub const ALL: [Self; 1] = [Self::Graph];
+
+    #[must_use]
+    pub const fn label(self) -> &'static str {
+        match self {
+            Self::Graph => "Graph",
+        }
+    }
+}
+
+const GRAPH_HINT: &str =
+    "Drag a key point up or down: change that channel of the key · sideways: move the key in time";
 
 impl eframe::App for EditorApp {
     /// A normal exit leaves no recovery file behind.

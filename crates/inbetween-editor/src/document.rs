@@ -398,6 +398,14 @@ pub enum EditCommand {
         rot_local: Quat,
         root_pos: Option<Vec3>,
     },
+    /// Change one joint of the key at `frame` (the graph view): its local rotation, and for the
+    /// root its position too.
+    SetKeyJoint {
+        frame: usize,
+        joint: usize,
+        rot_local: Quat,
+        root_pos: Option<Vec3>,
+    },
     /// Key `pose` at the playhead (an IK drag: every joint at once).
     SetPose {
         label: &'static str,
@@ -790,6 +798,29 @@ impl Document {
                     pose.root_pos = p;
                 }
                 self.set_key("Pose", frame, pose)?;
+            }
+            EditCommand::SetKeyJoint {
+                frame,
+                joint,
+                rot_local,
+                root_pos,
+            } => {
+                if joint >= self.skeleton.len() {
+                    return Err(format!("no joint {joint} in this skeleton"));
+                }
+                if !(rot_local.is_finite() && rot_local.length() > 0.5)
+                    || root_pos.is_some_and(|p| !p.is_finite())
+                {
+                    return Err("that pose is not a number".into());
+                }
+                let Some(mut pose) = self.keys.get(frame).cloned() else {
+                    return Err(format!("there is no key at frame {frame}"));
+                };
+                pose.rot_local[joint] = rot_local.normalize();
+                if let Some(p) = root_pos {
+                    pose.root_pos = p;
+                }
+                self.set_key("Edit curve", frame, pose)?;
             }
             EditCommand::SetPose { label, pose } => {
                 if pose.rot_local.len() != self.skeleton.len() {

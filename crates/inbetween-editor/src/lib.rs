@@ -17,6 +17,7 @@ pub mod document;
 pub mod error;
 pub mod fill;
 pub mod gizmo;
+pub mod graph;
 pub mod ik;
 pub mod import;
 pub mod inspector;

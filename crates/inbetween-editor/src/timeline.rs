@@ -56,7 +56,7 @@ const DOUBLE_CLICK_SECS: f32 = 0.5;
 
 impl TimelineState {
     /// The frames in view: the first (fractional) and how many.
-    fn visible(&self, frames: usize) -> (f32, f32) {
+    pub(crate) fn visible(&self, frames: usize) -> (f32, f32) {
         let total = frames as f32;
         match self.zoom {
             Some((first, count)) => {
@@ -101,7 +101,7 @@ const MIN_VISIBLE_FRAMES: f32 = 8.0;
 
 /// Maps frames to x and back inside the track, for the frames in view.
 #[derive(Clone, Copy)]
-struct FrameAxis {
+pub(crate) struct FrameAxis {
     left: f32,
     width: f32,
     frames: usize,
@@ -111,6 +111,20 @@ struct FrameAxis {
 }
 
 impl FrameAxis {
+    /// The axis of `rect` (less the side padding) for the frames `state` shows.
+    pub(crate) fn of(rect: Rect, frames: usize, state: &TimelineState) -> Self {
+        let (first, count) = state.visible(frames);
+        Self {
+            first,
+            count,
+            ..Self::whole(
+                rect.left() + PAD_X,
+                (rect.width() - 2.0 * PAD_X).max(10.0),
+                frames,
+            )
+        }
+    }
+
     fn whole(left: f32, width: f32, frames: usize) -> Self {
         Self {
             left,
@@ -121,11 +135,11 @@ impl FrameAxis {
         }
     }
 
-    fn x(self, frame: usize) -> f32 {
+    pub(crate) fn x(self, frame: usize) -> f32 {
         self.left + (frame as f32 + 0.5 - self.first) * self.width / self.count
     }
 
-    fn frame_f(self, x: f32) -> f32 {
+    pub(crate) fn frame_f(self, x: f32) -> f32 {
         self.first + (x - self.left) / self.width * self.count
     }
 
@@ -134,23 +148,23 @@ impl FrameAxis {
         clippy::cast_possible_truncation,
         clippy::cast_sign_loss
     )]
-    fn frame_at(self, x: f32) -> usize {
+    pub(crate) fn frame_at(self, x: f32) -> usize {
         let f = self.frame_f(x).floor();
         (f.max(0.0) as usize).min(self.frames - 1)
     }
 
-    fn frame_width(self) -> f32 {
+    pub(crate) fn frame_width(self) -> f32 {
         self.width / self.count
     }
 
     /// The frames at least partly in view.
-    fn visible_frames(self) -> std::ops::Range<usize> {
+    pub(crate) fn visible_frames(self) -> std::ops::Range<usize> {
         let first = self.first.floor().max(0.0) as usize;
         let end = ((self.first + self.count).ceil() as usize).min(self.frames);
         first..end
     }
 
-    fn in_view(self, frame: usize) -> bool {
+    pub(crate) fn in_view(self, frame: usize) -> bool {
         self.visible_frames().contains(&frame)
     }
 }

@@ -1,0 +1,408 @@
+//! The graph view: the selected joint's channels as curves over the clip (local rotation as
+//! Euler angles in a chosen order, or as quaternion components; the root's position), the filled
+//! frames as lines and the keys as points on them. Drag a key point up or down to change that
+//! channel of the key's pose, sideways to move the key in time; one drag is one undo step.
+//!
+//! Drawn with egui's painter rather than `egui_plot`: the view shares the timeline's frame axis
+//! (zoom and scroll), and dragging single points of a curve is not something `egui_plot` offers.
+
+use eframe::egui::{self, Color32, Pos2, Rect, Sense, Stroke, Vec2};
+use glam::{EulerRot, Quat, Vec3};
+
+use crate::document::{Document, EditCommand};
+use crate::timeline::{FrameAxis, TimelineState};
+
+const CURVE_COLORS: [Color32; 4] = [
+    Color32::from_rgb(236, 84, 84),
+    Color32::from_rgb(110, 214, 96),
+    Color32::from_rgb(92, 150, 250),
+    Color32::from_rgb(220, 220, 220),
+];
+/// How close (points) the pointer must be to a key point to take it.
+const HIT_PT: f32 = 7.0;
+/// A drag decides between up/down and sideways after this many points.
+const AXIS_LOCK_PT: f32 = 4.0;
+
+/// What the curves show.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Channels {
+    /// Euler angles (degrees) in this order.
+    #[default]
+    EulerZyx,
+    EulerXyz,
+    EulerYxz,
+    /// The four quaternion components.
+    Quaternion,
+    /// The root's position (metres).
+    RootPosition,
+}
+
+impl Channels {
+    pub const ALL: [Self; 5] = [
+        Self::EulerZyx,
+        Self::EulerXyz,
+        Self::EulerYxz,
+        Self::Quaternion,
+        Self::RootPosition,
+    ];
+
+    #[must_use]
+    pub const fn label(self) -> &'static str {
+        match self {
+            Self::EulerZyx => "Euler ZYX",
+            Self::EulerXyz => "Euler XYZ",
+            Self::EulerYxz => "Euler YXZ",
+            Self::Quaternion => "Quaternion",
+            Self::RootPosition => "Root position",
+        }
+    }
+
+    fn names(self) -> &'static [&'static str] {
+        match self {
+            Self::Quaternion => &["w", "x", "y", "z"],
+            _ => &["x", "y", "z"],
+        }
+    }
+
+    fn euler(self) -> Option<EulerRot> {
+        match self {
+            Self::EulerZyx => Some(EulerRot::ZYX),
+            Self::EulerXyz => Some(EulerRot::XYZ),
+            Self::EulerYxz => Some(EulerRot::YXZ),
+            Self::Quaternion | Self::RootPosition => None,
+        }
+    }
+
+    /// The channel values of a rotation and root position, in `names()` order. Euler angles in
+    /// degrees, reported as x, y, z whatever the order.
+    #[must_use]
+    pub fn values(self, rot: Quat, root: Vec3) -> Vec<f32> {
+        match self {
+            Self::Quaternion => vec![rot.w, rot.x, rot.y, rot.z],
+            Self::RootPosition => root.to_array().to_vec(),
+            _ => {
+                let order = self.euler().unwrap_or(EulerRot::ZYX);
+                let (a, b, c) = rot.to_euler(order);
+                let xyz = match order {
+                    EulerRot::ZYX => [c, b, a],
+                    EulerRot::YXZ => [b, a, c],
+                    _ => [a, b, c],
+                };
+                xyz.map(f32::to_degrees).to_vec()
+            }
+        }
+    }
+
+    /// The rotation and root position with channel `channel` set to `value`.
+    #[must_use]
+    pub fn with_value(self, rot: Quat, root: Vec3, channel: usize, value: f32) -> (Quat, Vec3) {
+        let mut v = self.values(rot, root);
+        if let Some(c) = v.get_mut(channel) {
+            *c = value;
+        }
+        match self {
+            Self::Quaternion => (Quat::from_xyzw(v[1], v[2], v[3], v[0]).normalize(), root),
+            Self::RootPosition => (rot, Vec3::new(v[0], v[1], v[2])),
+            _ => {
+                let order = self.euler().unwrap_or(EulerRot::ZYX);
+                let [x, y, z] = [v[0], v[1], v[2]].map(f32::to_radians);
+                let q = match order {
+                    EulerRot::ZYX => Quat::from_euler(order, z, y, x),
+                    EulerRot::YXZ => Quat::from_euler(order, y, x, z),
+                    _ => Quat::from_euler(order, x, y, z),
+                };
+                (q, root)
+            }
+        }
+    }
+}
+
+/// Makes angle curves continuous: each value is moved by whole turns to be nearest the one before.
+fn unwrap_degrees(values: &mut [f32]) {
+    for i in 1..values.len() {
+        let d = values[i] - values[i - 1];
+        values[i] -= (d / 360.0).round() * 360.0;
+    }
+}
+
+/// The graph view's own state.
+#[derive(Clone, Debug, Default)]
+pub struct GraphState {
+    pub channels: Channels,
+    drag: Option<GraphDrag>,
+}
+
+#[derive(Clone, Debug)]
+struct GraphDrag {
+    frame: usize,
+    channel: usize,
+    start: Pos2,
+    /// Locked to up/down (`Some(false)`) or sideways (`Some(true)`) once the pointer moved.
+    sideways: Option<bool>,
+    start_value: f32,
+    units_per_pt: f32,
+}
+
+/// The curves of `joint` over every frame: per channel, the values of the fill (or the keys'
+/// poses while there is none).
+fn curves(doc: &Document, joint: usize, channels: Channels) -> Vec<Vec<f32>> {
+    let n = channels.names().len();
+    let frames = doc.frames();
+    let mut out = vec![Vec::with_capacity(frames); n];
+    for f in 0..frames {
+        let pose = doc.keys.get(f).cloned().unwrap_or_else(|| doc.pose_at(f));
+        let rot = pose.rot_local.get(joint).copied().unwrap_or(Quat::IDENTITY);
+        for (c, v) in channels.values(rot, pose.root_pos).into_iter().enumerate() {
+            out[c].push(v);
+        }
+    }
+    if channels.euler().is_some() {
+        for c in &mut out {
+            unwrap_degrees(c);
+        }
+    }
+    out
+}
+
+/// The graph of the selected joint. Returns whether the pointer is over it.
+pub fn graph_ui(
+    ui: &mut egui::Ui,
+    doc: &Document,
+    timeline: &TimelineState,
+    state: &mut GraphState,
+    commands: &mut Vec<EditCommand>,
+) -> bool {
+    let Some(joint) = doc.view.selected_joint.filter(|&j| j < doc.skeleton.len()) else {
+        ui.weak("Select a joint to see its curves.");
+        return false;
+    };
+    ui.horizontal(|ui| {
+        ui.label(egui::RichText::new(&doc.skeleton.joint(joint).name).strong());
+        for c in Channels::ALL {
+            if c == Channels::RootPosition && joint != 0 {
+                continue;
+            }
+            if ui
+                .selectable_label(state.channels == c, c.label())
+                .clicked()
+            {
+                state.channels = c;
+            }
+        }
+        for (i, name) in state.channels.names().iter().enumerate() {
+            ui.colored_label(CURVE_COLORS[i], *name);
+        }
+    });
+    if state.channels == Channels::RootPosition && joint != 0 {
+        state.channels = Channels::default();
+    }
+    let channels = state.channels;
+    let curves = curves(doc, joint, channels);
+    let (rect, response) = ui.allocate_exact_size(
+        Vec2::new(ui.available_width(), ui.available_height().max(80.0)),
+        Sense::click_and_drag(),
+    );
+    response.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Canvas, true, "Curves"));
+    let frames = doc.frames();
+    let axis = FrameAxis::of(rect, frames, timeline);
+    let visible = axis.visible_frames();
+    let (lo, hi) = curves
+        .iter()
+        .flat_map(|c| c[visible.clone()].iter().copied())
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), v| {
+            (lo.min(v), hi.max(v))
+        });
+    let (lo, hi) = if lo.is_finite() && hi > lo + 1e-6 {
+        let pad = (hi - lo) * 0.08;
+        (lo - pad, hi + pad)
+    } else {
+        (lo.min(0.0) - 1.0, hi.max(0.0) + 1.0)
+    };
+    let plot = rect.shrink2(Vec2::new(0.0, 6.0));
+    let y_of = |v: f32| plot.bottom() - (v - lo) / (hi - lo) * plot.height();
+    let key_frames: Vec<usize> = doc.keys.key_frames();
+    let point = |f: usize, c: usize| Pos2::new(axis.x(f), y_of(curves[c][f]));
+    let hit = |p: Pos2| -> Option<(usize, usize)> {
+        key_frames
+            .iter()
+            .filter(|f| axis.in_view(**f))
+            .flat_map(|&f| (0..curves.len()).map(move |c| (f, c)))
+            .map(|(f, c)| ((f, c), point(f, c).distance(p)))
+            .filter(|(_, d)| *d < HIT_PT)
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(k, _)| k)
+    };
+
+    // Dragging a key point.
+    if response.drag_started()
+        && let Some(start) = ui.input(|i| i.pointer.press_origin())
+        && let Some((frame, channel)) = hit(start)
+    {
+        state.drag = Some(GraphDrag {
+            frame,
+            channel,
+            start,
+            sideways: None,
+            start_value: curves[channel][frame],
+            units_per_pt: (hi - lo) / plot.height().max(1.0),
+        });
+        commands.push(EditCommand::BeginGroup);
+        commands.push(EditCommand::SelectKey(Some(frame)));
+    }
+    if let Some(d) = state.drag.as_mut()
+        && let Some(pointer) = response.interact_pointer_pos()
+        && response.dragged()
+    {
+        let moved = pointer - d.start;
+        if d.sideways.is_none() && moved.length() > AXIS_LOCK_PT {
+            d.sideways = Some(moved.x.abs() > moved.y.abs());
+        }
+        match d.sideways {
+            Some(true) => {
+                let to = axis.frame_at(pointer.x);
+                if to != d.frame && !doc.keys.contains(to) {
+                    commands.push(EditCommand::MoveKey { from: d.frame, to });
+                    d.frame = to;
+                }
+            }
+            Some(false) => {
+                if let Some(key) = doc.keys.get(d.frame) {
+                    let value = d.start_value - moved.y * d.units_per_pt;
+                    let rot = key.rot_local.get(joint).copied().unwrap_or(Quat::IDENTITY);
+                    let (rot, root) = channels.with_value(rot, key.root_pos, d.channel, value);
+                    commands.push(EditCommand::SetKeyJoint {
+                        frame: d.frame,
+                        joint,
+                        rot_local: rot,
+                        root_pos: (channels == Channels::RootPosition).then_some(root),
+                    });
+                }
+            }
+            None => {}
+        }
+    }
+    if state.drag.is_some() && (response.drag_stopped() || !ui.input(|i| i.pointer.any_down())) {
+        state.drag = None;
+        commands.push(EditCommand::EndGroup);
+    }
+
+    // Drawing.
+    let painter = ui.painter_at(rect);
+    let visuals = ui.visuals();
+    painter.rect_filled(rect, 4.0, visuals.extreme_bg_color);
+    if lo < 0.0 && hi > 0.0 {
+        painter.line_segment(
+            [
+                Pos2::new(rect.left(), y_of(0.0)),
+                Pos2::new(rect.right(), y_of(0.0)),
+            ],
+            Stroke::new(1.0, visuals.faint_bg_color.gamma_multiply(2.0)),
+        );
+    }
+    painter.text(
+        rect.left_top() + Vec2::new(4.0, 2.0),
+        egui::Align2::LEFT_TOP,
+        format!("{hi:.2}"),
+        egui::FontId::monospace(9.5),
+        visuals.weak_text_color(),
+    );
+    painter.text(
+        rect.left_bottom() + Vec2::new(4.0, -2.0),
+        egui::Align2::LEFT_BOTTOM,
+        format!("{lo:.2}"),
+        egui::FontId::monospace(9.5),
+        visuals.weak_text_color(),
+    );
+    for (c, curve) in curves.iter().enumerate() {
+        let line: Vec<Pos2> = visible
+            .clone()
+            .map(|f| Pos2::new(axis.x(f), y_of(curve[f])))
+            .collect();
+        painter.add(egui::Shape::line(line, Stroke::new(1.5, CURVE_COLORS[c])));
+        for &f in key_frames.iter().filter(|f| axis.in_view(**f)) {
+            let p = point(f, c);
+            let selected = doc.view.selected_key == Some(f);
+            painter.circle(
+                p,
+                if selected { 4.5 } else { 3.5 },
+                if selected {
+                    Color32::WHITE
+                } else {
+                    CURVE_COLORS[c]
+                },
+                Stroke::new(1.0, Color32::from_gray(20)),
+            );
+        }
+    }
+    if axis.in_view(doc.view.playhead) {
+        let x = axis.x(doc.view.playhead);
+        painter.line_segment(
+            [Pos2::new(x, rect.top()), Pos2::new(x, rect.bottom())],
+            Stroke::new(1.5, Color32::from_rgb(240, 80, 80)),
+        );
+    }
+    response.hovered()
+}
+
+/// A key point's place on screen in the graph of `rect` (for tests that drag one).
+#[must_use]
+pub fn key_point(
+    doc: &Document,
+    timeline: &TimelineState,
+    channels: Channels,
+    rect: Rect,
+    frame: usize,
+    channel: usize,
+) -> Option<Pos2> {
+    let joint = doc.view.selected_joint?;
+    let curves = curves(doc, joint, channels);
+    let axis = FrameAxis::of(rect, doc.frames(), timeline);
+    let visible = axis.visible_frames();
+    let (lo, hi) = curves
+        .iter()
+        .flat_map(|c| c[visible.clone()].iter().copied())
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), v| {
+            (lo.min(v), hi.max(v))
+        });
+    let (lo, hi) = if lo.is_finite() && hi > lo + 1e-6 {
+        let pad = (hi - lo) * 0.08;
+        (lo - pad, hi + pad)
+    } else {
+        (lo.min(0.0) - 1.0, hi.max(0.0) + 1.0)
+    };
+    let plot = rect.shrink2(Vec2::new(0.0, 6.0));
+    let v = *curves.get(channel)?.get(frame)?;
+    Some(Pos2::new(
+        axis.x(frame),
+        plot.bottom() - (v - lo) / (hi - lo) * plot.height(),
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn channel_values_round_trip_for_every_order() {
+        let q = Quat::from_euler(EulerRot::ZYX, 0.4, -0.3, 0.9);
+        let root = Vec3::new(0.1, 0.9, -0.2);
+        for c in Channels::ALL {
+            let v = c.values(q, root);
+            for i in 0..v.len() {
+                let (q2, r2) = c.with_value(q, root, i, v[i]);
+                assert!(q2.angle_between(q) < 1e-4, "{c:?} channel {i}");
+                assert!(r2.distance(root) < 1e-6);
+            }
+        }
+        // Setting Euler x (ZYX order) to 30° gives that angle back.
+        let (q2, _) = Channels::EulerZyx.with_value(q, root, 0, 30.0);
+        assert!((Channels::EulerZyx.values(q2, root)[0] - 30.0).abs() < 1e-3);
+    }
+
+    #[test]
+    fn angles_unwrap_into_continuous_curves() {
+        let mut v = vec![170.0, 179.0, -178.0, -170.0];
+        unwrap_degrees(&mut v);
+        assert_eq!(v, vec![170.0, 179.0, 182.0, 190.0]);
+    }
+}
