@@ -400,7 +400,11 @@ fn adapt_screenshot() {
 
 #[test]
 fn point_cloud_shows_its_distance_histogram_and_sigma_changes_it() {
-    let mut h = harness();
+    // Tall enough that the whole inspector shows without scrolling.
+    let mut h = Harness::builder()
+        .with_size(Vec2::new(1280.0, 1100.0))
+        .build_eframe(|cc| quiet(EditorApp::new(cc, Box::new(ScriptedDialogs::default()))));
+    settle(&mut h);
     h.get_by_label("Show point cloud").click();
     h.run_steps(3);
     assert!(h.state().doc.view.point_cloud.visible);
@@ -916,16 +920,48 @@ fn drag_a_foot_by_its_ik_handle_over_the_ground() {
     let camera = h.state().viewport.camera;
     let start = camera.project(rect, before.pos[left]).expect("on screen");
     let undo_keys = key_frames(&h);
+    // Bend the knees first (the hips down, planted feet kept): a straight leg cannot slide.
+    {
+        use inbetween_editor::ik;
+        let doc = &h.state().doc;
+        let handles = ik::handles(&doc.skeleton, &anatomy);
+        let hips = handles.iter().find(|x| x.label == "hips").expect("hips");
+        let key = doc.keys.get(5).cloned().unwrap_or_else(|| doc.pose_at(5));
+        let keep = ik::planted_feet(&doc.skeleton, &handles, &key);
+        let lowered = ik::solve(
+            &doc.skeleton,
+            hips,
+            &key,
+            before.pos[hips.joint] - glam::Vec3::Y * 0.08,
+            None,
+            &keep,
+        );
+        h.state_mut()
+            .doc
+            .apply(inbetween_editor::EditCommand::SetPose {
+                label: "lower",
+                pose: lowered,
+            });
+        h.run_steps(2);
+    }
+    let undo_keys_after_lowering = key_frames(&h);
+    assert!(undo_keys_after_lowering.contains(&5));
+    let before = inbetween_editor::viewport::FramePose::of_document(&h.state().doc);
+    let lowered_key = h.state().doc.keys.get(5).cloned().expect("key");
     h.drag_at(start);
     h.run_steps(1);
-    // Toward the point under the hips: within the leg's reach.
-    let under_hips = glam::Vec3::new(
-        before.pos[anatomy.pelvis].x,
+    // Toward the point under the thigh's joint, at the foot's height: closer to the hip than
+    // the foot is now, so within the leg's reach.
+    let thigh = inbetween_core::limb_ik::LimbChain::find(&h.state().doc.skeleton, left)
+        .expect("a leg")
+        .upper;
+    let under_hip = glam::Vec3::new(
+        before.pos[thigh].x,
         before.pos[left].y,
-        before.pos[anatomy.pelvis].z,
+        before.pos[thigh].z + 0.12,
     );
-    let toward = camera.project(rect, under_hips).expect("on screen") - start;
-    let to = start + toward.normalized() * 12.0;
+    let toward = camera.project(rect, under_hip).expect("on screen") - start;
+    let to = start + toward * 0.7;
     for i in 1..=5 {
         h.hover_at(start + (to - start) * (i as f32 / 5.0));
         h.run_steps(1);
@@ -956,7 +992,14 @@ fn drag_a_foot_by_its_ik_handle_over_the_ground() {
     );
     h.get_by_label("Undo").click();
     h.run_steps(2);
-    assert_eq!(key_frames(&h), undo_keys, "one undo reverts the whole drag");
+    assert_eq!(
+        h.state().doc.keys.get(5),
+        Some(&lowered_key),
+        "one undo reverts the whole drag"
+    );
+    h.get_by_label("Undo").click();
+    h.run_steps(2);
+    assert_eq!(key_frames(&h), undo_keys);
 }
 
 #[test]

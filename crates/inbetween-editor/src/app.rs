@@ -828,7 +828,9 @@ impl EditorApp {
         egui::Panel::right("inspector")
             .exact_size(300.0)
             .show(ui, |ui| {
-                inspector::inspector_ui(ui, &self.doc, &self.points, &mut commands);
+                egui::ScrollArea::vertical().show(ui, |ui| {
+                    inspector::inspector_ui(ui, &self.doc, &self.points, &mut commands);
+                });
             });
         let pose = viewport::FramePose::of_document(&self.doc);
         let cloud = self.points.frame_points(&self.doc, &pose);

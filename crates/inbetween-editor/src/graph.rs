@@ -177,7 +177,9 @@ pub fn graph_ui(
         return false;
     };
     ui.horizontal(|ui| {
-        ui.label(egui::RichText::new(&doc.skeleton.joint(joint).name).strong());
+        ui.label(
+            egui::RichText::new(format!("Curves of {}", doc.skeleton.joint(joint).name)).strong(),
+        );
         for c in Channels::ALL {
             if c == Channels::RootPosition && joint != 0 {
                 continue;
