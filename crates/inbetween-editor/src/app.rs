@@ -826,11 +826,13 @@ impl EditorApp {
                 outliner::outliner_ui(ui, &self.doc, &mut self.outliner, &mut commands);
             });
         egui::Panel::right("inspector")
-            .exact_size(300.0)
+            .exact_size(290.0)
             .show(ui, |ui| {
-                egui::ScrollArea::vertical().show(ui, |ui| {
-                    inspector::inspector_ui(ui, &self.doc, &self.points, &mut commands);
-                });
+                egui::ScrollArea::vertical()
+                    .auto_shrink([false, false])
+                    .show(ui, |ui| {
+                        inspector::inspector_ui(ui, &self.doc, &self.points, &mut commands);
+                    });
             });
         let pose = viewport::FramePose::of_document(&self.doc);
         let cloud = self.points.frame_points(&self.doc, &pose);

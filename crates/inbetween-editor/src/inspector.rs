@@ -214,15 +214,14 @@ fn pose_fields_ui(ui: &mut egui::Ui, doc: &Document, j: usize, commands: &mut Ve
     } else {
         "Pose here (editing makes a key)"
     });
+    // One field a row: the panel keeps its width whatever is selected.
     egui::Grid::new("pose fields")
-        .num_columns(6)
+        .num_columns(4)
         .show(ui, |ui| {
             for (i, axis) in ["rot x", "rot y", "rot z"].iter().enumerate() {
                 ended |= field(ui, &mut angles[i], axis, 0.5, "°");
-            }
-            ui.end_row();
-            if j == 0 {
-                for (i, axis) in ["pos x", "pos y", "pos z"].iter().enumerate() {
+                if j == 0 {
+                    let axis = ["pos x", "pos y", "pos z"][i];
                     ended |= field(ui, &mut root[i], axis, 0.005, " m");
                 }
                 ui.end_row();
