@@ -74,6 +74,7 @@ impl ImportPanel {
         let opts = LoadOptions {
             metres_per_unit: self.units,
             fps: self.fps,
+            ..LoadOptions::default()
         };
         match load_motion(&self.path, &opts) {
             Ok(m) => {

@@ -1,6 +1,7 @@
 //! File formats. Every importer converts into the core's conventions (Y up, +Z forward, metres)
 //! once, at the boundary; every exporter converts back.
 
+pub mod asf;
 pub mod bvh;
 pub mod character;
 pub mod gltf;
@@ -53,6 +54,8 @@ pub enum Origin {
     Bvh(bvh::BvhInfo),
     /// The whole source document (meshes, skins, materials), its clips moved into [`Motion::clips`].
     Gltf(Box<gltf::GltfFile>),
+    /// An ASF/AMC pair (or a bare ASF): saved as BVH it keeps the ASF's units.
+    Amc(asf::AmcInfo),
     /// Made from keys ([`Motion::from_keys`]): no file layout to keep.
     Keys,
 }
@@ -121,6 +124,10 @@ pub enum Format {
     Bvh,
     Glb,
     Gltf,
+    /// Acclaim motion (CMU): read with its `.asf`.
+    Amc,
+    /// Acclaim skeleton: read as a skeleton without motion.
+    Asf,
 }
 
 impl Format {
@@ -132,6 +139,8 @@ impl Format {
             "bvh" => Some(Self::Bvh),
             "glb" => Some(Self::Glb),
             "gltf" => Some(Self::Gltf),
+            "amc" => Some(Self::Amc),
+            "asf" => Some(Self::Asf),
             _ => None,
         }
     }
@@ -142,19 +151,24 @@ impl Format {
 pub struct LoadOptions {
     /// Metres per file unit (BVH); guessed when `None`.
     pub metres_per_unit: Option<f32>,
-    /// glTF: rate to sample animations at (default 30); BVH: overrides the header's frame time.
+    /// glTF: rate to sample animations at (default 30); BVH: overrides the header's frame time;
+    /// AMC: the rate (AMC stores none; 120, CMU's rate, when `None`).
     pub fps: Option<f32>,
+    /// AMC: the ASF skeleton; `None` looks for `NN.asf` beside `NN_MM.amc`.
+    pub asf: Option<PathBuf>,
 }
 
 /// Why a file could not be loaded or saved.
 #[derive(Debug, Error)]
 pub enum LoadError {
-    #[error("{path}: unsupported file type (expected .bvh, .glb or .gltf)")]
+    #[error("{path}: unsupported file type (expected .bvh, .glb, .gltf, .amc or .asf)")]
     UnknownFormat { path: PathBuf },
     #[error(transparent)]
     Bvh(#[from] bvh::BvhError),
     #[error(transparent)]
     Gltf(#[from] gltf::GltfError),
+    #[error(transparent)]
+    Asf(#[from] asf::AsfError),
     #[error("{path}: no animation `{wanted}` (the file has: {})", available.join(", "))]
     NoSuchClip {
         path: PathBuf,
@@ -163,6 +177,8 @@ pub enum LoadError {
     },
     #[error("{path}: glTF can only be written as binary .glb here")]
     GltfTextExport { path: PathBuf },
+    #[error("{path}: ASF/AMC is read here, not written (save as .bvh or .glb)")]
+    AcclaimExport { path: PathBuf },
     #[error("{path}: {source}")]
     Io {
         path: PathBuf,
@@ -170,12 +186,58 @@ pub enum LoadError {
     },
 }
 
-/// Loads a BVH or glTF file by its extension.
+/// Loads a BVH, glTF, AMC (with its ASF) or bare ASF file by its extension.
 pub fn load_motion(path: &Path, opts: &LoadOptions) -> Result<Motion, LoadError> {
     match Format::of(path) {
         None => Err(LoadError::UnknownFormat {
             path: path.to_path_buf(),
         }),
+        Some(format @ (Format::Amc | Format::Asf)) => {
+            let amc_opts = asf::AmcImportOptions {
+                asf: opts.asf.clone(),
+                metres_per_unit: opts.metres_per_unit,
+                fps: opts.fps,
+            };
+            let file = if format == Format::Amc {
+                asf::load_amc(path, &amc_opts)?
+            } else {
+                asf::load_asf_file(path, &amc_opts)?
+            };
+            let units = if file.info.units_given {
+                format!("{} m per unit", file.info.metres_per_unit)
+            } else {
+                format!(
+                    "1/{} inch (`:units length {}`)",
+                    file.info.length_unit, file.info.length_unit
+                )
+            };
+            let info = ImportInfo {
+                format: if format == Format::Amc { "AMC" } else { "ASF" },
+                units,
+                metres_per_unit: file.info.metres_per_unit,
+                units_guessed: false,
+                standing_height_m: file.info.standing_height_m,
+                axes: "Y up, +Z forward as in the file".into(),
+                warnings: file.info.warnings.clone(),
+            };
+            let name = path
+                .file_stem()
+                .map_or_else(|| "clip".into(), |s| s.to_string_lossy().into_owned());
+            Ok(Motion {
+                source: path.to_path_buf(),
+                skeleton: file.skeleton,
+                clips: file
+                    .clip
+                    .into_iter()
+                    .map(|clip| NamedClip {
+                        name: name.clone(),
+                        clip,
+                    })
+                    .collect(),
+                info,
+                origin: Origin::Amc(file.info),
+            })
+        }
         Some(Format::Bvh) => {
             let bvh_opts = bvh::BvhImportOptions {
                 units: opts.metres_per_unit,
@@ -262,11 +324,20 @@ pub fn save_motion(
         Some(Format::Gltf) => Err(LoadError::GltfTextExport {
             path: path.to_path_buf(),
         }),
+        Some(Format::Amc | Format::Asf) => Err(LoadError::AcclaimExport {
+            path: path.to_path_buf(),
+        }),
         Some(Format::Bvh) => {
             let opts = match same_skeleton.map(|m| &m.origin) {
                 Some(Origin::Bvh(info)) => bvh::BvhExportOptions {
                     metres_per_unit: f64::from(info.metres_per_unit),
                     layout: Some(info.channels.clone()),
+                    ..Default::default()
+                },
+                // CMU's own BVH releases keep the ASF's units and write ZYX rotations.
+                Some(Origin::Amc(info)) => bvh::BvhExportOptions {
+                    metres_per_unit: f64::from(info.metres_per_unit),
+                    rotation_order: bvh::RotationOrder::ZYX,
                     ..Default::default()
                 },
                 _ => bvh::BvhExportOptions::default(),
@@ -324,18 +395,20 @@ pub enum FilesError {
     },
     #[error("{path}: no such file or folder")]
     Missing { path: PathBuf },
-    #[error("no .bvh, .glb or .gltf files in {inputs:?}")]
+    #[error("no .bvh, .glb, .gltf or .amc files in {inputs:?}")]
     Empty { inputs: Vec<PathBuf> },
 }
 
-/// Every `.bvh`, `.glb` and `.gltf` file in the given files and folders (recursively), sorted.
+/// Every `.bvh`, `.glb`, `.gltf` and `.amc` file in the given files and folders (recursively),
+/// sorted. A folder's `.asf` files are skeletons of its `.amc` files, not clips: they are left out
+/// (a `.asf` named on its own is kept).
 pub fn motion_files(inputs: &[PathBuf]) -> Result<Vec<PathBuf>, FilesError> {
     fn walk(dir: &Path, out: &mut Vec<PathBuf>) -> std::io::Result<()> {
         for entry in std::fs::read_dir(dir)? {
             let path = entry?.path();
             if path.is_dir() {
                 walk(&path, out)?;
-            } else if Format::of(&path).is_some() {
+            } else if Format::of(&path).is_some_and(|f| f != Format::Asf) {
                 out.push(path);
             }
         }

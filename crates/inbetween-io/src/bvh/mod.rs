@@ -13,6 +13,7 @@ use std::fmt;
 use std::str::FromStr;
 
 pub use error::BvhError;
+pub(crate) use error::quote;
 pub use export::{save_bvh, write_bvh};
 pub use import::{load_bvh, parse_bvh, parse_bvh_bytes};
 
