@@ -81,3 +81,13 @@ sed -e 's/OFFSET 0 30 0/OFFSET 0 0 30/; s/OFFSET 0 -85 0/OFFSET 0 0 -85/' -e 's/
 sed -n '1,/^Frames/p' "$out/seed_person.bvh" | sed 's/Frames: 3/Frames: 0/' > "$out/seed_person_rest.bvh"
 printf 'Frame Time: 0.01\n' >> "$out/seed_person_rest.bvh"
 echo "seeded $(ls "$out" | wc -l) files in fuzz/$out"
+
+# The asf_import target: an ASF, a NUL byte, then an AMC (small pairs made here).
+asf_out=corpus/asf_import
+mkdir -p "$asf_out"
+asf=':units\n  length 0.45\n  angle deg\n:root\n  order TX TY TZ RX RY RZ\n  axis XYZ\n  position 0 0 0\n  orientation 0 0 0\n:bonedata\n  begin\n    name lfemur\n    direction 0.34 -0.94 0\n    length 7.5\n    axis 0 0 20 XYZ\n    dof rx ry rz\n    limits (-160 20)\n           (-70 70) (-60 70)\n  end\n  begin\n    name ltibia\n    direction 0.34 -0.94 0\n    length 7\n    axis 0 0 20 XYZ\n    dof rx\n  end\n:hierarchy\n  begin\n    root lfemur\n    lfemur ltibia\n  end\n'
+amc=':FULLY-SPECIFIED\n:DEGREES\n1\nroot 1 16 -30 -2 -9 -3\nlfemur -28 -1 -20\nltibia 22\n2\nroot 1 16.5 -29 -2 -9 -3\nlfemur -27 -1 -19\nltibia 21\n'
+printf "$asf"'\0'"$amc" > "$asf_out/seed_leg"
+printf "$asf"'\0' > "$asf_out/seed_leg_rest"
+printf "$(printf "$asf" | sed 's/angle deg/angle rad/')"'\0'":RADIANS\n0\nroot 0 1 2 0.1 0.2 0.3\nlfemur 0.5 0 0\nltibia 1\n" > "$asf_out/seed_leg_rad"
+echo "seeded $(ls "$asf_out" | wc -l) files in fuzz/$asf_out"

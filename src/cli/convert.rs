@@ -9,7 +9,7 @@ use inbetween_io::save_motion;
 
 #[derive(Debug, Args)]
 pub struct ConvertArgs {
-    /// A `.bvh`, `.glb` or `.gltf` file.
+    /// A `.bvh`, `.glb`, `.gltf` or `.amc` file (an `.amc` with its `.asf`: see `--asf`).
     pub input: PathBuf,
     /// A `.bvh` or `.glb` file.
     pub output: PathBuf,

@@ -13,7 +13,7 @@ use inbetween_io::Motion;
 
 #[derive(Debug, Args)]
 pub struct InspectArgs {
-    /// A `.bvh`, `.glb` or `.gltf` file.
+    /// A `.bvh`, `.glb`, `.gltf` or `.amc` file (an `.amc` with its `.asf`: see `--asf`).
     pub file: PathBuf,
     #[command(flatten)]
     pub load: LoadArgs,

@@ -27,7 +27,7 @@ pub struct Cli {
 pub enum Command {
     /// Summarise a BVH or glTF file: joints, hierarchy, body groups, pairs, frames, units.
     Inspect(inspect::InspectArgs),
-    /// Convert between BVH and GLB (`.bvh`, `.glb`, `.gltf`).
+    /// Convert between BVH and GLB (`.bvh`, `.glb`, `.gltf`; `.amc` with its `.asf` in).
     Convert(convert::ConvertArgs),
     /// Fill the frames between keyframes with LERP, cubic or a trained PC-MRL model.
     Interpolate(interpolate::InterpolateArgs),
@@ -42,7 +42,7 @@ pub enum Command {
     /// List the in-betweeners this program can use (user store, then bundled), with their
     /// target skeleton, preset, steps and training data.
     Models(models::ModelsArgs),
-    /// Open the editor on a file (BVH, GLB, glTF), as File ▸ Open would.
+    /// Open the editor on a file (BVH, GLB, glTF, AMC), as File ▸ Open would.
     Edit {
         /// The file to open.
         file: PathBuf,
@@ -56,12 +56,16 @@ pub struct LoadArgs {
     /// standing height when absent.
     #[arg(long)]
     pub units: Option<String>,
-    /// Frame rate to sample glTF animations at, or to assume for BVH instead of its header.
+    /// Frame rate to sample glTF animations at, to assume for BVH instead of its header, or of
+    /// an AMC (which stores none: 120, CMU's rate, when absent).
     #[arg(long)]
     pub fps: Option<f32>,
     /// Which glTF animation to use (name or index); the first when absent.
     #[arg(long)]
     pub animation: Option<String>,
+    /// The ASF skeleton of an `.amc` file (default: `NN.asf` beside `NN_MM.amc`).
+    #[arg(long, value_name = "FILE")]
+    pub asf: Option<PathBuf>,
 }
 
 /// Runs one command line.
@@ -105,6 +109,7 @@ impl LoadArgs {
         Ok(inbetween_io::LoadOptions {
             metres_per_unit,
             fps: self.fps,
+            asf: self.asf.clone(),
         })
     }
 }

@@ -79,8 +79,8 @@ impl FileDialogs for RfdDialogs {
             DialogKind::OpenMotion => rfd::FileDialog::new()
                 .set_title("Open a character, motion or project")
                 .add_filter(
-                    "Motion (BVH, glTF) or project",
-                    &["bvh", "glb", "gltf", "json"],
+                    "Motion (BVH, glTF, AMC) or project",
+                    &["bvh", "glb", "gltf", "amc", "asf", "json"],
                 )
                 .add_filter("All files", &["*"])
                 .pick_file(),
@@ -93,7 +93,7 @@ impl FileDialogs for RfdDialogs {
                 .set_file_name(format!("{suggested}.{extension}"))
                 .save_file(),
             DialogKind::Folder => rfd::FileDialog::new()
-                .set_title("Choose a folder of source clips (BVH, glTF)")
+                .set_title("Choose a folder of source clips (BVH, glTF, AMC)")
                 .pick_folder(),
         };
         match chosen {
@@ -156,7 +156,7 @@ impl InAppDialog {
                 .title("Open a character, motion or project")
                 .show_files_filter(Box::new(|path: &Path| {
                     let name = path.to_string_lossy().to_ascii_lowercase();
-                    [".bvh", ".glb", ".gltf", ".json"]
+                    [".bvh", ".glb", ".gltf", ".amc", ".asf", ".json"]
                         .iter()
                         .any(|ext| name.ends_with(ext))
                 })),
