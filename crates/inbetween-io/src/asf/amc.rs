@@ -5,9 +5,10 @@
 
 use std::collections::HashMap;
 
-use glam::{DQuat, Quat, Vec3};
+use glam::{DQuat, DVec3, Quat, Vec3};
 
-use super::skeleton::{AsfSkeleton, RootChannel, axis_rotation, fixed_axes};
+use super::skeleton::{AsfSkeleton, RootChannel, fixed_axes};
+use crate::bvh::Axis;
 use super::{AsfError, quote};
 use inbetween_core::Clip;
 
@@ -27,9 +28,87 @@ struct BoneSlot {
     dofs: usize,
     /// Index of its first value in a frame's values.
     first: usize,
-    /// `C` and `C⁻¹` of its `axis`.
-    c: DQuat,
-    c_inv: DQuat,
+    /// For each value, the axis it turns about in the parent's frame (`C · axis`, since
+    /// `C · R(axis, θ) · C⁻¹ = R(C · axis, θ)`), or `None` for a translation.
+    axes: Vec<Option<DVec3>>,
+}
+
+/// Space within a line (`\n` ends lines and is handled apart), as a table: a lookup per byte
+/// stays cheap even in unoptimised test builds.
+const INLINE_SPACE: [bool; 256] = {
+    let mut table = [false; 256];
+    table[b' ' as usize] = true;
+    table[b'\t' as usize] = true;
+    table[b'\r' as usize] = true;
+    table[0x0b] = true;
+    table[0x0c] = true;
+    table
+};
+
+/// Tokens of a text line by line: the hot loop of an import sees every byte here.
+struct Cursor<'a> {
+    text: &'a str,
+    pos: usize,
+}
+
+impl<'a> Cursor<'a> {
+    /// The next token on the current line, or `None` at its end (the cursor stays on the `\n`).
+    fn token(&mut self) -> Option<&'a str> {
+        let bytes = self.text.as_bytes();
+        let mut pos = self.pos;
+        while pos < bytes.len() && INLINE_SPACE[usize::from(bytes[pos])] {
+            pos += 1;
+        }
+        let start = pos;
+        while pos < bytes.len() && bytes[pos] != b'\n' && !INLINE_SPACE[usize::from(bytes[pos])] {
+            pos += 1;
+        }
+        self.pos = pos;
+        // Token boundaries are ASCII bytes, so they are char boundaries too.
+        (pos > start).then(|| self.text.get(start..pos)).flatten()
+    }
+
+    /// Moves past the current line's `\n`; false at the end of the text.
+    fn next_line(&mut self) -> bool {
+        let bytes = self.text.as_bytes();
+        while self.pos < bytes.len() && bytes[self.pos] != b'\n' {
+            self.pos += 1;
+        }
+        if self.pos >= bytes.len() {
+            return false;
+        }
+        self.pos += 1;
+        true
+    }
+}
+
+/// `R(u, θ) · q` for a unit axis `u`, with `(s, c) = sin_cos(θ / 2)`, written out: this runs
+/// once per value of every frame, and stays cheap in unoptimised builds.
+#[inline]
+fn turn(u: DVec3, s: f64, c: f64, q: [f64; 4]) -> [f64; 4] {
+    let (ax, ay, az, aw) = (u.x * s, u.y * s, u.z * s, c);
+    let [bx, by, bz, bw] = q;
+    [
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+        aw * bw - ax * bx - ay * by - az * bz,
+    ]
+}
+
+/// f64 `[x, y, z, w]` → an f32 quaternion.
+fn to_quat(q: [f64; 4]) -> Quat {
+    Quat::from_xyzw(q[0] as f32, q[1] as f32, q[2] as f32, q[3] as f32)
+}
+
+/// The world axis of a coordinate axis turned by `c`.
+fn turned(c: DQuat, axis: Axis) -> DVec3 {
+    let e = match axis {
+        Axis::X => DVec3::X,
+        Axis::Y => DVec3::Y,
+        Axis::Z => DVec3::Z,
+    };
+    c * e
 }
 
 /// Parses AMC text for `asf`, at `metres_per_unit` and `fps`. `source_name` names it in errors.
@@ -54,8 +133,15 @@ pub fn parse_amc(
     slots.push(BoneSlot {
         dofs: asf.root.order.len(),
         first: 0,
-        c: root_c,
-        c_inv: root_c.inverse(),
+        axes: asf
+            .root
+            .order
+            .iter()
+            .map(|c| match *c {
+                RootChannel::Translation(_) => None,
+                RootChannel::Rotation(a) => Some(turned(root_c, a)),
+            })
+            .collect(),
     });
     let mut value_count = asf.root.order.len();
     for b in &asf.bones {
@@ -63,11 +149,12 @@ pub fn parse_amc(
         slots.push(BoneSlot {
             dofs: b.dofs.len(),
             first: value_count,
-            c,
-            c_inv: c.inverse(),
+            axes: b.dofs.iter().map(|&a| Some(turned(c, a))).collect(),
         });
         value_count += b.dofs.len();
     }
+    // Slots whose line every frame must have.
+    let needed = slots.iter().filter(|s| s.dofs > 0).count();
     let names: HashMap<&str, usize> = std::iter::once(("root", 0))
         .chain(
             asf.bones
@@ -127,13 +214,18 @@ pub fn parse_amc(
                         root_pos: &mut Vec<Vec3>,
                         rot_local: &mut Vec<Quat>|
      -> Result<(), AsfError> {
-        let missing: Vec<String> = given_on
+        let given = given_on
             .iter()
-            .enumerate()
-            .filter(|&(s, &line)| line == 0 && slots[s].dofs > 0)
-            .map(|(s, _)| format!("`{}`", slot_name(s)))
-            .collect();
-        if !missing.is_empty() {
+            .zip(&slots)
+            .filter(|&(&line, slot)| line != 0 && slot.dofs > 0)
+            .count();
+        if given != needed {
+            let missing = given_on
+                .iter()
+                .enumerate()
+                .filter(|&(s, &line)| line == 0 && slots[s].dofs > 0)
+                .map(|(s, _)| format!("`{}`", slot_name(s)))
+                .collect();
             return Err(AsfError::TruncatedFrame {
                 file: file.to_string(),
                 line: frame.1,
@@ -141,14 +233,23 @@ pub fn parse_amc(
                 missing,
             });
         }
+        let half = if radians {
+            0.5
+        } else {
+            0.5 * std::f64::consts::PI / 180.0
+        };
         // The root: translation plus the preset position, rotations about fixed axes in order.
         let mut pos = asf.root.position;
-        let mut m = DQuat::IDENTITY;
-        for (k, channel) in asf.root.order.iter().enumerate() {
+        let mut m = [0.0, 0.0, 0.0, 1.0];
+        for (k, (channel, axis)) in asf.root.order.iter().zip(&slots[0].axes).enumerate() {
             let v = values[k];
-            match *channel {
-                RootChannel::Translation(a) => pos[a.index()] += v,
-                RootChannel::Rotation(a) => m = axis_rotation(a, v, radians) * m,
+            match (*channel, axis) {
+                (_, Some(u)) => {
+                    let (s, c) = (v * half).sin_cos();
+                    m = turn(*u, s, c, m);
+                }
+                (RootChannel::Translation(a), None) => pos[a.index()] += v,
+                (RootChannel::Rotation(_), None) => {}
             }
         }
         let p = Vec3::new(
@@ -164,23 +265,29 @@ pub fn parse_amc(
             });
         }
         root_pos.push(p);
-        let root = &slots[0];
-        rot_local.push((root.c * m * root.c_inv).as_quat());
-        for (slot, bone) in slots[1..].iter().zip(&asf.bones) {
-            let mut m = DQuat::IDENTITY;
-            for (axis, &v) in bone.dofs.iter().zip(&values[slot.first..]) {
-                m = axis_rotation(*axis, v, radians) * m;
+        rot_local.push(to_quat(m));
+        for slot in &slots[1..] {
+            let mut m = [0.0, 0.0, 0.0, 1.0];
+            for k in 0..slot.dofs {
+                if let Some(u) = slot.axes[k] {
+                    let (s, c) = (values[slot.first + k] * half).sin_cos();
+                    m = turn(u, s, c, m);
+                }
             }
-            rot_local.push((slot.c * m * slot.c_inv).as_quat());
+            rot_local.push(to_quat(m));
         }
         given_on.fill(0);
         Ok(())
     };
 
-    for (i, raw) in text.split('\n').enumerate() {
-        let line = i + 1;
-        let mut tokens = raw.split_ascii_whitespace();
-        let Some(first) = tokens.next() else {
+    let mut cursor = Cursor { text, pos: 0 };
+    let mut line = 0;
+    loop {
+        line += 1;
+        if line > 1 && !cursor.next_line() {
+            break;
+        }
+        let Some(first) = cursor.token() else {
             continue;
         };
         if first.starts_with('#') {
@@ -204,8 +311,9 @@ pub fn parse_amc(
             continue;
         }
         // A frame number: one integer alone on its line.
-        let is_number = first.bytes().all(|b| b.is_ascii_digit());
-        if is_number && tokens.clone().next().is_none() {
+        let is_number = first.as_bytes()[0].is_ascii_digit() && first.bytes().all(|b| b.is_ascii_digit());
+        let second = cursor.token();
+        if is_number && second.is_none() {
             in_header = false;
             if let Some(done) = frame {
                 finish_frame(
@@ -238,10 +346,10 @@ pub fn parse_amc(
             });
         }
         // Which bone: the one the previous frame had here, else by name.
-        let predicted = hint
-            .get(hint_pos)
-            .copied()
-            .filter(|&s| slot_name(s) == first);
+        let mut predicted = None;
+        if hint_pos < hint.len() && slot_name(hint[hint_pos]) == first {
+            predicted = Some(hint[hint_pos]);
+        }
         let Some(s) = predicted.or_else(|| names.get(first).copied()) else {
             return Err(AsfError::UnknownBone {
                 file: file.to_string(),
@@ -266,7 +374,9 @@ pub fn parse_amc(
         given_on[s] = line;
         let slot = &slots[s];
         let mut count = 0;
-        for token in tokens {
+        let mut next = second;
+        while let Some(token) = next {
+            next = cursor.token();
             if count < slot.dofs {
                 let value = match token.parse::<f64>() {
                     Ok(v) if v.is_finite() => v,

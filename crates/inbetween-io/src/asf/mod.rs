@@ -86,13 +86,15 @@ fn text_of(bytes: Vec<u8>, file: &str) -> Result<String, AsfError> {
         byte_offset: at,
         what,
     };
-    if let Some(at) = bytes.iter().position(|&b| b == 0) {
-        return Err(not_text(&bytes, at, "a NUL byte"));
-    }
-    String::from_utf8(bytes).map_err(|e| {
+    let text = String::from_utf8(bytes).map_err(|e| {
         let at = e.utf8_error().valid_up_to();
         not_text(e.as_bytes(), at, "invalid UTF-8")
-    })
+    })?;
+    // `find` of one ASCII char is a memchr, cheap even in unoptimised builds.
+    match text.find('\0') {
+        Some(at) => Err(not_text(text.as_bytes(), at, "a NUL byte")),
+        None => Ok(text),
+    }
 }
 
 /// Reads and parses an ASF file.

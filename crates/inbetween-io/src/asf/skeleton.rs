@@ -190,18 +190,59 @@ struct Line<'a> {
     text: &'a str,
 }
 
-/// The lines of an ASF with something on them, comments (`#…`) removed.
+/// The lines of an ASF with something on them, comments (`#…`) removed. Byte scans (every
+/// boundary is an ASCII byte, so a char boundary too): they stay cheap in unoptimised builds.
 fn content_lines(text: &str) -> Vec<Line<'_>> {
-    text.split('\n')
-        .enumerate()
-        .filter_map(|(i, raw)| {
-            let text = raw.split('#').next().unwrap_or("").trim();
-            (!text.is_empty()).then_some(Line {
-                number: i + 1,
-                text,
-            })
-        })
-        .collect()
+    let bytes = text.as_bytes();
+    let mut out = Vec::new();
+    let (mut start, mut number) = (0, 1);
+    while start <= bytes.len() {
+        let mut end = start;
+        while end < bytes.len() && bytes[end] != b'\n' {
+            end += 1;
+        }
+        let mut cut = start;
+        while cut < end && bytes[cut] != b'#' {
+            cut += 1;
+        }
+        let (mut a, mut b) = (start, cut);
+        while a < b && SPACE[usize::from(bytes[a])] {
+            a += 1;
+        }
+        while b > a && SPACE[usize::from(bytes[b - 1])] {
+            b -= 1;
+        }
+        if let Some(line) = text.get(a..b).filter(|t| !t.is_empty()) {
+            out.push(Line { number, text: line });
+        }
+        start = end + 1;
+        number += 1;
+    }
+    out
+}
+
+/// ASCII white space, as a table (cheap per byte in unoptimised builds too).
+const SPACE: [bool; 256] = {
+    let mut t = [false; 256];
+    t[b' ' as usize] = true;
+    t[b'\t' as usize] = true;
+    t[b'\r' as usize] = true;
+    t[b'\n' as usize] = true;
+    t[0x0c] = true;
+    t
+};
+
+/// What separates tokens of a section (`limits (-10 170)` reads as three tokens).
+const SEPARATOR: [bool; 256] = {
+    let mut t = SPACE;
+    t[b'(' as usize] = true;
+    t[b')' as usize] = true;
+    t[b',' as usize] = true;
+    t
+};
+
+fn is_separator(b: u8) -> bool {
+    SEPARATOR[usize::from(b)]
 }
 
 /// A token of a section, with its line.
@@ -239,15 +280,23 @@ impl<'a> Parser<'a> {
                 break;
             }
             self.pos += 1;
-            out.extend(
-                line.text
-                    .split(|c: char| c.is_whitespace() || c == '(' || c == ')' || c == ',')
-                    .filter(|t| !t.is_empty())
-                    .map(|text| Token {
+            let bytes = line.text.as_bytes();
+            let mut i = 0;
+            while i < bytes.len() {
+                while i < bytes.len() && is_separator(bytes[i]) {
+                    i += 1;
+                }
+                let start = i;
+                while i < bytes.len() && !is_separator(bytes[i]) {
+                    i += 1;
+                }
+                if let Some(text) = line.text.get(start..i).filter(|t| !t.is_empty()) {
+                    out.push(Token {
                         line: line.number,
                         text,
-                    }),
-            );
+                    });
+                }
+            }
         }
         out
     }
@@ -300,13 +349,18 @@ impl<'a> Parser<'a> {
 
 /// `XYZ` → [X, Y, Z] (three distinct axes, any case).
 fn axis_order(text: &str) -> Option<[Axis; 3]> {
-    let mut out = [Axis::X; 3];
-    let mut chars = text.chars();
-    for slot in &mut out {
-        *slot = chars.next()?.to_string().parse().ok()?;
-    }
+    let &[a, b, c] = text.as_bytes() else {
+        return None;
+    };
+    let axis = |byte: u8| match byte.to_ascii_uppercase() {
+        b'X' => Some(Axis::X),
+        b'Y' => Some(Axis::Y),
+        b'Z' => Some(Axis::Z),
+        _ => None,
+    };
+    let out = [axis(a)?, axis(b)?, axis(c)?];
     let distinct = out[0] != out[1] && out[1] != out[2] && out[0] != out[2];
-    (chars.next().is_none() && distinct).then_some(out)
+    distinct.then_some(out)
 }
 
 /// Units as read from `:units`.
@@ -567,7 +621,26 @@ fn read_bones(p: &Parser<'_>, tokens: &[Token<'_>]) -> Result<Vec<AsfBone>, AsfE
                     found(None),
                 ));
             };
-            match t.text.to_ascii_lowercase().as_str() {
+            const KEYS: [&str; 10] = [
+                "end",
+                "id",
+                "name",
+                "direction",
+                "length",
+                "axis",
+                "dof",
+                "limits",
+                "bodymass",
+                "cofmass",
+            ];
+            let lower;
+            let key = if KEYS.contains(&t.text) {
+                t.text
+            } else {
+                lower = t.text.to_ascii_lowercase();
+                lower.as_str()
+            };
+            match key {
                 "end" => break,
                 "id" => {
                     p.number(it.next(), t.line, "the bone's id")?;
