@@ -1,11 +1,11 @@
 //! Skeleton preparation for sampling and learning (METHOD §1): the spine chain, body groups,
 //! left/right pairs, end effectors, bone tails, and which joints are valid.
 
-use glam::Vec3;
+use glam::{Quat, Vec3};
 use thiserror::Error;
 
-use super::Skeleton;
-use super::kinematics::rest_positions;
+use super::kinematics::{fk_local, rest_positions};
+use super::{Clip, Skeleton};
 use super::math::EPS_LEN;
 
 /// Length of the tails of hands and feet after preparation (METHOD §1).
@@ -81,15 +81,66 @@ impl EndEffectors {
 /// Why a skeleton could not be read as a human body.
 #[derive(Debug, Error, PartialEq)]
 pub enum AnatomyError {
-    #[error("could not find {what}: {why}")]
-    NotHuman { what: &'static str, why: String },
+    /// `role` is the body-map role that could not be found (`hips`, `left.upper_arm`, …): a
+    /// body map that names it makes the skeleton readable.
+    #[error("could not find {what} (body-map role `{role}`): {why}")]
+    NotHuman {
+        what: &'static str,
+        role: &'static str,
+        why: String,
+    },
+}
+
+/// One limb's joints from the body outward.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Limb {
+    /// Clavicle / shoulder for an arm, a hip helper for a leg, when the rig has one.
+    pub root: Option<usize>,
+    /// Upper arm or thigh.
+    pub upper: usize,
+    /// Forearm or shin.
+    pub lower: usize,
+    /// Hand or foot (ankle).
+    pub end: usize,
+    /// Toe (legs) when the rig has one.
+    pub tip: Option<usize>,
+}
+
+impl Limb {
+    /// The joint the limb's subtree starts at (its root, else the upper bone).
+    #[must_use]
+    pub fn first(&self) -> usize {
+        self.root.unwrap_or(self.upper)
+    }
+}
+
+/// The four limbs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Limbs {
+    pub left_arm: Limb,
+    pub right_arm: Limb,
+    pub left_leg: Limb,
+    pub right_leg: Limb,
+}
+
+impl Limbs {
+    /// The limbs in body-group order (left arm, right arm, left leg, right leg).
+    #[must_use]
+    pub fn all(&self) -> [(BodyGroup, Limb); 4] {
+        [
+            (BodyGroup::LeftArm, self.left_arm),
+            (BodyGroup::RightArm, self.right_arm),
+            (BodyGroup::LeftLeg, self.left_leg),
+            (BodyGroup::RightLeg, self.right_leg),
+        ]
+    }
 }
 
 /// A skeleton prepared as METHOD §1 describes.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Anatomy {
     /// Body group of each joint; `None` for helper joints outside the body (e.g. a ground-level
-    /// reference root above the pelvis, IK targets).
+    /// reference root above the pelvis, IK targets, twist and share bones).
     pub group: Vec<Option<BodyGroup>>,
     /// Symmetric (left, right) joint pairs.
     pub pairs: Vec<(usize, usize)>,
@@ -98,6 +149,12 @@ pub struct Anatomy {
     pub spine_chain: Vec<usize>,
     pub pelvis: usize,
     pub head: usize,
+    /// The four limbs, from the body outward: the joints a two-bone IK solver rotates.
+    pub limbs: Limbs,
+    /// The first joint of the spine chain named like a neck (else the one above the arms).
+    pub neck: Option<usize>,
+    /// Joints carried along in motion but outside the body (twist/roll/share/helper/corrective/IK/pole bones, face, fingers, toes beyond the first, a ground-level rig root).
+    pub outside: Vec<usize>,
     /// Prepared offsets `H_n` (zero below the end effectors), metres.
     pub offsets: Vec<Vec3>,
     /// Prepared tails `T_n` in each joint's frame (end effectors rescaled to 0.1 m, zero below
@@ -109,138 +166,133 @@ pub struct Anatomy {
     pub warnings: Vec<String>,
 }
 
+/// What the search (or a body map) decided; everything else follows from it.
+pub(crate) struct Roles {
+    pub spine_chain: Vec<usize>,
+    pub pelvis: usize,
+    pub head: usize,
+    pub neck: Option<usize>,
+    pub limbs: Limbs,
+    /// Guesses made while finding hands and feet (reported after the joints left out).
+    pub effector_warnings: Vec<String>,
+}
+
 impl Anatomy {
     /// Prepares a skeleton: finds the spine chain (root to head), the limbs that branch off it,
-    /// their end effectors, and from those the groups, pairs, tails and valid joints.
+    /// their end effectors, and from those the groups, pairs, tails and valid joints. Sides told
+    /// by position come from the rest pose; when it does not stand, `warnings` says so (see
+    /// [`Anatomy::analyse_clip`] and [`Anatomy::analyse_with_pose`]).
     pub fn analyse(skeleton: &Skeleton) -> Result<Self, AnatomyError> {
-        let n = skeleton.len();
-        let rest_pos = rest_positions(skeleton);
-        let sides: Vec<Option<Side>> = skeleton.joints().iter().map(|j| side_of(&j.name)).collect();
+        let rest = rest_positions(skeleton);
         let mut warnings = Vec::new();
+        let roles = find_roles(skeleton, &rest, &mut warnings)?;
+        if !stands(&rest, &roles) {
+            warnings.push(
+                "the rest pose does not stand upright (the head is not above the hips): sides \
+                 told by position may be wrong; analyse a standing frame instead"
+                    .to_string(),
+            );
+        }
+        Ok(Self::from_roles(skeleton, roles, warnings))
+    }
 
-        let spine_chain = spine_chain(skeleton, &sides, &rest_pos, &mut warnings);
-        let head = *spine_chain.last().unwrap_or(&0);
+    /// Like [`Anatomy::analyse`], with positions (for sides told by position and the standing
+    /// check) read from one frame's local rotations instead of the rest pose. `frame` is only
+    /// reported in `warnings`.
+    pub fn analyse_with_pose(
+        skeleton: &Skeleton,
+        rot_local: &[Quat],
+        frame: usize,
+    ) -> Result<Self, AnatomyError> {
+        let pos = pose_positions(skeleton, rot_local);
+        let mut warnings = Vec::new();
+        let roles = find_roles(skeleton, &pos, &mut warnings)?;
+        warnings.push(if stands(&pos, &roles) {
+            format!("the standing pose was read from frame {frame}")
+        } else {
+            format!("frame {frame}, used as the standing pose, does not stand upright either")
+        });
+        Ok(Self::from_roles(skeleton, roles, warnings))
+    }
+
+    /// Reads a skeleton with the motion it comes with: the rest pose where it stands, else the
+    /// first frame that stands (frame 0 first), and `warnings` says which frame was used.
+    pub fn analyse_clip(skeleton: &Skeleton, clip: &Clip) -> Result<Self, AnatomyError> {
+        let rest = rest_positions(skeleton);
+        let mut scratch = Vec::new();
+        let Ok(roles) = find_roles(skeleton, &rest, &mut scratch) else {
+            return Self::first_standing_frame(skeleton, clip)
+                .map_or_else(|| Self::analyse(skeleton), |f| {
+                    Self::analyse_with_pose(skeleton, clip.frame_rotations(f), f)
+                });
+        };
+        if stands(&rest, &roles) || clip.num_joints() != skeleton.len() {
+            return Self::analyse(skeleton);
+        }
+        match Self::first_standing_frame(skeleton, clip) {
+            Some(f) => Self::analyse_with_pose(skeleton, clip.frame_rotations(f), f),
+            None => Self::analyse(skeleton),
+        }
+    }
+
+    fn first_standing_frame(skeleton: &Skeleton, clip: &Clip) -> Option<usize> {
+        if clip.num_joints() != skeleton.len() {
+            return None;
+        }
+        (0..clip.frames()).find(|&f| {
+            let pos = pose_positions(skeleton, clip.frame_rotations(f));
+            let mut scratch = Vec::new();
+            find_roles(skeleton, &pos, &mut scratch).is_ok_and(|r| stands(&pos, &r))
+        })
+    }
+
+    /// The downstream fields (groups, pairs, end effectors, tails, valid joints) from roles.
+    pub(crate) fn from_roles(skeleton: &Skeleton, roles: Roles, mut warnings: Vec<String>) -> Self {
+        let n = skeleton.len();
+        let Roles {
+            spine_chain,
+            pelvis,
+            head,
+            neck,
+            limbs,
+            effector_warnings,
+        } = roles;
         let on_chain = membership(n, &spine_chain);
-
-        // Limb branches: children of chain joints that are not on the chain, have children of
-        // their own (eyes and IK targets are single joints) and have a side.
-        let mut levels: Vec<(usize, Vec<(usize, Side)>)> = Vec::new();
-        for &c in &spine_chain {
-            let mut limbs = Vec::new();
-            for &child in skeleton.children(c) {
-                if on_chain[child] || skeleton.children(child).is_empty() {
-                    continue;
-                }
-                if let Some(side) = branch_side(skeleton, child, &sides, &rest_pos, c) {
-                    limbs.push((child, side));
-                }
-            }
-            if limbs.iter().any(|l| l.1 == Side::Left) && limbs.iter().any(|l| l.1 == Side::Right) {
-                levels.push((c, limbs));
+        let mut role_joint = on_chain.clone();
+        for (_, l) in limbs.all() {
+            for j in [Some(l.upper), Some(l.lower), Some(l.end), l.root, l.tip]
+                .into_iter()
+                .flatten()
+            {
+                role_joint[j] = true;
             }
         }
-        let Some((pelvis, leg_branches)) = levels.first().cloned() else {
-            return Err(AnatomyError::NotHuman {
-                what: "the legs",
-                why: format!(
-                    "no joint on the spine chain ({}) has a left and a right limb below it",
-                    chain_names(skeleton, &spine_chain)
-                ),
-            });
-        };
-        let Some((_, arm_branches)) = levels.get(1).cloned() else {
-            return Err(AnatomyError::NotHuman {
-                what: "the arms",
-                why: format!(
-                    "only one joint on the spine chain ({}) has a left and a right limb below it",
-                    chain_names(skeleton, &spine_chain)
-                ),
-            });
-        };
-        let pick = |branches: &[(usize, Side)], side: Side| -> usize {
-            // The largest branch of that side: a tail or a prop joint loses against a limb.
-            branches
-                .iter()
-                .filter(|b| b.1 == side)
-                .max_by_key(|b| (subtree(skeleton, b.0).len(), std::cmp::Reverse(b.0)))
-                .map_or(0, |b| b.0)
-        };
-        let limb_roots = [
-            (BodyGroup::LeftArm, pick(&arm_branches, Side::Left)),
-            (BodyGroup::RightArm, pick(&arm_branches, Side::Right)),
-            (BodyGroup::LeftLeg, pick(&leg_branches, Side::Left)),
-            (BodyGroup::RightLeg, pick(&leg_branches, Side::Right)),
-        ];
+        let helper = helper_joints(skeleton, &role_joint);
+        let branches = limbs.all().map(|(g, l)| (g, limb_branch(skeleton, &on_chain, l)));
 
         // Groups: helpers above the pelvis (and what hangs off them) are outside the body;
         // the rest is spine+head unless it lies in a limb.
         let mut group: Vec<Option<BodyGroup>> = (0..n)
-            .map(|j| {
-                let under_pelvis = skeleton.is_ancestor_or_self(pelvis, j);
-                under_pelvis.then_some(BodyGroup::SpineHead)
-            })
+            .map(|j| skeleton.is_ancestor_or_self(pelvis, j).then_some(BodyGroup::SpineHead))
             .collect();
-        for &(g, root) in &limb_roots {
+        for &(g, root) in &branches {
             for j in subtree(skeleton, root) {
                 group[j] = Some(g);
             }
         }
-        let helpers: Vec<&str> = (0..n)
-            .filter(|&j| group[j].is_none())
-            .map(|j| skeleton.joint(j).name.as_str())
-            .collect();
-        if !helpers.is_empty() {
-            warnings.push(format!(
-                "outside the body (not sampled): {}",
-                helpers.join(", ")
-            ));
-        }
-
-        let find_effector =
-            |root: usize, words: &[&[&str]], what: &str, warnings: &mut Vec<String>| -> usize {
-                let chain = main_chain(skeleton, root);
-                for group_words in words {
-                    if let Some(&j) = chain
-                        .iter()
-                        .find(|&&j| has_any_word(&skeleton.joint(j).name, group_words))
-                    {
-                        return j;
-                    }
-                }
-                // No name says it: the first joint where the chain fans out (fingers), else its end.
-                let j = chain
-                    .iter()
-                    .copied()
-                    .find(|&j| skeleton.children(j).len() >= 2)
-                    .unwrap_or(*chain.last().unwrap_or(&root));
-                warnings.push(format!(
-                    "no joint named like a {what}: using `{}`",
-                    skeleton.joint(j).name
-                ));
-                j
-            };
-        let hand_words: &[&[&str]] = &[&["hand", "wrist", "palm"]];
-        let foot_words: &[&[&str]] = &[&["toe", "toes", "toebase"], &["foot", "ankle"]];
-        let left_foot = find_effector(limb_roots[2].1, foot_words, "foot or toe", &mut warnings);
-        let right_foot = find_effector(limb_roots[3].1, foot_words, "foot or toe", &mut warnings);
-        let ankle = |foot: usize| match skeleton.parent(foot) {
-            Some(p)
-                if has_any_word(&skeleton.joint(foot).name, foot_words[0])
-                    && group[p] == group[foot] =>
-            {
-                p
-            }
-            _ => foot,
-        };
+        let hand = |l: Limb| l.end;
+        let foot = |l: Limb| l.tip.unwrap_or(l.end);
         let end_effectors = EndEffectors {
-            left_hand: find_effector(limb_roots[0].1, hand_words, "hand", &mut warnings),
-            right_hand: find_effector(limb_roots[1].1, hand_words, "hand", &mut warnings),
-            left_foot,
-            right_foot,
-            left_ankle: ankle(left_foot),
-            right_ankle: ankle(right_foot),
+            left_hand: hand(limbs.left_arm),
+            right_hand: hand(limbs.right_arm),
+            left_foot: foot(limbs.left_leg),
+            right_foot: foot(limbs.right_leg),
+            left_ankle: limbs.left_leg.end,
+            right_ankle: limbs.right_leg.end,
         };
 
+        // Cut off like fingers (kept in their group, not sampled): below the effectors, a face
+        // below the head (more than two joints: a pair of eyes stays), tip markers (`_End`, `Nub`).
         let mut below_effector = vec![false; n];
         for e in end_effectors.all() {
             for j in subtree(skeleton, e).into_iter().skip(1) {
@@ -261,14 +313,59 @@ impl Anatomy {
                 }
             }
         }
+        let face = subtree(skeleton, head);
+        let face_cut = face.len() > 3;
+        if face_cut {
+            for &j in &face[1..] {
+                below_effector[j] = true;
+            }
+        }
+        for j in 0..n {
+            if !on_chain[j] && skeleton.children(j).is_empty() && is_tip_marker(&skeleton.joint(j).name) {
+                below_effector[j] = true;
+            }
+        }
+        for j in 0..n {
+            if helper[j] && !below_effector[j] && !role_joint[j] {
+                group[j] = None;
+            }
+        }
+        let outside_names: Vec<&str> = (0..n)
+            .filter(|&j| group[j].is_none())
+            .map(|j| skeleton.joint(j).name.as_str())
+            .collect();
+        if !outside_names.is_empty() {
+            warnings.push(format!(
+                "outside the body (not sampled): {}",
+                outside_names.join(", ")
+            ));
+        }
+        warnings.extend(effector_warnings);
 
+        let ctx = TailContext {
+            skeleton,
+            on_chain: &on_chain,
+            chain: &spine_chain,
+            effectors: end_effectors,
+            helper: &helper,
+            group: &group,
+        };
         let mut offsets: Vec<Vec3> = skeleton.offsets().collect();
         let mut tails = vec![Vec3::ZERO; n];
         for j in 0..n {
             if group[j].is_none() || below_effector[j] {
                 continue;
             }
-            tails[j] = raw_tail(skeleton, j, &on_chain, &spine_chain, end_effectors);
+            tails[j] = ctx.raw_tail(j);
+        }
+        if face_cut {
+            // The face is cut: the head points along its neck, like a hand along its forearm.
+            let dir = skeleton
+                .joint(head)
+                .end_site
+                .and_then(Vec3::try_normalize)
+                .unwrap_or_else(|| parent_direction(skeleton, head));
+            tails[head] = dir * HEAD_TAIL_M;
         }
         for e in end_effectors.all() {
             let dir = tails[e]
@@ -283,20 +380,28 @@ impl Anatomy {
             }
         }
         let valid: Vec<bool> = tails.iter().map(|t| t.length() > EPS_LEN).collect();
+        let sides: Vec<Option<Side>> = skeleton.joints().iter().map(|j| side_of(&j.name)).collect();
+        let limb_roots = branches;
         let pairs = symmetric_pairs(skeleton, &sides, &group, &limb_roots, &valid);
+        let outside = (0..n)
+            .filter(|&j| group[j].is_none() || below_effector[j])
+            .collect();
 
-        Ok(Self {
+        Self {
             group,
             pairs,
             end_effectors,
             spine_chain,
             pelvis,
             head,
+            limbs,
+            neck,
+            outside,
             offsets,
             tails,
             valid,
             warnings,
-        })
+        }
     }
 
     /// Bone length `|T_n|` of a joint.
@@ -324,6 +429,309 @@ impl Anatomy {
     }
 }
 
+/// Tail of a head whose face was cut off (metres).
+pub const HEAD_TAIL_M: f32 = 0.2;
+
+/// Whether the head is above the hips (Y up): the pose stands.
+fn stands(pos: &[Vec3], roles: &Roles) -> bool {
+    let up = pos[roles.head] - pos[roles.pelvis];
+    up.length() > EPS_LEN && up.y > 0.5 * up.length()
+}
+
+fn pose_positions(skeleton: &Skeleton, rot_local: &[Quat]) -> Vec<Vec3> {
+    let n = skeleton.len();
+    if rot_local.len() != n {
+        return rest_positions(skeleton);
+    }
+    let mut pos = vec![Vec3::ZERO; n];
+    let mut rot = vec![Quat::IDENTITY; n];
+    fk_local(skeleton, skeleton.joint(0).offset, rot_local, None, &mut pos, &mut rot);
+    pos
+}
+
+/// Finds the spine chain, the limbs and their ends from names, hierarchy and `pos` (global
+/// positions of a standing pose, for sides told by position).
+pub(crate) fn find_roles(
+    skeleton: &Skeleton,
+    pos: &[Vec3],
+    warnings: &mut Vec<String>,
+) -> Result<Roles, AnatomyError> {
+    let n = skeleton.len();
+    let sides: Vec<Option<Side>> = skeleton.joints().iter().map(|j| side_of(&j.name)).collect();
+    let named_helper: Vec<bool> = skeleton
+        .joints()
+        .iter()
+        .map(|j| is_helper_name(&j.name))
+        .collect();
+
+    let spine_chain = spine_chain(skeleton, &sides, pos, &named_helper, warnings);
+    let head = *spine_chain.last().unwrap_or(&0);
+    let on_chain = membership(n, &spine_chain);
+    let helper = helper_joints(skeleton, &on_chain);
+
+    // Limb branches: children of chain joints that are not on the chain, have children of
+    // their own (eyes and IK targets are single joints) and have a side; below a child
+    // without a side (a pelvis beside the spine, a chest or clavicle root), its children.
+    let candidate = |j: usize| !on_chain[j] && !named_helper[j] && !skeleton.children(j).is_empty();
+    let mut levels: Vec<(usize, Vec<(usize, Side)>)> = Vec::new();
+    for &c in &spine_chain {
+        let mut limbs = Vec::new();
+        for &child in skeleton.children(c) {
+            if !candidate(child) {
+                continue;
+            }
+            if let Some(side) = branch_side(skeleton, child, &sides, pos, c) {
+                limbs.push((child, side));
+            } else {
+                for &grandchild in skeleton.children(child) {
+                    if !candidate(grandchild) || sides[grandchild].is_none() {
+                        continue;
+                    }
+                    if let Some(side) = branch_side(skeleton, grandchild, &sides, pos, c) {
+                        limbs.push((grandchild, side));
+                    }
+                }
+            }
+        }
+        if limbs.iter().any(|l| l.1 == Side::Left) && limbs.iter().any(|l| l.1 == Side::Right) {
+            levels.push((c, limbs));
+        }
+    }
+    let Some((pelvis, leg_branches)) = levels.first().cloned() else {
+        return Err(AnatomyError::NotHuman {
+            what: "the legs",
+            role: "hips",
+            why: format!(
+                "no joint on the spine chain ({}) has a left and a right limb below it",
+                chain_names(skeleton, &spine_chain)
+            ),
+        });
+    };
+    let Some((arm_level, arm_branches)) = levels.get(1).cloned() else {
+        return Err(AnatomyError::NotHuman {
+            what: "the arms",
+            role: "left.upper_arm",
+            why: format!(
+                "only one joint on the spine chain ({}) has a left and a right limb below it",
+                chain_names(skeleton, &spine_chain)
+            ),
+        });
+    };
+    let pick = |branches: &[(usize, Side)], side: Side| -> usize {
+        // The largest branch of that side: a tail or a prop joint loses against a limb.
+        branches
+            .iter()
+            .filter(|b| b.1 == side)
+            .max_by_key(|b| (subtree(skeleton, b.0).len(), std::cmp::Reverse(b.0)))
+            .map_or(0, |b| b.0)
+    };
+
+    let find_effector =
+        |chain: &[usize], words: &[&[&str]], what: &str, warnings: &mut Vec<String>| -> usize {
+            for group_words in words {
+                if let Some(&j) = chain
+                    .iter()
+                    .find(|&&j| has_any_word(&skeleton.joint(j).name, group_words))
+                {
+                    return j;
+                }
+            }
+            // No name says it: the first joint where the chain fans out (fingers), else its end.
+            let j = chain
+                .iter()
+                .copied()
+                .find(|&j| skeleton.children(j).iter().filter(|&&c| !helper[c]).count() >= 2)
+                .unwrap_or(chain[chain.len() - 1]);
+            warnings.push(format!(
+                "no joint named like a {what}: using `{}`",
+                skeleton.joint(j).name
+            ));
+            j
+        };
+    let hand_words: &[&[&str]] = &[&["hand", "wrist", "palm"]];
+    let foot_words: &[&[&str]] = &[&["toe", "toes", "toebase"], &["foot", "ankle"]];
+    let leg = |branch: usize, warnings: &mut Vec<String>| -> Limb {
+        let chain = main_chain(skeleton, branch, &helper);
+        let effector = find_effector(&chain, foot_words, "foot or toe", warnings);
+        let upto = &chain[..=chain.iter().position(|&j| j == effector).unwrap_or(0)];
+        // The ankle: a toe effector hangs from the joint named foot or ankle (else its parent).
+        let (end, tip) = if has_any_word(&skeleton.joint(effector).name, foot_words[0]) {
+            let named = upto
+                .iter()
+                .rev()
+                .skip(1)
+                .find(|&&j| has_any_word(&skeleton.joint(j).name, foot_words[1]));
+            match (named, skeleton.parent(effector)) {
+                (Some(&a), _) => (a, Some(effector)),
+                (None, Some(p)) if upto.contains(&p) => (p, Some(effector)),
+                _ => (effector, None),
+            }
+        } else {
+            (effector, None)
+        };
+        limb_from_chain(upto, end, tip, &helper)
+    };
+    let arm = |branch: usize, warnings: &mut Vec<String>| -> Limb {
+        let chain = main_chain(skeleton, branch, &helper);
+        let end = find_effector(&chain, hand_words, "hand", warnings);
+        let upto = &chain[..=chain.iter().position(|&j| j == end).unwrap_or(0)];
+        limb_from_chain(upto, end, None, &helper)
+    };
+    let (la, ra) = (pick(&arm_branches, Side::Left), pick(&arm_branches, Side::Right));
+    let (ll, rl) = (pick(&leg_branches, Side::Left), pick(&leg_branches, Side::Right));
+    // Feet before hands: the order today's warnings come in.
+    let mut effector_warnings = Vec::new();
+    let left_leg = leg(ll, &mut effector_warnings);
+    let right_leg = leg(rl, &mut effector_warnings);
+    let left_arm = arm(la, &mut effector_warnings);
+    let right_arm = arm(ra, &mut effector_warnings);
+
+    let head_pos = spine_chain.iter().position(|&j| j == head).unwrap_or(0);
+    let arm_pos = spine_chain
+        .iter()
+        .position(|&j| j == arm_level)
+        .unwrap_or(0);
+    let pelvis_pos = spine_chain.iter().position(|&j| j == pelvis).unwrap_or(0);
+    let neck = spine_chain[pelvis_pos + 1..head_pos]
+        .iter()
+        .copied()
+        .find(|&j| has_any_word(&skeleton.joint(j).name, &["neck"]))
+        .or_else(|| (arm_pos + 1 < head_pos).then(|| spine_chain[arm_pos + 1]));
+
+    Ok(Roles {
+        spine_chain,
+        pelvis,
+        head,
+        neck,
+        limbs: Limbs {
+            left_arm,
+            right_arm,
+            left_leg,
+            right_leg,
+        },
+        effector_warnings,
+    })
+}
+
+/// A limb from its main chain down to `end`: helpers (twist bones in the chain) skipped, the
+/// last three joints are upper, lower and end, and a longer chain starts at its root.
+fn limb_from_chain(chain: &[usize], end: usize, tip: Option<usize>, helper: &[bool]) -> Limb {
+    let mut core: Vec<usize> = chain
+        .iter()
+        .copied()
+        .filter(|&j| !helper[j] || j == chain[0] || j == end)
+        .collect();
+    if let Some(p) = core.iter().position(|&j| j == end) {
+        core.truncate(p + 1);
+    }
+    let k = core.len();
+    let (upper, lower) = match k {
+        0 | 1 => (end, end),
+        2 => (core[0], end),
+        _ => (core[k - 3], core[k - 2]),
+    };
+    Limb {
+        root: (k >= 4).then(|| core[0]),
+        upper,
+        lower,
+        end,
+        tip,
+    }
+}
+
+/// The joint a limb's subtree (its body group) starts at: the limb's first joint, and above
+/// it joints that still have a side, up to the spine chain (CMU's `LHipJoint` above the thigh).
+pub(crate) fn limb_branch(skeleton: &Skeleton, on_chain: &[bool], limb: Limb) -> usize {
+    let mut j = limb.first();
+    while let Some(p) = skeleton.parent(j) {
+        if on_chain[p] || side_of(&skeleton.joint(p).name).is_none() {
+            break;
+        }
+        j = p;
+    }
+    j
+}
+
+/// Words of helper bones: carried in motion, outside the body.
+const HELPER_WORDS: &[&str] = &[
+    "twist", "roll", "share", "helper", "corrective", "cor", "pole", "ik", "mch", "org", "vb",
+    "sharebone", "twistcor", "correctiveroot", "interaction", "mass", "prop", "weapon", "attach",
+];
+
+/// Whether a name says the joint is a helper bone (twist, roll, share, helper, corrective, IK,
+/// pole, Rigify's `MCH-` and `ORG-`).
+#[must_use]
+pub fn is_helper_name(name: &str) -> bool {
+    let lower = name.to_lowercase();
+    if ["ik_", "mch-", "org-", "vb "].iter().any(|p| lower.starts_with(p)) {
+        return true;
+    }
+    name_words(name).iter().any(|w| {
+        HELPER_WORDS.contains(&w.as_str())
+            || ["twist", "roll", "share", "helper", "corrective", "pole"]
+                .iter()
+                .any(|k| w.starts_with(k))
+    })
+}
+
+/// Leaves that only mark where a bone ends (`HeadTop_End`, `Bip01 L Finger0Nub`).
+fn is_tip_marker(name: &str) -> bool {
+    name_words(name)
+        .iter()
+        .any(|w| matches!(w.as_str(), "end" | "nub" | "tip" | "site"))
+}
+
+/// Helper bones off the spine chain (and not given a role): by name (see [`is_helper_name`]), a
+/// segment of its parent (Rigify's `DEF-upper_arm.L.001`), and leaves by geometry: zero length,
+/// on top of a sibling, or along the sibling that continues the limb.
+fn helper_joints(skeleton: &Skeleton, keep: &[bool]) -> Vec<bool> {
+    let n = skeleton.len();
+    let mut helper = vec![false; n];
+    for j in 0..n {
+        if keep[j] {
+            continue;
+        }
+        let joint = skeleton.joint(j);
+        if is_helper_name(&joint.name) {
+            helper[j] = true;
+            continue;
+        }
+        let Some(p) = joint.parent else {
+            continue;
+        };
+        let parent_name = &skeleton.joint(p).name;
+        if let Some(rest) = joint.name.strip_prefix(parent_name.as_str())
+            && let Some(digits) = rest.strip_prefix(['.', '_'])
+            && !digits.is_empty()
+            && digits.chars().all(|c| c.is_ascii_digit())
+        {
+            helper[j] = true;
+            continue;
+        }
+        if !skeleton.children(j).is_empty() || joint.end_site.is_some() {
+            continue;
+        }
+        let o = joint.offset;
+        let continuing = skeleton
+            .children(p)
+            .iter()
+            .copied()
+            .filter(|&c| c != j && !skeleton.children(c).is_empty());
+        for c in continuing {
+            let oc = skeleton.joint(c).offset;
+            let on_top = (o - oc).length() < 1e-3;
+            let along = o.length() > EPS_LEN
+                && oc.length() > EPS_LEN
+                && o.length() < oc.length()
+                && o.normalize().dot(oc.normalize()) > 0.995;
+            if o.length() < 1e-4 || on_top || along {
+                helper[j] = true;
+                break;
+            }
+        }
+    }
+    helper
+}
 /// Which side of the body a name (or a position) says.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Side {
@@ -426,15 +834,31 @@ pub fn subtree(skeleton: &Skeleton, root: usize) -> Vec<usize> {
         .collect()
 }
 
-/// From `root` down through first children to a leaf: the main chain of a limb.
-fn main_chain(skeleton: &Skeleton, root: usize) -> Vec<usize> {
+/// From `root` down to a leaf: the main chain of a limb. It follows the first child that is not
+/// a helper, else (a twist bone inside the chain) the first helper that has children.
+fn main_chain(skeleton: &Skeleton, root: usize, helper: &[bool]) -> Vec<usize> {
     let mut chain = vec![root];
     let mut cur = root;
-    while let Some(&c) = skeleton.children(cur).first() {
-        chain.push(c);
-        cur = c;
+    loop {
+        let children = skeleton.children(cur);
+        let next = children
+            .iter()
+            .copied()
+            .find(|&c| !helper[c])
+            .or_else(|| {
+                children
+                    .iter()
+                    .copied()
+                    .find(|&c| !skeleton.children(c).is_empty())
+            });
+        match next {
+            Some(c) => {
+                chain.push(c);
+                cur = c;
+            }
+            None => return chain,
+        }
     }
-    chain
 }
 
 fn chain_names(skeleton: &Skeleton, chain: &[usize]) -> String {
@@ -451,10 +875,12 @@ fn spine_chain(
     skeleton: &Skeleton,
     sides: &[Option<Side>],
     rest_pos: &[Vec3],
+    named_helper: &[bool],
     warnings: &mut Vec<String>,
 ) -> Vec<usize> {
     let named_head = (0..skeleton.len()).find(|&j| {
         sides[j].is_none()
+            && !named_helper[j]
             && name_words(&skeleton.joint(j).name)
                 .iter()
                 .any(|w| w == "head")
@@ -477,7 +903,9 @@ fn spine_chain(
             .children(cur)
             .iter()
             .copied()
-            .filter(|&c| branch_side(skeleton, c, sides, rest_pos, cur).is_none())
+            .filter(|&c| {
+                !named_helper[c] && branch_side(skeleton, c, sides, rest_pos, cur).is_none()
+            })
             .max_by_key(|&c| (subtree(skeleton, c).len(), std::cmp::Reverse(c)));
         match best {
             Some(c) => {
@@ -539,41 +967,77 @@ fn parent_direction(skeleton: &Skeleton, joint: usize) -> Vec3 {
         .unwrap_or(Vec3::Y)
 }
 
-/// `T_n` before end-effector rescaling (METHOD §1): spine joints point at the next spine joint;
-/// a hand or head with several children points at their mean (METHOD's "first child" points a
-/// CMU hand at its thumb and a head at one eye); other joints at their first child; leaves at
-/// their end site, or along their parent's direction when no file gives one.
-fn raw_tail(
-    skeleton: &Skeleton,
-    j: usize,
-    on_chain: &[bool],
-    chain: &[usize],
+struct TailContext<'a> {
+    skeleton: &'a Skeleton,
+    on_chain: &'a [bool],
+    chain: &'a [usize],
     effectors: EndEffectors,
-) -> Vec3 {
-    let children = skeleton.children(j);
-    if on_chain[j]
-        && let Some(pos) = chain.iter().position(|&c| c == j)
-        && let Some(&next) = chain.get(pos + 1)
-    {
-        return skeleton.joint(next).offset;
+    helper: &'a [bool],
+    group: &'a [Option<BodyGroup>],
+}
+
+impl TailContext<'_> {
+    /// Where a body child `c` of a joint leads, in that joint's frame: its offset, or through a
+    /// helper inside the chain (Daz's `lThighTwist`) to the next body joint below it.
+    fn reach(&self, c: usize) -> Vec3 {
+        let s = self.skeleton;
+        let offset = s.joint(c).offset;
+        if !self.helper[c] || self.group[c].is_some() {
+            return offset;
+        }
+        match self.body_children(c).first() {
+            Some(&g) => offset + s.rest_rot_local()[c] * self.reach(g),
+            None => offset,
+        }
     }
-    let is_end = on_chain[j] || effectors.all().contains(&j);
-    match children {
-        [] => skeleton
-            .joint(j)
-            .end_site
-            .unwrap_or_else(|| parent_direction(skeleton, j) * MADE_UP_TAIL_M),
-        [first, ..] if !is_end || children.len() == 1 => skeleton.joint(*first).offset,
-        _ => {
-            let mean = children
-                .iter()
-                .map(|&c| skeleton.joint(c).offset)
-                .sum::<Vec3>()
-                / children.len() as f32;
-            if mean.length() > EPS_LEN {
-                mean
-            } else {
-                skeleton.joint(children[0]).offset
+
+    /// Children that lead on through the body: not leaf helpers.
+    fn body_children(&self, j: usize) -> Vec<usize> {
+        let s = self.skeleton;
+        s.children(j)
+            .iter()
+            .copied()
+            .filter(|&c| {
+                !self.helper[c] || self.group[c].is_some() || !s.children(c).is_empty()
+            })
+            .collect()
+    }
+
+    /// `T_n` before end-effector rescaling (METHOD §1): spine joints point at the next spine
+    /// joint; a hand or head with several children points at their mean (METHOD's "first child"
+    /// points a CMU hand at its thumb and a head at one eye); a joint without a side that carries
+    /// both legs (CC's pelvis) at the mean of its children; other joints at their first child;
+    /// leaves at their end site, or along their parent's direction when no file gives one.
+    /// Helper bones do not count as children.
+    fn raw_tail(&self, j: usize) -> Vec3 {
+        let s = self.skeleton;
+        if self.on_chain[j]
+            && let Some(pos) = self.chain.iter().position(|&c| c == j)
+            && let Some(&next) = self.chain.get(pos + 1)
+        {
+            return s.joint(next).offset;
+        }
+        let children = self.body_children(j);
+        let carrier = !self.on_chain[j]
+            && side_of(&s.joint(j).name).is_none()
+            && children.len() >= 2
+            && children.iter().any(|&c| self.group[c] == Some(BodyGroup::LeftLeg))
+            && children.iter().any(|&c| self.group[c] == Some(BodyGroup::RightLeg));
+        let is_end = self.on_chain[j] || self.effectors.all().contains(&j) || carrier;
+        match children.as_slice() {
+            [] => s
+                .joint(j)
+                .end_site
+                .unwrap_or_else(|| parent_direction(s, j) * MADE_UP_TAIL_M),
+            [first, ..] if !is_end || children.len() == 1 => self.reach(*first),
+            _ => {
+                let mean =
+                    children.iter().map(|&c| self.reach(c)).sum::<Vec3>() / children.len() as f32;
+                if mean.length() > EPS_LEN {
+                    mean
+                } else {
+                    self.reach(children[0])
+                }
             }
         }
     }

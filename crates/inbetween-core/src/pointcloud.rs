@@ -372,6 +372,13 @@ pub(crate) mod tests {
         use BodyGroup::{LeftArm, LeftLeg, RightArm, RightLeg, SpineHead};
         let n = skeleton.len();
         assert_eq!(n, 17, "made for test_humanoid");
+        let limb = |upper: usize| crate::anatomy::Limb {
+            root: None,
+            upper,
+            lower: upper + 1,
+            end: upper + 2,
+            tip: None,
+        };
         let tails: Vec<Vec3> = (0..n)
             .map(|j| {
                 let tail = match skeleton.children(j).first() {
@@ -412,6 +419,14 @@ pub(crate) mod tests {
             spine_chain: vec![0, 1, 2, 3, 4],
             pelvis: 0,
             head: 4,
+            limbs: crate::anatomy::Limbs {
+                left_arm: limb(5),
+                right_arm: limb(8),
+                left_leg: limb(11),
+                right_leg: limb(14),
+            },
+            neck: Some(3),
+            outside: vec![],
             offsets: skeleton.offsets().collect(),
             valid: tails.iter().map(|t| t.length() > 1e-6).collect(),
             tails,
