@@ -267,7 +267,20 @@ impl Anatomy {
                 role_joint[j] = true;
             }
         }
-        let helper = helper_joints(skeleton, &role_joint);
+        let mut helper = helper_joints(skeleton, &role_joint);
+        // Leaves hanging off the spine below the head with no tip to tell (breast, rib and
+        // prop bones of game rigs) are not body either.
+        for j in 0..n {
+            if let Some(p) = skeleton.parent(j)
+                && on_chain[p]
+                && p != head
+                && !role_joint[j]
+                && skeleton.children(j).is_empty()
+                && skeleton.joint(j).end_site.is_none()
+            {
+                helper[j] = true;
+            }
+        }
         let branches = limbs.all().map(|(g, l)| (g, limb_branch(skeleton, &on_chain, l)));
 
         // Groups: helpers above the pelvis (and what hangs off them) are outside the body;
@@ -326,8 +339,20 @@ impl Anatomy {
             }
         }
         for j in 0..n {
-            if helper[j] && !below_effector[j] && !role_joint[j] {
-                group[j] = None;
+            if helper[j] && !below_effector[j] && !role_joint[j] && group[j].is_some() {
+                // A helper carrying no body joint takes what hangs off it along (Rigify's
+                // ORG chains, a rib twist and its breast); one inside a limb (Daz's
+                // `lThighTwist` above the shin) leaves the joints below it in the limb.
+                let below = subtree(skeleton, j);
+                if below.iter().any(|&k| role_joint[k]) {
+                    group[j] = None;
+                } else {
+                    for k in below {
+                        if !below_effector[k] {
+                            group[k] = None;
+                        }
+                    }
+                }
             }
         }
         let outside_names: Vec<&str> = (0..n)
@@ -549,7 +574,7 @@ pub(crate) fn find_roles(
             j
         };
     let hand_words: &[&[&str]] = &[&["hand", "wrist", "palm"]];
-    let foot_words: &[&[&str]] = &[&["toe", "toes", "toebase"], &["foot", "ankle"]];
+    let foot_words: &[&[&str]] = &[&["toe", "toes", "toebase", "ball"], &["foot", "ankle"]];
     let leg = |branch: usize, warnings: &mut Vec<String>| -> Limb {
         let chain = main_chain(skeleton, branch, &helper);
         let effector = find_effector(&chain, foot_words, "foot or toe", warnings);
@@ -566,6 +591,12 @@ pub(crate) fn find_roles(
                 (None, Some(p)) if upto.contains(&p) => (p, Some(effector)),
                 _ => (effector, None),
             }
+        } else if has_any_word(&skeleton.joint(effector).name, &["ankle"])
+            && let Some(&next) = chain.get(upto.len())
+            && has_any_word(&skeleton.joint(next).name, &["foot"])
+        {
+            // SMPL's and Kinect's ankle → foot: the foot is the toe.
+            (effector, Some(next))
         } else {
             (effector, None)
         };
@@ -678,7 +709,7 @@ pub fn is_helper_name(name: &str) -> bool {
 fn is_tip_marker(name: &str) -> bool {
     name_words(name)
         .iter()
-        .any(|w| matches!(w.as_str(), "end" | "nub" | "tip" | "site"))
+        .any(|w| matches!(w.as_str(), "end" | "nub" | "tip" | "site" | "top"))
 }
 
 /// Helper bones off the spine chain (and not given a role): by name (see [`is_helper_name`]), a
@@ -766,7 +797,9 @@ pub fn name_words(name: &str) -> Vec<String> {
             }
             continue;
         }
-        if let Some(&prev) = cur.chars().last().as_ref() {
+        if !cur.is_empty() {
+            // The character as written (`cur` holds it lowercased): `PELVIS` is one word.
+            let prev = chars[i - 1];
             let next_lower = chars.get(i + 1).is_some_and(|n| n.is_lowercase());
             let boundary = (prev.is_lowercase() && c.is_uppercase())
                 || (prev.is_uppercase() && c.is_uppercase() && next_lower)
@@ -1127,6 +1160,9 @@ mod tests {
             ["mixamorig", "left", "arm"]
         );
         assert_eq!(name_words("rShldr"), ["r", "shldr"]);
+        assert_eq!(name_words("SHOULDER_LEFT"), ["shoulder", "left"]);
+        assert_eq!(name_words("CC_Base_L_Thigh"), ["cc", "base", "l", "thigh"]);
+        assert_eq!(name_words("LUArm"), ["lu", "arm"]);
     }
 
     #[test]
