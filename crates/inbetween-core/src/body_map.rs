@@ -240,14 +240,16 @@ impl Anatomy {
                 ["", "thigh", "shin", "foot", "toe"]
             };
             let chain = [root, Some(upper), Some(lower), Some(end), tip];
+            // A limb of two bones (RobotExpressive's legs) may name its end as its lower joint.
             let mut above: Option<usize> = None;
-            for (j, role) in chain.iter().zip(names) {
+            for (i, (j, role)) in chain.iter().zip(names).enumerate() {
                 let Some(j) = *j else { continue };
                 if on_chain[j] {
                     return Err(misplaced(&r(role), j, "is on the spine chain".to_string()));
                 }
+                let two_bones = i == 3 && j == lower;
                 if let Some(a) = above
-                    && (a == j || !skeleton.is_ancestor_or_self(a, j))
+                    && ((a == j && !two_bones) || !skeleton.is_ancestor_or_self(a, j))
                 {
                     return Err(misplaced(
                         &r(role),
@@ -361,9 +363,9 @@ mod tests {
             }
         );
         assert_eq!(m.missing_roles(), ["left.upper_arm"]);
-        m.left.upper_arm = Some("LeftArm".into());
-        m.left.forearm = Some("LeftForeArm".into());
-        m.left.hand = Some("LeftForeArm".into());
+        m.left.upper_arm = Some("LeftForeArm".into());
+        m.left.forearm = Some("LeftHand".into());
+        m.left.hand = Some("LeftArm".into());
         assert!(matches!(
             Anatomy::from_body_map(&s, &m),
             Err(BodyMapError::Misplaced { ref role, .. }) if role == "left.hand"
