@@ -5,8 +5,8 @@ use glam::{Quat, Vec3};
 use thiserror::Error;
 
 use super::kinematics::{fk_local, rest_positions};
-use super::{Clip, Skeleton};
 use super::math::EPS_LEN;
+use super::{Clip, Skeleton};
 
 /// Length of the tails of hands and feet after preparation (METHOD §1).
 pub const END_EFFECTOR_TAIL_M: f32 = 0.1;
@@ -221,10 +221,10 @@ impl Anatomy {
         let rest = rest_positions(skeleton);
         let mut scratch = Vec::new();
         let Ok(roles) = find_roles(skeleton, &rest, &mut scratch) else {
-            return Self::first_standing_frame(skeleton, clip)
-                .map_or_else(|| Self::analyse(skeleton), |f| {
-                    Self::analyse_with_pose(skeleton, clip.frame_rotations(f), f)
-                });
+            return Self::first_standing_frame(skeleton, clip).map_or_else(
+                || Self::analyse(skeleton),
+                |f| Self::analyse_with_pose(skeleton, clip.frame_rotations(f), f),
+            );
         };
         if stands(&rest, &roles) || clip.num_joints() != skeleton.len() {
             return Self::analyse(skeleton);
@@ -281,12 +281,18 @@ impl Anatomy {
                 helper[j] = true;
             }
         }
-        let branches = limbs.all().map(|(g, l)| (g, limb_branch(skeleton, &on_chain, l)));
+        let branches = limbs
+            .all()
+            .map(|(g, l)| (g, limb_branch(skeleton, &on_chain, l)));
 
         // Groups: helpers above the pelvis (and what hangs off them) are outside the body;
         // the rest is spine+head unless it lies in a limb.
         let mut group: Vec<Option<BodyGroup>> = (0..n)
-            .map(|j| skeleton.is_ancestor_or_self(pelvis, j).then_some(BodyGroup::SpineHead))
+            .map(|j| {
+                skeleton
+                    .is_ancestor_or_self(pelvis, j)
+                    .then_some(BodyGroup::SpineHead)
+            })
             .collect();
         for &(g, root) in &branches {
             for j in subtree(skeleton, root) {
@@ -334,7 +340,10 @@ impl Anatomy {
             }
         }
         for j in 0..n {
-            if !on_chain[j] && skeleton.children(j).is_empty() && is_tip_marker(&skeleton.joint(j).name) {
+            if !on_chain[j]
+                && skeleton.children(j).is_empty()
+                && is_tip_marker(&skeleton.joint(j).name)
+            {
                 below_effector[j] = true;
             }
         }
@@ -470,7 +479,14 @@ fn pose_positions(skeleton: &Skeleton, rot_local: &[Quat]) -> Vec<Vec3> {
     }
     let mut pos = vec![Vec3::ZERO; n];
     let mut rot = vec![Quat::IDENTITY; n];
-    fk_local(skeleton, skeleton.joint(0).offset, rot_local, None, &mut pos, &mut rot);
+    fk_local(
+        skeleton,
+        skeleton.joint(0).offset,
+        rot_local,
+        None,
+        &mut pos,
+        &mut rot,
+    );
     pos
 }
 
@@ -608,8 +624,14 @@ pub(crate) fn find_roles(
         let upto = &chain[..=chain.iter().position(|&j| j == end).unwrap_or(0)];
         limb_from_chain(upto, end, None, &helper)
     };
-    let (la, ra) = (pick(&arm_branches, Side::Left), pick(&arm_branches, Side::Right));
-    let (ll, rl) = (pick(&leg_branches, Side::Left), pick(&leg_branches, Side::Right));
+    let (la, ra) = (
+        pick(&arm_branches, Side::Left),
+        pick(&arm_branches, Side::Right),
+    );
+    let (ll, rl) = (
+        pick(&leg_branches, Side::Left),
+        pick(&leg_branches, Side::Right),
+    );
     // Feet before hands: the order today's warnings come in.
     let mut effector_warnings = Vec::new();
     let left_leg = leg(ll, &mut effector_warnings);
@@ -685,8 +707,25 @@ pub(crate) fn limb_branch(skeleton: &Skeleton, on_chain: &[bool], limb: Limb) ->
 
 /// Words of helper bones: carried in motion, outside the body.
 const HELPER_WORDS: &[&str] = &[
-    "twist", "roll", "share", "helper", "corrective", "cor", "pole", "ik", "mch", "org", "vb",
-    "sharebone", "twistcor", "correctiveroot", "interaction", "mass", "prop", "weapon", "attach",
+    "twist",
+    "roll",
+    "share",
+    "helper",
+    "corrective",
+    "cor",
+    "pole",
+    "ik",
+    "mch",
+    "org",
+    "vb",
+    "sharebone",
+    "twistcor",
+    "correctiveroot",
+    "interaction",
+    "mass",
+    "prop",
+    "weapon",
+    "attach",
 ];
 
 /// Whether a name says the joint is a helper bone (twist, roll, share, helper, corrective, IK,
@@ -694,7 +733,10 @@ const HELPER_WORDS: &[&str] = &[
 #[must_use]
 pub fn is_helper_name(name: &str) -> bool {
     let lower = name.to_lowercase();
-    if ["ik_", "mch-", "org-", "vb "].iter().any(|p| lower.starts_with(p)) {
+    if ["ik_", "mch-", "org-", "vb "]
+        .iter()
+        .any(|p| lower.starts_with(p))
+    {
         return true;
     }
     name_words(name).iter().any(|w| {
@@ -874,16 +916,12 @@ fn main_chain(skeleton: &Skeleton, root: usize, helper: &[bool]) -> Vec<usize> {
     let mut cur = root;
     loop {
         let children = skeleton.children(cur);
-        let next = children
-            .iter()
-            .copied()
-            .find(|&c| !helper[c])
-            .or_else(|| {
-                children
-                    .iter()
-                    .copied()
-                    .find(|&c| !skeleton.children(c).is_empty())
-            });
+        let next = children.iter().copied().find(|&c| !helper[c]).or_else(|| {
+            children
+                .iter()
+                .copied()
+                .find(|&c| !skeleton.children(c).is_empty())
+        });
         match next {
             Some(c) => {
                 chain.push(c);
@@ -1030,9 +1068,7 @@ impl TailContext<'_> {
         s.children(j)
             .iter()
             .copied()
-            .filter(|&c| {
-                !self.helper[c] || self.group[c].is_some() || !s.children(c).is_empty()
-            })
+            .filter(|&c| !self.helper[c] || self.group[c].is_some() || !s.children(c).is_empty())
             .collect()
     }
 
@@ -1054,8 +1090,12 @@ impl TailContext<'_> {
         let carrier = !self.on_chain[j]
             && side_of(&s.joint(j).name).is_none()
             && children.len() >= 2
-            && children.iter().any(|&c| self.group[c] == Some(BodyGroup::LeftLeg))
-            && children.iter().any(|&c| self.group[c] == Some(BodyGroup::RightLeg));
+            && children
+                .iter()
+                .any(|&c| self.group[c] == Some(BodyGroup::LeftLeg))
+            && children
+                .iter()
+                .any(|&c| self.group[c] == Some(BodyGroup::RightLeg));
         let is_end = self.on_chain[j] || self.effectors.all().contains(&j) || carrier;
         match children.as_slice() {
             [] => s

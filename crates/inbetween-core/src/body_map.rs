@@ -379,7 +379,10 @@ mod tests {
         other.fingerprint = "0123456789abcdef".into();
         let err = Anatomy::from_body_map(&s, &other).unwrap_err();
         let text = err.to_string();
-        assert!(text.contains("0123456789abcdef") && text.contains(&s.fingerprint()), "{text}");
+        assert!(
+            text.contains("0123456789abcdef") && text.contains(&s.fingerprint()),
+            "{text}"
+        );
 
         let mut unknown = m.clone();
         unknown.right.foot = Some("RightPaw".into());

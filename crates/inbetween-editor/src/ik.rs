@@ -56,17 +56,25 @@ pub struct IkHandle {
 /// skeleton lacks are left out.
 #[must_use]
 pub fn handles(skeleton: &Skeleton, anatomy: &Anatomy) -> Vec<IkHandle> {
-    let ee = anatomy.end_effectors;
+    let limbs = &anatomy.limbs;
     let mut out = Vec::new();
-    for (end, foot, label) in [
-        (ee.left_hand, false, "left hand"),
-        (ee.right_hand, false, "right hand"),
-        (ee.left_ankle, true, "left foot"),
-        (ee.right_ankle, true, "right foot"),
+    // The anatomy's own limb joints (twist and helper bones already left out of them).
+    for (limb, foot, label) in [
+        (limbs.left_arm, false, "left hand"),
+        (limbs.right_arm, false, "right hand"),
+        (limbs.left_leg, true, "left foot"),
+        (limbs.right_leg, true, "right foot"),
     ] {
-        if let Some(chain) = LimbChain::find(skeleton, end) {
+        let chain = LimbChain {
+            upper: limb.upper,
+            lower: limb.lower,
+            end: limb.end,
+        };
+        let n = skeleton.len();
+        let distinct = chain.upper != chain.lower && chain.lower != chain.end;
+        if distinct && chain.upper < n && chain.lower < n && chain.end < n {
             out.push(IkHandle {
-                joint: end,
+                joint: chain.end,
                 kind: IkKind::Limb { chain, foot },
                 label,
             });
@@ -415,6 +423,37 @@ mod tests {
                 "hips"
             ]
         );
+    }
+
+    #[test]
+    fn every_rig_of_the_zoo_gets_handles_that_reach() {
+        for (name, s) in inbetween_core::fixtures::zoo::all() {
+            let a = Anatomy::analyse(&s).unwrap_or_else(|e| panic!("{name}: {e}"));
+            let hs = handles(&s, &a);
+            assert!(hs.len() >= 5, "{name}: {} handles", hs.len());
+            let pose = Pose {
+                root_pos: s.joint(0).offset,
+                rot_local: s.rest_rot_local().to_vec(),
+            };
+            let (before, _) = fk_local_frame(&s, &pose);
+            for h in hs.iter() {
+                let IkKind::Limb { chain, .. } = h.kind else {
+                    continue;
+                };
+                // A tenth of the way to the shoulder or hip, and a little up: within reach of
+                // a limb at rest, straight or not.
+                let end = before[h.joint];
+                let target = end + (before[chain.upper] - end) * 0.1 + Vec3::new(0.0, 0.02, 0.02);
+                let out = solve(&s, h, &pose, target, None, &[]);
+                let (after, _) = fk_local_frame(&s, &out);
+                assert!(
+                    after[h.joint].distance(target) < 1e-3,
+                    "{name} {}: {} from the target",
+                    h.label,
+                    after[h.joint].distance(target)
+                );
+            }
+        }
     }
 
     #[test]
