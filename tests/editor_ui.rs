@@ -30,6 +30,8 @@ fn quiet(mut app: EditorApp) -> EditorApp {
     app.recovery = None;
     app.offer_recovery = None;
     app.recent = inbetween_editor::recent::RecentFiles::default();
+    app.body_map_store =
+        Some(std::env::temp_dir().join(format!("inbetween-test-store-{}", std::process::id())));
     app
 }
 
@@ -1052,4 +1054,82 @@ fn drag_a_key_point_in_the_graph_view_changes_that_channel() {
         Some(&before),
         "one undo step"
     );
+}
+
+#[test]
+fn fix_a_role_in_the_body_map_panel_and_keep_the_map() {
+    let mut h = harness();
+    h.get_by_label("Model").click();
+    h.run_steps(2);
+    h.get_by_label("Body map…").click();
+    h.run_steps(3);
+    assert!(h.state().body_map_panel.open);
+    h.get_by_label("The roles are guessed from the joint names.");
+    // Give the left hand role to the forearm: the map no longer reads as a body.
+    let forearm = h.state().doc.skeleton.find("LeftForeArm").expect("joint");
+    h.state_mut()
+        .doc
+        .apply(inbetween_editor::EditCommand::SelectJoint(Some(forearm)));
+    h.run_steps(2);
+    h.state_mut()
+        .body_map_panel
+        .assign(inbetween_editor::bodymap::Role::Head, None);
+    h.run_steps(2);
+    h.get_by_label_contains("Missing: head");
+    // Put the head back through the panel: select it, press its Set.
+    let head = h.state().doc.skeleton.find("Head").expect("joint");
+    h.state_mut()
+        .doc
+        .apply(inbetween_editor::EditCommand::SelectJoint(Some(head)));
+    h.run_steps(2);
+    h.get_all_by_label("Set")
+        .nth(2)
+        .expect("the head's Set")
+        .click();
+    h.run_steps(2);
+    h.get_by_label_contains("Complete");
+    h.get_by_label("Apply").click();
+    h.run_steps(3);
+    let app = h.state();
+    assert!(app.doc.body_map.is_some(), "read with the map");
+    let store = app.body_map_store.clone().expect("a test store");
+    let kept = inbetween_io::body_maps::load_stored(&store, &app.doc.skeleton).expect("readable");
+    assert_eq!(
+        kept.as_ref(),
+        app.doc.body_map.as_ref(),
+        "kept for the skeleton"
+    );
+    h.get_by_label("Use the guess").click();
+    h.run_steps(2);
+    assert!(h.state().doc.body_map.is_none());
+    assert_eq!(
+        inbetween_io::body_maps::load_stored(&store, &h.state().doc.skeleton).expect("ok"),
+        None
+    );
+}
+
+#[test]
+fn a_skeleton_that_is_not_read_as_a_body_opens_the_body_map_panel() {
+    let dir = std::env::temp_dir().join(format!("inbetween-chain-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("dir");
+    let path = dir.join("chain.bvh");
+    std::fs::write(
+        &path,
+        "HIERARCHY\nROOT A\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n JOINT B\n {\n  OFFSET 0 10 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n  End Site\n  {\n   OFFSET 0 10 0\n  }\n }\n}\nMOTION\nFrames: 2\nFrame Time: 0.0333333\n0 0 0 0 0 0 0 0 0\n0 1 0 0 0 0 10 0 0\n",
+    )
+    .expect("write");
+    let mut h = harness();
+    h.state_mut().begin_import(&path);
+    h.run_steps(3);
+    h.get_by_role_and_label(egui::accesskit::Role::Button, "Import")
+        .click();
+    h.run_steps(3);
+    settle(&mut h);
+    assert!(h.state().doc.anatomy.is_none(), "a chain is not a body");
+    assert!(
+        h.state().body_map_panel.open,
+        "the panel asks for the roles"
+    );
+    h.get_by_label("The guess could not find a body: give the roles below, then Apply.");
+    let _ = std::fs::remove_dir_all(&dir);
 }

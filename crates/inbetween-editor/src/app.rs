@@ -17,7 +17,7 @@ use crate::recent::{RecentFiles, recent_store};
 use crate::recovery::{Autosave, RecoveryChoice, recovery_window};
 use crate::timeline::{self, TimelineState};
 use crate::viewport::{self, ViewportState};
-use crate::{adapt, graph, inspector, menus, outliner, points, project, render};
+use crate::{adapt, bodymap, graph, inspector, menus, outliner, points, project, render};
 
 /// The clip formats File ▸ Export writes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -70,6 +70,8 @@ pub enum AppCommand {
     SetView(crate::camera::ViewPreset),
     /// Open the Adapt window.
     OpenAdapt,
+    /// The Body map panel.
+    OpenBodyMap,
 }
 
 /// What a file dialog's answer is for.
@@ -96,6 +98,9 @@ pub struct EditorApp {
     pub timeline: TimelineState,
     outliner: outliner::OutlinerState,
     pub graph: graph::GraphState,
+    pub body_map_panel: bodymap::BodyMapPanel,
+    /// Where body maps are kept per skeleton (the user's model store; tests use their own).
+    pub body_map_store: Option<PathBuf>,
     /// What the panel between the viewport and the timeline shows.
     pub sheet: Sheet,
     /// The status line's text: what the part under the pointer does.
@@ -183,6 +188,8 @@ impl EditorApp {
             timeline: TimelineState::default(),
             outliner: outliner::OutlinerState::default(),
             graph: graph::GraphState::default(),
+            body_map_panel: bodymap::BodyMapPanel::default(),
+            body_map_store: backend::model_store::user_store(),
             sheet: Sheet::Graph,
             status_hint: "",
             dialogs,
@@ -250,6 +257,7 @@ impl EditorApp {
             AppCommand::Frame(framing) => self.viewport.frame_requested = Some(framing),
             AppCommand::SetView(preset) => self.viewport.set_view(preset),
             AppCommand::OpenAdapt => self.adapt.open = true,
+            AppCommand::OpenBodyMap => self.body_map_panel.open_for(&self.doc),
         }
     }
 
@@ -446,6 +454,53 @@ impl EditorApp {
         self.viewport.frame_requested = Some(viewport::Framing::WholeClip);
         self.requested_revision = 0;
         self.find_model(backend::model_store::stores());
+        self.request_fill_if_needed();
+        // A skeleton the guess cannot read as a body: ask for its roles rather than refuse it.
+        if self.doc.anatomy.is_none() {
+            self.body_map_panel.open_for(&self.doc);
+        } else {
+            self.body_map_panel.open = false;
+        }
+    }
+
+    /// Carries out what the Body map panel asked for; a map that reads is kept for the skeleton.
+    fn body_map_action(&mut self, action: bodymap::BodyMapAction) {
+        match action {
+            bodymap::BodyMapAction::Apply(map) => {
+                self.doc.apply(EditCommand::SetBodyMap(Some(map.clone())));
+                if self.doc.body_map.as_ref() != Some(&map) {
+                    return;
+                }
+                let kept = self
+                    .body_map_store
+                    .as_deref()
+                    .map(|store| inbetween_io::body_maps::save_stored(store, &map));
+                let text = match kept {
+                    Some(Ok(path)) => {
+                        format!("body map kept for this skeleton in {}", path.display())
+                    }
+                    Some(Err(e)) => format!("the body map is in use but could not be kept: {e}"),
+                    None => "the body map is in use (no model store to keep it in)".to_string(),
+                };
+                self.doc.apply(EditCommand::ShowMessage(Message {
+                    is_error: false,
+                    text,
+                }));
+            }
+            bodymap::BodyMapAction::UseGuess => {
+                self.doc.apply(EditCommand::SetBodyMap(None));
+                if self.doc.body_map.is_none()
+                    && let Some(store) = self.body_map_store.as_deref()
+                {
+                    let path = inbetween_io::body_maps::stored_map_path(
+                        store,
+                        &self.doc.skeleton.fingerprint(),
+                    );
+                    let _ = std::fs::remove_file(path);
+                }
+                self.body_map_panel.open_for(&self.doc);
+            }
+        }
         self.request_fill_if_needed();
     }
 
@@ -756,6 +811,9 @@ impl EditorApp {
             self.carry_out(&ctx, command);
         }
         self.adapt_ui(&ctx);
+        if let Some(action) = self.body_map_panel.ui(&ctx, &self.doc, &mut commands) {
+            self.body_map_action(action);
+        }
         self.import_ui(&ctx);
         self.recovery_ui(&ctx);
         self.in_app_dialog_ui(&ctx);

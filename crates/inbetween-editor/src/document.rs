@@ -15,6 +15,7 @@ use super::backend::{
     model_store,
 };
 use super::fill::FillResult;
+pub use inbetween_core::body_map::BodyMap;
 use inbetween_core::contacts::pinned_joint;
 pub use inbetween_core::contacts::{ContactRange, ContactThresholds};
 use inbetween_core::kinematics::global_to_local;
@@ -417,6 +418,8 @@ pub enum EditCommand {
         mode: PoseMirror,
         selected_only: bool,
     },
+    /// Read the skeleton with this body map (its roles), or go back to the guess.
+    SetBodyMap(Option<BodyMap>),
     /// Detect planted feet on the fill and hold them, or not.
     SetContactAuto(bool),
     /// The height and speed under which a foot counts as planted.
@@ -455,6 +458,8 @@ pub struct Document {
     pub skeleton: Arc<Skeleton>,
     /// `None` when the skeleton could not be read as a human body (no point cloud then).
     pub anatomy: Option<Arc<Anatomy>>,
+    /// The body map the anatomy was read with, when the user gave one (else the guess).
+    pub body_map: Option<BodyMap>,
     pub keys: Keyframes,
     pub fps: f32,
     pub interpolator: FillMethod,
@@ -483,7 +488,19 @@ impl Document {
     /// A document on a character and its keys.
     #[must_use]
     pub fn new(name: String, skeleton: Skeleton, keys: Keyframes, fps: f32) -> Self {
-        let anatomy = Anatomy::analyse(&skeleton).ok().map(Arc::new);
+        // A body map the user made for this skeleton (kept in the model store) before the guess.
+        let stored = crate::backend::model_store::user_store()
+            .and_then(|store| inbetween_io::body_maps::load_stored(&store, &skeleton).ok())
+            .flatten();
+        let mapped = stored.and_then(|map| {
+            Anatomy::from_body_map(&skeleton, &map)
+                .ok()
+                .map(|a| (Arc::new(a), map))
+        });
+        let (anatomy, body_map) = match mapped {
+            Some((a, map)) => (Some(a), Some(map)),
+            None => (Anatomy::analyse(&skeleton).ok().map(Arc::new), None),
+        };
         // The model is looked up on the fill worker ([`crate::fill::FillWorker::find_model`]);
         // cubic until it comes, PC-MRL then if one fits.
         let model = ModelStatus::Loading;
@@ -493,6 +510,7 @@ impl Document {
             source: None,
             skeleton: Arc::new(skeleton),
             anatomy,
+            body_map,
             keys,
             fps,
             interpolator,
@@ -865,6 +883,19 @@ impl Document {
                 let mirrored =
                     mirror_pose(&self.skeleton, &anatomy.pairs, &pose, mode, only.as_deref());
                 self.set_key(mode.label(), frame, mirrored)?;
+            }
+            EditCommand::SetBodyMap(map) => {
+                let anatomy = match &map {
+                    Some(map) => {
+                        Anatomy::from_body_map(&self.skeleton, map).map_err(|e| e.to_string())?
+                    }
+                    None => Anatomy::analyse(&self.skeleton).map_err(|e| {
+                        format!("without a body map the skeleton does not read as a body: {e}")
+                    })?,
+                };
+                self.anatomy = Some(Arc::new(anatomy));
+                self.body_map = map;
+                self.revision += 1;
             }
             EditCommand::SetContactAuto(auto) => {
                 let mut contacts = self.contacts.clone();

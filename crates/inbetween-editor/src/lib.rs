@@ -11,6 +11,7 @@ pub mod adapt;
 pub mod app;
 pub mod backend;
 pub mod bench;
+pub mod bodymap;
 pub mod camera;
 pub mod dialogs;
 pub mod document;

@@ -28,6 +28,16 @@ pub fn menu_bar(
                 ui.close();
                 app.push(AppCommand::OpenAdapt);
             }
+            if ui
+                .button("Body map…")
+                .on_hover_text(
+                    "Which joint is the hips, the head, each hand and foot: fix the guess",
+                )
+                .clicked()
+            {
+                ui.close();
+                app.push(AppCommand::OpenBodyMap);
+            }
         });
         ui.separator();
         ui.label(egui::RichText::new(&doc.name).strong());

@@ -248,7 +248,7 @@ pub fn controls_ui(
         if doc.view.play_range.is_some() {
             let (a, b) = doc.play_range();
             if ui
-                .button(format!("Range {a}–{b} ✕"))
+                .button(format!("Range {a}–{b}: clear"))
                 .on_hover_text("Play the whole clip again (I / O set the range)")
                 .clicked()
             {

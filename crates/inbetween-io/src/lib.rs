@@ -2,6 +2,7 @@
 //! once, at the boundary; every exporter converts back.
 
 pub mod asf;
+pub mod body_maps;
 pub mod bvh;
 pub mod character;
 pub mod gltf;

@@ -1,0 +1,312 @@
+//! The Body map panel: the anatomy's roles (hips, spine, neck, head, and per side clavicle, upper
+//! arm, forearm, hand, thigh, shin, foot, toe) by joint, for when the guess from the joint names
+//! fails or is wrong. Select a joint (viewport or outliner) and press a role's Set to give it that
+//! role; the panel checks the body is complete and reads the skeleton with the map on Apply. The
+//! map is kept per skeleton in the user's model store, where the next session finds it.
+
+use eframe::egui::{self, Color32, RichText};
+
+use crate::document::{BodyMap, Document, EditCommand};
+use inbetween_core::Anatomy;
+use inbetween_core::body_map::BodySide;
+
+/// A role of one side of the body.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SideRole {
+    Clavicle,
+    UpperArm,
+    Forearm,
+    Hand,
+    Thigh,
+    Shin,
+    Foot,
+    Toe,
+}
+
+impl SideRole {
+    pub const ALL: [Self; 8] = [
+        Self::Clavicle,
+        Self::UpperArm,
+        Self::Forearm,
+        Self::Hand,
+        Self::Thigh,
+        Self::Shin,
+        Self::Foot,
+        Self::Toe,
+    ];
+
+    #[must_use]
+    pub const fn label(self) -> &'static str {
+        match self {
+            Self::Clavicle => "clavicle",
+            Self::UpperArm => "upper arm",
+            Self::Forearm => "forearm",
+            Self::Hand => "hand",
+            Self::Thigh => "thigh",
+            Self::Shin => "shin",
+            Self::Foot => "foot",
+            Self::Toe => "toe",
+        }
+    }
+
+    fn slot(self, side: &mut BodySide) -> &mut Option<String> {
+        match self {
+            Self::Clavicle => &mut side.clavicle,
+            Self::UpperArm => &mut side.upper_arm,
+            Self::Forearm => &mut side.forearm,
+            Self::Hand => &mut side.hand,
+            Self::Thigh => &mut side.thigh,
+            Self::Shin => &mut side.shin,
+            Self::Foot => &mut side.foot,
+            Self::Toe => &mut side.toe,
+        }
+    }
+}
+
+/// One role of the map.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Role {
+    Hips,
+    Neck,
+    Head,
+    Left(SideRole),
+    Right(SideRole),
+}
+
+impl Role {
+    fn slot(self, map: &mut BodyMap) -> &mut Option<String> {
+        match self {
+            Self::Hips => &mut map.hips,
+            Self::Neck => &mut map.neck,
+            Self::Head => &mut map.head,
+            Self::Left(r) => r.slot(&mut map.left),
+            Self::Right(r) => r.slot(&mut map.right),
+        }
+    }
+
+    #[must_use]
+    pub fn label(self) -> String {
+        match self {
+            Self::Hips => "hips".into(),
+            Self::Neck => "neck".into(),
+            Self::Head => "head".into(),
+            Self::Left(r) => format!("left {}", r.label()),
+            Self::Right(r) => format!("right {}", r.label()),
+        }
+    }
+}
+
+/// What the user asked the panel for.
+#[derive(Clone, Debug, PartialEq)]
+pub enum BodyMapAction {
+    /// Read the skeleton with this map (and keep it).
+    Apply(BodyMap),
+    /// Forget the map: the guess from the names again.
+    UseGuess,
+}
+
+/// The panel's state: the map being edited.
+#[derive(Clone, Debug, Default)]
+pub struct BodyMapPanel {
+    pub open: bool,
+    pub map: BodyMap,
+}
+
+impl BodyMapPanel {
+    /// Opens the panel on `doc`'s map: the one in use, else the guess, else an empty map.
+    pub fn open_for(&mut self, doc: &Document) {
+        self.map = doc
+            .body_map
+            .clone()
+            .unwrap_or_else(|| match doc.anatomy.as_deref() {
+                Some(a) => BodyMap::from_anatomy(&doc.skeleton, a),
+                None => BodyMap {
+                    fingerprint: doc.skeleton.fingerprint(),
+                    ..BodyMap::default()
+                },
+            });
+        self.open = true;
+    }
+
+    /// Gives `role` the joint `name` (or clears it).
+    pub fn assign(&mut self, role: Role, name: Option<String>) {
+        *role.slot(&mut self.map) = name;
+    }
+
+    /// The window; returns what the user asked for.
+    pub fn ui(
+        &mut self,
+        ctx: &egui::Context,
+        doc: &Document,
+        commands: &mut Vec<EditCommand>,
+    ) -> Option<BodyMapAction> {
+        if !self.open {
+            return None;
+        }
+        let mut open = true;
+        let mut action = None;
+        let selected = doc
+            .view
+            .selected_joint
+            .filter(|&j| j < doc.skeleton.len())
+            .map(|j| doc.skeleton.joint(j).name.clone());
+        egui::Window::new("Body map")
+            .open(&mut open)
+            .default_width(360.0)
+            .show(ctx, |ui| {
+                ui.label(match (&doc.body_map, &doc.anatomy) {
+                    (Some(_), _) => "The skeleton is read with your body map.",
+                    (None, Some(_)) => "The roles are guessed from the joint names.",
+                    (None, None) => {
+                        "The guess could not find a body: give the roles below, then Apply."
+                    }
+                });
+                ui.weak(match &selected {
+                    Some(name) => format!("Selected: {name} · Set gives it the role"),
+                    None => {
+                        "Select a joint in the viewport or the outliner, then press Set on a role."
+                            .to_string()
+                    }
+                });
+                ui.separator();
+                egui::ScrollArea::vertical()
+                    .max_height(420.0)
+                    .show(ui, |ui| {
+                        egui::Grid::new("body map roles")
+                            .num_columns(3)
+                            .striped(true)
+                            .show(ui, |ui| {
+                                for role in [Role::Hips, Role::Neck, Role::Head] {
+                                    self.role_row(ui, doc, role, selected.as_deref(), commands);
+                                }
+                                ui.label("spine");
+                                ui.label(if self.map.spine.is_empty() {
+                                    "—".to_string()
+                                } else {
+                                    self.map.spine.join(" > ")
+                                });
+                                ui.horizontal(|ui| {
+                                    if ui
+                                        .add_enabled(selected.is_some(), egui::Button::new("Add"))
+                                        .on_hover_text(
+                                            "Add the selected joint to the spine (hips up)",
+                                        )
+                                        .clicked()
+                                        && let Some(name) = selected.clone()
+                                    {
+                                        self.map.spine.push(name);
+                                    }
+                                    if ui
+                                        .button("Clear")
+                                        .on_hover_text("Clear the spine")
+                                        .clicked()
+                                    {
+                                        self.map.spine.clear();
+                                    }
+                                });
+                                ui.end_row();
+                                for r in SideRole::ALL {
+                                    for role in [Role::Left(r), Role::Right(r)] {
+                                        self.role_row(ui, doc, role, selected.as_deref(), commands);
+                                    }
+                                }
+                            });
+                    });
+                ui.separator();
+                let check = Anatomy::from_body_map(&doc.skeleton, &self.map);
+                let missing = self.map.missing_roles();
+                if !missing.is_empty() {
+                    ui.colored_label(
+                        Color32::from_rgb(240, 170, 90),
+                        format!("Missing: {}", missing.join(", ")),
+                    );
+                } else if let Err(e) = &check {
+                    ui.colored_label(Color32::from_rgb(240, 110, 100), e.to_string());
+                } else {
+                    ui.colored_label(
+                        Color32::from_rgb(120, 210, 130),
+                        "Complete: a spine, two arms, two legs.",
+                    );
+                }
+                ui.horizontal(|ui| {
+                    if ui
+                        .add_enabled(check.is_ok(), egui::Button::new("Apply"))
+                        .on_hover_text(
+                            "Read the skeleton with this map and keep it for this skeleton",
+                        )
+                        .clicked()
+                    {
+                        action = Some(BodyMapAction::Apply(self.map.clone()));
+                    }
+                    if ui
+                        .add_enabled(doc.body_map.is_some(), egui::Button::new("Use the guess"))
+                        .on_hover_text("Forget the map and read the roles from the joint names")
+                        .clicked()
+                    {
+                        action = Some(BodyMapAction::UseGuess);
+                    }
+                    if ui
+                        .button("Reset")
+                        .on_hover_text("Back to the map in use")
+                        .clicked()
+                    {
+                        self.open_for(doc);
+                    }
+                });
+            });
+        self.open &= open;
+        action
+    }
+
+    fn role_row(
+        &mut self,
+        ui: &mut egui::Ui,
+        doc: &Document,
+        role: Role,
+        selected: Option<&str>,
+        commands: &mut Vec<EditCommand>,
+    ) {
+        ui.label(role.label());
+        let current = role.slot(&mut self.map).clone();
+        match &current {
+            Some(name) => {
+                let color = doc
+                    .skeleton
+                    .find(name)
+                    .and_then(|j| doc.anatomy.as_ref().and_then(|a| a.group[j]))
+                    .map_or(Color32::from_gray(200), |g| {
+                        let [r, gg, b] =
+                            crate::viewport::group_color(Some(g)).map(|c| (c * 255.0) as u8);
+                        Color32::from_rgb(r, gg, b)
+                    });
+                if ui
+                    .link(RichText::new(name).color(color))
+                    .on_hover_text("Select this joint")
+                    .clicked()
+                {
+                    commands.push(EditCommand::SelectJoint(doc.skeleton.find(name)));
+                }
+            }
+            None => {
+                ui.weak("—");
+            }
+        }
+        ui.horizontal(|ui| {
+            if ui
+                .add_enabled(selected.is_some(), egui::Button::new("Set"))
+                .on_hover_text(format!("The selected joint is the {}", role.label()))
+                .clicked()
+            {
+                self.assign(role, selected.map(str::to_string));
+            }
+            if ui
+                .add_enabled(current.is_some(), egui::Button::new("Clear"))
+                .on_hover_text("Clear this role")
+                .clicked()
+            {
+                self.assign(role, None);
+            }
+        });
+        ui.end_row();
+    }
+}
