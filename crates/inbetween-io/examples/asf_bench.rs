@@ -39,10 +39,17 @@ fn main() {
     );
     let repeats: usize = args.next().and_then(|r| r.parse().ok()).unwrap_or(9);
     if !data.is_dir() {
-        eprintln!("no data folder at {} (pass it, or set INBETWEEN_DATA)", data.display());
+        eprintln!(
+            "no data folder at {} (pass it, or set INBETWEEN_DATA)",
+            data.display()
+        );
         std::process::exit(2);
     }
-    let build = if cfg!(debug_assertions) { "debug" } else { "release" };
+    let build = if cfg!(debug_assertions) {
+        "debug"
+    } else {
+        "release"
+    };
     println!("ASF/AMC vs BVH import, {build} build, medians of {repeats} runs");
     let trials = ["02_01", "05_06"];
     let amc: Vec<PathBuf> = trials

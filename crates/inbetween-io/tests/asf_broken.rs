@@ -69,7 +69,10 @@ lowerback 7.4 1.6 6.0
 
 /// A fresh folder for one case.
 fn folder(case: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("inbetween-asf-broken-{}-{case}", std::process::id()));
+    let dir = std::env::temp_dir().join(format!(
+        "inbetween-asf-broken-{}-{case}",
+        std::process::id()
+    ));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).expect("temp folder");
     dir
@@ -96,7 +99,10 @@ fn import(path: &Path) -> AsfError {
 /// The error names `file` (its name), `line`, and says `text`.
 fn check(e: &AsfError, file: &str, line: usize, text: &str) {
     let msg = e.to_string();
-    assert!(Path::new(e.file()).ends_with(file), "{msg}: file should be {file}");
+    assert!(
+        Path::new(e.file()).ends_with(file),
+        "{msg}: file should be {file}"
+    );
     assert_eq!(e.line(), Some(line), "{msg}");
     assert!(msg.contains(&format!("{file}:{line}: ")), "{msg}");
     assert!(msg.contains(text), "{msg}\nshould contain: {text}");
@@ -107,18 +113,29 @@ fn the_valid_pair_imports() {
     let path = write_pair("valid", Some(ASF), AMC);
     let file = load_amc(&path, &AmcImportOptions::default()).expect("valid pair");
     assert_eq!(file.skeleton.len(), 4);
-    assert_eq!(file.clip.as_ref().map(inbetween_core::Clip::frames), Some(2));
+    assert_eq!(
+        file.clip.as_ref().map(inbetween_core::Clip::frames),
+        Some(2)
+    );
     assert!(file.info.asf.ends_with("07.asf"));
     assert!((file.info.metres_per_unit - 0.0254 / 0.45).abs() < 1e-7);
     assert_eq!(file.info.fps, 120.0);
-    assert!(file.info.warnings.iter().any(|w| w.contains("AMC stores no frame rate")));
+    assert!(
+        file.info
+            .warnings
+            .iter()
+            .any(|w| w.contains("AMC stores no frame rate"))
+    );
 }
 
 #[test]
 fn a_bone_missing_from_the_asf() {
     let amc = AMC.replace("lowerback 7.4 1.6 6.0", "rfemur 7.4 1.6 6.0");
     let e = import(&write_pair("missing_bone", Some(ASF), &amc));
-    assert!(matches!(&e, AsfError::UnknownBone { bone, .. } if bone == "rfemur"), "{e:?}");
+    assert!(
+        matches!(&e, AsfError::UnknownBone { bone, .. } if bone == "rfemur"),
+        "{e:?}"
+    );
     check(&e, "07_01.amc", 11, "bone `rfemur` is not in the skeleton");
     assert!(e.to_string().contains("07.asf"), "{e}");
     // The hierarchy naming a bone that `:bonedata` lacks points into the ASF.
@@ -132,13 +149,33 @@ fn a_dof_count_that_does_not_match() {
     let amc = AMC.replace("lfemur -27 -1.1 -19", "lfemur -27 -1.1");
     let e = import(&write_pair("dof_count", Some(ASF), &amc));
     assert!(
-        matches!(e, AsfError::WrongValueCount { expected: 3, found: 2, .. }),
+        matches!(
+            e,
+            AsfError::WrongValueCount {
+                expected: 3,
+                found: 2,
+                ..
+            }
+        ),
         "{e:?}"
     );
-    check(&e, "07_01.amc", 10, "bone `lfemur` needs 3 value(s) (rx ry rz), found 2");
-    let amc = AMC.replace("root 10.4 16.7 -30.1 -2.4 -9.8 -3.0", "root 10.4 16.7 -30.1 -2.4 -9.8 -3.0 7");
+    check(
+        &e,
+        "07_01.amc",
+        10,
+        "bone `lfemur` needs 3 value(s) (rx ry rz), found 2",
+    );
+    let amc = AMC.replace(
+        "root 10.4 16.7 -30.1 -2.4 -9.8 -3.0",
+        "root 10.4 16.7 -30.1 -2.4 -9.8 -3.0 7",
+    );
     let e = import(&write_pair("dof_count_root", Some(ASF), &amc));
-    check(&e, "07_01.amc", 5, "bone `root` needs 6 value(s) (TX TY TZ RX RY RZ), found 7");
+    check(
+        &e,
+        "07_01.amc",
+        5,
+        "bone `root` needs 6 value(s) (TX TY TZ RX RY RZ), found 7",
+    );
 }
 
 #[test]
@@ -146,12 +183,25 @@ fn a_truncated_frame() {
     // The file ends after frame 2's first bone line.
     let cut = AMC.find("lfemur -27").expect("in the text");
     let e = import(&write_pair("truncated", Some(ASF), &AMC[..cut]));
-    assert!(matches!(&e, AsfError::TruncatedFrame { frame, .. } if frame == "2"), "{e:?}");
-    check(&e, "07_01.amc", 8, "frame 2 is truncated: no values for `lfemur`, `lowerback`");
+    assert!(
+        matches!(&e, AsfError::TruncatedFrame { frame, .. } if frame == "2"),
+        "{e:?}"
+    );
+    check(
+        &e,
+        "07_01.amc",
+        8,
+        "frame 2 is truncated: no values for `lfemur`, `lowerback`",
+    );
     // A frame that loses a line in the middle is truncated too.
     let amc = AMC.replacen("lfemur -28 -1 -20\n", "", 1);
     let e = import(&write_pair("lost_line", Some(ASF), &amc));
-    check(&e, "07_01.amc", 4, "frame 1 is truncated: no values for `lfemur`");
+    check(
+        &e,
+        "07_01.amc",
+        4,
+        "frame 1 is truncated: no values for `lfemur`",
+    );
 }
 
 #[test]
@@ -280,7 +330,12 @@ fn more_mistakes_each_get_their_own_error() {
         (
             "values_on_a_bone_without_dofs",
             str::to_string,
-            |m| m.replace("lowerback 7.8 1.5 6.3", "lowerback 7.8 1.5 6.3\nlhipjoint 1"),
+            |m| {
+                m.replace(
+                    "lowerback 7.8 1.5 6.3",
+                    "lowerback 7.8 1.5 6.3\nlhipjoint 1",
+                )
+            },
             "07_01.amc",
             8,
             "bone `lhipjoint` needs 0 value(s) (it has no dof), found 1",

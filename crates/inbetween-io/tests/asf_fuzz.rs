@@ -36,16 +36,58 @@ const RADIAN_ASF: &str = ":units\n length 1\n angle rad\n:root\n order RZ TX TY 
 
 const RADIAN_AMC: &str = ":RADIANS\n0\nroot 0.1 1 2 0.2 3 0.3\na 0.1 0.2 0.3\nb 1.5\n";
 
-const SEEDS: &[(&str, &str)] = &[(PERSON_ASF, PERSON_AMC), (RADIAN_ASF, RADIAN_AMC), (PERSON_ASF, ":FULLY-SPECIFIED\n:DEGREES\n")];
+const SEEDS: &[(&str, &str)] = &[
+    (PERSON_ASF, PERSON_AMC),
+    (RADIAN_ASF, RADIAN_AMC),
+    (PERSON_ASF, ":FULLY-SPECIFIED\n:DEGREES\n"),
+];
 
 /// Pieces of ASF/AMC grammar and awkward numbers to splice in.
 const TOKENS: &[&str] = &[
-    "\n", " ", "\t", "(", ")", "#", ":units\n", ":root\n", ":bonedata\n", ":hierarchy\n", "begin\n", "end\n",
-    "name x\n", "direction 1 0 0\n", "length 1\n", "axis 0 0 0 XYZ\n", "axis 1 2 3 XXY\n",
-    "dof rx ry rz\n", "dof tx l\n", "limits (-1 1)\n", "order TX TY TZ RX RY RZ\n", "order RX RX\n",
-    "root lfemur\n", "lfemur lfemur\n", "1\n", "99999999999999999999\n", "root 1 2 3 4 5 6\n",
-    "lfemur 1 2\n", "thorax 1 2 3 4\n", "ghost 1\n", ":RADIANS\n", ":DEGREES\n", "length 0\n", "length -1\n",
-    "angle grad\n", "nan", "inf", "-1e39", "1e308", "1e-320", "-0", "0x10", "é", "\u{feff}",
+    "\n",
+    " ",
+    "\t",
+    "(",
+    ")",
+    "#",
+    ":units\n",
+    ":root\n",
+    ":bonedata\n",
+    ":hierarchy\n",
+    "begin\n",
+    "end\n",
+    "name x\n",
+    "direction 1 0 0\n",
+    "length 1\n",
+    "axis 0 0 0 XYZ\n",
+    "axis 1 2 3 XXY\n",
+    "dof rx ry rz\n",
+    "dof tx l\n",
+    "limits (-1 1)\n",
+    "order TX TY TZ RX RY RZ\n",
+    "order RX RX\n",
+    "root lfemur\n",
+    "lfemur lfemur\n",
+    "1\n",
+    "99999999999999999999\n",
+    "root 1 2 3 4 5 6\n",
+    "lfemur 1 2\n",
+    "thorax 1 2 3 4\n",
+    "ghost 1\n",
+    ":RADIANS\n",
+    ":DEGREES\n",
+    "length 0\n",
+    "length -1\n",
+    "angle grad\n",
+    "nan",
+    "inf",
+    "-1e39",
+    "1e308",
+    "1e-320",
+    "-0",
+    "0x10",
+    "é",
+    "\u{feff}",
 ];
 
 #[derive(Clone, Debug)]
@@ -127,8 +169,9 @@ proptest! {
 #[test]
 fn seeds_import_and_round_trip() {
     for (asf, amc) in SEEDS {
-        let file = inbetween_io::asf::parse_asf_amc(asf, "seed.asf", amc, "seed.amc", &Default::default())
-            .unwrap_or_else(|e| panic!("{e}"));
+        let file =
+            inbetween_io::asf::parse_asf_amc(asf, "seed.asf", amc, "seed.amc", &Default::default())
+                .unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(file.clip.is_some(), amc.contains("root"));
         asf_check::assert_reimports(&file);
     }

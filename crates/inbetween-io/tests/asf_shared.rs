@@ -197,8 +197,14 @@ fn amc_matches_the_motionbuilder_release() {
 
         // The root's path: the BVH's is the AMC's times one factor (least squares), within 1 cm.
         let (ra, rb) = (ca.root_positions(), cb.root_positions());
-        let k = ra.iter().zip(rb).map(|(a, b)| f64::from(a.dot(*b))).sum::<f64>()
-            / ra.iter().map(|a| f64::from(a.length_squared())).sum::<f64>();
+        let k = ra
+            .iter()
+            .zip(rb)
+            .map(|(a, b)| f64::from(a.dot(*b)))
+            .sum::<f64>()
+            / ra.iter()
+                .map(|a| f64::from(a.length_squared()))
+                .sum::<f64>();
         let root = stats(
             ra.iter()
                 .zip(rb)
@@ -224,8 +230,10 @@ fn amc_matches_the_motionbuilder_release() {
         let wrong = load(
             &amc_path,
             &LoadOptions {
-                asf: Some(inverted_axes(&dir.join(format!("cmu_asfamc/{}.asf", &trial[..2]))
-                    , trial)),
+                asf: Some(inverted_axes(
+                    &dir.join(format!("cmu_asfamc/{}.asf", &trial[..2])),
+                    trial,
+                )),
                 ..LoadOptions::default()
             },
         );
@@ -248,8 +256,16 @@ fn amc_matches_the_motionbuilder_release() {
             dirs.max,
             wrong_dirs.mean
         );
-        assert!(dirs.mean < 6.0, "{trial}: bone directions {:.2}° mean", dirs.mean);
-        assert!(dirs.max < 25.0, "{trial}: bone directions {:.2}° max", dirs.max);
+        assert!(
+            dirs.mean < 6.0,
+            "{trial}: bone directions {:.2}° mean",
+            dirs.mean
+        );
+        assert!(
+            dirs.max < 25.0,
+            "{trial}: bone directions {:.2}° max",
+            dirs.max
+        );
         assert!(
             wrong_dirs.mean > 3.0 * dirs.mean,
             "{trial}: inverted axes {:.2}° vs {:.2}°",
@@ -291,7 +307,10 @@ fn viewer_bone_ends(asf: &AsfSkeleton, amc: &str) -> Vec<Vec<DVec3>> {
             [n] if n.parse::<u64>().is_ok() => frames.push(HashMap::new()),
             [name, values @ ..] => {
                 let v = values.iter().map(|x| x.parse().expect("number")).collect();
-                frames.last_mut().expect("a frame").insert((*name).to_string(), v);
+                frames
+                    .last_mut()
+                    .expect("a frame")
+                    .insert((*name).to_string(), v);
             }
         }
     }
@@ -390,9 +409,17 @@ fn the_anatomy_reads_an_amc_as_the_bvh_with_asf_names() {
         // The one difference: that BVH gives the thorax no length (its `lowerneck` sits on the
         // thorax's joint), so the thorax is no valid joint there; the ASF's thorax is 2 units.
         let mut expected_valid = names(&named.skeleton, &na.valid_joints());
-        let at = expected_valid.iter().position(|n| n == "upperback").expect("upperback") + 1;
+        let at = expected_valid
+            .iter()
+            .position(|n| n == "upperback")
+            .expect("upperback")
+            + 1;
         expected_valid.insert(at, "thorax".into());
-        assert_eq!(names(&m.skeleton, &a.valid_joints()), expected_valid, "{trial}: valid joints");
+        assert_eq!(
+            names(&m.skeleton, &a.valid_joints()),
+            expected_valid,
+            "{trial}: valid joints"
+        );
         let mut expected_groups = na.group_counts();
         expected_groups[0] += 1;
         assert_eq!(a.group_counts(), expected_groups, "{trial}: groups");
@@ -403,8 +430,16 @@ fn the_anatomy_reads_an_amc_as_the_bvh_with_asf_names() {
             "{trial}: end effectors"
         );
         let ankles = [a.end_effectors.left_ankle, a.end_effectors.right_ankle];
-        assert_eq!(names(&m.skeleton, &ankles), ["lfoot", "rfoot"], "{trial}: ankles");
-        assert!((1.5..1.9).contains(&m.info.standing_height_m), "{}", m.info.standing_height_m);
+        assert_eq!(
+            names(&m.skeleton, &ankles),
+            ["lfoot", "rfoot"],
+            "{trial}: ankles"
+        );
+        assert!(
+            (1.5..1.9).contains(&m.info.standing_height_m),
+            "{}",
+            m.info.standing_height_m
+        );
     }
 }
 
@@ -415,7 +450,11 @@ fn every_shared_amc_opens() {
         Err(why) => return eprintln!("{why}"),
     };
     let files = inbetween_io::motion_files(&[dir.join("cmu_asfamc")]).expect("files");
-    assert!(files.iter().all(|f| f.extension().is_some_and(|e| e == "amc")));
+    assert!(
+        files
+            .iter()
+            .all(|f| f.extension().is_some_and(|e| e == "amc"))
+    );
     assert!(files.len() >= 40, "{} files", files.len());
     for f in &files {
         let m = load(f, &LoadOptions::default());

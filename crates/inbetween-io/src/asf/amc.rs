@@ -8,8 +8,8 @@ use std::collections::HashMap;
 use glam::{DQuat, DVec3, Quat, Vec3};
 
 use super::skeleton::{AsfSkeleton, RootChannel, fixed_axes};
-use crate::bvh::Axis;
 use super::{AsfError, quote};
+use crate::bvh::Axis;
 use inbetween_core::Clip;
 
 /// What [`parse_amc`] read.
@@ -163,7 +163,13 @@ pub fn parse_amc(
                 .map(|(i, b)| (b.name.as_str(), i + 1)),
         )
         .collect();
-    let slot_name = |s: usize| if s == 0 { "root" } else { asf.bones[s - 1].name.as_str() };
+    let slot_name = |s: usize| {
+        if s == 0 {
+            "root"
+        } else {
+            asf.bones[s - 1].name.as_str()
+        }
+    };
     let dof_names = |s: usize| -> String {
         if s == 0 {
             asf.root
@@ -268,10 +274,10 @@ pub fn parse_amc(
         rot_local.push(to_quat(m));
         for slot in &slots[1..] {
             let mut m = [0.0, 0.0, 0.0, 1.0];
-            for k in 0..slot.dofs {
-                if let Some(u) = slot.axes[k] {
+            for (k, axis) in slot.axes.iter().enumerate() {
+                if let Some(u) = axis {
                     let (s, c) = (values[slot.first + k] * half).sin_cos();
-                    m = turn(u, s, c, m);
+                    m = turn(*u, s, c, m);
                 }
             }
             rot_local.push(to_quat(m));
@@ -311,7 +317,8 @@ pub fn parse_amc(
             continue;
         }
         // A frame number: one integer alone on its line.
-        let is_number = first.as_bytes()[0].is_ascii_digit() && first.bytes().all(|b| b.is_ascii_digit());
+        let is_number =
+            first.as_bytes()[0].is_ascii_digit() && first.bytes().all(|b| b.is_ascii_digit());
         let second = cursor.token();
         if is_number && second.is_none() {
             in_header = false;
@@ -384,7 +391,11 @@ pub fn parse_amc(
                         return Err(AsfError::NonFinite {
                             file: file.to_string(),
                             line,
-                            what: format!("value {} of bone `{first}` ({})", count + 1, quote(token)),
+                            what: format!(
+                                "value {} of bone `{first}` ({})",
+                                count + 1,
+                                quote(token)
+                            ),
                         });
                     }
                     Err(_) => {

@@ -75,9 +75,7 @@ pub enum AsfError {
     },
 
     /// An AMC line holds a different number of values than the bone has degrees of freedom.
-    #[error(
-        "{file}:{line}: bone `{bone}` needs {expected} value(s) ({dofs}), found {found}"
-    )]
+    #[error("{file}:{line}: bone `{bone}` needs {expected} value(s) ({dofs}), found {found}")]
     WrongValueCount {
         file: String,
         line: usize,
@@ -98,7 +96,9 @@ pub enum AsfError {
     },
 
     /// A bone appears twice in one frame.
-    #[error("{file}:{line}: bone `{bone}` appears twice in frame {frame} (first on line {first_line})")]
+    #[error(
+        "{file}:{line}: bone `{bone}` appears twice in frame {frame} (first on line {first_line})"
+    )]
     RepeatedBone {
         file: String,
         line: usize,
@@ -130,7 +130,10 @@ pub enum AsfError {
 
     /// Nothing but whitespace and comments.
     #[error("{file}: the file is empty (expected {expected})")]
-    Empty { file: String, expected: &'static str },
+    Empty {
+        file: String,
+        expected: &'static str,
+    },
 
     /// The bytes are not UTF-8 text.
     #[error("{file}:{line}: not a text file ({what} at byte {byte_offset})")]

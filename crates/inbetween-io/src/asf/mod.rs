@@ -178,7 +178,12 @@ pub fn parse_asf_amc(
     opts: &AmcImportOptions,
 ) -> Result<AmcFile, AsfError> {
     let asf = parse_asf(asf_text, asf_name)?;
-    finish(asf, PathBuf::from(asf_name), Some((amc_text, amc_name)), opts)
+    finish(
+        asf,
+        PathBuf::from(asf_name),
+        Some((amc_text, amc_name)),
+        opts,
+    )
 }
 
 fn finish(

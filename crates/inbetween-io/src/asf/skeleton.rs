@@ -140,11 +140,8 @@ impl AsfSkeleton {
                 has_child[p] = true;
             }
         }
-        let root_offset = Vec3::from_array(
-            self.root
-                .position
-                .map(|p| (p * metres_per_unit) as f32),
-        );
+        let root_offset =
+            Vec3::from_array(self.root.position.map(|p| (p * metres_per_unit) as f32));
         if !root_offset.is_finite() {
             return Err(AsfError::NonFinite {
                 file: self.file.clone(),
@@ -576,7 +573,11 @@ fn read_root(p: &Parser<'_>, tokens: &[Token<'_>], line: usize) -> Result<AsfRoo
             "axis" => {
                 let order = it.next();
                 root.axis = order.and_then(|o| axis_order(o.text)).ok_or_else(|| {
-                    p.syntax(t.line, "an axis order after `axis` (e.g. XYZ)", found(order))
+                    p.syntax(
+                        t.line,
+                        "an axis order after `axis` (e.g. XYZ)",
+                        found(order),
+                    )
                 })?;
             }
             "position" => root.position = p.vec3(&mut it, t.line, "the root's position")?,
@@ -685,9 +686,7 @@ fn read_bones(p: &Parser<'_>, tokens: &[Token<'_>]) -> Result<Vec<AsfBone>, AsfE
                             dof: quote(d.text),
                             why,
                         };
-                        let rot = lower
-                            .strip_prefix('r')
-                            .and_then(|a| a.parse::<Axis>().ok());
+                        let rot = lower.strip_prefix('r').and_then(|a| a.parse::<Axis>().ok());
                         match rot {
                             Some(a) if dofs.contains(&a) => return Err(bad("it is listed twice")),
                             Some(a) => dofs.push(a),
@@ -791,12 +790,15 @@ fn read_hierarchy(
         if name.eq_ignore_ascii_case("root") {
             return Ok(0);
         }
-        index.get(name).copied().ok_or_else(|| AsfError::UnknownBone {
-            file: p.file.to_string(),
-            line,
-            bone: name.to_string(),
-            asf: "(no such bone in `:bonedata`)".into(),
-        })
+        index
+            .get(name)
+            .copied()
+            .ok_or_else(|| AsfError::UnknownBone {
+                file: p.file.to_string(),
+                line,
+                bone: name.to_string(),
+                asf: "(no such bone in `:bonedata`)".into(),
+            })
     };
     let mut children = vec![Vec::new(); bones.len() + 1];
     let mut parent_line: Vec<Option<usize>> = vec![None; bones.len() + 1];
@@ -815,7 +817,11 @@ fn read_hierarchy(
             continue;
         }
         if !open {
-            return Err(p.syntax(line.number, "`begin` … `end` around the hierarchy", quote(first)));
+            return Err(p.syntax(
+                line.number,
+                "`begin` … `end` around the hierarchy",
+                quote(first),
+            ));
         }
         let parent = lookup(first, line.number)?;
         for child in words {

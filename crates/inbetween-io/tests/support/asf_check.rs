@@ -5,7 +5,9 @@
 
 use inbetween_core::kinematics::fk_clip;
 use inbetween_io::asf::{AmcFile, AmcImportOptions, parse_asf_amc, parse_asf_bytes};
-use inbetween_io::bvh::{Axis, BvhExportOptions, BvhImportOptions, RotationOrder, parse_bvh, write_bvh};
+use inbetween_io::bvh::{
+    Axis, BvhExportOptions, BvhImportOptions, RotationOrder, parse_bvh, write_bvh,
+};
 
 /// Exports an accepted file as BVH, imports it again and compares global positions.
 pub fn assert_reimports(file: &AmcFile) {
