@@ -274,10 +274,10 @@ pub fn parse_amc(
         rot_local.push(to_quat(m));
         for slot in &slots[1..] {
             let mut m = [0.0, 0.0, 0.0, 1.0];
-            for k in 0..slot.dofs {
-                if let Some(u) = slot.axes[k] {
+            for (k, axis) in slot.axes.iter().enumerate() {
+                if let Some(u) = axis {
                     let (s, c) = (values[slot.first + k] * half).sin_cos();
-                    m = turn(u, s, c, m);
+                    m = turn(*u, s, c, m);
                 }
             }
             rot_local.push(to_quat(m));
