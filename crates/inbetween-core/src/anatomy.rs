@@ -5,8 +5,8 @@ use glam::{Quat, Vec3};
 use thiserror::Error;
 
 use super::kinematics::{fk_local, rest_positions};
-use super::{Clip, Skeleton};
 use super::math::EPS_LEN;
+use super::{Clip, Skeleton};
 
 /// Length of the tails of hands and feet after preparation (METHOD §1).
 pub const END_EFFECTOR_TAIL_M: f32 = 0.1;
@@ -175,6 +175,7 @@ pub(crate) struct Roles {
     pub limbs: Limbs,
     /// Guesses made while finding hands and feet (reported after the joints left out).
     pub effector_warnings: Vec<String>,
+    pub names: Names,
 }
 
 impl Anatomy {
@@ -221,10 +222,10 @@ impl Anatomy {
         let rest = rest_positions(skeleton);
         let mut scratch = Vec::new();
         let Ok(roles) = find_roles(skeleton, &rest, &mut scratch) else {
-            return Self::first_standing_frame(skeleton, clip)
-                .map_or_else(|| Self::analyse(skeleton), |f| {
-                    Self::analyse_with_pose(skeleton, clip.frame_rotations(f), f)
-                });
+            return Self::first_standing_frame(skeleton, clip).map_or_else(
+                || Self::analyse(skeleton),
+                |f| Self::analyse_with_pose(skeleton, clip.frame_rotations(f), f),
+            );
         };
         if stands(&rest, &roles) || clip.num_joints() != skeleton.len() {
             return Self::analyse(skeleton);
@@ -256,6 +257,7 @@ impl Anatomy {
             neck,
             limbs,
             effector_warnings,
+            names,
         } = roles;
         let on_chain = membership(n, &spine_chain);
         let mut role_joint = on_chain.clone();
@@ -267,7 +269,7 @@ impl Anatomy {
                 role_joint[j] = true;
             }
         }
-        let mut helper = helper_joints(skeleton, &role_joint);
+        let mut helper = helper_joints(skeleton, &names, &role_joint);
         // Leaves hanging off the spine below the head with no tip to tell (breast, rib and
         // prop bones of game rigs) are not body either.
         for j in 0..n {
@@ -281,12 +283,18 @@ impl Anatomy {
                 helper[j] = true;
             }
         }
-        let branches = limbs.all().map(|(g, l)| (g, limb_branch(skeleton, &on_chain, l)));
+        let branches = limbs
+            .all()
+            .map(|(g, l)| (g, limb_branch(skeleton, &on_chain, l)));
 
         // Groups: helpers above the pelvis (and what hangs off them) are outside the body;
         // the rest is spine+head unless it lies in a limb.
         let mut group: Vec<Option<BodyGroup>> = (0..n)
-            .map(|j| skeleton.is_ancestor_or_self(pelvis, j).then_some(BodyGroup::SpineHead))
+            .map(|j| {
+                skeleton
+                    .is_ancestor_or_self(pelvis, j)
+                    .then_some(BodyGroup::SpineHead)
+            })
             .collect();
         for &(g, root) in &branches {
             for j in subtree(skeleton, root) {
@@ -319,7 +327,7 @@ impl Anatomy {
                 continue;
             };
             for &sibling in skeleton.children(p) {
-                if sibling != e && has_any_word(&skeleton.joint(sibling).name, HAND_PART_WORDS) {
+                if sibling != e && names.has(sibling, HAND_PART_WORDS) {
                     for j in subtree(skeleton, sibling) {
                         below_effector[j] = true;
                     }
@@ -334,7 +342,7 @@ impl Anatomy {
             }
         }
         for j in 0..n {
-            if !on_chain[j] && skeleton.children(j).is_empty() && is_tip_marker(&skeleton.joint(j).name) {
+            if !on_chain[j] && skeleton.children(j).is_empty() && names.tip[j] {
                 below_effector[j] = true;
             }
         }
@@ -374,6 +382,7 @@ impl Anatomy {
             effectors: end_effectors,
             helper: &helper,
             group: &group,
+            sides: &names.side,
         };
         let mut offsets: Vec<Vec3> = skeleton.offsets().collect();
         let mut tails = vec![Vec3::ZERO; n];
@@ -405,9 +414,8 @@ impl Anatomy {
             }
         }
         let valid: Vec<bool> = tails.iter().map(|t| t.length() > EPS_LEN).collect();
-        let sides: Vec<Option<Side>> = skeleton.joints().iter().map(|j| side_of(&j.name)).collect();
         let limb_roots = branches;
-        let pairs = symmetric_pairs(skeleton, &sides, &group, &limb_roots, &valid);
+        let pairs = symmetric_pairs(skeleton, &names, &group, &limb_roots, &valid);
         let outside = (0..n)
             .filter(|&j| group[j].is_none() || below_effector[j])
             .collect();
@@ -470,7 +478,14 @@ fn pose_positions(skeleton: &Skeleton, rot_local: &[Quat]) -> Vec<Vec3> {
     }
     let mut pos = vec![Vec3::ZERO; n];
     let mut rot = vec![Quat::IDENTITY; n];
-    fk_local(skeleton, skeleton.joint(0).offset, rot_local, None, &mut pos, &mut rot);
+    fk_local(
+        skeleton,
+        skeleton.joint(0).offset,
+        rot_local,
+        None,
+        &mut pos,
+        &mut rot,
+    );
     pos
 }
 
@@ -482,17 +497,14 @@ pub(crate) fn find_roles(
     warnings: &mut Vec<String>,
 ) -> Result<Roles, AnatomyError> {
     let n = skeleton.len();
-    let sides: Vec<Option<Side>> = skeleton.joints().iter().map(|j| side_of(&j.name)).collect();
-    let named_helper: Vec<bool> = skeleton
-        .joints()
-        .iter()
-        .map(|j| is_helper_name(&j.name))
-        .collect();
+    let names = Names::new(skeleton);
+    let sides = &names.side;
+    let named_helper = &names.helper;
 
-    let spine_chain = spine_chain(skeleton, &sides, pos, &named_helper, warnings);
+    let spine_chain = spine_chain(skeleton, &names, pos, warnings);
     let head = *spine_chain.last().unwrap_or(&0);
     let on_chain = membership(n, &spine_chain);
-    let helper = helper_joints(skeleton, &on_chain);
+    let helper = helper_joints(skeleton, &names, &on_chain);
 
     // Limb branches: children of chain joints that are not on the chain, have children of
     // their own (eyes and IK targets are single joints) and have a side; below a child
@@ -505,14 +517,14 @@ pub(crate) fn find_roles(
             if !candidate(child) {
                 continue;
             }
-            if let Some(side) = branch_side(skeleton, child, &sides, pos, c) {
+            if let Some(side) = branch_side(skeleton, child, sides, pos, c) {
                 limbs.push((child, side));
             } else {
                 for &grandchild in skeleton.children(child) {
                     if !candidate(grandchild) || sides[grandchild].is_none() {
                         continue;
                     }
-                    if let Some(side) = branch_side(skeleton, grandchild, &sides, pos, c) {
+                    if let Some(side) = branch_side(skeleton, grandchild, sides, pos, c) {
                         limbs.push((grandchild, side));
                     }
                 }
@@ -554,10 +566,7 @@ pub(crate) fn find_roles(
     let find_effector =
         |chain: &[usize], words: &[&[&str]], what: &str, warnings: &mut Vec<String>| -> usize {
             for group_words in words {
-                if let Some(&j) = chain
-                    .iter()
-                    .find(|&&j| has_any_word(&skeleton.joint(j).name, group_words))
-                {
+                if let Some(&j) = chain.iter().find(|&&j| names.has(j, group_words)) {
                     return j;
                 }
             }
@@ -580,20 +589,20 @@ pub(crate) fn find_roles(
         let effector = find_effector(&chain, foot_words, "foot or toe", warnings);
         let upto = &chain[..=chain.iter().position(|&j| j == effector).unwrap_or(0)];
         // The ankle: a toe effector hangs from the joint named foot or ankle (else its parent).
-        let (end, tip) = if has_any_word(&skeleton.joint(effector).name, foot_words[0]) {
+        let (end, tip) = if names.has(effector, foot_words[0]) {
             let named = upto
                 .iter()
                 .rev()
                 .skip(1)
-                .find(|&&j| has_any_word(&skeleton.joint(j).name, foot_words[1]));
+                .find(|&&j| names.has(j, foot_words[1]));
             match (named, skeleton.parent(effector)) {
                 (Some(&a), _) => (a, Some(effector)),
                 (None, Some(p)) if upto.contains(&p) => (p, Some(effector)),
                 _ => (effector, None),
             }
-        } else if has_any_word(&skeleton.joint(effector).name, &["ankle"])
+        } else if names.has(effector, &["ankle"])
             && let Some(&next) = chain.get(upto.len())
-            && has_any_word(&skeleton.joint(next).name, &["foot"])
+            && names.has(next, &["foot"])
         {
             // SMPL's and Kinect's ankle → foot: the foot is the toe.
             (effector, Some(next))
@@ -608,8 +617,14 @@ pub(crate) fn find_roles(
         let upto = &chain[..=chain.iter().position(|&j| j == end).unwrap_or(0)];
         limb_from_chain(upto, end, None, &helper)
     };
-    let (la, ra) = (pick(&arm_branches, Side::Left), pick(&arm_branches, Side::Right));
-    let (ll, rl) = (pick(&leg_branches, Side::Left), pick(&leg_branches, Side::Right));
+    let (la, ra) = (
+        pick(&arm_branches, Side::Left),
+        pick(&arm_branches, Side::Right),
+    );
+    let (ll, rl) = (
+        pick(&leg_branches, Side::Left),
+        pick(&leg_branches, Side::Right),
+    );
     // Feet before hands: the order today's warnings come in.
     let mut effector_warnings = Vec::new();
     let left_leg = leg(ll, &mut effector_warnings);
@@ -626,7 +641,7 @@ pub(crate) fn find_roles(
     let neck = spine_chain[pelvis_pos + 1..head_pos]
         .iter()
         .copied()
-        .find(|&j| has_any_word(&skeleton.joint(j).name, &["neck"]))
+        .find(|&j| names.has(j, &["neck"]))
         .or_else(|| (arm_pos + 1 < head_pos).then(|| spine_chain[arm_pos + 1]));
 
     Ok(Roles {
@@ -641,6 +656,7 @@ pub(crate) fn find_roles(
             right_leg,
         },
         effector_warnings,
+        names,
     })
 }
 
@@ -685,19 +701,43 @@ pub(crate) fn limb_branch(skeleton: &Skeleton, on_chain: &[bool], limb: Limb) ->
 
 /// Words of helper bones: carried in motion, outside the body.
 const HELPER_WORDS: &[&str] = &[
-    "twist", "roll", "share", "helper", "corrective", "cor", "pole", "ik", "mch", "org", "vb",
-    "sharebone", "twistcor", "correctiveroot", "interaction", "mass", "prop", "weapon", "attach",
+    "twist",
+    "roll",
+    "share",
+    "helper",
+    "corrective",
+    "cor",
+    "pole",
+    "ik",
+    "mch",
+    "org",
+    "vb",
+    "sharebone",
+    "twistcor",
+    "correctiveroot",
+    "interaction",
+    "mass",
+    "prop",
+    "weapon",
+    "attach",
 ];
 
 /// Whether a name says the joint is a helper bone (twist, roll, share, helper, corrective, IK,
 /// pole, Rigify's `MCH-` and `ORG-`).
 #[must_use]
 pub fn is_helper_name(name: &str) -> bool {
+    helper_from_words(name, &name_words(name))
+}
+
+fn helper_from_words(name: &str, words: &[String]) -> bool {
     let lower = name.to_lowercase();
-    if ["ik_", "mch-", "org-", "vb "].iter().any(|p| lower.starts_with(p)) {
+    if ["ik_", "mch-", "org-", "vb "]
+        .iter()
+        .any(|p| lower.starts_with(p))
+    {
         return true;
     }
-    name_words(name).iter().any(|w| {
+    words.iter().any(|w| {
         HELPER_WORDS.contains(&w.as_str())
             || ["twist", "roll", "share", "helper", "corrective", "pole"]
                 .iter()
@@ -705,17 +745,10 @@ pub fn is_helper_name(name: &str) -> bool {
     })
 }
 
-/// Leaves that only mark where a bone ends (`HeadTop_End`, `Bip01 L Finger0Nub`).
-fn is_tip_marker(name: &str) -> bool {
-    name_words(name)
-        .iter()
-        .any(|w| matches!(w.as_str(), "end" | "nub" | "tip" | "site" | "top"))
-}
-
 /// Helper bones off the spine chain (and not given a role): by name (see [`is_helper_name`]), a
 /// segment of its parent (Rigify's `DEF-upper_arm.L.001`), and leaves by geometry: zero length,
 /// on top of a sibling, or along the sibling that continues the limb.
-fn helper_joints(skeleton: &Skeleton, keep: &[bool]) -> Vec<bool> {
+fn helper_joints(skeleton: &Skeleton, names: &Names, keep: &[bool]) -> Vec<bool> {
     let n = skeleton.len();
     let mut helper = vec![false; n];
     for j in 0..n {
@@ -723,7 +756,7 @@ fn helper_joints(skeleton: &Skeleton, keep: &[bool]) -> Vec<bool> {
             continue;
         }
         let joint = skeleton.joint(j);
-        if is_helper_name(&joint.name) {
+        if names.helper[j] {
             helper[j] = true;
             continue;
         }
@@ -787,6 +820,9 @@ const HAND_PART_WORDS: &[&str] = &[
 /// `ABc` → `A`,`Bc`, and letter↔digit changes (`LHipJoint` → l, hip, joint; `Palm2L` → palm, 2, l).
 #[must_use]
 pub fn name_words(name: &str) -> Vec<String> {
+    if name.is_ascii() {
+        return ascii_name_words(name.as_bytes());
+    }
     let chars: Vec<char> = name.chars().collect();
     let mut words = Vec::new();
     let mut cur = String::new();
@@ -816,11 +852,49 @@ pub fn name_words(name: &str) -> Vec<String> {
     words
 }
 
+/// [`name_words`] for ASCII names (nearly all of them), without Unicode case tables.
+fn ascii_name_words(b: &[u8]) -> Vec<String> {
+    let mut words = Vec::new();
+    let mut start: Option<usize> = None;
+    let push = |words: &mut Vec<String>, from: usize, to: usize| {
+        words.push(String::from_utf8_lossy(&b[from..to]).to_ascii_lowercase());
+    };
+    for i in 0..b.len() {
+        let c = b[i];
+        if !c.is_ascii_alphanumeric() {
+            if let Some(s) = start.take() {
+                push(&mut words, s, i);
+            }
+            continue;
+        }
+        if let Some(s) = start {
+            let prev = b[i - 1];
+            let next_lower = b.get(i + 1).is_some_and(u8::is_ascii_lowercase);
+            let boundary = (prev.is_ascii_lowercase() && c.is_ascii_uppercase())
+                || (prev.is_ascii_uppercase() && c.is_ascii_uppercase() && next_lower)
+                || (prev.is_ascii_digit() != c.is_ascii_digit());
+            if boundary {
+                push(&mut words, s, i);
+                start = Some(i);
+            }
+        } else {
+            start = Some(i);
+        }
+    }
+    if let Some(s) = start {
+        push(&mut words, s, b.len());
+    }
+    words
+}
+
 /// The side a joint name says, if any.
 #[must_use]
 pub fn side_of(name: &str) -> Option<Side> {
-    let words = name_words(name);
-    for w in &words {
+    side_from_words(&name_words(name))
+}
+
+fn side_from_words(words: &[String]) -> Option<Side> {
+    for w in words {
         match w.as_str() {
             "l" | "left" => return Some(Side::Left),
             "r" | "right" => return Some(Side::Right),
@@ -844,11 +918,77 @@ pub fn side_of(name: &str) -> Option<Side> {
 }
 
 /// Whether any word of `name` starts with one of `words` (`LeftToeBase` has `toe`).
+#[cfg(test)]
 fn has_any_word(name: &str, words: &[&str]) -> bool {
-    let lower = name.to_lowercase();
-    name_words(name).iter().any(|w| words.iter().any(|k| w.starts_with(k)))
+    word_match(
+        &name_words(name),
+        &name.to_lowercase(),
+        side_of(name),
+        words,
+    )
+}
+
+fn word_match(name_words: &[String], lower: &str, side: Option<Side>, words: &[&str]) -> bool {
+    name_words.iter().any(|w| words.iter().any(|k| w.starts_with(k)))
         // Glued lowercase names (`lwrist`, `rtoes`): the part follows the side letter.
-        || words.iter().any(|k| lower.get(1..).is_some_and(|rest| rest.starts_with(k)) && side_of(name).is_some())
+        || (side.is_some()
+            && words
+                .iter()
+                .any(|k| lower.get(1..).is_some_and(|rest| rest.starts_with(k))))
+}
+
+/// What the names of a skeleton's joints say, worked out once per reading.
+pub(crate) struct Names {
+    words: Vec<Vec<String>>,
+    lower: Vec<String>,
+    side: Vec<Option<Side>>,
+    helper: Vec<bool>,
+    tip: Vec<bool>,
+}
+
+impl Names {
+    pub(crate) fn new(skeleton: &Skeleton) -> Self {
+        let words: Vec<Vec<String>> = skeleton
+            .joints()
+            .iter()
+            .map(|j| name_words(&j.name))
+            .collect();
+        let side = skeleton
+            .joints()
+            .iter()
+            .zip(&words)
+            .map(|(_, w)| side_from_words(w))
+            .collect();
+        let helper = skeleton
+            .joints()
+            .iter()
+            .zip(&words)
+            .map(|(j, w)| helper_from_words(&j.name, w))
+            .collect();
+        let tip = words
+            .iter()
+            .map(|w| {
+                w.iter()
+                    .any(|w| matches!(w.as_str(), "end" | "nub" | "tip" | "site" | "top"))
+            })
+            .collect();
+        let lower = skeleton
+            .joints()
+            .iter()
+            .map(|j| j.name.to_lowercase())
+            .collect();
+        Self {
+            words,
+            lower,
+            side,
+            helper,
+            tip,
+        }
+    }
+
+    fn has(&self, j: usize, keys: &[&str]) -> bool {
+        word_match(&self.words[j], &self.lower[j], self.side[j], keys)
+    }
 }
 
 fn membership(n: usize, joints: &[usize]) -> Vec<bool> {
@@ -862,9 +1002,14 @@ fn membership(n: usize, joints: &[usize]) -> Vec<bool> {
 /// A joint and all its descendants, in skeleton order.
 #[must_use]
 pub fn subtree(skeleton: &Skeleton, root: usize) -> Vec<usize> {
-    (root..skeleton.len())
-        .filter(|&j| skeleton.is_ancestor_or_self(root, j))
-        .collect()
+    let mut out = vec![root];
+    let mut i = 0;
+    while i < out.len() {
+        out.extend_from_slice(skeleton.children(out[i]));
+        i += 1;
+    }
+    out.sort_unstable();
+    out
 }
 
 /// From `root` down to a leaf: the main chain of a limb. It follows the first child that is not
@@ -874,16 +1019,12 @@ fn main_chain(skeleton: &Skeleton, root: usize, helper: &[bool]) -> Vec<usize> {
     let mut cur = root;
     loop {
         let children = skeleton.children(cur);
-        let next = children
-            .iter()
-            .copied()
-            .find(|&c| !helper[c])
-            .or_else(|| {
-                children
-                    .iter()
-                    .copied()
-                    .find(|&c| !skeleton.children(c).is_empty())
-            });
+        let next = children.iter().copied().find(|&c| !helper[c]).or_else(|| {
+            children
+                .iter()
+                .copied()
+                .find(|&c| !skeleton.children(c).is_empty())
+        });
         match next {
             Some(c) => {
                 chain.push(c);
@@ -906,17 +1047,14 @@ fn chain_names(skeleton: &Skeleton, chain: &[usize]) -> String {
 /// without a side that carries the most joints.
 fn spine_chain(
     skeleton: &Skeleton,
-    sides: &[Option<Side>],
+    names: &Names,
     rest_pos: &[Vec3],
-    named_helper: &[bool],
     warnings: &mut Vec<String>,
 ) -> Vec<usize> {
+    let sides = &names.side;
+    let named_helper = &names.helper;
     let named_head = (0..skeleton.len()).find(|&j| {
-        sides[j].is_none()
-            && !named_helper[j]
-            && name_words(&skeleton.joint(j).name)
-                .iter()
-                .any(|w| w == "head")
+        sides[j].is_none() && !named_helper[j] && names.words[j].iter().any(|w| w == "head")
     });
     if let Some(h) = named_head {
         let mut chain = vec![h];
@@ -1007,6 +1145,7 @@ struct TailContext<'a> {
     effectors: EndEffectors,
     helper: &'a [bool],
     group: &'a [Option<BodyGroup>],
+    sides: &'a [Option<Side>],
 }
 
 impl TailContext<'_> {
@@ -1030,9 +1169,7 @@ impl TailContext<'_> {
         s.children(j)
             .iter()
             .copied()
-            .filter(|&c| {
-                !self.helper[c] || self.group[c].is_some() || !s.children(c).is_empty()
-            })
+            .filter(|&c| !self.helper[c] || self.group[c].is_some() || !s.children(c).is_empty())
             .collect()
     }
 
@@ -1052,10 +1189,14 @@ impl TailContext<'_> {
         }
         let children = self.body_children(j);
         let carrier = !self.on_chain[j]
-            && side_of(&s.joint(j).name).is_none()
+            && self.sides[j].is_none()
             && children.len() >= 2
-            && children.iter().any(|&c| self.group[c] == Some(BodyGroup::LeftLeg))
-            && children.iter().any(|&c| self.group[c] == Some(BodyGroup::RightLeg));
+            && children
+                .iter()
+                .any(|&c| self.group[c] == Some(BodyGroup::LeftLeg))
+            && children
+                .iter()
+                .any(|&c| self.group[c] == Some(BodyGroup::RightLeg));
         let is_end = self.on_chain[j] || self.effectors.all().contains(&j) || carrier;
         match children.as_slice() {
             [] => s
@@ -1080,11 +1221,12 @@ impl TailContext<'_> {
 /// both sides have the same shape, everything else by names that differ only in their side.
 fn symmetric_pairs(
     skeleton: &Skeleton,
-    sides: &[Option<Side>],
+    names: &Names,
     group: &[Option<BodyGroup>],
     limb_roots: &[(BodyGroup, usize); 4],
     valid: &[bool],
 ) -> Vec<(usize, usize)> {
+    let sides = &names.side;
     let mut pairs = Vec::new();
     let mut paired = vec![false; skeleton.len()];
     for (l, r) in [
@@ -1108,9 +1250,10 @@ fn symmetric_pairs(
     // By name: the key of a name is its words without the side word.
     let key = |j: usize| -> String {
         let name = &skeleton.joint(j).name;
-        let words = name_words(name);
+        let words = &names.words[j];
         let kept: Vec<String> = words
-            .into_iter()
+            .iter()
+            .cloned()
             .filter(|w| !matches!(w.as_str(), "l" | "r" | "left" | "right"))
             .map(|w| {
                 w.strip_prefix("left")
@@ -1119,20 +1262,23 @@ fn symmetric_pairs(
             })
             .collect();
         let joined = kept.join("_");
-        if joined.is_empty() || kept.len() == name_words(name).len() {
+        if joined.is_empty() || kept.len() == words.len() {
             // Glued lowercase side letter (`lfemur`): drop the first letter.
             name.to_lowercase().chars().skip(1).collect()
         } else {
             joined
         }
     };
+    let keys: Vec<Option<String>> = (0..skeleton.len())
+        .map(|j| (sides[j].is_some() && group[j].is_some() && !paired[j]).then(|| key(j)))
+        .collect();
     for a in 0..skeleton.len() {
         if paired[a] || sides[a] != Some(Side::Left) || group[a].is_none() {
             continue;
         }
-        let ka = key(a);
+        let ka = &keys[a];
         if let Some(b) = (0..skeleton.len()).find(|&b| {
-            !paired[b] && sides[b] == Some(Side::Right) && group[b].is_some() && key(b) == ka
+            !paired[b] && sides[b] == Some(Side::Right) && group[b].is_some() && &keys[b] == ka
         }) {
             pairs.push((a, b));
             paired[a] = true;
@@ -1258,6 +1404,27 @@ mod tests {
         assert_eq!(a.group[6], Some(BodyGroup::LeftArm));
         assert_eq!(a.group[15], Some(BodyGroup::RightLeg));
         assert_eq!(a.pairs.len(), 6);
+    }
+
+    #[test]
+    fn ascii_names_split_as_unicode_ones_do() {
+        for name in [
+            "LHipJoint",
+            "CC_Base_L_ThighTwist01",
+            "SHOULDER_LEFT",
+            "Palm2L",
+            "mixamorig:LeftHandIndex4",
+            "DEF-upper_arm.L.001",
+            "Bip01 L Finger0Nub",
+            "LUArm",
+            "x",
+            "",
+        ] {
+            // The same name with one non-ASCII letter appended takes the general path.
+            let mut general = name_words(&format!("{name}_é"));
+            general.pop();
+            assert_eq!(name_words(name), general, "{name}");
+        }
     }
 
     #[test]

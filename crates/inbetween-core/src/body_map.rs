@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::Skeleton;
-use crate::anatomy::{Anatomy, Limb, Limbs, Roles, limb_branch};
+use crate::anatomy::{Anatomy, Limb, Limbs, Names, Roles, limb_branch};
 
 /// The roles of one side of the body, by joint name; `None` where the rig has no such joint
 /// (clavicle, toe) or the role is not assigned yet.
@@ -296,6 +296,7 @@ impl Anatomy {
             neck,
             limbs,
             effector_warnings: Vec::new(),
+            names: Names::new(skeleton),
         };
         Ok(Self::from_roles(
             skeleton,
@@ -379,7 +380,10 @@ mod tests {
         other.fingerprint = "0123456789abcdef".into();
         let err = Anatomy::from_body_map(&s, &other).unwrap_err();
         let text = err.to_string();
-        assert!(text.contains("0123456789abcdef") && text.contains(&s.fingerprint()), "{text}");
+        assert!(
+            text.contains("0123456789abcdef") && text.contains(&s.fingerprint()),
+            "{text}"
+        );
 
         let mut unknown = m.clone();
         unknown.right.foot = Some("RightPaw".into());

@@ -46,8 +46,18 @@ const EXPECTED: &[Expected] = &[
         ],
         hips: "pelvis",
         neck: Some("neck_01"),
-        left_arm: [Some("clavicle_l"), Some("upperarm_l"), Some("lowerarm_l"), Some("hand_l")],
-        left_leg: [Some("thigh_l"), Some("calf_l"), Some("foot_l"), Some("ball_l")],
+        left_arm: [
+            Some("clavicle_l"),
+            Some("upperarm_l"),
+            Some("lowerarm_l"),
+            Some("hand_l"),
+        ],
+        left_leg: [
+            Some("thigh_l"),
+            Some("calf_l"),
+            Some("foot_l"),
+            Some("ball_l"),
+        ],
         pairs: 8,
         outside: 54,
         left_out: &[
@@ -70,8 +80,14 @@ const EXPECTED: &[Expected] = &[
         joints: 100,
         valid: 24,
         spine: &[
-            "RL_BoneRoot", "CC_Base_Hip", "CC_Base_Waist", "CC_Base_Spine01", "CC_Base_Spine02",
-            "CC_Base_NeckTwist01", "CC_Base_NeckTwist02", "CC_Base_Head",
+            "RL_BoneRoot",
+            "CC_Base_Hip",
+            "CC_Base_Waist",
+            "CC_Base_Spine01",
+            "CC_Base_Spine02",
+            "CC_Base_NeckTwist01",
+            "CC_Base_NeckTwist02",
+            "CC_Base_Head",
         ],
         hips: "CC_Base_Hip",
         neck: Some("CC_Base_NeckTwist01"),
@@ -115,8 +131,13 @@ const EXPECTED: &[Expected] = &[
         joints: 99,
         valid: 24,
         spine: &[
-            "CC_Base_Hip", "CC_Base_Waist", "CC_Base_Spine01", "CC_Base_Spine02",
-            "CC_Base_NeckTwist01", "CC_Base_NeckTwist02", "CC_Base_Head",
+            "CC_Base_Hip",
+            "CC_Base_Waist",
+            "CC_Base_Spine01",
+            "CC_Base_Spine02",
+            "CC_Base_NeckTwist01",
+            "CC_Base_NeckTwist02",
+            "CC_Base_Head",
         ],
         hips: "CC_Base_Hip",
         neck: Some("CC_Base_NeckTwist01"),
@@ -134,15 +155,23 @@ const EXPECTED: &[Expected] = &[
         ],
         pairs: 8,
         outside: 75,
-        left_out: &["CC_Base_L_ThighTwist01", "CC_Base_FacialBone", "CC_Base_R_Eye"],
+        left_out: &[
+            "CC_Base_L_ThighTwist01",
+            "CC_Base_FacialBone",
+            "CC_Base_R_Eye",
+        ],
     },
     Expected {
         rig: zoo::mixamo,
         joints: 65,
         valid: 22,
         spine: &[
-            "mixamorig:Hips", "mixamorig:Spine", "mixamorig:Spine1", "mixamorig:Spine2",
-            "mixamorig:Neck", "mixamorig:Head",
+            "mixamorig:Hips",
+            "mixamorig:Spine",
+            "mixamorig:Spine1",
+            "mixamorig:Spine2",
+            "mixamorig:Neck",
+            "mixamorig:Head",
         ],
         hips: "mixamorig:Hips",
         neck: Some("mixamorig:Neck"),
@@ -171,8 +200,14 @@ const EXPECTED: &[Expected] = &[
         joints: 78,
         valid: 23,
         spine: &[
-            "root", "DEF-spine", "DEF-spine.001", "DEF-spine.002", "DEF-spine.003",
-            "DEF-spine.004", "DEF-spine.005", "DEF-spine.006",
+            "root",
+            "DEF-spine",
+            "DEF-spine.001",
+            "DEF-spine.002",
+            "DEF-spine.003",
+            "DEF-spine.004",
+            "DEF-spine.005",
+            "DEF-spine.006",
         ],
         hips: "DEF-spine",
         neck: Some("DEF-spine.004"),
@@ -207,8 +242,13 @@ const EXPECTED: &[Expected] = &[
         joints: 57,
         valid: 22,
         spine: &[
-            "Root", "J_Bip_C_Hips", "J_Bip_C_Spine", "J_Bip_C_Chest", "J_Bip_C_UpperChest",
-            "J_Bip_C_Neck", "J_Bip_C_Head",
+            "Root",
+            "J_Bip_C_Hips",
+            "J_Bip_C_Spine",
+            "J_Bip_C_Chest",
+            "J_Bip_C_UpperChest",
+            "J_Bip_C_Neck",
+            "J_Bip_C_Head",
         ],
         hips: "J_Bip_C_Hips",
         neck: Some("J_Bip_C_Neck"),
@@ -226,7 +266,12 @@ const EXPECTED: &[Expected] = &[
         ],
         pairs: 8,
         outside: 35,
-        left_out: &["Root", "J_Adj_L_FaceEye", "J_Sec_Hair2_01", "J_Bip_R_Little3"],
+        left_out: &[
+            "Root",
+            "J_Adj_L_FaceEye",
+            "J_Sec_Hair2_01",
+            "J_Bip_R_Little3",
+        ],
     },
     Expected {
         rig: zoo::smpl,
@@ -279,8 +324,15 @@ const EXPECTED: &[Expected] = &[
         joints: 70,
         valid: 27,
         spine: &[
-            "Genesis8Female", "hip", "abdomenLower", "abdomenUpper", "chestLower", "chestUpper",
-            "neckLower", "neckUpper", "head",
+            "Genesis8Female",
+            "hip",
+            "abdomenLower",
+            "abdomenUpper",
+            "chestLower",
+            "chestUpper",
+            "neckLower",
+            "neckUpper",
+            "head",
         ],
         hips: "hip",
         neck: Some("neckLower"),
@@ -313,7 +365,9 @@ const EXPECTED: &[Expected] = &[
         rig: zoo::rokoko,
         joints: 46,
         valid: 23,
-        spine: &["Hips", "Spine1", "Spine2", "Spine3", "Spine4", "Neck", "Head"],
+        spine: &[
+            "Hips", "Spine1", "Spine2", "Spine3", "Spine4", "Neck", "Head",
+        ],
         hips: "Hips",
         neck: Some("Neck"),
         left_arm: [
@@ -362,7 +416,12 @@ const EXPECTED: &[Expected] = &[
         spine: &["Hip", "Ab", "Chest", "Neck", "Head"],
         hips: "Hip",
         neck: Some("Neck"),
-        left_arm: [Some("LShoulder"), Some("LUArm"), Some("LFArm"), Some("LHand")],
+        left_arm: [
+            Some("LShoulder"),
+            Some("LUArm"),
+            Some("LFArm"),
+            Some("LHand"),
+        ],
         left_leg: [Some("LThigh"), Some("LShin"), Some("LFoot"), Some("LToe")],
         pairs: 8,
         outside: 0,
@@ -397,7 +456,15 @@ const EXPECTED: &[Expected] = &[
         rig: zoo::humanik,
         joints: 41,
         valid: 22,
-        spine: &["Reference", "Hips", "Spine", "Spine1", "Spine2", "Neck", "Head"],
+        spine: &[
+            "Reference",
+            "Hips",
+            "Spine",
+            "Spine1",
+            "Spine2",
+            "Neck",
+            "Head",
+        ],
         hips: "Hips",
         neck: Some("Neck"),
         left_arm: [
@@ -428,7 +495,12 @@ const EXPECTED: &[Expected] = &[
         joints: 57,
         valid: 22,
         spine: &[
-            "Bip01", "Bip01 Pelvis", "Bip01 Spine", "Bip01 Spine1", "Bip01 Spine2", "Bip01 Neck",
+            "Bip01",
+            "Bip01 Pelvis",
+            "Bip01 Spine",
+            "Bip01 Spine1",
+            "Bip01 Spine2",
+            "Bip01 Neck",
             "Bip01 Head",
         ],
         hips: "Bip01 Pelvis",
@@ -476,12 +548,22 @@ const EXPECTED: &[Expected] = &[
         ],
         pairs: 8,
         outside: 11,
-        left_out: &["HAND_LEFT", "HANDTIP_RIGHT", "THUMB_LEFT", "NOSE", "EYE_LEFT", "EAR_RIGHT"],
+        left_out: &[
+            "HAND_LEFT",
+            "HANDTIP_RIGHT",
+            "THUMB_LEFT",
+            "NOSE",
+            "EYE_LEFT",
+            "EAR_RIGHT",
+        ],
     },
 ];
 
 fn names(s: &Skeleton, joints: impl IntoIterator<Item = usize>) -> Vec<String> {
-    joints.into_iter().map(|j| s.joint(j).name.clone()).collect()
+    joints
+        .into_iter()
+        .map(|j| s.joint(j).name.clone())
+        .collect()
 }
 
 fn arm_roles(s: &Skeleton, l: Limb) -> [Option<String>; 4] {
@@ -529,17 +611,39 @@ fn every_zoo_rig_is_read_as_its_convention_means() {
         let a = Anatomy::analyse(s).unwrap_or_else(|err| panic!("{rig}: {err}"));
         let rest = rest_positions(s);
         assert_eq!(s.len(), e.joints, "{rig}: joints");
-        assert_eq!(names(s, a.spine_chain.iter().copied()), e.spine, "{rig}: spine");
+        assert_eq!(
+            names(s, a.spine_chain.iter().copied()),
+            e.spine,
+            "{rig}: spine"
+        );
         assert_eq!(s.joint(a.pelvis).name, e.hips, "{rig}: hips");
-        assert_eq!(a.neck.map(|j| s.joint(j).name.as_str()), e.neck, "{rig}: neck");
-        assert_eq!(arm_roles(s, a.limbs.left_arm), owned(e.left_arm), "{rig}: left arm");
-        assert_eq!(leg_roles(s, a.limbs.left_leg), owned(e.left_leg), "{rig}: left leg");
+        assert_eq!(
+            a.neck.map(|j| s.joint(j).name.as_str()),
+            e.neck,
+            "{rig}: neck"
+        );
+        assert_eq!(
+            arm_roles(s, a.limbs.left_arm),
+            owned(e.left_arm),
+            "{rig}: left arm"
+        );
+        assert_eq!(
+            leg_roles(s, a.limbs.left_leg),
+            owned(e.left_leg),
+            "{rig}: left leg"
+        );
         for (side, l, r) in [
             ("arms", a.limbs.left_arm, a.limbs.right_arm),
             ("legs", a.limbs.left_leg, a.limbs.right_leg),
         ] {
-            assert!(mirrored(&rest, l, r), "{rig}: the right {side} mirror the left");
-            assert!(rest[l.end].x > 0.0 && rest[r.end].x < 0.0, "{rig}: left is +x");
+            assert!(
+                mirrored(&rest, l, r),
+                "{rig}: the right {side} mirror the left"
+            );
+            assert!(
+                rest[l.end].x > 0.0 && rest[r.end].x < 0.0,
+                "{rig}: left is +x"
+            );
         }
         // Hands and feet: the arm's end and the leg's toe (else its ankle).
         let ee = a.end_effectors;
@@ -571,7 +675,11 @@ fn every_zoo_rig_is_read_as_its_convention_means() {
                 assert!(a.valid[j], "{rig}: {} is sampled", s.joint(j).name);
             }
         }
-        assert!(a.group_counts().iter().all(|&c| c >= 2), "{rig}: groups {:?}", a.group_counts());
+        assert!(
+            a.group_counts().iter().all(|&c| c >= 2),
+            "{rig}: groups {:?}",
+            a.group_counts()
+        );
         // Left out: the expected ones, every helper by name, and nothing left out is sampled.
         let outside = names(s, a.outside.iter().copied());
         assert_eq!(a.outside.len(), e.outside, "{rig}: left out {outside:?}");
@@ -581,17 +689,29 @@ fn every_zoo_rig_is_read_as_its_convention_means() {
         for j in 0..s.len() {
             let on_chain = a.spine_chain.contains(&j);
             if is_helper_name(&s.joint(j).name) && !on_chain {
-                assert!(a.outside.contains(&j), "{rig}: helper `{}` left out", s.joint(j).name);
+                assert!(
+                    a.outside.contains(&j),
+                    "{rig}: helper `{}` left out",
+                    s.joint(j).name
+                );
                 assert!(!a.valid[j]);
             }
             if a.outside.contains(&j) {
-                assert!(!a.valid[j], "{rig}: `{}` left out but sampled", s.joint(j).name);
+                assert!(
+                    !a.valid[j],
+                    "{rig}: `{}` left out but sampled",
+                    s.joint(j).name
+                );
             }
         }
         // Everything not left out is sampled and in a group.
         for j in 0..s.len() {
             if !a.outside.contains(&j) {
-                assert!(a.group[j].is_some(), "{rig}: `{}` has a group", s.joint(j).name);
+                assert!(
+                    a.group[j].is_some(),
+                    "{rig}: `{}` has a group",
+                    s.joint(j).name
+                );
             }
         }
     }
@@ -622,7 +742,11 @@ fn a_body_map_of_every_zoo_rig_reads_it_the_same() {
     for (rig, s) in zoo::all() {
         let a = Anatomy::analyse(&s).unwrap();
         let map = BodyMap::from_anatomy(&s, &a);
-        assert!(map.missing_roles().is_empty(), "{rig}: {:?}", map.missing_roles());
+        assert!(
+            map.missing_roles().is_empty(),
+            "{rig}: {:?}",
+            map.missing_roles()
+        );
         let json = serde_json::to_string(&map).unwrap();
         let back: BodyMap = serde_json::from_str(&json).unwrap();
         let b = Anatomy::from_body_map(&s, &back).unwrap_or_else(|e| panic!("{rig}: {e}"));
@@ -644,7 +768,10 @@ fn a_map_for_another_rig_is_refused() {
     let cc = zoo::cc_base(true);
     let map = BodyMap::from_anatomy(&ue, &Anatomy::analyse(&ue).unwrap());
     let err = Anatomy::from_body_map(&cc, &map).unwrap_err().to_string();
-    assert!(err.contains(&ue.fingerprint()) && err.contains(&cc.fingerprint()), "{err}");
+    assert!(
+        err.contains(&ue.fingerprint()) && err.contains(&cc.fingerprint()),
+        "{err}"
+    );
 }
 
 /// Without the side-less pelvis step CC_Base failed with "could not find the arms"; the error
@@ -679,7 +806,10 @@ fn a_rig_without_arms_names_the_missing_role() {
     let armless = Skeleton::new(joints).unwrap();
     let err = Anatomy::analyse(&armless).unwrap_err();
     let text = err.to_string();
-    assert!(text.contains("left.upper_arm") && text.contains("the arms"), "{text}");
+    assert!(
+        text.contains("left.upper_arm") && text.contains("the arms"),
+        "{text}"
+    );
 }
 
 /// A rig lying down in its zero pose (bones along the wrong axis, like Bandai's) stands in its
@@ -709,7 +839,11 @@ fn a_rig_that_stands_only_in_its_frames_is_read_from_a_standing_frame() {
     };
     let clip = Clip::from_pose(&pose, 3, 30.0).unwrap();
     if let Ok(a) = Anatomy::analyse(&lying) {
-        assert!(a.warnings.iter().any(|w| w.contains("does not stand")), "{:?}", a.warnings);
+        assert!(
+            a.warnings.iter().any(|w| w.contains("does not stand")),
+            "{:?}",
+            a.warnings
+        );
     }
     let a = Anatomy::analyse_clip(&lying, &clip).unwrap();
     assert!(

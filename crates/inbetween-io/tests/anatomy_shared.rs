@@ -55,7 +55,13 @@ const EXPECTED: &[Expected] = &[
         ankles: ["LeftFoot", "RightFoot"],
         neck: "Neck",
         left_arm: ["LeftShoulder", "LeftArm", "LeftForeArm", "LeftHand"],
-        left_leg: ["LHipJoint", "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase"],
+        left_leg: [
+            "LHipJoint",
+            "LeftUpLeg",
+            "LeftLeg",
+            "LeftFoot",
+            "LeftToeBase",
+        ],
         outside: 6,
     },
     Expected {
@@ -111,8 +117,19 @@ const EXPECTED: &[Expected] = &[
         ],
         ankles: ["leg_joint_L_5", "leg_joint_R_5"],
         neck: "Skeleton_neck_joint_1",
-        left_arm: ["-", "Skeleton_arm_joint_L__4_", "Skeleton_arm_joint_L__3_", "Skeleton_arm_joint_L__2_"],
-        left_leg: ["leg_joint_L_1", "leg_joint_L_2", "leg_joint_L_3", "leg_joint_L_5", "-"],
+        left_arm: [
+            "-",
+            "Skeleton_arm_joint_L__4_",
+            "Skeleton_arm_joint_L__3_",
+            "Skeleton_arm_joint_L__2_",
+        ],
+        left_leg: [
+            "leg_joint_L_1",
+            "leg_joint_L_2",
+            "leg_joint_L_3",
+            "leg_joint_L_5",
+            "-",
+        ],
         outside: 0,
     },
 ];
@@ -147,14 +164,25 @@ fn every_shared_skeleton_is_classified() {
         assert_eq!(a.neck.map(name), Some(e.neck), "{}: neck", e.file);
         let arm = a.limbs.left_arm;
         assert_eq!(
-            [or_dash(arm.root), name(arm.upper), name(arm.lower), name(arm.end)],
+            [
+                or_dash(arm.root),
+                name(arm.upper),
+                name(arm.lower),
+                name(arm.end)
+            ],
             e.left_arm,
             "{}: left arm",
             e.file
         );
         let leg = a.limbs.left_leg;
         assert_eq!(
-            [or_dash(leg.root), name(leg.upper), name(leg.lower), name(leg.end), or_dash(leg.tip)],
+            [
+                or_dash(leg.root),
+                name(leg.upper),
+                name(leg.lower),
+                name(leg.end),
+                or_dash(leg.tip)
+            ],
             e.left_leg,
             "{}: left leg",
             e.file
@@ -164,8 +192,24 @@ fn every_shared_skeleton_is_classified() {
         let map = BodyMap::from_anatomy(s, &a);
         let b = Anatomy::from_body_map(s, &map).unwrap_or_else(|err| panic!("{}: {err}", e.file));
         assert_eq!(
-            (&b.group, &b.pairs, &b.end_effectors, &b.tails, &b.valid, &b.limbs, &b.outside),
-            (&a.group, &a.pairs, &a.end_effectors, &a.tails, &a.valid, &a.limbs, &a.outside),
+            (
+                &b.group,
+                &b.pairs,
+                &b.end_effectors,
+                &b.tails,
+                &b.valid,
+                &b.limbs,
+                &b.outside
+            ),
+            (
+                &a.group,
+                &a.pairs,
+                &a.end_effectors,
+                &a.tails,
+                &a.valid,
+                &a.limbs,
+                &a.outside
+            ),
             "{}: the body map reads it the same",
             e.file
         );
@@ -194,7 +238,10 @@ fn every_shared_skeleton_is_classified() {
             );
             if e.file.starts_with("bandai") {
                 assert!(
-                    with_clip.warnings.iter().any(|w| w.contains("read from frame 0")),
+                    with_clip
+                        .warnings
+                        .iter()
+                        .any(|w| w.contains("read from frame 0")),
                     "{:?}",
                     with_clip.warnings
                 );
