@@ -859,8 +859,7 @@ fn ascii_name_words(b: &[u8]) -> Vec<String> {
     let push = |words: &mut Vec<String>, from: usize, to: usize| {
         words.push(String::from_utf8_lossy(&b[from..to]).to_ascii_lowercase());
     };
-    for i in 0..b.len() {
-        let c = b[i];
+    for (i, &c) in b.iter().enumerate() {
         if !c.is_ascii_alphanumeric() {
             if let Some(s) = start.take() {
                 push(&mut words, s, i);
@@ -953,12 +952,7 @@ impl Names {
             .iter()
             .map(|j| name_words(&j.name))
             .collect();
-        let side = skeleton
-            .joints()
-            .iter()
-            .zip(&words)
-            .map(|(_, w)| side_from_words(w))
-            .collect();
+        let side = words.iter().map(|w| side_from_words(w)).collect();
         let helper = skeleton
             .joints()
             .iter()
@@ -1253,12 +1247,11 @@ fn symmetric_pairs(
         let words = &names.words[j];
         let kept: Vec<String> = words
             .iter()
-            .cloned()
-            .filter(|w| !matches!(w.as_str(), "l" | "r" | "left" | "right"))
+            .filter(|&w| !matches!(w.as_str(), "l" | "r" | "left" | "right"))
             .map(|w| {
                 w.strip_prefix("left")
                     .or_else(|| w.strip_prefix("right"))
-                    .map_or(w.clone(), str::to_string)
+                    .map_or_else(|| w.clone(), str::to_string)
             })
             .collect();
         let joined = kept.join("_");
