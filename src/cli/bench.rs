@@ -27,6 +27,9 @@ pub struct BenchArgs {
     /// Stage-II models to time (besides the one found for the default character).
     #[arg(long)]
     pub model: Vec<PathBuf>,
+    /// Time only the IK drag and the contact pass (on 128 frames of `cmu_daz/07_05.bvh` at 30 fps).
+    #[arg(long)]
+    pub contacts_only: bool,
     /// A stage-I model to time retargeting with.
     #[arg(long)]
     pub stage1: Option<PathBuf>,
@@ -46,6 +49,20 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         args.repeats
     );
 
+    if args.contacts_only {
+        let daz = data.join("cmu_daz/07_05.bvh");
+        let motion = load_motion(&daz, &LoadOptions::default())
+            .with_context(|| format!("loading {}", daz.display()))?;
+        let clip = motion
+            .clips
+            .first()
+            .context("07_05 has motion")?
+            .clip
+            .resampled(EVAL_FPS);
+        let clip = clip.window(0, 128.min(clip.frames()))?;
+        let anatomy = Anatomy::analyse(&motion.skeleton)?;
+        return bench_contacts(&motion.skeleton, &anatomy, &clip, args.repeats);
+    }
     // 1. Import every BVH file plus FK of every frame.
     let bvh: Vec<PathBuf> = motion_files(std::slice::from_ref(&data))?
         .into_iter()
@@ -107,6 +124,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     );
 
     let anatomy = Anatomy::analyse(s)?;
+    bench_contacts(s, &anatomy, &clip, args.repeats)?;
     let global: GlobalMotion = fk_clip(s, &clip);
     let draws = PointDraws::sample(&anatomy, 1024, SIGMA_REFERENCE_M, 7)?;
     let sample_secs = time(args.repeats * 100, || {
@@ -207,6 +225,61 @@ fn bench_models(
             dir.display()
         );
     }
+    Ok(())
+}
+
+/// An IK drag of a foot (one two-bone solve and FK of the pose) and the contact pass (detection
+/// included) on a 128-frame cubic fill keyed every 15 frames.
+fn bench_contacts(
+    s: &inbetween_core::Skeleton,
+    anatomy: &Anatomy,
+    clip: &inbetween_core::Clip,
+    repeats: usize,
+) -> anyhow::Result<()> {
+    use inbetween_core::contacts::WithContacts;
+    use inbetween_core::limb_ik::{LimbChain, solve_limb};
+    let n = s.len();
+    let foot = anatomy.end_effectors.left_ankle;
+    let chain = LimbChain::find(s, foot).context("the left leg")?;
+    let pose = clip.pose(40);
+    let (mut pos, mut rot) = (vec![Vec3::ZERO; n], vec![Quat::IDENTITY; n]);
+    fk_local(s, pose.root_pos, &pose.rot_local, None, &mut pos, &mut rot);
+    let start = pos[foot];
+    let mut step = 0usize;
+    let ik_secs = time(repeats * 200, || {
+        step += 1;
+        let mut p = pose.clone();
+        let target = start + Vec3::new(0.002 * (step % 50) as f32, 0.05, 0.03);
+        solve_limb(s, &mut p, chain, target, None);
+        fk_local(s, p.root_pos, &p.rot_local, None, &mut pos, &mut rot);
+        Ok(pos[foot])
+    })?;
+    println!(
+        "IK drag of a foot ({n} joints): {:>7.4} ms  (two-bone solve + FK of the pose; target < 2 ms)",
+        ik_secs * 1e3
+    );
+    let keys = inbetween_core::interp::Keyframes::from_clip_every(clip, 15)?;
+    let filled = Cubic.fill(s, &keys, clip.frames(), clip.fps())?;
+    let pass = WithContacts::new(std::sync::Arc::new(Cubic));
+    let ranges = pass.ranges(s, anatomy, &filled, Some(&keys));
+    let pass_secs = time(repeats * 20, || {
+        let mut c = filled.clone();
+        let ranges = pass.ranges(s, anatomy, &c, Some(&keys));
+        inbetween_core::contacts::apply_contacts(
+            s,
+            anatomy,
+            &mut c,
+            &ranges,
+            Some(&keys),
+            inbetween_core::contacts::DEFAULT_BLEND_FRAMES,
+        )?;
+        Ok(c)
+    })?;
+    println!(
+        "contact pass, 128 frames:    {:>9.3} ms  (detection + pass on a cubic fill, {} ranges; target < 3 ms)",
+        pass_secs * 1e3,
+        ranges.len()
+    );
     Ok(())
 }
 

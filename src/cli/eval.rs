@@ -2,11 +2,13 @@
 //! the same windows, printed as a table and optionally written as JSON with the window list.
 
 use std::path::PathBuf;
+use std::sync::Arc;
 
 use anyhow::Context as _;
 use clap::Args;
 
 use super::{LoadArgs, motion_files, progress_bar};
+use inbetween_core::contacts::WithContacts;
 use inbetween_core::eval::{EVAL_FPS, EvalClip, EvalConfig, evaluate_with_progress};
 use inbetween_core::interp::{FillMethod, Interpolator};
 use inbetween_io::load_motion;
@@ -44,6 +46,10 @@ pub struct EvalArgs {
     /// Score the in-betweens only (as CITL's eval script does), not all 128 frames.
     #[arg(long)]
     pub in_betweens_only: bool,
+    /// Also score every method followed by the contact pass (a row `METHOD+contacts` after each),
+    /// feet detected on the fill at the default thresholds.
+    #[arg(long)]
+    pub contacts: bool,
     /// Write the numbers and the list of windows here.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -90,6 +96,16 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
                 }
             }
         }
+    }
+    let mut methods: Vec<Arc<dyn Interpolator>> = methods.into_iter().map(Arc::from).collect();
+    if args.contacts {
+        methods = methods
+            .into_iter()
+            .flat_map(|m| {
+                let with: Arc<dyn Interpolator> = Arc::new(WithContacts::new(Arc::clone(&m)));
+                [m, with]
+            })
+            .collect();
     }
     let files = motion_files(&args.clips)?;
     let opts = args.load.to_options()?;

@@ -7,7 +7,10 @@ use anyhow::Context as _;
 use clap::Args;
 
 use super::LoadArgs;
-use inbetween_core::interp::{FillMethod, Keyframes, key_frames_every};
+use inbetween_core::anatomy::Anatomy;
+use inbetween_core::contacts::{ContactSource, ContactsFile, WithContacts};
+use inbetween_core::interp::{FillMethod, Interpolator, Keyframes, key_frames_every};
+use inbetween_core::skeleton::Skeleton;
 use inbetween_io::{keys::read_keys, save_motion};
 
 #[derive(Debug, Args)]
@@ -43,6 +46,11 @@ pub struct InterpolateArgs {
     /// Length of the output in frames (default: the key file's `frames`, or the clip's length).
     #[arg(long)]
     pub frames: Option<usize>,
+    /// Contacts after the fill: `none` (the fill as the method gives it, METHOD's setting),
+    /// `auto` (feet detected near the ground and slow on the fill, then held with IK), or a
+    /// contacts JSON file of pins (see docs/notes/contacts.md).
+    #[arg(long, default_value = "none")]
+    pub contacts: ContactsArg,
     /// Output `.bvh` or `.glb`.
     #[arg(short, long)]
     pub output: PathBuf,
@@ -122,6 +130,7 @@ pub fn run(args: &InterpolateArgs) -> anyhow::Result<()> {
         )
     };
     let frames = args.frames.unwrap_or(keys.frames());
+    let method = args.contacts.wrap(method, &motion.skeleton, frames)?;
     let clip = method.fill(&motion.skeleton, &keys, frames, fps)?;
     save_motion(&args.output, &motion.skeleton, &clip, &name, Some(motion))?;
     eprintln!(
@@ -133,4 +142,55 @@ pub fn run(args: &InterpolateArgs) -> anyhow::Result<()> {
         args.output.display()
     );
     Ok(())
+}
+
+/// `--contacts`: none, auto, or a contacts file.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum ContactsArg {
+    None,
+    Auto,
+    File(PathBuf),
+}
+
+impl std::str::FromStr for ContactsArg {
+    type Err = std::convert::Infallible;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Ok(match s.trim() {
+            t if t.eq_ignore_ascii_case("none") => Self::None,
+            t if t.eq_ignore_ascii_case("auto") => Self::Auto,
+            t => Self::File(PathBuf::from(t)),
+        })
+    }
+}
+
+impl ContactsArg {
+    /// `method`, followed by the contact pass unless `none`. A file is read and checked here
+    /// (its skeleton, joints and frame ranges) so that a bad one fails before any filling.
+    pub fn wrap(
+        &self,
+        method: Box<dyn Interpolator>,
+        skeleton: &Skeleton,
+        frames: usize,
+    ) -> anyhow::Result<Box<dyn Interpolator>> {
+        match self {
+            Self::None => Ok(method),
+            Self::Auto => Ok(Box::new(WithContacts::new(method.into()))),
+            Self::File(path) => {
+                let text = std::fs::read_to_string(path)
+                    .with_context(|| format!("reading the contacts file {}", path.display()))?;
+                let file: ContactsFile = serde_json::from_str(&text)
+                    .with_context(|| format!("{} is not a contacts file", path.display()))?;
+                let anatomy = Anatomy::analyse(skeleton)?;
+                let ranges = file
+                    .ranges(skeleton, &anatomy, frames)
+                    .with_context(|| format!("the contacts in {}", path.display()))?;
+                Ok(Box::new(
+                    WithContacts::new(method.into())
+                        .with_source(ContactSource::Pins(ranges))?
+                        .with_blend_frames(file.blend_frames),
+                ))
+            }
+        }
+    }
 }

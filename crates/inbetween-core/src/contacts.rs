@@ -25,8 +25,13 @@ use crate::{Clip, Skeleton};
 /// Height of the ground plane, metres (Y up).
 pub const GROUND_Y: f32 = 0.0;
 
-/// Frames over which the contact pass blends in and out at each range end by default.
-pub const DEFAULT_BLEND_FRAMES: usize = 4;
+/// Frames over which the contact pass blends in and out at each range end by default (chosen on
+/// `cmu_mb`: 8 frames cut more foot skate at gaps 15 and 30 than 4, see docs/notes/contacts.md).
+pub const DEFAULT_BLEND_FRAMES: usize = 8;
+
+/// The most the pass lowers the root to let a leg reach, as a share of the leg's length: lowering
+/// moves the whole body, which costs more position error than a foot that stops short.
+pub const MAX_ROOT_DROP_OF_REACH: f32 = 0.02;
 
 /// When a joint counts as in contact: lower than `height_m` above the ground and slower than
 /// `speed_m_per_s` (3D speed between neighbouring frames).
@@ -64,8 +69,9 @@ impl ContactThresholds {
 
 impl Default for ContactThresholds {
     /// Chosen on `cmu_mb` and `bandai` (never on the `cmu_daz` test windows), see
-    /// `docs/notes/contacts.md`: ankles of standing feet are 0.07–0.11 m above the floor there,
-    /// and planted feet move slower than 0.3 m/s.
+    /// `docs/notes/contacts.md`: ankles of slow feet are 0.06 m (`cmu_mb`, median) and 0.12 m
+    /// (`bandai`) above y = 0, and three quarters of low ankles move slower than 0.1 m/s there;
+    /// swinging feet move at metres per second.
     fn default() -> Self {
         Self {
             height_m: 0.14,
@@ -103,7 +109,9 @@ impl ContactRange {
 /// Why contacts could not be read or applied.
 #[derive(Debug, Error, PartialEq)]
 pub enum ContactError {
-    #[error("contact {what} threshold {value} {unit} is out of range: expected {min} to {max} {unit}")]
+    #[error(
+        "contact {what} threshold {value} {unit} is out of range: expected {min} to {max} {unit}"
+    )]
     BadThreshold {
         what: &'static str,
         value: f32,
@@ -117,7 +125,9 @@ pub enum ContactError {
     WrongSkeleton { file: String, skeleton: String },
     #[error("no joint called `{name}` in this skeleton")]
     UnknownJoint { name: String },
-    #[error("`{name}` is not an end effector, so it cannot be pinned (the end effectors are {effectors})")]
+    #[error(
+        "`{name}` is not an end effector, so it cannot be pinned (the end effectors are {effectors})"
+    )]
     NotAnEndEffector { name: String, effectors: String },
     #[error("no arm or leg ends at `{name}` (it needs two bones above it)")]
     NoLimb { name: String },
@@ -175,14 +185,23 @@ fn effector_names(skeleton: &Skeleton, anatomy: &Anatomy) -> String {
 /// Per frame, whether `joint` is in contact: below the height threshold and slower than the
 /// speed threshold, the speed being the slower of the one-sided speeds to the frame before and
 /// after (so the frame a foot lands on and the frame it lifts off from count as planted).
-fn contact_flags(motion: &GlobalMotion, fps: f32, joint: usize, t: &ContactThresholds) -> Vec<bool> {
+fn contact_flags(
+    motion: &GlobalMotion,
+    fps: f32,
+    joint: usize,
+    t: &ContactThresholds,
+) -> Vec<bool> {
     let frames = motion.frames();
     let p = |f: usize| motion.frame_pos(f)[joint];
     let step = |f: usize| (p(f + 1) - p(f)).length() * fps;
     (0..frames)
         .map(|f| {
             let back = if f > 0 { step(f - 1) } else { f32::INFINITY };
-            let ahead = if f + 1 < frames { step(f) } else { f32::INFINITY };
+            let ahead = if f + 1 < frames {
+                step(f)
+            } else {
+                f32::INFINITY
+            };
             let speed = if frames < 2 { 0.0 } else { back.min(ahead) };
             p(f).y - GROUND_Y < t.height_m && speed < t.speed_m_per_s
         })
@@ -231,12 +250,80 @@ pub fn detect_contacts(
     joints: &[usize],
     thresholds: &ContactThresholds,
 ) -> Vec<ContactRange> {
-    let fps = if fps.is_finite() && fps > 0.0 { fps } else { 30.0 };
+    let fps = if fps.is_finite() && fps > 0.0 {
+        fps
+    } else {
+        30.0
+    };
     joints
         .iter()
         .filter(|&&j| j < skeleton.len() && j < motion.num_joints)
         .flat_map(|&j| ranges_of(j, &mut contact_flags(motion, fps, j, thresholds)))
         .collect()
+}
+
+/// Around a key, how far (horizontally, metres) the fill may carry a low foot from the keyed
+/// position and still count as the same contact, by default.
+pub const DEFAULT_KEY_RADIUS_M: f32 = 0.1;
+
+/// [`detect_contacts`] on a fill, helped by its keys: a fill between keys far apart moves a
+/// planted foot too fast to look planted, so a key where the foot is low also starts a contact,
+/// over the frames around it where the fill keeps the foot low and within `key_radius_m`
+/// (horizontally) of the keyed position, and two consecutive keys with the foot low at nearly
+/// the same place (within `key_radius_m`) are one contact over the whole interval.
+#[must_use]
+pub fn detect_contacts_keyed(
+    skeleton: &Skeleton,
+    motion: &GlobalMotion,
+    fps: f32,
+    joints: &[usize],
+    thresholds: &ContactThresholds,
+    key_frames: &[usize],
+    key_radius_m: f32,
+) -> Vec<ContactRange> {
+    let fps = if fps.is_finite() && fps > 0.0 {
+        fps
+    } else {
+        30.0
+    };
+    let frames = motion.frames();
+    let keys: Vec<usize> = key_frames.iter().copied().filter(|&k| k < frames).collect();
+    let mut out = Vec::new();
+    for &j in joints {
+        if j >= skeleton.len() || j >= motion.num_joints {
+            continue;
+        }
+        let mut flags = contact_flags(motion, fps, j, thresholds);
+        let p = |f: usize| motion.frame_pos(f)[j];
+        let low = |f: usize| p(f).y - GROUND_Y < thresholds.height_m;
+        let near = |f: usize, k: usize| {
+            let d = p(f) - p(k);
+            (d.x * d.x + d.z * d.z).sqrt() < key_radius_m
+        };
+        for &k in &keys {
+            if !low(k) {
+                continue;
+            }
+            flags[k] = true;
+            let mut f = k;
+            while f > 0 && low(f - 1) && near(f - 1, k) {
+                f -= 1;
+                flags[f] = true;
+            }
+            let mut f = k;
+            while f + 1 < frames && low(f + 1) && near(f + 1, k) {
+                f += 1;
+                flags[f] = true;
+            }
+        }
+        for w in keys.windows(2) {
+            if low(w[0]) && low(w[1]) && near(w[1], w[0]) {
+                flags[w[0]..=w[1]].fill(true);
+            }
+        }
+        out.extend(ranges_of(j, &mut flags));
+    }
+    out
 }
 
 /// Per frame, whether `joint` is in contact ([`detect_contacts`] as flags), for the evaluation.
@@ -356,11 +443,12 @@ impl ContactsFile {
         self.pins
             .iter()
             .map(|pin| {
-                let joint = skeleton
-                    .find(&pin.joint)
-                    .ok_or_else(|| ContactError::UnknownJoint {
-                        name: pin.joint.clone(),
-                    })?;
+                let joint =
+                    skeleton
+                        .find(&pin.joint)
+                        .ok_or_else(|| ContactError::UnknownJoint {
+                            name: pin.joint.clone(),
+                        })?;
                 let range = ContactRange {
                     joint,
                     start: pin.start,
@@ -417,13 +505,22 @@ pub struct ContactReport {
     pub max_root_drop_m: f32,
 }
 
-/// Smooth 0 → 1.
-fn smoothstep(x: f32) -> f32 {
+/// Frames before (after) a range over which the foot is slowed to a stop (from a start).
+const BRAKE_FRAMES: usize = 3;
+
+/// Smooth 0 → 1 with zero first and second derivatives at both ends.
+fn smootherstep(x: f32) -> f32 {
     let x = x.clamp(0.0, 1.0);
-    x * x * (3.0 - 2.0 * x)
+    x * x * x * (x * (6.0 * x - 15.0) + 10.0)
 }
 
-/// Per-frame held target and weight of one range (weight 1 inside, easing to 0 over `blend` frames
+/// An ease-out time warp of [0, 1]: starts at speed 1, stops at speed 0.
+fn ease_out(x: f32) -> f32 {
+    let x = x.clamp(0.0, 1.0);
+    x + x * x - x * x * x
+}
+
+/// Per-frame target and weight of one range (weight 1 inside, easing to 0 over `blend` frames
 /// outside); writes where its weight beats what is there.
 fn range_targets(
     r: &ContactRange,
@@ -467,14 +564,37 @@ fn range_targets(
     for f in r.start..=r.end {
         put(f, 1.0, held(f));
     }
-    let (first, last) = (held(r.start), held(r.end));
+    // Beyond the ends the foot follows the fill's own path, slowed down to arrive at (and leave
+    // from) the range end with zero speed, plus the correction the range needs there, faded in.
+    // So a fast swing keeps its path (no short cut toward the held position) and nothing pops.
+    let fill_at = |t: f32| -> Vec3 {
+        let t = t.clamp(0.0, (frames - 1) as f32);
+        let (i, s) = (t.floor() as usize, t.fract());
+        pos(i).lerp(pos((i + 1).min(frames - 1)), s)
+    };
+    // The slow-down spans the last few frames only, where a foot about to land is slow anyway:
+    // over a whole blend it would move a fast swing ahead of its time.
+    let span = (blend + 1) as f32;
+    let brake = (blend.min(BRAKE_FRAMES) + 1) as f32;
+    let (first_fix, last_fix) = (held(r.start) - pos(r.start), held(r.end) - pos(r.end));
     for d in 1..=blend {
-        let w = smoothstep(1.0 - d as f32 / (blend + 1) as f32);
+        let w = smootherstep(1.0 - d as f32 / span);
+        let x = 1.0 - d as f32 / brake;
         if let Some(f) = r.start.checked_sub(d) {
-            put(f, w, first);
+            let warped = if x > 0.0 {
+                r.start as f32 - brake + brake * ease_out(x)
+            } else {
+                f as f32
+            };
+            put(f, w, fill_at(warped) + first_fix * w);
         }
         if r.end + d < frames {
-            put(r.end + d, w, last);
+            let warped = if x > 0.0 {
+                r.end as f32 + brake - brake * ease_out(x)
+            } else {
+                (r.end + d) as f32
+            };
+            put(r.end + d, w, fill_at(warped) + last_fix * w);
         }
     }
 }
@@ -526,11 +646,15 @@ pub fn apply_contacts(
         let mut target = vec![Vec3::ZERO; frames];
         let mut weight = vec![0.0f32; frames];
         for r in rs {
-            range_targets(r, chain.end, &motion, keys, blend_frames, &mut target, &mut weight);
-        }
-        for f in 0..frames {
-            // Blend from where the fill has the effector toward the held position.
-            target[f] = motion.frame_pos(f)[chain.end].lerp(target[f], weight[f]);
+            range_targets(
+                r,
+                chain.end,
+                &motion,
+                keys,
+                blend_frames,
+                &mut target,
+                &mut weight,
+            );
         }
         targets.push((target, weight));
     }
@@ -555,7 +679,7 @@ pub fn apply_contacts(
                 continue;
             }
             let need = -to.y - (reach * reach - horizontal_sq).sqrt();
-            drop[f] = drop[f].max(need.clamp(0.0, 0.5 * reach));
+            drop[f] = drop[f].max(need.clamp(0.0, MAX_ROOT_DROP_OF_REACH * reach));
         }
     }
     let drop = smooth_drop(&drop, blend_frames.max(1));
@@ -616,6 +740,41 @@ fn smooth_drop(drop: &[f32], radius: usize) -> Vec<f32> {
         .collect()
 }
 
+/// The thresholds for a fill of keys `key_frames` apart: the speed scaled with the mean key
+/// spacing in sixths of a second (5 frames at 30 fps), because a fill between keys further apart
+/// moves a planted foot faster; capped at the largest accepted speed.
+#[must_use]
+pub fn fill_thresholds(
+    base: &ContactThresholds,
+    key_frames: &[usize],
+    fps: f32,
+) -> ContactThresholds {
+    if key_frames.len() < 2 {
+        return *base;
+    }
+    let secs = key_spacing_secs(key_frames, fps);
+    ContactThresholds {
+        speed_m_per_s: (base.speed_m_per_s * (secs * 6.0).max(1.0))
+            .min(ContactThresholds::SPEED_RANGE.1),
+        ..*base
+    }
+}
+
+/// Mean spacing of sorted key frames, seconds (0 for fewer than two keys).
+fn key_spacing_secs(key_frames: &[usize], fps: f32) -> f32 {
+    let fps = if fps.is_finite() && fps > 0.0 {
+        fps
+    } else {
+        30.0
+    };
+    match (key_frames.first(), key_frames.last()) {
+        (Some(&a), Some(&b)) if key_frames.len() > 1 => {
+            (b - a) as f32 / (key_frames.len() - 1) as f32 / fps
+        }
+        _ => 0.0,
+    }
+}
+
 /// Where a [`WithContacts`] fill takes its contacts from.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ContactSource {
@@ -632,10 +791,13 @@ pub struct WithContacts {
     name: String,
     source: ContactSource,
     blend_frames: usize,
+    key_radius_m: f32,
 }
 
 impl WithContacts {
-    /// `inner` with automatic contacts at the default thresholds.
+    /// `inner` with automatic contacts (the default thresholds scaled for the key spacing by
+    /// [`fill_thresholds`], helped by the keys within [`DEFAULT_KEY_RADIUS_M`]) and
+    /// [`DEFAULT_BLEND_FRAMES`].
     #[must_use]
     pub fn new(inner: Arc<dyn Interpolator>) -> Self {
         let name = format!("{}+contacts", inner.name());
@@ -644,7 +806,20 @@ impl WithContacts {
             name,
             source: ContactSource::Auto(ContactThresholds::default()),
             blend_frames: DEFAULT_BLEND_FRAMES,
+            key_radius_m: DEFAULT_KEY_RADIUS_M,
         }
+    }
+
+    /// How far around a key automatic detection follows a low foot ([`detect_contacts_keyed`]);
+    /// 0 detects on the fill alone.
+    #[must_use]
+    pub fn with_key_radius(mut self, key_radius_m: f32) -> Self {
+        self.key_radius_m = if key_radius_m.is_finite() {
+            key_radius_m.max(0.0)
+        } else {
+            0.0
+        };
+        self
     }
 
     /// Contacts from `source`; thresholds are checked here.
@@ -662,17 +837,39 @@ impl WithContacts {
         self
     }
 
-    /// The contact ranges this wrapper would apply to `clip`.
+    /// The contact ranges this wrapper applies to `clip`, a fill of `keys`.
     pub fn ranges(
         &self,
         skeleton: &Skeleton,
         anatomy: &Anatomy,
         clip: &Clip,
+        keys: Option<&Keyframes>,
     ) -> Vec<ContactRange> {
         match &self.source {
             ContactSource::Auto(t) => {
                 let motion = fk_clip(skeleton, clip);
-                detect_contacts(skeleton, &motion, clip.fps(), &foot_joints(anatomy), t)
+                let feet = foot_joints(anatomy);
+                match keys {
+                    Some(k) if self.key_radius_m > 0.0 => {
+                        let frames = k.key_frames();
+                        let t = fill_thresholds(t, &frames, clip.fps());
+                        // How far a planted foot may seem to move around a key: what the fill
+                        // moves it at the scaled speed in half a key spacing, at most the radius.
+                        let radius = self
+                            .key_radius_m
+                            .min(t.speed_m_per_s * key_spacing_secs(&frames, clip.fps()) / 2.0);
+                        detect_contacts_keyed(
+                            skeleton,
+                            &motion,
+                            clip.fps(),
+                            &feet,
+                            &t,
+                            &frames,
+                            radius,
+                        )
+                    }
+                    _ => detect_contacts(skeleton, &motion, clip.fps(), &feet, t),
+                }
             }
             ContactSource::Pins(r) => r.clone(),
         }
@@ -697,7 +894,7 @@ impl Interpolator for WithContacts {
             reason,
         };
         let anatomy = Anatomy::analyse(skeleton).map_err(|e| failed(e.to_string()))?;
-        let ranges = self.ranges(skeleton, &anatomy, &clip);
+        let ranges = self.ranges(skeleton, &anatomy, &clip, Some(keys));
         apply_contacts(
             skeleton,
             &anatomy,
@@ -791,11 +988,41 @@ mod tests {
     fn thresholds_out_of_range_are_refused_by_name() {
         assert_eq!(ContactThresholds::default().validate(), Ok(()));
         for (t, what) in [
-            (ContactThresholds { height_m: -0.1, speed_m_per_s: 0.3 }, "height"),
-            (ContactThresholds { height_m: f32::NAN, speed_m_per_s: 0.3 }, "height"),
-            (ContactThresholds { height_m: 3.0, speed_m_per_s: 0.3 }, "height"),
-            (ContactThresholds { height_m: 0.1, speed_m_per_s: 0.0 }, "speed"),
-            (ContactThresholds { height_m: 0.1, speed_m_per_s: f32::INFINITY }, "speed"),
+            (
+                ContactThresholds {
+                    height_m: -0.1,
+                    speed_m_per_s: 0.3,
+                },
+                "height",
+            ),
+            (
+                ContactThresholds {
+                    height_m: f32::NAN,
+                    speed_m_per_s: 0.3,
+                },
+                "height",
+            ),
+            (
+                ContactThresholds {
+                    height_m: 3.0,
+                    speed_m_per_s: 0.3,
+                },
+                "height",
+            ),
+            (
+                ContactThresholds {
+                    height_m: 0.1,
+                    speed_m_per_s: 0.0,
+                },
+                "speed",
+            ),
+            (
+                ContactThresholds {
+                    height_m: 0.1,
+                    speed_m_per_s: f32::INFINITY,
+                },
+                "speed",
+            ),
         ] {
             let err = t.validate().unwrap_err();
             let text = err.to_string();
@@ -803,9 +1030,15 @@ mod tests {
             assert!(text.contains("expected"), "{text}");
         }
         let wrapped = WithContacts::new(Arc::new(Cubic)).with_source(ContactSource::Auto(
-            ContactThresholds { height_m: 0.1, speed_m_per_s: -1.0 },
+            ContactThresholds {
+                height_m: 0.1,
+                speed_m_per_s: -1.0,
+            },
         ));
-        assert!(matches!(wrapped, Err(ContactError::BadThreshold { what: "speed", .. })));
+        assert!(matches!(
+            wrapped,
+            Err(ContactError::BadThreshold { what: "speed", .. })
+        ));
     }
 
     #[test]
@@ -824,9 +1057,18 @@ mod tests {
         }
         let t = ContactThresholds::default();
         let found = detect_contacts(&s, &motion_of(&track), FPS, &[0], &t);
-        assert_eq!(found, vec![ContactRange { joint: 0, start: 10, end: 19 }]);
+        assert_eq!(
+            found,
+            vec![ContactRange {
+                joint: 0,
+                start: 10,
+                end: 19
+            }]
+        );
         // Faster than the threshold: not a contact even when low.
-        let sliding: Vec<Vec3> = (0..20).map(|t| Vec3::new(0.0, 0.05, 0.02 * t as f32)).collect();
+        let sliding: Vec<Vec3> = (0..20)
+            .map(|t| Vec3::new(0.0, 0.05, 0.02 * t as f32))
+            .collect();
         assert!(detect_contacts(&s, &motion_of(&sliding), FPS, &[0], &t).is_empty());
         // Slow but high: not a contact.
         let high: Vec<Vec3> = (0..20).map(|_| Vec3::new(0.0, 0.5, 0.0)).collect();
@@ -841,13 +1083,21 @@ mod tests {
         let a = anatomy(&s);
         let mut clip = gliding_clip(40);
         let before = foot_track(&s, &clip, L_FOOT);
-        let range = ContactRange { joint: L_FOOT, start: 12, end: 26 };
+        let range = ContactRange {
+            joint: L_FOOT,
+            start: 12,
+            end: 26,
+        };
         let report = apply_contacts(&s, &a, &mut clip, &[range], None, 4).unwrap();
         assert_eq!(report.unreached, 0, "{report:?}");
         let after = foot_track(&s, &clip, L_FOOT);
         let held = after[12];
         for f in 12..=26 {
-            assert!((after[f] - held).length() < 1e-3, "frame {f}: {:?} vs {held:?}", after[f]);
+            assert!(
+                (after[f] - held).length() < 1e-3,
+                "frame {f}: {:?} vs {held:?}",
+                after[f]
+            );
         }
         // Held at the mean of the fill's positions over the range (no key in it).
         let mean: Vec3 = before[12..=26].iter().copied().sum::<Vec3>() / 15.0;
@@ -868,7 +1118,11 @@ mod tests {
         let keys = Keyframes::from_clip(&full, &[0, 20, 40]).unwrap();
         let mut clip = Cubic.fill(&s, &keys, 41, FPS).unwrap();
         let keyed = foot_track(&s, &clip, L_FOOT)[20];
-        let range = ContactRange { joint: L_FOOT, start: 14, end: 27 };
+        let range = ContactRange {
+            joint: L_FOOT,
+            start: 14,
+            end: 27,
+        };
         apply_contacts(&s, &a, &mut clip, &[range], Some(&keys), 4).unwrap();
         let after = foot_track(&s, &clip, L_FOOT);
         for f in 14..=27 {
@@ -885,7 +1139,11 @@ mod tests {
         let a = anatomy(&s);
         let mut clip = gliding_clip(60);
         let blend = 4;
-        let range = ContactRange { joint: L_FOOT, start: 20, end: 35 };
+        let range = ContactRange {
+            joint: L_FOOT,
+            start: 20,
+            end: 35,
+        };
         apply_contacts(&s, &a, &mut clip, &[range], None, blend).unwrap();
         let p = foot_track(&s, &clip, L_FOOT);
         let speed: Vec<f32> = p.windows(2).map(|w| (w[1] - w[0]).length()).collect();
@@ -909,12 +1167,53 @@ mod tests {
     }
 
     #[test]
+    fn the_root_comes_down_where_a_straight_leg_cannot_reach() {
+        let s = test_humanoid();
+        let a = anatomy(&s);
+        // Straight legs (the rest pose), the body rising 1.5 mm per frame: a held foot is out of
+        // reach at the high frames unless the root comes down.
+        let poses: Vec<Pose> = (0..30)
+            .map(|t| Pose {
+                root_pos: Vec3::new(0.0, 0.9 + 0.0015 * t as f32, 0.0),
+                rot_local: s.rest_rot_local().to_vec(),
+            })
+            .collect();
+        let mut clip = Clip::from_poses(&poses, s.len(), FPS).unwrap();
+        let range = ContactRange {
+            joint: L_FOOT,
+            start: 8,
+            end: 20,
+        };
+        let report = apply_contacts(&s, &a, &mut clip, &[range], None, 4).unwrap();
+        assert!(report.max_root_drop_m > 0.003, "{report:?}");
+        assert!(report.max_root_drop_m <= MAX_ROOT_DROP_OF_REACH * 0.82 + 1e-6);
+        assert_eq!(report.unreached, 0, "{report:?}");
+        let after = foot_track(&s, &clip, L_FOOT);
+        for f in 8..=20 {
+            assert!(
+                (after[f] - after[8]).length() < 1e-3,
+                "frame {f}: {:?}",
+                after[f]
+            );
+        }
+        assert!(clip.root_positions()[20].y < poses[20].root_pos.y - 0.003);
+    }
+
+    #[test]
     fn contacts_file_round_trips_and_refuses_bad_pins() {
         let s = test_humanoid();
         let a = anatomy(&s);
         let ranges = [
-            ContactRange { joint: L_FOOT, start: 3, end: 9 },
-            ContactRange { joint: 7, start: 0, end: 4 },
+            ContactRange {
+                joint: L_FOOT,
+                start: 3,
+                end: 9,
+            },
+            ContactRange {
+                joint: 7,
+                start: 0,
+                end: 4,
+            },
         ];
         let file = ContactsFile::new(&s, ContactThresholds::default(), 4, &ranges);
         let text = serde_json::to_string_pretty(&file).unwrap();
@@ -924,25 +1223,41 @@ mod tests {
 
         // Another skeleton: both fingerprints in the message.
         let other = s.scaled(1.3);
-        let err = back.ranges(&other, &Anatomy::analyse(&other).unwrap(), 20).unwrap_err();
+        let err = back
+            .ranges(&other, &Anatomy::analyse(&other).unwrap(), 20)
+            .unwrap_err();
         let text = err.to_string();
-        assert!(text.contains(&s.fingerprint()) && text.contains(&other.fingerprint()), "{text}");
+        assert!(
+            text.contains(&s.fingerprint()) && text.contains(&other.fingerprint()),
+            "{text}"
+        );
 
         let with_pin = |joint: &str, start: usize, end: usize| ContactsFile {
-            pins: vec![PinRecord { joint: joint.into(), start, end }],
+            pins: vec![PinRecord {
+                joint: joint.into(),
+                start,
+                end,
+            }],
             ..file.clone()
         };
         let err = with_pin("Spine", 0, 3).ranges(&s, &a, 20).unwrap_err();
         let text = err.to_string();
         assert!(text.contains("`Spine` is not an end effector"), "{text}");
-        assert!(text.contains("LeftFoot") && text.contains("RightHand"), "{text}");
+        assert!(
+            text.contains("LeftFoot") && text.contains("RightHand"),
+            "{text}"
+        );
         assert!(matches!(
             with_pin("Tail", 0, 3).ranges(&s, &a, 20),
             Err(ContactError::UnknownJoint { .. })
         ));
         assert!(matches!(
             with_pin("LeftFoot", 5, 30).ranges(&s, &a, 20),
-            Err(ContactError::BadRange { end: 30, frames: 20, .. })
+            Err(ContactError::BadRange {
+                end: 30,
+                frames: 20,
+                ..
+            })
         ));
         assert!(matches!(
             with_pin("LeftFoot", 9, 3).ranges(&s, &a, 20),
@@ -950,7 +1265,10 @@ mod tests {
         ));
         let mut bad = file.clone();
         bad.thresholds.height_m = 7.0;
-        assert!(matches!(bad.ranges(&s, &a, 20), Err(ContactError::BadThreshold { .. })));
+        assert!(matches!(
+            bad.ranges(&s, &a, 20),
+            Err(ContactError::BadThreshold { .. })
+        ));
         // Missing thresholds take the defaults.
         let minimal = format!(r#"{{"skeleton":"{}","pins":[]}}"#, s.fingerprint());
         let parsed: ContactsFile = serde_json::from_str(&minimal).unwrap();
@@ -958,7 +1276,11 @@ mod tests {
         // A bad pin given straight to the pass leaves the clip alone.
         let mut clip = gliding_clip(20);
         let before = clip.clone();
-        let pin = ContactRange { joint: 2, start: 0, end: 5 };
+        let pin = ContactRange {
+            joint: 2,
+            start: 0,
+            end: 5,
+        };
         assert!(matches!(
             apply_contacts(&s, &a, &mut clip, &[pin], None, 4),
             Err(ContactError::NotAnEndEffector { .. })
@@ -990,8 +1312,17 @@ mod tests {
             let p = foot_track(&s, clip, L_FOOT);
             p[..=30].windows(2).map(|w| (w[1] - w[0]).length()).sum()
         };
-        assert!(slide(&plain) > 0.01, "cubic should overshoot: {}", slide(&plain));
-        assert!(slide(&fixed) < 0.5 * slide(&plain), "{} vs {}", slide(&fixed), slide(&plain));
+        assert!(
+            slide(&plain) > 0.01,
+            "cubic should overshoot: {}",
+            slide(&plain)
+        );
+        assert!(
+            slide(&fixed) < 0.5 * slide(&plain),
+            "{} vs {}",
+            slide(&fixed),
+            slide(&plain)
+        );
         assert!(fixed.rotations().iter().all(|q| q.is_finite()));
     }
 }

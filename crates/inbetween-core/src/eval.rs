@@ -9,11 +9,11 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+use super::anatomy::Anatomy;
 use super::clip::ClipError;
+use super::contacts::{ContactThresholds, GROUND_Y, contact_mask, foot_joints, lowest_foot_y};
 use super::interp::{InterpError, Interpolator, KeyError, Keyframes, key_frames_every};
 use super::kinematics::fk_clip;
-use super::anatomy::Anatomy;
-use super::contacts::{ContactThresholds, GROUND_Y, contact_mask, foot_joints, lowest_foot_y};
 use super::metrics::{
     FootSkate, Metrics, NPSS_FEATURES_PER_JOINT, Npss, foot_skate, keyframe_centre, l2p, l2q,
     npss_features,
@@ -862,7 +862,12 @@ mod tests {
                 let root = (0..frames)
                     .map(|t| c.root_positions()[t] + Vec3::new(0.01 * t as f32, -1.0, 0.0))
                     .collect();
-                Ok(Clip::new(c.num_joints(), fps, root, c.rotations().to_vec())?)
+                Ok(Clip::new(
+                    c.num_joints(),
+                    fps,
+                    root,
+                    c.rotations().to_vec(),
+                )?)
             }
         }
         let report = evaluate(&clips, &[&Lerp, &Slide], &config).unwrap();

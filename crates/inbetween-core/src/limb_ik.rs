@@ -274,7 +274,9 @@ pub enum IkError {
     ChainTooShort { len: usize },
     #[error("joint {joint} is not in a skeleton of {joints} joints")]
     NoSuchJoint { joint: usize, joints: usize },
-    #[error("joint {child} does not hang below joint {parent}: a chain runs from a joint down to its descendants")]
+    #[error(
+        "joint {child} does not hang below joint {parent}: a chain runs from a joint down to its descendants"
+    )]
     NotAChain { parent: usize, child: usize },
 }
 
@@ -321,7 +323,11 @@ pub fn solve_chain(
     globals(skeleton, pose, &mut pos, &mut rot);
     let last = chain[chain.len() - 1];
     let last_rot = rot[last];
-    let target = if target.is_finite() { target } else { pos[last] };
+    let target = if target.is_finite() {
+        target
+    } else {
+        pos[last]
+    };
     let mut p: Vec<Vec3> = chain.iter().map(|&j| pos[j]).collect();
     let lengths: Vec<f32> = p.windows(2).map(|w| (w[1] - w[0]).length()).collect();
     let total: f32 = lengths.iter().sum();
@@ -545,10 +551,17 @@ mod tests {
             let (after, _) = world(&s, &pose);
             let normal = (target - hip).cross(pole - hip).normalize();
             let knee = after[L_LEG] - hip;
-            assert!(knee.dot(normal).abs() < 1e-5, "off the plane by {}", knee.dot(normal));
+            assert!(
+                knee.dot(normal).abs() < 1e-5,
+                "off the plane by {}",
+                knee.dot(normal)
+            );
             let axis = (target - hip).normalize();
             let pole_side = (pole - hip) - axis * (pole - hip).dot(axis);
-            assert!(knee.dot(pole_side) > 0.0, "knee on the far side of the pole");
+            assert!(
+                knee.dot(pole_side) > 0.0,
+                "knee on the far side of the pole"
+            );
         }
     }
 
@@ -563,7 +576,11 @@ mod tests {
         // The foot is pulled down and forward, past the leg's reach, and back.
         for step in 0..40 {
             let far = 0.5 + 0.025 * step as f32;
-            let far = if step < 20 { far } else { 1.5 - 0.025 * step as f32 };
+            let far = if step < 20 {
+                far
+            } else {
+                1.5 - 0.025 * step as f32
+            };
             let target = hip + Vec3::new(0.0, -far, 0.1 * far);
             let out = solve_limb(&s, &mut pose, leg(), target, Some(pole));
             let (after, _) = world(&s, &pose);
@@ -581,7 +598,10 @@ mod tests {
                 let k = after[L_LEG] - hip;
                 let axis = (target - hip).normalize();
                 let side = k - axis * k.dot(axis);
-                assert!(side.dot(forward) >= -1e-6, "the knee flipped at step {step}");
+                assert!(
+                    side.dot(forward) >= -1e-6,
+                    "the knee flipped at step {step}"
+                );
             }
             assert!(pose.rot_local.iter().all(|q| is_finite_quat(*q)));
         }
@@ -601,9 +621,17 @@ mod tests {
                 hip + Vec3::new(0.0, -0.5, 0.0),
                 Some(hip + Vec3::new(0.0, -1.0, 0.0)),
             ),
-            ("pole on the limb", hip + Vec3::new(0.0, -0.5, 0.1), Some(pos[L_LEG])),
+            (
+                "pole on the limb",
+                hip + Vec3::new(0.0, -0.5, 0.1),
+                Some(pos[L_LEG]),
+            ),
             ("non-finite target", Vec3::NAN, None),
-            ("non-finite pole", hip + Vec3::new(0.0, -0.5, 0.0), Some(Vec3::INFINITY)),
+            (
+                "non-finite pole",
+                hip + Vec3::new(0.0, -0.5, 0.0),
+                Some(Vec3::INFINITY),
+            ),
             ("very far", hip + Vec3::new(1e6, -1e6, 0.0), None),
         ];
         for (what, target, pole) in cases {
@@ -624,7 +652,10 @@ mod tests {
         let out = solve_limb(&s, &mut pose, leg(), pos[L_UP] - Vec3::Y * 0.5, None);
         assert!(out.reached, "{out:?}");
         let knee = world(&s, &pose).0[L_LEG];
-        assert!(knee.z > pos[L_LEG].z, "a straight leg bends its knee forward: {knee:?}");
+        assert!(
+            knee.z > pos[L_LEG].z,
+            "a straight leg bends its knee forward: {knee:?}"
+        );
         // Zero-length bones, straight on the solver.
         let a = Vec3::ZERO;
         for (b, c) in [
@@ -632,7 +663,11 @@ mod tests {
             (Vec3::new(0.0, -0.4, 0.0), Vec3::new(0.0, -0.4, 0.0)),
             (Vec3::ZERO, Vec3::ZERO),
         ] {
-            for t in [Vec3::ZERO, Vec3::new(0.1, -0.2, 0.0), Vec3::new(0.0, -5.0, 0.0)] {
+            for t in [
+                Vec3::ZERO,
+                Vec3::new(0.1, -0.2, 0.0),
+                Vec3::new(0.0, -5.0, 0.0),
+            ] {
                 let r = two_bone(a, b, c, t, Vec3::Z);
                 assert!(r.knee.is_finite() && r.end.is_finite(), "{b:?} {c:?} {t:?}");
                 let l = (c - b).length() + (b - a).length();
@@ -640,7 +675,13 @@ mod tests {
             }
         }
         // Equal bones folded onto the hip.
-        let r = two_bone(a, Vec3::new(0.0, -0.4, 0.0), Vec3::new(0.0, -0.8, 0.0), a, Vec3::Z);
+        let r = two_bone(
+            a,
+            Vec3::new(0.0, -0.4, 0.0),
+            Vec3::new(0.0, -0.8, 0.0),
+            a,
+            Vec3::Z,
+        );
         assert!((r.end - a).length() < 1e-6 && r.reached);
         assert!(((r.knee - a).length() - 0.4).abs() < 1e-5, "{r:?}");
     }
@@ -661,7 +702,10 @@ mod tests {
             let l0 = (pos[w[1]] - pos[w[0]]).length();
             assert!(((after[w[1]] - after[w[0]]).length() - l0).abs() < 1e-5);
         }
-        assert!(rot_after[4].dot(rot[4]).abs() > 1.0 - 1e-5, "the head keeps its orientation");
+        assert!(
+            rot_after[4].dot(rot[4]).abs() > 1.0 - 1e-5,
+            "the head keeps its orientation"
+        );
         // Out of reach: straight toward the target.
         let mut pose = bent_pose(&s);
         let far = pos[0] + Vec3::new(0.0, 3.0, 1.0);

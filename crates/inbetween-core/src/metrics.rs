@@ -159,7 +159,10 @@ pub fn foot_skate(
         ..FootSkate::default()
     };
     for (&foot, contact) in feet.iter().zip(gt_contact) {
-        for t in 0..frames.saturating_sub(1).min(contact.len().saturating_sub(1)) {
+        for t in 0..frames
+            .saturating_sub(1)
+            .min(contact.len().saturating_sub(1))
+        {
             if contact[t] && contact[t + 1] {
                 let d = (pred.frame_pos(t + 1)[foot] - pred.frame_pos(t)[foot]).as_dvec3();
                 out.slide_cm += (d.x * d.x + d.z * d.z).sqrt() * scale;
@@ -358,9 +361,20 @@ mod tests {
         let mut lowest = vec![0.02f32; frames];
         lowest[3] = -0.01;
         lowest[7] = -0.2;
-        let s = foot_skate(&pred, 30.0, &[0, 1], &[contact0.clone(), contact1.clone()], &lowest, 0.0);
+        let s = foot_skate(
+            &pred,
+            30.0,
+            &[0, 1],
+            &[contact0.clone(), contact1.clone()],
+            &lowest,
+            0.0,
+        );
         assert_eq!(s.contact_pairs, 9);
-        assert!((s.cm_per_frame() - 5.0).abs() < 1e-4, "{}", s.cm_per_frame());
+        assert!(
+            (s.cm_per_frame() - 5.0).abs() < 1e-4,
+            "{}",
+            s.cm_per_frame()
+        );
         assert_eq!(s.below_frames, 2);
         assert!((s.below_ground_share() - 0.1).abs() < 1e-12);
         // At 60 fps the same per-frame slide is twice as fast: 10 cm per frame at 30 fps.
