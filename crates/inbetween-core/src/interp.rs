@@ -1,9 +1,16 @@
 //! Keyframes and the interpolators that fill the frames between them (METHOD §5–6 baselines).
 //!
-//! A [`Keyframes`] set (full poses at frames of a clip of known length) goes into an
+//! A [`Keyframes`] set (poses at frames of a clip of known length) goes into an
 //! [`Interpolator`], which returns the whole clip with every key preserved bit for bit. The
-//! baselines here ([`Lerp`], [`Cubic`]) and the learned in-betweener share that one trait, so the
-//! editor, the CLI and the evaluation protocol never need to know which one they run.
+//! baselines here ([`Lerp`], [`Cubic`], [`Hold`]) and the learned in-betweener share that one
+//! trait, so the editor, the CLI and the evaluation protocol never need to know which one they run.
+//!
+//! Per-joint keys: a key may hold only some joints ([`KeyMeta::joints`]; the root position belongs
+//! to the root joint, joint 0). Interpolators see whole poses only: [`Keyframes::completed_with`]
+//! gives every key frame's unkeyed joints the value that joint's own keys give there (see there
+//! for the rule), and every baseline, the learned model and [`fill_mixed`] complete first. Each
+//! key also has a [`KeyKind`] (data only) and an optional fill method for the interval to the
+//! next key ([`KeyMeta::method_to_next`]); [`fill_mixed`] honours those.
 
 use glam::{Quat, Vec3, Vec4};
 use thiserror::Error;
@@ -44,15 +51,107 @@ pub enum KeyError {
     LastKey { frame: usize },
     #[error("keys must be at least 1 frame apart, got a gap of {gap}")]
     BadGap { gap: usize },
+    #[error("the key at frame {frame} names joint {joint}, but there are only {joints} joints")]
+    JointOutOfRange {
+        frame: usize,
+        joint: usize,
+        joints: usize,
+    },
+    #[error("the key at frame {frame} holds no joint")]
+    NoJoints { frame: usize },
 }
 
-/// Full poses at some frames of a clip of `frames` frames: sorted by frame, no frame twice, at
-/// least one key, every rotation finite and normalised.
+/// What kind of key a key is, for people: a key (an extreme) or a breakdown (a key that shapes
+/// the motion between two extremes). Data only: both fill alike.
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum KeyKind {
+    #[default]
+    Key,
+    Breakdown,
+}
+
+impl KeyKind {
+    /// The name in files: `key`, `breakdown`.
+    #[must_use]
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Key => "key",
+            Self::Breakdown => "breakdown",
+        }
+    }
+}
+
+/// What a key holds besides its pose. The default is a whole-pose key of kind
+/// [`KeyKind::Key`] whose next interval takes the document's method.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct KeyMeta {
+    /// The joints the key holds, by index (joint 0, the root, also holds the root position);
+    /// `None` = every joint (a whole pose). Inside a [`Keyframes`] this is kept sorted, without
+    /// repeats, never empty, and `None` whenever every joint is listed.
+    pub joints: Option<Vec<usize>>,
+    pub kind: KeyKind,
+    /// The fill method of the interval from this key to the next one; `None` = the document's
+    /// (or the command line's) method. Ignored on the last key.
+    pub method_to_next: Option<FillMethod>,
+}
+
+impl KeyMeta {
+    /// Whether the key holds `joint`.
+    #[must_use]
+    pub fn holds(&self, joint: usize) -> bool {
+        self.joints
+            .as_ref()
+            .is_none_or(|js| js.binary_search(&joint).is_ok())
+    }
+
+    /// Whether the key holds every joint.
+    #[must_use]
+    pub fn is_whole(&self) -> bool {
+        self.joints.is_none()
+    }
+}
+
+/// `joints` sorted, without repeats, checked against `num_joints`; `None` when all are there.
+fn normalized_joints(
+    frame: usize,
+    joints: Option<Vec<usize>>,
+    num_joints: usize,
+) -> Result<Option<Vec<usize>>, KeyError> {
+    let Some(mut js) = joints else {
+        return Ok(None);
+    };
+    js.sort_unstable();
+    js.dedup();
+    if let Some(&joint) = js.iter().find(|&&j| j >= num_joints) {
+        return Err(KeyError::JointOutOfRange {
+            frame,
+            joint,
+            joints: num_joints,
+        });
+    }
+    if js.is_empty() {
+        return Err(KeyError::NoJoints { frame });
+    }
+    Ok((js.len() < num_joints).then_some(js))
+}
+
+/// Poses at some frames of a clip of `frames` frames: sorted by frame, no frame twice, at least
+/// one key, every rotation finite and normalised. Each key has a [`KeyMeta`]: the joints it holds
+/// (all by default), its kind and the method of the interval to the next key.
+///
+/// A partial key still stores a whole [`Pose`]; the values of the joints it does not hold are
+/// placeholders that no fill reads (the editor stores the pose on screen, files the rest pose).
+/// [`Keyframes::completed_with`] replaces them before any interpolator runs.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Keyframes {
     frames: usize,
     num_joints: usize,
     keys: Vec<(usize, Pose)>,
+    /// One per key, in the same order.
+    meta: Vec<KeyMeta>,
 }
 
 impl Keyframes {
@@ -63,21 +162,43 @@ impl Keyframes {
         num_joints: usize,
         keys: Vec<(usize, Pose)>,
     ) -> Result<Self, KeyError> {
+        Self::with_meta(
+            frames,
+            num_joints,
+            keys.into_iter()
+                .map(|(frame, pose)| (frame, pose, KeyMeta::default()))
+                .collect(),
+        )
+    }
+
+    /// [`Keyframes::new`] with each key's [`KeyMeta`] (partial keys, kinds, interval methods).
+    pub fn with_meta(
+        frames: usize,
+        num_joints: usize,
+        keys: Vec<(usize, Pose, KeyMeta)>,
+    ) -> Result<Self, KeyError> {
         if keys.is_empty() {
             return Err(KeyError::Empty);
         }
         let mut checked = Vec::with_capacity(keys.len());
-        for (frame, pose) in keys {
-            checked.push((frame, checked_pose(frame, pose, frames, num_joints)?));
+        for (frame, pose, mut meta) in keys {
+            let pose = checked_pose(frame, pose, frames, num_joints)?;
+            meta.joints = normalized_joints(frame, meta.joints, num_joints)?;
+            checked.push((frame, pose, meta));
         }
-        checked.sort_by_key(|(frame, _)| *frame);
+        checked.sort_by_key(|(frame, _, _)| *frame);
         if let Some(pair) = checked.windows(2).find(|p| p[0].0 == p[1].0) {
             return Err(KeyError::Duplicate { frame: pair[0].0 });
         }
+        let (keys, meta) = checked
+            .into_iter()
+            .map(|(frame, pose, meta)| ((frame, pose), meta))
+            .unzip();
         Ok(Self {
             frames,
             num_joints,
-            keys: checked,
+            keys,
+            meta,
         })
     }
 
@@ -170,16 +291,88 @@ impl Keyframes {
         self.position(frame).is_ok()
     }
 
-    /// Inserts a key, or replaces the one at that frame (returning the old pose).
+    /// Inserts a whole-pose key, or replaces the one at that frame (returning the old pose); a
+    /// replaced key becomes whole and keeps its kind and interval method.
     pub fn insert(&mut self, frame: usize, pose: Pose) -> Result<Option<Pose>, KeyError> {
         let pose = checked_pose(frame, pose, self.frames, self.num_joints)?;
         match self.position(frame) {
-            Ok(i) => Ok(Some(std::mem::replace(&mut self.keys[i].1, pose))),
+            Ok(i) => {
+                self.meta[i].joints = None;
+                Ok(Some(std::mem::replace(&mut self.keys[i].1, pose)))
+            }
             Err(i) => {
                 self.keys.insert(i, (frame, pose));
+                self.meta.insert(i, KeyMeta::default());
                 Ok(None)
             }
         }
+    }
+
+    /// Keys `joints` of `pose` at `frame`: merged into the key there (those joints take
+    /// `pose`'s values and join the key's joints), or a new partial key (whose other joints
+    /// store `pose`'s values as placeholders). Joint 0 carries the root position.
+    pub fn insert_joints(
+        &mut self,
+        frame: usize,
+        pose: Pose,
+        joints: &[usize],
+    ) -> Result<(), KeyError> {
+        let pose = checked_pose(frame, pose, self.frames, self.num_joints)?;
+        let Some(joints) = normalized_joints(frame, Some(joints.to_vec()), self.num_joints)? else {
+            self.insert(frame, pose)?;
+            return Ok(());
+        };
+        match self.position(frame) {
+            Ok(i) => {
+                let (_, key) = &mut self.keys[i];
+                for &j in &joints {
+                    key.rot_local[j] = pose.rot_local[j];
+                    if j == 0 {
+                        key.root_pos = pose.root_pos;
+                    }
+                }
+                let meta = &mut self.meta[i];
+                if let Some(held) = meta.joints.take() {
+                    let union = held.into_iter().chain(joints).collect();
+                    meta.joints = normalized_joints(frame, Some(union), self.num_joints)?;
+                }
+            }
+            Err(i) => {
+                self.keys.insert(i, (frame, pose));
+                self.meta.insert(
+                    i,
+                    KeyMeta {
+                        joints: Some(joints),
+                        ..KeyMeta::default()
+                    },
+                );
+            }
+        }
+        Ok(())
+    }
+
+    /// Takes `joints` out of the key at `frame`. A key left with no joint is removed (returns
+    /// `true`), unless it is the last key.
+    pub fn remove_joints(&mut self, frame: usize, joints: &[usize]) -> Result<bool, KeyError> {
+        let i = self
+            .position(frame)
+            .map_err(|_| KeyError::NoKeyAt { frame })?;
+        if let Some(&joint) = joints.iter().find(|&&j| j >= self.num_joints) {
+            return Err(KeyError::JointOutOfRange {
+                frame,
+                joint,
+                joints: self.num_joints,
+            });
+        }
+        let left: Vec<usize> = (0..self.num_joints)
+            .filter(|j| self.meta[i].holds(*j) && !joints.contains(j))
+            .collect();
+        if left.is_empty() {
+            self.remove(frame)?;
+            return Ok(true);
+        }
+        self.meta[i].joints = normalized_joints(frame, Some(left), self.num_joints)?;
+        Ok(false)
     }
 
     /// Removes the key at `frame` and returns its pose; the last remaining key cannot be removed.
@@ -190,7 +383,193 @@ impl Keyframes {
         if self.keys.len() == 1 {
             return Err(KeyError::LastKey { frame });
         }
+        self.meta.remove(i);
         Ok(self.keys.remove(i).1)
+    }
+
+    /// The [`KeyMeta`] of the key at `frame`.
+    #[must_use]
+    pub fn meta(&self, frame: usize) -> Option<&KeyMeta> {
+        self.position(frame).ok().map(|i| &self.meta[i])
+    }
+
+    /// Every key's [`KeyMeta`], in the order of [`Keyframes::as_slice`].
+    #[must_use]
+    pub fn metas(&self) -> &[KeyMeta] {
+        &self.meta
+    }
+
+    /// The joints the key at `frame` holds, ascending (every joint for a whole key).
+    #[must_use]
+    pub fn key_joints(&self, frame: usize) -> Option<Vec<usize>> {
+        let meta = self.meta(frame)?;
+        Some(match &meta.joints {
+            Some(js) => js.clone(),
+            None => (0..self.num_joints).collect(),
+        })
+    }
+
+    /// Whether the key at `frame` holds `joint` (false where there is no key).
+    #[must_use]
+    pub fn holds(&self, frame: usize, joint: usize) -> bool {
+        joint < self.num_joints && self.meta(frame).is_some_and(|m| m.holds(joint))
+    }
+
+    /// The frames of the keys that hold `joint`, ascending: that joint's own keys.
+    #[must_use]
+    pub fn joint_key_frames(&self, joint: usize) -> Vec<usize> {
+        self.keys
+            .iter()
+            .zip(&self.meta)
+            .filter(|(_, m)| joint < self.num_joints && m.holds(joint))
+            .map(|((frame, _), _)| *frame)
+            .collect()
+    }
+
+    /// Whether some key holds only some joints.
+    #[must_use]
+    pub fn is_partial(&self) -> bool {
+        self.meta.iter().any(|m| !m.is_whole())
+    }
+
+    /// Sets the kind of the key at `frame`, returning the old one.
+    pub fn set_kind(&mut self, frame: usize, kind: KeyKind) -> Result<KeyKind, KeyError> {
+        let i = self
+            .position(frame)
+            .map_err(|_| KeyError::NoKeyAt { frame })?;
+        Ok(std::mem::replace(&mut self.meta[i].kind, kind))
+    }
+
+    /// Sets the method of the interval from the key at `frame` to the next key (`None`: the
+    /// document's), returning the old one.
+    pub fn set_method_to_next(
+        &mut self,
+        frame: usize,
+        method: Option<FillMethod>,
+    ) -> Result<Option<FillMethod>, KeyError> {
+        let i = self
+            .position(frame)
+            .map_err(|_| KeyError::NoKeyAt { frame })?;
+        Ok(std::mem::replace(&mut self.meta[i].method_to_next, method))
+    }
+
+    /// The method of each interval between consecutive keys (`len() − 1` of them), `default`
+    /// where a key names none.
+    #[must_use]
+    pub fn interval_methods(&self, default: FillMethod) -> Vec<FillMethod> {
+        self.meta[..self.meta.len() - 1]
+            .iter()
+            .map(|m| m.method_to_next.unwrap_or(default))
+            .collect()
+    }
+
+    /// These keys when every key is whole, else [`Keyframes::completed_with`] `default`: what an
+    /// interpolator fills from (borrowed, no copy, in the common whole-pose case).
+    #[must_use]
+    pub fn whole_poses(&self, default: FillMethod) -> std::borrow::Cow<'_, Keyframes> {
+        if self.is_partial() {
+            std::borrow::Cow::Owned(self.completed_with(default))
+        } else {
+            std::borrow::Cow::Borrowed(self)
+        }
+    }
+
+    /// [`Keyframes::completed_with`] the cubic method as the default.
+    #[must_use]
+    pub fn completed(&self) -> Keyframes {
+        self.completed_with(FillMethod::Cubic)
+    }
+
+    /// The same keys with whole poses: at every key frame, each joint the key does not hold
+    /// takes the value its own keys (the keys that hold it) give at that frame. The rule, for
+    /// joint `j` not keyed at key frame `f`:
+    /// - before `j`'s first own key it holds that key's value, after its last own key that one's;
+    /// - between two own keys `a < f < b` it follows the method of the interval that ends at
+    ///   `f` (the previous key's `method_to_next`, else `default`): hold keeps `a`'s value,
+    ///   LERP interpolates `a` → `b` linearly (SLERP for rotations), cubic and PC-MRL take the
+    ///   [`Cubic`] spline through all of `j`'s own keys (a learned model cannot fill one joint);
+    /// - a joint that no key holds keeps the value stored in the first key, at every key.
+    ///
+    /// Whole keys keep their poses bit for bit (a set of whole keys comes back equal); kinds and
+    /// interval methods are kept, and every key becomes whole.
+    #[must_use]
+    pub fn completed_with(&self, default: FillMethod) -> Keyframes {
+        let mut out = self.clone();
+        if !self.is_partial() {
+            return out;
+        }
+        let into: Vec<Option<FillMethod>> = std::iter::once(None)
+            .chain(
+                self.meta[..self.meta.len() - 1]
+                    .iter()
+                    .map(|m| Some(m.method_to_next.unwrap_or(default))),
+            )
+            .collect();
+        let frames = self.frames;
+        for j in 0..self.num_joints {
+            let own: Vec<usize> = (0..self.keys.len())
+                .filter(|&k| self.meta[k].holds(j))
+                .collect();
+            if own.len() == self.keys.len() {
+                continue;
+            }
+            let own_frames: Vec<usize> = own.iter().map(|&k| self.keys[k].0).collect();
+            let rots: Vec<Quat> = own.iter().map(|&k| self.keys[k].1.rot_local[j]).collect();
+            let roots: Vec<Vec3> = own.iter().map(|&k| self.keys[k].1.root_pos).collect();
+            let mut cubic_rot: Option<Vec<Quat>> = None;
+            let mut cubic_root: Option<Vec<Vec3>> = None;
+            for k in 0..self.keys.len() {
+                if self.meta[k].holds(j) {
+                    continue;
+                }
+                let f = self.keys[k].0;
+                let (rot, root) = if own.is_empty() {
+                    (self.keys[0].1.rot_local[j], self.keys[0].1.root_pos)
+                } else {
+                    let next = own_frames.partition_point(|&t| t < f);
+                    if next == 0 {
+                        (rots[0], roots[0])
+                    } else if next == own.len() {
+                        (rots[next - 1], roots[next - 1])
+                    } else {
+                        let a = next - 1;
+                        match into[k].unwrap_or(default) {
+                            FillMethod::Hold => (rots[a], roots[a]),
+                            FillMethod::Lerp => {
+                                let s = frame_f32(f - own_frames[a])
+                                    / frame_f32(own_frames[next] - own_frames[a]);
+                                (
+                                    slerp_shortest(rots[a], rots[next], s),
+                                    roots[a].lerp(roots[next], s),
+                                )
+                            }
+                            FillMethod::Cubic | FillMethod::Pcmrl => {
+                                let r = cubic_rot.get_or_insert_with(|| {
+                                    cubic_rotation_track(&own_frames, &rots, frames)
+                                })[f];
+                                let p = if j == 0 {
+                                    cubic_root.get_or_insert_with(|| {
+                                        cubic_position_track(&own_frames, &roots, frames)
+                                    })[f]
+                                } else {
+                                    Vec3::ZERO
+                                };
+                                (r, p)
+                            }
+                        }
+                    }
+                };
+                let pose = &mut out.keys[k].1;
+                pose.rot_local[j] = rot;
+                if j == 0 {
+                    pose.root_pos = root;
+                }
+            }
+        }
+        for meta in &mut out.meta {
+            meta.joints = None;
+        }
+        out
     }
 
     /// Moves the key at `from` to the free frame `to` (moving a key onto itself does nothing).
@@ -211,8 +590,10 @@ impl Keyframes {
             return Err(KeyError::Occupied { frame: to });
         }
         let (_, pose) = self.keys.remove(i);
+        let meta = self.meta.remove(i);
         let j = self.position(to).unwrap_or_else(|j| j);
         self.keys.insert(j, (to, pose));
+        self.meta.insert(j, meta);
         Ok(())
     }
 
@@ -300,6 +681,8 @@ pub enum InterpError {
     },
     #[error("{method} failed: {reason}")]
     Failed { method: String, reason: String },
+    #[error("no {} interpolator to fill with (the learned method needs a trained model)", .method.label())]
+    Unavailable { method: FillMethod },
 }
 
 /// Fills a clip from keyframes. Contract, for every implementation:
@@ -394,6 +777,7 @@ impl Interpolator for Lerp {
         fps: f32,
     ) -> Result<Clip, InterpError> {
         check_fill_inputs(skeleton, keys, frames)?;
+        let keys = &*keys.whole_poses(FillMethod::Lerp);
         let n = skeleton.len();
         let (mut root_pos, mut rot_local) = held_keys(keys, frames);
         for pair in keys.as_slice().windows(2) {
@@ -405,6 +789,37 @@ impl Interpolator for Lerp {
                 for j in 0..n {
                     rot_local[t * n + j] = slerp_shortest(a.rot_local[j], b.rot_local[j], s);
                 }
+            }
+        }
+        Ok(Clip::new(n, fps, root_pos, rot_local)?)
+    }
+}
+
+/// Hold (a step): every frame from a key up to the next key holds that key's pose.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Hold;
+
+impl Interpolator for Hold {
+    fn name(&self) -> &str {
+        FillMethod::Hold.name()
+    }
+
+    fn fill(
+        &self,
+        skeleton: &Skeleton,
+        keys: &Keyframes,
+        frames: usize,
+        fps: f32,
+    ) -> Result<Clip, InterpError> {
+        check_fill_inputs(skeleton, keys, frames)?;
+        let keys = &*keys.whole_poses(FillMethod::Hold);
+        let n = skeleton.len();
+        let (mut root_pos, mut rot_local) = held_keys(keys, frames);
+        for pair in keys.as_slice().windows(2) {
+            let ((ta, a), (tb, _)) = (&pair[0], &pair[1]);
+            for t in ta + 1..*tb {
+                root_pos[t] = a.root_pos;
+                rot_local[t * n..(t + 1) * n].copy_from_slice(&a.rot_local);
             }
         }
         Ok(Clip::new(n, fps, root_pos, rot_local)?)
@@ -445,6 +860,7 @@ impl Interpolator for Cubic {
         fps: f32,
     ) -> Result<Clip, InterpError> {
         check_fill_inputs(skeleton, keys, frames)?;
+        let keys = &*keys.whole_poses(FillMethod::Cubic);
         let n = skeleton.len();
         let key_frames = keys.key_frames();
         let roots: Vec<Vec3> = keys.iter().map(|(_, p)| p.root_pos).collect();
@@ -589,6 +1005,68 @@ fn hermite_segment(times: &[f32], values: &[Vec4], tangents: &[Vec4], k: usize, 
     values[k] * h00 + tangents[k] * (h10 * h) + values[k + 1] * h01 + tangents[k + 1] * (h11 * h)
 }
 
+/// The methods [`fill_mixed`] runs for `keys`: each interval's method (`default` where a key
+/// names none), each once, in [`FillMethod::ALL`] order; `default` alone for a single key.
+#[must_use]
+pub fn methods_needed(keys: &Keyframes, default: FillMethod) -> Vec<FillMethod> {
+    let used = keys.interval_methods(default);
+    if used.is_empty() {
+        return vec![default];
+    }
+    FillMethod::ALL
+        .into_iter()
+        .filter(|m| used.contains(m))
+        .collect()
+}
+
+/// Fills with a method per interval: the keys are completed ([`Keyframes::completed_with`]
+/// `default`), each method of [`methods_needed`] fills the whole completed key set (so a learned
+/// model still sees every key as context), and the frames strictly between two keys come from
+/// their interval's method. Key frames are exact in every method's output, so the seams at keys
+/// are continuous; frames outside the keyed range hold the nearest key as in every method. With a
+/// single method this is that method's fill of the completed keys, bit for bit.
+///
+/// `lookup` gives the interpolator of a method (`FillMethod::interpolator` for those that need
+/// no model); a method it does not give is [`InterpError::Unavailable`].
+pub fn fill_mixed<'a>(
+    skeleton: &Skeleton,
+    keys: &Keyframes,
+    frames: usize,
+    fps: f32,
+    default: FillMethod,
+    lookup: impl Fn(FillMethod) -> Option<&'a dyn Interpolator>,
+) -> Result<Clip, InterpError> {
+    check_fill_inputs(skeleton, keys, frames)?;
+    let keys = &*keys.whole_poses(default);
+    let needed = methods_needed(keys, default);
+    let mut clips = Vec::with_capacity(needed.len());
+    for &method in &needed {
+        let interpolator = lookup(method).ok_or(InterpError::Unavailable { method })?;
+        clips.push((method, interpolator.fill(skeleton, keys, frames, fps)?));
+    }
+    if clips.len() == 1 {
+        return Ok(clips.remove(0).1);
+    }
+    let n = skeleton.len();
+    let mut root_pos = clips[0].1.root_positions().to_vec();
+    let mut rot_local = clips[0].1.rotations().to_vec();
+    let methods = keys.interval_methods(default);
+    for (pair, method) in keys.as_slice().windows(2).zip(methods) {
+        let (ta, tb) = (pair[0].0, pair[1].0);
+        let Some((_, clip)) = clips.iter().find(|(m, _)| *m == method) else {
+            continue;
+        };
+        let (from, to) = ((ta + 1).min(frames), tb.min(frames));
+        root_pos[from..to].copy_from_slice(&clip.root_positions()[from..to]);
+        rot_local[from * n..to * n].copy_from_slice(&clip.rotations()[from * n..to * n]);
+    }
+    for (t, pose) in keys.iter() {
+        root_pos[t] = pose.root_pos;
+        rot_local[t * n..(t + 1) * n].copy_from_slice(&pose.rot_local);
+    }
+    Ok(Clip::new(n, fps, root_pos, rot_local)?)
+}
+
 /// A fill method, as the CLI, the editor and the project file name it. The only place that turns
 /// method names into methods and back ([`FillMethod::name`], [`FromStr`](std::str::FromStr)).
 #[derive(
@@ -603,40 +1081,58 @@ pub enum FillMethod {
     Cubic,
     /// The learned in-betweener (PC-MRL); needs a trained model, which lives above the core.
     Pcmrl,
+    /// [`Hold`]: a step, each key held until the next.
+    Hold,
 }
 
 impl FillMethod {
     /// Every method, in the order reports and menus list them.
-    pub const ALL: [Self; 3] = [Self::Lerp, Self::Cubic, Self::Pcmrl];
-    /// The methods that need no model.
+    pub const ALL: [Self; 4] = [Self::Lerp, Self::Cubic, Self::Pcmrl, Self::Hold];
+    /// The baselines of the evaluation protocol (METHOD §6), which need no model. [`Hold`] needs
+    /// none either but is an animator's tool, not a baseline: see [`FillMethod::interpolator`].
     pub const BASELINES: [Self; 2] = [Self::Lerp, Self::Cubic];
 
-    /// The name on the command line and in files: `lerp`, `cubic`, `pcmrl`.
+    /// The name on the command line and in files: `lerp`, `cubic`, `pcmrl`, `hold`.
     #[must_use]
     pub const fn name(self) -> &'static str {
         match self {
             Self::Lerp => "lerp",
             Self::Cubic => "cubic",
             Self::Pcmrl => "pcmrl",
+            Self::Hold => "hold",
         }
     }
 
-    /// The name for people: `LERP`, `Cubic`, `PC-MRL`.
+    /// The name for people: `LERP`, `Cubic`, `PC-MRL`, `Hold`.
     #[must_use]
     pub const fn label(self) -> &'static str {
         match self {
             Self::Lerp => "LERP",
             Self::Cubic => "Cubic",
             Self::Pcmrl => "PC-MRL",
+            Self::Hold => "Hold",
         }
     }
 
-    /// The interpolator of a baseline; `None` for the learned method, which needs a model.
+    /// The interpolator of a method that needs no model (a baseline or hold), boxed; `None` for
+    /// the learned method.
     #[must_use]
     pub fn baseline(self) -> Option<Box<dyn Interpolator>> {
         match self {
             Self::Lerp => Some(Box::new(Lerp)),
             Self::Cubic => Some(Box::new(Cubic)),
+            Self::Hold => Some(Box::new(Hold)),
+            Self::Pcmrl => None,
+        }
+    }
+
+    /// [`FillMethod::baseline`] as a shared reference, for [`fill_mixed`]'s lookup.
+    #[must_use]
+    pub fn interpolator(self) -> Option<&'static dyn Interpolator> {
+        match self {
+            Self::Lerp => Some(&Lerp),
+            Self::Cubic => Some(&Cubic),
+            Self::Hold => Some(&Hold),
             Self::Pcmrl => None,
         }
     }
@@ -656,7 +1152,7 @@ impl std::fmt::Display for FillMethod {
 
 /// A name that is not a [`FillMethod`].
 #[derive(Clone, Debug, PartialEq, Eq, Error)]
-#[error("unknown fill method `{0}` (expected lerp, cubic or pcmrl)")]
+#[error("unknown fill method `{0}` (expected lerp, cubic, pcmrl or hold)")]
 pub struct UnknownMethod(pub String);
 
 impl std::str::FromStr for FillMethod {
@@ -1151,12 +1647,359 @@ mod tests {
         }
     }
 
+    /// The keys of `clip` at `frames`, with the keys at `partial` holding only `joints`.
+    fn partial_keys(
+        clip: &Clip,
+        frames: &[usize],
+        partial: &[usize],
+        joints: &[usize],
+    ) -> Keyframes {
+        Keyframes::with_meta(
+            clip.frames(),
+            clip.num_joints(),
+            frames
+                .iter()
+                .map(|&t| {
+                    let meta = KeyMeta {
+                        joints: partial.contains(&t).then(|| joints.to_vec()),
+                        ..KeyMeta::default()
+                    };
+                    (t, clip.pose(t), meta)
+                })
+                .collect(),
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn whole_keys_complete_to_themselves() {
+        let clip = wavy_clip();
+        let keys = Keyframes::from_clip(&clip, &[0, 7, 20, 39]).unwrap();
+        assert!(!keys.is_partial());
+        assert_eq!(keys.completed(), keys);
+        for method in FillMethod::ALL {
+            assert_eq!(keys.completed_with(method), keys);
+        }
+        assert!(matches!(
+            keys.whole_poses(FillMethod::Cubic),
+            std::borrow::Cow::Borrowed(_)
+        ));
+        // A whole key given as every joint is stored as whole.
+        let all: Vec<usize> = (0..clip.num_joints()).rev().collect();
+        let listed = partial_keys(&clip, &[0, 7, 20, 39], &[7], &all);
+        assert_eq!(listed, keys);
+    }
+
+    #[test]
+    fn a_partial_key_takes_each_joints_own_track() {
+        let clip = wavy_clip();
+        let s = test_humanoid();
+        let n = s.len();
+        let arm = [4_usize, 5];
+        // Key 17 holds the arm only; keys 0, 30 and 39 are whole.
+        let keys = partial_keys(&clip, &[0, 17, 30, 39], &[17], &arm);
+        assert!(keys.is_partial());
+        assert_eq!(keys.key_joints(17), Some(arm.to_vec()));
+        assert!(keys.holds(17, 4) && !keys.holds(17, 0) && !keys.holds(3, 4));
+        assert_eq!(keys.joint_key_frames(4), vec![0, 17, 30, 39]);
+        assert_eq!(keys.joint_key_frames(0), vec![0, 30, 39]);
+
+        let done = keys.completed_with(FillMethod::Cubic);
+        assert!(!done.is_partial());
+        let own = [0_usize, 30, 39];
+        let key17 = done.get(17).unwrap();
+        for j in 0..n {
+            if arm.contains(&j) {
+                assert_eq!(key17.rot_local[j], clip.pose(17).rot_local[j], "joint {j}");
+            } else {
+                let rots: Vec<Quat> = own.iter().map(|&t| clip.pose(t).rot_local[j]).collect();
+                let track = cubic_rotation_track(&own, &rots, 40);
+                assert_eq!(key17.rot_local[j], track[17], "joint {j}");
+                assert_ne!(key17.rot_local[j], clip.pose(17).rot_local[j], "joint {j}");
+            }
+        }
+        let roots: Vec<Vec3> = own.iter().map(|&t| clip.pose(t).root_pos).collect();
+        assert_eq!(key17.root_pos, cubic_position_track(&own, &roots, 40)[17]);
+        for t in [0, 30, 39] {
+            assert_eq!(done.get(t), keys.get(t), "whole keys unchanged at {t}");
+        }
+
+        // LERP and hold intervals complete by their own rule.
+        let lerp = keys
+            .completed_with(FillMethod::Lerp)
+            .get(17)
+            .unwrap()
+            .clone();
+        let expected = slerp_shortest(
+            clip.pose(0).rot_local[2],
+            clip.pose(30).rot_local[2],
+            17.0 / 30.0,
+        );
+        assert_eq!(lerp.rot_local[2], expected);
+        assert_eq!(
+            lerp.root_pos,
+            clip.pose(0)
+                .root_pos
+                .lerp(clip.pose(30).root_pos, 17.0 / 30.0)
+        );
+        let mut held = keys.clone();
+        held.set_method_to_next(0, Some(FillMethod::Hold)).unwrap();
+        let hold = held
+            .completed_with(FillMethod::Lerp)
+            .get(17)
+            .unwrap()
+            .clone();
+        assert_eq!(hold.rot_local[2], clip.pose(0).rot_local[2]);
+        assert_eq!(hold.root_pos, clip.pose(0).root_pos);
+        assert_eq!(hold.rot_local[4], clip.pose(17).rot_local[4]);
+
+        // Every baseline fills a partial key as its completion.
+        for method in FillMethod::ALL {
+            let Some(interp) = method.interpolator() else {
+                continue;
+            };
+            let direct = interp.fill(&s, &keys, 40, FPS).unwrap();
+            let via = interp
+                .fill(&s, &keys.completed_with(method), 40, FPS)
+                .unwrap();
+            assert_eq!(direct, via, "{method}");
+        }
+    }
+
+    #[test]
+    fn joints_before_their_first_key_and_never_keyed_hold() {
+        let clip = wavy_clip();
+        let n = clip.num_joints();
+        // Key 0 holds joint 3 only; joint 3 is keyed nowhere else, joint 1 only at 20.
+        let keys = Keyframes::with_meta(
+            40,
+            n,
+            vec![
+                (
+                    0,
+                    clip.pose(0),
+                    KeyMeta {
+                        joints: Some(vec![3]),
+                        ..KeyMeta::default()
+                    },
+                ),
+                (
+                    20,
+                    clip.pose(20),
+                    KeyMeta {
+                        joints: Some(vec![1]),
+                        ..KeyMeta::default()
+                    },
+                ),
+                (
+                    30,
+                    clip.pose(30),
+                    KeyMeta {
+                        joints: Some(vec![1, 3]),
+                        ..KeyMeta::default()
+                    },
+                ),
+            ],
+        )
+        .unwrap();
+        let done = keys.completed();
+        // Joint 1 before its first own key (20) holds it.
+        assert_eq!(
+            done.get(0).unwrap().rot_local[1],
+            clip.pose(20).rot_local[1]
+        );
+        // Joint 2 and the root, keyed nowhere, keep key 0's values at every key.
+        assert_eq!(
+            done.get(20).unwrap().rot_local[2],
+            clip.pose(0).rot_local[2]
+        );
+        assert_eq!(
+            done.get(30).unwrap().rot_local[2],
+            clip.pose(0).rot_local[2]
+        );
+        assert_eq!(done.get(30).unwrap().root_pos, clip.pose(0).root_pos);
+    }
+
+    #[test]
+    fn partial_key_edits() {
+        let clip = wavy_clip();
+        let n = clip.num_joints();
+        let mut keys = Keyframes::from_clip(&clip, &[0, 39]).unwrap();
+        keys.insert_joints(10, clip.pose(10), &[5, 2, 5]).unwrap();
+        assert_eq!(keys.key_joints(10), Some(vec![2, 5]));
+        // Merging into that key: joint 0 brings the root position.
+        keys.insert_joints(10, clip.pose(12), &[0]).unwrap();
+        assert_eq!(keys.key_joints(10), Some(vec![0, 2, 5]));
+        let key = keys.get(10).unwrap();
+        assert_eq!(key.root_pos, clip.pose(12).root_pos);
+        assert_eq!(key.rot_local[0], clip.pose(12).rot_local[0]);
+        assert_eq!(key.rot_local[2], clip.pose(10).rot_local[2]);
+        // Merging into a whole key leaves it whole.
+        keys.insert_joints(0, clip.pose(3), &[1]).unwrap();
+        assert!(keys.meta(0).unwrap().is_whole());
+        assert_eq!(keys.get(0).unwrap().rot_local[1], clip.pose(3).rot_local[1]);
+        assert_eq!(keys.get(0).unwrap().rot_local[2], clip.pose(0).rot_local[2]);
+
+        assert_eq!(keys.remove_joints(0, &[1, 2]), Ok(false));
+        assert_eq!(keys.key_joints(0).unwrap().len(), n - 2);
+        assert_eq!(keys.remove_joints(10, &[0, 2]), Ok(false));
+        assert_eq!(keys.key_joints(10), Some(vec![5]));
+        assert_eq!(keys.remove_joints(10, &[5]), Ok(true), "an empty key goes");
+        assert_eq!(keys.key_frames(), vec![0, 39]);
+        assert_eq!(
+            keys.remove_joints(10, &[5]),
+            Err(KeyError::NoKeyAt { frame: 10 })
+        );
+        assert_eq!(
+            keys.remove_joints(0, &[n]),
+            Err(KeyError::JointOutOfRange {
+                frame: 0,
+                joint: n,
+                joints: n
+            })
+        );
+        assert_eq!(
+            keys.insert_joints(5, clip.pose(5), &[]),
+            Err(KeyError::NoJoints { frame: 5 })
+        );
+        assert_eq!(
+            keys.insert_joints(5, clip.pose(5), &[n + 3]),
+            Err(KeyError::JointOutOfRange {
+                frame: 5,
+                joint: n + 3,
+                joints: n
+            })
+        );
+        // A whole insert makes the key whole again; kinds and methods move with their key.
+        keys.insert(0, clip.pose(0)).unwrap();
+        assert!(keys.meta(0).unwrap().is_whole());
+        keys.set_kind(39, KeyKind::Breakdown).unwrap();
+        keys.set_method_to_next(0, Some(FillMethod::Hold)).unwrap();
+        keys.insert(20, clip.pose(20)).unwrap();
+        keys.move_key(39, 35).unwrap();
+        assert_eq!(keys.meta(35).unwrap().kind, KeyKind::Breakdown);
+        assert_eq!(
+            keys.interval_methods(FillMethod::Cubic),
+            vec![FillMethod::Hold, FillMethod::Cubic]
+        );
+        assert_eq!(
+            keys.set_kind(7, KeyKind::Key),
+            Err(KeyError::NoKeyAt { frame: 7 })
+        );
+        keys.remove(20).unwrap();
+        assert_eq!(keys.metas().len(), keys.len());
+        assert_eq!(
+            Keyframes::with_meta(
+                40,
+                n,
+                vec![(
+                    0,
+                    clip.pose(0),
+                    KeyMeta {
+                        joints: Some(vec![]),
+                        ..KeyMeta::default()
+                    }
+                )]
+            ),
+            Err(KeyError::NoJoints { frame: 0 })
+        );
+    }
+
+    #[test]
+    fn hold_steps_from_key_to_key() {
+        let clip = wavy_clip();
+        let s = test_humanoid();
+        let keys = Keyframes::from_clip(&clip, &[3, 10, 30]).unwrap();
+        let out = Hold.fill(&s, &keys, 40, FPS).unwrap();
+        for t in 0..40 {
+            let from = match t {
+                0..10 => 3,
+                10..30 => 10,
+                _ => 30,
+            };
+            assert_eq!(out.pose(t), clip.pose(from), "frame {t}");
+        }
+    }
+
+    #[test]
+    fn mixed_fill_takes_each_interval_from_its_method() {
+        let clip = wavy_clip();
+        let s = test_humanoid();
+        let mut keys = Keyframes::from_clip(&clip, &[2, 10, 20, 30, 39]).unwrap();
+        keys.set_method_to_next(2, Some(FillMethod::Hold)).unwrap();
+        keys.set_method_to_next(10, Some(FillMethod::Lerp)).unwrap();
+        keys.set_method_to_next(39, Some(FillMethod::Hold)).unwrap(); // last key: no interval
+        let lookup = |m: FillMethod| m.interpolator();
+        let out = fill_mixed(&s, &keys, 40, FPS, FillMethod::Cubic, lookup).unwrap();
+        assert_eq!(
+            methods_needed(&keys, FillMethod::Cubic),
+            vec![FillMethod::Lerp, FillMethod::Cubic, FillMethod::Hold]
+        );
+        let lerp = Lerp.fill(&s, &keys, 40, FPS).unwrap();
+        let cubic = Cubic.fill(&s, &keys, 40, FPS).unwrap();
+        for t in 0..40 {
+            let want = match t {
+                0..=2 => clip.pose(2),
+                3..10 => clip.pose(2),
+                10..=20 => lerp.pose(t),
+                21..39 => cubic.pose(t),
+                _ => clip.pose(39),
+            };
+            assert_eq!(out.pose(t), want, "frame {t}");
+        }
+        for (t, key) in keys.iter() {
+            assert_eq!(&out.pose(t), key, "key {t} exact");
+        }
+        assert_ne!(lerp.pose(25), cubic.pose(25), "the test tells them apart");
+
+        // One method throughout: that method's fill, bit for bit.
+        let plain = Keyframes::from_clip(&clip, &[2, 10, 20, 30, 39]).unwrap();
+        assert_eq!(
+            fill_mixed(&s, &plain, 40, FPS, FillMethod::Cubic, lookup).unwrap(),
+            cubic
+        );
+        // A method that the lookup lacks is an error naming it.
+        keys.set_method_to_next(20, Some(FillMethod::Pcmrl))
+            .unwrap();
+        let err = fill_mixed(&s, &keys, 40, FPS, FillMethod::Cubic, lookup).unwrap_err();
+        assert_eq!(
+            err,
+            InterpError::Unavailable {
+                method: FillMethod::Pcmrl
+            }
+        );
+        assert!(err.to_string().contains("PC-MRL"), "{err}");
+        // A stand-in for the learned model gets every key: here cubic answers for PC-MRL.
+        let stand_in = |m: FillMethod| m.interpolator().or(Some(&Cubic as &dyn Interpolator));
+        let out = fill_mixed(&s, &keys, 40, FPS, FillMethod::Lerp, stand_in).unwrap();
+        for t in 21..30 {
+            assert_eq!(out.pose(t), cubic.pose(t), "frame {t}");
+        }
+        for t in 31..39 {
+            assert_eq!(out.pose(t), lerp.pose(t), "default method at frame {t}");
+        }
+    }
+
+    #[test]
+    fn mixed_fill_completes_partial_keys_first() {
+        let clip = wavy_clip();
+        let s = test_humanoid();
+        let keys = partial_keys(&clip, &[0, 15, 39], &[15], &[6]);
+        let out = fill_mixed(&s, &keys, 40, FPS, FillMethod::Lerp, |m| m.interpolator()).unwrap();
+        let done = keys.completed_with(FillMethod::Lerp);
+        assert_eq!(out, Lerp.fill(&s, &done, 40, FPS).unwrap());
+        assert_eq!(&out.pose(15), done.get(15).unwrap());
+        assert_eq!(out.frame_rotations(15)[6], clip.pose(15).rot_local[6]);
+    }
+
     #[test]
     fn registry_knows_the_baselines() {
-        for method in FillMethod::BASELINES {
+        for method in FillMethod::BASELINES.into_iter().chain([FillMethod::Hold]) {
             assert_eq!(method.baseline().unwrap().name(), method.name());
+            assert_eq!(method.interpolator().unwrap().name(), method.name());
         }
         assert!(FillMethod::Pcmrl.baseline().is_none());
+        assert!(FillMethod::Pcmrl.interpolator().is_none());
     }
 
     #[test]
@@ -1174,7 +2017,7 @@ mod tests {
                 .parse::<FillMethod>()
                 .unwrap_err()
                 .to_string()
-                .contains("lerp, cubic or pcmrl")
+                .contains("lerp, cubic, pcmrl or hold")
         );
     }
 }

@@ -325,6 +325,8 @@ impl Interpolator for Pcmrl {
         fps: f32,
     ) -> Result<Clip, InterpError> {
         check_fill_inputs(skeleton, keys, frames)?;
+        // Partial keys become whole poses first: the model sees whole poses only.
+        let keys = &*keys.whole_poses(inbetween_core::interp::FillMethod::Pcmrl);
         self.check(skeleton)
             .map_err(|e| self.failed(e.to_string()))?;
         let lerp = Lerp.fill(skeleton, keys, frames, fps)?;
