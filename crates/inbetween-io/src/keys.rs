@@ -1,5 +1,5 @@
-//! The keyframe JSON format: full poses at frames of a clip, joints by name, so that keys can be
-//! written by hand or by other tools and filled by any interpolator.
+//! The keyframe JSON format: poses (whole or partial) at frames of a clip, joints by name, so that
+//! keys can be written by hand or by other tools and filled by any interpolator.
 //!
 //! Text → [`parse_keys`] (checked against a [`Skeleton`]) → [`KeysFile`] ([`Keyframes`] + fps);
 //! [`keys_to_json`] / [`write_keys`] go back. The format:
@@ -16,7 +16,14 @@
 //!       "rotations": {
 //!         "Hips": [1.0, 0.0, 0.0, 0.0],
 //!         "Spine": [0.9962, 0.0872, 0.0, 0.0]
-//!       }
+//!       },
+//!       "method_to_next": "hold"
+//!     },
+//!     {
+//!       "frame": 12,
+//!       "partial": true,
+//!       "kind": "breakdown",
+//!       "rotations": { "LeftUpLeg": [0.9659, 0.2588, 0.0, 0.0] }
 //!     }
 //!   ]
 //! }
@@ -31,9 +38,19 @@
 //!   any order. `root_position` is the root joint's world position in metres, Y up, the character
 //!   facing +Z. `rotations` maps joint names to **local** rotations (relative to the parent
 //!   joint) as unit quaternions written **w first**: `[w, x, y, z]`. Non-unit quaternions are
-//!   normalised; zero-length or non-finite ones are refused. A joint left out keeps its rest
-//!   rotation (the identity for BVH skeletons); a name the skeleton does not have is an error
-//!   that lists every such name.
+//!   normalised; zero-length or non-finite ones are refused. A name the skeleton does not have
+//!   is an error that lists every such name.
+//! - A **whole** key (the default) holds every joint: `root_position` is required, and a joint
+//!   left out of `rotations` is keyed at its rest rotation (the identity for BVH skeletons).
+//! - A **partial** key (`"partial": true`) holds exactly the joints named in `rotations`: a
+//!   joint left out is *not keyed at that frame* and takes the value its own keys give there
+//!   (see `Keyframes::completed_with` in the core). The root joint carries `root_position`:
+//!   give it exactly when the root joint is in `rotations`. A joint that no key holds keeps its
+//!   rest pose.
+//! - `kind` (optional): `"key"` (the default) or `"breakdown"`; both fill alike.
+//! - `method_to_next` (optional): the fill method of the interval from this key to the next,
+//!   `lerp`, `cubic`, `pcmrl` or `hold`; left out, the interval takes the method given on the
+//!   command line or in the project. A name that is not a method is an error.
 //!
 //! Unknown fields are refused, so that a misspelt field name is not silently ignored.
 
@@ -45,7 +62,7 @@ use serde::de::{MapAccess, Visitor};
 use serde::{Deserialize, Deserializer};
 use thiserror::Error;
 
-use inbetween_core::interp::{KeyError, Keyframes};
+use inbetween_core::interp::{FillMethod, KeyError, KeyKind, KeyMeta, Keyframes};
 use inbetween_core::math::{is_finite_quat, is_finite_vec};
 use inbetween_core::{Pose, Skeleton};
 
@@ -112,6 +129,36 @@ pub enum KeysError {
     },
     #[error("{file}: the key at frame {frame} has a non-finite `root_position`")]
     BadRootPosition { file: String, frame: usize },
+    #[error(
+        "{file}: the key at frame {frame} holds the root joint `{root}` but has no `root_position`"
+    )]
+    MissingRootPosition {
+        file: String,
+        frame: usize,
+        root: String,
+    },
+    #[error(
+        "{file}: the partial key at frame {frame} has a `root_position` but does not rotate the root joint `{root}` (the root position belongs to it)"
+    )]
+    RootPositionWithoutRoot {
+        file: String,
+        frame: usize,
+        root: String,
+    },
+    #[error(
+        "{file}: the key at frame {frame} has `method_to_next` `{name}`, which is not a fill method (expected lerp, cubic, pcmrl or hold)"
+    )]
+    UnknownMethod {
+        file: String,
+        frame: usize,
+        name: String,
+    },
+    #[error("{file}: the key at frame {frame} has `kind` `{name}` (expected `key` or `breakdown`)")]
+    UnknownKind {
+        file: String,
+        frame: usize,
+        name: String,
+    },
     #[error("{file}: {source}")]
     Keys { file: String, source: KeyError },
     #[error("cannot write keys with {keys} joints for a skeleton of {skeleton} joints")]
@@ -134,9 +181,17 @@ struct FileJson {
 #[serde(deny_unknown_fields)]
 struct KeyJson {
     frame: usize,
-    root_position: [f32; 3],
+    #[serde(default)]
+    root_position: Option<[f32; 3]>,
     #[serde(default)]
     rotations: RotationMap,
+    /// Holds only the joints in `rotations`.
+    #[serde(default)]
+    partial: bool,
+    #[serde(default)]
+    kind: Option<String>,
+    #[serde(default)]
+    method_to_next: Option<String>,
 }
 
 /// A JSON object of joint name → `[w, x, y, z]`, kept in file order with repeats, so that a
@@ -189,9 +244,11 @@ pub fn parse_keys(text: &str, skeleton: &Skeleton, file: &str) -> Result<KeysFil
     }
     let mut keys = Vec::with_capacity(parsed.keys.len());
     for key in parsed.keys {
-        keys.push((key.frame, key_pose(key, skeleton, &file)?));
+        let frame = key.frame;
+        let meta = key_meta(&key, skeleton, &file)?;
+        keys.push((frame, key_pose(key, skeleton, &file)?, meta));
     }
-    let keys = Keyframes::new(parsed.frames, skeleton.len(), keys)
+    let keys = Keyframes::with_meta(parsed.frames, skeleton.len(), keys)
         .map_err(|source| KeysError::Keys { file, source })?;
     Ok(KeysFile {
         fps: parsed.fps,
@@ -245,9 +302,75 @@ fn check_joint_list(listed: &[String], skeleton: &Skeleton, file: &str) -> Resul
     }
 }
 
+/// A key's kind, interval method and joints (the joints of `rotations` for a partial key).
+fn key_meta(key: &KeyJson, skeleton: &Skeleton, file: &str) -> Result<KeyMeta, KeysError> {
+    let frame = key.frame;
+    let kind = match key.kind.as_deref() {
+        None | Some("key") => KeyKind::Key,
+        Some("breakdown") => KeyKind::Breakdown,
+        Some(other) => {
+            return Err(KeysError::UnknownKind {
+                file: file.to_string(),
+                frame,
+                name: other.to_string(),
+            });
+        }
+    };
+    let method_to_next = key
+        .method_to_next
+        .as_deref()
+        .map(|name| {
+            name.parse::<FillMethod>()
+                .map_err(|_| KeysError::UnknownMethod {
+                    file: file.to_string(),
+                    frame,
+                    name: name.to_string(),
+                })
+        })
+        .transpose()?;
+    // Unknown names are reported by `key_pose`; here they are left out.
+    let joints = key.partial.then(|| {
+        key.rotations
+            .0
+            .iter()
+            .filter_map(|(name, _)| skeleton.find(name))
+            .collect()
+    });
+    Ok(KeyMeta {
+        joints,
+        kind,
+        method_to_next,
+    })
+}
+
 fn key_pose(key: KeyJson, skeleton: &Skeleton, file: &str) -> Result<Pose, KeysError> {
     let frame = key.frame;
-    let root_pos = Vec3::from_array(key.root_position);
+    let root_name = || skeleton.joints()[0].name.clone();
+    let holds_root = !key.partial
+        || key
+            .rotations
+            .0
+            .iter()
+            .any(|(name, _)| skeleton.find(name) == Some(0));
+    let root_pos = match (key.root_position, holds_root) {
+        (Some(p), true) => Vec3::from_array(p),
+        // Not keyed here: a placeholder, the rest position (see `Keyframes`).
+        (None, false) => skeleton.joints()[0].offset,
+        (None, true) => {
+            return Err(KeysError::MissingRootPosition {
+                file: file.to_string(),
+                frame,
+                root: root_name(),
+            });
+        }
+        (Some(_), false) => {
+            return Err(KeysError::RootPositionWithoutRoot {
+                file: file.to_string(),
+                frame,
+                root: root_name(),
+            });
+        }
+    };
     if !is_finite_vec(root_pos) {
         return Err(KeysError::BadRootPosition {
             file: file.to_string(),
@@ -302,8 +425,10 @@ fn key_pose(key: KeyJson, skeleton: &Skeleton, file: &str) -> Result<Pose, KeysE
     })
 }
 
-/// The JSON text of keyframes on `skeleton`: every joint of every key, in skeleton order, one
-/// joint per line; numbers written so that they read back to the same `f32`.
+/// The JSON text of keyframes on `skeleton`: every joint a key holds, in skeleton order, one
+/// joint per line (a partial key marked `"partial": true`, with `root_position` only when it
+/// holds the root); `kind` when it is a breakdown and `method_to_next` when a key has one;
+/// numbers written so that they read back to the same `f32`.
 pub fn keys_to_json(keys: &Keyframes, skeleton: &Skeleton, fps: f32) -> Result<String, KeysError> {
     if keys.num_joints() != skeleton.len() {
         return Err(KeysError::SkeletonMismatch {
@@ -326,24 +451,41 @@ pub fn keys_to_json(keys: &Keyframes, skeleton: &Skeleton, fps: f32) -> Result<S
     let _ = writeln!(out, "  \"frames\": {},", keys.frames());
     let _ = writeln!(out, "  \"joints\": [{}],", names.join(", "));
     let _ = writeln!(out, "  \"keys\": [");
-    for (k, (frame, pose)) in keys.iter().enumerate() {
+    for (k, ((frame, pose), meta)) in keys.iter().zip(keys.metas()).enumerate() {
         let p = pose.root_pos;
         let _ = writeln!(out, "    {{");
         let _ = writeln!(out, "      \"frame\": {frame},");
-        let _ = writeln!(
-            out,
-            "      \"root_position\": [{}, {}, {}],",
-            json_f32(p.x),
-            json_f32(p.y),
-            json_f32(p.z)
-        );
+        if !meta.is_whole() {
+            let _ = writeln!(out, "      \"partial\": true,");
+        }
+        if meta.kind != KeyKind::Key {
+            let _ = writeln!(out, "      \"kind\": {},", json_string(meta.kind.name()));
+        }
+        if let Some(method) = meta.method_to_next {
+            let _ = writeln!(
+                out,
+                "      \"method_to_next\": {},",
+                json_string(method.name())
+            );
+        }
+        if meta.holds(0) {
+            let _ = writeln!(
+                out,
+                "      \"root_position\": [{}, {}, {}],",
+                json_f32(p.x),
+                json_f32(p.y),
+                json_f32(p.z)
+            );
+        }
         let _ = writeln!(out, "      \"rotations\": {{");
-        for (j, q) in pose.rot_local.iter().enumerate() {
-            let comma = if j + 1 < pose.rot_local.len() {
-                ","
-            } else {
-                ""
-            };
+        let held: Vec<(usize, &Quat)> = pose
+            .rot_local
+            .iter()
+            .enumerate()
+            .filter(|(j, _)| meta.holds(*j))
+            .collect();
+        for (i, &(j, q)) in held.iter().enumerate() {
+            let comma = if i + 1 < held.len() { "," } else { "" };
             let _ = writeln!(
                 out,
                 "        {}: [{}, {}, {}, {}]{comma}",
@@ -593,6 +735,163 @@ mod tests {
             matches!(&err, KeysError::Io { file, .. } if file == "/nonexistent/keys.json"),
             "{err}"
         );
+    }
+
+    #[test]
+    fn partial_keys_kinds_and_methods_round_trip() {
+        let s = test_humanoid();
+        let whole = sample_keys(&s);
+        let rest = s.rest_rot_local();
+        let rest_root = s.joints()[0].offset;
+        // Placeholders as a file reads them back: rest rotations, the rest root position.
+        let partial = |t: usize, joints: &[usize]| {
+            let mut pose = whole.get(0).unwrap().clone();
+            pose.root_pos = pose.root_pos + Vec3::splat(t as f32 * 0.01);
+            for j in 0..s.len() {
+                if !joints.contains(&j) {
+                    pose.rot_local[j] = rest[j];
+                }
+            }
+            if !joints.contains(&0) {
+                pose.root_pos = rest_root;
+            }
+            pose
+        };
+        let mut keys: Vec<(usize, Pose, KeyMeta)> = whole
+            .iter()
+            .map(|(t, p)| (t, p.clone(), KeyMeta::default()))
+            .collect();
+        keys[0].2.method_to_next = Some(FillMethod::Hold);
+        keys[1].2.kind = KeyKind::Breakdown;
+        keys[1].2.method_to_next = Some(FillMethod::Pcmrl);
+        keys.push((
+            5,
+            partial(5, &[0, 3]),
+            KeyMeta {
+                joints: Some(vec![0, 3]),
+                kind: KeyKind::Breakdown,
+                method_to_next: Some(FillMethod::Lerp),
+            },
+        ));
+        keys.push((
+            40,
+            partial(40, &[6]),
+            KeyMeta {
+                joints: Some(vec![6]),
+                ..KeyMeta::default()
+            },
+        ));
+        let keys = Keyframes::with_meta(64, s.len(), keys).unwrap();
+        let text = keys_to_json(&keys, &s, 30.0).unwrap();
+        let back = parse_keys(&text, &s, "mem").unwrap();
+        assert_eq!(back.keys, keys, "{text}");
+        assert_eq!(back.keys.metas()[1].method_to_next, Some(FillMethod::Lerp));
+        assert_eq!(back.keys.key_joints(40), Some(vec![6]));
+        for needle in [
+            "\"partial\": true",
+            "\"kind\": \"breakdown\"",
+            "\"method_to_next\": \"hold\"",
+            "\"method_to_next\": \"pcmrl\"",
+        ] {
+            assert!(text.contains(needle), "{needle} in {text}");
+        }
+        assert_eq!(text.matches("root_position").count(), 4, "not for key 40");
+        // Whole keys write no new field: files of whole keys read as before.
+        let plain = keys_to_json(&whole, &s, 30.0).unwrap();
+        assert!(!plain.contains("partial") && !plain.contains("kind") && !plain.contains("method"));
+    }
+
+    #[test]
+    fn a_partial_key_holds_only_the_joints_it_names() {
+        let text = r#"{"fps": 30, "frames": 21, "keys": [
+            {"frame": 0, "root_position": [0, 1, 0], "method_to_next": "lerp"},
+            {"frame": 10, "partial": true, "kind": "breakdown", "rotations": {"Neck": [0, 1, 0, 0]}},
+            {"frame": 20, "root_position": [2, 1, 0], "rotations": {"Spine": [0, 0, 1, 0]}}
+        ]}"#;
+        let file = parse(text).unwrap();
+        let keys = &file.keys;
+        let neck = test_humanoid().find("Neck").unwrap();
+        assert_eq!(keys.key_joints(10), Some(vec![neck]));
+        assert_eq!(keys.meta(10).unwrap().kind, KeyKind::Breakdown);
+        assert_eq!(keys.meta(0).unwrap().method_to_next, Some(FillMethod::Lerp));
+        assert!(keys.meta(20).unwrap().is_whole());
+        // Frame 10's other joints are not keyed there: completion puts them on their own tracks.
+        let done = keys.completed();
+        let key = done.get(10).unwrap();
+        assert_eq!(key.rot_local[neck], Quat::from_xyzw(1.0, 0.0, 0.0, 0.0));
+        assert!(
+            (key.root_pos - Vec3::new(1.0, 1.0, 0.0)).length() < 1e-6,
+            "LERP interval"
+        );
+        let spine = key.rot_local[1];
+        let half = Quat::IDENTITY.slerp(Quat::from_xyzw(0.0, 1.0, 0.0, 0.0), 0.5);
+        assert!(spine.abs_diff_eq(half, 1e-6), "{spine:?} vs {half:?}");
+    }
+
+    #[test]
+    fn bad_partial_keys_and_method_names_are_typed_errors() {
+        let key = |k: &str| format!(r#"{{"fps": 30, "frames": 10, "keys": [{k}]}}"#);
+        let err = parse(&key(
+            r#"{"frame": 2, "root_position": [0, 0, 0], "method_to_next": "spline"}"#,
+        ))
+        .unwrap_err();
+        assert!(
+            matches!(&err, KeysError::UnknownMethod { frame: 2, name, .. } if name == "spline"),
+            "{err}"
+        );
+        assert!(
+            err.to_string().contains("lerp, cubic, pcmrl or hold"),
+            "{err}"
+        );
+        assert!(matches!(
+            parse(&key(r#"{"frame": 0, "root_position": [0, 0, 0], "kind": "extreme"}"#)),
+            Err(KeysError::UnknownKind { name, .. }) if name == "extreme"
+        ));
+        assert!(matches!(
+            parse(&key(r#"{"frame": 0}"#)),
+            Err(KeysError::MissingRootPosition { frame: 0, root, .. }) if root == "Hips"
+        ));
+        assert!(matches!(
+            parse(&key(
+                r#"{"frame": 0, "partial": true, "rotations": {"Hips": [1, 0, 0, 0]}}"#
+            )),
+            Err(KeysError::MissingRootPosition { .. })
+        ));
+        assert!(matches!(
+            parse(&key(
+                r#"{"frame": 0, "partial": true, "root_position": [0, 0, 0], "rotations": {"Neck": [1, 0, 0, 0]}}"#
+            )),
+            Err(KeysError::RootPositionWithoutRoot { .. })
+        ));
+        assert!(matches!(
+            parse(&key(r#"{"frame": 0, "partial": true}"#)),
+            Err(KeysError::Keys {
+                source: KeyError::NoJoints { frame: 0 },
+                ..
+            })
+        ));
+        assert!(matches!(
+            parse(&key(r#"{"frame": 0, "partial": true, "rotations": {"Tail": [1, 0, 0, 0]}}"#)),
+            Err(KeysError::UnknownJoints { names, .. }) if names == ["Tail"]
+        ));
+        assert!(matches!(
+            parse(&key(
+                r#"{"frame": 12, "partial": true, "rotations": {"Neck": [1, 0, 0, 0]}}"#
+            )),
+            Err(KeysError::Keys {
+                source: KeyError::OutOfRange {
+                    frame: 12,
+                    frames: 10
+                },
+                ..
+            })
+        ));
+        assert!(matches!(
+            parse(&key(
+                r#"{"frame": 0, "root_position": [0, 0, 0], "partial": 1}"#
+            )),
+            Err(KeysError::Json { .. })
+        ));
     }
 
     #[test]

@@ -1,5 +1,6 @@
 //! Project files (`.inbetween.json`): a character and its keys as readable JSON — the skeleton
-//! embedded, the keys in the keyframe JSON of [`crate::keys`], the fill method and the file the
+//! embedded, the keys in the keyframe JSON of [`crate::keys`] (with their joints, kinds and
+//! per-interval methods), the fill method of intervals that name none, and the file the
 //! character came from. The editor saves and opens them; the CLI takes them wherever it takes a
 //! skeleton or a clip.
 
@@ -17,7 +18,9 @@ use crate::keys::{KeysError, keys_to_json, parse_keys};
 pub const PROJECT_FORMAT: &str = "inbetween-project-v1";
 /// The version of the project format this program writes. Files of this version or older
 /// (a file without `version` is version 1) load; newer ones are refused with a message.
-pub const PROJECT_VERSION: u32 = 2;
+/// Version 3 added partial keys, key kinds and per-interval methods to the keys (version 2
+/// files have none and load as whole keys with the project's method).
+pub const PROJECT_VERSION: u32 = 3;
 /// The extension of project files.
 pub const PROJECT_EXTENSION: &str = "inbetween.json";
 
@@ -28,6 +31,7 @@ pub struct Project {
     /// The file the character came from, if any (the skeleton is what counts).
     pub source: Option<PathBuf>,
     pub skeleton: Skeleton,
+    /// The method of every interval whose key names none ([`inbetween_core::interp::KeyMeta`]).
     pub method: FillMethod,
     pub keys: Keyframes,
     pub fps: f32,
@@ -211,5 +215,58 @@ mod tests {
         let err = Project::parse(&newer, "x").expect_err("newer");
         assert!(matches!(err, ProjectError::Newer { found: 99, .. }));
         assert!(err.to_string().contains("newer Inbetween"));
+    }
+
+    #[test]
+    fn a_project_keeps_partial_keys_kinds_and_interval_methods() {
+        use inbetween_core::interp::KeyKind;
+        let c = default_character().expect("bundled");
+        let mut keys = c.keys.clone();
+        let frames = keys.key_frames();
+        keys.set_method_to_next(frames[0], Some(FillMethod::Hold))
+            .expect("key");
+        keys.set_kind(frames[1], KeyKind::Breakdown).expect("key");
+        let pose = keys.get(frames[0]).expect("key").clone();
+        keys.remove_joints(frames[1], &[0, 2]).expect("key");
+        let free = (0..keys.frames())
+            .find(|t| !keys.contains(*t))
+            .expect("a free frame");
+        keys.insert_joints(free, pose, &[3]).expect("in range");
+        let project = Project {
+            name: c.name,
+            source: None,
+            skeleton: c.skeleton,
+            method: FillMethod::Cubic,
+            keys,
+            fps: c.fps,
+        };
+        let text = project.to_json().expect("json");
+        assert!(text.contains(&format!("\"version\": {PROJECT_VERSION}")));
+        let back = Project::parse(&text, "test").expect("parses");
+        assert_eq!(back.keys.metas(), project.keys.metas());
+        assert_eq!(back.keys.key_frames(), project.keys.key_frames());
+        assert_eq!(back.keys.key_joints(free), Some(vec![3]));
+        // A version-2 file (whole keys, no per-key fields) still loads.
+        let v2 = Project {
+            keys: c.keys,
+            ..project
+        }
+        .to_json()
+        .expect("json")
+        .replace(&format!("\"version\": {PROJECT_VERSION}"), "\"version\": 2");
+        let old = Project::parse(&v2, "v2").expect("v2 loads");
+        assert!(!old.keys.is_partial());
+        // A keyframe method the program does not know is refused with the key's frame.
+        let bad = text.replacen(
+            "\"method_to_next\": \"hold\"",
+            "\"method_to_next\": \"bezier\"",
+            1,
+        );
+        let err = Project::parse(&bad, "bad").expect_err("unknown method");
+        assert!(
+            err.to_string()
+                .contains("`bezier`, which is not a fill method"),
+            "{err}"
+        );
     }
 }
