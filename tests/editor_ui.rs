@@ -1133,3 +1133,128 @@ fn a_skeleton_that_is_not_read_as_a_body_opens_the_body_map_panel() {
     h.get_by_label("The guess could not find a body: give the roles below, then Apply.");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A left click at `pos`.
+fn click_at(h: &mut Harness<'static, EditorApp>, pos: egui::Pos2) {
+    h.hover_at(pos);
+    h.run_steps(1);
+    for pressed in [true, false] {
+        h.event(egui::Event::PointerButton {
+            pos,
+            button: egui::PointerButton::Primary,
+            pressed,
+            modifiers: Modifiers::NONE,
+        });
+        h.run_steps(1);
+    }
+    h.run_steps(1);
+}
+
+/// The dope sheet's rect and the x of frame `f` in it (the timeline's axis).
+fn sheet_x(h: &Harness<'static, EditorApp>, f: usize) -> (egui::Rect, f32) {
+    let rect = h.get_by_label("Key sheet").rect();
+    let frames = h.state().doc.frames() as f32;
+    let left = rect.left() + 14.0;
+    let width = rect.width() - 28.0;
+    (rect, left + (f as f32 + 0.5) * width / frames)
+}
+
+#[test]
+fn box_select_keys_in_the_dope_sheet_and_move_them_in_one_undo_step() {
+    let mut h = harness();
+    let keys = key_frames(&h);
+    let (a, b) = (keys[1], keys[2]);
+    let (rect, xa) = sheet_x(&h, a);
+    let (_, xb) = sheet_x(&h, b);
+    let row_y = rect.top() + 2.0 + 8.0;
+    // A box around the two keys on the summary row.
+    // (Starting a frame before the first key: a press on a key moves it instead.)
+    let (_, before_a) = sheet_x(&h, a - 1);
+    let (_, after_b) = sheet_x(&h, b + 1);
+    let from = egui::pos2(before_a, rect.top() + 1.0);
+    let to = egui::pos2(after_b, row_y + 5.0);
+    h.drag_at(from);
+    h.run_steps(1);
+    h.hover_at(egui::pos2((from.x + to.x) * 0.5, row_y));
+    h.run_steps(1);
+    h.drop_at(to);
+    h.run_steps(2);
+    let parts = h.state().dope_sheet.parts(&h.state().doc);
+    assert_eq!(
+        parts.iter().map(|p| p.frame).collect::<Vec<_>>(),
+        vec![a, b],
+        "both keys selected"
+    );
+    // Drag the first of them 3 frames later: both move.
+    let (_, xa3) = sheet_x(&h, a + 3);
+    h.drag_at(egui::pos2(xa, row_y));
+    h.run_steps(1);
+    h.hover_at(egui::pos2((xa + xa3) * 0.5, row_y));
+    h.run_steps(1);
+    h.drop_at(egui::pos2(xa3, row_y));
+    h.run_steps(2);
+    let moved = key_frames(&h);
+    assert!(
+        moved.contains(&(a + 3)) && moved.contains(&(b + 3)),
+        "{moved:?}"
+    );
+    assert!(!moved.contains(&a) && !moved.contains(&b));
+    h.get_by_label("Undo").click();
+    h.run_steps(2);
+    assert_eq!(key_frames(&h), keys, "one undo puts both back");
+}
+
+#[test]
+fn retime_selected_keys_about_the_playhead() {
+    let mut h = harness();
+    let keys = key_frames(&h);
+    let pivot = keys[1];
+    h.state_mut()
+        .doc
+        .apply(inbetween_editor::EditCommand::SetPlayhead(pivot));
+    h.run_steps(2);
+    let (rect, xa) = sheet_x(&h, keys[2]);
+    let row_y = rect.top() + 2.0 + 8.0;
+    click_at(&mut h, egui::pos2(xa, row_y));
+    assert_eq!(h.state().dope_sheet.parts(&h.state().doc).len(), 1);
+    h.get_by_role_and_label(egui::accesskit::Role::SpinButton, "Retime ×")
+        .set_value_accesskit(0.5);
+    h.run_steps(2);
+    h.get_by_label("Retime").click();
+    h.run_steps(2);
+    let expected = pivot + (keys[2] - pivot) / 2;
+    let now = key_frames(&h);
+    assert!(now.contains(&expected), "{now:?} has {expected}");
+    assert!(!now.contains(&keys[2]));
+}
+
+#[test]
+fn a_key_of_one_joint_gives_the_interpolator_a_whole_pose() {
+    let mut h = harness();
+    let joint = h.state().doc.skeleton.find("LeftForeArm").expect("joint");
+    let keys = key_frames(&h);
+    let at = keys[1] + 3;
+    h.state_mut()
+        .doc
+        .apply(inbetween_editor::EditCommand::SetPlayhead(at));
+    h.state_mut()
+        .doc
+        .apply(inbetween_editor::EditCommand::SelectJoint(Some(joint)));
+    settle(&mut h);
+    let before = h.state().doc.pose_at(at);
+    h.get_by_label("Key…").click();
+    h.run_steps(2);
+    h.get_by_label_contains("Selected joint").click();
+    h.run_steps(2);
+    assert_eq!(h.state().doc.keys.key_joints(at), Some(vec![joint]));
+    settle(&mut h);
+    // The fill is a whole pose there: the other joints keep what their own keys give.
+    let filled = h.state().doc.pose_at(at);
+    assert_eq!(filled.rot_local.len(), before.rot_local.len());
+    let other = h.state().doc.skeleton.find("RightArm").expect("joint");
+    assert!(
+        filled.rot_local[other].angle_between(before.rot_local[other]) < 0.05,
+        "the right arm follows its own keys"
+    );
+    assert!(filled.rot_local.iter().all(|q| q.is_finite()));
+}

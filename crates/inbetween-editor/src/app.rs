@@ -17,7 +17,9 @@ use crate::recent::{RecentFiles, recent_store};
 use crate::recovery::{Autosave, RecoveryChoice, recovery_window};
 use crate::timeline::{self, TimelineState};
 use crate::viewport::{self, ViewportState};
-use crate::{adapt, bodymap, graph, inspector, menus, outliner, points, project, render};
+use crate::{
+    adapt, bodymap, dopesheet, graph, inspector, menus, outliner, points, project, render,
+};
 
 /// The clip formats File ▸ Export writes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -103,6 +105,7 @@ pub struct EditorApp {
     pub body_map_store: Option<PathBuf>,
     /// What the panel between the viewport and the timeline shows.
     pub sheet: Sheet,
+    pub dope_sheet: dopesheet::DopeSheetState,
     /// The status line's text: what the part under the pointer does.
     status_hint: &'static str,
     dialogs: Box<dyn FileDialogs>,
@@ -190,7 +193,8 @@ impl EditorApp {
             graph: graph::GraphState::default(),
             body_map_panel: bodymap::BodyMapPanel::default(),
             body_map_store: backend::model_store::user_store(),
-            sheet: Sheet::Graph,
+            sheet: Sheet::DopeSheet,
+            dope_sheet: dopesheet::DopeSheetState::default(),
             status_hint: "",
             dialogs,
             gpu,
@@ -785,7 +789,14 @@ impl EditorApp {
             let dt = (now - prev).as_secs_f32().min(2.0);
             commands.push(EditCommand::Tick { dt_secs: dt });
         }
-        menus::shortcuts(&ctx, &self.doc, &mut commands, &mut app_commands);
+        let selected_keys = self.dope_sheet.parts(&self.doc);
+        menus::shortcuts(
+            &ctx,
+            &self.doc,
+            &selected_keys,
+            &mut commands,
+            &mut app_commands,
+        );
         self.fade_notes(&ctx, &mut commands);
         if let Some(path) = ctx.input(|i| {
             i.raw
@@ -802,6 +813,7 @@ impl EditorApp {
                 ui,
                 &self.doc,
                 self.recent.files(),
+                &selected_keys,
                 &mut commands,
                 &mut app_commands,
             );
@@ -864,6 +876,17 @@ impl EditorApp {
                     }
                 });
                 match self.sheet {
+                    Sheet::DopeSheet => {
+                        if dopesheet::dope_sheet_ui(
+                            ui,
+                            &self.doc,
+                            &self.timeline,
+                            &mut self.dope_sheet,
+                            &mut commands,
+                        ) {
+                            hint = dopesheet::SHEET_HINT;
+                        }
+                    }
                     Sheet::Graph => {
                         if graph::graph_ui(
                             ui,
@@ -928,16 +951,19 @@ impl EditorApp {
 /// What the panel between the viewport and the timeline shows.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Sheet {
+    /// Keys per body group and joint.
+    DopeSheet,
     /// The selected joint's channels as curves.
     Graph,
 }
 
 impl Sheet {
-    pub const ALL: [Self; 1] = [Self::Graph];
+    pub const ALL: [Self; 2] = [Self::DopeSheet, Self::Graph];
 
     #[must_use]
     pub const fn label(self) -> &'static str {
         match self {
+            Self::DopeSheet => "Dope sheet",
             Self::Graph => "Graph",
         }
     }

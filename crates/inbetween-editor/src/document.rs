@@ -15,9 +15,12 @@ use super::backend::{
     model_store,
 };
 use super::fill::FillResult;
+pub use crate::dopesheet::{CopiedKeys, KeyPart};
+use crate::dopesheet::{delete_parts, retime};
 pub use inbetween_core::body_map::BodyMap;
 use inbetween_core::contacts::pinned_joint;
 pub use inbetween_core::contacts::{ContactRange, ContactThresholds};
+pub use inbetween_core::interp::KeyKind;
 use inbetween_core::kinematics::global_to_local;
 pub use inbetween_core::mirror::PoseMirror;
 use inbetween_core::mirror::mirror_pose;
@@ -228,6 +231,10 @@ pub struct View {
     pub motion_trail: bool,
     /// The key pose copied with Ctrl+C, pasted at the playhead with Ctrl+V.
     pub clipboard: Option<Pose>,
+    /// Keys copied in the dope sheet.
+    pub copied_keys: Option<CopiedKeys>,
+    /// Ctrl+V pastes keys (copied last) rather than a pose.
+    pub paste_keys_next: bool,
 }
 
 impl Default for View {
@@ -250,6 +257,8 @@ impl Default for View {
             display: CharacterDisplay::default(),
             motion_trail: true,
             clipboard: None,
+            copied_keys: None,
+            paste_keys_next: false,
         }
     }
 }
@@ -398,6 +407,30 @@ pub enum EditCommand {
         joint: usize,
         rot_local: Quat,
         root_pos: Option<Vec3>,
+    },
+    /// Key some joints of the pose on screen at the playhead (`None`: the whole pose), merged
+    /// into a key there.
+    KeyJoints(Option<Vec<usize>>),
+    /// Move parts of keys to new frames (the dope sheet's move and retime): one undo step.
+    RetimeKeys {
+        label: &'static str,
+        moves: Vec<(KeyPart, usize)>,
+    },
+    /// Delete parts of keys.
+    DeleteKeys(Vec<KeyPart>),
+    /// Copy parts of keys (the dope sheet's Ctrl+C).
+    CopyKeys(Vec<KeyPart>),
+    /// Paste copied keys with the first at the playhead.
+    PasteKeys,
+    /// Key or breakdown.
+    SetKeyKind {
+        frames: Vec<usize>,
+        kind: KeyKind,
+    },
+    /// The fill method of the interval from the key at `frame` to the next (`None`: the clip's).
+    SetIntervalMethod {
+        frame: usize,
+        method: Option<FillMethod>,
     },
     /// Change one joint of the key at `frame` (the graph view): its local rotation, and for the
     /// root its position too.
@@ -817,6 +850,112 @@ impl Document {
                 }
                 self.set_key("Pose", frame, pose)?;
             }
+            EditCommand::KeyJoints(joints) => {
+                let frame = self.view.playhead;
+                let pose = self
+                    .keys
+                    .get(frame)
+                    .cloned()
+                    .unwrap_or_else(|| self.pose_at(frame));
+                match joints {
+                    None => self.set_key("Add key", frame, pose)?,
+                    Some(js) => {
+                        if js.is_empty() {
+                            return Err("no joints to key: select a joint".into());
+                        }
+                        self.edit_keys("Key joints", |keys| {
+                            keys.insert_joints(frame, pose, &js)
+                                .map_err(|e| e.to_string())
+                        })?;
+                        self.view.selected_key = Some(frame);
+                    }
+                }
+            }
+            EditCommand::RetimeKeys { label, moves } => {
+                self.edit_keys(label, |keys| {
+                    *keys = retime(keys, &moves)?;
+                    Ok(())
+                })?;
+            }
+            EditCommand::DeleteKeys(parts) => {
+                self.edit_keys("Delete keys", |keys| {
+                    *keys = delete_parts(keys, &parts)?;
+                    Ok(())
+                })?;
+                self.view.selected_key = None;
+            }
+            EditCommand::CopyKeys(parts) => {
+                let Some(first) = parts.iter().map(|p| p.frame).min() else {
+                    return Err("no keys selected to copy".into());
+                };
+                let mut copied = Vec::new();
+                for p in &parts {
+                    let (Some(pose), Some(meta)) =
+                        (self.keys.get(p.frame), self.keys.meta(p.frame))
+                    else {
+                        return Err(format!("there is no key at frame {}", p.frame));
+                    };
+                    let joints = p.joints.clone().or_else(|| meta.joints.clone());
+                    copied.push((p.frame - first, pose.clone(), joints, meta.kind));
+                }
+                self.view.copied_keys = Some(CopiedKeys {
+                    fingerprint: self.skeleton.fingerprint(),
+                    keys: copied,
+                });
+                self.view.paste_keys_next = true;
+            }
+            EditCommand::PasteKeys => {
+                let Some(copied) = self.view.copied_keys.clone() else {
+                    return Err("no keys copied yet: select keys in the dope sheet, Ctrl+C".into());
+                };
+                if copied.fingerprint != self.skeleton.fingerprint() {
+                    return Err(format!(
+                        "those keys were copied from another skeleton ({}), this one is {}",
+                        copied.fingerprint,
+                        self.skeleton.fingerprint()
+                    ));
+                }
+                let at = self.view.playhead;
+                let frames = self.frames();
+                self.edit_keys("Paste keys", |keys| {
+                    for (offset, pose, joints, kind) in &copied.keys {
+                        let frame = at + offset;
+                        if frame >= frames {
+                            return Err(format!(
+                                "the pasted keys run past the end of the clip (frame {frame})"
+                            ));
+                        }
+                        match joints {
+                            Some(js) => keys.insert_joints(frame, pose.clone(), js),
+                            None => keys.insert(frame, pose.clone()).map(|_| ()),
+                        }
+                        .map_err(|e| e.to_string())?;
+                        keys.set_kind(frame, *kind).map_err(|e| e.to_string())?;
+                    }
+                    Ok(())
+                })?;
+            }
+            EditCommand::SetKeyKind { frames, kind } => {
+                self.edit_keys("Key type", |keys| {
+                    for &f in &frames {
+                        keys.set_kind(f, kind).map_err(|e| e.to_string())?;
+                    }
+                    Ok(())
+                })?;
+            }
+            EditCommand::SetIntervalMethod { frame, method } => {
+                if method == Some(FillMethod::Pcmrl) && !self.methods().contains(&FillMethod::Pcmrl)
+                {
+                    return Err(
+                        "there is no learned model for this skeleton (Model ▸ Adapt)".into(),
+                    );
+                }
+                self.edit_keys("Interval method", |keys| {
+                    keys.set_method_to_next(frame, method)
+                        .map(|_| ())
+                        .map_err(|e| e.to_string())
+                })?;
+            }
             EditCommand::SetKeyJoint {
                 frame,
                 joint,
@@ -948,6 +1087,7 @@ impl Document {
                 self.set_contacts("Remove pin", contacts);
             }
             EditCommand::CopyPose => {
+                self.view.paste_keys_next = false;
                 let frame = self.view.selected_key.unwrap_or(self.view.playhead);
                 self.view.clipboard = Some(
                     self.keys

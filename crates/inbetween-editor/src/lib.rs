@@ -15,6 +15,7 @@ pub mod bodymap;
 pub mod camera;
 pub mod dialogs;
 pub mod document;
+pub mod dopesheet;
 pub mod error;
 pub mod fill;
 pub mod gizmo;

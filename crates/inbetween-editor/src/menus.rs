@@ -7,7 +7,7 @@ use eframe::egui::{self, Key, KeyboardShortcut, Modifiers};
 
 use crate::app::{AppCommand, ExportFormat};
 use crate::camera::ViewPreset;
-use crate::document::{CharacterDisplay, CompareWith, Document, EditCommand, PoseMirror};
+use crate::document::{CharacterDisplay, CompareWith, Document, EditCommand, KeyPart, PoseMirror};
 use crate::viewport::Framing;
 
 /// The menu bar: edits go to `commands`, file and app actions to `app` (carried out by
@@ -16,12 +16,13 @@ pub fn menu_bar(
     ui: &mut egui::Ui,
     doc: &Document,
     recent: &[PathBuf],
+    selected_keys: &[KeyPart],
     commands: &mut Vec<EditCommand>,
     app: &mut Vec<AppCommand>,
 ) {
     egui::MenuBar::new().ui(ui, |ui| {
         ui.menu_button("File", |ui| file_menu(ui, recent, app));
-        ui.menu_button("Edit", |ui| edit_menu(ui, doc, commands));
+        ui.menu_button("Edit", |ui| edit_menu(ui, doc, selected_keys, commands));
         ui.menu_button("View", |ui| view_menu(ui, doc, commands, app));
         ui.menu_button("Model", |ui| {
             if ui.button("Adapt to this character…").clicked() {
@@ -105,7 +106,12 @@ fn file_menu(ui: &mut egui::Ui, recent: &[PathBuf], app: &mut Vec<AppCommand>) {
     }
 }
 
-fn edit_menu(ui: &mut egui::Ui, doc: &Document, commands: &mut Vec<EditCommand>) {
+fn edit_menu(
+    ui: &mut egui::Ui,
+    doc: &Document,
+    selected_keys: &[KeyPart],
+    commands: &mut Vec<EditCommand>,
+) {
     let undo = doc
         .undo_label()
         .map_or("Undo".to_owned(), |l| format!("Undo {l}"));
@@ -149,6 +155,39 @@ fn edit_menu(ui: &mut egui::Ui, doc: &Document, commands: &mut Vec<EditCommand>)
     {
         ui.close();
         commands.push(EditCommand::PastePose);
+    }
+    let keys = selected_keys.len();
+    if ui
+        .add_enabled(
+            keys > 0,
+            egui::Button::new(format!("Copy {keys} selected keys")).shortcut_text("Ctrl+C"),
+        )
+        .on_hover_text("The keys selected in the dope sheet")
+        .clicked()
+    {
+        ui.close();
+        commands.push(EditCommand::CopyKeys(selected_keys.to_vec()));
+    }
+    if ui
+        .add_enabled(
+            doc.view.copied_keys.is_some(),
+            egui::Button::new("Paste keys").shortcut_text("Ctrl+V"),
+        )
+        .on_hover_text("The copied keys, the first at the playhead")
+        .clicked()
+    {
+        ui.close();
+        commands.push(EditCommand::PasteKeys);
+    }
+    if ui
+        .add_enabled(
+            keys > 0,
+            egui::Button::new("Delete selected keys").shortcut_text("Delete"),
+        )
+        .clicked()
+    {
+        ui.close();
+        commands.push(EditCommand::DeleteKeys(selected_keys.to_vec()));
     }
     ui.separator();
     let body = doc.anatomy.is_some();
@@ -302,6 +341,7 @@ fn view_menu(
 pub fn shortcuts(
     ctx: &egui::Context,
     doc: &Document,
+    selected_keys: &[KeyPart],
     commands: &mut Vec<EditCommand>,
     app: &mut Vec<AppCommand>,
 ) {
@@ -340,11 +380,21 @@ pub fn shortcuts(
             i.consume_shortcut(&copy) || i.events.iter().any(|e| matches!(e, egui::Event::Copy));
         let pasted = i.consume_shortcut(&paste)
             || i.events.iter().any(|e| matches!(e, egui::Event::Paste(_)));
+        // With keys selected in the dope sheet, Ctrl+C copies those keys; Ctrl+V pastes
+        // whatever was copied last.
         if copied {
-            commands.push(EditCommand::CopyPose);
+            commands.push(if selected_keys.is_empty() {
+                EditCommand::CopyPose
+            } else {
+                EditCommand::CopyKeys(selected_keys.to_vec())
+            });
         }
         if pasted {
-            commands.push(EditCommand::PastePose);
+            commands.push(if doc.view.paste_keys_next {
+                EditCommand::PasteKeys
+            } else {
+                EditCommand::PastePose
+            });
         }
     });
     ctx.input_mut(|i| {
@@ -392,10 +442,12 @@ pub fn shortcuts(
                 app.push(AppCommand::SetView(preset));
             }
         }
-        if (key(Key::Delete) || key(Key::Backspace))
-            && let Some(frame) = doc.view.selected_key
-        {
-            commands.push(EditCommand::DeleteKey { frame });
+        if key(Key::Delete) || key(Key::Backspace) {
+            if !selected_keys.is_empty() {
+                commands.push(EditCommand::DeleteKeys(selected_keys.to_vec()));
+            } else if let Some(frame) = doc.view.selected_key {
+                commands.push(EditCommand::DeleteKey { frame });
+            }
         }
     });
 }

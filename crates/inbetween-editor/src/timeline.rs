@@ -285,6 +285,47 @@ pub fn controls_ui(
         {
             commands.push(EditCommand::AddKeyAtPlayhead);
         }
+        ui.menu_button("Key…", |ui| {
+            if ui.button("Whole pose").clicked() {
+                commands.push(EditCommand::KeyJoints(None));
+                ui.close();
+            }
+            let selected = doc.view.selected_joint.filter(|&j| j < doc.skeleton.len());
+            let name = selected.map(|j| doc.skeleton.joint(j).name.clone());
+            if ui
+                .add_enabled(
+                    selected.is_some(),
+                    egui::Button::new(format!(
+                        "Selected joint{}",
+                        name.as_ref().map_or(String::new(), |n| format!(" ({n})"))
+                    )),
+                )
+                .clicked()
+                && let Some(j) = selected
+            {
+                commands.push(EditCommand::KeyJoints(Some(vec![j])));
+                ui.close();
+            }
+            let group = selected.and_then(|j| doc.anatomy.as_ref().and_then(|a| a.group[j]));
+            if ui
+                .add_enabled(
+                    group.is_some(),
+                    egui::Button::new(format!(
+                        "Body group{}",
+                        group.map_or(String::new(), |g| format!(" ({g:?})"))
+                    )),
+                )
+                .on_hover_text("Every joint of the selected joint's body group")
+                .clicked()
+                && let (Some(g), Some(a)) = (group, doc.anatomy.as_ref())
+            {
+                let joints: Vec<usize> = (0..doc.skeleton.len())
+                    .filter(|&j| a.group[j] == Some(g))
+                    .collect();
+                commands.push(EditCommand::KeyJoints(Some(joints)));
+                ui.close();
+            }
+        });
         let selected = doc.view.selected_key;
         if ui
             .add_enabled(selected.is_some(), egui::Button::new("Delete key"))

@@ -1,0 +1,791 @@
+//! The dope sheet: a summary row, then a row per body group that expands to its joints, each with
+//! the keys that hold those joints (diamonds; breakdowns as smaller circles). Click, Shift-click
+//! and box select; drag the selection to move it in time; Retime scales it about the playhead;
+//! Delete, Ctrl+C / Ctrl+V. On the summary row each interval between two keys is coloured by its
+//! fill method, and a right-click sets it (or the key's type). Every multi-key edit is one undo
+//! step.
+//!
+//! A cell is a key and a row: on the summary row it is the whole key, on a group or joint row the
+//! key's joints in that row. [`retime`] moves such parts of keys (a partial move splits a key).
+
+use std::collections::{BTreeMap, BTreeSet};
+
+use eframe::egui::{self, Color32, Pos2, Rect, Sense, Stroke, StrokeKind, Vec2};
+
+use crate::backend::{BodyGroup, FillMethod, Keyframes, Pose};
+use crate::document::{Document, EditCommand};
+use crate::timeline::{FrameAxis, TimelineState};
+use inbetween_core::interp::{KeyKind, KeyMeta};
+
+const ROW_H: f32 = 16.0;
+const LABEL_W: f32 = 0.0;
+const KEY_COLOR: Color32 = Color32::from_rgb(255, 196, 64);
+const BREAKDOWN_COLOR: Color32 = Color32::from_rgb(120, 200, 255);
+const SELECTED_COLOR: Color32 = Color32::WHITE;
+
+/// The fill method's colour on the summary row's intervals.
+#[must_use]
+pub fn method_color(method: FillMethod) -> Color32 {
+    match method {
+        FillMethod::Pcmrl => Color32::from_rgb(64, 150, 170),
+        FillMethod::Cubic => Color32::from_rgb(110, 120, 190),
+        FillMethod::Lerp => Color32::from_rgb(150, 110, 170),
+        FillMethod::Hold => Color32::from_rgb(150, 130, 80),
+    }
+}
+
+/// A row of the sheet.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Row {
+    /// Every joint.
+    Summary,
+    /// A body group's joints (`None`: joints outside the body).
+    Group(Option<BodyGroup>),
+    Joint(usize),
+}
+
+/// Part of a key: the key at `frame`, and the joints of it an edit acts on (`None`: all).
+#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct KeyPart {
+    pub frame: usize,
+    pub joints: Option<Vec<usize>>,
+}
+
+/// Keys copied from the dope sheet: frames relative to the first, poses, parts and kinds, and
+/// the skeleton they belong to.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CopiedKeys {
+    pub fingerprint: String,
+    pub keys: Vec<(usize, Pose, Option<Vec<usize>>, KeyKind)>,
+}
+
+fn group_name(group: Option<BodyGroup>) -> &'static str {
+    match group {
+        Some(BodyGroup::SpineHead) => "Spine and head",
+        Some(BodyGroup::LeftArm) => "Left arm",
+        Some(BodyGroup::RightArm) => "Right arm",
+        Some(BodyGroup::LeftLeg) => "Left leg",
+        Some(BodyGroup::RightLeg) => "Right leg",
+        None => "Other",
+    }
+}
+
+/// The joints of `row`.
+fn row_joints(doc: &Document, row: Row) -> Vec<usize> {
+    let n = doc.skeleton.len();
+    match row {
+        Row::Summary => (0..n).collect(),
+        Row::Joint(j) => vec![j],
+        Row::Group(g) => (0..n)
+            .filter(|&j| {
+                doc.anatomy
+                    .as_ref()
+                    .map_or(g.is_none(), |a| a.group[j] == g)
+            })
+            .collect(),
+    }
+}
+
+/// The part of the key at `frame` that `row` shows: `None` when the key holds none of the row's
+/// joints; the whole key on the summary row.
+fn part_of(doc: &Document, row: Row, frame: usize) -> Option<KeyPart> {
+    let meta = doc.keys.meta(frame)?;
+    if row == Row::Summary {
+        return Some(KeyPart {
+            frame,
+            joints: None,
+        });
+    }
+    let joints: Vec<usize> = row_joints(doc, row)
+        .into_iter()
+        .filter(|&j| meta.holds(j))
+        .collect();
+    (!joints.is_empty()).then_some(KeyPart {
+        frame,
+        joints: Some(joints),
+    })
+}
+
+/// `keys` with each part moved to its new frame: a whole key moves with its type and interval
+/// method; part of a key leaves the rest where it is. Parts that land on one frame (or on a key
+/// there) are merged joint by joint, the moved values winning. Fails when a frame leaves the clip.
+pub fn retime(keys: &Keyframes, moves: &[(KeyPart, usize)]) -> Result<Keyframes, String> {
+    let frames = keys.frames();
+    let n = keys.num_joints();
+    if let Some((_, to)) = moves.iter().find(|(_, to)| *to >= frames) {
+        return Err(format!(
+            "frame {to} is past the end of the clip ({frames} frames)"
+        ));
+    }
+    // Per source frame, the joints that leave it (None: all).
+    let mut leaving: BTreeMap<usize, Option<BTreeSet<usize>>> = BTreeMap::new();
+    for (part, _) in moves {
+        let entry = leaving.entry(part.frame).or_insert(Some(BTreeSet::new()));
+        match (&part.joints, entry.as_mut()) {
+            (None, _) => *entry = None,
+            (Some(js), Some(set)) => set.extend(js.iter().copied()),
+            (Some(_), None) => {}
+        }
+    }
+    // What stays: (frame, pose, meta) with the leaving joints taken out.
+    let mut out: BTreeMap<usize, (Pose, KeyMeta)> = BTreeMap::new();
+    for ((frame, pose), meta) in keys.as_slice().iter().zip(keys.metas()) {
+        let held: Vec<usize> = (0..n).filter(|&j| meta.holds(j)).collect();
+        let staying: Vec<usize> = match leaving.get(frame) {
+            None => held,
+            Some(None) => continue,
+            Some(Some(gone)) => held.into_iter().filter(|j| !gone.contains(j)).collect(),
+        };
+        if staying.is_empty() {
+            continue;
+        }
+        let joints = (staying.len() < n).then_some(staying);
+        out.insert(
+            *frame,
+            (
+                pose.clone(),
+                KeyMeta {
+                    joints,
+                    ..meta.clone()
+                },
+            ),
+        );
+    }
+    // What moves, merged into what is at its new frame.
+    for (part, to) in moves {
+        let (Some(pose), Some(meta)) = (keys.get(part.frame), keys.meta(part.frame)) else {
+            return Err(format!("there is no key at frame {}", part.frame));
+        };
+        let joints: Vec<usize> = part
+            .joints
+            .clone()
+            .unwrap_or_else(|| (0..n).filter(|&j| meta.holds(j)).collect());
+        match out.get_mut(to) {
+            Some((there, there_meta)) => {
+                for &j in &joints {
+                    there.rot_local[j] = pose.rot_local[j];
+                    if j == 0 {
+                        there.root_pos = pose.root_pos;
+                    }
+                }
+                if let Some(held) = there_meta.joints.as_mut() {
+                    held.extend(joints.iter().copied());
+                    held.sort_unstable();
+                    held.dedup();
+                    if held.len() == n {
+                        there_meta.joints = None;
+                    }
+                }
+            }
+            None => {
+                let whole = part.joints.is_none();
+                out.insert(
+                    *to,
+                    (
+                        pose.clone(),
+                        KeyMeta {
+                            joints: (joints.len() < n).then_some(joints),
+                            kind: meta.kind,
+                            method_to_next: if whole { meta.method_to_next } else { None },
+                        },
+                    ),
+                );
+            }
+        }
+    }
+    if out.is_empty() {
+        return Err("that would leave no key".into());
+    }
+    Keyframes::with_meta(
+        frames,
+        n,
+        out.into_iter().map(|(f, (p, m))| (f, p, m)).collect(),
+    )
+    .map_err(|e| e.to_string())
+}
+
+/// `keys` without the parts (a key that keeps no joint goes). The last key cannot go.
+pub fn delete_parts(keys: &Keyframes, parts: &[KeyPart]) -> Result<Keyframes, String> {
+    let mut out = keys.clone();
+    for part in parts {
+        let gone = match &part.joints {
+            None => out.remove(part.frame).map(|_| true),
+            Some(js) => out.remove_joints(part.frame, js),
+        };
+        gone.map_err(|e| e.to_string())?;
+    }
+    Ok(out)
+}
+
+/// Where the selected parts go when scaled by `factor` about `pivot` (rounded to frames).
+#[must_use]
+pub fn scaled_frames(parts: &[KeyPart], pivot: usize, factor: f32, frames: usize) -> Vec<usize> {
+    parts
+        .iter()
+        .map(|p| {
+            let f = pivot as f32 + (p.frame as f32 - pivot as f32) * factor;
+            (f.round().max(0.0) as usize).min(frames.saturating_sub(1))
+        })
+        .collect()
+}
+
+/// The dope sheet's own state.
+#[derive(Clone, Debug, Default)]
+pub struct DopeSheetState {
+    /// Selected cells.
+    pub selected: BTreeSet<(usize, Row)>,
+    /// Body groups shown with their joints.
+    pub expanded: BTreeSet<Option<BodyGroup>>,
+    /// The factor Retime scales the selection by.
+    pub retime_factor: f32,
+    drag: Option<SheetDrag>,
+    /// Where the context menu was opened.
+    menu: Option<Pos2>,
+}
+
+#[derive(Clone, Debug)]
+enum SheetDrag {
+    /// Moving the selection: from this frame.
+    Move { from: usize },
+    /// A box from this point.
+    Box { from: Pos2 },
+}
+
+impl DopeSheetState {
+    /// The selected parts of keys (one per selected cell that is a key).
+    #[must_use]
+    pub fn parts(&self, doc: &Document) -> Vec<KeyPart> {
+        let mut parts: BTreeMap<usize, Option<BTreeSet<usize>>> = BTreeMap::new();
+        for &(frame, row) in &self.selected {
+            let Some(part) = part_of(doc, row, frame) else {
+                continue;
+            };
+            let entry = parts.entry(frame).or_insert(Some(BTreeSet::new()));
+            match (part.joints, entry.as_mut()) {
+                (None, _) => *entry = None,
+                (Some(js), Some(set)) => set.extend(js),
+                (Some(_), None) => {}
+            }
+        }
+        parts
+            .into_iter()
+            .map(|(frame, joints)| KeyPart {
+                frame,
+                joints: joints.map(|s| s.into_iter().collect()),
+            })
+            .collect()
+    }
+}
+
+fn rows(doc: &Document, state: &DopeSheetState) -> Vec<Row> {
+    let mut rows = vec![Row::Summary];
+    let mut groups: Vec<Option<BodyGroup>> = BodyGroup::ALL.iter().copied().map(Some).collect();
+    groups.push(None);
+    for g in groups {
+        let joints = row_joints(doc, Row::Group(g));
+        if joints.is_empty() {
+            continue;
+        }
+        rows.push(Row::Group(g));
+        if state.expanded.contains(&g) {
+            rows.extend(joints.into_iter().map(Row::Joint));
+        }
+    }
+    rows
+}
+
+/// What the dope sheet does, for the status line.
+pub const SHEET_HINT: &str = "Click a key: select · Shift-click: add · drag empty space: box select · drag keys: move · right-click: key type, interval method · Delete · Ctrl+C / Ctrl+V";
+
+/// The dope sheet panel. Returns whether the pointer is over it.
+pub fn dope_sheet_ui(
+    ui: &mut egui::Ui,
+    doc: &Document,
+    timeline: &TimelineState,
+    state: &mut DopeSheetState,
+    commands: &mut Vec<EditCommand>,
+) -> bool {
+    if state.retime_factor <= 0.0 || !state.retime_factor.is_finite() {
+        state.retime_factor = 2.0;
+    }
+    // Drop selected cells that are no key any more.
+    state
+        .selected
+        .retain(|&(f, row)| part_of(doc, row, f).is_some());
+    let parts = state.parts(doc);
+    ui.horizontal(|ui| {
+        ui.label(format!("{} selected", parts.len()));
+        let label = ui.label("Retime ×");
+        ui.add(
+            egui::DragValue::new(&mut state.retime_factor)
+                .range(0.05..=20.0)
+                .speed(0.01)
+                .max_decimals(2),
+        )
+        .labelled_by(label.id);
+        if ui
+            .add_enabled(!parts.is_empty(), egui::Button::new("Retime"))
+            .on_hover_text("Scale the selected keys in time about the playhead")
+            .clicked()
+        {
+            let to = scaled_frames(&parts, doc.view.playhead, state.retime_factor, doc.frames());
+            commands.push(EditCommand::RetimeKeys {
+                label: "Retime keys",
+                moves: parts.iter().cloned().zip(to).collect(),
+            });
+            state.selected.clear();
+        }
+        if ui
+            .add_enabled(!parts.is_empty(), egui::Button::new("Delete keys"))
+            .clicked()
+        {
+            commands.push(EditCommand::DeleteKeys(parts.clone()));
+            state.selected.clear();
+        }
+    });
+
+    let rows = rows(doc, state);
+    let frames = doc.frames();
+    let height = ROW_H * rows.len() as f32 + 4.0;
+    let (rect, response) = egui::ScrollArea::vertical()
+        .auto_shrink([false, true])
+        .show(ui, |ui| {
+            ui.allocate_exact_size(
+                Vec2::new(ui.available_width(), height),
+                Sense::click_and_drag(),
+            )
+        })
+        .inner;
+    response.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Grid, true, "Key sheet"));
+    let axis = FrameAxis::of(rect, frames, timeline);
+    let row_rect = |i: usize| {
+        Rect::from_min_size(
+            Pos2::new(rect.left() + LABEL_W, rect.top() + 2.0 + i as f32 * ROW_H),
+            Vec2::new(rect.width(), ROW_H),
+        )
+    };
+    let cell_at = |pos: Pos2| -> Option<(usize, Row)> {
+        let i = ((pos.y - rect.top() - 2.0) / ROW_H).floor();
+        let row = *rows.get(i.max(0.0) as usize)?;
+        doc.keys
+            .key_frames()
+            .into_iter()
+            .filter(|&f| part_of(doc, row, f).is_some())
+            .map(|f| (f, (axis.x(f) - pos.x).abs()))
+            .filter(|(_, d)| *d <= 7.0_f32.max(axis.frame_width() * 0.5))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(f, _)| (f, row))
+    };
+    let row_at = |pos: Pos2| {
+        let i = ((pos.y - rect.top() - 2.0) / ROW_H).floor();
+        rows.get(i.max(0.0) as usize).copied()
+    };
+    let shift = ui.input(|i| i.modifiers.shift);
+
+    // Clicks: select, add, expand a group by its label.
+    if response.clicked()
+        && let Some(pos) = response.interact_pointer_pos()
+    {
+        match cell_at(pos) {
+            Some(cell) if shift => {
+                if !state.selected.remove(&cell) {
+                    state.selected.insert(cell);
+                }
+            }
+            Some(cell) => {
+                state.selected = BTreeSet::from([cell]);
+                commands.push(EditCommand::SelectKey(Some(cell.0)));
+            }
+            None => {
+                if let Some(Row::Group(g)) = row_at(pos)
+                    && pos.x < rect.left() + 110.0
+                {
+                    if !state.expanded.remove(&g) {
+                        state.expanded.insert(g);
+                    }
+                } else if !shift {
+                    state.selected.clear();
+                }
+            }
+        }
+    }
+    if response.secondary_clicked()
+        && let Some(pos) = response.interact_pointer_pos()
+    {
+        state.menu = Some(pos);
+    }
+    // Drags: move the selection, or a box.
+    if response.drag_started()
+        && let Some(start) = ui.input(|i| i.pointer.press_origin())
+    {
+        match cell_at(start) {
+            Some(cell) => {
+                if !state.selected.contains(&cell) {
+                    state.selected = BTreeSet::from([cell]);
+                }
+                state.drag = Some(SheetDrag::Move { from: cell.0 });
+            }
+            None => state.drag = Some(SheetDrag::Box { from: start }),
+        }
+    }
+    let pointer = response.interact_pointer_pos();
+    if response.drag_stopped() {
+        match (state.drag.take(), pointer) {
+            (Some(SheetDrag::Move { from }), Some(p)) => {
+                let to = axis.frame_at(p.x) as i64;
+                let delta = to - from as i64;
+                let parts = state.parts(doc);
+                if delta != 0 && !parts.is_empty() {
+                    let last = frames as i64 - 1;
+                    let moves: Vec<(KeyPart, usize)> = parts
+                        .iter()
+                        .map(|p| (p.clone(), (p.frame as i64 + delta).clamp(0, last) as usize))
+                        .collect();
+                    commands.push(EditCommand::RetimeKeys {
+                        label: "Move keys",
+                        moves,
+                    });
+                    state.selected = state
+                        .selected
+                        .iter()
+                        .map(|&(f, r)| (((f as i64 + delta).clamp(0, last)) as usize, r))
+                        .collect();
+                }
+            }
+            (Some(SheetDrag::Box { from }), Some(p)) => {
+                let area = Rect::from_two_pos(from, p);
+                if !shift {
+                    state.selected.clear();
+                }
+                for (i, &row) in rows.iter().enumerate() {
+                    if !row_rect(i).intersects(area) {
+                        continue;
+                    }
+                    for f in doc.keys.key_frames() {
+                        let x = axis.x(f);
+                        if (area.left()..=area.right()).contains(&x)
+                            && part_of(doc, row, f).is_some()
+                        {
+                            state.selected.insert((f, row));
+                        }
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+
+    // The context menu: a key's type, the interval's method.
+    if let Some(at) = state.menu {
+        let frame = axis.frame_at(at.x);
+        let key_here = cell_at(at).map(|(f, _)| f);
+        let left_key = doc
+            .keys
+            .key_frames()
+            .into_iter()
+            .take_while(|&f| f <= frame)
+            .last();
+        let interval = left_key.filter(|&f| f < doc.keys.last_frame());
+        response.context_menu(|ui| {
+            if let Some(k) = key_here {
+                ui.label(egui::RichText::new(format!("Key at frame {k}")).weak());
+                for (kind, label) in [(KeyKind::Key, "Key"), (KeyKind::Breakdown, "Breakdown")] {
+                    let current = doc.keys.meta(k).map(|m| m.kind) == Some(kind);
+                    if ui.radio(current, label).clicked() {
+                        let mut frames: Vec<usize> =
+                            state.parts(doc).iter().map(|p| p.frame).collect();
+                        if !frames.contains(&k) {
+                            frames = vec![k];
+                        }
+                        commands.push(EditCommand::SetKeyKind { frames, kind });
+                        ui.close();
+                    }
+                }
+                ui.separator();
+            }
+            if let Some(f) = interval {
+                let next = doc
+                    .keys
+                    .key_frames()
+                    .into_iter()
+                    .find(|&g| g > f)
+                    .unwrap_or(f);
+                ui.label(egui::RichText::new(format!("Frames {f}–{next} fill with")).weak());
+                let current = doc.keys.meta(f).and_then(|m| m.method_to_next);
+                if ui
+                    .radio(
+                        current.is_none(),
+                        format!("The clip's method ({})", doc.interpolator.label()),
+                    )
+                    .clicked()
+                {
+                    commands.push(EditCommand::SetIntervalMethod {
+                        frame: f,
+                        method: None,
+                    });
+                    ui.close();
+                }
+                for method in [
+                    FillMethod::Pcmrl,
+                    FillMethod::Cubic,
+                    FillMethod::Lerp,
+                    FillMethod::Hold,
+                ] {
+                    let enabled = method != FillMethod::Pcmrl || doc.methods().contains(&method);
+                    if ui
+                        .add_enabled(
+                            enabled,
+                            egui::RadioButton::new(current == Some(method), method.label()),
+                        )
+                        .clicked()
+                    {
+                        commands.push(EditCommand::SetIntervalMethod {
+                            frame: f,
+                            method: Some(method),
+                        });
+                        ui.close();
+                    }
+                }
+            }
+        });
+    }
+
+    // Drawing.
+    let painter = ui.painter_at(rect);
+    let visuals = ui.visuals();
+    painter.rect_filled(rect, 4.0, visuals.extreme_bg_color);
+    let key_frames = doc.keys.key_frames();
+    // Intervals coloured by method, on the summary row.
+    let methods = doc.keys.interval_methods(doc.interpolator);
+    let summary = row_rect(0);
+    for (i, w) in key_frames.windows(2).enumerate() {
+        let (a, b) = (axis.x(w[0]), axis.x(w[1]));
+        let band = Rect::from_x_y_ranges(a..=b, summary.top() + 4.0..=summary.bottom() - 4.0);
+        painter.rect_filled(band, 1.0, method_color(methods[i]).gamma_multiply(0.7));
+    }
+    let move_delta = match (&state.drag, pointer) {
+        (Some(SheetDrag::Move { from }), Some(p)) => axis.frame_at(p.x) as i64 - *from as i64,
+        _ => 0,
+    };
+    for (i, &row) in rows.iter().enumerate() {
+        let r = row_rect(i);
+        if i % 2 == 1 {
+            painter.rect_filled(r, 0.0, visuals.faint_bg_color);
+        }
+        let label = match row {
+            Row::Summary => "Summary".to_string(),
+            Row::Group(g) => format!(
+                "{} {}",
+                if state.expanded.contains(&g) {
+                    "-"
+                } else {
+                    "+"
+                },
+                group_name(g)
+            ),
+            Row::Joint(j) => format!("    {}", doc.skeleton.joint(j).name),
+        };
+        for &f in key_frames.iter().filter(|f| axis.in_view(**f)) {
+            if part_of(doc, row, f).is_none() {
+                continue;
+            }
+            let selected = state.selected.contains(&(f, row));
+            let shift_by = if selected { move_delta } else { 0 };
+            let x = axis.x(((f as i64 + shift_by).clamp(0, frames as i64 - 1)) as usize);
+            let c = Pos2::new(x, r.center().y);
+            let kind = doc.keys.meta(f).map_or(KeyKind::Key, |m| m.kind);
+            let fill = if selected {
+                SELECTED_COLOR
+            } else if kind == KeyKind::Breakdown {
+                BREAKDOWN_COLOR
+            } else {
+                KEY_COLOR
+            };
+            let outline = Stroke::new(1.0, Color32::from_rgb(40, 30, 10));
+            match kind {
+                KeyKind::Key => {
+                    let s = 5.5;
+                    painter.add(egui::Shape::convex_polygon(
+                        vec![
+                            c + Vec2::new(0.0, -s),
+                            c + Vec2::new(s, 0.0),
+                            c + Vec2::new(0.0, s),
+                            c + Vec2::new(-s, 0.0),
+                        ],
+                        fill,
+                        outline,
+                    ));
+                }
+                KeyKind::Breakdown => {
+                    painter.circle(c, 3.5, fill, outline);
+                }
+            }
+        }
+        painter.text(
+            Pos2::new(rect.left() + 4.0, r.center().y),
+            egui::Align2::LEFT_CENTER,
+            label,
+            egui::FontId::proportional(10.5),
+            visuals.text_color().gamma_multiply(0.85),
+        );
+        ui.interact(r, ui.scope_id().with(("sheet row", i)), Sense::hover())
+            .widget_info(|| {
+                egui::WidgetInfo::labeled(
+                    egui::Role::Row,
+                    true,
+                    match row {
+                        Row::Summary => "Summary row".to_string(),
+                        Row::Group(g) => format!("{} row", group_name(g)),
+                        Row::Joint(j) => format!("{} row", doc.skeleton.joint(j).name),
+                    },
+                )
+            });
+    }
+    if let (Some(SheetDrag::Box { from }), Some(p)) = (&state.drag, pointer) {
+        painter.rect(
+            Rect::from_two_pos(*from, p),
+            0.0,
+            Color32::from_rgba_unmultiplied(120, 180, 255, 30),
+            Stroke::new(1.0, Color32::from_rgb(120, 180, 255)),
+            StrokeKind::Inside,
+        );
+    }
+    if axis.in_view(doc.view.playhead) {
+        let x = axis.x(doc.view.playhead);
+        painter.line_segment(
+            [Pos2::new(x, rect.top()), Pos2::new(x, rect.bottom())],
+            Stroke::new(2.0, Color32::from_rgb(240, 80, 80)),
+        );
+    }
+    response.hovered()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::{Quat, Vec3};
+
+    fn keys() -> Keyframes {
+        let pose = |a: f32| Pose {
+            root_pos: Vec3::new(a, 1.0, 0.0),
+            rot_local: vec![Quat::from_rotation_y(a); 4],
+        };
+        Keyframes::new(
+            30,
+            4,
+            vec![(0, pose(0.0)), (10, pose(0.1)), (20, pose(0.2))],
+        )
+        .expect("keys")
+    }
+
+    #[test]
+    fn moving_whole_keys_keeps_their_poses() {
+        let k = keys();
+        let moved = retime(
+            &k,
+            &[
+                (
+                    KeyPart {
+                        frame: 10,
+                        joints: None,
+                    },
+                    12,
+                ),
+                (
+                    KeyPart {
+                        frame: 20,
+                        joints: None,
+                    },
+                    25,
+                ),
+            ],
+        )
+        .expect("retimed");
+        assert_eq!(moved.key_frames(), vec![0, 12, 25]);
+        assert_eq!(moved.get(12), k.get(10));
+        assert_eq!(moved.get(25), k.get(20));
+        // Moving onto each other's frames in one step works (a swap).
+        let swapped = retime(
+            &k,
+            &[
+                (
+                    KeyPart {
+                        frame: 10,
+                        joints: None,
+                    },
+                    20,
+                ),
+                (
+                    KeyPart {
+                        frame: 20,
+                        joints: None,
+                    },
+                    10,
+                ),
+            ],
+        )
+        .expect("swapped");
+        assert_eq!(swapped.get(20), k.get(10));
+        assert!(
+            retime(
+                &k,
+                &[(
+                    KeyPart {
+                        frame: 10,
+                        joints: None
+                    },
+                    99
+                )]
+            )
+            .is_err()
+        );
+    }
+
+    #[test]
+    fn moving_part_of_a_key_splits_it() {
+        let k = keys();
+        let moved = retime(
+            &k,
+            &[(
+                KeyPart {
+                    frame: 10,
+                    joints: Some(vec![2, 3]),
+                },
+                14,
+            )],
+        )
+        .expect("retimed");
+        assert_eq!(moved.key_frames(), vec![0, 10, 14, 20]);
+        assert_eq!(moved.key_joints(10), Some(vec![0, 1]));
+        assert_eq!(moved.key_joints(14), Some(vec![2, 3]));
+        assert_eq!(
+            moved.get(14).unwrap().rot_local[2],
+            k.get(10).unwrap().rot_local[2]
+        );
+    }
+
+    #[test]
+    fn scaling_about_the_playhead_and_deleting_parts() {
+        let k = keys();
+        let parts: Vec<KeyPart> = [10, 20]
+            .into_iter()
+            .map(|frame| KeyPart {
+                frame,
+                joints: None,
+            })
+            .collect();
+        assert_eq!(scaled_frames(&parts, 10, 2.0, 30), vec![10, 29]);
+        assert_eq!(scaled_frames(&parts, 0, 0.5, 30), vec![5, 10]);
+        let fewer = delete_parts(&k, &parts[..1]).expect("deleted");
+        assert_eq!(fewer.key_frames(), vec![0, 20]);
+        let partial = delete_parts(
+            &k,
+            &[KeyPart {
+                frame: 20,
+                joints: Some(vec![1]),
+            }],
+        )
+        .expect("deleted a joint");
+        assert_eq!(partial.key_joints(20), Some(vec![0, 2, 3]));
+    }
+}
