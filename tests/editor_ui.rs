@@ -173,7 +173,11 @@ fn a_file_that_cannot_be_opened_shows_a_message_and_keeps_the_document() {
     assert_eq!(key_frames(&h), keys, "the open document survives");
     h.get_by_label("Dismiss").click();
     h.run_steps(2);
-    assert!(h.state().doc.message.is_none());
+    assert!(
+        h.state().doc.message.is_none(),
+        "{:?}",
+        h.state().doc.message
+    );
 }
 
 #[test]
@@ -1012,6 +1016,8 @@ fn drag_a_key_point_in_the_graph_view_changes_that_channel() {
     h.state_mut()
         .doc
         .apply(inbetween_editor::EditCommand::SelectJoint(Some(joint)));
+    h.run_steps(3);
+    h.state_mut().sheet = inbetween_editor::app::Sheet::Graph;
     h.run_steps(3);
     let frame = key_frames(&h)[1];
     let rect = h.get_by_label("Curves").rect();

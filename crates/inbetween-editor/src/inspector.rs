@@ -102,11 +102,12 @@ pub fn message_ui(ui: &mut egui::Ui, doc: &Document, commands: &mut Vec<EditComm
         .inner_margin(8.0)
         .corner_radius(4.0)
         .show(ui, |ui| {
-            ui.horizontal(|ui| {
-                ui.colored_label(text, &m.text);
+            // The button first: a long message wraps instead of pushing it out of sight.
+            ui.horizontal_top(|ui| {
                 if ui.button("Dismiss").clicked() {
                     commands.push(EditCommand::DismissMessage);
                 }
+                ui.add(egui::Label::new(egui::RichText::new(&m.text).color(text)).wrap());
             });
         });
 }
