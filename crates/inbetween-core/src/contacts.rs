@@ -1092,12 +1092,8 @@ mod tests {
         assert_eq!(report.unreached, 0, "{report:?}");
         let after = foot_track(&s, &clip, L_FOOT);
         let held = after[12];
-        for f in 12..=26 {
-            assert!(
-                (after[f] - held).length() < 1e-3,
-                "frame {f}: {:?} vs {held:?}",
-                after[f]
-            );
+        for (f, p) in after.iter().enumerate().take(27).skip(12) {
+            assert!((*p - held).length() < 1e-3, "frame {f}: {p:?} vs {held:?}");
         }
         // Held at the mean of the fill's positions over the range (no key in it).
         let mean: Vec3 = before[12..=26].iter().copied().sum::<Vec3>() / 15.0;
@@ -1125,8 +1121,8 @@ mod tests {
         };
         apply_contacts(&s, &a, &mut clip, &[range], Some(&keys), 4).unwrap();
         let after = foot_track(&s, &clip, L_FOOT);
-        for f in 14..=27 {
-            assert!((after[f] - keyed).length() < 1e-3, "frame {f}");
+        for (f, p) in after.iter().enumerate().take(28).skip(14) {
+            assert!((*p - keyed).length() < 1e-3, "frame {f}");
         }
         for (f, pose) in keys.iter() {
             assert_eq!(&clip.pose(f), pose, "key {f} changed");
@@ -1189,12 +1185,8 @@ mod tests {
         assert!(report.max_root_drop_m <= MAX_ROOT_DROP_OF_REACH * 0.82 + 1e-6);
         assert_eq!(report.unreached, 0, "{report:?}");
         let after = foot_track(&s, &clip, L_FOOT);
-        for f in 8..=20 {
-            assert!(
-                (after[f] - after[8]).length() < 1e-3,
-                "frame {f}: {:?}",
-                after[f]
-            );
+        for (f, p) in after.iter().enumerate().take(21).skip(8) {
+            assert!((*p - after[8]).length() < 1e-3, "frame {f}: {p:?}");
         }
         assert!(clip.root_positions()[20].y < poses[20].root_pos.y - 0.003);
     }
