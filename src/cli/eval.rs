@@ -97,7 +97,10 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
             }
         }
     }
-    let mut methods: Vec<Arc<dyn Interpolator>> = methods.into_iter().map(Arc::from).collect();
+    let mut methods: Vec<Arc<dyn Interpolator>> = methods
+        .into_iter()
+        .map(|m| -> Arc<dyn Interpolator> { Arc::from(m) })
+        .collect();
     if args.contacts {
         methods = methods
             .into_iter()
