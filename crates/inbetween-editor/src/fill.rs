@@ -1,5 +1,9 @@
-//! The live fill: a worker thread that runs the chosen interpolator and FK off the UI thread, and
-//! looks up and loads the learned model for a new document.
+//! The live fill: a worker thread that runs the chosen interpolators and FK off the UI thread,
+//! and looks up and loads the learned model for a new document.
+//!
+//! A fill completes partial keys from each joint's own keys and takes each interval's frames from
+//! that interval's method (`method_to_next`, else the document's), through the core's
+//! [`fill_mixed`]: the learned model runs only when some interval asks for it.
 //!
 //! The app sends a [`FillRequest`] whenever the document's revision moves; the worker drains
 //! its queue and computes only the newest request (older ones are stale by then), sends back a
@@ -14,6 +18,8 @@ use std::time::Instant;
 
 use eframe::egui;
 
+use inbetween_core::interp::{Interpolator, Lerp, fill_mixed, methods_needed};
+
 use super::backend::{Clip, FillMethod, GlobalMotion, Keyframes, Pcmrl, Skeleton, fk_clip};
 use super::document::ModelStatus;
 
@@ -21,11 +27,12 @@ use super::document::ModelStatus;
 #[derive(Clone, Debug)]
 pub struct FillRequest {
     pub revision: u64,
+    /// The document's method: that of every interval whose key names none.
     pub method: FillMethod,
     pub skeleton: Arc<Skeleton>,
     pub keys: Keyframes,
     pub fps: f32,
-    /// The learned model, for [`FillMethod::Pcmrl`].
+    /// The learned model, for the intervals filled by [`FillMethod::Pcmrl`].
     pub learned: Option<Arc<Pcmrl>>,
 }
 
@@ -40,7 +47,8 @@ pub struct FillResult {
     /// Wall-clock time of the fill and its FK.
     pub secs: f32,
     pub outcome: FillOutcome,
-    /// FK of the LERP fill of the same keys, for the A/B overlay (when the method is not LERP).
+    /// FK of the LERP fill of the same (completed) keys, for the A/B overlay (when some interval
+    /// is not LERP).
     pub lerp: Option<Arc<GlobalMotion>>,
 }
 
@@ -48,36 +56,33 @@ pub struct FillResult {
 #[must_use]
 pub fn run_fill(req: &FillRequest) -> FillResult {
     let start = Instant::now();
-    let baseline = req.method.baseline();
-    let method: Option<&dyn inbetween_core::interp::Interpolator> = match &baseline {
-        Some(baseline) => Some(baseline.as_ref()),
-        None => req
-            .learned
-            .as_deref()
-            .map(|m| m as &dyn inbetween_core::interp::Interpolator),
+    let keys = req.keys.whole_poses(req.method);
+    let needed = methods_needed(&keys, req.method);
+    let learned = req.learned.as_deref().map(|m| m as &dyn Interpolator);
+    let lookup = |m: FillMethod| {
+        m.interpolator()
+            .or_else(|| learned.filter(|_| m.is_learned()))
     };
-    let outcome = match method {
-        None => Err(format!("no model for {}", req.method.label())),
-        Some(method) => method
-            .fill(&req.skeleton, &req.keys, req.keys.frames(), req.fps)
-            .map_err(|e| format!("{} fill failed: {e}", req.method.label()))
-            .map(|clip| {
-                let global = fk_clip(&req.skeleton, &clip);
-                (Arc::new(clip), Arc::new(global))
-            }),
+    let outcome = match needed.iter().find(|m| lookup(**m).is_none()) {
+        Some(missing) => Err(format!("no model for {}", missing.label())),
+        None => fill_mixed(
+            &req.skeleton,
+            &keys,
+            keys.frames(),
+            req.fps,
+            req.method,
+            lookup,
+        )
+        .map_err(|e| format!("{} fill failed: {e}", req.method.label()))
+        .map(|clip| {
+            let global = fk_clip(&req.skeleton, &clip);
+            (Arc::new(clip), Arc::new(global))
+        }),
     };
     let secs = start.elapsed().as_secs_f32();
     // LERP of the same keys for the A/B view (about 0.1 ms for 128 frames; not in `secs`).
-    let lerp = (req.method != FillMethod::Lerp)
-        .then(|| {
-            inbetween_core::interp::Interpolator::fill(
-                &inbetween_core::interp::Lerp,
-                &req.skeleton,
-                &req.keys,
-                req.keys.frames(),
-                req.fps,
-            )
-        })
+    let lerp = (needed != [FillMethod::Lerp])
+        .then(|| Lerp.fill(&req.skeleton, &keys, keys.frames(), req.fps))
         .and_then(Result::ok)
         .map(|clip| Arc::new(fk_clip(&req.skeleton, &clip)));
     FillResult {
@@ -246,6 +251,57 @@ mod tests {
             std::thread::sleep(std::time::Duration::from_millis(2));
         }
         assert_eq!(newest, 5, "the last request is always answered");
+    }
+
+    #[test]
+    fn a_partial_key_gives_the_fill_a_complete_pose() {
+        let mut req = request(1);
+        let frames = req.keys.key_frames();
+        let (a, b) = (frames[0], frames[1]);
+        assert!(b > a + 2, "room for a key between {a} and {b}");
+        let mid = (a + b) / 2;
+        let mut pose = req.keys.get(a).expect("key").clone();
+        pose.rot_local[3] = glam::Quat::from_rotation_x(0.7);
+        pose.root_pos += glam::Vec3::new(5.0, 0.0, 0.0); // a placeholder: joint 0 is not keyed
+        req.keys.insert_joints(mid, pose, &[3]).expect("in range");
+        let r = run_fill(&req);
+        let (clip, _) = r.outcome.expect("fills");
+        let done = req.keys.completed_with(FillMethod::Cubic);
+        assert_eq!(&clip.pose(mid), done.get(mid).expect("completed key"));
+        assert_eq!(
+            clip.frame_rotations(mid)[3],
+            glam::Quat::from_rotation_x(0.7)
+        );
+        let plain = run_fill(&request(1)).outcome.expect("fills").0;
+        assert_eq!(
+            clip.root_positions()[mid],
+            plain.root_positions()[mid],
+            "the root follows its own keys, not the placeholder"
+        );
+    }
+
+    #[test]
+    fn an_interval_set_to_hold_holds_and_the_model_is_asked_only_where_needed() {
+        let mut req = request(1);
+        let frames = req.keys.key_frames();
+        let (a, b) = (frames[0], frames[1]);
+        req.keys
+            .set_method_to_next(a, Some(FillMethod::Hold))
+            .expect("key");
+        let (clip, _) = run_fill(&req).outcome.expect("fills");
+        let cubic = run_fill(&request(1)).outcome.expect("fills").0;
+        for t in a..b {
+            assert_eq!(&clip.pose(t), req.keys.get(a).expect("key"), "frame {t}");
+        }
+        for t in b..clip.frames() {
+            assert_eq!(clip.pose(t), cubic.pose(t), "frame {t}");
+        }
+        // The learned method on one interval needs the model; elsewhere it is never asked for.
+        req.keys
+            .set_method_to_next(b, Some(FillMethod::Pcmrl))
+            .expect("key");
+        let err = run_fill(&req).outcome.expect_err("no model");
+        assert!(err.contains("no model for PC-MRL"), "{err}");
     }
 
     #[test]
