@@ -458,3 +458,55 @@ fn the_bundled_character_and_projects_are_inputs_and_models_are_listed() {
     assert!(String::from_utf8_lossy(&none.stderr).contains("--every"));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn interpolate_honours_method_to_next_and_partial_keys() {
+    let dir = temp_dir("keys");
+    let bvh = dir.join("walk.bvh");
+    write_bvh(&bvh, 40);
+    let p = |x: &Path| x.display().to_string();
+    // Hold from 0 to 10; frame 10 keys the left arm only; cubic (the default) from 10 to 20.
+    let keys = r#"{"fps": 30, "frames": 21, "keys": [
+        {"frame": 0, "root_position": [0, 0.9, 0], "method_to_next": "hold"},
+        {"frame": 10, "partial": true, "kind": "breakdown", "rotations": {"LeftArm": [0.7071068, 0, 0, 0.7071068]}},
+        {"frame": 20, "root_position": [2, 0.9, 0]}]}"#;
+    let json = dir.join("keys.json");
+    std::fs::write(&json, keys).unwrap();
+    let out = dir.join("mixed.bvh");
+    let run_out = run(&["interpolate", &p(&bvh), "--keys", &p(&json), "-o", &p(&out)]);
+    let stderr = String::from_utf8_lossy(&run_out.stderr).into_owned();
+    assert!(run_out.status.success(), "{stderr}");
+    assert!(stderr.contains("filled by cubic + hold"), "{stderr}");
+
+    let motion = inbetween_io::load_motion(&out, &inbetween_io::LoadOptions::default()).unwrap();
+    let clip = &motion.selected_clip(None).unwrap().clip;
+    assert_eq!(clip.frames(), 21);
+    let root = clip.root_positions();
+    let arm = motion.skeleton.find("LeftArm").unwrap();
+    for t in 1..=10 {
+        // The root is not keyed at 10: completed from its own keys on a hold interval.
+        assert_eq!(root[t], root[0], "frame {t}");
+    }
+    for t in 1..10 {
+        let q = clip.frame_rotations(t)[arm];
+        assert_eq!(q, clip.frame_rotations(0)[arm], "held at {t}");
+    }
+    let keyed = glam::Quat::from_rotation_z(std::f32::consts::FRAC_PI_2);
+    assert!(clip.frame_rotations(10)[arm].angle_between(keyed) < 1e-2);
+    assert!(
+        root[15].x > root[10].x && root[15].x < root[20].x,
+        "cubic after 10"
+    );
+
+    // A method the program does not know is an error naming it; PC-MRL asked for by one
+    // interval needs a model like `--method pcmrl` does.
+    std::fs::write(&json, keys.replace("\"hold\"", "\"spline\"")).unwrap();
+    let bad = run(&["interpolate", &p(&bvh), "--keys", &p(&json), "-o", &p(&out)]);
+    assert!(!bad.status.success());
+    let stderr = String::from_utf8_lossy(&bad.stderr);
+    assert!(
+        stderr.contains("`spline`, which is not a fill method"),
+        "{stderr}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -26,7 +26,7 @@ pub struct EvalArgs {
     /// Seed of the window draw.
     #[arg(long, default_value_t = 1000)]
     pub seed: u64,
-    /// Methods to compare: `lerp`, `cubic`, `pcmrl` (every `--model`; added by default when a
+    /// Methods to compare: `lerp`, `cubic`, `hold`, `pcmrl` (every `--model`; added by default when a
     /// model is given).
     #[arg(long, value_delimiter = ',')]
     pub method: Vec<FillMethod>,

@@ -1,5 +1,6 @@
 //! `inbetween interpolate`: keys from a JSON file, from a clip every N frames, or a project's or
-//! the bundled character's own, filled by a baseline or PC-MRL, written as BVH or GLB.
+//! the bundled character's own, filled by a baseline or PC-MRL (a method per interval where the
+//! keys name one), written as BVH or GLB.
 
 use std::path::PathBuf;
 
@@ -7,7 +8,9 @@ use anyhow::Context as _;
 use clap::Args;
 
 use super::LoadArgs;
-use inbetween_core::interp::{FillMethod, Keyframes, key_frames_every};
+use inbetween_core::interp::{
+    FillMethod, Interpolator, Keyframes, fill_mixed, key_frames_every, methods_needed,
+};
 use inbetween_io::{keys::read_keys, save_motion};
 
 #[derive(Debug, Args)]
@@ -17,14 +20,17 @@ pub struct InterpolateArgs {
     /// (`.inbetween.json`) or `default` (the bundled character): these two bring their own keys,
     /// used when neither `--keys` nor `--every` is given.
     pub skeleton_or_clip: PathBuf,
-    /// Keyframes as JSON (see README, "Keyframe JSON").
+    /// Keyframes as JSON (see README, "Keyframe JSON"). A key may hold only some joints
+    /// (`"partial": true`): before filling, each key frame's other joints are completed from those
+    /// joints' own keys. A key's `method_to_next` fills the interval to the next key.
     #[arg(long)]
     pub keys: Option<PathBuf>,
     /// Key the file's own motion every N frames (and its last frame).
     #[arg(long)]
     pub every: Option<usize>,
-    /// `lerp`, `cubic` or `pcmrl` (the model of `--model`, else the one the model stores hold
-    /// for the skeleton). Default: a project's own method, else cubic.
+    /// `lerp`, `cubic`, `hold` or `pcmrl` (the model of `--model`, else the one the model stores
+    /// hold for the skeleton), for every interval whose key has no `method_to_next` of its own
+    /// (those keep theirs). Default: a project's own method, else cubic.
     #[arg(long)]
     pub method: Option<FillMethod>,
     /// The stage-II model folder for `--method pcmrl` (default: found in the stores, see
@@ -57,28 +63,25 @@ pub fn run(args: &InterpolateArgs) -> anyhow::Result<()> {
         .method
         .or(input.keys.as_ref().map(|k| k.method))
         .unwrap_or(FillMethod::Cubic);
-    let method: Box<dyn inbetween_core::interp::Interpolator> = match chosen.baseline() {
-        Some(baseline) => baseline,
-        None => {
-            let dir = match &args.model {
-                Some(dir) => dir.clone(),
-                None => {
-                    let stores = inbetween_learn::stage2::store::stores();
-                    inbetween_learn::stage2::store::find_model(&motion.skeleton, &stores)
-                        .with_context(|| {
-                            format!(
-                                "--method pcmrl: no model for this skeleton in {stores:?} \
-                                 (give --model DIR, or train one with `inbetween train all`)"
-                            )
-                        })?
-                        .dir
-                }
-            };
-            Box::new(
-                inbetween_learn::stage2::Pcmrl::load(&dir)?
-                    .with_mirror_average(!args.no_mirror_average),
-            )
-        }
+    let load_learned = || -> anyhow::Result<inbetween_learn::stage2::Pcmrl> {
+        let dir = match &args.model {
+            Some(dir) => dir.clone(),
+            None => {
+                let stores = inbetween_learn::stage2::store::stores();
+                inbetween_learn::stage2::store::find_model(&motion.skeleton, &stores)
+                    .with_context(|| {
+                        format!(
+                            "pcmrl (--method or a key's method_to_next): no model for this skeleton in {stores:?} \
+                             (give --model DIR, or train one with `inbetween train all`)"
+                        )
+                    })?
+                    .dir
+            }
+        };
+        Ok(
+            inbetween_learn::stage2::Pcmrl::load(&dir)?
+                .with_mirror_average(!args.no_mirror_average),
+        )
     };
     let (keys, fps, name) = if let Some(path) = &args.keys {
         let file = read_keys(path, &motion.skeleton)?;
@@ -122,14 +125,30 @@ pub fn run(args: &InterpolateArgs) -> anyhow::Result<()> {
         )
     };
     let frames = args.frames.unwrap_or(keys.frames());
-    let clip = method.fill(&motion.skeleton, &keys, frames, fps)?;
+    let needed = methods_needed(&keys, chosen);
+    let learned = if needed.contains(&FillMethod::Pcmrl) {
+        Some(load_learned()?)
+    } else {
+        None
+    };
+    let learned_ref = learned.as_ref().map(|m| m as &dyn Interpolator);
+    let clip = fill_mixed(&motion.skeleton, &keys, frames, fps, chosen, |m| {
+        m.interpolator().or(learned_ref.filter(|_| m.is_learned()))
+    })?;
     save_motion(&args.output, &motion.skeleton, &clip, &name, Some(motion))?;
+    let names: Vec<&str> = needed
+        .iter()
+        .map(|&m| match (m, learned_ref) {
+            (FillMethod::Pcmrl, Some(model)) => model.name(),
+            _ => m.name(),
+        })
+        .collect();
     eprintln!(
         "{} keys, {} frames at {} fps filled by {} → {}",
         keys.len(),
         clip.frames(),
         inbetween_core::clip::fmt_fps(fps),
-        method.name(),
+        names.join(" + "),
         args.output.display()
     );
     Ok(())
