@@ -1171,7 +1171,6 @@ fn box_select_keys_in_the_dope_sheet_and_move_them_in_one_undo_step() {
     let keys = key_frames(&h);
     let (a, b) = (keys[1], keys[2]);
     let (rect, xa) = sheet_x(&h, a);
-    let (_, xb) = sheet_x(&h, b);
     let row_y = rect.top() + 2.0 + 8.0;
     // A box around the two keys on the summary row.
     // (Starting a frame before the first key: a press on a key moves it instead.)

@@ -1,5 +1,6 @@
 //! `inbetween interpolate`: keys from a JSON file, from a clip every N frames, or a project's or
-//! the bundled character's own, filled by a baseline or PC-MRL, written as BVH or GLB.
+//! the bundled character's own, filled by a baseline or PC-MRL (a method per interval where the
+//! keys name one), written as BVH or GLB.
 
 use std::path::PathBuf;
 
@@ -7,9 +8,12 @@ use anyhow::Context as _;
 use clap::Args;
 
 use super::LoadArgs;
+use inbetween_core::Clip;
 use inbetween_core::anatomy::Anatomy;
 use inbetween_core::contacts::{ContactSource, ContactsFile, WithContacts};
-use inbetween_core::interp::{FillMethod, Interpolator, Keyframes, key_frames_every};
+use inbetween_core::interp::{
+    FillMethod, InterpError, Interpolator, Keyframes, fill_mixed, key_frames_every, methods_needed,
+};
 use inbetween_core::skeleton::Skeleton;
 use inbetween_io::{keys::read_keys, save_motion};
 
@@ -20,16 +24,24 @@ pub struct InterpolateArgs {
     /// (`.inbetween.json`) or `default` (the bundled character): these two bring their own keys,
     /// used when neither `--keys` nor `--every` is given.
     pub skeleton_or_clip: PathBuf,
-    /// Keyframes as JSON (see README, "Keyframe JSON").
+    /// Keyframes as JSON (see README, "Keyframe JSON"). A key may hold only some joints
+    /// (`"partial": true`): before filling, each key frame's other joints are completed from those
+    /// joints' own keys. A key's `method_to_next` fills the interval to the next key.
     #[arg(long)]
     pub keys: Option<PathBuf>,
     /// Key the file's own motion every N frames (and its last frame).
     #[arg(long)]
     pub every: Option<usize>,
-    /// `lerp`, `cubic` or `pcmrl` (the model of `--model`, else the one the model stores hold
-    /// for the skeleton). Default: a project's own method, else cubic.
+    /// `lerp`, `cubic`, `hold` or `pcmrl` (the model of `--model`, else the one the model stores
+    /// hold for the skeleton), for every interval whose key has no `method_to_next` of its own
+    /// (those keep theirs). Default: a project's own method, else cubic.
     #[arg(long)]
     pub method: Option<FillMethod>,
+    /// Contacts after the fill: `none` (the fill as the method gives it, METHOD's setting),
+    /// `auto` (feet detected near the ground and slow on the fill, then held with IK), or a
+    /// contacts JSON file of pins (see docs/notes/contacts.md).
+    #[arg(long, default_value = "none")]
+    pub contacts: ContactsArg,
     /// The stage-II model folder for `--method pcmrl` (default: found in the stores, see
     /// `inbetween models`).
     #[arg(long)]
@@ -46,11 +58,6 @@ pub struct InterpolateArgs {
     /// Length of the output in frames (default: the key file's `frames`, or the clip's length).
     #[arg(long)]
     pub frames: Option<usize>,
-    /// Contacts after the fill: `none` (the fill as the method gives it, METHOD's setting),
-    /// `auto` (feet detected near the ground and slow on the fill, then held with IK), or a
-    /// contacts JSON file of pins (see docs/notes/contacts.md).
-    #[arg(long, default_value = "none")]
-    pub contacts: ContactsArg,
     /// Output `.bvh` or `.glb`.
     #[arg(short, long)]
     pub output: PathBuf,
@@ -65,28 +72,25 @@ pub fn run(args: &InterpolateArgs) -> anyhow::Result<()> {
         .method
         .or(input.keys.as_ref().map(|k| k.method))
         .unwrap_or(FillMethod::Cubic);
-    let method: Box<dyn inbetween_core::interp::Interpolator> = match chosen.baseline() {
-        Some(baseline) => baseline,
-        None => {
-            let dir = match &args.model {
-                Some(dir) => dir.clone(),
-                None => {
-                    let stores = inbetween_learn::stage2::store::stores();
-                    inbetween_learn::stage2::store::find_model(&motion.skeleton, &stores)
-                        .with_context(|| {
-                            format!(
-                                "--method pcmrl: no model for this skeleton in {stores:?} \
-                                 (give --model DIR, or train one with `inbetween train all`)"
-                            )
-                        })?
-                        .dir
-                }
-            };
-            Box::new(
-                inbetween_learn::stage2::Pcmrl::load(&dir)?
-                    .with_mirror_average(!args.no_mirror_average),
-            )
-        }
+    let load_learned = || -> anyhow::Result<inbetween_learn::stage2::Pcmrl> {
+        let dir = match &args.model {
+            Some(dir) => dir.clone(),
+            None => {
+                let stores = inbetween_learn::stage2::store::stores();
+                inbetween_learn::stage2::store::find_model(&motion.skeleton, &stores)
+                    .with_context(|| {
+                        format!(
+                            "pcmrl (--method or a key's method_to_next): no model for this skeleton in {stores:?} \
+                             (give --model DIR, or train one with `inbetween train all`)"
+                        )
+                    })?
+                    .dir
+            }
+        };
+        Ok(
+            inbetween_learn::stage2::Pcmrl::load(&dir)?
+                .with_mirror_average(!args.no_mirror_average),
+        )
     };
     let (keys, fps, name) = if let Some(path) = &args.keys {
         let file = read_keys(path, &motion.skeleton)?;
@@ -130,7 +134,28 @@ pub fn run(args: &InterpolateArgs) -> anyhow::Result<()> {
         )
     };
     let frames = args.frames.unwrap_or(keys.frames());
-    let method = args.contacts.wrap(method, &motion.skeleton, frames)?;
+    let needed = methods_needed(&keys, chosen);
+    let learned = if needed.contains(&FillMethod::Pcmrl) {
+        Some(load_learned()?)
+    } else {
+        None
+    };
+    let learned = learned.map(std::sync::Arc::new);
+    let names: Vec<String> = needed
+        .iter()
+        .map(|&m| match (m, &learned) {
+            (FillMethod::Pcmrl, Some(model)) => model.name().to_string(),
+            _ => m.name().to_string(),
+        })
+        .collect();
+    let mixed = Mixed {
+        chosen,
+        learned,
+        name: names.join(" + "),
+    };
+    let method = args
+        .contacts
+        .wrap(Box::new(mixed), &motion.skeleton, frames)?;
     let clip = method.fill(&motion.skeleton, &keys, frames, fps)?;
     save_motion(&args.output, &motion.skeleton, &clip, &name, Some(motion))?;
     eprintln!(
@@ -192,5 +217,32 @@ impl ContactsArg {
                 ))
             }
         }
+    }
+}
+
+/// The fill of `keys` with a method per interval ([`fill_mixed`]): the chosen method where a key
+/// names none, the learned model where one is asked for.
+struct Mixed {
+    chosen: FillMethod,
+    learned: Option<std::sync::Arc<inbetween_learn::stage2::Pcmrl>>,
+    name: String,
+}
+
+impl Interpolator for Mixed {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn fill(
+        &self,
+        skeleton: &Skeleton,
+        keys: &Keyframes,
+        frames: usize,
+        fps: f32,
+    ) -> Result<Clip, InterpError> {
+        let learned = self.learned.as_deref().map(|m| m as &dyn Interpolator);
+        fill_mixed(skeleton, keys, frames, fps, self.chosen, |m| {
+            m.interpolator().or(learned.filter(|_| m.is_learned()))
+        })
     }
 }
