@@ -444,6 +444,7 @@ impl EditorApp {
                 keys: self.doc.keys.clone(),
                 fps: self.doc.fps,
                 learned: self.doc.model.model().cloned(),
+                contacts: self.doc.contact_pass(),
             });
         }
     }

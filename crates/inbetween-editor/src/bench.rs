@@ -113,6 +113,7 @@ fn fill_request(doc: &Document) -> FillRequest {
         keys: doc.keys.clone(),
         fps: doc.fps,
         learned: doc.model.model().cloned(),
+        contacts: doc.contact_pass(),
     }
 }
 

@@ -1150,6 +1150,17 @@ impl Document {
         self.view.playhead = frame.clamp(first, last);
     }
 
+    /// The contact pass the fill runs: pins and automatic contacts, on a body.
+    #[must_use]
+    pub fn contact_pass(&self) -> Option<crate::fill::ContactPass> {
+        let anatomy = self.anatomy.clone()?;
+        self.contacts.active().then(|| crate::fill::ContactPass {
+            anatomy,
+            auto: self.contacts.auto.then_some(self.contacts.thresholds),
+            pins: self.contacts.pins.clone(),
+        })
+    }
+
     /// The frames playback runs over (inclusive): the play range, or the whole clip.
     #[must_use]
     pub fn play_range(&self) -> (usize, usize) {
@@ -1173,6 +1184,7 @@ impl Document {
         self.fill.method = Some(result.method);
         self.fill.last_fill_secs = Some(result.secs);
         self.fill.lerp_global = result.lerp;
+        self.fill.contacts = Arc::new(result.contacts);
         match result.outcome {
             Ok((clip, global)) => {
                 self.fill.frame_errors_m = self
@@ -1480,6 +1492,7 @@ mod tests {
             secs: 0.001,
             outcome: Err("x".into()),
             lerp: None,
+            contacts: Vec::new(),
         };
         for _ in 0..5 {
             d.apply(EditCommand::Step(1));

@@ -18,9 +18,15 @@ use std::time::Instant;
 
 use eframe::egui;
 
+use inbetween_core::contacts::{
+    ContactRange, ContactSource, ContactThresholds, DEFAULT_BLEND_FRAMES, WithContacts,
+    apply_contacts,
+};
 use inbetween_core::interp::{Interpolator, Lerp, fill_mixed, methods_needed};
 
-use super::backend::{Clip, FillMethod, GlobalMotion, Keyframes, Pcmrl, Skeleton, fk_clip};
+use super::backend::{
+    Anatomy, Clip, FillMethod, GlobalMotion, Keyframes, Pcmrl, Skeleton, fk_clip,
+};
 use super::document::ModelStatus;
 
 /// Everything one fill needs, owned, so the worker shares nothing with the UI.
@@ -34,6 +40,55 @@ pub struct FillRequest {
     pub fps: f32,
     /// The learned model, for the intervals filled by [`FillMethod::Pcmrl`].
     pub learned: Option<Arc<Pcmrl>>,
+    /// The contact pass after the fill: `None` for none (no body, or nothing asked for).
+    pub contacts: Option<ContactPass>,
+}
+
+/// What the contact pass after a fill holds: the pins, and with `auto` the feet the fill has
+/// near the ground and slow (thresholds scaled for the key spacing, as `interpolate --contacts
+/// auto` does).
+#[derive(Clone, Debug)]
+pub struct ContactPass {
+    pub anatomy: Arc<Anatomy>,
+    pub auto: Option<ContactThresholds>,
+    pub pins: Vec<ContactRange>,
+}
+
+impl ContactPass {
+    /// Holds the contacts on `clip` (a fill of `keys`); returns the ranges held.
+    fn run(
+        &self,
+        skeleton: &Skeleton,
+        keys: &Keyframes,
+        clip: &mut Clip,
+    ) -> Result<Vec<ContactRange>, String> {
+        let mut ranges = self.pins.clone();
+        if let Some(t) = self.auto {
+            let detector = WithContacts::new(Arc::new(Lerp))
+                .with_source(ContactSource::Auto(t))
+                .map_err(|e| e.to_string())?;
+            for r in detector.ranges(skeleton, &self.anatomy, clip, Some(keys)) {
+                // A pin of the same joint wins where they overlap.
+                let pinned = self
+                    .pins
+                    .iter()
+                    .any(|p| p.joint == r.joint && p.start <= r.end && r.start <= p.end);
+                if !pinned {
+                    ranges.push(r);
+                }
+            }
+        }
+        apply_contacts(
+            skeleton,
+            &self.anatomy,
+            clip,
+            &ranges,
+            Some(keys),
+            DEFAULT_BLEND_FRAMES,
+        )
+        .map_err(|e| format!("the contact pass failed: {e}"))?;
+        Ok(ranges)
+    }
 }
 
 /// The clip and its FK, or why there is none.
@@ -50,6 +105,8 @@ pub struct FillResult {
     /// FK of the LERP fill of the same (completed) keys, for the A/B overlay (when some interval
     /// is not LERP).
     pub lerp: Option<Arc<GlobalMotion>>,
+    /// The contact ranges the pass held.
+    pub contacts: Vec<ContactRange>,
 }
 
 /// Runs one request on the calling thread.
@@ -63,6 +120,7 @@ pub fn run_fill(req: &FillRequest) -> FillResult {
         m.interpolator()
             .or_else(|| learned.filter(|_| m.is_learned()))
     };
+    let mut contacts = Vec::new();
     let outcome = match needed.iter().find(|m| lookup(**m).is_none()) {
         Some(missing) => Err(format!("no model for {}", missing.label())),
         None => fill_mixed(
@@ -74,9 +132,12 @@ pub fn run_fill(req: &FillRequest) -> FillResult {
             lookup,
         )
         .map_err(|e| format!("{} fill failed: {e}", req.method.label()))
-        .map(|clip| {
+        .and_then(|mut clip| {
+            if let Some(pass) = &req.contacts {
+                contacts = pass.run(&req.skeleton, &keys, &mut clip)?;
+            }
             let global = fk_clip(&req.skeleton, &clip);
-            (Arc::new(clip), Arc::new(global))
+            Ok((Arc::new(clip), Arc::new(global)))
         }),
     };
     let secs = start.elapsed().as_secs_f32();
@@ -91,6 +152,7 @@ pub fn run_fill(req: &FillRequest) -> FillResult {
         secs,
         outcome,
         lerp,
+        contacts,
     }
 }
 
@@ -229,6 +291,32 @@ mod tests {
             keys: c.keys,
             fps: c.fps,
             learned: None,
+            contacts: None,
+        }
+    }
+
+    #[test]
+    fn a_pinned_foot_stays_put_after_the_fill() {
+        let mut req = request(1);
+        let anatomy = Arc::new(Anatomy::analyse(&req.skeleton).expect("a body"));
+        let ankle = anatomy.end_effectors.left_ankle;
+        let pin = ContactRange {
+            joint: ankle,
+            start: 10,
+            end: 30,
+        };
+        req.contacts = Some(ContactPass {
+            anatomy,
+            auto: None,
+            pins: vec![pin],
+        });
+        let result = run_fill(&req);
+        assert_eq!(result.contacts, vec![pin]);
+        let (_, global) = result.outcome.expect("filled");
+        let at = global.frame_pos(pin.start)[ankle];
+        for f in pin.start..=pin.end {
+            let d = global.frame_pos(f)[ankle].distance(at);
+            assert!(d < 1e-3, "frame {f}: the pinned foot moved {d} m");
         }
     }
 
