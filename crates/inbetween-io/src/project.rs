@@ -7,6 +7,8 @@
 use std::path::{Path, PathBuf};
 
 use inbetween_core::Skeleton;
+use inbetween_core::body_map::BodyMap;
+use inbetween_core::contacts::ContactsFile;
 use inbetween_core::interp::{FillMethod, Keyframes};
 use inbetween_core::skeleton::{SkeletonError, SkeletonRecord};
 use serde::{Deserialize, Serialize};
@@ -19,7 +21,8 @@ pub const PROJECT_FORMAT: &str = "inbetween-project-v1";
 /// The version of the project format this program writes. Files of this version or older
 /// (a file without `version` is version 1) load; newer ones are refused with a message.
 /// Version 3 added partial keys, key kinds and per-interval methods to the keys (version 2
-/// files have none and load as whole keys with the project's method).
+/// files have none and load as whole keys with the project's method), the contact pass's pins
+/// and thresholds, and the body map (older files have neither: detection on, the guessed body).
 pub const PROJECT_VERSION: u32 = 3;
 /// The extension of project files.
 pub const PROJECT_EXTENSION: &str = "inbetween.json";
@@ -35,6 +38,12 @@ pub struct Project {
     pub method: FillMethod,
     pub keys: Keyframes,
     pub fps: f32,
+    /// The pins and detection thresholds of the contact pass (`None`: none saved).
+    pub contacts: Option<ContactsFile>,
+    /// Whether the contact pass holds the feet it finds on the fill.
+    pub contacts_auto: bool,
+    /// The body map the skeleton is read with, when the user gave one.
+    pub body_map: Option<BodyMap>,
 }
 
 /// Why a project could not be read or written.
@@ -77,6 +86,17 @@ struct ProjectFile {
     interpolator: FillMethod,
     /// The keys in the keyframe JSON format.
     keys: serde_json::Value,
+    /// Absent before contacts were saved: none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    contacts: Option<ContactsFile>,
+    #[serde(default = "contacts_auto_default")]
+    contacts_auto: bool,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    body_map: Option<BodyMap>,
+}
+
+fn contacts_auto_default() -> bool {
+    true
 }
 
 fn first_version() -> u32 {
@@ -105,6 +125,9 @@ impl Project {
             skeleton: SkeletonRecord::of(&self.skeleton),
             interpolator: self.method,
             keys: serde_json::from_str(&keys).map_err(json)?,
+            contacts: self.contacts.clone(),
+            contacts_auto: self.contacts_auto,
+            body_map: self.body_map.clone(),
         };
         serde_json::to_string_pretty(&file).map_err(json)
     }
@@ -144,6 +167,9 @@ impl Project {
             method: file.interpolator,
             keys: keys.keys,
             fps: keys.fps,
+            contacts: file.contacts,
+            contacts_auto: file.contacts_auto,
+            body_map: file.body_map,
         })
     }
 
@@ -181,6 +207,9 @@ mod tests {
             method: FillMethod::Lerp,
             keys: c.keys,
             fps: c.fps,
+            contacts: None,
+            contacts_auto: true,
+            body_map: None,
         };
         let back = Project::parse(&project.to_json().expect("json"), "test").expect("parses");
         assert_eq!(back.keys.key_frames(), project.keys.key_frames());
@@ -239,6 +268,9 @@ mod tests {
             method: FillMethod::Cubic,
             keys,
             fps: c.fps,
+            contacts: None,
+            contacts_auto: false,
+            body_map: None,
         };
         let text = project.to_json().expect("json");
         assert!(text.contains(&format!("\"version\": {PROJECT_VERSION}")));
