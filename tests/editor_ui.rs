@@ -1263,3 +1263,55 @@ fn a_key_of_one_joint_gives_the_interpolator_a_whole_pose() {
     );
     assert!(filled.rot_local.iter().all(|q| q.is_finite()));
 }
+
+#[test]
+fn an_interval_set_to_hold_from_its_right_click_menu_holds_the_pose() {
+    let mut h = harness();
+    // The fill alone (the contact pass would correct the legs after it).
+    h.state_mut()
+        .doc
+        .apply(inbetween_editor::EditCommand::SetContactAuto(false));
+    let keys = key_frames(&h);
+    let (a, b) = (keys[1], keys[2]);
+    let (rect, xa) = sheet_x(&h, a);
+    let (_, xb) = sheet_x(&h, b);
+    let row_y = rect.top() + 2.0 + 8.0;
+    // Right-click between the two keys on the summary row.
+    let at = egui::pos2((xa + xb) * 0.5, row_y);
+    h.hover_at(at);
+    h.run_steps(1);
+    for pressed in [true, false] {
+        h.event(egui::Event::PointerButton {
+            pos: at,
+            button: egui::PointerButton::Secondary,
+            pressed,
+            modifiers: Modifiers::NONE,
+        });
+        h.run_steps(1);
+    }
+    h.run_steps(2);
+    h.get_by_label("Hold").click();
+    h.run_steps(2);
+    assert_eq!(
+        h.state().doc.keys.meta(a).and_then(|m| m.method_to_next),
+        Some(FillMethod::Hold)
+    );
+    settle(&mut h);
+    let doc = &h.state().doc;
+    let key = doc.keys.get(a).cloned().expect("key");
+    for f in a..b {
+        let pose = doc.pose_at(f);
+        for (q, k) in pose.rot_local.iter().zip(&key.rot_local) {
+            assert!(q.angle_between(*k) < 1e-3, "frame {f} holds the key's pose");
+        }
+    }
+    // The other intervals keep the clip's method: the frame after `b` moves.
+    let next = doc.pose_at(b + 1);
+    let at_b = doc.keys.get(b).expect("key");
+    assert!(
+        next.rot_local
+            .iter()
+            .zip(&at_b.rot_local)
+            .any(|(q, k)| q.angle_between(*k) > 1e-3)
+    );
+}
