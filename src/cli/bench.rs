@@ -117,6 +117,15 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         sample_secs * 1e3
     );
 
+    // Anatomy of the 100-joint CC_Base fixture (a production rig: twist, share, face bones).
+    let cc = inbetween_core::fixtures::zoo::cc_base(true);
+    let anatomy_secs = time(args.repeats * 100, || Ok(Anatomy::analyse(&cc)?))?;
+    println!(
+        "anatomy of CC_Base ({} j):  {:>9.3} ms  (target < 1 ms)",
+        cc.len(),
+        anatomy_secs * 1e3
+    );
+
     // 4. The evaluation protocol on cmu_daz: two baselines, 3 gaps, 64 windows (loading included).
     let eval_secs = time(args.repeats.min(3), || eval_daz(&data.join("cmu_daz")))?;
     println!(

@@ -17,14 +17,50 @@ pub struct InspectArgs {
     pub file: PathBuf,
     #[command(flatten)]
     pub load: LoadArgs,
+    #[command(flatten)]
+    pub body_map: super::body_map::BodyMapArgs,
+    /// Write the body's roles (the guess, or those of `--body-map`) as a body map to edit
+    /// and pass back with `--body-map`; an empty map with the skeleton's fingerprint when the
+    /// skeleton could not be read.
+    #[arg(long, value_name = "MAP.json")]
+    pub body_map_out: Option<PathBuf>,
 }
 
 pub fn run(args: &InspectArgs) -> anyhow::Result<()> {
     let motion = super::input::load_any(&args.file, &args.load.to_options()?)?;
+    let map = args
+        .body_map
+        .body_map
+        .as_deref()
+        .map(super::body_map::read_map)
+        .transpose()?;
+    let clip = motion.clips.first().map(|c| &c.clip);
+    let anatomy = super::body_map::anatomy(&motion.skeleton, clip, map.as_ref(), &args.file);
+    if map.is_some() {
+        // A map that does not fit is an error, not a description.
+        anatomy.as_ref().map_err(|e| anyhow::anyhow!("{e:#}"))?;
+    }
     print!(
         "{}",
-        report(&motion).context("could not describe the skeleton")?
+        report_with(&motion, &anatomy).context("could not describe the skeleton")?
     );
+    if let Some(out) = &args.body_map_out {
+        let written = super::body_map::map_for(&motion.skeleton, anatomy.as_ref().ok());
+        super::body_map::write_map(out, &written)?;
+        let missing = written.missing_roles();
+        if missing.is_empty() {
+            println!(
+                "body map:    {} (edit it and pass it back with --body-map)",
+                out.display()
+            );
+        } else {
+            println!(
+                "body map:    {} with empty roles to fill in: {}",
+                out.display(),
+                missing.join(", ")
+            );
+        }
+    }
     Ok(())
 }
 
@@ -41,8 +77,8 @@ pub fn group_label(group: Option<BodyGroup>) -> &'static str {
     }
 }
 
-/// The full report, as printed.
-pub fn report(motion: &Motion) -> anyhow::Result<String> {
+/// The full report with a given anatomy (or why there is none).
+pub fn report_with(motion: &Motion, anatomy: &anyhow::Result<Anatomy>) -> anyhow::Result<String> {
     let mut out = String::new();
     let info = &motion.info;
     let s = &motion.skeleton;
@@ -79,13 +115,13 @@ pub fn report(motion: &Motion) -> anyhow::Result<String> {
         )?;
     }
     writeln!(out, "fingerprint: {}", s.fingerprint())?;
-    match Anatomy::analyse(s) {
-        Ok(a) => write_anatomy(&mut out, s, &a)?,
+    match anatomy {
+        Ok(a) => write_anatomy(&mut out, s, a)?,
         Err(e) => {
             writeln!(out, "joints:      {}", s.len())?;
             writeln!(
                 out,
-                "anatomy:     not a human body as far as this tool can tell: {e}"
+                "anatomy:     not a human body as far as this tool can tell: {e:#}"
             )?;
             write_hierarchy(&mut out, s, None)?;
         }
@@ -144,6 +180,29 @@ fn write_anatomy(out: &mut String, s: &Skeleton, a: &Anatomy) -> anyhow::Result<
             .map(|&(l, r)| format!("{}/{}", name(l), name(r)))
             .collect::<Vec<_>>()
             .join(", ")
+    )?;
+    let or_dash = |j: Option<usize>| j.map_or("-", name);
+    for (label, l) in [
+        ("left arm", a.limbs.left_arm),
+        ("right arm", a.limbs.right_arm),
+        ("left leg", a.limbs.left_leg),
+        ("right leg", a.limbs.right_leg),
+    ] {
+        writeln!(
+            out,
+            "{label:<9}    {} | {} → {} → {} | {}",
+            or_dash(l.root),
+            name(l.upper),
+            name(l.lower),
+            name(l.end),
+            or_dash(l.tip)
+        )?;
+    }
+    writeln!(
+        out,
+        "neck:        {}; left out: {} joint(s)",
+        or_dash(a.neck),
+        a.outside.len()
     )?;
     write_hierarchy(out, s, Some(a))?;
     for w in &a.warnings {

@@ -326,8 +326,14 @@ fn stage1(args: &Stage1Args, stop: &AtomicBool) -> anyhow::Result<()> {
         _ => {}
     }
     let opts = args.load.to_options()?;
-    let target = Target::new(target_skeleton(&args.target, &opts)?)
-        .with_context(|| format!("{}: target skeleton", args.target.display()))?;
+    let target = Target::new(target_skeleton(&args.target, &opts)?).with_context(|| {
+        format!(
+            "{}: target skeleton (`inbetween inspect {} --body-map-out MAP.json` shows which \
+             role the guess misses; training with a body map is not supported yet)",
+            args.target.display(),
+            args.target.display()
+        )
+    })?;
 
     let (motions, mut skipped) = load_sources(&args.source)?;
     let mut set = SourceSet::default();
