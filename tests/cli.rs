@@ -483,9 +483,9 @@ fn interpolate_honours_method_to_next_and_partial_keys() {
     assert_eq!(clip.frames(), 21);
     let root = clip.root_positions();
     let arm = motion.skeleton.find("LeftArm").unwrap();
-    for t in 1..=10 {
-        // The root is not keyed at 10: completed from its own keys on a hold interval.
-        assert_eq!(root[t], root[0], "frame {t}");
+    // The root is not keyed at 10: completed from its own keys on a hold interval.
+    for (t, r) in root.iter().enumerate().take(11).skip(1) {
+        assert_eq!(*r, root[0], "frame {t}");
     }
     for t in 1..10 {
         let q = clip.frame_rotations(t)[arm];

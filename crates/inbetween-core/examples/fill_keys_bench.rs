@@ -33,8 +33,12 @@ fn main() {
             .map(|j| Quat::from_rotation_x((t as f32 * 0.05 + j as f32 * 0.1).sin()))
             .collect(),
     };
-    let whole = Keyframes::new(FRAMES, JOINTS, frames.iter().map(|&t| (t, pose(t))).collect())
-        .expect("keys");
+    let whole = Keyframes::new(
+        FRAMES,
+        JOINTS,
+        frames.iter().map(|&t| (t, pose(t))).collect(),
+    )
+    .expect("keys");
     let partial = Keyframes::with_meta(
         FRAMES,
         JOINTS,

@@ -518,11 +518,10 @@ impl Keyframes {
             let roots: Vec<Vec3> = own.iter().map(|&k| self.keys[k].1.root_pos).collect();
             let mut cubic_rot: Option<Vec<Quat>> = None;
             let mut cubic_root: Option<Vec<Vec3>> = None;
-            for k in 0..self.keys.len() {
-                if self.meta[k].holds(j) {
+            for (k, (meta, &(f, _))) in self.meta.iter().zip(&self.keys).enumerate() {
+                if meta.holds(j) {
                     continue;
                 }
-                let f = self.keys[k].0;
                 let (rot, root) = if own.is_empty() {
                     (self.keys[0].1.rot_local[j], self.keys[0].1.root_pos)
                 } else {

@@ -59,10 +59,7 @@ pub fn run_fill(req: &FillRequest) -> FillResult {
     let keys = req.keys.whole_poses(req.method);
     let needed = methods_needed(&keys, req.method);
     let learned = req.learned.as_deref().map(|m| m as &dyn Interpolator);
-    let lookup = |m: FillMethod| {
-        m.interpolator()
-            .or_else(|| learned.filter(|_| m.is_learned()))
-    };
+    let lookup = |m: FillMethod| m.interpolator().or(learned.filter(|_| m.is_learned()));
     let outcome = match needed.iter().find(|m| lookup(**m).is_none()) {
         Some(missing) => Err(format!("no model for {}", missing.label())),
         None => fill_mixed(

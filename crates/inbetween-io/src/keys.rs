@@ -747,9 +747,9 @@ mod tests {
         let partial = |t: usize, joints: &[usize]| {
             let mut pose = whole.get(0).unwrap().clone();
             pose.root_pos = pose.root_pos + Vec3::splat(t as f32 * 0.01);
-            for j in 0..s.len() {
+            for (j, (q, r)) in pose.rot_local.iter_mut().zip(rest).enumerate() {
                 if !joints.contains(&j) {
-                    pose.rot_local[j] = rest[j];
+                    *q = *r;
                 }
             }
             if !joints.contains(&0) {
