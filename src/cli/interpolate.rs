@@ -39,7 +39,7 @@ pub struct InterpolateArgs {
     pub method: Option<FillMethod>,
     /// Contacts after the fill: `none` (the fill as the method gives it, METHOD's setting),
     /// `auto` (feet detected near the ground and slow on the fill, then held with IK), or a
-    /// contacts JSON file of pins (see docs/notes/contacts.md).
+    /// contacts JSON file of pins (see docs/CONTACTS.md).
     #[arg(long, default_value = "none")]
     pub contacts: ContactsArg,
     /// The stage-II model folder for `--method pcmrl` (default: found in the stores, see

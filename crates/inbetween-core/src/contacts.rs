@@ -5,7 +5,7 @@
 //! the root is lowered where a leg cannot reach.
 //!
 //! The ground is the plane y = 0 of the core's Y-up metres ([`GROUND_Y`]); the importers put the
-//! floor of every data set there (measured in `docs/notes/contacts.md`).
+//! floor of every data set there (measured in `docs/CONTACTS.md`).
 //!
 //! A foot is pinned at its ankle (the joint a toe hangs from, the foot itself where there is no
 //! toe), so the pinned limb is thigh → shin → ankle; the foot keeps the world orientation the fill
@@ -26,7 +26,7 @@ use crate::{Clip, Skeleton};
 pub const GROUND_Y: f32 = 0.0;
 
 /// Frames over which the contact pass blends in and out at each range end by default (chosen on
-/// `cmu_mb`: 8 frames cut more foot skate at gaps 15 and 30 than 4, see docs/notes/contacts.md).
+/// `cmu_mb`: 8 frames cut more foot skate at gaps 15 and 30 than 4, see docs/CONTACTS.md).
 pub const DEFAULT_BLEND_FRAMES: usize = 8;
 
 /// The most the pass lowers the root to let a leg reach, as a share of the leg's length: lowering
@@ -69,7 +69,7 @@ impl ContactThresholds {
 
 impl Default for ContactThresholds {
     /// Chosen on `cmu_mb` and `bandai` (never on the `cmu_daz` test windows), see
-    /// `docs/notes/contacts.md`: ankles of slow feet are 0.06 m (`cmu_mb`, median) and 0.12 m
+    /// `docs/CONTACTS.md`: ankles of slow feet are 0.06 m (`cmu_mb`, median) and 0.12 m
     /// (`bandai`) above y = 0, and three quarters of low ankles move slower than 0.1 m/s there;
     /// swinging feet move at metres per second.
     fn default() -> Self {

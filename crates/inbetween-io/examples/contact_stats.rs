@@ -1,5 +1,5 @@
 //! Ground and foot statistics of motion folders, the figures behind the contact thresholds
-//! (`docs/notes/contacts.md`): where the floor is, how high and how fast the ankles are.
+//! (`docs/CONTACTS.md`): where the floor is, how high and how fast the ankles are.
 //!
 //! `cargo run -p inbetween-io --example contact_stats -- DIR…`
 
