@@ -473,7 +473,7 @@ impl EditorApp {
         match action {
             bodymap::BodyMapAction::Apply(map) => {
                 self.doc.apply(EditCommand::SetBodyMap(Some(map.clone())));
-                if self.doc.body_map.as_ref() != Some(&map) {
+                if self.doc.body_map.as_ref() != Some(&*map) {
                     return;
                 }
                 let kept = self

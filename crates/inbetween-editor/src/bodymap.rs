@@ -100,7 +100,7 @@ impl Role {
 #[derive(Clone, Debug, PartialEq)]
 pub enum BodyMapAction {
     /// Read the skeleton with this map (and keep it).
-    Apply(BodyMap),
+    Apply(Box<BodyMap>),
     /// Forget the map: the guess from the names again.
     UseGuess,
 }
@@ -236,7 +236,7 @@ impl BodyMapPanel {
                         )
                         .clicked()
                     {
-                        action = Some(BodyMapAction::Apply(self.map.clone()));
+                        action = Some(BodyMapAction::Apply(Box::new(self.map.clone())));
                     }
                     if ui
                         .add_enabled(doc.body_map.is_some(), egui::Button::new("Use the guess"))

@@ -452,7 +452,7 @@ pub enum EditCommand {
         selected_only: bool,
     },
     /// Read the skeleton with this body map (its roles), or go back to the guess.
-    SetBodyMap(Option<BodyMap>),
+    SetBodyMap(Option<Box<BodyMap>>),
     /// Detect planted feet on the fill and hold them, or not.
     SetContactAuto(bool),
     /// The height and speed under which a foot counts as planted.
@@ -1033,7 +1033,7 @@ impl Document {
                     })?,
                 };
                 self.anatomy = Some(Arc::new(anatomy));
-                self.body_map = map;
+                self.body_map = map.map(|m| *m);
                 self.revision += 1;
             }
             EditCommand::SetContactAuto(auto) => {

@@ -5,23 +5,30 @@ use std::path::PathBuf;
 
 use thiserror::Error;
 
-/// Why a file could not be opened, imported or saved.
+/// Why a file could not be opened, imported or saved. The sources are boxed: they are large and
+/// these travel through every `Result` of the file code.
 #[derive(Debug, Error)]
 pub enum EditorError {
     #[error("could not open {}: {source}", path.display())]
     Open {
         path: PathBuf,
         #[source]
-        source: inbetween_io::LoadError,
+        source: Box<inbetween_io::LoadError>,
     },
     #[error(transparent)]
-    Project(#[from] inbetween_io::project::ProjectError),
+    Project(Box<inbetween_io::project::ProjectError>),
     #[error("could not save {}: {source}", path.display())]
     Save {
         path: PathBuf,
         #[source]
-        source: inbetween_io::project::ProjectError,
+        source: Box<inbetween_io::project::ProjectError>,
     },
     #[error("the keys of the import: {0}")]
     Keys(#[from] inbetween_core::interp::KeyError),
+}
+
+impl From<inbetween_io::project::ProjectError> for EditorError {
+    fn from(e: inbetween_io::project::ProjectError) -> Self {
+        Self::Project(Box::new(e))
+    }
 }

@@ -419,10 +419,10 @@ pub fn draw_gizmo(painter: &egui::Painter, rect: Rect, camera: &OrbitCamera, fra
         geometry.free_ring(camera, rect),
         Stroke::new(width(Handle::Free) - 0.5, FREE_COLOR),
     ));
-    for i in 0..3 {
+    for (i, color) in AXIS_COLORS.iter().enumerate() {
         painter.add(egui::Shape::line(
             geometry.ring(camera, rect, i),
-            Stroke::new(width(Handle::Rotate(i)), AXIS_COLORS[i]),
+            Stroke::new(width(Handle::Rotate(i)), *color),
         ));
     }
     if is_root && let Some(c) = camera.project(rect, geometry.centre) {
@@ -527,8 +527,8 @@ mod tests {
             (GizmoSpace::Parent, pose.rot[parent]),
         ] {
             let (geometry, parent_global) = geometry_of(&camera, rect, &doc, &pose, joint, space);
-            for i in 0..3 {
-                assert!(geometry.axes[i].distance(frame * AXES[i]) < 1e-5);
+            for (axis, world) in geometry.axes.iter().zip(AXES) {
+                assert!(axis.distance(frame * world) < 1e-5);
             }
             // Take the ring at a point found by the hit test (whichever axis shows best).
             let (i, start) = (0..3)

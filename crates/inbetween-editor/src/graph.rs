@@ -390,8 +390,8 @@ mod tests {
         let root = Vec3::new(0.1, 0.9, -0.2);
         for c in Channels::ALL {
             let v = c.values(q, root);
-            for i in 0..v.len() {
-                let (q2, r2) = c.with_value(q, root, i, v[i]);
+            for (i, &value) in v.iter().enumerate() {
+                let (q2, r2) = c.with_value(q, root, i, value);
                 assert!(q2.angle_between(q) < 1e-4, "{c:?} channel {i}");
                 assert!(r2.distance(root) < 1e-6);
             }

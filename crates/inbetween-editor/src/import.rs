@@ -57,7 +57,7 @@ impl ImportPanel {
         let motion =
             load_motion(path, &LoadOptions::default()).map_err(|source| EditorError::Open {
                 path: path.to_path_buf(),
-                source,
+                source: Box::new(source),
             })?;
         Ok(Self {
             path: path.to_path_buf(),

@@ -37,7 +37,7 @@ pub fn save_project(doc: &Document, path: &Path) -> Result<(), EditorError> {
         .save(path)
         .map_err(|source| EditorError::Save {
             path: path.to_path_buf(),
-            source,
+            source: Box::new(source),
         })
 }
 
@@ -49,7 +49,7 @@ pub fn document_of(project: Project) -> Document {
     doc.source = project.source;
     let mut problems = Vec::new();
     if let Some(map) = project.body_map {
-        doc.apply(EditCommand::SetBodyMap(Some(map)));
+        doc.apply(EditCommand::SetBodyMap(Some(Box::new(map))));
         if let Some(m) = doc.message.take() {
             problems.push(format!("its body map: {}", m.text));
         }
@@ -125,7 +125,7 @@ mod tests {
             &doc.skeleton,
             doc.anatomy.as_deref().expect("a body"),
         );
-        doc.apply(EditCommand::SetBodyMap(Some(map.clone())));
+        doc.apply(EditCommand::SetBodyMap(Some(Box::new(map.clone()))));
         save_project(&doc, &path).expect("save");
         let back = load_project(&path).expect("load");
         assert_eq!(back.contacts, doc.contacts);
