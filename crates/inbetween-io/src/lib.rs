@@ -167,8 +167,9 @@ pub enum LoadError {
     Bvh(#[from] bvh::BvhError),
     #[error(transparent)]
     Gltf(#[from] gltf::GltfError),
+    /// Boxed: ASF/AMC errors carry several names, and `LoadError` travels in other errors.
     #[error(transparent)]
-    Asf(#[from] asf::AsfError),
+    Asf(Box<asf::AsfError>),
     #[error("{path}: no animation `{wanted}` (the file has: {})", available.join(", "))]
     NoSuchClip {
         path: PathBuf,
@@ -184,6 +185,12 @@ pub enum LoadError {
         path: PathBuf,
         source: std::io::Error,
     },
+}
+
+impl From<asf::AsfError> for LoadError {
+    fn from(e: asf::AsfError) -> Self {
+        Self::Asf(Box::new(e))
+    }
 }
 
 /// Loads a BVH, glTF, AMC (with its ASF) or bare ASF file by its extension.

@@ -219,9 +219,12 @@ fn an_amc_without_its_asf() {
         ..LoadOptions::default()
     };
     match load_motion(&path, &opts) {
-        Err(LoadError::Asf(AsfError::MissingAsf { looked_for, .. })) => {
-            assert!(looked_for.ends_with("elsewhere.asf"));
-        }
+        Err(LoadError::Asf(e)) => match *e {
+            AsfError::MissingAsf { looked_for, .. } => {
+                assert!(looked_for.ends_with("elsewhere.asf"));
+            }
+            other => panic!("{other:?}"),
+        },
         other => panic!("{other:?}"),
     }
 }
