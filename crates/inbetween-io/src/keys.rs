@@ -746,7 +746,7 @@ mod tests {
         // Placeholders as a file reads them back: rest rotations, the rest root position.
         let partial = |t: usize, joints: &[usize]| {
             let mut pose = whole.get(0).unwrap().clone();
-            pose.root_pos = pose.root_pos + Vec3::splat(t as f32 * 0.01);
+            pose.root_pos += Vec3::splat(t as f32 * 0.01);
             for (j, (q, r)) in pose.rot_local.iter_mut().zip(rest).enumerate() {
                 if !joints.contains(&j) {
                     *q = *r;
