@@ -510,3 +510,58 @@ fn interpolate_honours_method_to_next_and_partial_keys() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn interpolate_with_contacts_auto_and_a_contacts_file_for_another_skeleton() {
+    let dir = temp_dir("contacts");
+    let walk = dir.join("walk.bvh");
+    write_bvh(&walk, 60);
+    let w = walk.to_string_lossy().into_owned();
+    let out = dir.join("held.bvh");
+    let run_out = run(&[
+        "interpolate",
+        &w,
+        "--every",
+        "10",
+        "--method",
+        "cubic",
+        "--contacts",
+        "auto",
+        "-o",
+        &out.to_string_lossy(),
+    ]);
+    assert!(
+        run_out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run_out.stderr)
+    );
+    assert!(
+        String::from_utf8_lossy(&run_out.stderr).contains("+contacts"),
+        "the method is named with its contact pass"
+    );
+    assert!(out.is_file());
+    // Pins for another skeleton: refused before any fill, naming both fingerprints.
+    let pins = dir.join("pins.json");
+    std::fs::write(
+        &pins,
+        r#"{ "skeleton": "0000000000000000", "pins": [ { "joint": "LeftFoot", "start": 0, "end": 5 } ] }"#,
+    )
+    .expect("write");
+    let bad = run(&[
+        "interpolate",
+        &w,
+        "--every",
+        "10",
+        "--contacts",
+        &pins.to_string_lossy(),
+        "-o",
+        &dir.join("bad.bvh").to_string_lossy(),
+    ]);
+    assert!(!bad.status.success());
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(
+        err.contains("0000000000000000") && err.contains("skeleton"),
+        "{err}"
+    );
+    assert!(!dir.join("bad.bvh").exists(), "nothing is written");
+}

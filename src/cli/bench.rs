@@ -182,6 +182,19 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         frame.long_document_mb, frame.joints
     );
 
+    let sheets = inbetween_editor::bench::sheet_work(&motion, 500, args.repeats * 4)?;
+    println!(
+        "dope sheet layout:           {:>9.3} ms  ({} joints, {} keys, every group open; target < 2 ms)",
+        sheets.dope_sheet_secs * 1e3,
+        sheets.joints,
+        sheets.keys
+    );
+    println!(
+        "graph view layout:           {:>9.3} ms  (one joint, {} frames; target < 2 ms)",
+        sheets.graph_secs * 1e3,
+        sheets.graph_frames
+    );
+
     // 8. Stage-I retargeting of 128 frames (the first CMU MotionBuilder-skeleton clip that long).
     if let Some(dir) = &args.stage1 {
         bench_retarget(dir, &data, args.repeats)?;

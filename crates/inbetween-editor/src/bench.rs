@@ -220,3 +220,83 @@ fn resident_mb() -> f64 {
         .unwrap_or(0.0);
     pages * 4096.0 / 1e6
 }
+
+/// What laying out the dope sheet and the graph view costs.
+#[derive(Clone, Debug)]
+pub struct SheetWork {
+    pub joints: usize,
+    pub keys: usize,
+    /// The dope sheet with every body group open (a row per joint), one layout.
+    pub dope_sheet_secs: f64,
+    pub graph_frames: usize,
+    /// The graph view of one joint over the whole clip, one layout.
+    pub graph_secs: f64,
+}
+
+/// Times one layout of the dope sheet (`keys` keys, every group open) and of the graph view
+/// (one joint over a 10,000-frame clip) on `motion`'s skeleton: the CPU work of egui's layout
+/// and painting commands, without tessellation.
+pub fn sheet_work(motion: &Motion, keys: usize, repeats: usize) -> anyhow::Result<SheetWork> {
+    use crate::dopesheet::{DopeSheetState, dope_sheet_ui};
+    use crate::graph::{GraphState, graph_ui};
+    use crate::timeline::TimelineState;
+    let clip = &motion.clips.first().context("the motion has a clip")?.clip;
+    let frames = 10_000;
+    let long = Clip::from_poses(
+        &(0..frames)
+            .map(|t| clip.pose(t % clip.frames()))
+            .collect::<Vec<_>>(),
+        clip.num_joints(),
+        30.0,
+    )?;
+    let every = (frames / keys.max(1)).max(1);
+    let key_frames: Vec<usize> = (0..frames).step_by(every).collect();
+    let keyframes = inbetween_core::interp::Keyframes::from_clip(&long, &key_frames)?;
+    let mut doc = Document::new("bench".into(), motion.skeleton.clone(), keyframes, 30.0);
+    let req = fill_request(&doc);
+    doc.apply(EditCommand::FillFinished(Box::new(run_fill(&req))));
+    doc.apply(EditCommand::SelectJoint(Some(doc.skeleton.len() / 2)));
+    let ctx = egui::Context::default();
+    let input = || egui::RawInput {
+        screen_rect: Some(egui::Rect::from_min_size(
+            egui::Pos2::ZERO,
+            egui::vec2(1440.0, 900.0),
+        )),
+        ..Default::default()
+    };
+    let timeline = TimelineState::default();
+    let mut sheet = DopeSheetState::default();
+    sheet.expanded.extend(
+        inbetween_core::BodyGroup::ALL
+            .iter()
+            .copied()
+            .map(Some)
+            .chain([None]),
+    );
+    let mut graph = GraphState::default();
+    let mut layout = |which: u8| {
+        let mut commands = Vec::new();
+        let mut out = ctx.run_ui(input(), |ui| {
+            egui::CentralPanel::default().show(ui, |ui| match which {
+                0 => dope_sheet_ui(ui, &doc, &timeline, &mut sheet, &mut commands),
+                _ => graph_ui(ui, &doc, &timeline, &mut graph, &mut commands),
+            });
+        });
+        // No renderer takes the font textures here.
+        out.textures_delta.clear();
+        out.shapes.len()
+    };
+    for _ in 0..3 {
+        layout(0);
+        layout(1);
+    }
+    let dope_sheet_secs = time(repeats, || Ok(layout(0)))?;
+    let graph_secs = time(repeats, || Ok(layout(1)))?;
+    Ok(SheetWork {
+        joints: doc.skeleton.len(),
+        keys: doc.keys.len(),
+        dope_sheet_secs,
+        graph_frames: frames,
+        graph_secs,
+    })
+}

@@ -96,6 +96,12 @@ fn part_of(doc: &Document, row: Row, frame: usize) -> Option<KeyPart> {
             joints: None,
         });
     }
+    if meta.is_whole() {
+        return Some(KeyPart {
+            frame,
+            joints: Some(row_joints(doc, row)),
+        });
+    }
     let joints: Vec<usize> = row_joints(doc, row)
         .into_iter()
         .filter(|&j| meta.holds(j))
@@ -567,11 +573,17 @@ pub fn dope_sheet_ui(
         (Some(SheetDrag::Move { from }), Some(p)) => axis.frame_at(p.x) as i64 - *from as i64,
         _ => 0,
     };
+    let metas = doc.keys.metas();
     for (i, &row) in rows.iter().enumerate() {
         let r = row_rect(i);
         if i % 2 == 1 {
             painter.rect_filled(r, 0.0, visuals.faint_bg_color);
         }
+        let joints = row_joints(doc, row);
+        let shows = |k: usize| {
+            let meta = &metas[k];
+            row == Row::Summary || meta.is_whole() || joints.iter().any(|&j| meta.holds(j))
+        };
         let label = match row {
             Row::Summary => "Summary".to_string(),
             Row::Group(g) => format!(
@@ -585,15 +597,15 @@ pub fn dope_sheet_ui(
             ),
             Row::Joint(j) => format!("    {}", doc.skeleton.joint(j).name),
         };
-        for &f in key_frames.iter().filter(|f| axis.in_view(**f)) {
-            if part_of(doc, row, f).is_none() {
+        for (k, &f) in key_frames.iter().enumerate() {
+            if !axis.in_view(f) || !shows(k) {
                 continue;
             }
             let selected = state.selected.contains(&(f, row));
             let shift_by = if selected { move_delta } else { 0 };
             let x = axis.x(((f as i64 + shift_by).clamp(0, frames as i64 - 1)) as usize);
             let c = Pos2::new(x, r.center().y);
-            let kind = doc.keys.meta(f).map_or(KeyKind::Key, |m| m.kind);
+            let kind = metas[k].kind;
             let fill = if selected {
                 SELECTED_COLOR
             } else if kind == KeyKind::Breakdown {

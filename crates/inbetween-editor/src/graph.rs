@@ -143,16 +143,27 @@ struct GraphDrag {
     units_per_pt: f32,
 }
 
-/// The curves of `joint` over every frame: per channel, the values of the fill (or the keys'
-/// poses while there is none).
+/// The curves of `joint` over every frame: per channel, the values of the fill (keys where the
+/// fill is stale or missing), read straight from the clip without copying poses.
 fn curves(doc: &Document, joint: usize, channels: Channels) -> Vec<Vec<f32>> {
     let n = channels.names().len();
     let frames = doc.frames();
     let mut out = vec![Vec::with_capacity(frames); n];
+    let clip = doc
+        .fill
+        .clip
+        .as_deref()
+        .filter(|c| c.frames() == frames && c.num_joints() == doc.skeleton.len());
     for f in 0..frames {
-        let pose = doc.keys.get(f).cloned().unwrap_or_else(|| doc.pose_at(f));
-        let rot = pose.rot_local.get(joint).copied().unwrap_or(Quat::IDENTITY);
-        for (c, v) in channels.values(rot, pose.root_pos).into_iter().enumerate() {
+        let (rot, root) = match (doc.keys.get(f), clip) {
+            (Some(key), _) => (key.rot_local[joint], key.root_pos),
+            (None, Some(c)) => (c.frame_rotations(f)[joint], c.root_positions()[f]),
+            (None, None) => {
+                let pose = doc.pose_at(f);
+                (pose.rot_local[joint], pose.root_pos)
+            }
+        };
+        for (c, v) in channels.values(rot, root).into_iter().enumerate() {
             out[c].push(v);
         }
     }
@@ -315,11 +326,32 @@ pub fn graph_ui(
         egui::FontId::monospace(9.5),
         visuals.weak_text_color(),
     );
+    // At most about two points a pixel column: the lowest and highest value there.
+    let per_column = (visible.len() as f32 / rect.width().max(1.0))
+        .floor()
+        .max(1.0) as usize;
     for (c, curve) in curves.iter().enumerate() {
-        let line: Vec<Pos2> = visible
-            .clone()
-            .map(|f| Pos2::new(axis.x(f), y_of(curve[f])))
-            .collect();
+        let line: Vec<Pos2> = if per_column <= 1 {
+            visible
+                .clone()
+                .map(|f| Pos2::new(axis.x(f), y_of(curve[f])))
+                .collect()
+        } else {
+            visible
+                .clone()
+                .step_by(per_column)
+                .flat_map(|f| {
+                    let end = (f + per_column).min(visible.end);
+                    let (lo, hi) = curve[f..end]
+                        .iter()
+                        .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), v| {
+                            (lo.min(*v), hi.max(*v))
+                        });
+                    let x = axis.x(f);
+                    [Pos2::new(x, y_of(lo)), Pos2::new(x, y_of(hi))]
+                })
+                .collect()
+        };
         painter.add(egui::Shape::line(line, Stroke::new(1.5, CURVE_COLORS[c])));
         for &f in key_frames.iter().filter(|f| axis.in_view(**f)) {
             let p = point(f, c);
