@@ -190,6 +190,10 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         sheets.keys
     );
     println!(
+        "dope sheet after an edit:    {:>9.3} ms  (the key marks made again)",
+        sheets.dope_sheet_edit_secs * 1e3
+    );
+    println!(
         "graph view layout:           {:>9.3} ms  (one joint, {} frames; target < 2 ms)",
         sheets.graph_secs * 1e3,
         sheets.graph_frames

@@ -27,6 +27,10 @@ fn main() -> anyhow::Result<()> {
         work.keys
     );
     println!(
+        "dope sheet layout after an edit: {:.3} ms median (the key marks made again)",
+        work.dope_sheet_edit_secs * 1e3
+    );
+    println!(
         "graph view layout: {:.3} ms median (one joint, {} frames; target < 2 ms)",
         work.graph_secs * 1e3,
         work.graph_frames

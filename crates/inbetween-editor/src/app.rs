@@ -863,6 +863,11 @@ impl EditorApp {
             });
         egui::Panel::bottom("sheet")
             .resizable(true)
+            // The timeline's margins: a frame is at the same x in the sheet and the track.
+            .frame(
+                egui::Frame::side_top_panel(ui.style())
+                    .inner_margin(egui::Margin::symmetric(10, 8)),
+            )
             .default_size(190.0)
             .size_range(90.0..=600.0)
             .show(ui, |ui| {

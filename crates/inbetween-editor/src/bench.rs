@@ -226,8 +226,11 @@ fn resident_mb() -> f64 {
 pub struct SheetWork {
     pub joints: usize,
     pub keys: usize,
-    /// The dope sheet with every body group open (a row per joint), one layout.
+    /// The dope sheet with every body group open (a row per joint), one layout when nothing
+    /// changed (its key marks are kept between frames).
     pub dope_sheet_secs: f64,
+    /// The same after an edit: the key marks made again.
+    pub dope_sheet_edit_secs: f64,
     pub graph_frames: usize,
     /// The graph view of one joint over the whole clip, one layout.
     pub graph_secs: f64,
@@ -275,10 +278,13 @@ pub fn sheet_work(motion: &Motion, keys: usize, repeats: usize) -> anyhow::Resul
     );
     let mut graph = GraphState::default();
     let mut layout = |which: u8| {
+        if which == 2 {
+            sheet.forget_marks();
+        }
         let mut commands = Vec::new();
         let mut out = ctx.run_ui(input(), |ui| {
             egui::CentralPanel::default().show(ui, |ui| match which {
-                0 => dope_sheet_ui(ui, &doc, &timeline, &mut sheet, &mut commands),
+                0 | 2 => dope_sheet_ui(ui, &doc, &timeline, &mut sheet, &mut commands),
                 _ => graph_ui(ui, &doc, &timeline, &mut graph, &mut commands),
             });
         });
@@ -291,11 +297,13 @@ pub fn sheet_work(motion: &Motion, keys: usize, repeats: usize) -> anyhow::Resul
         layout(1);
     }
     let dope_sheet_secs = time(repeats, || Ok(layout(0)))?;
+    let dope_sheet_edit_secs = time(repeats, || Ok(layout(2)))?;
     let graph_secs = time(repeats, || Ok(layout(1)))?;
     Ok(SheetWork {
         joints: doc.skeleton.len(),
         keys: doc.keys.len(),
         dope_sheet_secs,
+        dope_sheet_edit_secs,
         graph_frames: frames,
         graph_secs,
     })

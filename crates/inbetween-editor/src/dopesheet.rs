@@ -1,5 +1,5 @@
 //! The dope sheet: a summary row, then a row per body group that expands to its joints, each with
-//! the keys that hold those joints (diamonds; breakdowns as smaller circles). Click, Shift-click
+//! the keys that hold those joints (diamonds; breakdowns as smaller squares). Click, Shift-click
 //! and box select; drag the selection to move it in time; Retime scales it about the playhead;
 //! Delete, Ctrl+C / Ctrl+V. On the summary row each interval between two keys is coloured by its
 //! fill method, and a right-click sets it (or the key's type). Every multi-key edit is one undo
@@ -22,6 +22,33 @@ const LABEL_W: f32 = 0.0;
 const KEY_COLOR: Color32 = Color32::from_rgb(255, 196, 64);
 const BREAKDOWN_COLOR: Color32 = Color32::from_rgb(120, 200, 255);
 const SELECTED_COLOR: Color32 = Color32::WHITE;
+
+const OUTLINE_COLOR: Color32 = Color32::from_rgb(40, 30, 10);
+
+/// A key mark into `mesh`: a diamond (or an upright square) of half-size `s` at `c`.
+fn add_mark(mesh: &mut egui::epaint::Mesh, c: Pos2, s: f32, square: bool, color: Color32) {
+    let corners = if square {
+        [
+            c + Vec2::new(-s, -s),
+            c + Vec2::new(s, -s),
+            c + Vec2::new(s, s),
+            c + Vec2::new(-s, s),
+        ]
+    } else {
+        [
+            c + Vec2::new(0.0, -s),
+            c + Vec2::new(s, 0.0),
+            c + Vec2::new(0.0, s),
+            c + Vec2::new(-s, 0.0),
+        ]
+    };
+    let base = mesh.vertices.len() as u32;
+    for p in corners {
+        mesh.colored_vertex(p, color);
+    }
+    mesh.add_triangle(base, base + 1, base + 2);
+    mesh.add_triangle(base, base + 2, base + 3);
+}
 
 /// The fill method's colour on the summary row's intervals.
 #[must_use]
@@ -245,8 +272,21 @@ pub struct DopeSheetState {
     /// The factor Retime scales the selection by.
     pub retime_factor: f32,
     drag: Option<SheetDrag>,
+    /// The key marks last drawn, and what they showed.
+    marks: Option<(MarksKey, std::sync::Arc<egui::epaint::Mesh>)>,
     /// Where the context menu was opened.
     menu: Option<Pos2>,
+}
+
+/// What the key marks show: when it is the same, last frame's marks are drawn again.
+#[derive(Clone, Debug, PartialEq)]
+struct MarksKey {
+    document: u64,
+    revision: u64,
+    selected: Vec<(usize, Row)>,
+    rows: Vec<Row>,
+    view: [u32; 5],
+    move_delta: i64,
 }
 
 #[derive(Clone, Debug)]
@@ -258,6 +298,11 @@ enum SheetDrag {
 }
 
 impl DopeSheetState {
+    /// Drops the cached key marks (the benchmark of a layout after an edit).
+    pub(crate) fn forget_marks(&mut self) {
+        self.marks = None;
+    }
+
     /// The selected parts of keys (one per selected cell that is a key).
     #[must_use]
     pub fn parts(&self, doc: &Document) -> Vec<KeyPart> {
@@ -353,15 +398,12 @@ pub fn dope_sheet_ui(
     let rows = rows(doc, state);
     let frames = doc.frames();
     let height = ROW_H * rows.len() as f32 + 4.0;
-    let (rect, response) = egui::ScrollArea::vertical()
-        .auto_shrink([false, true])
-        .show(ui, |ui| {
-            ui.allocate_exact_size(
-                Vec2::new(ui.available_width(), height),
-                Sense::click_and_drag(),
-            )
-        })
-        .inner;
+    // The full width, as the timeline has: the same frame is at the same x in both. Rows below
+    // the panel's edge are cut off (the panel is resizable).
+    let (rect, response) = ui.allocate_exact_size(
+        Vec2::new(ui.available_width(), height),
+        Sense::click_and_drag(),
+    );
     response.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Grid, true, "Key sheet"));
     let axis = FrameAxis::of(rect, frames, timeline);
     let row_rect = |i: usize| {
@@ -574,6 +616,45 @@ pub fn dope_sheet_ui(
         _ => 0,
     };
     let metas = doc.keys.metas();
+    // Every key mark in one mesh (a sheet of 43 joints × 500 keys is 25,000 marks), made again
+    // only when what it shows changes: the keys, the selection, the rows, the view, a drag.
+    let marks_key = MarksKey {
+        document: doc.id(),
+        revision: doc.revision(),
+        selected: state.selected.iter().copied().collect(),
+        rows: rows.clone(),
+        view: [
+            rect.left(),
+            rect.top(),
+            rect.width(),
+            axis.first,
+            axis.count,
+        ]
+        .map(f32::to_bits),
+        move_delta,
+    };
+    let cached = state
+        .marks
+        .as_ref()
+        .filter(|(k, _)| *k == marks_key)
+        .map(|(_, m)| m.clone());
+    let mut marks = egui::epaint::Mesh::default();
+    // Marks closer than their own width overlap: their outlines would only hide each other.
+    let closest = key_frames
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .min()
+        .unwrap_or(usize::MAX);
+    let outlined = closest as f32 * axis.frame_width() >= 12.0;
+    if cached.is_none() {
+        let marks_per_key = if outlined { 8 } else { 4 };
+        marks
+            .vertices
+            .reserve(rows.len() * key_frames.len() * marks_per_key);
+        marks
+            .indices
+            .reserve(rows.len() * key_frames.len() * marks_per_key * 3 / 2);
+    }
     for (i, &row) in rows.iter().enumerate() {
         let r = row_rect(i);
         if i % 2 == 1 {
@@ -598,7 +679,7 @@ pub fn dope_sheet_ui(
             Row::Joint(j) => format!("    {}", doc.skeleton.joint(j).name),
         };
         for (k, &f) in key_frames.iter().enumerate() {
-            if !axis.in_view(f) || !shows(k) {
+            if cached.is_some() || !axis.in_view(f) || !shows(k) {
                 continue;
             }
             let selected = state.selected.contains(&(f, row));
@@ -613,25 +694,15 @@ pub fn dope_sheet_ui(
             } else {
                 KEY_COLOR
             };
-            let outline = Stroke::new(1.0, Color32::from_rgb(40, 30, 10));
-            match kind {
-                KeyKind::Key => {
-                    let s = 5.5;
-                    painter.add(egui::Shape::convex_polygon(
-                        vec![
-                            c + Vec2::new(0.0, -s),
-                            c + Vec2::new(s, 0.0),
-                            c + Vec2::new(0.0, s),
-                            c + Vec2::new(-s, 0.0),
-                        ],
-                        fill,
-                        outline,
-                    ));
-                }
-                KeyKind::Breakdown => {
-                    painter.circle(c, 3.5, fill, outline);
-                }
+            // Keys are diamonds, breakdowns smaller squares, each on a dark outline.
+            let (s, square) = match kind {
+                KeyKind::Key => (5.5, false),
+                KeyKind::Breakdown => (3.5, true),
+            };
+            if outlined {
+                add_mark(&mut marks, c, s + 1.2, square, OUTLINE_COLOR);
             }
+            add_mark(&mut marks, c, s, square, fill);
         }
         painter.text(
             Pos2::new(rect.left() + 4.0, r.center().y),
@@ -653,6 +724,12 @@ pub fn dope_sheet_ui(
                 )
             });
     }
+    let marks = cached.unwrap_or_else(|| {
+        let marks = std::sync::Arc::new(marks);
+        state.marks = Some((marks_key, marks.clone()));
+        marks
+    });
+    painter.add(egui::Shape::mesh(marks));
     if let (Some(SheetDrag::Box { from }), Some(p)) = (&state.drag, pointer) {
         painter.rect(
             Rect::from_two_pos(*from, p),

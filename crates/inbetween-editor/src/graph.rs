@@ -125,11 +125,40 @@ fn unwrap_degrees(values: &mut [f32]) {
     }
 }
 
+/// What a graph's curves are made of: document, its revision, the fill's revision, the joint,
+/// the channels.
+type CurveKey = (u64, u64, u64, usize, Channels);
+/// Per channel, a value per frame.
+type Curves = std::sync::Arc<Vec<Vec<f32>>>;
+
 /// The graph view's own state.
 #[derive(Clone, Debug, Default)]
 pub struct GraphState {
     pub channels: Channels,
     drag: Option<GraphDrag>,
+    /// The curves last drawn and what they were made of (document, its revision, the fill's
+    /// revision, the joint, the channels): made again only when one changes.
+    cache: Option<(CurveKey, Curves)>,
+}
+
+impl GraphState {
+    fn curves(&mut self, doc: &Document, joint: usize) -> Curves {
+        let key = (
+            doc.id(),
+            doc.revision(),
+            doc.fill.revision,
+            joint,
+            self.channels,
+        );
+        match &self.cache {
+            Some((k, c)) if *k == key => c.clone(),
+            _ => {
+                let c = std::sync::Arc::new(curves(doc, joint, self.channels));
+                self.cache = Some((key, c.clone()));
+                c
+            }
+        }
+    }
 }
 
 #[derive(Clone, Debug)]
@@ -210,7 +239,7 @@ pub fn graph_ui(
         state.channels = Channels::default();
     }
     let channels = state.channels;
-    let curves = curves(doc, joint, channels);
+    let curves = state.curves(doc, joint);
     let (rect, response) = ui.allocate_exact_size(
         Vec2::new(ui.available_width(), ui.available_height().max(80.0)),
         Sense::click_and_drag(),

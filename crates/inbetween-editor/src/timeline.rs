@@ -106,8 +106,8 @@ pub(crate) struct FrameAxis {
     width: f32,
     frames: usize,
     /// The frame at the left edge (fractional) and the frames across.
-    first: f32,
-    count: f32,
+    pub(crate) first: f32,
+    pub(crate) count: f32,
 }
 
 impl FrameAxis {
@@ -186,7 +186,8 @@ pub fn controls_ui(
     state: &mut TimelineState,
     commands: &mut Vec<EditCommand>,
 ) {
-    ui.horizontal(|ui| {
+    // Wrapped: a row wider than the window would widen the panel and shift the track's frames.
+    ui.horizontal_wrapped(|ui| {
         if ui
             .button("|<")
             .on_hover_text("First frame (Home)")
