@@ -677,9 +677,11 @@ fn turn_a_joint_with_the_rotate_gizmo_and_type_its_angle() {
         z.to_degrees()
     );
 
-    // Typing the value shown back in, where there is no key, makes no key.
+    // Typing the value shown back in, where there is no key, makes no key (once the fill
+    // of the new key is in: the field shows the fill).
     h.key_press(Key::ArrowRight);
     h.run_steps(2);
+    settle(&mut h);
     let frame = h.state().doc.view.playhead;
     assert!(!h.state().doc.keys.contains(frame));
     let shown = h.state().doc.pose_at(frame).rot_local[joint]
