@@ -204,6 +204,22 @@ fn curves(doc: &Document, joint: usize, channels: Channels) -> Vec<Vec<f32>> {
     out
 }
 
+/// The values the plot spans over `frames`: every curve's, padded by 8 % (a flat curve ± 1).
+fn value_range(curves: &[Vec<f32>], frames: std::ops::Range<usize>) -> (f32, f32) {
+    let (lo, hi) = curves
+        .iter()
+        .flat_map(|c| c[frames.clone()].iter().copied())
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), v| {
+            (lo.min(v), hi.max(v))
+        });
+    if lo.is_finite() && hi > lo + 1e-6 {
+        let pad = (hi - lo) * 0.08;
+        (lo - pad, hi + pad)
+    } else {
+        (lo.min(0.0) - 1.0, hi.max(0.0) + 1.0)
+    }
+}
+
 /// The graph of the selected joint. Returns whether the pointer is over it.
 pub fn graph_ui(
     ui: &mut egui::Ui,
@@ -248,18 +264,7 @@ pub fn graph_ui(
     let frames = doc.frames();
     let axis = FrameAxis::of(rect, frames, timeline);
     let visible = axis.visible_frames();
-    let (lo, hi) = curves
-        .iter()
-        .flat_map(|c| c[visible.clone()].iter().copied())
-        .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), v| {
-            (lo.min(v), hi.max(v))
-        });
-    let (lo, hi) = if lo.is_finite() && hi > lo + 1e-6 {
-        let pad = (hi - lo) * 0.08;
-        (lo - pad, hi + pad)
-    } else {
-        (lo.min(0.0) - 1.0, hi.max(0.0) + 1.0)
-    };
+    let (lo, hi) = value_range(&curves, visible.clone());
     let plot = rect.shrink2(Vec2::new(0.0, 6.0));
     let y_of = |v: f32| plot.bottom() - (v - lo) / (hi - lo) * plot.height();
     let key_frames: Vec<usize> = doc.keys.key_frames();
@@ -421,18 +426,7 @@ pub fn key_point(
     let curves = curves(doc, joint, channels);
     let axis = FrameAxis::of(rect, doc.frames(), timeline);
     let visible = axis.visible_frames();
-    let (lo, hi) = curves
-        .iter()
-        .flat_map(|c| c[visible.clone()].iter().copied())
-        .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), v| {
-            (lo.min(v), hi.max(v))
-        });
-    let (lo, hi) = if lo.is_finite() && hi > lo + 1e-6 {
-        let pad = (hi - lo) * 0.08;
-        (lo - pad, hi + pad)
-    } else {
-        (lo.min(0.0) - 1.0, hi.max(0.0) + 1.0)
-    };
+    let (lo, hi) = value_range(&curves, visible.clone());
     let plot = rect.shrink2(Vec2::new(0.0, 6.0));
     let v = *curves.get(channel)?.get(frame)?;
     Some(Pos2::new(

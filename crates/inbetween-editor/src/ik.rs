@@ -184,6 +184,8 @@ pub struct IkFrame {
     hovered: Option<(usize, bool)>,
     /// The selected limb's pole, to draw.
     pole: Option<(usize, Vec3)>,
+    /// This frame's handles (found once, drawn by [`draw_ik`]).
+    handles: Vec<IkHandle>,
 }
 
 fn screen_of(camera: &OrbitCamera, rect: Rect, p: Vec3) -> Option<Pos2> {
@@ -332,6 +334,7 @@ pub fn ik_input(
         owns_pointer: drag.is_some(),
         hovered,
         pole,
+        handles,
     }
 }
 
@@ -341,14 +344,10 @@ pub fn draw_ik(
     painter: &egui::Painter,
     rect: Rect,
     camera: &OrbitCamera,
-    doc: &Document,
     pose: &FramePose,
     frame: &IkFrame,
 ) {
-    let Some(anatomy) = doc.anatomy.as_deref() else {
-        return;
-    };
-    for (i, h) in handles(&doc.skeleton, anatomy).iter().enumerate() {
+    for (i, h) in frame.handles.iter().enumerate() {
         let Some(s) = pose
             .pos
             .get(h.joint)

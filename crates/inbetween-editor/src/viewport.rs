@@ -777,7 +777,7 @@ pub fn viewport_ui(
         );
     }
 
-    draw_ik(&ui.painter_at(pane_a), pane_a, &camera, doc, pose, &ik);
+    draw_ik(&ui.painter_at(pane_a), pane_a, &camera, pose, &ik);
     if let Some(g) = gizmo {
         draw_gizmo(&ui.painter_at(pane_a), pane_a, &camera, g);
     }

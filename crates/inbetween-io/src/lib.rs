@@ -194,6 +194,29 @@ impl From<asf::AsfError> for LoadError {
     }
 }
 
+/// A motion of a file that holds at most one clip (BVH, AMC), the clip named by the file.
+fn single_clip_motion(
+    path: &Path,
+    skeleton: Skeleton,
+    clip: Option<Clip>,
+    info: ImportInfo,
+    origin: Origin,
+) -> Motion {
+    let name = path
+        .file_stem()
+        .map_or_else(|| "clip".into(), |s| s.to_string_lossy().into_owned());
+    Motion {
+        source: path.to_path_buf(),
+        skeleton,
+        clips: clip
+            .map(|clip| NamedClip { name, clip })
+            .into_iter()
+            .collect(),
+        info,
+        origin,
+    }
+}
+
 /// Loads a BVH, glTF, AMC (with its ASF) or bare ASF file by its extension.
 pub fn load_motion(path: &Path, opts: &LoadOptions) -> Result<Motion, LoadError> {
     match Format::of(path) {
@@ -228,23 +251,13 @@ pub fn load_motion(path: &Path, opts: &LoadOptions) -> Result<Motion, LoadError>
                 axes: "Y up, +Z forward as in the file".into(),
                 warnings: file.info.warnings.clone(),
             };
-            let name = path
-                .file_stem()
-                .map_or_else(|| "clip".into(), |s| s.to_string_lossy().into_owned());
-            Ok(Motion {
-                source: path.to_path_buf(),
-                skeleton: file.skeleton,
-                clips: file
-                    .clip
-                    .into_iter()
-                    .map(|clip| NamedClip {
-                        name: name.clone(),
-                        clip,
-                    })
-                    .collect(),
+            Ok(single_clip_motion(
+                path,
+                file.skeleton,
+                file.clip,
                 info,
-                origin: Origin::Amc(file.info),
-            })
+                Origin::Amc(file.info),
+            ))
         }
         Some(Format::Bvh) => {
             let bvh_opts = bvh::BvhImportOptions {
@@ -262,23 +275,13 @@ pub fn load_motion(path: &Path, opts: &LoadOptions) -> Result<Motion, LoadError>
                 axes: file.info.axes_description(),
                 warnings: file.info.warnings.clone(),
             };
-            let name = path
-                .file_stem()
-                .map_or_else(|| "clip".into(), |s| s.to_string_lossy().into_owned());
-            Ok(Motion {
-                source: path.to_path_buf(),
-                skeleton: file.skeleton,
-                clips: file
-                    .clip
-                    .into_iter()
-                    .map(|clip| NamedClip {
-                        name: name.clone(),
-                        clip,
-                    })
-                    .collect(),
+            Ok(single_clip_motion(
+                path,
+                file.skeleton,
+                file.clip,
                 info,
-                origin: Origin::Bvh(file.info),
-            })
+                Origin::Bvh(file.info),
+            ))
         }
         Some(format) => {
             let mut gltf_opts = gltf::GltfImportOptions::default();
