@@ -65,6 +65,10 @@ pub struct RunArgs {
     /// Stop (saving a checkpoint) as soon as this file exists: how the editor cancels a run.
     #[arg(long)]
     pub stop_file: Option<PathBuf>,
+    /// Threads each step's batch is split over (default: every core). The split changes only
+    /// float rounding; 1 runs the whole batch on one thread, as before the sixth round.
+    #[arg(long)]
+    pub threads: Option<usize>,
 }
 
 #[derive(Debug, Args)]
@@ -181,6 +185,9 @@ pub struct AllArgs {
     /// Stop (saving a checkpoint) as soon as this file exists.
     #[arg(long)]
     pub stop_file: Option<PathBuf>,
+    /// Threads each step's batch is split over (default: every core).
+    #[arg(long)]
+    pub threads: Option<usize>,
     #[command(flatten)]
     pub load: LoadArgs,
 }
@@ -229,6 +236,12 @@ fn load_sources(paths: &[PathBuf]) -> anyhow::Result<(Vec<Motion>, usize)> {
 }
 
 impl RunArgs {
+    /// Threads a step uses: `--threads`, or every core.
+    fn threads(&self) -> usize {
+        self.threads
+            .unwrap_or_else(inbetween_learn::parallel::default_threads)
+    }
+
     /// The settings of the training loop.
     fn settings(&self) -> RunSettings {
         RunSettings {
@@ -374,7 +387,8 @@ fn stage1(args: &Stage1Args, stop: &AtomicBool) -> anyhow::Result<()> {
 
     let run = &args.run;
     let device = burn::tensor::Device::flex();
-    let mut trainer = Trainer::new(config, target.clone(), run.steps, &device);
+    let mut trainer =
+        Trainer::new(config, target.clone(), run.steps, &device).with_threads(run.threads());
     let mut earlier_secs = 0.0;
     if run.resume {
         let meta = trainer.resume(&run.out)?;
@@ -604,7 +618,8 @@ fn stage2(args: &Stage2Args, stop: &AtomicBool) -> anyhow::Result<()> {
 
     let run = &args.run;
     let device = burn::tensor::Device::flex();
-    let mut trainer = Stage2Trainer::new(config, target.clone(), run.steps, &device);
+    let mut trainer = Stage2Trainer::new(config, target.clone(), run.steps, &device)
+        .with_threads(run.threads());
     let mut earlier_secs = 0.0;
     if run.resume {
         let meta = trainer.resume(&run.out)?;
@@ -681,6 +696,7 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
         checkpoint_minutes: 5.0,
         max_run_steps: None,
         stop_file: args.stop_file.clone(),
+        threads: args.threads,
     };
     if !(args.resume && finished(&dir1, args.steps1)) {
         stage1(

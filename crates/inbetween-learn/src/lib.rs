@@ -10,6 +10,7 @@ pub mod compare;
 pub mod geometry;
 pub mod loss;
 pub mod model;
+pub mod parallel;
 pub mod point_transformer;
 pub mod retarget;
 pub mod run_loop;

@@ -61,6 +61,20 @@ pub struct LossTerms {
     pub end_effector: f32,
 }
 
+impl LossTerms {
+    /// The terms of a batch from its parts' terms and shares (shares summing to 1).
+    pub fn weighted_mean<'a>(parts: impl Iterator<Item = (&'a Self, f32)>) -> Self {
+        parts.fold(Self::default(), |sum, (t, w)| Self {
+            total: sum.total + w * t.total,
+            global: sum.global + w * t.global,
+            normalised: sum.normalised + w * t.normalised,
+            velocity: sum.velocity + w * t.velocity,
+            quat_norm: sum.quat_norm + w * t.quat_norm,
+            end_effector: sum.end_effector + w * t.end_effector,
+        })
+    }
+}
+
 /// Weights and K of the loss.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LossWeights {

@@ -123,6 +123,7 @@ pub fn window_of(global: &GlobalMotion, start: usize, frames: usize, yaw: f32) -
 }
 
 /// One training batch, built on the CPU.
+#[derive(Clone)]
 pub struct Batch {
     pub clips: usize,
     pub frames: usize,
@@ -140,6 +141,36 @@ pub struct Batch {
 }
 
 impl Batch {
+    /// The clips in `range`, as a batch of their own.
+    #[must_use]
+    pub fn part(&self, range: std::ops::Range<usize>) -> Self {
+        let per_clip = |v: &[f32]| v.len() / self.clips.max(1);
+        let cut = |v: &[f32]| v[range.start * per_clip(v)..range.end * per_clip(v)].to_vec();
+        Self {
+            clips: range.len(),
+            frames: self.frames,
+            features: cut(&self.features),
+            source_pos: cut(&self.source_pos),
+            source_groups: self.source_groups[range.clone()].to_vec(),
+            pred_draws: self.pred_draws[range.clone()].to_vec(),
+            source_end_effectors: cut(&self.source_end_effectors),
+            windows: self.windows[range].to_vec(),
+        }
+    }
+
+    /// The batch in at most `threads` parts with their shares of it (one part: the batch).
+    #[must_use]
+    pub fn parts(&self, threads: usize) -> Vec<(Self, f32)> {
+        let n = self.clips.max(1) as f32;
+        crate::parallel::split_ranges(self.clips, threads)
+            .into_iter()
+            .map(|r| {
+                let share = r.len() as f32 / n;
+                (self.part(r), share)
+            })
+            .collect()
+    }
+
     /// Random windows of random clips (uniform over frames), random yaw, fresh draws per clip.
     pub fn sample(
         set: &SourceSet,
@@ -235,6 +266,9 @@ pub struct Trainer {
     pub device: Device,
     pub step: usize,
     pub total_steps: usize,
+    /// Threads a step's batch is split over ([`crate::parallel`]); 1 = the whole batch on the
+    /// calling thread.
+    pub threads: usize,
 }
 
 impl Trainer {
@@ -252,7 +286,15 @@ impl Trainer {
             device,
             step: 0,
             total_steps,
+            threads: crate::parallel::default_threads(),
         }
+    }
+
+    /// The same trainer, splitting each batch over `threads` threads.
+    #[must_use]
+    pub fn with_threads(mut self, threads: usize) -> Self {
+        self.threads = threads.max(1);
+        self
     }
 
     /// The loss of a batch (with gradients) and its terms.
@@ -277,8 +319,18 @@ impl Trainer {
     pub fn train_step(&mut self, batch: &Batch) -> LossTerms {
         let lr = self.config.learning_rate_at(self.step, self.total_steps);
         let ramp = (lr / self.config.learning_rate) as f32;
-        let (loss, terms) = self.loss(&self.model, batch, ramp);
-        let grads = GradientsParams::from_grads(loss.backward(), &self.model);
+        let (config, target, device) = (&self.config, &self.target, &self.device);
+        let (grads, terms) = if self.threads <= 1 {
+            let (loss, terms) = forward_loss(&self.model, config, target, batch, ramp, device);
+            (GradientsParams::from_grads(loss.backward(), &self.model), terms)
+        } else {
+            let parts = batch.parts(self.threads);
+            let (grads, terms) = crate::parallel::gradients(&self.model, &parts, |m, b| {
+                forward_loss(m, config, target, b, ramp, device)
+            });
+            let shares = parts.iter().map(|p| p.1);
+            (grads, LossTerms::weighted_mean(terms.iter().zip(shares)))
+        };
         self.model = self.optimizer.step(lr, self.model.clone(), grads);
         self.step += 1;
         terms
@@ -462,6 +514,40 @@ mod tests {
         }
         assert!(first.is_finite() && last.is_finite());
         assert!(last < 0.7 * first, "loss {first} → {last}");
+    }
+
+    #[test]
+    fn a_step_split_over_threads_equals_the_whole_batch_step() {
+        let set = source_set(60);
+        let target = Target::new(test_humanoid().scaled(1.1)).expect("target");
+        let config = DecoderConfig {
+            batch_clips: 5, // parts of 3 and 2 clips: the shares must weigh them
+            ..DecoderConfig::tiny()
+        };
+        let whole = Trainer::new(config.clone(), target.clone(), 3, &Device::flex());
+        let mut split = Trainer::new(config.clone(), target.clone(), 3, &Device::flex());
+        split.model = whole.model.clone();
+        let (mut whole, mut split) = (whole.with_threads(1), split.with_threads(2));
+        // The gradients: one part, or parts of 3 and 2 clips weighed by their shares. Adam's
+        // first steps hardly depend on the gradient's scale, so they are compared directly.
+        let batch = Batch::sample(&set, &target, &config, &mut batch_rng(4, 0));
+        let grads = |threads| {
+            let parts = batch.parts(threads);
+            let (g, _) =
+                crate::parallel::gradients(&whole.model, &parts, |m, b| forward_loss(m, &config, &target, b, 1.0, &whole.device));
+            crate::parallel::flat_gradients(&whole.model, &g)
+        };
+        let (one, two) = (grads(1), grads(2));
+        let scale = one.iter().fold(0.0_f32, |m, g| m.max(g.abs()));
+        let apart = crate::parallel::max_difference(&one, &two);
+        assert!(scale > 1e-6, "no gradient");
+        assert!(apart < 1e-4 * scale, "whole vs split gradients differ by {apart} (largest {scale})");
+        // And whole training steps agree in their loss terms.
+        for step in 0..2 {
+            let batch = Batch::sample(&set, &target, &config, &mut batch_rng(4, step));
+            let (a, b) = (whole.train_step(&batch), split.train_step(&batch));
+            assert!((a.total - b.total).abs() < 1e-4 * a.total.abs().max(1.0), "{a:?} vs {b:?}");
+        }
     }
 
     #[test]

@@ -37,12 +37,30 @@ impl TargetMotionSet {
 }
 
 /// One training batch of windows with their inputs and targets.
+#[derive(Clone)]
 pub struct Stage2Batch {
     pub samples: Vec<WindowSample>,
     pub frames: usize,
 }
 
 impl Stage2Batch {
+    /// The batch in at most `threads` parts with their shares of it (one part: the batch).
+    #[must_use]
+    pub fn parts(&self, threads: usize) -> Vec<(Self, f32)> {
+        let n = self.samples.len().max(1) as f32;
+        crate::parallel::split_ranges(self.samples.len(), threads)
+            .into_iter()
+            .map(|r| {
+                let share = r.len() as f32 / n;
+                let part = Self {
+                    samples: self.samples[r].to_vec(),
+                    frames: self.frames,
+                };
+                (part, share)
+            })
+            .collect()
+    }
+
     /// Random windows (uniform over every start of every clip long enough), random yaw, RPA,
     /// random keys.
     pub fn sample(
@@ -177,6 +195,18 @@ pub struct Stage2Terms {
     pub fk_rot: f32,
 }
 
+impl Stage2Terms {
+    /// The terms of a batch from its parts' terms and shares (shares summing to 1).
+    pub fn weighted_mean<'a>(parts: impl Iterator<Item = (&'a Self, f32)>) -> Self {
+        parts.fold(Self::default(), |sum, (t, w)| Self {
+            total: sum.total + w * t.total,
+            main: sum.main + w * t.main,
+            fk_pos: sum.fk_pos + w * t.fk_pos,
+            fk_rot: sum.fk_rot + w * t.fk_rot,
+        })
+    }
+}
+
 /// The loss of METHOD §5 for a batch.
 #[must_use]
 pub fn stage2_loss(
@@ -269,6 +299,9 @@ pub struct Stage2Trainer {
     pub device: Device,
     pub step: usize,
     pub total_steps: usize,
+    /// Threads a step's batch is split over ([`crate::parallel`]); 1 = the whole batch on the
+    /// calling thread.
+    pub threads: usize,
 }
 
 impl Stage2Trainer {
@@ -290,15 +323,32 @@ impl Stage2Trainer {
             device,
             step: 0,
             total_steps,
+            threads: crate::parallel::default_threads(),
         }
+    }
+
+    /// The same trainer, splitting each batch over `threads` threads.
+    #[must_use]
+    pub fn with_threads(mut self, threads: usize) -> Self {
+        self.threads = threads.max(1);
+        self
     }
 
     /// One optimisation step; returns the batch's loss terms.
     pub fn train_step(&mut self, batch: &Stage2Batch) -> Stage2Terms {
         let lr = self.config.learning_rate_at(self.step, self.total_steps);
-        let (loss, terms) =
-            stage2_loss(&self.model, &self.config, &self.target, batch, &self.device);
-        let grads = GradientsParams::from_grads(loss.backward(), &self.model);
+        let (config, target, device) = (&self.config, &self.target, &self.device);
+        let (grads, terms) = if self.threads <= 1 {
+            let (loss, terms) = stage2_loss(&self.model, config, target, batch, device);
+            (GradientsParams::from_grads(loss.backward(), &self.model), terms)
+        } else {
+            let parts = batch.parts(self.threads);
+            let (grads, terms) = crate::parallel::gradients(&self.model, &parts, |m, b| {
+                stage2_loss(m, config, target, b, device)
+            });
+            let shares = parts.iter().map(|p| p.1);
+            (grads, Stage2Terms::weighted_mean(terms.iter().zip(shares)))
+        };
         self.model = self.optimizer.step(lr, self.model.clone(), grads);
         self.step += 1;
         terms
@@ -412,6 +462,40 @@ mod tests {
         let clip = Clip::new(n, 30.0, root, rot).expect("clip");
         TargetMotionSet {
             clips: vec![("swing".into(), fk_clip(&skeleton, &clip))],
+        }
+    }
+
+    #[test]
+    fn a_step_split_over_threads_equals_the_whole_batch_step() {
+        let set = swing_set(90);
+        let target = Target::new(test_humanoid()).expect("target");
+        let config = InbetweenConfig {
+            batch_clips: 5,
+            ..InbetweenConfig::tiny()
+        };
+        let whole = Stage2Trainer::new(config.clone(), target.clone(), 3, &Device::flex());
+        let mut split = Stage2Trainer::new(config.clone(), target.clone(), 3, &Device::flex());
+        split.model = whole.model.clone();
+        let (mut whole, mut split) = (whole.with_threads(1), split.with_threads(2));
+        // The gradients: one part, or parts of 3 and 2 clips weighed by their shares. Adam's
+        // first steps hardly depend on the gradient's scale, so they are compared directly.
+        let batch = Stage2Batch::sample(&set, &target, &config, &mut batch_rng(5, 0)).expect("batch");
+        let grads = |threads| {
+            let parts = batch.parts(threads);
+            let (g, _) =
+                crate::parallel::gradients(&whole.model, &parts, |m, b| stage2_loss(m, &config, &target, b, &whole.device));
+            crate::parallel::flat_gradients(&whole.model, &g)
+        };
+        let (one, two) = (grads(1), grads(2));
+        let scale = one.iter().fold(0.0_f32, |m, g| m.max(g.abs()));
+        let apart = crate::parallel::max_difference(&one, &two);
+        assert!(scale > 1e-6, "no gradient");
+        assert!(apart < 1e-4 * scale, "whole vs split gradients differ by {apart} (largest {scale})");
+        // And whole training steps agree in their loss terms.
+        for step in 0..2 {
+            let batch = Stage2Batch::sample(&set, &target, &config, &mut batch_rng(5, step)).expect("batch");
+            let (a, b) = (whole.train_step(&batch), split.train_step(&batch));
+            assert!((a.total - b.total).abs() < 1e-4 * a.total.abs().max(1.0), "{a:?} vs {b:?}");
         }
     }
 

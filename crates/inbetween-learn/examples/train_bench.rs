@@ -1,8 +1,10 @@
-//! Times the stage-I decoder on this machine: one training step of a preset (batch from the
-//! built-in test motion is not used; real source clips are) and inference on 128 frames.
+//! Times training on this machine: a stage-I step of a preset on one thread and split over every
+//! core, side by side (steps interleaved), the same for a stage-II step, and the stage-I decoder's
+//! inference on 128 frames.
 //!
-//! `cargo run --release -p inbetween-learn --example stage1_bench [preset] [steps]` (preset: `cpu`, default; data
-//! from `$INBETWEEN_DATA`, default `../shared/data`: Bandai as source, CMU Daz 02_01 as target).
+//! `cargo run --release -p inbetween-learn --example train_bench [preset] [steps] [stage-II preset]`
+//! (presets `cpu` and `cpu-delta` by default; data from `$INBETWEEN_DATA`, default `../shared/data`:
+//! Bandai as stage I's source, CMU Daz 02_01 as the target, CMU Daz clips as stage II's motion).
 
 use std::time::Instant;
 
@@ -11,7 +13,33 @@ use inbetween_io::{LoadOptions, load_motion};
 use inbetween_learn::geometry::quat_to_wxyz;
 use inbetween_learn::model::{DecoderOutput, POINT_FEATURES};
 use inbetween_learn::train::{Batch, SourceSet, Target, Trainer, batch_rng, prediction_loss};
+use inbetween_learn::stage2::train::{Stage2Batch, TargetMotionSet};
+use inbetween_learn::stage2::{InbetweenConfig, Stage2Trainer};
 use inbetween_learn::{DecoderConfig, PointDecoder};
+
+/// Median seconds of a step on one thread and on every core, steps interleaved.
+fn side_by_side<B>(
+    steps: usize,
+    mut batch: impl FnMut(usize) -> B,
+    mut one: impl FnMut(&B),
+    mut all: impl FnMut(&B),
+) -> (f64, f64) {
+    let (mut one_secs, mut all_secs) = (Vec::new(), Vec::new());
+    for step in 0..steps.max(1) {
+        let b = batch(step);
+        let t = Instant::now();
+        one(&b);
+        one_secs.push(t.elapsed().as_secs_f64());
+        let t = Instant::now();
+        all(&b);
+        all_secs.push(t.elapsed().as_secs_f64());
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    (median(&mut one_secs), median(&mut all_secs))
+}
 
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -34,28 +62,33 @@ fn main() -> anyhow::Result<()> {
         }
     }
     let device = Device::flex();
-    let mut trainer = Trainer::new(config.clone(), target.clone(), 10_000, &device);
-    let mut sample_secs = 0.0;
-    let mut step_secs = Vec::new();
-    for step in 0..steps.max(1) {
-        let t0 = Instant::now();
-        let batch = Batch::sample(&set, &target, &config, &mut batch_rng(0, step));
-        sample_secs += t0.elapsed().as_secs_f64();
-        let t1 = Instant::now();
-        let _ = trainer.train_step(&batch);
-        step_secs.push(t1.elapsed().as_secs_f64());
-    }
-    step_secs.sort_by(f64::total_cmp);
-    let median = step_secs[step_secs.len() / 2];
+    // Old (the whole batch on one thread) and new (split over every core) side by side, their
+    // steps interleaved so that both see the same machine load.
+    let threads = inbetween_learn::parallel::default_threads();
+    let mut one = Trainer::new(config.clone(), target.clone(), 10_000, &device).with_threads(1);
+    let mut all = Trainer::new(config.clone(), target.clone(), 10_000, &device).with_threads(threads);
+    let t0 = Instant::now();
+    let (m1, mn) = side_by_side(
+        steps,
+        |step| Batch::sample(&set, &target, &config, &mut batch_rng(0, step)),
+        |b| {
+            let _ = one.train_step(b);
+        },
+        |b| {
+            let _ = all.train_step(b);
+        },
+    );
+    let per_step = t0.elapsed().as_secs_f64() / steps.max(1) as f64;
     println!(
-        "{preset}: batch {} × {} frames, {} → {} points: step median {:.3} s ({:.2} steps/s), batch sampling {:.1} ms",
+        "{preset}: batch {} × {} frames, {} → {} points: step median {m1:.3} s on 1 thread ({:.2} steps/s), {mn:.3} s on {threads} ({:.2} steps/s, {:.2}×); {:.1} ms a step besides (batch sampling)",
         config.batch_clips,
         config.window_frames,
         config.source_points,
         config.prediction_points,
-        median,
-        1.0 / median,
-        sample_secs / steps as f64 * 1e3
+        1.0 / m1,
+        1.0 / mn,
+        m1 / mn,
+        (per_step - m1 - mn) * 1e3
     );
 
     // The loss's floor at these point counts: CMU Daz clips as source, the true motion as the
@@ -89,6 +122,38 @@ fn main() -> anyhow::Result<()> {
     println!(
         "{preset}: loss of the true motion (Daz on Daz, other draws): global {:.4} m, normalised {:.4}, velocity {:.4} m",
         floor.global, floor.normalised, floor.velocity
+    );
+
+    // Stage II on CMU Daz motion (as stage I would give it back), old and new side by side.
+    let preset2 = args.get(2).map_or("cpu-delta", String::as_str);
+    let config2 = InbetweenConfig::preset(preset2)
+        .ok_or_else(|| anyhow::anyhow!("no stage-II preset {preset2}"))?;
+    let motion = TargetMotionSet {
+        clips: daz.clips.iter().map(|(_, n, g)| (n.clone(), g.clone())).collect(),
+    };
+    let mut one2 = Stage2Trainer::new(config2.clone(), target.clone(), 10_000, &device).with_threads(1);
+    let mut all2 =
+        Stage2Trainer::new(config2.clone(), target.clone(), 10_000, &device).with_threads(threads);
+    let (s1, sn) = side_by_side(
+        steps,
+        |step| {
+            Stage2Batch::sample(&motion, &target, &config2, &mut batch_rng(1, step))
+                .expect("Daz clips are long enough")
+        },
+        |b| {
+            let _ = one2.train_step(b);
+        },
+        |b| {
+            let _ = all2.train_step(b);
+        },
+    );
+    println!(
+        "{preset2}: batch {} × {} frames: step median {s1:.3} s on 1 thread ({:.2} steps/s), {sn:.3} s on {threads} ({:.2} steps/s, {:.2}×)",
+        config2.batch_clips,
+        config2.window_frames,
+        1.0 / s1,
+        1.0 / sn,
+        s1 / sn
     );
 
     let model = PointDecoder::new(&config, target.rig.valid.len(), &device);
