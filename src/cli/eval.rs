@@ -17,8 +17,20 @@ use inbetween_learn::stage2::Pcmrl;
 #[derive(Debug, Args)]
 pub struct EvalArgs {
     /// Folders (searched recursively) or files of clips on one skeleton each.
-    #[arg(long, num_args = 1.., required = true)]
+    #[arg(long, num_args = 1.., required_unless_present = "split")]
     pub clips: Vec<PathBuf>,
+    /// Score one part of the benchmark split instead of `--clips`: `validation` (CMU trials that
+    /// are not test captures) or `test` (`cmu_daz`), from the folders of `--data` (README,
+    /// "Validation and test").
+    #[arg(long, conflicts_with = "clips")]
+    pub split: Option<inbetween_io::split::Split>,
+    /// The folder that holds the split's public releases (default: `$INBETWEEN_DATA`).
+    #[arg(long, requires = "split")]
+    pub data: Option<PathBuf>,
+    /// A stage-I model: clips on another skeleton than its target are first moved onto it (how
+    /// validation clips of other releases are scored by a model of the Daz skeleton).
+    #[arg(long)]
+    pub stage1: Option<PathBuf>,
     /// Gaps between keyframes, in frames at 30 fps.
     #[arg(long, value_delimiter = ',', default_value = "5,15,30")]
     pub gaps: Vec<usize>,
@@ -55,6 +67,27 @@ pub struct EvalArgs {
     pub json: Option<PathBuf>,
     #[command(flatten)]
     pub load: LoadArgs,
+}
+
+/// The files of a part of the benchmark split, with those left out said once.
+fn split_files(args: &EvalArgs, split: inbetween_io::split::Split) -> anyhow::Result<Vec<PathBuf>> {
+    let data = args
+        .data
+        .clone()
+        .or_else(|| std::env::var_os("INBETWEEN_DATA").map(PathBuf::from))
+        .context(
+            "--split needs --data DIR (or INBETWEEN_DATA): the folder of the public releases",
+        )?;
+    let part = inbetween_io::split::split_files(&data, split)?;
+    for (file, why) in &part.left_out {
+        eprintln!("{split}: leaving out {} ({why})", file.display());
+    }
+    anyhow::ensure!(
+        !part.files.is_empty(),
+        "{}: the {split} folders hold no motion files",
+        data.display()
+    );
+    Ok(part.files)
 }
 
 pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
@@ -110,7 +143,18 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
             })
             .collect();
     }
-    let files = motion_files(&args.clips)?;
+    let files = match args.split {
+        None => motion_files(&args.clips)?,
+        Some(split) => split_files(args, split)?,
+    };
+    let retargeter = args
+        .stage1
+        .as_deref()
+        .map(|dir| {
+            inbetween_learn::Retargeter::load(dir)
+                .with_context(|| format!("loading the stage-I model in {}", dir.display()))
+        })
+        .transpose()?;
     let opts = args.load.to_options()?;
     let bar = progress_bar(files.len() as u64, "loading");
     let mut clips = Vec::new();
@@ -122,17 +166,30 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
             } else {
                 format!("{}#{}", file.display(), named.name)
             };
-            clips.push(
-                EvalClip::prepare(
+            let moved = match &retargeter {
+                Some(r) if r.target.skeleton.fingerprint() != motion.skeleton.fingerprint() => {
+                    let clip = r
+                        .retarget(&motion.skeleton, &named.clip)
+                        .with_context(|| format!("moving {name} onto stage I's target"))?;
+                    Some((r.target.skeleton.clone(), clip))
+                }
+                _ => None,
+            };
+            let prepared = match moved {
+                // Stage I's output: metres, 30 fps.
+                Some((skeleton, clip)) => {
+                    EvalClip::prepare(name, skeleton, &clip, 1.0, None, EVAL_FPS)
+                }
+                None => EvalClip::prepare(
                     name,
                     motion.skeleton.clone(),
                     &named.clip,
                     motion.info.metres_per_unit,
                     args.source_fps,
                     EVAL_FPS,
-                )
-                .with_context(|| format!("preparing {}", file.display()))?,
-            );
+                ),
+            };
+            clips.push(prepared.with_context(|| format!("preparing {}", file.display()))?);
         }
         bar.inc(1);
     }

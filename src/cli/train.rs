@@ -618,8 +618,8 @@ fn stage2(args: &Stage2Args, stop: &AtomicBool) -> anyhow::Result<()> {
 
     let run = &args.run;
     let device = burn::tensor::Device::flex();
-    let mut trainer = Stage2Trainer::new(config, target.clone(), run.steps, &device)
-        .with_threads(run.threads());
+    let mut trainer =
+        Stage2Trainer::new(config, target.clone(), run.steps, &device).with_threads(run.threads());
     let mut earlier_secs = 0.0;
     if run.resume {
         let meta = trainer.resume(&run.out)?;

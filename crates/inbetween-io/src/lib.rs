@@ -8,6 +8,7 @@ pub mod character;
 pub mod gltf;
 pub mod keys;
 pub mod project;
+pub mod split;
 
 use std::path::{Path, PathBuf};
 

@@ -12,9 +12,9 @@ use burn::tensor::{Device, Tensor, TensorData};
 use inbetween_io::{LoadOptions, load_motion};
 use inbetween_learn::geometry::quat_to_wxyz;
 use inbetween_learn::model::{DecoderOutput, POINT_FEATURES};
-use inbetween_learn::train::{Batch, SourceSet, Target, Trainer, batch_rng, prediction_loss};
 use inbetween_learn::stage2::train::{Stage2Batch, TargetMotionSet};
 use inbetween_learn::stage2::{InbetweenConfig, Stage2Trainer};
+use inbetween_learn::train::{Batch, SourceSet, Target, Trainer, batch_rng, prediction_loss};
 use inbetween_learn::{DecoderConfig, PointDecoder};
 
 /// Median seconds of a step on one thread and on every core, steps interleaved.
@@ -66,7 +66,8 @@ fn main() -> anyhow::Result<()> {
     // steps interleaved so that both see the same machine load.
     let threads = inbetween_learn::parallel::default_threads();
     let mut one = Trainer::new(config.clone(), target.clone(), 10_000, &device).with_threads(1);
-    let mut all = Trainer::new(config.clone(), target.clone(), 10_000, &device).with_threads(threads);
+    let mut all =
+        Trainer::new(config.clone(), target.clone(), 10_000, &device).with_threads(threads);
     let t0 = Instant::now();
     let (m1, mn) = side_by_side(
         steps,
@@ -129,9 +130,14 @@ fn main() -> anyhow::Result<()> {
     let config2 = InbetweenConfig::preset(preset2)
         .ok_or_else(|| anyhow::anyhow!("no stage-II preset {preset2}"))?;
     let motion = TargetMotionSet {
-        clips: daz.clips.iter().map(|(_, n, g)| (n.clone(), g.clone())).collect(),
+        clips: daz
+            .clips
+            .iter()
+            .map(|(_, n, g)| (n.clone(), g.clone()))
+            .collect(),
     };
-    let mut one2 = Stage2Trainer::new(config2.clone(), target.clone(), 10_000, &device).with_threads(1);
+    let mut one2 =
+        Stage2Trainer::new(config2.clone(), target.clone(), 10_000, &device).with_threads(1);
     let mut all2 =
         Stage2Trainer::new(config2.clone(), target.clone(), 10_000, &device).with_threads(threads);
     let (s1, sn) = side_by_side(

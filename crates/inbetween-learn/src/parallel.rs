@@ -61,7 +61,10 @@ where
 {
     if let [(part, _)] = parts {
         let (l, report) = loss(model, part);
-        return (GradientsParams::from_grads(l.backward(), model), vec![report]);
+        return (
+            GradientsParams::from_grads(l.backward(), model),
+            vec![report],
+        );
     }
     // On rayon's pool, the one burn's matrix products already use: a part's products queue on
     // the same threads instead of adding more (scoped threads beside the pool made 4 busy
@@ -93,7 +96,9 @@ pub(crate) fn flat_gradients<M: Module>(module: &M, grads: &GradientsParams) -> 
         fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
             match self.1.get::<D>(param.id) {
                 Some(g) => self.0.extend(g.into_data().iter::<f32>()),
-                None => self.0.extend(std::iter::repeat_n(0.0, param.val().shape().num_elements())),
+                None => self
+                    .0
+                    .extend(std::iter::repeat_n(0.0, param.val().shape().num_elements())),
             }
         }
     }
@@ -106,7 +111,10 @@ pub(crate) fn flat_gradients<M: Module>(module: &M, grads: &GradientsParams) -> 
 #[cfg(test)]
 pub(crate) fn max_difference(a: &[f32], b: &[f32]) -> f32 {
     assert_eq!(a.len(), b.len());
-    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f32::max)
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f32::max)
 }
 
 #[cfg(test)]

@@ -322,7 +322,10 @@ impl Trainer {
         let (config, target, device) = (&self.config, &self.target, &self.device);
         let (grads, terms) = if self.threads <= 1 {
             let (loss, terms) = forward_loss(&self.model, config, target, batch, ramp, device);
-            (GradientsParams::from_grads(loss.backward(), &self.model), terms)
+            (
+                GradientsParams::from_grads(loss.backward(), &self.model),
+                terms,
+            )
         } else {
             let parts = batch.parts(self.threads);
             let (grads, terms) = crate::parallel::gradients(&self.model, &parts, |m, b| {
@@ -533,20 +536,27 @@ mod tests {
         let batch = Batch::sample(&set, &target, &config, &mut batch_rng(4, 0));
         let grads = |threads| {
             let parts = batch.parts(threads);
-            let (g, _) =
-                crate::parallel::gradients(&whole.model, &parts, |m, b| forward_loss(m, &config, &target, b, 1.0, &whole.device));
+            let (g, _) = crate::parallel::gradients(&whole.model, &parts, |m, b| {
+                forward_loss(m, &config, &target, b, 1.0, &whole.device)
+            });
             crate::parallel::flat_gradients(&whole.model, &g)
         };
         let (one, two) = (grads(1), grads(2));
         let scale = one.iter().fold(0.0_f32, |m, g| m.max(g.abs()));
         let apart = crate::parallel::max_difference(&one, &two);
         assert!(scale > 1e-6, "no gradient");
-        assert!(apart < 1e-4 * scale, "whole vs split gradients differ by {apart} (largest {scale})");
+        assert!(
+            apart < 1e-4 * scale,
+            "whole vs split gradients differ by {apart} (largest {scale})"
+        );
         // And whole training steps agree in their loss terms.
         for step in 0..2 {
             let batch = Batch::sample(&set, &target, &config, &mut batch_rng(4, step));
             let (a, b) = (whole.train_step(&batch), split.train_step(&batch));
-            assert!((a.total - b.total).abs() < 1e-4 * a.total.abs().max(1.0), "{a:?} vs {b:?}");
+            assert!(
+                (a.total - b.total).abs() < 1e-4 * a.total.abs().max(1.0),
+                "{a:?} vs {b:?}"
+            );
         }
     }
 

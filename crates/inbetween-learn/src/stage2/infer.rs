@@ -400,33 +400,50 @@ impl Interpolator for Pcmrl {
             }
         }
 
-        // Back to local rotations; the keys (and everything outside them) stay LERP's, i.e. exact.
-        let n = skeleton.len();
-        let rig = &target.rig;
-        let mut root_pos = lerp.root_positions().to_vec();
-        let mut rot_local = lerp.rotations().to_vec();
-        let mut g = vec![Quat::IDENTITY; n];
-        for t in keys.first_frame()..=keys.last_frame() {
-            if keys.contains(t) {
-                continue;
-            }
-            root_pos[t] = filled.root[t];
-            let local = &mut rot_local[t * n..(t + 1) * n];
-            for j in 0..n {
-                let parent = skeleton.parent(j);
-                let parent_g = parent.map_or(Quat::IDENTITY, |m| g[m]);
-                match rig.valid.binary_search(&j) {
-                    Ok(i) => {
-                        g[j] = filled.rot[t * v + i];
-                        local[j] =
-                            inbetween_core::math::normalize_or_identity(parent_g.inverse() * g[j]);
-                    }
-                    Err(_) => g[j] = parent_g * local[j],
+        let (root_pos, rot_local) = to_local(skeleton, &target.rig, keys, &filled, &lerp);
+        Ok(Clip::new(skeleton.len(), fps, root_pos, rot_local)?)
+    }
+}
+
+/// The filled root and valid-joint global rotations back to local rotations; the keys (and
+/// everything outside them) stay `lerp`'s, i.e. exact. Each in-between's quaternions are made
+/// sign-continuous with the frame before, as METHOD §6 makes the ground truth: the same
+/// rotations, but L2Q and NPSS compare quaternions (issue 16).
+fn to_local(
+    skeleton: &Skeleton,
+    rig: &crate::geometry::Rig,
+    keys: &Keyframes,
+    filled: &RigMotion,
+    lerp: &Clip,
+) -> (Vec<Vec3>, Vec<Quat>) {
+    let (n, v) = (skeleton.len(), rig.valid.len());
+    let mut root_pos = lerp.root_positions().to_vec();
+    let mut rot_local = lerp.rotations().to_vec();
+    let mut g = vec![Quat::IDENTITY; n];
+    for t in keys.first_frame()..=keys.last_frame() {
+        if keys.contains(t) {
+            continue;
+        }
+        root_pos[t] = filled.root[t];
+        // The first frame is a key, so an in-between always has a frame before it.
+        let (before, here) = rot_local.split_at_mut(t * n);
+        let (previous, local) = (&before[(t - 1) * n..], &mut here[..n]);
+        for j in 0..n {
+            let parent_g = skeleton.parent(j).map_or(Quat::IDENTITY, |m| g[m]);
+            match rig.valid.binary_search(&j) {
+                Ok(i) => {
+                    g[j] = filled.rot[t * v + i];
+                    local[j] =
+                        inbetween_core::math::normalize_or_identity(parent_g.inverse() * g[j]);
                 }
+                Err(_) => g[j] = parent_g * local[j],
+            }
+            if local[j].dot(previous[j]) < 0.0 {
+                local[j] = -local[j];
             }
         }
-        Ok(Clip::new(n, fps, root_pos, rot_local)?)
     }
+    (root_pos, rot_local)
 }
 
 #[cfg(test)]
@@ -481,6 +498,51 @@ mod tests {
             })
             .collect();
         Keyframes::new(frames.last().map_or(1, |l| l + 1), n, poses).expect("keys")
+    }
+
+    #[test]
+    fn fills_are_sign_continuous_on_a_spinning_clip() {
+        // The body spins about the vertical (a quaternion's sign turns every half turn), keys
+        // every 15 frames made sign-continuous as the evaluation makes its ground truth, and a
+        // prediction whose quaternions flip sign every frame (the same rotations): what comes
+        // back has each frame in the hemisphere of the frame before, so L2Q and NPSS compare
+        // rotations, not signs; keys stay exactly as given.
+        let skeleton = test_humanoid();
+        let target = Target::new(skeleton.clone()).expect("target");
+        let (n, frames) = (skeleton.len(), 61);
+        let spin = |t: usize, j: usize| match j {
+            0 => Quat::from_rotation_y(t as f32 * 0.45),
+            _ => Quat::from_rotation_x(0.1 * j as f32 + 0.05 * t as f32),
+        };
+        let rot = (0..frames)
+            .flat_map(|t| (0..n).map(move |j| spin(t, j)))
+            .collect();
+        let mut truth =
+            Clip::new(n, 30.0, vec![Vec3::new(0.0, 0.9, 0.0); frames], rot).expect("clip");
+        truth.make_sign_continuous();
+        let key_frames: Vec<usize> = (0..frames).step_by(15).collect();
+        let k = Keyframes::from_clip(&truth, &key_frames).expect("keys");
+        let lerp = Lerp.fill(&skeleton, &k, frames, 30.0).expect("lerp");
+        let mut flipping = RigMotion::of(&target.rig, &fk_clip(&skeleton, &truth));
+        let v = target.rig.valid.len();
+        for t in (1..frames).step_by(2) {
+            for q in &mut flipping.rot[t * v..(t + 1) * v] {
+                *q = -*q;
+            }
+        }
+        let (_, rot) = to_local(&skeleton, &target.rig, &k, &flipping, &lerp);
+        for t in 1..frames {
+            for j in 0..n {
+                let (a, b) = (rot[(t - 1) * n + j], rot[t * n + j]);
+                if k.contains(t) {
+                    assert_eq!(b, truth.rotations()[t * n + j], "keys exactly as given");
+                } else {
+                    assert!(a.dot(b) > 0.0, "joint {j} flips at frame {t}");
+                    let same = b.angle_between(truth.rotations()[t * n + j]);
+                    assert!(same < 1e-3, "joint {j} at {t}: {same} rad from the truth");
+                }
+            }
+        }
     }
 
     #[test]

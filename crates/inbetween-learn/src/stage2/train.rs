@@ -340,7 +340,10 @@ impl Stage2Trainer {
         let (config, target, device) = (&self.config, &self.target, &self.device);
         let (grads, terms) = if self.threads <= 1 {
             let (loss, terms) = stage2_loss(&self.model, config, target, batch, device);
-            (GradientsParams::from_grads(loss.backward(), &self.model), terms)
+            (
+                GradientsParams::from_grads(loss.backward(), &self.model),
+                terms,
+            )
         } else {
             let parts = batch.parts(self.threads);
             let (grads, terms) = crate::parallel::gradients(&self.model, &parts, |m, b| {
@@ -479,23 +482,32 @@ mod tests {
         let (mut whole, mut split) = (whole.with_threads(1), split.with_threads(2));
         // The gradients: one part, or parts of 3 and 2 clips weighed by their shares. Adam's
         // first steps hardly depend on the gradient's scale, so they are compared directly.
-        let batch = Stage2Batch::sample(&set, &target, &config, &mut batch_rng(5, 0)).expect("batch");
+        let batch =
+            Stage2Batch::sample(&set, &target, &config, &mut batch_rng(5, 0)).expect("batch");
         let grads = |threads| {
             let parts = batch.parts(threads);
-            let (g, _) =
-                crate::parallel::gradients(&whole.model, &parts, |m, b| stage2_loss(m, &config, &target, b, &whole.device));
+            let (g, _) = crate::parallel::gradients(&whole.model, &parts, |m, b| {
+                stage2_loss(m, &config, &target, b, &whole.device)
+            });
             crate::parallel::flat_gradients(&whole.model, &g)
         };
         let (one, two) = (grads(1), grads(2));
         let scale = one.iter().fold(0.0_f32, |m, g| m.max(g.abs()));
         let apart = crate::parallel::max_difference(&one, &two);
         assert!(scale > 1e-6, "no gradient");
-        assert!(apart < 1e-4 * scale, "whole vs split gradients differ by {apart} (largest {scale})");
+        assert!(
+            apart < 1e-4 * scale,
+            "whole vs split gradients differ by {apart} (largest {scale})"
+        );
         // And whole training steps agree in their loss terms.
         for step in 0..2 {
-            let batch = Stage2Batch::sample(&set, &target, &config, &mut batch_rng(5, step)).expect("batch");
+            let batch = Stage2Batch::sample(&set, &target, &config, &mut batch_rng(5, step))
+                .expect("batch");
             let (a, b) = (whole.train_step(&batch), split.train_step(&batch));
-            assert!((a.total - b.total).abs() < 1e-4 * a.total.abs().max(1.0), "{a:?} vs {b:?}");
+            assert!(
+                (a.total - b.total).abs() < 1e-4 * a.total.abs().max(1.0),
+                "{a:?} vs {b:?}"
+            );
         }
     }
 
