@@ -30,6 +30,9 @@ pub struct BenchArgs {
     /// Time only the IK drag and the contact pass (on 128 frames of `cmu_daz/07_05.bvh` at 30 fps).
     #[arg(long)]
     pub contacts_only: bool,
+    /// Time only PC-MRL's fill (the bundled model and every `--model`).
+    #[arg(long)]
+    pub fill_only: bool,
     /// A stage-I model to time retargeting with.
     #[arg(long)]
     pub stage1: Option<PathBuf>,
@@ -62,6 +65,10 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         let clip = clip.window(0, 128.min(clip.frames()))?;
         let anatomy = Anatomy::analyse(&motion.skeleton)?;
         return bench_contacts(&motion.skeleton, &anatomy, &clip, args.repeats);
+    }
+    if args.fill_only {
+        let default = inbetween_io::character::default_character()?.skeleton;
+        return bench_models(args, &default);
     }
     // 1. Import every BVH file plus FK of every frame.
     let bvh: Vec<PathBuf> = motion_files(std::slice::from_ref(&data))?
@@ -208,6 +215,11 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
 
 /// PC-MRL's fill of one window, for the model found for the bundled character and every
 /// `--model`, as the editor runs it and the other mirror setting, alternately.
+/// The threads of the pool the fill runs on.
+fn rayon_threads() -> usize {
+    inbetween_learn::parallel::default_threads()
+}
+
 fn bench_models(
     args: &BenchArgs,
     default_skeleton: &inbetween_core::Skeleton,
@@ -226,25 +238,48 @@ fn bench_models(
         let lerp_secs = time(args.repeats * 20, || {
             Ok(Lerp.fill(&skeleton, &keys, 128, 30.0)?)
         })?;
-        // As the editor runs it (mirror averaging for a model alone, none for an ensemble),
-        // then the other way, alternating so that both see the same load.
+        // As the editor runs it (mirror averaging for a model alone, none for an ensemble); the
+        // same unoptimised (one thread, the encoder over every frame: as before issue 16); and
+        // with mirror averaging the other way. Alternating, so that all see the same load.
         let live = model.for_live_fill();
+        let mut serial = inbetween_learn::stage2::Pcmrl::load(dir)?.for_live_fill();
+        serial.unoptimised = true;
         let other =
             inbetween_learn::stage2::Pcmrl::load(dir)?.with_mirror_average(!live.mirror_average);
-        let (mut live_times, mut other_times) = (Vec::new(), Vec::new());
+        let (mut live_times, mut serial_times, mut other_times) =
+            (Vec::new(), Vec::new(), Vec::new());
         for _ in 0..args.repeats {
             live_times.push(time(4, || Ok(live.fill(&skeleton, &keys, 128, 30.0)?))?);
+            serial_times.push(time(4, || Ok(serial.fill(&skeleton, &keys, 128, 30.0)?))?);
             other_times.push(time(4, || Ok(other.fill(&skeleton, &keys, 128, 30.0)?))?);
         }
+        let (a, b) = (
+            live.fill(&skeleton, &keys, 128, 30.0)?,
+            serial.fill(&skeleton, &keys, 128, 30.0)?,
+        );
+        let apart = a
+            .rotations()
+            .iter()
+            .zip(b.rotations())
+            .map(|(p, q)| (*p - *q).length())
+            .chain(
+                a.root_positions()
+                    .iter()
+                    .zip(b.root_positions())
+                    .map(|(p, q)| p.distance(*q)),
+            )
+            .fold(0.0_f32, f32::max);
         let on_off =
             |m: &inbetween_learn::stage2::Pcmrl| if m.mirror_average { "on" } else { "off" };
+        let (live_ms, serial_ms) = (median(live_times) * 1e3, median(serial_times) * 1e3);
         println!(
-            "PC-MRL fill, 128 frames:     {:>9.3} ms  ({} joints, preset {}, {} model(s), mirror averaging {} as in the editor; {} {:.3} ms; LERP {:.3} ms; target < 30 ms) {}",
-            median(live_times) * 1e3,
+            "PC-MRL fill, 128 frames:     {live_ms:>9.3} ms  ({} joints, preset {}, {} model(s), mirror averaging {} as in the editor, {} threads; unoptimised {serial_ms:.3} ms = {:.2}×, largest difference {apart:.1e}; mirror averaging {} {:.3} ms; LERP {:.3} ms; target < 30 ms) {}",
             skeleton.len(),
             live.config().preset,
             live.members().len() + 1,
             on_off(&live),
+            rayon_threads(),
+            serial_ms / live_ms,
             on_off(&other),
             median(other_times) * 1e3,
             lerp_secs * 1e3,

@@ -25,6 +25,7 @@ use crate::train::Target;
 use inbetween_core::interp::{InterpError, Interpolator, Keyframes, Lerp, check_fill_inputs};
 use inbetween_core::kinematics::fk_clip;
 use inbetween_core::{Clip, Skeleton};
+use rayon::prelude::*;
 
 /// A trained in-betweener ready for inference (no autodiff).
 pub struct Pcmrl {
@@ -41,6 +42,10 @@ pub struct Pcmrl {
     /// Further models of the same target whose predictions are averaged with this one's (an
     /// ensemble; empty: this model alone).
     members: Vec<Pcmrl>,
+    /// Fill as before issue 16's speed-ups: windows, members and mirror images one after
+    /// another on the calling thread, the encoder over every frame (off by default: jobs on
+    /// every core, the encoder on the key frames only). Benchmarks and tests compare the two.
+    pub unoptimised: bool,
 }
 
 impl std::fmt::Debug for Pcmrl {
@@ -111,6 +116,7 @@ impl Pcmrl {
             name: inbetween_core::interp::FillMethod::Pcmrl.name().into(),
             mirror_average: false,
             members: Vec::new(),
+            unoptimised: false,
         }
     }
 
@@ -201,10 +207,14 @@ impl Pcmrl {
             false,
         );
         let back = sample.heading.inverse();
-        let out = self.model.forward(
-            input_tensors(std::slice::from_ref(&sample), &self.device),
-            self.meta.config.residual,
-        );
+        let key_frames: Vec<usize> = (0..frames).filter(|&t| keys[t]).collect();
+        let input = input_tensors(std::slice::from_ref(&sample), &self.device);
+        let residual = self.meta.config.residual;
+        let out = if self.unoptimised {
+            self.model.forward(input, residual)
+        } else {
+            self.model.forward_one(input, residual, &key_frames)
+        };
         let out = to_vec(out);
         let w = output_width(v);
         let mut motion = lerp.clone();
@@ -368,34 +378,71 @@ impl Interpolator for Pcmrl {
         let global = fk_clip(skeleton, &lerp);
         let all = RigMotion::of(&target.rig, &global);
         let mut filled = all.clone();
-        for (start, end) in windows(&key_frames, window) {
-            let len = end - start + 1;
-            let mut part = RigMotion {
-                root: all.root[start..=end].to_vec(),
-                rot: all.rot[start * v..=end * v + v - 1].to_vec(),
-            };
-            part.make_sign_continuous(v);
-            let mask: Vec<bool> = (start..=end)
-                .map(|t| key_frames.binary_search(&t).is_ok())
-                .collect();
-            let models = std::iter::once(self).chain(&self.members);
-            let mut predictions: Vec<RigMotion> = models
-                .clone()
-                .map(|m| m.fill_window(target, &part, &mask))
-                .collect();
-            if let Some(partners) = &partners {
-                let mut mirror = part.mirrored(partners);
-                mirror.make_sign_continuous(v);
-                for m in models {
-                    predictions.push(m.fill_window(target, &mirror, &mask).mirrored(partners));
+        // Every window, model and mirror image is one job; the jobs run on rayon's pool (the
+        // one burn's matrix products use) unless `unoptimised`, and come back in order, so the
+        // averages are the same either way.
+        struct Window {
+            start: usize,
+            mask: Vec<bool>,
+            inputs: Vec<RigMotion>,
+        }
+        let models: Vec<&Pcmrl> = std::iter::once(self).chain(&self.members).collect();
+        let windows: Vec<Window> = windows(&key_frames, window)
+            .into_iter()
+            .map(|(start, end)| {
+                let mut part = RigMotion {
+                    root: all.root[start..=end].to_vec(),
+                    rot: all.rot[start * v..=end * v + v - 1].to_vec(),
+                };
+                part.make_sign_continuous(v);
+                let mask = (start..=end)
+                    .map(|t| key_frames.binary_search(&t).is_ok())
+                    .collect();
+                let mut inputs = vec![part];
+                if let Some(partners) = &partners {
+                    let mut mirror = inputs[0].mirrored(partners);
+                    mirror.make_sign_continuous(v);
+                    inputs.push(mirror);
                 }
+                Window {
+                    start,
+                    mask,
+                    inputs,
+                }
+            })
+            .collect();
+        let jobs: Vec<(usize, usize, &Pcmrl)> = windows
+            .iter()
+            .enumerate()
+            .flat_map(|(w, win)| {
+                let models = &models;
+                (0..win.inputs.len()).flat_map(move |i| models.iter().map(move |&m| (w, i, m)))
+            })
+            .collect();
+        let predict = |&(w, i, m): &(usize, usize, &Pcmrl)| {
+            let win = &windows[w];
+            let out = m.fill_window(target, &win.inputs[i], &win.mask);
+            match (i, &partners) {
+                (1, Some(partners)) => out.mirrored(partners),
+                _ => out,
             }
-            let out = average(predictions);
-            for i in 0..len {
-                if !mask[i] {
-                    filled.root[start + i] = out.root[i];
-                    filled.rot[(start + i) * v..(start + i + 1) * v]
-                        .copy_from_slice(&out.rot[i * v..(i + 1) * v]);
+        };
+        let mut predictions: Vec<RigMotion> = if self.unoptimised {
+            jobs.iter().map(predict).collect()
+        } else {
+            jobs.par_iter().map(predict).collect()
+        };
+        for (w, win) in windows.iter().enumerate().rev() {
+            let first = jobs
+                .iter()
+                .position(|j| j.0 == w)
+                .expect("each window has jobs");
+            let out = average(predictions.split_off(first));
+            for (i, &key) in win.mask.iter().enumerate() {
+                if !key {
+                    let t = win.start + i;
+                    filled.root[t] = out.root[i];
+                    filled.rot[t * v..(t + 1) * v].copy_from_slice(&out.rot[i * v..(i + 1) * v]);
                 }
             }
         }
@@ -610,6 +657,85 @@ mod tests {
                     .all(|q| q.is_finite() && (q.length() - 1.0).abs() < 1e-3)
             );
             assert!(clip.root_positions().iter().all(|p| p.is_finite()));
+        }
+    }
+
+    #[test]
+    fn the_encoder_on_key_frames_only_gives_the_whole_window_output() {
+        // A faithful model (its untrained output is far from the base) and the blend variant.
+        let skeleton = test_humanoid();
+        for config in [
+            InbetweenConfig::tiny(),
+            InbetweenConfig {
+                residual: true,
+                base: BaseCurve::Blend,
+                ..InbetweenConfig::tiny()
+            },
+        ] {
+            let m = untrained(config.clone());
+            let frames = config.window_frames;
+            let k = keys(&[0, 3, 4, 11, frames - 1]);
+            let lerp = Lerp.fill(&skeleton, &k, frames, 30.0).expect("lerp");
+            let motion = RigMotion::of(&m.target.rig, &fk_clip(&skeleton, &lerp));
+            let mask: Vec<bool> = (0..frames).map(|t| k.contains(t)).collect();
+            let sample = WindowSample::build(
+                &m.target.rig,
+                &motion,
+                &mask,
+                config.foq,
+                config.canonical_heading,
+                config.base,
+                false,
+            );
+            let input = || input_tensors(std::slice::from_ref(&sample), &m.device);
+            let whole = to_vec(m.model.forward(input(), config.residual));
+            let on_keys = to_vec(m.model.forward_one(
+                input(),
+                config.residual,
+                &[0, 3, 4, 11, frames - 1],
+            ));
+            let apart = whole
+                .iter()
+                .zip(&on_keys)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0_f32, f32::max);
+            assert!(apart < 1e-5, "{}: {apart}", config.preset);
+            assert!(whole.iter().any(|x| x.abs() > 1e-3), "a non-trivial output");
+        }
+    }
+
+    #[test]
+    fn the_fast_fill_equals_the_unoptimised_fill() {
+        // Several windows (tiny models have 16 frames), two members and mirror averaging: every
+        // job on the pool with the encoder on the keys gives the numbers of one job after another
+        // over whole windows.
+        let skeleton = test_humanoid();
+        let config = InbetweenConfig {
+            residual: true,
+            ..InbetweenConfig::tiny()
+        };
+        let a = untrained(config.clone())
+            .with_members(vec![untrained(config.clone())])
+            .expect("same target")
+            .with_mirror_average(true);
+        // The same weights, one thread.
+        let copy = |m: &Pcmrl| Pcmrl::from_parts(m.meta.clone(), m.target.clone(), m.model.clone());
+        let mut b = copy(&a)
+            .with_members(vec![copy(&a.members[0])])
+            .expect("same target")
+            .with_mirror_average(true);
+        b.unoptimised = true;
+        assert!(!a.unoptimised, "fast by default");
+        let k = keys(&[0, 5, 15, 28, 40]);
+        let (p, q) = (
+            a.fill(&skeleton, &k, 41, 30.0).expect("fill"),
+            b.fill(&skeleton, &k, 41, 30.0).expect("fill"),
+        );
+        for (x, y) in p.rotations().iter().zip(q.rotations()) {
+            assert!((*x - *y).length() < 1e-5, "{x} vs {y}");
+        }
+        for (x, y) in p.root_positions().iter().zip(q.root_positions()) {
+            assert!(x.distance(*y) < 1e-5, "{x} vs {y}");
         }
     }
 

@@ -229,46 +229,92 @@ impl RelativeAttention {
         }
     }
 
-    /// `queries [B, F, D]` attend `context [B, F, D]`; `mask [B, 1, 1, F]` is added to the logits
-    /// (0 where a frame may be attended, a large negative number where not).
+    /// `queries [B, Fq, D]` at frames `at.queries` attend `context [B, Fc, D]` at frames
+    /// `at.context`; `mask [B, 1, 1, Fc]` is added to the logits (0 where a frame may be
+    /// attended, a large negative number where not).
     fn forward(
         &self,
         queries: Tensor<3>,
         context: Tensor<3>,
+        at: Frames<'_>,
         mask: Option<&Tensor<4>>,
     ) -> Tensor<3> {
-        let [b, f, d] = queries.dims();
+        let [b, fq, d] = queries.dims();
+        let fc = context.dims()[1];
         let h = self.n_heads;
         let dh = d / h;
-        let split = |x: Tensor<3>| x.reshape([b, f, h, dh]).swap_dims(1, 2);
-        let q = split(self.query.forward(queries));
-        let k = split(self.key.forward(context.clone()));
-        let v = split(self.value.forward(context));
+        let split = |x: Tensor<3>, f: usize| x.reshape([b, f, h, dh]).swap_dims(1, 2);
+        let q = split(self.query.forward(queries), fq);
+        let k = split(self.key.forward(context.clone()), fc);
+        let v = split(self.value.forward(context), fc);
         let scale = 1.0 / (dh as f32).sqrt();
         let mut logits = q.matmul(k.swap_dims(2, 3)).mul_scalar(scale);
         let device = logits.device();
-        logits = logits + self.relative_bias(f, &device);
+        logits = logits + self.relative_bias(at, &device);
         if let Some(mask) = mask {
             logits = logits + mask.clone();
         }
         let attended = softmax(logits, 3).matmul(v);
         self.output
-            .forward(attended.swap_dims(1, 2).reshape([b, f, d]))
+            .forward(attended.swap_dims(1, 2).reshape([b, fq, d]))
     }
 
-    fn relative_bias(&self, frames: usize, device: &Device) -> Tensor<4> {
-        let c = self.clip;
-        let mut index = Vec::with_capacity(frames * frames);
-        for i in 0..frames {
-            for j in 0..frames {
-                let rel = (j as isize - i as isize).clamp(-(c as isize), c as isize) + c as isize;
-                index.push(rel as usize);
+    /// `[1, heads, Fq, Fc]`: each head's bias for the offset from query to context frame.
+    fn relative_bias(&self, at: Frames<'_>, device: &Device) -> Tensor<4> {
+        let c = self.clip as isize;
+        let (fq, fc) = (at.queries.len(), at.context.len());
+        let mut index = Vec::with_capacity(fq * fc);
+        for i in at.queries.iter() {
+            for j in at.context.iter() {
+                index.push(((j as isize - i as isize).clamp(-c, c) + c) as usize);
             }
         }
         self.bias
             .val()
             .select(1, int_tensor(&index, device))
-            .reshape([1, self.n_heads, frames, frames])
+            .reshape([1, self.n_heads, fq, fc])
+    }
+}
+
+/// Which frames of the window a layer's rows are.
+#[derive(Clone, Copy, Debug)]
+pub struct Frames<'a> {
+    pub queries: Rows<'a>,
+    pub context: Rows<'a>,
+}
+
+impl<'a> Frames<'a> {
+    /// Rows are frames `0..f` on both sides (training, and the layers over every frame).
+    #[must_use]
+    pub fn all(f: usize) -> Self {
+        Self {
+            queries: Rows::All(f),
+            context: Rows::All(f),
+        }
+    }
+}
+
+/// The frames of a tensor's rows: `0..f`, or listed.
+#[derive(Clone, Copy, Debug)]
+pub enum Rows<'a> {
+    All(usize),
+    Listed(&'a [usize]),
+}
+
+impl Rows<'_> {
+    fn len(self) -> usize {
+        match self {
+            Self::All(f) => f,
+            Self::Listed(frames) => frames.len(),
+        }
+    }
+
+    fn iter(self) -> impl Iterator<Item = usize> {
+        let (all, listed) = match self {
+            Self::All(f) => (0..f, &[][..]),
+            Self::Listed(frames) => (0..0, frames),
+        };
+        all.chain(listed.iter().copied())
     }
 }
 
@@ -312,10 +358,11 @@ impl Layer {
         &self,
         x: Tensor<3>,
         context: Option<Tensor<3>>,
+        at: Frames<'_>,
         mask: Option<&Tensor<4>>,
     ) -> Tensor<3> {
         let context = context.unwrap_or_else(|| x.clone());
-        let attended = self.attention.forward(x.clone(), context, mask);
+        let attended = self.attention.forward(x.clone(), context, at, mask);
         let x = self.norm_attention.forward(x + attended);
         let ff = self.ff_out.forward(gelu(self.ff_in.forward(x.clone())));
         self.norm_ff.forward(x + ff)
@@ -412,6 +459,29 @@ impl Inbetweener {
     /// Root positions and raw rotation features `[B, F, output_width]`.
     #[must_use]
     pub fn forward(&self, input: InbetweenInput, residual: bool) -> Tensor<3> {
+        self.forward_keys(input, residual, None)
+    }
+
+    /// [`Self::forward`] for one window whose keys are at `key_frames`: the encoder runs on the
+    /// key frames only, and the intermediate layers attend them only. The other rows of the
+    /// encoder are never read, and the mask gives the frames it leaves out no weight (e^−10⁴
+    /// is 0 in f32), so the output is the same, for about a third less work (issue 16).
+    #[must_use]
+    pub fn forward_one(
+        &self,
+        input: InbetweenInput,
+        residual: bool,
+        key_frames: &[usize],
+    ) -> Tensor<3> {
+        self.forward_keys(input, residual, Some(key_frames))
+    }
+
+    fn forward_keys(
+        &self,
+        input: InbetweenInput,
+        residual: bool,
+        key_frames: Option<&[usize]>,
+    ) -> Tensor<3> {
         let [b, f, _] = input.features.dims();
         let device = input.features.device();
         // The Δ variant also sees the LERP between the keys at every frame.
@@ -432,20 +502,36 @@ impl Inbetweener {
             input.features
         };
         let embedded = self.input.forward(features);
-        let mut keys = embedded.clone();
+        let all = Frames::all(f);
+        let (mut keys, on_keys, to_keys, mask) = match key_frames {
+            Some(frames) => {
+                let listed = Rows::Listed(frames);
+                let keys = embedded.clone().select(1, int_tensor(frames, &device));
+                let on_keys = Frames {
+                    queries: listed,
+                    context: listed,
+                };
+                let to_keys = Frames {
+                    queries: Rows::All(f),
+                    context: listed,
+                };
+                (keys, on_keys, to_keys, None)
+            }
+            None => (embedded.clone(), all, all, Some(&input.key_mask)),
+        };
         for layer in &self.encoder {
-            keys = layer.forward(keys, None, Some(&input.key_mask));
+            keys = layer.forward(keys, None, on_keys, mask);
         }
         let d = keys.dims()[2];
         let mut x = Tensor::<3>::zeros([b, f, d], &device);
         for layer in &self.intermediate {
-            x = layer.forward(x, Some(keys.clone()), Some(&input.key_mask));
+            x = layer.forward(x, Some(keys.clone()), to_keys, mask);
         }
         // The decoder also sees each frame's own input (which frames are keys, and for the Δ
         // variant the LERP there).
         x = x + embedded;
         for layer in &self.decoder {
-            x = layer.forward(x, None, None);
+            x = layer.forward(x, None, all, None);
         }
         let out = self.output.forward(x.clone());
         if residual {
