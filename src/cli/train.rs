@@ -14,6 +14,7 @@ use clap::{Args, Subcommand};
 use super::LoadArgs;
 use inbetween_core::kinematics::fk_clip;
 use inbetween_io::{Motion, load_motion};
+use inbetween_learn::recipe;
 use inbetween_learn::checkpoint::{META_FILE, RunMeta};
 use inbetween_learn::run_loop::{Progress, RunLoop, RunSettings, StepReport};
 use inbetween_learn::stage2::store::BLEND_WORK_DIR;
@@ -152,17 +153,18 @@ pub struct AllArgs {
     /// A file whose skeleton is the target, or `default`.
     #[arg(long)]
     pub target: PathBuf,
-    /// Stage-I preset.
-    #[arg(long, default_value = "cpu")]
+    /// Stage-I preset (the default recipe's by default).
+    #[arg(long, default_value = recipe::PRESET1)]
     pub preset1: String,
-    /// Stage-II preset. The default, `cpu-delta`, is the recipe the editor's Adapt runs: a
-    /// residual model, so `train all` adds the blend-base member (`cpu` is the faithful preset of
-    /// the paper, which loses to LERP at these sizes).
-    #[arg(long, default_value = "cpu-delta")]
+    /// Stage-II preset. The default, `cpu-delta`, is a residual model, so `train all` adds the
+    /// blend-base member (`cpu` is the faithful preset of the paper, which loses to LERP at these
+    /// sizes).
+    #[arg(long, default_value = recipe::PRESET2)]
     pub preset2: String,
-    #[arg(long, default_value_t = 2500)]
+    #[arg(long, default_value_t = recipe::STEPS1)]
     pub steps1: usize,
-    #[arg(long, default_value_t = 3000)]
+    /// Steps of each stage-II model.
+    #[arg(long, default_value_t = recipe::STEPS2)]
     pub steps2: usize,
     /// Output folder: the stages go to OUT/stage1 and OUT/stage2.
     #[arg(long)]

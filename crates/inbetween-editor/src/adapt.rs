@@ -15,6 +15,7 @@ use eframe::egui::{self, Color32, Stroke};
 
 use super::backend::{BLEND_WORK_DIR, InbetweenConfig, MEMBERS_DIR, Skeleton, model_store};
 use inbetween_learn::checkpoint::read_log;
+use inbetween_learn::recipe;
 
 /// Seconds per step measured on the 2-core development machine (README, "Stage II"), for the
 /// estimate shown before a run starts.
@@ -124,8 +125,9 @@ impl Default for AdaptPanel {
         Self {
             open: false,
             source: None,
-            steps: [2500, 3000],
-            presets: ["cpu".into(), "cpu-delta".into()],
+            // The default recipe, as `train all` runs it with no options.
+            steps: [recipe::STEPS1, recipe::STEPS2],
+            presets: [recipe::PRESET1.into(), recipe::PRESET2.into()],
             exe: std::env::current_exe().ok(),
             store: model_store::user_store(),
             job: None,

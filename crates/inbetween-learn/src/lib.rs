@@ -12,6 +12,7 @@ pub mod loss;
 pub mod model;
 pub mod parallel;
 pub mod point_transformer;
+pub mod recipe;
 pub mod retarget;
 pub mod run_loop;
 pub mod stage2;
