@@ -271,6 +271,75 @@ fn train_all_retarget_and_stage2_options_run_on_tiny_models() {
     );
 }
 
+#[test]
+fn train_all_reads_the_target_with_a_body_map_and_its_models_keep_it() {
+    let dir = temp_dir("train-map");
+    let clips = dir.join("clips");
+    std::fs::create_dir_all(&clips).unwrap();
+    let walk = clips.join("walk.bvh");
+    write_bvh(&walk, 120);
+    let p = |name: &str| dir.join(name).display().to_string();
+    let (w, c) = (walk.display().to_string(), clips.display().to_string());
+    ok(&["inspect", &w, "--body-map-out", &p("map.json")]);
+    ok(&["inspect", "default", "--body-map-out", &p("other.json")]);
+    let train = |map: &str, out: &str| {
+        let args = [
+            "train",
+            "all",
+            "--source",
+            &c,
+            "--target",
+            &w,
+            "--out",
+            out,
+            "--body-map",
+            map,
+            "--preset1",
+            "tiny",
+            "--preset2",
+            "tiny",
+            "--steps1",
+            "2",
+            "--steps2",
+            "2",
+        ];
+        run(&args)
+    };
+    // A map of another skeleton: refused with both fingerprints, nothing trained.
+    let refused = train(&p("other.json"), &p("wrong"));
+    assert!(!refused.status.success());
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert!(err.contains("body map was made for skeleton"), "{err}");
+    assert!(!dir.join("wrong/stage1/model.json").exists());
+    // Its own map: both stages record it, and the models read the skeleton with it.
+    assert!(train(&p("map.json"), &p("mapped")).status.success());
+    for stage in ["stage1", "stage2"] {
+        let meta =
+            std::fs::read_to_string(dir.join("mapped").join(stage).join("model.json")).unwrap();
+        assert!(meta.contains("\"body_map\""), "{stage}: {meta}");
+    }
+    ok(&[
+        "interpolate",
+        &w,
+        "--every",
+        "5",
+        "--method",
+        "pcmrl",
+        "--model",
+        &p("mapped/stage2"),
+        "-o",
+        &p("mapped.bvh"),
+    ]);
+    ok(&[
+        "retarget",
+        "--model",
+        &p("mapped/stage1"),
+        &w,
+        "-o",
+        &p("moved.bvh"),
+    ]);
+}
+
 fn temp_dir(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("inbetween-cli-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);

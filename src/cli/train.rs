@@ -14,8 +14,8 @@ use clap::{Args, Subcommand};
 use super::LoadArgs;
 use inbetween_core::kinematics::fk_clip;
 use inbetween_io::{Motion, load_motion};
-use inbetween_learn::recipe;
 use inbetween_learn::checkpoint::{META_FILE, RunMeta};
+use inbetween_learn::recipe;
 use inbetween_learn::run_loop::{Progress, RunLoop, RunSettings, StepReport};
 use inbetween_learn::stage2::store::BLEND_WORK_DIR;
 use inbetween_learn::stage2::train::{
@@ -84,6 +84,8 @@ pub struct Stage1Args {
     /// `cpu`, `reference` or `tiny`.
     #[arg(long, default_value = "cpu")]
     pub preset: String,
+    #[command(flatten)]
+    pub body_map: super::body_map::BodyMapArgs,
     /// Weight of the end-effector L1 term (hands and feet relative to the cloud centre),
     /// replacing the preset's (also on `--resume`).
     #[arg(long)]
@@ -191,6 +193,8 @@ pub struct AllArgs {
     #[arg(long)]
     pub threads: Option<usize>,
     #[command(flatten)]
+    pub body_map: super::body_map::BodyMapArgs,
+    #[command(flatten)]
     pub load: LoadArgs,
 }
 
@@ -214,6 +218,43 @@ pub fn target_skeleton(
     opts: &inbetween_io::LoadOptions,
 ) -> anyhow::Result<inbetween_core::Skeleton> {
     Ok(super::input::load_any(path, opts)?.skeleton)
+}
+
+/// The target of stage I: read with `--body-map`, else with the body map stored for its skeleton
+/// (the editor's Body map panel keeps one per skeleton in the model store), else as the anatomy
+/// guesses it.
+fn target_with_map(
+    path: &Path,
+    map: &super::body_map::BodyMapArgs,
+    opts: &inbetween_io::LoadOptions,
+) -> anyhow::Result<Target> {
+    let skeleton = target_skeleton(path, opts)?;
+    let stored = || {
+        let store = inbetween_learn::stage2::store::user_store()?;
+        let found = inbetween_io::body_maps::load_stored(&store, &skeleton).ok()??;
+        let at = inbetween_io::body_maps::stored_map_path(&store, &skeleton.fingerprint());
+        eprintln!(
+            "target: reading the skeleton with the body map stored in {}",
+            at.display()
+        );
+        Some(found)
+    };
+    let map = match &map.body_map {
+        Some(file) => Some(super::body_map::read_map(file)?),
+        None => stored(),
+    };
+    match map {
+        Some(map) => Target::with_body_map(skeleton, &map)
+            .with_context(|| format!("{}: target skeleton with its body map", path.display())),
+        None => Target::new(skeleton).with_context(|| {
+            format!(
+                "{}: target skeleton (`inbetween inspect {} --body-map-out MAP.json` writes the \
+                 guess as a body map to fix; train with `--body-map MAP.json`)",
+                path.display(),
+                path.display()
+            )
+        }),
+    }
 }
 
 /// Every readable source file (each with its own units and frame rate); unreadable ones are
@@ -341,14 +382,7 @@ fn stage1(args: &Stage1Args, stop: &AtomicBool) -> anyhow::Result<()> {
         _ => {}
     }
     let opts = args.load.to_options()?;
-    let target = Target::new(target_skeleton(&args.target, &opts)?).with_context(|| {
-        format!(
-            "{}: target skeleton (`inbetween inspect {} --body-map-out MAP.json` shows which \
-             role the guess misses; training with a body map is not supported yet)",
-            args.target.display(),
-            args.target.display()
-        )
-    })?;
+    let target = target_with_map(&args.target, &args.body_map, &opts)?;
 
     let (motions, mut skipped) = load_sources(&args.source)?;
     let mut set = SourceSet::default();
@@ -424,7 +458,8 @@ fn stage1(args: &Stage1Args, stop: &AtomicBool) -> anyhow::Result<()> {
         (set.clips.len(), set.frames()),
         run.steps,
         run.seed,
-    );
+    )
+    .with_body_map(target.body_map.clone());
     let meta_for = |trainer: &Trainer, secs: f64, last: Option<f32>| ModelMeta {
         config: trainer.config.clone(),
         target_file: args.target.display().to_string(),
@@ -635,7 +670,8 @@ fn stage2(args: &Stage2Args, stop: &AtomicBool) -> anyhow::Result<()> {
         (set.clips.len(), set.frames()),
         run.steps,
         run.seed,
-    );
+    )
+    .with_body_map(target.body_map.clone());
     let meta_for = |trainer: &Stage2Trainer, secs: f64, last: Option<f32>| Stage2Meta {
         config: trainer.config.clone(),
         target_topology: target.skeleton.topology_fingerprint(),
@@ -709,6 +745,7 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
                 end_effector_weight: None,
                 k_neighbours: None,
                 encoder: None,
+                body_map: args.body_map.clone(),
                 run: run_args(dir1.clone(), args.steps1),
                 load: args.load.clone(),
             },

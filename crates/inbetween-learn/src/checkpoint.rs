@@ -13,6 +13,7 @@ use burn::grad_clipping::GradientClippingConfig;
 use burn::optim::{AdamWConfig, ModuleOptimizer};
 use burn::store::{ModuleSnapshot, SafetensorsStore};
 use inbetween_core::Skeleton;
+use inbetween_core::body_map::BodyMap;
 use inbetween_core::skeleton::SkeletonRecord;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
@@ -94,6 +95,10 @@ pub struct RunMeta {
     pub seed: u64,
     pub train_secs: f64,
     pub last_loss: Option<f32>,
+    /// The body map the target was read with, where the anatomy's guess was not used (inference
+    /// reads the skeleton with it again).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub body_map: Option<BodyMap>,
 }
 
 impl RunMeta {
@@ -119,7 +124,14 @@ impl RunMeta {
             seed,
             train_secs: 0.0,
             last_loss: None,
+            body_map: None,
         }
+    }
+
+    /// The same record for a target read with `body_map` (`None`: the anatomy's guess).
+    #[must_use]
+    pub fn with_body_map(self, body_map: Option<BodyMap>) -> Self {
+        Self { body_map, ..self }
     }
 
     /// The record after `step` steps, `train_secs` seconds and the last loss.

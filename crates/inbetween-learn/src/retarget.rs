@@ -110,7 +110,11 @@ impl Retargeter {
             }
             .into());
         }
-        let target = Target::new(skeleton)?;
+        let target =
+            Target::for_run(skeleton, &meta.run).map_err(|what| ModelError::BadMetadata {
+                path: dir.to_path_buf(),
+                what,
+            })?;
         let device = Device::flex();
         let mut model = PointDecoder::new(&meta.config, target.rig.valid.len(), &device);
         load_weights(&mut model, &dir.join(WEIGHTS_FILE))?;

@@ -18,6 +18,7 @@ use super::geometry::{Rig, quat_normalize};
 use super::loss::{CloudGroups, LossInput, LossTerms, LossWeights, knn_loss};
 use super::model::{DecoderConfig, POINT_FEATURES, PointDecoder};
 use crate::checkpoint::{self, ModelError, RunMeta, StageMeta, load_weights};
+use inbetween_core::body_map::BodyMap;
 use inbetween_core::kinematics::{GlobalMotion, fk_clip};
 use inbetween_core::pointcloud::{PointDraws, sample_clip};
 use inbetween_core::{Anatomy, Clip, Skeleton};
@@ -31,17 +32,50 @@ pub struct Target {
     pub skeleton: Skeleton,
     pub anatomy: Anatomy,
     pub rig: Rig,
+    /// The body map the anatomy was read with (`None`: the anatomy's guess).
+    pub body_map: Option<BodyMap>,
 }
 
 impl Target {
+    /// The target as the anatomy guesses it.
     pub fn new(skeleton: Skeleton) -> Result<Self, inbetween_core::anatomy::AnatomyError> {
         let anatomy = Anatomy::analyse(&skeleton)?;
+        Ok(Self::from_anatomy(skeleton, anatomy, None))
+    }
+
+    /// The target read with a body map's roles instead of the guess.
+    pub fn with_body_map(
+        skeleton: Skeleton,
+        map: &BodyMap,
+    ) -> Result<Self, inbetween_core::body_map::BodyMapError> {
+        let anatomy = Anatomy::from_body_map(&skeleton, map)?;
+        Ok(Self::from_anatomy(skeleton, anatomy, Some(map.clone())))
+    }
+
+    /// The target of a trained model: read with the body map it was trained with, where it has
+    /// one; `skeleton` may be another one of the same joints and hierarchy (the map's names are
+    /// then read on it).
+    pub fn for_run(skeleton: Skeleton, run: &RunMeta) -> Result<Self, String> {
+        match &run.body_map {
+            None => Self::new(skeleton).map_err(|e| e.to_string()),
+            Some(map) => {
+                let map = BodyMap {
+                    fingerprint: skeleton.fingerprint(),
+                    ..map.clone()
+                };
+                Self::with_body_map(skeleton, &map).map_err(|e| e.to_string())
+            }
+        }
+    }
+
+    fn from_anatomy(skeleton: Skeleton, anatomy: Anatomy, body_map: Option<BodyMap>) -> Self {
         let rig = Rig::new(&skeleton, &anatomy);
-        Ok(Self {
+        Self {
             skeleton,
             anatomy,
             rig,
-        })
+            body_map,
+        }
     }
 }
 
@@ -601,6 +635,7 @@ mod tests {
                 seed: 0,
                 train_secs: 0.0,
                 last_loss: None,
+                body_map: None,
             },
         };
         trainer.save(&dir, &meta).expect("save");

@@ -95,7 +95,7 @@ impl Pcmrl {
                 "the stored skeleton does not match its fingerprint".into()
             ));
         }
-        let target = Target::new(skeleton).map_err(|e| bad(e.to_string()))?;
+        let target = Target::for_run(skeleton, &meta.run).map_err(bad)?;
         let device = Device::flex();
         let mut model = Inbetweener::new(&meta.config, target.rig.valid.len(), &device);
         load_weights(&mut model, &dir.join(WEIGHTS_FILE))?;
@@ -348,7 +348,8 @@ impl Interpolator for Pcmrl {
         let target = if skeleton.fingerprint() == self.meta.run.target_fingerprint {
             &self.target
         } else {
-            owned = Target::new(skeleton.clone()).map_err(|e| self.failed(e.to_string()))?;
+            owned =
+                Target::for_run(skeleton.clone(), &self.meta.run).map_err(|e| self.failed(e))?;
             &owned
         };
         let v = target.rig.valid.len();
@@ -522,6 +523,7 @@ mod tests {
                 seed: 0,
                 train_secs: 0.0,
                 last_loss: None,
+                body_map: None,
             },
         };
         Pcmrl::from_parts(meta, target, model)

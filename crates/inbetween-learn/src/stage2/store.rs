@@ -217,6 +217,7 @@ mod tests {
                 seed: 0,
                 train_secs: 0.0,
                 last_loss: None,
+                body_map: None,
             },
         };
         let dir = root.join(skeleton.fingerprint());
