@@ -200,16 +200,17 @@ fn hit(
     is_root: bool,
     pointer: Pos2,
 ) -> Option<Handle> {
-    let c = camera.project(rect, geometry.centre)?;
-    if is_root {
-        for (i, a) in AXES.iter().enumerate() {
-            if let Some(tip) = camera.project(rect, geometry.centre + *a * geometry.arrow_m())
-                && distance_to_segment(pointer, c, tip) < HIT_PT
-                && pointer.distance(c) > RING_PT * RING_SCALE[2] * 0.5
-            {
-                return Some(Handle::Translate(i));
-            }
-        }
+    if is_root
+        && let Some(i) = arrow_under(
+            camera,
+            rect,
+            geometry.centre,
+            geometry.arrow_m(),
+            RING_PT * RING_SCALE[2] * 0.5,
+            pointer,
+        )
+    {
+        return Some(Handle::Translate(i));
     }
     let rings = (0..3).map(|i| {
         (
@@ -226,6 +227,74 @@ fn hit(
         .filter(|(_, d)| *d < HIT_PT)
         .min_by(|a, b| a.1.total_cmp(&b.1))
         .map(|(h, _)| h)
+}
+
+/// Three world-axis arrows from `centre`, `len_m` long: the one under `pointer` (closer than
+/// [`HIT_PT`] to it, and further than `min_pt` from the centre, where other handles sit).
+pub(crate) fn arrow_under(
+    camera: &OrbitCamera,
+    rect: Rect,
+    centre: Vec3,
+    len_m: f32,
+    min_pt: f32,
+    pointer: Pos2,
+) -> Option<usize> {
+    let c = camera.project(rect, centre)?;
+    AXES.iter().position(|a| {
+        camera
+            .project(rect, centre + *a * len_m)
+            .is_some_and(|tip| {
+                distance_to_segment(pointer, c, tip) < HIT_PT && pointer.distance(c) > min_pt
+            })
+    })
+}
+
+/// How far (metres) a drag of arrow `axis` from `start` to `pointer` moves along it.
+pub(crate) fn moved_along_arrow(
+    camera: &OrbitCamera,
+    rect: Rect,
+    centre: Vec3,
+    (axis, len_m): (usize, f32),
+    start: Pos2,
+    pointer: Pos2,
+) -> Option<f32> {
+    let c = camera.project(rect, centre)?;
+    let tip = camera.project(rect, centre + AXES[axis] * len_m)?;
+    let per_metre = (tip - c) / len_m;
+    let moved = (pointer - start).dot(per_metre) / per_metre.length_sq();
+    moved.is_finite().then_some(moved)
+}
+
+/// The world axis of arrow `axis`.
+pub(crate) fn arrow_axis(axis: usize) -> Vec3 {
+    AXES[axis]
+}
+
+/// Draws the three arrows, `hot` one wider.
+pub(crate) fn draw_arrows(
+    painter: &egui::Painter,
+    camera: &OrbitCamera,
+    rect: Rect,
+    centre: Vec3,
+    len_m: f32,
+    hot: Option<usize>,
+) {
+    let Some(c) = camera.project(rect, centre) else {
+        return;
+    };
+    for (i, axis) in AXES.iter().enumerate() {
+        if let Some(tip) = camera.project(rect, centre + *axis * len_m) {
+            let width = if hot == Some(i) { 4.0 } else { 2.5 };
+            painter.line_segment([c, tip], Stroke::new(width, AXIS_COLORS[i]));
+            let dir = (tip - c).normalized();
+            let side = Vec2::new(-dir.y, dir.x) * 5.0;
+            painter.add(egui::Shape::convex_polygon(
+                vec![tip + dir * 9.0, tip + side, tip - side],
+                AXIS_COLORS[i],
+                Stroke::NONE,
+            ));
+        }
+    }
 }
 
 /// Screen angle of `p` around `c`, counter-clockwise with y up.
@@ -292,18 +361,13 @@ fn edit_for(
                 .then(|| turned(Quat::from_axis_angle(axis, angle)))
         }
         Handle::Translate(i) => {
-            let axis = AXES[i];
-            let len = g.arrow_m();
-            let tip = camera.project(rect, g.centre + axis * len)?;
-            let per_metre = (tip - c) / len;
-            let moved = (pointer - drag.start_pointer).dot(per_metre) / per_metre.length_sq();
-            if !moved.is_finite() {
-                return None;
-            }
+            let along = (i, g.arrow_m());
+            let moved =
+                moved_along_arrow(camera, rect, g.centre, along, drag.start_pointer, pointer)?;
             Some(EditCommand::PoseJoint {
                 joint: drag.joint,
                 rot_local: drag.start_local,
-                root_pos: Some(drag.start_root + axis * moved),
+                root_pos: Some(drag.start_root + AXES[i] * moved),
             })
         }
     }
@@ -425,20 +489,12 @@ pub fn draw_gizmo(painter: &egui::Painter, rect: Rect, camera: &OrbitCamera, fra
             Stroke::new(width(Handle::Rotate(i)), *color),
         ));
     }
-    if is_root && let Some(c) = camera.project(rect, geometry.centre) {
-        for (i, axis) in AXES.iter().enumerate() {
-            if let Some(tip) = camera.project(rect, geometry.centre + *axis * geometry.arrow_m()) {
-                let stroke = Stroke::new(width(Handle::Translate(i)) + 0.5, AXIS_COLORS[i]);
-                painter.line_segment([c, tip], stroke);
-                let dir = (tip - c).normalized();
-                let side = Vec2::new(-dir.y, dir.x) * 5.0;
-                painter.add(egui::Shape::convex_polygon(
-                    vec![tip + dir * 9.0, tip + side, tip - side],
-                    AXIS_COLORS[i],
-                    Stroke::NONE,
-                ));
-            }
-        }
+    if is_root {
+        let hot = match hovered {
+            Some(Handle::Translate(i)) => Some(i),
+            _ => None,
+        };
+        draw_arrows(painter, camera, rect, geometry.centre, geometry.arrow_m(), hot);
     }
 }
 

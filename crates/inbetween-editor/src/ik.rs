@@ -2,8 +2,8 @@
 //!
 //! Dragging a hand or foot solves its limb with two-bone IK ([`inbetween_core::limb_ik`]): a foot
 //! slides on the level it stands on (the ground, for a planted foot), a hand moves in the view
-//! plane; the knee or elbow stays in its bend plane, which the pole handle of the selected limb
-//! swings. The head pulls the spine along (FABRIK from the hips). The hips move in the view plane
+//! plane, and the selected limb's world-axis arrows move its end along one axis; the knee or
+//! elbow stays in its bend plane, which the pole handle of the selected limb swings. The head pulls the spine along (FABRIK from the hips). The hips move in the view plane
 //! and the feet on the ground stay where they are. Each drag is one undo step and keys the
 //! playhead, as the rotate gizmo does.
 //!
@@ -158,7 +158,13 @@ pub fn solve(
 enum Part {
     Handle,
     Pole,
+    /// One of the selected limb's world-axis arrows (X, Y, Z): the end moves along it.
+    Axis(usize),
 }
+
+/// The selected limb's arrows, on screen: this long (as the root's: the tips stand out of the
+/// rotate rings of a selected hand or foot).
+const ARROW_PT: f32 = 110.0;
 
 /// An IK drag in progress.
 #[derive(Clone, Debug)]
@@ -174,6 +180,9 @@ pub struct IkDrag {
     /// The limb end's position when dragging its pole.
     end_at_start: Vec3,
     keep: Vec<(LimbChain, Vec3)>,
+    /// Where the pointer went down, and the arrows' length then (an arrow drag).
+    start_pointer: Pos2,
+    arrow_m: f32,
 }
 
 /// What [`ik_input`] found this frame, for [`draw_ik`].
@@ -181,9 +190,11 @@ pub struct IkDrag {
 pub struct IkFrame {
     /// An IK drag owns the pointer (no orbit, no gizmo).
     pub owns_pointer: bool,
-    hovered: Option<(usize, bool)>,
+    hovered: Option<(usize, Part)>,
     /// The selected limb's pole, to draw.
-    pole: Option<(usize, Vec3)>,
+    pole: Pole,
+    /// The selected limb's arrows, to draw.
+    arrows: Arrows,
     /// This frame's handles (found once, drawn by [`draw_ik`]).
     handles: Vec<IkHandle>,
 }
@@ -203,19 +214,29 @@ fn pole_of_selection(doc: &Document, handles: &[IkHandle], key: &Pose) -> Option
     })
 }
 
-/// The handle (or the pole: `true`) under `pointer`.
+/// The selected limb's handle index and pole position.
+type Pole = Option<(usize, Vec3)>;
+/// The selected limb's end and its arrows' length in metres.
+type Arrows = Option<(Vec3, f32)>;
+
+/// The handle, pole or arrow under `pointer`.
 fn hit(
     camera: &OrbitCamera,
     rect: Rect,
     handles: &[IkHandle],
     pose: &FramePose,
-    pole: Option<(usize, Vec3)>,
+    (pole, arrows): (Pole, Arrows),
     pointer: Pos2,
-) -> Option<(usize, bool)> {
+) -> Option<(usize, Part)> {
     if let Some((i, p)) = pole
         && screen_of(camera, rect, p).is_some_and(|s| s.distance(pointer) < HIT_PT)
     {
-        return Some((i, true));
+        return Some((i, Part::Pole));
+    }
+    if let (Some((i, _)), Some((at, len))) = (pole, arrows)
+        && let Some(a) = crate::gizmo::arrow_under(camera, rect, at, len, HIT_PT + 3.0, pointer)
+    {
+        return Some((i, Part::Axis(a)));
     }
     handles
         .iter()
@@ -226,7 +247,7 @@ fn hit(
             (d < HIT_PT).then_some((i, d))
         })
         .min_by(|a, b| a.1.total_cmp(&b.1))
-        .map(|(i, _)| (i, false))
+        .map(|(i, _)| (i, Part::Handle))
 }
 
 /// Runs IK drags in the viewport. Call before the rotate gizmo: a drag that starts on a handle
@@ -256,19 +277,22 @@ pub fn ik_input(
         .cloned()
         .unwrap_or_else(|| doc.pose_at(frame));
     let pole = pole_of_selection(doc, &handles, &key);
+    let arrows = pole.and_then(|(i, _)| {
+        let at = *pose.pos.get(handles[i].joint)?;
+        Some((at, ARROW_PT * camera.metres_per_point(at, rect.height())))
+    });
 
     if response.drag_started()
         && let Some(start) = ui.input(|i| i.pointer.press_origin())
-        && let Some((i, on_pole)) = hit(camera, rect, &handles, pose, pole, start)
+        && let Some((i, part)) = hit(camera, rect, &handles, pose, (pole, arrows), start)
     {
         let handle = &handles[i];
-        let at = if on_pole {
-            pole.map_or(Vec3::ZERO, |(_, p)| p)
-        } else {
-            pose.pos[handle.joint]
+        let at = match part {
+            Part::Pole => pole.map_or(Vec3::ZERO, |(_, p)| p),
+            Part::Handle | Part::Axis(_) => pose.pos[handle.joint],
         };
         // A foot slides over the level it stands on, unless the view looks along it.
-        let level = matches!(handle.kind, IkKind::Limb { foot: true, .. }) && !on_pole;
+        let level = matches!(handle.kind, IkKind::Limb { foot: true, .. }) && part == Part::Handle;
         let normal = if level && camera.back().y.abs() > 0.15 {
             Vec3::Y
         } else {
@@ -283,13 +307,15 @@ pub fn ik_input(
         };
         *drag = Some(IkDrag {
             handle: i,
-            part: if on_pole { Part::Pole } else { Part::Handle },
+            part,
             plane_point: at,
             plane_normal: normal,
             grab_offset: at - under,
             start_pose: key.clone(),
             end_at_start: pose.pos[handle.joint],
             keep,
+            start_pointer: start,
+            arrow_m: arrows.map_or(0.0, |a| a.1),
         });
         commands.push(EditCommand::BeginGroup);
     }
@@ -297,21 +323,8 @@ pub fn ik_input(
         if let Some(pointer) = response.interact_pointer_pos()
             && response.dragged()
             && let Some(h) = handles.get(d.handle)
-            && let Some(under) =
-                camera.pointer_on_plane(rect, pointer, d.plane_point, d.plane_normal)
+            && let Some(solved) = drag_pose(camera, rect, d, h, &doc.skeleton, pointer)
         {
-            let moved_to = under + d.grab_offset;
-            let solved = match d.part {
-                Part::Handle => solve(&doc.skeleton, h, &d.start_pose, moved_to, None, &d.keep),
-                Part::Pole => solve(
-                    &doc.skeleton,
-                    h,
-                    &d.start_pose,
-                    d.end_at_start,
-                    Some(moved_to),
-                    &[],
-                ),
-            };
             commands.push(EditCommand::SetPose {
                 label: "IK",
                 pose: solved,
@@ -322,24 +335,62 @@ pub fn ik_input(
             commands.push(EditCommand::EndGroup);
         }
     }
-    let hovered = drag
-        .as_ref()
-        .map(|d| (d.handle, d.part == Part::Pole))
-        .or_else(|| {
-            response
-                .hover_pos()
-                .and_then(|p| hit(camera, rect, &handles, pose, pole, p))
-        });
+    let hovered = drag.as_ref().map(|d| (d.handle, d.part)).or_else(|| {
+        response
+            .hover_pos()
+            .and_then(|p| hit(camera, rect, &handles, pose, (pole, arrows), p))
+    });
     IkFrame {
         owns_pointer: drag.is_some(),
         hovered,
         pole,
+        arrows,
         handles,
     }
 }
 
-/// Draws the handles (squares) and the selected limb's pole (a ring, joined to its knee or
-/// elbow by a dashed line).
+/// The pose a drag in progress makes with the pointer at `pointer`.
+fn drag_pose(
+    camera: &OrbitCamera,
+    rect: Rect,
+    d: &IkDrag,
+    h: &IkHandle,
+    skeleton: &Skeleton,
+    pointer: Pos2,
+) -> Option<Pose> {
+    let on_plane = || {
+        camera
+            .pointer_on_plane(rect, pointer, d.plane_point, d.plane_normal)
+            .map(|under| under + d.grab_offset)
+    };
+    Some(match d.part {
+        Part::Handle => solve(skeleton, h, &d.start_pose, on_plane()?, None, &d.keep),
+        Part::Pole => solve(
+            skeleton,
+            h,
+            &d.start_pose,
+            d.end_at_start,
+            Some(on_plane()?),
+            &[],
+        ),
+        Part::Axis(a) => {
+            let along = (a, d.arrow_m);
+            let moved = crate::gizmo::moved_along_arrow(
+                camera,
+                rect,
+                d.end_at_start,
+                along,
+                d.start_pointer,
+                pointer,
+            )?;
+            let target = d.end_at_start + crate::gizmo::arrow_axis(a) * moved;
+            solve(skeleton, h, &d.start_pose, target, None, &d.keep)
+        }
+    })
+}
+
+/// Draws the handles (squares), the selected limb's arrows and its pole (a ring, joined to its
+/// knee or elbow by a dashed line).
 pub fn draw_ik(
     painter: &egui::Painter,
     rect: Rect,
@@ -347,6 +398,13 @@ pub fn draw_ik(
     pose: &FramePose,
     frame: &IkFrame,
 ) {
+    if let Some((at, len)) = frame.arrows {
+        let hot = match frame.hovered {
+            Some((_, Part::Axis(a))) => Some(a),
+            _ => None,
+        };
+        crate::gizmo::draw_arrows(painter, camera, rect, at, len, hot);
+    }
     for (i, h) in frame.handles.iter().enumerate() {
         let Some(s) = pose
             .pos
@@ -355,7 +413,7 @@ pub fn draw_ik(
         else {
             continue;
         };
-        let hot = frame.hovered == Some((i, false));
+        let hot = frame.hovered == Some((i, Part::Handle));
         let half = if hot { HANDLE_PT + 1.5 } else { HANDLE_PT };
         let square = Rect::from_center_size(s, egui::vec2(2.0 * half, 2.0 * half));
         let stroke = Stroke::new(if hot { 2.5 } else { 1.5 }, HANDLE_COLOR);
@@ -374,7 +432,7 @@ pub fn draw_ik(
                     .and_then(|k| screen_of(camera, rect, *k)),
             )
         {
-            let hot = frame.hovered == Some((i, true));
+            let hot = frame.hovered == Some((i, Part::Pole));
             painter.add(egui::Shape::dashed_line(
                 &[knee, ps],
                 Stroke::new(1.0, POLE_COLOR),
@@ -404,6 +462,61 @@ mod tests {
 
     fn find<'a>(handles: &'a [IkHandle], label: &str) -> &'a IkHandle {
         handles.iter().find(|h| h.label == label).expect(label)
+    }
+
+    #[test]
+    fn a_selected_hand_gets_arrows_and_dragging_one_moves_the_hand_along_its_axis() {
+        let mut doc = Document::from_character(default_character().expect("bundled"));
+        doc.apply(EditCommand::SetPlayhead(0));
+        let pose = FramePose::of_document(&doc);
+        let mut camera = OrbitCamera::default();
+        let (lo, hi) = pose.pos.iter().fold(
+            (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
+            |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+        );
+        camera.frame_box(lo, hi);
+        let rect = Rect::from_min_size(Pos2::ZERO, egui::vec2(800.0, 600.0));
+        let anatomy = doc.anatomy.as_deref().expect("a body").clone();
+        let hs = handles(&doc.skeleton, &anatomy);
+        let i = hs.iter().position(|h| h.label == "left hand").expect("hand");
+        let hand = hs[i].joint;
+        doc.apply(EditCommand::SelectJoint(Some(hand)));
+        let key = doc.keys.get(0).expect("key").clone();
+        let pole = pole_of_selection(&doc, &hs, &key);
+        assert_eq!(pole.map(|p| p.0), Some(i), "the selected hand's limb");
+        let at = pose.pos[hand];
+        let len = ARROW_PT * camera.metres_per_point(at, rect.height());
+        // The pointer on the up arrow, near its tip, takes it.
+        let c = camera.project(rect, at).expect("on screen");
+        let tip = camera.project(rect, at + Vec3::Y * len).expect("on screen");
+        let on_arrow = c + (tip - c) * 0.85;
+        let arrows = Some((at, len));
+        assert_eq!(
+            hit(&camera, rect, &hs, &pose, (pole, arrows), on_arrow),
+            Some((i, Part::Axis(1)))
+        );
+        // Dragged by a third of its screen length: the hand goes up a third of the arrow's
+        // length, the other hand stays.
+        let drag = IkDrag {
+            handle: i,
+            part: Part::Axis(1),
+            plane_point: at,
+            plane_normal: camera.back(),
+            grab_offset: Vec3::ZERO,
+            start_pose: key.clone(),
+            end_at_start: at,
+            keep: Vec::new(),
+            start_pointer: on_arrow,
+            arrow_m: len,
+        };
+        let to = on_arrow + (tip - c) / 3.0;
+        let solved = drag_pose(&camera, rect, &drag, &hs[i], &doc.skeleton, to).expect("a pose");
+        let (moved, _) = fk_local_frame(&doc.skeleton, &solved);
+        let (before, _) = fk_local_frame(&doc.skeleton, &key);
+        let want = before[hand] + Vec3::Y * len / 3.0;
+        assert!(moved[hand].distance(want) < 1e-3, "{} vs {want}", moved[hand]);
+        let other = hs.iter().find(|h| h.label == "right hand").expect("hand").joint;
+        assert!(moved[other].distance(before[other]) < 1e-5);
     }
 
     #[test]
