@@ -494,7 +494,14 @@ pub fn draw_gizmo(painter: &egui::Painter, rect: Rect, camera: &OrbitCamera, fra
             Some(Handle::Translate(i)) => Some(i),
             _ => None,
         };
-        draw_arrows(painter, camera, rect, geometry.centre, geometry.arrow_m(), hot);
+        draw_arrows(
+            painter,
+            camera,
+            rect,
+            geometry.centre,
+            geometry.arrow_m(),
+            hot,
+        );
     }
 }
 

@@ -478,7 +478,10 @@ mod tests {
         let rect = Rect::from_min_size(Pos2::ZERO, egui::vec2(800.0, 600.0));
         let anatomy = doc.anatomy.as_deref().expect("a body").clone();
         let hs = handles(&doc.skeleton, &anatomy);
-        let i = hs.iter().position(|h| h.label == "left hand").expect("hand");
+        let i = hs
+            .iter()
+            .position(|h| h.label == "left hand")
+            .expect("hand");
         let hand = hs[i].joint;
         doc.apply(EditCommand::SelectJoint(Some(hand)));
         let key = doc.keys.get(0).expect("key").clone();
@@ -514,8 +517,16 @@ mod tests {
         let (moved, _) = fk_local_frame(&doc.skeleton, &solved);
         let (before, _) = fk_local_frame(&doc.skeleton, &key);
         let want = before[hand] + Vec3::Y * len / 3.0;
-        assert!(moved[hand].distance(want) < 1e-3, "{} vs {want}", moved[hand]);
-        let other = hs.iter().find(|h| h.label == "right hand").expect("hand").joint;
+        assert!(
+            moved[hand].distance(want) < 1e-3,
+            "{} vs {want}",
+            moved[hand]
+        );
+        let other = hs
+            .iter()
+            .find(|h| h.label == "right hand")
+            .expect("hand")
+            .joint;
         assert!(moved[other].distance(before[other]) < 1e-5);
     }
 

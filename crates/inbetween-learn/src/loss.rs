@@ -63,8 +63,9 @@ pub struct LossTerms {
 
 impl LossTerms {
     /// The terms of a batch from its parts' terms and shares (shares summing to 1).
-    pub fn weighted_mean<'a>(parts: impl Iterator<Item = (&'a Self, f32)>) -> Self {
-        parts.fold(Self::default(), |sum, (t, w)| Self {
+    #[must_use]
+    pub fn weighted_mean(parts: &[(Self, f32)]) -> Self {
+        parts.iter().fold(Self::default(), |sum, &(t, w)| Self {
             total: sum.total + w * t.total,
             global: sum.global + w * t.global,
             normalised: sum.normalised + w * t.normalised,

@@ -37,6 +37,39 @@ pub fn split_ranges(n: usize, threads: usize) -> Vec<std::ops::Range<usize>> {
         .collect()
 }
 
+/// A training batch that splits into parts, each with its share of the batch.
+pub trait Parts: Sized + Sync {
+    /// At most `threads` parts with their shares (summing to 1).
+    fn parts(&self, threads: usize) -> Vec<(Self, f32)>;
+}
+
+/// The gradients of a whole batch on `threads` threads, and each part's report with its share
+/// (one thread: the batch on the calling thread, no copy, one report of share 1).
+pub fn batch_gradients<M, B, T, F>(
+    model: &M,
+    batch: &B,
+    threads: usize,
+    loss: F,
+) -> (GradientsParams, Vec<(T, f32)>)
+where
+    M: Module + Sync,
+    B: Parts,
+    T: Send,
+    F: Fn(&M, &B) -> (Tensor<1>, T) + Sync,
+{
+    if threads <= 1 {
+        let (l, report) = loss(model, batch);
+        return (
+            GradientsParams::from_grads(l.backward(), model),
+            vec![(report, 1.0)],
+        );
+    }
+    let parts = batch.parts(threads);
+    let (grads, reports) = gradients(model, &parts, loss);
+    let shares = parts.iter().map(|p| p.1);
+    (grads, reports.into_iter().zip(shares).collect())
+}
+
 /// Fresh autodiff leaves over the same parameter values.
 struct FreshLeaves;
 

@@ -7,7 +7,7 @@
 use std::path::Path;
 
 use burn::module::Module;
-use burn::optim::{GradientsParams, ModuleOptimizer};
+use burn::optim::ModuleOptimizer;
 use burn::tensor::{Device, Tensor, TensorData};
 use glam::{Quat, Vec3};
 use rand::{Rng, SeedableRng};
@@ -192,19 +192,6 @@ impl Batch {
         }
     }
 
-    /// The batch in at most `threads` parts with their shares of it (one part: the batch).
-    #[must_use]
-    pub fn parts(&self, threads: usize) -> Vec<(Self, f32)> {
-        let n = self.clips.max(1) as f32;
-        crate::parallel::split_ranges(self.clips, threads)
-            .into_iter()
-            .map(|r| {
-                let share = r.len() as f32 / n;
-                (self.part(r), share)
-            })
-            .collect()
-    }
-
     /// Random windows of random clips (uniform over frames), random yaw, fresh draws per clip.
     pub fn sample(
         set: &SourceSet,
@@ -269,6 +256,19 @@ impl Batch {
             );
         }
         batch
+    }
+}
+
+impl crate::parallel::Parts for Batch {
+    fn parts(&self, threads: usize) -> Vec<(Self, f32)> {
+        let n = self.clips.max(1) as f32;
+        crate::parallel::split_ranges(self.clips, threads)
+            .into_iter()
+            .map(|r| {
+                let share = r.len() as f32 / n;
+                (self.part(r), share)
+            })
+            .collect()
     }
 }
 
@@ -354,20 +354,11 @@ impl Trainer {
         let lr = self.config.learning_rate_at(self.step, self.total_steps);
         let ramp = (lr / self.config.learning_rate) as f32;
         let (config, target, device) = (&self.config, &self.target, &self.device);
-        let (grads, terms) = if self.threads <= 1 {
-            let (loss, terms) = forward_loss(&self.model, config, target, batch, ramp, device);
-            (
-                GradientsParams::from_grads(loss.backward(), &self.model),
-                terms,
-            )
-        } else {
-            let parts = batch.parts(self.threads);
-            let (grads, terms) = crate::parallel::gradients(&self.model, &parts, |m, b| {
+        let (grads, parts) =
+            crate::parallel::batch_gradients(&self.model, batch, self.threads, |m, b| {
                 forward_loss(m, config, target, b, ramp, device)
             });
-            let shares = parts.iter().map(|p| p.1);
-            (grads, LossTerms::weighted_mean(terms.iter().zip(shares)))
-        };
+        let terms = LossTerms::weighted_mean(&parts);
         self.model = self.optimizer.step(lr, self.model.clone(), grads);
         self.step += 1;
         terms
@@ -569,7 +560,7 @@ mod tests {
         // first steps hardly depend on the gradient's scale, so they are compared directly.
         let batch = Batch::sample(&set, &target, &config, &mut batch_rng(4, 0));
         let grads = |threads| {
-            let parts = batch.parts(threads);
+            let parts = crate::parallel::Parts::parts(&batch, threads);
             let (g, _) = crate::parallel::gradients(&whole.model, &parts, |m, b| {
                 forward_loss(m, &config, &target, b, 1.0, &whole.device)
             });

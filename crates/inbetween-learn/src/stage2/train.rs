@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use burn::module::Module;
-use burn::optim::{GradientsParams, ModuleOptimizer};
+use burn::optim::ModuleOptimizer;
 use burn::tensor::{Device, Tensor, TensorData};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
@@ -43,10 +43,8 @@ pub struct Stage2Batch {
     pub frames: usize,
 }
 
-impl Stage2Batch {
-    /// The batch in at most `threads` parts with their shares of it (one part: the batch).
-    #[must_use]
-    pub fn parts(&self, threads: usize) -> Vec<(Self, f32)> {
+impl crate::parallel::Parts for Stage2Batch {
+    fn parts(&self, threads: usize) -> Vec<(Self, f32)> {
         let n = self.samples.len().max(1) as f32;
         crate::parallel::split_ranges(self.samples.len(), threads)
             .into_iter()
@@ -60,7 +58,9 @@ impl Stage2Batch {
             })
             .collect()
     }
+}
 
+impl Stage2Batch {
     /// Random windows (uniform over every start of every clip long enough), random yaw, RPA,
     /// random keys.
     pub fn sample(
@@ -197,8 +197,9 @@ pub struct Stage2Terms {
 
 impl Stage2Terms {
     /// The terms of a batch from its parts' terms and shares (shares summing to 1).
-    pub fn weighted_mean<'a>(parts: impl Iterator<Item = (&'a Self, f32)>) -> Self {
-        parts.fold(Self::default(), |sum, (t, w)| Self {
+    #[must_use]
+    pub fn weighted_mean(parts: &[(Self, f32)]) -> Self {
+        parts.iter().fold(Self::default(), |sum, &(t, w)| Self {
             total: sum.total + w * t.total,
             main: sum.main + w * t.main,
             fk_pos: sum.fk_pos + w * t.fk_pos,
@@ -338,20 +339,11 @@ impl Stage2Trainer {
     pub fn train_step(&mut self, batch: &Stage2Batch) -> Stage2Terms {
         let lr = self.config.learning_rate_at(self.step, self.total_steps);
         let (config, target, device) = (&self.config, &self.target, &self.device);
-        let (grads, terms) = if self.threads <= 1 {
-            let (loss, terms) = stage2_loss(&self.model, config, target, batch, device);
-            (
-                GradientsParams::from_grads(loss.backward(), &self.model),
-                terms,
-            )
-        } else {
-            let parts = batch.parts(self.threads);
-            let (grads, terms) = crate::parallel::gradients(&self.model, &parts, |m, b| {
+        let (grads, parts) =
+            crate::parallel::batch_gradients(&self.model, batch, self.threads, |m, b| {
                 stage2_loss(m, config, target, b, device)
             });
-            let shares = parts.iter().map(|p| p.1);
-            (grads, Stage2Terms::weighted_mean(terms.iter().zip(shares)))
-        };
+        let terms = Stage2Terms::weighted_mean(&parts);
         self.model = self.optimizer.step(lr, self.model.clone(), grads);
         self.step += 1;
         terms
@@ -485,7 +477,7 @@ mod tests {
         let batch =
             Stage2Batch::sample(&set, &target, &config, &mut batch_rng(5, 0)).expect("batch");
         let grads = |threads| {
-            let parts = batch.parts(threads);
+            let parts = crate::parallel::Parts::parts(&batch, threads);
             let (g, _) = crate::parallel::gradients(&whole.model, &parts, |m, b| {
                 stage2_loss(m, &config, &target, b, &whole.device)
             });
