@@ -20,8 +20,8 @@ pub struct EvalArgs {
     #[arg(long, num_args = 1.., required_unless_present = "split")]
     pub clips: Vec<PathBuf>,
     /// Score one part of the benchmark split instead of `--clips`: `validation` (CMU trials that
-    /// are not test captures) or `test` (`cmu_daz`), from the folders of `--data` (README,
-    /// "Validation and test").
+    /// are not test captures) or `test` (`cmu_daz`), from the folders of `--data` (see
+    /// docs/EXPERIMENTS.md, "Validation and test").
     #[arg(long, conflicts_with = "clips")]
     pub split: Option<inbetween_io::split::Split>,
     /// The folder that holds the split's public releases (default: `$INBETWEEN_DATA`).
