@@ -7,7 +7,7 @@ use std::time::Instant;
 use clap::Args;
 
 use super::LoadArgs;
-use inbetween_io::{load_motion, save_motion};
+use inbetween_io::save_motion;
 use inbetween_learn::{RetargetOptions, Retargeter};
 
 #[derive(Debug, Args)]
@@ -123,7 +123,7 @@ fn compare(
     skip: usize,
 ) -> anyhow::Result<()> {
     use inbetween_learn::compare::{effector_tracks, naive_matches, naive_retarget, track_errors};
-    let real = load_motion(real_path, &inbetween_io::LoadOptions::default())?;
+    let real = super::input::load_any(real_path, &inbetween_io::LoadOptions::default())?;
     let target = &retargeter.target;
     anyhow::ensure!(
         real.skeleton.len() == target.skeleton.len(),
