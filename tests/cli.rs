@@ -340,6 +340,71 @@ fn train_all_reads_the_target_with_a_body_map_and_its_models_keep_it() {
     ]);
 }
 
+#[test]
+fn both_stages_train_onto_production_rigs_and_fill_them() {
+    // CC_Base (100 joints, thighs under a pelvis beside the spine, twist and share bones, face,
+    // toes) and UE5 Manny (ik_ chains under the root, twist bones), written from the zoo's
+    // hierarchies, as targets of `train all` from another skeleton's clip; then a PC-MRL fill.
+    use inbetween_core::fixtures::zoo;
+    let dir = temp_dir("train-rigs");
+    let clips = dir.join("clips");
+    std::fs::create_dir_all(&clips).unwrap();
+    write_bvh(&clips.join("walk.bvh"), 120);
+    let c = clips.display().to_string();
+    for (name, skeleton) in [("cc_base", zoo::cc_base(true)), ("ue5", zoo::ue5_manny())] {
+        let n = skeleton.len();
+        let frames = 24;
+        let root = (0..frames)
+            .map(|t| glam::Vec3::new(0.0, 1.0, 0.02 * t as f32))
+            .collect();
+        let rot = vec![glam::Quat::IDENTITY; n * frames];
+        let clip = inbetween_core::Clip::new(n, 30.0, root, rot).expect("clip");
+        let target = dir.join(format!("{name}.bvh"));
+        inbetween_io::save_motion(&target, &skeleton, &clip, name, None).expect("write");
+        let (t, out) = (
+            target.display().to_string(),
+            dir.join(name).display().to_string(),
+        );
+        ok(&[
+            "train",
+            "all",
+            "--source",
+            &c,
+            "--target",
+            &t,
+            "--out",
+            &out,
+            "--preset1",
+            "tiny",
+            "--preset2",
+            "tiny-delta",
+            "--steps1",
+            "2",
+            "--steps2",
+            "2",
+        ]);
+        let filled = dir.join(format!("{name}-filled.bvh")).display().to_string();
+        let model = format!("{out}/stage2");
+        ok(&[
+            "interpolate",
+            &t,
+            "--every",
+            "8",
+            "--method",
+            "pcmrl",
+            "--model",
+            &model,
+            "-o",
+            &filled,
+        ]);
+        let summary = ok(&["inspect", &filled]);
+        assert!(
+            summary.contains(&format!("joints:      {n} ")),
+            "{name}: {summary}"
+        );
+    }
+}
+
 fn temp_dir(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("inbetween-cli-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
