@@ -130,34 +130,10 @@ fn write_bvh(path: &Path, frames: usize) {
 
 #[test]
 fn train_all_retarget_and_stage2_options_run_on_tiny_models() {
-    let dir = temp_dir("train");
-    let clips = dir.join("clips");
-    std::fs::create_dir_all(&clips).unwrap();
-    let walk = clips.join("walk.bvh");
-    write_bvh(&walk, 200);
+    let (dir, w, c) = walk_clips("train", 200);
     let p = |name: &str| dir.join(name).display().to_string();
-    let (w, c) = (walk.display().to_string(), clips.display().to_string());
     let train_all = |out: &str, preset2: &str, extra: &[&str]| {
-        let mut args = vec![
-            "train",
-            "all",
-            "--source",
-            &c,
-            "--target",
-            &w,
-            "--out",
-            out,
-            "--preset1",
-            "tiny",
-            "--preset2",
-            preset2,
-            "--steps1",
-            "2",
-            "--steps2",
-            "2",
-        ];
-        args.extend(extra);
-        ok(&args);
+        ok(&tiny_train_all(&c, &w, out, preset2, extra));
     };
     train_all(&p("all"), "tiny", &[]);
     // `train all` augments stage II by default: the skeleton is symmetric, so mirrored clips.
@@ -273,38 +249,12 @@ fn train_all_retarget_and_stage2_options_run_on_tiny_models() {
 
 #[test]
 fn train_all_reads_the_target_with_a_body_map_and_its_models_keep_it() {
-    let dir = temp_dir("train-map");
-    let clips = dir.join("clips");
-    std::fs::create_dir_all(&clips).unwrap();
-    let walk = clips.join("walk.bvh");
-    write_bvh(&walk, 120);
+    let (dir, w, c) = walk_clips("train-map", 120);
     let p = |name: &str| dir.join(name).display().to_string();
-    let (w, c) = (walk.display().to_string(), clips.display().to_string());
     ok(&["inspect", &w, "--body-map-out", &p("map.json")]);
     ok(&["inspect", "default", "--body-map-out", &p("other.json")]);
-    let train = |map: &str, out: &str| {
-        let args = [
-            "train",
-            "all",
-            "--source",
-            &c,
-            "--target",
-            &w,
-            "--out",
-            out,
-            "--body-map",
-            map,
-            "--preset1",
-            "tiny",
-            "--preset2",
-            "tiny",
-            "--steps1",
-            "2",
-            "--steps2",
-            "2",
-        ];
-        run(&args)
-    };
+    let train =
+        |map: &str, out: &str| run(&tiny_train_all(&c, &w, out, "tiny", &["--body-map", map]));
     // A map of another skeleton: refused with both fingerprints, nothing trained.
     let refused = train(&p("other.json"), &p("wrong"));
     assert!(!refused.status.success());
@@ -346,11 +296,7 @@ fn both_stages_train_onto_production_rigs_and_fill_them() {
     // toes) and UE5 Manny (ik_ chains under the root, twist bones), written from the zoo's
     // hierarchies, as targets of `train all` from another skeleton's clip; then a PC-MRL fill.
     use inbetween_core::fixtures::zoo;
-    let dir = temp_dir("train-rigs");
-    let clips = dir.join("clips");
-    std::fs::create_dir_all(&clips).unwrap();
-    write_bvh(&clips.join("walk.bvh"), 120);
-    let c = clips.display().to_string();
+    let (dir, _, c) = walk_clips("train-rigs", 120);
     for (name, skeleton) in [("cc_base", zoo::cc_base(true)), ("ue5", zoo::ue5_manny())] {
         let n = skeleton.len();
         let frames = 24;
@@ -365,24 +311,7 @@ fn both_stages_train_onto_production_rigs_and_fill_them() {
             target.display().to_string(),
             dir.join(name).display().to_string(),
         );
-        ok(&[
-            "train",
-            "all",
-            "--source",
-            &c,
-            "--target",
-            &t,
-            "--out",
-            &out,
-            "--preset1",
-            "tiny",
-            "--preset2",
-            "tiny-delta",
-            "--steps1",
-            "2",
-            "--steps2",
-            "2",
-        ]);
+        ok(&tiny_train_all(&c, &t, &out, "tiny-delta", &[]));
         let filled = dir.join(format!("{name}-filled.bvh")).display().to_string();
         let model = format!("{out}/stage2");
         ok(&[
@@ -403,6 +332,49 @@ fn both_stages_train_onto_production_rigs_and_fill_them() {
             "{name}: {summary}"
         );
     }
+}
+
+/// `train all` from `source` onto `target` into `out`: tiny presets (stage II `preset2`), two
+/// steps each, then `extra`.
+fn tiny_train_all<'a>(
+    source: &'a str,
+    target: &'a str,
+    out: &'a str,
+    preset2: &'a str,
+    extra: &[&'a str],
+) -> Vec<&'a str> {
+    let mut args = vec![
+        "train",
+        "all",
+        "--source",
+        source,
+        "--target",
+        target,
+        "--out",
+        out,
+        "--preset1",
+        "tiny",
+        "--preset2",
+        preset2,
+        "--steps1",
+        "2",
+        "--steps2",
+        "2",
+    ];
+    args.extend(extra);
+    args
+}
+
+/// A temporary folder with `clips/walk.bvh` (`frames` frames): the folder, the walk and the
+/// clips folder, the last two as arguments.
+fn walk_clips(name: &str, frames: usize) -> (PathBuf, String, String) {
+    let dir = temp_dir(name);
+    let clips = dir.join("clips");
+    std::fs::create_dir_all(&clips).unwrap();
+    let walk = clips.join("walk.bvh");
+    write_bvh(&walk, frames);
+    let (w, c) = (walk.display().to_string(), clips.display().to_string());
+    (dir, w, c)
 }
 
 fn temp_dir(name: &str) -> PathBuf {

@@ -506,12 +506,13 @@ pub fn draw_gizmo(painter: &egui::Painter, rect: Rect, camera: &OrbitCamera, fra
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::camera::ViewPreset;
     use inbetween_io::character::default_character;
 
-    fn setup() -> (Document, OrbitCamera, Rect, FramePose) {
+    /// The bundled character at frame 0, framed by a camera in an 800 × 600 viewport.
+    pub(crate) fn setup() -> (Document, OrbitCamera, Rect, FramePose) {
         let mut doc = Document::from_character(default_character().expect("bundled"));
         doc.apply(EditCommand::SetPlayhead(0));
         let pose = FramePose::of_document(&doc);

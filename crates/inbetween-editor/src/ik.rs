@@ -466,16 +466,7 @@ mod tests {
 
     #[test]
     fn a_selected_hand_gets_arrows_and_dragging_one_moves_the_hand_along_its_axis() {
-        let mut doc = Document::from_character(default_character().expect("bundled"));
-        doc.apply(EditCommand::SetPlayhead(0));
-        let pose = FramePose::of_document(&doc);
-        let mut camera = OrbitCamera::default();
-        let (lo, hi) = pose.pos.iter().fold(
-            (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
-            |(lo, hi), p| (lo.min(*p), hi.max(*p)),
-        );
-        camera.frame_box(lo, hi);
-        let rect = Rect::from_min_size(Pos2::ZERO, egui::vec2(800.0, 600.0));
+        let (mut doc, camera, rect, pose) = crate::gizmo::tests::setup();
         let anatomy = doc.anatomy.as_deref().expect("a body").clone();
         let hs = handles(&doc.skeleton, &anatomy);
         let i = hs

@@ -140,6 +140,30 @@ pub(crate) fn flat_gradients<M: Module>(module: &M, grads: &GradientsParams) -> 
     collect.0
 }
 
+/// Checks that `batch`'s gradients split over two threads are the whole batch's (the shares
+/// weigh parts of unequal size): a test of each trainer's [`Parts`].
+#[cfg(test)]
+pub(crate) fn assert_split_gradients_match<M, B, T, F>(model: &M, batch: &B, loss: F)
+where
+    M: Module + Sync,
+    B: Parts,
+    T: Send,
+    F: Fn(&M, &B) -> (Tensor<1>, T) + Sync,
+{
+    let grads = |threads| {
+        let (g, _) = gradients(model, &batch.parts(threads), &loss);
+        flat_gradients(model, &g)
+    };
+    let (one, two) = (grads(1), grads(2));
+    let scale = one.iter().fold(0.0_f32, |m, g| m.max(g.abs()));
+    let apart = max_difference(&one, &two);
+    assert!(scale > 1e-6, "no gradient");
+    assert!(
+        apart < 1e-4 * scale,
+        "whole vs split gradients differ by {apart} (largest {scale})"
+    );
+}
+
 /// The largest difference between two weight lists of the same model.
 #[cfg(test)]
 pub(crate) fn max_difference(a: &[f32], b: &[f32]) -> f32 {

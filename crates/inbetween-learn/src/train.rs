@@ -559,21 +559,9 @@ mod tests {
         // The gradients: one part, or parts of 3 and 2 clips weighed by their shares. Adam's
         // first steps hardly depend on the gradient's scale, so they are compared directly.
         let batch = Batch::sample(&set, &target, &config, &mut batch_rng(4, 0));
-        let grads = |threads| {
-            let parts = crate::parallel::Parts::parts(&batch, threads);
-            let (g, _) = crate::parallel::gradients(&whole.model, &parts, |m, b| {
-                forward_loss(m, &config, &target, b, 1.0, &whole.device)
-            });
-            crate::parallel::flat_gradients(&whole.model, &g)
-        };
-        let (one, two) = (grads(1), grads(2));
-        let scale = one.iter().fold(0.0_f32, |m, g| m.max(g.abs()));
-        let apart = crate::parallel::max_difference(&one, &two);
-        assert!(scale > 1e-6, "no gradient");
-        assert!(
-            apart < 1e-4 * scale,
-            "whole vs split gradients differ by {apart} (largest {scale})"
-        );
+        crate::parallel::assert_split_gradients_match(&whole.model, &batch, |m, b| {
+            forward_loss(m, &config, &target, b, 1.0, &whole.device)
+        });
         // And whole training steps agree in their loss terms.
         for step in 0..2 {
             let batch = Batch::sample(&set, &target, &config, &mut batch_rng(4, step));

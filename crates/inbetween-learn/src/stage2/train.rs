@@ -476,21 +476,9 @@ mod tests {
         // first steps hardly depend on the gradient's scale, so they are compared directly.
         let batch =
             Stage2Batch::sample(&set, &target, &config, &mut batch_rng(5, 0)).expect("batch");
-        let grads = |threads| {
-            let parts = crate::parallel::Parts::parts(&batch, threads);
-            let (g, _) = crate::parallel::gradients(&whole.model, &parts, |m, b| {
-                stage2_loss(m, &config, &target, b, &whole.device)
-            });
-            crate::parallel::flat_gradients(&whole.model, &g)
-        };
-        let (one, two) = (grads(1), grads(2));
-        let scale = one.iter().fold(0.0_f32, |m, g| m.max(g.abs()));
-        let apart = crate::parallel::max_difference(&one, &two);
-        assert!(scale > 1e-6, "no gradient");
-        assert!(
-            apart < 1e-4 * scale,
-            "whole vs split gradients differ by {apart} (largest {scale})"
-        );
+        crate::parallel::assert_split_gradients_match(&whole.model, &batch, |m, b| {
+            stage2_loss(m, &config, &target, b, &whole.device)
+        });
         // And whole training steps agree in their loss terms.
         for step in 0..2 {
             let batch = Stage2Batch::sample(&set, &target, &config, &mut batch_rng(5, step))
