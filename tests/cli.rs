@@ -280,14 +280,26 @@ fn train_all_reads_the_target_with_a_body_map_and_its_models_keep_it() {
         "-o",
         &p("mapped.bvh"),
     ]);
-    ok(&[
-        "retarget",
-        "--model",
-        &p("mapped/stage1"),
-        &w,
-        "-o",
-        &p("moved.bvh"),
-    ]);
+    // The source read with its own body map; one of another skeleton is refused.
+    let moved = p("moved.bvh");
+    let stage1 = p("mapped/stage1");
+    let retarget = |map: &str| {
+        run(&[
+            "retarget",
+            "--model",
+            &stage1,
+            &w,
+            "--body-map",
+            map,
+            "-o",
+            &moved,
+        ])
+    };
+    assert!(retarget(&p("map.json")).status.success());
+    let refused = retarget(&p("other.json"));
+    assert!(!refused.status.success());
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert!(err.contains("source skeleton's body map"), "{err}");
 }
 
 #[test]

@@ -43,6 +43,9 @@ pub struct RetargetArgs {
     /// real motion for stage II, README "Stage II").
     #[arg(long, conflicts_with_all = ["refine", "match_height", "compare"])]
     pub naive: bool,
+    /// A body map of the source clip's skeleton, read instead of the anatomy's guess.
+    #[command(flatten)]
+    pub body_map: super::body_map::BodyMapArgs,
     #[command(flatten)]
     pub load: LoadArgs,
 }
@@ -67,7 +70,13 @@ pub fn run(args: &RetargetArgs) -> anyhow::Result<()> {
         let copy = inbetween_learn::compare::naive_retarget(&motion.skeleton, &named.clip, target);
         (copy.resampled(30.0), None)
     } else {
-        retargeter.retarget_with(&motion.skeleton, &named.clip, &options)?
+        let map = args
+            .body_map
+            .body_map
+            .as_deref()
+            .map(super::body_map::read_map)
+            .transpose()?;
+        retargeter.retarget_mapped(&motion.skeleton, &named.clip, &options, map.as_ref())?
     };
     let secs = started.elapsed().as_secs_f64();
     if let Some([first, last]) = terms {

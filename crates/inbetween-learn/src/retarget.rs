@@ -38,6 +38,8 @@ pub enum RetargetError {
     Model(#[from] ModelError),
     #[error("the source skeleton: {0}")]
     Anatomy(#[from] inbetween_core::anatomy::AnatomyError),
+    #[error("the source skeleton's body map: {0}")]
+    BodyMap(#[from] inbetween_core::body_map::BodyMapError),
     #[error("the model's target skeleton: {0}")]
     Skeleton(#[from] inbetween_core::skeleton::SkeletonError),
     #[error("sampling the source: {0}")]
@@ -153,6 +155,22 @@ impl Retargeter {
         clip: &Clip,
         options: &RetargetOptions,
     ) -> Result<(Clip, Option<[LossTerms; 2]>), RetargetError> {
+        self.retarget_mapped(skeleton, clip, options, None)
+    }
+
+    /// [`Retargeter::retarget_with`] reading the source skeleton with `source_map` (made for
+    /// it) instead of the anatomy's guess.
+    pub fn retarget_mapped(
+        &self,
+        skeleton: &Skeleton,
+        clip: &Clip,
+        options: &RetargetOptions,
+        source_map: Option<&inbetween_core::body_map::BodyMap>,
+    ) -> Result<(Clip, Option<[LossTerms; 2]>), RetargetError> {
+        // The map must be this skeleton's; scaled below, it is read on the scaled copy.
+        if let Some(map) = source_map {
+            Anatomy::from_body_map(skeleton, map)?;
+        }
         let scale = if options.match_height {
             height_ratio(&self.target.skeleton, skeleton)
         } else {
@@ -167,7 +185,16 @@ impl Retargeter {
         } else {
             (skeleton, clip)
         };
-        let anatomy = Anatomy::analyse(skeleton)?;
+        let anatomy = match source_map {
+            Some(map) => Anatomy::from_body_map(
+                skeleton,
+                &inbetween_core::body_map::BodyMap {
+                    fingerprint: skeleton.fingerprint(),
+                    ..map.clone()
+                },
+            )?,
+            None => Anatomy::analyse(skeleton)?,
+        };
         let clip = if (clip.fps() - TRAIN_FPS).abs() > 1e-3 {
             clip.resampled(TRAIN_FPS)
         } else {
