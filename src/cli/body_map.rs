@@ -20,6 +20,13 @@ pub struct BodyMapArgs {
     pub body_map: Option<PathBuf>,
 }
 
+impl BodyMapArgs {
+    /// The map named by `--body-map`, read; `None` without the flag.
+    pub fn read(&self) -> anyhow::Result<Option<BodyMap>> {
+        self.body_map.as_deref().map(read_map).transpose()
+    }
+}
+
 /// Reads a body map file.
 pub fn read_map(path: &Path) -> anyhow::Result<BodyMap> {
     let text = std::fs::read_to_string(path)

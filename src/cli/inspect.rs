@@ -28,12 +28,7 @@ pub struct InspectArgs {
 
 pub fn run(args: &InspectArgs) -> anyhow::Result<()> {
     let motion = super::input::load_any(&args.file, &args.load.to_options()?)?;
-    let map = args
-        .body_map
-        .body_map
-        .as_deref()
-        .map(super::body_map::read_map)
-        .transpose()?;
+    let map = args.body_map.read()?;
     let clip = motion.clips.first().map(|c| &c.clip);
     let anatomy = super::body_map::anatomy(&motion.skeleton, clip, map.as_ref(), &args.file);
     if map.is_some() {

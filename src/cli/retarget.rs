@@ -70,12 +70,7 @@ pub fn run(args: &RetargetArgs) -> anyhow::Result<()> {
         let copy = inbetween_learn::compare::naive_retarget(&motion.skeleton, &named.clip, target);
         (copy.resampled(30.0), None)
     } else {
-        let map = args
-            .body_map
-            .body_map
-            .as_deref()
-            .map(super::body_map::read_map)
-            .transpose()?;
+        let map = args.body_map.read()?;
         retargeter.retarget_mapped(&motion.skeleton, &named.clip, &options, map.as_ref())?
     };
     let secs = started.elapsed().as_secs_f64();

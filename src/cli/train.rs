@@ -239,8 +239,8 @@ fn target_with_map(
         );
         Some(found)
     };
-    let map = match &map.body_map {
-        Some(file) => Some(super::body_map::read_map(file)?),
+    let map = match map.read()? {
+        Some(map) => Some(map),
         None => stored(),
     };
     match map {
