@@ -52,6 +52,11 @@ pub struct EvalArgs {
     /// Frame rate of the source files, overriding their headers.
     #[arg(long)]
     pub source_fps: Option<f32>,
+    /// Also score each model with this share of the cubic baseline in its in-betweens (a row
+    /// `NAME~cubic=SHARE` each; `0.3` at every gap or `5:0.6,15:0.3,30:0.1`, linear between; 0 is
+    /// the paper's fill). The `NAME` row has the default recipe's share. Repeat to compare.
+    #[arg(long)]
+    pub cubic_share: Vec<inbetween_core::blend::GapShares>,
     /// Also score each model with mirror averaging at inference (a second row `NAME+mirror-avg`).
     #[arg(long)]
     pub mirror_average: bool,
@@ -120,6 +125,13 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
                     Ok(first.with_members(rest)?)
                 };
                 methods.push(Box::new(load()?.named(name.clone())));
+                for share in &args.cubic_share {
+                    methods.push(Box::new(
+                        load()?
+                            .with_cubic_share(share.clone())
+                            .named(format!("{name}~cubic={share}")),
+                    ));
+                }
                 if args.mirror_average {
                     methods.push(Box::new(
                         load()?

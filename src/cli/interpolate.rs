@@ -49,6 +49,11 @@ pub struct InterpolateArgs {
     /// One PC-MRL pass per window instead of averaging it with the mirrored keys' prediction.
     #[arg(long)]
     pub no_mirror_average: bool,
+    /// How far PC-MRL's in-betweens move toward the cubic curve, by interval length: `0.3` at
+    /// every gap or `5:0.8,15:0.4,30:0.35` (linear between; default: the recipe's, see
+    /// docs/METHOD.md). `0` is the paper's fill.
+    #[arg(long)]
+    pub cubic_share: Option<inbetween_core::blend::GapShares>,
     /// Resample the clip to this frame rate first (e.g. 30, the models' rate).
     #[arg(long)]
     pub resample: Option<f32>,
@@ -87,10 +92,13 @@ pub fn run(args: &InterpolateArgs) -> anyhow::Result<()> {
                     .dir
             }
         };
-        Ok(
-            inbetween_learn::stage2::Pcmrl::load(&dir)?
-                .with_mirror_average(!args.no_mirror_average),
-        )
+        Ok(inbetween_learn::stage2::Pcmrl::load(&dir)?
+            .with_mirror_average(!args.no_mirror_average)
+            .with_cubic_share(
+                args.cubic_share
+                    .clone()
+                    .unwrap_or_else(inbetween_learn::recipe::cubic_share),
+            ))
     };
     let (keys, fps, name) = if let Some(path) = &args.keys {
         let file = read_keys(path, &motion.skeleton)?;

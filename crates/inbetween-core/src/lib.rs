@@ -6,6 +6,7 @@
 //! into rotations, which [`rpa`] uses to augment motion; [`interp`] fills keyframes.
 
 pub mod anatomy;
+pub mod blend;
 pub mod body_map;
 pub mod clip;
 pub mod contacts;

@@ -14,3 +14,16 @@ pub const PRESET2: &str = "cpu-delta";
 pub const STEPS1: usize = 2500;
 /// Steps of each stage-II model.
 pub const STEPS2: usize = 3000;
+
+/// The share of the cubic baseline in each in-between of the learned fill, by the length of its
+/// interval between keys (beyond the paper; `inbetween_core::blend`): 0.8 at 5 frames, 0.4 at 15,
+/// 0.35 from 30 on, linear between. Chosen on the validation split with the benchmark model
+/// (docs/EXPERIMENTS.md, "A share of the cubic curve"). Zero everywhere is the paper's fill
+/// (`--cubic-share 0`).
+pub const CUBIC_SHARE: &[(usize, f32)] = &[(5, 0.8), (15, 0.4), (30, 0.35)];
+
+/// [`CUBIC_SHARE`] as a [`inbetween_core::blend::GapShares`].
+#[must_use]
+pub fn cubic_share() -> inbetween_core::blend::GapShares {
+    inbetween_core::blend::GapShares::new(CUBIC_SHARE.to_vec()).expect("valid shares")
+}

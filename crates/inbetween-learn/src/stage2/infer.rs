@@ -22,7 +22,10 @@ use crate::checkpoint::META_FILE;
 use crate::checkpoint::{ModelError, load_weights};
 use crate::geometry::{quat_from_wxyz, to_vec};
 use crate::train::Target;
-use inbetween_core::interp::{InterpError, Interpolator, Keyframes, Lerp, check_fill_inputs};
+use inbetween_core::blend::{GapShares, blend_toward};
+use inbetween_core::interp::{
+    Cubic, InterpError, Interpolator, Keyframes, Lerp, check_fill_inputs,
+};
 use inbetween_core::kinematics::fk_clip;
 use inbetween_core::{Clip, Skeleton};
 use rayon::prelude::*;
@@ -46,6 +49,10 @@ pub struct Pcmrl {
     /// another on the calling thread, the encoder over every frame (off by default: jobs on
     /// every core, the encoder on the key frames only). Benchmarks and tests compare the two.
     pub unoptimised: bool,
+    /// How far each in-between is moved toward the cubic baseline, by the length of its
+    /// interval (beyond the paper; [`crate::recipe::cubic_share`] by default, zero for the
+    /// paper's fill).
+    pub cubic_share: GapShares,
 }
 
 impl std::fmt::Debug for Pcmrl {
@@ -117,6 +124,7 @@ impl Pcmrl {
             mirror_average: false,
             members: Vec::new(),
             unoptimised: false,
+            cubic_share: crate::recipe::cubic_share(),
         }
     }
 
@@ -164,6 +172,13 @@ impl Pcmrl {
     pub fn for_live_fill(self) -> Self {
         let alone = self.members.is_empty();
         self.with_mirror_average(alone)
+    }
+
+    /// With another share of the cubic baseline (zero: the paper's fill).
+    #[must_use]
+    pub fn with_cubic_share(mut self, share: GapShares) -> Self {
+        self.cubic_share = share;
+        self
     }
 
     /// The same model under another name (to compare several in one report).
@@ -449,7 +464,12 @@ impl Interpolator for Pcmrl {
         }
 
         let (root_pos, rot_local) = to_local(skeleton, &target.rig, keys, &filled, &lerp);
-        Ok(Clip::new(skeleton.len(), fps, root_pos, rot_local)?)
+        let out = Clip::new(skeleton.len(), fps, root_pos, rot_local)?;
+        if self.cubic_share.is_zero() {
+            return Ok(out);
+        }
+        let cubic = Cubic.fill(skeleton, keys, frames, fps)?;
+        Ok(blend_toward(&out, &cubic, keys, &self.cubic_share)?)
     }
 }
 
@@ -500,7 +520,6 @@ mod tests {
     use crate::stage2::model::BaseCurve;
     use inbetween_core::Pose;
     use inbetween_core::fixtures::test_humanoid;
-    use inbetween_core::interp::Cubic;
     use inbetween_core::skeleton::SkeletonRecord;
 
     fn untrained(config: InbetweenConfig) -> Pcmrl {
@@ -526,7 +545,42 @@ mod tests {
                 body_map: None,
             },
         };
+        // The model's own fill: the tests below check the network, not the recipe's blend.
         Pcmrl::from_parts(meta, target, model)
+            .with_cubic_share(GapShares::constant(0.0).expect("zero"))
+    }
+
+    #[test]
+    fn the_default_recipe_moves_in_betweens_toward_cubic_by_gap() {
+        // Gaps of 5 and 30 frames: 0.8 and 0.35 of the way from the model's fill to cubic.
+        let skeleton = test_humanoid();
+        let k = keys(&[0, 5, 35]);
+        let plain = untrained(InbetweenConfig::tiny());
+        let model = plain.fill(&skeleton, &k, 36, 30.0).expect("model");
+        // The same weights, as loading a model folder gives them: the recipe's share.
+        let blended = Pcmrl::from_parts(
+            plain.meta.clone(),
+            plain.target.clone(),
+            plain.model.clone(),
+        )
+        .fill(&skeleton, &k, 36, 30.0)
+        .expect("blended");
+        let cubic = Cubic.fill(&skeleton, &k, 36, 30.0).expect("cubic");
+        let share = crate::recipe::cubic_share();
+        for t in 0..36 {
+            let s = match t {
+                1..=4 => share.at(5),
+                6..=34 => share.at(30),
+                _ => 0.0,
+            };
+            let want = model.root_positions()[t].lerp(cubic.root_positions()[t], s);
+            let got = blended.root_positions()[t];
+            assert!(got.distance(want) < 1e-5, "frame {t}: {got} vs {want}");
+        }
+        assert!((share.at(5) - 0.8).abs() < 1e-6 && (share.at(30) - 0.35).abs() < 1e-6);
+        for &t in &[0, 5, 35] {
+            assert_eq!(blended.pose(t).rot_local, k.get(t).expect("key").rot_local);
+        }
     }
 
     fn keys(frames: &[usize]) -> Keyframes {
@@ -721,7 +775,10 @@ mod tests {
             .expect("same target")
             .with_mirror_average(true);
         // The same weights, one thread.
-        let copy = |m: &Pcmrl| Pcmrl::from_parts(m.meta.clone(), m.target.clone(), m.model.clone());
+        let copy = |m: &Pcmrl| {
+            Pcmrl::from_parts(m.meta.clone(), m.target.clone(), m.model.clone())
+                .with_cubic_share(m.cubic_share.clone())
+        };
         let mut b = copy(&a)
             .with_members(vec![copy(&a.members[0])])
             .expect("same target")
