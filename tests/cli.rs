@@ -300,6 +300,64 @@ fn train_all_reads_the_target_with_a_body_map_and_its_models_keep_it() {
     assert!(!refused.status.success());
     let err = String::from_utf8_lossy(&refused.stderr);
     assert!(err.contains("source skeleton's body map"), "{err}");
+
+    // `interpolate` and `eval` read the feet from the map; another skeleton's map is refused.
+    let filled = p("contacts.bvh");
+    let interpolate = |map: &str| {
+        run(&[
+            "interpolate",
+            &w,
+            "--every",
+            "10",
+            "--method",
+            "cubic",
+            "--contacts",
+            "auto",
+            "--body-map",
+            map,
+            "-o",
+            &filled,
+        ])
+    };
+    assert!(interpolate(&p("map.json")).status.success());
+    let refused = interpolate(&p("other.json"));
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        !refused.status.success() && err.contains("body map was made for skeleton"),
+        "{err}"
+    );
+    let long = dir.join("long.bvh");
+    write_bvh(&long, 140);
+    let long = long.display().to_string();
+    let eval = |map: &str| {
+        run(&[
+            "eval",
+            "--clips",
+            &long,
+            "--windows",
+            "2",
+            "--gaps",
+            "5",
+            "--method",
+            "lerp",
+            "--contacts",
+            "--body-map",
+            map,
+        ])
+    };
+    let scored = eval(&p("map.json"));
+    let table = String::from_utf8_lossy(&scored.stdout);
+    assert!(
+        scored.status.success() && table.contains("lerp+contacts"),
+        "{table}{}",
+        String::from_utf8_lossy(&scored.stderr)
+    );
+    let refused = eval(&p("other.json"));
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        !refused.status.success() && err.contains("none of the clips has it"),
+        "{err}"
+    );
 }
 
 #[test]

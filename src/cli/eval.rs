@@ -70,6 +70,10 @@ pub struct EvalArgs {
     /// Write the numbers and the list of windows here.
     #[arg(long)]
     pub json: Option<PathBuf>,
+    /// A body map for the clips of its skeleton (feet for foot skate and the contact pass); clips
+    /// of other skeletons are read with the anatomy's guess.
+    #[command(flatten)]
+    pub body_map: super::body_map::BodyMapArgs,
     #[command(flatten)]
     pub load: LoadArgs,
 }
@@ -146,11 +150,13 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         .into_iter()
         .map(|m| -> Arc<dyn Interpolator> { Arc::from(m) })
         .collect();
+    let body_map = args.body_map.read()?;
     if args.contacts {
         methods = methods
             .into_iter()
             .flat_map(|m| {
-                let with: Arc<dyn Interpolator> = Arc::new(WithContacts::new(Arc::clone(&m)));
+                let with: Arc<dyn Interpolator> =
+                    Arc::new(WithContacts::new(Arc::clone(&m)).with_body_map(body_map.clone()));
                 [m, with]
             })
             .collect();
@@ -201,11 +207,32 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
                     EVAL_FPS,
                 ),
             };
-            clips.push(prepared.with_context(|| format!("preparing {}", file.display()))?);
+            let mut prepared = prepared.with_context(|| format!("preparing {}", file.display()))?;
+            if let Some(map) = body_map
+                .as_ref()
+                .filter(|m| m.fingerprint == prepared.skeleton.fingerprint())
+            {
+                prepared = prepared
+                    .with_body_map(map.clone())
+                    .with_context(|| format!("{}: the body map does not fit", file.display()))?;
+            }
+            clips.push(prepared);
         }
         bar.inc(1);
     }
     bar.finish_and_clear();
+    if let Some(map) = &body_map {
+        anyhow::ensure!(
+            clips.iter().any(|c| c.body_map.is_some()),
+            "the body map {} was made for skeleton {}, and none of the clips has it",
+            args.body_map
+                .body_map
+                .as_deref()
+                .unwrap_or(std::path::Path::new(""))
+                .display(),
+            map.fingerprint
+        );
+    }
     let config = EvalConfig {
         num_windows: args.windows,
         seed: args.seed,

@@ -10,6 +10,7 @@ use clap::Args;
 use super::LoadArgs;
 use inbetween_core::Clip;
 use inbetween_core::anatomy::Anatomy;
+use inbetween_core::body_map::BodyMap;
 use inbetween_core::contacts::{ContactSource, ContactsFile, WithContacts};
 use inbetween_core::interp::{
     FillMethod, InterpError, Interpolator, Keyframes, fill_mixed, key_frames_every, methods_needed,
@@ -67,12 +68,24 @@ pub struct InterpolateArgs {
     #[arg(short, long)]
     pub output: PathBuf,
     #[command(flatten)]
+    pub body_map: super::body_map::BodyMapArgs,
+    #[command(flatten)]
     pub load: LoadArgs,
 }
 
 pub fn run(args: &InterpolateArgs) -> anyhow::Result<()> {
     let input = super::input::load_input(&args.skeleton_or_clip, &args.load.to_options()?)?;
     let motion = &input.motion;
+    // The feet of the contact pass come from the map when one is given.
+    let body_map = args.body_map.read()?;
+    if let Some(map) = &body_map {
+        Anatomy::from_body_map(&motion.skeleton, map).with_context(|| {
+            format!(
+                "{}: the body map does not fit",
+                args.skeleton_or_clip.display()
+            )
+        })?;
+    }
     let chosen = args
         .method
         .or(input.keys.as_ref().map(|k| k.method))
@@ -163,7 +176,7 @@ pub fn run(args: &InterpolateArgs) -> anyhow::Result<()> {
     };
     let method = args
         .contacts
-        .wrap(Box::new(mixed), &motion.skeleton, frames)?;
+        .wrap(Box::new(mixed), &motion.skeleton, body_map, frames)?;
     let clip = method.fill(&motion.skeleton, &keys, frames, fps)?;
     save_motion(&args.output, &motion.skeleton, &clip, &name, Some(motion))?;
     eprintln!(
@@ -204,22 +217,29 @@ impl ContactsArg {
         &self,
         method: Box<dyn Interpolator>,
         skeleton: &Skeleton,
+        body_map: Option<BodyMap>,
         frames: usize,
     ) -> anyhow::Result<Box<dyn Interpolator>> {
         match self {
             Self::None => Ok(method),
-            Self::Auto => Ok(Box::new(WithContacts::new(method.into()))),
+            Self::Auto => Ok(Box::new(
+                WithContacts::new(method.into()).with_body_map(body_map),
+            )),
             Self::File(path) => {
                 let text = std::fs::read_to_string(path)
                     .with_context(|| format!("reading the contacts file {}", path.display()))?;
                 let file: ContactsFile = serde_json::from_str(&text)
                     .with_context(|| format!("{} is not a contacts file", path.display()))?;
-                let anatomy = Anatomy::analyse(skeleton)?;
+                let anatomy = match &body_map {
+                    Some(map) => Anatomy::from_body_map(skeleton, map)?,
+                    None => Anatomy::analyse(skeleton)?,
+                };
                 let ranges = file
                     .ranges(skeleton, &anatomy, frames)
                     .with_context(|| format!("the contacts in {}", path.display()))?;
                 Ok(Box::new(
                     WithContacts::new(method.into())
+                        .with_body_map(body_map)
                         .with_source(ContactSource::Pins(ranges))?
                         .with_blend_frames(file.blend_frames),
                 ))

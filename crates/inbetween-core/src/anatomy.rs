@@ -334,6 +334,19 @@ impl Anatomy {
                 }
             }
         }
+        // Toes beside the toe effector (MakeHuman's five toes under the foot) are foot too.
+        for l in [limbs.left_leg, limbs.right_leg] {
+            let Some(toe) = l.tip else {
+                continue;
+            };
+            for &sibling in skeleton.children(l.end) {
+                if sibling != toe && names.has(sibling, &["toe", "toes"]) {
+                    for j in subtree(skeleton, sibling) {
+                        below_effector[j] = true;
+                    }
+                }
+            }
+        }
         let face = subtree(skeleton, head);
         let face_cut = face.len() > 3;
         if face_cut {
@@ -772,6 +785,10 @@ fn helper_joints(skeleton: &Skeleton, names: &Names, keep: &[bool]) -> Vec<bool>
             helper[j] = true;
             continue;
         }
+        if is_next_segment(&joint.name, parent_name) && !names.has(j, HAND_PART_WORDS) {
+            helper[j] = true;
+            continue;
+        }
         if !skeleton.children(j).is_empty() || joint.end_site.is_some() {
             continue;
         }
@@ -796,6 +813,34 @@ fn helper_joints(skeleton: &Skeleton, names: &Names, keep: &[bool]) -> Vec<bool>
     }
     helper
 }
+/// Whether `name` is the second part of a long bone split in two, numbered with a leading zero
+/// after its parent: MakeHuman's `upperarm02.L` under `upperarm01.L`, `lowerleg02` under
+/// `lowerleg01`. (Fingers numbered the same way are not: callers leave hand parts out.)
+fn is_next_segment(name: &str, parent: &str) -> bool {
+    // The last run of digits, and what stands before and after it.
+    let split = |s: &str| -> Option<(String, String, String)> {
+        let end = s.rfind(|c: char| c.is_ascii_digit())? + 1;
+        let start = s[..end]
+            .rfind(|c: char| !c.is_ascii_digit())
+            .map_or(0, |i| i + 1);
+        Some((
+            s[..start].to_string(),
+            s[start..end].to_string(),
+            s[end..].to_string(),
+        ))
+    };
+    let (Some((a, n, x)), Some((pa, pn, px))) = (split(name), split(parent)) else {
+        return false;
+    };
+    let padded = |d: &str| d.len() >= 2 && d.starts_with('0');
+    a == pa
+        && x == px
+        && !a.is_empty()
+        && padded(&pn)
+        && padded(&n)
+        && matches!((n.parse::<u32>(), pn.parse::<u32>()), (Ok(c), Ok(p)) if c == p + 1)
+}
+
 /// Which side of the body a name (or a position) says.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Side {

@@ -17,6 +17,7 @@ use glam::Vec3;
 use thiserror::Error;
 
 use crate::anatomy::Anatomy;
+use crate::body_map::BodyMap;
 use crate::interp::{InterpError, Interpolator, Keyframes};
 use crate::kinematics::{GlobalMotion, fk_clip};
 use crate::limb_ik::{LimbChain, solve_limb_with};
@@ -792,6 +793,8 @@ pub struct WithContacts {
     source: ContactSource,
     blend_frames: usize,
     key_radius_m: f32,
+    /// The body's roles for the skeleton it was made for (others are guessed).
+    body_map: Option<BodyMap>,
 }
 
 impl WithContacts {
@@ -807,7 +810,16 @@ impl WithContacts {
             source: ContactSource::Auto(ContactThresholds::default()),
             blend_frames: DEFAULT_BLEND_FRAMES,
             key_radius_m: DEFAULT_KEY_RADIUS_M,
+            body_map: None,
         }
+    }
+
+    /// Reads the feet of the skeleton `map` was made for from `map` instead of the anatomy's
+    /// guess (other skeletons are still guessed).
+    #[must_use]
+    pub fn with_body_map(mut self, map: Option<BodyMap>) -> Self {
+        self.body_map = map;
+        self
     }
 
     /// How far around a key automatic detection follows a low foot ([`detect_contacts_keyed`]);
@@ -893,7 +905,12 @@ impl Interpolator for WithContacts {
             method: self.name.clone(),
             reason,
         };
-        let anatomy = Anatomy::analyse(skeleton).map_err(|e| failed(e.to_string()))?;
+        let anatomy = match &self.body_map {
+            Some(map) if map.fingerprint == skeleton.fingerprint() => {
+                Anatomy::from_body_map(skeleton, map).map_err(|e| failed(e.to_string()))?
+            }
+            _ => Anatomy::analyse(skeleton).map_err(|e| failed(e.to_string()))?,
+        };
         let ranges = self.ranges(skeleton, &anatomy, &clip, Some(keys));
         apply_contacts(
             skeleton,

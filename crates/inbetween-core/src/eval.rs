@@ -35,6 +35,8 @@ pub struct EvalClip {
     pub metres_per_unit: f32,
     /// Source frames per evaluation frame (4.0 for a 120 fps capture at 30 fps), for the report.
     pub frame_step: f32,
+    /// The body's roles when the anatomy's guess fails or is wrong (feet for foot skate).
+    pub body_map: Option<crate::body_map::BodyMap>,
 }
 
 impl EvalClip {
@@ -91,7 +93,18 @@ impl EvalClip {
             clip,
             metres_per_unit,
             frame_step,
+            body_map: None,
         })
+    }
+
+    /// The clip with the body's roles from `map` (checked against its skeleton here).
+    pub fn with_body_map(
+        mut self,
+        map: crate::body_map::BodyMap,
+    ) -> Result<Self, crate::body_map::BodyMapError> {
+        Anatomy::from_body_map(&self.skeleton, &map)?;
+        self.body_map = Some(map);
+        Ok(self)
     }
 }
 
@@ -378,7 +391,10 @@ pub fn evaluate_with_progress(
     // Feet for foot skate; a skeleton the anatomy cannot read is scored without it.
     let anatomies: Vec<Option<Anatomy>> = clips
         .iter()
-        .map(|c| Anatomy::analyse(&c.skeleton).ok())
+        .map(|c| match &c.body_map {
+            Some(map) => Anatomy::from_body_map(&c.skeleton, map).ok(),
+            None => Anatomy::analyse(&c.skeleton).ok(),
+        })
         .collect();
     for (c, a) in clips.iter().zip(&anatomies) {
         if a.is_none() {

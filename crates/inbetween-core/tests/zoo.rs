@@ -362,6 +362,38 @@ const EXPECTED: &[Expected] = &[
         ],
     },
     Expected {
+        rig: zoo::makehuman,
+        joints: 101,
+        valid: 30,
+        spine: &[
+            "root", "spine05", "spine04", "spine03", "spine02", "spine01", "neck01", "neck02",
+            "neck03", "head",
+        ],
+        hips: "root",
+        neck: Some("neck01"),
+        left_arm: [
+            Some("clavicle.L"),
+            Some("upperarm01.L"),
+            Some("lowerarm01.L"),
+            Some("wrist.L"),
+        ],
+        left_leg: [
+            Some("upperleg01.L"),
+            Some("lowerleg01.L"),
+            Some("foot.L"),
+            Some("toe1-1.L"),
+        ],
+        pairs: 10,
+        outside: 71,
+        left_out: &[
+            "upperarm02.L",
+            "lowerleg02.R",
+            "breast.L",
+            "special04",
+            "finger3-2.L",
+        ],
+    },
+    Expected {
         rig: zoo::rokoko,
         joints: 46,
         valid: 23,

@@ -169,7 +169,9 @@ pub fn frame_work(motion: &Motion, repeats: usize) -> anyhow::Result<FrameWork> 
         ..Default::default()
     };
     let mut frame = || {
-        let out = ctx.run_ui(input(), |ui| app.frame_ui(ui));
+        let mut out = ctx.run_ui(input(), |ui| app.frame_ui(ui));
+        // No renderer takes the font textures here (epaint panics on unapplied deltas).
+        out.textures_delta.clear();
         ctx.tessellate(out.shapes, out.pixels_per_point).len()
     };
     for _ in 0..10 {
@@ -307,4 +309,22 @@ pub fn sheet_work(motion: &Motion, keys: usize, repeats: usize) -> anyhow::Resul
         graph_frames: frames,
         graph_secs,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The benchmarks run to the end (`inbetween bench` once panicked on egui's unapplied
+    /// texture deltas), here on the bundled character's keys filled with cubic.
+    #[test]
+    fn the_ui_benchmarks_run() {
+        let c = inbetween_io::character::default_character().expect("bundled character");
+        let motion = Motion::from_keys("default".into(), "default", c.skeleton, &c.keys, c.fps)
+            .expect("clip");
+        let frame = frame_work(&motion, 1).expect("frame work");
+        assert!(frame.meshes > 0 && frame.whole_ui_secs > 0.0);
+        let sheets = sheet_work(&motion, 20, 1).expect("sheet work");
+        assert!(sheets.keys > 1 && sheets.dope_sheet_secs > 0.0);
+    }
 }
