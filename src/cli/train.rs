@@ -492,7 +492,7 @@ fn stage1(args: &Stage1Args, stop: &AtomicBool) -> anyhow::Result<()> {
                 &trainer.config,
                 &mut batch_rng(run.seed, step),
             );
-            let lr = trainer.config.learning_rate_at(step, run.steps);
+            let lr = trainer.learning_rate();
             let t = trainer.train_step(&batch);
             Ok::<_, anyhow::Error>(StepReport {
                 lr,
@@ -696,7 +696,7 @@ fn stage2(args: &Stage2Args, stop: &AtomicBool) -> anyhow::Result<()> {
                 &trainer.config,
                 &mut batch_rng(run.seed, step),
             )?;
-            let lr = trainer.config.learning_rate_at(step, run.steps);
+            let lr = trainer.learning_rate();
             let t = trainer.train_step(&batch);
             Ok::<_, anyhow::Error>(StepReport {
                 lr,

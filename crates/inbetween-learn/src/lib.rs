@@ -17,6 +17,7 @@ pub mod retarget;
 pub mod run_loop;
 pub mod stage2;
 pub mod train;
+pub mod trainer;
 
 pub use checkpoint::ModelError;
 pub use model::{DecoderConfig, PointDecoder, PointEncoder};

@@ -6,8 +6,6 @@
 
 use std::path::Path;
 
-use burn::module::Module;
-use burn::optim::ModuleOptimizer;
 use burn::tensor::{Device, Tensor, TensorData};
 use glam::{Quat, Vec3};
 use rand::{Rng, SeedableRng};
@@ -17,7 +15,7 @@ use serde::{Deserialize, Serialize};
 use super::geometry::{Rig, quat_normalize};
 use super::loss::{CloudGroups, LossInput, LossTerms, LossWeights, knn_loss};
 use super::model::{DecoderConfig, POINT_FEATURES, PointDecoder};
-use crate::checkpoint::{self, ModelError, RunMeta, StageMeta, load_weights};
+use crate::checkpoint::{self, ModelError, RunMeta, StageMeta};
 use inbetween_core::body_map::BodyMap;
 use inbetween_core::kinematics::{GlobalMotion, fk_clip};
 use inbetween_core::pointcloud::{PointDraws, sample_clip};
@@ -291,103 +289,51 @@ impl StageMeta for ModelMeta {
 pub const META_FORMAT: &str = "inbetween-stage1-v1";
 pub const WEIGHTS_FILE: &str = "decoder.safetensors";
 
-/// The decoder with its optimizer, on an autodiff device.
-pub struct Trainer {
-    pub config: DecoderConfig,
-    pub target: Target,
-    pub model: PointDecoder,
-    pub optimizer: ModuleOptimizer,
-    pub device: Device,
-    pub step: usize,
-    pub total_steps: usize,
-    /// Threads a step's batch is split over ([`crate::parallel`]); 1 = the whole batch on the
-    /// calling thread.
-    pub threads: usize,
-}
+/// Stage I for the shared [`crate::trainer::Trainer`]: the point-cloud decoder and its KNN loss,
+/// the end-effector and velocity terms ramped in with the learning-rate warm-up.
+pub struct Stage1;
 
-impl Trainer {
-    /// A fresh decoder for `target`.
-    #[must_use]
-    pub fn new(config: DecoderConfig, target: Target, total_steps: usize, device: &Device) -> Self {
-        let device = device.clone().autodiff();
-        let model = PointDecoder::new(&config, target.rig.valid.len(), &device);
-        let optimizer = checkpoint::optimizer(config.weight_decay);
-        Self {
-            config,
-            target,
-            model,
-            optimizer,
-            device,
-            step: 0,
-            total_steps,
-            threads: crate::parallel::default_threads(),
-        }
+impl crate::trainer::Stage for Stage1 {
+    type Config = DecoderConfig;
+    type Model = PointDecoder;
+    type Meta = ModelMeta;
+    type Batch = Batch;
+    type Terms = LossTerms;
+    const WEIGHTS_FILE: &'static str = WEIGHTS_FILE;
+
+    fn new_model(config: &DecoderConfig, num_valid: usize, device: &Device) -> PointDecoder {
+        PointDecoder::new(config, num_valid, device)
     }
-
-    /// The same trainer, splitting each batch over `threads` threads.
-    #[must_use]
-    pub fn with_threads(mut self, threads: usize) -> Self {
-        self.threads = threads.max(1);
-        self
+    fn weight_decay(config: &DecoderConfig) -> f32 {
+        config.weight_decay
     }
-
-    /// The loss of a batch (with gradients) and its terms.
-    #[must_use]
-    pub fn loss(
-        &self,
+    fn learning_rate_at(config: &DecoderConfig, step: usize, total_steps: usize) -> f64 {
+        config.learning_rate_at(step, total_steps)
+    }
+    fn loss(
         model: &PointDecoder,
+        config: &DecoderConfig,
+        target: &Target,
         batch: &Batch,
-        normalised_weight: f32,
+        lr: f64,
+        device: &Device,
     ) -> (Tensor<1>, LossTerms) {
-        forward_loss(
-            model,
-            &self.config,
-            &self.target,
-            batch,
-            normalised_weight,
-            &self.device,
-        )
+        let ramp = (lr / config.learning_rate) as f32;
+        forward_loss(model, config, target, batch, ramp, device)
     }
-
-    /// One optimisation step on a batch; returns its loss terms.
-    pub fn train_step(&mut self, batch: &Batch) -> LossTerms {
-        let lr = self.config.learning_rate_at(self.step, self.total_steps);
-        let ramp = (lr / self.config.learning_rate) as f32;
-        let (config, target, device) = (&self.config, &self.target, &self.device);
-        let (grads, parts) =
-            crate::parallel::batch_gradients(&self.model, batch, self.threads, |m, b| {
-                forward_loss(m, config, target, b, ramp, device)
-            });
-        let terms = LossTerms::weighted_mean(&parts);
-        self.model = self.optimizer.step(lr, self.model.clone(), grads);
-        self.step += 1;
-        terms
+    fn mean_terms(parts: &[(LossTerms, f32)]) -> LossTerms {
+        LossTerms::weighted_mean(parts)
     }
-
-    /// Writes weights, optimizer state and metadata into `dir`.
-    pub fn save(&self, dir: &Path, meta: &ModelMeta) -> Result<(), ModelError> {
-        checkpoint::save(
-            dir,
-            WEIGHTS_FILE,
-            &self.model.valid(),
-            &self.optimizer,
-            meta,
-        )
+    fn read_meta_for(dir: &Path, target: &Target) -> Result<ModelMeta, ModelError> {
+        read_meta(dir, &target.skeleton)
     }
-
-    /// Loads weights and optimizer state written by [`Trainer::save`] for this target.
-    pub fn resume(&mut self, dir: &Path) -> Result<ModelMeta, ModelError> {
-        let meta = read_meta(dir, &self.target.skeleton)?;
-        let mut model = PointDecoder::new(&meta.config, self.target.rig.valid.len(), &self.device);
-        load_weights(&mut model, &dir.join(WEIGHTS_FILE))?;
-        self.model = model;
-        self.config = meta.config.clone();
-        self.optimizer =
-            checkpoint::resume_optimizer(dir, checkpoint::optimizer(self.config.weight_decay))?;
-        self.step = meta.run.step;
-        Ok(meta)
+    fn config_of(meta: &ModelMeta) -> &DecoderConfig {
+        &meta.config
     }
 }
+
+/// The stage-I trainer: the decoder with its optimizer.
+pub type Trainer = crate::trainer::Trainer<Stage1>;
 
 /// Reads a stage-I model's metadata (any skeleton).
 pub fn read_meta_any(dir: &Path) -> Result<ModelMeta, ModelError> {

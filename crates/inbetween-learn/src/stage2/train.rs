@@ -4,8 +4,6 @@
 
 use std::path::{Path, PathBuf};
 
-use burn::module::Module;
-use burn::optim::ModuleOptimizer;
 use burn::tensor::{Device, Tensor, TensorData};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
@@ -13,7 +11,7 @@ use serde::{Deserialize, Serialize};
 
 use super::model::{InbetweenConfig, InbetweenInput, Inbetweener, MASKED};
 use super::window::{WindowSample, augmented_window, output_width, random_keys};
-use crate::checkpoint::{self, ModelError, RunMeta, StageMeta, load_weights};
+use crate::checkpoint::{self, ModelError, RunMeta, StageMeta};
 use crate::geometry::{quat_mul, quat_normalize, quat_to_wxyz};
 use crate::train::Target;
 use inbetween_core::kinematics::GlobalMotion;
@@ -291,89 +289,51 @@ pub fn read_meta(dir: &Path) -> Result<Stage2Meta, ModelError> {
     checkpoint::read_meta(dir)
 }
 
-/// The in-betweener with its optimizer, on an autodiff device.
-pub struct Stage2Trainer {
-    pub config: InbetweenConfig,
-    pub target: Target,
-    pub model: Inbetweener,
-    pub optimizer: ModuleOptimizer,
-    pub device: Device,
-    pub step: usize,
-    pub total_steps: usize,
-    /// Threads a step's batch is split over ([`crate::parallel`]); 1 = the whole batch on the
-    /// calling thread.
-    pub threads: usize,
-}
+/// Stage II for the shared [`crate::trainer::Trainer`]: the in-betweener and its loss.
+pub struct Stage2;
 
-impl Stage2Trainer {
-    #[must_use]
-    pub fn new(
-        config: InbetweenConfig,
-        target: Target,
-        total_steps: usize,
+impl crate::trainer::Stage for Stage2 {
+    type Config = InbetweenConfig;
+    type Model = Inbetweener;
+    type Meta = Stage2Meta;
+    type Batch = Stage2Batch;
+    type Terms = Stage2Terms;
+    const WEIGHTS_FILE: &'static str = WEIGHTS_FILE;
+
+    fn new_model(config: &InbetweenConfig, num_valid: usize, device: &Device) -> Inbetweener {
+        Inbetweener::new(config, num_valid, device)
+    }
+    fn weight_decay(config: &InbetweenConfig) -> f32 {
+        config.weight_decay
+    }
+    fn learning_rate_at(config: &InbetweenConfig, step: usize, total_steps: usize) -> f64 {
+        config.learning_rate_at(step, total_steps)
+    }
+    fn loss(
+        model: &Inbetweener,
+        config: &InbetweenConfig,
+        target: &Target,
+        batch: &Stage2Batch,
+        _lr: f64,
         device: &Device,
-    ) -> Self {
-        let device = device.clone().autodiff();
-        let model = Inbetweener::new(&config, target.rig.valid.len(), &device);
-        let optimizer = checkpoint::optimizer(config.weight_decay);
-        Self {
-            config,
-            target,
-            model,
-            optimizer,
-            device,
-            step: 0,
-            total_steps,
-            threads: crate::parallel::default_threads(),
-        }
+    ) -> (Tensor<1>, Stage2Terms) {
+        stage2_loss(model, config, target, batch, device)
     }
-
-    /// The same trainer, splitting each batch over `threads` threads.
-    #[must_use]
-    pub fn with_threads(mut self, threads: usize) -> Self {
-        self.threads = threads.max(1);
-        self
+    fn mean_terms(parts: &[(Stage2Terms, f32)]) -> Stage2Terms {
+        Stage2Terms::weighted_mean(parts)
     }
-
-    /// One optimisation step; returns the batch's loss terms.
-    pub fn train_step(&mut self, batch: &Stage2Batch) -> Stage2Terms {
-        let lr = self.config.learning_rate_at(self.step, self.total_steps);
-        let (config, target, device) = (&self.config, &self.target, &self.device);
-        let (grads, parts) =
-            crate::parallel::batch_gradients(&self.model, batch, self.threads, |m, b| {
-                stage2_loss(m, config, target, b, device)
-            });
-        let terms = Stage2Terms::weighted_mean(&parts);
-        self.model = self.optimizer.step(lr, self.model.clone(), grads);
-        self.step += 1;
-        terms
-    }
-
-    /// Writes weights, optimizer state and metadata into `dir`.
-    pub fn save(&self, dir: &Path, meta: &Stage2Meta) -> Result<(), ModelError> {
-        checkpoint::save(
-            dir,
-            WEIGHTS_FILE,
-            &self.model.valid(),
-            &self.optimizer,
-            meta,
-        )
-    }
-
-    /// Continues from [`Stage2Trainer::save`]'s files, for this target only.
-    pub fn resume(&mut self, dir: &Path) -> Result<Stage2Meta, ModelError> {
+    fn read_meta_for(dir: &Path, target: &Target) -> Result<Stage2Meta, ModelError> {
         let meta = read_meta(dir)?;
-        check_skeleton(dir, &meta, &self.target.skeleton, true)?;
-        let mut model = Inbetweener::new(&meta.config, self.target.rig.valid.len(), &self.device);
-        load_weights(&mut model, &dir.join(WEIGHTS_FILE))?;
-        self.model = model;
-        self.config = meta.config.clone();
-        self.optimizer =
-            checkpoint::resume_optimizer(dir, checkpoint::optimizer(self.config.weight_decay))?;
-        self.step = meta.run.step;
+        check_skeleton(dir, &meta, &target.skeleton, true)?;
         Ok(meta)
     }
+    fn config_of(meta: &Stage2Meta) -> &InbetweenConfig {
+        &meta.config
+    }
 }
+
+/// The stage-II trainer: the in-betweener with its optimizer.
+pub type Stage2Trainer = crate::trainer::Trainer<Stage2>;
 
 /// Refuses a skeleton the model was not trained for: `exact` asks for the same fingerprint,
 /// otherwise the same joints and hierarchy are enough.
