@@ -361,6 +361,54 @@ fn train_all_reads_the_target_with_a_body_map_and_its_models_keep_it() {
 }
 
 #[test]
+fn train_reads_sources_with_their_body_maps() {
+    let (dir, w, c) = walk_clips("train-source-map", 120);
+    let p = |name: &str| dir.join(name).display().to_string();
+    ok(&["inspect", &w, "--body-map-out", &p("map.json")]);
+    ok(&["inspect", "default", "--body-map-out", &p("other.json")]);
+    // The same map with a hips joint the skeleton lacks: the source is read with it, so it
+    // cannot be read, and nothing is left to train on.
+    let map = std::fs::read_to_string(dir.join("map.json")).unwrap();
+    let hips = serde_json::from_str::<serde_json::Value>(&map).unwrap()["hips"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    std::fs::write(
+        dir.join("bad.json"),
+        map.replace(&format!("\"{hips}\""), "\"NoSuchJoint\""),
+    )
+    .unwrap();
+    let train = |map: &str, out: &str| {
+        run(&tiny_train_all(
+            &c,
+            "default",
+            out,
+            "tiny",
+            &["--source-body-map", map],
+        ))
+    };
+    let bad = train(&p("bad.json"), &p("bad"));
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(
+        !bad.status.success() && err.contains("NoSuchJoint"),
+        "{err}"
+    );
+    let other = train(&p("other.json"), &p("other"));
+    let err = String::from_utf8_lossy(&other.stderr);
+    assert!(
+        !other.status.success() && err.contains("no source has it"),
+        "{err}"
+    );
+    let good = train(&p("map.json"), &p("good"));
+    assert!(
+        good.status.success(),
+        "{}",
+        String::from_utf8_lossy(&good.stderr)
+    );
+    assert!(dir.join("good/stage2/model.json").exists());
+}
+
+#[test]
 fn both_stages_train_onto_production_rigs_and_fill_them() {
     // CC_Base (100 joints, thighs under a pelvis beside the spine, twist and share bones, face,
     // toes) and UE5 Manny (ik_ chains under the root, twist bones), written from the zoo's

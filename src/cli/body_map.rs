@@ -27,6 +27,66 @@ impl BodyMapArgs {
     }
 }
 
+/// `--source-body-map MAP.json` (repeatable): maps for source skeletons whose guess fails or
+/// is wrong, each used for the sources of the skeleton it was made for.
+#[derive(Debug, Args, Clone, Default)]
+pub struct SourceMapArgs {
+    /// A body map for the source files of its skeleton (repeat for several skeletons); sources
+    /// of other skeletons are read with the anatomy's guess. Make one with `inspect FILE
+    /// --body-map-out MAP.json`.
+    #[arg(long = "source-body-map", value_name = "MAP.json")]
+    pub source_body_map: Vec<PathBuf>,
+}
+
+/// The maps of `--source-body-map`, by the skeleton they were made for.
+#[derive(Debug, Default)]
+pub struct SourceMaps {
+    maps: Vec<(PathBuf, BodyMap)>,
+}
+
+impl SourceMapArgs {
+    /// Reads every map.
+    pub fn read(&self) -> anyhow::Result<SourceMaps> {
+        let maps = self
+            .source_body_map
+            .iter()
+            .map(|p| Ok((p.clone(), read_map(p)?)))
+            .collect::<anyhow::Result<_>>()?;
+        Ok(SourceMaps { maps })
+    }
+}
+
+impl SourceMaps {
+    /// The map made for `skeleton`, if one was given.
+    #[must_use]
+    pub fn for_skeleton(&self, skeleton: &Skeleton) -> Option<&BodyMap> {
+        let fingerprint = skeleton.fingerprint();
+        self.maps
+            .iter()
+            .find(|(_, m)| m.fingerprint == fingerprint)
+            .map(|(_, m)| m)
+    }
+
+    /// Refuses a map made for none of `skeletons` (a map for another rig than the sources').
+    pub fn check_used<'a>(
+        &self,
+        skeletons: impl IntoIterator<Item = &'a Skeleton>,
+    ) -> anyhow::Result<()> {
+        let prints: Vec<String> = skeletons.into_iter().map(Skeleton::fingerprint).collect();
+        for (path, map) in &self.maps {
+            anyhow::ensure!(
+                prints.contains(&map.fingerprint),
+                "the source body map {} was made for skeleton {}, and no source has it (the \
+                 sources' skeletons: {})",
+                path.display(),
+                map.fingerprint,
+                prints.join(", ")
+            );
+        }
+        Ok(())
+    }
+}
+
 /// Reads a body map file.
 pub fn read_map(path: &Path) -> anyhow::Result<BodyMap> {
     let text = std::fs::read_to_string(path)

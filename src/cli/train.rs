@@ -86,6 +86,8 @@ pub struct Stage1Args {
     pub preset: String,
     #[command(flatten)]
     pub body_map: super::body_map::BodyMapArgs,
+    #[command(flatten)]
+    pub source_maps: super::body_map::SourceMapArgs,
     /// Weight of the end-effector L1 term (hands and feet relative to the cloud centre),
     /// replacing the preset's (also on `--resume`).
     #[arg(long)]
@@ -111,6 +113,8 @@ pub struct Stage2Args {
     /// Source files or folders (BVH/glTF, any skeletons), retargeted through stage I.
     #[arg(long, num_args = 1.., required = true)]
     pub source: Vec<PathBuf>,
+    #[command(flatten)]
+    pub source_maps: super::body_map::SourceMapArgs,
     /// `cpu` (the paper's method), `cpu-delta` (a correction of LERP), `reference` or `tiny`.
     #[arg(long, default_value = "cpu")]
     pub preset: String,
@@ -194,6 +198,8 @@ pub struct AllArgs {
     pub threads: Option<usize>,
     #[command(flatten)]
     pub body_map: super::body_map::BodyMapArgs,
+    #[command(flatten)]
+    pub source_maps: super::body_map::SourceMapArgs,
     #[command(flatten)]
     pub load: LoadArgs,
 }
@@ -385,6 +391,8 @@ fn stage1(args: &Stage1Args, stop: &AtomicBool) -> anyhow::Result<()> {
     let target = target_with_map(&args.target, &args.body_map, &opts)?;
 
     let (motions, mut skipped) = load_sources(&args.source)?;
+    let maps = args.source_maps.read()?;
+    maps.check_used(motions.iter().map(|m| &m.skeleton))?;
     let mut set = SourceSet::default();
     for motion in &motions {
         for named in &motion.clips {
@@ -393,6 +401,7 @@ fn stage1(args: &Stage1Args, stop: &AtomicBool) -> anyhow::Result<()> {
                 &named.clip,
                 &named.name,
                 config.window_frames,
+                maps.for_skeleton(&motion.skeleton),
             ) {
                 Ok(true) => {}
                 Ok(false) => skipped += 1,
@@ -527,13 +536,21 @@ fn retargeted_sources(
 ) -> anyhow::Result<(TargetMotionSet, usize)> {
     let target = &retargeter.target;
     let (motions, mut skipped) = load_sources(&args.source)?;
+    let maps = args.source_maps.read()?;
+    maps.check_used(motions.iter().map(|m| &m.skeleton))?;
     let clips: usize = motions.iter().map(|m| m.clips.len()).sum();
     let bar = super::progress_bar(clips as u64, "stage I → target");
     let mut set = TargetMotionSet::default();
     for motion in &motions {
         for named in &motion.clips {
             bar.inc(1);
-            match retargeter.retarget(&motion.skeleton, &named.clip) {
+            let moved = retargeter.retarget_mapped(
+                &motion.skeleton,
+                &named.clip,
+                &inbetween_learn::RetargetOptions::default(),
+                maps.for_skeleton(&motion.skeleton),
+            );
+            match moved.map(|m| m.0) {
                 Ok(clip) if clip.frames() >= config.window_frames => set.clips.push((
                     format!("{}#{}", motion.source.display(), named.name),
                     fk_clip(&target.skeleton, &clip),
@@ -746,6 +763,7 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
                 k_neighbours: None,
                 encoder: None,
                 body_map: args.body_map.clone(),
+                source_maps: args.source_maps.clone(),
                 run: run_args(dir1.clone(), args.steps1),
                 load: args.load.clone(),
             },
@@ -776,6 +794,7 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
     let stage2_args = |base: Option<&str>, out: PathBuf| Stage2Args {
         stage1: dir1.clone(),
         source: args.source.clone(),
+        source_maps: args.source_maps.clone(),
         preset: args.preset2.clone(),
         no_foq: false,
         no_rpa: false,

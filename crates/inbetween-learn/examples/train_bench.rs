@@ -58,7 +58,7 @@ fn main() -> anyhow::Result<()> {
     for file in files.iter().take(40) {
         let m = load_motion(file, &LoadOptions::default())?;
         for c in &m.clips {
-            set.add(&m.skeleton, &c.clip, &c.name, config.window_frames)?;
+            set.add(&m.skeleton, &c.clip, &c.name, config.window_frames, None)?;
         }
     }
     let device = Device::flex();
@@ -101,7 +101,7 @@ fn main() -> anyhow::Result<()> {
     {
         let m = load_motion(file, &LoadOptions::default())?;
         for c in &m.clips {
-            daz.add(&m.skeleton, &c.clip, &c.name, config.window_frames)?;
+            daz.add(&m.skeleton, &c.clip, &c.name, config.window_frames, None)?;
         }
     }
     let batch = Batch::sample(&daz, &target, &config, &mut batch_rng(7, 0));

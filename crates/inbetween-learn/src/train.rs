@@ -92,16 +92,27 @@ pub struct SourceSet {
     pub clips: Vec<(usize, String, GlobalMotion)>,
 }
 
+/// Why a source skeleton cannot be read as a body.
+#[derive(Debug, thiserror::Error)]
+pub enum SourceError {
+    #[error(transparent)]
+    Anatomy(#[from] inbetween_core::anatomy::AnatomyError),
+    #[error("its body map: {0}")]
+    BodyMap(#[from] inbetween_core::body_map::BodyMapError),
+}
+
 impl SourceSet {
-    /// Adds a clip of a skeleton (resampled to 30 fps; skipped when shorter than `min_frames`).
-    /// Returns whether it was kept.
+    /// Adds a clip of a skeleton (resampled to 30 fps; skipped when shorter than `min_frames`),
+    /// the skeleton read with `map` when given, else with the anatomy's guess. Returns whether
+    /// it was kept.
     pub fn add(
         &mut self,
         skeleton: &Skeleton,
         clip: &Clip,
         name: &str,
         min_frames: usize,
-    ) -> Result<bool, inbetween_core::anatomy::AnatomyError> {
+        map: Option<&BodyMap>,
+    ) -> Result<bool, SourceError> {
         let fingerprint = skeleton.fingerprint();
         let index = match self
             .skeletons
@@ -110,7 +121,10 @@ impl SourceSet {
         {
             Some(i) => i,
             None => {
-                let anatomy = Anatomy::analyse(skeleton)?;
+                let anatomy = match map {
+                    Some(map) => Anatomy::from_body_map(skeleton, map)?,
+                    None => Anatomy::analyse(skeleton)?,
+                };
                 self.skeletons.push(SourceSkeleton {
                     skeleton: skeleton.clone(),
                     anatomy,
@@ -468,7 +482,10 @@ mod tests {
         }
         let clip = Clip::new(n, 30.0, root, rot).expect("clip");
         let mut set = SourceSet::default();
-        assert!(set.add(&skeleton, &clip, "swing", 8).expect("humanoid"));
+        assert!(
+            set.add(&skeleton, &clip, "swing", 8, None)
+                .expect("humanoid")
+        );
         set
     }
 
