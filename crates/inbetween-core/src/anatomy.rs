@@ -56,6 +56,19 @@ pub struct EndEffectors {
 }
 
 impl EndEffectors {
+    /// The hands (the arms' ends), feet (the legs' toes, else ankles) and ankles of `limbs`.
+    fn of(limbs: &Limbs) -> Self {
+        let foot = |l: Limb| l.tip.unwrap_or(l.end);
+        Self {
+            left_hand: limbs.left_arm.end,
+            right_hand: limbs.right_arm.end,
+            left_foot: foot(limbs.left_leg),
+            right_foot: foot(limbs.right_leg),
+            left_ankle: limbs.left_leg.end,
+            right_ankle: limbs.right_leg.end,
+        }
+    }
+
     #[must_use]
     pub fn all(&self) -> [usize; 4] {
         [
@@ -260,122 +273,16 @@ impl Anatomy {
             names,
         } = roles;
         let on_chain = membership(n, &spine_chain);
-        let mut role_joint = on_chain.clone();
-        for (_, l) in limbs.all() {
-            for j in [Some(l.upper), Some(l.lower), Some(l.end), l.root, l.tip]
-                .into_iter()
-                .flatten()
-            {
-                role_joint[j] = true;
-            }
-        }
-        let mut helper = helper_joints(skeleton, &names, &role_joint);
-        // Leaves hanging off the spine below the head with no tip to tell (breast, rib and
-        // prop bones of game rigs) are not body either.
-        for j in 0..n {
-            if let Some(p) = skeleton.parent(j)
-                && on_chain[p]
-                && p != head
-                && !role_joint[j]
-                && skeleton.children(j).is_empty()
-                && skeleton.joint(j).end_site.is_none()
-            {
-                helper[j] = true;
-            }
-        }
+        let role_joint = role_joints(&on_chain, &limbs);
+        let helper = body_helpers(skeleton, &names, &on_chain, head, &role_joint);
         let branches = limbs
             .all()
             .map(|(g, l)| (g, limb_branch(skeleton, &on_chain, l)));
-
-        // Groups: helpers above the pelvis (and what hangs off them) are outside the body;
-        // the rest is spine+head unless it lies in a limb.
-        let mut group: Vec<Option<BodyGroup>> = (0..n)
-            .map(|j| {
-                skeleton
-                    .is_ancestor_or_self(pelvis, j)
-                    .then_some(BodyGroup::SpineHead)
-            })
-            .collect();
-        for &(g, root) in &branches {
-            for j in subtree(skeleton, root) {
-                group[j] = Some(g);
-            }
-        }
-        let hand = |l: Limb| l.end;
-        let foot = |l: Limb| l.tip.unwrap_or(l.end);
-        let end_effectors = EndEffectors {
-            left_hand: hand(limbs.left_arm),
-            right_hand: hand(limbs.right_arm),
-            left_foot: foot(limbs.left_leg),
-            right_foot: foot(limbs.right_leg),
-            left_ankle: limbs.left_leg.end,
-            right_ankle: limbs.right_leg.end,
-        };
-
-        // Cut off like fingers (kept in their group, not sampled): below the effectors, a face
-        // below the head (more than two joints: a pair of eyes stays), tip markers (`_End`, `Nub`).
-        let mut below_effector = vec![false; n];
-        for e in end_effectors.all() {
-            for j in subtree(skeleton, e).into_iter().skip(1) {
-                below_effector[j] = true;
-            }
-        }
-        // Rigs whose palm is one of several children of the forearm (RobotExpressive) carry
-        // the other fingers beside the hand, not below it: they are hand too.
-        for e in [end_effectors.left_hand, end_effectors.right_hand] {
-            let Some(p) = skeleton.parent(e) else {
-                continue;
-            };
-            for &sibling in skeleton.children(p) {
-                if sibling != e && names.has(sibling, HAND_PART_WORDS) {
-                    for j in subtree(skeleton, sibling) {
-                        below_effector[j] = true;
-                    }
-                }
-            }
-        }
-        // Toes beside the toe effector (MakeHuman's five toes under the foot) are foot too.
-        for l in [limbs.left_leg, limbs.right_leg] {
-            let Some(toe) = l.tip else {
-                continue;
-            };
-            for &sibling in skeleton.children(l.end) {
-                if sibling != toe && names.has(sibling, &["toe", "toes"]) {
-                    for j in subtree(skeleton, sibling) {
-                        below_effector[j] = true;
-                    }
-                }
-            }
-        }
-        let face = subtree(skeleton, head);
-        let face_cut = face.len() > 3;
-        if face_cut {
-            for &j in &face[1..] {
-                below_effector[j] = true;
-            }
-        }
-        for j in 0..n {
-            if !on_chain[j] && skeleton.children(j).is_empty() && names.tip[j] {
-                below_effector[j] = true;
-            }
-        }
-        for j in 0..n {
-            if helper[j] && !below_effector[j] && !role_joint[j] && group[j].is_some() {
-                // A helper carrying no body joint takes what hangs off it along (Rigify's
-                // ORG chains, a rib twist and its breast); one inside a limb (Daz's
-                // `lThighTwist` above the shin) leaves the joints below it in the limb.
-                let below = subtree(skeleton, j);
-                if below.iter().any(|&k| role_joint[k]) {
-                    group[j] = None;
-                } else {
-                    for k in below {
-                        if !below_effector[k] {
-                            group[k] = None;
-                        }
-                    }
-                }
-            }
-        }
+        let mut group = body_groups(skeleton, pelvis, &branches);
+        let end_effectors = EndEffectors::of(&limbs);
+        let (below_effector, face_cut) =
+            cut_joints(skeleton, &names, &end_effectors, &limbs, head, &on_chain);
+        ungroup_helpers(skeleton, &helper, &below_effector, &role_joint, &mut group);
         let outside_names: Vec<&str> = (0..n)
             .filter(|&j| group[j].is_none())
             .map(|j| skeleton.joint(j).name.as_str())
@@ -397,38 +304,9 @@ impl Anatomy {
             group: &group,
             sides: &names.side,
         };
-        let mut offsets: Vec<Vec3> = skeleton.offsets().collect();
-        let mut tails = vec![Vec3::ZERO; n];
-        for j in 0..n {
-            if group[j].is_none() || below_effector[j] {
-                continue;
-            }
-            tails[j] = ctx.raw_tail(j);
-        }
-        if face_cut {
-            // The face is cut: the head points along its neck, like a hand along its forearm.
-            let dir = skeleton
-                .joint(head)
-                .end_site
-                .and_then(Vec3::try_normalize)
-                .unwrap_or_else(|| parent_direction(skeleton, head));
-            tails[head] = dir * HEAD_TAIL_M;
-        }
-        for e in end_effectors.all() {
-            let dir = tails[e]
-                .try_normalize()
-                .unwrap_or_else(|| parent_direction(skeleton, e));
-            tails[e] = dir * END_EFFECTOR_TAIL_M;
-        }
-        for j in 0..n {
-            if below_effector[j] {
-                offsets[j] = Vec3::ZERO;
-                tails[j] = Vec3::ZERO;
-            }
-        }
+        let (offsets, tails) = ctx.offsets_and_tails(&below_effector, face_cut.then_some(head));
         let valid: Vec<bool> = tails.iter().map(|t| t.length() > EPS_LEN).collect();
-        let limb_roots = branches;
-        let pairs = symmetric_pairs(skeleton, &names, &group, &limb_roots, &valid);
+        let pairs = symmetric_pairs(skeleton, &names, &group, &branches, &valid);
         let outside = (0..n)
             .filter(|&j| group[j].is_none() || below_effector[j])
             .collect();
@@ -756,6 +634,153 @@ fn helper_from_words(name: &str, words: &[String]) -> bool {
                 .iter()
                 .any(|k| w.starts_with(k))
     })
+}
+
+/// The joints with a role: the spine chain and each limb's root, upper, lower, end and tip.
+fn role_joints(on_chain: &[bool], limbs: &Limbs) -> Vec<bool> {
+    let mut role_joint = on_chain.to_vec();
+    for (_, l) in limbs.all() {
+        for j in [Some(l.upper), Some(l.lower), Some(l.end), l.root, l.tip]
+            .into_iter()
+            .flatten()
+        {
+            role_joint[j] = true;
+        }
+    }
+    role_joint
+}
+
+/// [`helper_joints`], and leaves hanging off the spine below the head with no tip to tell
+/// (breast, rib and prop bones of game rigs): they are not body either.
+fn body_helpers(
+    skeleton: &Skeleton,
+    names: &Names,
+    on_chain: &[bool],
+    head: usize,
+    role_joint: &[bool],
+) -> Vec<bool> {
+    let mut helper = helper_joints(skeleton, names, role_joint);
+    for j in 0..skeleton.len() {
+        if let Some(p) = skeleton.parent(j)
+            && on_chain[p]
+            && p != head
+            && !role_joint[j]
+            && skeleton.children(j).is_empty()
+            && skeleton.joint(j).end_site.is_none()
+        {
+            helper[j] = true;
+        }
+    }
+    helper
+}
+
+/// Each joint's group: the limbs' subtrees, the rest below the pelvis spine and head, and
+/// what is above the pelvis (a reference root and what hangs off it) outside the body.
+fn body_groups(
+    skeleton: &Skeleton,
+    pelvis: usize,
+    branches: &[(BodyGroup, usize)],
+) -> Vec<Option<BodyGroup>> {
+    let mut group: Vec<Option<BodyGroup>> = (0..skeleton.len())
+        .map(|j| {
+            skeleton
+                .is_ancestor_or_self(pelvis, j)
+                .then_some(BodyGroup::SpineHead)
+        })
+        .collect();
+    for &(g, root) in branches {
+        for j in subtree(skeleton, root) {
+            group[j] = Some(g);
+        }
+    }
+    group
+}
+
+/// The joints cut off like fingers (kept in their group, not sampled): below the effectors,
+/// fingers beside the hand and toes beside the toe, a face below the head (more than two
+/// joints: a pair of eyes stays), and tip markers (`_End`, `Nub`). Also whether the face was cut.
+fn cut_joints(
+    skeleton: &Skeleton,
+    names: &Names,
+    end_effectors: &EndEffectors,
+    limbs: &Limbs,
+    head: usize,
+    on_chain: &[bool],
+) -> (Vec<bool>, bool) {
+    let n = skeleton.len();
+    let mut cut = vec![false; n];
+    let cut_below = |j: usize, cut: &mut [bool]| {
+        for k in subtree(skeleton, j) {
+            cut[k] = true;
+        }
+    };
+    for e in end_effectors.all() {
+        for j in subtree(skeleton, e).into_iter().skip(1) {
+            cut[j] = true;
+        }
+    }
+    // Rigs whose palm is one of several children of the forearm (RobotExpressive) carry the
+    // other fingers beside the hand, not below it: they are hand too.
+    for e in [end_effectors.left_hand, end_effectors.right_hand] {
+        let Some(p) = skeleton.parent(e) else {
+            continue;
+        };
+        for &sibling in skeleton.children(p) {
+            if sibling != e && names.has(sibling, HAND_PART_WORDS) {
+                cut_below(sibling, &mut cut);
+            }
+        }
+    }
+    // Toes beside the toe effector (MakeHuman's five toes under the foot) are foot too.
+    for l in [limbs.left_leg, limbs.right_leg] {
+        let Some(toe) = l.tip else {
+            continue;
+        };
+        for &sibling in skeleton.children(l.end) {
+            if sibling != toe && names.has(sibling, &["toe", "toes"]) {
+                cut_below(sibling, &mut cut);
+            }
+        }
+    }
+    let face = subtree(skeleton, head);
+    let face_cut = face.len() > 3;
+    if face_cut {
+        for &j in &face[1..] {
+            cut[j] = true;
+        }
+    }
+    for j in 0..n {
+        if !on_chain[j] && skeleton.children(j).is_empty() && names.tip[j] {
+            cut[j] = true;
+        }
+    }
+    (cut, face_cut)
+}
+
+/// Helpers leave the body: one carrying no body joint takes what hangs off it along (Rigify's
+/// ORG chains, a rib twist and its breast); one inside a limb (Daz's `lThighTwist` above the
+/// shin) leaves the joints below it in the limb.
+fn ungroup_helpers(
+    skeleton: &Skeleton,
+    helper: &[bool],
+    cut: &[bool],
+    role_joint: &[bool],
+    group: &mut [Option<BodyGroup>],
+) {
+    for j in 0..skeleton.len() {
+        if helper[j] && !cut[j] && !role_joint[j] && group[j].is_some() {
+            let below = subtree(skeleton, j);
+            if below.iter().any(|&k| role_joint[k]) {
+                group[j] = None;
+            } else {
+                for k in below {
+                    if !cut[k] {
+                        group[k] = None;
+                    }
+                }
+            }
+        }
+    }
 }
 
 /// Helper bones off the spine chain (and not given a role): by name (see [`is_helper_name`]), a
@@ -1188,6 +1213,43 @@ struct TailContext<'a> {
 }
 
 impl TailContext<'_> {
+    /// Rest offsets and tails `T_n` (METHOD §1): zero for joints outside the body and for the
+    /// `cut` ones (offsets too), the end effectors' rescaled to [`END_EFFECTOR_TAIL_M`], and
+    /// with the face cut (`cut_face` is then the head) the head's along its neck.
+    fn offsets_and_tails(&self, cut: &[bool], cut_face: Option<usize>) -> (Vec<Vec3>, Vec<Vec3>) {
+        let skeleton = self.skeleton;
+        let n = skeleton.len();
+        let mut offsets: Vec<Vec3> = skeleton.offsets().collect();
+        let mut tails = vec![Vec3::ZERO; n];
+        for j in 0..n {
+            if self.group[j].is_some() && !cut[j] {
+                tails[j] = self.raw_tail(j);
+            }
+        }
+        if let Some(head) = cut_face {
+            // The face is cut: the head points along its neck, like a hand along its forearm.
+            let dir = skeleton
+                .joint(head)
+                .end_site
+                .and_then(Vec3::try_normalize)
+                .unwrap_or_else(|| parent_direction(skeleton, head));
+            tails[head] = dir * HEAD_TAIL_M;
+        }
+        for e in self.effectors.all() {
+            let dir = tails[e]
+                .try_normalize()
+                .unwrap_or_else(|| parent_direction(skeleton, e));
+            tails[e] = dir * END_EFFECTOR_TAIL_M;
+        }
+        for j in 0..n {
+            if cut[j] {
+                offsets[j] = Vec3::ZERO;
+                tails[j] = Vec3::ZERO;
+            }
+        }
+        (offsets, tails)
+    }
+
     /// Where a body child `c` of a joint leads, in that joint's frame: its offset, or through a
     /// helper inside the chain (Daz's `lThighTwist`) to the next body joint below it.
     fn reach(&self, c: usize) -> Vec3 {

@@ -173,6 +173,156 @@ pub struct WindowSample {
     pub target_pos: Vec<f32>,
 }
 
+/// A window's motion in its own frame: relative to the keys' mean root position and, with a
+/// canonical heading, turned so that the first key faces +Z; with each valid joint's rotation
+/// feature against its first-frame rotation.
+struct Canonical {
+    motion: RigMotion,
+    /// The keys' mean root position (world).
+    world_centre: Vec3,
+    heading: Quat,
+    /// First-frame global rotation of each valid joint, in the window's frame.
+    g0: Vec<Quat>,
+    foq: bool,
+    valid: usize,
+}
+
+impl Canonical {
+    fn new(
+        motion: &RigMotion,
+        key_frames: &[usize],
+        valid: usize,
+        foq: bool,
+        canonical_heading: bool,
+    ) -> Self {
+        let world_centre = key_frames.iter().map(|&t| motion.root[t]).sum::<Vec3>()
+            / key_frames.len().max(1) as f32;
+        let heading = if canonical_heading && valid > 0 {
+            let forward = motion.rot[0] * Vec3::Z;
+            Quat::from_rotation_y(-forward.x.atan2(forward.z))
+        } else {
+            Quat::IDENTITY
+        };
+        let motion = RigMotion {
+            root: motion
+                .root
+                .iter()
+                .map(|&p| heading * (p - world_centre))
+                .collect(),
+            rot: motion.rot.iter().map(|&q| heading * q).collect(),
+        };
+        let g0 = motion.rot[..valid].to_vec();
+        Self {
+            motion,
+            world_centre,
+            heading,
+            g0,
+            foq,
+            valid,
+        }
+    }
+
+    /// The rotation feature of valid joint `j` at frame `t`.
+    fn feature(&self, t: usize, j: usize) -> Quat {
+        rotation_feature(self.motion.rot[t * self.valid + j], self.g0[j], self.foq)
+    }
+
+    /// The positions of every joint at frame `t` (the root at `root`).
+    fn fk(&self, rig: &Rig, t: usize, root: Vec3, pos: &mut [Vec3], rot_all: &mut [Quat]) {
+        let v = self.valid;
+        rig_fk(
+            rig,
+            root,
+            &self.motion.rot[t * v..(t + 1) * v],
+            pos,
+            rot_all,
+        );
+    }
+
+    /// `frames × input_width`: each key's joint positions, rest directions and rotation
+    /// features, and a key flag; zero on the other frames.
+    fn key_inputs(&self, rig: &Rig, key_frames: &[usize], frames: usize) -> Vec<f32> {
+        let in_w = input_width(self.valid);
+        let mut inputs = vec![0.0_f32; frames * in_w];
+        let mut pos = vec![Vec3::ZERO; rig.num_joints];
+        let mut rot_all = vec![Quat::IDENTITY; rig.num_joints];
+        let directions: Vec<Vec3> = rig
+            .valid
+            .iter()
+            .zip(&self.g0)
+            .map(|(&j, &g)| g * rig.tails[j].normalize_or_zero())
+            .collect();
+        for &t in key_frames {
+            self.fk(rig, t, self.motion.root[t], &mut pos, &mut rot_all);
+            let row = &mut inputs[t * in_w..(t + 1) * in_w];
+            for (i, &j) in rig.valid.iter().enumerate() {
+                let cell = &mut row[i * JOINT_FEATURES..(i + 1) * JOINT_FEATURES];
+                cell[..3].copy_from_slice(&pos[j].to_array());
+                cell[3..6].copy_from_slice(&directions[i].to_array());
+                cell[6..].copy_from_slice(&quat_to_wxyz(self.feature(t, i)));
+            }
+            row[in_w - 1] = 1.0;
+        }
+        inputs
+    }
+
+    /// The cubic curves through the keys: root positions and each joint's rotation features.
+    fn cubic_tracks(&self, key_frames: &[usize], frames: usize) -> (Vec<Vec3>, Vec<Vec<Quat>>) {
+        let roots: Vec<Vec3> = key_frames.iter().map(|&t| self.motion.root[t]).collect();
+        let rots = (0..self.valid)
+            .map(|j| {
+                let values: Vec<Quat> = key_frames.iter().map(|&t| self.feature(t, j)).collect();
+                cubic_rotation_track(key_frames, &values, frames)
+            })
+            .collect();
+        (cubic_position_track(key_frames, &roots, frames), rots)
+    }
+
+    /// The training targets: output rows, global rotations (rebuilt from the features so that
+    /// their signs match what the model rebuilds) and joint positions.
+    fn targets(&self, rig: &Rig, frames: usize) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
+        let v = self.valid;
+        let mut target = Vec::with_capacity(frames * output_width(v));
+        let mut target_global = Vec::with_capacity(frames * v * 4);
+        let mut target_pos = Vec::with_capacity(frames * rig.num_joints * 3);
+        let mut pos = vec![Vec3::ZERO; rig.num_joints];
+        let mut rot_all = vec![Quat::IDENTITY; rig.num_joints];
+        for t in 0..frames {
+            target.extend(self.motion.root[t].to_array());
+            for j in 0..v {
+                let feature = self.feature(t, j);
+                target.extend(quat_to_wxyz(feature));
+                target_global.extend(quat_to_wxyz(rotation_from_feature(
+                    feature, self.g0[j], self.foq,
+                )));
+            }
+            self.fk(rig, t, self.motion.root[t], &mut pos, &mut rot_all);
+            target_pos.extend(pos.iter().flat_map(|p| p.to_array()));
+        }
+        (target, target_global, target_pos)
+    }
+}
+
+/// The keys around frame `t` (`(t, t)` on a key; the nearest key outside the keyed range).
+fn bracketing_keys(t: usize, keys: &[bool], key_frames: &[usize]) -> (usize, usize) {
+    let next = key_frames.partition_point(|&k| k < t);
+    match (next.checked_sub(1), key_frames.get(next)) {
+        _ if keys[t] => (t, t),
+        (Some(p), Some(&n)) => (key_frames[p], n),
+        (None, Some(&n)) => (n, n),
+        (Some(p), None) => (key_frames[p], key_frames[p]),
+        (None, None) => (t, t),
+    }
+}
+
+/// An output row: the root, then each rotation feature (w, x, y, z).
+fn write_row(row: &mut [f32], root: Vec3, rots: impl Iterator<Item = Quat>) {
+    row[..3].copy_from_slice(&root.to_array());
+    for (i, q) in rots.enumerate() {
+        row[3 + 4 * i..3 + 4 * i + 4].copy_from_slice(&quat_to_wxyz(q));
+    }
+}
+
 impl WindowSample {
     /// Builds the model's view of `motion` with `keys` (first and last frame must be keys).
     /// Only the keyed frames of `motion` are read unless `with_targets`.
@@ -189,93 +339,25 @@ impl WindowSample {
         let frames = motion.frames();
         let v = rig.valid.len();
         let key_frames: Vec<usize> = (0..frames).filter(|&t| keys[t]).collect();
-        let world_centre = key_frames.iter().map(|&t| motion.root[t]).sum::<Vec3>()
-            / key_frames.len().max(1) as f32;
-        // Everything below is relative to the keys' mean root position and, with
-        // `canonical_heading`, turned so that the first key faces +Z.
-        let heading = if canonical_heading && v > 0 {
-            let forward = motion.rot[0] * Vec3::Z;
-            Quat::from_rotation_y(-forward.x.atan2(forward.z))
-        } else {
-            Quat::IDENTITY
-        };
-        let canon = RigMotion {
-            root: motion
-                .root
-                .iter()
-                .map(|&p| heading * (p - world_centre))
-                .collect(),
-            rot: motion.rot.iter().map(|&q| heading * q).collect(),
-        };
-        let motion = &canon;
-        let centre = Vec3::ZERO;
-        let g0: Vec<Quat> = motion.rot[..v].to_vec();
-        let feature = |t: usize, j: usize| rotation_feature(motion.rot[t * v + j], g0[j], foq);
-
-        let in_w = input_width(v);
-        let out_w = output_width(v);
-        let mut inputs = vec![0.0_f32; frames * in_w];
-        let mut pos = vec![Vec3::ZERO; rig.num_joints];
-        let mut rot_all = vec![Quat::IDENTITY; rig.num_joints];
-        let directions: Vec<Vec3> = rig
-            .valid
-            .iter()
-            .zip(&g0)
-            .map(|(&j, &g)| g * rig.tails[j].normalize_or_zero())
-            .collect();
-        for &t in &key_frames {
-            rig_fk(
-                rig,
-                motion.root[t],
-                &motion.rot[t * v..(t + 1) * v],
-                &mut pos,
-                &mut rot_all,
-            );
-            let row = &mut inputs[t * in_w..(t + 1) * in_w];
-            for (i, &j) in rig.valid.iter().enumerate() {
-                let cell = &mut row[i * JOINT_FEATURES..(i + 1) * JOINT_FEATURES];
-                cell[..3].copy_from_slice(&(pos[j] - centre).to_array());
-                cell[3..6].copy_from_slice(&directions[i].to_array());
-                cell[6..].copy_from_slice(&quat_to_wxyz(feature(t, i)));
-            }
-            row[in_w - 1] = 1.0;
-        }
+        let canon = Canonical::new(motion, &key_frames, v, foq, canonical_heading);
+        let inputs = canon.key_inputs(rig, &key_frames, frames);
 
         // The base: root and rotation features interpolated between the keys (LERP/SLERP or
-        // the cubic curves), held outside the keys.
-        let cubic = (base_curve != BaseCurve::Lerp).then(|| {
-            let roots: Vec<Vec3> = key_frames.iter().map(|&t| motion.root[t]).collect();
-            let rots: Vec<Vec<Quat>> = (0..v)
-                .map(|j| {
-                    let values: Vec<Quat> = key_frames.iter().map(|&t| feature(t, j)).collect();
-                    cubic_rotation_track(&key_frames, &values, frames)
-                })
-                .collect();
-            (cubic_position_track(&key_frames, &roots, frames), rots)
-        });
+        // the cubic curves), held outside the keys; the blend variant also gets the cubic
+        // curves as `alt`.
+        let (in_w, out_w) = (input_width(v), output_width(v));
+        let cubic =
+            (base_curve != BaseCurve::Lerp).then(|| canon.cubic_tracks(&key_frames, frames));
         let mut base = vec![0.0_f32; frames * out_w];
-        let mut phase = vec![0.0_f32; frames * PHASE_FEATURES];
-        let mut bracket = vec![0.0_f32; frames * 2 * in_w];
-        let write_row = |row: &mut [f32], root: Vec3, rots: &mut dyn Iterator<Item = Quat>| {
-            row[..3].copy_from_slice(&(root - centre).to_array());
-            for (i, q) in rots.enumerate() {
-                row[3 + 4 * i..3 + 4 * i + 4].copy_from_slice(&quat_to_wxyz(q));
-            }
-        };
         let mut alt = if base_curve == BaseCurve::Blend {
             vec![0.0_f32; frames * out_w]
         } else {
             Vec::new()
         };
+        let mut phase = vec![0.0_f32; frames * PHASE_FEATURES];
+        let mut bracket = vec![0.0_f32; frames * 2 * in_w];
         for t in 0..frames {
-            let next = key_frames.partition_point(|&k| k < t);
-            let (a, b) = match (next.checked_sub(1), key_frames.get(next)) {
-                _ if keys[t] => (t, t),
-                (Some(p), Some(&n)) => (key_frames[p], n),
-                (None, Some(&n)) => (n, n),
-                (Some(p), None) => (key_frames[p], key_frames[p]),
-                (None, None) => (t, t),
-            };
+            let (a, b) = bracketing_keys(t, keys, &key_frames);
             let s = if b > a {
                 (t - a) as f32 / (b - a) as f32
             } else {
@@ -290,62 +372,37 @@ impl WindowSample {
             row[..in_w].copy_from_slice(&inputs[a * in_w..(a + 1) * in_w]);
             row[in_w..].copy_from_slice(&inputs[b * in_w..(b + 1) * in_w]);
             let row = t * out_w..(t + 1) * out_w;
+            let cubic_row = |out: &mut [f32], (roots, rots): &(Vec<Vec3>, Vec<Vec<Quat>>)| {
+                write_row(out, roots[t], rots.iter().map(|track| track[t]));
+            };
             match &cubic {
-                Some((roots, rots)) if base_curve == BaseCurve::Cubic => write_row(
-                    &mut base[row],
-                    roots[t],
-                    &mut rots.iter().map(|track| track[t]),
-                ),
+                Some(curves) if base_curve == BaseCurve::Cubic => {
+                    cubic_row(&mut base[row], curves);
+                }
                 _ => {
-                    let root = motion.root[a].lerp(motion.root[b], s);
+                    let root = canon.motion.root[a].lerp(canon.motion.root[b], s);
                     write_row(
                         &mut base[row.clone()],
                         root,
-                        &mut (0..v).map(|j| slerp_shortest(feature(a, j), feature(b, j), s)),
+                        (0..v).map(|j| slerp_shortest(canon.feature(a, j), canon.feature(b, j), s)),
                     );
-                    if let (Some((roots, rots)), false) = (&cubic, alt.is_empty()) {
-                        write_row(
-                            &mut alt[row],
-                            roots[t],
-                            &mut rots.iter().map(|track| track[t]),
-                        );
+                    if let (Some(curves), false) = (&cubic, alt.is_empty()) {
+                        cubic_row(&mut alt[row], curves);
                     }
                 }
             }
         }
-
-        let (mut target, mut target_global, mut target_pos) = (Vec::new(), Vec::new(), Vec::new());
-        if with_targets {
-            target.reserve(frames * out_w);
-            target_global.reserve(frames * v * 4);
-            target_pos.reserve(frames * rig.num_joints * 3);
-            for t in 0..frames {
-                target.extend((motion.root[t] - centre).to_array());
-                for j in 0..v {
-                    target.extend(quat_to_wxyz(feature(t, j)));
-                    // Rebuilt from the feature so that its sign matches what the model rebuilds.
-                    target_global.extend(quat_to_wxyz(rotation_from_feature(
-                        feature(t, j),
-                        g0[j],
-                        foq,
-                    )));
-                }
-                rig_fk(
-                    rig,
-                    motion.root[t] - centre,
-                    &motion.rot[t * v..(t + 1) * v],
-                    &mut pos,
-                    &mut rot_all,
-                );
-                target_pos.extend(pos.iter().flat_map(|p| p.to_array()));
-            }
-        }
+        let (target, target_global, target_pos) = if with_targets {
+            canon.targets(rig, frames)
+        } else {
+            (Vec::new(), Vec::new(), Vec::new())
+        };
         Self {
             frames,
             keys: keys.to_vec(),
-            centre: world_centre,
-            heading,
-            g0,
+            centre: canon.world_centre,
+            heading: canon.heading,
+            g0: canon.g0,
             inputs,
             base,
             alt,
