@@ -48,8 +48,26 @@ fn settle(h: &mut Harness<'static, EditorApp>) {
     h.run_steps(3);
 }
 
+/// The fill time is measured, so it differs from run to run: the pictures show the same fill
+/// again, said to have taken half a millisecond.
+fn show_a_fixed_fill_time(h: &mut Harness<'static, EditorApp>) {
+    let fill = h.state().doc().fill().clone();
+    let result = inbetween_editor::fill::FillResult {
+        revision: fill.revision,
+        method: fill.method.expect("filled"),
+        secs: 0.0005,
+        outcome: Ok((fill.clip.expect("a clip"), fill.global.expect("its FK"))),
+        lerp: fill.lerp_global,
+        contacts: fill.contacts.to_vec(),
+    };
+    h.state_mut()
+        .apply(inbetween_editor::EditCommand::FillFinished(Box::new(
+            result,
+        )));
+}
+
 fn key_frames(h: &Harness<'static, EditorApp>) -> Vec<usize> {
-    h.state().doc.keys.key_frames()
+    h.state().doc().keys().key_frames()
 }
 
 #[test]
@@ -60,17 +78,17 @@ fn add_a_key_at_the_playhead_then_undo_and_redo() {
         h.key_press(Key::ArrowRight);
         h.run_steps(1);
     }
-    assert_eq!(h.state().doc.view.playhead, 3, "arrows step the playhead");
-    let revision = h.state().doc.revision();
+    assert_eq!(h.state().view().playhead(), 3, "arrows step the playhead");
+    let revision = h.state().doc().revision();
     h.get_by_label("Add key").click();
     h.run_steps(2);
     assert!(key_frames(&h).contains(&3), "a key at the playhead");
     assert!(
-        h.state().doc.revision() > revision,
+        h.state().doc().revision() > revision,
         "a key change asks for a new fill"
     );
     settle(&mut h);
-    assert!(!h.state().doc.fill_is_stale());
+    assert!(!h.state().doc().fill_is_stale());
     h.get_by_label("Key at frame 3");
 
     h.get_by_label("Undo").click();
@@ -93,7 +111,7 @@ fn k_keys_and_delete_removes_the_selected_key() {
     h.key_press(Key::K);
     h.run_steps(2);
     assert!(key_frames(&h).contains(&1));
-    assert_eq!(h.state().doc.view.selected_key, Some(1));
+    assert_eq!(h.state().doc().selected_key(), Some(1));
     h.key_press(Key::Delete);
     h.run_steps(2);
     assert_eq!(key_frames(&h), before);
@@ -127,7 +145,7 @@ fn drag_a_key_to_another_frame_is_one_undo_step() {
     let moved = key_frames(&h);
     assert!(!moved.contains(&from), "{moved:?}");
     assert!(moved.contains(&(from + 4)), "{moved:?}");
-    assert_eq!(h.state().doc.view.selected_key, Some(from + 4));
+    assert_eq!(h.state().doc().selected_key(), Some(from + 4));
     h.get_by_label("Undo").click();
     h.run_steps(2);
     assert_eq!(key_frames(&h), before, "one undo reverts the whole drag");
@@ -137,20 +155,20 @@ fn drag_a_key_to_another_frame_is_one_undo_step() {
 fn switching_the_interpolator_refills() {
     let mut h = harness();
     // PC-MRL when a model for the character is bundled or trained, else cubic.
-    let default = if h.state().doc.model.model().is_some() {
+    let default = if h.state().doc().model().model().is_some() {
         FillMethod::Pcmrl
     } else {
         FillMethod::Cubic
     };
-    assert_eq!(h.state().doc.interpolator, default);
+    assert_eq!(h.state().doc().interpolator(), default);
     h.get_by_role_and_label(egui::accesskit::Role::ComboBox, "Fill")
         .click();
     h.run_steps(2);
     h.get_by_label("LERP").click();
     h.run_steps(2);
-    assert_eq!(h.state().doc.interpolator, FillMethod::Lerp);
+    assert_eq!(h.state().doc().interpolator(), FillMethod::Lerp);
     settle(&mut h);
-    assert_eq!(h.state().doc.fill.method, Some(FillMethod::Lerp));
+    assert_eq!(h.state().doc().fill().method, Some(FillMethod::Lerp));
 }
 
 #[test]
@@ -165,7 +183,7 @@ fn a_file_that_cannot_be_opened_shows_a_message_and_keeps_the_document() {
     h.run_steps(2);
     h.get_by_label_contains("Open…").click();
     h.run_steps(2);
-    let msg = h.state().doc.message.clone().expect("a message");
+    let msg = h.state().doc().message().cloned().expect("a message");
     assert!(
         msg.is_error && msg.text.contains("could not open"),
         "{msg:?}"
@@ -174,9 +192,9 @@ fn a_file_that_cannot_be_opened_shows_a_message_and_keeps_the_document() {
     h.get_by_label("Dismiss").click();
     h.run_steps(2);
     assert!(
-        h.state().doc.message.is_none(),
+        h.state().doc().message().is_none(),
         "{:?}",
-        h.state().doc.message
+        h.state().doc().message()
     );
 }
 
@@ -191,8 +209,8 @@ fn export_bvh_then_import_it_back() {
         ..ScriptedDialogs::default()
     };
     let mut h = harness_with(dialogs);
-    let joints = h.state().doc.skeleton.len();
-    let frames = h.state().doc.frames();
+    let joints = h.state().doc().skeleton().len();
+    let frames = h.state().doc().frames();
     h.get_by_label("File").click();
     h.run_steps(2);
     h.get_by_label("Export").click();
@@ -204,7 +222,7 @@ fn export_bvh_then_import_it_back() {
         "the export finishes"
     );
     h.run_steps(1);
-    let msg = h.state().doc.message.clone().expect("a message");
+    let msg = h.state().doc().message().cloned().expect("a message");
     assert!(!msg.is_error, "{msg:?}");
     assert!(out.exists());
     // Re-import through File > Open.
@@ -227,26 +245,26 @@ fn export_bvh_then_import_it_back() {
     h.run_steps(2);
     settle(&mut h);
     assert!(h.state().import.is_none());
-    let doc = &h.state().doc;
+    let doc = h.state().doc();
     assert_eq!(
-        doc.keys.key_frames()[..3],
+        doc.keys().key_frames()[..3],
         [0, 5, 10],
         "keyed every 5 frames"
     );
     assert!(
-        doc.message.as_ref().is_none_or(|m| !m.is_error),
+        doc.message().is_none_or(|m| !m.is_error),
         "{:?}",
-        doc.message
+        doc.message()
     );
-    assert_eq!(doc.skeleton.len(), joints);
+    assert_eq!(doc.skeleton().len(), joints);
     assert_eq!(doc.frames(), frames);
     // The imported motion is the ground truth: a ghost, and a per-frame error of the fill.
-    assert!(doc.ground_truth.is_some());
-    let errors = doc.fill.frame_errors_m.clone().unwrap_or_else(|| {
+    assert!(doc.ground_truth().is_some());
+    let errors = doc.fill().frame_errors_m.clone().unwrap_or_else(|| {
         panic!(
             "errors against the ground truth: {:?} {:?} stale {}",
-            doc.fill.method,
-            doc.fill.error,
+            doc.fill().method,
+            doc.fill().error,
             doc.fill_is_stale()
         )
     });
@@ -266,15 +284,13 @@ fn main_window_snapshot() {
     settle(&mut h);
     // Select a joint and put the playhead mid-wave so the picture shows both.
     h.state_mut()
-        .doc
-        .apply(inbetween_editor::EditCommand::SetPlayhead(21));
-    let hand = h.state().doc.skeleton.find("RightHand");
+        .apply(inbetween_editor::ViewCommand::SetPlayhead(21));
+    let hand = h.state().doc().skeleton().find("RightHand");
     h.state_mut()
-        .doc
-        .apply(inbetween_editor::EditCommand::SelectJoint(hand));
+        .apply(inbetween_editor::ViewCommand::SelectJoint(hand));
     h.run_steps(3);
     // The fill time is measured, so it differs from run to run: show a fixed one in the picture.
-    h.state_mut().doc.fill.last_fill_secs = Some(0.0005);
+    show_a_fixed_fill_time(&mut h);
     h.run_steps(1);
     h.snapshot("editor_main_window");
 }
@@ -334,15 +350,15 @@ fn adapt_to_this_character_trains_a_model_that_then_fills() {
     // The new model is loaded on the fill worker, then fills.
     settle(&mut h);
     assert!(
-        h.state().doc.model.model().is_some(),
+        h.state().doc().model().model().is_some(),
         "{:?}",
-        h.state().doc.model
+        h.state().doc().model()
     );
-    let members = h.state().doc.model.model().map(|m| m.members().len());
+    let members = h.state().doc().model().model().map(|m| m.members().len());
     assert_eq!(members, Some(1), "the blend-base model joins as a member");
-    assert_eq!(h.state().doc.interpolator, FillMethod::Pcmrl);
+    assert_eq!(h.state().doc().interpolator(), FillMethod::Pcmrl);
     settle(&mut h);
-    let fill = &h.state().doc.fill;
+    let fill = &h.state().doc().fill();
     assert_eq!(fill.method, Some(FillMethod::Pcmrl));
     assert!(fill.error.is_none(), "{:?}", fill.error);
     let _ = std::fs::remove_dir_all(&dir);
@@ -413,8 +429,8 @@ fn point_cloud_shows_its_distance_histogram_and_sigma_changes_it() {
     settle(&mut h);
     h.get_by_label("Show point cloud").click();
     h.run_steps(3);
-    assert!(h.state().doc.view.point_cloud.visible);
-    let before = h.state().doc.view.point_cloud.sigma_m;
+    assert!(h.state().view().point_cloud().visible);
+    let before = h.state().view().point_cloud().sigma_m;
     assert!(
         h.query_by_label_contains("Distance to bone: mean")
             .is_some()
@@ -426,7 +442,7 @@ fn point_cloud_shows_its_distance_histogram_and_sigma_changes_it() {
         h.key_press(Key::ArrowRight);
         h.run_steps(1);
     }
-    let after = h.state().doc.view.point_cloud.sigma_m;
+    let after = h.state().view().point_cloud().sigma_m;
     assert!(after > before, "σ {before} → {after}");
     h.run_steps(3);
     let label = format!("(σ = {:.1} cm)", after * 100.0);
@@ -437,7 +453,7 @@ fn point_cloud_shows_its_distance_histogram_and_sigma_changes_it() {
     // Colour by joint instead of body group.
     h.get_by_label("joint").click();
     h.run_steps(2);
-    assert!(h.state().doc.view.point_cloud.by_joint);
+    assert!(h.state().view().point_cloud().by_joint);
 }
 
 #[test]
@@ -446,20 +462,20 @@ fn copy_a_key_and_paste_it_at_the_playhead() {
     let first = key_frames(&h)[1];
     h.get_by_label(&format!("Key at frame {first}")).click();
     h.run_steps(2);
-    assert_eq!(h.state().doc.view.selected_key, Some(first));
+    assert_eq!(h.state().doc().selected_key(), Some(first));
     h.key_press_modifiers(Modifiers::COMMAND, Key::C);
     h.run_steps(1);
     for _ in 0..3 {
         h.key_press(Key::ArrowRight);
         h.run_steps(1);
     }
-    let at = h.state().doc.view.playhead;
+    let at = h.state().view().playhead();
     assert!(!key_frames(&h).contains(&at));
     h.key_press_modifiers(Modifiers::COMMAND, Key::V);
     h.run_steps(2);
-    let doc = &h.state().doc;
-    assert!(doc.keys.contains(at), "pasted at the playhead {at}");
-    assert_eq!(doc.keys.get(at), doc.keys.get(first), "the same pose");
+    let doc = h.state().doc();
+    assert!(doc.keys().contains(at), "pasted at the playhead {at}");
+    assert_eq!(doc.keys().get(at), doc.keys().get(first), "the same pose");
     h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
     h.run_steps(2);
     assert!(!key_frames(&h).contains(&at), "one undo removes the paste");
@@ -472,15 +488,19 @@ fn the_a_b_view_overlays_lerp_on_the_same_keys() {
     h.run_steps(2);
     h.get_by_label("Compare with LERP (A/B overlay)").click();
     h.run_steps(2);
-    assert!(h.state().doc.view.compare_lerp);
-    let doc = &h.state().doc;
-    if doc.fill.method == Some(FillMethod::Lerp) {
+    assert!(h.state().view().compare_lerp());
+    let doc = h.state().doc();
+    if doc.fill().method == Some(FillMethod::Lerp) {
         assert!(
-            doc.fill.lerp_global.is_none(),
+            doc.fill().lerp_global.is_none(),
             "nothing to compare LERP with"
         );
     } else {
-        let lerp = doc.fill.lerp_global.clone().expect("LERP of the same keys");
+        let lerp = doc
+            .fill()
+            .lerp_global
+            .clone()
+            .expect("LERP of the same keys");
         assert_eq!(lerp.frames(), doc.frames());
     }
 }
@@ -506,7 +526,7 @@ fn save_a_project_open_it_again_and_recover_an_autosave() {
     h.run_steps(2);
     h.get_by_label_contains("Save project as…").click();
     h.run_steps(2);
-    assert!(path.exists(), "{:?}", h.state().doc.message);
+    assert!(path.exists(), "{:?}", h.state().doc().message());
     // Open it again through File ▸ Open (a project skips the import panel).
     h.get_by_label("Undo").click();
     h.run_steps(2);
@@ -549,10 +569,10 @@ fn a_gltf_character_brings_its_mesh_and_the_view_switches_mesh_and_bones() {
         .click_accesskit();
     h.run_steps(2);
     settle(&mut h);
-    let mesh = h.state().doc.mesh.clone().expect("the glTF's mesh");
+    let mesh = h.state().doc().mesh().cloned().expect("the glTF's mesh");
     assert_eq!(mesh.triangle_count(), 1);
     assert_eq!(
-        h.state().doc.view.display,
+        h.state().view().display(),
         inbetween_editor::CharacterDisplay::Both
     );
     h.get_by_label("View").click();
@@ -560,7 +580,7 @@ fn a_gltf_character_brings_its_mesh_and_the_view_switches_mesh_and_bones() {
     h.get_by_label("Bones").click();
     h.run_steps(2);
     assert_eq!(
-        h.state().doc.view.display,
+        h.state().view().display(),
         inbetween_editor::CharacterDisplay::Bones
     );
     let _ = std::fs::remove_dir_all(&dir);
@@ -580,50 +600,51 @@ fn side_by_side_a_b_and_onion_skin_of_the_in_betweens_snapshot() {
     h.get_by_label("Fill | LERP").click();
     h.run_steps(2);
     assert_eq!(
-        h.state().doc.view.side_by_side,
+        h.state().view().side_by_side(),
         Some(inbetween_editor::CompareWith::Lerp)
     );
     h.state_mut()
-        .doc
-        .apply(inbetween_editor::EditCommand::SetOnionEvery(3));
+        .apply(inbetween_editor::ViewCommand::SetOnionEvery(3));
     h.state_mut()
-        .doc
-        .apply(inbetween_editor::EditCommand::SetPlayhead(21));
+        .apply(inbetween_editor::ViewCommand::SetPlayhead(21));
     settle(&mut h);
-    h.state_mut().doc.fill.last_fill_secs = Some(0.0005);
+    show_a_fixed_fill_time(&mut h);
     h.run_steps(2);
     h.snapshot("editor_side_by_side");
     // Ground truth is refused with a message when the document has none.
     h.state_mut()
-        .doc
-        .apply(inbetween_editor::EditCommand::SetSideBySide(Some(
+        .apply(inbetween_editor::ViewCommand::SetSideBySide(Some(
             inbetween_editor::CompareWith::GroundTruth,
         )));
-    let doc = &h.state().doc;
     assert_eq!(
-        doc.view.side_by_side,
+        h.state().view().side_by_side(),
         Some(inbetween_editor::CompareWith::Lerp)
     );
-    assert!(doc.message.as_ref().is_some_and(|m| m.is_error));
+    assert!(h.state().doc().message().is_some_and(|m| m.is_error));
 }
 
 #[test]
 fn turn_a_joint_with_the_rotate_gizmo_and_type_its_angle() {
     let mut h = harness();
     h.state_mut()
-        .doc
-        .apply(inbetween_editor::EditCommand::SetPlayhead(5));
-    let joint = h.state().doc.skeleton.find("LeftForeArm").expect("joint");
+        .apply(inbetween_editor::ViewCommand::SetPlayhead(5));
+    let joint = h
+        .state()
+        .doc()
+        .skeleton()
+        .find("LeftForeArm")
+        .expect("joint");
     h.state_mut()
-        .doc
-        .apply(inbetween_editor::EditCommand::SelectJoint(Some(joint)));
+        .apply(inbetween_editor::ViewCommand::SelectJoint(Some(joint)));
     settle(&mut h);
-    assert!(!h.state().doc.keys.contains(5));
+    assert!(!h.state().doc().keys().contains(5));
     let before = key_frames(&h);
     // A point on the ring about world Y: the joint plus the ring radius along X.
     let rect = h.get_by_label("3D viewport").rect();
     let camera = h.state().viewport.camera;
-    let centre = inbetween_editor::viewport::FramePose::of_document(&h.state().doc).pos[joint];
+    let centre =
+        inbetween_editor::viewport::FramePose::at(h.state().doc(), h.state().view().playhead()).pos
+            [joint];
     let r = inbetween_editor::gizmo::ring_radius_m(&camera, rect, centre, 1);
     let project = |p: glam::Vec3| camera.project(rect, p).expect("on screen");
     let c = project(centre);
@@ -648,8 +669,8 @@ fn turn_a_joint_with_the_rotate_gizmo_and_type_its_angle() {
         camera.yaw_rad,
         "the camera did not orbit"
     );
-    let doc = &h.state().doc;
-    let key = doc.keys.get(5).expect("the drag keyed the playhead");
+    let doc = h.state().doc();
+    let key = doc.keys().get(5).expect("the drag keyed the playhead");
     let old = doc.pose_at(4).rot_local[joint];
     assert!(
         key.rot_local[joint].angle_between(old) > 0.5,
@@ -665,8 +686,8 @@ fn turn_a_joint_with_the_rotate_gizmo_and_type_its_angle() {
     h.run_steps(2);
     let key = h
         .state()
-        .doc
-        .keys
+        .doc()
+        .keys()
         .get(5)
         .cloned()
         .expect("typed values key the pose");
@@ -682,9 +703,9 @@ fn turn_a_joint_with_the_rotate_gizmo_and_type_its_angle() {
     h.key_press(Key::ArrowRight);
     h.run_steps(2);
     settle(&mut h);
-    let frame = h.state().doc.view.playhead;
-    assert!(!h.state().doc.keys.contains(frame));
-    let shown = h.state().doc.pose_at(frame).rot_local[joint]
+    let frame = h.state().view().playhead();
+    assert!(!h.state().doc().keys().contains(frame));
+    let shown = h.state().doc().pose_at(frame).rot_local[joint]
         .to_euler(glam::EulerRot::ZYX)
         .0
         .to_degrees();
@@ -692,7 +713,7 @@ fn turn_a_joint_with_the_rotate_gizmo_and_type_its_angle() {
         .set_value_accesskit(f64::from((shown * 1000.0).round() / 1000.0));
     h.run_steps(2);
     assert!(
-        !h.state().doc.keys.contains(frame),
+        !h.state().doc().keys().contains(frame),
         "an unchanged value is no edit"
     );
 }
@@ -737,31 +758,30 @@ fn outliner_row<'a>(h: &'a Harness<'static, EditorApp>, name: &'a str) -> egui_k
 #[test]
 fn pick_a_joint_in_the_outliner_by_searching_for_it() {
     let mut h = harness();
-    let hand = h.state().doc.skeleton.find("LeftHand").expect("joint");
+    let hand = h.state().doc().skeleton().find("LeftHand").expect("joint");
     h.get_by_label("Find").click();
     h.run_steps(1);
     h.get_by_label("Find").type_text("lefthand");
     h.run_steps(2);
     outliner_row(&h, "LeftHand").click();
     h.run_steps(2);
-    assert_eq!(h.state().doc.view.selected_joint, Some(hand));
+    assert_eq!(h.state().view().selected_joint(), Some(hand));
     // The viewport's selection shows in the outliner: clicking the row again clears it.
     outliner_row(&h, "LeftHand").click();
     h.run_steps(2);
-    assert_eq!(h.state().doc.view.selected_joint, None);
+    assert_eq!(h.state().view().selected_joint(), None);
 }
 
 #[test]
 fn mirror_a_pose_from_the_edit_menu() {
     let mut h = harness();
-    let doc = &h.state().doc;
+    let doc = h.state().doc();
     let frame = key_frames(&h)[1];
-    let l = doc.skeleton.find("LeftForeArm").expect("joint");
+    let l = doc.skeleton().find("LeftForeArm").expect("joint");
     h.state_mut()
-        .doc
-        .apply(inbetween_editor::EditCommand::SetPlayhead(frame));
+        .apply(inbetween_editor::ViewCommand::SetPlayhead(frame));
     h.run_steps(2);
-    let before = h.state().doc.keys.get(frame).cloned().expect("a key");
+    let before = h.state().doc().keys().get(frame).cloned().expect("a key");
     h.get_by_label("Edit").click();
     h.run_steps(2);
     h.get_by_label("Mirror pose").hover();
@@ -771,7 +791,13 @@ fn mirror_a_pose_from_the_edit_menu() {
         .expect("whole-pose flip")
         .click();
     h.run_steps(2);
-    let after = h.state().doc.keys.get(frame).cloned().expect("still a key");
+    let after = h
+        .state()
+        .doc()
+        .keys()
+        .get(frame)
+        .cloned()
+        .expect("still a key");
     assert_ne!(after.rot_local[l], before.rot_local[l], "the pose changed");
     let flipped_back = {
         h.get_by_label("Edit").click();
@@ -783,7 +809,7 @@ fn mirror_a_pose_from_the_edit_menu() {
             .expect("flip")
             .click();
         h.run_steps(2);
-        h.state().doc.keys.get(frame).cloned().expect("a key")
+        h.state().doc().keys().get(frame).cloned().expect("a key")
     };
     for j in 0..before.rot_local.len() {
         assert!(
@@ -795,7 +821,11 @@ fn mirror_a_pose_from_the_edit_menu() {
     h.run_steps(2);
     h.get_by_label("Undo").click();
     h.run_steps(2);
-    assert_eq!(h.state().doc.keys.get(frame), Some(&before), "two undos");
+    assert_eq!(
+        h.state().doc().keys().get(frame),
+        Some(&before),
+        "two undos"
+    );
 }
 
 /// A desktop without a native file dialog (no xdg-desktop-portal): the in-app dialog asks, the
@@ -829,7 +859,7 @@ fn without_a_native_dialog_the_in_app_one_saves_a_project_and_exports_a_bvh() {
     h.get_by_label("Save").click();
     h.run_steps(2);
     let project = dir.join("Inbetween_humanoid.inbetween.json");
-    assert!(project.exists(), "{:?}", h.state().doc.message);
+    assert!(project.exists(), "{:?}", h.state().doc().message());
     assert!(!h.state().has_unsaved_changes());
     assert_eq!(h.state().project_path.as_deref(), Some(project.as_path()));
     let back = inbetween_io::project::Project::read(&project).expect("the project reads back");
@@ -855,7 +885,7 @@ fn without_a_native_dialog_the_in_app_one_saves_a_project_and_exports_a_bvh() {
     let bvh = dir.join("Inbetween_humanoid.bvh");
     let motion = inbetween_io::load_motion(&bvh, &inbetween_io::LoadOptions::default())
         .expect("the export reads back");
-    assert_eq!(motion.clips[0].clip.frames(), h.state().doc.frames());
+    assert_eq!(motion.clips[0].clip.frames(), h.state().doc().frames());
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -895,16 +925,16 @@ fn copy_and_paste_a_pose_through_the_edit_menu() {
         h.key_press(Key::ArrowRight);
         h.run_steps(1);
     }
-    let at = h.state().doc.view.playhead;
+    let at = h.state().view().playhead();
     assert!(!key_frames(&h).contains(&at));
     h.get_by_label("Edit").click();
     h.run_steps(2);
     h.get_by_label_contains("Paste pose").click();
     h.run_steps(2);
-    let doc = &h.state().doc;
+    let doc = h.state().doc();
     assert_eq!(
-        doc.keys.get(at),
-        doc.keys.get(first),
+        doc.keys().get(at),
+        doc.keys().get(first),
         "the copied pose, keyed at {at}"
     );
 }
@@ -913,16 +943,15 @@ fn copy_and_paste_a_pose_through_the_edit_menu() {
 fn drag_a_foot_by_its_ik_handle_over_the_ground() {
     let mut h = harness();
     h.state_mut()
-        .doc
-        .apply(inbetween_editor::EditCommand::SetPlayhead(5));
+        .apply(inbetween_editor::ViewCommand::SetPlayhead(5));
     settle(&mut h);
-    let doc = &h.state().doc;
-    let anatomy = doc.anatomy.clone().expect("a body");
+    let doc = h.state().doc();
+    let anatomy = doc.anatomy().cloned().expect("a body");
     let (left, right) = (
         anatomy.end_effectors.left_ankle,
         anatomy.end_effectors.right_ankle,
     );
-    let before = inbetween_editor::viewport::FramePose::of_document(doc);
+    let before = inbetween_editor::viewport::FramePose::at(doc, 5);
     assert!(before.pos[left].y < inbetween_editor::ik::ON_GROUND_M);
     let rect = h.get_by_label("3D viewport").rect();
     let camera = h.state().viewport.camera;
@@ -931,36 +960,35 @@ fn drag_a_foot_by_its_ik_handle_over_the_ground() {
     // Bend the knees first (the hips down, planted feet kept): a straight leg cannot slide.
     {
         use inbetween_editor::ik;
-        let doc = &h.state().doc;
-        let handles = ik::handles(&doc.skeleton, &anatomy);
+        let doc = h.state().doc();
+        let handles = ik::handles(doc.skeleton(), &anatomy);
         let hips = handles.iter().find(|x| x.label == "hips").expect("hips");
-        let key = doc.keys.get(5).cloned().unwrap_or_else(|| doc.pose_at(5));
-        let keep = ik::planted_feet(&doc.skeleton, &handles, &key);
+        let key = doc.keys().get(5).cloned().unwrap_or_else(|| doc.pose_at(5));
+        let keep = ik::planted_feet(doc.skeleton(), &handles, &key);
         let lowered = ik::solve(
-            &doc.skeleton,
+            doc.skeleton(),
             hips,
             &key,
             before.pos[hips.joint] - glam::Vec3::Y * 0.08,
             None,
             &keep,
         );
-        h.state_mut()
-            .doc
-            .apply(inbetween_editor::EditCommand::SetPose {
-                label: "lower",
-                pose: lowered,
-            });
+        h.state_mut().apply(inbetween_editor::EditCommand::SetPose {
+            label: "lower",
+            frame: 5,
+            pose: lowered,
+        });
         h.run_steps(2);
     }
     let undo_keys_after_lowering = key_frames(&h);
     assert!(undo_keys_after_lowering.contains(&5));
-    let before = inbetween_editor::viewport::FramePose::of_document(&h.state().doc);
-    let lowered_key = h.state().doc.keys.get(5).cloned().expect("key");
+    let before = inbetween_editor::viewport::FramePose::at(h.state().doc(), 5);
+    let lowered_key = h.state().doc().keys().get(5).cloned().expect("key");
     h.drag_at(start);
     h.run_steps(1);
     // Toward the point under the thigh's joint, at the foot's height: closer to the hip than
     // the foot is now, so within the leg's reach.
-    let thigh = inbetween_core::limb_ik::LimbChain::find(&h.state().doc.skeleton, left)
+    let thigh = inbetween_core::limb_ik::LimbChain::find(h.state().doc().skeleton(), left)
         .expect("a leg")
         .upper;
     let under_hip = glam::Vec3::new(
@@ -981,10 +1009,10 @@ fn drag_a_foot_by_its_ik_handle_over_the_ground() {
         camera.yaw_rad,
         "the camera did not orbit"
     );
-    let doc = &h.state().doc;
-    assert!(doc.keys.contains(5), "the drag keyed the playhead");
-    let key = doc.keys.get(5).expect("key");
-    let (after, _) = inbetween_editor::backend::fk_local_frame(&doc.skeleton, key);
+    let doc = h.state().doc();
+    assert!(doc.keys().contains(5), "the drag keyed the playhead");
+    let key = doc.keys().get(5).expect("key");
+    let (after, _) = inbetween_editor::backend::fk_local_frame(doc.skeleton(), key);
     // The foot is on its level, under the cursor.
     let expected = camera
         .pointer_on_plane(rect, to, before.pos[left], glam::Vec3::Y)
@@ -1001,7 +1029,7 @@ fn drag_a_foot_by_its_ik_handle_over_the_ground() {
     h.get_by_label("Undo").click();
     h.run_steps(2);
     assert_eq!(
-        h.state().doc.keys.get(5),
+        h.state().doc().keys().get(5),
         Some(&lowered_key),
         "one undo reverts the whole drag"
     );
@@ -1014,24 +1042,29 @@ fn drag_a_foot_by_its_ik_handle_over_the_ground() {
 fn drag_a_key_point_in_the_graph_view_changes_that_channel() {
     use inbetween_editor::graph::{Channels, key_point};
     let mut h = harness();
-    let joint = h.state().doc.skeleton.find("LeftForeArm").expect("joint");
+    let joint = h
+        .state()
+        .doc()
+        .skeleton()
+        .find("LeftForeArm")
+        .expect("joint");
     h.state_mut()
-        .doc
-        .apply(inbetween_editor::EditCommand::SelectJoint(Some(joint)));
+        .apply(inbetween_editor::ViewCommand::SelectJoint(Some(joint)));
     h.run_steps(3);
     h.state_mut().sheet = inbetween_editor::app::Sheet::Graph;
     h.run_steps(3);
     let frame = key_frames(&h)[1];
     let rect = h.get_by_label("Curves").rect();
     let app = h.state();
-    let before = app.doc.keys.get(frame).cloned().expect("key");
+    let before = app.doc().keys().get(frame).cloned().expect("key");
     // The channel furthest from 0 (channels at 0 lie on each other).
     let values = Channels::EulerZyx.values(before.rot_local[joint], before.root_pos);
     let channel = (0..3)
         .max_by(|a, b| values[*a].abs().total_cmp(&values[*b].abs()))
         .expect("three channels");
     let start = key_point(
-        &app.doc,
+        app.doc(),
+        app.view(),
         &app.timeline,
         Channels::EulerZyx,
         rect,
@@ -1048,7 +1081,7 @@ fn drag_a_key_point_in_the_graph_view_changes_that_channel() {
     }
     h.drop_at(start + egui::vec2(0.0, -40.0));
     h.run_steps(2);
-    let after = h.state().doc.keys.get(frame).cloned().expect("key");
+    let after = h.state().doc().keys().get(frame).cloned().expect("key");
     let z_after = Channels::EulerZyx.values(after.rot_local[joint], after.root_pos)[channel];
     assert!(
         z_after > z_before + 1.0,
@@ -1058,7 +1091,7 @@ fn drag_a_key_point_in_the_graph_view_changes_that_channel() {
     h.get_by_label("Undo").click();
     h.run_steps(2);
     assert_eq!(
-        h.state().doc.keys.get(frame),
+        h.state().doc().keys().get(frame),
         Some(&before),
         "one undo step"
     );
@@ -1074,10 +1107,14 @@ fn fix_a_role_in_the_body_map_panel_and_keep_the_map() {
     assert!(h.state().body_map_panel.open);
     h.get_by_label("The roles are guessed from the joint names.");
     // Give the left hand role to the forearm: the map no longer reads as a body.
-    let forearm = h.state().doc.skeleton.find("LeftForeArm").expect("joint");
+    let forearm = h
+        .state()
+        .doc()
+        .skeleton()
+        .find("LeftForeArm")
+        .expect("joint");
     h.state_mut()
-        .doc
-        .apply(inbetween_editor::EditCommand::SelectJoint(Some(forearm)));
+        .apply(inbetween_editor::ViewCommand::SelectJoint(Some(forearm)));
     h.run_steps(2);
     h.state_mut()
         .body_map_panel
@@ -1085,10 +1122,9 @@ fn fix_a_role_in_the_body_map_panel_and_keep_the_map() {
     h.run_steps(2);
     h.get_by_label_contains("Missing: head");
     // Put the head back through the panel: select it, press its Set.
-    let head = h.state().doc.skeleton.find("Head").expect("joint");
+    let head = h.state().doc().skeleton().find("Head").expect("joint");
     h.state_mut()
-        .doc
-        .apply(inbetween_editor::EditCommand::SelectJoint(Some(head)));
+        .apply(inbetween_editor::ViewCommand::SelectJoint(Some(head)));
     h.run_steps(2);
     h.get_all_by_label("Set")
         .nth(2)
@@ -1099,19 +1135,16 @@ fn fix_a_role_in_the_body_map_panel_and_keep_the_map() {
     h.get_by_label("Apply").click();
     h.run_steps(3);
     let app = h.state();
-    assert!(app.doc.body_map.is_some(), "read with the map");
+    assert!(app.doc().body_map().is_some(), "read with the map");
     let store = app.body_map_store.clone().expect("a test store");
-    let kept = inbetween_io::body_maps::load_stored(&store, &app.doc.skeleton).expect("readable");
-    assert_eq!(
-        kept.as_ref(),
-        app.doc.body_map.as_ref(),
-        "kept for the skeleton"
-    );
+    let kept =
+        inbetween_io::body_maps::load_stored(&store, app.doc().skeleton()).expect("readable");
+    assert_eq!(kept.as_ref(), app.doc().body_map(), "kept for the skeleton");
     h.get_by_label("Use the guess").click();
     h.run_steps(2);
-    assert!(h.state().doc.body_map.is_none());
+    assert!(h.state().doc().body_map().is_none());
     assert_eq!(
-        inbetween_io::body_maps::load_stored(&store, &h.state().doc.skeleton).expect("ok"),
+        inbetween_io::body_maps::load_stored(&store, h.state().doc().skeleton()).expect("ok"),
         None
     );
 }
@@ -1133,7 +1166,7 @@ fn a_skeleton_that_is_not_read_as_a_body_opens_the_body_map_panel() {
         .click();
     h.run_steps(3);
     settle(&mut h);
-    assert!(h.state().doc.anatomy.is_none(), "a chain is not a body");
+    assert!(h.state().doc().anatomy().is_none(), "a chain is not a body");
     assert!(
         h.state().body_map_panel.open,
         "the panel asks for the roles"
@@ -1161,7 +1194,7 @@ fn click_at(h: &mut Harness<'static, EditorApp>, pos: egui::Pos2) {
 /// The dope sheet's rect and the x of frame `f` in it (the timeline's axis).
 fn sheet_x(h: &Harness<'static, EditorApp>, f: usize) -> (egui::Rect, f32) {
     let rect = h.get_by_label("Key sheet").rect();
-    let frames = h.state().doc.frames() as f32;
+    let frames = h.state().doc().frames() as f32;
     let left = rect.left() + 14.0;
     let width = rect.width() - 28.0;
     (rect, left + (f as f32 + 0.5) * width / frames)
@@ -1186,7 +1219,7 @@ fn box_select_keys_in_the_dope_sheet_and_move_them_in_one_undo_step() {
     h.run_steps(1);
     h.drop_at(to);
     h.run_steps(2);
-    let parts = h.state().dope_sheet.parts(&h.state().doc);
+    let parts = h.state().dope_sheet.parts(h.state().doc());
     assert_eq!(
         parts.iter().map(|p| p.frame).collect::<Vec<_>>(),
         vec![a, b],
@@ -1217,13 +1250,12 @@ fn retime_selected_keys_about_the_playhead() {
     let keys = key_frames(&h);
     let pivot = keys[1];
     h.state_mut()
-        .doc
-        .apply(inbetween_editor::EditCommand::SetPlayhead(pivot));
+        .apply(inbetween_editor::ViewCommand::SetPlayhead(pivot));
     h.run_steps(2);
     let (rect, xa) = sheet_x(&h, keys[2]);
     let row_y = rect.top() + 2.0 + 8.0;
     click_at(&mut h, egui::pos2(xa, row_y));
-    assert_eq!(h.state().dope_sheet.parts(&h.state().doc).len(), 1);
+    assert_eq!(h.state().dope_sheet.parts(h.state().doc()).len(), 1);
     h.get_by_role_and_label(egui::accesskit::Role::SpinButton, "Retime ×")
         .set_value_accesskit(0.5);
     h.run_steps(2);
@@ -1238,27 +1270,30 @@ fn retime_selected_keys_about_the_playhead() {
 #[test]
 fn a_key_of_one_joint_gives_the_interpolator_a_whole_pose() {
     let mut h = harness();
-    let joint = h.state().doc.skeleton.find("LeftForeArm").expect("joint");
+    let joint = h
+        .state()
+        .doc()
+        .skeleton()
+        .find("LeftForeArm")
+        .expect("joint");
     let keys = key_frames(&h);
     let at = keys[1] + 3;
     h.state_mut()
-        .doc
-        .apply(inbetween_editor::EditCommand::SetPlayhead(at));
+        .apply(inbetween_editor::ViewCommand::SetPlayhead(at));
     h.state_mut()
-        .doc
-        .apply(inbetween_editor::EditCommand::SelectJoint(Some(joint)));
+        .apply(inbetween_editor::ViewCommand::SelectJoint(Some(joint)));
     settle(&mut h);
-    let before = h.state().doc.pose_at(at);
+    let before = h.state().doc().pose_at(at);
     h.get_by_label("Key…").click();
     h.run_steps(2);
     h.get_by_label_contains("Selected joint").click();
     h.run_steps(2);
-    assert_eq!(h.state().doc.keys.key_joints(at), Some(vec![joint]));
+    assert_eq!(h.state().doc().keys().key_joints(at), Some(vec![joint]));
     settle(&mut h);
     // The fill is a whole pose there: the other joints keep what their own keys give.
-    let filled = h.state().doc.pose_at(at);
+    let filled = h.state().doc().pose_at(at);
     assert_eq!(filled.rot_local.len(), before.rot_local.len());
-    let other = h.state().doc.skeleton.find("RightArm").expect("joint");
+    let other = h.state().doc().skeleton().find("RightArm").expect("joint");
     assert!(
         filled.rot_local[other].angle_between(before.rot_local[other]) < 0.05,
         "the right arm follows its own keys"
@@ -1271,7 +1306,6 @@ fn an_interval_set_to_hold_from_its_right_click_menu_holds_the_pose() {
     let mut h = harness();
     // The fill alone (the contact pass would correct the legs after it).
     h.state_mut()
-        .doc
         .apply(inbetween_editor::EditCommand::SetContactAuto(false));
     let keys = key_frames(&h);
     let (a, b) = (keys[1], keys[2]);
@@ -1295,12 +1329,16 @@ fn an_interval_set_to_hold_from_its_right_click_menu_holds_the_pose() {
     h.get_by_label("Hold").click();
     h.run_steps(2);
     assert_eq!(
-        h.state().doc.keys.meta(a).and_then(|m| m.method_to_next),
+        h.state()
+            .doc()
+            .keys()
+            .meta(a)
+            .and_then(|m| m.method_to_next),
         Some(FillMethod::Hold)
     );
     settle(&mut h);
-    let doc = &h.state().doc;
-    let key = doc.keys.get(a).cloned().expect("key");
+    let doc = h.state().doc();
+    let key = doc.keys().get(a).cloned().expect("key");
     for f in a..b {
         let pose = doc.pose_at(f);
         for (q, k) in pose.rot_local.iter().zip(&key.rot_local) {
@@ -1309,7 +1347,7 @@ fn an_interval_set_to_hold_from_its_right_click_menu_holds_the_pose() {
     }
     // The other intervals keep the clip's method: the frame after `b` moves.
     let next = doc.pose_at(b + 1);
-    let at_b = doc.keys.get(b).expect("key");
+    let at_b = doc.keys().get(b).expect("key");
     assert!(
         next.rot_local
             .iter()

@@ -1,5 +1,7 @@
-//! The app shell: the document, the fill worker, the panels' own state, and the one place where
-//! file and app actions ([`AppCommand`]) are carried out. Exports run on a thread of their own.
+//! The app shell: the document and its view, the fill worker, the panels' own state, and the
+//! places where the panels' commands are carried out: edits and view changes ([`Command`]) in
+//! [`EditorApp::apply_all`], file and app actions ([`AppCommand`]) in [`EditorApp::carry_out`].
+//! Exports run on a thread of their own.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -9,13 +11,15 @@ use std::time::{Duration, Instant};
 use eframe::egui;
 
 use crate::backend::{self, Clip, Pose};
+use crate::clipboard::Clipboard;
 use crate::dialogs::{Answer, DialogKind, FileDialogs, InAppDialog};
-use crate::document::{self, Document, EditCommand, Message};
+use crate::document::{self, Document, EditCommand, KeyPart, Message};
 use crate::fill::{FillRequest, FillWorker};
 use crate::import::{self, document_from_import};
 use crate::recent::{RecentFiles, recent_store};
 use crate::recovery::{Autosave, RecoveryChoice, recovery_window};
 use crate::timeline::{self, TimelineState};
+use crate::view::{View, ViewCommand};
 use crate::viewport::{self, ViewportState};
 use crate::{
     adapt, bodymap, dopesheet, graph, inspector, menus, outliner, points, project, render,
@@ -47,6 +51,37 @@ impl ExportFormat {
             Self::Bvh => "BVH",
             Self::Glb => "GLB",
         }
+    }
+}
+
+/// A change the panels and shortcuts ask for, carried out in order by [`EditorApp::apply_all`]:
+/// an edit of the document (undoable), a change of the view (never undone), or the clipboard's.
+#[derive(Clone, Debug)]
+#[must_use]
+pub enum Command {
+    Edit(EditCommand),
+    View(ViewCommand),
+    /// Copy the selected key's pose, or the pose at the playhead.
+    CopyPose,
+    /// Copy parts of keys (the dope sheet's Ctrl+C).
+    CopyKeys(Vec<KeyPart>),
+    /// Key the copied pose at the playhead.
+    PastePose,
+    /// Paste the copied keys, the first at the playhead.
+    PasteKeys,
+    /// Paste what was copied last, keys or a pose (Ctrl+V).
+    Paste,
+}
+
+impl From<EditCommand> for Command {
+    fn from(edit: EditCommand) -> Self {
+        Self::Edit(edit)
+    }
+}
+
+impl From<ViewCommand> for Command {
+    fn from(view: ViewCommand) -> Self {
+        Self::View(view)
     }
 }
 
@@ -91,9 +126,12 @@ struct PendingExport {
     name: String,
 }
 
-/// The whole app: the document, the fill worker and the panels' own state.
+/// The whole app: the document and its view, the fill worker and the panels' own state.
 pub struct EditorApp {
-    pub doc: Document,
+    doc: Document,
+    /// How the document is looked at: replaced with the document, never undone.
+    view: View,
+    clipboard: Clipboard,
     worker: FillWorker,
     requested_revision: u64,
     pub viewport: ViewportState,
@@ -176,15 +214,17 @@ impl EditorApp {
                 // The bundled file is compiled in and tested, so this is a build mistake; still,
                 // show it rather than panic.
                 let mut d = empty_document();
-                d.message = Some(Message {
+                d.apply(EditCommand::ShowMessage(Message {
                     is_error: true,
                     text: format!("the bundled character is broken: {e}"),
-                });
+                }));
                 d
             }
         };
         let mut app = Self {
             doc,
+            view: View::default(),
+            clipboard: Clipboard::default(),
             worker: FillWorker::spawn(ctx.clone()),
             requested_revision: 0,
             viewport: ViewportState::default(),
@@ -219,17 +259,95 @@ impl EditorApp {
         };
         app.saved_revision = app.doc.revision();
         app.offer_recovery = app.recovery.clone().filter(|p| p.exists());
-        app.find_model(backend::model_store::stores());
+        app.find_model(backend::model_store::stores(), false);
         app.request_fill_if_needed();
         app
     }
 
-    /// Applies commands in order, then asks for a new fill if the keys changed.
-    pub fn apply_all(&mut self, commands: Vec<EditCommand>) {
+    /// The open document.
+    #[must_use]
+    pub fn doc(&self) -> &Document {
+        &self.doc
+    }
+
+    /// How the document is looked at.
+    #[must_use]
+    pub fn view(&self) -> &View {
+        &self.view
+    }
+
+    /// Shows `doc` with `view` as they are (benchmarks: no model lookup, no new fill asked for
+    /// until the next frame).
+    pub(crate) fn show_for_bench(&mut self, doc: Document, view: View) {
+        self.doc = doc;
+        self.view = view;
+    }
+
+    /// Carries out commands in order, then asks for a new fill if the keys changed.
+    pub fn apply_all(&mut self, commands: impl IntoIterator<Item = Command>) {
         for c in commands {
-            self.doc.apply(c);
+            self.carry_out_one(c);
         }
         self.request_fill_if_needed();
+    }
+
+    /// Carries out one command (tests and scripts), then asks for a new fill if the keys changed.
+    pub fn apply(&mut self, command: impl Into<Command>) {
+        self.apply_all([command.into()]);
+    }
+
+    /// Carries out one command; what is refused becomes a message. The view follows an edit
+    /// (a playhead past the end of a shortened clip moves back into it).
+    fn carry_out_one(&mut self, command: Command) {
+        let playhead = self.view.playhead();
+        let edit = match command {
+            Command::Edit(edit) => edit,
+            Command::View(change) => {
+                if let Err(text) = self.view.apply(change, &self.doc) {
+                    self.show_error(text);
+                }
+                return;
+            }
+            Command::CopyPose => {
+                let frame = self.doc.selected_key().unwrap_or(playhead);
+                self.clipboard.copy_pose(self.doc.pose_to_edit(frame));
+                return;
+            }
+            Command::CopyKeys(parts) => {
+                match self.doc.copy_keys(&parts) {
+                    Ok(keys) => self.clipboard.copy_keys(keys),
+                    Err(text) => self.show_error(text),
+                }
+                return;
+            }
+            Command::Paste if self.clipboard.keys_copied_last() => {
+                return self.carry_out_one(Command::PasteKeys);
+            }
+            Command::PastePose | Command::Paste => match self.clipboard.pose() {
+                Some(pose) => EditCommand::SetPose {
+                    label: "Paste key",
+                    frame: playhead,
+                    pose: pose.clone(),
+                },
+                None => {
+                    return self
+                        .show_error("nothing copied yet: select a key and press Ctrl+C".into());
+                }
+            },
+            Command::PasteKeys => match self.clipboard.keys() {
+                Some(keys) => EditCommand::PasteKeys {
+                    at: playhead,
+                    keys: keys.clone(),
+                },
+                None => {
+                    return self.show_error(
+                        "no keys copied yet: select keys in the dope sheet, Ctrl+C".into(),
+                    );
+                }
+            },
+        };
+        self.doc.apply(edit);
+        self.view.follow(&self.doc);
     }
 
     /// Carries out a file or app action; what comes of it is shown as a message.
@@ -360,7 +478,7 @@ impl EditorApp {
             ui.heading("Unsaved changes");
             ui.label(format!(
                 "Save the changes to “{}” before closing?",
-                self.doc.name
+                self.doc.name()
             ));
             ui.horizontal(|ui| {
                 for (label, c) in [("Save", 0), ("Don't save", 1), ("Cancel", 2)] {
@@ -392,8 +510,8 @@ impl EditorApp {
     }
 
     /// Dismisses a notification (not an error) after [`NOTE_SECS`].
-    fn fade_notes(&mut self, ctx: &egui::Context, commands: &mut Vec<EditCommand>) {
-        let Some(message) = &self.doc.message else {
+    fn fade_notes(&mut self, ctx: &egui::Context, commands: &mut Vec<Command>) {
+        let Some(message) = self.doc.message() else {
             self.note_since = None;
             return;
         };
@@ -410,7 +528,7 @@ impl EditorApp {
         };
         let left = NOTE_SECS - since.elapsed().as_secs_f32();
         if left <= 0.0 {
-            commands.push(EditCommand::DismissMessage);
+            commands.push(EditCommand::DismissMessage.into());
         } else {
             ctx.request_repaint_after(Duration::from_secs_f32(left));
         }
@@ -425,7 +543,7 @@ impl EditorApp {
             } else {
                 ""
             },
-            self.doc.name,
+            self.doc.name(),
             crate::APP_NAME
         );
         if title != self.title {
@@ -439,29 +557,31 @@ impl EditorApp {
             self.requested_revision = self.doc.revision();
             self.worker.request(FillRequest {
                 revision: self.doc.revision(),
-                method: self.doc.interpolator,
-                skeleton: self.doc.skeleton.clone(),
-                keys: self.doc.keys.clone(),
-                fps: self.doc.fps,
-                learned: self.doc.model.model().cloned(),
+                method: self.doc.interpolator(),
+                skeleton: self.doc.skeleton().clone(),
+                keys: self.doc.keys().clone(),
+                fps: self.doc.fps(),
+                learned: self.doc.model().model().cloned(),
                 contacts: self.doc.contact_pass(),
             });
         }
     }
 
-    /// A new document replaces the open one (its fill is requested at once, its model looked
-    /// up on the worker).
+    /// A new document replaces the open one, with a new view and an empty clipboard (its fill is
+    /// requested at once, its model looked up on the worker).
     fn replace_document(&mut self, doc: Document, motion: Option<Arc<backend::Motion>>) {
         self.doc = doc;
+        self.view = View::default();
+        self.clipboard = Clipboard::default();
         self.saved_revision = self.doc.revision();
         self.project_path = None;
         self.motion = motion;
         self.viewport.frame_requested = Some(viewport::Framing::WholeClip);
         self.requested_revision = 0;
-        self.find_model(backend::model_store::stores());
+        self.find_model(backend::model_store::stores(), false);
         self.request_fill_if_needed();
         // A skeleton the guess cannot read as a body: ask for its roles rather than refuse it.
-        if self.doc.anatomy.is_none() {
+        if self.doc.anatomy().is_none() {
             self.body_map_panel.open_for(&self.doc);
         } else {
             self.body_map_panel.open = false;
@@ -473,7 +593,7 @@ impl EditorApp {
         match action {
             bodymap::BodyMapAction::Apply(map) => {
                 self.doc.apply(EditCommand::SetBodyMap(Some(map.clone())));
-                if self.doc.body_map.as_ref() != Some(&*map) {
+                if self.doc.body_map() != Some(&*map) {
                     return;
                 }
                 let kept = self
@@ -494,12 +614,12 @@ impl EditorApp {
             }
             bodymap::BodyMapAction::UseGuess => {
                 self.doc.apply(EditCommand::SetBodyMap(None));
-                if self.doc.body_map.is_none()
+                if self.doc.body_map().is_none()
                     && let Some(store) = self.body_map_store.as_deref()
                 {
                     let path = inbetween_io::body_maps::stored_map_path(
                         store,
-                        &self.doc.skeleton.fingerprint(),
+                        &self.doc.skeleton().fingerprint(),
                     );
                     let _ = std::fs::remove_file(path);
                 }
@@ -509,11 +629,12 @@ impl EditorApp {
         self.request_fill_if_needed();
     }
 
-    /// Asks the worker for the open document's model in `stores`.
-    fn find_model(&mut self, stores: Vec<PathBuf>) {
-        self.doc.model = document::ModelStatus::Loading;
+    /// Asks the worker for the open document's model in `stores`; with `choose_it`, it is
+    /// chosen when it comes.
+    fn find_model(&mut self, stores: Vec<PathBuf>, choose_it: bool) {
+        self.doc.look_for_model(choose_it);
         self.worker
-            .find_model(self.doc.id(), self.doc.skeleton.clone(), stores);
+            .find_model(self.doc.id(), self.doc.skeleton().clone(), stores);
     }
 
     fn show_error(&mut self, text: String) {
@@ -527,10 +648,9 @@ impl EditorApp {
     fn adapt_ui(&mut self, ctx: &egui::Context) {
         let target = self
             .doc
-            .source
-            .as_ref()
+            .source()
             .map_or_else(|| "default".to_owned(), |p| p.display().to_string());
-        let skeleton = self.doc.skeleton.clone();
+        let skeleton = self.doc.skeleton().clone();
         if self.adapt.open || self.adapt.running() {
             self.adapt.ui(ctx, &skeleton, &target);
         }
@@ -545,8 +665,7 @@ impl EditorApp {
                 .cloned()
                 .chain(backend::model_store::stores())
                 .collect();
-            self.doc.wants_learned = true;
-            self.find_model(stores);
+            self.find_model(stores, true);
         }
     }
 
@@ -570,7 +689,7 @@ impl EditorApp {
 
     /// Whether the model is still being looked up or the fill on screen is behind the keys.
     fn busy(&self) -> bool {
-        self.doc.fill_is_stale() || matches!(self.doc.model, document::ModelStatus::Loading)
+        self.doc.fill_is_stale() || matches!(self.doc.model(), document::ModelStatus::Loading)
     }
 
     /// Blocks until the model lookup is done and the fill on screen matches the keys (tests and
@@ -636,7 +755,7 @@ impl EditorApp {
     /// A file name for the document (its name up to the first `·` or `.`, spaces as `_`).
     fn file_stem(&self, fallback: &str) -> String {
         self.doc
-            .name
+            .name()
             .split(['·', '.'])
             .next()
             .map(str::trim)
@@ -680,7 +799,7 @@ impl EditorApp {
             && self.export_job.is_none()
             && let Some(job) = self.pending_export.take()
         {
-            match self.doc.fill.clip.clone() {
+            match self.doc.fill().clip.clone() {
                 Some(clip) => self.export_job = Some(self.spawn_export(job, clip)),
                 None => self.show_error(
                     "nothing to export yet: the in-betweens have not been filled".into(),
@@ -698,7 +817,7 @@ impl EditorApp {
     /// Writes `clip` on a thread of its own; the receiver gets the message for the user.
     fn spawn_export(&self, job: PendingExport, clip: Arc<Clip>) -> Receiver<Message> {
         let (tx, rx) = channel();
-        let skeleton = self.doc.skeleton.clone();
+        let skeleton = self.doc.skeleton().clone();
         let motion = self.motion.clone();
         std::thread::spawn(move || {
             let message = match backend::save_motion(
@@ -783,17 +902,18 @@ impl EditorApp {
 
         let now = Instant::now();
         if let Some(prev) = self.last_frame.replace(now)
-            && self.doc.view.playing
+            && self.view.playing()
         {
             // The wall clock, even when drawing is slow (frames are dropped, never slowed);
             // only a stall of seconds (a suspended machine) is not caught up.
             let dt = (now - prev).as_secs_f32().min(2.0);
-            commands.push(EditCommand::Tick { dt_secs: dt });
+            commands.push(ViewCommand::Tick { dt_secs: dt }.into());
         }
         let selected_keys = self.dope_sheet.parts(&self.doc);
         menus::shortcuts(
             &ctx,
             &self.doc,
+            &self.view,
             &selected_keys,
             &mut commands,
             &mut app_commands,
@@ -813,6 +933,8 @@ impl EditorApp {
             menus::menu_bar(
                 ui,
                 &self.doc,
+                &self.view,
+                &self.clipboard,
                 self.recent.files(),
                 &selected_keys,
                 &mut commands,
@@ -824,7 +946,10 @@ impl EditorApp {
             self.carry_out(&ctx, command);
         }
         self.adapt_ui(&ctx);
-        if let Some(action) = self.body_map_panel.ui(&ctx, &self.doc, &mut commands) {
+        if let Some(action) = self
+            .body_map_panel
+            .ui(&ctx, &self.doc, &self.view, &mut commands)
+        {
             self.body_map_action(action);
         }
         self.import_ui(&ctx);
@@ -852,12 +977,13 @@ impl EditorApp {
                     .inner_margin(egui::Margin::symmetric(10, 8)),
             )
             .show(ui, |ui| {
-                timeline::controls_ui(ui, &self.doc, &mut self.timeline, &mut commands);
+                let (doc, view) = (&self.doc, &self.view);
+                timeline::controls_ui(ui, doc, view, &mut self.timeline, &mut commands);
                 ui.add_space(4.0);
-                if timeline::track_ui(ui, &self.doc, &mut self.timeline, &mut commands) {
+                if timeline::track_ui(ui, doc, view, &mut self.timeline, &mut commands) {
                     hint = timeline::TRACK_HINT;
                 }
-                if timeline::pins_ui(ui, &self.doc, &mut self.timeline, &mut commands) {
+                if timeline::pins_ui(ui, doc, view, &mut self.timeline, &mut commands) {
                     hint = timeline::PINS_HINT;
                 }
             });
@@ -886,6 +1012,7 @@ impl EditorApp {
                         if dopesheet::dope_sheet_ui(
                             ui,
                             &self.doc,
+                            &self.view,
                             &self.timeline,
                             &mut self.dope_sheet,
                             &mut commands,
@@ -897,6 +1024,7 @@ impl EditorApp {
                         if graph::graph_ui(
                             ui,
                             &self.doc,
+                            &self.view,
                             &self.timeline,
                             &mut self.graph,
                             &mut commands,
@@ -910,7 +1038,7 @@ impl EditorApp {
             .default_size(190.0)
             .resizable(true)
             .show(ui, |ui| {
-                outliner::outliner_ui(ui, &self.doc, &mut self.outliner, &mut commands);
+                outliner::outliner_ui(ui, &self.doc, &self.view, &mut self.outliner, &mut commands);
             });
         egui::Panel::right("inspector")
             .exact_size(290.0)
@@ -918,11 +1046,17 @@ impl EditorApp {
                 egui::ScrollArea::vertical()
                     .auto_shrink([false, false])
                     .show(ui, |ui| {
-                        inspector::inspector_ui(ui, &self.doc, &self.points, &mut commands);
+                        inspector::inspector_ui(
+                            ui,
+                            &self.doc,
+                            &self.view,
+                            &self.points,
+                            &mut commands,
+                        );
                     });
             });
-        let pose = viewport::FramePose::of_document(&self.doc);
-        let cloud = self.points.frame_points(&self.doc, &pose);
+        let pose = viewport::FramePose::at(&self.doc, self.view.playhead());
+        let cloud = self.points.frame_points(&self.doc, &self.view, &pose);
         egui::CentralPanel::default()
             .frame(egui::Frame::NONE)
             .show(ui, |ui| {
@@ -930,6 +1064,7 @@ impl EditorApp {
                 if viewport::viewport_ui(
                     ui,
                     &self.doc,
+                    &self.view,
                     &mut self.viewport,
                     self.gpu,
                     &pose,
@@ -945,10 +1080,10 @@ impl EditorApp {
             ctx.request_repaint();
         }
         self.apply_all(commands);
-        if self.doc.view.playing || self.pending_export.is_some() || self.export_job.is_some() {
+        if self.view.playing() || self.pending_export.is_some() || self.export_job.is_some() {
             ctx.request_repaint();
         }
-        if !self.doc.view.playing {
+        if !self.view.playing() {
             self.last_frame = None;
         }
     }
@@ -1018,4 +1153,61 @@ fn empty_document() -> Document {
     #[allow(clippy::expect_used)]
     let keys = backend::Keyframes::new(60, 1, vec![(0, pose)]).expect("one key in range");
     Document::new("empty".into(), skeleton, keys, 30.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn app() -> EditorApp {
+        let mut app = EditorApp::headless(
+            &egui::Context::default(),
+            Box::new(crate::ScriptedDialogs::default()),
+            false,
+        );
+        app.recovery = None;
+        app.recent = RecentFiles::default();
+        app
+    }
+
+    #[test]
+    fn view_changes_are_not_edits_and_a_new_document_gets_a_new_view() {
+        let mut app = app();
+        let revision = app.doc().revision();
+        app.apply_all([
+            ViewCommand::SetPlayhead(30).into(),
+            ViewCommand::SelectJoint(Some(1)).into(),
+            ViewCommand::SetCompareLerp(true).into(),
+            Command::CopyPose,
+        ]);
+        assert_eq!(app.doc().revision(), revision, "no new fill");
+        assert!(!app.doc().can_undo(), "no undo step");
+        assert!(!app.has_unsaved_changes());
+        assert_eq!(app.view().playhead(), 30);
+        // A refused view change is a message, and still no edit.
+        let past = app.doc().frames() + 5;
+        app.apply(ViewCommand::SetPlayRange(Some((1, past))));
+        assert!(app.doc().message().is_some_and(|m| m.is_error));
+        assert_eq!(app.doc().revision(), revision);
+        // Pasting keys the copied pose at the playhead: an edit, undone as one.
+        app.apply_all([ViewCommand::SetPlayhead(31).into(), Command::Paste]);
+        assert!(app.doc().keys().contains(31) && app.doc().can_undo());
+        assert_eq!(app.doc().selected_key(), Some(31));
+
+        // Opening a document: a new view, nothing to paste.
+        let dir = std::env::temp_dir().join(format!("inbetween-app-view-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("dir");
+        let path = dir.join(format!("view.{}", project::PROJECT_EXTENSION));
+        assert!(app.save_project_to(&path));
+        app.open_project(&path);
+        assert!(app.doc().keys().contains(31), "the project's keys");
+        assert_eq!(app.view(), &View::default());
+        app.apply(Command::Paste);
+        assert!(
+            app.doc()
+                .message()
+                .is_some_and(|m| m.text.contains("nothing copied yet"))
+        );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }

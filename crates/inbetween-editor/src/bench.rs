@@ -11,8 +11,9 @@ use inbetween_core::interp::FillMethod;
 use inbetween_io::character::Character;
 use inbetween_io::{Motion, NamedClip};
 
-use crate::document::{Document, EditCommand, ModelStatus, PointCloudSettings};
+use crate::document::{Document, EditCommand, ModelStatus};
 use crate::fill::{FillRequest, FillWorker, run_fill};
+use crate::view::{PointCloudSettings, View, ViewCommand};
 
 /// The median of `xs` (NaN when empty).
 #[must_use]
@@ -49,8 +50,8 @@ pub fn key_edit_refresh(
     let worker = FillWorker::spawn(egui::Context::default());
     let mut doc = Document::from_character(character.clone());
     doc.set_model(ModelStatus::find(&character.skeleton));
-    let mut methods = vec![doc.interpolator];
-    if doc.interpolator != FillMethod::Cubic {
+    let mut methods = vec![doc.interpolator()];
+    if doc.interpolator() != FillMethod::Cubic {
         methods.push(FillMethod::Cubic);
     }
     let mut timings = Vec::new();
@@ -59,7 +60,7 @@ pub fn key_edit_refresh(
         let mut times = Vec::new();
         for i in 0..repeats.max(1) {
             let key = *doc
-                .keys
+                .keys()
                 .key_frames()
                 .get(1)
                 .context("the character has two keys")?;
@@ -81,7 +82,7 @@ pub fn key_edit_refresh(
             );
         }
         timings.push(KeyEditTiming {
-            method: doc.interpolator,
+            method: doc.interpolator(),
             frames: doc.frames(),
             median_secs: median(times),
         });
@@ -108,11 +109,11 @@ pub struct FrameWork {
 fn fill_request(doc: &Document) -> FillRequest {
     FillRequest {
         revision: doc.revision(),
-        method: doc.interpolator,
-        skeleton: doc.skeleton.clone(),
-        keys: doc.keys.clone(),
-        fps: doc.fps,
-        learned: doc.model.model().cloned(),
+        method: doc.interpolator(),
+        skeleton: doc.skeleton().clone(),
+        keys: doc.keys().clone(),
+        fps: doc.fps(),
+        learned: doc.model().model().cloned(),
         contacts: doc.contact_pass(),
     }
 }
@@ -127,22 +128,28 @@ pub fn frame_work(motion: &Motion, repeats: usize) -> anyhow::Result<FrameWork> 
         ..fill_request(&doc)
     };
     doc.apply(EditCommand::FillFinished(Box::new(run_fill(&req))));
-    doc.apply(EditCommand::SetPointCloud(PointCloudSettings {
-        visible: true,
-        num_points: 4096,
-        trail_frames: 6,
-        ..PointCloudSettings::default()
-    }));
-    doc.apply(EditCommand::SelectJoint(Some(doc.skeleton.len() / 2)));
-    doc.apply(EditCommand::SetPlayhead(60));
+    let mut view = View::default();
+    for change in [
+        ViewCommand::SetPointCloud(PointCloudSettings {
+            visible: true,
+            num_points: 4096,
+            trail_frames: 6,
+            ..PointCloudSettings::default()
+        }),
+        ViewCommand::SelectJoint(Some(doc.skeleton().len() / 2)),
+        ViewCommand::SetPlayhead(60),
+    ] {
+        view.apply(change, &doc).map_err(anyhow::Error::msg)?;
+    }
     let camera = crate::camera::OrbitCamera::default();
     let mut cache = crate::points::PointCache::default();
     let mut vertices = 0;
     let scene_secs = time(repeats, || {
-        let pose = crate::viewport::FramePose::of_document(&doc);
-        let points = cache.frame_points(&doc, &pose);
+        let pose = crate::viewport::FramePose::at(&doc, view.playhead());
+        let points = cache.frame_points(&doc, &view, &pose);
         let scene = crate::viewport::build_scene(
             &doc,
+            &view,
             &camera,
             &pose,
             &points,
@@ -159,8 +166,9 @@ pub fn frame_work(motion: &Motion, repeats: usize) -> anyhow::Result<FrameWork> 
     let mut app =
         crate::EditorApp::headless(&ctx, Box::new(crate::ScriptedDialogs::default()), true);
     app.recovery = None;
-    app.doc = doc.clone();
-    app.doc.apply(EditCommand::SetOnionEvery(5));
+    view.apply(ViewCommand::SetOnionEvery(5), &doc)
+        .map_err(anyhow::Error::msg)?;
+    app.show_for_bench(doc.clone(), view);
     let input = || egui::RawInput {
         screen_rect: Some(egui::Rect::from_min_size(
             egui::Pos2::ZERO,
@@ -205,7 +213,7 @@ pub fn frame_work(motion: &Motion, repeats: usize) -> anyhow::Result<FrameWork> 
     let long_document_mb = resident_mb() - before;
     drop(big);
     Ok(FrameWork {
-        joints: doc.skeleton.len(),
+        joints: doc.skeleton().len(),
         scene_secs,
         vertices,
         whole_ui_secs,
@@ -260,7 +268,12 @@ pub fn sheet_work(motion: &Motion, keys: usize, repeats: usize) -> anyhow::Resul
     let mut doc = Document::new("bench".into(), motion.skeleton.clone(), keyframes, 30.0);
     let req = fill_request(&doc);
     doc.apply(EditCommand::FillFinished(Box::new(run_fill(&req))));
-    doc.apply(EditCommand::SelectJoint(Some(doc.skeleton.len() / 2)));
+    let mut view = View::default();
+    view.apply(
+        ViewCommand::SelectJoint(Some(doc.skeleton().len() / 2)),
+        &doc,
+    )
+    .map_err(anyhow::Error::msg)?;
     let ctx = egui::Context::default();
     let input = || egui::RawInput {
         screen_rect: Some(egui::Rect::from_min_size(
@@ -286,8 +299,8 @@ pub fn sheet_work(motion: &Motion, keys: usize, repeats: usize) -> anyhow::Resul
         let mut commands = Vec::new();
         let mut out = ctx.run_ui(input(), |ui| {
             egui::CentralPanel::default().show(ui, |ui| match which {
-                0 | 2 => dope_sheet_ui(ui, &doc, &timeline, &mut sheet, &mut commands),
-                _ => graph_ui(ui, &doc, &timeline, &mut graph, &mut commands),
+                0 | 2 => dope_sheet_ui(ui, &doc, &view, &timeline, &mut sheet, &mut commands),
+                _ => graph_ui(ui, &doc, &view, &timeline, &mut graph, &mut commands),
             });
         });
         // No renderer takes the font textures here.
@@ -302,8 +315,8 @@ pub fn sheet_work(motion: &Motion, keys: usize, repeats: usize) -> anyhow::Resul
     let dope_sheet_edit_secs = time(repeats, || Ok(layout(2)))?;
     let graph_secs = time(repeats, || Ok(layout(1)))?;
     Ok(SheetWork {
-        joints: doc.skeleton.len(),
-        keys: doc.keys.len(),
+        joints: doc.skeleton().len(),
+        keys: doc.keys().len(),
         dope_sheet_secs,
         dope_sheet_edit_secs,
         graph_frames: frames,

@@ -6,7 +6,9 @@
 
 use eframe::egui::{self, Color32, RichText};
 
-use crate::document::{BodyMap, Document, EditCommand};
+use crate::app::Command;
+use crate::document::{BodyMap, Document};
+use crate::view::{View, ViewCommand};
 use inbetween_core::Anatomy;
 use inbetween_core::body_map::BodySide;
 
@@ -116,12 +118,12 @@ impl BodyMapPanel {
     /// Opens the panel on `doc`'s map: the one in use, else the guess, else an empty map.
     pub fn open_for(&mut self, doc: &Document) {
         self.map = doc
-            .body_map
-            .clone()
-            .unwrap_or_else(|| match doc.anatomy.as_deref() {
-                Some(a) => BodyMap::from_anatomy(&doc.skeleton, a),
+            .body_map()
+            .cloned()
+            .unwrap_or_else(|| match doc.anatomy() {
+                Some(a) => BodyMap::from_anatomy(doc.skeleton(), a),
                 None => BodyMap {
-                    fingerprint: doc.skeleton.fingerprint(),
+                    fingerprint: doc.skeleton().fingerprint(),
                     ..BodyMap::default()
                 },
             });
@@ -138,23 +140,23 @@ impl BodyMapPanel {
         &mut self,
         ctx: &egui::Context,
         doc: &Document,
-        commands: &mut Vec<EditCommand>,
+        view: &View,
+        commands: &mut Vec<Command>,
     ) -> Option<BodyMapAction> {
         if !self.open {
             return None;
         }
         let mut open = true;
         let mut action = None;
-        let selected = doc
-            .view
-            .selected_joint
-            .filter(|&j| j < doc.skeleton.len())
-            .map(|j| doc.skeleton.joint(j).name.clone());
+        let selected = view
+            .selected_joint()
+            .filter(|&j| j < doc.skeleton().len())
+            .map(|j| doc.skeleton().joint(j).name.clone());
         egui::Window::new("Body map")
             .open(&mut open)
             .default_width(360.0)
             .show(ctx, |ui| {
-                ui.label(match (&doc.body_map, &doc.anatomy) {
+                ui.label(match (doc.body_map(), doc.anatomy()) {
                     (Some(_), _) => "The skeleton is read with your body map.",
                     (None, Some(_)) => "The roles are guessed from the joint names.",
                     (None, None) => {
@@ -213,7 +215,7 @@ impl BodyMapPanel {
                             });
                     });
                 ui.separator();
-                let check = Anatomy::from_body_map(&doc.skeleton, &self.map);
+                let check = Anatomy::from_body_map(doc.skeleton(), &self.map);
                 let missing = self.map.missing_roles();
                 if !missing.is_empty() {
                     ui.colored_label(
@@ -239,7 +241,7 @@ impl BodyMapPanel {
                         action = Some(BodyMapAction::Apply(Box::new(self.map.clone())));
                     }
                     if ui
-                        .add_enabled(doc.body_map.is_some(), egui::Button::new("Use the guess"))
+                        .add_enabled(doc.body_map().is_some(), egui::Button::new("Use the guess"))
                         .on_hover_text("Forget the map and read the roles from the joint names")
                         .clicked()
                     {
@@ -264,16 +266,16 @@ impl BodyMapPanel {
         doc: &Document,
         role: Role,
         selected: Option<&str>,
-        commands: &mut Vec<EditCommand>,
+        commands: &mut Vec<Command>,
     ) {
         ui.label(role.label());
         let current = role.slot(&mut self.map).clone();
         match &current {
             Some(name) => {
                 let color = doc
-                    .skeleton
+                    .skeleton()
                     .find(name)
-                    .and_then(|j| doc.anatomy.as_ref().and_then(|a| a.group[j]))
+                    .and_then(|j| doc.anatomy().and_then(|a| a.group[j]))
                     .map_or(Color32::from_gray(200), |g| {
                         let [r, gg, b] =
                             crate::viewport::group_color(Some(g)).map(|c| (c * 255.0) as u8);
@@ -284,7 +286,7 @@ impl BodyMapPanel {
                     .on_hover_text("Select this joint")
                     .clicked()
                 {
-                    commands.push(EditCommand::SelectJoint(doc.skeleton.find(name)));
+                    commands.push(ViewCommand::SelectJoint(doc.skeleton().find(name)).into());
                 }
             }
             None => {

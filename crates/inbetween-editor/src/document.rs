@@ -1,9 +1,11 @@
 //! The open document and the one place that changes it.
 //!
-//! Panels read a `&Document` and push [`EditCommand`]s; [`Document::apply`] carries them out.
-//! That is where undo/redo snapshots are taken, where a change to the keys bumps the
-//! [`Document::revision`] (which marks the in-betweens stale and makes the app ask the fill
-//! worker for a new fill), and where failures become a message for the user instead of a panic.
+//! Panels read a `&Document` (through its accessors: the fields are private) and push
+//! [`EditCommand`]s; [`Document::apply`] carries them out. That is where undo/redo snapshots are
+//! taken, where a change to the keys bumps the [`Document::revision`] (which marks the
+//! in-betweens stale and makes the app ask the fill worker for a new fill), and where failures
+//! become a message for the user instead of a panic. How the document is looked at (playhead,
+//! selected joint, overlays) is not in here: see [`crate::view`].
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -36,32 +38,6 @@ fn first_revision() -> u64 {
 
 /// Most undo steps kept.
 const UNDO_LIMIT: usize = 200;
-
-/// The point cloud overlay's settings (METHOD §3).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct PointCloudSettings {
-    pub visible: bool,
-    pub sigma_m: f32,
-    pub num_points: usize,
-    pub seed: u64,
-    /// Frames of trail behind each point (0: none).
-    pub trail_frames: usize,
-    /// Colour the points by joint instead of by body group.
-    pub by_joint: bool,
-}
-
-impl Default for PointCloudSettings {
-    fn default() -> Self {
-        Self {
-            visible: false,
-            sigma_m: 0.05,
-            num_points: 1024,
-            seed: 1,
-            trail_frames: 6,
-            by_joint: false,
-        }
-    }
-}
 
 /// The learned in-betweener for the open skeleton, or why there is none.
 #[derive(Clone)]
@@ -153,116 +129,6 @@ impl ModelStatus {
     }
 }
 
-/// How the character is drawn when it has a mesh.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum CharacterDisplay {
-    Bones,
-    Mesh,
-    /// The mesh see-through, the bones inside.
-    #[default]
-    Both,
-}
-
-impl CharacterDisplay {
-    pub const ALL: [Self; 3] = [Self::Mesh, Self::Bones, Self::Both];
-
-    #[must_use]
-    pub fn label(self) -> &'static str {
-        match self {
-            Self::Bones => "Bones",
-            Self::Mesh => "Mesh",
-            Self::Both => "Mesh + bones",
-        }
-    }
-
-    #[must_use]
-    pub fn draws_bones(self) -> bool {
-        self != Self::Mesh
-    }
-}
-
-/// What the right half of the A/B view shows next to the fill.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum CompareWith {
-    Lerp,
-    GroundTruth,
-}
-
-impl CompareWith {
-    #[must_use]
-    pub fn label(self) -> &'static str {
-        match self {
-            Self::Lerp => "LERP",
-            Self::GroundTruth => "ground truth",
-        }
-    }
-}
-
-/// What the user is looking at: not part of the undo history.
-#[derive(Clone, Debug, PartialEq)]
-pub struct View {
-    /// The frame on screen.
-    pub playhead: usize,
-    /// Fractional frame while playing.
-    pub play_pos_frames: f64,
-    pub playing: bool,
-    pub looping: bool,
-    /// Playback speed multiplier.
-    pub speed: f32,
-    /// Play only these frames (in and out, inclusive); `None`: the whole clip.
-    pub play_range: Option<(usize, usize)>,
-    pub selected_key: Option<usize>,
-    pub selected_joint: Option<usize>,
-    pub point_cloud: PointCloudSettings,
-    /// Draw the ground truth (when there is one) as a ghost.
-    pub show_ground_truth: bool,
-    /// Onion skin: ghosts of the keys before and after the playhead.
-    pub onion_skin: bool,
-    /// Onion skin of the in-betweens too: a ghost every this many frames between those keys
-    /// (0: none).
-    pub onion_every: usize,
-    /// A/B: LERP on the same keys overlaid on the fill.
-    pub compare_lerp: bool,
-    /// A/B side by side: the fill on the left, this on the right, one camera.
-    pub side_by_side: Option<CompareWith>,
-    /// Mesh, bones or both (for characters with a mesh).
-    pub display: CharacterDisplay,
-    /// The path of the selected joint over the whole clip.
-    pub motion_trail: bool,
-    /// The key pose copied with Ctrl+C, pasted at the playhead with Ctrl+V.
-    pub clipboard: Option<Pose>,
-    /// Keys copied in the dope sheet.
-    pub copied_keys: Option<CopiedKeys>,
-    /// Ctrl+V pastes keys (copied last) rather than a pose.
-    pub paste_keys_next: bool,
-}
-
-impl Default for View {
-    fn default() -> Self {
-        Self {
-            playhead: 0,
-            play_pos_frames: 0.0,
-            playing: false,
-            looping: true,
-            speed: 1.0,
-            play_range: None,
-            selected_key: None,
-            selected_joint: None,
-            point_cloud: PointCloudSettings::default(),
-            show_ground_truth: true,
-            onion_skin: true,
-            onion_every: 0,
-            compare_lerp: false,
-            side_by_side: None,
-            display: CharacterDisplay::default(),
-            motion_trail: true,
-            clipboard: None,
-            copied_keys: None,
-            paste_keys_next: false,
-        }
-    }
-}
-
 /// The latest in-betweens and how they were made.
 #[derive(Clone, Debug, Default)]
 pub struct Fill {
@@ -346,12 +212,15 @@ pub struct Message {
     pub text: String,
 }
 
-/// Every change to the document or the view.
+/// Every change to the document. The view has commands of its own
+/// ([`ViewCommand`](crate::view::ViewCommand)); edits "at the playhead" carry the frame.
 #[derive(Clone, Debug)]
 #[must_use]
 pub enum EditCommand {
-    /// Key the pose on screen at the playhead (replacing a key already there).
-    AddKeyAtPlayhead,
+    /// Key the pose on screen at `frame` (replacing a key already there).
+    AddKey {
+        frame: usize,
+    },
     DeleteKey {
         frame: usize,
     },
@@ -373,44 +242,22 @@ pub enum EditCommand {
     Undo,
     Redo,
     SetInterpolator(FillMethod),
+    /// Select a key (undo restores the selection with the keys).
     SelectKey(Option<usize>),
-    SelectJoint(Option<usize>),
-    SetPlayhead(usize),
-    /// Step the playhead by whole frames (stops playback).
-    Step(i64),
-    SetPlaying(bool),
-    SetLooping(bool),
-    /// Play between these frames (in, out), or the whole clip.
-    SetPlayRange(Option<(usize, usize)>),
-    SetSpeed(f32),
-    /// Advance playback by wall-clock time.
-    Tick {
-        dt_secs: f32,
-    },
-    SetPointCloud(PointCloudSettings),
-    /// Show or hide the ground-truth ghost.
-    SetShowGroundTruth(bool),
-    /// Show or hide the onion skin (previous and next key).
-    SetOnionSkin(bool),
-    /// Onion-skin every Nth in-between (0: none).
-    SetOnionEvery(usize),
-    /// Overlay LERP on the same keys (A/B).
-    SetCompareLerp(bool),
-    /// A/B side by side with LERP or the ground truth, or off.
-    SetSideBySide(Option<CompareWith>),
-    SetDisplay(CharacterDisplay),
-    /// Show or hide the selected joint's motion trail.
-    SetMotionTrail(bool),
-    /// Pose one joint at the playhead: its local rotation, and for the root its position too.
+    /// Pose one joint at `frame`: its local rotation, and for the root its position too.
     /// The key there is updated, or made from the pose on screen.
     PoseJoint {
+        frame: usize,
         joint: usize,
         rot_local: Quat,
         root_pos: Option<Vec3>,
     },
-    /// Key some joints of the pose on screen at the playhead (`None`: the whole pose), merged
-    /// into a key there.
-    KeyJoints(Option<Vec<usize>>),
+    /// Key some joints of the pose on screen at `frame` (`None`: the whole pose), merged into a
+    /// key there.
+    KeyJoints {
+        frame: usize,
+        joints: Option<Vec<usize>>,
+    },
     /// Move parts of keys to new frames (the dope sheet's move and retime): one undo step.
     RetimeKeys {
         label: &'static str,
@@ -418,10 +265,11 @@ pub enum EditCommand {
     },
     /// Delete parts of keys.
     DeleteKeys(Vec<KeyPart>),
-    /// Copy parts of keys (the dope sheet's Ctrl+C).
-    CopyKeys(Vec<KeyPart>),
-    /// Paste copied keys with the first at the playhead.
-    PasteKeys,
+    /// Paste copied keys with the first at frame `at`.
+    PasteKeys {
+        at: usize,
+        keys: CopiedKeys,
+    },
     /// Key or breakdown.
     SetKeyKind {
         frames: Vec<usize>,
@@ -440,16 +288,18 @@ pub enum EditCommand {
         rot_local: Quat,
         root_pos: Option<Vec3>,
     },
-    /// Key `pose` at the playhead (an IK drag: every joint at once).
+    /// Key `pose` at `frame` (an IK drag: every joint at once; a pasted pose).
     SetPose {
         label: &'static str,
+        frame: usize,
         pose: Pose,
     },
-    /// Mirror the pose at the playhead (keying it): the selected joint and the bones below it
-    /// when `selected_only`, else the whole pose.
+    /// Mirror the pose at `frame` (keying it): `joint` and the bones below it, or (`None`) the
+    /// whole pose.
     MirrorPose {
+        frame: usize,
         mode: PoseMirror,
-        selected_only: bool,
+        joint: Option<usize>,
     },
     /// Read the skeleton with this body map (its roles), or go back to the guess.
     SetBodyMap(Option<Box<BodyMap>>),
@@ -464,10 +314,6 @@ pub enum EditCommand {
         joint: usize,
         frame: usize,
     },
-    /// Copy the selected key's pose (or the pose on screen).
-    CopyPose,
-    /// Key the copied pose at the playhead.
-    PastePose,
     FillFinished(Box<FillResult>),
     ShowMessage(Message),
     DismissMessage,
@@ -486,29 +332,31 @@ struct Snapshot {
 /// An open character with its keys.
 #[derive(Clone, Debug)]
 pub struct Document {
-    pub name: String,
-    pub source: Option<PathBuf>,
-    pub skeleton: Arc<Skeleton>,
+    name: String,
+    /// The file the document was imported from.
+    source: Option<PathBuf>,
+    skeleton: Arc<Skeleton>,
     /// `None` when the skeleton could not be read as a human body (no point cloud then).
-    pub anatomy: Option<Arc<Anatomy>>,
+    anatomy: Option<Arc<Anatomy>>,
     /// The body map the anatomy was read with, when the user gave one (else the guess).
-    pub body_map: Option<BodyMap>,
-    pub keys: Keyframes,
-    pub fps: f32,
-    pub interpolator: FillMethod,
+    body_map: Option<BodyMap>,
+    keys: Keyframes,
+    fps: f32,
+    interpolator: FillMethod,
     /// Switch to PC-MRL when a model arrives (a new document, a project saved with it, Adapt).
-    pub wants_learned: bool,
-    pub model: ModelStatus,
+    wants_learned: bool,
+    model: ModelStatus,
     /// The imported motion the keys were taken from (FK of every frame), shown as a ghost and
     /// compared with the fill.
-    pub ground_truth: Option<Arc<GlobalMotion>>,
+    ground_truth: Option<Arc<GlobalMotion>>,
     /// The character's mesh (glTF characters), skinned on the skeleton in the viewport.
-    pub mesh: Option<Arc<CharacterMesh>>,
-    pub fill: Fill,
+    mesh: Option<Arc<CharacterMesh>>,
+    fill: Fill,
     /// Pins and automatic contacts: document data (saved, undone like keys).
-    pub contacts: Contacts,
-    pub view: View,
-    pub message: Option<Message>,
+    contacts: Contacts,
+    /// The selected key: edits select the key they make, undo restores the selection.
+    selected_key: Option<usize>,
+    message: Option<Message>,
     /// Bumped by every change that needs a new fill.
     revision: u64,
     undo: Vec<Snapshot>,
@@ -553,7 +401,7 @@ impl Document {
             mesh: None,
             fill: Fill::default(),
             contacts: Contacts::default(),
-            view: View::default(),
+            selected_key: None,
             message: None,
             revision: first_revision(),
             undo: Vec::new(),
@@ -575,6 +423,132 @@ impl Document {
     pub fn from_character(c: Character) -> Self {
         let name = format!("{} · {}", c.name, c.demo_name);
         Self::new(name, c.skeleton, c.keys, c.fps)
+    }
+
+    /// The document imported from the file at `path`.
+    #[must_use]
+    pub fn with_source(mut self, path: PathBuf) -> Self {
+        self.source = Some(path);
+        self
+    }
+
+    /// The document with the character's mesh (skinned on its skeleton).
+    #[must_use]
+    pub fn with_mesh(mut self, mesh: Arc<CharacterMesh>) -> Self {
+        self.mesh = Some(mesh);
+        self
+    }
+
+    /// The document with the motion its keys were taken from (FK of every frame); ignored when
+    /// its length is not the clip's.
+    #[must_use]
+    pub fn with_ground_truth(mut self, truth: Arc<GlobalMotion>) -> Self {
+        if truth.frames() == self.frames() {
+            self.ground_truth = Some(truth);
+        }
+        self
+    }
+
+    /// The document with these contacts to start with (not an undo step).
+    #[must_use]
+    pub fn with_contacts(mut self, contacts: Contacts) -> Self {
+        self.contacts = contacts;
+        self
+    }
+
+    /// The document with the fill method a project chose: kept when offered now, PC-MRL (or
+    /// not) chosen when the model comes.
+    #[must_use]
+    pub fn with_method(mut self, method: FillMethod) -> Self {
+        self.wants_learned = method.is_learned();
+        if self.methods().contains(&method) {
+            self.interpolator = method;
+        }
+        self
+    }
+
+    #[must_use]
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The file the document was imported from.
+    #[must_use]
+    pub fn source(&self) -> Option<&PathBuf> {
+        self.source.as_ref()
+    }
+
+    #[must_use]
+    pub fn skeleton(&self) -> &Arc<Skeleton> {
+        &self.skeleton
+    }
+
+    /// The skeleton read as a human body; `None` when it could not be (no point cloud, pins or
+    /// mirroring then).
+    #[must_use]
+    pub fn anatomy(&self) -> Option<&Arc<Anatomy>> {
+        self.anatomy.as_ref()
+    }
+
+    /// The body map the anatomy was read with, when the user gave one (else the guess).
+    #[must_use]
+    pub fn body_map(&self) -> Option<&BodyMap> {
+        self.body_map.as_ref()
+    }
+
+    #[must_use]
+    pub fn keys(&self) -> &Keyframes {
+        &self.keys
+    }
+
+    #[must_use]
+    pub fn fps(&self) -> f32 {
+        self.fps
+    }
+
+    /// The clip's fill method.
+    #[must_use]
+    pub fn interpolator(&self) -> FillMethod {
+        self.interpolator
+    }
+
+    #[must_use]
+    pub fn model(&self) -> &ModelStatus {
+        &self.model
+    }
+
+    /// The imported motion the keys were taken from (FK of every frame).
+    #[must_use]
+    pub fn ground_truth(&self) -> Option<&GlobalMotion> {
+        self.ground_truth.as_deref()
+    }
+
+    /// The character's mesh (glTF characters).
+    #[must_use]
+    pub fn mesh(&self) -> Option<&Arc<CharacterMesh>> {
+        self.mesh.as_ref()
+    }
+
+    /// The latest in-betweens.
+    #[must_use]
+    pub fn fill(&self) -> &Fill {
+        &self.fill
+    }
+
+    #[must_use]
+    pub fn contacts(&self) -> &Contacts {
+        &self.contacts
+    }
+
+    #[must_use]
+    pub fn selected_key(&self) -> Option<usize> {
+        self.selected_key
+    }
+
+    /// The message for the user, until dismissed.
+    #[must_use]
+    pub fn message(&self) -> Option<&Message> {
+        self.message.as_ref()
     }
 
     /// The fill methods on offer: PC-MRL first when a model fits, then the baselines.
@@ -599,6 +573,14 @@ impl Document {
             self.interpolator = FillMethod::Cubic;
         }
         self.revision += 1;
+    }
+
+    /// The model is being looked up (it comes with [`Self::set_model`]); with `choose_it` it is
+    /// chosen when it comes, whatever method the user chose before (after adapting to this
+    /// character).
+    pub fn look_for_model(&mut self, choose_it: bool) {
+        self.model = ModelStatus::Loading;
+        self.wants_learned |= choose_it;
     }
 
     /// Clip length in frames.
@@ -667,6 +649,34 @@ impl Document {
             )
     }
 
+    /// What an edit at `frame` starts from: the key there, else the pose shown there.
+    #[must_use]
+    pub fn pose_to_edit(&self, frame: usize) -> Pose {
+        self.keys
+            .get(frame)
+            .cloned()
+            .unwrap_or_else(|| self.pose_at(frame))
+    }
+
+    /// Copies parts of keys (the dope sheet's Ctrl+C), frames counted from the first.
+    pub fn copy_keys(&self, parts: &[KeyPart]) -> Result<CopiedKeys, String> {
+        let Some(first) = parts.iter().map(|p| p.frame).min() else {
+            return Err("no keys selected to copy".into());
+        };
+        let mut copied = Vec::new();
+        for p in parts {
+            let (Some(pose), Some(meta)) = (self.keys.get(p.frame), self.keys.meta(p.frame)) else {
+                return Err(format!("there is no key at frame {}", p.frame));
+            };
+            let joints = p.joints.clone().or_else(|| meta.joints.clone());
+            copied.push((p.frame - first, pose.clone(), joints, meta.kind));
+        }
+        Ok(CopiedKeys {
+            fingerprint: self.skeleton.fingerprint(),
+            keys: copied,
+        })
+    }
+
     /// The ground truth's pose at `frame`, as local rotations.
     #[must_use]
     pub fn truth_pose(&self, frame: usize) -> Option<Pose> {
@@ -695,16 +705,15 @@ impl Document {
 
     fn try_apply(&mut self, command: EditCommand) -> Result<(), String> {
         match command {
-            EditCommand::AddKeyAtPlayhead => {
-                let frame = self.view.playhead;
+            EditCommand::AddKey { frame } => {
                 self.set_key("Add key", frame, self.pose_at(frame))?;
             }
             EditCommand::DeleteKey { frame } => {
                 self.edit_keys("Delete key", |keys| {
                     keys.remove(frame).map(|_| ()).map_err(|e| e.to_string())
                 })?;
-                if self.view.selected_key == Some(frame) {
-                    self.view.selected_key = None;
+                if self.selected_key == Some(frame) {
+                    self.selected_key = None;
                 }
             }
             EditCommand::ToggleKey { frame } => {
@@ -728,7 +737,7 @@ impl Document {
                         keys.move_key(from, to).map_err(|e| e.to_string())
                     })?;
                 }
-                self.view.selected_key = Some(to);
+                self.selected_key = Some(to);
             }
             EditCommand::SetFrames(frames) => {
                 let frames = frames.clamp(2, 100_000);
@@ -737,8 +746,6 @@ impl Document {
                         keys.set_frames(frames)
                             .map_err(|e| format!("cannot shorten the clip to {frames} frames: {e}"))
                     })?;
-                    self.view.playhead = self.view.playhead.min(frames - 1);
-                    self.view.play_pos_frames = self.view.playhead as f64;
                 }
             }
             EditCommand::SetFps(fps) => {
@@ -774,58 +781,10 @@ impl Document {
                 }
             }
             EditCommand::SelectKey(frame) => {
-                self.view.selected_key = frame.filter(|f| self.keys.contains(*f));
+                self.selected_key = frame.filter(|f| self.keys.contains(*f));
             }
-            EditCommand::SelectJoint(joint) => {
-                self.view.selected_joint = joint.filter(|j| *j < self.skeleton.len());
-            }
-            EditCommand::SetPlayhead(frame) => {
-                self.view.playhead = frame.min(self.frames().saturating_sub(1));
-                self.view.play_pos_frames = self.view.playhead as f64;
-            }
-            EditCommand::Step(delta) => {
-                self.view.playing = false;
-                let last = self.frames().saturating_sub(1) as i64;
-                let frame = (self.view.playhead as i64 + delta).clamp(0, last) as usize;
-                self.view.playhead = frame;
-                self.view.play_pos_frames = frame as f64;
-            }
-            EditCommand::SetPlaying(playing) => {
-                let (first, last) = self.play_range();
-                let outside = self.view.playhead < first || self.view.playhead > last;
-                if playing && (outside || (!self.view.looping && self.view.playhead >= last)) {
-                    self.view.playhead = first;
-                    self.view.play_pos_frames = first as f64;
-                }
-                self.view.playing = playing;
-            }
-            EditCommand::SetPlayRange(range) => {
-                let last = self.frames().saturating_sub(1);
-                self.view.play_range = match range {
-                    None => None,
-                    Some((a, b)) if a.max(b) > last => {
-                        return Err(format!(
-                            "a play range of frames {a}–{b} does not fit a clip of {} frames",
-                            self.frames()
-                        ));
-                    }
-                    Some((a, b)) => Some((a.min(b), a.max(b))),
-                };
-            }
-            EditCommand::SetLooping(looping) => self.view.looping = looping,
-            EditCommand::SetShowGroundTruth(show) => self.view.show_ground_truth = show,
-            EditCommand::SetOnionSkin(show) => self.view.onion_skin = show,
-            EditCommand::SetOnionEvery(n) => self.view.onion_every = n.min(1000),
-            EditCommand::SetCompareLerp(show) => self.view.compare_lerp = show,
-            EditCommand::SetSideBySide(with) => {
-                if with == Some(CompareWith::GroundTruth) && self.ground_truth.is_none() {
-                    return Err("no ground truth to compare with: this document was not imported from motion".into());
-                }
-                self.view.side_by_side = with;
-            }
-            EditCommand::SetDisplay(display) => self.view.display = display,
-            EditCommand::SetMotionTrail(show) => self.view.motion_trail = show,
             EditCommand::PoseJoint {
+                frame,
                 joint,
                 rot_local,
                 root_pos,
@@ -838,25 +797,15 @@ impl Document {
                 {
                     return Err("that pose is not a number".into());
                 }
-                let frame = self.view.playhead;
-                let mut pose = self
-                    .keys
-                    .get(frame)
-                    .cloned()
-                    .unwrap_or_else(|| self.pose_at(frame));
+                let mut pose = self.pose_to_edit(frame);
                 pose.rot_local[joint] = rot_local.normalize();
                 if let Some(p) = root_pos {
                     pose.root_pos = p;
                 }
                 self.set_key("Pose", frame, pose)?;
             }
-            EditCommand::KeyJoints(joints) => {
-                let frame = self.view.playhead;
-                let pose = self
-                    .keys
-                    .get(frame)
-                    .cloned()
-                    .unwrap_or_else(|| self.pose_at(frame));
+            EditCommand::KeyJoints { frame, joints } => {
+                let pose = self.pose_to_edit(frame);
                 match joints {
                     None => self.set_key("Add key", frame, pose)?,
                     Some(js) => {
@@ -867,7 +816,7 @@ impl Document {
                             keys.insert_joints(frame, pose, &js)
                                 .map_err(|e| e.to_string())
                         })?;
-                        self.view.selected_key = Some(frame);
+                        self.selected_key = Some(frame);
                     }
                 }
             }
@@ -882,32 +831,9 @@ impl Document {
                     *keys = delete_parts(keys, &parts)?;
                     Ok(())
                 })?;
-                self.view.selected_key = None;
+                self.selected_key = None;
             }
-            EditCommand::CopyKeys(parts) => {
-                let Some(first) = parts.iter().map(|p| p.frame).min() else {
-                    return Err("no keys selected to copy".into());
-                };
-                let mut copied = Vec::new();
-                for p in &parts {
-                    let (Some(pose), Some(meta)) =
-                        (self.keys.get(p.frame), self.keys.meta(p.frame))
-                    else {
-                        return Err(format!("there is no key at frame {}", p.frame));
-                    };
-                    let joints = p.joints.clone().or_else(|| meta.joints.clone());
-                    copied.push((p.frame - first, pose.clone(), joints, meta.kind));
-                }
-                self.view.copied_keys = Some(CopiedKeys {
-                    fingerprint: self.skeleton.fingerprint(),
-                    keys: copied,
-                });
-                self.view.paste_keys_next = true;
-            }
-            EditCommand::PasteKeys => {
-                let Some(copied) = self.view.copied_keys.clone() else {
-                    return Err("no keys copied yet: select keys in the dope sheet, Ctrl+C".into());
-                };
+            EditCommand::PasteKeys { at, keys: copied } => {
                 if copied.fingerprint != self.skeleton.fingerprint() {
                     return Err(format!(
                         "those keys were copied from another skeleton ({}), this one is {}",
@@ -915,7 +841,6 @@ impl Document {
                         self.skeleton.fingerprint()
                     ));
                 }
-                let at = self.view.playhead;
                 let frames = self.frames();
                 self.edit_keys("Paste keys", |keys| {
                     for (offset, pose, joints, kind) in &copied.keys {
@@ -979,7 +904,7 @@ impl Document {
                 }
                 self.set_key("Edit curve", frame, pose)?;
             }
-            EditCommand::SetPose { label, pose } => {
+            EditCommand::SetPose { label, frame, pose } => {
                 if pose.rot_local.len() != self.skeleton.len() {
                     return Err(format!(
                         "that pose has {} joints, the skeleton {}",
@@ -995,30 +920,22 @@ impl Document {
                 {
                     return Err("that pose is not a number".into());
                 }
-                self.set_key(label, self.view.playhead, pose)?;
+                self.set_key(label, frame, pose)?;
             }
-            EditCommand::MirrorPose {
-                mode,
-                selected_only,
-            } => {
+            EditCommand::MirrorPose { frame, mode, joint } => {
                 let Some(anatomy) = self.anatomy.clone() else {
                     return Err(
                         "mirroring needs a body with a left and a right side (see Inspect)".into(),
                     );
                 };
-                let only = match (selected_only, self.view.selected_joint) {
-                    (false, _) => None,
-                    (true, Some(j)) if j < self.skeleton.len() => {
+                let only = match joint {
+                    None => None,
+                    Some(j) if j < self.skeleton.len() => {
                         Some(inbetween_core::anatomy::subtree(&self.skeleton, j))
                     }
-                    (true, _) => return Err("select a joint to mirror".into()),
+                    Some(j) => return Err(format!("no joint {j} in this skeleton")),
                 };
-                let frame = self.view.playhead;
-                let pose = self
-                    .keys
-                    .get(frame)
-                    .cloned()
-                    .unwrap_or_else(|| self.pose_at(frame));
+                let pose = self.pose_to_edit(frame);
                 let mirrored =
                     mirror_pose(&self.skeleton, &anatomy.pairs, &pose, mode, only.as_deref());
                 self.set_key(mode.label(), frame, mirrored)?;
@@ -1086,68 +1003,11 @@ impl Document {
                 }
                 self.set_contacts("Remove pin", contacts);
             }
-            EditCommand::CopyPose => {
-                self.view.paste_keys_next = false;
-                let frame = self.view.selected_key.unwrap_or(self.view.playhead);
-                self.view.clipboard = Some(
-                    self.keys
-                        .get(frame)
-                        .cloned()
-                        .unwrap_or_else(|| self.pose_at(frame)),
-                );
-            }
-            EditCommand::PastePose => {
-                let Some(pose) = self.view.clipboard.clone() else {
-                    return Err("nothing copied yet: select a key and press Ctrl+C".into());
-                };
-                self.set_key("Paste key", self.view.playhead, pose)?;
-            }
-            EditCommand::SetSpeed(speed) => {
-                self.view.speed = if speed.is_finite() {
-                    speed.clamp(0.05, 8.0)
-                } else {
-                    1.0
-                };
-            }
-            EditCommand::Tick { dt_secs } => self.tick(dt_secs),
-            EditCommand::SetPointCloud(settings) => {
-                let mut s = settings;
-                s.sigma_m = if s.sigma_m.is_finite() {
-                    s.sigma_m.clamp(0.0, 0.5)
-                } else {
-                    0.05
-                };
-                s.num_points = s.num_points.clamp(1, 65_536);
-                self.view.point_cloud = s;
-            }
             EditCommand::FillFinished(result) => self.accept_fill(*result),
             EditCommand::ShowMessage(m) => self.message = Some(m),
             EditCommand::DismissMessage => self.message = None,
         }
         Ok(())
-    }
-
-    fn tick(&mut self, dt_secs: f32) {
-        if !self.view.playing || !dt_secs.is_finite() || dt_secs <= 0.0 {
-            return;
-        }
-        let (first, last) = self.play_range();
-        let (start, end) = (first as f64, last as f64 + 1.0);
-        let mut pos = self.view.play_pos_frames + f64::from(dt_secs * self.fps * self.view.speed);
-        if pos < start {
-            pos = start;
-        }
-        if pos >= end - 1.0 {
-            if self.view.looping {
-                pos = start + (pos - start) % (end - start);
-            } else {
-                pos = end - 1.0;
-                self.view.playing = false;
-            }
-        }
-        self.view.play_pos_frames = pos;
-        let frame = pos.floor().max(0.0) as usize;
-        self.view.playhead = frame.clamp(first, last);
     }
 
     /// The contact pass the fill runs: pins and automatic contacts, on a body.
@@ -1159,16 +1019,6 @@ impl Document {
             auto: self.contacts.auto.then_some(self.contacts.thresholds),
             pins: self.contacts.pins.clone(),
         })
-    }
-
-    /// The frames playback runs over (inclusive): the play range, or the whole clip.
-    #[must_use]
-    pub fn play_range(&self) -> (usize, usize) {
-        let last = self.frames().saturating_sub(1);
-        match self.view.play_range {
-            Some((a, b)) if b <= last && a <= b => (a, b),
-            _ => (0, last),
-        }
     }
 
     fn accept_fill(&mut self, result: FillResult) {
@@ -1207,7 +1057,7 @@ impl Document {
                 .map(|_| ())
                 .map_err(|e| e.to_string())
         })?;
-        self.view.selected_key = Some(frame);
+        self.selected_key = Some(frame);
         Ok(())
     }
 
@@ -1280,7 +1130,7 @@ impl Document {
             label,
             keys: self.keys.clone(),
             fps: self.fps,
-            selected_key: self.view.selected_key,
+            selected_key: self.selected_key,
             contacts: self.contacts.clone(),
         });
         if self.undo.len() > UNDO_LIMIT {
@@ -1302,11 +1152,9 @@ impl Document {
             label: snap.label,
             keys: std::mem::replace(&mut self.keys, snap.keys),
             fps: std::mem::replace(&mut self.fps, snap.fps),
-            selected_key: std::mem::replace(&mut self.view.selected_key, snap.selected_key),
+            selected_key: std::mem::replace(&mut self.selected_key, snap.selected_key),
             contacts: std::mem::replace(&mut self.contacts, snap.contacts),
         });
-        let last = self.frames().saturating_sub(1);
-        self.view.playhead = self.view.playhead.min(last);
         self.revision += 1;
     }
 }
@@ -1384,10 +1232,9 @@ mod tests {
     fn add_key_then_undo_and_redo() {
         let mut d = doc();
         let before = d.keys.key_frames();
-        d.apply(EditCommand::SetPlayhead(5));
-        d.apply(EditCommand::AddKeyAtPlayhead);
+        d.apply(EditCommand::AddKey { frame: 5 });
         assert!(d.keys.contains(5), "key added at the playhead");
-        assert_eq!(d.view.selected_key, Some(5));
+        assert_eq!(d.selected_key, Some(5));
         let rev = d.revision();
         d.apply(EditCommand::Undo);
         assert_eq!(d.keys.key_frames(), before);
@@ -1437,7 +1284,7 @@ mod tests {
         }
         d.apply(EditCommand::EndGroup);
         assert!(d.keys.contains(from + 3));
-        assert_eq!(d.view.selected_key, Some(from + 3));
+        assert_eq!(d.selected_key, Some(from + 3));
         d.apply(EditCommand::Undo);
         assert_eq!(
             d.keys.key_frames(),
@@ -1470,20 +1317,6 @@ mod tests {
     }
 
     #[test]
-    fn playback_loops_and_stepping_stops_it() {
-        let mut d = doc();
-        d.apply(EditCommand::SetPlaying(true));
-        let frames = d.frames();
-        let clip_secs = frames as f32 / d.fps;
-        d.apply(EditCommand::Tick {
-            dt_secs: clip_secs * 1.5,
-        });
-        assert!(d.view.playing && d.view.playhead < frames);
-        d.apply(EditCommand::Step(1));
-        assert!(!d.view.playing);
-    }
-
-    #[test]
     fn old_fills_do_not_replace_newer_ones() {
         let mut d = doc();
         let mk = |revision| FillResult {
@@ -1494,9 +1327,8 @@ mod tests {
             lerp: None,
             contacts: Vec::new(),
         };
-        for _ in 0..5 {
-            d.apply(EditCommand::Step(1));
-            d.apply(EditCommand::AddKeyAtPlayhead);
+        for frame in 1..=5 {
+            d.apply(EditCommand::AddKey { frame });
         }
         let now = d.revision();
         d.apply(EditCommand::FillFinished(Box::new(mk(now - 1))));

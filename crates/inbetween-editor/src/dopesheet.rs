@@ -12,9 +12,11 @@ use std::collections::{BTreeMap, BTreeSet};
 
 use eframe::egui::{self, Color32, Pos2, Rect, Sense, Stroke, StrokeKind, Vec2};
 
+use crate::app::Command;
 use crate::backend::{BodyGroup, FillMethod, Keyframes, Pose};
 use crate::document::{Document, EditCommand};
 use crate::timeline::{FrameAxis, TimelineState};
+use crate::view::View;
 use inbetween_core::interp::{KeyKind, KeyMeta};
 
 const ROW_H: f32 = 16.0;
@@ -99,16 +101,12 @@ fn group_name(group: Option<BodyGroup>) -> &'static str {
 
 /// The joints of `row`.
 fn row_joints(doc: &Document, row: Row) -> Vec<usize> {
-    let n = doc.skeleton.len();
+    let n = doc.skeleton().len();
     match row {
         Row::Summary => (0..n).collect(),
         Row::Joint(j) => vec![j],
         Row::Group(g) => (0..n)
-            .filter(|&j| {
-                doc.anatomy
-                    .as_ref()
-                    .map_or(g.is_none(), |a| a.group[j] == g)
-            })
+            .filter(|&j| doc.anatomy().map_or(g.is_none(), |a| a.group[j] == g))
             .collect(),
     }
 }
@@ -116,7 +114,7 @@ fn row_joints(doc: &Document, row: Row) -> Vec<usize> {
 /// The part of the key at `frame` that `row` shows: `None` when the key holds none of the row's
 /// joints; the whole key on the summary row.
 fn part_of(doc: &Document, row: Row, frame: usize) -> Option<KeyPart> {
-    let meta = doc.keys.meta(frame)?;
+    let meta = doc.keys().meta(frame)?;
     if row == Row::Summary {
         return Some(KeyPart {
             frame,
@@ -352,9 +350,10 @@ pub const SHEET_HINT: &str = "Click a key: select · Shift-click: add · drag em
 pub fn dope_sheet_ui(
     ui: &mut egui::Ui,
     doc: &Document,
+    view: &View,
     timeline: &TimelineState,
     state: &mut DopeSheetState,
-    commands: &mut Vec<EditCommand>,
+    commands: &mut Vec<Command>,
 ) -> bool {
     if state.retime_factor <= 0.0 || !state.retime_factor.is_finite() {
         state.retime_factor = 2.0;
@@ -379,18 +378,21 @@ pub fn dope_sheet_ui(
             .on_hover_text("Scale the selected keys in time about the playhead")
             .clicked()
         {
-            let to = scaled_frames(&parts, doc.view.playhead, state.retime_factor, doc.frames());
-            commands.push(EditCommand::RetimeKeys {
-                label: "Retime keys",
-                moves: parts.iter().cloned().zip(to).collect(),
-            });
+            let to = scaled_frames(&parts, view.playhead(), state.retime_factor, doc.frames());
+            commands.push(
+                EditCommand::RetimeKeys {
+                    label: "Retime keys",
+                    moves: parts.iter().cloned().zip(to).collect(),
+                }
+                .into(),
+            );
             state.selected.clear();
         }
         if ui
             .add_enabled(!parts.is_empty(), egui::Button::new("Delete keys"))
             .clicked()
         {
-            commands.push(EditCommand::DeleteKeys(parts.clone()));
+            commands.push(EditCommand::DeleteKeys(parts.clone()).into());
             state.selected.clear();
         }
     });
@@ -415,7 +417,7 @@ pub fn dope_sheet_ui(
     let cell_at = |pos: Pos2| -> Option<(usize, Row)> {
         let i = ((pos.y - rect.top() - 2.0) / ROW_H).floor();
         let row = *rows.get(i.max(0.0) as usize)?;
-        doc.keys
+        doc.keys()
             .key_frames()
             .into_iter()
             .filter(|&f| part_of(doc, row, f).is_some())
@@ -442,7 +444,7 @@ pub fn dope_sheet_ui(
             }
             Some(cell) => {
                 state.selected = BTreeSet::from([cell]);
-                commands.push(EditCommand::SelectKey(Some(cell.0)));
+                commands.push(EditCommand::SelectKey(Some(cell.0)).into());
             }
             None => {
                 if let Some(Row::Group(g)) = row_at(pos)
@@ -489,10 +491,13 @@ pub fn dope_sheet_ui(
                         .iter()
                         .map(|p| (p.clone(), (p.frame as i64 + delta).clamp(0, last) as usize))
                         .collect();
-                    commands.push(EditCommand::RetimeKeys {
-                        label: "Move keys",
-                        moves,
-                    });
+                    commands.push(
+                        EditCommand::RetimeKeys {
+                            label: "Move keys",
+                            moves,
+                        }
+                        .into(),
+                    );
                     state.selected = state
                         .selected
                         .iter()
@@ -509,7 +514,7 @@ pub fn dope_sheet_ui(
                     if !row_rect(i).intersects(area) {
                         continue;
                     }
-                    for f in doc.keys.key_frames() {
+                    for f in doc.keys().key_frames() {
                         let x = axis.x(f);
                         if (area.left()..=area.right()).contains(&x)
                             && part_of(doc, row, f).is_some()
@@ -528,24 +533,24 @@ pub fn dope_sheet_ui(
         let frame = axis.frame_at(at.x);
         let key_here = cell_at(at).map(|(f, _)| f);
         let left_key = doc
-            .keys
+            .keys()
             .key_frames()
             .into_iter()
             .take_while(|&f| f <= frame)
             .last();
-        let interval = left_key.filter(|&f| f < doc.keys.last_frame());
+        let interval = left_key.filter(|&f| f < doc.keys().last_frame());
         response.context_menu(|ui| {
             if let Some(k) = key_here {
                 ui.label(egui::RichText::new(format!("Key at frame {k}")).weak());
                 for (kind, label) in [(KeyKind::Key, "Key"), (KeyKind::Breakdown, "Breakdown")] {
-                    let current = doc.keys.meta(k).map(|m| m.kind) == Some(kind);
+                    let current = doc.keys().meta(k).map(|m| m.kind) == Some(kind);
                     if ui.radio(current, label).clicked() {
                         let mut frames: Vec<usize> =
                             state.parts(doc).iter().map(|p| p.frame).collect();
                         if !frames.contains(&k) {
                             frames = vec![k];
                         }
-                        commands.push(EditCommand::SetKeyKind { frames, kind });
+                        commands.push(EditCommand::SetKeyKind { frames, kind }.into());
                         ui.close();
                     }
                 }
@@ -553,24 +558,27 @@ pub fn dope_sheet_ui(
             }
             if let Some(f) = interval {
                 let next = doc
-                    .keys
+                    .keys()
                     .key_frames()
                     .into_iter()
                     .find(|&g| g > f)
                     .unwrap_or(f);
                 ui.label(egui::RichText::new(format!("Frames {f}–{next} fill with")).weak());
-                let current = doc.keys.meta(f).and_then(|m| m.method_to_next);
+                let current = doc.keys().meta(f).and_then(|m| m.method_to_next);
                 if ui
                     .radio(
                         current.is_none(),
-                        format!("The clip's method ({})", doc.interpolator.label()),
+                        format!("The clip's method ({})", doc.interpolator().label()),
                     )
                     .clicked()
                 {
-                    commands.push(EditCommand::SetIntervalMethod {
-                        frame: f,
-                        method: None,
-                    });
+                    commands.push(
+                        EditCommand::SetIntervalMethod {
+                            frame: f,
+                            method: None,
+                        }
+                        .into(),
+                    );
                     ui.close();
                 }
                 for method in [
@@ -587,10 +595,13 @@ pub fn dope_sheet_ui(
                         )
                         .clicked()
                     {
-                        commands.push(EditCommand::SetIntervalMethod {
-                            frame: f,
-                            method: Some(method),
-                        });
+                        commands.push(
+                            EditCommand::SetIntervalMethod {
+                                frame: f,
+                                method: Some(method),
+                            }
+                            .into(),
+                        );
                         ui.close();
                     }
                 }
@@ -602,9 +613,9 @@ pub fn dope_sheet_ui(
     let painter = ui.painter_at(rect);
     let visuals = ui.visuals();
     painter.rect_filled(rect, 4.0, visuals.extreme_bg_color);
-    let key_frames = doc.keys.key_frames();
+    let key_frames = doc.keys().key_frames();
     // Intervals coloured by method, on the summary row.
-    let methods = doc.keys.interval_methods(doc.interpolator);
+    let methods = doc.keys().interval_methods(doc.interpolator());
     let summary = row_rect(0);
     for (i, w) in key_frames.windows(2).enumerate() {
         let (a, b) = (axis.x(w[0]), axis.x(w[1]));
@@ -615,7 +626,7 @@ pub fn dope_sheet_ui(
         (Some(SheetDrag::Move { from }), Some(p)) => axis.frame_at(p.x) as i64 - *from as i64,
         _ => 0,
     };
-    let metas = doc.keys.metas();
+    let metas = doc.keys().metas();
     // Every key mark in one mesh (a sheet of 43 joints × 500 keys is 25,000 marks), made again
     // only when what it shows changes: the keys, the selection, the rows, the view, a drag.
     let marks_key = MarksKey {
@@ -676,7 +687,7 @@ pub fn dope_sheet_ui(
                 },
                 group_name(g)
             ),
-            Row::Joint(j) => format!("    {}", doc.skeleton.joint(j).name),
+            Row::Joint(j) => format!("    {}", doc.skeleton().joint(j).name),
         };
         for (k, &f) in key_frames.iter().enumerate() {
             if cached.is_some() || !axis.in_view(f) || !shows(k) {
@@ -719,7 +730,7 @@ pub fn dope_sheet_ui(
                     match row {
                         Row::Summary => "Summary row".to_string(),
                         Row::Group(g) => format!("{} row", group_name(g)),
-                        Row::Joint(j) => format!("{} row", doc.skeleton.joint(j).name),
+                        Row::Joint(j) => format!("{} row", doc.skeleton().joint(j).name),
                     },
                 )
             });
@@ -739,8 +750,8 @@ pub fn dope_sheet_ui(
             StrokeKind::Inside,
         );
     }
-    if axis.in_view(doc.view.playhead) {
-        let x = axis.x(doc.view.playhead);
+    if axis.in_view(view.playhead()) {
+        let x = axis.x(view.playhead());
         painter.line_segment(
             [Pos2::new(x, rect.top()), Pos2::new(x, rect.bottom())],
             Stroke::new(2.0, Color32::from_rgb(240, 80, 80)),

@@ -11,7 +11,9 @@ use glam::{Quat, Vec3};
 use super::backend::Pose;
 use super::camera::OrbitCamera;
 use super::document::{Document, EditCommand};
+use super::view::View;
 use super::viewport::FramePose;
+use crate::app::Command;
 
 /// How close (points) the pointer must be to a ring or an arrow to take it.
 const HIT_PT: f32 = 7.0;
@@ -319,9 +321,11 @@ fn snapped(angle: f32, step: Option<f32>) -> f32 {
     }
 }
 
-/// The pose edit that a drag from `drag`'s start to `pointer` makes, turns snapped to `snap`.
+/// The pose edit at `frame` that a drag from `drag`'s start to `pointer` makes, turns snapped
+/// to `snap`.
 fn edit_for(
     drag: &GizmoDrag,
+    frame: usize,
     camera: &OrbitCamera,
     rect: Rect,
     pointer: Pos2,
@@ -330,6 +334,7 @@ fn edit_for(
     let g = &drag.geometry;
     let c = camera.project(rect, g.centre)?;
     let turned = |turn: Quat| EditCommand::PoseJoint {
+        frame,
         joint: drag.joint,
         rot_local: (drag.parent_global.inverse() * turn * drag.parent_global * drag.start_local)
             .normalize(),
@@ -365,6 +370,7 @@ fn edit_for(
             let moved =
                 moved_along_arrow(camera, rect, g.centre, along, drag.start_pointer, pointer)?;
             Some(EditCommand::PoseJoint {
+                frame,
                 joint: drag.joint,
                 rot_local: drag.start_local,
                 root_pos: Some(drag.start_root + AXES[i] * moved),
@@ -392,7 +398,7 @@ fn geometry_of(
     space: GizmoSpace,
 ) -> (Geometry, Quat) {
     let parent_global = doc
-        .skeleton
+        .skeleton()
         .parent(joint)
         .map_or(Quat::IDENTITY, |p| pose.rot[p]);
     let axes = space.axes(pose.rot[joint], parent_global);
@@ -411,14 +417,15 @@ pub fn gizmo_input(
     camera: &OrbitCamera,
     space: GizmoSpace,
     doc: &Document,
+    view: &View,
     pose: &FramePose,
     drag: &mut Option<GizmoDrag>,
     may_start: bool,
-    commands: &mut Vec<EditCommand>,
+    commands: &mut Vec<Command>,
 ) -> Option<GizmoFrame> {
-    let Some(joint) = doc.view.selected_joint.filter(|&j| j < pose.pos.len()) else {
+    let Some(joint) = view.selected_joint().filter(|&j| j < pose.pos.len()) else {
         if drag.take().is_some() {
-            commands.push(EditCommand::EndGroup);
+            commands.push(EditCommand::EndGroup.into());
         }
         return None;
     };
@@ -430,17 +437,16 @@ pub fn gizmo_input(
         && let Some(start) = ui.input(|i| i.pointer.press_origin())
         && let Some(handle) = hit(camera, rect, &geometry, is_root, start)
     {
-        let key = doc.pose_at(doc.view.playhead);
-        let key = doc.keys.get(doc.view.playhead).unwrap_or(&key);
+        let key = doc.pose_to_edit(view.playhead());
         *drag = Some(GizmoDrag::start(
             handle,
             joint,
             start,
             geometry,
-            key,
+            &key,
             parent_global,
         ));
-        commands.push(EditCommand::BeginGroup);
+        commands.push(EditCommand::BeginGroup.into());
     }
     let mut active = None;
     if let Some(d) = drag.as_ref() {
@@ -448,13 +454,13 @@ pub fn gizmo_input(
         let snap = snap_step_rad(ui.input(|i| i.modifiers));
         if let Some(pointer) = response.interact_pointer_pos()
             && response.dragged()
-            && let Some(edit) = edit_for(d, camera, rect, pointer, snap)
+            && let Some(edit) = edit_for(d, view.playhead(), camera, rect, pointer, snap)
         {
-            commands.push(edit);
+            commands.push(edit.into());
         }
         if response.drag_stopped() || !ui.input(|i| i.pointer.any_down()) {
             *drag = None;
-            commands.push(EditCommand::EndGroup);
+            commands.push(EditCommand::EndGroup.into());
         }
     }
     let highlighted = active.or_else(|| {
@@ -513,9 +519,8 @@ pub(crate) mod tests {
 
     /// The bundled character at frame 0, framed by a camera in an 800 × 600 viewport.
     pub(crate) fn setup() -> (Document, OrbitCamera, Rect, FramePose) {
-        let mut doc = Document::from_character(default_character().expect("bundled"));
-        doc.apply(EditCommand::SetPlayhead(0));
-        let pose = FramePose::of_document(&doc);
+        let doc = Document::from_character(default_character().expect("bundled"));
+        let pose = FramePose::at(&doc, 0);
         let mut camera = OrbitCamera::default();
         let (lo, hi) = pose.pos.iter().fold(
             (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
@@ -549,7 +554,7 @@ pub(crate) mod tests {
     #[test]
     fn dragging_a_ring_turns_the_joint_about_that_axis() {
         let (doc, camera, rect, pose) = setup();
-        let joint = doc.skeleton.find("LeftForeArm").expect("joint");
+        let joint = doc.skeleton().find("LeftForeArm").expect("joint");
         let centre = pose.pos[joint];
         let geometry = world_geometry(&camera, rect, centre);
         // A point on the Y ring, found by the hit test.
@@ -558,8 +563,8 @@ pub(crate) mod tests {
             hit(&camera, rect, &geometry, false, start),
             Some(Handle::Rotate(1))
         );
-        let key = doc.keys.get(0).expect("key at 0");
-        let parent_global = pose.rot[doc.skeleton.parent(joint).expect("parent")];
+        let key = doc.keys().get(0).expect("key at 0");
+        let parent_global = pose.rot[doc.skeleton().parent(joint).expect("parent")];
         let drag = GizmoDrag::start(
             Handle::Rotate(1),
             joint,
@@ -570,7 +575,7 @@ pub(crate) mod tests {
         );
         let to = quarter_turn(&camera, rect, centre, start);
         let turn = turned_by(
-            edit_for(&drag, &camera, rect, to, None),
+            edit_for(&drag, 0, &camera, rect, to, None),
             parent_global,
             key.rot_local[joint],
         );
@@ -583,9 +588,9 @@ pub(crate) mod tests {
     #[test]
     fn local_and_parent_rings_turn_about_those_frames_axes() {
         let (doc, camera, rect, pose) = setup();
-        let joint = doc.skeleton.find("LeftForeArm").expect("joint");
-        let parent = doc.skeleton.parent(joint).expect("parent");
-        let key = doc.keys.get(0).expect("key at 0");
+        let joint = doc.skeleton().find("LeftForeArm").expect("joint");
+        let parent = doc.skeleton().parent(joint).expect("parent");
+        let key = doc.keys().get(0).expect("key at 0");
         for (space, frame) in [
             (GizmoSpace::Local, pose.rot[joint]),
             (GizmoSpace::Parent, pose.rot[parent]),
@@ -612,7 +617,7 @@ pub(crate) mod tests {
             );
             let to = quarter_turn(&camera, rect, pose.pos[joint], start);
             let turn = turned_by(
-                edit_for(&drag, &camera, rect, to, None),
+                edit_for(&drag, 0, &camera, rect, to, None),
                 parent_global,
                 key.rot_local[joint],
             );
@@ -629,10 +634,10 @@ pub(crate) mod tests {
     #[test]
     fn ctrl_snaps_turns_to_15_and_ctrl_shift_to_5_degrees() {
         let (doc, camera, rect, pose) = setup();
-        let joint = doc.skeleton.find("LeftArm").expect("joint");
+        let joint = doc.skeleton().find("LeftArm").expect("joint");
         let geometry = world_geometry(&camera, rect, pose.pos[joint]);
-        let key = doc.keys.get(0).expect("key at 0");
-        let parent_global = pose.rot[doc.skeleton.parent(joint).expect("parent")];
+        let key = doc.keys().get(0).expect("key at 0");
+        let parent_global = pose.rot[doc.skeleton().parent(joint).expect("parent")];
         let start = geometry.free_ring(&camera, rect)[3];
         let drag = GizmoDrag::start(Handle::Free, joint, start, geometry, key, parent_global);
         let ctrl = egui::Modifiers::COMMAND;
@@ -640,7 +645,7 @@ pub(crate) mod tests {
             let snap = snap_step_rad(modifiers);
             let to = start + Vec2::new(37.0, 11.0);
             let turn = turned_by(
-                edit_for(&drag, &camera, rect, to, snap),
+                edit_for(&drag, 0, &camera, rect, to, snap),
                 parent_global,
                 key.rot_local[joint],
             );
@@ -657,7 +662,7 @@ pub(crate) mod tests {
     #[test]
     fn the_free_ring_turns_about_the_screen_axis_across_the_drag() {
         let (doc, camera, rect, pose) = setup();
-        let joint = doc.skeleton.find("LeftArm").expect("joint");
+        let joint = doc.skeleton().find("LeftArm").expect("joint");
         let geometry = world_geometry(&camera, rect, pose.pos[joint]);
         let free = geometry.free_ring(&camera, rect);
         let start = free[RING_SEGMENTS / 4];
@@ -665,11 +670,11 @@ pub(crate) mod tests {
             hit(&camera, rect, &geometry, false, start),
             Some(Handle::Free)
         );
-        let key = doc.keys.get(0).expect("key at 0");
-        let parent_global = pose.rot[doc.skeleton.parent(joint).expect("parent")];
+        let key = doc.keys().get(0).expect("key at 0");
+        let parent_global = pose.rot[doc.skeleton().parent(joint).expect("parent")];
         let drag = GizmoDrag::start(Handle::Free, joint, start, geometry, key, parent_global);
         let turn = turned_by(
-            edit_for(&drag, &camera, rect, start + Vec2::new(40.0, 0.0), None),
+            edit_for(&drag, 0, &camera, rect, start + Vec2::new(40.0, 0.0), None),
             parent_global,
             key.rot_local[joint],
         );
@@ -681,7 +686,7 @@ pub(crate) mod tests {
     #[test]
     fn rings_keep_their_screen_size_and_never_lie_on_each_other() {
         let (doc, mut camera, rect, pose) = setup();
-        let joint = doc.skeleton.find("LeftForeArm").expect("joint");
+        let joint = doc.skeleton().find("LeftForeArm").expect("joint");
         let centre = pose.pos[joint];
         camera.target = centre;
         for distance in [0.5_f32, 3.6, 40.0] {
@@ -716,7 +721,7 @@ pub(crate) mod tests {
             hit(&camera, rect, &geometry, true, on_arrow),
             Some(Handle::Translate(0))
         );
-        let key = doc.keys.get(0).expect("key");
+        let key = doc.keys().get(0).expect("key");
         let drag = GizmoDrag::start(
             Handle::Translate(0),
             0,
@@ -727,7 +732,7 @@ pub(crate) mod tests {
         );
         // Dragging by the arrow's own screen length moves the root by its length in metres.
         let Some(EditCommand::PoseJoint { root_pos, .. }) =
-            edit_for(&drag, &camera, rect, on_arrow + (tip - c), None)
+            edit_for(&drag, 0, &camera, rect, on_arrow + (tip - c), None)
         else {
             panic!("a pose edit");
         };
@@ -739,32 +744,33 @@ pub(crate) mod tests {
     #[test]
     fn a_pose_edit_keys_the_playhead_and_undoes_in_one_step() {
         let (mut doc, ..) = setup();
-        doc.apply(EditCommand::SetPlayhead(5));
-        assert!(!doc.keys.contains(5));
-        let joint = doc.skeleton.find("LeftArm").expect("joint");
+        assert!(!doc.keys().contains(5));
+        let joint = doc.skeleton().find("LeftArm").expect("joint");
         doc.apply(EditCommand::BeginGroup);
         for a in [0.1f32, 0.2, 0.3] {
             doc.apply(EditCommand::PoseJoint {
+                frame: 5,
                 joint,
                 rot_local: Quat::from_rotation_z(a),
                 root_pos: None,
             });
         }
         doc.apply(EditCommand::EndGroup);
-        let key = doc.keys.get(5).expect("a new key at the playhead");
+        let key = doc.keys().get(5).expect("a new key at the playhead");
         assert!(key.rot_local[joint].angle_between(Quat::from_rotation_z(0.3)) < 1e-5);
         // The pose on screen is the edited key even before the fill catches up.
-        let shown = FramePose::of_document(&doc);
-        let expected = crate::backend::fk_local_frame(&doc.skeleton, key);
+        let shown = FramePose::at(&doc, 5);
+        let expected = crate::backend::fk_local_frame(doc.skeleton(), key);
         assert!(shown.pos[joint + 1].distance(expected.0[joint + 1]) < 1e-6);
         doc.apply(EditCommand::Undo);
-        assert!(!doc.keys.contains(5), "one undo removes the whole drag");
+        assert!(!doc.keys().contains(5), "one undo removes the whole drag");
         // Bad input is a message, not a panic.
         doc.apply(EditCommand::PoseJoint {
+            frame: 5,
             joint: 999,
             rot_local: Quat::IDENTITY,
             root_pos: None,
         });
-        assert!(doc.message.as_ref().is_some_and(|m| m.is_error));
+        assert!(doc.message().is_some_and(|m| m.is_error));
     }
 }

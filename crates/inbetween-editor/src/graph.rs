@@ -9,8 +9,10 @@
 use eframe::egui::{self, Color32, Pos2, Rect, Sense, Stroke, Vec2};
 use glam::{EulerRot, Quat, Vec3};
 
+use crate::app::Command;
 use crate::document::{Document, EditCommand};
 use crate::timeline::{FrameAxis, TimelineState};
+use crate::view::View;
 
 const CURVE_COLORS: [Color32; 4] = [
     Color32::from_rgb(236, 84, 84),
@@ -146,7 +148,7 @@ impl GraphState {
         let key = (
             doc.id(),
             doc.revision(),
-            doc.fill.revision,
+            doc.fill().revision,
             joint,
             self.channels,
         );
@@ -179,12 +181,12 @@ fn curves(doc: &Document, joint: usize, channels: Channels) -> Vec<Vec<f32>> {
     let frames = doc.frames();
     let mut out = vec![Vec::with_capacity(frames); n];
     let clip = doc
-        .fill
+        .fill()
         .clip
         .as_deref()
-        .filter(|c| c.frames() == frames && c.num_joints() == doc.skeleton.len());
+        .filter(|c| c.frames() == frames && c.num_joints() == doc.skeleton().len());
     for f in 0..frames {
-        let (rot, root) = match (doc.keys.get(f), clip) {
+        let (rot, root) = match (doc.keys().get(f), clip) {
             (Some(key), _) => (key.rot_local[joint], key.root_pos),
             (None, Some(c)) => (c.frame_rotations(f)[joint], c.root_positions()[f]),
             (None, None) => {
@@ -224,17 +226,18 @@ fn value_range(curves: &[Vec<f32>], frames: std::ops::Range<usize>) -> (f32, f32
 pub fn graph_ui(
     ui: &mut egui::Ui,
     doc: &Document,
+    view: &View,
     timeline: &TimelineState,
     state: &mut GraphState,
-    commands: &mut Vec<EditCommand>,
+    commands: &mut Vec<Command>,
 ) -> bool {
-    let Some(joint) = doc.view.selected_joint.filter(|&j| j < doc.skeleton.len()) else {
+    let Some(joint) = view.selected_joint().filter(|&j| j < doc.skeleton().len()) else {
         ui.weak("Select a joint to see its curves.");
         return false;
     };
     ui.horizontal(|ui| {
         ui.label(
-            egui::RichText::new(format!("Curves of {}", doc.skeleton.joint(joint).name)).strong(),
+            egui::RichText::new(format!("Curves of {}", doc.skeleton().joint(joint).name)).strong(),
         );
         for c in Channels::ALL {
             if c == Channels::RootPosition && joint != 0 {
@@ -267,7 +270,7 @@ pub fn graph_ui(
     let (lo, hi) = value_range(&curves, visible.clone());
     let plot = rect.shrink2(Vec2::new(0.0, 6.0));
     let y_of = |v: f32| plot.bottom() - (v - lo) / (hi - lo) * plot.height();
-    let key_frames: Vec<usize> = doc.keys.key_frames();
+    let key_frames: Vec<usize> = doc.keys().key_frames();
     let point = |f: usize, c: usize| Pos2::new(axis.x(f), y_of(curves[c][f]));
     let hit = |p: Pos2| -> Option<(usize, usize)> {
         key_frames
@@ -293,8 +296,8 @@ pub fn graph_ui(
             start_value: curves[channel][frame],
             units_per_pt: (hi - lo) / plot.height().max(1.0),
         });
-        commands.push(EditCommand::BeginGroup);
-        commands.push(EditCommand::SelectKey(Some(frame)));
+        commands.push(EditCommand::BeginGroup.into());
+        commands.push(EditCommand::SelectKey(Some(frame)).into());
     }
     if let Some(d) = state.drag.as_mut()
         && let Some(pointer) = response.interact_pointer_pos()
@@ -307,22 +310,25 @@ pub fn graph_ui(
         match d.sideways {
             Some(true) => {
                 let to = axis.frame_at(pointer.x);
-                if to != d.frame && !doc.keys.contains(to) {
-                    commands.push(EditCommand::MoveKey { from: d.frame, to });
+                if to != d.frame && !doc.keys().contains(to) {
+                    commands.push(EditCommand::MoveKey { from: d.frame, to }.into());
                     d.frame = to;
                 }
             }
             Some(false) => {
-                if let Some(key) = doc.keys.get(d.frame) {
+                if let Some(key) = doc.keys().get(d.frame) {
                     let value = d.start_value - moved.y * d.units_per_pt;
                     let rot = key.rot_local.get(joint).copied().unwrap_or(Quat::IDENTITY);
                     let (rot, root) = channels.with_value(rot, key.root_pos, d.channel, value);
-                    commands.push(EditCommand::SetKeyJoint {
-                        frame: d.frame,
-                        joint,
-                        rot_local: rot,
-                        root_pos: (channels == Channels::RootPosition).then_some(root),
-                    });
+                    commands.push(
+                        EditCommand::SetKeyJoint {
+                            frame: d.frame,
+                            joint,
+                            rot_local: rot,
+                            root_pos: (channels == Channels::RootPosition).then_some(root),
+                        }
+                        .into(),
+                    );
                 }
             }
             None => {}
@@ -330,7 +336,7 @@ pub fn graph_ui(
     }
     if state.drag.is_some() && (response.drag_stopped() || !ui.input(|i| i.pointer.any_down())) {
         state.drag = None;
-        commands.push(EditCommand::EndGroup);
+        commands.push(EditCommand::EndGroup.into());
     }
 
     // Drawing.
@@ -389,7 +395,7 @@ pub fn graph_ui(
         painter.add(egui::Shape::line(line, Stroke::new(1.5, CURVE_COLORS[c])));
         for &f in key_frames.iter().filter(|f| axis.in_view(**f)) {
             let p = point(f, c);
-            let selected = doc.view.selected_key == Some(f);
+            let selected = doc.selected_key() == Some(f);
             painter.circle(
                 p,
                 if selected { 4.5 } else { 3.5 },
@@ -402,8 +408,8 @@ pub fn graph_ui(
             );
         }
     }
-    if axis.in_view(doc.view.playhead) {
-        let x = axis.x(doc.view.playhead);
+    if axis.in_view(view.playhead()) {
+        let x = axis.x(view.playhead());
         painter.line_segment(
             [Pos2::new(x, rect.top()), Pos2::new(x, rect.bottom())],
             Stroke::new(1.5, Color32::from_rgb(240, 80, 80)),
@@ -416,13 +422,14 @@ pub fn graph_ui(
 #[must_use]
 pub fn key_point(
     doc: &Document,
+    view: &View,
     timeline: &TimelineState,
     channels: Channels,
     rect: Rect,
     frame: usize,
     channel: usize,
 ) -> Option<Pos2> {
-    let joint = doc.view.selected_joint?;
+    let joint = view.selected_joint()?;
     let curves = curves(doc, joint, channels);
     let axis = FrameAxis::of(rect, doc.frames(), timeline);
     let visible = axis.visible_frames();

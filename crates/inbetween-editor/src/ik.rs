@@ -15,9 +15,11 @@ use glam::Vec3;
 
 use inbetween_core::limb_ik::{LimbChain, current_pole, move_root_keep, solve_chain, solve_limb};
 
+use crate::app::Command;
 use crate::backend::{Anatomy, Pose, Skeleton, fk_local_frame};
 use crate::camera::OrbitCamera;
 use crate::document::{Document, EditCommand};
+use crate::view::View;
 use crate::viewport::FramePose;
 
 /// How close (points) the pointer must be to a handle to take it.
@@ -203,12 +205,17 @@ fn screen_of(camera: &OrbitCamera, rect: Rect, p: Vec3) -> Option<Pos2> {
     camera.project(rect, p)
 }
 
-/// The pole handle: the selected joint's limb (its end, or a joint of it).
-fn pole_of_selection(doc: &Document, handles: &[IkHandle], key: &Pose) -> Option<(usize, Vec3)> {
-    let selected = doc.view.selected_joint?;
+/// The pole handle: the `selected` joint's limb (its end, or a joint of it).
+fn pole_of_selection(
+    doc: &Document,
+    selected: Option<usize>,
+    handles: &[IkHandle],
+    key: &Pose,
+) -> Option<(usize, Vec3)> {
+    let selected = selected?;
     handles.iter().enumerate().find_map(|(i, h)| match h.kind {
         IkKind::Limb { chain, .. } if [chain.upper, chain.lower, chain.end].contains(&selected) => {
-            Some((i, current_pole(&doc.skeleton, key, chain)))
+            Some((i, current_pole(doc.skeleton(), key, chain)))
         }
         _ => None,
     })
@@ -259,24 +266,21 @@ pub fn ik_input(
     rect: Rect,
     camera: &OrbitCamera,
     doc: &Document,
+    view: &View,
     pose: &FramePose,
     drag: &mut Option<IkDrag>,
-    commands: &mut Vec<EditCommand>,
+    commands: &mut Vec<Command>,
 ) -> IkFrame {
-    let Some(anatomy) = doc.anatomy.as_deref() else {
+    let Some(anatomy) = doc.anatomy() else {
         if drag.take().is_some() {
-            commands.push(EditCommand::EndGroup);
+            commands.push(EditCommand::EndGroup.into());
         }
         return IkFrame::default();
     };
-    let handles = handles(&doc.skeleton, anatomy);
-    let frame = doc.view.playhead;
-    let key = doc
-        .keys
-        .get(frame)
-        .cloned()
-        .unwrap_or_else(|| doc.pose_at(frame));
-    let pole = pole_of_selection(doc, &handles, &key);
+    let handles = handles(doc.skeleton(), anatomy);
+    let frame = view.playhead();
+    let key = doc.pose_to_edit(frame);
+    let pole = pole_of_selection(doc, view.selected_joint(), &handles, &key);
     let arrows = pole.and_then(|(i, _)| {
         let at = *pose.pos.get(handles[i].joint)?;
         Some((at, ARROW_PT * camera.metres_per_point(at, rect.height())))
@@ -302,7 +306,7 @@ pub fn ik_input(
             .pointer_on_plane(rect, start, at, normal)
             .unwrap_or(at);
         let keep = match handle.kind {
-            IkKind::Hips => planted_feet(&doc.skeleton, &handles, &key),
+            IkKind::Hips => planted_feet(doc.skeleton(), &handles, &key),
             _ => Vec::new(),
         };
         *drag = Some(IkDrag {
@@ -317,22 +321,26 @@ pub fn ik_input(
             start_pointer: start,
             arrow_m: arrows.map_or(0.0, |a| a.1),
         });
-        commands.push(EditCommand::BeginGroup);
+        commands.push(EditCommand::BeginGroup.into());
     }
     if let Some(d) = drag.as_ref() {
         if let Some(pointer) = response.interact_pointer_pos()
             && response.dragged()
             && let Some(h) = handles.get(d.handle)
-            && let Some(solved) = drag_pose(camera, rect, d, h, &doc.skeleton, pointer)
+            && let Some(solved) = drag_pose(camera, rect, d, h, doc.skeleton(), pointer)
         {
-            commands.push(EditCommand::SetPose {
-                label: "IK",
-                pose: solved,
-            });
+            commands.push(
+                EditCommand::SetPose {
+                    label: "IK",
+                    frame,
+                    pose: solved,
+                }
+                .into(),
+            );
         }
         if response.drag_stopped() || !ui.input(|i| i.pointer.any_down()) {
             *drag = None;
-            commands.push(EditCommand::EndGroup);
+            commands.push(EditCommand::EndGroup.into());
         }
     }
     let hovered = drag.as_ref().map(|d| (d.handle, d.part)).or_else(|| {
@@ -455,9 +463,9 @@ mod tests {
 
     fn setup() -> (Skeleton, Anatomy, Pose) {
         let doc = Document::from_character(default_character().expect("bundled"));
-        let anatomy = doc.anatomy.as_deref().expect("a body").clone();
-        let pose = doc.keys.iter().next().expect("a key").1.clone();
-        ((*doc.skeleton).clone(), anatomy, pose)
+        let anatomy = Anatomy::clone(doc.anatomy().expect("a body"));
+        let pose = doc.keys().iter().next().expect("a key").1.clone();
+        (Skeleton::clone(doc.skeleton()), anatomy, pose)
     }
 
     fn find<'a>(handles: &'a [IkHandle], label: &str) -> &'a IkHandle {
@@ -466,17 +474,16 @@ mod tests {
 
     #[test]
     fn a_selected_hand_gets_arrows_and_dragging_one_moves_the_hand_along_its_axis() {
-        let (mut doc, camera, rect, pose) = crate::gizmo::tests::setup();
-        let anatomy = doc.anatomy.as_deref().expect("a body").clone();
-        let hs = handles(&doc.skeleton, &anatomy);
+        let (doc, camera, rect, pose) = crate::gizmo::tests::setup();
+        let anatomy = doc.anatomy().expect("a body").clone();
+        let hs = handles(doc.skeleton(), &anatomy);
         let i = hs
             .iter()
             .position(|h| h.label == "left hand")
             .expect("hand");
         let hand = hs[i].joint;
-        doc.apply(EditCommand::SelectJoint(Some(hand)));
-        let key = doc.keys.get(0).expect("key").clone();
-        let pole = pole_of_selection(&doc, &hs, &key);
+        let key = doc.keys().get(0).expect("key").clone();
+        let pole = pole_of_selection(&doc, Some(hand), &hs, &key);
         assert_eq!(pole.map(|p| p.0), Some(i), "the selected hand's limb");
         let at = pose.pos[hand];
         let len = ARROW_PT * camera.metres_per_point(at, rect.height());
@@ -504,9 +511,9 @@ mod tests {
             arrow_m: len,
         };
         let to = on_arrow + (tip - c) / 3.0;
-        let solved = drag_pose(&camera, rect, &drag, &hs[i], &doc.skeleton, to).expect("a pose");
-        let (moved, _) = fk_local_frame(&doc.skeleton, &solved);
-        let (before, _) = fk_local_frame(&doc.skeleton, &key);
+        let solved = drag_pose(&camera, rect, &drag, &hs[i], doc.skeleton(), to).expect("a pose");
+        let (moved, _) = fk_local_frame(doc.skeleton(), &solved);
+        let (before, _) = fk_local_frame(doc.skeleton(), &key);
         let want = before[hand] + Vec3::Y * len / 3.0;
         assert!(
             moved[hand].distance(want) < 1e-3,

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use eframe::egui;
 
 use super::backend::{LoadOptions, Motion, Pose, load_motion};
-use super::document::{Document, Message};
+use super::document::{Document, EditCommand, Message};
 use crate::error::EditorError;
 use inbetween_core::skeleton::KNOWN_UNITS;
 
@@ -321,19 +321,20 @@ pub fn document_from_import(
             30.0,
         )
     };
-    let mut doc = Document::new(name, skeleton, keys, fps);
-    doc.source = Some(motion.source.clone());
+    let mut doc = Document::new(name, skeleton, keys, fps).with_source(motion.source.clone());
     if let crate::backend::Origin::Gltf(file) = &motion.origin
         && !file.mesh.is_empty()
     {
-        doc.mesh = Some(std::sync::Arc::new(file.mesh.clone()));
+        doc = doc.with_mesh(std::sync::Arc::new(file.mesh.clone()));
     }
-    doc.ground_truth = truth.filter(|t| t.frames() == doc.frames());
+    if let Some(truth) = truth {
+        doc = doc.with_ground_truth(truth);
+    }
     if let Some(text) = note {
-        doc.message = Some(Message {
+        doc.apply(EditCommand::ShowMessage(Message {
             is_error: false,
             text,
-        });
+        }));
     }
     Ok(doc)
 }

@@ -2,36 +2,39 @@
 
 use eframe::egui::{self, Color32};
 
+use crate::app::Command;
 use crate::document::{Document, EditCommand};
 use crate::points::PointCache;
+use crate::view::{View, ViewCommand};
 
 /// The side panel: the character, the selected joint and its pose, the point cloud, the keys.
 pub fn inspector_ui(
     ui: &mut egui::Ui,
     doc: &Document,
+    view: &View,
     points: &PointCache,
-    commands: &mut Vec<EditCommand>,
+    commands: &mut Vec<Command>,
 ) {
     ui.heading("Character");
     egui::Grid::new("character").num_columns(2).show(ui, |ui| {
         ui.label("Joints");
-        ui.label(doc.skeleton.len().to_string());
+        ui.label(doc.skeleton().len().to_string());
         ui.end_row();
         ui.label("Keys");
-        ui.label(doc.keys.len().to_string());
+        ui.label(doc.keys().len().to_string());
         ui.end_row();
         ui.label("Length");
-        let secs = doc.frames() as f32 / doc.fps;
+        let secs = doc.frames() as f32 / doc.fps();
         ui.label(format!("{} frames · {secs:.2} s", doc.frames()));
         ui.end_row();
         ui.label("Source");
-        ui.label(doc.source.as_ref().map_or("bundled".to_owned(), |p| {
+        ui.label(doc.source().map_or("bundled".to_owned(), |p| {
             p.file_name().map_or_else(
                 || p.display().to_string(),
                 |n| n.to_string_lossy().into_owned(),
             )
         }))
-        .on_hover_text(doc.source.as_ref().map_or(
+        .on_hover_text(doc.source().map_or(
             "the character that comes with the program".to_owned(),
             |p| p.display().to_string(),
         ));
@@ -39,20 +42,20 @@ pub fn inspector_ui(
     });
     ui.separator();
     ui.heading("Selection");
-    match doc.view.selected_joint {
+    match view.selected_joint() {
         Some(j) => {
-            let joint = doc.skeleton.joint(j);
+            let joint = doc.skeleton().joint(j);
             ui.label(
                 egui::RichText::new(&joint.name)
                     .strong()
                     .color(Color32::from_rgb(255, 220, 64)),
             );
-            pose_fields_ui(ui, doc, j, commands);
-            if let Some(group) = doc.anatomy.as_ref().and_then(|a| a.group[j]) {
+            pose_fields_ui(ui, doc, view.playhead(), j, commands);
+            if let Some(group) = doc.anatomy().and_then(|a| a.group[j]) {
                 ui.label(format!("body group: {group:?}"));
             }
             if ui.button("Clear selection").clicked() {
-                commands.push(EditCommand::SelectJoint(None));
+                commands.push(ViewCommand::SelectJoint(None).into());
             }
         }
         None => {
@@ -62,28 +65,28 @@ pub fn inspector_ui(
     ui.separator();
     contacts_ui(ui, doc, commands);
     ui.separator();
-    crate::points::point_cloud_ui(ui, doc, points, commands);
+    crate::points::point_cloud_ui(ui, doc, view, points, commands);
     ui.separator();
     ui.heading("Keys");
     egui::ScrollArea::vertical()
         .max_height(220.0)
         .show(ui, |ui| {
-            for (f, _) in doc.keys.iter() {
-                let selected = doc.view.selected_key == Some(f);
+            for (f, _) in doc.keys().iter() {
+                let selected = doc.selected_key() == Some(f);
                 if ui
                     .selectable_label(selected, format!("Frame {f}"))
                     .clicked()
                 {
-                    commands.push(EditCommand::SelectKey(Some(f)));
-                    commands.push(EditCommand::SetPlayhead(f));
+                    commands.push(EditCommand::SelectKey(Some(f)).into());
+                    commands.push(ViewCommand::SetPlayhead(f).into());
                 }
             }
         });
 }
 
 /// The message strip over the viewport, with its Dismiss button.
-pub fn message_ui(ui: &mut egui::Ui, doc: &Document, commands: &mut Vec<EditCommand>) {
-    let Some(m) = &doc.message else {
+pub fn message_ui(ui: &mut egui::Ui, doc: &Document, commands: &mut Vec<Command>) {
+    let Some(m) = &doc.message() else {
         return;
     };
     let (fill, text) = if m.is_error {
@@ -105,7 +108,7 @@ pub fn message_ui(ui: &mut egui::Ui, doc: &Document, commands: &mut Vec<EditComm
             // The button first: a long message wraps instead of pushing it out of sight.
             ui.horizontal_top(|ui| {
                 if ui.button("Dismiss").clicked() {
-                    commands.push(EditCommand::DismissMessage);
+                    commands.push(EditCommand::DismissMessage.into());
                 }
                 ui.add(egui::Label::new(egui::RichText::new(&m.text).color(text)).wrap());
             });
@@ -113,22 +116,22 @@ pub fn message_ui(ui: &mut egui::Ui, doc: &Document, commands: &mut Vec<EditComm
 }
 
 /// Contacts: whether the fill holds planted feet it finds, and when a foot counts as planted.
-fn contacts_ui(ui: &mut egui::Ui, doc: &Document, commands: &mut Vec<EditCommand>) {
+fn contacts_ui(ui: &mut egui::Ui, doc: &Document, commands: &mut Vec<Command>) {
     use crate::document::ContactThresholds;
     ui.heading("Contacts");
-    if doc.anatomy.is_none() {
+    if doc.anatomy().is_none() {
         ui.weak("Needs a body with hands and feet.");
         return;
     }
-    let mut auto = doc.contacts.auto;
+    let mut auto = doc.contacts().auto;
     if ui
         .checkbox(&mut auto, "Keep planted feet planted")
         .on_hover_text("After the fill, hold every foot that is near the ground and slow, and every pinned range (the pin rows under the timeline)")
         .changed()
     {
-        commands.push(EditCommand::SetContactAuto(auto));
+        commands.push(EditCommand::SetContactAuto(auto).into());
     }
-    let mut t = doc.contacts.thresholds;
+    let mut t = doc.contacts().thresholds;
     let mut changed = false;
     egui::Grid::new("contact thresholds")
         .num_columns(2)
@@ -162,28 +165,29 @@ fn contacts_ui(ui: &mut egui::Ui, doc: &Document, commands: &mut Vec<EditCommand
             ui.end_row();
         });
     if changed {
-        commands.push(EditCommand::SetContactThresholds(t));
+        commands.push(EditCommand::SetContactThresholds(t).into());
     }
-    let held = doc.fill.contacts.len();
+    let held = doc.fill().contacts.len();
     ui.weak(format!(
         "{} pinned · {held} held in the fill",
-        doc.contacts.pins.len()
+        doc.contacts().pins.len()
     ));
 }
 
 /// Half the last decimal a pose field shows (3 decimals).
 const UNCHANGED_WITHIN: f32 = 5e-4;
 
-/// Numeric pose editing of joint `j` at the playhead: its local rotation as Z·Y·X Euler angles
-/// and, for the root, its position. A change keys the pose there; dragging a value is one undo
-/// step.
-fn pose_fields_ui(ui: &mut egui::Ui, doc: &Document, j: usize, commands: &mut Vec<EditCommand>) {
-    let frame = doc.view.playhead;
-    let pose = doc
-        .keys
-        .get(frame)
-        .cloned()
-        .unwrap_or_else(|| doc.pose_at(frame));
+/// Numeric pose editing of joint `j` at `frame` (the playhead): its local rotation as Z·Y·X
+/// Euler angles and, for the root, its position. A change keys the pose there; dragging a value
+/// is one undo step.
+fn pose_fields_ui(
+    ui: &mut egui::Ui,
+    doc: &Document,
+    frame: usize,
+    j: usize,
+    commands: &mut Vec<Command>,
+) {
+    let pose = doc.pose_to_edit(frame);
     let Some(&q) = pose.rot_local.get(j) else {
         return;
     };
@@ -204,13 +208,13 @@ fn pose_fields_ui(ui: &mut egui::Ui, doc: &Document, j: usize, commands: &mut Ve
             )
             .labelled_by(name.id);
         if response.drag_started() {
-            commands.push(EditCommand::BeginGroup);
+            commands.push(EditCommand::BeginGroup.into());
         }
         changed |= response.changed();
         response.drag_stopped()
     };
     let mut ended = false;
-    ui.label(if doc.keys.contains(frame) {
+    ui.label(if doc.keys().contains(frame) {
         "Pose at this key"
     } else {
         "Pose here (editing makes a key)"
@@ -237,13 +241,17 @@ fn pose_fields_ui(ui: &mut egui::Ui, doc: &Document, j: usize, commands: &mut Ve
     };
     if changed && (differs(&angles, &shown_angles) || differs(&root, &shown_root)) {
         let [x, y, z] = angles.map(f32::to_radians);
-        commands.push(EditCommand::PoseJoint {
-            joint: j,
-            rot_local: glam::Quat::from_euler(glam::EulerRot::ZYX, z, y, x),
-            root_pos: (j == 0).then(|| glam::Vec3::from_array(root)),
-        });
+        commands.push(
+            EditCommand::PoseJoint {
+                frame,
+                joint: j,
+                rot_local: glam::Quat::from_euler(glam::EulerRot::ZYX, z, y, x),
+                root_pos: (j == 0).then(|| glam::Vec3::from_array(root)),
+            }
+            .into(),
+        );
     }
     if ended {
-        commands.push(EditCommand::EndGroup);
+        commands.push(EditCommand::EndGroup.into());
     }
 }

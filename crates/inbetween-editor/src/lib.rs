@@ -1,11 +1,12 @@
 //! The editor: an eframe (wgpu) shell over the motion core.
 //!
 //! Data flow, once per UI frame: results from the [`fill`] worker and keyboard shortcuts become
-//! [`EditCommand`]s; the panels ([`timeline`], [`viewport`], [`inspector`], [`menus`]) read the
-//! [`Document`] and push more, and file and app actions as [`AppCommand`]s.
-//! [`EditorApp::apply_all`] hands the edits to [`Document::apply`] (a new fill is requested from
-//! the worker if the document's revision moved); [`EditorApp::carry_out`] does the rest, exports
-//! on a thread of their own.
+//! commands; the panels ([`timeline`], [`viewport`], [`inspector`], [`menus`]) read the
+//! [`Document`] and the [`View`] it is looked at with and push more [`Command`]s (edits, view
+//! changes), and file and app actions as [`AppCommand`]s. [`EditorApp::apply_all`] hands the
+//! edits to [`Document::apply`] (undoable; a new fill is requested from the worker if the
+//! document's revision moved) and the view changes to [`View::apply`] (never undone);
+//! [`EditorApp::carry_out`] does the rest, exports on a thread of their own.
 
 pub mod adapt;
 pub mod app;
@@ -13,6 +14,7 @@ pub mod backend;
 pub mod bench;
 pub mod bodymap;
 pub mod camera;
+pub mod clipboard;
 pub mod dialogs;
 pub mod document;
 pub mod dopesheet;
@@ -31,15 +33,17 @@ pub mod recent;
 pub mod recovery;
 pub mod render;
 pub mod timeline;
+pub mod view;
 pub mod viewport;
 
 use eframe::egui;
 
-pub use app::{AppCommand, EditorApp, ExportFormat};
+pub use app::{AppCommand, Command, EditorApp, ExportFormat};
 pub use dialogs::{Answer, DialogKind, FileDialogs, InAppDialog, RfdDialogs, ScriptedDialogs};
-pub use document::{CharacterDisplay, CompareWith, Document, EditCommand, Message};
+pub use document::{Document, EditCommand, Message};
 pub use error::EditorError;
 pub use import::{EDIT_FPS, document_from_import, document_from_motion};
+pub use view::{CharacterDisplay, CompareWith, View, ViewCommand};
 
 /// The window title's first part.
 pub const APP_NAME: &str = "Inbetween";

@@ -1,29 +1,37 @@
-//! The menu bar and the keyboard shortcuts. They only read the document and push commands:
-//! [`EditCommand`]s for the document, [`AppCommand`]s for files and the app.
+//! The menu bar and the keyboard shortcuts. They only read the document and its view and push
+//! commands: [`Command`]s for the document, the view and the clipboard, [`AppCommand`]s for files
+//! and the app.
 
 use std::path::PathBuf;
 
 use eframe::egui::{self, Key, KeyboardShortcut, Modifiers};
 
-use crate::app::{AppCommand, ExportFormat};
+use crate::app::{AppCommand, Command, ExportFormat};
 use crate::camera::ViewPreset;
-use crate::document::{CharacterDisplay, CompareWith, Document, EditCommand, KeyPart, PoseMirror};
+use crate::clipboard::Clipboard;
+use crate::document::{Document, EditCommand, KeyPart, PoseMirror};
+use crate::view::{CharacterDisplay, CompareWith, View, ViewCommand};
 use crate::viewport::Framing;
 
 /// The menu bar: edits go to `commands`, file and app actions to `app` (carried out by
 /// [`EditorApp::carry_out`](crate::EditorApp::carry_out)).
+#[allow(clippy::too_many_arguments)]
 pub fn menu_bar(
     ui: &mut egui::Ui,
     doc: &Document,
+    view: &View,
+    clipboard: &Clipboard,
     recent: &[PathBuf],
     selected_keys: &[KeyPart],
-    commands: &mut Vec<EditCommand>,
+    commands: &mut Vec<Command>,
     app: &mut Vec<AppCommand>,
 ) {
     egui::MenuBar::new().ui(ui, |ui| {
         ui.menu_button("File", |ui| file_menu(ui, recent, app));
-        ui.menu_button("Edit", |ui| edit_menu(ui, doc, selected_keys, commands));
-        ui.menu_button("View", |ui| view_menu(ui, doc, commands, app));
+        ui.menu_button("Edit", |ui| {
+            edit_menu(ui, doc, view, clipboard, selected_keys, commands);
+        });
+        ui.menu_button("View", |ui| view_menu(ui, doc, view, commands, app));
         ui.menu_button("Model", |ui| {
             if ui.button("Adapt to this character…").clicked() {
                 ui.close();
@@ -41,20 +49,20 @@ pub fn menu_bar(
             }
         });
         ui.separator();
-        ui.label(egui::RichText::new(&doc.name).strong());
+        ui.label(egui::RichText::new(doc.name()).strong());
         ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
             // Undo/redo as visible buttons too (and AccessKit handles for tests).
             if ui
                 .add_enabled(doc.can_redo(), egui::Button::new("Redo"))
                 .clicked()
             {
-                commands.push(EditCommand::Redo);
+                commands.push(EditCommand::Redo.into());
             }
             if ui
                 .add_enabled(doc.can_undo(), egui::Button::new("Undo"))
                 .clicked()
             {
-                commands.push(EditCommand::Undo);
+                commands.push(EditCommand::Undo.into());
             }
         });
     });
@@ -109,8 +117,10 @@ fn file_menu(ui: &mut egui::Ui, recent: &[PathBuf], app: &mut Vec<AppCommand>) {
 fn edit_menu(
     ui: &mut egui::Ui,
     doc: &Document,
+    view: &View,
+    clipboard: &Clipboard,
     selected_keys: &[KeyPart],
-    commands: &mut Vec<EditCommand>,
+    commands: &mut Vec<Command>,
 ) {
     let undo = doc
         .undo_label()
@@ -122,7 +132,7 @@ fn edit_menu(
         )
         .clicked()
     {
-        commands.push(EditCommand::Undo);
+        commands.push(EditCommand::Undo.into());
     }
     let redo = doc
         .redo_label()
@@ -134,7 +144,7 @@ fn edit_menu(
         )
         .clicked()
     {
-        commands.push(EditCommand::Redo);
+        commands.push(EditCommand::Redo.into());
     }
     ui.separator();
     if ui
@@ -143,18 +153,18 @@ fn edit_menu(
         .clicked()
     {
         ui.close();
-        commands.push(EditCommand::CopyPose);
+        commands.push(Command::CopyPose);
     }
     if ui
         .add_enabled(
-            doc.view.clipboard.is_some(),
+            clipboard.pose().is_some(),
             egui::Button::new("Paste pose").shortcut_text("Ctrl+V"),
         )
         .on_hover_text("Keys the copied pose at the playhead")
         .clicked()
     {
         ui.close();
-        commands.push(EditCommand::PastePose);
+        commands.push(Command::PastePose);
     }
     let keys = selected_keys.len();
     if ui
@@ -166,18 +176,18 @@ fn edit_menu(
         .clicked()
     {
         ui.close();
-        commands.push(EditCommand::CopyKeys(selected_keys.to_vec()));
+        commands.push(Command::CopyKeys(selected_keys.to_vec()));
     }
     if ui
         .add_enabled(
-            doc.view.copied_keys.is_some(),
+            clipboard.keys().is_some(),
             egui::Button::new("Paste keys").shortcut_text("Ctrl+V"),
         )
         .on_hover_text("The copied keys, the first at the playhead")
         .clicked()
     {
         ui.close();
-        commands.push(EditCommand::PasteKeys);
+        commands.push(Command::PasteKeys);
     }
     if ui
         .add_enabled(
@@ -187,27 +197,32 @@ fn edit_menu(
         .clicked()
     {
         ui.close();
-        commands.push(EditCommand::DeleteKeys(selected_keys.to_vec()));
+        commands.push(EditCommand::DeleteKeys(selected_keys.to_vec()).into());
     }
     ui.separator();
-    let body = doc.anatomy.is_some();
+    let body = doc.anatomy().is_some();
     ui.add_enabled_ui(body, |ui| {
         ui.menu_button("Mirror pose", |ui| {
-            let selected = doc.view.selected_joint.is_some();
-            for (selected_only, heading) in
-                [(false, "Whole pose"), (true, "Selected joint and below")]
-            {
+            let selected = view.selected_joint();
+            for (heading, enabled, joint) in [
+                ("Whole pose", true, None),
+                ("Selected joint and below", selected.is_some(), selected),
+            ] {
                 ui.label(egui::RichText::new(heading).weak());
                 for mode in PoseMirror::ALL {
                     if ui
-                        .add_enabled(!selected_only || selected, egui::Button::new(mode.label()))
+                        .add_enabled(enabled, egui::Button::new(mode.label()))
                         .clicked()
                     {
                         ui.close();
-                        commands.push(EditCommand::MirrorPose {
-                            mode,
-                            selected_only,
-                        });
+                        commands.push(
+                            EditCommand::MirrorPose {
+                                frame: view.playhead(),
+                                mode,
+                                joint,
+                            }
+                            .into(),
+                        );
                     }
                 }
             }
@@ -220,7 +235,8 @@ fn edit_menu(
 fn view_menu(
     ui: &mut egui::Ui,
     doc: &Document,
-    commands: &mut Vec<EditCommand>,
+    view: &View,
+    commands: &mut Vec<Command>,
     app: &mut Vec<AppCommand>,
 ) {
     if ui
@@ -252,16 +268,16 @@ fn view_menu(
         }
     });
     ui.separator();
-    let mut onion = doc.view.onion_skin;
+    let mut onion = view.onion_skin();
     if ui
         .checkbox(&mut onion, "Onion skin (previous and next key)")
         .changed()
     {
-        commands.push(EditCommand::SetOnionSkin(onion));
+        commands.push(ViewCommand::SetOnionSkin(onion).into());
     }
     ui.add_enabled_ui(onion, |ui| {
         ui.horizontal(|ui| {
-            let mut every = doc.view.onion_every;
+            let mut every = view.onion_every();
             ui.label("   and every");
             if ui
                 .add(
@@ -272,38 +288,38 @@ fn view_menu(
                 .on_hover_text("Ghosts of the in-betweens between those keys (0: none)")
                 .changed()
             {
-                commands.push(EditCommand::SetOnionEvery(every));
+                commands.push(ViewCommand::SetOnionEvery(every).into());
             }
         });
     });
-    let mut trail = doc.view.motion_trail;
+    let mut trail = view.motion_trail();
     if ui
         .checkbox(&mut trail, "Motion trail of the selected joint")
         .changed()
     {
-        commands.push(EditCommand::SetMotionTrail(trail));
+        commands.push(ViewCommand::SetMotionTrail(trail).into());
     }
-    let mut ab = doc.view.compare_lerp;
+    let mut ab = view.compare_lerp();
     if ui
         .checkbox(&mut ab, "Compare with LERP (A/B overlay)")
         .changed()
     {
-        commands.push(EditCommand::SetCompareLerp(ab));
+        commands.push(ViewCommand::SetCompareLerp(ab).into());
     }
     ui.menu_button("A/B side by side", |ui| {
-        let current = doc.view.side_by_side;
+        let current = view.side_by_side();
         if ui.radio(current.is_none(), "Off").clicked() {
-            commands.push(EditCommand::SetSideBySide(None));
+            commands.push(ViewCommand::SetSideBySide(None).into());
         }
         if ui
             .radio(current == Some(CompareWith::Lerp), "Fill | LERP")
             .clicked()
         {
-            commands.push(EditCommand::SetSideBySide(Some(CompareWith::Lerp)));
+            commands.push(ViewCommand::SetSideBySide(Some(CompareWith::Lerp)).into());
         }
         if ui
             .add_enabled(
-                doc.ground_truth.is_some(),
+                doc.ground_truth().is_some(),
                 egui::RadioButton::new(
                     current == Some(CompareWith::GroundTruth),
                     "Fill | ground truth",
@@ -311,29 +327,29 @@ fn view_menu(
             )
             .clicked()
         {
-            commands.push(EditCommand::SetSideBySide(Some(CompareWith::GroundTruth)));
+            commands.push(ViewCommand::SetSideBySide(Some(CompareWith::GroundTruth)).into());
         }
     });
-    if doc.mesh.is_some() {
+    if doc.mesh().is_some() {
         ui.separator();
         for display in CharacterDisplay::ALL {
             if ui
-                .radio(doc.view.display == display, display.label())
+                .radio(view.display() == display, display.label())
                 .clicked()
             {
-                commands.push(EditCommand::SetDisplay(display));
+                commands.push(ViewCommand::SetDisplay(display).into());
             }
         }
     }
-    let mut ghost = doc.view.show_ground_truth;
+    let mut ghost = view.show_ground_truth();
     if ui
         .add_enabled(
-            doc.ground_truth.is_some(),
+            doc.ground_truth().is_some(),
             egui::Checkbox::new(&mut ghost, "Ground-truth ghost"),
         )
         .changed()
     {
-        commands.push(EditCommand::SetShowGroundTruth(ghost));
+        commands.push(ViewCommand::SetShowGroundTruth(ghost).into());
     }
 }
 
@@ -341,8 +357,9 @@ fn view_menu(
 pub fn shortcuts(
     ctx: &egui::Context,
     doc: &Document,
+    view: &View,
     selected_keys: &[KeyPart],
-    commands: &mut Vec<EditCommand>,
+    commands: &mut Vec<Command>,
     app: &mut Vec<AppCommand>,
 ) {
     let redo = KeyboardShortcut::new(Modifiers::COMMAND | Modifiers::SHIFT, Key::Z);
@@ -363,9 +380,9 @@ pub fn shortcuts(
     });
     ctx.input_mut(|i| {
         if i.consume_shortcut(&redo) || i.consume_shortcut(&redo_y) {
-            commands.push(EditCommand::Redo);
+            commands.push(EditCommand::Redo.into());
         } else if i.consume_shortcut(&undo) {
-            commands.push(EditCommand::Undo);
+            commands.push(EditCommand::Undo.into());
         }
     });
     if ctx.egui_wants_keyboard_input() {
@@ -384,17 +401,13 @@ pub fn shortcuts(
         // whatever was copied last.
         if copied {
             commands.push(if selected_keys.is_empty() {
-                EditCommand::CopyPose
+                Command::CopyPose
             } else {
-                EditCommand::CopyKeys(selected_keys.to_vec())
+                Command::CopyKeys(selected_keys.to_vec())
             });
         }
         if pasted {
-            commands.push(if doc.view.paste_keys_next {
-                EditCommand::PasteKeys
-            } else {
-                EditCommand::PastePose
-            });
+            commands.push(Command::Paste);
         }
     });
     ctx.input_mut(|i| {
@@ -403,31 +416,31 @@ pub fn shortcuts(
         }
         let mut key = |k| i.consume_key(Modifiers::NONE, k);
         if key(Key::Space) {
-            commands.push(EditCommand::SetPlaying(!doc.view.playing));
+            commands.push(ViewCommand::SetPlaying(!view.playing()).into());
         }
         if key(Key::ArrowLeft) {
-            commands.push(EditCommand::Step(-1));
+            commands.push(ViewCommand::Step(-1).into());
         }
         if key(Key::ArrowRight) {
-            commands.push(EditCommand::Step(1));
+            commands.push(ViewCommand::Step(1).into());
         }
         if key(Key::Home) {
-            commands.push(EditCommand::SetPlayhead(0));
+            commands.push(ViewCommand::SetPlayhead(0).into());
         }
         if key(Key::End) {
-            commands.push(EditCommand::SetPlayhead(doc.frames() - 1));
+            commands.push(ViewCommand::SetPlayhead(doc.frames() - 1).into());
         }
+        let at = view.playhead();
         if key(Key::K) {
-            commands.push(EditCommand::AddKeyAtPlayhead);
+            commands.push(EditCommand::AddKey { frame: at }.into());
         }
         // I and O: the play range's in and out at the playhead.
-        let (a, b) = doc.play_range();
-        let at = doc.view.playhead;
+        let (a, b) = view.play_range(doc.frames());
         if key(Key::I) {
-            commands.push(EditCommand::SetPlayRange(Some((at, b.max(at)))));
+            commands.push(ViewCommand::SetPlayRange(Some((at, b.max(at)))).into());
         }
         if key(Key::O) {
-            commands.push(EditCommand::SetPlayRange(Some((a.min(at), at))));
+            commands.push(ViewCommand::SetPlayRange(Some((a.min(at), at))).into());
         }
         if key(Key::F) {
             app.push(AppCommand::Frame(Framing::Selection));
@@ -444,9 +457,9 @@ pub fn shortcuts(
         }
         if key(Key::Delete) || key(Key::Backspace) {
             if !selected_keys.is_empty() {
-                commands.push(EditCommand::DeleteKeys(selected_keys.to_vec()));
-            } else if let Some(frame) = doc.view.selected_key {
-                commands.push(EditCommand::DeleteKey { frame });
+                commands.push(EditCommand::DeleteKeys(selected_keys.to_vec()).into());
+            } else if let Some(frame) = doc.selected_key() {
+                commands.push(EditCommand::DeleteKey { frame }.into());
             }
         }
     });

@@ -1,10 +1,12 @@
 //! The outliner: the skeleton as a tree of joint names (each with its body group's colour),
 //! searchable, for picking joints the viewport cannot separate (the CMU hands are clusters of
-//! finger joints). The selection is the document's, shared with the viewport.
+//! finger joints). The selection is the view's, shared with the viewport.
 
 use eframe::egui::{self, Color32, RichText};
 
-use crate::document::{Document, EditCommand};
+use crate::app::Command;
+use crate::document::Document;
+use crate::view::{View, ViewCommand};
 use crate::viewport::group_color;
 
 /// What the outliner keeps between frames.
@@ -15,15 +17,21 @@ pub struct OutlinerState {
 }
 
 fn color_of(doc: &Document, joint: usize) -> Color32 {
-    let group = doc.anatomy.as_ref().and_then(|a| a.group[joint]);
+    let group = doc.anatomy().and_then(|a| a.group[joint]);
     let [r, g, b] = group_color(group).map(|c| (c * 255.0).round() as u8);
     Color32::from_rgb(r, g, b)
 }
 
 /// One joint's row: a dot in its group's colour and its name, selected like in the viewport.
-fn joint_row(ui: &mut egui::Ui, doc: &Document, joint: usize, commands: &mut Vec<EditCommand>) {
-    let selected = doc.view.selected_joint == Some(joint);
-    let name = &doc.skeleton.joint(joint).name;
+fn joint_row(
+    ui: &mut egui::Ui,
+    doc: &Document,
+    view: &View,
+    joint: usize,
+    commands: &mut Vec<Command>,
+) {
+    let selected = view.selected_joint() == Some(joint);
+    let name = &doc.skeleton().joint(joint).name;
     let color = color_of(doc, joint);
     let response = ui
         .horizontal(|ui| {
@@ -33,22 +41,28 @@ fn joint_row(ui: &mut egui::Ui, doc: &Document, joint: usize, commands: &mut Vec
         })
         .inner;
     if response.clicked() {
-        commands.push(EditCommand::SelectJoint((!selected).then_some(joint)));
+        commands.push(ViewCommand::SelectJoint((!selected).then_some(joint)).into());
     }
 }
 
-fn subtree_ui(ui: &mut egui::Ui, doc: &Document, joint: usize, commands: &mut Vec<EditCommand>) {
-    let children = doc.skeleton.children(joint);
+fn subtree_ui(
+    ui: &mut egui::Ui,
+    doc: &Document,
+    view: &View,
+    joint: usize,
+    commands: &mut Vec<Command>,
+) {
+    let children = doc.skeleton().children(joint);
     if children.is_empty() {
-        joint_row(ui, doc, joint, commands);
+        joint_row(ui, doc, view, joint, commands);
         return;
     }
     let id = ui.make_persistent_id(("outliner", joint));
     egui::collapsing_header::CollapsingState::load_with_default_open(ui.ctx(), id, true)
-        .show_header(ui, |ui| joint_row(ui, doc, joint, commands))
+        .show_header(ui, |ui| joint_row(ui, doc, view, joint, commands))
         .body(|ui| {
             for &child in children {
-                subtree_ui(ui, doc, child, commands);
+                subtree_ui(ui, doc, view, child, commands);
             }
         });
 }
@@ -57,8 +71,9 @@ fn subtree_ui(ui: &mut egui::Ui, doc: &Document, joint: usize, commands: &mut Ve
 pub fn outliner_ui(
     ui: &mut egui::Ui,
     doc: &Document,
+    view: &View,
     state: &mut OutlinerState,
-    commands: &mut Vec<EditCommand>,
+    commands: &mut Vec<Command>,
 ) {
     ui.heading("Outliner");
     ui.horizontal(|ui| {
@@ -76,21 +91,23 @@ pub fn outliner_ui(
         .show(ui, |ui| {
             let filter = state.filter.trim().to_lowercase();
             if filter.is_empty() {
-                for root in (0..doc.skeleton.len()).filter(|&j| doc.skeleton.parent(j).is_none()) {
-                    subtree_ui(ui, doc, root, commands);
+                for root in
+                    (0..doc.skeleton().len()).filter(|&j| doc.skeleton().parent(j).is_none())
+                {
+                    subtree_ui(ui, doc, view, root, commands);
                 }
                 return;
             }
             let mut any = false;
-            for joint in 0..doc.skeleton.len() {
+            for joint in 0..doc.skeleton().len() {
                 if doc
-                    .skeleton
+                    .skeleton()
                     .joint(joint)
                     .name
                     .to_lowercase()
                     .contains(&filter)
                 {
-                    joint_row(ui, doc, joint, commands);
+                    joint_row(ui, doc, view, joint, commands);
                     any = true;
                 }
             }

@@ -7,8 +7,10 @@ use eframe::egui;
 use glam::Vec3;
 
 use super::backend::{BodyGroup, PointDraws, sample_frame};
-use super::document::{Document, EditCommand, PointCloudSettings};
+use super::document::Document;
+use super::view::{PointCloudSettings, View, ViewCommand};
 use super::viewport::{FramePose, group_color};
+use crate::app::Command;
 
 /// A point to draw: world position, colour (gamma RGB) and opacity.
 pub type ScenePoint = (Vec3, [f32; 3], f32);
@@ -40,15 +42,20 @@ pub struct PointCache {
 impl PointCache {
     /// World positions, groups and opacities of the cloud in this frame, then of its trail (the
     /// same points in the previous `trail_frames` frames of the fill, fading); empty when hidden.
-    pub fn frame_points(&mut self, doc: &Document, pose: &FramePose) -> Vec<ScenePoint> {
-        let settings = doc.view.point_cloud;
-        let Some(anatomy) = doc.anatomy.as_deref() else {
+    pub fn frame_points(
+        &mut self,
+        doc: &Document,
+        view: &View,
+        pose: &FramePose,
+    ) -> Vec<ScenePoint> {
+        let settings = view.point_cloud();
+        let Some(anatomy) = doc.anatomy() else {
             return Vec::new();
         };
         if !settings.visible {
             return Vec::new();
         }
-        let key = (settings, std::ptr::from_ref(anatomy) as usize);
+        let key = (settings, std::sync::Arc::as_ptr(anatomy) as usize);
         if self.key != Some(key) {
             self.key = Some(key);
             self.draws = Some(
@@ -79,9 +86,9 @@ impl PointCache {
             .map(|(&p, &c)| (p, c, 1.0))
             .collect();
         // The trail: where the same points were in the frames before (they stick to their bones).
-        let frame = doc.view.playhead;
-        if let Some(global) = doc.fill.global.as_deref()
-            && global.num_joints == doc.skeleton.len()
+        let frame = view.playhead();
+        if let Some(global) = doc.fill().global.as_deref()
+            && global.num_joints == doc.skeleton().len()
             && frame < global.frames()
         {
             let back = settings.trail_frames.min(frame);
@@ -125,15 +132,16 @@ impl PointCache {
 pub fn point_cloud_ui(
     ui: &mut egui::Ui,
     doc: &Document,
+    view: &View,
     cache: &PointCache,
-    commands: &mut Vec<EditCommand>,
+    commands: &mut Vec<Command>,
 ) {
     ui.heading("Point cloud");
-    if doc.anatomy.is_none() {
+    if doc.anatomy().is_none() {
         ui.weak("This skeleton could not be read as a human body, so it has no point cloud.");
         return;
     }
-    let mut s = doc.view.point_cloud;
+    let mut s = view.point_cloud();
     let before = s;
     ui.checkbox(&mut s.visible, "Show point cloud");
     egui::Grid::new("point cloud")
@@ -174,7 +182,7 @@ pub fn point_cloud_ui(
         ui.radio_value(&mut s.by_joint, true, "joint");
     });
     if s != before {
-        commands.push(EditCommand::SetPointCloud(s));
+        commands.push(ViewCommand::SetPointCloud(s).into());
     }
     ui.horizontal_wrapped(|ui| {
         for g in BodyGroup::ALL.iter().copied().filter(|_| !s.by_joint) {

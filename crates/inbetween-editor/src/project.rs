@@ -4,7 +4,7 @@ use std::path::Path;
 
 use inbetween_io::project::Project;
 
-use super::document::{Document, EditCommand};
+use super::document::{Contacts, Document, EditCommand, Message};
 use crate::error::EditorError;
 use inbetween_core::contacts::{ContactsFile, DEFAULT_BLEND_FRAMES};
 
@@ -13,21 +13,22 @@ pub use inbetween_io::project::{PROJECT_EXTENSION, is_project};
 /// The document's project: what a project file keeps of it.
 #[must_use]
 pub fn project_of(doc: &Document) -> Project {
+    let contacts = doc.contacts();
     Project {
-        name: doc.name.clone(),
-        source: doc.source.clone(),
-        skeleton: (*doc.skeleton).clone(),
-        method: doc.interpolator,
-        keys: doc.keys.clone(),
-        fps: doc.fps,
+        name: doc.name().to_owned(),
+        source: doc.source().cloned(),
+        skeleton: (**doc.skeleton()).clone(),
+        method: doc.interpolator(),
+        keys: doc.keys().clone(),
+        fps: doc.fps(),
         contacts: Some(ContactsFile::new(
-            &doc.skeleton,
-            doc.contacts.thresholds,
+            doc.skeleton(),
+            contacts.thresholds,
             DEFAULT_BLEND_FRAMES,
-            &doc.contacts.pins,
+            &contacts.pins,
         )),
-        contacts_auto: doc.contacts.auto,
-        body_map: doc.body_map.clone(),
+        contacts_auto: contacts.auto,
+        body_map: doc.body_map().cloned(),
     }
 }
 
@@ -46,23 +47,29 @@ pub fn save_project(doc: &Document, path: &Path) -> Result<(), EditorError> {
 #[must_use]
 pub fn document_of(project: Project) -> Document {
     let mut doc = Document::new(project.name, project.skeleton, project.keys, project.fps);
-    doc.source = project.source;
+    if let Some(source) = project.source {
+        doc = doc.with_source(source);
+    }
     let mut problems = Vec::new();
     if let Some(map) = project.body_map {
         doc.apply(EditCommand::SetBodyMap(Some(Box::new(map))));
-        if let Some(m) = doc.message.take() {
+        if let Some(m) = doc.message() {
             problems.push(format!("its body map: {}", m.text));
+            doc.apply(EditCommand::DismissMessage);
         }
     }
-    doc.contacts.auto = project.contacts_auto;
+    let mut contacts = Contacts {
+        auto: project.contacts_auto,
+        ..doc.contacts().clone()
+    };
     if let Some(file) = project.contacts {
         match file.thresholds() {
-            Ok(t) => doc.contacts.thresholds = t,
+            Ok(t) => contacts.thresholds = t,
             Err(e) => problems.push(format!("its contact thresholds: {e}")),
         }
-        match doc.anatomy.clone() {
-            Some(anatomy) => match file.ranges(&doc.skeleton, &anatomy, doc.frames()) {
-                Ok(pins) => doc.contacts.pins = pins,
+        match doc.anatomy() {
+            Some(anatomy) => match file.ranges(doc.skeleton(), anatomy, doc.frames()) {
+                Ok(pins) => contacts.pins = pins,
                 Err(e) => problems.push(format!("its pins: {e}")),
             },
             None if !file.pins.is_empty() => {
@@ -71,18 +78,15 @@ pub fn document_of(project: Project) -> Document {
             None => {}
         }
     }
+    doc = doc.with_contacts(contacts);
     if !problems.is_empty() {
-        doc.message = Some(crate::document::Message {
+        doc.apply(EditCommand::ShowMessage(Message {
             is_error: true,
             text: format!("The project opened without {}", problems.join("; ")),
-        });
+        }));
     }
     // The model comes later (from the fill worker): PC-MRL is chosen then if the project has it.
-    doc.wants_learned = project.method.is_learned();
-    if doc.methods().contains(&project.method) {
-        doc.interpolator = project.method;
-    }
-    doc
+    doc.with_method(project.method)
 }
 
 /// Reads a project file into a new document.
@@ -100,21 +104,20 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("inbetween-project-{}", std::process::id()));
         std::fs::create_dir_all(&dir).expect("dir");
         let mut doc = Document::from_character(default_character().expect("bundled"));
-        doc.apply(EditCommand::SetPlayhead(3));
-        doc.apply(EditCommand::AddKeyAtPlayhead);
+        doc.apply(EditCommand::AddKey { frame: 3 });
         let path = dir.join(format!("wave.{PROJECT_EXTENSION}"));
         save_project(&doc, &path).expect("save");
         assert!(is_project(&path));
         let back = load_project(&path).expect("load");
-        assert_eq!(back.keys.key_frames(), doc.keys.key_frames());
-        assert_eq!(back.skeleton.fingerprint(), doc.skeleton.fingerprint());
-        assert_eq!(back.interpolator, doc.interpolator);
-        for (t, pose) in doc.keys.iter() {
-            let other = back.keys.get(t).expect("same key");
+        assert_eq!(back.keys().key_frames(), doc.keys().key_frames());
+        assert_eq!(back.skeleton().fingerprint(), doc.skeleton().fingerprint());
+        assert_eq!(back.interpolator(), doc.interpolator());
+        for (t, pose) in doc.keys().iter() {
+            let other = back.keys().get(t).expect("same key");
             assert!((other.root_pos - pose.root_pos).length() < 1e-5);
         }
         // Pins and a body map come back too.
-        let e = doc.anatomy.as_deref().expect("a body").end_effectors;
+        let e = doc.anatomy().expect("a body").end_effectors;
         doc.apply(EditCommand::AddPin(crate::document::ContactRange {
             joint: e.right_ankle,
             start: 5,
@@ -122,15 +125,15 @@ mod tests {
         }));
         doc.apply(EditCommand::SetContactAuto(false));
         let map = inbetween_core::body_map::BodyMap::from_anatomy(
-            &doc.skeleton,
-            doc.anatomy.as_deref().expect("a body"),
+            doc.skeleton(),
+            doc.anatomy().expect("a body"),
         );
         doc.apply(EditCommand::SetBodyMap(Some(Box::new(map.clone()))));
         save_project(&doc, &path).expect("save");
         let back = load_project(&path).expect("load");
-        assert_eq!(back.contacts, doc.contacts);
-        assert_eq!(back.body_map, Some(map));
-        assert!(back.message.is_none(), "{:?}", back.message);
+        assert_eq!(back.contacts(), doc.contacts());
+        assert_eq!(back.body_map(), Some(&map));
+        assert!(back.message().is_none(), "{:?}", back.message());
         std::fs::write(&path, "{ not json").expect("write");
         assert!(
             load_project(&path)

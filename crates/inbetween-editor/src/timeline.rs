@@ -8,6 +8,8 @@
 use eframe::egui::{self, Color32, Pos2, Rect, Sense, Stroke, StrokeKind, Vec2};
 
 use super::document::{Document, EditCommand};
+use super::view::{View, ViewCommand};
+use crate::app::Command;
 
 const PAD_X: f32 = 14.0;
 const RULER_H: f32 = 20.0;
@@ -183,8 +185,9 @@ fn frame_label(frame: usize, fps: f32, timecode: bool) -> String {
 pub fn controls_ui(
     ui: &mut egui::Ui,
     doc: &Document,
+    view: &View,
     state: &mut TimelineState,
-    commands: &mut Vec<EditCommand>,
+    commands: &mut Vec<Command>,
 ) {
     // Wrapped: a row wider than the window would widen the panel and shift the track's frames.
     ui.horizontal_wrapped(|ui| {
@@ -193,35 +196,35 @@ pub fn controls_ui(
             .on_hover_text("First frame (Home)")
             .clicked()
         {
-            commands.push(EditCommand::SetPlayhead(0));
+            commands.push(ViewCommand::SetPlayhead(0).into());
         }
         if ui
             .button("<")
             .on_hover_text("Previous frame (Left)")
             .clicked()
         {
-            commands.push(EditCommand::Step(-1));
+            commands.push(ViewCommand::Step(-1).into());
         }
-        let play_label = if doc.view.playing { "Pause" } else { "Play" };
+        let play_label = if view.playing() { "Pause" } else { "Play" };
         if ui
             .button(play_label)
             .on_hover_text("Play / pause (Space)")
             .clicked()
         {
-            commands.push(EditCommand::SetPlaying(!doc.view.playing));
+            commands.push(ViewCommand::SetPlaying(!view.playing()).into());
         }
         if ui.button(">").on_hover_text("Next frame (Right)").clicked() {
-            commands.push(EditCommand::Step(1));
+            commands.push(ViewCommand::Step(1).into());
         }
         if ui.button(">|").on_hover_text("Last frame (End)").clicked() {
-            commands.push(EditCommand::SetPlayhead(doc.frames() - 1));
+            commands.push(ViewCommand::SetPlayhead(doc.frames() - 1).into());
         }
-        let mut looping = doc.view.looping;
+        let mut looping = view.looping();
         if ui.checkbox(&mut looping, "Loop").changed() {
-            commands.push(EditCommand::SetLooping(looping));
+            commands.push(ViewCommand::SetLooping(looping).into());
         }
         let label = ui.label("Speed");
-        let mut speed = doc.view.speed;
+        let mut speed = view.speed();
         if ui
             .add(
                 egui::DragValue::new(&mut speed)
@@ -232,28 +235,28 @@ pub fn controls_ui(
             .labelled_by(label.id)
             .changed()
         {
-            commands.push(EditCommand::SetSpeed(speed));
+            commands.push(ViewCommand::SetSpeed(speed).into());
         }
         ui.separator();
         let label = ui.label("Frame");
-        let mut frame = doc.view.playhead;
+        let mut frame = view.playhead();
         if ui
             .add(egui::DragValue::new(&mut frame).range(0..=doc.frames() - 1))
             .labelled_by(label.id)
             .changed()
         {
-            commands.push(EditCommand::SetPlayhead(frame));
+            commands.push(ViewCommand::SetPlayhead(frame).into());
         }
         ui.toggle_value(&mut state.timecode, "s:ff")
             .on_hover_text("Label the ruler in seconds:frames instead of frame numbers");
-        if doc.view.play_range.is_some() {
-            let (a, b) = doc.play_range();
+        if view.has_play_range() {
+            let (a, b) = view.play_range(doc.frames());
             if ui
                 .button(format!("Range {a}–{b}: clear"))
                 .on_hover_text("Play the whole clip again (I / O set the range)")
                 .clicked()
             {
-                commands.push(EditCommand::SetPlayRange(None));
+                commands.push(ViewCommand::SetPlayRange(None).into());
             }
         }
         let label = ui.label("Length");
@@ -267,16 +270,16 @@ pub fn controls_ui(
             .labelled_by(label.id)
             .changed()
         {
-            commands.push(EditCommand::SetFrames(frames));
+            commands.push(EditCommand::SetFrames(frames).into());
         }
         let label = ui.label("FPS");
-        let mut fps = doc.fps;
+        let mut fps = doc.fps();
         if ui
             .add(egui::DragValue::new(&mut fps).range(1.0..=240.0).speed(0.1))
             .labelled_by(label.id)
             .changed()
         {
-            commands.push(EditCommand::SetFps(fps));
+            commands.push(EditCommand::SetFps(fps).into());
         }
         ui.separator();
         if ui
@@ -284,15 +287,26 @@ pub fn controls_ui(
             .on_hover_text("Key the pose at the playhead (K)")
             .clicked()
         {
-            commands.push(EditCommand::AddKeyAtPlayhead);
+            commands.push(
+                EditCommand::AddKey {
+                    frame: view.playhead(),
+                }
+                .into(),
+            );
         }
         ui.menu_button("Key…", |ui| {
             if ui.button("Whole pose").clicked() {
-                commands.push(EditCommand::KeyJoints(None));
+                commands.push(
+                    EditCommand::KeyJoints {
+                        frame: view.playhead(),
+                        joints: None,
+                    }
+                    .into(),
+                );
                 ui.close();
             }
-            let selected = doc.view.selected_joint.filter(|&j| j < doc.skeleton.len());
-            let name = selected.map(|j| doc.skeleton.joint(j).name.clone());
+            let selected = view.selected_joint().filter(|&j| j < doc.skeleton().len());
+            let name = selected.map(|j| doc.skeleton().joint(j).name.clone());
             if ui
                 .add_enabled(
                     selected.is_some(),
@@ -304,10 +318,16 @@ pub fn controls_ui(
                 .clicked()
                 && let Some(j) = selected
             {
-                commands.push(EditCommand::KeyJoints(Some(vec![j])));
+                commands.push(
+                    EditCommand::KeyJoints {
+                        frame: view.playhead(),
+                        joints: Some(vec![j]),
+                    }
+                    .into(),
+                );
                 ui.close();
             }
-            let group = selected.and_then(|j| doc.anatomy.as_ref().and_then(|a| a.group[j]));
+            let group = selected.and_then(|j| doc.anatomy().and_then(|a| a.group[j]));
             if ui
                 .add_enabled(
                     group.is_some(),
@@ -318,23 +338,29 @@ pub fn controls_ui(
                 )
                 .on_hover_text("Every joint of the selected joint's body group")
                 .clicked()
-                && let (Some(g), Some(a)) = (group, doc.anatomy.as_ref())
+                && let (Some(g), Some(a)) = (group, doc.anatomy())
             {
-                let joints: Vec<usize> = (0..doc.skeleton.len())
+                let joints: Vec<usize> = (0..doc.skeleton().len())
                     .filter(|&j| a.group[j] == Some(g))
                     .collect();
-                commands.push(EditCommand::KeyJoints(Some(joints)));
+                commands.push(
+                    EditCommand::KeyJoints {
+                        frame: view.playhead(),
+                        joints: Some(joints),
+                    }
+                    .into(),
+                );
                 ui.close();
             }
         });
-        let selected = doc.view.selected_key;
+        let selected = doc.selected_key();
         if ui
             .add_enabled(selected.is_some(), egui::Button::new("Delete key"))
             .on_hover_text("Delete the selected key (Delete)")
             .clicked()
             && let Some(frame) = selected
         {
-            commands.push(EditCommand::DeleteKey { frame });
+            commands.push(EditCommand::DeleteKey { frame }.into());
         }
         ui.separator();
         interpolator_ui(ui, doc, commands);
@@ -343,17 +369,17 @@ pub fn controls_ui(
 }
 
 /// The interpolator menu.
-pub fn interpolator_ui(ui: &mut egui::Ui, doc: &Document, commands: &mut Vec<EditCommand>) {
+pub fn interpolator_ui(ui: &mut egui::Ui, doc: &Document, commands: &mut Vec<Command>) {
     let label = ui.label("Fill");
     egui::ComboBox::from_id_salt("interpolator")
-        .selected_text(doc.interpolator.label())
+        .selected_text(doc.interpolator().label())
         .show_ui(ui, |ui| {
             for method in doc.methods() {
                 if ui
-                    .selectable_label(doc.interpolator == method, method.label())
+                    .selectable_label(doc.interpolator() == method, method.label())
                     .clicked()
                 {
-                    commands.push(EditCommand::SetInterpolator(method));
+                    commands.push(EditCommand::SetInterpolator(method).into());
                 }
             }
         })
@@ -362,7 +388,7 @@ pub fn interpolator_ui(ui: &mut egui::Ui, doc: &Document, commands: &mut Vec<Edi
 }
 
 fn fill_status_ui(ui: &mut egui::Ui, doc: &Document) {
-    let (text, color) = if let Some(err) = &doc.fill.error {
+    let (text, color) = if let Some(err) = &doc.fill().error {
         (
             format!("fill failed: {err}"),
             Color32::from_rgb(240, 110, 100),
@@ -373,17 +399,17 @@ fn fill_status_ui(ui: &mut egui::Ui, doc: &Document) {
             STALE_COLOR.gamma_multiply(1.8),
         )
     } else {
-        let ms = doc.fill.last_fill_secs.unwrap_or(0.0) * 1000.0;
+        let ms = doc.fill().last_fill_secs.unwrap_or(0.0) * 1000.0;
         (
             format!(
                 "filled with {} in {ms:.1} ms",
-                doc.fill.method.unwrap_or(doc.interpolator).label()
+                doc.fill().method.unwrap_or(doc.interpolator()).label()
             ),
             FILLED_COLOR.gamma_multiply(1.4),
         )
     };
     ui.colored_label(color, text);
-    match &doc.model {
+    match doc.model() {
         super::document::ModelStatus::Ready { summary, .. } => {
             ui.label(egui::RichText::new("model ready").weak())
                 .on_hover_text(summary.as_str());
@@ -406,11 +432,12 @@ pub const TRACK_HINT: &str = "Click or drag: move the playhead · drag a key: mo
 pub fn track_ui(
     ui: &mut egui::Ui,
     doc: &Document,
+    view: &View,
     state: &mut TimelineState,
-    commands: &mut Vec<EditCommand>,
+    commands: &mut Vec<Command>,
 ) -> bool {
     let errors = doc
-        .fill
+        .fill()
         .frame_errors_m
         .as_deref()
         .filter(|e| e.len() == doc.frames() && !doc.fill_is_stale());
@@ -468,7 +495,7 @@ pub fn track_ui(
         if !track.expand(4.0).contains(pos) {
             return None;
         }
-        doc.keys
+        doc.keys()
             .iter()
             .map(|(f, _)| (f, (axis.x(f) - pos.x).abs()))
             .filter(|(_, d)| *d <= 8.0_f32.max(axis.frame_width() * 0.5))
@@ -483,11 +510,11 @@ pub fn track_ui(
             .or_else(|| response.interact_pointer_pos())
     {
         if let Some(frame) = key_at(pos) {
-            commands.push(EditCommand::BeginGroup);
-            commands.push(EditCommand::SelectKey(Some(frame)));
+            commands.push(EditCommand::BeginGroup.into());
+            commands.push(EditCommand::SelectKey(Some(frame)).into());
             state.dragging_key = Some(frame);
         } else {
-            commands.push(EditCommand::SetPlayhead(axis.frame_at(pos.x)));
+            commands.push(ViewCommand::SetPlayhead(axis.frame_at(pos.x)).into());
         }
     } else if response.dragged()
         && let Some(pos) = response.interact_pointer_pos()
@@ -495,19 +522,22 @@ pub fn track_ui(
         let target = axis.frame_at(pos.x);
         match state.dragging_key {
             Some(current) => {
-                if target != current && !doc.keys.contains(target) {
-                    commands.push(EditCommand::MoveKey {
-                        from: current,
-                        to: target,
-                    });
+                if target != current && !doc.keys().contains(target) {
+                    commands.push(
+                        EditCommand::MoveKey {
+                            from: current,
+                            to: target,
+                        }
+                        .into(),
+                    );
                     state.dragging_key = Some(target);
                 }
             }
-            None => commands.push(EditCommand::SetPlayhead(target)),
+            None => commands.push(ViewCommand::SetPlayhead(target).into()),
         }
     }
     if response.drag_stopped() && state.dragging_key.take().is_some() {
-        commands.push(EditCommand::EndGroup);
+        commands.push(EditCommand::EndGroup.into());
     }
     if response.clicked()
         && let Some(pos) = response.interact_pointer_pos()
@@ -516,10 +546,10 @@ pub fn track_ui(
         let frame = key.unwrap_or_else(|| axis.frame_at(pos.x));
         if state.is_double_click(frame) {
             // Double-click: toggle a key there (from the imported motion when there is one).
-            commands.push(EditCommand::ToggleKey { frame });
+            commands.push(EditCommand::ToggleKey { frame }.into());
         } else {
-            commands.push(EditCommand::SelectKey(key));
-            commands.push(EditCommand::SetPlayhead(frame));
+            commands.push(EditCommand::SelectKey(key).into());
+            commands.push(ViewCommand::SetPlayhead(frame).into());
         }
     }
 
@@ -546,7 +576,7 @@ pub fn track_ui(
             painter.text(
                 Pos2::new(x + 2.0, ruler.top() + 1.0),
                 egui::Align2::LEFT_TOP,
-                frame_label(f, doc.fps, state.timecode),
+                frame_label(f, doc.fps(), state.timecode),
                 egui::FontId::monospace(10.0),
                 visuals.text_color(),
             );
@@ -565,7 +595,7 @@ pub fn track_ui(
             Pos2::new(x0 + if fw > 3.0 { 0.5 } else { 0.0 }, strip.top()),
             Pos2::new(x0 + fw - if fw > 3.0 { 0.5 } else { 0.0 }, strip.bottom()),
         );
-        let c = if doc.keys.contains(f) {
+        let c = if doc.keys().contains(f) {
             KEY_COLOR
         } else {
             fill_color
@@ -573,8 +603,8 @@ pub fn track_ui(
         painter.rect_filled(cell, 0.0, c);
     }
     // The play range: frames outside it shaded, brackets at in and out.
-    if doc.view.play_range.is_some() {
-        let (a, b) = doc.play_range();
+    if view.has_play_range() {
+        let (a, b) = view.play_range(doc.frames());
         let shade = Color32::from_black_alpha(130);
         let (xa, xb) = (axis.x(a) - fw * 0.5, axis.x(b) + fw * 0.5);
         let band = ruler.top()..=strip.bottom();
@@ -632,9 +662,9 @@ pub fn track_ui(
         }
     }
     // Key diamonds, each with an AccessKit node ("Key at frame N").
-    for (f, _) in doc.keys.iter().filter(|(f, _)| axis.in_view(*f)) {
+    for (f, _) in doc.keys().iter().filter(|(f, _)| axis.in_view(*f)) {
         let centre = Pos2::new(axis.x(f), track.center().y);
-        let selected = doc.view.selected_key == Some(f);
+        let selected = doc.selected_key() == Some(f);
         let r = if selected { 8.5 } else { 7.0 };
         let pts = vec![
             centre + Vec2::new(0.0, -r),
@@ -660,8 +690,8 @@ pub fn track_ui(
         });
     }
     // Playhead.
-    if axis.in_view(doc.view.playhead) {
-        let x = axis.x(doc.view.playhead);
+    if axis.in_view(view.playhead()) {
+        let x = axis.x(view.playhead());
         painter.line_segment(
             [Pos2::new(x, ruler.top()), Pos2::new(x, rect.bottom())],
             Stroke::new(2.0, PLAYHEAD_COLOR),
@@ -690,10 +720,11 @@ pub const PINS_HINT: &str = "Drag along a row: pin that hand or foot over those 
 pub fn pins_ui(
     ui: &mut egui::Ui,
     doc: &Document,
+    view: &View,
     state: &mut TimelineState,
-    commands: &mut Vec<EditCommand>,
+    commands: &mut Vec<Command>,
 ) -> bool {
-    let Some(anatomy) = doc.anatomy.as_deref() else {
+    let Some(anatomy) = doc.anatomy() else {
         return false;
     };
     let e = anatomy.end_effectors;
@@ -740,13 +771,14 @@ pub fn pins_ui(
         && let Some((joint, from)) = state.pin_drag.take()
         && let Some(to) = dragged_to
     {
-        commands.push(EditCommand::AddPin(
-            inbetween_core::contacts::ContactRange {
+        commands.push(
+            EditCommand::AddPin(inbetween_core::contacts::ContactRange {
                 joint,
                 start: from.min(to),
                 end: from.max(to),
-            },
-        ));
+            })
+            .into(),
+        );
     }
     if response.secondary_clicked()
         && let Some(pos) = response.interact_pointer_pos()
@@ -756,19 +788,19 @@ pub fn pins_ui(
     }
     if let Some((joint, frame)) = state.pin_menu {
         let pinned = doc
-            .contacts
+            .contacts()
             .pins
             .iter()
             .any(|p| p.joint == joint && p.contains(frame));
         let detected = doc
-            .fill
+            .fill()
             .contacts
             .iter()
             .find(|c| c.joint == joint && c.contains(frame))
             .copied();
         response.context_menu(|ui| {
             if pinned && ui.button("Remove pin").clicked() {
-                commands.push(EditCommand::RemovePin { joint, frame });
+                commands.push(EditCommand::RemovePin { joint, frame }.into());
                 ui.close();
             }
             if let Some(c) = detected.filter(|_| !pinned)
@@ -776,17 +808,18 @@ pub fn pins_ui(
                     .button(format!("Pin this contact ({}–{})", c.start, c.end))
                     .clicked()
             {
-                commands.push(EditCommand::AddPin(c));
+                commands.push(EditCommand::AddPin(c).into());
                 ui.close();
             }
             if ui.button(format!("Pin frame {frame}")).clicked() {
-                commands.push(EditCommand::AddPin(
-                    inbetween_core::contacts::ContactRange {
+                commands.push(
+                    EditCommand::AddPin(inbetween_core::contacts::ContactRange {
                         joint,
                         start: frame,
                         end: frame,
-                    },
-                ));
+                    })
+                    .into(),
+                );
                 ui.close();
             }
         });
@@ -808,7 +841,7 @@ pub fn pins_ui(
         if i % 2 == 1 {
             painter.rect_filled(r, 0.0, visuals.faint_bg_color);
         }
-        for c in doc.fill.contacts.iter().filter(|c| c.joint == *joint) {
+        for c in doc.fill().contacts.iter().filter(|c| c.joint == *joint) {
             painter.rect_stroke(
                 span(r, c.start, c.end),
                 2.0,
@@ -816,7 +849,7 @@ pub fn pins_ui(
                 StrokeKind::Inside,
             );
         }
-        for p in doc.contacts.pins.iter().filter(|p| p.joint == *joint) {
+        for p in doc.contacts().pins.iter().filter(|p| p.joint == *joint) {
             painter.rect_filled(span(r, p.start, p.end), 2.0, PIN_COLOR);
         }
         if let Some((j, from)) = state.pin_drag
@@ -837,7 +870,7 @@ pub fn pins_ui(
             visuals.weak_text_color(),
         );
         let pins: Vec<String> = doc
-            .contacts
+            .contacts()
             .pins
             .iter()
             .filter(|p| p.joint == *joint)
@@ -859,8 +892,8 @@ pub fn pins_ui(
                 )
             });
     }
-    if axis.in_view(doc.view.playhead) {
-        let x = axis.x(doc.view.playhead);
+    if axis.in_view(view.playhead()) {
+        let x = axis.x(view.playhead());
         painter.line_segment(
             [Pos2::new(x, rect.top()), Pos2::new(x, rect.bottom())],
             Stroke::new(2.0, PLAYHEAD_COLOR),

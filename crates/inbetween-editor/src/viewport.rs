@@ -2,7 +2,8 @@
 //! bones, joints, point cloud) as camera-facing quads for [`super::render`], handles the orbit
 //! camera and picks joints by their 2D projection.
 //!
-//! Reads the document, pushes [`EditCommand::SelectJoint`]; the camera is view state of its own.
+//! Reads the document and its view, pushes [`ViewCommand::SelectJoint`] and the gizmo's and IK's
+//! pose edits; the camera is view state of its own.
 
 use eframe::egui::{self, Color32, Pos2, Rect, Sense, Stroke, Vec2};
 use eframe::egui_wgpu;
@@ -15,11 +16,13 @@ use super::backend::{
     skinning_matrices,
 };
 use super::camera::{OrbitCamera, ViewPreset, pick_nearest};
-use super::document::{CharacterDisplay, CompareWith, Document, EditCommand};
+use super::document::Document;
 use super::gizmo::{GizmoDrag, GizmoSpace, draw_gizmo, gizmo_input};
 use super::ik::{IkDrag, draw_ik, ik_input};
 use super::points::ScenePoint;
 use super::render::{MeshDraw, Shading, Vertex, ViewportCallback};
+use super::view::{CharacterDisplay, CompareWith, View, ViewCommand};
+use crate::app::Command;
 
 const BACKGROUND: [f32; 3] = [0.105, 0.115, 0.135];
 const PICK_RADIUS_PT: f32 = 14.0;
@@ -45,19 +48,19 @@ pub struct FramePose {
 }
 
 impl FramePose {
-    /// The pose on screen: from the fill when it matches the skeleton, else FK of the key pose.
+    /// The pose shown at `frame`: from the fill when it matches the skeleton, else FK of the key
+    /// pose.
     #[must_use]
-    pub fn of_document(doc: &Document) -> Self {
-        let frame = doc.view.playhead;
-        let n = doc.skeleton.len();
+    pub fn at(doc: &Document, frame: usize) -> Self {
+        let n = doc.skeleton().len();
         // A key being edited shows at once, before the fill catches up.
         if doc.fill_is_stale()
-            && let Some(key) = doc.keys.get(frame)
+            && let Some(key) = doc.keys().get(frame)
         {
-            let (pos, rot) = fk_local_frame(&doc.skeleton, key);
+            let (pos, rot) = fk_local_frame(doc.skeleton(), key);
             return Self { pos, rot };
         }
-        if let Some(g) = doc.fill.global.as_deref()
+        if let Some(g) = doc.fill().global.as_deref()
             && g.num_joints == n
             && frame < g.frames()
         {
@@ -67,7 +70,7 @@ impl FramePose {
             };
         }
         let pose = doc.pose_at(frame);
-        let (pos, rot) = fk_local_frame(&doc.skeleton, &pose);
+        let (pos, rot) = fk_local_frame(doc.skeleton(), &pose);
         Self { pos, rot }
     }
 }
@@ -115,18 +118,17 @@ impl Default for ViewportState {
 
 impl ViewportState {
     /// Fits the camera to what `framing` asks for.
-    pub fn frame(&mut self, doc: &Document, pose: &FramePose, framing: Framing) {
+    pub fn frame(&mut self, doc: &Document, view: &View, pose: &FramePose, framing: Framing) {
         let (mut min, mut max) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
         let mut grow = |p: &Vec3| {
             min = min.min(*p);
             max = max.max(*p);
         };
-        let selected = doc
-            .view
-            .selected_joint
+        let selected = view
+            .selected_joint()
             .filter(|&j| j < pose.pos.len() && framing == Framing::Selection);
         if let Some(j) = selected {
-            for k in super::backend::subtree(&doc.skeleton, j) {
+            for k in super::backend::subtree(doc.skeleton(), j) {
                 grow(&pose.pos[k]);
             }
             // A joint alone, or a hand: some room around it.
@@ -138,7 +140,7 @@ impl ViewportState {
         }
         let all: &[Vec3] = match framing {
             Framing::WholeClip => doc
-                .fill
+                .fill()
                 .global
                 .as_deref()
                 .map_or(&pose.pos, |g: &GlobalMotion| &g.pos),
@@ -149,10 +151,10 @@ impl ViewportState {
         }
         // A mesh reaches past the joints (a head above its neck joint): its rest extent, moved
         // with the root.
-        if let Some(mesh) = &doc.mesh
+        if let Some(mesh) = doc.mesh()
             && let Some(&root) = pose.pos.first()
         {
-            let rest_root = rest_globals(&doc.skeleton).0[0];
+            let rest_root = rest_globals(doc.skeleton()).0[0];
             for p in mesh.primitives.iter().flat_map(|p| &p.positions) {
                 let q = *p - rest_root + root;
                 min = min.min(q);
@@ -348,6 +350,7 @@ pub struct Scene {
 #[must_use]
 pub fn build_scene(
     doc: &Document,
+    view: &View,
     camera: &OrbitCamera,
     pose: &FramePose,
     points: &[ScenePoint],
@@ -416,7 +419,7 @@ pub fn build_scene(
         s.segment(a, a + dir * end, (aw, aw), Shading::Flat, rgba(col, 0.9));
     }
 
-    let n = doc.skeleton.len();
+    let n = doc.skeleton().len();
     if pose.pos.len() != n {
         let ground_vertices = s.vertices.len();
         return Scene {
@@ -436,14 +439,13 @@ pub fn build_scene(
     let overlays = options.overlays;
 
     let group_of = |j: usize| {
-        doc.anatomy
-            .as_ref()
+        doc.anatomy()
             .and_then(|a| a.group.get(j).copied().flatten())
     };
     let scale = (height / 0.95).clamp(0.2, 5.0);
     let (w_head, w_tail) = (0.024 * scale, 0.011 * scale);
     for j in (1..n).filter(|_| options.bones) {
-        let Some(parent) = doc.skeleton.parent(j) else {
+        let Some(parent) = doc.skeleton().parent(j) else {
             continue;
         };
         let col = group_color(group_of(j));
@@ -456,7 +458,7 @@ pub fn build_scene(
         );
     }
     for j in (0..n).filter(|_| options.bones) {
-        if let Some(end) = doc.skeleton.joint(j).end_site {
+        if let Some(end) = doc.skeleton().joint(j).end_site {
             let tip = pose.pos[j] + pose.rot[j] * end;
             let col = group_color(group_of(j));
             s.segment(
@@ -469,20 +471,20 @@ pub fn build_scene(
         }
     }
     // Onion skin: the keys before and after the playhead, warm behind and cool ahead.
-    if overlays && doc.view.onion_skin {
-        let t = doc.view.playhead;
-        let before = doc.keys.iter().filter(|(f, _)| *f < t).last();
-        let after = doc.keys.iter().find(|(f, _)| *f > t);
+    if overlays && view.onion_skin() {
+        let t = view.playhead();
+        let before = doc.keys().iter().filter(|(f, _)| *f < t).last();
+        let after = doc.keys().iter().find(|(f, _)| *f > t);
         // Every Nth in-between of this gap, its colour going from the one key's to the other's.
-        if doc.view.onion_every > 0
-            && let Some(global) = doc.fill.global.as_deref()
+        if view.onion_every() > 0
+            && let Some(global) = doc.fill().global.as_deref()
             && global.num_joints == n
         {
             let from = before.map_or(0, |(f, _)| f);
             let to = after.map_or(global.frames().saturating_sub(1), |(f, _)| f);
             let span = (to - from).max(1) as f32;
-            for f in (from + doc.view.onion_every..to.min(global.frames()))
-                .step_by(doc.view.onion_every)
+            for f in (from + view.onion_every()..to.min(global.frames()))
+                .step_by(view.onion_every())
                 .filter(|&f| f != t)
             {
                 let a = (f - from) as f32 / span;
@@ -490,7 +492,7 @@ pub fn build_scene(
                     std::array::from_fn(|c| ONION_BEFORE[c] * (1.0 - a) + ONION_AFTER[c] * a);
                 color[3] = 0.22;
                 s.skeleton_lines(
-                    &doc.skeleton,
+                    doc.skeleton(),
                     global.frame_pos(f),
                     (w_tail * 0.6, w_tail * 0.45),
                     color,
@@ -499,15 +501,15 @@ pub fn build_scene(
         }
         for (key, color) in [(before, ONION_BEFORE), (after, ONION_AFTER)] {
             let Some((_, pose)) = key else { continue };
-            let (p, _) = fk_local_frame(&doc.skeleton, pose);
-            s.skeleton_lines(&doc.skeleton, &p, (w_tail * 0.8, w_tail * 0.6), color);
+            let (p, _) = fk_local_frame(doc.skeleton(), pose);
+            s.skeleton_lines(doc.skeleton(), &p, (w_tail * 0.8, w_tail * 0.6), color);
         }
     }
     // The selected joint's path over the clip, with a dot at every key.
     if overlays
-        && doc.view.motion_trail
-        && let Some(joint) = doc.view.selected_joint
-        && let Some(global) = doc.fill.global.as_deref()
+        && view.motion_trail()
+        && let Some(joint) = view.selected_joint()
+        && let Some(global) = doc.fill().global.as_deref()
         && global.num_joints == n
         && joint < n
     {
@@ -521,7 +523,7 @@ pub fn build_scene(
                 TRAIL_COLOR,
             );
         }
-        for (t, _) in doc.keys.iter() {
+        for (t, _) in doc.keys().iter() {
             if t < global.frames() {
                 s.disc(global.frame_pos(t)[joint], 0.012 * scale, TRAIL_KEY_COLOR);
             }
@@ -529,27 +531,27 @@ pub fn build_scene(
     }
     // A/B: LERP of the same keys, overlaid in violet.
     if overlays
-        && doc.view.compare_lerp
-        && let Some(lerp) = doc.fill.lerp_global.as_deref()
+        && view.compare_lerp()
+        && let Some(lerp) = doc.fill().lerp_global.as_deref()
         && lerp.num_joints == n
-        && doc.view.playhead < lerp.frames()
+        && view.playhead() < lerp.frames()
     {
         s.skeleton_lines(
-            &doc.skeleton,
-            lerp.frame_pos(doc.view.playhead),
+            doc.skeleton(),
+            lerp.frame_pos(view.playhead()),
             (w_tail, w_tail * 0.8),
             LERP_COLOR,
         );
     }
     // The ground truth (the imported motion) as a pale ghost.
     if overlays
-        && doc.view.show_ground_truth
-        && let Some(truth) = doc.ground_truth.as_deref()
+        && view.show_ground_truth()
+        && let Some(truth) = doc.ground_truth()
         && truth.num_joints == n
-        && doc.view.playhead < truth.frames()
+        && view.playhead() < truth.frames()
     {
-        let p = truth.frame_pos(doc.view.playhead);
-        s.skeleton_lines(&doc.skeleton, p, (w_tail * 0.9, w_tail * 0.7), GHOST_COLOR);
+        let p = truth.frame_pos(view.playhead());
+        s.skeleton_lines(doc.skeleton(), p, (w_tail * 0.9, w_tail * 0.7), GHOST_COLOR);
         for x in p {
             s.disc(*x, 0.012 * scale, GHOST_COLOR);
         }
@@ -560,7 +562,7 @@ pub fn build_scene(
         s.disc(*x, r, rgba(*color, *alpha));
     }
     for j in 0..n {
-        let selected = doc.view.selected_joint == Some(j);
+        let selected = view.selected_joint() == Some(j);
         if !options.bones && !selected {
             continue;
         }
@@ -579,41 +581,44 @@ pub fn build_scene(
 
 /// The skinned mesh of `pose`, when the document has one and the display shows it.
 #[must_use]
-pub fn mesh_draw(doc: &Document, pose: &FramePose) -> Option<MeshDraw> {
-    let mesh = doc.mesh.as_ref()?;
-    let n = doc.skeleton.len();
-    if doc.view.display == CharacterDisplay::Bones || n > MAX_SKIN_JOINTS || pose.pos.len() != n {
+pub fn mesh_draw(doc: &Document, view: &View, pose: &FramePose) -> Option<MeshDraw> {
+    let mesh = doc.mesh()?;
+    let n = doc.skeleton().len();
+    if view.display() == CharacterDisplay::Bones || n > MAX_SKIN_JOINTS || pose.pos.len() != n {
         return None;
     }
-    let (rest_pos, rest_rot) = rest_globals(&doc.skeleton);
+    let (rest_pos, rest_rot) = rest_globals(doc.skeleton());
     Some(MeshDraw {
         mesh: Arc::clone(mesh),
         joint_matrices: skinning_matrices(&rest_pos, &rest_rot, &pose.pos, &pose.rot),
-        xray: doc.view.display == CharacterDisplay::Both,
+        xray: view.display() == CharacterDisplay::Both,
     })
 }
 
-/// The pose the right half of the A/B view shows, or why there is none.
-fn compare_pose(doc: &Document, with: CompareWith) -> Result<FramePose, &'static str> {
+/// The pose the right half of the A/B view shows at `frame`, or why there is none.
+fn compare_pose(
+    doc: &Document,
+    with: CompareWith,
+    frame: usize,
+) -> Result<FramePose, &'static str> {
     let motion = match with {
         CompareWith::Lerp => doc
-            .fill
+            .fill()
             .lerp_global
             .as_deref()
             // The fill is LERP itself.
             .or(doc
-                .fill
+                .fill()
                 .global
                 .as_deref()
-                .filter(|_| doc.fill.method == Some(FillMethod::Lerp))),
-        CompareWith::GroundTruth => doc.ground_truth.as_deref(),
+                .filter(|_| doc.fill().method == Some(FillMethod::Lerp))),
+        CompareWith::GroundTruth => doc.ground_truth(),
     }
     .ok_or(match with {
         CompareWith::Lerp => "LERP not filled yet",
         CompareWith::GroundTruth => "no ground truth",
     })?;
-    let frame = doc.view.playhead;
-    if motion.num_joints != doc.skeleton.len() || frame >= motion.frames() {
+    if motion.num_joints != doc.skeleton().len() || frame >= motion.frames() {
         return Err("not available at this frame");
     }
     Ok(FramePose {
@@ -626,25 +631,27 @@ fn compare_pose(doc: &Document, with: CompareWith) -> Result<FramePose, &'static
 pub const VIEWPORT_HINT: &str = "Drag: orbit · Shift/right drag: pan · wheel: zoom to the cursor · click: select · drag a ring: turn (Ctrl: snap) · drag a square: reach with a hand, foot or the head · drag the hips: move the body, planted feet stay · F: frame";
 
 /// Draws the viewport into the remaining space of `ui`; returns whether the pointer is over it.
+#[allow(clippy::too_many_arguments)]
 pub fn viewport_ui(
     ui: &mut egui::Ui,
     doc: &Document,
+    view: &View,
     state: &mut ViewportState,
     gpu: bool,
     pose: &FramePose,
     points: &[ScenePoint],
-    commands: &mut Vec<EditCommand>,
+    commands: &mut Vec<Command>,
 ) -> bool {
     let rect = ui.available_rect_before_wrap();
     let response = ui.allocate_rect(rect, Sense::click_and_drag());
     response.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Canvas, true, "3D viewport"));
     if let Some(framing) = state.frame_requested.take() {
-        state.frame(doc, pose, framing);
+        state.frame(doc, view, pose, framing);
     }
     state.follow_root(pose);
 
     // One pane, or two side by side (A: the fill, B: what it is compared with) under one camera.
-    let (pane_a, pane_b) = match doc.view.side_by_side {
+    let (pane_a, pane_b) = match view.side_by_side() {
         Some(with) => {
             let (a, b) = rect.split_left_right_at_fraction(0.5);
             (a, Some((b, with)))
@@ -658,6 +665,7 @@ pub fn viewport_ui(
         pane_a,
         &state.camera,
         doc,
+        view,
         pose,
         &mut state.ik,
         commands,
@@ -669,6 +677,7 @@ pub fn viewport_ui(
         &state.camera,
         state.gizmo_space,
         doc,
+        view,
         pose,
         &mut state.gizmo,
         !ik.owns_pointer,
@@ -706,15 +715,12 @@ pub fn viewport_ui(
         && let Some(pointer) = response.interact_pointer_pos()
         && pane_a.contains(pointer)
     {
-        commands.push(EditCommand::SelectJoint(pick_nearest(
-            &screen,
-            pointer,
-            PICK_RADIUS_PT,
-        )));
+        commands
+            .push(ViewCommand::SelectJoint(pick_nearest(&screen, pointer, PICK_RADIUS_PT)).into());
     }
 
     let painter = ui.painter_at(rect);
-    let bones = doc.mesh.is_none() || doc.view.display.draws_bones();
+    let bones = doc.mesh().is_none() || view.display().draws_bones();
     let draw_pane = |pane: Rect, slot: u32, pose: &FramePose, points, overlays| {
         let painter = ui.painter_at(pane);
         if gpu {
@@ -723,14 +729,15 @@ pub fn viewport_ui(
                 (pane.width() * ppp).round().max(1.0) as u32,
                 (pane.height() * ppp).round().max(1.0) as u32,
             ];
-            let scene = build_scene(doc, &camera, pose, points, SceneOptions { bones, overlays });
+            let options = SceneOptions { bones, overlays };
+            let scene = build_scene(doc, view, &camera, pose, points, options);
             let callback = ViewportCallback {
                 slot,
                 clip_from_world: camera.clip_from_world(pane.aspect_ratio()),
                 eye: camera.eye(),
                 vertices: scene.vertices,
                 ground_vertices: scene.ground_vertices,
-                mesh: mesh_draw(doc, pose),
+                mesh: mesh_draw(doc, view, pose),
                 size_px,
                 background: BACKGROUND,
             };
@@ -752,7 +759,7 @@ pub fn viewport_ui(
                 Color32::from_gray(215),
             );
         };
-        match compare_pose(doc, with) {
+        match compare_pose(doc, with, view.playhead()) {
             Ok(b) => draw_pane(pane, 1, &b, &[], false),
             Err(why) => {
                 ui.painter_at(pane)
@@ -764,7 +771,7 @@ pub fn viewport_ui(
                 );
             }
         }
-        let method = doc.fill.method.unwrap_or(doc.interpolator);
+        let method = doc.fill().method.unwrap_or(doc.interpolator());
         label(
             &ui.painter_at(pane_a),
             pane_a,
@@ -783,18 +790,18 @@ pub fn viewport_ui(
     }
     toolbar_ui(ui, rect, state);
     // Overlays drawn with the 2D painter: the selected joint's name, the frame counter.
-    if let Some(j) = doc.view.selected_joint
+    if let Some(j) = view.selected_joint()
         && let Some(Some(p)) = screen.get(j)
     {
         painter.text(
             *p + Vec2::new(12.0, -12.0),
             egui::Align2::LEFT_BOTTOM,
-            &doc.skeleton.joint(j).name,
+            &doc.skeleton().joint(j).name,
             egui::FontId::proportional(14.0),
             Color32::from_rgb(255, 220, 64),
         );
     }
-    let key_or_fill = if doc.keys.contains(doc.view.playhead) {
+    let key_or_fill = if doc.keys().contains(view.playhead()) {
         "key"
     } else {
         "in-between"
@@ -804,7 +811,7 @@ pub fn viewport_ui(
         egui::Align2::LEFT_BOTTOM,
         format!(
             "frame {} / {} · {key_or_fill}",
-            doc.view.playhead,
+            view.playhead(),
             doc.frames() - 1
         ),
         egui::FontId::monospace(13.0),
@@ -817,7 +824,7 @@ pub fn viewport_ui(
 fn draw_flat(painter: &egui::Painter, rect: Rect, doc: &Document, screen: &[Option<Pos2>]) {
     painter.rect_filled(rect, 0.0, Color32::from_rgb(27, 29, 34));
     for j in 1..screen.len() {
-        if let Some(p) = doc.skeleton.parent(j)
+        if let Some(p) = doc.skeleton().parent(j)
             && let (Some(a), Some(b)) = (screen[p], screen[j])
         {
             painter.line_segment([a, b], Stroke::new(3.0, Color32::from_gray(220)));
@@ -834,15 +841,16 @@ mod tests {
     fn scene_has_the_grid_and_every_bone_and_joint() {
         let doc = Document::from_character(default_character().expect("bundled"));
         let cam = OrbitCamera::default();
-        let pose = FramePose::of_document(&doc);
+        let view = View::default();
+        let pose = FramePose::at(&doc, view.playhead());
         let all = SceneOptions {
             bones: true,
             overlays: true,
         };
-        let empty = build_scene(&doc, &cam, &pose, &[], all).vertices;
+        let empty = build_scene(&doc, &view, &cam, &pose, &[], all).vertices;
         assert_eq!(empty.len() % 6, 0, "whole quads");
         let with_points =
-            build_scene(&doc, &cam, &pose, &[(Vec3::ONE, [1.0; 3], 1.0)], all).vertices;
+            build_scene(&doc, &view, &cam, &pose, &[(Vec3::ONE, [1.0; 3], 1.0)], all).vertices;
         assert_eq!(with_points.len(), empty.len() + 6);
         assert!(
             empty
