@@ -362,6 +362,28 @@ pub fn dope_sheet_ui(
     state
         .selected
         .retain(|&(f, row)| part_of(doc, row, f).is_some());
+    toolbar_ui(ui, doc, view, state, commands);
+
+    let rows = rows(doc, state);
+    let (sheet, response) = Sheet::allocate(ui, doc, timeline, rows);
+    let shift = ui.input(|i| i.modifiers.shift);
+    handle_clicks(&sheet, &response, shift, state, commands);
+    handle_drags(ui, &sheet, &response, shift, state, commands);
+    if let Some(at) = state.menu {
+        context_menu(&sheet, &response, at, state, commands);
+    }
+    paint_sheet(ui, &sheet, view, response.interact_pointer_pos(), state);
+    response.hovered()
+}
+
+/// The line above the sheet: how many keys are selected, Retime and Delete keys.
+fn toolbar_ui(
+    ui: &mut egui::Ui,
+    doc: &Document,
+    view: &View,
+    state: &mut DopeSheetState,
+    commands: &mut Vec<Command>,
+) {
     let parts = state.parts(doc);
     ui.horizontal(|ui| {
         ui.label(format!("{} selected", parts.len()));
@@ -396,47 +418,88 @@ pub fn dope_sheet_ui(
             state.selected.clear();
         }
     });
+}
 
-    let rows = rows(doc, state);
-    let frames = doc.frames();
-    let height = ROW_H * rows.len() as f32 + 4.0;
-    // The full width, as the timeline has: the same frame is at the same x in both. Rows below
-    // the panel's edge are cut off (the panel is resizable).
-    let (rect, response) = ui.allocate_exact_size(
-        Vec2::new(ui.available_width(), height),
-        Sense::click_and_drag(),
-    );
-    response.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Grid, true, "Key sheet"));
-    let axis = FrameAxis::of(rect, frames, timeline);
-    let row_rect = |i: usize| {
+/// The sheet's area and what lies where in it: its rows top to bottom, its frames left to right.
+struct Sheet<'a> {
+    doc: &'a Document,
+    rect: Rect,
+    rows: Vec<Row>,
+    axis: FrameAxis,
+}
+
+impl<'a> Sheet<'a> {
+    /// The sheet below the toolbar, one `ROW_H` per row.
+    fn allocate(
+        ui: &mut egui::Ui,
+        doc: &'a Document,
+        timeline: &TimelineState,
+        rows: Vec<Row>,
+    ) -> (Self, egui::Response) {
+        let height = ROW_H * rows.len() as f32 + 4.0;
+        // The full width, as the timeline has: the same frame is at the same x in both. Rows
+        // below the panel's edge are cut off (the panel is resizable).
+        let (rect, response) = ui.allocate_exact_size(
+            Vec2::new(ui.available_width(), height),
+            Sense::click_and_drag(),
+        );
+        response.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Grid, true, "Key sheet"));
+        let axis = FrameAxis::of(rect, doc.frames(), timeline);
+        let sheet = Self {
+            doc,
+            rect,
+            rows,
+            axis,
+        };
+        (sheet, response)
+    }
+
+    fn frames(&self) -> usize {
+        self.doc.frames()
+    }
+
+    fn row_rect(&self, i: usize) -> Rect {
         Rect::from_min_size(
-            Pos2::new(rect.left() + LABEL_W, rect.top() + 2.0 + i as f32 * ROW_H),
-            Vec2::new(rect.width(), ROW_H),
+            Pos2::new(
+                self.rect.left() + LABEL_W,
+                self.rect.top() + 2.0 + i as f32 * ROW_H,
+            ),
+            Vec2::new(self.rect.width(), ROW_H),
         )
-    };
-    let cell_at = |pos: Pos2| -> Option<(usize, Row)> {
-        let i = ((pos.y - rect.top() - 2.0) / ROW_H).floor();
-        let row = *rows.get(i.max(0.0) as usize)?;
+    }
+
+    fn row_at(&self, pos: Pos2) -> Option<Row> {
+        let i = ((pos.y - self.rect.top() - 2.0) / ROW_H).floor();
+        self.rows.get(i.max(0.0) as usize).copied()
+    }
+
+    /// The cell nearest `pos` in its row, when a key's mark is close enough.
+    fn cell_at(&self, pos: Pos2) -> Option<(usize, Row)> {
+        let row = self.row_at(pos)?;
+        let doc = self.doc;
         doc.keys()
             .key_frames()
             .into_iter()
             .filter(|&f| part_of(doc, row, f).is_some())
-            .map(|f| (f, (axis.x(f) - pos.x).abs()))
-            .filter(|(_, d)| *d <= 7.0_f32.max(axis.frame_width() * 0.5))
+            .map(|f| (f, (self.axis.x(f) - pos.x).abs()))
+            .filter(|(_, d)| *d <= 7.0_f32.max(self.axis.frame_width() * 0.5))
             .min_by(|a, b| a.1.total_cmp(&b.1))
             .map(|(f, _)| (f, row))
-    };
-    let row_at = |pos: Pos2| {
-        let i = ((pos.y - rect.top() - 2.0) / ROW_H).floor();
-        rows.get(i.max(0.0) as usize).copied()
-    };
-    let shift = ui.input(|i| i.modifiers.shift);
+    }
+}
 
-    // Clicks: select, add, expand a group by its label.
+/// Clicks: select, add, expand a group by its label; a right-click opens the menu there.
+fn handle_clicks(
+    sheet: &Sheet,
+    response: &egui::Response,
+    shift: bool,
+    state: &mut DopeSheetState,
+    commands: &mut Vec<Command>,
+) {
     if response.clicked()
         && let Some(pos) = response.interact_pointer_pos()
     {
-        match cell_at(pos) {
+        match sheet.cell_at(pos) {
             Some(cell) if shift => {
                 if !state.selected.remove(&cell) {
                     state.selected.insert(cell);
@@ -447,8 +510,8 @@ pub fn dope_sheet_ui(
                 commands.push(EditCommand::SelectKey(Some(cell.0)).into());
             }
             None => {
-                if let Some(Row::Group(g)) = row_at(pos)
-                    && pos.x < rect.left() + 110.0
+                if let Some(Row::Group(g)) = sheet.row_at(pos)
+                    && pos.x < sheet.rect.left() + 110.0
                 {
                     if !state.expanded.remove(&g) {
                         state.expanded.insert(g);
@@ -464,11 +527,21 @@ pub fn dope_sheet_ui(
     {
         state.menu = Some(pos);
     }
-    // Drags: move the selection, or a box.
+}
+
+/// Drags: move the selection (from a key), or a box (from empty space).
+fn handle_drags(
+    ui: &egui::Ui,
+    sheet: &Sheet,
+    response: &egui::Response,
+    shift: bool,
+    state: &mut DopeSheetState,
+    commands: &mut Vec<Command>,
+) {
     if response.drag_started()
         && let Some(start) = ui.input(|i| i.pointer.press_origin())
     {
-        match cell_at(start) {
+        match sheet.cell_at(start) {
             Some(cell) => {
                 if !state.selected.contains(&cell) {
                     state.selected = BTreeSet::from([cell]);
@@ -478,204 +551,235 @@ pub fn dope_sheet_ui(
             None => state.drag = Some(SheetDrag::Box { from: start }),
         }
     }
-    let pointer = response.interact_pointer_pos();
     if response.drag_stopped() {
-        match (state.drag.take(), pointer) {
+        match (state.drag.take(), response.interact_pointer_pos()) {
             (Some(SheetDrag::Move { from }), Some(p)) => {
-                let to = axis.frame_at(p.x) as i64;
-                let delta = to - from as i64;
-                let parts = state.parts(doc);
-                if delta != 0 && !parts.is_empty() {
-                    let last = frames as i64 - 1;
-                    let moves: Vec<(KeyPart, usize)> = parts
-                        .iter()
-                        .map(|p| (p.clone(), (p.frame as i64 + delta).clamp(0, last) as usize))
-                        .collect();
-                    commands.push(
-                        EditCommand::RetimeKeys {
-                            label: "Move keys",
-                            moves,
-                        }
-                        .into(),
-                    );
-                    state.selected = state
-                        .selected
-                        .iter()
-                        .map(|&(f, r)| (((f as i64 + delta).clamp(0, last)) as usize, r))
-                        .collect();
-                }
+                let delta = sheet.axis.frame_at(p.x) as i64 - from as i64;
+                move_selection(sheet, delta, state, commands);
             }
             (Some(SheetDrag::Box { from }), Some(p)) => {
-                let area = Rect::from_two_pos(from, p);
-                if !shift {
-                    state.selected.clear();
-                }
-                for (i, &row) in rows.iter().enumerate() {
-                    if !row_rect(i).intersects(area) {
-                        continue;
-                    }
-                    for f in doc.keys().key_frames() {
-                        let x = axis.x(f);
-                        if (area.left()..=area.right()).contains(&x)
-                            && part_of(doc, row, f).is_some()
-                        {
-                            state.selected.insert((f, row));
-                        }
-                    }
-                }
+                box_select(sheet, Rect::from_two_pos(from, p), shift, state);
             }
             _ => {}
         }
     }
+}
 
-    // The context menu: a key's type, the interval's method.
-    if let Some(at) = state.menu {
-        let frame = axis.frame_at(at.x);
-        let key_here = cell_at(at).map(|(f, _)| f);
-        let left_key = doc
-            .keys()
-            .key_frames()
-            .into_iter()
-            .take_while(|&f| f <= frame)
-            .last();
-        let interval = left_key.filter(|&f| f < doc.keys().last_frame());
-        response.context_menu(|ui| {
-            if let Some(k) = key_here {
-                ui.label(egui::RichText::new(format!("Key at frame {k}")).weak());
-                for (kind, label) in [(KeyKind::Key, "Key"), (KeyKind::Breakdown, "Breakdown")] {
-                    let current = doc.keys().meta(k).map(|m| m.kind) == Some(kind);
-                    if ui.radio(current, label).clicked() {
-                        let mut frames: Vec<usize> =
-                            state.parts(doc).iter().map(|p| p.frame).collect();
-                        if !frames.contains(&k) {
-                            frames = vec![k];
-                        }
-                        commands.push(EditCommand::SetKeyKind { frames, kind }.into());
-                        ui.close();
-                    }
-                }
-                ui.separator();
-            }
-            if let Some(f) = interval {
-                let next = doc
-                    .keys()
-                    .key_frames()
-                    .into_iter()
-                    .find(|&g| g > f)
-                    .unwrap_or(f);
-                ui.label(egui::RichText::new(format!("Frames {f}–{next} fill with")).weak());
-                let current = doc.keys().meta(f).and_then(|m| m.method_to_next);
-                if ui
-                    .radio(
-                        current.is_none(),
-                        format!("The clip's method ({})", doc.interpolator().label()),
-                    )
-                    .clicked()
-                {
-                    commands.push(
-                        EditCommand::SetIntervalMethod {
-                            frame: f,
-                            method: None,
-                        }
-                        .into(),
-                    );
-                    ui.close();
-                }
-                for method in [
-                    FillMethod::Pcmrl,
-                    FillMethod::Cubic,
-                    FillMethod::Lerp,
-                    FillMethod::Hold,
-                ] {
-                    let enabled = method != FillMethod::Pcmrl || doc.methods().contains(&method);
-                    if ui
-                        .add_enabled(
-                            enabled,
-                            egui::RadioButton::new(current == Some(method), method.label()),
-                        )
-                        .clicked()
-                    {
-                        commands.push(
-                            EditCommand::SetIntervalMethod {
-                                frame: f,
-                                method: Some(method),
-                            }
-                            .into(),
-                        );
-                        ui.close();
-                    }
-                }
-            }
-        });
+/// A finished move: the selected parts `delta` frames on (kept in the clip), and the selection
+/// with them.
+fn move_selection(
+    sheet: &Sheet,
+    delta: i64,
+    state: &mut DopeSheetState,
+    commands: &mut Vec<Command>,
+) {
+    let parts = state.parts(sheet.doc);
+    if delta == 0 || parts.is_empty() {
+        return;
     }
+    let last = sheet.frames() as i64 - 1;
+    let moves: Vec<(KeyPart, usize)> = parts
+        .iter()
+        .map(|p| (p.clone(), (p.frame as i64 + delta).clamp(0, last) as usize))
+        .collect();
+    commands.push(
+        EditCommand::RetimeKeys {
+            label: "Move keys",
+            moves,
+        }
+        .into(),
+    );
+    state.selected = state
+        .selected
+        .iter()
+        .map(|&(f, r)| (((f as i64 + delta).clamp(0, last)) as usize, r))
+        .collect();
+}
 
-    // Drawing.
-    let painter = ui.painter_at(rect);
-    let visuals = ui.visuals();
-    painter.rect_filled(rect, 4.0, visuals.extreme_bg_color);
-    let key_frames = doc.keys().key_frames();
-    // Intervals coloured by method, on the summary row.
-    let methods = doc.keys().interval_methods(doc.interpolator());
-    let summary = row_rect(0);
-    for (i, w) in key_frames.windows(2).enumerate() {
-        let (a, b) = (axis.x(w[0]), axis.x(w[1]));
+/// A finished box: selects the cells in `area` (added to the selection with Shift).
+fn box_select(sheet: &Sheet, area: Rect, shift: bool, state: &mut DopeSheetState) {
+    if !shift {
+        state.selected.clear();
+    }
+    let doc = sheet.doc;
+    for (i, &row) in sheet.rows.iter().enumerate() {
+        if !sheet.row_rect(i).intersects(area) {
+            continue;
+        }
+        for f in doc.keys().key_frames() {
+            let x = sheet.axis.x(f);
+            if (area.left()..=area.right()).contains(&x) && part_of(doc, row, f).is_some() {
+                state.selected.insert((f, row));
+            }
+        }
+    }
+}
+
+/// The context menu opened at `at`: the type of the key there, the method of the interval.
+fn context_menu(
+    sheet: &Sheet,
+    response: &egui::Response,
+    at: Pos2,
+    state: &DopeSheetState,
+    commands: &mut Vec<Command>,
+) {
+    let doc = sheet.doc;
+    let frame = sheet.axis.frame_at(at.x);
+    let key_here = sheet.cell_at(at).map(|(f, _)| f);
+    let left_key = doc
+        .keys()
+        .key_frames()
+        .into_iter()
+        .take_while(|&f| f <= frame)
+        .last();
+    let interval = left_key.filter(|&f| f < doc.keys().last_frame());
+    response.context_menu(|ui| {
+        if let Some(k) = key_here {
+            key_kind_menu(ui, doc, k, state, commands);
+        }
+        if let Some(f) = interval {
+            interval_method_menu(ui, doc, f, commands);
+        }
+    });
+}
+
+/// The menu's part for the key at `k`: Key or Breakdown, for the selected keys (or `k` alone
+/// when it is not selected).
+fn key_kind_menu(
+    ui: &mut egui::Ui,
+    doc: &Document,
+    k: usize,
+    state: &DopeSheetState,
+    commands: &mut Vec<Command>,
+) {
+    ui.label(egui::RichText::new(format!("Key at frame {k}")).weak());
+    for (kind, label) in [(KeyKind::Key, "Key"), (KeyKind::Breakdown, "Breakdown")] {
+        let current = doc.keys().meta(k).map(|m| m.kind) == Some(kind);
+        if ui.radio(current, label).clicked() {
+            let mut frames: Vec<usize> = state.parts(doc).iter().map(|p| p.frame).collect();
+            if !frames.contains(&k) {
+                frames = vec![k];
+            }
+            commands.push(EditCommand::SetKeyKind { frames, kind }.into());
+            ui.close();
+        }
+    }
+    ui.separator();
+}
+
+/// The menu's part for the interval from the key at `f`: the clip's method or one of its own.
+fn interval_method_menu(ui: &mut egui::Ui, doc: &Document, f: usize, commands: &mut Vec<Command>) {
+    let next = doc
+        .keys()
+        .key_frames()
+        .into_iter()
+        .find(|&g| g > f)
+        .unwrap_or(f);
+    ui.label(egui::RichText::new(format!("Frames {f}–{next} fill with")).weak());
+    let current = doc.keys().meta(f).and_then(|m| m.method_to_next);
+    if ui
+        .radio(
+            current.is_none(),
+            format!("The clip's method ({})", doc.interpolator().label()),
+        )
+        .clicked()
+    {
+        commands.push(
+            EditCommand::SetIntervalMethod {
+                frame: f,
+                method: None,
+            }
+            .into(),
+        );
+        ui.close();
+    }
+    for method in [
+        FillMethod::Pcmrl,
+        FillMethod::Cubic,
+        FillMethod::Lerp,
+        FillMethod::Hold,
+    ] {
+        let enabled = method != FillMethod::Pcmrl || doc.methods().contains(&method);
+        if ui
+            .add_enabled(
+                enabled,
+                egui::RadioButton::new(current == Some(method), method.label()),
+            )
+            .clicked()
+        {
+            commands.push(
+                EditCommand::SetIntervalMethod {
+                    frame: f,
+                    method: Some(method),
+                }
+                .into(),
+            );
+            ui.close();
+        }
+    }
+}
+
+/// Draws the sheet: the background, the summary row's intervals, the rows with their labels,
+/// the key marks, a drag's box and the playhead.
+fn paint_sheet(
+    ui: &egui::Ui,
+    sheet: &Sheet,
+    view: &View,
+    pointer: Option<Pos2>,
+    state: &mut DopeSheetState,
+) {
+    let painter = ui.painter_at(sheet.rect);
+    painter.rect_filled(sheet.rect, 4.0, ui.visuals().extreme_bg_color);
+    paint_intervals(&painter, sheet);
+    let move_delta = match (&state.drag, pointer) {
+        (Some(SheetDrag::Move { from }), Some(p)) => sheet.axis.frame_at(p.x) as i64 - *from as i64,
+        _ => 0,
+    };
+    let marks = key_marks(sheet, state, move_delta);
+    paint_rows(ui, &painter, sheet, state);
+    painter.add(egui::Shape::mesh(marks));
+    if let (Some(SheetDrag::Box { from }), Some(p)) = (&state.drag, pointer) {
+        painter.rect(
+            Rect::from_two_pos(*from, p),
+            0.0,
+            Color32::from_rgba_unmultiplied(120, 180, 255, 30),
+            Stroke::new(1.0, Color32::from_rgb(120, 180, 255)),
+            StrokeKind::Inside,
+        );
+    }
+    if sheet.axis.in_view(view.playhead()) {
+        let x = sheet.axis.x(view.playhead());
+        painter.line_segment(
+            [
+                Pos2::new(x, sheet.rect.top()),
+                Pos2::new(x, sheet.rect.bottom()),
+            ],
+            Stroke::new(2.0, Color32::from_rgb(240, 80, 80)),
+        );
+    }
+}
+
+/// The intervals between keys on the summary row, coloured by their fill method.
+fn paint_intervals(painter: &egui::Painter, sheet: &Sheet) {
+    let keys = sheet.doc.keys();
+    let methods = keys.interval_methods(sheet.doc.interpolator());
+    let summary = sheet.row_rect(0);
+    for (i, w) in keys.key_frames().windows(2).enumerate() {
+        let (a, b) = (sheet.axis.x(w[0]), sheet.axis.x(w[1]));
         let band = Rect::from_x_y_ranges(a..=b, summary.top() + 4.0..=summary.bottom() - 4.0);
         painter.rect_filled(band, 1.0, method_color(methods[i]).gamma_multiply(0.7));
     }
-    let move_delta = match (&state.drag, pointer) {
-        (Some(SheetDrag::Move { from }), Some(p)) => axis.frame_at(p.x) as i64 - *from as i64,
-        _ => 0,
-    };
-    let metas = doc.keys().metas();
-    // Every key mark in one mesh (a sheet of 43 joints × 500 keys is 25,000 marks), made again
-    // only when what it shows changes: the keys, the selection, the rows, the view, a drag.
-    let marks_key = MarksKey {
-        document: doc.id(),
-        revision: doc.revision(),
-        selected: state.selected.iter().copied().collect(),
-        rows: rows.clone(),
-        view: [
-            rect.left(),
-            rect.top(),
-            rect.width(),
-            axis.first,
-            axis.count,
-        ]
-        .map(f32::to_bits),
-        move_delta,
-    };
-    let cached = state
-        .marks
-        .as_ref()
-        .filter(|(k, _)| *k == marks_key)
-        .map(|(_, m)| m.clone());
-    let mut marks = egui::epaint::Mesh::default();
-    // Marks closer than their own width overlap: their outlines would only hide each other.
-    let closest = key_frames
-        .windows(2)
-        .map(|w| w[1] - w[0])
-        .min()
-        .unwrap_or(usize::MAX);
-    let outlined = closest as f32 * axis.frame_width() >= 12.0;
-    if cached.is_none() {
-        let marks_per_key = if outlined { 8 } else { 4 };
-        marks
-            .vertices
-            .reserve(rows.len() * key_frames.len() * marks_per_key);
-        marks
-            .indices
-            .reserve(rows.len() * key_frames.len() * marks_per_key * 3 / 2);
-    }
-    for (i, &row) in rows.iter().enumerate() {
-        let r = row_rect(i);
+}
+
+/// Each row's stripe (every other row), its label, and its place for accessibility.
+fn paint_rows(ui: &egui::Ui, painter: &egui::Painter, sheet: &Sheet, state: &DopeSheetState) {
+    let visuals = ui.visuals();
+    let doc = sheet.doc;
+    for (i, &row) in sheet.rows.iter().enumerate() {
+        let r = sheet.row_rect(i);
         if i % 2 == 1 {
             painter.rect_filled(r, 0.0, visuals.faint_bg_color);
         }
-        let joints = row_joints(doc, row);
-        let shows = |k: usize| {
-            let meta = &metas[k];
-            row == Row::Summary || meta.is_whole() || joints.iter().any(|&j| meta.holds(j))
-        };
         let label = match row {
             Row::Summary => "Summary".to_string(),
             Row::Group(g) => format!(
@@ -689,34 +793,8 @@ pub fn dope_sheet_ui(
             ),
             Row::Joint(j) => format!("    {}", doc.skeleton().joint(j).name),
         };
-        for (k, &f) in key_frames.iter().enumerate() {
-            if cached.is_some() || !axis.in_view(f) || !shows(k) {
-                continue;
-            }
-            let selected = state.selected.contains(&(f, row));
-            let shift_by = if selected { move_delta } else { 0 };
-            let x = axis.x(((f as i64 + shift_by).clamp(0, frames as i64 - 1)) as usize);
-            let c = Pos2::new(x, r.center().y);
-            let kind = metas[k].kind;
-            let fill = if selected {
-                SELECTED_COLOR
-            } else if kind == KeyKind::Breakdown {
-                BREAKDOWN_COLOR
-            } else {
-                KEY_COLOR
-            };
-            // Keys are diamonds, breakdowns smaller squares, each on a dark outline.
-            let (s, square) = match kind {
-                KeyKind::Key => (5.5, false),
-                KeyKind::Breakdown => (3.5, true),
-            };
-            if outlined {
-                add_mark(&mut marks, c, s + 1.2, square, OUTLINE_COLOR);
-            }
-            add_mark(&mut marks, c, s, square, fill);
-        }
         painter.text(
-            Pos2::new(rect.left() + 4.0, r.center().y),
+            Pos2::new(sheet.rect.left() + 4.0, r.center().y),
             egui::Align2::LEFT_CENTER,
             label,
             egui::FontId::proportional(10.5),
@@ -735,29 +813,107 @@ pub fn dope_sheet_ui(
                 )
             });
     }
-    let marks = cached.unwrap_or_else(|| {
-        let marks = std::sync::Arc::new(marks);
-        state.marks = Some((marks_key, marks.clone()));
-        marks
-    });
-    painter.add(egui::Shape::mesh(marks));
-    if let (Some(SheetDrag::Box { from }), Some(p)) = (&state.drag, pointer) {
-        painter.rect(
-            Rect::from_two_pos(*from, p),
-            0.0,
-            Color32::from_rgba_unmultiplied(120, 180, 255, 30),
-            Stroke::new(1.0, Color32::from_rgb(120, 180, 255)),
-            StrokeKind::Inside,
-        );
+}
+
+/// Every key mark in one mesh (a sheet of 43 joints × 500 keys is 25,000 marks), made again
+/// only when what it shows changes: the keys, the selection, the rows, the view, a drag.
+fn key_marks(
+    sheet: &Sheet,
+    state: &mut DopeSheetState,
+    move_delta: i64,
+) -> std::sync::Arc<egui::epaint::Mesh> {
+    let (rect, axis) = (sheet.rect, sheet.axis);
+    let marks_key = MarksKey {
+        document: sheet.doc.id(),
+        revision: sheet.doc.revision(),
+        selected: state.selected.iter().copied().collect(),
+        rows: sheet.rows.clone(),
+        view: [
+            rect.left(),
+            rect.top(),
+            rect.width(),
+            axis.first,
+            axis.count,
+        ]
+        .map(f32::to_bits),
+        move_delta,
+    };
+    if let Some((_, marks)) = state.marks.as_ref().filter(|(k, _)| *k == marks_key) {
+        return marks.clone();
     }
-    if axis.in_view(view.playhead()) {
-        let x = axis.x(view.playhead());
-        painter.line_segment(
-            [Pos2::new(x, rect.top()), Pos2::new(x, rect.bottom())],
-            Stroke::new(2.0, Color32::from_rgb(240, 80, 80)),
-        );
+    let marks = std::sync::Arc::new(build_marks(sheet, &state.selected, move_delta));
+    state.marks = Some((marks_key, marks.clone()));
+    marks
+}
+
+/// A key mark's colour, half-size and shape: keys are diamonds, breakdowns smaller squares
+/// (each on a dark outline).
+fn mark_style(kind: KeyKind, selected: bool) -> (Color32, f32, bool) {
+    let fill = if selected {
+        SELECTED_COLOR
+    } else if kind == KeyKind::Breakdown {
+        BREAKDOWN_COLOR
+    } else {
+        KEY_COLOR
+    };
+    let (s, square) = match kind {
+        KeyKind::Key => (5.5, false),
+        KeyKind::Breakdown => (3.5, true),
+    };
+    (fill, s, square)
+}
+
+/// The key marks of every row, the selected ones `move_delta` frames on.
+fn build_marks(
+    sheet: &Sheet,
+    selected: &BTreeSet<(usize, Row)>,
+    move_delta: i64,
+) -> egui::epaint::Mesh {
+    let doc = sheet.doc;
+    let key_frames = doc.keys().key_frames();
+    let metas = doc.keys().metas();
+    let frames = sheet.frames();
+    // Marks closer than their own width overlap: their outlines would only hide each other.
+    let closest = key_frames
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .min()
+        .unwrap_or(usize::MAX);
+    let outlined = closest as f32 * sheet.axis.frame_width() >= 12.0;
+    let mut marks = egui::epaint::Mesh::default();
+    let marks_per_key = if outlined { 8 } else { 4 };
+    let rows = &sheet.rows;
+    marks
+        .vertices
+        .reserve(rows.len() * key_frames.len() * marks_per_key);
+    marks
+        .indices
+        .reserve(rows.len() * key_frames.len() * marks_per_key * 3 / 2);
+    for (i, &row) in rows.iter().enumerate() {
+        let r = sheet.row_rect(i);
+        let joints = row_joints(doc, row);
+        let shows = |k: usize| {
+            let meta = &metas[k];
+            row == Row::Summary || meta.is_whole() || joints.iter().any(|&j| meta.holds(j))
+        };
+        for (k, &f) in key_frames.iter().enumerate() {
+            if !sheet.axis.in_view(f) || !shows(k) {
+                continue;
+            }
+            let selected = selected.contains(&(f, row));
+            let shift_by = if selected { move_delta } else { 0 };
+            let x = sheet
+                .axis
+                .x(((f as i64 + shift_by).clamp(0, frames as i64 - 1)) as usize);
+            let c = Pos2::new(x, r.center().y);
+            let (fill, s, square) = mark_style(metas[k].kind, selected);
+            if outlined {
+                add_mark(&mut marks, c, s + 1.2, square, OUTLINE_COLOR);
+            }
+            add_mark(&mut marks, c, s, square, fill);
+        }
     }
-    response.hovered()
+    marks
 }
 
 #[cfg(test)]
