@@ -705,308 +705,371 @@ impl Document {
 
     fn try_apply(&mut self, command: EditCommand) -> Result<(), String> {
         match command {
-            EditCommand::AddKey { frame } => {
-                self.set_key("Add key", frame, self.pose_at(frame))?;
+            EditCommand::AddKey { frame } => self.set_key("Add key", frame, self.pose_at(frame))?,
+            EditCommand::DeleteKey { frame } => self.delete_key(frame)?,
+            EditCommand::ToggleKey { frame } => self.toggle_key(frame)?,
+            EditCommand::MoveKey { from, to } => self.move_key(from, to)?,
+            EditCommand::KeyJoints { frame, joints } => self.key_joints(frame, joints)?,
+            EditCommand::SelectKey(frame) => {
+                self.selected_key = frame.filter(|f| self.keys.contains(*f));
             }
-            EditCommand::DeleteKey { frame } => {
-                self.edit_keys("Delete key", |keys| {
-                    keys.remove(frame).map(|_| ()).map_err(|e| e.to_string())
-                })?;
-                if self.selected_key == Some(frame) {
-                    self.selected_key = None;
-                }
-            }
-            EditCommand::ToggleKey { frame } => {
-                if frame >= self.frames() {
-                    return Err(format!(
-                        "frame {frame} is past the end of the clip ({} frames)",
-                        self.frames()
-                    ));
-                }
-                if self.keys.contains(frame) {
-                    return self.try_apply(EditCommand::DeleteKey { frame });
-                }
-                let pose = self
-                    .truth_pose(frame)
-                    .unwrap_or_else(|| self.pose_at(frame));
-                self.set_key("Add key", frame, pose)?;
-            }
-            EditCommand::MoveKey { from, to } => {
-                if from != to {
-                    self.edit_keys("Move key", |keys| {
-                        keys.move_key(from, to).map_err(|e| e.to_string())
-                    })?;
-                }
-                self.selected_key = Some(to);
-            }
-            EditCommand::SetFrames(frames) => {
-                let frames = frames.clamp(2, 100_000);
-                if frames != self.frames() {
-                    self.edit_keys("Change length", |keys| {
-                        keys.set_frames(frames)
-                            .map_err(|e| format!("cannot shorten the clip to {frames} frames: {e}"))
-                    })?;
-                }
-            }
-            EditCommand::SetFps(fps) => {
-                if !(fps.is_finite() && (1.0..=1000.0).contains(&fps)) {
-                    return Err(format!("frame rate {fps}: expected 1 to 1000 fps"));
-                }
-                if (fps - self.fps).abs() > f32::EPSILON {
-                    self.snapshot("Change frame rate");
-                    self.fps = fps;
-                    self.revision += 1;
-                }
-            }
-            EditCommand::BeginGroup => {
-                if self.group_depth == 0 {
-                    self.group_snapshot_taken = false;
-                }
-                self.group_depth += 1;
-            }
+            EditCommand::SetFrames(frames) => self.set_frames(frames)?,
+            EditCommand::SetFps(fps) => self.set_fps(fps)?,
+            EditCommand::SetInterpolator(method) => self.set_interpolator(method)?,
+            EditCommand::BeginGroup => self.begin_group(),
             EditCommand::EndGroup => self.group_depth = self.group_depth.saturating_sub(1),
             EditCommand::Undo => self.undo_redo(true),
             EditCommand::Redo => self.undo_redo(false),
-            EditCommand::SetInterpolator(method) => {
-                if !self.methods().contains(&method) {
-                    return Err(format!(
-                        "{} needs a model for this skeleton",
-                        method.label()
-                    ));
-                }
-                self.wants_learned = method.is_learned();
-                if method != self.interpolator {
-                    self.interpolator = method;
-                    self.revision += 1;
-                }
-            }
-            EditCommand::SelectKey(frame) => {
-                self.selected_key = frame.filter(|f| self.keys.contains(*f));
+            EditCommand::RetimeKeys { label, moves } => self.retime_keys(label, &moves)?,
+            EditCommand::DeleteKeys(parts) => self.delete_keys(&parts)?,
+            EditCommand::PasteKeys { at, keys } => self.paste_keys(at, &keys)?,
+            EditCommand::SetKeyKind { frames, kind } => self.set_key_kind(&frames, kind)?,
+            EditCommand::SetIntervalMethod { frame, method } => {
+                self.set_interval_method(frame, method)?;
             }
             EditCommand::PoseJoint {
                 frame,
                 joint,
                 rot_local,
                 root_pos,
-            } => {
-                if joint >= self.skeleton.len() {
-                    return Err(format!("no joint {joint} in this skeleton"));
-                }
-                if !(rot_local.is_finite() && rot_local.length() > 0.5)
-                    || root_pos.is_some_and(|p| !p.is_finite())
-                {
-                    return Err("that pose is not a number".into());
-                }
-                let mut pose = self.pose_to_edit(frame);
-                pose.rot_local[joint] = rot_local.normalize();
-                if let Some(p) = root_pos {
-                    pose.root_pos = p;
-                }
-                self.set_key("Pose", frame, pose)?;
-            }
-            EditCommand::KeyJoints { frame, joints } => {
-                let pose = self.pose_to_edit(frame);
-                match joints {
-                    None => self.set_key("Add key", frame, pose)?,
-                    Some(js) => {
-                        if js.is_empty() {
-                            return Err("no joints to key: select a joint".into());
-                        }
-                        self.edit_keys("Key joints", |keys| {
-                            keys.insert_joints(frame, pose, &js)
-                                .map_err(|e| e.to_string())
-                        })?;
-                        self.selected_key = Some(frame);
-                    }
-                }
-            }
-            EditCommand::RetimeKeys { label, moves } => {
-                self.edit_keys(label, |keys| {
-                    *keys = retime(keys, &moves)?;
-                    Ok(())
-                })?;
-            }
-            EditCommand::DeleteKeys(parts) => {
-                self.edit_keys("Delete keys", |keys| {
-                    *keys = delete_parts(keys, &parts)?;
-                    Ok(())
-                })?;
-                self.selected_key = None;
-            }
-            EditCommand::PasteKeys { at, keys: copied } => {
-                if copied.fingerprint != self.skeleton.fingerprint() {
-                    return Err(format!(
-                        "those keys were copied from another skeleton ({}), this one is {}",
-                        copied.fingerprint,
-                        self.skeleton.fingerprint()
-                    ));
-                }
-                let frames = self.frames();
-                self.edit_keys("Paste keys", |keys| {
-                    for (offset, pose, joints, kind) in &copied.keys {
-                        let frame = at + offset;
-                        if frame >= frames {
-                            return Err(format!(
-                                "the pasted keys run past the end of the clip (frame {frame})"
-                            ));
-                        }
-                        match joints {
-                            Some(js) => keys.insert_joints(frame, pose.clone(), js),
-                            None => keys.insert(frame, pose.clone()).map(|_| ()),
-                        }
-                        .map_err(|e| e.to_string())?;
-                        keys.set_kind(frame, *kind).map_err(|e| e.to_string())?;
-                    }
-                    Ok(())
-                })?;
-            }
-            EditCommand::SetKeyKind { frames, kind } => {
-                self.edit_keys("Key type", |keys| {
-                    for &f in &frames {
-                        keys.set_kind(f, kind).map_err(|e| e.to_string())?;
-                    }
-                    Ok(())
-                })?;
-            }
-            EditCommand::SetIntervalMethod { frame, method } => {
-                if method == Some(FillMethod::Pcmrl) && !self.methods().contains(&FillMethod::Pcmrl)
-                {
-                    return Err(
-                        "there is no learned model for this skeleton (Model ▸ Adapt)".into(),
-                    );
-                }
-                self.edit_keys("Interval method", |keys| {
-                    keys.set_method_to_next(frame, method)
-                        .map(|_| ())
-                        .map_err(|e| e.to_string())
-                })?;
-            }
+            } => self.pose_joint(frame, JointTurn::new(joint, rot_local, root_pos))?,
             EditCommand::SetKeyJoint {
                 frame,
                 joint,
                 rot_local,
                 root_pos,
-            } => {
-                if joint >= self.skeleton.len() {
-                    return Err(format!("no joint {joint} in this skeleton"));
-                }
-                if !(rot_local.is_finite() && rot_local.length() > 0.5)
-                    || root_pos.is_some_and(|p| !p.is_finite())
-                {
-                    return Err("that pose is not a number".into());
-                }
-                let Some(mut pose) = self.keys.get(frame).cloned() else {
-                    return Err(format!("there is no key at frame {frame}"));
-                };
-                pose.rot_local[joint] = rot_local.normalize();
-                if let Some(p) = root_pos {
-                    pose.root_pos = p;
-                }
-                self.set_key("Edit curve", frame, pose)?;
-            }
-            EditCommand::SetPose { label, frame, pose } => {
-                if pose.rot_local.len() != self.skeleton.len() {
-                    return Err(format!(
-                        "that pose has {} joints, the skeleton {}",
-                        pose.rot_local.len(),
-                        self.skeleton.len()
-                    ));
-                }
-                if !(pose.root_pos.is_finite()
-                    && pose
-                        .rot_local
-                        .iter()
-                        .all(|q| q.is_finite() && q.length() > 0.5))
-                {
-                    return Err("that pose is not a number".into());
-                }
-                self.set_key(label, frame, pose)?;
-            }
+            } => self.set_key_joint(frame, JointTurn::new(joint, rot_local, root_pos))?,
+            EditCommand::SetPose { label, frame, pose } => self.set_pose(label, frame, pose)?,
             EditCommand::MirrorPose { frame, mode, joint } => {
-                let Some(anatomy) = self.anatomy.clone() else {
-                    return Err(
-                        "mirroring needs a body with a left and a right side (see Inspect)".into(),
-                    );
-                };
-                let only = match joint {
-                    None => None,
-                    Some(j) if j < self.skeleton.len() => {
-                        Some(inbetween_core::anatomy::subtree(&self.skeleton, j))
-                    }
-                    Some(j) => return Err(format!("no joint {j} in this skeleton")),
-                };
-                let pose = self.pose_to_edit(frame);
-                let mirrored =
-                    mirror_pose(&self.skeleton, &anatomy.pairs, &pose, mode, only.as_deref());
-                self.set_key(mode.label(), frame, mirrored)?;
+                self.mirror_pose(frame, mode, joint)?;
             }
-            EditCommand::SetBodyMap(map) => {
-                let anatomy = match &map {
-                    Some(map) => {
-                        Anatomy::from_body_map(&self.skeleton, map).map_err(|e| e.to_string())?
-                    }
-                    None => Anatomy::analyse(&self.skeleton).map_err(|e| {
-                        format!("without a body map the skeleton does not read as a body: {e}")
-                    })?,
-                };
-                self.anatomy = Some(Arc::new(anatomy));
-                self.body_map = map.map(|m| *m);
-                self.revision += 1;
-            }
-            EditCommand::SetContactAuto(auto) => {
-                let mut contacts = self.contacts.clone();
-                contacts.auto = auto;
-                self.set_contacts(
-                    if auto {
-                        "Detect contacts"
-                    } else {
-                        "No contact detection"
-                    },
-                    contacts,
-                );
-            }
+            EditCommand::SetBodyMap(map) => self.set_body_map(map)?,
+            EditCommand::SetContactAuto(auto) => self.set_contact_auto(auto),
             EditCommand::SetContactThresholds(thresholds) => {
-                thresholds.validate().map_err(|e| e.to_string())?;
-                let mut contacts = self.contacts.clone();
-                contacts.thresholds = thresholds;
-                self.set_contacts("Contact thresholds", contacts);
+                self.set_contact_thresholds(thresholds)?;
             }
-            EditCommand::AddPin(pin) => {
-                let pin = self.checked_pin(pin)?;
-                let mut contacts = self.contacts.clone();
-                // Merge with the pins of the same joint it overlaps or touches.
-                let (mut start, mut end) = (pin.start, pin.end);
-                contacts.pins.retain(|p| {
-                    let touches = p.joint == pin.joint && p.start <= end + 1 && start <= p.end + 1;
-                    if touches {
-                        start = start.min(p.start);
-                        end = end.max(p.end);
-                    }
-                    !touches
-                });
-                contacts.pins.push(ContactRange {
-                    joint: pin.joint,
-                    start,
-                    end,
-                });
-                contacts.pins.sort_by_key(|p| (p.joint, p.start));
-                self.set_contacts("Pin", contacts);
-            }
-            EditCommand::RemovePin { joint, frame } => {
-                let mut contacts = self.contacts.clone();
-                let before = contacts.pins.len();
-                contacts
-                    .pins
-                    .retain(|p| !(p.joint == joint && p.contains(frame)));
-                if contacts.pins.len() == before {
-                    return Err(format!("no pin at frame {frame} to remove"));
-                }
-                self.set_contacts("Remove pin", contacts);
-            }
+            EditCommand::AddPin(pin) => self.add_pin(pin)?,
+            EditCommand::RemovePin { joint, frame } => self.remove_pin(joint, frame)?,
             EditCommand::FillFinished(result) => self.accept_fill(*result),
             EditCommand::ShowMessage(m) => self.message = Some(m),
             EditCommand::DismissMessage => self.message = None,
         }
+        Ok(())
+    }
+
+    // Keys one at a time.
+
+    fn delete_key(&mut self, frame: usize) -> Result<(), String> {
+        self.edit_keys("Delete key", |keys| {
+            keys.remove(frame).map(|_| ()).map_err(|e| e.to_string())
+        })?;
+        if self.selected_key == Some(frame) {
+            self.selected_key = None;
+        }
+        Ok(())
+    }
+
+    /// Deletes the key at `frame`, or keys the ground truth's pose there (else the pose shown).
+    fn toggle_key(&mut self, frame: usize) -> Result<(), String> {
+        if frame >= self.frames() {
+            return Err(format!(
+                "frame {frame} is past the end of the clip ({} frames)",
+                self.frames()
+            ));
+        }
+        if self.keys.contains(frame) {
+            return self.delete_key(frame);
+        }
+        let pose = self
+            .truth_pose(frame)
+            .unwrap_or_else(|| self.pose_at(frame));
+        self.set_key("Add key", frame, pose)
+    }
+
+    fn move_key(&mut self, from: usize, to: usize) -> Result<(), String> {
+        if from != to {
+            self.edit_keys("Move key", |keys| {
+                keys.move_key(from, to).map_err(|e| e.to_string())
+            })?;
+        }
+        self.selected_key = Some(to);
+        Ok(())
+    }
+
+    /// Keys the pose to edit at `frame`: all joints, or only `joints`.
+    fn key_joints(&mut self, frame: usize, joints: Option<Vec<usize>>) -> Result<(), String> {
+        let pose = self.pose_to_edit(frame);
+        let Some(js) = joints else {
+            return self.set_key("Add key", frame, pose);
+        };
+        if js.is_empty() {
+            return Err("no joints to key: select a joint".into());
+        }
+        self.edit_keys("Key joints", |keys| {
+            keys.insert_joints(frame, pose, &js)
+                .map_err(|e| e.to_string())
+        })?;
+        self.selected_key = Some(frame);
+        Ok(())
+    }
+
+    // The clip's length, rate and method.
+
+    fn set_frames(&mut self, frames: usize) -> Result<(), String> {
+        let frames = frames.clamp(2, 100_000);
+        if frames != self.frames() {
+            self.edit_keys("Change length", |keys| {
+                keys.set_frames(frames)
+                    .map_err(|e| format!("cannot shorten the clip to {frames} frames: {e}"))
+            })?;
+        }
+        Ok(())
+    }
+
+    fn set_fps(&mut self, fps: f32) -> Result<(), String> {
+        if !(fps.is_finite() && (1.0..=1000.0).contains(&fps)) {
+            return Err(format!("frame rate {fps}: expected 1 to 1000 fps"));
+        }
+        if (fps - self.fps).abs() > f32::EPSILON {
+            self.snapshot("Change frame rate");
+            self.fps = fps;
+            self.revision += 1;
+        }
+        Ok(())
+    }
+
+    fn set_interpolator(&mut self, method: FillMethod) -> Result<(), String> {
+        if !self.methods().contains(&method) {
+            return Err(format!(
+                "{} needs a model for this skeleton",
+                method.label()
+            ));
+        }
+        self.wants_learned = method.is_learned();
+        if method != self.interpolator {
+            self.interpolator = method;
+            self.revision += 1;
+        }
+        Ok(())
+    }
+
+    /// Starts a group of commands that undo as one (groups nest).
+    fn begin_group(&mut self) {
+        if self.group_depth == 0 {
+            self.group_snapshot_taken = false;
+        }
+        self.group_depth += 1;
+    }
+
+    // Many keys at once (the dope sheet).
+
+    fn retime_keys(
+        &mut self,
+        label: &'static str,
+        moves: &[(KeyPart, usize)],
+    ) -> Result<(), String> {
+        self.edit_keys(label, |keys| {
+            *keys = retime(keys, moves)?;
+            Ok(())
+        })
+    }
+
+    fn delete_keys(&mut self, parts: &[KeyPart]) -> Result<(), String> {
+        self.edit_keys("Delete keys", |keys| {
+            *keys = delete_parts(keys, parts)?;
+            Ok(())
+        })?;
+        self.selected_key = None;
+        Ok(())
+    }
+
+    /// Pastes copied keys with the first at `at`, when they are of this skeleton and fit.
+    fn paste_keys(&mut self, at: usize, copied: &CopiedKeys) -> Result<(), String> {
+        if copied.fingerprint != self.skeleton.fingerprint() {
+            return Err(format!(
+                "those keys were copied from another skeleton ({}), this one is {}",
+                copied.fingerprint,
+                self.skeleton.fingerprint()
+            ));
+        }
+        let frames = self.frames();
+        self.edit_keys("Paste keys", |keys| {
+            for (offset, pose, joints, kind) in &copied.keys {
+                let frame = at + offset;
+                if frame >= frames {
+                    return Err(format!(
+                        "the pasted keys run past the end of the clip (frame {frame})"
+                    ));
+                }
+                match joints {
+                    Some(js) => keys.insert_joints(frame, pose.clone(), js),
+                    None => keys.insert(frame, pose.clone()).map(|_| ()),
+                }
+                .map_err(|e| e.to_string())?;
+                keys.set_kind(frame, *kind).map_err(|e| e.to_string())?;
+            }
+            Ok(())
+        })
+    }
+
+    fn set_key_kind(&mut self, frames: &[usize], kind: KeyKind) -> Result<(), String> {
+        self.edit_keys("Key type", |keys| {
+            for &f in frames {
+                keys.set_kind(f, kind).map_err(|e| e.to_string())?;
+            }
+            Ok(())
+        })
+    }
+
+    /// The method of the interval from the key at `frame` (`None`: the clip's).
+    fn set_interval_method(
+        &mut self,
+        frame: usize,
+        method: Option<FillMethod>,
+    ) -> Result<(), String> {
+        if method == Some(FillMethod::Pcmrl) && !self.methods().contains(&FillMethod::Pcmrl) {
+            return Err("there is no learned model for this skeleton (Model ▸ Adapt)".into());
+        }
+        self.edit_keys("Interval method", |keys| {
+            keys.set_method_to_next(frame, method)
+                .map(|_| ())
+                .map_err(|e| e.to_string())
+        })
+    }
+
+    // Poses.
+
+    /// Turns a joint of the pose to edit at `frame` (keying it there).
+    fn pose_joint(&mut self, frame: usize, turn: JointTurn) -> Result<(), String> {
+        turn.check(&self.skeleton)?;
+        let mut pose = self.pose_to_edit(frame);
+        turn.apply(&mut pose);
+        self.set_key("Pose", frame, pose)
+    }
+
+    /// Turns a joint of the key at `frame` (the graph view's curves).
+    fn set_key_joint(&mut self, frame: usize, turn: JointTurn) -> Result<(), String> {
+        turn.check(&self.skeleton)?;
+        let Some(mut pose) = self.keys.get(frame).cloned() else {
+            return Err(format!("there is no key at frame {frame}"));
+        };
+        turn.apply(&mut pose);
+        self.set_key("Edit curve", frame, pose)
+    }
+
+    /// Keys a whole pose, when it is of this skeleton and all numbers.
+    fn set_pose(&mut self, label: &'static str, frame: usize, pose: Pose) -> Result<(), String> {
+        if pose.rot_local.len() != self.skeleton.len() {
+            return Err(format!(
+                "that pose has {} joints, the skeleton {}",
+                pose.rot_local.len(),
+                self.skeleton.len()
+            ));
+        }
+        if !(pose.root_pos.is_finite()
+            && pose
+                .rot_local
+                .iter()
+                .all(|q| q.is_finite() && q.length() > 0.5))
+        {
+            return Err("that pose is not a number".into());
+        }
+        self.set_key(label, frame, pose)
+    }
+
+    /// Mirrors the pose to edit at `frame` (only the subtree of `joint`, when given).
+    fn mirror_pose(
+        &mut self,
+        frame: usize,
+        mode: PoseMirror,
+        joint: Option<usize>,
+    ) -> Result<(), String> {
+        let Some(anatomy) = self.anatomy.clone() else {
+            return Err("mirroring needs a body with a left and a right side (see Inspect)".into());
+        };
+        let only = match joint {
+            None => None,
+            Some(j) if j < self.skeleton.len() => {
+                Some(inbetween_core::anatomy::subtree(&self.skeleton, j))
+            }
+            Some(j) => return Err(format!("no joint {j} in this skeleton")),
+        };
+        let pose = self.pose_to_edit(frame);
+        let mirrored = mirror_pose(&self.skeleton, &anatomy.pairs, &pose, mode, only.as_deref());
+        self.set_key(mode.label(), frame, mirrored)
+    }
+
+    // The body map and contacts.
+
+    /// Reads the body from `map`, or (without one) guesses it from the skeleton.
+    fn set_body_map(&mut self, map: Option<Box<BodyMap>>) -> Result<(), String> {
+        let anatomy = match &map {
+            Some(map) => Anatomy::from_body_map(&self.skeleton, map).map_err(|e| e.to_string())?,
+            None => Anatomy::analyse(&self.skeleton).map_err(|e| {
+                format!("without a body map the skeleton does not read as a body: {e}")
+            })?,
+        };
+        self.anatomy = Some(Arc::new(anatomy));
+        self.body_map = map.map(|m| *m);
+        self.revision += 1;
+        Ok(())
+    }
+
+    fn set_contact_auto(&mut self, auto: bool) {
+        let mut contacts = self.contacts.clone();
+        contacts.auto = auto;
+        self.set_contacts(
+            if auto {
+                "Detect contacts"
+            } else {
+                "No contact detection"
+            },
+            contacts,
+        );
+    }
+
+    fn set_contact_thresholds(&mut self, thresholds: ContactThresholds) -> Result<(), String> {
+        thresholds.validate().map_err(|e| e.to_string())?;
+        let mut contacts = self.contacts.clone();
+        contacts.thresholds = thresholds;
+        self.set_contacts("Contact thresholds", contacts);
+        Ok(())
+    }
+
+    /// Adds a pin, merged with the pins of the same joint it overlaps or touches.
+    fn add_pin(&mut self, pin: ContactRange) -> Result<(), String> {
+        let pin = self.checked_pin(pin)?;
+        let mut contacts = self.contacts.clone();
+        let (mut start, mut end) = (pin.start, pin.end);
+        contacts.pins.retain(|p| {
+            let touches = p.joint == pin.joint && p.start <= end + 1 && start <= p.end + 1;
+            if touches {
+                start = start.min(p.start);
+                end = end.max(p.end);
+            }
+            !touches
+        });
+        contacts.pins.push(ContactRange {
+            joint: pin.joint,
+            start,
+            end,
+        });
+        contacts.pins.sort_by_key(|p| (p.joint, p.start));
+        self.set_contacts("Pin", contacts);
+        Ok(())
+    }
+
+    /// Removes the pins of `joint` over `frame`.
+    fn remove_pin(&mut self, joint: usize, frame: usize) -> Result<(), String> {
+        let mut contacts = self.contacts.clone();
+        let before = contacts.pins.len();
+        contacts
+            .pins
+            .retain(|p| !(p.joint == joint && p.contains(frame)));
+        if contacts.pins.len() == before {
+            return Err(format!("no pin at frame {frame} to remove"));
+        }
+        self.set_contacts("Remove pin", contacts);
         Ok(())
     }
 
@@ -1156,6 +1219,43 @@ impl Document {
             contacts: std::mem::replace(&mut self.contacts, snap.contacts),
         });
         self.revision += 1;
+    }
+}
+
+/// One joint's new local rotation, and for the root its new position too.
+struct JointTurn {
+    joint: usize,
+    rot_local: Quat,
+    root_pos: Option<Vec3>,
+}
+
+impl JointTurn {
+    fn new(joint: usize, rot_local: Quat, root_pos: Option<Vec3>) -> Self {
+        Self {
+            joint,
+            rot_local,
+            root_pos,
+        }
+    }
+
+    /// Why the turn cannot be made in `skeleton`, if it cannot.
+    fn check(&self, skeleton: &Skeleton) -> Result<(), String> {
+        if self.joint >= skeleton.len() {
+            return Err(format!("no joint {} in this skeleton", self.joint));
+        }
+        if !(self.rot_local.is_finite() && self.rot_local.length() > 0.5)
+            || self.root_pos.is_some_and(|p| !p.is_finite())
+        {
+            return Err("that pose is not a number".into());
+        }
+        Ok(())
+    }
+
+    fn apply(&self, pose: &mut Pose) {
+        pose.rot_local[self.joint] = self.rot_local.normalize();
+        if let Some(p) = self.root_pos {
+            pose.root_pos = p;
+        }
     }
 }
 
