@@ -191,181 +191,199 @@ pub fn controls_ui(
 ) {
     // Wrapped: a row wider than the window would widen the panel and shift the track's frames.
     ui.horizontal_wrapped(|ui| {
-        if ui
-            .button("|<")
-            .on_hover_text("First frame (Home)")
-            .clicked()
-        {
-            commands.push(ViewCommand::SetPlayhead(0).into());
-        }
-        if ui
-            .button("<")
-            .on_hover_text("Previous frame (Left)")
-            .clicked()
-        {
-            commands.push(ViewCommand::Step(-1).into());
-        }
-        let play_label = if view.playing() { "Pause" } else { "Play" };
-        if ui
-            .button(play_label)
-            .on_hover_text("Play / pause (Space)")
-            .clicked()
-        {
-            commands.push(ViewCommand::SetPlaying(!view.playing()).into());
-        }
-        if ui.button(">").on_hover_text("Next frame (Right)").clicked() {
-            commands.push(ViewCommand::Step(1).into());
-        }
-        if ui.button(">|").on_hover_text("Last frame (End)").clicked() {
-            commands.push(ViewCommand::SetPlayhead(doc.frames() - 1).into());
-        }
-        let mut looping = view.looping();
-        if ui.checkbox(&mut looping, "Loop").changed() {
-            commands.push(ViewCommand::SetLooping(looping).into());
-        }
-        let label = ui.label("Speed");
-        let mut speed = view.speed();
-        if ui
-            .add(
-                egui::DragValue::new(&mut speed)
-                    .range(0.05..=8.0)
-                    .speed(0.01)
-                    .suffix("×"),
-            )
-            .labelled_by(label.id)
-            .changed()
-        {
-            commands.push(ViewCommand::SetSpeed(speed).into());
-        }
+        transport_ui(ui, doc, view, commands);
         ui.separator();
-        let label = ui.label("Frame");
-        let mut frame = view.playhead();
-        if ui
-            .add(egui::DragValue::new(&mut frame).range(0..=doc.frames() - 1))
-            .labelled_by(label.id)
-            .changed()
-        {
-            commands.push(ViewCommand::SetPlayhead(frame).into());
-        }
-        ui.toggle_value(&mut state.timecode, "s:ff")
-            .on_hover_text("Label the ruler in seconds:frames instead of frame numbers");
-        if view.has_play_range() {
-            let (a, b) = view.play_range(doc.frames());
-            if ui
-                .button(format!("Range {a}–{b}: clear"))
-                .on_hover_text("Play the whole clip again (I / O set the range)")
-                .clicked()
-            {
-                commands.push(ViewCommand::SetPlayRange(None).into());
-            }
-        }
-        let label = ui.label("Length");
-        let mut frames = doc.frames();
-        if ui
-            .add(
-                egui::DragValue::new(&mut frames)
-                    .range(2..=100_000)
-                    .suffix(" f"),
-            )
-            .labelled_by(label.id)
-            .changed()
-        {
-            commands.push(EditCommand::SetFrames(frames).into());
-        }
-        let label = ui.label("FPS");
-        let mut fps = doc.fps();
-        if ui
-            .add(egui::DragValue::new(&mut fps).range(1.0..=240.0).speed(0.1))
-            .labelled_by(label.id)
-            .changed()
-        {
-            commands.push(EditCommand::SetFps(fps).into());
-        }
+        playhead_ui(ui, doc, view, state, commands);
+        clip_settings_ui(ui, doc, commands);
         ui.separator();
-        if ui
-            .button("Add key")
-            .on_hover_text("Key the pose at the playhead (K)")
-            .clicked()
-        {
-            commands.push(
-                EditCommand::AddKey {
-                    frame: view.playhead(),
-                }
-                .into(),
-            );
-        }
-        ui.menu_button("Key…", |ui| {
-            if ui.button("Whole pose").clicked() {
-                commands.push(
-                    EditCommand::KeyJoints {
-                        frame: view.playhead(),
-                        joints: None,
-                    }
-                    .into(),
-                );
-                ui.close();
-            }
-            let selected = view.selected_joint().filter(|&j| j < doc.skeleton().len());
-            let name = selected.map(|j| doc.skeleton().joint(j).name.clone());
-            if ui
-                .add_enabled(
-                    selected.is_some(),
-                    egui::Button::new(format!(
-                        "Selected joint{}",
-                        name.as_ref().map_or(String::new(), |n| format!(" ({n})"))
-                    )),
-                )
-                .clicked()
-                && let Some(j) = selected
-            {
-                commands.push(
-                    EditCommand::KeyJoints {
-                        frame: view.playhead(),
-                        joints: Some(vec![j]),
-                    }
-                    .into(),
-                );
-                ui.close();
-            }
-            let group = selected.and_then(|j| doc.anatomy().and_then(|a| a.group[j]));
-            if ui
-                .add_enabled(
-                    group.is_some(),
-                    egui::Button::new(format!(
-                        "Body group{}",
-                        group.map_or(String::new(), |g| format!(" ({g:?})"))
-                    )),
-                )
-                .on_hover_text("Every joint of the selected joint's body group")
-                .clicked()
-                && let (Some(g), Some(a)) = (group, doc.anatomy())
-            {
-                let joints: Vec<usize> = (0..doc.skeleton().len())
-                    .filter(|&j| a.group[j] == Some(g))
-                    .collect();
-                commands.push(
-                    EditCommand::KeyJoints {
-                        frame: view.playhead(),
-                        joints: Some(joints),
-                    }
-                    .into(),
-                );
-                ui.close();
-            }
-        });
-        let selected = doc.selected_key();
-        if ui
-            .add_enabled(selected.is_some(), egui::Button::new("Delete key"))
-            .on_hover_text("Delete the selected key (Delete)")
-            .clicked()
-            && let Some(frame) = selected
-        {
-            commands.push(EditCommand::DeleteKey { frame }.into());
-        }
+        key_buttons_ui(ui, doc, view, commands);
         ui.separator();
         interpolator_ui(ui, doc, commands);
         fill_status_ui(ui, doc);
     });
+}
+
+/// First, previous, play / pause, next and last frame; loop and speed.
+fn transport_ui(ui: &mut egui::Ui, doc: &Document, view: &View, commands: &mut Vec<Command>) {
+    if ui
+        .button("|<")
+        .on_hover_text("First frame (Home)")
+        .clicked()
+    {
+        commands.push(ViewCommand::SetPlayhead(0).into());
+    }
+    if ui
+        .button("<")
+        .on_hover_text("Previous frame (Left)")
+        .clicked()
+    {
+        commands.push(ViewCommand::Step(-1).into());
+    }
+    let play_label = if view.playing() { "Pause" } else { "Play" };
+    if ui
+        .button(play_label)
+        .on_hover_text("Play / pause (Space)")
+        .clicked()
+    {
+        commands.push(ViewCommand::SetPlaying(!view.playing()).into());
+    }
+    if ui.button(">").on_hover_text("Next frame (Right)").clicked() {
+        commands.push(ViewCommand::Step(1).into());
+    }
+    if ui.button(">|").on_hover_text("Last frame (End)").clicked() {
+        commands.push(ViewCommand::SetPlayhead(doc.frames() - 1).into());
+    }
+    let mut looping = view.looping();
+    if ui.checkbox(&mut looping, "Loop").changed() {
+        commands.push(ViewCommand::SetLooping(looping).into());
+    }
+    let label = ui.label("Speed");
+    let mut speed = view.speed();
+    if ui
+        .add(
+            egui::DragValue::new(&mut speed)
+                .range(0.05..=8.0)
+                .speed(0.01)
+                .suffix("×"),
+        )
+        .labelled_by(label.id)
+        .changed()
+    {
+        commands.push(ViewCommand::SetSpeed(speed).into());
+    }
+}
+
+/// The playhead's frame, the ruler's labels (frames or `s:ff`), and the play range's clear.
+fn playhead_ui(
+    ui: &mut egui::Ui,
+    doc: &Document,
+    view: &View,
+    state: &mut TimelineState,
+    commands: &mut Vec<Command>,
+) {
+    let label = ui.label("Frame");
+    let mut frame = view.playhead();
+    if ui
+        .add(egui::DragValue::new(&mut frame).range(0..=doc.frames() - 1))
+        .labelled_by(label.id)
+        .changed()
+    {
+        commands.push(ViewCommand::SetPlayhead(frame).into());
+    }
+    ui.toggle_value(&mut state.timecode, "s:ff")
+        .on_hover_text("Label the ruler in seconds:frames instead of frame numbers");
+    if view.has_play_range() {
+        let (a, b) = view.play_range(doc.frames());
+        if ui
+            .button(format!("Range {a}–{b}: clear"))
+            .on_hover_text("Play the whole clip again (I / O set the range)")
+            .clicked()
+        {
+            commands.push(ViewCommand::SetPlayRange(None).into());
+        }
+    }
+}
+
+/// The clip's length and frame rate.
+fn clip_settings_ui(ui: &mut egui::Ui, doc: &Document, commands: &mut Vec<Command>) {
+    let label = ui.label("Length");
+    let mut frames = doc.frames();
+    if ui
+        .add(
+            egui::DragValue::new(&mut frames)
+                .range(2..=100_000)
+                .suffix(" f"),
+        )
+        .labelled_by(label.id)
+        .changed()
+    {
+        commands.push(EditCommand::SetFrames(frames).into());
+    }
+    let label = ui.label("FPS");
+    let mut fps = doc.fps();
+    if ui
+        .add(egui::DragValue::new(&mut fps).range(1.0..=240.0).speed(0.1))
+        .labelled_by(label.id)
+        .changed()
+    {
+        commands.push(EditCommand::SetFps(fps).into());
+    }
+}
+
+/// Add key, the Key… menu and Delete key.
+fn key_buttons_ui(ui: &mut egui::Ui, doc: &Document, view: &View, commands: &mut Vec<Command>) {
+    if ui
+        .button("Add key")
+        .on_hover_text("Key the pose at the playhead (K)")
+        .clicked()
+    {
+        commands.push(
+            EditCommand::AddKey {
+                frame: view.playhead(),
+            }
+            .into(),
+        );
+    }
+    ui.menu_button("Key…", |ui| key_menu_ui(ui, doc, view, commands));
+    let selected = doc.selected_key();
+    if ui
+        .add_enabled(selected.is_some(), egui::Button::new("Delete key"))
+        .on_hover_text("Delete the selected key (Delete)")
+        .clicked()
+        && let Some(frame) = selected
+    {
+        commands.push(EditCommand::DeleteKey { frame }.into());
+    }
+}
+
+/// The Key… menu: key the whole pose, the selected joint, or its body group at the playhead.
+fn key_menu_ui(ui: &mut egui::Ui, doc: &Document, view: &View, commands: &mut Vec<Command>) {
+    let mut key_joints = |ui: &mut egui::Ui, joints: Option<Vec<usize>>| {
+        commands.push(
+            EditCommand::KeyJoints {
+                frame: view.playhead(),
+                joints,
+            }
+            .into(),
+        );
+        ui.close();
+    };
+    if ui.button("Whole pose").clicked() {
+        key_joints(ui, None);
+    }
+    let selected = view.selected_joint().filter(|&j| j < doc.skeleton().len());
+    let name = selected.map(|j| doc.skeleton().joint(j).name.clone());
+    if ui
+        .add_enabled(
+            selected.is_some(),
+            egui::Button::new(format!(
+                "Selected joint{}",
+                name.as_ref().map_or(String::new(), |n| format!(" ({n})"))
+            )),
+        )
+        .clicked()
+        && let Some(j) = selected
+    {
+        key_joints(ui, Some(vec![j]));
+    }
+    let group = selected.and_then(|j| doc.anatomy().and_then(|a| a.group[j]));
+    if ui
+        .add_enabled(
+            group.is_some(),
+            egui::Button::new(format!(
+                "Body group{}",
+                group.map_or(String::new(), |g| format!(" ({g:?})"))
+            )),
+        )
+        .on_hover_text("Every joint of the selected joint's body group")
+        .clicked()
+        && let (Some(g), Some(a)) = (group, doc.anatomy())
+    {
+        let joints: Vec<usize> = (0..doc.skeleton().len())
+            .filter(|&j| a.group[j] == Some(g))
+            .collect();
+        key_joints(ui, Some(joints));
+    }
 }
 
 /// The interpolator menu.
@@ -449,67 +467,126 @@ pub fn track_ui(
     );
     response.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Slider, true, "Timeline"));
     let frames = doc.frames();
-    let left = rect.left() + PAD_X;
-    let width = (rect.width() - 2.0 * PAD_X).max(10.0);
-
-    // Zoom (Ctrl+wheel, pinch) about the pointer, scroll with the wheel.
     if let Some(pointer) = response.hover_pos() {
-        let (zoom, scroll) = ui.input(|i| (i.zoom_delta(), i.smooth_scroll_delta));
-        let (first, count) = state.visible(frames);
-        let axis = FrameAxis {
-            first,
-            count,
-            ..FrameAxis::whole(left, width, frames)
-        };
-        if (zoom - 1.0).abs() > 1e-4 {
-            state.zoom_about(frames, zoom, axis.frame_f(pointer.x));
-        } else if scroll != Vec2::ZERO {
-            let by = if scroll.x.abs() > scroll.y.abs() {
-                scroll.x
-            } else {
-                scroll.y
-            };
-            state.pan(frames, -by / axis.frame_width());
+        zoom_and_scroll(ui, FrameAxis::of(rect, frames, state), pointer, state);
+    }
+    let track = Track::new(rect, FrameAxis::of(rect, frames, state), error_h);
+    drag_on_track(ui, &track, doc, &response, state, commands);
+    click_on_track(&track, doc, &response, state, commands);
+
+    let painter = ui.painter_at(rect);
+    painter.rect_filled(rect, 4.0, ui.visuals().extreme_bg_color);
+    paint_ruler(ui, &painter, &track, doc, state.timecode);
+    paint_key_strip(&painter, &track, doc);
+    if view.has_play_range() {
+        paint_play_range(&painter, &track, view.play_range(frames));
+    }
+    if let Some(errors) = errors {
+        error_strip_ui(ui, &painter, &track, &response, errors);
+    }
+    key_diamonds_ui(ui, &painter, &track, doc);
+    if track.axis.in_view(view.playhead()) {
+        paint_playhead(&painter, &track, view.playhead());
+    }
+    response.hovered()
+}
+
+/// Where the parts of the track lie, top to bottom, and its frames left to right.
+struct Track {
+    rect: Rect,
+    axis: FrameAxis,
+    ruler: Rect,
+    /// Key or in-between, per frame.
+    strip: Rect,
+    /// The error per frame (when there is one, else of no height under `track`).
+    error_strip: Rect,
+    /// The key diamonds.
+    track: Rect,
+}
+
+impl Track {
+    /// The parts of `rect`, with an error strip `error_h` high (0: none).
+    fn new(rect: Rect, axis: FrameAxis, error_h: f32) -> Self {
+        let ruler = Rect::from_min_size(rect.min, Vec2::new(rect.width(), RULER_H));
+        let strip = Rect::from_min_size(
+            Pos2::new(rect.left(), ruler.bottom() + 2.0),
+            Vec2::new(rect.width(), STRIP_H),
+        );
+        let error_strip = Rect::from_min_size(
+            Pos2::new(rect.left(), strip.bottom() + 2.0),
+            Vec2::new(rect.width(), ERROR_H),
+        );
+        let track = Rect::from_min_size(
+            Pos2::new(rect.left(), strip.bottom() + 2.0 + error_h),
+            Vec2::new(rect.width(), TRACK_H),
+        );
+        Self {
+            rect,
+            axis,
+            ruler,
+            strip,
+            error_strip,
+            track,
         }
     }
-    let (first, count) = state.visible(frames);
-    let axis = FrameAxis {
-        first,
-        count,
-        ..FrameAxis::whole(left, width, frames)
-    };
-    let ruler = Rect::from_min_size(rect.min, Vec2::new(rect.width(), RULER_H));
-    let strip = Rect::from_min_size(
-        Pos2::new(rect.left(), ruler.bottom() + 2.0),
-        Vec2::new(rect.width(), STRIP_H),
-    );
-    let error_strip = Rect::from_min_size(
-        Pos2::new(rect.left(), strip.bottom() + 2.0),
-        Vec2::new(rect.width(), ERROR_H),
-    );
-    let track = Rect::from_min_size(
-        Pos2::new(rect.left(), strip.bottom() + 2.0 + error_h),
-        Vec2::new(rect.width(), TRACK_H),
-    );
-    let key_at = |pos: Pos2| -> Option<usize> {
-        if !track.expand(4.0).contains(pos) {
+
+    /// The key whose diamond is under `pos`.
+    fn key_at(&self, doc: &Document, pos: Pos2) -> Option<usize> {
+        if !self.track.expand(4.0).contains(pos) {
             return None;
         }
+        let axis = self.axis;
         doc.keys()
             .iter()
             .map(|(f, _)| (f, (axis.x(f) - pos.x).abs()))
             .filter(|(_, d)| *d <= 8.0_f32.max(axis.frame_width() * 0.5))
             .min_by(|a, b| a.1.total_cmp(&b.1))
             .map(|(f, _)| f)
-    };
+    }
 
-    // Interaction.
+    /// The rect of frame `f` between `top` and `bottom`, less `inset` on each side.
+    fn frame_cell(&self, f: usize, top: f32, bottom: f32, inset: f32) -> Rect {
+        let fw = self.axis.frame_width();
+        let x0 = self.axis.x(f) - fw * 0.5;
+        Rect::from_min_max(
+            Pos2::new(x0 + inset, top),
+            Pos2::new(x0 + fw - inset, bottom),
+        )
+    }
+}
+
+/// Zoom (Ctrl+wheel, pinch) about the pointer, scroll with the wheel.
+fn zoom_and_scroll(ui: &egui::Ui, axis: FrameAxis, pointer: Pos2, state: &mut TimelineState) {
+    let frames = axis.frames;
+    let (zoom, scroll) = ui.input(|i| (i.zoom_delta(), i.smooth_scroll_delta));
+    if (zoom - 1.0).abs() > 1e-4 {
+        state.zoom_about(frames, zoom, axis.frame_f(pointer.x));
+    } else if scroll != Vec2::ZERO {
+        let by = if scroll.x.abs() > scroll.y.abs() {
+            scroll.x
+        } else {
+            scroll.y
+        };
+        state.pan(frames, -by / axis.frame_width());
+    }
+}
+
+/// A drag from a key moves it (one undo step), from elsewhere scrubs the playhead.
+fn drag_on_track(
+    ui: &egui::Ui,
+    track: &Track,
+    doc: &Document,
+    response: &egui::Response,
+    state: &mut TimelineState,
+    commands: &mut Vec<Command>,
+) {
+    let axis = track.axis;
     if response.drag_started()
         && let Some(pos) = ui
             .input(|i| i.pointer.press_origin())
             .or_else(|| response.interact_pointer_pos())
     {
-        if let Some(frame) = key_at(pos) {
+        if let Some(frame) = track.key_at(doc, pos) {
             commands.push(EditCommand::BeginGroup.into());
             commands.push(EditCommand::SelectKey(Some(frame)).into());
             state.dragging_key = Some(frame);
@@ -539,29 +616,46 @@ pub fn track_ui(
     if response.drag_stopped() && state.dragging_key.take().is_some() {
         commands.push(EditCommand::EndGroup.into());
     }
+}
+
+/// A click selects the key there (or none) and moves the playhead; a double-click toggles a
+/// key (from the imported motion when there is one).
+fn click_on_track(
+    track: &Track,
+    doc: &Document,
+    response: &egui::Response,
+    state: &mut TimelineState,
+    commands: &mut Vec<Command>,
+) {
     if response.clicked()
         && let Some(pos) = response.interact_pointer_pos()
     {
-        let key = key_at(pos);
-        let frame = key.unwrap_or_else(|| axis.frame_at(pos.x));
+        let key = track.key_at(doc, pos);
+        let frame = key.unwrap_or_else(|| track.axis.frame_at(pos.x));
         if state.is_double_click(frame) {
-            // Double-click: toggle a key there (from the imported motion when there is one).
             commands.push(EditCommand::ToggleKey { frame }.into());
         } else {
             commands.push(EditCommand::SelectKey(key).into());
             commands.push(ViewCommand::SetPlayhead(frame).into());
         }
     }
+}
 
-    // Drawing.
-    let painter = ui.painter_at(rect);
+/// The ruler: ticks, and labels at a step that leaves room for them.
+fn paint_ruler(
+    ui: &egui::Ui,
+    painter: &egui::Painter,
+    track: &Track,
+    doc: &Document,
+    timecode: bool,
+) {
+    let (axis, ruler) = (track.axis, track.ruler);
     let visuals = ui.visuals();
-    painter.rect_filled(rect, 4.0, visuals.extreme_bg_color);
     painter.rect_filled(ruler, 0.0, visuals.faint_bg_color);
     let visible = axis.visible_frames();
     let label_every = nice_step(visible.len().max(1), axis.width / 48.0);
     let tick_every = (label_every / 5).max(1);
-    for f in visible.clone().filter(|f| f % tick_every == 0) {
+    for f in visible.filter(|f| f % tick_every == 0) {
         let x = axis.x(f);
         let major = f % label_every == 0;
         let h = if major { 8.0 } else { 4.0 };
@@ -576,25 +670,28 @@ pub fn track_ui(
             painter.text(
                 Pos2::new(x + 2.0, ruler.top() + 1.0),
                 egui::Align2::LEFT_TOP,
-                frame_label(f, doc.fps(), state.timecode),
+                frame_label(f, doc.fps(), timecode),
                 egui::FontId::monospace(10.0),
                 visuals.text_color(),
             );
         }
     }
-    // Which frames are keys and which are filled (grey while stale).
+}
+
+/// Which frames are keys and which are filled (grey while stale).
+fn paint_key_strip(painter: &egui::Painter, track: &Track, doc: &Document) {
     let fill_color = if doc.fill_is_stale() {
         STALE_COLOR
     } else {
         FILLED_COLOR
     };
-    let fw = axis.frame_width();
-    for f in visible.clone() {
-        let x0 = axis.x(f) - fw * 0.5;
-        let cell = Rect::from_min_max(
-            Pos2::new(x0 + if fw > 3.0 { 0.5 } else { 0.0 }, strip.top()),
-            Pos2::new(x0 + fw - if fw > 3.0 { 0.5 } else { 0.0 }, strip.bottom()),
-        );
+    let inset = if track.axis.frame_width() > 3.0 {
+        0.5
+    } else {
+        0.0
+    };
+    for f in track.axis.visible_frames() {
+        let cell = track.frame_cell(f, track.strip.top(), track.strip.bottom(), inset);
         let c = if doc.keys().contains(f) {
             KEY_COLOR
         } else {
@@ -602,68 +699,82 @@ pub fn track_ui(
         };
         painter.rect_filled(cell, 0.0, c);
     }
-    // The play range: frames outside it shaded, brackets at in and out.
-    if view.has_play_range() {
-        let (a, b) = view.play_range(doc.frames());
-        let shade = Color32::from_black_alpha(130);
-        let (xa, xb) = (axis.x(a) - fw * 0.5, axis.x(b) + fw * 0.5);
-        let band = ruler.top()..=strip.bottom();
-        painter.rect_filled(
-            Rect::from_x_y_ranges(rect.left()..=xa.max(rect.left()), band.clone()),
-            0.0,
-            shade,
+}
+
+/// The play range from `a` to `b`: frames outside it shaded, brackets at in and out.
+fn paint_play_range(painter: &egui::Painter, track: &Track, (a, b): (usize, usize)) {
+    let (rect, axis) = (track.rect, track.axis);
+    let fw = axis.frame_width();
+    let shade = Color32::from_black_alpha(130);
+    let (xa, xb) = (axis.x(a) - fw * 0.5, axis.x(b) + fw * 0.5);
+    let band = track.ruler.top()..=track.strip.bottom();
+    painter.rect_filled(
+        Rect::from_x_y_ranges(rect.left()..=xa.max(rect.left()), band.clone()),
+        0.0,
+        shade,
+    );
+    painter.rect_filled(
+        Rect::from_x_y_ranges(xb.min(rect.right())..=rect.right(), band),
+        0.0,
+        shade,
+    );
+    let range_color = Color32::from_rgb(120, 200, 255);
+    for x in [xa, xb] {
+        painter.line_segment(
+            [
+                Pos2::new(x, track.ruler.top()),
+                Pos2::new(x, track.strip.bottom()),
+            ],
+            Stroke::new(2.0, range_color),
         );
-        painter.rect_filled(
-            Rect::from_x_y_ranges(xb.min(rect.right())..=rect.right(), band),
-            0.0,
-            shade,
-        );
-        let range_color = Color32::from_rgb(120, 200, 255);
-        for x in [xa, xb] {
-            painter.line_segment(
-                [Pos2::new(x, ruler.top()), Pos2::new(x, strip.bottom())],
-                Stroke::new(2.0, range_color),
-            );
-        }
     }
-    // Error against the ground truth, per frame: green (0) to red (ERROR_FULL_M and more).
-    if let Some(errors) = errors {
-        for f in visible.clone() {
-            let x0 = axis.x(f) - fw * 0.5;
-            let cell = Rect::from_min_max(
-                Pos2::new(x0, error_strip.top()),
-                Pos2::new(x0 + fw, error_strip.bottom()),
-            );
-            painter.rect_filled(cell, 0.0, error_color(errors[f]));
-        }
-        let mean = errors.iter().sum::<f32>() / errors.len().max(1) as f32;
-        let worst = errors.iter().copied().fold(0.0_f32, f32::max);
-        let summary = format!(
-            "Error against the ground truth: mean {:.1} cm, worst {:.1} cm",
-            mean * 100.0,
-            worst * 100.0
-        );
-        // An AccessKit node for the summary; the readout itself hangs off the track, which is
-        // the widget the pointer hovers.
-        ui.interact(
-            error_strip,
-            ui.scope_id().with("error strip"),
-            Sense::hover(),
-        )
-        .widget_info(|| egui::WidgetInfo::labeled(egui::Role::Label, true, &summary));
-        if let Some(pos) = response.hover_pos()
-            && error_strip.expand2(Vec2::new(0.0, 1.0)).contains(pos)
-        {
-            let f = axis.frame_at(pos.x);
-            response.clone().on_hover_ui_at_pointer(|ui| {
-                ui.label(&summary);
-                ui.label(format!("frame {f}: {:.1} cm", errors[f] * 100.0));
-            });
-        }
+}
+
+/// Error against the ground truth, per frame: green (0) to red (ERROR_FULL_M and more); its
+/// mean and worst as an AccessKit node, and per frame under the pointer.
+fn error_strip_ui(
+    ui: &egui::Ui,
+    painter: &egui::Painter,
+    track: &Track,
+    response: &egui::Response,
+    errors: &[f32],
+) {
+    let (axis, error_strip) = (track.axis, track.error_strip);
+    for f in axis.visible_frames() {
+        let cell = track.frame_cell(f, error_strip.top(), error_strip.bottom(), 0.0);
+        painter.rect_filled(cell, 0.0, error_color(errors[f]));
     }
-    // Key diamonds, each with an AccessKit node ("Key at frame N").
+    let mean = errors.iter().sum::<f32>() / errors.len().max(1) as f32;
+    let worst = errors.iter().copied().fold(0.0_f32, f32::max);
+    let summary = format!(
+        "Error against the ground truth: mean {:.1} cm, worst {:.1} cm",
+        mean * 100.0,
+        worst * 100.0
+    );
+    // An AccessKit node for the summary; the readout itself hangs off the track, which is
+    // the widget the pointer hovers.
+    ui.interact(
+        error_strip,
+        ui.scope_id().with("error strip"),
+        Sense::hover(),
+    )
+    .widget_info(|| egui::WidgetInfo::labeled(egui::Role::Label, true, &summary));
+    if let Some(pos) = response.hover_pos()
+        && error_strip.expand2(Vec2::new(0.0, 1.0)).contains(pos)
+    {
+        let f = axis.frame_at(pos.x);
+        response.clone().on_hover_ui_at_pointer(|ui| {
+            ui.label(&summary);
+            ui.label(format!("frame {f}: {:.1} cm", errors[f] * 100.0));
+        });
+    }
+}
+
+/// Key diamonds, each with an AccessKit node ("Key at frame N").
+fn key_diamonds_ui(ui: &egui::Ui, painter: &egui::Painter, track: &Track, doc: &Document) {
+    let axis = track.axis;
     for (f, _) in doc.keys().iter().filter(|(f, _)| axis.in_view(*f)) {
-        let centre = Pos2::new(axis.x(f), track.center().y);
+        let centre = Pos2::new(axis.x(f), track.track.center().y);
         let selected = doc.selected_key() == Some(f);
         let r = if selected { 8.5 } else { 7.0 };
         let pts = vec![
@@ -689,22 +800,23 @@ pub fn track_ui(
             )
         });
     }
-    // Playhead.
-    if axis.in_view(view.playhead()) {
-        let x = axis.x(view.playhead());
-        painter.line_segment(
-            [Pos2::new(x, ruler.top()), Pos2::new(x, rect.bottom())],
-            Stroke::new(2.0, PLAYHEAD_COLOR),
-        );
-        painter.rect(
-            Rect::from_center_size(Pos2::new(x, ruler.top() + 5.0), Vec2::new(10.0, 10.0)),
-            2.0,
-            PLAYHEAD_COLOR,
-            Stroke::NONE,
-            StrokeKind::Inside,
-        );
-    }
-    response.hovered()
+}
+
+/// The playhead at `frame`: a line from the ruler down, a handle on the ruler.
+fn paint_playhead(painter: &egui::Painter, track: &Track, frame: usize) {
+    let x = track.axis.x(frame);
+    let ruler = track.ruler;
+    painter.line_segment(
+        [Pos2::new(x, ruler.top()), Pos2::new(x, track.rect.bottom())],
+        Stroke::new(2.0, PLAYHEAD_COLOR),
+    );
+    painter.rect(
+        Rect::from_center_size(Pos2::new(x, ruler.top() + 5.0), Vec2::new(10.0, 10.0)),
+        2.0,
+        PLAYHEAD_COLOR,
+        Stroke::NONE,
+        StrokeKind::Inside,
+    );
 }
 
 /// Height of one pin row.
@@ -734,39 +846,92 @@ pub fn pins_ui(
         ("L hand", e.left_hand),
         ("R hand", e.right_hand),
     ];
-    let frames = doc.frames();
     let height = PIN_ROW_H * rows.len() as f32 + 4.0;
     let (rect, response) = ui.allocate_exact_size(
         Vec2::new(ui.available_width(), height),
         Sense::click_and_drag(),
     );
     response.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Grid, true, "Pins"));
-    let (first, count) = state.visible(frames);
-    let axis = FrameAxis {
-        first,
-        count,
-        ..FrameAxis::whole(
-            rect.left() + PAD_X,
-            (rect.width() - 2.0 * PAD_X).max(10.0),
-            frames,
-        )
+    let pins = PinRows {
+        rect,
+        axis: FrameAxis::of(rect, doc.frames(), state),
+        rows,
     };
-    let row_rect = |i: usize| {
-        Rect::from_min_size(
-            Pos2::new(rect.left(), rect.top() + 2.0 + i as f32 * PIN_ROW_H),
-            Vec2::new(rect.width(), PIN_ROW_H),
-        )
-    };
-    let row_at = |pos: Pos2| (0..rows.len()).find(|&i| row_rect(i).contains(pos));
+    pin_drag_and_menu(ui, &pins, &response, state, commands);
+    if let Some((joint, frame)) = state.pin_menu {
+        pin_menu(doc, &response, joint, frame, commands);
+    }
 
-    // Interaction: drag to draw a pin, right-click for the menu.
+    let painter = ui.painter_at(rect);
+    painter.rect_filled(rect, 4.0, ui.visuals().extreme_bg_color);
+    let drawing = state.pin_drag.zip(
+        response
+            .interact_pointer_pos()
+            .map(|p| pins.axis.frame_at(p.x)),
+    );
+    pin_rows_ui(ui, &painter, &pins, doc, drawing);
+    if pins.axis.in_view(view.playhead()) {
+        let x = pins.axis.x(view.playhead());
+        painter.line_segment(
+            [Pos2::new(x, rect.top()), Pos2::new(x, rect.bottom())],
+            Stroke::new(2.0, PLAYHEAD_COLOR),
+        );
+    }
+    response.hovered()
+}
+
+/// The pin rows' area: a row per end effector (its label and joint), the frames across.
+struct PinRows {
+    rect: Rect,
+    axis: FrameAxis,
+    rows: [(&'static str, usize); 4],
+}
+
+impl PinRows {
+    fn row_rect(&self, i: usize) -> Rect {
+        Rect::from_min_size(
+            Pos2::new(
+                self.rect.left(),
+                self.rect.top() + 2.0 + i as f32 * PIN_ROW_H,
+            ),
+            Vec2::new(self.rect.width(), PIN_ROW_H),
+        )
+    }
+
+    /// The joint of the row under `pos`.
+    fn joint_at(&self, pos: Pos2) -> Option<usize> {
+        (0..self.rows.len())
+            .find(|&i| self.row_rect(i).contains(pos))
+            .map(|i| self.rows[i].1)
+    }
+
+    /// Frames `a` to `b` in row rect `r`.
+    fn span(&self, r: Rect, a: usize, b: usize) -> Rect {
+        let fw = self.axis.frame_width();
+        Rect::from_min_max(
+            Pos2::new(self.axis.x(a) - fw * 0.5, r.top() + 2.0),
+            Pos2::new(self.axis.x(b) + fw * 0.5, r.bottom() - 2.0),
+        )
+    }
+}
+
+/// A drag along a row draws a pin (added when it ends); a right-click opens the menu there.
+fn pin_drag_and_menu(
+    ui: &egui::Ui,
+    pins: &PinRows,
+    response: &egui::Response,
+    state: &mut TimelineState,
+    commands: &mut Vec<Command>,
+) {
     if response.drag_started()
         && let Some(pos) = ui.input(|i| i.pointer.press_origin())
-        && let Some(r) = row_at(pos)
+        && let Some(joint) = pins.joint_at(pos)
     {
-        state.pin_drag = Some((rows[r].1, axis.frame_at(pos.x)));
+        state.pin_drag = Some((joint, pins.axis.frame_at(pos.x)));
     }
-    let dragged_to = response.interact_pointer_pos().map(|p| axis.frame_at(p.x));
+    let dragged_to = response
+        .interact_pointer_pos()
+        .map(|p| pins.axis.frame_at(p.x));
     if response.drag_stopped()
         && let Some((joint, from)) = state.pin_drag.take()
         && let Some(to) = dragged_to
@@ -782,98 +947,110 @@ pub fn pins_ui(
     }
     if response.secondary_clicked()
         && let Some(pos) = response.interact_pointer_pos()
-        && let Some(r) = row_at(pos)
+        && let Some(joint) = pins.joint_at(pos)
     {
-        state.pin_menu = Some((rows[r].1, axis.frame_at(pos.x)));
+        state.pin_menu = Some((joint, pins.axis.frame_at(pos.x)));
     }
-    if let Some((joint, frame)) = state.pin_menu {
-        let pinned = doc
-            .contacts()
-            .pins
-            .iter()
-            .any(|p| p.joint == joint && p.contains(frame));
-        let detected = doc
-            .fill()
-            .contacts
-            .iter()
-            .find(|c| c.joint == joint && c.contains(frame))
-            .copied();
-        response.context_menu(|ui| {
-            if pinned && ui.button("Remove pin").clicked() {
-                commands.push(EditCommand::RemovePin { joint, frame }.into());
-                ui.close();
-            }
-            if let Some(c) = detected.filter(|_| !pinned)
-                && ui
-                    .button(format!("Pin this contact ({}–{})", c.start, c.end))
-                    .clicked()
-            {
-                commands.push(EditCommand::AddPin(c).into());
-                ui.close();
-            }
-            if ui.button(format!("Pin frame {frame}")).clicked() {
-                commands.push(
-                    EditCommand::AddPin(inbetween_core::contacts::ContactRange {
-                        joint,
-                        start: frame,
-                        end: frame,
-                    })
-                    .into(),
-                );
-                ui.close();
-            }
-        });
-    }
+}
 
-    // Drawing.
-    let painter = ui.painter_at(rect);
+/// The menu at `joint`'s row and `frame`: remove the pin there, pin the detected contact there,
+/// or pin the frame.
+fn pin_menu(
+    doc: &Document,
+    response: &egui::Response,
+    joint: usize,
+    frame: usize,
+    commands: &mut Vec<Command>,
+) {
+    let pinned = doc
+        .contacts()
+        .pins
+        .iter()
+        .any(|p| p.joint == joint && p.contains(frame));
+    let detected = doc
+        .fill()
+        .contacts
+        .iter()
+        .find(|c| c.joint == joint && c.contains(frame))
+        .copied();
+    response.context_menu(|ui| {
+        if pinned && ui.button("Remove pin").clicked() {
+            commands.push(EditCommand::RemovePin { joint, frame }.into());
+            ui.close();
+        }
+        if let Some(c) = detected.filter(|_| !pinned)
+            && ui
+                .button(format!("Pin this contact ({}–{})", c.start, c.end))
+                .clicked()
+        {
+            commands.push(EditCommand::AddPin(c).into());
+            ui.close();
+        }
+        if ui.button(format!("Pin frame {frame}")).clicked() {
+            commands.push(
+                EditCommand::AddPin(inbetween_core::contacts::ContactRange {
+                    joint,
+                    start: frame,
+                    end: frame,
+                })
+                .into(),
+            );
+            ui.close();
+        }
+    });
+}
+
+/// Each row: its stripe, the detected contacts outlined, the pins solid, the pin being drawn
+/// (`drawing`: its joint and frames from and to), the label, and an AccessKit node listing
+/// the pins.
+fn pin_rows_ui(
+    ui: &egui::Ui,
+    painter: &egui::Painter,
+    pins: &PinRows,
+    doc: &Document,
+    drawing: Option<((usize, usize), usize)>,
+) {
     let visuals = ui.visuals();
-    painter.rect_filled(rect, 4.0, visuals.extreme_bg_color);
-    let fw = axis.frame_width();
-    let span = |r: Rect, a: usize, b: usize| {
-        Rect::from_min_max(
-            Pos2::new(axis.x(a) - fw * 0.5, r.top() + 2.0),
-            Pos2::new(axis.x(b) + fw * 0.5, r.bottom() - 2.0),
-        )
-    };
-    for (i, (label, joint)) in rows.iter().enumerate() {
-        let r = row_rect(i);
+    for (i, &(label, joint)) in pins.rows.iter().enumerate() {
+        let r = pins.row_rect(i);
         if i % 2 == 1 {
             painter.rect_filled(r, 0.0, visuals.faint_bg_color);
         }
-        for c in doc.fill().contacts.iter().filter(|c| c.joint == *joint) {
+        for c in doc.fill().contacts.iter().filter(|c| c.joint == joint) {
             painter.rect_stroke(
-                span(r, c.start, c.end),
+                pins.span(r, c.start, c.end),
                 2.0,
                 Stroke::new(1.0, CONTACT_COLOR),
                 StrokeKind::Inside,
             );
         }
-        for p in doc.contacts().pins.iter().filter(|p| p.joint == *joint) {
-            painter.rect_filled(span(r, p.start, p.end), 2.0, PIN_COLOR);
+        let own: Vec<_> = doc
+            .contacts()
+            .pins
+            .iter()
+            .filter(|p| p.joint == joint)
+            .collect();
+        for p in &own {
+            painter.rect_filled(pins.span(r, p.start, p.end), 2.0, PIN_COLOR);
         }
-        if let Some((j, from)) = state.pin_drag
-            && j == *joint
-            && let Some(to) = dragged_to
+        if let Some(((j, from), to)) = drawing
+            && j == joint
         {
             painter.rect_filled(
-                span(r, from.min(to), from.max(to)),
+                pins.span(r, from.min(to), from.max(to)),
                 2.0,
                 PIN_COLOR.gamma_multiply(0.5),
             );
         }
         painter.text(
-            Pos2::new(rect.left() + 2.0, r.center().y),
+            Pos2::new(pins.rect.left() + 2.0, r.center().y),
             egui::Align2::LEFT_CENTER,
-            *label,
+            label,
             egui::FontId::proportional(9.5),
             visuals.weak_text_color(),
         );
-        let pins: Vec<String> = doc
-            .contacts()
-            .pins
+        let listed: Vec<String> = own
             .iter()
-            .filter(|p| p.joint == *joint)
             .map(|p| format!("{}–{}", p.start, p.end))
             .collect();
         ui.interact(r, ui.scope_id().with(("pin row", i)), Sense::hover())
@@ -883,23 +1060,15 @@ pub fn pins_ui(
                     true,
                     format!(
                         "Pins of {label}: {}",
-                        if pins.is_empty() {
+                        if listed.is_empty() {
                             "none".into()
                         } else {
-                            pins.join(", ")
+                            listed.join(", ")
                         }
                     ),
                 )
             });
     }
-    if axis.in_view(view.playhead()) {
-        let x = axis.x(view.playhead());
-        painter.line_segment(
-            [Pos2::new(x, rect.top()), Pos2::new(x, rect.bottom())],
-            Stroke::new(2.0, PLAYHEAD_COLOR),
-        );
-    }
-    response.hovered()
 }
 
 /// A ruler label step (1, 2, 5, 10, …) with labels at least `min_px_per_label` apart.
