@@ -363,61 +363,9 @@ pub fn build_scene(
         right,
         up,
     };
-    // Ground grid: 10 m, a line every 0.5 m, fading out with distance from the origin.
-    let half = 5.0_f32;
-    let steps = 20;
     let line_w = 0.0045 * camera.distance_m.clamp(1.0, 20.0) / 3.0;
-    for i in 0..=steps {
-        let t = -half + i as f32 * (2.0 * half / steps as f32);
-        let major = i % 2 == 0;
-        let alpha = if major { 0.55 } else { 0.28 } * (1.0 - (t.abs() / half) * 0.6);
-        let col = rgba([0.42, 0.45, 0.52], alpha);
-        let w = if major { line_w * 1.3 } else { line_w };
-        if t.abs() > 1e-4 {
-            s.segment(
-                Vec3::new(t, 0.0, -half),
-                Vec3::new(t, 0.0, half),
-                (w, w),
-                Shading::Flat,
-                col,
-            );
-            s.segment(
-                Vec3::new(-half, 0.0, t),
-                Vec3::new(half, 0.0, t),
-                (w, w),
-                Shading::Flat,
-                col,
-            );
-        } else {
-            let faint = rgba([0.42, 0.45, 0.52], 0.3);
-            s.segment(
-                Vec3::new(0.0, 0.0, -half),
-                Vec3::new(0.0, 0.0, 0.0),
-                (w, w),
-                Shading::Flat,
-                faint,
-            );
-            s.segment(
-                Vec3::new(-half, 0.0, 0.0),
-                Vec3::new(0.0, 0.0, 0.0),
-                (w, w),
-                Shading::Flat,
-                faint,
-            );
-        }
-    }
-    // Axes: X red, Y green, Z blue, half a metre.
-    let aw = line_w * 2.2;
-    let axes = [
-        (Vec3::X, [0.93, 0.30, 0.30]),
-        (Vec3::Y, [0.40, 0.85, 0.35]),
-        (Vec3::Z, [0.35, 0.55, 0.98]),
-    ];
-    for (dir, col) in axes {
-        let end = if dir == Vec3::Y { 0.25 } else { half };
-        let a = Vec3::new(0.0, 0.002, 0.0);
-        s.segment(a, a + dir * end, (aw, aw), Shading::Flat, rgba(col, 0.9));
-    }
+    s.ground_grid(line_w);
+    s.ground_axes(line_w);
 
     let n = doc.skeleton().len();
     if pose.pos.len() != n {
@@ -436,49 +384,149 @@ pub fn build_scene(
         [0.0, 0.0, 0.0, 0.45],
     );
     let ground_vertices = s.vertices.len();
-    let overlays = options.overlays;
 
-    let group_of = |j: usize| {
-        doc.anatomy()
-            .and_then(|a| a.group.get(j).copied().flatten())
-    };
-    let scale = (height / 0.95).clamp(0.2, 5.0);
-    let (w_head, w_tail) = (0.024 * scale, 0.011 * scale);
-    for j in (1..n).filter(|_| options.bones) {
-        let Some(parent) = doc.skeleton().parent(j) else {
-            continue;
-        };
-        let col = group_color(group_of(j));
-        s.segment(
-            pose.pos[parent],
-            pose.pos[j],
-            (w_head, w_tail),
-            Shading::Bone,
-            rgba(col, 1.0),
-        );
+    let size = FigureSize::of_height(height);
+    if options.bones {
+        s.bones(doc, pose, size);
     }
-    for j in (0..n).filter(|_| options.bones) {
-        if let Some(end) = doc.skeleton().joint(j).end_site {
-            let tip = pose.pos[j] + pose.rot[j] * end;
+    if options.overlays {
+        if view.onion_skin() {
+            s.onion_skin(doc, view, size);
+        }
+        s.motion_trail(doc, view, size);
+        s.lerp_overlay(doc, view, size);
+        s.ground_truth_ghost(doc, view, size);
+    }
+    // Trails first (fainter, smaller), so the current points draw over them.
+    for (x, color, alpha) in points.iter().rev() {
+        let r = if *alpha < 1.0 { 0.005 } else { 0.0075 } * size.scale;
+        s.disc(*x, r, rgba(*color, *alpha));
+    }
+    s.joints(view, pose, options.bones, size);
+    Scene {
+        vertices: s.vertices,
+        ground_vertices,
+    }
+}
+
+/// Half the ground grid's side, in metres.
+const GRID_HALF_M: f32 = 5.0;
+
+/// How large the character is drawn: with the root's height over the ground.
+#[derive(Clone, Copy)]
+struct FigureSize {
+    scale: f32,
+    /// A bone's half-width at its head and at its tail.
+    head: f32,
+    tail: f32,
+}
+
+impl FigureSize {
+    fn of_height(height: f32) -> Self {
+        let scale = (height / 0.95).clamp(0.2, 5.0);
+        Self {
+            scale,
+            head: 0.024 * scale,
+            tail: 0.011 * scale,
+        }
+    }
+}
+
+/// The parts of the scene, in the order they are drawn.
+impl SceneBuilder {
+    /// Ground grid: 10 m, a line every 0.5 m, fading out with distance from the origin.
+    fn ground_grid(&mut self, line_w: f32) {
+        let half = GRID_HALF_M;
+        let steps = 20;
+        for i in 0..=steps {
+            let t = -half + i as f32 * (2.0 * half / steps as f32);
+            let major = i % 2 == 0;
+            let alpha = if major { 0.55 } else { 0.28 } * (1.0 - (t.abs() / half) * 0.6);
+            let col = rgba([0.42, 0.45, 0.52], alpha);
+            let w = if major { line_w * 1.3 } else { line_w };
+            // The lines through the origin, fainter, only on the negative side: the axes draw
+            // the other.
+            let (t, end, col) = if t.abs() > 1e-4 {
+                (t, half, col)
+            } else {
+                (0.0, 0.0, rgba([0.42, 0.45, 0.52], 0.3))
+            };
+            self.segment(
+                Vec3::new(t, 0.0, -half),
+                Vec3::new(t, 0.0, end),
+                (w, w),
+                Shading::Flat,
+                col,
+            );
+            self.segment(
+                Vec3::new(-half, 0.0, t),
+                Vec3::new(end, 0.0, t),
+                (w, w),
+                Shading::Flat,
+                col,
+            );
+        }
+    }
+
+    /// Axes: X red, Y green, Z blue, half a metre.
+    fn ground_axes(&mut self, line_w: f32) {
+        let aw = line_w * 2.2;
+        let axes = [
+            (Vec3::X, [0.93, 0.30, 0.30]),
+            (Vec3::Y, [0.40, 0.85, 0.35]),
+            (Vec3::Z, [0.35, 0.55, 0.98]),
+        ];
+        for (dir, col) in axes {
+            let end = if dir == Vec3::Y { 0.25 } else { GRID_HALF_M };
+            let a = Vec3::new(0.0, 0.002, 0.0);
+            self.segment(a, a + dir * end, (aw, aw), Shading::Flat, rgba(col, 0.9));
+        }
+    }
+
+    /// The bones in their body groups' colours, then the end sites.
+    fn bones(&mut self, doc: &Document, pose: &FramePose, size: FigureSize) {
+        let n = doc.skeleton().len();
+        let group_of = |j: usize| {
+            doc.anatomy()
+                .and_then(|a| a.group.get(j).copied().flatten())
+        };
+        for j in 1..n {
+            let Some(parent) = doc.skeleton().parent(j) else {
+                continue;
+            };
             let col = group_color(group_of(j));
-            s.segment(
+            self.segment(
+                pose.pos[parent],
                 pose.pos[j],
-                tip,
-                (w_head * 0.9, w_tail * 0.6),
+                (size.head, size.tail),
                 Shading::Bone,
                 rgba(col, 1.0),
             );
         }
+        for j in 0..n {
+            if let Some(end) = doc.skeleton().joint(j).end_site {
+                let tip = pose.pos[j] + pose.rot[j] * end;
+                let col = group_color(group_of(j));
+                self.segment(
+                    pose.pos[j],
+                    tip,
+                    (size.head * 0.9, size.tail * 0.6),
+                    Shading::Bone,
+                    rgba(col, 1.0),
+                );
+            }
+        }
     }
-    // Onion skin: the keys before and after the playhead, warm behind and cool ahead.
-    if overlays && view.onion_skin() {
+
+    /// Onion skin: the keys before and after the playhead, warm behind and cool ahead, and
+    /// every Nth in-between of this gap, its colour going from the one key's to the other's.
+    fn onion_skin(&mut self, doc: &Document, view: &View, size: FigureSize) {
         let t = view.playhead();
         let before = doc.keys().iter().filter(|(f, _)| *f < t).last();
         let after = doc.keys().iter().find(|(f, _)| *f > t);
-        // Every Nth in-between of this gap, its colour going from the one key's to the other's.
         if view.onion_every() > 0
             && let Some(global) = doc.fill().global.as_deref()
-            && global.num_joints == n
+            && global.num_joints == doc.skeleton().len()
         {
             let from = before.map_or(0, |(f, _)| f);
             let to = after.map_or(global.frames().saturating_sub(1), |(f, _)| f);
@@ -491,10 +539,10 @@ pub fn build_scene(
                 let mut color: [f32; 4] =
                     std::array::from_fn(|c| ONION_BEFORE[c] * (1.0 - a) + ONION_AFTER[c] * a);
                 color[3] = 0.22;
-                s.skeleton_lines(
+                self.skeleton_lines(
                     doc.skeleton(),
                     global.frame_pos(f),
-                    (w_tail * 0.6, w_tail * 0.45),
+                    (size.tail * 0.6, size.tail * 0.45),
                     color,
                 );
             }
@@ -502,20 +550,28 @@ pub fn build_scene(
         for (key, color) in [(before, ONION_BEFORE), (after, ONION_AFTER)] {
             let Some((_, pose)) = key else { continue };
             let (p, _) = fk_local_frame(doc.skeleton(), pose);
-            s.skeleton_lines(doc.skeleton(), &p, (w_tail * 0.8, w_tail * 0.6), color);
+            self.skeleton_lines(
+                doc.skeleton(),
+                &p,
+                (size.tail * 0.8, size.tail * 0.6),
+                color,
+            );
         }
     }
-    // The selected joint's path over the clip, with a dot at every key.
-    if overlays
-        && view.motion_trail()
-        && let Some(joint) = view.selected_joint()
-        && let Some(global) = doc.fill().global.as_deref()
-        && global.num_joints == n
-        && joint < n
-    {
-        let w = w_tail * 0.35;
+
+    /// The selected joint's path over the clip, with a dot at every key.
+    fn motion_trail(&mut self, doc: &Document, view: &View, size: FigureSize) {
+        let n = doc.skeleton().len();
+        let (Some(joint), Some(global)) = (view.selected_joint(), doc.fill().global.as_deref())
+        else {
+            return;
+        };
+        if !view.motion_trail() || global.num_joints != n || joint >= n {
+            return;
+        }
+        let w = size.tail * 0.35;
         for t in 1..global.frames() {
-            s.segment(
+            self.segment(
                 global.frame_pos(t - 1)[joint],
                 global.frame_pos(t)[joint],
                 (w, w),
@@ -525,57 +581,65 @@ pub fn build_scene(
         }
         for (t, _) in doc.keys().iter() {
             if t < global.frames() {
-                s.disc(global.frame_pos(t)[joint], 0.012 * scale, TRAIL_KEY_COLOR);
+                self.disc(
+                    global.frame_pos(t)[joint],
+                    0.012 * size.scale,
+                    TRAIL_KEY_COLOR,
+                );
             }
         }
     }
-    // A/B: LERP of the same keys, overlaid in violet.
-    if overlays
-        && view.compare_lerp()
-        && let Some(lerp) = doc.fill().lerp_global.as_deref()
-        && lerp.num_joints == n
-        && view.playhead() < lerp.frames()
-    {
-        s.skeleton_lines(
-            doc.skeleton(),
-            lerp.frame_pos(view.playhead()),
-            (w_tail, w_tail * 0.8),
-            LERP_COLOR,
-        );
-    }
-    // The ground truth (the imported motion) as a pale ghost.
-    if overlays
-        && view.show_ground_truth()
-        && let Some(truth) = doc.ground_truth()
-        && truth.num_joints == n
-        && view.playhead() < truth.frames()
-    {
-        let p = truth.frame_pos(view.playhead());
-        s.skeleton_lines(doc.skeleton(), p, (w_tail * 0.9, w_tail * 0.7), GHOST_COLOR);
-        for x in p {
-            s.disc(*x, 0.012 * scale, GHOST_COLOR);
+
+    /// A/B: LERP of the same keys, overlaid in violet.
+    fn lerp_overlay(&mut self, doc: &Document, view: &View, size: FigureSize) {
+        if view.compare_lerp()
+            && let Some(lerp) = doc.fill().lerp_global.as_deref()
+            && lerp.num_joints == doc.skeleton().len()
+            && view.playhead() < lerp.frames()
+        {
+            self.skeleton_lines(
+                doc.skeleton(),
+                lerp.frame_pos(view.playhead()),
+                (size.tail, size.tail * 0.8),
+                LERP_COLOR,
+            );
         }
     }
-    // Trails first (fainter, smaller), so the current points draw over them.
-    for (x, color, alpha) in points.iter().rev() {
-        let r = if *alpha < 1.0 { 0.005 } else { 0.0075 } * scale;
-        s.disc(*x, r, rgba(*color, *alpha));
-    }
-    for j in 0..n {
-        let selected = view.selected_joint() == Some(j);
-        if !options.bones && !selected {
-            continue;
+
+    /// The ground truth (the imported motion) as a pale ghost.
+    fn ground_truth_ghost(&mut self, doc: &Document, view: &View, size: FigureSize) {
+        if view.show_ground_truth()
+            && let Some(truth) = doc.ground_truth()
+            && truth.num_joints == doc.skeleton().len()
+            && view.playhead() < truth.frames()
+        {
+            let p = truth.frame_pos(view.playhead());
+            self.skeleton_lines(
+                doc.skeleton(),
+                p,
+                (size.tail * 0.9, size.tail * 0.7),
+                GHOST_COLOR,
+            );
+            for x in p {
+                self.disc(*x, 0.012 * size.scale, GHOST_COLOR);
+            }
         }
-        let (r, col) = if selected {
-            (0.03 * scale, [1.0, 0.86, 0.25])
-        } else {
-            (0.017 * scale, [0.95, 0.96, 0.98])
-        };
-        s.disc(pose.pos[j], r, rgba(col, 1.0));
     }
-    Scene {
-        vertices: s.vertices,
-        ground_vertices,
+
+    /// The joints as discs (with `bones`; else only the selected one), the selected one larger.
+    fn joints(&mut self, view: &View, pose: &FramePose, bones: bool, size: FigureSize) {
+        for (j, &p) in pose.pos.iter().enumerate() {
+            let selected = view.selected_joint() == Some(j);
+            if !bones && !selected {
+                continue;
+            }
+            let (r, col) = if selected {
+                (0.03 * size.scale, [1.0, 0.86, 0.25])
+            } else {
+                (0.017 * size.scale, [0.95, 0.96, 0.98])
+            };
+            self.disc(p, r, rgba(col, 1.0));
+        }
     }
 }
 
@@ -684,27 +748,7 @@ pub fn viewport_ui(
         commands,
     );
     let gizmo_owns = ik.owns_pointer || gizmo.is_some_and(|g| g.owns_pointer);
-
-    // Camera.
-    let pan = ui.input(|i| i.modifiers.shift)
-        || response.dragged_by(egui::PointerButton::Secondary)
-        || response.dragged_by(egui::PointerButton::Middle);
-    if response.dragged() && !gizmo_owns {
-        if pan {
-            state.camera.pan(response.drag_delta(), rect.height());
-        } else {
-            state.camera.orbit(response.drag_delta());
-        }
-    }
-    if response.hovered() {
-        let scroll = ui.input(|i| i.smooth_scroll_delta.y + (i.zoom_delta() - 1.0) * 400.0);
-        if scroll != 0.0 {
-            match response.hover_pos() {
-                Some(pointer) => state.camera.zoom_at(scroll, pane_a, pointer),
-                None => state.camera.zoom(scroll),
-            }
-        }
-    }
+    camera_input(ui, &response, pane_a, &mut state.camera, gizmo_owns);
     let camera = state.camera;
     let screen: Vec<Option<Pos2>> = pose
         .pos
@@ -720,17 +764,83 @@ pub fn viewport_ui(
     }
 
     let painter = ui.painter_at(rect);
-    let bones = doc.mesh().is_none() || view.display().draws_bones();
-    let draw_pane = |pane: Rect, slot: u32, pose: &FramePose, points, overlays| {
+    let panes = Panes {
+        ui,
+        doc,
+        view,
+        camera,
+        gpu,
+        bones: doc.mesh().is_none() || view.display().draws_bones(),
+    };
+    panes.draw(pane_a, 0, pose, points, true);
+    if let Some((pane, with)) = pane_b {
+        panes.compare(&painter, pane_a, pane, with);
+    }
+    draw_ik(&ui.painter_at(pane_a), pane_a, &camera, pose, &ik);
+    if let Some(g) = gizmo {
+        draw_gizmo(&ui.painter_at(pane_a), pane_a, &camera, g);
+    }
+    toolbar_ui(ui, rect, state);
+    paint_readouts(&painter, rect, doc, view, &screen);
+    response.hovered()
+}
+
+/// The camera: drag to orbit (Shift, right or middle button: pan) unless a handle owns the
+/// drag; the wheel zooms to the pointer.
+fn camera_input(
+    ui: &egui::Ui,
+    response: &egui::Response,
+    pane_a: Rect,
+    camera: &mut OrbitCamera,
+    handle_owns: bool,
+) {
+    let pan = ui.input(|i| i.modifiers.shift)
+        || response.dragged_by(egui::PointerButton::Secondary)
+        || response.dragged_by(egui::PointerButton::Middle);
+    if response.dragged() && !handle_owns {
+        if pan {
+            camera.pan(response.drag_delta(), response.rect.height());
+        } else {
+            camera.orbit(response.drag_delta());
+        }
+    }
+    if response.hovered() {
+        let scroll = ui.input(|i| i.smooth_scroll_delta.y + (i.zoom_delta() - 1.0) * 400.0);
+        if scroll != 0.0 {
+            match response.hover_pos() {
+                Some(pointer) => camera.zoom_at(scroll, pane_a, pointer),
+                None => camera.zoom(scroll),
+            }
+        }
+    }
+}
+
+/// What every pane is drawn with: one camera, the GPU or the flat fallback.
+struct Panes<'a> {
+    ui: &'a egui::Ui,
+    doc: &'a Document,
+    view: &'a View,
+    camera: OrbitCamera,
+    gpu: bool,
+    bones: bool,
+}
+
+impl Panes<'_> {
+    /// Draws `pose` into `pane` (render slot `slot`), with `points` and perhaps the overlays.
+    fn draw(&self, pane: Rect, slot: u32, pose: &FramePose, points: &[ScenePoint], overlays: bool) {
+        let (ui, doc, view, camera) = (self.ui, self.doc, self.view, &self.camera);
         let painter = ui.painter_at(pane);
-        if gpu {
+        if self.gpu {
             let ppp = ui.ctx().pixels_per_point();
             let size_px = [
                 (pane.width() * ppp).round().max(1.0) as u32,
                 (pane.height() * ppp).round().max(1.0) as u32,
             ];
-            let options = SceneOptions { bones, overlays };
-            let scene = build_scene(doc, view, &camera, pose, points, options);
+            let options = SceneOptions {
+                bones: self.bones,
+                overlays,
+            };
+            let scene = build_scene(doc, view, camera, pose, points, options);
             let callback = ViewportCallback {
                 slot,
                 clip_from_world: camera.clip_from_world(pane.aspect_ratio()),
@@ -747,24 +857,18 @@ pub fn viewport_ui(
                 pose.pos.iter().map(|p| camera.project(pane, *p)).collect();
             draw_flat(&painter, pane, doc, &screen);
         }
-    };
-    draw_pane(pane_a, 0, pose, points, true);
-    if let Some((pane, with)) = pane_b {
-        let label = |painter: &egui::Painter, pane: Rect, text: &str| {
-            painter.text(
-                pane.left_top() + Vec2::new(10.0, 38.0),
-                egui::Align2::LEFT_TOP,
-                text,
-                egui::FontId::proportional(14.0),
-                Color32::from_gray(215),
-            );
-        };
-        match compare_pose(doc, with, view.playhead()) {
-            Ok(b) => draw_pane(pane, 1, &b, &[], false),
+    }
+
+    /// The B pane: what the fill is compared with (or why there is none), both panes labelled,
+    /// a line between them (with `painter`, the whole viewport's).
+    fn compare(&self, painter: &egui::Painter, pane_a: Rect, pane: Rect, with: CompareWith) {
+        let (ui, doc) = (self.ui, self.doc);
+        match compare_pose(doc, with, self.view.playhead()) {
+            Ok(b) => self.draw(pane, 1, &b, &[], false),
             Err(why) => {
                 ui.painter_at(pane)
                     .rect_filled(pane, 0.0, Color32::from_rgb(27, 29, 34));
-                label(
+                pane_label(
                     &ui.painter_at(pane),
                     pane.translate(Vec2::new(0.0, 24.0)),
                     why,
@@ -772,24 +876,39 @@ pub fn viewport_ui(
             }
         }
         let method = doc.fill().method.unwrap_or(doc.interpolator());
-        label(
+        pane_label(
             &ui.painter_at(pane_a),
             pane_a,
             &format!("A · {}", method.label()),
         );
-        label(&ui.painter_at(pane), pane, &format!("B · {}", with.label()));
+        pane_label(&ui.painter_at(pane), pane, &format!("B · {}", with.label()));
         painter.line_segment(
             [pane.left_top(), pane.left_bottom()],
             Stroke::new(1.0, Color32::from_gray(70)),
         );
     }
+}
 
-    draw_ik(&ui.painter_at(pane_a), pane_a, &camera, pose, &ik);
-    if let Some(g) = gizmo {
-        draw_gizmo(&ui.painter_at(pane_a), pane_a, &camera, g);
-    }
-    toolbar_ui(ui, rect, state);
-    // Overlays drawn with the 2D painter: the selected joint's name, the frame counter.
+/// A pane's label, under the toolbar.
+fn pane_label(painter: &egui::Painter, pane: Rect, text: &str) {
+    painter.text(
+        pane.left_top() + Vec2::new(10.0, 38.0),
+        egui::Align2::LEFT_TOP,
+        text,
+        egui::FontId::proportional(14.0),
+        Color32::from_gray(215),
+    );
+}
+
+/// Overlays drawn with the 2D painter: the selected joint's name (at its place on `screen`),
+/// the frame counter.
+fn paint_readouts(
+    painter: &egui::Painter,
+    rect: Rect,
+    doc: &Document,
+    view: &View,
+    screen: &[Option<Pos2>],
+) {
     if let Some(j) = view.selected_joint()
         && let Some(Some(p)) = screen.get(j)
     {
@@ -817,7 +936,6 @@ pub fn viewport_ui(
         egui::FontId::monospace(13.0),
         Color32::from_gray(170),
     );
-    response.hovered()
 }
 
 /// Without wgpu (tests that do not render): lines with egui's painter.
