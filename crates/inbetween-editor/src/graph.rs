@@ -235,6 +235,25 @@ pub fn graph_ui(
         ui.weak("Select a joint to see its curves.");
         return false;
     };
+    channels_bar_ui(ui, doc, joint, state);
+    if state.channels == Channels::RootPosition && joint != 0 {
+        state.channels = Channels::default();
+    }
+    let curves = state.curves(doc, joint);
+    let (rect, response) = ui.allocate_exact_size(
+        Vec2::new(ui.available_width(), ui.available_height().max(80.0)),
+        Sense::click_and_drag(),
+    );
+    response.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Canvas, true, "Curves"));
+    let plot = Plot::new(rect, FrameAxis::of(rect, doc.frames(), timeline), &curves);
+    let key_frames: Vec<usize> = doc.keys().key_frames();
+    drag_key_point(ui, &plot, doc, joint, &response, state, commands);
+    paint_plot(ui, &plot, doc, view, &key_frames);
+    response.hovered()
+}
+
+/// The line above the plot: whose curves, the channel choice, each curve's colour.
+fn channels_bar_ui(ui: &mut egui::Ui, doc: &Document, joint: usize, state: &mut GraphState) {
     ui.horizontal(|ui| {
         ui.label(
             egui::RichText::new(format!("Curves of {}", doc.skeleton().joint(joint).name)).strong(),
@@ -254,100 +273,148 @@ pub fn graph_ui(
             ui.colored_label(CURVE_COLORS[i], *name);
         }
     });
-    if state.channels == Channels::RootPosition && joint != 0 {
-        state.channels = Channels::default();
+}
+
+/// The plot: its frames across (the timeline's) and its values up, and the curves in it.
+struct Plot<'a> {
+    rect: Rect,
+    /// `rect` less a margin above and below: where the values go.
+    area: Rect,
+    axis: FrameAxis,
+    /// The values at the bottom and the top of `area`.
+    lo: f32,
+    hi: f32,
+    curves: &'a [Vec<f32>],
+}
+
+impl<'a> Plot<'a> {
+    fn new(rect: Rect, axis: FrameAxis, curves: &'a [Vec<f32>]) -> Self {
+        let (lo, hi) = value_range(curves, axis.visible_frames());
+        Self {
+            rect,
+            area: rect.shrink2(Vec2::new(0.0, 6.0)),
+            axis,
+            lo,
+            hi,
+            curves,
+        }
     }
-    let channels = state.channels;
-    let curves = state.curves(doc, joint);
-    let (rect, response) = ui.allocate_exact_size(
-        Vec2::new(ui.available_width(), ui.available_height().max(80.0)),
-        Sense::click_and_drag(),
-    );
-    response.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Canvas, true, "Curves"));
-    let frames = doc.frames();
-    let axis = FrameAxis::of(rect, frames, timeline);
-    let visible = axis.visible_frames();
-    let (lo, hi) = value_range(&curves, visible.clone());
-    let plot = rect.shrink2(Vec2::new(0.0, 6.0));
-    let y_of = |v: f32| plot.bottom() - (v - lo) / (hi - lo) * plot.height();
-    let key_frames: Vec<usize> = doc.keys().key_frames();
-    let point = |f: usize, c: usize| Pos2::new(axis.x(f), y_of(curves[c][f]));
-    let hit = |p: Pos2| -> Option<(usize, usize)> {
+
+    fn y_of(&self, v: f32) -> f32 {
+        self.area.bottom() - (v - self.lo) / (self.hi - self.lo) * self.area.height()
+    }
+
+    /// Curve `c` at frame `f`.
+    fn point(&self, f: usize, c: usize) -> Pos2 {
+        Pos2::new(self.axis.x(f), self.y_of(self.curves[c][f]))
+    }
+
+    /// The key point (frame, channel) nearest `p`, when it is close enough.
+    fn hit(&self, key_frames: &[usize], p: Pos2) -> Option<(usize, usize)> {
         key_frames
             .iter()
-            .filter(|f| axis.in_view(**f))
-            .flat_map(|&f| (0..curves.len()).map(move |c| (f, c)))
-            .map(|(f, c)| ((f, c), point(f, c).distance(p)))
+            .filter(|f| self.axis.in_view(**f))
+            .flat_map(|&f| (0..self.curves.len()).map(move |c| (f, c)))
+            .map(|(f, c)| ((f, c), self.point(f, c).distance(p)))
             .filter(|(_, d)| *d < HIT_PT)
             .min_by(|a, b| a.1.total_cmp(&b.1))
             .map(|(k, _)| k)
-    };
+    }
+}
 
-    // Dragging a key point.
+/// Dragging a key point: up and down sets its value, sideways moves the key; one undo step.
+fn drag_key_point(
+    ui: &egui::Ui,
+    plot: &Plot,
+    doc: &Document,
+    joint: usize,
+    response: &egui::Response,
+    state: &mut GraphState,
+    commands: &mut Vec<Command>,
+) {
     if response.drag_started()
         && let Some(start) = ui.input(|i| i.pointer.press_origin())
-        && let Some((frame, channel)) = hit(start)
+        && let Some((frame, channel)) = plot.hit(&doc.keys().key_frames(), start)
     {
         state.drag = Some(GraphDrag {
             frame,
             channel,
             start,
             sideways: None,
-            start_value: curves[channel][frame],
-            units_per_pt: (hi - lo) / plot.height().max(1.0),
+            start_value: plot.curves[channel][frame],
+            units_per_pt: (plot.hi - plot.lo) / plot.area.height().max(1.0),
         });
         commands.push(EditCommand::BeginGroup.into());
         commands.push(EditCommand::SelectKey(Some(frame)).into());
     }
+    let channels = state.channels;
     if let Some(d) = state.drag.as_mut()
         && let Some(pointer) = response.interact_pointer_pos()
         && response.dragged()
     {
-        let moved = pointer - d.start;
-        if d.sideways.is_none() && moved.length() > AXIS_LOCK_PT {
-            d.sideways = Some(moved.x.abs() > moved.y.abs());
-        }
-        match d.sideways {
-            Some(true) => {
-                let to = axis.frame_at(pointer.x);
-                if to != d.frame && !doc.keys().contains(to) {
-                    commands.push(EditCommand::MoveKey { from: d.frame, to }.into());
-                    d.frame = to;
-                }
-            }
-            Some(false) => {
-                if let Some(key) = doc.keys().get(d.frame) {
-                    let value = d.start_value - moved.y * d.units_per_pt;
-                    let rot = key.rot_local.get(joint).copied().unwrap_or(Quat::IDENTITY);
-                    let (rot, root) = channels.with_value(rot, key.root_pos, d.channel, value);
-                    commands.push(
-                        EditCommand::SetKeyJoint {
-                            frame: d.frame,
-                            joint,
-                            rot_local: rot,
-                            root_pos: (channels == Channels::RootPosition).then_some(root),
-                        }
-                        .into(),
-                    );
-                }
-            }
-            None => {}
-        }
+        drag_to(d, pointer, plot, doc, (joint, channels), commands);
     }
     if state.drag.is_some() && (response.drag_stopped() || !ui.input(|i| i.pointer.any_down())) {
         state.drag = None;
         commands.push(EditCommand::EndGroup.into());
     }
+}
 
-    // Drawing.
+/// The drag `d` at `pointer`: once locked to an axis, the key's move or its new value on the
+/// channel of `joint`'s `channels`.
+fn drag_to(
+    d: &mut GraphDrag,
+    pointer: Pos2,
+    plot: &Plot,
+    doc: &Document,
+    (joint, channels): (usize, Channels),
+    commands: &mut Vec<Command>,
+) {
+    let moved = pointer - d.start;
+    if d.sideways.is_none() && moved.length() > AXIS_LOCK_PT {
+        d.sideways = Some(moved.x.abs() > moved.y.abs());
+    }
+    match d.sideways {
+        Some(true) => {
+            let to = plot.axis.frame_at(pointer.x);
+            if to != d.frame && !doc.keys().contains(to) {
+                commands.push(EditCommand::MoveKey { from: d.frame, to }.into());
+                d.frame = to;
+            }
+        }
+        Some(false) => {
+            if let Some(key) = doc.keys().get(d.frame) {
+                let value = d.start_value - moved.y * d.units_per_pt;
+                let rot = key.rot_local.get(joint).copied().unwrap_or(Quat::IDENTITY);
+                let (rot, root) = channels.with_value(rot, key.root_pos, d.channel, value);
+                commands.push(
+                    EditCommand::SetKeyJoint {
+                        frame: d.frame,
+                        joint,
+                        rot_local: rot,
+                        root_pos: (channels == Channels::RootPosition).then_some(root),
+                    }
+                    .into(),
+                );
+            }
+        }
+        None => {}
+    }
+}
+
+/// Draws the plot: the zero line, the range's labels, each curve with its key points, the
+/// playhead.
+fn paint_plot(ui: &egui::Ui, plot: &Plot, doc: &Document, view: &View, key_frames: &[usize]) {
+    let rect = plot.rect;
+    let (lo, hi) = (plot.lo, plot.hi);
     let painter = ui.painter_at(rect);
     let visuals = ui.visuals();
     painter.rect_filled(rect, 4.0, visuals.extreme_bg_color);
     if lo < 0.0 && hi > 0.0 {
         painter.line_segment(
             [
-                Pos2::new(rect.left(), y_of(0.0)),
-                Pos2::new(rect.right(), y_of(0.0)),
+                Pos2::new(rect.left(), plot.y_of(0.0)),
+                Pos2::new(rect.right(), plot.y_of(0.0)),
             ],
             Stroke::new(1.0, visuals.faint_bg_color.gamma_multiply(2.0)),
         );
@@ -366,38 +433,15 @@ pub fn graph_ui(
         egui::FontId::monospace(9.5),
         visuals.weak_text_color(),
     );
-    // At most about two points a pixel column: the lowest and highest value there.
-    let per_column = (visible.len() as f32 / rect.width().max(1.0))
-        .floor()
-        .max(1.0) as usize;
-    for (c, curve) in curves.iter().enumerate() {
-        let line: Vec<Pos2> = if per_column <= 1 {
-            visible
-                .clone()
-                .map(|f| Pos2::new(axis.x(f), y_of(curve[f])))
-                .collect()
-        } else {
-            visible
-                .clone()
-                .step_by(per_column)
-                .flat_map(|f| {
-                    let end = (f + per_column).min(visible.end);
-                    let (lo, hi) = curve[f..end]
-                        .iter()
-                        .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), v| {
-                            (lo.min(*v), hi.max(*v))
-                        });
-                    let x = axis.x(f);
-                    [Pos2::new(x, y_of(lo)), Pos2::new(x, y_of(hi))]
-                })
-                .collect()
-        };
-        painter.add(egui::Shape::line(line, Stroke::new(1.5, CURVE_COLORS[c])));
-        for &f in key_frames.iter().filter(|f| axis.in_view(**f)) {
-            let p = point(f, c);
+    for (c, curve) in plot.curves.iter().enumerate() {
+        painter.add(egui::Shape::line(
+            curve_line(plot, curve),
+            Stroke::new(1.5, CURVE_COLORS[c]),
+        ));
+        for &f in key_frames.iter().filter(|f| plot.axis.in_view(**f)) {
             let selected = doc.selected_key() == Some(f);
             painter.circle(
-                p,
+                plot.point(f, c),
                 if selected { 4.5 } else { 3.5 },
                 if selected {
                     Color32::WHITE
@@ -408,14 +452,41 @@ pub fn graph_ui(
             );
         }
     }
-    if axis.in_view(view.playhead()) {
-        let x = axis.x(view.playhead());
+    if plot.axis.in_view(view.playhead()) {
+        let x = plot.axis.x(view.playhead());
         painter.line_segment(
             [Pos2::new(x, rect.top()), Pos2::new(x, rect.bottom())],
             Stroke::new(1.5, Color32::from_rgb(240, 80, 80)),
         );
     }
-    response.hovered()
+}
+
+/// The points of `curve`'s line over the frames in view: at most about two a pixel column, the
+/// lowest and highest value there.
+fn curve_line(plot: &Plot, curve: &[f32]) -> Vec<Pos2> {
+    let (axis, visible) = (plot.axis, plot.axis.visible_frames());
+    let per_column = (visible.len() as f32 / plot.rect.width().max(1.0))
+        .floor()
+        .max(1.0) as usize;
+    if per_column <= 1 {
+        return visible
+            .map(|f| Pos2::new(axis.x(f), plot.y_of(curve[f])))
+            .collect();
+    }
+    visible
+        .clone()
+        .step_by(per_column)
+        .flat_map(|f| {
+            let end = (f + per_column).min(visible.end);
+            let (lo, hi) = curve[f..end]
+                .iter()
+                .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), v| {
+                    (lo.min(*v), hi.max(*v))
+                });
+            let x = axis.x(f);
+            [Pos2::new(x, plot.y_of(lo)), Pos2::new(x, plot.y_of(hi))]
+        })
+        .collect()
 }
 
 /// A key point's place on screen in the graph of `rect` (for tests that drag one).
@@ -431,15 +502,9 @@ pub fn key_point(
 ) -> Option<Pos2> {
     let joint = view.selected_joint()?;
     let curves = curves(doc, joint, channels);
-    let axis = FrameAxis::of(rect, doc.frames(), timeline);
-    let visible = axis.visible_frames();
-    let (lo, hi) = value_range(&curves, visible.clone());
-    let plot = rect.shrink2(Vec2::new(0.0, 6.0));
+    let plot = Plot::new(rect, FrameAxis::of(rect, doc.frames(), timeline), &curves);
     let v = *curves.get(channel)?.get(frame)?;
-    Some(Pos2::new(
-        axis.x(frame),
-        plot.bottom() - (v - lo) / (hi - lo) * plot.height(),
-    ))
+    Some(Pos2::new(plot.axis.x(frame), plot.y_of(v)))
 }
 
 #[cfg(test)]
