@@ -900,15 +900,7 @@ impl EditorApp {
         let mut commands = Vec::new();
         let mut app_commands = Vec::new();
 
-        let now = Instant::now();
-        if let Some(prev) = self.last_frame.replace(now)
-            && self.view.playing()
-        {
-            // The wall clock, even when drawing is slow (frames are dropped, never slowed);
-            // only a stall of seconds (a suspended machine) is not caught up.
-            let dt = (now - prev).as_secs_f32().min(2.0);
-            commands.push(ViewCommand::Tick { dt_secs: dt }.into());
-        }
+        self.tick_playback(&mut commands);
         let selected_keys = self.dope_sheet.parts(&self.doc);
         menus::shortcuts(
             &ctx,
@@ -919,16 +911,9 @@ impl EditorApp {
             &mut app_commands,
         );
         self.fade_notes(&ctx, &mut commands);
-        if let Some(path) = ctx.input(|i| {
-            i.raw
-                .dropped_files
-                .first()
-                .map(|f| f.path().to_path_buf())
-                .filter(|p| !p.as_os_str().is_empty())
-        }) {
+        if let Some(path) = dropped_file(&ctx) {
             app_commands.push(AppCommand::OpenPath(path));
         }
-
         egui::Panel::top("menu").show(ui, |ui| {
             menus::menu_bar(
                 ui,
@@ -945,23 +930,61 @@ impl EditorApp {
         for command in app_commands {
             self.carry_out(&ctx, command);
         }
-        self.adapt_ui(&ctx);
-        if let Some(action) = self
-            .body_map_panel
-            .ui(&ctx, &self.doc, &self.view, &mut commands)
-        {
-            self.body_map_action(action);
-        }
-        self.import_ui(&ctx);
-        self.recovery_ui(&ctx);
-        self.in_app_dialog_ui(&ctx);
-        self.close_prompt_ui(&ctx);
-        self.update_title(&ctx);
+        self.windows_ui(&ctx, &mut commands);
         if let Some(path) = &self.recovery {
             self.autosave.tick(path, &self.doc);
         }
-        // The status line, under everything: what the part under the pointer does (last
-        // frame's: the parts are drawn after it).
+        // The panels, each naming what the part under the pointer does (the last one wins).
+        self.status_line_ui(ui);
+        let mut hint = "";
+        hint = self.timeline_panel_ui(ui, &mut commands).unwrap_or(hint);
+        hint = self.sheet_panel_ui(ui, &mut commands).unwrap_or(hint);
+        self.side_panels_ui(ui, &mut commands);
+        hint = self.viewport_panel_ui(ui, &mut commands).unwrap_or(hint);
+
+        if hint != self.status_hint {
+            self.status_hint = hint;
+            ctx.request_repaint();
+        }
+        self.apply_all(commands);
+        if self.view.playing() || self.pending_export.is_some() || self.export_job.is_some() {
+            ctx.request_repaint();
+        }
+        if !self.view.playing() {
+            self.last_frame = None;
+        }
+    }
+
+    /// While playing, moves the playhead by the time since the last frame.
+    fn tick_playback(&mut self, commands: &mut Vec<Command>) {
+        let now = Instant::now();
+        if let Some(prev) = self.last_frame.replace(now)
+            && self.view.playing()
+        {
+            // The wall clock, even when drawing is slow (frames are dropped, never slowed);
+            // only a stall of seconds (a suspended machine) is not caught up.
+            let dt = (now - prev).as_secs_f32().min(2.0);
+            commands.push(ViewCommand::Tick { dt_secs: dt }.into());
+        }
+    }
+
+    /// The windows over the panels (adapting, the body map, import, recovery, the in-app file
+    /// dialog, the close prompt) and the window's title.
+    fn windows_ui(&mut self, ctx: &egui::Context, commands: &mut Vec<Command>) {
+        self.adapt_ui(ctx);
+        if let Some(action) = self.body_map_panel.ui(ctx, &self.doc, &self.view, commands) {
+            self.body_map_action(action);
+        }
+        self.import_ui(ctx);
+        self.recovery_ui(ctx);
+        self.in_app_dialog_ui(ctx);
+        self.close_prompt_ui(ctx);
+        self.update_title(ctx);
+    }
+
+    /// The status line, under everything: what the part under the pointer does (last frame's:
+    /// the parts are drawn after it).
+    fn status_line_ui(&self, ui: &mut egui::Ui) {
         egui::Panel::bottom("status")
             .exact_size(22.0)
             .show(ui, |ui| {
@@ -969,7 +992,15 @@ impl EditorApp {
                     ui.label(egui::RichText::new(self.status_hint).weak().size(12.0));
                 });
             });
-        let mut hint = "";
+    }
+
+    /// The timeline panel: controls, track and pins. Returns the hint of the part hovered.
+    fn timeline_panel_ui(
+        &mut self,
+        ui: &mut egui::Ui,
+        commands: &mut Vec<Command>,
+    ) -> Option<&'static str> {
+        let mut hint = None;
         egui::Panel::bottom("timeline")
             .resizable(false)
             .frame(
@@ -978,15 +1009,25 @@ impl EditorApp {
             )
             .show(ui, |ui| {
                 let (doc, view) = (&self.doc, &self.view);
-                timeline::controls_ui(ui, doc, view, &mut self.timeline, &mut commands);
+                timeline::controls_ui(ui, doc, view, &mut self.timeline, commands);
                 ui.add_space(4.0);
-                if timeline::track_ui(ui, doc, view, &mut self.timeline, &mut commands) {
-                    hint = timeline::TRACK_HINT;
+                if timeline::track_ui(ui, doc, view, &mut self.timeline, commands) {
+                    hint = Some(timeline::TRACK_HINT);
                 }
-                if timeline::pins_ui(ui, doc, view, &mut self.timeline, &mut commands) {
-                    hint = timeline::PINS_HINT;
+                if timeline::pins_ui(ui, doc, view, &mut self.timeline, commands) {
+                    hint = Some(timeline::PINS_HINT);
                 }
             });
+        hint
+    }
+
+    /// The panel above the timeline: the dope sheet or the graph. Returns its hint when hovered.
+    fn sheet_panel_ui(
+        &mut self,
+        ui: &mut egui::Ui,
+        commands: &mut Vec<Command>,
+    ) -> Option<&'static str> {
+        let mut hint = None;
         egui::Panel::bottom("sheet")
             .resizable(true)
             // The timeline's margins: a frame is at the same x in the sheet and the track.
@@ -1007,38 +1048,32 @@ impl EditorApp {
                         }
                     }
                 });
-                match self.sheet {
-                    Sheet::DopeSheet => {
-                        if dopesheet::dope_sheet_ui(
-                            ui,
-                            &self.doc,
-                            &self.view,
-                            &self.timeline,
-                            &mut self.dope_sheet,
-                            &mut commands,
-                        ) {
-                            hint = dopesheet::SHEET_HINT;
-                        }
-                    }
+                let (doc, view, timeline) = (&self.doc, &self.view, &self.timeline);
+                let hovered = match self.sheet {
+                    Sheet::DopeSheet => dopesheet::dope_sheet_ui(
+                        ui,
+                        doc,
+                        view,
+                        timeline,
+                        &mut self.dope_sheet,
+                        commands,
+                    ),
                     Sheet::Graph => {
-                        if graph::graph_ui(
-                            ui,
-                            &self.doc,
-                            &self.view,
-                            &self.timeline,
-                            &mut self.graph,
-                            &mut commands,
-                        ) {
-                            hint = GRAPH_HINT;
-                        }
+                        graph::graph_ui(ui, doc, view, timeline, &mut self.graph, commands)
                     }
-                }
+                };
+                hint = hovered.then_some(self.sheet.hint());
             });
+        hint
+    }
+
+    /// The outliner on the left, the inspector on the right.
+    fn side_panels_ui(&mut self, ui: &mut egui::Ui, commands: &mut Vec<Command>) {
         egui::Panel::left("outliner")
             .default_size(190.0)
             .resizable(true)
             .show(ui, |ui| {
-                outliner::outliner_ui(ui, &self.doc, &self.view, &mut self.outliner, &mut commands);
+                outliner::outliner_ui(ui, &self.doc, &self.view, &mut self.outliner, commands);
             });
         egui::Panel::right("inspector")
             .exact_size(290.0)
@@ -1046,21 +1081,24 @@ impl EditorApp {
                 egui::ScrollArea::vertical()
                     .auto_shrink([false, false])
                     .show(ui, |ui| {
-                        inspector::inspector_ui(
-                            ui,
-                            &self.doc,
-                            &self.view,
-                            &self.points,
-                            &mut commands,
-                        );
+                        inspector::inspector_ui(ui, &self.doc, &self.view, &self.points, commands);
                     });
             });
+    }
+
+    /// The viewport in the space left, under the message line. Returns its hint when hovered.
+    fn viewport_panel_ui(
+        &mut self,
+        ui: &mut egui::Ui,
+        commands: &mut Vec<Command>,
+    ) -> Option<&'static str> {
         let pose = viewport::FramePose::at(&self.doc, self.view.playhead());
         let cloud = self.points.frame_points(&self.doc, &self.view, &pose);
+        let mut hint = None;
         egui::CentralPanel::default()
             .frame(egui::Frame::NONE)
             .show(ui, |ui| {
-                inspector::message_ui(ui, &self.doc, &mut commands);
+                inspector::message_ui(ui, &self.doc, commands);
                 if viewport::viewport_ui(
                     ui,
                     &self.doc,
@@ -1069,24 +1107,24 @@ impl EditorApp {
                     self.gpu,
                     &pose,
                     &cloud,
-                    &mut commands,
+                    commands,
                 ) {
-                    hint = viewport::VIEWPORT_HINT;
+                    hint = Some(viewport::VIEWPORT_HINT);
                 }
             });
-
-        if hint != self.status_hint {
-            self.status_hint = hint;
-            ctx.request_repaint();
-        }
-        self.apply_all(commands);
-        if self.view.playing() || self.pending_export.is_some() || self.export_job.is_some() {
-            ctx.request_repaint();
-        }
-        if !self.view.playing() {
-            self.last_frame = None;
-        }
+        hint
     }
+}
+
+/// The file dropped on the window this frame (the first, when several are).
+fn dropped_file(ctx: &egui::Context) -> Option<std::path::PathBuf> {
+    ctx.input(|i| {
+        i.raw
+            .dropped_files
+            .first()
+            .map(|f| f.path().to_path_buf())
+            .filter(|p| !p.as_os_str().is_empty())
+    })
 }
 
 /// What the panel between the viewport and the timeline shows.
@@ -1106,6 +1144,14 @@ impl Sheet {
         match self {
             Self::DopeSheet => "Dope sheet",
             Self::Graph => "Graph",
+        }
+    }
+
+    /// What the sheet does, for the status line.
+    const fn hint(self) -> &'static str {
+        match self {
+            Self::DopeSheet => dopesheet::SHEET_HINT,
+            Self::Graph => GRAPH_HINT,
         }
     }
 }
