@@ -120,59 +120,96 @@ pub fn parse_amc(
     fps: f32,
 ) -> Result<AmcMotion, AsfError> {
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-    let file = source_name;
     if text.trim().is_empty() {
         return Err(AsfError::Empty {
-            file: file.to_string(),
+            file: source_name.to_string(),
             expected: "`:FULLY-SPECIFIED`, `:DEGREES` and frames",
         });
     }
-    // Slot 0 is the root; slot i + 1 is bone i (= core joint i + 1).
-    let mut slots = Vec::with_capacity(asf.bones.len() + 1);
-    let root_c = fixed_axes(asf.root.axis, asf.root.orientation, asf.radians);
-    slots.push(BoneSlot {
-        dofs: asf.root.order.len(),
-        first: 0,
-        axes: asf
-            .root
-            .order
-            .iter()
-            .map(|c| match *c {
-                RootChannel::Translation(_) => None,
-                RootChannel::Rotation(a) => Some(turned(root_c, a)),
-            })
-            .collect(),
-    });
-    let mut value_count = asf.root.order.len();
-    for b in &asf.bones {
-        let c = fixed_axes(b.axis_order, b.axis, asf.radians);
-        slots.push(BoneSlot {
-            dofs: b.dofs.len(),
-            first: value_count,
-            axes: b.dofs.iter().map(|&a| Some(turned(c, a))).collect(),
-        });
-        value_count += b.dofs.len();
+    let mut reader = AmcReader::new(text, source_name, asf, metres_per_unit);
+    let mut cursor = Cursor { text, pos: 0 };
+    let mut line = 0;
+    loop {
+        line += 1;
+        if line > 1 && !cursor.next_line() {
+            break;
+        }
+        reader.read_line(&mut cursor, line)?;
     }
-    // Slots whose line every frame must have.
-    let needed = slots.iter().filter(|s| s.dofs > 0).count();
-    let names: HashMap<&str, usize> = std::iter::once(("root", 0))
-        .chain(
-            asf.bones
+    reader.finish(fps)
+}
+
+/// Where each bone's values go in a frame, and how a bone line's name finds its slot.
+struct Slots<'a> {
+    asf: &'a AsfSkeleton,
+    /// Slot 0 is the root; slot i + 1 is bone i (= core joint i + 1).
+    slots: Vec<BoneSlot>,
+    by_name: HashMap<&'a str, usize>,
+    /// Slots whose line every frame must have.
+    needed: usize,
+    /// Values in one frame, over all slots.
+    value_count: usize,
+}
+
+impl<'a> Slots<'a> {
+    fn new(asf: &'a AsfSkeleton) -> Self {
+        let mut slots = Vec::with_capacity(asf.bones.len() + 1);
+        let root_c = fixed_axes(asf.root.axis, asf.root.orientation, asf.radians);
+        slots.push(BoneSlot {
+            dofs: asf.root.order.len(),
+            first: 0,
+            axes: asf
+                .root
+                .order
                 .iter()
-                .enumerate()
-                .map(|(i, b)| (b.name.as_str(), i + 1)),
-        )
-        .collect();
-    let slot_name = |s: usize| {
+                .map(|c| match *c {
+                    RootChannel::Translation(_) => None,
+                    RootChannel::Rotation(a) => Some(turned(root_c, a)),
+                })
+                .collect(),
+        });
+        let mut value_count = asf.root.order.len();
+        for b in &asf.bones {
+            let c = fixed_axes(b.axis_order, b.axis, asf.radians);
+            slots.push(BoneSlot {
+                dofs: b.dofs.len(),
+                first: value_count,
+                axes: b.dofs.iter().map(|&a| Some(turned(c, a))).collect(),
+            });
+            value_count += b.dofs.len();
+        }
+        let needed = slots.iter().filter(|s| s.dofs > 0).count();
+        let by_name = std::iter::once(("root", 0))
+            .chain(
+                asf.bones
+                    .iter()
+                    .enumerate()
+                    .map(|(i, b)| (b.name.as_str(), i + 1)),
+            )
+            .collect();
+        Self {
+            asf,
+            slots,
+            by_name,
+            needed,
+            value_count,
+        }
+    }
+
+    /// The bone name of slot `s`.
+    fn name(&self, s: usize) -> &'a str {
         if s == 0 {
             "root"
         } else {
-            asf.bones[s - 1].name.as_str()
+            self.asf.bones[s - 1].name.as_str()
         }
-    };
-    let dof_names = |s: usize| -> String {
+    }
+
+    /// Slot `s`'s degrees of freedom as the ASF names them, for errors.
+    fn dof_names(&self, s: usize) -> String {
         if s == 0 {
-            asf.root
+            self.asf
+                .root
                 .order
                 .iter()
                 .map(|c| match c {
@@ -182,73 +219,290 @@ pub fn parse_amc(
                 .collect::<Vec<_>>()
                 .join(" ")
         } else {
-            asf.bones[s - 1]
+            self.asf.bones[s - 1]
                 .dofs
                 .iter()
                 .map(|a| format!("r{}", a.letter().to_ascii_lowercase()))
                 .collect::<Vec<_>>()
                 .join(" ")
         }
-    };
+    }
+}
 
-    let mut radians = asf.radians;
-    let mut warnings = Vec::new();
-    let mut in_header = true;
-    // The current frame: its number's text and line, and the line each slot was given on (0: not
-    // yet).
-    let mut frame: Option<(&str, usize)> = None;
-    let mut given_on = vec![0_usize; slots.len()];
-    let mut values = vec![0.0_f64; value_count];
-    // Slots in the order the previous frame listed them: the next line is nearly always the next
-    // of these, so the name is compared with one string instead of looked up.
-    let mut hint: Vec<usize> = Vec::with_capacity(slots.len());
-    let mut hint_pos = 0;
-    let mut learning_order = true;
+/// Slots in the order the previous frame listed them: the next line is nearly always the next
+/// of these, so the name is compared with one string instead of looked up.
+struct OrderHint {
+    order: Vec<usize>,
+    pos: usize,
+    /// True during the first frame, whose order is the one predicted after it.
+    learning: bool,
+}
 
-    let n = asf.bones.len() + 1;
-    let size_hint = text.len() / (value_count.max(1) * 8 + 1);
-    let mut root_pos: Vec<Vec3> = Vec::with_capacity(size_hint);
-    let mut rot_local: Vec<Quat> = Vec::with_capacity(size_hint * n);
-    let mut last_frame_number: Option<i64> = None;
-    let mut gaps = 0_usize;
+impl OrderHint {
+    /// The slot the previous frame had at this place, if it is `bone`'s.
+    fn predict(&self, slots: &Slots<'_>, bone: &str) -> Option<usize> {
+        let &s = self.order.get(self.pos)?;
+        (slots.name(s) == bone).then_some(s)
+    }
 
-    let scale = metres_per_unit;
-    let finish_frame = |frame: (&str, usize),
-                        given_on: &mut [usize],
-                        values: &[f64],
-                        radians: bool,
-                        root_pos: &mut Vec<Vec3>,
-                        rot_local: &mut Vec<Quat>|
-     -> Result<(), AsfError> {
-        let given = given_on
-            .iter()
-            .zip(&slots)
-            .filter(|&(&line, slot)| line != 0 && slot.dofs > 0)
-            .count();
-        if given != needed {
-            let missing = given_on
-                .iter()
-                .enumerate()
-                .filter(|&(s, &line)| line == 0 && slots[s].dofs > 0)
-                .map(|(s, _)| format!("`{}`", slot_name(s)))
-                .collect();
-            return Err(AsfError::TruncatedFrame {
-                file: file.to_string(),
-                line: frame.1,
-                frame: frame.0.to_string(),
-                missing,
+    /// Slot `s` was the one at this place.
+    fn advance(&mut self, s: usize) {
+        self.pos += 1;
+        if self.learning {
+            self.order.push(s);
+        }
+    }
+
+    /// A new frame starts: predict from its first line again.
+    fn next_frame(&mut self) {
+        self.learning = false;
+        self.pos = 0;
+    }
+}
+
+/// The state of one AMC read, line by line.
+struct AmcReader<'a> {
+    file: &'a str,
+    asf: &'a AsfSkeleton,
+    slots: Slots<'a>,
+    metres_per_unit: f64,
+    radians: bool,
+    warnings: Vec<String>,
+    in_header: bool,
+    /// The current frame: its number's text and line.
+    frame: Option<(&'a str, usize)>,
+    /// The line each slot was given on in the current frame (0: not yet).
+    given_on: Vec<usize>,
+    /// The current frame's values, all slots one after the other.
+    values: Vec<f64>,
+    hint: OrderHint,
+    root_pos: Vec<Vec3>,
+    rot_local: Vec<Quat>,
+    last_frame_number: Option<i64>,
+    /// How many times a frame number was not the previous one plus one.
+    gaps: usize,
+}
+
+impl<'a> AmcReader<'a> {
+    fn new(text: &str, file: &'a str, asf: &'a AsfSkeleton, metres_per_unit: f64) -> Self {
+        let slots = Slots::new(asf);
+        let n = asf.bones.len() + 1;
+        let size_hint = text.len() / (slots.value_count.max(1) * 8 + 1);
+        Self {
+            file,
+            asf,
+            given_on: vec![0; slots.slots.len()],
+            values: vec![0.0; slots.value_count],
+            hint: OrderHint {
+                order: Vec::with_capacity(slots.slots.len()),
+                pos: 0,
+                learning: true,
+            },
+            slots,
+            metres_per_unit,
+            radians: asf.radians,
+            warnings: Vec::new(),
+            in_header: true,
+            frame: None,
+            root_pos: Vec::with_capacity(size_hint),
+            rot_local: Vec::with_capacity(size_hint * n),
+            last_frame_number: None,
+            gaps: 0,
+        }
+    }
+
+    /// Reads line `line`, whose start `cursor` is at.
+    fn read_line(&mut self, cursor: &mut Cursor<'a>, line: usize) -> Result<(), AsfError> {
+        let Some(first) = cursor.token() else {
+            return Ok(());
+        };
+        if first.starts_with('#') {
+            return Ok(());
+        }
+        if first.starts_with(':') {
+            return self.header_keyword(first, line);
+        }
+        // A frame number: one integer alone on its line.
+        let is_number =
+            first.as_bytes()[0].is_ascii_digit() && first.bytes().all(|b| b.is_ascii_digit());
+        let second = cursor.token();
+        if is_number && second.is_none() {
+            return self.start_frame(first, line);
+        }
+        self.bone_line(cursor, first, second, line)
+    }
+
+    fn header_keyword(&mut self, keyword: &str, line: usize) -> Result<(), AsfError> {
+        if !self.in_header {
+            return Err(AsfError::Syntax {
+                file: self.file.to_string(),
+                line,
+                expected: "a frame number or a bone line (header keywords come first)".into(),
+                found: quote(keyword),
             });
         }
-        let half = if radians {
+        match keyword.to_ascii_uppercase().as_str() {
+            ":FULLY-SPECIFIED" => {}
+            ":DEGREES" => self.radians = false,
+            ":RADIANS" => self.radians = true,
+            other => self
+                .warnings
+                .push(format!("line {line}: ignored the header `{other}`")),
+        }
+        Ok(())
+    }
+
+    /// A frame number on `line`: ends the frame before it, and notes a gap in the numbering.
+    fn start_frame(&mut self, number: &'a str, line: usize) -> Result<(), AsfError> {
+        self.in_header = false;
+        if let Some(done) = self.frame {
+            self.finish_frame(done)?;
+            self.hint.next_frame();
+        }
+        let parsed = number.parse::<i64>().ok();
+        if let (Some(prev), Some(now)) = (self.last_frame_number, parsed)
+            && now != prev + 1
+        {
+            self.gaps += 1;
+        }
+        self.last_frame_number = parsed;
+        self.frame = Some((number, line));
+        Ok(())
+    }
+
+    /// A bone's line: its name `bone`, then its values from `second` on.
+    fn bone_line(
+        &mut self,
+        cursor: &mut Cursor<'a>,
+        bone: &str,
+        second: Option<&str>,
+        line: usize,
+    ) -> Result<(), AsfError> {
+        let Some((frame, _)) = self.frame else {
+            return Err(AsfError::Syntax {
+                file: self.file.to_string(),
+                line,
+                expected: "a frame number before the first bone line".into(),
+                found: quote(bone),
+            });
+        };
+        let s = self.which_slot(bone, line)?;
+        if self.given_on[s] != 0 {
+            return Err(AsfError::RepeatedBone {
+                file: self.file.to_string(),
+                line,
+                bone: bone.to_string(),
+                frame: frame.to_string(),
+                first_line: self.given_on[s],
+            });
+        }
+        self.given_on[s] = line;
+        let count = self.read_values(cursor, s, bone, second, line)?;
+        let dofs = self.slots.slots[s].dofs;
+        if count != dofs {
+            return Err(AsfError::WrongValueCount {
+                file: self.file.to_string(),
+                line,
+                bone: bone.to_string(),
+                expected: dofs,
+                found: count,
+                dofs: if dofs == 0 {
+                    "it has no dof".into()
+                } else {
+                    self.slots.dof_names(s)
+                },
+            });
+        }
+        Ok(())
+    }
+
+    /// The slot of the bone named `bone`: the one the previous frame had here, else by name.
+    fn which_slot(&mut self, bone: &str, line: usize) -> Result<usize, AsfError> {
+        let predicted = self.hint.predict(&self.slots, bone);
+        let Some(s) = predicted.or_else(|| self.slots.by_name.get(bone).copied()) else {
+            return Err(AsfError::UnknownBone {
+                file: self.file.to_string(),
+                line,
+                bone: bone.to_string(),
+                asf: self.asf.file.clone(),
+            });
+        };
+        self.hint.advance(s);
+        Ok(s)
+    }
+
+    /// Stores slot `s`'s values, `first` and the rest of the line; returns how many the line
+    /// has (all are counted, only the slot's own are stored).
+    fn read_values(
+        &mut self,
+        cursor: &mut Cursor<'a>,
+        s: usize,
+        bone: &str,
+        first: Option<&str>,
+        line: usize,
+    ) -> Result<usize, AsfError> {
+        let slot = &self.slots.slots[s];
+        let mut count = 0;
+        let mut next = first;
+        while let Some(token) = next {
+            next = cursor.token();
+            if count < slot.dofs {
+                self.values[slot.first + count] = parse_value(self.file, line, bone, count, token)?;
+            }
+            count += 1;
+        }
+        Ok(count)
+    }
+
+    /// Turns the values of the frame numbered `frame.0` (on line `frame.1`) into a pose.
+    fn finish_frame(&mut self, frame: (&str, usize)) -> Result<(), AsfError> {
+        self.check_complete(frame)?;
+        let half = if self.radians {
             0.5
         } else {
             0.5 * std::f64::consts::PI / 180.0
         };
-        // The root: translation plus the preset position, rotations about fixed axes in order.
-        let mut pos = asf.root.position;
+        self.push_root(half)?;
+        self.push_bones(half);
+        self.given_on.fill(0);
+        Ok(())
+    }
+
+    /// Refuses a frame that lacks a line for a bone with degrees of freedom.
+    fn check_complete(&self, frame: (&str, usize)) -> Result<(), AsfError> {
+        let slots = &self.slots.slots;
+        let given = self
+            .given_on
+            .iter()
+            .zip(slots)
+            .filter(|&(&line, slot)| line != 0 && slot.dofs > 0)
+            .count();
+        if given == self.slots.needed {
+            return Ok(());
+        }
+        let missing = self
+            .given_on
+            .iter()
+            .enumerate()
+            .filter(|&(s, &line)| line == 0 && slots[s].dofs > 0)
+            .map(|(s, _)| format!("`{}`", self.slots.name(s)))
+            .collect();
+        Err(AsfError::TruncatedFrame {
+            file: self.file.to_string(),
+            line: frame.1,
+            frame: frame.0.to_string(),
+            missing,
+        })
+    }
+
+    /// The root: translation plus the preset position, rotations about fixed axes in order.
+    /// `half` turns a value into half its angle in radians.
+    fn push_root(&mut self, half: f64) -> Result<(), AsfError> {
+        let root = &self.asf.root;
+        let mut pos = root.position;
         let mut m = [0.0, 0.0, 0.0, 1.0];
-        for (k, (channel, axis)) in asf.root.order.iter().zip(&slots[0].axes).enumerate() {
-            let v = values[k];
+        for (k, (channel, axis)) in root.order.iter().zip(&self.slots.slots[0].axes).enumerate() {
+            let v = self.values[k];
             match (*channel, axis) {
                 (_, Some(u)) => {
                     let (s, c) = (v * half).sin_cos();
@@ -258,6 +512,7 @@ pub fn parse_amc(
                 (RootChannel::Rotation(_), None) => {}
             }
         }
+        let scale = self.metres_per_unit;
         let p = Vec3::new(
             (pos[0] * scale) as f32,
             (pos[1] * scale) as f32,
@@ -265,196 +520,83 @@ pub fn parse_amc(
         );
         if !p.is_finite() {
             return Err(AsfError::NonFinite {
-                file: file.to_string(),
-                line: given_on[0],
+                file: self.file.to_string(),
+                line: self.given_on[0],
                 what: "the root's position in metres".into(),
             });
         }
-        root_pos.push(p);
-        rot_local.push(to_quat(m));
-        for slot in &slots[1..] {
+        self.root_pos.push(p);
+        self.rot_local.push(to_quat(m));
+        Ok(())
+    }
+
+    /// Every bone's local rotation, `C · M · C⁻¹` as turns about its `C`-turned axes.
+    fn push_bones(&mut self, half: f64) {
+        for slot in &self.slots.slots[1..] {
             let mut m = [0.0, 0.0, 0.0, 1.0];
             for (k, axis) in slot.axes.iter().enumerate() {
                 if let Some(u) = axis {
-                    let (s, c) = (values[slot.first + k] * half).sin_cos();
+                    let (s, c) = (self.values[slot.first + k] * half).sin_cos();
                     m = turn(*u, s, c, m);
                 }
             }
-            rot_local.push(to_quat(m));
+            self.rot_local.push(to_quat(m));
         }
-        given_on.fill(0);
-        Ok(())
-    };
+    }
 
-    let mut cursor = Cursor { text, pos: 0 };
-    let mut line = 0;
-    loop {
-        line += 1;
-        if line > 1 && !cursor.next_line() {
-            break;
+    /// Ends the last frame and makes the clip.
+    fn finish(mut self, fps: f32) -> Result<AmcMotion, AsfError> {
+        if let Some(done) = self.frame {
+            // A frame cut off by the end of the file names the frame's line, and what it lacks.
+            self.finish_frame(done)?;
         }
-        let Some(first) = cursor.token() else {
-            continue;
-        };
-        if first.starts_with('#') {
-            continue;
+        if self.gaps > 0 {
+            self.warnings.push(format!(
+                "the frame numbers skip or repeat {} time(s); frames are read in file order",
+                self.gaps
+            ));
         }
-        if first.starts_with(':') {
-            if !in_header {
-                return Err(AsfError::Syntax {
-                    file: file.to_string(),
-                    line,
-                    expected: "a frame number or a bone line (header keywords come first)".into(),
-                    found: quote(first),
-                });
-            }
-            match first.to_ascii_uppercase().as_str() {
-                ":FULLY-SPECIFIED" => {}
-                ":DEGREES" => radians = false,
-                ":RADIANS" => radians = true,
-                other => warnings.push(format!("line {line}: ignored the header `{other}`")),
-            }
-            continue;
-        }
-        // A frame number: one integer alone on its line.
-        let is_number =
-            first.as_bytes()[0].is_ascii_digit() && first.bytes().all(|b| b.is_ascii_digit());
-        let second = cursor.token();
-        if is_number && second.is_none() {
-            in_header = false;
-            if let Some(done) = frame {
-                finish_frame(
-                    done,
-                    &mut given_on,
-                    &values,
-                    radians,
-                    &mut root_pos,
-                    &mut rot_local,
-                )?;
-                learning_order = false;
-                hint_pos = 0;
-            }
-            let number = first.parse::<i64>().ok();
-            if let (Some(prev), Some(now)) = (last_frame_number, number)
-                && now != prev + 1
-            {
-                gaps += 1;
-            }
-            last_frame_number = number;
-            frame = Some((first, line));
-            continue;
-        }
-        if frame.is_none() {
-            return Err(AsfError::Syntax {
-                file: file.to_string(),
-                line,
-                expected: "a frame number before the first bone line".into(),
-                found: quote(first),
-            });
-        }
-        // Which bone: the one the previous frame had here, else by name.
-        let mut predicted = None;
-        if hint_pos < hint.len() && slot_name(hint[hint_pos]) == first {
-            predicted = Some(hint[hint_pos]);
-        }
-        let Some(s) = predicted.or_else(|| names.get(first).copied()) else {
-            return Err(AsfError::UnknownBone {
-                file: file.to_string(),
-                line,
-                bone: first.to_string(),
-                asf: asf.file.clone(),
-            });
-        };
-        hint_pos += 1;
-        if learning_order {
-            hint.push(s);
-        }
-        if given_on[s] != 0 {
-            return Err(AsfError::RepeatedBone {
-                file: file.to_string(),
-                line,
-                bone: first.to_string(),
-                frame: frame.map_or_else(String::new, |f| f.0.to_string()),
-                first_line: given_on[s],
-            });
-        }
-        given_on[s] = line;
-        let slot = &slots[s];
-        let mut count = 0;
-        let mut next = second;
-        while let Some(token) = next {
-            next = cursor.token();
-            if count < slot.dofs {
-                let value = match token.parse::<f64>() {
-                    Ok(v) if v.is_finite() => v,
-                    Ok(_) => {
-                        return Err(AsfError::NonFinite {
-                            file: file.to_string(),
-                            line,
-                            what: format!(
-                                "value {} of bone `{first}` ({})",
-                                count + 1,
-                                quote(token)
-                            ),
-                        });
+        let clip = if self.root_pos.is_empty() {
+            None
+        } else {
+            let n = self.asf.bones.len() + 1;
+            Some(
+                Clip::new(n, fps, self.root_pos, self.rot_local).map_err(|source| {
+                    AsfError::Clip {
+                        file: self.file.to_string(),
+                        source,
                     }
-                    Err(_) => {
-                        return Err(AsfError::Syntax {
-                            file: file.to_string(),
-                            line,
-                            expected: format!("a number for value {} of bone `{first}`", count + 1),
-                            found: quote(token),
-                        });
-                    }
-                };
-                values[slot.first + count] = value;
-            }
-            count += 1;
-        }
-        if count != slot.dofs {
-            return Err(AsfError::WrongValueCount {
-                file: file.to_string(),
-                line,
-                bone: first.to_string(),
-                expected: slot.dofs,
-                found: count,
-                dofs: if slot.dofs == 0 {
-                    "it has no dof".into()
-                } else {
-                    dof_names(s)
-                },
-            });
-        }
+                })?,
+            )
+        };
+        Ok(AmcMotion {
+            clip,
+            radians: self.radians,
+            warnings: self.warnings,
+        })
     }
-    if let Some(done) = frame {
-        // A frame cut off by the end of the file names the frame's line, and what it lacks.
-        finish_frame(
-            done,
-            &mut given_on,
-            &values,
-            radians,
-            &mut root_pos,
-            &mut rot_local,
-        )?;
+}
+
+/// Value `index` (from 0) of bone `bone` on `line`, a finite number.
+fn parse_value(
+    file: &str,
+    line: usize,
+    bone: &str,
+    index: usize,
+    token: &str,
+) -> Result<f64, AsfError> {
+    match token.parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        Ok(_) => Err(AsfError::NonFinite {
+            file: file.to_string(),
+            line,
+            what: format!("value {} of bone `{bone}` ({})", index + 1, quote(token)),
+        }),
+        Err(_) => Err(AsfError::Syntax {
+            file: file.to_string(),
+            line,
+            expected: format!("a number for value {} of bone `{bone}`", index + 1),
+            found: quote(token),
+        }),
     }
-    if gaps > 0 {
-        warnings.push(format!(
-            "the frame numbers skip or repeat {gaps} time(s); frames are read in file order"
-        ));
-    }
-    let clip = if root_pos.is_empty() {
-        None
-    } else {
-        Some(
-            Clip::new(n, fps, root_pos, rot_local).map_err(|source| AsfError::Clip {
-                file: file.to_string(),
-                source,
-            })?,
-        )
-    };
-    Ok(AmcMotion {
-        clip,
-        radians,
-        warnings,
-    })
 }
