@@ -6,7 +6,8 @@
 use std::path::Path;
 
 use base64::Engine as _;
-use gltf_json::accessor::{ComponentType, Type};
+use gltf_json::accessor::sparse::Sparse;
+use gltf_json::accessor::{Accessor, ComponentType, Type};
 use gltf_json::validation::Checked;
 
 use super::GltfError;
@@ -60,54 +61,12 @@ impl Container {
         } else {
             (bytes, None)
         };
-        let json_bytes = json_bytes
-            .strip_prefix(b"\xEF\xBB\xBF")
-            .unwrap_or(json_bytes);
-        let first = json_bytes.iter().find(|b| !b.is_ascii_whitespace());
-        if first != Some(&b'{') {
-            return Err(GltfError::NotGltf {
-                file: file.to_string(),
-                detail: "expected a GLB header (`glTF`) or a JSON object".into(),
-            });
-        }
-        let json: serde_json::Value =
-            serde_json::from_slice(json_bytes).map_err(|source| GltfError::Json {
-                file: file.to_string(),
-                source,
-            })?;
-        let root: gltf_json::Root =
-            serde_json::from_value(json.clone()).map_err(|source| GltfError::Json {
-                file: file.to_string(),
-                source,
-            })?;
+        let (json, root) = read_json(json_bytes, file)?;
         let version = root.asset.version.as_str();
         if !version.starts_with("2.") {
             warnings.push(format!("asset version is `{version}`, read as glTF 2.0"));
         }
-        let mut buffers = Vec::with_capacity(root.buffers.len());
-        let mut missing = Vec::new();
-        for (index, buffer) in root.buffers.iter().enumerate() {
-            let loaded = load_buffer(index, buffer.uri.as_deref(), bin, base_dir);
-            match loaded {
-                Ok(mut data) => {
-                    let declared = usize::try_from(buffer.byte_length.0).unwrap_or(usize::MAX);
-                    if data.len() < declared {
-                        warnings.push(format!(
-                            "buffer {index} holds {} bytes but declares {declared}; reads past its end will fail",
-                            data.len()
-                        ));
-                    } else {
-                        // A GLB BIN chunk is padded to 4 bytes; the buffer is only `byteLength` long.
-                        data.truncate(declared);
-                    }
-                    buffers.push(Some(data));
-                }
-                Err(reason) => {
-                    missing.push((index, reason));
-                    buffers.push(None);
-                }
-            }
-        }
+        let LoadedBuffers { buffers, missing } = load_buffers(&root, bin, base_dir, warnings);
         Ok(Self {
             json,
             root,
@@ -126,19 +85,10 @@ impl Container {
         float_only: bool,
         purpose: &str,
     ) -> Result<Floats, GltfError> {
-        let bad = |detail: String| GltfError::BadAccessor {
-            file: file.to_string(),
+        let read = AccessorRead {
+            file,
             accessor,
-            purpose: purpose.to_string(),
-            detail,
-        };
-        let view_err = |e: ViewError, what: &str| match e {
-            ViewError::MissingBuffer { buffer, reason } => GltfError::MissingBuffer {
-                file: file.to_string(),
-                buffer,
-                detail: format!("{reason} (needed for accessor {accessor}, {purpose})"),
-            },
-            ViewError::Bad(detail) => bad(format!("{what}{detail}")),
+            purpose,
         };
         let acc = self
             .root
@@ -150,120 +100,95 @@ impl Container {
                 index: accessor,
                 count: self.root.accessors.len(),
             })?;
-        let Checked::Valid(ty) = acc.type_ else {
-            return Err(bad("unknown element type".into()));
-        };
-        let Checked::Valid(component) = acc.component_type else {
-            return Err(bad("unknown component type".into()));
-        };
-        let component = component.0;
-        if !types.contains(&ty) {
-            return Err(bad(format!(
-                "element type is {}, expected {}",
-                type_name(ty),
-                type_names(types)
-            )));
-        }
-        if float_only && component != ComponentType::F32 {
-            return Err(bad(format!("components are {component:?}, expected FLOAT")));
-        }
-        if matches!(ty, Type::Mat2 | Type::Mat3 | Type::Mat4) && component != ComponentType::F32 {
-            // Byte and short matrices have per-column padding; no animation data uses them.
-            return Err(bad("only FLOAT matrices are supported".into()));
-        }
-        let components = ty.multiplicity();
-        let count = acc.count.0;
-        let comp_size = component.size();
-        let elem_size = comp_size * components;
-        let convert = converter(component, acc.normalized);
-
-        let mut values: Vec<f32> = match acc.buffer_view {
+        let layout = read.element_layout(acc, types, float_only)?;
+        let mut values = match acc.buffer_view {
             Some(view) => {
                 let offset = acc.byte_offset.map_or(0, |o| o.0);
-                let (bytes, stride) = self
-                    .elements(view.value(), offset, count, elem_size)
-                    .map_err(|e| view_err(e, ""))?;
-                let mut values = Vec::with_capacity(bytes_to_len(count, components));
-                for e in 0..as_usize(count) {
-                    let start = e * stride;
-                    for c in 0..components {
-                        let at = start + c * comp_size;
-                        values.push(convert(&bytes[at..at + comp_size]));
-                    }
-                }
-                values
+                self.dense_values(&read, view.value(), offset, &layout)?
             }
-            None => {
-                if acc.sparse.is_none() {
-                    return Err(bad("has neither a buffer view nor sparse data".into()));
-                }
-                if count > MAX_UNBACKED_ELEMENTS {
-                    return Err(bad(format!(
-                        "{count} elements without a buffer view is more than allowed"
-                    )));
-                }
-                vec![0.0; bytes_to_len(count, components)]
-            }
+            None => read.unbacked_values(acc, &layout)?,
         };
         if let Some(sparse) = &acc.sparse {
-            let n = sparse.count.0;
-            if n > count {
-                return Err(bad(format!(
-                    "{n} sparse elements in an accessor of {count}"
-                )));
-            }
-            let Checked::Valid(index_type) = sparse.indices.component_type else {
-                return Err(bad("unknown sparse index type".into()));
-            };
-            let index_size = index_type.0.size();
-            let (index_bytes, _) = self
-                .elements(
-                    sparse.indices.buffer_view.value(),
-                    sparse.indices.byte_offset.0,
-                    n,
-                    index_size,
-                )
-                .map_err(|e| view_err(e, "sparse indices: "))?;
-            let (value_bytes, _) = self
-                .elements(
-                    sparse.values.buffer_view.value(),
-                    sparse.values.byte_offset.0,
-                    n,
-                    elem_size,
-                )
-                .map_err(|e| view_err(e, "sparse values: "))?;
-            for k in 0..as_usize(n) {
-                let raw = &index_bytes[k * index_size..(k + 1) * index_size];
-                let target = match index_size {
-                    1 => u64::from(raw[0]),
-                    2 => u64::from(u16::from_le_bytes([raw[0], raw[1]])),
-                    _ => u64::from(u32::from_le_bytes([raw[0], raw[1], raw[2], raw[3]])),
-                };
-                if target >= count {
-                    return Err(bad(format!(
-                        "sparse index {target} is past the {count} elements"
-                    )));
-                }
-                let target = as_usize(target);
-                for c in 0..components {
-                    let at = k * elem_size + c * comp_size;
-                    values[target * components + c] = convert(&value_bytes[at..at + comp_size]);
-                }
-            }
+            self.apply_sparse(&read, sparse, &layout, &mut values)?;
         }
-        if let Some(i) = values.iter().position(|v| !v.is_finite()) {
-            return Err(GltfError::NonFinite {
-                file: file.to_string(),
-                what: format!(
-                    "accessor {accessor} ({purpose}), element {}",
-                    i / components.max(1)
-                ),
-            });
-        }
+        read.check_finite(&values, layout.components)?;
         Ok(Floats {
             values,
-            count: as_usize(count),
+            count: as_usize(layout.count),
         })
+    }
+
+    /// The `layout.count` elements stored in buffer view `view` from `offset` on, converted.
+    fn dense_values(
+        &self,
+        read: &AccessorRead<'_>,
+        view: usize,
+        offset: u64,
+        layout: &ElementLayout,
+    ) -> Result<Vec<f32>, GltfError> {
+        let (bytes, stride) = self
+            .elements(view, offset, layout.count, layout.elem_size)
+            .map_err(|e| read.view_error(e, ""))?;
+        let (components, comp_size) = (layout.components, layout.comp_size);
+        let mut values = Vec::with_capacity(bytes_to_len(layout.count, components));
+        for e in 0..as_usize(layout.count) {
+            let start = e * stride;
+            for c in 0..components {
+                let at = start + c * comp_size;
+                values.push((layout.convert)(&bytes[at..at + comp_size]));
+            }
+        }
+        Ok(values)
+    }
+
+    /// Writes an accessor's sparse substitutions over `values`.
+    fn apply_sparse(
+        &self,
+        read: &AccessorRead<'_>,
+        sparse: &Sparse,
+        layout: &ElementLayout,
+        values: &mut [f32],
+    ) -> Result<(), GltfError> {
+        let (count, components, comp_size) = (layout.count, layout.components, layout.comp_size);
+        let n = sparse.count.0;
+        if n > count {
+            return Err(read.bad(format!("{n} sparse elements in an accessor of {count}")));
+        }
+        let Checked::Valid(index_type) = sparse.indices.component_type else {
+            return Err(read.bad("unknown sparse index type".into()));
+        };
+        let index_size = index_type.0.size();
+        let (index_bytes, _) = self
+            .elements(
+                sparse.indices.buffer_view.value(),
+                sparse.indices.byte_offset.0,
+                n,
+                index_size,
+            )
+            .map_err(|e| read.view_error(e, "sparse indices: "))?;
+        let (value_bytes, _) = self
+            .elements(
+                sparse.values.buffer_view.value(),
+                sparse.values.byte_offset.0,
+                n,
+                layout.elem_size,
+            )
+            .map_err(|e| read.view_error(e, "sparse values: "))?;
+        for k in 0..as_usize(n) {
+            let target = sparse_index(&index_bytes[k * index_size..(k + 1) * index_size]);
+            if target >= count {
+                return Err(read.bad(format!(
+                    "sparse index {target} is past the {count} elements"
+                )));
+            }
+            let target = as_usize(target);
+            for c in 0..components {
+                let at = k * layout.elem_size + c * comp_size;
+                values[target * components + c] =
+                    (layout.convert)(&value_bytes[at..at + comp_size]);
+            }
+        }
+        Ok(())
     }
 
     /// The bytes of `count` elements of `elem_size` bytes starting `offset` bytes into a buffer
@@ -343,6 +268,134 @@ impl Container {
     }
 }
 
+/// Names one accessor read (which accessor of which file, and what for) in its errors.
+struct AccessorRead<'a> {
+    file: &'a str,
+    accessor: usize,
+    purpose: &'a str,
+}
+
+/// How an accessor's elements lie in bytes and become floats.
+struct ElementLayout {
+    /// Components per element.
+    components: usize,
+    /// Bytes per component.
+    comp_size: usize,
+    /// Bytes per element, `components × comp_size`.
+    elem_size: usize,
+    /// Elements in the accessor.
+    count: u64,
+    convert: fn(&[u8]) -> f32,
+}
+
+impl AccessorRead<'_> {
+    fn bad(&self, detail: String) -> GltfError {
+        GltfError::BadAccessor {
+            file: self.file.to_string(),
+            accessor: self.accessor,
+            purpose: self.purpose.to_string(),
+            detail,
+        }
+    }
+
+    /// A [`ViewError`] as the error of this read, `what` saying which part of it failed.
+    fn view_error(&self, e: ViewError, what: &str) -> GltfError {
+        match e {
+            ViewError::MissingBuffer { buffer, reason } => GltfError::MissingBuffer {
+                file: self.file.to_string(),
+                buffer,
+                detail: format!(
+                    "{reason} (needed for accessor {}, {})",
+                    self.accessor, self.purpose
+                ),
+            },
+            ViewError::Bad(detail) => self.bad(format!("{what}{detail}")),
+        }
+    }
+
+    /// Checks the accessor's element and component types against what the caller accepts.
+    fn element_layout(
+        &self,
+        acc: &Accessor,
+        types: &[Type],
+        float_only: bool,
+    ) -> Result<ElementLayout, GltfError> {
+        let Checked::Valid(ty) = acc.type_ else {
+            return Err(self.bad("unknown element type".into()));
+        };
+        let Checked::Valid(component) = acc.component_type else {
+            return Err(self.bad("unknown component type".into()));
+        };
+        let component = component.0;
+        if !types.contains(&ty) {
+            return Err(self.bad(format!(
+                "element type is {}, expected {}",
+                type_name(ty),
+                type_names(types)
+            )));
+        }
+        if float_only && component != ComponentType::F32 {
+            return Err(self.bad(format!("components are {component:?}, expected FLOAT")));
+        }
+        if matches!(ty, Type::Mat2 | Type::Mat3 | Type::Mat4) && component != ComponentType::F32 {
+            // Byte and short matrices have per-column padding; no animation data uses them.
+            return Err(self.bad("only FLOAT matrices are supported".into()));
+        }
+        let components = ty.multiplicity();
+        let comp_size = component.size();
+        Ok(ElementLayout {
+            components,
+            comp_size,
+            elem_size: comp_size * components,
+            count: acc.count.0,
+            convert: converter(component, acc.normalized),
+        })
+    }
+
+    /// The zeros of an accessor without a buffer view, which only sparse data may fill.
+    fn unbacked_values(
+        &self,
+        acc: &Accessor,
+        layout: &ElementLayout,
+    ) -> Result<Vec<f32>, GltfError> {
+        let count = layout.count;
+        if acc.sparse.is_none() {
+            return Err(self.bad("has neither a buffer view nor sparse data".into()));
+        }
+        if count > MAX_UNBACKED_ELEMENTS {
+            return Err(self.bad(format!(
+                "{count} elements without a buffer view is more than allowed"
+            )));
+        }
+        Ok(vec![0.0; bytes_to_len(count, layout.components)])
+    }
+
+    /// Refuses values that are not finite, naming the first such element.
+    fn check_finite(&self, values: &[f32], components: usize) -> Result<(), GltfError> {
+        match values.iter().position(|v| !v.is_finite()) {
+            None => Ok(()),
+            Some(i) => Err(GltfError::NonFinite {
+                file: self.file.to_string(),
+                what: format!(
+                    "accessor {} ({}), element {}",
+                    self.accessor,
+                    self.purpose,
+                    i / components.max(1)
+                ),
+            }),
+        }
+    }
+}
+
+/// A sparse index from its 1, 2 or 4 little-endian bytes.
+fn sparse_index(raw: &[u8]) -> u64 {
+    match raw.len() {
+        1 => u64::from(raw[0]),
+        2 => u64::from(u16::from_le_bytes([raw[0], raw[1]])),
+        _ => u64::from(u32::from_le_bytes([raw[0], raw[1], raw[2], raw[3]])),
+    }
+}
+
 /// Splits a GLB into its JSON chunk and optional BIN chunk (unknown chunks are skipped, as the
 /// specification asks).
 fn split_glb<'a>(bytes: &'a [u8], file: &str) -> Result<(&'a [u8], Option<&'a [u8]>), GltfError> {
@@ -407,6 +460,75 @@ fn split_glb<'a>(bytes: &'a [u8], file: &str) -> Result<(&'a [u8], Option<&'a [u
     }
     let json = json.ok_or_else(|| err("no JSON chunk".into()))?;
     Ok((json, bin))
+}
+
+/// The JSON document (after an optional byte order mark), raw and typed.
+fn read_json(
+    json_bytes: &[u8],
+    file: &str,
+) -> Result<(serde_json::Value, gltf_json::Root), GltfError> {
+    let json_bytes = json_bytes
+        .strip_prefix(b"\xEF\xBB\xBF")
+        .unwrap_or(json_bytes);
+    let first = json_bytes.iter().find(|b| !b.is_ascii_whitespace());
+    if first != Some(&b'{') {
+        return Err(GltfError::NotGltf {
+            file: file.to_string(),
+            detail: "expected a GLB header (`glTF`) or a JSON object".into(),
+        });
+    }
+    let json: serde_json::Value =
+        serde_json::from_slice(json_bytes).map_err(|source| GltfError::Json {
+            file: file.to_string(),
+            source,
+        })?;
+    let root: gltf_json::Root =
+        serde_json::from_value(json.clone()).map_err(|source| GltfError::Json {
+            file: file.to_string(),
+            source,
+        })?;
+    Ok((json, root))
+}
+
+/// Every buffer's data by index, `None` where it cannot be loaded, and the reasons for those
+/// (the fields of [`Container`] of the same names).
+struct LoadedBuffers {
+    buffers: Vec<Option<Vec<u8>>>,
+    missing: Vec<(usize, String)>,
+}
+
+/// Loads every buffer the document declares.
+fn load_buffers(
+    root: &gltf_json::Root,
+    bin: Option<&[u8]>,
+    base_dir: Option<&Path>,
+    warnings: &mut Vec<String>,
+) -> LoadedBuffers {
+    let mut buffers = Vec::with_capacity(root.buffers.len());
+    let mut missing = Vec::new();
+    for (index, buffer) in root.buffers.iter().enumerate() {
+        let loaded = load_buffer(index, buffer.uri.as_deref(), bin, base_dir);
+        match loaded {
+            Ok(mut data) => {
+                let declared = usize::try_from(buffer.byte_length.0).unwrap_or(usize::MAX);
+                if data.len() < declared {
+                    warnings.push(format!(
+                        "buffer {index} holds {} bytes but declares {declared}; reads past its end will fail",
+                        data.len()
+                    ));
+                } else {
+                    // A GLB BIN chunk is padded to 4 bytes; the buffer is only `byteLength` long.
+                    data.truncate(declared);
+                }
+                buffers.push(Some(data));
+            }
+            Err(reason) => {
+                missing.push((index, reason));
+                buffers.push(None);
+            }
+        }
+    }
+    LoadedBuffers { buffers, missing }
 }
 
 /// Loads one buffer: the GLB BIN chunk, a `data:` URI or a file next to the glTF.
