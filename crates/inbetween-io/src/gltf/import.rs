@@ -541,48 +541,97 @@ pub(super) fn import(
         joint_nodes,
         ancestors,
     } = layout(&mut imp, &candidates)?;
-    let n = joint_nodes.len();
+    let parents = joint_parents(&imp, &joint_nodes);
+    let ancestor_trs = nodes_trs(&imp, &ancestors)?;
+    let joint_trs = nodes_trs(&imp, &joint_nodes)?;
+    let rig = Rig {
+        ancestors: &ancestors,
+        ancestor_trs: &ancestor_trs,
+        joint_nodes: &joint_nodes,
+        joint_trs: &joint_trs,
+        parents: &parents,
+    };
+    let rest = rest_pose(&mut imp, &rig, skin_used, opts)?;
+    let mesh = super::mesh::read_meshes(&mut imp, &joint_nodes, &rest.world).unwrap_or_else(|e| {
+        imp.warn(format!("meshes not drawn: {e}"));
+        super::mesh::CharacterMesh::default()
+    });
+    let skeleton = rest_skeleton(&mut imp, &rig, &rest.world)?;
+    let binding = node_binding(&rig, &rest);
+
+    let animation_names = animation_names(&c);
+    let selected = select_animations(file, &animation_names, opts.animations.as_deref())?;
+    let (clips, animations) =
+        sample_animations(&mut imp, &rig, &skeleton, &animation_names, &selected, opts)?;
+    let warnings = std::mem::take(&mut imp.warnings);
+    let info = file_info(&c, warnings, joint_nodes.len(), skin_used, animations);
+    Ok(GltfFile {
+        source_name: file.to_string(),
+        skeleton,
+        animation_names,
+        clips,
+        info,
+        mesh,
+        binding,
+        json: c.json,
+        buffers: c.buffers,
+        base_dir: base_dir.map(Path::to_path_buf),
+    })
+}
+
+/// Each joint's parent joint. `layout` puts every path up to the root in the set, so only
+/// joint 0 lacks one; `Skeleton::with_rest_pose` checks that again.
+fn joint_parents(imp: &Importer<'_>, joint_nodes: &[usize]) -> Vec<Option<usize>> {
     let node_to_joint: HashMap<usize, usize> = joint_nodes
         .iter()
         .enumerate()
         .map(|(j, &node)| (node, j))
         .collect();
-    let parents: Vec<Option<usize>> = joint_nodes
+    joint_nodes
         .iter()
         .map(|&node| imp.parent[node].and_then(|p| node_to_joint.get(&p).copied()))
-        .collect();
-    // `layout` puts every path up to the root in the set, so only joint 0 lacks a parent joint;
-    // `Skeleton::with_rest_pose` checks that again.
+        .collect()
+}
 
-    let ancestor_trs: Vec<Trs> = ancestors
-        .iter()
-        .map(|&a| imp.node_trs(a))
-        .collect::<Result<_, _>>()?;
-    let joint_trs: Vec<Trs> = joint_nodes
-        .iter()
-        .map(|&j| imp.node_trs(j))
-        .collect::<Result<_, _>>()?;
-    let world_from_root_parent = ancestor_trs
-        .iter()
-        .fold(DMat4::IDENTITY, |w, t| w * t.matrix());
+/// The rest transforms of `nodes`.
+fn nodes_trs(imp: &Importer<'_>, nodes: &[usize]) -> Result<Vec<Trs>, GltfError> {
+    nodes.iter().map(|&node| imp.node_trs(node)).collect()
+}
 
-    // Rest pose: node transforms, or the inverse bind matrices where they disagree.
-    let rest_locals: Vec<DMat4> = joint_trs.iter().map(Trs::matrix).collect();
-    let mut node_world = Vec::with_capacity(n);
+/// The skeleton at rest in world space.
+struct RestPose {
+    /// The world transform of the nodes above the root, at rest.
+    world_from_root_parent: DMat4,
+    /// Joint world matrices from the node transforms.
+    node_world: Vec<DMat4>,
+    /// Joint world matrices of the rest pose: `node_world`, or the bind pose where it differs.
+    world: Vec<DMat4>,
+}
+
+/// Rest pose: node transforms, or the inverse bind matrices where they disagree.
+fn rest_pose(
+    imp: &mut Importer<'_>,
+    rig: &Rig<'_>,
+    skin_used: Option<usize>,
+    opts: &GltfImportOptions,
+) -> Result<RestPose, GltfError> {
+    let world_from_root_parent = rig.rest_world_from_root_parent();
+    let rest_locals: Vec<DMat4> = rig.joint_trs.iter().map(Trs::matrix).collect();
+    let mut node_world = Vec::with_capacity(rig.joint_nodes.len());
     worlds(
         &world_from_root_parent,
-        &parents,
+        rig.parents,
         &rest_locals,
         &mut node_world,
     );
-    let rest_world = match skin_used {
+    let world = match skin_used {
         Some(skin) if opts.prefer_inverse_bind_matrices => {
-            let bind = bind_locals(&mut imp, skin, &joint_nodes, &parents, &rest_locals)?;
+            let bind = bind_locals(imp, skin, rig.joint_nodes, rig.parents, &rest_locals)?;
             bind.and_then(|locals| {
                 bind_world_if_different(
-                    &mut imp,
+                    imp,
                     &world_from_root_parent,
-                    &parents,
+                    rig.parents,
                     &locals,
                     &node_world,
                 )
@@ -591,52 +640,68 @@ pub(super) fn import(
         }
         _ => node_world.clone(),
     };
+    Ok(RestPose {
+        world_from_root_parent,
+        node_world,
+        world,
+    })
+}
 
-    let mesh = super::mesh::read_meshes(&mut imp, &joint_nodes, &rest_world).unwrap_or_else(|e| {
-        imp.warn(format!("meshes not drawn: {e}"));
-        super::mesh::CharacterMesh::default()
-    });
-
+/// The skeleton whose rest pose is `rest_world`, warning about scales it cannot hold.
+fn rest_skeleton(
+    imp: &mut Importer<'_>,
+    rig: &Rig<'_>,
+    rest_world: &[DMat4],
+) -> Result<Skeleton, GltfError> {
+    let n = rig.joint_nodes.len();
     let mut decomposed = Vec::with_capacity(n);
     let mut rest_offsets = vec![Vec3::ZERO; n];
     let mut rest_rot = vec![Quat::IDENTITY; n];
     pose_from_worlds(
-        &parents,
-        &rest_world,
+        rig.parents,
+        rest_world,
         &mut decomposed,
         &mut rest_offsets,
         &mut rest_rot,
     );
-    check_scales(&mut imp, &joint_nodes, &decomposed);
-    let names = joint_names(&mut imp, &joint_nodes);
+    check_scales(imp, rig.joint_nodes, &decomposed);
+    let names = joint_names(imp, rig.joint_nodes);
     let joints: Vec<Joint> = (0..n)
         .map(|i| Joint {
             name: names[i].clone(),
-            parent: parents[i],
+            parent: rig.parents[i],
             offset: rest_offsets[i],
             end_site: None,
         })
         .collect();
-    let skeleton =
-        Skeleton::with_rest_pose(joints, rest_rot).map_err(|source| GltfError::Skeleton {
-            file: file.to_string(),
-            source,
-        })?;
+    Skeleton::with_rest_pose(joints, rest_rot).map_err(|source| GltfError::Skeleton {
+        file: imp.file.to_string(),
+        source,
+    })
+}
 
-    let root_parent_scale = decompose(&world_from_root_parent).scale;
-    let binding = NodeBinding {
-        joint_nodes: joint_nodes.clone(),
-        world_from_root_parent,
-        parent_world_scale: parents
+/// How the skeleton's joints sit on the file's nodes, for writing poses back.
+fn node_binding(rig: &Rig<'_>, rest: &RestPose) -> NodeBinding {
+    let root_parent_scale = decompose(&rest.world_from_root_parent).scale;
+    NodeBinding {
+        joint_nodes: rig.joint_nodes.to_vec(),
+        world_from_root_parent: rest.world_from_root_parent,
+        parent_world_scale: rig
+            .parents
             .iter()
-            .map(|p| p.map_or(root_parent_scale, |p| decompose(&node_world[p]).scale))
+            .map(|p| p.map_or(root_parent_scale, |p| decompose(&rest.node_world[p]).scale))
             .collect(),
-        node_translation: joint_trs.iter().map(|t| t.translation.as_vec3()).collect(),
-    };
+        node_translation: rig
+            .joint_trs
+            .iter()
+            .map(|t| t.translation.as_vec3())
+            .collect(),
+    }
+}
 
-    // Animations.
-    let animation_names: Vec<String> = c
-        .root
+/// Every animation's name, `Animation {i}` where it has none.
+fn animation_names(c: &Container) -> Vec<String> {
+    c.root
         .animations
         .iter()
         .enumerate()
@@ -646,31 +711,35 @@ pub(super) fn import(
                 .filter(|s| !s.is_empty())
                 .unwrap_or_else(|| format!("Animation {i}"))
         })
-        .collect();
-    let selected = select_animations(file, &animation_names, opts.animations.as_deref())?;
-    let rig = Rig {
-        ancestors: &ancestors,
-        ancestor_trs: &ancestor_trs,
-        joint_nodes: &joint_nodes,
-        joint_trs: &joint_trs,
-        parents: &parents,
-    };
+        .collect()
+}
+
+/// Samples the `selected` animations into clips, and describes every animation (a broken one is
+/// skipped with a warning where the options say so).
+fn sample_animations(
+    imp: &mut Importer<'_>,
+    rig: &Rig<'_>,
+    skeleton: &Skeleton,
+    names: &[String],
+    selected: &HashSet<usize>,
+    opts: &GltfImportOptions,
+) -> Result<(Vec<GltfClip>, Vec<AnimationInfo>), GltfError> {
     let mut clips = Vec::new();
     let mut infos = Vec::new();
-    for (index, name) in animation_names.iter().enumerate() {
+    for (index, name) in names.iter().enumerate() {
         let mut info = AnimationInfo {
             index,
             name: name.clone(),
-            channels: c.root.animations[index].channels.len(),
+            channels: imp.c.root.animations[index].channels.len(),
             skeleton_channels: 0,
             start_secs: 0.0,
             duration_secs: 0.0,
             frames: None,
         };
         let result = sample_animation(
-            &mut imp,
-            &rig,
-            &skeleton,
+            imp,
+            rig,
+            skeleton,
             index,
             name,
             opts,
@@ -690,36 +759,33 @@ pub(super) fn import(
         }
         infos.push(info);
     }
+    Ok((clips, infos))
+}
 
-    let skins = skin_infos(&c);
-    let mut warnings = std::mem::take(&mut imp.warnings);
+/// The summary of the file: what it holds, and the import's `warnings` followed by one for
+/// each buffer that could not be loaded.
+fn file_info(
+    c: &Container,
+    mut warnings: Vec<String>,
+    joint_count: usize,
+    skin_used: Option<usize>,
+    animations: Vec<AnimationInfo>,
+) -> GltfInfo {
     for (buffer, reason) in &c.missing {
         warnings.push(format!(
             "buffer {buffer} could not be loaded ({reason}); the file cannot be written back"
         ));
     }
-    let info = GltfInfo {
-        joint_count: n,
+    GltfInfo {
+        joint_count,
         skin_used,
-        skins,
+        skins: skin_infos(c),
         nodes: c.root.nodes.len(),
         meshes: c.root.meshes.len(),
         materials: c.root.materials.len(),
-        animations: infos,
+        animations,
         warnings,
-    };
-    Ok(GltfFile {
-        source_name: file.to_string(),
-        skeleton,
-        animation_names,
-        clips,
-        info,
-        mesh,
-        binding,
-        json: c.json,
-        buffers: c.buffers,
-        base_dir: base_dir.map(Path::to_path_buf),
-    })
+    }
 }
 
 /// Local rest matrices from the skin's inverse bind matrices (`None` when the skin has none or
@@ -895,6 +961,35 @@ struct Rig<'a> {
     parents: &'a [Option<usize>],
 }
 
+impl Rig<'_> {
+    /// The slot of each node: ancestors first, then joints.
+    fn slots_by_node(&self) -> HashMap<usize, usize> {
+        self.ancestors
+            .iter()
+            .chain(self.joint_nodes)
+            .enumerate()
+            .map(|(slot, &node)| (node, slot))
+            .collect()
+    }
+
+    /// The rest transform of the node in `slot`.
+    fn rest_trs(&self, slot: usize) -> Trs {
+        let a = self.ancestors.len();
+        if slot < a {
+            self.ancestor_trs[slot]
+        } else {
+            self.joint_trs[slot - a]
+        }
+    }
+
+    /// The world transform of the nodes above the root, at rest.
+    fn rest_world_from_root_parent(&self) -> DMat4 {
+        self.ancestor_trs
+            .iter()
+            .fold(DMat4::IDENTITY, |w, t| w * t.matrix())
+    }
+}
+
 fn select_animations(
     file: &str,
     names: &[String],
@@ -1041,21 +1136,65 @@ fn sample_animation(
     info: &mut AnimationInfo,
     selected: bool,
 ) -> Result<Option<GltfClip>, GltfError> {
+    let tracks = read_tracks(imp, rig, index, name, info, selected)?;
+    let (start, end) = tracks.time_range.unwrap_or((0.0, 0.0));
+    info.start_secs = start;
+    info.duration_secs = end - start;
+    if !selected {
+        return Ok(None);
+    }
+    if info.skeleton_channels == 0 {
+        imp.warn(format!(
+            "animation `{name}` does not move the skeleton: it is sampled as the rest pose"
+        ));
+    }
+    let fps = opts.fps;
+    let n = rig.joint_nodes.len();
+    let frames = frame_count(imp, name, n, (start, end), fps)?;
+    let sampler = PoseSampler::new(rig, &tracks.tracks);
+    let sampled = sampler.sample(imp, skeleton, name, start, fps, frames)?;
+    let clip = sampled.into_clip(imp, name, n, fps)?;
+    Ok(Some(GltfClip {
+        animation: index,
+        name: name.to_string(),
+        clip,
+        start_secs: start,
+        duration_secs: end - start,
+    }))
+}
+
+/// The tracks of one animation by rig slot, and the span of all its key times.
+struct AnimationTracks {
+    tracks: Vec<NodeTracks>,
+    time_range: Option<(f32, f32)>,
+}
+
+impl AnimationTracks {
+    fn widen(&mut self, lo: f32, hi: f32) {
+        self.time_range = Some(
+            self.time_range
+                .map_or((lo, hi), |(a, b)| (a.min(lo), b.max(hi))),
+        );
+    }
+}
+
+/// Reads the translation and rotation tracks of animation `index` that move the rig (only their
+/// key times where it is not `selected`), counting them in `info`.
+fn read_tracks(
+    imp: &mut Importer<'_>,
+    rig: &Rig<'_>,
+    index: usize,
+    name: &str,
+    info: &mut AnimationInfo,
+    selected: bool,
+) -> Result<AnimationTracks, GltfError> {
     let c = imp.c;
     let anim = &c.root.animations[index];
-    let a = rig.ancestors.len();
-    let n = rig.joint_nodes.len();
-    let slot_of: HashMap<usize, usize> = rig
-        .ancestors
-        .iter()
-        .chain(rig.joint_nodes)
-        .enumerate()
-        .map(|(slot, &node)| (node, slot))
-        .collect();
-    let mut tracks: Vec<NodeTracks> = (0..a + n).map(|_| NodeTracks::default()).collect();
-    let mut time_range: Option<(f32, f32)> = None;
-    let widen = |range: &mut Option<(f32, f32)>, lo: f32, hi: f32| {
-        *range = Some(range.map_or((lo, hi), |(a, b)| (a.min(lo), b.max(hi))));
+    let slot_of = rig.slots_by_node();
+    let slots = rig.ancestors.len() + rig.joint_nodes.len();
+    let mut out = AnimationTracks {
+        tracks: (0..slots).map(|_| NodeTracks::default()).collect(),
+        time_range: None,
     };
     let mut seen: HashSet<(usize, u8)> = HashSet::new();
     for (ch_index, ch) in anim.channels.iter().enumerate() {
@@ -1069,17 +1208,8 @@ fn sample_animation(
         let slot = slot_of.get(&node).copied();
         if property == Property::MorphTargetWeights || slot.is_none() || !selected {
             // Not sampled: only its key times count, for the duration shown in the summary.
-            if let Some(sampler) = anim.samplers.get(ch.sampler.value())
-                && let Ok(input) = c.read_floats(
-                    imp.file,
-                    sampler.input.value(),
-                    &[Type::Scalar],
-                    true,
-                    "animation input",
-                )
-                && let (Some(&lo), Some(&hi)) = (input.values.first(), input.values.last())
-            {
-                widen(&mut time_range, lo, hi);
+            if let Some((lo, hi)) = key_time_span(imp, anim, ch) {
+                out.widen(lo, hi);
             }
             if slot.is_some() && property != Property::MorphTargetWeights {
                 info.skeleton_channels += 1;
@@ -1089,50 +1219,74 @@ fn sample_animation(
         let slot = slot.unwrap_or(0);
         info.skeleton_channels += 1;
         let track = read_track(imp, anim, name, ch_index, property)?;
-        widen(&mut time_range, track.first_time(), track.last_time());
-        let key = (slot, property as u8);
-        if !seen.insert(key) {
+        out.widen(track.first_time(), track.last_time());
+        if !seen.insert((slot, property as u8)) {
             imp.warn(format!("animation `{name}`: node {node} has two {property:?} channels; the last one is used"));
         }
-        let rest = if slot < a {
-            rig.ancestor_trs[slot]
-        } else {
-            rig.joint_trs[slot - a]
-        };
         match property {
-            Property::Translation => tracks[slot].translation = Some(track),
-            Property::Rotation => tracks[slot].rotation = Some(track),
-            Property::Scale => {
-                let worst = track
-                    .values
-                    .chunks_exact(3)
-                    .map(|v| {
-                        (DVec3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2])) - rest.scale)
-                            .abs()
-                            .max_element()
-                    })
-                    .fold(0.0, f64::max);
-                if worst > 1e-3 * rest.scale.abs().max_element().max(1.0) {
-                    imp.warn(format!(
-                        "animation `{name}`: scale of node {node} is animated (up to {worst:.3} off its rest scale) and is ignored"
-                    ));
-                }
-            }
+            Property::Translation => out.tracks[slot].translation = Some(track),
+            Property::Rotation => out.tracks[slot].rotation = Some(track),
+            Property::Scale => warn_if_scale_animated(imp, name, node, &track, rig.rest_trs(slot)),
             Property::MorphTargetWeights => {}
         }
     }
-    let (start, end) = time_range.unwrap_or((0.0, 0.0));
-    info.start_secs = start;
-    info.duration_secs = end - start;
-    if !selected {
-        return Ok(None);
-    }
-    if info.skeleton_channels == 0 {
+    Ok(out)
+}
+
+/// The first and last key time of a channel's sampler, if they can be read.
+fn key_time_span(
+    imp: &Importer<'_>,
+    anim: &gltf_json::Animation,
+    ch: &gltf_json::animation::Channel,
+) -> Option<(f32, f32)> {
+    let sampler = anim.samplers.get(ch.sampler.value())?;
+    let input = imp
+        .c
+        .read_floats(
+            imp.file,
+            sampler.input.value(),
+            &[Type::Scalar],
+            true,
+            "animation input",
+        )
+        .ok()?;
+    Some((*input.values.first()?, *input.values.last()?))
+}
+
+/// Scale tracks are not sampled: warns where one moves `node` noticeably off its `rest` scale.
+fn warn_if_scale_animated(
+    imp: &mut Importer<'_>,
+    name: &str,
+    node: usize,
+    track: &Track,
+    rest: Trs,
+) {
+    let worst = track
+        .values
+        .chunks_exact(3)
+        .map(|v| {
+            (DVec3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2])) - rest.scale)
+                .abs()
+                .max_element()
+        })
+        .fold(0.0, f64::max);
+    if worst > 1e-3 * rest.scale.abs().max_element().max(1.0) {
         imp.warn(format!(
-            "animation `{name}` does not move the skeleton: it is sampled as the rest pose"
+            "animation `{name}`: scale of node {node} is animated (up to {worst:.3} off its rest scale) and is ignored"
         ));
     }
-    let fps = opts.fps;
+}
+
+/// How many frames `(start, end)` (seconds) takes at `fps` for `joints` joints, within the limits
+/// on one animation and what is left of the file's; takes them off what is left.
+fn frame_count(
+    imp: &mut Importer<'_>,
+    name: &str,
+    joints: usize,
+    (start, end): (f32, f32),
+    fps: f32,
+) -> Result<usize, GltfError> {
+    let n = joints as u64;
     let span = (f64::from(end) - f64::from(start)) * f64::from(fps);
     let joint_frames_allowed = MAX_JOINT_FRAMES.min(imp.joint_frames_left);
     let too_long = |frames: u64| GltfError::AnimationTooLong {
@@ -1140,7 +1294,7 @@ fn sample_animation(
         animation: name.to_string(),
         frames,
         fps,
-        limit: MAX_FRAMES.min(joint_frames_allowed / (n as u64).max(1)),
+        limit: MAX_FRAMES.min(joint_frames_allowed / n.max(1)),
     };
     if !(span.is_finite() && span >= 0.0 && span < MAX_FRAMES as f64) {
         return Err(too_long(if span.is_finite() {
@@ -1151,25 +1305,48 @@ fn sample_animation(
     }
     // The 1e-3 frame of slack keeps a last key that lands on a frame from being lost to rounding.
     let frames = (span + 1e-3).floor() as u64 + 1;
-    if frames > MAX_FRAMES || frames.saturating_mul(n as u64) > joint_frames_allowed {
+    if frames > MAX_FRAMES || frames.saturating_mul(n) > joint_frames_allowed {
         return Err(too_long(frames));
     }
-    imp.joint_frames_left -= frames * n as u64;
-    let frames = frames as usize;
+    imp.joint_frames_left -= frames * n;
+    Ok(frames as usize)
+}
 
-    let rest_local = |slot: usize| {
-        if slot < a {
-            rig.ancestor_trs[slot]
-        } else {
-            rig.joint_trs[slot - a]
+/// Local transforms of the rig's nodes at a time: their tracks where they have some, else rest.
+struct PoseSampler<'a> {
+    rig: &'a Rig<'a>,
+    tracks: &'a [NodeTracks],
+    /// Whether a node above the root moves; if not, `constant_root_parent` is its world.
+    ancestors_animated: bool,
+    constant_root_parent: DMat4,
+}
+
+/// What the frames of an animation hold: root positions, and every joint's rotation and offset.
+struct SampledFrames {
+    root_pos: Vec<Vec3>,
+    rot: Vec<Quat>,
+    offsets: Vec<Vec3>,
+    /// Whether an offset other than the root's leaves the rest offset.
+    animated_offsets: bool,
+}
+
+impl<'a> PoseSampler<'a> {
+    fn new(rig: &'a Rig<'a>, tracks: &'a [NodeTracks]) -> Self {
+        let a = rig.ancestors.len();
+        Self {
+            rig,
+            tracks,
+            ancestors_animated: tracks[..a]
+                .iter()
+                .any(|t| t.translation.is_some() || t.rotation.is_some()),
+            constant_root_parent: rig.rest_world_from_root_parent(),
         }
-    };
-    let ancestors_animated = tracks[..a]
-        .iter()
-        .any(|t| t.translation.is_some() || t.rotation.is_some());
-    let local_at = |slot: usize, t: f32, value: &mut [f64; 4]| -> DMat4 {
-        let rest = rest_local(slot);
-        let tr = &tracks[slot];
+    }
+
+    /// The local matrix of the node in `slot` at `t` seconds (`value` is scratch space).
+    fn local_at(&self, slot: usize, t: f32, value: &mut [f64; 4]) -> DMat4 {
+        let rest = self.rig.rest_trs(slot);
+        let tr = &self.tracks[slot];
         if tr.translation.is_none() && tr.rotation.is_none() {
             return rest.matrix();
         }
@@ -1188,69 +1365,100 @@ fn sample_animation(
             }
         });
         DMat4::from_scale_rotation_translation(rest.scale, rotation, translation)
-    };
-    let constant_root_parent = rig
-        .ancestor_trs
-        .iter()
-        .fold(DMat4::IDENTITY, |w, t| w * t.matrix());
-    let mut root_pos = Vec::with_capacity(frames);
-    let mut rot_all = Vec::with_capacity(frames * n);
-    let mut offsets_all = Vec::with_capacity(frames * n);
-    let mut locals = vec![DMat4::IDENTITY; n];
-    let mut world = Vec::with_capacity(n);
-    let mut decomposed = Vec::with_capacity(n);
-    let mut offsets = vec![Vec3::ZERO; n];
-    let mut rot = vec![Quat::IDENTITY; n];
-    let mut value = [0.0f64; 4];
-    let mut animated_offsets = false;
-    for f in 0..frames {
-        let t = (f64::from(start) + f as f64 / f64::from(fps)) as f32;
-        let root_parent = if ancestors_animated {
-            (0..a).fold(DMat4::IDENTITY, |w, slot| w * local_at(slot, t, &mut value))
+    }
+
+    /// The world transform of the nodes above the root at `t` seconds.
+    fn root_parent_at(&self, t: f32, value: &mut [f64; 4]) -> DMat4 {
+        if self.ancestors_animated {
+            (0..self.rig.ancestors.len())
+                .fold(DMat4::IDENTITY, |w, slot| w * self.local_at(slot, t, value))
         } else {
-            constant_root_parent
+            self.constant_root_parent
+        }
+    }
+
+    /// Samples `frames` frames from `start` seconds on at `fps`, reading each pose off the
+    /// world matrices.
+    fn sample(
+        &self,
+        imp: &Importer<'_>,
+        skeleton: &Skeleton,
+        name: &str,
+        start: f32,
+        fps: f32,
+        frames: usize,
+    ) -> Result<SampledFrames, GltfError> {
+        let (a, n) = (self.rig.ancestors.len(), self.rig.joint_nodes.len());
+        let parents = self.rig.parents;
+        let mut out = SampledFrames {
+            root_pos: Vec::with_capacity(frames),
+            rot: Vec::with_capacity(frames * n),
+            offsets: Vec::with_capacity(frames * n),
+            animated_offsets: false,
         };
-        for (j, local) in locals.iter_mut().enumerate() {
-            *local = local_at(a + j, t, &mut value);
+        let mut locals = vec![DMat4::IDENTITY; n];
+        let mut world = Vec::with_capacity(n);
+        let mut decomposed = Vec::with_capacity(n);
+        let mut offsets = vec![Vec3::ZERO; n];
+        let mut rot = vec![Quat::IDENTITY; n];
+        let mut value = [0.0f64; 4];
+        for f in 0..frames {
+            let t = (f64::from(start) + f as f64 / f64::from(fps)) as f32;
+            let root_parent = self.root_parent_at(t, &mut value);
+            for (j, local) in locals.iter_mut().enumerate() {
+                *local = self.local_at(a + j, t, &mut value);
+            }
+            worlds(&root_parent, parents, &locals, &mut world);
+            pose_from_worlds(parents, &world, &mut decomposed, &mut offsets, &mut rot);
+            if !offsets.iter().chain(&[offsets[0]]).all(|o| o.is_finite())
+                || !rot.iter().all(|q| q.is_finite())
+            {
+                return Err(GltfError::NonFinite {
+                    file: imp.file.to_string(),
+                    what: format!("animation `{name}` at {t} s"),
+                });
+            }
+            out.push(skeleton, &mut offsets, &rot);
         }
-        worlds(&root_parent, rig.parents, &locals, &mut world);
-        pose_from_worlds(rig.parents, &world, &mut decomposed, &mut offsets, &mut rot);
-        if !offsets.iter().chain(&[offsets[0]]).all(|o| o.is_finite())
-            || !rot.iter().all(|q| q.is_finite())
-        {
-            return Err(GltfError::NonFinite {
-                file: imp.file.to_string(),
-                what: format!("animation `{name}` at {t} s"),
-            });
-        }
-        root_pos.push(offsets[0]);
-        animated_offsets |= skeleton
+        Ok(out)
+    }
+}
+
+impl SampledFrames {
+    /// Adds one frame; its root offset becomes its root position, the rest offset in `offsets`.
+    fn push(&mut self, skeleton: &Skeleton, offsets: &mut [Vec3], rot: &[Quat]) {
+        self.root_pos.push(offsets[0]);
+        self.animated_offsets |= skeleton
             .joints()
             .iter()
-            .zip(&offsets)
+            .zip(offsets.iter())
             .skip(1)
             .any(|(joint, o)| (*o - joint.offset).abs().max_element() > OFFSET_TOLERANCE_M);
         offsets[0] = skeleton.joint(0).offset;
-        rot_all.extend_from_slice(&rot);
-        offsets_all.extend_from_slice(&offsets);
+        self.rot.extend_from_slice(rot);
+        self.offsets.extend_from_slice(offsets);
     }
-    let clip_err = |source| GltfError::Clip {
-        file: imp.file.to_string(),
-        animation: name.to_string(),
-        source,
-    };
-    let mut clip = Clip::new(n, fps, root_pos, rot_all).map_err(clip_err)?;
-    if animated_offsets {
-        clip = clip.with_local_offsets(offsets_all).map_err(clip_err)?;
+
+    /// The clip of `n` joints at `fps`, with per-frame offsets only where they move.
+    fn into_clip(
+        self,
+        imp: &Importer<'_>,
+        name: &str,
+        n: usize,
+        fps: f32,
+    ) -> Result<Clip, GltfError> {
+        let clip_err = |source| GltfError::Clip {
+            file: imp.file.to_string(),
+            animation: name.to_string(),
+            source,
+        };
+        let mut clip = Clip::new(n, fps, self.root_pos, self.rot).map_err(clip_err)?;
+        if self.animated_offsets {
+            clip = clip.with_local_offsets(self.offsets).map_err(clip_err)?;
+        }
+        clip.make_sign_continuous();
+        Ok(clip)
     }
-    clip.make_sign_continuous();
-    Ok(Some(GltfClip {
-        animation: index,
-        name: name.to_string(),
-        clip,
-        start_secs: start,
-        duration_secs: end - start,
-    }))
 }
 
 #[cfg(test)]
