@@ -761,3 +761,26 @@ fn absurdly_long_animations_are_refused_before_sampling() {
     assert_eq!(file.clips[0].clip.frames(), 40_001);
     assert_eq!(file.clips[0].name, "Animation 0");
 }
+
+#[test]
+fn mesh_attributes_shorter_than_positions_leave_the_mesh_out_without_a_panic() {
+    let (doc, _) = centimetre_rig_bound_with_leg(DQuat::IDENTITY);
+    for attribute in ["JOINTS_0", "WEIGHTS_0"] {
+        let mut doc = doc.clone();
+        let accessor = doc["meshes"][0]["primitives"][0]["attributes"][attribute]
+            .as_u64()
+            .unwrap() as usize;
+        doc["accessors"][accessor]["count"] = json!(1);
+        let bytes = serde_json::to_vec(&doc).unwrap();
+        let file = parse_gltf(&bytes, "rig.gltf", None, &GltfImportOptions::default()).unwrap();
+        assert!(file.mesh.primitives.is_empty(), "{attribute}");
+        assert!(
+            file.info
+                .warnings
+                .iter()
+                .any(|w| w.contains("not drawn") && w.contains("1 elements for the 3 vertices")),
+            "{attribute}: {:?}",
+            file.info.warnings
+        );
+    }
+}

@@ -259,6 +259,26 @@ fn rigid_binding(
     }
 }
 
+/// Refuses a vertex attribute with fewer elements than the primitive has vertices (reading
+/// vertex `v` of it would be out of bounds).
+fn check_vertex_count(
+    file: &str,
+    accessor: usize,
+    purpose: &str,
+    count: usize,
+    vertices: usize,
+) -> Result<(), GltfError> {
+    if count >= vertices {
+        return Ok(());
+    }
+    Err(GltfError::BadAccessor {
+        file: file.to_string(),
+        accessor,
+        purpose: purpose.into(),
+        detail: format!("{count} elements for the {vertices} vertices of POSITION"),
+    })
+}
+
 fn read_primitive(
     imp: &mut Importer<'_>,
     primitive: &gltf_json::mesh::Primitive,
@@ -301,6 +321,15 @@ fn read_primitive(
         }
         _ => (None, None),
     };
+    for (accessor, floats, purpose) in [
+        (attribute(Semantic::Normals), &normals, "mesh normals"),
+        (attribute(Semantic::Joints(0)), &joints, "mesh joints"),
+        (attribute(Semantic::Weights(0)), &weights, "mesh weights"),
+    ] {
+        if let (Some(accessor), Some(floats)) = (accessor, floats) {
+            check_vertex_count(file, accessor, purpose, floats.count, n)?;
+        }
+    }
     let indices: Vec<u32> = match primitive.indices {
         Some(a) => {
             let f = c.read_floats(file, a.value(), &[Type::Scalar], false, "mesh indices")?;
