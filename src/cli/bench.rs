@@ -70,8 +70,28 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         let default = inbetween_io::character::default_character()?.skeleton;
         return bench_models(args, &default);
     }
-    // 1. Import every BVH file plus FK of every frame.
-    let bvh: Vec<PathBuf> = motion_files(std::slice::from_ref(&data))?
+    bench_import(&data, args.repeats)?;
+    bench_core(&data, args.repeats)?;
+    // 4. The evaluation protocol on cmu_daz: two baselines, 3 gaps, 64 windows (loading included).
+    let eval_secs = time(args.repeats.min(3), || eval_daz(&data.join("cmu_daz")))?;
+    println!(
+        "eval lerp+cubic on cmu_daz:  {:>9.3} s   (3 gaps, 64 windows, loading included; target < 10 s)",
+        eval_secs
+    );
+    // 5. Learned in-betweens: one 128-frame window (keys every 10 frames) against LERP.
+    let default = inbetween_io::character::default_character()?;
+    bench_models(args, &default.skeleton)?;
+    bench_editor(&data, &default, args.repeats)?;
+    // 8. Stage-I retargeting of 128 frames (the first CMU MotionBuilder-skeleton clip that long).
+    if let Some(dir) = &args.stage1 {
+        bench_retarget(dir, &data, args.repeats)?;
+    }
+    Ok(())
+}
+
+/// Import of every BVH file plus FK of every frame (section 1).
+fn bench_import(data: &Path, repeats: usize) -> anyhow::Result<()> {
+    let bvh: Vec<PathBuf> = motion_files(&[data.to_path_buf()])?
         .into_iter()
         .filter(|p| p.extension().is_some_and(|e| e.eq_ignore_ascii_case("bvh")))
         .collect();
@@ -81,7 +101,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         .map(|m| m.len())
         .sum();
     let mut frames = 0usize;
-    let import_secs = time(args.repeats.min(3), || {
+    let import_secs = time(repeats.min(3), || {
         frames = 0;
         for path in &bvh {
             let m = load_motion(path, &LoadOptions::default())?;
@@ -98,7 +118,12 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         bvh.len()
     );
 
-    // 2. FK of 128 frames of the 43-joint CMU Daz skeleton, and 3. sampling 1024 points.
+    Ok(())
+}
+
+/// FK of 128 frames of the 43-joint CMU Daz skeleton, the IK drag and the contact pass, sampling
+/// 1024 points, and the anatomy of a 100-joint production rig (sections 2 and 3).
+fn bench_core(data: &Path, repeats: usize) -> anyhow::Result<()> {
     let daz = data.join("cmu_daz/02_01.bvh");
     let motion = load_motion(&daz, &LoadOptions::default())
         .with_context(|| format!("loading {}", daz.display()))?;
@@ -112,7 +137,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     let n = s.len();
     let mut pos = vec![Vec3::ZERO; n];
     let mut rot = vec![Quat::IDENTITY; n];
-    let fk_secs = time(args.repeats * 200, || {
+    let fk_secs = time(repeats * 200, || {
         for t in 0..clip.frames() {
             fk_local(
                 s,
@@ -131,10 +156,10 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     );
 
     let anatomy = Anatomy::analyse(s)?;
-    bench_contacts(s, &anatomy, &clip, args.repeats)?;
+    bench_contacts(s, &anatomy, &clip, repeats)?;
     let global: GlobalMotion = fk_clip(s, &clip);
     let draws = PointDraws::sample(&anatomy, 1024, SIGMA_REFERENCE_M, 7)?;
-    let sample_secs = time(args.repeats * 100, || {
+    let sample_secs = time(repeats * 100, || {
         Ok(sample_clip(s, &anatomy, &global, &draws)?)
     })?;
     println!(
@@ -144,25 +169,25 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
 
     // Anatomy of the 100-joint CC_Base fixture (a production rig: twist, share, face bones).
     let cc = inbetween_core::fixtures::zoo::cc_base(true);
-    let anatomy_secs = time(args.repeats * 100, || Ok(Anatomy::analyse(&cc)?))?;
+    let anatomy_secs = time(repeats * 100, || Ok(Anatomy::analyse(&cc)?))?;
     println!(
         "anatomy of CC_Base ({} j):  {:>9.3} ms  (target < 1 ms)",
         cc.len(),
         anatomy_secs * 1e3
     );
 
-    // 4. The evaluation protocol on cmu_daz: two baselines, 3 gaps, 64 windows (loading included).
-    let eval_secs = time(args.repeats.min(3), || eval_daz(&data.join("cmu_daz")))?;
-    println!(
-        "eval lerp+cubic on cmu_daz:  {:>9.3} s   (3 gaps, 64 windows, loading included; target < 10 s)",
-        eval_secs
-    );
+    Ok(())
+}
 
-    // 5. Learned in-betweens: one 128-frame window (keys every 10 frames) against LERP.
-    let default = inbetween_io::character::default_character()?;
-    bench_models(args, &default.skeleton)?;
-    // 6. The editor's refresh after a key edit, with its default method and then cubic.
-    for edit in inbetween_editor::bench::key_edit_refresh(&default, args.repeats * 4)? {
+/// The editor's refresh after a key edit (its default method, then cubic), its CPU work per
+/// frame on a 43-joint CMU clip and a 10,000-frame document, and the dope sheet and graph
+/// (sections 6 and 7).
+fn bench_editor(
+    data: &Path,
+    default: &inbetween_io::character::Character,
+    repeats: usize,
+) -> anyhow::Result<()> {
+    for edit in inbetween_editor::bench::key_edit_refresh(default, repeats * 4)? {
         println!(
             "editor key edit → new fill: {:>8.3} ms  ({}, {} frames, worker round trip; target < 100 ms)",
             edit.median_secs * 1e3,
@@ -172,7 +197,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     }
     // 7. The editor's CPU work per frame on a 43-joint CMU clip, and a 10,000-frame document.
     let motion = load_motion(&data.join("cmu_daz/07_05.bvh"), &LoadOptions::default())?;
-    let frame = inbetween_editor::bench::frame_work(&motion, args.repeats * 20)?;
+    let frame = inbetween_editor::bench::frame_work(&motion, repeats * 20)?;
     println!(
         "editor frame, CPU side:      {:>9.3} ms  ({} joints, 4096 points + 6-frame trails, {} vertices; target < 8 ms)",
         frame.scene_secs * 1e3,
@@ -189,7 +214,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         frame.long_document_mb, frame.joints
     );
 
-    let sheets = inbetween_editor::bench::sheet_work(&motion, 500, args.repeats * 4)?;
+    let sheets = inbetween_editor::bench::sheet_work(&motion, 500, repeats * 4)?;
     println!(
         "dope sheet layout:           {:>9.3} ms  ({} joints, {} keys, every group open; target < 2 ms)",
         sheets.dope_sheet_secs * 1e3,
@@ -206,10 +231,6 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         sheets.graph_frames
     );
 
-    // 8. Stage-I retargeting of 128 frames (the first CMU MotionBuilder-skeleton clip that long).
-    if let Some(dir) = &args.stage1 {
-        bench_retarget(dir, &data, args.repeats)?;
-    }
     Ok(())
 }
 
