@@ -221,15 +221,11 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         bar.inc(1);
     }
     bar.finish_and_clear();
-    if let Some(map) = &body_map {
+    if let (Some(map), Some(path)) = (&body_map, &args.body_map.body_map) {
         anyhow::ensure!(
             clips.iter().any(|c| c.body_map.is_some()),
             "the body map {} was made for skeleton {}, and none of the clips has it",
-            args.body_map
-                .body_map
-                .as_deref()
-                .unwrap_or(std::path::Path::new(""))
-                .display(),
+            path.display(),
             map.fingerprint
         );
     }

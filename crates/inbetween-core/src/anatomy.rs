@@ -843,17 +843,13 @@ fn helper_joints(skeleton: &Skeleton, names: &Names, keep: &[bool]) -> Vec<bool>
 /// `lowerleg01`. (Fingers numbered the same way are not: callers leave hand parts out.)
 fn is_next_segment(name: &str, parent: &str) -> bool {
     // The last run of digits, and what stands before and after it.
-    let split = |s: &str| -> Option<(String, String, String)> {
+    fn split(s: &str) -> Option<(&str, &str, &str)> {
         let end = s.rfind(|c: char| c.is_ascii_digit())? + 1;
         let start = s[..end]
             .rfind(|c: char| !c.is_ascii_digit())
             .map_or(0, |i| i + 1);
-        Some((
-            s[..start].to_string(),
-            s[start..end].to_string(),
-            s[end..].to_string(),
-        ))
-    };
+        Some((&s[..start], &s[start..end], &s[end..]))
+    }
     let (Some((a, n, x)), Some((pa, pn, px))) = (split(name), split(parent)) else {
         return false;
     };
@@ -861,8 +857,8 @@ fn is_next_segment(name: &str, parent: &str) -> bool {
     a == pa
         && x == px
         && !a.is_empty()
-        && padded(&pn)
-        && padded(&n)
+        && padded(pn)
+        && padded(n)
         && matches!((n.parse::<u32>(), pn.parse::<u32>()), (Ok(c), Ok(p)) if c == p + 1)
 }
 
