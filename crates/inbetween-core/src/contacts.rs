@@ -32,7 +32,7 @@ pub const DEFAULT_BLEND_FRAMES: usize = 8;
 
 /// The most the pass lowers the root to let a leg reach, as a share of the leg's length: lowering
 /// moves the whole body, which costs more position error than a foot that stops short.
-pub const MAX_ROOT_DROP_OF_REACH: f32 = 0.02;
+pub const MAX_ROOT_DROP_OF_REACH: f32 = 0.005;
 
 /// When a joint counts as in contact: lower than `height_m` above the ground and slower than
 /// `speed_m_per_s` (3D speed between neighbouring frames).
@@ -271,7 +271,9 @@ pub const DEFAULT_KEY_RADIUS_M: f32 = 0.1;
 /// planted foot too fast to look planted, so a key where the foot is low also starts a contact,
 /// over the frames around it where the fill keeps the foot low and within `key_radius_m`
 /// (horizontally) of the keyed position, and two consecutive keys with the foot low at nearly
-/// the same place (within `key_radius_m`) are one contact over the whole interval.
+/// the same place (within `key_radius_m`) are one contact over the whole interval. Where a
+/// contact would hold two consecutive keys that put the foot further apart than that (a step the
+/// fill makes slowly), it is split between them: each part keeps the frames near its own key.
 #[must_use]
 pub fn detect_contacts_keyed(
     skeleton: &Skeleton,
@@ -321,6 +323,39 @@ pub fn detect_contacts_keyed(
             if low(w[0]) && low(w[1]) && near(w[1], w[0]) {
                 flags[w[0]..=w[1]].fill(true);
             }
+        }
+        // Two keys in one contact hold the foot where each was keyed: where they keyed it in
+        // different places (a step), the contact ends near the first key and starts again near
+        // the second, so the foot steps between them instead of sliding all the way.
+        for w in keys.windows(2) {
+            let (k0, k1) = (w[0], w[1]);
+            if k1 <= k0 + 2 || !(flags[k0] && flags[k1]) || near(k1, k0) {
+                continue;
+            }
+            if !flags[k0..=k1].iter().all(|&f| f) {
+                continue;
+            }
+            // Keep the frames next to each key that stay within the radius of it and closer
+            // to it than to the other key; clear the rest (at least two frames, so the two
+            // contacts do not close up again).
+            let closer = |f: usize, k: usize, other: usize| {
+                near(f, k) && (p(f) - p(k)).length_squared() < (p(f) - p(other)).length_squared()
+            };
+            let mut a = k0;
+            while a + 1 < k1 && closer(a + 1, k0, k1) {
+                a += 1;
+            }
+            let mut b = k1;
+            while b > a + 1 && closer(b - 1, k1, k0) {
+                b -= 1;
+            }
+            if b < a + 3 {
+                if a > k0 {
+                    a -= 1;
+                }
+                b = (a + 3).min(k1);
+            }
+            flags[a + 1..b].fill(false);
         }
         out.extend(ranges_of(j, &mut flags));
     }
@@ -1095,6 +1130,40 @@ mod tests {
     }
 
     #[test]
+    fn keys_a_step_apart_are_two_contacts_even_where_the_fill_is_slow() {
+        let s = test_humanoid();
+        // A low foot keyed at z = 0 (frame 0) and z = 0.3 (frame 30), with a fill that slides it
+        // there at 1 cm/frame: slow enough for the scaled speed threshold, low all the way.
+        let track: Vec<Vec3> = (0..=30)
+            .map(|t| Vec3::new(0.0, 0.05, 0.01 * t as f32))
+            .collect();
+        let t = ContactThresholds {
+            height_m: 0.14,
+            speed_m_per_s: 1.8,
+        };
+        let found = detect_contacts_keyed(&s, &motion_of(&track), FPS, &[0], &t, &[0, 30], 0.1);
+        assert_eq!(found.len(), 2, "{found:?}");
+        let (a, b) = (found[0], found[1]);
+        assert!(a.contains(0) && !a.contains(30), "{a:?}");
+        assert!(b.contains(30) && !b.contains(0), "{b:?}");
+        // Each part stays within the radius of its own key, with frames between them free.
+        assert!(a.end <= 10 && b.start >= 20, "{a:?} {b:?}");
+        // Keys at nearly the same place stay one contact over the whole interval.
+        let standing: Vec<Vec3> = (0..=30)
+            .map(|t| Vec3::new(0.0, 0.05, 0.001 * t as f32))
+            .collect();
+        let one = detect_contacts_keyed(&s, &motion_of(&standing), FPS, &[0], &t, &[0, 30], 0.1);
+        assert_eq!(
+            one,
+            vec![ContactRange {
+                joint: 0,
+                start: 0,
+                end: 30
+            }]
+        );
+    }
+
+    #[test]
     fn pinned_foot_stays_within_a_millimetre_over_its_range() {
         let s = test_humanoid();
         let a = anatomy(&s);
@@ -1183,11 +1252,11 @@ mod tests {
     fn the_root_comes_down_where_a_straight_leg_cannot_reach() {
         let s = test_humanoid();
         let a = anatomy(&s);
-        // Straight legs (the rest pose), the body rising 1.5 mm per frame: a held foot is out of
-        // reach at the high frames unless the root comes down.
+        // Straight legs (the rest pose), the body rising 0.3 mm per frame: a held foot is out of
+        // reach at the high frames (up to 1.8 mm) unless the root comes down.
         let poses: Vec<Pose> = (0..30)
             .map(|t| Pose {
-                root_pos: Vec3::new(0.0, 0.9 + 0.0015 * t as f32, 0.0),
+                root_pos: Vec3::new(0.0, 0.9 + 0.0003 * t as f32, 0.0),
                 rot_local: s.rest_rot_local().to_vec(),
             })
             .collect();
@@ -1198,14 +1267,14 @@ mod tests {
             end: 20,
         };
         let report = apply_contacts(&s, &a, &mut clip, &[range], None, 4).unwrap();
-        assert!(report.max_root_drop_m > 0.003, "{report:?}");
+        assert!(report.max_root_drop_m > 0.0012, "{report:?}");
         assert!(report.max_root_drop_m <= MAX_ROOT_DROP_OF_REACH * 0.82 + 1e-6);
         assert_eq!(report.unreached, 0, "{report:?}");
         let after = foot_track(&s, &clip, L_FOOT);
         for (f, p) in after.iter().enumerate().take(21).skip(8) {
             assert!((*p - after[8]).length() < 1e-3, "frame {f}: {p:?}");
         }
-        assert!(clip.root_positions()[20].y < poses[20].root_pos.y - 0.003);
+        assert!(clip.root_positions()[20].y < poses[20].root_pos.y - 0.0012);
     }
 
     #[test]
