@@ -789,3 +789,59 @@ fn interpolate_with_contacts_auto_and_a_contacts_file_for_another_skeleton() {
     );
     assert!(!dir.join("bad.bvh").exists(), "nothing is written");
 }
+
+/// `--device`: an unknown name is refused by name, and without a GPU backend built (`wgpu`
+/// feature) the GPU is an error that says how to get one, also from `INBETWEEN_DEVICE`.
+#[test]
+fn a_device_that_cannot_be_had_is_an_error_message() {
+    let dir = temp_dir("device");
+    let walk = dir.join("walk.bvh");
+    write_bvh(&walk, 20);
+    let w = walk.display().to_string();
+    let o = dir.join("o.bvh").display().to_string();
+    let fill = ["interpolate", &w, "--every", "5", "--method", "pcmrl"];
+    let out = run(&[
+        &fill[..],
+        &["--model", "default", "--device", "cuda", "-o", &o],
+    ]
+    .concat());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        stderr.contains("cuda") && stderr.contains("cpu or wgpu"),
+        "{stderr}"
+    );
+    if cfg!(feature = "wgpu") {
+        return;
+    }
+    let model = dir.join("model");
+    let out = run(&[
+        &fill[..],
+        &[
+            "--model",
+            &model.display().to_string(),
+            "--device",
+            "wgpu",
+            "-o",
+            &o,
+        ],
+    ]
+    .concat());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    // The device is asked for before the (missing) model folder.
+    assert!(stderr.contains("--features wgpu"), "{stderr}");
+    let out = bin()
+        .args([
+            "train", "stage1", "--source", &w, "--target", &w, "--steps", "1",
+        ])
+        .args(["--out", &dir.join("s1").display().to_string()])
+        .env("INBETWEEN_DEVICE", "wgpu")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(stderr.contains("--features wgpu"), "{stderr}");
+    assert!(!dir.join("s1").join("decoder.safetensors").exists());
+}

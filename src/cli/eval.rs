@@ -75,6 +75,8 @@ pub struct EvalArgs {
     #[command(flatten)]
     pub body_map: super::body_map::BodyMapArgs,
     #[command(flatten)]
+    pub device: super::DeviceArgs,
+    #[command(flatten)]
     pub load: LoadArgs,
 }
 
@@ -120,8 +122,9 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
                     None => (format!("{m}:{spec}"), spec.as_str()),
                 };
                 let load = || -> anyhow::Result<Pcmrl> {
+                    let device = args.device.device()?;
                     let mut models = dir.split('+').map(|d| {
-                        Pcmrl::load(std::path::Path::new(d))
+                        Pcmrl::load_on(std::path::Path::new(d), &device)
                             .with_context(|| format!("loading the model in {d}"))
                     });
                     let first = models.next().expect("split gives one part")?;
@@ -169,7 +172,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         .stage1
         .as_deref()
         .map(|dir| {
-            inbetween_learn::Retargeter::load(dir)
+            inbetween_learn::Retargeter::load_on(dir, &args.device.device()?)
                 .with_context(|| format!("loading the stage-I model in {}", dir.display()))
         })
         .transpose()?;

@@ -70,6 +70,8 @@ pub struct InterpolateArgs {
     #[command(flatten)]
     pub body_map: super::body_map::BodyMapArgs,
     #[command(flatten)]
+    pub device: super::DeviceArgs,
+    #[command(flatten)]
     pub load: LoadArgs,
 }
 
@@ -105,13 +107,15 @@ pub fn run(args: &InterpolateArgs) -> anyhow::Result<()> {
                     .dir
             }
         };
-        Ok(inbetween_learn::stage2::Pcmrl::load(&dir)?
-            .with_mirror_average(!args.no_mirror_average)
-            .with_cubic_share(
-                args.cubic_share
-                    .clone()
-                    .unwrap_or_else(inbetween_learn::recipe::cubic_share),
-            ))
+        Ok(
+            inbetween_learn::stage2::Pcmrl::load_on(&dir, &args.device.device()?)?
+                .with_mirror_average(!args.no_mirror_average)
+                .with_cubic_share(
+                    args.cubic_share
+                        .clone()
+                        .unwrap_or_else(inbetween_learn::recipe::cubic_share),
+                ),
+        )
     };
     let (keys, fps, name) = if let Some(path) = &args.keys {
         let file = read_keys(path, &motion.skeleton)?;

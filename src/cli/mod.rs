@@ -69,6 +69,33 @@ pub struct LoadArgs {
     pub asf: Option<PathBuf>,
 }
 
+/// Where the networks run (shared by the subcommands that run one).
+#[derive(Debug, Args, Clone, Default)]
+pub struct DeviceArgs {
+    /// Where the networks run: `cpu` (every core) or `wgpu` (a GPU through Vulkan, Metal,
+    /// DirectX 12 or GL; needs a build with the `wgpu` feature). Default: `INBETWEEN_DEVICE`,
+    /// else `cpu`.
+    #[arg(long, value_name = "cpu|wgpu")]
+    pub device: Option<inbetween_learn::Compute>,
+}
+
+impl DeviceArgs {
+    /// `--device`, else `INBETWEEN_DEVICE`, else the CPU.
+    pub fn compute(&self) -> anyhow::Result<inbetween_learn::Compute> {
+        Ok(match self.device {
+            Some(c) => c,
+            None => inbetween_learn::Compute::from_env()
+                .map_err(|e| anyhow::anyhow!("{}: {e}", inbetween_learn::device::DEVICE_ENV))?,
+        })
+    }
+
+    /// The burn device of [`Self::compute`]; an error (no GPU backend built, no adapter) says
+    /// why.
+    pub fn device(&self) -> anyhow::Result<burn::tensor::Device> {
+        Ok(self.compute()?.device()?)
+    }
+}
+
 /// Runs one command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {

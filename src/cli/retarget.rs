@@ -47,11 +47,13 @@ pub struct RetargetArgs {
     #[command(flatten)]
     pub body_map: super::body_map::BodyMapArgs,
     #[command(flatten)]
+    pub device: super::DeviceArgs,
+    #[command(flatten)]
     pub load: LoadArgs,
 }
 
 pub fn run(args: &RetargetArgs) -> anyhow::Result<()> {
-    let retargeter = Retargeter::load(&args.model)?;
+    let retargeter = Retargeter::load_on(&args.model, &args.device.device()?)?;
     let motion = super::input::load_any(&args.input, &args.load.to_options()?)?;
     let named = motion.selected_clip(args.load.animation.as_deref())?;
     let started = Instant::now();

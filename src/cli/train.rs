@@ -70,6 +70,8 @@ pub struct RunArgs {
     /// float rounding; 1 runs the whole batch on one thread, as before the sixth round.
     #[arg(long)]
     pub threads: Option<usize>,
+    #[command(flatten)]
+    pub device: super::DeviceArgs,
 }
 
 #[derive(Debug, Args)]
@@ -193,9 +195,11 @@ pub struct AllArgs {
     /// Stop (saving a checkpoint) as soon as this file exists.
     #[arg(long)]
     pub stop_file: Option<PathBuf>,
-    /// Threads each step's batch is split over (default: every core).
+    /// Threads each step's batch is split over (default: every core; one on a GPU).
     #[arg(long)]
     pub threads: Option<usize>,
+    #[command(flatten)]
+    pub device: super::DeviceArgs,
     #[command(flatten)]
     pub body_map: super::body_map::BodyMapArgs,
     #[command(flatten)]
@@ -285,10 +289,12 @@ fn load_sources(paths: &[PathBuf]) -> anyhow::Result<(Vec<Motion>, usize)> {
 }
 
 impl RunArgs {
-    /// Threads a step uses: `--threads`, or every core.
-    fn threads(&self) -> usize {
-        self.threads
-            .unwrap_or_else(inbetween_learn::parallel::default_threads)
+    /// Threads a step uses: `--threads`, or every core (one on a GPU).
+    fn threads(&self) -> anyhow::Result<usize> {
+        Ok(match self.threads {
+            Some(n) => n,
+            None => self.device.compute()?.default_threads(),
+        })
     }
 
     /// The settings of the training loop.
@@ -374,6 +380,8 @@ where
 }
 
 fn stage1(args: &Stage1Args, stop: &AtomicBool) -> anyhow::Result<()> {
+    // Before reading any source: a device that cannot be had ends the run at once.
+    let device = args.run.device.device()?;
     let mut config = DecoderConfig::preset(&args.preset)
         .with_context(|| format!("--preset {}: expected cpu, reference or tiny", args.preset))?;
     match args.encoder.as_deref() {
@@ -431,9 +439,8 @@ fn stage1(args: &Stage1Args, stop: &AtomicBool) -> anyhow::Result<()> {
     );
 
     let run = &args.run;
-    let device = burn::tensor::Device::flex();
     let mut trainer =
-        Trainer::new(config, target.clone(), run.steps, &device).with_threads(run.threads());
+        Trainer::new(config, target.clone(), run.steps, &device).with_threads(run.threads()?);
     let mut earlier_secs = 0.0;
     if run.resume {
         let meta = trainer.resume(&run.out)?;
@@ -650,8 +657,9 @@ fn stage2_config(args: &Stage2Args) -> anyhow::Result<InbetweenConfig> {
 }
 
 fn stage2(args: &Stage2Args, stop: &AtomicBool) -> anyhow::Result<()> {
+    let device = args.run.device.device()?;
     let mut config = stage2_config(args)?;
-    let retargeter = Retargeter::load(&args.stage1)
+    let retargeter = Retargeter::load_on(&args.stage1, &device)
         .with_context(|| format!("loading stage I from {}", args.stage1.display()))?;
     let target = retargeter.target.clone();
 
@@ -671,9 +679,8 @@ fn stage2(args: &Stage2Args, stop: &AtomicBool) -> anyhow::Result<()> {
     );
 
     let run = &args.run;
-    let device = burn::tensor::Device::flex();
     let mut trainer =
-        Stage2Trainer::new(config, target.clone(), run.steps, &device).with_threads(run.threads());
+        Stage2Trainer::new(config, target.clone(), run.steps, &device).with_threads(run.threads()?);
     let mut earlier_secs = 0.0;
     if run.resume {
         let meta = trainer.resume(&run.out)?;
@@ -752,6 +759,7 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
         max_run_steps: None,
         stop_file: args.stop_file.clone(),
         threads: args.threads,
+        device: args.device.clone(),
     };
     if !(args.resume && finished(&dir1, args.steps1)) {
         stage1(

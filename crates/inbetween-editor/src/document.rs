@@ -76,7 +76,15 @@ impl ModelStatus {
                 "no PC-MRL model for this skeleton yet: Adapt to this character trains one".into(),
             );
         };
-        match Pcmrl::load(&found.dir).map(Pcmrl::for_live_fill) {
+        // INBETWEEN_DEVICE=wgpu fills on a GPU; one that cannot be had is said, and the fill
+        // stays cubic.
+        let device = match inbetween_learn::Compute::from_env().and_then(|c| c.device()) {
+            Ok(device) => device,
+            Err(e) => {
+                return Self::Missing(format!("{}: {e}", inbetween_learn::device::DEVICE_ENV));
+            }
+        };
+        match Pcmrl::load_on(&found.dir, &device).map(Pcmrl::for_live_fill) {
             Ok(model) => {
                 let m = &found.meta;
                 let data: Vec<&str> = m

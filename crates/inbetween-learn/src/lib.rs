@@ -7,6 +7,7 @@
 
 pub mod checkpoint;
 pub mod compare;
+pub mod device;
 pub mod geometry;
 pub mod loss;
 pub mod model;
@@ -20,6 +21,7 @@ pub mod train;
 pub mod trainer;
 
 pub use checkpoint::ModelError;
+pub use device::{Compute, DeviceError};
 pub use model::{DecoderConfig, PointDecoder, PointEncoder};
 pub use retarget::{RetargetOptions, Retargeter};
 pub use train::{Target, Trainer};

@@ -103,6 +103,11 @@ pub struct Retargeter {
 impl Retargeter {
     /// Loads a model directory written by training.
     pub fn load(dir: &Path) -> Result<Self, RetargetError> {
+        Self::load_on(dir, &Device::flex())
+    }
+
+    /// [`Self::load`] onto `device` (a GPU: [`crate::Compute::device`]); it decodes there.
+    pub fn load_on(dir: &Path, device: &Device) -> Result<Self, RetargetError> {
         let meta = read_meta_any(dir)?;
         let skeleton = meta.run.target_skeleton.skeleton()?;
         if skeleton.fingerprint() != meta.run.target_fingerprint {
@@ -117,25 +122,25 @@ impl Retargeter {
                 path: dir.to_path_buf(),
                 what,
             })?;
-        let device = Device::flex();
-        let mut model = PointDecoder::new(&meta.config, target.rig.valid.len(), &device);
+        let mut model = PointDecoder::new(&meta.config, target.rig.valid.len(), device);
         load_weights(&mut model, &dir.join(WEIGHTS_FILE))?;
         Ok(Self {
             config: meta.config,
             target,
             model,
-            device,
+            device: device.clone(),
         })
     }
 
     /// From a decoder in memory (e.g. right after training).
     #[must_use]
     pub fn from_parts(config: DecoderConfig, target: Target, model: PointDecoder) -> Self {
+        let device = crate::stage2::infer::model_device(&model);
         Self {
             config,
             target,
             model,
-            device: Device::flex(),
+            device,
         }
     }
 

@@ -65,6 +65,16 @@ impl std::fmt::Debug for Pcmrl {
     }
 }
 
+/// The device a model's weights are on, for inference (without autodiff; the CPU for a model
+/// without weights).
+pub(crate) fn model_device<M: burn::module::Module>(model: &M) -> Device {
+    model
+        .devices()
+        .into_iter()
+        .next()
+        .map_or_else(Device::flex, Device::without_autodiff)
+}
+
 /// The sub-folder of a stage-II model folder that holds further model folders of the same
 /// target, each averaged with it at inference (an ensemble stored as one model).
 pub const MEMBERS_DIR: &str = "members";
@@ -73,10 +83,15 @@ impl Pcmrl {
     /// Loads a model directory written by `inbetween train stage2`, with the models in its
     /// [`MEMBERS_DIR`] sub-folder (sorted by name) as ensemble members.
     pub fn load(dir: &Path) -> Result<Self, ModelError> {
-        let model = Self::load_one(dir)?;
+        Self::load_on(dir, &Device::flex())
+    }
+
+    /// [`Self::load`] onto `device` (a GPU: [`crate::Compute::device`]); it fills there.
+    pub fn load_on(dir: &Path, device: &Device) -> Result<Self, ModelError> {
+        let model = Self::load_one(dir, device)?;
         let members = member_dirs(dir)
             .iter()
-            .map(|d| Self::load_one(d))
+            .map(|d| Self::load_one(d, device))
             .collect::<Result<Vec<_>, _>>()?;
         if members.is_empty() {
             Ok(model)
@@ -86,7 +101,7 @@ impl Pcmrl {
     }
 
     /// One model folder, without its members.
-    fn load_one(dir: &Path) -> Result<Self, ModelError> {
+    fn load_one(dir: &Path, device: &Device) -> Result<Self, ModelError> {
         let meta = read_meta(dir)?;
         let bad = |what: String| ModelError::BadMetadata {
             path: dir.join(META_FILE),
@@ -103,22 +118,22 @@ impl Pcmrl {
             ));
         }
         let target = Target::for_run(skeleton, &meta.run).map_err(bad)?;
-        let device = Device::flex();
-        let mut model = Inbetweener::new(&meta.config, target.rig.valid.len(), &device);
+        let mut model = Inbetweener::new(&meta.config, target.rig.valid.len(), device);
         load_weights(&mut model, &dir.join(WEIGHTS_FILE))?;
         let mut out = Self::from_parts(meta, target, model);
         out.dir = dir.to_path_buf();
         Ok(out)
     }
 
-    /// From a model in memory (e.g. right after training).
+    /// From a model in memory (e.g. right after training); it fills on the model's device.
     #[must_use]
     pub fn from_parts(meta: Stage2Meta, target: Target, model: Inbetweener) -> Self {
+        let device = model_device(&model);
         Self {
             meta,
             target,
             model,
-            device: Device::flex(),
+            device,
             dir: "(in memory)".into(),
             name: inbetween_core::interp::FillMethod::Pcmrl.name().into(),
             mirror_average: false,
@@ -860,9 +875,11 @@ mod tests {
         save(&member, &config);
         let ensemble = Pcmrl::load(&root).expect("loads");
         assert_eq!(ensemble.members().len(), 1);
-        let by_hand = Pcmrl::load_one(&root)
+        let by_hand = Pcmrl::load_one(&root, &Device::flex())
             .expect("first")
-            .with_members(vec![Pcmrl::load_one(&member).expect("member")])
+            .with_members(vec![
+                Pcmrl::load_one(&member, &Device::flex()).expect("member"),
+            ])
             .expect("same target");
         let k = keys(&[0, 5, 15]);
         let a = ensemble.fill(&skeleton, &k, 16, 30.0).expect("fill");
