@@ -78,11 +78,16 @@ impl ModelStatus {
         };
         // INBETWEEN_DEVICE=wgpu fills on a GPU; one that cannot be had is said, and the fill
         // stays cubic.
-        let device = match inbetween_learn::Compute::from_env().and_then(|c| c.device()) {
+        let compute = inbetween_learn::Compute::from_env();
+        let device = match compute.clone().and_then(inbetween_learn::Compute::device) {
             Ok(device) => device,
             Err(e) => {
                 return Self::Missing(format!("{}: {e}", inbetween_learn::device::DEVICE_ENV));
             }
+        };
+        let on = match compute {
+            Ok(inbetween_learn::Compute::Wgpu) => " · on the GPU",
+            _ => "",
         };
         match Pcmrl::load_on(&found.dir, &device).map(Pcmrl::for_live_fill) {
             Ok(model) => {
@@ -104,7 +109,7 @@ impl ModelStatus {
                     format!(" with {}", presets.join(", "))
                 };
                 let summary = format!(
-                    "PC-MRL {}{ensemble} · {} steps · trained for {} ({} joints{}) on {}",
+                    "PC-MRL {}{ensemble}{on} · {} steps · trained for {} ({} joints{}) on {}",
                     m.config.preset,
                     m.run.step,
                     m.run.target_fingerprint,

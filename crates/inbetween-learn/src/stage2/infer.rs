@@ -853,6 +853,43 @@ mod tests {
         );
     }
 
+    /// A model saved from the CPU loads on the GPU (lavapipe where there is no GPU) and fills
+    /// there what it fills on the CPU, or the test says why it could not run.
+    #[cfg(feature = "wgpu")]
+    #[test]
+    fn a_model_from_the_cpu_fills_the_same_on_the_gpu_or_says_why_not() {
+        let gpu = match crate::Compute::Wgpu.device() {
+            Ok(d) => d,
+            Err(e) => {
+                eprintln!("skipped: {e}");
+                return;
+            }
+        };
+        let dir = std::env::temp_dir().join(format!("inbetween-gpu-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let skeleton = test_humanoid();
+        let config = InbetweenConfig::tiny();
+        let target = Target::new(skeleton.clone()).expect("target");
+        super::super::Stage2Trainer::new(config.clone(), target, 1, &Device::flex())
+            .save(&dir, &untrained(config).meta)
+            .expect("save");
+        let k = keys(&[0, 5, 15]);
+        let on_cpu = Pcmrl::load(&dir)
+            .expect("cpu")
+            .fill(&skeleton, &k, 16, 30.0);
+        let on_gpu = Pcmrl::load_on(&dir, &gpu)
+            .expect("gpu")
+            .fill(&skeleton, &k, 16, 30.0);
+        let (a, b) = (on_cpu.expect("cpu fill"), on_gpu.expect("gpu fill"));
+        for (x, y) in a.rotations().iter().zip(b.rotations()) {
+            assert!(x.dot(*y).abs() > 1.0 - 1e-4, "{x:?} vs {y:?}");
+        }
+        for (x, y) in a.root_positions().iter().zip(b.root_positions()) {
+            assert!((*x - *y).length() < 1e-4, "{x:?} vs {y:?}");
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
     #[test]
     fn a_model_folder_with_members_loads_as_an_ensemble() {
         let root = std::env::temp_dir().join(format!("inbetween-members-{}", std::process::id()));
