@@ -329,10 +329,7 @@ pub fn detect_contacts_keyed(
         // the second, so the foot steps between them instead of sliding all the way.
         for w in keys.windows(2) {
             let (k0, k1) = (w[0], w[1]);
-            if k1 <= k0 + 2 || !(flags[k0] && flags[k1]) || near(k1, k0) {
-                continue;
-            }
-            if !flags[k0..=k1].iter().all(|&f| f) {
+            if k1 <= k0 + 2 || near(k1, k0) || !flags[k0..=k1].iter().all(|&f| f) {
                 continue;
             }
             // Keep the frames next to each key that stay within the radius of it and closer

@@ -78,16 +78,17 @@ impl ModelStatus {
         };
         // INBETWEEN_DEVICE=wgpu fills on a GPU; one that cannot be had is said, and the fill
         // stays cubic.
-        let compute = inbetween_learn::Compute::from_env();
-        let device = match compute.clone().and_then(inbetween_learn::Compute::device) {
-            Ok(device) => device,
+        use inbetween_learn::Compute;
+        let (compute, device) = match Compute::from_env().and_then(|c| Ok((c, c.device()?))) {
+            Ok(found) => found,
             Err(e) => {
                 return Self::Missing(format!("{}: {e}", inbetween_learn::device::DEVICE_ENV));
             }
         };
-        let on = match compute {
-            Ok(inbetween_learn::Compute::Wgpu) => " · on the GPU",
-            _ => "",
+        let on = if compute == Compute::Wgpu {
+            " · on the GPU"
+        } else {
+            ""
         };
         match Pcmrl::load_on(&found.dir, &device).map(Pcmrl::for_live_fill) {
             Ok(model) => {

@@ -87,6 +87,16 @@ impl Compute {
     }
 }
 
+/// The device a model's weights are on, for inference (without autodiff; the CPU for a model
+/// without weights).
+pub(crate) fn model_device<M: burn::module::Module>(model: &M) -> Device {
+    model
+        .devices()
+        .into_iter()
+        .next()
+        .map_or_else(Device::flex, Device::without_autodiff)
+}
+
 #[cfg(feature = "wgpu")]
 fn gpu() -> Result<Device, DeviceError> {
     use std::sync::OnceLock;

@@ -135,7 +135,7 @@ impl Retargeter {
     /// From a decoder in memory (e.g. right after training).
     #[must_use]
     pub fn from_parts(config: DecoderConfig, target: Target, model: PointDecoder) -> Self {
-        let device = crate::stage2::infer::model_device(&model);
+        let device = crate::device::model_device(&model);
         Self {
             config,
             target,

@@ -65,16 +65,6 @@ impl std::fmt::Debug for Pcmrl {
     }
 }
 
-/// The device a model's weights are on, for inference (without autodiff; the CPU for a model
-/// without weights).
-pub(crate) fn model_device<M: burn::module::Module>(model: &M) -> Device {
-    model
-        .devices()
-        .into_iter()
-        .next()
-        .map_or_else(Device::flex, Device::without_autodiff)
-}
-
 /// The sub-folder of a stage-II model folder that holds further model folders of the same
 /// target, each averaged with it at inference (an ensemble stored as one model).
 pub const MEMBERS_DIR: &str = "members";
@@ -128,7 +118,7 @@ impl Pcmrl {
     /// From a model in memory (e.g. right after training); it fills on the model's device.
     #[must_use]
     pub fn from_parts(meta: Stage2Meta, target: Target, model: Inbetweener) -> Self {
-        let device = model_device(&model);
+        let device = crate::device::model_device(&model);
         Self {
             meta,
             target,
