@@ -46,6 +46,8 @@ pub enum ModelStatus {
         model: Arc<Pcmrl>,
         /// One line for the status bar: what it was trained for and on.
         summary: String,
+        /// Something the user asked for that could not be had (a GPU), shown in the status bar.
+        warning: Option<String>,
     },
     Missing(String),
     /// Being looked up and loaded on the fill worker.
@@ -69,21 +71,37 @@ impl ModelStatus {
         Self::find_in(skeleton, &model_store::stores())
     }
 
+    /// [`Self::find`] in `stores`, on the device `INBETWEEN_DEVICE` names.
     #[must_use]
     pub fn find_in(skeleton: &Skeleton, stores: &[PathBuf]) -> Self {
+        Self::find_on(skeleton, stores, inbetween_learn::Compute::from_env())
+    }
+
+    /// [`Self::find_in`] on `compute` (as read from `INBETWEEN_DEVICE`, or why it could not be).
+    #[must_use]
+    pub fn find_on(
+        skeleton: &Skeleton,
+        stores: &[PathBuf],
+        compute: Result<inbetween_learn::Compute, inbetween_learn::DeviceError>,
+    ) -> Self {
         let Some(found) = model_store::find_model(skeleton, stores) else {
             return Self::Missing(
                 "no PC-MRL model for this skeleton yet: Adapt to this character trains one".into(),
             );
         };
-        // INBETWEEN_DEVICE=wgpu fills on a GPU; one that cannot be had is said, and the fill
-        // stays cubic.
+        // INBETWEEN_DEVICE=wgpu fills on a GPU; where that cannot be had, the model fills on
+        // the CPU and the status line says why (the learned fill is kept either way).
         use inbetween_learn::Compute;
-        let (compute, device) = match Compute::from_env().and_then(|c| Ok((c, c.device()?))) {
-            Ok(found) => found,
-            Err(e) => {
-                return Self::Missing(format!("{}: {e}", inbetween_learn::device::DEVICE_ENV));
-            }
+        let (compute, device, warning) = match compute.and_then(|c| Ok((c, c.device()?))) {
+            Ok((compute, device)) => (compute, device, None),
+            Err(e) => (
+                Compute::Cpu,
+                inbetween_learn::device::cpu_device(),
+                Some(format!(
+                    "{} is ignored, the model fills on the CPU: {e}",
+                    inbetween_learn::device::DEVICE_ENV
+                )),
+            ),
         };
         let on = if compute == Compute::Wgpu {
             " · on the GPU"
@@ -125,6 +143,7 @@ impl ModelStatus {
                 Self::Ready {
                     model: Arc::new(model),
                     summary,
+                    warning,
                 }
             }
             Err(e) => Self::Missing(format!(
@@ -1280,6 +1299,46 @@ mod tests {
 
     fn doc() -> Document {
         Document::from_character(default_character().expect("bundled character"))
+    }
+
+    #[test]
+    fn a_gpu_that_cannot_be_had_fills_on_the_cpu_and_says_why() {
+        use inbetween_learn::{Compute, DeviceError};
+        let d = doc();
+        let Some(store) = model_store::bundled_store() else {
+            eprintln!("skipped: this build bundles no model");
+            return;
+        };
+        let stores = [store];
+        let asked = |compute| ModelStatus::find_on(&d.skeleton, &stores, compute);
+        // What this build cannot have: a GPU without the `wgpu` feature, or a name it does not know.
+        let unavailable = if Compute::Wgpu.is_built() {
+            Err(DeviceError::Unknown("cuda".into()))
+        } else {
+            Ok(Compute::Wgpu)
+        };
+        match asked(unavailable) {
+            ModelStatus::Ready {
+                model,
+                warning: Some(warning),
+                ..
+            } => {
+                assert!(warning.contains("INBETWEEN_DEVICE"), "{warning}");
+                assert!(warning.contains("CPU"), "{warning}");
+                assert!(
+                    !model.members().is_empty(),
+                    "the bundled ensemble is loaded"
+                );
+            }
+            other => panic!("the learned fill is kept on the CPU, not {other:?}"),
+        }
+        assert!(
+            matches!(
+                asked(Ok(Compute::Cpu)),
+                ModelStatus::Ready { warning: None, .. }
+            ),
+            "the CPU, as asked, warns of nothing"
+        );
     }
 
     #[test]

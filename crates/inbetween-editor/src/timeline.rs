@@ -428,10 +428,18 @@ fn fill_status_ui(ui: &mut egui::Ui, doc: &Document) {
     };
     ui.colored_label(color, text);
     match doc.model() {
-        super::document::ModelStatus::Ready { summary, .. } => {
-            ui.label(egui::RichText::new("model ready").weak())
-                .on_hover_text(summary.as_str());
-        }
+        super::document::ModelStatus::Ready {
+            summary, warning, ..
+        } => match warning {
+            None => {
+                ui.label(egui::RichText::new("model ready").weak())
+                    .on_hover_text(summary.as_str());
+            }
+            Some(warning) => {
+                ui.colored_label(ui.visuals().warn_fg_color, "model ready · on the CPU")
+                    .on_hover_text(format!("{warning}\n\n{summary}"));
+            }
+        },
         super::document::ModelStatus::Loading => {
             ui.weak("looking for a model…");
         }

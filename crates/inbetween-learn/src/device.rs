@@ -71,7 +71,7 @@ impl Compute {
     /// adapter); a machine without one is an error here, not a panic later.
     pub fn device(self) -> Result<Device, DeviceError> {
         match self {
-            Compute::Cpu => Ok(Device::flex()),
+            Compute::Cpu => Ok(cpu_device()),
             Compute::Wgpu => gpu(),
         }
     }
@@ -85,6 +85,12 @@ impl Compute {
             Compute::Wgpu => 1,
         }
     }
+}
+
+/// The CPU, which every build has (what a GPU that cannot be had falls back to).
+#[must_use]
+pub fn cpu_device() -> Device {
+    Device::flex()
 }
 
 /// The device a model's weights are on, for inference (without autodiff; the CPU for a model
