@@ -142,9 +142,14 @@ fn train_all_retarget_and_stage2_options_run_on_tiny_models() {
     train_all(&p("plain"), "tiny", &["--no-augment"]);
     let meta = std::fs::read_to_string(dir.join("plain/stage2/model.json")).unwrap();
     assert!(meta.contains("\"preset\": \"tiny\""), "{meta}");
-    // A residual stage-II preset trains a second model on the blend base, stored as a member
-    // of the first once finished; the pair fills as one model.
-    train_all(&p("delta"), "tiny-delta", &[]);
+    // A residual stage-II preset trains one model, on the blend base (the default recipe).
+    train_all(&p("one"), "tiny-delta", &[]);
+    let one = std::fs::read_to_string(dir.join("one/stage2/model.json")).unwrap();
+    assert!(one.contains("\"preset\": \"tiny-delta+blend"), "{one}");
+    assert!(!dir.join("one/stage2/members").exists());
+    // `--ensemble` (the earlier recipe) trains a second model on the blend base, stored as a
+    // member of the first once finished; the pair fills as one model.
+    train_all(&p("delta"), "tiny-delta", &["--ensemble"]);
     let member =
         std::fs::read_to_string(dir.join("delta/stage2/members/blend/model.json")).unwrap();
     assert!(
@@ -157,6 +162,22 @@ fn train_all_retarget_and_stage2_options_run_on_tiny_models() {
         first.contains("\"preset\": \"tiny-delta+logkeys"),
         "{first}"
     );
+    // It averages two corrections of a base curve: a preset that predicts the motion itself
+    // is refused before anything trains.
+    let refused = run(&tiny_train_all(
+        &c,
+        &w,
+        &p("refused"),
+        "tiny",
+        &["--ensemble"],
+    ));
+    assert!(!refused.status.success());
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        err.contains("--ensemble") && err.contains("residual"),
+        "{err}"
+    );
+    assert!(!dir.join("refused/stage1").exists(), "nothing was trained");
     ok(&[
         "interpolate",
         &w,

@@ -325,7 +325,7 @@ fn adapt_to_this_character_trains_a_model_that_then_fills() {
         let adapt = &mut h.state_mut().adapt;
         adapt.exe = Some(env!("CARGO_BIN_EXE_inbetween").into());
         adapt.store = Some(dir.join("store"));
-        // A residual stage II: two models, the second joining the first as its member.
+        // A residual stage II: one model on the blend base, as the default recipe.
         adapt.presets = ["tiny".into(), "tiny-delta".into()];
         adapt.steps = [4, 4];
     }
@@ -354,8 +354,14 @@ fn adapt_to_this_character_trains_a_model_that_then_fills() {
         "{:?}",
         h.state().doc().model()
     );
-    let members = h.state().doc().model().model().map(|m| m.members().len());
-    assert_eq!(members, Some(1), "the blend-base model joins as a member");
+    let model = h.state().doc().model().model().cloned();
+    let model = model.expect("a model");
+    assert!(model.members().is_empty(), "one model");
+    assert!(
+        model.config().preset.starts_with("tiny-delta+blend"),
+        "{}",
+        model.config().preset
+    );
     assert_eq!(h.state().doc().interpolator(), FillMethod::Pcmrl);
     settle(&mut h);
     let fill = &h.state().doc().fill();

@@ -259,9 +259,9 @@ fn bench_models(
         let lerp_secs = time(args.repeats * 20, || {
             Ok(Lerp.fill(&skeleton, &keys, 128, 30.0)?)
         })?;
-        // As the editor runs it (mirror averaging for a model alone, none for an ensemble); the
-        // same unoptimised (one thread, the encoder over every frame: as before issue 16); and
-        // with mirror averaging the other way. Alternating, so that all see the same load.
+        // As the editor runs it (no mirror averaging); the same unoptimised (one thread, the
+        // encoder over every frame: as before issue 16); and with mirror averaging. Alternating,
+        // so that all see the same load.
         let live = model.for_live_fill();
         let mut serial = inbetween_learn::stage2::Pcmrl::load(dir)?.for_live_fill();
         serial.unoptimised = true;

@@ -164,14 +164,13 @@ pub struct AllArgs {
     /// Stage-I preset (the default recipe's by default).
     #[arg(long, default_value = recipe::PRESET1)]
     pub preset1: String,
-    /// Stage-II preset. The default, `cpu-delta`, is a residual model, so `train all` adds the
-    /// blend-base member (`cpu` is the faithful preset of the paper, which loses to LERP at these
-    /// sizes).
+    /// Stage-II preset. The default, `cpu-delta`, is a residual model, trained on the blend base
+    /// (`cpu` is the faithful preset of the paper, which loses to LERP at these sizes).
     #[arg(long, default_value = recipe::PRESET2)]
     pub preset2: String,
     #[arg(long, default_value_t = recipe::STEPS1)]
     pub steps1: usize,
-    /// Steps of each stage-II model.
+    /// Steps of the stage-II model (of each, with `--ensemble`).
     #[arg(long, default_value_t = recipe::STEPS2)]
     pub steps2: usize,
     /// Output folder: the stages go to OUT/stage1 and OUT/stage2.
@@ -180,12 +179,12 @@ pub struct AllArgs {
     /// Continue whichever stage is unfinished.
     #[arg(long)]
     pub resume: bool,
-    /// Train one stage-II model only. By default a residual stage-II preset (`cpu-delta`)
-    /// trains two, averaged at inference (beyond the paper): the correction of LERP with
-    /// log-uniform key counts in `OUT/stage2`, then the blend base with uniform key counts in
-    /// `OUT/stage2/members/blend`.
+    /// The earlier default (tenth session): two stage-II models averaged at inference, the
+    /// correction of LERP with log-uniform key counts in `OUT/stage2`, then the blend base in
+    /// `OUT/stage2/members/blend`. It needs a residual preset. Validation chose the blend-base
+    /// model alone over it (docs/EXPERIMENTS.md, "One model").
     #[arg(long)]
-    pub single_model: bool,
+    pub ensemble: bool,
     /// Train stage II without the augmentations beyond the paper that `train all` uses by
     /// default: mirrored clips (when the target is left/right symmetric) and time warp 0.8–1.25.
     #[arg(long)]
@@ -740,6 +739,13 @@ fn stage2(args: &Stage2Args, stop: &AtomicBool) -> anyhow::Result<()> {
 }
 
 fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
+    let residual = InbetweenConfig::preset(&args.preset2).is_some_and(|c| c.residual);
+    if args.ensemble && !residual {
+        anyhow::bail!(
+            "--ensemble averages two corrections of a base curve, so it needs a residual stage-II preset (cpu-delta, tiny-delta), not `{}`",
+            args.preset2
+        );
+    }
     let dir1 = args.out.join("stage1");
     let dir2 = args.out.join("stage2");
     let finished = |dir: &Path, steps: usize| -> bool {
@@ -795,10 +801,10 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
         }
         symmetric
     };
-    // Two models for a residual preset (README, "Stage II"): the correction of LERP trained
-    // on log-uniform key counts (the long gaps) and the blend on uniform ones (the short gaps).
-    let ensemble =
-        !args.single_model && InbetweenConfig::preset(&args.preset2).is_some_and(|c| c.residual);
+    // A residual preset trains on the blend base (the default recipe); `--ensemble` trains the
+    // correction of LERP on log-uniform key counts first and the blend model as its member.
+    let ensemble = args.ensemble;
+    let first_base = (!ensemble && residual).then_some(recipe::BASE2);
     let stage2_args = |base: Option<&str>, out: PathBuf| Stage2Args {
         stage1: dir1.clone(),
         source: args.source.clone(),
@@ -814,7 +820,7 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
         time_warp: (!args.no_augment).then(|| vec![0.8, 1.25]),
         run: run_args(out, args.steps2),
     };
-    stage2(&stage2_args(None, dir2.clone()), stop)?;
+    stage2(&stage2_args(first_base, dir2.clone()), stop)?;
     if stopped() {
         eprintln!("stopped during stage II: run again with --resume");
         return Ok(());
@@ -824,7 +830,7 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
     let member = dir2.join(MEMBERS_DIR).join("blend");
     if ensemble && !member.exists() {
         let work = args.out.join(BLEND_WORK_DIR);
-        stage2(&stage2_args(Some("blend"), work.clone()), stop)?;
+        stage2(&stage2_args(Some(recipe::BASE2), work.clone()), stop)?;
         if stopped() {
             eprintln!("stopped during stage II (blend): run again with --resume");
             return Ok(());

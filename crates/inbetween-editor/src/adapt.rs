@@ -13,13 +13,15 @@ use std::time::{Duration, Instant};
 
 use eframe::egui::{self, Color32, Stroke};
 
-use super::backend::{BLEND_WORK_DIR, InbetweenConfig, MEMBERS_DIR, Skeleton, model_store};
+use super::backend::{Skeleton, model_store};
 use inbetween_learn::checkpoint::read_log;
 use inbetween_learn::recipe;
 
-/// Seconds per step measured on the 2-core development machine (README, "Stage II"), for the
-/// estimate shown before a run starts.
-const SECS_PER_STEP: [f64; 2] = [0.55, 0.45];
+/// Seconds per step on the 2-core development machine, for the estimate shown before a run
+/// starts: stage I as `train_bench` measured it on a quiet machine (docs/EXPERIMENTS.md,
+/// "Training and inference on every core"), stage II the blend-base model, about 1.2× the
+/// LERP-base step measured there (the benchmark run's logs: 1.04 s against 0.85 s a step).
+const SECS_PER_STEP: [f64; 2] = [0.55, 0.8];
 
 /// One stage's progress, read from its CSV log.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -64,8 +66,6 @@ struct Job {
     out: PathBuf,
     stop_file: PathBuf,
     steps: [usize; 2],
-    /// Whether stage II trains a second (blend-base) model after the first.
-    ensemble: bool,
     last_read: Option<Instant>,
     progress: Vec<(&'static str, StageProgress)>,
 }
@@ -73,28 +73,15 @@ struct Job {
 impl Job {
     /// The runs whose logs show the progress: (label, folder, steps).
     fn runs(&self) -> Vec<(&'static str, PathBuf, usize)> {
-        let mut runs = vec![
+        vec![
             ("Stage I: rebuild", self.out.join("stage1"), self.steps[0]),
             (
                 "Stage II: in-betweens",
                 self.out.join("stage2"),
                 self.steps[1],
             ),
-        ];
-        if self.ensemble {
-            // Trained beside the first model, then moved in as its member.
-            let work = self.out.join(BLEND_WORK_DIR);
-            let done = self.out.join("stage2").join(MEMBERS_DIR).join("blend");
-            let dir = if work.exists() { work } else { done };
-            runs.push(("Stage II: second model (blend base)", dir, self.steps[1]));
-        }
-        runs
+        ]
     }
-}
-
-/// Whether `train all` trains a second stage-II model for this preset (README, "Stage II").
-fn trains_ensemble(preset2: &str) -> bool {
-    InbetweenConfig::preset(preset2).is_some_and(|c| c.residual)
 }
 
 /// What the panel did this frame that the app must act on.
@@ -196,7 +183,6 @@ impl AdaptPanel {
             out,
             stop_file,
             steps: self.steps,
-            ensemble: trains_ensemble(&self.presets[1]),
             last_read: None,
             progress: Vec::new(),
         });
@@ -309,20 +295,11 @@ impl AdaptPanel {
             ui.horizontal(|ui| {
                 ui.label("Steps: stage I");
                 ui.add(egui::DragValue::new(&mut self.steps[0]).range(1..=100_000));
-                ui.label(if trains_ensemble(&self.presets[1]) {
-                    "stage II (each of 2 models)"
-                } else {
-                    "stage II"
-                });
+                ui.label("stage II");
                 ui.add(egui::DragValue::new(&mut self.steps[1]).range(1..=100_000));
             });
-            let stage2_models = if trains_ensemble(&self.presets[1]) {
-                2.0
-            } else {
-                1.0
-            };
-            let estimate = self.steps[0] as f64 * SECS_PER_STEP[0]
-                + stage2_models * self.steps[1] as f64 * SECS_PER_STEP[1];
+            let estimate =
+                self.steps[0] as f64 * SECS_PER_STEP[0] + self.steps[1] as f64 * SECS_PER_STEP[1];
             ui.label(
                 egui::RichText::new(format!(
                     "about {} on a 2-core CPU, plus loading",

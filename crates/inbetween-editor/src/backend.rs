@@ -29,7 +29,6 @@ pub fn fk_local_frame(skeleton: &Skeleton, pose: &Pose) -> (Vec<glam::Vec3>, Vec
     (pos, rot)
 }
 
-pub use inbetween_learn::stage2::store::BLEND_WORK_DIR;
-pub use inbetween_learn::stage2::{InbetweenConfig, MEMBERS_DIR, Pcmrl, store as model_store};
+pub use inbetween_learn::stage2::{Pcmrl, store as model_store};
 
 pub use inbetween_core::interp::FillMethod;

@@ -1319,16 +1319,11 @@ mod tests {
         };
         match asked(unavailable) {
             ModelStatus::Ready {
-                model,
                 warning: Some(warning),
                 ..
             } => {
                 assert!(warning.contains("INBETWEEN_DEVICE"), "{warning}");
                 assert!(warning.contains("CPU"), "{warning}");
-                assert!(
-                    !model.members().is_empty(),
-                    "the bundled ensemble is loaded"
-                );
             }
             other => panic!("the learned fill is kept on the CPU, not {other:?}"),
         }

@@ -1,18 +1,22 @@
 //! The default recipe, stated once: what `inbetween train all` runs with no options, what the
 //! editor's Adapt runs, and what `scripts/bundle_default_model.sh` trains the bundled model with.
 //!
-//! Stage I: the `cpu` preset. Stage II: the `cpu-delta` preset (a correction of LERP), trained
-//! twice and averaged at inference (the LERP base with log-uniform key counts, then the blend
-//! base), on mirrored clips with time warp 0.8–1.25. The presets that lose to LERP (`cpu` for
-//! stage II, the paper's faithful model at this size) stay available by name.
+//! Stage I: the `cpu` preset. Stage II: one `cpu-delta` model (a learned correction) on the
+//! blend base (LERP plus a learned share of the step to the cubic curves), uniform key counts, on
+//! mirrored clips with time warp 0.8–1.25. Validation chose it over the two-model ensemble of the
+//! tenth session (`train all --ensemble`), which was behind it at gaps 5 and 15 for twice the
+//! training and inference (docs/EXPERIMENTS.md, "One model"). The presets that lose to LERP
+//! (`cpu` for stage II, the paper's faithful model at this size) stay available by name.
 
 /// Stage-I preset of the default recipe.
 pub const PRESET1: &str = "cpu";
 /// Stage-II preset of the default recipe.
 pub const PRESET2: &str = "cpu-delta";
+/// The base curve of the stage-II model (`--base` of `train stage2`).
+pub const BASE2: &str = "blend";
 /// Stage-I steps.
 pub const STEPS1: usize = 2500;
-/// Steps of each stage-II model.
+/// Steps of the stage-II model.
 pub const STEPS2: usize = 3000;
 
 /// The share of the cubic baseline in each in-between of the learned fill, by the length of its
