@@ -170,13 +170,12 @@ impl Pcmrl {
         self
     }
 
-    /// As the editor runs it: mirror averaging for a model alone, none for an ensemble (whose
-    /// members already average several predictions; mirroring them too would double the cost of
-    /// a fill for a gain of under 1 % in the README's tables).
+    /// As the editor runs it: without mirror averaging, which changed L2P by under 0.1 % on the
+    /// validation split, for a model alone and for an ensemble (docs/EXPERIMENTS.md, "One
+    /// model"), and would double the work of a fill.
     #[must_use]
     pub fn for_live_fill(self) -> Self {
-        let alone = self.members.is_empty();
-        self.with_mirror_average(alone)
+        self.with_mirror_average(false)
     }
 
     /// With another share of the cubic baseline (zero: the paper's fill).
@@ -212,7 +211,13 @@ impl Pcmrl {
 
     /// Root positions and valid-joint global rotations of one window `[start, end]` whose
     /// keys are `keys` (relative frames), from the LERP fill's motion.
-    fn fill_window(&self, target: &Target, lerp: &RigMotion, keys: &[bool]) -> RigMotion {
+    fn fill_window(
+        &self,
+        target: &Target,
+        lerp: &RigMotion,
+        keys: &[bool],
+        parts: usize,
+    ) -> RigMotion {
         let rig = &target.rig;
         let v = rig.valid.len();
         let frames = lerp.frames();
@@ -233,7 +238,8 @@ impl Pcmrl {
         let out = if self.unoptimised {
             self.model.forward(input, residual)
         } else {
-            self.model.forward_one(input, residual, &key_frames)
+            self.model
+                .forward_parts(&input, residual, &key_frames, parts)
         };
         let out = to_vec(out);
         let w = output_width(v);
@@ -440,9 +446,16 @@ impl Interpolator for Pcmrl {
                 (0..win.inputs.len()).flat_map(move |i| models.iter().map(move |&m| (w, i, m)))
             })
             .collect();
+        // Fewer jobs than threads (one model, one window: the editor's usual fill): each job
+        // also splits its frames over the threads left, on the CPU (a GPU runs a window at once).
+        let parts = if self.unoptimised || self.device != crate::device::cpu_device() {
+            1
+        } else {
+            (rayon::current_num_threads() / jobs.len().max(1)).max(1)
+        };
         let predict = |&(w, i, m): &(usize, usize, &Pcmrl)| {
             let win = &windows[w];
-            let out = m.fill_window(target, &win.inputs[i], &win.mask);
+            let out = m.fill_window(target, &win.inputs[i], &win.mask, parts);
             match (i, &partners) {
                 (1, Some(partners)) => out.mirrored(partners),
                 _ => out,
@@ -722,7 +735,7 @@ mod tests {
     }
 
     #[test]
-    fn the_encoder_on_key_frames_only_gives_the_whole_window_output() {
+    fn the_encoder_on_key_frames_only_and_frames_split_over_threads_give_the_whole_window_output() {
         // A faithful model (its untrained output is far from the base) and the blend variant.
         let skeleton = test_humanoid();
         for config in [
@@ -750,10 +763,11 @@ mod tests {
             );
             let input = || input_tensors(std::slice::from_ref(&sample), &m.device);
             let whole = to_vec(m.model.forward(input(), config.residual));
-            let on_keys = to_vec(m.model.forward_one(
-                input(),
+            let on_keys = to_vec(m.model.forward_parts(
+                &input(),
                 config.residual,
                 &[0, 3, 4, 11, frames - 1],
+                1,
             ));
             let apart = whole
                 .iter()
@@ -762,6 +776,21 @@ mod tests {
                 .fold(0.0_f32, f32::max);
             assert!(apart < 1e-5, "{}: {apart}", config.preset);
             assert!(whole.iter().any(|x| x.abs() > 1e-3), "a non-trivial output");
+            // The frames split over threads (2 parts, and 3 of unequal length): the same.
+            for parts in [2, 3] {
+                let split = to_vec(m.model.forward_parts(
+                    &input(),
+                    config.residual,
+                    &[0, 3, 4, 11, frames - 1],
+                    parts,
+                ));
+                let apart = whole
+                    .iter()
+                    .zip(&split)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0_f32, f32::max);
+                assert!(apart < 1e-5, "{} in {parts} parts: {apart}", config.preset);
+            }
         }
     }
 
@@ -795,6 +824,28 @@ mod tests {
             a.fill(&skeleton, &k, 41, 30.0).expect("fill"),
             b.fill(&skeleton, &k, 41, 30.0).expect("fill"),
         );
+        for (x, y) in p.rotations().iter().zip(q.rotations()) {
+            assert!((*x - *y).length() < 1e-5, "{x} vs {y}");
+        }
+        for (x, y) in p.root_positions().iter().zip(q.root_positions()) {
+            assert!(x.distance(*y) < 1e-5, "{x} vs {y}");
+        }
+        // One model, one window, no mirror (the editor's usual fill): its frames split over
+        // the three threads of the pool, against the unoptimised fill.
+        let one = copy(&a);
+        let mut slow = copy(&a);
+        slow.unoptimised = true;
+        let k = keys(&[0, 5, 15]);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(3)
+            .build()
+            .expect("pool");
+        let (p, q) = pool.install(|| {
+            (
+                one.fill(&skeleton, &k, 16, 30.0).expect("fill"),
+                slow.fill(&skeleton, &k, 16, 30.0).expect("fill"),
+            )
+        });
         for (x, y) in p.rotations().iter().zip(q.rotations()) {
             assert!((*x - *y).length() < 1e-5, "{x} vs {y}");
         }

@@ -299,6 +299,8 @@ impl<'a> Frames<'a> {
 pub enum Rows<'a> {
     All(usize),
     Listed(&'a [usize]),
+    /// Frames `start..end`.
+    Range(usize, usize),
 }
 
 impl Rows<'_> {
@@ -306,15 +308,17 @@ impl Rows<'_> {
         match self {
             Self::All(f) => f,
             Self::Listed(frames) => frames.len(),
+            Self::Range(start, end) => end - start,
         }
     }
 
     fn iter(self) -> impl Iterator<Item = usize> {
-        let (all, listed) = match self {
+        let (range, listed) = match self {
             Self::All(f) => (0..f, &[][..]),
             Self::Listed(frames) => (0..0, frames),
+            Self::Range(start, end) => (start..end, &[][..]),
         };
-        all.chain(listed.iter().copied())
+        range.chain(listed.iter().copied())
     }
 }
 
@@ -459,73 +463,20 @@ impl Inbetweener {
     /// Root positions and raw rotation features `[B, F, output_width]`.
     #[must_use]
     pub fn forward(&self, input: InbetweenInput, residual: bool) -> Tensor<3> {
-        self.forward_keys(input, residual, None)
-    }
-
-    /// [`Self::forward`] for one window whose keys are at `key_frames`: the encoder runs on the
-    /// key frames only, and the intermediate layers attend them only. The other rows of the
-    /// encoder are never read, and the mask gives the frames it leaves out no weight (e^−10⁴
-    /// is 0 in f32), so the output is the same, for about a third less work (issue 16).
-    #[must_use]
-    pub fn forward_one(
-        &self,
-        input: InbetweenInput,
-        residual: bool,
-        key_frames: &[usize],
-    ) -> Tensor<3> {
-        self.forward_keys(input, residual, Some(key_frames))
-    }
-
-    fn forward_keys(
-        &self,
-        input: InbetweenInput,
-        residual: bool,
-        key_frames: Option<&[usize]>,
-    ) -> Tensor<3> {
         let [b, f, _] = input.features.dims();
         let device = input.features.device();
-        // The Δ variant also sees the LERP between the keys at every frame.
-        let step_to_alt = match (&self.gate, &input.alt) {
-            (Some(_), Some(alt)) => Some(alt.clone() - input.base.clone()),
-            _ => None,
-        };
-        let features = if residual {
-            let mut parts = vec![
-                input.features,
-                input.base.clone(),
-                input.phase,
-                input.bracket,
-            ];
-            parts.extend(step_to_alt.clone());
-            Tensor::cat(parts, 2)
-        } else {
-            input.features
-        };
-        let embedded = self.input.forward(features);
+        let step_to_alt = self.step_to_alt(&input);
+        let embedded = self.embed(&input, residual, step_to_alt.as_ref(), None);
         let all = Frames::all(f);
-        let (mut keys, on_keys, to_keys, mask) = match key_frames {
-            Some(frames) => {
-                let listed = Rows::Listed(frames);
-                let keys = embedded.clone().select(1, int_tensor(frames, &device));
-                let on_keys = Frames {
-                    queries: listed,
-                    context: listed,
-                };
-                let to_keys = Frames {
-                    queries: Rows::All(f),
-                    context: listed,
-                };
-                (keys, on_keys, to_keys, None)
-            }
-            None => (embedded.clone(), all, all, Some(&input.key_mask)),
-        };
+        let mask = Some(&input.key_mask);
+        let mut keys = embedded.clone();
         for layer in &self.encoder {
-            keys = layer.forward(keys, None, on_keys, mask);
+            keys = layer.forward(keys, None, all, mask);
         }
         let d = keys.dims()[2];
         let mut x = Tensor::<3>::zeros([b, f, d], &device);
         for layer in &self.intermediate {
-            x = layer.forward(x, Some(keys.clone()), to_keys, mask);
+            x = layer.forward(x, Some(keys.clone()), all, mask);
         }
         // The decoder also sees each frame's own input (which frames are keys, and for the Δ
         // variant the LERP there).
@@ -533,11 +484,143 @@ impl Inbetweener {
         for layer in &self.decoder {
             x = layer.forward(x, None, all, None);
         }
+        self.head(x, &input, residual, step_to_alt)
+    }
+
+    /// [`Self::forward`] for one window whose keys are at `key_frames`: the encoder runs on the
+    /// key frames only, and the intermediate layers attend them only. The other rows of the
+    /// encoder are never read, and the mask gives the frames it leaves out no weight (e^−10⁴
+    /// is 0 in f32), so the output is the same, for about a third less work (issue 16).
+    ///
+    /// The window's frames are split into `parts` runs of rows, each on its own thread of
+    /// rayon's pool (one model filling one window used one core). Every row of every layer but
+    /// the decoder's attention context depends on its own frame only, so each part runs the
+    /// input layer and the intermediate stack on its rows alone, and each decoder layer gathers
+    /// the parts as its context. The same numbers for any `parts` to float rounding (the matrix
+    /// products have other shapes).
+    #[must_use]
+    pub fn forward_parts(
+        &self,
+        input: &InbetweenInput,
+        residual: bool,
+        key_frames: &[usize],
+        parts: usize,
+    ) -> Tensor<3> {
+        use rayon::prelude::*;
+        let f = input.features.dims()[1];
+        let device = input.features.device();
+        let step_to_alt = self.step_to_alt(input);
+        let rows_of = |frames: &[usize]| Some(int_tensor(frames, &device));
+        let listed = Rows::Listed(key_frames);
+        let on_keys = Frames {
+            queries: listed,
+            context: listed,
+        };
+        let mut keys = self.embed(input, residual, step_to_alt.as_ref(), rows_of(key_frames));
+        for layer in &self.encoder {
+            keys = layer.forward(keys, None, on_keys, None);
+        }
+        let ranges = crate::parallel::split_ranges(f, parts);
+        // Each part's intermediate stack, and the decoder's input on its rows.
+        let mut x: Vec<Tensor<3>> = ranges
+            .par_iter()
+            .map(|r| {
+                let frames: Vec<usize> = r.clone().collect();
+                let rows = if frames.len() == f {
+                    None
+                } else {
+                    rows_of(&frames)
+                };
+                let embedded = self.embed(input, residual, step_to_alt.as_ref(), rows);
+                let at = Frames {
+                    queries: Rows::Range(r.start, r.end),
+                    context: listed,
+                };
+                let [b, rows, d] = embedded.dims();
+                let mut x = Tensor::<3>::zeros([b, rows, d], &device);
+                for layer in &self.intermediate {
+                    x = layer.forward(x, Some(keys.clone()), at, None);
+                }
+                x + embedded
+            })
+            .collect();
+        for layer in &self.decoder {
+            let context = if x.len() == 1 {
+                x[0].clone()
+            } else {
+                Tensor::cat(x.clone(), 1)
+            };
+            x = ranges
+                .par_iter()
+                .zip(x)
+                .map(|(r, part)| {
+                    let at = Frames {
+                        queries: Rows::Range(r.start, r.end),
+                        context: Rows::All(f),
+                    };
+                    layer.forward(part, Some(context.clone()), at, None)
+                })
+                .collect();
+        }
+        let x = if x.len() == 1 {
+            x.swap_remove(0)
+        } else {
+            Tensor::cat(x, 1)
+        };
+        self.head(x, input, residual, step_to_alt)
+    }
+
+    /// The blend variant's step from the LERP base to the cubic curves (`None` otherwise).
+    fn step_to_alt(&self, input: &InbetweenInput) -> Option<Tensor<3>> {
+        match (&self.gate, &input.alt) {
+            (Some(_), Some(alt)) => Some(alt.clone() - input.base.clone()),
+            _ => None,
+        }
+    }
+
+    /// The input layer on the frames `rows` (every frame for `None`): the key features, and for
+    /// the Δ variant also the base, the phase, the bracketing keys and the step to the cubic.
+    fn embed(
+        &self,
+        input: &InbetweenInput,
+        residual: bool,
+        step_to_alt: Option<&Tensor<3>>,
+        rows: Option<Tensor<1, burn::tensor::Int>>,
+    ) -> Tensor<3> {
+        let pick = |x: &Tensor<3>| match &rows {
+            Some(rows) => x.clone().select(1, rows.clone()),
+            None => x.clone(),
+        };
+        let features = if residual {
+            let mut parts = vec![
+                pick(&input.features),
+                pick(&input.base),
+                pick(&input.phase),
+                pick(&input.bracket),
+            ];
+            parts.extend(step_to_alt.map(pick));
+            Tensor::cat(parts, 2)
+        } else {
+            pick(&input.features)
+        };
+        self.input.forward(features)
+    }
+
+    /// The output layer on the decoder's last rows `x` (every frame).
+    fn head(
+        &self,
+        x: Tensor<3>,
+        input: &InbetweenInput,
+        residual: bool,
+        step_to_alt: Option<Tensor<3>>,
+    ) -> Tensor<3> {
         let out = self.output.forward(x.clone());
         if residual {
             match (&self.gate, step_to_alt) {
-                (Some(gate), Some(step)) => out + input.base + sigmoid(gate.forward(x)) * step,
-                _ => out + input.base,
+                (Some(gate), Some(step)) => {
+                    out + input.base.clone() + sigmoid(gate.forward(x)) * step
+                }
+                _ => out + input.base.clone(),
             }
         } else {
             // Start near the identity rotation: the raw output is an offset from (1, 0, 0, 0).
@@ -546,6 +629,7 @@ impl Inbetweener {
             for j in 0..v {
                 identity[3 + 4 * j] = 1.0;
             }
+            let device = x.device();
             out + Tensor::<3>::from_data(TensorData::new(identity, [1, 1, 3 + 4 * v]), &device)
         }
     }
