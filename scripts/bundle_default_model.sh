@@ -3,7 +3,7 @@
 # (`inbetween train all` with no recipe options: the one Adapt runs) on shippable data only: CMU
 # (the three BVH releases and CMU's own ASF/AMC) and Animated Drawings (MIT). Bandai and PFNN are
 # CC BY-NC and stay out of anything shipped. Copies the result into
-# assets/models/<fingerprint>/{stage1,stage2,stage2/members/blend}.
+# assets/models/<fingerprint>/{stage1,stage2}: the default recipe's one stage-II model.
 #
 #   scripts/bundle_default_model.sh [RUNS_DIR]          (default runs)
 #   SKIP_TRAIN=1 scripts/bundle_default_model.sh         (copy an existing run only)
@@ -19,11 +19,11 @@ if [ -z "${SKIP_TRAIN:-}" ]; then
 fi
 FP=$(python3 -c "import json,sys; print(json.load(open(sys.argv[1]))['target_fingerprint'])" "$RUN/stage2/model.json")
 OUT=assets/models/$FP
-rm -rf "$OUT"; mkdir -p "$OUT/stage1" "$OUT/stage2/members/blend"
+rm -rf "$OUT"; mkdir -p "$OUT/stage1" "$OUT/stage2"
 cp "$RUN/stage1/decoder.safetensors" "$RUN/stage1/log.csv" "$OUT/stage1/"
 # Run folder → bundled folder; the metadata with paths relative to the project (no
 # machine-specific folders).
-for pair in stage1:stage1 stage2:stage2 stage2/members/blend:stage2/members/blend; do
+for pair in stage1:stage1 stage2:stage2; do
   src=$RUN/${pair%%:*} dst=$OUT/${pair#*:}
   [ "$dst" = "$OUT/stage1" ] || cp "$src/inbetweener.safetensors" "$src/log.csv" "$dst/"
   python3 - "$src/model.json" "$dst/model.json" "$DATA" <<'PY'
