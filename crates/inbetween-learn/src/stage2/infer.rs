@@ -794,6 +794,16 @@ mod tests {
         }
     }
 
+    /// Two fills' rotations and root positions agree to 1e-5.
+    fn assert_same_fill(p: &Clip, q: &Clip) {
+        for (x, y) in p.rotations().iter().zip(q.rotations()) {
+            assert!((*x - *y).length() < 1e-5, "{x} vs {y}");
+        }
+        for (x, y) in p.root_positions().iter().zip(q.root_positions()) {
+            assert!(x.distance(*y) < 1e-5, "{x} vs {y}");
+        }
+    }
+
     #[test]
     fn the_fast_fill_equals_the_unoptimised_fill() {
         // Several windows (tiny models have 16 frames), two members and mirror averaging: every
@@ -824,12 +834,7 @@ mod tests {
             a.fill(&skeleton, &k, 41, 30.0).expect("fill"),
             b.fill(&skeleton, &k, 41, 30.0).expect("fill"),
         );
-        for (x, y) in p.rotations().iter().zip(q.rotations()) {
-            assert!((*x - *y).length() < 1e-5, "{x} vs {y}");
-        }
-        for (x, y) in p.root_positions().iter().zip(q.root_positions()) {
-            assert!(x.distance(*y) < 1e-5, "{x} vs {y}");
-        }
+        assert_same_fill(&p, &q);
         // One model, one window, no mirror (the editor's usual fill): its frames split over
         // the three threads of the pool, against the unoptimised fill.
         let one = copy(&a);
@@ -846,12 +851,7 @@ mod tests {
                 slow.fill(&skeleton, &k, 16, 30.0).expect("fill"),
             )
         });
-        for (x, y) in p.rotations().iter().zip(q.rotations()) {
-            assert!((*x - *y).length() < 1e-5, "{x} vs {y}");
-        }
-        for (x, y) in p.root_positions().iter().zip(q.root_positions()) {
-            assert!(x.distance(*y) < 1e-5, "{x} vs {y}");
-        }
+        assert_same_fill(&p, &q);
     }
 
     #[test]
