@@ -803,8 +803,7 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
     };
     // A residual preset trains on the blend base (the default recipe); `--ensemble` trains the
     // correction of LERP on log-uniform key counts first and the blend model as its member.
-    let ensemble = args.ensemble;
-    let first_base = (!ensemble && residual).then_some(recipe::BASE2);
+    let first_base = (!args.ensemble && residual).then_some(recipe::BASE2);
     let stage2_args = |base: Option<&str>, out: PathBuf| Stage2Args {
         stage1: dir1.clone(),
         source: args.source.clone(),
@@ -813,7 +812,7 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
         no_foq: false,
         no_rpa: false,
         keys: None,
-        key_count: (ensemble && base.is_none()).then(|| "log-uniform".to_owned()),
+        key_count: (args.ensemble && base.is_none()).then(|| "log-uniform".to_owned()),
         base: base.map(str::to_owned),
         learning_rate: None,
         mirror,
@@ -828,7 +827,7 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
     // The second model of the ensemble trains beside the first and joins it when finished, so
     // the first is never paired with a half-trained member.
     let member = dir2.join(MEMBERS_DIR).join("blend");
-    if ensemble && !member.exists() {
+    if args.ensemble && !member.exists() {
         let work = args.out.join(BLEND_WORK_DIR);
         stage2(&stage2_args(Some(recipe::BASE2), work.clone()), stop)?;
         if stopped() {

@@ -100,7 +100,7 @@ pub(crate) fn model_device<M: burn::module::Module>(model: &M) -> Device {
         .devices()
         .into_iter()
         .next()
-        .map_or_else(Device::flex, Device::without_autodiff)
+        .map_or_else(cpu_device, Device::without_autodiff)
 }
 
 #[cfg(feature = "wgpu")]

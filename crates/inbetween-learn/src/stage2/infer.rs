@@ -763,21 +763,10 @@ mod tests {
             );
             let input = || input_tensors(std::slice::from_ref(&sample), &m.device);
             let whole = to_vec(m.model.forward(input(), config.residual));
-            let on_keys = to_vec(m.model.forward_parts(
-                &input(),
-                config.residual,
-                &[0, 3, 4, 11, frames - 1],
-                1,
-            ));
-            let apart = whole
-                .iter()
-                .zip(&on_keys)
-                .map(|(a, b)| (a - b).abs())
-                .fold(0.0_f32, f32::max);
-            assert!(apart < 1e-5, "{}: {apart}", config.preset);
             assert!(whole.iter().any(|x| x.abs() > 1e-3), "a non-trivial output");
-            // The frames split over threads (2 parts, and 3 of unequal length): the same.
-            for parts in [2, 3] {
+            // The encoder on the keys only, the frames in one part, in 2, and in 3 of unequal
+            // length (split over threads): the same.
+            for parts in [1, 2, 3] {
                 let split = to_vec(m.model.forward_parts(
                     &input(),
                     config.residual,
@@ -789,7 +778,11 @@ mod tests {
                     .zip(&split)
                     .map(|(a, b)| (a - b).abs())
                     .fold(0.0_f32, f32::max);
-                assert!(apart < 1e-5, "{} in {parts} parts: {apart}", config.preset);
+                assert!(
+                    apart < 1e-5,
+                    "{} in {parts} part(s): {apart}",
+                    config.preset
+                );
             }
         }
     }
