@@ -15,6 +15,13 @@ fn run(args: &[&str]) -> Output {
     out
 }
 
+/// The error output of a run that must have failed.
+fn failed(out: Output) -> String {
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(!out.status.success(), "should have failed: {stderr}");
+    stderr
+}
+
 fn ok(args: &[&str]) -> String {
     let out = run(args);
     assert!(
@@ -171,8 +178,7 @@ fn train_all_retarget_and_stage2_options_run_on_tiny_models() {
         "tiny",
         &["--ensemble"],
     ));
-    assert!(!refused.status.success());
-    let err = String::from_utf8_lossy(&refused.stderr);
+    let err = failed(refused);
     assert!(
         err.contains("--ensemble") && err.contains("residual"),
         "{err}"
@@ -227,11 +233,8 @@ fn train_all_retarget_and_stage2_options_run_on_tiny_models() {
         "--out",
         &p("cubic"),
     ]);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        !out.status.success() && err.contains("--base cubic"),
-        "{err}"
-    );
+    let err = failed(out);
+    assert!(err.contains("--base cubic"), "{err}");
 
     let report = ok(&[
         "retarget",
@@ -278,8 +281,7 @@ fn train_all_reads_the_target_with_a_body_map_and_its_models_keep_it() {
         |map: &str, out: &str| run(&tiny_train_all(&c, &w, out, "tiny", &["--body-map", map]));
     // A map of another skeleton: refused with both fingerprints, nothing trained.
     let refused = train(&p("other.json"), &p("wrong"));
-    assert!(!refused.status.success());
-    let err = String::from_utf8_lossy(&refused.stderr);
+    let err = failed(refused);
     assert!(err.contains("body map was made for skeleton"), "{err}");
     assert!(!dir.join("wrong/stage1/model.json").exists());
     // Its own map: both stages record it, and the models read the skeleton with it.
@@ -318,8 +320,7 @@ fn train_all_reads_the_target_with_a_body_map_and_its_models_keep_it() {
     };
     assert!(retarget(&p("map.json")).status.success());
     let refused = retarget(&p("other.json"));
-    assert!(!refused.status.success());
-    let err = String::from_utf8_lossy(&refused.stderr);
+    let err = failed(refused);
     assert!(err.contains("source skeleton's body map"), "{err}");
 
     // `interpolate` and `eval` read the feet from the map; another skeleton's map is refused.
@@ -342,11 +343,8 @@ fn train_all_reads_the_target_with_a_body_map_and_its_models_keep_it() {
     };
     assert!(interpolate(&p("map.json")).status.success());
     let refused = interpolate(&p("other.json"));
-    let err = String::from_utf8_lossy(&refused.stderr);
-    assert!(
-        !refused.status.success() && err.contains("body map was made for skeleton"),
-        "{err}"
-    );
+    let err = failed(refused);
+    assert!(err.contains("body map was made for skeleton"), "{err}");
     let long = dir.join("long.bvh");
     write_bvh(&long, 140);
     let long = long.display().to_string();
@@ -374,11 +372,8 @@ fn train_all_reads_the_target_with_a_body_map_and_its_models_keep_it() {
         String::from_utf8_lossy(&scored.stderr)
     );
     let refused = eval(&p("other.json"));
-    let err = String::from_utf8_lossy(&refused.stderr);
-    assert!(
-        !refused.status.success() && err.contains("none of the clips has it"),
-        "{err}"
-    );
+    let err = failed(refused);
+    assert!(err.contains("none of the clips has it"), "{err}");
 }
 
 #[test]
@@ -409,17 +404,11 @@ fn train_reads_sources_with_their_body_maps() {
         ))
     };
     let bad = train(&p("bad.json"), &p("bad"));
-    let err = String::from_utf8_lossy(&bad.stderr);
-    assert!(
-        !bad.status.success() && err.contains("NoSuchJoint"),
-        "{err}"
-    );
+    let err = failed(bad);
+    assert!(err.contains("NoSuchJoint"), "{err}");
     let other = train(&p("other.json"), &p("other"));
-    let err = String::from_utf8_lossy(&other.stderr);
-    assert!(
-        !other.status.success() && err.contains("no source has it"),
-        "{err}"
-    );
+    let err = failed(other);
+    assert!(err.contains("no source has it"), "{err}");
     let good = train(&p("map.json"), &p("good"));
     assert!(
         good.status.success(),
@@ -603,7 +592,8 @@ fn bad_input_is_an_error_message() {
     let walk = dir.join("walk.bvh");
     write_bvh(&walk, 20);
     let g = garbage.display().to_string();
-    let cases: [Vec<String>; 5] = [
+    let w = walk.display().to_string();
+    let cases: [Vec<String>; 6] = [
         vec!["inspect".into(), g.clone()],
         vec!["inspect".into(), truncated.display().to_string()],
         vec![
@@ -623,12 +613,25 @@ fn bad_input_is_an_error_message() {
             "-o".into(),
             dir.join("o.bvh").display().to_string(),
         ],
+        [
+            "train",
+            "stage1",
+            "--source",
+            &w,
+            "--target",
+            &w,
+            "--preset",
+            "tiny",
+            "--self-rebuild-weight=-1",
+            "--out",
+            &dir.join("s1").display().to_string(),
+        ]
+        .map(String::from)
+        .to_vec(),
     ];
     for args in &cases {
         let refs: Vec<&str> = args.iter().map(String::as_str).collect();
-        let out = run(&refs);
-        let stderr = String::from_utf8_lossy(&out.stderr);
-        assert!(!out.status.success(), "{args:?} should fail");
+        let stderr = failed(run(&refs));
         assert!(stderr.starts_with("error: "), "{args:?}: {stderr}");
     }
 }
@@ -699,8 +702,7 @@ fn the_bundled_character_and_projects_are_inputs_and_models_are_listed() {
     assert!(stderr.contains("2 keys, 10 frames"), "{stderr}");
     // A clip without keys of its own still needs --keys or --every.
     let none = run(&["interpolate", &p(&bvh), "-o", &p(&dir.join("x.bvh"))]);
-    assert!(!none.status.success());
-    assert!(String::from_utf8_lossy(&none.stderr).contains("--every"));
+    assert!(failed(none).contains("--every"));
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -747,8 +749,7 @@ fn interpolate_honours_method_to_next_and_partial_keys() {
     // interval needs a model like `--method pcmrl` does.
     std::fs::write(&json, keys.replace("\"hold\"", "\"spline\"")).unwrap();
     let bad = run(&["interpolate", &p(&bvh), "--keys", &p(&json), "-o", &p(&out)]);
-    assert!(!bad.status.success());
-    let stderr = String::from_utf8_lossy(&bad.stderr);
+    let stderr = failed(bad);
     assert!(
         stderr.contains("`spline`, which is not a fill method"),
         "{stderr}"
@@ -802,8 +803,7 @@ fn interpolate_with_contacts_auto_and_a_contacts_file_for_another_skeleton() {
         "-o",
         &dir.join("bad.bvh").to_string_lossy(),
     ]);
-    assert!(!bad.status.success());
-    let err = String::from_utf8_lossy(&bad.stderr);
+    let err = failed(bad);
     assert!(
         err.contains("0000000000000000") && err.contains("skeleton"),
         "{err}"
@@ -826,8 +826,7 @@ fn a_device_that_cannot_be_had_is_an_error_message() {
         &["--model", "default", "--device", "cuda", "-o", &o],
     ]
     .concat());
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success());
+    let stderr = failed(out);
     assert!(
         stderr.contains("cuda") && stderr.contains("cpu or wgpu"),
         "{stderr}"
@@ -848,8 +847,7 @@ fn a_device_that_cannot_be_had_is_an_error_message() {
         ],
     ]
     .concat());
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success());
+    let stderr = failed(out);
     // The device is asked for before the (missing) model folder.
     assert!(stderr.contains("--features wgpu"), "{stderr}");
     let out = bin()
@@ -860,9 +858,45 @@ fn a_device_that_cannot_be_had_is_an_error_message() {
         .env("INBETWEEN_DEVICE", "wgpu")
         .output()
         .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success());
+    let stderr = failed(out);
     assert!(!stderr.contains("panicked"), "{stderr}");
     assert!(stderr.contains("--features wgpu"), "{stderr}");
     assert!(!dir.join("s1").join("decoder.safetensors").exists());
+}
+
+/// Stage I gives back its own skeleton's motion (issue 16): the bundled stage I on the bundled
+/// character's own wave. The bound is a guard on the shipped model (13.95 cm mean when it was
+/// bundled, docs/EXPERIMENTS.md "Stage I on its own skeleton"); the 3 cm target is not met yet.
+#[test]
+fn the_bundled_stage_one_rebuilds_its_own_character() {
+    let dir = temp_dir("self-rebuild");
+    let model = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/assets/models/941e93bffe241a02/stage1"
+    );
+    let out = dir.join("self.bvh").display().to_string();
+    let out = run(&[
+        "retarget",
+        "--model",
+        model,
+        "default",
+        "--compare",
+        "default",
+        "-o",
+        &out,
+    ]);
+    let report = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let mean: f32 = report
+        .lines()
+        .find_map(|l| l.trim().strip_prefix("decoder: mean "))
+        .and_then(|l| l.split_once(" cm"))
+        .and_then(|(cm, _)| cm.parse().ok())
+        .unwrap_or_else(|| panic!("no decoder line: {report}"));
+    assert!(mean < 16.0, "mean {mean} cm: {report}");
+    let _ = std::fs::remove_dir_all(&dir);
 }
