@@ -94,6 +94,11 @@ pub struct Stage1Args {
     /// replacing the preset's (also on `--resume`).
     #[arg(long)]
     pub end_effector_weight: Option<f32>,
+    /// Weight of the self-rebuild term (beyond the paper; 0, the paper's loss, by default): the
+    /// decoder's own prediction, sampled into a cloud on the target, is decoded again and must
+    /// come back as it was. Replaces the preset's (also on `--resume`).
+    #[arg(long)]
+    pub self_rebuild_weight: Option<f32>,
     /// K of the KNN loss, replacing the preset's.
     #[arg(long)]
     pub k_neighbours: Option<usize>,
@@ -381,6 +386,15 @@ where
 fn stage1(args: &Stage1Args, stop: &AtomicBool) -> anyhow::Result<()> {
     // Before reading any source: a device that cannot be had ends the run at once.
     let device = args.run.device.device()?;
+    // And so does a weight out of range, before the sources load.
+    for (name, weight) in [
+        ("--end-effector-weight", args.end_effector_weight),
+        ("--self-rebuild-weight", args.self_rebuild_weight),
+    ] {
+        if let Some(w) = weight {
+            anyhow::ensure!(w.is_finite() && w >= 0.0, "{name} {w}: expected ≥ 0");
+        }
+    }
     let mut config = DecoderConfig::preset(&args.preset)
         .with_context(|| format!("--preset {}: expected cpu, reference or tiny", args.preset))?;
     match args.encoder.as_deref() {
@@ -448,12 +462,12 @@ fn stage1(args: &Stage1Args, stop: &AtomicBool) -> anyhow::Result<()> {
     }
     let mut overrides = Vec::new();
     if let Some(w) = args.end_effector_weight {
-        anyhow::ensure!(
-            w.is_finite() && w >= 0.0,
-            "--end-effector-weight {w}: expected ≥ 0"
-        );
         trainer.config.end_effector_weight = w;
         overrides.push("ee");
+    }
+    if let Some(w) = args.self_rebuild_weight {
+        trainer.config.self_rebuild_weight = w;
+        overrides.push("self");
     }
     if let Some(k) = args.k_neighbours {
         anyhow::ensure!(k >= 1, "--k-neighbours {k}: expected ≥ 1");
@@ -492,6 +506,7 @@ fn stage1(args: &Stage1Args, stop: &AtomicBool) -> anyhow::Result<()> {
                 "velocity",
                 "quat_norm",
                 "end_effector",
+                "self_rebuild",
             ],
         ),
         stop,
@@ -518,10 +533,11 @@ fn stage1(args: &Stage1Args, stop: &AtomicBool) -> anyhow::Result<()> {
                     t.velocity,
                     t.quat_norm,
                     t.end_effector,
+                    t.self_rebuild,
                 ],
                 message: format!(
-                    "loss {:.4} (glob {:.4} norm {:.3} vel {:.4} q {:.4})",
-                    t.total, t.global, t.normalised, t.velocity, t.quat_norm
+                    "loss {:.4} (glob {:.4} norm {:.3} vel {:.4} q {:.4} self {:.4})",
+                    t.total, t.global, t.normalised, t.velocity, t.quat_norm, t.self_rebuild
                 ),
             })
         },
@@ -774,6 +790,7 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
                 target: args.target.clone(),
                 preset: args.preset1.clone(),
                 end_effector_weight: None,
+                self_rebuild_weight: None,
                 k_neighbours: None,
                 encoder: None,
                 body_map: args.body_map.clone(),

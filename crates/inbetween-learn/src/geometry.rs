@@ -215,6 +215,34 @@ impl Rig {
         let in_bone = Tensor::<4>::from_data(TensorData::new(in_bone, [b, 1, k, 3]), &device);
         p + quat_rotate(&q, &in_bone)
     }
+    /// The decoder's input for motion of this skeleton: [`Self::sample_points`] centred on the
+    /// mean of all points over all frames, then the one-hot body group of each point, as
+    /// `inbetween_core::pointcloud::sample_clip` and `PointCloud::features` make it on the CPU.
+    /// Returns the features `[B, F, K, 3 + 5]` and the centres `[B, 1, 1, 3]`.
+    #[must_use]
+    pub fn cloud_features(
+        &self,
+        pos: &Tensor<4>,
+        rot_global: &Tensor<4>,
+        draws: &[PointDraws],
+    ) -> (Tensor<4>, Tensor<4>) {
+        let points = self.sample_points(pos, rot_global, draws);
+        let [b, f, k, _] = points.dims();
+        let centre = points.clone().mean_dim(1).mean_dim(2);
+        let mut groups = vec![0.0_f32; b * k * BodyGroup::COUNT];
+        for (c, d) in draws.iter().enumerate() {
+            for (i, g) in d.group.iter().enumerate() {
+                groups[(c * k + i) * BodyGroup::COUNT + g.index()] = 1.0;
+            }
+        }
+        let groups = Tensor::<4>::from_data(
+            TensorData::new(groups, [b, 1, k, BodyGroup::COUNT]),
+            &points.device(),
+        )
+        .repeat_dim(1, f);
+        let features = Tensor::cat(vec![points - centre.clone(), groups], 3);
+        (features, centre)
+    }
 }
 
 /// An `Int` tensor of indices.

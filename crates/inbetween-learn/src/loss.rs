@@ -59,6 +59,8 @@ pub struct LossTerms {
     pub velocity: f32,
     pub quat_norm: f32,
     pub end_effector: f32,
+    /// The self-rebuild term (0 when it is off).
+    pub self_rebuild: f32,
 }
 
 impl LossTerms {
@@ -72,6 +74,7 @@ impl LossTerms {
             velocity: sum.velocity + w * t.velocity,
             quat_norm: sum.quat_norm + w * t.quat_norm,
             end_effector: sum.end_effector + w * t.end_effector,
+            self_rebuild: sum.self_rebuild + w * t.self_rebuild,
         })
     }
 }
@@ -254,6 +257,7 @@ pub fn knn_loss(input: LossInput<'_>, weights: &LossWeights) -> (Tensor<1>, Loss
         velocity: scalar(&velocity),
         quat_norm: scalar(&quat_norm),
         end_effector: scalar(&end_effector),
+        self_rebuild: 0.0,
     };
     (total, terms)
 }

@@ -62,6 +62,12 @@ pub struct DecoderConfig {
     /// paper; off in models trained before it existed).
     #[serde(default)]
     pub end_effector_ankles: bool,
+    /// Weight of the self-rebuild term (beyond the paper; 0 is the paper's loss): each step the
+    /// decoder's own prediction, sampled into a cloud on the target, is decoded again, and the
+    /// second pose must match the first (mean L1 of the joint positions, metres). It teaches the
+    /// decoder to give back its own skeleton's motion without using any motion of the target.
+    #[serde(default)]
+    pub self_rebuild_weight: f32,
 }
 
 /// Which per-frame point encoder the decoder uses.
@@ -100,6 +106,7 @@ impl DecoderConfig {
             weight_decay: 0.01,
             end_effector_weight: 0.0,
             end_effector_ankles: true,
+            self_rebuild_weight: 0.0,
         }
     }
 
@@ -130,6 +137,7 @@ impl DecoderConfig {
             // also finds K = 8 with this term best.
             end_effector_weight: 0.3,
             end_effector_ankles: true,
+            self_rebuild_weight: 0.0,
         }
     }
 
@@ -156,6 +164,7 @@ impl DecoderConfig {
             weight_decay: 0.0,
             end_effector_weight: 0.0,
             end_effector_ankles: true,
+            self_rebuild_weight: 0.0,
         }
     }
 

@@ -240,6 +240,7 @@ impl Retargeter {
             pred_draws: Vec::new(),
             source_end_effectors: Vec::new(),
             windows: Vec::new(),
+            self_draws: Vec::new(),
         };
         let mut centres = Vec::new();
         for &s in &starts {

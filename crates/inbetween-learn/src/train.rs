@@ -184,6 +184,9 @@ pub struct Batch {
     pub source_end_effectors: Vec<f32>,
     /// Each clip's window of source motion (turned) and the centre subtracted from its cloud.
     pub windows: Vec<(GlobalMotion, Vec3)>,
+    /// Draws on the target for the self-rebuild term's input clouds, one per clip (empty when
+    /// the term is off).
+    pub self_draws: Vec<PointDraws>,
 }
 
 impl Batch {
@@ -200,7 +203,11 @@ impl Batch {
             source_groups: self.source_groups[range.clone()].to_vec(),
             pred_draws: self.pred_draws[range.clone()].to_vec(),
             source_end_effectors: cut(&self.source_end_effectors),
-            windows: self.windows[range].to_vec(),
+            windows: self.windows[range.clone()].to_vec(),
+            self_draws: self
+                .self_draws
+                .get(range)
+                .map_or_else(Vec::new, <[_]>::to_vec),
         }
     }
 
@@ -223,6 +230,7 @@ impl Batch {
             pred_draws: Vec::new(),
             source_end_effectors: Vec::new(),
             windows: Vec::new(),
+            self_draws: Vec::new(),
         };
         for _ in 0..config.batch_clips {
             // A start uniform over every possible window of every clip.
@@ -266,6 +274,13 @@ impl Batch {
                 )
                 .expect("the target was checked when loaded"),
             );
+            // Drawn only when the term is on, so that runs without it keep their batches.
+            if config.self_rebuild_weight > 0.0 {
+                batch.self_draws.push(
+                    PointDraws::sample(&target.anatomy, ns, config.sigma_m, rng.random())
+                        .expect("the target was checked when loaded"),
+                );
+            }
         }
         batch
     }
@@ -361,7 +376,8 @@ pub fn read_meta(dir: &Path, target: &Skeleton) -> Result<ModelMeta, ModelError>
     Ok(meta)
 }
 
-/// Decoder → FK → sampling on the target → KNN loss, for one batch.
+/// Decoder → FK → sampling on the target → KNN loss, for one batch; with the self-rebuild term
+/// when the configuration weighs it.
 #[must_use]
 pub fn forward_loss(
     model: &PointDecoder,
@@ -377,7 +393,57 @@ pub fn forward_loss(
         device,
     );
     let out = model.forward(features, config.frame_index_dim);
-    prediction_loss(out, config, target, batch, normalised_weight, device)
+    let pose = target_pose(out.root_pos.clone(), out.raw_quats.clone(), target);
+    let (loss, mut terms) = pose_loss(
+        out.raw_quats,
+        &pose,
+        config,
+        target,
+        batch,
+        normalised_weight,
+        device,
+    );
+    let weight = config.self_rebuild_weight;
+    if weight <= 0.0 || batch.self_draws.len() != b {
+        return (loss, terms);
+    }
+    let rebuild = self_rebuild_loss(model, config, target, &pose, &batch.self_draws);
+    terms.self_rebuild = rebuild.clone().into_scalar::<f32>();
+    terms.total += weight * terms.self_rebuild;
+    (loss + rebuild.mul_scalar(weight), terms)
+}
+
+/// A predicted pose on the target: joint positions `[B, F, J, 3]` and global rotations
+/// `[B, F, J, 4]`.
+pub struct TargetPose {
+    pub pos: Tensor<4>,
+    pub rot: Tensor<4>,
+}
+
+/// FK of the decoder's output on the target.
+#[must_use]
+pub fn target_pose(root_pos: Tensor<3>, raw_quats: Tensor<4>, target: &Target) -> TargetPose {
+    let rot = target.rig.all_rotations(quat_normalize(raw_quats));
+    let pos = target.rig.fk(root_pos, &rot);
+    TargetPose { pos, rot }
+}
+
+/// The self-rebuild term (beyond the paper): the prediction, held fixed, is sampled into a cloud
+/// on the target with `draws` and decoded again; the mean L1 distance (metres) of the second
+/// pose's joints from the first's.
+#[must_use]
+pub fn self_rebuild_loss(
+    model: &PointDecoder,
+    config: &DecoderConfig,
+    target: &Target,
+    pose: &TargetPose,
+    draws: &[PointDraws],
+) -> Tensor<1> {
+    let (pos, rot) = (pose.pos.clone().detach(), pose.rot.clone().detach());
+    let (features, centre) = target.rig.cloud_features(&pos, &rot, draws);
+    let again = model.forward(features, config.frame_index_dim);
+    let again = target_pose(again.root_pos, again.raw_quats, target);
+    (again.pos - (pos - centre)).abs().mean()
 }
 
 /// FK → sampling on the target → KNN loss of a prediction (the decoder's, or any other: an
@@ -391,16 +457,37 @@ pub fn prediction_loss(
     normalised_weight: f32,
     device: &Device,
 ) -> (Tensor<1>, LossTerms) {
+    let pose = target_pose(out.root_pos, out.raw_quats.clone(), target);
+    pose_loss(
+        out.raw_quats,
+        &pose,
+        config,
+        target,
+        batch,
+        normalised_weight,
+        device,
+    )
+}
+
+/// Sampling on the target → KNN loss of a pose, with the unit-quaternion term on the raw
+/// quaternions it came from.
+fn pose_loss(
+    raw_quats: Tensor<4>,
+    pose: &TargetPose,
+    config: &DecoderConfig,
+    target: &Target,
+    batch: &Batch,
+    normalised_weight: f32,
+    device: &Device,
+) -> (Tensor<1>, LossTerms) {
     let (b, f, ns) = (batch.clips, batch.frames, config.source_points);
     let source = Tensor::<4>::from_data(
         TensorData::new(batch.source_pos.clone(), [b, f, ns, 3]),
         device,
     );
-    let rot = target
+    let pred = target
         .rig
-        .all_rotations(quat_normalize(out.raw_quats.clone()));
-    let pos = target.rig.fk(out.root_pos, &rot);
-    let pred = target.rig.sample_points(&pos, &rot, &batch.pred_draws);
+        .sample_points(&pose.pos, &pose.rot, &batch.pred_draws);
     let source_groups: Vec<&[inbetween_core::BodyGroup]> =
         batch.source_groups.iter().map(Vec::as_slice).collect();
     let pred_groups: Vec<&[inbetween_core::BodyGroup]> = batch
@@ -421,7 +508,7 @@ pub fn prediction_loss(
             TensorData::new(batch.source_end_effectors.clone(), [b, f, 4, 3]),
             device,
         );
-        (src, pos.clone().select(2, ee))
+        (src, pose.pos.clone().select(2, ee))
     });
     knn_loss(
         LossInput {
@@ -429,7 +516,7 @@ pub fn prediction_loss(
             source_groups: &source_groups,
             pred,
             pred_groups: &pred_groups,
-            raw_quats: out.raw_quats,
+            raw_quats,
             end_effectors,
         },
         &LossWeights {
@@ -462,10 +549,8 @@ mod tests {
     use super::*;
     use inbetween_core::fixtures::test_humanoid;
 
-    /// A few seconds of a swinging humanoid, as source motion.
-    fn source_set(frames: usize) -> SourceSet {
-        let skeleton = test_humanoid();
-        let n = skeleton.len();
+    /// A swinging walk of a skeleton of `n` joints (the test humanoid's or a scaled one).
+    fn swing_clip(n: usize, frames: usize) -> Clip {
         let mut root = Vec::new();
         let mut rot = Vec::new();
         for t in 0..frames {
@@ -480,13 +565,89 @@ mod tests {
                 rot.push(Quat::from_rotation_x(swing));
             }
         }
-        let clip = Clip::new(n, 30.0, root, rot).expect("clip");
+        Clip::new(n, 30.0, root, rot).expect("clip")
+    }
+
+    /// A few seconds of a swinging humanoid, as source motion.
+    fn source_set(frames: usize) -> SourceSet {
+        let skeleton = test_humanoid();
+        let clip = swing_clip(skeleton.len(), frames);
         let mut set = SourceSet::default();
         assert!(
             set.add(&skeleton, &clip, "swing", 8, None)
                 .expect("humanoid")
         );
         set
+    }
+
+    #[test]
+    fn the_self_rebuild_input_is_the_cloud_sampled_on_the_cpu() {
+        let target = Target::new(test_humanoid().scaled(1.1)).expect("target");
+        let frames = 6;
+        let global = fk_clip(&target.skeleton, &swing_clip(target.skeleton.len(), frames));
+        let draws: Vec<_> = (0..2)
+            .map(|seed| PointDraws::sample(&target.anatomy, 24, 0.02, seed).expect("draws"))
+            .collect();
+        let device = Device::flex();
+        let j = target.skeleton.len();
+        let pos: Vec<f32> = global.pos.iter().flat_map(|p| p.to_array()).collect();
+        let rot: Vec<f32> = global
+            .rot
+            .iter()
+            .flat_map(|q| [q.w, q.x, q.y, q.z])
+            .collect();
+        let two = |v: Vec<f32>, c: usize| {
+            Tensor::<4>::from_data(TensorData::new(v.repeat(2), [2, frames, j, c]), &device)
+        };
+        let (features, centre) = target
+            .rig
+            .cloud_features(&two(pos, 3), &two(rot, 4), &draws);
+        let features: Vec<f32> = features.into_data().try_to_vec::<f32>().expect("f32");
+        let centre: Vec<f32> = centre.into_data().try_to_vec::<f32>().expect("f32");
+        let per_clip = features.len() / 2;
+        for (c, d) in draws.iter().enumerate() {
+            let cloud = sample_clip(&target.skeleton, &target.anatomy, &global, d).expect("cloud");
+            let cpu = cloud.features();
+            assert_eq!(cpu.len(), per_clip);
+            for (a, b) in features[c * per_clip..(c + 1) * per_clip].iter().zip(&cpu) {
+                assert!((a - b).abs() < 1e-5, "{a} vs {b}");
+            }
+            let got = Vec3::from_slice(&centre[3 * c..3 * c + 3]);
+            assert!(
+                got.distance(cloud.centre) < 1e-5,
+                "{got} vs {}",
+                cloud.centre
+            );
+        }
+    }
+
+    #[test]
+    fn a_tiny_decoder_learns_with_the_self_rebuild_term() {
+        let set = source_set(60);
+        let target = Target::new(test_humanoid().scaled(1.1)).expect("target");
+        let config = DecoderConfig {
+            self_rebuild_weight: 1.0,
+            ..DecoderConfig::tiny()
+        };
+        let steps = 25;
+        let mut trainer = Trainer::new(config.clone(), target.clone(), steps, &Device::flex());
+        let batch = Batch::sample(&set, &target, &config, &mut batch_rng(1, 0));
+        assert_eq!(batch.self_draws.len(), config.batch_clips);
+        let first = trainer.train_step(&batch);
+        let mut last = first;
+        for _ in 1..steps {
+            last = trainer.train_step(&batch);
+        }
+        for t in [first, last] {
+            assert!(t.total.is_finite() && t.self_rebuild.is_finite() && t.self_rebuild > 0.0);
+        }
+        assert!(last.total < 0.7 * first.total, "loss {first:?} → {last:?}");
+        // Off, the batch draws nothing for it and the term is zero.
+        let off = DecoderConfig::tiny();
+        let batch = Batch::sample(&set, &target, &off, &mut batch_rng(1, 0));
+        assert!(batch.self_draws.is_empty());
+        let mut trainer = Trainer::new(off, target, steps, &Device::flex());
+        assert_eq!(trainer.train_step(&batch).self_rebuild, 0.0);
     }
 
     #[test]
@@ -509,12 +670,18 @@ mod tests {
 
     #[test]
     fn a_step_split_over_threads_equals_the_whole_batch_step() {
+        for self_rebuild_weight in [0.0, 1.0] {
+            split_step_matches(DecoderConfig {
+                batch_clips: 5, // parts of 3 and 2 clips: the shares must weigh them
+                self_rebuild_weight,
+                ..DecoderConfig::tiny()
+            });
+        }
+    }
+
+    fn split_step_matches(config: DecoderConfig) {
         let set = source_set(60);
         let target = Target::new(test_humanoid().scaled(1.1)).expect("target");
-        let config = DecoderConfig {
-            batch_clips: 5, // parts of 3 and 2 clips: the shares must weigh them
-            ..DecoderConfig::tiny()
-        };
         let whole = Trainer::new(config.clone(), target.clone(), 3, &Device::flex());
         let mut split = Trainer::new(config.clone(), target.clone(), 3, &Device::flex());
         split.model = whole.model.clone();
