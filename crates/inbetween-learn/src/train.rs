@@ -393,16 +393,8 @@ pub fn forward_loss(
         device,
     );
     let out = model.forward(features, config.frame_index_dim);
-    let pose = target_pose(out.root_pos.clone(), out.raw_quats.clone(), target);
-    let (loss, mut terms) = pose_loss(
-        out.raw_quats,
-        &pose,
-        config,
-        target,
-        batch,
-        normalised_weight,
-        device,
-    );
+    let (loss, mut terms, pose) =
+        loss_and_pose(out, config, target, batch, normalised_weight, device);
     let weight = config.self_rebuild_weight;
     if weight <= 0.0 || batch.self_draws.len() != b {
         return (loss, terms);
@@ -457,29 +449,20 @@ pub fn prediction_loss(
     normalised_weight: f32,
     device: &Device,
 ) -> (Tensor<1>, LossTerms) {
-    let pose = target_pose(out.root_pos, out.raw_quats.clone(), target);
-    pose_loss(
-        out.raw_quats,
-        &pose,
-        config,
-        target,
-        batch,
-        normalised_weight,
-        device,
-    )
+    let (loss, terms, _) = loss_and_pose(out, config, target, batch, normalised_weight, device);
+    (loss, terms)
 }
 
-/// Sampling on the target → KNN loss of a pose, with the unit-quaternion term on the raw
-/// quaternions it came from.
-fn pose_loss(
-    raw_quats: Tensor<4>,
-    pose: &TargetPose,
+/// [`prediction_loss`], also returning the pose.
+fn loss_and_pose(
+    out: super::model::DecoderOutput,
     config: &DecoderConfig,
     target: &Target,
     batch: &Batch,
     normalised_weight: f32,
     device: &Device,
-) -> (Tensor<1>, LossTerms) {
+) -> (Tensor<1>, LossTerms, TargetPose) {
+    let pose = target_pose(out.root_pos, out.raw_quats.clone(), target);
     let (b, f, ns) = (batch.clips, batch.frames, config.source_points);
     let source = Tensor::<4>::from_data(
         TensorData::new(batch.source_pos.clone(), [b, f, ns, 3]),
@@ -510,13 +493,13 @@ fn pose_loss(
         );
         (src, pose.pos.clone().select(2, ee))
     });
-    knn_loss(
+    let (loss, terms) = knn_loss(
         LossInput {
             source,
             source_groups: &source_groups,
             pred,
             pred_groups: &pred_groups,
-            raw_quats,
+            raw_quats: out.raw_quats,
             end_effectors,
         },
         &LossWeights {
@@ -525,7 +508,8 @@ fn pose_loss(
             quat_norm: 0.01,
             end_effector: config.end_effector_weight,
         },
-    )
+    );
+    (loss, terms, pose)
 }
 
 /// The four joints the end-effector term compares on a skeleton (hands and feet or ankles).
