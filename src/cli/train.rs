@@ -154,6 +154,11 @@ pub struct Stage2Args {
     /// (beyond the paper; e.g. `0.8,1.25`).
     #[arg(long, value_delimiter = ',')]
     pub time_warp: Option<Vec<f32>>,
+    /// Weight of the foot-contact term (beyond the paper; 0, the paper's loss, by default): the
+    /// predicted ankles' horizontal velocity must match the truth's where the true foot is in
+    /// contact.
+    #[arg(long)]
+    pub skate_weight: Option<f32>,
     #[command(flatten)]
     pub run: RunArgs,
 }
@@ -668,6 +673,14 @@ fn stage2_config(args: &Stage2Args) -> anyhow::Result<InbetweenConfig> {
         config.learning_rate = lr;
         config.preset.push_str(&format!("+lr{lr}"));
     }
+    if let Some(w) = args.skate_weight {
+        anyhow::ensure!(
+            w.is_finite() && w >= 0.0,
+            "--skate-weight {w}: expected ≥ 0"
+        );
+        config.skate_weight = w;
+        config.preset.push_str(&format!("+skate{w}"));
+    }
     Ok(config)
 }
 
@@ -721,7 +734,7 @@ fn stage2(args: &Stage2Args, stop: &AtomicBool) -> anyhow::Result<()> {
     let trainer = std::cell::RefCell::new(trainer);
     train_loop(
         run,
-        ("stage II", &["main", "fk_pos", "fk_rot"]),
+        ("stage II", &["main", "fk_pos", "fk_rot", "skate"]),
         stop,
         StartAt {
             step: start,
@@ -740,10 +753,10 @@ fn stage2(args: &Stage2Args, stop: &AtomicBool) -> anyhow::Result<()> {
             Ok::<_, anyhow::Error>(StepReport {
                 lr,
                 total: t.total,
-                terms: vec![t.main, t.fk_pos, t.fk_rot],
+                terms: vec![t.main, t.fk_pos, t.fk_rot, t.skate],
                 message: format!(
-                    "loss {:.4} (L1 {:.4} fk pos {:.4} rot {:.4})",
-                    t.total, t.main, t.fk_pos, t.fk_rot
+                    "loss {:.4} (L1 {:.4} fk pos {:.4} rot {:.4} skate {:.4})",
+                    t.total, t.main, t.fk_pos, t.fk_rot, t.skate
                 ),
             })
         },
@@ -834,6 +847,7 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
         learning_rate: None,
         mirror,
         time_warp: (!args.no_augment).then(|| vec![0.8, 1.25]),
+        skate_weight: None,
         run: run_args(out, args.steps2),
     };
     stage2(&stage2_args(first_base, dir2.clone()), stop)?;

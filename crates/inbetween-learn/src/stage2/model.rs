@@ -60,6 +60,11 @@ pub struct InbetweenConfig {
     /// The curve between keys that the Δ variant corrects (and reads as its base input).
     #[serde(default)]
     pub base: BaseCurve,
+    /// Weight of the foot-contact term (beyond the paper; 0 is the paper's loss): L1 between the
+    /// predicted and the true horizontal ankle velocity over the frames where the true ankle is
+    /// in contact (the evaluation's detector), so that fills learn to keep planted feet still.
+    #[serde(default)]
+    pub skate_weight: f32,
 }
 
 /// The interpolation between keys under the Δ variant's correction.
@@ -117,6 +122,7 @@ impl InbetweenConfig {
             time_warp: None,
             key_count: KeyCount::Uniform,
             base: BaseCurve::Lerp,
+            skate_weight: 0.0,
         }
     }
 

@@ -191,6 +191,8 @@ pub struct Stage2Terms {
     pub fk_pos: f32,
     /// L1 on global rotations.
     pub fk_rot: f32,
+    /// L1 on the ankles' horizontal velocity over true contacts (0 when that term is off).
+    pub skate: f32,
 }
 
 impl Stage2Terms {
@@ -202,6 +204,7 @@ impl Stage2Terms {
             main: sum.main + w * t.main,
             fk_pos: sum.fk_pos + w * t.fk_pos,
             fk_rot: sum.fk_rot + w * t.fk_rot,
+            skate: sum.skate + w * t.skate,
         })
     }
 }
@@ -251,17 +254,53 @@ pub fn stage2_loss(
         TensorData::new(cat(&|s| &s.target_global), [b, f, v, 4]),
         device,
     );
+    let skate = (config.skate_weight > 0.0 && f > 1).then(|| {
+        let contacts =
+            Tensor::<3>::from_data(TensorData::new(cat(&|s| &s.contacts), [b, f, 2]), device);
+        skate_loss(target, &pos, &expected_pos, contacts)
+    });
     let fk_pos = (pos - expected_pos).abs().mean();
     let fk_rot = (rot - expected_rot).abs().mean();
-    let total = main.clone() + (fk_pos.clone() + fk_rot.clone()).mul_scalar(config.fk_weight);
+    let mut total = main.clone() + (fk_pos.clone() + fk_rot.clone()).mul_scalar(config.fk_weight);
+    if let Some(skate) = &skate {
+        total = total + skate.clone().mul_scalar(config.skate_weight);
+    }
     let scalar = |t: &Tensor<1>| t.clone().into_scalar::<f32>();
     let terms = Stage2Terms {
         total: scalar(&total),
         main: scalar(&main),
         fk_pos: scalar(&fk_pos),
         fk_rot: scalar(&fk_rot),
+        skate: skate.as_ref().map_or(0.0, scalar),
     };
     (total, terms)
+}
+
+/// The foot-contact term: the L1 distance between predicted and true horizontal ankle velocity
+/// (metres per frame) where the true ankle is in contact on both frames, as a mean over every
+/// ankle and frame pair of the batch (so that a batch split over threads sums to the whole).
+/// `pos` and `truth` are `[B, F, J, 3]`, `contacts` `[B, F, 2]` (left, right ankle).
+#[must_use]
+pub fn skate_loss(
+    target: &Target,
+    pos: &Tensor<4>,
+    truth: &Tensor<4>,
+    contacts: Tensor<3>,
+) -> Tensor<1> {
+    let [_, f, _, _] = pos.dims();
+    let ankles = crate::geometry::int_tensor(
+        &[target.rig.landmarks[2], target.rig.landmarks[3]],
+        &pos.device(),
+    );
+    let velocity = |x: &Tensor<4>| {
+        let feet = x.clone().select(2, ankles.clone());
+        feet.clone().narrow(1, 1, f - 1) - feet.narrow(1, 0, f - 1)
+    };
+    let error = (velocity(pos) - velocity(truth)).abs();
+    let horizontal = error.clone().narrow(3, 0, 1) + error.narrow(3, 2, 1);
+    let both =
+        (contacts.clone().narrow(1, 1, f - 1) * contacts.narrow(1, 0, f - 1)).unsqueeze_dim::<4>(3);
+    (horizontal * both).mean()
 }
 
 /// What a stage-II model folder records besides its weights.
@@ -422,12 +461,18 @@ mod tests {
 
     #[test]
     fn a_step_split_over_threads_equals_the_whole_batch_step() {
+        for skate_weight in [0.0, 1.0] {
+            split_step_matches(InbetweenConfig {
+                batch_clips: 5,
+                skate_weight,
+                ..InbetweenConfig::tiny()
+            });
+        }
+    }
+
+    fn split_step_matches(config: InbetweenConfig) {
         let set = swing_set(90);
         let target = Target::new(test_humanoid()).expect("target");
-        let config = InbetweenConfig {
-            batch_clips: 5,
-            ..InbetweenConfig::tiny()
-        };
         let whole = Stage2Trainer::new(config.clone(), target.clone(), 3, &Device::flex());
         let mut split = Stage2Trainer::new(config.clone(), target.clone(), 3, &Device::flex());
         split.model = whole.model.clone();
@@ -524,6 +569,79 @@ mod tests {
             let (first, last) = (mean(&losses[..10]), mean(&losses[steps - 10..]));
             assert!(last < 0.8 * first, "residual {residual}: {first} → {last}");
         }
+    }
+
+    /// The test humanoid standing still with its root `height` metres up (0.9: feet on the
+    /// ground).
+    fn standing_set(frames: usize, height: f32) -> TargetMotionSet {
+        let skeleton = test_humanoid();
+        let n = skeleton.len();
+        let root = vec![Vec3::new(0.0, height, 0.0); frames];
+        let clip = Clip::new(n, 30.0, root, vec![Quat::IDENTITY; frames * n]).expect("clip");
+        TargetMotionSet {
+            clips: vec![("stand".into(), fk_clip(&skeleton, &clip))],
+        }
+    }
+
+    #[test]
+    fn windows_flag_planted_feet_and_the_skate_term_measures_a_slide() {
+        let target = Target::new(test_humanoid()).expect("target");
+        let config = InbetweenConfig {
+            rpa_gamma_m: 0.0,
+            skate_weight: 1.0,
+            ..InbetweenConfig::tiny()
+        };
+        let f = config.window_frames;
+        let sample = |set: &TargetMotionSet| {
+            Stage2Batch::sample(set, &target, &config, &mut batch_rng(3, 0)).expect("batch")
+        };
+        let standing = sample(&standing_set(40, 0.9));
+        assert!(
+            standing
+                .samples
+                .iter()
+                .all(|s| s.contacts == vec![1.0; 2 * f])
+        );
+        let flying = sample(&standing_set(40, 1.5));
+        assert!(
+            flying
+                .samples
+                .iter()
+                .all(|s| s.contacts == vec![0.0; 2 * f])
+        );
+
+        // The truth scores 0; the truth sliding 1 cm a frame along x scores 0.01 m a frame.
+        let device = Device::flex();
+        let s = &standing.samples[0];
+        let j = target.rig.num_joints;
+        let truth =
+            Tensor::<4>::from_data(TensorData::new(s.target_pos.clone(), [1, f, j, 3]), &device);
+        let contacts =
+            Tensor::<3>::from_data(TensorData::new(s.contacts.clone(), [1, f, 2]), &device);
+        let slide: Vec<f32> = (0..f)
+            .flat_map(|t| (0..j).flat_map(move |_| [0.01 * t as f32, 0.0, 0.0]))
+            .collect();
+        let slide = Tensor::<4>::from_data(TensorData::new(slide, [1, f, j, 3]), &device);
+        let score = |pos: &Tensor<4>| {
+            skate_loss(&target, pos, &truth, contacts.clone()).into_scalar::<f32>()
+        };
+        assert!(score(&truth).abs() < 1e-7);
+        assert!((score(&(truth.clone() + slide)) - 0.01).abs() < 1e-6);
+
+        // In training, the term is logged, and a tiny model lowers the loss with it.
+        let walk = swing_set(90);
+        let mut trainer = Stage2Trainer::new(config.clone(), target.clone(), 30, &Device::flex());
+        let batch =
+            Stage2Batch::sample(&walk, &target, &config, &mut batch_rng(2, 0)).expect("batch");
+        let first = trainer.train_step(&batch);
+        let mut last = first;
+        for _ in 1..30 {
+            last = trainer.train_step(&batch);
+        }
+        assert!(
+            first.skate.is_finite() && last.total < 0.8 * first.total,
+            "{first:?} → {last:?}"
+        );
     }
 
     #[test]

@@ -171,6 +171,9 @@ pub struct WindowSample {
     pub target: Vec<f32>,
     pub target_global: Vec<f32>,
     pub target_pos: Vec<f32>,
+    /// `frames × 2`: 1 where the target's left / right ankle is in contact (the evaluation's
+    /// detector at its default thresholds), else 0 (empty unless built for training).
+    pub contacts: Vec<f32>,
 }
 
 /// A window's motion in its own frame: relative to the keys' mean root position and, with a
@@ -397,6 +400,11 @@ impl WindowSample {
         } else {
             (Vec::new(), Vec::new(), Vec::new())
         };
+        let contacts = if with_targets {
+            ankle_contacts(rig, &target_pos, frames, canon.world_centre.y)
+        } else {
+            Vec::new()
+        };
         Self {
             frames,
             keys: keys.to_vec(),
@@ -411,8 +419,35 @@ impl WindowSample {
             target,
             target_global,
             target_pos,
+            contacts,
         }
     }
+}
+
+/// The ankles' contact flags (`frames × 2`, left then right, 1 or 0) of target positions in a
+/// window's frame (`frames × joints × 3`), `lift` being the height the frame took off them.
+fn ankle_contacts(rig: &Rig, target_pos: &[f32], frames: usize, lift: f32) -> Vec<f32> {
+    use inbetween_core::contacts::{ContactThresholds, contact_mask};
+    let j = rig.num_joints;
+    let ankles = [rig.landmarks[2], rig.landmarks[3]];
+    let pos = (0..frames)
+        .flat_map(|t| {
+            ankles.map(|a| {
+                let i = (t * j + a) * 3;
+                Vec3::new(target_pos[i], target_pos[i + 1] + lift, target_pos[i + 2])
+            })
+        })
+        .collect();
+    let motion = GlobalMotion {
+        num_joints: 2,
+        pos,
+        rot: vec![Quat::IDENTITY; 2 * frames],
+    };
+    let thresholds = ContactThresholds::default();
+    let masks = [0, 1].map(|k| contact_mask(&motion, crate::train::TRAIN_FPS, k, &thresholds));
+    (0..frames)
+        .flat_map(|t| masks.iter().map(move |m| if m[t] { 1.0 } else { 0.0 }))
+        .collect()
 }
 
 /// Random keys for a training window (METHOD §5): first and last always, and in all between
