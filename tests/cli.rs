@@ -150,9 +150,17 @@ fn train_all_retarget_and_stage2_options_run_on_tiny_models() {
     let meta = std::fs::read_to_string(dir.join("plain/stage2/model.json")).unwrap();
     assert!(meta.contains("\"preset\": \"tiny\""), "{meta}");
     // A residual stage-II preset trains one model, on the blend base (the default recipe).
-    train_all(&p("one"), "tiny-delta", &[]);
+    // With both extra loss terms, which reach each stage's configuration.
+    train_all(
+        &p("one"),
+        "tiny-delta",
+        &["--self-rebuild-weight", "1", "--skate-weight", "2"],
+    );
     let one = std::fs::read_to_string(dir.join("one/stage2/model.json")).unwrap();
     assert!(one.contains("\"preset\": \"tiny-delta+blend"), "{one}");
+    assert!(one.contains("\"skate_weight\": 2.0"), "{one}");
+    let first = std::fs::read_to_string(dir.join("one/stage1/model.json")).unwrap();
+    assert!(first.contains("\"self_rebuild_weight\": 1.0"), "{first}");
     assert!(!dir.join("one/stage2/members").exists());
     // `--ensemble` (the earlier recipe) trains a second model on the blend base, stored as a
     // member of the first once finished; the pair fills as one model.
@@ -593,7 +601,7 @@ fn bad_input_is_an_error_message() {
     write_bvh(&walk, 20);
     let g = garbage.display().to_string();
     let w = walk.display().to_string();
-    let cases: [Vec<String>; 6] = [
+    let cases: [Vec<String>; 7] = [
         vec!["inspect".into(), g.clone()],
         vec!["inspect".into(), truncated.display().to_string()],
         vec![
@@ -625,6 +633,19 @@ fn bad_input_is_an_error_message() {
             "--self-rebuild-weight=-1",
             "--out",
             &dir.join("s1").display().to_string(),
+        ]
+        .map(String::from)
+        .to_vec(),
+        [
+            "train",
+            "all",
+            "--source",
+            &w,
+            "--target",
+            &w,
+            "--skate-weight=-1",
+            "--out",
+            &dir.join("all").display().to_string(),
         ]
         .map(String::from)
         .to_vec(),

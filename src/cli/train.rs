@@ -195,6 +195,14 @@ pub struct AllArgs {
     /// model alone over it (docs/EXPERIMENTS.md, "One model").
     #[arg(long)]
     pub ensemble: bool,
+    /// Stage I's self-rebuild term (`train stage1 --self-rebuild-weight`; beyond the paper, off
+    /// by default).
+    #[arg(long)]
+    pub self_rebuild_weight: Option<f32>,
+    /// Stage II's foot-contact term (`train stage2 --skate-weight`; beyond the paper, off by
+    /// default).
+    #[arg(long)]
+    pub skate_weight: Option<f32>,
     /// Train stage II without the augmentations beyond the paper that `train all` uses by
     /// default: mirrored clips (when the target is left/right symmetric) and time warp 0.8–1.25.
     #[arg(long)]
@@ -392,14 +400,10 @@ fn stage1(args: &Stage1Args, stop: &AtomicBool) -> anyhow::Result<()> {
     // Before reading any source: a device that cannot be had ends the run at once.
     let device = args.run.device.device()?;
     // And so does a weight out of range, before the sources load.
-    for (name, weight) in [
+    check_weights(&[
         ("--end-effector-weight", args.end_effector_weight),
         ("--self-rebuild-weight", args.self_rebuild_weight),
-    ] {
-        if let Some(w) = weight {
-            anyhow::ensure!(w.is_finite() && w >= 0.0, "{name} {w}: expected ≥ 0");
-        }
-    }
+    ])?;
     let mut config = DecoderConfig::preset(&args.preset)
         .with_context(|| format!("--preset {}: expected cpu, reference or tiny", args.preset))?;
     match args.encoder.as_deref() {
@@ -673,11 +677,8 @@ fn stage2_config(args: &Stage2Args) -> anyhow::Result<InbetweenConfig> {
         config.learning_rate = lr;
         config.preset.push_str(&format!("+lr{lr}"));
     }
+    check_weights(&[("--skate-weight", args.skate_weight)])?;
     if let Some(w) = args.skate_weight {
-        anyhow::ensure!(
-            w.is_finite() && w >= 0.0,
-            "--skate-weight {w}: expected ≥ 0"
-        );
         config.skate_weight = w;
         config.preset.push_str(&format!("+skate{w}"));
     }
@@ -767,7 +768,22 @@ fn stage2(args: &Stage2Args, stop: &AtomicBool) -> anyhow::Result<()> {
     )
 }
 
+/// Refuses a loss weight that is negative or not a number, by its option's name.
+fn check_weights(weights: &[(&str, Option<f32>)]) -> anyhow::Result<()> {
+    for &(name, weight) in weights {
+        if let Some(w) = weight {
+            anyhow::ensure!(w.is_finite() && w >= 0.0, "{name} {w}: expected ≥ 0");
+        }
+    }
+    Ok(())
+}
+
 fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
+    // Both stages' weights before stage I trains, not an hour later.
+    check_weights(&[
+        ("--self-rebuild-weight", args.self_rebuild_weight),
+        ("--skate-weight", args.skate_weight),
+    ])?;
     let residual = InbetweenConfig::preset(&args.preset2).is_some_and(|c| c.residual);
     if args.ensemble && !residual {
         anyhow::bail!(
@@ -803,7 +819,7 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
                 target: args.target.clone(),
                 preset: args.preset1.clone(),
                 end_effector_weight: None,
-                self_rebuild_weight: None,
+                self_rebuild_weight: args.self_rebuild_weight,
                 k_neighbours: None,
                 encoder: None,
                 body_map: args.body_map.clone(),
@@ -847,7 +863,7 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
         learning_rate: None,
         mirror,
         time_warp: (!args.no_augment).then(|| vec![0.8, 1.25]),
-        skate_weight: None,
+        skate_weight: args.skate_weight,
         run: run_args(out, args.steps2),
     };
     stage2(&stage2_args(first_base, dir2.clone()), stop)?;
