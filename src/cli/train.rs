@@ -199,10 +199,10 @@ pub struct AllArgs {
     /// by default).
     #[arg(long)]
     pub self_rebuild_weight: Option<f32>,
-    /// Stage II's foot-contact term (`train stage2 --skate-weight`; beyond the paper, off by
-    /// default).
-    #[arg(long)]
-    pub skate_weight: Option<f32>,
+    /// Stage II's foot-contact term (`train stage2 --skate-weight`; beyond the paper, the
+    /// default recipe's weight by default; 0 is the paper's loss).
+    #[arg(long, default_value_t = recipe::SKATE_WEIGHT2)]
+    pub skate_weight: f32,
     /// Train stage II without the augmentations beyond the paper that `train all` uses by
     /// default: mirrored clips (when the target is left/right symmetric) and time warp 0.8–1.25.
     #[arg(long)]
@@ -680,7 +680,9 @@ fn stage2_config(args: &Stage2Args) -> anyhow::Result<InbetweenConfig> {
     check_weights(&[("--skate-weight", args.skate_weight)])?;
     if let Some(w) = args.skate_weight {
         config.skate_weight = w;
-        config.preset.push_str(&format!("+skate{w}"));
+        if w > 0.0 {
+            config.preset.push_str(&format!("+skate{w}"));
+        }
     }
     Ok(config)
 }
@@ -782,7 +784,7 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
     // Both stages' weights before stage I trains, not an hour later.
     check_weights(&[
         ("--self-rebuild-weight", args.self_rebuild_weight),
-        ("--skate-weight", args.skate_weight),
+        ("--skate-weight", Some(args.skate_weight)),
     ])?;
     let residual = InbetweenConfig::preset(&args.preset2).is_some_and(|c| c.residual);
     if args.ensemble && !residual {
@@ -863,7 +865,7 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
         learning_rate: None,
         mirror,
         time_warp: (!args.no_augment).then(|| vec![0.8, 1.25]),
-        skate_weight: args.skate_weight,
+        skate_weight: Some(args.skate_weight),
         run: run_args(out, args.steps2),
     };
     stage2(&stage2_args(first_base, dir2.clone()), stop)?;

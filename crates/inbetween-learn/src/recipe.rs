@@ -3,7 +3,7 @@
 //!
 //! Stage I: the `cpu` preset. Stage II: one `cpu-delta` model (a learned correction) on the
 //! blend base (LERP plus a learned share of the step to the cubic curves), uniform key counts, on
-//! mirrored clips with time warp 0.8–1.25. Validation chose it over the two-model ensemble of the
+//! mirrored clips with time warp 0.8–1.25, with the foot-contact term at weight 5. Validation chose it over the two-model ensemble of the
 //! tenth session (`train all --ensemble`), which was behind it at gaps 5 and 15 for twice the
 //! training and inference (docs/EXPERIMENTS.md, "One model"). The presets that lose to LERP
 //! (`cpu` for stage II, the paper's faithful model at this size) stay available by name.
@@ -18,6 +18,11 @@ pub const BASE2: &str = "blend";
 pub const STEPS1: usize = 2500;
 /// Steps of the stage-II model.
 pub const STEPS2: usize = 3000;
+/// Weight of stage II's foot-contact term (beyond the paper; `train stage2 --skate-weight`):
+/// the predicted ankles' horizontal velocity must match the truth's where the true foot is in
+/// contact. Validation chose 5 over 0 (the paper's loss): foot skate 12 % / 14 % lower at gaps
+/// 15 / 30 for the same L2P (docs/EXPERIMENTS.md, "Foot contacts in stage-II training").
+pub const SKATE_WEIGHT2: f32 = 5.0;
 
 /// The share of the cubic baseline in each in-between of the learned fill, by the length of its
 /// interval between keys (beyond the paper; `inbetween_core::blend`): 0.8 at 5 frames, 0.4 at 15,
