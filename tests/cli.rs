@@ -145,14 +145,23 @@ fn train_all_retarget_and_stage2_options_run_on_tiny_models() {
     train_all(&p("all"), "tiny", &[]);
     // `train all` augments stage II by default: the skeleton is symmetric, so mirrored clips.
     let meta = std::fs::read_to_string(dir.join("all/stage2/model.json")).unwrap();
-    assert!(meta.contains("+warp0.8-1.25+") && meta.contains("+mirror"), "{meta}");
+    assert!(
+        meta.contains("+warp0.8-1.25+") && meta.contains("+mirror"),
+        "{meta}"
+    );
     // ... and with the default recipe's foot-contact term.
-    let weight = format!("\"skate_weight\": {:?}", inbetween_learn::recipe::SKATE_WEIGHT2);
+    let weight = format!(
+        "\"skate_weight\": {:?}",
+        inbetween_learn::recipe::SKATE_WEIGHT2
+    );
     assert!(meta.contains(&weight), "{meta}");
     train_all(&p("plain"), "tiny", &["--no-augment"]);
     let meta = std::fs::read_to_string(dir.join("plain/stage2/model.json")).unwrap();
     assert!(meta.contains("\"preset\": \"tiny+skate"), "{meta}");
-    assert!(!meta.contains("+warp") && !meta.contains("+mirror"), "{meta}");
+    assert!(
+        !meta.contains("+warp") && !meta.contains("+mirror"),
+        "{meta}"
+    );
     // A residual stage-II preset trains one model, on the blend base (the default recipe).
     // With both extra loss terms, which reach each stage's configuration.
     train_all(
