@@ -94,6 +94,10 @@ pub struct Stage1Args {
     /// replacing the preset's (also on `--resume`).
     #[arg(long)]
     pub end_effector_weight: Option<f32>,
+    /// The end-effector term also compares the pelvis and the head (beyond the paper), so that
+    /// the decoder puts the root where the source's is. Not on `--resume`.
+    #[arg(long)]
+    pub end_effector_torso: bool,
     /// Weight of the self-rebuild term (beyond the paper; 0, the paper's loss, by default): the
     /// decoder's own prediction, sampled into a cloud on the target, is decoded again and must
     /// come back as it was. Replaces the preset's (also on `--resume`).
@@ -416,6 +420,10 @@ fn stage1(args: &Stage1Args, stop: &AtomicBool) -> anyhow::Result<()> {
             config.preset.push_str("+pointnet");
         }
         _ => {}
+    }
+    if args.end_effector_torso && !config.end_effector_torso {
+        config.end_effector_torso = true;
+        config.preset.push_str("+torso");
     }
     let opts = args.load.to_options()?;
     let target = target_with_map(&args.target, &args.body_map, &opts)?;
@@ -821,6 +829,7 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
                 target: args.target.clone(),
                 preset: args.preset1.clone(),
                 end_effector_weight: None,
+                end_effector_torso: false,
                 self_rebuild_weight: args.self_rebuild_weight,
                 k_neighbours: None,
                 encoder: None,

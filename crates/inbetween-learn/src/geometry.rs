@@ -97,8 +97,6 @@ pub struct Rig {
     pub tails: Vec<Vec3>,
     /// Body group of each joint.
     pub group: Vec<Option<BodyGroup>>,
-    /// Hands and feet.
-    pub end_effectors: [usize; 4],
     /// Hands and ankles.
     pub landmarks: [usize; 4],
 }
@@ -129,7 +127,6 @@ impl Rig {
             offsets,
             tails: anatomy.tails.clone(),
             group: anatomy.group.clone(),
-            end_effectors: anatomy.end_effectors.all(),
             landmarks: anatomy.end_effectors.landmarks(),
         }
     }

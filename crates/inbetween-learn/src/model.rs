@@ -62,6 +62,13 @@ pub struct DecoderConfig {
     /// paper; off in models trained before it existed).
     #[serde(default)]
     pub end_effector_ankles: bool,
+    /// The end-effector term also compares the pelvis and the head (beyond the paper; off in
+    /// models trained before it existed). The cloud loss lets the root slide along the spine
+    /// and the legs, so on its own skeleton a decoder puts the root centimetres off (9.6 cm too
+    /// high on a walk) while the hands and feet are near their place; this pins the pelvis to
+    /// the source's.
+    #[serde(default)]
+    pub end_effector_torso: bool,
     /// Weight of the self-rebuild term (beyond the paper; 0 is the paper's loss): each step the
     /// decoder's own prediction, sampled into a cloud on the target, is decoded again, and the
     /// second pose must match the first (mean L1 of the joint positions, metres). It teaches the
@@ -106,6 +113,7 @@ impl DecoderConfig {
             weight_decay: 0.01,
             end_effector_weight: 0.0,
             end_effector_ankles: true,
+            end_effector_torso: false,
             self_rebuild_weight: 0.0,
         }
     }
@@ -137,6 +145,7 @@ impl DecoderConfig {
             // also finds K = 8 with this term best.
             end_effector_weight: 0.3,
             end_effector_ankles: true,
+            end_effector_torso: false,
             self_rebuild_weight: 0.0,
         }
     }
@@ -164,6 +173,7 @@ impl DecoderConfig {
             weight_decay: 0.0,
             end_effector_weight: 0.0,
             end_effector_ankles: true,
+            end_effector_torso: false,
             self_rebuild_weight: 0.0,
         }
     }

@@ -243,6 +243,7 @@ impl Retargeter {
             self_draws: Vec::new(),
         };
         let mut centres = Vec::new();
+        let effectors = super::train::effector_joints(&anatomy, &self.config);
         for &s in &starts {
             let window = super::train::window_of(&global, s, w, 0.0);
             let cloud = sample_clip(skeleton, &anatomy, &window, &draws)?;
@@ -252,7 +253,7 @@ impl Retargeter {
                     .source_pos
                     .extend(cloud.pos.iter().flat_map(|p| p.to_array()));
                 for t in 0..w {
-                    for &j in &super::train::effector_joints(&anatomy, &self.config) {
+                    for &j in &effectors {
                         batch
                             .source_end_effectors
                             .extend((window.frame_pos(t)[j] - cloud.centre).to_array());

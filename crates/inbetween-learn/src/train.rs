@@ -256,8 +256,9 @@ impl Batch {
             batch
                 .source_pos
                 .extend(cloud.pos.iter().flat_map(|p| p.to_array()));
+            let effectors = effector_joints(&src.anatomy, config);
             for t in 0..f {
-                for &j in &effector_joints(&src.anatomy, config) {
+                for &j in &effectors {
                     batch
                         .source_end_effectors
                         .extend((window.frame_pos(t)[j] - cloud.centre).to_array());
@@ -481,14 +482,10 @@ fn loss_and_pose(
     let source_groups = CloudGroups::new(&source_groups, device);
     let pred_groups = CloudGroups::new(&pred_groups, device);
     let end_effectors = (config.end_effector_weight > 0.0).then(|| {
-        let joints = if config.end_effector_ankles {
-            &target.rig.landmarks
-        } else {
-            &target.rig.end_effectors
-        };
-        let ee = super::geometry::int_tensor(joints, device);
+        let joints = effector_joints(&target.anatomy, config);
+        let ee = super::geometry::int_tensor(&joints, device);
         let src = Tensor::<4>::from_data(
-            TensorData::new(batch.source_end_effectors.clone(), [b, f, 4, 3]),
+            TensorData::new(batch.source_end_effectors.clone(), [b, f, joints.len(), 3]),
             device,
         );
         (src, pose.pos.clone().select(2, ee))
@@ -512,14 +509,20 @@ fn loss_and_pose(
     (loss, terms, pose)
 }
 
-/// The four joints the end-effector term compares on a skeleton (hands and feet or ankles).
+/// The joints the end-effector term compares on a skeleton: hands and feet or ankles, then the
+/// pelvis and the head with [`DecoderConfig::end_effector_torso`].
 #[must_use]
-pub fn effector_joints(anatomy: &Anatomy, config: &DecoderConfig) -> [usize; 4] {
-    if config.end_effector_ankles {
+pub fn effector_joints(anatomy: &Anatomy, config: &DecoderConfig) -> Vec<usize> {
+    let mut joints = if config.end_effector_ankles {
         anatomy.end_effectors.landmarks()
     } else {
         anatomy.end_effectors.all()
     }
+    .to_vec();
+    if config.end_effector_torso {
+        joints.extend([anatomy.pelvis, anatomy.head]);
+    }
+    joints
 }
 
 /// A deterministic RNG for a run and step (so that `--resume` continues with fresh batches).
@@ -635,6 +638,37 @@ mod tests {
     }
 
     #[test]
+    fn the_torso_term_compares_the_pelvis_and_head_and_a_tiny_decoder_learns_with_it() {
+        let set = source_set(60);
+        let target = Target::new(test_humanoid().scaled(1.1)).expect("target");
+        let config = DecoderConfig {
+            end_effector_weight: 0.3,
+            end_effector_torso: true,
+            ..DecoderConfig::tiny()
+        };
+        let joints = effector_joints(&target.anatomy, &config);
+        let limbs = target.anatomy.end_effectors.landmarks();
+        assert_eq!(
+            joints,
+            [&limbs[..], &[target.anatomy.pelvis, target.anatomy.head]].concat()
+        );
+        let batch = Batch::sample(&set, &target, &config, &mut batch_rng(1, 0));
+        assert_eq!(
+            batch.source_end_effectors.len(),
+            config.batch_clips * config.window_frames * 6 * 3
+        );
+        let steps = 25;
+        let mut trainer = Trainer::new(config, target, steps, &Device::flex());
+        let first = trainer.train_step(&batch);
+        let mut last = first;
+        for _ in 1..steps {
+            last = trainer.train_step(&batch);
+        }
+        assert!(first.end_effector > 0.0 && last.end_effector.is_finite());
+        assert!(last.total < 0.7 * first.total, "loss {first:?} → {last:?}");
+    }
+
+    #[test]
     fn a_tiny_decoder_learns() {
         let set = source_set(60);
         let target = Target::new(test_humanoid().scaled(1.1)).expect("target");
@@ -654,10 +688,12 @@ mod tests {
 
     #[test]
     fn a_step_split_over_threads_equals_the_whole_batch_step() {
-        for self_rebuild_weight in [0.0, 1.0] {
+        for (self_rebuild_weight, end_effector_torso) in [(0.0, false), (1.0, false), (0.0, true)] {
             split_step_matches(DecoderConfig {
                 batch_clips: 5, // parts of 3 and 2 clips: the shares must weigh them
                 self_rebuild_weight,
+                end_effector_weight: 0.3,
+                end_effector_torso,
                 ..DecoderConfig::tiny()
             });
         }
