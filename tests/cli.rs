@@ -266,6 +266,7 @@ fn train_all_retarget_and_stage2_options_run_on_tiny_models() {
         &p("refined.bvh"),
         "--refine",
         "3",
+        "--refine-torso",
         "--match-height",
         "--compare",
         &w,
@@ -274,6 +275,17 @@ fn train_all_retarget_and_stage2_options_run_on_tiny_models() {
         report.contains("decoder: mean") && report.contains("source: mean"),
         "{report}"
     );
+    // Holding the torso is part of a refinement: without steps it is an error, not ignored.
+    let err = failed(run(&[
+        "retarget",
+        "--model",
+        &s1,
+        &w,
+        "-o",
+        &p("unrefined.bvh"),
+        "--refine-torso",
+    ]));
+    assert!(err.contains("--refine N"), "{err}");
     assert!(ok(&["inspect", &p("refined.bvh")]).contains("joints:      17"));
     // The naive baseline as a clip (copy by joint name), at 30 fps like the decoder's output.
     ok(&[

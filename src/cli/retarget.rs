@@ -38,6 +38,10 @@ pub struct RetargetArgs {
     /// Step size of the refinement.
     #[arg(long, default_value_t = RetargetOptions::default().refine_learning_rate)]
     pub refine_lr: f64,
+    /// The refinement also holds the pelvis and the head where the source's are (beyond the
+    /// paper), not only the hands and feet, so that the root does not drift between them.
+    #[arg(long)]
+    pub refine_torso: bool,
     /// Write the naive baseline instead of the decoder's output: local rotations copied by
     /// joint name, root copied (keeps the source's own timing and detail; a validation set of
     /// real motion for stage II, README "Stage II").
@@ -62,10 +66,15 @@ pub fn run(args: &RetargetArgs) -> anyhow::Result<()> {
         "--refine-lr {}: expected > 0",
         args.refine_lr
     );
+    anyhow::ensure!(
+        !args.refine_torso || args.refine > 0,
+        "--refine-torso changes the refinement: give it steps with --refine N"
+    );
     let options = RetargetOptions {
         refine_steps: args.refine,
         refine_learning_rate: args.refine_lr,
         match_height: args.match_height,
+        refine_torso: args.refine_torso,
     };
     let (clip, terms) = if args.naive {
         let target = &retargeter.target.skeleton;

@@ -3,7 +3,8 @@
 //! ankles, both relative to the root (what `retarget --compare` reports) and in the world, and
 //! the root's own offset (and its height part).
 //!
-//! `cargo run -p inbetween-learn --example self_rebuild -- STAGE1_DIR CLIP.bvh [REFINE_STEPS]`
+//! `cargo run -p inbetween-learn --example self_rebuild -- STAGE1_DIR CLIP.bvh [REFINE_STEPS [torso]]`
+//! (`torso`: the refinement holds the pelvis and head too, `retarget --refine-torso`)
 
 use glam::Vec3;
 use inbetween_core::Anatomy;
@@ -15,13 +16,15 @@ fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     anyhow::ensure!(
         args.len() >= 2,
-        "usage: self_rebuild STAGE1_DIR CLIP.bvh [REFINE_STEPS]"
+        "usage: self_rebuild STAGE1_DIR CLIP.bvh [REFINE_STEPS [torso]]"
     );
     let retargeter = Retargeter::load(std::path::Path::new(&args[0]))?;
     let motion = load_motion(std::path::Path::new(&args[1]), &LoadOptions::default())?;
     let refine_steps = args.get(2).map_or(Ok(0), |s| s.parse())?;
+    let refine_torso = args.get(3).is_some_and(|a| a == "torso");
     let options = RetargetOptions {
         refine_steps,
+        refine_torso,
         ..RetargetOptions::default()
     };
     let clip = motion
@@ -54,7 +57,8 @@ fn main() -> anyhow::Result<()> {
     let per = |s: f64, n: usize| s / n as f64 * 100.0;
     let n = frames * joints.len();
     println!(
-        "{frames} frames, refine {refine_steps}: head/hands/ankles relative to the root {:.2} cm, in the world {:.2} cm; root offset {:.2} cm (height {:+.2} cm)",
+        "{frames} frames, refine {refine_steps}{}: head/hands/ankles relative to the root {:.2} cm, in the world {:.2} cm; root offset {:.2} cm (height {:+.2} cm)",
+        if refine_torso { " (torso)" } else { "" },
         per(relative, n),
         per(world, n),
         per(root, frames),

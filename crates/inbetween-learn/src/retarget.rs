@@ -62,6 +62,11 @@ pub struct RetargetOptions {
     /// small source moves a tall target with the same poses instead of crouching into the
     /// source's reach.
     pub match_height: bool,
+    /// The refinement's end-effector term also holds the pelvis and the head to the source's
+    /// (beyond the paper; as a decoder trained with
+    /// [`DecoderConfig::end_effector_torso`] always does). Without it the root drifts between
+    /// the hands and feet that the term holds.
+    pub refine_torso: bool,
 }
 
 impl Default for RetargetOptions {
@@ -70,6 +75,7 @@ impl Default for RetargetOptions {
             refine_steps: 0,
             refine_learning_rate: 3e-3,
             match_height: false,
+            refine_torso: false,
         }
     }
 }
@@ -243,7 +249,12 @@ impl Retargeter {
             self_draws: Vec::new(),
         };
         let mut centres = Vec::new();
-        let effectors = super::train::effector_joints(&anatomy, &self.config);
+        // The loss the refinement uses: the model's, holding the torso too when asked.
+        let config = DecoderConfig {
+            end_effector_torso: self.config.end_effector_torso || options.refine_torso,
+            ..self.config.clone()
+        };
+        let effectors = super::train::effector_joints(&anatomy, &config);
         for &s in &starts {
             let window = super::train::window_of(&global, s, w, 0.0);
             let cloud = sample_clip(skeleton, &anatomy, &window, &draws)?;
@@ -273,7 +284,7 @@ impl Retargeter {
         let mut out = self.model.forward(input, self.config.frame_index_dim);
         let mut terms = None;
         if options.refine_steps > 0 {
-            let (refined, first_last) = self.refine(out, &mut batch, options);
+            let (refined, first_last) = self.refine(out, &mut batch, &config, options);
             out = refined;
             terms = Some(first_last);
         }
@@ -335,6 +346,7 @@ impl Retargeter {
         &self,
         out: DecoderOutput,
         batch: &mut Batch,
+        config: &DecoderConfig,
         options: &RetargetOptions,
     ) -> (DecoderOutput, [LossTerms; 2]) {
         let device = self.device.clone().autodiff();
@@ -363,7 +375,7 @@ impl Retargeter {
                 raw_quats: params.quats.val(),
             };
             let (loss, step_terms) =
-                prediction_loss(prediction, &self.config, &self.target, batch, 0.0, &device);
+                prediction_loss(prediction, config, &self.target, batch, 0.0, &device);
             let grads = GradientsParams::from_grads(loss.backward(), &params);
             params = optimizer.step(options.refine_learning_rate, params, grads);
             first.get_or_insert(step_terms);
@@ -426,7 +438,10 @@ mod tests {
     #[test]
     fn refinement_lowers_the_clips_own_loss_and_heights_are_matched() {
         let target = Target::new(test_humanoid().scaled(0.9)).expect("target");
-        let config = DecoderConfig::tiny();
+        let config = DecoderConfig {
+            end_effector_weight: 0.3,
+            ..DecoderConfig::tiny()
+        };
         let model = PointDecoder::new(&config, target.rig.valid.len(), &Device::flex());
         let retargeter = Retargeter::from_parts(config, target, model);
         let source = test_humanoid();
@@ -444,17 +459,19 @@ mod tests {
                 .collect(),
         )
         .expect("clip");
-        for match_height in [false, true] {
+        for (match_height, refine_torso) in [(false, false), (true, false), (false, true)] {
             let options = RetargetOptions {
                 refine_steps: 30,
                 refine_learning_rate: 1e-2,
                 match_height,
+                refine_torso,
             };
             let (out, terms) = retargeter
                 .retarget_with(&source, &clip, &options)
                 .expect("retarget");
             let [first, last] = terms.expect("refined");
             assert!(last.total < 0.8 * first.total, "{first:?} → {last:?}");
+            assert!(first.end_effector > 0.0 && last.end_effector < first.end_effector);
             assert_eq!(out.frames(), frames);
             assert!(out.rotations().iter().all(|q| q.is_finite()));
         }
