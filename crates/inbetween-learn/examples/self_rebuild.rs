@@ -10,6 +10,7 @@ use glam::Vec3;
 use inbetween_core::Anatomy;
 use inbetween_core::kinematics::fk_clip;
 use inbetween_io::{LoadOptions, load_motion};
+use inbetween_learn::compare::compared_joints;
 use inbetween_learn::retarget::{RetargetOptions, Retargeter};
 
 fn main() -> anyhow::Result<()> {
@@ -39,8 +40,7 @@ fn main() -> anyhow::Result<()> {
     );
     let real = clip.clip.resampled(out.fps());
     let anatomy = Anatomy::analyse(skeleton)?;
-    let [lh, rh, la, ra] = anatomy.end_effectors.landmarks();
-    let joints = [anatomy.head, lh, rh, la, ra];
+    let joints = compared_joints(&anatomy);
     let (a, b) = (fk_clip(skeleton, &out), fk_clip(skeleton, &real));
     let frames = a.frames().min(b.frames());
     let (mut relative, mut world, mut root, mut root_y) = (0.0_f64, 0.0_f64, 0.0_f64, 0.0_f64);

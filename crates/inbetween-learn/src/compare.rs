@@ -37,12 +37,18 @@ pub fn effector_errors(
     track_errors(&a, &b, max_shift)
 }
 
+/// The joints the comparison measures: head, left and right hand, left and right ankle.
+#[must_use]
+pub fn compared_joints(anatomy: &Anatomy) -> [usize; 5] {
+    let [lh, rh, la, ra] = anatomy.end_effectors.landmarks();
+    [anatomy.head, lh, rh, la, ra]
+}
+
 /// Head, hands and ankles relative to the root in every frame, on any skeleton: what
 /// [`track_errors`] compares (two skeletons' clips of one capture can be compared this way).
 #[must_use]
 pub fn effector_tracks(skeleton: &Skeleton, anatomy: &Anatomy, clip: &Clip) -> Vec<[Vec3; 5]> {
-    let [lh, rh, la, ra] = anatomy.end_effectors.landmarks();
-    let joints = [anatomy.head, lh, rh, la, ra];
+    let joints = compared_joints(anatomy);
     let g = fk_clip(skeleton, clip);
     (0..g.frames())
         .map(|t| {

@@ -3,9 +3,10 @@
 //!
 //! Stage I: the `cpu` preset. Stage II: one `cpu-delta` model (a learned correction) on the
 //! blend base (LERP plus a learned share of the step to the cubic curves), uniform key counts, on
-//! mirrored clips with time warp 0.8–1.25, with the foot-contact term at weight 5. Validation chose it over the two-model ensemble of the
-//! tenth session (`train all --ensemble`), which was behind it at gaps 5 and 15 for twice the
-//! training and inference (docs/EXPERIMENTS.md, "One model"). The presets that lose to LERP
+//! mirrored clips with time warp 0.8–1.25, with the foot-contact term at weight 5. Validation
+//! chose it over the two-model ensemble of the tenth session (`train all --ensemble`), which was
+//! behind it at gaps 5 and 15 for twice the training and inference (docs/EXPERIMENTS.md, "One
+//! model"). The presets that lose to LERP
 //! (`cpu` for stage II, the paper's faithful model at this size) stay available by name.
 
 /// Stage-I preset of the default recipe.
