@@ -21,7 +21,7 @@ use inbetween_learn::stage2::store::BLEND_WORK_DIR;
 use inbetween_learn::stage2::train::{
     META_FORMAT as STAGE2_FORMAT, Stage2Batch, Stage2Meta, Stage2Trainer, TargetMotionSet,
 };
-use inbetween_learn::stage2::{BaseCurve, InbetweenConfig, KeyCount, MEMBERS_DIR};
+use inbetween_learn::stage2::{BaseCurve, InbetweenConfig, KeyCount, KeyLayout, MEMBERS_DIR};
 use inbetween_learn::train::{
     Batch, META_FORMAT, ModelMeta, SourceSet, Target, Trainer, batch_rng,
 };
@@ -142,6 +142,10 @@ pub struct Stage2Args {
     /// `log-uniform` (each doubling of the key spacing equally often; beyond the paper).
     #[arg(long, value_parser = ["uniform", "log-uniform"])]
     pub key_count: Option<String>,
+    /// Where a window's keys lie: `random` (METHOD §5) or `mixed` (half the windows keyed every
+    /// N frames, as animators and the protocol key; beyond the paper).
+    #[arg(long, value_parser = ["random", "mixed"])]
+    pub key_layout: Option<String>,
     /// The curve under the Δ variant's correction: `lerp` (the presets'), `cubic` (the cubic
     /// baseline's curves) or `blend` (LERP moved towards cubic by a learned share per frame and
     /// channel); the last two are beyond the paper. Only with a residual preset (`cpu-delta`).
@@ -656,6 +660,10 @@ fn stage2_config(args: &Stage2Args) -> anyhow::Result<InbetweenConfig> {
         config.key_count = KeyCount::LogUniform;
         config.preset.push_str("+logkeys");
     }
+    if args.key_layout.as_deref() == Some("mixed") {
+        config.key_layout = KeyLayout::Mixed;
+        config.preset.push_str("+evenkeys");
+    }
     if let Some(name) = args.base.as_deref().filter(|&b| b != "lerp") {
         anyhow::ensure!(
             config.residual,
@@ -870,6 +878,7 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
         no_rpa: false,
         keys: None,
         key_count: (args.ensemble && base.is_none()).then(|| "log-uniform".to_owned()),
+        key_layout: None,
         base: base.map(str::to_owned),
         learning_rate: None,
         mirror,

@@ -14,5 +14,5 @@ pub mod train;
 pub mod window;
 
 pub use infer::{MEMBERS_DIR, Pcmrl};
-pub use model::{BaseCurve, InbetweenConfig, Inbetweener, KeyCount};
+pub use model::{BaseCurve, InbetweenConfig, Inbetweener, KeyCount, KeyLayout};
 pub use train::Stage2Trainer;

@@ -57,6 +57,9 @@ pub struct InbetweenConfig {
     /// How the key count of a training window is drawn from `min_keys..=max_keys`.
     #[serde(default)]
     pub key_count: KeyCount,
+    /// Where the keys of a training window lie.
+    #[serde(default)]
+    pub key_layout: KeyLayout,
     /// The curve between keys that the Δ variant corrects (and reads as its base input).
     #[serde(default)]
     pub base: BaseCurve,
@@ -94,6 +97,20 @@ pub enum KeyCount {
     LogUniform,
 }
 
+/// Where the keys of a training window lie.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum KeyLayout {
+    /// Anywhere: as many distinct frames as [`KeyCount`] draws (METHOD §5).
+    #[default]
+    Random,
+    /// Half the windows as `Random`; the other half keyed every N frames from the first, and on
+    /// the last (beyond the paper): the layout an animator keys and the protocol scores, rare
+    /// under `Random`. N is drawn log-uniformly over the spacings of the key range
+    /// (`(frames − 1) / (max_keys − 1)` to `(frames − 1) / (min_keys − 1)`).
+    Mixed,
+}
+
 impl InbetweenConfig {
     /// The paper's sizes (for a GPU): 3 × 6 layers, d 512, 8 heads; 50,000 steps of batch 32
     /// with 10,000 warm-up steps are the reference schedule.
@@ -121,6 +138,7 @@ impl InbetweenConfig {
             smoothing_passes: 4,
             time_warp: None,
             key_count: KeyCount::Uniform,
+            key_layout: KeyLayout::Random,
             base: BaseCurve::Lerp,
             skate_weight: 0.0,
         }

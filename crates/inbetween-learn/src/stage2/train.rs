@@ -10,7 +10,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use super::model::{InbetweenConfig, InbetweenInput, Inbetweener, MASKED};
-use super::window::{WindowSample, augmented_window, output_width, random_keys};
+use super::window::{WindowSample, augmented_window, output_width, training_keys};
 use crate::checkpoint::{self, ModelError, RunMeta, StageMeta};
 use crate::geometry::{quat_mul, quat_normalize, quat_to_wxyz};
 use crate::train::Target;
@@ -94,7 +94,7 @@ impl Stage2Batch {
                 _ => (source, start),
             };
             let motion = augmented_window(target, source, start, f, yaw, config.rpa_gamma_m, rng)?;
-            let keys = random_keys(f, config.min_keys, config.max_keys, config.key_count, rng);
+            let keys = training_keys(f, config, rng);
             samples.push(WindowSample::build(
                 &target.rig,
                 &motion,

@@ -14,7 +14,7 @@ use rand::seq::index::sample;
 use rand_chacha::ChaCha8Rng;
 
 use crate::geometry::{Rig, quat_to_wxyz};
-use crate::stage2::model::{BaseCurve, KeyCount};
+use crate::stage2::model::{BaseCurve, InbetweenConfig, KeyCount, KeyLayout};
 use crate::train::Target;
 use inbetween_core::interp::{cubic_position_track, cubic_rotation_track};
 use inbetween_core::kinematics::GlobalMotion;
@@ -485,6 +485,47 @@ pub fn random_keys(
     keys
 }
 
+/// The keys of a training window as `config` lays them out ([`KeyLayout`]).
+#[must_use]
+pub fn training_keys(frames: usize, config: &InbetweenConfig, rng: &mut ChaCha8Rng) -> Vec<bool> {
+    let random = |rng: &mut ChaCha8Rng| {
+        random_keys(
+            frames,
+            config.min_keys,
+            config.max_keys,
+            config.key_count,
+            rng,
+        )
+    };
+    match config.key_layout {
+        KeyLayout::Random => random(rng),
+        KeyLayout::Mixed => {
+            if frames < 3 || rng.random_bool(0.5) {
+                return random(rng);
+            }
+            let span = (frames - 1) as f64;
+            let spacing = |keys: usize| span / keys.saturating_sub(1).max(1) as f64;
+            let (a, b) = (spacing(config.max_keys).ln(), spacing(config.min_keys).ln());
+            let n = if b > a {
+                rng.random_range(a..b).exp()
+            } else {
+                a.exp()
+            };
+            spaced_keys(frames, (n.round() as usize).max(1))
+        }
+    }
+}
+
+/// Keys every `spacing` frames from the first, and on the last (the protocol's layout).
+#[must_use]
+pub fn spaced_keys(frames: usize, spacing: usize) -> Vec<bool> {
+    let mut keys: Vec<bool> = (0..frames).map(|t| t % spacing.max(1) == 0).collect();
+    if let Some(last) = keys.last_mut() {
+        *last = true;
+    }
+    keys
+}
+
 /// A training window of target motion: turned by `yaw`, RPA applied with `gamma_m` (0: off),
 /// made sign-continuous.
 pub fn augmented_window(
@@ -665,6 +706,54 @@ mod tests {
             );
             assert_eq!(random_keys(2, 5, 36, count, &mut rng), vec![true, true]);
         }
+    }
+
+    #[test]
+    fn spaced_keys_are_the_protocols_layout() {
+        let keys = spaced_keys(128, 30);
+        let at: Vec<usize> = (0..128).filter(|&t| keys[t]).collect();
+        assert_eq!(at, [0, 30, 60, 90, 120, 127]);
+        assert_eq!(spaced_keys(1, 5), [true]);
+        assert!(spaced_keys(0, 5).is_empty());
+        assert!(spaced_keys(4, 0).iter().all(|&k| k));
+    }
+
+    #[test]
+    fn the_mixed_layout_keys_half_the_windows_evenly_over_the_key_ranges_spacings() {
+        let config = InbetweenConfig {
+            key_layout: KeyLayout::Mixed,
+            ..InbetweenConfig::cpu_delta()
+        };
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let (mut even, mut spacings) = (0, Vec::new());
+        let draws = 2000;
+        for _ in 0..draws {
+            let keys = training_keys(128, &config, &mut rng);
+            assert!(keys[0] && keys[127]);
+            let at: Vec<usize> = (0..128).filter(|&t| keys[t]).collect();
+            let first = at[1] - at[0];
+            if at.len() > 2 && at[..at.len() - 1].windows(2).all(|w| w[1] - w[0] == first) {
+                even += 1;
+                spacings.push(first);
+            }
+        }
+        // Random layouts are almost never evenly spaced, so about half are.
+        let share = even as f64 / f64::from(draws);
+        assert!((0.45..0.56).contains(&share), "{share}");
+        // 127 / 35 to 127 / 4 frames, rounded.
+        assert!(
+            spacings.iter().all(|s| (4..=32).contains(s)),
+            "{spacings:?}"
+        );
+        // Log-uniform: as many spacings in 4..8 as in 16..32.
+        let count = |r: std::ops::Range<usize>| spacings.iter().filter(|s| r.contains(s)).count();
+        let (short, long) = (count(4..8), count(16..32));
+        assert!(short.abs_diff(long) * 4 < short + long, "{short} {long}");
+        // The paper's layout draws nothing extra, so old recipes keep their batches.
+        let paper = InbetweenConfig::cpu_delta();
+        let (mut r1, mut r2) = (ChaCha8Rng::seed_from_u64(9), ChaCha8Rng::seed_from_u64(9));
+        let keys = training_keys(128, &paper, &mut r1);
+        assert_eq!(keys, random_keys(128, 5, 36, KeyCount::Uniform, &mut r2));
     }
 
     #[test]
