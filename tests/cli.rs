@@ -232,11 +232,15 @@ fn train_all_retarget_and_stage2_options_run_on_tiny_models() {
         "2",
         "--key-count",
         "log-uniform",
+        "--key-layout",
+        "mixed",
         "--out",
         &p("logkeys"),
     ]);
     let meta = std::fs::read_to_string(dir.join("logkeys/model.json")).unwrap();
     assert!(meta.contains("\"key_count\": \"log-uniform\""), "{meta}");
+    assert!(meta.contains("\"key_layout\": \"mixed\""), "{meta}");
+    assert!(meta.contains("+logkeys+evenkeys"), "{meta}");
     // The cubic base is for a residual preset: the tiny one predicts the motion itself.
     let out = run(&[
         "train",
