@@ -497,6 +497,71 @@ fn both_stages_train_onto_production_rigs_and_fill_them() {
             "{name}: {summary}"
         );
     }
+    // `eval --stage1 --save-moved`: the clips as moved and scored, saved once, give the same
+    // figures on the same windows when scored again without the stage-I model.
+    let long = dir.join("long.bvh");
+    write_bvh(&long, 140);
+    let (long, moved) = (long.display().to_string(), dir.join("moved"));
+    let m = moved.display().to_string();
+    let s1 = dir.join("cc_base/stage1").display().to_string();
+    let eval = |clips: &str, json: &str, extra: &[&str]| {
+        let mut args = vec![
+            "eval",
+            "--clips",
+            clips,
+            "--windows",
+            "3",
+            "--gaps",
+            "5,15",
+            "--method",
+            "lerp",
+            "--json",
+            json,
+        ];
+        args.extend(extra);
+        run(&args)
+    };
+    let (first, again) = (p_of(&dir, "first.json"), p_of(&dir, "again.json"));
+    let out = eval(&long, &first, &["--stage1", &s1, "--save-moved", &m]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let saved = moved.join("0000-long.bvh");
+    assert!(
+        ok(&["inspect", &saved.display().to_string()]).contains("joints:      100 "),
+        "the clip is saved on stage I's target"
+    );
+    let out = eval(&m, &again, &[]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let read = |path: &str| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+    };
+    let (a, b) = (read(&first), read(&again));
+    let (a, b) = (a["rows"].as_array().unwrap(), b["rows"].as_array().unwrap());
+    assert_eq!(a.len(), 2);
+    for (a, b) in a.iter().zip(b) {
+        for metric in ["l2p", "l2q", "npss"] {
+            let (x, y) = (a[metric].as_f64().unwrap(), b[metric].as_f64().unwrap());
+            assert!(
+                (x - y).abs() <= 1e-4 * x.abs().max(1e-3),
+                "{metric}: {x} vs {y}"
+            );
+        }
+    }
+    // A folder that already holds clips would mix two runs: refused, and left as it was.
+    let err = failed(eval(&long, &first, &["--stage1", &s1, "--save-moved", &m]));
+    assert!(err.contains("not empty"), "{err}");
+    assert_eq!(std::fs::read_dir(&moved).unwrap().count(), 1);
+}
+
+fn p_of(dir: &Path, name: &str) -> String {
+    dir.join(name).display().to_string()
 }
 
 /// `train all` from `source` onto `target` into `out`: tiny presets (stage II `preset2`), two

@@ -11,7 +11,7 @@ use super::{LoadArgs, motion_files, progress_bar};
 use inbetween_core::contacts::WithContacts;
 use inbetween_core::eval::{EVAL_FPS, EvalClip, EvalConfig, evaluate_with_progress};
 use inbetween_core::interp::{FillMethod, Interpolator};
-use inbetween_io::load_motion;
+use inbetween_io::{load_motion, save_motion};
 use inbetween_learn::stage2::Pcmrl;
 
 #[derive(Debug, Args)]
@@ -31,6 +31,12 @@ pub struct EvalArgs {
     /// validation clips of other releases are scored by a model of the Daz skeleton).
     #[arg(long)]
     pub stage1: Option<PathBuf>,
+    /// With `--stage1`: also write every clip as scored (moved onto stage I's target where it is
+    /// on another skeleton) into this new folder as BVH, numbered in the order scored. `eval
+    /// --clips DIR` then scores against the same ground truth and the same windows, whatever
+    /// stage I a later model was trained on.
+    #[arg(long, requires = "stage1", value_name = "DIR")]
+    pub save_moved: Option<PathBuf>,
     /// Gaps between keyframes, in frames at 30 fps.
     #[arg(long, value_delimiter = ',', default_value = "5,15,30")]
     pub gaps: Vec<usize>,
@@ -99,6 +105,44 @@ fn split_files(args: &EvalArgs, split: inbetween_io::split::Split) -> anyhow::Re
         data.display()
     );
     Ok(part.files)
+}
+
+/// Writes the `index`-th clip scored into `dir`: stage I's output where the clip was moved, else
+/// the clip as loaded (its units and channels kept). The number keeps the order, and so the
+/// window draw, of the run that wrote it.
+fn save_scored(
+    dir: &std::path::Path,
+    index: usize,
+    file: &std::path::Path,
+    named: &inbetween_io::NamedClip,
+    motion: &inbetween_io::Motion,
+    moved: Option<&(inbetween_core::Skeleton, inbetween_core::Clip)>,
+) -> anyhow::Result<()> {
+    let stem = file
+        .file_stem()
+        .map_or_else(|| "clip".to_owned(), |s| s.to_string_lossy().into_owned());
+    let suffix = if motion.clips.len() == 1 {
+        String::new()
+    } else {
+        let safe: String = named
+            .name
+            .chars()
+            .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+            .collect();
+        format!("-{safe}")
+    };
+    let path = dir.join(format!("{index:04}-{stem}{suffix}.bvh"));
+    let result = match moved {
+        Some((skeleton, clip)) => save_motion(&path, skeleton, clip, &named.name, None),
+        None => save_motion(
+            &path,
+            &motion.skeleton,
+            &named.clip,
+            &named.name,
+            Some(motion),
+        ),
+    };
+    result.with_context(|| format!("writing {}", path.display()))
 }
 
 pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
@@ -176,6 +220,16 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
                 .with_context(|| format!("loading the stage-I model in {}", dir.display()))
         })
         .transpose()?;
+    if let Some(dir) = &args.save_moved {
+        // A folder of earlier clips would be scored with these: start from an empty one.
+        let holds_files = std::fs::read_dir(dir).is_ok_and(|mut d| d.next().is_some());
+        anyhow::ensure!(
+            !holds_files,
+            "--save-moved {}: the folder is not empty; give a new one",
+            dir.display()
+        );
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
     let opts = args.load.to_options()?;
     let bar = progress_bar(files.len() as u64, "loading");
     let mut clips = Vec::new();
@@ -196,6 +250,9 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
                 }
                 _ => None,
             };
+            if let Some(dir) = &args.save_moved {
+                save_scored(dir, clips.len(), file, named, &motion, moved.as_ref())?;
+            }
             let prepared = match moved {
                 // Stage I's output: metres, 30 fps.
                 Some((skeleton, clip)) => {
