@@ -26,11 +26,13 @@ pub const STEPS2: usize = 3000;
 pub const SKATE_WEIGHT2: f32 = 5.0;
 
 /// The share of the cubic baseline in each in-between of the learned fill, by the length of its
-/// interval between keys (beyond the paper; `inbetween_core::blend`): 0.8 at 5 frames, 0.4 at 15,
-/// 0.35 from 30 on, linear between. Chosen on the validation split with the benchmark model
-/// (docs/EXPERIMENTS.md, "A share of the cubic curve"). Zero everywhere is the paper's fill
+/// interval between keys (beyond the paper; `inbetween_core::blend`): 0.8 at 5 frames, 0.1 from
+/// 15 on, linear between. Chosen on the validation split with the default recipe's benchmark
+/// model, on the clips as two stage-I models move them (docs/EXPERIMENTS.md, "The cubic share
+/// for one model"); the tenth session's 0.8 / 0.4 / 0.35 was chosen for the ensemble before the
+/// model learned its own share of the cubic step. Zero everywhere is the paper's fill
 /// (`--cubic-share 0`).
-pub const CUBIC_SHARE: &[(usize, f32)] = &[(5, 0.8), (15, 0.4), (30, 0.35)];
+pub const CUBIC_SHARE: &[(usize, f32)] = &[(5, 0.8), (15, 0.1)];
 
 /// [`CUBIC_SHARE`] as a [`inbetween_core::blend::GapShares`].
 #[must_use]
