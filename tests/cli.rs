@@ -522,7 +522,13 @@ fn both_stages_train_onto_production_rigs_and_fill_them() {
         run(&args)
     };
     let (first, again) = (p_of(&dir, "first.json"), p_of(&dir, "again.json"));
-    let out = eval(&long, &first, &["--stage1", &s1, "--save-moved", &m]);
+    // `--method lerp` with a model scores the model too.
+    let s2 = dir.join("cc_base/stage2").display().to_string();
+    let out = eval(
+        &long,
+        &first,
+        &["--stage1", &s1, "--save-moved", &m, "--model", &s2],
+    );
     assert!(
         out.status.success(),
         "{}",
@@ -533,7 +539,7 @@ fn both_stages_train_onto_production_rigs_and_fill_them() {
         ok(&["inspect", &saved.display().to_string()]).contains("joints:      100 "),
         "the clip is saved on stage I's target"
     );
-    let out = eval(&m, &again, &[]);
+    let out = eval(&m, &again, &["--model", &s2]);
     assert!(
         out.status.success(),
         "{}",
@@ -544,7 +550,7 @@ fn both_stages_train_onto_production_rigs_and_fill_them() {
     };
     let (a, b) = (read(&first), read(&again));
     let (a, b) = (a["rows"].as_array().unwrap(), b["rows"].as_array().unwrap());
-    assert_eq!(a.len(), 2);
+    assert_eq!(a.len(), 4, "lerp and pcmrl at two gaps: {a:?}");
     // The saved clips go through Euler angles in f32 and BVH text, so the figures agree to 1e-3
     // relative (NPSS, a spectral measure, once moved by 1.2e-4 on this tiny clip).
     for (a, b) in a.iter().zip(b) {

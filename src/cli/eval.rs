@@ -46,7 +46,7 @@ pub struct EvalArgs {
     /// Seed of the window draw.
     #[arg(long, default_value_t = 1000)]
     pub seed: u64,
-    /// Methods to compare: `lerp`, `cubic`, `hold`, `pcmrl` (every `--model`; added by default when a
+    /// Methods to compare: `lerp`, `cubic`, `hold`, `pcmrl` (every `--model`; added whenever a
     /// model is given).
     #[arg(long, value_delimiter = ',')]
     pub method: Vec<FillMethod>,
@@ -149,9 +149,10 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
     let mut names = args.method.clone();
     if names.is_empty() {
         names = FillMethod::BASELINES.to_vec();
-        if !args.model.is_empty() {
-            names.push(FillMethod::Pcmrl);
-        }
+    }
+    // A model given is a model to score, whatever `--method` lists.
+    if !args.model.is_empty() && !names.contains(&FillMethod::Pcmrl) {
+        names.push(FillMethod::Pcmrl);
     }
     let mut methods: Vec<Box<dyn Interpolator>> = Vec::new();
     for &m in &names {
