@@ -167,13 +167,22 @@ fn train_all_retarget_and_stage2_options_run_on_tiny_models() {
     train_all(
         &p("one"),
         "tiny-delta",
-        &["--self-rebuild-weight", "1", "--skate-weight", "2"],
+        &[
+            "--self-rebuild-weight",
+            "1",
+            "--copied-pose-weight",
+            "0.5",
+            "--skate-weight",
+            "2",
+        ],
     );
     let one = std::fs::read_to_string(dir.join("one/stage2/model.json")).unwrap();
     assert!(one.contains("\"preset\": \"tiny-delta+blend"), "{one}");
     assert!(one.contains("\"skate_weight\": 2.0"), "{one}");
     let first = std::fs::read_to_string(dir.join("one/stage1/model.json")).unwrap();
     assert!(first.contains("\"self_rebuild_weight\": 1.0"), "{first}");
+    assert!(first.contains("\"copied_pose_weight\": 0.5"), "{first}");
+    assert!(first.contains("+self+copied"), "{first}");
     assert!(!dir.join("one/stage2/members").exists());
     // `--ensemble` (the earlier recipe) trains a second model on the blend base, stored as a
     // member of the first once finished; the pair fills as one model.
@@ -234,10 +243,13 @@ fn train_all_retarget_and_stage2_options_run_on_tiny_models() {
         "log-uniform",
         "--key-layout",
         "mixed",
+        "--moved-by",
+        "copy",
         "--out",
         &p("logkeys"),
     ]);
     let meta = std::fs::read_to_string(dir.join("logkeys/model.json")).unwrap();
+    assert!(meta.contains("+copy"), "{meta}");
     assert!(meta.contains("\"key_count\": \"log-uniform\""), "{meta}");
     assert!(meta.contains("\"key_layout\": \"mixed\""), "{meta}");
     assert!(meta.contains("+logkeys+evenkeys"), "{meta}");

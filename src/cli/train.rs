@@ -103,6 +103,11 @@ pub struct Stage1Args {
     /// come back as it was. Replaces the preset's (also on `--resume`).
     #[arg(long)]
     pub self_rebuild_weight: Option<f32>,
+    /// Weight of the copied-pose term (beyond the paper; 0, the paper's loss, by default): each
+    /// source window is also copied onto the target by body roles, sampled into a cloud there,
+    /// and the decoder must give the copied pose back. Replaces the preset's (also on `--resume`).
+    #[arg(long)]
+    pub copied_pose_weight: Option<f32>,
     /// K of the KNN loss, replacing the preset's.
     #[arg(long)]
     pub k_neighbours: Option<usize>,
@@ -167,6 +172,11 @@ pub struct Stage2Args {
     /// contact.
     #[arg(long)]
     pub skate_weight: Option<f32>,
+    /// How the source clips reach the target skeleton: `stage1` (METHOD: through the stage-I
+    /// model) or `copy` (beyond the paper: each bone aimed where the source's bone points, by
+    /// body roles, with no learned step; `inbetween_learn::copied_pose`).
+    #[arg(long, value_parser = ["stage1", "copy"], default_value = "stage1")]
+    pub moved_by: String,
     #[command(flatten)]
     pub run: RunArgs,
 }
@@ -207,6 +217,10 @@ pub struct AllArgs {
     /// by default).
     #[arg(long)]
     pub self_rebuild_weight: Option<f32>,
+    /// Stage I's copied-pose term (`train stage1 --copied-pose-weight`; beyond the paper, off by
+    /// default).
+    #[arg(long)]
+    pub copied_pose_weight: Option<f32>,
     /// Stage II's foot-contact term (`train stage2 --skate-weight`; beyond the paper, the
     /// default recipe's weight by default; 0 is the paper's loss).
     #[arg(long, default_value_t = recipe::SKATE_WEIGHT2)]
@@ -411,6 +425,7 @@ fn stage1(args: &Stage1Args, stop: &AtomicBool) -> anyhow::Result<()> {
     check_weights(&[
         ("--end-effector-weight", args.end_effector_weight),
         ("--self-rebuild-weight", args.self_rebuild_weight),
+        ("--copied-pose-weight", args.copied_pose_weight),
     ])?;
     let mut config = DecoderConfig::preset(&args.preset)
         .with_context(|| format!("--preset {}: expected cpu, reference or tiny", args.preset))?;
@@ -490,6 +505,10 @@ fn stage1(args: &Stage1Args, stop: &AtomicBool) -> anyhow::Result<()> {
         trainer.config.self_rebuild_weight = w;
         overrides.push("self");
     }
+    if let Some(w) = args.copied_pose_weight {
+        trainer.config.copied_pose_weight = w;
+        overrides.push("copied");
+    }
     if let Some(k) = args.k_neighbours {
         anyhow::ensure!(k >= 1, "--k-neighbours {k}: expected ≥ 1");
         trainer.config.k_neighbours = k;
@@ -528,6 +547,7 @@ fn stage1(args: &Stage1Args, stop: &AtomicBool) -> anyhow::Result<()> {
                 "quat_norm",
                 "end_effector",
                 "self_rebuild",
+                "copied_pose",
             ],
         ),
         stop,
@@ -555,10 +575,17 @@ fn stage1(args: &Stage1Args, stop: &AtomicBool) -> anyhow::Result<()> {
                     t.quat_norm,
                     t.end_effector,
                     t.self_rebuild,
+                    t.copied_pose,
                 ],
                 message: format!(
-                    "loss {:.4} (glob {:.4} norm {:.3} vel {:.4} q {:.4} self {:.4})",
-                    t.total, t.global, t.normalised, t.velocity, t.quat_norm, t.self_rebuild
+                    "loss {:.4} (glob {:.4} norm {:.3} vel {:.4} q {:.4} self {:.4} copied {:.4})",
+                    t.total,
+                    t.global,
+                    t.normalised,
+                    t.velocity,
+                    t.quat_norm,
+                    t.self_rebuild,
+                    t.copied_pose
                 ),
             })
         },
@@ -587,16 +614,24 @@ fn retargeted_sources(
     for motion in &motions {
         for named in &motion.clips {
             bar.inc(1);
-            let moved = retargeter.retarget_mapped(
-                &motion.skeleton,
-                &named.clip,
-                &inbetween_learn::RetargetOptions::default(),
-                maps.for_skeleton(&motion.skeleton),
-            );
-            match moved.map(|m| m.0) {
-                Ok(clip) if clip.frames() >= config.window_frames => set.clips.push((
+            let map = maps.for_skeleton(&motion.skeleton);
+            let moved = if args.moved_by == "copy" {
+                copied_onto(target, &motion.skeleton, &named.clip, map)
+            } else {
+                retargeter
+                    .retarget_mapped(
+                        &motion.skeleton,
+                        &named.clip,
+                        &inbetween_learn::RetargetOptions::default(),
+                        map,
+                    )
+                    .map(|m| fk_clip(&target.skeleton, &m.0))
+                    .map_err(anyhow::Error::from)
+            };
+            match moved {
+                Ok(global) if global.frames() >= config.window_frames => set.clips.push((
                     format!("{}#{}", motion.source.display(), named.name),
-                    fk_clip(&target.skeleton, &clip),
+                    global,
                 )),
                 Ok(_) => skipped += 1,
                 Err(e) => {
@@ -608,6 +643,9 @@ fn retargeted_sources(
     }
     bar.finish_and_clear();
     drop(motions);
+    if args.moved_by == "copy" {
+        config.preset.push_str("+copy");
+    }
     if args.mirror {
         let partners = inbetween_core::mirror::mirror_partners(&target.skeleton)
             .context("--mirror needs a left/right symmetric target skeleton")?;
@@ -625,6 +663,31 @@ fn retargeted_sources(
         config.preset.push_str("+mirror");
     }
     Ok((set, skipped))
+}
+
+/// A source clip copied onto the target by body roles (`--moved-by copy`), at 30 fps.
+fn copied_onto(
+    target: &inbetween_learn::Target,
+    skeleton: &inbetween_core::Skeleton,
+    clip: &inbetween_core::Clip,
+    map: Option<&inbetween_core::body_map::BodyMap>,
+) -> anyhow::Result<inbetween_core::kinematics::GlobalMotion> {
+    let anatomy = match map {
+        Some(map) => inbetween_core::Anatomy::from_body_map(skeleton, map)?,
+        None => inbetween_core::Anatomy::analyse(skeleton)?,
+    };
+    let copy = inbetween_learn::copied_pose::PoseCopy::new(
+        skeleton,
+        &anatomy,
+        &target.skeleton,
+        &target.anatomy,
+    );
+    let clip = if (clip.fps() - 30.0).abs() > 1e-3 {
+        clip.resampled(30.0)
+    } else {
+        clip.clone()
+    };
+    Ok(copy.copy(&fk_clip(skeleton, &clip)))
 }
 
 /// The stage-II configuration: the preset with the command line's changes, each named in the
@@ -800,6 +863,7 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
     // Both stages' weights before stage I trains, not an hour later.
     check_weights(&[
         ("--self-rebuild-weight", args.self_rebuild_weight),
+        ("--copied-pose-weight", args.copied_pose_weight),
         ("--skate-weight", Some(args.skate_weight)),
     ])?;
     let residual = InbetweenConfig::preset(&args.preset2).is_some_and(|c| c.residual);
@@ -839,6 +903,7 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
                 end_effector_weight: None,
                 end_effector_torso: false,
                 self_rebuild_weight: args.self_rebuild_weight,
+                copied_pose_weight: args.copied_pose_weight,
                 k_neighbours: None,
                 encoder: None,
                 body_map: args.body_map.clone(),
@@ -884,6 +949,7 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
         mirror,
         time_warp: (!args.no_augment).then(|| vec![0.8, 1.25]),
         skate_weight: Some(args.skate_weight),
+        moved_by: "stage1".to_owned(),
         run: run_args(out, args.steps2),
     };
     stage2(&stage2_args(first_base, dir2.clone()), stop)?;

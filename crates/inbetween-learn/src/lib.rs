@@ -7,6 +7,7 @@
 
 pub mod checkpoint;
 pub mod compare;
+pub mod copied_pose;
 pub mod device;
 pub mod geometry;
 pub mod loss;

@@ -61,6 +61,8 @@ pub struct LossTerms {
     pub end_effector: f32,
     /// The self-rebuild term (0 when it is off).
     pub self_rebuild: f32,
+    /// The copied-pose term (0 when it is off).
+    pub copied_pose: f32,
 }
 
 impl LossTerms {
@@ -75,6 +77,7 @@ impl LossTerms {
             quat_norm: sum.quat_norm + w * t.quat_norm,
             end_effector: sum.end_effector + w * t.end_effector,
             self_rebuild: sum.self_rebuild + w * t.self_rebuild,
+            copied_pose: sum.copied_pose + w * t.copied_pose,
         })
     }
 }
@@ -258,6 +261,7 @@ pub fn knn_loss(input: LossInput<'_>, weights: &LossWeights) -> (Tensor<1>, Loss
         quat_norm: scalar(&quat_norm),
         end_effector: scalar(&end_effector),
         self_rebuild: 0.0,
+        copied_pose: 0.0,
     };
     (total, terms)
 }

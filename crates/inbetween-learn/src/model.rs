@@ -75,6 +75,13 @@ pub struct DecoderConfig {
     /// decoder to give back its own skeleton's motion without using any motion of the target.
     #[serde(default)]
     pub self_rebuild_weight: f32,
+    /// Weight of the copied-pose term (beyond the paper; 0 is the paper's loss): each step every
+    /// source window is also copied onto the target by body roles ([`crate::copied_pose`]),
+    /// sampled into a cloud on the target, and the decoder must give the copied pose back (mean
+    /// L1 of the joint positions, metres). The decoder then sees its own skeleton's cloud, in the
+    /// source's poses, with a known answer; no motion of the target is used.
+    #[serde(default)]
+    pub copied_pose_weight: f32,
 }
 
 /// Which per-frame point encoder the decoder uses.
@@ -115,6 +122,7 @@ impl DecoderConfig {
             end_effector_ankles: true,
             end_effector_torso: false,
             self_rebuild_weight: 0.0,
+            copied_pose_weight: 0.0,
         }
     }
 
@@ -147,6 +155,7 @@ impl DecoderConfig {
             end_effector_ankles: true,
             end_effector_torso: false,
             self_rebuild_weight: 0.0,
+            copied_pose_weight: 0.0,
         }
     }
 
@@ -175,6 +184,7 @@ impl DecoderConfig {
             end_effector_ankles: true,
             end_effector_torso: false,
             self_rebuild_weight: 0.0,
+            copied_pose_weight: 0.0,
         }
     }
 

@@ -247,6 +247,8 @@ impl Retargeter {
             source_end_effectors: Vec::new(),
             windows: Vec::new(),
             self_draws: Vec::new(),
+            copied_features: Vec::new(),
+            copied_pos: Vec::new(),
         };
         let mut centres = Vec::new();
         // The loss the refinement uses: the model's, holding the torso too when asked.

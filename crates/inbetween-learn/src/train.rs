@@ -16,6 +16,7 @@ use super::geometry::{Rig, quat_normalize};
 use super::loss::{CloudGroups, LossInput, LossTerms, LossWeights, knn_loss};
 use super::model::{DecoderConfig, POINT_FEATURES, PointDecoder};
 use crate::checkpoint::{self, ModelError, RunMeta, StageMeta};
+use crate::copied_pose::PoseCopy;
 use inbetween_core::body_map::BodyMap;
 use inbetween_core::kinematics::{GlobalMotion, fk_clip};
 use inbetween_core::pointcloud::{PointDraws, sample_clip};
@@ -187,6 +188,11 @@ pub struct Batch {
     /// Draws on the target for the self-rebuild term's input clouds, one per clip (empty when
     /// the term is off).
     pub self_draws: Vec<PointDraws>,
+    /// The copied-pose term's input: each clip's window copied onto the target and sampled there,
+    /// as clouds `[B, F, Ns, 3+5]` centred per clip, and the copied joint positions less that
+    /// centre `[B, F, J, 3]` (both empty when the term is off).
+    pub copied_features: Vec<f32>,
+    pub copied_pos: Vec<f32>,
 }
 
 impl Batch {
@@ -206,8 +212,10 @@ impl Batch {
             windows: self.windows[range.clone()].to_vec(),
             self_draws: self
                 .self_draws
-                .get(range)
+                .get(range.clone())
                 .map_or_else(Vec::new, <[_]>::to_vec),
+            copied_features: cut(&self.copied_features),
+            copied_pos: cut(&self.copied_pos),
         }
     }
 
@@ -231,6 +239,8 @@ impl Batch {
             source_end_effectors: Vec::new(),
             windows: Vec::new(),
             self_draws: Vec::new(),
+            copied_features: Vec::new(),
+            copied_pos: Vec::new(),
         };
         for _ in 0..config.batch_clips {
             // A start uniform over every possible window of every clip.
@@ -280,6 +290,27 @@ impl Batch {
                 batch.self_draws.push(
                     PointDraws::sample(&target.anatomy, ns, config.sigma_m, rng.random())
                         .expect("the target was checked when loaded"),
+                );
+            }
+            // Likewise.
+            if config.copied_pose_weight > 0.0 {
+                let copy = PoseCopy::new(
+                    &src.skeleton,
+                    &src.anatomy,
+                    &target.skeleton,
+                    &target.anatomy,
+                );
+                let copied = copy.copy(&batch.windows.last().expect("pushed above").0);
+                let draws = PointDraws::sample(&target.anatomy, ns, config.sigma_m, rng.random())
+                    .expect("the target was checked when loaded");
+                let cloud = sample_clip(&target.skeleton, &target.anatomy, &copied, &draws)
+                    .expect("draws belong to the target");
+                batch.copied_features.extend(cloud.features());
+                batch.copied_pos.extend(
+                    copied
+                        .pos
+                        .iter()
+                        .flat_map(|&p| (p - cloud.centre).to_array()),
                 );
             }
         }
@@ -394,16 +425,48 @@ pub fn forward_loss(
         device,
     );
     let out = model.forward(features, config.frame_index_dim);
-    let (loss, mut terms, pose) =
+    let (mut loss, mut terms, pose) =
         loss_and_pose(out, config, target, batch, normalised_weight, device);
     let weight = config.self_rebuild_weight;
-    if weight <= 0.0 || batch.self_draws.len() != b {
-        return (loss, terms);
+    if weight > 0.0 && batch.self_draws.len() == b {
+        let rebuild = self_rebuild_loss(model, config, target, &pose, &batch.self_draws);
+        terms.self_rebuild = rebuild.clone().into_scalar::<f32>();
+        terms.total += weight * terms.self_rebuild;
+        loss = loss + rebuild.mul_scalar(weight);
     }
-    let rebuild = self_rebuild_loss(model, config, target, &pose, &batch.self_draws);
-    terms.self_rebuild = rebuild.clone().into_scalar::<f32>();
-    terms.total += weight * terms.self_rebuild;
-    (loss + rebuild.mul_scalar(weight), terms)
+    let weight = config.copied_pose_weight;
+    if weight > 0.0 && !batch.copied_pos.is_empty() {
+        let copied = copied_pose_loss(model, config, target, batch, device);
+        terms.copied_pose = copied.clone().into_scalar::<f32>();
+        terms.total += weight * terms.copied_pose;
+        loss = loss + copied.mul_scalar(weight);
+    }
+    (loss, terms)
+}
+
+/// The copied-pose term (beyond the paper): the batch's windows copied onto the target
+/// ([`crate::copied_pose`]) and sampled there are decoded; the mean L1 distance (metres) of the
+/// decoded joints from the copied ones.
+#[must_use]
+pub fn copied_pose_loss(
+    model: &PointDecoder,
+    config: &DecoderConfig,
+    target: &Target,
+    batch: &Batch,
+    device: &Device,
+) -> Tensor<1> {
+    let (b, f, ns) = (batch.clips, batch.frames, config.source_points);
+    let features = Tensor::<4>::from_data(
+        TensorData::new(batch.copied_features.clone(), [b, f, ns, POINT_FEATURES]),
+        device,
+    );
+    let out = model.forward(features, config.frame_index_dim);
+    let pose = target_pose(out.root_pos, out.raw_quats, target);
+    let want = Tensor::<4>::from_data(
+        TensorData::new(batch.copied_pos.clone(), [b, f, target.skeleton.len(), 3]),
+        device,
+    );
+    (pose.pos - want).abs().mean()
 }
 
 /// A predicted pose on the target: joint positions `[B, F, J, 3]` and global rotations
@@ -638,6 +701,48 @@ mod tests {
     }
 
     #[test]
+    fn a_tiny_decoder_learns_with_the_copied_pose_term() {
+        let set = source_set(60);
+        let target = Target::new(test_humanoid().scaled(1.1)).expect("target");
+        let config = DecoderConfig {
+            copied_pose_weight: 1.0,
+            ..DecoderConfig::tiny()
+        };
+        let steps = 25;
+        let mut trainer = Trainer::new(config.clone(), target.clone(), steps, &Device::flex());
+        let batch = Batch::sample(&set, &target, &config, &mut batch_rng(1, 0));
+        let (b, f, j) = (
+            config.batch_clips,
+            config.window_frames,
+            target.skeleton.len(),
+        );
+        assert_eq!(batch.copied_pos.len(), b * f * j * 3);
+        assert_eq!(
+            batch.copied_features.len(),
+            b * f * config.source_points * POINT_FEATURES
+        );
+        let first = trainer.train_step(&batch);
+        let mut last = first;
+        for _ in 1..steps {
+            last = trainer.train_step(&batch);
+        }
+        for t in [first, last] {
+            assert!(t.total.is_finite() && t.copied_pose.is_finite() && t.copied_pose > 0.0);
+        }
+        assert!(
+            last.copied_pose < 0.7 * first.copied_pose,
+            "{first:?} → {last:?}"
+        );
+        assert!(last.total < 0.7 * first.total, "loss {first:?} → {last:?}");
+        // Off, the batch holds nothing for it and the term is 0.
+        let off = DecoderConfig::tiny();
+        let plain = Batch::sample(&set, &target, &off, &mut batch_rng(1, 0));
+        assert!(plain.copied_pos.is_empty() && plain.copied_features.is_empty());
+        let mut trainer = Trainer::new(off, target, steps, &Device::flex());
+        assert_eq!(trainer.train_step(&plain).copied_pose, 0.0);
+    }
+
+    #[test]
     fn the_torso_term_compares_the_pelvis_and_head_and_a_tiny_decoder_learns_with_it() {
         let set = source_set(60);
         let target = Target::new(test_humanoid().scaled(1.1)).expect("target");
@@ -688,10 +793,16 @@ mod tests {
 
     #[test]
     fn a_step_split_over_threads_equals_the_whole_batch_step() {
-        for (self_rebuild_weight, end_effector_torso) in [(0.0, false), (1.0, false), (0.0, true)] {
+        for (self_rebuild_weight, end_effector_torso, copied_pose_weight) in [
+            (0.0, false, 0.0),
+            (1.0, false, 0.0),
+            (0.0, true, 0.0),
+            (0.0, false, 1.0),
+        ] {
             split_step_matches(DecoderConfig {
                 batch_clips: 5, // parts of 3 and 2 clips: the shares must weigh them
                 self_rebuild_weight,
+                copied_pose_weight,
                 end_effector_weight: 0.3,
                 end_effector_torso,
                 ..DecoderConfig::tiny()
