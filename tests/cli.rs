@@ -318,6 +318,24 @@ fn train_all_retarget_and_stage2_options_run_on_tiny_models() {
         naive.contains("joints:      17") && naive.contains("30"),
         "{naive}"
     );
+    // The role-based copy: a clip of its own skeleton comes back as it went in.
+    let report = ok(&[
+        "retarget",
+        "--model",
+        &s1,
+        &w,
+        "-o",
+        &p("copy.bvh"),
+        "--copy",
+        "--compare",
+        &w,
+    ]);
+    let copy_line = report
+        .lines()
+        .find(|l| l.trim_start().starts_with("copy: mean"))
+        .unwrap_or_else(|| panic!("{report}"));
+    assert!(copy_line.contains("mean 0.00 cm"), "{report}");
+    assert!(ok(&["inspect", &p("copy.bvh")]).contains("joints:      17"));
 }
 
 #[test]

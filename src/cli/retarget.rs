@@ -45,8 +45,13 @@ pub struct RetargetArgs {
     /// Write the naive baseline instead of the decoder's output: local rotations copied by
     /// joint name, root copied (keeps the source's own timing and detail; a validation set of
     /// real motion for stage II, README "Stage II").
-    #[arg(long, conflicts_with_all = ["refine", "match_height", "compare"])]
+    #[arg(long, conflicts_with_all = ["refine", "match_height", "compare", "copy"])]
     pub naive: bool,
+    /// Write the role-based copy instead of the decoder's output (beyond the paper; no learned
+    /// step): each bone of the pelvis, spine, neck, head and limbs aimed where the source's
+    /// bone points, the pelvis path scaled by the legs (`inbetween_learn::copied_pose`).
+    #[arg(long, conflicts_with_all = ["refine", "match_height"])]
+    pub copy: bool,
     /// A body map of the source clip's skeleton, read instead of the anatomy's guess.
     #[command(flatten)]
     pub body_map: super::body_map::BodyMapArgs,
@@ -76,12 +81,28 @@ pub fn run(args: &RetargetArgs) -> anyhow::Result<()> {
         match_height: args.match_height,
         refine_torso: args.refine_torso,
     };
-    let (clip, terms) = if args.naive {
+    let map = args.body_map.read()?;
+    let copied = || -> anyhow::Result<inbetween_core::Clip> {
+        let source_anatomy = match &map {
+            Some(map) => inbetween_core::Anatomy::from_body_map(&motion.skeleton, map)?,
+            None => inbetween_core::Anatomy::analyse(&motion.skeleton)?,
+        };
+        let target = &retargeter.target;
+        Ok(inbetween_learn::copied_pose::copy_clip(
+            &motion.skeleton,
+            &source_anatomy,
+            &named.clip,
+            &target.skeleton,
+            &target.anatomy,
+        ))
+    };
+    let (clip, terms) = if args.copy {
+        (copied()?, None)
+    } else if args.naive {
         let target = &retargeter.target.skeleton;
         let copy = inbetween_learn::compare::naive_retarget(&motion.skeleton, &named.clip, target);
         (copy.resampled(30.0), None)
     } else {
-        let map = args.body_map.read()?;
         retargeter.retarget_mapped(&motion.skeleton, &named.clip, &options, map.as_ref())?
     };
     let secs = started.elapsed().as_secs_f64();
@@ -117,11 +138,13 @@ pub fn run(args: &RetargetArgs) -> anyhow::Result<()> {
         secs * 1e3
     );
     if let Some(real_path) = &args.compare {
+        let what = if args.copy { "copy" } else { "decoder" };
         compare(
             &retargeter,
             &motion,
             &named.clip,
-            &clip,
+            (what, &clip),
+            &copied()?,
             real_path,
             args.compare_skip,
         )?;
@@ -133,7 +156,8 @@ fn compare(
     retargeter: &Retargeter,
     source: &inbetween_io::Motion,
     source_clip: &inbetween_core::Clip,
-    retargeted: &inbetween_core::Clip,
+    (what, retargeted): (&str, &inbetween_core::Clip),
+    copied: &inbetween_core::Clip,
     real_path: &std::path::Path,
     skip: usize,
 ) -> anyhow::Result<()> {
@@ -165,8 +189,11 @@ fn compare(
     // The source's own head, hands and feet: what matching the point cloud aims at, so its
     // distance to the real clip is about as close as a retarget by positions can come.
     let source_anatomy = inbetween_core::Anatomy::analyse(&source.skeleton)?;
-    let rows = [
-        ("decoder", on_target(retargeted)),
+    let mut rows = vec![(what, on_target(retargeted))];
+    if what != "copy" {
+        rows.push(("copy", on_target(copied)));
+    }
+    rows.extend([
         ("naive", on_target(&naive)),
         (
             "source",
@@ -176,7 +203,7 @@ fn compare(
                 &source_clip.resampled(30.0),
             ),
         ),
-    ];
+    ]);
     for (what, tracks) in rows {
         let e = track_errors(&tracks, &real_tracks, max_shift)
             .ok_or_else(|| anyhow::anyhow!("the clips do not overlap"))?;
@@ -187,7 +214,7 @@ fn compare(
         );
     }
     println!(
-        "   naive: {} of {} target joints matched by name; source: the source clip's own joints",
+        "   naive: {} of {} target joints matched by name; copy: bones aimed by body roles; source: the source clip's own joints",
         naive_matches(&source.skeleton, &target.skeleton),
         target.skeleton.len()
     );

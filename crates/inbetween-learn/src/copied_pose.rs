@@ -20,8 +20,8 @@
 
 use glam::{Quat, Vec3};
 
-use inbetween_core::kinematics::{GlobalMotion, fk_global, rest_globals};
-use inbetween_core::{Anatomy, Skeleton};
+use inbetween_core::kinematics::{GlobalMotion, fk_clip, fk_global, global_to_local, rest_globals};
+use inbetween_core::{Anatomy, Clip, Skeleton};
 
 /// How one source skeleton's global motion is copied onto the target.
 #[derive(Clone, Debug)]
@@ -216,15 +216,41 @@ impl PoseCopy {
     }
 }
 
+/// A clip of `source` copied onto `target` as a clip of local rotations at 30 fps (what
+/// `retarget --copy` writes).
+#[must_use]
+pub fn copy_clip(
+    source: &Skeleton,
+    source_anatomy: &Anatomy,
+    clip: &Clip,
+    target: &Skeleton,
+    target_anatomy: &Anatomy,
+) -> Clip {
+    let clip = clip.resampled(30.0);
+    let global =
+        PoseCopy::new(source, source_anatomy, target, target_anatomy).copy(&fk_clip(source, &clip));
+    let n = target.len();
+    let mut rot = vec![Quat::IDENTITY; global.rot.len()];
+    for (t, out) in rot.chunks_exact_mut(n).enumerate() {
+        global_to_local(target, global.frame_rot(t), out);
+    }
+    let root = (0..global.frames())
+        .map(|t| global.frame_pos(t)[0])
+        .collect();
+    Clip::new(n, 30.0, root, rot).expect("one rotation per joint and frame")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use inbetween_core::Clip;
     use inbetween_core::fixtures::{test_humanoid, zoo};
-    use inbetween_core::kinematics::fk_clip;
 
     /// The test humanoid swinging its arms and legs.
     fn swing(skeleton: &Skeleton, frames: usize) -> GlobalMotion {
+        fk_clip(skeleton, &swing_clip(skeleton, frames))
+    }
+
+    fn swing_clip(skeleton: &Skeleton, frames: usize) -> Clip {
         let n = skeleton.len();
         let mut root = Vec::new();
         let mut rot = Vec::new();
@@ -240,7 +266,7 @@ mod tests {
                 rot.push(Quat::from_rotation_x(angle));
             }
         }
-        fk_clip(skeleton, &Clip::new(n, 30.0, root, rot).expect("clip"))
+        Clip::new(n, 30.0, root, rot).expect("clip")
     }
 
     #[test]
@@ -251,6 +277,16 @@ mod tests {
         let copy = PoseCopy::new(&skeleton, &anatomy, &skeleton, &anatomy);
         assert_eq!(copy.mapped_joints(), skeleton.len());
         for (a, b) in copy.copy(&global).pos.iter().zip(&global.pos) {
+            assert!(a.distance(*b) < 1e-5, "{a} vs {b}");
+        }
+        let clip = copy_clip(
+            &skeleton,
+            &anatomy,
+            &swing_clip(&skeleton, 12),
+            &skeleton,
+            &anatomy,
+        );
+        for (a, b) in fk_clip(&skeleton, &clip).pos.iter().zip(&global.pos) {
             assert!(a.distance(*b) < 1e-5, "{a} vs {b}");
         }
         let big = skeleton.scaled(1.1);
