@@ -16,7 +16,9 @@
 //! source's rest facing to the target's, `c` the turn from the target bone's rest direction to the
 //! source's, so that rest poses that differ, an A-pose against a T-pose, do not matter); joints
 //! without a role (fingers, twist bones, a ground-level root) keep their rest rotation relative to
-//! their parent. The pelvis follows the source's, scaled by the ratio of the legs.
+//! their parent. The pelvis follows the source's, scaled by the ratio of the legs, and raised or
+//! lowered by one height per skeleton pair, so that the source's rest pose, copied, has its lowest
+//! foot joint where the source's is (scaled): feet on the source's ground are on the target's.
 
 use glam::{Quat, Vec3};
 
@@ -38,6 +40,9 @@ pub struct PoseCopy {
     source_pelvis: usize,
     target_pelvis: usize,
     scale: f32,
+    /// Added to the pelvis height, so that the source's rest pose copied has its lowest foot
+    /// joint at the source's, scaled.
+    lift: f32,
 }
 
 /// Joints of a chain matched by their place along it (first to first, last to last).
@@ -71,6 +76,15 @@ fn spine(anatomy: &Anatomy) -> Vec<usize> {
 fn rest_lateral(rest: &[Vec3], anatomy: &Anatomy) -> Vec3 {
     let d = rest[anatomy.limbs.left_leg.upper] - rest[anatomy.limbs.right_leg.upper];
     Vec3::new(d.x, 0.0, d.z).normalize_or(Vec3::X)
+}
+
+/// The height of the lowest foot joint (ankle or toe) in one frame of positions.
+fn lowest_foot(pos: &[Vec3], anatomy: &Anatomy) -> f32 {
+    [anatomy.limbs.left_leg, anatomy.limbs.right_leg]
+        .iter()
+        .flat_map(|leg| std::iter::once(leg.end).chain(leg.tip))
+        .map(|j| pos[j].y)
+        .fold(f32::INFINITY, f32::min)
 }
 
 fn leg_length(rest: &[Vec3], anatomy: &Anatomy) -> f32 {
@@ -153,7 +167,7 @@ impl PoseCopy {
         } else {
             1.0
         };
-        Self {
+        let mut copy = Self {
             source_of,
             right,
             facing,
@@ -162,7 +176,20 @@ impl PoseCopy {
             source_pelvis: source_anatomy.pelvis,
             target_pelvis: target_anatomy.pelvis,
             scale,
-        }
+            lift: 0.0,
+        };
+        // Feet where the source's are: the source's rest pose, copied, has its lowest foot joint
+        // at the source's height, scaled.
+        let rest = GlobalMotion {
+            num_joints: source.len(),
+            pos: source_rest.clone(),
+            rot: source_rot,
+        };
+        let copied = copy.copy(&rest);
+        let lift = scale * lowest_foot(&source_rest, source_anatomy)
+            - lowest_foot(&copied.pos, target_anatomy);
+        copy.lift = if lift.is_finite() { lift } else { 0.0 };
+        copy
     }
 
     /// For each target joint, the source joint whose rotation it takes.
@@ -202,7 +229,8 @@ impl PoseCopy {
             }
             let pos_t = &mut pos[t * n..(t + 1) * n];
             fk_global(&self.target, Vec3::ZERO, rot_t, pos_t);
-            let want = self.facing * global.frame_pos(t)[self.source_pelvis] * self.scale;
+            let want = self.facing * global.frame_pos(t)[self.source_pelvis] * self.scale
+                + Vec3::Y * self.lift;
             let shift = want - pos_t[self.target_pelvis];
             for p in pos_t.iter_mut() {
                 *p += shift;
@@ -332,6 +360,20 @@ mod tests {
             assert!(
                 hand.y > shoulder.y + 0.2 && other.y < shoulder.y + 0.05,
                 "{}: hand {hand}, shoulder {shoulder}, other hand {other}",
+                target.joint(0).name
+            );
+            // The source's feet stand 3 cm up (its ankles): so do the target's, scaled.
+            let lowest = [
+                target_anatomy.limbs.left_leg,
+                target_anatomy.limbs.right_leg,
+            ]
+            .iter()
+            .flat_map(|leg| std::iter::once(leg.end).chain(leg.tip))
+            .map(|j| out.pos[j].y)
+            .fold(f32::INFINITY, f32::min);
+            assert!(
+                (0.01..0.05).contains(&lowest),
+                "{}: lowest foot joint at {lowest} m",
                 target.joint(0).name
             );
             let (rest, _) = rest_globals(&target);
