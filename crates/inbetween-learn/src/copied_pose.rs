@@ -334,8 +334,8 @@ mod tests {
         // The left arm (joints 5..=7) turned up about the forward axis, from the shoulder.
         let (mut pos, mut rot) = rest_globals(&skeleton);
         let up = Quat::from_rotation_z(std::f32::consts::FRAC_PI_2 * 0.9);
-        for j in 5..=7 {
-            rot[j] = up * rot[j];
+        for q in &mut rot[5..=7] {
+            *q = up * *q;
         }
         fk_global(&skeleton, pos[0], &rot, &mut pos);
         assert!(pos[7].y > pos[4].y);
