@@ -596,6 +596,33 @@ fn both_stages_train_onto_production_rigs_and_fill_them() {
     let err = failed(eval(&long, &first, &["--stage1", &s1, "--save-moved", &m]));
     assert!(err.contains("not empty"), "{err}");
     assert_eq!(std::fs::read_dir(&moved).unwrap().count(), 1);
+    // `--moved-by copy`: the role-based copy instead of stage I, the clip on the same target.
+    let copied = dir.join("copied").display().to_string();
+    let copied_json = p_of(&dir, "copied.json");
+    let out = eval(
+        &long,
+        &copied_json,
+        &[
+            "--stage1",
+            &s1,
+            "--moved-by",
+            "copy",
+            "--save-moved",
+            &copied,
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let saved = Path::new(&copied).join("0000-long.bvh");
+    assert!(ok(&["inspect", &saved.display().to_string()]).contains("joints:      100 "));
+    assert_ne!(
+        std::fs::read_to_string(&saved).unwrap(),
+        std::fs::read_to_string(moved.join("0000-long.bvh")).unwrap(),
+        "the copy is not stage I's output"
+    );
 }
 
 fn p_of(dir: &Path, name: &str) -> String {

@@ -37,6 +37,11 @@ pub struct EvalArgs {
     /// stage I a later model was trained on.
     #[arg(long, requires = "stage1", value_name = "DIR")]
     pub save_moved: Option<PathBuf>,
+    /// With `--stage1`: how clips of other skeletons reach its target: `stage1` (through the
+    /// model) or `copy` (the role-based copy, `retarget --copy`: no learned model in the ground
+    /// truth; beyond the paper).
+    #[arg(long, requires = "stage1", value_parser = ["stage1", "copy"], default_value = "stage1")]
+    pub moved_by: String,
     /// Gaps between keyframes, in frames at 30 fps.
     #[arg(long, value_delimiter = ',', default_value = "5,15,30")]
     pub gaps: Vec<usize>,
@@ -244,9 +249,20 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
             };
             let moved = match &retargeter {
                 Some(r) if r.target.skeleton.fingerprint() != motion.skeleton.fingerprint() => {
-                    let clip = r
-                        .retarget(&motion.skeleton, &named.clip)
-                        .with_context(|| format!("moving {name} onto stage I's target"))?;
+                    let clip = if args.moved_by == "copy" {
+                        let anatomy = inbetween_core::Anatomy::analyse(&motion.skeleton)
+                            .with_context(|| format!("copying {name} onto stage I's target"))?;
+                        inbetween_learn::copied_pose::copy_clip(
+                            &motion.skeleton,
+                            &anatomy,
+                            &named.clip,
+                            &r.target.skeleton,
+                            &r.target.anatomy,
+                        )
+                    } else {
+                        r.retarget(&motion.skeleton, &named.clip)
+                            .with_context(|| format!("moving {name} onto stage I's target"))?
+                    };
                     Some((r.target.skeleton.clone(), clip))
                 }
                 _ => None,
