@@ -225,6 +225,10 @@ pub struct AllArgs {
     /// default recipe's weight by default; 0 is the paper's loss).
     #[arg(long, default_value_t = recipe::SKATE_WEIGHT2)]
     pub skate_weight: f32,
+    /// How stage II's source clips reach the target (`train stage2 --moved-by`): the default
+    /// recipe's `copy` (beyond the paper), or `stage1` (the paper's: through the stage-I model).
+    #[arg(long, value_parser = ["stage1", "copy"], default_value = recipe::MOVED_BY2)]
+    pub moved_by: String,
     /// Train stage II without the augmentations beyond the paper that `train all` uses by
     /// default: mirrored clips (when the target is left/right symmetric) and time warp 0.8–1.25.
     #[arg(long)]
@@ -949,7 +953,7 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
         mirror,
         time_warp: (!args.no_augment).then(|| vec![0.8, 1.25]),
         skate_weight: Some(args.skate_weight),
-        moved_by: "stage1".to_owned(),
+        moved_by: args.moved_by.clone(),
         run: run_args(out, args.steps2),
     };
     stage2(&stage2_args(first_base, dir2.clone()), stop)?;

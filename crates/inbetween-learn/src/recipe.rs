@@ -3,7 +3,9 @@
 //!
 //! Stage I: the `cpu` preset. Stage II: one `cpu-delta` model (a learned correction) on the
 //! blend base (LERP plus a learned share of the step to the cubic curves), uniform key counts, on
-//! mirrored clips with time warp 0.8–1.25, with the foot-contact term at weight 5. Validation
+//! mirrored clips with time warp 0.8–1.25, with the foot-contact term at weight 5, trained on the
+//! source clips as the role-based copy moves them onto the target (stage I is still trained: it
+//! names the target and moves clips in the editor and `retarget`). Validation
 //! chose it over the two-model ensemble of the tenth session (`train all --ensemble`), which was
 //! behind it at gaps 5 and 15 for twice the training and inference (docs/EXPERIMENTS.md, "One
 //! model"). The presets that lose to LERP
@@ -15,6 +17,13 @@ pub const PRESET1: &str = "cpu";
 pub const PRESET2: &str = "cpu-delta";
 /// The base curve of the stage-II model (`--base` of `train stage2`).
 pub const BASE2: &str = "blend";
+/// How the source clips reach the target for stage II (`train stage2 --moved-by`): `copy`, the
+/// role-based copy (beyond the paper; [`crate::copied_pose`]), not `stage1`, the paper's way
+/// through the stage-I model. Validation chose it on both of its ground truths (the clips moved
+/// by stage I, and the clips copied): L2P the same or up to 1.5 % lower, and the fill's own foot
+/// skate at or below LERP's at every gap, where on stage I's output it was up to 20 % above
+/// (docs/EXPERIMENTS.md, "Stage II on copied motion").
+pub const MOVED_BY2: &str = "copy";
 /// Stage-I steps.
 pub const STEPS1: usize = 2500;
 /// Steps of the stage-II model.
