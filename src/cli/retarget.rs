@@ -138,13 +138,18 @@ pub fn run(args: &RetargetArgs) -> anyhow::Result<()> {
         secs * 1e3
     );
     if let Some(real_path) = &args.compare {
-        let what = if args.copy { "copy" } else { "decoder" };
+        // With `--copy` the clip written is the copy: no second row for it.
+        let (what, copied) = if args.copy {
+            ("copy", None)
+        } else {
+            ("decoder", Some(copied()?))
+        };
         compare(
             &retargeter,
             &motion,
             &named.clip,
             (what, &clip),
-            &copied()?,
+            copied.as_ref(),
             real_path,
             args.compare_skip,
         )?;
@@ -157,7 +162,7 @@ fn compare(
     source: &inbetween_io::Motion,
     source_clip: &inbetween_core::Clip,
     (what, retargeted): (&str, &inbetween_core::Clip),
-    copied: &inbetween_core::Clip,
+    copied: Option<&inbetween_core::Clip>,
     real_path: &std::path::Path,
     skip: usize,
 ) -> anyhow::Result<()> {
@@ -190,7 +195,7 @@ fn compare(
     // distance to the real clip is about as close as a retarget by positions can come.
     let source_anatomy = inbetween_core::Anatomy::analyse(&source.skeleton)?;
     let mut rows = vec![(what, on_target(retargeted))];
-    if what != "copy" {
+    if let Some(copied) = copied {
         rows.push(("copy", on_target(copied)));
     }
     rows.extend([

@@ -680,18 +680,13 @@ fn copied_onto(
         Some(map) => inbetween_core::Anatomy::from_body_map(skeleton, map)?,
         None => inbetween_core::Anatomy::analyse(skeleton)?,
     };
-    let copy = inbetween_learn::copied_pose::PoseCopy::new(
+    Ok(inbetween_learn::copied_pose::copy_motion(
         skeleton,
         &anatomy,
+        clip,
         &target.skeleton,
         &target.anatomy,
-    );
-    let clip = if (clip.fps() - 30.0).abs() > 1e-3 {
-        clip.resampled(30.0)
-    } else {
-        clip.clone()
-    };
-    Ok(copy.copy(&fk_clip(skeleton, &clip)))
+    ))
 }
 
 /// The stage-II configuration: the preset with the command line's changes, each named in the

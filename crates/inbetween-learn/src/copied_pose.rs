@@ -30,8 +30,8 @@ use inbetween_core::{Anatomy, Clip, Skeleton};
 pub struct PoseCopy {
     /// For each target joint, the source joint whose rotation it takes.
     source_of: Vec<Option<usize>>,
-    /// `F·r_s⁻¹` per mapped source joint, applied as `F·g_s·(r_s⁻¹·F⁻¹)·r_t`: kept as the right
-    /// factor `r_s⁻¹·F⁻¹·r_t` per target joint.
+    /// The factor right of the source's rotation, `r_s⁻¹·F⁻¹·c·r_t`, per mapped target joint
+    /// (`g_t = F·g_s·right`).
     right: Vec<Quat>,
     facing: Quat,
     /// Rest local rotations of the target (for joints without a role).
@@ -192,18 +192,6 @@ impl PoseCopy {
         copy
     }
 
-    /// For each target joint, the source joint whose rotation it takes.
-    #[must_use]
-    pub fn source_of(&self) -> &[Option<usize>] {
-        &self.source_of
-    }
-
-    /// The turn about the vertical from the source's rest facing to the target's.
-    #[must_use]
-    pub fn facing(&self) -> Quat {
-        self.facing
-    }
-
     /// How many target joints take a source joint's rotation.
     #[must_use]
     pub fn mapped_joints(&self) -> usize {
@@ -244,8 +232,21 @@ impl PoseCopy {
     }
 }
 
-/// A clip of `source` copied onto `target` as a clip of local rotations at 30 fps (what
-/// `retarget --copy` writes).
+/// A clip of `source` copied onto `target` at 30 fps, as global motion (what `train stage2
+/// --moved-by copy` trains on).
+#[must_use]
+pub fn copy_motion(
+    source: &Skeleton,
+    source_anatomy: &Anatomy,
+    clip: &Clip,
+    target: &Skeleton,
+    target_anatomy: &Anatomy,
+) -> GlobalMotion {
+    let clip = clip.resampled(30.0);
+    PoseCopy::new(source, source_anatomy, target, target_anatomy).copy(&fk_clip(source, &clip))
+}
+
+/// [`copy_motion`] as a clip of local rotations (what `retarget --copy` writes).
 #[must_use]
 pub fn copy_clip(
     source: &Skeleton,
@@ -254,9 +255,7 @@ pub fn copy_clip(
     target: &Skeleton,
     target_anatomy: &Anatomy,
 ) -> Clip {
-    let clip = clip.resampled(30.0);
-    let global =
-        PoseCopy::new(source, source_anatomy, target, target_anatomy).copy(&fk_clip(source, &clip));
+    let global = copy_motion(source, source_anatomy, clip, target, target_anatomy);
     let n = target.len();
     let mut rot = vec![Quat::IDENTITY; global.rot.len()];
     for (t, out) in rot.chunks_exact_mut(n).enumerate() {
