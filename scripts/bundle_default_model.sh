@@ -7,6 +7,10 @@
 #
 #   scripts/bundle_default_model.sh [RUNS_DIR]          (default runs)
 #   SKIP_TRAIN=1 scripts/bundle_default_model.sh         (copy an existing run only)
+#
+# To retrain stage II only (the recipe's stage I unchanged), copy the bundled stage I first:
+# `mkdir -p runs/default && cp -r assets/models/<fingerprint>/stage1 runs/default/`; `train all
+# --resume` skips a finished stage I.
 set -euo pipefail
 DATA=${INBETWEEN_DATA:-../shared/data}
 RUNS=${1:-runs}
@@ -30,7 +34,9 @@ for pair in stage1:stage1 stage2:stage2; do
 import json, sys, os
 meta = json.load(open(sys.argv[1]))
 data = os.path.abspath(sys.argv[3])
-meta["sources"] = [os.path.relpath(os.path.abspath(p), data) for p in meta["sources"]]
+# A path the run was given (it exists from here) becomes relative to the data folder; one that is
+# relative to it already (a stage I copied from the bundle and resumed) stays as it is.
+meta["sources"] = [os.path.relpath(os.path.abspath(p), data) if os.path.exists(p) else p for p in meta["sources"]]
 if "stage1" in meta:
     meta["stage1"] = "stage1"
 json.dump(meta, open(sys.argv[2], "w"), indent=2)
