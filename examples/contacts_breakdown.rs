@@ -3,7 +3,11 @@
 //!
 //! ```sh
 //! cargo run --example contacts_breakdown -- DATA validation|test GAP [STAGE1_DIR [MODEL_DIR]]
+//! cargo run --example contacts_breakdown -- DIR clips GAP [STAGE1_DIR [MODEL_DIR]]
 //! ```
+//!
+//! `clips` scores every BVH file in DIR (a folder saved by `eval --save-moved`, say) instead of a
+//! split of the data folder. A STAGE1_DIR of `-` scores every clip on its own skeleton.
 //!
 //! For LERP, cubic and (with a model) PC-MRL, the ground truth's contact frame pairs are split
 //! into those the pass holds (both frames in a detected range), those in its blend zones (within
@@ -40,17 +44,26 @@ fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     anyhow::ensure!(
         args.len() >= 3,
-        "usage: contacts_breakdown DATA validation|test GAP [STAGE1_DIR [MODEL_DIR]]"
+        "usage: contacts_breakdown DATA validation|test|clips GAP [STAGE1_DIR [MODEL_DIR]]"
     );
-    let split = match args[1].as_str() {
-        "test" => Split::Test,
-        "validation" => Split::Validation,
-        other => anyhow::bail!("split {other}: expected validation or test"),
+    let files = match args[1].as_str() {
+        "test" => split_files(Path::new(&args[0]), Split::Test)?.files,
+        "validation" => split_files(Path::new(&args[0]), Split::Validation)?.files,
+        "clips" => {
+            let mut files: Vec<_> = std::fs::read_dir(&args[0])
+                .with_context(|| format!("reading {}", args[0]))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.extension().is_some_and(|e| e.eq_ignore_ascii_case("bvh")))
+                .collect();
+            files.sort();
+            files
+        }
+        other => anyhow::bail!("{other}: expected validation, test or clips"),
     };
     let gap: usize = args[2].parse().context("GAP")?;
     let stage1 = match args.get(3) {
-        Some(d) => Some(inbetween_learn::Retargeter::load(Path::new(d))?),
-        None => None,
+        Some(d) if d != "-" => Some(inbetween_learn::Retargeter::load(Path::new(d))?),
+        _ => None,
     };
     let mut methods: Vec<Arc<dyn Interpolator>> = vec![Arc::new(Lerp), Arc::new(Cubic)];
     if let Some(d) = args.get(4) {
@@ -59,7 +72,7 @@ fn main() -> anyhow::Result<()> {
         ))?));
     }
     let mut clips = Vec::new();
-    for file in split_files(Path::new(&args[0]), split)?.files {
+    for file in files {
         let m = inbetween_io::load_motion(&file, &Default::default())?;
         let name = file.display().to_string();
         for n in &m.clips {
