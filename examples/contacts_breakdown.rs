@@ -6,8 +6,9 @@
 //! cargo run --example contacts_breakdown -- DIR clips GAP [STAGE1_DIR [MODEL_DIR]]
 //! ```
 //!
-//! `clips` scores every BVH file in DIR (a folder saved by `eval --save-moved`, say) instead of a
-//! split of the data folder. A STAGE1_DIR of `-` scores every clip on its own skeleton.
+//! `clips` scores every motion file in DIR, as `eval --clips` does (a folder saved by `eval
+//! --save-moved`, say), instead of a split of the data folder. A STAGE1_DIR of `-` scores every
+//! clip on its own skeleton.
 //!
 //! For LERP, cubic and (with a model) PC-MRL, the ground truth's contact frame pairs are split
 //! into those the pass holds (both frames in a detected range), those in its blend zones (within
@@ -49,15 +50,7 @@ fn main() -> anyhow::Result<()> {
     let files = match args[1].as_str() {
         "test" => split_files(Path::new(&args[0]), Split::Test)?.files,
         "validation" => split_files(Path::new(&args[0]), Split::Validation)?.files,
-        "clips" => {
-            let mut files: Vec<_> = std::fs::read_dir(&args[0])
-                .with_context(|| format!("reading {}", args[0]))?
-                .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|p| p.extension().is_some_and(|e| e.eq_ignore_ascii_case("bvh")))
-                .collect();
-            files.sort();
-            files
-        }
+        "clips" => inbetween_io::motion_files(&[args[0].clone().into()])?,
         other => anyhow::bail!("{other}: expected validation, test or clips"),
     };
     let gap: usize = args[2].parse().context("GAP")?;
