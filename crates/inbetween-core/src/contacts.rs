@@ -553,6 +553,13 @@ fn ease_out(x: f32) -> f32 {
     x + x * x - x * x * x
 }
 
+/// A cubic time warp of [0, 1] that starts at rest and ends at slope `end_slope` (in (0, 3]):
+/// x²(3 − k) + x³(k − 2).
+fn ease_in_to(x: f32, end_slope: f32) -> f32 {
+    let x = x.clamp(0.0, 1.0);
+    x * x * ((3.0 - end_slope) + (end_slope - 2.0) * x)
+}
+
 /// Per-frame target and weight of one range (weight 1 inside, easing to 0 over `blend` frames
 /// outside); writes where its weight beats what is there.
 fn range_targets(
@@ -632,10 +639,106 @@ fn range_targets(
     }
 }
 
+/// The longest stretch, in seconds, between two anchors of a limb (the ends of its contacts, and
+/// keys outside them) that the contact pass turns into a swing; longer stretches keep the plain
+/// blend of [`DEFAULT_BLEND_FRAMES`] at each contact end.
+pub const SWING_MAX_SECS: f32 = 1.0;
+
+/// Share of a swing between two contacts over which the foot stays where the first contact held
+/// it (and, at the other end, where the second one will): chosen on the validation split
+/// (docs/CONTACTS.md, "The swing between contacts").
+const SWING_HOLD_BETWEEN_CONTACTS: f32 = 0.2;
+
+/// The same, at the contact end of a swing between a contact and a key where the foot is free.
+const SWING_HOLD_TO_KEY: f32 = 0.15;
+
+/// Between two anchors of one limb's `ranges` from `min_frames` (shorter stretches keep the
+/// plain blend, which costs less at dense keys) to `max_frames` apart, the foot swings along
+/// the fill's own path, retimed: it leaves a contact from rest (after holding for a share of the
+/// stretch) and reaches the next contact at rest, or passes a free key at the fill's own speed,
+/// and each end's correction is blended across the stretch (smootherstep). So the catch-up
+/// between where a contact held the foot and where the fill carried it happens mid-stretch,
+/// not in the frames right after a contact ends, where the true foot is often still planted.
+fn swing_targets(
+    ranges: &[ContactRange],
+    joint: usize,
+    motion: &GlobalMotion,
+    keys: Option<&Keyframes>,
+    (min_frames, max_frames): (usize, usize),
+    target: &mut [Vec3],
+    weight: &mut [f32],
+) {
+    let frames = motion.frames();
+    if max_frames < 2 || frames == 0 {
+        return;
+    }
+    let pos = |f: usize| motion.frame_pos(f)[joint];
+    let fill_at = |t: f32| -> Vec3 {
+        let t = t.clamp(0.0, (frames - 1) as f32);
+        let (i, s) = (t.floor() as usize, t.fract());
+        pos(i).lerp(pos((i + 1).min(frames - 1)), s)
+    };
+    // Anchors in time order: (frame, at rest?, correction there). A contact gives its two ends,
+    // at rest with its correction; a key outside every contact is passed at the fill's own
+    // speed, with no correction.
+    let mut anchors: Vec<(usize, bool, Vec3)> = Vec::new();
+    for r in ranges {
+        anchors.push((r.start, true, target[r.start] - pos(r.start)));
+        anchors.push((r.end, true, target[r.end] - pos(r.end)));
+    }
+    if let Some(k) = keys {
+        for f in k.key_frames() {
+            if f < frames && !ranges.iter().any(|r| r.contains(f)) {
+                anchors.push((f, false, Vec3::ZERO));
+            }
+        }
+    }
+    anchors.sort_by_key(|a| a.0);
+    for pair in anchors.windows(2) {
+        let ((a, rest_a, fix_a), (b, rest_b, fix_b)) = (pair[0], pair[1]);
+        let inside = ranges.iter().any(|r| r.start <= a && b <= r.end);
+        if b - a < min_frames.max(2) || b - a > max_frames || inside || !(rest_a || rest_b) {
+            continue;
+        }
+        let span = (b - a) as f32;
+        for f in a + 1..b {
+            let x = (f - a) as f32 / span;
+            // `warp`: where along the fill's path (0 at a, 1 at b); `share`: how much of b's
+            // correction against a's.
+            let (warp, share) = match (rest_a, rest_b) {
+                (true, true) => {
+                    let c = SWING_HOLD_BETWEEN_CONTACTS;
+                    let s = smootherstep((x - c) / (1.0 - 2.0 * c));
+                    (s, s)
+                }
+                // From rest to the fill's own speed at the key.
+                (true, false) => {
+                    let c = SWING_HOLD_TO_KEY;
+                    let x = ((x - c) / (1.0 - c)).clamp(0.0, 1.0);
+                    (ease_in_to(x, 1.0 - c), smootherstep(x))
+                }
+                _ => {
+                    let c = SWING_HOLD_TO_KEY;
+                    let x = (x / (1.0 - c)).clamp(0.0, 1.0);
+                    (1.0 - ease_in_to(1.0 - x, 1.0 - c), smootherstep(x))
+                }
+            };
+            target[f] = fill_at(a as f32 + span * warp) + fix_a.lerp(fix_b, share);
+            weight[f] = weight[f].max(SWING_WEIGHT);
+        }
+    }
+}
+
+/// The weight of a swing frame: it replaces any blend there, but is not a held frame (one the
+/// report counts when the leg cannot reach).
+const SWING_WEIGHT: f32 = 0.999;
+
 /// The contact pass: over each range, hold the effector's world position (the keyed position
 /// where keys lie in the range, else the mean of the clip's positions over the range), correct the
 /// limb with two-bone IK in its current bend plane, ease the correction in and out over
-/// `blend_frames` frames beyond each range end, and lower the root where a leg cannot reach. Keyed
+/// `blend_frames` frames beyond each range end (or, between two ranges or a range and a key at
+/// most [`SWING_MAX_SECS`] apart, swing the effector from one to the other along the clip's
+/// retimed path), and lower the root where a leg cannot reach. Keyed
 /// frames are left exactly as they are (a key in a range is where the effector is held). Works on
 /// the output of any interpolator.
 pub fn apply_contacts(
@@ -672,6 +775,12 @@ pub fn apply_contacts(
     let motion = fk_clip(skeleton, clip);
     let is_key = |f: usize| keys.is_some_and(|k| k.contains(f));
     let legs = foot_joints(anatomy);
+    let fps = if clip.fps().is_finite() && clip.fps() > 0.0 {
+        clip.fps()
+    } else {
+        30.0
+    };
+    let swing_frames = (SWING_MAX_SECS * fps).round() as usize;
 
     // Targets and weights per limb and frame.
     let mut targets = Vec::with_capacity(limbs.len());
@@ -689,6 +798,15 @@ pub fn apply_contacts(
                 &mut weight,
             );
         }
+        swing_targets(
+            rs,
+            chain.end,
+            &motion,
+            keys,
+            (blend_frames, swing_frames),
+            &mut target,
+            &mut weight,
+        );
         targets.push((target, weight));
     }
 
@@ -1243,6 +1361,85 @@ mod tests {
         // And no frame jumps: the largest step is well below the 7.5 cm the foot is pulled back.
         let step = speed.iter().copied().fold(0.0, f32::max);
         assert!(step < 0.05, "largest step {step} m; speeds {speed:?}");
+    }
+
+    #[test]
+    fn between_two_contacts_the_foot_swings_from_rest_to_rest() {
+        let s = test_humanoid();
+        let a = anatomy(&s);
+        // The fill glides 1 cm/frame; two contacts 17 frames apart (under a second at 30 fps).
+        let mut clip = gliding_clip(50);
+        let ranges = [
+            ContactRange {
+                joint: L_FOOT,
+                start: 5,
+                end: 12,
+            },
+            ContactRange {
+                joint: L_FOOT,
+                start: 30,
+                end: 38,
+            },
+        ];
+        apply_contacts(&s, &a, &mut clip, &ranges, None, 4).unwrap();
+        let p = foot_track(&s, &clip, L_FOOT);
+        let (held_a, held_b) = (p[12], p[30]);
+        assert!((held_b - held_a).length() > 0.2, "{held_a:?} {held_b:?}");
+        // It stays where the first contact held it for a share of the stretch, and arrives where
+        // the second holds it a share before it.
+        for f in 13..=15 {
+            assert!((p[f] - held_a).length() < 1e-3, "frame {f}: {:?}", p[f]);
+        }
+        for f in 27..=29 {
+            assert!((p[f] - held_b).length() < 1e-3, "frame {f}: {:?}", p[f]);
+        }
+        // In between it only moves forward, without a jump.
+        for f in 12..30 {
+            assert!(
+                p[f + 1].z >= p[f].z - 1e-4,
+                "frame {f}: {} → {}",
+                p[f].z,
+                p[f + 1].z
+            );
+            assert!((p[f + 1] - p[f]).length() < 0.05, "frame {f}");
+        }
+    }
+
+    #[test]
+    fn a_free_key_between_contacts_is_passed_at_the_fills_speed() {
+        let s = test_humanoid();
+        let a = anatomy(&s);
+        let full = gliding_clip(41);
+        let keys = Keyframes::from_clip(&full, &[0, 20, 40]).unwrap();
+        let mut clip = Cubic.fill(&s, &keys, 41, FPS).unwrap();
+        let fill = foot_track(&s, &clip, L_FOOT);
+        let ranges = [
+            ContactRange {
+                joint: L_FOOT,
+                start: 3,
+                end: 10,
+            },
+            ContactRange {
+                joint: L_FOOT,
+                start: 30,
+                end: 37,
+            },
+        ];
+        apply_contacts(&s, &a, &mut clip, &ranges, Some(&keys), 4).unwrap();
+        for (f, pose) in keys.iter() {
+            assert_eq!(&clip.pose(f), pose, "key {f} changed");
+        }
+        let p = foot_track(&s, &clip, L_FOOT);
+        // Through the key the foot keeps the fill's own speed (no stop, no jump).
+        for f in [19, 20] {
+            let (ours, theirs) = ((p[f + 1] - p[f]).length(), (fill[f + 1] - fill[f]).length());
+            assert!(
+                (ours - theirs).abs() < 3e-3,
+                "frame {f}: {ours} vs the fill's {theirs}"
+            );
+        }
+        // It leaves the first contact from rest.
+        assert!((p[11] - p[10]).length() < 1e-3);
     }
 
     #[test]
