@@ -1387,11 +1387,11 @@ mod tests {
         assert!((held_b - held_a).length() > 0.2, "{held_a:?} {held_b:?}");
         // It stays where the first contact held it for a share of the stretch, and arrives where
         // the second holds it a share before it.
-        for f in 13..=15 {
-            assert!((p[f] - held_a).length() < 1e-3, "frame {f}: {:?}", p[f]);
+        for (f, q) in p.iter().enumerate().take(16).skip(13) {
+            assert!((*q - held_a).length() < 1e-3, "frame {f}: {q:?}");
         }
-        for f in 27..=29 {
-            assert!((p[f] - held_b).length() < 1e-3, "frame {f}: {:?}", p[f]);
+        for (f, q) in p.iter().enumerate().take(30).skip(27) {
+            assert!((*q - held_b).length() < 1e-3, "frame {f}: {q:?}");
         }
         // In between it only moves forward, without a jump.
         for f in 12..30 {
