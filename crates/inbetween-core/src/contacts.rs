@@ -560,6 +560,15 @@ fn ease_in_to(x: f32, end_slope: f32) -> f32 {
     x * x * ((3.0 - end_slope) + (end_slope - 2.0) * x)
 }
 
+/// Where `joint` is at fractional frame `t` of `motion` (linear between frames, clamped to the
+/// clip).
+fn path_at(motion: &GlobalMotion, joint: usize, t: f32) -> Vec3 {
+    let last = motion.frames().saturating_sub(1);
+    let t = t.clamp(0.0, last as f32);
+    let (i, s) = (t.floor() as usize, t.fract());
+    motion.frame_pos(i)[joint].lerp(motion.frame_pos((i + 1).min(last))[joint], s)
+}
+
 /// Per-frame target and weight of one range (weight 1 inside, easing to 0 over `blend` frames
 /// outside); writes where its weight beats what is there.
 fn range_targets(
@@ -607,11 +616,7 @@ fn range_targets(
     // Beyond the ends the foot follows the fill's own path, slowed down to arrive at (and leave
     // from) the range end with zero speed, plus the correction the range needs there, faded in.
     // So a fast swing keeps its path (no short cut toward the held position) and nothing pops.
-    let fill_at = |t: f32| -> Vec3 {
-        let t = t.clamp(0.0, (frames - 1) as f32);
-        let (i, s) = (t.floor() as usize, t.fract());
-        pos(i).lerp(pos((i + 1).min(frames - 1)), s)
-    };
+    let fill_at = |t: f32| path_at(motion, joint, t);
     // The slow-down spans the last few frames only, where a foot about to land is slow anyway:
     // over a whole blend it would move a fast swing ahead of its time.
     let span = (blend + 1) as f32;
@@ -673,11 +678,7 @@ fn swing_targets(
         return;
     }
     let pos = |f: usize| motion.frame_pos(f)[joint];
-    let fill_at = |t: f32| -> Vec3 {
-        let t = t.clamp(0.0, (frames - 1) as f32);
-        let (i, s) = (t.floor() as usize, t.fract());
-        pos(i).lerp(pos((i + 1).min(frames - 1)), s)
-    };
+    let fill_at = |t: f32| path_at(motion, joint, t);
     // Anchors in time order: (frame, at rest?, correction there). A contact gives its two ends,
     // at rest with its correction; a key outside every contact is passed at the fill's own
     // speed, with no correction.
