@@ -67,6 +67,18 @@ pub struct LoadArgs {
     /// The ASF skeleton of an `.amc` file (default: `NN.asf` beside `NN_MM.amc`).
     #[arg(long, value_name = "FILE")]
     pub asf: Option<PathBuf>,
+    /// Where the ground goes: `feet` finds it from the feet (their lowest point over the clip)
+    /// and puts it at y = 0; `file` keeps the file's heights.
+    #[arg(long, value_name = "feet|file", default_value = "feet")]
+    pub floor: inbetween_io::FloorPlacement,
+    /// With `--floor feet`: how far above y = 0 the feet's lowest point ends, metres.
+    #[arg(
+        long,
+        value_name = "M",
+        default_value_t = 0.0,
+        allow_negative_numbers = true
+    )]
+    pub floor_offset: f32,
 }
 
 /// Where the networks run (shared by the subcommands that run one).
@@ -134,10 +146,18 @@ impl LoadArgs {
         {
             anyhow::bail!("--fps {fps}: expected a positive frame rate");
         }
+        if !self.floor_offset.is_finite() {
+            anyhow::bail!(
+                "--floor-offset {}: expected a height in metres",
+                self.floor_offset
+            );
+        }
         Ok(inbetween_io::LoadOptions {
             metres_per_unit,
             fps: self.fps,
             asf: self.asf.clone(),
+            floor: self.floor,
+            floor_offset_m: self.floor_offset,
         })
     }
 }

@@ -651,7 +651,7 @@ fn retargeted_sources(
         config.preset.push_str("+copy");
     }
     if args.mirror {
-        let partners = inbetween_core::mirror::mirror_partners(&target.skeleton)
+        let partners = body_partners(&target.skeleton)
             .context("--mirror needs a left/right symmetric target skeleton")?;
         let mirrored: Vec<_> = set
             .clips
@@ -922,13 +922,13 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
     // The stage-I model knows the target skeleton (also when it is `default`).
     let mirror = !args.no_augment && {
         let target = Retargeter::load(&dir1)?.target.skeleton;
-        let symmetric = inbetween_core::mirror::mirror_partners(&target).is_ok();
-        if !symmetric {
-            eprintln!(
-                "the target is not left/right symmetric: stage II trains without mirrored clips"
-            );
+        match body_partners(&target) {
+            Ok(_) => true,
+            Err(e) => {
+                eprintln!("stage II trains without mirrored clips: {e:#}");
+                false
+            }
         }
-        symmetric
     };
     // A residual preset trains on the blend base (the default recipe); `--ensemble` trains the
     // correction of LERP on log-uniform key counts first and the blend model as its member.
@@ -972,4 +972,15 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
     }
     eprintln!("the in-betweener is in {}", dir2.display());
     Ok(())
+}
+
+/// Mirror partners of a target skeleton whose sampled joints mirror (its face and fingers
+/// need not: [`inbetween_core::mirror::body_mirror_partners`]).
+fn body_partners(skeleton: &inbetween_core::Skeleton) -> anyhow::Result<Vec<usize>> {
+    let anatomy = inbetween_core::anatomy::Anatomy::analyse(skeleton)?;
+    Ok(inbetween_core::mirror::body_mirror_partners(
+        skeleton,
+        &anatomy.valid,
+        &anatomy.tails,
+    )?)
 }

@@ -295,6 +295,7 @@ impl Anatomy {
         }
         warnings.extend(effector_warnings);
 
+        let reaches_body = reaches_body(skeleton, &helper, &group);
         let ctx = TailContext {
             skeleton,
             on_chain: &on_chain,
@@ -303,10 +304,12 @@ impl Anatomy {
             helper: &helper,
             group: &group,
             sides: &names.side,
+            role_joint: &role_joint,
+            reaches_body: &reaches_body,
         };
         let (offsets, tails) = ctx.offsets_and_tails(&below_effector, face_cut.then_some(head));
         let valid: Vec<bool> = tails.iter().map(|t| t.length() > EPS_LEN).collect();
-        let pairs = symmetric_pairs(skeleton, &names, &group, &branches, &valid);
+        let pairs = symmetric_pairs(skeleton, &names, &group, &limbs, &branches, &valid);
         let outside = (0..n)
             .filter(|&j| group[j].is_none() || below_effector[j])
             .collect();
@@ -392,7 +395,8 @@ pub(crate) fn find_roles(
     let sides = &names.side;
     let named_helper = &names.helper;
 
-    let spine_chain = spine_chain(skeleton, &names, pos, warnings);
+    let sums = SubtreeSums::new(skeleton, sides, pos);
+    let spine_chain = spine_chain(skeleton, &names, &sums, pos, warnings);
     let head = *spine_chain.last().unwrap_or(&0);
     let on_chain = membership(n, &spine_chain);
     let helper = helper_joints(skeleton, &names, &on_chain);
@@ -408,14 +412,14 @@ pub(crate) fn find_roles(
             if !candidate(child) {
                 continue;
             }
-            if let Some(side) = branch_side(skeleton, child, sides, pos, c) {
+            if let Some(side) = branch_side(&sums, child, pos, c) {
                 limbs.push((child, side));
             } else {
                 for &grandchild in skeleton.children(child) {
                     if !candidate(grandchild) || sides[grandchild].is_none() {
                         continue;
                     }
-                    if let Some(side) = branch_side(skeleton, grandchild, sides, pos, c) {
+                    if let Some(side) = branch_side(&sums, grandchild, pos, c) {
                         limbs.push((grandchild, side));
                     }
                 }
@@ -450,8 +454,9 @@ pub(crate) fn find_roles(
         branches
             .iter()
             .filter(|b| b.1 == side)
-            .max_by_key(|b| (subtree(skeleton, b.0).len(), std::cmp::Reverse(b.0)))
-            .map_or(0, |b| b.0)
+            .map(|b| b.0)
+            .max_by(|&a, &b| larger_branch(skeleton, &sums.size, a, b))
+            .unwrap_or(0)
     };
 
     let find_effector =
@@ -476,7 +481,7 @@ pub(crate) fn find_roles(
     let hand_words: &[&[&str]] = &[&["hand", "wrist", "palm"]];
     let foot_words: &[&[&str]] = &[&["toe", "toes", "toebase", "ball"], &["foot", "ankle"]];
     let leg = |branch: usize, warnings: &mut Vec<String>| -> Limb {
-        let chain = main_chain(skeleton, branch, &helper);
+        let chain = main_chain(skeleton, branch, &helper, &sums.size);
         let effector = find_effector(&chain, foot_words, "foot or toe", warnings);
         let upto = &chain[..=chain.iter().position(|&j| j == effector).unwrap_or(0)];
         // The ankle: a toe effector hangs from the joint named foot or ankle (else its parent).
@@ -503,7 +508,7 @@ pub(crate) fn find_roles(
         limb_from_chain(upto, end, tip, &helper)
     };
     let arm = |branch: usize, warnings: &mut Vec<String>| -> Limb {
-        let chain = main_chain(skeleton, branch, &helper);
+        let chain = main_chain(skeleton, branch, &helper, &sums.size);
         let end = find_effector(&chain, hand_words, "hand", warnings);
         let upto = &chain[..=chain.iter().position(|&j| j == end).unwrap_or(0)];
         limb_from_chain(upto, end, None, &helper)
@@ -681,13 +686,10 @@ fn body_groups(
     pelvis: usize,
     branches: &[(BodyGroup, usize)],
 ) -> Vec<Option<BodyGroup>> {
-    let mut group: Vec<Option<BodyGroup>> = (0..skeleton.len())
-        .map(|j| {
-            skeleton
-                .is_ancestor_or_self(pelvis, j)
-                .then_some(BodyGroup::SpineHead)
-        })
-        .collect();
+    let mut group: Vec<Option<BodyGroup>> = vec![None; skeleton.len()];
+    for j in subtree(skeleton, pelvis) {
+        group[j] = Some(BodyGroup::SpineHead);
+    }
     for &(g, root) in branches {
         for j in subtree(skeleton, root) {
             group[j] = Some(g);
@@ -767,18 +769,29 @@ fn ungroup_helpers(
     role_joint: &[bool],
     group: &mut [Option<BodyGroup>],
 ) {
-    for j in 0..skeleton.len() {
-        if helper[j] && !cut[j] && !role_joint[j] && group[j].is_some() {
-            let below = subtree(skeleton, j);
-            if below.iter().any(|&k| role_joint[k]) {
+    let n = skeleton.len();
+    // Whether a role joint is in each joint's subtree, from the leaves up.
+    let mut role_below = role_joint.to_vec();
+    for j in (1..n).rev() {
+        if let Some(p) = skeleton.parent(j) {
+            role_below[p] |= role_below[j];
+        }
+    }
+    // From the root down (parents come first): a helper without a role below takes its whole
+    // subtree out of the body, cut joints excepted.
+    let mut taken_out = vec![false; n];
+    for j in 0..n {
+        let above = skeleton.parent(j).is_some_and(|p| taken_out[p]);
+        if above {
+            taken_out[j] = true;
+            if !cut[j] {
                 group[j] = None;
-            } else {
-                for k in below {
-                    if !cut[k] {
-                        group[k] = None;
-                    }
-                }
             }
+            continue;
+        }
+        if helper[j] && !cut[j] && !role_joint[j] && group[j].is_some() {
+            group[j] = None;
+            taken_out[j] = !role_below[j];
         }
     }
 }
@@ -1059,6 +1072,54 @@ fn membership(n: usize, joints: &[usize]) -> Vec<bool> {
     m
 }
 
+/// Sums over every joint's subtree, made in one pass from the leaves up (parents come before
+/// children), so that searches over branches stay linear in the skeleton's size.
+struct SubtreeSums {
+    size: Vec<usize>,
+    left: Vec<usize>,
+    right: Vec<usize>,
+    /// Sum of x over the subtree's joints in the pose the roles are read from.
+    x: Vec<f32>,
+}
+
+impl SubtreeSums {
+    fn new(skeleton: &Skeleton, sides: &[Option<Side>], pos: &[Vec3]) -> Self {
+        let n = skeleton.len();
+        let mut size = vec![1; n];
+        let mut left: Vec<usize> = sides
+            .iter()
+            .map(|s| usize::from(*s == Some(Side::Left)))
+            .collect();
+        let mut right: Vec<usize> = sides
+            .iter()
+            .map(|s| usize::from(*s == Some(Side::Right)))
+            .collect();
+        let mut x: Vec<f32> = (0..n).map(|j| pos.get(j).map_or(0.0, |p| p.x)).collect();
+        for j in (1..n).rev() {
+            if let Some(p) = skeleton.parent(j) {
+                size[p] += size[j];
+                left[p] += left[j];
+                right[p] += right[j];
+                x[p] += x[j];
+            }
+        }
+        Self {
+            size,
+            left,
+            right,
+            x,
+        }
+    }
+}
+
+/// A deterministic choice among joints that does not depend on the order of children in the
+/// file: the largest subtree first, then the name.
+fn larger_branch(skeleton: &Skeleton, size: &[usize], a: usize, b: usize) -> std::cmp::Ordering {
+    size[a]
+        .cmp(&size[b])
+        .then_with(|| skeleton.joint(b).name.cmp(&skeleton.joint(a).name))
+}
+
 /// A joint and all its descendants, in skeleton order.
 #[must_use]
 pub fn subtree(skeleton: &Skeleton, root: usize) -> Vec<usize> {
@@ -1072,19 +1133,23 @@ pub fn subtree(skeleton: &Skeleton, root: usize) -> Vec<usize> {
     out
 }
 
-/// From `root` down to a leaf: the main chain of a limb. It follows the first child that is not
-/// a helper, else (a twist bone inside the chain) the first helper that has children.
-fn main_chain(skeleton: &Skeleton, root: usize, helper: &[bool]) -> Vec<usize> {
+/// From `root` down to a leaf: the main chain of a limb. It follows the largest child that is
+/// not a helper, else (a twist bone inside the chain) the largest helper that has children;
+/// ties go by name, so the order of children in the file does not matter.
+fn main_chain(skeleton: &Skeleton, root: usize, helper: &[bool], size: &[usize]) -> Vec<usize> {
     let mut chain = vec![root];
     let mut cur = root;
     loop {
         let children = skeleton.children(cur);
-        let next = children.iter().copied().find(|&c| !helper[c]).or_else(|| {
+        let largest = |keep: &dyn Fn(usize) -> bool| {
             children
                 .iter()
                 .copied()
-                .find(|&c| !skeleton.children(c).is_empty())
-        });
+                .filter(|&c| keep(c))
+                .max_by(|&a, &b| larger_branch(skeleton, size, a, b))
+        };
+        let next =
+            largest(&|c| !helper[c]).or_else(|| largest(&|c| !skeleton.children(c).is_empty()));
         match next {
             Some(c) => {
                 chain.push(c);
@@ -1108,6 +1173,7 @@ fn chain_names(skeleton: &Skeleton, chain: &[usize]) -> String {
 fn spine_chain(
     skeleton: &Skeleton,
     names: &Names,
+    sums: &SubtreeSums,
     rest_pos: &[Vec3],
     warnings: &mut Vec<String>,
 ) -> Vec<usize> {
@@ -1134,10 +1200,8 @@ fn spine_chain(
             .children(cur)
             .iter()
             .copied()
-            .filter(|&c| {
-                !named_helper[c] && branch_side(skeleton, c, sides, rest_pos, cur).is_none()
-            })
-            .max_by_key(|&c| (subtree(skeleton, c).len(), std::cmp::Reverse(c)));
+            .filter(|&c| !named_helper[c] && branch_side(sums, c, rest_pos, cur).is_none())
+            .max_by(|&a, &b| larger_branch(skeleton, &sums.size, a, b));
         match best {
             Some(c) => {
                 chain.push(c);
@@ -1155,32 +1219,13 @@ fn spine_chain(
 
 /// The side of a branch: the majority of the sides its names say, else the sign of x of its
 /// joints in the rest pose relative to where it attaches (left is +x).
-fn branch_side(
-    skeleton: &Skeleton,
-    root: usize,
-    sides: &[Option<Side>],
-    rest_pos: &[Vec3],
-    attach: usize,
-) -> Option<Side> {
-    let joints = subtree(skeleton, root);
-    let left = joints
-        .iter()
-        .filter(|&&j| sides[j] == Some(Side::Left))
-        .count();
-    let right = joints
-        .iter()
-        .filter(|&&j| sides[j] == Some(Side::Right))
-        .count();
-    match left.cmp(&right) {
+fn branch_side(sums: &SubtreeSums, root: usize, rest_pos: &[Vec3], attach: usize) -> Option<Side> {
+    match sums.left[root].cmp(&sums.right[root]) {
         std::cmp::Ordering::Greater => return Some(Side::Left),
         std::cmp::Ordering::Less => return Some(Side::Right),
         std::cmp::Ordering::Equal => {}
     }
-    let mean_x = joints
-        .iter()
-        .map(|&j| rest_pos[j].x - rest_pos[attach].x)
-        .sum::<f32>()
-        / joints.len() as f32;
+    let mean_x = sums.x[root] / sums.size[root] as f32 - rest_pos[attach].x;
     if mean_x > 0.01 {
         Some(Side::Left)
     } else if mean_x < -0.01 {
@@ -1206,6 +1251,22 @@ struct TailContext<'a> {
     helper: &'a [bool],
     group: &'a [Option<BodyGroup>],
     sides: &'a [Option<Side>],
+    role_joint: &'a [bool],
+    reaches_body: &'a [bool],
+}
+
+/// Whether a body joint (not a helper, in a group) lies strictly below each joint: a twist bone
+/// that carries the shin (Daz's `lThighTwist`) leads on through the body, a chain of twist
+/// bones beside the limb (CC_Base's `ThighTwist01` → `ThighTwist02`) does not.
+fn reaches_body(skeleton: &Skeleton, helper: &[bool], group: &[Option<BodyGroup>]) -> Vec<bool> {
+    let n = skeleton.len();
+    let mut reaches = vec![false; n];
+    for j in (1..n).rev() {
+        if let Some(p) = skeleton.parent(j) {
+            reaches[p] |= reaches[j] || (!helper[j] && group[j].is_some());
+        }
+    }
+    reaches
 }
 
 impl TailContext<'_> {
@@ -1250,24 +1311,40 @@ impl TailContext<'_> {
     /// helper inside the chain (Daz's `lThighTwist`) to the next body joint below it.
     fn reach(&self, c: usize) -> Vec3 {
         let s = self.skeleton;
-        let offset = s.joint(c).offset;
-        if !self.helper[c] || self.group[c].is_some() {
-            return offset;
-        }
-        match self.body_children(c).first() {
-            Some(&g) => offset + s.rest_rot_local()[c] * self.reach(g),
-            None => offset,
+        let (mut total, mut frame, mut cur) = (Vec3::ZERO, Quat::IDENTITY, c);
+        loop {
+            total += frame * s.joint(cur).offset;
+            if !self.helper[cur] || self.group[cur].is_some() {
+                return total;
+            }
+            match self.body_children(cur).first() {
+                Some(&g) => {
+                    frame *= s.rest_rot_local()[cur];
+                    cur = g;
+                }
+                None => return total,
+            }
         }
     }
 
-    /// Children that lead on through the body: not leaf helpers.
+    /// Children that lead on through the body (not helpers that carry no body joint), the next
+    /// joint of a limb first, then other body joints, then helpers inside the chain, each in
+    /// file order: a twist bone listed before the shin is never the thigh's tail.
     fn body_children(&self, j: usize) -> Vec<usize> {
-        let s = self.skeleton;
-        s.children(j)
+        let mut children: Vec<usize> = self
+            .skeleton
+            .children(j)
             .iter()
             .copied()
-            .filter(|&c| !self.helper[c] || self.group[c].is_some() || !s.children(c).is_empty())
-            .collect()
+            .filter(|&c| !self.helper[c] || self.group[c].is_some() || self.reaches_body[c])
+            .collect();
+        children.sort_by_key(|&c| {
+            (
+                !self.role_joint[c],
+                self.helper[c] && self.group[c].is_none(),
+            )
+        });
+        children
     }
 
     /// `T_n` before end-effector rescaling (METHOD §1): spine joints point at the next spine
@@ -1314,34 +1391,62 @@ impl TailContext<'_> {
     }
 }
 
-/// Left/right joint pairs among valid joints: limbs pair joint by joint in hierarchy order when
-/// both sides have the same shape, everything else by names that differ only in their side.
+/// Left/right joint pairs among valid joints: the limbs' joints role by role (root, upper,
+/// lower, end, tip, and the joints above a limb's root), then joints whose names differ only in
+/// their side, then, below every pair found, children matched by their mirrored rest offsets.
+/// Nothing here depends on the order of children in the file.
 fn symmetric_pairs(
     skeleton: &Skeleton,
     names: &Names,
     group: &[Option<BodyGroup>],
-    limb_roots: &[(BodyGroup, usize); 4],
+    limbs: &Limbs,
+    branches: &[(BodyGroup, usize); 4],
     valid: &[bool],
 ) -> Vec<(usize, usize)> {
+    let n = skeleton.len();
     let sides = &names.side;
     let mut pairs = Vec::new();
-    let mut paired = vec![false; skeleton.len()];
-    for (l, r) in [
-        (limb_roots[0].1, limb_roots[1].1),
-        (limb_roots[2].1, limb_roots[3].1),
+    let mut paired = vec![false; n];
+    let pair = |a: usize, b: usize, pairs: &mut Vec<(usize, usize)>, paired: &mut [bool]| {
+        if a != b && !paired[a] && !paired[b] {
+            pairs.push((a, b));
+            paired[a] = true;
+            paired[b] = true;
+        }
+    };
+    let limb_joints = |l: Limb| [l.root, Some(l.upper), Some(l.lower), Some(l.end), l.tip];
+    for ((l, r), (bl, br)) in [
+        (
+            (limbs.left_arm, limbs.right_arm),
+            (branches[0].1, branches[1].1),
+        ),
+        (
+            (limbs.left_leg, limbs.right_leg),
+            (branches[2].1, branches[3].1),
+        ),
     ] {
-        let (ls, rs) = (subtree(skeleton, l), subtree(skeleton, r));
-        let same_shape = ls.len() == rs.len()
-            && ls
-                .iter()
-                .zip(&rs)
-                .all(|(&a, &b)| skeleton.children(a).len() == skeleton.children(b).len());
-        if same_shape {
-            for (&a, &b) in ls.iter().zip(&rs) {
-                pairs.push((a, b));
-                paired[a] = true;
-                paired[b] = true;
+        for (a, b) in limb_joints(l).into_iter().zip(limb_joints(r)) {
+            if let (Some(a), Some(b)) = (a, b) {
+                pair(a, b, &mut pairs, &mut paired);
             }
+        }
+        // The joints between the spine and each limb's root (CMU's `LHipJoint`), level by level.
+        let above = |branch: usize, first: usize| {
+            let mut up = Vec::new();
+            let mut j = first;
+            while j != branch {
+                match skeleton.parent(j) {
+                    Some(p) => {
+                        up.push(p);
+                        j = p;
+                    }
+                    None => break,
+                }
+            }
+            up
+        };
+        for (&a, &b) in above(bl, l.first()).iter().zip(&above(br, r.first())) {
+            pair(a, b, &mut pairs, &mut paired);
         }
     }
     // By name: the key of a name is its words without the side word.
@@ -1365,20 +1470,58 @@ fn symmetric_pairs(
             joined
         }
     };
-    let keys: Vec<Option<String>> = (0..skeleton.len())
-        .map(|j| (sides[j].is_some() && group[j].is_some() && !paired[j]).then(|| key(j)))
-        .collect();
-    for a in 0..skeleton.len() {
+    let mut right_by_key: std::collections::HashMap<String, Vec<usize>> =
+        std::collections::HashMap::new();
+    for b in 0..n {
+        if !paired[b] && sides[b] == Some(Side::Right) && group[b].is_some() {
+            right_by_key.entry(key(b)).or_default().push(b);
+        }
+    }
+    for a in 0..n {
         if paired[a] || sides[a] != Some(Side::Left) || group[a].is_none() {
             continue;
         }
-        let ka = &keys[a];
-        if let Some(b) = (0..skeleton.len()).find(|&b| {
-            !paired[b] && sides[b] == Some(Side::Right) && group[b].is_some() && &keys[b] == ka
-        }) {
-            pairs.push((a, b));
-            paired[a] = true;
-            paired[b] = true;
+        if let Some(b) = right_by_key
+            .get(&key(a))
+            .and_then(|bs| bs.iter().copied().find(|&b| !paired[b]))
+        {
+            pair(a, b, &mut pairs, &mut paired);
+        }
+    }
+    // Below each pair, unpaired children by mirrored offset (x → −x), nearest first: unnamed
+    // rigs and names that do not pair.
+    let mut queue = pairs.clone();
+    while let Some((a, b)) = queue.pop() {
+        let open = |j: usize| -> Vec<usize> {
+            skeleton
+                .children(j)
+                .iter()
+                .copied()
+                .filter(|&c| !paired[c] && group[c].is_some())
+                .collect()
+        };
+        let (ca, cb) = (open(a), open(b));
+        // Past a few dozen children a side (no body has them) the match would cost their product.
+        if ca.is_empty() || cb.is_empty() || ca.len() * cb.len() > 1024 {
+            continue;
+        }
+        let mirrored = |c: usize| {
+            let o = skeleton.joint(c).offset;
+            Vec3::new(-o.x, o.y, o.z)
+        };
+        let mut options: Vec<(f32, usize, usize)> = ca
+            .iter()
+            .flat_map(|&x| {
+                cb.iter()
+                    .map(move |&y| (mirrored(x).distance(skeleton.joint(y).offset), x, y))
+            })
+            .collect();
+        options.sort_by(|p, q| p.0.total_cmp(&q.0).then((p.1, p.2).cmp(&(q.1, q.2))));
+        for (_, x, y) in options {
+            if !paired[x] && !paired[y] {
+                pair(x, y, &mut pairs, &mut paired);
+                queue.push((x, y));
+            }
         }
     }
     pairs.retain(|&(a, b)| valid[a] && valid[b]);

@@ -361,6 +361,17 @@ impl Clip {
         }
     }
 
+    /// The same motion moved by `by` in the world (the root's path shifted; the floor found
+    /// from the feet is put at y = 0 this way).
+    #[must_use]
+    pub fn translated(&self, by: Vec3) -> Self {
+        let mut out = self.clone();
+        for p in &mut out.root_pos {
+            *p += by;
+        }
+        out
+    }
+
     /// The same motion with every length multiplied by `scale`.
     #[must_use]
     pub fn scaled(&self, scale: f32) -> Self {

@@ -12,6 +12,7 @@ pub mod clip;
 pub mod contacts;
 pub mod eval;
 pub mod fixtures;
+pub mod floor;
 pub mod ik;
 pub mod interp;
 pub mod kinematics;

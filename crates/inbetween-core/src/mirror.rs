@@ -28,8 +28,11 @@ pub enum MirrorError {
 }
 
 /// How far (metres, or this share of the bone when larger) a joint's offset may sit from its
-/// partner's reflected offset.
-const SYMMETRY_TOLERANCE_M: f32 = 0.01;
+/// partner's reflected offset. Real rigs are symmetric to a few millimetres, not exactly
+/// (CC_Base's two forearms differ by 0.8 mm, its shins by 0.4 mm); a mirrored clip with a
+/// centimetre of asymmetry still moves the joints within a centimetre of a true mirror image,
+/// well under what a fill gets wrong between keys.
+pub const SYMMETRY_TOLERANCE_M: f32 = 0.01;
 const SYMMETRY_TOLERANCE_SHARE: f32 = 0.1;
 
 /// The name of `name` on the other side (`LeftArm` → `RightArm`, `lShldr` → `rShldr`,
@@ -63,35 +66,78 @@ fn other_side_words(name: &str) -> Option<Vec<String>> {
 /// For every joint, its mirror partner (itself when it has no side). Fails when a sided joint
 /// has no partner or the rest pose is not left/right symmetric.
 pub fn mirror_partners(skeleton: &Skeleton) -> Result<Vec<usize>, MirrorError> {
+    partners_checked(skeleton, None)
+}
+
+/// [`mirror_partners`] for learning on a body: only the sampled joints (`sampled`, the
+/// anatomy's valid joints) must mirror, their offsets and their tails (`tails`, in each joint's
+/// frame). Joints that are never sampled (face, eyes, fingers, twist bones) keep any frame: a
+/// production rig such as CC_Base gives its head a frame whose left/right axis is z, so its
+/// eyes do not mirror in x, and they do not need to. Those joints pair by name where they can,
+/// else with themselves.
+pub fn body_mirror_partners(
+    skeleton: &Skeleton,
+    sampled: &[bool],
+    tails: &[Vec3],
+) -> Result<Vec<usize>, MirrorError> {
+    partners_checked(skeleton, Some((sampled, tails)))
+}
+
+fn partners_checked(
+    skeleton: &Skeleton,
+    body: Option<(&[bool], &[Vec3])>,
+) -> Result<Vec<usize>, MirrorError> {
+    let checked =
+        |j: usize| body.is_none_or(|(sampled, _)| sampled.get(j).copied().unwrap_or(false));
+    let mut by_words: std::collections::HashMap<Vec<String>, usize> =
+        std::collections::HashMap::with_capacity(skeleton.len());
     let words: Vec<Vec<String>> = skeleton
         .joints()
         .iter()
         .map(|j| name_words(&j.name))
         .collect();
+    for (j, w) in words.iter().enumerate().rev() {
+        by_words.insert(w.clone(), j);
+    }
     let reflect = |p: Vec3| Vec3::new(-p.x, p.y, p.z);
+    let too_far = |a: Vec3, b: Vec3| {
+        let distance_m = reflect(b).distance(a);
+        (distance_m > SYMMETRY_TOLERANCE_M.max(SYMMETRY_TOLERANCE_SHARE * a.length()))
+            .then_some(distance_m)
+    };
     let mut partners = Vec::with_capacity(skeleton.len());
     for (j, joint) in skeleton.joints().iter().enumerate() {
-        let partner = if side_of(&joint.name).is_some() {
-            let other = other_side_words(&joint.name)
-                .ok_or_else(|| MirrorError::NoPartner(joint.name.clone()))?;
-            words
-                .iter()
-                .position(|w| *w == other)
-                .ok_or_else(|| MirrorError::NoPartner(joint.name.clone()))?
-        } else {
-            j
+        let named = || {
+            side_of(&joint.name)?;
+            by_words.get(&other_side_words(&joint.name)?).copied()
         };
-        // FK of mirrored rotations is the mirrored motion only if the offsets mirror too.
-        let offset = joint.offset;
-        let distance_m = reflect(skeleton.joint(partner).offset).distance(offset);
+        let partner = match named() {
+            Some(p) => p,
+            None if side_of(&joint.name).is_none() || !checked(j) => j,
+            None => return Err(MirrorError::NoPartner(joint.name.clone())),
+        };
+        if partner != j && checked(j) != checked(partner) {
+            return Err(MirrorError::NoPartner(joint.name.clone()));
+        }
+        // FK of mirrored rotations is the mirrored motion only if the offsets mirror too, and
+        // sampled points only if the tails do.
+        let not_symmetric = |distance_m| MirrorError::NotSymmetric {
+            a: joint.name.clone(),
+            b: skeleton.joint(partner).name.clone(),
+            distance_m,
+        };
         if j > 0
-            && distance_m > SYMMETRY_TOLERANCE_M.max(SYMMETRY_TOLERANCE_SHARE * offset.length())
+            && checked(j)
+            && let Some(d) = too_far(joint.offset, skeleton.joint(partner).offset)
         {
-            return Err(MirrorError::NotSymmetric {
-                a: joint.name.clone(),
-                b: skeleton.joint(partner).name.clone(),
-                distance_m,
-            });
+            return Err(not_symmetric(d));
+        }
+        if let Some((_, tails)) = body
+            && checked(j)
+            && let (Some(&a), Some(&b)) = (tails.get(j), tails.get(partner))
+            && let Some(d) = too_far(a, b)
+        {
+            return Err(not_symmetric(d));
         }
         partners.push(partner);
     }
@@ -272,6 +318,38 @@ mod tests {
             mirror_partners(&s),
             Err(MirrorError::NoPartner(_))
         ));
+    }
+
+    /// Eyes in a head frame whose left/right axis is z (CC_Base's) do not mirror in x: the
+    /// exact check refuses the rig, the body's check (sampled joints only) takes it, and still
+    /// names a sampled joint that does not mirror.
+    #[test]
+    fn joints_outside_the_body_need_not_mirror() {
+        let mut joints = test_humanoid().joints().to_vec();
+        let head = joints.iter().position(|j| j.name == "Head").unwrap();
+        for (name, z) in [("LeftEye", 0.033), ("RightEye", -0.033), ("Jaw", 0.0)] {
+            joints.push(crate::Joint {
+                name: name.into(),
+                parent: Some(head),
+                offset: Vec3::new(0.08, 0.08, z),
+                end_site: None,
+            });
+        }
+        let s = Skeleton::new(joints.clone()).unwrap();
+        assert!(matches!(
+            mirror_partners(&s),
+            Err(MirrorError::NotSymmetric { .. })
+        ));
+        let a = crate::anatomy::Anatomy::analyse(&s).unwrap();
+        let partners = body_mirror_partners(&s, &a.valid, &a.tails).unwrap();
+        let l = s.find("LeftForeArm").unwrap();
+        assert_eq!(partners[l], s.find("RightForeArm").unwrap());
+
+        joints[s.find("RightForeArm").unwrap()].offset.y = 0.05;
+        let s = Skeleton::new(joints).unwrap();
+        let a = crate::anatomy::Anatomy::analyse(&s).unwrap();
+        let err = body_mirror_partners(&s, &a.valid, &a.tails).unwrap_err();
+        assert!(err.to_string().contains("RightArm"), "{err}");
     }
 
     #[test]

@@ -35,7 +35,42 @@ pub struct ImportInfo {
     pub standing_height_m: f32,
     /// How the file's axes were converted, in words.
     pub axes: String,
+    /// Where the ground was found and how far the motion was raised to put it at y = 0; `None`
+    /// when the file's heights were kept (or no feet were found).
+    pub floor: Option<FloorInfo>,
     pub warnings: Vec<String>,
+}
+
+/// The floor found on reading ([`inbetween_core::floor`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FloorInfo {
+    /// The ground's height in the file (after units and axes), metres.
+    pub found: inbetween_core::floor::Floor,
+    /// How far the motion was moved up (negative: down): `offset_m − found.height_m`.
+    pub raised_by_m: f32,
+    /// The user's offset: the feet's lowest point ends this high above y = 0.
+    pub offset_m: f32,
+}
+
+/// Where the ground goes on reading.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum FloorPlacement {
+    /// The floor found from the feet is put at y = 0 (plus [`LoadOptions::floor_offset_m`]).
+    #[default]
+    FromFeet,
+    /// The file's own heights are kept.
+    AsInFile,
+}
+
+impl std::str::FromStr for FloorPlacement {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "feet" => Ok(Self::FromFeet),
+            "file" => Ok(Self::AsInFile),
+            _ => Err(format!("`{s}`: expected `feet` or `file`")),
+        }
+    }
 }
 
 /// A skeleton and its motion from any supported file.
@@ -95,6 +130,7 @@ impl Motion {
                 units_guessed: false,
                 standing_height_m,
                 axes: "Y up, +Z forward (the program's own)".into(),
+                floor: None,
                 warnings: Vec::new(),
             },
             origin: Origin::Keys,
@@ -158,6 +194,10 @@ pub struct LoadOptions {
     pub fps: Option<f32>,
     /// AMC: the ASF skeleton; `None` looks for `NN.asf` beside `NN_MM.amc`.
     pub asf: Option<PathBuf>,
+    /// Where the ground goes (default: found from the feet and put at y = 0).
+    pub floor: FloorPlacement,
+    /// With [`FloorPlacement::FromFeet`]: how high above y = 0 the feet's lowest point ends, metres.
+    pub floor_offset_m: f32,
 }
 
 /// Why a file could not be loaded or saved.
@@ -218,8 +258,72 @@ fn single_clip_motion(
     }
 }
 
-/// Loads a BVH, glTF, AMC (with its ASF) or bare ASF file by its extension.
+/// Loads a BVH, glTF, AMC (with its ASF) or bare ASF file by its extension, and puts the
+/// floor found from the feet at y = 0 unless `opts.floor` keeps the file's heights.
 pub fn load_motion(path: &Path, opts: &LoadOptions) -> Result<Motion, LoadError> {
+    let mut motion = load_motion_as_in_file(path, opts)?;
+    if opts.floor == FloorPlacement::FromFeet {
+        place_floor(&mut motion, opts.floor_offset_m);
+    }
+    Ok(motion)
+}
+
+/// Moves every clip of `motion` so that the floor found from its feet is `offset_m` above
+/// y = 0, and says so in its info. A skeleton that is not read as a body, or that has no clips
+/// (its rest pose's floor is reported but not moved: the root's offset is the skeleton's), is
+/// left where it is.
+pub fn place_floor(motion: &mut Motion, offset_m: f32) {
+    use inbetween_core::anatomy::Anatomy;
+    let anatomy = match motion.clips.first() {
+        Some(first) => Anatomy::analyse_clip(&motion.skeleton, &first.clip),
+        None => Anatomy::analyse(&motion.skeleton),
+    };
+    let Ok(anatomy) = anatomy else {
+        return;
+    };
+    let clips: Vec<&Clip> = motion.clips.iter().map(|c| &c.clip).collect();
+    let Some(found) = inbetween_core::floor::find_floor(&motion.skeleton, &anatomy, &clips) else {
+        return;
+    };
+    let offset_m = if offset_m.is_finite() { offset_m } else { 0.0 };
+    let raised_by_m = if motion.clips.is_empty() {
+        0.0
+    } else {
+        offset_m - found.height_m
+    };
+    for c in &mut motion.clips {
+        c.clip = c.clip.translated(glam::Vec3::Y * raised_by_m);
+    }
+    if raised_by_m.abs() > FLOOR_NOTICE_M {
+        motion.info.warnings.push(format!(
+            "the feet stood {:.2} m {} the ground: the motion was {} by {:.2} m to put them on it",
+            found.height_m.abs(),
+            if found.height_m < 0.0 {
+                "below"
+            } else {
+                "above"
+            },
+            if raised_by_m > 0.0 {
+                "raised"
+            } else {
+                "lowered"
+            },
+            raised_by_m.abs()
+        ));
+    }
+    motion.info.floor = Some(FloorInfo {
+        found,
+        raised_by_m,
+        offset_m,
+    });
+}
+
+/// A floor moved by more than this is worth a warning (metres): data sets sit within a few
+/// centimetres of y = 0 (docs/CONTACTS.md), a file that is half a metre off is not.
+pub const FLOOR_NOTICE_M: f32 = 0.05;
+
+/// [`load_motion`] with the file's own heights.
+fn load_motion_as_in_file(path: &Path, opts: &LoadOptions) -> Result<Motion, LoadError> {
     match Format::of(path) {
         None => Err(LoadError::UnknownFormat {
             path: path.to_path_buf(),
@@ -250,6 +354,7 @@ pub fn load_motion(path: &Path, opts: &LoadOptions) -> Result<Motion, LoadError>
                 units_guessed: false,
                 standing_height_m: file.info.standing_height_m,
                 axes: "Y up, +Z forward as in the file".into(),
+                floor: None,
                 warnings: file.info.warnings.clone(),
             };
             Ok(single_clip_motion(
@@ -274,6 +379,7 @@ pub fn load_motion(path: &Path, opts: &LoadOptions) -> Result<Motion, LoadError>
                 units_guessed: file.info.units_guessed,
                 standing_height_m: file.info.standing_height_m,
                 axes: file.info.axes_description(),
+                floor: None,
                 warnings: file.info.warnings.clone(),
             };
             Ok(single_clip_motion(
@@ -305,6 +411,7 @@ pub fn load_motion(path: &Path, opts: &LoadOptions) -> Result<Motion, LoadError>
                 units_guessed: false,
                 standing_height_m: height,
                 axes: "Y up, +Z forward (glTF convention)".into(),
+                floor: None,
                 warnings: file.info.warnings.clone(),
             };
             Ok(Motion {

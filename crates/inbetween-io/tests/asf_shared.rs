@@ -67,8 +67,13 @@ const TRIALS: [&str; 2] = ["02_01", "05_06"];
 /// Metres per unit of the MotionBuilder release (CMU's unit: 1/0.45 inch).
 const CMU_UNIT: f32 = 0.056_444;
 
+/// Loads with the file's own heights: these tests compare readers, not where they put the floor.
 fn load(path: &Path, opts: &LoadOptions) -> Motion {
-    load_motion(path, opts).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+    let opts = LoadOptions {
+        floor: inbetween_io::FloorPlacement::AsInFile,
+        ..opts.clone()
+    };
+    load_motion(path, &opts).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
 struct Figures {

@@ -87,11 +87,19 @@ impl RigMotion {
         Self { root, rot }
     }
 
-    /// Mirror partners among the rig's valid joints, when the skeleton is symmetric and every
-    /// valid joint's partner is valid too.
+    /// Mirror partners among the rig's valid joints, when its sampled joints are symmetric
+    /// ([`inbetween_core::mirror::body_mirror_partners`]) and every valid joint's partner is
+    /// valid too.
     #[must_use]
     pub fn valid_partners(rig: &Rig, skeleton: &inbetween_core::Skeleton) -> Option<Vec<usize>> {
-        let all = inbetween_core::mirror::mirror_partners(skeleton).ok()?;
+        let mut sampled = vec![false; skeleton.len()];
+        for &j in &rig.valid {
+            if let Some(s) = sampled.get_mut(j) {
+                *s = true;
+            }
+        }
+        let all =
+            inbetween_core::mirror::body_mirror_partners(skeleton, &sampled, &rig.tails).ok()?;
         rig.valid
             .iter()
             .map(|&j| rig.valid.binary_search(&all[j]).ok())
