@@ -61,7 +61,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
             .first()
             .context("07_05 has motion")?
             .clip
-            .resampled(EVAL_FPS);
+            .resampled(EVAL_FPS)?;
         let clip = clip.window(0, 128.min(clip.frames()))?;
         let anatomy = Anatomy::analyse(&motion.skeleton)?;
         return bench_contacts(&motion.skeleton, &anatomy, &clip, args.repeats);
@@ -371,7 +371,7 @@ fn bench_retarget(dir: &Path, data: &Path, repeats: usize) -> anyhow::Result<()>
     let mut found = None;
     for path in motion_files(&[data.join("cmu_mb")])? {
         let m = load_motion(&path, &LoadOptions::default())?;
-        if let Some(c) = m.clips.first().map(|c| c.clip.resampled(30.0))
+        if let Some(c) = m.clips.first().and_then(|c| c.clip.resampled(30.0).ok())
             && c.frames() >= 128
         {
             found = Some((m.skeleton.clone(), c.window(0, 128)?, path));

@@ -22,6 +22,7 @@ pub struct ConvertArgs {
 
 pub fn run(args: &ConvertArgs) -> anyhow::Result<()> {
     let motion = super::input::load_any(&args.input, &args.load.to_options()?)?;
+    super::input::print_warnings(&motion);
     let named = motion.selected_clip(args.load.animation.as_deref());
     let (clip, name) = match named {
         Ok(c) => (c.clip.clone(), c.name.clone()),
@@ -39,7 +40,7 @@ pub fn run(args: &ConvertArgs) -> anyhow::Result<()> {
         Err(e) => return Err(e.into()),
     };
     let clip = match args.resample {
-        Some(fps) if fps.is_finite() && fps > 0.0 => clip.resampled(fps),
+        Some(fps) if fps.is_finite() && fps > 0.0 => clip.resampled(fps)?,
         Some(fps) => anyhow::bail!("--resample {fps}: expected a positive frame rate"),
         None => clip,
     };

@@ -259,6 +259,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
                             &r.target.skeleton,
                             &r.target.anatomy,
                         )
+                        .with_context(|| format!("copying {name} onto stage I's target"))?
                     } else {
                         r.retarget(&motion.skeleton, &named.clip)
                             .with_context(|| format!("moving {name} onto stage I's target"))?

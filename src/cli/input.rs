@@ -73,6 +73,14 @@ pub fn load_input(path: &Path, opts: &LoadOptions) -> anyhow::Result<Input> {
     })
 }
 
+/// Prints what the reader warned of (on stderr, `warning: FILE: …`): a file that reads with
+/// something odd in it must not read silently.
+pub fn print_warnings(motion: &Motion) {
+    for w in &motion.info.warnings {
+        eprintln!("warning: {}: {w}", motion.source.display());
+    }
+}
+
 /// [`load_input`]'s motion alone.
 pub fn load_any(path: &Path, opts: &LoadOptions) -> anyhow::Result<Motion> {
     Ok(load_input(path, opts)?.motion)

@@ -78,6 +78,7 @@ pub struct InterpolateArgs {
 pub fn run(args: &InterpolateArgs) -> anyhow::Result<()> {
     let input = super::input::load_input(&args.skeleton_or_clip, &args.load.to_options()?)?;
     let motion = &input.motion;
+    super::input::print_warnings(motion);
     // The feet of the contact pass come from the map when one is given.
     let body_map = args.body_map.read()?;
     if let Some(map) = &body_map {
@@ -143,7 +144,7 @@ pub fn run(args: &InterpolateArgs) -> anyhow::Result<()> {
                 fps.is_finite() && fps > 0.0,
                 "--resample {fps}: expected > 0"
             );
-            clip = clip.resampled(fps);
+            clip = clip.resampled(fps)?;
         }
         if let Some(w) = &args.window {
             anyhow::ensure!(w.len() == 2, "--window: expected START,LEN");

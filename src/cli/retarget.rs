@@ -94,14 +94,14 @@ pub fn run(args: &RetargetArgs) -> anyhow::Result<()> {
             &named.clip,
             &target.skeleton,
             &target.anatomy,
-        ))
+        )?)
     };
     let (clip, terms) = if args.copy {
         (copied()?, None)
     } else if args.naive {
         let target = &retargeter.target.skeleton;
         let copy = inbetween_learn::compare::naive_retarget(&motion.skeleton, &named.clip, target);
-        (copy.resampled(30.0), None)
+        (copy.resampled(30.0)?, None)
     } else {
         retargeter.retarget_mapped(&motion.skeleton, &named.clip, &options, map.as_ref())?
     };
@@ -176,7 +176,7 @@ fn compare(
         real.skeleton.len(),
         target.skeleton.len()
     );
-    let real_clip = real.selected_clip(None)?.clip.resampled(30.0);
+    let real_clip = real.selected_clip(None)?.clip.resampled(30.0)?;
     anyhow::ensure!(
         skip < real_clip.frames(),
         "--compare-skip {skip}: the clip has {} frames",
@@ -185,7 +185,7 @@ fn compare(
     let real_clip = real_clip.window(skip, real_clip.frames() - skip)?;
     let naive = naive_retarget(
         &source.skeleton,
-        &source_clip.resampled(30.0),
+        &source_clip.resampled(30.0)?,
         &target.skeleton,
     );
     let max_shift = 8;
@@ -205,7 +205,7 @@ fn compare(
             effector_tracks(
                 &source.skeleton,
                 &source_anatomy,
-                &source_clip.resampled(30.0),
+                &source_clip.resampled(30.0)?,
             ),
         ),
     ]);

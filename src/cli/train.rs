@@ -686,7 +686,7 @@ fn copied_onto(
         clip,
         &target.skeleton,
         &target.anatomy,
-    ))
+    )?)
 }
 
 /// The stage-II configuration: the preset with the command line's changes, each named in the

@@ -289,6 +289,29 @@ impl Anatomy {
             left_leg: limb("left", &map.left, false)?,
             right_leg: limb("right", &map.right, false)?,
         };
+        // The four limbs are four: no joint of one in another, no limb inside another.
+        let limb_roles = [
+            ("left", "upper_arm", limbs.left_arm),
+            ("right", "upper_arm", limbs.right_arm),
+            ("left", "thigh", limbs.left_leg),
+            ("right", "thigh", limbs.right_leg),
+        ];
+        for (i, &(side_a, role_a, a)) in limb_roles.iter().enumerate() {
+            for &(side_b, role_b, b) in &limb_roles[i + 1..] {
+                let inside = skeleton.is_ancestor_or_self(a.first(), b.first())
+                    || skeleton.is_ancestor_or_self(b.first(), a.first());
+                if inside {
+                    return Err(misplaced(
+                        &format!("{side_b}.{role_b}"),
+                        b.upper,
+                        format!(
+                            "shares its limb with {side_a}.{role_a} (`{}`): each side needs its own joints",
+                            skeleton.joint(a.upper).name
+                        ),
+                    ));
+                }
+            }
+        }
         let roles = Roles {
             spine_chain,
             pelvis: hips,
@@ -371,6 +394,17 @@ mod tests {
             Anatomy::from_body_map(&s, &m),
             Err(BodyMapError::Misplaced { ref role, .. }) if role == "left.hand"
         ));
+    }
+
+    #[test]
+    fn a_side_that_names_the_other_sides_joints_is_refused() {
+        let (s, _, mut m) = humanoid_map();
+        m.right = m.left.clone();
+        let err = Anatomy::from_body_map(&s, &m).unwrap_err().to_string();
+        assert!(
+            err.contains("right.upper_arm") && err.contains("LeftArm"),
+            "{err}"
+        );
     }
 
     #[test]

@@ -3,6 +3,7 @@
 //! Storage is flat (`frames × joints`) so that clips of thousands of frames stay one allocation
 //! and slices of a frame can be handed to kinematics without copying.
 
+use crate::limits::{self, LimitError};
 use glam::{Quat, Vec3};
 use thiserror::Error;
 
@@ -39,6 +40,8 @@ pub enum ClipError {
         end: usize,
         frames: usize,
     },
+    #[error(transparent)]
+    Limit(#[from] LimitError),
 }
 
 /// Motion of one skeleton.
@@ -278,18 +281,19 @@ impl Clip {
 
     /// Resamples to `fps`: an integer ratio keeps every n-th frame exactly; any other ratio
     /// interpolates (root and offsets linearly, rotations by shortest-arc SLERP).
-    #[must_use]
-    pub fn resampled(&self, fps: f32) -> Self {
-        if !(fps.is_finite() && fps > 0.0) || self.frames() == 0 {
-            return self.clone();
+    ///
+    /// Fails where the result would pass a limit ([`crate::limits`]): a frame rate out of range,
+    /// or many times more frames than the clip has (a 2-frame file a day apart at 30 fps).
+    pub fn resampled(&self, fps: f32) -> Result<Self, LimitError> {
+        if self.frames() == 0 {
+            return Ok(self.clone());
         }
+        let frames = limits::resampled_frames(self.frames(), self.num_joints, self.fps, fps)?;
         let ratio = self.fps / fps;
         let rounded = ratio.round();
         if (ratio - rounded).abs() < 1e-3 && rounded >= 1.0 {
-            return self.every_nth(rounded as usize);
+            return Ok(self.every_nth(rounded as usize));
         }
-        let duration = (self.frames() - 1) as f32 / self.fps;
-        let frames = (duration * fps).floor() as usize + 1;
         let n = self.num_joints;
         let mut root_pos = Vec::with_capacity(frames);
         let mut rot = Vec::with_capacity(frames * n);
@@ -316,13 +320,13 @@ impl Clip {
                 }
             }
         }
-        Self {
+        Ok(Self {
             fps,
             num_joints: n,
             root_pos,
             rot_local: rot,
             local_offsets: offsets,
-        }
+        })
     }
 
     /// Flips rotation signs so that each joint's quaternions are continuous over time.
@@ -430,7 +434,7 @@ mod tests {
 
     #[test]
     fn integer_resampling_keeps_every_nth_frame() {
-        let c = ramp(9, 3, 120.0).resampled(30.0);
+        let c = ramp(9, 3, 120.0).resampled(30.0).unwrap();
         assert_eq!(c.frames(), 3);
         assert_eq!(c.fps(), 30.0);
         assert_eq!(c.root_positions()[2].x, 8.0);
@@ -438,7 +442,7 @@ mod tests {
 
     #[test]
     fn fractional_resampling_interpolates() {
-        let c = ramp(11, 2, 25.0).resampled(30.0);
+        let c = ramp(11, 2, 25.0).resampled(30.0).unwrap();
         assert_eq!(c.frames(), 13);
         assert!((c.root_positions()[6].x - 5.0).abs() < 1e-5);
     }

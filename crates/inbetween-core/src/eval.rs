@@ -78,7 +78,10 @@ impl EvalClip {
         } else {
             ratio
         };
-        let mut clip = source.resampled(eval_fps);
+        let mut clip = source.resampled(eval_fps).map_err(|e| EvalError::Clip {
+            name: name.clone(),
+            source: e.into(),
+        })?;
         if frame_step.fract() == 0.0 && clip.fps() != eval_fps {
             // Every n-th frame of a header rate a little off (120.0048 fps): the evaluation rate.
             clip = relabelled(&clip, eval_fps).map_err(|e| EvalError::Clip {
@@ -933,7 +936,7 @@ mod tests {
             })
         );
         let mut at_60 = clips[0].clone();
-        at_60.clip = wiggly_clip(200, 0.0).resampled(60.0);
+        at_60.clip = wiggly_clip(200, 0.0).resampled(60.0).unwrap();
         assert!(matches!(
             evaluate(&[at_60], &[&Lerp], &EvalConfig::default()),
             Err(EvalError::WrongFps { .. })

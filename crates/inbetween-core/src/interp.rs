@@ -59,6 +59,8 @@ pub enum KeyError {
     },
     #[error("the key at frame {frame} holds no joint")]
     NoJoints { frame: usize },
+    #[error(transparent)]
+    TooLarge(#[from] crate::limits::LimitError),
 }
 
 /// What kind of key a key is, for people: a key (an extreme) or a breakdown (a key that shapes
@@ -180,6 +182,7 @@ impl Keyframes {
         if keys.is_empty() {
             return Err(KeyError::Empty);
         }
+        crate::limits::check_frames(frames, num_joints)?;
         let mut checked = Vec::with_capacity(keys.len());
         for (frame, pose, mut meta) in keys {
             let pose = checked_pose(frame, pose, frames, num_joints)?;
@@ -598,6 +601,7 @@ impl Keyframes {
 
     /// Changes the clip length; refused when a key would fall outside it.
     pub fn set_frames(&mut self, frames: usize) -> Result<(), KeyError> {
+        crate::limits::check_frames(frames, self.num_joints)?;
         let last = self.last_frame();
         if last >= frames {
             return Err(KeyError::OutOfRange {

@@ -17,6 +17,7 @@ pub mod ik;
 pub mod interp;
 pub mod kinematics;
 pub mod limb_ik;
+pub mod limits;
 pub mod math;
 pub mod metrics;
 pub mod mirror;

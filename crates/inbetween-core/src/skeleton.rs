@@ -52,6 +52,8 @@ pub enum SkeletonError {
         expected: usize,
         got: usize,
     },
+    #[error(transparent)]
+    TooLarge(#[from] crate::limits::LimitError),
 }
 
 /// A validated skeleton.
@@ -85,9 +87,17 @@ impl Skeleton {
                 got: rest_rot_local.len(),
             });
         }
+        crate::limits::check_joints(joints.len())?;
         let mut children = vec![Vec::new(); joints.len()];
+        let mut depth = vec![0usize; joints.len()];
         let mut names = std::collections::HashMap::with_capacity(joints.len());
         for (index, joint) in joints.iter().enumerate() {
+            if let Some(parent) = joint.parent
+                && parent < index
+            {
+                depth[index] = depth[parent] + 1;
+                crate::limits::check_depth(depth[index])?;
+            }
             let name = joint.name.clone();
             match (index, joint.parent) {
                 (0, Some(_)) => return Err(SkeletonError::RootHasParent { index, name }),

@@ -6,7 +6,7 @@ pub use inbetween_core::kinematics::{GlobalMotion, fk_clip, rest_globals};
 pub use inbetween_core::pointcloud::{PointCloudError, PointDraws, sample_frame};
 pub use inbetween_core::{Anatomy, BodyGroup, Clip, Pose, Skeleton};
 pub use inbetween_io::gltf::{CharacterMesh, MAX_SKIN_JOINTS, skinning_matrices};
-pub use inbetween_io::{LoadOptions, Motion, Origin, load_motion, save_motion};
+pub use inbetween_io::{FloorPlacement, LoadOptions, Motion, Origin, load_motion, save_motion};
 
 pub use inbetween_core::interp::{KeyError, Keyframes};
 

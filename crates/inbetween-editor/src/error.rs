@@ -25,6 +25,8 @@ pub enum EditorError {
     },
     #[error("the keys of the import: {0}")]
     Keys(#[from] inbetween_core::interp::KeyError),
+    #[error("the motion of the import: {0}")]
+    Limit(#[from] inbetween_core::limits::LimitError),
 }
 
 impl From<inbetween_io::project::ProjectError> for EditorError {

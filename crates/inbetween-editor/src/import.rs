@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use eframe::egui;
 
-use super::backend::{LoadOptions, Motion, Pose, load_motion};
+use super::backend::{FloorPlacement, LoadOptions, Motion, Pose, load_motion};
 use super::document::{Document, EditCommand, Message};
 use crate::error::EditorError;
 use inbetween_core::skeleton::KNOWN_UNITS;
@@ -39,6 +39,10 @@ pub struct ImportPanel {
     /// Frame rate override (`None`: the file's).
     pub fps: Option<f32>,
     pub choice: ImportChoice,
+    /// Where the ground goes: found from the feet (and how high above it the feet's lowest
+    /// point ends), or the file's own heights.
+    pub floor: FloorPlacement,
+    pub floor_offset_m: f32,
     /// The last reload's error, shown in the panel.
     pub error: Option<String>,
 }
@@ -65,6 +69,8 @@ impl ImportPanel {
             units: None,
             fps: None,
             choice: ImportChoice::default(),
+            floor: FloorPlacement::default(),
+            floor_offset_m: 0.0,
             error: None,
         })
     }
@@ -74,6 +80,8 @@ impl ImportPanel {
         let opts = LoadOptions {
             metres_per_unit: self.units,
             fps: self.fps,
+            floor: self.floor,
+            floor_offset_m: self.floor_offset_m,
             ..LoadOptions::default()
         };
         match load_motion(&self.path, &opts) {
@@ -87,6 +95,55 @@ impl ImportPanel {
             }
             Err(e) => self.error = Some(e.to_string()),
         }
+    }
+
+    /// The "Ground" row: where the floor was found and how far the motion moved, the height the
+    /// feet's lowest point ends at, and the choice of the file's own heights. True when a
+    /// setting changed (the file is read again).
+    fn floor_row(&mut self, ui: &mut egui::Ui) -> bool {
+        let mut changed = false;
+        let label = ui.label("Ground");
+        ui.vertical(|ui| {
+            let found = self.motion.info.floor;
+            ui.label(match (self.floor, found) {
+                (FloorPlacement::AsInFile, _) => {
+                    "the file's heights (y = 0 as the file has it)".to_string()
+                }
+                (FloorPlacement::FromFeet, Some(f)) => format!(
+                    "found from the feet at {:+.3} m in the file: moved {:+.3} m",
+                    f.found.height_m, f.raised_by_m
+                ),
+                (FloorPlacement::FromFeet, None) => {
+                    "no feet to find it from: the file's heights".to_string()
+                }
+            });
+            ui.horizontal(|ui| {
+                let mut from_feet = self.floor == FloorPlacement::FromFeet;
+                if ui
+                    .checkbox(&mut from_feet, "Feet on the ground, lowest at")
+                    .labelled_by(label.id)
+                    .changed()
+                {
+                    self.floor = if from_feet {
+                        FloorPlacement::FromFeet
+                    } else {
+                        FloorPlacement::AsInFile
+                    };
+                    changed = true;
+                }
+                let response = ui.add_enabled(
+                    from_feet,
+                    egui::DragValue::new(&mut self.floor_offset_m)
+                        .range(-2.0..=2.0)
+                        .speed(0.005)
+                        .fixed_decimals(3)
+                        .suffix(" m"),
+                );
+                changed |= response.lost_focus() || response.drag_stopped();
+            });
+        });
+        ui.end_row();
+        changed
     }
 
     /// The window; returns what the user chose this frame.
@@ -121,6 +178,7 @@ impl ImportPanel {
                         ui.label("Standing height");
                         ui.label(format!("{:.2} m", info.standing_height_m));
                         ui.end_row();
+                        reload |= self.floor_row(ui);
                         let label = ui.label("Units");
                         let detected = format!(
                             "{} ({} m per unit{})",
@@ -287,7 +345,7 @@ pub fn document_from_import(
                 inbetween_core::clip::fmt_fps(clip.fps()),
                 inbetween_core::clip::fmt_fps(EDIT_FPS)
             ));
-            clip = clip.resampled(EDIT_FPS);
+            clip = clip.resampled(EDIT_FPS)?;
         }
         let clip = &clip;
         truth = Some(std::sync::Arc::new(crate::backend::fk_clip(

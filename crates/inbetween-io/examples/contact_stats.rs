@@ -50,7 +50,10 @@ fn main() {
             let Some(named) = m.clips.first() else {
                 continue;
             };
-            let clip = named.clip.resampled(30.0);
+            let clip = named
+                .clip
+                .resampled(30.0)
+                .expect("a clip within the limits");
             let g = fk_clip(&m.skeleton, &clip);
             let e = a.end_effectors;
             let mut lowest = Vec::new();

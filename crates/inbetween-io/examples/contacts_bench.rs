@@ -31,7 +31,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let m = load_motion(&path, &LoadOptions::default())?;
     let s = &m.skeleton;
     let anatomy = Anatomy::analyse(s)?;
-    let clip = m.clips.first().ok_or("no motion")?.clip.resampled(30.0);
+    let clip = m.clips.first().ok_or("no motion")?.clip.resampled(30.0)?;
     let clip = clip.window(0, 128.min(clip.frames()))?;
     let n = s.len();
     let foot = anatomy.end_effectors.left_ankle;

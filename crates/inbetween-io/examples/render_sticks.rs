@@ -36,7 +36,7 @@ fn main() -> anyhow::Result<()> {
     let font = glob_font();
     for (r, file) in files.iter().enumerate() {
         let motion = load_motion(file, &LoadOptions::default())?;
-        let clip = motion.selected_clip(None)?.clip.resampled(30.0);
+        let clip = motion.selected_clip(None)?.clip.resampled(30.0)?;
         let skeleton = &motion.skeleton;
         let anatomy = Anatomy::analyse(skeleton)?;
         let global = fk_clip(skeleton, &clip);

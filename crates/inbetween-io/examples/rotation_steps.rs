@@ -16,7 +16,7 @@ fn main() -> anyhow::Result<()> {
             .clips
             .first()
             .ok_or_else(|| anyhow::anyhow!("{file}: no clip"))?;
-        let clip = named.clip.resampled(30.0);
+        let clip = named.clip.resampled(30.0)?;
         let (mut sum, mut steps, mut large) = (0.0_f64, 0_usize, 0_usize);
         let mut worst = Vec::new();
         for j in 0..clip.num_joints() {

@@ -38,7 +38,7 @@ fn main() -> anyhow::Result<()> {
         skeleton.len() == motion.skeleton.len(),
         "the clip is not of the model's target skeleton"
     );
-    let real = clip.clip.resampled(out.fps());
+    let real = clip.clip.resampled(out.fps())?;
     let anatomy = Anatomy::analyse(skeleton)?;
     let joints = compared_joints(&anatomy);
     let (a, b) = (fk_clip(skeleton, &out), fk_clip(skeleton, &real));

@@ -233,29 +233,27 @@ impl PoseCopy {
 }
 
 /// A clip of `source` copied onto `target` at 30 fps, as global motion (what `train stage2
-/// --moved-by copy` trains on).
-#[must_use]
+/// --moved-by copy` trains on). Fails where resampling to 30 fps passes a limit.
 pub fn copy_motion(
     source: &Skeleton,
     source_anatomy: &Anatomy,
     clip: &Clip,
     target: &Skeleton,
     target_anatomy: &Anatomy,
-) -> GlobalMotion {
-    let clip = clip.resampled(30.0);
-    PoseCopy::new(source, source_anatomy, target, target_anatomy).copy(&fk_clip(source, &clip))
+) -> Result<GlobalMotion, inbetween_core::limits::LimitError> {
+    let clip = clip.resampled(30.0)?;
+    Ok(PoseCopy::new(source, source_anatomy, target, target_anatomy).copy(&fk_clip(source, &clip)))
 }
 
 /// [`copy_motion`] as a clip of local rotations (what `retarget --copy` writes).
-#[must_use]
 pub fn copy_clip(
     source: &Skeleton,
     source_anatomy: &Anatomy,
     clip: &Clip,
     target: &Skeleton,
     target_anatomy: &Anatomy,
-) -> Clip {
-    let global = copy_motion(source, source_anatomy, clip, target, target_anatomy);
+) -> Result<Clip, inbetween_core::limits::LimitError> {
+    let global = copy_motion(source, source_anatomy, clip, target, target_anatomy)?;
     let n = target.len();
     let mut rot = vec![Quat::IDENTITY; global.rot.len()];
     for (t, out) in rot.chunks_exact_mut(n).enumerate() {
@@ -312,7 +310,8 @@ mod tests {
             &swing_clip(&skeleton, 12),
             &skeleton,
             &anatomy,
-        );
+        )
+        .unwrap();
         for (a, b) in fk_clip(&skeleton, &clip).pos.iter().zip(&global.pos) {
             assert!(a.distance(*b) < 1e-5, "{a} vs {b}");
         }

@@ -208,6 +208,7 @@ impl Retargeter {
         };
         let clip = if (clip.fps() - TRAIN_FPS).abs() > 1e-3 {
             clip.resampled(TRAIN_FPS)
+                .map_err(inbetween_core::clip::ClipError::from)?
         } else {
             clip.clone()
         };
@@ -424,7 +425,7 @@ mod tests {
             let out = retargeter.retarget(&source, &clip).expect("retarget");
             assert_eq!(
                 out.frames(),
-                clip.resampled(TRAIN_FPS).frames(),
+                clip.resampled(TRAIN_FPS).unwrap().frames(),
                 "{frames} frames at 60 fps"
             );
             assert_eq!(out.num_joints(), retargeter.target.skeleton.len());

@@ -100,6 +100,8 @@ pub enum SourceError {
     Anatomy(#[from] inbetween_core::anatomy::AnatomyError),
     #[error("its body map: {0}")]
     BodyMap(#[from] inbetween_core::body_map::BodyMapError),
+    #[error(transparent)]
+    Limit(#[from] inbetween_core::limits::LimitError),
 }
 
 impl SourceSet {
@@ -134,7 +136,7 @@ impl SourceSet {
             }
         };
         let clip = if (clip.fps() - TRAIN_FPS).abs() > 1e-3 {
-            clip.resampled(TRAIN_FPS)
+            clip.resampled(TRAIN_FPS)?
         } else {
             clip.clone()
         };

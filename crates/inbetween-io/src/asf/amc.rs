@@ -281,6 +281,8 @@ struct AmcReader<'a> {
     last_frame_number: Option<i64>,
     /// How many times a frame number was not the previous one plus one.
     gaps: usize,
+    /// The first of them: line, previous number, this number.
+    first_gap: Option<(usize, i64, i64)>,
 }
 
 impl<'a> AmcReader<'a> {
@@ -308,6 +310,7 @@ impl<'a> AmcReader<'a> {
             rot_local: Vec::with_capacity(size_hint * n),
             last_frame_number: None,
             gaps: 0,
+            first_gap: None,
         }
     }
 
@@ -361,9 +364,10 @@ impl<'a> AmcReader<'a> {
         }
         let parsed = number.parse::<i64>().ok();
         if let (Some(prev), Some(now)) = (self.last_frame_number, parsed)
-            && now != prev + 1
+            && now != prev.saturating_add(1)
         {
             self.gaps += 1;
+            self.first_gap.get_or_insert((line, prev, now));
         }
         self.last_frame_number = parsed;
         self.frame = Some((number, line));
@@ -550,9 +554,10 @@ impl<'a> AmcReader<'a> {
             // A frame cut off by the end of the file names the frame's line, and what it lacks.
             self.finish_frame(done)?;
         }
-        if self.gaps > 0 {
+        if let Some((line, prev, now)) = self.first_gap {
             self.warnings.push(format!(
-                "the frame numbers skip or repeat {} time(s); frames are read in file order",
+                "the frame numbers skip or repeat {} time(s), first at line {line} ({now} after \
+                 {prev}); frames are read in file order",
                 self.gaps
             ));
         }

@@ -9,6 +9,14 @@ use inbetween_core::skeleton::SkeletonError;
 /// An error from importing or exporting BVH.
 #[derive(Debug, Error)]
 pub enum BvhError {
+    /// The file asks for more than a limit allows ([`inbetween_core::limits`]).
+    #[error("{file}:{line}: {source}")]
+    Limit {
+        file: String,
+        line: usize,
+        source: inbetween_core::limits::LimitError,
+    },
+
     /// The text does not follow the BVH grammar.
     #[error("{file}:{line}: expected {expected}, found {found}")]
     Syntax {
@@ -122,6 +130,7 @@ impl BvhError {
     pub fn file(&self) -> &str {
         match self {
             Self::Syntax { file, .. }
+            | Self::Limit { file, .. }
             | Self::BadChannel { file, .. }
             | Self::WrongValueCount { file, .. }
             | Self::NonFinite { file, .. }
@@ -142,6 +151,7 @@ impl BvhError {
     pub fn line(&self) -> Option<usize> {
         match self {
             Self::Syntax { line, .. }
+            | Self::Limit { line, .. }
             | Self::BadChannel { line, .. }
             | Self::WrongValueCount { line, .. }
             | Self::NonFinite { line, .. }

@@ -11,6 +11,7 @@ use super::error::quote;
 use super::lexer::{Lexer, Token};
 use super::{Axis, BvhError, BvhFile, BvhImportOptions, BvhInfo, Channel, ChannelLayout};
 use inbetween_core::kinematics::{fk_local, rest_positions};
+use inbetween_core::limits;
 use inbetween_core::skeleton::{KNOWN_UNITS, guess_units};
 use inbetween_core::{Clip, Joint, Skeleton};
 
@@ -262,6 +263,11 @@ impl<'a> Parser<'a> {
                 value_count += channels.len();
                 joints[current].channels = channels;
             } else if word.eq_ignore_ascii_case("JOINT") {
+                let limit = limits::check_joints(joints.len() + 1)
+                    .and_then(|()| limits::check_depth(open.len()));
+                if let Err(source) = limit {
+                    return Err(self.limit(token.line, source));
+                }
                 let name = self.name_and_brace(token)?;
                 if let Some(&first) = first_line.get(&name) {
                     return Err(BvhError::DuplicateJoint {
@@ -426,11 +432,24 @@ impl<'a> Parser<'a> {
                 found: quote(value),
             });
         }
+        let within =
+            limits::check_fps(fps).and_then(|()| limits::check_frames(frames, joints.len()));
+        if let Err(source) = within {
+            return Err(self.limit(line, source));
+        }
         Ok(MotionHeader {
             frames,
             frame_time_secs,
             fps,
         })
+    }
+
+    fn limit(&self, line: usize, source: limits::LimitError) -> BvhError {
+        BvhError::Limit {
+            file: self.file.to_string(),
+            line,
+            source,
+        }
     }
 
     /// Everything after the header: frames, units, axes, and the final skeleton and clip.

@@ -507,7 +507,17 @@ fn load_buffers(
     let mut buffers = Vec::with_capacity(root.buffers.len());
     let mut missing = Vec::new();
     for (index, buffer) in root.buffers.iter().enumerate() {
-        let loaded = load_buffer(index, buffer.uri.as_deref(), bin, base_dir);
+        let declared = buffer.byte_length.0;
+        let loaded = if declared > inbetween_core::limits::MAX_BUFFER_BYTES {
+            Err(inbetween_core::limits::LimitError {
+                what: "buffer byteLength",
+                asked: declared.to_string(),
+                limit: inbetween_core::limits::MAX_BUFFER_BYTES.to_string(),
+            }
+            .to_string())
+        } else {
+            load_buffer(index, buffer.uri.as_deref(), bin, base_dir, declared)
+        };
         match loaded {
             Ok(mut data) => {
                 let declared = usize::try_from(buffer.byte_length.0).unwrap_or(usize::MAX);
@@ -537,6 +547,7 @@ fn load_buffer(
     uri: Option<&str>,
     bin: Option<&[u8]>,
     base_dir: Option<&Path>,
+    byte_length: u64,
 ) -> Result<Vec<u8>, String> {
     let Some(uri) = uri else {
         return match (index, bin) {
@@ -560,8 +571,57 @@ fn load_buffer(
             shorten(uri)
         ));
     };
-    let path = base.join(percent_decode(uri));
-    std::fs::read(&path).map_err(|e| format!("cannot read `{}`: {e}", path.display()))
+    read_beside(base, uri, byte_length)
+}
+
+/// Reads at most `max_bytes` of the file a relative `uri` names inside `base` (the glTF's own
+/// folder): after percent-decoding and normalising `.` and `..`, the path must stay inside the
+/// folder (symbolic links included) and name a regular file, never a device, a pipe or a folder.
+pub(super) fn read_beside(base: &Path, uri: &str, max_bytes: u64) -> Result<Vec<u8>, String> {
+    use std::io::Read as _;
+    use std::path::Component;
+    let decoded = percent_decode(uri);
+    let mut relative = std::path::PathBuf::new();
+    for part in Path::new(&decoded).components() {
+        match part {
+            Component::Normal(p) => relative.push(p),
+            Component::CurDir => {}
+            Component::ParentDir => {
+                if !relative.pop() {
+                    return Err(format!("URI `{}` leaves the glTF's folder", shorten(uri)));
+                }
+            }
+            Component::RootDir | Component::Prefix(_) => {
+                return Err(format!(
+                    "URI `{}` is not a relative file path",
+                    shorten(uri)
+                ));
+            }
+        }
+    }
+    let path = base.join(&relative);
+    let cannot = |e: std::io::Error| format!("cannot read `{}`: {e}", path.display());
+    let (real_base, real) = (
+        base.canonicalize().map_err(cannot)?,
+        path.canonicalize().map_err(cannot)?,
+    );
+    if !real.starts_with(&real_base) {
+        return Err(format!(
+            "URI `{}` leads outside the glTF's folder (to `{}`)",
+            shorten(uri),
+            real.display()
+        ));
+    }
+    let file = std::fs::File::open(&real).map_err(cannot)?;
+    let meta = file.metadata().map_err(cannot)?;
+    if !meta.is_file() {
+        return Err(format!("`{}` is not a regular file", path.display()));
+    }
+    let mut data = Vec::with_capacity(usize::try_from(meta.len().min(max_bytes)).unwrap_or(0));
+    file.take(max_bytes)
+        .read_to_end(&mut data)
+        .map_err(cannot)?;
+    Ok(data)
 }
 
 /// Decodes the part of a `data:` URI after `data:` (only base64 payloads occur in glTF).

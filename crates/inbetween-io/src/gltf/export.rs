@@ -8,7 +8,7 @@ use std::path::Path;
 use glam::{DMat4, DQuat, DVec3, Quat, Vec3};
 use serde_json::{Value, json};
 
-use super::container::percent_decode;
+use super::container::read_beside;
 use super::import::decompose;
 use super::{GltfError, GltfExportOptions, GltfFile, NodeBinding};
 use inbetween_core::math::align_sign;
@@ -321,7 +321,7 @@ fn embed_images(src: &GltfFile, doc: &mut Value, out: &mut Output) {
         } else {
             continue;
         };
-        let Ok(bytes) = std::fs::read(base_dir.join(percent_decode(uri))) else {
+        let Ok(bytes) = read_beside(base_dir, uri, inbetween_core::limits::MAX_BUFFER_BYTES) else {
             continue;
         };
         let view = out.push_view(&bytes);

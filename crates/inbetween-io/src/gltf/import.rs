@@ -15,16 +15,16 @@ use super::{
     AnimationInfo, GltfClip, GltfError, GltfFile, GltfImportOptions, GltfInfo, NodeBinding,
     SkinInfo,
 };
+use inbetween_core::limits;
 use inbetween_core::math::slerp_shortest;
 use inbetween_core::{Clip, Joint, Skeleton};
 
-/// Most frames one animation may be sampled into.
-const MAX_FRAMES: u64 = 1_000_000;
-/// Most `frames × joints` of one sampled animation (about 100 MB of clip data).
-const MAX_JOINT_FRAMES: u64 = 4_000_000;
-/// Most `frames × joints` over all animations of one file: many long animations could
-/// otherwise take minutes and gigabytes.
-const MAX_FILE_JOINT_FRAMES: u64 = 16_000_000;
+/// Most frames one animation may be sampled into ([`inbetween_core::limits`]).
+const MAX_FRAMES: u64 = limits::MAX_FRAMES as u64;
+/// Most `frames × joints` of one sampled animation.
+const MAX_JOINT_FRAMES: u64 = limits::MAX_SAMPLED_ANIMATION as u64;
+/// Most `frames × joints` over all animations of one file.
+const MAX_FILE_JOINT_FRAMES: u64 = limits::MAX_SAMPLED_FILE as u64;
 /// Animated offsets closer than this to the rest offset count as not animated, metres.
 const OFFSET_TOLERANCE_M: f32 = 1e-5;
 /// Below this a world scale is degenerate: no rotation can be read off it.
