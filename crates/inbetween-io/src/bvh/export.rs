@@ -127,6 +127,10 @@ fn joint_position(skeleton: &Skeleton, clip: &Clip, joint: usize, t: usize) -> V
     }
 }
 
+/// Tabs of indentation at most: deeper joints indent no further, so that the text stays linear
+/// in the number of joints (BVH readers ignore the indentation).
+const MAX_INDENT: usize = 32;
+
 /// Joint indices, depth-first from the root, children in skeleton order.
 fn depth_first(skeleton: &Skeleton) -> Vec<usize> {
     let mut order = Vec::with_capacity(skeleton.len());
@@ -319,7 +323,9 @@ fn write_hierarchy(
 ) {
     let names = safe_names(skeleton);
     let depths = skeleton.depths();
-    let indent = |out: &mut String, depth: usize| out.extend(std::iter::repeat_n('\t', depth));
+    let indent = |out: &mut String, depth: usize| {
+        out.extend(std::iter::repeat_n('\t', depth.min(MAX_INDENT)))
+    };
     let push_vec3 = |out: &mut String, v: Vec3| {
         for c in v.to_array() {
             out.push(' ');
@@ -384,7 +390,8 @@ fn write_end_site(
         })
     });
     let Some(tip) = tip else { return };
-    let indent = |out: &mut String, d: usize| out.extend(std::iter::repeat_n('\t', d));
+    let indent =
+        |out: &mut String, d: usize| out.extend(std::iter::repeat_n('\t', d.min(MAX_INDENT)));
     indent(out, depth);
     out.push_str("End Site\n");
     indent(out, depth);
