@@ -262,7 +262,7 @@ pub fn copy_clip(
     let root = (0..global.frames())
         .map(|t| global.frame_pos(t)[0])
         .collect();
-    Clip::new(n, 30.0, root, rot).expect("one rotation per joint and frame")
+    Ok(Clip::new(n, 30.0, root, rot).expect("one rotation per joint and frame"))
 }
 
 #[cfg(test)]
