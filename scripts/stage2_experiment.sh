@@ -40,7 +40,7 @@ done
 # The blend with sparser keys in training (it takes short gaps from cubic).
 train s2-blend-mw-log "$S1" 4000 "${MW[@]}" --base blend --key-count log-uniform
 SEED=1 train s2-blend-mw-k516 "$S1" 4000 "${MW[@]}" --base blend --keys 5,16
-# Sixth session: two models averaged (an ensemble stored as one model, `members/`): the LERP
+# Two models averaged (an ensemble stored as one model, `members/`): the LERP
 # base on log-uniform key counts and the blend. Ours: the 6,000-step LERP base above with the
 # blend of seed 1; its second seed is a fresh pair (seed 2 of both). The 4,000-step LERP base
 # is the partner `train all` makes at its own step count.

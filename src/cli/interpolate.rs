@@ -25,7 +25,7 @@ pub struct InterpolateArgs {
     /// (`.inbetween.json`) or `default` (the bundled character): these two bring their own keys,
     /// used when neither `--keys` nor `--every` is given.
     pub skeleton_or_clip: PathBuf,
-    /// Keyframes as JSON (see README, "Keyframe JSON"). A key may hold only some joints
+    /// Keyframes as JSON (see README, "Formats", and the `inbetween_io::keys` docs). A key may hold only some joints
     /// (`"partial": true`): before filling, each key frame's other joints are completed from those
     /// joints' own keys. A key's `method_to_next` fills the interval to the next key.
     #[arg(long)]

@@ -44,7 +44,7 @@ pub struct RetargetArgs {
     pub refine_torso: bool,
     /// Write the naive baseline instead of the decoder's output: local rotations copied by
     /// joint name, root copied (keeps the source's own timing and detail; a validation set of
-    /// real motion for stage II, README "Stage II").
+    /// real motion for stage II, docs/EXPERIMENTS.md, "Stage II: the learned in-betweener").
     #[arg(long, conflicts_with_all = ["refine", "match_height", "compare", "copy"])]
     pub naive: bool,
     /// Write the role-based copy instead of the decoder's output (beyond the paper; no learned

@@ -207,7 +207,7 @@ pub struct AllArgs {
     /// Continue whichever stage is unfinished.
     #[arg(long)]
     pub resume: bool,
-    /// The earlier default (tenth session): two stage-II models averaged at inference, the
+    /// The earlier default (the ensemble): two stage-II models averaged at inference, the
     /// correction of LERP with log-uniform key counts in `OUT/stage2`, then the blend base in
     /// `OUT/stage2/members/blend`. It needs a residual preset. Validation chose the blend-base
     /// model alone over it (docs/EXPERIMENTS.md, "One model").

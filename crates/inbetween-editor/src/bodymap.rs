@@ -2,7 +2,7 @@
 //! arm, forearm, hand, thigh, shin, foot, toe) by joint, for when the guess from the joint names
 //! fails or is wrong. Select a joint (viewport or outliner) and press a role's Set to give it that
 //! role; the panel checks the body is complete and reads the skeleton with the map on Apply. The
-//! map is kept per skeleton in the user's model store, where the next session finds it.
+//! map is kept per skeleton in the user's model store, where the editor finds it next time.
 
 use eframe::egui::{self, Color32, RichText};
 

@@ -1,6 +1,6 @@
 //! Body maps on disk: a map file the user writes or edits (JSON), and the maps the editor keeps
 //! per skeleton, in a `body-maps` folder of the user's model store, named by the skeleton's
-//! fingerprint, where the next session, the fill and Adapt find them.
+//! fingerprint, where the editor finds them when it next opens the skeleton, as do fills and Adapt.
 
 use std::path::{Path, PathBuf};
 

@@ -3,7 +3,7 @@
 //! recipe.
 //!
 //! The folder names are those of the development data folder (`$INBETWEEN_DATA`); each holds one
-//! public release (README, "Data"):
+//! public release (README, "Where to get motion data"):
 //! - **train**: `bandai`, `pfnn`, `fair_animated_drawings`: no CMU motion at all, so the test
 //!   set's captures cannot leak in;
 //! - **validation**: CMU trials that are not test captures: `cmu_mb`, `cmu_asfnames` and CMU's own

@@ -1,5 +1,5 @@
 //! Every skeleton of the shared data is read as a human body the way a person would read it:
-//! the joints, valid joints, group counts, pairs and end effectors that README's table shows.
+//! the joints, valid joints, group counts, pairs and end effectors that docs/SKELETONS.md lists.
 //!
 //! The data is found through `INBETWEEN_DATA` (default `../shared/data` beside the project); the
 //! test skips with a message where it is absent.

@@ -126,7 +126,7 @@ impl DecoderConfig {
         }
     }
 
-    /// Sized for a 2-core CPU (README, "Stage I", gives the measurements behind it): fewer points
+    /// Sized for a 2-core CPU (docs/EXPERIMENTS.md, "Stage I: learned retargeting through point clouds", gives the measurements behind it): fewer points
     /// and frames, a narrow encoder, a 4-layer d128 transformer, and the end-effector term on.
     #[must_use]
     pub fn cpu() -> Self {

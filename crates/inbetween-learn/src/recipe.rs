@@ -6,7 +6,7 @@
 //! mirrored clips with time warp 0.8–1.25, with the foot-contact term at weight 5, trained on the
 //! source clips as the role-based copy moves them onto the target (stage I is still trained: it
 //! names the target and moves clips in the editor and `retarget`). Validation
-//! chose it over the two-model ensemble of the tenth session (`train all --ensemble`), which was
+//! chose it over the earlier two-model ensemble (`train all --ensemble`), which was
 //! behind it at gaps 5 and 15 for twice the training and inference (docs/EXPERIMENTS.md, "One
 //! model"). The presets that lose to LERP
 //! (`cpu` for stage II, the paper's faithful model at this size) stay available by name.
@@ -38,7 +38,7 @@ pub const SKATE_WEIGHT2: f32 = 5.0;
 /// interval between keys (beyond the paper; `inbetween_core::blend`): 0.8 at 5 frames, 0.1 from
 /// 15 on, linear between. Chosen on the validation split with the default recipe's benchmark
 /// model, on the clips as two stage-I models move them (docs/EXPERIMENTS.md, "The cubic share
-/// for one model"); the tenth session's 0.8 / 0.4 / 0.35 was chosen for the ensemble before the
+/// for one model"); the earlier 0.8 / 0.4 / 0.35 was chosen for the ensemble before the
 /// model learned its own share of the cubic step. Zero everywhere is the paper's fill
 /// (`--cubic-share 0`).
 pub const CUBIC_SHARE: &[(usize, f32)] = &[(5, 0.8), (15, 0.1)];

@@ -144,7 +144,7 @@ impl InbetweenConfig {
         }
     }
 
-    /// The faithful method sized for a 2-core CPU (README, "Stage II", has the measurements).
+    /// The faithful method sized for a 2-core CPU (docs/EXPERIMENTS.md, "Stage II: the learned in-betweener", has the measurements).
     #[must_use]
     pub fn cpu() -> Self {
         Self {
