@@ -97,55 +97,6 @@ impl ImportPanel {
         }
     }
 
-    /// The "Ground" row: where the floor was found and how far the motion moved, the height the
-    /// feet's lowest point ends at, and the choice of the file's own heights. True when a
-    /// setting changed (the file is read again).
-    fn floor_row(&mut self, ui: &mut egui::Ui) -> bool {
-        let mut changed = false;
-        let label = ui.label("Ground");
-        ui.vertical(|ui| {
-            let found = self.motion.info.floor;
-            ui.label(match (self.floor, found) {
-                (FloorPlacement::AsInFile, _) => {
-                    "the file's heights (y = 0 as the file has it)".to_string()
-                }
-                (FloorPlacement::FromFeet, Some(f)) => format!(
-                    "found from the feet at {:+.3} m in the file: moved {:+.3} m",
-                    f.found.height_m, f.raised_by_m
-                ),
-                (FloorPlacement::FromFeet, None) => {
-                    "no feet to find it from: the file's heights".to_string()
-                }
-            });
-            ui.horizontal(|ui| {
-                let mut from_feet = self.floor == FloorPlacement::FromFeet;
-                if ui
-                    .checkbox(&mut from_feet, "Feet on the ground, lowest at")
-                    .labelled_by(label.id)
-                    .changed()
-                {
-                    self.floor = if from_feet {
-                        FloorPlacement::FromFeet
-                    } else {
-                        FloorPlacement::AsInFile
-                    };
-                    changed = true;
-                }
-                let response = ui.add_enabled(
-                    from_feet,
-                    egui::DragValue::new(&mut self.floor_offset_m)
-                        .range(-2.0..=2.0)
-                        .speed(0.005)
-                        .fixed_decimals(3)
-                        .suffix(" m"),
-                );
-                changed |= response.lost_focus() || response.drag_stopped();
-            });
-        });
-        ui.end_row();
-        changed
-    }
-
     /// The window; returns what the user chose this frame.
     pub fn ui(&mut self, ctx: &egui::Context) -> ImportAction {
         let mut action = ImportAction::None;
@@ -178,7 +129,8 @@ impl ImportPanel {
                         ui.label("Standing height");
                         ui.label(format!("{:.2} m", info.standing_height_m));
                         ui.end_row();
-                        reload |= self.floor_row(ui);
+                        reload |=
+                            floor_row(ui, &mut self.floor, &mut self.floor_offset_m, info.floor);
                         let label = ui.label("Units");
                         let detected = format!(
                             "{} ({} m per unit{})",
@@ -399,3 +351,56 @@ pub fn document_from_import(
 
 /// Frame rate imported clips faster than this are resampled to.
 pub const EDIT_FPS: f32 = 30.0;
+
+/// The "Ground" row: where the floor was found and how far the motion moved, the height the
+/// feet's lowest point ends at, and the choice of the file's own heights. True when a
+/// setting changed (the file is read again).
+fn floor_row(
+    ui: &mut egui::Ui,
+    floor: &mut FloorPlacement,
+    floor_offset_m: &mut f32,
+    found: Option<inbetween_io::FloorInfo>,
+) -> bool {
+    let mut changed = false;
+    let label = ui.label("Ground");
+    ui.vertical(|ui| {
+        ui.label(match (*floor, found) {
+            (FloorPlacement::AsInFile, _) => {
+                "the file's heights (y = 0 as the file has it)".to_string()
+            }
+            (FloorPlacement::FromFeet, Some(f)) => format!(
+                "found from the feet at {:+.3} m in the file: moved {:+.3} m",
+                f.found.height_m, f.raised_by_m
+            ),
+            (FloorPlacement::FromFeet, None) => {
+                "no feet to find it from: the file's heights".to_string()
+            }
+        });
+        ui.horizontal(|ui| {
+            let mut from_feet = *floor == FloorPlacement::FromFeet;
+            if ui
+                .checkbox(&mut from_feet, "Feet on the ground, lowest at")
+                .labelled_by(label.id)
+                .changed()
+            {
+                *floor = if from_feet {
+                    FloorPlacement::FromFeet
+                } else {
+                    FloorPlacement::AsInFile
+                };
+                changed = true;
+            }
+            let response = ui.add_enabled(
+                from_feet,
+                egui::DragValue::new(&mut *floor_offset_m)
+                    .range(-2.0..=2.0)
+                    .speed(0.005)
+                    .fixed_decimals(3)
+                    .suffix(" m"),
+            );
+            changed |= response.lost_focus() || response.drag_stopped();
+        });
+    });
+    ui.end_row();
+    changed
+}
