@@ -75,15 +75,27 @@ fn amc_files_open_in_inspect_and_convert() {
     );
 
     let dir = temp_dir("convert");
-    let source = load_motion(&amc, &LoadOptions::default()).expect("amc loads");
+    // The file's own heights on both sides: this compares the converter, not where each
+    // reading finds the floor (a glTF has no end sites, so its made-up toe tips differ).
+    let as_in_file = LoadOptions {
+        floor: inbetween_io::FloorPlacement::AsInFile,
+        ..LoadOptions::default()
+    };
+    let source = load_motion(&amc, &as_in_file).expect("amc loads");
     let g0 = fk_clip(&source.skeleton, &source.clips[0].clip);
     for out in ["out.bvh", "out.glb"] {
         let path = dir.join(out);
-        ok(&["convert", amc_s, path.to_str().expect("utf-8")]);
+        ok(&[
+            "convert",
+            amc_s,
+            path.to_str().expect("utf-8"),
+            "--floor",
+            "file",
+        ]);
         // glTF animations are sampled at a chosen rate (30 by default): read back at the clip's.
         let at_120 = LoadOptions {
             fps: Some(120.0),
-            ..LoadOptions::default()
+            ..as_in_file.clone()
         };
         let back = load_motion(&path, &at_120).expect("converted file loads");
         assert_eq!(back.skeleton.len(), 31, "{out}");

@@ -138,6 +138,19 @@ fn humanoid_bvh(frames: usize, frame_time: &str) -> String {
     t
 }
 
+/// A root with `joints − 1` children, each a leaf.
+fn star_bvh(joints: usize) -> String {
+    let mut t = String::with_capacity(joints * 40);
+    t.push_str("HIERARCHY\nROOT j0\n{\nOFFSET 0 0 0\nCHANNELS 3 Xposition Yposition Zposition\n");
+    for j in 1..joints {
+        t.push_str(&format!(
+            "JOINT j{j}\n{{\nOFFSET 0 1 0\nEnd Site\n{{\nOFFSET 0 1 0\n}}\n}}\n"
+        ));
+    }
+    t.push_str("}\nMOTION\nFrames: 1\nFrame Time: 0.0333\n0 0 0\n");
+    t
+}
+
 /// A chain of `joints` joints, one inside the other.
 fn chain_bvh(joints: usize) -> String {
     let mut t = String::with_capacity(joints * 40);
@@ -293,6 +306,11 @@ fn deep_and_wide_hierarchies_are_bounded() {
     std::fs::write(d.join("huge.bvh"), chain_bvh(100_000)).unwrap();
     refused(
         &["inspect", s(&d.join("huge.bvh"))],
+        &["nesting depth: 1001 asked for, the limit is 1000"],
+    );
+    std::fs::write(d.join("wide.bvh"), star_bvh(20_000)).unwrap();
+    refused(
+        &["inspect", s(&d.join("wide.bvh"))],
         &["joints: 10001 asked for, the limit is 10000"],
     );
     std::fs::write(d.join("deep.bvh"), chain_bvh(5_000)).unwrap();

@@ -124,6 +124,11 @@ fn import_and_write_back(bytes: &[u8]) {
         ..GltfImportOptions::default()
     };
     if let Ok(file) = parse_gltf(bytes, "fuzz.glb", None, &opts) {
+        // Whatever is accepted is within the limits every reader checks.
+        use inbetween_core::limits;
+        assert!(file.skeleton.len() <= limits::MAX_JOINTS);
+        let sampled: usize = file.clips.iter().map(|c| c.clip.frames() * c.clip.num_joints()).sum();
+        assert!(sampled <= limits::MAX_SAMPLED_FILE, "{sampled} joint-frames");
         for c in file.clips.iter().take(2) {
             let _ = write_glb(
                 &file.skeleton,

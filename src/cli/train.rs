@@ -410,13 +410,16 @@ where
         save,
     )?;
     eprintln!(
-        "{label}: {} at step {}/{} ({:.1} s this run, {:.3} s/step); last loss {:?}; saved {}",
+        "{label}: {} at step {}/{} ({:.1} s this run, {:.3} s/step); last loss {}; saved {}",
         if summary.stopped { "stopped" } else { "done" },
         summary.step,
         run.steps,
         summary.secs,
         summary.secs_per_step,
-        summary.last_loss,
+        summary.last_loss.map_or_else(
+            || "none (no step this run)".to_string(),
+            |l| format!("{l:.4}")
+        ),
         run.out.display()
     );
     Ok(())

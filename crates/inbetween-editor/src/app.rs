@@ -477,8 +477,10 @@ impl EditorApp {
         egui::Modal::new(egui::Id::unique("unsaved changes")).show(ctx, |ui| {
             ui.heading("Unsaved changes");
             ui.label(format!(
-                "Save the changes to “{}” before closing?",
-                self.doc.name()
+                "Save “{}” as a project before closing? Saving writes a project file \
+                 ({}); the file it was opened from is not changed.",
+                self.doc.name(),
+                project::PROJECT_EXTENSION
             ));
             ui.horizontal(|ui| {
                 for (label, c) in [("Save", 0), ("Don't save", 1), ("Cancel", 2)] {

@@ -155,7 +155,14 @@ mod tests {
         let anatomy = Anatomy::analyse(&c.skeleton).expect("anatomy finds limbs and groups");
         assert!(anatomy.warnings.is_empty(), "{:?}", anatomy.warnings);
         // Left/right symmetric, so PC-MRL's mirror averaging applies to it.
-        inbetween_core::mirror::mirror_partners(&c.skeleton).expect("symmetric");
+        let exact = inbetween_core::mirror::mirror_partners(&c.skeleton).expect("symmetric");
+        let body = inbetween_core::mirror::body_mirror_partners(
+            &c.skeleton,
+            &anatomy.valid,
+            &anatomy.tails,
+        )
+        .expect("the body mirrors");
+        assert_eq!(exact, body);
         let rest = rest_positions(&c.skeleton);
         let left_hand = c.skeleton.find("LeftHand").expect("LeftHand");
         assert!(rest[left_hand].x > 0.5, "left is +X: {:?}", rest[left_hand]);

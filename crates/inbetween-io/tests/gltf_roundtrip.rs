@@ -736,7 +736,8 @@ fn seeds_for_the_fuzzer() {
 #[test]
 fn absurdly_long_animations_are_refused_before_sampling() {
     let mut bin = gltf_common::Bin::default();
-    let times = bin.floats(&[0.0, 40_000.0], "SCALAR");
+    // 100,000 s: three million frames at 30 fps, past the four hours at 120 fps of the limits.
+    let times = bin.floats(&[0.0, 100_000.0], "SCALAR");
     let moves = bin.floats(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0], "VEC3");
     let doc = json!({
         "asset": { "version": "2.0" },
@@ -750,15 +751,16 @@ fn absurdly_long_animations_are_refused_before_sampling() {
     let err = parse_gltf(&bytes, "long.gltf", None, &GltfImportOptions::default());
     assert!(
         matches!(err, Err(GltfError::AnimationTooLong { .. })),
-        "{err:?}"
+        "{:?}",
+        err.map(|f| f.clips.iter().map(|c| c.clip.frames()).collect::<Vec<_>>())
     );
-    // At 1 fps it is 40 001 frames: fine.
+    // At 1 fps it is 100 001 frames: fine.
     let slow = GltfImportOptions {
         fps: 1.0,
         ..GltfImportOptions::default()
     };
     let file = parse_gltf(&bytes, "long.gltf", None, &slow).unwrap();
-    assert_eq!(file.clips[0].clip.frames(), 40_001);
+    assert_eq!(file.clips[0].clip.frames(), 100_001);
     assert_eq!(file.clips[0].name, "Animation 0");
 }
 

@@ -210,7 +210,7 @@ fn finish(
             warnings.extend(motion.warnings);
             if fps_given.is_none() && motion.clip.is_some() {
                 warnings.push(format!(
-                    "AMC stores no frame rate: {} fps assumed (CMU's rate); pass --fps to change it",
+                    "AMC stores no frame rate: {} fps assumed (CMU's rate); set the frame rate to change it",
                     inbetween_core::clip::fmt_fps(fps)
                 ));
             }

@@ -352,6 +352,15 @@ fn huge_frame_counts_fail_without_allocating() {
     let text = "HIERARCHY\nROOT A\n{\nOFFSET 0 0 0\nCHANNELS 1 Xrotation\n}\nMOTION\n\
         Frames: 18446744073709551615\nFrame Time: 1\n1\n";
     let err = parse_bvh(text, "huge.bvh", &opts_metres()).unwrap_err();
+    assert!(matches!(err, BvhError::Limit { line: 9, .. }), "{err}");
+    assert!(
+        err.to_string()
+            .contains("frames: 18446744073709551615 asked for, the limit is 1728000"),
+        "{err}"
+    );
+    // Within the limit, a count the data does not back is still a clear error, not a reservation.
+    let text = text.replace("18446744073709551615", "1000000");
+    let err = parse_bvh(&text, "huge.bvh", &opts_metres()).unwrap_err();
     assert!(
         matches!(
             err,
@@ -589,14 +598,22 @@ fn repeated_rotation_channels_export_as_three_axes() {
 #[test]
 fn tiny_frame_times_survive_export() {
     let text = "HIERARCHY\nROOT A\n{\nOFFSET 0 0 0\nCHANNELS 1 Xrotation\n}\nMOTION\nFrames: 1\n\
-        Frame Time: 1.5e-12\n1\n";
+        Frame Time: 1.2345678e-4\n1\n";
     let bvh = parse(text, &opts_metres());
     for opts in [bvh.export_options(), BvhExportOptions::default()] {
         let again = parse(
             &write_bvh(&bvh.skeleton, bvh.clip.as_ref(), &opts),
             &opts_metres(),
         );
-        let ratio = again.info.frame_time_secs / 1.5e-12;
+        let ratio = again.info.frame_time_secs / 1.2345678e-4;
         assert!((ratio - 1.0).abs() < 1e-6, "{}", again.info.frame_time_secs);
     }
+    // Past the limits of a frame rate (10,000 fps) a frame time is refused, naming the limit.
+    let err = parse_bvh(
+        &text.replace("1.2345678e-4", "1.5e-12"),
+        "t.bvh",
+        &opts_metres(),
+    )
+    .unwrap_err();
+    assert!(err.to_string().contains("frame rate"), "{err}");
 }

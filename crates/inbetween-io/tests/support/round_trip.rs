@@ -34,8 +34,26 @@ pub fn assert_reimports(bvh: &BvhFile, opts: &BvhExportOptions) {
     }
 }
 
+/// Whatever the importer accepts is within [`inbetween_core::limits`], and resampling it to the
+/// models' 30 fps either stays within them or is refused: never a silently empty clip.
+pub fn assert_within_limits(bvh: &BvhFile) {
+    use inbetween_core::limits;
+    let s = &bvh.skeleton;
+    assert!(s.len() <= limits::MAX_JOINTS, "{} joints", s.len());
+    let depth = s.depths().into_iter().max().unwrap_or(0);
+    assert!(depth <= limits::MAX_DEPTH, "depth {depth}");
+    if let Some(clip) = &bvh.clip {
+        assert!(limits::check_frames(clip.frames(), clip.num_joints()).is_ok());
+        assert!(limits::check_fps(clip.fps()).is_ok(), "{} fps", clip.fps());
+        if let Ok(at_30) = clip.resampled(30.0) {
+            assert!(at_30.frames() > 0 || clip.frames() == 0);
+            assert!(limits::check_frames(at_30.frames(), at_30.num_joints()).is_ok());
+        }
+    }
+}
+
 /// Imports arbitrary bytes (as bytes and as lossy text, with default and with forced options);
-/// whatever is accepted must round-trip through export.
+/// whatever is accepted is within the limits and must round-trip through export.
 pub fn check_input(data: &[u8]) {
     let _ = parse_bvh_bytes(data, "fuzz.bvh", &BvhImportOptions::default());
     let text = String::from_utf8_lossy(data);
@@ -47,6 +65,7 @@ pub fn check_input(data: &[u8]) {
     };
     for opts in [BvhImportOptions::default(), forced] {
         if let Ok(bvh) = parse_bvh(&text, "fuzz.bvh", &opts) {
+            assert_within_limits(&bvh);
             assert_reimports(&bvh, &bvh.export_options());
             assert_reimports(&bvh, &BvhExportOptions::default());
         }
