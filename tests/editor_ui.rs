@@ -16,6 +16,15 @@ mod gltf_common;
 
 const FILL_TIMEOUT: Duration = Duration::from_secs(20);
 
+/// Snapshot options for pictures of the bundled demo filled by PC-MRL: the model's in-between
+/// pose moves by a pixel or two at the hands and feet with how the tests share the CPU's threads
+/// (the same build gives one image run alone and another beside the other tests; 111 and 564
+/// pixels apart), so that many pixels may differ; a wrong pose or a changed layout differs by
+/// thousands.
+fn pcmrl_demo_snapshot() -> egui_kittest::SnapshotOptions {
+    egui_kittest::SnapshotOptions::new().failed_pixel_count_threshold(800)
+}
+
 fn harness_with(dialogs: ScriptedDialogs) -> Harness<'static, EditorApp> {
     let mut h = Harness::builder()
         .with_size(Vec2::new(1280.0, 800.0))
@@ -292,7 +301,7 @@ fn main_window_snapshot() {
     // The fill time is measured, so it differs from run to run: show a fixed one in the picture.
     show_a_fixed_fill_time(&mut h);
     h.run_steps(1);
-    h.snapshot("editor_main_window");
+    h.snapshot_options("editor_main_window", &pcmrl_demo_snapshot());
 }
 
 #[test]
@@ -616,7 +625,7 @@ fn side_by_side_a_b_and_onion_skin_of_the_in_betweens_snapshot() {
     settle(&mut h);
     show_a_fixed_fill_time(&mut h);
     h.run_steps(2);
-    h.snapshot("editor_side_by_side");
+    h.snapshot_options("editor_side_by_side", &pcmrl_demo_snapshot());
     // Ground truth is refused with a message when the document has none.
     h.state_mut()
         .apply(inbetween_editor::ViewCommand::SetSideBySide(Some(

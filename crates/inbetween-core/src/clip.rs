@@ -40,8 +40,15 @@ pub enum ClipError {
         end: usize,
         frames: usize,
     },
+    /// Boxed: errors travel inside others, and the limit's words are long.
     #[error(transparent)]
-    Limit(#[from] LimitError),
+    Limit(Box<LimitError>),
+}
+
+impl From<LimitError> for ClipError {
+    fn from(e: LimitError) -> Self {
+        Self::Limit(Box::new(e))
+    }
 }
 
 /// Motion of one skeleton.

@@ -59,8 +59,15 @@ pub enum KeyError {
     },
     #[error("the key at frame {frame} holds no joint")]
     NoJoints { frame: usize },
+    /// Boxed: errors travel inside others, and the limit's words are long.
     #[error(transparent)]
-    TooLarge(#[from] crate::limits::LimitError),
+    TooLarge(Box<crate::limits::LimitError>),
+}
+
+impl From<crate::limits::LimitError> for KeyError {
+    fn from(e: crate::limits::LimitError) -> Self {
+        Self::TooLarge(Box::new(e))
+    }
 }
 
 /// What kind of key a key is, for people: a key (an extreme) or a breakdown (a key that shapes

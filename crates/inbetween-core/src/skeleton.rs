@@ -52,8 +52,15 @@ pub enum SkeletonError {
         expected: usize,
         got: usize,
     },
+    /// Boxed: errors travel inside others, and the limit's words are long.
     #[error(transparent)]
-    TooLarge(#[from] crate::limits::LimitError),
+    TooLarge(Box<crate::limits::LimitError>),
+}
+
+impl From<crate::limits::LimitError> for SkeletonError {
+    fn from(e: crate::limits::LimitError) -> Self {
+        Self::TooLarge(Box::new(e))
+    }
 }
 
 /// A validated skeleton.
