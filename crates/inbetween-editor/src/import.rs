@@ -368,6 +368,10 @@ fn floor_row(
             (FloorPlacement::AsInFile, _) => {
                 "the file's heights (y = 0 as the file has it)".to_string()
             }
+            (FloorPlacement::FromFeet, Some(f)) if f.raised_by_m == 0.0 => format!(
+                "found from the feet at {:+.3} m in the file: kept (the file's own ground)",
+                f.found.height_m
+            ),
             (FloorPlacement::FromFeet, Some(f)) => format!(
                 "found from the feet at {:+.3} m in the file: moved {:+.3} m",
                 f.found.height_m, f.raised_by_m
