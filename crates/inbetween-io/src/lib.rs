@@ -270,10 +270,11 @@ pub fn load_motion(path: &Path, opts: &LoadOptions) -> Result<Motion, LoadError>
 
 /// Moves every clip of `motion` so that the floor found from its feet is `offset_m` above
 /// y = 0, and says so in its info. A file whose floor is already within [`FLOOR_KEPT_M`] of
-/// y = 0 keeps its heights when no offset is asked for: data sets put their own floor a few
+/// y = 0 keeps its heights when no offset is asked for: data sets put their own floor several
 /// centimetres either side of the feet's lowest point, and the contact thresholds were chosen
-/// on them as they are (moving the Daz-friendly CMU test clips 3.4 cm down cost the contact pass
-/// 3 % more L2P at 15 frames between keys, `eval --split test --contacts`, 2026-12-24). A
+/// on them as they are (putting every Daz-friendly CMU test clip's lowest foot point at y = 0
+/// cost the contact pass 3 % more L2P at 15 frames between keys, `eval --split test
+/// --contacts`, 2026-12-24). A
 /// skeleton that is not read as a body, or that has no clips (its rest pose's floor is reported
 /// but not moved: the root's offset is the skeleton's), is left where it is.
 pub fn place_floor(motion: &mut Motion, offset_m: f32) {
@@ -328,8 +329,11 @@ pub fn place_floor(motion: &mut Motion, offset_m: f32) {
 pub const FLOOR_NOTICE_M: f32 = 0.05;
 
 /// A floor found this close to y = 0 (metres) is the file's own ground, kept as it is (see
-/// [`place_floor`]): the data sets' floors lie within 4 cm of their feet's lowest point.
-pub const FLOOR_KEPT_M: f32 = 0.05;
+/// [`place_floor`]). The feet's lowest point is not the sole: on the Daz-friendly CMU skeleton,
+/// whose legs end at the ankle, it stands 5 to 8 cm over the ground of 14 of the 56 clips (and
+/// the contact thresholds were chosen with it there); 3 clips are 17 cm to 1.83 m under it, and
+/// CC_Base files about 1 m under.
+pub const FLOOR_KEPT_M: f32 = 0.10;
 
 /// [`load_motion`] with the file's own heights.
 fn load_motion_as_in_file(path: &Path, opts: &LoadOptions) -> Result<Motion, LoadError> {
