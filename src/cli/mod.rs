@@ -68,10 +68,12 @@ pub struct LoadArgs {
     #[arg(long, value_name = "FILE")]
     pub asf: Option<PathBuf>,
     /// Where the ground goes: `feet` finds it from the feet (their lowest point over the clip)
-    /// and puts it at y = 0; `file` keeps the file's heights.
+    /// and, when it is more than 10 cm from y = 0, moves the motion to put it there; `file`
+    /// keeps the file's heights.
     #[arg(long, value_name = "feet|file", default_value = "feet")]
     pub floor: inbetween_io::FloorPlacement,
-    /// With `--floor feet`: how far above y = 0 the feet's lowest point ends, metres.
+    /// With `--floor feet`: put the feet's lowest point this high above y = 0 (metres), whatever
+    /// the file's floor.
     #[arg(
         long,
         value_name = "M",
