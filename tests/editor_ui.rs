@@ -22,7 +22,7 @@ const FILL_TIMEOUT: Duration = Duration::from_secs(20);
 /// pixels apart), so that many pixels may differ; a wrong pose or a changed layout differs by
 /// thousands.
 fn pcmrl_demo_snapshot() -> egui_kittest::SnapshotOptions {
-    egui_kittest::SnapshotOptions::new().failed_pixel_count_threshold(800)
+    egui_kittest::SnapshotOptions::new().max_failed_pixels(800)
 }
 
 fn harness_with(dialogs: ScriptedDialogs) -> Harness<'static, EditorApp> {
