@@ -891,36 +891,6 @@ fn a_rig_that_stands_only_in_its_frames_is_read_from_a_standing_frame() {
     assert_eq!(b.warnings, truth.warnings);
 }
 
-/// What a reading says of each joint, by name: group, valid, tail (to 0.1 mm), and the pairs
-/// and limbs by name, so that two numberings of one rig compare.
-fn reading_by_name(s: &Skeleton, a: &Anatomy) -> Vec<String> {
-    let name = |j: usize| s.joint(j).name.clone();
-    let mut lines: Vec<String> = (0..s.len())
-        .map(|j| {
-            let t = a.tails[j] * 1e4;
-            format!(
-                "{} {:?} {} {:.0} {:.0} {:.0}",
-                name(j),
-                a.group[j],
-                a.valid[j],
-                t.x,
-                t.y,
-                t.z
-            )
-        })
-        .collect();
-    lines.extend(
-        a.pairs
-            .iter()
-            .map(|&(l, r)| format!("pair {} {}", name(l), name(r))),
-    );
-    for (g, l) in a.limbs.all() {
-        lines.push(format!("{g:?} {:?}", leg_roles(s, l)));
-    }
-    lines.sort();
-    lines
-}
-
 #[test]
 fn the_order_of_children_in_the_file_does_not_change_the_reading() {
     for e in EXPECTED {
@@ -931,8 +901,8 @@ fn the_order_of_children_in_the_file_does_not_change_the_reading() {
             Anatomy::analyse(&reversed).unwrap(),
         );
         assert_eq!(
-            reading_by_name(&s, &a),
-            reading_by_name(&reversed, &b),
+            inbetween_core::fixtures::reading_by_name(&s, &a),
+            inbetween_core::fixtures::reading_by_name(&reversed, &b),
             "{}",
             s.joint(0).name
         );

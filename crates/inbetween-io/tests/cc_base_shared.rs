@@ -13,7 +13,7 @@ use std::path::PathBuf;
 
 use inbetween_core::anatomy::Anatomy;
 use inbetween_core::contacts::lowest_foot_y;
-use inbetween_core::fixtures::children_reversed;
+use inbetween_core::fixtures::{children_reversed, reading_by_name};
 use inbetween_core::kinematics::fk_clip;
 use inbetween_core::mirror::body_mirror_partners;
 use inbetween_core::{BodyGroup, Clip, Skeleton};
@@ -96,32 +96,9 @@ fn both_sides_are_read_whole_with_real_bone_lengths() {
     }
 }
 
-/// The reading of the same rig with every joint's children in the opposite order, compared by
-/// joint name.
+/// The reading of a rig with its motion, by joint name.
 fn reading(s: &Skeleton, clip: &Clip) -> Vec<String> {
-    let a = Anatomy::analyse_clip(s, clip).unwrap();
-    let name = |j: usize| s.joint(j).name.clone();
-    let mut lines: Vec<String> = (0..s.len())
-        .map(|j| {
-            let t = a.tails[j] * 1e4;
-            format!(
-                "{} {:?} {} {:.0} {:.0} {:.0}",
-                name(j),
-                a.group[j],
-                a.valid[j],
-                t.x,
-                t.y,
-                t.z
-            )
-        })
-        .collect();
-    lines.extend(
-        a.pairs
-            .iter()
-            .map(|&(l, r)| format!("pair {} {}", name(l), name(r))),
-    );
-    lines.sort();
-    lines
+    reading_by_name(s, &Anatomy::analyse_clip(s, clip).unwrap())
 }
 
 #[test]
