@@ -370,3 +370,31 @@ fn binary_files_are_not_text() {
     assert!(matches!(e, AsfError::NotText { .. }), "{e:?}");
     assert!(e.file().ends_with("07.asf"), "{e}");
 }
+
+/// Frame numbers that jump or repeat still read in file order, with a warning that says where
+/// the numbering first breaks.
+#[test]
+fn jumping_and_repeated_frame_numbers_are_warned_of() {
+    for (case, second, said) in [
+        ("jump", "2000000000", "(2000000000 after 1)"),
+        ("repeat", "1", "(1 after 1)"),
+    ] {
+        let amc = AMC.replacen("\n2\n", &format!("\n{second}\n"), 1);
+        let path = write_pair(case, Some(ASF), &amc);
+        let file = load_amc(&path, &AmcImportOptions::default()).expect("still readable");
+        assert_eq!(
+            file.clip.as_ref().map(inbetween_core::Clip::frames),
+            Some(2)
+        );
+        let warning = file
+            .info
+            .warnings
+            .iter()
+            .find(|w| w.contains("skip or repeat"))
+            .unwrap_or_else(|| panic!("{case}: no warning in {:?}", file.info.warnings));
+        assert!(
+            warning.contains("first at line 8") && warning.contains(said),
+            "{warning}"
+        );
+    }
+}
