@@ -151,6 +151,13 @@ fn star_bvh(joints: usize) -> String {
     t
 }
 
+/// `walk.bvh` in `d`: the humanoid, 10 frames at 30 fps.
+fn walk_bvh(d: &Path) -> PathBuf {
+    let path = d.join("walk.bvh");
+    std::fs::write(&path, humanoid_bvh(10, "0.0333333")).unwrap();
+    path
+}
+
 /// A chain of `joints` joints, one inside the other.
 fn chain_bvh(joints: usize) -> String {
     let mut t = String::with_capacity(joints * 40);
@@ -167,8 +174,7 @@ fn chain_bvh(joints: usize) -> String {
 #[test]
 fn a_gltf_buffer_outside_its_folder_is_refused_up_front() {
     let d = dir("gltf");
-    let bvh = d.join("walk.bvh");
-    std::fs::write(&bvh, humanoid_bvh(10, "0.0333333")).unwrap();
+    let bvh = walk_bvh(&d);
     let glb = d.join("walk.glb");
     let out = bounded(&["convert", s(&bvh), s(&glb)]);
     assert!(out.success, "{}", out.stderr);
@@ -180,11 +186,15 @@ fn a_gltf_buffer_outside_its_folder_is_refused_up_front() {
     let bin_len = u32::from_le_bytes(bytes[bin_at..bin_at + 4].try_into().unwrap()) as usize;
     std::fs::write(d.join("walk.bin"), &bytes[bin_at + 8..bin_at + 8 + bin_len]).unwrap();
     let byte_length = doc["buffers"][0]["byteLength"].clone();
+    let write_with =
+        |name: &str, uri: &str, byte_length: serde_json::Value, doc: &mut serde_json::Value| {
+            doc["buffers"][0] = serde_json::json!({ "uri": uri, "byteLength": byte_length });
+            let path = d.join(name);
+            std::fs::write(&path, serde_json::to_vec(doc).unwrap()).unwrap();
+            path
+        };
     let write = |name: &str, uri: &str, doc: &mut serde_json::Value| {
-        doc["buffers"][0] = serde_json::json!({ "uri": uri, "byteLength": byte_length });
-        let path = d.join(name);
-        std::fs::write(&path, serde_json::to_vec(doc).unwrap()).unwrap();
-        path
+        write_with(name, uri, byte_length.clone(), doc)
     };
     let fine = write("fine.gltf", "walk.bin", &mut doc);
     let run = bounded(&["inspect", s(&fine)]);
@@ -207,20 +217,14 @@ fn a_gltf_buffer_outside_its_folder_is_refused_up_front() {
             &["outside the glTF's folder"],
         );
     }
-    let huge = {
-        doc["buffers"][0] = serde_json::json!({ "uri": "walk.bin", "byteLength": 1u64 << 40 });
-        let path = d.join("huge.gltf");
-        std::fs::write(&path, serde_json::to_vec(&doc).unwrap()).unwrap();
-        path
-    };
+    let huge = write_with("huge.gltf", "walk.bin", (1u64 << 40).into(), &mut doc);
     refused(&["inspect", s(&huge)], &["byteLength", "the limit is"]);
 }
 
 #[test]
 fn frame_counts_that_no_data_backs_are_refused() {
     let d = dir("frames");
-    let bvh = d.join("walk.bvh");
-    std::fs::write(&bvh, humanoid_bvh(10, "0.0333333")).unwrap();
+    let bvh = walk_bvh(&d);
     let keys = d.join("keys.json");
     std::fs::write(
         &keys,
@@ -329,8 +333,7 @@ fn deep_and_wide_hierarchies_are_bounded() {
 #[test]
 fn a_body_map_whose_sides_share_a_limb_is_refused() {
     let d = dir("body_map");
-    let bvh = d.join("walk.bvh");
-    std::fs::write(&bvh, humanoid_bvh(10, "0.0333333")).unwrap();
+    let bvh = walk_bvh(&d);
     let map = d.join("map.json");
     let out = bounded(&["inspect", s(&bvh), "--body-map-out", s(&map)]);
     assert!(out.success, "{}", out.stderr);

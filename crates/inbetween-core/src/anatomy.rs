@@ -125,6 +125,18 @@ impl Limb {
     pub fn first(&self) -> usize {
         self.root.unwrap_or(self.upper)
     }
+
+    /// Root, upper, lower, end and tip, from the body outward (`None` where the rig has none).
+    #[must_use]
+    pub fn joints(&self) -> [Option<usize>; 5] {
+        [
+            self.root,
+            Some(self.upper),
+            Some(self.lower),
+            Some(self.end),
+            self.tip,
+        ]
+    }
 }
 
 /// The four limbs.
@@ -645,10 +657,7 @@ fn helper_from_words(name: &str, words: &[String]) -> bool {
 fn role_joints(on_chain: &[bool], limbs: &Limbs) -> Vec<bool> {
     let mut role_joint = on_chain.to_vec();
     for (_, l) in limbs.all() {
-        for j in [Some(l.upper), Some(l.lower), Some(l.end), l.root, l.tip]
-            .into_iter()
-            .flatten()
-        {
+        for j in l.joints().into_iter().flatten() {
             role_joint[j] = true;
         }
     }
@@ -770,13 +779,7 @@ fn ungroup_helpers(
     group: &mut [Option<BodyGroup>],
 ) {
     let n = skeleton.len();
-    // Whether a role joint is in each joint's subtree, from the leaves up.
-    let mut role_below = role_joint.to_vec();
-    for j in (1..n).rev() {
-        if let Some(p) = skeleton.parent(j) {
-            role_below[p] |= role_below[j];
-        }
-    }
+    let role_below = marked_in_subtree(skeleton, role_joint.to_vec());
     // From the root down (parents come first): a helper without a role below takes its whole
     // subtree out of the body, cut joints excepted.
     let mut taken_out = vec![false; n];
@@ -1255,18 +1258,25 @@ struct TailContext<'a> {
     reaches_body: &'a [bool],
 }
 
-/// Whether a body joint (not a helper, in a group) lies strictly below each joint: a twist bone
+/// Whether a body joint (not a helper, in a group) is in each joint's subtree: a twist bone
 /// that carries the shin (Daz's `lThighTwist`) leads on through the body, a chain of twist
 /// bones beside the limb (CC_Base's `ThighTwist01` → `ThighTwist02`) does not.
 fn reaches_body(skeleton: &Skeleton, helper: &[bool], group: &[Option<BodyGroup>]) -> Vec<bool> {
-    let n = skeleton.len();
-    let mut reaches = vec![false; n];
-    for j in (1..n).rev() {
+    let body = (0..skeleton.len())
+        .map(|j| !helper[j] && group[j].is_some())
+        .collect();
+    marked_in_subtree(skeleton, body)
+}
+
+/// Whether each joint's subtree (the joint included) holds a marked joint, in one pass from the
+/// leaves up (parents come before children).
+fn marked_in_subtree(skeleton: &Skeleton, mut marked: Vec<bool>) -> Vec<bool> {
+    for j in (1..skeleton.len()).rev() {
         if let Some(p) = skeleton.parent(j) {
-            reaches[p] |= reaches[j] || (!helper[j] && group[j].is_some());
+            marked[p] |= marked[j];
         }
     }
-    reaches
+    marked
 }
 
 impl TailContext<'_> {
@@ -1414,7 +1424,6 @@ fn symmetric_pairs(
             paired[b] = true;
         }
     };
-    let limb_joints = |l: Limb| [l.root, Some(l.upper), Some(l.lower), Some(l.end), l.tip];
     for ((l, r), (bl, br)) in [
         (
             (limbs.left_arm, limbs.right_arm),
@@ -1425,7 +1434,7 @@ fn symmetric_pairs(
             (branches[2].1, branches[3].1),
         ),
     ] {
-        for (a, b) in limb_joints(l).into_iter().zip(limb_joints(r)) {
+        for (a, b) in l.joints().into_iter().zip(r.joints()) {
             if let (Some(a), Some(b)) = (a, b) {
                 pair(a, b, &mut pairs, &mut paired);
             }

@@ -1,5 +1,6 @@
 //! Where the ground is, found from the feet. Files disagree on it: readers differ on whether a
-//! BVH root's OFFSET adds to its position channels (CC_Base's 105 cm against 40 cm of channel),
+//! BVH root's OFFSET adds to its position channels (CC_Base's is 105 cm, with channels that hold
+//! the hips near 0 cm, so read without it the feet stand 1 m under the ground),
 //! data sets put their floor a few centimetres either side of zero, and a file can stand its
 //! character anywhere. The feet are the one thing every human clip agrees on: at their lowest they
 //! touch the ground. So the floor is the height of the lowest foot point (ankle, toe, toe tip),

@@ -79,6 +79,18 @@ pub fn check_depth(depth: usize) -> Result<(), LimitError> {
     Ok(())
 }
 
+/// Checks the declared size of an external buffer before it is read.
+pub fn check_buffer_bytes(bytes: u64) -> Result<(), LimitError> {
+    if bytes > MAX_BUFFER_BYTES {
+        return Err(LimitError::new(
+            "buffer byteLength",
+            bytes,
+            MAX_BUFFER_BYTES,
+        ));
+    }
+    Ok(())
+}
+
 /// Checks a frame rate.
 pub fn check_fps(fps: f32) -> Result<(), LimitError> {
     if !(MIN_FPS..=MAX_FPS).contains(&fps) {

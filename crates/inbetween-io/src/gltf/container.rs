@@ -508,16 +508,9 @@ fn load_buffers(
     let mut missing = Vec::new();
     for (index, buffer) in root.buffers.iter().enumerate() {
         let declared = buffer.byte_length.0;
-        let loaded = if declared > inbetween_core::limits::MAX_BUFFER_BYTES {
-            Err(inbetween_core::limits::LimitError {
-                what: "buffer byteLength",
-                asked: declared.to_string(),
-                limit: inbetween_core::limits::MAX_BUFFER_BYTES.to_string(),
-            }
-            .to_string())
-        } else {
-            load_buffer(index, buffer.uri.as_deref(), bin, base_dir, declared)
-        };
+        let loaded = inbetween_core::limits::check_buffer_bytes(declared)
+            .map_err(|e| e.to_string())
+            .and_then(|()| load_buffer(index, buffer.uri.as_deref(), bin, base_dir, declared));
         match loaded {
             Ok(mut data) => {
                 let declared = usize::try_from(buffer.byte_length.0).unwrap_or(usize::MAX);
