@@ -85,7 +85,19 @@ class InbetweenSettings(PropertyGroup):
         default="UNKNOWN",
     )
     model_for: StringProperty(default="")
-    running: BoolProperty(default=False)
+
+
+# Fills running in this Blender (their scratch folders): not saved with the file.
+RUNNING = set()
+
+
+def _redraw_panels(context):
+    for window in context.window_manager.windows:
+        for area in window.screen.areas:
+            if area.type in ("DOPESHEET_EDITOR", "GRAPH_EDITOR"):
+                for region in area.regions:
+                    if region.type == "UI":
+                        region.tag_redraw()
 
 
 def _active_armature(context):
@@ -107,6 +119,9 @@ class INBETWEEN_OT_fill(Operator):
     _job = None
     _timer = None
     _sent = None
+    _what = ""
+    _key = ""
+    _shown = ""
 
     @classmethod
     def poll(cls, context):
@@ -189,52 +204,66 @@ class INBETWEEN_OT_fill(Operator):
         wm = context.window_manager
         self._timer = wm.event_timer_add(0.1, window=context.window)
         wm.modal_handler_add(self)
-        context.scene.inbetween.running = True
-        self._status(context, f"frames {req.range[0]}–{req.range[1]}")
+        self._key = self._job.dir
+        RUNNING.add(self._key)
+        self._what = f"frames {req.range[0]}–{req.range[1]}"
+        self._status(context, self._what)
         return {"RUNNING_MODAL"}
 
     def _status(self, context, what):
         method = dict((k, n) for k, n, _ in METHOD_ITEMS)[self.method]
-        text = f"Inbetween: filling {what} with {method}… {self._job.elapsed():.1f} s (Esc cancels)"
-        if context.workspace:
+        text = f"Inbetween: filling {what} with {method}… {int(self._job.elapsed())} s (Esc cancels)"
+        # Redraw only when the words change: a software-rendered UI redraws slowly.
+        if text != self._shown and context.workspace:
             context.workspace.status_text_set(text)
+        if not self._shown:
+            _redraw_panels(context)
+        self._shown = text
 
     def _end_modal(self, context):
         context.window_manager.event_timer_remove(self._timer)
         self._timer = None
-        context.scene.inbetween.running = False
+        RUNNING.discard(self._key)
         if context.workspace:
             context.workspace.status_text_set(None)
-        for area in context.screen.areas if context.screen else ():
-            area.tag_redraw()
+        _redraw_panels(context)
 
     def modal(self, context, event):
-        if event.type == "ESC" and event.value == "PRESS":
-            self._job.cancel()
-            self._job = None
-            self._end_modal(context)
-            self.report({"WARNING"}, "Inbetween: fill cancelled; nothing was changed")
-            return {"CANCELLED"}
-        if event.type != "TIMER" or event.timer is not self._timer:
-            return {"PASS_THROUGH"}
-        if self._job.poll() is None:
-            self._status(context, "")
-            return {"PASS_THROUGH"}
-        self._end_modal(context)
         try:
+            if event.type == "ESC" and event.value == "PRESS":
+                self._job.cancel()
+                self._job = None
+                self._end_modal(context)
+                self.report({"WARNING"}, "Inbetween: fill cancelled; nothing was changed")
+                return {"CANCELLED"}
+            if event.type != "TIMER":
+                return {"PASS_THROUGH"}
+            if self._job.poll() is None:
+                self._status(context, self._what)
+                return {"PASS_THROUGH"}
+            self._end_modal(context)
             self._finish(context)
         except (ConventionError, runner.RunError, bvh.BvhError, RuntimeError) as e:
+            self._abort(context)
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}
+        except Exception as e:
+            # Whatever went wrong, the child, the timer and the status bar do not outlive it.
+            self._abort(context)
+            self.report({"ERROR"}, f"Inbetween: {type(e).__name__}: {e}")
+            raise
         return {"FINISHED"}
 
-    def cancel(self, context):
-        # Blender ends a running modal operator (a file load, quitting): the child goes too.
+    def _abort(self, context):
         if self._job is not None:
             self._job.cancel()
             self._job = None
         if self._timer is not None:
             self._end_modal(context)
+
+    def cancel(self, context):
+        # Blender ends a running modal operator (a file load, quitting): the child goes too.
+        self._abort(context)
 
 
 class INBETWEEN_OT_find_model(Operator):
@@ -266,6 +295,47 @@ class INBETWEEN_OT_find_model(Operator):
         return {"FINISHED"}
 
 
+# The editor's import keys a clip every 10 frames; the bundled character comes in so too.
+KEY_EVERY = 10
+
+
+def _import_bvh(path):
+    """Blender's BVH importer; where it runs on Python 3.11 or newer (Debian's Blender 3.4), its
+    `open(path, 'rU')` is refused, so its module gets an `open` without the `U` for the call."""
+    import builtins
+
+    import addon_utils
+
+    addon_utils.enable("io_anim_bvh")
+    import io_anim_bvh.import_bvh as importer
+
+    def open_without_u(file, mode="r", *args, **kwargs):
+        return builtins.open(file, mode.replace("U", ""), *args, **kwargs)
+
+    had = "open" in vars(importer)
+    saved = vars(importer).get("open")
+    importer.open = open_without_u
+    try:
+        bpy.ops.import_anim.bvh(filepath=path, update_scene_fps=True, update_scene_duration=True)
+    finally:
+        if had:
+            importer.open = saved
+        else:
+            del importer.open
+
+
+def _keep_every(action, every):
+    """Deletes every key but those on every `every`-th frame from the first, and the last."""
+    first, last = (round(v) for v in action.frame_range)
+    for fc in action.fcurves:
+        kp = fc.keyframe_points
+        for p in reversed(list(kp)):
+            f = round(p.co.x)
+            if (f - first) % every != 0 and f != last:
+                kp.remove(p, fast=True)
+        fc.update()
+
+
 class INBETWEEN_OT_add_bundled_character(Operator):
     """Add Inbetween's bundled humanoid (21 joints) with its demo motion: its learned model is built into the program"""
 
@@ -280,8 +350,8 @@ class INBETWEEN_OT_add_bundled_character(Operator):
             rc, _, err = runner.run_quick([binary(context), "convert", "default", path])
             if rc != 0:
                 raise runner.RunError(runner.explain(err, "CUBIC"))
-            bpy.ops.import_anim.bvh(filepath=path, update_scene_fps=True, update_scene_duration=True)
-        except runner.RunError as e:
+            _import_bvh(path)
+        except (runner.RunError, RuntimeError) as e:
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}
         finally:
@@ -291,9 +361,15 @@ class INBETWEEN_OT_add_bundled_character(Operator):
             except OSError:
                 pass
         obj = context.active_object
-        if obj is not None:
+        if obj is not None and obj.type == "ARMATURE":
             obj.name = "Inbetween character"
-        self.report({"INFO"}, "Added Inbetween's bundled character: PC-MRL fills it with the built-in model")
+            if obj.animation_data and obj.animation_data.action:
+                obj.animation_data.action.name = "Inbetween character wave"
+                _keep_every(obj.animation_data.action, KEY_EVERY)
+        self.report(
+            {"INFO"},
+            f"Added Inbetween's bundled character, its wave keyed every {KEY_EVERY} frames: PC-MRL fills it with the built-in model",
+        )
         return {"FINISHED"}
 
 
@@ -347,11 +423,13 @@ def draw_fill(layout, context):
     col = layout.column()
     if obj is None:
         col.label(text="Select an armature", icon="INFO")
-    elif not (obj.animation_data and obj.animation_data.action):
-        col.label(text=f"{obj.name} has no action", icon="INFO")
     else:
-        col.label(text=f"{obj.name}: {obj.animation_data.action.name}", icon="ARMATURE_DATA")
-    col.prop(s, "method", expand=True)
+        col.label(text=obj.name, icon="ARMATURE_DATA")
+        if obj.animation_data and obj.animation_data.action:
+            col.label(text=obj.animation_data.action.name, icon="ACTION")
+        else:
+            col.label(text="No action to fill", icon="INFO")
+    col.row().prop(s, "method", expand=True)
     col.prop(s, "contacts")
     col.prop(s, "frame_range", text="")
     if s.method == "PCMRL" and obj is not None:
@@ -364,14 +442,19 @@ def draw_fill(layout, context):
         box.operator(INBETWEEN_OT_find_model.bl_idname, icon="VIEWZOOM")
     row = col.row()
     row.scale_y = 1.4
-    row.enabled = not s.running
-    row.operator(INBETWEEN_OT_fill.bl_idname, text="Filling…" if s.running else "Fill with Inbetween", icon="IPO_BEZIER")
+    row.enabled = not RUNNING
+    row.operator(INBETWEEN_OT_fill.bl_idname, text="Filling…" if RUNNING else "Fill with Inbetween", icon="IPO_BEZIER")
 
 
 class _FillPanel:
     bl_region_type = "UI"
     bl_category = "Inbetween"
     bl_label = "Fill with Inbetween"
+
+    @classmethod
+    def poll(cls, context):
+        # Not in the Timeline, which is a Dope Sheet too.
+        return getattr(context.space_data, "mode", "") != "TIMELINE"
 
     def draw(self, context):
         draw_fill(self.layout, context)

@@ -184,8 +184,8 @@ def find_model(binary, skeleton_bvh):
         for line in listing.splitlines():
             cells = line.split()
             if cells and fingerprint and cells[0] == fingerprint:
-                where = cells[-1]
-                return True, f"Model {fingerprint} ({'bundled' if where == 'bundled' else where})"
+                where = "Bundled" if cells[-1] == "bundled" else "User"
+                return True, f"{where} model {fingerprint[:8]} fits"
         return True, "A model for the same joints and hierarchy (offsets differ)"
     finally:
         shutil.rmtree(folder, ignore_errors=True)

@@ -281,6 +281,20 @@ def ref_cubic_obj():
     return bpy.data.objects["ref_cubic"]
 
 
+def case_bundled_character():
+    """The route for a rig without a model: the bundled character, keyed every 10 frames."""
+    n = len(bpy.data.objects)
+    check(bpy.ops.inbetween.add_bundled_character() == {"FINISHED"}, "add_bundled_character runs")
+    obj = bpy.context.active_object
+    check(obj is not None and obj.type == "ARMATURE" and len(bpy.data.objects) == n + 1,
+          f"it adds one armature ({obj.name if obj else None})")
+    frames = sorted({round(p.co.x) for fc in obj.animation_data.action.fcurves for p in fc.keyframe_points})
+    check(frames == [1, 11, 21, 31, 41, 51, 61, 71, 72], f"its wave is keyed every 10 frames: {frames}")
+    check(bpy.ops.inbetween.find_model() == {"FINISHED"} and bpy.context.scene.inbetween.model_found == "FOUND",
+          f"its model is found: {bpy.context.scene.inbetween.model_status}")
+    fill(obj)
+
+
 def case_cmu():
     data = os.environ.get("INBETWEEN_DATA") or os.path.join(os.path.dirname(__file__), "..", "..", "..", "shared", "data")
     folder = os.path.join(data, "cmu_daz")
@@ -317,6 +331,7 @@ def main():
     patch_bvh_importer()
     enable_addon()
     case_bundled()
+    case_bundled_character()
     case_cmu()
     for name, d in RESULTS.items():
         log(f"max position difference, {name}: {d:.2e} m")
