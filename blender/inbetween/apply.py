@@ -6,7 +6,11 @@ action is left untouched and kept with a fake user, so it survives saving withou
 from . import convention
 from .keys import _value
 
+import bpy
+
 SUFFIX = ".inbetween"
+# Keyframe interpolation as `foreach_set` takes it: the enum item's value.
+LINEAR = bpy.types.Keyframe.bl_rna.properties["interpolation"].enum_items["LINEAR"].value
 
 # A bone that has no curves of its own gets them only where the fill moves it (the contact pass).
 MOVED = 1e-6
@@ -17,18 +21,21 @@ def _insert(fc, points):
     if not points:
         return
     kp = fc.keyframe_points
-    n0 = len(kp)
-    kp.add(len(points))
-    n = len(kp)
+    n0, k = len(kp), len(points)
+    kp.add(k)
+    n = n0 + k
+    frames = [float(f) for f, _ in points]
+    values = [float(v) for _, v in points]
     for attr in ("co", "handle_left", "handle_right"):
         arr = [0.0] * (2 * n)
         kp.foreach_get(attr, arr)
-        for k, (f, v) in enumerate(points):
-            arr[2 * (n0 + k)] = f
-            arr[2 * (n0 + k) + 1] = v
+        arr[2 * n0 :: 2] = frames
+        arr[2 * n0 + 1 :: 2] = values
         kp.foreach_set(attr, arr)
-    for k in range(n0, n):
-        kp[k].interpolation = "LINEAR"
+    kinds = [0] * n
+    kp.foreach_get("interpolation", kinds)
+    kinds[n0:] = [LINEAR] * k
+    kp.foreach_set("interpolation", kinds)
     fc.update()
 
 
@@ -87,8 +94,6 @@ def write_back(req, motion):
                 _insert(fc, [(f, v[i]) for f, v in zip(frames, values) if f not in have])
     except Exception:
         new.user_clear()
-        import bpy
-
         bpy.data.actions.remove(new)
         raise
     action.use_fake_user = True

@@ -5,7 +5,7 @@ order listed (`Zrotation Xrotation Yrotation` is Rz · Rx · Ry), angles in degr
 
 import math
 
-from mathutils import Quaternion, Vector
+from mathutils import Euler, Quaternion, Vector
 
 AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
 
@@ -54,25 +54,37 @@ def read(path, metres_per_unit=1.0):
     rows = lines[2 : 2 + m.frames]
     if len(rows) != m.frames:
         raise BvhError(f"{path}: {m.frames} frames announced, {len(rows)} found")
+    # Per joint: where its values start, its position channels (value index, axis), and its
+    # rotation as one Euler (three distinct axes: Blender's order is the file's reversed, as
+    # Blender's `XYZ` turns about X first) or as a product of single turns.
+    plans = []
+    start = 0
+    for chans in m.channels:
+        pos = [(start + i, "XYZ".index(c[0].upper())) for i, c in enumerate(chans) if c.lower().endswith("position")]
+        rot = [(start + i, c[0].upper()) for i, c in enumerate(chans) if c.lower().endswith("rotation")]
+        order = "".join(a for _, a in rot)
+        euler = order[::-1] if len(rot) == 3 and len(set(order)) == 3 else None
+        plans.append((pos, rot, euler))
+        start += len(chans)
     for name in m.names:
         m.rotations[name] = []
     for row in rows:
         values = [float(v) for v in row.split()]
-        k = 0
+        if len(values) != start:
+            raise BvhError(f"{path}: a frame has {len(values)} values, the channels want {start}")
         for j, name in enumerate(m.names):
-            q = Quaternion()
-            pos = [0.0, 0.0, 0.0]
-            for ch in m.channels[j]:
-                v = values[k]
-                k += 1
-                axis = ch[0].upper()
-                if ch.lower().endswith("rotation"):
-                    q = q @ Quaternion(AXES[axis], math.radians(v))
-                else:
-                    pos["XYZ".index(axis)] = v * metres_per_unit
+            pos, rot, euler = plans[j]
+            if euler:
+                angles = {a: math.radians(values[i]) for i, a in rot}
+                q = Euler((angles["X"], angles["Y"], angles["Z"]), euler).to_quaternion()
+            else:
+                q = Quaternion()
+                for i, a in rot:
+                    q = q @ Quaternion(AXES[a], math.radians(values[i]))
             m.rotations[name].append(q)
             if j == 0:
-                m.root_positions.append(Vector(pos))
-        if k != len(values):
-            raise BvhError(f"{path}: a frame has {len(values)} values, the channels want {k}")
+                p = [0.0, 0.0, 0.0]
+                for i, axis in pos:
+                    p[axis] = values[i] * metres_per_unit
+                m.root_positions.append(Vector(p))
     return m

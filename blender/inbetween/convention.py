@@ -40,7 +40,7 @@ rotation. The caller refuses or leaves them as they are.
 
 import math
 
-from mathutils import Matrix, Quaternion, Vector
+from mathutils import Euler, Matrix, Quaternion, Vector
 
 # Blender world axes -> Inbetween's: a -90° turn about X.
 C = Quaternion((1.0, 0.0, 0.0), -math.pi / 2.0)
@@ -136,8 +136,6 @@ def rotation_of(mode, values):
         if axis.length < 1e-12:
             return Quaternion()
         return Quaternion(axis.normalized(), angle)
-    from mathutils import Euler
-
     return Euler(values[:3], mode).to_quaternion()
 
 
@@ -155,8 +153,6 @@ def channels_of(mode, q, previous):
             if prev_axis.dot(axis) < 0.0:
                 axis, angle = -axis, -angle
         return (angle, axis.x, axis.y, axis.z)
-    from mathutils import Euler
-
     if previous is not None:
         return tuple(q.to_euler(mode, Euler(previous[:3], mode)))
     return tuple(q.to_euler(mode))

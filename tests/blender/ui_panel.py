@@ -8,8 +8,8 @@ Needs a display (Xvfb); `tests/blender/screenshot.sh` runs it:
 
 Writes the screenshot (ImageMagick's `import -window root`) 1.6 s into the fill, the program
 made to take INBETWEEN_SLOW seconds (default 4) by a wrapper that sleeps first; exits 0 when the
-modal fill made a new action and Blender's timers kept running meanwhile (no gap over half of
-that), 1 otherwise.
+modal fill made a new action, Blender's timers kept running meanwhile (no gap over half of
+that) and one undo took the fill back; 1 otherwise.
 """
 
 import os
@@ -176,7 +176,21 @@ def _step():
         if "shot" in s:
             ok = s["shot"].wait() == 0 and ok
             log("screenshot", SHOT)
-        finish(0 if ok else 1)
+        if not ok:
+            finish(1)
+        s["after"] = after
+        s["step"] = 5
+        return 0.5
+    if s["step"] == 5:
+        # One undo step takes the whole fill back: the user's action again, the new one gone.
+        win, area = dopesheet()
+        with bpy.context.temp_override(window=win, area=area, region=region(area, "WINDOW")):
+            bpy.ops.ed.undo()
+        obj = bpy.data.objects["Inbetween character"]
+        now = obj.animation_data.action.name
+        gone = s["after"] not in bpy.data.actions
+        log(f"after one undo: the action is {now}; {s['after']} {'is gone' if gone else 'is still there'}")
+        finish(0 if now == s["before"] and gone else 1)
     return None
 
 
