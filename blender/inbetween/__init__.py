@@ -149,7 +149,7 @@ class INBETWEEN_OT_fill(Operator):
             self.report({"WARNING"}, w)
         p = prefs(context)
         self._job = runner.Job(binary(context), req, self.method, self.contacts, keep_files=bool(p and p.keep_files))
-        self._sent = (req.obj.name, req.action.name, req.keys_json, req.skeleton_bvh)
+        self._sent = (req.obj.name, req.action.name, req.keys_json, req.skeleton_bvh, req.range)
         return req
 
     def _finish(self, context):
@@ -159,13 +159,16 @@ class INBETWEEN_OT_fill(Operator):
         try:
             if job.returncode != 0:
                 raise runner.RunError(runner.explain(job.stderr(), self.method))
-            name, action_name, sent_keys, sent_skeleton = self._sent
+            name, action_name, sent_keys, sent_skeleton, sent_range = self._sent
             obj = bpy.data.objects.get(name)
             if obj is None or not (obj.animation_data and obj.animation_data.action) or obj.animation_data.action.name != action_name:
                 raise runner.RunError(f"{name} or its action {action_name} changed while Inbetween was filling: fill again")
-            req = keys.build_request(context, obj, self.frame_range == "SELECTED")
+            # The keys and rig as they are now must be those sent; the range is the one chosen at
+            # the start, whatever is selected now.
+            req = keys.build_request(context, obj, False)
             if req.keys_json != sent_keys or req.skeleton_bvh != sent_skeleton:
                 raise runner.RunError("the keys or the rig changed while Inbetween was filling: fill again")
+            req.range = sent_range
             motion = bvh.read(job.output)
             new = apply.write_back(req, motion)
         finally:
