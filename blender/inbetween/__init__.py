@@ -91,6 +91,11 @@ class InbetweenSettings(PropertyGroup):
 RUNNING = set()
 
 
+def _sentence(text):
+    """A message for the status bar: its first letter a capital."""
+    return text[:1].upper() + text[1:]
+
+
 def _redraw_panels(context):
     for window in context.window_manager.windows:
         for area in window.screen.areas:
@@ -193,7 +198,7 @@ class INBETWEEN_OT_fill(Operator):
             if self._job is not None:
                 self._job.cancel()
                 self._job = None
-            self.report({"ERROR"}, str(e))
+            self.report({"ERROR"}, _sentence(str(e)))
             return {"CANCELLED"}
         return {"FINISHED"}
 
@@ -202,7 +207,7 @@ class INBETWEEN_OT_fill(Operator):
         try:
             req = self._start(context)
         except (ConventionError, runner.RunError) as e:
-            self.report({"ERROR"}, str(e))
+            self.report({"ERROR"}, _sentence(str(e)))
             return {"CANCELLED"}
         wm = context.window_manager
         self._timer = wm.event_timer_add(0.1, window=context.window)
@@ -248,7 +253,7 @@ class INBETWEEN_OT_fill(Operator):
             self._finish(context)
         except (ConventionError, runner.RunError, bvh.BvhError, RuntimeError) as e:
             self._abort(context)
-            self.report({"ERROR"}, str(e))
+            self.report({"ERROR"}, _sentence(str(e)))
             return {"CANCELLED"}
         except Exception as e:
             # Whatever went wrong, the child, the timer and the status bar do not outlive it.
@@ -289,7 +294,7 @@ class INBETWEEN_OT_find_model(Operator):
             found, message = runner.find_model(binary(context), keys.skeleton_bvh(joints, frame))
         except (ConventionError, runner.RunError) as e:
             s.model_found, s.model_status, s.model_for = "NONE", str(e), obj.name
-            self.report({"ERROR"}, str(e))
+            self.report({"ERROR"}, _sentence(str(e)))
             return {"CANCELLED"}
         s.model_found = "FOUND" if found else "NONE"
         s.model_status = message
@@ -355,7 +360,7 @@ class INBETWEEN_OT_add_bundled_character(Operator):
                 raise runner.RunError(runner.explain(err, "CUBIC"))
             _import_bvh(path)
         except (runner.RunError, RuntimeError) as e:
-            self.report({"ERROR"}, str(e))
+            self.report({"ERROR"}, _sentence(str(e)))
             return {"CANCELLED"}
         finally:
             try:
@@ -394,7 +399,7 @@ class INBETWEEN_OT_open_editor(Operator):
             joints = keys.joints_of(obj, frame)
             program = binary(context)
         except (ConventionError, runner.RunError) as e:
-            self.report({"ERROR"}, str(e))
+            self.report({"ERROR"}, _sentence(str(e)))
             return {"CANCELLED"}
         folder = os.path.join(tempfile.gettempdir(), "inbetween-blender")
         os.makedirs(folder, exist_ok=True)

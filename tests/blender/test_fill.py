@@ -12,7 +12,6 @@ keys. With INBETWEEN_DATA (default ../shared/data) holding cmu_daz/, a CMU clip 
 Any failed check raises, so Blender exits 1.
 """
 
-import math
 import os
 import subprocess
 import sys
@@ -21,7 +20,6 @@ import time
 
 import addon_utils
 import bpy
-from mathutils import Matrix, Vector
 
 TOLERANCE_M = 1e-4
 BIN = os.environ["INBETWEEN_BIN"]
@@ -269,7 +267,8 @@ def case_bundled():
         raise AssertionError("PC-MRL on a skeleton without a model should fail")
     except RuntimeError as e:
         message = str(e)
-    check("no learned model" in message and "bundled character" in message and "Adapt" in message,
+    said = message.lower()
+    check("no learned model" in said and "bundled character" in said and "adapt" in said,
           f"PC-MRL without a model says so and offers the bundled character and Adapt: {message.strip()}")
     check(other.animation_data.action == action and snapshot(action) == shot and len(bpy.data.actions) == n_actions,
           "a failed fill changes nothing")
@@ -293,6 +292,46 @@ def case_bundled_character():
     check(bpy.ops.inbetween.find_model() == {"FINISHED"} and bpy.context.scene.inbetween.model_found == "FOUND",
           f"its model is found: {bpy.context.scene.inbetween.model_status}")
     fill(obj)
+
+
+def expect_failure(obj, needle, **kwargs):
+    """A fill of `obj` that must stop with a message containing `needle` and change nothing."""
+    bpy.ops.object.select_all(action="DESELECT")
+    bpy.context.view_layer.objects.active = obj
+    action = obj.animation_data.action
+    shot = snapshot(action)
+    n_actions = len(bpy.data.actions)
+    try:
+        bpy.ops.inbetween.fill(**kwargs)
+        raise AssertionError(f"the fill of {obj.name} should have failed ({needle})")
+    except RuntimeError as e:
+        message = str(e).strip()
+    check(needle.lower() in message.lower(), f"the fill stops saying: {message}")
+    check(obj.animation_data.action == action and snapshot(action) == shot and len(bpy.data.actions) == n_actions,
+          "and changes nothing")
+
+
+def case_errors():
+    # Two root bones: Inbetween's skeletons have one.
+    arm = bpy.data.armatures.new("Two roots")
+    obj = bpy.data.objects.new("Two roots", arm)
+    bpy.context.scene.collection.objects.link(obj)
+    bpy.context.view_layer.objects.active = obj
+    bpy.ops.object.mode_set(mode="EDIT")
+    for name, x in (("a", 0.0), ("b", 1.0)):
+        bone = arm.edit_bones.new(name)
+        bone.head, bone.tail = (x, 0.0, 0.0), (x, 0.0, 1.0)
+    bpy.ops.object.mode_set(mode="OBJECT")
+    for f in (1, 11):
+        obj.pose.bones["a"].keyframe_insert("rotation_quaternion", frame=f)
+    expect_failure(obj, "2 root bones", method="CUBIC")
+    # A program path that is no program.
+    wave = bpy.data.objects["Wave"]
+    wave.animation_data.action = bpy.data.actions["Wave keys"]
+    prefs = bpy.context.preferences.addons["inbetween"].preferences
+    prefs.binary_path = os.path.join(WORK, "no-such-program")
+    expect_failure(wave, "is not an executable file", method="CUBIC")
+    prefs.binary_path = BIN
 
 
 def case_cmu():
@@ -332,6 +371,7 @@ def main():
     enable_addon()
     case_bundled()
     case_bundled_character()
+    case_errors()
     case_cmu()
     for name, d in RESULTS.items():
         log(f"max position difference, {name}: {d:.2e} m")
