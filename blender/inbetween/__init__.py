@@ -117,9 +117,12 @@ class INBETWEEN_OT_fill(Operator):
     bl_label = "Fill with Inbetween"
     bl_options = {"REGISTER", "UNDO"}
 
-    method: EnumProperty(name="Method", items=METHOD_ITEMS, default="PCMRL")
-    contacts: BoolProperty(name="Contacts", description="Keep low, slow feet planted after the fill", default=True)
-    frame_range: EnumProperty(name="Frames", items=RANGE_ITEMS, default="ACTION")
+    # Not remembered between calls (SKIP_SAVE): what is not given comes from the panel.
+    method: EnumProperty(name="Method", items=METHOD_ITEMS, default="PCMRL", options={"SKIP_SAVE"})
+    contacts: BoolProperty(
+        name="Contacts", description="Keep low, slow feet planted after the fill", default=True, options={"SKIP_SAVE"}
+    )
+    frame_range: EnumProperty(name="Frames", items=RANGE_ITEMS, default="ACTION", options={"SKIP_SAVE"})
 
     _job = None
     _timer = None
