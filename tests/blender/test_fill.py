@@ -53,6 +53,9 @@ def enable_addon():
     prefs = bpy.context.preferences.addons["inbetween"].preferences
     prefs.binary_path = BIN
     check(hasattr(bpy.ops.inbetween, "fill"), "bpy.ops.inbetween.fill is registered")
+    panels = [getattr(bpy.types, n, None) for n in ("INBETWEEN_PT_dopesheet", "INBETWEEN_PT_graph")]
+    check([p.bl_space_type for p in panels if p] == ["DOPESHEET_EDITOR", "GRAPH_EDITOR"],
+          "the panel is registered in the Dope Sheet and the Graph Editor")
     return mod
 
 
