@@ -18,11 +18,13 @@ pub enum MirrorError {
     #[error("joint {0} has a side but no joint of the other side has its name")]
     NoPartner(String),
     #[error(
-        "joints {a} and {b} are not mirror images at rest (offsets {distance_m:.3} m apart after reflection)"
+        "joints {a} and {b} are not mirror images at rest (their {what} {distance_m:.3} m apart after reflection)"
     )]
     NotSymmetric {
         a: String,
         b: String,
+        /// `offsets` (from the parent) or `bones` (the tails, where points are sampled).
+        what: &'static str,
         distance_m: f32,
     },
 }
@@ -34,6 +36,9 @@ pub enum MirrorError {
 /// well under what a fill gets wrong between keys.
 pub const SYMMETRY_TOLERANCE_M: f32 = 0.01;
 const SYMMETRY_TOLERANCE_SHARE: f32 = 0.1;
+/// Bones up to this long are not compared for direction: every point on them is within
+/// [`SYMMETRY_TOLERANCE_M`] twice over of their joint, whose offset is compared.
+const SHORT_BONE_M: f32 = 2.0 * SYMMETRY_TOLERANCE_M;
 
 /// The name of `name` on the other side (`LeftArm` → `RightArm`, `lShldr` → `rShldr`,
 /// `lhipjoint` → `rhipjoint`), as lowercase words.
@@ -121,23 +126,27 @@ fn partners_checked(
         }
         // FK of mirrored rotations is the mirrored motion only if the offsets mirror too, and
         // sampled points only if the tails do.
-        let not_symmetric = |distance_m| MirrorError::NotSymmetric {
+        let not_symmetric = |what, distance_m| MirrorError::NotSymmetric {
             a: joint.name.clone(),
             b: skeleton.joint(partner).name.clone(),
+            what,
             distance_m,
         };
         if j > 0
             && checked(j)
             && let Some(d) = too_far(joint.offset, skeleton.joint(partner).offset)
         {
-            return Err(not_symmetric(d));
+            return Err(not_symmetric("offsets", d));
         }
+        // A point sampled on a bone shorter than twice the tolerance lies within that of its
+        // joint however the bone points (the Daz skeleton's 1 cm eyes point 2 cm apart).
         if let Some((_, tails)) = body
             && checked(j)
             && let (Some(&a), Some(&b)) = (tails.get(j), tails.get(partner))
+            && a.length().max(b.length()) > SHORT_BONE_M
             && let Some(d) = too_far(a, b)
         {
-            return Err(not_symmetric(d));
+            return Err(not_symmetric("bones", d));
         }
         partners.push(partner);
     }
@@ -318,6 +327,29 @@ mod tests {
             mirror_partners(&s),
             Err(MirrorError::NoPartner(_))
         ));
+    }
+
+    /// Bones shorter than 2 cm may point anywhere (the Daz skeleton's 1 cm eyes point 2 cm
+    /// apart after reflection); a longer bone must point within the tolerance, and the error
+    /// says it is the bones, not the offsets.
+    #[test]
+    fn short_bones_need_not_point_alike_and_long_ones_must() {
+        let s = test_humanoid();
+        let sampled = vec![true; s.len()];
+        let idx = |n: &str| s.joints().iter().position(|j| j.name == n).unwrap();
+        let (l, r) = (idx("LeftHand"), idx("RightHand"));
+        let mut tails = vec![Vec3::new(0.0, 0.1, 0.0); s.len()];
+        tails[l] = Vec3::new(0.0, 0.0, 0.01);
+        tails[r] = Vec3::new(0.0, 0.0, -0.01);
+        assert!(body_mirror_partners(&s, &sampled, &tails).is_ok());
+        tails[l] = Vec3::new(0.0, 0.0, 0.1);
+        tails[r] = Vec3::new(0.0, 0.0, 0.07);
+        let err = body_mirror_partners(&s, &sampled, &tails).expect_err("3 cm apart");
+        assert!(
+            matches!(err, MirrorError::NotSymmetric { what: "bones", .. }),
+            "{err}"
+        );
+        assert!(err.to_string().contains("bones 0.030 m apart"), "{err}");
     }
 
     /// Eyes in a head frame whose left/right axis is z (CC_Base's) do not mirror in x: the
