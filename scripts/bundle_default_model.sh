@@ -29,7 +29,7 @@ cp "$RUN/stage1/decoder.safetensors" "$RUN/stage1/log.csv" "$OUT/stage1/"
 # machine-specific folders).
 for pair in stage1:stage1 stage2:stage2; do
   src=$RUN/${pair%%:*} dst=$OUT/${pair#*:}
-  [ "$dst" = "$OUT/stage1" ] || cp "$src/inbetweener.safetensors" "$src/log.csv" "$dst/"
+  [ "$dst" = "$OUT/stage1" ] || cp "$src/inbetweener.safetensors" "$src/familiar.bin" "$src/log.csv" "$dst/"
   python3 - "$src/model.json" "$dst/model.json" "$DATA" <<'PY'
 import json, sys, os
 meta = json.load(open(sys.argv[1]))

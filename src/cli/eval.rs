@@ -13,6 +13,7 @@ use inbetween_core::eval::{EVAL_FPS, EvalClip, EvalConfig, evaluate_with_progres
 use inbetween_core::interp::{FillMethod, Interpolator};
 use inbetween_io::{load_motion, save_motion};
 use inbetween_learn::stage2::Pcmrl;
+use inbetween_learn::stage2::familiar::FloorAtCubic;
 
 #[derive(Debug, Args)]
 pub struct EvalArgs {
@@ -68,6 +69,13 @@ pub struct EvalArgs {
     /// the paper's fill). The `NAME` row has the default recipe's share. Repeat to compare.
     #[arg(long)]
     pub cubic_share: Vec<inbetween_core::blend::GapShares>,
+    /// Also score each model with this floor at cubic (a row `NAME~floor=FROM:TO` each, or
+    /// `NAME~floor=off`): intervals whose keys are unlike the model's training motion move toward
+    /// the cubic fill, none of the way up to unlikeness FROM, all of it from TO (beyond the
+    /// paper). The `NAME` row has the default recipe's floor. With `--cubic-share`, one row for
+    /// each pair. Repeat to compare.
+    #[arg(long, value_parser = super::parse_floor)]
+    pub floor_at_cubic: Vec<Option<FloorAtCubic>>,
     /// Also score each model with mirror averaging at inference (a second row `NAME+mirror-avg`).
     #[arg(long)]
     pub mirror_average: bool,
@@ -89,6 +97,88 @@ pub struct EvalArgs {
     pub device: super::DeviceArgs,
     #[command(flatten)]
     pub load: LoadArgs,
+}
+
+/// A learned fill that notes how unlike its training motion each interval it fills is (the
+/// floor at cubic's input), to print the spread by interval length after the run.
+struct Recorded {
+    model: Arc<Pcmrl>,
+    seen: std::sync::Mutex<Vec<(usize, f32)>>,
+}
+
+impl Recorded {
+    fn new(model: Arc<Pcmrl>) -> Self {
+        Self {
+            model,
+            seen: std::sync::Mutex::new(Vec::new()),
+        }
+    }
+
+    /// One line per interval length: the median unlikeness, its 10–90 % range, and the share
+    /// of intervals the model's floor moves toward cubic.
+    fn print(&self) {
+        let mut seen = self.seen.lock().expect("no fill panicked").clone();
+        seen.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
+        for chunk in seen.chunk_by(|a, b| a.0 == b.0) {
+            let at = |q: f32| chunk[((chunk.len() - 1) as f32 * q).round() as usize].1;
+            let moved = self.model.floor.map_or(0, |f| {
+                chunk.iter().filter(|(_, u)| f.share(*u) > 0.0).count()
+            });
+            println!(
+                "{}: unlikeness at {} frames between keys: median {:.2} (10–90 %: {:.2}–{:.2}); {:.0} % moved toward cubic by the floor {}",
+                self.model.name(),
+                chunk[0].0,
+                at(0.5),
+                at(0.1),
+                at(0.9),
+                100.0 * moved as f32 / chunk.len() as f32,
+                self.model
+                    .floor
+                    .map_or_else(|| "(off)".to_owned(), |f| f.to_string()),
+            );
+        }
+    }
+}
+
+impl Interpolator for Recorded {
+    fn name(&self) -> &str {
+        self.model.name()
+    }
+
+    fn fill(
+        &self,
+        skeleton: &inbetween_core::Skeleton,
+        keys: &inbetween_core::interp::Keyframes,
+        frames: usize,
+        fps: f32,
+    ) -> Result<inbetween_core::Clip, inbetween_core::interp::InterpError> {
+        if let Some(unlikeness) = self.model.unlikeness(skeleton, keys, frames)? {
+            let key_frames = keys.key_frames();
+            let gaps = key_frames.windows(2).map(|p| p[1] - p[0]);
+            let mut seen = self.seen.lock().expect("no fill panicked");
+            seen.extend(gaps.zip(unlikeness).filter(|(g, _)| *g > 1));
+        }
+        self.model.fill(skeleton, keys, frames, fps)
+    }
+}
+
+/// Every pair of a cubic share and a floor asked for (`None` on one side where none was).
+fn variants<'a>(
+    shares: &'a [inbetween_core::blend::GapShares],
+    floors: &'a [Option<FloorAtCubic>],
+) -> Vec<(
+    Option<&'a inbetween_core::blend::GapShares>,
+    Option<&'a Option<FloorAtCubic>>,
+)> {
+    match (shares.is_empty(), floors.is_empty()) {
+        (true, true) => Vec::new(),
+        (false, true) => shares.iter().map(|s| (Some(s), None)).collect(),
+        (true, false) => floors.iter().map(|f| (None, Some(f))).collect(),
+        (false, false) => shares
+            .iter()
+            .flat_map(|s| floors.iter().map(move |f| (Some(s), Some(f))))
+            .collect(),
+    }
 }
 
 /// The files of a part of the benchmark split, with those left out said once.
@@ -160,6 +250,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         names.push(FillMethod::Pcmrl);
     }
     let mut methods: Vec<Box<dyn Interpolator>> = Vec::new();
+    let mut recorders: Vec<Arc<Recorded>> = Vec::new();
     for &m in &names {
         if let Some(baseline) = m.baseline() {
             methods.push(baseline);
@@ -181,13 +272,26 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
                     let rest = models.collect::<anyhow::Result<Vec<_>>>()?;
                     Ok(first.with_members(rest)?)
                 };
-                methods.push(Box::new(load()?.named(name.clone())));
-                for share in &args.cubic_share {
-                    methods.push(Box::new(
-                        load()?
-                            .with_cubic_share(share.clone())
-                            .named(format!("{name}~cubic={share}")),
-                    ));
+                let model = Arc::new(load()?.named(name.clone()));
+                if model.familiarity.is_some() {
+                    recorders.push(Arc::new(Recorded::new(Arc::clone(&model))));
+                    methods.push(Box::new(Arc::clone(recorders.last().expect("pushed"))));
+                } else {
+                    methods.push(Box::new(model));
+                }
+                for (share, floor) in variants(&args.cubic_share, &args.floor_at_cubic) {
+                    let mut model = load()?;
+                    let mut label = name.clone();
+                    if let Some(share) = share {
+                        model = model.with_cubic_share(share.clone());
+                        label.push_str(&format!("~cubic={share}"));
+                    }
+                    if let Some(floor) = floor {
+                        model = model.with_floor(*floor);
+                        let floor = floor.map_or_else(|| "off".to_owned(), |f| f.to_string());
+                        label.push_str(&format!("~floor={floor}"));
+                    }
+                    methods.push(Box::new(model.named(label)));
                 }
                 if args.mirror_average {
                     methods.push(Box::new(
@@ -331,6 +435,9 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         report.seed
     );
     println!("{}", report.table().trim_end());
+    for recorder in &recorders {
+        recorder.print();
+    }
     // Skipped short clips can be many: the JSON report lists them all.
     for note in report.notes.iter().take(3) {
         eprintln!("note: {note}");

@@ -55,6 +55,12 @@ pub struct InterpolateArgs {
     /// docs/METHOD.md). `0` is the paper's fill.
     #[arg(long)]
     pub cubic_share: Option<inbetween_core::blend::GapShares>,
+    /// PC-MRL's floor at cubic: an interval whose keys are unlike the model's training motion
+    /// moves toward the cubic fill, none of the way up to unlikeness FROM, all of it from TO
+    /// (`FROM:TO`; default: the recipe's, see docs/METHOD.md). `off` with `--cubic-share 0` is
+    /// the paper's fill.
+    #[arg(long, value_parser = super::parse_floor)]
+    pub floor_at_cubic: Option<Option<inbetween_learn::stage2::familiar::FloorAtCubic>>,
     /// Resample the clip to this frame rate first (e.g. 30, the models' rate).
     #[arg(long)]
     pub resample: Option<f32>,
@@ -115,6 +121,10 @@ pub fn run(args: &InterpolateArgs) -> anyhow::Result<()> {
                     args.cubic_share
                         .clone()
                         .unwrap_or_else(inbetween_learn::recipe::cubic_share),
+                )
+                .with_floor(
+                    args.floor_at_cubic
+                        .unwrap_or_else(|| Some(inbetween_learn::recipe::floor_at_cubic())),
                 ),
         )
     };
@@ -167,6 +177,7 @@ pub fn run(args: &InterpolateArgs) -> anyhow::Result<()> {
         None
     };
     let learned = learned.map(std::sync::Arc::new);
+    let mixed_model = learned.clone();
     let names: Vec<String> = needed
         .iter()
         .map(|&m| match (m, &learned) {
@@ -183,6 +194,9 @@ pub fn run(args: &InterpolateArgs) -> anyhow::Result<()> {
         .contacts
         .wrap(Box::new(mixed), &motion.skeleton, body_map, frames)?;
     let clip = method.fill(&motion.skeleton, &keys, frames, fps)?;
+    if let Some(model) = &mixed_model {
+        print_floor(model, &motion.skeleton, &keys, frames)?;
+    }
     save_motion(&args.output, &motion.skeleton, &clip, &name, Some(motion))?;
     eprintln!(
         "{} keys, {} frames at {} fps filled by {} → {}",
@@ -191,6 +205,32 @@ pub fn run(args: &InterpolateArgs) -> anyhow::Result<()> {
         inbetween_core::clip::fmt_fps(fps),
         method.name(),
         args.output.display()
+    );
+    Ok(())
+}
+
+/// How much of the learned fill the floor at cubic moved toward cubic, said once.
+fn print_floor(
+    model: &inbetween_learn::stage2::Pcmrl,
+    skeleton: &inbetween_core::Skeleton,
+    keys: &Keyframes,
+    frames: usize,
+) -> anyhow::Result<()> {
+    let Some(floor) = model.floor else {
+        return Ok(());
+    };
+    let Some(unlikeness) = model.unlikeness(skeleton, keys, frames)? else {
+        eprintln!(
+            "{}: the model keeps no sample of its training motion, so no interval moves toward cubic for it (`train all --resume` with the model's sources adds one)",
+            model.dir.display()
+        );
+        return Ok(());
+    };
+    let moved = unlikeness.iter().filter(|&&u| floor.share(u) > 0.0).count();
+    let most = unlikeness.iter().copied().fold(0.0_f32, f32::max);
+    eprintln!(
+        "PC-MRL's floor at cubic: {moved} of {} intervals moved toward cubic (keys unlike the training motion; unlikeness up to {most:.2}, the floor {floor})",
+        unlikeness.len()
     );
     Ok(())
 }

@@ -17,10 +17,12 @@ use inbetween_io::{Motion, load_motion};
 use inbetween_learn::checkpoint::{META_FILE, RunMeta};
 use inbetween_learn::recipe;
 use inbetween_learn::run_loop::{Progress, RunLoop, RunSettings, StepReport};
+use inbetween_learn::stage2::familiar::{FAMILIAR_FILE, Familiarity};
 use inbetween_learn::stage2::store::BLEND_WORK_DIR;
 use inbetween_learn::stage2::train::{
     META_FORMAT as STAGE2_FORMAT, Stage2Batch, Stage2Meta, Stage2Trainer, TargetMotionSet,
 };
+use inbetween_learn::stage2::window::training_keys;
 use inbetween_learn::stage2::{BaseCurve, InbetweenConfig, KeyCount, KeyLayout, MEMBERS_DIR};
 use inbetween_learn::train::{
     Batch, META_FORMAT, ModelMeta, SourceSet, Target, Trainer, batch_rng,
@@ -798,6 +800,26 @@ fn stage2(args: &Stage2Args, stop: &AtomicBool) -> anyhow::Result<()> {
         let meta = trainer.resume(&run.out)?;
         earlier_secs = meta.run.train_secs;
         eprintln!("resuming {} at step {}", run.out.display(), meta.run.step);
+    }
+    // The sample of training intervals the floor at cubic compares keys with: drawn as training
+    // draws its windows, from the same clips. A finished run resumed gains it (a model trained
+    // before it existed), and nothing else changes.
+    std::fs::create_dir_all(&run.out).with_context(|| format!("creating {}", run.out.display()))?;
+    Familiarity::build(
+        &set,
+        &target.rig,
+        trainer.config.window_frames,
+        run.seed,
+        |frames, rng| training_keys(frames, &trainer.config, rng),
+    )?
+    .save(&run.out)?;
+    if run.resume && trainer.step >= run.steps {
+        eprintln!(
+            "stage II: finished at step {}; wrote {}",
+            trainer.step,
+            run.out.join(FAMILIAR_FILE).display()
+        );
+        return Ok(());
     }
     let run_meta = RunMeta::new(
         STAGE2_FORMAT,

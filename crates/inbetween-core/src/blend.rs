@@ -129,13 +129,28 @@ pub fn blend_toward(
     keys: &Keyframes,
     shares: &GapShares,
 ) -> Result<Clip, ClipError> {
+    let each: Vec<f32> = keys
+        .key_frames()
+        .windows(2)
+        .map(|pair| shares.at(pair[1] - pair[0]))
+        .collect();
+    blend_toward_each(fill, toward, keys, &each)
+}
+
+/// [`blend_toward`] with a share for each interval between keys, in key order (an interval
+/// without one keeps `fill`).
+pub fn blend_toward_each(
+    fill: &Clip,
+    toward: &Clip,
+    keys: &Keyframes,
+    shares: &[f32],
+) -> Result<Clip, ClipError> {
     let n = fill.num_joints();
     let mut root = fill.root_positions().to_vec();
     let mut rot: Vec<Quat> = fill.rotations().to_vec();
     let (to_root, to_rot) = (toward.root_positions(), toward.rotations());
-    for pair in keys.key_frames().windows(2) {
+    for (pair, &s) in keys.key_frames().windows(2).zip(shares) {
         let (a, b) = (pair[0], pair[1]);
-        let s = shares.at(b - a);
         if s == 0.0 {
             continue;
         }

@@ -719,6 +719,23 @@ pub trait Interpolator: Send + Sync {
     ) -> Result<Clip, InterpError>;
 }
 
+/// A shared interpolator fills as the one it shares.
+impl<T: Interpolator + ?Sized> Interpolator for std::sync::Arc<T> {
+    fn name(&self) -> &str {
+        (**self).name()
+    }
+
+    fn fill(
+        &self,
+        skeleton: &Skeleton,
+        keys: &Keyframes,
+        frames: usize,
+        fps: f32,
+    ) -> Result<Clip, InterpError> {
+        (**self).fill(skeleton, keys, frames, fps)
+    }
+}
+
 /// The checks every [`Interpolator::fill`] starts with: joint counts agree, every key fits.
 pub fn check_fill_inputs(
     skeleton: &Skeleton,

@@ -59,6 +59,8 @@ pub enum ModelError {
         #[source]
         source: Box<dyn std::error::Error + Send + Sync>,
     },
+    #[error(transparent)]
+    Familiar(#[from] crate::stage2::familiar::FamiliarError),
 }
 
 impl ModelError {

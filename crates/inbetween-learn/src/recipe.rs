@@ -48,3 +48,16 @@ pub const CUBIC_SHARE: &[(usize, f32)] = &[(5, 0.8), (15, 0.1)];
 pub fn cubic_share() -> inbetween_core::blend::GapShares {
     inbetween_core::blend::GapShares::new(CUBIC_SHARE.to_vec()).expect("valid shares")
 }
+
+/// The floor at cubic (beyond the paper; [`crate::stage2::familiar`]): an interval whose keys are
+/// unlike the model's training motion moves toward the cubic fill, none of the way up to an
+/// unlikeness of `FLOOR_AT_CUBIC.0`, all of it from `FLOOR_AT_CUBIC.1`, on top of
+/// [`CUBIC_SHARE`].
+pub const FLOOR_AT_CUBIC: (f32, f32) = (2.0, 4.0);
+
+/// [`FLOOR_AT_CUBIC`] as a [`crate::stage2::familiar::FloorAtCubic`].
+#[must_use]
+pub fn floor_at_cubic() -> crate::stage2::familiar::FloorAtCubic {
+    let (from, to) = FLOOR_AT_CUBIC;
+    crate::stage2::familiar::FloorAtCubic { from, to }
+}

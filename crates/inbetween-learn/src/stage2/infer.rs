@@ -15,6 +15,7 @@ use std::path::Path;
 use burn::tensor::Device;
 use glam::{Quat, Vec3, Vec4};
 
+use super::familiar::{Familiarity, FloorAtCubic, interval_features};
 use super::model::{InbetweenConfig, Inbetweener};
 use super::train::{Stage2Meta, WEIGHTS_FILE, check_skeleton, input_tensors, read_meta};
 use super::window::{RigMotion, WindowSample, output_width, rotation_from_feature};
@@ -22,7 +23,7 @@ use crate::checkpoint::META_FILE;
 use crate::checkpoint::{ModelError, load_weights};
 use crate::geometry::{quat_from_wxyz, to_vec};
 use crate::train::Target;
-use inbetween_core::blend::{GapShares, blend_toward};
+use inbetween_core::blend::{GapShares, blend_toward_each};
 use inbetween_core::interp::{
     Cubic, InterpError, Interpolator, Keyframes, Lerp, check_fill_inputs,
 };
@@ -53,6 +54,13 @@ pub struct Pcmrl {
     /// interval (beyond the paper; [`crate::recipe::cubic_share`] by default, zero for the
     /// paper's fill).
     pub cubic_share: GapShares,
+    /// A sample of the training intervals ([`super::familiar`]; `None` for a model saved
+    /// before they were kept): how unlike them each interval's keys are.
+    pub familiarity: Option<Familiarity>,
+    /// How far each interval moves toward the cubic fill as its keys grow unlike the training
+    /// motion, on top of `cubic_share` ([`crate::recipe::floor_at_cubic`] by default; `None`:
+    /// off, the paper's fill where `cubic_share` is zero too).
+    pub floor: Option<FloorAtCubic>,
 }
 
 impl std::fmt::Debug for Pcmrl {
@@ -110,8 +118,10 @@ impl Pcmrl {
         let target = Target::for_run(skeleton, &meta.run).map_err(bad)?;
         let mut model = Inbetweener::new(&meta.config, target.rig.valid.len(), device);
         load_weights(&mut model, &dir.join(WEIGHTS_FILE))?;
+        let familiarity = Familiarity::load(dir, target.rig.valid.len())?;
         let mut out = Self::from_parts(meta, target, model);
         out.dir = dir.to_path_buf();
+        out.familiarity = familiarity;
         Ok(out)
     }
 
@@ -130,6 +140,8 @@ impl Pcmrl {
             members: Vec::new(),
             unoptimised: false,
             cubic_share: crate::recipe::cubic_share(),
+            familiarity: None,
+            floor: Some(crate::recipe::floor_at_cubic()),
         }
     }
 
@@ -183,6 +195,51 @@ impl Pcmrl {
     pub fn with_cubic_share(mut self, share: GapShares) -> Self {
         self.cubic_share = share;
         self
+    }
+
+    /// With another floor at cubic (`None`: off).
+    #[must_use]
+    pub fn with_floor(mut self, floor: Option<FloorAtCubic>) -> Self {
+        self.floor = floor;
+        self
+    }
+
+    /// How unlike the training motion each interval between `keys` is
+    /// ([`Familiarity::unlikeness`]: about 1 for training motion), in key order; `None` where the
+    /// model keeps no sample of its training intervals.
+    pub fn unlikeness(
+        &self,
+        skeleton: &Skeleton,
+        keys: &Keyframes,
+        frames: usize,
+    ) -> Result<Option<Vec<f32>>, InterpError> {
+        let Some(familiarity) = &self.familiarity else {
+            return Ok(None);
+        };
+        check_fill_inputs(skeleton, keys, frames)?;
+        let keys = &*keys.whole_poses(inbetween_core::interp::FillMethod::Pcmrl);
+        self.check(skeleton)
+            .map_err(|e| self.failed(e.to_string()))?;
+        let target = self.target_for(skeleton)?;
+        let lerp = Lerp.fill(skeleton, keys, frames, 30.0)?;
+        let global = fk_clip(skeleton, &lerp);
+        Ok(Some(interval_unlikeness(
+            familiarity,
+            &target.rig,
+            &global,
+            keys,
+        )))
+    }
+
+    /// The model's target, or `skeleton` read as it (same joints, other bone lengths).
+    fn target_for(&self, skeleton: &Skeleton) -> Result<std::borrow::Cow<'_, Target>, InterpError> {
+        if skeleton.fingerprint() == self.meta.run.target_fingerprint {
+            Ok(std::borrow::Cow::Borrowed(&self.target))
+        } else {
+            Target::for_run(skeleton.clone(), &self.meta.run)
+                .map(std::borrow::Cow::Owned)
+                .map_err(|e| self.failed(e))
+        }
     }
 
     /// The same model under another name (to compare several in one report).
@@ -370,14 +427,7 @@ impl Interpolator for Pcmrl {
             return Ok(lerp);
         }
         // The given skeleton's own anatomy (its bone lengths may differ from the trained one's).
-        let owned;
-        let target = if skeleton.fingerprint() == self.meta.run.target_fingerprint {
-            &self.target
-        } else {
-            owned =
-                Target::for_run(skeleton.clone(), &self.meta.run).map_err(|e| self.failed(e))?;
-            &owned
-        };
+        let target = &*self.target_for(skeleton)?;
         let v = target.rig.valid.len();
         if v != self.model.num_valid() {
             return Err(self.failed(format!(
@@ -483,12 +533,43 @@ impl Interpolator for Pcmrl {
 
         let (root_pos, rot_local) = to_local(skeleton, &target.rig, keys, &filled, &lerp);
         let out = Clip::new(skeleton.len(), fps, root_pos, rot_local)?;
-        if self.cubic_share.is_zero() {
+        // Each interval's share of the cubic fill: the recipe's by its length, then the floor's
+        // by how unlike the training motion its keys are.
+        let floor: Vec<f32> = match (&self.familiarity, self.floor) {
+            (Some(familiarity), Some(floor)) => {
+                interval_unlikeness(familiarity, &target.rig, &global, keys)
+                    .into_iter()
+                    .map(|u| floor.share(u))
+                    .collect()
+            }
+            _ => vec![0.0; keys.len() - 1],
+        };
+        let shares: Vec<f32> = keys
+            .key_frames()
+            .windows(2)
+            .zip(floor)
+            .map(|(pair, f)| 1.0 - (1.0 - self.cubic_share.at(pair[1] - pair[0])) * (1.0 - f))
+            .collect();
+        if shares.iter().all(|&s| s == 0.0) {
             return Ok(out);
         }
         let cubic = Cubic.fill(skeleton, keys, frames, fps)?;
-        Ok(blend_toward(&out, &cubic, keys, &self.cubic_share)?)
+        Ok(blend_toward_each(&out, &cubic, keys, &shares)?)
     }
+}
+
+/// [`Familiarity::unlikeness`] of each interval between `keys` (whole poses) on `global`, the
+/// motion through them.
+fn interval_unlikeness(
+    familiarity: &Familiarity,
+    rig: &crate::geometry::Rig,
+    global: &inbetween_core::kinematics::GlobalMotion,
+    keys: &Keyframes,
+) -> Vec<f32> {
+    keys.key_frames()
+        .windows(2)
+        .map(|pair| familiarity.unlikeness(&interval_features(rig, global, pair[0], pair[1])))
+        .collect()
 }
 
 /// The filled root and valid-joint global rotations back to local rotations; the keys (and
@@ -599,6 +680,63 @@ mod tests {
         for &t in &[0, 5, 35] {
             assert_eq!(blended.pose(t).rot_local, k.get(t).expect("key").rot_local);
         }
+    }
+
+    #[test]
+    fn the_floor_moves_unlike_intervals_to_cubic_and_needs_a_sample() {
+        use crate::stage2::familiar::{Familiarity, FloorAtCubic};
+        let skeleton = test_humanoid();
+        let k = keys(&[0, 5, 35]);
+        let mut model = untrained(InbetweenConfig::tiny());
+        let own = model.fill(&skeleton, &k, 36, 30.0).expect("own");
+        let all_the_way = Some(FloorAtCubic {
+            from: 1e-6,
+            to: 2e-6,
+        });
+        // No sample of training motion: the floor has nothing to compare with.
+        model = model.with_floor(all_the_way);
+        assert_eq!(model.unlikeness(&skeleton, &k, 36).expect("none"), None);
+        assert_eq!(model.fill(&skeleton, &k, 36, 30.0).expect("same"), own);
+        // A sample of other motion (standing still): every interval is unlike it.
+        let still = Keyframes::new(
+            40,
+            skeleton.len(),
+            vec![(0, k.get(0).expect("key").clone())],
+        )
+        .expect("still");
+        let set = super::super::train::TargetMotionSet {
+            clips: vec![(
+                "still".into(),
+                fk_clip(
+                    &skeleton,
+                    &Lerp.fill(&skeleton, &still, 40, 30.0).expect("still"),
+                ),
+            )],
+        };
+        model.familiarity = Some(
+            Familiarity::build(&set, &model.target.rig, 16, 1, |f, _| {
+                (0..f).map(|t| t % 5 == 0 || t == f - 1).collect()
+            })
+            .expect("sample"),
+        );
+        let unlikeness = model
+            .unlikeness(&skeleton, &k, 36)
+            .expect("fits")
+            .expect("sample");
+        assert_eq!(unlikeness.len(), 2);
+        assert!(unlikeness.iter().all(|&u| u > 1.0), "{unlikeness:?}");
+        let floored = model.fill(&skeleton, &k, 36, 30.0).expect("floored");
+        let cubic = Cubic.fill(&skeleton, &k, 36, 30.0).expect("cubic");
+        for t in 0..36 {
+            let (a, b) = (floored.root_positions()[t], cubic.root_positions()[t]);
+            assert!(a.distance(b) < 1e-5, "frame {t}: {a} vs cubic {b}");
+        }
+        // Off: the model's own fill again.
+        let off = model
+            .with_floor(None)
+            .fill(&skeleton, &k, 36, 30.0)
+            .expect("off");
+        assert_eq!(off, own);
     }
 
     fn keys(frames: &[usize]) -> Keyframes {

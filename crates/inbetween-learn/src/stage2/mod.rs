@@ -7,6 +7,7 @@
 //!
 //! [`Interpolator`]: inbetween_core::interp::Interpolator
 
+pub mod familiar;
 pub mod infer;
 pub mod model;
 pub mod store;
