@@ -1,6 +1,7 @@
 //! The workspace's layering, read from `cargo metadata`: arrows only point down
 //! (binary → editor → learn → io → core), and the core and `io` never reach burn or the UI
-//! stack, not even through another crate.
+//! stack, not even through another crate. Inside the editor no module but the crate root imports
+//! the app: the panels and the app meet in the commands, the document and the view.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::process::Command;
@@ -121,4 +122,58 @@ fn core_and_io_never_reach_burn_or_the_ui() {
             }
         }
     }
+}
+
+/// The editor's modules, each as its path under `src/` and its code without comments.
+fn editor_modules() -> Vec<(String, String)> {
+    fn walk(dir: &std::path::Path, root: &std::path::Path, out: &mut Vec<(String, String)>) {
+        for entry in std::fs::read_dir(dir).expect("the editor's sources") {
+            let path = entry.expect("an entry").path();
+            if path.is_dir() {
+                walk(&path, root, out);
+            } else if path.extension().is_some_and(|e| e == "rs") {
+                let text = std::fs::read_to_string(&path).expect("a source file");
+                let code: String = text
+                    .lines()
+                    .map(|line| line.split("//").next().unwrap_or_default())
+                    .collect::<Vec<_>>()
+                    .join("\n");
+                let name = path.strip_prefix(root).expect("under src");
+                out.push((name.to_string_lossy().replace('\\', "/"), code));
+            }
+        }
+    }
+    let root = std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/crates/inbetween-editor/src"
+    ));
+    let mut out = Vec::new();
+    walk(root, root, &mut out);
+    assert!(out.len() > 10, "the editor's modules: {out:?}");
+    out
+}
+
+#[test]
+fn no_editor_module_but_the_crate_root_imports_the_app() {
+    // The panels push commands (`command.rs`) and read the document and its view; the app
+    // carries those out. Were a panel to import the app, the two would import each other.
+    // The benchmarks drive the whole app, as the window does, and take it from the crate root.
+    let mut offenders = Vec::new();
+    for (name, code) in editor_modules() {
+        if name == "lib.rs" || name == "app.rs" {
+            continue;
+        }
+        let names_module = ["crate::app", "super::app", "use app"]
+            .iter()
+            .any(|path| code.contains(path));
+        let takes_app = code.contains("EditorApp") && name != "bench.rs";
+        if names_module || takes_app {
+            offenders.push(name);
+        }
+    }
+    assert!(
+        offenders.is_empty(),
+        "these editor modules import the app (move what they need into command.rs, the \
+         document or the view): {offenders:?}"
+    );
 }

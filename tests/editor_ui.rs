@@ -69,10 +69,7 @@ fn show_a_fixed_fill_time(h: &mut Harness<'static, EditorApp>) {
         lerp: fill.lerp_global,
         contacts: fill.contacts.to_vec(),
     };
-    h.state_mut()
-        .apply(inbetween_editor::EditCommand::FillFinished(Box::new(
-            result,
-        )));
+    h.state_mut().accept_fill(result);
 }
 
 fn key_frames(h: &Harness<'static, EditorApp>) -> Vec<usize> {
@@ -658,7 +655,7 @@ fn turn_a_joint_with_the_rotate_gizmo_and_type_its_angle() {
     let rect = h.get_by_label("3D viewport").rect();
     let camera = h.state().viewport.camera;
     let centre =
-        inbetween_editor::viewport::FramePose::at(h.state().doc(), h.state().view().playhead()).pos
+        inbetween_editor::document::FramePose::at(h.state().doc(), h.state().view().playhead()).pos
             [joint];
     let r = inbetween_editor::gizmo::ring_radius_m(&camera, rect, centre, 1);
     let project = |p: glam::Vec3| camera.project(rect, p).expect("on screen");
@@ -966,7 +963,7 @@ fn drag_a_foot_by_its_ik_handle_over_the_ground() {
         anatomy.end_effectors.left_ankle,
         anatomy.end_effectors.right_ankle,
     );
-    let before = inbetween_editor::viewport::FramePose::at(doc, 5);
+    let before = inbetween_editor::document::FramePose::at(doc, 5);
     assert!(before.pos[left].y < inbetween_editor::ik::ON_GROUND_M);
     let rect = h.get_by_label("3D viewport").rect();
     let camera = h.state().viewport.camera;
@@ -997,7 +994,7 @@ fn drag_a_foot_by_its_ik_handle_over_the_ground() {
     }
     let undo_keys_after_lowering = key_frames(&h);
     assert!(undo_keys_after_lowering.contains(&5));
-    let before = inbetween_editor::viewport::FramePose::at(h.state().doc(), 5);
+    let before = inbetween_editor::document::FramePose::at(h.state().doc(), 5);
     let lowered_key = h.state().doc().keys().get(5).cloned().expect("key");
     h.drag_at(start);
     h.run_steps(1);

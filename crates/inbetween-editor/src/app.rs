@@ -10,106 +10,28 @@ use std::time::{Duration, Instant};
 
 use eframe::egui;
 
+use crate::adapt;
 use crate::backend::{self, Clip, Pose};
+use crate::bodymap;
 use crate::clipboard::Clipboard;
+use crate::command::{AppCommand, Command, Framing};
 use crate::dialogs::{Answer, DialogKind, FileDialogs, InAppDialog};
-use crate::document::{self, Document, EditCommand, KeyPart, Message};
-use crate::fill::{FillRequest, FillWorker};
+use crate::document::{Document, EditCommand, FramePose, Message};
+use crate::dopesheet;
+use crate::fill::{FillRequest, FillResult, FillWorker, ModelStatus};
+use crate::graph;
 use crate::import::{self, document_from_import};
+use crate::inspector;
+use crate::menus;
+use crate::outliner;
+use crate::points;
+use crate::project;
 use crate::recent::{RecentFiles, recent_store};
 use crate::recovery::{Autosave, RecoveryChoice, recovery_window};
+use crate::render;
 use crate::timeline::{self, TimelineState};
 use crate::view::{View, ViewCommand};
 use crate::viewport::{self, ViewportState};
-use crate::{
-    adapt, bodymap, dopesheet, graph, inspector, menus, outliner, points, project, render,
-};
-
-/// The clip formats File ▸ Export writes.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ExportFormat {
-    Bvh,
-    Glb,
-}
-
-impl ExportFormat {
-    pub const ALL: [Self; 2] = [Self::Bvh, Self::Glb];
-
-    /// The file extension.
-    #[must_use]
-    pub const fn extension(self) -> &'static str {
-        match self {
-            Self::Bvh => "bvh",
-            Self::Glb => "glb",
-        }
-    }
-
-    /// The menu's name for it.
-    #[must_use]
-    pub const fn label(self) -> &'static str {
-        match self {
-            Self::Bvh => "BVH",
-            Self::Glb => "GLB",
-        }
-    }
-}
-
-/// A change the panels and shortcuts ask for, carried out in order by [`EditorApp::apply_all`]:
-/// an edit of the document (undoable), a change of the view (never undone), or the clipboard's.
-#[derive(Clone, Debug)]
-#[must_use]
-pub enum Command {
-    Edit(EditCommand),
-    View(ViewCommand),
-    /// Copy the selected key's pose, or the pose at the playhead.
-    CopyPose,
-    /// Copy parts of keys (the dope sheet's Ctrl+C).
-    CopyKeys(Vec<KeyPart>),
-    /// Key the copied pose at the playhead.
-    PastePose,
-    /// Paste the copied keys, the first at the playhead.
-    PasteKeys,
-    /// Paste what was copied last, keys or a pose (Ctrl+V).
-    Paste,
-}
-
-impl From<EditCommand> for Command {
-    fn from(edit: EditCommand) -> Self {
-        Self::Edit(edit)
-    }
-}
-
-impl From<ViewCommand> for Command {
-    fn from(view: ViewCommand) -> Self {
-        Self::View(view)
-    }
-}
-
-/// A file or app action, pushed by the menus and shortcuts and carried out by
-/// [`EditorApp::carry_out`].
-#[derive(Clone, Debug, PartialEq)]
-pub enum AppCommand {
-    /// Ask for a file, then open it (the import panel, or a project directly).
-    Open,
-    /// Open this file.
-    OpenPath(PathBuf),
-    /// Save the project to its file (Ctrl+S); ask where when it has none yet.
-    Save,
-    /// Ask where, then save the document as a project.
-    SaveAs,
-    /// Ask where, then export the filled clip (on a thread, once the fill is current).
-    Export(ExportFormat),
-    /// Close the window; with unsaved changes, ask first (Save / Don't save / Cancel).
-    Quit,
-    /// Frame the selection (or the character at the playhead), or the whole clip.
-    Frame(viewport::Framing),
-    /// Front, side, top or perspective.
-    SetView(crate::camera::ViewPreset),
-    /// Open the Adapt window.
-    OpenAdapt,
-    /// The Body map panel.
-    OpenBodyMap,
-}
 
 /// What a file dialog's answer is for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -182,6 +104,9 @@ pub struct EditorApp {
     /// The notification on screen and when it came: notes fade after [`NOTE_SECS`].
     note_since: Option<(String, Instant)>,
 }
+
+/// The window title's first part.
+pub const APP_NAME: &str = "Inbetween";
 
 /// Seconds a notification stays (errors stay until dismissed).
 const NOTE_SECS: f32 = 6.0;
@@ -546,7 +471,7 @@ impl EditorApp {
                 ""
             },
             self.doc.name(),
-            crate::APP_NAME
+            APP_NAME
         );
         if title != self.title {
             ctx.send_viewport_cmd(egui::ViewportCommand::Title(title.clone()));
@@ -578,7 +503,7 @@ impl EditorApp {
         self.saved_revision = self.doc.revision();
         self.project_path = None;
         self.motion = motion;
-        self.viewport.frame_requested = Some(viewport::Framing::WholeClip);
+        self.viewport.frame_requested = Some(Framing::WholeClip);
         self.requested_revision = 0;
         self.find_model(backend::model_store::stores(), false);
         self.request_fill_if_needed();
@@ -685,13 +610,18 @@ impl EditorApp {
             }
         }
         if let Some(result) = self.worker.poll() {
-            self.doc.apply(EditCommand::FillFinished(Box::new(result)));
+            self.doc.accept_fill(result);
         }
+    }
+
+    /// Shows a finished fill as if the worker had sent it (tests: a fill of known timing).
+    pub fn accept_fill(&mut self, result: FillResult) {
+        self.doc.accept_fill(result);
     }
 
     /// Whether the model is still being looked up or the fill on screen is behind the keys.
     fn busy(&self) -> bool {
-        self.doc.fill_is_stale() || matches!(self.doc.model(), document::ModelStatus::Loading)
+        self.doc.fill_is_stale() || matches!(self.doc.model(), ModelStatus::Loading)
     }
 
     /// Blocks until the model lookup is done and the fill on screen matches the keys (tests and
@@ -1097,7 +1027,7 @@ impl EditorApp {
         ui: &mut egui::Ui,
         commands: &mut Vec<Command>,
     ) -> Option<&'static str> {
-        let pose = viewport::FramePose::at(&self.doc, self.view.playhead());
+        let pose = FramePose::at(&self.doc, self.view.playhead());
         let cloud = self.points.frame_points(&self.doc, &self.view, &pose);
         let mut hint = None;
         egui::CentralPanel::default()
@@ -1213,7 +1143,7 @@ mod tests {
     fn app() -> EditorApp {
         let mut app = EditorApp::headless(
             &egui::Context::default(),
-            Box::new(crate::ScriptedDialogs::default()),
+            Box::new(crate::dialogs::ScriptedDialogs::default()),
             false,
         );
         app.recovery = None;

@@ -11,8 +11,8 @@ use inbetween_core::interp::FillMethod;
 use inbetween_io::character::Character;
 use inbetween_io::{Motion, NamedClip};
 
-use crate::document::{Document, EditCommand, ModelStatus};
-use crate::fill::{FillRequest, FillWorker, run_fill};
+use crate::document::{Document, EditCommand};
+use crate::fill::{FillRequest, FillWorker, ModelStatus, run_fill};
 use crate::view::{PointCloudSettings, View, ViewCommand};
 
 /// The median of `xs` (NaN when empty).
@@ -127,7 +127,7 @@ pub fn frame_work(motion: &Motion, repeats: usize) -> anyhow::Result<FrameWork> 
         learned: None,
         ..fill_request(&doc)
     };
-    doc.apply(EditCommand::FillFinished(Box::new(run_fill(&req))));
+    doc.accept_fill(run_fill(&req));
     let mut view = View::default();
     for change in [
         ViewCommand::SetPointCloud(PointCloudSettings {
@@ -145,7 +145,7 @@ pub fn frame_work(motion: &Motion, repeats: usize) -> anyhow::Result<FrameWork> 
     let mut cache = crate::points::PointCache::default();
     let mut vertices = 0;
     let scene_secs = time(repeats, || {
-        let pose = crate::viewport::FramePose::at(&doc, view.playhead());
+        let pose = crate::document::FramePose::at(&doc, view.playhead());
         let points = cache.frame_points(&doc, &view, &pose);
         let scene = crate::viewport::build_scene(
             &doc,
@@ -209,7 +209,7 @@ pub fn frame_work(motion: &Motion, repeats: usize) -> anyhow::Result<FrameWork> 
     };
     let mut big = crate::document_from_motion(&long_motion)?;
     let req = fill_request(&big);
-    big.apply(EditCommand::FillFinished(Box::new(run_fill(&req))));
+    big.accept_fill(run_fill(&req));
     let long_document_mb = resident_mb() - before;
     drop(big);
     Ok(FrameWork {
@@ -267,7 +267,7 @@ pub fn sheet_work(motion: &Motion, keys: usize, repeats: usize) -> anyhow::Resul
     let keyframes = inbetween_core::interp::Keyframes::from_clip(&long, &key_frames)?;
     let mut doc = Document::new("bench".into(), motion.skeleton.clone(), keyframes, 30.0);
     let req = fill_request(&doc);
-    doc.apply(EditCommand::FillFinished(Box::new(run_fill(&req))));
+    doc.accept_fill(run_fill(&req));
     let mut view = View::default();
     view.apply(
         ViewCommand::SelectJoint(Some(doc.skeleton().len() / 2)),

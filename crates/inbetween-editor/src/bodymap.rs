@@ -6,7 +6,7 @@
 
 use eframe::egui::{self, Color32, RichText};
 
-use crate::app::Command;
+use crate::command::Command;
 use crate::document::{BodyMap, Document};
 use crate::view::{View, ViewCommand};
 use inbetween_core::Anatomy;
@@ -278,7 +278,7 @@ impl BodyMapPanel {
                     .and_then(|j| doc.anatomy().and_then(|a| a.group[j]))
                     .map_or(Color32::from_gray(200), |g| {
                         let [r, gg, b] =
-                            crate::viewport::group_color(Some(g)).map(|c| (c * 255.0) as u8);
+                            crate::view::group_color(Some(g)).map(|c| (c * 255.0) as u8);
                         Color32::from_rgb(r, gg, b)
                     });
                 if ui

@@ -12,13 +12,11 @@ use std::sync::Arc;
 
 use glam::{Quat, Vec3};
 
-use super::backend::{
-    Anatomy, CharacterMesh, Clip, FillMethod, GlobalMotion, Keyframes, Pcmrl, Pose, Skeleton,
-    model_store,
+use crate::backend::{
+    Anatomy, CharacterMesh, Clip, FillMethod, GlobalMotion, Keyframes, Pose, Skeleton,
+    fk_local_frame,
 };
-use super::fill::FillResult;
-pub use crate::dopesheet::{CopiedKeys, KeyPart};
-use crate::dopesheet::{delete_parts, retime};
+use crate::fill::{ContactPass, FillResult, ModelStatus};
 pub use inbetween_core::body_map::BodyMap;
 use inbetween_core::contacts::pinned_joint;
 pub use inbetween_core::contacts::{ContactRange, ContactThresholds};
@@ -27,6 +25,11 @@ use inbetween_core::kinematics::global_to_local;
 pub use inbetween_core::mirror::PoseMirror;
 use inbetween_core::mirror::mirror_pose;
 use inbetween_io::character::Character;
+
+mod keys;
+
+pub use keys::{CopiedKeys, KeyPart};
+use keys::{delete_parts, retime};
 
 /// Each document's revisions start in a range of their own, so that a fill answered for an
 /// earlier document (still on the worker when another file was opened) is never taken as this
@@ -38,129 +41,6 @@ fn first_revision() -> u64 {
 
 /// Most undo steps kept.
 const UNDO_LIMIT: usize = 200;
-
-/// The learned in-betweener for the open skeleton, or why there is none.
-#[derive(Clone)]
-pub enum ModelStatus {
-    Ready {
-        model: Arc<Pcmrl>,
-        /// One line for the status bar: what it was trained for and on.
-        summary: String,
-        /// Something the user asked for that could not be had (a GPU), shown in the status bar.
-        warning: Option<String>,
-    },
-    Missing(String),
-    /// Being looked up and loaded on the fill worker.
-    Loading,
-}
-
-impl std::fmt::Debug for ModelStatus {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Self::Ready { summary, .. } => write!(f, "Ready({summary})"),
-            Self::Missing(why) => write!(f, "Missing({why})"),
-            Self::Loading => write!(f, "Loading"),
-        }
-    }
-}
-
-impl ModelStatus {
-    /// Looks for a model of `skeleton` in the model stores and loads it.
-    #[must_use]
-    pub fn find(skeleton: &Skeleton) -> Self {
-        Self::find_in(skeleton, &model_store::stores())
-    }
-
-    /// [`Self::find`] in `stores`, on the device `INBETWEEN_DEVICE` names.
-    #[must_use]
-    pub fn find_in(skeleton: &Skeleton, stores: &[PathBuf]) -> Self {
-        Self::find_on(skeleton, stores, inbetween_learn::Compute::from_env())
-    }
-
-    /// [`Self::find_in`] on `compute` (as read from `INBETWEEN_DEVICE`, or why it could not be).
-    #[must_use]
-    pub fn find_on(
-        skeleton: &Skeleton,
-        stores: &[PathBuf],
-        compute: Result<inbetween_learn::Compute, inbetween_learn::DeviceError>,
-    ) -> Self {
-        let Some(found) = model_store::find_model(skeleton, stores) else {
-            return Self::Missing(
-                "no PC-MRL model for this skeleton yet: Adapt to this character trains one".into(),
-            );
-        };
-        // INBETWEEN_DEVICE=wgpu fills on a GPU; where that cannot be had, the model fills on
-        // the CPU and the status line says why (the learned fill is kept either way).
-        use inbetween_learn::Compute;
-        let (compute, device, warning) = match compute.and_then(|c| Ok((c, c.device()?))) {
-            Ok((compute, device)) => (compute, device, None),
-            Err(e) => (
-                Compute::Cpu,
-                inbetween_learn::device::cpu_device(),
-                Some(format!(
-                    "{} is ignored, the model fills on the CPU: {e}",
-                    inbetween_learn::device::DEVICE_ENV
-                )),
-            ),
-        };
-        let on = if compute == Compute::Wgpu {
-            " · on the GPU"
-        } else {
-            ""
-        };
-        match Pcmrl::load_on(&found.dir, &device).map(Pcmrl::for_live_fill) {
-            Ok(model) => {
-                let m = &found.meta;
-                let data: Vec<&str> = m
-                    .run
-                    .sources
-                    .iter()
-                    .map(|s| s.rsplit('/').find(|p| !p.is_empty()).unwrap_or(s))
-                    .collect();
-                let ensemble = if model.members().is_empty() {
-                    String::new()
-                } else {
-                    let presets: Vec<&str> = model
-                        .members()
-                        .iter()
-                        .map(|x| x.config().preset.as_str())
-                        .collect();
-                    format!(" with {}", presets.join(", "))
-                };
-                let summary = format!(
-                    "PC-MRL {}{ensemble}{on} · {} steps · trained for {} ({} joints{}) on {}",
-                    m.config.preset,
-                    m.run.step,
-                    m.run.target_fingerprint,
-                    m.run.target_skeleton.joints.len(),
-                    if found.exact {
-                        ""
-                    } else {
-                        ", other bone lengths"
-                    },
-                    data.join(", ")
-                );
-                Self::Ready {
-                    model: Arc::new(model),
-                    summary,
-                    warning,
-                }
-            }
-            Err(e) => Self::Missing(format!(
-                "the PC-MRL model in {} could not be read: {e}",
-                found.dir.display()
-            )),
-        }
-    }
-
-    #[must_use]
-    pub fn model(&self) -> Option<&Arc<Pcmrl>> {
-        match self {
-            Self::Ready { model, .. } => Some(model),
-            Self::Missing(_) | Self::Loading => None,
-        }
-    }
-}
 
 /// The latest in-betweens and how they were made.
 #[derive(Clone, Debug, Default)]
@@ -181,6 +61,41 @@ pub struct Fill {
     pub lerp_global: Option<Arc<GlobalMotion>>,
     /// The contact ranges the fill held (pinned and detected), for the pin rows.
     pub contacts: Arc<Vec<ContactRange>>,
+}
+
+/// Global joint positions and rotations of one frame.
+#[derive(Clone, Debug, Default)]
+pub struct FramePose {
+    pub pos: Vec<Vec3>,
+    pub rot: Vec<Quat>,
+}
+
+impl FramePose {
+    /// The pose shown at `frame`: from the fill when it matches the skeleton, else FK of the key
+    /// pose.
+    #[must_use]
+    pub fn at(doc: &Document, frame: usize) -> Self {
+        let n = doc.skeleton().len();
+        // A key being edited shows at once, before the fill catches up.
+        if doc.fill_is_stale()
+            && let Some(key) = doc.keys().get(frame)
+        {
+            let (pos, rot) = fk_local_frame(doc.skeleton(), key);
+            return Self { pos, rot };
+        }
+        if let Some(g) = doc.fill().global.as_deref()
+            && g.num_joints == n
+            && frame < g.frames()
+        {
+            return Self {
+                pos: g.frame_pos(frame).to_vec(),
+                rot: g.frame_rot(frame).to_vec(),
+            };
+        }
+        let pose = doc.pose_at(frame);
+        let (pos, rot) = fk_local_frame(doc.skeleton(), &pose);
+        Self { pos, rot }
+    }
 }
 
 /// How the fill keeps hands and feet planted: a contact pass after the interpolator holds each
@@ -347,7 +262,6 @@ pub enum EditCommand {
         joint: usize,
         frame: usize,
     },
-    FillFinished(Box<FillResult>),
     ShowMessage(Message),
     DismissMessage,
 }
@@ -783,7 +697,6 @@ impl Document {
             }
             EditCommand::AddPin(pin) => self.add_pin(pin)?,
             EditCommand::RemovePin { joint, frame } => self.remove_pin(joint, frame)?,
-            EditCommand::FillFinished(result) => self.accept_fill(*result),
             EditCommand::ShowMessage(m) => self.message = Some(m),
             EditCommand::DismissMessage => self.message = None,
         }
@@ -1108,18 +1021,19 @@ impl Document {
 
     /// The contact pass the fill runs: pins and automatic contacts, on a body.
     #[must_use]
-    pub fn contact_pass(&self) -> Option<crate::fill::ContactPass> {
+    pub fn contact_pass(&self) -> Option<ContactPass> {
         let anatomy = self.anatomy.clone()?;
-        self.contacts.active().then(|| crate::fill::ContactPass {
+        self.contacts.active().then(|| ContactPass {
             anatomy,
             auto: self.contacts.auto.then_some(self.contacts.thresholds),
             pins: self.contacts.pins.clone(),
         })
     }
 
-    fn accept_fill(&mut self, result: FillResult) {
-        // An answer to an older request is dropped: the newest request wins; so is an answer
-        // for another document (revisions of each document lie in their own range).
+    /// Takes a fill the worker finished: it shows from now on unless it answers an older request
+    /// than the fill on screen (the newest request wins), or another document (revisions of each
+    /// document lie in their own range). Not an edit: nothing to undo, no new revision.
+    pub fn accept_fill(&mut self, result: FillResult) {
         if result.revision < self.fill.revision
             || result.revision > self.revision
             || result.revision >> 32 != self.revision >> 32
@@ -1302,41 +1216,6 @@ mod tests {
     }
 
     #[test]
-    fn a_gpu_that_cannot_be_had_fills_on_the_cpu_and_says_why() {
-        use inbetween_learn::{Compute, DeviceError};
-        let d = doc();
-        let Some(store) = model_store::bundled_store() else {
-            eprintln!("skipped: this build bundles no model");
-            return;
-        };
-        let stores = [store];
-        let asked = |compute| ModelStatus::find_on(&d.skeleton, &stores, compute);
-        // What this build cannot have: a GPU without the `wgpu` feature, or a name it does not know.
-        let unavailable = if Compute::Wgpu.is_built() {
-            Err(DeviceError::Unknown("cuda".into()))
-        } else {
-            Ok(Compute::Wgpu)
-        };
-        match asked(unavailable) {
-            ModelStatus::Ready {
-                warning: Some(warning),
-                ..
-            } => {
-                assert!(warning.contains("INBETWEEN_DEVICE"), "{warning}");
-                assert!(warning.contains("CPU"), "{warning}");
-            }
-            other => panic!("the learned fill is kept on the CPU, not {other:?}"),
-        }
-        assert!(
-            matches!(
-                asked(Ok(Compute::Cpu)),
-                ModelStatus::Ready { warning: None, .. }
-            ),
-            "the CPU, as asked, warns of nothing"
-        );
-    }
-
-    #[test]
     fn pins_merge_undo_and_refuse_what_is_not_a_hand_or_foot() {
         let mut d = doc();
         let e = d.anatomy.as_deref().expect("a body").end_effectors;
@@ -1499,12 +1378,12 @@ mod tests {
             d.apply(EditCommand::AddKey { frame });
         }
         let now = d.revision();
-        d.apply(EditCommand::FillFinished(Box::new(mk(now - 1))));
-        d.apply(EditCommand::FillFinished(Box::new(mk(now - 3))));
+        d.accept_fill(mk(now - 1));
+        d.accept_fill(mk(now - 3));
         assert_eq!(d.fill.revision, now - 1);
         // An answer for another document is not this one's.
         let other = doc();
-        d.apply(EditCommand::FillFinished(Box::new(mk(other.revision()))));
+        d.accept_fill(mk(other.revision()));
         assert_eq!(d.fill.revision, now - 1);
     }
 }

@@ -6,18 +6,18 @@
 //! step.
 //!
 //! A cell is a key and a row: on the summary row it is the whole key, on a group or joint row the
-//! key's joints in that row. [`retime`] moves such parts of keys (a partial move splits a key).
+//! key's joints in that row ([`KeyPart`]); the document moves, deletes and copies such parts.
 
 use std::collections::{BTreeMap, BTreeSet};
 
 use eframe::egui::{self, Color32, Pos2, Rect, Sense, Stroke, StrokeKind, Vec2};
 
-use crate::app::Command;
-use crate::backend::{BodyGroup, FillMethod, Keyframes, Pose};
-use crate::document::{Document, EditCommand};
+use crate::backend::{BodyGroup, FillMethod};
+use crate::command::Command;
+use crate::document::{Document, EditCommand, KeyPart};
 use crate::timeline::{FrameAxis, TimelineState};
 use crate::view::View;
-use inbetween_core::interp::{KeyKind, KeyMeta};
+use inbetween_core::interp::KeyKind;
 
 const ROW_H: f32 = 16.0;
 const LABEL_W: f32 = 0.0;
@@ -73,21 +73,6 @@ pub enum Row {
     Joint(usize),
 }
 
-/// Part of a key: the key at `frame`, and the joints of it an edit acts on (`None`: all).
-#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
-pub struct KeyPart {
-    pub frame: usize,
-    pub joints: Option<Vec<usize>>,
-}
-
-/// Keys copied from the dope sheet: frames relative to the first, poses, parts and kinds, and
-/// the skeleton they belong to.
-#[derive(Clone, Debug, PartialEq)]
-pub struct CopiedKeys {
-    pub fingerprint: String,
-    pub keys: Vec<(usize, Pose, Option<Vec<usize>>, KeyKind)>,
-}
-
 fn group_name(group: Option<BodyGroup>) -> &'static str {
     match group {
         Some(BodyGroup::SpineHead) => "Spine and head",
@@ -135,117 +120,6 @@ fn part_of(doc: &Document, row: Row, frame: usize) -> Option<KeyPart> {
         frame,
         joints: Some(joints),
     })
-}
-
-/// `keys` with each part moved to its new frame: a whole key moves with its type and interval
-/// method; part of a key leaves the rest where it is. Parts that land on one frame (or on a key
-/// there) are merged joint by joint, the moved values winning. Fails when a frame leaves the clip.
-pub fn retime(keys: &Keyframes, moves: &[(KeyPart, usize)]) -> Result<Keyframes, String> {
-    let frames = keys.frames();
-    let n = keys.num_joints();
-    if let Some((_, to)) = moves.iter().find(|(_, to)| *to >= frames) {
-        return Err(format!(
-            "frame {to} is past the end of the clip ({frames} frames)"
-        ));
-    }
-    // Per source frame, the joints that leave it (None: all).
-    let mut leaving: BTreeMap<usize, Option<BTreeSet<usize>>> = BTreeMap::new();
-    for (part, _) in moves {
-        let entry = leaving.entry(part.frame).or_insert(Some(BTreeSet::new()));
-        match (&part.joints, entry.as_mut()) {
-            (None, _) => *entry = None,
-            (Some(js), Some(set)) => set.extend(js.iter().copied()),
-            (Some(_), None) => {}
-        }
-    }
-    // What stays: (frame, pose, meta) with the leaving joints taken out.
-    let mut out: BTreeMap<usize, (Pose, KeyMeta)> = BTreeMap::new();
-    for ((frame, pose), meta) in keys.as_slice().iter().zip(keys.metas()) {
-        let held: Vec<usize> = (0..n).filter(|&j| meta.holds(j)).collect();
-        let staying: Vec<usize> = match leaving.get(frame) {
-            None => held,
-            Some(None) => continue,
-            Some(Some(gone)) => held.into_iter().filter(|j| !gone.contains(j)).collect(),
-        };
-        if staying.is_empty() {
-            continue;
-        }
-        let joints = (staying.len() < n).then_some(staying);
-        out.insert(
-            *frame,
-            (
-                pose.clone(),
-                KeyMeta {
-                    joints,
-                    ..meta.clone()
-                },
-            ),
-        );
-    }
-    // What moves, merged into what is at its new frame.
-    for (part, to) in moves {
-        let (Some(pose), Some(meta)) = (keys.get(part.frame), keys.meta(part.frame)) else {
-            return Err(format!("there is no key at frame {}", part.frame));
-        };
-        let joints: Vec<usize> = part
-            .joints
-            .clone()
-            .unwrap_or_else(|| (0..n).filter(|&j| meta.holds(j)).collect());
-        match out.get_mut(to) {
-            Some((there, there_meta)) => {
-                for &j in &joints {
-                    there.rot_local[j] = pose.rot_local[j];
-                    if j == 0 {
-                        there.root_pos = pose.root_pos;
-                    }
-                }
-                if let Some(held) = there_meta.joints.as_mut() {
-                    held.extend(joints.iter().copied());
-                    held.sort_unstable();
-                    held.dedup();
-                    if held.len() == n {
-                        there_meta.joints = None;
-                    }
-                }
-            }
-            None => {
-                let whole = part.joints.is_none();
-                out.insert(
-                    *to,
-                    (
-                        pose.clone(),
-                        KeyMeta {
-                            joints: (joints.len() < n).then_some(joints),
-                            kind: meta.kind,
-                            method_to_next: if whole { meta.method_to_next } else { None },
-                        },
-                    ),
-                );
-            }
-        }
-    }
-    if out.is_empty() {
-        return Err("that would leave no key".into());
-    }
-    Keyframes::with_meta(
-        frames,
-        n,
-        out.into_iter().map(|(f, (p, m))| (f, p, m)).collect(),
-    )
-    .map_err(|e| e.to_string())
-}
-
-/// `keys` without the parts (a key that keeps no joint goes). The last key cannot go.
-pub fn delete_parts(keys: &Keyframes, parts: &[KeyPart]) -> Result<Keyframes, String> {
-    let mut out = keys.clone();
-    for part in parts {
-        let gone = match &part.joints {
-            None => out.remove(part.frame).map(|_| true),
-            Some(js) => out.remove_joints(part.frame, js),
-        };
-        gone.map_err(|e| e.to_string())?;
-    }
-    Ok(out)
 }
 
 /// Where the selected parts go when scaled by `factor` about `pivot` (rounded to frames).
@@ -919,110 +793,9 @@ fn build_marks(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use glam::{Quat, Vec3};
-
-    fn keys() -> Keyframes {
-        let pose = |a: f32| Pose {
-            root_pos: Vec3::new(a, 1.0, 0.0),
-            rot_local: vec![Quat::from_rotation_y(a); 4],
-        };
-        Keyframes::new(
-            30,
-            4,
-            vec![(0, pose(0.0)), (10, pose(0.1)), (20, pose(0.2))],
-        )
-        .expect("keys")
-    }
 
     #[test]
-    fn moving_whole_keys_keeps_their_poses() {
-        let k = keys();
-        let moved = retime(
-            &k,
-            &[
-                (
-                    KeyPart {
-                        frame: 10,
-                        joints: None,
-                    },
-                    12,
-                ),
-                (
-                    KeyPart {
-                        frame: 20,
-                        joints: None,
-                    },
-                    25,
-                ),
-            ],
-        )
-        .expect("retimed");
-        assert_eq!(moved.key_frames(), vec![0, 12, 25]);
-        assert_eq!(moved.get(12), k.get(10));
-        assert_eq!(moved.get(25), k.get(20));
-        // Moving onto each other's frames in one step works (a swap).
-        let swapped = retime(
-            &k,
-            &[
-                (
-                    KeyPart {
-                        frame: 10,
-                        joints: None,
-                    },
-                    20,
-                ),
-                (
-                    KeyPart {
-                        frame: 20,
-                        joints: None,
-                    },
-                    10,
-                ),
-            ],
-        )
-        .expect("swapped");
-        assert_eq!(swapped.get(20), k.get(10));
-        assert!(
-            retime(
-                &k,
-                &[(
-                    KeyPart {
-                        frame: 10,
-                        joints: None
-                    },
-                    99
-                )]
-            )
-            .is_err()
-        );
-    }
-
-    #[test]
-    fn moving_part_of_a_key_splits_it() {
-        let k = keys();
-        let moved = retime(
-            &k,
-            &[(
-                KeyPart {
-                    frame: 10,
-                    joints: Some(vec![2, 3]),
-                },
-                14,
-            )],
-        )
-        .expect("retimed");
-        assert_eq!(moved.key_frames(), vec![0, 10, 14, 20]);
-        assert_eq!(moved.key_joints(10), Some(vec![0, 1]));
-        assert_eq!(moved.key_joints(14), Some(vec![2, 3]));
-        assert_eq!(
-            moved.get(14).unwrap().rot_local[2],
-            k.get(10).unwrap().rot_local[2]
-        );
-    }
-
-    #[test]
-    fn scaling_about_the_playhead_and_deleting_parts() {
-        let k = keys();
+    fn scaling_about_the_playhead() {
         let parts: Vec<KeyPart> = [10, 20]
             .into_iter()
             .map(|frame| KeyPart {
@@ -1032,16 +805,5 @@ mod tests {
             .collect();
         assert_eq!(scaled_frames(&parts, 10, 2.0, 30), vec![10, 29]);
         assert_eq!(scaled_frames(&parts, 0, 0.5, 30), vec![5, 10]);
-        let fewer = delete_parts(&k, &parts[..1]).expect("deleted");
-        assert_eq!(fewer.key_frames(), vec![0, 20]);
-        let partial = delete_parts(
-            &k,
-            &[KeyPart {
-                frame: 20,
-                joints: Some(vec![1]),
-            }],
-        )
-        .expect("deleted a joint");
-        assert_eq!(partial.key_joints(20), Some(vec![0, 2, 3]));
     }
 }

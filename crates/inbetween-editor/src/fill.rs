@@ -1,5 +1,5 @@
 //! The live fill: a worker thread that runs the chosen interpolators and FK off the UI thread,
-//! and looks up and loads the learned model for a new document.
+//! and looks up and loads the learned model for a new document ([`ModelStatus`]).
 //!
 //! A fill completes partial keys from each joint's own keys and takes each interval's frames from
 //! that interval's method (`method_to_next`, else the document's), through the core's
@@ -7,8 +7,10 @@
 //!
 //! The app sends a [`FillRequest`] whenever the document's revision moves; the worker drains
 //! its queue and computes only the newest request (older ones are stale by then), sends back a
-//! [`FillResult`] and wakes the UI with `request_repaint`. A model lookup
-//! ([`FillWorker::find_model`]) is never skipped: it comes back as a [`ModelFound`].
+//! [`FillResult`] and wakes the UI with `request_repaint`; the app hands the result to
+//! [`Document::accept_fill`](crate::document::Document::accept_fill), which is no edit (nothing to
+//! undo). A model lookup ([`FillWorker::find_model`]) is never skipped: it comes back as a
+//! [`ModelFound`].
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -22,12 +24,134 @@ use inbetween_core::contacts::{
     ContactRange, ContactSource, ContactThresholds, DEFAULT_BLEND_FRAMES, WithContacts,
     apply_contacts,
 };
-use inbetween_core::interp::{Interpolator, Lerp, fill_mixed, methods_needed};
+use inbetween_core::interp::{InterpError, Interpolator, Lerp, fill_mixed, methods_needed};
 
-use super::backend::{
-    Anatomy, Clip, FillMethod, GlobalMotion, Keyframes, Pcmrl, Skeleton, fk_clip,
+use crate::backend::{
+    Anatomy, Clip, FillMethod, GlobalMotion, Keyframes, Pcmrl, Skeleton, fk_clip, model_store,
 };
-use super::document::ModelStatus;
+
+/// The learned in-betweener for the open skeleton, or why there is none.
+#[derive(Clone)]
+pub enum ModelStatus {
+    Ready {
+        model: Arc<Pcmrl>,
+        /// One line for the status bar: what it was trained for and on.
+        summary: String,
+        /// Something the user asked for that could not be had (a GPU), shown in the status bar.
+        warning: Option<String>,
+    },
+    Missing(String),
+    /// Being looked up and loaded on the fill worker.
+    Loading,
+}
+
+impl std::fmt::Debug for ModelStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Ready { summary, .. } => write!(f, "Ready({summary})"),
+            Self::Missing(why) => write!(f, "Missing({why})"),
+            Self::Loading => write!(f, "Loading"),
+        }
+    }
+}
+
+impl ModelStatus {
+    /// Looks for a model of `skeleton` in the model stores and loads it.
+    #[must_use]
+    pub fn find(skeleton: &Skeleton) -> Self {
+        Self::find_in(skeleton, &model_store::stores())
+    }
+
+    /// [`Self::find`] in `stores`, on the device `INBETWEEN_DEVICE` names.
+    #[must_use]
+    pub fn find_in(skeleton: &Skeleton, stores: &[PathBuf]) -> Self {
+        Self::find_on(skeleton, stores, inbetween_learn::Compute::from_env())
+    }
+
+    /// [`Self::find_in`] on `compute` (as read from `INBETWEEN_DEVICE`, or why it could not be).
+    #[must_use]
+    pub fn find_on(
+        skeleton: &Skeleton,
+        stores: &[PathBuf],
+        compute: Result<inbetween_learn::Compute, inbetween_learn::DeviceError>,
+    ) -> Self {
+        let Some(found) = model_store::find_model(skeleton, stores) else {
+            return Self::Missing(
+                "no PC-MRL model for this skeleton yet: Adapt to this character trains one".into(),
+            );
+        };
+        // INBETWEEN_DEVICE=wgpu fills on a GPU; where that cannot be had, the model fills on
+        // the CPU and the status line says why (the learned fill is kept either way).
+        use inbetween_learn::Compute;
+        let (compute, device, warning) = match compute.and_then(|c| Ok((c, c.device()?))) {
+            Ok((compute, device)) => (compute, device, None),
+            Err(e) => (
+                Compute::Cpu,
+                inbetween_learn::device::cpu_device(),
+                Some(format!(
+                    "{} is ignored, the model fills on the CPU: {e}",
+                    inbetween_learn::device::DEVICE_ENV
+                )),
+            ),
+        };
+        let on = if compute == Compute::Wgpu {
+            " · on the GPU"
+        } else {
+            ""
+        };
+        match Pcmrl::load_on(&found.dir, &device).map(Pcmrl::for_live_fill) {
+            Ok(model) => {
+                let m = &found.meta;
+                let data: Vec<&str> = m
+                    .run
+                    .sources
+                    .iter()
+                    .map(|s| s.rsplit('/').find(|p| !p.is_empty()).unwrap_or(s))
+                    .collect();
+                let ensemble = if model.members().is_empty() {
+                    String::new()
+                } else {
+                    let presets: Vec<&str> = model
+                        .members()
+                        .iter()
+                        .map(|x| x.config().preset.as_str())
+                        .collect();
+                    format!(" with {}", presets.join(", "))
+                };
+                let summary = format!(
+                    "PC-MRL {}{ensemble}{on} · {} steps · trained for {} ({} joints{}) on {}",
+                    m.config.preset,
+                    m.run.step,
+                    m.run.target_fingerprint,
+                    m.run.target_skeleton.joints.len(),
+                    if found.exact {
+                        ""
+                    } else {
+                        ", other bone lengths"
+                    },
+                    data.join(", ")
+                );
+                Self::Ready {
+                    model: Arc::new(model),
+                    summary,
+                    warning,
+                }
+            }
+            Err(e) => Self::Missing(format!(
+                "the PC-MRL model in {} could not be read: {e}",
+                found.dir.display()
+            )),
+        }
+    }
+
+    #[must_use]
+    pub fn model(&self) -> Option<&Arc<Pcmrl>> {
+        match self {
+            Self::Ready { model, .. } => Some(model),
+            Self::Missing(_) | Self::Loading => None,
+        }
+    }
+}
 
 /// Everything one fill needs, owned, so the worker shares nothing with the UI.
 #[derive(Clone, Debug)]
@@ -113,33 +237,33 @@ pub struct FillResult {
 #[must_use]
 pub fn run_fill(req: &FillRequest) -> FillResult {
     let start = Instant::now();
+    // The keys as the fill completes them: the contact pass and the A/B LERP start from them too.
     let keys = req.keys.whole_poses(req.method);
-    let needed = methods_needed(&keys, req.method);
     let learned = req.learned.as_deref().map(|m| m as &dyn Interpolator);
     let lookup = |m: FillMethod| m.interpolator().or(learned.filter(|_| m.is_learned()));
     let mut contacts = Vec::new();
-    let outcome = match needed.iter().find(|m| lookup(**m).is_none()) {
-        Some(missing) => Err(format!("no model for {}", missing.label())),
-        None => fill_mixed(
-            &req.skeleton,
-            &keys,
-            keys.frames(),
-            req.fps,
-            req.method,
-            lookup,
-        )
-        .map_err(|e| format!("{} fill failed: {e}", req.method.label()))
-        .and_then(|mut clip| {
-            if let Some(pass) = &req.contacts {
-                contacts = pass.run(&req.skeleton, &keys, &mut clip)?;
-            }
-            let global = fk_clip(&req.skeleton, &clip);
-            Ok((Arc::new(clip), Arc::new(global)))
-        }),
-    };
+    let outcome = fill_mixed(
+        &req.skeleton,
+        &keys,
+        keys.frames(),
+        req.fps,
+        req.method,
+        lookup,
+    )
+    .map_err(|e| match e {
+        InterpError::Unavailable { method } => format!("no model for {}", method.label()),
+        e => format!("{} fill failed: {e}", req.method.label()),
+    })
+    .and_then(|mut clip| {
+        if let Some(pass) = &req.contacts {
+            contacts = pass.run(&req.skeleton, &keys, &mut clip)?;
+        }
+        let global = fk_clip(&req.skeleton, &clip);
+        Ok((Arc::new(clip), Arc::new(global)))
+    });
     let secs = start.elapsed().as_secs_f32();
     // LERP of the same keys for the A/B view (about 0.1 ms for 128 frames; not in `secs`).
-    let lerp = (needed != [FillMethod::Lerp])
+    let lerp = (methods_needed(&keys, req.method) != [FillMethod::Lerp])
         .then(|| Lerp.fill(&req.skeleton, &keys, keys.frames(), req.fps))
         .and_then(Result::ok)
         .map(|clip| Arc::new(fk_clip(&req.skeleton, &clip)));
@@ -290,6 +414,41 @@ mod tests {
             learned: None,
             contacts: None,
         }
+    }
+
+    #[test]
+    fn a_gpu_that_cannot_be_had_fills_on_the_cpu_and_says_why() {
+        use inbetween_learn::{Compute, DeviceError};
+        let skeleton = default_character().expect("bundled").skeleton;
+        let Some(store) = model_store::bundled_store() else {
+            eprintln!("skipped: this build bundles no model");
+            return;
+        };
+        let stores = [store];
+        let asked = |compute| ModelStatus::find_on(&skeleton, &stores, compute);
+        // What this build cannot have: a GPU without the `wgpu` feature, or a name it does not know.
+        let unavailable = if Compute::Wgpu.is_built() {
+            Err(DeviceError::Unknown("cuda".into()))
+        } else {
+            Ok(Compute::Wgpu)
+        };
+        match asked(unavailable) {
+            ModelStatus::Ready {
+                warning: Some(warning),
+                ..
+            } => {
+                assert!(warning.contains("INBETWEEN_DEVICE"), "{warning}");
+                assert!(warning.contains("CPU"), "{warning}");
+            }
+            other => panic!("the learned fill is kept on the CPU, not {other:?}"),
+        }
+        assert!(
+            matches!(
+                asked(Ok(Compute::Cpu)),
+                ModelStatus::Ready { warning: None, .. }
+            ),
+            "the CPU, as asked, warns of nothing"
+        );
     }
 
     #[test]

@@ -10,10 +10,9 @@ use glam::{Quat, Vec3};
 
 use super::backend::Pose;
 use super::camera::OrbitCamera;
-use super::document::{Document, EditCommand};
+use super::document::{Document, EditCommand, FramePose};
 use super::view::View;
-use super::viewport::FramePose;
-use crate::app::Command;
+use crate::command::Command;
 
 /// How close (points) the pointer must be to a ring or an arrow to take it.
 const HIT_PT: f32 = 7.0;

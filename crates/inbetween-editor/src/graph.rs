@@ -9,7 +9,7 @@
 use eframe::egui::{self, Color32, Pos2, Rect, Sense, Stroke, Vec2};
 use glam::{EulerRot, Quat, Vec3};
 
-use crate::app::Command;
+use crate::command::Command;
 use crate::document::{Document, EditCommand};
 use crate::timeline::{FrameAxis, TimelineState};
 use crate::view::View;

@@ -15,12 +15,11 @@ use glam::Vec3;
 
 use inbetween_core::limb_ik::{LimbChain, current_pole, move_root_keep, solve_chain, solve_limb};
 
-use crate::app::Command;
 use crate::backend::{Anatomy, Pose, Skeleton, fk_local_frame};
 use crate::camera::OrbitCamera;
-use crate::document::{Document, EditCommand};
+use crate::command::Command;
+use crate::document::{Document, EditCommand, FramePose};
 use crate::view::View;
-use crate::viewport::FramePose;
 
 /// How close (points) the pointer must be to a handle to take it.
 const HIT_PT: f32 = 9.0;

@@ -2,7 +2,7 @@
 
 use eframe::egui::{self, Color32};
 
-use crate::app::Command;
+use crate::command::Command;
 use crate::document::{Document, EditCommand};
 use crate::points::PointCache;
 use crate::view::{View, ViewCommand};

@@ -1,12 +1,15 @@
 //! The editor: an eframe (wgpu) shell over the motion core.
 //!
-//! Data flow, once per UI frame: results from the [`fill`] worker and keyboard shortcuts become
-//! commands; the panels ([`timeline`], [`viewport`], [`inspector`], [`menus`]) read the
-//! [`Document`] and the [`View`] it is looked at with and push more [`Command`]s (edits, view
-//! changes), and file and app actions as [`AppCommand`]s. [`EditorApp::apply_all`] hands the
-//! edits to [`Document::apply`] (undoable; a new fill is requested from the worker if the
-//! document's revision moved) and the view changes to [`View::apply`] (never undone);
-//! [`EditorApp::carry_out`] does the rest, exports on a thread of their own.
+//! Data flow, once per UI frame: the [`fill`] worker's finished fills and found models go to the
+//! [`Document`] (neither is an edit); the panels ([`timeline`], [`viewport`], [`inspector`],
+//! [`menus`] and the others) read the document and the [`View`] it is looked at with and push
+//! [`Command`]s (edits, view changes, the clipboard) and [`AppCommand`]s (files and the app's
+//! windows), both from [`command`], the one module besides the document and the view that the
+//! panels share. [`EditorApp::apply_all`] hands the edits to [`Document::apply`] (undoable; a new
+//! fill is requested from the worker if the document's revision moved) and the view changes to
+//! [`View::apply`] (never undone); [`EditorApp::carry_out`] does the rest, exports on a thread of
+//! their own. Only this file names the [`app`] module: no panel imports it, and the benchmarks,
+//! which drive the whole app as the window does, take [`EditorApp`] from here.
 
 pub mod adapt;
 pub mod app;
@@ -15,6 +18,7 @@ pub mod bench;
 pub mod bodymap;
 pub mod camera;
 pub mod clipboard;
+pub mod command;
 pub mod dialogs;
 pub mod document;
 pub mod dopesheet;
@@ -38,15 +42,13 @@ pub mod viewport;
 
 use eframe::egui;
 
-pub use app::{AppCommand, Command, EditorApp, ExportFormat};
+pub use app::{APP_NAME, EditorApp};
+pub use command::{AppCommand, Command, ExportFormat};
 pub use dialogs::{Answer, DialogKind, FileDialogs, InAppDialog, RfdDialogs, ScriptedDialogs};
 pub use document::{Document, EditCommand, Message};
 pub use error::EditorError;
 pub use import::{EDIT_FPS, document_from_import, document_from_motion};
 pub use view::{CharacterDisplay, CompareWith, View, ViewCommand};
-
-/// The window title's first part.
-pub const APP_NAME: &str = "Inbetween";
 
 /// Opens the editor window on the bundled character.
 pub fn run(open: Option<std::path::PathBuf>) -> anyhow::Result<()> {

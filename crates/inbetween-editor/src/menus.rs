@@ -6,15 +6,13 @@ use std::path::PathBuf;
 
 use eframe::egui::{self, Key, KeyboardShortcut, Modifiers};
 
-use crate::app::{AppCommand, Command, ExportFormat};
 use crate::camera::ViewPreset;
 use crate::clipboard::Clipboard;
+use crate::command::{AppCommand, Command, ExportFormat, Framing};
 use crate::document::{Document, EditCommand, KeyPart, PoseMirror};
 use crate::view::{CharacterDisplay, CompareWith, View, ViewCommand};
-use crate::viewport::Framing;
 
-/// The menu bar: edits go to `commands`, file and app actions to `app` (carried out by
-/// [`EditorApp::carry_out`](crate::EditorApp::carry_out)).
+/// The menu bar: edits go to `commands`, file and app actions to `app`.
 #[allow(clippy::too_many_arguments)]
 pub fn menu_bar(
     ui: &mut egui::Ui,

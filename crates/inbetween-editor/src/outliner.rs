@@ -4,10 +4,10 @@
 
 use eframe::egui::{self, Color32, RichText};
 
-use crate::app::Command;
+use crate::command::Command;
 use crate::document::Document;
+use crate::view::group_color;
 use crate::view::{View, ViewCommand};
-use crate::viewport::group_color;
 
 /// What the outliner keeps between frames.
 #[derive(Clone, Debug, Default)]

@@ -7,10 +7,9 @@ use eframe::egui;
 use glam::Vec3;
 
 use super::backend::{BodyGroup, PointDraws, sample_frame};
-use super::document::Document;
-use super::view::{PointCloudSettings, View, ViewCommand};
-use super::viewport::{FramePose, group_color};
-use crate::app::Command;
+use super::document::{Document, FramePose};
+use super::view::{PointCloudSettings, View, ViewCommand, group_color};
+use crate::command::Command;
 
 /// A point to draw: world position, colour (gamma RGB) and opacity.
 pub type ScenePoint = (Vec3, [f32; 3], f32);

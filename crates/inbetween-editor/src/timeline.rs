@@ -9,7 +9,7 @@ use eframe::egui::{self, Color32, Pos2, Rect, Sense, Stroke, StrokeKind, Vec2};
 
 use super::document::{Document, EditCommand};
 use super::view::{View, ViewCommand};
-use crate::app::Command;
+use crate::command::Command;
 
 const PAD_X: f32 = 14.0;
 const RULER_H: f32 = 20.0;
@@ -428,7 +428,7 @@ fn fill_status_ui(ui: &mut egui::Ui, doc: &Document) {
     };
     ui.colored_label(color, text);
     match doc.model() {
-        super::document::ModelStatus::Ready {
+        crate::fill::ModelStatus::Ready {
             summary, warning, ..
         } => match warning {
             None => {
@@ -440,10 +440,10 @@ fn fill_status_ui(ui: &mut egui::Ui, doc: &Document) {
                     .on_hover_text(format!("{warning}\n\n{summary}"));
             }
         },
-        super::document::ModelStatus::Loading => {
+        crate::fill::ModelStatus::Loading => {
             ui.weak("looking for a model…");
         }
-        super::document::ModelStatus::Missing(why) => {
+        crate::fill::ModelStatus::Missing(why) => {
             ui.label(egui::RichText::new("no learned model · cubic").weak())
                 .on_hover_text(why.as_str());
         }

@@ -3,7 +3,21 @@
 //! [`Document`] and changes it only through [`View::apply`], which never touches the document
 //! (no undo step, no new revision, no new fill).
 
+use crate::backend::BodyGroup;
 use crate::document::Document;
+
+/// Colour of a body group (gamma-space RGB).
+#[must_use]
+pub fn group_color(group: Option<BodyGroup>) -> [f32; 3] {
+    match group {
+        Some(BodyGroup::SpineHead) => [0.86, 0.88, 0.92],
+        Some(BodyGroup::LeftArm) => [0.30, 0.72, 0.98],
+        Some(BodyGroup::RightArm) => [0.99, 0.58, 0.24],
+        Some(BodyGroup::LeftLeg) => [0.38, 0.86, 0.55],
+        Some(BodyGroup::RightLeg) => [0.96, 0.42, 0.60],
+        None => [0.55, 0.57, 0.62],
+    }
+}
 
 /// The point cloud overlay's settings (METHOD §3).
 #[derive(Clone, Copy, Debug, PartialEq)]

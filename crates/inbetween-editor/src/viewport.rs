@@ -7,73 +7,25 @@
 
 use eframe::egui::{self, Color32, Pos2, Rect, Sense, Stroke, Vec2};
 use eframe::egui_wgpu;
-use glam::{Quat, Vec3};
+use glam::Vec3;
 
 use std::sync::Arc;
 
 use super::backend::{
-    BodyGroup, FillMethod, GlobalMotion, MAX_SKIN_JOINTS, Skeleton, fk_local_frame, rest_globals,
+    FillMethod, GlobalMotion, MAX_SKIN_JOINTS, Skeleton, fk_local_frame, rest_globals,
     skinning_matrices,
 };
 use super::camera::{OrbitCamera, ViewPreset, pick_nearest};
-use super::document::Document;
+use super::document::{Document, FramePose};
 use super::gizmo::{GizmoDrag, GizmoSpace, draw_gizmo, gizmo_input};
 use super::ik::{IkDrag, draw_ik, ik_input};
 use super::points::ScenePoint;
 use super::render::{MeshDraw, Shading, Vertex, ViewportCallback};
-use super::view::{CharacterDisplay, CompareWith, View, ViewCommand};
-use crate::app::Command;
+use super::view::{CharacterDisplay, CompareWith, View, ViewCommand, group_color};
+use crate::command::{Command, Framing};
 
 const BACKGROUND: [f32; 3] = [0.105, 0.115, 0.135];
 const PICK_RADIUS_PT: f32 = 14.0;
-
-/// Colour of a body group (gamma-space RGB).
-#[must_use]
-pub fn group_color(group: Option<BodyGroup>) -> [f32; 3] {
-    match group {
-        Some(BodyGroup::SpineHead) => [0.86, 0.88, 0.92],
-        Some(BodyGroup::LeftArm) => [0.30, 0.72, 0.98],
-        Some(BodyGroup::RightArm) => [0.99, 0.58, 0.24],
-        Some(BodyGroup::LeftLeg) => [0.38, 0.86, 0.55],
-        Some(BodyGroup::RightLeg) => [0.96, 0.42, 0.60],
-        None => [0.55, 0.57, 0.62],
-    }
-}
-
-/// Global joint positions and rotations of one frame.
-#[derive(Clone, Debug, Default)]
-pub struct FramePose {
-    pub pos: Vec<Vec3>,
-    pub rot: Vec<Quat>,
-}
-
-impl FramePose {
-    /// The pose shown at `frame`: from the fill when it matches the skeleton, else FK of the key
-    /// pose.
-    #[must_use]
-    pub fn at(doc: &Document, frame: usize) -> Self {
-        let n = doc.skeleton().len();
-        // A key being edited shows at once, before the fill catches up.
-        if doc.fill_is_stale()
-            && let Some(key) = doc.keys().get(frame)
-        {
-            let (pos, rot) = fk_local_frame(doc.skeleton(), key);
-            return Self { pos, rot };
-        }
-        if let Some(g) = doc.fill().global.as_deref()
-            && g.num_joints == n
-            && frame < g.frames()
-        {
-            return Self {
-                pos: g.frame_pos(frame).to_vec(),
-                rot: g.frame_rot(frame).to_vec(),
-            };
-        }
-        let pose = doc.pose_at(frame);
-        let (pos, rot) = fk_local_frame(doc.skeleton(), &pose);
-        Self { pos, rot }
-    }
-}
 
 /// The viewport's own state.
 #[derive(Clone, Debug)]
@@ -91,15 +43,6 @@ pub struct ViewportState {
     pub follow: bool,
     /// The root position the camera last followed.
     followed_root: Option<Vec3>,
-}
-
-/// What [`ViewportState::frame`] fits into the view.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Framing {
-    /// The selected joint and the bones below it, or the character at the playhead.
-    Selection,
-    /// Every frame of the clip (the whole path of a walk).
-    WholeClip,
 }
 
 impl Default for ViewportState {
