@@ -12,6 +12,7 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use eframe::egui::{self, Color32, Stroke};
+use thiserror::Error;
 
 use super::backend::{Skeleton, model_store};
 use inbetween_learn::checkpoint::read_log;
@@ -91,6 +92,24 @@ pub enum AdaptEvent {
     Finished,
 }
 
+/// Why a training run could not be started (shown in the panel).
+#[derive(Debug, Error)]
+pub enum AdaptError {
+    #[error("choose a folder of source clips first")]
+    NoSource,
+    #[error("cannot find the inbetween program")]
+    NoProgram,
+    #[error("no folder for models (set INBETWEEN_MODELS or HOME)")]
+    NoModelFolder,
+    #[error("{}: {source}", path.display())]
+    Folder {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("could not start training: {0}")]
+    Start(std::io::Error),
+}
+
 /// The panel and its training run.
 pub struct AdaptPanel {
     pub open: bool,
@@ -138,23 +157,26 @@ impl AdaptPanel {
     }
 
     /// Starts (or resumes) training for `skeleton`, read from `target` (a file, or `default`).
-    pub fn start(&mut self, skeleton: &Skeleton, target: &str, resume: bool) -> Result<(), String> {
-        let source = self
-            .source
-            .clone()
-            .ok_or("choose a folder of source clips first")?;
-        let exe = self
-            .exe
-            .clone()
-            .ok_or("cannot find the inbetween program")?;
-        let out = self
-            .out_dir(skeleton)
-            .ok_or("no folder for models (set INBETWEEN_MODELS or HOME)")?;
-        std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+    pub fn start(
+        &mut self,
+        skeleton: &Skeleton,
+        target: &str,
+        resume: bool,
+    ) -> Result<(), AdaptError> {
+        let source = self.source.clone().ok_or(AdaptError::NoSource)?;
+        let exe = self.exe.clone().ok_or(AdaptError::NoProgram)?;
+        let out = self.out_dir(skeleton).ok_or(AdaptError::NoModelFolder)?;
+        std::fs::create_dir_all(&out).map_err(|source| AdaptError::Folder {
+            path: out.clone(),
+            source,
+        })?;
         let stop_file = out.join("STOP");
         let _ = std::fs::remove_file(&stop_file);
-        let log = std::fs::File::create(out.join("train.log"))
-            .map_err(|e| format!("{}: {e}", out.display()))?;
+        let log =
+            std::fs::File::create(out.join("train.log")).map_err(|source| AdaptError::Folder {
+                path: out.clone(),
+                source,
+            })?;
         let mut cmd = Command::new(exe);
         cmd.arg("train")
             .arg("all")
@@ -175,9 +197,7 @@ impl AdaptPanel {
         if resume {
             cmd.arg("--resume");
         }
-        let child = cmd
-            .spawn()
-            .map_err(|e| format!("could not start training: {e}"))?;
+        let child = cmd.spawn().map_err(AdaptError::Start)?;
         self.job = Some(Job {
             child,
             out,
@@ -321,14 +341,14 @@ impl AdaptPanel {
                 if ui.button("Start").clicked()
                     && let Err(e) = self.start(skeleton, target, false)
                 {
-                    self.status = Some(e);
+                    self.status = Some(e.to_string());
                 }
                 if ui
                     .add_enabled(can_resume, egui::Button::new("Resume"))
                     .clicked()
                     && let Err(e) = self.start(skeleton, target, true)
                 {
-                    self.status = Some(e);
+                    self.status = Some(e.to_string());
                 }
             }
         });

@@ -228,8 +228,8 @@ impl EditorApp {
         let edit = match command {
             Command::Edit(edit) => edit,
             Command::View(change) => {
-                if let Err(text) = self.view.apply(change, &self.doc) {
-                    self.show_error(text);
+                if let Err(e) = self.view.apply(change, &self.doc) {
+                    self.show_error(e);
                 }
                 return;
             }
@@ -241,7 +241,7 @@ impl EditorApp {
             Command::CopyKeys(parts) => {
                 match self.doc.copy_keys(&parts) {
                     Ok(keys) => self.clipboard.copy_keys(keys),
-                    Err(text) => self.show_error(text),
+                    Err(e) => self.show_error(e),
                 }
                 return;
             }
@@ -255,8 +255,7 @@ impl EditorApp {
                     pose: pose.clone(),
                 },
                 None => {
-                    return self
-                        .show_error("nothing copied yet: select a key and press Ctrl+C".into());
+                    return self.show_error("nothing copied yet: select a key and press Ctrl+C");
                 }
             },
             Command::PasteKeys => match self.clipboard.keys() {
@@ -265,9 +264,8 @@ impl EditorApp {
                     keys: keys.clone(),
                 },
                 None => {
-                    return self.show_error(
-                        "no keys copied yet: select keys in the dope sheet, Ctrl+C".into(),
-                    );
+                    return self
+                        .show_error("no keys copied yet: select keys in the dope sheet, Ctrl+C");
                 }
             },
         };
@@ -564,10 +562,10 @@ impl EditorApp {
             .find_model(self.doc.id(), self.doc.skeleton().clone(), stores);
     }
 
-    fn show_error(&mut self, text: String) {
+    fn show_error(&mut self, error: impl std::fmt::Display) {
         self.doc.apply(EditCommand::ShowMessage(Message {
             is_error: true,
-            text,
+            text: error.to_string(),
         }));
     }
 
@@ -658,7 +656,7 @@ impl EditorApp {
         }
         match import::ImportPanel::open(path) {
             Ok(panel) => self.import = Some(panel),
-            Err(e) => self.show_error(e.to_string()),
+            Err(e) => self.show_error(e),
         }
     }
 
@@ -678,7 +676,7 @@ impl EditorApp {
                 true
             }
             Err(e) => {
-                self.show_error(e.to_string());
+                self.show_error(e);
                 false
             }
         }
@@ -733,9 +731,9 @@ impl EditorApp {
         {
             match self.doc.fill().clip.clone() {
                 Some(clip) => self.export_job = Some(self.spawn_export(job, clip)),
-                None => self.show_error(
-                    "nothing to export yet: the in-betweens have not been filled".into(),
-                ),
+                None => {
+                    self.show_error("nothing to export yet: the in-betweens have not been filled")
+                }
             }
         }
         if let Some(rx) = &self.export_job

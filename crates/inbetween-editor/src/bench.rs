@@ -75,11 +75,9 @@ pub fn key_edit_refresh(
                 std::thread::sleep(Duration::from_micros(200));
             };
             times.push(start.elapsed().as_secs_f64());
-            anyhow::ensure!(
-                result.outcome.is_ok(),
-                "fill failed: {:?}",
-                result.outcome.err()
-            );
+            if let Err(e) = &result.outcome {
+                anyhow::bail!("fill failed: {e}");
+            }
         }
         timings.push(KeyEditTiming {
             method: doc.interpolator(),

@@ -11,15 +11,19 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use glam::{Quat, Vec3};
+use thiserror::Error;
 
 use crate::backend::{
     Anatomy, CharacterMesh, Clip, FillMethod, GlobalMotion, Keyframes, Pose, Skeleton,
     fk_local_frame,
 };
-use crate::fill::{ContactPass, FillResult, ModelStatus};
+use crate::fill::{ContactPass, FillError, FillResult, ModelStatus};
+use inbetween_core::anatomy::AnatomyError;
 pub use inbetween_core::body_map::BodyMap;
-use inbetween_core::contacts::pinned_joint;
+use inbetween_core::body_map::BodyMapError;
+use inbetween_core::contacts::{ContactError, pinned_joint};
 pub use inbetween_core::contacts::{ContactRange, ContactThresholds};
+use inbetween_core::interp::KeyError;
 pub use inbetween_core::interp::KeyKind;
 use inbetween_core::kinematics::global_to_local;
 pub use inbetween_core::mirror::PoseMirror;
@@ -53,7 +57,7 @@ pub struct Fill {
     /// `None` until the first fill comes back.
     pub method: Option<FillMethod>,
     pub last_fill_secs: Option<f32>,
-    pub error: Option<String>,
+    pub error: Option<Arc<FillError>>,
     /// Mean joint position error of each frame against the ground truth, metres (when the
     /// document has one of the same length).
     pub frame_errors_m: Option<Arc<Vec<f32>>>,
@@ -151,6 +155,69 @@ pub fn frame_errors(truth: &GlobalMotion, fill: &GlobalMotion) -> Option<Vec<f32
             })
             .collect(),
     )
+}
+
+/// Why an edit was refused. The document is left as it was, and the error becomes its
+/// [`Message`] (its `Display` is the text the user reads).
+#[derive(Debug, Error, PartialEq)]
+pub enum EditError {
+    #[error(transparent)]
+    Keys(#[from] KeyError),
+    #[error("frame {frame} is past the end of the clip ({frames} frames)")]
+    PastTheEnd { frame: usize, frames: usize },
+    #[error("there is no key at frame {0}")]
+    NoKey(usize),
+    #[error("that would leave no key")]
+    NoKeyLeft,
+    #[error("no keys selected to copy")]
+    NothingToCopy,
+    #[error("no joints to key: select a joint")]
+    NoJointsToKey,
+    #[error("cannot shorten the clip to {frames} frames: {source}")]
+    Shorten { frames: usize, source: KeyError },
+    #[error("frame rate {0}: expected 1 to 1000 fps")]
+    FrameRate(f32),
+    #[error("{} needs a model for this skeleton", .0.label())]
+    NeedsModel(FillMethod),
+    #[error("there is no learned model for this skeleton (Model ▸ Adapt)")]
+    NoLearnedModel,
+    #[error("those keys were copied from another skeleton ({copied}), this one is {this}")]
+    OtherSkeleton { copied: String, this: String },
+    #[error("the pasted keys run past the end of the clip (frame {0})")]
+    PastePastTheEnd(usize),
+    #[error("no joint {0} in this skeleton")]
+    NoJoint(usize),
+    #[error("that pose has {pose} joints, the skeleton {skeleton}")]
+    PoseJoints { pose: usize, skeleton: usize },
+    #[error("that pose is not a number")]
+    NotANumber,
+    #[error("mirroring needs a body with a left and a right side (see Inspect)")]
+    NoSidesToMirror,
+    #[error(transparent)]
+    BodyMap(#[from] BodyMapError),
+    #[error("without a body map the skeleton does not read as a body: {0}")]
+    NoBody(AnatomyError),
+    #[error(transparent)]
+    Contacts(#[from] ContactError),
+    #[error("pins need a body with hands and feet (see Inspect)")]
+    PinsNeedABody,
+    #[error(
+        "{joint} is not a hand or a foot, so it cannot be pinned (the end effectors are {}, {}, {} and {})",
+        .end_effectors[0], .end_effectors[1], .end_effectors[2], .end_effectors[3]
+    )]
+    NotAHandOrFoot {
+        joint: String,
+        /// The left hand, right hand, left foot and right foot.
+        end_effectors: [String; 4],
+    },
+    #[error("a pin over frames {start}–{end} does not fit a clip of {frames} frames")]
+    PinPastTheEnd {
+        start: usize,
+        end: usize,
+        frames: usize,
+    },
+    #[error("no pin at frame {0} to remove")]
+    NoPin(usize),
 }
 
 /// A message shown to the user until dismissed.
@@ -606,14 +673,14 @@ impl Document {
     }
 
     /// Copies parts of keys (the dope sheet's Ctrl+C), frames counted from the first.
-    pub fn copy_keys(&self, parts: &[KeyPart]) -> Result<CopiedKeys, String> {
+    pub fn copy_keys(&self, parts: &[KeyPart]) -> Result<CopiedKeys, EditError> {
         let Some(first) = parts.iter().map(|p| p.frame).min() else {
-            return Err("no keys selected to copy".into());
+            return Err(EditError::NothingToCopy);
         };
         let mut copied = Vec::new();
         for p in parts {
             let (Some(pose), Some(meta)) = (self.keys.get(p.frame), self.keys.meta(p.frame)) else {
-                return Err(format!("there is no key at frame {}", p.frame));
+                return Err(EditError::NoKey(p.frame));
             };
             let joints = p.joints.clone().or_else(|| meta.joints.clone());
             copied.push((p.frame - first, pose.clone(), joints, meta.kind));
@@ -642,15 +709,15 @@ impl Document {
     /// Carries out one command.
     pub fn apply(&mut self, command: EditCommand) {
         let result = self.try_apply(command);
-        if let Err(text) = result {
+        if let Err(e) = result {
             self.message = Some(Message {
                 is_error: true,
-                text,
+                text: e.to_string(),
             });
         }
     }
 
-    fn try_apply(&mut self, command: EditCommand) -> Result<(), String> {
+    fn try_apply(&mut self, command: EditCommand) -> Result<(), EditError> {
         match command {
             EditCommand::AddKey { frame } => self.set_key("Add key", frame, self.pose_at(frame))?,
             EditCommand::DeleteKey { frame } => self.delete_key(frame)?,
@@ -705,9 +772,10 @@ impl Document {
 
     // Keys one at a time.
 
-    fn delete_key(&mut self, frame: usize) -> Result<(), String> {
+    fn delete_key(&mut self, frame: usize) -> Result<(), EditError> {
         self.edit_keys("Delete key", |keys| {
-            keys.remove(frame).map(|_| ()).map_err(|e| e.to_string())
+            keys.remove(frame)?;
+            Ok(())
         })?;
         if self.selected_key == Some(frame) {
             self.selected_key = None;
@@ -716,12 +784,12 @@ impl Document {
     }
 
     /// Deletes the key at `frame`, or keys the ground truth's pose there (else the pose shown).
-    fn toggle_key(&mut self, frame: usize) -> Result<(), String> {
+    fn toggle_key(&mut self, frame: usize) -> Result<(), EditError> {
         if frame >= self.frames() {
-            return Err(format!(
-                "frame {frame} is past the end of the clip ({} frames)",
-                self.frames()
-            ));
+            return Err(EditError::PastTheEnd {
+                frame,
+                frames: self.frames(),
+            });
         }
         if self.keys.contains(frame) {
             return self.delete_key(frame);
@@ -732,28 +800,25 @@ impl Document {
         self.set_key("Add key", frame, pose)
     }
 
-    fn move_key(&mut self, from: usize, to: usize) -> Result<(), String> {
+    fn move_key(&mut self, from: usize, to: usize) -> Result<(), EditError> {
         if from != to {
-            self.edit_keys("Move key", |keys| {
-                keys.move_key(from, to).map_err(|e| e.to_string())
-            })?;
+            self.edit_keys("Move key", |keys| Ok(keys.move_key(from, to)?))?;
         }
         self.selected_key = Some(to);
         Ok(())
     }
 
     /// Keys the pose to edit at `frame`: all joints, or only `joints`.
-    fn key_joints(&mut self, frame: usize, joints: Option<Vec<usize>>) -> Result<(), String> {
+    fn key_joints(&mut self, frame: usize, joints: Option<Vec<usize>>) -> Result<(), EditError> {
         let pose = self.pose_to_edit(frame);
         let Some(js) = joints else {
             return self.set_key("Add key", frame, pose);
         };
         if js.is_empty() {
-            return Err("no joints to key: select a joint".into());
+            return Err(EditError::NoJointsToKey);
         }
         self.edit_keys("Key joints", |keys| {
-            keys.insert_joints(frame, pose, &js)
-                .map_err(|e| e.to_string())
+            Ok(keys.insert_joints(frame, pose, &js)?)
         })?;
         self.selected_key = Some(frame);
         Ok(())
@@ -761,20 +826,20 @@ impl Document {
 
     // The clip's length, rate and method.
 
-    fn set_frames(&mut self, frames: usize) -> Result<(), String> {
+    fn set_frames(&mut self, frames: usize) -> Result<(), EditError> {
         let frames = frames.clamp(2, 100_000);
         if frames != self.frames() {
             self.edit_keys("Change length", |keys| {
                 keys.set_frames(frames)
-                    .map_err(|e| format!("cannot shorten the clip to {frames} frames: {e}"))
+                    .map_err(|source| EditError::Shorten { frames, source })
             })?;
         }
         Ok(())
     }
 
-    fn set_fps(&mut self, fps: f32) -> Result<(), String> {
+    fn set_fps(&mut self, fps: f32) -> Result<(), EditError> {
         if !(fps.is_finite() && (1.0..=1000.0).contains(&fps)) {
-            return Err(format!("frame rate {fps}: expected 1 to 1000 fps"));
+            return Err(EditError::FrameRate(fps));
         }
         if (fps - self.fps).abs() > f32::EPSILON {
             self.snapshot("Change frame rate");
@@ -784,12 +849,9 @@ impl Document {
         Ok(())
     }
 
-    fn set_interpolator(&mut self, method: FillMethod) -> Result<(), String> {
+    fn set_interpolator(&mut self, method: FillMethod) -> Result<(), EditError> {
         if !self.methods().contains(&method) {
-            return Err(format!(
-                "{} needs a model for this skeleton",
-                method.label()
-            ));
+            return Err(EditError::NeedsModel(method));
         }
         self.wants_learned = method.is_learned();
         if method != self.interpolator {
@@ -813,14 +875,14 @@ impl Document {
         &mut self,
         label: &'static str,
         moves: &[(KeyPart, usize)],
-    ) -> Result<(), String> {
+    ) -> Result<(), EditError> {
         self.edit_keys(label, |keys| {
             *keys = retime(keys, moves)?;
             Ok(())
         })
     }
 
-    fn delete_keys(&mut self, parts: &[KeyPart]) -> Result<(), String> {
+    fn delete_keys(&mut self, parts: &[KeyPart]) -> Result<(), EditError> {
         self.edit_keys("Delete keys", |keys| {
             *keys = delete_parts(keys, parts)?;
             Ok(())
@@ -830,38 +892,34 @@ impl Document {
     }
 
     /// Pastes copied keys with the first at `at`, when they are of this skeleton and fit.
-    fn paste_keys(&mut self, at: usize, copied: &CopiedKeys) -> Result<(), String> {
+    fn paste_keys(&mut self, at: usize, copied: &CopiedKeys) -> Result<(), EditError> {
         if copied.fingerprint != self.skeleton.fingerprint() {
-            return Err(format!(
-                "those keys were copied from another skeleton ({}), this one is {}",
-                copied.fingerprint,
-                self.skeleton.fingerprint()
-            ));
+            return Err(EditError::OtherSkeleton {
+                copied: copied.fingerprint.clone(),
+                this: self.skeleton.fingerprint(),
+            });
         }
         let frames = self.frames();
         self.edit_keys("Paste keys", |keys| {
             for (offset, pose, joints, kind) in &copied.keys {
                 let frame = at + offset;
                 if frame >= frames {
-                    return Err(format!(
-                        "the pasted keys run past the end of the clip (frame {frame})"
-                    ));
+                    return Err(EditError::PastePastTheEnd(frame));
                 }
                 match joints {
                     Some(js) => keys.insert_joints(frame, pose.clone(), js),
                     None => keys.insert(frame, pose.clone()).map(|_| ()),
-                }
-                .map_err(|e| e.to_string())?;
-                keys.set_kind(frame, *kind).map_err(|e| e.to_string())?;
+                }?;
+                keys.set_kind(frame, *kind)?;
             }
             Ok(())
         })
     }
 
-    fn set_key_kind(&mut self, frames: &[usize], kind: KeyKind) -> Result<(), String> {
+    fn set_key_kind(&mut self, frames: &[usize], kind: KeyKind) -> Result<(), EditError> {
         self.edit_keys("Key type", |keys| {
             for &f in frames {
-                keys.set_kind(f, kind).map_err(|e| e.to_string())?;
+                keys.set_kind(f, kind)?;
             }
             Ok(())
         })
@@ -872,21 +930,20 @@ impl Document {
         &mut self,
         frame: usize,
         method: Option<FillMethod>,
-    ) -> Result<(), String> {
+    ) -> Result<(), EditError> {
         if method == Some(FillMethod::Pcmrl) && !self.methods().contains(&FillMethod::Pcmrl) {
-            return Err("there is no learned model for this skeleton (Model ▸ Adapt)".into());
+            return Err(EditError::NoLearnedModel);
         }
         self.edit_keys("Interval method", |keys| {
-            keys.set_method_to_next(frame, method)
-                .map(|_| ())
-                .map_err(|e| e.to_string())
+            keys.set_method_to_next(frame, method)?;
+            Ok(())
         })
     }
 
     // Poses.
 
     /// Turns a joint of the pose to edit at `frame` (keying it there).
-    fn pose_joint(&mut self, frame: usize, turn: JointTurn) -> Result<(), String> {
+    fn pose_joint(&mut self, frame: usize, turn: JointTurn) -> Result<(), EditError> {
         turn.check(&self.skeleton)?;
         let mut pose = self.pose_to_edit(frame);
         turn.apply(&mut pose);
@@ -894,23 +951,22 @@ impl Document {
     }
 
     /// Turns a joint of the key at `frame` (the graph view's curves).
-    fn set_key_joint(&mut self, frame: usize, turn: JointTurn) -> Result<(), String> {
+    fn set_key_joint(&mut self, frame: usize, turn: JointTurn) -> Result<(), EditError> {
         turn.check(&self.skeleton)?;
         let Some(mut pose) = self.keys.get(frame).cloned() else {
-            return Err(format!("there is no key at frame {frame}"));
+            return Err(EditError::NoKey(frame));
         };
         turn.apply(&mut pose);
         self.set_key("Edit curve", frame, pose)
     }
 
     /// Keys a whole pose, when it is of this skeleton and all numbers.
-    fn set_pose(&mut self, label: &'static str, frame: usize, pose: Pose) -> Result<(), String> {
+    fn set_pose(&mut self, label: &'static str, frame: usize, pose: Pose) -> Result<(), EditError> {
         if pose.rot_local.len() != self.skeleton.len() {
-            return Err(format!(
-                "that pose has {} joints, the skeleton {}",
-                pose.rot_local.len(),
-                self.skeleton.len()
-            ));
+            return Err(EditError::PoseJoints {
+                pose: pose.rot_local.len(),
+                skeleton: self.skeleton.len(),
+            });
         }
         if !(pose.root_pos.is_finite()
             && pose
@@ -918,7 +974,7 @@ impl Document {
                 .iter()
                 .all(|q| q.is_finite() && q.length() > 0.5))
         {
-            return Err("that pose is not a number".into());
+            return Err(EditError::NotANumber);
         }
         self.set_key(label, frame, pose)
     }
@@ -929,16 +985,16 @@ impl Document {
         frame: usize,
         mode: PoseMirror,
         joint: Option<usize>,
-    ) -> Result<(), String> {
+    ) -> Result<(), EditError> {
         let Some(anatomy) = self.anatomy.clone() else {
-            return Err("mirroring needs a body with a left and a right side (see Inspect)".into());
+            return Err(EditError::NoSidesToMirror);
         };
         let only = match joint {
             None => None,
             Some(j) if j < self.skeleton.len() => {
                 Some(inbetween_core::anatomy::subtree(&self.skeleton, j))
             }
-            Some(j) => return Err(format!("no joint {j} in this skeleton")),
+            Some(j) => return Err(EditError::NoJoint(j)),
         };
         let pose = self.pose_to_edit(frame);
         let mirrored = mirror_pose(&self.skeleton, &anatomy.pairs, &pose, mode, only.as_deref());
@@ -948,12 +1004,10 @@ impl Document {
     // The body map and contacts.
 
     /// Reads the body from `map`, or (without one) guesses it from the skeleton.
-    fn set_body_map(&mut self, map: Option<Box<BodyMap>>) -> Result<(), String> {
+    fn set_body_map(&mut self, map: Option<Box<BodyMap>>) -> Result<(), EditError> {
         let anatomy = match &map {
-            Some(map) => Anatomy::from_body_map(&self.skeleton, map).map_err(|e| e.to_string())?,
-            None => Anatomy::analyse(&self.skeleton).map_err(|e| {
-                format!("without a body map the skeleton does not read as a body: {e}")
-            })?,
+            Some(map) => Anatomy::from_body_map(&self.skeleton, map)?,
+            None => Anatomy::analyse(&self.skeleton).map_err(EditError::NoBody)?,
         };
         self.anatomy = Some(Arc::new(anatomy));
         self.body_map = map.map(|m| *m);
@@ -974,8 +1028,8 @@ impl Document {
         );
     }
 
-    fn set_contact_thresholds(&mut self, thresholds: ContactThresholds) -> Result<(), String> {
-        thresholds.validate().map_err(|e| e.to_string())?;
+    fn set_contact_thresholds(&mut self, thresholds: ContactThresholds) -> Result<(), EditError> {
+        thresholds.validate()?;
         let mut contacts = self.contacts.clone();
         contacts.thresholds = thresholds;
         self.set_contacts("Contact thresholds", contacts);
@@ -983,7 +1037,7 @@ impl Document {
     }
 
     /// Adds a pin, merged with the pins of the same joint it overlaps or touches.
-    fn add_pin(&mut self, pin: ContactRange) -> Result<(), String> {
+    fn add_pin(&mut self, pin: ContactRange) -> Result<(), EditError> {
         let pin = self.checked_pin(pin)?;
         let mut contacts = self.contacts.clone();
         let (mut start, mut end) = (pin.start, pin.end);
@@ -1006,14 +1060,14 @@ impl Document {
     }
 
     /// Removes the pins of `joint` over `frame`.
-    fn remove_pin(&mut self, joint: usize, frame: usize) -> Result<(), String> {
+    fn remove_pin(&mut self, joint: usize, frame: usize) -> Result<(), EditError> {
         let mut contacts = self.contacts.clone();
         let before = contacts.pins.len();
         contacts
             .pins
             .retain(|p| !(p.joint == joint && p.contains(frame)));
         if contacts.pins.len() == before {
-            return Err(format!("no pin at frame {frame} to remove"));
+            return Err(EditError::NoPin(frame));
         }
         self.set_contacts("Remove pin", contacts);
         Ok(())
@@ -1056,16 +1110,15 @@ impl Document {
                 self.fill.global = Some(global);
                 self.fill.error = None;
             }
-            Err(text) => self.fill.error = Some(text),
+            Err(e) => self.fill.error = Some(Arc::new(e)),
         }
     }
 
     /// Keys `pose` at `frame` (replacing a key there) and selects it.
-    fn set_key(&mut self, label: &'static str, frame: usize, pose: Pose) -> Result<(), String> {
+    fn set_key(&mut self, label: &'static str, frame: usize, pose: Pose) -> Result<(), EditError> {
         self.edit_keys(label, |keys| {
-            keys.insert(frame, pose)
-                .map(|_| ())
-                .map_err(|e| e.to_string())
+            keys.insert(frame, pose)?;
+            Ok(())
         })?;
         self.selected_key = Some(frame);
         Ok(())
@@ -1073,9 +1126,9 @@ impl Document {
 
     /// A pin on an end effector inside the clip, held at the joint the contact pass holds
     /// (the ankle for a toe), or why not.
-    fn checked_pin(&self, pin: ContactRange) -> Result<ContactRange, String> {
+    fn checked_pin(&self, pin: ContactRange) -> Result<ContactRange, EditError> {
         let Some(anatomy) = self.anatomy.as_deref() else {
-            return Err("pins need a body with hands and feet (see Inspect)".into());
+            return Err(EditError::PinsNeedABody);
         };
         let name = |j: usize| {
             self.skeleton
@@ -1085,21 +1138,18 @@ impl Document {
         };
         let Some(joint) = pinned_joint(anatomy, pin.joint) else {
             let e = anatomy.end_effectors;
-            return Err(format!(
-                "{} is not a hand or a foot, so it cannot be pinned (the end effectors are {}, {}, {} and {})",
-                name(pin.joint),
-                name(e.left_hand),
-                name(e.right_hand),
-                name(e.left_foot),
-                name(e.right_foot)
-            ));
+            return Err(EditError::NotAHandOrFoot {
+                joint: name(pin.joint),
+                end_effectors: [e.left_hand, e.right_hand, e.left_foot, e.right_foot].map(name),
+            });
         };
         let (start, end) = (pin.start.min(pin.end), pin.start.max(pin.end));
         if end >= self.frames() {
-            return Err(format!(
-                "a pin over frames {start}–{end} does not fit a clip of {} frames",
-                self.frames()
-            ));
+            return Err(EditError::PinPastTheEnd {
+                start,
+                end,
+                frames: self.frames(),
+            });
         }
         Ok(ContactRange { joint, start, end })
     }
@@ -1117,8 +1167,8 @@ impl Document {
     fn edit_keys(
         &mut self,
         label: &'static str,
-        edit: impl FnOnce(&mut Keyframes) -> Result<(), String>,
-    ) -> Result<(), String> {
+        edit: impl FnOnce(&mut Keyframes) -> Result<(), EditError>,
+    ) -> Result<(), EditError> {
         let mut keys = self.keys.clone();
         edit(&mut keys)?;
         if keys != self.keys {
@@ -1186,14 +1236,14 @@ impl JointTurn {
     }
 
     /// Why the turn cannot be made in `skeleton`, if it cannot.
-    fn check(&self, skeleton: &Skeleton) -> Result<(), String> {
+    fn check(&self, skeleton: &Skeleton) -> Result<(), EditError> {
         if self.joint >= skeleton.len() {
-            return Err(format!("no joint {} in this skeleton", self.joint));
+            return Err(EditError::NoJoint(self.joint));
         }
         if !(self.rot_local.is_finite() && self.rot_local.length() > 0.5)
             || self.root_pos.is_some_and(|p| !p.is_finite())
         {
-            return Err("that pose is not a number".into());
+            return Err(EditError::NotANumber);
         }
         Ok(())
     }
@@ -1364,13 +1414,40 @@ mod tests {
     }
 
     #[test]
+    fn refused_edits_are_typed_and_say_what_the_user_reads() {
+        let mut d = doc();
+        let frames = d.frames();
+        let past = d.try_apply(EditCommand::ToggleKey { frame: frames });
+        assert_eq!(
+            past,
+            Err(EditError::PastTheEnd {
+                frame: frames,
+                frames
+            })
+        );
+        assert_eq!(
+            past.unwrap_err().to_string(),
+            format!("frame {frames} is past the end of the clip ({frames} frames)")
+        );
+        let fps = d.try_apply(EditCommand::SetFps(0.0)).unwrap_err();
+        assert_eq!(fps, EditError::FrameRate(0.0));
+        assert_eq!(fps.to_string(), "frame rate 0: expected 1 to 1000 fps");
+        d.apply(EditCommand::SetFps(0.0));
+        assert_eq!(
+            d.message().map(|m| m.text.as_str()),
+            Some("frame rate 0: expected 1 to 1000 fps"),
+            "the message is the error's text"
+        );
+    }
+
+    #[test]
     fn old_fills_do_not_replace_newer_ones() {
         let mut d = doc();
         let mk = |revision| FillResult {
             revision,
             method: FillMethod::Cubic,
             secs: 0.001,
-            outcome: Err("x".into()),
+            outcome: Err(FillError::NoModel(FillMethod::Pcmrl)),
             lerp: None,
             contacts: Vec::new(),
         };

@@ -19,10 +19,11 @@ use std::thread::JoinHandle;
 use std::time::Instant;
 
 use eframe::egui;
+use thiserror::Error;
 
 use inbetween_core::contacts::{
-    ContactRange, ContactSource, ContactThresholds, DEFAULT_BLEND_FRAMES, WithContacts,
-    apply_contacts,
+    ContactError, ContactRange, ContactSource, ContactThresholds, DEFAULT_BLEND_FRAMES,
+    WithContacts, apply_contacts,
 };
 use inbetween_core::interp::{InterpError, Interpolator, Lerp, fill_mixed, methods_needed};
 
@@ -185,12 +186,12 @@ impl ContactPass {
         skeleton: &Skeleton,
         keys: &Keyframes,
         clip: &mut Clip,
-    ) -> Result<Vec<ContactRange>, String> {
+    ) -> Result<Vec<ContactRange>, FillError> {
         let mut ranges = self.pins.clone();
         if let Some(t) = self.auto {
             let detector = WithContacts::new(Arc::new(Lerp))
                 .with_source(ContactSource::Auto(t))
-                .map_err(|e| e.to_string())?;
+                .map_err(FillError::Detection)?;
             for r in detector.ranges(skeleton, &self.anatomy, clip, Some(keys)) {
                 // A pin of the same joint wins where they overlap.
                 let pinned = self
@@ -210,16 +211,32 @@ impl ContactPass {
             Some(keys),
             DEFAULT_BLEND_FRAMES,
         )
-        .map_err(|e| format!("the contact pass failed: {e}"))?;
+        .map_err(FillError::ContactPass)?;
         Ok(ranges)
     }
 }
 
+/// Why a fill has no clip: shown in the timeline's status until a fill succeeds.
+#[derive(Debug, Error, PartialEq)]
+pub enum FillError {
+    #[error("no model for {}", .0.label())]
+    NoModel(FillMethod),
+    #[error("{} fill failed: {source}", .method.label())]
+    Interpolation {
+        method: FillMethod,
+        source: InterpError,
+    },
+    #[error(transparent)]
+    Detection(ContactError),
+    #[error("the contact pass failed: {0}")]
+    ContactPass(ContactError),
+}
+
 /// The clip and its FK, or why there is none.
-pub type FillOutcome = Result<(Arc<Clip>, Arc<GlobalMotion>), String>;
+pub type FillOutcome = Result<(Arc<Clip>, Arc<GlobalMotion>), FillError>;
 
 /// What came back for one request.
-#[derive(Clone, Debug)]
+#[derive(Debug)]
 pub struct FillResult {
     pub revision: u64,
     pub method: FillMethod,
@@ -250,9 +267,12 @@ pub fn run_fill(req: &FillRequest) -> FillResult {
         req.method,
         lookup,
     )
-    .map_err(|e| match e {
-        InterpError::Unavailable { method } => format!("no model for {}", method.label()),
-        e => format!("{} fill failed: {e}", req.method.label()),
+    .map_err(|source| match source {
+        InterpError::Unavailable { method } => FillError::NoModel(method),
+        source => FillError::Interpolation {
+            method: req.method,
+            source,
+        },
     })
     .and_then(|mut clip| {
         if let Some(pass) = &req.contacts {
@@ -545,7 +565,8 @@ mod tests {
             .set_method_to_next(b, Some(FillMethod::Pcmrl))
             .expect("key");
         let err = run_fill(&req).outcome.expect_err("no model");
-        assert!(err.contains("no model for PC-MRL"), "{err}");
+        assert_eq!(err, FillError::NoModel(FillMethod::Pcmrl));
+        assert_eq!(err.to_string(), "no model for PC-MRL");
     }
 
     #[test]
@@ -554,10 +575,9 @@ mod tests {
         req.method = FillMethod::Pcmrl;
         req.learned = None;
         let r = run_fill(&req);
-        assert!(
-            r.outcome
-                .expect_err("no model")
-                .contains("no model for PC-MRL")
+        assert_eq!(
+            r.outcome.expect_err("no model"),
+            FillError::NoModel(FillMethod::Pcmrl)
         );
     }
 }

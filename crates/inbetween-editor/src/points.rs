@@ -6,7 +6,7 @@
 use eframe::egui;
 use glam::Vec3;
 
-use super::backend::{BodyGroup, PointDraws, sample_frame};
+use super::backend::{BodyGroup, PointCloudError, PointDraws, sample_frame};
 use super::document::{Document, FramePose};
 use super::view::{PointCloudSettings, View, ViewCommand, group_color};
 use crate::command::Command;
@@ -35,7 +35,7 @@ pub fn joint_color(joint: usize) -> [f32; 3] {
 #[derive(Default)]
 pub struct PointCache {
     key: Option<(PointCloudSettings, usize)>,
-    draws: Option<Result<PointDraws, String>>,
+    draws: Option<Result<PointDraws, PointCloudError>>,
 }
 
 impl PointCache {
@@ -57,15 +57,12 @@ impl PointCache {
         let key = (settings, std::sync::Arc::as_ptr(anatomy) as usize);
         if self.key != Some(key) {
             self.key = Some(key);
-            self.draws = Some(
-                PointDraws::sample(
-                    anatomy,
-                    settings.num_points,
-                    settings.sigma_m,
-                    settings.seed,
-                )
-                .map_err(|e| e.to_string()),
-            );
+            self.draws = Some(PointDraws::sample(
+                anatomy,
+                settings.num_points,
+                settings.sigma_m,
+                settings.seed,
+            ));
         }
         let Some(Ok(draws)) = &self.draws else {
             return Vec::new();
@@ -119,7 +116,7 @@ impl PointCache {
         }
     }
 
-    fn error(&self) -> Option<&str> {
+    fn error(&self) -> Option<&PointCloudError> {
         match &self.draws {
             Some(Err(e)) => Some(e),
             _ => None,
@@ -195,7 +192,7 @@ pub fn point_cloud_ui(
         distance_histogram(ui, &cache.distances_m(), s.sigma_m);
     }
     if let Some(e) = cache.error() {
-        ui.colored_label(egui::Color32::from_rgb(240, 110, 100), e);
+        ui.colored_label(egui::Color32::from_rgb(240, 110, 100), e.to_string());
     }
 }
 

@@ -5,6 +5,7 @@
 
 use crate::backend::BodyGroup;
 use crate::document::Document;
+use thiserror::Error;
 
 /// Colour of a body group (gamma-space RGB).
 #[must_use]
@@ -88,6 +89,19 @@ impl CompareWith {
             Self::GroundTruth => "ground truth",
         }
     }
+}
+
+/// Why a change of the view was refused (the view is left as it was).
+#[derive(Debug, Error, PartialEq, Eq)]
+pub enum ViewError {
+    #[error("a play range of frames {start}–{end} does not fit a clip of {frames} frames")]
+    PlayRange {
+        start: usize,
+        end: usize,
+        frames: usize,
+    },
+    #[error("no ground truth to compare with: this document was not imported from motion")]
+    NoGroundTruth,
 }
 
 /// Every change to the view.
@@ -271,7 +285,7 @@ impl View {
 
     /// Carries out one command on `doc`'s view; `Err` says why it was refused (the view is then
     /// unchanged).
-    pub fn apply(&mut self, command: ViewCommand, doc: &Document) -> Result<(), String> {
+    pub fn apply(&mut self, command: ViewCommand, doc: &Document) -> Result<(), ViewError> {
         let last = doc.frames().saturating_sub(1);
         match command {
             ViewCommand::SetPlayhead(frame) => self.set_playhead(frame.min(last)),
@@ -293,10 +307,11 @@ impl View {
                 self.play_range = match range {
                     None => None,
                     Some((a, b)) if a.max(b) > last => {
-                        return Err(format!(
-                            "a play range of frames {a}–{b} does not fit a clip of {} frames",
-                            doc.frames()
-                        ));
+                        return Err(ViewError::PlayRange {
+                            start: a,
+                            end: b,
+                            frames: doc.frames(),
+                        });
                     }
                     Some((a, b)) => Some((a.min(b), a.max(b))),
                 };
@@ -327,7 +342,7 @@ impl View {
             ViewCommand::SetCompareLerp(show) => self.compare_lerp = show,
             ViewCommand::SetSideBySide(with) => {
                 if with == Some(CompareWith::GroundTruth) && doc.ground_truth().is_none() {
-                    return Err("no ground truth to compare with: this document was not imported from motion".into());
+                    return Err(ViewError::NoGroundTruth);
                 }
                 self.side_by_side = with;
             }
@@ -435,17 +450,25 @@ mod tests {
         let (d, mut v) = (doc(), View::default());
         let before = v.clone();
         let past = d.frames() + 10;
-        assert!(
-            v.apply(ViewCommand::SetPlayRange(Some((2, past))), &d)
-                .is_err_and(|e| e.contains("does not fit"))
+        let refused = v
+            .apply(ViewCommand::SetPlayRange(Some((2, past))), &d)
+            .expect_err("past the end");
+        assert_eq!(
+            refused,
+            ViewError::PlayRange {
+                start: 2,
+                end: past,
+                frames: d.frames()
+            }
         );
+        assert!(refused.to_string().contains("does not fit"), "{refused}");
         assert!(d.ground_truth().is_none());
-        assert!(
+        assert_eq!(
             v.apply(
                 ViewCommand::SetSideBySide(Some(CompareWith::GroundTruth)),
                 &d
-            )
-            .is_err()
+            ),
+            Err(ViewError::NoGroundTruth)
         );
         v.apply(ViewCommand::SelectJoint(Some(d.skeleton().len())), &d)
             .expect("no such joint: nothing selected");

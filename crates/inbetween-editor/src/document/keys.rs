@@ -7,6 +7,7 @@ use std::collections::{BTreeMap, BTreeSet};
 
 use inbetween_core::interp::{KeyKind, KeyMeta};
 
+use super::EditError;
 use crate::backend::{Keyframes, Pose};
 
 /// Part of a key: the key at `frame`, and the joints of it an edit acts on (`None`: all).
@@ -27,13 +28,11 @@ pub struct CopiedKeys {
 /// `keys` with each part moved to its new frame: a whole key moves with its type and interval
 /// method; part of a key leaves the rest where it is. Parts that land on one frame (or on a key
 /// there) are merged joint by joint, the moved values winning. Fails when a frame leaves the clip.
-pub fn retime(keys: &Keyframes, moves: &[(KeyPart, usize)]) -> Result<Keyframes, String> {
+pub fn retime(keys: &Keyframes, moves: &[(KeyPart, usize)]) -> Result<Keyframes, EditError> {
     let frames = keys.frames();
     let n = keys.num_joints();
     if let Some((_, to)) = moves.iter().find(|(_, to)| *to >= frames) {
-        return Err(format!(
-            "frame {to} is past the end of the clip ({frames} frames)"
-        ));
+        return Err(EditError::PastTheEnd { frame: *to, frames });
     }
     // Per source frame, the joints that leave it (None: all).
     let mut leaving: BTreeMap<usize, Option<BTreeSet<usize>>> = BTreeMap::new();
@@ -72,7 +71,7 @@ pub fn retime(keys: &Keyframes, moves: &[(KeyPart, usize)]) -> Result<Keyframes,
     // What moves, merged into what is at its new frame.
     for (part, to) in moves {
         let (Some(pose), Some(meta)) = (keys.get(part.frame), keys.meta(part.frame)) else {
-            return Err(format!("there is no key at frame {}", part.frame));
+            return Err(EditError::NoKey(part.frame));
         };
         let joints: Vec<usize> = part
             .joints
@@ -112,25 +111,24 @@ pub fn retime(keys: &Keyframes, moves: &[(KeyPart, usize)]) -> Result<Keyframes,
         }
     }
     if out.is_empty() {
-        return Err("that would leave no key".into());
+        return Err(EditError::NoKeyLeft);
     }
-    Keyframes::with_meta(
+    Ok(Keyframes::with_meta(
         frames,
         n,
         out.into_iter().map(|(f, (p, m))| (f, p, m)).collect(),
-    )
-    .map_err(|e| e.to_string())
+    )?)
 }
 
 /// `keys` without the parts (a key that keeps no joint goes). The last key cannot go.
-pub fn delete_parts(keys: &Keyframes, parts: &[KeyPart]) -> Result<Keyframes, String> {
+pub fn delete_parts(keys: &Keyframes, parts: &[KeyPart]) -> Result<Keyframes, EditError> {
     let mut out = keys.clone();
     for part in parts {
         let gone = match &part.joints {
             None => out.remove(part.frame).map(|_| true),
             Some(js) => out.remove_joints(part.frame, js),
         };
-        gone.map_err(|e| e.to_string())?;
+        gone?;
     }
     Ok(out)
 }
