@@ -5,38 +5,11 @@
 
 use std::path::PathBuf;
 
+use inbetween_io::Format;
+
 use crate::camera::ViewPreset;
 use crate::document::{EditCommand, KeyPart};
 use crate::view::ViewCommand;
-
-/// The clip formats File ▸ Export writes.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ExportFormat {
-    Bvh,
-    Glb,
-}
-
-impl ExportFormat {
-    pub const ALL: [Self; 2] = [Self::Bvh, Self::Glb];
-
-    /// The file extension.
-    #[must_use]
-    pub const fn extension(self) -> &'static str {
-        match self {
-            Self::Bvh => "bvh",
-            Self::Glb => "glb",
-        }
-    }
-
-    /// The menu's name for it.
-    #[must_use]
-    pub const fn label(self) -> &'static str {
-        match self {
-            Self::Bvh => "BVH",
-            Self::Glb => "GLB",
-        }
-    }
-}
 
 /// What the viewport fits into the view ([`crate::viewport::ViewportState::frame`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -89,8 +62,9 @@ pub enum AppCommand {
     Save,
     /// Ask where, then save the document as a project.
     SaveAs,
-    /// Ask where, then export the filled clip (on a thread, once the fill is current).
-    Export(ExportFormat),
+    /// Ask where, then export the filled clip in a format that is written (on a thread, once
+    /// the fill is current).
+    Export(Format),
     /// Close the window; with unsaved changes, ask first (Save / Don't save / Cancel).
     Quit,
     /// Frame the selection (or the character at the playhead), or the whole clip.

@@ -6,6 +6,8 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use eframe::egui;
+use inbetween_io::Format;
+use inbetween_io::project::PROJECT_EXTENSION;
 
 /// What a dialog is for.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -34,6 +36,24 @@ pub enum Answer {
 pub trait FileDialogs {
     /// Shows the native dialog for `kind` and waits for it.
     fn ask(&mut self, kind: &DialogKind) -> Answer;
+}
+
+/// The names of the formats read (`BVH`, `GLB`, …).
+fn read_names() -> Vec<&'static str> {
+    Format::readable().map(Format::name).collect()
+}
+
+/// The extensions Open offers: every format read, and projects (`*.inbetween.json`, offered by
+/// the last extension: dialogs filter by that alone).
+fn opened_extensions() -> Vec<&'static str> {
+    let project = PROJECT_EXTENSION
+        .rsplit('.')
+        .next()
+        .unwrap_or(PROJECT_EXTENSION);
+    Format::readable()
+        .flat_map(|f| f.extensions().iter().copied())
+        .chain([project])
+        .collect()
 }
 
 /// A native dialog that comes back empty sooner than this did not open: nobody cancels that fast.
@@ -79,8 +99,8 @@ impl FileDialogs for RfdDialogs {
             DialogKind::OpenMotion => rfd::FileDialog::new()
                 .set_title("Open a character, motion or project")
                 .add_filter(
-                    "Motion (BVH, glTF, AMC) or project",
-                    &["bvh", "glb", "gltf", "amc", "asf", "json"],
+                    format!("Motion ({}) or project", read_names().join(", ")),
+                    &opened_extensions(),
                 )
                 .add_filter("All files", &["*"])
                 .pick_file(),
@@ -156,9 +176,9 @@ impl InAppDialog {
                 .title("Open a character, motion or project")
                 .show_files_filter(Box::new(|path: &Path| {
                     let name = path.to_string_lossy().to_ascii_lowercase();
-                    [".bvh", ".glb", ".gltf", ".amc", ".asf", ".json"]
+                    opened_extensions()
                         .iter()
-                        .any(|ext| name.ends_with(ext))
+                        .any(|ext| name.ends_with(&format!(".{ext}")))
                 })),
             DialogKind::Save {
                 extension,

@@ -43,7 +43,7 @@ pub mod viewport;
 use eframe::egui;
 
 pub use app::{APP_NAME, EditorApp};
-pub use command::{AppCommand, Command, ExportFormat};
+pub use command::{AppCommand, Command};
 pub use dialogs::{Answer, DialogKind, FileDialogs, InAppDialog, RfdDialogs, ScriptedDialogs};
 pub use document::{Document, EditCommand, Message};
 pub use error::EditorError;

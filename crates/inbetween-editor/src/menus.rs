@@ -5,10 +5,11 @@
 use std::path::PathBuf;
 
 use eframe::egui::{self, Key, KeyboardShortcut, Modifiers};
+use inbetween_io::Format;
 
 use crate::camera::ViewPreset;
 use crate::clipboard::Clipboard;
-use crate::command::{AppCommand, Command, ExportFormat, Framing};
+use crate::command::{AppCommand, Command, Framing};
 use crate::document::{Document, EditCommand, KeyPart, PoseMirror};
 use crate::view::{CharacterDisplay, CompareWith, View, ViewCommand};
 
@@ -99,8 +100,8 @@ fn file_menu(ui: &mut egui::Ui, recent: &[PathBuf], app: &mut Vec<AppCommand>) {
         app.push(AppCommand::SaveAs);
     }
     ui.menu_button("Export", |ui| {
-        for format in ExportFormat::ALL {
-            if ui.button(format!("{}…", format.label())).clicked() {
+        for format in Format::writable() {
+            if ui.button(format!("{}…", format.name())).clicked() {
                 ui.close();
                 app.push(AppCommand::Export(format));
             }

@@ -156,7 +156,8 @@ impl Motion {
     }
 }
 
-/// The file formats this program reads and writes.
+/// The file formats this program reads and writes: the one list that loading, saving, their
+/// messages and the editor's file dialogs and export menu take names and extensions from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Format {
     Bvh,
@@ -169,18 +170,87 @@ pub enum Format {
 }
 
 impl Format {
-    /// The format a path's extension names.
+    /// Every format, in the order messages and menus list them.
+    pub const ALL: [Self; 5] = [Self::Bvh, Self::Glb, Self::Gltf, Self::Amc, Self::Asf];
+
+    /// Its name, as messages, import reports and menus show it.
+    #[must_use]
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Bvh => "BVH",
+            Self::Glb => "GLB",
+            Self::Gltf => "glTF",
+            Self::Amc => "AMC",
+            Self::Asf => "ASF",
+        }
+    }
+
+    /// The extensions that name it, lowercase and without the dot.
+    #[must_use]
+    pub const fn extensions(self) -> &'static [&'static str] {
+        match self {
+            Self::Bvh => &["bvh"],
+            Self::Glb => &["glb"],
+            Self::Gltf => &["gltf"],
+            Self::Amc => &["amc"],
+            Self::Asf => &["asf"],
+        }
+    }
+
+    /// The extension a file written in it gets.
+    #[must_use]
+    pub const fn extension(self) -> &'static str {
+        self.extensions()[0]
+    }
+
+    /// Whether [`load_motion`] reads it.
+    #[must_use]
+    pub const fn can_read(self) -> bool {
+        match self {
+            Self::Bvh | Self::Glb | Self::Gltf | Self::Amc | Self::Asf => true,
+        }
+    }
+
+    /// Whether [`save_motion`] writes it (glTF as binary `.glb` only; Acclaim is only read).
+    #[must_use]
+    pub const fn can_write(self) -> bool {
+        match self {
+            Self::Bvh | Self::Glb => true,
+            Self::Gltf | Self::Amc | Self::Asf => false,
+        }
+    }
+
+    /// The formats read, in order.
+    pub fn readable() -> impl Iterator<Item = Self> {
+        Self::ALL.into_iter().filter(|f| f.can_read())
+    }
+
+    /// The formats written, in order.
+    pub fn writable() -> impl Iterator<Item = Self> {
+        Self::ALL.into_iter().filter(|f| f.can_write())
+    }
+
+    /// The format a path's extension names (in any case).
     #[must_use]
     pub fn of(path: &Path) -> Option<Self> {
         let ext = path.extension()?.to_str()?.to_ascii_lowercase();
-        match ext.as_str() {
-            "bvh" => Some(Self::Bvh),
-            "glb" => Some(Self::Glb),
-            "gltf" => Some(Self::Gltf),
-            "amc" => Some(Self::Amc),
-            "asf" => Some(Self::Asf),
-            _ => None,
-        }
+        Self::ALL
+            .into_iter()
+            .find(|f| f.extensions().contains(&ext.as_str()))
+    }
+}
+
+/// The extensions of `formats` for a message: `.bvh, .glb or .gltf`.
+#[must_use]
+pub fn extension_list(formats: impl IntoIterator<Item = Format>) -> String {
+    let all: Vec<String> = formats
+        .into_iter()
+        .flat_map(|f| f.extensions().iter().map(|e| format!(".{e}")))
+        .collect();
+    match all.split_last() {
+        None => String::new(),
+        Some((last, [])) => last.clone(),
+        Some((last, rest)) => format!("{} or {last}", rest.join(", ")),
     }
 }
 
@@ -203,7 +273,10 @@ pub struct LoadOptions {
 /// Why a file could not be loaded or saved.
 #[derive(Debug, Error)]
 pub enum LoadError {
-    #[error("{path}: unsupported file type (expected .bvh, .glb, .gltf, .amc or .asf)")]
+    #[error(
+        "{path}: unsupported file type (expected {})",
+        extension_list(Format::readable())
+    )]
     UnknownFormat { path: PathBuf },
     #[error(transparent)]
     Bvh(#[from] bvh::BvhError),
@@ -220,7 +293,10 @@ pub enum LoadError {
     },
     #[error("{path}: glTF can only be written as binary .glb here")]
     GltfTextExport { path: PathBuf },
-    #[error("{path}: ASF/AMC is read here, not written (save as .bvh or .glb)")]
+    #[error(
+        "{path}: ASF/AMC is read here, not written (save as {})",
+        extension_list(Format::writable())
+    )]
     AcclaimExport { path: PathBuf },
     #[error("{path}: {source}")]
     Io {
@@ -361,7 +437,7 @@ fn load_motion_as_in_file(path: &Path, opts: &LoadOptions) -> Result<Motion, Loa
                 )
             };
             let info = ImportInfo {
-                format: if format == Format::Amc { "AMC" } else { "ASF" },
+                format: format.name(),
                 units,
                 metres_per_unit: file.info.metres_per_unit,
                 units_guessed: false,
@@ -386,7 +462,7 @@ fn load_motion_as_in_file(path: &Path, opts: &LoadOptions) -> Result<Motion, Loa
             };
             let file = bvh::load_bvh(path, &bvh_opts)?;
             let info = ImportInfo {
-                format: "BVH",
+                format: Format::Bvh.name(),
                 units: file.info.units_name.to_string(),
                 metres_per_unit: file.info.metres_per_unit,
                 units_guessed: file.info.units_guessed,
@@ -403,7 +479,7 @@ fn load_motion_as_in_file(path: &Path, opts: &LoadOptions) -> Result<Motion, Loa
                 Origin::Bvh(file.info),
             ))
         }
-        Some(format) => {
+        Some(format @ (Format::Glb | Format::Gltf)) => {
             let mut gltf_opts = gltf::GltfImportOptions::default();
             if let Some(fps) = opts.fps {
                 gltf_opts.fps = fps;
@@ -418,7 +494,7 @@ fn load_motion_as_in_file(path: &Path, opts: &LoadOptions) -> Result<Motion, Loa
                 .collect();
             let height = file.skeleton.standing_height();
             let info = ImportInfo {
-                format: if format == Format::Glb { "GLB" } else { "glTF" },
+                format: format.name(),
                 units: "m".into(),
                 metres_per_unit: 1.0,
                 units_guessed: false,
@@ -527,8 +603,14 @@ pub enum FilesError {
     },
     #[error("{path}: no such file or folder")]
     Missing { path: PathBuf },
-    #[error("no .bvh, .glb, .gltf or .amc files in {inputs:?}")]
+    #[error("no {} files in {inputs:?}", extension_list(Format::ALL.into_iter().filter(|f| is_clip_format(*f))))]
     Empty { inputs: Vec<PathBuf> },
+}
+
+/// Whether a folder's files of `format` are clips ([`motion_files`] takes them): an `.asf` beside
+/// `.amc` files is their skeleton.
+fn is_clip_format(format: Format) -> bool {
+    format.can_read() && format != Format::Asf
 }
 
 /// Every `.bvh`, `.glb`, `.gltf` and `.amc` file in the given files and folders (recursively),
@@ -540,7 +622,7 @@ pub fn motion_files(inputs: &[PathBuf]) -> Result<Vec<PathBuf>, FilesError> {
             let path = entry?.path();
             if path.is_dir() {
                 walk(&path, out)?;
-            } else if Format::of(&path).is_some_and(|f| f != Format::Asf) {
+            } else if Format::of(&path).is_some_and(is_clip_format) {
                 out.push(path);
             }
         }
@@ -621,5 +703,50 @@ mod floor_tests {
         place_floor(&mut lifted, 0.1);
         let floor = lifted.info.floor.unwrap();
         assert!((floor.raised_by_m - (0.1 - floor.found.height_m)).abs() < 1e-6);
+    }
+}
+
+#[cfg(test)]
+mod format_tests {
+    use super::*;
+
+    #[test]
+    fn an_unknown_extension_is_refused_naming_the_formats_read() {
+        // A BVH file under a name no format has: refused by its name, never parsed.
+        let dir = std::env::temp_dir().join(format!("inbetween-format-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("a temporary folder");
+        let path = dir.join("walk.fbx");
+        std::fs::write(&path, "HIERARCHY\nROOT Hips\n{\n}\n").expect("written");
+        let err = load_motion(&path, &LoadOptions::default()).expect_err("refused");
+        std::fs::remove_dir_all(&dir).ok();
+        assert!(matches!(err, LoadError::UnknownFormat { .. }), "{err:?}");
+        let text = err.to_string();
+        assert!(
+            text.ends_with(
+                "walk.fbx: unsupported file type (expected .bvh, .glb, .gltf, .amc or .asf)"
+            ),
+            "{text}"
+        );
+        for format in Format::readable() {
+            for ext in format.extensions() {
+                assert!(text.contains(&format!(".{ext}")), "{text} names .{ext}");
+            }
+        }
+    }
+
+    #[test]
+    fn each_extension_names_its_format_in_any_case() {
+        for format in Format::ALL {
+            for ext in format.extensions() {
+                let upper = format!("clip.{}", ext.to_uppercase());
+                assert_eq!(Format::of(Path::new(&upper)), Some(format), "{upper}");
+            }
+        }
+        assert_eq!(Format::of(Path::new("clip")), None);
+        assert_eq!(
+            Format::writable().collect::<Vec<_>>(),
+            [Format::Bvh, Format::Glb]
+        );
+        assert_eq!(extension_list(Format::writable()), ".bvh or .glb");
     }
 }
