@@ -5,16 +5,15 @@
 use std::path::PathBuf;
 
 use eframe::egui::{self, Key, KeyboardShortcut, Modifiers};
+use inbetween_io::Format;
 
-use crate::app::{AppCommand, Command, ExportFormat};
 use crate::camera::ViewPreset;
 use crate::clipboard::Clipboard;
+use crate::command::{AppCommand, Command, Framing};
 use crate::document::{Document, EditCommand, KeyPart, PoseMirror};
 use crate::view::{CharacterDisplay, CompareWith, View, ViewCommand};
-use crate::viewport::Framing;
 
-/// The menu bar: edits go to `commands`, file and app actions to `app` (carried out by
-/// [`EditorApp::carry_out`](crate::EditorApp::carry_out)).
+/// The menu bar: edits go to `commands`, file and app actions to `app`.
 #[allow(clippy::too_many_arguments)]
 pub fn menu_bar(
     ui: &mut egui::Ui,
@@ -101,8 +100,8 @@ fn file_menu(ui: &mut egui::Ui, recent: &[PathBuf], app: &mut Vec<AppCommand>) {
         app.push(AppCommand::SaveAs);
     }
     ui.menu_button("Export", |ui| {
-        for format in ExportFormat::ALL {
-            if ui.button(format!("{}…", format.label())).clicked() {
+        for format in Format::writable() {
+            if ui.button(format!("{}…", format.name())).clicked() {
                 ui.close();
                 app.push(AppCommand::Export(format));
             }

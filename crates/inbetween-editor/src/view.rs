@@ -3,7 +3,22 @@
 //! [`Document`] and changes it only through [`View::apply`], which never touches the document
 //! (no undo step, no new revision, no new fill).
 
+use crate::backend::BodyGroup;
 use crate::document::Document;
+use thiserror::Error;
+
+/// Colour of a body group (gamma-space RGB).
+#[must_use]
+pub fn group_color(group: Option<BodyGroup>) -> [f32; 3] {
+    match group {
+        Some(BodyGroup::SpineHead) => [0.86, 0.88, 0.92],
+        Some(BodyGroup::LeftArm) => [0.30, 0.72, 0.98],
+        Some(BodyGroup::RightArm) => [0.99, 0.58, 0.24],
+        Some(BodyGroup::LeftLeg) => [0.38, 0.86, 0.55],
+        Some(BodyGroup::RightLeg) => [0.96, 0.42, 0.60],
+        None => [0.55, 0.57, 0.62],
+    }
+}
 
 /// The point cloud overlay's settings (METHOD §3).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -74,6 +89,19 @@ impl CompareWith {
             Self::GroundTruth => "ground truth",
         }
     }
+}
+
+/// Why a change of the view was refused (the view is left as it was).
+#[derive(Debug, Error, PartialEq, Eq)]
+pub enum ViewError {
+    #[error("a play range of frames {start}–{end} does not fit a clip of {frames} frames")]
+    PlayRange {
+        start: usize,
+        end: usize,
+        frames: usize,
+    },
+    #[error("no ground truth to compare with: this document was not imported from motion")]
+    NoGroundTruth,
 }
 
 /// Every change to the view.
@@ -257,7 +285,7 @@ impl View {
 
     /// Carries out one command on `doc`'s view; `Err` says why it was refused (the view is then
     /// unchanged).
-    pub fn apply(&mut self, command: ViewCommand, doc: &Document) -> Result<(), String> {
+    pub fn apply(&mut self, command: ViewCommand, doc: &Document) -> Result<(), ViewError> {
         let last = doc.frames().saturating_sub(1);
         match command {
             ViewCommand::SetPlayhead(frame) => self.set_playhead(frame.min(last)),
@@ -279,10 +307,11 @@ impl View {
                 self.play_range = match range {
                     None => None,
                     Some((a, b)) if a.max(b) > last => {
-                        return Err(format!(
-                            "a play range of frames {a}–{b} does not fit a clip of {} frames",
-                            doc.frames()
-                        ));
+                        return Err(ViewError::PlayRange {
+                            start: a,
+                            end: b,
+                            frames: doc.frames(),
+                        });
                     }
                     Some((a, b)) => Some((a.min(b), a.max(b))),
                 };
@@ -313,7 +342,7 @@ impl View {
             ViewCommand::SetCompareLerp(show) => self.compare_lerp = show,
             ViewCommand::SetSideBySide(with) => {
                 if with == Some(CompareWith::GroundTruth) && doc.ground_truth().is_none() {
-                    return Err("no ground truth to compare with: this document was not imported from motion".into());
+                    return Err(ViewError::NoGroundTruth);
                 }
                 self.side_by_side = with;
             }
@@ -421,17 +450,25 @@ mod tests {
         let (d, mut v) = (doc(), View::default());
         let before = v.clone();
         let past = d.frames() + 10;
-        assert!(
-            v.apply(ViewCommand::SetPlayRange(Some((2, past))), &d)
-                .is_err_and(|e| e.contains("does not fit"))
+        let refused = v
+            .apply(ViewCommand::SetPlayRange(Some((2, past))), &d)
+            .expect_err("past the end");
+        assert_eq!(
+            refused,
+            ViewError::PlayRange {
+                start: 2,
+                end: past,
+                frames: d.frames()
+            }
         );
+        assert!(refused.to_string().contains("does not fit"), "{refused}");
         assert!(d.ground_truth().is_none());
-        assert!(
+        assert_eq!(
             v.apply(
                 ViewCommand::SetSideBySide(Some(CompareWith::GroundTruth)),
                 &d
-            )
-            .is_err()
+            ),
+            Err(ViewError::NoGroundTruth)
         );
         v.apply(ViewCommand::SelectJoint(Some(d.skeleton().len())), &d)
             .expect("no such joint: nothing selected");
