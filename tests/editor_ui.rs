@@ -68,6 +68,7 @@ fn show_a_fixed_fill_time(h: &mut Harness<'static, EditorApp>) {
         outcome: Ok((fill.clip.expect("a clip"), fill.global.expect("its FK"))),
         lerp: fill.lerp_global,
         contacts: fill.contacts.to_vec(),
+        floor: fill.floor,
     };
     h.state_mut().accept_fill(result);
 }

@@ -51,7 +51,7 @@ pub struct InterpolateArgs {
     #[arg(long)]
     pub no_mirror_average: bool,
     /// How far PC-MRL's in-betweens move toward the cubic curve, by interval length: `0.3` at
-    /// every gap or `5:0.8,15:0.1` (linear between; default: the recipe's, see
+    /// every gap or `5:1,15:0.1` (linear between; default: the recipe's, see
     /// docs/METHOD.md). `0` is the paper's fill.
     #[arg(long)]
     pub cubic_share: Option<inbetween_core::blend::GapShares>,

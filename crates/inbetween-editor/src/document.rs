@@ -65,6 +65,8 @@ pub struct Fill {
     pub lerp_global: Option<Arc<GlobalMotion>>,
     /// The contact ranges the fill held (pinned and detected), for the pin rows.
     pub contacts: Arc<Vec<ContactRange>>,
+    /// What the floor at cubic did to the learned intervals.
+    pub floor: Option<crate::fill::FloorReport>,
 }
 
 /// Global joint positions and rotations of one frame.
@@ -1099,6 +1101,7 @@ impl Document {
         self.fill.last_fill_secs = Some(result.secs);
         self.fill.lerp_global = result.lerp;
         self.fill.contacts = Arc::new(result.contacts);
+        self.fill.floor = result.floor;
         match result.outcome {
             Ok((clip, global)) => {
                 self.fill.frame_errors_m = self
@@ -1450,6 +1453,7 @@ mod tests {
             outcome: Err(FillError::NoModel(FillMethod::Pcmrl)),
             lerp: None,
             contacts: Vec::new(),
+            floor: None,
         };
         for frame in 1..=5 {
             d.apply(EditCommand::AddKey { frame });

@@ -248,6 +248,45 @@ pub struct FillResult {
     pub lerp: Option<Arc<GlobalMotion>>,
     /// The contact ranges the pass held.
     pub contacts: Vec<ContactRange>,
+    /// How much of the learned fill the floor at cubic moved toward cubic (`None` where no
+    /// interval is learned or the model keeps no sample of its training motion).
+    pub floor: Option<FloorReport>,
+}
+
+/// What the floor at cubic did to the learned intervals of one fill.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FloorReport {
+    /// Learned intervals.
+    pub intervals: usize,
+    /// Those the floor moved toward cubic (their keys unlike the model's training motion).
+    pub moved: usize,
+    /// The learned intervals' mean share of the model's own fill (1: none moved), the fill's
+    /// confidence.
+    pub confidence: f32,
+}
+
+/// The floor's report on the intervals of `keys` that `default` and the keys give to the
+/// learned model.
+fn floor_report(
+    model: &Pcmrl,
+    skeleton: &Skeleton,
+    keys: &Keyframes,
+    default: FillMethod,
+) -> Option<FloorReport> {
+    let floor = model.floor?;
+    let unlikeness = model.unlikeness(skeleton, keys, keys.frames()).ok()??;
+    let shares: Vec<f32> = keys
+        .interval_methods(default)
+        .into_iter()
+        .zip(unlikeness)
+        .filter(|(m, _)| m.is_learned())
+        .map(|(_, u)| floor.share(u))
+        .collect();
+    (!shares.is_empty()).then(|| FloorReport {
+        intervals: shares.len(),
+        moved: shares.iter().filter(|&&s| s > 0.0).count(),
+        confidence: 1.0 - shares.iter().sum::<f32>() / shares.len() as f32,
+    })
 }
 
 /// Runs one request on the calling thread.
@@ -287,6 +326,11 @@ pub fn run_fill(req: &FillRequest) -> FillResult {
         .then(|| Lerp.fill(&req.skeleton, &keys, keys.frames(), req.fps))
         .and_then(Result::ok)
         .map(|clip| Arc::new(fk_clip(&req.skeleton, &clip)));
+    let floor = req
+        .learned
+        .as_deref()
+        .filter(|_| outcome.is_ok())
+        .and_then(|model| floor_report(model, &req.skeleton, &keys, req.method));
     FillResult {
         revision: req.revision,
         method: req.method,
@@ -294,6 +338,7 @@ pub fn run_fill(req: &FillRequest) -> FillResult {
         outcome,
         lerp,
         contacts,
+        floor,
     }
 }
 
@@ -469,6 +514,32 @@ mod tests {
             ),
             "the CPU, as asked, warns of nothing"
         );
+    }
+
+    /// The bundled model keeps a sample of its training motion, so a learned fill reports what
+    /// the floor at cubic did; a cubic fill reports nothing.
+    #[test]
+    fn a_learned_fill_says_how_confident_it_is() {
+        let Some(store) = model_store::bundled_store() else {
+            eprintln!("skipped: this build bundles no model");
+            return;
+        };
+        let mut req = request(1);
+        assert_eq!(run_fill(&req).floor, None, "cubic has no floor");
+        let ModelStatus::Ready { model, .. } =
+            ModelStatus::find_on(&req.skeleton, &[store], Ok(inbetween_learn::Compute::Cpu))
+        else {
+            panic!("the bundled model fits the bundled character");
+        };
+        req.learned = Some(model);
+        req.method = FillMethod::Pcmrl;
+        let floor = run_fill(&req)
+            .floor
+            .expect("the bundled model keeps a sample");
+        assert_eq!(floor.intervals, req.keys.len() - 1);
+        assert!(floor.moved <= floor.intervals);
+        assert!((0.0..=1.0).contains(&floor.confidence), "{floor:?}");
+        assert_eq!(floor.moved == 0, floor.confidence == 1.0, "{floor:?}");
     }
 
     #[test]

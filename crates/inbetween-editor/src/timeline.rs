@@ -427,6 +427,21 @@ fn fill_status_ui(ui: &mut egui::Ui, doc: &Document) {
         )
     };
     ui.colored_label(color, text);
+    if let (Some(floor), None, false) = (doc.fill().floor, &doc.fill().error, doc.fill_is_stale()) {
+        let label = format!("confidence {:.0} %", 100.0 * floor.confidence);
+        let hover = format!(
+            "{} of {} learned intervals moved toward cubic: their keys are unlike the model's \
+             training motion (the floor at cubic)",
+            floor.moved, floor.intervals
+        );
+        if floor.moved == 0 {
+            ui.label(egui::RichText::new(label).weak())
+                .on_hover_text(hover);
+        } else {
+            ui.colored_label(ui.visuals().warn_fg_color, label)
+                .on_hover_text(hover);
+        }
+    }
     match doc.model() {
         crate::fill::ModelStatus::Ready {
             summary, warning, ..

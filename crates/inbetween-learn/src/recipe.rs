@@ -35,13 +35,15 @@ pub const STEPS2: usize = 3000;
 pub const SKATE_WEIGHT2: f32 = 5.0;
 
 /// The share of the cubic baseline in each in-between of the learned fill, by the length of its
-/// interval between keys (beyond the paper; `inbetween_core::blend`): 0.8 at 5 frames, 0.1 from
-/// 15 on, linear between. Chosen on the validation split with the default recipe's benchmark
-/// model, on the clips as two stage-I models move them (docs/EXPERIMENTS.md, "The cubic share
-/// for one model"); the earlier 0.8 / 0.4 / 0.35 was chosen for the ensemble before the
-/// model learned its own share of the cubic step. Zero everywhere is the paper's fill
+/// interval between keys (beyond the paper; `inbetween_core::blend`): all of it at 5 frames, 0.1
+/// from 15 on, linear between. The 0.1 from 15 on was chosen on the validation split with the
+/// default recipe's benchmark model, on the clips as two stage-I models move them
+/// (docs/EXPERIMENTS.md, "The cubic share for one model"); the whole way at 5 frames (it was
+/// 0.8) because the learned fill was behind cubic there on three of four views: the validation
+/// clips copied onto the Daz skeleton, and LaFAN1 and PFNN for the bundled model, which never saw
+/// them (docs/EXPERIMENTS.md, "The floor at cubic"). Zero everywhere is the paper's fill
 /// (`--cubic-share 0`).
-pub const CUBIC_SHARE: &[(usize, f32)] = &[(5, 0.8), (15, 0.1)];
+pub const CUBIC_SHARE: &[(usize, f32)] = &[(5, 1.0), (15, 0.1)];
 
 /// [`CUBIC_SHARE`] as a [`inbetween_core::blend::GapShares`].
 #[must_use]
@@ -52,8 +54,12 @@ pub fn cubic_share() -> inbetween_core::blend::GapShares {
 /// The floor at cubic (beyond the paper; [`crate::stage2::familiar`]): an interval whose keys are
 /// unlike the model's training motion moves toward the cubic fill, none of the way up to an
 /// unlikeness of `FLOOR_AT_CUBIC.0`, all of it from `FLOOR_AT_CUBIC.1`, on top of
-/// [`CUBIC_SHARE`].
-pub const FLOOR_AT_CUBIC: (f32, f32) = (2.0, 4.0);
+/// [`CUBIC_SHARE`]. An unlikeness of 1 is the median training interval's. Chosen for the bundled
+/// model on LaFAN1 and PFNN, which it never saw: 1 to 2 takes half to two thirds off its loss to
+/// cubic at 15 and 30 frames (to 1.027 / 1.001 and 1.010 / 1.002 of cubic's L2P) where the
+/// floors that close it (0.5 to 1) leave almost nothing to the model even on its own training
+/// motion (docs/EXPERIMENTS.md, "The floor at cubic").
+pub const FLOOR_AT_CUBIC: (f32, f32) = (1.0, 2.0);
 
 /// [`FLOOR_AT_CUBIC`] as a [`crate::stage2::familiar::FloorAtCubic`].
 #[must_use]

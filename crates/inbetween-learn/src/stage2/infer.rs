@@ -651,7 +651,7 @@ mod tests {
 
     #[test]
     fn the_default_recipe_moves_in_betweens_toward_cubic_by_gap() {
-        // Gaps of 5 and 30 frames: 0.8 and 0.1 of the way from the model's fill to cubic.
+        // Gaps of 5 and 30 frames: all and 0.1 of the way from the model's fill to cubic.
         let skeleton = test_humanoid();
         let k = keys(&[0, 5, 35]);
         let plain = untrained(InbetweenConfig::tiny());
@@ -676,7 +676,7 @@ mod tests {
             let got = blended.root_positions()[t];
             assert!(got.distance(want) < 1e-5, "frame {t}: {got} vs {want}");
         }
-        assert!((share.at(5) - 0.8).abs() < 1e-6 && (share.at(30) - 0.1).abs() < 1e-6);
+        assert!((share.at(5) - 1.0).abs() < 1e-6 && (share.at(30) - 0.1).abs() < 1e-6);
         for &t in &[0, 5, 35] {
             assert_eq!(blended.pose(t).rot_local, k.get(t).expect("key").rot_local);
         }
