@@ -313,7 +313,7 @@ mod tests {
     use super::*;
     use crate::stage2::window::spaced_keys;
 
-    fn set_of(rig: &Rig, skeleton: &inbetween_core::Skeleton, speed: f32) -> TargetMotionSet {
+    fn set_of(skeleton: &inbetween_core::Skeleton, speed: f32) -> TargetMotionSet {
         use inbetween_core::Pose;
         let n = skeleton.len();
         let poses: Vec<Pose> = (0..200u16)
@@ -328,7 +328,6 @@ mod tests {
             })
             .collect();
         let clip = inbetween_core::Clip::from_poses(&poses, n, 30.0).expect("clip");
-        let _ = rig;
         TargetMotionSet {
             clips: vec![(
                 "walk".into(),
@@ -346,7 +345,7 @@ mod tests {
     #[test]
     fn training_motion_reads_about_one_and_other_motion_further() {
         let (rig, skeleton) = rig();
-        let set = set_of(&rig, &skeleton, 1.4);
+        let set = set_of(&skeleton, 1.4);
         let family =
             Familiarity::build(&set, &rig, 64, 3, |f, _| spaced_keys(f, 8)).expect("familiarity");
         assert_eq!(family.dims(), feature_width(rig.valid.len()));
@@ -354,7 +353,7 @@ mod tests {
         let u_same = family.unlikeness(&same);
         assert!(u_same < 1.5, "training motion: {u_same}");
         // Running three times as fast, with the arms swinging elsewhere.
-        let other = set_of(&rig, &skeleton, 6.0);
+        let other = set_of(&skeleton, 6.0);
         let far = interval_features(&rig, &other.clips[0].1, 40, 48);
         let u_far = family.unlikeness(&far);
         assert!(u_far > 2.0 * u_same, "unlike motion: {u_far} vs {u_same}");
@@ -363,7 +362,7 @@ mod tests {
     #[test]
     fn a_saved_sample_loads_the_same_and_a_broken_one_is_refused() {
         let (rig, skeleton) = rig();
-        let set = set_of(&rig, &skeleton, 1.4);
+        let set = set_of(&skeleton, 1.4);
         let family =
             Familiarity::build(&set, &rig, 64, 3, |f, _| spaced_keys(f, 8)).expect("familiarity");
         let dir = std::env::temp_dir().join(format!("inbetween-familiar-{}", std::process::id()));
