@@ -27,7 +27,7 @@ use inbetween_learn::stage2::{BaseCurve, InbetweenConfig, KeyCount, KeyLayout, M
 use inbetween_learn::train::{
     Batch, META_FORMAT, ModelMeta, SourceSet, Target, Trainer, batch_rng,
 };
-use inbetween_learn::{DecoderConfig, PointEncoder, Retargeter};
+use inbetween_learn::{DecoderConfig, PointActivation, PointEncoder, Retargeter};
 
 #[derive(Debug, Args)]
 pub struct TrainArgs {
@@ -117,6 +117,10 @@ pub struct Stage1Args {
     /// the `reference` preset) or `point-net` (the `cpu` preset). Fresh runs only.
     #[arg(long, value_parser = ["point-transformer", "point-net"])]
     pub encoder: Option<String>,
+    /// The per-point MLP's activation, replacing the preset's GELU: `leaky-relu` (the official
+    /// code's, cheaper). Fresh runs only.
+    #[arg(long, value_parser = ["gelu", "leaky-relu"])]
+    pub point_activation: Option<String>,
     #[command(flatten)]
     pub run: RunArgs,
     #[command(flatten)]
@@ -448,6 +452,12 @@ fn stage1(args: &Stage1Args, stop: &AtomicBool) -> anyhow::Result<()> {
             config.preset.push_str("+pointnet");
         }
         _ => {}
+    }
+    if args.point_activation.as_deref() == Some("leaky-relu")
+        && config.point_activation != PointActivation::LeakyRelu
+    {
+        config.point_activation = PointActivation::LeakyRelu;
+        config.preset.push_str("+leaky");
     }
     if args.end_effector_torso && !config.end_effector_torso {
         config.end_effector_torso = true;
@@ -930,6 +940,7 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
                 copied_pose_weight: args.copied_pose_weight,
                 k_neighbours: None,
                 encoder: None,
+                point_activation: None,
                 body_map: args.body_map.clone(),
                 source_maps: args.source_maps.clone(),
                 run: run_args(dir1.clone(), args.steps1),

@@ -1,6 +1,8 @@
-//! Times training on this machine: a stage-I step of a preset on one thread and split over every
-//! core, side by side (steps interleaved), the same for a stage-II step, and the stage-I decoder's
-//! inference on 128 frames.
+//! Times training on this machine, old and new side by side (steps interleaved, so both see the
+//! same machine load), both split over every core: stage I with the preset's point activation
+//! against LeakyReLU, and stage II with every layer on every frame against the encoder on the key
+//! rows. Each reports the median step, steps/s and the mean loss of its last tenth of steps;
+//! then the stage-I decoder's inference on 128 frames.
 //!
 //! `cargo run --release -p inbetween-learn --example train_bench [preset] [steps] [stage-II preset]`
 //! (presets `cpu` and `cpu-delta` by default; data from `$INBETWEEN_DATA`, default `../shared/data`:
@@ -12,33 +14,59 @@ use burn::tensor::{Device, Tensor, TensorData};
 use inbetween_io::{LoadOptions, load_motion};
 use inbetween_learn::geometry::quat_to_wxyz;
 use inbetween_learn::model::{DecoderOutput, POINT_FEATURES};
-use inbetween_learn::stage2::train::{Stage2Batch, TargetMotionSet};
+use inbetween_learn::stage2::train::{Stage2, Stage2Batch, TargetMotionSet};
 use inbetween_learn::stage2::{InbetweenConfig, Stage2Trainer};
 use inbetween_learn::train::{Batch, SourceSet, Target, Trainer, batch_rng, prediction_loss};
-use inbetween_learn::{DecoderConfig, PointDecoder};
+use inbetween_learn::trainer::Trainer as StageTrainer;
+use inbetween_learn::{DecoderConfig, PointActivation, PointDecoder};
 
-/// Median seconds of a step on one thread and on every core, steps interleaved.
+/// One side of a comparison: its median step in seconds and the mean loss of its last tenth of
+/// steps.
+struct Side {
+    median_secs: f64,
+    late_loss: f64,
+}
+
+impl std::fmt::Display for Side {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{:.3} s a step ({:.2} steps/s), late loss {:.4}",
+            self.median_secs,
+            1.0 / self.median_secs,
+            self.late_loss
+        )
+    }
+}
+
+/// Old and new on the same batches, their steps interleaved; each closure returns its loss.
 fn side_by_side<B>(
     steps: usize,
     mut batch: impl FnMut(usize) -> B,
-    mut one: impl FnMut(&B),
-    mut all: impl FnMut(&B),
-) -> (f64, f64) {
-    let (mut one_secs, mut all_secs) = (Vec::new(), Vec::new());
-    for step in 0..steps.max(1) {
+    mut old: impl FnMut(&B) -> f32,
+    mut new: impl FnMut(&B) -> f32,
+) -> (Side, Side) {
+    let steps = steps.max(1);
+    let (mut secs, mut losses) = ([Vec::new(), Vec::new()], [Vec::new(), Vec::new()]);
+    for step in 0..steps {
         let b = batch(step);
         let t = Instant::now();
-        one(&b);
-        one_secs.push(t.elapsed().as_secs_f64());
+        losses[0].push(f64::from(old(&b)));
+        secs[0].push(t.elapsed().as_secs_f64());
         let t = Instant::now();
-        all(&b);
-        all_secs.push(t.elapsed().as_secs_f64());
+        losses[1].push(f64::from(new(&b)));
+        secs[1].push(t.elapsed().as_secs_f64());
     }
-    let median = |v: &mut Vec<f64>| {
-        v.sort_by(f64::total_cmp);
-        v[v.len() / 2]
+    let late = (steps / 10).max(1);
+    let side = |secs: &mut Vec<f64>, losses: &[f64]| {
+        secs.sort_by(f64::total_cmp);
+        Side {
+            median_secs: secs[secs.len() / 2],
+            late_loss: losses[steps - late..].iter().sum::<f64>() / late as f64,
+        }
     };
-    (median(&mut one_secs), median(&mut all_secs))
+    let [s0, s1] = &mut secs;
+    (side(s0, &losses[0]), side(s1, &losses[1]))
 }
 
 fn main() -> anyhow::Result<()> {
@@ -62,34 +90,27 @@ fn main() -> anyhow::Result<()> {
         }
     }
     let device = Device::flex();
-    // Old (the whole batch on one thread) and new (split over every core) side by side, their
-    // steps interleaved so that both see the same machine load.
     let threads = inbetween_learn::parallel::default_threads();
-    let mut one = Trainer::new(config.clone(), target.clone(), 10_000, &device).with_threads(1);
-    let mut all =
-        Trainer::new(config.clone(), target.clone(), 10_000, &device).with_threads(threads);
-    let t0 = Instant::now();
-    let (m1, mn) = side_by_side(
+    let leaky = DecoderConfig {
+        point_activation: PointActivation::LeakyRelu,
+        ..config.clone()
+    };
+    let mut old = Trainer::new(config.clone(), target.clone(), steps, &device);
+    let mut new = Trainer::new(leaky, target.clone(), steps, &device);
+    let (a, b) = side_by_side(
         steps,
         |step| Batch::sample(&set, &target, &config, &mut batch_rng(0, step)),
-        |b| {
-            let _ = one.train_step(b);
-        },
-        |b| {
-            let _ = all.train_step(b);
-        },
+        |b| old.train_step(b).total,
+        |b| new.train_step(b).total,
     );
-    let per_step = t0.elapsed().as_secs_f64() / steps.max(1) as f64;
     println!(
-        "{preset}: batch {} × {} frames, {} → {} points: step median {m1:.3} s on 1 thread ({:.2} steps/s), {mn:.3} s on {threads} ({:.2} steps/s, {:.2}×); {:.1} ms a step besides (batch sampling)",
+        "{preset}, batch {} × {} frames, {} → {} points, {threads} threads, {steps} steps:\n  {:?}: {a}\n  LeakyRelu: {b} ({:.2}× the steps/s)",
         config.batch_clips,
         config.window_frames,
         config.source_points,
         config.prediction_points,
-        1.0 / m1,
-        1.0 / mn,
-        m1 / mn,
-        (per_step - m1 - mn) * 1e3
+        config.point_activation,
+        a.median_secs / b.median_secs
     );
 
     // The loss's floor at these point counts: CMU Daz clips as source, the true motion as the
@@ -125,7 +146,8 @@ fn main() -> anyhow::Result<()> {
         floor.global, floor.normalised, floor.velocity
     );
 
-    // Stage II on CMU Daz motion (as stage I would give it back), old and new side by side.
+    // Stage II on CMU Daz motion (as stage I would give it back): every layer on every frame
+    // against the encoder on the key rows, from the same weights.
     let preset2 = args.get(2).map_or("cpu-delta", String::as_str);
     let config2 = InbetweenConfig::preset(preset2)
         .ok_or_else(|| anyhow::anyhow!("no stage-II preset {preset2}"))?;
@@ -136,30 +158,24 @@ fn main() -> anyhow::Result<()> {
             .map(|(_, n, g)| (n.clone(), g.clone()))
             .collect(),
     };
-    let mut one2 =
-        Stage2Trainer::new(config2.clone(), target.clone(), 10_000, &device).with_threads(1);
-    let mut all2 =
-        Stage2Trainer::new(config2.clone(), target.clone(), 10_000, &device).with_threads(threads);
-    let (s1, sn) = side_by_side(
+    let mut every_row =
+        StageTrainer::<Stage2<true>>::new(config2.clone(), target.clone(), steps, &device);
+    let mut key_rows = Stage2Trainer::new(config2.clone(), target.clone(), steps, &device);
+    key_rows.model = every_row.model.clone();
+    let (a, b) = side_by_side(
         steps,
         |step| {
             Stage2Batch::sample(&motion, &target, &config2, &mut batch_rng(1, step))
                 .expect("Daz clips are long enough")
         },
-        |b| {
-            let _ = one2.train_step(b);
-        },
-        |b| {
-            let _ = all2.train_step(b);
-        },
+        |b| every_row.train_step(b).total,
+        |b| key_rows.train_step(b).total,
     );
     println!(
-        "{preset2}: batch {} × {} frames: step median {s1:.3} s on 1 thread ({:.2} steps/s), {sn:.3} s on {threads} ({:.2} steps/s, {:.2}×)",
+        "{preset2}, batch {} × {} frames, {threads} threads, {steps} steps:\n  every row: {a}\n  key rows:  {b} ({:.2}× the steps/s)",
         config2.batch_clips,
         config2.window_frames,
-        1.0 / s1,
-        1.0 / sn,
-        s1 / sn
+        a.median_secs / b.median_secs
     );
 
     let model = PointDecoder::new(&config, target.rig.valid.len(), &device);
@@ -183,7 +199,7 @@ fn main() -> anyhow::Result<()> {
             ),
             &device,
         );
-        let out = model.forward(x, config.frame_index_dim);
+        let out = model.forward(x, &config);
         let _ = out.raw_quats.into_data();
         times.push(t0.elapsed().as_secs_f64());
     }

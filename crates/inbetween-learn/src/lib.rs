@@ -23,6 +23,6 @@ pub mod trainer;
 
 pub use checkpoint::ModelError;
 pub use device::{Compute, DeviceError};
-pub use model::{DecoderConfig, PointDecoder, PointEncoder};
+pub use model::{DecoderConfig, PointActivation, PointDecoder, PointEncoder};
 pub use retarget::{RetargetOptions, Retargeter};
 pub use train::{Target, Trainer};

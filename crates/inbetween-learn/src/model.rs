@@ -10,7 +10,7 @@
 use burn::module::{Initializer, Module};
 use burn::nn::attention::{MhaInput, MultiHeadAttention, MultiHeadAttentionConfig};
 use burn::nn::{Linear, LinearConfig, RmsNorm, RmsNormConfig};
-use burn::tensor::activation::gelu;
+use burn::tensor::activation::{gelu, leaky_relu};
 use burn::tensor::{Device, Tensor, TensorData};
 use serde::{Deserialize, Serialize};
 
@@ -34,6 +34,9 @@ pub struct DecoderConfig {
     /// The per-frame point encoder.
     #[serde(default)]
     pub encoder: PointEncoder,
+    /// The activation after each layer of the per-point MLP (PointNet).
+    #[serde(default)]
+    pub point_activation: PointActivation,
     /// Widths of the per-point MLP (PointNet), or of the levels (Point Transformer: one level
     /// per width, a quarter of the points each); the last is the frame vector's width.
     pub point_widths: Vec<usize>,
@@ -95,6 +98,30 @@ pub enum PointEncoder {
     PointTransformer,
 }
 
+/// The activation of the per-point MLP.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PointActivation {
+    /// GELU (models saved before the field existed).
+    #[default]
+    Gelu,
+    /// LeakyReLU, slope 0.01 below zero (PyTorch's default), as the official code's point
+    /// layers: cheaper than GELU's error function.
+    LeakyRelu,
+}
+
+impl PointActivation {
+    /// Slope of [`PointActivation::LeakyRelu`] below zero.
+    pub const LEAKY_SLOPE: f64 = 0.01;
+
+    fn apply<const D: usize>(self, x: Tensor<D>) -> Tensor<D> {
+        match self {
+            Self::Gelu => gelu(x),
+            Self::LeakyRelu => leaky_relu(x, Self::LEAKY_SLOPE),
+        }
+    }
+}
+
 impl DecoderConfig {
     /// The paper's sizes (for a GPU): the Point Transformer encoder, 256 → 64 → 16 → 4 → 1 points
     /// at widths 64 → 1024, six transformer layers over time.
@@ -103,6 +130,7 @@ impl DecoderConfig {
         Self {
             preset: "reference".into(),
             encoder: PointEncoder::PointTransformer,
+            point_activation: PointActivation::Gelu,
             source_points: 256,
             prediction_points: 1024,
             sigma_m: 0.05,
@@ -133,6 +161,7 @@ impl DecoderConfig {
         Self {
             preset: "cpu".into(),
             encoder: PointEncoder::PointNet,
+            point_activation: PointActivation::Gelu,
             source_points: 128,
             prediction_points: 256,
             sigma_m: 0.05,
@@ -165,6 +194,7 @@ impl DecoderConfig {
         Self {
             preset: "tiny".into(),
             encoder: PointEncoder::PointNet,
+            point_activation: PointActivation::Gelu,
             source_points: 32,
             prediction_points: 48,
             sigma_m: 0.02,
@@ -320,9 +350,10 @@ impl PointDecoder {
         (out - 3) / 4
     }
 
-    /// Reads point clouds `[B, F, N, 3 + 5]`.
+    /// Reads point clouds `[B, F, N, 3 + 5]`; `config` is the decoder's own.
     #[must_use]
-    pub fn forward(&self, clouds: Tensor<4>, frame_index_dim: usize) -> DecoderOutput {
+    pub fn forward(&self, clouds: Tensor<4>, config: &DecoderConfig) -> DecoderOutput {
+        let frame_index_dim = config.frame_index_dim;
         let [b, f, n, c] = clouds.dims();
         let device = clouds.device();
         let frame_vec = if let Some(encoder) = &self.point_transformer {
@@ -330,7 +361,7 @@ impl PointDecoder {
         } else {
             let mut x = clouds.reshape([b * f * n, c]);
             for layer in &self.point_mlp {
-                x = gelu(layer.forward(x));
+                x = config.point_activation.apply(layer.forward(x));
             }
             let [_, width] = x.dims();
             x.reshape([b * f, n, width])

@@ -284,7 +284,7 @@ impl Retargeter {
             ),
             &self.device,
         );
-        let mut out = self.model.forward(input, self.config.frame_index_dim);
+        let mut out = self.model.forward(input, &self.config);
         let mut terms = None;
         if options.refine_steps > 0 {
             let (refined, first_last) = self.refine(out, &mut batch, &config, options);

@@ -426,7 +426,7 @@ pub fn forward_loss(
         TensorData::new(batch.features.clone(), [b, f, ns, POINT_FEATURES]),
         device,
     );
-    let out = model.forward(features, config.frame_index_dim);
+    let out = model.forward(features, config);
     let (mut loss, mut terms, pose) =
         loss_and_pose(out, config, target, batch, normalised_weight, device);
     let weight = config.self_rebuild_weight;
@@ -462,7 +462,7 @@ pub fn copied_pose_loss(
         TensorData::new(batch.copied_features.clone(), [b, f, ns, POINT_FEATURES]),
         device,
     );
-    let out = model.forward(features, config.frame_index_dim);
+    let out = model.forward(features, config);
     let pose = target_pose(out.root_pos, out.raw_quats, target);
     let want = Tensor::<4>::from_data(
         TensorData::new(batch.copied_pos.clone(), [b, f, target.skeleton.len(), 3]),
@@ -499,7 +499,7 @@ pub fn self_rebuild_loss(
 ) -> Tensor<1> {
     let (pos, rot) = (pose.pos.clone().detach(), pose.rot.clone().detach());
     let (features, centre) = target.rig.cloud_features(&pos, &rot, draws);
-    let again = model.forward(features, config.frame_index_dim);
+    let again = model.forward(features, config);
     let again = target_pose(again.root_pos, again.raw_quats, target);
     (again.pos - (pos - centre)).abs().mean()
 }

@@ -283,20 +283,26 @@ impl RelativeAttention {
             .forward(attended.swap_dims(1, 2).reshape([b, fq, d]))
     }
 
-    /// `[1, heads, Fq, Fc]`: each head's bias for the offset from query to context frame.
+    /// `[1, heads, Fq, Fc]` (or `[B, heads, Fq, Fc]` when a side lists frames per window): each
+    /// head's bias for the offset from query to context frame.
     fn relative_bias(&self, at: Frames<'_>, device: &Device) -> Tensor<4> {
         let c = self.clip as isize;
         let (fq, fc) = (at.queries.len(), at.context.len());
-        let mut index = Vec::with_capacity(fq * fc);
-        for i in at.queries.iter() {
-            for j in at.context.iter() {
-                index.push(((j as isize - i as isize).clamp(-c, c) + c) as usize);
+        let windows = at.queries.windows().max(at.context.windows());
+        let mut index = Vec::with_capacity(windows * fq * fc);
+        for w in 0..windows {
+            for i in at.queries.iter(w) {
+                for j in at.context.iter(w) {
+                    index.push(((j as isize - i as isize).clamp(-c, c) + c) as usize);
+                }
             }
         }
-        self.bias
-            .val()
-            .select(1, int_tensor(&index, device))
-            .reshape([1, self.n_heads, fq, fc])
+        let bias = self.bias.val().select(1, int_tensor(&index, device));
+        if windows == 1 {
+            bias.reshape([1, self.n_heads, fq, fc])
+        } else {
+            bias.reshape([self.n_heads, windows, fq, fc]).swap_dims(0, 1)
+        }
     }
 }
 
@@ -325,6 +331,8 @@ pub enum Rows<'a> {
     Listed(&'a [usize]),
     /// Frames `start..end`.
     Range(usize, usize),
+    /// Each window of the batch its own frames, as many for every window ([`KeyRows`]).
+    PerWindow(&'a [Vec<usize>]),
 }
 
 impl Rows<'_> {
@@ -333,16 +341,62 @@ impl Rows<'_> {
             Self::All(f) => f,
             Self::Listed(frames) => frames.len(),
             Self::Range(start, end) => end - start,
+            Self::PerWindow(windows) => windows.first().map_or(0, Vec::len),
         }
     }
 
-    fn iter(self) -> impl Iterator<Item = usize> {
+    /// How many windows the rows differ over (1 unless [`Rows::PerWindow`]).
+    fn windows(self) -> usize {
+        match self {
+            Self::PerWindow(windows) => windows.len().max(1),
+            _ => 1,
+        }
+    }
+
+    /// The frames of window `w`'s rows.
+    fn iter(self, w: usize) -> impl Iterator<Item = usize> {
         let (range, listed) = match self {
             Self::All(f) => (0..f, &[][..]),
             Self::Listed(frames) => (0..0, frames),
             Self::Range(start, end) => (start..end, &[][..]),
+            Self::PerWindow(windows) => (0..0, windows.get(w).map_or(&[][..], Vec::as_slice)),
         };
         range.chain(listed.iter().copied())
+    }
+}
+
+/// Each window's key frames, padded to the batch's most keys, for
+/// [`Inbetweener::forward_keys`]: padding repeats a window's last key and is masked.
+pub struct KeyRows {
+    frames: Vec<Vec<usize>>,
+    /// `[B·K]`: the rows of the keys in the batch's `[B·F, ·]` rows.
+    rows: Tensor<1, burn::tensor::Int>,
+    /// `[B, 1, 1, K]`: 0 at a key, [`MASKED`] at padding.
+    mask: Tensor<4>,
+}
+
+impl KeyRows {
+    /// `keys[b]` lists window `b`'s key frames (of `frames` frames each).
+    #[must_use]
+    pub fn new(keys: &[Vec<usize>], frames: usize, device: &Device) -> Self {
+        let k = keys.iter().map(Vec::len).max().unwrap_or(0).max(1);
+        let mut padded = Vec::with_capacity(keys.len());
+        let (mut rows, mut mask) = (Vec::new(), Vec::new());
+        for (b, window) in keys.iter().enumerate() {
+            let last = window.last().copied().unwrap_or(0);
+            let mut listed = window.clone();
+            listed.resize(k, last);
+            for (i, &frame) in listed.iter().enumerate() {
+                rows.push(b * frames + frame);
+                mask.push(if i < window.len() { 0.0 } else { MASKED });
+            }
+            padded.push(listed);
+        }
+        Self {
+            frames: padded,
+            rows: int_tensor(&rows, device),
+            mask: Tensor::from_data(TensorData::new(mask, [keys.len(), 1, 1, k]), device),
+        }
     }
 }
 
@@ -484,7 +538,9 @@ impl Inbetweener {
         (out - 3) / 4
     }
 
-    /// Root positions and raw rotation features `[B, F, output_width]`.
+    /// Root positions and raw rotation features `[B, F, output_width]`: every layer on every
+    /// frame, the key mask keeping attention on the keys (the reference for
+    /// [`Self::forward_keys`]).
     #[must_use]
     pub fn forward(&self, input: InbetweenInput, residual: bool) -> Tensor<3> {
         let [b, f, _] = input.features.dims();
@@ -502,13 +558,64 @@ impl Inbetweener {
         for layer in &self.intermediate {
             x = layer.forward(x, Some(keys.clone()), all, mask);
         }
+        self.decode(x, embedded, &input, residual, step_to_alt)
+    }
+
+    /// [`Self::forward`] with the encoder on each window's key rows only, and the intermediate
+    /// layers attending them only: the rows the mask gives no weight (e^−10⁴ is 0 in f32) are
+    /// never computed, so the output and its gradients are the same to float rounding, for
+    /// less work (training's forward; [`Self::forward_parts`] does the same for one window at
+    /// inference).
+    #[must_use]
+    pub fn forward_keys(&self, input: InbetweenInput, residual: bool, keys: &KeyRows) -> Tensor<3> {
+        let [b, f, _] = input.features.dims();
+        let device = input.features.device();
+        let step_to_alt = self.step_to_alt(&input);
+        let embedded = self.embed(&input, residual, step_to_alt.as_ref(), None);
+        let d = embedded.dims()[2];
+        let k = Rows::PerWindow(&keys.frames).len();
+        let on_keys = Rows::PerWindow(&keys.frames);
+        let mask = Some(&keys.mask);
+        let mut key_rows = embedded
+            .clone()
+            .reshape([b * f, d])
+            .select(0, keys.rows.clone())
+            .reshape([b, k, d]);
+        for layer in &self.encoder {
+            let at = Frames {
+                queries: on_keys,
+                context: on_keys,
+            };
+            key_rows = layer.forward(key_rows, None, at, mask);
+        }
+        let mut x = Tensor::<3>::zeros([b, f, d], &device);
+        for layer in &self.intermediate {
+            let at = Frames {
+                queries: Rows::All(f),
+                context: on_keys,
+            };
+            x = layer.forward(x, Some(key_rows.clone()), at, mask);
+        }
+        self.decode(x, embedded, &input, residual, step_to_alt)
+    }
+
+    /// The decoder over every frame and the output layer, from the intermediate stack's rows.
+    fn decode(
+        &self,
+        x: Tensor<3>,
+        embedded: Tensor<3>,
+        input: &InbetweenInput,
+        residual: bool,
+        step_to_alt: Option<Tensor<3>>,
+    ) -> Tensor<3> {
+        let f = x.dims()[1];
         // The decoder also sees each frame's own input (which frames are keys, and for the Δ
         // variant the LERP there).
-        x = x + embedded;
+        let mut x = x + embedded;
         for layer in &self.decoder {
-            x = layer.forward(x, None, all, None);
+            x = layer.forward(x, None, Frames::all(f), None);
         }
-        self.head(x, &input, residual, step_to_alt)
+        self.head(x, input, residual, step_to_alt)
     }
 
     /// [`Self::forward`] for one window whose keys are at `key_frames`: the encoder runs on the

@@ -9,7 +9,7 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use super::model::{InbetweenConfig, InbetweenInput, Inbetweener, MASKED};
+use super::model::{InbetweenConfig, InbetweenInput, Inbetweener, KeyRows, MASKED};
 use super::window::{WindowSample, augmented_window, output_width, training_keys};
 use crate::checkpoint::{self, ModelError, RunMeta, StageMeta};
 use crate::geometry::{quat_mul, quat_normalize, quat_to_wxyz};
@@ -209,20 +209,32 @@ impl Stage2Terms {
     }
 }
 
-/// The loss of METHOD §5 for a batch.
+/// The loss of METHOD §5 for a batch, the model's encoder on the key rows only
+/// ([`Inbetweener::forward_keys`]; `every_row` runs every layer on every frame instead, the
+/// same loss to float rounding for more work).
 #[must_use]
 pub fn stage2_loss(
     model: &Inbetweener,
     config: &InbetweenConfig,
     target: &Target,
     batch: &Stage2Batch,
+    every_row: bool,
     device: &Device,
 ) -> (Tensor<1>, Stage2Terms) {
     let samples = &batch.samples;
     let (b, f) = (samples.len(), batch.frames);
     let v = target.rig.valid.len();
     let j = target.rig.num_joints;
-    let out = model.forward(input_tensors(samples, device), config.residual);
+    let input = input_tensors(samples, device);
+    let out = if every_row {
+        model.forward(input, config.residual)
+    } else {
+        let keys: Vec<Vec<usize>> = samples
+            .iter()
+            .map(|s| (0..f).filter(|&t| s.keys[t]).collect())
+            .collect();
+        model.forward_keys(input, config.residual, &KeyRows::new(&keys, f, device))
+    };
     let cat = |get: &dyn Fn(&WindowSample) -> &[f32]| -> Vec<f32> {
         samples
             .iter()
@@ -329,9 +341,11 @@ pub fn read_meta(dir: &Path) -> Result<Stage2Meta, ModelError> {
 }
 
 /// Stage II for the shared [`crate::trainer::Trainer`]: the in-betweener and its loss.
-pub struct Stage2;
+/// `Stage2<true>` runs every layer on every frame ([`stage2_loss`]'s `every_row`): the same
+/// training for more work, kept as the reference for `train_bench` and the tests.
+pub struct Stage2<const EVERY_ROW: bool = false>;
 
-impl crate::trainer::Stage for Stage2 {
+impl<const EVERY_ROW: bool> crate::trainer::Stage for Stage2<EVERY_ROW> {
     type Config = InbetweenConfig;
     type Model = Inbetweener;
     type Meta = Stage2Meta;
@@ -356,7 +370,7 @@ impl crate::trainer::Stage for Stage2 {
         _lr: f64,
         device: &Device,
     ) -> (Tensor<1>, Stage2Terms) {
-        stage2_loss(model, config, target, batch, device)
+        stage2_loss(model, config, target, batch, EVERY_ROW, device)
     }
     fn mean_terms(parts: &[(Stage2Terms, f32)]) -> Stage2Terms {
         Stage2Terms::weighted_mean(parts)
@@ -482,7 +496,7 @@ mod tests {
         let batch =
             Stage2Batch::sample(&set, &target, &config, &mut batch_rng(5, 0)).expect("batch");
         crate::parallel::assert_split_gradients_match(&whole.model, &batch, |m, b| {
-            stage2_loss(m, &config, &target, b, &whole.device)
+            stage2_loss(m, &config, &target, b, false, &whole.device)
         });
         // And whole training steps agree in their loss terms.
         for step in 0..2 {
@@ -493,6 +507,42 @@ mod tests {
                 (a.total - b.total).abs() < 1e-4 * a.total.abs().max(1.0),
                 "{a:?} vs {b:?}"
             );
+        }
+    }
+
+    #[test]
+    fn the_key_rows_forward_gives_every_rows_loss_and_gradients() {
+        let set = swing_set(90);
+        let target = Target::new(test_humanoid()).expect("target");
+        for config in [
+            InbetweenConfig::tiny(),
+            InbetweenConfig {
+                base: BaseCurve::Blend,
+                ..InbetweenConfig::tiny_delta()
+            },
+        ] {
+            let trainer = Stage2Trainer::new(config.clone(), target.clone(), 3, &Device::flex());
+            let batch =
+                Stage2Batch::sample(&set, &target, &config, &mut batch_rng(9, 0)).expect("batch");
+            // The windows hold different numbers of keys, so the key rows are padded.
+            let counts: Vec<usize> = batch
+                .samples
+                .iter()
+                .map(|s| s.keys.iter().filter(|&&k| k).count())
+                .collect();
+            assert!(counts.iter().any(|&c| c != counts[0]), "{counts:?}");
+            let grads = |every_row| {
+                let parts = [(batch.clone(), 1.0)];
+                let (g, terms) = crate::parallel::gradients(&trainer.model, &parts, |m, b| {
+                    stage2_loss(m, &config, &target, b, every_row, &trainer.device)
+                });
+                (crate::parallel::flat_gradients(&trainer.model, &g), terms[0])
+            };
+            let ((keyed, a), (every, b)) = (grads(false), grads(true));
+            assert!((a.total - b.total).abs() < 1e-5 * a.total.abs().max(1.0), "{a:?} vs {b:?}");
+            let scale = every.iter().fold(0.0_f32, |m, g| m.max(g.abs()));
+            let apart = crate::parallel::max_difference(&keyed, &every);
+            assert!(scale > 1e-6 && apart < 1e-4 * scale, "gradients differ by {apart} of {scale}");
         }
     }
 
