@@ -11,6 +11,10 @@
 # To retrain stage II only (the recipe's stage I unchanged), copy the bundled stage I first:
 # `mkdir -p runs/default && cp -r assets/models/<fingerprint>/stage1 runs/default/`; `train all
 # --resume` skips a finished stage I.
+#
+# FLOOR=FROM:TO writes the stage-II model's own floor at cubic into its model.json (chosen on the
+# model's own check on motion it never saw; docs/EXPERIMENTS.md, "The floor at cubic"); without
+# it the model fills with the recipe's.
 set -euo pipefail
 DATA=${INBETWEEN_DATA:-../shared/data}
 RUNS=${1:-runs}
@@ -39,6 +43,8 @@ data = os.path.abspath(sys.argv[3])
 meta["sources"] = [os.path.relpath(os.path.abspath(p), data) if os.path.exists(p) else p for p in meta["sources"]]
 if "stage1" in meta:
     meta["stage1"] = "stage1"
+    if os.environ.get("FLOOR"):
+        meta["floor_at_cubic"] = os.environ["FLOOR"]
 json.dump(meta, open(sys.argv[2], "w"), indent=2)
 PY
 done

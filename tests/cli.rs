@@ -760,7 +760,7 @@ fn bad_input_is_an_error_message() {
     write_bvh(&walk, 20);
     let g = garbage.display().to_string();
     let w = walk.display().to_string();
-    let cases: [Vec<String>; 7] = [
+    let cases: [Vec<String>; 8] = [
         vec!["inspect".into(), g.clone()],
         vec!["inspect".into(), truncated.display().to_string()],
         vec![
@@ -808,12 +808,28 @@ fn bad_input_is_an_error_message() {
         ]
         .map(String::from)
         .to_vec(),
+        [
+            "train",
+            "all",
+            "--source",
+            &w,
+            "--target",
+            &w,
+            "--budget",
+            "weekend",
+            "--out",
+            &dir.join("all").display().to_string(),
+        ]
+        .map(String::from)
+        .to_vec(),
     ];
     for args in &cases {
         let refs: Vec<&str> = args.iter().map(String::as_str).collect();
         let stderr = failed(run(&refs));
         assert!(stderr.starts_with("error: "), "{args:?}: {stderr}");
     }
+    let budget = failed(run(&cases[7].iter().map(String::as_str).collect::<Vec<_>>()));
+    assert!(budget.contains("expected quick, standard or long"), "{budget}");
 }
 
 #[test]

@@ -377,6 +377,35 @@ fn adapt_to_this_character_trains_a_model_that_then_fills() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+#[test]
+fn adapt_offers_the_recipes_budgets_and_their_time() {
+    use inbetween_learn::recipe::Budget;
+    let mut h = harness();
+    h.get_by_label("Model").click();
+    h.run_steps(2);
+    h.get_by_label("Adapt to this character…").click();
+    h.run_steps(2);
+    assert_eq!(h.state().adapt.steps, Budget::Standard.steps());
+    h.get_by_label("Budget").click();
+    h.run_steps(2);
+    h.get_by_label("Quick (to try a character)").click();
+    h.run_steps(2);
+    assert_eq!(h.state().adapt.steps, Budget::Quick.steps());
+    // The estimate follows the steps, and other steps are a custom budget.
+    let estimate = |steps| {
+        format!(
+            "about {} on a 2-core CPU",
+            inbetween_editor::adapt::fmt_duration(inbetween_editor::adapt::estimated_secs(steps))
+        )
+    };
+    h.get_by_label_contains(&estimate(Budget::Quick.steps()));
+    h.state_mut().adapt.steps = [700, 90];
+    h.run_steps(2);
+    assert_eq!(h.get_by_label("Budget").value().as_deref(), Some("custom"));
+    h.get_by_label_contains(&estimate([700, 90]));
+    assert!(estimate([700, 90]) != estimate(Budget::Quick.steps()));
+}
+
 /// The picture of "Adapt to this character" in `screenshots/`, rendered by the real app with wgpu
 /// while a real `cpu` run trains on CMU clips (about a minute). Not part of `cargo test`:
 /// `UPDATE_SNAPSHOTS=1 cargo test --release --test editor_ui adapt_screenshot -- --ignored`.

@@ -114,19 +114,18 @@ pub fn run(args: &InterpolateArgs) -> anyhow::Result<()> {
                     .dir
             }
         };
-        Ok(
-            inbetween_learn::stage2::Pcmrl::load_on(&dir, &args.device.device()?)?
-                .with_mirror_average(!args.no_mirror_average)
-                .with_cubic_share(
-                    args.cubic_share
-                        .clone()
-                        .unwrap_or_else(inbetween_learn::recipe::cubic_share),
-                )
-                .with_floor(
-                    args.floor_at_cubic
-                        .unwrap_or_else(|| Some(inbetween_learn::recipe::floor_at_cubic())),
-                ),
-        )
+        let model = inbetween_learn::stage2::Pcmrl::load_on(&dir, &args.device.device()?)?
+            .with_mirror_average(!args.no_mirror_average)
+            .with_cubic_share(
+                args.cubic_share
+                    .clone()
+                    .unwrap_or_else(inbetween_learn::recipe::cubic_share),
+            );
+        // The model's own floor (or the recipe's) unless one is given.
+        Ok(match args.floor_at_cubic {
+            Some(floor) => model.with_floor(floor),
+            None => model,
+        })
     };
     let (keys, fps, name) = if let Some(path) = &args.keys {
         let file = read_keys(path, &motion.skeleton)?;

@@ -202,11 +202,17 @@ pub struct AllArgs {
     /// (`cpu` is the faithful preset of the paper, which loses to LERP at these sizes).
     #[arg(long, default_value = recipe::PRESET2)]
     pub preset2: String,
-    #[arg(long, default_value_t = recipe::STEPS1)]
-    pub steps1: usize,
-    /// Steps of the stage-II model (of each, with `--ensemble`).
-    #[arg(long, default_value_t = recipe::STEPS2)]
-    pub steps2: usize,
+    /// How long the run may take: `quick` (500 + 1,200 steps, under 20 minutes on 2 cores),
+    /// `standard` (the default recipe's 2,500 + 3,000), `long` (5,000 + 12,000: overnight;
+    /// `--resume` carries it on). `--steps1` and `--steps2` replace its counts.
+    #[arg(long, default_value_t = recipe::Budget::Standard)]
+    pub budget: recipe::Budget,
+    /// Stage-I steps (the budget's by default).
+    #[arg(long)]
+    pub steps1: Option<usize>,
+    /// Steps of the stage-II model (of each, with `--ensemble`; the budget's by default).
+    #[arg(long)]
+    pub steps2: Option<usize>,
     /// Output folder: the stages go to OUT/stage1 and OUT/stage2.
     #[arg(long)]
     pub out: PathBuf,
@@ -844,6 +850,7 @@ fn stage2(args: &Stage2Args, stop: &AtomicBool) -> anyhow::Result<()> {
         config: trainer.config.clone(),
         target_topology: target.skeleton.topology_fingerprint(),
         stage1: args.stage1.display().to_string(),
+        floor_at_cubic: None,
         run: run_meta.at(trainer.step, secs, last),
     };
     let start = trainer.step;
@@ -907,6 +914,8 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
             args.preset2
         );
     }
+    let [steps1, steps2] = args.budget.steps();
+    let (steps1, steps2) = (args.steps1.unwrap_or(steps1), args.steps2.unwrap_or(steps2));
     let dir1 = args.out.join("stage1");
     let dir2 = args.out.join("stage2");
     let finished = |dir: &Path, steps: usize| -> bool {
@@ -928,7 +937,7 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
         threads: args.threads,
         device: args.device.clone(),
     };
-    if !(args.resume && finished(&dir1, args.steps1)) {
+    if !(args.resume && finished(&dir1, steps1)) {
         stage1(
             &Stage1Args {
                 source: args.source.clone(),
@@ -943,7 +952,7 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
                 point_activation: None,
                 body_map: args.body_map.clone(),
                 source_maps: args.source_maps.clone(),
-                run: run_args(dir1.clone(), args.steps1),
+                run: run_args(dir1.clone(), steps1),
                 load: args.load.clone(),
             },
             stop,
@@ -985,7 +994,7 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
         time_warp: (!args.no_augment).then(|| vec![0.8, 1.25]),
         skate_weight: Some(args.skate_weight),
         moved_by: args.moved_by.clone(),
-        run: run_args(out, args.steps2),
+        run: run_args(out, steps2),
     };
     stage2(&stage2_args(first_base, dir2.clone()), stop)?;
     if stopped() {

@@ -20,9 +20,10 @@ use inbetween_learn::recipe;
 
 /// Seconds per step on the 2-core development machine, for the estimate shown before a run
 /// starts: stage I as `train_bench` measured it on a quiet machine (docs/EXPERIMENTS.md,
-/// "Training and inference on every core"), stage II the blend-base model, about 1.2× the
-/// LERP-base step measured there (the benchmark run's logs: 1.04 s against 0.85 s a step).
-const SECS_PER_STEP: [f64; 2] = [0.55, 0.8];
+/// "Training and inference on every core"); stage II the blend-base model with the encoder on
+/// the key rows, 0.63 of the every-row step that was 0.8 s (`train_bench`, side by side,
+/// 2026-12-24).
+const SECS_PER_STEP: [f64; 2] = [0.55, 0.5];
 
 /// One stage's progress, read from its CSV log.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -313,13 +314,27 @@ impl AdaptPanel {
                 }
             });
             ui.horizontal(|ui| {
+                let current = recipe::Budget::of_steps(self.steps);
+                egui::ComboBox::from_label("Budget")
+                    .selected_text(current.map_or("custom", budget_label))
+                    .show_ui(ui, |ui| {
+                        for budget in recipe::Budget::ALL {
+                            if ui
+                                .selectable_label(current == Some(budget), budget_label(budget))
+                                .clicked()
+                            {
+                                self.steps = budget.steps();
+                            }
+                        }
+                    });
+            });
+            ui.horizontal(|ui| {
                 ui.label("Steps: stage I");
                 ui.add(egui::DragValue::new(&mut self.steps[0]).range(1..=100_000));
                 ui.label("stage II");
                 ui.add(egui::DragValue::new(&mut self.steps[1]).range(1..=100_000));
             });
-            let estimate =
-                self.steps[0] as f64 * SECS_PER_STEP[0] + self.steps[1] as f64 * SECS_PER_STEP[1];
+            let estimate = estimated_secs(self.steps);
             ui.label(
                 egui::RichText::new(format!(
                     "about {} on a 2-core CPU, plus loading",
@@ -375,6 +390,22 @@ impl AdaptPanel {
                 loss_plot(ui, &[]);
             }
         }
+    }
+}
+
+/// The training seconds of a run of `steps` (stage I, stage II) on the 2-core development
+/// machine, loading left out.
+#[must_use]
+pub fn estimated_secs(steps: [usize; 2]) -> f64 {
+    steps[0] as f64 * SECS_PER_STEP[0] + steps[1] as f64 * SECS_PER_STEP[1]
+}
+
+/// A budget's name in the panel.
+fn budget_label(budget: recipe::Budget) -> &'static str {
+    match budget {
+        recipe::Budget::Quick => "Quick (to try a character)",
+        recipe::Budget::Standard => "Standard (the default recipe)",
+        recipe::Budget::Long => "Long (overnight, resumable)",
     }
 }
 

@@ -24,10 +24,71 @@ pub const BASE2: &str = "blend";
 /// skate at or below LERP's at every gap, where on stage I's output it was up to 20 % above
 /// (docs/EXPERIMENTS.md, "Stage II on copied motion").
 pub const MOVED_BY2: &str = "copy";
-/// Stage-I steps.
+/// Stage-I steps ([`Budget::Standard`]).
 pub const STEPS1: usize = 2500;
-/// Steps of the stage-II model.
+/// Steps of the stage-II model ([`Budget::Standard`]).
 pub const STEPS2: usize = 3000;
+
+/// How long a run of the recipe may take: the steps of each stage (`train all --budget`, the
+/// editor's Adapt). The learning rate warms up and decays over whichever count a run has.
+/// Stage II learns from the clips as the role-based copy moves them ([`MOVED_BY2`]), so stage
+/// I's steps do not change the fill; they change how well stage I moves clips (`retarget`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Budget {
+    /// About a quarter of [`Budget::Standard`]'s steps: to try a character.
+    Quick,
+    /// The default recipe's steps ([`STEPS1`], [`STEPS2`]).
+    #[default]
+    Standard,
+    /// Four times stage II's steps and twice stage I's: overnight, resumable (`--resume`).
+    Long,
+}
+
+impl Budget {
+    pub const ALL: [Self; 3] = [Self::Quick, Self::Standard, Self::Long];
+
+    /// Stage-I and stage-II steps.
+    #[must_use]
+    pub const fn steps(self) -> [usize; 2] {
+        match self {
+            Self::Quick => [500, 1200],
+            Self::Standard => [STEPS1, STEPS2],
+            Self::Long => [2 * STEPS1, 4 * STEPS2],
+        }
+    }
+
+    /// The name `--budget` takes.
+    #[must_use]
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Quick => "quick",
+            Self::Standard => "standard",
+            Self::Long => "long",
+        }
+    }
+
+    /// The budget of these steps, if they are one.
+    #[must_use]
+    pub fn of_steps(steps: [usize; 2]) -> Option<Self> {
+        Self::ALL.into_iter().find(|b| b.steps() == steps)
+    }
+}
+
+impl std::str::FromStr for Budget {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Self::ALL
+            .into_iter()
+            .find(|b| b.name() == s)
+            .ok_or_else(|| format!("unknown budget `{s}`: expected quick, standard or long"))
+    }
+}
+
+impl std::fmt::Display for Budget {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
 /// Weight of stage II's foot-contact term (beyond the paper; `train stage2 --skate-weight`):
 /// the predicted ankles' horizontal velocity must match the truth's where the true foot is in
 /// contact. Validation chose 5 over 0 (the paper's loss): foot skate 12 % / 14 % lower at gaps
@@ -54,16 +115,35 @@ pub fn cubic_share() -> inbetween_core::blend::GapShares {
 /// The floor at cubic (beyond the paper; [`crate::stage2::familiar`]): an interval whose keys are
 /// unlike the model's training motion moves toward the cubic fill, none of the way up to an
 /// unlikeness of `FLOOR_AT_CUBIC.0`, all of it from `FLOOR_AT_CUBIC.1`, on top of
-/// [`CUBIC_SHARE`]. An unlikeness of 1 is the median training interval's. Chosen for the bundled
-/// model on LaFAN1 and PFNN, which it never saw: 1 to 2 takes half to two thirds off its loss to
-/// cubic at 15 and 30 frames (to 1.027 / 1.001 and 1.010 / 1.002 of cubic's L2P) where the
-/// floors that close it (0.5 to 1) leave almost nothing to the model even on its own training
-/// motion (docs/EXPERIMENTS.md, "The floor at cubic").
-pub const FLOOR_AT_CUBIC: (f32, f32) = (1.0, 2.0);
+/// [`CUBIC_SHARE`]. An unlikeness of 1 is the median training interval's. Chosen on the
+/// validation split with the default recipe's benchmark model, on both of its views and on
+/// their part unlike the training motion: 1.5 to 3 is never worse than cubic there at any gap
+/// and keeps 12 % / 5 % of L2P off cubic's at gaps 15 / 30 on the clips as stage I moves them,
+/// where 1 to 2 keeps almost nothing (docs/EXPERIMENTS.md, "The floor at cubic"). A model
+/// folder may keep its own (`floor_at_cubic` in its `model.json`), as the bundled model does.
+pub const FLOOR_AT_CUBIC: (f32, f32) = (1.5, 3.0);
 
 /// [`FLOOR_AT_CUBIC`] as a [`crate::stage2::familiar::FloorAtCubic`].
 #[must_use]
 pub fn floor_at_cubic() -> crate::stage2::familiar::FloorAtCubic {
     let (from, to) = FLOOR_AT_CUBIC;
     crate::stage2::familiar::FloorAtCubic { from, to }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn budgets_grow_name_themselves_and_standard_is_the_recipe() {
+        let steps = Budget::ALL.map(Budget::steps);
+        assert!(steps.windows(2).all(|w| w[0][0] < w[1][0] && w[0][1] < w[1][1]), "{steps:?}");
+        assert_eq!(Budget::default().steps(), [STEPS1, STEPS2]);
+        for budget in Budget::ALL {
+            assert_eq!(budget.name().parse::<Budget>(), Ok(budget));
+            assert_eq!(Budget::of_steps(budget.steps()), Some(budget));
+        }
+        assert!("weekend".parse::<Budget>().is_err());
+        assert_eq!(Budget::of_steps([1, 2]), None);
+    }
 }

@@ -289,6 +289,20 @@ impl std::fmt::Display for FloorAtCubic {
     }
 }
 
+/// Saved as its `FROM:TO` text, and checked as `--floor-at-cubic` is when read.
+impl serde::Serialize for FloorAtCubic {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for FloorAtCubic {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let text = String::deserialize(d)?;
+        text.parse().map_err(serde::de::Error::custom)
+    }
+}
+
 impl std::str::FromStr for FloorAtCubic {
     type Err = String;
 

@@ -129,6 +129,9 @@ impl Pcmrl {
     #[must_use]
     pub fn from_parts(meta: Stage2Meta, target: Target, model: Inbetweener) -> Self {
         let device = crate::device::model_device(&model);
+        let floor = meta
+            .floor_at_cubic
+            .unwrap_or_else(crate::recipe::floor_at_cubic);
         Self {
             meta,
             target,
@@ -141,7 +144,7 @@ impl Pcmrl {
             unoptimised: false,
             cubic_share: crate::recipe::cubic_share(),
             familiarity: None,
-            floor: Some(crate::recipe::floor_at_cubic()),
+            floor: Some(floor),
         }
     }
 
@@ -195,6 +198,13 @@ impl Pcmrl {
     pub fn with_cubic_share(mut self, share: GapShares) -> Self {
         self.cubic_share = share;
         self
+    }
+
+    /// The floor at cubic it fills with (`None`: off): the model folder's own, else the
+    /// recipe's, unless [`Self::with_floor`] replaced it.
+    #[must_use]
+    pub fn floor(&self) -> Option<FloorAtCubic> {
+        self.floor
     }
 
     /// With another floor at cubic (`None`: off).
@@ -629,6 +639,7 @@ mod tests {
             config,
             target_topology: skeleton.topology_fingerprint(),
             stage1: "none".into(),
+            floor_at_cubic: None,
             run: crate::checkpoint::RunMeta {
                 format: super::super::train::META_FORMAT.into(),
                 target_fingerprint: skeleton.fingerprint(),

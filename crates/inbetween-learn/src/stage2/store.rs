@@ -205,6 +205,7 @@ mod tests {
             config: trainer.config.clone(),
             target_topology: skeleton.topology_fingerprint(),
             stage1: "none".into(),
+            floor_at_cubic: None,
             run: crate::checkpoint::RunMeta {
                 format: META_FORMAT.into(),
                 target_fingerprint: skeleton.fingerprint(),
@@ -229,6 +230,18 @@ mod tests {
         assert!(!resized.exact);
         let model = super::super::Pcmrl::load(&found.dir).expect("loads");
         assert!(model.check(&skeleton.scaled(1.1)).is_ok());
+        assert_eq!(model.floor(), Some(crate::recipe::floor_at_cubic()));
+        // A folder may keep its own floor; one out of order is refused when read.
+        let json = dir.join(crate::checkpoint::META_FILE);
+        let text = std::fs::read_to_string(&json).expect("model.json");
+        let with = |floor: &str| text.replacen('{', &format!("{{\"floor_at_cubic\": \"{floor}\","), 1);
+        std::fs::write(&json, with("0.5:1")).expect("write");
+        let own = super::super::Pcmrl::load(&dir).expect("loads");
+        let half = crate::stage2::familiar::FloorAtCubic { from: 0.5, to: 1.0 };
+        assert_eq!(own.floor(), Some(half));
+        std::fs::write(&json, with("3:1")).expect("write");
+        let err = super::super::Pcmrl::load(&dir).expect_err("3:1 is out of order").to_string();
+        assert!(err.contains("FROM:TO"), "{err}");
         let _ = std::fs::remove_dir_all(&root);
     }
 }

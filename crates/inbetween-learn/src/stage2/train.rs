@@ -324,6 +324,10 @@ pub struct Stage2Meta {
     pub target_topology: String,
     /// The stage-I model whose output it was trained on.
     pub stage1: String,
+    /// This model's own floor at cubic (`"FROM:TO"`), chosen on its validation, in place of the
+    /// recipe's ([`crate::recipe::FLOOR_AT_CUBIC`]); absent in what training writes.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub floor_at_cubic: Option<super::familiar::FloorAtCubic>,
     #[serde(flatten)]
     pub run: RunMeta,
 }
