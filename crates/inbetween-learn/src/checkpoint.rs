@@ -60,7 +60,7 @@ pub enum ModelError {
         source: Box<dyn std::error::Error + Send + Sync>,
     },
     #[error(transparent)]
-    Familiar(#[from] crate::stage2::familiar::FamiliarError),
+    Familiar(#[from] FamiliarError),
 }
 
 impl ModelError {
@@ -342,6 +342,23 @@ pub fn read_log(dir: &Path) -> Vec<LogRow> {
             })
         })
         .collect()
+}
+
+/// Why a familiarity file was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum FamiliarError {
+    #[error("{0}: not a familiarity file of this version")]
+    Format(String),
+    #[error("{path}: holds {found}-wide features, the model's skeleton needs {expected}")]
+    Width {
+        path: String,
+        found: usize,
+        expected: usize,
+    },
+    #[error("{0}: no training intervals to compare with")]
+    Empty(String),
+    #[error("{path}: {why}")]
+    Io { path: String, why: std::io::Error },
 }
 
 #[cfg(test)]

@@ -22,7 +22,8 @@ use glam::{Quat, Vec3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::train::TargetMotionSet;
+use super::window::TargetMotionSet;
+pub use crate::checkpoint::FamiliarError;
 use crate::geometry::Rig;
 use inbetween_core::kinematics::GlobalMotion;
 
@@ -81,22 +82,6 @@ pub struct Familiarity {
     refs: Vec<f32>,
 }
 
-/// Why a familiarity file was refused.
-#[derive(Debug, thiserror::Error)]
-pub enum FamiliarError {
-    #[error("{0}: not a familiarity file of this version")]
-    Format(String),
-    #[error("{path}: holds {found}-wide features, the model's skeleton needs {expected}")]
-    Width {
-        path: String,
-        found: usize,
-        expected: usize,
-    },
-    #[error("{0}: no training intervals to compare with")]
-    Empty(String),
-    #[error("{path}: {why}")]
-    Io { path: String, why: std::io::Error },
-}
 
 impl Familiarity {
     /// Samples intervals from the training motion as training draws them (a random window, its

@@ -10,6 +10,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use super::model::{InbetweenConfig, InbetweenInput, Inbetweener, KeyRows, MASKED};
+pub use super::window::TargetMotionSet;
 use super::window::{WindowSample, augmented_window, output_width, training_keys};
 use crate::checkpoint::{self, ModelError, RunMeta, StageMeta};
 use crate::geometry::{quat_mul, quat_normalize, quat_to_wxyz};
@@ -19,20 +20,6 @@ use inbetween_core::rpa::RpaError;
 
 pub const META_FORMAT: &str = "inbetween-stage2-v1";
 pub const WEIGHTS_FILE: &str = "inbetweener.safetensors";
-
-/// Target-skeleton motion at 30 fps to draw training windows from.
-#[derive(Clone, Debug, Default)]
-pub struct TargetMotionSet {
-    /// (name, global motion of the target skeleton).
-    pub clips: Vec<(String, GlobalMotion)>,
-}
-
-impl TargetMotionSet {
-    #[must_use]
-    pub fn frames(&self) -> usize {
-        self.clips.iter().map(|c| c.1.frames()).sum()
-    }
-}
 
 /// One training batch of windows with their inputs and targets.
 #[derive(Clone)]

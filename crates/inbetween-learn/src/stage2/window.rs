@@ -14,12 +14,27 @@ use rand::seq::index::sample;
 use rand_chacha::ChaCha8Rng;
 
 use crate::geometry::{Rig, quat_to_wxyz};
-use crate::stage2::model::{BaseCurve, InbetweenConfig, KeyCount, KeyLayout};
+use crate::stage2::config::{BaseCurve, InbetweenConfig, KeyCount, KeyLayout};
 use crate::train::Target;
 use inbetween_core::interp::{cubic_position_track, cubic_rotation_track};
 use inbetween_core::kinematics::GlobalMotion;
 use inbetween_core::math::{make_sign_continuous, normalize_or_identity, slerp_shortest};
 use inbetween_core::rpa::{RpaError, rest_pose_augmentation};
+
+/// Target-skeleton motion at 30 fps to draw training windows from.
+#[derive(Clone, Debug, Default)]
+pub struct TargetMotionSet {
+    /// (name, global motion of the target skeleton).
+    pub clips: Vec<(String, GlobalMotion)>,
+}
+
+impl TargetMotionSet {
+    #[must_use]
+    pub fn frames(&self) -> usize {
+        self.clips.iter().map(|c| c.1.frames()).sum()
+    }
+}
+
 
 /// Input width of one valid joint at a key: position − centre (3), bone direction (3), rotation (4).
 pub const JOINT_FEATURES: usize = 10;
