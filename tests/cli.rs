@@ -828,8 +828,14 @@ fn bad_input_is_an_error_message() {
         let stderr = failed(run(&refs));
         assert!(stderr.starts_with("error: "), "{args:?}: {stderr}");
     }
-    let budget = failed(run(&cases[7].iter().map(String::as_str).collect::<Vec<_>>()));
-    assert!(budget.contains("expected quick, standard or long"), "{budget}");
+    let budget = failed(run(&cases[7]
+        .iter()
+        .map(String::as_str)
+        .collect::<Vec<_>>()));
+    assert!(
+        budget.contains("expected quick, standard or long"),
+        "{budget}"
+    );
 }
 
 #[test]

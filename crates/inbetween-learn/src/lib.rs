@@ -18,6 +18,7 @@ pub mod recipe;
 pub mod retarget;
 pub mod run_loop;
 pub mod stage2;
+pub mod target;
 pub mod train;
 pub mod trainer;
 

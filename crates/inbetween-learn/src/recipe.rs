@@ -137,7 +137,12 @@ mod tests {
     #[test]
     fn budgets_grow_name_themselves_and_standard_is_the_recipe() {
         let steps = Budget::ALL.map(Budget::steps);
-        assert!(steps.windows(2).all(|w| w[0][0] < w[1][0] && w[0][1] < w[1][1]), "{steps:?}");
+        assert!(
+            steps
+                .windows(2)
+                .all(|w| w[0][0] < w[1][0] && w[0][1] < w[1][1]),
+            "{steps:?}"
+        );
         assert_eq!(Budget::default().steps(), [STEPS1, STEPS2]);
         for budget in Budget::ALL {
             assert_eq!(budget.name().parse::<Budget>(), Ok(budget));

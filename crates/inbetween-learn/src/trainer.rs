@@ -12,7 +12,7 @@ use burn::tensor::{Device, Tensor};
 
 use crate::checkpoint::{self, ModelError, StageMeta, load_weights};
 use crate::parallel::Parts;
-use crate::train::Target;
+use crate::target::Target;
 
 /// What one training stage gives the [`Trainer`].
 pub trait Stage {

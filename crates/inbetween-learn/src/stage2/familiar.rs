@@ -82,7 +82,6 @@ pub struct Familiarity {
     refs: Vec<f32>,
 }
 
-
 impl Familiarity {
     /// Samples intervals from the training motion as training draws them (a random window, its
     /// keys by `keys`, one interval between two of them), keeps [`REFERENCE_INTERVALS`] and

@@ -15,7 +15,7 @@ pub mod store;
 pub mod train;
 pub mod window;
 
-pub use infer::{MEMBERS_DIR, Pcmrl};
 pub use config::{BaseCurve, InbetweenConfig, KeyCount, KeyLayout};
+pub use infer::{MEMBERS_DIR, Pcmrl};
 pub use model::Inbetweener;
 pub use train::Stage2Trainer;

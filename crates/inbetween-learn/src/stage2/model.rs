@@ -7,13 +7,13 @@
 //! root position and one rotation feature (FOQ) per valid joint for every frame; the Δ variant
 //! adds it to the LERP between the keys instead of predicting it from scratch.
 
+pub use super::config::{BaseCurve, InbetweenConfig, KeyCount, KeyLayout};
+use super::window::{PHASE_FEATURES, input_width, output_width};
+use crate::geometry::int_tensor;
 use burn::module::{Initializer, Module, Param};
 use burn::nn::{Linear, LinearConfig, RmsNorm, RmsNormConfig};
 use burn::tensor::activation::{gelu, sigmoid, softmax};
 use burn::tensor::{Device, Tensor, TensorData};
-pub use super::config::{BaseCurve, InbetweenConfig, KeyCount, KeyLayout};
-use super::window::{PHASE_FEATURES, input_width, output_width};
-use crate::geometry::int_tensor;
 
 /// Multi-head attention with a learned bias per head and clipped frame offset.
 #[derive(Module, Debug)]
@@ -90,7 +90,8 @@ impl RelativeAttention {
         if windows == 1 {
             bias.reshape([1, self.n_heads, fq, fc])
         } else {
-            bias.reshape([self.n_heads, windows, fq, fc]).swap_dims(0, 1)
+            bias.reshape([self.n_heads, windows, fq, fc])
+                .swap_dims(0, 1)
         }
     }
 }

@@ -234,13 +234,16 @@ mod tests {
         // A folder may keep its own floor; one out of order is refused when read.
         let json = dir.join(crate::checkpoint::META_FILE);
         let text = std::fs::read_to_string(&json).expect("model.json");
-        let with = |floor: &str| text.replacen('{', &format!("{{\"floor_at_cubic\": \"{floor}\","), 1);
+        let with =
+            |floor: &str| text.replacen('{', &format!("{{\"floor_at_cubic\": \"{floor}\","), 1);
         std::fs::write(&json, with("0.5:1")).expect("write");
         let own = super::super::Pcmrl::load(&dir).expect("loads");
         let half = crate::stage2::familiar::FloorAtCubic { from: 0.5, to: 1.0 };
         assert_eq!(own.floor(), Some(half));
         std::fs::write(&json, with("3:1")).expect("write");
-        let err = super::super::Pcmrl::load(&dir).expect_err("3:1 is out of order").to_string();
+        let err = super::super::Pcmrl::load(&dir)
+            .expect_err("3:1 is out of order")
+            .to_string();
         assert!(err.contains("FROM:TO"), "{err}");
         let _ = std::fs::remove_dir_all(&root);
     }

@@ -527,13 +527,22 @@ mod tests {
                 let (g, terms) = crate::parallel::gradients(&trainer.model, &parts, |m, b| {
                     stage2_loss(m, &config, &target, b, every_row, &trainer.device)
                 });
-                (crate::parallel::flat_gradients(&trainer.model, &g), terms[0])
+                (
+                    crate::parallel::flat_gradients(&trainer.model, &g),
+                    terms[0],
+                )
             };
             let ((keyed, a), (every, b)) = (grads(false), grads(true));
-            assert!((a.total - b.total).abs() < 1e-5 * a.total.abs().max(1.0), "{a:?} vs {b:?}");
+            assert!(
+                (a.total - b.total).abs() < 1e-5 * a.total.abs().max(1.0),
+                "{a:?} vs {b:?}"
+            );
             let scale = every.iter().fold(0.0_f32, |m, g| m.max(g.abs()));
             let apart = crate::parallel::max_difference(&keyed, &every);
-            assert!(scale > 1e-6 && apart < 1e-4 * scale, "gradients differ by {apart} of {scale}");
+            assert!(
+                scale > 1e-6 && apart < 1e-4 * scale,
+                "gradients differ by {apart} of {scale}"
+            );
         }
     }
 

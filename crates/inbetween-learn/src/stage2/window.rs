@@ -35,7 +35,6 @@ impl TargetMotionSet {
     }
 }
 
-
 /// Input width of one valid joint at a key: position − centre (3), bone direction (3), rotation (4).
 pub const JOINT_FEATURES: usize = 10;
 
