@@ -877,9 +877,6 @@ impl EditorApp {
             ctx.request_repaint();
         }
         self.apply_all(commands);
-        if let Some(text) = self.clipboard.take_system_text() {
-            ctx.copy_text(text);
-        }
         if self.view.playing() || self.pending_export.is_some() || self.export_job.is_some() {
             ctx.request_repaint();
         }

@@ -1,10 +1,9 @@
 //! What Ctrl+C copied: a pose, or parts of keys. Neither the document's nor the view's: not
 //! saved, not undone.
 //!
-//! The copy lives here, not on the system clipboard. But the window system delivers Ctrl+V only
-//! as a paste of the system clipboard's text, and not at all while that holds none: so every copy
-//! also puts a line of text there ([`Clipboard::take_system_text`]), and Ctrl+V then always
-//! arrives, whatever the system clipboard held before.
+//! The copy lives here, not on the system clipboard, which a copy leaves as it was. Ctrl+V
+//! reaches the editor as a key whatever the system clipboard holds (see
+//! [`crate::native_options`]).
 
 use crate::backend::Pose;
 use crate::document::CopiedKeys;
@@ -15,8 +14,6 @@ pub struct Clipboard {
     pose: Option<Pose>,
     keys: Option<CopiedKeys>,
     keys_last: bool,
-    /// Text for the system clipboard, not yet handed to it.
-    system_text: Option<String>,
 }
 
 impl Clipboard {
@@ -41,17 +38,10 @@ impl Clipboard {
     pub fn copy_pose(&mut self, pose: Pose) {
         self.pose = Some(pose);
         self.keys_last = false;
-        self.system_text = Some("Inbetween: a copied pose".into());
     }
 
     pub fn copy_keys(&mut self, keys: CopiedKeys) {
         self.keys = Some(keys);
         self.keys_last = true;
-        self.system_text = Some("Inbetween: copied keys".into());
-    }
-
-    /// The text the last copy leaves on the system clipboard, once.
-    pub fn take_system_text(&mut self) -> Option<String> {
-        self.system_text.take()
     }
 }

@@ -50,17 +50,28 @@ pub use error::EditorError;
 pub use import::{EDIT_FPS, document_from_import, document_from_motion};
 pub use view::{CharacterDisplay, CompareWith, View, ViewCommand};
 
-/// Opens the editor window on the bundled character.
-pub fn run(open: Option<std::path::PathBuf>) -> anyhow::Result<()> {
-    let options = eframe::NativeOptions {
+/// The window's options. Ctrl+C, Ctrl+X and Ctrl+V arrive as plain keys
+/// (`clipboard_shortcuts: false`): the window system would turn Ctrl+V into a paste of the
+/// system clipboard's text, and send nothing at all while that clipboard holds no text, yet key
+/// and pose paste use the editor's own clipboard. [`menus::shortcuts`] hands the three keys back
+/// to the system clipboard while a text field has the keyboard.
+#[must_use]
+pub fn native_options() -> eframe::NativeOptions {
+    eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
             .with_title(APP_NAME)
             .with_inner_size([1440.0, 900.0])
             .with_min_inner_size([800.0, 500.0])
             .with_drag_and_drop(true),
         renderer: eframe::Renderer::Wgpu,
+        clipboard_shortcuts: false,
         ..Default::default()
-    };
+    }
+}
+
+/// Opens the editor window on the bundled character.
+pub fn run(open: Option<std::path::PathBuf>) -> anyhow::Result<()> {
+    let options = native_options();
     eframe::run_native(
         APP_NAME,
         options,

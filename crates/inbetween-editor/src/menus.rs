@@ -384,28 +384,38 @@ pub fn shortcuts(
             commands.push(EditCommand::Undo.into());
         }
     });
+    let copy = KeyboardShortcut::new(Modifiers::COMMAND, Key::C);
+    let cut = KeyboardShortcut::new(Modifiers::COMMAND, Key::X);
+    let paste = KeyboardShortcut::new(Modifiers::COMMAND, Key::V);
     if ctx.egui_wants_keyboard_input() {
+        // A text field has the keyboard: the clipboard keys arrive as plain keys (see
+        // `native_options`), so they are handed to the system clipboard for that field.
+        let requests = ctx.input_mut(|i| {
+            [
+                (i.consume_shortcut(&copy), egui::ViewportCommand::RequestCopy),
+                (i.consume_shortcut(&cut), egui::ViewportCommand::RequestCut),
+                (i.consume_shortcut(&paste), egui::ViewportCommand::RequestPaste),
+            ]
+        });
+        for (pressed, request) in requests {
+            if pressed {
+                ctx.send_viewport_cmd(request);
+            }
+        }
         return;
     }
-    // Ctrl+C / Ctrl+V copy the selected key's pose and key it at the playhead (the window
-    // system may deliver them as copy/paste events rather than keys).
-    let copy = KeyboardShortcut::new(Modifiers::COMMAND, Key::C);
-    let paste = KeyboardShortcut::new(Modifiers::COMMAND, Key::V);
+    // Ctrl+C / Ctrl+V copy and paste through the editor's own clipboard, whatever the system
+    // clipboard holds. With keys selected in the dope sheet, Ctrl+C copies those keys; Ctrl+V
+    // pastes whatever was copied last.
     ctx.input_mut(|i| {
-        let copied =
-            i.consume_shortcut(&copy) || i.events.iter().any(|e| matches!(e, egui::Event::Copy));
-        let pasted = i.consume_shortcut(&paste)
-            || i.events.iter().any(|e| matches!(e, egui::Event::Paste(_)));
-        // With keys selected in the dope sheet, Ctrl+C copies those keys; Ctrl+V pastes
-        // whatever was copied last.
-        if copied {
+        if i.consume_shortcut(&copy) {
             commands.push(if selected_keys.is_empty() {
                 Command::CopyPose
             } else {
                 Command::CopyKeys(selected_keys.to_vec())
             });
         }
-        if pasted {
+        if i.consume_shortcut(&paste) {
             commands.push(Command::Paste);
         }
     });
