@@ -495,6 +495,37 @@ fn copy_a_key_and_paste_it_at_the_playhead() {
 }
 
 #[test]
+fn ctrl_v_pastes_copied_keys_as_a_key_whatever_the_system_clipboard_holds() {
+    // The window hands Ctrl+C and Ctrl+V to the editor as keys, not as the system clipboard's
+    // copy and paste events (which carry nothing while that clipboard holds no text).
+    assert!(!inbetween_editor::native_options().clipboard_shortcuts);
+    let mut h = harness();
+    let keys = key_frames(&h);
+    select_summary_key(&mut h, keys[1]);
+    h.key_press_modifiers(Modifiers::COMMAND, Key::C);
+    h.run_steps(1);
+    let at = keys[1] + 3;
+    assert!(!keys.contains(&at));
+    h.state_mut()
+        .apply(inbetween_editor::ViewCommand::SetPlayhead(at));
+    h.run_steps(1);
+    h.key_press_modifiers(Modifiers::COMMAND, Key::V);
+    h.run_steps(2);
+    assert!(key_frames(&h).contains(&at), "the copied key pasted at {at}");
+    // While a text field has the keyboard, Ctrl+V is the field's, not a paste of keys.
+    let before = key_frames(&h);
+    h.state_mut()
+        .apply(inbetween_editor::ViewCommand::SetPlayhead(at + 2));
+    h.get_by_role_and_label(egui::accesskit::Role::SpinButton, "Retime ×")
+        .focus();
+    h.run_steps(2);
+    assert!(h.ctx.egui_wants_keyboard_input(), "the field has the keyboard");
+    h.key_press_modifiers(Modifiers::COMMAND, Key::V);
+    h.run_steps(2);
+    assert_eq!(key_frames(&h), before, "no keys pasted into a text field");
+}
+
+#[test]
 fn the_a_b_view_overlays_lerp_on_the_same_keys() {
     let mut h = harness();
     h.get_by_label("View").click();
@@ -1278,6 +1309,67 @@ fn retime_selected_keys_about_the_playhead() {
     let now = key_frames(&h);
     assert!(now.contains(&expected), "{now:?} has {expected}");
     assert!(!now.contains(&keys[2]));
+    let selected: Vec<usize> = h
+        .state()
+        .dope_sheet
+        .parts(h.state().doc())
+        .iter()
+        .map(|p| p.frame)
+        .collect();
+    assert_eq!(selected, vec![expected], "the selection moves with the key");
+}
+
+/// Clicks the summary row's key at `frame`, which selects it.
+fn select_summary_key(h: &mut Harness<'static, EditorApp>, frame: usize) {
+    let (rect, x) = sheet_x(h, frame);
+    click_at(h, egui::pos2(x, rect.top() + 2.0 + 8.0));
+}
+
+#[test]
+fn retime_by_two_keeps_the_selection_lengthens_the_clip_and_leaves_no_key_a_frame_from_another() {
+    let mut h = harness();
+    let keys = key_frames(&h);
+    let frames = h.state().doc().frames();
+    let (k2, k3) = (keys[2], keys[3]);
+    // ×2 about this pivot takes k2 to a frame before k3, which stays.
+    let pivot = 2 * k2 + 1 - k3;
+    h.state_mut()
+        .apply(inbetween_editor::ViewCommand::SetPlayhead(pivot));
+    h.run_steps(2);
+    select_summary_key(&mut h, k2);
+    let last = *keys.last().expect("keys");
+    h.state_mut()
+        .dope_sheet
+        .selected
+        .insert((last, inbetween_editor::dopesheet::Row::Summary));
+    assert_eq!(h.state().dope_sheet.parts(h.state().doc()).len(), 2);
+    h.get_by_label("Retime").click();
+    h.run_steps(2);
+    let now = key_frames(&h);
+    assert!(!now.contains(&(k3 - 1)), "{now:?}: no key a frame before {k3}");
+    assert!(now.contains(&k3) && !now.contains(&k2), "{now:?}");
+    for w in now.windows(2) {
+        assert!(w[1] - w[0] > 1, "{now:?}: keys a frame apart");
+    }
+    // The last key lands past the old end: the clip grows to hold it.
+    let moved_last = 2 * last - pivot;
+    assert_eq!(now.last(), Some(&moved_last));
+    assert_eq!(h.state().doc().frames(), (moved_last + 1).max(frames));
+    let selected: Vec<usize> = h
+        .state()
+        .dope_sheet
+        .parts(h.state().doc())
+        .iter()
+        .map(|p| p.frame)
+        .collect();
+    assert_eq!(selected, vec![k3, moved_last], "the selection follows the keys");
+    let message = h.state().doc().message().expect("a note").text.clone();
+    assert!(message.contains(&format!("joined the key at {k3}")), "{message}");
+    // One undo puts the keys and the length back.
+    h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+    h.run_steps(2);
+    assert_eq!(key_frames(&h), keys);
+    assert_eq!(h.state().doc().frames(), frames);
 }
 
 #[test]

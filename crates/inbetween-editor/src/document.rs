@@ -32,7 +32,7 @@ use inbetween_io::character::Character;
 
 mod keys;
 
-pub use keys::{CopiedKeys, KeyPart};
+pub use keys::{CopiedKeys, KeyPart, ScaledKeys};
 use keys::{delete_parts, retime};
 
 /// Each document's revisions start in a range of their own, so that a fill answered for an
@@ -220,6 +220,10 @@ pub enum EditError {
     },
     #[error("no pin at frame {0} to remove")]
     NoPin(usize),
+    #[error("retime by {0}: expected a factor above 0")]
+    RetimeFactor(f32),
+    #[error("the key at frame {frame} would land at frame {to}, before the clip's start: put the playhead earlier or retime by less")]
+    RetimeBeforeStart { frame: usize, to: i64 },
 }
 
 /// A message shown to the user until dismissed.
@@ -279,6 +283,12 @@ pub enum EditCommand {
     RetimeKeys {
         label: &'static str,
         moves: Vec<(KeyPart, usize)>,
+    },
+    /// Scale parts of keys in time by `factor` about `pivot` (see [`Document::scaled_keys`]).
+    ScaleKeys {
+        parts: Vec<KeyPart>,
+        pivot: usize,
+        factor: f32,
     },
     /// Delete parts of keys.
     DeleteKeys(Vec<KeyPart>),
@@ -737,6 +747,11 @@ impl Document {
             EditCommand::Undo => self.undo_redo(true),
             EditCommand::Redo => self.undo_redo(false),
             EditCommand::RetimeKeys { label, moves } => self.retime_keys(label, &moves)?,
+            EditCommand::ScaleKeys {
+                parts,
+                pivot,
+                factor,
+            } => self.scale_keys(&parts, pivot, factor)?,
             EditCommand::DeleteKeys(parts) => self.delete_keys(&parts)?,
             EditCommand::PasteKeys { at, keys } => self.paste_keys(at, &keys)?,
             EditCommand::SetKeyKind { frames, kind } => self.set_key_kind(&frames, kind)?,
@@ -882,6 +897,44 @@ impl Document {
             *keys = retime(keys, moves)?;
             Ok(())
         })
+    }
+
+    /// Where [`EditCommand::ScaleKeys`] takes the parts, and the clip's length after it.
+    pub fn scaled_keys(
+        &self,
+        parts: &[KeyPart],
+        pivot: usize,
+        factor: f32,
+    ) -> Result<ScaledKeys, EditError> {
+        keys::scale(&self.keys, parts, pivot, factor)
+    }
+
+    fn scale_keys(&mut self, parts: &[KeyPart], pivot: usize, factor: f32) -> Result<(), EditError> {
+        let scaled = self.scaled_keys(parts, pivot, factor)?;
+        let grew = scaled.frames > self.frames();
+        self.edit_keys("Retime keys", |keys| {
+            if grew {
+                keys.set_frames(scaled.frames)?;
+            }
+            *keys = retime(keys, &scaled.moves)?;
+            Ok(())
+        })?;
+        let mut notes = Vec::new();
+        if grew {
+            notes.push(format!("the clip grew to {} frames", scaled.frames));
+        }
+        for (from, to) in &scaled.joined {
+            notes.push(format!(
+                "the key from frame {from} joined the key at {to} (it landed a frame from it)"
+            ));
+        }
+        if !notes.is_empty() {
+            self.message = Some(Message {
+                is_error: false,
+                text: format!("Retimed ×{factor}: {}", notes.join("; ")),
+            });
+        }
+        Ok(())
     }
 
     fn delete_keys(&mut self, parts: &[KeyPart]) -> Result<(), EditError> {

@@ -122,18 +122,6 @@ fn part_of(doc: &Document, row: Row, frame: usize) -> Option<KeyPart> {
     })
 }
 
-/// Where the selected parts go when scaled by `factor` about `pivot` (rounded to frames).
-#[must_use]
-pub fn scaled_frames(parts: &[KeyPart], pivot: usize, factor: f32, frames: usize) -> Vec<usize> {
-    parts
-        .iter()
-        .map(|p| {
-            let f = pivot as f32 + (p.frame as f32 - pivot as f32) * factor;
-            (f.round().max(0.0) as usize).min(frames.saturating_sub(1))
-        })
-        .collect()
-}
-
 /// The dope sheet's own state.
 #[derive(Clone, Debug, Default)]
 pub struct DopeSheetState {
@@ -274,15 +262,7 @@ fn toolbar_ui(
             .on_hover_text("Scale the selected keys in time about the playhead")
             .clicked()
         {
-            let to = scaled_frames(&parts, view.playhead(), state.retime_factor, doc.frames());
-            commands.push(
-                EditCommand::RetimeKeys {
-                    label: "Retime keys",
-                    moves: parts.iter().cloned().zip(to).collect(),
-                }
-                .into(),
-            );
-            state.selected.clear();
+            retime(doc, view.playhead(), &parts, state, commands);
         }
         if ui
             .add_enabled(!parts.is_empty(), egui::Button::new("Delete keys"))
@@ -292,6 +272,47 @@ fn toolbar_ui(
             state.selected.clear();
         }
     });
+}
+
+/// Retime: the selected parts scaled about `pivot` by the factor, and the selection with them
+/// (a refused retime keeps the selection and says why).
+fn retime(
+    doc: &Document,
+    pivot: usize,
+    parts: &[KeyPart],
+    state: &mut DopeSheetState,
+    commands: &mut Vec<Command>,
+) {
+    let factor = state.retime_factor;
+    match doc.scaled_keys(parts, pivot, factor) {
+        Ok(scaled) => {
+            let to: BTreeMap<usize, usize> = scaled
+                .moves
+                .iter()
+                .map(|(part, to)| (part.frame, *to))
+                .collect();
+            state.selected = state
+                .selected
+                .iter()
+                .map(|&(f, row)| (to.get(&f).copied().unwrap_or(f), row))
+                .collect();
+            commands.push(
+                EditCommand::ScaleKeys {
+                    parts: parts.to_vec(),
+                    pivot,
+                    factor,
+                }
+                .into(),
+            );
+        }
+        Err(e) => commands.push(
+            EditCommand::ShowMessage(crate::document::Message {
+                is_error: true,
+                text: e.to_string(),
+            })
+            .into(),
+        ),
+    }
 }
 
 /// The sheet's area and what lies where in it: its rows top to bottom, its frames left to right.
@@ -788,22 +809,4 @@ fn build_marks(
         }
     }
     marks
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn scaling_about_the_playhead() {
-        let parts: Vec<KeyPart> = [10, 20]
-            .into_iter()
-            .map(|frame| KeyPart {
-                frame,
-                joints: None,
-            })
-            .collect();
-        assert_eq!(scaled_frames(&parts, 10, 2.0, 30), vec![10, 29]);
-        assert_eq!(scaled_frames(&parts, 0, 0.5, 30), vec![5, 10]);
-    }
 }

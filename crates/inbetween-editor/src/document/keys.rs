@@ -120,6 +120,73 @@ pub fn retime(keys: &Keyframes, moves: &[(KeyPart, usize)]) -> Result<Keyframes,
     )?)
 }
 
+/// Where a retime takes the parts of keys: the moves for [`retime`], the clip's length after it,
+/// and the keys that joined a key that stays because they landed one frame from it.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ScaledKeys {
+    pub moves: Vec<(KeyPart, usize)>,
+    pub frames: usize,
+    /// (the frame a key came from, the frame of the key it joined).
+    pub joined: Vec<(usize, usize)>,
+}
+
+/// The parts scaled in time by `factor` about `pivot`, rounded to frames. Keys that land past
+/// the end lengthen the clip (slowing a motion down makes it longer); a key that lands one frame
+/// from a key that stays joins that key, so a retime never leaves two keys a frame apart that
+/// were not. Fails for a factor that is not a positive number and for a key that would land
+/// before frame 0.
+pub fn scale(
+    keys: &Keyframes,
+    parts: &[KeyPart],
+    pivot: usize,
+    factor: f32,
+) -> Result<ScaledKeys, EditError> {
+    if !(factor.is_finite() && factor > 0.0) {
+        return Err(EditError::RetimeFactor(factor));
+    }
+    let whole_moves: BTreeSet<usize> = parts
+        .iter()
+        .filter(|p| p.joints.is_none())
+        .map(|p| p.frame)
+        .collect();
+    let staying: BTreeSet<usize> = keys
+        .key_frames()
+        .into_iter()
+        .filter(|f| !whole_moves.contains(f))
+        .collect();
+    let mut moves = Vec::with_capacity(parts.len());
+    let mut joined = Vec::new();
+    let mut frames = keys.frames();
+    for part in parts {
+        let to = pivot as f64 + (part.frame as f64 - pivot as f64) * f64::from(factor);
+        let to = to.round();
+        if to < 0.0 {
+            return Err(EditError::RetimeBeforeStart {
+                frame: part.frame,
+                to: to as i64,
+            });
+        }
+        let mut to = to as usize;
+        if !staying.contains(&to) {
+            let beside = [to.checked_sub(1), to.checked_add(1)]
+                .into_iter()
+                .flatten()
+                .find(|f| staying.contains(f));
+            if let Some(f) = beside {
+                joined.push((part.frame, f));
+                to = f;
+            }
+        }
+        frames = frames.max(to + 1);
+        moves.push((part.clone(), to));
+    }
+    Ok(ScaledKeys {
+        moves,
+        frames,
+        joined,
+    })
+}
+
 /// `keys` without the parts (a key that keeps no joint goes). The last key cannot go.
 pub fn delete_parts(keys: &Keyframes, parts: &[KeyPart]) -> Result<Keyframes, EditError> {
     let mut out = keys.clone();
@@ -258,5 +325,46 @@ mod tests {
         )
         .expect("deleted a joint");
         assert_eq!(partial.key_joints(20), Some(vec![0, 2, 3]));
+    }
+
+    fn whole(frame: usize) -> KeyPart {
+        KeyPart {
+            frame,
+            joints: None,
+        }
+    }
+
+    #[test]
+    fn a_retime_past_the_end_lengthens_the_clip() {
+        // Keys 0, 10, 20 of 30 frames, the last two ×2 about frame 0: 20 and 40.
+        let scaled = scale(&keys(), &[whole(10), whole(20)], 0, 2.0).expect("scaled");
+        assert_eq!(scaled.moves, vec![(whole(10), 20), (whole(20), 40)]);
+        assert_eq!(scaled.frames, 41);
+        assert!(scaled.joined.is_empty());
+    }
+
+    #[test]
+    fn a_key_landing_a_frame_from_a_key_that_stays_joins_it() {
+        // 10 ×2 about 1 lands at 19, a frame from the key at 20 that stays: it joins that key.
+        let scaled = scale(&keys(), &[whole(10)], 1, 2.0).expect("scaled");
+        assert_eq!(scaled.moves, vec![(whole(10), 20)]);
+        assert_eq!(scaled.joined, vec![(10, 20)]);
+        assert_eq!(scaled.frames, 30);
+    }
+
+    #[test]
+    fn a_retime_before_the_start_or_by_nothing_is_refused() {
+        assert_eq!(
+            scale(&keys(), &[whole(0)], 10, 2.0),
+            Err(EditError::RetimeBeforeStart { frame: 0, to: -10 })
+        );
+        assert!(matches!(
+            scale(&keys(), &[whole(10)], 0, f32::NAN),
+            Err(EditError::RetimeFactor(_))
+        ));
+        assert!(matches!(
+            scale(&keys(), &[whole(10)], 0, 0.0),
+            Err(EditError::RetimeFactor(_))
+        ));
     }
 }
