@@ -1239,9 +1239,41 @@ fn click_at(h: &mut Harness<'static, EditorApp>, pos: egui::Pos2) {
 fn sheet_x(h: &Harness<'static, EditorApp>, f: usize) -> (egui::Rect, f32) {
     let rect = h.get_by_label("Key sheet").rect();
     let frames = h.state().doc().frames() as f32;
-    let left = rect.left() + 14.0;
-    let width = rect.width() - 28.0;
+    let gutter = inbetween_editor::timeline::LABEL_GUTTER;
+    let left = rect.left() + gutter + 14.0;
+    let width = rect.width() - gutter - 28.0;
     (rect, left + (f as f32 + 0.5) * width / frames)
+}
+
+#[test]
+fn an_open_group_lists_its_joints_in_the_label_column_and_scrolls_inside_the_sheet() {
+    let mut h = harness();
+    let viewport = h.get_by_label("3D viewport").rect();
+    let (sheet, x0) = sheet_x(&h, 0);
+    let gutter = inbetween_editor::timeline::LABEL_GUTTER;
+    assert!(
+        x0 - 7.0 > sheet.left() + gutter,
+        "frame 0's key column ({x0}) is right of the label column"
+    );
+    // The timeline puts frame 0 at the same x.
+    let timeline = h.get_by_label("Timeline").rect();
+    assert!((timeline.left() - sheet.left()).abs() < 1.0);
+    // Open "Left arm" by a click on its name, then every other group.
+    let row = h.get_by_label("Left arm row").rect();
+    click_at(&mut h, egui::pos2(row.left() + 30.0, row.center().y));
+    assert_eq!(h.state().dope_sheet.expanded.len(), 1);
+    for g in inbetween_editor::backend::BodyGroup::ALL {
+        h.state_mut().dope_sheet.expanded.insert(Some(g));
+    }
+    h.run_steps(2);
+    let after = h.get_by_label("3D viewport").rect();
+    assert_eq!(after, viewport, "opening groups leaves the viewport as it was");
+    // The joint rows lie below the panel's bottom, to be scrolled to: the sheet kept its size.
+    let arm = h.state().doc().skeleton().find("LeftForeArm").expect("joint");
+    let name = &h.state().doc().skeleton().joint(arm).name;
+    assert!(h.query_by_label(&format!("{name} row")).is_some());
+    let timeline_now = h.get_by_label("Timeline").rect();
+    assert_eq!(timeline_now, timeline, "the timeline stays where it was");
 }
 
 #[test]

@@ -15,12 +15,11 @@ use eframe::egui::{self, Color32, Pos2, Rect, Sense, Stroke, StrokeKind, Vec2};
 use crate::backend::{BodyGroup, FillMethod};
 use crate::command::Command;
 use crate::document::{Document, EditCommand, KeyPart};
-use crate::timeline::{FrameAxis, TimelineState};
+use crate::timeline::{FrameAxis, LABEL_GUTTER, TimelineState};
 use crate::view::View;
 use inbetween_core::interp::KeyKind;
 
 const ROW_H: f32 = 16.0;
-const LABEL_W: f32 = 0.0;
 const KEY_COLOR: Color32 = Color32::from_rgb(255, 196, 64);
 const BREAKDOWN_COLOR: Color32 = Color32::from_rgb(120, 200, 255);
 const SELECTED_COLOR: Color32 = Color32::WHITE;
@@ -227,15 +226,28 @@ pub fn dope_sheet_ui(
     toolbar_ui(ui, doc, view, state, commands);
 
     let rows = rows(doc, state);
-    let (sheet, response) = Sheet::allocate(ui, doc, timeline, rows);
-    let shift = ui.input(|i| i.modifiers.shift);
-    handle_clicks(&sheet, &response, shift, state, commands);
-    handle_drags(ui, &sheet, &response, shift, state, commands);
-    if let Some(at) = state.menu {
-        context_menu(&sheet, &response, at, state, commands);
-    }
-    paint_sheet(ui, &sheet, view, response.interact_pointer_pos(), state);
-    response.hovered()
+    // The rows scroll inside the panel: opening a group never makes the panel taller (which
+    // would take the height from the viewport). A drag is the sheet's (box select, move), the
+    // wheel scrolls.
+    egui::ScrollArea::vertical()
+        .id_salt("key sheet rows")
+        .auto_shrink([false, false])
+        .scroll_source(egui::containers::scroll_area::ScrollSource {
+            drag: egui::containers::scroll_area::DragScroll::Never,
+            ..Default::default()
+        })
+        .show(ui, |ui| {
+            let (sheet, response) = Sheet::allocate(ui, doc, timeline, rows);
+            let shift = ui.input(|i| i.modifiers.shift);
+            handle_clicks(&sheet, &response, shift, state, commands);
+            handle_drags(ui, &sheet, &response, shift, state, commands);
+            if let Some(at) = state.menu {
+                context_menu(&sheet, &response, at, state, commands);
+            }
+            paint_sheet(ui, &sheet, view, response.interact_pointer_pos(), state);
+            response.hovered()
+        })
+        .inner
 }
 
 /// The line above the sheet: how many keys are selected, Retime and Delete keys.
@@ -332,8 +344,8 @@ impl<'a> Sheet<'a> {
         rows: Vec<Row>,
     ) -> (Self, egui::Response) {
         let height = ROW_H * rows.len() as f32 + 4.0;
-        // The full width, as the timeline has: the same frame is at the same x in both. Rows
-        // below the panel's edge are cut off (the panel is resizable).
+        // The full width, as the timeline has: the same frame is at the same x in both, right
+        // of the label column of both.
         let (rect, response) = ui.allocate_exact_size(
             Vec2::new(ui.available_width(), height),
             Sense::click_and_drag(),
@@ -356,7 +368,7 @@ impl<'a> Sheet<'a> {
     fn row_rect(&self, i: usize) -> Rect {
         Rect::from_min_size(
             Pos2::new(
-                self.rect.left() + LABEL_W,
+                self.rect.left(),
                 self.rect.top() + 2.0 + i as f32 * ROW_H,
             ),
             Vec2::new(self.rect.width(), ROW_H),
@@ -370,6 +382,9 @@ impl<'a> Sheet<'a> {
 
     /// The cell nearest `pos` in its row, when a key's mark is close enough.
     fn cell_at(&self, pos: Pos2) -> Option<(usize, Row)> {
+        if pos.x < FrameAxis::frames_rect(self.rect).left() {
+            return None;
+        }
         let row = self.row_at(pos)?;
         let doc = self.doc;
         doc.keys()
@@ -406,7 +421,7 @@ fn handle_clicks(
             }
             None => {
                 if let Some(Row::Group(g)) = sheet.row_at(pos)
-                    && pos.x < sheet.rect.left() + 110.0
+                    && pos.x < sheet.rect.left() + LABEL_GUTTER
                 {
                     if !state.expanded.remove(&g) {
                         state.expanded.insert(g);
@@ -623,15 +638,16 @@ fn paint_sheet(
     pointer: Option<Pos2>,
     state: &mut DopeSheetState,
 ) {
-    let painter = ui.painter_at(sheet.rect);
-    painter.rect_filled(sheet.rect, 4.0, ui.visuals().extreme_bg_color);
+    let labels = ui.painter_at(sheet.rect);
+    labels.rect_filled(sheet.rect, 4.0, ui.visuals().extreme_bg_color);
+    let painter = labels.with_clip_rect(FrameAxis::frames_rect(sheet.rect));
+    paint_rows(ui, &labels, sheet, state);
     paint_intervals(&painter, sheet);
     let move_delta = match (&state.drag, pointer) {
         (Some(SheetDrag::Move { from }), Some(p)) => sheet.axis.frame_at(p.x) as i64 - *from as i64,
         _ => 0,
     };
     let marks = key_marks(sheet, state, move_delta);
-    paint_rows(ui, &painter, sheet, state);
     painter.add(egui::Shape::mesh(marks));
     if let (Some(SheetDrag::Box { from }), Some(p)) = (&state.drag, pointer) {
         painter.rect(
@@ -686,9 +702,9 @@ fn paint_rows(ui: &egui::Ui, painter: &egui::Painter, sheet: &Sheet, state: &Dop
                 },
                 group_name(g)
             ),
-            Row::Joint(j) => format!("    {}", doc.skeleton().joint(j).name),
+            Row::Joint(j) => format!("      {}", doc.skeleton().joint(j).name),
         };
-        painter.text(
+        painter.with_clip_rect(FrameAxis::labels_rect(r)).text(
             Pos2::new(sheet.rect.left() + 4.0, r.center().y),
             egui::Align2::LEFT_CENTER,
             label,

@@ -433,6 +433,7 @@ fn paint_plot(ui: &egui::Ui, plot: &Plot, doc: &Document, view: &View, key_frame
         egui::FontId::monospace(9.5),
         visuals.weak_text_color(),
     );
+    let painter = painter.with_clip_rect(FrameAxis::frames_rect(rect));
     for (c, curve) in plot.curves.iter().enumerate() {
         painter.add(egui::Shape::line(
             curve_line(plot, curve),

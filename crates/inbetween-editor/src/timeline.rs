@@ -12,6 +12,9 @@ use super::view::{View, ViewCommand};
 use crate::command::Command;
 
 const PAD_X: f32 = 14.0;
+/// The label column at the left of the timeline, the dope sheet and the graph: row names there,
+/// frames to its right, at the same x in all three (see [`FrameAxis::of`]).
+pub const LABEL_GUTTER: f32 = 120.0;
 const RULER_H: f32 = 20.0;
 const STRIP_H: f32 = 10.0;
 /// Height of the per-frame error strip, and the error drawn fully red.
@@ -113,18 +116,29 @@ pub(crate) struct FrameAxis {
 }
 
 impl FrameAxis {
-    /// The axis of `rect` (less the side padding) for the frames `state` shows.
+    /// The axis of `rect` (less the label column and the side padding) for the frames `state`
+    /// shows.
     pub(crate) fn of(rect: Rect, frames: usize, state: &TimelineState) -> Self {
         let (first, count) = state.visible(frames);
         Self {
             first,
             count,
             ..Self::whole(
-                rect.left() + PAD_X,
-                (rect.width() - 2.0 * PAD_X).max(10.0),
+                rect.left() + LABEL_GUTTER + PAD_X,
+                (rect.width() - LABEL_GUTTER - 2.0 * PAD_X).max(10.0),
                 frames,
             )
         }
+    }
+
+    /// The part of `rect` right of the label column: where frames are drawn.
+    pub(crate) fn frames_rect(rect: Rect) -> Rect {
+        rect.with_min_x((rect.left() + LABEL_GUTTER).min(rect.right()))
+    }
+
+    /// The label column of `rect`.
+    pub(crate) fn labels_rect(rect: Rect) -> Rect {
+        rect.with_max_x((rect.left() + LABEL_GUTTER - 4.0).min(rect.right()))
     }
 
     fn whole(left: f32, width: f32, frames: usize) -> Self {
@@ -497,8 +511,10 @@ pub fn track_ui(
     drag_on_track(ui, &track, doc, &response, state, commands);
     click_on_track(&track, doc, &response, state, commands);
 
-    let painter = ui.painter_at(rect);
-    painter.rect_filled(rect, 4.0, ui.visuals().extreme_bg_color);
+    let labels = ui.painter_at(rect);
+    labels.rect_filled(rect, 4.0, ui.visuals().extreme_bg_color);
+    paint_track_labels(ui, &labels, &track, errors.is_some(), state.timecode);
+    let painter = labels.with_clip_rect(FrameAxis::frames_rect(rect));
     paint_ruler(ui, &painter, &track, doc, state.timecode);
     paint_key_strip(&painter, &track, doc);
     if view.has_play_range() {
@@ -661,6 +677,38 @@ fn click_on_track(
             commands.push(EditCommand::SelectKey(key).into());
             commands.push(ViewCommand::SetPlayhead(frame).into());
         }
+    }
+}
+
+/// The names of the track's rows, in the label column.
+fn paint_track_labels(
+    ui: &egui::Ui,
+    painter: &egui::Painter,
+    track: &Track,
+    errors: bool,
+    timecode: bool,
+) {
+    let visuals = ui.visuals();
+    let column = FrameAxis::labels_rect(track.rect);
+    // The error strip is too thin for a line of its own: it shares the fill strip's.
+    let (strip, strip_label) = if errors {
+        (track.strip.union(track.error_strip), "Key / fill, error")
+    } else {
+        (track.strip, "Key / fill")
+    };
+    let rows = [
+        (track.ruler, if timecode { "Time (s:ff)" } else { "Frame" }),
+        (strip, strip_label),
+        (track.track, "Keys"),
+    ];
+    for (r, label) in rows {
+        painter.text(
+            Pos2::new(column.left() + 4.0, r.center().y),
+            egui::Align2::LEFT_CENTER,
+            label,
+            egui::FontId::proportional(10.5),
+            visuals.weak_text_color(),
+        );
     }
 }
 
@@ -885,14 +933,15 @@ pub fn pins_ui(
         pin_menu(doc, &response, joint, frame, commands);
     }
 
-    let painter = ui.painter_at(rect);
-    painter.rect_filled(rect, 4.0, ui.visuals().extreme_bg_color);
+    let labels = ui.painter_at(rect);
+    labels.rect_filled(rect, 4.0, ui.visuals().extreme_bg_color);
+    let painter = labels.with_clip_rect(FrameAxis::frames_rect(rect));
     let drawing = state.pin_drag.zip(
         response
             .interact_pointer_pos()
             .map(|p| pins.axis.frame_at(p.x)),
     );
-    pin_rows_ui(ui, &painter, &pins, doc, drawing);
+    pin_rows_ui(ui, &labels, &painter, &pins, doc, drawing);
     if pins.axis.in_view(view.playhead()) {
         let x = pins.axis.x(view.playhead());
         painter.line_segment(
@@ -1028,6 +1077,7 @@ fn pin_menu(
 /// the pins.
 fn pin_rows_ui(
     ui: &egui::Ui,
+    labels: &egui::Painter,
     painter: &egui::Painter,
     pins: &PinRows,
     doc: &Document,
@@ -1037,7 +1087,7 @@ fn pin_rows_ui(
     for (i, &(label, joint)) in pins.rows.iter().enumerate() {
         let r = pins.row_rect(i);
         if i % 2 == 1 {
-            painter.rect_filled(r, 0.0, visuals.faint_bg_color);
+            labels.rect_filled(r, 0.0, visuals.faint_bg_color);
         }
         for c in doc.fill().contacts.iter().filter(|c| c.joint == joint) {
             painter.rect_stroke(
@@ -1065,11 +1115,11 @@ fn pin_rows_ui(
                 PIN_COLOR.gamma_multiply(0.5),
             );
         }
-        painter.text(
-            Pos2::new(pins.rect.left() + 2.0, r.center().y),
+        labels.text(
+            Pos2::new(pins.rect.left() + 4.0, r.center().y),
             egui::Align2::LEFT_CENTER,
             label,
-            egui::FontId::proportional(9.5),
+            egui::FontId::proportional(10.5),
             visuals.weak_text_color(),
         );
         let listed: Vec<String> = own
