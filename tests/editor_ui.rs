@@ -872,6 +872,47 @@ fn mirror_a_pose_from_the_edit_menu() {
     );
 }
 
+#[test]
+fn save_starts_in_the_newest_projects_folder_never_in_the_source_motions() {
+    let dir = std::env::temp_dir().join(format!("inbetween_save_folder_{}", std::process::id()));
+    let (data, work) = (dir.join("data"), dir.join("work"));
+    for d in [&data, &work] {
+        std::fs::create_dir_all(d).expect("temp dir");
+    }
+    for f in [data.join("walk.bvh"), work.join("walk.inbetween.json")] {
+        std::fs::write(&f, "").expect("file");
+    }
+    let mut h = harness_with(ScriptedDialogs {
+        native: false,
+        ..ScriptedDialogs::default()
+    });
+    let save_dialog_folder = |h: &mut Harness<'static, EditorApp>| {
+        h.get_by_label("File").click();
+        h.run_steps(2);
+        h.get_by_label_contains("Save project as…").click();
+        h.run_steps(2);
+        let folder = h
+            .state_mut()
+            .in_app_dialog_mut()
+            .expect("the in-app dialog is open")
+            .folder()
+            .to_path_buf();
+        h.get_by_label("Cancel").click();
+        h.run_steps(2);
+        folder
+    };
+    // A motion read from a data folder: the save starts in the working folder.
+    h.state_mut().recent.push(&data.join("walk.bvh"));
+    let folder = save_dialog_folder(&mut h);
+    assert_ne!(folder, data);
+    assert_eq!(folder, std::env::current_dir().expect("cwd"));
+    // Once a project was saved or opened, in that project's folder.
+    h.state_mut().recent.push(&work.join("walk.inbetween.json"));
+    h.state_mut().recent.push(&data.join("walk.bvh"));
+    assert_eq!(save_dialog_folder(&mut h), work);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// A desktop without a native file dialog (no xdg-desktop-portal): the in-app dialog asks, the
 /// project and the export are written, and both read back.
 #[test]

@@ -289,6 +289,7 @@ impl EditorApp {
                 let kind = DialogKind::Save {
                     extension: format.extension().into(),
                     suggested: self.file_stem("clip"),
+                    folder: self.save_folder(),
                 };
                 self.ask(kind, Purpose::Export);
             }
@@ -322,8 +323,18 @@ impl EditorApp {
         let kind = DialogKind::Save {
             extension: project::PROJECT_EXTENSION.into(),
             suggested: self.file_stem("project"),
+            folder: self.save_folder(),
         };
         self.ask(kind, Purpose::SaveProject { then_close });
+    }
+
+    /// Where Save and Export start: the project's own folder once it has one, else the newest
+    /// project's (see [`RecentFiles::save_folder`](crate::recent::RecentFiles::save_folder)).
+    fn save_folder(&self) -> PathBuf {
+        self.project_path
+            .as_deref()
+            .and_then(Path::parent)
+            .map_or_else(|| self.recent.save_folder(), Path::to_path_buf)
     }
 
     /// Carries out what a dialog was for, with the path it gave.

@@ -14,10 +14,12 @@ use inbetween_io::project::PROJECT_EXTENSION;
 pub enum DialogKind {
     /// A motion file or a project to open.
     OpenMotion,
-    /// Where to save a file with this extension (without the dot), suggesting this name.
+    /// Where to save a file with this extension (without the dot), suggesting this name,
+    /// starting in this folder.
     Save {
         extension: String,
         suggested: String,
+        folder: PathBuf,
     },
     /// A folder of source clips.
     Folder,
@@ -107,8 +109,10 @@ impl FileDialogs for RfdDialogs {
             DialogKind::Save {
                 extension,
                 suggested,
+                folder,
             } => rfd::FileDialog::new()
                 .set_title("Save")
+                .set_directory(folder)
                 .add_filter(extension.to_uppercase(), &[extension.as_str()])
                 .set_file_name(format!("{suggested}.{extension}"))
                 .save_file(),
@@ -168,9 +172,13 @@ pub struct InAppDialog {
 }
 
 impl InAppDialog {
-    /// Opens one for `kind`, starting in `folder`.
+    /// Opens one for `kind`, starting in `folder` (a save starts in the folder it names).
     #[must_use]
     pub fn new(kind: &DialogKind, folder: &Path) -> Self {
+        let folder = match kind {
+            DialogKind::Save { folder, .. } => folder.as_path(),
+            _ => folder,
+        };
         let mut dialog = match kind {
             DialogKind::OpenMotion => egui_file::FileDialog::open_file()
                 .title("Open a character, motion or project")
@@ -183,6 +191,7 @@ impl InAppDialog {
             DialogKind::Save {
                 extension,
                 suggested,
+                ..
             } => egui_file::FileDialog::save_file()
                 .title(&format!("Save as .{extension}"))
                 .default_filename(format!("{suggested}.{extension}")),
@@ -210,6 +219,12 @@ impl InAppDialog {
             ),
             egui_file::State::Cancelled | egui_file::State::Closed => Some(Answer::Cancelled),
         }
+    }
+
+    /// The folder it shows.
+    #[must_use]
+    pub fn folder(&self) -> &Path {
+        self.dialog.directory()
     }
 
     /// Goes to `folder`, as the user would by typing it (tests).

@@ -75,6 +75,22 @@ impl RecentFiles {
     }
 }
 
+impl RecentFiles {
+    /// Where a save starts: the folder of the newest project among the recent files, else the
+    /// working folder. Never the folder of a motion that was only read: that is often a data
+    /// set's, where nothing of the user's belongs.
+    #[must_use]
+    pub fn save_folder(&self) -> PathBuf {
+        self.files
+            .iter()
+            .find(|p| inbetween_io::project::is_project(p))
+            .and_then(|p| p.parent())
+            .map(Path::to_path_buf)
+            .or_else(|| std::env::current_dir().ok())
+            .unwrap_or_else(|| PathBuf::from("."))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
