@@ -996,6 +996,54 @@ fn quitting_with_unsaved_changes_asks_first() {
     }
 }
 
+/// The menu bar carries the title (no title bar without a window manager): the project's name
+/// once saved, * while unsaved; File ▸ New asks first, then starts again on the bundled character.
+#[test]
+fn the_title_names_the_project_and_marks_unsaved_changes_and_file_new_starts_again() {
+    let dir = std::env::temp_dir().join(format!("inbetween_title_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let project = dir.join("walk.inbetween.json");
+    let mut h = harness_with(ScriptedDialogs {
+        save: vec![project.clone()],
+        ..ScriptedDialogs::default()
+    });
+    let keys = key_frames(&h);
+    let name = h.state().doc().name().to_string();
+    assert!(h.query_by_label(&name).is_some(), "the title: {name}");
+    h.key_press(Key::ArrowRight);
+    h.run_steps(1);
+    h.key_press(Key::K);
+    h.run_steps(2);
+    assert!(h.query_by_label(&format!("* {name}")).is_some(), "marked unsaved");
+    h.key_press_modifiers(Modifiers::COMMAND, Key::S);
+    h.run_steps(2);
+    assert!(project.exists());
+    let title = h.state().document_title();
+    assert!(title.starts_with("walk.inbetween.json"), "{title}");
+    assert!(h.query_by_label(&title).is_some());
+    h.key_press(Key::ArrowRight);
+    h.run_steps(1);
+    h.key_press(Key::K);
+    h.run_steps(2);
+    assert!(h.state().document_title().starts_with("* walk.inbetween.json"));
+    // File ▸ New asks about the project's changes; Cancel keeps them, Don't save starts again.
+    for (answer, new) in [("Cancel", false), ("Don't save", true)] {
+        h.get_by_label("File").click();
+        h.run_steps(2);
+        h.get_by_label("New").click();
+        h.run_steps(2);
+        h.get_by_label_contains("Save the changes to the project “walk.inbetween.json” before starting a new one?");
+        h.get_by_label(answer).click();
+        h.run_steps(2);
+        assert_eq!(h.state().project_path.is_none(), new, "{answer}");
+    }
+    settle(&mut h);
+    assert_eq!(key_frames(&h), keys, "the bundled character's keys");
+    assert!(!h.state().has_unsaved_changes());
+    assert_eq!(h.state().document_title(), name);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn copy_and_paste_a_pose_through_the_edit_menu() {
     let mut h = harness();

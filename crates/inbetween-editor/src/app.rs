@@ -37,9 +37,16 @@ use crate::viewport::{self, ViewportState};
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Purpose {
     Open,
-    SaveProject { then_close: bool },
+    SaveProject { then: Option<Leaving> },
     Export,
     AdaptFolder,
+}
+
+/// What asks first when there are unsaved changes: closing the window, or File ▸ New.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Leaving {
+    Close,
+    New,
 }
 
 /// An export waiting for the fill to catch up with the keys.
@@ -95,8 +102,8 @@ pub struct EditorApp {
     saved_revision: u64,
     /// Recent files (File ▸ Open recent).
     pub recent: RecentFiles,
-    /// The unsaved-changes question before closing is showing.
-    close_prompt: bool,
+    /// The unsaved-changes question is showing, before closing or before File ▸ New.
+    close_prompt: Option<Leaving>,
     /// Closing was confirmed (or nothing was unsaved): the window may close.
     allow_close: bool,
     /// The window title last sent.
@@ -177,7 +184,7 @@ impl EditorApp {
             project_path: None,
             saved_revision: 0,
             recent: RecentFiles::load(recent_store()),
-            close_prompt: false,
+            close_prompt: None,
             allow_close: false,
             title: String::new(),
             note_since: None,
@@ -282,9 +289,9 @@ impl EditorApp {
                 Some(path) => {
                     self.save_project_to(&path);
                 }
-                None => self.ask_save_project(false),
+                None => self.ask_save_project(None),
             },
-            AppCommand::SaveAs => self.ask_save_project(false),
+            AppCommand::SaveAs => self.ask_save_project(None),
             AppCommand::Export(format) => {
                 let kind = DialogKind::Save {
                     extension: format.extension().into(),
@@ -295,9 +302,16 @@ impl EditorApp {
             }
             AppCommand::Quit => {
                 if self.has_unsaved_changes() {
-                    self.close_prompt = true;
+                    self.close_prompt = Some(Leaving::Close);
                 } else {
                     self.close(ctx);
+                }
+            }
+            AppCommand::New => {
+                if self.has_unsaved_changes() {
+                    self.close_prompt = Some(Leaving::New);
+                } else {
+                    self.new_document();
                 }
             }
             AppCommand::Frame(framing) => self.viewport.frame_requested = Some(framing),
@@ -319,13 +333,13 @@ impl EditorApp {
         }
     }
 
-    fn ask_save_project(&mut self, then_close: bool) {
+    fn ask_save_project(&mut self, then: Option<Leaving>) {
         let kind = DialogKind::Save {
             extension: project::PROJECT_EXTENSION.into(),
             suggested: self.file_stem("project"),
             folder: self.save_folder(),
         };
-        self.ask(kind, Purpose::SaveProject { then_close });
+        self.ask(kind, Purpose::SaveProject { then });
     }
 
     /// Where Save and Export start: the project's own folder once it has one, else the newest
@@ -341,9 +355,13 @@ impl EditorApp {
     fn answered(&mut self, purpose: Purpose, path: PathBuf) {
         match purpose {
             Purpose::Open => self.begin_import(&path),
-            Purpose::SaveProject { then_close } => {
-                if self.save_project_to(&path) && then_close {
-                    self.allow_close = true;
+            Purpose::SaveProject { then } => {
+                if self.save_project_to(&path) {
+                    match then {
+                        Some(Leaving::Close) => self.allow_close = true,
+                        Some(Leaving::New) => self.new_document(),
+                        None => {}
+                    }
                 }
             }
             Purpose::Export => self.begin_export(path),
@@ -390,32 +408,54 @@ impl EditorApp {
         ctx.send_viewport_cmd(egui::ViewportCommand::Close);
     }
 
-    /// Asks Save / Don't save / Cancel before a window with unsaved changes closes.
+    /// The bundled character in a new document (File ▸ New), with no project file.
+    fn new_document(&mut self) {
+        let doc = match inbetween_io::character::default_character() {
+            Ok(c) => Document::from_character(c),
+            Err(e) => return self.show_error(format!("the bundled character is broken: {e}")),
+        };
+        self.replace_document(doc, None);
+    }
+
+    /// Asks Save / Don't save / Cancel before a window with unsaved changes closes, or before
+    /// File ▸ New replaces them.
     fn close_prompt_ui(&mut self, ctx: &egui::Context) {
         if ctx.input(|i| i.viewport().close_requested()) && !self.allow_close {
             if self.has_unsaved_changes() {
                 ctx.send_viewport_cmd(egui::ViewportCommand::CancelClose);
-                self.close_prompt = true;
+                self.close_prompt = Some(Leaving::Close);
             } else {
                 self.allow_close = true;
             }
         }
-        if self.allow_close && !self.close_prompt {
+        if self.allow_close && self.close_prompt.is_none() {
             ctx.send_viewport_cmd(egui::ViewportCommand::Close);
             return;
         }
-        if !self.close_prompt {
+        let Some(leaving) = self.close_prompt else {
             return;
-        }
+        };
+        let before = match leaving {
+            Leaving::Close => "before closing",
+            Leaving::New => "before starting a new one",
+        };
+        let question = match &self.project_path {
+            Some(path) => format!(
+                "Save the changes to the project “{}” {before}?",
+                path.file_name()
+                    .map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into())
+            ),
+            None => format!(
+                "Save “{}” as a project {before}? Saving writes a new project file ({}); the \
+                 file it was opened from is not changed.",
+                self.doc.name(),
+                project::PROJECT_EXTENSION
+            ),
+        };
         let mut choice = None;
         egui::Modal::new(egui::Id::unique("unsaved changes")).show(ctx, |ui| {
             ui.heading("Unsaved changes");
-            ui.label(format!(
-                "Save “{}” as a project before closing? Saving writes a project file \
-                 ({}); the file it was opened from is not changed.",
-                self.doc.name(),
-                project::PROJECT_EXTENSION
-            ));
+            ui.label(question);
             ui.horizontal(|ui| {
                 for (label, c) in [("Save", 0), ("Don't save", 1), ("Cancel", 2)] {
                     if ui.button(label).clicked() {
@@ -424,23 +464,27 @@ impl EditorApp {
                 }
             });
         });
+        let go_on = |app: &mut Self| match leaving {
+            Leaving::Close => app.close(ctx),
+            Leaving::New => app.new_document(),
+        };
         match choice {
             Some(0) => {
-                self.close_prompt = false;
+                self.close_prompt = None;
                 match self.project_path.clone() {
                     Some(path) => {
                         if self.save_project_to(&path) {
-                            self.close(ctx);
+                            go_on(self);
                         }
                     }
-                    None => self.ask_save_project(true),
+                    None => self.ask_save_project(Some(leaving)),
                 }
             }
             Some(1) => {
-                self.close_prompt = false;
-                self.close(ctx);
+                self.close_prompt = None;
+                go_on(self);
             }
-            Some(_) => self.close_prompt = false,
+            Some(_) => self.close_prompt = None,
             None => {}
         }
     }
@@ -470,18 +514,25 @@ impl EditorApp {
         }
     }
 
-    /// The window title: the document's name, marked while it has unsaved changes.
+    /// The document's title: the project file's name (and the document's, when it differs),
+    /// else the document's name; marked * while it has unsaved changes.
+    #[must_use]
+    pub fn document_title(&self) -> String {
+        let marker = if self.has_unsaved_changes() { "* " } else { "" };
+        let project = self
+            .project_path
+            .as_deref()
+            .and_then(Path::file_name)
+            .map(|n| n.to_string_lossy().into_owned());
+        match project {
+            Some(p) if p != self.doc.name() => format!("{marker}{p} · {}", self.doc.name()),
+            _ => format!("{marker}{}", self.doc.name()),
+        }
+    }
+
+    /// The window title: the document's title, then the app's name.
     fn update_title(&mut self, ctx: &egui::Context) {
-        let title = format!(
-            "{}{} · {}",
-            if self.has_unsaved_changes() {
-                "● "
-            } else {
-                ""
-            },
-            self.doc.name(),
-            APP_NAME
-        );
+        let title = format!("{} · {}", self.document_title(), APP_NAME);
         if title != self.title {
             ctx.send_viewport_cmd(egui::ViewportCommand::Title(title.clone()));
             self.title = title;
@@ -862,6 +913,7 @@ impl EditorApp {
                 &self.view,
                 &self.clipboard,
                 self.recent.files(),
+                &self.document_title(),
                 &selected_keys,
                 &mut commands,
                 &mut app_commands,

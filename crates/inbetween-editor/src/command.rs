@@ -67,6 +67,8 @@ pub enum AppCommand {
     Export(Format),
     /// Close the window; with unsaved changes, ask first (Save / Don't save / Cancel).
     Quit,
+    /// Start again on the bundled character; with unsaved changes, ask first.
+    New,
     /// Frame the selection (or the character at the playhead), or the whole clip.
     Frame(Framing),
     /// Front, side, top or perspective.

@@ -21,6 +21,7 @@ pub fn menu_bar(
     view: &View,
     clipboard: &Clipboard,
     recent: &[PathBuf],
+    title: &str,
     selected_keys: &[KeyPart],
     commands: &mut Vec<Command>,
     app: &mut Vec<AppCommand>,
@@ -48,7 +49,9 @@ pub fn menu_bar(
             }
         });
         ui.separator();
-        ui.label(egui::RichText::new(doc.name()).strong());
+        // The window's title here too: without a window manager there is no title bar.
+        ui.label(egui::RichText::new(title).strong())
+            .on_hover_text("* : unsaved changes");
         ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
             // Undo/redo as visible buttons too (and AccessKit handles for tests).
             if ui
@@ -69,6 +72,14 @@ pub fn menu_bar(
 
 fn file_menu(ui: &mut egui::Ui, recent: &[PathBuf], app: &mut Vec<AppCommand>) {
     let item = |text: &str, shortcut: &str| egui::Button::new(text).shortcut_text(shortcut);
+    if ui
+        .add(egui::Button::new("New"))
+        .on_hover_text("Start again on the bundled character")
+        .clicked()
+    {
+        ui.close();
+        app.push(AppCommand::New);
+    }
     if ui.add(item("Open…", "Ctrl+O")).clicked() {
         ui.close();
         app.push(AppCommand::Open);
