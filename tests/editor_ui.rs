@@ -1044,6 +1044,31 @@ fn the_title_names_the_project_and_marks_unsaved_changes_and_file_new_starts_aga
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A message floats over the viewport: shown or gone, the viewport's toolbar stays where it is
+/// (a click aimed at a button lands on it).
+#[test]
+fn a_message_moves_neither_the_viewport_nor_its_toolbar() {
+    let mut h = harness();
+    let front = h.get_by_label("Front").rect();
+    let viewport = h.get_by_label("3D viewport").rect();
+    h.state_mut().apply(inbetween_editor::EditCommand::ShowMessage(
+        inbetween_editor::Message {
+            is_error: true,
+            text: "07_05.bvh: resampled from 120 to 30 fps".into(),
+        },
+    ));
+    h.run_steps(3);
+    assert!(h.query_by_label("Dismiss").is_some(), "the message shows");
+    assert_eq!(h.get_by_label("Front").rect(), front);
+    assert_eq!(h.get_by_label("3D viewport").rect(), viewport);
+    let dismiss = h.get_by_label("Dismiss").rect();
+    assert!(viewport.contains_rect(dismiss), "over the viewport");
+    assert!(dismiss.top() > front.bottom(), "below the toolbar");
+    h.get_by_label("Dismiss").click();
+    h.run_steps(2);
+    assert!(h.state().doc().message().is_none());
+}
+
 #[test]
 fn copy_and_paste_a_pose_through_the_edit_menu() {
     let mut h = harness();

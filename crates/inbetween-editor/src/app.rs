@@ -1091,7 +1091,7 @@ impl EditorApp {
         egui::CentralPanel::default()
             .frame(egui::Frame::NONE)
             .show(ui, |ui| {
-                inspector::message_ui(ui, &self.doc, commands);
+                let area = ui.max_rect();
                 if viewport::viewport_ui(
                     ui,
                     &self.doc,
@@ -1104,6 +1104,17 @@ impl EditorApp {
                 ) {
                     hint = Some(viewport::VIEWPORT_HINT);
                 }
+                // The message floats over the viewport's foot, above the frame readout: shown
+                // or gone, it moves nothing (a line above would push the toolbar down under
+                // the pointer).
+                egui::Area::new(egui::Id::unique("viewport message"))
+                    .pivot(egui::Align2::LEFT_BOTTOM)
+                    .fixed_pos(area.left_bottom() + egui::vec2(8.0, -34.0))
+                    .constrain_to(area)
+                    .show(ui.ctx(), |ui| {
+                        ui.set_max_width((area.width() - 16.0).max(100.0));
+                        inspector::message_ui(ui, &self.doc, commands);
+                    });
             });
         hint
     }
