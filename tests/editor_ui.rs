@@ -1605,4 +1605,12 @@ fn an_interval_set_to_hold_from_its_right_click_menu_holds_the_pose() {
             .zip(&at_b.rot_local)
             .any(|(q, k)| q.angle_between(*k) > 1e-3)
     );
+    // The status names both methods the fill used.
+    let clip = h.state().doc().interpolator().label();
+    h.run_steps(1);
+    assert!(
+        h.query_by_label_contains(&format!("filled with {clip} + Hold in"))
+            .is_some(),
+        "the status names the hold"
+    );
 }

@@ -419,6 +419,25 @@ pub fn interpolator_ui(ui: &mut egui::Ui, doc: &Document, commands: &mut Vec<Com
         .labelled_by(label.id);
 }
 
+/// The methods the fill used, the clip's first then those intervals name ("Cubic + Hold").
+fn methods_used(doc: &Document) -> String {
+    let clip = doc.fill().method.unwrap_or(doc.interpolator());
+    let mut used = vec![clip];
+    for m in doc.keys().interval_methods(clip) {
+        if !used.contains(&m) {
+            used.push(m);
+        }
+    }
+    // The clip's method counts only when some interval uses it.
+    if !doc.keys().interval_methods(clip).contains(&clip) && used.len() > 1 {
+        used.remove(0);
+    }
+    used.iter()
+        .map(|m| m.label())
+        .collect::<Vec<_>>()
+        .join(" + ")
+}
+
 fn fill_status_ui(ui: &mut egui::Ui, doc: &Document) {
     let (text, color) = if let Some(err) = &doc.fill().error {
         (
@@ -433,10 +452,7 @@ fn fill_status_ui(ui: &mut egui::Ui, doc: &Document) {
     } else {
         let ms = doc.fill().last_fill_secs.unwrap_or(0.0) * 1000.0;
         (
-            format!(
-                "filled with {} in {ms:.1} ms",
-                doc.fill().method.unwrap_or(doc.interpolator()).label()
-            ),
+            format!("filled with {} in {ms:.1} ms", methods_used(doc)),
             FILLED_COLOR.gamma_multiply(1.4),
         )
     };
