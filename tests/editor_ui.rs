@@ -525,6 +525,20 @@ fn ctrl_v_pastes_copied_keys_as_a_key_whatever_the_system_clipboard_holds() {
     assert_eq!(key_frames(&h), before, "no keys pasted into a text field");
 }
 
+/// Onion skin and the ground-truth ghost start off (they lie over the character in the front
+/// and side views) and the View menu turns them on.
+#[test]
+fn onion_skin_and_the_ghost_start_off_and_the_view_menu_turns_them_on() {
+    let mut h = harness();
+    assert!(!h.state().view().onion_skin());
+    assert!(!h.state().view().show_ground_truth());
+    h.get_by_label("View").click();
+    h.run_steps(2);
+    h.get_by_label("Onion skin (previous and next key)").click();
+    h.run_steps(2);
+    assert!(h.state().view().onion_skin());
+}
+
 #[test]
 fn the_a_b_view_overlays_lerp_on_the_same_keys() {
     let mut h = harness();
@@ -647,6 +661,8 @@ fn side_by_side_a_b_and_onion_skin_of_the_in_betweens_snapshot() {
         h.state().view().side_by_side(),
         Some(inbetween_editor::CompareWith::Lerp)
     );
+    h.state_mut()
+        .apply(inbetween_editor::ViewCommand::SetOnionSkin(true));
     h.state_mut()
         .apply(inbetween_editor::ViewCommand::SetOnionEvery(3));
     h.state_mut()

@@ -164,6 +164,8 @@ pub fn frame_work(motion: &Motion, repeats: usize) -> anyhow::Result<FrameWork> 
     let mut app =
         crate::EditorApp::headless(&ctx, Box::new(crate::ScriptedDialogs::default()), true);
     app.recovery = None;
+    view.apply(ViewCommand::SetOnionSkin(true), &doc)
+        .map_err(anyhow::Error::msg)?;
     view.apply(ViewCommand::SetOnionEvery(5), &doc)
         .map_err(anyhow::Error::msg)?;
     app.show_for_bench(doc.clone(), view);

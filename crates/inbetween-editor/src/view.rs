@@ -180,8 +180,10 @@ impl Default for View {
             play_range: None,
             selected_joint: None,
             point_cloud: PointCloudSettings::default(),
-            show_ground_truth: true,
-            onion_skin: true,
+            // Both off until asked for (View menu): in the front and side views they lie over
+            // the character, as Blender's onion skin is off until turned on.
+            show_ground_truth: false,
+            onion_skin: false,
             onion_every: 0,
             compare_lerp: false,
             side_by_side: None,
