@@ -539,6 +539,25 @@ fn onion_skin_and_the_ghost_start_off_and_the_view_menu_turns_them_on() {
     assert!(h.state().view().onion_skin());
 }
 
+/// Follow centres the character at once (it may be at the view's edge), then moves with it.
+#[test]
+fn follow_centres_the_character_when_turned_on() {
+    let mut h = harness();
+    let target = &mut h.state_mut().viewport.camera.target;
+    *target += glam::Vec3::new(1.5, 0.0, -1.0);
+    h.run_steps(2);
+    h.get_by_label("Follow").click();
+    h.run_steps(3);
+    let app = h.state();
+    assert!(app.viewport.follow);
+    let root = app.doc().pose_at(app.view().playhead()).root_pos;
+    let target = app.viewport.camera.target;
+    assert!(
+        (target.x - root.x).abs() < 1e-3 && (target.z - root.z).abs() < 1e-3,
+        "the camera looks at the root: {target} vs {root}"
+    );
+}
+
 #[test]
 fn the_a_b_view_overlays_lerp_on_the_same_keys() {
     let mut h = harness();

@@ -111,12 +111,17 @@ impl ViewportState {
         self.followed_root = pose.pos.first().copied();
     }
 
-    /// Following: moves the camera by the root's move over the ground since last time.
+    /// Following: moves the camera by the root's move over the ground since last time. The
+    /// first frame of a follow centres the root (the character may be at the view's edge when
+    /// Follow is turned on); a pan while following is kept.
     fn follow_root(&mut self, pose: &FramePose) {
         let Some(&root) = pose.pos.first() else {
             return;
         };
-        if self.follow
+        if self.follow && self.followed_root.is_none() {
+            let off = root - self.camera.target;
+            self.camera.follow(Vec3::new(off.x, 0.0, off.z));
+        } else if self.follow
             && let Some(last) = self.followed_root
         {
             let moved = root - last;
@@ -166,8 +171,15 @@ fn toolbar_ui(ui: &mut egui::Ui, rect: Rect, state: &mut ViewportState) {
             }
         }
         ui.separator();
-        ui.toggle_value(&mut state.follow, "Follow")
-            .on_hover_text("Keep the character in view as it moves over the ground");
+        if ui
+            .toggle_value(&mut state.follow, "Follow")
+            .on_hover_text("Keep the character in the middle of the view as it moves over the ground")
+            .changed()
+            && state.follow
+        {
+            // Centre it now, not only from the next move on.
+            state.followed_root = None;
+        }
     });
 }
 
