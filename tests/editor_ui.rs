@@ -210,9 +210,10 @@ fn export_bvh_then_import_it_back() {
     let dir = std::env::temp_dir().join(format!("inbetween_editor_export_{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
     let out = dir.join("wave.bvh");
+    let project = dir.join("wave.inbetween.json");
     let dialogs = ScriptedDialogs {
         open: vec![out.clone()],
-        save: vec![out.clone()],
+        save: vec![project.clone(), out.clone()],
         ..ScriptedDialogs::default()
     };
     let mut h = harness_with(dialogs);
@@ -279,6 +280,25 @@ fn export_bvh_then_import_it_back() {
     assert!(errors.iter().all(|e| e.is_finite() && *e >= 0.0));
     h.run_steps(2);
     h.get_by_label_contains("Error against the ground truth");
+    // Saved as a project and opened again, it keeps its ground truth (read again from the BVH
+    // as it was imported).
+    h.key_press_modifiers(Modifiers::COMMAND, Key::S);
+    h.run_steps(2);
+    assert!(project.exists(), "{:?}", h.state().doc().message());
+    h.state_mut().open_project(&project);
+    settle(&mut h);
+    let doc = h.state().doc();
+    assert!(doc.message().is_none_or(|m| !m.is_error), "{:?}", doc.message());
+    assert!(doc.ground_truth().is_some(), "the reopened project's ground truth");
+    assert_eq!(doc.fill().frame_errors_m.as_ref().map(|e| e.len()), Some(frames));
+    // Without its source, the project still opens and says what it lacks.
+    std::fs::remove_file(&out).expect("remove the source");
+    h.state_mut().open_project(&project);
+    h.run_steps(2);
+    let doc = h.state().doc();
+    assert!(doc.ground_truth().is_none());
+    let message = doc.message().map(|m| m.text.clone()).unwrap_or_default();
+    assert!(message.contains("its ground truth"), "{message}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -862,6 +862,11 @@ impl EditorApp {
     fn finish_import(&mut self, panel: &import::ImportPanel) {
         match document_from_import(&panel.motion, &panel.choice) {
             Ok(doc) => {
+                let doc = if doc.ground_truth().is_some() {
+                    doc.with_truth_source(panel.truth_source())
+                } else {
+                    doc
+                };
                 self.replace_document(doc, Some(Arc::new(panel.motion.clone())));
                 self.recent.push(&panel.path);
             }

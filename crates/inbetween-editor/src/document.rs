@@ -375,6 +375,8 @@ pub struct Document {
     /// The imported motion the keys were taken from (FK of every frame), shown as a ghost and
     /// compared with the fill.
     ground_truth: Option<Arc<GlobalMotion>>,
+    /// How the source file was read for the ground truth (a project keeps it, to read it again).
+    truth_source: Option<inbetween_io::project::GroundTruthSource>,
     /// The character's mesh (glTF characters), skinned on the skeleton in the viewport.
     mesh: Option<Arc<CharacterMesh>>,
     fill: Fill,
@@ -424,6 +426,7 @@ impl Document {
             wants_learned: true,
             model,
             ground_truth: None,
+            truth_source: None,
             mesh: None,
             fill: Fill::default(),
             contacts: Contacts::default(),
@@ -473,6 +476,19 @@ impl Document {
             self.ground_truth = Some(truth);
         }
         self
+    }
+
+    /// The document with how its source was read for the ground truth (kept by projects).
+    #[must_use]
+    pub fn with_truth_source(mut self, how: inbetween_io::project::GroundTruthSource) -> Self {
+        self.truth_source = Some(how);
+        self
+    }
+
+    /// How the source file was read for the ground truth, when there is one.
+    #[must_use]
+    pub fn truth_source(&self) -> Option<&inbetween_io::project::GroundTruthSource> {
+        self.truth_source.as_ref()
     }
 
     /// The document with these contacts to start with (not an undo step).

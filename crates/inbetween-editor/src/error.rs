@@ -27,6 +27,16 @@ pub enum EditorError {
     Keys(#[from] inbetween_core::interp::KeyError),
     #[error("the motion of the import: {0}")]
     Limit(#[from] inbetween_core::limits::LimitError),
+    #[error("{} has no clip {clip} any more", path.display())]
+    NoClip { path: PathBuf, clip: usize },
+    #[error("{} no longer holds this skeleton", path.display())]
+    OtherSkeleton { path: PathBuf },
+    #[error("{} gives {found} frames, the clip has {frames}", path.display())]
+    TruthLength {
+        path: PathBuf,
+        found: usize,
+        frames: usize,
+    },
 }
 
 impl From<inbetween_io::project::ProjectError> for EditorError {

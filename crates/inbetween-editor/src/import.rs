@@ -264,6 +264,75 @@ impl ImportPanel {
     }
 }
 
+/// `clip` at the rate the editor works at: resampled to [`EDIT_FPS`] when faster (and whether
+/// it was).
+fn edit_rate(clip: &crate::backend::Clip) -> Result<(crate::backend::Clip, bool), EditorError> {
+    if clip.fps() > EDIT_FPS + 0.5 {
+        Ok((clip.resampled(EDIT_FPS)?, true))
+    } else {
+        Ok((clip.clone(), false))
+    }
+}
+
+impl ImportPanel {
+    /// How this panel reads the file, for reading it so again (a project's ground truth).
+    #[must_use]
+    pub fn truth_source(&self) -> inbetween_io::project::GroundTruthSource {
+        inbetween_io::project::GroundTruthSource {
+            metres_per_unit: self.units,
+            fps: self.fps,
+            floor_as_in_file: self.floor == FloorPlacement::AsInFile,
+            floor_offset_m: self.floor_offset_m,
+            clip: self.choice.clip,
+        }
+    }
+}
+
+/// The ground truth (and a glTF's mesh) read again from `path` as `how` says, for a document
+/// of `skeleton` and `frames` frames: what a reopened project shows, as its import did.
+pub fn ground_truth_from(
+    path: &Path,
+    how: &inbetween_io::project::GroundTruthSource,
+    skeleton: &crate::backend::Skeleton,
+    frames: usize,
+) -> Result<
+    (
+        std::sync::Arc<crate::backend::GlobalMotion>,
+        Option<std::sync::Arc<crate::backend::CharacterMesh>>,
+    ),
+    EditorError,
+> {
+    let motion = load_motion(path, &how.load_options()).map_err(|source| EditorError::Open {
+        path: path.to_path_buf(),
+        source: Box::new(source),
+    })?;
+    if motion.skeleton.fingerprint() != skeleton.fingerprint() {
+        return Err(EditorError::OtherSkeleton {
+            path: path.to_path_buf(),
+        });
+    }
+    let clip = motion.clips.get(how.clip).ok_or(EditorError::NoClip {
+        path: path.to_path_buf(),
+        clip: how.clip,
+    })?;
+    let (clip, _) = edit_rate(&clip.clip)?;
+    let truth = crate::backend::fk_clip(skeleton, &clip);
+    if truth.frames() != frames {
+        return Err(EditorError::TruthLength {
+            path: path.to_path_buf(),
+            found: truth.frames(),
+            frames,
+        });
+    }
+    let mesh = match &motion.origin {
+        crate::backend::Origin::Gltf(file) if !file.mesh.is_empty() => {
+            Some(std::sync::Arc::new(file.mesh.clone()))
+        }
+        _ => None,
+    };
+    Ok((std::sync::Arc::new(truth), mesh))
+}
+
 /// A document for an imported file with the default choices: its first clip keyed every 10
 /// frames (see [`document_from_import`]).
 pub fn document_from_motion(motion: &Motion) -> Result<Document, EditorError> {
@@ -290,14 +359,13 @@ pub fn document_from_import(
         .get(choice.clip)
         .filter(|_| choice.key_every > 0);
     let (keys, fps) = if let Some(first) = chosen {
-        let mut clip = first.clip.clone();
-        if clip.fps() > EDIT_FPS + 0.5 {
+        let (clip, resampled) = edit_rate(&first.clip)?;
+        if resampled {
             note = Some(format!(
                 "{name}: resampled from {} to {} fps",
-                inbetween_core::clip::fmt_fps(clip.fps()),
+                inbetween_core::clip::fmt_fps(first.clip.fps()),
                 inbetween_core::clip::fmt_fps(EDIT_FPS)
             ));
-            clip = clip.resampled(EDIT_FPS)?;
         }
         let clip = &clip;
         truth = Some(std::sync::Arc::new(crate::backend::fk_clip(

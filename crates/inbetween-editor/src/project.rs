@@ -29,6 +29,10 @@ pub fn project_of(doc: &Document) -> Project {
         )),
         contacts_auto: contacts.auto,
         body_map: doc.body_map().cloned(),
+        ground_truth: doc
+            .truth_source()
+            .filter(|_| doc.ground_truth().is_some())
+            .cloned(),
     }
 }
 
@@ -47,10 +51,23 @@ pub fn save_project(doc: &Document, path: &Path) -> Result<(), EditorError> {
 #[must_use]
 pub fn document_of(project: Project) -> Document {
     let mut doc = Document::new(project.name, project.skeleton, project.keys, project.fps);
+    let mut problems = Vec::new();
     if let Some(source) = project.source {
+        // The ground truth is read again from the source, as it was imported.
+        if let Some(how) = project.ground_truth {
+            match crate::import::ground_truth_from(&source, &how, doc.skeleton(), doc.frames()) {
+                Ok((truth, mesh)) => {
+                    doc = doc.with_ground_truth(truth);
+                    if let Some(mesh) = mesh {
+                        doc = doc.with_mesh(mesh);
+                    }
+                }
+                Err(e) => problems.push(format!("its ground truth: {e}")),
+            }
+            doc = doc.with_truth_source(how);
+        }
         doc = doc.with_source(source);
     }
-    let mut problems = Vec::new();
     if let Some(map) = project.body_map {
         doc.apply(EditCommand::SetBodyMap(Some(Box::new(map))));
         if let Some(m) = doc.message() {

@@ -44,6 +44,46 @@ pub struct Project {
     pub contacts_auto: bool,
     /// The body map the skeleton is read with, when the user gave one.
     pub body_map: Option<BodyMap>,
+    /// How `source` was read when its motion is the ground truth: reading it again so gives
+    /// the ground truth back (`None`: no ground truth).
+    pub ground_truth: Option<GroundTruthSource>,
+}
+
+/// How a source file was read for its motion to be the ground truth, to read it so again.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GroundTruthSource {
+    /// Metres per file unit chosen (`None`: as detected).
+    #[serde(default)]
+    pub metres_per_unit: Option<f32>,
+    /// The frame rate chosen (`None`: the file's).
+    #[serde(default)]
+    pub fps: Option<f32>,
+    /// The file's own heights kept (else the floor found from the feet, at `floor_offset_m`).
+    #[serde(default)]
+    pub floor_as_in_file: bool,
+    #[serde(default)]
+    pub floor_offset_m: f32,
+    /// Which clip of the file (a glTF animation).
+    #[serde(default)]
+    pub clip: usize,
+}
+
+impl GroundTruthSource {
+    /// The options that read the source file as it was read.
+    #[must_use]
+    pub fn load_options(&self) -> crate::LoadOptions {
+        crate::LoadOptions {
+            metres_per_unit: self.metres_per_unit,
+            fps: self.fps,
+            floor: if self.floor_as_in_file {
+                crate::FloorPlacement::AsInFile
+            } else {
+                crate::FloorPlacement::FromFeet
+            },
+            floor_offset_m: self.floor_offset_m,
+            ..crate::LoadOptions::default()
+        }
+    }
 }
 
 /// Why a project could not be read or written.
@@ -93,6 +133,9 @@ struct ProjectFile {
     contacts_auto: bool,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     body_map: Option<BodyMap>,
+    /// Absent before the ground truth was kept: none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    ground_truth: Option<GroundTruthSource>,
 }
 
 fn contacts_auto_default() -> bool {
@@ -128,6 +171,7 @@ impl Project {
             contacts: self.contacts.clone(),
             contacts_auto: self.contacts_auto,
             body_map: self.body_map.clone(),
+            ground_truth: self.ground_truth.clone(),
         };
         serde_json::to_string_pretty(&file).map_err(json)
     }
@@ -170,6 +214,7 @@ impl Project {
             contacts: file.contacts,
             contacts_auto: file.contacts_auto,
             body_map: file.body_map,
+            ground_truth: file.ground_truth,
         })
     }
 
@@ -210,6 +255,7 @@ mod tests {
             contacts: None,
             contacts_auto: true,
             body_map: None,
+            ground_truth: None,
         };
         let back = Project::parse(&project.to_json().expect("json"), "test").expect("parses");
         assert_eq!(back.keys.key_frames(), project.keys.key_frames());
@@ -271,6 +317,7 @@ mod tests {
             contacts: None,
             contacts_auto: false,
             body_map: None,
+            ground_truth: None,
         };
         let text = project.to_json().expect("json");
         assert!(text.contains(&format!("\"version\": {PROJECT_VERSION}")));
