@@ -1251,6 +1251,60 @@ fn drag_a_foot_by_its_ik_handle_over_the_ground() {
     assert_eq!(key_frames(&h), undo_keys);
 }
 
+/// In the side view the elbow's bend plane is the view plane: a pole moved in it swings
+/// nothing. The drag swings the plane about the arm, so the pose and the handle follow the
+/// pointer; the handle lies off the rotate rings' lines.
+#[test]
+fn drag_the_pole_of_a_forearm_in_the_side_view_swings_the_elbow() {
+    use inbetween_core::limb_ik::LimbChain;
+    let mut h = harness();
+    let frame = 10;
+    h.state_mut()
+        .apply(inbetween_editor::ViewCommand::SetPlayhead(frame));
+    settle(&mut h);
+    let doc = h.state().doc();
+    let fore = doc.skeleton().find("LeftForeArm").expect("a forearm");
+    let hand = doc.anatomy().expect("a body").end_effectors.left_hand;
+    let chain = LimbChain::find(doc.skeleton(), hand).expect("an arm");
+    h.state_mut()
+        .apply(inbetween_editor::ViewCommand::SelectJoint(Some(fore)));
+    h.get_by_label("Side").click();
+    h.run_steps(3);
+    let rect = h.get_by_label("3D viewport").rect();
+    let camera = h.state().viewport.camera;
+    let doc = h.state().doc();
+    let key = doc.pose_to_edit(frame);
+    let handle = inbetween_editor::ik::pole_handle(doc.skeleton(), &key, chain);
+    let start = camera.project(rect, handle).expect("on screen");
+    // Off the lines of the rings seen edge-on through the elbow (horizontal and vertical).
+    let (elbow, _) = inbetween_editor::backend::fk_local_frame(doc.skeleton(), &key);
+    let elbow = camera.project(rect, elbow[chain.lower]).expect("on screen");
+    assert!((start.x - elbow.x).abs() > 12.0 && (start.y - elbow.y).abs() > 12.0);
+    let before = key.rot_local[chain.upper];
+    let hand_was = inbetween_editor::backend::fk_local_frame(doc.skeleton(), &key).0[hand];
+    h.drag_at(start);
+    h.run_steps(1);
+    let to = start + egui::vec2(200.0, 0.0);
+    for i in 1..=8 {
+        h.hover_at(start + (to - start) * (i as f32 / 8.0));
+        h.run_steps(1);
+    }
+    h.drop_at(to);
+    h.run_steps(2);
+    let doc = h.state().doc();
+    let key = doc.keys().get(frame).cloned().expect("the drag keyed the playhead");
+    let turned = key.rot_local[chain.upper].angle_between(before).to_degrees();
+    assert!(turned > 20.0, "the upper arm turned {turned:.1}°");
+    let moved = camera
+        .project(rect, inbetween_editor::ik::pole_handle(doc.skeleton(), &key, chain))
+        .expect("on screen")
+        .distance(start);
+    assert!(moved > 40.0, "the handle moved {moved:.0} px");
+    // The hand stays where it was.
+    let (after, _) = inbetween_editor::backend::fk_local_frame(doc.skeleton(), &key);
+    assert!(after[hand].distance(hand_was) < 2e-3, "the hand stays");
+}
+
 #[test]
 fn drag_a_key_point_in_the_graph_view_changes_that_channel() {
     use inbetween_editor::graph::{Channels, key_point};

@@ -11,7 +11,7 @@
 //! document; [`ik_input`] and [`draw_ik`] are the viewport's part.
 
 use eframe::egui::{self, Color32, Pos2, Rect, Response, Stroke};
-use glam::Vec3;
+use glam::{Quat, Vec3};
 
 use inbetween_core::limb_ik::{LimbChain, current_pole, move_root_keep, solve_chain, solve_limb};
 
@@ -184,6 +184,8 @@ pub struct IkDrag {
     /// Where the pointer went down, and the arrows' length then (an arrow drag).
     start_pointer: Pos2,
     arrow_m: f32,
+    /// A pole drag's swing.
+    swing: Option<Swing>,
 }
 
 /// What [`ik_input`] found this frame, for [`draw_ik`].
@@ -204,7 +206,8 @@ fn screen_of(camera: &OrbitCamera, rect: Rect, p: Vec3) -> Option<Pos2> {
     camera.project(rect, p)
 }
 
-/// The pole handle: the `selected` joint's limb (its end, or a joint of it).
+/// The pole handle: the `selected` joint's limb (its end, or a joint of it), and where its
+/// handle is drawn ([`pole_handle`]).
 fn pole_of_selection(
     doc: &Document,
     selected: Option<usize>,
@@ -214,10 +217,101 @@ fn pole_of_selection(
     let selected = selected?;
     handles.iter().enumerate().find_map(|(i, h)| match h.kind {
         IkKind::Limb { chain, .. } if [chain.upper, chain.lower, chain.end].contains(&selected) => {
-            Some((i, current_pole(doc.skeleton(), key, chain)))
+            Some((i, pole_handle(doc.skeleton(), key, chain)))
         }
         _ => None,
     })
+}
+
+/// Where the pole handle of `chain` is drawn in `pose`: on the knee's or elbow's bend side, as
+/// far from it as the limb is long, turned out of the bend plane and toward the limb's end. In
+/// the bend plane itself it would lie on the lines that rotate rings seen edge-on draw through
+/// the elbow in the front, side and top views (and, seen along the plane, on the limb). A drag
+/// swings the bend plane about the limb ([`IkDrag`]), so the handle need not lie in it.
+#[must_use]
+pub fn pole_handle(skeleton: &Skeleton, pose: &Pose, chain: LimbChain) -> Vec3 {
+    let (pos, _) = fk_local_frame(skeleton, pose);
+    let (a, b, c) = (pos[chain.upper], pos[chain.lower], pos[chain.end]);
+    let pole = current_pole(skeleton, pose, chain);
+    let axis = (c - a).normalize_or(Vec3::Y);
+    let side = pole - b;
+    let len = side.length();
+    let side_n = (side - axis * side.dot(axis)).normalize_or(axis.any_orthonormal_vector());
+    let out = axis.cross(side_n);
+    b + (0.8 * side_n + 0.35 * out + 0.5 * axis).normalize() * len
+}
+
+/// A pole drag: the pointer swings the limb's bend plane about the line from its root joint to
+/// its end, as a cylinder about that line turns under a hand laid on its near side (a ring
+/// turned in its plane when the line points at the viewer). So every view swings it, the side
+/// view too, where the bend plane is the view plane and a pole moved in that plane moves
+/// nothing.
+#[derive(Clone, Debug)]
+struct Swing {
+    /// The limb's root joint and the line to its end (unit).
+    pivot: Vec3,
+    axis: Vec3,
+    /// The pole at the drag's start.
+    pole: Vec3,
+    /// The screen direction that turns the near side forward and the screen length of a
+    /// radian there; `None`: the line points at the viewer, the turn is the pointer's angle
+    /// about `centre`, turning as seen (`toward`: the line points toward the viewer).
+    along: Option<(egui::Vec2, f32)>,
+    centre: Pos2,
+    toward: bool,
+}
+
+impl Swing {
+    fn start(
+        camera: &OrbitCamera,
+        rect: Rect,
+        skeleton: &Skeleton,
+        pose: &Pose,
+        chain: LimbChain,
+    ) -> Option<Self> {
+        let (pos, _) = fk_local_frame(skeleton, pose);
+        let (a, c) = (pos[chain.upper], pos[chain.end]);
+        let axis = (c - a).try_normalize()?;
+        let handle = pole_handle(skeleton, pose, chain);
+        let centre_3d = a + axis * (handle - a).dot(axis);
+        let radius = (handle - centre_3d).length().max(0.05);
+        let centre = camera.project(rect, centre_3d)?;
+        let viewer = camera.back();
+        let along_view = axis.dot(viewer);
+        let along = if along_view.abs() < 0.9 {
+            let near = (viewer - axis * along_view).normalize();
+            let forward = axis.cross(near);
+            let ahead = camera.project(rect, centre_3d + forward * radius)?;
+            let step = ahead - centre;
+            let px = step.length();
+            (px > 1.0).then(|| (step / px, px))
+        } else {
+            None
+        };
+        Some(Self {
+            pivot: a,
+            axis,
+            pole: current_pole(skeleton, pose, chain),
+            along,
+            centre,
+            toward: along_view > 0.0,
+        })
+    }
+
+    /// The pole with the pointer moved from `from` to `to`.
+    fn pole(&self, from: Pos2, to: Pos2) -> Vec3 {
+        let turn = match self.along {
+            Some((dir, px)) => (to - from).dot(dir) / px,
+            None => {
+                let (u, v) = (from - self.centre, to - self.centre);
+                // Screen y points down: an angle that grows on screen turns clockwise as seen.
+                let seen = u.x * v.y - u.y * v.x;
+                let angle = seen.atan2(u.dot(v));
+                if self.toward { -angle } else { angle }
+            }
+        };
+        self.pivot + Quat::from_axis_angle(self.axis, turn) * (self.pole - self.pivot)
+    }
 }
 
 /// The selected limb's handle index and pole position.
@@ -308,6 +402,12 @@ pub fn ik_input(
             IkKind::Hips => planted_feet(doc.skeleton(), &handles, &key),
             _ => Vec::new(),
         };
+        let swing = match (part, &handle.kind) {
+            (Part::Pole, IkKind::Limb { chain, .. }) => {
+                Swing::start(camera, rect, doc.skeleton(), &key, *chain)
+            }
+            _ => None,
+        };
         *drag = Some(IkDrag {
             handle: i,
             part,
@@ -319,6 +419,7 @@ pub fn ik_input(
             keep,
             start_pointer: start,
             arrow_m: arrows.map_or(0.0, |a| a.1),
+            swing,
         });
         commands.push(EditCommand::BeginGroup.into());
     }
@@ -377,7 +478,7 @@ fn drag_pose(
             h,
             &d.start_pose,
             d.end_at_start,
-            Some(on_plane()?),
+            Some(d.swing.as_ref()?.pole(d.start_pointer, pointer)),
             &[],
         ),
         Part::Axis(a) => {
@@ -508,6 +609,7 @@ mod tests {
             keep: Vec::new(),
             start_pointer: on_arrow,
             arrow_m: len,
+            swing: None,
         };
         let to = on_arrow + (tip - c) / 3.0;
         let solved = drag_pose(&camera, rect, &drag, &hs[i], doc.skeleton(), to).expect("a pose");
@@ -525,6 +627,32 @@ mod tests {
             .expect("hand")
             .joint;
         assert!(moved[other].distance(before[other]) < 1e-5);
+    }
+
+    #[test]
+    fn a_pole_swing_turns_about_the_limb_by_the_pointers_way_round_it() {
+        // The limb points away from the viewer (seen from above, down the arm): a quarter turn
+        // of the pointer about its centre is a quarter turn of the pole about the limb.
+        let swing = Swing {
+            pivot: Vec3::ZERO,
+            axis: -Vec3::Y,
+            pole: Vec3::new(0.0, -0.3, -0.5),
+            along: None,
+            centre: Pos2::new(100.0, 100.0),
+            toward: false,
+        };
+        let pole = swing.pole(Pos2::new(150.0, 100.0), Pos2::new(100.0, 150.0));
+        let (a, b) = (swing.pole.with_y(0.0), pole.with_y(0.0));
+        assert!((a.angle_between(b).to_degrees() - 90.0).abs() < 1e-3);
+        assert!((pole.y + 0.3).abs() < 1e-6, "about the limb's line");
+        // Across the limb: a radian's screen length along the turning direction is a radian.
+        let across = Swing {
+            along: Some((egui::vec2(1.0, 0.0), 80.0)),
+            ..swing
+        };
+        let pole = across.pole(Pos2::new(0.0, 0.0), Pos2::new(80.0, 30.0));
+        let (a, b) = (across.pole.with_y(0.0), pole.with_y(0.0));
+        assert!((a.angle_between(b) - 1.0).abs() < 1e-4);
     }
 
     #[test]
