@@ -1305,6 +1305,79 @@ fn drag_the_pole_of_a_forearm_in_the_side_view_swings_the_elbow() {
     assert!(after[hand].distance(hand_was) < 2e-3, "the hand stays");
 }
 
+/// A pin locks its foot: the keys inside it are solved to where the first key inside puts the
+/// foot, so the fill holds it still over the whole pin (the keys kept their own places before,
+/// and the foot crept from one to the next).
+#[test]
+fn a_pin_drawn_over_two_keys_holds_the_foot_still_across_them() {
+    use inbetween_editor::ik;
+    let mut h = harness();
+    let keys = key_frames(&h);
+    let (a, b) = (keys[1], keys[2]);
+    let doc = h.state().doc();
+    let ankle = doc.anatomy().expect("a body").end_effectors.left_ankle;
+    // The second key puts the left foot 7 cm further on.
+    let handles = ik::handles(doc.skeleton(), doc.anatomy().expect("a body"));
+    let foot = handles
+        .iter()
+        .find(|x| x.joint == ankle)
+        .expect("a left foot handle");
+    let key_b = doc.keys().get(b).cloned().expect("key");
+    let at_b = inbetween_editor::backend::fk_local_frame(doc.skeleton(), &key_b).0[ankle];
+    let moved = ik::solve(
+        doc.skeleton(),
+        foot,
+        &key_b,
+        at_b + glam::Vec3::new(0.07, 0.0, 0.0),
+        None,
+        &[],
+    );
+    h.state_mut().apply(inbetween_editor::EditCommand::SetPose {
+        label: "step",
+        frame: b,
+        pose: moved.clone(),
+    });
+    settle(&mut h);
+    let at_a = {
+        let doc = h.state().doc();
+        inbetween_editor::backend::fk_local_frame(doc.skeleton(), doc.keys().get(a).expect("key"))
+            .0[ankle]
+    };
+    // Draw the pin along the L foot row, from before the first key to after the second.
+    let rect = h.get_by_label("Pins").rect();
+    let frames = h.state().doc().frames() as f32;
+    let gutter = inbetween_editor::timeline::LABEL_GUTTER;
+    let x = |f: usize| {
+        rect.left() + gutter + 14.0 + (f as f32 + 0.5) * (rect.width() - gutter - 28.0) / frames
+    };
+    let y = rect.top() + 2.0 + 7.0;
+    let (from, to) = (egui::pos2(x(a - 2), y), egui::pos2(x(b + 2), y));
+    h.drag_at(from);
+    h.run_steps(1);
+    for i in 1..=6 {
+        h.hover_at(from + (to - from) * (i as f32 / 6.0));
+        h.run_steps(1);
+    }
+    h.drop_at(to);
+    h.run_steps(2);
+    settle(&mut h);
+    let doc = h.state().doc();
+    let pin = *doc.contacts().pins.first().expect("a pin");
+    assert_eq!((pin.joint, pin.start, pin.end), (ankle, a - 2, b + 2));
+    assert!(doc.keys_off_pins().is_empty(), "{:?}", doc.keys_off_pins());
+    let global = doc.fill().global.clone().expect("a fill");
+    let creep = (pin.start..=pin.end)
+        .map(|f| global.frame_pos(f)[ankle].distance(at_a))
+        .fold(0.0f32, f32::max);
+    assert!(creep < 0.005, "the foot moves {:.1} cm across the pin", creep * 100.0);
+    // One undo takes the pin and the solved key back.
+    h.get_by_label("Undo").click();
+    h.run_steps(2);
+    let doc = h.state().doc();
+    assert!(doc.contacts().pins.is_empty());
+    assert_eq!(doc.keys().get(b), Some(&moved));
+}
+
 #[test]
 fn drag_a_key_point_in_the_graph_view_changes_that_channel() {
     use inbetween_editor::graph::{Channels, key_point};

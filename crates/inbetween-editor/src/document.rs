@@ -31,9 +31,11 @@ use inbetween_core::mirror::mirror_pose;
 use inbetween_io::character::Character;
 
 mod keys;
+mod pins;
 
 pub use keys::{CopiedKeys, KeyPart, ScaledKeys};
 use keys::{delete_parts, retime};
+pub use pins::PinnedKeyOff;
 
 /// Each document's revisions start in a range of their own, so that a fill answered for an
 /// earlier document (still on the worker when another file was opened) is never taken as this
@@ -334,8 +336,11 @@ pub enum EditCommand {
     SetContactAuto(bool),
     /// The height and speed under which a foot counts as planted.
     SetContactThresholds(ContactThresholds),
-    /// Pin a hand or foot over a frame range (merged with pins it overlaps).
+    /// Pin a hand or foot over a frame range (merged with pins it overlaps); the keys inside
+    /// are solved to where the first key inside puts it (one undo step).
     AddPin(ContactRange),
+    /// Solve every key inside a pin to where the pin holds its hand or foot.
+    SolveKeysToPins,
     /// Remove the pin of `joint` that covers `frame`.
     RemovePin {
         joint: usize,
@@ -796,6 +801,10 @@ impl Document {
                 self.set_contact_thresholds(thresholds)?;
             }
             EditCommand::AddPin(pin) => self.add_pin(pin)?,
+            EditCommand::SolveKeysToPins => {
+                let pins = self.contacts.pins.clone();
+                self.solve_keys_to(&pins, "Solve keys to pins")?;
+            }
             EditCommand::RemovePin { joint, frame } => self.remove_pin(joint, frame)?,
             EditCommand::ShowMessage(m) => self.message = Some(m),
             EditCommand::DismissMessage => self.message = None,
@@ -1120,13 +1129,58 @@ impl Document {
             }
             !touches
         });
-        contacts.pins.push(ContactRange {
+        let merged = ContactRange {
             joint: pin.joint,
             start,
             end,
-        });
+        };
+        contacts.pins.push(merged);
         contacts.pins.sort_by_key(|p| (p.joint, p.start));
+        // The pin and its keys are one undo step.
+        self.begin_group();
         self.set_contacts("Pin", contacts);
+        let solved = self.solve_keys_to(&[merged], "Pin");
+        self.group_depth = self.group_depth.saturating_sub(1);
+        solved
+    }
+
+    /// The keys inside pins that put their hand or foot elsewhere than the pin holds it.
+    #[must_use]
+    pub fn keys_off_pins(&self) -> Vec<PinnedKeyOff> {
+        pins::keys_off_pins(&self.skeleton, &self.keys, self.interpolator, &self.contacts.pins)
+    }
+
+    /// Solves the keys inside `pins` to the pins ([`pins::solve_keys_to_pins`]); names the keys
+    /// the limb cannot reach from.
+    fn solve_keys_to(&mut self, pins: &[ContactRange], label: &'static str) -> Result<(), EditError> {
+        let (skeleton, default) = (self.skeleton.clone(), self.interpolator);
+        let mut unreached = Vec::new();
+        self.edit_keys(label, |keys| {
+            let (solved, missed) = pins::solve_keys_to_pins(&skeleton, keys, default, pins)?;
+            *keys = solved;
+            unreached = missed;
+            Ok(())
+        })?;
+        if !unreached.is_empty() {
+            let named: Vec<String> = unreached
+                .iter()
+                .map(|o| {
+                    format!(
+                        "the key at frame {} ({:.0} cm off)",
+                        o.frame,
+                        o.off_m * 100.0
+                    )
+                })
+                .collect();
+            self.message = Some(Message {
+                is_error: true,
+                text: format!(
+                    "{} cannot reach where its pin holds it from {}: move those keys or the pin",
+                    self.skeleton.joint(unreached[0].pin.joint).name,
+                    named.join(", ")
+                ),
+            });
+        }
         Ok(())
     }
 
@@ -1335,6 +1389,34 @@ mod tests {
 
     fn doc() -> Document {
         Document::from_character(default_character().expect("bundled character"))
+    }
+
+    #[test]
+    fn a_key_a_pin_cannot_reach_is_named_and_left_as_it_was() {
+        let mut d = doc();
+        let e = d.anatomy.as_deref().expect("a body").end_effectors;
+        let keys = d.keys().key_frames();
+        let (a, b) = (keys[1], keys[2]);
+        // The second key's body a metre and a half on: its leg cannot reach the first's foot.
+        let mut far = d.keys().get(b).cloned().expect("key");
+        far.root_pos.x += 1.5;
+        d.apply(EditCommand::SetPose {
+            label: "far",
+            frame: b,
+            pose: far.clone(),
+        });
+        d.apply(EditCommand::AddPin(ContactRange {
+            joint: e.left_ankle,
+            start: a,
+            end: b,
+        }));
+        assert_eq!(d.contacts.pins.len(), 1, "the pin is kept");
+        assert_eq!(d.keys().get(b), Some(&far), "the key is left as it was");
+        let m = d.message().expect("a message");
+        assert!(m.text.contains(&format!("the key at frame {b}")), "{}", m.text);
+        let off = d.keys_off_pins();
+        assert_eq!(off.iter().map(|o| o.frame).collect::<Vec<_>>(), vec![b]);
+        assert!(off[0].off_m > 1.0);
     }
 
     #[test]

@@ -172,6 +172,31 @@ fn contacts_ui(ui: &mut egui::Ui, doc: &Document, commands: &mut Vec<Command>) {
         "{} pinned · {held} held in the fill",
         doc.contacts().pins.len()
     ));
+    // Keys inside a pin that put the hand or foot elsewhere: the pin would carry it between
+    // them instead of holding it.
+    let off = doc.keys_off_pins();
+    if !off.is_empty() {
+        for o in off.iter().take(3) {
+            ui.colored_label(
+                Color32::from_rgb(240, 170, 90),
+                format!(
+                    "The key at {} puts {} {:.1} cm from its pin ({}–{})",
+                    o.frame,
+                    doc.skeleton().joint(o.pin.joint).name,
+                    o.off_m * 100.0,
+                    o.pin.start,
+                    o.pin.end
+                ),
+            );
+        }
+        if ui
+            .button("Solve keys to pins")
+            .on_hover_text("Move each such key's limb (IK) so that the pin holds its hand or foot still")
+            .clicked()
+        {
+            commands.push(EditCommand::SolveKeysToPins.into());
+        }
+    }
 }
 
 /// Half the last decimal a pose field shows (3 decimals).
