@@ -288,9 +288,19 @@ fn export_bvh_then_import_it_back() {
     h.state_mut().open_project(&project);
     settle(&mut h);
     let doc = h.state().doc();
-    assert!(doc.message().is_none_or(|m| !m.is_error), "{:?}", doc.message());
-    assert!(doc.ground_truth().is_some(), "the reopened project's ground truth");
-    assert_eq!(doc.fill().frame_errors_m.as_ref().map(|e| e.len()), Some(frames));
+    assert!(
+        doc.message().is_none_or(|m| !m.is_error),
+        "{:?}",
+        doc.message()
+    );
+    assert!(
+        doc.ground_truth().is_some(),
+        "the reopened project's ground truth"
+    );
+    assert_eq!(
+        doc.fill().frame_errors_m.as_ref().map(|e| e.len()),
+        Some(frames)
+    );
     // Without its source, the project still opens and says what it lacks.
     std::fs::remove_file(&out).expect("remove the source");
     h.state_mut().open_project(&project);
@@ -531,7 +541,10 @@ fn ctrl_v_pastes_copied_keys_as_a_key_whatever_the_system_clipboard_holds() {
     h.run_steps(1);
     h.key_press_modifiers(Modifiers::COMMAND, Key::V);
     h.run_steps(2);
-    assert!(key_frames(&h).contains(&at), "the copied key pasted at {at}");
+    assert!(
+        key_frames(&h).contains(&at),
+        "the copied key pasted at {at}"
+    );
     // While a text field has the keyboard, Ctrl+V is the field's, not a paste of keys.
     let before = key_frames(&h);
     h.state_mut()
@@ -539,7 +552,10 @@ fn ctrl_v_pastes_copied_keys_as_a_key_whatever_the_system_clipboard_holds() {
     h.get_by_role_and_label(egui::accesskit::Role::SpinButton, "Retime ×")
         .focus();
     h.run_steps(2);
-    assert!(h.ctx.egui_wants_keyboard_input(), "the field has the keyboard");
+    assert!(
+        h.ctx.egui_wants_keyboard_input(),
+        "the field has the keyboard"
+    );
     h.key_press_modifiers(Modifiers::COMMAND, Key::V);
     h.run_steps(2);
     assert_eq!(key_frames(&h), before, "no keys pasted into a text field");
@@ -1069,7 +1085,10 @@ fn the_title_names_the_project_and_marks_unsaved_changes_and_file_new_starts_aga
     h.run_steps(1);
     h.key_press(Key::K);
     h.run_steps(2);
-    assert!(h.query_by_label(&format!("* {name}")).is_some(), "marked unsaved");
+    assert!(
+        h.query_by_label(&format!("* {name}")).is_some(),
+        "marked unsaved"
+    );
     h.key_press_modifiers(Modifiers::COMMAND, Key::S);
     h.run_steps(2);
     assert!(project.exists());
@@ -1080,14 +1099,20 @@ fn the_title_names_the_project_and_marks_unsaved_changes_and_file_new_starts_aga
     h.run_steps(1);
     h.key_press(Key::K);
     h.run_steps(2);
-    assert!(h.state().document_title().starts_with("* walk.inbetween.json"));
+    assert!(
+        h.state()
+            .document_title()
+            .starts_with("* walk.inbetween.json")
+    );
     // File ▸ New asks about the project's changes; Cancel keeps them, Don't save starts again.
     for (answer, new) in [("Cancel", false), ("Don't save", true)] {
         h.get_by_label("File").click();
         h.run_steps(2);
         h.get_by_label("New").click();
         h.run_steps(2);
-        h.get_by_label_contains("Save the changes to the project “walk.inbetween.json” before starting a new one?");
+        h.get_by_label_contains(
+            "Save the changes to the project “walk.inbetween.json” before starting a new one?",
+        );
         h.get_by_label(answer).click();
         h.run_steps(2);
         assert_eq!(h.state().project_path.is_none(), new, "{answer}");
@@ -1106,12 +1131,13 @@ fn a_message_moves_neither_the_viewport_nor_its_toolbar() {
     let mut h = harness();
     let front = h.get_by_label("Front").rect();
     let viewport = h.get_by_label("3D viewport").rect();
-    h.state_mut().apply(inbetween_editor::EditCommand::ShowMessage(
-        inbetween_editor::Message {
-            is_error: true,
-            text: "07_05.bvh: resampled from 120 to 30 fps".into(),
-        },
-    ));
+    h.state_mut()
+        .apply(inbetween_editor::EditCommand::ShowMessage(
+            inbetween_editor::Message {
+                is_error: true,
+                text: "07_05.bvh: resampled from 120 to 30 fps".into(),
+            },
+        ));
     h.run_steps(3);
     assert!(h.query_by_label("Dismiss").is_some(), "the message shows");
     assert_eq!(h.get_by_label("Front").rect(), front);
@@ -1292,11 +1318,20 @@ fn drag_the_pole_of_a_forearm_in_the_side_view_swings_the_elbow() {
     h.drop_at(to);
     h.run_steps(2);
     let doc = h.state().doc();
-    let key = doc.keys().get(frame).cloned().expect("the drag keyed the playhead");
-    let turned = key.rot_local[chain.upper].angle_between(before).to_degrees();
+    let key = doc
+        .keys()
+        .get(frame)
+        .cloned()
+        .expect("the drag keyed the playhead");
+    let turned = key.rot_local[chain.upper]
+        .angle_between(before)
+        .to_degrees();
     assert!(turned > 20.0, "the upper arm turned {turned:.1}°");
     let moved = camera
-        .project(rect, inbetween_editor::ik::pole_handle(doc.skeleton(), &key, chain))
+        .project(
+            rect,
+            inbetween_editor::ik::pole_handle(doc.skeleton(), &key, chain),
+        )
         .expect("on screen")
         .distance(start);
     assert!(moved > 40.0, "the handle moved {moved:.0} px");
@@ -1340,8 +1375,8 @@ fn a_pin_drawn_over_two_keys_holds_the_foot_still_across_them() {
     settle(&mut h);
     let at_a = {
         let doc = h.state().doc();
-        inbetween_editor::backend::fk_local_frame(doc.skeleton(), doc.keys().get(a).expect("key"))
-            .0[ankle]
+        inbetween_editor::backend::fk_local_frame(doc.skeleton(), doc.keys().get(a).expect("key")).0
+            [ankle]
     };
     // Draw the pin along the L foot row, from before the first key to after the second.
     let rect = h.get_by_label("Pins").rect();
@@ -1369,7 +1404,11 @@ fn a_pin_drawn_over_two_keys_holds_the_foot_still_across_them() {
     let creep = (pin.start..=pin.end)
         .map(|f| global.frame_pos(f)[ankle].distance(at_a))
         .fold(0.0f32, f32::max);
-    assert!(creep < 0.005, "the foot moves {:.1} cm across the pin", creep * 100.0);
+    assert!(
+        creep < 0.005,
+        "the foot moves {:.1} cm across the pin",
+        creep * 100.0
+    );
     // One undo takes the pin and the solved key back.
     h.get_by_label("Undo").click();
     h.run_steps(2);
@@ -1563,9 +1602,17 @@ fn an_open_group_lists_its_joints_in_the_label_column_and_scrolls_inside_the_she
     }
     h.run_steps(2);
     let after = h.get_by_label("3D viewport").rect();
-    assert_eq!(after, viewport, "opening groups leaves the viewport as it was");
+    assert_eq!(
+        after, viewport,
+        "opening groups leaves the viewport as it was"
+    );
     // The joint rows lie below the panel's bottom, to be scrolled to: the sheet kept its size.
-    let arm = h.state().doc().skeleton().find("LeftForeArm").expect("joint");
+    let arm = h
+        .state()
+        .doc()
+        .skeleton()
+        .find("LeftForeArm")
+        .expect("joint");
     let name = &h.state().doc().skeleton().joint(arm).name;
     assert!(h.query_by_label(&format!("{name} row")).is_some());
     let timeline_now = h.get_by_label("Timeline").rect();
@@ -1674,7 +1721,10 @@ fn retime_by_two_keeps_the_selection_lengthens_the_clip_and_leaves_no_key_a_fram
     h.get_by_label("Retime").click();
     h.run_steps(2);
     let now = key_frames(&h);
-    assert!(!now.contains(&(k3 - 1)), "{now:?}: no key a frame before {k3}");
+    assert!(
+        !now.contains(&(k3 - 1)),
+        "{now:?}: no key a frame before {k3}"
+    );
     assert!(now.contains(&k3) && !now.contains(&k2), "{now:?}");
     for w in now.windows(2) {
         assert!(w[1] - w[0] > 1, "{now:?}: keys a frame apart");
@@ -1690,9 +1740,16 @@ fn retime_by_two_keeps_the_selection_lengthens_the_clip_and_leaves_no_key_a_fram
         .iter()
         .map(|p| p.frame)
         .collect();
-    assert_eq!(selected, vec![k3, moved_last], "the selection follows the keys");
+    assert_eq!(
+        selected,
+        vec![k3, moved_last],
+        "the selection follows the keys"
+    );
     let message = h.state().doc().message().expect("a note").text.clone();
-    assert!(message.contains(&format!("joined the key at {k3}")), "{message}");
+    assert!(
+        message.contains(&format!("joined the key at {k3}")),
+        "{message}"
+    );
     // One undo puts the keys and the length back.
     h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
     h.run_steps(2);

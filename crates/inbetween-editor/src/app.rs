@@ -442,8 +442,10 @@ impl EditorApp {
         let question = match &self.project_path {
             Some(path) => format!(
                 "Save the changes to the project “{}” {before}?",
-                path.file_name()
-                    .map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into())
+                path.file_name().map_or_else(
+                    || path.display().to_string(),
+                    |n| n.to_string_lossy().into()
+                )
             ),
             None => format!(
                 "Save “{}” as a project {before}? Saving writes a new project file ({}); the \

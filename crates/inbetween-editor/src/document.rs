@@ -224,7 +224,9 @@ pub enum EditError {
     NoPin(usize),
     #[error("retime by {0}: expected a factor above 0")]
     RetimeFactor(f32),
-    #[error("the key at frame {frame} would land at frame {to}, before the clip's start: put the playhead earlier or retime by less")]
+    #[error(
+        "the key at frame {frame} would land at frame {to}, before the clip's start: put the playhead earlier or retime by less"
+    )]
     RetimeBeforeStart { frame: usize, to: i64 },
 }
 
@@ -934,7 +936,12 @@ impl Document {
         keys::scale(&self.keys, parts, pivot, factor)
     }
 
-    fn scale_keys(&mut self, parts: &[KeyPart], pivot: usize, factor: f32) -> Result<(), EditError> {
+    fn scale_keys(
+        &mut self,
+        parts: &[KeyPart],
+        pivot: usize,
+        factor: f32,
+    ) -> Result<(), EditError> {
         let scaled = self.scaled_keys(parts, pivot, factor)?;
         let grew = scaled.frames > self.frames();
         self.edit_keys("Retime keys", |keys| {
@@ -1147,12 +1154,21 @@ impl Document {
     /// The keys inside pins that put their hand or foot elsewhere than the pin holds it.
     #[must_use]
     pub fn keys_off_pins(&self) -> Vec<PinnedKeyOff> {
-        pins::keys_off_pins(&self.skeleton, &self.keys, self.interpolator, &self.contacts.pins)
+        pins::keys_off_pins(
+            &self.skeleton,
+            &self.keys,
+            self.interpolator,
+            &self.contacts.pins,
+        )
     }
 
     /// Solves the keys inside `pins` to the pins ([`pins::solve_keys_to_pins`]); names the keys
     /// the limb cannot reach from.
-    fn solve_keys_to(&mut self, pins: &[ContactRange], label: &'static str) -> Result<(), EditError> {
+    fn solve_keys_to(
+        &mut self,
+        pins: &[ContactRange],
+        label: &'static str,
+    ) -> Result<(), EditError> {
         let (skeleton, default) = (self.skeleton.clone(), self.interpolator);
         let mut unreached = Vec::new();
         self.edit_keys(label, |keys| {
@@ -1413,7 +1429,11 @@ mod tests {
         assert_eq!(d.contacts.pins.len(), 1, "the pin is kept");
         assert_eq!(d.keys().get(b), Some(&far), "the key is left as it was");
         let m = d.message().expect("a message");
-        assert!(m.text.contains(&format!("the key at frame {b}")), "{}", m.text);
+        assert!(
+            m.text.contains(&format!("the key at frame {b}")),
+            "{}",
+            m.text
+        );
         let off = d.keys_off_pins();
         assert_eq!(off.iter().map(|o| o.frame).collect::<Vec<_>>(), vec![b]);
         assert!(off[0].off_m > 1.0);

@@ -367,10 +367,7 @@ impl<'a> Sheet<'a> {
 
     fn row_rect(&self, i: usize) -> Rect {
         Rect::from_min_size(
-            Pos2::new(
-                self.rect.left(),
-                self.rect.top() + 2.0 + i as f32 * ROW_H,
-            ),
+            Pos2::new(self.rect.left(), self.rect.top() + 2.0 + i as f32 * ROW_H),
             Vec2::new(self.rect.width(), ROW_H),
         )
     }

@@ -191,7 +191,9 @@ fn contacts_ui(ui: &mut egui::Ui, doc: &Document, commands: &mut Vec<Command>) {
         }
         if ui
             .button("Solve keys to pins")
-            .on_hover_text("Move each such key's limb (IK) so that the pin holds its hand or foot still")
+            .on_hover_text(
+                "Move each such key's limb (IK) so that the pin holds its hand or foot still",
+            )
             .clicked()
         {
             commands.push(EditCommand::SolveKeysToPins.into());

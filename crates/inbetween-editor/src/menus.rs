@@ -403,9 +403,15 @@ pub fn shortcuts(
         // `native_options`), so they are handed to the system clipboard for that field.
         let requests = ctx.input_mut(|i| {
             [
-                (i.consume_shortcut(&copy), egui::ViewportCommand::RequestCopy),
+                (
+                    i.consume_shortcut(&copy),
+                    egui::ViewportCommand::RequestCopy,
+                ),
                 (i.consume_shortcut(&cut), egui::ViewportCommand::RequestCut),
-                (i.consume_shortcut(&paste), egui::ViewportCommand::RequestPaste),
+                (
+                    i.consume_shortcut(&paste),
+                    egui::ViewportCommand::RequestPaste,
+                ),
             ]
         });
         for (pressed, request) in requests {

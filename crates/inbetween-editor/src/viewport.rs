@@ -173,7 +173,9 @@ fn toolbar_ui(ui: &mut egui::Ui, rect: Rect, state: &mut ViewportState) {
         ui.separator();
         if ui
             .toggle_value(&mut state.follow, "Follow")
-            .on_hover_text("Keep the character in the middle of the view as it moves over the ground")
+            .on_hover_text(
+                "Keep the character in the middle of the view as it moves over the ground",
+            )
             .changed()
             && state.follow
         {

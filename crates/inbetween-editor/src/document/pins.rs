@@ -29,10 +29,7 @@ fn held(
     pin: &ContactRange,
 ) -> Option<(usize, Vec3, LimbChain)> {
     let chain = LimbChain::find(skeleton, pin.joint)?;
-    let first = whole
-        .key_frames()
-        .into_iter()
-        .find(|&f| pin.contains(f))?;
+    let first = whole.key_frames().into_iter().find(|&f| pin.contains(f))?;
     let (pos, _) = fk_local_frame(skeleton, whole.get(first)?);
     Some((first, pos[pin.joint], chain))
 }
