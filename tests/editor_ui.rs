@@ -210,9 +210,10 @@ fn export_bvh_then_import_it_back() {
     let dir = std::env::temp_dir().join(format!("inbetween_editor_export_{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
     let out = dir.join("wave.bvh");
+    let project = dir.join("wave.inbetween.json");
     let dialogs = ScriptedDialogs {
         open: vec![out.clone()],
-        save: vec![out.clone()],
+        save: vec![project.clone(), out.clone()],
         ..ScriptedDialogs::default()
     };
     let mut h = harness_with(dialogs);
@@ -279,6 +280,35 @@ fn export_bvh_then_import_it_back() {
     assert!(errors.iter().all(|e| e.is_finite() && *e >= 0.0));
     h.run_steps(2);
     h.get_by_label_contains("Error against the ground truth");
+    // Saved as a project and opened again, it keeps its ground truth (read again from the BVH
+    // as it was imported).
+    h.key_press_modifiers(Modifiers::COMMAND, Key::S);
+    h.run_steps(2);
+    assert!(project.exists(), "{:?}", h.state().doc().message());
+    h.state_mut().open_project(&project);
+    settle(&mut h);
+    let doc = h.state().doc();
+    assert!(
+        doc.message().is_none_or(|m| !m.is_error),
+        "{:?}",
+        doc.message()
+    );
+    assert!(
+        doc.ground_truth().is_some(),
+        "the reopened project's ground truth"
+    );
+    assert_eq!(
+        doc.fill().frame_errors_m.as_ref().map(|e| e.len()),
+        Some(frames)
+    );
+    // Without its source, the project still opens and says what it lacks.
+    std::fs::remove_file(&out).expect("remove the source");
+    h.state_mut().open_project(&project);
+    h.run_steps(2);
+    let doc = h.state().doc();
+    assert!(doc.ground_truth().is_none());
+    let message = doc.message().map(|m| m.text.clone()).unwrap_or_default();
+    assert!(message.contains("its ground truth"), "{message}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -524,6 +554,76 @@ fn copy_a_key_and_paste_it_at_the_playhead() {
 }
 
 #[test]
+fn ctrl_v_pastes_copied_keys_as_a_key_whatever_the_system_clipboard_holds() {
+    // The window hands Ctrl+C and Ctrl+V to the editor as keys, not as the system clipboard's
+    // copy and paste events (which carry nothing while that clipboard holds no text).
+    assert!(!inbetween_editor::native_options().clipboard_shortcuts);
+    let mut h = harness();
+    let keys = key_frames(&h);
+    select_summary_key(&mut h, keys[1]);
+    h.key_press_modifiers(Modifiers::COMMAND, Key::C);
+    h.run_steps(1);
+    let at = keys[1] + 3;
+    assert!(!keys.contains(&at));
+    h.state_mut()
+        .apply(inbetween_editor::ViewCommand::SetPlayhead(at));
+    h.run_steps(1);
+    h.key_press_modifiers(Modifiers::COMMAND, Key::V);
+    h.run_steps(2);
+    assert!(
+        key_frames(&h).contains(&at),
+        "the copied key pasted at {at}"
+    );
+    // While a text field has the keyboard, Ctrl+V is the field's, not a paste of keys.
+    let before = key_frames(&h);
+    h.state_mut()
+        .apply(inbetween_editor::ViewCommand::SetPlayhead(at + 2));
+    h.get_by_role_and_label(egui::accesskit::Role::SpinButton, "Retime ×")
+        .focus();
+    h.run_steps(2);
+    assert!(
+        h.ctx.egui_wants_keyboard_input(),
+        "the field has the keyboard"
+    );
+    h.key_press_modifiers(Modifiers::COMMAND, Key::V);
+    h.run_steps(2);
+    assert_eq!(key_frames(&h), before, "no keys pasted into a text field");
+}
+
+/// Onion skin and the ground-truth ghost start off (they lie over the character in the front
+/// and side views) and the View menu turns them on.
+#[test]
+fn onion_skin_and_the_ghost_start_off_and_the_view_menu_turns_them_on() {
+    let mut h = harness();
+    assert!(!h.state().view().onion_skin());
+    assert!(!h.state().view().show_ground_truth());
+    h.get_by_label("View").click();
+    h.run_steps(2);
+    h.get_by_label("Onion skin (previous and next key)").click();
+    h.run_steps(2);
+    assert!(h.state().view().onion_skin());
+}
+
+/// Follow centres the character at once (it may be at the view's edge), then moves with it.
+#[test]
+fn follow_centres_the_character_when_turned_on() {
+    let mut h = harness();
+    let target = &mut h.state_mut().viewport.camera.target;
+    *target += glam::Vec3::new(1.5, 0.0, -1.0);
+    h.run_steps(2);
+    h.get_by_label("Follow").click();
+    h.run_steps(3);
+    let app = h.state();
+    assert!(app.viewport.follow);
+    let root = app.doc().pose_at(app.view().playhead()).root_pos;
+    let target = app.viewport.camera.target;
+    assert!(
+        (target.x - root.x).abs() < 1e-3 && (target.z - root.z).abs() < 1e-3,
+        "the camera looks at the root: {target} vs {root}"
+    );
+}
+
+#[test]
 fn the_a_b_view_overlays_lerp_on_the_same_keys() {
     let mut h = harness();
     h.get_by_label("View").click();
@@ -645,6 +745,8 @@ fn side_by_side_a_b_and_onion_skin_of_the_in_betweens_snapshot() {
         h.state().view().side_by_side(),
         Some(inbetween_editor::CompareWith::Lerp)
     );
+    h.state_mut()
+        .apply(inbetween_editor::ViewCommand::SetOnionSkin(true));
     h.state_mut()
         .apply(inbetween_editor::ViewCommand::SetOnionEvery(3));
     h.state_mut()
@@ -870,6 +972,47 @@ fn mirror_a_pose_from_the_edit_menu() {
     );
 }
 
+#[test]
+fn save_starts_in_the_newest_projects_folder_never_in_the_source_motions() {
+    let dir = std::env::temp_dir().join(format!("inbetween_save_folder_{}", std::process::id()));
+    let (data, work) = (dir.join("data"), dir.join("work"));
+    for d in [&data, &work] {
+        std::fs::create_dir_all(d).expect("temp dir");
+    }
+    for f in [data.join("walk.bvh"), work.join("walk.inbetween.json")] {
+        std::fs::write(&f, "").expect("file");
+    }
+    let mut h = harness_with(ScriptedDialogs {
+        native: false,
+        ..ScriptedDialogs::default()
+    });
+    let save_dialog_folder = |h: &mut Harness<'static, EditorApp>| {
+        h.get_by_label("File").click();
+        h.run_steps(2);
+        h.get_by_label_contains("Save project as…").click();
+        h.run_steps(2);
+        let folder = h
+            .state_mut()
+            .in_app_dialog_mut()
+            .expect("the in-app dialog is open")
+            .folder()
+            .to_path_buf();
+        h.get_by_label("Cancel").click();
+        h.run_steps(2);
+        folder
+    };
+    // A motion read from a data folder: the save starts in the working folder.
+    h.state_mut().recent.push(&data.join("walk.bvh"));
+    let folder = save_dialog_folder(&mut h);
+    assert_ne!(folder, data);
+    assert_eq!(folder, std::env::current_dir().expect("cwd"));
+    // Once a project was saved or opened, in that project's folder.
+    h.state_mut().recent.push(&work.join("walk.inbetween.json"));
+    h.state_mut().recent.push(&data.join("walk.bvh"));
+    assert_eq!(save_dialog_folder(&mut h), work);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// A desktop without a native file dialog (no xdg-desktop-portal): the in-app dialog asks, the
 /// project and the export are written, and both read back.
 #[test]
@@ -951,6 +1094,89 @@ fn quitting_with_unsaved_changes_asks_first() {
         assert_eq!(h.state().closing(), closes, "{answer}");
         assert!(h.query_by_label_contains("before closing?").is_none());
     }
+}
+
+/// The menu bar carries the title (no title bar without a window manager): the project's name
+/// once saved, * while unsaved; File ▸ New asks first, then starts again on the bundled character.
+#[test]
+fn the_title_names_the_project_and_marks_unsaved_changes_and_file_new_starts_again() {
+    let dir = std::env::temp_dir().join(format!("inbetween_title_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let project = dir.join("walk.inbetween.json");
+    let mut h = harness_with(ScriptedDialogs {
+        save: vec![project.clone()],
+        ..ScriptedDialogs::default()
+    });
+    let keys = key_frames(&h);
+    let name = h.state().doc().name().to_string();
+    assert!(h.query_by_label(&name).is_some(), "the title: {name}");
+    h.key_press(Key::ArrowRight);
+    h.run_steps(1);
+    h.key_press(Key::K);
+    h.run_steps(2);
+    assert!(
+        h.query_by_label(&format!("* {name}")).is_some(),
+        "marked unsaved"
+    );
+    h.key_press_modifiers(Modifiers::COMMAND, Key::S);
+    h.run_steps(2);
+    assert!(project.exists());
+    let title = h.state().document_title();
+    assert!(title.starts_with("walk.inbetween.json"), "{title}");
+    assert!(h.query_by_label(&title).is_some());
+    h.key_press(Key::ArrowRight);
+    h.run_steps(1);
+    h.key_press(Key::K);
+    h.run_steps(2);
+    assert!(
+        h.state()
+            .document_title()
+            .starts_with("* walk.inbetween.json")
+    );
+    // File ▸ New asks about the project's changes; Cancel keeps them, Don't save starts again.
+    for (answer, new) in [("Cancel", false), ("Don't save", true)] {
+        h.get_by_label("File").click();
+        h.run_steps(2);
+        h.get_by_label("New").click();
+        h.run_steps(2);
+        h.get_by_label_contains(
+            "Save the changes to the project “walk.inbetween.json” before starting a new one?",
+        );
+        h.get_by_label(answer).click();
+        h.run_steps(2);
+        assert_eq!(h.state().project_path.is_none(), new, "{answer}");
+    }
+    settle(&mut h);
+    assert_eq!(key_frames(&h), keys, "the bundled character's keys");
+    assert!(!h.state().has_unsaved_changes());
+    assert_eq!(h.state().document_title(), name);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A message floats over the viewport: shown or gone, the viewport's toolbar stays where it is
+/// (a click aimed at a button lands on it).
+#[test]
+fn a_message_moves_neither_the_viewport_nor_its_toolbar() {
+    let mut h = harness();
+    let front = h.get_by_label("Front").rect();
+    let viewport = h.get_by_label("3D viewport").rect();
+    h.state_mut()
+        .apply(inbetween_editor::EditCommand::ShowMessage(
+            inbetween_editor::Message {
+                is_error: true,
+                text: "07_05.bvh: resampled from 120 to 30 fps".into(),
+            },
+        ));
+    h.run_steps(3);
+    assert!(h.query_by_label("Dismiss").is_some(), "the message shows");
+    assert_eq!(h.get_by_label("Front").rect(), front);
+    assert_eq!(h.get_by_label("3D viewport").rect(), viewport);
+    let dismiss = h.get_by_label("Dismiss").rect();
+    assert!(viewport.contains_rect(dismiss), "over the viewport");
+    assert!(dismiss.top() > front.bottom(), "below the toolbar");
+    h.get_by_label("Dismiss").click();
+    h.run_steps(2);
+    assert!(h.state().doc().message().is_none());
 }
 
 #[test]
@@ -1078,6 +1304,146 @@ fn drag_a_foot_by_its_ik_handle_over_the_ground() {
     h.get_by_label("Undo").click();
     h.run_steps(2);
     assert_eq!(key_frames(&h), undo_keys);
+}
+
+/// In the side view the elbow's bend plane is the view plane: a pole moved in it swings
+/// nothing. The drag swings the plane about the arm, so the pose and the handle follow the
+/// pointer; the handle lies off the rotate rings' lines.
+#[test]
+fn drag_the_pole_of_a_forearm_in_the_side_view_swings_the_elbow() {
+    use inbetween_core::limb_ik::LimbChain;
+    let mut h = harness();
+    let frame = 10;
+    h.state_mut()
+        .apply(inbetween_editor::ViewCommand::SetPlayhead(frame));
+    settle(&mut h);
+    let doc = h.state().doc();
+    let fore = doc.skeleton().find("LeftForeArm").expect("a forearm");
+    let hand = doc.anatomy().expect("a body").end_effectors.left_hand;
+    let chain = LimbChain::find(doc.skeleton(), hand).expect("an arm");
+    h.state_mut()
+        .apply(inbetween_editor::ViewCommand::SelectJoint(Some(fore)));
+    h.get_by_label("Side").click();
+    h.run_steps(3);
+    let rect = h.get_by_label("3D viewport").rect();
+    let camera = h.state().viewport.camera;
+    let doc = h.state().doc();
+    let key = doc.pose_to_edit(frame);
+    let handle = inbetween_editor::ik::pole_handle(doc.skeleton(), &key, chain);
+    let start = camera.project(rect, handle).expect("on screen");
+    // Off the lines of the rings seen edge-on through the elbow (horizontal and vertical).
+    let (elbow, _) = inbetween_editor::backend::fk_local_frame(doc.skeleton(), &key);
+    let elbow = camera.project(rect, elbow[chain.lower]).expect("on screen");
+    assert!((start.x - elbow.x).abs() > 12.0 && (start.y - elbow.y).abs() > 12.0);
+    let before = key.rot_local[chain.upper];
+    let hand_was = inbetween_editor::backend::fk_local_frame(doc.skeleton(), &key).0[hand];
+    h.drag_at(start);
+    h.run_steps(1);
+    let to = start + egui::vec2(200.0, 0.0);
+    for i in 1..=8 {
+        h.hover_at(start + (to - start) * (i as f32 / 8.0));
+        h.run_steps(1);
+    }
+    h.drop_at(to);
+    h.run_steps(2);
+    let doc = h.state().doc();
+    let key = doc
+        .keys()
+        .get(frame)
+        .cloned()
+        .expect("the drag keyed the playhead");
+    let turned = key.rot_local[chain.upper]
+        .angle_between(before)
+        .to_degrees();
+    assert!(turned > 20.0, "the upper arm turned {turned:.1}°");
+    let moved = camera
+        .project(
+            rect,
+            inbetween_editor::ik::pole_handle(doc.skeleton(), &key, chain),
+        )
+        .expect("on screen")
+        .distance(start);
+    assert!(moved > 40.0, "the handle moved {moved:.0} px");
+    // The hand stays where it was.
+    let (after, _) = inbetween_editor::backend::fk_local_frame(doc.skeleton(), &key);
+    assert!(after[hand].distance(hand_was) < 2e-3, "the hand stays");
+}
+
+/// A pin locks its foot: the keys inside it are solved to where the first key inside puts the
+/// foot, so the fill holds it still over the whole pin (the keys kept their own places before,
+/// and the foot crept from one to the next).
+#[test]
+fn a_pin_drawn_over_two_keys_holds_the_foot_still_across_them() {
+    use inbetween_editor::ik;
+    let mut h = harness();
+    let keys = key_frames(&h);
+    let (a, b) = (keys[1], keys[2]);
+    let doc = h.state().doc();
+    let ankle = doc.anatomy().expect("a body").end_effectors.left_ankle;
+    // The second key puts the left foot 7 cm further on.
+    let handles = ik::handles(doc.skeleton(), doc.anatomy().expect("a body"));
+    let foot = handles
+        .iter()
+        .find(|x| x.joint == ankle)
+        .expect("a left foot handle");
+    let key_b = doc.keys().get(b).cloned().expect("key");
+    let at_b = inbetween_editor::backend::fk_local_frame(doc.skeleton(), &key_b).0[ankle];
+    let moved = ik::solve(
+        doc.skeleton(),
+        foot,
+        &key_b,
+        at_b + glam::Vec3::new(0.07, 0.0, 0.0),
+        None,
+        &[],
+    );
+    h.state_mut().apply(inbetween_editor::EditCommand::SetPose {
+        label: "step",
+        frame: b,
+        pose: moved.clone(),
+    });
+    settle(&mut h);
+    let at_a = {
+        let doc = h.state().doc();
+        inbetween_editor::backend::fk_local_frame(doc.skeleton(), doc.keys().get(a).expect("key")).0
+            [ankle]
+    };
+    // Draw the pin along the L foot row, from before the first key to after the second.
+    let rect = h.get_by_label("Pins").rect();
+    let frames = h.state().doc().frames() as f32;
+    let gutter = inbetween_editor::timeline::LABEL_GUTTER;
+    let x = |f: usize| {
+        rect.left() + gutter + 14.0 + (f as f32 + 0.5) * (rect.width() - gutter - 28.0) / frames
+    };
+    let y = rect.top() + 2.0 + 7.0;
+    let (from, to) = (egui::pos2(x(a - 2), y), egui::pos2(x(b + 2), y));
+    h.drag_at(from);
+    h.run_steps(1);
+    for i in 1..=6 {
+        h.hover_at(from + (to - from) * (i as f32 / 6.0));
+        h.run_steps(1);
+    }
+    h.drop_at(to);
+    h.run_steps(2);
+    settle(&mut h);
+    let doc = h.state().doc();
+    let pin = *doc.contacts().pins.first().expect("a pin");
+    assert_eq!((pin.joint, pin.start, pin.end), (ankle, a - 2, b + 2));
+    assert!(doc.keys_off_pins().is_empty(), "{:?}", doc.keys_off_pins());
+    let global = doc.fill().global.clone().expect("a fill");
+    let creep = (pin.start..=pin.end)
+        .map(|f| global.frame_pos(f)[ankle].distance(at_a))
+        .fold(0.0f32, f32::max);
+    assert!(
+        creep < 0.005,
+        "the foot moves {:.1} cm across the pin",
+        creep * 100.0
+    );
+    // One undo takes the pin and the solved key back.
+    h.get_by_label("Undo").click();
+    h.run_steps(2);
+    let doc = h.state().doc();
+    assert!(doc.contacts().pins.is_empty());
+    assert_eq!(doc.keys().get(b), Some(&moved));
 }
 
 #[test]
@@ -1237,9 +1603,49 @@ fn click_at(h: &mut Harness<'static, EditorApp>, pos: egui::Pos2) {
 fn sheet_x(h: &Harness<'static, EditorApp>, f: usize) -> (egui::Rect, f32) {
     let rect = h.get_by_label("Key sheet").rect();
     let frames = h.state().doc().frames() as f32;
-    let left = rect.left() + 14.0;
-    let width = rect.width() - 28.0;
+    let gutter = inbetween_editor::timeline::LABEL_GUTTER;
+    let left = rect.left() + gutter + 14.0;
+    let width = rect.width() - gutter - 28.0;
     (rect, left + (f as f32 + 0.5) * width / frames)
+}
+
+#[test]
+fn an_open_group_lists_its_joints_in_the_label_column_and_scrolls_inside_the_sheet() {
+    let mut h = harness();
+    let viewport = h.get_by_label("3D viewport").rect();
+    let (sheet, x0) = sheet_x(&h, 0);
+    let gutter = inbetween_editor::timeline::LABEL_GUTTER;
+    assert!(
+        x0 - 7.0 > sheet.left() + gutter,
+        "frame 0's key column ({x0}) is right of the label column"
+    );
+    // The timeline puts frame 0 at the same x.
+    let timeline = h.get_by_label("Timeline").rect();
+    assert!((timeline.left() - sheet.left()).abs() < 1.0);
+    // Open "Left arm" by a click on its name, then every other group.
+    let row = h.get_by_label("Left arm row").rect();
+    click_at(&mut h, egui::pos2(row.left() + 30.0, row.center().y));
+    assert_eq!(h.state().dope_sheet.expanded.len(), 1);
+    for g in inbetween_editor::backend::BodyGroup::ALL {
+        h.state_mut().dope_sheet.expanded.insert(Some(g));
+    }
+    h.run_steps(2);
+    let after = h.get_by_label("3D viewport").rect();
+    assert_eq!(
+        after, viewport,
+        "opening groups leaves the viewport as it was"
+    );
+    // The joint rows lie below the panel's bottom, to be scrolled to: the sheet kept its size.
+    let arm = h
+        .state()
+        .doc()
+        .skeleton()
+        .find("LeftForeArm")
+        .expect("joint");
+    let name = &h.state().doc().skeleton().joint(arm).name;
+    assert!(h.query_by_label(&format!("{name} row")).is_some());
+    let timeline_now = h.get_by_label("Timeline").rect();
+    assert_eq!(timeline_now, timeline, "the timeline stays where it was");
 }
 
 #[test]
@@ -1307,6 +1713,77 @@ fn retime_selected_keys_about_the_playhead() {
     let now = key_frames(&h);
     assert!(now.contains(&expected), "{now:?} has {expected}");
     assert!(!now.contains(&keys[2]));
+    let selected: Vec<usize> = h
+        .state()
+        .dope_sheet
+        .parts(h.state().doc())
+        .iter()
+        .map(|p| p.frame)
+        .collect();
+    assert_eq!(selected, vec![expected], "the selection moves with the key");
+}
+
+/// Clicks the summary row's key at `frame`, which selects it.
+fn select_summary_key(h: &mut Harness<'static, EditorApp>, frame: usize) {
+    let (rect, x) = sheet_x(h, frame);
+    click_at(h, egui::pos2(x, rect.top() + 2.0 + 8.0));
+}
+
+#[test]
+fn retime_by_two_keeps_the_selection_lengthens_the_clip_and_leaves_no_key_a_frame_from_another() {
+    let mut h = harness();
+    let keys = key_frames(&h);
+    let frames = h.state().doc().frames();
+    let (k2, k3) = (keys[2], keys[3]);
+    // ×2 about this pivot takes k2 to a frame before k3, which stays.
+    let pivot = 2 * k2 + 1 - k3;
+    h.state_mut()
+        .apply(inbetween_editor::ViewCommand::SetPlayhead(pivot));
+    h.run_steps(2);
+    select_summary_key(&mut h, k2);
+    let last = *keys.last().expect("keys");
+    h.state_mut()
+        .dope_sheet
+        .selected
+        .insert((last, inbetween_editor::dopesheet::Row::Summary));
+    assert_eq!(h.state().dope_sheet.parts(h.state().doc()).len(), 2);
+    h.get_by_label("Retime").click();
+    h.run_steps(2);
+    let now = key_frames(&h);
+    assert!(
+        !now.contains(&(k3 - 1)),
+        "{now:?}: no key a frame before {k3}"
+    );
+    assert!(now.contains(&k3) && !now.contains(&k2), "{now:?}");
+    for w in now.windows(2) {
+        assert!(w[1] - w[0] > 1, "{now:?}: keys a frame apart");
+    }
+    // The last key lands past the old end: the clip grows to hold it.
+    let moved_last = 2 * last - pivot;
+    assert_eq!(now.last(), Some(&moved_last));
+    assert_eq!(h.state().doc().frames(), (moved_last + 1).max(frames));
+    let selected: Vec<usize> = h
+        .state()
+        .dope_sheet
+        .parts(h.state().doc())
+        .iter()
+        .map(|p| p.frame)
+        .collect();
+    assert_eq!(
+        selected,
+        vec![k3, moved_last],
+        "the selection follows the keys"
+    );
+    let message = h.state().doc().message().expect("a note").text.clone();
+    assert!(
+        message.contains(&format!("joined the key at {k3}")),
+        "{message}"
+    );
+    // One undo puts the keys and the length back.
+    h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+    h.run_steps(2);
+    assert_eq!(key_frames(&h), keys);
+    assert_eq!(h.state().doc().frames(), frames);
 }
 
 #[test]
@@ -1395,5 +1872,13 @@ fn an_interval_set_to_hold_from_its_right_click_menu_holds_the_pose() {
             .iter()
             .zip(&at_b.rot_local)
             .any(|(q, k)| q.angle_between(*k) > 1e-3)
+    );
+    // The status names both methods the fill used.
+    let clip = h.state().doc().interpolator().label();
+    h.run_steps(1);
+    assert!(
+        h.query_by_label_contains(&format!("filled with {clip} + Hold in"))
+            .is_some(),
+        "the status names the hold"
     );
 }

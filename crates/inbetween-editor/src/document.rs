@@ -31,9 +31,11 @@ use inbetween_core::mirror::mirror_pose;
 use inbetween_io::character::Character;
 
 mod keys;
+mod pins;
 
-pub use keys::{CopiedKeys, KeyPart};
+pub use keys::{CopiedKeys, KeyPart, ScaledKeys};
 use keys::{delete_parts, retime};
+pub use pins::PinnedKeyOff;
 
 /// Each document's revisions start in a range of their own, so that a fill answered for an
 /// earlier document (still on the worker when another file was opened) is never taken as this
@@ -220,6 +222,12 @@ pub enum EditError {
     },
     #[error("no pin at frame {0} to remove")]
     NoPin(usize),
+    #[error("retime by {0}: expected a factor above 0")]
+    RetimeFactor(f32),
+    #[error(
+        "the key at frame {frame} would land at frame {to}, before the clip's start: put the playhead earlier or retime by less"
+    )]
+    RetimeBeforeStart { frame: usize, to: i64 },
 }
 
 /// A message shown to the user until dismissed.
@@ -280,6 +288,12 @@ pub enum EditCommand {
         label: &'static str,
         moves: Vec<(KeyPart, usize)>,
     },
+    /// Scale parts of keys in time by `factor` about `pivot` (see [`Document::scaled_keys`]).
+    ScaleKeys {
+        parts: Vec<KeyPart>,
+        pivot: usize,
+        factor: f32,
+    },
     /// Delete parts of keys.
     DeleteKeys(Vec<KeyPart>),
     /// Paste copied keys with the first at frame `at`.
@@ -324,8 +338,11 @@ pub enum EditCommand {
     SetContactAuto(bool),
     /// The height and speed under which a foot counts as planted.
     SetContactThresholds(ContactThresholds),
-    /// Pin a hand or foot over a frame range (merged with pins it overlaps).
+    /// Pin a hand or foot over a frame range (merged with pins it overlaps); the keys inside
+    /// are solved to where the first key inside puts it (one undo step).
     AddPin(ContactRange),
+    /// Solve every key inside a pin to where the pin holds its hand or foot.
+    SolveKeysToPins,
     /// Remove the pin of `joint` that covers `frame`.
     RemovePin {
         joint: usize,
@@ -365,6 +382,8 @@ pub struct Document {
     /// The imported motion the keys were taken from (FK of every frame), shown as a ghost and
     /// compared with the fill.
     ground_truth: Option<Arc<GlobalMotion>>,
+    /// How the source file was read for the ground truth (a project keeps it, to read it again).
+    truth_source: Option<inbetween_io::project::GroundTruthSource>,
     /// The character's mesh (glTF characters), skinned on the skeleton in the viewport.
     mesh: Option<Arc<CharacterMesh>>,
     fill: Fill,
@@ -414,6 +433,7 @@ impl Document {
             wants_learned: true,
             model,
             ground_truth: None,
+            truth_source: None,
             mesh: None,
             fill: Fill::default(),
             contacts: Contacts::default(),
@@ -463,6 +483,19 @@ impl Document {
             self.ground_truth = Some(truth);
         }
         self
+    }
+
+    /// The document with how its source was read for the ground truth (kept by projects).
+    #[must_use]
+    pub fn with_truth_source(mut self, how: inbetween_io::project::GroundTruthSource) -> Self {
+        self.truth_source = Some(how);
+        self
+    }
+
+    /// How the source file was read for the ground truth, when there is one.
+    #[must_use]
+    pub fn truth_source(&self) -> Option<&inbetween_io::project::GroundTruthSource> {
+        self.truth_source.as_ref()
     }
 
     /// The document with these contacts to start with (not an undo step).
@@ -737,6 +770,11 @@ impl Document {
             EditCommand::Undo => self.undo_redo(true),
             EditCommand::Redo => self.undo_redo(false),
             EditCommand::RetimeKeys { label, moves } => self.retime_keys(label, &moves)?,
+            EditCommand::ScaleKeys {
+                parts,
+                pivot,
+                factor,
+            } => self.scale_keys(&parts, pivot, factor)?,
             EditCommand::DeleteKeys(parts) => self.delete_keys(&parts)?,
             EditCommand::PasteKeys { at, keys } => self.paste_keys(at, &keys)?,
             EditCommand::SetKeyKind { frames, kind } => self.set_key_kind(&frames, kind)?,
@@ -765,6 +803,10 @@ impl Document {
                 self.set_contact_thresholds(thresholds)?;
             }
             EditCommand::AddPin(pin) => self.add_pin(pin)?,
+            EditCommand::SolveKeysToPins => {
+                let pins = self.contacts.pins.clone();
+                self.solve_keys_to(&pins, "Solve keys to pins")?;
+            }
             EditCommand::RemovePin { joint, frame } => self.remove_pin(joint, frame)?,
             EditCommand::ShowMessage(m) => self.message = Some(m),
             EditCommand::DismissMessage => self.message = None,
@@ -882,6 +924,49 @@ impl Document {
             *keys = retime(keys, moves)?;
             Ok(())
         })
+    }
+
+    /// Where [`EditCommand::ScaleKeys`] takes the parts, and the clip's length after it.
+    pub fn scaled_keys(
+        &self,
+        parts: &[KeyPart],
+        pivot: usize,
+        factor: f32,
+    ) -> Result<ScaledKeys, EditError> {
+        keys::scale(&self.keys, parts, pivot, factor)
+    }
+
+    fn scale_keys(
+        &mut self,
+        parts: &[KeyPart],
+        pivot: usize,
+        factor: f32,
+    ) -> Result<(), EditError> {
+        let scaled = self.scaled_keys(parts, pivot, factor)?;
+        let grew = scaled.frames > self.frames();
+        self.edit_keys("Retime keys", |keys| {
+            if grew {
+                keys.set_frames(scaled.frames)?;
+            }
+            *keys = retime(keys, &scaled.moves)?;
+            Ok(())
+        })?;
+        let mut notes = Vec::new();
+        if grew {
+            notes.push(format!("the clip grew to {} frames", scaled.frames));
+        }
+        for (from, to) in &scaled.joined {
+            notes.push(format!(
+                "the key from frame {from} joined the key at {to} (it landed a frame from it)"
+            ));
+        }
+        if !notes.is_empty() {
+            self.message = Some(Message {
+                is_error: false,
+                text: format!("Retimed ×{factor}: {}", notes.join("; ")),
+            });
+        }
+        Ok(())
     }
 
     fn delete_keys(&mut self, parts: &[KeyPart]) -> Result<(), EditError> {
@@ -1051,13 +1136,67 @@ impl Document {
             }
             !touches
         });
-        contacts.pins.push(ContactRange {
+        let merged = ContactRange {
             joint: pin.joint,
             start,
             end,
-        });
+        };
+        contacts.pins.push(merged);
         contacts.pins.sort_by_key(|p| (p.joint, p.start));
+        // The pin and its keys are one undo step.
+        self.begin_group();
         self.set_contacts("Pin", contacts);
+        let solved = self.solve_keys_to(&[merged], "Pin");
+        self.group_depth = self.group_depth.saturating_sub(1);
+        solved
+    }
+
+    /// The keys inside pins that put their hand or foot elsewhere than the pin holds it.
+    #[must_use]
+    pub fn keys_off_pins(&self) -> Vec<PinnedKeyOff> {
+        pins::keys_off_pins(
+            &self.skeleton,
+            &self.keys,
+            self.interpolator,
+            &self.contacts.pins,
+        )
+    }
+
+    /// Solves the keys inside `pins` to the pins ([`pins::solve_keys_to_pins`]); names the keys
+    /// the limb cannot reach from.
+    fn solve_keys_to(
+        &mut self,
+        pins: &[ContactRange],
+        label: &'static str,
+    ) -> Result<(), EditError> {
+        let (skeleton, default) = (self.skeleton.clone(), self.interpolator);
+        let mut unreached = Vec::new();
+        self.edit_keys(label, |keys| {
+            let (solved, missed) = pins::solve_keys_to_pins(&skeleton, keys, default, pins)?;
+            *keys = solved;
+            unreached = missed;
+            Ok(())
+        })?;
+        if !unreached.is_empty() {
+            let named: Vec<String> = unreached
+                .iter()
+                .map(|o| {
+                    format!(
+                        "the key at frame {} ({:.0} cm off)",
+                        o.frame,
+                        o.off_m * 100.0
+                    )
+                })
+                .collect();
+            self.message = Some(Message {
+                is_error: true,
+                text: format!(
+                    "{} cannot reach where its pin holds it from {}: move those keys or the pin",
+                    self.skeleton.joint(unreached[0].pin.joint).name,
+                    named.join(", ")
+                ),
+            });
+        }
         Ok(())
     }
 
@@ -1266,6 +1405,38 @@ mod tests {
 
     fn doc() -> Document {
         Document::from_character(default_character().expect("bundled character"))
+    }
+
+    #[test]
+    fn a_key_a_pin_cannot_reach_is_named_and_left_as_it_was() {
+        let mut d = doc();
+        let e = d.anatomy.as_deref().expect("a body").end_effectors;
+        let keys = d.keys().key_frames();
+        let (a, b) = (keys[1], keys[2]);
+        // The second key's body a metre and a half on: its leg cannot reach the first's foot.
+        let mut far = d.keys().get(b).cloned().expect("key");
+        far.root_pos.x += 1.5;
+        d.apply(EditCommand::SetPose {
+            label: "far",
+            frame: b,
+            pose: far.clone(),
+        });
+        d.apply(EditCommand::AddPin(ContactRange {
+            joint: e.left_ankle,
+            start: a,
+            end: b,
+        }));
+        assert_eq!(d.contacts.pins.len(), 1, "the pin is kept");
+        assert_eq!(d.keys().get(b), Some(&far), "the key is left as it was");
+        let m = d.message().expect("a message");
+        assert!(
+            m.text.contains(&format!("the key at frame {b}")),
+            "{}",
+            m.text
+        );
+        let off = d.keys_off_pins();
+        assert_eq!(off.iter().map(|o| o.frame).collect::<Vec<_>>(), vec![b]);
+        assert!(off[0].off_m > 1.0);
     }
 
     #[test]

@@ -15,12 +15,11 @@ use eframe::egui::{self, Color32, Pos2, Rect, Sense, Stroke, StrokeKind, Vec2};
 use crate::backend::{BodyGroup, FillMethod};
 use crate::command::Command;
 use crate::document::{Document, EditCommand, KeyPart};
-use crate::timeline::{FrameAxis, TimelineState};
+use crate::timeline::{FrameAxis, LABEL_GUTTER, TimelineState};
 use crate::view::View;
 use inbetween_core::interp::KeyKind;
 
 const ROW_H: f32 = 16.0;
-const LABEL_W: f32 = 0.0;
 const KEY_COLOR: Color32 = Color32::from_rgb(255, 196, 64);
 const BREAKDOWN_COLOR: Color32 = Color32::from_rgb(120, 200, 255);
 const SELECTED_COLOR: Color32 = Color32::WHITE;
@@ -120,18 +119,6 @@ fn part_of(doc: &Document, row: Row, frame: usize) -> Option<KeyPart> {
         frame,
         joints: Some(joints),
     })
-}
-
-/// Where the selected parts go when scaled by `factor` about `pivot` (rounded to frames).
-#[must_use]
-pub fn scaled_frames(parts: &[KeyPart], pivot: usize, factor: f32, frames: usize) -> Vec<usize> {
-    parts
-        .iter()
-        .map(|p| {
-            let f = pivot as f32 + (p.frame as f32 - pivot as f32) * factor;
-            (f.round().max(0.0) as usize).min(frames.saturating_sub(1))
-        })
-        .collect()
 }
 
 /// The dope sheet's own state.
@@ -239,15 +226,28 @@ pub fn dope_sheet_ui(
     toolbar_ui(ui, doc, view, state, commands);
 
     let rows = rows(doc, state);
-    let (sheet, response) = Sheet::allocate(ui, doc, timeline, rows);
-    let shift = ui.input(|i| i.modifiers.shift);
-    handle_clicks(&sheet, &response, shift, state, commands);
-    handle_drags(ui, &sheet, &response, shift, state, commands);
-    if let Some(at) = state.menu {
-        context_menu(&sheet, &response, at, state, commands);
-    }
-    paint_sheet(ui, &sheet, view, response.interact_pointer_pos(), state);
-    response.hovered()
+    // The rows scroll inside the panel: opening a group never makes the panel taller (which
+    // would take the height from the viewport). A drag is the sheet's (box select, move), the
+    // wheel scrolls.
+    egui::ScrollArea::vertical()
+        .id_salt("key sheet rows")
+        .auto_shrink([false, false])
+        .scroll_source(egui::containers::scroll_area::ScrollSource {
+            drag: egui::containers::scroll_area::DragScroll::Never,
+            ..Default::default()
+        })
+        .show(ui, |ui| {
+            let (sheet, response) = Sheet::allocate(ui, doc, timeline, rows);
+            let shift = ui.input(|i| i.modifiers.shift);
+            handle_clicks(&sheet, &response, shift, state, commands);
+            handle_drags(ui, &sheet, &response, shift, state, commands);
+            if let Some(at) = state.menu {
+                context_menu(&sheet, &response, at, state, commands);
+            }
+            paint_sheet(ui, &sheet, view, response.interact_pointer_pos(), state);
+            response.hovered()
+        })
+        .inner
 }
 
 /// The line above the sheet: how many keys are selected, Retime and Delete keys.
@@ -274,15 +274,7 @@ fn toolbar_ui(
             .on_hover_text("Scale the selected keys in time about the playhead")
             .clicked()
         {
-            let to = scaled_frames(&parts, view.playhead(), state.retime_factor, doc.frames());
-            commands.push(
-                EditCommand::RetimeKeys {
-                    label: "Retime keys",
-                    moves: parts.iter().cloned().zip(to).collect(),
-                }
-                .into(),
-            );
-            state.selected.clear();
+            retime(doc, view.playhead(), &parts, state, commands);
         }
         if ui
             .add_enabled(!parts.is_empty(), egui::Button::new("Delete keys"))
@@ -292,6 +284,47 @@ fn toolbar_ui(
             state.selected.clear();
         }
     });
+}
+
+/// Retime: the selected parts scaled about `pivot` by the factor, and the selection with them
+/// (a refused retime keeps the selection and says why).
+fn retime(
+    doc: &Document,
+    pivot: usize,
+    parts: &[KeyPart],
+    state: &mut DopeSheetState,
+    commands: &mut Vec<Command>,
+) {
+    let factor = state.retime_factor;
+    match doc.scaled_keys(parts, pivot, factor) {
+        Ok(scaled) => {
+            let to: BTreeMap<usize, usize> = scaled
+                .moves
+                .iter()
+                .map(|(part, to)| (part.frame, *to))
+                .collect();
+            state.selected = state
+                .selected
+                .iter()
+                .map(|&(f, row)| (to.get(&f).copied().unwrap_or(f), row))
+                .collect();
+            commands.push(
+                EditCommand::ScaleKeys {
+                    parts: parts.to_vec(),
+                    pivot,
+                    factor,
+                }
+                .into(),
+            );
+        }
+        Err(e) => commands.push(
+            EditCommand::ShowMessage(crate::document::Message {
+                is_error: true,
+                text: e.to_string(),
+            })
+            .into(),
+        ),
+    }
 }
 
 /// The sheet's area and what lies where in it: its rows top to bottom, its frames left to right.
@@ -311,8 +344,8 @@ impl<'a> Sheet<'a> {
         rows: Vec<Row>,
     ) -> (Self, egui::Response) {
         let height = ROW_H * rows.len() as f32 + 4.0;
-        // The full width, as the timeline has: the same frame is at the same x in both. Rows
-        // below the panel's edge are cut off (the panel is resizable).
+        // The full width, as the timeline has: the same frame is at the same x in both, right
+        // of the label column of both.
         let (rect, response) = ui.allocate_exact_size(
             Vec2::new(ui.available_width(), height),
             Sense::click_and_drag(),
@@ -334,10 +367,7 @@ impl<'a> Sheet<'a> {
 
     fn row_rect(&self, i: usize) -> Rect {
         Rect::from_min_size(
-            Pos2::new(
-                self.rect.left() + LABEL_W,
-                self.rect.top() + 2.0 + i as f32 * ROW_H,
-            ),
+            Pos2::new(self.rect.left(), self.rect.top() + 2.0 + i as f32 * ROW_H),
             Vec2::new(self.rect.width(), ROW_H),
         )
     }
@@ -349,6 +379,9 @@ impl<'a> Sheet<'a> {
 
     /// The cell nearest `pos` in its row, when a key's mark is close enough.
     fn cell_at(&self, pos: Pos2) -> Option<(usize, Row)> {
+        if pos.x < FrameAxis::frames_rect(self.rect).left() {
+            return None;
+        }
         let row = self.row_at(pos)?;
         let doc = self.doc;
         doc.keys()
@@ -385,7 +418,7 @@ fn handle_clicks(
             }
             None => {
                 if let Some(Row::Group(g)) = sheet.row_at(pos)
-                    && pos.x < sheet.rect.left() + 110.0
+                    && pos.x < sheet.rect.left() + LABEL_GUTTER
                 {
                     if !state.expanded.remove(&g) {
                         state.expanded.insert(g);
@@ -602,15 +635,16 @@ fn paint_sheet(
     pointer: Option<Pos2>,
     state: &mut DopeSheetState,
 ) {
-    let painter = ui.painter_at(sheet.rect);
-    painter.rect_filled(sheet.rect, 4.0, ui.visuals().extreme_bg_color);
+    let labels = ui.painter_at(sheet.rect);
+    labels.rect_filled(sheet.rect, 4.0, ui.visuals().extreme_bg_color);
+    let painter = labels.with_clip_rect(FrameAxis::frames_rect(sheet.rect));
+    paint_rows(ui, &labels, sheet, state);
     paint_intervals(&painter, sheet);
     let move_delta = match (&state.drag, pointer) {
         (Some(SheetDrag::Move { from }), Some(p)) => sheet.axis.frame_at(p.x) as i64 - *from as i64,
         _ => 0,
     };
     let marks = key_marks(sheet, state, move_delta);
-    paint_rows(ui, &painter, sheet, state);
     painter.add(egui::Shape::mesh(marks));
     if let (Some(SheetDrag::Box { from }), Some(p)) = (&state.drag, pointer) {
         painter.rect(
@@ -665,9 +699,9 @@ fn paint_rows(ui: &egui::Ui, painter: &egui::Painter, sheet: &Sheet, state: &Dop
                 },
                 group_name(g)
             ),
-            Row::Joint(j) => format!("    {}", doc.skeleton().joint(j).name),
+            Row::Joint(j) => format!("      {}", doc.skeleton().joint(j).name),
         };
-        painter.text(
+        painter.with_clip_rect(FrameAxis::labels_rect(r)).text(
             Pos2::new(sheet.rect.left() + 4.0, r.center().y),
             egui::Align2::LEFT_CENTER,
             label,
@@ -788,22 +822,4 @@ fn build_marks(
         }
     }
     marks
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn scaling_about_the_playhead() {
-        let parts: Vec<KeyPart> = [10, 20]
-            .into_iter()
-            .map(|frame| KeyPart {
-                frame,
-                joints: None,
-            })
-            .collect();
-        assert_eq!(scaled_frames(&parts, 10, 2.0, 30), vec![10, 29]);
-        assert_eq!(scaled_frames(&parts, 0, 0.5, 30), vec![5, 10]);
-    }
 }

@@ -21,6 +21,7 @@ pub fn menu_bar(
     view: &View,
     clipboard: &Clipboard,
     recent: &[PathBuf],
+    title: &str,
     selected_keys: &[KeyPart],
     commands: &mut Vec<Command>,
     app: &mut Vec<AppCommand>,
@@ -48,7 +49,9 @@ pub fn menu_bar(
             }
         });
         ui.separator();
-        ui.label(egui::RichText::new(doc.name()).strong());
+        // The window's title here too: without a window manager there is no title bar.
+        ui.label(egui::RichText::new(title).strong())
+            .on_hover_text("* : unsaved changes");
         ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
             // Undo/redo as visible buttons too (and AccessKit handles for tests).
             if ui
@@ -69,6 +72,14 @@ pub fn menu_bar(
 
 fn file_menu(ui: &mut egui::Ui, recent: &[PathBuf], app: &mut Vec<AppCommand>) {
     let item = |text: &str, shortcut: &str| egui::Button::new(text).shortcut_text(shortcut);
+    if ui
+        .add(egui::Button::new("New"))
+        .on_hover_text("Start again on the bundled character")
+        .clicked()
+    {
+        ui.close();
+        app.push(AppCommand::New);
+    }
     if ui.add(item("Open…", "Ctrl+O")).clicked() {
         ui.close();
         app.push(AppCommand::Open);
@@ -384,28 +395,44 @@ pub fn shortcuts(
             commands.push(EditCommand::Undo.into());
         }
     });
+    let copy = KeyboardShortcut::new(Modifiers::COMMAND, Key::C);
+    let cut = KeyboardShortcut::new(Modifiers::COMMAND, Key::X);
+    let paste = KeyboardShortcut::new(Modifiers::COMMAND, Key::V);
     if ctx.egui_wants_keyboard_input() {
+        // A text field has the keyboard: the clipboard keys arrive as plain keys (see
+        // `native_options`), so they are handed to the system clipboard for that field.
+        let requests = ctx.input_mut(|i| {
+            [
+                (
+                    i.consume_shortcut(&copy),
+                    egui::ViewportCommand::RequestCopy,
+                ),
+                (i.consume_shortcut(&cut), egui::ViewportCommand::RequestCut),
+                (
+                    i.consume_shortcut(&paste),
+                    egui::ViewportCommand::RequestPaste,
+                ),
+            ]
+        });
+        for (pressed, request) in requests {
+            if pressed {
+                ctx.send_viewport_cmd(request);
+            }
+        }
         return;
     }
-    // Ctrl+C / Ctrl+V copy the selected key's pose and key it at the playhead (the window
-    // system may deliver them as copy/paste events rather than keys).
-    let copy = KeyboardShortcut::new(Modifiers::COMMAND, Key::C);
-    let paste = KeyboardShortcut::new(Modifiers::COMMAND, Key::V);
+    // Ctrl+C / Ctrl+V copy and paste through the editor's own clipboard, whatever the system
+    // clipboard holds. With keys selected in the dope sheet, Ctrl+C copies those keys; Ctrl+V
+    // pastes whatever was copied last.
     ctx.input_mut(|i| {
-        let copied =
-            i.consume_shortcut(&copy) || i.events.iter().any(|e| matches!(e, egui::Event::Copy));
-        let pasted = i.consume_shortcut(&paste)
-            || i.events.iter().any(|e| matches!(e, egui::Event::Paste(_)));
-        // With keys selected in the dope sheet, Ctrl+C copies those keys; Ctrl+V pastes
-        // whatever was copied last.
-        if copied {
+        if i.consume_shortcut(&copy) {
             commands.push(if selected_keys.is_empty() {
                 Command::CopyPose
             } else {
                 Command::CopyKeys(selected_keys.to_vec())
             });
         }
-        if pasted {
+        if i.consume_shortcut(&paste) {
             commands.push(Command::Paste);
         }
     });
