@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The stage-I experiment of issue 4: train the `cpu` preset on Bandai (source) for the CMU
+# The first stage-I experiment: train the `cpu` preset on Bandai (source) for the CMU
 # Daz-friendly skeleton (target, rest pose only), then measure and draw it.
 #
 #   scripts/stage1_experiment.sh [RUN_DIR] [STEPS]      (RUN_DIR default runs/stage1-cpu)

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The stage-II experiment of issue 5: train the in-betweener on stage I's Bandai → CMU Daz output
+# The first stage-II experiment: train the in-betweener on stage I's Bandai → CMU Daz output
 # (the model of scripts/stage1_experiment.sh), evaluate it on all of cmu_daz with the protocol
 # of METHOD §6, run the ablations, and draw one window.
 #

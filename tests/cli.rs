@@ -1066,7 +1066,7 @@ fn a_device_that_cannot_be_had_is_an_error_message() {
     assert!(!dir.join("s1").join("decoder.safetensors").exists());
 }
 
-/// Stage I gives back its own skeleton's motion (issue 16): the bundled stage I on the bundled
+/// Stage I gives back its own skeleton's motion: the bundled stage I on the bundled
 /// character's own wave. The bound is a guard on the shipped model (13.95 cm mean when it was
 /// bundled, docs/EXPERIMENTS.md "Stage I on its own skeleton"); the 3 cm target is not met yet.
 #[test]

@@ -260,7 +260,7 @@ fn bench_models(
             Ok(Lerp.fill(&skeleton, &keys, 128, 30.0)?)
         })?;
         // As the editor runs it (no mirror averaging); the same unoptimised (one thread, the
-        // encoder over every frame: as before issue 16); and with mirror averaging. Alternating,
+        // encoder over every frame: as before 2026-12-17); and with mirror averaging. Alternating,
         // so that all see the same load.
         let live = model.for_live_fill();
         let mut serial = inbetween_learn::stage2::Pcmrl::load(dir)?.for_live_fill();

@@ -1,6 +1,6 @@
 //! Left/right mirroring of motion: the reflection `x → −x` (the core's +X is the character's
 //! left) with every sided joint swapped for its partner. Used to double the training motion of
-//! stage II (issue 5 names mirroring as an improvement beyond the paper).
+//! stage II (mirroring is an improvement beyond the paper).
 //!
 //! On a symmetric skeleton the mirrored motion is exact: the reflection `S = diag(−1, 1, 1)`
 //! turns a global rotation `R` into `S R S`, which for a quaternion `(x, y, z, w)` is

@@ -1,4 +1,4 @@
-//! The dope sheet and graph view layout figures of issue 14 without the rest of `inbetween
+//! The dope sheet and graph view layout figures without the rest of `inbetween
 //! bench`: `cargo run -p inbetween-editor --example sheet_bench -- [CLIP.bvh] [REPEATS]`
 //! (default `$INBETWEEN_DATA/cmu_daz/07_05.bvh`, 43 joints). Medians; compare runs made on the
 //! same machine state only.

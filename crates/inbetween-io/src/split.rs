@@ -1,4 +1,4 @@
-//! The benchmark's data split, fixed in code (issue 16): which public motion trains benchmark
+//! The benchmark's data split, fixed in code: which public motion trains benchmark
 //! models, which chooses recipes, step counts and checkpoints, and which is scored once per final
 //! recipe.
 //!

@@ -1,5 +1,5 @@
 //! Data-parallel gradients on the CPU: a batch split into parts, each part's forward and backward
-//! on its own thread, the gradients summed (issue 16: burn's CPU backend runs element-wise ops on
+//! on its own thread, the gradients summed (burn's CPU backend runs element-wise ops on
 //! the calling thread, so one training thread used about one core of two).
 //!
 //! Each thread works on a replica of the model whose parameters are fresh autodiff leaves over

@@ -46,7 +46,7 @@ pub struct Pcmrl {
     /// Further models of the same target whose predictions are averaged with this one's (an
     /// ensemble; empty: this model alone).
     members: Vec<Pcmrl>,
-    /// Fill as before issue 16's speed-ups: windows, members and mirror images one after
+    /// Fill as before the speed-ups of 2026-12-17: windows, members and mirror images one after
     /// another on the calling thread, the encoder over every frame (off by default: jobs on
     /// every core, the encoder on the key frames only). Benchmarks and tests compare the two.
     pub unoptimised: bool,
@@ -585,7 +585,7 @@ fn interval_unlikeness(
 /// The filled root and valid-joint global rotations back to local rotations; the keys (and
 /// everything outside them) stay `lerp`'s, i.e. exact. Each in-between's quaternions are made
 /// sign-continuous with the frame before, as METHOD §6 makes the ground truth: the same
-/// rotations, but L2Q and NPSS compare quaternions (issue 16).
+/// rotations, but L2Q and NPSS compare quaternions.
 fn to_local(
     skeleton: &Skeleton,
     rig: &crate::geometry::Rig,

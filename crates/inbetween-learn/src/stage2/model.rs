@@ -411,7 +411,7 @@ impl Inbetweener {
     /// [`Self::forward`] for one window whose keys are at `key_frames`: the encoder runs on the
     /// key frames only, and the intermediate layers attend them only. The other rows of the
     /// encoder are never read, and the mask gives the frames it leaves out no weight (e^−10⁴
-    /// is 0 in f32), so the output is the same, for about a third less work (issue 16).
+    /// is 0 in f32), so the output is the same, for about a third less work.
     ///
     /// The window's frames are split into `parts` runs of rows, each on its own thread of
     /// rayon's pool (one model filling one window used one core). Every row of every layer but
