@@ -463,7 +463,7 @@ fn adapt_screenshot() {
         let adapt = &mut h.state_mut().adapt;
         adapt.exe = Some(env!("CARGO_BIN_EXE_inbetween").into());
         adapt.store = Some(store.clone());
-        adapt.steps = [400, 600];
+        adapt.steps = inbetween_learn::recipe::Budget::Quick.steps();
     }
     h.get_by_label("Model").click();
     h.run_steps(2);
