@@ -7,6 +7,7 @@ pub mod bvh;
 pub mod character;
 pub mod gltf;
 pub mod keys;
+mod line_tokens;
 pub mod project;
 pub mod split;
 

@@ -10,6 +10,7 @@ use glam::{DQuat, DVec3, Quat, Vec3};
 use super::skeleton::{AsfSkeleton, RootChannel, fixed_axes};
 use super::{AsfError, quote};
 use crate::bvh::Axis;
+use crate::line_tokens::{ASCII_SPACE_AND_VERTICAL_TAB, LineTokens};
 use inbetween_core::Clip;
 
 /// What [`parse_amc`] read.
@@ -31,55 +32,6 @@ struct BoneSlot {
     /// For each value, the axis it turns about in the parent's frame (`C · axis`, since
     /// `C · R(axis, θ) · C⁻¹ = R(C · axis, θ)`), or `None` for a translation.
     axes: Vec<Option<DVec3>>,
-}
-
-/// Space within a line (`\n` ends lines and is handled apart), as a table: a lookup per byte
-/// stays cheap even in unoptimised test builds.
-const INLINE_SPACE: [bool; 256] = {
-    let mut table = [false; 256];
-    table[b' ' as usize] = true;
-    table[b'\t' as usize] = true;
-    table[b'\r' as usize] = true;
-    table[0x0b] = true;
-    table[0x0c] = true;
-    table
-};
-
-/// Tokens of a text line by line: the hot loop of an import sees every byte here.
-struct Cursor<'a> {
-    text: &'a str,
-    pos: usize,
-}
-
-impl<'a> Cursor<'a> {
-    /// The next token on the current line, or `None` at its end (the cursor stays on the `\n`).
-    fn token(&mut self) -> Option<&'a str> {
-        let bytes = self.text.as_bytes();
-        let mut pos = self.pos;
-        while pos < bytes.len() && INLINE_SPACE[usize::from(bytes[pos])] {
-            pos += 1;
-        }
-        let start = pos;
-        while pos < bytes.len() && bytes[pos] != b'\n' && !INLINE_SPACE[usize::from(bytes[pos])] {
-            pos += 1;
-        }
-        self.pos = pos;
-        // Token boundaries are ASCII bytes, so they are char boundaries too.
-        (pos > start).then(|| self.text.get(start..pos)).flatten()
-    }
-
-    /// Moves past the current line's `\n`; false at the end of the text.
-    fn next_line(&mut self) -> bool {
-        let bytes = self.text.as_bytes();
-        while self.pos < bytes.len() && bytes[self.pos] != b'\n' {
-            self.pos += 1;
-        }
-        if self.pos >= bytes.len() {
-            return false;
-        }
-        self.pos += 1;
-        true
-    }
 }
 
 /// `R(u, θ) · q` for a unit axis `u`, with `(s, c) = sin_cos(θ / 2)`, written out: this runs
@@ -127,7 +79,7 @@ pub fn parse_amc(
         });
     }
     let mut reader = AmcReader::new(text, source_name, asf, metres_per_unit);
-    let mut cursor = Cursor { text, pos: 0 };
+    let mut cursor = LineTokens::new(text, &ASCII_SPACE_AND_VERTICAL_TAB);
     let mut line = 0;
     loop {
         line += 1;
@@ -315,7 +267,7 @@ impl<'a> AmcReader<'a> {
     }
 
     /// Reads line `line`, whose start `cursor` is at.
-    fn read_line(&mut self, cursor: &mut Cursor<'a>, line: usize) -> Result<(), AsfError> {
+    fn read_line(&mut self, cursor: &mut LineTokens<'a>, line: usize) -> Result<(), AsfError> {
         let Some(first) = cursor.token() else {
             return Ok(());
         };
@@ -377,7 +329,7 @@ impl<'a> AmcReader<'a> {
     /// A bone's line: its name `bone`, then its values from `second` on.
     fn bone_line(
         &mut self,
-        cursor: &mut Cursor<'a>,
+        cursor: &mut LineTokens<'a>,
         bone: &str,
         second: Option<&str>,
         line: usize,
@@ -439,7 +391,7 @@ impl<'a> AmcReader<'a> {
     /// has (all are counted, only the slot's own are stored).
     fn read_values(
         &mut self,
-        cursor: &mut Cursor<'a>,
+        cursor: &mut LineTokens<'a>,
         s: usize,
         bone: &str,
         first: Option<&str>,

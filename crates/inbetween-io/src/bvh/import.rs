@@ -10,6 +10,7 @@ use glam::{DQuat, Quat, Vec3};
 use super::error::quote;
 use super::lexer::{Lexer, Token};
 use super::{Axis, BvhError, BvhFile, BvhImportOptions, BvhInfo, Channel, ChannelLayout};
+use crate::line_tokens::{ASCII_SPACE, LineTokens};
 use inbetween_core::kinematics::{fk_local, rest_positions};
 use inbetween_core::limits;
 use inbetween_core::skeleton::{KNOWN_UNITS, guess_units};
@@ -463,8 +464,7 @@ impl<'a> Parser<'a> {
         let value_count: usize = joints.iter().map(|j| j.channels.len()).sum();
         let motion_text = self.lx.rest();
         let mut lines = MotionLines {
-            text: motion_text,
-            pos: 0,
+            tokens: LineTokens::new(motion_text, &ASCII_SPACE),
             next_line: self.lx.line(),
             last_line: self.lx.line().saturating_sub(1).max(1),
             file,
@@ -613,26 +613,13 @@ fn strip_label<'t>(text: &'t str, words: &[&str]) -> Option<&'t str> {
 
 /// The motion lines after the header, one frame per non-blank line.
 struct MotionLines<'a> {
-    text: &'a str,
-    /// Byte position of the next line's start.
-    pos: usize,
-    /// 1-based number of the line at `pos`.
+    tokens: LineTokens<'a>,
+    /// 1-based number of the line the tokens are on.
     next_line: usize,
     /// The last line with something on it (the header's last line before any frame).
     last_line: usize,
     file: &'a str,
 }
-
-/// Space within a line (`\n` ends lines and is handled apart), as a table: a lookup per byte
-/// stays cheap even in unoptimised test builds.
-const INLINE_SPACE: [bool; 256] = {
-    let mut table = [false; 256];
-    table[b' ' as usize] = true;
-    table[b'\t' as usize] = true;
-    table[b'\r' as usize] = true;
-    table[0x0c] = true;
-    table
-};
 
 impl<'a> MotionLines<'a> {
     /// Where a "the file ends here" error points.
@@ -640,29 +627,16 @@ impl<'a> MotionLines<'a> {
         self.last_line
     }
 
-    /// The next token on the current line, or `None` at its end (the cursor stays on the
-    /// `\n`). A hand-rolled scan: this loop sees every byte of the motion, the bulk of a file.
+    /// The next token on the current line, or `None` at its end.
     fn next_token(&mut self) -> Option<&'a str> {
-        let bytes = self.text.as_bytes();
-        let mut pos = self.pos;
-        while pos < bytes.len() && INLINE_SPACE[usize::from(bytes[pos])] {
-            pos += 1;
-        }
-        let start = pos;
-        while pos < bytes.len() && bytes[pos] != b'\n' && !INLINE_SPACE[usize::from(bytes[pos])] {
-            pos += 1;
-        }
-        self.pos = pos;
-        // Token boundaries are ASCII bytes, so they are char boundaries too.
-        (pos > start).then(|| self.text.get(start..pos)).flatten()
+        self.tokens.token()
     }
 
     /// Moves past the current line's `\n`; false at the end of the text.
     fn next_line_start(&mut self) -> bool {
-        if self.pos >= self.text.len() {
+        if !self.tokens.next_line() {
             return false;
         }
-        self.pos += 1;
         self.next_line += 1;
         true
     }
