@@ -5,6 +5,7 @@ pub mod asf;
 pub mod body_maps;
 pub mod bvh;
 pub mod character;
+mod error_location;
 pub mod gltf;
 pub mod keys;
 mod line_tokens;

@@ -5,6 +5,8 @@ use std::path::PathBuf;
 
 use thiserror::Error;
 
+use crate::error_location::error_location;
+
 use inbetween_core::clip::ClipError;
 use inbetween_core::skeleton::SkeletonError;
 
@@ -160,51 +162,21 @@ pub enum AsfError {
     },
 }
 
-impl AsfError {
-    /// The file the error is about.
-    #[must_use]
-    pub fn file(&self) -> &str {
-        match self {
-            Self::Syntax { file, .. }
-            | Self::MissingUnits { file, .. }
-            | Self::BadUnits { file, .. }
-            | Self::DuplicateBone { file, .. }
-            | Self::UnknownBone { file, .. }
-            | Self::Hierarchy { file, .. }
-            | Self::BadDof { file, .. }
-            | Self::WrongValueCount { file, .. }
-            | Self::TruncatedFrame { file, .. }
-            | Self::RepeatedBone { file, .. }
-            | Self::NonFinite { file, .. }
-            | Self::MissingAsf { file, .. }
-            | Self::Empty { file, .. }
-            | Self::NotText { file, .. }
-            | Self::Skeleton { file, .. }
-            | Self::Clip { file, .. }
-            | Self::Io { file, .. } => file,
-        }
-    }
-
-    /// The 1-based line the error points at, where there is one.
-    #[must_use]
-    pub fn line(&self) -> Option<usize> {
-        match self {
-            Self::Syntax { line, .. }
-            | Self::MissingUnits { line, .. }
-            | Self::BadUnits { line, .. }
-            | Self::DuplicateBone { line, .. }
-            | Self::UnknownBone { line, .. }
-            | Self::Hierarchy { line, .. }
-            | Self::BadDof { line, .. }
-            | Self::WrongValueCount { line, .. }
-            | Self::TruncatedFrame { line, .. }
-            | Self::RepeatedBone { line, .. }
-            | Self::NonFinite { line, .. }
-            | Self::MissingAsf { line, .. }
-            | Self::NotText { line, .. } => Some(*line),
-            Self::Empty { .. } | Self::Skeleton { .. } | Self::Clip { .. } | Self::Io { .. } => {
-                None
-            }
-        }
-    }
-}
+error_location!(AsfError {
+    with_line: [
+        Syntax,
+        MissingUnits,
+        BadUnits,
+        DuplicateBone,
+        UnknownBone,
+        Hierarchy,
+        BadDof,
+        WrongValueCount,
+        TruncatedFrame,
+        RepeatedBone,
+        NonFinite,
+        MissingAsf,
+        NotText,
+    ],
+    without_line: [Empty, Skeleton, Clip, Io],
+});

@@ -3,6 +3,8 @@
 
 use thiserror::Error;
 
+use crate::error_location::error_location;
+
 use inbetween_core::clip::ClipError;
 use inbetween_core::skeleton::SkeletonError;
 
@@ -124,48 +126,21 @@ pub enum BvhError {
     },
 }
 
-impl BvhError {
-    /// The file (or source name) the error is about.
-    #[must_use]
-    pub fn file(&self) -> &str {
-        match self {
-            Self::Syntax { file, .. }
-            | Self::Limit { file, .. }
-            | Self::BadChannel { file, .. }
-            | Self::WrongValueCount { file, .. }
-            | Self::NonFinite { file, .. }
-            | Self::BadFrameTime { file, .. }
-            | Self::DuplicateJoint { file, .. }
-            | Self::Empty { file }
-            | Self::NotText { file, .. }
-            | Self::MissingBrace { file, .. }
-            | Self::MissingFrames { file, .. }
-            | Self::Skeleton { file, .. }
-            | Self::Clip { file, .. }
-            | Self::Io { file, .. } => file,
-        }
-    }
-
-    /// The 1-based line the error points at, where there is one.
-    #[must_use]
-    pub fn line(&self) -> Option<usize> {
-        match self {
-            Self::Syntax { line, .. }
-            | Self::Limit { line, .. }
-            | Self::BadChannel { line, .. }
-            | Self::WrongValueCount { line, .. }
-            | Self::NonFinite { line, .. }
-            | Self::BadFrameTime { line, .. }
-            | Self::DuplicateJoint { line, .. }
-            | Self::NotText { line, .. }
-            | Self::MissingBrace { line, .. }
-            | Self::MissingFrames { line, .. } => Some(*line),
-            Self::Empty { .. } | Self::Skeleton { .. } | Self::Clip { .. } | Self::Io { .. } => {
-                None
-            }
-        }
-    }
-}
+error_location!(BvhError {
+    with_line: [
+        Syntax,
+        Limit,
+        BadChannel,
+        WrongValueCount,
+        NonFinite,
+        BadFrameTime,
+        DuplicateJoint,
+        NotText,
+        MissingBrace,
+        MissingFrames,
+    ],
+    without_line: [Empty, Skeleton, Clip, Io],
+});
 
 /// A piece of the input quoted in an error message: short, and with control characters escaped
 /// so that binary garbage cannot mangle a terminal.
