@@ -43,6 +43,42 @@ pub struct ImportInfo {
     pub warnings: Vec<String>,
 }
 
+impl ImportInfo {
+    /// What an importer found in a file read in metres. The floor is placed after reading.
+    pub(crate) fn in_metres(
+        format: &'static str,
+        standing_height_m: f32,
+        axes: impl Into<String>,
+        warnings: Vec<String>,
+    ) -> Self {
+        Self {
+            format,
+            units: "m".into(),
+            metres_per_unit: 1.0,
+            units_guessed: false,
+            standing_height_m,
+            axes: axes.into(),
+            floor: None,
+            warnings,
+        }
+    }
+
+    /// The same, with the file's own units.
+    pub(crate) fn with_units(
+        self,
+        units: impl Into<String>,
+        metres_per_unit: f32,
+        units_guessed: bool,
+    ) -> Self {
+        Self {
+            units: units.into(),
+            metres_per_unit,
+            units_guessed,
+            ..self
+        }
+    }
+}
+
 /// The floor found on reading ([`inbetween_core::floor`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FloorInfo {
@@ -125,16 +161,12 @@ impl Motion {
                 name: name.to_string(),
                 clip,
             }],
-            info: ImportInfo {
-                format: "keys",
-                units: "m".into(),
-                metres_per_unit: 1.0,
-                units_guessed: false,
+            info: ImportInfo::in_metres(
+                "keys",
                 standing_height_m,
-                axes: "Y up, +Z forward (the program's own)".into(),
-                floor: None,
-                warnings: Vec::new(),
-            },
+                "Y up, +Z forward (the program's own)",
+                Vec::new(),
+            ),
             origin: Origin::Keys,
         })
     }
@@ -438,16 +470,13 @@ fn load_motion_as_in_file(path: &Path, opts: &LoadOptions) -> Result<Motion, Loa
                     file.info.length_unit, file.info.length_unit
                 )
             };
-            let info = ImportInfo {
-                format: format.name(),
-                units,
-                metres_per_unit: file.info.metres_per_unit,
-                units_guessed: false,
-                standing_height_m: file.info.standing_height_m,
-                axes: "Y up, +Z forward as in the file".into(),
-                floor: None,
-                warnings: file.info.warnings.clone(),
-            };
+            let info = ImportInfo::in_metres(
+                format.name(),
+                file.info.standing_height_m,
+                "Y up, +Z forward as in the file",
+                file.info.warnings.clone(),
+            )
+            .with_units(units, file.info.metres_per_unit, false);
             Ok(single_clip_motion(
                 path,
                 file.skeleton,
@@ -463,16 +492,17 @@ fn load_motion_as_in_file(path: &Path, opts: &LoadOptions) -> Result<Motion, Loa
                 ..Default::default()
             };
             let file = bvh::load_bvh(path, &bvh_opts)?;
-            let info = ImportInfo {
-                format: Format::Bvh.name(),
-                units: file.info.units_name.to_string(),
-                metres_per_unit: file.info.metres_per_unit,
-                units_guessed: file.info.units_guessed,
-                standing_height_m: file.info.standing_height_m,
-                axes: file.info.axes_description(),
-                floor: None,
-                warnings: file.info.warnings.clone(),
-            };
+            let info = ImportInfo::in_metres(
+                Format::Bvh.name(),
+                file.info.standing_height_m,
+                file.info.axes_description(),
+                file.info.warnings.clone(),
+            )
+            .with_units(
+                file.info.units_name,
+                file.info.metres_per_unit,
+                file.info.units_guessed,
+            );
             Ok(single_clip_motion(
                 path,
                 file.skeleton,
@@ -495,16 +525,12 @@ fn load_motion_as_in_file(path: &Path, opts: &LoadOptions) -> Result<Motion, Loa
                 })
                 .collect();
             let height = file.skeleton.standing_height();
-            let info = ImportInfo {
-                format: format.name(),
-                units: "m".into(),
-                metres_per_unit: 1.0,
-                units_guessed: false,
-                standing_height_m: height,
-                axes: "Y up, +Z forward (glTF convention)".into(),
-                floor: None,
-                warnings: file.info.warnings.clone(),
-            };
+            let info = ImportInfo::in_metres(
+                format.name(),
+                height,
+                "Y up, +Z forward (glTF convention)",
+                file.info.warnings.clone(),
+            );
             Ok(Motion {
                 source: path.to_path_buf(),
                 skeleton: file.skeleton.clone(),
