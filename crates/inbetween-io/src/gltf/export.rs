@@ -9,7 +9,7 @@ use glam::{DMat4, DQuat, DVec3, Quat, Vec3};
 use serde_json::{Value, json};
 
 use super::container::read_beside;
-use super::import::decompose;
+use super::nodes::decompose;
 use super::{GltfError, GltfExportOptions, GltfFile, NodeBinding};
 use inbetween_core::math::align_sign;
 use inbetween_core::{Clip, Skeleton};

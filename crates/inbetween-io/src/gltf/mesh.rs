@@ -16,7 +16,7 @@ use gltf_json::mesh::{Mode, Semantic};
 use gltf_json::validation::Checked;
 
 use super::GltfError;
-use super::import::Importer;
+use super::nodes::Importer;
 
 /// Most vertices over all primitives of one file (a detailed character has ~100k).
 const MAX_VERTICES: usize = 2_000_000;

@@ -6,6 +6,7 @@ mod container;
 mod export;
 mod import;
 mod mesh;
+mod nodes;
 
 use std::path::{Path, PathBuf};
 
