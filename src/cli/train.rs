@@ -14,19 +14,20 @@ use clap::{Args, Subcommand};
 use super::LoadArgs;
 use inbetween_core::kinematics::fk_clip;
 use inbetween_io::{Motion, load_motion};
-use inbetween_learn::checkpoint::{META_FILE, RunMeta};
+use inbetween_learn::checkpoint::{META_FILE, RunMeta, StageMeta as _};
 use inbetween_learn::recipe;
 use inbetween_learn::run_loop::{Progress, RunLoop, RunSettings, StepReport};
 use inbetween_learn::stage2::familiar::{FAMILIAR_FILE, Familiarity};
 use inbetween_learn::stage2::store::BLEND_WORK_DIR;
 use inbetween_learn::stage2::train::{
-    META_FORMAT as STAGE2_FORMAT, Stage2Batch, Stage2Meta, Stage2Trainer, TargetMotionSet,
+    META_FORMAT as STAGE2_FORMAT, Stage2, Stage2Batch, Stage2Meta, Stage2Trainer, TargetMotionSet,
 };
 use inbetween_learn::stage2::window::training_keys;
 use inbetween_learn::stage2::{BaseCurve, InbetweenConfig, KeyCount, KeyLayout, MEMBERS_DIR};
 use inbetween_learn::train::{
-    Batch, META_FORMAT, ModelMeta, SourceSet, Target, Trainer, batch_rng,
+    Batch, META_FORMAT, ModelMeta, SourceSet, Stage1, Target, Trainer, batch_rng,
 };
+use inbetween_learn::trainer::{Stage, Trainer as StageTrainer};
 use inbetween_learn::{DecoderConfig, PointActivation, PointEncoder, Retargeter};
 
 #[derive(Debug, Args)]
@@ -395,31 +396,48 @@ impl Progress for Bar {
     }
 }
 
-/// Where a run starts: the checkpoint's step and training seconds (zero for a new run).
-#[derive(Clone, Copy, Debug, Default)]
-struct StartAt {
-    step: usize,
-    secs: f64,
+/// A stage's trainer for `run` on `device`, its batches split over `--threads`, and resumed
+/// from `--out` with `--resume`; with the training seconds of the runs before (zero for a new
+/// run).
+fn open_trainer<S: Stage>(
+    config: S::Config,
+    target: Target,
+    run: &RunArgs,
+    device: &burn::tensor::Device,
+) -> anyhow::Result<(StageTrainer<S>, f64)> {
+    let mut trainer =
+        StageTrainer::<S>::new(config, target, run.steps, device).with_threads(run.threads()?);
+    let mut earlier_secs = 0.0;
+    if run.resume {
+        let meta = trainer.resume(&run.out)?;
+        earlier_secs = meta.run().train_secs;
+        eprintln!("resuming {} at step {}", run.out.display(), meta.run().step);
+    }
+    Ok((trainer, earlier_secs))
 }
 
-/// Runs one stage's loop with a progress bar and reports how it ended.
-fn train_loop<E>(
+/// Trains `trainer` in `run`'s loop with a progress bar and reports how it ended: `step` trains
+/// on the batch of a step, and each checkpoint saves the model with `meta_for`'s metadata (at
+/// the training seconds and last loss it is given).
+fn train_stage<S: Stage>(
     run: &RunArgs,
     (label, terms): (&'static str, &[&str]),
     stop: &AtomicBool,
-    start: StartAt,
-    step: impl FnMut(usize) -> Result<StepReport, E>,
-    save: impl FnMut(usize, f64, Option<f32>) -> Result<(), E>,
-) -> anyhow::Result<()>
-where
-    E: Into<Box<dyn std::error::Error + Send + Sync>>,
-{
+    (trainer, earlier_secs): (StageTrainer<S>, f64),
+    mut step: impl FnMut(&mut StageTrainer<S>, usize) -> anyhow::Result<StepReport>,
+    meta_for: impl Fn(&StageTrainer<S>, f64, Option<f32>) -> S::Meta,
+) -> anyhow::Result<()> {
+    let start = trainer.step;
+    let trainer = std::cell::RefCell::new(trainer);
     let settings = run.settings();
-    let summary = RunLoop::open(&settings, terms, stop, start.secs)?.run(
-        start.step,
+    let summary = RunLoop::open(&settings, terms, stop, earlier_secs)?.run(
+        start,
         &mut Bar::new(label, run.steps),
-        step,
-        save,
+        |n| step(&mut trainer.borrow_mut(), n),
+        |_, secs, last| {
+            let trainer = trainer.borrow();
+            Ok::<_, anyhow::Error>(trainer.save(&run.out, &meta_for(&trainer, secs, last))?)
+        },
     )?;
     eprintln!(
         "{label}: {} at step {}/{} ({:.1} s this run, {:.3} s/step); last loss {}; saved {}",
@@ -446,61 +464,11 @@ fn stage1(args: &Stage1Args, stop: &AtomicBool) -> anyhow::Result<()> {
         ("--self-rebuild-weight", args.self_rebuild_weight),
         ("--copied-pose-weight", args.copied_pose_weight),
     ])?;
-    let mut config = DecoderConfig::preset(&args.preset)
-        .with_context(|| format!("--preset {}: expected cpu, reference or tiny", args.preset))?;
-    match args.encoder.as_deref() {
-        Some("point-transformer") if config.encoder != PointEncoder::PointTransformer => {
-            config.encoder = PointEncoder::PointTransformer;
-            config.preset.push_str("+pt");
-        }
-        Some("point-net") if config.encoder != PointEncoder::PointNet => {
-            config.encoder = PointEncoder::PointNet;
-            config.preset.push_str("+pointnet");
-        }
-        _ => {}
-    }
-    if args.point_activation.as_deref() == Some("leaky-relu")
-        && config.point_activation != PointActivation::LeakyRelu
-    {
-        config.point_activation = PointActivation::LeakyRelu;
-        config.preset.push_str("+leaky");
-    }
-    if args.end_effector_torso && !config.end_effector_torso {
-        config.end_effector_torso = true;
-        config.preset.push_str("+torso");
-    }
+    let config = stage1_config(args)?;
     let opts = args.load.to_options()?;
     let target = target_with_map(&args.target, &args.body_map, &opts)?;
 
-    let (motions, mut skipped) = load_sources(&args.source)?;
-    let maps = args.source_maps.read()?;
-    maps.check_used(motions.iter().map(|m| &m.skeleton))?;
-    let mut set = SourceSet::default();
-    for motion in &motions {
-        for named in &motion.clips {
-            match set.add(
-                &motion.skeleton,
-                &named.clip,
-                &named.name,
-                config.window_frames,
-                maps.for_skeleton(&motion.skeleton),
-            ) {
-                Ok(true) => {}
-                Ok(false) => skipped += 1,
-                Err(e) => {
-                    eprintln!("skipping {}: {e}", motion.source.display());
-                    skipped += 1;
-                    break;
-                }
-            }
-        }
-    }
-    drop(motions);
-    anyhow::ensure!(
-        !set.clips.is_empty(),
-        "no source clip of at least {} frames at 30 fps",
-        config.window_frames
-    );
+    let (set, skipped) = stage1_sources(args, config.window_frames)?;
     eprintln!(
         "{} source clips ({} frames at 30 fps, {} skeletons, {skipped} skipped); target {} ({} joints, {} valid, fingerprint {})",
         set.clips.len(),
@@ -513,38 +481,8 @@ fn stage1(args: &Stage1Args, stop: &AtomicBool) -> anyhow::Result<()> {
     );
 
     let run = &args.run;
-    let mut trainer =
-        Trainer::new(config, target.clone(), run.steps, &device).with_threads(run.threads()?);
-    let mut earlier_secs = 0.0;
-    if run.resume {
-        let meta = trainer.resume(&run.out)?;
-        earlier_secs = meta.run.train_secs;
-        eprintln!("resuming {} at step {}", run.out.display(), meta.run.step);
-    }
-    let mut overrides = Vec::new();
-    if let Some(w) = args.end_effector_weight {
-        trainer.config.end_effector_weight = w;
-        overrides.push("ee");
-    }
-    if let Some(w) = args.self_rebuild_weight {
-        trainer.config.self_rebuild_weight = w;
-        overrides.push("self");
-    }
-    if let Some(w) = args.copied_pose_weight {
-        trainer.config.copied_pose_weight = w;
-        overrides.push("copied");
-    }
-    if let Some(k) = args.k_neighbours {
-        anyhow::ensure!(k >= 1, "--k-neighbours {k}: expected ≥ 1");
-        trainer.config.k_neighbours = k;
-        overrides.push("k");
-    }
-    for o in overrides {
-        let suffix = format!("+{o}");
-        if !trainer.config.preset.contains(&suffix) {
-            trainer.config.preset.push_str(&suffix);
-        }
-    }
+    let (mut trainer, earlier_secs) = open_trainer::<Stage1>(config, target.clone(), run, &device)?;
+    apply_weight_overrides(args, &mut trainer.config)?;
     let run_meta = RunMeta::new(
         META_FORMAT,
         &target.skeleton,
@@ -559,9 +497,7 @@ fn stage1(args: &Stage1Args, stop: &AtomicBool) -> anyhow::Result<()> {
         target_file: args.target.display().to_string(),
         run: run_meta.at(trainer.step, secs, last),
     };
-    let start = trainer.step;
-    let trainer = std::cell::RefCell::new(trainer);
-    train_loop(
+    train_stage(
         run,
         (
             "stage I",
@@ -576,12 +512,8 @@ fn stage1(args: &Stage1Args, stop: &AtomicBool) -> anyhow::Result<()> {
             ],
         ),
         stop,
-        StartAt {
-            step: start,
-            secs: earlier_secs,
-        },
-        |step| {
-            let mut trainer = trainer.borrow_mut();
+        (trainer, earlier_secs),
+        |trainer, step| {
             let batch = Batch::sample(
                 &set,
                 &trainer.target,
@@ -614,11 +546,101 @@ fn stage1(args: &Stage1Args, stop: &AtomicBool) -> anyhow::Result<()> {
                 ),
             })
         },
-        |_, secs, last| {
-            let trainer = trainer.borrow();
-            Ok(trainer.save(&run.out, &meta_for(&trainer, secs, last))?)
-        },
+        meta_for,
     )
+}
+
+/// Stage I's network: `--preset`, then the encoder, activation and torso options, each named in
+/// the preset it changes.
+fn stage1_config(args: &Stage1Args) -> anyhow::Result<DecoderConfig> {
+    let mut config = DecoderConfig::preset(&args.preset)
+        .with_context(|| format!("--preset {}: expected cpu, reference or tiny", args.preset))?;
+    match args.encoder.as_deref() {
+        Some("point-transformer") if config.encoder != PointEncoder::PointTransformer => {
+            config.encoder = PointEncoder::PointTransformer;
+            config.preset.push_str("+pt");
+        }
+        Some("point-net") if config.encoder != PointEncoder::PointNet => {
+            config.encoder = PointEncoder::PointNet;
+            config.preset.push_str("+pointnet");
+        }
+        _ => {}
+    }
+    if args.point_activation.as_deref() == Some("leaky-relu")
+        && config.point_activation != PointActivation::LeakyRelu
+    {
+        config.point_activation = PointActivation::LeakyRelu;
+        config.preset.push_str("+leaky");
+    }
+    if args.end_effector_torso && !config.end_effector_torso {
+        config.end_effector_torso = true;
+        config.preset.push_str("+torso");
+    }
+    Ok(config)
+}
+
+/// The source clips of stage I, cut to windows of `window_frames`, and how many were skipped.
+fn stage1_sources(args: &Stage1Args, window_frames: usize) -> anyhow::Result<(SourceSet, usize)> {
+    let (motions, mut skipped) = load_sources(&args.source)?;
+    let maps = args.source_maps.read()?;
+    maps.check_used(motions.iter().map(|m| &m.skeleton))?;
+    let mut set = SourceSet::default();
+    for motion in &motions {
+        for named in &motion.clips {
+            match set.add(
+                &motion.skeleton,
+                &named.clip,
+                &named.name,
+                window_frames,
+                maps.for_skeleton(&motion.skeleton),
+            ) {
+                Ok(true) => {}
+                Ok(false) => skipped += 1,
+                Err(e) => {
+                    eprintln!("skipping {}: {e}", motion.source.display());
+                    skipped += 1;
+                    break;
+                }
+            }
+        }
+    }
+    drop(motions);
+    anyhow::ensure!(
+        !set.clips.is_empty(),
+        "no source clip of at least {} frames at 30 fps",
+        window_frames
+    );
+    Ok((set, skipped))
+}
+
+/// The loss weights and neighbour count given on the command line, over those of the preset (or
+/// of the checkpoint resumed), each named in the preset.
+fn apply_weight_overrides(args: &Stage1Args, config: &mut DecoderConfig) -> anyhow::Result<()> {
+    let mut overrides = Vec::new();
+    if let Some(w) = args.end_effector_weight {
+        config.end_effector_weight = w;
+        overrides.push("ee");
+    }
+    if let Some(w) = args.self_rebuild_weight {
+        config.self_rebuild_weight = w;
+        overrides.push("self");
+    }
+    if let Some(w) = args.copied_pose_weight {
+        config.copied_pose_weight = w;
+        overrides.push("copied");
+    }
+    if let Some(k) = args.k_neighbours {
+        anyhow::ensure!(k >= 1, "--k-neighbours {k}: expected ≥ 1");
+        config.k_neighbours = k;
+        overrides.push("k");
+    }
+    for o in overrides {
+        let suffix = format!("+{o}");
+        if !config.preset.contains(&suffix) {
+            config.preset.push_str(&suffix);
+        }
+    }
+    Ok(())
 }
 
 /// Stage I's output for every source clip, once (METHOD retargets fresh windows every step;
@@ -809,14 +831,7 @@ fn stage2(args: &Stage2Args, stop: &AtomicBool) -> anyhow::Result<()> {
     );
 
     let run = &args.run;
-    let mut trainer =
-        Stage2Trainer::new(config, target.clone(), run.steps, &device).with_threads(run.threads()?);
-    let mut earlier_secs = 0.0;
-    if run.resume {
-        let meta = trainer.resume(&run.out)?;
-        earlier_secs = meta.run.train_secs;
-        eprintln!("resuming {} at step {}", run.out.display(), meta.run.step);
-    }
+    let (trainer, earlier_secs) = open_trainer::<Stage2>(config, target.clone(), run, &device)?;
     // The sample of training intervals the floor at cubic compares keys with: drawn as training
     // draws its windows, from the same clips. A finished run resumed gains it (a model trained
     // before it existed), and nothing else changes.
@@ -853,18 +868,12 @@ fn stage2(args: &Stage2Args, stop: &AtomicBool) -> anyhow::Result<()> {
         floor_at_cubic: None,
         run: run_meta.at(trainer.step, secs, last),
     };
-    let start = trainer.step;
-    let trainer = std::cell::RefCell::new(trainer);
-    train_loop(
+    train_stage(
         run,
         ("stage II", &["main", "fk_pos", "fk_rot", "skate"]),
         stop,
-        StartAt {
-            step: start,
-            secs: earlier_secs,
-        },
-        |step| {
-            let mut trainer = trainer.borrow_mut();
+        (trainer, earlier_secs),
+        |trainer, step| {
             let batch = Stage2Batch::sample(
                 &set,
                 &trainer.target,
@@ -883,10 +892,7 @@ fn stage2(args: &Stage2Args, stop: &AtomicBool) -> anyhow::Result<()> {
                 ),
             })
         },
-        |_, secs, last| {
-            let trainer = trainer.borrow();
-            Ok(trainer.save(&run.out, &meta_for(&trainer, secs, last))?)
-        },
+        meta_for,
     )
 }
 
