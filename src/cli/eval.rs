@@ -8,10 +8,12 @@ use anyhow::Context as _;
 use clap::Args;
 
 use super::{LoadArgs, motion_files, progress_bar};
+use inbetween_core::body_map::BodyMap;
 use inbetween_core::contacts::WithContacts;
-use inbetween_core::eval::{EVAL_FPS, EvalClip, EvalConfig, evaluate_with_progress};
+use inbetween_core::eval::{EVAL_FPS, EvalClip, EvalConfig, EvalReport, evaluate_with_progress};
 use inbetween_core::interp::{FillMethod, Interpolator};
 use inbetween_io::{load_motion, save_motion};
+use inbetween_learn::Retargeter;
 use inbetween_learn::stage2::Pcmrl;
 use inbetween_learn::stage2::familiar::FloorAtCubic;
 
@@ -241,83 +243,13 @@ fn save_scored(
 }
 
 pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
-    let mut names = args.method.clone();
-    if names.is_empty() {
-        names = FillMethod::BASELINES.to_vec();
-    }
-    // A model given is a model to score, whatever `--method` lists.
-    if !args.model.is_empty() && !names.contains(&FillMethod::Pcmrl) {
-        names.push(FillMethod::Pcmrl);
-    }
-    let mut methods: Vec<Box<dyn Interpolator>> = Vec::new();
-    let mut recorders: Vec<Arc<Recorded>> = Vec::new();
-    for &m in &names {
-        if let Some(baseline) = m.baseline() {
-            methods.push(baseline);
-        } else {
-            anyhow::ensure!(!args.model.is_empty(), "--method pcmrl needs --model DIR");
-            for spec in &args.model {
-                let (name, dir) = match spec.split_once('=') {
-                    Some((n, d)) => (n.to_string(), d),
-                    None if args.model.len() == 1 => (m.name().to_string(), spec.as_str()),
-                    None => (format!("{m}:{spec}"), spec.as_str()),
-                };
-                let load = || -> anyhow::Result<Pcmrl> {
-                    let device = args.device.device()?;
-                    let mut models = dir.split('+').map(|d| {
-                        Pcmrl::load_on(std::path::Path::new(d), &device)
-                            .with_context(|| format!("loading the model in {d}"))
-                    });
-                    let first = models.next().expect("split gives one part")?;
-                    let rest = models.collect::<anyhow::Result<Vec<_>>>()?;
-                    Ok(first.with_members(rest)?)
-                };
-                let model = Arc::new(load()?.named(name.clone()));
-                if model.familiarity.is_some() {
-                    recorders.push(Arc::new(Recorded::new(Arc::clone(&model))));
-                    methods.push(Box::new(Arc::clone(recorders.last().expect("pushed"))));
-                } else {
-                    methods.push(Box::new(model));
-                }
-                for (share, floor) in variants(&args.cubic_share, &args.floor_at_cubic) {
-                    let mut model = load()?;
-                    let mut label = name.clone();
-                    if let Some(share) = share {
-                        model = model.with_cubic_share(share.clone());
-                        label.push_str(&format!("~cubic={share}"));
-                    }
-                    if let Some(floor) = floor {
-                        model = model.with_floor(*floor);
-                        let floor = floor.map_or_else(|| "off".to_owned(), |f| f.to_string());
-                        label.push_str(&format!("~floor={floor}"));
-                    }
-                    methods.push(Box::new(model.named(label)));
-                }
-                if args.mirror_average {
-                    methods.push(Box::new(
-                        load()?
-                            .with_mirror_average(true)
-                            .named(format!("{name}+mirror-avg")),
-                    ));
-                }
-            }
-        }
-    }
-    let mut methods: Vec<Arc<dyn Interpolator>> = methods
-        .into_iter()
-        .map(|m| -> Arc<dyn Interpolator> { Arc::from(m) })
-        .collect();
+    let (methods, recorders) = methods_to_score(args)?;
     let body_map = args.body_map.read()?;
-    if args.contacts {
-        methods = methods
-            .into_iter()
-            .flat_map(|m| {
-                let with: Arc<dyn Interpolator> =
-                    Arc::new(WithContacts::new(Arc::clone(&m)).with_body_map(body_map.clone()));
-                [m, with]
-            })
-            .collect();
-    }
+    let methods = if args.contacts {
+        with_contacts(methods, body_map.as_ref())
+    } else {
+        methods
+    };
     let files = match args.split {
         None => motion_files(&args.clips)?,
         Some(split) => split_files(args, split)?,
@@ -331,78 +263,9 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         })
         .transpose()?;
     if let Some(dir) = &args.save_moved {
-        // A folder of earlier clips would be scored with these: start from an empty one.
-        let holds_files = std::fs::read_dir(dir).is_ok_and(|mut d| d.next().is_some());
-        anyhow::ensure!(
-            !holds_files,
-            "--save-moved {}: the folder is not empty; give a new one",
-            dir.display()
-        );
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        empty_folder_for_moved(dir)?;
     }
-    let opts = args.load.to_options()?;
-    let bar = progress_bar(files.len() as u64, "loading");
-    let mut clips = Vec::new();
-    for file in &files {
-        let motion = load_motion(file, &opts)?;
-        for named in &motion.clips {
-            let name = if motion.clips.len() == 1 {
-                file.display().to_string()
-            } else {
-                format!("{}#{}", file.display(), named.name)
-            };
-            let moved = match &retargeter {
-                Some(r) if r.target.skeleton.fingerprint() != motion.skeleton.fingerprint() => {
-                    let clip = if args.moved_by == "copy" {
-                        let anatomy = inbetween_core::Anatomy::analyse(&motion.skeleton)
-                            .with_context(|| format!("copying {name} onto stage I's target"))?;
-                        inbetween_learn::copied_pose::copy_clip(
-                            &motion.skeleton,
-                            &anatomy,
-                            &named.clip,
-                            &r.target.skeleton,
-                            &r.target.anatomy,
-                        )
-                        .with_context(|| format!("copying {name} onto stage I's target"))?
-                    } else {
-                        r.retarget(&motion.skeleton, &named.clip)
-                            .with_context(|| format!("moving {name} onto stage I's target"))?
-                    };
-                    Some((r.target.skeleton.clone(), clip))
-                }
-                _ => None,
-            };
-            if let Some(dir) = &args.save_moved {
-                save_scored(dir, clips.len(), file, named, &motion, moved.as_ref())?;
-            }
-            let prepared = match moved {
-                // Stage I's output: metres, 30 fps.
-                Some((skeleton, clip)) => {
-                    EvalClip::prepare(name, skeleton, &clip, 1.0, None, EVAL_FPS)
-                }
-                None => EvalClip::prepare(
-                    name,
-                    motion.skeleton.clone(),
-                    &named.clip,
-                    motion.info.metres_per_unit,
-                    args.source_fps,
-                    EVAL_FPS,
-                ),
-            };
-            let mut prepared = prepared.with_context(|| format!("preparing {}", file.display()))?;
-            if let Some(map) = body_map
-                .as_ref()
-                .filter(|m| m.fingerprint == prepared.skeleton.fingerprint())
-            {
-                prepared = prepared
-                    .with_body_map(map.clone())
-                    .with_context(|| format!("{}: the body map does not fit", file.display()))?;
-            }
-            clips.push(prepared);
-        }
-        bar.inc(1);
-    }
-    bar.finish_and_clear();
+    let clips = load_clips(args, &files, retargeter.as_ref(), body_map.as_ref())?;
     if let (Some(map), Some(path)) = (&body_map, &args.body_map.body_map) {
         anyhow::ensure!(
             clips.iter().any(|c| c.body_map.is_some()),
@@ -425,17 +288,226 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         bar.set_position(done as u64);
     })?;
     bar.finish_and_clear();
+    print_report(&report, clips.len(), files.len(), &recorders);
+    if let Some(path) = &args.json {
+        let text = serde_json::to_string_pretty(&report)?;
+        inbetween_io::write_atomic(path, text.as_bytes())
+            .with_context(|| format!("writing {}", path.display()))?;
+        eprintln!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
+/// One method scored, shared between the windows it fills.
+type Method = Arc<dyn Interpolator>;
+
+/// The methods `--method` and `--model` name, in that order, and the recorders of the models
+/// that say how familiar each window is.
+fn methods_to_score(args: &EvalArgs) -> anyhow::Result<(Vec<Method>, Vec<Arc<Recorded>>)> {
+    let mut names = args.method.clone();
+    if names.is_empty() {
+        names = FillMethod::BASELINES.to_vec();
+    }
+    // A model given is a model to score, whatever `--method` lists.
+    if !args.model.is_empty() && !names.contains(&FillMethod::Pcmrl) {
+        names.push(FillMethod::Pcmrl);
+    }
+    let mut methods: Vec<Box<dyn Interpolator>> = Vec::new();
+    let mut recorders: Vec<Arc<Recorded>> = Vec::new();
+    for &m in &names {
+        if let Some(baseline) = m.baseline() {
+            methods.push(baseline);
+        } else {
+            anyhow::ensure!(!args.model.is_empty(), "--method pcmrl needs --model DIR");
+            for spec in &args.model {
+                push_model(args, m, spec, &mut methods, &mut recorders)?;
+            }
+        }
+    }
+    let methods = methods
+        .into_iter()
+        .map(|m| -> Method { Arc::from(m) })
+        .collect();
+    Ok((methods, recorders))
+}
+
+/// The model of one `--model` spec (`NAME=DIR`, or `DIR`; `DIR+DIR…` for an ensemble), then its
+/// variants: each `--cubic-share` and `--floor-at-cubic`, and with `--mirror-average` the mirror
+/// average.
+fn push_model(
+    args: &EvalArgs,
+    m: FillMethod,
+    spec: &str,
+    methods: &mut Vec<Box<dyn Interpolator>>,
+    recorders: &mut Vec<Arc<Recorded>>,
+) -> anyhow::Result<()> {
+    let (name, dir) = match spec.split_once('=') {
+        Some((n, d)) => (n.to_string(), d),
+        None if args.model.len() == 1 => (m.name().to_string(), spec),
+        None => (format!("{m}:{spec}"), spec),
+    };
+    let load = || -> anyhow::Result<Pcmrl> {
+        let device = args.device.device()?;
+        let mut models = dir.split('+').map(|d| {
+            Pcmrl::load_on(std::path::Path::new(d), &device)
+                .with_context(|| format!("loading the model in {d}"))
+        });
+        let first = models.next().expect("split gives one part")?;
+        let rest = models.collect::<anyhow::Result<Vec<_>>>()?;
+        Ok(first.with_members(rest)?)
+    };
+    let model = Arc::new(load()?.named(name.clone()));
+    if model.familiarity.is_some() {
+        recorders.push(Arc::new(Recorded::new(Arc::clone(&model))));
+        methods.push(Box::new(Arc::clone(recorders.last().expect("pushed"))));
+    } else {
+        methods.push(Box::new(model));
+    }
+    for (share, floor) in variants(&args.cubic_share, &args.floor_at_cubic) {
+        let mut model = load()?;
+        let mut label = name.clone();
+        if let Some(share) = share {
+            model = model.with_cubic_share(share.clone());
+            label.push_str(&format!("~cubic={share}"));
+        }
+        if let Some(floor) = floor {
+            model = model.with_floor(*floor);
+            let floor = floor.map_or_else(|| "off".to_owned(), |f| f.to_string());
+            label.push_str(&format!("~floor={floor}"));
+        }
+        methods.push(Box::new(model.named(label)));
+    }
+    if args.mirror_average {
+        methods.push(Box::new(
+            load()?
+                .with_mirror_average(true)
+                .named(format!("{name}+mirror-avg")),
+        ));
+    }
+    Ok(())
+}
+
+/// Each method, then the same method with the contact pass (`--contacts`).
+fn with_contacts(methods: Vec<Method>, body_map: Option<&BodyMap>) -> Vec<Method> {
+    methods
+        .into_iter()
+        .flat_map(|m| {
+            let with: Method =
+                Arc::new(WithContacts::new(Arc::clone(&m)).with_body_map(body_map.cloned()));
+            [m, with]
+        })
+        .collect()
+}
+
+/// `--save-moved`'s folder, made; one that holds files is refused, since earlier clips in it
+/// would be scored with these.
+fn empty_folder_for_moved(dir: &std::path::Path) -> anyhow::Result<()> {
+    let holds_files = std::fs::read_dir(dir).is_ok_and(|mut d| d.next().is_some());
+    anyhow::ensure!(
+        !holds_files,
+        "--save-moved {}: the folder is not empty; give a new one",
+        dir.display()
+    );
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))
+}
+
+/// Every clip of `files`, moved onto stage I's target where one is given, prepared for scoring
+/// (with the body map where it fits), and saved as scored with `--save-moved`.
+fn load_clips(
+    args: &EvalArgs,
+    files: &[PathBuf],
+    retargeter: Option<&Retargeter>,
+    body_map: Option<&BodyMap>,
+) -> anyhow::Result<Vec<EvalClip>> {
+    let opts = args.load.to_options()?;
+    let bar = progress_bar(files.len() as u64, "loading");
+    let mut clips = Vec::new();
+    for file in files {
+        let motion = load_motion(file, &opts)?;
+        for named in &motion.clips {
+            let name = if motion.clips.len() == 1 {
+                file.display().to_string()
+            } else {
+                format!("{}#{}", file.display(), named.name)
+            };
+            let moved = match retargeter {
+                Some(r) if r.target.skeleton.fingerprint() != motion.skeleton.fingerprint() => {
+                    let clip = moved_onto_target(args, r, &motion, &named.clip, &name)?;
+                    Some((r.target.skeleton.clone(), clip))
+                }
+                _ => None,
+            };
+            if let Some(dir) = &args.save_moved {
+                save_scored(dir, clips.len(), file, named, &motion, moved.as_ref())?;
+            }
+            let prepared = match moved {
+                // Stage I's output: metres, 30 fps.
+                Some((skeleton, clip)) => {
+                    EvalClip::prepare(name, skeleton, &clip, 1.0, None, EVAL_FPS)
+                }
+                None => EvalClip::prepare(
+                    name,
+                    motion.skeleton.clone(),
+                    &named.clip,
+                    motion.info.metres_per_unit,
+                    args.source_fps,
+                    EVAL_FPS,
+                ),
+            };
+            let mut prepared = prepared.with_context(|| format!("preparing {}", file.display()))?;
+            if let Some(map) = body_map.filter(|m| m.fingerprint == prepared.skeleton.fingerprint())
+            {
+                prepared = prepared
+                    .with_body_map(map.clone())
+                    .with_context(|| format!("{}: the body map does not fit", file.display()))?;
+            }
+            clips.push(prepared);
+        }
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    Ok(clips)
+}
+
+/// `clip` (called `name`) on stage I's target: copied pose by pose with `--moved-by copy`, else
+/// retargeted by stage I.
+fn moved_onto_target(
+    args: &EvalArgs,
+    r: &Retargeter,
+    motion: &inbetween_io::Motion,
+    clip: &inbetween_core::Clip,
+    name: &str,
+) -> anyhow::Result<inbetween_core::Clip> {
+    if args.moved_by == "copy" {
+        let anatomy = inbetween_core::Anatomy::analyse(&motion.skeleton)
+            .with_context(|| format!("copying {name} onto stage I's target"))?;
+        inbetween_learn::copied_pose::copy_clip(
+            &motion.skeleton,
+            &anatomy,
+            clip,
+            &r.target.skeleton,
+            &r.target.anatomy,
+        )
+        .with_context(|| format!("copying {name} onto stage I's target"))
+    } else {
+        r.retarget(&motion.skeleton, clip)
+            .with_context(|| format!("moving {name} onto stage I's target"))
+    }
+}
+
+/// The table on stdout, the familiarity of each recorded model, and the first notes on stderr.
+fn print_report(report: &EvalReport, clips: usize, files: usize, recorders: &[Arc<Recorded>]) {
     println!(
         "{} clips from {} files, {} windows of {} frames at {} fps, seed {}",
-        clips.len(),
-        files.len(),
+        clips,
+        files,
         report.windows.len(),
         report.window_len,
         report.fps,
         report.seed
     );
     println!("{}", report.table().trim_end());
-    for recorder in &recorders {
+    for recorder in recorders {
         recorder.print();
     }
     // Skipped short clips can be many: the JSON report lists them all.
@@ -448,11 +520,4 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
             report.notes.len() - 3
         );
     }
-    if let Some(path) = &args.json {
-        let text = serde_json::to_string_pretty(&report)?;
-        inbetween_io::write_atomic(path, text.as_bytes())
-            .with_context(|| format!("writing {}", path.display()))?;
-        eprintln!("wrote {}", path.display());
-    }
-    Ok(())
 }
