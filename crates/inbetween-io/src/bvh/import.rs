@@ -488,52 +488,19 @@ impl<'a> Parser<'a> {
         };
         let frame0_values = frame0.as_ref().map(|(v, _)| v.as_slice());
 
-        // Rest offsets: joints with position channels take their frame-0 value (Bandai's Hips
-        // OFFSET is bogus; its channels hold the truth).
-        let rest_offsets: Vec<[f64; 3]> = joints
-            .iter()
-            .map(|j| match frame0_values {
-                Some(v) if j.parent.is_some() && j.has_position_channel() => j.local_transform(v).0,
-                _ => j.offset,
-            })
-            .collect();
+        let rest_offsets = rest_offsets(&joints, frame0_values);
 
         let detect = Detection::run(&joints, &rest_offsets, frame0_values, file)?;
         let up_used = opts.up.unwrap_or(detect.up);
         let height_file_units = detect.extent_file_units[up_used.index()];
-        let units_given = opts.units.filter(|m| m.is_finite() && *m > 0.0);
-        if let Some(m) = opts.units.filter(|_| units_given.is_none()) {
-            warnings.push(format!(
-                "ignored the units override {m} (metres per unit must be positive)"
-            ));
-        }
-        let (units_name, metres_per_unit, units_guessed) = match units_given {
-            Some(m) => {
-                let name = KNOWN_UNITS
-                    .iter()
-                    .find(|u| (u.1 - m).abs() <= 1e-6 * m)
-                    .map_or("custom", |u| u.0);
-                (name, m, false)
-            }
-            None => {
-                let (name, m) = guess_units(height_file_units);
-                (name, m, true)
-            }
-        };
+        let (units_name, metres_per_unit, units_guessed) =
+            choose_units(opts.units, height_file_units, &mut warnings);
         let scale = f64::from(metres_per_unit);
 
         let skeleton = build_skeleton(&joints, &rest_offsets, scale, file)?;
 
-        let world_from_file = up_to_y(up_used);
-        let facing = facing_warning(&joints, &detect, world_from_file);
-        if let Some(w) = facing.filter(|_| !opts.facing_fix) {
-            warnings.push(w);
-        }
-        let world_from_file = if opts.facing_fix {
-            Quat::from_rotation_y(std::f32::consts::PI) * world_from_file
-        } else {
-            world_from_file
-        };
+        let world_from_file =
+            world_from_file(&joints, &detect, up_used, opts.facing_fix, &mut warnings);
 
         let clip = match frame0 {
             None => None,
@@ -595,6 +562,68 @@ impl<'a> Parser<'a> {
             clip,
             info,
         })
+    }
+}
+
+/// Rest offsets: joints with position channels take their frame-0 value (Bandai's Hips OFFSET is
+/// bogus; its channels hold the truth).
+fn rest_offsets(joints: &[RawJoint], frame0_values: Option<&[f64]>) -> Vec<[f64; 3]> {
+    joints
+        .iter()
+        .map(|j| match frame0_values {
+            Some(v) if j.parent.is_some() && j.has_position_channel() => j.local_transform(v).0,
+            _ => j.offset,
+        })
+        .collect()
+}
+
+/// Metres per file unit, its name, and whether it was guessed: the override where it is a
+/// positive number (named after the known unit it matches), else guessed from the standing
+/// height in file units. An override that is not usable is ignored with a warning.
+fn choose_units(
+    given: Option<f32>,
+    height_file_units: f32,
+    warnings: &mut Vec<String>,
+) -> (&'static str, f32, bool) {
+    let units_given = given.filter(|m| m.is_finite() && *m > 0.0);
+    if let Some(m) = given.filter(|_| units_given.is_none()) {
+        warnings.push(format!(
+            "ignored the units override {m} (metres per unit must be positive)"
+        ));
+    }
+    match units_given {
+        Some(m) => {
+            let name = KNOWN_UNITS
+                .iter()
+                .find(|u| (u.1 - m).abs() <= 1e-6 * m)
+                .map_or("custom", |u| u.0);
+            (name, m, false)
+        }
+        None => {
+            let (name, m) = guess_units(height_file_units);
+            (name, m, true)
+        }
+    }
+}
+
+/// The turn from the file's axes to ours: `up` onto +Y, then half a turn about it with
+/// `facing_fix`. Without the fix, a character that seems to face away gets a warning.
+fn world_from_file(
+    joints: &[RawJoint],
+    detect: &Detection,
+    up: Axis,
+    facing_fix: bool,
+    warnings: &mut Vec<String>,
+) -> Quat {
+    let world_from_file = up_to_y(up);
+    let facing = facing_warning(joints, detect, world_from_file);
+    if let Some(w) = facing.filter(|_| !facing_fix) {
+        warnings.push(w);
+    }
+    if facing_fix {
+        Quat::from_rotation_y(std::f32::consts::PI) * world_from_file
+    } else {
+        world_from_file
     }
 }
 
