@@ -140,178 +140,23 @@ impl Anatomy {
                 skeleton: fingerprint,
             });
         }
-        let find = |role: &str, name: &Option<String>| -> Result<Option<usize>, BodyMapError> {
-            name.as_ref()
-                .map(|n| {
-                    skeleton.find(n).ok_or_else(|| BodyMapError::UnknownJoint {
-                        role: role.to_string(),
-                        name: n.clone(),
-                    })
-                })
-                .transpose()
-        };
-        let need = |role: &str, name: &Option<String>, why| {
-            find(role, name)?.ok_or_else(|| BodyMapError::MissingRole {
-                role: role.to_string(),
-                why,
-            })
-        };
-        let hips = need("hips", &map.hips, "the joint the legs hang from is needed")?;
-        let head = need("head", &map.head, "the top of the spine chain is needed")?;
-        let neck = find("neck", &map.neck)?;
-        let misplaced = |role: &str, j: usize, why: String| BodyMapError::Misplaced {
-            role: role.to_string(),
-            name: skeleton.joint(j).name.clone(),
-            why,
-        };
-
-        // The spine chain: root to head; hips, spine joints and neck on it, in order.
-        let mut spine_chain = vec![head];
-        let mut cur = head;
-        while let Some(p) = skeleton.parent(cur) {
-            spine_chain.push(p);
-            cur = p;
-        }
-        spine_chain.reverse();
-        let at = |j: usize| spine_chain.iter().position(|&c| c == j);
-        let head_name = &skeleton.joint(head).name;
-        let hips_at = at(hips).ok_or_else(|| {
-            misplaced(
-                "hips",
-                hips,
-                format!("is not above the head `{head_name}` in the hierarchy"),
-            )
-        })?;
-        if hips == head {
-            return Err(misplaced("hips", hips, "is also the head".to_string()));
-        }
-        let mut last = hips_at;
-        let mut spine_roles: Vec<(String, usize)> = Vec::new();
-        for (i, name) in map.spine.iter().enumerate() {
-            let role = format!("spine[{i}]");
-            let j = need(&role, &Some(name.clone()), "")?;
-            spine_roles.push((role, j));
-        }
-        if let Some(n) = neck {
-            spine_roles.push(("neck".to_string(), n));
-        }
-        for (role, j) in spine_roles {
-            match at(j) {
-                Some(p) if p > last && j != head => last = p,
-                _ => {
-                    return Err(misplaced(
-                        &role,
-                        j,
-                        format!(
-                            "is not on the chain from the hips up to the head `{head_name}`, above the joints before it"
-                        ),
-                    ));
-                }
-            }
-        }
+        let joints = MapJoints { skeleton };
+        let hips = joints.need("hips", &map.hips, "the joint the legs hang from is needed")?;
+        let head = joints.need("head", &map.head, "the top of the spine chain is needed")?;
+        let neck = joints.find("neck", &map.neck)?;
+        let spine_chain = joints.spine_chain(map, hips, head, neck)?;
         let mut on_chain = vec![false; skeleton.len()];
         for &j in &spine_chain {
             on_chain[j] = true;
         }
-
-        let limb = |side: &str, s: &BodySide, arm: bool| -> Result<Limb, BodyMapError> {
-            let r = |role: &str| format!("{side}.{role}");
-            let (root, upper, lower, end, tip) = if arm {
-                (
-                    find(&r("clavicle"), &s.clavicle)?,
-                    need(&r("upper_arm"), &s.upper_arm, "an arm needs its upper arm")?,
-                    need(&r("forearm"), &s.forearm, "an arm needs its forearm")?,
-                    need(&r("hand"), &s.hand, "an arm needs its hand")?,
-                    None,
-                )
-            } else {
-                (
-                    None,
-                    need(&r("thigh"), &s.thigh, "a leg needs its thigh")?,
-                    need(&r("shin"), &s.shin, "a leg needs its shin")?,
-                    need(&r("foot"), &s.foot, "a leg needs its foot")?,
-                    find(&r("toe"), &s.toe)?,
-                )
-            };
-            // Each joint below the one before it, all off the spine chain.
-            let names = if arm {
-                ["clavicle", "upper_arm", "forearm", "hand", ""]
-            } else {
-                ["", "thigh", "shin", "foot", "toe"]
-            };
-            let chain = [root, Some(upper), Some(lower), Some(end), tip];
-            // A limb of two bones (RobotExpressive's legs) may name its end as its lower joint.
-            let mut above: Option<usize> = None;
-            for (i, (j, role)) in chain.iter().zip(names).enumerate() {
-                let Some(j) = *j else { continue };
-                if on_chain[j] {
-                    return Err(misplaced(&r(role), j, "is on the spine chain".to_string()));
-                }
-                let two_bones = i == 3 && j == lower;
-                if let Some(a) = above
-                    && ((a == j && !two_bones) || !skeleton.is_ancestor_or_self(a, j))
-                {
-                    return Err(misplaced(
-                        &r(role),
-                        j,
-                        format!("is not below `{}`", skeleton.joint(a).name),
-                    ));
-                }
-                above = Some(j);
-            }
-            let mut limb = Limb {
-                root,
-                upper,
-                lower,
-                end,
-                tip,
-            };
-            let branch = limb_branch(skeleton, &on_chain, limb);
-            if !arm && branch != upper {
-                limb.root = Some(branch);
-            }
-            let attach = skeleton.parent(branch).unwrap_or(branch);
-            if !skeleton.is_ancestor_or_self(hips, attach) {
-                return Err(misplaced(
-                    &r(names[1]),
-                    upper,
-                    format!(
-                        "does not hang below the hips `{}`",
-                        skeleton.joint(hips).name
-                    ),
-                ));
-            }
-            Ok(limb)
-        };
+        let limb = |side, s, arm| joints.limb(side, s, arm, hips, &on_chain);
         let limbs = Limbs {
             left_arm: limb("left", &map.left, true)?,
             right_arm: limb("right", &map.right, true)?,
             left_leg: limb("left", &map.left, false)?,
             right_leg: limb("right", &map.right, false)?,
         };
-        // The four limbs are four: no joint of one in another, no limb inside another.
-        let limb_roles = [
-            ("left", "upper_arm", limbs.left_arm),
-            ("right", "upper_arm", limbs.right_arm),
-            ("left", "thigh", limbs.left_leg),
-            ("right", "thigh", limbs.right_leg),
-        ];
-        for (i, &(side_a, role_a, a)) in limb_roles.iter().enumerate() {
-            for &(side_b, role_b, b) in &limb_roles[i + 1..] {
-                let inside = skeleton.is_ancestor_or_self(a.first(), b.first())
-                    || skeleton.is_ancestor_or_self(b.first(), a.first());
-                if inside {
-                    return Err(misplaced(
-                        &format!("{side_b}.{role_b}"),
-                        b.upper,
-                        format!(
-                            "shares its limb with {side_a}.{role_a} (`{}`): each side needs its own joints",
-                            skeleton.joint(a.upper).name
-                        ),
-                    ));
-                }
-            }
-        }
+        joints.check_limbs_apart(&limbs)?;
         let roles = Roles {
             spine_chain,
             pelvis: hips,
@@ -326,6 +171,214 @@ impl Anatomy {
             roles,
             vec!["roles from a body map".to_string()],
         ))
+    }
+}
+
+/// The joints a body map names, looked up and checked in its skeleton.
+struct MapJoints<'s> {
+    skeleton: &'s Skeleton,
+}
+
+impl MapJoints<'_> {
+    /// The joint `name` (for `role`), if the map names one; a name the skeleton lacks is refused.
+    fn find(&self, role: &str, name: &Option<String>) -> Result<Option<usize>, BodyMapError> {
+        name.as_ref()
+            .map(|n| {
+                self.skeleton
+                    .find(n)
+                    .ok_or_else(|| BodyMapError::UnknownJoint {
+                        role: role.to_string(),
+                        name: n.clone(),
+                    })
+            })
+            .transpose()
+    }
+
+    /// [`Self::find`] for a role the map must give (`why` says why).
+    fn need(
+        &self,
+        role: &str,
+        name: &Option<String>,
+        why: &'static str,
+    ) -> Result<usize, BodyMapError> {
+        self.find(role, name)?
+            .ok_or_else(|| BodyMapError::MissingRole {
+                role: role.to_string(),
+                why,
+            })
+    }
+
+    /// The error for joint `j`, given as `role`, where it cannot be (`why`).
+    fn misplaced(&self, role: &str, j: usize, why: String) -> BodyMapError {
+        BodyMapError::Misplaced {
+            role: role.to_string(),
+            name: self.skeleton.joint(j).name.clone(),
+            why,
+        }
+    }
+
+    /// The spine chain: root to head, with the hips, the map's spine joints and the neck on it,
+    /// in that order.
+    fn spine_chain(
+        &self,
+        map: &BodyMap,
+        hips: usize,
+        head: usize,
+        neck: Option<usize>,
+    ) -> Result<Vec<usize>, BodyMapError> {
+        let skeleton = self.skeleton;
+        let mut spine_chain = vec![head];
+        let mut cur = head;
+        while let Some(p) = skeleton.parent(cur) {
+            spine_chain.push(p);
+            cur = p;
+        }
+        spine_chain.reverse();
+        let at = |j: usize| spine_chain.iter().position(|&c| c == j);
+        let head_name = &skeleton.joint(head).name;
+        let hips_at = at(hips).ok_or_else(|| {
+            self.misplaced(
+                "hips",
+                hips,
+                format!("is not above the head `{head_name}` in the hierarchy"),
+            )
+        })?;
+        if hips == head {
+            return Err(self.misplaced("hips", hips, "is also the head".to_string()));
+        }
+        let mut last = hips_at;
+        let mut spine_roles: Vec<(String, usize)> = Vec::new();
+        for (i, name) in map.spine.iter().enumerate() {
+            let role = format!("spine[{i}]");
+            let j = self.need(&role, &Some(name.clone()), "")?;
+            spine_roles.push((role, j));
+        }
+        if let Some(n) = neck {
+            spine_roles.push(("neck".to_string(), n));
+        }
+        for (role, j) in spine_roles {
+            match at(j) {
+                Some(p) if p > last && j != head => last = p,
+                _ => {
+                    return Err(self.misplaced(
+                        &role,
+                        j,
+                        format!(
+                            "is not on the chain from the hips up to the head `{head_name}`, above the joints before it"
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(spine_chain)
+    }
+
+    /// One arm or leg of `side`: each joint below the one before it, all off the spine chain
+    /// (`on_chain`), hanging below the hips.
+    fn limb(
+        &self,
+        side: &str,
+        s: &BodySide,
+        arm: bool,
+        hips: usize,
+        on_chain: &[bool],
+    ) -> Result<Limb, BodyMapError> {
+        let skeleton = self.skeleton;
+        let r = |role: &str| format!("{side}.{role}");
+        let (root, upper, lower, end, tip) = if arm {
+            (
+                self.find(&r("clavicle"), &s.clavicle)?,
+                self.need(&r("upper_arm"), &s.upper_arm, "an arm needs its upper arm")?,
+                self.need(&r("forearm"), &s.forearm, "an arm needs its forearm")?,
+                self.need(&r("hand"), &s.hand, "an arm needs its hand")?,
+                None,
+            )
+        } else {
+            (
+                None,
+                self.need(&r("thigh"), &s.thigh, "a leg needs its thigh")?,
+                self.need(&r("shin"), &s.shin, "a leg needs its shin")?,
+                self.need(&r("foot"), &s.foot, "a leg needs its foot")?,
+                self.find(&r("toe"), &s.toe)?,
+            )
+        };
+        // Each joint below the one before it, all off the spine chain.
+        let names = if arm {
+            ["clavicle", "upper_arm", "forearm", "hand", ""]
+        } else {
+            ["", "thigh", "shin", "foot", "toe"]
+        };
+        let chain = [root, Some(upper), Some(lower), Some(end), tip];
+        // A limb of two bones (RobotExpressive's legs) may name its end as its lower joint.
+        let mut above: Option<usize> = None;
+        for (i, (j, role)) in chain.iter().zip(names).enumerate() {
+            let Some(j) = *j else { continue };
+            if on_chain[j] {
+                return Err(self.misplaced(&r(role), j, "is on the spine chain".to_string()));
+            }
+            let two_bones = i == 3 && j == lower;
+            if let Some(a) = above
+                && ((a == j && !two_bones) || !skeleton.is_ancestor_or_self(a, j))
+            {
+                return Err(self.misplaced(
+                    &r(role),
+                    j,
+                    format!("is not below `{}`", skeleton.joint(a).name),
+                ));
+            }
+            above = Some(j);
+        }
+        let mut limb = Limb {
+            root,
+            upper,
+            lower,
+            end,
+            tip,
+        };
+        let branch = limb_branch(skeleton, on_chain, limb);
+        if !arm && branch != upper {
+            limb.root = Some(branch);
+        }
+        let attach = skeleton.parent(branch).unwrap_or(branch);
+        if !skeleton.is_ancestor_or_self(hips, attach) {
+            return Err(self.misplaced(
+                &r(names[1]),
+                upper,
+                format!(
+                    "does not hang below the hips `{}`",
+                    skeleton.joint(hips).name
+                ),
+            ));
+        }
+        Ok(limb)
+    }
+
+    /// The four limbs are four: no joint of one in another, no limb inside another.
+    fn check_limbs_apart(&self, limbs: &Limbs) -> Result<(), BodyMapError> {
+        let skeleton = self.skeleton;
+        let limb_roles = [
+            ("left", "upper_arm", limbs.left_arm),
+            ("right", "upper_arm", limbs.right_arm),
+            ("left", "thigh", limbs.left_leg),
+            ("right", "thigh", limbs.right_leg),
+        ];
+        for (i, &(side_a, role_a, a)) in limb_roles.iter().enumerate() {
+            for &(side_b, role_b, b) in &limb_roles[i + 1..] {
+                let inside = skeleton.is_ancestor_or_self(a.first(), b.first())
+                    || skeleton.is_ancestor_or_self(b.first(), a.first());
+                if inside {
+                    return Err(self.misplaced(
+                        &format!("{side_b}.{role_b}"),
+                        b.upper,
+                        format!(
+                            "shares its limb with {side_a}.{role_a} (`{}`): each side needs its own joints",
+                            skeleton.joint(a.upper).name
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
     }
 }
 
