@@ -2,6 +2,7 @@
 //! units and f64; [`AsfSkeleton::skeleton`] turns it into the core's joints.
 
 use std::collections::HashMap;
+use std::iter::Peekable;
 
 use glam::{DQuat, Vec3};
 
@@ -613,7 +614,6 @@ fn read_bones(p: &Parser<'_>, tokens: &[Token<'_>]) -> Result<Vec<AsfBone>, AsfE
         let mut axis = ([0.0; 3], [Axis::X, Axis::Y, Axis::Z]);
         let mut dofs = Vec::new();
         let mut limits = Vec::new();
-        let bone_name = |name: &Option<String>| name.clone().unwrap_or_else(|| "?".into());
         loop {
             let Some(t) = it.next() else {
                 return Err(p.syntax(
@@ -661,59 +661,9 @@ fn read_bones(p: &Parser<'_>, tokens: &[Token<'_>]) -> Result<Vec<AsfBone>, AsfE
                     }
                     length = Some(l);
                 }
-                "axis" => {
-                    let angles = p.vec3(&mut it, t.line, "the bone's axis")?;
-                    let order = it.peek().copied().filter(|o| o.line == t.line);
-                    let order = match order {
-                        Some(o) => {
-                            it.next();
-                            axis_order(o.text).ok_or_else(|| {
-                                p.syntax(o.line, "an axis order (e.g. XYZ)", quote(o.text))
-                            })?
-                        }
-                        None => [Axis::X, Axis::Y, Axis::Z],
-                    };
-                    axis = (angles, order);
-                }
-                "dof" => {
-                    while let Some(&d) = it.peek().filter(|d| d.line == t.line) {
-                        it.next();
-                        let lower = d.text.to_ascii_lowercase();
-                        let bad = |why| AsfError::BadDof {
-                            file: p.file.to_string(),
-                            line: d.line,
-                            bone: bone_name(&name),
-                            dof: quote(d.text),
-                            why,
-                        };
-                        let rot = lower.strip_prefix('r').and_then(|a| a.parse::<Axis>().ok());
-                        match rot {
-                            Some(a) if dofs.contains(&a) => return Err(bad("it is listed twice")),
-                            Some(a) => dofs.push(a),
-                            None if matches!(lower.as_str(), "tx" | "ty" | "tz" | "l") => {
-                                return Err(bad(
-                                    "translation and length degrees of freedom are not supported \
-                                     (only rx, ry and rz)",
-                                ));
-                            }
-                            None => return Err(bad("expected rx, ry or rz")),
-                        }
-                    }
-                }
-                "limits" => {
-                    limits.clear();
-                    while let Some(&v) = it.peek() {
-                        let (Ok(lo), Some(hi)) = (
-                            v.text.parse::<f64>(),
-                            it.clone().nth(1).and_then(|h| h.text.parse::<f64>().ok()),
-                        ) else {
-                            break;
-                        };
-                        it.next();
-                        it.next();
-                        limits.push((lo, hi));
-                    }
-                }
+                "axis" => axis = read_axis(p, &mut it, t.line)?,
+                "dof" => read_dofs(p, &mut it, t.line, name.as_deref(), &mut dofs)?,
+                "limits" => limits = read_limits(&mut it),
                 "bodymass" | "cofmass" => {
                     p.number(it.next(), t.line, t.text)?;
                 }
@@ -726,38 +676,8 @@ fn read_bones(p: &Parser<'_>, tokens: &[Token<'_>]) -> Result<Vec<AsfBone>, AsfE
                 }
             }
         }
-        let Some(name) = name else {
-            return Err(p.syntax(begin.line, "a `name` in this bone", "none".into()));
-        };
-        if let Some(&first) = first_line.get(&name) {
-            return Err(AsfError::DuplicateBone {
-                file: p.file.to_string(),
-                line: begin.line,
-                name,
-                first_line: first,
-            });
-        }
-        let Some(direction) = direction else {
-            return Err(p.syntax(
-                begin.line,
-                format!("a `direction` in bone `{name}`"),
-                "none".into(),
-            ));
-        };
-        let Some(length) = length else {
-            return Err(p.syntax(
-                begin.line,
-                format!("a `length` in bone `{name}`"),
-                "none".into(),
-            ));
-        };
-        // Direction is meant to be a unit vector; a sloppy one keeps the bone's stated length.
-        let norm = direction.iter().map(|d| d * d).sum::<f64>().sqrt();
-        let direction = if norm > 1e-12 {
-            direction.map(|d| d / norm)
-        } else {
-            [0.0; 3]
-        };
+        let (name, direction, length) =
+            required_fields(p, begin.line, name, direction, length, &first_line)?;
         first_line.insert(name.clone(), begin.line);
         bones.push(AsfBone {
             name,
@@ -772,6 +692,119 @@ fn read_bones(p: &Parser<'_>, tokens: &[Token<'_>]) -> Result<Vec<AsfBone>, AsfE
         });
     }
     Ok(bones)
+}
+
+/// What a bone begun on `line` must have: a name not used before (`first_line` holds those), a
+/// direction (made a unit vector) and a length.
+fn required_fields(
+    p: &Parser<'_>,
+    line: usize,
+    name: Option<String>,
+    direction: Option<[f64; 3]>,
+    length: Option<f64>,
+    first_line: &HashMap<String, usize>,
+) -> Result<(String, [f64; 3], f64), AsfError> {
+    let Some(name) = name else {
+        return Err(p.syntax(line, "a `name` in this bone", "none".into()));
+    };
+    if let Some(&first) = first_line.get(&name) {
+        return Err(AsfError::DuplicateBone {
+            file: p.file.to_string(),
+            line,
+            name,
+            first_line: first,
+        });
+    }
+    let Some(direction) = direction else {
+        return Err(p.syntax(
+            line,
+            format!("a `direction` in bone `{name}`"),
+            "none".into(),
+        ));
+    };
+    let Some(length) = length else {
+        return Err(p.syntax(line, format!("a `length` in bone `{name}`"), "none".into()));
+    };
+    // Direction is meant to be a unit vector; a sloppy one keeps the bone's stated length.
+    let norm = direction.iter().map(|d| d * d).sum::<f64>().sqrt();
+    let direction = if norm > 1e-12 {
+        direction.map(|d| d / norm)
+    } else {
+        [0.0; 3]
+    };
+    Ok((name, direction, length))
+}
+
+/// What follows a bone's `axis`: three angles, then the order they turn in where the line goes
+/// on (XYZ where it does not).
+fn read_axis<'a>(
+    p: &Parser<'a>,
+    it: &mut Peekable<impl Iterator<Item = Token<'a>>>,
+    line: usize,
+) -> Result<([f64; 3], [Axis; 3]), AsfError> {
+    let angles = p.vec3(it, line, "the bone's axis")?;
+    let order = it.peek().copied().filter(|o| o.line == line);
+    let order = match order {
+        Some(o) => {
+            it.next();
+            axis_order(o.text)
+                .ok_or_else(|| p.syntax(o.line, "an axis order (e.g. XYZ)", quote(o.text)))?
+        }
+        None => [Axis::X, Axis::Y, Axis::Z],
+    };
+    Ok((angles, order))
+}
+
+/// The rotations on a bone's `dof` line, added to `dofs`; one listed twice, a translation or a
+/// length is refused (the error names `bone`, `?` before its `name`).
+fn read_dofs<'a>(
+    p: &Parser<'a>,
+    it: &mut Peekable<impl Iterator<Item = Token<'a>>>,
+    line: usize,
+    bone: Option<&str>,
+    dofs: &mut Vec<Axis>,
+) -> Result<(), AsfError> {
+    while let Some(&d) = it.peek().filter(|d| d.line == line) {
+        it.next();
+        let lower = d.text.to_ascii_lowercase();
+        let bad = |why| AsfError::BadDof {
+            file: p.file.to_string(),
+            line: d.line,
+            bone: bone.unwrap_or("?").to_string(),
+            dof: quote(d.text),
+            why,
+        };
+        let rot = lower.strip_prefix('r').and_then(|a| a.parse::<Axis>().ok());
+        match rot {
+            Some(a) if dofs.contains(&a) => return Err(bad("it is listed twice")),
+            Some(a) => dofs.push(a),
+            None if matches!(lower.as_str(), "tx" | "ty" | "tz" | "l") => {
+                return Err(bad(
+                    "translation and length degrees of freedom are not supported \
+                     (only rx, ry and rz)",
+                ));
+            }
+            None => return Err(bad("expected rx, ry or rz")),
+        }
+    }
+    Ok(())
+}
+
+/// The `(low, high)` pairs after a bone's `limits`, as long as two numbers follow.
+fn read_limits<'a>(it: &mut Peekable<impl Iterator<Item = Token<'a>> + Clone>) -> Vec<(f64, f64)> {
+    let mut limits = Vec::new();
+    while let Some(&v) = it.peek() {
+        let (Ok(lo), Some(hi)) = (
+            v.text.parse::<f64>(),
+            it.clone().nth(1).and_then(|h| h.text.parse::<f64>().ok()),
+        ) else {
+            break;
+        };
+        it.next();
+        it.next();
+        limits.push((lo, hi));
+    }
+    limits
 }
 
 /// `:hierarchy` → children of the root (index 0) and of each bone (index + 1), in file order.
