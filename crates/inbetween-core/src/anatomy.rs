@@ -404,43 +404,13 @@ pub(crate) fn find_roles(
 ) -> Result<Roles, AnatomyError> {
     let n = skeleton.len();
     let names = Names::new(skeleton);
-    let sides = &names.side;
-    let named_helper = &names.helper;
-
-    let sums = SubtreeSums::new(skeleton, sides, pos);
+    let sums = SubtreeSums::new(skeleton, &names.side, pos);
     let spine_chain = spine_chain(skeleton, &names, &sums, pos, warnings);
     let head = *spine_chain.last().unwrap_or(&0);
     let on_chain = membership(n, &spine_chain);
     let helper = helper_joints(skeleton, &names, &on_chain);
 
-    // Limb branches: children of chain joints that are not on the chain, have children of
-    // their own (eyes and IK targets are single joints) and have a side; below a child
-    // without a side (a pelvis beside the spine, a chest or clavicle root), its children.
-    let candidate = |j: usize| !on_chain[j] && !named_helper[j] && !skeleton.children(j).is_empty();
-    let mut levels: Vec<(usize, Vec<(usize, Side)>)> = Vec::new();
-    for &c in &spine_chain {
-        let mut limbs = Vec::new();
-        for &child in skeleton.children(c) {
-            if !candidate(child) {
-                continue;
-            }
-            if let Some(side) = branch_side(&sums, child, pos, c) {
-                limbs.push((child, side));
-            } else {
-                for &grandchild in skeleton.children(child) {
-                    if !candidate(grandchild) || sides[grandchild].is_none() {
-                        continue;
-                    }
-                    if let Some(side) = branch_side(&sums, grandchild, pos, c) {
-                        limbs.push((grandchild, side));
-                    }
-                }
-            }
-        }
-        if limbs.iter().any(|l| l.1 == Side::Left) && limbs.iter().any(|l| l.1 == Side::Right) {
-            levels.push((c, limbs));
-        }
-    }
+    let levels = limb_levels(skeleton, &names, &sums, pos, &spine_chain, &on_chain);
     let Some((pelvis, leg_branches)) = levels.first().cloned() else {
         return Err(AnatomyError::NotHuman {
             what: "the legs",
@@ -471,59 +441,11 @@ pub(crate) fn find_roles(
             .unwrap_or(0)
     };
 
-    let find_effector =
-        |chain: &[usize], words: &[&[&str]], what: &str, warnings: &mut Vec<String>| -> usize {
-            for group_words in words {
-                if let Some(&j) = chain.iter().find(|&&j| names.has(j, group_words)) {
-                    return j;
-                }
-            }
-            // No name says it: the first joint where the chain fans out (fingers), else its end.
-            let j = chain
-                .iter()
-                .copied()
-                .find(|&j| skeleton.children(j).iter().filter(|&&c| !helper[c]).count() >= 2)
-                .unwrap_or(chain[chain.len() - 1]);
-            warnings.push(format!(
-                "no joint named like a {what}: using `{}`",
-                skeleton.joint(j).name
-            ));
-            j
-        };
-    let hand_words: &[&[&str]] = &[&["hand", "wrist", "palm"]];
-    let foot_words: &[&[&str]] = &[&["toe", "toes", "toebase", "ball"], &["foot", "ankle"]];
-    let leg = |branch: usize, warnings: &mut Vec<String>| -> Limb {
-        let chain = main_chain(skeleton, branch, &helper, &sums.size);
-        let effector = find_effector(&chain, foot_words, "foot or toe", warnings);
-        let upto = &chain[..=chain.iter().position(|&j| j == effector).unwrap_or(0)];
-        // The ankle: a toe effector hangs from the joint named foot or ankle (else its parent).
-        let (end, tip) = if names.has(effector, foot_words[0]) {
-            let named = upto
-                .iter()
-                .rev()
-                .skip(1)
-                .find(|&&j| names.has(j, foot_words[1]));
-            match (named, skeleton.parent(effector)) {
-                (Some(&a), _) => (a, Some(effector)),
-                (None, Some(p)) if upto.contains(&p) => (p, Some(effector)),
-                _ => (effector, None),
-            }
-        } else if names.has(effector, &["ankle"])
-            && let Some(&next) = chain.get(upto.len())
-            && names.has(next, &["foot"])
-        {
-            // SMPL's and Kinect's ankle → foot: the foot is the toe.
-            (effector, Some(next))
-        } else {
-            (effector, None)
-        };
-        limb_from_chain(upto, end, tip, &helper)
-    };
-    let arm = |branch: usize, warnings: &mut Vec<String>| -> Limb {
-        let chain = main_chain(skeleton, branch, &helper, &sums.size);
-        let end = find_effector(&chain, hand_words, "hand", warnings);
-        let upto = &chain[..=chain.iter().position(|&j| j == end).unwrap_or(0)];
-        limb_from_chain(upto, end, None, &helper)
+    let limbs = LimbFinder {
+        skeleton,
+        names: &names,
+        helper: &helper,
+        size: &sums.size,
     };
     let (la, ra) = (
         pick(&arm_branches, Side::Left),
@@ -535,22 +457,12 @@ pub(crate) fn find_roles(
     );
     // Feet before hands: the order today's warnings come in.
     let mut effector_warnings = Vec::new();
-    let left_leg = leg(ll, &mut effector_warnings);
-    let right_leg = leg(rl, &mut effector_warnings);
-    let left_arm = arm(la, &mut effector_warnings);
-    let right_arm = arm(ra, &mut effector_warnings);
+    let left_leg = limbs.leg(ll, &mut effector_warnings);
+    let right_leg = limbs.leg(rl, &mut effector_warnings);
+    let left_arm = limbs.arm(la, &mut effector_warnings);
+    let right_arm = limbs.arm(ra, &mut effector_warnings);
 
-    let head_pos = spine_chain.iter().position(|&j| j == head).unwrap_or(0);
-    let arm_pos = spine_chain
-        .iter()
-        .position(|&j| j == arm_level)
-        .unwrap_or(0);
-    let pelvis_pos = spine_chain.iter().position(|&j| j == pelvis).unwrap_or(0);
-    let neck = spine_chain[pelvis_pos + 1..head_pos]
-        .iter()
-        .copied()
-        .find(|&j| names.has(j, &["neck"]))
-        .or_else(|| (arm_pos + 1 < head_pos).then(|| spine_chain[arm_pos + 1]));
+    let neck = find_neck(&spine_chain, &names, pelvis, arm_level, head);
 
     Ok(Roles {
         spine_chain,
@@ -566,6 +478,158 @@ pub(crate) fn find_roles(
         effector_warnings,
         names,
     })
+}
+
+/// The joints of the spine chain with a left and a right limb below them, bottom up, each with
+/// its limb branches and their sides. A branch is a child of a chain joint that is not on the
+/// chain, has children of its own (eyes and IK targets are single joints) and has a side; below
+/// a child without a side (a pelvis beside the spine, a chest or clavicle root), its children.
+fn limb_levels(
+    skeleton: &Skeleton,
+    names: &Names,
+    sums: &SubtreeSums,
+    pos: &[Vec3],
+    spine_chain: &[usize],
+    on_chain: &[bool],
+) -> Vec<(usize, Vec<(usize, Side)>)> {
+    let sides = &names.side;
+    let named_helper = &names.helper;
+    let candidate = |j: usize| !on_chain[j] && !named_helper[j] && !skeleton.children(j).is_empty();
+    let mut levels: Vec<(usize, Vec<(usize, Side)>)> = Vec::new();
+    for &c in spine_chain {
+        let mut limbs = Vec::new();
+        for &child in skeleton.children(c) {
+            if !candidate(child) {
+                continue;
+            }
+            if let Some(side) = branch_side(sums, child, pos, c) {
+                limbs.push((child, side));
+            } else {
+                for &grandchild in skeleton.children(child) {
+                    if !candidate(grandchild) || sides[grandchild].is_none() {
+                        continue;
+                    }
+                    if let Some(side) = branch_side(sums, grandchild, pos, c) {
+                        limbs.push((grandchild, side));
+                    }
+                }
+            }
+        }
+        if limbs.iter().any(|l| l.1 == Side::Left) && limbs.iter().any(|l| l.1 == Side::Right) {
+            levels.push((c, limbs));
+        }
+    }
+    levels
+}
+
+/// Words naming a hand.
+const HAND_WORDS: &[&[&str]] = &[&["hand", "wrist", "palm"]];
+/// Words naming a toe (looked for first), then a foot.
+const FOOT_WORDS: &[&[&str]] = &[&["toe", "toes", "toebase", "ball"], &["foot", "ankle"]];
+
+/// What finding a limb down its branch reads: the skeleton, its joint names, its helper joints
+/// and each joint's subtree size.
+struct LimbFinder<'a> {
+    skeleton: &'a Skeleton,
+    names: &'a Names,
+    helper: &'a [bool],
+    size: &'a [usize],
+}
+
+impl LimbFinder<'_> {
+    /// The first joint of `chain` named by a group of `words` (the groups in order); where no
+    /// name says it, the first joint where the chain fans out (fingers), else its end, with a
+    /// warning that names the `what` missing.
+    fn effector(
+        &self,
+        chain: &[usize],
+        words: &[&[&str]],
+        what: &str,
+        warnings: &mut Vec<String>,
+    ) -> usize {
+        for group_words in words {
+            if let Some(&j) = chain.iter().find(|&&j| self.names.has(j, group_words)) {
+                return j;
+            }
+        }
+        // No name says it: the first joint where the chain fans out (fingers), else its end.
+        let j = chain
+            .iter()
+            .copied()
+            .find(|&j| {
+                self.skeleton
+                    .children(j)
+                    .iter()
+                    .filter(|&&c| !self.helper[c])
+                    .count()
+                    >= 2
+            })
+            .unwrap_or(chain[chain.len() - 1]);
+        warnings.push(format!(
+            "no joint named like a {what}: using `{}`",
+            self.skeleton.joint(j).name
+        ));
+        j
+    }
+
+    /// The leg down `branch`, to the ankle and the toe below it where there is one.
+    fn leg(&self, branch: usize, warnings: &mut Vec<String>) -> Limb {
+        let chain = main_chain(self.skeleton, branch, self.helper, self.size);
+        let effector = self.effector(&chain, FOOT_WORDS, "foot or toe", warnings);
+        let upto = &chain[..=chain.iter().position(|&j| j == effector).unwrap_or(0)];
+        // The ankle: a toe effector hangs from the joint named foot or ankle (else its parent).
+        let (end, tip) = if self.names.has(effector, FOOT_WORDS[0]) {
+            let named = upto
+                .iter()
+                .rev()
+                .skip(1)
+                .find(|&&j| self.names.has(j, FOOT_WORDS[1]));
+            match (named, self.skeleton.parent(effector)) {
+                (Some(&a), _) => (a, Some(effector)),
+                (None, Some(p)) if upto.contains(&p) => (p, Some(effector)),
+                _ => (effector, None),
+            }
+        } else if self.names.has(effector, &["ankle"])
+            && let Some(&next) = chain.get(upto.len())
+            && self.names.has(next, &["foot"])
+        {
+            // SMPL's and Kinect's ankle → foot: the foot is the toe.
+            (effector, Some(next))
+        } else {
+            (effector, None)
+        };
+        limb_from_chain(upto, end, tip, self.helper)
+    }
+
+    /// The arm down `branch`, to the hand.
+    fn arm(&self, branch: usize, warnings: &mut Vec<String>) -> Limb {
+        let chain = main_chain(self.skeleton, branch, self.helper, self.size);
+        let end = self.effector(&chain, HAND_WORDS, "hand", warnings);
+        let upto = &chain[..=chain.iter().position(|&j| j == end).unwrap_or(0)];
+        limb_from_chain(upto, end, None, self.helper)
+    }
+}
+
+/// The neck: a joint named so between the hips and the head, else the one above the arms'
+/// level when that is below the head.
+fn find_neck(
+    spine_chain: &[usize],
+    names: &Names,
+    pelvis: usize,
+    arm_level: usize,
+    head: usize,
+) -> Option<usize> {
+    let head_pos = spine_chain.iter().position(|&j| j == head).unwrap_or(0);
+    let arm_pos = spine_chain
+        .iter()
+        .position(|&j| j == arm_level)
+        .unwrap_or(0);
+    let pelvis_pos = spine_chain.iter().position(|&j| j == pelvis).unwrap_or(0);
+    spine_chain[pelvis_pos + 1..head_pos]
+        .iter()
+        .copied()
+        .find(|&j| names.has(j, &["neck"]))
+        .or_else(|| (arm_pos + 1 < head_pos).then(|| spine_chain[arm_pos + 1]))
 }
 
 /// A limb from its main chain down to `end`: helpers (twist bones in the chain) skipped, the
