@@ -87,6 +87,19 @@ struct PoseParams {
     quats: Param<Tensor<4>>,
 }
 
+/// Where the windows of `w` frames over a clip of `frames` start: every half window, and the
+/// last one flush with the clip's end.
+fn window_starts(frames: usize, w: usize) -> Vec<usize> {
+    let hop = (w / 2).max(1);
+    let mut starts: Vec<usize> = (0..)
+        .map(|i| i * hop)
+        .take_while(|&s| s + w < frames)
+        .collect();
+    starts.push(frames - w);
+    starts.dedup();
+    starts
+}
+
 /// `target`'s standing height over `source`'s (1 where either is degenerate).
 #[must_use]
 pub fn height_ratio(target: &Skeleton, source: &Skeleton) -> f32 {
@@ -224,18 +237,8 @@ impl Retargeter {
             RETARGET_SEED,
         )?;
         let w = self.config.window_frames.min(frames);
-        let hop = (w / 2).max(1);
-        let mut starts: Vec<usize> = (0..)
-            .map(|i| i * hop)
-            .take_while(|&s| s + w < frames)
-            .collect();
-        starts.push(frames - w);
-        starts.dedup();
+        let starts = window_starts(frames, w);
 
-        let v = self.target.rig.valid.len();
-        let mut root_sum = vec![Vec3::ZERO; frames];
-        let mut rot_sum = vec![glam::Vec4::ZERO; frames * v];
-        let mut weight_sum = vec![0.0_f32; frames];
         let ns = self.config.source_points;
         // All windows in one batch (the same draws in every window, as one clip).
         let mut batch = Batch {
@@ -293,6 +296,26 @@ impl Retargeter {
         }
         let root = to_vec(out.root_pos);
         let quats = to_vec(out.raw_quats);
+        let clip = self.blended_clip(&starts, w, frames, &centres, &root, &quats)?;
+        Ok((clip, terms))
+    }
+
+    /// The target clip from the windows' outputs (`root` positions about each window's source
+    /// `centres`, and `quats` of the valid joints): windows starting at `starts`, `w` frames
+    /// each, cross-faded over the clip's `frames`.
+    fn blended_clip(
+        &self,
+        starts: &[usize],
+        w: usize,
+        frames: usize,
+        centres: &[Vec3],
+        root: &[f32],
+        quats: &[f32],
+    ) -> Result<Clip, RetargetError> {
+        let v = self.target.rig.valid.len();
+        let mut root_sum = vec![Vec3::ZERO; frames];
+        let mut rot_sum = vec![glam::Vec4::ZERO; frames * v];
+        let mut weight_sum = vec![0.0_f32; frames];
         for (i, &s) in starts.iter().enumerate() {
             for t in 0..w {
                 // Triangular cross-fade weights (never zero, so that the ends are covered).
@@ -339,7 +362,7 @@ impl Retargeter {
                 &mut rot_local[t * n..(t + 1) * n],
             );
         }
-        Ok((Clip::new(n, TRAIN_FPS, root_pos, rot_local)?, terms))
+        Ok(Clip::new(n, TRAIN_FPS, root_pos, rot_local)?)
     }
 
     /// Adam on the windows' poses against their source clouds (fresh target draws every step,
