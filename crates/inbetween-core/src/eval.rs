@@ -342,6 +342,38 @@ pub fn evaluate_with_progress(
 ) -> Result<EvalReport, EvalError> {
     let gaps = checked_config(config)?;
     check_methods(methods)?;
+    let mut notes = check_clips(clips, config)?;
+    let windows = draw_clip_windows(clips, config)?;
+    let anatomies = clip_anatomies(clips, &mut notes);
+    let scorer = WindowScorer {
+        methods,
+        gaps: &gaps,
+        config,
+        npss: Npss::new(config.window_len),
+        thresholds: ContactThresholds::default(),
+    };
+    let mut totals = Totals::new(methods.len() * gaps.len());
+    for (done, w) in windows.iter().enumerate() {
+        scorer.score_window(&clips[w.clip], w, anatomies[w.clip].as_ref(), &mut totals)?;
+        progress(done + 1, windows.len());
+    }
+    let rows = report_rows(methods, &gaps, &totals, windows.len());
+    Ok(EvalReport {
+        methods: methods.iter().map(|m| m.name().to_string()).collect(),
+        gaps,
+        rows,
+        windows: window_records(clips, &windows),
+        seed: config.seed,
+        window_len: config.window_len,
+        fps: config.fps,
+        include_keyframes: config.include_keyframes,
+        notes,
+    })
+}
+
+/// Checks every clip against the configuration; returns the notes on clips skipped or
+/// simplified.
+fn check_clips(clips: &[EvalClip], config: &EvalConfig) -> Result<Vec<String>, EvalError> {
     let mut notes = Vec::new();
     for c in clips {
         if c.clip.num_joints() != c.skeleton.len() {
@@ -373,6 +405,11 @@ pub fn evaluate_with_progress(
             ));
         }
     }
+    Ok(notes)
+}
+
+/// The configuration's windows drawn from the clips; an error when no clip is long enough.
+fn draw_clip_windows(clips: &[EvalClip], config: &EvalConfig) -> Result<Vec<Window>, EvalError> {
     let clip_frames: Vec<usize> = clips.iter().map(|c| c.clip.frames()).collect();
     let windows = draw_windows(
         &clip_frames,
@@ -386,12 +423,12 @@ pub fn evaluate_with_progress(
             clips: clips.len(),
         });
     }
+    Ok(windows)
+}
 
-    let len = config.window_len;
-    let npss = Npss::new(len);
-    let mut sums = vec![Metrics::default(); methods.len() * gaps.len()];
-    let mut skates = vec![FootSkate::default(); methods.len() * gaps.len()];
-    // Feet for foot skate; a skeleton the anatomy cannot read is scored without it.
+/// Feet for foot skate, one per clip; a skeleton the anatomy cannot read is scored without it
+/// (and noted).
+fn clip_anatomies(clips: &[EvalClip], notes: &mut Vec<String>) -> Vec<Option<Anatomy>> {
     let anatomies: Vec<Option<Anatomy>> = clips
         .iter()
         .map(|c| match &c.body_map {
@@ -404,20 +441,56 @@ pub fn evaluate_with_progress(
             notes.push(format!("{}: no feet found, no foot skate measured", c.name));
         }
     }
-    let thresholds = ContactThresholds::default();
-    for (done, w) in windows.iter().enumerate() {
-        let c = &clips[w.clip];
+    anatomies
+}
+
+/// Metric sums over windows, one per method × gap (method-major).
+struct Totals {
+    sums: Vec<Metrics>,
+    skates: Vec<FootSkate>,
+}
+
+impl Totals {
+    fn new(cells: usize) -> Self {
+        Self {
+            sums: vec![Metrics::default(); cells],
+            skates: vec![FootSkate::default(); cells],
+        }
+    }
+}
+
+/// What scoring a window needs besides the window itself.
+struct WindowScorer<'a> {
+    methods: &'a [&'a dyn Interpolator],
+    gaps: &'a [usize],
+    config: &'a EvalConfig,
+    npss: Npss,
+    thresholds: ContactThresholds,
+}
+
+impl WindowScorer<'_> {
+    /// Fills one window with every method at every gap and adds the scores to `totals`.
+    fn score_window(
+        &self,
+        c: &EvalClip,
+        w: &Window,
+        anatomy: Option<&Anatomy>,
+        totals: &mut Totals,
+    ) -> Result<(), EvalError> {
+        let config = self.config;
+        let len = config.window_len;
         let gt_clip = ground_truth_window(c, w.start_frame, len)?;
         let gt = fk_clip(&c.skeleton, &gt_clip);
         let dims = gt.num_joints * NPSS_FEATURES_PER_JOINT;
-        let feet = anatomies[w.clip].as_ref().map(|a| {
+        let feet = anatomy.map(|a| {
             let joints = foot_joints(a);
             let contact: Vec<Vec<bool>> = joints
                 .iter()
-                .map(|&j| contact_mask(&gt, config.fps, j, &thresholds))
+                .map(|&j| contact_mask(&gt, config.fps, j, &self.thresholds))
                 .collect();
             (a, joints, contact)
         });
+        let gaps = self.gaps;
         for (g, &gap) in gaps.iter().enumerate() {
             let key_error = |source| EvalError::Keys {
                 name: c.name.clone(),
@@ -430,8 +503,8 @@ pub fn evaluate_with_progress(
                 .filter(|t| config.include_keyframes || key_frames.binary_search(t).is_err())
                 .collect();
             let centre = keyframe_centre(&gt, &key_frames);
-            let reference = npss.reference(&npss_features(&gt, centre), dims);
-            for (m, method) in methods.iter().enumerate() {
+            let reference = self.npss.reference(&npss_features(&gt, centre), dims);
+            for (m, method) in self.methods.iter().enumerate() {
                 let pred_clip = method
                     .fill(&c.skeleton, &keys, len, gt_clip.fps())
                     .map_err(|source| EvalError::Fill {
@@ -441,27 +514,35 @@ pub fn evaluate_with_progress(
                         source,
                     })?;
                 let pred = fk_clip(&c.skeleton, &pred_clip);
-                let sum = &mut sums[m * gaps.len() + g];
+                let sum = &mut totals.sums[m * gaps.len() + g];
                 sum.l2p += l2p(&pred, &gt, &scored);
                 sum.l2q += l2q(&pred, &gt, &scored);
-                sum.npss += npss.score(&reference, &npss_features(&pred, centre));
+                sum.npss += self.npss.score(&reference, &npss_features(&pred, centre));
                 if let Some((anatomy, joints, contact)) = &feet {
                     let lowest = lowest_foot_y(&pred, anatomy);
-                    skates[m * gaps.len() + g].add(&foot_skate(
+                    totals.skates[m * gaps.len() + g].add(&foot_skate(
                         &pred, config.fps, joints, contact, &lowest, GROUND_Y,
                     ));
                 }
             }
         }
-        progress(done + 1, windows.len());
+        Ok(())
     }
+}
 
-    let count = windows.len() as f64;
-    let mut rows = Vec::with_capacity(sums.len());
+/// One row per method × gap: the sums averaged over `windows` windows.
+fn report_rows(
+    methods: &[&dyn Interpolator],
+    gaps: &[usize],
+    totals: &Totals,
+    windows: usize,
+) -> Vec<EvalRow> {
+    let count = windows as f64;
+    let mut rows = Vec::with_capacity(totals.sums.len());
     for (m, method) in methods.iter().enumerate() {
         for (g, &gap) in gaps.iter().enumerate() {
-            let s = sums[m * gaps.len() + g];
-            let skate = skates[m * gaps.len() + g];
+            let s = totals.sums[m * gaps.len() + g];
+            let skate = totals.skates[m * gaps.len() + g];
             rows.push(EvalRow {
                 method: method.name().to_string(),
                 gap,
@@ -473,28 +554,23 @@ pub fn evaluate_with_progress(
             });
         }
     }
-    Ok(EvalReport {
-        methods: methods.iter().map(|m| m.name().to_string()).collect(),
-        gaps,
-        rows,
-        windows: windows
-            .iter()
-            .map(|w| {
-                let c = &clips[w.clip];
-                WindowRecord {
-                    file: c.name.clone(),
-                    start_frame: w.start_frame,
-                    frame_step: c.frame_step,
-                    metres_per_unit: c.metres_per_unit,
-                }
-            })
-            .collect(),
-        seed: config.seed,
-        window_len: len,
-        fps: config.fps,
-        include_keyframes: config.include_keyframes,
-        notes,
-    })
+    rows
+}
+
+/// Where each window came from, for the report.
+fn window_records(clips: &[EvalClip], windows: &[Window]) -> Vec<WindowRecord> {
+    windows
+        .iter()
+        .map(|w| {
+            let c = &clips[w.clip];
+            WindowRecord {
+                file: c.name.clone(),
+                start_frame: w.start_frame,
+                frame_step: c.frame_step,
+                metres_per_unit: c.metres_per_unit,
+            }
+        })
+        .collect()
 }
 
 /// Sorted, deduplicated gaps of a valid configuration.
