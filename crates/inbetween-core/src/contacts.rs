@@ -757,15 +757,7 @@ pub fn apply_contacts(
         });
     }
     let frames = clip.frames();
-    // Group ranges by the joint they hold.
-    let mut limbs: Vec<(LimbChain, Vec<ContactRange>)> = Vec::new();
-    for &r in ranges {
-        let chain = check_range(skeleton, anatomy, r, frames)?;
-        match limbs.iter_mut().find(|(c, _)| *c == chain) {
-            Some((_, rs)) => rs.push(r),
-            None => limbs.push((chain, vec![r])),
-        }
-    }
+    let limbs = group_ranges(skeleton, anatomy, ranges, frames)?;
     let mut report = ContactReport {
         ranges: ranges.len(),
         ..ContactReport::default()
@@ -774,25 +766,76 @@ pub fn apply_contacts(
         return Ok(report);
     }
     let motion = fk_clip(skeleton, clip);
-    let is_key = |f: usize| keys.is_some_and(|k| k.contains(f));
-    let legs = foot_joints(anatomy);
     let fps = if clip.fps().is_finite() && clip.fps() > 0.0 {
         clip.fps()
     } else {
         30.0
     };
     let swing_frames = (SWING_MAX_SECS * fps).round() as usize;
+    let targets = limb_targets(&limbs, &motion, keys, frames, (blend_frames, swing_frames));
+    let drop = root_drop(
+        &limbs,
+        &targets,
+        &motion,
+        anatomy,
+        keys,
+        frames,
+        blend_frames,
+    );
+    pin_limbs(
+        skeleton,
+        clip,
+        &limbs,
+        &targets,
+        &motion,
+        &drop,
+        keys,
+        &mut report,
+    )?;
+    Ok(report)
+}
 
-    // Targets and weights per limb and frame.
+/// A limb and the ranges that hold its effector.
+type LimbRanges = (LimbChain, Vec<ContactRange>);
+
+/// A limb's effector target and weight per frame.
+type LimbTargets = (Vec<Vec3>, Vec<f32>);
+
+/// Checks the ranges and groups them by the joint they hold.
+fn group_ranges(
+    skeleton: &Skeleton,
+    anatomy: &Anatomy,
+    ranges: &[ContactRange],
+    frames: usize,
+) -> Result<Vec<LimbRanges>, ContactError> {
+    let mut limbs: Vec<LimbRanges> = Vec::new();
+    for &r in ranges {
+        let chain = check_range(skeleton, anatomy, r, frames)?;
+        match limbs.iter_mut().find(|(c, _)| *c == chain) {
+            Some((_, rs)) => rs.push(r),
+            None => limbs.push((chain, vec![r])),
+        }
+    }
+    Ok(limbs)
+}
+
+/// Targets and weights per limb and frame: held over the ranges, eased or swung between them.
+fn limb_targets(
+    limbs: &[LimbRanges],
+    motion: &GlobalMotion,
+    keys: Option<&Keyframes>,
+    frames: usize,
+    (blend_frames, swing_frames): (usize, usize),
+) -> Vec<LimbTargets> {
     let mut targets = Vec::with_capacity(limbs.len());
-    for (chain, rs) in &limbs {
+    for (chain, rs) in limbs {
         let mut target = vec![Vec3::ZERO; frames];
         let mut weight = vec![0.0f32; frames];
         for r in rs {
             range_targets(
                 r,
                 chain.end,
-                &motion,
+                motion,
                 keys,
                 blend_frames,
                 &mut target,
@@ -802,7 +845,7 @@ pub fn apply_contacts(
         swing_targets(
             rs,
             chain.end,
-            &motion,
+            motion,
             keys,
             (blend_frames, swing_frames),
             &mut target,
@@ -810,10 +853,24 @@ pub fn apply_contacts(
         );
         targets.push((target, weight));
     }
+    targets
+}
 
-    // How far the root must come down for every pinned leg to reach, smoothed so it does not pop.
+/// How far the root must come down, per frame, for every pinned leg to reach, smoothed so it does
+/// not pop.
+fn root_drop(
+    limbs: &[LimbRanges],
+    targets: &[LimbTargets],
+    motion: &GlobalMotion,
+    anatomy: &Anatomy,
+    keys: Option<&Keyframes>,
+    frames: usize,
+    blend_frames: usize,
+) -> Vec<f32> {
+    let is_key = |f: usize| keys.is_some_and(|k| k.contains(f));
+    let legs = foot_joints(anatomy);
     let mut drop = vec![0.0f32; frames];
-    for ((chain, _), (target, weight)) in limbs.iter().zip(&targets) {
+    for ((chain, _), (target, weight)) in limbs.iter().zip(targets) {
         if !legs.contains(&chain.end) {
             continue;
         }
@@ -834,12 +891,27 @@ pub fn apply_contacts(
             drop[f] = drop[f].max(need.clamp(0.0, MAX_ROOT_DROP_OF_REACH * reach));
         }
     }
-    let drop = smooth_drop(&drop, blend_frames.max(1));
+    smooth_drop(&drop, blend_frames.max(1))
+}
 
+/// Lowers the root by `drop` and solves each limb to its target on every unkeyed frame that
+/// needs it, counting changed frames and unreached holds in `report`.
+#[allow(clippy::too_many_arguments)]
+fn pin_limbs(
+    skeleton: &Skeleton,
+    clip: &mut Clip,
+    limbs: &[LimbRanges],
+    targets: &[LimbTargets],
+    motion: &GlobalMotion,
+    drop: &[f32],
+    keys: Option<&Keyframes>,
+    report: &mut ContactReport,
+) -> Result<(), ContactError> {
+    let is_key = |f: usize| keys.is_some_and(|k| k.contains(f));
     let n = skeleton.len();
     let mut pos = vec![Vec3::ZERO; n];
     let mut rot = vec![glam::Quat::IDENTITY; n];
-    for f in 0..frames {
+    for f in 0..clip.frames() {
         if is_key(f) {
             continue;
         }
@@ -850,7 +922,7 @@ pub fn apply_contacts(
         let mut pose = clip.pose(f);
         pose.root_pos.y -= drop[f];
         report.max_root_drop_m = report.max_root_drop_m.max(drop[f]);
-        for ((chain, _), (target, weight)) in limbs.iter().zip(&targets) {
+        for ((chain, _), (target, weight)) in limbs.iter().zip(targets) {
             if weight[f] <= 0.0 && drop[f] <= 0.0 {
                 continue;
             }
@@ -869,7 +941,7 @@ pub fn apply_contacts(
             .map_err(|e| ContactError::Clip(e.to_string()))?;
         report.frames_changed += 1;
     }
-    Ok(report)
+    Ok(())
 }
 
 /// A running maximum then a running mean, both over `radius` frames each side: never below the
