@@ -446,18 +446,7 @@ impl Interpolator for Pcmrl {
             )));
         }
         let window = self.meta.config.window_frames.max(2);
-        // Keys, with LERP keys added where a gap is longer than a window.
-        let mut key_frames = Vec::new();
-        for pair in keys.key_frames().windows(2) {
-            let mut k = pair[0];
-            while pair[1] - k > window - 1 {
-                key_frames.push(k);
-                k += window - 1;
-            }
-            key_frames.push(k);
-        }
-        key_frames.push(keys.last_frame());
-
+        let key_frames = window_key_frames(keys, window);
         let partners = self
             .mirror_average
             .then(|| RigMotion::valid_partners(&target.rig, skeleton))
@@ -465,39 +454,92 @@ impl Interpolator for Pcmrl {
         let global = fk_clip(skeleton, &lerp);
         let all = RigMotion::of(&target.rig, &global);
         let mut filled = all.clone();
+        let windows = model_windows(&all, &key_frames, window, v, partners.as_deref());
+        self.fill_windows(target, &windows, partners.as_deref(), v, &mut filled);
+
+        let (root_pos, rot_local) = to_local(skeleton, &target.rig, keys, &filled, &lerp);
+        let out = Clip::new(skeleton.len(), fps, root_pos, rot_local)?;
+        let shares = self.cubic_shares(&target.rig, &global, keys);
+        if shares.iter().all(|&s| s == 0.0) {
+            return Ok(out);
+        }
+        let cubic = Cubic.fill(skeleton, keys, frames, fps)?;
+        Ok(blend_toward_each(&out, &cubic, keys, &shares)?)
+    }
+}
+
+/// One window of a fill: its first frame, which of its frames are keys, and the model inputs
+/// (the motion, then its mirror image when mirror averaging).
+struct FillWindow {
+    start: usize,
+    mask: Vec<bool>,
+    inputs: Vec<RigMotion>,
+}
+
+/// Keys, with LERP keys added where a gap is longer than a window.
+fn window_key_frames(keys: &Keyframes, window: usize) -> Vec<usize> {
+    let mut key_frames = Vec::new();
+    for pair in keys.key_frames().windows(2) {
+        let mut k = pair[0];
+        while pair[1] - k > window - 1 {
+            key_frames.push(k);
+            k += window - 1;
+        }
+        key_frames.push(k);
+    }
+    key_frames.push(keys.last_frame());
+    key_frames
+}
+
+/// The windows from key to key over `all`, each with its inputs made sign continuous.
+fn model_windows(
+    all: &RigMotion,
+    key_frames: &[usize],
+    window: usize,
+    v: usize,
+    partners: Option<&[usize]>,
+) -> Vec<FillWindow> {
+    windows(key_frames, window)
+        .into_iter()
+        .map(|(start, end)| {
+            let mut part = RigMotion {
+                root: all.root[start..=end].to_vec(),
+                rot: all.rot[start * v..=end * v + v - 1].to_vec(),
+            };
+            part.make_sign_continuous(v);
+            let mask = (start..=end)
+                .map(|t| key_frames.binary_search(&t).is_ok())
+                .collect();
+            let mut inputs = vec![part];
+            if let Some(partners) = partners {
+                let mut mirror = inputs[0].mirrored(partners);
+                mirror.make_sign_continuous(v);
+                inputs.push(mirror);
+            }
+            FillWindow {
+                start,
+                mask,
+                inputs,
+            }
+        })
+        .collect()
+}
+
+impl Pcmrl {
+    /// Predicts every window with every model (and mirror image), and writes each window's
+    /// average over its unkeyed frames into `filled`.
+    fn fill_windows(
+        &self,
+        target: &Target,
+        windows: &[FillWindow],
+        partners: Option<&[usize]>,
+        v: usize,
+        filled: &mut RigMotion,
+    ) {
         // Every window, model and mirror image is one job; the jobs run on rayon's pool (the
         // one burn's matrix products use) unless `unoptimised`, and come back in order, so the
         // averages are the same either way.
-        struct Window {
-            start: usize,
-            mask: Vec<bool>,
-            inputs: Vec<RigMotion>,
-        }
         let models: Vec<&Pcmrl> = std::iter::once(self).chain(&self.members).collect();
-        let windows: Vec<Window> = windows(&key_frames, window)
-            .into_iter()
-            .map(|(start, end)| {
-                let mut part = RigMotion {
-                    root: all.root[start..=end].to_vec(),
-                    rot: all.rot[start * v..=end * v + v - 1].to_vec(),
-                };
-                part.make_sign_continuous(v);
-                let mask = (start..=end)
-                    .map(|t| key_frames.binary_search(&t).is_ok())
-                    .collect();
-                let mut inputs = vec![part];
-                if let Some(partners) = &partners {
-                    let mut mirror = inputs[0].mirrored(partners);
-                    mirror.make_sign_continuous(v);
-                    inputs.push(mirror);
-                }
-                Window {
-                    start,
-                    mask,
-                    inputs,
-                }
-            })
-            .collect();
         let jobs: Vec<(usize, usize, &Pcmrl)> = windows
             .iter()
             .enumerate()
@@ -516,7 +558,7 @@ impl Interpolator for Pcmrl {
         let predict = |&(w, i, m): &(usize, usize, &Pcmrl)| {
             let win = &windows[w];
             let out = m.fill_window(target, &win.inputs[i], &win.mask, parts);
-            match (i, &partners) {
+            match (i, partners) {
                 (1, Some(partners)) => out.mirrored(partners),
                 _ => out,
             }
@@ -540,31 +582,28 @@ impl Interpolator for Pcmrl {
                 }
             }
         }
+    }
 
-        let (root_pos, rot_local) = to_local(skeleton, &target.rig, keys, &filled, &lerp);
-        let out = Clip::new(skeleton.len(), fps, root_pos, rot_local)?;
-        // Each interval's share of the cubic fill: the recipe's by its length, then the floor's
-        // by how unlike the training motion its keys are.
+    /// Each interval's share of the cubic fill: the recipe's by its length, then the floor's by
+    /// how unlike the training motion its keys are.
+    fn cubic_shares(
+        &self,
+        rig: &crate::geometry::Rig,
+        global: &inbetween_core::kinematics::GlobalMotion,
+        keys: &Keyframes,
+    ) -> Vec<f32> {
         let floor: Vec<f32> = match (&self.familiarity, self.floor) {
-            (Some(familiarity), Some(floor)) => {
-                interval_unlikeness(familiarity, &target.rig, &global, keys)
-                    .into_iter()
-                    .map(|u| floor.share(u))
-                    .collect()
-            }
+            (Some(familiarity), Some(floor)) => interval_unlikeness(familiarity, rig, global, keys)
+                .into_iter()
+                .map(|u| floor.share(u))
+                .collect(),
             _ => vec![0.0; keys.len() - 1],
         };
-        let shares: Vec<f32> = keys
-            .key_frames()
+        keys.key_frames()
             .windows(2)
             .zip(floor)
             .map(|(pair, f)| 1.0 - (1.0 - self.cubic_share.at(pair[1] - pair[0])) * (1.0 - f))
-            .collect();
-        if shares.iter().all(|&s| s == 0.0) {
-            return Ok(out);
-        }
-        let cubic = Cubic.fill(skeleton, keys, frames, fps)?;
-        Ok(blend_toward_each(&out, &cubic, keys, &shares)?)
+            .collect()
     }
 }
 
