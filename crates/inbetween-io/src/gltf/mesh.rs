@@ -330,6 +330,34 @@ fn read_primitive(
             check_vertex_count(file, accessor, purpose, floats.count, n)?;
         }
     }
+    let indices = read_triangle_indices(c, file, primitive, n)?;
+
+    let mut out = MeshPrimitive {
+        name: name.to_string(),
+        indices,
+        ..MeshPrimitive::default()
+    };
+    for v in 0..n {
+        let influences = vertex_influences(joints.as_ref(), weights.as_ref(), binding, v);
+        let p = vec3_at(&positions, v);
+        let nrm = normals.as_ref().map(|f| vec3_at(f, v));
+        skin_vertex(&mut out, binding, &influences, p, nrm);
+    }
+    if normals.is_none() {
+        out.normals = face_normals(&out.positions, &out.indices);
+    }
+    apply_material(c, primitive, &mut out);
+    Ok(Some(out))
+}
+
+/// The primitive's indices (or `0..n` without them), checked against the `n` vertices and cut to
+/// whole triangles.
+fn read_triangle_indices(
+    c: &super::container::Container,
+    file: &str,
+    primitive: &gltf_json::mesh::Primitive,
+    n: usize,
+) -> Result<Vec<u32>, GltfError> {
     let indices: Vec<u32> = match primitive.indices {
         Some(a) => {
             let f = c.read_floats(file, a.value(), &[Type::Scalar], false, "mesh indices")?;
@@ -345,66 +373,81 @@ fn read_primitive(
             detail: format!("index {bad} is past the {n} vertices"),
         });
     }
-    let indices: Vec<u32> = indices[..indices.len() / 3 * 3].to_vec();
+    Ok(indices[..indices.len() / 3 * 3].to_vec())
+}
 
-    let mut out = MeshPrimitive {
-        name: name.to_string(),
-        indices,
-        ..MeshPrimitive::default()
+/// Vertex `v`'s joints (binding slots) and weights, the four largest, not yet normalised; the
+/// first slot alone where it has none.
+fn vertex_influences(
+    joints: Option<&super::container::Floats>,
+    weights: Option<&super::container::Floats>,
+    binding: &Binding,
+    v: usize,
+) -> Vec<(u16, f64)> {
+    let influences: Vec<(u16, f64)> = match (joints, weights) {
+        (Some(j), Some(w)) => (0..4)
+            .filter_map(|k| {
+                let weight = f64::from(w.values[v * 4 + k]);
+                let slot = j.values[v * 4 + k] as usize;
+                (weight > 0.0 && slot < binding.joints.len()).then_some((slot as u16, weight))
+            })
+            .collect(),
+        _ => vec![(0, 1.0)],
     };
-    for v in 0..n {
-        // The vertex's joints and weights, the four largest, normalised.
-        let mut influences: Vec<(u16, f64)> = match (&joints, &weights) {
-            (Some(j), Some(w)) => (0..4)
-                .filter_map(|k| {
-                    let weight = f64::from(w.values[v * 4 + k]);
-                    let slot = j.values[v * 4 + k] as usize;
-                    (weight > 0.0 && slot < binding.joints.len()).then_some((slot as u16, weight))
-                })
-                .collect(),
-            _ => vec![(0, 1.0)],
-        };
-        let total: f64 = influences.iter().map(|i| i.1).sum();
-        if total <= 0.0 {
-            influences = vec![(0, 1.0)];
-        }
-        let total: f64 = influences.iter().map(|i| i.1).sum();
-        let p = DVec3::new(
-            f64::from(positions.values[v * 3]),
-            f64::from(positions.values[v * 3 + 1]),
-            f64::from(positions.values[v * 3 + 2]),
-        );
-        let nrm = normals.as_ref().map(|f| {
-            DVec3::new(
-                f64::from(f.values[v * 3]),
-                f64::from(f.values[v * 3 + 1]),
-                f64::from(f.values[v * 3 + 2]),
-            )
-        });
-        let (mut world_p, mut world_n) = (DVec3::ZERO, DVec3::ZERO);
-        let mut slots = [0u16; 4];
-        let mut ws = [0f32; 4];
-        for (k, &(slot, w)) in influences.iter().enumerate() {
-            let (joint, m) = binding.joints[usize::from(slot)];
-            let w = w / total;
-            world_p += w * m.transform_point3(p);
-            if let Some(nrm) = nrm {
-                let normal_matrix = DMat3::from_mat4(m).inverse().transpose();
-                world_n += w * (normal_matrix * nrm);
-            }
-            slots[k] = joint;
-            {
-                ws[k] = w as f32;
-            }
-        }
-        out.positions.push(world_p.as_vec3());
-        out.normals.push(world_n.normalize_or_zero().as_vec3());
-        out.joints.push(slots);
-        out.weights.push(ws);
+    let total: f64 = influences.iter().map(|i| i.1).sum();
+    if total <= 0.0 {
+        return vec![(0, 1.0)];
     }
-    if normals.is_none() {
-        out.normals = face_normals(&out.positions, &out.indices);
+    influences
+}
+
+/// Element `v` of a three-component accessor.
+fn vec3_at(f: &super::container::Floats, v: usize) -> DVec3 {
+    DVec3::new(
+        f64::from(f.values[v * 3]),
+        f64::from(f.values[v * 3 + 1]),
+        f64::from(f.values[v * 3 + 2]),
+    )
+}
+
+/// Adds a vertex to `out`: its position and normal skinned into the bind pose by the normalised
+/// `influences`, with its joints and weights.
+fn skin_vertex(
+    out: &mut MeshPrimitive,
+    binding: &Binding,
+    influences: &[(u16, f64)],
+    p: DVec3,
+    nrm: Option<DVec3>,
+) {
+    let total: f64 = influences.iter().map(|i| i.1).sum();
+    let (mut world_p, mut world_n) = (DVec3::ZERO, DVec3::ZERO);
+    let mut slots = [0u16; 4];
+    let mut ws = [0f32; 4];
+    for (k, &(slot, w)) in influences.iter().enumerate() {
+        let (joint, m) = binding.joints[usize::from(slot)];
+        let w = w / total;
+        world_p += w * m.transform_point3(p);
+        if let Some(nrm) = nrm {
+            let normal_matrix = DMat3::from_mat4(m).inverse().transpose();
+            world_n += w * (normal_matrix * nrm);
+        }
+        slots[k] = joint;
+        {
+            ws[k] = w as f32;
+        }
     }
+    out.positions.push(world_p.as_vec3());
+    out.normals.push(world_n.normalize_or_zero().as_vec3());
+    out.joints.push(slots);
+    out.weights.push(ws);
+}
+
+/// The base colour and texturing of the primitive's material, where it has one.
+fn apply_material(
+    c: &super::container::Container,
+    primitive: &gltf_json::mesh::Primitive,
+    out: &mut MeshPrimitive,
+) {
     if let Some(material) = primitive
         .material
         .and_then(|m| c.root.materials.get(m.value()))
@@ -415,7 +458,6 @@ fn read_primitive(
     } else {
         out.base_color = [1.0; 4];
     }
-    Ok(Some(out))
 }
 
 /// Vertex normals as the area-weighted sum of the faces around each vertex.
