@@ -381,6 +381,23 @@ pub fn parse_asf(text: &str, source_name: &str) -> Result<AsfSkeleton, AsfError>
             expected: "`:units`, `:root`, `:bonedata` and `:hierarchy`",
         });
     }
+    let sections = read_sections(&mut p)?;
+    assemble(&p, sections)
+}
+
+/// The sections of an ASF as read, each with the line of its keyword.
+struct Sections<'a> {
+    units: Option<(Units, usize)>,
+    root: Option<AsfRoot>,
+    bones: Option<(Vec<AsfBone>, usize)>,
+    hierarchy: Option<(Vec<Line<'a>>, usize)>,
+    name: Option<String>,
+    warnings: Vec<String>,
+}
+
+/// Reads every section, each at most once; sections not read are noted in the warnings.
+fn read_sections<'a>(p: &mut Parser<'a>) -> Result<Sections<'a>, AsfError> {
+    let source_name = p.file;
     let mut units: Option<(Units, usize)> = None;
     let mut root: Option<AsfRoot> = None;
     let mut bones: Option<(Vec<AsfBone>, usize)> = None;
@@ -398,7 +415,7 @@ pub fn parse_asf(text: &str, source_name: &str) -> Result<AsfSkeleton, AsfError>
                 quote(keyword),
             ));
         }
-        let once = |seen: bool| {
+        let once = |p: &Parser<'_>, seen: bool| {
             if seen {
                 Err(p.syntax(
                     line.number,
@@ -418,17 +435,17 @@ pub fn parse_asf(text: &str, source_name: &str) -> Result<AsfSkeleton, AsfError>
                 p.section_lines();
             }
             ":units" => {
-                once(units.is_some())?;
+                once(p, units.is_some())?;
                 let lines = p.section_lines();
-                units = Some((read_units(&p, &lines)?, line.number));
+                units = Some((read_units(p, &lines)?, line.number));
             }
             ":root" => {
-                once(root.is_some())?;
+                once(p, root.is_some())?;
                 let tokens = p.section_tokens();
-                root = Some(read_root(&p, &tokens, line.number)?);
+                root = Some(read_root(p, &tokens, line.number)?);
             }
             ":bonedata" => {
-                once(bones.is_some())?;
+                once(p, bones.is_some())?;
                 let length_given = units.as_ref().is_some_and(|(u, _)| u.length.is_some());
                 if !length_given {
                     return Err(AsfError::MissingUnits {
@@ -437,10 +454,10 @@ pub fn parse_asf(text: &str, source_name: &str) -> Result<AsfSkeleton, AsfError>
                     });
                 }
                 let tokens = p.section_tokens();
-                bones = Some((read_bones(&p, &tokens)?, line.number));
+                bones = Some((read_bones(p, &tokens)?, line.number));
             }
             ":hierarchy" => {
-                once(hierarchy.is_some())?;
+                once(p, hierarchy.is_some())?;
                 hierarchy = Some((p.section_lines(), line.number));
             }
             _ => {
@@ -452,6 +469,27 @@ pub fn parse_asf(text: &str, source_name: &str) -> Result<AsfSkeleton, AsfError>
             }
         }
     }
+    Ok(Sections {
+        units,
+        root,
+        bones,
+        hierarchy,
+        name,
+        warnings,
+    })
+}
+
+/// The skeleton from its sections: the required ones present, bones ordered depth first.
+fn assemble(p: &Parser<'_>, sections: Sections<'_>) -> Result<AsfSkeleton, AsfError> {
+    let source_name = p.file;
+    let Sections {
+        units,
+        root,
+        bones,
+        hierarchy,
+        name,
+        warnings,
+    } = sections;
     let last_line = p.lines.last().map_or(1, |l| l.number);
     let Some((units, _)) = units else {
         return Err(AsfError::MissingUnits {
@@ -480,7 +518,7 @@ pub fn parse_asf(text: &str, source_name: &str) -> Result<AsfSkeleton, AsfError>
         });
     }
     let (hier_lines, hier_line) = hierarchy.unwrap_or((Vec::new(), bones_line));
-    let children = read_hierarchy(&p, &bones, &hier_lines, hier_line)?;
+    let children = read_hierarchy(p, &bones, &hier_lines, hier_line)?;
     bones = depth_first(source_name, bones, &children)?;
     Ok(AsfSkeleton {
         file: source_name.to_string(),
