@@ -164,93 +164,14 @@ impl JointPlan {
             .filter(|l: &&ChannelLayout| l.joints.len() == skeleton.len())
             .and_then(|l| l.joints.get(joint));
 
-        // Rotation: the listed axes first, completed to three in the default order; axes that
-        // were not listed are written only where the motion needs them.
-        let listed_rot: Vec<Axis> = listed
-            .map(|cs| {
-                cs.iter()
-                    .filter_map(|c| {
-                        if let Channel::Rotation(a) = c {
-                            Some(*a)
-                        } else {
-                            None
-                        }
-                    })
-                    .collect()
-            })
-            .unwrap_or_default();
-        let distinct = listed_rot
-            .iter()
-            .enumerate()
-            .all(|(i, a)| !listed_rot[..i].contains(a));
-        let (axes, kept_listed) = if listed.is_some() && distinct && listed_rot.len() <= 3 {
-            let mut axes = listed_rot.clone();
-            axes.extend(
-                opts.rotation_order
-                    .axes()
-                    .into_iter()
-                    .filter(|a| !listed_rot.contains(a)),
-            );
-            ([axes[0], axes[1], axes[2]], listed_rot.len())
-        } else {
-            (opts.rotation_order.axes(), 3)
-        };
+        let (axes, kept_listed) = rotation_axes(listed, opts);
         let order = RotationOrder::from_axes(axes).unwrap_or_default();
-        let angles_deg: Vec<[f64; 3]> = clip.map_or_else(Vec::new, |c| {
-            (0..c.frames())
-                .map(|t| {
-                    let q = c.frame_rotations(t).get(joint).copied().unwrap_or_default();
-                    let q = DQuat::from_xyzw(
-                        f64::from(q.x),
-                        f64::from(q.y),
-                        f64::from(q.z),
-                        f64::from(q.w),
-                    );
-                    let q = if q.length_squared() > 0.0 {
-                        q.normalize()
-                    } else {
-                        DQuat::IDENTITY
-                    };
-                    let (a, b, c) = q.to_euler(order.glam());
-                    [a.to_degrees(), b.to_degrees(), c.to_degrees()]
-                })
-                .collect()
-        });
+        let angles_deg = euler_angles_deg(clip, joint, order);
         let rot_axes: Vec<Axis> = (0..3)
             .filter(|&k| k < kept_listed || angles_deg.iter().any(|a| a[k].abs() >= DROP_ANGLE_DEG))
             .map(|k| axes[k])
             .collect();
-
-        // Position: the listed channels, plus whatever component the motion moves that they lack.
-        // Without a layout the root always gets all three.
-        let mut channels: Vec<Channel> = match listed {
-            Some(cs) => cs
-                .iter()
-                .filter(|c| matches!(c, Channel::Position(_)))
-                .copied()
-                .collect(),
-            None if joint == 0 => Axis::ALL.map(Channel::Position).to_vec(),
-            None => Vec::new(),
-        };
-        let rest = skeleton.joint(joint).offset;
-        for axis in Axis::ALL {
-            let has = channels.contains(&Channel::Position(axis));
-            let moves = clip.is_some_and(|c| {
-                (0..c.frames()).any(|t| {
-                    joint_position(skeleton, c, joint, t)[axis.index()] != rest[axis.index()]
-                })
-            });
-            if moves && !has {
-                channels.push(Channel::Position(axis));
-            }
-        }
-        channels.sort_by_key(|c| {
-            if let Channel::Position(a) = c {
-                a.index()
-            } else {
-                3
-            }
-        });
+        let channels = position_channels(skeleton, clip, joint, listed);
 
         // Keep the listed interleaving where the channel set is unchanged. `planned` has no
         // duplicates, so equal lengths and every planned channel listed make a permutation (a
@@ -279,6 +200,104 @@ impl JointPlan {
             .get(frame)
             .map_or(0.0, |a| a[self.slot_of_axis[axis.index()]])
     }
+}
+
+/// Rotation axes in extraction order and how many of them were listed: the listed axes first,
+/// completed to three in the default order; axes that were not listed are written only where the
+/// motion needs them.
+fn rotation_axes(listed: Option<&Vec<Channel>>, opts: &BvhExportOptions) -> ([Axis; 3], usize) {
+    let listed_rot: Vec<Axis> = listed
+        .map(|cs| {
+            cs.iter()
+                .filter_map(|c| {
+                    if let Channel::Rotation(a) = c {
+                        Some(*a)
+                    } else {
+                        None
+                    }
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    let distinct = listed_rot
+        .iter()
+        .enumerate()
+        .all(|(i, a)| !listed_rot[..i].contains(a));
+    if listed.is_some() && distinct && listed_rot.len() <= 3 {
+        let mut axes = listed_rot.clone();
+        axes.extend(
+            opts.rotation_order
+                .axes()
+                .into_iter()
+                .filter(|a| !listed_rot.contains(a)),
+        );
+        ([axes[0], axes[1], axes[2]], listed_rot.len())
+    } else {
+        (opts.rotation_order.axes(), 3)
+    }
+}
+
+/// The joint's rotation in every frame of the clip as Euler angles in `order`, degrees (none
+/// without a clip).
+fn euler_angles_deg(clip: Option<&Clip>, joint: usize, order: RotationOrder) -> Vec<[f64; 3]> {
+    clip.map_or_else(Vec::new, |c| {
+        (0..c.frames())
+            .map(|t| {
+                let q = c.frame_rotations(t).get(joint).copied().unwrap_or_default();
+                let q = DQuat::from_xyzw(
+                    f64::from(q.x),
+                    f64::from(q.y),
+                    f64::from(q.z),
+                    f64::from(q.w),
+                );
+                let q = if q.length_squared() > 0.0 {
+                    q.normalize()
+                } else {
+                    DQuat::IDENTITY
+                };
+                let (a, b, c) = q.to_euler(order.glam());
+                [a.to_degrees(), b.to_degrees(), c.to_degrees()]
+            })
+            .collect()
+    })
+}
+
+/// Position channels, in axis order: the listed channels, plus whatever component the motion
+/// moves that they lack. Without a layout the root always gets all three.
+fn position_channels(
+    skeleton: &Skeleton,
+    clip: Option<&Clip>,
+    joint: usize,
+    listed: Option<&Vec<Channel>>,
+) -> Vec<Channel> {
+    let mut channels: Vec<Channel> = match listed {
+        Some(cs) => cs
+            .iter()
+            .filter(|c| matches!(c, Channel::Position(_)))
+            .copied()
+            .collect(),
+        None if joint == 0 => Axis::ALL.map(Channel::Position).to_vec(),
+        None => Vec::new(),
+    };
+    let rest = skeleton.joint(joint).offset;
+    for axis in Axis::ALL {
+        let has = channels.contains(&Channel::Position(axis));
+        let moves = clip.is_some_and(|c| {
+            (0..c.frames())
+                .any(|t| joint_position(skeleton, c, joint, t)[axis.index()] != rest[axis.index()])
+        });
+        if moves && !has {
+            channels.push(Channel::Position(axis));
+        }
+    }
+    channels.sort_by_key(|c| {
+        if let Channel::Position(a) = c {
+            a.index()
+        } else {
+            3
+        }
+    });
+    channels
 }
 
 /// BVH-safe, unique names (whitespace and braces would split or end a name when read back).
