@@ -99,96 +99,17 @@ pub fn run(args: &InterpolateArgs) -> anyhow::Result<()> {
         .method
         .or(input.keys.as_ref().map(|k| k.method))
         .unwrap_or(FillMethod::Cubic);
-    let load_learned = || -> anyhow::Result<inbetween_learn::stage2::Pcmrl> {
-        let dir = match &args.model {
-            Some(dir) => dir.clone(),
-            None => {
-                let stores = inbetween_learn::stage2::store::stores();
-                inbetween_learn::stage2::store::find_model(&motion.skeleton, &stores)
-                    .with_context(|| {
-                        format!(
-                            "pcmrl (--method or a key's method_to_next): no model for this skeleton in {stores:?} \
-                             (give --model DIR, or train one with `inbetween train all`)"
-                        )
-                    })?
-                    .dir
-            }
-        };
-        let model = inbetween_learn::stage2::Pcmrl::load_on(&dir, &args.device.device()?)?
-            .with_mirror_average(!args.no_mirror_average)
-            .with_cubic_share(
-                args.cubic_share
-                    .clone()
-                    .unwrap_or_else(inbetween_learn::recipe::cubic_share),
-            );
-        // The model's own floor (or the recipe's) unless one is given.
-        Ok(match args.floor_at_cubic {
-            Some(floor) => model.with_floor(floor),
-            None => model,
-        })
-    };
-    let (keys, fps, name) = if let Some(path) = &args.keys {
-        let file = read_keys(path, &motion.skeleton)?;
-        (file.keys, file.fps, "interpolated".to_string())
-    } else if let (None, Some(own)) = (args.every, &input.keys) {
-        (own.keys.clone(), own.fps, "interpolated".to_string())
-    } else {
-        let every = args.every.with_context(|| {
-            format!(
-                "{} has no keys of its own: give --keys FILE or --every N",
-                args.skeleton_or_clip.display()
-            )
-        })?;
-        let named = motion
-            .selected_clip(args.load.animation.as_deref())
-            .with_context(|| {
-                format!(
-                    "--every needs motion in {}",
-                    args.skeleton_or_clip.display()
-                )
-            })?;
-        let mut clip = named.clip.clone();
-        if let Some(fps) = args.resample {
-            anyhow::ensure!(
-                fps.is_finite() && fps > 0.0,
-                "--resample {fps}: expected > 0"
-            );
-            clip = clip.resampled(fps)?;
-        }
-        if let Some(w) = &args.window {
-            anyhow::ensure!(w.len() == 2, "--window: expected START,LEN");
-            clip = clip
-                .window(w[0], w[1])
-                .with_context(|| format!("--window {},{}", w[0], w[1]))?;
-        }
-        let frames = key_frames_every(every, clip.frames())?;
-        (
-            Keyframes::from_clip(&clip, &frames)?,
-            clip.fps(),
-            format!("{} (keyed every {every})", named.name),
-        )
-    };
+    let (keys, fps, name) = run_keys(args, &input)?;
     let frames = args.frames.unwrap_or(keys.frames());
     let needed = methods_needed(&keys, chosen);
     let learned = if needed.contains(&FillMethod::Pcmrl) {
-        Some(load_learned()?)
+        Some(load_learned(args, &motion.skeleton)?)
     } else {
         None
     };
     let learned = learned.map(std::sync::Arc::new);
     let mixed_model = learned.clone();
-    let names: Vec<String> = needed
-        .iter()
-        .map(|&m| match (m, &learned) {
-            (FillMethod::Pcmrl, Some(model)) => model.name().to_string(),
-            _ => m.name().to_string(),
-        })
-        .collect();
-    let mixed = Mixed {
-        chosen,
-        learned,
-        name: names.join(" + "),
-    };
+    let mixed = Mixed::new(chosen, learned, &needed);
     let method = args
         .contacts
         .wrap(Box::new(mixed), &motion.skeleton, body_map, frames)?;
@@ -206,6 +127,90 @@ pub fn run(args: &InterpolateArgs) -> anyhow::Result<()> {
         args.output.display()
     );
     Ok(())
+}
+
+/// The PC-MRL model: `--model`'s, else the first store's for this skeleton, with the
+/// arguments' mirror averaging, cubic share and floor.
+fn load_learned(
+    args: &InterpolateArgs,
+    skeleton: &Skeleton,
+) -> anyhow::Result<inbetween_learn::stage2::Pcmrl> {
+    let dir = match &args.model {
+        Some(dir) => dir.clone(),
+        None => {
+            let stores = inbetween_learn::stage2::store::stores();
+            inbetween_learn::stage2::store::find_model(skeleton, &stores)
+                .with_context(|| {
+                    format!(
+                        "pcmrl (--method or a key's method_to_next): no model for this skeleton in {stores:?} \
+                         (give --model DIR, or train one with `inbetween train all`)"
+                    )
+                })?
+                .dir
+        }
+    };
+    let model = inbetween_learn::stage2::Pcmrl::load_on(&dir, &args.device.device()?)?
+        .with_mirror_average(!args.no_mirror_average)
+        .with_cubic_share(
+            args.cubic_share
+                .clone()
+                .unwrap_or_else(inbetween_learn::recipe::cubic_share),
+        );
+    // The model's own floor (or the recipe's) unless one is given.
+    Ok(match args.floor_at_cubic {
+        Some(floor) => model.with_floor(floor),
+        None => model,
+    })
+}
+
+/// The keys to fill, their frame rate and the output's name: from `--keys`, else the input's
+/// own, else the input's clip keyed `--every` N frames.
+fn run_keys(
+    args: &InterpolateArgs,
+    input: &super::input::Input,
+) -> anyhow::Result<(Keyframes, f32, String)> {
+    let motion = &input.motion;
+    if let Some(path) = &args.keys {
+        let file = read_keys(path, &motion.skeleton)?;
+        return Ok((file.keys, file.fps, "interpolated".to_string()));
+    }
+    if let (None, Some(own)) = (args.every, &input.keys) {
+        return Ok((own.keys.clone(), own.fps, "interpolated".to_string()));
+    }
+    let every = args.every.with_context(|| {
+        format!(
+            "{} has no keys of its own: give --keys FILE or --every N",
+            args.skeleton_or_clip.display()
+        )
+    })?;
+    let named = motion
+        .selected_clip(args.load.animation.as_deref())
+        .with_context(|| {
+            format!(
+                "--every needs motion in {}",
+                args.skeleton_or_clip.display()
+            )
+        })?;
+    let mut clip = named.clip.clone();
+    if let Some(fps) = args.resample {
+        anyhow::ensure!(
+            fps.is_finite() && fps > 0.0,
+            "--resample {fps}: expected > 0"
+        );
+        clip = clip.resampled(fps)?;
+    }
+    if let Some(w) = &args.window {
+        anyhow::ensure!(w.len() == 2, "--window: expected START,LEN");
+        clip = clip
+            .window(w[0], w[1])
+            .with_context(|| format!("--window {},{}", w[0], w[1]))?;
+    }
+    let frames = key_frames_every(every, clip.frames())?;
+    Ok((
+        Keyframes::from_clip(&clip, &frames)?,
+        clip.fps(),
+        format!("{} (keyed every {every})", named.name),
+    ))
 }
 
 /// How much of the learned fill the floor at cubic moved toward cubic, said once.
@@ -298,6 +303,29 @@ struct Mixed {
     chosen: FillMethod,
     learned: Option<std::sync::Arc<inbetween_learn::stage2::Pcmrl>>,
     name: String,
+}
+
+impl Mixed {
+    /// The fill by `chosen` and `learned`, named after the `needed` methods (the model by its
+    /// own name).
+    fn new(
+        chosen: FillMethod,
+        learned: Option<std::sync::Arc<inbetween_learn::stage2::Pcmrl>>,
+        needed: &[FillMethod],
+    ) -> Self {
+        let names: Vec<String> = needed
+            .iter()
+            .map(|&m| match (m, &learned) {
+                (FillMethod::Pcmrl, Some(model)) => model.name().to_string(),
+                _ => m.name().to_string(),
+            })
+            .collect();
+        Self {
+            chosen,
+            learned,
+            name: names.join(" + "),
+        }
+    }
 }
 
 impl Interpolator for Mixed {
