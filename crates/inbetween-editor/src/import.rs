@@ -106,162 +106,199 @@ impl ImportPanel {
             .default_width(420.0)
             .anchor(egui::Align2::CENTER_CENTER, egui::Vec2::ZERO)
             .show(ctx, |ui| {
-                let m = &self.motion;
-                let info = &m.info;
-                let name = self.path.file_name().map_or_else(
-                    || self.path.display().to_string(),
-                    |n| n.to_string_lossy().into_owned(),
-                );
-                ui.label(egui::RichText::new(name).monospace())
-                    .on_hover_text(self.path.display().to_string());
-                egui::Grid::new("import info")
-                    .num_columns(2)
-                    .show(ui, |ui| {
-                        ui.label("Format");
-                        ui.label(info.format);
-                        ui.end_row();
-                        ui.label("Joints");
-                        ui.label(m.skeleton.len().to_string());
-                        ui.end_row();
-                        ui.label("Axes");
-                        ui.label(&info.axes);
-                        ui.end_row();
-                        ui.label("Standing height");
-                        ui.label(format!("{:.2} m", info.standing_height_m));
-                        ui.end_row();
-                        reload |=
-                            floor_row(ui, &mut self.floor, &mut self.floor_offset_m, info.floor);
-                        let label = ui.label("Units");
-                        let detected = format!(
-                            "{} ({} m per unit{})",
-                            info.units,
-                            info.metres_per_unit,
-                            if info.units_guessed { ", guessed" } else { "" }
-                        );
-                        let current = self.units.map_or_else(
-                            || format!("as detected: {detected}"),
-                            |u| {
-                                KNOWN_UNITS
-                                    .iter()
-                                    .find(|(_, f)| (f - u).abs() < 1e-9)
-                                    .map_or_else(|| format!("{u} m"), |(n, _)| (*n).to_string())
-                            },
-                        );
-                        egui::ComboBox::from_id_salt("units")
-                            .selected_text(current)
-                            .show_ui(ui, |ui| {
-                                if ui
-                                    .selectable_label(self.units.is_none(), "as detected")
-                                    .clicked()
-                                {
-                                    self.units = None;
-                                    reload = true;
-                                }
-                                for (name, factor) in KNOWN_UNITS {
-                                    if ui
-                                        .selectable_label(self.units == Some(factor), name)
-                                        .clicked()
-                                    {
-                                        self.units = Some(factor);
-                                        reload = true;
-                                    }
-                                }
-                            })
-                            .response
-                            .labelled_by(label.id);
-                        ui.end_row();
-                        let label = ui.label("Frame rate");
-                        let file_fps = m.clips.get(self.choice.clip).map_or(30.0, |c| c.clip.fps());
-                        let mut fps = self.fps.unwrap_or(file_fps);
-                        let response = ui
-                            .add(
-                                egui::DragValue::new(&mut fps)
-                                    .range(1.0..=480.0)
-                                    .suffix(" fps"),
-                            )
-                            .labelled_by(label.id);
-                        if response.changed() {
-                            self.fps = Some(fps);
-                        }
-                        if response.lost_focus() || response.drag_stopped() {
-                            reload = true;
-                        }
-                        ui.end_row();
-                        if m.clips.len() > 1 {
-                            let label = ui.label("Animation");
-                            let name = m
-                                .clips
-                                .get(self.choice.clip)
-                                .map_or("", |c| c.name.as_str())
-                                .to_owned();
-                            egui::ComboBox::from_id_salt("animation")
-                                .selected_text(name)
-                                .show_ui(ui, |ui| {
-                                    for (i, c) in m.clips.iter().enumerate() {
-                                        ui.selectable_value(&mut self.choice.clip, i, &c.name);
-                                    }
-                                })
-                                .response
-                                .labelled_by(label.id);
-                            ui.end_row();
-                        }
-                        if let Some(c) = m.clips.get(self.choice.clip) {
-                            ui.label("Motion");
-                            ui.label(format!(
-                                "{} frames at {} fps",
-                                c.clip.frames(),
-                                inbetween_core::clip::fmt_fps(c.clip.fps())
-                            ));
-                            ui.end_row();
-                        }
-                    });
-                for w in &info.warnings {
+                self.file_label(ui);
+                reload |= self.info_grid(ui);
+                for w in &self.motion.info.warnings {
                     ui.colored_label(egui::Color32::from_rgb(230, 190, 90), w);
                 }
                 ui.separator();
-                if m.clips.is_empty() {
-                    ui.label("No motion in this file: the skeleton is opened in its rest pose.");
-                    self.choice.key_every = 0;
-                } else {
-                    let mut use_motion = self.choice.key_every > 0;
-                    ui.checkbox(
-                        &mut use_motion,
-                        "Use the motion as keys (kept as ground truth)",
-                    );
-                    if use_motion && self.choice.key_every == 0 {
-                        self.choice.key_every = 10;
-                    } else if !use_motion {
-                        self.choice.key_every = 0;
-                    }
-                    if use_motion {
-                        ui.horizontal(|ui| {
-                            let label = ui.label("Key every");
-                            ui.add(
-                                egui::DragValue::new(&mut self.choice.key_every)
-                                    .range(1..=1000)
-                                    .suffix(" frames"),
-                            )
-                            .labelled_by(label.id);
-                        });
-                    }
-                }
+                self.keys_choice(ui);
                 if let Some(e) = &self.error {
                     ui.colored_label(egui::Color32::from_rgb(240, 110, 100), e);
                 }
-                ui.horizontal(|ui| {
-                    if ui.button("Import").clicked() {
-                        action = ImportAction::Import;
-                    }
-                    if ui.button("Cancel").clicked() {
-                        action = ImportAction::Cancel;
-                    }
-                });
+                import_buttons(ui, &mut action);
             });
         if reload {
             self.reload();
         }
         action
     }
+
+    /// The file's name, its full path on hover.
+    fn file_label(&self, ui: &mut egui::Ui) {
+        let name = self.path.file_name().map_or_else(
+            || self.path.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        );
+        ui.label(egui::RichText::new(name).monospace())
+            .on_hover_text(self.path.display().to_string());
+    }
+
+    /// What was detected and the overrides; returns whether a choice needs the file read again.
+    fn info_grid(&mut self, ui: &mut egui::Ui) -> bool {
+        let mut reload = false;
+        let m = &self.motion;
+        let info = &m.info;
+        egui::Grid::new("import info")
+            .num_columns(2)
+            .show(ui, |ui| {
+                ui.label("Format");
+                ui.label(info.format);
+                ui.end_row();
+                ui.label("Joints");
+                ui.label(m.skeleton.len().to_string());
+                ui.end_row();
+                ui.label("Axes");
+                ui.label(&info.axes);
+                ui.end_row();
+                ui.label("Standing height");
+                ui.label(format!("{:.2} m", info.standing_height_m));
+                ui.end_row();
+                reload |= floor_row(ui, &mut self.floor, &mut self.floor_offset_m, info.floor);
+                reload |= units_row(ui, info, &mut self.units);
+                let file_fps = m.clips.get(self.choice.clip).map_or(30.0, |c| c.clip.fps());
+                reload |= fps_row(ui, file_fps, &mut self.fps);
+                if m.clips.len() > 1 {
+                    animation_row(ui, &m.clips, &mut self.choice.clip);
+                }
+                if let Some(c) = m.clips.get(self.choice.clip) {
+                    ui.label("Motion");
+                    ui.label(format!(
+                        "{} frames at {} fps",
+                        c.clip.frames(),
+                        inbetween_core::clip::fmt_fps(c.clip.fps())
+                    ));
+                    ui.end_row();
+                }
+            });
+        reload
+    }
+
+    /// Whether the motion becomes keys, and every how many frames.
+    fn keys_choice(&mut self, ui: &mut egui::Ui) {
+        if self.motion.clips.is_empty() {
+            ui.label("No motion in this file: the skeleton is opened in its rest pose.");
+            self.choice.key_every = 0;
+        } else {
+            let mut use_motion = self.choice.key_every > 0;
+            ui.checkbox(
+                &mut use_motion,
+                "Use the motion as keys (kept as ground truth)",
+            );
+            if use_motion && self.choice.key_every == 0 {
+                self.choice.key_every = 10;
+            } else if !use_motion {
+                self.choice.key_every = 0;
+            }
+            if use_motion {
+                ui.horizontal(|ui| {
+                    let label = ui.label("Key every");
+                    ui.add(
+                        egui::DragValue::new(&mut self.choice.key_every)
+                            .range(1..=1000)
+                            .suffix(" frames"),
+                    )
+                    .labelled_by(label.id);
+                });
+            }
+        }
+    }
+}
+
+/// The units row of the info grid: as detected or a known unit; returns whether it changed.
+fn units_row(ui: &mut egui::Ui, info: &inbetween_io::ImportInfo, units: &mut Option<f32>) -> bool {
+    let mut reload = false;
+    let label = ui.label("Units");
+    let detected = format!(
+        "{} ({} m per unit{})",
+        info.units,
+        info.metres_per_unit,
+        if info.units_guessed { ", guessed" } else { "" }
+    );
+    let current = units.map_or_else(
+        || format!("as detected: {detected}"),
+        |u| {
+            KNOWN_UNITS
+                .iter()
+                .find(|(_, f)| (f - u).abs() < 1e-9)
+                .map_or_else(|| format!("{u} m"), |(n, _)| (*n).to_string())
+        },
+    );
+    egui::ComboBox::from_id_salt("units")
+        .selected_text(current)
+        .show_ui(ui, |ui| {
+            if ui
+                .selectable_label(units.is_none(), "as detected")
+                .clicked()
+            {
+                *units = None;
+                reload = true;
+            }
+            for (name, factor) in KNOWN_UNITS {
+                if ui.selectable_label(*units == Some(factor), name).clicked() {
+                    *units = Some(factor);
+                    reload = true;
+                }
+            }
+        })
+        .response
+        .labelled_by(label.id);
+    ui.end_row();
+    reload
+}
+
+/// The frame rate row of the info grid (the file's until overridden); returns whether an edit
+/// was finished.
+fn fps_row(ui: &mut egui::Ui, file_fps: f32, fps_override: &mut Option<f32>) -> bool {
+    let mut reload = false;
+    let label = ui.label("Frame rate");
+    let mut fps = fps_override.unwrap_or(file_fps);
+    let response = ui
+        .add(
+            egui::DragValue::new(&mut fps)
+                .range(1.0..=480.0)
+                .suffix(" fps"),
+        )
+        .labelled_by(label.id);
+    if response.changed() {
+        *fps_override = Some(fps);
+    }
+    if response.lost_focus() || response.drag_stopped() {
+        reload = true;
+    }
+    ui.end_row();
+    reload
+}
+
+/// The animation row of the info grid, for a file with several.
+fn animation_row(ui: &mut egui::Ui, clips: &[inbetween_io::NamedClip], chosen: &mut usize) {
+    let label = ui.label("Animation");
+    let name = clips
+        .get(*chosen)
+        .map_or("", |c| c.name.as_str())
+        .to_owned();
+    egui::ComboBox::from_id_salt("animation")
+        .selected_text(name)
+        .show_ui(ui, |ui| {
+            for (i, c) in clips.iter().enumerate() {
+                ui.selectable_value(chosen, i, &c.name);
+            }
+        })
+        .response
+        .labelled_by(label.id);
+    ui.end_row();
+}
+
+/// Import and Cancel.
+fn import_buttons(ui: &mut egui::Ui, action: &mut ImportAction) {
+    ui.horizontal(|ui| {
+        if ui.button("Import").clicked() {
+            *action = ImportAction::Import;
+        }
+        if ui.button("Cancel").clicked() {
+            *action = ImportAction::Cancel;
+        }
+    });
 }
 
 /// `clip` at the rate the editor works at: resampled to [`EDIT_FPS`] when faster (and whether
