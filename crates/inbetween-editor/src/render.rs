@@ -356,144 +356,10 @@ impl ViewportResources {
         queue: &wgpu::Queue,
         target_format: wgpu::TextureFormat,
     ) -> Self {
-        let scene_module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("inbetween scene shader"),
-            source: wgpu::ShaderSource::Wgsl(SCENE_SHADER.into()),
-        });
-        let scene_bgl = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("inbetween scene uniforms"),
-            entries: &[uniform_entry(0, wgpu::ShaderStages::VERTEX)],
-        });
-        let scene_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("inbetween scene"),
-            bind_group_layouts: &[Some(&scene_bgl)],
-            immediate_size: 0,
-        });
-        let scene_pipeline = ScenePipeline {
-            label: "inbetween scene",
-            module: &scene_module,
-            layout: &scene_layout,
-            buffer: wgpu::VertexBufferLayout {
-                array_stride: std::mem::size_of::<Vertex>() as u64,
-                step_mode: wgpu::VertexStepMode::Vertex,
-                attributes: &wgpu::vertex_attr_array![
-                    0 => Float32x3, 1 => Uint32, 2 => Float32x4, 3 => Float32x2
-                ],
-            },
-            cull_mode: None,
-            depth_write: true,
-        }
-        .create(device);
-
-        let mesh_module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("inbetween mesh shader"),
-            source: wgpu::ShaderSource::Wgsl(MESH_SHADER.into()),
-        });
-        let mesh_bgl = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("inbetween mesh uniforms"),
-            entries: &[
-                uniform_entry(0, wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT),
-                uniform_entry(1, wgpu::ShaderStages::VERTEX),
-            ],
-        });
-        let mesh_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("inbetween mesh"),
-            bind_group_layouts: &[Some(&mesh_bgl)],
-            immediate_size: 0,
-        });
-        let mesh_attributes = wgpu::vertex_attr_array![
-            0 => Float32x3, 1 => Float32x3, 2 => Uint16x4, 3 => Float32x4, 4 => Float32x4
-        ];
-        let mesh_pipeline = |label, cull_mode, depth_write| {
-            ScenePipeline {
-                label,
-                module: &mesh_module,
-                layout: &mesh_layout,
-                buffer: wgpu::VertexBufferLayout {
-                    array_stride: std::mem::size_of::<MeshVertex>() as u64,
-                    step_mode: wgpu::VertexStepMode::Vertex,
-                    attributes: &mesh_attributes,
-                },
-                cull_mode,
-                depth_write,
-            }
-            .create(device)
-        };
-        // Opaque: both sides (glTF materials may be double-sided); see-through: front faces
-        // only and no depth writes, so that the bones drawn after it show inside.
-        let mesh_opaque = mesh_pipeline("inbetween mesh", None, true);
-        let mesh_xray = mesh_pipeline("inbetween mesh x-ray", Some(wgpu::Face::Back), false);
-
-        let composite_module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("inbetween composite shader"),
-            source: wgpu::ShaderSource::Wgsl(COMPOSITE_SHADER.into()),
-        });
-        let composite_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("inbetween composite"),
-            entries: &[
-                wgpu::BindGroupLayoutEntry {
-                    binding: 0,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: wgpu::BindingType::Texture {
-                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
-                        view_dimension: wgpu::TextureViewDimension::D2,
-                        multisampled: false,
-                    },
-                    count: None,
-                },
-                wgpu::BindGroupLayoutEntry {
-                    binding: 1,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
-                    count: None,
-                },
-                uniform_entry(2, wgpu::ShaderStages::FRAGMENT),
-            ],
-        });
-        let composite_pipeline_layout =
-            device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some("inbetween composite"),
-                bind_group_layouts: &[Some(&composite_layout)],
-                immediate_size: 0,
-            });
-        let composite_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("inbetween composite"),
-            layout: Some(&composite_pipeline_layout),
-            vertex: wgpu::VertexState {
-                module: &composite_module,
-                entry_point: Some("vs_main"),
-                compilation_options: wgpu::PipelineCompilationOptions::default(),
-                buffers: &[],
-            },
-            primitive: wgpu::PrimitiveState::default(),
-            depth_stencil: None,
-            multisample: wgpu::MultisampleState::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &composite_module,
-                entry_point: Some("fs_main"),
-                compilation_options: wgpu::PipelineCompilationOptions::default(),
-                targets: &[Some(wgpu::ColorTargetState {
-                    format: target_format,
-                    blend: None,
-                    write_mask: wgpu::ColorWrites::ALL,
-                })],
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
-        let composite_uniforms = uniform_buffer(
-            device,
-            "inbetween composite uniforms",
-            std::mem::size_of::<CompositeUniforms>(),
-        );
-        queue.write_buffer(
-            &composite_uniforms,
-            0,
-            bytemuck::bytes_of(&CompositeUniforms {
-                target_is_srgb: u32::from(target_format.is_srgb()),
-                _pad: [0; 3],
-            }),
-        );
+        let (scene_pipeline, scene_bgl) = scene_pipeline(device);
+        let (mesh_opaque, mesh_xray, mesh_bgl) = mesh_pipelines(device);
+        let (composite_pipeline, composite_layout) = composite_pipeline(device, target_format);
+        let composite_uniforms = composite_uniforms(device, queue, target_format);
         let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
             label: Some("inbetween composite"),
             ..Default::default()
@@ -694,6 +560,175 @@ impl ViewportResources {
             index_count,
         });
     }
+}
+
+/// The scene pipeline and its uniforms' layout.
+fn scene_pipeline(device: &wgpu::Device) -> (wgpu::RenderPipeline, wgpu::BindGroupLayout) {
+    let scene_module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some("inbetween scene shader"),
+        source: wgpu::ShaderSource::Wgsl(SCENE_SHADER.into()),
+    });
+    let scene_bgl = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("inbetween scene uniforms"),
+        entries: &[uniform_entry(0, wgpu::ShaderStages::VERTEX)],
+    });
+    let scene_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some("inbetween scene"),
+        bind_group_layouts: &[Some(&scene_bgl)],
+        immediate_size: 0,
+    });
+    let scene_pipeline = ScenePipeline {
+        label: "inbetween scene",
+        module: &scene_module,
+        layout: &scene_layout,
+        buffer: wgpu::VertexBufferLayout {
+            array_stride: std::mem::size_of::<Vertex>() as u64,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes: &wgpu::vertex_attr_array![
+                0 => Float32x3, 1 => Uint32, 2 => Float32x4, 3 => Float32x2
+            ],
+        },
+        cull_mode: None,
+        depth_write: true,
+    }
+    .create(device);
+    (scene_pipeline, scene_bgl)
+}
+
+/// The mesh pipelines, opaque and see-through, and their uniforms' layout.
+fn mesh_pipelines(
+    device: &wgpu::Device,
+) -> (
+    wgpu::RenderPipeline,
+    wgpu::RenderPipeline,
+    wgpu::BindGroupLayout,
+) {
+    let mesh_module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some("inbetween mesh shader"),
+        source: wgpu::ShaderSource::Wgsl(MESH_SHADER.into()),
+    });
+    let mesh_bgl = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("inbetween mesh uniforms"),
+        entries: &[
+            uniform_entry(0, wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT),
+            uniform_entry(1, wgpu::ShaderStages::VERTEX),
+        ],
+    });
+    let mesh_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some("inbetween mesh"),
+        bind_group_layouts: &[Some(&mesh_bgl)],
+        immediate_size: 0,
+    });
+    let mesh_attributes = wgpu::vertex_attr_array![
+        0 => Float32x3, 1 => Float32x3, 2 => Uint16x4, 3 => Float32x4, 4 => Float32x4
+    ];
+    let mesh_pipeline = |label, cull_mode, depth_write| {
+        ScenePipeline {
+            label,
+            module: &mesh_module,
+            layout: &mesh_layout,
+            buffer: wgpu::VertexBufferLayout {
+                array_stride: std::mem::size_of::<MeshVertex>() as u64,
+                step_mode: wgpu::VertexStepMode::Vertex,
+                attributes: &mesh_attributes,
+            },
+            cull_mode,
+            depth_write,
+        }
+        .create(device)
+    };
+    // Opaque: both sides (glTF materials may be double-sided); see-through: front faces
+    // only and no depth writes, so that the bones drawn after it show inside.
+    let mesh_opaque = mesh_pipeline("inbetween mesh", None, true);
+    let mesh_xray = mesh_pipeline("inbetween mesh x-ray", Some(wgpu::Face::Back), false);
+    (mesh_opaque, mesh_xray, mesh_bgl)
+}
+
+/// The composite pipeline, drawing into egui's target format, and its bind group layout.
+fn composite_pipeline(
+    device: &wgpu::Device,
+    target_format: wgpu::TextureFormat,
+) -> (wgpu::RenderPipeline, wgpu::BindGroupLayout) {
+    let composite_module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some("inbetween composite shader"),
+        source: wgpu::ShaderSource::Wgsl(COMPOSITE_SHADER.into()),
+    });
+    let composite_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("inbetween composite"),
+        entries: &[
+            wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled: false,
+                },
+                count: None,
+            },
+            wgpu::BindGroupLayoutEntry {
+                binding: 1,
+                visibility: wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                count: None,
+            },
+            uniform_entry(2, wgpu::ShaderStages::FRAGMENT),
+        ],
+    });
+    let composite_pipeline_layout =
+        device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("inbetween composite"),
+            bind_group_layouts: &[Some(&composite_layout)],
+            immediate_size: 0,
+        });
+    let composite_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some("inbetween composite"),
+        layout: Some(&composite_pipeline_layout),
+        vertex: wgpu::VertexState {
+            module: &composite_module,
+            entry_point: Some("vs_main"),
+            compilation_options: wgpu::PipelineCompilationOptions::default(),
+            buffers: &[],
+        },
+        primitive: wgpu::PrimitiveState::default(),
+        depth_stencil: None,
+        multisample: wgpu::MultisampleState::default(),
+        fragment: Some(wgpu::FragmentState {
+            module: &composite_module,
+            entry_point: Some("fs_main"),
+            compilation_options: wgpu::PipelineCompilationOptions::default(),
+            targets: &[Some(wgpu::ColorTargetState {
+                format: target_format,
+                blend: None,
+                write_mask: wgpu::ColorWrites::ALL,
+            })],
+        }),
+        multiview_mask: None,
+        cache: None,
+    });
+    (composite_pipeline, composite_layout)
+}
+
+/// The composite pass's uniforms, written once: whether egui's target is sRGB.
+fn composite_uniforms(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    target_format: wgpu::TextureFormat,
+) -> wgpu::Buffer {
+    let composite_uniforms = uniform_buffer(
+        device,
+        "inbetween composite uniforms",
+        std::mem::size_of::<CompositeUniforms>(),
+    );
+    queue.write_buffer(
+        &composite_uniforms,
+        0,
+        bytemuck::bytes_of(&CompositeUniforms {
+            target_is_srgb: u32::from(target_format.is_srgb()),
+            _pad: [0; 3],
+        }),
+    );
+    composite_uniforms
 }
 
 impl CallbackTrait for ViewportCallback {
