@@ -372,6 +372,21 @@ pub fn shortcuts(
     commands: &mut Vec<Command>,
     app: &mut Vec<AppCommand>,
 ) {
+    file_and_history_shortcuts(ctx, commands, app);
+    if ctx.egui_wants_keyboard_input() {
+        text_field_clipboard(ctx);
+        return;
+    }
+    editor_clipboard(ctx, selected_keys, commands);
+    plain_key_shortcuts(ctx, doc, view, selected_keys, commands, app);
+}
+
+/// Save, save as and open; undo and redo.
+fn file_and_history_shortcuts(
+    ctx: &egui::Context,
+    commands: &mut Vec<Command>,
+    app: &mut Vec<AppCommand>,
+) {
     let redo = KeyboardShortcut::new(Modifiers::COMMAND | Modifiers::SHIFT, Key::Z);
     let redo_y = KeyboardShortcut::new(Modifiers::COMMAND, Key::Y);
     let undo = KeyboardShortcut::new(Modifiers::COMMAND, Key::Z);
@@ -395,35 +410,40 @@ pub fn shortcuts(
             commands.push(EditCommand::Undo.into());
         }
     });
+}
+
+/// A text field has the keyboard: the clipboard keys arrive as plain keys (see
+/// `native_options`), so they are handed to the system clipboard for that field.
+fn text_field_clipboard(ctx: &egui::Context) {
     let copy = KeyboardShortcut::new(Modifiers::COMMAND, Key::C);
     let cut = KeyboardShortcut::new(Modifiers::COMMAND, Key::X);
     let paste = KeyboardShortcut::new(Modifiers::COMMAND, Key::V);
-    if ctx.egui_wants_keyboard_input() {
-        // A text field has the keyboard: the clipboard keys arrive as plain keys (see
-        // `native_options`), so they are handed to the system clipboard for that field.
-        let requests = ctx.input_mut(|i| {
-            [
-                (
-                    i.consume_shortcut(&copy),
-                    egui::ViewportCommand::RequestCopy,
-                ),
-                (i.consume_shortcut(&cut), egui::ViewportCommand::RequestCut),
-                (
-                    i.consume_shortcut(&paste),
-                    egui::ViewportCommand::RequestPaste,
-                ),
-            ]
-        });
-        for (pressed, request) in requests {
-            if pressed {
-                ctx.send_viewport_cmd(request);
-            }
+    let requests = ctx.input_mut(|i| {
+        [
+            (
+                i.consume_shortcut(&copy),
+                egui::ViewportCommand::RequestCopy,
+            ),
+            (i.consume_shortcut(&cut), egui::ViewportCommand::RequestCut),
+            (
+                i.consume_shortcut(&paste),
+                egui::ViewportCommand::RequestPaste,
+            ),
+        ]
+    });
+    for (pressed, request) in requests {
+        if pressed {
+            ctx.send_viewport_cmd(request);
         }
-        return;
     }
-    // Ctrl+C / Ctrl+V copy and paste through the editor's own clipboard, whatever the system
-    // clipboard holds. With keys selected in the dope sheet, Ctrl+C copies those keys; Ctrl+V
-    // pastes whatever was copied last.
+}
+
+/// Ctrl+C / Ctrl+V copy and paste through the editor's own clipboard, whatever the system
+/// clipboard holds. With keys selected in the dope sheet, Ctrl+C copies those keys; Ctrl+V
+/// pastes whatever was copied last.
+fn editor_clipboard(ctx: &egui::Context, selected_keys: &[KeyPart], commands: &mut Vec<Command>) {
+    let copy = KeyboardShortcut::new(Modifiers::COMMAND, Key::C);
+    let paste = KeyboardShortcut::new(Modifiers::COMMAND, Key::V);
     ctx.input_mut(|i| {
         if i.consume_shortcut(&copy) {
             commands.push(if selected_keys.is_empty() {
@@ -436,6 +456,18 @@ pub fn shortcuts(
             commands.push(Command::Paste);
         }
     });
+}
+
+/// Playback, keys, the play range, framing and view presets on keys without modifiers (and
+/// Shift+F).
+fn plain_key_shortcuts(
+    ctx: &egui::Context,
+    doc: &Document,
+    view: &View,
+    selected_keys: &[KeyPart],
+    commands: &mut Vec<Command>,
+    app: &mut Vec<AppCommand>,
+) {
     ctx.input_mut(|i| {
         if i.consume_key(Modifiers::SHIFT, Key::F) {
             app.push(AppCommand::Frame(Framing::WholeClip));
