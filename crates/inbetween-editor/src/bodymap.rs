@@ -156,107 +156,114 @@ impl BodyMapPanel {
             .open(&mut open)
             .default_width(360.0)
             .show(ctx, |ui| {
-                ui.label(match (doc.body_map(), doc.anatomy()) {
-                    (Some(_), _) => "The skeleton is read with your body map.",
-                    (None, Some(_)) => "The roles are guessed from the joint names.",
-                    (None, None) => {
-                        "The guess could not find a body: give the roles below, then Apply."
-                    }
-                });
-                ui.weak(match &selected {
-                    Some(name) => format!("Selected: {name} · Set gives it the role"),
-                    None => {
-                        "Select a joint in the viewport or the outliner, then press Set on a role."
-                            .to_string()
-                    }
-                });
+                header(ui, doc, selected.as_deref());
                 ui.separator();
                 egui::ScrollArea::vertical()
                     .max_height(420.0)
                     .show(ui, |ui| {
-                        egui::Grid::new("body map roles")
-                            .num_columns(3)
-                            .striped(true)
-                            .show(ui, |ui| {
-                                for role in [Role::Hips, Role::Neck, Role::Head] {
-                                    self.role_row(ui, doc, role, selected.as_deref(), commands);
-                                }
-                                ui.label("spine");
-                                ui.label(if self.map.spine.is_empty() {
-                                    "—".to_string()
-                                } else {
-                                    self.map.spine.join(" > ")
-                                });
-                                ui.horizontal(|ui| {
-                                    if ui
-                                        .add_enabled(selected.is_some(), egui::Button::new("Add"))
-                                        .on_hover_text(
-                                            "Add the selected joint to the spine (hips up)",
-                                        )
-                                        .clicked()
-                                        && let Some(name) = selected.clone()
-                                    {
-                                        self.map.spine.push(name);
-                                    }
-                                    if ui
-                                        .button("Clear")
-                                        .on_hover_text("Clear the spine")
-                                        .clicked()
-                                    {
-                                        self.map.spine.clear();
-                                    }
-                                });
-                                ui.end_row();
-                                for r in SideRole::ALL {
-                                    for role in [Role::Left(r), Role::Right(r)] {
-                                        self.role_row(ui, doc, role, selected.as_deref(), commands);
-                                    }
-                                }
-                            });
+                        self.roles_grid(ui, doc, selected.as_deref(), commands);
                     });
                 ui.separator();
-                let check = Anatomy::from_body_map(doc.skeleton(), &self.map);
-                let missing = self.map.missing_roles();
-                if !missing.is_empty() {
-                    ui.colored_label(
-                        Color32::from_rgb(240, 170, 90),
-                        format!("Missing: {}", missing.join(", ")),
-                    );
-                } else if let Err(e) = &check {
-                    ui.colored_label(Color32::from_rgb(240, 110, 100), e.to_string());
-                } else {
-                    ui.colored_label(
-                        Color32::from_rgb(120, 210, 130),
-                        "Complete: a spine, two arms, two legs.",
-                    );
-                }
-                ui.horizontal(|ui| {
-                    if ui
-                        .add_enabled(check.is_ok(), egui::Button::new("Apply"))
-                        .on_hover_text(
-                            "Read the skeleton with this map and keep it for this skeleton",
-                        )
-                        .clicked()
-                    {
-                        action = Some(BodyMapAction::Apply(Box::new(self.map.clone())));
-                    }
-                    if ui
-                        .add_enabled(doc.body_map().is_some(), egui::Button::new("Use the guess"))
-                        .on_hover_text("Forget the map and read the roles from the joint names")
-                        .clicked()
-                    {
-                        action = Some(BodyMapAction::UseGuess);
-                    }
-                    if ui
-                        .button("Reset")
-                        .on_hover_text("Back to the map in use")
-                        .clicked()
-                    {
-                        self.open_for(doc);
-                    }
-                });
+                action = self.check_and_actions(ui, doc);
             });
         self.open &= open;
+        action
+    }
+
+    /// A row per role, the spine's among them.
+    fn roles_grid(
+        &mut self,
+        ui: &mut egui::Ui,
+        doc: &Document,
+        selected: Option<&str>,
+        commands: &mut Vec<Command>,
+    ) {
+        egui::Grid::new("body map roles")
+            .num_columns(3)
+            .striped(true)
+            .show(ui, |ui| {
+                for role in [Role::Hips, Role::Neck, Role::Head] {
+                    self.role_row(ui, doc, role, selected, commands);
+                }
+                self.spine_row(ui, selected);
+                for r in SideRole::ALL {
+                    for role in [Role::Left(r), Role::Right(r)] {
+                        self.role_row(ui, doc, role, selected, commands);
+                    }
+                }
+            });
+    }
+
+    /// The spine, hips up: add the selected joint, or clear it.
+    fn spine_row(&mut self, ui: &mut egui::Ui, selected: Option<&str>) {
+        ui.label("spine");
+        ui.label(if self.map.spine.is_empty() {
+            "—".to_string()
+        } else {
+            self.map.spine.join(" > ")
+        });
+        ui.horizontal(|ui| {
+            if ui
+                .add_enabled(selected.is_some(), egui::Button::new("Add"))
+                .on_hover_text("Add the selected joint to the spine (hips up)")
+                .clicked()
+                && let Some(name) = selected
+            {
+                self.map.spine.push(name.to_string());
+            }
+            if ui
+                .button("Clear")
+                .on_hover_text("Clear the spine")
+                .clicked()
+            {
+                self.map.spine.clear();
+            }
+        });
+        ui.end_row();
+    }
+
+    /// Whether the map reads the skeleton, then Apply, Use the guess and Reset; returns what was
+    /// asked for.
+    fn check_and_actions(&mut self, ui: &mut egui::Ui, doc: &Document) -> Option<BodyMapAction> {
+        let mut action = None;
+        let check = Anatomy::from_body_map(doc.skeleton(), &self.map);
+        let missing = self.map.missing_roles();
+        if !missing.is_empty() {
+            ui.colored_label(
+                Color32::from_rgb(240, 170, 90),
+                format!("Missing: {}", missing.join(", ")),
+            );
+        } else if let Err(e) = &check {
+            ui.colored_label(Color32::from_rgb(240, 110, 100), e.to_string());
+        } else {
+            ui.colored_label(
+                Color32::from_rgb(120, 210, 130),
+                "Complete: a spine, two arms, two legs.",
+            );
+        }
+        ui.horizontal(|ui| {
+            if ui
+                .add_enabled(check.is_ok(), egui::Button::new("Apply"))
+                .on_hover_text("Read the skeleton with this map and keep it for this skeleton")
+                .clicked()
+            {
+                action = Some(BodyMapAction::Apply(Box::new(self.map.clone())));
+            }
+            if ui
+                .add_enabled(doc.body_map().is_some(), egui::Button::new("Use the guess"))
+                .on_hover_text("Forget the map and read the roles from the joint names")
+                .clicked()
+            {
+                action = Some(BodyMapAction::UseGuess);
+            }
+            if ui
+                .button("Reset")
+                .on_hover_text("Back to the map in use")
+                .clicked()
+            {
+                self.open_for(doc);
+            }
+        });
         action
     }
 
@@ -311,4 +318,19 @@ impl BodyMapPanel {
         });
         ui.end_row();
     }
+}
+
+/// How the skeleton is read now, and what the selection is for.
+fn header(ui: &mut egui::Ui, doc: &Document, selected: Option<&str>) {
+    ui.label(match (doc.body_map(), doc.anatomy()) {
+        (Some(_), _) => "The skeleton is read with your body map.",
+        (None, Some(_)) => "The roles are guessed from the joint names.",
+        (None, None) => "The guess could not find a body: give the roles below, then Apply.",
+    });
+    ui.weak(match selected {
+        Some(name) => format!("Selected: {name} · Set gives it the role"),
+        None => {
+            "Select a joint in the viewport or the outliner, then press Set on a role.".to_string()
+        }
+    });
 }
