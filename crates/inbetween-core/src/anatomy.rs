@@ -1477,129 +1477,158 @@ fn symmetric_pairs(
     branches: &[(BodyGroup, usize); 4],
     valid: &[bool],
 ) -> Vec<(usize, usize)> {
-    let n = skeleton.len();
-    let sides = &names.side;
-    let mut pairs = Vec::new();
-    let mut paired = vec![false; n];
-    let pair = |a: usize, b: usize, pairs: &mut Vec<(usize, usize)>, paired: &mut [bool]| {
-        if a != b && !paired[a] && !paired[b] {
-            pairs.push((a, b));
-            paired[a] = true;
-            paired[b] = true;
-        }
+    let mut pairing = Pairing {
+        pairs: Vec::new(),
+        paired: vec![false; skeleton.len()],
     };
-    for ((l, r), (bl, br)) in [
-        (
-            (limbs.left_arm, limbs.right_arm),
-            (branches[0].1, branches[1].1),
-        ),
-        (
-            (limbs.left_leg, limbs.right_leg),
-            (branches[2].1, branches[3].1),
-        ),
-    ] {
-        for (a, b) in l.joints().into_iter().zip(r.joints()) {
-            if let (Some(a), Some(b)) = (a, b) {
-                pair(a, b, &mut pairs, &mut paired);
-            }
-        }
-        // The joints between the spine and each limb's root (CMU's `LHipJoint`), level by level.
-        let above = |branch: usize, first: usize| {
-            let mut up = Vec::new();
-            let mut j = first;
-            while j != branch {
-                match skeleton.parent(j) {
-                    Some(p) => {
-                        up.push(p);
-                        j = p;
-                    }
-                    None => break,
-                }
-            }
-            up
-        };
-        for (&a, &b) in above(bl, l.first()).iter().zip(&above(br, r.first())) {
-            pair(a, b, &mut pairs, &mut paired);
-        }
-    }
-    // By name: the key of a name is its words without the side word.
-    let key = |j: usize| -> String {
-        let name = &skeleton.joint(j).name;
-        let words = &names.words[j];
-        let kept: Vec<String> = words
-            .iter()
-            .filter(|&w| !matches!(w.as_str(), "l" | "r" | "left" | "right"))
-            .map(|w| {
-                w.strip_prefix("left")
-                    .or_else(|| w.strip_prefix("right"))
-                    .map_or_else(|| w.clone(), str::to_string)
-            })
-            .collect();
-        let joined = kept.join("_");
-        if joined.is_empty() || kept.len() == words.len() {
-            // Glued lowercase side letter (`lfemur`): drop the first letter.
-            name.to_lowercase().chars().skip(1).collect()
-        } else {
-            joined
-        }
-    };
-    let mut right_by_key: std::collections::HashMap<String, Vec<usize>> =
-        std::collections::HashMap::new();
-    for b in 0..n {
-        if !paired[b] && sides[b] == Some(Side::Right) && group[b].is_some() {
-            right_by_key.entry(key(b)).or_default().push(b);
-        }
-    }
-    for a in 0..n {
-        if paired[a] || sides[a] != Some(Side::Left) || group[a].is_none() {
-            continue;
-        }
-        if let Some(b) = right_by_key
-            .get(&key(a))
-            .and_then(|bs| bs.iter().copied().find(|&b| !paired[b]))
-        {
-            pair(a, b, &mut pairs, &mut paired);
-        }
-    }
-    // Below each pair, unpaired children by mirrored offset (x → −x), nearest first: unnamed
-    // rigs and names that do not pair.
-    let mut queue = pairs.clone();
-    while let Some((a, b)) = queue.pop() {
-        let open = |j: usize| -> Vec<usize> {
-            skeleton
-                .children(j)
-                .iter()
-                .copied()
-                .filter(|&c| !paired[c] && group[c].is_some())
-                .collect()
-        };
-        let (ca, cb) = (open(a), open(b));
-        // Past a few dozen children a side (no body has them) the match would cost their product.
-        if ca.is_empty() || cb.is_empty() || ca.len() * cb.len() > 1024 {
-            continue;
-        }
-        let mirrored = |c: usize| {
-            let o = skeleton.joint(c).offset;
-            Vec3::new(-o.x, o.y, o.z)
-        };
-        let mut options: Vec<(f32, usize, usize)> = ca
-            .iter()
-            .flat_map(|&x| {
-                cb.iter()
-                    .map(move |&y| (mirrored(x).distance(skeleton.joint(y).offset), x, y))
-            })
-            .collect();
-        options.sort_by(|p, q| p.0.total_cmp(&q.0).then((p.1, p.2).cmp(&(q.1, q.2))));
-        for (_, x, y) in options {
-            if !paired[x] && !paired[y] {
-                pair(x, y, &mut pairs, &mut paired);
-                queue.push((x, y));
-            }
-        }
-    }
+    pairing.limbs(skeleton, limbs, branches);
+    pairing.by_name(skeleton, names, group);
+    pairing.children_by_offset(skeleton, group);
+    let mut pairs = pairing.pairs;
     pairs.retain(|&(a, b)| valid[a] && valid[b]);
     pairs.sort_unstable();
     pairs
+}
+
+/// The left/right pairs found so far, and which joints they hold.
+struct Pairing {
+    pairs: Vec<(usize, usize)>,
+    paired: Vec<bool>,
+}
+
+impl Pairing {
+    /// Pairs `a` with `b` unless either is paired already.
+    fn pair(&mut self, a: usize, b: usize) {
+        if a != b && !self.paired[a] && !self.paired[b] {
+            self.pairs.push((a, b));
+            self.paired[a] = true;
+            self.paired[b] = true;
+        }
+    }
+
+    /// The arms' and the legs' joints level by level, and the joints between the spine and
+    /// each limb's root (CMU's `LHipJoint`).
+    fn limbs(&mut self, skeleton: &Skeleton, limbs: &Limbs, branches: &[(BodyGroup, usize); 4]) {
+        for ((l, r), (bl, br)) in [
+            (
+                (limbs.left_arm, limbs.right_arm),
+                (branches[0].1, branches[1].1),
+            ),
+            (
+                (limbs.left_leg, limbs.right_leg),
+                (branches[2].1, branches[3].1),
+            ),
+        ] {
+            for (a, b) in l.joints().into_iter().zip(r.joints()) {
+                if let (Some(a), Some(b)) = (a, b) {
+                    self.pair(a, b);
+                }
+            }
+            let above = |branch: usize, first: usize| {
+                let mut up = Vec::new();
+                let mut j = first;
+                while j != branch {
+                    match skeleton.parent(j) {
+                        Some(p) => {
+                            up.push(p);
+                            j = p;
+                        }
+                        None => break,
+                    }
+                }
+                up
+            };
+            for (&a, &b) in above(bl, l.first()).iter().zip(&above(br, r.first())) {
+                self.pair(a, b);
+            }
+        }
+    }
+
+    /// By name: a left joint pairs with the first unpaired right joint of the same key (its
+    /// words without the side word).
+    fn by_name(&mut self, skeleton: &Skeleton, names: &Names, group: &[Option<BodyGroup>]) {
+        let n = skeleton.len();
+        let sides = &names.side;
+        let key = |j: usize| side_free_key(&skeleton.joint(j).name, &names.words[j]);
+        let mut right_by_key: std::collections::HashMap<String, Vec<usize>> =
+            std::collections::HashMap::new();
+        for b in 0..n {
+            if !self.paired[b] && sides[b] == Some(Side::Right) && group[b].is_some() {
+                right_by_key.entry(key(b)).or_default().push(b);
+            }
+        }
+        for a in 0..n {
+            if self.paired[a] || sides[a] != Some(Side::Left) || group[a].is_none() {
+                continue;
+            }
+            if let Some(b) = right_by_key
+                .get(&key(a))
+                .and_then(|bs| bs.iter().copied().find(|&b| !self.paired[b]))
+            {
+                self.pair(a, b);
+            }
+        }
+    }
+
+    /// Below each pair, unpaired children by mirrored offset (x → −x), nearest first: unnamed
+    /// rigs and names that do not pair.
+    fn children_by_offset(&mut self, skeleton: &Skeleton, group: &[Option<BodyGroup>]) {
+        let mut queue = self.pairs.clone();
+        while let Some((a, b)) = queue.pop() {
+            let open = |j: usize| -> Vec<usize> {
+                skeleton
+                    .children(j)
+                    .iter()
+                    .copied()
+                    .filter(|&c| !self.paired[c] && group[c].is_some())
+                    .collect()
+            };
+            let (ca, cb) = (open(a), open(b));
+            // Past a few dozen children a side (no body has them) the match would cost their
+            // product.
+            if ca.is_empty() || cb.is_empty() || ca.len() * cb.len() > 1024 {
+                continue;
+            }
+            let mirrored = |c: usize| {
+                let o = skeleton.joint(c).offset;
+                Vec3::new(-o.x, o.y, o.z)
+            };
+            let mut options: Vec<(f32, usize, usize)> = ca
+                .iter()
+                .flat_map(|&x| {
+                    cb.iter()
+                        .map(move |&y| (mirrored(x).distance(skeleton.joint(y).offset), x, y))
+                })
+                .collect();
+            options.sort_by(|p, q| p.0.total_cmp(&q.0).then((p.1, p.2).cmp(&(q.1, q.2))));
+            for (_, x, y) in options {
+                if !self.paired[x] && !self.paired[y] {
+                    self.pair(x, y);
+                    queue.push((x, y));
+                }
+            }
+        }
+    }
+}
+
+/// A joint's name without its side: its words less the side word (`l`, `left`, a `left` prefix),
+/// or, for a glued lowercase side letter (`lfemur`), the name without its first letter.
+fn side_free_key(name: &str, words: &[String]) -> String {
+    let kept: Vec<String> = words
+        .iter()
+        .filter(|&w| !matches!(w.as_str(), "l" | "r" | "left" | "right"))
+        .map(|w| {
+            w.strip_prefix("left")
+                .or_else(|| w.strip_prefix("right"))
+                .map_or_else(|| w.clone(), str::to_string)
+        })
+        .collect();
+    let joined = kept.join("_");
+    if joined.is_empty() || kept.len() == words.len() {
+        name.to_lowercase().chars().skip(1).collect()
+    } else {
+        joined
+    }
 }
 
 #[cfg(test)]
