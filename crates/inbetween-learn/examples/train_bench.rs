@@ -73,59 +73,83 @@ fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let preset = args.first().map_or("cpu", String::as_str);
     let steps: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(10);
+    let preset2 = args.get(2).map_or("cpu-delta", String::as_str);
     let config =
         DecoderConfig::preset(preset).ok_or_else(|| anyhow::anyhow!("no preset {preset}"))?;
+    let config2 = InbetweenConfig::preset(preset2)
+        .ok_or_else(|| anyhow::anyhow!("no stage-II preset {preset2}"))?;
     let data = std::env::var_os("INBETWEEN_DATA").map_or_else(
         || std::path::PathBuf::from("../shared/data"),
         std::path::PathBuf::from,
     );
     let target = load_motion(&data.join("cmu_daz/02_01.bvh"), &LoadOptions::default())?;
     let target = Target::new(target.skeleton)?;
+    let device = Device::flex();
+    let bandai = source_set(&data.join("bandai/dataset1"), 40, &config)?;
+    stage1_activations(&config, &target, &bandai, steps, &device);
+    let daz = source_set(&data.join("cmu_daz"), 12, &config)?;
+    loss_floor(&config, &target, &daz, &device);
+    stage2_key_rows(&config2, &target, &daz, steps, &device);
+    decoder_forward(&config, &target, &device);
+    Ok(())
+}
+
+/// The first `files` clips under `dir`, ready to be windowed for `config`.
+fn source_set(
+    dir: &std::path::Path,
+    files: usize,
+    config: &DecoderConfig,
+) -> anyhow::Result<SourceSet> {
     let mut set = SourceSet::default();
-    let files = inbetween_io::motion_files(&[data.join("bandai/dataset1")])?;
-    for file in files.iter().take(40) {
+    for file in inbetween_io::motion_files(&[dir.to_path_buf()])?
+        .iter()
+        .take(files)
+    {
         let m = load_motion(file, &LoadOptions::default())?;
         for c in &m.clips {
             set.add(&m.skeleton, &c.clip, &c.name, config.window_frames, None)?;
         }
     }
-    let device = Device::flex();
-    let threads = inbetween_learn::parallel::default_threads();
+    Ok(set)
+}
+
+/// Stage I with the preset's point activation against LeakyReLU.
+fn stage1_activations(
+    config: &DecoderConfig,
+    target: &Target,
+    set: &SourceSet,
+    steps: usize,
+    device: &Device,
+) {
     let leaky = DecoderConfig {
         point_activation: PointActivation::LeakyRelu,
         ..config.clone()
     };
-    let mut old = Trainer::new(config.clone(), target.clone(), steps, &device);
-    let mut new = Trainer::new(leaky, target.clone(), steps, &device);
+    let mut old = Trainer::new(config.clone(), target.clone(), steps, device);
+    let mut new = Trainer::new(leaky, target.clone(), steps, device);
     let (a, b) = side_by_side(
         steps,
-        |step| Batch::sample(&set, &target, &config, &mut batch_rng(0, step)),
+        |step| Batch::sample(set, target, config, &mut batch_rng(0, step)),
         |b| old.train_step(b).total,
         |b| new.train_step(b).total,
     );
     println!(
-        "{preset}, batch {} × {} frames, {} → {} points, {threads} threads, {steps} steps:\n  {:?}: {a}\n  LeakyRelu: {b} ({:.2}× the steps/s)",
+        "{}, batch {} × {} frames, {} → {} points, {} threads, {steps} steps:\n  {:?}: {a}\n  LeakyRelu: {b} ({:.2}× the steps/s)",
+        config.preset,
         config.batch_clips,
         config.window_frames,
         config.source_points,
         config.prediction_points,
+        inbetween_learn::parallel::default_threads(),
         config.point_activation,
         a.median_secs / b.median_secs
     );
+}
 
-    // The loss's floor at these point counts: CMU Daz clips as source, the true motion as the
-    // prediction (other draws), on the Daz skeleton itself.
-    let mut daz = SourceSet::default();
-    for file in inbetween_io::motion_files(&[data.join("cmu_daz")])?
-        .iter()
-        .take(12)
-    {
-        let m = load_motion(file, &LoadOptions::default())?;
-        for c in &m.clips {
-            daz.add(&m.skeleton, &c.clip, &c.name, config.window_frames, None)?;
-        }
-    }
-    let batch = Batch::sample(&daz, &target, &config, &mut batch_rng(7, 0));
+/// The loss's floor at these point counts: CMU Daz clips as source, the true motion as the
+/// prediction (other draws), on the Daz skeleton itself.
+fn loss_floor(config: &DecoderConfig, target: &Target, daz: &SourceSet, device: &Device) {
+    let batch = Batch::sample(daz, target, config, &mut batch_rng(7, 0));
     let (b, f, v) = (batch.clips, batch.frames, target.rig.valid.len());
     let (mut root, mut rot) = (Vec::new(), Vec::new());
     for (window, centre) in &batch.windows {
@@ -137,20 +161,25 @@ fn main() -> anyhow::Result<()> {
         }
     }
     let oracle = DecoderOutput {
-        root_pos: Tensor::from_data(TensorData::new(root, [b, f, 3]), &device),
-        raw_quats: Tensor::from_data(TensorData::new(rot, [b, f, v, 4]), &device),
+        root_pos: Tensor::from_data(TensorData::new(root, [b, f, 3]), device),
+        raw_quats: Tensor::from_data(TensorData::new(rot, [b, f, v, 4]), device),
     };
-    let (_, floor) = prediction_loss(oracle, &config, &target, &batch, 1.0, &device);
+    let (_, floor) = prediction_loss(oracle, config, target, &batch, 1.0, device);
     println!(
-        "{preset}: loss of the true motion (Daz on Daz, other draws): global {:.4} m, normalised {:.4}, velocity {:.4} m",
-        floor.global, floor.normalised, floor.velocity
+        "{}: loss of the true motion (Daz on Daz, other draws): global {:.4} m, normalised {:.4}, velocity {:.4} m",
+        config.preset, floor.global, floor.normalised, floor.velocity
     );
+}
 
-    // Stage II on CMU Daz motion (as stage I would give it back): every layer on every frame
-    // against the encoder on the key rows, from the same weights.
-    let preset2 = args.get(2).map_or("cpu-delta", String::as_str);
-    let config2 = InbetweenConfig::preset(preset2)
-        .ok_or_else(|| anyhow::anyhow!("no stage-II preset {preset2}"))?;
+/// Stage II on CMU Daz motion (as stage I would give it back): every layer on every frame
+/// against the encoder on the key rows, from the same weights.
+fn stage2_key_rows(
+    config2: &InbetweenConfig,
+    target: &Target,
+    daz: &SourceSet,
+    steps: usize,
+    device: &Device,
+) {
     let motion = TargetMotionSet {
         clips: daz
             .clips
@@ -159,29 +188,34 @@ fn main() -> anyhow::Result<()> {
             .collect(),
     };
     let mut every_row =
-        StageTrainer::<Stage2<true>>::new(config2.clone(), target.clone(), steps, &device);
-    let mut key_rows = Stage2Trainer::new(config2.clone(), target.clone(), steps, &device);
+        StageTrainer::<Stage2<true>>::new(config2.clone(), target.clone(), steps, device);
+    let mut key_rows = Stage2Trainer::new(config2.clone(), target.clone(), steps, device);
     key_rows.model = every_row.model.clone();
     let (a, b) = side_by_side(
         steps,
         |step| {
-            Stage2Batch::sample(&motion, &target, &config2, &mut batch_rng(1, step))
+            Stage2Batch::sample(&motion, target, config2, &mut batch_rng(1, step))
                 .expect("Daz clips are long enough")
         },
         |b| every_row.train_step(b).total,
         |b| key_rows.train_step(b).total,
     );
     println!(
-        "{preset2}, batch {} × {} frames, {threads} threads, {steps} steps:\n  every row: {a}\n  key rows:  {b} ({:.2}× the steps/s)",
+        "{}, batch {} × {} frames, {} threads, {steps} steps:\n  every row: {a}\n  key rows:  {b} ({:.2}× the steps/s)",
+        config2.preset,
         config2.batch_clips,
         config2.window_frames,
+        inbetween_learn::parallel::default_threads(),
         a.median_secs / b.median_secs
     );
+}
 
-    let model = PointDecoder::new(&config, target.rig.valid.len(), &device);
+/// The stage-I decoder's inference on 128 frames, cut as `Retargeter::retarget` cuts a clip:
+/// half-overlapping windows, the last one flush.
+fn decoder_forward(config: &DecoderConfig, target: &Target, device: &Device) {
+    let model = PointDecoder::new(config, target.rig.valid.len(), device);
     let frames: usize = 128;
     let w = config.window_frames.min(frames);
-    // As `Retargeter::retarget` cuts a clip: half-overlapping windows, the last one flush.
     let hop = (w / 2).max(1);
     let windows = (0..)
         .map(|i| i * hop)
@@ -197,16 +231,16 @@ fn main() -> anyhow::Result<()> {
                 input.clone(),
                 [windows, w, config.source_points, POINT_FEATURES],
             ),
-            &device,
+            device,
         );
-        let out = model.forward(x, &config);
+        let out = model.forward(x, config);
         let _ = out.raw_quats.into_data();
         times.push(t0.elapsed().as_secs_f64());
     }
     times.sort_by(f64::total_cmp);
     println!(
-        "{preset}: decoder forward for {frames} frames ({windows} half-overlapping windows of {w}): median {:.1} ms",
+        "{}: decoder forward for {frames} frames ({windows} half-overlapping windows of {w}): median {:.1} ms",
+        config.preset,
         times[times.len() / 2] * 1e3
     );
-    Ok(())
 }
