@@ -760,7 +760,7 @@ fn bad_input_is_an_error_message() {
     write_bvh(&walk, 20);
     let g = garbage.display().to_string();
     let w = walk.display().to_string();
-    let cases: [Vec<String>; 8] = [
+    let cases: [Vec<String>; 10] = [
         vec!["inspect".into(), g.clone()],
         vec!["inspect".into(), truncated.display().to_string()],
         vec![
@@ -822,6 +822,35 @@ fn bad_input_is_an_error_message() {
         ]
         .map(String::from)
         .to_vec(),
+        // The study's axes are checked before stage I loads.
+        [
+            "train",
+            "stage2",
+            "--stage1",
+            &dir.join("no-stage1").display().to_string(),
+            "--source",
+            &w,
+            "--dropout",
+            "1.5",
+            "--out",
+            &dir.join("s2").display().to_string(),
+        ]
+        .map(String::from)
+        .to_vec(),
+        [
+            "train",
+            "stage2",
+            "--stage1",
+            &dir.join("no-stage1").display().to_string(),
+            "--source",
+            &w,
+            "--width",
+            "30",
+            "--out",
+            &dir.join("s2").display().to_string(),
+        ]
+        .map(String::from)
+        .to_vec(),
     ];
     for args in &cases {
         let refs: Vec<&str> = args.iter().map(String::as_str).collect();
@@ -836,6 +865,11 @@ fn bad_input_is_an_error_message() {
         budget.contains("expected quick, standard or long"),
         "{budget}"
     );
+    for (case, words) in [(8, "--dropout 1.5: expected"), (9, "--width 30: expected")] {
+        let refs: Vec<&str> = cases[case].iter().map(String::as_str).collect();
+        let stderr = failed(run(&refs));
+        assert!(stderr.contains(words), "{stderr}");
+    }
 }
 
 #[test]

@@ -185,7 +185,61 @@ pub struct Stage2Args {
     #[arg(long, value_parser = ["stage1", "copy"], default_value = "stage1")]
     pub moved_by: String,
     #[command(flatten)]
+    pub shape: Stage2ShapeArgs,
+    #[command(flatten)]
     pub run: RunArgs,
+}
+
+/// The in-betweener's size and regularisation, replacing the preset's (the scaling study's axes).
+#[derive(Debug, Default, Args)]
+pub struct Stage2ShapeArgs {
+    /// Width: the model dimension (the feed-forward layers twice it); must divide by the heads.
+    #[arg(long)]
+    pub width: Option<usize>,
+    /// Depth: layers of each of the three stacks (encoder, intermediate, decoder).
+    #[arg(long)]
+    pub depth: Option<usize>,
+    /// Dropout after each layer's attention and feed-forward block while training, in [0, 1)
+    /// (beyond the paper).
+    #[arg(long)]
+    pub dropout: Option<f32>,
+    /// AdamW's decoupled weight decay.
+    #[arg(long)]
+    pub weight_decay: Option<f32>,
+}
+
+impl Stage2ShapeArgs {
+    /// Puts the given sizes and regularisers into `config`, naming each in its preset.
+    fn apply(&self, config: &mut InbetweenConfig) -> anyhow::Result<()> {
+        if let Some(width) = self.width {
+            anyhow::ensure!(
+                (8..=2048).contains(&width) && width % config.n_heads == 0,
+                "--width {width}: expected 8–2048 and a multiple of the {} heads",
+                config.n_heads
+            );
+            (config.d_model, config.d_ff) = (width, 2 * width);
+            config.preset.push_str(&format!("+width{width}"));
+        }
+        if let Some(depth) = self.depth {
+            anyhow::ensure!((1..=12).contains(&depth), "--depth {depth}: expected 1–12");
+            config.layers = [depth; 3];
+            config.preset.push_str(&format!("+depth{depth}"));
+        }
+        if let Some(p) = self.dropout {
+            anyhow::ensure!(
+                p.is_finite() && (0.0..1.0).contains(&p),
+                "--dropout {p}: expected 0 ≤ P < 1"
+            );
+            config.dropout = p;
+            config.preset.push_str(&format!("+dropout{p}"));
+        }
+        check_weights(&[("--weight-decay", self.weight_decay)])?;
+        if let Some(w) = self.weight_decay {
+            config.weight_decay = w;
+            config.preset.push_str(&format!("+wd{w}"));
+        }
+        Ok(())
+    }
 }
 
 #[derive(Debug, Args)]
@@ -805,6 +859,7 @@ fn stage2_config(args: &Stage2Args) -> anyhow::Result<InbetweenConfig> {
             config.preset.push_str(&format!("+skate{w}"));
         }
     }
+    args.shape.apply(&mut config)?;
     Ok(config)
 }
 
@@ -1000,6 +1055,7 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
         time_warp: (!args.no_augment).then(|| vec![0.8, 1.25]),
         skate_weight: Some(args.skate_weight),
         moved_by: args.moved_by.clone(),
+        shape: Stage2ShapeArgs::default(),
         run: run_args(out, steps2),
     };
     stage2(&stage2_args(first_base, dir2.clone()), stop)?;

@@ -56,6 +56,10 @@ pub struct InbetweenConfig {
     /// in contact (the evaluation's detector), so that fills learn to keep planted feet still.
     #[serde(default)]
     pub skate_weight: f32,
+    /// Dropout after each layer's attention and feed-forward block while training (beyond the
+    /// paper; 0, the paper's, by default): a regulariser. Inference never drops.
+    #[serde(default)]
+    pub dropout: f32,
 }
 
 /// The interpolation between keys under the Δ variant's correction.
@@ -129,6 +133,7 @@ impl InbetweenConfig {
             key_layout: KeyLayout::Random,
             base: BaseCurve::Lerp,
             skate_weight: 0.0,
+            dropout: 0.0,
         }
     }
 

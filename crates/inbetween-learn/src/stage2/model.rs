@@ -212,6 +212,8 @@ pub struct Layer {
     ff_in: Linear,
     ff_out: Linear,
     norm_ff: RmsNorm,
+    /// [`InbetweenConfig::dropout`] (a constant of the module: not in the weights).
+    dropout: f32,
 }
 
 impl Layer {
@@ -222,6 +224,7 @@ impl Layer {
             ff_in: LinearConfig::new(config.d_model, config.d_ff).init(device),
             ff_out: LinearConfig::new(config.d_ff, config.d_model).init(device),
             norm_ff: RmsNormConfig::new(config.d_model).init(device),
+            dropout: config.dropout,
         }
     }
 
@@ -234,10 +237,20 @@ impl Layer {
         mask: Option<&Tensor<4>>,
     ) -> Tensor<3> {
         let context = context.unwrap_or_else(|| x.clone());
-        let attended = self.attention.forward(x.clone(), context, at, mask);
+        let attended = self.drop(self.attention.forward(x.clone(), context, at, mask));
         let x = self.norm_attention.forward(x + attended);
-        let ff = self.ff_out.forward(gelu(self.ff_in.forward(x.clone())));
+        let ff = self.drop(self.ff_out.forward(gelu(self.ff_in.forward(x.clone()))));
         self.norm_ff.forward(x + ff)
+    }
+
+    /// Inverted dropout while training (on an autodiff device), the identity otherwise.
+    fn drop(&self, x: Tensor<3>) -> Tensor<3> {
+        if self.dropout <= 0.0 || !x.device().is_autodiff() {
+            return x;
+        }
+        let keep = 1.0 - f64::from(self.dropout);
+        let mask = x.random_like(burn::tensor::Distribution::Bernoulli(keep));
+        (x * mask).mul_scalar(1.0 / keep)
     }
 }
 
@@ -553,5 +566,33 @@ impl Inbetweener {
             let device = x.device();
             out + Tensor::<3>::from_data(TensorData::new(identity, [1, 1, 3 + 4 * v]), &device)
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dropout_drops_while_training_only() {
+        let config = InbetweenConfig {
+            dropout: 0.5,
+            ..InbetweenConfig::tiny()
+        };
+        let ones = |device: &Device| Tensor::<3>::ones([2, 8, config.d_model], device);
+        let layer = Layer::new(&config, &Device::flex());
+        // Inference (no autodiff): the identity, so fills are deterministic.
+        let plain = ones(&Device::flex());
+        let kept = layer.drop(plain.clone());
+        assert_eq!(kept.into_data(), plain.into_data());
+        // Training: about half the values dropped, the rest scaled by 1 / keep.
+        let trained: Vec<f32> = layer
+            .drop(ones(&Device::flex().autodiff()))
+            .into_data()
+            .to_vec()
+            .expect("f32");
+        let zeros = trained.iter().filter(|&&v| v == 0.0).count();
+        assert!(trained.iter().all(|&v| v == 0.0 || (v - 2.0).abs() < 1e-6));
+        assert!((zeros as f32 / trained.len() as f32 - 0.5).abs() < 0.15, "{zeros}");
     }
 }

@@ -550,18 +550,20 @@ mod tests {
     fn a_tiny_inbetweener_learns_each_variant() {
         let set = swing_set(90);
         let target = Target::new(test_humanoid()).expect("target");
-        for (foq, residual, base) in [
-            (true, false, BaseCurve::Lerp),
-            (true, true, BaseCurve::Lerp),
-            (true, true, BaseCurve::Cubic),
-            (true, true, BaseCurve::Blend),
-            (false, false, BaseCurve::Lerp),
+        for (foq, residual, base, dropout) in [
+            (true, false, BaseCurve::Lerp, 0.0),
+            (true, true, BaseCurve::Lerp, 0.0),
+            (true, true, BaseCurve::Cubic, 0.0),
+            (true, true, BaseCurve::Blend, 0.0),
+            (true, true, BaseCurve::Blend, 0.1),
+            (false, false, BaseCurve::Lerp, 0.0),
         ] {
             // Few keys, so that the base (where the Δ variant starts) leaves something to learn.
             let config = InbetweenConfig {
                 foq,
                 residual,
                 base,
+                dropout,
                 min_keys: 2,
                 max_keys: 3,
                 learning_rate: 1e-3,
@@ -580,7 +582,7 @@ mod tests {
             assert!(first.total.is_finite() && last.total.is_finite());
             assert!(
                 last.total < 0.8 * first.total,
-                "foq {foq} residual {residual} base {base:?}: loss {first:?} → {last:?}"
+                "foq {foq} residual {residual} base {base:?} dropout {dropout}: loss {first:?} → {last:?}"
             );
         }
     }
