@@ -589,7 +589,7 @@ mod tests {
         let trained: Vec<f32> = layer
             .drop(ones(&Device::flex().autodiff()))
             .into_data()
-            .to_vec()
+            .try_to_vec::<f32>()
             .expect("f32");
         let zeros = trained.iter().filter(|&&v| v == 0.0).count();
         assert!(trained.iter().all(|&v| v == 0.0 || (v - 2.0).abs() < 1e-6));
