@@ -12,7 +12,9 @@ use thiserror::Error;
 use super::anatomy::Anatomy;
 use super::clip::ClipError;
 use super::contacts::{ContactThresholds, GROUND_Y, contact_mask, foot_joints, lowest_foot_y};
-use super::interp::{InterpError, Interpolator, KeyError, Keyframes, key_frames_every};
+use super::interp::{
+    FillMethod, InterpError, Interpolator, KeyError, Keyframes, key_frames_every,
+};
 use super::kinematics::fk_clip;
 use super::metrics::{
     FootSkate, Metrics, NPSS_FEATURES_PER_JOINT, Npss, foot_skate, keyframe_centre, l2p, l2q,
@@ -307,6 +309,23 @@ pub struct WindowRecord {
     pub start_frame: usize,
     pub frame_step: f32,
     pub metres_per_unit: f32,
+    /// This window's scores, one per method × gap (method-major), for a breakdown by file or
+    /// category (empty in reports written before they were kept).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub scores: Vec<WindowScore>,
+}
+
+/// One method's score on one window at one gap.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WindowScore {
+    pub method: String,
+    pub gap: usize,
+    /// Metres, as [`EvalRow::l2p`].
+    pub l2p: f64,
+    /// How far the fill departs from the `cubic` method's fill of the same keys: L2P between
+    /// the two (metres); `None` when `cubic` is not among the methods.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub from_cubic: Option<f64>,
 }
 
 /// The result of [`evaluate`]: rows in method order, then ascending gap.
@@ -353,8 +372,14 @@ pub fn evaluate_with_progress(
         thresholds: ContactThresholds::default(),
     };
     let mut totals = Totals::new(methods.len() * gaps.len());
+    let mut scores = Vec::with_capacity(windows.len());
     for (done, w) in windows.iter().enumerate() {
-        scorer.score_window(&clips[w.clip], w, anatomies[w.clip].as_ref(), &mut totals)?;
+        scores.push(scorer.score_window(
+            &clips[w.clip],
+            w,
+            anatomies[w.clip].as_ref(),
+            &mut totals,
+        )?);
         progress(done + 1, windows.len());
     }
     let rows = report_rows(methods, &gaps, &totals, windows.len());
@@ -362,7 +387,7 @@ pub fn evaluate_with_progress(
         methods: methods.iter().map(|m| m.name().to_string()).collect(),
         gaps,
         rows,
-        windows: window_records(clips, &windows),
+        windows: window_records(clips, &windows, scores),
         seed: config.seed,
         window_len: config.window_len,
         fps: config.fps,
@@ -469,14 +494,15 @@ struct WindowScorer<'a> {
 }
 
 impl WindowScorer<'_> {
-    /// Fills one window with every method at every gap and adds the scores to `totals`.
+    /// Fills one window with every method at every gap, adds the scores to `totals` and returns
+    /// the window's own (method-major).
     fn score_window(
         &self,
         c: &EvalClip,
         w: &Window,
         anatomy: Option<&Anatomy>,
         totals: &mut Totals,
-    ) -> Result<(), EvalError> {
+    ) -> Result<Vec<WindowScore>, EvalError> {
         let config = self.config;
         let len = config.window_len;
         let gt_clip = ground_truth_window(c, w.start_frame, len)?;
@@ -491,6 +517,11 @@ impl WindowScorer<'_> {
             (a, joints, contact)
         });
         let gaps = self.gaps;
+        let cubic = self
+            .methods
+            .iter()
+            .position(|m| m.name() == FillMethod::Cubic.name());
+        let mut scores = vec![None; self.methods.len() * gaps.len()];
         for (g, &gap) in gaps.iter().enumerate() {
             let key_error = |source| EvalError::Keys {
                 name: c.name.clone(),
@@ -504,6 +535,7 @@ impl WindowScorer<'_> {
                 .collect();
             let centre = keyframe_centre(&gt, &key_frames);
             let reference = self.npss.reference(&npss_features(&gt, centre), dims);
+            let mut preds = Vec::with_capacity(self.methods.len());
             for (m, method) in self.methods.iter().enumerate() {
                 let pred_clip = method
                     .fill(&c.skeleton, &keys, len, gt_clip.fps())
@@ -514,8 +546,15 @@ impl WindowScorer<'_> {
                         source,
                     })?;
                 let pred = fk_clip(&c.skeleton, &pred_clip);
+                let window_l2p = l2p(&pred, &gt, &scored);
+                scores[m * gaps.len() + g] = Some(WindowScore {
+                    method: method.name().to_string(),
+                    gap,
+                    l2p: window_l2p,
+                    from_cubic: None,
+                });
                 let sum = &mut totals.sums[m * gaps.len() + g];
-                sum.l2p += l2p(&pred, &gt, &scored);
+                sum.l2p += window_l2p;
                 sum.l2q += l2q(&pred, &gt, &scored);
                 sum.npss += self.npss.score(&reference, &npss_features(&pred, centre));
                 if let Some((anatomy, joints, contact)) = &feet {
@@ -524,9 +563,17 @@ impl WindowScorer<'_> {
                         &pred, config.fps, joints, contact, &lowest, GROUND_Y,
                     ));
                 }
+                preds.push(pred);
+            }
+            if let Some(k) = cubic {
+                for (m, pred) in preds.iter().enumerate() {
+                    if let Some(score) = &mut scores[m * gaps.len() + g] {
+                        score.from_cubic = Some(l2p(pred, &preds[k], &scored));
+                    }
+                }
             }
         }
-        Ok(())
+        Ok(scores.into_iter().flatten().collect())
     }
 }
 
@@ -558,16 +605,22 @@ fn report_rows(
 }
 
 /// Where each window came from, for the report.
-fn window_records(clips: &[EvalClip], windows: &[Window]) -> Vec<WindowRecord> {
+fn window_records(
+    clips: &[EvalClip],
+    windows: &[Window],
+    scores: Vec<Vec<WindowScore>>,
+) -> Vec<WindowRecord> {
     windows
         .iter()
-        .map(|w| {
+        .zip(scores)
+        .map(|(w, scores)| {
             let c = &clips[w.clip];
             WindowRecord {
                 file: c.name.clone(),
                 start_frame: w.start_frame,
                 frame_step: c.frame_step,
                 metres_per_unit: c.metres_per_unit,
+                scores,
             }
         })
         .collect()
@@ -902,6 +955,21 @@ mod tests {
                 .map(|&g| report.row(method, g).unwrap().l2p)
                 .collect();
             assert!(l2p[0] < l2p[1] && l2p[1] < l2p[2], "{method}: {l2p:?}");
+        }
+        // Each window keeps its own scores: they average to the rows, and the departure from
+        // cubic is cubic's own zero.
+        for row in &report.rows {
+            let own: Vec<&WindowScore> = report
+                .windows
+                .iter()
+                .flat_map(|w| &w.scores)
+                .filter(|s| s.method == row.method && s.gap == row.gap)
+                .collect();
+            assert_eq!(own.len(), 16);
+            let mean = own.iter().map(|s| s.l2p).sum::<f64>() / 16.0;
+            assert!((mean - row.l2p).abs() < 1e-9 * row.l2p.max(1.0), "{row:?}");
+            let apart = own.iter().map(|s| s.from_cubic.unwrap()).sum::<f64>();
+            assert_eq!(apart == 0.0, row.method == "cubic", "{row:?}: {apart}");
         }
         let json = serde_json::to_string(&report).unwrap();
         assert_eq!(serde_json::from_str::<EvalReport>(&json).unwrap(), report);
