@@ -11,6 +11,13 @@
 //! for the rule), and every baseline, the learned model and [`fill_mixed`] complete first. Each
 //! key also has a [`KeyKind`] (data only) and an optional fill method for the interval to the
 //! next key ([`KeyMeta::method_to_next`]); [`fill_mixed`] honours those.
+//!
+//! Tangents (the graph view's handles): each key has a [`TangentMode`] (Auto, Auto clamped,
+//! Flat, as Blender's handle types) and may hold a [`FreeTangent`] per channel (the root
+//! position, each joint's rotation): a velocity the curve passes the key with, the same on both
+//! sides. Only [`Cubic`] reads them (and the cubic completion of partial keys); [`Lerp`] and
+//! [`Hold`] have no tangents, and the learned fill (PC-MRL) ignores them. Every key Auto with no
+//! free tangent fills bit for bit as before tangents existed.
 
 use glam::{Quat, Vec3, Vec4};
 use thiserror::Error;
@@ -59,6 +66,12 @@ pub enum KeyError {
     },
     #[error("the key at frame {frame} holds no joint")]
     NoJoints { frame: usize },
+    #[error("the key at frame {frame} has a non-finite tangent")]
+    NonFiniteTangent { frame: usize },
+    #[error("the key at frame {frame} has a tangent for joint {joint}, which it does not hold")]
+    TangentOfUnheldJoint { frame: usize, joint: usize },
+    #[error("the key at frame {frame} has two tangents for one channel")]
+    DuplicateTangent { frame: usize },
     /// Boxed: errors travel inside others, and the limit's words are long.
     #[error(transparent)]
     TooLarge(Box<crate::limits::LimitError>),
@@ -93,9 +106,95 @@ impl KeyKind {
     }
 }
 
+/// How the cubic fill's curve passes through a key, for every channel of the key that has no
+/// [`FreeTangent`] (Blender's handle types; a free tangent is Blender's "aligned" handle).
+/// Only the [`Cubic`] fill reads it: LERP and hold have no tangents, and the learned fill
+/// (PC-MRL) ignores them.
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum TangentMode {
+    /// The finite-difference tangent of [`Cubic`] (one-sided at the first and last key).
+    #[default]
+    Auto,
+    /// Zero where the key is an extreme, else [`TangentMode::Auto`] shortened so that the curve
+    /// does not overshoot the neighbouring keys (Blender's auto clamped). An extreme: per
+    /// component of a position, the key above or below both neighbours; for a rotation, the
+    /// turn from the previous key and the turn to the next pointing back against each other
+    /// (dot ≤ 0). The first and last key count as extremes (the clip holds them outside the
+    /// keyed range, as Blender's constant extrapolation makes their auto handles flat).
+    AutoClamped,
+    /// A zero tangent: the motion eases in and out of the key.
+    Flat,
+}
+
+impl TangentMode {
+    /// Every mode, in the order menus list them.
+    pub const ALL: [Self; 3] = [Self::Auto, Self::AutoClamped, Self::Flat];
+
+    /// The name in files: `auto`, `auto-clamped`, `flat`.
+    #[must_use]
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Auto => "auto",
+            Self::AutoClamped => "auto-clamped",
+            Self::Flat => "flat",
+        }
+    }
+
+    /// The name for people: `Auto`, `Auto clamped`, `Flat`.
+    #[must_use]
+    pub const fn label(self) -> &'static str {
+        match self {
+            Self::Auto => "Auto",
+            Self::AutoClamped => "Auto clamped",
+            Self::Flat => "Flat",
+        }
+    }
+}
+
+/// What a [`FreeTangent`] shapes: the root position, or the local rotation of a joint.
+/// Ordered root position first, then rotations by joint.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum TangentChannel {
+    RootPosition,
+    Rotation(usize),
+}
+
+impl TangentChannel {
+    /// The joint the channel belongs to (the root position to the root joint, 0).
+    #[must_use]
+    pub const fn joint(self) -> usize {
+        match self {
+            Self::RootPosition => 0,
+            Self::Rotation(j) => j,
+        }
+    }
+}
+
+/// A free (user-set) tangent of one channel at one key, the same on both sides of the key (an
+/// aligned handle of one length). `velocity` is, for a rotation, the angular velocity ω in the
+/// key's local frame in radians per frame (the cubic's quaternion tangent is `½ q ⊗ (0, ω)`);
+/// for the root position, metres per frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FreeTangent {
+    pub channel: TangentChannel,
+    pub velocity: Vec3,
+}
+
+/// What the [`Cubic`] fill takes from one key for one channel: the key's mode and the channel's
+/// free tangent, which wins over the mode. The default is [`TangentMode::Auto`] with none.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct KeyTangent {
+    pub mode: TangentMode,
+    pub free: Option<Vec3>,
+}
+
 /// What a key holds besides its pose. The default is a whole-pose key of kind
-/// [`KeyKind::Key`] whose next interval takes the document's method.
-#[derive(Clone, Debug, Default, PartialEq, Eq)]
+/// [`KeyKind::Key`] whose next interval takes the document's method, with [`TangentMode::Auto`]
+/// tangents.
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct KeyMeta {
     /// The joints the key holds, by index (joint 0, the root, also holds the root position);
     /// `None` = every joint (a whole pose). Inside a [`Keyframes`] this is kept sorted, without
@@ -105,6 +204,11 @@ pub struct KeyMeta {
     /// The fill method of the interval from this key to the next one; `None` = the document's
     /// (or the command line's) method. Ignored on the last key.
     pub method_to_next: Option<FillMethod>,
+    /// How the cubic fill passes through the key, where no free tangent says otherwise.
+    pub tangent: TangentMode,
+    /// Free tangents of channels of the key. Inside a [`Keyframes`] this is kept sorted by
+    /// channel, one per channel, finite, and only for joints the key holds.
+    pub free_tangents: Vec<FreeTangent>,
 }
 
 impl KeyMeta {
@@ -121,6 +225,71 @@ impl KeyMeta {
     pub fn is_whole(&self) -> bool {
         self.joints.is_none()
     }
+
+    /// The free tangent of `channel`, if it has one.
+    #[must_use]
+    pub fn free_tangent(&self, channel: TangentChannel) -> Option<Vec3> {
+        self.free_tangents
+            .binary_search_by_key(&channel, |t| t.channel)
+            .ok()
+            .map(|i| self.free_tangents[i].velocity)
+    }
+
+    /// What the cubic fill takes from this key for `channel`.
+    #[must_use]
+    pub fn key_tangent(&self, channel: TangentChannel) -> KeyTangent {
+        KeyTangent {
+            mode: self.tangent,
+            free: self.free_tangent(channel),
+        }
+    }
+
+    /// Whether the key's tangents are the default: [`TangentMode::Auto`], no free tangent.
+    #[must_use]
+    pub fn has_default_tangents(&self) -> bool {
+        self.tangent == TangentMode::Auto && self.free_tangents.is_empty()
+    }
+}
+
+/// `meta`'s free tangents sorted by channel, checked: one per channel, finite, for joints in
+/// range that the key holds.
+fn normalize_tangents(frame: usize, meta: &mut KeyMeta, num_joints: usize) -> Result<(), KeyError> {
+    meta.free_tangents.sort_by_key(|t| t.channel);
+    if meta
+        .free_tangents
+        .windows(2)
+        .any(|p| p[0].channel == p[1].channel)
+    {
+        return Err(KeyError::DuplicateTangent { frame });
+    }
+    for t in &meta.free_tangents {
+        check_free_tangent(frame, meta, *t, num_joints)?;
+    }
+    Ok(())
+}
+
+/// Whether `t` may be a free tangent of the key at `frame` with `meta`.
+fn check_free_tangent(
+    frame: usize,
+    meta: &KeyMeta,
+    t: FreeTangent,
+    num_joints: usize,
+) -> Result<(), KeyError> {
+    let joint = t.channel.joint();
+    if joint >= num_joints {
+        return Err(KeyError::JointOutOfRange {
+            frame,
+            joint,
+            joints: num_joints,
+        });
+    }
+    if !is_finite_vec(t.velocity) {
+        return Err(KeyError::NonFiniteTangent { frame });
+    }
+    if !meta.holds(joint) {
+        return Err(KeyError::TangentOfUnheldJoint { frame, joint });
+    }
+    Ok(())
 }
 
 /// `joints` sorted, without repeats, checked against `num_joints`; `None` when all are there.
@@ -194,6 +363,7 @@ impl Keyframes {
         for (frame, pose, mut meta) in keys {
             let pose = checked_pose(frame, pose, frames, num_joints)?;
             meta.joints = normalized_joints(frame, meta.joints, num_joints)?;
+            normalize_tangents(frame, &mut meta, num_joints)?;
             checked.push((frame, pose, meta));
         }
         checked.sort_by_key(|(frame, _, _)| *frame);
@@ -381,7 +551,10 @@ impl Keyframes {
             self.remove(frame)?;
             return Ok(true);
         }
-        self.meta[i].joints = normalized_joints(frame, Some(left), self.num_joints)?;
+        let meta = &mut self.meta[i];
+        meta.joints = normalized_joints(frame, Some(left), self.num_joints)?;
+        meta.free_tangents
+            .retain(|t| !joints.contains(&t.channel.joint()));
         Ok(false)
     }
 
@@ -461,6 +634,102 @@ impl Keyframes {
             .position(frame)
             .map_err(|_| KeyError::NoKeyAt { frame })?;
         Ok(std::mem::replace(&mut self.meta[i].method_to_next, method))
+    }
+
+    /// Sets the tangent mode of the key at `frame` (its free tangents stay, and win over it),
+    /// returning the old one.
+    pub fn set_tangent_mode(
+        &mut self,
+        frame: usize,
+        mode: TangentMode,
+    ) -> Result<TangentMode, KeyError> {
+        let i = self
+            .position(frame)
+            .map_err(|_| KeyError::NoKeyAt { frame })?;
+        Ok(std::mem::replace(&mut self.meta[i].tangent, mode))
+    }
+
+    /// Sets a free tangent of the key at `frame` (replacing the one of that channel), returning
+    /// the old one. Refused for a non-finite velocity, a joint out of range or one the key does
+    /// not hold.
+    pub fn set_free_tangent(
+        &mut self,
+        frame: usize,
+        tangent: FreeTangent,
+    ) -> Result<Option<Vec3>, KeyError> {
+        let i = self
+            .position(frame)
+            .map_err(|_| KeyError::NoKeyAt { frame })?;
+        let meta = &mut self.meta[i];
+        check_free_tangent(frame, meta, tangent, self.num_joints)?;
+        match meta
+            .free_tangents
+            .binary_search_by_key(&tangent.channel, |t| t.channel)
+        {
+            Ok(at) => Ok(Some(std::mem::replace(
+                &mut meta.free_tangents[at].velocity,
+                tangent.velocity,
+            ))),
+            Err(at) => {
+                meta.free_tangents.insert(at, tangent);
+                Ok(None)
+            }
+        }
+    }
+
+    /// Takes the free tangent of `channel` (`None`: every channel) off the key at `frame`,
+    /// returning what was taken.
+    pub fn clear_free_tangents(
+        &mut self,
+        frame: usize,
+        channel: Option<TangentChannel>,
+    ) -> Result<Vec<FreeTangent>, KeyError> {
+        let i = self
+            .position(frame)
+            .map_err(|_| KeyError::NoKeyAt { frame })?;
+        let meta = &mut self.meta[i];
+        let (taken, kept) = std::mem::take(&mut meta.free_tangents)
+            .into_iter()
+            .partition(|t| channel.is_none_or(|c| c == t.channel));
+        meta.free_tangents = kept;
+        Ok(taken)
+    }
+
+    /// Every key's [`KeyTangent`] for `channel`, in key order: what [`Cubic`] fills that
+    /// channel with.
+    #[must_use]
+    pub fn channel_tangents(&self, channel: TangentChannel) -> Vec<KeyTangent> {
+        self.meta.iter().map(|m| m.key_tangent(channel)).collect()
+    }
+
+    /// The velocity of the [`Cubic`] fill at the key at `frame` in `channel`, with the keys
+    /// completed by `default` as every fill completes them: for a rotation the angular velocity
+    /// in the key's local frame (radians per frame), for the root position metres per frame.
+    /// `None` where there is no key or the joint is out of range.
+    #[must_use]
+    pub fn cubic_velocity(
+        &self,
+        frame: usize,
+        channel: TangentChannel,
+        default: FillMethod,
+    ) -> Option<Vec3> {
+        if channel.joint() >= self.num_joints {
+            return None;
+        }
+        let keys = self.whole_poses(default);
+        let k = keys.position(frame).ok()?;
+        let key_frames = keys.key_frames();
+        let specs = keys.channel_tangents(channel);
+        Some(match channel {
+            TangentChannel::RootPosition => {
+                let roots: Vec<Vec3> = keys.iter().map(|(_, p)| p.root_pos).collect();
+                cubic_position_velocities(&key_frames, &roots, &specs)[k]
+            }
+            TangentChannel::Rotation(j) => {
+                let rots: Vec<Quat> = keys.iter().map(|(_, p)| p.rot_local[j]).collect();
+                cubic_rotation_velocities(&key_frames, &rots, &specs)[k]
+            }
+        })
     }
 
     /// The method of each interval between consecutive keys (`len() − 1` of them), `default`
@@ -554,11 +823,20 @@ impl Keyframes {
                             }
                             FillMethod::Cubic | FillMethod::Pcmrl => {
                                 let r = cubic_rot.get_or_insert_with(|| {
-                                    cubic_rotation_track(&own_frames, &rots, frames)
+                                    let specs =
+                                        self.own_tangents(&own, TangentChannel::Rotation(j));
+                                    cubic_rotation_track_with(&own_frames, &rots, &specs, frames)
                                 })[f];
                                 let p = if j == 0 {
                                     cubic_root.get_or_insert_with(|| {
-                                        cubic_position_track(&own_frames, &roots, frames)
+                                        let specs =
+                                            self.own_tangents(&own, TangentChannel::RootPosition);
+                                        cubic_position_track_with(
+                                            &own_frames,
+                                            &roots,
+                                            &specs,
+                                            frames,
+                                        )
                                     })[f]
                                 } else {
                                     Vec3::ZERO
@@ -575,10 +853,59 @@ impl Keyframes {
                 }
             }
         }
+        out.keep_auto_tangents_of_unheld_joints(&self.meta);
         for meta in &mut out.meta {
             meta.joints = None;
         }
         out
+    }
+
+    /// The [`KeyTangent`]s of the keys at indices `own` for `channel`.
+    fn own_tangents(&self, own: &[usize], channel: TangentChannel) -> Vec<KeyTangent> {
+        own.iter()
+            .map(|&k| self.meta[k].key_tangent(channel))
+            .collect()
+    }
+
+    /// In completed keys (whole poses, `held` the metas before completion): a key's tangent
+    /// mode is for the joints it holds, so every joint a partial key with a mode other than
+    /// Auto did not hold gets a free tangent equal to the Auto one there: its curve passes the
+    /// key as if that key did not change its tangents.
+    fn keep_auto_tangents_of_unheld_joints(&mut self, held: &[KeyMeta]) {
+        let needs: Vec<usize> = (0..held.len())
+            .filter(|&k| !held[k].is_whole() && held[k].tangent != TangentMode::Auto)
+            .collect();
+        if needs.is_empty() {
+            return;
+        }
+        let key_frames = self.key_frames();
+        for j in 0..self.num_joints {
+            if needs.iter().all(|&k| held[k].holds(j)) {
+                continue;
+            }
+            let rots: Vec<Quat> = self.keys.iter().map(|(_, p)| p.rot_local[j]).collect();
+            let omegas = cubic_rotation_velocities(&key_frames, &rots, &[]);
+            let velocities = (j == 0).then(|| {
+                let roots: Vec<Vec3> = self.keys.iter().map(|(_, p)| p.root_pos).collect();
+                cubic_position_velocities(&key_frames, &roots, &[])
+            });
+            for &k in needs.iter().filter(|&&k| !held[k].holds(j)) {
+                let meta = &mut self.meta[k];
+                meta.free_tangents.push(FreeTangent {
+                    channel: TangentChannel::Rotation(j),
+                    velocity: omegas[k],
+                });
+                if let Some(v) = &velocities {
+                    meta.free_tangents.push(FreeTangent {
+                        channel: TangentChannel::RootPosition,
+                        velocity: v[k],
+                    });
+                }
+            }
+        }
+        for &k in &needs {
+            self.meta[k].free_tangents.sort_by_key(|t| t.channel);
+        }
     }
 
     /// Moves the key at `from` to the free frame `to` (moving a key onto itself does nothing).
@@ -871,6 +1198,12 @@ impl Interpolator for Hold {
 ///
 /// Each segment is output with the sign of its starting key, so output signs match the keys' own
 /// wherever consecutive keys already lie in one hemisphere.
+///
+/// That is each key's [`TangentMode::Auto`] tangent. A key's [`KeyMeta::tangent`] and its
+/// [`FreeTangent`]s change it, per channel: a free tangent is the velocity there (ω for a
+/// rotation, turned into `½ q ⊗ (0, ω)` as above, so the curve passes the key with exactly that
+/// angular velocity), Flat a zero one, Auto clamped zero at an extreme and else Auto shortened so
+/// that the segment's Bézier handles stay within the neighbouring keys (no overshoot).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Cubic;
 
@@ -891,13 +1224,15 @@ impl Interpolator for Cubic {
         let n = skeleton.len();
         let key_frames = keys.key_frames();
         let roots: Vec<Vec3> = keys.iter().map(|(_, p)| p.root_pos).collect();
-        let root_pos = cubic_position_track(&key_frames, &roots, frames);
+        let root_specs = keys.channel_tangents(TangentChannel::RootPosition);
+        let root_pos = cubic_position_track_with(&key_frames, &roots, &root_specs, frames);
         let mut rot_local = vec![Quat::IDENTITY; frames * n];
         let mut values = Vec::with_capacity(keys.len());
         for j in 0..n {
             values.clear();
             values.extend(keys.iter().map(|(_, pose)| pose.rot_local[j]));
-            for (t, q) in cubic_rotation_track(&key_frames, &values, frames)
+            let specs = keys.channel_tangents(TangentChannel::Rotation(j));
+            for (t, q) in cubic_rotation_track_with(&key_frames, &values, &specs, frames)
                 .into_iter()
                 .enumerate()
             {
@@ -936,23 +1271,89 @@ fn track<T: Copy>(
 }
 
 /// The [`Cubic`] interpolator's curve through positions at strictly increasing `key_frames`,
-/// at every frame of `0..frames` (held outside the keyed range).
+/// at every frame of `0..frames` (held outside the keyed range), every key [`TangentMode::Auto`].
 #[must_use]
 pub fn cubic_position_track(key_frames: &[usize], values: &[Vec3], frames: usize) -> Vec<Vec3> {
+    cubic_position_track_with(key_frames, values, &[], frames)
+}
+
+/// [`cubic_position_track`] with each key's tangent (`specs[k]`; keys past the end of `specs`
+/// take the default, Auto).
+#[must_use]
+pub fn cubic_position_track_with(
+    key_frames: &[usize],
+    values: &[Vec3],
+    specs: &[KeyTangent],
+    frames: usize,
+) -> Vec<Vec3> {
     let times: Vec<f32> = key_frames.iter().map(|&t| frame_f32(t)).collect();
     let points: Vec<Vec4> = values.iter().map(|p| p.extend(0.0)).collect();
-    let slopes = tangents(&times, &points);
+    let slopes = position_slopes(&times, &points, specs);
     track(key_frames, values, frames, |k, t| {
         hermite_segment(&times, &points, &slopes, k, frame_f32(t)).truncate()
     })
 }
 
+/// The velocity (per frame) of [`cubic_position_track_with`]'s curve at each key.
+#[must_use]
+pub fn cubic_position_velocities(
+    key_frames: &[usize],
+    values: &[Vec3],
+    specs: &[KeyTangent],
+) -> Vec<Vec3> {
+    let times: Vec<f32> = key_frames.iter().map(|&t| frame_f32(t)).collect();
+    let points: Vec<Vec4> = values.iter().map(|p| p.extend(0.0)).collect();
+    position_slopes(&times, &points, specs)
+        .into_iter()
+        .map(Vec4::truncate)
+        .collect()
+}
+
 /// The [`Cubic`] interpolator's curve through unit quaternions at strictly increasing
-/// `key_frames`, at every frame of `0..frames` (held outside the keyed range). Keys come back
-/// exactly; each segment has the sign of its starting key.
+/// `key_frames`, at every frame of `0..frames` (held outside the keyed range), every key
+/// [`TangentMode::Auto`]. Keys come back exactly; each segment has the sign of its starting key.
 #[must_use]
 pub fn cubic_rotation_track(key_frames: &[usize], values: &[Quat], frames: usize) -> Vec<Quat> {
+    cubic_rotation_track_with(key_frames, values, &[], frames)
+}
+
+/// [`cubic_rotation_track`] with each key's tangent (`specs[k]`; keys past the end of `specs`
+/// take the default, Auto).
+#[must_use]
+pub fn cubic_rotation_track_with(
+    key_frames: &[usize],
+    values: &[Quat],
+    specs: &[KeyTangent],
+    frames: usize,
+) -> Vec<Quat> {
     let times: Vec<f32> = key_frames.iter().map(|&t| frame_f32(t)).collect();
+    let (aligned, signs) = sign_aligned(values);
+    let points: Vec<Vec4> = aligned.iter().map(|&q| Vec4::from(q)).collect();
+    let slopes = rotation_tangents(&times, &aligned, specs);
+    track(key_frames, values, frames, |k, t| {
+        let v = hermite_segment(&times, &points, &slopes, k, frame_f32(t));
+        normalize_or_identity(Quat::from_vec4(v)) * signs[k]
+    })
+}
+
+/// The angular velocity (radians per frame, in each key's local frame) of
+/// [`cubic_rotation_track_with`]'s curve at each key.
+#[must_use]
+pub fn cubic_rotation_velocities(
+    key_frames: &[usize],
+    values: &[Quat],
+    specs: &[KeyTangent],
+) -> Vec<Vec3> {
+    let times: Vec<f32> = key_frames.iter().map(|&t| frame_f32(t)).collect();
+    let (aligned, _) = sign_aligned(values);
+    half_angular_velocities(&times, &aligned, specs)
+        .into_iter()
+        .map(|h| h * 2.0)
+        .collect()
+}
+
+/// Each quaternion flipped to the hemisphere of the one before, and the sign it took (±1).
+fn sign_aligned(values: &[Quat]) -> (Vec<Quat>, Vec<f32>) {
     let mut aligned: Vec<Quat> = Vec::with_capacity(values.len());
     let mut signs = Vec::with_capacity(values.len());
     for &q in values {
@@ -960,12 +1361,7 @@ pub fn cubic_rotation_track(key_frames: &[usize], values: &[Quat], frames: usize
         signs.push(if a == q { 1.0 } else { -1.0 });
         aligned.push(a);
     }
-    let points: Vec<Vec4> = aligned.iter().map(|&q| Vec4::from(q)).collect();
-    let slopes = rotation_tangents(&times, &aligned);
-    track(key_frames, values, frames, |k, t| {
-        let v = hermite_segment(&times, &points, &slopes, k, frame_f32(t));
-        normalize_or_identity(Quat::from_vec4(v)) * signs[k]
-    })
+    (aligned, signs)
 }
 
 /// Calls `f(k, t)` for every frame `t` strictly between key `k` and key `k + 1`.
@@ -992,28 +1388,93 @@ fn tangents(times: &[f32], values: &[Vec4]) -> Vec<Vec4> {
         .collect()
 }
 
-/// Quaternion derivatives (per frame) at sign-aligned unit quaternions: `½ q_k ⊗ (0, ω_k)`
-/// with `ω_k` the finite-difference angular velocity in the key's own frame (see [`Cubic`]).
-fn rotation_tangents(times: &[f32], aligned: &[Quat]) -> Vec<Vec4> {
+/// The tangents (per frame) of positions at strictly increasing times, each key's by its
+/// [`KeyTangent`] (see [`TangentMode`]); all Auto gives [`tangents`] bit for bit.
+fn position_slopes(times: &[f32], values: &[Vec4], specs: &[KeyTangent]) -> Vec<Vec4> {
+    let mut slopes = tangents(times, values);
+    let last = values.len().saturating_sub(1);
+    for (k, slope) in slopes.iter_mut().enumerate() {
+        let spec = specs.get(k).copied().unwrap_or_default();
+        *slope = match (spec.free, spec.mode) {
+            (Some(v), _) => v.extend(0.0),
+            (None, TangentMode::Auto) => *slope,
+            (None, TangentMode::Flat) => Vec4::ZERO,
+            (None, TangentMode::AutoClamped) if k == 0 || k == last => Vec4::ZERO,
+            (None, TangentMode::AutoClamped) => {
+                let (before, after) = (values[k] - values[k - 1], values[k + 1] - values[k]);
+                let (h0, h1) = (times[k] - times[k - 1], times[k + 1] - times[k]);
+                let mut m = *slope;
+                for i in 0..4 {
+                    m[i] = if before[i] * after[i] <= 0.0 {
+                        0.0
+                    } else {
+                        // A Bézier handle within the neighbour's value: no overshoot.
+                        let limit = 3.0 * (before[i].abs() / h0).min(after[i].abs() / h1);
+                        m[i].clamp(-limit, limit)
+                    };
+                }
+                m
+            }
+        };
+    }
+    slopes
+}
+
+/// Half the angular velocity (per frame, in the key's own frame) at each sign-aligned unit
+/// quaternion, by its [`KeyTangent`]: Auto is the finite difference of the log map (see
+/// [`Cubic`]), Auto clamped that, zero at an extreme and shortened to stay within the
+/// neighbouring keys' turns, Flat zero, a free tangent half its ω.
+fn half_angular_velocities(times: &[f32], aligned: &[Quat], specs: &[KeyTangent]) -> Vec<Vec3> {
     let last = aligned.len().saturating_sub(1);
     (0..aligned.len())
         .map(|k| {
+            let spec = specs.get(k).copied().unwrap_or_default();
+            if let Some(omega) = spec.free {
+                return omega * 0.5;
+            }
             let (a, b) = (k.saturating_sub(1), (k + 1).min(last));
-            if a == b {
-                return Vec4::ZERO;
+            if a == b || spec.mode == TangentMode::Flat {
+                return Vec3::ZERO;
+            }
+            if spec.mode == TangentMode::AutoClamped && (k == 0 || k == last) {
+                return Vec3::ZERO;
             }
             // Aligned neighbours have w ≥ 0 relative rotations: the logs take the short way.
+            let before = (a < k).then(|| (aligned[a].conjugate() * aligned[k]).to_scaled_axis());
+            let after = (k < b).then(|| (aligned[k].conjugate() * aligned[b]).to_scaled_axis());
             let mut turn = Vec3::ZERO;
-            if a < k {
-                turn += (aligned[a].conjugate() * aligned[k]).to_scaled_axis();
+            if let Some(v) = before {
+                turn += v;
             }
-            if k < b {
-                turn += (aligned[k].conjugate() * aligned[b]).to_scaled_axis();
+            if let Some(v) = after {
+                turn += v;
             }
             let half_omega = turn * (0.5 / (times[b] - times[a]));
+            match (spec.mode, before, after) {
+                (TangentMode::AutoClamped, Some(v0), Some(v1)) => {
+                    if v0.dot(v1) <= 0.0 {
+                        Vec3::ZERO
+                    } else {
+                        let (h0, h1) = (times[k] - times[a], times[b] - times[k]);
+                        let limit = 1.5 * (v0.length() / h0).min(v1.length() / h1);
+                        half_omega.clamp_length_max(limit)
+                    }
+                }
+                _ => half_omega,
+            }
+        })
+        .collect()
+}
+
+/// Quaternion derivatives (per frame) at sign-aligned unit quaternions: `½ q_k ⊗ (0, ω_k)`
+/// with `ω_k` the angular velocity in the key's own frame from [`half_angular_velocities`].
+fn rotation_tangents(times: &[f32], aligned: &[Quat], specs: &[KeyTangent]) -> Vec<Vec4> {
+    half_angular_velocities(times, aligned, specs)
+        .into_iter()
+        .zip(aligned)
+        .map(|(half_omega, &q)| {
             // q ⊗ (0, v) = (−q_xyz · v, q_w v + q_xyz × v), written out to keep glam's
             // unit-quaternion product away from a pure (non-unit) quaternion.
-            let q = aligned[k];
             let q_xyz = Vec3::new(q.x, q.y, q.z);
             (q.w * half_omega + q_xyz.cross(half_omega)).extend(-q_xyz.dot(half_omega))
         })
@@ -1564,7 +2025,7 @@ mod tests {
         let root_m = tangents(&times, &roots);
         let rots: Vec<Quat> = keys.iter().map(|(_, p)| p.rot_local[7]).collect();
         let rot_values: Vec<Vec4> = rots.iter().map(|&q| Vec4::from(q)).collect();
-        let rot_m = rotation_tangents(&times, &rots);
+        let rot_m = rotation_tangents(&times, &rots, &[]);
         let unit = |v: Vec4| Vec4::from(normalize_or_identity(Quat::from_vec4(v)));
         let dt = 1e-2;
         for k in 1..key_frames.len() - 1 {
@@ -2046,5 +2507,324 @@ mod tests {
                 .to_string()
                 .contains("lerp, cubic, pcmrl or hold")
         );
+    }
+
+    // Tangents.
+
+    /// The tangent rules of the cubic before tangents existed, kept to prove Auto unchanged.
+    fn old_cubic_rotation_track(key_frames: &[usize], values: &[Quat], frames: usize) -> Vec<Quat> {
+        let times: Vec<f32> = key_frames.iter().map(|&t| frame_f32(t)).collect();
+        let (aligned, signs) = sign_aligned(values);
+        let points: Vec<Vec4> = aligned.iter().map(|&q| Vec4::from(q)).collect();
+        let last = aligned.len().saturating_sub(1);
+        let slopes: Vec<Vec4> = (0..aligned.len())
+            .map(|k| {
+                let (a, b) = (k.saturating_sub(1), (k + 1).min(last));
+                if a == b {
+                    return Vec4::ZERO;
+                }
+                let mut turn = Vec3::ZERO;
+                if a < k {
+                    turn += (aligned[a].conjugate() * aligned[k]).to_scaled_axis();
+                }
+                if k < b {
+                    turn += (aligned[k].conjugate() * aligned[b]).to_scaled_axis();
+                }
+                let half_omega = turn * (0.5 / (times[b] - times[a]));
+                let q = aligned[k];
+                let q_xyz = Vec3::new(q.x, q.y, q.z);
+                (q.w * half_omega + q_xyz.cross(half_omega)).extend(-q_xyz.dot(half_omega))
+            })
+            .collect();
+        track(key_frames, values, frames, |k, t| {
+            let v = hermite_segment(&times, &points, &slopes, k, frame_f32(t));
+            normalize_or_identity(Quat::from_vec4(v)) * signs[k]
+        })
+    }
+
+    #[test]
+    fn auto_tangents_fill_bit_for_bit_as_before() {
+        let clip = wavy_clip();
+        let keys = Keyframes::from_clip(&clip, &[0, 5, 13, 14, 27, 39]).unwrap();
+        assert!(keys.metas().iter().all(KeyMeta::has_default_tangents));
+        let filled = Cubic.fill(&test_humanoid(), &keys, 40, FPS).unwrap();
+        let key_frames = keys.key_frames();
+        let n = keys.num_joints();
+        for j in 0..n {
+            let values: Vec<Quat> = keys.iter().map(|(_, p)| p.rot_local[j]).collect();
+            let old = old_cubic_rotation_track(&key_frames, &values, 40);
+            for (t, q) in old.iter().enumerate() {
+                assert_eq!(
+                    filled.frame_rotations(t)[j].to_array().map(f32::to_bits),
+                    q.to_array().map(f32::to_bits),
+                    "joint {j} frame {t}"
+                );
+            }
+        }
+        let roots: Vec<Vec4> = keys.iter().map(|(_, p)| p.root_pos.extend(0.0)).collect();
+        let times: Vec<f32> = key_frames.iter().map(|&t| frame_f32(t)).collect();
+        let slopes = tangents(&times, &roots);
+        for (k, pair) in key_frames.windows(2).enumerate() {
+            for t in pair[0] + 1..pair[1] {
+                let old = hermite_segment(&times, &roots, &slopes, k, frame_f32(t)).truncate();
+                assert_eq!(filled.root_positions()[t], old, "root at frame {t}");
+            }
+        }
+    }
+
+    /// The cubic's continuous curve of positions at time `t`.
+    fn position_at(key_frames: &[usize], values: &[Vec3], specs: &[KeyTangent], t: f32) -> Vec3 {
+        let times: Vec<f32> = key_frames.iter().map(|&f| frame_f32(f)).collect();
+        let points: Vec<Vec4> = values.iter().map(|p| p.extend(0.0)).collect();
+        let slopes = position_slopes(&times, &points, specs);
+        let k = times.partition_point(|&s| s <= t).clamp(1, times.len() - 1) - 1;
+        hermite_segment(&times, &points, &slopes, k, t).truncate()
+    }
+
+    /// The cubic's continuous curve of rotations at time `t`.
+    fn rotation_at(key_frames: &[usize], values: &[Quat], specs: &[KeyTangent], t: f32) -> Quat {
+        let times: Vec<f32> = key_frames.iter().map(|&f| frame_f32(f)).collect();
+        let (aligned, _) = sign_aligned(values);
+        let points: Vec<Vec4> = aligned.iter().map(|&q| Vec4::from(q)).collect();
+        let slopes = rotation_tangents(&times, &aligned, specs);
+        let k = times.partition_point(|&s| s <= t).clamp(1, times.len() - 1) - 1;
+        normalize_or_identity(Quat::from_vec4(hermite_segment(
+            &times, &points, &slopes, k, t,
+        )))
+    }
+
+    fn spec(mode: TangentMode) -> KeyTangent {
+        KeyTangent { mode, free: None }
+    }
+
+    #[test]
+    fn a_flat_key_ends_its_segments_with_zero_slope() {
+        let frames = [0, 10, 20];
+        let roots = [
+            Vec3::ZERO,
+            Vec3::new(1.0, 2.0, -1.0),
+            Vec3::new(3.0, 2.5, 0.0),
+        ];
+        let specs = [
+            spec(TangentMode::Auto),
+            spec(TangentMode::Flat),
+            spec(TangentMode::Auto),
+        ];
+        let d = 1e-3;
+        for side in [-d, d] {
+            let slope = (position_at(&frames, &roots, &specs, 10.0 + side) - roots[1]) / side;
+            assert!(slope.length() < 1e-2, "slope {slope} beside the flat key");
+            let auto = (position_at(&frames, &roots, &[], 10.0 + side) - roots[1]) / side;
+            assert!(auto.length() > 0.05, "Auto has a slope there: {auto}");
+        }
+        let axis = Vec3::new(0.3, 1.0, -0.2).normalize();
+        let rots: Vec<Quat> = [0.0f32, 0.6, 1.4]
+            .iter()
+            .map(|&a| Quat::from_axis_angle(axis, a))
+            .collect();
+        for side in [-d, d] {
+            let q = rotation_at(&frames, &rots, &specs, 10.0 + side);
+            let omega = (rots[1].conjugate() * q).to_scaled_axis() / side;
+            assert!(
+                omega.length() < 1e-2,
+                "angular velocity {omega} beside the flat key"
+            );
+        }
+        // The fill: every frame next to the flat key is nearer it than Auto's.
+        let track = cubic_position_track_with(&frames, &roots, &specs, 21);
+        let auto = cubic_position_track(&frames, &roots, 21);
+        assert_eq!(track[10], roots[1]);
+        for t in [9, 11] {
+            assert!(track[t].distance(roots[1]) < auto[t].distance(roots[1]));
+        }
+    }
+
+    #[test]
+    fn auto_clamped_does_not_overshoot_an_extreme() {
+        let frames = [0, 4, 8, 12];
+        let heights = [0.0f32, 0.9, 1.0, 0.0];
+        let roots: Vec<Vec3> = heights.iter().map(|&y| Vec3::new(0.0, y, 0.0)).collect();
+        let clamped = [spec(TangentMode::AutoClamped); 4];
+        let max = |specs: &[KeyTangent]| {
+            (0..=1200)
+                .map(|i| position_at(&frames, &roots, specs, i as f32 * 0.01).y)
+                .fold(f32::NEG_INFINITY, f32::max)
+        };
+        assert!(max(&[]) > 1.001, "Auto overshoots: {}", max(&[]));
+        assert!(
+            max(&clamped) <= 1.0 + 1e-6,
+            "clamped peaks at {}",
+            max(&clamped)
+        );
+        // Rotations about one axis: the angle never passes the extreme key's.
+        let axis = Vec3::new(0.0, 1.0, 0.2).normalize();
+        let rots: Vec<Quat> = heights
+            .iter()
+            .map(|&a| Quat::from_axis_angle(axis, a))
+            .collect();
+        let peak = |specs: &[KeyTangent]| {
+            (0..=1200)
+                .map(|i| {
+                    rotation_at(&frames, &rots, specs, i as f32 * 0.01)
+                        .angle_between(Quat::IDENTITY)
+                })
+                .fold(f32::NEG_INFINITY, f32::max)
+        };
+        assert!(peak(&[]) > 1.001, "Auto overshoots: {}", peak(&[]));
+        assert!(
+            peak(&clamped) <= 1.0 + 1e-4,
+            "clamped peaks at {}",
+            peak(&clamped)
+        );
+        // Away from extremes Auto clamped keeps a slope (no needless easing).
+        let rising = [Vec3::ZERO, Vec3::Y, Vec3::Y * 2.0, Vec3::Y * 3.0];
+        let v = cubic_position_velocities(&frames, &rising, &clamped);
+        assert!((v[1].y - 0.25).abs() < 1e-6 && v[0] == Vec3::ZERO && v[3] == Vec3::ZERO);
+    }
+
+    #[test]
+    fn a_free_tangent_is_the_curves_velocity_at_the_key() {
+        let frames = [0, 7, 19];
+        let rots = [
+            Quat::from_euler(glam::EulerRot::ZYX, 0.1, 0.4, -0.2),
+            Quat::from_euler(glam::EulerRot::ZYX, 0.5, -0.1, 0.3),
+            Quat::from_euler(glam::EulerRot::ZYX, 0.9, 0.2, 0.6),
+        ];
+        let omega = Vec3::new(0.02, -0.05, 0.03);
+        let specs = [
+            KeyTangent::default(),
+            KeyTangent {
+                mode: TangentMode::Flat,
+                free: Some(omega),
+            },
+            KeyTangent::default(),
+        ];
+        let d = 1e-2;
+        let (before, after) = (
+            rotation_at(&frames, &rots, &specs, 7.0 - d),
+            rotation_at(&frames, &rots, &specs, 7.0 + d),
+        );
+        let central = (before.conjugate() * after).to_scaled_axis() / (2.0 * d);
+        assert!((central - omega).length() < 1e-3, "{central} vs {omega}");
+        for (q, side) in [(before, -d), (after, d)] {
+            let one_sided = (rots[1].conjugate() * q).to_scaled_axis() / side;
+            assert!(
+                (one_sided - omega).length() < 2e-3,
+                "{one_sided} vs {omega}"
+            );
+        }
+        let reported = cubic_rotation_velocities(&frames, &rots, &specs)[1];
+        assert!((reported - omega).length() < 1e-6);
+        // Positions: the velocity itself.
+        let roots = [Vec3::ZERO, Vec3::X, Vec3::new(2.0, 1.0, 0.0)];
+        let v = Vec3::new(0.0, 0.3, -0.1);
+        let specs = [
+            KeyTangent::default(),
+            KeyTangent {
+                mode: TangentMode::Auto,
+                free: Some(v),
+            },
+            KeyTangent::default(),
+        ];
+        let slope = (position_at(&frames, &roots, &specs, 7.0 + d)
+            - position_at(&frames, &roots, &specs, 7.0 - d))
+            / (2.0 * d);
+        assert!((slope - v).length() < 1e-3, "{slope} vs {v}");
+    }
+
+    #[test]
+    fn tangents_are_validated_and_follow_their_keys() {
+        let clip = wavy_clip();
+        let mut keys = Keyframes::from_clip(&clip, &[0, 10, 20, 39]).unwrap();
+        let rot = |j| TangentChannel::Rotation(j);
+        let t = |channel, velocity| FreeTangent { channel, velocity };
+        assert_eq!(
+            keys.set_free_tangent(10, t(rot(2), Vec3::new(f32::NAN, 0.0, 0.0))),
+            Err(KeyError::NonFiniteTangent { frame: 10 })
+        );
+        assert_eq!(
+            keys.set_free_tangent(10, t(rot(999), Vec3::ZERO)),
+            Err(KeyError::JointOutOfRange {
+                frame: 10,
+                joint: 999,
+                joints: keys.num_joints()
+            })
+        );
+        assert_eq!(
+            keys.set_free_tangent(11, t(rot(2), Vec3::ZERO)),
+            Err(KeyError::NoKeyAt { frame: 11 })
+        );
+        let before = Cubic.fill(&test_humanoid(), &keys, 40, FPS).unwrap();
+        assert_eq!(
+            keys.set_free_tangent(10, t(rot(2), Vec3::X * 0.1)),
+            Ok(None)
+        );
+        assert_eq!(
+            keys.set_free_tangent(10, t(TangentChannel::RootPosition, Vec3::Y)),
+            Ok(None)
+        );
+        assert_eq!(
+            keys.set_free_tangent(10, t(rot(2), Vec3::X * 0.2)),
+            Ok(Some(Vec3::X * 0.1))
+        );
+        assert_eq!(
+            keys.set_tangent_mode(20, TangentMode::Flat),
+            Ok(TangentMode::Auto)
+        );
+        let meta = keys.meta(10).unwrap();
+        assert_eq!(meta.free_tangents[0].channel, TangentChannel::RootPosition);
+        assert_eq!(meta.free_tangent(rot(2)), Some(Vec3::X * 0.2));
+        let after = Cubic.fill(&test_humanoid(), &keys, 40, FPS).unwrap();
+        assert_ne!(after.frame_rotations(13)[2], before.frame_rotations(13)[2]);
+        assert_eq!(after.frame_rotations(10), before.frame_rotations(10));
+        let w = keys.cubic_velocity(10, rot(2), FillMethod::Cubic).unwrap();
+        assert!((w - Vec3::X * 0.2).length() < 1e-6);
+        // Moving a key takes its tangents along; dropping a joint drops its free tangent.
+        keys.move_key(10, 12).unwrap();
+        assert_eq!(keys.meta(12).unwrap().free_tangents.len(), 2);
+        assert_eq!(keys.meta(20).unwrap().tangent, TangentMode::Flat);
+        keys.set_frames(50).unwrap();
+        assert_eq!(keys.meta(12).unwrap().free_tangents.len(), 2);
+        keys.remove_joints(12, &[2]).unwrap();
+        assert_eq!(
+            keys.meta(12).unwrap().free_tangent(rot(2)),
+            None,
+            "gone with the joint"
+        );
+        assert_eq!(
+            keys.set_free_tangent(12, t(rot(2), Vec3::ZERO)),
+            Err(KeyError::TangentOfUnheldJoint {
+                frame: 12,
+                joint: 2
+            })
+        );
+        assert_eq!(keys.clear_free_tangents(12, None).unwrap().len(), 1);
+        // A set given whole: two tangents for one channel are refused.
+        let mut meta = KeyMeta::default();
+        meta.free_tangents = vec![t(rot(1), Vec3::ZERO), t(rot(1), Vec3::X)];
+        assert_eq!(
+            Keyframes::with_meta(40, clip.num_joints(), vec![(3, clip.pose(3), meta)]),
+            Err(KeyError::DuplicateTangent { frame: 3 })
+        );
+    }
+
+    #[test]
+    fn a_partial_keys_mode_leaves_the_joints_it_does_not_hold_alone() {
+        let clip = wavy_clip();
+        let mut keys = Keyframes::from_clip(&clip, &[0, 20, 39]).unwrap();
+        keys.insert_joints(10, clip.pose(10), &[2]).unwrap();
+        let auto = Cubic.fill(&test_humanoid(), &keys, 40, FPS).unwrap();
+        keys.set_tangent_mode(10, TangentMode::Flat).unwrap();
+        let flat = Cubic.fill(&test_humanoid(), &keys, 40, FPS).unwrap();
+        for t in 0..40 {
+            for j in (0..keys.num_joints()).filter(|&j| j != 2) {
+                let (a, b) = (auto.frame_rotations(t)[j], flat.frame_rotations(t)[j]);
+                // Components, not `angle_between`: its acos is noisy near 0 in f32.
+                let d = (Vec4::from(a) - Vec4::from(b)).length();
+                assert!(d < 1e-5, "joint {j} frame {t}: {d}");
+            }
+            assert!(auto.root_positions()[t].distance(flat.root_positions()[t]) < 1e-5);
+        }
+        assert_ne!(auto.frame_rotations(11)[2], flat.frame_rotations(11)[2]);
     }
 }

@@ -51,6 +51,13 @@
 //! - `method_to_next` (optional): the fill method of the interval from this key to the next,
 //!   `lerp`, `cubic`, `pcmrl` or `hold`; left out, the interval takes the method given on the
 //!   command line or in the project. A name that is not a method is an error.
+//! - `tangent` (optional): how the cubic fill passes through the key, `auto` (the default, the
+//!   finite-difference tangent), `auto-clamped` (flat at an extreme, no overshoot) or `flat`.
+//! - `free_tangents` (optional): joint name → `[x, y, z]`, the angular velocity the cubic fill
+//!   passes the key with, in radians per frame in the joint's local frame at the key (wins over
+//!   `tangent` for that joint); `root_free_tangent` (optional): `[x, y, z]`, the root position's
+//!   velocity in metres per frame. Only for joints the key holds; numbers must be finite.
+//!   LERP, hold and PC-MRL ignore tangents.
 //!
 //! Unknown fields are refused, so that a misspelt field name is not silently ignored.
 
@@ -62,7 +69,9 @@ use serde::de::{MapAccess, Visitor};
 use serde::{Deserialize, Deserializer};
 use thiserror::Error;
 
-use inbetween_core::interp::{FillMethod, KeyError, KeyKind, KeyMeta, Keyframes};
+use inbetween_core::interp::{
+    FillMethod, FreeTangent, KeyError, KeyKind, KeyMeta, Keyframes, TangentChannel, TangentMode,
+};
 use inbetween_core::math::{is_finite_quat, is_finite_vec};
 use inbetween_core::{Pose, Skeleton};
 
@@ -159,6 +168,29 @@ pub enum KeysError {
         frame: usize,
         name: String,
     },
+    #[error(
+        "{file}: the key at frame {frame} has free tangents for joints the skeleton does not have: {}",
+        .names.join(", ")
+    )]
+    UnknownTangentJoints {
+        file: String,
+        frame: usize,
+        names: Vec<String>,
+    },
+    #[error("{file}: the key at frame {frame} gives `{joint}` two free tangents")]
+    DuplicateTangentJoint {
+        file: String,
+        frame: usize,
+        joint: String,
+    },
+    #[error(
+        "{file}: the key at frame {frame} has a non-finite free tangent for `{channel}` (expected [x, y, z], finite)"
+    )]
+    BadTangent {
+        file: String,
+        frame: usize,
+        channel: String,
+    },
     #[error("{file}: {source}")]
     Keys { file: String, source: KeyError },
     #[error("cannot write keys with {keys} joints for a skeleton of {skeleton} joints")]
@@ -192,30 +224,46 @@ struct KeyJson {
     kind: Option<String>,
     #[serde(default)]
     method_to_next: Option<String>,
+    #[serde(default)]
+    tangent: Option<TangentMode>,
+    /// Joint name → angular velocity `[x, y, z]` (radians per frame, the key's local frame).
+    #[serde(default)]
+    free_tangents: NamedMap<[f32; 3]>,
+    /// The root position's velocity, metres per frame.
+    #[serde(default)]
+    root_free_tangent: Option<[f32; 3]>,
 }
 
 /// A JSON object of joint name → `[w, x, y, z]`, kept in file order with repeats, so that a
 /// name given twice is reported instead of the last one silently winning.
-#[derive(Default)]
-struct RotationMap(Vec<(String, [f32; 4])>);
+type RotationMap = NamedMap<[f32; 4]>;
 
-impl<'de> Deserialize<'de> for RotationMap {
+/// A JSON object of joint name → value, kept in file order with repeats.
+struct NamedMap<T>(Vec<(String, T)>);
+
+impl<T> Default for NamedMap<T> {
+    fn default() -> Self {
+        Self(Vec::new())
+    }
+}
+
+impl<'de, T: Deserialize<'de>> Deserialize<'de> for NamedMap<T> {
     fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
-        struct MapVisitor;
-        impl<'de> Visitor<'de> for MapVisitor {
-            type Value = RotationMap;
+        struct MapVisitor<T>(std::marker::PhantomData<T>);
+        impl<'de, T: Deserialize<'de>> Visitor<'de> for MapVisitor<T> {
+            type Value = NamedMap<T>;
             fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-                f.write_str("an object of joint name → [w, x, y, z]")
+                f.write_str("an object of joint name → [numbers]")
             }
-            fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<RotationMap, A::Error> {
+            fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<NamedMap<T>, A::Error> {
                 let mut out = Vec::with_capacity(map.size_hint().unwrap_or(0));
-                while let Some(entry) = map.next_entry::<String, [f32; 4]>()? {
+                while let Some(entry) = map.next_entry::<String, T>()? {
                     out.push(entry);
                 }
-                Ok(RotationMap(out))
+                Ok(NamedMap(out))
             }
         }
-        deserializer.deserialize_map(MapVisitor)
+        deserializer.deserialize_map(MapVisitor(std::marker::PhantomData))
     }
 }
 
@@ -340,7 +388,68 @@ fn key_meta(key: &KeyJson, skeleton: &Skeleton, file: &str) -> Result<KeyMeta, K
         joints,
         kind,
         method_to_next,
+        tangent: key.tangent.unwrap_or_default(),
+        free_tangents: free_tangents(key, skeleton, file)?,
     })
+}
+
+/// A key's free tangents, by channel: checked here for names and finite numbers (the core
+/// checks that the key holds their joints).
+fn free_tangents(
+    key: &KeyJson,
+    skeleton: &Skeleton,
+    file: &str,
+) -> Result<Vec<FreeTangent>, KeysError> {
+    let frame = key.frame;
+    let unknown: Vec<String> = key
+        .free_tangents
+        .0
+        .iter()
+        .filter(|(name, _)| skeleton.find(name).is_none())
+        .map(|(name, _)| name.clone())
+        .collect();
+    if !unknown.is_empty() {
+        return Err(KeysError::UnknownTangentJoints {
+            file: file.to_string(),
+            frame,
+            names: unknown,
+        });
+    }
+    let bad = |channel: String| KeysError::BadTangent {
+        file: file.to_string(),
+        frame,
+        channel,
+    };
+    let mut out = Vec::with_capacity(key.free_tangents.0.len() + 1);
+    if let Some(v) = key.root_free_tangent {
+        let velocity = Vec3::from_array(v);
+        if !is_finite_vec(velocity) {
+            return Err(bad("root_free_tangent".into()));
+        }
+        out.push(FreeTangent {
+            channel: TangentChannel::RootPosition,
+            velocity,
+        });
+    }
+    for (name, v) in &key.free_tangents.0 {
+        let j = skeleton.find(name).unwrap_or_default();
+        let velocity = Vec3::from_array(*v);
+        if !is_finite_vec(velocity) {
+            return Err(bad(name.clone()));
+        }
+        if out.iter().any(|t| t.channel == TangentChannel::Rotation(j)) {
+            return Err(KeysError::DuplicateTangentJoint {
+                file: file.to_string(),
+                frame,
+                joint: name.clone(),
+            });
+        }
+        out.push(FreeTangent {
+            channel: TangentChannel::Rotation(j),
+            velocity,
+        });
+    }
+    Ok(out)
 }
 
 fn key_pose(key: KeyJson, skeleton: &Skeleton, file: &str) -> Result<Pose, KeysError> {
@@ -425,9 +534,41 @@ fn key_pose(key: KeyJson, skeleton: &Skeleton, file: &str) -> Result<Pose, KeysE
     })
 }
 
+/// A key's `tangent` (when not auto), `root_free_tangent` and `free_tangents` (when it has
+/// them), each on a line.
+fn write_tangents(out: &mut String, meta: &KeyMeta, names: &[String]) {
+    let vec3 = |v: Vec3| format!("[{}, {}, {}]", json_f32(v.x), json_f32(v.y), json_f32(v.z));
+    if meta.tangent != TangentMode::Auto {
+        let _ = writeln!(
+            out,
+            "      \"tangent\": {},",
+            json_string(meta.tangent.name())
+        );
+    }
+    if let Some(v) = meta.free_tangent(TangentChannel::RootPosition) {
+        let _ = writeln!(out, "      \"root_free_tangent\": {},", vec3(v));
+    }
+    let rotations: Vec<String> = meta
+        .free_tangents
+        .iter()
+        .filter_map(|t| match t.channel {
+            TangentChannel::Rotation(j) => Some(format!("{}: {}", names[j], vec3(t.velocity))),
+            TangentChannel::RootPosition => None,
+        })
+        .collect();
+    if !rotations.is_empty() {
+        let _ = writeln!(
+            out,
+            "      \"free_tangents\": {{ {} }},",
+            rotations.join(", ")
+        );
+    }
+}
+
 /// The JSON text of keyframes on `skeleton`: every joint a key holds, in skeleton order, one
 /// joint per line (a partial key marked `"partial": true`, with `root_position` only when it
-/// holds the root); `kind` when it is a breakdown and `method_to_next` when a key has one;
+/// holds the root); `kind` when it is a breakdown, `method_to_next` when a key has one, and
+/// `tangent` / `free_tangents` / `root_free_tangent` when they are not the default;
 /// numbers written so that they read back to the same `f32`.
 pub fn keys_to_json(keys: &Keyframes, skeleton: &Skeleton, fps: f32) -> Result<String, KeysError> {
     if keys.num_joints() != skeleton.len() {
@@ -468,6 +609,7 @@ pub fn keys_to_json(keys: &Keyframes, skeleton: &Skeleton, fps: f32) -> Result<S
                 json_string(method.name())
             );
         }
+        write_tangents(&mut out, meta, &names);
         if meta.holds(0) {
             let _ = writeln!(
                 out,
@@ -738,6 +880,98 @@ mod tests {
     }
 
     #[test]
+    fn tangents_round_trip_and_are_left_out_when_default() {
+        let s = test_humanoid();
+        let mut keys = sample_keys(&s);
+        let plain = keys_to_json(&keys, &s, 30.0).unwrap();
+        assert!(!plain.contains("tangent"), "no tangent fields by default");
+        keys.set_tangent_mode(17, TangentMode::AutoClamped).unwrap();
+        keys.set_tangent_mode(63, TangentMode::Flat).unwrap();
+        let omega = Vec3::new(0.01, -1.0 / 3.0, 2e-7);
+        keys.set_free_tangent(
+            17,
+            FreeTangent {
+                channel: TangentChannel::Rotation(3),
+                velocity: omega,
+            },
+        )
+        .unwrap();
+        keys.set_free_tangent(
+            17,
+            FreeTangent {
+                channel: TangentChannel::RootPosition,
+                velocity: Vec3::new(0.0, 0.5, -0.25),
+            },
+        )
+        .unwrap();
+        let text = keys_to_json(&keys, &s, 30.0).unwrap();
+        assert!(text.contains("\"tangent\": \"auto-clamped\""), "{text}");
+        assert!(text.contains("\"tangent\": \"flat\""));
+        assert!(
+            text.contains("\"root_free_tangent\": [0.0, 0.5, -0.25]"),
+            "{text}"
+        );
+        let back = parse(&text).unwrap();
+        assert_eq!(back.keys, keys);
+        assert_eq!(
+            back.keys
+                .meta(17)
+                .unwrap()
+                .free_tangent(TangentChannel::Rotation(3)),
+            Some(omega)
+        );
+    }
+
+    #[test]
+    fn bad_tangents_are_clear_errors() {
+        let key = |extra: &str| {
+            format!(
+                r#"{{"fps": 30, "frames": 10, "keys": [{{"frame": 0, "root_position": [0, 1, 0]{extra}}}]}}"#
+            )
+        };
+        let s = test_humanoid();
+        let joint = &s.joints()[2].name;
+        assert!(parse(&key(r#", "tangent": "flat""#)).is_ok());
+        let e = parse(&key(r#", "tangent": "bezier""#))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("bezier") && e.contains("auto-clamped"), "{e}");
+        let e = parse(&key(r#", "free_tangents": {"Tail": [0, 0, 0]}"#))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("Tail") && e.contains("free tangents"), "{e}");
+        let e = parse(&key(&format!(
+            r#", "free_tangents": {{"{joint}": [1e40, 0, 0]}}"#
+        )))
+        .unwrap_err()
+        .to_string();
+        // Numbers past f32 (JSON has no infinities) are refused where they stand.
+        assert!(
+            e.contains("keys.json:1:") && e.contains("out of range"),
+            "{e}"
+        );
+        let e = parse(&key(r#", "root_free_tangent": [0, 1e39, 0]"#))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("out of range"), "{e}");
+        let e = parse(&key(&format!(
+            r#", "free_tangents": {{"{joint}": [0, 0, 0], "{joint}": [1, 0, 0]}}"#
+        )))
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("two free tangents"), "{e}");
+        // A partial key cannot shape a joint it does not hold.
+        let text = format!(
+            r#"{{"fps": 30, "frames": 10, "keys": [{{"frame": 0, "root_position": [0, 1, 0]}},
+            {{"frame": 4, "partial": true, "rotations": {{"{joint}": [1, 0, 0, 0]}},
+              "free_tangents": {{"{}": [0, 0, 0]}}}}]}}"#,
+            s.joints()[3].name
+        );
+        let e = parse(&text).unwrap_err().to_string();
+        assert!(e.contains("does not hold"), "{e}");
+    }
+
+    #[test]
     fn partial_keys_kinds_and_methods_round_trip() {
         let s = test_humanoid();
         let whole = sample_keys(&s);
@@ -771,6 +1005,7 @@ mod tests {
                 joints: Some(vec![0, 3]),
                 kind: KeyKind::Breakdown,
                 method_to_next: Some(FillMethod::Lerp),
+                ..KeyMeta::default()
             },
         ));
         keys.push((

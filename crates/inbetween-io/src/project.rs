@@ -348,4 +348,64 @@ mod tests {
             "{err}"
         );
     }
+
+    #[test]
+    fn a_project_keeps_tangents_and_old_projects_load_without() {
+        use inbetween_core::interp::{FreeTangent, TangentChannel, TangentMode};
+        let c = default_character().expect("bundled");
+        let plain = Project {
+            name: c.name,
+            source: None,
+            skeleton: c.skeleton,
+            method: FillMethod::Cubic,
+            keys: c.keys,
+            fps: c.fps,
+            contacts: None,
+            contacts_auto: false,
+            body_map: None,
+            ground_truth: None,
+        };
+        let plain_text = plain.to_json().expect("json");
+        assert!(
+            !plain_text.contains("tangent"),
+            "written as before tangents"
+        );
+        let old = Project::parse(&plain_text, "old").expect("loads");
+        assert!(
+            old.keys
+                .metas()
+                .iter()
+                .all(inbetween_core::interp::KeyMeta::has_default_tangents)
+        );
+        let mut keys = plain.keys.clone();
+        let frames = keys.key_frames();
+        keys.set_tangent_mode(frames[1], TangentMode::Flat)
+            .expect("key");
+        keys.set_free_tangent(
+            frames[2],
+            FreeTangent {
+                channel: TangentChannel::Rotation(4),
+                velocity: glam::Vec3::new(0.012_345, 0.0, -0.01),
+            },
+        )
+        .expect("held joint");
+        let project = Project { keys, ..plain };
+        let text = project.to_json().expect("json");
+        let back = Project::parse(&text, "test").expect("parses");
+        assert_eq!(back.keys.metas(), project.keys.metas());
+        // A free tangent that is not a number is refused, not a panic.
+        let bad = text.replacen("0.012345,", "1e99,", 1);
+        assert_ne!(bad, text);
+        let err = Project::parse(&bad, "bad").expect_err("past f32");
+        assert!(err.to_string().contains("out of range"), "{err}");
+        // So is a tangent for a joint the skeleton does not have.
+        let bad = text.replacen(
+            "\"Head\": [\n            0.012345",
+            "\"Tail\": [0.012345",
+            1,
+        );
+        assert_ne!(bad, text);
+        let err = Project::parse(&bad, "bad").expect_err("unknown joint");
+        assert!(err.to_string().contains("Tail"), "{err}");
+    }
 }

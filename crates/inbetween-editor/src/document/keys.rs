@@ -5,7 +5,7 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 
-use inbetween_core::interp::{KeyKind, KeyMeta};
+use inbetween_core::interp::{KeyKind, KeyMeta, TangentMode};
 
 use super::EditError;
 use crate::backend::{Keyframes, Pose};
@@ -25,8 +25,8 @@ pub struct CopiedKeys {
     pub keys: Vec<(usize, Pose, Option<Vec<usize>>, KeyKind)>,
 }
 
-/// `keys` with each part moved to its new frame: a whole key moves with its type and interval
-/// method; part of a key leaves the rest where it is. Parts that land on one frame (or on a key
+/// `keys` with each part moved to its new frame: a whole key moves with its type, interval
+/// method and tangents (part of a key with its joints' free tangents); part of a key leaves the rest where it is. Parts that land on one frame (or on a key
 /// there) are merged joint by joint, the moved values winning. Fails when a frame leaves the clip.
 pub fn retime(keys: &Keyframes, moves: &[(KeyPart, usize)]) -> Result<Keyframes, EditError> {
     let frames = keys.frames();
@@ -56,6 +56,13 @@ pub fn retime(keys: &Keyframes, moves: &[(KeyPart, usize)]) -> Result<Keyframes,
         if staying.is_empty() {
             continue;
         }
+        // Free tangents stay with the joints they belong to.
+        let free_tangents = meta
+            .free_tangents
+            .iter()
+            .filter(|t| staying.contains(&t.channel.joint()))
+            .copied()
+            .collect();
         let joints = (staying.len() < n).then_some(staying);
         out.insert(
             *frame,
@@ -63,6 +70,7 @@ pub fn retime(keys: &Keyframes, moves: &[(KeyPart, usize)]) -> Result<Keyframes,
                 pose.clone(),
                 KeyMeta {
                     joints,
+                    free_tangents,
                     ..meta.clone()
                 },
             ),
@@ -93,6 +101,16 @@ pub fn retime(keys: &Keyframes, moves: &[(KeyPart, usize)]) -> Result<Keyframes,
                         there_meta.joints = None;
                     }
                 }
+                // The moved joints bring their free tangents (the values moved win).
+                there_meta
+                    .free_tangents
+                    .retain(|t| !joints.contains(&t.channel.joint()));
+                there_meta.free_tangents.extend(
+                    meta.free_tangents
+                        .iter()
+                        .filter(|t| joints.contains(&t.channel.joint())),
+                );
+                there_meta.free_tangents.sort_by_key(|t| t.channel);
             }
             None => {
                 let whole = part.joints.is_none();
@@ -101,9 +119,20 @@ pub fn retime(keys: &Keyframes, moves: &[(KeyPart, usize)]) -> Result<Keyframes,
                     (
                         pose.clone(),
                         KeyMeta {
+                            free_tangents: meta
+                                .free_tangents
+                                .iter()
+                                .filter(|t| joints.contains(&t.channel.joint()))
+                                .copied()
+                                .collect(),
                             joints: (joints.len() < n).then_some(joints),
                             kind: meta.kind,
                             method_to_next: if whole { meta.method_to_next } else { None },
+                            tangent: if whole {
+                                meta.tangent
+                            } else {
+                                TangentMode::Auto
+                            },
                         },
                     ),
                 );
