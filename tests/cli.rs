@@ -960,6 +960,65 @@ fn interpolate_honours_method_to_next_and_partial_keys() {
 }
 
 #[test]
+fn interpolate_honours_tangents_in_the_keys() {
+    let dir = temp_dir("tangents");
+    let bvh = dir.join("walk.bvh");
+    write_bvh(&bvh, 40);
+    let p = |x: &Path| x.display().to_string();
+    let keys = |middle: &str| {
+        format!(
+            r#"{{"fps": 30, "frames": 21, "keys": [
+        {{"frame": 0, "root_position": [0, 0.9, 0]}},
+        {{"frame": 10, "root_position": [1, 1.5, 0],
+          "rotations": {{"LeftArm": [0.7071068, 0, 0, 0.7071068]}}{middle}}},
+        {{"frame": 20, "root_position": [2, 0.9, 0.5]}}]}}"#
+        )
+    };
+    let fill = |name: &str, middle: &str| {
+        let json = dir.join(format!("{name}.json"));
+        std::fs::write(&json, keys(middle)).unwrap();
+        let out = dir.join(format!("{name}.bvh"));
+        let run_out = run(&["interpolate", &p(&bvh), "--keys", &p(&json), "-o", &p(&out)]);
+        assert!(
+            run_out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run_out.stderr)
+        );
+        let motion =
+            inbetween_io::load_motion(&out, &inbetween_io::LoadOptions::default()).unwrap();
+        let arm = motion.skeleton.find("LeftArm").unwrap();
+        let clip = motion.selected_clip(None).unwrap().clip.clone();
+        (std::fs::read_to_string(&out).unwrap(), clip, arm)
+    };
+    let (auto, auto_clip, arm) = fill("auto", "");
+    // Auto said out loud is the fill without tangents, byte for byte.
+    let (said, _, _) = fill("said", r#", "tangent": "auto""#);
+    assert_eq!(said, auto);
+    // Flat: the root eases into and out of frame 10 (at the top of the arc either way, but
+    // the sideways motion stops there too).
+    let (flat, flat_clip, _) = fill("flat", r#", "tangent": "flat""#);
+    assert_ne!(flat, auto);
+    let step = |c: &inbetween_core::Clip, t: usize| {
+        (c.root_positions()[t] - c.root_positions()[10]).length()
+    };
+    for t in [9, 11] {
+        assert!(step(&flat_clip, t) < step(&auto_clip, t) * 0.5, "frame {t}");
+    }
+    // A free tangent of the arm turns it at that rate through the key.
+    let (_, free_clip, _) = fill("free", r#", "free_tangents": {"LeftArm": [0, 0.3, 0]}"#);
+    let before = free_clip.frame_rotations(9)[arm];
+    let next = free_clip.frame_rotations(11)[arm];
+    let omega = (before.conjugate() * next).to_scaled_axis() / 2.0;
+    assert!(
+        (omega - glam::Vec3::new(0.0, 0.3, 0.0)).length() < 0.05,
+        "{omega}"
+    );
+    let auto_next = auto_clip.frame_rotations(11)[arm];
+    assert!(auto_next.angle_between(next) > 0.1);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn interpolate_with_contacts_auto_and_a_contacts_file_for_another_skeleton() {
     let dir = temp_dir("contacts");
     let walk = dir.join("walk.bvh");

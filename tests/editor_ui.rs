@@ -1505,6 +1505,155 @@ fn drag_a_key_point_in_the_graph_view_changes_that_channel() {
     );
 }
 
+/// The graph view of LeftForeArm with the key at `keys[1]` selected, filled by cubic alone
+/// (no contact pass): returns the joint and the key's frame.
+fn graph_of_a_selected_key(h: &mut Harness<'static, EditorApp>) -> (usize, usize) {
+    use inbetween_editor::EditCommand;
+    h.state_mut().apply(EditCommand::SetContactAuto(false));
+    h.state_mut()
+        .apply(EditCommand::SetInterpolator(FillMethod::Cubic));
+    let joint = h
+        .state()
+        .doc()
+        .skeleton()
+        .find("LeftForeArm")
+        .expect("joint");
+    h.state_mut()
+        .apply(inbetween_editor::ViewCommand::SelectJoint(Some(joint)));
+    h.state_mut().sheet = inbetween_editor::app::Sheet::Graph;
+    let frame = key_frames(h)[1];
+    h.state_mut().apply(EditCommand::SelectKey(Some(frame)));
+    settle(h);
+    (joint, frame)
+}
+
+#[test]
+fn drag_a_handle_in_the_graph_view_sets_a_free_tangent_and_one_undo_takes_it_back() {
+    use inbetween_editor::document::TangentChannel;
+    use inbetween_editor::graph::{Channels, HandleSide, handle_point};
+    let mut h = harness();
+    let (joint, frame) = graph_of_a_selected_key(&mut h);
+    let rect = h.get_by_label("Curves").rect();
+    let app = h.state();
+    // The right handle nearest the middle of the plot, moved toward the middle.
+    let ends: Vec<egui::Pos2> = (0..3)
+        .filter_map(|c| {
+            handle_point(
+                app.doc(),
+                app.view(),
+                &app.timeline,
+                Channels::EulerZyx,
+                rect,
+                c,
+                HandleSide::Right,
+            )
+        })
+        .collect();
+    let start = ends
+        .iter()
+        .copied()
+        .filter(|p| rect.contains(*p))
+        .min_by(|a, b| {
+            (a.y - rect.center().y)
+                .abs()
+                .total_cmp(&(b.y - rect.center().y).abs())
+        })
+        .unwrap_or_else(|| panic!("a handle inside the plot {rect:?}: {ends:?}"));
+    let dy = if start.y > rect.center().y { -5.0 } else { 5.0 };
+    let fill_before = app.doc().pose_at(frame + 2).rot_local[joint];
+    assert!(
+        app.doc()
+            .keys()
+            .meta(frame)
+            .expect("key")
+            .free_tangents
+            .is_empty()
+    );
+    h.drag_at(start);
+    h.run_steps(1);
+    for i in 1..=4 {
+        h.hover_at(start + egui::vec2(0.0, dy * i as f32));
+        h.run_steps(1);
+    }
+    h.drop_at(start + egui::vec2(0.0, dy * 4.0));
+    h.run_steps(2);
+    let meta = h.state().doc().keys().meta(frame).cloned().expect("key");
+    assert!(
+        meta.free_tangent(TangentChannel::Rotation(joint)).is_some(),
+        "the drag set a free tangent: {meta:?}"
+    );
+    settle(&mut h);
+    let fill_after = h.state().doc().pose_at(frame + 2).rot_local[joint];
+    assert!(
+        fill_after.angle_between(fill_before) > 1e-3,
+        "the fill follows the handle"
+    );
+    h.get_by_label("Undo").click();
+    h.run_steps(2);
+    let meta = h.state().doc().keys().meta(frame).cloned().expect("key");
+    assert!(meta.free_tangents.is_empty(), "one undo step: {meta:?}");
+    settle(&mut h);
+    let back = h.state().doc().pose_at(frame + 2).rot_local[joint];
+    assert!(
+        (glam::Vec4::from(back) - glam::Vec4::from(fill_before)).length() < 1e-5,
+        "the fill as it was"
+    );
+}
+
+#[test]
+fn a_key_set_to_flat_from_the_graphs_right_click_menu_eases_in_and_out() {
+    use inbetween_editor::document::TangentMode;
+    use inbetween_editor::graph::{Channels, key_point};
+    let mut h = harness();
+    let (joint, frame) = graph_of_a_selected_key(&mut h);
+    let rect = h.get_by_label("Curves").rect();
+    let app = h.state();
+    let at = key_point(
+        app.doc(),
+        app.view(),
+        &app.timeline,
+        Channels::EulerZyx,
+        rect,
+        frame,
+        0,
+    )
+    .expect("the key's point");
+    // How far the pose has moved one frame after the key.
+    let moved = |h: &Harness<'static, EditorApp>| {
+        let doc = h.state().doc();
+        let key = doc.keys().get(frame).cloned().expect("key");
+        doc.pose_at(frame + 1)
+            .rot_local
+            .iter()
+            .zip(&key.rot_local)
+            .map(|(q, k)| q.angle_between(*k))
+            .sum::<f32>()
+    };
+    let auto = moved(&h);
+    h.hover_at(at);
+    h.run_steps(1);
+    for pressed in [true, false] {
+        h.event(egui::Event::PointerButton {
+            pos: at,
+            button: egui::PointerButton::Secondary,
+            pressed,
+            modifiers: Modifiers::NONE,
+        });
+        h.run_steps(1);
+    }
+    h.run_steps(2);
+    h.get_by_label("Flat").click();
+    h.run_steps(2);
+    assert_eq!(
+        h.state().doc().keys().meta(frame).map(|m| m.tangent),
+        Some(TangentMode::Flat)
+    );
+    settle(&mut h);
+    let flat = moved(&h);
+    assert!(flat < auto * 0.7, "eases out of the key: {flat} vs {auto}");
+    let _ = joint;
+}
+
 #[test]
 fn fix_a_role_in_the_body_map_panel_and_keep_the_map() {
     let mut h = harness();

@@ -2800,8 +2800,10 @@ mod tests {
         );
         assert_eq!(keys.clear_free_tangents(12, None).unwrap().len(), 1);
         // A set given whole: two tangents for one channel are refused.
-        let mut meta = KeyMeta::default();
-        meta.free_tangents = vec![t(rot(1), Vec3::ZERO), t(rot(1), Vec3::X)];
+        let meta = KeyMeta {
+            free_tangents: vec![t(rot(1), Vec3::ZERO), t(rot(1), Vec3::X)],
+            ..KeyMeta::default()
+        };
         assert_eq!(
             Keyframes::with_meta(40, clip.num_joints(), vec![(3, clip.pose(3), meta)]),
             Err(KeyError::DuplicateTangent { frame: 3 })

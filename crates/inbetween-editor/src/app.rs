@@ -901,6 +901,9 @@ impl EditorApp {
 
         self.tick_playback(&mut commands);
         let selected_keys = self.dope_sheet.parts(&self.doc);
+        if self.sheet == Sheet::Graph {
+            self.graph.take_framing_keys(&ctx);
+        }
         menus::shortcuts(
             &ctx,
             &self.doc,
@@ -1062,6 +1065,9 @@ impl EditorApp {
                         graph::graph_ui(ui, doc, view, timeline, &mut self.graph, commands)
                     }
                 };
+                if let Some(zoom) = self.graph.take_zoom_request() {
+                    self.timeline.set_view(self.doc.frames(), zoom);
+                }
                 hint = hovered.then_some(self.sheet.hint());
             });
         hint

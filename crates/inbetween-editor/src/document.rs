@@ -24,7 +24,7 @@ use inbetween_core::body_map::BodyMapError;
 use inbetween_core::contacts::{ContactError, pinned_joint};
 pub use inbetween_core::contacts::{ContactRange, ContactThresholds};
 use inbetween_core::interp::KeyError;
-pub use inbetween_core::interp::KeyKind;
+pub use inbetween_core::interp::{FreeTangent, KeyKind, TangentChannel, TangentMode};
 use inbetween_core::kinematics::global_to_local;
 pub use inbetween_core::mirror::PoseMirror;
 use inbetween_core::mirror::mirror_pose;
@@ -310,6 +310,24 @@ pub enum EditCommand {
     SetIntervalMethod {
         frame: usize,
         method: Option<FillMethod>,
+    },
+    /// The tangent mode of the key at `frame` (the graph view's menu), taking the free tangent
+    /// of `channel` off it (that would win over the mode): one undo step.
+    SetTangentMode {
+        frame: usize,
+        mode: TangentMode,
+        channel: Option<TangentChannel>,
+    },
+    /// A free tangent of the key at `frame` (dragging a handle in the graph view).
+    SetFreeTangent {
+        frame: usize,
+        tangent: FreeTangent,
+    },
+    /// Take the free tangent of `channel` (`None`: every one) off the key at `frame`: its
+    /// tangents follow its mode again.
+    ResetHandles {
+        frame: usize,
+        channel: Option<TangentChannel>,
     },
     /// Change one joint of the key at `frame` (the graph view): its local rotation, and for the
     /// root its position too.
@@ -780,6 +798,29 @@ impl Document {
             EditCommand::SetKeyKind { frames, kind } => self.set_key_kind(&frames, kind)?,
             EditCommand::SetIntervalMethod { frame, method } => {
                 self.set_interval_method(frame, method)?;
+            }
+            EditCommand::SetTangentMode {
+                frame,
+                mode,
+                channel,
+            } => self.edit_keys("Handle type", |keys| {
+                keys.set_tangent_mode(frame, mode)?;
+                if let Some(c) = channel {
+                    keys.clear_free_tangents(frame, Some(c))?;
+                }
+                Ok(())
+            })?,
+            EditCommand::SetFreeTangent { frame, tangent } => {
+                self.edit_keys("Move handle", |keys| {
+                    keys.set_free_tangent(frame, tangent)?;
+                    Ok(())
+                })?;
+            }
+            EditCommand::ResetHandles { frame, channel } => {
+                self.edit_keys("Reset handles", |keys| {
+                    keys.clear_free_tangents(frame, channel)?;
+                    Ok(())
+                })?;
             }
             EditCommand::PoseJoint {
                 frame,

@@ -3,6 +3,18 @@
 //! frames as lines and the keys as points on them. Drag a key point up or down to change that
 //! channel of the key's pose, sideways to move the key in time; one drag is one undo step.
 //!
+//! Handles (as Blender's graph editor): the selected key shows, on every curve, a handle either
+//! side of its point along the slope the cubic fill passes the key with. Dragging a handle end
+//! sets a free tangent of that joint at that key (the same slope both sides: aligned handles),
+//! one undo step per drag. The fill works on quaternions, so a handle's slope in one shown
+//! channel is mapped back to an angular velocity numerically ([`Channels::velocity_of`]); root
+//! position handles are the velocity itself. A right click on a key point opens its handle type
+//! (Auto, Auto clamped, Flat, and Free when the joint has a free tangent there) and Reset
+//! handles. Only the cubic fill reads tangents: with LERP, hold or PC-MRL between two keys the
+//! handles show what cubic would do. The value axis is labelled; the readout names the hovered or
+//! dragged key or handle; Frame all (Home over the graph) and Frame selected (the period key)
+//! fit the values and the shared frame axis.
+//!
 //! Drawn with egui's painter rather than `egui_plot`: the view shares the timeline's frame axis
 //! (zoom and scroll), and dragging single points of a curve is not something `egui_plot` offers.
 
@@ -10,7 +22,7 @@ use eframe::egui::{self, Color32, Pos2, Rect, Sense, Stroke, Vec2};
 use glam::{EulerRot, Quat, Vec3};
 
 use crate::command::Command;
-use crate::document::{Document, EditCommand};
+use crate::document::{Document, EditCommand, FreeTangent, TangentChannel, TangentMode};
 use crate::timeline::{FrameAxis, TimelineState};
 use crate::view::View;
 
@@ -24,6 +36,10 @@ const CURVE_COLORS: [Color32; 4] = [
 const HIT_PT: f32 = 7.0;
 /// A drag decides between up/down and sideways after this many points.
 const AXIS_LOCK_PT: f32 = 4.0;
+/// How long a handle is drawn (points), whatever its slope.
+const HANDLE_PT: f32 = 36.0;
+/// The step (frames) of the numerical map between channel slopes and angular velocities.
+const SLOPE_STEP: f32 = 0.05;
 
 /// What the curves show.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -103,19 +119,114 @@ impl Channels {
             *c = value;
         }
         match self {
-            Self::Quaternion => (Quat::from_xyzw(v[1], v[2], v[3], v[0]).normalize(), root),
             Self::RootPosition => (rot, Vec3::new(v[0], v[1], v[2])),
+            _ => (self.rotation_of(&v), root),
+        }
+    }
+
+    /// The rotation whose channel values ([`Channels::values`]) are `v` (the identity for the
+    /// root position's channels).
+    fn rotation_of(self, v: &[f32]) -> Quat {
+        match self {
+            Self::Quaternion => Quat::from_xyzw(v[1], v[2], v[3], v[0]).normalize(),
+            Self::RootPosition => Quat::IDENTITY,
             _ => {
                 let order = self.euler().unwrap_or(EulerRot::ZYX);
                 let [x, y, z] = [v[0], v[1], v[2]].map(f32::to_radians);
-                let q = match order {
+                match order {
                     EulerRot::ZYX => Quat::from_euler(order, z, y, x),
                     EulerRot::YXZ => Quat::from_euler(order, y, x, z),
                     _ => Quat::from_euler(order, x, y, z),
-                };
-                (q, root)
+                }
             }
         }
+    }
+
+    /// The channels' slopes (units per frame) of a joint at `rot` turning with angular velocity
+    /// `velocity` (its local frame, radians per frame), or of the root moving with `velocity`
+    /// (metres per frame).
+    #[must_use]
+    pub fn slopes(self, rot: Quat, velocity: Vec3) -> Vec<f32> {
+        match self {
+            Self::RootPosition => velocity.to_array().to_vec(),
+            Self::Quaternion => {
+                let t = quat_tangent(rot, velocity);
+                vec![t[0], t[1], t[2], t[3]]
+            }
+            _ => {
+                let step = |s: f32| rot * Quat::from_scaled_axis(velocity * (s * SLOPE_STEP));
+                let (after, before) = (
+                    self.values(step(1.0), Vec3::ZERO),
+                    self.values(step(-1.0), Vec3::ZERO),
+                );
+                after
+                    .iter()
+                    .zip(&before)
+                    .map(|(a, b)| {
+                        let d = a - b;
+                        (d - (d / 360.0).round() * 360.0) / (2.0 * SLOPE_STEP)
+                    })
+                    .collect()
+            }
+        }
+    }
+
+    /// The velocity whose channel slopes at `rot` are `slopes` (the inverse of
+    /// [`Channels::slopes`]): Euler rates are turned into the angular velocity numerically,
+    /// `ω = (log(q⁻¹ q(e + ε ė)) − log(q⁻¹ q(e − ε ė))) / 2ε`; a quaternion rate is projected
+    /// onto the rotations (the part along `rot` would change its length, not the rotation).
+    #[must_use]
+    pub fn velocity_of(self, rot: Quat, slopes: &[f32]) -> Vec3 {
+        let s = |i: usize| slopes.get(i).copied().unwrap_or(0.0);
+        match self {
+            Self::RootPosition => Vec3::new(s(0), s(1), s(2)),
+            Self::Quaternion => {
+                // ω = 2 · vec(q* ⊗ ṫ), ṫ = (w, x, y, z) rates.
+                let (tw, tv) = (s(0), Vec3::new(s(1), s(2), s(3)));
+                let qv = Vec3::new(rot.x, rot.y, rot.z);
+                2.0 * (rot.w * tv - tw * qv - qv.cross(tv))
+            }
+            _ => {
+                let e: Vec<f32> = self.values(rot, Vec3::ZERO);
+                let at = |sign: f32| {
+                    let v: Vec<f32> = e
+                        .iter()
+                        .enumerate()
+                        .map(|(i, x)| x + sign * SLOPE_STEP * s(i))
+                        .collect();
+                    self.rotation_of(&v)
+                };
+                let q0 = self.rotation_of(&e);
+                let log = |q: Quat| (q0.conjugate() * q).to_scaled_axis();
+                (log(at(1.0)) - log(at(-1.0))) / (2.0 * SLOPE_STEP)
+            }
+        }
+    }
+
+    /// The unit of the channels' values, as written after a number.
+    #[must_use]
+    pub const fn unit(self) -> &'static str {
+        match self {
+            Self::Quaternion => "",
+            Self::RootPosition => " m",
+            _ => "°",
+        }
+    }
+}
+
+/// The quaternion derivative `½ q ⊗ (0, ω)` as `[w, x, y, z]`.
+fn quat_tangent(q: Quat, omega: Vec3) -> [f32; 4] {
+    let h = omega * 0.5;
+    let qv = Vec3::new(q.x, q.y, q.z);
+    let v = q.w * h + qv.cross(h);
+    [-qv.dot(h), v.x, v.y, v.z]
+}
+
+/// The tangent channel the curves of `joint` in `channels` show.
+fn tangent_channel(channels: Channels, joint: usize) -> TangentChannel {
+    match channels {
+        Channels::RootPosition => TangentChannel::RootPosition,
+        _ => TangentChannel::Rotation(joint),
     }
 }
 
@@ -133,6 +244,31 @@ type CurveKey = (u64, u64, u64, usize, Channels);
 /// Per channel, a value per frame.
 type Curves = std::sync::Arc<Vec<Vec<f32>>>;
 
+/// Which way a framing button or key fits the view.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Framing {
+    /// Every frame, the values following the frames in view.
+    All,
+    /// The selected key and the keys either side.
+    Selected,
+}
+
+/// A handle of a key: before it or after it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum HandleSide {
+    Left,
+    Right,
+}
+
+impl HandleSide {
+    fn sign(self) -> f32 {
+        match self {
+            Self::Left => -1.0,
+            Self::Right => 1.0,
+        }
+    }
+}
+
 /// The graph view's own state.
 #[derive(Clone, Debug, Default)]
 pub struct GraphState {
@@ -141,6 +277,16 @@ pub struct GraphState {
     /// The curves last drawn and what they were made of (document, its revision, the fill's
     /// revision, the joint, the channels): made again only when one changes.
     cache: Option<(CurveKey, Curves)>,
+    /// The values at the bottom and top, set by Frame selected; `None`: fit the frames in view.
+    range: Option<(f32, f32)>,
+    /// The key whose handle menu is open.
+    menu: Option<usize>,
+    /// Whether the pointer was over the plot last frame (for Home and the period key).
+    hovered: bool,
+    framing: Option<Framing>,
+    /// The frame axis' view a framing asks for, for the app to give the timeline: the first
+    /// frame and how many (`None`: the whole clip).
+    zoom_request: Option<Option<(f32, f32)>>,
 }
 
 impl GraphState {
@@ -161,6 +307,28 @@ impl GraphState {
             }
         }
     }
+
+    /// Home (frame all) and the period key (frame selected) while the pointer is over the
+    /// graph: taken before the app's own shortcuts (Home also moves the playhead to 0).
+    pub fn take_framing_keys(&mut self, ctx: &egui::Context) {
+        if !self.hovered || ctx.egui_wants_keyboard_input() {
+            return;
+        }
+        ctx.input_mut(|i| {
+            if i.consume_key(egui::Modifiers::NONE, egui::Key::Home) {
+                self.framing = Some(Framing::All);
+            }
+            if i.consume_key(egui::Modifiers::NONE, egui::Key::Period) {
+                self.framing = Some(Framing::Selected);
+            }
+        });
+    }
+
+    /// The frame axis' view a framing asked for, once: `Some(None)` the whole clip,
+    /// `Some(Some((first, count)))` those frames.
+    pub fn take_zoom_request(&mut self) -> Option<Option<(f32, f32)>> {
+        self.zoom_request.take()
+    }
 }
 
 #[derive(Clone, Debug)]
@@ -172,6 +340,50 @@ struct GraphDrag {
     sideways: Option<bool>,
     start_value: f32,
     units_per_pt: f32,
+    /// The values at the bottom and top when the drag started: kept while it lasts.
+    range: (f32, f32),
+    /// Dragging a handle of the key rather than its point.
+    handle: Option<HandleDrag>,
+}
+
+#[derive(Clone, Debug)]
+struct HandleDrag {
+    side: HandleSide,
+    /// The handles when the drag started (the other channels keep their slopes).
+    handles: Handles,
+}
+
+/// The handles of the selected key on the curves shown: the slope (units per frame) of each
+/// curve at the key, from the velocity the cubic fill passes it with.
+#[derive(Clone, Debug)]
+struct Handles {
+    frame: usize,
+    channel: TangentChannel,
+    rot: Quat,
+    slopes: Vec<f32>,
+    /// Whether the joint has a free tangent at the key.
+    free: bool,
+}
+
+/// The selected key's handles for `joint`'s curves in `channels`, when the key holds the joint.
+fn handles(doc: &Document, joint: usize, channels: Channels) -> Option<Handles> {
+    let frame = doc.selected_key()?;
+    let meta = doc.keys().meta(frame)?;
+    if !meta.holds(joint) {
+        return None;
+    }
+    let channel = tangent_channel(channels, joint);
+    let velocity = doc
+        .keys()
+        .cubic_velocity(frame, channel, doc.interpolator())?;
+    let rot = *doc.keys().get(frame)?.rot_local.get(joint)?;
+    Some(Handles {
+        frame,
+        channel,
+        rot,
+        slopes: channels.slopes(rot, velocity),
+        free: meta.free_tangent(channel).is_some(),
+    })
 }
 
 /// The curves of `joint` over every frame: per channel, the values of the fill (keys where the
@@ -233,6 +445,7 @@ pub fn graph_ui(
 ) -> bool {
     let Some(joint) = view.selected_joint().filter(|&j| j < doc.skeleton().len()) else {
         ui.weak("Select a joint to see its curves.");
+        state.hovered = false;
         return false;
     };
     channels_bar_ui(ui, doc, joint, state);
@@ -245,14 +458,62 @@ pub fn graph_ui(
         Sense::click_and_drag(),
     );
     response.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Canvas, true, "Curves"));
-    let plot = Plot::new(rect, FrameAxis::of(rect, doc.frames(), timeline), &curves);
+    let axis = FrameAxis::of(rect, doc.frames(), timeline);
+    if let Some(framing) = state.framing.take() {
+        frame_view(framing, doc, &curves, state);
+    }
+    let range = state.drag.as_ref().map(|d| d.range).or(state.range);
+    let plot = Plot::new(rect, axis, &curves, range);
     let key_frames: Vec<usize> = doc.keys().key_frames();
-    drag_key_point(ui, &plot, doc, joint, &response, state, commands);
-    paint_plot(ui, &plot, doc, view, &key_frames);
+    let handles = handles(doc, joint, state.channels);
+    drag_point(
+        ui,
+        &plot,
+        doc,
+        joint,
+        handles.as_ref(),
+        &response,
+        state,
+        commands,
+    );
+    handle_menu(&plot, doc, joint, &response, state, commands);
+    paint_plot(ui, &plot, (doc, view), &key_frames, state.channels.unit());
+    if let Some(h) = &handles {
+        paint_handles(ui, &plot, h);
+    }
+    paint_readout(ui, &plot, doc, handles.as_ref(), &response, state);
+    state.hovered = response.hovered();
     response.hovered()
 }
 
-/// The line above the plot: whose curves, the channel choice, each curve's colour.
+/// Fits the view: every frame and the values in view, or the selected key with the keys either
+/// side (the values over those frames fixed until the next framing).
+fn frame_view(framing: Framing, doc: &Document, curves: &[Vec<f32>], state: &mut GraphState) {
+    let selected = doc.selected_key().filter(|f| doc.keys().contains(*f));
+    match (framing, selected) {
+        (Framing::Selected, Some(f)) => {
+            let key_frames = doc.keys().key_frames();
+            let before = key_frames
+                .iter()
+                .rev()
+                .find(|&&g| g < f)
+                .copied()
+                .unwrap_or(f);
+            let after = key_frames.iter().find(|&&g| g > f).copied().unwrap_or(f);
+            let (first, last) = (before.saturating_sub(1), (after + 2).min(doc.frames()));
+            state.range = Some(value_range(curves, first..last));
+            let count = (last - first) as f32;
+            state.zoom_request =
+                Some((count < doc.frames() as f32).then_some((first as f32, count.max(1.0))));
+        }
+        _ => {
+            state.range = None;
+            state.zoom_request = Some(None);
+        }
+    }
+}
+
+/// The line above the plot: whose curves, the channel choice, each curve's colour, framing.
 fn channels_bar_ui(ui: &mut egui::Ui, doc: &Document, joint: usize, state: &mut GraphState) {
     ui.horizontal(|ui| {
         ui.label(
@@ -272,6 +533,20 @@ fn channels_bar_ui(ui: &mut egui::Ui, doc: &Document, joint: usize, state: &mut 
         for (i, name) in state.channels.names().iter().enumerate() {
             ui.colored_label(CURVE_COLORS[i], *name);
         }
+        if ui
+            .small_button("Frame all")
+            .on_hover_text("Fit every frame (Home over the graph)")
+            .clicked()
+        {
+            state.framing = Some(Framing::All);
+        }
+        if ui
+            .small_button("Frame selected")
+            .on_hover_text("Fit the selected key and its neighbours (.)")
+            .clicked()
+        {
+            state.framing = Some(Framing::Selected);
+        }
     });
 }
 
@@ -288,8 +563,11 @@ struct Plot<'a> {
 }
 
 impl<'a> Plot<'a> {
-    fn new(rect: Rect, axis: FrameAxis, curves: &'a [Vec<f32>]) -> Self {
-        let (lo, hi) = value_range(curves, axis.visible_frames());
+    /// The plot of `curves` over `rect`: values from `range`, else fitted to the frames in view.
+    fn new(rect: Rect, axis: FrameAxis, curves: &'a [Vec<f32>], range: Option<(f32, f32)>) -> Self {
+        let (lo, hi) = range
+            .filter(|(lo, hi)| lo.is_finite() && hi.is_finite() && hi > lo)
+            .unwrap_or_else(|| value_range(curves, axis.visible_frames()));
         Self {
             rect,
             area: rect.shrink2(Vec2::new(0.0, 6.0)),
@@ -302,6 +580,10 @@ impl<'a> Plot<'a> {
 
     fn y_of(&self, v: f32) -> f32 {
         self.area.bottom() - (v - self.lo) / (self.hi - self.lo) * self.area.height()
+    }
+
+    fn pt_per_unit(&self) -> f32 {
+        self.area.height().max(1.0) / (self.hi - self.lo)
     }
 
     /// Curve `c` at frame `f`.
@@ -320,43 +602,136 @@ impl<'a> Plot<'a> {
             .min_by(|a, b| a.1.total_cmp(&b.1))
             .map(|(k, _)| k)
     }
+
+    /// The end of the handle on `side` of curve `c`'s point at the key of `h`.
+    fn handle_end(&self, h: &Handles, c: usize, side: HandleSide) -> Pos2 {
+        let slope = h.slopes.get(c).copied().unwrap_or(0.0);
+        let d = Vec2::new(self.axis.frame_width(), -slope * self.pt_per_unit());
+        let d = if d.length() > 0.0 && d.is_finite() {
+            d.normalized()
+        } else {
+            Vec2::X
+        };
+        self.point(h.frame, c) + d * (HANDLE_PT * side.sign())
+    }
+
+    /// The handle end (channel, side) nearest `p`, when it is close enough.
+    fn hit_handle(&self, h: &Handles, p: Pos2) -> Option<(usize, HandleSide)> {
+        if !self.axis.in_view(h.frame) {
+            return None;
+        }
+        (0..self.curves.len())
+            .flat_map(|c| [(c, HandleSide::Left), (c, HandleSide::Right)])
+            .map(|(c, side)| ((c, side), self.handle_end(h, c, side).distance(p)))
+            .filter(|(_, d)| *d < HIT_PT)
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(k, _)| k)
+    }
+
+    /// The slope (units per frame) of a handle of curve `c` at `frame` dragged to `p` on `side`
+    /// (never past the key: at least 2 points to its side).
+    fn slope_to(&self, frame: usize, c: usize, p: Pos2, side: HandleSide) -> f32 {
+        let key = self.point(frame, c);
+        let dx = ((p.x - key.x) * side.sign()).max(2.0) * side.sign();
+        let frames = dx / self.axis.frame_width();
+        let value = (key.y - p.y) / self.pt_per_unit();
+        value / frames
+    }
 }
 
-/// Dragging a key point: up and down sets its value, sideways moves the key; one undo step.
-fn drag_key_point(
+/// Dragging a key point (up and down sets its value, sideways moves the key) or a handle end
+/// of the selected key (sets the joint's free tangent there); one undo step each.
+#[allow(clippy::too_many_arguments)]
+fn drag_point(
     ui: &egui::Ui,
     plot: &Plot,
     doc: &Document,
     joint: usize,
+    handles: Option<&Handles>,
     response: &egui::Response,
     state: &mut GraphState,
     commands: &mut Vec<Command>,
 ) {
     if response.drag_started()
         && let Some(start) = ui.input(|i| i.pointer.press_origin())
-        && let Some((frame, channel)) = plot.hit(&doc.keys().key_frames(), start)
     {
-        state.drag = Some(GraphDrag {
-            frame,
-            channel,
-            start,
-            sideways: None,
-            start_value: plot.curves[channel][frame],
-            units_per_pt: (plot.hi - plot.lo) / plot.area.height().max(1.0),
-        });
-        commands.push(EditCommand::BeginGroup.into());
-        commands.push(EditCommand::SelectKey(Some(frame)).into());
+        let units_per_pt = (plot.hi - plot.lo) / plot.area.height().max(1.0);
+        if let Some(h) = handles
+            && let Some((channel, side)) = plot.hit_handle(h, start)
+        {
+            state.drag = Some(GraphDrag {
+                frame: h.frame,
+                channel,
+                start,
+                sideways: None,
+                start_value: plot.curves[channel][h.frame],
+                units_per_pt,
+                range: (plot.lo, plot.hi),
+                handle: Some(HandleDrag {
+                    side,
+                    handles: h.clone(),
+                }),
+            });
+            commands.push(EditCommand::BeginGroup.into());
+        } else if let Some((frame, channel)) = plot.hit(&doc.keys().key_frames(), start) {
+            state.drag = Some(GraphDrag {
+                frame,
+                channel,
+                start,
+                sideways: None,
+                start_value: plot.curves[channel][frame],
+                units_per_pt,
+                range: (plot.lo, plot.hi),
+                handle: None,
+            });
+            commands.push(EditCommand::BeginGroup.into());
+            commands.push(EditCommand::SelectKey(Some(frame)).into());
+        }
     }
     let channels = state.channels;
     if let Some(d) = state.drag.as_mut()
         && let Some(pointer) = response.interact_pointer_pos()
         && response.dragged()
     {
-        drag_to(d, pointer, plot, doc, (joint, channels), commands);
+        if let Some(hd) = &d.handle {
+            drag_handle_to(d.channel, hd, pointer, plot, channels, commands);
+        } else {
+            drag_to(d, pointer, plot, doc, (joint, channels), commands);
+        }
     }
     if state.drag.is_some() && (response.drag_stopped() || !ui.input(|i| i.pointer.any_down())) {
         state.drag = None;
         commands.push(EditCommand::EndGroup.into());
+    }
+}
+
+/// A handle of curve `channel` dragged to `pointer`: that curve's slope from the pointer, the
+/// other curves' as they were, as the joint's free tangent at the key.
+fn drag_handle_to(
+    channel: usize,
+    hd: &HandleDrag,
+    pointer: Pos2,
+    plot: &Plot,
+    channels: Channels,
+    commands: &mut Vec<Command>,
+) {
+    let h = &hd.handles;
+    let mut slopes = h.slopes.clone();
+    if let Some(s) = slopes.get_mut(channel) {
+        *s = plot.slope_to(h.frame, channel, pointer, hd.side);
+    }
+    let velocity = channels.velocity_of(h.rot, &slopes);
+    if velocity.is_finite() {
+        commands.push(
+            EditCommand::SetFreeTangent {
+                frame: h.frame,
+                tangent: FreeTangent {
+                    channel: h.channel,
+                    velocity,
+                },
+            }
+            .into(),
+        );
     }
 }
 
@@ -402,37 +777,135 @@ fn drag_to(
     }
 }
 
-/// Draws the plot: the zero line, the range's labels, each curve with its key points, the
-/// playhead.
-fn paint_plot(ui: &egui::Ui, plot: &Plot, doc: &Document, view: &View, key_frames: &[usize]) {
+/// The right-click menu of a key point: the key's handle type, and Reset handles (the joint's
+/// free tangent there).
+fn handle_menu(
+    plot: &Plot,
+    doc: &Document,
+    joint: usize,
+    response: &egui::Response,
+    state: &mut GraphState,
+    commands: &mut Vec<Command>,
+) {
+    if response.secondary_clicked() {
+        state.menu = response
+            .interact_pointer_pos()
+            .and_then(|p| plot.hit(&doc.keys().key_frames(), p))
+            .map(|(f, _)| f);
+        if let Some(f) = state.menu {
+            commands.push(EditCommand::SelectKey(Some(f)).into());
+        }
+    }
+    let Some(frame) = state.menu.filter(|f| doc.keys().contains(*f)) else {
+        return;
+    };
+    let channel = tangent_channel(state.channels, joint);
+    let Some(meta) = doc.keys().meta(frame) else {
+        return;
+    };
+    let free = meta.free_tangent(channel).is_some();
+    let mode = meta.tangent;
+    response.context_menu(|ui| {
+        ui.label(egui::RichText::new(format!("Handles of the key at frame {frame}")).weak());
+        for m in TangentMode::ALL {
+            if ui.radio(!free && mode == m, m.label()).clicked() {
+                commands.push(
+                    EditCommand::SetTangentMode {
+                        frame,
+                        mode: m,
+                        channel: Some(channel),
+                    }
+                    .into(),
+                );
+                ui.close();
+            }
+        }
+        if free {
+            let _ = ui
+                .radio(true, "Free")
+                .on_hover_text("Set by dragging a handle");
+        }
+        ui.separator();
+        if ui
+            .add_enabled(free, egui::Button::new("Reset handles"))
+            .clicked()
+        {
+            commands.push(
+                EditCommand::ResetHandles {
+                    frame,
+                    channel: Some(channel),
+                }
+                .into(),
+            );
+            ui.close();
+        }
+    });
+}
+
+/// A step between value labels of about `span / 5`: 1, 2 or 5 times a power of ten.
+fn nice_step(span: f32) -> f32 {
+    let raw = (span / 5.0).max(1e-6);
+    let power = 10f32.powf(raw.log10().floor());
+    let m = raw / power;
+    power
+        * if m < 1.5 {
+            1.0
+        } else if m < 3.5 {
+            2.0
+        } else if m < 7.5 {
+            5.0
+        } else {
+            10.0
+        }
+}
+
+/// The value axis: a line and a label at every step in the label column.
+fn paint_value_axis(ui: &egui::Ui, plot: &Plot, unit: &str) {
+    let painter = ui.painter_at(plot.rect);
+    let visuals = ui.visuals();
+    let step = nice_step(plot.hi - plot.lo);
+    let decimals = (-step.log10().floor()).max(0.0) as usize;
+    let labels = FrameAxis::labels_rect(plot.rect);
+    let first = (plot.lo / step).ceil() as i64;
+    let last = (plot.hi / step).floor() as i64;
+    for i in first..=last.min(first + 40) {
+        let v = i as f32 * step;
+        let y = plot.y_of(v);
+        painter.line_segment(
+            [
+                Pos2::new(labels.right(), y),
+                Pos2::new(plot.rect.right(), y),
+            ],
+            Stroke::new(
+                1.0,
+                visuals
+                    .faint_bg_color
+                    .gamma_multiply(if i == 0 { 2.0 } else { 1.2 }),
+            ),
+        );
+        painter.text(
+            Pos2::new(labels.right() - 2.0, y),
+            egui::Align2::RIGHT_CENTER,
+            format!("{v:.decimals$}{unit}"),
+            egui::FontId::monospace(9.5),
+            visuals.weak_text_color(),
+        );
+    }
+}
+
+/// Draws the plot: the value axis, each curve with its key points, the playhead.
+fn paint_plot(
+    ui: &egui::Ui,
+    plot: &Plot,
+    (doc, view): (&Document, &View),
+    key_frames: &[usize],
+    unit: &str,
+) {
     let rect = plot.rect;
-    let (lo, hi) = (plot.lo, plot.hi);
     let painter = ui.painter_at(rect);
     let visuals = ui.visuals();
     painter.rect_filled(rect, 4.0, visuals.extreme_bg_color);
-    if lo < 0.0 && hi > 0.0 {
-        painter.line_segment(
-            [
-                Pos2::new(rect.left(), plot.y_of(0.0)),
-                Pos2::new(rect.right(), plot.y_of(0.0)),
-            ],
-            Stroke::new(1.0, visuals.faint_bg_color.gamma_multiply(2.0)),
-        );
-    }
-    painter.text(
-        rect.left_top() + Vec2::new(4.0, 2.0),
-        egui::Align2::LEFT_TOP,
-        format!("{hi:.2}"),
-        egui::FontId::monospace(9.5),
-        visuals.weak_text_color(),
-    );
-    painter.text(
-        rect.left_bottom() + Vec2::new(4.0, -2.0),
-        egui::Align2::LEFT_BOTTOM,
-        format!("{lo:.2}"),
-        egui::FontId::monospace(9.5),
-        visuals.weak_text_color(),
-    );
+    paint_value_axis(ui, plot, unit);
     let painter = painter.with_clip_rect(FrameAxis::frames_rect(rect));
     for (c, curve) in plot.curves.iter().enumerate() {
         painter.add(egui::Shape::line(
@@ -460,6 +933,77 @@ fn paint_plot(ui: &egui::Ui, plot: &Plot, doc: &Document, view: &View, key_frame
             Stroke::new(1.5, Color32::from_rgb(240, 80, 80)),
         );
     }
+}
+
+/// The selected key's handles: a line either side of each curve's point, the ends as dots
+/// (filled where the joint has a free tangent there).
+fn paint_handles(ui: &egui::Ui, plot: &Plot, h: &Handles) {
+    if !plot.axis.in_view(h.frame) {
+        return;
+    }
+    let painter = ui
+        .painter_at(plot.rect)
+        .with_clip_rect(FrameAxis::frames_rect(plot.rect));
+    for (c, base) in CURVE_COLORS.iter().enumerate().take(plot.curves.len()) {
+        let key = plot.point(h.frame, c);
+        let color = base.gamma_multiply(0.8);
+        for side in [HandleSide::Left, HandleSide::Right] {
+            let end = plot.handle_end(h, c, side);
+            painter.line_segment([key, end], Stroke::new(1.0, color));
+            if h.free {
+                painter.circle_filled(end, 3.0, color);
+            } else {
+                painter.circle_stroke(end, 3.0, Stroke::new(1.2, color));
+            }
+        }
+    }
+}
+
+/// The value readout: the dragged or hovered key point or handle, its frame and value (a
+/// handle: its slope), top right.
+fn paint_readout(
+    ui: &egui::Ui,
+    plot: &Plot,
+    doc: &Document,
+    handles: Option<&Handles>,
+    response: &egui::Response,
+    state: &GraphState,
+) {
+    let channels = state.channels;
+    let names = channels.names();
+    let unit = channels.unit();
+    let (point, handle) = match &state.drag {
+        Some(d) => (
+            Some((d.frame, d.channel)),
+            d.handle.as_ref().map(|_| d.channel),
+        ),
+        None => match response.hover_pos() {
+            Some(p) => match handles.and_then(|h| plot.hit_handle(h, p).map(|(c, _)| (h, c))) {
+                Some((h, c)) => (Some((h.frame, c)), Some(c)),
+                None => (plot.hit(&doc.keys().key_frames(), p), None),
+            },
+            None => (None, None),
+        },
+    };
+    let Some((frame, c)) = point.filter(|(f, c)| *c < plot.curves.len() && *f < doc.frames())
+    else {
+        return;
+    };
+    let name = names.get(c).copied().unwrap_or("");
+    let text = match (handle, handles) {
+        (Some(_), Some(h)) => {
+            let slope = h.slopes.get(c).copied().unwrap_or(0.0);
+            format!("frame {frame}  {name} slope {slope:.3}{unit}/frame")
+        }
+        _ => format!("frame {frame}  {name} {:.3}{unit}", plot.curves[c][frame]),
+    };
+    ui.painter_at(plot.rect).text(
+        plot.rect.right_top() + Vec2::new(-6.0, 4.0),
+        egui::Align2::RIGHT_TOP,
+        text,
+        egui::FontId::monospace(11.0),
+        ui.visuals().text_color(),
+    );
 }
 
 /// The points of `curve`'s line over the frames in view: at most about two a pixel column, the
@@ -503,9 +1047,38 @@ pub fn key_point(
 ) -> Option<Pos2> {
     let joint = view.selected_joint()?;
     let curves = curves(doc, joint, channels);
-    let plot = Plot::new(rect, FrameAxis::of(rect, doc.frames(), timeline), &curves);
+    let plot = Plot::new(
+        rect,
+        FrameAxis::of(rect, doc.frames(), timeline),
+        &curves,
+        None,
+    );
     let v = *curves.get(channel)?.get(frame)?;
     Some(Pos2::new(plot.axis.x(frame), plot.y_of(v)))
+}
+
+/// The end of a handle of the selected key on curve `channel` in the graph of `rect`, the
+/// values fitted to the frames in view (for tests that drag one).
+#[must_use]
+pub fn handle_point(
+    doc: &Document,
+    view: &View,
+    timeline: &TimelineState,
+    channels: Channels,
+    rect: Rect,
+    channel: usize,
+    side: HandleSide,
+) -> Option<Pos2> {
+    let joint = view.selected_joint()?;
+    let curves = curves(doc, joint, channels);
+    let plot = Plot::new(
+        rect,
+        FrameAxis::of(rect, doc.frames(), timeline),
+        &curves,
+        None,
+    );
+    let h = handles(doc, joint, channels)?;
+    (channel < curves.len()).then(|| plot.handle_end(&h, channel, side))
 }
 
 #[cfg(test)]
@@ -527,6 +1100,38 @@ mod tests {
         // Setting Euler x (ZYX order) to 30° gives that angle back.
         let (q2, _) = Channels::EulerZyx.with_value(q, root, 0, 30.0);
         assert!((Channels::EulerZyx.values(q2, root)[0] - 30.0).abs() < 1e-3);
+    }
+
+    #[test]
+    fn slopes_and_velocities_map_both_ways() {
+        let q = Quat::from_euler(EulerRot::ZYX, 0.4, -0.3, 0.9);
+        let omega = Vec3::new(0.03, -0.02, 0.05);
+        for c in [
+            Channels::EulerZyx,
+            Channels::EulerXyz,
+            Channels::EulerYxz,
+            Channels::Quaternion,
+            Channels::RootPosition,
+        ] {
+            let slopes = c.slopes(q, omega);
+            let back = c.velocity_of(q, &slopes);
+            assert!((back - omega).length() < 2e-4, "{c:?}: {back} vs {omega}");
+        }
+        // One Euler rate changed: the others stay (the map is the curve's own).
+        let mut slopes = Channels::EulerZyx.slopes(q, omega);
+        slopes[1] += 1.5;
+        let w = Channels::EulerZyx.velocity_of(q, &slopes);
+        let again = Channels::EulerZyx.slopes(q, w);
+        for (a, b) in again.iter().zip(&slopes) {
+            assert!((a - b).abs() < 1e-2, "{again:?} vs {slopes:?}");
+        }
+    }
+
+    #[test]
+    fn value_steps_are_round() {
+        assert!((nice_step(100.0) - 20.0).abs() < 1e-4);
+        assert!((nice_step(1.0) - 0.2).abs() < 1e-6);
+        assert!((nice_step(37.0) - 5.0).abs() < 1e-4);
     }
 
     #[test]

@@ -82,6 +82,18 @@ impl TimelineState {
         self.zoom = (new_count < total).then_some((new_first, new_count));
     }
 
+    /// Shows `view` (the first frame and how many) of a clip of `frames` frames, or
+    /// (`None`) the whole clip (the graph view's framing).
+    pub(crate) fn set_view(&mut self, frames: usize, view: Option<(f32, f32)>) {
+        let total = frames as f32;
+        self.zoom = view
+            .filter(|(first, count)| first.is_finite() && count.is_finite() && *count < total)
+            .map(|(first, count)| {
+                let count = count.clamp(MIN_VISIBLE_FRAMES.min(total), total);
+                (first.clamp(0.0, total - count), count)
+            });
+    }
+
     /// Scrolls by `frames_by` frames.
     fn pan(&mut self, frames: usize, frames_by: f32) {
         if let Some((first, count)) = self.zoom {
