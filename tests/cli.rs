@@ -1004,17 +1004,19 @@ fn interpolate_honours_tangents_in_the_keys() {
     for t in [9, 11] {
         assert!(step(&flat_clip, t) < step(&auto_clip, t) * 0.5, "frame {t}");
     }
-    // A free tangent of the arm turns it at that rate through the key.
+    // A free tangent of the arm turns it about that axis through the key (measured over two
+    // whole frames, so only roughly at that rate; the core tests the rate exactly). Auto
+    // turns it hardly at all there: the arm comes from rest and goes back to it.
     let (_, free_clip, _) = fill("free", r#", "free_tangents": {"LeftArm": [0, 0.3, 0]}"#);
-    let before = free_clip.frame_rotations(9)[arm];
-    let next = free_clip.frame_rotations(11)[arm];
-    let omega = (before.conjugate() * next).to_scaled_axis() / 2.0;
+    let rate = |c: &inbetween_core::Clip| {
+        (c.frame_rotations(9)[arm].conjugate() * c.frame_rotations(11)[arm]).to_scaled_axis() / 2.0
+    };
+    let (free, auto) = (rate(&free_clip), rate(&auto_clip));
     assert!(
-        (omega - glam::Vec3::new(0.0, 0.3, 0.0)).length() < 0.05,
-        "{omega}"
+        free.y > 0.2 && free.x.abs() < 0.03 && free.z.abs() < 0.03,
+        "{free}"
     );
-    let auto_next = auto_clip.frame_rotations(11)[arm];
-    assert!(auto_next.angle_between(next) > 0.1);
+    assert!(auto.length() < 0.05, "{auto}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
