@@ -244,6 +244,10 @@ type CurveKey = (u64, u64, u64, usize, Channels);
 /// Per channel, a value per frame.
 type Curves = std::sync::Arc<Vec<Vec<f32>>>;
 
+/// What the handles are made of: document, its revision, the selected key, the joint, the
+/// channels.
+type HandleKey = (u64, u64, Option<usize>, usize, Channels);
+
 /// Which way a framing button or key fits the view.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Framing {
@@ -279,6 +283,9 @@ pub struct GraphState {
     cache: Option<(CurveKey, Curves)>,
     /// The values at the bottom and top, set by Frame selected; `None`: fit the frames in view.
     range: Option<(f32, f32)>,
+    /// The handles last drawn and what they were made of (document, its revision, the
+    /// selected key, the joint, the channels): a partial key set is completed to find them.
+    handles: Option<(HandleKey, Option<Handles>)>,
     /// The key whose handle menu is open.
     menu: Option<usize>,
     /// Whether the pointer was over the plot last frame (for Home and the period key).
@@ -304,6 +311,24 @@ impl GraphState {
                 let c = std::sync::Arc::new(curves(doc, joint, self.channels));
                 self.cache = Some((key, c.clone()));
                 c
+            }
+        }
+    }
+
+    fn handles(&mut self, doc: &Document, joint: usize) -> Option<Handles> {
+        let key = (
+            doc.id(),
+            doc.revision(),
+            doc.selected_key(),
+            joint,
+            self.channels,
+        );
+        match &self.handles {
+            Some((k, h)) if *k == key => h.clone(),
+            _ => {
+                let h = handles(doc, joint, self.channels);
+                self.handles = Some((key, h.clone()));
+                h
             }
         }
     }
@@ -465,7 +490,7 @@ pub fn graph_ui(
     let range = state.drag.as_ref().map(|d| d.range).or(state.range);
     let plot = Plot::new(rect, axis, &curves, range);
     let key_frames: Vec<usize> = doc.keys().key_frames();
-    let handles = handles(doc, joint, state.channels);
+    let handles = state.handles(doc, joint);
     drag_point(
         ui,
         &plot,
