@@ -248,6 +248,53 @@ mod tests {
     }
 
     #[test]
+    fn retimed_keys_take_their_tangents_along() {
+        use inbetween_core::interp::{FreeTangent, TangentChannel};
+        let mut k = keys();
+        k.set_tangent_mode(10, TangentMode::Flat).expect("key");
+        for j in [1, 2] {
+            k.set_free_tangent(
+                10,
+                FreeTangent {
+                    channel: TangentChannel::Rotation(j),
+                    velocity: Vec3::X * j as f32,
+                },
+            )
+            .expect("held");
+        }
+        let part = |frame, joints| KeyPart { frame, joints };
+        // The whole key: mode and free tangents go with it.
+        let moved = retime(&k, &[(part(10, None), 12)]).expect("in range");
+        assert_eq!(moved.meta(12).map(|m| m.tangent), Some(TangentMode::Flat));
+        assert_eq!(moved.meta(12).map(|m| m.free_tangents.len()), Some(2));
+        // Joint 2 alone: its free tangent goes, joint 1's stays with the key left behind.
+        let moved = retime(&k, &[(part(10, Some(vec![2])), 14)]).expect("in range");
+        let (stay, went) = (moved.meta(10).expect("key"), moved.meta(14).expect("key"));
+        assert_eq!(stay.tangent, TangentMode::Flat);
+        assert_eq!(
+            stay.free_tangent(TangentChannel::Rotation(1)),
+            Some(Vec3::X)
+        );
+        assert_eq!(stay.free_tangent(TangentChannel::Rotation(2)), None);
+        assert_eq!(
+            went.free_tangent(TangentChannel::Rotation(2)),
+            Some(Vec3::X * 2.0)
+        );
+        assert_eq!(
+            went.tangent,
+            TangentMode::Auto,
+            "a part does not take the key's mode"
+        );
+        // Joint 2 onto the key at 20: it brings its tangent there.
+        let moved = retime(&k, &[(part(10, Some(vec![2])), 20)]).expect("in range");
+        let there = moved.meta(20).expect("key");
+        assert_eq!(
+            there.free_tangent(TangentChannel::Rotation(2)),
+            Some(Vec3::X * 2.0)
+        );
+    }
+
+    #[test]
     fn moving_whole_keys_keeps_their_poses() {
         let k = keys();
         let moved = retime(
