@@ -15,6 +15,8 @@ export DISPLAY=$DISPLAY_NUM WGPU_BACKEND=${WGPU_BACKEND:-vulkan}
 export XDG_RUNTIME_DIR=${XDG_RUNTIME_DIR:-$(mktemp -d)}
 # An autosave of an earlier run would open the recovery question over the window.
 export INBETWEEN_RECOVERY=${INBETWEEN_RECOVERY:-$(mktemp -d)/recovery.inbetween.json}
+# …and a list of recent files of its own, so that runs neither read nor overwrite the user's.
+export INBETWEEN_RECENT=${INBETWEEN_RECENT:-$(mktemp -d)/recent.json}
 if [ -n "$FILE" ]; then "$BIN" edit "$FILE" & else "$BIN" & fi
 APP=$!
 sleep "$WAIT"
