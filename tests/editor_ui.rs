@@ -178,6 +178,26 @@ fn switching_the_interpolator_refills() {
     assert_eq!(h.state().doc().fill().method, Some(FillMethod::Lerp));
 }
 
+/// The confidence in the status bar, and when the floor gives every learned interval to cubic,
+/// that the fill is then cubic throughout.
+#[test]
+fn the_status_says_how_sure_the_learned_fill_is() {
+    let mut h = harness();
+    if h.state().doc().model().model().is_none() {
+        eprintln!("skipped: no model is bundled for the demo character");
+        return;
+    }
+    settle(&mut h);
+    let floor = h.state().doc().fill().floor.expect("the bundled model has a floor");
+    let percent = format!("confidence {:.0} %", 100.0 * floor.confidence);
+    assert!(h.query_by_label_contains(&percent).is_some(), "{floor:?}");
+    assert_eq!(
+        h.query_by_label_contains("cubic throughout").is_some(),
+        floor.confidence < 0.005,
+        "{floor:?}"
+    );
+}
+
 #[test]
 fn a_file_that_cannot_be_opened_shows_a_message_and_keeps_the_document() {
     let dialogs = ScriptedDialogs {

@@ -470,7 +470,11 @@ fn fill_status_ui(ui: &mut egui::Ui, doc: &Document) {
     };
     ui.colored_label(color, text);
     if let (Some(floor), None, false) = (doc.fill().floor, &doc.fill().error, doc.fill_is_stale()) {
-        let label = format!("confidence {:.0} %", 100.0 * floor.confidence);
+        let mut label = format!("confidence {:.0} %", 100.0 * floor.confidence);
+        if floor.confidence < 0.005 {
+            // Say what the fill then is, not only how unsure the model was.
+            label.push_str(" · cubic throughout");
+        }
         let hover = format!(
             "{} of {} learned intervals moved toward cubic: their keys are unlike the model's \
              training motion (the floor at cubic)",
