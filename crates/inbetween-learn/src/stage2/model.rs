@@ -243,9 +243,11 @@ impl Layer {
         self.norm_ff.forward(x + ff)
     }
 
-    /// Inverted dropout while training (on an autodiff device), the identity otherwise.
+    /// Inverted dropout while training (the weights on an autodiff device), the identity
+    /// otherwise. The weights decide, not `x`: the batch's inputs may come from the device
+    /// without autodiff, and so may the activations they lead to.
     fn drop(&self, x: Tensor<3>) -> Tensor<3> {
-        if self.dropout <= 0.0 || !x.device().is_autodiff() {
+        if self.dropout <= 0.0 || !self.ff_in.weight.val().device().is_autodiff() {
             return x;
         }
         let keep = 1.0 - f64::from(self.dropout);
@@ -580,14 +582,16 @@ mod tests {
             ..InbetweenConfig::tiny()
         };
         let ones = |device: &Device| Tensor::<3>::ones([2, 8, config.d_model], device);
+        // Inference (weights without autodiff): the identity, so fills are deterministic.
         let layer = Layer::new(&config, &Device::flex());
-        // Inference (no autodiff): the identity, so fills are deterministic.
         let plain = ones(&Device::flex());
         let kept = layer.drop(plain.clone());
-        assert_eq!(kept.into_data(), plain.into_data());
-        // Training: about half the values dropped, the rest scaled by 1 / keep.
+        assert_eq!(kept.into_data(), plain.clone().into_data());
+        // Training (weights on an autodiff device, whatever the input's device): about half
+        // the values dropped, the rest scaled by 1 / keep.
+        let layer = Layer::new(&config, &Device::flex().autodiff());
         let trained: Vec<f32> = layer
-            .drop(ones(&Device::flex().autodiff()))
+            .drop(plain)
             .into_data()
             .try_to_vec::<f32>()
             .expect("f32");

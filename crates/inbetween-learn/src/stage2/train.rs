@@ -547,6 +547,40 @@ mod tests {
     }
 
     #[test]
+    fn dropout_acts_in_the_training_loss() {
+        let set = swing_set(90);
+        let target = Target::new(test_humanoid()).expect("target");
+        let loss = |dropout| {
+            let config = InbetweenConfig {
+                dropout,
+                ..InbetweenConfig::tiny_delta()
+            };
+            let mut trainer =
+                Stage2Trainer::new(config.clone(), target.clone(), 20, &Device::flex());
+            let batch =
+                Stage2Batch::sample(&set, &target, &config, &mut batch_rng(9, 0)).expect("batch");
+            // A few steps first: the Δ variant's output layer starts at zero, so at first no
+            // hidden value reaches the loss.
+            for _ in 0..5 {
+                trainer.train_step(&batch);
+            }
+            let parts = [(batch, 1.0)];
+            let mut totals = Vec::new();
+            for _ in 0..2 {
+                let (_, terms) = crate::parallel::gradients(&trainer.model, &parts, |m, b| {
+                    stage2_loss(m, &config, &target, b, false, &trainer.device)
+                });
+                totals.push(terms[0].total);
+            }
+            totals
+        };
+        let still = loss(0.0);
+        assert_eq!(still[0], still[1], "no dropout: the same loss twice");
+        let dropped = loss(0.5);
+        assert_ne!(dropped[0], dropped[1], "dropout draws a new mask each time");
+    }
+
+    #[test]
     fn a_tiny_inbetweener_learns_each_variant() {
         let set = swing_set(90);
         let target = Target::new(test_humanoid()).expect("target");
