@@ -188,7 +188,12 @@ fn the_status_says_how_sure_the_learned_fill_is() {
         return;
     }
     settle(&mut h);
-    let floor = h.state().doc().fill().floor.expect("the bundled model has a floor");
+    let floor = h
+        .state()
+        .doc()
+        .fill()
+        .floor
+        .expect("the bundled model has a floor");
     let percent = format!("confidence {:.0} %", 100.0 * floor.confidence);
     assert!(h.query_by_label_contains(&percent).is_some(), "{floor:?}");
     assert_eq!(

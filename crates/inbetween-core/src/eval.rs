@@ -12,9 +12,7 @@ use thiserror::Error;
 use super::anatomy::Anatomy;
 use super::clip::ClipError;
 use super::contacts::{ContactThresholds, GROUND_Y, contact_mask, foot_joints, lowest_foot_y};
-use super::interp::{
-    FillMethod, InterpError, Interpolator, KeyError, Keyframes, key_frames_every,
-};
+use super::interp::{FillMethod, InterpError, Interpolator, KeyError, Keyframes, key_frames_every};
 use super::kinematics::fk_clip;
 use super::metrics::{
     FootSkate, Metrics, NPSS_FEATURES_PER_JOINT, Npss, foot_skate, keyframe_centre, l2p, l2q,

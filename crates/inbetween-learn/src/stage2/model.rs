@@ -597,6 +597,9 @@ mod tests {
             .expect("f32");
         let zeros = trained.iter().filter(|&&v| v == 0.0).count();
         assert!(trained.iter().all(|&v| v == 0.0 || (v - 2.0).abs() < 1e-6));
-        assert!((zeros as f32 / trained.len() as f32 - 0.5).abs() < 0.15, "{zeros}");
+        assert!(
+            (zeros as f32 / trained.len() as f32 - 0.5).abs() < 0.15,
+            "{zeros}"
+        );
     }
 }
