@@ -41,10 +41,10 @@ def main():
             ax.axvline(runs[0][1][view][gap], color=c, lw=0.6, ls=":")
         ax.axvline(1.0, color="grey", lw=0.8, ls="--")
         ax.set_yticks(range(len(runs)), [label for label, _ in runs], fontsize=8)
-        ax.invert_yaxis()
         ax.set_title(f"keys {gap} frames apart")
         ax.set_xlabel("PC-MRL ÷ cubic, L2P (lower is better)")
-    axes[-1].legend(fontsize=7, loc="lower right")
+    axes[0].invert_yaxis()  # shared: once for all panels, the baseline on top
+    axes[-1].legend(fontsize=7, loc="center")
     fig.tight_layout()
     fig.savefig(out, dpi=110)
 
