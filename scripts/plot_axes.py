@@ -16,16 +16,13 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from plot_scaling import ratios  # noqa: E402
+from plot_scaling import read_runs  # noqa: E402
 
 
 def main():
-    out, specs = sys.argv[1], sys.argv[2:]
-    runs = []
-    for spec in specs:
-        label, hours, views = spec.split(":", 2)
-        views = dict(v.split("=", 1) for v in views.split(","))
-        runs.append((f"{label} ({float(hours):.2f} CPU-h)", {v: ratios(p) for v, p in views.items()}))
+    out = sys.argv[1]
+    runs = [(f"{label} ({hours:.2f} CPU-h)", views)
+            for label, hours, views in read_runs(sys.argv[2:])]
     names = list(runs[0][1])
     gaps = [g for g in sorted(next(iter(runs[0][1].values()))) if g > 5] or [5]
     fig, axes = plt.subplots(1, len(gaps), figsize=(4.6 * len(gaps), 0.45 * len(runs) + 1.6),

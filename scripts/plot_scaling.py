@@ -25,13 +25,18 @@ def ratios(path):
     return {g: l2p[(METHOD, g)] / l2p[("cubic", g)] for (m, g) in l2p if m == "cubic"}
 
 
-def main():
-    out, specs = sys.argv[1], sys.argv[2:]
+def read_runs(specs):
+    """`LABEL:CPU_HOURS:VIEW=EVAL.json[,…]` specs as (label, hours, {view: ratios by gap})."""
     runs = []
     for spec in specs:
         label, hours, views = spec.split(":", 2)
         views = dict(v.split("=", 1) for v in views.split(","))
         runs.append((label, float(hours), {v: ratios(p) for v, p in views.items()}))
+    return runs
+
+
+def main():
+    out, runs = sys.argv[1], read_runs(sys.argv[2:])
     gaps = sorted(next(iter(runs[0][2].values())))
     fig, axes = plt.subplots(1, len(gaps), figsize=(4.2 * len(gaps), 3.6), sharey=True)
     for ax, gap in zip(axes, gaps):

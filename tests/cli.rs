@@ -760,6 +760,22 @@ fn bad_input_is_an_error_message() {
     write_bvh(&walk, 20);
     let g = garbage.display().to_string();
     let w = walk.display().to_string();
+    let stage2_with = |flag: &str, value: &str| -> Vec<String> {
+        [
+            "train",
+            "stage2",
+            "--stage1",
+            &dir.join("no-stage1").display().to_string(),
+            "--source",
+            &w,
+            flag,
+            value,
+            "--out",
+            &dir.join("s2").display().to_string(),
+        ]
+        .map(String::from)
+        .to_vec()
+    };
     let cases: [Vec<String>; 10] = [
         vec!["inspect".into(), g.clone()],
         vec!["inspect".into(), truncated.display().to_string()],
@@ -823,34 +839,8 @@ fn bad_input_is_an_error_message() {
         .map(String::from)
         .to_vec(),
         // The study's axes are checked before stage I loads.
-        [
-            "train",
-            "stage2",
-            "--stage1",
-            &dir.join("no-stage1").display().to_string(),
-            "--source",
-            &w,
-            "--dropout",
-            "1.5",
-            "--out",
-            &dir.join("s2").display().to_string(),
-        ]
-        .map(String::from)
-        .to_vec(),
-        [
-            "train",
-            "stage2",
-            "--stage1",
-            &dir.join("no-stage1").display().to_string(),
-            "--source",
-            &w,
-            "--width",
-            "30",
-            "--out",
-            &dir.join("s2").display().to_string(),
-        ]
-        .map(String::from)
-        .to_vec(),
+        stage2_with("--dropout", "1.5"),
+        stage2_with("--width", "30"),
     ];
     for args in &cases {
         let refs: Vec<&str> = args.iter().map(String::as_str).collect();

@@ -1059,6 +1059,22 @@ fn curve_line(plot: &Plot, curve: &[f32]) -> Vec<Pos2> {
         .collect()
 }
 
+/// `at` with the selected joint and the graph of `rect` as the editor draws it, values fitted to
+/// the frames in view (for the tests' points below); `None` without a selected joint.
+fn on_test_plot<R>(
+    doc: &Document,
+    view: &View,
+    timeline: &TimelineState,
+    channels: Channels,
+    rect: Rect,
+    at: impl FnOnce(usize, &Plot<'_>) -> Option<R>,
+) -> Option<R> {
+    let joint = view.selected_joint()?;
+    let curves = curves(doc, joint, channels);
+    let axis = FrameAxis::of(rect, doc.frames(), timeline);
+    at(joint, &Plot::new(rect, axis, &curves, None))
+}
+
 /// A key point's place on screen in the graph of `rect` (for tests that drag one).
 #[must_use]
 pub fn key_point(
@@ -1070,16 +1086,10 @@ pub fn key_point(
     frame: usize,
     channel: usize,
 ) -> Option<Pos2> {
-    let joint = view.selected_joint()?;
-    let curves = curves(doc, joint, channels);
-    let plot = Plot::new(
-        rect,
-        FrameAxis::of(rect, doc.frames(), timeline),
-        &curves,
-        None,
-    );
-    let v = *curves.get(channel)?.get(frame)?;
-    Some(Pos2::new(plot.axis.x(frame), plot.y_of(v)))
+    on_test_plot(doc, view, timeline, channels, rect, |_, plot| {
+        let v = *plot.curves.get(channel)?.get(frame)?;
+        Some(Pos2::new(plot.axis.x(frame), plot.y_of(v)))
+    })
 }
 
 /// The end of a handle of the selected key on curve `channel` in the graph of `rect`, the
@@ -1094,16 +1104,10 @@ pub fn handle_point(
     channel: usize,
     side: HandleSide,
 ) -> Option<Pos2> {
-    let joint = view.selected_joint()?;
-    let curves = curves(doc, joint, channels);
-    let plot = Plot::new(
-        rect,
-        FrameAxis::of(rect, doc.frames(), timeline),
-        &curves,
-        None,
-    );
-    let h = handles(doc, joint, channels)?;
-    (channel < curves.len()).then(|| plot.handle_end(&h, channel, side))
+    on_test_plot(doc, view, timeline, channels, rect, |joint, plot| {
+        let h = handles(doc, joint, channels)?;
+        (channel < plot.curves.len()).then(|| plot.handle_end(&h, channel, side))
+    })
 }
 
 #[cfg(test)]
