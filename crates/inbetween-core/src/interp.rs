@@ -534,9 +534,7 @@ impl Keyframes {
     /// Takes `joints` out of the key at `frame`. A key left with no joint is removed (returns
     /// `true`), unless it is the last key.
     pub fn remove_joints(&mut self, frame: usize, joints: &[usize]) -> Result<bool, KeyError> {
-        let i = self
-            .position(frame)
-            .map_err(|_| KeyError::NoKeyAt { frame })?;
+        let i = self.key_index(frame)?;
         if let Some(&joint) = joints.iter().find(|&&j| j >= self.num_joints) {
             return Err(KeyError::JointOutOfRange {
                 frame,
@@ -560,9 +558,7 @@ impl Keyframes {
 
     /// Removes the key at `frame` and returns its pose; the last remaining key cannot be removed.
     pub fn remove(&mut self, frame: usize) -> Result<Pose, KeyError> {
-        let i = self
-            .position(frame)
-            .map_err(|_| KeyError::NoKeyAt { frame })?;
+        let i = self.key_index(frame)?;
         if self.keys.len() == 1 {
             return Err(KeyError::LastKey { frame });
         }
@@ -617,9 +613,7 @@ impl Keyframes {
 
     /// Sets the kind of the key at `frame`, returning the old one.
     pub fn set_kind(&mut self, frame: usize, kind: KeyKind) -> Result<KeyKind, KeyError> {
-        let i = self
-            .position(frame)
-            .map_err(|_| KeyError::NoKeyAt { frame })?;
+        let i = self.key_index(frame)?;
         Ok(std::mem::replace(&mut self.meta[i].kind, kind))
     }
 
@@ -630,9 +624,7 @@ impl Keyframes {
         frame: usize,
         method: Option<FillMethod>,
     ) -> Result<Option<FillMethod>, KeyError> {
-        let i = self
-            .position(frame)
-            .map_err(|_| KeyError::NoKeyAt { frame })?;
+        let i = self.key_index(frame)?;
         Ok(std::mem::replace(&mut self.meta[i].method_to_next, method))
     }
 
@@ -643,9 +635,7 @@ impl Keyframes {
         frame: usize,
         mode: TangentMode,
     ) -> Result<TangentMode, KeyError> {
-        let i = self
-            .position(frame)
-            .map_err(|_| KeyError::NoKeyAt { frame })?;
+        let i = self.key_index(frame)?;
         Ok(std::mem::replace(&mut self.meta[i].tangent, mode))
     }
 
@@ -657,9 +647,7 @@ impl Keyframes {
         frame: usize,
         tangent: FreeTangent,
     ) -> Result<Option<Vec3>, KeyError> {
-        let i = self
-            .position(frame)
-            .map_err(|_| KeyError::NoKeyAt { frame })?;
+        let i = self.key_index(frame)?;
         let meta = &mut self.meta[i];
         check_free_tangent(frame, meta, tangent, self.num_joints)?;
         match meta
@@ -684,9 +672,7 @@ impl Keyframes {
         frame: usize,
         channel: Option<TangentChannel>,
     ) -> Result<Vec<FreeTangent>, KeyError> {
-        let i = self
-            .position(frame)
-            .map_err(|_| KeyError::NoKeyAt { frame })?;
+        let i = self.key_index(frame)?;
         let meta = &mut self.meta[i];
         let (taken, kept) = std::mem::take(&mut meta.free_tangents)
             .into_iter()
@@ -945,6 +931,12 @@ impl Keyframes {
         }
         self.frames = frames;
         Ok(())
+    }
+
+    /// The index of the key at `frame`, or [`KeyError::NoKeyAt`].
+    fn key_index(&self, frame: usize) -> Result<usize, KeyError> {
+        self.position(frame)
+            .map_err(|_| KeyError::NoKeyAt { frame })
     }
 
     fn position(&self, frame: usize) -> Result<usize, usize> {
