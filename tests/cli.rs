@@ -776,7 +776,7 @@ fn bad_input_is_an_error_message() {
         .map(String::from)
         .to_vec()
     };
-    let cases: [Vec<String>; 10] = [
+    let cases: [Vec<String>; 11] = [
         vec!["inspect".into(), g.clone()],
         vec!["inspect".into(), truncated.display().to_string()],
         vec![
@@ -841,6 +841,7 @@ fn bad_input_is_an_error_message() {
         // The study's axes are checked before stage I loads.
         stage2_with("--dropout", "1.5"),
         stage2_with("--width", "30"),
+        stage2_with("--fk-weight", "NaN"),
     ];
     for args in &cases {
         let refs: Vec<&str> = args.iter().map(String::as_str).collect();
@@ -855,7 +856,11 @@ fn bad_input_is_an_error_message() {
         budget.contains("expected quick, standard or long"),
         "{budget}"
     );
-    for (case, words) in [(8, "--dropout 1.5: expected"), (9, "--width 30: expected")] {
+    for (case, words) in [
+        (8, "--dropout 1.5: expected"),
+        (9, "--width 30: expected"),
+        (10, "--fk-weight NaN: expected"),
+    ] {
         let refs: Vec<&str> = cases[case].iter().map(String::as_str).collect();
         let stderr = failed(run(&refs));
         assert!(stderr.contains(words), "{stderr}");

@@ -206,6 +206,11 @@ pub struct Stage2ShapeArgs {
     /// AdamW's decoupled weight decay.
     #[arg(long)]
     pub weight_decay: Option<f32>,
+    /// Weight of the L1 terms on FK positions and global rotations beside the main L1 on root
+    /// positions and rotation features (METHOD: 0.1): the loss' balance between the features
+    /// the model outputs and the joint positions the evaluation scores.
+    #[arg(long)]
+    pub fk_weight: Option<f32>,
 }
 
 impl Stage2ShapeArgs {
@@ -233,10 +238,17 @@ impl Stage2ShapeArgs {
             config.dropout = p;
             config.preset.push_str(&format!("+dropout{p}"));
         }
-        check_weights(&[("--weight-decay", self.weight_decay)])?;
+        check_weights(&[
+            ("--weight-decay", self.weight_decay),
+            ("--fk-weight", self.fk_weight),
+        ])?;
         if let Some(w) = self.weight_decay {
             config.weight_decay = w;
             config.preset.push_str(&format!("+wd{w}"));
+        }
+        if let Some(w) = self.fk_weight {
+            config.fk_weight = w;
+            config.preset.push_str(&format!("+fk{w}"));
         }
         Ok(())
     }

@@ -3,26 +3,11 @@
 //!
 //! `cargo run -p inbetween-io --example contact_stats -- DIR…`
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use inbetween_core::anatomy::Anatomy;
 use inbetween_core::kinematics::fk_clip;
-use inbetween_io::{LoadOptions, load_motion};
-
-fn files(dir: &Path, out: &mut Vec<PathBuf>) {
-    let Ok(entries) = std::fs::read_dir(dir) else {
-        return;
-    };
-    let mut entries: Vec<PathBuf> = entries.filter_map(|e| e.ok().map(|e| e.path())).collect();
-    entries.sort();
-    for p in entries {
-        if p.is_dir() {
-            files(&p, out);
-        } else if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("bvh")) {
-            out.push(p);
-        }
-    }
-}
+use inbetween_io::{LoadOptions, load_motion, motion_files};
 
 fn pct(v: &mut [f32], q: f32) -> f32 {
     if v.is_empty() {
@@ -34,8 +19,13 @@ fn pct(v: &mut [f32], q: f32) -> f32 {
 
 fn main() {
     for dir in std::env::args().skip(1) {
-        let mut list = Vec::new();
-        files(Path::new(&dir), &mut list);
+        let list = match motion_files(&[PathBuf::from(&dir)]) {
+            Ok(list) => list,
+            Err(e) => {
+                eprintln!("{e}");
+                continue;
+            }
+        };
         let mut floors = Vec::new();
         let mut ankle_low = Vec::new();
         let mut speeds = Vec::new();

@@ -6,32 +6,13 @@
 //! [--radius M] [--windows N] [--seed S] DIR…` (the same windows and keys as `inbetween eval --clips DIR…
 //! --method lerp,cubic --contacts`).
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::Arc;
 
 use inbetween_core::contacts::{ContactSource, ContactThresholds, WithContacts};
 use inbetween_core::eval::{EVAL_FPS, EvalClip, EvalConfig, evaluate};
 use inbetween_core::interp::{Cubic, Interpolator, Lerp};
-use inbetween_io::{LoadOptions, load_motion};
-
-fn files(dir: &Path, out: &mut Vec<PathBuf>) {
-    if dir.is_file() {
-        out.push(dir.to_path_buf());
-        return;
-    }
-    let Ok(entries) = std::fs::read_dir(dir) else {
-        return;
-    };
-    let mut entries: Vec<PathBuf> = entries.filter_map(|e| e.ok().map(|e| e.path())).collect();
-    entries.sort();
-    for p in entries {
-        if p.is_dir() {
-            files(&p, out);
-        } else if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("bvh")) {
-            out.push(p);
-        }
-    }
-}
+use inbetween_io::{LoadOptions, load_motion, motion_files};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut thresholds = ContactThresholds::default();
@@ -52,10 +33,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             _ => dirs.push(PathBuf::from(a)),
         }
     }
-    let mut list = Vec::new();
-    for d in &dirs {
-        files(d, &mut list);
-    }
+    let list = motion_files(&dirs)?;
     let mut clips = Vec::new();
     for f in &list {
         let m = load_motion(f, &LoadOptions::default())?;
