@@ -204,7 +204,7 @@ impl BodyMapPanel {
         });
         ui.horizontal(|ui| {
             if ui
-                .add_enabled(selected.is_some(), egui::Button::new("Add"))
+                .add_enabled(selected.is_some(), row_button("Add"))
                 .on_hover_text("Add the selected joint to the spine (hips up)")
                 .clicked()
                 && let Some(name) = selected
@@ -302,7 +302,7 @@ impl BodyMapPanel {
         }
         ui.horizontal(|ui| {
             if ui
-                .add_enabled(selected.is_some(), egui::Button::new("Set"))
+                .add_enabled(selected.is_some(), row_button("Set"))
                 .on_hover_text(format!("The selected joint is the {}", role.label()))
                 .clicked()
             {
@@ -318,6 +318,12 @@ impl BodyMapPanel {
         });
         ui.end_row();
     }
+}
+
+/// The first button of a role row ("Set", or the spine's "Add"), one width for both, so that the
+/// rows' Clear buttons line up.
+fn row_button(text: &str) -> egui::Button<'_> {
+    egui::Button::new(text).min_size(egui::vec2(40.0, 0.0))
 }
 
 /// How the skeleton is read now, and what the selection is for.
