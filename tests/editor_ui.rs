@@ -201,6 +201,9 @@ fn the_status_says_how_sure_the_learned_fill_is() {
         floor.confidence < 0.005,
         "{floor:?}"
     );
+    // The confidence says the model filled: no "model ready" beside it to push the line past
+    // the window's width.
+    assert!(h.query_by_label("model ready").is_none());
 }
 
 #[test]

@@ -469,17 +469,29 @@ fn fill_status_ui(ui: &mut egui::Ui, doc: &Document) {
         )
     };
     ui.colored_label(color, text);
-    if let (Some(floor), None, false) = (doc.fill().floor, &doc.fill().error, doc.fill_is_stale()) {
+    let floor = match (doc.fill().floor, &doc.fill().error, doc.fill_is_stale()) {
+        (Some(floor), None, false) => Some(floor),
+        _ => None,
+    };
+    let summary = match doc.model() {
+        crate::fill::ModelStatus::Ready { summary, .. } => Some(summary.as_str()),
+        _ => None,
+    };
+    if let Some(floor) = floor {
         let mut label = format!("confidence {:.0} %", 100.0 * floor.confidence);
         if floor.confidence < 0.005 {
             // Say what the fill then is, not only how unsure the model was.
             label.push_str(" · cubic throughout");
         }
-        let hover = format!(
+        let mut hover = format!(
             "{} of {} learned intervals moved toward cubic: their keys are unlike the model's \
              training motion (the floor at cubic)",
             floor.moved, floor.intervals
         );
+        if let Some(summary) = summary {
+            hover.push_str("\n\n");
+            hover.push_str(summary);
+        }
         if floor.moved == 0 {
             ui.label(egui::RichText::new(label).weak())
                 .on_hover_text(hover);
@@ -492,6 +504,9 @@ fn fill_status_ui(ui: &mut egui::Ui, doc: &Document) {
         crate::fill::ModelStatus::Ready {
             summary, warning, ..
         } => match warning {
+            // A confidence shown says the model filled; "model ready" would only lengthen the
+            // line past the window's width.
+            None if floor.is_some() => {}
             None => {
                 ui.label(egui::RichText::new("model ready").weak())
                     .on_hover_text(summary.as_str());
