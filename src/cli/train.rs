@@ -190,7 +190,8 @@ pub struct Stage2Args {
     pub run: RunArgs,
 }
 
-/// The in-betweener's size and regularisation, replacing the preset's (the scaling study's axes).
+/// The in-betweener's size, regularisation and loss balance, replacing the preset's (the scaling
+/// study's axes).
 #[derive(Debug, Default, Args)]
 pub struct Stage2ShapeArgs {
     /// Width: the model dimension (the feed-forward layers twice it); must divide by the heads.
