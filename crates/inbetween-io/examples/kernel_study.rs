@@ -12,6 +12,7 @@ use std::path::PathBuf;
 use glam::{Quat, Vec3, Vec4};
 use inbetween_core::eval::{EVAL_FPS, EvalClip, EvalConfig, evaluate};
 use inbetween_core::interp::{Cubic, InterpError, Interpolator, Keyframes, Lerp, TangentMode};
+use inbetween_core::math::align_sign;
 use inbetween_core::{Clip, Skeleton};
 use inbetween_io::{LoadOptions, load_motion, motion_files};
 
@@ -58,8 +59,7 @@ impl Interpolator for Mix {
             .zip(f.rotations())
             .zip(l.rotations())
             .map(|((&qc, &qf), &ql)| {
-                let qf = if qf.dot(qc) < 0.0 { -qf } else { qf };
-                let ql = if ql.dot(qc) < 0.0 { -ql } else { ql };
+                let (qf, ql) = (align_sign(qf, qc), align_sign(ql, qc));
                 let v =
                     Vec4::from(qc) * self.cubic + Vec4::from(qf) * self.flat + Vec4::from(ql) * lw;
                 if v.length_squared() > 1e-12 {
