@@ -569,11 +569,16 @@ fn both_stages_train_onto_production_rigs_and_fill_them() {
         ok(&["inspect", &saved.display().to_string()]).contains("joints:      100 "),
         "the clip is saved on stage I's target"
     );
-    let out = eval(&m, &again, &["--model", &s2]);
+    let out = eval(&m, &again, &["--model", &s2, "--doubt-floor", "0.5:1"]);
     assert!(
         out.status.success(),
         "{}",
         String::from_utf8_lossy(&out.stderr)
+    );
+    let table = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        table.contains("pcmrl~doubt=0.5:1") && table.contains("mean share of cubic"),
+        "{table}"
     );
     let read = |path: &str| -> serde_json::Value {
         serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
@@ -581,6 +586,7 @@ fn both_stages_train_onto_production_rigs_and_fill_them() {
     let (a, b) = (read(&first), read(&again));
     let (a, b) = (a["rows"].as_array().unwrap(), b["rows"].as_array().unwrap());
     assert_eq!(a.len(), 4, "lerp and pcmrl at two gaps: {a:?}");
+    assert_eq!(b.len(), 6, "and pcmrl with the doubt floor: {b:?}");
     // The saved clips go through Euler angles in f32 and BVH text, so the figures agree to 1e-3
     // relative (NPSS, a spectral measure, once moved by 1.2e-4 on this tiny clip).
     for (a, b) in a.iter().zip(b) {

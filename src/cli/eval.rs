@@ -16,6 +16,7 @@ use inbetween_io::{load_motion, save_motion};
 use inbetween_learn::Retargeter;
 use inbetween_learn::stage2::Pcmrl;
 use inbetween_learn::stage2::familiar::FloorAtCubic;
+use inbetween_learn::stage2::infer::IntervalReport;
 
 #[derive(Debug, Args)]
 pub struct EvalArgs {
@@ -78,6 +79,13 @@ pub struct EvalArgs {
     /// each pair. Repeat to compare.
     #[arg(long, value_parser = super::parse_floor)]
     pub floor_at_cubic: Vec<Option<FloorAtCubic>>,
+    /// Also score each model with this floor by doubt (a row `NAME~doubt=FROM:TO` each, or
+    /// `NAME~doubt=off`): intervals where the predictions the fill averages (an ensemble's
+    /// members, and each model's mirror image where there is one model) disagree, against how far
+    /// they depart from cubic, move toward the cubic fill, none of the way up to a doubt of FROM,
+    /// all of it from TO (beyond the paper). With the other two, one row for each combination.
+    #[arg(long, value_parser = super::parse_floor)]
+    pub doubt_floor: Vec<Option<FloorAtCubic>>,
     /// Also score each model with mirror averaging at inference (a second row `NAME+mirror-avg`).
     #[arg(long)]
     pub mirror_average: bool,
@@ -101,11 +109,12 @@ pub struct EvalArgs {
     pub load: LoadArgs,
 }
 
-/// A learned fill that notes how unlike its training motion each interval it fills is (the
-/// floor at cubic's input), to print the spread by interval length after the run.
+/// A learned fill that notes what the floors made of each interval it fills (how unlike the
+/// training motion, the doubt, the share of cubic), to print them by interval length after the
+/// run.
 struct Recorded {
     model: Arc<Pcmrl>,
-    seen: std::sync::Mutex<Vec<(usize, f32)>>,
+    seen: std::sync::Mutex<Vec<IntervalReport>>,
 }
 
 impl Recorded {
@@ -116,27 +125,34 @@ impl Recorded {
         }
     }
 
-    /// One line per interval length: the median unlikeness, its 10–90 % range, and the share
-    /// of intervals the model's floor moves toward cubic.
+    /// One line per interval length: the median unlikeness and doubt with their 10–90 % ranges,
+    /// and the mean share of cubic.
     fn print(&self) {
         let mut seen = self.seen.lock().expect("no fill panicked").clone();
-        seen.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
-        for chunk in seen.chunk_by(|a, b| a.0 == b.0) {
-            let at = |q: f32| chunk[((chunk.len() - 1) as f32 * q).round() as usize].1;
-            let moved = self.model.floor.map_or(0, |f| {
-                chunk.iter().filter(|(_, u)| f.share(*u) > 0.0).count()
-            });
+        seen.sort_by_key(|r| r.gap);
+        for chunk in seen.chunk_by(|a, b| a.gap == b.gap) {
+            let range = |what: &dyn Fn(&IntervalReport) -> Option<f32>, name: &str| {
+                let mut values: Vec<f32> = chunk.iter().filter_map(what).collect();
+                if values.is_empty() {
+                    return String::new();
+                }
+                values.sort_by(f32::total_cmp);
+                let at = |q: f32| values[((values.len() - 1) as f32 * q).round() as usize];
+                format!(
+                    "{name} median {:.2} (10–90 %: {:.2}–{:.2}); ",
+                    at(0.5),
+                    at(0.1),
+                    at(0.9)
+                )
+            };
+            let share = chunk.iter().map(|r| r.cubic_share).sum::<f32>() / chunk.len() as f32;
             println!(
-                "{}: unlikeness at {} frames between keys: median {:.2} (10–90 %: {:.2}–{:.2}); {:.0} % moved toward cubic by the floor {}",
+                "{} at {} frames between keys: {}{}mean share of cubic {:.2}",
                 self.model.name(),
-                chunk[0].0,
-                at(0.5),
-                at(0.1),
-                at(0.9),
-                100.0 * moved as f32 / chunk.len() as f32,
-                self.model
-                    .floor
-                    .map_or_else(|| "(off)".to_owned(), |f| f.to_string()),
+                chunk[0].gap,
+                range(&|r| r.unlikeness, "unlikeness"),
+                range(&|r| r.doubt, "doubt"),
+                share,
             );
         }
     }
@@ -154,33 +170,47 @@ impl Interpolator for Recorded {
         frames: usize,
         fps: f32,
     ) -> Result<inbetween_core::Clip, inbetween_core::interp::InterpError> {
-        if let Some(unlikeness) = self.model.unlikeness(skeleton, keys, frames)? {
-            let key_frames = keys.key_frames();
-            let gaps = key_frames.windows(2).map(|p| p[1] - p[0]);
-            let mut seen = self.seen.lock().expect("no fill panicked");
-            seen.extend(gaps.zip(unlikeness).filter(|(g, _)| *g > 1));
-        }
-        self.model.fill(skeleton, keys, frames, fps)
+        let (clip, reports) = self.model.fill_reported(skeleton, keys, frames, fps)?;
+        let mut seen = self.seen.lock().expect("no fill panicked");
+        seen.extend(reports.into_iter().filter(|r| r.gap > 1));
+        Ok(clip)
     }
 }
 
-/// Every pair of a cubic share and a floor asked for (`None` on one side where none was).
+/// A variant row: a cubic share, a floor at cubic and a floor by doubt (`None` where the
+/// option was not given).
+type Variant<'a> = (
+    Option<&'a inbetween_core::blend::GapShares>,
+    Option<&'a Option<FloorAtCubic>>,
+    Option<&'a Option<FloorAtCubic>>,
+);
+
+/// Every combination of the cubic shares, floors and floors by doubt asked for (`None` on a side
+/// where none was; nothing when none was asked for at all).
 fn variants<'a>(
     shares: &'a [inbetween_core::blend::GapShares],
     floors: &'a [Option<FloorAtCubic>],
-) -> Vec<(
-    Option<&'a inbetween_core::blend::GapShares>,
-    Option<&'a Option<FloorAtCubic>>,
-)> {
-    match (shares.is_empty(), floors.is_empty()) {
-        (true, true) => Vec::new(),
-        (false, true) => shares.iter().map(|s| (Some(s), None)).collect(),
-        (true, false) => floors.iter().map(|f| (None, Some(f))).collect(),
-        (false, false) => shares
-            .iter()
-            .flat_map(|s| floors.iter().map(move |f| (Some(s), Some(f))))
-            .collect(),
+    doubts: &'a [Option<FloorAtCubic>],
+) -> Vec<Variant<'a>> {
+    fn some_or_none<T>(items: &[T]) -> Vec<Option<&T>> {
+        if items.is_empty() {
+            vec![None]
+        } else {
+            items.iter().map(Some).collect()
+        }
     }
+    if shares.is_empty() && floors.is_empty() && doubts.is_empty() {
+        return Vec::new();
+    }
+    let mut out = Vec::new();
+    for s in some_or_none(shares) {
+        for f in some_or_none(floors) {
+            for d in some_or_none(doubts) {
+                out.push((s, f, d));
+            }
+        }
+    }
+    out
 }
 
 /// The files of a part of the benchmark split, with those left out said once.
@@ -356,14 +386,14 @@ fn push_model(
         let rest = models.collect::<anyhow::Result<Vec<_>>>()?;
         Ok(first.with_members(rest)?)
     };
-    let model = Arc::new(load()?.named(name.clone()));
-    if model.familiarity.is_some() {
-        recorders.push(Arc::new(Recorded::new(Arc::clone(&model))));
+    let mut push = |model: Pcmrl| {
+        recorders.push(Arc::new(Recorded::new(Arc::new(model))));
         methods.push(Box::new(Arc::clone(recorders.last().expect("pushed"))));
-    } else {
-        methods.push(Box::new(model));
-    }
-    for (share, floor) in variants(&args.cubic_share, &args.floor_at_cubic) {
+    };
+    push(load()?.named(name.clone()));
+    for (share, floor, doubt) in
+        variants(&args.cubic_share, &args.floor_at_cubic, &args.doubt_floor)
+    {
         let mut model = load()?;
         let mut label = name.clone();
         if let Some(share) = share {
@@ -375,14 +405,19 @@ fn push_model(
             let floor = floor.map_or_else(|| "off".to_owned(), |f| f.to_string());
             label.push_str(&format!("~floor={floor}"));
         }
-        methods.push(Box::new(model.named(label)));
+        if let Some(doubt) = doubt {
+            model = model.with_doubt_floor(*doubt);
+            let doubt = doubt.map_or_else(|| "off".to_owned(), |f| f.to_string());
+            label.push_str(&format!("~doubt={doubt}"));
+        }
+        push(model.named(label));
     }
     if args.mirror_average {
-        methods.push(Box::new(
+        push(
             load()?
                 .with_mirror_average(true)
                 .named(format!("{name}+mirror-avg")),
-        ));
+        );
     }
     Ok(())
 }
@@ -495,7 +530,7 @@ fn moved_onto_target(
     }
 }
 
-/// The table on stdout, the familiarity of each recorded model, and the first notes on stderr.
+/// The table on stdout, what the floors did in each model's fills, and the first notes on stderr.
 fn print_report(report: &EvalReport, clips: usize, files: usize, recorders: &[Arc<Recorded>]) {
     println!(
         "{} clips from {} files, {} windows of {} frames at {} fps, seed {}",

@@ -61,6 +61,10 @@ pub struct Pcmrl {
     /// motion, on top of `cubic_share` ([`crate::recipe::floor_at_cubic`] by default; `None`:
     /// off, the paper's fill where `cubic_share` is zero too).
     pub floor: Option<FloorAtCubic>,
+    /// How far each interval moves toward the cubic fill as the predictions it averages disagree
+    /// ([`doubt`], beyond the paper): none up to a doubt of `from`, all of it from `to`, on top
+    /// of the other two. `None`: off. A model alone is compared with its own mirror image.
+    pub doubt_floor: Option<FloorAtCubic>,
 }
 
 impl std::fmt::Debug for Pcmrl {
@@ -145,6 +149,7 @@ impl Pcmrl {
             cubic_share: crate::recipe::cubic_share(),
             familiarity: None,
             floor: Some(floor),
+            doubt_floor: None,
         }
     }
 
@@ -211,6 +216,13 @@ impl Pcmrl {
     #[must_use]
     pub fn with_floor(mut self, floor: Option<FloorAtCubic>) -> Self {
         self.floor = floor;
+        self
+    }
+
+    /// With another floor by doubt (`None`: off).
+    #[must_use]
+    pub fn with_doubt_floor(mut self, floor: Option<FloorAtCubic>) -> Self {
+        self.doubt_floor = floor;
         self
     }
 
@@ -427,6 +439,36 @@ impl Interpolator for Pcmrl {
         frames: usize,
         fps: f32,
     ) -> Result<Clip, InterpError> {
+        self.fill_reported(skeleton, keys, frames, fps)
+            .map(|(clip, _)| clip)
+    }
+}
+
+/// How one interval between two keys of a learned fill was filled (beyond the paper).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IntervalReport {
+    /// Frames from its first key to its second.
+    pub gap: usize,
+    /// How unlike the training motion its keys are ([`Familiarity::unlikeness`]; `None` where
+    /// the model keeps no sample of its training intervals).
+    pub unlikeness: Option<f32>,
+    /// How much the predictions averaged disagree against how far they depart from cubic
+    /// ([`Pcmrl::doubt_floor`]; `None` where it is off or there was one prediction).
+    pub doubt: Option<f32>,
+    /// The share of the cubic fill in its in-betweens: the gap's, the floor's and the doubt's
+    /// together (0: the model's own fill; 1: cubic).
+    pub cubic_share: f32,
+}
+
+impl Pcmrl {
+    /// [`Interpolator::fill`], with a report on each interval between the keys (in order).
+    pub fn fill_reported(
+        &self,
+        skeleton: &Skeleton,
+        keys: &Keyframes,
+        frames: usize,
+        fps: f32,
+    ) -> Result<(Clip, Vec<IntervalReport>), InterpError> {
         check_fill_inputs(skeleton, keys, frames)?;
         // Partial keys become whole poses first: the model sees whole poses only.
         let keys = &*keys.whole_poses(inbetween_core::interp::FillMethod::Pcmrl);
@@ -434,7 +476,7 @@ impl Interpolator for Pcmrl {
             .map_err(|e| self.failed(e.to_string()))?;
         let lerp = Lerp.fill(skeleton, keys, frames, fps)?;
         if keys.len() < 2 {
-            return Ok(lerp);
+            return Ok((lerp, Vec::new()));
         }
         // The given skeleton's own anatomy (its bone lengths may differ from the trained one's).
         let target = &*self.target_for(skeleton)?;
@@ -447,25 +489,102 @@ impl Interpolator for Pcmrl {
         }
         let window = self.meta.config.window_frames.max(2);
         let key_frames = window_key_frames(keys, window);
-        let partners = self
-            .mirror_average
+        // A model alone has nothing to disagree with but its own mirror image.
+        let mirror = self.mirror_average || (self.doubt_floor.is_some() && self.members.is_empty());
+        let partners = mirror
             .then(|| RigMotion::valid_partners(&target.rig, skeleton))
             .flatten();
         let global = fk_clip(skeleton, &lerp);
         let all = RigMotion::of(&target.rig, &global);
         let mut filled = all.clone();
+        let mut spread = vec![0.0; frames];
         let windows = model_windows(&all, &key_frames, window, v, partners.as_deref());
-        self.fill_windows(target, &windows, partners.as_deref(), v, &mut filled);
+        let predictions = self.fill_windows(
+            target,
+            &windows,
+            partners.as_deref(),
+            v,
+            &mut filled,
+            &mut spread,
+        );
 
         let (root_pos, rot_local) = to_local(skeleton, &target.rig, keys, &filled, &lerp);
         let out = Clip::new(skeleton.len(), fps, root_pos, rot_local)?;
-        let shares = self.cubic_shares(&target.rig, &global, keys);
-        if shares.iter().all(|&s| s == 0.0) {
-            return Ok(out);
+        let mut reports = self.interval_reports(&target.rig, &global, keys);
+        let mut cubic = None;
+        if let Some(floor) = self.doubt_floor.filter(|_| predictions > 1) {
+            let curve = cubic.insert(Cubic.fill(skeleton, keys, frames, fps)?);
+            let cubic_motion = RigMotion::of(&target.rig, &fk_clip(skeleton, curve));
+            let doubts = doubt(&target.rig, keys, &filled, &cubic_motion, &spread);
+            for (report, d) in reports.iter_mut().zip(doubts) {
+                report.doubt = Some(d);
+                report.cubic_share = 1.0 - (1.0 - report.cubic_share) * (1.0 - floor.share(d));
+            }
         }
-        let cubic = Cubic.fill(skeleton, keys, frames, fps)?;
-        Ok(blend_toward_each(&out, &cubic, keys, &shares)?)
+        if reports.iter().all(|r| r.cubic_share == 0.0) {
+            return Ok((out, reports));
+        }
+        let cubic = match cubic {
+            Some(curve) => curve,
+            None => Cubic.fill(skeleton, keys, frames, fps)?,
+        };
+        let shares: Vec<f32> = reports.iter().map(|r| r.cubic_share).collect();
+        Ok((blend_toward_each(&out, &cubic, keys, &shares)?, reports))
     }
+}
+
+/// Joint positions of frame `t` of `motion` by the rig's FK.
+fn rig_positions(rig: &crate::geometry::Rig, motion: &RigMotion, t: usize) -> Vec<Vec3> {
+    let v = rig.valid.len();
+    let mut pos = vec![Vec3::ZERO; rig.num_joints];
+    let mut rot = vec![Quat::IDENTITY; rig.num_joints];
+    super::window::rig_fk(
+        rig,
+        motion.root[t],
+        &motion.rot[t * v..(t + 1) * v],
+        &mut pos,
+        &mut rot,
+    );
+    pos
+}
+
+/// Each interval's **doubt** (beyond the paper): how far the predictions a fill averages (the
+/// members of an ensemble, and the mirror images) stray from their mean, against how far that
+/// mean departs from the cubic fill: the root of the mean squared joint distance of each
+/// prediction to the mean over the interval's in-betweens, divided by the root of the mean
+/// squared joint distance of the mean to cubic there. Below 1 the models agree on a departure
+/// larger than their disagreement; an interval the models fill as cubic does has a large doubt,
+/// and moving it to cubic costs nothing. `spread` holds each frame's mean squared distance.
+fn doubt(
+    rig: &crate::geometry::Rig,
+    keys: &Keyframes,
+    mean: &RigMotion,
+    cubic: &RigMotion,
+    spread: &[f32],
+) -> Vec<f32> {
+    keys.key_frames()
+        .windows(2)
+        .map(|pair| {
+            let (mut strayed, mut departed) = (0.0f64, 0.0f64);
+            for t in pair[0] + 1..pair[1] {
+                strayed += f64::from(spread[t]);
+                let (a, b) = (rig_positions(rig, mean, t), rig_positions(rig, cubic, t));
+                departed += a
+                    .iter()
+                    .zip(&b)
+                    .map(|(p, q)| f64::from(p.distance_squared(*q)))
+                    .sum::<f64>()
+                    / a.len().max(1) as f64;
+            }
+            if strayed <= 0.0 {
+                0.0
+            } else if departed <= 0.0 {
+                f32::INFINITY
+            } else {
+                (strayed / departed).sqrt() as f32
+            }
+        })
+        .collect()
 }
 
 /// One window of a fill: its first frame, which of its frames are keys, and the model inputs
@@ -526,8 +645,9 @@ fn model_windows(
 }
 
 impl Pcmrl {
-    /// Predicts every window with every model (and mirror image), and writes each window's
-    /// average over its unkeyed frames into `filled`.
+    /// Predicts every window with every model (and mirror image), writes each window's
+    /// average over its unkeyed frames into `filled` and the mean squared joint distance of the
+    /// predictions to it into `spread`; returns how many predictions each window averages.
     fn fill_windows(
         &self,
         target: &Target,
@@ -535,7 +655,8 @@ impl Pcmrl {
         partners: Option<&[usize]>,
         v: usize,
         filled: &mut RigMotion,
-    ) {
+        spread: &mut [f32],
+    ) -> usize {
         // Every window, model and mirror image is one job; the jobs run on rayon's pool (the
         // one burn's matrix products use) unless `unoptimised`, and come back in order, so the
         // averages are the same either way.
@@ -568,41 +689,75 @@ impl Pcmrl {
         } else {
             jobs.par_iter().map(predict).collect()
         };
+        let count = models.len() * windows.first().map_or(1, |w| w.inputs.len());
         for (w, win) in windows.iter().enumerate().rev() {
             let first = jobs
                 .iter()
                 .position(|j| j.0 == w)
                 .expect("each window has jobs");
-            let out = average(predictions.split_off(first));
+            let these = predictions.split_off(first);
+            let want_spread = self.doubt_floor.is_some() && these.len() > 1;
+            let copies = want_spread.then(|| these.clone());
+            let out = average(these);
             for (i, &key) in win.mask.iter().enumerate() {
-                if !key {
-                    let t = win.start + i;
-                    filled.root[t] = out.root[i];
-                    filled.rot[t * v..(t + 1) * v].copy_from_slice(&out.rot[i * v..(i + 1) * v]);
+                if key {
+                    continue;
+                }
+                let t = win.start + i;
+                filled.root[t] = out.root[i];
+                filled.rot[t * v..(t + 1) * v].copy_from_slice(&out.rot[i * v..(i + 1) * v]);
+                if let Some(copies) = &copies {
+                    let rig = &target.rig;
+                    let centre = rig_positions(rig, &out, i);
+                    let sum: f32 = copies
+                        .iter()
+                        .map(|p| {
+                            let at = rig_positions(rig, p, i);
+                            at.iter()
+                                .zip(&centre)
+                                .map(|(a, b)| a.distance_squared(*b))
+                                .sum::<f32>()
+                                / at.len().max(1) as f32
+                        })
+                        .sum();
+                    spread[t] = sum / copies.len() as f32;
                 }
             }
         }
+        count
     }
 
-    /// Each interval's share of the cubic fill: the recipe's by its length, then the floor's by
-    /// how unlike the training motion its keys are.
-    fn cubic_shares(
+    /// Each interval's report before the doubt: its share of the cubic fill is the recipe's by
+    /// its length, then the floor's by how unlike the training motion its keys are.
+    fn interval_reports(
         &self,
         rig: &crate::geometry::Rig,
         global: &inbetween_core::kinematics::GlobalMotion,
         keys: &Keyframes,
-    ) -> Vec<f32> {
-        let floor: Vec<f32> = match (&self.familiarity, self.floor) {
-            (Some(familiarity), Some(floor)) => interval_unlikeness(familiarity, rig, global, keys)
+    ) -> Vec<IntervalReport> {
+        let unlikeness: Vec<Option<f32>> = match &self.familiarity {
+            Some(familiarity) => interval_unlikeness(familiarity, rig, global, keys)
                 .into_iter()
-                .map(|u| floor.share(u))
+                .map(Some)
                 .collect(),
-            _ => vec![0.0; keys.len() - 1],
+            None => vec![None; keys.len() - 1],
         };
         keys.key_frames()
             .windows(2)
-            .zip(floor)
-            .map(|(pair, f)| 1.0 - (1.0 - self.cubic_share.at(pair[1] - pair[0])) * (1.0 - f))
+            .zip(unlikeness)
+            .map(|(pair, unlikeness)| {
+                let gap = pair[1] - pair[0];
+                let floor = match (unlikeness, self.floor) {
+                    (Some(u), Some(floor)) => floor.share(u),
+                    _ => 0.0,
+                };
+                IntervalReport {
+                    gap,
+                    unlikeness,
+                    doubt: None,
+                    cubic_share: 1.0 - (1.0 - self.cubic_share.at(gap)) * (1.0 - floor),
+                }
+            })
             .collect()
     }
 }
@@ -787,6 +942,45 @@ mod tests {
             .fill(&skeleton, &k, 36, 30.0)
             .expect("off");
         assert_eq!(off, own);
+    }
+
+    #[test]
+    fn the_doubt_floor_moves_intervals_the_predictions_disagree_on_to_cubic() {
+        let skeleton = test_humanoid();
+        let k = keys(&[0, 5, 35]);
+        let cubic = Cubic.fill(&skeleton, &k, 36, 30.0).expect("cubic");
+        let all_the_way = Some(FloorAtCubic {
+            from: 0.0,
+            to: 1e-6,
+        });
+        // Two untrained models (their own random weights) disagree everywhere.
+        let pair = untrained(InbetweenConfig::tiny())
+            .with_members(vec![untrained(InbetweenConfig::tiny())])
+            .expect("one target");
+        let own = pair.fill(&skeleton, &k, 36, 30.0).expect("own");
+        let doubted = pair
+            .with_doubt_floor(all_the_way)
+            .fill(&skeleton, &k, 36, 30.0)
+            .expect("doubted");
+        let off_cubic = |clip: &Clip| {
+            (0..36)
+                .map(|t| clip.root_positions()[t].distance(cubic.root_positions()[t]))
+                .fold(0.0f32, f32::max)
+        };
+        assert!(off_cubic(&own) > 1e-3, "the ensemble departs from cubic");
+        assert!(off_cubic(&doubted) < 1e-5, "{}", off_cubic(&doubted));
+        // A model alone is compared with its mirror image: an untrained one is not symmetric.
+        let alone = untrained(InbetweenConfig::tiny()).with_doubt_floor(all_the_way);
+        let filled = alone.fill(&skeleton, &k, 36, 30.0).expect("alone");
+        assert!(off_cubic(&filled) < 1e-5, "{}", off_cubic(&filled));
+        // A floor no doubt reaches leaves the fill as it was.
+        let never = Some(FloorAtCubic { from: 1e6, to: 2e6 });
+        let kept = untrained(InbetweenConfig::tiny())
+            .with_mirror_average(true)
+            .with_doubt_floor(never)
+            .fill(&skeleton, &k, 36, 30.0)
+            .expect("kept");
+        assert!(off_cubic(&kept) > 1e-3);
     }
 
     fn keys(frames: &[usize]) -> Keyframes {
