@@ -882,6 +882,25 @@ mod tests {
             assert!(got.distance(want) < 1e-5, "frame {t}: {got} vs {want}");
         }
         assert!((share.at(5) - 1.0).abs() < 1e-6 && (share.at(30) - 0.1).abs() < 1e-6);
+        // The report says the same of each interval.
+        let (clip, reports) = Pcmrl::from_parts(
+            plain.meta.clone(),
+            plain.target.clone(),
+            plain.model.clone(),
+        )
+        .fill_reported(&skeleton, &k, 36, 30.0)
+        .expect("reported");
+        assert_eq!(clip, blended);
+        let gaps: Vec<usize> = reports.iter().map(|r| r.gap).collect();
+        assert_eq!(gaps, vec![5, 30]);
+        for r in &reports {
+            assert!((r.cubic_share - share.at(r.gap)).abs() < 1e-6, "{r:?}");
+        }
+        assert!(
+            reports
+                .iter()
+                .all(|r| r.unlikeness.is_none() && r.doubt.is_none())
+        );
         for &t in &[0, 5, 35] {
             assert_eq!(blended.pose(t).rot_local, k.get(t).expect("key").rot_local);
         }
