@@ -80,10 +80,11 @@ pub struct EvalArgs {
     #[arg(long, value_parser = super::parse_floor)]
     pub floor_at_cubic: Vec<Option<FloorAtCubic>>,
     /// Also score each model with this floor by doubt (a row `NAME~doubt=FROM:TO` each, or
-    /// `NAME~doubt=off`): intervals where the predictions the fill averages (an ensemble's
-    /// members, and each model's mirror image where there is one model) disagree, against how far
-    /// they depart from cubic, move toward the cubic fill, none of the way up to a doubt of FROM,
-    /// all of it from TO (beyond the paper). With the other two, one row for each combination.
+    /// `NAME~doubt=off`): each key between the first and the last is held out and predicted from
+    /// the others, and an interval whose end keys the model predicts worse than cubic does (its
+    /// error ÷ cubic's, the doubt) moves toward the cubic fill, none of the way up to a doubt of
+    /// FROM, all of it from TO (beyond the paper; three model fills for one). With the other two,
+    /// one row for each combination.
     #[arg(long, value_parser = super::parse_floor)]
     pub doubt_floor: Vec<Option<FloorAtCubic>>,
     /// Also score each model with mirror averaging at inference (a second row `NAME+mirror-avg`).

@@ -61,9 +61,10 @@ pub struct Pcmrl {
     /// motion, on top of `cubic_share` ([`crate::recipe::floor_at_cubic`] by default; `None`:
     /// off, the paper's fill where `cubic_share` is zero too).
     pub floor: Option<FloorAtCubic>,
-    /// How far each interval moves toward the cubic fill as the predictions it averages disagree
-    /// ([`doubt`], beyond the paper): none up to a doubt of `from`, all of it from `to`, on top
-    /// of the other two. `None`: off. A model alone is compared with its own mirror image.
+    /// How far each interval moves toward the cubic fill as the model predicts the keys at its
+    /// ends, held out, worse than cubic does (its doubt: [`Pcmrl::fill_reported`], beyond the
+    /// paper): none up to a doubt of `from`, all of it from `to`, on top of the other two. `None`:
+    /// off. On, a fill costs the model two more fills.
     pub doubt_floor: Option<FloorAtCubic>,
 }
 
@@ -452,8 +453,9 @@ pub struct IntervalReport {
     /// How unlike the training motion its keys are ([`Familiarity::unlikeness`]; `None` where
     /// the model keeps no sample of its training intervals).
     pub unlikeness: Option<f32>,
-    /// How much the predictions averaged disagree against how far they depart from cubic
-    /// ([`Pcmrl::doubt_floor`]; `None` where it is off or there was one prediction).
+    /// The model's error at the keys at its ends, each held out and predicted from the others,
+    /// divided by cubic's ([`Pcmrl::doubt_floor`]; `None` where it is off, or where both ends
+    /// are the first and last key).
     pub doubt: Option<f32>,
     /// The share of the cubic fill in its in-betweens: the gap's, the floor's and the doubt's
     /// together (0: the model's own fill; 1: cubic).
@@ -487,104 +489,113 @@ impl Pcmrl {
                 self.model.num_valid()
             )));
         }
-        let window = self.meta.config.window_frames.max(2);
-        let key_frames = window_key_frames(keys, window);
-        // A model alone has nothing to disagree with but its own mirror image.
-        let mirror = self.mirror_average || (self.doubt_floor.is_some() && self.members.is_empty());
-        let partners = mirror
-            .then(|| RigMotion::valid_partners(&target.rig, skeleton))
-            .flatten();
         let global = fk_clip(skeleton, &lerp);
-        let all = RigMotion::of(&target.rig, &global);
-        let mut filled = all.clone();
-        let mut spread = vec![0.0; frames];
-        let windows = model_windows(&all, &key_frames, window, v, partners.as_deref());
-        let predictions = self.fill_windows(
-            target,
-            &windows,
-            partners.as_deref(),
-            v,
-            &mut filled,
-            &mut spread,
-        );
-
-        let (root_pos, rot_local) = to_local(skeleton, &target.rig, keys, &filled, &lerp);
-        let out = Clip::new(skeleton.len(), fps, root_pos, rot_local)?;
+        let out = self.own_fill(skeleton, target, keys, &lerp, &global)?;
         let mut reports = self.interval_reports(&target.rig, &global, keys);
-        let mut cubic = None;
-        if let Some(floor) = self.doubt_floor.filter(|_| predictions > 1) {
-            let curve = cubic.insert(Cubic.fill(skeleton, keys, frames, fps)?);
-            let cubic_motion = RigMotion::of(&target.rig, &fk_clip(skeleton, curve));
-            let doubts = doubt(&target.rig, keys, &filled, &cubic_motion, &spread);
-            for (report, d) in reports.iter_mut().zip(doubts) {
-                report.doubt = Some(d);
-                report.cubic_share = 1.0 - (1.0 - report.cubic_share) * (1.0 - floor.share(d));
+        if let Some(floor) = self.doubt_floor {
+            let doubts = self.held_out_doubt(skeleton, target, keys, &global, fps)?;
+            for (report, doubt) in reports.iter_mut().zip(doubts) {
+                if let Some(d) = doubt {
+                    report.doubt = Some(d);
+                    report.cubic_share = 1.0 - (1.0 - report.cubic_share) * (1.0 - floor.share(d));
+                }
             }
         }
         if reports.iter().all(|r| r.cubic_share == 0.0) {
             return Ok((out, reports));
         }
-        let cubic = match cubic {
-            Some(curve) => curve,
-            None => Cubic.fill(skeleton, keys, frames, fps)?,
-        };
+        let cubic = Cubic.fill(skeleton, keys, frames, fps)?;
         let shares: Vec<f32> = reports.iter().map(|r| r.cubic_share).collect();
         Ok((blend_toward_each(&out, &cubic, keys, &shares)?, reports))
     }
-}
 
-/// Joint positions of frame `t` of `motion` by the rig's FK.
-fn rig_positions(rig: &crate::geometry::Rig, motion: &RigMotion, t: usize) -> Vec<Vec3> {
-    let v = rig.valid.len();
-    let mut pos = vec![Vec3::ZERO; rig.num_joints];
-    let mut rot = vec![Quat::IDENTITY; rig.num_joints];
-    super::window::rig_fk(
-        rig,
-        motion.root[t],
-        &motion.rot[t * v..(t + 1) * v],
-        &mut pos,
-        &mut rot,
-    );
-    pos
-}
+    /// The model's own fill between `keys` (whole poses; no share of cubic): `lerp` is their
+    /// LERP fill and `global` its FK.
+    fn own_fill(
+        &self,
+        skeleton: &Skeleton,
+        target: &Target,
+        keys: &Keyframes,
+        lerp: &Clip,
+        global: &inbetween_core::kinematics::GlobalMotion,
+    ) -> Result<Clip, InterpError> {
+        let v = target.rig.valid.len();
+        let window = self.meta.config.window_frames.max(2);
+        let key_frames = window_key_frames(keys, window);
+        let partners = self
+            .mirror_average
+            .then(|| RigMotion::valid_partners(&target.rig, skeleton))
+            .flatten();
+        let all = RigMotion::of(&target.rig, global);
+        let mut filled = all.clone();
+        let windows = model_windows(&all, &key_frames, window, v, partners.as_deref());
+        self.fill_windows(target, &windows, partners.as_deref(), v, &mut filled);
+        let (root_pos, rot_local) = to_local(skeleton, &target.rig, keys, &filled, lerp);
+        Ok(Clip::new(skeleton.len(), lerp.fps(), root_pos, rot_local)?)
+    }
 
-/// Each interval's **doubt** (beyond the paper): how far the predictions a fill averages (the
-/// members of an ensemble, and the mirror images) stray from their mean, against how far that
-/// mean departs from the cubic fill: the root of the mean squared joint distance of each
-/// prediction to the mean over the interval's in-betweens, divided by the root of the mean
-/// squared joint distance of the mean to cubic there. Below 1 the models agree on a departure
-/// larger than their disagreement; an interval the models fill as cubic does has a large doubt,
-/// and moving it to cubic costs nothing. `spread` holds each frame's mean squared distance.
-fn doubt(
-    rig: &crate::geometry::Rig,
-    keys: &Keyframes,
-    mean: &RigMotion,
-    cubic: &RigMotion,
-    spread: &[f32],
-) -> Vec<f32> {
-    keys.key_frames()
-        .windows(2)
-        .map(|pair| {
-            let (mut strayed, mut departed) = (0.0f64, 0.0f64);
-            for t in pair[0] + 1..pair[1] {
-                strayed += f64::from(spread[t]);
-                let (a, b) = (rig_positions(rig, mean, t), rig_positions(rig, cubic, t));
-                departed += a
-                    .iter()
-                    .zip(&b)
-                    .map(|(p, q)| f64::from(p.distance_squared(*q)))
-                    .sum::<f64>()
-                    / a.len().max(1) as f64;
+    /// Each interval's **doubt** (beyond the paper): every key between the first and the last is
+    /// held out in turn (every other one at a time) and predicted from the keys left, by the
+    /// model and by the cubic fill; an interval's doubt is the model's mean joint distance to the
+    /// held-out poses at its two ends divided by cubic's (those of its ends that are not the
+    /// first or last key). Above 1 the model predicts the animator's own poses worse than cubic
+    /// does here. `None` for an interval with no such end. Costs two more fills of the model.
+    fn held_out_doubt(
+        &self,
+        skeleton: &Skeleton,
+        target: &Target,
+        keys: &Keyframes,
+        truth: &inbetween_core::kinematics::GlobalMotion,
+        fps: f32,
+    ) -> Result<Vec<Option<f32>>, InterpError> {
+        let key_frames = keys.key_frames();
+        let (n, joints, frames) = (key_frames.len(), skeleton.len(), truth.frames());
+        // The mean joint distance to the truth at frame `t`.
+        let error = |motion: &inbetween_core::kinematics::GlobalMotion, t: usize| -> f64 {
+            (0..joints)
+                .map(|j| f64::from(motion.pos[t * joints + j].distance(truth.pos[t * joints + j])))
+                .sum::<f64>()
+                / joints.max(1) as f64
+        };
+        // (model, cubic) error at each key held out.
+        let mut held: Vec<Option<(f64, f64)>> = vec![None; n];
+        for parity in 0..2 {
+            let kept: Vec<(usize, inbetween_core::Pose)> = (0..n)
+                .filter(|&j| j == 0 || j == n - 1 || j % 2 != parity)
+                .filter_map(|j| keys.get(key_frames[j]).map(|p| (key_frames[j], p.clone())))
+                .collect();
+            if kept.len() == n {
+                continue;
             }
-            if strayed <= 0.0 {
-                0.0
-            } else if departed <= 0.0 {
-                f32::INFINITY
-            } else {
-                (strayed / departed).sqrt() as f32
+            let fewer =
+                Keyframes::new(frames, joints, kept).map_err(|e| self.failed(e.to_string()))?;
+            let lerp = Lerp.fill(skeleton, &fewer, frames, fps)?;
+            let model = fk_clip(
+                skeleton,
+                &self.own_fill(skeleton, target, &fewer, &lerp, &fk_clip(skeleton, &lerp))?,
+            );
+            let cubic = fk_clip(skeleton, &Cubic.fill(skeleton, &fewer, frames, fps)?);
+            for j in (1..n - 1).filter(|j| j % 2 == parity) {
+                let t = key_frames[j];
+                held[j] = Some((error(&model, t), error(&cubic, t)));
             }
-        })
-        .collect()
+        }
+        Ok((0..n - 1)
+            .map(|i| {
+                let (model, cubic) = [held[i], held[i + 1]]
+                    .into_iter()
+                    .flatten()
+                    .fold((0.0, 0.0), |(a, b), (m, c)| (a + m, b + c));
+                if model == 0.0 && cubic == 0.0 {
+                    None
+                } else if cubic == 0.0 {
+                    Some(f32::INFINITY)
+                } else {
+                    Some((model / cubic) as f32)
+                }
+            })
+            .collect())
+    }
 }
 
 /// One window of a fill: its first frame, which of its frames are keys, and the model inputs
@@ -645,9 +656,8 @@ fn model_windows(
 }
 
 impl Pcmrl {
-    /// Predicts every window with every model (and mirror image), writes each window's
-    /// average over its unkeyed frames into `filled` and the mean squared joint distance of the
-    /// predictions to it into `spread`; returns how many predictions each window averages.
+    /// Predicts every window with every model (and mirror image), and writes each window's
+    /// average over its unkeyed frames into `filled`.
     fn fill_windows(
         &self,
         target: &Target,
@@ -655,8 +665,7 @@ impl Pcmrl {
         partners: Option<&[usize]>,
         v: usize,
         filled: &mut RigMotion,
-        spread: &mut [f32],
-    ) -> usize {
+    ) {
         // Every window, model and mirror image is one job; the jobs run on rayon's pool (the
         // one burn's matrix products use) unless `unoptimised`, and come back in order, so the
         // averages are the same either way.
@@ -689,42 +698,20 @@ impl Pcmrl {
         } else {
             jobs.par_iter().map(predict).collect()
         };
-        let count = models.len() * windows.first().map_or(1, |w| w.inputs.len());
         for (w, win) in windows.iter().enumerate().rev() {
             let first = jobs
                 .iter()
                 .position(|j| j.0 == w)
                 .expect("each window has jobs");
-            let these = predictions.split_off(first);
-            let want_spread = self.doubt_floor.is_some() && these.len() > 1;
-            let copies = want_spread.then(|| these.clone());
-            let out = average(these);
+            let out = average(predictions.split_off(first));
             for (i, &key) in win.mask.iter().enumerate() {
-                if key {
-                    continue;
-                }
-                let t = win.start + i;
-                filled.root[t] = out.root[i];
-                filled.rot[t * v..(t + 1) * v].copy_from_slice(&out.rot[i * v..(i + 1) * v]);
-                if let Some(copies) = &copies {
-                    let rig = &target.rig;
-                    let centre = rig_positions(rig, &out, i);
-                    let sum: f32 = copies
-                        .iter()
-                        .map(|p| {
-                            let at = rig_positions(rig, p, i);
-                            at.iter()
-                                .zip(&centre)
-                                .map(|(a, b)| a.distance_squared(*b))
-                                .sum::<f32>()
-                                / at.len().max(1) as f32
-                        })
-                        .sum();
-                    spread[t] = sum / copies.len() as f32;
+                if !key {
+                    let t = win.start + i;
+                    filled.root[t] = out.root[i];
+                    filled.rot[t * v..(t + 1) * v].copy_from_slice(&out.rot[i * v..(i + 1) * v]);
                 }
             }
         }
-        count
     }
 
     /// Each interval's report before the doubt: its share of the cubic fill is the recipe's by
@@ -964,42 +951,57 @@ mod tests {
     }
 
     #[test]
-    fn the_doubt_floor_moves_intervals_the_predictions_disagree_on_to_cubic() {
+    fn the_doubt_floor_moves_intervals_whose_held_out_keys_the_model_misses_to_cubic() {
         let skeleton = test_humanoid();
         let k = keys(&[0, 5, 35]);
         let cubic = Cubic.fill(&skeleton, &k, 36, 30.0).expect("cubic");
-        let all_the_way = Some(FloorAtCubic {
-            from: 0.0,
-            to: 1e-6,
-        });
-        // Two untrained models (their own random weights) disagree everywhere.
-        let pair = untrained(InbetweenConfig::tiny())
-            .with_members(vec![untrained(InbetweenConfig::tiny())])
-            .expect("one target");
-        let own = pair.fill(&skeleton, &k, 36, 30.0).expect("own");
-        let doubted = pair
-            .with_doubt_floor(all_the_way)
-            .fill(&skeleton, &k, 36, 30.0)
-            .expect("doubted");
         let off_cubic = |clip: &Clip| {
             (0..36)
                 .map(|t| clip.root_positions()[t].distance(cubic.root_positions()[t]))
                 .fold(0.0f32, f32::max)
         };
-        assert!(off_cubic(&own) > 1e-3, "the ensemble departs from cubic");
+        // One untrained model (random weights), as many times as needed.
+        let base = untrained(InbetweenConfig::tiny());
+        let model = || {
+            Pcmrl::from_parts(base.meta.clone(), base.target.clone(), base.model.clone())
+                .with_cubic_share(GapShares::constant(0.0).expect("zero"))
+        };
+        let own = model().fill(&skeleton, &k, 36, 30.0).expect("own");
+        assert!(off_cubic(&own) > 1e-3, "the model departs from cubic");
+        // An untrained model predicts the middle key, held out, worse than cubic: both
+        // intervals that end on it get a doubt above 1, and a floor it reaches moves them to cubic.
+        let all_the_way = Some(FloorAtCubic {
+            from: 0.0,
+            to: 1e-6,
+        });
+        let (doubted, reports) = model()
+            .with_doubt_floor(all_the_way)
+            .fill_reported(&skeleton, &k, 36, 30.0)
+            .expect("doubted");
+        assert_eq!(reports.len(), 2);
+        for r in &reports {
+            assert!(r.doubt.is_some_and(|d| d > 1.0), "{r:?}");
+            assert!((r.cubic_share - 1.0).abs() < 1e-6, "{r:?}");
+        }
         assert!(off_cubic(&doubted) < 1e-5, "{}", off_cubic(&doubted));
-        // A model alone is compared with its mirror image: an untrained one is not symmetric.
-        let alone = untrained(InbetweenConfig::tiny()).with_doubt_floor(all_the_way);
-        let filled = alone.fill(&skeleton, &k, 36, 30.0).expect("alone");
-        assert!(off_cubic(&filled) < 1e-5, "{}", off_cubic(&filled));
         // A floor no doubt reaches leaves the fill as it was.
         let never = Some(FloorAtCubic { from: 1e6, to: 2e6 });
-        let kept = untrained(InbetweenConfig::tiny())
-            .with_mirror_average(true)
+        let kept = model()
             .with_doubt_floor(never)
             .fill(&skeleton, &k, 36, 30.0)
             .expect("kept");
-        assert!(off_cubic(&kept) > 1e-3);
+        assert_eq!(kept, own);
+        // Two keys: nothing to hold out, no doubt, the model's own fill.
+        let two = keys(&[0, 35]);
+        let alone = model();
+        let plain = alone.fill(&skeleton, &two, 36, 30.0).expect("plain");
+        let (same, reports) = model()
+            .with_doubt_floor(all_the_way)
+            .fill_reported(&skeleton, &two, 36, 30.0)
+            .expect("two keys");
+        assert_eq!(same, plain);
+        assert_eq!(reports.len(), 1);
+        assert_eq!(reports[0].doubt, None);
     }
 
     fn keys(frames: &[usize]) -> Keyframes {
