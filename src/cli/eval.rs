@@ -14,9 +14,8 @@ use inbetween_core::eval::{EVAL_FPS, EvalClip, EvalConfig, EvalReport, evaluate_
 use inbetween_core::interp::{FillMethod, Interpolator};
 use inbetween_io::{load_motion, save_motion};
 use inbetween_learn::Retargeter;
-use inbetween_learn::stage2::Pcmrl;
 use inbetween_learn::stage2::familiar::FloorAtCubic;
-use inbetween_learn::stage2::infer::IntervalReport;
+use inbetween_learn::stage2::{IntervalReport, Pcmrl};
 
 #[derive(Debug, Args)]
 pub struct EvalArgs {

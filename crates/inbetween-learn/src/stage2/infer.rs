@@ -497,7 +497,7 @@ impl Pcmrl {
             for (report, doubt) in reports.iter_mut().zip(doubts) {
                 if let Some(d) = doubt {
                     report.doubt = Some(d);
-                    report.cubic_share = 1.0 - (1.0 - report.cubic_share) * (1.0 - floor.share(d));
+                    report.cubic_share = together(report.cubic_share, floor.share(d));
                 }
             }
         }
@@ -742,11 +742,16 @@ impl Pcmrl {
                     gap,
                     unlikeness,
                     doubt: None,
-                    cubic_share: 1.0 - (1.0 - self.cubic_share.at(gap)) * (1.0 - floor),
+                    cubic_share: together(self.cubic_share.at(gap), floor),
                 }
             })
             .collect()
     }
+}
+
+/// Two shares of the cubic fill applied one after the other: `b` of what `a` left to the model.
+fn together(a: f32, b: f32) -> f32 {
+    1.0 - (1.0 - a) * (1.0 - b)
 }
 
 /// [`Familiarity::unlikeness`] of each interval between `keys` (whole poses) on `global`, the
@@ -968,8 +973,9 @@ mod tests {
         };
         let own = model().fill(&skeleton, &k, 36, 30.0).expect("own");
         assert!(off_cubic(&own) > 1e-3, "the model departs from cubic");
-        // An untrained model predicts the middle key, held out, worse than cubic: both
-        // intervals that end on it get a doubt above 1, and a floor it reaches moves them to cubic.
+        // Both intervals end on the middle key, so both get a doubt from its held-out prediction
+        // (positive: an untrained model does not hit it exactly; whether above or below cubic's
+        // error depends on the random weights), and a floor it reaches moves them to cubic.
         let all_the_way = Some(FloorAtCubic {
             from: 0.0,
             to: 1e-6,
@@ -980,7 +986,7 @@ mod tests {
             .expect("doubted");
         assert_eq!(reports.len(), 2);
         for r in &reports {
-            assert!(r.doubt.is_some_and(|d| d > 1.0), "{r:?}");
+            assert!(r.doubt.is_some_and(|d| d > 0.0), "{r:?}");
             assert!((r.cubic_share - 1.0).abs() < 1e-6, "{r:?}");
         }
         assert!(off_cubic(&doubted) < 1e-5, "{}", off_cubic(&doubted));
