@@ -12,9 +12,10 @@
 # `mkdir -p runs/default && cp -r assets/models/<fingerprint>/stage1 runs/default/`; `train all
 # --resume` skips a finished stage I.
 #
-# FLOOR=FROM:TO writes the stage-II model's own floor at cubic into its model.json (chosen on the
-# model's own check on motion it never saw; docs/EXPERIMENTS.md, "The floor at cubic"); without
-# it the model fills with the recipe's.
+# FLOOR=FROM:TO|off and DOUBT=FROM:TO|off write the stage-II model's own floor at cubic by
+# familiarity and by doubt into its model.json (chosen on the model's own check on motion it never
+# saw; docs/EXPERIMENTS.md, "The bundled model"); without them it keeps the ones training wrote,
+# the recipe's.
 set -euo pipefail
 DATA=${INBETWEEN_DATA:-../shared/data}
 RUNS=${1:-runs}
@@ -45,6 +46,11 @@ if "stage1" in meta:
     meta["stage1"] = "stage1"
     if os.environ.get("FLOOR"):
         meta["floor_at_cubic"] = os.environ["FLOOR"]
+    if os.environ.get("DOUBT"):
+        if os.environ["DOUBT"] == "off":
+            meta.pop("doubt_floor", None)
+        else:
+            meta["doubt_floor"] = os.environ["DOUBT"]
 json.dump(meta, open(sys.argv[2], "w"), indent=2)
 PY
 done

@@ -155,6 +155,15 @@ fn train_all_retarget_and_stage2_options_run_on_tiny_models() {
         inbetween_learn::recipe::SKATE_WEIGHT2
     );
     assert!(meta.contains(&weight), "{meta}");
+    // ... its FK weight, and the floors it fills with, kept with the model.
+    let fk = format!("\"fk_weight\": {:?}", inbetween_learn::recipe::FK_WEIGHT2);
+    assert!(meta.contains(&fk), "{meta}");
+    let doubt = format!(
+        "\"doubt_floor\": \"{}\"",
+        inbetween_learn::recipe::doubt_floor()
+    );
+    assert!(meta.contains(&doubt), "{meta}");
+    assert!(meta.contains("\"floor_at_cubic\": \"off\""), "{meta}");
     train_all(&p("plain"), "tiny", &["--no-augment"]);
     let meta = std::fs::read_to_string(dir.join("plain/stage2/model.json")).unwrap();
     assert!(meta.contains("\"preset\": \"tiny+skate"), "{meta}");

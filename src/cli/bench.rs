@@ -234,13 +234,14 @@ fn bench_editor(
     Ok(())
 }
 
-/// PC-MRL's fill of one window, for the model found for the bundled character and every
-/// `--model`, as the editor runs it and the other mirror setting, alternately.
 /// The threads of the pool the fill runs on.
 fn rayon_threads() -> usize {
     inbetween_learn::parallel::default_threads()
 }
 
+/// PC-MRL's fill of one window, for the model found for the bundled character and every
+/// `--model`: as the editor runs it, unoptimised, with the other mirror setting and without the
+/// floor by doubt (where the model has one), alternately.
 fn bench_models(
     args: &BenchArgs,
     default_skeleton: &inbetween_core::Skeleton,
@@ -267,13 +268,31 @@ fn bench_models(
         serial.unoptimised = true;
         let other =
             inbetween_learn::stage2::Pcmrl::load(dir)?.with_mirror_average(!live.mirror_average);
-        let (mut live_times, mut serial_times, mut other_times) =
-            (Vec::new(), Vec::new(), Vec::new());
+        // The floor by doubt costs two more fills of the model: the same without it.
+        let undoubted = live.doubt_floor.is_some().then(|| {
+            inbetween_learn::stage2::Pcmrl::load(dir)
+                .map(|m| m.for_live_fill().with_doubt_floor(None))
+        });
+        let undoubted = undoubted.transpose()?;
+        let (mut live_times, mut serial_times, mut other_times, mut undoubted_times) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for _ in 0..args.repeats {
             live_times.push(time(4, || Ok(live.fill(&skeleton, &keys, 128, 30.0)?))?);
             serial_times.push(time(4, || Ok(serial.fill(&skeleton, &keys, 128, 30.0)?))?);
             other_times.push(time(4, || Ok(other.fill(&skeleton, &keys, 128, 30.0)?))?);
+            if let Some(m) = &undoubted {
+                undoubted_times.push(time(4, || Ok(m.fill(&skeleton, &keys, 128, 30.0)?))?);
+            }
         }
+        let doubt = live.doubt_floor.map_or_else(
+            || "no floor by doubt".to_owned(),
+            |floor| {
+                format!(
+                    "floor by doubt {floor}, {:.3} ms without it",
+                    median(undoubted_times) * 1e3
+                )
+            },
+        );
         let (a, b) = (
             live.fill(&skeleton, &keys, 128, 30.0)?,
             serial.fill(&skeleton, &keys, 128, 30.0)?,
@@ -294,7 +313,7 @@ fn bench_models(
             |m: &inbetween_learn::stage2::Pcmrl| if m.mirror_average { "on" } else { "off" };
         let (live_ms, serial_ms) = (median(live_times) * 1e3, median(serial_times) * 1e3);
         println!(
-            "PC-MRL fill, 128 frames:     {live_ms:>9.3} ms  ({} joints, preset {}, {} model(s), mirror averaging {} as in the editor, {} threads; unoptimised {serial_ms:.3} ms = {:.2}×, largest difference {apart:.1e}; mirror averaging {} {:.3} ms; LERP {:.3} ms; target < 30 ms) {}",
+            "PC-MRL fill, 128 frames:     {live_ms:>9.3} ms  ({} joints, preset {}, {} model(s), mirror averaging {} as in the editor, {doubt}, {} threads; unoptimised {serial_ms:.3} ms = {:.2}×, largest difference {apart:.1e}; mirror averaging {} {:.3} ms; LERP {:.3} ms; target < 30 ms) {}",
             skeleton.len(),
             live.config().preset,
             live.members().len() + 1,

@@ -74,9 +74,9 @@ pub struct EvalArgs {
     /// Also score each model with this floor at cubic (a row `NAME~floor=FROM:TO` each, or
     /// `NAME~floor=off`): intervals whose keys are unlike the model's training motion move toward
     /// the cubic fill, none of the way up to unlikeness FROM, all of it from TO (beyond the
-    /// paper). The `NAME` row has the default recipe's floor. With `--cubic-share`, one row for
-    /// each pair. Repeat to compare.
-    #[arg(long, value_parser = super::parse_floor)]
+    /// paper). The `NAME` row fills with the model folder's floors (its `model.json`'s). With
+    /// `--cubic-share`, one row for each pair. Repeat to compare.
+    #[arg(long, value_parser = inbetween_learn::stage2::familiar::FloorAtCubic::parse_setting)]
     pub floor_at_cubic: Vec<Option<FloorAtCubic>>,
     /// Also score each model with this floor by doubt (a row `NAME~doubt=FROM:TO` each, or
     /// `NAME~doubt=off`): each key between the first and the last is held out and predicted from
@@ -84,7 +84,7 @@ pub struct EvalArgs {
     /// error ÷ cubic's, the doubt) moves toward the cubic fill, none of the way up to a doubt of
     /// FROM, all of it from TO (beyond the paper; three model fills for one). With the other two,
     /// one row for each combination.
-    #[arg(long, value_parser = super::parse_floor)]
+    #[arg(long, value_parser = inbetween_learn::stage2::familiar::FloorAtCubic::parse_setting)]
     pub doubt_floor: Vec<Option<FloorAtCubic>>,
     /// Also score each model with mirror averaging at inference (a second row `NAME+mirror-avg`).
     #[arg(long)]

@@ -55,12 +55,18 @@ pub struct InterpolateArgs {
     /// docs/METHOD.md). `0` is the paper's fill.
     #[arg(long)]
     pub cubic_share: Option<inbetween_core::blend::GapShares>,
-    /// PC-MRL's floor at cubic: an interval whose keys are unlike the model's training motion
-    /// moves toward the cubic fill, none of the way up to unlikeness FROM, all of it from TO
-    /// (`FROM:TO`; default: the recipe's, see docs/METHOD.md). `off` with `--cubic-share 0` is
-    /// the paper's fill.
-    #[arg(long, value_parser = super::parse_floor)]
+    /// PC-MRL's floor at cubic by familiarity: an interval whose keys are unlike the model's
+    /// training motion moves toward the cubic fill, none of the way up to unlikeness FROM, all of
+    /// it from TO (`FROM:TO` or `off`; default: the model folder's, see docs/METHOD.md).
+    #[arg(long, value_parser = inbetween_learn::stage2::familiar::FloorAtCubic::parse_setting)]
     pub floor_at_cubic: Option<Option<inbetween_learn::stage2::familiar::FloorAtCubic>>,
+    /// PC-MRL's floor at cubic by doubt: an interval whose end keys, each held out, the model
+    /// predicts worse than cubic does (its error ÷ cubic's) moves toward the cubic fill, none of
+    /// the way up to a doubt of FROM, all of it from TO (`FROM:TO` or `off`; default: the model
+    /// folder's, see docs/METHOD.md). `off` with `--floor-at-cubic off --cubic-share 0` is the
+    /// paper's fill.
+    #[arg(long, value_parser = inbetween_learn::stage2::familiar::FloorAtCubic::parse_setting)]
+    pub doubt_floor: Option<Option<inbetween_learn::stage2::familiar::FloorAtCubic>>,
     /// Resample the clip to this frame rate first (e.g. 30, the models' rate).
     #[arg(long)]
     pub resample: Option<f32>,
@@ -115,7 +121,7 @@ pub fn run(args: &InterpolateArgs) -> anyhow::Result<()> {
         .wrap(Box::new(mixed), &motion.skeleton, body_map, frames)?;
     let clip = method.fill(&motion.skeleton, &keys, frames, fps)?;
     if let Some(model) = &mixed_model {
-        print_floor(model, &motion.skeleton, &keys, frames)?;
+        print_floor(model, &motion.skeleton, &keys, frames, fps)?;
     }
     save_motion(&args.output, &motion.skeleton, &clip, &name, Some(motion))?;
     eprintln!(
@@ -156,9 +162,13 @@ fn load_learned(
                 .clone()
                 .unwrap_or_else(inbetween_learn::recipe::cubic_share),
         );
-    // The model's own floor (or the recipe's) unless one is given.
-    Ok(match args.floor_at_cubic {
+    // The model folder's floors unless others are given.
+    let model = match args.floor_at_cubic {
         Some(floor) => model.with_floor(floor),
+        None => model,
+    };
+    Ok(match args.doubt_floor {
+        Some(floor) => model.with_doubt_floor(floor),
         None => model,
     })
 }
@@ -213,28 +223,50 @@ fn run_keys(
     ))
 }
 
-/// How much of the learned fill the floor at cubic moved toward cubic, said once.
+/// How much of the learned fill the floors at cubic (by familiarity and by doubt) moved toward
+/// cubic, said once. It asks the model for its report on each interval: one more learned fill.
 fn print_floor(
     model: &inbetween_learn::stage2::Pcmrl,
     skeleton: &inbetween_core::Skeleton,
     keys: &Keyframes,
     frames: usize,
+    fps: f32,
 ) -> anyhow::Result<()> {
-    let Some(floor) = model.floor else {
-        return Ok(());
+    if model.doubt_floor.is_none() {
+        if model.floor.is_none() {
+            return Ok(());
+        }
+        if model.familiarity.is_none() {
+            eprintln!(
+                "{}: the model keeps no sample of its training motion, so no interval moves toward cubic for it (`train all --resume` with the model's sources adds one)",
+                model.dir.display()
+            );
+            return Ok(());
+        }
+    }
+    let (_, reports) = model.fill_reported(skeleton, keys, frames, fps)?;
+    let moved = reports.iter().filter(|r| r.floor_share > 0.0).count();
+    let most = |of: fn(&inbetween_learn::stage2::IntervalReport) -> Option<f32>| {
+        reports
+            .iter()
+            .filter_map(of)
+            .fold(None, |m: Option<f32>, x| Some(m.map_or(x, |m| m.max(x))))
     };
-    let Some(unlikeness) = model.unlikeness(skeleton, keys, frames)? else {
-        eprintln!(
-            "{}: the model keeps no sample of its training motion, so no interval moves toward cubic for it (`train all --resume` with the model's sources adds one)",
-            model.dir.display()
-        );
-        return Ok(());
-    };
-    let moved = unlikeness.iter().filter(|&&u| floor.share(u) > 0.0).count();
-    let most = unlikeness.iter().copied().fold(0.0_f32, f32::max);
+    let mut why = Vec::new();
+    if let (Some(floor), Some(u)) = (model.floor, most(|r| r.unlikeness)) {
+        why.push(format!(
+            "keys unlike the training motion: unlikeness up to {u:.2}, the floor {floor}"
+        ));
+    }
+    if let (Some(floor), Some(d)) = (model.doubt_floor, most(|r| r.doubt)) {
+        why.push(format!(
+            "the keys at its ends, held out, predicted worse than cubic does: doubt up to {d:.2}, the floor {floor}"
+        ));
+    }
     eprintln!(
-        "PC-MRL's floor at cubic: {moved} of {} intervals moved toward cubic (keys unlike the training motion; unlikeness up to {most:.2}, the floor {floor})",
-        unlikeness.len()
+        "PC-MRL's floors at cubic: {moved} of {} intervals moved toward cubic ({})",
+        reports.len(),
+        why.join("; ")
     );
     Ok(())
 }

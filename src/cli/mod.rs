@@ -178,14 +178,3 @@ pub fn progress_bar(len: u64, what: &str) -> indicatif::ProgressBar {
     bar.set_message(what.to_string());
     bar
 }
-
-/// `--floor-at-cubic`: `FROM:TO` or `off`.
-pub fn parse_floor(
-    text: &str,
-) -> Result<Option<inbetween_learn::stage2::familiar::FloorAtCubic>, String> {
-    if text == "off" {
-        Ok(None)
-    } else {
-        text.parse().map(Some)
-    }
-}

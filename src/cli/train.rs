@@ -933,7 +933,9 @@ fn stage2(args: &Stage2Args, stop: &AtomicBool) -> anyhow::Result<()> {
         config: trainer.config.clone(),
         target_topology: target.skeleton.topology_fingerprint(),
         stage1: args.stage1.display().to_string(),
-        floor_at_cubic: None,
+        // The floors the recipe chose for its models, kept with the model.
+        floor_at_cubic: Some(recipe::floor_at_cubic()),
+        doubt_floor: Some(recipe::doubt_floor()),
         run: run_meta.at(trainer.step, secs, last),
     };
     train_stage(
@@ -1068,7 +1070,10 @@ fn all(args: &AllArgs, stop: &AtomicBool) -> anyhow::Result<()> {
         time_warp: (!args.no_augment).then(|| vec![0.8, 1.25]),
         skate_weight: Some(args.skate_weight),
         moved_by: args.moved_by.clone(),
-        shape: Stage2ShapeArgs::default(),
+        shape: Stage2ShapeArgs {
+            fk_weight: Some(recipe::FK_WEIGHT2),
+            ..Stage2ShapeArgs::default()
+        },
         run: run_args(out, steps2),
     };
     stage2(&stage2_args(first_base, dir2.clone()), stop)?;

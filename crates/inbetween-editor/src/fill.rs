@@ -248,45 +248,63 @@ pub struct FillResult {
     pub lerp: Option<Arc<GlobalMotion>>,
     /// The contact ranges the pass held.
     pub contacts: Vec<ContactRange>,
-    /// How much of the learned fill the floor at cubic moved toward cubic (`None` where no
-    /// interval is learned or the model keeps no sample of its training motion).
+    /// How much of the learned fill the floors at cubic moved toward cubic (`None` where no
+    /// interval is learned).
     pub floor: Option<FloorReport>,
 }
 
-/// What the floor at cubic did to the learned intervals of one fill.
+/// What the floors at cubic (by familiarity and by doubt) did to the learned intervals of one
+/// fill.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FloorReport {
     /// Learned intervals.
     pub intervals: usize,
-    /// Those the floor moved toward cubic (their keys unlike the model's training motion).
+    /// Those the floors moved toward cubic (their keys unlike the model's training motion, or
+    /// the model predicting the keys at their ends worse than cubic does).
     pub moved: usize,
     /// The learned intervals' mean share of the model's own fill (1: none moved), the fill's
     /// confidence.
     pub confidence: f32,
 }
 
-/// The floor's report on the intervals of `keys` that `default` and the keys give to the
-/// learned model.
-fn floor_report(
-    model: &Pcmrl,
-    skeleton: &Skeleton,
-    keys: &Keyframes,
-    default: FillMethod,
-) -> Option<FloorReport> {
-    let floor = model.floor?;
-    let unlikeness = model.unlikeness(skeleton, keys, keys.frames()).ok()??;
-    let shares: Vec<f32> = keys
-        .interval_methods(default)
-        .into_iter()
-        .zip(unlikeness)
-        .filter(|(m, _)| m.is_learned())
-        .map(|(_, u)| floor.share(u))
-        .collect();
-    (!shares.is_empty()).then(|| FloorReport {
-        intervals: shares.len(),
-        moved: shares.iter().filter(|&&s| s > 0.0).count(),
-        confidence: 1.0 - shares.iter().sum::<f32>() / shares.len() as f32,
-    })
+impl FloorReport {
+    /// The report on the intervals of `keys` that `default` and the keys give to the learned
+    /// model, from the model's own report on every interval (`None` where none is learned).
+    fn of(
+        reports: &[inbetween_learn::stage2::IntervalReport],
+        keys: &Keyframes,
+        default: FillMethod,
+    ) -> Option<Self> {
+        let shares: Vec<f32> = keys
+            .interval_methods(default)
+            .into_iter()
+            .zip(reports)
+            .filter(|(m, _)| m.is_learned())
+            .map(|(_, r)| r.floor_share)
+            .collect();
+        (!shares.is_empty()).then(|| Self {
+            intervals: shares.len(),
+            moved: shares.iter().filter(|&&s| s > 0.0).count(),
+            confidence: 1.0 - shares.iter().sum::<f32>() / shares.len() as f32,
+        })
+    }
+}
+
+/// A fill made already (the learned model's, with its report), handed to [`fill_mixed`] for the
+/// intervals that ask for it.
+struct Filled<'a> {
+    name: &'a str,
+    clip: Clip,
+}
+
+impl Interpolator for Filled<'_> {
+    fn name(&self) -> &str {
+        self.name
+    }
+
+    fn fill(&self, _: &Skeleton, _: &Keyframes, _: usize, _: f32) -> Result<Clip, InterpError> {
+        Ok(self.clip.clone())
+    }
 }
 
 /// Runs one request on the calling thread.
@@ -295,42 +313,78 @@ pub fn run_fill(req: &FillRequest) -> FillResult {
     let start = Instant::now();
     // The keys as the fill completes them: the contact pass and the A/B LERP start from them too.
     let keys = req.keys.whole_poses(req.method);
-    let learned = req.learned.as_deref().map(|m| m as &dyn Interpolator);
-    let lookup = |m: FillMethod| m.interpolator().or(learned.filter(|_| m.is_learned()));
-    let mut contacts = Vec::new();
-    let outcome = fill_mixed(
-        &req.skeleton,
-        &keys,
-        keys.frames(),
-        req.fps,
-        req.method,
-        lookup,
-    )
-    .map_err(|source| match source {
+    let as_fill_error = |source| match source {
         InterpError::Unavailable { method } => FillError::NoModel(method),
         source => FillError::Interpolation {
             method: req.method,
             source,
         },
-    })
-    .and_then(|mut clip| {
-        if let Some(pass) = &req.contacts {
-            contacts = pass.run(&req.skeleton, &keys, &mut clip)?;
-        }
-        let global = fk_clip(&req.skeleton, &clip);
-        Ok((Arc::new(clip), Arc::new(global)))
-    });
+    };
+    // The learned model fills once, with its report on each interval, when some interval is
+    // learned.
+    let needed = methods_needed(&keys, req.method);
+    let learned = req
+        .learned
+        .as_deref()
+        .filter(|_| needed.iter().any(|m| m.is_learned()))
+        .map(|model| {
+            model
+                .fill_reported(&req.skeleton, &keys, keys.frames(), req.fps)
+                .map(|(clip, reports)| {
+                    // Confidence needs a floor that can move an interval.
+                    let judged = model.doubt_floor.is_some()
+                        || (model.floor.is_some() && model.familiarity.is_some());
+                    let floor = judged
+                        .then(|| FloorReport::of(&reports, &keys, req.method))
+                        .flatten();
+                    (
+                        Filled {
+                            name: model.name(),
+                            clip,
+                        },
+                        floor,
+                    )
+                })
+        })
+        .transpose();
+    let mut contacts = Vec::new();
+    let mut floor = None;
+    let outcome = learned
+        .and_then(|learned| {
+            let (learned, report) = learned.unzip();
+            floor = report.flatten();
+            let lookup = |m: FillMethod| {
+                m.interpolator().or(learned
+                    .as_ref()
+                    .filter(|_| m.is_learned())
+                    .map(|l| l as &dyn Interpolator))
+            };
+            fill_mixed(
+                &req.skeleton,
+                &keys,
+                keys.frames(),
+                req.fps,
+                req.method,
+                lookup,
+            )
+        })
+        .map_err(as_fill_error)
+        .and_then(|mut clip| {
+            if let Some(pass) = &req.contacts {
+                contacts = pass.run(&req.skeleton, &keys, &mut clip)?;
+            }
+            let global = fk_clip(&req.skeleton, &clip);
+            Ok((Arc::new(clip), Arc::new(global)))
+        });
+    if outcome.is_err() {
+        floor = None;
+    }
     let secs = start.elapsed().as_secs_f32();
     // LERP of the same keys for the A/B view (about 0.1 ms for 128 frames; not in `secs`).
-    let lerp = (methods_needed(&keys, req.method) != [FillMethod::Lerp])
+    let lerp = (needed != [FillMethod::Lerp])
         .then(|| Lerp.fill(&req.skeleton, &keys, keys.frames(), req.fps))
         .and_then(Result::ok)
         .map(|clip| Arc::new(fk_clip(&req.skeleton, &clip)));
-    let floor = req
-        .learned
-        .as_deref()
-        .filter(|_| outcome.is_ok())
-        .and_then(|model| floor_report(model, &req.skeleton, &keys, req.method));
     FillResult {
         revision: req.revision,
         method: req.method,
@@ -540,6 +594,33 @@ mod tests {
         assert!(floor.moved <= floor.intervals);
         assert!((0.0..=1.0).contains(&floor.confidence), "{floor:?}");
         assert_eq!(floor.moved == 0, floor.confidence == 1.0, "{floor:?}");
+    }
+
+    /// The confidence is over the learned intervals only: the floors' mean share of cubic there.
+    #[test]
+    fn the_confidence_is_the_learned_intervals_share_of_the_model() {
+        let mut keys = request(1).keys;
+        assert!(keys.len() >= 4, "the demo has {} keys", keys.len());
+        let report = |floor_share| inbetween_learn::stage2::IntervalReport {
+            gap: 10,
+            unlikeness: None,
+            doubt: Some(1.0),
+            floor_share,
+            cubic_share: floor_share,
+        };
+        let mut reports = vec![report(0.0); keys.len() - 1];
+        (reports[0].floor_share, reports[1].floor_share) = (1.0, 0.5);
+        let all = FloorReport::of(&reports, &keys, FillMethod::Pcmrl).expect("learned");
+        assert_eq!((all.intervals, all.moved), (keys.len() - 1, 2));
+        let expected = 1.0 - 1.5 / (keys.len() - 1) as f32;
+        assert!((all.confidence - expected).abs() < 1e-6, "{all:?}");
+        // The first interval cubic's by the animator's choice: it no longer counts.
+        let first = keys.key_frames()[0];
+        keys.set_method_to_next(first, Some(FillMethod::Cubic))
+            .expect("a key");
+        let learned = FloorReport::of(&reports, &keys, FillMethod::Pcmrl).expect("learned");
+        assert_eq!((learned.intervals, learned.moved), (keys.len() - 2, 1));
+        assert_eq!(FloorReport::of(&reports, &keys, FillMethod::Cubic), None);
     }
 
     #[test]

@@ -484,8 +484,9 @@ fn fill_status_ui(ui: &mut egui::Ui, doc: &Document) {
             label.push_str(" · cubic throughout");
         }
         let mut hover = format!(
-            "{} of {} learned intervals moved toward cubic: their keys are unlike the model's \
-             training motion (the floor at cubic)",
+            "{} of {} learned intervals moved toward cubic: the model predicts the keys at their \
+             ends, each held out, worse than cubic does, or their keys are unlike its training \
+             motion (the floors at cubic)",
             floor.moved, floor.intervals
         );
         if let Some(summary) = summary {

@@ -3,7 +3,8 @@
 //!
 //! Stage I: the `cpu` preset. Stage II: one `cpu-delta` model (a learned correction) on the
 //! blend base (LERP plus a learned share of the step to the cubic curves), uniform key counts, on
-//! mirrored clips with time warp 0.8–1.25, with the foot-contact term at weight 5, trained on the
+//! mirrored clips with time warp 0.8–1.25, with the foot-contact term at weight 5 and the FK
+//! terms at weight 3, filling with the floor by doubt ([`DOUBT_FLOOR`]), trained on the
 //! source clips as the role-based copy moves them onto the target (stage I is still trained: it
 //! names the target and moves clips in the editor and `retarget`). Validation
 //! chose it over the earlier two-model ensemble (`train all --ensemble`), which was
@@ -112,22 +113,57 @@ pub fn cubic_share() -> inbetween_core::blend::GapShares {
     inbetween_core::blend::GapShares::new(CUBIC_SHARE.to_vec()).expect("valid shares")
 }
 
-/// The floor at cubic (beyond the paper; [`crate::stage2::familiar`]): an interval whose keys are
-/// unlike the model's training motion moves toward the cubic fill, none of the way up to an
-/// unlikeness of `FLOOR_AT_CUBIC.0`, all of it from `FLOOR_AT_CUBIC.1`, on top of
-/// [`CUBIC_SHARE`]. An unlikeness of 1 is the median training interval's. Chosen on the
-/// validation split with the default recipe's benchmark model, on both of its views and on
-/// their part unlike the training motion: 1.5 to 3 is never worse than cubic there at any gap
-/// and keeps 12 % / 5 % of L2P off cubic's at gaps 15 / 30 on the clips as stage I moves them,
-/// where 1 to 2 keeps almost nothing (docs/EXPERIMENTS.md, "The floor at cubic"). A model
-/// folder may keep its own (`floor_at_cubic` in its `model.json`), as the bundled model does.
-pub const FLOOR_AT_CUBIC: (f32, f32) = (1.5, 3.0);
+/// Weight of stage II's FK terms (`train stage2 --fk-weight`; METHOD's 0.1 is the presets'):
+/// the L1 on joint positions and global rotations beside the main L1 on the features the model
+/// outputs. Chosen on the validation split: at 0.1 the model stays close to its base curve on
+/// motion it never saw, and no floor gets it clearly past cubic there (the held-out doubt leaves
+/// it at 1.006 of cubic at gap 15 on the copied clips unlike the training motion); at 3 it
+/// learns, and with [`DOUBT_FLOOR`] it is ahead of cubic on all four views at gaps 15 and 30
+/// (docs/EXPERIMENTS.md, "The held-out keys as a doubt").
+pub const FK_WEIGHT2: f32 = 3.0;
 
-/// [`FLOOR_AT_CUBIC`] as a [`crate::stage2::familiar::FloorAtCubic`].
+/// The floor by doubt (beyond the paper; [`crate::stage2::Pcmrl::doubt_floor`]): each interval
+/// moves toward the cubic fill as the model predicts the animator's own keys at its ends, each
+/// held out, worse than cubic does: none of the way up to a doubt of `DOUBT_FLOOR.0`, all of it
+/// from `DOUBT_FLOOR.1`, on top of [`CUBIC_SHARE`]. Chosen on the validation split with the
+/// recipe's model ([`FK_WEIGHT2`]) over 0.8:1, 1:1.2 and the familiarity floor: ahead of cubic
+/// on all four views at gaps 15 and 30 (0.983–0.998 on the copied clips, 0.837–0.898 on the
+/// clips as stage I moves them), where the familiarity floor is behind it on the copied clips
+/// unlike the training motion at gap 30 (docs/EXPERIMENTS.md, "The held-out keys as a doubt").
+/// Training writes it into the model folder's `model.json` (`doubt_floor`).
+pub const DOUBT_FLOOR: (f32, f32) = (0.9, 1.1);
+
+/// [`DOUBT_FLOOR`] as a [`crate::stage2::familiar::FloorAtCubic`].
 #[must_use]
-pub fn floor_at_cubic() -> crate::stage2::familiar::FloorAtCubic {
-    let (from, to) = FLOOR_AT_CUBIC;
+pub fn doubt_floor() -> crate::stage2::familiar::FloorAtCubic {
+    let (from, to) = DOUBT_FLOOR;
     crate::stage2::familiar::FloorAtCubic { from, to }
+}
+
+/// The floor at cubic by familiarity (beyond the paper; [`crate::stage2::familiar`]) that the
+/// recipe's models fill with: off, since [`DOUBT_FLOOR`] replaced it. Training writes it into
+/// the model folder's `model.json` (`floor_at_cubic: "off"`).
+pub const FLOOR_AT_CUBIC: Option<(f32, f32)> = None;
+
+/// The floor at cubic of a model folder that records none (trained before the recipe recorded
+/// its floors, with the FK weight at 0.1): an interval whose keys are unlike the model's
+/// training motion moves toward the cubic fill, none of the way up to an unlikeness of 1.5, all
+/// of it from 3, on top of [`CUBIC_SHARE`]. An unlikeness of 1 is the median training
+/// interval's. Chosen on the validation split with that recipe's benchmark model: never worse
+/// than cubic there at any gap (docs/EXPERIMENTS.md, "The floor at cubic").
+pub const FLOOR_AT_CUBIC_UNRECORDED: (f32, f32) = (1.5, 3.0);
+
+/// The familiarity floor a model folder fills with when its `model.json` records none.
+#[must_use]
+pub fn floor_at_cubic_unrecorded() -> crate::stage2::familiar::FloorAtCubic {
+    let (from, to) = FLOOR_AT_CUBIC_UNRECORDED;
+    crate::stage2::familiar::FloorAtCubic { from, to }
+}
+
+/// [`FLOOR_AT_CUBIC`] as a [`crate::stage2::familiar::FloorAtCubic`] (`None`: off).
+#[must_use]
+pub fn floor_at_cubic() -> Option<crate::stage2::familiar::FloorAtCubic> {
+    FLOOR_AT_CUBIC.map(|(from, to)| crate::stage2::familiar::FloorAtCubic { from, to })
 }
 
 #[cfg(test)]

@@ -306,6 +306,44 @@ impl std::str::FromStr for FloorAtCubic {
     }
 }
 
+impl FloorAtCubic {
+    /// A floor as the command line and a model folder name it: `FROM:TO`, or `off` (`None`).
+    pub fn parse_setting(text: &str) -> Result<Option<Self>, String> {
+        if text.trim() == "off" {
+            Ok(None)
+        } else {
+            text.parse().map(Some)
+        }
+    }
+}
+
+/// A floor a model folder may record in its `model.json` (`"off"` or `"FROM:TO"`; absent: the
+/// field is `None`), for `#[serde(with)]` on an `Option<Option<FloorAtCubic>>`.
+pub mod setting {
+    use super::FloorAtCubic;
+    use serde::Deserialize;
+
+    pub fn serialize<S: serde::Serializer>(
+        floor: &Option<Option<FloorAtCubic>>,
+        s: S,
+    ) -> Result<S::Ok, S::Error> {
+        match floor {
+            None => s.serialize_none(),
+            Some(None) => s.serialize_str("off"),
+            Some(Some(floor)) => s.collect_str(floor),
+        }
+    }
+
+    pub fn deserialize<'de, D: serde::Deserializer<'de>>(
+        d: D,
+    ) -> Result<Option<Option<FloorAtCubic>>, D::Error> {
+        let text = String::deserialize(d)?;
+        FloorAtCubic::parse_setting(&text)
+            .map(Some)
+            .map_err(serde::de::Error::custom)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -58,13 +58,14 @@ pub struct Pcmrl {
     /// before they were kept): how unlike them each interval's keys are.
     pub familiarity: Option<Familiarity>,
     /// How far each interval moves toward the cubic fill as its keys grow unlike the training
-    /// motion, on top of `cubic_share` ([`crate::recipe::floor_at_cubic`] by default; `None`:
-    /// off, the paper's fill where `cubic_share` is zero too).
+    /// motion, on top of `cubic_share` (the model folder's, [`super::Stage2Meta::floor_at_cubic`],
+    /// by default; `None`: off, the paper's fill where `cubic_share` is zero too).
     pub floor: Option<FloorAtCubic>,
     /// How far each interval moves toward the cubic fill as the model predicts the keys at its
     /// ends, held out, worse than cubic does (its doubt: [`Pcmrl::fill_reported`], beyond the
-    /// paper): none up to a doubt of `from`, all of it from `to`, on top of the other two. `None`:
-    /// off. On, a fill costs the model two more fills.
+    /// paper): none up to a doubt of `from`, all of it from `to`, on top of the other two (the
+    /// model folder's, [`super::Stage2Meta::doubt_floor`], by default; `None`: off). On, a fill
+    /// costs the model two more fills.
     pub doubt_floor: Option<FloorAtCubic>,
 }
 
@@ -136,7 +137,8 @@ impl Pcmrl {
         let device = crate::device::model_device(&model);
         let floor = meta
             .floor_at_cubic
-            .unwrap_or_else(crate::recipe::floor_at_cubic);
+            .unwrap_or_else(|| Some(crate::recipe::floor_at_cubic_unrecorded()));
+        let doubt_floor = meta.doubt_floor;
         Self {
             meta,
             target,
@@ -149,8 +151,8 @@ impl Pcmrl {
             unoptimised: false,
             cubic_share: crate::recipe::cubic_share(),
             familiarity: None,
-            floor: Some(floor),
-            doubt_floor: None,
+            floor,
+            doubt_floor,
         }
     }
 
@@ -457,6 +459,9 @@ pub struct IntervalReport {
     /// divided by cubic's ([`Pcmrl::doubt_floor`]; `None` where it is off, or where both ends
     /// are the first and last key).
     pub doubt: Option<f32>,
+    /// The share of the cubic fill the floors gave it, by familiarity and by doubt together,
+    /// without the gap's (0: neither moved it; the model's confidence in it is 1 − this).
+    pub floor_share: f32,
     /// The share of the cubic fill in its in-betweens: the gap's, the floor's and the doubt's
     /// together (0: the model's own fill; 1: cubic).
     pub cubic_share: f32,
@@ -490,13 +495,25 @@ impl Pcmrl {
             )));
         }
         let global = fk_clip(skeleton, &lerp);
-        let out = self.own_fill(skeleton, target, keys, &lerp, &global)?;
+        let own = || self.own_fill(skeleton, target, keys, &lerp, &global);
+        // The held-out fills beside the model's own (one after the other when unoptimised).
+        let doubt = || {
+            self.doubt_floor
+                .map(|_| self.held_out_doubt(skeleton, target, keys, &global, fps))
+                .transpose()
+        };
+        let (out, doubts) = if self.unoptimised {
+            (own(), doubt())
+        } else {
+            rayon::join(own, doubt)
+        };
+        let out = out?;
         let mut reports = self.interval_reports(&target.rig, &global, keys);
-        if let Some(floor) = self.doubt_floor {
-            let doubts = self.held_out_doubt(skeleton, target, keys, &global, fps)?;
+        if let (Some(floor), Some(doubts)) = (self.doubt_floor, doubts?) {
             for (report, doubt) in reports.iter_mut().zip(doubts) {
                 if let Some(d) = doubt {
                     report.doubt = Some(d);
+                    report.floor_share = together(report.floor_share, floor.share(d));
                     report.cubic_share = together(report.cubic_share, floor.share(d));
                 }
             }
@@ -557,15 +574,16 @@ impl Pcmrl {
                 .sum::<f64>()
                 / joints.max(1) as f64
         };
-        // (model, cubic) error at each key held out.
-        let mut held: Vec<Option<(f64, f64)>> = vec![None; n];
-        for parity in 0..2 {
+        // (key, (model, cubic) error) at each key of one parity held out (none where there is
+        // none).
+        type Held = Vec<(usize, (f64, f64))>;
+        let held_out = |parity: usize| -> Result<Held, InterpError> {
             let kept: Vec<(usize, inbetween_core::Pose)> = (0..n)
                 .filter(|&j| j == 0 || j == n - 1 || j % 2 != parity)
                 .filter_map(|j| keys.get(key_frames[j]).map(|p| (key_frames[j], p.clone())))
                 .collect();
             if kept.len() == n {
-                continue;
+                return Ok(Vec::new());
             }
             let fewer =
                 Keyframes::new(frames, joints, kept).map_err(|e| self.failed(e.to_string()))?;
@@ -575,9 +593,25 @@ impl Pcmrl {
                 &self.own_fill(skeleton, target, &fewer, &lerp, &fk_clip(skeleton, &lerp))?,
             );
             let cubic = fk_clip(skeleton, &Cubic.fill(skeleton, &fewer, frames, fps)?);
-            for j in (1..n - 1).filter(|j| j % 2 == parity) {
-                let t = key_frames[j];
-                held[j] = Some((error(&model, t), error(&cubic, t)));
+            Ok((1..n - 1)
+                .filter(|j| j % 2 == parity)
+                .map(|j| {
+                    (
+                        j,
+                        (error(&model, key_frames[j]), error(&cubic, key_frames[j])),
+                    )
+                })
+                .collect())
+        };
+        let parities: Vec<_> = if self.unoptimised {
+            (0..2).map(held_out).collect()
+        } else {
+            (0..2).into_par_iter().map(held_out).collect()
+        };
+        let mut held: Vec<Option<(f64, f64)>> = vec![None; n];
+        for parity in parities {
+            for (j, errors) in parity? {
+                held[j] = Some(errors);
             }
         }
         Ok((0..n - 1)
@@ -742,6 +776,7 @@ impl Pcmrl {
                     gap,
                     unlikeness,
                     doubt: None,
+                    floor_share: floor,
                     cubic_share: together(self.cubic_share.at(gap), floor),
                 }
             })
@@ -826,6 +861,7 @@ mod tests {
             target_topology: skeleton.topology_fingerprint(),
             stage1: "none".into(),
             floor_at_cubic: None,
+            doubt_floor: None,
             run: crate::checkpoint::RunMeta {
                 format: super::super::train::META_FORMAT.into(),
                 target_fingerprint: skeleton.fingerprint(),

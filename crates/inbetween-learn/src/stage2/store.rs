@@ -206,6 +206,7 @@ mod tests {
             target_topology: skeleton.topology_fingerprint(),
             stage1: "none".into(),
             floor_at_cubic: None,
+            doubt_floor: None,
             run: crate::checkpoint::RunMeta {
                 format: META_FORMAT.into(),
                 target_fingerprint: skeleton.fingerprint(),
@@ -230,7 +231,12 @@ mod tests {
         assert!(!resized.exact);
         let model = super::super::Pcmrl::load(&found.dir).expect("loads");
         assert!(model.check(&skeleton.scaled(1.1)).is_ok());
-        assert_eq!(model.floor(), Some(crate::recipe::floor_at_cubic()));
+        // A folder that records no floor fills as the recipe of its day did.
+        assert_eq!(
+            model.floor(),
+            Some(crate::recipe::floor_at_cubic_unrecorded())
+        );
+        assert_eq!(model.doubt_floor, None);
         // A folder may keep its own floor; one out of order is refused when read.
         let json = dir.join(crate::checkpoint::META_FILE);
         let text = std::fs::read_to_string(&json).expect("model.json");
@@ -240,6 +246,15 @@ mod tests {
         let own = super::super::Pcmrl::load(&dir).expect("loads");
         let half = crate::stage2::familiar::FloorAtCubic { from: 0.5, to: 1.0 };
         assert_eq!(own.floor(), Some(half));
+        std::fs::write(&json, with("off")).expect("write");
+        assert_eq!(
+            super::super::Pcmrl::load(&dir).expect("loads").floor(),
+            None
+        );
+        let doubt = text.replacen('{', "{\"doubt_floor\": \"0.9:1.1\",", 1);
+        std::fs::write(&json, doubt).expect("write");
+        let doubting = super::super::Pcmrl::load(&dir).expect("loads");
+        assert_eq!(doubting.doubt_floor, Some(crate::recipe::doubt_floor()));
         std::fs::write(&json, with("3:1")).expect("write");
         let err = super::super::Pcmrl::load(&dir)
             .expect_err("3:1 is out of order")

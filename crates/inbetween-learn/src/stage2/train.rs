@@ -311,10 +311,20 @@ pub struct Stage2Meta {
     pub target_topology: String,
     /// The stage-I model whose output it was trained on.
     pub stage1: String,
-    /// This model's own floor at cubic (`"FROM:TO"`), chosen on its validation, in place of the
-    /// recipe's ([`crate::recipe::FLOOR_AT_CUBIC`]); absent in what training writes.
+    /// The floor at cubic by familiarity it fills with (`"FROM:TO"` or `"off"`): training
+    /// writes the recipe's ([`crate::recipe::FLOOR_AT_CUBIC`]), and a folder may keep its own,
+    /// chosen on its validation. Absent (`None`, a folder saved before training recorded it):
+    /// [`crate::recipe::FLOOR_AT_CUBIC_UNRECORDED`].
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        with = "super::familiar::setting"
+    )]
+    pub floor_at_cubic: Option<Option<super::familiar::FloorAtCubic>>,
+    /// The floor by doubt it fills with ([`super::Pcmrl::doubt_floor`]): training writes the
+    /// recipe's ([`crate::recipe::DOUBT_FLOOR`]). Absent: off.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub floor_at_cubic: Option<super::familiar::FloorAtCubic>,
+    pub doubt_floor: Option<super::familiar::FloorAtCubic>,
     #[serde(flatten)]
     pub run: RunMeta,
 }
