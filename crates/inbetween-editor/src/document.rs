@@ -67,7 +67,7 @@ pub struct Fill {
     pub lerp_global: Option<Arc<GlobalMotion>>,
     /// The contact ranges the fill held (pinned and detected), for the pin rows.
     pub contacts: Arc<Vec<ContactRange>>,
-    /// What the floor at cubic did to the learned intervals.
+    /// What the floors at cubic (by familiarity and by doubt) did to the learned intervals.
     pub floor: Option<crate::fill::FloorReport>,
 }
 
