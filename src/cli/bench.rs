@@ -15,6 +15,7 @@ use inbetween_core::kinematics::{GlobalMotion, fk_clip, fk_local};
 use inbetween_core::pointcloud::{PointDraws, SIGMA_REFERENCE_M, sample_clip};
 use inbetween_editor::bench::{median, time};
 use inbetween_io::{LoadOptions, load_motion};
+use inbetween_learn::stage2::HeldOut;
 
 #[derive(Debug, Args)]
 pub struct BenchArgs {
@@ -268,14 +269,25 @@ fn bench_models(
         serial.unoptimised = true;
         let other =
             inbetween_learn::stage2::Pcmrl::load(dir)?.with_mirror_average(!live.mirror_average);
-        // The floor by doubt costs two more fills of the model: the same without it.
+        // The floor by doubt costs one or two more fills of the model: the same without it, and
+        // holding out the other keys.
         let undoubted = live.doubt_floor.is_some().then(|| {
             inbetween_learn::stage2::Pcmrl::load(dir)
                 .map(|m| m.for_live_fill().with_doubt_floor(None))
         });
         let undoubted = undoubted.transpose()?;
+        let other_held_out = match live.held_out {
+            HeldOut::EveryKey => HeldOut::EveryOtherKey,
+            HeldOut::EveryOtherKey => HeldOut::EveryKey,
+        };
+        let other_keys = live.doubt_floor.is_some().then(|| {
+            inbetween_learn::stage2::Pcmrl::load(dir)
+                .map(|m| m.for_live_fill().with_held_out(other_held_out))
+        });
+        let other_keys = other_keys.transpose()?;
         let (mut live_times, mut serial_times, mut other_times, mut undoubted_times) =
             (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let mut other_keys_times = Vec::new();
         for _ in 0..args.repeats {
             live_times.push(time(4, || Ok(live.fill(&skeleton, &keys, 128, 30.0)?))?);
             serial_times.push(time(4, || Ok(serial.fill(&skeleton, &keys, 128, 30.0)?))?);
@@ -283,13 +295,18 @@ fn bench_models(
             if let Some(m) = &undoubted {
                 undoubted_times.push(time(4, || Ok(m.fill(&skeleton, &keys, 128, 30.0)?))?);
             }
+            if let Some(m) = &other_keys {
+                other_keys_times.push(time(4, || Ok(m.fill(&skeleton, &keys, 128, 30.0)?))?);
+            }
         }
         let doubt = live.doubt_floor.map_or_else(
             || "no floor by doubt".to_owned(),
             |floor| {
                 format!(
-                    "floor by doubt {floor}, {:.3} ms without it",
-                    median(undoubted_times) * 1e3
+                    "floor by doubt {floor} holding out {}, {:.3} ms without it, {:.3} ms holding out {other_held_out}",
+                    live.held_out,
+                    median(undoubted_times) * 1e3,
+                    median(other_keys_times) * 1e3
                 )
             },
         );

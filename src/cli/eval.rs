@@ -79,13 +79,17 @@ pub struct EvalArgs {
     #[arg(long, value_parser = inbetween_learn::stage2::familiar::FloorAtCubic::parse_setting)]
     pub floor_at_cubic: Vec<Option<FloorAtCubic>>,
     /// Also score each model with this floor by doubt (a row `NAME~doubt=FROM:TO` each, or
-    /// `NAME~doubt=off`): each key between the first and the last is held out and predicted from
-    /// the others, and an interval whose end keys the model predicts worse than cubic does (its
-    /// error ÷ cubic's, the doubt) moves toward the cubic fill, none of the way up to a doubt of
-    /// FROM, all of it from TO (beyond the paper; three model fills for one). With the other two,
-    /// one row for each combination.
+    /// `NAME~doubt=off`): keys between the first and the last are held out and predicted from
+    /// the others (`--held-out`), and an interval whose end keys the model predicts worse than
+    /// cubic does (its error ÷ cubic's, the doubt) moves toward the cubic fill, none of the way up
+    /// to a doubt of FROM, all of it from TO (beyond the paper; two or three model fills for one).
+    /// With the other two, one row for each combination.
     #[arg(long, value_parser = inbetween_learn::stage2::familiar::FloorAtCubic::parse_setting)]
     pub doubt_floor: Vec<Option<FloorAtCubic>>,
+    /// Which keys the doubt holds out, for every model: `every-other-key` (one more model fill;
+    /// the recipe's) or `every-key` (every other one at a time, two more fills).
+    #[arg(long)]
+    pub held_out: Option<inbetween_learn::stage2::HeldOut>,
     /// Also score each model with mirror averaging at inference (a second row `NAME+mirror-avg`).
     #[arg(long)]
     pub mirror_average: bool,
@@ -380,6 +384,10 @@ fn push_model(
         let device = args.device.device()?;
         let mut models = dir.split('+').map(|d| {
             Pcmrl::load_on(std::path::Path::new(d), &device)
+                .map(|m| match args.held_out {
+                    Some(held_out) => m.with_held_out(held_out),
+                    None => m,
+                })
                 .with_context(|| format!("loading the model in {d}"))
         });
         let first = models.next().expect("split gives one part")?;

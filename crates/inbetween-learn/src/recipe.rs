@@ -133,6 +133,14 @@ pub const FK_WEIGHT2: f32 = 3.0;
 /// Training writes it into the model folder's `model.json` (`doubt_floor`).
 pub const DOUBT_FLOOR: (f32, f32) = (0.9, 1.1);
 
+/// Which keys the doubt holds out ([`crate::stage2::HeldOut`]): every other key, in one more
+/// fill of the model, an interval judged at the one end held out. Holding out every key (two
+/// more fills, each interval judged at both ends) was within 0.2 % of it on all four validation
+/// views at gaps 15 and 30 with [`DOUBT_FLOOR`], and the fill takes 1.4 times the model's own
+/// fill where that takes 2 to 2.3 times (docs/EXPERIMENTS.md, "The FK weight and the held-out
+/// doubt as the recipe").
+pub const HELD_OUT: crate::stage2::HeldOut = crate::stage2::HeldOut::EveryOtherKey;
+
 /// [`DOUBT_FLOOR`] as a [`crate::stage2::familiar::FloorAtCubic`].
 #[must_use]
 pub fn doubt_floor() -> crate::stage2::familiar::FloorAtCubic {

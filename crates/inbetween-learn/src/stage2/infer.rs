@@ -65,8 +65,10 @@ pub struct Pcmrl {
     /// ends, held out, worse than cubic does (its doubt: [`Pcmrl::fill_reported`], beyond the
     /// paper): none up to a doubt of `from`, all of it from `to`, on top of the other two (the
     /// model folder's, [`super::Stage2Meta::doubt_floor`], by default; `None`: off). On, a fill
-    /// costs the model two more fills.
+    /// costs the model one or two more fills ([`Self::held_out`]).
     pub doubt_floor: Option<FloorAtCubic>,
+    /// Which keys the doubt holds out ([`crate::recipe::HELD_OUT`] by default).
+    pub held_out: HeldOut,
 }
 
 impl std::fmt::Debug for Pcmrl {
@@ -153,6 +155,7 @@ impl Pcmrl {
             familiarity: None,
             floor,
             doubt_floor,
+            held_out: crate::recipe::HELD_OUT,
         }
     }
 
@@ -219,6 +222,13 @@ impl Pcmrl {
     #[must_use]
     pub fn with_floor(mut self, floor: Option<FloorAtCubic>) -> Self {
         self.floor = floor;
+        self
+    }
+
+    /// With the doubt holding out other keys.
+    #[must_use]
+    pub fn with_held_out(mut self, held_out: HeldOut) -> Self {
+        self.held_out = held_out;
         self
     }
 
@@ -447,6 +457,45 @@ impl Interpolator for Pcmrl {
     }
 }
 
+/// Which keys the doubt ([`Pcmrl::doubt_floor`]) holds out and predicts from the others
+/// ([`crate::recipe::HELD_OUT`] by default).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum HeldOut {
+    /// Every key between the first and the last, every other one at a time: two more fills of
+    /// the model. An interval is judged at both its ends.
+    EveryKey,
+    /// Every other key (the 2nd, 4th, …), in one more fill. An interval is judged at the one
+    /// end held out (the first or last interval with neither: as the nearest that has one).
+    EveryOtherKey,
+}
+
+impl HeldOut {
+    /// The name `--held-out` takes.
+    #[must_use]
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::EveryKey => "every-key",
+            Self::EveryOtherKey => "every-other-key",
+        }
+    }
+}
+
+impl std::fmt::Display for HeldOut {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for HeldOut {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        [Self::EveryKey, Self::EveryOtherKey]
+            .into_iter()
+            .find(|h| h.name() == s)
+            .ok_or_else(|| format!("{s}: expected every-key or every-other-key"))
+    }
+}
+
 /// How one interval between two keys of a learned fill was filled (beyond the paper).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct IntervalReport {
@@ -603,10 +652,14 @@ impl Pcmrl {
                 })
                 .collect())
         };
+        let parities: &[usize] = match self.held_out {
+            HeldOut::EveryKey => &[0, 1],
+            HeldOut::EveryOtherKey => &[1],
+        };
         let parities: Vec<_> = if self.unoptimised {
-            (0..2).map(held_out).collect()
+            parities.iter().copied().map(held_out).collect()
         } else {
-            (0..2).into_par_iter().map(held_out).collect()
+            parities.par_iter().copied().map(held_out).collect()
         };
         let mut held: Vec<Option<(f64, f64)>> = vec![None; n];
         for parity in parities {
@@ -614,7 +667,7 @@ impl Pcmrl {
                 held[j] = Some(errors);
             }
         }
-        Ok((0..n - 1)
+        let doubts: Vec<Option<f32>> = (0..n - 1)
             .map(|i| {
                 let (model, cubic) = [held[i], held[i + 1]]
                     .into_iter()
@@ -628,7 +681,24 @@ impl Pcmrl {
                     Some((model / cubic) as f32)
                 }
             })
-            .collect())
+            .collect();
+        Ok(match self.held_out {
+            HeldOut::EveryKey => doubts,
+            // Where neither end was held out (the first or last interval), the nearest
+            // interval's.
+            HeldOut::EveryOtherKey => (0..doubts.len())
+                .map(|i| {
+                    doubts[i].or_else(|| {
+                        (1..doubts.len()).find_map(|d| {
+                            [i.checked_sub(d), Some(i + d)]
+                                .into_iter()
+                                .flatten()
+                                .find_map(|k| doubts.get(k).copied().flatten())
+                        })
+                    })
+                })
+                .collect(),
+        })
     }
 }
 
@@ -1044,6 +1114,53 @@ mod tests {
         assert_eq!(same, plain);
         assert_eq!(reports.len(), 1);
         assert_eq!(reports[0].doubt, None);
+        // Every other key held out, in one fill: with four keys only the second is, so the
+        // first two intervals are judged at it and the last takes the nearest's doubt; holding
+        // out every key judges the middle interval at both its ends.
+        let n = skeleton.len();
+        let wave = |t: usize| (t as f32 * 0.3).sin();
+        let four = Keyframes::new(
+            36,
+            n,
+            [0, 10, 20, 35]
+                .into_iter()
+                .map(|t| {
+                    let rot_local = (0..n)
+                        .map(|j| Quat::from_rotation_x(wave(t) * (j % 3) as f32))
+                        .collect();
+                    let root_pos = Vec3::new(0.0, 0.9, wave(t));
+                    (
+                        t,
+                        Pose {
+                            root_pos,
+                            rot_local,
+                        },
+                    )
+                })
+                .collect(),
+        )
+        .expect("keys");
+        let doubts = |held_out| {
+            let (_, reports) = model()
+                .with_doubt_floor(never)
+                .with_held_out(held_out)
+                .fill_reported(&skeleton, &four, 36, 30.0)
+                .expect("four keys");
+            reports
+                .iter()
+                .map(|r| r.doubt.expect("a doubt"))
+                .collect::<Vec<_>>()
+        };
+        let one = doubts(HeldOut::EveryOtherKey);
+        assert!(
+            one.iter().all(|&d| d > 0.0 && (d - one[0]).abs() < 1e-6),
+            "{one:?}"
+        );
+        let both = doubts(HeldOut::EveryKey);
+        assert!((both[0] - one[0]).abs() < 1e-6, "{both:?} {one:?}");
+        assert!((both[1] - one[1]).abs() > 1e-6, "{both:?} {one:?}");
+        assert_eq!("every-other-key".parse(), Ok(HeldOut::EveryOtherKey));
+        assert!("some-keys".parse::<HeldOut>().is_err());
     }
 
     fn keys(frames: &[usize]) -> Keyframes {

@@ -16,6 +16,6 @@ pub mod train;
 pub mod window;
 
 pub use config::{BaseCurve, InbetweenConfig, KeyCount, KeyLayout};
-pub use infer::{IntervalReport, MEMBERS_DIR, Pcmrl};
+pub use infer::{HeldOut, IntervalReport, MEMBERS_DIR, Pcmrl};
 pub use model::Inbetweener;
 pub use train::Stage2Trainer;
