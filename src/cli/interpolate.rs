@@ -60,7 +60,7 @@ pub struct InterpolateArgs {
     /// it from TO (`FROM:TO` or `off`; default: the model folder's, see docs/METHOD.md).
     #[arg(long, value_parser = inbetween_learn::stage2::familiar::FloorAtCubic::parse_setting)]
     pub floor_at_cubic: Option<Option<inbetween_learn::stage2::familiar::FloorAtCubic>>,
-    /// PC-MRL's floor at cubic by doubt: an interval whose end keys, each held out, the model
+    /// PC-MRL's floor at cubic by doubt: an interval whose end keys, held out, the model
     /// predicts worse than cubic does (its error ÷ cubic's) moves toward the cubic fill, none of
     /// the way up to a doubt of FROM, all of it from TO (`FROM:TO` or `off`; default: the model
     /// folder's, see docs/METHOD.md). `off` with `--floor-at-cubic off --cubic-share 0` is the

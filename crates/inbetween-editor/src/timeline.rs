@@ -485,7 +485,7 @@ fn fill_status_ui(ui: &mut egui::Ui, doc: &Document) {
         }
         let mut hover = format!(
             "{} of {} learned intervals moved toward cubic: the model predicts the keys at their \
-             ends, each held out, worse than cubic does, or their keys are unlike its training \
+             ends, held out, worse than cubic does, or their keys are unlike its training \
              motion (the floors at cubic)",
             floor.moved, floor.intervals
         );

@@ -118,27 +118,28 @@ pub fn cubic_share() -> inbetween_core::blend::GapShares {
 /// outputs. Chosen on the validation split: at 0.1 the model stays close to its base curve on
 /// motion it never saw, and no floor gets it clearly past cubic there (the held-out doubt leaves
 /// it at 1.006 of cubic at gap 15 on the copied clips unlike the training motion); at 3 it
-/// learns, and with [`DOUBT_FLOOR`] it is ahead of cubic on all four views at gaps 15 and 30
-/// (docs/EXPERIMENTS.md, "The held-out keys as a doubt").
+/// learns, and with [`DOUBT_FLOOR`] it is never behind cubic on the four views at gaps 15 and 30
+/// and ahead of it at 30 on all of them (docs/EXPERIMENTS.md, "The held-out keys as a doubt").
 pub const FK_WEIGHT2: f32 = 3.0;
 
 /// The floor by doubt (beyond the paper; [`crate::stage2::Pcmrl::doubt_floor`]): each interval
-/// moves toward the cubic fill as the model predicts the animator's own keys at its ends, each
-/// held out, worse than cubic does: none of the way up to a doubt of `DOUBT_FLOOR.0`, all of it
-/// from `DOUBT_FLOOR.1`, on top of [`CUBIC_SHARE`]. Chosen on the validation split with the
-/// recipe's model ([`FK_WEIGHT2`]) over 0.8:1, 1:1.2 and the familiarity floor: ahead of cubic
-/// on all four views at gaps 15 and 30 (0.983–0.998 on the copied clips, 0.837–0.898 on the
+/// moves toward the cubic fill as the model predicts the animator's own keys at its ends, held
+/// out ([`HELD_OUT`]), worse than cubic does: none of the way up to a doubt of `DOUBT_FLOOR.0`,
+/// all of it from `DOUBT_FLOOR.1`, on top of [`CUBIC_SHARE`]. Chosen on the validation split with
+/// the recipe's model ([`FK_WEIGHT2`]) over 0.8:1, 1:1.2 and the familiarity floor: never behind
+/// cubic on the four views at gaps 15 and 30 (0.984–1.000 on the copied clips, 0.834–0.900 on the
 /// clips as stage I moves them), where the familiarity floor is behind it on the copied clips
-/// unlike the training motion at gap 30 (docs/EXPERIMENTS.md, "The held-out keys as a doubt").
+/// unlike the training motion at gap 30 (docs/EXPERIMENTS.md, "The held-out keys as a doubt"
+/// and "The FK weight and the held-out doubt as the recipe").
 /// Training writes it into the model folder's `model.json` (`doubt_floor`).
 pub const DOUBT_FLOOR: (f32, f32) = (0.9, 1.1);
 
 /// Which keys the doubt holds out ([`crate::stage2::HeldOut`]): every other key, in one more
 /// fill of the model, an interval judged at the one end held out. Holding out every key (two
 /// more fills, each interval judged at both ends) was within 0.2 % of it on all four validation
-/// views at gaps 15 and 30 with [`DOUBT_FLOOR`], and the fill takes 1.4 times the model's own
-/// fill where that takes 2 to 2.3 times (docs/EXPERIMENTS.md, "The FK weight and the held-out
-/// doubt as the recipe").
+/// views at gaps 15 and 30 with [`DOUBT_FLOOR`], and the editor's fill takes 1.5 times the
+/// model's own fill with it, where holding out every key takes 2 to 2.1 times
+/// (docs/EXPERIMENTS.md, "The FK weight and the held-out doubt as the recipe").
 pub const HELD_OUT: crate::stage2::HeldOut = crate::stage2::HeldOut::EveryOtherKey;
 
 /// [`DOUBT_FLOOR`] as a [`crate::stage2::familiar::FloorAtCubic`].
