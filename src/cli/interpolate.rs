@@ -260,7 +260,7 @@ fn print_floor(
     }
     if let (Some(floor), Some(d)) = (model.doubt_floor, most(|r| r.doubt)) {
         why.push(format!(
-            "the keys at its ends, held out, predicted worse than cubic does: doubt up to {d:.2}, the floor {floor}"
+            "the keys at their ends, held out, predicted worse than cubic predicts them: doubt up to {d:.2}, the floor {floor}"
         ));
     }
     eprintln!(
