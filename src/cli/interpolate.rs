@@ -232,17 +232,14 @@ fn print_floor(
     frames: usize,
     fps: f32,
 ) -> anyhow::Result<()> {
-    if model.doubt_floor.is_none() {
-        if model.floor.is_none() {
-            return Ok(());
-        }
-        if model.familiarity.is_none() {
+    if !model.has_floor() {
+        if model.floor.is_some() {
             eprintln!(
                 "{}: the model keeps no sample of its training motion, so no interval moves toward cubic for it (`train all --resume` with the model's sources adds one)",
                 model.dir.display()
             );
-            return Ok(());
         }
+        return Ok(());
     }
     let (_, reports) = model.fill_reported(skeleton, keys, frames, fps)?;
     let moved = reports.iter().filter(|r| r.floor_share > 0.0).count();

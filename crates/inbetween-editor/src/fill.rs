@@ -321,38 +321,31 @@ pub fn run_fill(req: &FillRequest) -> FillResult {
         },
     };
     // The learned model fills once, with its report on each interval, when some interval is
-    // learned.
+    // learned; its confidence needs a floor that can move an interval.
     let needed = methods_needed(&keys, req.method);
     let learned = req
         .learned
         .as_deref()
         .filter(|_| needed.iter().any(|m| m.is_learned()))
         .map(|model| {
-            model
-                .fill_reported(&req.skeleton, &keys, keys.frames(), req.fps)
-                .map(|(clip, reports)| {
-                    // Confidence needs a floor that can move an interval.
-                    let judged = model.doubt_floor.is_some()
-                        || (model.floor.is_some() && model.familiarity.is_some());
-                    let floor = judged
-                        .then(|| FloorReport::of(&reports, &keys, req.method))
-                        .flatten();
-                    (
-                        Filled {
-                            name: model.name(),
-                            clip,
-                        },
-                        floor,
-                    )
-                })
+            let (clip, reports) =
+                model.fill_reported(&req.skeleton, &keys, keys.frames(), req.fps)?;
+            let floor = model
+                .has_floor()
+                .then(|| FloorReport::of(&reports, &keys, req.method))
+                .flatten();
+            let name = model.name();
+            Ok((Filled { name, clip }, floor))
         })
         .transpose();
+    let (learned, floor) = match learned {
+        Ok(Some((filled, floor))) => (Ok(Some(filled)), floor),
+        Ok(None) => (Ok(None), None),
+        Err(e) => (Err(e), None),
+    };
     let mut contacts = Vec::new();
-    let mut floor = None;
     let outcome = learned
         .and_then(|learned| {
-            let (learned, report) = learned.unzip();
-            floor = report.flatten();
             let lookup = |m: FillMethod| {
                 m.interpolator().or(learned
                     .as_ref()
@@ -376,9 +369,7 @@ pub fn run_fill(req: &FillRequest) -> FillResult {
             let global = fk_clip(&req.skeleton, &clip);
             Ok((Arc::new(clip), Arc::new(global)))
         });
-    if outcome.is_err() {
-        floor = None;
-    }
+    let floor = floor.filter(|_| outcome.is_ok());
     let secs = start.elapsed().as_secs_f32();
     // LERP of the same keys for the A/B view (about 0.1 ms for 128 frames; not in `secs`).
     let lerp = (needed != [FillMethod::Lerp])

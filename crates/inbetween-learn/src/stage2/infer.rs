@@ -225,6 +225,13 @@ impl Pcmrl {
         self
     }
 
+    /// Whether a floor can move an interval of its fill toward cubic: the doubt's, or the
+    /// familiarity floor where the model keeps a sample of its training motion.
+    #[must_use]
+    pub fn has_floor(&self) -> bool {
+        self.doubt_floor.is_some() || (self.floor.is_some() && self.familiarity.is_some())
+    }
+
     /// With the doubt holding out other keys.
     #[must_use]
     pub fn with_held_out(mut self, held_out: HeldOut) -> Self {
@@ -465,7 +472,7 @@ pub enum HeldOut {
     /// the model. An interval is judged at both its ends.
     EveryKey,
     /// Every other key (the 2nd, 4th, …), in one more fill. An interval is judged at the one
-    /// end held out (the first or last interval with neither: as the nearest that has one).
+    /// end held out (the last interval, when neither of its ends is: as the one before).
     EveryOtherKey,
 }
 
@@ -667,7 +674,7 @@ impl Pcmrl {
                 held[j] = Some(errors);
             }
         }
-        let doubts: Vec<Option<f32>> = (0..n - 1)
+        let mut doubts: Vec<Option<f32>> = (0..n - 1)
             .map(|i| {
                 let (model, cubic) = [held[i], held[i + 1]]
                     .into_iter()
@@ -682,23 +689,14 @@ impl Pcmrl {
                 }
             })
             .collect();
-        Ok(match self.held_out {
-            HeldOut::EveryKey => doubts,
-            // Where neither end was held out (the first or last interval), the nearest
-            // interval's.
-            HeldOut::EveryOtherKey => (0..doubts.len())
-                .map(|i| {
-                    doubts[i].or_else(|| {
-                        (1..doubts.len()).find_map(|d| {
-                            [i.checked_sub(d), Some(i + d)]
-                                .into_iter()
-                                .flatten()
-                                .find_map(|k| doubts.get(k).copied().flatten())
-                        })
-                    })
-                })
-                .collect(),
-        })
+        // Holding out the odd keys, only the last interval can have neither end held out (when
+        // its first end is even): it takes the one before's.
+        if let (HeldOut::EveryOtherKey, [.., before, last @ None]) =
+            (self.held_out, doubts.as_mut_slice())
+        {
+            *last = *before;
+        }
+        Ok(doubts)
     }
 }
 
