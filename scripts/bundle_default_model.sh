@@ -12,10 +12,10 @@
 # `mkdir -p runs/default && cp -r assets/models/<fingerprint>/stage1 runs/default/`; `train all
 # --resume` skips a finished stage I.
 #
-# FLOOR=FROM:TO|off and DOUBT=FROM:TO|off write the stage-II model's own floor at cubic by
-# familiarity and by doubt into its model.json (chosen on the model's own check on motion it never
-# saw; docs/EXPERIMENTS.md, "The bundled model"); without them it keeps the ones training wrote,
-# the recipe's.
+# FLOOR=FROM:TO|off, DOUBT=FROM:TO|off and HELD_OUT=every-key|every-other-key write the stage-II
+# model's own floor at cubic by familiarity, floor by doubt and the keys its doubt holds out into
+# its model.json (chosen on the model's own check on motion it never saw; docs/EXPERIMENTS.md,
+# "The bundled model"); without them it keeps the ones training wrote, the recipe's.
 set -euo pipefail
 DATA=${INBETWEEN_DATA:-../shared/data}
 RUNS=${1:-runs}
@@ -51,6 +51,8 @@ if "stage1" in meta:
             meta.pop("doubt_floor", None)
         else:
             meta["doubt_floor"] = os.environ["DOUBT"]
+    if os.environ.get("HELD_OUT"):
+        meta["held_out"] = os.environ["HELD_OUT"]
 json.dump(meta, open(sys.argv[2], "w"), indent=2)
 PY
 done

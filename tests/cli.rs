@@ -262,6 +262,29 @@ fn train_all_retarget_and_stage2_options_run_on_tiny_models() {
     assert!(meta.contains("\"key_count\": \"log-uniform\""), "{meta}");
     assert!(meta.contains("\"key_layout\": \"mixed\""), "{meta}");
     assert!(meta.contains("+logkeys+evenkeys"), "{meta}");
+    // Training records the keys its doubt holds out beside its floors, and `interpolate` says
+    // once what the floors did, from the report of the fill it made.
+    assert!(meta.contains("\"held_out\": \"every-other-key\""), "{meta}");
+    let out = run(&[
+        "interpolate",
+        &w,
+        "--every",
+        "5",
+        "--method",
+        "pcmrl",
+        "--model",
+        &p("logkeys"),
+        "-o",
+        &p("logkeys.bvh"),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert_eq!(
+        stderr.matches("PC-MRL's floors at cubic").count(),
+        1,
+        "{stderr}"
+    );
+    assert!(!stderr.contains(" of 0 intervals"), "{stderr}");
     // The cubic base is for a residual preset: the tiny one predicts the motion itself.
     let out = run(&[
         "train",

@@ -113,15 +113,14 @@ pub fn run(args: &InterpolateArgs) -> anyhow::Result<()> {
     } else {
         None
     };
-    let learned = learned.map(std::sync::Arc::new);
-    let mixed_model = learned.clone();
-    let mixed = Mixed::new(chosen, learned, &needed);
+    let learned = learned.map(|model| std::sync::Arc::new(Reported::new(model)));
+    let mixed = Mixed::new(chosen, learned.clone(), &needed);
     let method = args
         .contacts
         .wrap(Box::new(mixed), &motion.skeleton, body_map, frames)?;
     let clip = method.fill(&motion.skeleton, &keys, frames, fps)?;
-    if let Some(model) = &mixed_model {
-        print_floor(model, &motion.skeleton, &keys, frames, fps)?;
+    if let Some(learned) = &learned {
+        print_floor(learned);
     }
     save_motion(&args.output, &motion.skeleton, &clip, &name, Some(motion))?;
     eprintln!(
@@ -223,15 +222,47 @@ fn run_keys(
     ))
 }
 
+/// The learned model as [`fill_mixed`] runs it, keeping its report on each interval of the fill
+/// it made, so that the floors' line needs no second fill.
+struct Reported {
+    model: inbetween_learn::stage2::Pcmrl,
+    reports: std::sync::Mutex<Vec<inbetween_learn::stage2::IntervalReport>>,
+}
+
+impl Reported {
+    fn new(model: inbetween_learn::stage2::Pcmrl) -> Self {
+        Self {
+            model,
+            reports: std::sync::Mutex::default(),
+        }
+    }
+}
+
+impl Interpolator for Reported {
+    fn name(&self) -> &str {
+        self.model.name()
+    }
+
+    fn fill(
+        &self,
+        skeleton: &Skeleton,
+        keys: &Keyframes,
+        frames: usize,
+        fps: f32,
+    ) -> Result<Clip, InterpError> {
+        let (clip, reports) = self.model.fill_reported(skeleton, keys, frames, fps)?;
+        *self
+            .reports
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner) = reports;
+        Ok(clip)
+    }
+}
+
 /// How much of the learned fill the floors at cubic (by familiarity and by doubt) moved toward
-/// cubic, said once. It asks the model for its report on each interval: one more learned fill.
-fn print_floor(
-    model: &inbetween_learn::stage2::Pcmrl,
-    skeleton: &inbetween_core::Skeleton,
-    keys: &Keyframes,
-    frames: usize,
-    fps: f32,
-) -> anyhow::Result<()> {
+/// cubic, said once, from the model's report on the fill it made.
+fn print_floor(learned: &Reported) {
+    let model = &learned.model;
     if !model.has_floor() {
         if model.floor.is_some() {
             eprintln!(
@@ -239,9 +270,12 @@ fn print_floor(
                 model.dir.display()
             );
         }
-        return Ok(());
+        return;
     }
-    let (_, reports) = model.fill_reported(skeleton, keys, frames, fps)?;
+    let reports = learned
+        .reports
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
     let moved = reports.iter().filter(|r| r.floor_share > 0.0).count();
     let most = |of: fn(&inbetween_learn::stage2::IntervalReport) -> Option<f32>| {
         reports
@@ -265,7 +299,6 @@ fn print_floor(
         reports.len(),
         why.join("; ")
     );
-    Ok(())
 }
 
 /// `--contacts`: none, auto, or a contacts file.
@@ -330,7 +363,7 @@ impl ContactsArg {
 /// names none, the learned model where one is asked for.
 struct Mixed {
     chosen: FillMethod,
-    learned: Option<std::sync::Arc<inbetween_learn::stage2::Pcmrl>>,
+    learned: Option<std::sync::Arc<Reported>>,
     name: String,
 }
 
@@ -339,7 +372,7 @@ impl Mixed {
     /// own name).
     fn new(
         chosen: FillMethod,
-        learned: Option<std::sync::Arc<inbetween_learn::stage2::Pcmrl>>,
+        learned: Option<std::sync::Arc<Reported>>,
         needed: &[FillMethod],
     ) -> Self {
         let names: Vec<String> = needed

@@ -936,6 +936,7 @@ fn stage2(args: &Stage2Args, stop: &AtomicBool) -> anyhow::Result<()> {
         // The floors the recipe chose for its models, kept with the model.
         floor_at_cubic: Some(recipe::floor_at_cubic()),
         doubt_floor: Some(recipe::doubt_floor()),
+        held_out: Some(recipe::HELD_OUT),
         run: run_meta.at(trainer.step, secs, last),
     };
     train_stage(

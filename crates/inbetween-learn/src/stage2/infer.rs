@@ -67,7 +67,8 @@ pub struct Pcmrl {
     /// model folder's, [`super::Stage2Meta::doubt_floor`], by default; `None`: off). On, a fill
     /// costs the model one or two more fills ([`Self::held_out`]).
     pub doubt_floor: Option<FloorAtCubic>,
-    /// Which keys the doubt holds out ([`crate::recipe::HELD_OUT`] by default).
+    /// Which keys the doubt holds out (the model folder's, [`super::Stage2Meta::held_out`], by
+    /// default).
     pub held_out: HeldOut,
 }
 
@@ -141,6 +142,7 @@ impl Pcmrl {
             .floor_at_cubic
             .unwrap_or_else(|| Some(crate::recipe::floor_at_cubic_unrecorded()));
         let doubt_floor = meta.doubt_floor;
+        let held_out = meta.held_out.unwrap_or(crate::recipe::HELD_OUT);
         Self {
             meta,
             target,
@@ -155,7 +157,7 @@ impl Pcmrl {
             familiarity: None,
             floor,
             doubt_floor,
-            held_out: crate::recipe::HELD_OUT,
+            held_out,
         }
     }
 
@@ -465,8 +467,9 @@ impl Interpolator for Pcmrl {
 }
 
 /// Which keys the doubt ([`Pcmrl::doubt_floor`]) holds out and predicts from the others
-/// ([`crate::recipe::HELD_OUT`] by default).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// ([`crate::recipe::HELD_OUT`] by default). Stored by [`HeldOut::name`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum HeldOut {
     /// Every key between the first and the last, every other one at a time: two more fills of
     /// the model. An interval is judged at both its ends.
@@ -930,6 +933,7 @@ mod tests {
             stage1: "none".into(),
             floor_at_cubic: None,
             doubt_floor: None,
+            held_out: None,
             run: crate::checkpoint::RunMeta {
                 format: super::super::train::META_FORMAT.into(),
                 target_fingerprint: skeleton.fingerprint(),

@@ -207,6 +207,7 @@ mod tests {
             stage1: "none".into(),
             floor_at_cubic: None,
             doubt_floor: None,
+            held_out: None,
             run: crate::checkpoint::RunMeta {
                 format: META_FORMAT.into(),
                 target_fingerprint: skeleton.fingerprint(),
@@ -255,6 +256,18 @@ mod tests {
         std::fs::write(&json, doubt).expect("write");
         let doubting = super::super::Pcmrl::load(&dir).expect("loads");
         assert_eq!(doubting.doubt_floor, Some(crate::recipe::doubt_floor()));
+        // Absent, the keys held out are the recipe's; a folder may record its own.
+        assert_eq!(doubting.held_out, crate::recipe::HELD_OUT);
+        let every = text.replacen('{', "{\"held_out\": \"every-key\",", 1);
+        std::fs::write(&json, every).expect("write");
+        let every = super::super::Pcmrl::load(&dir).expect("loads");
+        assert_eq!(every.held_out, crate::stage2::HeldOut::EveryKey);
+        let wrong = text.replacen('{', "{\"held_out\": \"some-keys\",", 1);
+        std::fs::write(&json, wrong).expect("write");
+        assert!(
+            super::super::Pcmrl::load(&dir).is_err(),
+            "an unknown held-out setting"
+        );
         std::fs::write(&json, with("3:1")).expect("write");
         let err = super::super::Pcmrl::load(&dir)
             .expect_err("3:1 is out of order")

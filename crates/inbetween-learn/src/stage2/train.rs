@@ -325,6 +325,11 @@ pub struct Stage2Meta {
     /// recipe's ([`crate::recipe::DOUBT_FLOOR`]). Absent: off.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub doubt_floor: Option<super::familiar::FloorAtCubic>,
+    /// Which keys the doubt holds out ([`super::Pcmrl::held_out`]): training writes the
+    /// recipe's ([`crate::recipe::HELD_OUT`]), so that a later recipe does not change how this
+    /// model fills. Absent (a folder saved before it was recorded): the recipe's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub held_out: Option<super::HeldOut>,
     #[serde(flatten)]
     pub run: RunMeta,
 }
