@@ -1,11 +1,11 @@
 #!/usr/bin/env python3
 """Plots PC-MRL ÷ cubic (L2P) against training CPU-hours for stage-II runs, one line per view.
 
-    scripts/plot_scaling.py OUT.png LABEL:CPU_HOURS:VIEW=EVAL.json[,VIEW=EVAL.json…] …
+    scripts/plot_scaling.py OUT.png LABEL:CPU_HOURS:VIEW=EVAL.json[@METHOD][,VIEW=…] …
 
-Each EVAL.json is `inbetween eval --json` output with `cubic` rows and the method named by
-$METHOD (default `pcmrl~cubic=5:1,15:0.1~floor=off`: the model with the recipe's cubic share and
-no floor). Needs matplotlib (`pip install matplotlib`).
+Each EVAL.json is `inbetween eval --json` output with `cubic` rows and the method named after
+its `@` (default: $METHOD, else `pcmrl~cubic=5:1,15:0.1~floor=off`: the model with the recipe's
+cubic share and no floor). Needs matplotlib (`pip install matplotlib`).
 """
 import json
 import os
@@ -19,10 +19,13 @@ import matplotlib.pyplot as plt  # noqa: E402
 METHOD = os.environ.get("METHOD", "pcmrl~cubic=5:1,15:0.1~floor=off")
 
 
-def ratios(path):
+def ratios(spec):
+    """PC-MRL ÷ cubic by gap for `EVAL.json[@METHOD]`."""
+    path, _, method = spec.partition("@")
+    method = method or METHOD
     rows = json.load(open(path))["rows"]
     l2p = {(r["method"], r["gap"]): r["l2p"] for r in rows}
-    return {g: l2p[(METHOD, g)] / l2p[("cubic", g)] for (m, g) in l2p if m == "cubic"}
+    return {g: l2p[(method, g)] / l2p[("cubic", g)] for (m, g) in l2p if m == "cubic"}
 
 
 def read_runs(specs):
