@@ -8,7 +8,9 @@ METHOD defaults to `pcmrl~cubic=5:1,15:0.1~floor=off` (the model's own fill, the
 cubic share, no floor). Per category and gap: the windows, L2P ÷ cubic's L2P on the same
 windows, and how far the fill departs from the cubic fill (L2P between the two) as a share of
 cubic's own error. Categories are CMU's subjects (validation's files are named `NNNN-SS_TT.bvh`
-or `SS_TT.bvh`); other files are their own category.
+or `SS_TT.bvh`); other files are their own category. The last two rows are every window, and
+every window filled by whichever of the two (the fill or cubic) is nearer the truth there: an
+oracle's bound on what any choice between them per window can reach.
 """
 import json
 import re
@@ -49,16 +51,24 @@ def main():
             sums[(cat, gap)]["fill"] += s["l2p"]
             sums[(cat, gap)]["cubic"] += c["l2p"]
             sums[(cat, gap)]["apart"] += s.get("from_cubic") or 0.0
+            for row in ("all", "the better of the two per window"):
+                sums[(row, gap)]["cubic"] += c["l2p"]
+                sums[(row, gap)]["apart"] += s.get("from_cubic") or 0.0
+            sums[("all", gap)]["fill"] += s["l2p"]
+            sums[("the better of the two per window", gap)]["fill"] += min(s["l2p"], c["l2p"])
     gaps = report["gaps"]
     head = "".join(f" | ÷ cubic {g} | apart {g}" for g in gaps)
     print(f"| category | windows{head} |")
     print("|---|---" + "|---|---" * len(gaps) + "|")
-    for cat in sorted(counts, key=lambda c: -counts[c]):
+    total = sum(counts.values())
+    rows = [(cat, counts[cat]) for cat in sorted(counts, key=lambda c: -counts[c])]
+    rows += [("all", total), ("the better of the two per window", total)]
+    for cat, n in rows:
         cells = ""
         for g in gaps:
             s = sums[(cat, g)]
             cells += f" | {s['fill'] / s['cubic']:.3f} | {s['apart'] / s['cubic']:.2f}"
-        print(f"| {cat} | {counts[cat]}{cells} |")
+        print(f"| {cat} | {n}{cells} |")
 
 
 if __name__ == "__main__":
