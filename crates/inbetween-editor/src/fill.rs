@@ -338,11 +338,8 @@ pub fn run_fill(req: &FillRequest) -> FillResult {
             Ok((Filled { name, clip }, floor))
         })
         .transpose();
-    let (learned, floor) = match learned {
-        Ok(Some((filled, floor))) => (Ok(Some(filled)), floor),
-        Ok(None) => (Ok(None), None),
-        Err(e) => (Err(e), None),
-    };
+    let floor = learned.as_ref().ok().and_then(|l| l.as_ref()?.1);
+    let learned = learned.map(|l| l.map(|(filled, _)| filled));
     let mut contacts = Vec::new();
     let outcome = learned
         .and_then(|learned| {
